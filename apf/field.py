@@ -1,0 +1,175 @@
+"""The paper's sigmoid artificial potential field (equation 1), built symbolically in CasADi.
+
+For an axis-aligned box with faces ``lo_k, hi_k`` the field is
+
+    U_box(p) = beta * prod_k sigma(gamma (p_k - lo_k)) * sigma(gamma (hi_k - p_k)),   sigma(s) = 1 / (1 + e^-s)
+
+and the scene's field is the sum over boxes. With centre ``c_k`` and half-width ``h_k`` one axis' factor is,
+exactly, ``1 / (1 + e^(-2 gamma h_k) + 2 e^(-gamma h_k) cosh(gamma (p_k - c_k)))``: one exponential per axis
+instead of two, and no ``inf / inf`` in the derivatives far from the box (the argument of ``cosh`` is clamped
+where the factor is below 1e-17, where the clamp changes nothing that a float can hold).
+
+Every consumer (planners, smoother, plots) uses the same named :class:`casadi.Function` objects built here:
+``U``, ``gradU``, ``hessU`` and the fused ``U_gradU``. They accept CasADi symbols (SX or MX), so the smoother
+puts the very same expression into its nonlinear program, and numpy arrays at the boundary.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from apf.scene import Box, Scene
+
+__all__ = ["Field"]
+
+log = logging.getLogger(__name__)
+
+_CLAMP = 40.0  # beyond gamma*h + 40 an axis factor is below 2 e^-40: clamping there changes nothing visible
+
+
+class Field:
+    """The sigmoid field of a set of boxes, with its exact derivatives as CasADi functions.
+
+    Parameters
+    ----------
+    boxes : sequence of Box
+        The obstacles (each with its own ``beta`` and ``gamma``).
+    dimension : int
+        2 or 3.
+
+    Attributes
+    ----------
+    U : casadi.Function
+        ``p (d x 1) -> U (1 x 1)``.
+    gradU : casadi.Function
+        ``p -> dU/dp (d x 1)``, by automatic differentiation.
+    hessU : casadi.Function
+        ``p -> d2U/dp2 (d x d)``, by automatic differentiation.
+    U_gradU : casadi.Function
+        ``p -> (U, dU/dp)`` in one call (what a gradient-descent step needs).
+    """
+
+    def __init__(self, boxes: Sequence[Box], dimension: int):
+        self.boxes = tuple(boxes)
+        self.dimension = d = int(dimension)
+        p = ca.SX.sym("p", d)
+        u = self._expression(p)
+        g = ca.gradient(u, p)
+        h = ca.jacobian(g, p)
+        self.U = ca.Function("U", [p], [u], ["p"], ["U"])
+        self.gradU = ca.Function("gradU", [p], [g], ["p"], ["gradU"])
+        self.hessU = ca.Function("hessU", [p], [h], ["p"], ["hessU"])
+        self.U_gradU = ca.Function("U_gradU", [p], [u, g], ["p"], ["U", "gradU"])
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+
+    @classmethod
+    def from_scene(cls, scene: Scene, inflation: float = 0.0) -> Field:
+        """The field of a scene's obstacles, each grown by ``inflation`` metres on every side."""
+        return cls([b.inflated(inflation) for b in scene.obstacles], scene.dimension)
+
+    def _expression(self, p: ca.SX) -> ca.SX:
+        if not self.boxes:
+            return ca.SX(0)
+        lo = np.array([b.lo for b in self.boxes]).T          # (d, M)
+        hi = np.array([b.hi for b in self.boxes]).T
+        gamma = np.tile([b.gamma for b in self.boxes], (self.dimension, 1))  # (d, M)
+        beta = np.array([b.beta for b in self.boxes])
+        c, h = (lo + hi) / 2, (hi - lo) / 2
+        gh = gamma * h
+        M = len(self.boxes)
+        lim = gh + _CLAMP
+        z = ca.fmin(ca.fmax(ca.DM(gamma) * (ca.repmat(p, 1, M) - c), -lim), lim)
+        e = ca.exp(z)
+        denom = 1 + ca.DM(np.exp(-2 * gh)) + ca.DM(np.exp(-gh)) * (e + 1 / e)   # (d, M): 1 / (one axis' two sigmoids)
+        prod = denom[0, :]
+        for k in range(1, self.dimension):
+            prod = prod * denom[k, :]
+        return ca.sum2(ca.DM(beta).T / prod)
+
+    # -- symbolic use ---------------------------------------------------------------------------------------
+    def expr(self, p: ca.SX | ca.MX) -> ca.SX | ca.MX:
+        """``U`` at a symbolic point (d x 1) or matrix of points (d x N, one value per column)."""
+        if p.shape[1] == 1:
+            return self.U(p)
+        return self._map("U", p.shape[1])(p)
+
+    # -- numeric use (numpy in, numpy out) ------------------------------------------------------------------
+    def values(self, points: np.ndarray) -> np.ndarray:
+        """``U`` at each point, points shape ``(n, d)`` -> ``(n,)``."""
+        X = self._columns(points)
+        return np.asarray(self._map("U", X.shape[1])(X)).reshape(-1)
+
+    def gradients(self, points: np.ndarray) -> np.ndarray:
+        """``grad U`` at each point, ``(n, d)`` -> ``(n, d)``."""
+        X = self._columns(points)
+        return np.asarray(self._map("gradU", X.shape[1])(X)).T
+
+    def hessians(self, points: np.ndarray) -> np.ndarray:
+        """Hessian of ``U`` at each point, ``(n, d)`` -> ``(n, d, d)``."""
+        X = self._columns(points)
+        H = np.asarray(self._map("hessU", X.shape[1])(X))      # (d, n*d)
+        d = self.dimension
+        return H.reshape(d, -1, d).transpose(1, 0, 2)
+
+    def value_and_gradient(self, p: np.ndarray) -> tuple[float, np.ndarray]:
+        """``U`` and ``grad U`` at one point (one CasADi call)."""
+        u, g = self.U_gradU(np.asarray(p, dtype=float))
+        return float(u), np.asarray(g).reshape(-1)
+
+    def _columns(self, points: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(points, dtype=float))
+        if X.shape[1] != self.dimension:
+            raise ValueError(f"points must have shape (n, {self.dimension}), got {X.shape}")
+        return X.T
+
+    def _map(self, name: str, n: int) -> ca.Function:
+        key = (name, n)
+        if key not in self._maps:
+            self._maps[key] = getattr(self, name).map(n)
+        return self._maps[key]
+
+    # -- generated C ----------------------------------------------------------------------------------------
+    def compiled(self, name: str, n: int, cache_dir: str | Path | None = None) -> Callable[[np.ndarray], np.ndarray]:
+        """The batched function ``name`` over ``n`` points as generated, compiled C (loaded with
+        :func:`casadi.external`), or the plain CasADi map when no C compiler is found.
+
+        Input and output are CasADi's layout: ``(d, n)`` points in, one column per point out. Compiled
+        libraries are cached by the hash of their source in ``cache_dir`` (default
+        ``$OPTPLAN_CACHE`` or ``~/.cache/optplan``).
+        """
+        fm = self._map(name, n)
+        cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+        if cc is None:
+            log.warning("no C compiler found: %s over %d points runs as a plain CasADi map", name, n)
+            return fm
+        cache = Path(cache_dir or os.environ.get("OPTPLAN_CACHE") or Path.home() / ".cache" / "optplan")
+        cache.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            gen = ca.CodeGenerator("field.c", {"with_header": False})
+            gen.add(fm)
+            gen.generate(tmp + os.sep)
+            source = Path(tmp, "field.c").read_bytes()
+            flags = ["-O3", "-march=native", "-shared", "-fPIC"]
+            digest = hashlib.sha256(source + " ".join(flags + [platform.machine()]).encode()).hexdigest()[:16]
+            lib = cache / f"{fm.name()}_{digest}.so"
+            if not lib.exists():
+                partial = lib.with_suffix(f".{os.getpid()}.tmp")
+                try:
+                    subprocess.run([cc, *flags, str(Path(tmp, "field.c")), "-o", str(partial)], check=True,
+                                   capture_output=True)
+                except (subprocess.CalledProcessError, OSError) as e:
+                    log.warning("compiling %s failed (%s): using the plain CasADi map", fm.name(), e)
+                    return fm
+                partial.replace(lib)
+        return ca.external(fm.name(), str(lib))

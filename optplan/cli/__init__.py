@@ -1,0 +1,52 @@
+"""The ``optplan`` command line. Each sub-command lives in its own module with ``register(subparsers)``.
+
+Exit codes: 0 success, 1 a plan or check that ran but failed (its status says why), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import os
+import sys
+
+from apf import SceneError
+from optplan.errors import OptplanError
+
+__all__ = ["main"]
+
+# sub-command modules, in the order ``optplan --help`` lists them
+_COMMANDS = ("optplan.cli.scene_cmds",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="optplan", description="Reference-trajectory planner for quadrotors: "
+                                     "sigmoid potential field, gradient-descent planners, smoothing NLP, "
+                                     "minimum-snap QP, PX4 setpoints.")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in _COMMANDS:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    try:
+        return int(args.func(args) or 0)
+    except (SceneError, OptplanError) as e:
+        print(f"optplan {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"optplan {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,24 @@
+"""Exceptions raised by :mod:`optplan` (scene errors come from :mod:`apf` as :class:`apf.SceneError`)."""
+
+from __future__ import annotations
+
+__all__ = ["OptplanError", "InputError", "SolverError"]
+
+
+class OptplanError(Exception):
+    """Base class of every error raised by :mod:`optplan`."""
+
+
+class InputError(OptplanError, ValueError):
+    """Bad input other than a scene file: an option, a vehicle profile, a trajectory file.
+
+    The message names where the value came from, the key and the value, and how to fix it.
+    """
+
+    def __init__(self, source: str, key: str, value: object, problem: str):
+        self.source, self.key, self.value, self.problem = source, key, value, problem
+        super().__init__(f"{source}: {key} = {value!r}: {problem}")
+
+
+class SolverError(OptplanError, RuntimeError):
+    """A numerical backend failed in a way the stage could not turn into a status (wrapped ``from e``)."""
