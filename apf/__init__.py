@@ -6,8 +6,14 @@
 from apf.clearance import SafeZone, corner_level, face_distance, face_level
 from apf.errors import ApfError, SceneError
 from apf.field import Field
-from apf.geometry import (inside_bounds, path_collides, path_min_clearance, point_box_distance,
-                          polyline_clearance, segment_box_distance)
+from apf.geometry import (
+                          inside_bounds,
+                          path_collides,
+                          path_min_clearance,
+                          point_box_distance,
+                          polyline_clearance,
+                          segment_box_distance,
+)
 from apf.plot import plot_scene
 from apf.scene import Box, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
 

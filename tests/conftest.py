@@ -1,36 +1,16 @@
-"""Shared test scenes and paths."""
+"""Shared fixtures; the shared scenes and paths live in :mod:`tests.common`."""
 
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import pytest
 
+from tests.common import SHIPPED_SCENES
+
 os.environ.setdefault("MPLBACKEND", "Agg")
-
-REPO = Path(__file__).resolve().parents[1]
-SCENES = REPO / "scenes"
-SHIPPED_SCENES = sorted(SCENES.glob("*.yaml"))
-ROTORPY_WORLDS = sorted((SCENES / "rotorpy").glob("*.json"))
-
-# start and goal for each RotorPy world: free, and not in line of sight where the world allows it
-ROTORPY_ENDPOINTS = {
-    "pillar": ([-3.0, 0.0, 1.0], [2.0, 0.0, 1.5]),
-    "double_pillar": ([-1.125, -4.0, 1.0], [-1.125, 4.0, 1.0]),
-    "custom_pillars": ([0.0, -5.0, 1.0], [0.0, 5.0, 1.0]),
-    "grid_forest": ([1.25, 0.25, 1.0], [3.25, 6.25, 1.5]),
-    "2d_vortex_shedding": ([15.0 + 7.0, 30.0, 3.0], [45.0, 20.0, 3.0]),
-}
 
 
 @pytest.fixture(params=SHIPPED_SCENES, ids=lambda p: p.stem)
-def shipped_scene_path(request) -> Path:
+def shipped_scene_path(request):
     return request.param
-
-
-def rotorpy_scene(path: Path, clearance: float = 0.3):
-    from apf import load_scene
-
-    start, goal = ROTORPY_ENDPOINTS[path.stem]
-    return load_scene(path, start=start, goal=goal, clearance=clearance)
