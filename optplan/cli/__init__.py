@@ -1,4 +1,5 @@
-"""The ``optplan`` command line. Each sub-command lives in its own module with ``register(subparsers)``.
+"""The ``optplan`` command line. Each sub-command lives in a module ``optplan/cli/<name>_cmd.py`` with a
+``register(subparsers)`` function; every such module is found and registered here.
 
 Exit codes: 0 success, 1 a plan or check that ran but failed (its status says why), 2 bad input.
 """
@@ -9,6 +10,7 @@ import argparse
 import importlib
 import logging
 import os
+import pkgutil
 import sys
 
 from apf import SceneError
@@ -16,8 +18,9 @@ from optplan.errors import OptplanError
 
 __all__ = ["main"]
 
-# sub-command modules, in the order ``optplan --help`` lists them
-_COMMANDS = ("optplan.cli.scene_cmds",)
+
+def _command_modules() -> list[str]:
+    return sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name.endswith("_cmd"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -26,8 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "minimum-snap QP, PX4 setpoints.")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in _COMMANDS:
-        importlib.import_module(name).register(sub)
+    for name in _command_modules():
+        importlib.import_module(f"{__name__}.{name}").register(sub)
     return parser
 
 
