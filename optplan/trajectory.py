@@ -1,0 +1,223 @@
+"""A timed piecewise-polynomial trajectory in 3-D (ENU metres), the output of the minimum-snap stage.
+
+Each segment ``i`` lasts ``durations[i]`` seconds and holds, per axis, the coefficients of a polynomial in the
+*normalised* time ``tau = (t - t_i) / durations[i]`` in ``[0, 1]``, ascending powers. The ``r``-th time
+derivative is ``p^(r)(t) = (1 / T_i^r) d^r p / d tau^r``. 2-D scenes are lifted to ``z = scene.altitude``, so a
+trajectory is always 3-D.
+
+``trajectory.json`` holds::
+
+    {"format": "optplan-trajectory", "version": 1, "degree": 7, "time": "normalised", "frame": "ENU",
+     "durations": [T_0, ...], "coefficients": [[[x_0..x_D], [y_0..y_D], [z_0..z_D]], ...]}
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from optplan.errors import InputError
+
+__all__ = ["Trajectory", "FORMAT", "VERSION"]
+
+FORMAT = "optplan-trajectory"
+"""Value of the ``format`` key of ``trajectory.json``."""
+VERSION = 1
+"""Version of the ``trajectory.json`` format written by :meth:`Trajectory.save`."""
+
+_STATE_NAMES = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
+
+
+def _derivative_table(n_coeffs: int, order: int) -> np.ndarray:
+    """``fac[j] = j (j-1) ... (j-order+1)`` for j in 0..n_coeffs-1 (falling factorial, zero where j < order)."""
+    j = np.arange(n_coeffs, dtype=float)
+    fac = np.ones(n_coeffs)
+    for m in range(order):
+        fac *= j - m
+    return np.where(j >= order, fac, 0.0)
+
+
+class Trajectory:
+    """Piecewise polynomial in normalised time per segment, always 3-D (x, y, z ENU metres).
+
+    Parameters
+    ----------
+    durations : array, shape (S,)
+        Segment durations, seconds, each finite and > 0.
+    coeffs : array, shape (S, 3, degree + 1)
+        Per segment, per axis, coefficients of ascending powers of ``tau`` in ``[0, 1]``, metres.
+
+    Raises
+    ------
+    InputError
+        On wrong shapes, non-finite values or non-positive durations.
+    """
+
+    __slots__ = ("durations", "coeffs", "_times")
+
+    def __init__(self, durations: np.ndarray, coeffs: np.ndarray, *, source: str = "<trajectory>"):
+        durations = np.asarray(durations, dtype=float).reshape(-1)
+        coeffs = np.asarray(coeffs, dtype=float)
+        if durations.size == 0:
+            raise InputError(source, "durations", durations.tolist(), "a trajectory needs at least one segment")
+        if not np.all(np.isfinite(durations)) or np.any(durations <= 0):
+            raise InputError(source, "durations", durations.tolist(), "every duration must be finite and > 0 s")
+        if coeffs.ndim != 3 or coeffs.shape[0] != durations.size or coeffs.shape[1] != 3 or coeffs.shape[2] < 1:
+            raise InputError(source, "coefficients", list(coeffs.shape),
+                             f"expected shape (segments={durations.size}, 3, degree + 1)")
+        if not np.all(np.isfinite(coeffs)):
+            raise InputError(source, "coefficients", "non-finite", "every coefficient must be finite")
+        self.durations = durations
+        self.coeffs = coeffs
+        self._times = np.concatenate([[0.0], np.cumsum(durations)])
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def degree(self) -> int:
+        """Polynomial degree of every segment."""
+        return self.coeffs.shape[2] - 1
+
+    @property
+    def n_segments(self) -> int:
+        return self.durations.size
+
+    @property
+    def duration(self) -> float:
+        """Total duration, seconds."""
+        return float(self._times[-1])
+
+    @property
+    def times(self) -> np.ndarray:
+        """Segment boundary times, seconds, shape ``(S + 1,)``, from 0 to :attr:`duration`."""
+        return self._times.copy()
+
+    # ------------------------------------------------------------------ evaluation
+    def evaluate(self, t: Any, order: int = 0) -> np.ndarray:
+        """Position (``order=0``) or its ``order``-th time derivative (up to 4, snap) at times ``t``.
+
+        Parameters
+        ----------
+        t : float or array-like, seconds
+            Clipped to ``[0, duration]``.
+        order : int
+            0 position (m), 1 velocity (m/s), 2 acceleration (m/s^2), 3 jerk (m/s^3), 4 snap (m/s^4).
+
+        Returns
+        -------
+        array, shape (n, 3)
+        """
+        if isinstance(order, bool) or not isinstance(order, int | np.integer) or not 0 <= order <= 4:
+            raise InputError("Trajectory.evaluate", "order", order, "expected an integer 0..4")
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)).reshape(-1), 0.0, self.duration)
+        if not np.all(np.isfinite(t)):
+            raise InputError("Trajectory.evaluate", "t", "non-finite", "times must be finite")
+        seg = np.clip(np.searchsorted(self._times, t, side="right") - 1, 0, self.n_segments - 1)
+        T = self.durations[seg]
+        tau = np.clip((t - self._times[seg]) / T, 0.0, 1.0)
+        n = self.coeffs.shape[2]
+        fac = _derivative_table(n, order)
+        powers = np.arange(n) - order
+        basis = fac[None, :] * np.where(powers[None, :] >= 0, tau[:, None] ** np.maximum(powers, 0)[None, :], 0.0)
+        out = np.einsum("nk,nak->na", basis, self.coeffs[seg])
+        return out / T[:, None] ** order
+
+    def state(self, t: Any) -> dict[str, np.ndarray]:
+        """Flat outputs at times ``t`` under RotorPy's names: ``x, x_dot, x_ddot, x_dddot, x_ddddot``, each (n, 3)."""
+        return {name: self.evaluate(t, k) for k, name in enumerate(_STATE_NAMES)}
+
+    def sample(self, rate_hz: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Times at ``rate_hz`` from 0 to the end (the end included) and the state there."""
+        if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and rate_hz > 0):
+            raise InputError("Trajectory.sample", "rate_hz", rate_hz, "expected a finite rate > 0 Hz")
+        n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
+        t = np.arange(n) / rate_hz
+        if t[-1] < self.duration - 1e-9:
+            t = np.append(t, self.duration)
+        return t, self.state(t)
+
+    def time_scaled(self, k: float) -> Trajectory:
+        """The same path flown ``k`` times slower: durations times ``k``, same normalised coefficients.
+
+        Velocity scales by ``1/k``, acceleration by ``1/k^2``, jerk by ``1/k^3``, snap by ``1/k^4``.
+        """
+        if not (math.isfinite(k) and k > 0):
+            raise InputError("Trajectory.time_scaled", "k", k, "expected a finite factor > 0")
+        return Trajectory(self.durations * k, self.coeffs.copy())
+
+    # ------------------------------------------------------------------ files
+    def to_dict(self) -> dict[str, Any]:
+        """The ``trajectory.json`` mapping."""
+        return {"format": FORMAT, "version": VERSION, "degree": self.degree, "time": "normalised", "frame": "ENU",
+                "durations": self.durations.tolist(), "coefficients": self.coeffs.tolist()}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], source: str = "<trajectory>") -> Trajectory:
+        """Build from a ``trajectory.json`` mapping; :class:`InputError` names the source, key and value."""
+        if not isinstance(d, Mapping):
+            raise InputError(source, "<top level>", type(d).__name__, "a trajectory must be a mapping")
+        expected = {"format": FORMAT, "version": VERSION, "time": "normalised", "frame": "ENU"}
+        for key in ("format", "version", "degree", "time", "frame", "durations", "coefficients"):
+            if key not in d:
+                raise InputError(source, key, None, "is required")
+        unknown = sorted(set(d) - set(expected) - {"degree", "durations", "coefficients"})
+        if unknown:
+            raise InputError(source, unknown[0], d[unknown[0]], "unknown key in a trajectory file")
+        for key, want in expected.items():
+            if d[key] != want:
+                raise InputError(source, key, d[key], f"expected {want!r}")
+        degree = d["degree"]
+        if isinstance(degree, bool) or not isinstance(degree, int) or degree < 0:
+            raise InputError(source, "degree", degree, "expected an integer >= 0")
+        try:
+            durations = np.asarray(d["durations"], dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InputError(source, "durations", d["durations"], "expected a list of numbers") from e
+        try:
+            coeffs = np.asarray(d["coefficients"], dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InputError(source, "coefficients", "ragged or non-numeric",
+                             "expected [[[x...], [y...], [z...]], ...] per segment") from e
+        if durations.ndim != 1:
+            raise InputError(source, "durations", d["durations"], "expected a flat list of seconds")
+        if coeffs.ndim == 3 and coeffs.shape[2] != degree + 1:
+            raise InputError(source, "coefficients", list(coeffs.shape),
+                             f"degree {degree} needs {degree + 1} coefficients per axis")
+        return cls(durations, coeffs, source=source)
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``trajectory.json`` atomically (a temporary file in the same folder, then ``os.replace``)."""
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w") as f:
+                json.dump(self.to_dict(), f)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trajectory:
+        """Read a ``trajectory.json``; :class:`InputError` names the file, key and value when it is bad."""
+        path = Path(path)
+        source = str(path)
+        try:
+            text = path.read_text()
+        except OSError as e:
+            raise InputError(source, "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise InputError(source, "<file>", str(path), f"is not valid JSON: {e}") from e
+        return cls.from_dict(data, source=source)
+
+    def __repr__(self) -> str:
+        return f"Trajectory(segments={self.n_segments}, degree={self.degree}, duration={self.duration:.3f} s)"

@@ -1,0 +1,105 @@
+"""Trajectory: evaluation, derivatives, time scaling, trajectory.json round trip and bad files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from optplan.errors import InputError
+from optplan.trajectory import Trajectory
+
+
+def _random_traj(seed=0, segments=3, degree=7):
+    rng = np.random.default_rng(seed)
+    return Trajectory(rng.uniform(0.5, 2.0, segments), rng.normal(size=(segments, 3, degree + 1)))
+
+
+def test_evaluate_matches_polynomial_in_normalised_time():
+    tr = Trajectory([2.0], [[[1, 2, 3], [0, 0, 1], [5, 0, 0]]])
+    t = np.array([0.0, 1.0, 2.0])
+    tau = t / 2
+    np.testing.assert_allclose(tr.evaluate(t)[:, 0], 1 + 2 * tau + 3 * tau ** 2)
+    np.testing.assert_allclose(tr.evaluate(t, 1)[:, 0], (2 + 6 * tau) / 2)
+    np.testing.assert_allclose(tr.evaluate(t, 2)[:, 1], np.full(3, 2 / 4))
+    np.testing.assert_allclose(tr.evaluate(t, 3), 0.0)
+    np.testing.assert_allclose(tr.evaluate(t)[:, 2], 5.0)
+
+
+def test_derivatives_agree_with_finite_differences():
+    tr = _random_traj()
+    t = np.linspace(0.05, tr.duration - 0.05, 40)
+    h = 1e-5
+    for order in range(4):
+        fd = (tr.evaluate(t + h, order) - tr.evaluate(t - h, order)) / (2 * h)
+        np.testing.assert_allclose(tr.evaluate(t, order + 1), fd, rtol=1e-4, atol=1e-3)
+
+
+def test_times_clipping_and_state_names():
+    tr = _random_traj(segments=4)
+    assert tr.times.shape == (5,) and tr.times[0] == 0 and np.isclose(tr.times[-1], tr.duration)
+    np.testing.assert_allclose(tr.evaluate([-1.0]), tr.evaluate([0.0]))
+    np.testing.assert_allclose(tr.evaluate([tr.duration + 5]), tr.evaluate([tr.duration]))
+    s = tr.state(np.linspace(0, tr.duration, 7))
+    assert list(s) == ["x", "x_dot", "x_ddot", "x_dddot", "x_ddddot"]
+    assert all(v.shape == (7, 3) for v in s.values())
+    t, st = tr.sample(10.0)
+    assert np.isclose(t[-1], tr.duration) and st["x"].shape == (len(t), 3)
+
+
+def test_time_scaling_is_exact():
+    tr = _random_traj()
+    k = 1.7
+    slow = tr.time_scaled(k)
+    assert np.isclose(slow.duration, k * tr.duration)
+    t = np.linspace(0, tr.duration, 50)
+    for order in range(5):
+        np.testing.assert_allclose(slow.evaluate(k * t, order), tr.evaluate(t, order) / k ** order, atol=1e-9)
+
+
+def test_round_trip(tmp_path):
+    tr = _random_traj(seed=3)
+    path = tr.save(tmp_path / "trajectory.json")
+    data = json.loads(path.read_text())
+    assert data["format"] == "optplan-trajectory" and data["version"] == 1 and data["degree"] == 7
+    assert data["time"] == "normalised" and data["frame"] == "ENU"
+    back = Trajectory.load(path)
+    np.testing.assert_array_equal(back.durations, tr.durations)
+    np.testing.assert_array_equal(back.coeffs, tr.coeffs)
+    assert [p.name for p in tmp_path.iterdir()] == ["trajectory.json"]   # no temporary file left behind
+
+
+@pytest.mark.parametrize("key, value", [
+    ("format", "other"), ("version", 2), ("degree", 5), ("durations", [1.0, -1.0]), ("durations", [1.0]),
+    ("coefficients", [[[1, 2]]]), ("frame", "NED"), ("time", "absolute"), ("extra", 1),
+])
+def test_bad_file_names_key_and_value(tmp_path, key, value):
+    data = _random_traj(segments=2).to_dict()
+    data[key] = value
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(InputError) as e:
+        Trajectory.load(path)
+    assert str(path) in str(e.value)
+    assert e.value.key in (key, "coefficients", "durations")
+
+
+def test_unreadable_and_invalid_json(tmp_path):
+    with pytest.raises(InputError, match="cannot be read"):
+        Trajectory.load(tmp_path / "missing.json")
+    (tmp_path / "x.json").write_text("{not json")
+    with pytest.raises(InputError, match="not valid JSON"):
+        Trajectory.load(tmp_path / "x.json")
+    data = _random_traj().to_dict()
+    del data["durations"]
+    with pytest.raises(InputError, match="durations"):
+        Trajectory.from_dict(data)
+
+
+def test_bad_evaluate_arguments():
+    tr = _random_traj()
+    with pytest.raises(InputError):
+        tr.evaluate(0.0, order=5)
+    with pytest.raises(InputError):
+        tr.time_scaled(0.0)

@@ -1,0 +1,74 @@
+"""Vehicle profiles: built-ins, YAML files, mappings and every error path."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from optplan.errors import InputError
+from optplan.vehicle import BUILTIN_VEHICLES, VehicleProfile, load_vehicle
+
+
+def test_default_is_px4_defaults():
+    v = load_vehicle(None)
+    assert v.name == "px4-default"
+    assert (v.max_speed_xy, v.max_speed_up, v.max_speed_down) == (12, 3, 1.5)
+    assert (v.max_accel_xy, v.max_accel_up, v.max_accel_down, v.max_jerk) == (5, 4, 3, 8)
+    assert (v.max_tilt_deg, v.max_yaw_rate_deg, v.hover_thrust) == (45, 200, 0.5)
+
+
+def test_intel_aero_is_gentler():
+    a, p = load_vehicle("intel-aero"), BUILTIN_VEHICLES["px4-default"]
+    assert math.isclose(a.mass, 1.4, abs_tol=0.2) and a.hover_thrust == 0.5
+    for key in ("max_speed_xy", "max_speed_up", "max_accel_xy", "max_jerk", "max_tilt_deg"):
+        assert getattr(a, key) < getattr(p, key)
+
+
+def test_yaml_file_and_mapping(tmp_path):
+    data = BUILTIN_VEHICLES["intel-aero"].to_dict()
+    data.pop("name")
+    data["max_speed_xy"] = 2.0
+    path = tmp_path / "slow.yaml"
+    import yaml
+    path.write_text(yaml.safe_dump(data))
+    v = load_vehicle(path)
+    assert v.name == "slow" and v.max_speed_xy == 2.0
+    assert load_vehicle(str(path)) == v
+    assert load_vehicle(dict(data, name="m")).max_speed_xy == 2.0
+
+
+@pytest.mark.parametrize("key, value, match", [
+    ("max_speed_xy", -1.0, "max_speed_xy"), ("max_jerk", float("nan"), "max_jerk"), ("mass", 0, "mass"),
+    ("max_accel_up", "fast", "max_accel_up"), ("wheels", 4, "wheels"), ("hover_thrust", 1.5, "hover_thrust"),
+    ("max_tilt_deg", 95.0, "max_tilt_deg"),
+])
+def test_bad_mapping_names_source_key_value(key, value, match):
+    data = BUILTIN_VEHICLES["px4-default"].to_dict()
+    data[key] = value
+    with pytest.raises(InputError) as e:
+        load_vehicle(data, source="scene.yaml")
+    assert e.value.source == "scene.yaml" and e.value.key == match
+
+
+def test_missing_key_unknown_name_and_bad_file(tmp_path):
+    data = BUILTIN_VEHICLES["px4-default"].to_dict()
+    del data["max_jerk"]
+    with pytest.raises(InputError, match="max_jerk.*required"):
+        load_vehicle(data)
+    with pytest.raises(InputError, match="unknown vehicle"):
+        load_vehicle("px5-default")
+    with pytest.raises(InputError, match="cannot be read"):
+        load_vehicle(tmp_path / "none.yaml")
+    (tmp_path / "list.yaml").write_text("- 1\n- 2\n")
+    with pytest.raises(InputError, match="mapping"):
+        load_vehicle(tmp_path / "list.yaml")
+    with pytest.raises(InputError):
+        load_vehicle(3.0)
+
+
+def test_profile_is_frozen():
+    v = load_vehicle("px4-default")
+    with pytest.raises(AttributeError):
+        v.mass = 2.0   # type: ignore[misc]
+    assert isinstance(v, VehicleProfile)
