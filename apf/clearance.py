@@ -98,7 +98,23 @@ class SafeZone:
         return self.field.values(points) <= self.u_safe
 
     def face_excess(self) -> np.ndarray:
-        """For each box, how far beyond its grown face (metres) the safe zone begins, from the middle of a
-        large face: the conservatism of the mapping there."""
-        return np.array([face_distance(self.u_safe, b.beta, b.gamma) if self.u_safe < b.beta else 0.0
-                         for b in self.field.boxes])
+        """For each box, how far beyond its grown faces (metres) the safe zone begins, on the line through the
+        middle of a face, for the box alone (neighbours only push it further out): the conservatism of the mapping.
+        The largest over the box's faces is returned.
+
+        Exact: along axis ``k`` through the centre, the box's field is ``beta prod_j F_j`` with ``F_j`` the axis
+        factors of ``apf.field``; solving ``beta prod_j F_j = u_safe`` for the ``cosh`` of axis ``k`` gives the
+        distance in closed form.
+        """
+        out = []
+        for b in self.field.boxes:
+            gh = b.gamma * b.size / 2
+            centre = 1.0 / (1.0 + np.exp(-2 * gh) + 2 * np.exp(-gh))       # axis factors at the centre
+            excess = 0.0
+            for k in range(len(gh)):
+                others = b.beta * np.prod(np.delete(centre, k))
+                arg = (others / self.u_safe - 1.0 - np.exp(-2 * gh[k])) / (2 * np.exp(-gh[k]))
+                if arg > 1.0:
+                    excess = max(excess, float(np.arccosh(arg) / b.gamma - b.size[k] / 2))
+            out.append(excess)
+        return np.array(out)

@@ -20,7 +20,8 @@ def parse_vector(text: str, option: str) -> list[float]:
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene file (YAML/JSON) or RotorPy world (JSON)")
-    p.add_argument("--start", metavar="X,Y[,Z]", help="start position (required for RotorPy worlds)")
+    p.add_argument("--start", metavar="X,Y[,Z]", help="start position (required for RotorPy worlds); "
+                   "write --start=-1,2,1 when it begins with a minus sign")
     p.add_argument("--goal", metavar="X,Y[,Z]", help="goal position (required for RotorPy worlds)")
     p.add_argument("--clearance", type=float, help="override the clearance, metres (RotorPy worlds: 0.3)")
 

@@ -1,0 +1,148 @@
+"""Scene files: every shipped scene and RotorPy world loads; every bad-input class is refused clearly."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from apf import Scene, SceneError, load_scene, scene_from_dict
+from tests.common import ROTORPY_WORLDS, SCENES, rotorpy_scene
+
+GOOD = {
+    "name": "t", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [10, 10, 4]},
+    "start": [1, 1, 1.5], "goal": [9, 9, 1.5], "clearance": 0.4, "field": {"beta": 1.0, "gamma": 6.0},
+    "obstacles": [{"type": "box", "min": [3, 2, 0], "max": [5, 4, 3]},
+                  {"type": "box", "center": [6, 6, 1.5], "size": [1, 1, 3], "gamma": 8.0}],
+}
+
+
+def with_(path: str, value):
+    """A copy of GOOD with the dotted key set to value (None deletes it)."""
+    data = json.loads(json.dumps(GOOD))
+    *parents, last = path.replace("]", "").replace("[", ".").split(".")
+    node = data
+    for key in parents:
+        node = node[int(key)] if key.isdigit() else node[key]
+    if value is None:
+        del node[last]
+    elif last.isdigit():
+        node[int(last)] = value
+    else:
+        node[last] = value
+    return data
+
+
+def test_good_scene_builds():
+    scene = scene_from_dict(GOOD)
+    assert isinstance(scene, Scene) and scene.dimension == 3 and len(scene.obstacles) == 2
+    np.testing.assert_allclose(scene.obstacles[1].lo, [5.5, 5.5, 0.0])
+    assert scene.obstacles[1].gamma == 8.0 and scene.obstacles[0].gamma == 6.0
+    assert scene.lo.shape == (2, 3)
+
+
+def test_round_trip():
+    scene = scene_from_dict(GOOD)
+    again = scene_from_dict(scene.to_dict())
+    np.testing.assert_allclose(again.lo, scene.lo)
+    np.testing.assert_allclose(again.hi, scene.hi)
+    assert again.clearance == scene.clearance
+
+
+@pytest.mark.parametrize("key, value, words", [
+    ("colour", "red", "unknown key"),
+    ("obstacles.0.colour", "red", "unknown key"),
+    ("start", [1, 1], "list of 3 numbers"),
+    ("bounds.min", [0, 0], "list of 3 numbers"),
+    ("obstacles.0.max", [2, 5, 3], "greater than"),
+    ("bounds.max", [10, 0, 4], "greater than"),
+    ("start", [1, float("nan"), 1], "finite"),
+    ("goal", [9, float("inf"), 1], "finite"),
+    ("clearance", -0.1, ">= 0"),
+    ("field.gamma", 0.0, "> 0"),
+    ("field.gamma", -2.0, "> 0"),
+    ("obstacles.1.gamma", 0, "> 0"),
+    ("field.beta", -1, "> 0"),
+    ("start", [-1, 1, 1.5], "outside the bounds"),
+    ("goal", [9, 9, 5], "outside the bounds"),
+    ("start", [3.2, 1.9, 1.0], "closer than the clearance"),
+    ("goal", [4, 3, 1], "closer than the clearance"),
+    ("dimension", 4, "2 or 3"),
+    ("clearance", "wide", "number"),
+    ("obstacles.1.size", [1, 0, 3], "> 0"),
+    ("obstacles.0.type", "sphere", "only 'box'"),
+    ("clearance", None, "required"),
+])
+def test_bad_input_is_refused_with_key_and_value(key, value, words):
+    data = with_(key, value)
+    with pytest.raises(SceneError) as e:
+        scene_from_dict(data, source="bad.yaml")
+    msg = str(e.value)
+    assert msg.startswith("bad.yaml: ") and words in msg
+    top = key.split(".")[0]
+    assert top in msg or e.value.key.startswith(top)
+
+
+def test_both_box_forms_at_once_is_refused():
+    data = with_("obstacles.0.center", [1, 1, 1])
+    with pytest.raises(SceneError, match="either min and max, or center and size"):
+        scene_from_dict(data)
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(SceneError, match="cannot be read"):
+        load_scene(tmp_path / "missing.yaml")
+    bad = tmp_path / "broken.yaml"
+    bad.write_text("bounds: {min: [0, 0], max: [1, 1]\n")
+    with pytest.raises(SceneError, match="broken.yaml.*not valid"):
+        load_scene(bad)
+    listy = tmp_path / "list.yaml"
+    listy.write_text("- 1\n- 2\n")
+    with pytest.raises(SceneError, match="mapping"):
+        load_scene(listy)
+
+
+def test_yaml_and_json_agree(tmp_path):
+    (tmp_path / "a.yaml").write_text(yaml.safe_dump(GOOD))
+    (tmp_path / "a.json").write_text(json.dumps(GOOD))
+    a, b = load_scene(tmp_path / "a.yaml"), load_scene(tmp_path / "a.json")
+    np.testing.assert_array_equal(a.lo, b.lo)
+
+
+def test_name_defaults_to_stem(tmp_path):
+    data = dict(GOOD)
+    del data["name"]
+    (tmp_path / "cliff-face.yaml").write_text(yaml.safe_dump(data))
+    assert load_scene(tmp_path / "cliff-face.yaml").name == "cliff-face"
+
+
+def test_2d_scene_with_altitude():
+    scene = load_scene(SCENES / "paper-2d.yaml")
+    assert scene.dimension == 2 and scene.altitude == 1.5 and scene.lo.shape == (2, 2)
+    data = with_("name", "x")
+    data["altitude"] = 2.0
+    with pytest.raises(SceneError, match="only 2-D"):
+        scene_from_dict(data)
+
+
+@pytest.mark.parametrize("path", ROTORPY_WORLDS, ids=lambda p: p.stem)
+def test_rotorpy_worlds_load(path):
+    scene = rotorpy_scene(path)
+    raw = json.loads(path.read_text())
+    assert scene.dimension == 3 and len(scene.obstacles) == len(raw["blocks"])
+    e = raw["blocks"][0]["extents"]
+    np.testing.assert_allclose(scene.obstacles[0].lo, [e[0], e[2], e[4]])
+    np.testing.assert_allclose(scene.obstacles[0].hi, [e[1], e[3], e[5]])
+
+
+def test_rotorpy_world_needs_endpoints():
+    with pytest.raises(SceneError, match="--start"):
+        load_scene(ROTORPY_WORLDS[0])
+
+
+def test_with_endpoints_validates():
+    scene = scene_from_dict(GOOD)
+    moved = scene.with_endpoints([1, 9, 1], [9, 1, 1])
+    np.testing.assert_allclose(moved.start, [1, 9, 1])
+    with pytest.raises(SceneError, match="closer than the clearance"):
+        scene.with_endpoints([4, 3, 1], [9, 1, 1])
