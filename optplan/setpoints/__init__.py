@@ -1,0 +1,30 @@
+"""Setpoints for a PX4 flight controller: sampling (ENU, with yaw), limit checks, and writers: CSV, JSON, MAVLink
+``.tlog``, live offboard stream over MAVLink, QGroundControl ``.plan`` and ArduPilot ``QGC WPL 110`` missions.
+
+>>> from optplan.setpoints import sample_setpoints, write_setpoints_csv
+"""
+
+from optplan.setpoints.errors import SetpointLimitError, StreamError
+from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
+from optplan.setpoints.limits import check_setpoints
+from optplan.setpoints.mavlink import (
+    StreamEvent,
+    StreamReport,
+    StreamSettings,
+    plan_stream,
+    read_tlog,
+    stream_setpoints,
+    write_tlog,
+)
+from optplan.setpoints.mission import Home, write_qgc_plan, write_wpl
+from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
+from optplan.setpoints.writers import CSV_COLUMNS, read_setpoints_csv, write_setpoints_csv, write_setpoints_json
+
+__all__ = [
+    "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints",
+    "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
+    "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
+    "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "plan_stream", "stream_setpoints",
+    "Home", "write_qgc_plan", "write_wpl",
+    "SetpointLimitError", "StreamError",
+]

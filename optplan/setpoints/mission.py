@@ -1,0 +1,194 @@
+"""Missions from setpoints: a QGroundControl ``.plan`` and ArduPilot's ``QGC WPL 110`` text.
+
+The path is decimated (Ramer-Douglas-Peucker: every sample stays within ``tolerance_m`` of the polyline through
+the kept ones), then each kept ENU position is converted to latitude, longitude and height around the home point
+with :func:`pymap3d.enu2geodetic` on the WGS84 ellipsoid (exact; PX4 itself reprojects on a 6,371 km sphere, which
+differs by up to about 5 m at 1 km from home). The home altitude is the ENU origin's height; waypoint altitudes
+are relative to it (``MAV_FRAME_GLOBAL_RELATIVE_ALT`` = 3). The mission is a take-off (``MAV_CMD_NAV_TAKEOFF`` =
+22) to the first position's altitude, then ``MAV_CMD_NAV_WAYPOINT`` (16) items through the kept positions, each
+with the setpoint's heading (PX4 convention, degrees from north, clockwise).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pymap3d
+
+from optplan.errors import InputError
+from optplan.setpoints.frames import yaw_enu_to_ned
+from optplan.setpoints.limits import check_setpoints
+from optplan.setpoints.sampling import Setpoints
+from optplan.setpoints.writers import atomic_write
+
+__all__ = ["Home", "decimate", "mission_waypoints", "write_qgc_plan", "write_wpl", "MAV_CMD_NAV_TAKEOFF",
+           "MAV_CMD_NAV_WAYPOINT", "MAV_FRAME_GLOBAL_RELATIVE_ALT"]
+
+MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_TAKEOFF = 22
+MAV_FRAME_GLOBAL = 0
+MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
+
+
+@dataclass(frozen=True)
+class Home:
+    """The geodetic position of the ENU origin."""
+
+    lat: float
+    """Latitude, degrees (WGS84), -90..90."""
+    lon: float
+    """Longitude, degrees (WGS84), -180..180."""
+    alt: float
+    """Altitude of the origin, m (the mission's home altitude; waypoint altitudes are relative to it)."""
+
+    def __post_init__(self):
+        if not (math.isfinite(self.lat) and -90.0 <= self.lat <= 90.0):
+            raise InputError("home", "lat", self.lat, "latitude must be in -90..90 degrees")
+        if not (math.isfinite(self.lon) and -180.0 <= self.lon <= 180.0):
+            raise InputError("home", "lon", self.lon, "longitude must be in -180..180 degrees")
+        if not math.isfinite(self.alt):
+            raise InputError("home", "alt", self.alt, "altitude must be finite (m)")
+
+    @classmethod
+    def of(cls, home: Home | Sequence[float]) -> Home:
+        """A :class:`Home` from itself or a ``(lat, lon, alt)`` sequence."""
+        if isinstance(home, Home):
+            return home
+        values = list(home)
+        if len(values) != 3:
+            raise InputError("home", "lat,lon,alt", values, "expected three numbers: latitude, longitude, altitude")
+        return cls(*(float(v) for v in values))
+
+
+def decimate(points: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """Indices of the points kept by Ramer-Douglas-Peucker: first, last, and enough between them that every point
+    lies within ``tolerance_m`` (m) of the polyline through the kept ones."""
+    points = np.asarray(points, dtype=float)
+    if not (math.isfinite(tolerance_m) and tolerance_m > 0):
+        raise InputError("decimate", "tolerance_m", tolerance_m, "must be a finite distance > 0 m")
+    n = len(points)
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        seg = points[j] - points[i]
+        rel = points[i + 1:j] - points[i]
+        length2 = float(seg @ seg)
+        if length2 > 0:
+            s = np.clip(rel @ seg / length2, 0.0, 1.0)
+            dist = np.linalg.norm(rel - s[:, None] * seg, axis=1)
+        else:
+            dist = np.linalg.norm(rel, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance_m:
+            m = i + 1 + k
+            keep[m] = True
+            stack += [(i, m), (m, j)]
+    return np.flatnonzero(keep)
+
+
+@dataclass(frozen=True)
+class _Waypoint:
+    lat: float
+    lon: float
+    alt: float   # m above home
+    yaw_deg: float  # PX4 convention, 0..360
+
+
+def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float],
+                      tolerance_m: float = 0.1) -> tuple[np.ndarray, list[_Waypoint]]:
+    """The decimated samples and their geodetic waypoints.
+
+    Returns
+    -------
+    indices : numpy.ndarray
+        Indices of the kept samples.
+    waypoints : list
+        Per kept sample: ``lat``, ``lon`` (deg, WGS84), ``alt`` (m above home) and ``yaw_deg`` (PX4: from north,
+        clockwise, 0..360).
+    """
+    home = Home.of(home)
+    idx = decimate(setpoints.position, tolerance_m)
+    p = setpoints.position[idx]
+    lat, lon, h = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], home.lat, home.lon, home.alt,
+                                       ell=pymap3d.Ellipsoid.from_name("wgs84"), deg=True)
+    yaw = np.degrees(yaw_enu_to_ned(setpoints.yaw[idx])) % 360.0
+    wps = [_Waypoint(float(a), float(b), float(c) - home.alt, float(y))
+           for a, b, c, y in zip(np.atleast_1d(lat), np.atleast_1d(lon), np.atleast_1d(h), yaw, strict=True)]
+    if wps[0].alt <= 0:
+        raise InputError("mission", "start altitude", wps[0].alt,
+                         "the trajectory must start above the home altitude for a take-off (z > 0 m)")
+    return idx, wps
+
+
+def _mean_speed(sp: Setpoints) -> float:
+    length = float(np.linalg.norm(np.diff(sp.position, axis=0), axis=1).sum())
+    return length / sp.duration if sp.duration > 0 else 0.0
+
+
+def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
+                   tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5) -> Path:
+    """Write a QGroundControl ``.plan`` mission (PX4 firmware, multirotor).
+
+    Parameters
+    ----------
+    setpoints : Setpoints
+    path : str or Path
+        Destination file (folder must exist); written atomically after the limits are checked.
+    home : Home or (lat, lon, alt)
+        Geodetic position of the ENU origin (degrees, m); ``plannedHomePosition``.
+    vehicle
+        Limits to check (see :func:`check_setpoints`).
+    tolerance_m : float
+        Decimation tolerance, m (see :func:`decimate`).
+    acceptance_radius_m : float
+        Waypoint acceptance radius (param 2 of each waypoint), m.
+    """
+    check_setpoints(setpoints, vehicle)
+    home = Home.of(home)
+    _, wps = mission_waypoints(setpoints, home, tolerance_m)
+    first = wps[0]
+    items = [{"type": "SimpleItem", "command": MAV_CMD_NAV_TAKEOFF, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
+              "params": [0, 0, 0, None, first.lat, first.lon, first.alt], "autoContinue": True, "doJumpId": 1}]
+    for wp in wps:
+        items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_WAYPOINT, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                      "params": [0, float(acceptance_radius_m), 0, wp.yaw_deg, wp.lat, wp.lon, wp.alt],
+                      "autoContinue": True, "doJumpId": len(items) + 1})
+    speed = round(_mean_speed(setpoints), 3)
+    doc = {"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
+           "mission": {"version": 2, "firmwareType": 12, "vehicleType": 2, "cruiseSpeed": speed,
+                       "hoverSpeed": speed, "plannedHomePosition": [home.lat, home.lon, home.alt], "items": items},
+           "geoFence": {"version": 2, "polygons": [], "circles": []},
+           "rallyPoints": {"version": 2, "points": []}}
+    return atomic_write(path, lambda f: json.dump(doc, f, indent=2))
+
+
+def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
+              tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5) -> Path:
+    """Write the mission of :func:`write_qgc_plan` as ArduPilot's ``QGC WPL 110`` text.
+
+    Line 0 is home (frame 0, absolute altitude); then the take-off and the waypoints (frame 3). Columns, tab
+    separated: index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue.
+    """
+    check_setpoints(setpoints, vehicle)
+    home = Home.of(home)
+    _, wps = mission_waypoints(setpoints, home, tolerance_m)
+    rows = [(1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), home.lat, home.lon, home.alt),
+            (0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), wps[0].lat, wps[0].lon, wps[0].alt)]
+    rows += [(0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, (0, acceptance_radius_m, 0, wp.yaw_deg),
+              wp.lat, wp.lon, wp.alt) for wp in wps]
+    lines = ["QGC WPL 110"]
+    for i, (current, frame, cmd, params, lat, lon, alt) in enumerate(rows):
+        fields = [str(i), str(current), str(frame), str(cmd), *(f"{float(p):.6f}" for p in params),
+                  f"{lat:.10f}", f"{lon:.10f}", f"{alt:.6f}", "1"]
+        lines.append("\t".join(fields))
+    return atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"))
