@@ -1,0 +1,14 @@
+"""The smoothing stage: a nonlinear program in CasADi that makes a planner's path smooth and short while the
+apf field keeps it in the safe zone, with the apf's exact derivatives.
+
+>>> from optplan.smoother import smooth_path, SmootherSettings
+"""
+
+from optplan.smoother.measures import bending_energy, path_length, resample
+from optplan.smoother.result import SmootherResult, SmootherStatus
+from optplan.smoother.settings import SmootherSettings
+from optplan.smoother.smoother import Smoother, smooth_path
+from optplan.smoother.solvers import available_solvers
+
+__all__ = ["Smoother", "SmootherResult", "SmootherSettings", "SmootherStatus", "available_solvers",
+           "bending_energy", "path_length", "resample", "smooth_path"]

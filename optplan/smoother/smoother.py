@@ -1,0 +1,278 @@
+"""The smoothing stage: from a planner's polyline to a smooth, short path that keeps the clearance.
+
+The method (the program itself is in :mod:`optplan.smoother.problem`):
+
+1. resample the planner's path by arc length to N points (the warm start, and the endpoints' parameters);
+2. solve the program with the chosen NLP method;
+3. judge the result with exact geometry (:func:`apf.polyline_clearance`, segments included); where the
+   clearance is lost between samples, solve again with twice as many field samples per segment (plus one),
+   warm-started from the last solution, up to ``max_densify`` times;
+4. return the smoothed path only when it keeps the clearance and the workspace; otherwise the planner's path
+   unchanged, with a status that says why. Solver exceptions never escape: they become a status.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import casadi as ca
+import numpy as np
+
+import apf
+from optplan.errors import InputError
+from optplan.smoother.measures import bending_energy, path_length, resample
+from optplan.smoother.problem import SmoothingProblem, build_problem
+from optplan.smoother.result import SmootherResult, SmootherStatus
+from optplan.smoother.settings import SmootherSettings
+from optplan.smoother.solvers import available_solvers, solver_options, solver_plugin
+
+__all__ = ["Smoother", "smooth_path"]
+
+log = logging.getLogger(__name__)
+
+_CLEARANCE_TOL = 1e-9   # metres: float noise allowed on the exact clearance check
+
+
+class Smoother:
+    """A smoothing program for one scene's obstacles, N and solver, built once and solved many times.
+
+    Solves, for the interior points ``X`` of ``P = [start, X, goal]`` (N points, ``D_i = P_{i+1} - P_i``)::
+
+        minimise    w_s sum |D_{i+1} - D_i|^2 / h_0^3 + w_l (N - 1) sum |D_i|^2 / L_0 + w_f h_0 sum U(P_i) / u_safe
+        subject to  U <= u_safe at every interior point and at k samples inside every segment (in logarithms),
+                    |D_i| <= s_max, b_min <= P_i <= b_max,
+
+    with ``U`` the safe zone's field (the obstacles grown by the clearance; ``U <= u_safe`` implies the metric
+    clearance, :mod:`apf.clearance`), ``h_0`` and ``L_0`` the even spacing and length of the initial path. Next
+    to the endpoints (``endpoint_segments`` segments) the bound is relaxed to ``max(u_safe, U(endpoint),
+    U(initial sample))``: there the exact geometry alone judges. The derivatives are CasADi's automatic
+    differentiation of the apf field expression.
+
+    Parameters
+    ----------
+    scene : apf.Scene
+        Obstacles, workspace bounds and clearance (its start and goal are not used: they come with each path).
+    settings : SmootherSettings, optional
+    safe_zone : apf.SafeZone, optional
+        Default ``apf.SafeZone.from_scene(scene)``.
+
+    Raises
+    ------
+    InputError
+        If the solver is not available here, or the safe zone does not match the scene's dimension.
+    """
+
+    def __init__(self, scene: apf.Scene, settings: SmootherSettings | None = None,
+                 safe_zone: apf.SafeZone | None = None):
+        if not isinstance(scene, apf.Scene):
+            raise InputError("Smoother", "scene", type(scene).__name__, "expected an apf.Scene")
+        self.settings = s = settings if settings is not None else SmootherSettings()
+        if not isinstance(s, SmootherSettings):
+            raise InputError("Smoother", "settings", type(s).__name__, "expected a SmootherSettings")
+        if s.solver not in available_solvers():
+            raise InputError("SmootherSettings", "solver", s.solver,
+                             f"not available here (choose one of {', '.join(available_solvers())})")
+        self.scene = scene
+        self.safe_zone = safe_zone if safe_zone is not None else apf.SafeZone.from_scene(scene)
+        if self.safe_zone.field.dimension != scene.dimension:
+            raise InputError("Smoother", "safe_zone", self.safe_zone.field.dimension,
+                             f"the safe zone is {self.safe_zone.field.dimension}-D, the scene "
+                             f"{scene.dimension}-D")
+        self._built: dict[int, tuple[SmoothingProblem, ca.Function]] = {}
+        self._pending_build_s = 0.0
+        t0 = time.perf_counter()
+        self._get(s.samples_per_segment)
+        self.build_time_s = time.perf_counter() - t0
+        self._pending_build_s = self.build_time_s
+
+    # -- building -------------------------------------------------------------------------------------------
+    def _get(self, k: int) -> tuple[SmoothingProblem, ca.Function]:
+        """The program and solver with ``k`` field samples per segment (built on first use, then cached)."""
+        if k not in self._built:
+            s = self.settings
+            t0 = time.perf_counter()
+            problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length,
+                                                                  s.weight_field))
+            opts = {**solver_options(s.solver, s.max_iter, s.tolerance), "expand": s.expand}
+            solver = None
+            if s.jit:
+                try:
+                    solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp,
+                                       {**opts, "jit": True, "compiler": "shell",
+                                        "jit_options": {"flags": ["-O2"], "verbose": False}})
+                except RuntimeError as e:
+                    log.warning("JIT compilation of the smoother failed (%s): using the plain program", e)
+            if solver is None:
+                solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp, opts)
+            self._built[k] = (problem, solver)
+            self._pending_build_s += time.perf_counter() - t0
+            log.debug("built the smoothing program: N=%d k=%d solver=%s in %.3f s", s.points, k, s.solver,
+                      time.perf_counter() - t0)
+        return self._built[k]
+
+    @property
+    def problem(self) -> SmoothingProblem:
+        """The first-round program (for inspection)."""
+        return self._get(self.settings.samples_per_segment)[0]
+
+    # -- solving --------------------------------------------------------------------------------------------
+    def _check_path(self, path: np.ndarray) -> np.ndarray:
+        d = self.scene.dimension
+        try:
+            P = np.asarray(path, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InputError("Smoother.solve", "path", type(path).__name__, "expected an (n, d) array") from e
+        if P.ndim != 2 or P.shape[1] != d or P.shape[0] < 2:
+            raise InputError("Smoother.solve", "path", P.shape, f"expected shape (n >= 2, {d})")
+        if not np.all(np.isfinite(P)):
+            raise InputError("Smoother.solve", "path", "non-finite", "every coordinate must be finite")
+        if path_length(P) <= 0:
+            raise InputError("Smoother.solve", "path", P[0].tolist(), "the path has zero length")
+        return P
+
+    def _upper_bounds(self, problem: SmoothingProblem, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """``log(bound / u_safe)`` per field constraint: 0, relaxed next to the endpoints."""
+        s, N = self.settings, problem.points
+        field, u_safe = self.safe_zone.field, self.safe_zone.u_safe
+        n = N - 2
+        ub = np.zeros(problem.n_field)
+        m = s.endpoint_segments
+        if m == 0:
+            return ub
+        u_end = field.values(np.vstack([P[0], P[-1]]))
+        # interior point i (1..N-2) is near an endpoint when i <= m or i >= N-1-m
+        idx = np.arange(1, N - 1)
+        near = (idx <= m) | (idx >= N - 1 - m)
+        u_pts = field.values(P[1:-1])
+        level = np.maximum.reduce([np.full(n, u_safe), u_end.max() * np.ones(n), u_pts * 1.05])
+        ub[:n] = np.where(near, np.log(level / u_safe), 0.0)
+        k = problem.samples_per_segment
+        if k:
+            seg = np.arange(N - 1)
+            near_s = np.tile((seg < m) | (seg >= N - 1 - m), k)
+            u_q = field.values(Q)
+            level_q = np.maximum.reduce([np.full(len(u_q), u_safe), u_end.max() * np.ones(len(u_q)), u_q * 1.05])
+            ub[n:] = np.where(near_s, np.log(level_q / u_safe), 0.0)
+        return ub
+
+    def solve(self, path: np.ndarray) -> SmootherResult:
+        """Smooth ``path`` (its first and last points are the start and goal).
+
+        Parameters
+        ----------
+        path : numpy.ndarray
+            ``(n, d)`` polyline, metres, n >= 2.
+
+        Returns
+        -------
+        SmootherResult
+            Never raises on solver trouble: the status says what happened.
+
+        Raises
+        ------
+        InputError
+            If ``path`` is not a finite ``(n >= 2, d)`` array of positive length.
+        """
+        s, scene = self.settings, self.scene
+        raw = self._check_path(path)
+        N = s.points
+        P0 = resample(raw, N)
+        L0 = path_length(P0)
+        h0 = L0 / (N - 1)
+        s_max = s.max_spacing_m if s.max_spacing_m is not None else s.spacing_factor * h0
+        s_max = max(s_max, 1.001 * h0)            # the even spacing must stay feasible
+        lo, hi = scene.lo, scene.hi
+        before = dict(smoothness_before=bending_energy(P0), length_before_m=path_length(raw))
+        lbx = np.tile(scene.bounds_min, N - 2)
+        ubx = np.tile(scene.bounds_max, N - 2)
+        x0 = np.clip(P0[1:-1].ravel(), lbx, ubx)
+        iterations, solve_time, rounds = 0, 0.0, 0
+        k = s.samples_per_segment
+        extras: dict = {}
+        objective = float("nan")
+        status = SmootherStatus.SOLVER_FAILED
+        X = None
+        for _ in range(s.max_densify + 1):
+            rounds += 1
+            problem, solver = self._get(k)
+            t_frac = problem.sample_fractions()
+            Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
+            ubg = np.concatenate([self._upper_bounds(problem, P0, Q), np.full(N - 1, (s_max / h0) ** 2)])
+            args = dict(x0=x0, p=problem.parameters(P0[0], P0[-1], h0, L0), lbx=lbx, ubx=ubx,
+                        lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
+            t0 = time.perf_counter()
+            try:
+                sol = solver(**args)
+                error = None
+            except RuntimeError as e:      # some plugins raise on failure instead of reporting it
+                sol, error = None, str(e).strip().splitlines()[-1][:200] if str(e).strip() else repr(e)
+            solve_time += time.perf_counter() - t0
+            extras = self._stats(solver)
+            iterations += int(extras.get("iter_count", 0) or 0)
+            extras.update(rounds=rounds, samples_per_segment=k)
+            if sol is None or not extras.get("success", False):
+                detail = error or str(extras.get("return_status", "unknown"))
+                extras["detail"] = detail
+                log.info("smoother: %s failed (%s)", s.solver, detail)
+                status = SmootherStatus.SOLVER_FAILED
+                if sol is not None:
+                    objective = float(sol["f"])
+                break
+            objective = float(sol["f"])
+            X = np.vstack([P0[0], np.asarray(sol["x"]).reshape(N - 2, scene.dimension), P0[-1]])
+            if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.bounds_min, scene.bounds_max, 1e-6):
+                status = SmootherStatus.OUT_OF_BOUNDS
+                extras["detail"] = "a point left the workspace"
+                break
+            clearance = apf.path_min_clearance(X, lo, hi) if len(scene.obstacles) else float("inf")
+            if clearance >= scene.clearance - _CLEARANCE_TOL:
+                status = SmootherStatus.OK
+                break
+            status = SmootherStatus.CLEARANCE_LOST
+            extras["detail"] = f"{clearance:.3f} m < {scene.clearance} m with {k} samples per segment"
+            log.info("smoother: clearance %.3f m lost between samples (k=%d): densifying", clearance, k)
+            k = 2 * k + 1
+            x0 = X[1:-1].ravel()
+        build_time = self._pending_build_s
+        self._pending_build_s = 0.0
+        out = X if status is SmootherStatus.OK else raw
+        min_clearance = apf.path_min_clearance(out, lo, hi) if len(scene.obstacles) else float("inf")
+        return SmootherResult(path=out, status=status, solver=s.solver, iterations=iterations, objective=objective,
+                              build_time_s=build_time, solve_time_s=solve_time, min_clearance_m=min_clearance,
+                              smoothness_after=bending_energy(out) if status is SmootherStatus.OK
+                              else bending_energy(resample(raw, N)),
+                              length_after_m=path_length(out), extras=extras, **before)
+
+    @staticmethod
+    def _stats(solver: ca.Function) -> dict:
+        try:
+            stats = dict(solver.stats())
+        except RuntimeError as e:   # sqpmethod cannot report stats after some QP failures
+            return {"success": False, "return_status": f"no statistics ({str(e).splitlines()[0][:80]})"}
+        keep = {}
+        for key, value in stats.items():
+            if isinstance(value, (bool, int, float, str)):
+                keep[key] = value
+        keep.setdefault("success", False)
+        return keep
+
+
+def smooth_path(scene: apf.Scene, path: np.ndarray, settings: SmootherSettings | None = None,
+                safe_zone: apf.SafeZone | None = None) -> SmootherResult:
+    """Smooth a planner's path once (builds a :class:`Smoother` and solves; see it for the program).
+
+    Parameters
+    ----------
+    scene : apf.Scene
+    path : numpy.ndarray
+        ``(n, d)`` polyline from start to goal, metres.
+    settings : SmootherSettings, optional
+    safe_zone : apf.SafeZone, optional
+
+    Returns
+    -------
+    SmootherResult
+        ``build_time_s`` includes building the program.
+    """
+    return Smoother(scene, settings, safe_zone).solve(path)

@@ -1,0 +1,90 @@
+"""The NLP methods the smoother can use, each registered only where its CasADi plugin loads.
+
+One entry per name: the :func:`casadi.nlpsol` plugin and its options (printing silenced, iteration limit and
+tolerance from :class:`SmootherSettings`). ``sqpmethod`` with OSQP convexifies the Hessian
+(``convexify_strategy="eigen-reflect"``): OSQP rejects the indefinite exact Hessian of the field constraints.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+
+__all__ = ["available_solvers", "solver_options", "solver_plugin"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class _Method:
+    plugin: str
+    qp: str | None
+    options: Callable[[int, float], dict]
+
+
+def _ipopt(max_iter: int, tol: float) -> dict:
+    return {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": max_iter,
+            "ipopt.tol": tol, "ipopt.acceptable_tol": 10 * tol, "ipopt.mu_strategy": "adaptive",
+            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3}
+
+
+def _sqp(qp: str, qp_options: dict, extra: dict | None = None) -> Callable[[int, float], dict]:
+    def options(max_iter: int, tol: float) -> dict:
+        opts = {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
+                "max_iter": max_iter, "tol_pr": tol, "tol_du": tol, "qpsol": qp,
+                "qpsol_options": {"error_on_fail": False, **qp_options}}
+        opts.update(extra or {})
+        return opts
+    return options
+
+
+def _blocksqp(max_iter: int, tol: float) -> dict:
+    return {"print_time": False, "print_header": False, "print_iteration": False, "print_maxit_reached": False,
+            "max_iter": max_iter, "opttol": tol, "nlinfeastol": tol, "qpsol": "qpoases",
+            "qpsol_options": {"printLevel": "none"}}
+
+
+def _fatrop(max_iter: int, tol: float) -> dict:
+    return {"print_time": False, "structure_detection": "none", "fatrop.print_level": 0,
+            "fatrop.max_iter": max_iter, "fatrop.tol": tol}
+
+
+_METHODS: dict[str, _Method] = {
+    "ipopt": _Method("ipopt", None, _ipopt),
+    "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", {"print_iter": False, "print_header": False,
+                                                                 "print_info": False})),
+    "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp(
+        "osqp", {"osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 20000,
+                          "polish": True}},
+        {"convexify_strategy": "eigen-reflect"})),
+    "blocksqp": _Method("blocksqp", "qpoases", _blocksqp),
+    "fatrop": _Method("fatrop", None, _fatrop),
+}
+
+
+def _loads(m: _Method) -> bool:
+    try:
+        return ca.has_nlpsol(m.plugin) and (m.qp is None or ca.has_conic(m.qp))
+    except RuntimeError as e:   # a plugin whose shared library is missing raises while loading
+        log.debug("plugin %s does not load: %s", m.plugin, e)
+        return False
+
+
+@functools.cache
+def available_solvers() -> tuple[str, ...]:
+    """Names of the smoother's solvers whose CasADi plugins (NLP and, where used, QP) load here."""
+    return tuple(name for name, m in _METHODS.items() if _loads(m))
+
+
+def solver_plugin(name: str) -> str:
+    """The :func:`casadi.nlpsol` plugin behind ``name``."""
+    return _METHODS[name].plugin
+
+
+def solver_options(name: str, max_iter: int, tol: float) -> dict:
+    """The plugin options of ``name`` (silent, with the given iteration limit and tolerance)."""
+    return _METHODS[name].options(max_iter, tol)
