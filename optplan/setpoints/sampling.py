@@ -37,8 +37,10 @@ class YawSettings:
     """
 
     mode: YawMode = "velocity"
-    """``"fixed"``: constant ``fixed_yaw_rad``; ``"velocity"``: heading along the horizontal velocity, held while
-    nearly hovering; ``"look-at"``: heading towards ``target`` (e.g. a camera on an outcrop face)."""
+    """``"fixed"``: constant ``fixed_yaw_rad``; ``"velocity"``: heading along the horizontal velocity; while
+    nearly hovering (below ``hover_speed_mps``) the heading the vehicle will leave in is held (the last one
+    after the last move), so turns at a stop happen while stopped; ``"look-at"``: heading towards ``target``
+    (e.g. a camera on an outcrop face), held while right above or below it."""
     fixed_yaw_rad: float = 0.0
     """Heading for ``"fixed"``, and for ``"velocity"`` when the vehicle never moves, rad (ENU: from east,
     counter-clockwise)."""
@@ -141,14 +143,18 @@ def sample_times(duration: float, rate_hz: float) -> np.ndarray:
     return t
 
 
-def _hold(heading: np.ndarray, valid: np.ndarray, fallback: float) -> np.ndarray:
-    """Replace invalid headings by the last valid one (before the first valid one: the first valid one)."""
+def _fill(heading: np.ndarray, valid: np.ndarray, fallback: float, ahead: bool) -> np.ndarray:
+    """Replace invalid headings by a valid neighbour: the next valid one when ``ahead`` (the last one after the
+    last valid sample), else the previous valid one (the first one before the first valid sample)."""
     if not valid.any():
         return np.full_like(heading, fallback)
-    idx = np.where(valid, np.arange(len(heading)), -1)
-    idx = np.maximum.accumulate(idx)
-    idx[idx < 0] = int(np.argmax(valid))
-    return heading[idx]
+    n = len(heading)
+    prev = np.maximum.accumulate(np.where(valid, np.arange(n), -1))
+    prev[prev < 0] = int(np.argmax(valid))
+    if not ahead:
+        return heading[prev]
+    nxt = np.minimum.accumulate(np.where(valid, np.arange(n), n)[::-1])[::-1]
+    return heading[np.where(nxt < n, nxt, prev)]
 
 
 def desired_yaw(settings: YawSettings, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
@@ -162,7 +168,8 @@ def desired_yaw(settings: YawSettings, position: np.ndarray, velocity: np.ndarra
     else:  # look-at
         vec = np.asarray(settings.target[:2]) - position[:, :2]
         valid = np.hypot(vec[:, 0], vec[:, 1]) >= _LOOK_AT_MIN_DISTANCE_M
-    heading = _hold(np.arctan2(vec[:, 1], vec[:, 0]), valid, float(wrap_angle(settings.fixed_yaw_rad)))
+    heading = _fill(np.arctan2(vec[:, 1], vec[:, 0]), valid, float(wrap_angle(settings.fixed_yaw_rad)),
+                    ahead=settings.mode == "velocity")
     return np.unwrap(heading)
 
 
