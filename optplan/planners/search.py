@@ -1,0 +1,110 @@
+"""The fallback that does not get stuck: a shortest-path search on a grid of the safe zone.
+
+Problem: find a polyline from start to goal through the safe zone ``U <= u_safe`` whose segments keep the
+clearance (exact geometry), or report that none exists at the grid's resolution.
+
+Method: grid nodes at the cell centres of the bounds (spacing ``r``, raised so the grid has at most
+``max_cells``); a node is free when the field, evaluated in one batch, is in the safe zone. Two neighbouring
+free nodes (8-connected in 2-D, 26 in 3-D) are joined when the exact point clearances ``c_a, c_b`` of the two
+satisfy ``min(c_a, c_b) - L / 2 >= clearance`` (distance is 1-Lipschitz, so the whole edge of length ``L`` keeps
+the clearance). Start and goal join the free nodes within a few cells whose straight segment keeps the
+clearance. Dijkstra's algorithm (``scipy.sparse.csgraph``) is resolution-complete on this graph: a goal in no
+component of the start ends with :attr:`PlannerStatus.UNREACHABLE`. The route is then shortened by greedy
+exact-geometry shortcuts.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+import apf
+from optplan.planners._core import Clock, Evaluator, FieldError, finish, shortcut
+from optplan.planners.result import PlannerResult, PlannerStatus
+from optplan.planners.settings import SearchSettings
+
+__all__ = ["plan_search"]
+
+log = logging.getLogger(__name__)
+
+
+def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSettings, *, planner: str = "search",
+                build_time_s: float = 0.0) -> PlannerResult:
+    """Plan with the grid search; see the module docstring."""
+    s = settings
+    ev = Evaluator(safe_zone, scene)
+    clock = Clock(s.time_limit_s)
+    c = scene.clearance
+    start, goal = scene.start.astype(float), scene.goal.astype(float)
+    d = scene.dimension
+    extras: dict = {}
+
+    def done(path: np.ndarray, status: PlannerStatus, detail: str = "", iterations: int = 0) -> PlannerResult:
+        if detail:
+            extras["detail"] = detail
+        return finish(scene, path, status, planner=planner, method="search", iterations=iterations,
+                      evaluations=ev.count, build_time_s=build_time_s, solve_time_s=clock.elapsed(), extras=extras)
+
+    if ev.segment_clearance(start, goal)[0] >= c:
+        return done(np.vstack([start, goal]), PlannerStatus.OK)
+    extent = scene.bounds_max - scene.bounds_min
+    r = max(s.resolution_m, float(np.prod(extent) / s.max_cells) ** (1.0 / d))
+    shape = tuple(max(1, int(np.floor(e / r))) for e in extent)
+    axes = [scene.bounds_min[k] + (np.arange(shape[k]) + 0.5) * extent[k] / shape[k] for k in range(d)]
+    spacing = extent / np.array(shape)
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+    extras["resolution_m"] = spacing.round(4).tolist()
+    extras["cells"] = int(len(nodes))
+    try:
+        free = ev.values(nodes) <= ev.u_safe
+    except FieldError as e:
+        return done(start[None], PlannerStatus.FIELD_ERROR, str(e))
+    clear = (apf.point_box_distance(nodes, scene.lo, scene.hi).min(axis=1) if len(scene.obstacles)
+             else np.full(len(nodes), np.inf))
+    ids = np.arange(len(nodes)).reshape(shape)
+    rows, cols, wts = [], [], []
+    for off in itertools.product((-1, 0, 1), repeat=d):
+        if off <= (0,) * d:                      # each undirected neighbour offset once
+            continue
+        src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(off, shape, strict=True))
+        dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(off, shape, strict=True))
+        a, b = ids[src].ravel(), ids[dst].ravel()
+        length = float(np.linalg.norm(np.array(off) * spacing))
+        ok = free[a] & free[b] & (np.minimum(clear[a], clear[b]) - 0.5 * length >= c)
+        rows.append(a[ok])
+        cols.append(b[ok])
+        wts.append(np.full(int(ok.sum()), length))
+    n = len(nodes)
+    s_id, g_id = n, n + 1
+    reach = s.connect_cells * float(np.max(spacing))
+    for end_id, p in ((s_id, start), (g_id, goal)):
+        near = np.flatnonzero(free & (np.linalg.norm(nodes - p, axis=1) <= reach))
+        if near.size:
+            near = near[ev.segment_clearance(np.repeat(p[None], near.size, axis=0), nodes[near]) >= c]
+        rows.append(np.full(near.size, end_id))
+        cols.append(near)
+        wts.append(np.linalg.norm(nodes[near] - p, axis=1) + 1e-12)
+    R, C, W = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+    graph = coo_matrix((W, (R, C)), shape=(n + 2, n + 2)).tocsr()
+    extras["edges"] = int(len(W))
+    if clock.over():
+        return done(start[None], PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent building the grid")
+    dist, pred = dijkstra(graph, directed=False, indices=s_id, return_predecessors=True)
+    if not np.isfinite(dist[g_id]):
+        return done(start[None], PlannerStatus.UNREACHABLE,
+                    f"the goal is in no component of the start on a {spacing.round(3).tolist()} m grid of the safe "
+                    f"zone ({int(free.sum())} of {n} cells free)")
+    route, k = [g_id], g_id
+    while k != s_id:
+        k = int(pred[k])
+        route.append(k)
+    route = route[::-1]
+    pts = np.vstack([start, nodes[route[1:-1]], goal])
+    extras["route_nodes"] = len(pts)
+    if s.shortcut:
+        pts = shortcut(ev, pts, c)
+    return done(pts, PlannerStatus.OK, iterations=len(route))

@@ -1,0 +1,94 @@
+"""Settings of the planners, as frozen dataclasses (units in each field's docstring)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings"]
+
+
+@dataclass(frozen=True)
+class SZSettings:
+    """Settings of the safe-zone planner (the paper's algorithm of staying in the safe zone)."""
+
+    step_m: float = 0.15
+    """Length of one step of the path, metres."""
+    goal_tolerance_m: float = 0.05
+    """The walk stops this close to the goal (the goal itself is then appended), metres."""
+    connect_radius_m: float = 1.0
+    """Within this distance of the goal the straight segment to it is tried (exact geometry), metres."""
+    max_push: int = 12
+    """Most push-backs along ``-grad U`` to bring a slid point back into the safe zone, per step."""
+    follow_boundary: bool = True
+    """Keep turning the same way around an obstacle until closer to the goal than where it was met (bug-style
+    leave rule); ``False`` is the paper's plain greedy slide."""
+    max_iterations: int = 3000
+    """Most steps of the walk."""
+    no_progress_iterations: int = 120
+    """Stop as stuck after this many steps without getting closer to the goal."""
+    revisit_limit: int = 6
+    """Stop as oscillating when the walk enters the same cell (half a step wide) this many times."""
+    max_repair_rounds: int = 12
+    """Most rounds of inserting safe midpoints into segments that cut the clearance."""
+    time_limit_s: float = 5.0
+    """Wall-time budget of one run, seconds."""
+
+
+@dataclass(frozen=True)
+class MIPSettings:
+    """Settings of the moving-independent-points planner."""
+
+    n_points: int = 40
+    """Points on the initial segment start -> goal, both included (>= 3)."""
+    step_m: float = 0.08
+    """Distance a point moves per iteration, metres."""
+    gradient_floor: float = 1e-6
+    """Below this norm of ``grad U`` (1/m, in units of beta) the ring of candidates chooses the move."""
+    normal_moves: bool = True
+    """Move points normal to the path (the chord of their neighbours); ``False`` is the paper's plain gradient."""
+    ring_points: int = 16
+    """Candidates on the ring (a circle in 2-D; about twice as many on the sphere in 3-D)."""
+    ring_radius_m: float = 0.5
+    """Radius of the ring of candidates, metres."""
+    max_iterations: int = 1500
+    """Most iterations (all moving points move once per iteration)."""
+    no_progress_iterations: int = 120
+    """A point whose field value has not decreased for this many of its moves is stuck."""
+    reversal_limit: int = 6
+    """After this many reversals of its direction a point is moved by the ring instead of the gradient."""
+    max_insert_rounds: int = 10
+    """Most rounds of inserting midpoints into segments that cut the clearance."""
+    max_points: int = 600
+    """Most points of the path."""
+    time_limit_s: float = 5.0
+    """Wall-time budget of one run, seconds."""
+
+
+@dataclass(frozen=True)
+class SearchSettings:
+    """Settings of the grid search over the safe zone (the fallback that does not get stuck)."""
+
+    resolution_m: float = 0.2
+    """Grid spacing, metres (raised when the grid would exceed ``max_cells``)."""
+    max_cells: int = 250_000
+    """Most grid cells."""
+    connect_cells: float = 3.0
+    """Start and goal connect to grid nodes within this many cells (exact segment check)."""
+    shortcut: bool = True
+    """Shorten the grid route by exact-geometry shortcuts."""
+    time_limit_s: float = 20.0
+    """Wall-time budget of one run, seconds."""
+
+
+@dataclass(frozen=True)
+class AutoSettings:
+    """Settings of ``auto``: safe zone first, then moving points, then the grid search."""
+
+    sz: SZSettings = field(default_factory=SZSettings)
+    """Settings of the safe-zone attempt."""
+    mip: MIPSettings = field(default_factory=MIPSettings)
+    """Settings of the moving-points attempt."""
+    search: SearchSettings = field(default_factory=SearchSettings)
+    """Settings of the search fallback."""
+    order: tuple[str, ...] = ("sz", "mip", "search")
+    """Methods in the order they are tried."""

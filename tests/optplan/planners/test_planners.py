@@ -1,0 +1,138 @@
+"""Contract tests of the planners: every planner on the shipped scenes, traps, enclosed goals, random scenes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import apf
+from optplan.errors import InputError
+from optplan.planners import (
+    PLANNERS,
+    AutoSettings,
+    MIPSettings,
+    PlannerResult,
+    PlannerStatus,
+    SearchSettings,
+    SZSettings,
+    plan_path,
+)
+from tests.common import ROTORPY_WORLDS, SCENES, SHIPPED_SCENES, rotorpy_scene
+
+PAPER = ["paper-2d", "paper-3d", "paper-3d-blocked"]
+BUDGET_S = 10.0  # generous wall-time bound per run (no pytest-timeout here)
+
+
+def check_contract(scene: apf.Scene, r: PlannerResult) -> None:
+    """What every result must satisfy, success or not."""
+    assert isinstance(r.status, PlannerStatus)
+    assert r.path.ndim == 2 and r.path.shape[1] == scene.dimension and len(r.path) >= 1
+    assert np.array_equal(r.path[0], scene.start)
+    assert r.solve_time_s < BUDGET_S and r.build_time_s >= 0
+    exact = apf.path_min_clearance(r.path, scene.lo, scene.hi) if scene.obstacles else np.inf
+    assert r.min_clearance_m == pytest.approx(exact)
+    if r.success:
+        assert np.array_equal(r.path[-1], scene.goal)
+        assert exact >= scene.clearance                       # no tolerance
+        assert apf.inside_bounds(r.path, scene.bounds_min, scene.bounds_max)
+    assert r.success == (r.status == "ok")
+
+
+@pytest.mark.parametrize("name", PAPER)
+@pytest.mark.parametrize("planner", ["sz", "mip"])
+def test_paper_scenes_both_planners_converge(name, planner):
+    scene = apf.load_scene(SCENES / f"{name}.yaml")
+    r = plan_path(scene, planner)
+    check_contract(scene, r)
+    assert r.success, (r.status.value, r.extras)
+    assert r.method == planner and r.planner == planner
+    assert r.iterations > 0 and r.field_evaluations > 0
+
+
+def test_auto_on_every_shipped_scene(shipped_scene_path):
+    scene = apf.load_scene(shipped_scene_path)
+    r = plan_path(scene)
+    check_contract(scene, r)
+    assert r.success, (r.status.value, r.extras)
+    assert r.planner == "auto" and r.method in ("sz", "mip", "search")
+    assert [a["method"] for a in r.extras["attempts"]][-1] == r.method
+
+
+@pytest.mark.parametrize("world", ROTORPY_WORLDS, ids=lambda p: p.stem)
+def test_auto_on_rotorpy_worlds(world):
+    scene = rotorpy_scene(world)
+    r = plan_path(scene, "auto")
+    check_contract(scene, r)
+    assert r.success, (r.status.value, r.extras)
+
+
+@pytest.mark.parametrize("name", ["trap-2d", "trap-3d"])
+def test_traps_defeat_gradient_planners_but_not_auto(name):
+    scene = apf.load_scene(SCENES / f"{name}.yaml")
+    sz = apf.SafeZone.from_scene(scene)
+    for planner in ("sz", "mip"):
+        r = plan_path(scene, planner, safe_zone=sz)
+        check_contract(scene, r)
+        assert not r.success and r.status.value != "ok"
+        assert r.extras["detail"]
+    r = plan_path(scene, "auto", safe_zone=sz)
+    check_contract(scene, r)
+    assert r.success and r.method == "search"
+    assert [a["status"] for a in r.extras["attempts"]][:2] != ["ok", "ok"]
+
+
+def _enclosed_goal_scene() -> apf.Scene:
+    walls = [([5.0, 3.0], [5.3, 7.0]), ([8.7, 3.0], [9.0, 7.0]), ([5.0, 3.0], [9.0, 3.3]), ([5.0, 6.7], [9.0, 7.0])]
+    return apf.scene_from_dict({"dimension": 2, "bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 5],
+                                "goal": [7, 5], "clearance": 0.3,
+                                "obstacles": [{"type": "box", "min": lo, "max": hi} for lo, hi in walls]})
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_enclosed_goal_ends_with_a_status(planner):
+    scene = _enclosed_goal_scene()
+    r = plan_path(scene, planner)
+    check_contract(scene, r)
+    assert not r.success
+    if planner in ("search", "auto"):
+        assert r.status is PlannerStatus.UNREACHABLE
+        assert r.status.value.startswith("goal unreachable")
+
+
+def test_errors():
+    scene = apf.load_scene(SCENES / "paper-2d.yaml")
+    with pytest.raises(InputError, match="unknown planner"):
+        plan_path(scene, "rrt")
+    with pytest.raises(InputError, match="SZSettings"):
+        plan_path(scene, "sz", MIPSettings())
+    with pytest.raises(InputError, match="clearance"):
+        plan_path(scene, "sz", safe_zone=apf.SafeZone.from_scene(scene, clearance=0.1))
+    with pytest.raises(InputError, match="order"):
+        plan_path(scene, "auto", AutoSettings(order=("sz", "rrt")))
+
+
+def test_no_success_for_a_colliding_path():
+    # a huge step and no repair: the safe-zone walk cuts corners; whatever it returns must be judged exactly
+    scene = apf.load_scene(SCENES / "paper-3d-blocked.yaml")
+    r = plan_path(scene, "sz", SZSettings(step_m=1.5, max_repair_rounds=0, connect_radius_m=20.0))
+    check_contract(scene, r)
+    if r.success:
+        assert r.min_clearance_m >= scene.clearance
+    else:
+        assert r.status is not PlannerStatus.OK
+
+
+def test_settings_are_frozen():
+    s = SearchSettings()
+    with pytest.raises(AttributeError):
+        s.resolution_m = 1.0  # type: ignore[misc]
+    assert AutoSettings().sz is not None and SHIPPED_SCENES
+
+
+def test_obstacle_free_scene():
+    scene = apf.scene_from_dict({"dimension": 3, "bounds": {"min": [0, 0, 0], "max": [4, 4, 4]},
+                                 "start": [1, 1, 1], "goal": [3, 3, 3], "clearance": 0.2, "obstacles": []})
+    for planner in PLANNERS:
+        r = plan_path(scene, planner)
+        check_contract(scene, r)
+        assert r.success and r.length_m == pytest.approx(np.sqrt(12))
