@@ -1,0 +1,237 @@
+"""Polynomial bases in normalised time, the snap cost, the equality constraints and the direct (KKT) solve.
+
+Layout of the decision vector: ``x[(i * 3 + a) * n + k]`` is coefficient ``k`` (power ``tau^k``) of axis ``a`` of
+segment ``i``, ``n = degree + 1``; it is ``coeffs.reshape(-1)`` of a :class:`~optplan.trajectory.Trajectory`.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from optplan.errors import InputError, SolverError
+from optplan.trajectory import Trajectory
+
+__all__ = ["solve_unconstrained"]
+
+log = logging.getLogger(__name__)
+
+COST_ORDER = 4
+"""Derivative whose squared integral is minimised (4: snap)."""
+
+
+def basis(tau: np.ndarray, n: int, order: int) -> np.ndarray:
+    """Rows ``d^order/dtau^order [1, tau, ..., tau^(n-1)]`` at each ``tau``, shape ``(len(tau), n)``."""
+    tau = np.atleast_1d(np.asarray(tau, dtype=float))
+    j = np.arange(n)
+    fac = np.ones(n)
+    for m in range(order):
+        fac = fac * (j - m)
+    p = np.maximum(j - order, 0)
+    return np.where(j >= order, fac * tau[:, None] ** p, 0.0)
+
+
+def snap_gram(n: int, order: int = COST_ORDER) -> np.ndarray:
+    """``Q`` with ``c^T Q c = int_0^1 (d^order p / dtau^order)^2 dtau`` for ``p = sum_k c_k tau^k``."""
+    j = np.arange(n)
+    fac = np.ones(n)
+    for m in range(order):
+        fac = fac * (j - m)
+    Q = np.zeros((n, n))
+    hi = j[j >= order]
+    if hi.size:
+        J, K = np.meshgrid(hi, hi, indexing="ij")
+        Q[np.ix_(hi, hi)] = fac[J] * fac[K] / (J + K - 2 * order + 1)
+    return Q
+
+
+def check_structure(degree: int, continuity: int, boundary_order: int) -> None:
+    """Raise :class:`InputError` unless the degree admits the continuity and boundary conditions."""
+    if isinstance(degree, bool) or not isinstance(degree, int) or degree < COST_ORDER + 1:
+        raise InputError("MinsnapSettings", "degree", degree, f"expected an integer >= {COST_ORDER + 1}")
+    if isinstance(continuity, bool) or not isinstance(continuity, int) or not 1 <= continuity <= degree - 1:
+        raise InputError("MinsnapSettings", "continuity", continuity, f"expected an integer in 1..{degree - 1}")
+    if (isinstance(boundary_order, bool) or not isinstance(boundary_order, int)
+            or not 1 <= boundary_order or 2 * boundary_order + 2 > degree + 1):
+        raise InputError("MinsnapSettings", "boundary_order", boundary_order,
+                         f"expected an integer in 1..{(degree - 1) // 2} for degree {degree}")
+
+
+def equality_rows(durations: np.ndarray, n: int, continuity: int, boundary_order: int):
+    """Per-axis equality constraints ``A1 c = b1`` of the problem in normalised time.
+
+    Rows: position at both ends of every segment (right-hand side: the waypoints, filled by
+    :func:`equality_rhs`); derivatives ``1..continuity`` continuous at interior waypoints,
+    ``(1/T_i^r) p_i^(r)(1) = (1/T_{i+1}^r) p_{i+1}^(r)(0)`` multiplied by ``T_i^r`` and normalised; derivatives
+    ``1..boundary_order`` zero at start and goal (rest). Returns ``A1`` (CSR, ``(m, S n)``) and the number of
+    rows.
+    """
+    S = durations.size
+    rows, cols, vals = [], [], []
+    r0 = 0
+    e0, e1 = basis(0.0, n, 0)[0], basis(1.0, n, 0)[0]
+    k = np.arange(n)
+    seg = np.arange(S)
+    # positions: rows 0..S-1 start, S..2S-1 end
+    for off, e in ((0, e0), (S, e1)):
+        nz = np.nonzero(e)[0]
+        rows.append(np.repeat(off + seg, nz.size))
+        cols.append((seg[:, None] * n + nz[None, :]).reshape(-1))
+        vals.append(np.tile(e[nz], S))
+    r0 = 2 * S
+    if S > 1:
+        ratio = durations[:-1] / durations[1:]
+        inner = np.arange(S - 1)
+        for r in range(1, continuity + 1):
+            b1, b0 = basis(1.0, n, r)[0], basis(0.0, n, r)[0]
+            scale = 1.0 / np.max(np.abs(b1))
+            rr = r0 + inner
+            rows += [np.repeat(rr, n), np.repeat(rr, n)]
+            cols += [(inner[:, None] * n + k).reshape(-1), ((inner[:, None] + 1) * n + k).reshape(-1)]
+            vals += [np.tile(b1 * scale, S - 1), (-(ratio[:, None] ** r) * b0[None, :] * scale).reshape(-1)]
+            r0 += S - 1
+    for r in range(1, boundary_order + 1):
+        for seg_i, tau in ((0, 0.0), (S - 1, 1.0)):
+            b = basis(tau, n, r)[0]
+            b = b / np.max(np.abs(b))
+            rows.append(np.full(n, r0))
+            cols.append(seg_i * n + k)
+            vals.append(b)
+            r0 += 1
+    A1 = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(r0, S * n))
+    A1.eliminate_zeros()
+    return A1, r0
+
+
+def equality_rhs(waypoints: np.ndarray, m: int) -> np.ndarray:
+    """Right-hand sides of :func:`equality_rows` for the three axes, shape ``(m, 3)``."""
+    S = waypoints.shape[0] - 1
+    b = np.zeros((m, 3))
+    b[:S] = waypoints[:-1]
+    b[S:2 * S] = waypoints[1:]
+    return b
+
+
+def cost_weights(durations: np.ndarray) -> np.ndarray:
+    """Per-segment weights ``(T_ref / T_i)^(2 order - 1)``: ``int snap^2 dt = sum_i c_i^T Q c_i / T_i^7``, scaled."""
+    t_ref = float(np.exp(np.mean(np.log(durations))))
+    return (t_ref / durations) ** (2 * COST_ORDER - 1)
+
+
+def per_axis_cost(durations: np.ndarray, n: int) -> sp.csr_matrix:
+    """Block-diagonal ``H1 = diag(w_i Q)`` acting on one axis, ``(S n, S n)``."""
+    Q = snap_gram(n)
+    return sp.kron(sp.diags(cost_weights(durations)), sp.csr_matrix(Q), format="csr")
+
+
+def to_full_layout(M1: sp.spmatrix, S: int, n: int, axis: int, n_axes: int = 3) -> sp.csr_matrix:
+    """Map columns of a per-axis matrix (``i n + k``) to the full layout (``(i 3 + axis) n + k``)."""
+    M1 = sp.coo_matrix(M1)
+    i, k = np.divmod(M1.col, n)
+    return sp.csr_matrix((M1.data, (M1.row, (i * n_axes + axis) * n + k)), shape=(M1.shape[0], S * n_axes * n))
+
+
+def project_onto_equalities(x: np.ndarray, A: sp.csr_matrix, b: np.ndarray) -> np.ndarray:
+    """The least-norm correction of ``x`` onto ``A x = b``: ``x - A^T (A A^T)^{-1} (A x - b)`` (sparse solve)."""
+    res = A @ x - b
+    AAt = (A @ A.T).tocsc()
+    try:
+        lam = spla.spsolve(AAt, res)
+    except RuntimeError as e:   # singular factor
+        raise SolverError(f"projection onto the continuity constraints failed: {e}") from e
+    return x - A.T @ lam
+
+
+def _banded_kkt(H1: sp.csr_matrix, A1: sp.csr_matrix, n: int) -> tuple[sp.csc_matrix, np.ndarray]:
+    """The KKT matrix ``[[H1, A1^T], [A1, 0]]`` with unknowns interleaved by segment, so that it is banded.
+
+    Unknown order: coefficients of segment 0, the multipliers of the rows whose last column lies in segment 0,
+    coefficients of segment 1, ... The bandwidth is about ``2 n + rows per segment``, independent of the number
+    of segments, so a factorisation without column reordering costs time linear in the number of segments.
+    Returns the permuted matrix (CSC) and ``inv`` with ``x_original = x_permuted[inv]``.
+    """
+    nv = H1.shape[0]
+    m = A1.shape[0]
+    last_seg = np.maximum.reduceat(A1.indices, A1.indptr[:-1]) // n
+    key = np.concatenate([(np.arange(nv) // n) * 2, last_seg * 2 + 1])
+    perm = np.argsort(key, kind="stable")          # new position j holds original unknown perm[j]
+    inv = np.empty_like(perm)
+    inv[perm] = np.arange(perm.size)               # original unknown i sits at new position inv[i]
+    Hc, Ac = H1.tocoo(), A1.tocoo()
+    rows = np.concatenate([Hc.row, Ac.row + nv, Ac.col])
+    cols = np.concatenate([Hc.col, Ac.col, Ac.row + nv])
+    vals = np.concatenate([Hc.data, Ac.data, Ac.data])
+    N = nv + m
+    return sp.csc_matrix((vals, (inv[rows], inv[cols])), shape=(N, N)), inv
+
+
+def solve_unconstrained(waypoints: np.ndarray, durations: np.ndarray, degree: int = 7, continuity: int = 4,
+                        boundary_order: int = 3) -> Trajectory:
+    """Minimum-snap trajectory through fixed waypoints with fixed durations, no inequalities: one sparse KKT solve.
+
+    Solves, independently per axis, with ``c_i`` the coefficients of segment ``i`` in ``tau in [0, 1]``::
+
+        minimise    sum_i  (1 / T_i^7) c_i^T Q c_i          (= integral of squared snap over time)
+        subject to  p_i(0) = w_i,  p_i(1) = w_{i+1}                            (waypoints)
+                    p_i^(r)(1) / T_i^r = p_{i+1}^(r)(0) / T_{i+1}^r, r = 1..continuity   (interior waypoints)
+                    p^(r) = 0 at start and goal,  r = 1..boundary_order          (rest)
+
+    by factoring the sparse, block-banded KKT matrix ``[[H, A^T], [A, 0]]`` once (SuperLU) and solving for the
+    three axes at once; the cost grows linearly with the number of segments.
+
+    Parameters
+    ----------
+    waypoints : array, shape (S + 1, 3)
+        Metres.
+    durations : array, shape (S,)
+        Seconds, > 0.
+    degree, continuity, boundary_order : int
+        Polynomial degree; highest derivative continuous at interior waypoints; highest derivative held at zero
+        at start and goal.
+
+    Raises
+    ------
+    InputError
+        On bad shapes or values. :class:`SolverError` if the KKT system is singular.
+    """
+    w = np.asarray(waypoints, dtype=float)
+    T = np.asarray(durations, dtype=float).reshape(-1)
+    if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2 or not np.all(np.isfinite(w)):
+        raise InputError("solve_unconstrained", "waypoints", list(w.shape), "expected a finite (k >= 2, 3) array")
+    if T.size != w.shape[0] - 1 or not np.all(np.isfinite(T)) or np.any(T <= 0):
+        raise InputError("solve_unconstrained", "durations", T.tolist(),
+                         f"expected {w.shape[0] - 1} finite durations > 0 s")
+    check_structure(degree, continuity, boundary_order)
+    n = degree + 1
+    S = T.size
+    A1, m = equality_rows(T, n, continuity, boundary_order)
+    H1 = per_axis_cost(T, n)
+    K, inv = _banded_kkt(H1, A1, n)
+    rhs = np.zeros((S * n + m, 3))
+    rhs[S * n:] = equality_rhs(w, m)
+    try:
+        lu = spla.splu(K, permc_spec="NATURAL")
+        sol = lu.solve(rhs[np.argsort(inv)])[inv]
+    except RuntimeError as e:
+        raise SolverError(f"the minimum-snap KKT system is singular ({e}); check degree/continuity") from e
+    if not np.all(np.isfinite(sol)):
+        raise SolverError("the minimum-snap KKT solve returned non-finite values")
+    coeffs = sol[:S * n].reshape(S, n, 3).transpose(0, 2, 1)
+    log.debug("direct minimum-snap solve: %d segments, KKT %d x %d", S, K.shape[0], K.shape[1])
+    return Trajectory(T, np.ascontiguousarray(coeffs))
+
+
+def rest_to_rest_peaks(degree: int, boundary_order: int) -> tuple[float, float, float]:
+    """Peak ``|s'|, |s''|, |s'''|`` of the lowest-snap rest-to-rest profile ``s: [0,1] -> [0,1]``.
+
+    With ``s(0)=0, s(1)=1`` and derivatives ``1..boundary_order`` zero at both ends, a straight segment of length
+    ``L`` flown in ``T`` has peak speed ``s'_max L / T``, acceleration ``s''_max L / T^2``, jerk ``s'''_max L / T^3``.
+    """
+    tr = solve_unconstrained(np.array([[0.0, 0, 0], [1.0, 0, 0]]), np.array([1.0]), degree,
+                             min(boundary_order, degree - 1), boundary_order)
+    tau = np.linspace(0, 1, 2001)
+    return tuple(float(np.max(np.abs(tr.evaluate(tau, r)[:, 0]))) for r in (1, 2, 3))  # type: ignore[return-value]
+

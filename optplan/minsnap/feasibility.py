@@ -1,0 +1,178 @@
+"""Dense feasibility check of a trajectory: exact clearance, workspace bounds and the vehicle model by flatness."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+import apf
+from optplan.errors import InputError
+from optplan.trajectory import Trajectory
+from optplan.vehicle import GRAVITY, VehicleProfile
+
+__all__ = ["FeasibilityReport", "check_feasibility", "flat_outputs"]
+
+_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    """What a trajectory asks of the vehicle and how close it comes to the obstacles, from dense samples."""
+
+    feasible: bool
+    """True when no violation was found (clearance, bounds and every vehicle limit kept)."""
+    violations: tuple[str, ...]
+    """One sentence per broken limit, e.g. ``"accel xy 6.10 > 5.00 m/s^2 at t=3.20 s"``."""
+    duration_s: float
+    """Trajectory duration, s."""
+    min_clearance_m: float
+    """Certified lower bound of the distance to any obstacle, m: exact clearance of the sampled polyline
+    (x-y only in 2-D) minus the chord error bound ``a_max dt^2 / 8``."""
+    min_clearance_t_s: float
+    """Time of the closest sample, s."""
+    inside_bounds: bool
+    """Every sample inside the workspace bounds."""
+    max_speed_mps: float
+    """Peak speed (3-D norm), m/s."""
+    max_speed_xy_mps: float
+    """Peak horizontal speed, m/s."""
+    max_speed_up_mps: float
+    """Peak climb rate, m/s (0 if never climbing)."""
+    max_speed_down_mps: float
+    """Peak descent rate, m/s, positive (0 if never descending)."""
+    max_accel_mps2: float
+    """Peak acceleration (3-D norm), m/s^2."""
+    max_accel_xy_mps2: float
+    """Peak horizontal acceleration, m/s^2."""
+    max_accel_up_mps2: float
+    """Peak upward acceleration, m/s^2."""
+    max_accel_down_mps2: float
+    """Peak downward acceleration, m/s^2, positive."""
+    max_jerk_mps3: float
+    """Peak jerk (3-D norm), m/s^3."""
+    min_thrust: float
+    """Lowest collective thrust, normalised 0..1 (``hover_thrust |a + g e_z| / g``)."""
+    max_thrust: float
+    """Highest collective thrust, normalised."""
+    max_tilt_deg: float
+    """Peak tilt of the thrust axis from the vertical, degrees."""
+    max_body_rate_deg: float
+    """Peak roll/pitch body rate by differential flatness, deg/s."""
+    max_yaw_rate_deg: float
+    """Peak yaw rate if yaw follows the horizontal velocity (where it exceeds 0.5 m/s), deg/s; informative only:
+    the setpoints stage chooses and rate-limits yaw."""
+    worst_time_s: dict
+    """Time of the worst sample of each checked quantity, s (keys as in :attr:`ratios`)."""
+    ratios: dict
+    """Peak over limit for each dynamic quantity (> 1 means broken): speed_xy, speed_up, speed_down, accel_xy,
+    accel_up, accel_down, jerk, thrust_max, thrust_min (limit over value), tilt, body_rate."""
+
+    def summary(self) -> dict:
+        """The figures for ``summary.json`` (``trajectory`` entry)."""
+        return {"duration_s": self.duration_s, "max_speed_mps": self.max_speed_mps,
+                "max_accel_mps2": self.max_accel_mps2, "min_clearance_m": self.min_clearance_m,
+                "feasible": self.feasible}
+
+
+def flat_outputs(acc: np.ndarray, jerk: np.ndarray, hover_thrust: float) -> dict[str, np.ndarray]:
+    """Thrust, tilt and roll/pitch body rate of a multicopter following ``acc``, ``jerk`` (differential flatness).
+
+    With the mass-normalised thrust vector ``f = a + g e_z`` and body axis ``z_b = f / |f|``: collective thrust
+    ``hover_thrust |f| / g`` (thrust proportional to the normalised command, hover at ``hover_thrust``), tilt
+    ``arccos(z_b . e_z)``, and the body rate about the x and y body axes of magnitude
+    ``|j - (z_b . j) z_b| / |f|`` (Mellinger & Kumar), independent of yaw.
+
+    Returns ``thrust`` (normalised), ``tilt_deg`` and ``body_rate_deg`` (deg/s), each ``(n,)``.
+    """
+    f = np.asarray(acc, dtype=float) + np.array([0.0, 0.0, GRAVITY])
+    fn = np.linalg.norm(f, axis=1)
+    safe = np.maximum(fn, 1e-9)
+    zb = f / safe[:, None]
+    j = np.asarray(jerk, dtype=float)
+    h = j - np.sum(zb * j, axis=1)[:, None] * zb
+    return {"thrust": hover_thrust * fn / GRAVITY,
+            "tilt_deg": np.degrees(np.arccos(np.clip(zb[:, 2], -1.0, 1.0))),
+            "body_rate_deg": np.degrees(np.linalg.norm(h, axis=1) / safe)}
+
+
+def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfile,
+                      dt: float = 0.01) -> FeasibilityReport:
+    """Check a trajectory densely against the scene (exact geometry) and the vehicle limits.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    scene : apf.Scene
+        Clearance is judged on x-y only for 2-D scenes (their boxes are 2-D).
+    vehicle : VehicleProfile
+    dt : float
+        Sample spacing, s (> 0); the end time is always included.
+    """
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
+        raise InputError("check_feasibility", "dt", dt, "expected a finite sample spacing > 0 s")
+    n = max(int(math.ceil(traj.duration / dt)), 1) + 1
+    t = np.linspace(0.0, traj.duration, n)
+    step = traj.duration / (n - 1)
+    x, v, a, j = (traj.evaluate(t, r) for r in range(4))
+    d = scene.dimension
+    pts = x[:, :d]
+    if scene.obstacles:
+        seg = apf.polyline_clearance(pts, scene.lo, scene.hi)
+        i_min = int(np.argmin(seg))
+        chord_err = float(np.max(np.linalg.norm(a[:, :d], axis=1))) * step ** 2 / 8
+        clearance = float(seg[i_min]) - chord_err
+        t_clear = float(t[i_min])
+    else:
+        clearance, t_clear = math.inf, 0.0
+    inside = apf.inside_bounds(pts, scene.bounds_min, scene.bounds_max, tol=1e-6)
+
+    speed_xy = np.linalg.norm(v[:, :2], axis=1)
+    acc_xy = np.linalg.norm(a[:, :2], axis=1)
+    jn = np.linalg.norm(j, axis=1)
+    flat = flat_outputs(a, j, vehicle.hover_thrust)
+    values = {
+        "speed_xy": (speed_xy, vehicle.max_speed_xy, "speed xy", "m/s"),
+        "speed_up": (np.maximum(v[:, 2], 0), vehicle.max_speed_up, "speed up", "m/s"),
+        "speed_down": (np.maximum(-v[:, 2], 0), vehicle.max_speed_down, "speed down", "m/s"),
+        "accel_xy": (acc_xy, vehicle.max_accel_xy, "accel xy", "m/s^2"),
+        "accel_up": (np.maximum(a[:, 2], 0), vehicle.max_accel_up, "accel up", "m/s^2"),
+        "accel_down": (np.maximum(-a[:, 2], 0), vehicle.max_accel_down, "accel down", "m/s^2"),
+        "jerk": (jn, vehicle.max_jerk, "jerk", "m/s^3"),
+        "thrust_max": (flat["thrust"], vehicle.max_thrust, "thrust", ""),
+        "tilt": (flat["tilt_deg"], vehicle.max_tilt_deg, "tilt", "deg"),
+        "body_rate": (flat["body_rate_deg"], vehicle.max_body_rate_deg, "body rate", "deg/s"),
+    }
+    ratios, worst, violations = {}, {}, []
+    for key, (val, limit, label, unit) in values.items():
+        i = int(np.argmax(val))
+        ratios[key] = float(val[i]) / limit
+        worst[key] = float(t[i])
+        if val[i] > limit * (1 + _TOL):
+            violations.append(f"{label} {val[i]:.3g} > {limit:.3g} {unit} at t={t[i]:.2f} s".replace("  ", " "))
+    i = int(np.argmin(flat["thrust"]))
+    ratios["thrust_min"] = vehicle.min_thrust / max(float(flat["thrust"][i]), 1e-12)
+    worst["thrust_min"] = float(t[i])
+    if flat["thrust"][i] < vehicle.min_thrust * (1 - _TOL):
+        violations.append(f"thrust {flat['thrust'][i]:.3g} < {vehicle.min_thrust:.3g} at t={t[i]:.2f} s")
+    if clearance < scene.clearance - _TOL:
+        violations.insert(0, f"clearance {clearance:.3f} < {scene.clearance:.3f} m at t={t_clear:.2f} s")
+    if not inside:
+        violations.insert(0, "leaves the workspace bounds")
+    moving = speed_xy > 0.5
+    yaw_rate = np.zeros(1)
+    if np.any(moving):
+        cross = v[moving, 0] * a[moving, 1] - v[moving, 1] * a[moving, 0]
+        yaw_rate = np.degrees(np.abs(cross) / speed_xy[moving] ** 2)
+    return FeasibilityReport(
+        feasible=not violations, violations=tuple(violations), duration_s=traj.duration,
+        min_clearance_m=clearance, min_clearance_t_s=t_clear, inside_bounds=inside,
+        max_speed_mps=float(np.max(np.linalg.norm(v, axis=1))), max_speed_xy_mps=float(speed_xy.max()),
+        max_speed_up_mps=float(max(v[:, 2].max(), 0)), max_speed_down_mps=float(max(-v[:, 2].min(), 0)),
+        max_accel_mps2=float(np.max(np.linalg.norm(a, axis=1))), max_accel_xy_mps2=float(acc_xy.max()),
+        max_accel_up_mps2=float(max(a[:, 2].max(), 0)), max_accel_down_mps2=float(max(-a[:, 2].min(), 0)),
+        max_jerk_mps3=float(jn.max()), min_thrust=float(flat["thrust"].min()),
+        max_thrust=float(flat["thrust"].max()), max_tilt_deg=float(flat["tilt_deg"].max()),
+        max_body_rate_deg=float(flat["body_rate_deg"].max()), max_yaw_rate_deg=float(yaw_rate.max()),
+        worst_time_s=worst, ratios=ratios)

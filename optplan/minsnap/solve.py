@@ -1,0 +1,324 @@
+"""The minimum-snap stage: waypoints, time allocation, the QP and the feasibility loop."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import cvxpy as cp
+import numpy as np
+
+import apf
+from optplan.errors import InputError, SolverError
+from optplan.minsnap.basis import check_structure, project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
+from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
+from optplan.minsnap.qp import SnapQP, available_qp_solvers
+from optplan.minsnap.waypoints import allocate_times, corridor_halfspaces, direction_limits, select_waypoints
+from optplan.trajectory import Trajectory
+from optplan.vehicle import VehicleProfile, load_vehicle
+
+__all__ = ["MinsnapSettings", "MinsnapStatus", "MinsnapResult", "minimum_snap"]
+
+log = logging.getLogger(__name__)
+
+
+class MinsnapStatus(StrEnum):
+    """Outcome of :func:`minimum_snap`."""
+
+    OK = "ok"
+    PATH_COLLIDES = "infeasible: the input path itself breaks the clearance"
+    LIMITS = "infeasible: vehicle limits still broken after the last time scaling"
+    COLLISION = "infeasible: clearance still broken after the last waypoint insertion"
+    QP_FAILED = "failed: the QP solver found no solution even at the guaranteed-feasible time allocation"
+    MAX_ITERATIONS = "infeasible: feasibility loop ran out of iterations"
+
+
+@dataclass(frozen=True)
+class MinsnapSettings:
+    """Settings of the minimum-snap stage."""
+
+    degree: int = 7
+    """Polynomial degree per segment and axis."""
+    continuity: int = 4
+    """Highest derivative continuous at interior waypoints (4: snap)."""
+    boundary_order: int = 3
+    """Highest derivative held at zero at start and goal (3: at rest, no acceleration or jerk)."""
+    qp_solver: str = "OSQP"
+    """cvxpy solver name (see :func:`available_qp_solvers`)."""
+    constrained: bool = True
+    """Solve the QP with corridor and limits; False: the equality-only direct KKT solve, then time scaling."""
+    samples_per_segment: int = 6
+    """Sampled times per segment at which the QP's inequalities are imposed."""
+    polygon_sides: int = 8
+    """Sides of the inner polygon approximating the horizontal speed and acceleration discs."""
+    limit_jerk: bool = True
+    """Bound jerk in the QP (per-axis box inside the jerk ball)."""
+    waypoint_tolerance_m: float = 0.25
+    """Ramer-Douglas-Peucker tolerance, m (chords must also keep the clearance, by exact geometry)."""
+    bounds_margin_m: float = 0.05
+    """The QP keeps the sampled positions this far inside the workspace bounds, m (room between samples)."""
+    corridor_planes: int = 6
+    """Nearest boxes per segment that get a corridor half-space."""
+    corridor_reach_m: float = 3.0
+    """Boxes farther than clearance + this from a segment get no half-space, m."""
+    speed_fraction: float = 0.6
+    """Fraction of the direction's speed limit used by the time allocation (dimensionless, 0..1]."""
+    accel_fraction: float = 0.5
+    """Fraction of the direction's acceleration limit used by the time allocation (dimensionless, 0..1]."""
+    min_segment_s: float = 0.1
+    """Shortest segment duration, s."""
+    infeasible_time_scale: float = 1.5
+    """Factor on all durations when the QP finds no solution (dimensionless, > 1)."""
+    time_margin: float = 1.02
+    """Extra factor on an exact time scaling that removes a dynamics violation (dimensionless, >= 1)."""
+    max_iterations: int = 8
+    """Iterations of the feasibility loop (QP solve, dense check, fix)."""
+    check_dt_s: float = 0.01
+    """Sample spacing of the dense feasibility check, s."""
+    solver_options: tuple = ()
+    """Extra keyword arguments for the solver as ``(name, value)`` pairs (OSQP defaults: eps 1e-6, polish)."""
+
+
+@dataclass(frozen=True)
+class MinsnapResult:
+    """Result of :func:`minimum_snap`."""
+
+    trajectory: Trajectory | None
+    """The trajectory; None when none was found. Only trust it when :attr:`success`."""
+    status: MinsnapStatus
+    """What happened (``"ok"`` or a sentence)."""
+    waypoints: np.ndarray
+    """Waypoints of the last solve, ``(k, d)`` in the scene's dimension."""
+    iterations: int
+    """Iterations of the feasibility loop."""
+    build_time_s: float
+    """Time spent building problems (waypoints, corridor, matrices, cvxpy canonicalisation), s."""
+    solve_time_s: float
+    """Time spent in solves (QP or KKT), s."""
+    feasibility: FeasibilityReport | None
+    """Dense check of the final trajectory."""
+    extras: dict = field(default_factory=dict)
+    """``reasons`` (one sentence per iteration), ``qp_statuses``, ``durations_scale`` and solver details."""
+
+    @property
+    def success(self) -> bool:
+        return self.status is MinsnapStatus.OK
+
+
+def _check_settings(s: MinsnapSettings) -> None:
+    check_structure(s.degree, s.continuity, s.boundary_order)
+    if s.qp_solver not in available_qp_solvers():
+        raise InputError("MinsnapSettings", "qp_solver", s.qp_solver,
+                         f"not an installed QP solver (available: {', '.join(available_qp_solvers())})")
+    for key, lo in (("samples_per_segment", 1), ("polygon_sides", 4), ("corridor_planes", 0), ("max_iterations", 1)):
+        v = getattr(s, key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise InputError("MinsnapSettings", key, v, f"expected an integer >= {lo}")
+    if not (math.isfinite(s.bounds_margin_m) and s.bounds_margin_m >= 0):
+        raise InputError("MinsnapSettings", "bounds_margin_m", s.bounds_margin_m, "expected a finite number >= 0")
+    for key in ("waypoint_tolerance_m", "corridor_reach_m", "speed_fraction", "accel_fraction", "min_segment_s",
+                "check_dt_s"):
+        v = getattr(s, key)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+            raise InputError("MinsnapSettings", key, v, "expected a finite number > 0")
+    if not s.infeasible_time_scale > 1:
+        raise InputError("MinsnapSettings", "infeasible_time_scale", s.infeasible_time_scale, "expected > 1")
+    if not s.time_margin >= 1:
+        raise InputError("MinsnapSettings", "time_margin", s.time_margin, "expected >= 1")
+
+
+def _lift(path: np.ndarray, scene: apf.Scene) -> np.ndarray:
+    if scene.dimension == 3:
+        return path
+    return np.column_stack([path, np.full(len(path), scene.altitude)])
+
+
+def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, degree: int, boundary_order: int) -> np.ndarray:
+    """Durations at which stopping at every waypoint on straight chords keeps the speed, accel and jerk limits."""
+    sv, sa, sj = rest_to_rest_peaks(degree, boundary_order)
+    diff = np.diff(w3, axis=0)
+    L = np.linalg.norm(diff, axis=1)
+    u = diff / np.maximum(L, 1e-12)[:, None]
+    v, a = direction_limits(u, vehicle)
+    jl = vehicle.max_jerk / math.sqrt(3)  # the QP's per-axis jerk box
+    return np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl), np.full(L.size, 1e-3)]) * 1.01
+
+
+def _time_scale_for(report: FeasibilityReport) -> float:
+    r = report.ratios
+    k = max(r["speed_xy"], r["speed_up"], r["speed_down"], 1.0)
+    k = max(k, math.sqrt(max(r["accel_xy"], r["accel_up"], r["accel_down"], 1.0)))
+    k = max(k, math.cbrt(max(r["jerk"], 1.0)))
+    # thrust, tilt and body rates fall monotonically as acceleration and jerk shrink; a square root step
+    k = max(k, math.sqrt(max(r["thrust_max"], r["thrust_min"], r["tilt"], 1.0)), math.cbrt(max(r["body_rate"], 1)))
+    return k
+
+
+def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | None = None,
+                 settings: MinsnapSettings | None = None) -> MinsnapResult:
+    """A dynamically feasible minimum-snap trajectory along ``path`` that keeps the scene's clearance.
+
+    Steps: waypoints from the path (Ramer-Douglas-Peucker, every chord checked by exact geometry); durations
+    from a trapezoidal profile within the vehicle's limits; the QP of :class:`~optplan.minsnap.qp.SnapQP`
+    (minimise the integral of squared snap over piecewise polynomials in normalised time, subject to waypoints,
+    continuity up to ``settings.continuity``, rest at both ends, corridor half-spaces, bounds and
+    speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix:
+    a collision inserts a waypoint (a path point, else the chord midpoint) and solves again, a dynamics violation
+    scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3). A QP without a solution
+    scales all durations by ``settings.infeasible_time_scale``, and at last falls back to durations at which
+    stopping at every waypoint is feasible.
+
+    Parameters
+    ----------
+    scene : apf.Scene
+    path : array, shape (n, d)
+        Collision-free path in the scene's dimension (2-D scenes fly at ``scene.altitude``).
+    vehicle : VehicleProfile, optional
+        Default: the scene's vehicle, else ``px4-default``.
+    settings : MinsnapSettings, optional
+
+    Returns
+    -------
+    MinsnapResult
+        ``success`` only when the final trajectory passes the dense check.
+    """
+    settings = settings or MinsnapSettings()
+    _check_settings(settings)
+    vehicle = vehicle if vehicle is not None else load_vehicle(scene.vehicle, source=scene.source)
+    path = np.asarray(path, dtype=float)
+    d = scene.dimension
+    if path.ndim != 2 or path.shape[1] != d or len(path) < 2 or not np.all(np.isfinite(path)):
+        raise InputError("minimum_snap", "path", list(path.shape), f"expected a finite (n >= 2, {d}) array")
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(path, axis=0), axis=1) > 1e-9])
+    path = path[keep]
+    if len(path) < 2:
+        raise InputError("minimum_snap", "path", "one point", "start and goal coincide")
+    lo, hi = scene.lo, scene.hi
+    t_build = time.perf_counter()
+    reasons: list[str] = []
+    qp_statuses: list[str] = []
+    if lo.shape[0] and apf.path_min_clearance(path, lo, hi) < scene.clearance - 1e-6:
+        c = apf.path_min_clearance(path, lo, hi)
+        return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
+                             0.0, None, {"reasons": [f"input path clearance {c:.3f} < {scene.clearance:.3f} m"]})
+    idx = list(select_waypoints(path, lo, hi, scene.clearance, settings.waypoint_tolerance_m))
+    wps = path[idx]
+    build_s = time.perf_counter() - t_build
+    solve_s = 0.0
+    opts = dict(settings.solver_options)
+    if settings.qp_solver == "OSQP":
+        opts = {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 20000, "polish": True, "warm_start": False} | opts
+    traj: Trajectory | None = None
+    report: FeasibilityReport | None = None
+    status = MinsnapStatus.MAX_ITERATIONS
+    it = 0
+    need_build = True
+    qp: SnapQP | None = None
+    T = np.zeros(0)
+    while it < settings.max_iterations:
+        it += 1
+        if need_build:
+            t0 = time.perf_counter()
+            w3 = _lift(wps, scene)
+            T = allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction,
+                               settings.min_segment_s)
+            if settings.constrained:
+                corridor = corridor_halfspaces(wps[:-1], wps[1:], lo, hi, scene.clearance,
+                                               settings.corridor_planes, settings.corridor_reach_m)
+                qp = SnapQP(w3, T, corridor, scene.bounds_min + settings.bounds_margin_m,
+                            scene.bounds_max - settings.bounds_margin_m, d, vehicle,
+                            degree=settings.degree, continuity=settings.continuity,
+                            boundary_order=settings.boundary_order, samples=settings.samples_per_segment,
+                            polygon_sides=settings.polygon_sides, limit_jerk=settings.limit_jerk)
+                try:
+                    qp.canonicalise(settings.qp_solver)
+                except cp.error.SolverError as e:   # pragma: no cover - depends on the backend
+                    log.warning("canonicalisation failed: %s", e)
+            build_s += time.perf_counter() - t0
+            need_build = False
+        t0 = time.perf_counter()
+        if settings.constrained:
+            if qp is None:
+                raise SolverError("internal: the QP was not built")
+            try:
+                st, x = qp.solve(T, settings.qp_solver, opts)
+            except cp.error.SolverError as e:
+                st, x = f"solver error: {e}", None
+            qp_statuses.append(st)
+            if x is None or st not in ("optimal", "optimal_inaccurate"):
+                solve_s += time.perf_counter() - t0
+                safe = _safe_durations(_lift(wps, scene), vehicle, settings.degree, settings.boundary_order)
+                k = settings.infeasible_time_scale
+                if np.all(T >= safe) or it == settings.max_iterations:
+                    status = MinsnapStatus.QP_FAILED
+                    reasons.append(f"QP {st} at the guaranteed-feasible allocation")
+                    break
+                k = float(max(k, 1.0))
+                scaled = T * k
+                if it >= settings.max_iterations - 1 or np.any(scaled < safe):
+                    k = float(np.max(safe / T))
+                    reasons.append(f"QP {st}: time x{k:.2f} (stop-and-go allocation, feasible by construction)")
+                else:
+                    reasons.append(f"QP {st}: time x{k:.2f}")
+                T = T * k
+                continue
+            x = project_onto_equalities(x, qp.A, qp.b)
+            coeffs = x.reshape(qp.S, 3, qp.n)
+            if d == 2:
+                coeffs[:, 2, :] = 0.0
+                coeffs[:, 2, 0] = scene.altitude
+            traj = Trajectory(T.copy(), coeffs)
+        else:
+            traj = solve_unconstrained(_lift(wps, scene), T, settings.degree, settings.continuity,
+                                       settings.boundary_order)
+        solve_s += time.perf_counter() - t0
+        while True:   # exact time scaling needs no new solve
+            report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)
+            if report.feasible:
+                break
+            collides = report.min_clearance_m < scene.clearance - 1e-6 or not report.inside_bounds
+            if collides:
+                break
+            k = _time_scale_for(report) * settings.time_margin
+            if it >= settings.max_iterations:
+                break
+            reasons.append(f"{report.violations[0]}: time x{k:.3f}")
+            traj = traj.time_scaled(k)
+            T = traj.durations.copy()
+            it += 1
+        if report.feasible:
+            status = MinsnapStatus.OK
+            reasons.append("feasible")
+            break
+        if report.min_clearance_m < scene.clearance - 1e-6 or not report.inside_bounds:
+            t_bad = report.min_clearance_t_s
+            i = int(np.clip(np.searchsorted(traj.times, t_bad, side="right") - 1, 0, traj.n_segments - 1))
+            a, b = idx[i], idx[i + 1]
+            new = None
+            if b - a >= 2:
+                m = (a + b) // 2
+                if apf.path_min_clearance(path[[a, m, b]], lo, hi) >= scene.clearance if lo.size else True:
+                    new = ("path", m)
+            if new is None:
+                mid = 0.5 * (wps[i] + wps[i + 1])
+                path = np.insert(path, a + 1, mid, axis=0)
+                idx = [j + 1 if j > a else j for j in idx]
+                idx.insert(i + 1, a + 1)
+                reasons.append(f"{report.violations[0]}: inserted the chord midpoint of segment {i}")
+            else:
+                idx.insert(i + 1, new[1])
+                reasons.append(f"{report.violations[0]}: inserted path point {new[1]} as a waypoint")
+            wps = path[idx]
+            need_build = True
+            status = MinsnapStatus.COLLISION
+            continue
+        status = MinsnapStatus.LIMITS
+    if status is not MinsnapStatus.OK and report is not None and report.feasible:
+        status = MinsnapStatus.OK
+    log.info("minimum snap: %s after %d iterations (%s)", status.value, it, "; ".join(reasons))
+    return MinsnapResult(traj if traj is not None else None, status, wps.copy(), it, build_s, solve_s, report,
+                         {"reasons": reasons, "qp_statuses": qp_statuses, "segments": len(wps) - 1,
+                          "qp_solver": settings.qp_solver if settings.constrained else "direct KKT"})

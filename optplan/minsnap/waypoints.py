@@ -1,0 +1,128 @@
+"""Waypoints from a path (Ramer-Douglas-Peucker judged by exact clearance), safe corridors, time allocation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+import apf
+from optplan.vehicle import VehicleProfile
+
+__all__ = ["select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits"]
+
+
+def _chord_clear(path: np.ndarray, i: int, j: int, lo: np.ndarray, hi: np.ndarray, clearance: float) -> bool:
+    if lo.shape[0] == 0:
+        return True
+    return apf.path_min_clearance(path[[i, j]], lo, hi) >= clearance
+
+
+def select_waypoints(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,
+                     tolerance: float) -> np.ndarray:
+    """Indices of the path points kept as waypoints (first and last always).
+
+    Ramer-Douglas-Peucker: the chord from point ``i`` to point ``j`` replaces the points between when every
+    point lies within ``tolerance`` metres of it *and* the chord keeps ``clearance`` from every box by exact
+    geometry; otherwise it is split at the farthest point. Every chord between kept waypoints then keeps the
+    clearance (whenever the path's own segments do).
+    """
+    n = len(path)
+    keep = np.zeros(n, dtype=bool)
+    keep[[0, n - 1]] = True
+    stack = [(0, n - 1)]
+    while stack:
+        i, j = stack.pop()
+        if j - i < 2:
+            continue
+        a, b = path[i], path[j]
+        mid = path[i + 1:j]
+        ab = b - a
+        L2 = float(ab @ ab)
+        if L2 > 0:
+            s = np.clip((mid - a) @ ab / L2, 0.0, 1.0)
+            dev = np.linalg.norm(mid - (a + s[:, None] * ab), axis=1)
+        else:
+            dev = np.linalg.norm(mid - a, axis=1)
+        k = int(np.argmax(dev))
+        if dev[k] <= tolerance and _chord_clear(path, i, j, lo, hi, clearance):
+            continue
+        m = i + 1 + k
+        keep[m] = True
+        stack += [(i, m), (m, j)]
+    return np.nonzero(keep)[0]
+
+
+def corridor_halfspaces(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,
+                        max_planes: int, reach: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Half-spaces ``N p <= e`` around each segment ``a_i b_i`` that keep ``clearance`` from the boxes.
+
+    For each box within ``clearance + reach`` of the segment (the nearest ``max_planes``), with ``q`` the point of
+    the segment closest to the box (convex one-dimensional search) and ``r`` its projection onto the box, the
+    plane ``n . p >= n . r + clearance``, ``n = (q - r)/|q - r|``, contains the segment when the segment keeps the
+    clearance, and every point on its side is at least ``clearance`` from the box (the box lies in
+    ``n . p <= n . r``). Returns, per segment, ``(N, e)`` with ``N`` of shape ``(m, d)``.
+    """
+    S, d = a.shape
+    M = lo.shape[0]
+    out: list[tuple[np.ndarray, np.ndarray]] = []
+    if M == 0:
+        return [(np.zeros((0, d)), np.zeros(0)) for _ in range(S)]
+    A, V = a[:, None, :], (b - a)[:, None, :]
+    L, H = lo[None], hi[None]
+
+    def dist(t):   # (S, M): distance from a + t v to each box, convex in t outside the box
+        p = A + t[..., None] * V
+        return np.linalg.norm(p - np.clip(p, L, H), axis=-1)
+
+    t0, t1 = np.zeros((S, M)), np.ones((S, M))
+    gr = (math.sqrt(5) - 1) / 2
+    for _ in range(60):   # golden-section search, interval shrinks to 0.618^60 ~ 3e-13
+        m1, m2 = t1 - gr * (t1 - t0), t0 + gr * (t1 - t0)
+        left = dist(m1) < dist(m2)
+        t1 = np.where(left, m2, t1)
+        t0 = np.where(left, t0, m1)
+    t = 0.5 * (t0 + t1)
+    q = A + t[..., None] * V
+    r = np.clip(q, L, H)
+    gap = np.linalg.norm(q - r, axis=-1)
+    for i in range(S):
+        near = np.nonzero(gap[i] < clearance + reach)[0]
+        near = near[np.argsort(gap[i, near])][:max_planes]
+        near = near[gap[i, near] > 1e-9]
+        nrm = (q[i, near] - r[i, near]) / gap[i, near, None]
+        off = np.sum(nrm * r[i, near], axis=1) + clearance
+        out.append((-nrm, -off))          # n.p >= off  <=>  -n.p <= -off
+    return out
+
+
+def direction_limits(u: np.ndarray, vehicle: VehicleProfile) -> tuple[np.ndarray, np.ndarray]:
+    """Largest speed and acceleration along unit directions ``u`` (n, 3) inside PX4's separate xy / z limits."""
+    uxy = np.linalg.norm(u[:, :2], axis=1)
+    uz = u[:, 2]
+    with np.errstate(divide="ignore"):
+        v = np.minimum(np.where(uxy > 0, vehicle.max_speed_xy / uxy, np.inf),
+                       np.where(uz > 0, vehicle.max_speed_up / np.abs(uz),
+                                np.where(uz < 0, vehicle.max_speed_down / np.abs(uz), np.inf)))
+        acc = np.minimum(np.where(uxy > 0, vehicle.max_accel_xy / uxy, np.inf),
+                         np.minimum(np.where(uz != 0, vehicle.max_accel_up / np.abs(uz), np.inf),
+                                    np.where(uz != 0, vehicle.max_accel_down / np.abs(uz), np.inf)))
+    return v, acc
+
+
+def allocate_times(waypoints: np.ndarray, vehicle: VehicleProfile, speed_fraction: float, accel_fraction: float,
+                   min_duration: float) -> np.ndarray:
+    """Segment durations from a trapezoidal speed profile per segment, s.
+
+    Along segment direction ``u`` the admissible speed and acceleration are the largest inside the separate
+    horizontal and vertical limits (:func:`direction_limits`), times ``speed_fraction`` and ``accel_fraction``;
+    a segment of length ``L`` takes ``L / v + v / a`` when it is long enough to reach ``v``, ``2 sqrt(L / a)``
+    otherwise, and at least ``min_duration``.
+    """
+    diff = np.diff(waypoints, axis=0)
+    L = np.linalg.norm(diff, axis=1)
+    u = diff / np.maximum(L, 1e-12)[:, None]
+    v, acc = direction_limits(u, vehicle)
+    v, acc = v * speed_fraction, acc * accel_fraction
+    T = np.where(L > v ** 2 / acc, L / v + v / acc, 2 * np.sqrt(L / acc))
+    return np.maximum(T, min_duration)
