@@ -11,7 +11,7 @@ __all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings"]
 class SZSettings:
     """Settings of the safe-zone planner (the paper's algorithm of staying in the safe zone)."""
 
-    step_m: float = 0.15
+    step_m: float = 0.2
     """Length of one step of the path, metres."""
     goal_tolerance_m: float = 0.05
     """The walk stops this close to the goal (the goal itself is then appended), metres."""
@@ -24,8 +24,9 @@ class SZSettings:
     leave rule); ``False`` is the paper's plain greedy slide."""
     max_iterations: int = 3000
     """Most steps of the walk."""
-    no_progress_iterations: int = 120
-    """Stop as stuck after this many steps without getting closer to the goal."""
+    no_progress_m: float = 18.0
+    """Stop as stuck after walking this far (metres of path) without getting closer to the goal: the longest
+    detour the walk may take around an obstacle."""
     revisit_limit: int = 6
     """Stop as oscillating when the walk enters the same cell (half a step wide) this many times."""
     max_repair_rounds: int = 12

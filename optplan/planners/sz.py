@@ -114,7 +114,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                 best, since_best = d_new, 0
             else:
                 since_best += 1
-                if since_best >= s.no_progress_iterations:
+                if since_best * s.step_m >= s.no_progress_m:
                     status = PlannerStatus.STUCK
                     detail = f"no progress towards the goal for {since_best} steps, {best:.3f} m from it"
                     break

@@ -1,0 +1,98 @@
+"""Benchmark of the planners on the shipped scenes, and the check of the paper's conclusions.
+
+Run: ``python -m comparisons.bench_planners [--repeats N]``. Writes ``comparisons/results/planners.csv`` and
+``planners.md`` and prints the table. Times are medians over the repeats (one process, same machine, so ratios
+compare within one run); the safe zone is built once per scene (``build_time_s``) and reused.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+import apf
+from optplan.planners import PLANNERS, plan_path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "comparisons" / "results"
+PAPER = ("paper-2d", "paper-3d", "paper-3d-blocked")
+PAPER_MATLAB_S = {"sz": 0.82, "mip": 2.17}      # the paper's conclusions, its 3-D case, MATLAB
+COLUMNS = ["scene", "planner", "method", "success", "status", "length_m", "min_clearance_m", "clearance_m",
+           "iterations", "field_evaluations", "build_time_ms", "solve_time_ms"]
+
+
+def run(repeats: int) -> list[dict]:
+    rows = []
+    for path in sorted((ROOT / "scenes").glob("*.yaml")):
+        scene = apf.load_scene(path)
+        t0 = time.perf_counter()
+        sz = apf.SafeZone.from_scene(scene)
+        build = time.perf_counter() - t0
+        for planner in PLANNERS:
+            results = [plan_path(scene, planner, safe_zone=sz) for _ in range(repeats)]
+            r = results[-1]
+            rows.append({"scene": scene.name, "planner": planner, "method": r.method, "success": r.success,
+                         "status": r.status.value, "length_m": round(r.length_m, 3),
+                         "min_clearance_m": round(r.min_clearance_m, 4), "clearance_m": scene.clearance,
+                         "iterations": r.iterations, "field_evaluations": r.field_evaluations,
+                         "build_time_ms": round(1e3 * build, 3),
+                         "solve_time_ms": round(1e3 * statistics.median(x.solve_time_s for x in results), 3)})
+    return rows
+
+
+def conclusions(rows: list[dict]) -> list[str]:
+    by = {(r["scene"], r["planner"]): r for r in rows}
+    lines = ["| scene | both converge | SZ length / MIP length | SZ time / MIP time | SZ shorter | SZ faster |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for name in PAPER:
+        s, m = by[(name, "sz")], by[(name, "mip")]
+        lr = s["length_m"] / m["length_m"]
+        tr = s["solve_time_ms"] / m["solve_time_ms"]
+        lines.append(f"| {name} | {s['success'] and m['success']} | {lr:.2f} | {tr:.2f} | {lr < 1} | {tr < 1} |")
+    b = "paper-3d-blocked"
+    lines += ["", f"Paper (MATLAB, its 3-D case): SZ {PAPER_MATLAB_S['sz']} s, MIP {PAPER_MATLAB_S['mip']} s "
+              f"(ratio {PAPER_MATLAB_S['sz'] / PAPER_MATLAB_S['mip']:.2f}). Here on {b}: SZ "
+              f"{by[(b, 'sz')]['solve_time_ms']:.1f} ms (target <= 10 ms), MIP "
+              f"{by[(b, 'mip')]['solve_time_ms']:.1f} ms "
+              f"(target <= 30 ms); on paper-3d: SZ {by[('paper-3d', 'sz')]['solve_time_ms']:.1f} ms, MIP "
+              f"{by[('paper-3d', 'mip')]['solve_time_ms']:.1f} ms."]
+    return lines
+
+
+def table(rows: list[dict]) -> list[str]:
+    out = ["| " + " | ".join(COLUMNS) + " |", "|" + " --- |" * len(COLUMNS)]
+    out += ["| " + " | ".join(str(r[c]) for c in COLUMNS) + " |" for r in rows]
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=15, help="runs per scene and planner (median time)")
+    args = ap.parse_args(argv)
+    rows = run(args.repeats)
+    OUT.mkdir(parents=True, exist_ok=True)
+    with open(OUT / "planners.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    header = [f"# Planners on the shipped scenes ({args.repeats} repeats, median solve time)", "",
+              f"Python {platform.python_version()}, CasADi {ca.__version__}, numpy {np.__version__}, "
+              f"{platform.machine()} {platform.processor() or ''}, {os.cpu_count()} CPUs. "
+              "Success is judged by exact geometry (every segment >= clearance, no tolerance).", ""]
+    text = header + table(rows) + ["", "## The paper's conclusions", ""] + conclusions(rows)
+    (OUT / "planners.md").write_text("\n".join(text) + "\n")
+    sys.stdout.write("\n".join(text) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
