@@ -210,7 +210,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     solve_s = 0.0
     opts = dict(settings.solver_options)
     if settings.qp_solver == "OSQP":
-        opts = {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 20000, "polish": True, "warm_start": False} | opts
+        opts = {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 20000, "polishing": True, "warm_start": False} | opts
     traj: Trajectory | None = None
     report: FeasibilityReport | None = None
     status = MinsnapStatus.MAX_ITERATIONS

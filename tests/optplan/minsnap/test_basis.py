@@ -1,0 +1,92 @@
+"""The direct KKT solve: waypoints, continuity and rest to 1e-6; agreement with the QP when nothing is active."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from optplan.errors import InputError
+from optplan.minsnap import solve_unconstrained
+from optplan.minsnap.basis import basis, snap_gram
+from optplan.minsnap.qp import SnapQP
+from optplan.vehicle import load_vehicle
+
+
+def _jumps(tr, order):
+    """Largest jump of the order-th time derivative at interior waypoints, from the two segments' own ends."""
+    if tr.n_segments < 2:
+        return 0.0
+    b1, b0 = basis(1.0, tr.degree + 1, order)[0], basis(0.0, tr.degree + 1, order)[0]
+    left = tr.coeffs[:-1] @ b1 / tr.durations[:-1, None] ** order
+    right = tr.coeffs[1:] @ b0 / tr.durations[1:, None] ** order
+    return float(np.abs(left - right).max())
+
+
+def _check_conditions(tr, w, continuity=4, boundary=3):
+    np.testing.assert_allclose(tr.evaluate(tr.times), w, atol=1e-6)
+    for r in range(1, continuity + 1):
+        assert _jumps(tr, r) < 1e-6 * max(1.0, np.abs(tr.evaluate(tr.times, r)).max())
+    for r in range(1, boundary + 1):
+        assert np.abs(tr.evaluate([0.0, tr.duration], r)).max() < 1e-6
+
+
+@pytest.mark.parametrize("segments", [1, 2, 7, 60])
+def test_direct_solve_conditions(segments):
+    rng = np.random.default_rng(segments)
+    w = np.cumsum(rng.normal(size=(segments + 1, 3)), axis=0)
+    T = rng.uniform(0.5, 3.0, segments)
+    tr = solve_unconstrained(w, T)
+    _check_conditions(tr, w)
+
+
+def test_direct_solve_is_the_minimum():
+    """Perturbing the solution inside the null space of the constraints never lowers the snap cost."""
+    rng = np.random.default_rng(1)
+    w = np.cumsum(rng.normal(size=(4, 3)), axis=0)
+    T = np.array([1.0, 2.0, 1.5])
+    tr = solve_unconstrained(w, T)
+    Q = snap_gram(8)
+
+    def cost(c):
+        return sum(c[i, a] @ Q @ c[i, a] / T[i] ** 7 for i in range(3) for a in range(3))
+
+    import scipy.linalg as sla
+
+    from optplan.minsnap.basis import equality_rows
+    A1, _ = equality_rows(T, 8, 4, 3)
+    N = sla.null_space(A1.toarray())
+    base = cost(tr.coeffs)
+    for _ in range(5):
+        dz = N @ rng.normal(size=N.shape[1]) * 0.1
+        c = tr.coeffs.copy()
+        c[:, 0, :] += dz.reshape(3, 8)
+        assert cost(c) >= base - 1e-9
+
+
+def test_direct_solve_agrees_with_qp_when_nothing_is_active():
+    w = np.array([[0, 0, 1], [3, 1, 1.5], [5, 4, 2], [8, 4, 2]], float)
+    T = np.array([6.0, 6.0, 6.0])             # slow: far from every limit
+    direct = solve_unconstrained(w, T)
+    qp = SnapQP(w, T, [(np.zeros((0, 3)), np.zeros(0))] * 3, np.full(3, -50.0), np.full(3, 50.0), 3,
+                load_vehicle("px4-default"), degree=7, continuity=4, boundary_order=3, samples=6,
+                polygon_sides=8, limit_jerk=True)
+    status, x = qp.solve(T, "CLARABEL", {})
+    assert status == "optimal"
+    t = np.linspace(0, direct.duration, 200)
+    from optplan.trajectory import Trajectory
+    other = Trajectory(T, x.reshape(3, 3, 8))
+    np.testing.assert_allclose(other.evaluate(t), direct.evaluate(t), atol=1e-5)
+    np.testing.assert_allclose(other.evaluate(t, 2), direct.evaluate(t, 2), atol=1e-4)
+
+
+def test_bad_input():
+    w = np.zeros((3, 3))
+    w[1, 0], w[2, 0] = 1, 2
+    with pytest.raises(InputError, match="durations"):
+        solve_unconstrained(w, [1.0, -1.0])
+    with pytest.raises(InputError, match="waypoints"):
+        solve_unconstrained(w[:, :2], [1.0, 1.0])
+    with pytest.raises(InputError, match="degree"):
+        solve_unconstrained(w, [1.0, 1.0], degree=3)
+    with pytest.raises(InputError, match="continuity"):
+        solve_unconstrained(w, [1.0, 1.0], continuity=9)
