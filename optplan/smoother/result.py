@@ -49,7 +49,8 @@ class SmootherResult:
         Length of the input polyline and of the returned polyline, metres.
     extras : dict
         The solver's own statistics (``return_status``, ``iter_count``, ``t_wall_total``, ``success`` ...) and
-        the smoother's (``rounds``, ``samples_per_segment``, ``detail``).
+        the smoother's (``rounds``, ``samples_per_segment``, ``detail``; ``lam_g`` the constraint multipliers of
+        the last successful solve, ordered as in :class:`SmoothingProblem`).
     """
 
     path: np.ndarray

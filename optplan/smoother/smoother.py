@@ -25,7 +25,7 @@ from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
 from optplan.smoother.result import SmootherResult, SmootherStatus
 from optplan.smoother.settings import SmootherSettings
-from optplan.smoother.solvers import available_solvers, solver_options, solver_plugin
+from optplan.smoother.solvers import available_solvers, solver_options, solver_plugin, uses_cost_hessian
 
 __all__ = ["Smoother", "smooth_path"]
 
@@ -95,6 +95,8 @@ class Smoother:
             problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length,
                                                                   s.weight_field))
             opts = {**solver_options(s.solver, s.max_iter, s.tolerance), "expand": s.expand}
+            if uses_cost_hessian(s.solver):
+                opts["hess_lag"] = _cost_hessian(problem)
             solver = None
             if s.jit:
                 try:
@@ -220,6 +222,7 @@ class Smoother:
                     objective = float(sol["f"])
                 break
             objective = float(sol["f"])
+            extras["lam_g"] = np.asarray(sol["lam_g"]).ravel()
             X = np.vstack([P0[0], np.asarray(sol["x"]).reshape(N - 2, scene.dimension), P0[-1]])
             if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.bounds_min, scene.bounds_max, 1e-6):
                 status = SmootherStatus.OUT_OF_BOUNDS
@@ -256,6 +259,15 @@ class Smoother:
                 keep[key] = value
         keep.setdefault("success", False)
         return keep
+
+
+def _cost_hessian(problem: SmoothingProblem) -> ca.Function:
+    """``(x, p, lam_f, lam_g) -> lam_f * hess_x f``: the cost's exact Hessian (by AD), for convex-QP methods."""
+    x, p, f, g = (problem.nlp[key] for key in ("x", "p", "f", "g"))
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
+    H = ca.hessian(f, x)[0] * lam_f
+    return ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"],
+                       ["hess_gamma_x_x"])
 
 
 def smooth_path(scene: apf.Scene, path: np.ndarray, settings: SmootherSettings | None = None,

@@ -1,8 +1,12 @@
 """The NLP methods the smoother can use, each registered only where its CasADi plugin loads.
 
 One entry per name: the :func:`casadi.nlpsol` plugin and its options (printing silenced, iteration limit and
-tolerance from :class:`SmootherSettings`). ``sqpmethod`` with OSQP convexifies the Hessian
-(``convexify_strategy="eigen-reflect"``): OSQP rejects the indefinite exact Hessian of the field constraints.
+tolerance from :class:`SmootherSettings`). ``sqpmethod`` with OSQP needs a convex QP: OSQP rejects the
+indefinite exact Hessian of the field constraints, and CasADi 3.8's ``eigen-reflect``/``eigen-clip``
+convexification stops silently on this program (one dense block), ``regularize`` hits the iteration limit. So that
+method takes the exact Hessian of the cost alone (by AD; positive definite) and leaves the constraints' curvature
+out of the QP: a sequential convex programme, still with the exact constraint Jacobian. ``blocksqp`` is not
+registered: it needs the HSL MA27 library, which the CasADi wheel does not ship.
 """
 
 from __future__ import annotations
@@ -14,7 +18,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["available_solvers", "solver_options", "solver_plugin"]
+__all__ = ["available_solvers", "solver_options", "solver_plugin", "uses_cost_hessian"]
 
 log = logging.getLogger(__name__)
 
@@ -24,6 +28,7 @@ class _Method:
     plugin: str
     qp: str | None
     options: Callable[[int, float], dict]
+    cost_hessian: bool = False
 
 
 def _ipopt(max_iter: int, tol: float) -> dict:
@@ -42,12 +47,6 @@ def _sqp(qp: str, qp_options: dict, extra: dict | None = None) -> Callable[[int,
     return options
 
 
-def _blocksqp(max_iter: int, tol: float) -> dict:
-    return {"print_time": False, "print_header": False, "print_iteration": False, "print_maxit_reached": False,
-            "max_iter": max_iter, "opttol": tol, "nlinfeastol": tol, "qpsol": "qpoases",
-            "qpsol_options": {"printLevel": "none"}}
-
-
 def _fatrop(max_iter: int, tol: float) -> dict:
     return {"print_time": False, "structure_detection": "none", "fatrop.print_level": 0,
             "fatrop.max_iter": max_iter, "fatrop.tol": tol}
@@ -58,10 +57,8 @@ _METHODS: dict[str, _Method] = {
     "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", {"print_iter": False, "print_header": False,
                                                                  "print_info": False})),
     "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp(
-        "osqp", {"osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 20000,
-                          "polish": True}},
-        {"convexify_strategy": "eigen-reflect"})),
-    "blocksqp": _Method("blocksqp", "qpoases", _blocksqp),
+        "osqp", {"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000,
+                          "polish": True}}), cost_hessian=True),
     "fatrop": _Method("fatrop", None, _fatrop),
 }
 
@@ -88,3 +85,8 @@ def solver_plugin(name: str) -> str:
 def solver_options(name: str, max_iter: int, tol: float) -> dict:
     """The plugin options of ``name`` (silent, with the given iteration limit and tolerance)."""
     return _METHODS[name].options(max_iter, tol)
+
+
+def uses_cost_hessian(name: str) -> bool:
+    """True when ``name`` takes the cost's Hessian alone (a convex QP) instead of the Lagrangian's."""
+    return _METHODS[name].cost_hessian

@@ -1,0 +1,210 @@
+"""The smoothing stage: contract, exact derivatives, exact clearance, solver agreement, failures as statuses."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import apf
+from optplan.errors import InputError
+from optplan.smoother import (
+    Smoother,
+    SmootherResult,
+    SmootherSettings,
+    SmootherStatus,
+    available_solvers,
+    bending_energy,
+    path_length,
+    resample,
+    smooth_path,
+)
+from tests.common import SCENES
+
+BLOCKED = SCENES / "paper-3d-blocked.yaml"
+PAPER_2D = SCENES / "paper-2d.yaml"
+# hand-made collision-free polylines (checked by exact geometry in the tests)
+BLOCKED_PATH = np.array([[1, 1, 1.5], [1.4, 8.2, 1.5], [9, 9, 1.5]], dtype=float)
+FREE_2D = np.array([[1, 1], [3, 2], [5, 0.5], [7, 2.2], [9, 1]], dtype=float)       # far below both boxes
+AROUND_2D = np.array([[1, 5], [3, 8.3], [5, 8.3], [9, 5]], dtype=float)             # over both boxes
+
+
+def test_available_solvers_has_ipopt_and_the_sqp_pair():
+    names = available_solvers()
+    assert isinstance(names, tuple)
+    assert {"ipopt", "sqpmethod-qrqp", "sqpmethod-osqp"} <= set(names)
+
+
+@pytest.mark.parametrize("kwargs", [{"points": 2}, {"solver": 3}, {"weight_length": -1.0}, {"tolerance": 0.0},
+                                    {"max_spacing_m": 0.0}, {"weight_smoothness": 0.0, "weight_length": 0.0},
+                                    {"jit": "yes"}, {"max_iter": 0}, {"spacing_factor": 1.0}])
+def test_settings_are_checked(kwargs):
+    with pytest.raises(InputError):
+        SmootherSettings(**kwargs)
+
+
+def test_bad_input_raises_input_error():
+    scene = apf.load_scene(PAPER_2D)
+    with pytest.raises(InputError, match="solver"):
+        Smoother(scene, SmootherSettings(solver="no-such-solver"))
+    sm = Smoother(scene, SmootherSettings(points=10))
+    for bad in (np.zeros((5, 3)), np.zeros((1, 2)), np.array([[1, 1], [np.nan, 2]]), np.ones((3, 2))):
+        with pytest.raises(InputError):
+            sm.solve(bad)
+
+
+def test_blocked_scene_smooth_short_and_clear_by_exact_geometry():
+    scene = apf.load_scene(BLOCKED)
+    assert apf.path_min_clearance(BLOCKED_PATH, scene.lo, scene.hi) >= scene.clearance
+    r = smooth_path(scene, BLOCKED_PATH)
+    assert isinstance(r, SmootherResult) and r.success and r.status == "ok"
+    assert r.path.shape == (100, 3)
+    np.testing.assert_allclose(r.path[[0, -1]], BLOCKED_PATH[[0, -1]])
+    exact = apf.path_min_clearance(r.path, scene.lo, scene.hi)
+    assert exact >= scene.clearance and exact == pytest.approx(r.min_clearance_m)
+    assert r.smoothness_after * 5 <= r.smoothness_before
+    assert r.smoothness_after == pytest.approx(bending_energy(r.path))
+    assert r.length_after_m <= r.length_before_m and r.length_after_m == pytest.approx(path_length(r.path))
+    assert apf.inside_bounds(r.path, scene.bounds_min, scene.bounds_max)
+    assert r.build_time_s > 0 and r.solve_time_s > 0 and r.iterations > 0
+    assert r.extras["return_status"] == "Solve_Succeeded"
+
+
+def test_reuse_does_not_rebuild_and_takes_new_endpoints():
+    scene = apf.load_scene(BLOCKED)
+    sm = Smoother(scene, SmootherSettings(points=50))
+    first = sm.solve(BLOCKED_PATH)
+    moved = BLOCKED_PATH.copy()
+    moved[0], moved[-1] = [1.0, 1.5, 2.0], [8.5, 9.0, 1.0]
+    second = sm.solve(moved)
+    assert first.build_time_s > 0 and second.build_time_s == 0.0
+    assert second.success
+    np.testing.assert_allclose(second.path[[0, -1]], moved[[0, -1]])
+    assert apf.path_min_clearance(second.path, scene.lo, scene.hi) >= scene.clearance
+
+
+def test_every_solver_reaches_the_same_optimum_on_a_convex_case():
+    scene = apf.load_scene(PAPER_2D)
+    results = {name: smooth_path(scene, FREE_2D, SmootherSettings(points=20, solver=name, tolerance=1e-8))
+               for name in available_solvers()}
+    for name, r in results.items():
+        assert r.success, (name, r.message)
+    ref = results["ipopt"]
+    for name, r in results.items():
+        assert r.objective == pytest.approx(ref.objective, rel=1e-6), name
+        np.testing.assert_allclose(r.path, ref.path, atol=1e-4, err_msg=name)
+
+
+def test_solvers_that_converge_agree_with_ipopt_when_the_field_is_active():
+    scene = apf.load_scene(PAPER_2D)
+    ref = smooth_path(scene, AROUND_2D, SmootherSettings(points=40, tolerance=1e-8))
+    assert ref.success
+    assert ref.min_clearance_m < 0.6          # the path is pulled to the safe zone's edge: constraints active
+    for name in ("fatrop", "sqpmethod-osqp"):
+        if name in available_solvers():
+            r = smooth_path(scene, AROUND_2D, SmootherSettings(points=40, solver=name, tolerance=1e-8))
+            assert r.success, (name, r.message)
+            assert r.objective == pytest.approx(ref.objective, rel=1e-5), name
+
+
+def test_the_solver_receives_the_apf_exact_derivatives():
+    scene = apf.load_scene(BLOCKED)
+    sz = apf.SafeZone.from_scene(scene)
+    w_f = 0.7
+    with_field = Smoother(scene, SmootherSettings(points=30, weight_field=w_f), safe_zone=sz).problem
+    without = Smoother(scene, SmootherSettings(points=30), safe_zone=sz).problem
+    rng = np.random.default_rng(1)
+    P = np.linspace(scene.start, scene.goal, 30) + rng.normal(0, 0.3, (30, 3))
+    x = P[1:-1].ravel()
+    h0, L0 = 0.4, 11.0
+    q = with_field.parameters(P[0], P[-1], h0, L0)
+    grad = [ca.Function("gf", [pr.nlp["x"], pr.nlp["p"]], [ca.gradient(pr.nlp["f"], pr.nlp["x"])])
+            for pr in (with_field, without)]
+    g_field = (np.asarray(grad[0](x, q)) - np.asarray(grad[1](x, q))).reshape(-1, 3)
+    np.testing.assert_allclose(g_field, w_f * h0 / sz.u_safe * sz.field.gradients(P[1:-1]), rtol=1e-10,
+                               atol=1e-12)
+    # constraint Jacobian rows of the interior points: d log U / dp = grad U / U, from the apf's functions
+    pr = without
+    J = np.asarray(ca.Function("J", [pr.nlp["x"], pr.nlp["p"]], [ca.jacobian(pr.nlp["g"], pr.nlp["x"])])(x, q))
+    U, G = sz.field.values(P[1:-1]), sz.field.gradients(P[1:-1])
+    for i in (0, 7, 27):
+        row = J[i].reshape(-1, 3)
+        np.testing.assert_allclose(row[i], G[i] / U[i], rtol=1e-9)
+        assert np.all(np.delete(row, i, axis=0) == 0)
+    # Hessian of the Lagrangian with one multiplier on constraint i: hess log U = H / U - g g^T / U^2
+    lam = ca.MX.sym("lam", pr.nlp["g"].numel())
+    hess = ca.Function("H", [pr.nlp["x"], pr.nlp["p"], lam],
+                       [ca.hessian(ca.dot(lam, pr.nlp["g"]), pr.nlp["x"])[0]])
+    i = 11
+    e = np.zeros(pr.nlp["g"].numel())
+    e[i] = 1.0
+    Hx = np.asarray(hess(x, q, e))[3 * i:3 * i + 3, 3 * i:3 * i + 3]
+    Hu = sz.field.hessians(P[1:-1])[i]
+    np.testing.assert_allclose(Hx, Hu / U[i] - np.outer(G[i], G[i]) / U[i] ** 2, rtol=1e-8, atol=1e-12)
+
+
+def test_kkt_at_the_solution_holds_with_the_apf_gradients():
+    """At IPOPT's solution the Lagrangian gradient, assembled from the apf's own gradients, vanishes."""
+    scene = apf.load_scene(PAPER_2D)
+    sz = apf.SafeZone.from_scene(scene)
+    sm = Smoother(scene, SmootherSettings(points=40, tolerance=1e-10, samples_per_segment=1), safe_zone=sz)
+    r = sm.solve(AROUND_2D)
+    assert r.success
+    lam_g = r.extras["lam_g"]
+    P = r.path
+    N = len(P)
+    n = N - 2
+    # gradient of the cost (quadratic, written out in numpy) at the solution
+    L0 = path_length(resample(AROUND_2D, N))
+    h0 = L0 / (N - 1)
+    D = np.diff(P, axis=0)
+    D2 = np.diff(D, axis=0)
+    gs = np.zeros_like(P)
+    for j in range(n):      # second difference j involves points j, j+1, j+2
+        gs[j] += 2 * D2[j]
+        gs[j + 1] -= 4 * D2[j]
+        gs[j + 2] += 2 * D2[j]
+    gl = np.zeros_like(P)
+    for j in range(N - 1):
+        gl[j] -= 2 * D[j]
+        gl[j + 1] += 2 * D[j]
+    grad = gs / h0 ** 3 + (N - 1) / L0 * gl
+    # constraint terms: points, midpoints (log U), spacing
+    U_p, G_p = sz.field.values(P[1:-1]), sz.field.gradients(P[1:-1])
+    M = 0.5 * (P[:-1] + P[1:])
+    U_m, G_m = sz.field.values(M), sz.field.gradients(M)
+    lp, lm, ls = lam_g[:n], lam_g[n:n + N - 1], lam_g[n + N - 1:]
+    grad[1:-1] += lp[:, None] * G_p / U_p[:, None]
+    cm = lm[:, None] * G_m / U_m[:, None]
+    grad[:-1] += 0.5 * cm
+    grad[1:] += 0.5 * cm
+    cs = ls[:, None] * 2 * D / h0 ** 2
+    grad[:-1] -= cs
+    grad[1:] += cs
+    assert np.max(np.abs(lp)) + np.max(np.abs(lm)) > 1e-3          # the field constraints are active
+    np.testing.assert_allclose(grad[1:-1], 0, atol=1e-5)
+
+
+def test_forced_solver_failure_is_a_status_and_keeps_the_planners_path():
+    scene = apf.load_scene(BLOCKED)
+    r = smooth_path(scene, BLOCKED_PATH, SmootherSettings(points=40, max_iter=1))
+    assert not r.success and r.status is SmootherStatus.SOLVER_FAILED
+    assert "Maximum_Iterations_Exceeded" in r.message and r.message.startswith("solver failed")
+    np.testing.assert_array_equal(r.path, BLOCKED_PATH)
+    assert r.min_clearance_m == pytest.approx(apf.path_min_clearance(BLOCKED_PATH, scene.lo, scene.hi))
+
+
+def test_a_raising_backend_is_caught(monkeypatch):
+    scene = apf.load_scene(PAPER_2D)
+    sm = Smoother(scene, SmootherSettings(points=10))
+    problem, _ = sm._get(1)
+
+    class Broken:       # stands for a CasADi solver whose plugin raises during the call
+        def __call__(self, **_):
+            raise RuntimeError("Error in Function::call for 'smoother': plugin exploded")
+
+        def stats(self):
+            return {"success": False}
+
+    sm._built[1] = (problem, Broken())
+    r = sm.solve(FREE_2D)
+    assert r.status is SmootherStatus.SOLVER_FAILED and "plugin exploded" in r.message
+    np.testing.assert_array_equal(r.path, FREE_2D)
