@@ -1,0 +1,163 @@
+"""Generated scene families for the comparison suites: pillar forests, mazes, U-traps and windows in walls.
+
+Every generator is a pure function of its arguments (``numpy.random.default_rng(seed)``), returns a scene mapping in
+the scene-file format, and the suite loader validates it through :func:`apf.scene_from_dict`. Start and goal are
+placed so that they keep at least twice the clearance from every box.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FAMILIES", "generate"]
+
+
+def _box(lo, hi) -> dict[str, Any]:
+    return {"type": "box", "min": [round(float(v), 4) for v in lo], "max": [round(float(v), 4) for v in hi]}
+
+
+def _scene(name: str, dimension: int, size: list[float], start, goal, clearance: float, boxes: list[dict],
+           gamma: float) -> dict[str, Any]:
+    data: dict[str, Any] = {
+        "name": name, "dimension": dimension, "bounds": {"min": [0.0] * dimension, "max": list(map(float, size))},
+        "start": [round(float(v), 4) for v in start], "goal": [round(float(v), 4) for v in goal],
+        "clearance": float(clearance), "field": {"beta": 1.0, "gamma": float(gamma)}, "obstacles": boxes,
+    }
+    if dimension == 2:
+        data["altitude"] = 1.5
+    return data
+
+
+def _point_box_gap(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi))))
+
+
+def forest(dimension: int = 3, seed: int = 0, pillars: int = 12, size: float = 10.0, height: float = 4.0,
+           width: float = 0.5, clearance: float = 0.3, gamma: float = 8.0) -> dict[str, Any]:
+    """Random square pillars (full height in 3-D) between a start at one side and a goal at the other."""
+    rng = np.random.default_rng(seed)
+    dims = [size, size] + ([height] if dimension == 3 else [])
+    z = [1.5] if dimension == 3 else []
+    start = np.array([0.6, size / 2 + rng.uniform(-1, 1)] + z)
+    goal = np.array([size - 0.6, size / 2 + rng.uniform(-1, 1)] + z)
+    boxes: list[dict] = []
+    los: list[np.ndarray] = []
+    tries = 0
+    while len(boxes) < pillars and tries < 200 * pillars:
+        tries += 1
+        w = width * rng.uniform(0.7, 1.4)
+        c = rng.uniform([1.5, 0.5], [size - 1.5, size - 0.5])
+        lo2, hi2 = c - w / 2, c + w / 2
+        lo = np.array(list(lo2) + ([0.0] if dimension == 3 else []))
+        hi = np.array(list(hi2) + ([height] if dimension == 3 else []))
+        if min(_point_box_gap(start, lo, hi), _point_box_gap(goal, lo, hi)) < 3 * clearance:
+            continue
+        # keep a gap of at least 2.5 clearances between pillars so the forest stays passable
+        if any(np.all(np.maximum(lo2 - h[:2], l_[:2] - hi2) < 2.5 * clearance) for l_, h in los):
+            continue
+        los.append((lo, hi))
+        boxes.append(_box(lo, hi))
+    return _scene(f"forest-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+
+
+def maze(dimension: int = 2, seed: int = 0, rows: int = 4, cols: int = 4, cell: float = 2.0, wall: float = 0.2,
+         height: float = 3.0, clearance: float = 0.3, gamma: float = 10.0) -> dict[str, Any]:
+    """A perfect maze (randomised depth-first carving) of ``rows x cols`` cells; start and goal in opposite corners.
+
+    Walls are thin boxes (full height in 3-D, where the ceiling is the workspace bound); the outer wall is the
+    workspace boundary itself.
+    """
+    rng = np.random.default_rng(seed)
+    # walls[r][c] = [east open, north open]
+    east = np.zeros((rows, cols), bool)
+    north = np.zeros((rows, cols), bool)
+    seen = np.zeros((rows, cols), bool)
+    stack = [(0, 0)]
+    seen[0, 0] = True
+    while stack:
+        r, c = stack[-1]
+        nbrs = [(r + dr, c + dc) for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))
+                if 0 <= r + dr < rows and 0 <= c + dc < cols and not seen[r + dr, c + dc]]
+        if not nbrs:
+            stack.pop()
+            continue
+        nr, nc = nbrs[int(rng.integers(len(nbrs)))]
+        if nr == r:
+            east[r, min(c, nc)] = True
+        else:
+            north[min(r, nr), c] = True
+        seen[nr, nc] = True
+        stack.append((nr, nc))
+    zl = [0.0] if dimension == 3 else []
+    zh = [height] if dimension == 3 else []
+    boxes = []
+    half = wall / 2
+    for r in range(rows):
+        for c in range(cols):
+            x1, y0, y1 = (c + 1) * cell, r * cell, (r + 1) * cell
+            if c < cols - 1 and not east[r, c]:
+                boxes.append(_box([x1 - half, max(y0 - half, 0.0)] + zl, [x1 + half, min(y1 + half, rows * cell)] + zh))
+            x0, x1, y1 = c * cell, (c + 1) * cell, (r + 1) * cell
+            if r < rows - 1 and not north[r, c]:
+                boxes.append(_box([max(x0 - half, 0.0), y1 - half] + zl, [min(x1 + half, cols * cell), y1 + half] + zh))
+    z = [height / 2] if dimension == 3 else []
+    start = [cell / 2, cell / 2] + z
+    goal = [(cols - 0.5) * cell, (rows - 0.5) * cell] + z
+    dims = [cols * cell, rows * cell] + zh
+    return _scene(f"maze-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+
+
+def u_trap(dimension: int = 2, seed: int = 0, size: float = 10.0, height: float = 4.0, depth: float = 3.0,
+           mouth: float = 3.0, wall: float = 0.4, clearance: float = 0.3, gamma: float = 6.0) -> dict[str, Any]:
+    """A U-shaped cup opening towards the start, with the goal straight behind it: the gradient walks into it."""
+    rng = np.random.default_rng(seed)
+    depth *= rng.uniform(0.8, 1.2)
+    mouth *= rng.uniform(0.8, 1.2)
+    yc = size / 2 + rng.uniform(-0.8, 0.8)
+    xb = size / 2 + rng.uniform(-0.5, 0.5) + depth / 2       # the bottom of the cup, facing the goal
+    xo = xb - depth                                          # the open side, facing the start
+    zl = [0.0] if dimension == 3 else []
+    zh = [height * 0.75] if dimension == 3 else []
+    boxes = [_box([xb, yc - mouth / 2 - wall] + zl, [xb + wall, yc + mouth / 2 + wall] + zh),
+             _box([xo, yc + mouth / 2] + zl, [xb, yc + mouth / 2 + wall] + zh),
+             _box([xo, yc - mouth / 2 - wall] + zl, [xb, yc - mouth / 2] + zh)]
+    z = [1.5] if dimension == 3 else []
+    start = [max(0.6, xo - 2.5), yc] + z
+    goal = [min(size - 0.6, xb + 2.5), yc] + z
+    dims = [size, size] + ([height] if dimension == 3 else [])
+    return _scene(f"utrap-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+
+
+def window(dimension: int = 3, seed: int = 0, size: float = 10.0, height: float = 5.0, opening: float = 1.4,
+           wall: float = 0.3, clearance: float = 0.3, gamma: float = 8.0) -> dict[str, Any]:
+    """A wall across the whole workspace with one window (a gap in 2-D, a rectangular hole in 3-D) off the line."""
+    rng = np.random.default_rng(seed)
+    xw = size / 2 + rng.uniform(-1.0, 1.0)
+    opening *= rng.uniform(0.9, 1.3)
+    wy = rng.choice([-1, 1]) * rng.uniform(1.5, size / 2 - opening)   # window centre, off the straight line
+    cy = size / 2 + wy
+    x0, x1 = xw - wall / 2, xw + wall / 2
+    y0, y1 = cy - opening / 2, cy + opening / 2
+    if dimension == 2:
+        boxes = [_box([x0, 0.0], [x1, y0]), _box([x0, y1], [x1, size])]
+        start, goal, dims = [1.0, size / 2], [size - 1.0, size / 2], [size, size]
+    else:
+        cz = rng.uniform(1.2, height - 1.2)
+        z0, z1 = cz - opening / 2, cz + opening / 2
+        boxes = [_box([x0, 0.0, 0.0], [x1, y0, height]), _box([x0, y1, 0.0], [x1, size, height]),
+                 _box([x0, y0, 0.0], [x1, y1, z0]), _box([x0, y0, z1], [x1, y1, height])]
+        start, goal, dims = [1.0, size / 2, 1.5], [size - 1.0, size / 2, 1.5], [size, size, height]
+    return _scene(f"window-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+
+
+FAMILIES: dict[str, Callable[..., dict[str, Any]]] = {"forest": forest, "maze": maze, "u_trap": u_trap,
+                                                       "window": window}
+"""The generated families by the name a suite file uses."""
+
+
+def generate(family: str, dimension: int, seed: int, **options: Any) -> dict[str, Any]:
+    """The scene mapping of one member of a family (unvalidated; the suite loader validates it)."""
+    return FAMILIES[family](dimension=dimension, seed=seed, **options)

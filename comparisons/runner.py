@@ -1,0 +1,369 @@
+"""Run a suite: every cell in worker processes (or on a Dask cluster), each under a wall-time budget, rows appended
+to ``results.csv`` as they finish.
+
+Parallelism comes from :class:`concurrent.futures.ProcessPoolExecutor` (local) or :mod:`distributed`
+(``scheduler=ADDRESS``); both call the same :func:`execute`. Inside a worker each cell runs in a child forked from the
+worker, so a cell that exceeds its budget is killed (status ``timeout``) and one that raises or dies is recorded as
+``error: ...``; the worker and the run go on.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+import os
+import pickle
+import select
+import signal
+import sys
+import time
+import traceback
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from comparisons.cells import Cell, peer_available, run_cell
+from comparisons.suite import Suite, load_suite
+
+__all__ = ["COLUMNS", "PACKAGES", "RunSummary", "cells_of", "execute", "run_suite", "read_results"]
+
+log = logging.getLogger(__name__)
+
+PACKAGES = ("casadi", "numpy", "scipy", "cvxpy", "osqp", "clarabel", "ompl", "rotorpy", "minsnap-trajectories",
+            "distributed")
+"""Libraries whose versions go into every row's ``machine`` column (and the report header)."""
+
+COLUMNS = (
+    "suite", "cell", "scene", "scene_index", "family", "seed", "dimension", "obstacles", "clearance_m",
+    "method", "method_index", "kind", "planner", "smoother_solver", "points", "qp_solver", "method_used",
+    "status", "success", "error", "build_time_s", "solve_time_s", "time_s", "planner_time_s", "smoother_time_s",
+    "minsnap_time_s", "wall_time_s", "iterations", "path_points", "segments", "path_length_m", "min_clearance_m",
+    "smoothness", "snap_integral", "duration_s", "feasible", "traj_min_clearance_m", "max_speed_mps",
+    "max_accel_mps2", "violations", "flight", "time_budget_s", "path", "trajectory", "scene_def", "machine",
+)
+"""The columns of ``results.csv``; ``machine`` is last and never empty, so a half-written row is recognised."""
+
+_GRACE_S = 5.0
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What :func:`run_suite` did: cells in the suite, skipped as finished (``--resume``), run, and per status."""
+
+    results_csv: Path
+    total: int
+    resumed: int
+    ran: int
+    ok: int
+    failed: int
+    timeouts: int
+    errors: int
+
+
+def cells_of(suite: Suite) -> list[Cell]:
+    """Every (scene, method) cell of a suite, scenes outer, methods inner."""
+    return [Cell(f"{name}|{m.label}", suite.name, name, data, prov, m, i, j, suite.time_budget_s)
+            for i, (name, data, prov) in enumerate(suite.scenes) for j, m in enumerate(suite.methods)]
+
+
+# ---------------------------------------------------------------------------------------------------- one cell
+def _child(cell: Cell, fd: int) -> None:
+    try:
+        try:
+            payload = ("ok", run_cell(cell))
+        except BaseException as e:  # noqa: BLE001 - everything the cell raises becomes its row
+            tb = traceback.extract_tb(e.__traceback__)
+            where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+            payload = ("error", f"{type(e).__name__}: {e}{where}")
+        data = pickle.dumps(payload)
+        view = memoryview(data)
+        while view:
+            n = os.write(fd, view)
+            view = view[n:]
+    finally:
+        os.close(fd)
+        os._exit(0)
+
+
+def _die_with_parent() -> None:
+    """Linux: have the kernel kill this child when the worker that forked it dies (best effort elsewhere)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _guarded(cell: Cell) -> tuple[str, Any, float]:
+    """Run ``cell`` in a forked child under its budget: ``("ok", row)``, ``("error", msg)`` or ``("timeout", msg)``."""
+    r, w = os.pipe()
+    t0 = time.perf_counter()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        os.close(r)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        _die_with_parent()
+        _child(cell, w)
+    os.close(w)
+    chunks: list[bytes] = []
+    deadline = t0 + cell.time_budget_s
+    timed_out = False
+    try:
+        while True:
+            left = deadline - time.perf_counter()
+            if left <= 0:
+                timed_out = True
+                break
+            ready, _, _ = select.select([r], [], [], min(left, 1.0))
+            if ready:
+                chunk = os.read(r, 1 << 16)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+    finally:
+        os.close(r)
+        if timed_out:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        _, status = os.waitpid(pid, 0)
+    wall = time.perf_counter() - t0
+    if timed_out:
+        return "timeout", f"timeout: killed after the budget of {cell.time_budget_s:g} s", wall
+    try:
+        kind, value = pickle.loads(b"".join(chunks))
+    except Exception:  # noqa: BLE001 - no complete answer: the child died
+        if os.WIFSIGNALED(status):
+            why = f"killed by signal {os.WTERMSIG(status)}"
+        else:
+            why = f"exit code {os.WEXITSTATUS(status)}"
+        return "error", f"the cell's process died ({why})", wall
+    return kind, value, wall
+
+
+def _scene_columns(cell: Cell) -> dict[str, Any]:
+    m = cell.method
+    d = cell.scene
+    return {"suite": cell.suite, "cell": cell.cell_id, "scene": cell.scene_name, "scene_index": cell.scene_index,
+            "family": cell.provenance.get("family", ""), "seed": cell.provenance.get("seed", ""),
+            "dimension": d["dimension"], "obstacles": len(d.get("obstacles", [])), "clearance_m": d["clearance"],
+            "method": m.label, "method_index": cell.method_index, "kind": m.kind,
+            "planner": m.get("planner", m.get("peer", "")), "smoother_solver": m.get("smoother_solver", ""),
+            "points": m.get("points", ""), "qp_solver": m.get("qp_solver", ""), "time_budget_s": cell.time_budget_s}
+
+
+def _peer_missing(cell: Cell) -> str:
+    m = cell.method
+    if m.kind == "ompl" and not peer_available("ompl"):
+        return "ompl"
+    if m.kind == "trajectory-peer" and not peer_available(m.get("peer")):
+        return m.get("peer")
+    return ""
+
+
+def execute(cell: Cell) -> dict[str, Any]:
+    """Run one cell under its budget and return its complete row (every column but ``scene_def`` and ``machine``).
+
+    This is what a worker process or a Dask worker calls; it never raises for a cell that fails.
+    """
+    row: dict[str, Any] = dict.fromkeys(COLUMNS, "")
+    row.update(_scene_columns(cell))
+    missing = _peer_missing(cell)
+    if missing:
+        row.update(status=f"skipped: {missing} is not installed (pip install optplan[peers])", success="")
+        return row
+    kind, value, wall = _guarded(cell)
+    row["wall_time_s"] = wall
+    if kind == "ok":
+        unknown = sorted(set(value) - set(COLUMNS))
+        if unknown:
+            log.debug("cell %s: dropping unknown fields %s", cell.cell_id, unknown)
+        row.update({k: v for k, v in value.items() if k in COLUMNS})
+        b, s = row.get("build_time_s"), row.get("solve_time_s")
+        if isinstance(b, int | float) and isinstance(s, int | float):
+            row["time_s"] = b + s
+    else:
+        row.update(status=kind if kind == "timeout" else "error", success=False,
+                   error=value if kind == "timeout" else f"error: {value}")
+    return row
+
+
+# ---------------------------------------------------------------------------------------------------- CSV
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(round(v, 9))
+    return "" if v is None else str(v)
+
+
+def read_results(results_csv: str | Path) -> list[dict[str, str]]:
+    """The complete rows of a ``results.csv`` (a half-written last row, from an interrupted run, is dropped)."""
+    path = Path(results_csv)
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return [r for r in rows if r.get("machine") and r.get("cell")]
+
+
+class _Writer:
+    def __init__(self, path: Path, existing: list[dict[str, str]], machine: str):
+        self.path, self.machine = path, machine
+        self.scenes_with_def = {r["scene"] for r in existing if r.get("scene_def")}
+        # rewrite the kept rows cleanly (drops a torn last line), then append
+        tmp = path.with_suffix(".csv.tmp")
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
+            w.writeheader()
+            w.writerows(existing)
+        os.replace(tmp, path)
+        self.fh = open(path, "a", newline="")  # noqa: SIM115 - closed in close()
+
+    def write(self, row: dict[str, Any], scene_def: dict) -> None:
+        import json
+
+        if row["scene"] not in self.scenes_with_def:
+            row["scene_def"] = json.dumps(scene_def, separators=(",", ":"))
+            self.scenes_with_def.add(row["scene"])
+        row["machine"] = self.machine
+        buf = io.StringIO()
+        csv.DictWriter(buf, fieldnames=COLUMNS, extrasaction="ignore").writerow({k: _fmt(row.get(k)) for k in COLUMNS})
+        self.fh.write(buf.getvalue())   # one write per row, then flushed: a row is on disk as soon as it is done
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+# ---------------------------------------------------------------------------------------------------- the run
+def _warm_up() -> None:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    try:
+        import optplan.pipeline  # noqa: F401 - import the heavy modules once per worker, before forking cells
+    except Exception as e:  # noqa: BLE001 - a broken import shows up in the cells' rows instead
+        log.debug("warm-up import failed: %s", e)
+
+
+def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
+    ctx = get_context("spawn")
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_warm_up)
+    try:
+        pending = {pool.submit(execute, c): c for c in cells}
+        while pending:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                cell = pending.pop(fut)
+                try:
+                    yield fut.result()
+                except Exception as e:  # noqa: BLE001 - the worker itself broke: record, go on
+                    row = dict.fromkeys(COLUMNS, "")
+                    row.update(_scene_columns(cell), status="error", success=False,
+                               error=f"error: worker failed: {type(e).__name__}: {e}")
+                    yield row
+    finally:
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            if proc.is_alive():
+                proc.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _dask(cells: list[Cell], address: Any) -> Iterable[dict[str, Any]]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as e:
+        from optplan.errors import InputError
+
+        raise InputError("command line", "--scheduler", address,
+                         "needs Dask distributed: pip install 'optplan[cluster]'") from e
+    client = address if isinstance(address, Client) else Client(address)
+    try:
+        futures = [client.submit(execute, c, key=f"optplan-cell-{i}-{abs(hash(c.cell_id))}", pure=False)
+                   for i, c in enumerate(cells)]
+        by_key = {f.key: c for f, c in zip(futures, cells, strict=True)}
+        for fut in as_completed(futures):
+            try:
+                yield fut.result()
+            except Exception as e:  # noqa: BLE001
+                row = dict.fromkeys(COLUMNS, "")
+                row.update(_scene_columns(by_key[fut.key]), status="error", success=False,
+                           error=f"error: dask task failed: {type(e).__name__}: {e}")
+                yield row
+    finally:
+        if not isinstance(address, Client):
+            client.close()
+
+
+def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, jobs: int | None = None,
+              resume: bool = False, scheduler: Any = None, progress: bool = True,
+              only: Iterable[str] | None = None) -> RunSummary:
+    """Run every cell of a suite and append each finished row to ``out_dir/results.csv``.
+
+    Parameters
+    ----------
+    suite : Suite or path
+        A loaded suite or a suite file.
+    out_dir : path
+        Output folder (created); ``results.csv`` lives there.
+    jobs : int, optional
+        Worker processes (default: the number of CPUs). Ignored with ``scheduler``.
+    resume : bool
+        Keep the finished rows of an existing ``results.csv`` and run only the missing cells; without it an
+        existing ``results.csv`` is replaced.
+    scheduler : str or distributed.Client, optional
+        Address of a Dask distributed scheduler (or a client): the cells run there instead of locally.
+    progress : bool
+        Show a progress bar (tqdm) on stderr.
+    only : iterable of str, optional
+        Run only these cell ids (tests, re-runs).
+    """
+    from tqdm import tqdm
+
+    from comparisons._report import machine_header
+
+    if not isinstance(suite, Suite):
+        suite = load_suite(suite)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.csv"
+    cells = cells_of(suite)
+    if only is not None:
+        keep = set(only)
+        cells = [c for c in cells if c.cell_id in keep]
+    existing = read_results(path) if resume else []
+    done = {r["cell"] for r in existing}
+    todo = [c for c in cells if c.cell_id not in done]
+    resumed = len(cells) - len(todo)
+    writer = _Writer(path, existing, machine_header(PACKAGES))
+    counts = {"ok": 0, "failed": 0, "timeout": 0, "error": 0}
+    defs = {c.cell_id: c.scene for c in todo}
+    bar = tqdm(total=len(cells), initial=resumed, desc=f"compare {suite.name}", unit="cell", file=sys.stderr,
+               disable=not progress, dynamic_ncols=True)
+    source = _dask(todo, scheduler) if scheduler is not None else _local(todo, jobs or os.cpu_count() or 1)
+    try:
+        for row in source:
+            writer.write(row, defs[row["cell"]])
+            status = row["status"]
+            key = ("timeout" if status == "timeout" else "error" if status == "error"
+                   else "ok" if row.get("success") is True else "failed")
+            counts[key] += 1
+            bar.set_postfix_str(f"{row['scene']}: {row['method']}: {status[:40]}", refresh=False)
+            bar.update(1)
+    finally:
+        source.close()   # stops the workers (and so their cells) on an interrupt
+        bar.close()
+        writer.close()
+    return RunSummary(path, len(cells), resumed, len(todo), counts["ok"], counts["failed"], counts["timeout"],
+                      counts["error"])
