@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from optplan.cli.export_cmd import add_trajectory_arguments, setpoints_from_args
-from optplan.setpoints import StreamSettings, plan_stream, stream_setpoints
+from optplan.setpoints import StreamSettings, check_setpoints, plan_stream, stream_setpoints
 
 __all__ = ["register"]
 
@@ -35,8 +35,6 @@ def _stream(args: argparse.Namespace) -> int:
     settings = StreamSettings(preroll_s=args.preroll, start_delay_s=args.start_delay, hold_s=args.hold,
                               arm=args.arm, target_system=args.target_system, target_component=args.target_component)
     if args.dry_run:
-        from optplan.setpoints import check_setpoints
-
         check_setpoints(setpoints)
         events = plan_stream(setpoints, settings)
         for ev in events:

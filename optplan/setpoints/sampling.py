@@ -136,8 +136,9 @@ class Setpoints:
 
 
 def sample_times(duration: float, rate_hz: float) -> np.ndarray:
-    """``floor(duration * rate_hz) + 1`` sample times: ``k / rate_hz``, the last one exactly at ``duration``."""
-    m = int(math.floor(duration * rate_hz + 1e-9))
+    """``floor(duration * rate_hz) + 1`` sample times: ``k / rate_hz``, the last one exactly at ``duration``
+    (at least the two ends when the trajectory is shorter than one sample period)."""
+    m = max(int(math.floor(duration * rate_hz + 1e-9)), 1)
     t = np.arange(m + 1, dtype=float) / rate_hz
     t[-1] = duration
     return t

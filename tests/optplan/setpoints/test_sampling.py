@@ -19,6 +19,11 @@ def test_sample_count_and_times(duration, rate):
     assert sp.rate_hz == rate
 
 
+def test_shorter_than_one_period_gives_both_ends():
+    sp = sample_setpoints(line(0.015), 50.0, YawSettings(mode="fixed"))
+    np.testing.assert_array_equal(sp.t, [0.0, 0.015])
+
+
 def test_samples_are_the_trajectory_and_its_derivatives():
     tr = dogleg()
     sp = sample_setpoints(tr, 20.0)
