@@ -1,0 +1,238 @@
+"""Fly a trajectory in RotorPy with its SE(3) geometric controller and judge the flight by exact geometry."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from typing import Any
+
+import numpy as np
+
+from apf import Scene
+from apf.geometry import point_box_distance, polyline_clearance, segment_box_distance
+from optplan.errors import InputError
+from optplan.fly.model import (
+    RotorpyMissing,
+    RotorpyTrajectory,
+    hover_rotor_speed,
+    import_rotorpy,
+    rotorpy_params,
+    rotorpy_world,
+)
+from optplan.fly.result import FlightResult, FlightStatus
+from optplan.fly.settings import FlightSettings
+from optplan.trajectory import Trajectory
+from optplan.vehicle import DEFAULT_VEHICLE, VehicleProfile, load_vehicle
+
+__all__ = ["fly"]
+
+log = logging.getLogger(__name__)
+
+# relative tolerance before a reached value counts as beyond a profile limit (informational)
+_LIMIT_TOLERANCE = 0.05
+# end-of-flight hover: position (m) and speed (m/s) within which the flight counts as arrived
+_ARRIVED_POSITION_M = 0.02
+_ARRIVED_SPEED_MPS = 0.05
+
+
+def _resolve_vehicle(vehicle: VehicleProfile | str | None, scene: Scene) -> VehicleProfile:
+    if isinstance(vehicle, VehicleProfile):
+        return vehicle
+    if vehicle is None:
+        vehicle = scene.vehicle if scene.vehicle is not None else DEFAULT_VEHICLE
+    return load_vehicle(vehicle)
+
+
+def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | None = None,
+        settings: FlightSettings | None = None) -> FlightResult:
+    """Fly ``trajectory`` in RotorPy among the scene's obstacles and report how it went.
+
+    The vehicle model is RotorPy's parameter set scaled to the profile (mass, thrust range; see
+    :func:`optplan.fly.rotorpy_params`), controlled by RotorPy's ``SE3Control`` with the trajectory's position,
+    velocity, acceleration and yaw as feed-forward, simulated at ``settings.sim_rate_hz`` from a hover at the
+    trajectory's start until it hovers at the end (at most ``settle_time_s`` after the trajectory's duration).
+
+    The flight is judged on the flown positions: the tracking error ``|x_flown(t) - x_planned(t)|`` over the
+    trajectory's duration, and the exact minimum distance of the flown polyline to the boxes (x-y only for 2-D
+    scenes) against the collision margin ``clearance - tracking_bound_m``. It succeeds when RotorPy kept the
+    vehicle under control, nothing came closer than the margin, the tracking error stayed within
+    ``tracking_bound_m`` and its mean below ``max_mean_tracking_error_m``.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        The trajectory to fly (3-D ENU; 2-D scenes are flown at their altitude).
+    scene : apf.Scene
+        The obstacles, the clearance, and the bounds.
+    vehicle : VehicleProfile or str, optional
+        A profile or a profile name / YAML file; default the scene's, else ``px4-default``.
+    settings : FlightSettings, optional
+
+    Returns
+    -------
+    FlightResult
+        Status ``NOT_INSTALLED`` (and no figures) when RotorPy cannot be imported.
+    """
+    if not isinstance(trajectory, Trajectory):
+        raise InputError("fly", "trajectory", type(trajectory).__name__, "expected an optplan.trajectory.Trajectory")
+    if not isinstance(scene, Scene):
+        raise InputError("fly", "scene", type(scene).__name__, "expected an apf.Scene (apf.load_scene(path))")
+    if settings is None:
+        settings = FlightSettings()
+    elif not isinstance(settings, FlightSettings):
+        raise InputError("fly", "settings", type(settings).__name__, "expected FlightSettings or None")
+    profile = _resolve_vehicle(vehicle, scene)
+    bound = settings.tracking_bound_m
+    margin = (max(scene.clearance - bound, 0.0) if settings.collision_margin_m is None
+              else settings.collision_margin_m)
+    common = dict(tracking_bound_m=bound, collision_margin_m=margin, clearance_m=scene.clearance,
+                  vehicle=profile.name, model=settings.base_model)
+    try:
+        import_rotorpy()
+    except RotorpyMissing as e:
+        log.warning("%s", e)
+        return FlightResult(FlightStatus.NOT_INSTALLED, reason=str(e), **common)
+
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.environments import Environment
+    from rotorpy.simulate import ExitStatus
+    from rotorpy.vehicles.multirotor import Multirotor
+    from scipy.spatial.transform import Rotation
+
+    t0 = time.perf_counter()
+    params = rotorpy_params(profile, settings.base_model)
+    world = rotorpy_world(scene, settings)
+    reference = RotorpyTrajectory(trajectory, settings)
+    start = reference.update(0.0)
+    initial_state = {
+        "x": np.asarray(start["x"], dtype=float), "v": np.asarray(start["x_dot"], dtype=float),
+        "q": Rotation.from_euler("z", start["yaw"]).as_quat(), "w": np.zeros(3), "wind": np.zeros(3),
+        "rotor_speeds": np.full(params["num_rotors"], hover_rotor_speed(params)),
+    }
+    multirotor = Multirotor(params, initial_state=initial_state, aero=settings.aero)
+    controller = SE3Control(params)
+    env = Environment(vehicle=multirotor, controller=controller, trajectory=reference, world=world,
+                      sim_rate=int(round(settings.sim_rate_hz)), safety_margin=margin)
+    T = trajectory.duration
+    x_end = trajectory.evaluate(T)[0]
+
+    def arrived(t: float, state: dict[str, Any]):
+        if (t >= T and np.linalg.norm(state["x"] - x_end) < _ARRIVED_POSITION_M
+                and np.linalg.norm(state["v"]) < _ARRIVED_SPEED_MPS):
+            return ExitStatus.COMPLETE
+        return None
+
+    build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    try:
+        with np.errstate(all="ignore"):
+            out = env.run(t_final=T + settings.settle_time_s, terminate=arrived)
+    except (ValueError, FloatingPointError, ArithmeticError, np.linalg.LinAlgError) as e:
+        solve = time.perf_counter() - t1
+        log.warning("RotorPy failed during the flight: %s", e)
+        return FlightResult(FlightStatus.DIVERGED, reason=f"diverged: RotorPy failed during the flight ({e})",
+                            exit=f"error: {e}", build_time_s=build, solve_time_s=solve, **common)
+    solve = time.perf_counter() - t1
+    return _judge(out, trajectory, scene, profile, params, settings, margin, common, build, solve, ExitStatus)
+
+
+def _judge(out: dict[str, Any], trajectory: Trajectory, scene: Scene, profile: VehicleProfile,
+           params: dict[str, Any], settings: FlightSettings, margin: float, common: dict[str, Any],
+           build: float, solve: float, exit_status_type: Any) -> FlightResult:
+    from scipy.spatial.transform import Rotation
+
+    t = np.asarray(out["time"], dtype=float)
+    state = out["state"]
+    flown = np.asarray(state["x"], dtype=float).reshape(-1, 3)
+    exit_status = out["exit"]
+    exit_text = exit_status.value if exit_status is not None else ""
+    planned = trajectory.evaluate(t, 0)
+    error = np.linalg.norm(flown - planned, axis=1)
+    finite = bool(np.all(np.isfinite(flown)))
+    T = trajectory.duration
+    during = t <= T + 1e-9
+    err_mean = float(np.mean(error[during])) if finite else float("inf")
+    err_max = float(np.max(error[during])) if finite else float("inf")
+
+    # peaks actually reached
+    v = np.asarray(state["v"], dtype=float).reshape(-1, 3)
+    speed_xy = np.hypot(v[:, 0], v[:, 1])
+    accel = np.gradient(v, t, axis=0) if len(t) > 2 else np.zeros_like(v)
+    accel_xy = np.hypot(accel[:, 0], accel[:, 1])
+    z_body = Rotation.from_quat(np.asarray(state["q"], dtype=float).reshape(-1, 4)).as_matrix()[:, :, 2]
+    tilt = np.degrees(np.arccos(np.clip(z_body[:, 2], -1.0, 1.0)))
+    rotor = np.asarray(state["rotor_speeds"], dtype=float).reshape(len(t), -1)
+    thrust_n = params["k_eta"] * np.sum(rotor ** 2, axis=1)
+    thrust = thrust_n / (profile.mass * 9.81) * profile.hover_thrust
+    w = np.asarray(state["w"], dtype=float).reshape(-1, 3)
+    body_rate = np.degrees(np.hypot(w[:, 0], w[:, 1]))
+
+    def peak(a: np.ndarray) -> float:
+        return float(np.nanmax(a)) if a.size and finite else float("nan")
+
+    reached = {"speed_xy": (peak(speed_xy), profile.max_speed_xy), "speed_up": (peak(v[:, 2]), profile.max_speed_up),
+               "speed_down": (peak(-v[:, 2]), profile.max_speed_down),
+               "accel_xy": (peak(accel_xy), profile.max_accel_xy),
+               "accel_up": (peak(accel[:, 2]), profile.max_accel_up),
+               "accel_down": (peak(-accel[:, 2]), profile.max_accel_down),
+               "tilt": (peak(tilt), profile.max_tilt_deg), "thrust": (peak(thrust), profile.max_thrust),
+               "body_rate": (peak(body_rate), profile.max_body_rate_deg)}
+    exceeded = tuple(k for k, (got, lim) in reached.items() if np.isfinite(got) and got > lim * (1 + _LIMIT_TOLERANCE)
+                     - (0.01 if k == "thrust" else 0.0))
+
+    # clearance as flown, exact
+    d = scene.dimension
+    pts = flown[:, :d] if finite else flown[np.all(np.isfinite(flown), axis=1), :d]
+    if scene.obstacles and len(pts):
+        seg_clear = polyline_clearance(pts, scene.lo, scene.hi)
+        min_clear = float(np.min(seg_clear))
+    else:
+        seg_clear = np.full(max(len(pts) - 1, 1), np.inf)
+        min_clear = float("inf")
+    rotorpy_collision = exit_status is not None and exit_status.name == "COLLISION"
+    geometric_collision = min_clear < margin
+    collision = geometric_collision or rotorpy_collision
+
+    figures = dict(exit=exit_text, collision=collision, rotorpy_collision=rotorpy_collision,
+                   tracking_error_mean_m=err_mean, tracking_error_max_m=err_max, min_clearance_m=min_clear,
+                   peak_speed_mps=peak(np.linalg.norm(v, axis=1)), peak_accel_mps2=peak(np.linalg.norm(accel, axis=1)),
+                   peak_tilt_deg=peak(tilt), peak_thrust=peak(thrust), peak_body_rate_deg=peak(body_rate),
+                   limits_exceeded=exceeded, t=t, flown=flown, planned=planned, tracking_error=error,
+                   build_time_s=build, solve_time_s=solve, **common)
+
+    failed_exits = {"INF_VALUE", "NAN_VALUE", "OVER_SPEED", "OVER_SPIN", "FLY_AWAY"}
+    bound = settings.tracking_bound_m
+    if (exit_status is not None and exit_status.name in failed_exits) or not finite:
+        t_stop = float(t[-1]) if len(t) else 0.0
+        status, reason = FlightStatus.DIVERGED, f"diverged: {exit_text or 'non-finite state'} (at t={t_stop:.2f} s)"
+    elif collision:
+        status, reason = FlightStatus.COLLISION, _collision_reason(pts, t, seg_clear, scene, margin, exit_text,
+                                                                   geometric_collision)
+    elif err_max > bound or err_mean >= settings.max_mean_tracking_error_m:
+        k = int(np.argmax(np.where(during, error, -np.inf)))
+        status = FlightStatus.POOR_TRACKING
+        reason = (f"poor tracking: mean error {err_mean:.3f} m (limit {settings.max_mean_tracking_error_m} m), "
+                  f"max {err_max:.3f} m at t={t[k]:.2f} s (bound {bound} m)")
+    else:
+        status, reason = FlightStatus.OK, "ok"
+    log.info("flight of %s in %s: %s; tracking mean %.3f m, max %.3f m; clearance as flown %.3f m (margin %.3f m)",
+             profile.name, scene.name, reason, err_mean, err_max, min_clear, margin)
+    return FlightResult(status, reason=reason, **figures)
+
+
+def _collision_reason(pts: np.ndarray, t: np.ndarray, seg_clear: np.ndarray, scene: Scene, margin: float,
+                      exit_text: str, geometric: bool) -> str:
+    if not geometric:
+        return f"collision: RotorPy stopped the flight at t={t[-1]:.2f} s ({exit_text})"
+    if len(pts) == 1:
+        i, dist = 0, point_box_distance(pts, scene.lo, scene.hi)[0]
+    else:
+        i = int(np.argmax(seg_clear < margin))
+        dist = segment_box_distance(pts[i:i + 1], pts[i + 1:i + 2], scene.lo, scene.hi)[0]
+    box = int(np.argmin(dist))
+    when = float(t[min(i, len(t) - 1)])
+    if math.isfinite(dist[box]) and dist[box] < 0:
+        return f"collision: flown path entered obstacles[{box}] at t={when:.2f} s"
+    return (f"collision: flown path came {dist[box]:.3f} m from obstacles[{box}] at t={when:.2f} s "
+            f"(margin {margin:.3f} m = clearance {scene.clearance} m - tracking bound)")

@@ -1,0 +1,216 @@
+"""What RotorPy is given: a vehicle model from a profile, a world from a scene, a trajectory it can follow.
+
+Vehicle model (:func:`rotorpy_params`)
+    RotorPy's own parameter set (``hummingbird_params``, 0.5 kg, or ``crazyflie_params``, 30 g) scaled to the
+    profile's mass as a dynamically similar vehicle: with ``r = mass / base mass`` and ``s = r ** (1/3)``,
+    lengths (rotor positions, the yaw-moment arm ``k_m / k_eta``) scale by ``s``, inertia by ``r s^2``, and
+    every force coefficient (``k_eta``, frame drag ``c_D*``, rotor drag ``k_d``, ``k_z``, ``k_h``, ``k_flap``
+    times ``s``) by ``r``, so at the same rotor speed every force per unit weight is the base vehicle's.
+    From the profile: ``mass``, and the thrust range: the rotor speed limits are set so that the collective
+    thrust spans ``mass g min_thrust / hover_thrust`` .. ``mass g max_thrust / hover_thrust`` (PX4's
+    normalised thrust taken as proportional to force, hover at ``hover_thrust``). From RotorPy: the shape of the
+    inertia, motor time constant ``tau_m``, rotor layout and the attitude gains. The profile's tilt, speed,
+    acceleration and rate limits are not actuator limits in RotorPy: the flight reports what was reached
+    against them.
+World (:func:`rotorpy_world`)
+    The scene's boxes as RotorPy blocks; 2-D scenes extrude every box from the ground (z = 0) to
+    ``altitude + extrude_height_m``. The world's bounds are the scene's grown by ``bounds_margin_m``.
+Trajectory (:class:`RotorpyTrajectory`)
+    optplan's trajectory under RotorPy's interface ``update(t)``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from apf import Scene
+from optplan.errors import InputError, OptplanError
+from optplan.fly.settings import BASE_MODELS, FlightSettings
+from optplan.trajectory import Trajectory
+from optplan.vehicle import VehicleProfile
+
+__all__ = ["RotorpyTrajectory", "rotorpy_params", "rotorpy_world", "RotorpyMissing", "import_rotorpy"]
+
+INSTALL_HINT = "pip install 'optplan[sim]'"
+
+
+class RotorpyMissing(OptplanError, ImportError):
+    """RotorPy (the ``sim`` extra) cannot be imported."""
+
+
+def import_rotorpy() -> Any:
+    """Import and return the :mod:`rotorpy` package, or raise :class:`RotorpyMissing` with the install hint."""
+    try:
+        import rotorpy
+        import rotorpy.controllers.quadrotor_control  # noqa: F401
+        import rotorpy.environments  # noqa: F401
+        import rotorpy.vehicles.multirotor  # noqa: F401
+        import rotorpy.world  # noqa: F401
+    except ImportError as e:
+        raise RotorpyMissing(f"rotorpy is not installed ({e}): {INSTALL_HINT}") from e
+    return rotorpy
+
+
+def _base_params(base: str) -> dict[str, Any]:
+    if base not in BASE_MODELS:
+        raise InputError("rotorpy_params", "base", base, f"expected one of {', '.join(BASE_MODELS)}")
+    import_rotorpy()
+    if base == "hummingbird":
+        from rotorpy.vehicles.hummingbird_params import quad_params
+    else:
+        from rotorpy.vehicles.crazyflie_params import quad_params
+    return dict(quad_params)
+
+
+def rotorpy_params(vehicle: VehicleProfile, base: str = "hummingbird") -> dict[str, Any]:
+    """RotorPy ``quad_params`` for a vehicle profile (see the module notes for what comes from where).
+
+    Parameters
+    ----------
+    vehicle : VehicleProfile
+        Gives the mass and the thrust range (``min_thrust``, ``hover_thrust``, ``max_thrust``).
+    base : str
+        RotorPy parameter set to scale: ``"hummingbird"`` or ``"crazyflie"``.
+
+    Returns
+    -------
+    dict
+        A fresh parameter dictionary for ``Multirotor`` and ``SE3Control``.
+    """
+    p = _base_params(base)
+    r = vehicle.mass / p["mass"]
+    s = r ** (1.0 / 3.0)
+    p["mass"] = vehicle.mass
+    for key in ("Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz"):
+        p[key] = p[key] * r * s * s
+    p["rotor_pos"] = {k: np.asarray(v, dtype=float) * s for k, v in p["rotor_pos"].items()}
+    if "rotor_radius" in p:
+        p["rotor_radius"] = p["rotor_radius"] * s
+    for key in ("c_Dx", "c_Dy", "c_Dz", "k_d", "k_z", "k_h"):
+        if key in p:
+            p[key] = p[key] * r
+    if "k_flap" in p:
+        p["k_flap"] = p["k_flap"] * r * s
+    p["k_eta"] = p["k_eta"] * r
+    p["k_m"] = p["k_m"] * r * s
+    g = 9.81  # RotorPy's own gravity
+    n = p["num_rotors"]
+    hover_force = vehicle.mass * g / n
+    p["rotor_speed_min"] = math.sqrt(hover_force * vehicle.min_thrust / vehicle.hover_thrust / p["k_eta"])
+    p["rotor_speed_max"] = math.sqrt(hover_force * vehicle.max_thrust / vehicle.hover_thrust / p["k_eta"])
+    p["motor_noise_std"] = 0.0
+    return p
+
+
+def hover_rotor_speed(params: dict[str, Any]) -> float:
+    """Rotor speed at hover, rad/s."""
+    return math.sqrt(params["mass"] * 9.81 / params["num_rotors"] / params["k_eta"])
+
+
+def world_dict(scene: Scene, settings: FlightSettings | None = None) -> dict[str, Any]:
+    """The RotorPy world map of a scene: ``{"bounds": {"extents": [...]}, "blocks": [{"extents": ...}]}``."""
+    settings = settings or FlightSettings()
+    m = settings.bounds_margin_m
+    if scene.dimension == 3:
+        lo_b, hi_b = scene.bounds_min, scene.bounds_max
+        blocks = [(b.lo, b.hi) for b in scene.obstacles]
+    else:
+        top = scene.altitude + settings.extrude_height_m
+        lo_b = np.array([scene.bounds_min[0], scene.bounds_min[1], min(0.0, scene.altitude)])
+        hi_b = np.array([scene.bounds_max[0], scene.bounds_max[1], top])
+        blocks = [(np.array([b.lo[0], b.lo[1], 0.0]), np.array([b.hi[0], b.hi[1], top])) for b in scene.obstacles]
+
+    def extents(lo: np.ndarray, hi: np.ndarray) -> list[float]:
+        return [float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2])]
+
+    return {"bounds": {"extents": extents(lo_b - m, hi_b + m)},
+            "blocks": [{"extents": extents(lo, hi), "color": [1, 0, 0]} for lo, hi in blocks]}
+
+
+def rotorpy_world(scene: Scene, settings: FlightSettings | None = None):
+    """A RotorPy ``World`` holding the scene's boxes (2-D scenes extruded; see the module notes)."""
+    import_rotorpy()
+    from rotorpy.world import World
+
+    return World(world_dict(scene, settings))
+
+
+def _gaussian_smooth(y: np.ndarray, sigma_samples: float) -> np.ndarray:
+    """Gaussian smoothing with the ends held (edge padding)."""
+    if sigma_samples <= 0.5:
+        return y.copy()
+    half = int(math.ceil(4 * sigma_samples))
+    k = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma_samples) ** 2)
+    k /= k.sum()
+    padded = np.concatenate([np.full(half, y[0]), y, np.full(half, y[-1])])
+    return np.convolve(padded, k, mode="valid")
+
+
+class RotorpyTrajectory:
+    """optplan's :class:`~optplan.trajectory.Trajectory` under RotorPy's trajectory interface.
+
+    ``update(t)`` gives the flat outputs ``x, x_dot, x_ddot, x_dddot, x_ddddot`` (shape (3,), ENU, SI) straight
+    from the polynomial, and ``yaw, yaw_dot, yaw_ddot`` (rad, rad/s, rad/s^2). Before 0 and after the end the
+    trajectory holds its end state (RotorPy asks for ``t = inf`` to find the end).
+
+    Yaw: ``"zero"`` is a constant 0 (east). ``"velocity"`` follows ``atan2(vy, vx)`` wherever the horizontal
+    speed is at least ``hover_speed_mps``, and holds the nearest such heading elsewhere (before the first move
+    the first heading, after the last the last one); the unwrapped heading sampled at 100 Hz is smoothed by a
+    Gaussian of ``yaw_smoothing_s`` and interpolated by a C2 cubic spline, whose exact first and second
+    derivatives are ``yaw_dot`` and ``yaw_ddot``: the three are consistent by construction.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    settings : FlightSettings, optional
+        Uses ``yaw``, ``hover_speed_mps`` and ``yaw_smoothing_s``.
+    """
+
+    def __init__(self, trajectory: Trajectory, settings: FlightSettings | None = None):
+        if not isinstance(trajectory, Trajectory):
+            raise InputError("RotorpyTrajectory", "trajectory", type(trajectory).__name__,
+                             "expected an optplan.trajectory.Trajectory")
+        self.trajectory = trajectory
+        self.settings = settings or FlightSettings()
+        self._spline = None
+        if self.settings.yaw == "velocity":
+            self._spline = self._fit_yaw()
+
+    def _fit_yaw(self):
+        from scipy.interpolate import CubicSpline
+
+        T = self.trajectory.duration
+        n = max(int(math.ceil(T * 100.0)) + 1, 4)
+        t = np.linspace(0.0, T, n)
+        v = self.trajectory.evaluate(t, 1)
+        speed = np.hypot(v[:, 0], v[:, 1])
+        moving = speed >= self.settings.hover_speed_mps
+        if not np.any(moving):
+            return None
+        heading = np.arctan2(v[:, 1], v[:, 0])
+        idx = np.nonzero(moving)[0]
+        # hold the nearest moving heading where hovering: forward fill, then back fill before the first move
+        nearest = np.maximum.accumulate(np.where(moving, np.arange(n), -1))
+        nearest[nearest < 0] = idx[0]
+        yaw = np.unwrap(heading[nearest])
+        yaw = _gaussian_smooth(yaw, self.settings.yaw_smoothing_s * (n - 1) / T)
+        return CubicSpline(t, yaw, bc_type="clamped")
+
+    def yaw(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Yaw, yaw rate and yaw acceleration at times ``t`` (clipped to the trajectory), each shape (n,)."""
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.trajectory.duration)
+        if self._spline is None:
+            z = np.zeros_like(t)
+            return z, z.copy(), z.copy()
+        return self._spline(t), self._spline(t, 1), self._spline(t, 2)
+
+    def update(self, t: float) -> dict[str, Any]:
+        """RotorPy's flat outputs at time ``t``, seconds (``inf`` gives the end state)."""
+        t = float(min(max(t, 0.0), self.trajectory.duration))
+        out = {name: value[0] for name, value in self.trajectory.state(t).items()}
+        yaw, yaw_dot, yaw_ddot = self.yaw(t)
+        out.update(yaw=float(yaw[0]), yaw_dot=float(yaw_dot[0]), yaw_ddot=float(yaw_ddot[0]))
+        return out
