@@ -298,8 +298,13 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     """
     check_setpoints(setpoints, vehicle)
     events = plan_stream(setpoints, settings)
+    # pack everything up front (sequence numbers in send order) so that sending is one socket write each
+    sink = _Collector()
+    packer = mavlink2.MAVLink(sink, srcSystem=settings.source_system, srcComponent=settings.source_component)
+    for ev in events:
+        packer.send(ev.message)
+    packets = sink.chunks
     conn, owned = _open(connection, settings)
-    packer = mavlink2.MAVLink(conn, srcSystem=settings.source_system, srcComponent=settings.source_component)
     sent: list[tuple[float, str]] = []
     lateness = 0.0
     interrupted = False
@@ -307,12 +312,12 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
              len(setpoints), setpoints.rate_hz)
     try:
         start = clock()
-        for ev in events:
+        for ev, packet in zip(events, packets, strict=True):
             due = start + ev.time_s
             while (now := clock()) < due:
                 sleep(min(due - now, 0.05))
             try:
-                packer.send(ev.message)
+                conn.write(packet)
             except OSError as e:
                 raise StreamError(f"sending {ev.kind} failed: {e}") from e
             sent_at = clock()
