@@ -146,6 +146,7 @@ def _run_optplan(scene: Scene, method: Method) -> dict[str, Any]:
         "solve_time_s": sum(float(s.solve_time_s) for s in stages),
         "planner_time_s": res.timings_s.get("planner", ""), "smoother_time_s": res.timings_s.get("smoother", ""),
         "minsnap_time_s": res.timings_s.get("minsnap", ""), "iterations": res.planner.iterations,
+        "planner_length_m": _length(res.planner.path),
         "method_used": res.planner.method,
     }
     row.update(_path_metrics(scene, res.final_path))
@@ -164,6 +165,9 @@ def _run_ompl(scene: Scene, method: Method) -> dict[str, Any]:
     """OMPL planner with simplification; validity = exact clearance of the state, fine motion resolution."""
     from ompl import base as ob
     from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_WARN)   # OMPL logs every query on stderr; the row holds the outcome
 
     d = scene.dimension
     lo, hi, clearance = scene.lo, scene.hi, scene.clearance
@@ -214,7 +218,7 @@ def _run_ompl(scene: Scene, method: Method) -> dict[str, Any]:
     row.update(_path_metrics(scene, path))
     ok = _path_ok(scene, path)
     row.update(status="ok" if ok else f"simplified path breaks the clearance (exact min "
-                                      f"{row['min_clearance_m']:.3f} m < {clearance} m)", success=ok)
+                                      f"{row['min_clearance_m']:.5f} m < {clearance} m)", success=ok)
     return row
 
 

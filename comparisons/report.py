@@ -1,0 +1,394 @@
+"""The comparison report, from ``results.csv`` alone: ``report.md`` and the figures it embeds.
+
+The same ``results.csv`` always gives the same ``report.md`` (nothing in it comes from the machine that writes the
+report: the header is the ``machine`` column the runner stored). Summaries are shifted geometric means
+``exp(mean(log(x + s))) - s`` with the shift ``s`` given in each table's note.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from comparisons.runner import read_results
+
+__all__ = ["write_report", "shifted_geometric_mean", "PAPER_MATLAB_S"]
+
+log = logging.getLogger(__name__)
+
+PAPER_MATLAB_S = {"sz": 0.82, "mip": 2.17}
+"""The paper's own run times (MATLAB tic/toc, its 3-D configuration): safe zones 0.82 s, moving points 2.17 s."""
+
+TIME_SHIFT_S = 0.01
+LENGTH_SHIFT_M = 1.0
+_FIG_DPI = 72
+
+
+def shifted_geometric_mean(values: Sequence[float], shift: float) -> float:
+    """``exp(mean(log(x + shift))) - shift`` of the finite values (``nan`` when there are none)."""
+    x = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if x.size == 0:
+        return math.nan
+    return float(np.exp(np.mean(np.log(np.maximum(x + shift, 1e-300)))) - shift)
+
+
+def _f(row: dict, key: str) -> float:
+    v = row.get(key, "")
+    try:
+        return float(v) if v not in ("", None) else math.nan
+    except ValueError:
+        return math.nan
+
+
+def _ok(row: dict) -> bool:
+    return row.get("success") == "true"
+
+
+def _skipped(row: dict) -> bool:
+    return row.get("status", "").startswith("skipped")
+
+
+def _n(x: float, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    if isinstance(x, float) and math.isinf(x):
+        return "∞"
+    if abs(x) >= 1e4 or (0 < abs(x) < 1e-3):
+        return f"{x:.{digits - 1}e}"
+    return f"{x:.{digits}g}" if abs(x) < 1 else f"{x:.{max(digits - len(str(int(abs(x)))), 0)}f}" \
+        if abs(x) < 10 ** digits else f"{x:.0f}"
+
+
+def _ms(x: float) -> str:
+    return "–" if math.isnan(x) else f"{x * 1e3:.1f}" if x < 10 else f"{x * 1e3:.0f}"
+
+
+def _cell_text(s: str, width: int = 70) -> str:
+    s = s.replace("|", "/").replace("\n", " ")
+    return s if len(s) <= width else s[: width - 1] + "…"
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------- figures
+def _scene_def(rows: list[dict], scene: str) -> dict | None:
+    for r in rows:
+        if r["scene"] == scene and r.get("scene_def"):
+            return json.loads(r["scene_def"])
+    return None
+
+
+def _colors(methods: list[str]) -> dict[str, str]:
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10"]
+    return {m: matplotlib.colors.to_hex(cmap(i % 10)) for i, m in enumerate(methods)}
+
+
+def _draw_scene(ax, scene: dict, rows: list[dict], colors: dict[str, str]) -> None:
+    from matplotlib.patches import Rectangle
+
+    lo, hi = scene["bounds"]["min"], scene["bounds"]["max"]
+    for b in scene.get("obstacles", []):
+        ax.add_patch(Rectangle(b["min"][:2], b["max"][0] - b["min"][0], b["max"][1] - b["min"][1],
+                               facecolor="0.55", edgecolor="0.3", lw=0.5))
+    for r in rows:
+        key = "trajectory" if r.get("trajectory") else "path"
+        if not r.get(key):
+            continue
+        p = np.array(json.loads(r[key]), dtype=float)
+        ax.plot(p[:, 0], p[:, 1], color=colors[r["method"]], lw=1.2 if _ok(r) else 0.8,
+                ls="-" if _ok(r) else ":", label=r["method"])
+    ax.plot(*scene["start"][:2], "o", color="green", ms=4)
+    ax.plot(*scene["goal"][:2], "*", color="red", ms=6)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_title(f"{scene['name']} ({scene['dimension']}-D{', top view' if scene['dimension'] == 3 else ''})",
+                 fontsize=8)
+    ax.tick_params(labelsize=6)
+
+
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, dpi=_FIG_DPI, metadata={"Software": None})
+
+
+def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: Path,
+             per_sheet: int = 12) -> dict[str, list[str]]:
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    colors = _colors(methods)
+    out: dict[str, list[str]] = {"scenes": [], "times": [], "scaling": []}
+    by_scene = defaultdict(list)
+    for r in rows:
+        by_scene[r["scene"]].append(r)
+    for k in range(0, len(scenes), per_sheet):
+        chunk = scenes[k: k + per_sheet]
+        cols = min(4, len(chunk))
+        nrow = math.ceil(len(chunk) / cols)
+        fig, axes = plt.subplots(nrow, cols, figsize=(3.0 * cols, 2.9 * nrow + 0.6), squeeze=False)
+        for ax, name in zip(axes.flat, chunk, strict=False):
+            d = _scene_def(rows, name)
+            if d is not None:
+                _draw_scene(ax, d, by_scene[name], colors)
+        for ax in list(axes.flat)[len(chunk):]:
+            ax.axis("off")
+        handles = [plt.Line2D([], [], color=colors[m], lw=1.5) for m in methods]
+        fig.legend(handles, methods, loc="lower center", ncol=min(4, len(methods)), fontsize=7, frameon=False)
+        fig.tight_layout(rect=(0, 0.06 if nrow > 1 else 0.12, 1, 1))
+        name = f"scenes-{k // per_sheet + 1}.png"
+        _save(fig, fig_dir / name)
+        plt.close(fig)
+        out["scenes"].append(name)
+
+    # time bars: shifted geometric mean of build and solve time per method
+    ran = [r for r in rows if not _skipped(r)]
+    ms = [m for m in methods if any(r["method"] == m for r in ran)]
+    if ms:
+        build = [shifted_geometric_mean([_f(r, "build_time_s") for r in ran if r["method"] == m], TIME_SHIFT_S)
+                 for m in ms]
+        solve = [shifted_geometric_mean([_f(r, "solve_time_s") for r in ran if r["method"] == m], TIME_SHIFT_S)
+                 for m in ms]
+        fig, ax = plt.subplots(figsize=(7, 0.35 * len(ms) + 1.2))
+        y = np.arange(len(ms))
+        b = np.nan_to_num(build)
+        s = np.nan_to_num(solve)
+        ax.barh(y, b, color="0.6", label="build")
+        ax.barh(y, s, left=b, color="tab:blue", label="solve")
+        ax.set_yticks(y, ms, fontsize=7)
+        ax.invert_yaxis()
+        ax.set_xlabel(f"seconds (shifted geometric mean over scenes, shift {TIME_SHIFT_S} s)", fontsize=8)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        _save(fig, fig_dir / "times.png")
+        plt.close(fig)
+        out["times"].append("times.png")
+
+    # scaling: time against smoothed points, and minimum-snap time against segments (log-log)
+    opt = [r for r in ran if r["kind"] == "optplan" and _ok(r)]
+    curves = []
+    pts = sorted({int(r["points"]) for r in opt if r.get("points") not in ("", "0")})
+    if len(pts) > 1:
+        curves.append(("points", "smoother_time_s", "smoothed points N", "smoother time, s"))
+    if len({r.get("segments") for r in ran if r.get("segments")}) > 2:
+        curves.append(("segments", "minsnap_time_s", "minimum-snap segments", "trajectory time, s"))
+    if curves:
+        fig, axes = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.6), squeeze=False)
+        for ax, (xk, yk, xl, yl) in zip(axes.flat, curves, strict=True):
+            groups = defaultdict(list)
+            for r in ran:
+                if not _ok(r) or math.isnan(_f(r, xk)) or math.isnan(_f(r, yk)) or _f(r, xk) <= 0:
+                    continue
+                label = r["method"] if xk == "segments" else r["method"].rsplit("/", 1)[0]
+                groups[label].append((_f(r, xk), _f(r, yk)))
+            for label in sorted(groups):
+                xy = np.array(sorted(groups[label]))
+                if xk == "points":   # one point per N: the shifted geometric mean over scenes
+                    xs = sorted(set(xy[:, 0]))
+                    xy = np.array([(x, shifted_geometric_mean(xy[xy[:, 0] == x, 1], TIME_SHIFT_S)) for x in xs])
+                    ax.plot(xy[:, 0], xy[:, 1], "o-", ms=3, label=label)
+                else:
+                    ax.plot(xy[:, 0], xy[:, 1], "o", ms=3, label=label)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel(xl, fontsize=8)
+            ax.set_ylabel(yl, fontsize=8)
+            ax.legend(fontsize=6)
+            ax.grid(True, which="both", lw=0.3)
+        fig.tight_layout()
+        _save(fig, fig_dir / "scaling.png")
+        plt.close(fig)
+        out["scaling"].append("scaling.png")
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------- tables
+def _headline(rows: list[dict], methods: list[str], scenes: list[str]) -> list[str]:
+    ran = [r for r in rows if not _skipped(r)]
+    solved_by_all = [s for s in scenes
+                     if all(any(r["scene"] == s and r["method"] == m and _ok(r) for r in ran)
+                            for m in methods if any(r["method"] == m for r in ran))]
+    body = []
+    for m in methods:
+        mr = [r for r in rows if r["method"] == m]
+        if all(_skipped(r) for r in mr):
+            body.append([m, str(len(mr)), "skipped", "–", "–", "–", "–", "–", "–", "–", "–"])
+            continue
+        mr = [r for r in mr if not _skipped(r)]
+        ok = [r for r in mr if _ok(r)]
+        # failed cells count at their time; timeouts and errors at the budget
+        t = [(_f(r, "time_s") if not math.isnan(_f(r, "time_s")) else _f(r, "time_budget_s")) for r in mr]
+        common = [r for r in ok if r["scene"] in solved_by_all]
+        trajs = [r for r in mr if r.get("feasible") in ("true", "false")]
+        body.append([
+            m, str(len(mr)), f"{len(ok)}/{len(mr)}",
+            str(sum(r["status"] in ("timeout", "error") for r in mr)),
+            _ms(shifted_geometric_mean(t, TIME_SHIFT_S)),
+            _ms(shifted_geometric_mean([_f(r, "build_time_s") for r in mr], TIME_SHIFT_S)),
+            _ms(shifted_geometric_mean([_f(r, "solve_time_s") for r in mr], TIME_SHIFT_S)),
+            _n(shifted_geometric_mean([_f(r, "path_length_m") for r in common], LENGTH_SHIFT_M)),
+            _n(min([_f(r, "min_clearance_m") for r in ok], default=math.nan)),
+            _n(min([_f(r, "traj_min_clearance_m") for r in trajs], default=math.nan)),
+            f"{sum(r['feasible'] == 'true' for r in trajs)}/{len(trajs)}" if trajs else "–",
+            _n(shifted_geometric_mean([_f(r, "duration_s") for r in ok], 1.0)),
+        ])
+    head = ["method", "cells", "success", "timeouts + errors", "time ms (SGM)", "build ms", "solve ms",
+            f"length m (SGM, {len(solved_by_all)} common scenes)", "worst path clearance m (successes)",
+            "worst trajectory clearance m",
+            "feasible trajectories", "duration s (SGM)"]
+    note = (f"Shifted geometric means (SGM): times with shift {TIME_SHIFT_S} s over every cell that ran (a timeout "
+            f"or error counts at the cell budget), lengths with shift {LENGTH_SHIFT_M} m over the scenes every "
+            "method solved, durations with shift 1 s over successes. Clearance is the exact distance of the final "
+            "geometric path's segments to the boxes; 'feasible' is optplan.minsnap.check_feasibility of the "
+            "trajectory (clearance, bounds and every vehicle limit) for methods that make one.")
+    return _table(head, body) + ["", note]
+
+
+def _paper_table(rows: list[dict]) -> list[str]:
+    paper = [r for r in rows if r["kind"] == "optplan" and r["scene"].startswith("paper")
+             and r["planner"] in PAPER_MATLAB_S]
+    if not paper:
+        return []
+    first: dict[tuple[str, str], dict] = {}
+    for r in sorted(paper, key=lambda r: int(r["method_index"])):
+        first.setdefault((r["scene"], r["planner"]), r)
+    scenes = sorted({s for s, _ in first}, key=lambda s: min(int(r["scene_index"]) for r in paper
+                                                              if r["scene"] == s))
+    body = [["paper (MATLAB, its 3-D configuration)", "–", "0.82 s (tic/toc)", "2.17 s (tic/toc)", "–", "–",
+             "shorter", "longer", "–", "–"]]
+    for s in scenes:
+        sz, mip = first.get((s, "sz"), {}), first.get((s, "mip"), {})
+
+        def t(r: dict, key: str) -> str:
+            v = _f(r, key)
+            return "–" if math.isnan(v) else f"{v * 1e3:.1f} ms" + ("" if _ok(r) else " (failed)")
+
+        body.append([f"optplan: {s}", (sz or mip).get("method", "").split(" ", 1)[-1].split("+", 1)[-1],
+                     t(sz, "planner_time_s"), t(mip, "planner_time_s"), t(sz, "time_s"), t(mip, "time_s"),
+                     _n(_f(sz, "planner_length_m")) + " m", _n(_f(mip, "planner_length_m")) + " m",
+                     _n(_f(sz, "path_length_m")) + " m", _n(_f(mip, "path_length_m")) + " m"])
+    head = ["source: scene", "stages after the planner", "SZ planner time", "MIP planner time", "SZ pipeline time",
+            "MIP pipeline time", "SZ planner length", "MIP planner length", "SZ final length", "MIP final length"]
+    note = ("The paper's figures are MATLAB run times (tic/toc) on its own machine and its own 3-D scene; it gives no "
+            "lengths in numbers, only that safe zones give the shorter route. optplan's times are the planner stage "
+            "alone (build + solve) and the whole pipeline (planner, smoother, minimum snap); lengths of the "
+            "planner's polyline and of the final (smoothed) path.")
+    return _table(head, body) + ["", note]
+
+
+def _scene_tables(rows: list[dict], scenes: list[str], methods: list[str]) -> list[str]:
+    out: list[str] = []
+    head = ["method", "status", "build ms", "solve ms", "length m", "min clearance m", "smoothness 1/m",
+            "snap ∫|s|² dt", "duration s", "feasible"]
+    for s in scenes:
+        sr = [r for r in rows if r["scene"] == s]
+        r0 = sr[0]
+        out += [f"### {s}", "",
+                f"{r0['dimension']}-D, {r0['obstacles']} boxes, clearance {r0['clearance_m']} m"
+                + (f", family {r0['family']}" + (f" seed {r0['seed']}" if r0.get("seed") else "")
+                   if r0.get("family") else ""), ""]
+        body = []
+        for m in methods:
+            for r in (x for x in sr if x["method"] == m):
+                status = r["status"] if r["status"] not in ("error", "timeout") else r["error"]
+                if _ok(r) and status == "ok":
+                    status = "ok"
+                elif _ok(r):
+                    status = "ok: " + status
+                else:
+                    status = "**" + _cell_text(status) + "**" if not _skipped(r) else _cell_text(status)
+                feas = {"true": "yes", "false": "**no**"}.get(r.get("feasible", ""), "–")
+                if r.get("violations"):
+                    feas += " (" + _cell_text(r["violations"], 50) + ")"
+                body.append([m, status, _ms(_f(r, "build_time_s")), _ms(_f(r, "solve_time_s")),
+                             _n(_f(r, "path_length_m")), _n(_f(r, "min_clearance_m")), _n(_f(r, "smoothness")),
+                             _n(_f(r, "snap_integral")), _n(_f(r, "duration_s")), feas])
+        out += _table(head, body) + [""]
+    return out
+
+
+def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,
+                 figures: bool = True) -> Path:
+    """Write ``report.md`` (and ``figures/``) from a ``results.csv``; returns the report's path.
+
+    Parameters
+    ----------
+    results_csv : path
+        Written by :func:`comparisons.runner.run_suite`.
+    out_dir : path, optional
+        Where to write (default: the folder of ``results_csv``).
+    figures : bool
+        Draw the figures (the Markdown links them either way, so the text does not depend on this switch).
+    """
+    from optplan.errors import InputError
+
+    results_csv = Path(results_csv)
+    out = Path(out_dir) if out_dir is not None else results_csv.parent
+    rows = read_results(results_csv)
+    if not rows:
+        raise InputError(str(results_csv), "<rows>", 0, "no complete rows: run `optplan compare SUITE` first")
+    rows.sort(key=lambda r: (int(r["scene_index"]), int(r["method_index"]), r["cell"]))
+    scenes = list(dict.fromkeys(r["scene"] for r in rows))
+    methods = [m for _, m in sorted({(int(r["method_index"]), r["method"]) for r in rows})]
+    methods = list(dict.fromkeys(methods))
+    suite = rows[0]["suite"]
+    out.mkdir(parents=True, exist_ok=True)
+    figs = {"scenes": [f"scenes-{k + 1}.png" for k in range(math.ceil(len(scenes) / 12))],
+            "times": ["times.png"], "scaling": []}
+    if figures:
+        figs = _figures(rows, scenes, methods, out / "figures")
+    else:
+        opt = [r for r in rows if r["kind"] == "optplan" and _ok(r)]
+        if len({r["points"] for r in opt if r.get("points") not in ("", "0")}) > 1 or \
+                len({r.get("segments") for r in rows if r.get("segments")}) > 2:
+            figs["scaling"] = ["scaling.png"]
+
+    statuses = defaultdict(int)
+    for r in rows:
+        key = ("ok" if _ok(r) else "skipped" if _skipped(r) else r["status"] if r["status"] in ("timeout", "error")
+               else "failed")
+        statuses[key] += 1
+    lines = [f"# Comparison report: suite `{suite}`", "",
+             "Generated by `optplan compare --report-only` from `results.csv` alone; regenerating it gives this "
+             "file again, byte for byte.", "", "**Machine and versions** (as recorded by the run):", ""]
+    lines += [f"- {h}" for h in sorted({r["machine"] for r in rows})]
+    lines += ["", f"{len(rows)} cells: {len(scenes)} scenes x {len(methods)} methods; "
+              + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())) + ".", ""]
+    lines += ["## Headline: methods over all scenes", ""] + _headline(rows, methods, scenes) + [""]
+    if figs["times"]:
+        lines += [f"![time per method](figures/{figs['times'][0]})", ""]
+    paper = _paper_table(rows)
+    if paper:
+        lines += ["## The paper's results beside optplan's", ""] + paper + [""]
+    skipped = sorted({r["method"] + ": " + r["status"] for r in rows if _skipped(r)})
+    if skipped:
+        lines += ["## Not run", ""] + [f"- {s}" for s in skipped] + [""]
+    if figs["scaling"]:
+        lines += ["## Scaling", "", "Time against the size of the problem (log-log; successful cells).", "",
+                  f"![scaling](figures/{figs['scaling'][0]})", ""]
+    lines += ["## Scenes", "", "Every method's path (its trajectory where it has one) on every scene, top view for "
+              "3-D scenes; dotted = failed.", ""]
+    lines += [f"![scenes {k + 1}](figures/{name})" for k, name in enumerate(figs["scenes"])] + [""]
+    lines += ["## Per scene", "",
+              "Smoothness: bending energy of the path resampled to 100 points; snap: integral of the squared snap "
+              "norm over the trajectory; bold: failures and limit violations.", ""]
+    lines += _scene_tables(rows, scenes, methods)
+    path = out / "report.md"
+    path.write_text("\n".join(lines).rstrip() + "\n")
+    return path

@@ -1,0 +1,55 @@
+"""``optplan compare SUITE --out DIR``: run a comparison suite (planners x solvers x scenes, peers beside them)
+and write ``results.csv``, ``report.md`` and figures; ``optplan compare --report-only DIR`` rebuilds the report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("compare", help="run a comparison suite and write results.csv and report.md",
+                       description="Run every cell (scene x method) of a suite in worker processes, append each "
+                       "result to DIR/results.csv as it finishes, then write DIR/report.md with figures.")
+    p.add_argument("suite", nargs="?", help="suite file (YAML), e.g. comparisons/suites/standard.yaml")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: comparisons/results/<suite name>)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: CPU count)")
+    p.add_argument("--resume", action="store_true", help="keep the finished rows of DIR/results.csv, run the rest")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the cells on a Dask distributed scheduler, "
+                   "e.g. tcp://10.0.0.5:8786 (needs optplan[cluster])")
+    p.add_argument("--report-only", metavar="DIR", help="only rebuild DIR/report.md from DIR/results.csv")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_compare)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from comparisons.report import write_report
+    from comparisons.runner import run_suite
+    from comparisons.suite import load_suite
+    from optplan.errors import InputError
+
+    if args.report_only:
+        if args.suite:
+            raise InputError("command line", "--report-only", args.report_only,
+                             "give either a suite to run or --report-only DIR, not both")
+        path = write_report(Path(args.report_only) / "results.csv")
+        print(f"optplan compare: wrote {path}", file=sys.stderr)
+        return 0
+    if not args.suite:
+        raise InputError("command line", "suite", None, "give a suite file (or --report-only DIR)")
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError("command line", "--jobs", args.jobs, "must be at least 1")
+    suite = load_suite(args.suite)
+    out = Path(args.out) if args.out else Path("comparisons") / "results" / suite.name
+    print(f"optplan compare: suite {suite.name}: {len(suite.scenes)} scenes x {len(suite.methods)} methods, "
+          f"budget {suite.time_budget_s:g} s per cell -> {out}", file=sys.stderr)
+    summary = run_suite(suite, out, jobs=args.jobs, resume=args.resume, scheduler=args.scheduler,
+                        progress=not args.no_progress)
+    path = write_report(summary.results_csv)
+    print(f"optplan compare: {summary.ran} cells run ({summary.resumed} kept from before): {summary.ok} ok, "
+          f"{summary.failed} failed, {summary.timeouts} timeouts, {summary.errors} errors; wrote {path}",
+          file=sys.stderr)
+    return 0
