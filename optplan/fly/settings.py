@@ -25,9 +25,10 @@ class FlightSettings:
     below ``max_mean_tracking_error_m``.
     """
 
-    tracking_bound_m: float = 0.15
+    tracking_bound_m: float = 0.10
     """Stated bound on the position tracking error, m: the largest distance from the planned position the
-    flight may have. The flown path is judged against the scene's clearance minus this bound."""
+    flight may have. The flown path is judged against the scene's clearance minus this bound. (Trajectories
+    optplan marks feasible, flown with the defaults, stayed within about 0.055 m on the shipped scenes.)"""
     max_mean_tracking_error_m: float = 0.10
     """Largest acceptable mean tracking error over the trajectory's duration, m."""
     collision_margin_m: float | None = None
@@ -40,8 +41,11 @@ class FlightSettings:
     """Extra flight time after the trajectory's end to come to a hover at its end point, s."""
     base_model: Literal["hummingbird", "crazyflie"] = "hummingbird"
     """RotorPy parameter set the vehicle model is scaled from (see :func:`optplan.fly.rotorpy_params`)."""
-    aero: bool = True
-    """Let RotorPy compute the frame and rotor drag forces."""
+    aero: bool = False
+    """Let RotorPy compute the frame and rotor drag forces. Off by default: RotorPy's ``SE3Control`` has no
+    integral action and no drag feed-forward, so with drag on it lags by about ``drag / kp_pos`` (about 0.1 m at
+    3 m/s with the scaled hummingbird's rotor drag), an error PX4's velocity integrator removes in flight; the
+    default judges the trajectory, not the missing integrator. Turn it on to see the flight with drag."""
     yaw: Literal["velocity", "zero"] = "velocity"
     """Yaw reference: along the horizontal velocity (held while nearly hovering), or constant zero (east)."""
     hover_speed_mps: float = 0.2
