@@ -1,0 +1,81 @@
+"""``optplan plan SCENE``: the whole pipeline into an output folder (design contract)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from optplan.cli.common import add_scene_arguments, scene_from_args
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("plan", help="plan a flight-ready trajectory: planner, smoother, minimum snap, setpoints")
+    add_scene_arguments(p)
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/<scene name>/)")
+    p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"),
+                   help="path planner (default auto: safe zone, then moving points, then a grid search)")
+    p.add_argument("--no-smooth", action="store_true", help="skip the smoothing NLP")
+    p.add_argument("--smoother-solver", default=None, metavar="NAME",
+                   help="NLP solver of the smoother (default ipopt; see `optplan solvers`)")
+    p.add_argument("--points", type=int, default=None, metavar="N", help="points of the smoothed path (default 100)")
+    p.add_argument("--no-minsnap", action="store_true", help="skip minimum snap (then no setpoints are written)")
+    p.add_argument("--qp-solver", default=None, metavar="NAME", help="QP solver of minimum snap (default OSQP)")
+    p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
+                   help="vehicle profile: px4-default, intel-aero or a YAML file "
+                   "(default: the scene's, else px4-default)")
+    p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
+    p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"), help="yaw mode")
+    p.add_argument("--look-at", metavar="X,Y,Z", help="target of --yaw look-at (e.g. a point of the outcrop)")
+    p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    p.add_argument("--no-plot", action="store_true", help="do not draw plot.png")
+    p.set_defaults(func=_plan)
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from optplan.cli.common import parse_vector
+    from optplan.errors import InputError
+    from optplan.minsnap import MinsnapSettings
+    from optplan.pipeline import PlanSettings, plan, write_outputs
+    from optplan.setpoints import YawSettings
+    from optplan.smoother import SmootherSettings
+
+    scene = scene_from_args(args)
+    if args.rate <= 0:
+        raise InputError("command line", "--rate", args.rate, "must be > 0 Hz (PX4 offboard needs more than 2 Hz)")
+    smoother = SmootherSettings()
+    if args.smoother_solver:
+        smoother = replace(smoother, solver=args.smoother_solver)
+    if args.points is not None:
+        if args.points < 3:
+            raise InputError("command line", "--points", args.points, "must be at least 3")
+        smoother = replace(smoother, points=args.points)
+    minsnap = MinsnapSettings() if not args.qp_solver else replace(MinsnapSettings(), qp_solver=args.qp_solver)
+    yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None)
+    settings = PlanSettings(planner=args.planner, smooth=not args.no_smooth, minsnap=not args.no_minsnap,
+                            smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw)
+    out = Path(args.out) if args.out else Path("out") / scene.name
+    print(f"optplan plan: {scene.name} ({scene.dimension}-D, {len(scene.obstacles)} obstacles) ...",
+          file=sys.stderr)
+    result = plan(scene, settings, vehicle=args.vehicle)
+    written = write_outputs(result, out, plot=not args.no_plot)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(json.loads((out / "summary.json").read_text()), indent=2))
+    t = summary["timings_s"]
+    stages = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in t.items())
+    line = f"{'ok' if result.success else 'FAILED'}: {summary['status']}"
+    if not result.success and summary.get("reason") and summary["reason"] != summary["status"]:
+        line += f" ({summary['reason']})"
+    print(f"optplan plan: {line}; {stages}", file=sys.stderr)
+    if "trajectory" in summary and summary["trajectory"].get("duration_s"):
+        tr = summary["trajectory"]
+        print(f"optplan plan: trajectory {tr['duration_s']:.1f} s, min clearance {tr['min_clearance_m']:.3f} m "
+              f"(required {scene.clearance} m), feasible: {tr['feasible']}", file=sys.stderr)
+    print(f"optplan plan: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
+    return 0 if result.success else 1

@@ -1,0 +1,319 @@
+"""The whole job: scene -> planner -> smoother -> minimum snap -> setpoints, and the output folder.
+
+Each stage runs on its own settings and returns its own result; :func:`plan` chains them and judges the final
+output by exact geometry and the vehicle model: ``success`` is true only when what would be flown keeps the
+clearance and every vehicle limit.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import os
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from apf import SafeZone, Scene, inside_bounds, load_scene, path_min_clearance
+from optplan.errors import InputError
+from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
+from optplan.planners import PlannerResult, plan_path
+from optplan.setpoints import Setpoints, YawSettings, check_setpoints, sample_setpoints, write_setpoints_csv
+from optplan.smoother import SmootherResult, SmootherSettings, smooth_path
+from optplan.vehicle import VehicleProfile, load_vehicle
+
+__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "plan", "write_outputs"]
+
+log = logging.getLogger(__name__)
+
+
+class PlanStatus(StrEnum):
+    """How a whole plan ended."""
+
+    OK = "ok"
+    NO_PATH = "no path: the planner found no route that keeps the clearance"
+    NO_TRAJECTORY = "no flyable trajectory: minimum snap could not meet the clearance and vehicle limits"
+    UNSAFE = "rejected: the final output breaks the clearance or the bounds"
+    PATH_ONLY = "ok: path only (minimum snap skipped, so no setpoints)"
+
+
+@dataclass(frozen=True)
+class PlanSettings:
+    """Settings of :func:`plan`.
+
+    Attributes
+    ----------
+    planner : str
+        ``"auto"`` (never stays stuck), ``"sz"``, ``"mip"`` or ``"search"``.
+    smooth : bool
+        Run the smoothing NLP.
+    minsnap : bool
+        Run the minimum-snap QP (without it there is no timing, hence no setpoints).
+    smoother : SmootherSettings or None
+        Smoother settings (points, solver ...); ``None`` for the defaults.
+    minsnap_settings : MinsnapSettings or None
+        Minimum-snap settings (degree, QP solver ...); ``None`` for the defaults.
+    rate_hz : float
+        Setpoint rate, Hz.
+    yaw : YawSettings
+        Yaw mode of the setpoints (default: along the velocity).
+    """
+
+    planner: str = "auto"
+    smooth: bool = True
+    minsnap: bool = True
+    smoother: SmootherSettings | None = None
+    minsnap_settings: MinsnapSettings | None = None
+    rate_hz: float = 50.0
+    yaw: YawSettings = field(default_factory=YawSettings)
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Everything one plan produced, stage by stage.
+
+    Attributes
+    ----------
+    scene : Scene
+    status : PlanStatus
+    reason : str
+        The deciding stage's own status (why a plan failed), or ``"ok"``.
+    vehicle : VehicleProfile
+    planner : PlannerResult
+    smoother : SmootherResult or None
+        ``None`` when smoothing was off.
+    minsnap : MinsnapResult or None
+        ``None`` when minimum snap was off or there was no path.
+    setpoints : Setpoints or None
+        Only for a successful plan with minimum snap.
+    timings_s : dict
+        Seconds per stage (build + solve) and in total.
+    """
+
+    scene: Scene
+    status: PlanStatus
+    reason: str
+    vehicle: VehicleProfile
+    planner: PlannerResult
+    smoother: SmootherResult | None
+    minsnap: MinsnapResult | None
+    setpoints: Setpoints | None
+    timings_s: dict[str, float]
+
+    @property
+    def success(self) -> bool:
+        return self.status in (PlanStatus.OK, PlanStatus.PATH_ONLY)
+
+    @property
+    def final_path(self) -> np.ndarray:
+        """The geometric path handed to minimum snap (smoothed when smoothing succeeded)."""
+        if self.smoother is not None and self.smoother.success:
+            return self.smoother.path
+        return self.planner.path
+
+    def summary(self) -> dict[str, Any]:
+        """The machine-readable summary (``summary.json``, design contract)."""
+        p = self.planner
+        out: dict[str, Any] = {
+            "scene": self.scene.name, "success": self.success, "status": self.status.value,
+            "reason": self.reason, "planner": p.planner, "method": p.method, "vehicle": self.vehicle.name,
+            "clearance_m": self.scene.clearance, "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
+            "path": {"points": int(len(p.path)), "length_m": _length(p.path), "min_clearance_m": p.min_clearance_m,
+                     "status": p.status.value, "iterations": p.iterations, "field_evaluations": p.field_evaluations},
+        }
+        if self.smoother is not None:
+            s = self.smoother
+            out["smoothed"] = {"points": int(len(s.path)), "length_m": s.length_after_m,
+                               "min_clearance_m": s.min_clearance_m, "status": s.status.value, "solver": s.solver,
+                               "iterations": s.iterations, "smoothness_before": s.smoothness_before,
+                               "smoothness_after": s.smoothness_after}
+        if self.minsnap is not None:
+            m, f = self.minsnap, self.minsnap.feasibility
+            out["trajectory"] = {"status": m.status.value, "segments": max(int(len(m.waypoints)) - 1, 0),
+                                 "iterations": m.iterations, "feasible": False}
+            if f is not None:
+                out["trajectory"].update({
+                    "duration_s": f.duration_s, "max_speed_mps": f.max_speed_mps, "max_accel_mps2": f.max_accel_mps2,
+                    "min_clearance_m": f.min_clearance_m, "feasible": bool(f.feasible),
+                    "violations": list(f.violations)})
+        if self.setpoints is not None:
+            out["setpoints"] = {"count": int(len(self.setpoints.t)), "rate_hz": self.setpoints.rate_hz}
+        return _jsonable(out)
+
+
+def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
+         vehicle: VehicleProfile | str | Mapping | os.PathLike | None = None, **overrides: Any) -> PlanResult:
+    """Plan a flight-ready reference trajectory through a scene.
+
+    Parameters
+    ----------
+    scene : Scene or path
+        A validated scene, or a scene file to load.
+    settings : PlanSettings, optional
+        Stage switches and settings; keyword ``overrides`` replace single fields (``plan(s, planner="sz")``).
+    vehicle : VehicleProfile, name, mapping or YAML path, optional
+        Default: the scene's ``vehicle``, else ``px4-default``.
+
+    Returns
+    -------
+    PlanResult
+        Never raises for a plan that merely fails: the status says why. Bad input raises
+        :class:`apf.SceneError` or :class:`optplan.InputError`.
+    """
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    settings = settings or PlanSettings()
+    if overrides:
+        unknown = set(overrides) - set(PlanSettings.__dataclass_fields__)
+        if unknown:
+            raise InputError("plan()", sorted(unknown)[0], overrides[sorted(unknown)[0]],
+                             f"unknown setting (allowed: {', '.join(PlanSettings.__dataclass_fields__)})")
+        settings = PlanSettings(**{**settings.__dict__, **overrides})
+    vehicle = load_vehicle(vehicle if vehicle is not None else scene.vehicle,
+                           source=scene.source if vehicle is None else "vehicle")
+    t_total = time.perf_counter()
+    timings: dict[str, float] = {}
+    safe_zone = SafeZone.from_scene(scene)
+
+    log.info("planning %s with planner %s", scene.name, settings.planner)
+    planned = plan_path(scene, settings.planner, safe_zone=safe_zone)
+    timings["planner"] = planned.build_time_s + planned.solve_time_s
+    smoothed: SmootherResult | None = None
+    snapped: MinsnapResult | None = None
+    setpoints: Setpoints | None = None
+
+    def finish(status: PlanStatus, reason: str) -> PlanResult:
+        timings["total"] = time.perf_counter() - t_total
+        return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings)
+
+    if not planned.success:
+        return finish(PlanStatus.NO_PATH, planned.status.value)
+    path = planned.path
+    if settings.smooth:
+        log.info("smoothing %d points", len(path))
+        smoothed = smooth_path(scene, path, settings.smoother, safe_zone=safe_zone)
+        timings["smoother"] = smoothed.build_time_s + smoothed.solve_time_s
+        if smoothed.success:
+            path = smoothed.path
+        else:
+            log.warning("smoother: %s", smoothed.status.value)
+    if not _keeps_clearance(scene, path):
+        return finish(PlanStatus.UNSAFE, "the path handed to minimum snap breaks the clearance")
+    if not settings.minsnap:
+        return finish(PlanStatus.PATH_ONLY, "ok")
+
+    log.info("minimum snap through %d points", len(path))
+    snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
+    timings["minsnap"] = snapped.build_time_s + snapped.solve_time_s
+    if not snapped.success or snapped.trajectory is None or not snapped.feasibility or not snapped.feasibility.feasible:
+        return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value)
+    candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
+    try:
+        check_setpoints(candidate, vehicle)
+    except Exception as e:  # a limit broken at the setpoint samples: not flight-ready
+        return finish(PlanStatus.NO_TRAJECTORY, f"setpoints break a vehicle limit: {e}")
+    flown = candidate.position[:, : scene.dimension]
+    if not _keeps_clearance(scene, flown):
+        return finish(PlanStatus.UNSAFE, "the sampled setpoints break the clearance or the bounds")
+    setpoints = candidate
+    return finish(PlanStatus.OK, "ok")
+
+
+def _keeps_clearance(scene: Scene, path: np.ndarray, tol: float = 1e-6) -> bool:
+    if not inside_bounds(path, scene.bounds_min, scene.bounds_max):
+        return False
+    return not scene.obstacles or path_min_clearance(path, scene.lo, scene.hi) >= scene.clearance - tol
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+# -- output folder ----------------------------------------------------------------------------------------------
+
+OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png")
+
+
+def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
+    """Write the output folder of a plan (design contract) and return the files written.
+
+    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory; files of an
+    earlier plan in the same folder that this plan does not replace are removed (and logged), so the folder
+    always describes one plan. Each file is written to a temporary name and renamed into place.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    scene = result.scene
+
+    def lift(path: np.ndarray) -> np.ndarray:
+        if scene.dimension == 2:
+            return np.column_stack([path, np.full(len(path), scene.altitude)])
+        return path
+
+    written.append(_write_csv(out / "path.csv", ["x", "y", "z"], lift(result.planner.path)))
+    if result.smoother is not None:
+        written.append(_write_csv(out / "smoothed.csv", ["x", "y", "z"], lift(result.smoother.path)))
+    if result.success and result.minsnap is not None and result.setpoints is not None:
+        written.append(result.minsnap.trajectory.save(out / "trajectory.json"))
+        written.append(Path(write_setpoints_csv(result.setpoints, out / "setpoints.csv")))
+    if plot:
+        from optplan.plots import plot_plan
+
+        written.append(plot_plan(result, out / "plot.png"))
+    summary = result.summary()
+    summary["outputs"] = sorted(p.name for p in written) + ["summary.json"]
+    written.append(_atomic_text(out / "summary.json", json.dumps(summary, indent=2) + "\n"))
+    for name in OUTPUT_FILES:
+        stale = out / name
+        if stale.exists() and stale not in written:
+            log.warning("removing %s of an earlier plan: this plan did not produce it", stale)
+            stale.unlink()
+    return written
+
+
+def _atomic_text(path: Path, text: str) -> Path:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _write_csv(path: Path, header: list[str], rows: np.ndarray) -> Path:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(header)
+            w.writerows(np.round(rows, 9).tolist())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

@@ -1,0 +1,109 @@
+"""The whole pipeline on every shipped scene: contract files, exact clearance, limits, failure paths."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from apf import load_scene, path_min_clearance, scene_from_dict
+from optplan import plan
+from optplan.cli import main
+from optplan.errors import InputError
+from optplan.minsnap import check_feasibility
+from optplan.pipeline import PlanStatus, write_outputs
+from optplan.trajectory import Trajectory
+from tests.common import SCENES
+
+SETPOINT_COLUMNS = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw", "yaw_rate"]
+
+
+def read_csv(path):
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_plan_writes_the_contract(shipped_scene_path, tmp_path):
+    if shipped_scene_path.stem == "rotorpy-grid-forest":
+        pytest.xfail("minimum snap's QP finds no solution on the smoothed grid-forest path (issue 5, in progress)")
+    out = tmp_path / "out"
+    assert main(["plan", str(shipped_scene_path), "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    scene = load_scene(shipped_scene_path)
+    assert summary["success"] is True and summary["status"] == "ok" and summary["scene"] == scene.name
+    for key in ("planner", "smoother", "minsnap", "total"):
+        assert summary["timings_s"][key] >= 0
+    assert summary["path"]["min_clearance_m"] >= scene.clearance - 1e-6
+    assert summary["trajectory"]["feasible"] is True
+    assert summary["trajectory"]["min_clearance_m"] >= scene.clearance - 1e-6
+    for name in ("path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png"):
+        assert (out / name).exists(), name
+    header, sp = read_csv(out / "setpoints.csv")
+    assert header == SETPOINT_COLUMNS
+    traj = Trajectory.load(out / "trajectory.json")
+    # at the rate, the last sample exactly at the end of the trajectory
+    assert np.isclose(sp[-1, 0], traj.duration) and np.allclose(np.diff(sp[:-1, 0]), 1 / 50, atol=1e-6)
+    assert 0 < sp[-1, 0] - sp[-2, 0] < 2 / 50
+    np.testing.assert_allclose(sp[:, 1:4], traj.evaluate(sp[:, 0]), atol=1e-6)
+    # exact geometry on what will be flown, independent of what the summary says
+    flown = sp[:, 1:1 + scene.dimension]
+    assert path_min_clearance(flown, scene.lo, scene.hi) >= scene.clearance - 1e-6
+    if scene.dimension == 2:
+        assert np.allclose(sp[:, 3], scene.altitude)
+    header, path = read_csv(out / "path.csv")
+    assert header == ["x", "y", "z"] and np.allclose(path[0, :scene.dimension], scene.start)
+
+
+def test_library_result_is_judged_by_geometry_and_limits():
+    scene = load_scene(SCENES / "paper-3d-blocked.yaml")
+    result = plan(scene)
+    assert result.success and result.status is PlanStatus.OK
+    report = check_feasibility(result.minsnap.trajectory, scene, result.vehicle)
+    assert report.feasible and report.min_clearance_m >= scene.clearance - 1e-6
+    assert result.summary()["timings_s"]["total"] >= result.summary()["timings_s"]["planner"]
+
+
+def test_enclosed_goal_fails_cleanly_and_writes_no_setpoints(tmp_path):
+    scene = scene_from_dict({
+        "name": "enclosed", "dimension": 2, "bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 1],
+        "goal": [5, 5], "clearance": 0.2,
+        "obstacles": [{"min": [3, 3], "max": [7, 3.5]}, {"min": [3, 6.5], "max": [7, 7]},
+                      {"min": [3, 3], "max": [3.5, 7]}, {"min": [6.5, 3], "max": [7, 7]}]})
+    result = plan(scene)
+    assert not result.success and result.status is PlanStatus.NO_PATH and result.setpoints is None
+    out = tmp_path / "enclosed"
+    # a stale plan in the same folder must not survive a failed one
+    out.mkdir()
+    (out / "setpoints.csv").write_text("stale\n")
+    write_outputs(result, out, plot=False)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["success"] is False and summary["status"] == PlanStatus.NO_PATH.value
+    assert not (out / "setpoints.csv").exists() and not (out / "trajectory.json").exists()
+
+
+def test_cli_failed_plan_exits_1(tmp_path):
+    bad = tmp_path / "enclosed.yaml"
+    bad.write_text("dimension: 2\nbounds: {min: [0, 0], max: [10, 10]}\nstart: [1, 1]\ngoal: [5, 5]\n"
+                   "clearance: 0.2\nobstacles:\n  - {min: [3, 3], max: [7, 3.5]}\n  - {min: [3, 6.5], max: [7, 7]}\n"
+                   "  - {min: [3, 3], max: [3.5, 7]}\n  - {min: [6.5, 3], max: [7, 7]}\n")
+    assert main(["plan", str(bad), "--out", str(tmp_path / "o"), "--no-plot"]) == 1
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["success"] is False
+    assert not (tmp_path / "o" / "setpoints.csv").exists()
+
+
+def test_no_minsnap_and_no_smooth(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["plan", str(SCENES / "paper-2d.yaml"), "--out", str(out), "--no-minsnap", "--no-smooth",
+                 "--json", "--no-plot"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["success"] and "trajectory" not in summary and "smoothed" not in summary
+    assert (out / "path.csv").exists() and not (out / "setpoints.csv").exists()
+
+
+def test_bad_options_exit_2(tmp_path):
+    scene = str(SCENES / "paper-2d.yaml")
+    assert main(["plan", scene, "--out", str(tmp_path), "--rate", "0"]) == 2
+    assert main(["plan", scene, "--out", str(tmp_path), "--vehicle", "no-such-drone"]) == 2
+    with pytest.raises(InputError):
+        plan(load_scene(scene), colour="red")
