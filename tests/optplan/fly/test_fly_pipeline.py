@@ -1,0 +1,23 @@
+"""The pipeline's own output, flown: what optplan marks feasible is tracked and keeps its clearance."""
+
+from __future__ import annotations
+
+import pytest
+
+from apf import load_scene
+from optplan.fly import fly
+from tests.common import SCENES
+
+pytest.importorskip("rotorpy", reason="RotorPy (the `sim` extra: pip install 'optplan[sim]') is not installed")
+pipeline = pytest.importorskip("optplan.pipeline", reason="optplan.pipeline is not there yet")
+
+
+@pytest.mark.parametrize("name", ["rotorpy-double-pillar", "paper-2d"])
+def test_planned_trajectory_flies(name):
+    scene = load_scene(SCENES / f"{name}.yaml")
+    plan = pipeline.plan(scene)
+    assert plan.success, plan.reason
+    r = fly(plan.minsnap.trajectory, scene, plan.vehicle)
+    assert r.success, r.reason
+    assert not r.collision and r.min_clearance_m >= scene.clearance - r.tracking_bound_m
+    assert r.tracking_error_mean_m < 0.10 and r.tracking_error_max_m <= r.tracking_bound_m
