@@ -21,3 +21,12 @@ def test_planned_trajectory_flies(name):
     assert r.success, r.reason
     assert not r.collision and r.min_clearance_m >= scene.clearance - r.tracking_bound_m
     assert r.tracking_error_mean_m < 0.10 and r.tracking_error_max_m <= r.tracking_bound_m
+
+
+def test_fly_shipped_measures_a_scene():
+    from comparisons.fly_shipped import measure
+
+    (row,) = measure([SCENES / "rotorpy-double-pillar.yaml"])
+    assert row["flight"] == "ok" and row["collision"] is False
+    assert row["tracking_mean_m"] < 0.10 and row["clearance_flown_m"] >= row["judged_at_m"]
+    assert row["aero_tracking_mean_m"] > row["tracking_mean_m"]  # drag, uncompensated, adds lag
