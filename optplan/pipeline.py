@@ -41,6 +41,7 @@ class PlanStatus(StrEnum):
     NO_PATH = "no path: the planner found no route that keeps the clearance"
     NO_TRAJECTORY = "no flyable trajectory: minimum snap could not meet the clearance and vehicle limits"
     UNSAFE = "rejected: the final output breaks the clearance or the bounds"
+    FLIGHT_FAILED = "rejected: the simulated flight (RotorPy) did not track the trajectory safely"
     PATH_ONLY = "ok: path only (minimum snap skipped, so no setpoints)"
 
 
@@ -64,6 +65,9 @@ class PlanSettings:
         Setpoint rate, Hz.
     yaw : YawSettings
         Yaw mode of the setpoints (default: along the velocity).
+    fly : bool
+        Fly the trajectory in the RotorPy simulator (the ``sim`` extra) after planning; a failed flight makes the
+        plan fail.
     """
 
     planner: str = "auto"
@@ -73,6 +77,7 @@ class PlanSettings:
     minsnap_settings: MinsnapSettings | None = None
     rate_hz: float = 50.0
     yaw: YawSettings = field(default_factory=YawSettings)
+    fly: bool = False
 
 
 @dataclass(frozen=True)
@@ -95,6 +100,8 @@ class PlanResult:
         Only for a successful plan with minimum snap.
     timings_s : dict
         Seconds per stage (build + solve) and in total.
+    flight : FlightResult or None
+        The simulated flight, when asked for and the plan got that far.
     """
 
     scene: Scene
@@ -106,6 +113,7 @@ class PlanResult:
     minsnap: MinsnapResult | None
     setpoints: Setpoints | None
     timings_s: dict[str, float]
+    flight: Any = None
 
     @property
     def success(self) -> bool:
@@ -143,6 +151,8 @@ class PlanResult:
                     "duration_s": f.duration_s, "max_speed_mps": f.max_speed_mps, "max_accel_mps2": f.max_accel_mps2,
                     "min_clearance_m": f.min_clearance_m, "feasible": bool(f.feasible),
                     "violations": list(f.violations)})
+        if self.flight is not None:
+            out["flight"] = self.flight.summary()
         if self.setpoints is not None:
             out["setpoints"] = {"count": int(len(self.setpoints.t)), "rate_hz": self.setpoints.rate_hz}
         return _jsonable(out)
@@ -223,6 +233,16 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     if not _keeps_clearance(scene, flown):
         return finish(PlanStatus.UNSAFE, "the sampled setpoints break the clearance or the bounds")
     setpoints = candidate
+    if settings.fly:
+        from optplan.fly import fly
+
+        log.info("flying the trajectory in RotorPy")
+        flight = fly(snapped.trajectory, scene, vehicle)
+        timings["flight"] = flight.build_time_s + flight.solve_time_s
+        timings["total"] = time.perf_counter() - t_total
+        status = PlanStatus.OK if flight.success else PlanStatus.FLIGHT_FAILED
+        return PlanResult(scene, status, "ok" if flight.success else flight.reason, vehicle, planned, smoothed,
+                          snapped, setpoints if flight.success else None, timings, flight)
     return finish(PlanStatus.OK, "ok")
 
 
@@ -252,7 +272,8 @@ def _jsonable(x: Any) -> Any:
 
 # -- output folder ----------------------------------------------------------------------------------------------
 
-OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png")
+OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
+                "flight.png")
 
 
 def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
@@ -282,6 +303,10 @@ def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool 
         from optplan.plots import plot_plan
 
         written.append(plot_plan(result, out / "plot.png"))
+        if result.flight is not None and result.flight.t.size:
+            from optplan.fly import plot_flight
+
+            written.append(Path(plot_flight(result.flight, scene, out / "flight.png")))
     summary = result.summary()
     summary["outputs"] = sorted(p.name for p in written) + ["summary.json"]
     written.append(_atomic_text(out / "summary.json", json.dumps(summary, indent=2) + "\n"))

@@ -30,6 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
     p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"), help="yaw mode")
     p.add_argument("--look-at", metavar="X,Y,Z", help="target of --yaw look-at (e.g. a point of the outcrop)")
+    p.add_argument("--fly", action="store_true",
+                   help="fly the trajectory in the RotorPy simulator (pip install 'optplan[sim]') and add the "
+                   "flight to summary.json and flight.png")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--no-plot", action="store_true", help="do not draw plot.png")
     p.set_defaults(func=_plan)
@@ -46,6 +49,11 @@ def _plan(args: argparse.Namespace) -> int:
     from optplan.smoother import SmootherSettings
 
     scene = scene_from_args(args)
+    if args.fly:
+        import importlib.util
+
+        if importlib.util.find_spec("rotorpy") is None:
+            raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
     if args.rate <= 0:
         raise InputError("command line", "--rate", args.rate, "must be > 0 Hz (PX4 offboard needs more than 2 Hz)")
     smoother = SmootherSettings()
@@ -58,7 +66,8 @@ def _plan(args: argparse.Namespace) -> int:
     minsnap = MinsnapSettings() if not args.qp_solver else replace(MinsnapSettings(), qp_solver=args.qp_solver)
     yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None)
     settings = PlanSettings(planner=args.planner, smooth=not args.no_smooth, minsnap=not args.no_minsnap,
-                            smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw)
+                            smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw,
+                            fly=args.fly)
     out = Path(args.out) if args.out else Path("out") / scene.name
     print(f"optplan plan: {scene.name} ({scene.dimension}-D, {len(scene.obstacles)} obstacles) ...",
           file=sys.stderr)
@@ -77,5 +86,9 @@ def _plan(args: argparse.Namespace) -> int:
         tr = summary["trajectory"]
         print(f"optplan plan: trajectory {tr['duration_s']:.1f} s, min clearance {tr['min_clearance_m']:.3f} m "
               f"(required {scene.clearance} m), feasible: {tr['feasible']}", file=sys.stderr)
+    if result.flight is not None:
+        fl = summary["flight"]
+        print(f"optplan plan: flight {fl['status']}: tracking error mean {fl['tracking_error_mean_m']} m, "
+              f"max {fl['tracking_error_max_m']} m, clearance as flown {fl['min_clearance_m']} m", file=sys.stderr)
     print(f"optplan plan: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
     return 0 if result.success else 1

@@ -107,3 +107,15 @@ def test_bad_options_exit_2(tmp_path):
     assert main(["plan", scene, "--out", str(tmp_path), "--vehicle", "no-such-drone"]) == 2
     with pytest.raises(InputError):
         plan(load_scene(scene), colour="red")
+
+
+def test_plan_with_flight(tmp_path):
+    pytest.importorskip("rotorpy", reason="the sim extra (RotorPy) is not installed")
+    out = tmp_path / "o"
+    assert main(["plan", str(SCENES / "rotorpy-double-pillar.yaml"), "--out", str(out), "--fly"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    flight = summary["flight"]
+    for key in ("exit", "collision", "tracking_error_mean_m", "tracking_error_max_m", "min_clearance_m"):
+        assert key in flight
+    assert flight["collision"] is False and flight["tracking_error_mean_m"] < 0.10
+    assert (out / "flight.png").exists() and summary["timings_s"]["flight"] > 0
