@@ -37,7 +37,8 @@ def add_trajectory_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fixed-yaw", type=float, default=0.0, metavar="DEG",
                    help="heading for --yaw fixed, degrees from east, counter-clockwise (default 0)")
     p.add_argument("--vehicle", metavar="NAME|FILE", help="vehicle profile whose limits are checked "
-                   "(px4-default, intel-aero or a YAML file; default px4-default)")
+                   "(px4-default, intel-aero or a YAML file; default: the plan's, from the output folder's "
+                   "summary.json, else px4-default)")
 
 
 def _trajectory(path_text: str) -> Trajectory:
@@ -59,7 +60,22 @@ def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
         raise InputError("command line", "--look-at", args.look_at, "only used with --yaw look-at")
     yaw = YawSettings(mode=args.yaw, target=tuple(target) if target else None,
                       fixed_yaw_rad=math.radians(args.fixed_yaw))
-    return sample_setpoints(_trajectory(args.trajectory), args.rate, yaw, vehicle=args.vehicle)
+    return sample_setpoints(_trajectory(args.trajectory), args.rate, yaw, vehicle=_vehicle(args))
+
+
+def _vehicle(args: argparse.Namespace) -> str | None:
+    """``--vehicle``, else the vehicle an ``optplan plan`` output folder was planned for."""
+    summary = Path(args.trajectory) / "summary.json"
+    if args.vehicle or not summary.is_file():
+        return args.vehicle
+    import json
+
+    from optplan.vehicle import BUILTIN_VEHICLES
+
+    name = json.loads(summary.read_text()).get("vehicle")
+    if name is None or name in BUILTIN_VEHICLES:
+        return name
+    raise InputError(str(summary), "vehicle", name, "was planned with a custom profile: give it with --vehicle FILE")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -86,3 +86,22 @@ def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # no
     assert rc == 0 and "done:" in capsys.readouterr().out
     kinds = [m.get_type() for _, m in rx.received]
     assert kinds.count("SET_POSITION_TARGET_LOCAL_NED") == 55 + 76 + 10 and kinds.count("COMMAND_LONG") == 1
+
+
+def test_export_takes_the_plans_vehicle(tmp_path):
+    """An output folder planned for intel-aero is checked against intel-aero's limits, not px4-default's."""
+    import json
+
+    from optplan.cli import main
+    from tests.common import SCENES
+
+    out = tmp_path / "plan"
+    assert main(["plan", str(SCENES / "paper-2d.yaml"), "--out", str(out), "--vehicle", "intel-aero",
+                 "--no-plot"]) == 0
+    assert json.loads((out / "summary.json").read_text())["vehicle"] == "intel-aero"
+    assert main(["export", str(out), "--out", str(tmp_path / "sp.csv")]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    summary["vehicle"] = "my-drone"
+    (out / "summary.json").write_text(json.dumps(summary))
+    assert main(["export", str(out), "--out", str(tmp_path / "sp2.csv")]) == 2
+    assert main(["export", str(out), "--out", str(tmp_path / "sp3.csv"), "--vehicle", "intel-aero"]) == 0
