@@ -4,7 +4,9 @@ shortcutting. Private to :mod:`optplan.planners`."""
 from __future__ import annotations
 
 import logging
+import threading
 import time
+import weakref
 
 import casadi as ca
 import numpy as np
@@ -22,11 +24,53 @@ class FieldError(RuntimeError):
     """A CasADi evaluation failed (turned into :attr:`PlannerStatus.FIELD_ERROR` by the planners)."""
 
 
+class _Buffered:
+    """A CasADi function evaluated through its :class:`casadi.FunctionBuffer`: numpy arrays bound once to its
+    inputs and outputs, so a call costs about a microsecond instead of the 20-60 us of ``Function.__call__``
+    (argument checks and numpy <-> DM conversions). Inputs are written into :attr:`arg` in place; a matrix
+    argument ``(d, n)`` is bound as a C-ordered ``(n, d)`` array (the same memory as CasADi's column-major)."""
+
+    def __init__(self, fn: ca.Function, n: int, d: int):
+        self.fn = fn
+        self.arg = np.zeros((n, d))
+        self.res = [np.zeros((n, fn.size1_out(k) * fn.size2_out(k) // n)) for k in range(fn.n_out())]
+        self._buf, self._eval = fn.buffer()
+        self._buf.set_arg(0, memoryview(self.arg))
+        for k, r in enumerate(self.res):
+            self._buf.set_res(k, memoryview(r))
+
+    def __call__(self) -> list[np.ndarray]:
+        self._eval()
+        if self._buf.ret() != 0:
+            raise FieldError(f"{self.fn.name()} returned {self._buf.ret()}")
+        return self.res
+
+
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_CACHE_LOCK = threading.Lock()
+
+
+def _buffered(field: apf.Field, name: str, n: int) -> _Buffered:
+    """The buffered (mapped, for ``n > 1``) function ``name`` of ``field``, cached per field and thread."""
+    key = (name, n, threading.get_ident())
+    with _CACHE_LOCK:
+        per_field = _CACHE.setdefault(field, {})
+        fb = per_field.get(key)
+    if fb is None:
+        fn = getattr(field, name)
+        fb = _Buffered(fn if n == 1 else fn.map(n), n, field.dimension)
+        with _CACHE_LOCK:
+            if len(per_field) > 256:            # bounded: MIP point counts vary
+                per_field.clear()
+            per_field[key] = fb
+    return fb
+
+
 class Evaluator:
     """The safe zone's field at numpy points, counting evaluated points.
 
-    Uses the field's named functions: ``U_gradU`` at one point, its ``map`` over a batch, ``values`` for
-    value-only batches.
+    Uses the field's named functions (``U_gradU`` at one point, its ``map`` over a batch, ``U``'s map for
+    value-only batches) through CasADi function buffers, cached per field (:class:`_Buffered`).
     """
 
     def __init__(self, safe_zone: apf.SafeZone, scene: apf.Scene):
@@ -37,46 +81,79 @@ class Evaluator:
         self.lo, self.hi = scene.lo, scene.hi
         self.bmin, self.bmax = scene.bounds_min.astype(float), scene.bounds_max.astype(float)
         self.count = 0
-        self._maps: dict[int, ca.Function] = {}
+        self._one = _buffered(self.field, "U_gradU", 1)
+        self._boxes = len(self.lo) > 0
 
     def one(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         """``U`` and ``grad U`` at one point."""
         self.count += 1
-        try:
-            u, g = self.field.U_gradU(p)
-        except RuntimeError as e:
-            raise FieldError(str(e)) from e
-        return float(u), np.asarray(g).reshape(-1)
+        fb = self._one
+        fb.arg[0] = p
+        u, g = fb()
+        return float(u[0, 0]), g[0].copy()
 
     def batch(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``U`` ``(n,)`` and ``grad U`` ``(n, d)`` at the rows of ``P``, in one call."""
         n = len(P)
         self.count += n
-        if n not in self._maps:
-            self._maps[n] = self.field.U_gradU.map(n)
-        try:
-            u, g = self._maps[n](P.T)
-        except RuntimeError as e:
-            raise FieldError(str(e)) from e
-        return np.asarray(u).reshape(-1), np.asarray(g).T
+        if n == 0:
+            return np.zeros(0), np.zeros((0, self.field.dimension))
+        fb = _buffered(self.field, "U_gradU", n)
+        fb.arg[:] = P
+        u, g = fb()
+        return u[:, 0].copy(), g.copy()
 
     def values(self, P: np.ndarray) -> np.ndarray:
         """``U`` at the rows of ``P``."""
-        self.count += len(P)
-        try:
-            return self.field.values(P)
-        except RuntimeError as e:
-            raise FieldError(str(e)) from e
+        n = len(P)
+        self.count += n
+        if n == 0:
+            return np.zeros(0)
+        fb = _buffered(self.field, "U", n)
+        fb.arg[:] = P
+        return fb()[0][:, 0].copy()
 
     def clip(self, P: np.ndarray) -> np.ndarray:
         return np.clip(P, self.bmin, self.bmax)
 
+    def point_clearance(self, P: np.ndarray) -> np.ndarray:
+        """Exact signed distance of each row of ``P`` to the nearest box, ``(n,)``."""
+        P = np.atleast_2d(P)
+        if not self._boxes:
+            return np.full(len(P), np.inf)
+        return apf.point_box_distance(P, self.lo, self.hi).min(axis=1)
+
     def segment_clearance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact clearance of segments ``a_i b_i`` (rows), shape ``(S,)``."""
         a, b = np.atleast_2d(a), np.atleast_2d(b)
-        if len(self.lo) == 0:
+        if not self._boxes or len(a) == 0:
             return np.full(len(a), np.inf)
         return apf.segment_box_distance(a, b, self.lo, self.hi).min(axis=1)
+
+    def segments_keep(self, a: np.ndarray, b: np.ndarray, clearance: float,
+                      da: np.ndarray | None = None, db: np.ndarray | None = None) -> np.ndarray:
+        """Whether each segment ``a_i b_i`` keeps ``clearance`` from every box (exact, no tolerance), ``(S,)``.
+
+        Two sufficient certificates spare the exact segment test: the point clearances ``d_a, d_b`` of the
+        ends and the length ``L`` satisfy ``(d_a + d_b - L) / 2 >= clearance`` (the signed distance to the boxes
+        is 1-Lipschitz, so that bounds it along the whole segment), or the segment misses every box grown by
+        ``clearance`` (plus 1 nm) on each side as a closed axis-aligned box (a point outside it is farther than
+        the clearance along one axis). The remaining segments get :func:`apf.segment_box_distance`.
+        """
+        a, b = np.atleast_2d(a), np.atleast_2d(b)
+        if not self._boxes:
+            return np.ones(len(a), dtype=bool)
+        da = self.point_clearance(a) if da is None else da
+        db = self.point_clearance(b) if db is None else db
+        ok = 0.5 * (da + db - np.linalg.norm(b - a, axis=1)) >= clearance
+        rest = np.flatnonzero(~ok & (np.minimum(da, db) >= clearance))
+        if rest.size:
+            miss = _misses_boxes(a[rest], b[rest], self.lo - clearance - 1e-9, self.hi + clearance + 1e-9)
+            ok[rest[miss]] = True
+            rest = rest[~miss]
+        if rest.size:
+            ok[rest] = self.segment_clearance(a[rest], b[rest]) >= clearance
+        return ok
 
     def push_into_safe_zone(self, p: np.ndarray, max_push: int) -> tuple[np.ndarray, bool, float, np.ndarray]:
         """Move ``p`` along ``-grad U`` (Newton steps onto the level set ``u_safe``, 10 % beyond) until it is safe.
@@ -87,12 +164,46 @@ class Evaluator:
             u, g = self.one(p)
             if u <= self.u_safe:
                 return p, True, u, g
-            gn = float(np.linalg.norm(g))
+            gn = float(np.sqrt(g @ g))
             if gn < 1e-12:
                 return p, False, u, g
             p = self.clip(p - min(0.3, 1.1 * (u - self.u_safe) / gn + 1e-3) * g / gn)
         u, g = self.one(p)
         return p, bool(u <= self.u_safe), u, g
+
+
+def _misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Whether each segment ``a_i b_i`` misses every closed box ``[lo_j, hi_j]`` (slab test), ``(S,)``."""
+    A, V = a[:, None, :], (b - a)[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo[None] - A) / V, (hi[None] - A) / V
+    flat = V == 0
+    inside = (A >= lo[None]) & (A <= hi[None])
+    t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=-1)
+    t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=-1)
+    hits = np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)
+    return ~hits.any(axis=1)
+
+
+def polyline_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
+    """The exact minimum signed distance of a polyline (segments included) to the boxes, metres.
+
+    Equal to :func:`apf.path_min_clearance`, cheaper on long paths: the exact segment test
+    (:func:`apf.segment_box_distance`) runs only on segments that may hold the minimum. With ``d_i`` the exact
+    point distances and ``m = min_i d_i`` (an upper bound of the answer), a segment of length ``L`` whose lower
+    bound ``(d_a + d_b - L) / 2`` (1-Lipschitz distance) exceeds ``m`` cannot hold it and is skipped; every
+    point's least adjacent segment has a lower bound at most ``m``, so the minimum is among the tested ones.
+    """
+    path = np.atleast_2d(np.asarray(path, dtype=float))
+    if len(lo) == 0:
+        return float("inf")
+    if len(path) < 3:
+        return apf.path_min_clearance(path, lo, hi)
+    d = apf.point_box_distance(path, lo, hi).min(axis=1)
+    m = float(d.min())
+    lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
+    cand = np.flatnonzero(lb <= m + 1e-9)
+    return float(apf.segment_box_distance(path[cand], path[cand + 1], lo, hi).min())
 
 
 def dedupe(path: np.ndarray) -> np.ndarray:
@@ -108,8 +219,7 @@ def repair(ev: Evaluator, path: np.ndarray, clearance: float, rounds: int, max_p
     """Insert midpoints, pushed into the safe zone, into every segment that comes closer than ``clearance`` to a
     box (exact geometry); repeat for up to ``rounds`` rounds. The end points are never moved."""
     for _ in range(rounds):
-        seg = ev.segment_clearance(path[:-1], path[1:])
-        bad = np.flatnonzero(seg < clearance)
+        bad = np.flatnonzero(~ev.segments_keep(path[:-1], path[1:], clearance))
         if bad.size == 0 or len(path) > 5000:
             break
         pieces, last = [], 0
@@ -127,9 +237,11 @@ def shortcut(ev: Evaluator, path: np.ndarray, clearance: float) -> np.ndarray:
     """Greedy exact-geometry shortcutting: from each kept point jump to the farthest later point whose straight
     segment keeps ``clearance`` (never worse than the input, whose own segments are kept as fallback)."""
     out, i, n = [path[0]], 0, len(path)
+    dist = ev.point_clearance(path)
     while i < n - 1:
         cand = np.arange(i + 1, n)
-        ok = ev.segment_clearance(np.repeat(path[i][None], len(cand), axis=0), path[cand]) >= clearance
+        ok = ev.segments_keep(np.repeat(path[i][None], len(cand), axis=0), path[cand], clearance,
+                              np.full(len(cand), dist[i]), dist[cand])
         j = int(cand[np.flatnonzero(ok)].max()) if ok.any() else i + 1
         out.append(path[j])
         i = j
@@ -143,10 +255,7 @@ def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner
     exactly at the goal is turned into the matching failure status."""
     path = dedupe(np.atleast_2d(np.asarray(path, dtype=float)))
     extras = dict(extras or {})
-    if len(scene.obstacles):
-        clearance = apf.path_min_clearance(path, scene.lo, scene.hi)
-    else:
-        clearance = float("inf")
+    clearance = polyline_min_clearance(path, scene.lo, scene.hi) if len(scene.obstacles) else float("inf")
     if status is PlannerStatus.OK:
         if not (np.array_equal(path[0], scene.start) and np.array_equal(path[-1], scene.goal)) or len(path) < 2:
             status = PlannerStatus.STUCK

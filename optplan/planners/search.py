@@ -49,7 +49,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         return finish(scene, path, status, planner=planner, method="search", iterations=iterations,
                       evaluations=ev.count, build_time_s=build_time_s, solve_time_s=clock.elapsed(), extras=extras)
 
-    if ev.segment_clearance(start, goal)[0] >= c:
+    if ev.segments_keep(start, goal, c)[0]:
         return done(np.vstack([start, goal]), PlannerStatus.OK)
     extent = scene.bounds_max - scene.bounds_min
     r = max(s.resolution_m, float(np.prod(extent) / s.max_cells) ** (1.0 / d))
@@ -84,7 +84,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     for end_id, p in ((s_id, start), (g_id, goal)):
         near = np.flatnonzero(free & (np.linalg.norm(nodes - p, axis=1) <= reach))
         if near.size:
-            near = near[ev.segment_clearance(np.repeat(p[None], near.size, axis=0), nodes[near]) >= c]
+            near = near[ev.segments_keep(np.repeat(p[None], near.size, axis=0), nodes[near], c)]
         rows.append(np.full(near.size, end_id))
         cols.append(near)
         wts.append(np.linalg.norm(nodes[near] - p, axis=1) + 1e-12)

@@ -66,7 +66,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
             it += 1
             dg = goal - p
             dist = float(np.linalg.norm(dg))
-            if dist <= s.goal_tolerance_m or (dist <= s.connect_radius_m and ev.segment_clearance(p, goal)[0] >= c):
+            if dist <= s.goal_tolerance_m or (dist <= s.connect_radius_m and ev.segments_keep(p, goal, c)[0]):
                 status, detail = PlannerStatus.OK, ""
                 break
             if clock.over():
