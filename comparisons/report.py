@@ -36,7 +36,8 @@ def shifted_geometric_mean(values: Sequence[float], shift: float) -> float:
     x = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if x.size == 0:
         return math.nan
-    return float(np.exp(np.mean(np.log(np.maximum(x + shift, 1e-300)))) - shift)
+    sgm = float(np.exp(np.mean(np.log(np.maximum(x + shift, 1e-300))))) - shift
+    return max(sgm, float(x.min()))   # no rounding below the smallest value (e.g. -0.0 for all-zero times)
 
 
 def _f(row: dict, key: str) -> float:
@@ -256,7 +257,9 @@ def _headline(rows: list[dict], methods: list[str], scenes: list[str]) -> list[s
             f"or error counts at the cell budget), lengths with shift {LENGTH_SHIFT_M} m over the scenes every "
             "method solved, durations with shift 1 s over successes. Clearance is the exact distance of the final "
             "geometric path's segments to the boxes; 'feasible' is optplan.minsnap.check_feasibility of the "
-            "trajectory (clearance, bounds and every vehicle limit) for methods that make one.")
+            "trajectory (clearance, bounds and every vehicle limit) for methods that make one. What is timed differs "
+            "by kind: optplan rows time the whole pipeline (planner + smoother + minimum snap), OMPL rows the path "
+            "alone, trajectory peers only their generation from optplan's waypoints (results.csv has the stage times).")
     return _table(head, body) + ["", note]
 
 
