@@ -228,6 +228,8 @@ class Smoother:
                 status = SmootherStatus.OUT_OF_BOUNDS
                 extras["detail"] = "a point left the workspace"
                 break
+            # the solver keeps variable bounds only to its tolerance: put the points exactly inside, then judge
+            X = np.clip(X, scene.bounds_min, scene.bounds_max)
             clearance = apf.path_min_clearance(X, lo, hi) if len(scene.obstacles) else float("inf")
             if clearance >= scene.clearance - _CLEARANCE_TOL:
                 status = SmootherStatus.OK

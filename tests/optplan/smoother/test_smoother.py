@@ -208,3 +208,18 @@ def test_a_raising_backend_is_caught(monkeypatch):
     r = sm.solve(FREE_2D)
     assert r.status is SmootherStatus.SOLVER_FAILED and "plugin exploded" in r.message
     np.testing.assert_array_equal(r.path, FREE_2D)
+
+
+def test_smoothed_path_is_exactly_inside_the_bounds():
+    """IPOPT keeps variable bounds only to its tolerance (1e-8): the result is put exactly inside the workspace.
+
+    RotorPy's grid forest with the floor at z = 0 is a case where the optimum lies on the bound."""
+    from apf import inside_bounds
+    from optplan.planners import plan_path
+    from tests.common import ROTORPY_WORLDS, rotorpy_scene
+
+    scene = rotorpy_scene(next(w for w in ROTORPY_WORLDS if w.stem == "grid_forest"))
+    planned = plan_path(scene, "auto")
+    result = smooth_path(scene, planned.path)
+    assert result.success
+    assert inside_bounds(result.path, scene.bounds_min, scene.bounds_max, tol=0.0)
