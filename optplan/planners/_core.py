@@ -134,11 +134,13 @@ class Evaluator:
                       da: np.ndarray | None = None, db: np.ndarray | None = None) -> np.ndarray:
         """Whether each segment ``a_i b_i`` keeps ``clearance`` from every box (exact, no tolerance), ``(S,)``.
 
-        Two sufficient certificates spare the exact segment test: the point clearances ``d_a, d_b`` of the
+        Sufficient certificates spare the exact segment test. Kept: the point clearances ``d_a, d_b`` of the
         ends and the length ``L`` satisfy ``(d_a + d_b - L) / 2 >= clearance`` (the signed distance to the boxes
         is 1-Lipschitz, so that bounds it along the whole segment), or the segment misses every box grown by
-        ``clearance`` (plus 1 nm) on each side as a closed axis-aligned box (a point outside it is farther than
-        the clearance along one axis). The remaining segments get :func:`apf.segment_box_distance`.
+        ``clearance`` (plus 1 nm) as a closed axis-aligned box (a point outside it is farther than the clearance
+        along one axis). Broken: an end is closer than ``clearance``, or the segment meets a box grown by
+        ``clearance / sqrt(d)`` (less 1 nm) as an axis-aligned box (every point of that is closer than the
+        clearance). Only the remaining segments get :func:`apf.segment_box_distance`.
         """
         a, b = np.atleast_2d(a), np.atleast_2d(b)
         if not self._boxes:
@@ -151,6 +153,9 @@ class Evaluator:
             miss = _misses_boxes(a[rest], b[rest], self.lo - clearance - 1e-9, self.hi + clearance + 1e-9)
             ok[rest[miss]] = True
             rest = rest[~miss]
+        if rest.size:
+            inner = max(clearance / np.sqrt(self.lo.shape[1]) - 1e-9, 0.0)
+            rest = rest[_misses_boxes(a[rest], b[rest], self.lo - inner, self.hi + inner)]
         if rest.size:
             ok[rest] = self.segment_clearance(a[rest], b[rest]) >= clearance
         return ok

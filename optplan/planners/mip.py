@@ -3,17 +3,23 @@
 Problem: find an ordered polyline from start to goal whose points lie in the safe zone ``U(p) <= u_safe`` of the
 grown boxes and whose segments keep the clearance by exact geometry.
 
-Method: ``N`` points are placed evenly on the segment start -> goal. Every point but the first and last moves a
-step ``h`` along the normalised negative gradient ``-grad U / |grad U|`` until its field value is in the safe
-zone; all points move at once, evaluated in one batched CasADi call per iteration. A direction that would leave
-the bounds loses that component (projected gradient); by default (``MIPSettings.normal_moves``) a point also
-loses the component along the path (the chord of its two neighbours), so that points spread sideways instead of
-bunching along a line of symmetry. Where the gradient is below a floor (inside a box, on a
-plateau, on a line of symmetry), or after a point has reversed its direction repeatedly, the paper's ring of
-candidates decides: the point goes to the candidate of least field value on a circle (2-D) or a sampled sphere
-(3-D) around it. When every point is safe, segments that cut in (exact geometry) get their midpoint inserted as
-a new moving point, for a bounded number of rounds. A point whose field value stops decreasing marks the run as
-stuck; caps on iterations, rounds, points and time make every run end.
+Method (the paper's): ``N`` points are placed evenly on the segment start -> goal. Every point but the first and
+last moves a step ``h`` along the normalised negative gradient ``-grad U / |grad U|`` until its field value is in
+the safe zone; all points move at once, evaluated in one batched CasADi call per iteration. Where the gradient is
+below a floor (inside a box, on a plateau, on a line of symmetry), or after a point has reversed its direction
+repeatedly, the paper's ring of candidates decides: the point goes to the candidate of least field value on a
+circle (2-D) or a sampled sphere (3-D) around it.
+
+Additions: each move tries the step lengths ``h, 2h, 4h, ...`` at once (one batched call) and takes the shortest
+that reaches the safe zone (``MIPSettings.line_search_steps``). Moved points stay a margin (default the clearance)
+inside the workspace bounds, since boxes standing on the floor have a lower field there, which otherwise draws
+points down onto it; a direction that would leave those bounds loses that component (projected gradient). By
+default (``MIPSettings.normal_moves``) a point also loses the component along the path (the chord of its two
+neighbours), so that points spread sideways instead of bunching along a line of symmetry. When every point is
+safe, segments that cut in (exact geometry) get their midpoint inserted as a new moving point, for a bounded
+number of rounds; the path is then shortened by greedy exact-geometry shortcuts between its points
+(``MIPSettings.shortcut``: the moved points zigzag, since each moves on its own). A point whose field value stops
+decreasing marks the run as stuck; caps on iterations, rounds, points and time make every run end.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ import logging
 import numpy as np
 
 import apf
-from optplan.planners._core import Clock, Evaluator, FieldError, finish
+from optplan.planners._core import Clock, Evaluator, FieldError, finish, shortcut
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import MIPSettings
 
@@ -54,9 +60,17 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
     clock = Clock(s.time_limit_s)
     c = scene.clearance
     directions = ring(scene.dimension, s.ring_points)
+    steps = s.step_m * 2.0 ** np.arange(max(1, s.line_search_steps))
+    margin = c if s.bounds_margin_m is None else float(s.bounds_margin_m)
+    half = 0.5 * (ev.bmax - ev.bmin)
+    bmin, bmax = ev.bmin + np.minimum(margin, half), ev.bmax - np.minimum(margin, half)
+
+    def clip(X: np.ndarray) -> np.ndarray:
+        return np.clip(X, bmin, bmax)
     P = np.linspace(scene.start.astype(float), scene.goal.astype(float), s.n_points)
     status, detail = PlannerStatus.ITERATION_LIMIT, f"{s.max_iterations} iterations without a safe path"
     it, rounds = 0, 0
+    extras: dict = {}
 
     def fresh(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         return np.full(m, np.inf), np.zeros(m, dtype=int), np.zeros((m, scene.dimension)), np.zeros(m, dtype=int)
@@ -75,6 +89,10 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
                 bad = np.flatnonzero(~ev.segments_keep(P[:-1], P[1:], c))
                 if bad.size == 0:
                     status, detail = PlannerStatus.OK, ""
+                    if s.shortcut:
+                        extras["points_length_m"] = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+                        extras["points"] = len(P)
+                        P = shortcut(ev, P, c)
                     break
                 if rounds >= s.max_insert_rounds or len(P) + bad.size > s.max_points:
                     status = PlannerStatus.CLEARANCE
@@ -92,15 +110,23 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
                 tau = P[2 + idx] - P[idx]
                 tau = tau / np.maximum(np.linalg.norm(tau, axis=1), 1e-300)[:, None]
                 d = d - np.sum(d * tau, axis=1)[:, None] * tau
-            out = ((x <= ev.bmin) & (d < 0)) | ((x >= ev.bmax) & (d > 0))
+            out = ((x <= bmin) & (d < 0)) | ((x >= bmax) & (d > 0))
             d = np.where(out, 0.0, d)
             dn = np.linalg.norm(d, axis=1)
             use_ring = (gn < s.gradient_floor) | (dn < 1e-6) | (reversals[idx] >= s.reversal_limit)
             d = d / np.maximum(dn, 1e-300)[:, None]
             step = np.full(len(idx), s.step_m)
+            lines = np.flatnonzero(~use_ring)
+            if len(steps) > 1 and lines.size:         # "move until safe": steps h, 2h, 4h, ... tried at once
+                trial = clip(x[lines][:, None, :] + steps[None, :, None] * d[lines][:, None, :])
+                tu = ev.values(trial.reshape(-1, scene.dimension)).reshape(lines.size, -1)
+                safe = tu <= ev.u_safe
+                pick = np.where(safe.any(axis=1), np.argmax(safe, axis=1), np.argmin(tu, axis=1))
+                lower = tu[np.arange(lines.size), pick] < u[idx[lines]]
+                step[lines] = np.where(lower, steps[pick], s.step_m)
             if use_ring.any():
                 r_idx = np.flatnonzero(use_ring)
-                cand = ev.clip(x[r_idx][:, None, :] + s.ring_radius_m * directions[None])   # (R, K, d)
+                cand = clip(x[r_idx][:, None, :] + s.ring_radius_m * directions[None])   # (R, K, d)
                 vals = ev.values(cand.reshape(-1, scene.dimension)).reshape(len(r_idx), -1)
                 if s.normal_moves:
                     along = np.abs(np.einsum("kd,rd->rk", directions, tau[r_idx])) > 0.5
@@ -116,7 +142,7 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
             flips = np.sum(d * prev_dir[idx], axis=1) < -0.5
             reversals[idx] += flips
             prev_dir[idx] = d
-            P[1 + idx] = ev.clip(x + step[:, None] * d)
+            P[1 + idx] = clip(x + step[:, None] * d)
             improved = u[idx] < best_u[idx] - 1e-12
             best_u[idx] = np.where(improved, u[idx], best_u[idx])
             since[idx] = np.where(improved, 0, since[idx] + 1)
@@ -131,5 +157,7 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
     solve = clock.elapsed()
     if status is not PlannerStatus.OK:
         log.info("mip on %s: %s (%s)", scene.name, status.value, detail)
+    if detail:
+        extras["detail"] = detail
     return finish(scene, P, status, planner=planner, method="mip", iterations=it, evaluations=ev.count,
-                  build_time_s=build_time_s, solve_time_s=solve, extras={"detail": detail} if detail else {})
+                  build_time_s=build_time_s, solve_time_s=solve, extras=extras)

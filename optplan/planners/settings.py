@@ -42,11 +42,22 @@ class MIPSettings:
     n_points: int = 40
     """Points on the initial segment start -> goal, both included (>= 3)."""
     step_m: float = 0.08
-    """Distance a point moves per iteration, metres."""
+    """Shortest distance a point moves per iteration, metres (see ``line_search_steps``)."""
     gradient_floor: float = 1e-6
     """Below this norm of ``grad U`` (1/m, in units of beta) the ring of candidates chooses the move."""
     normal_moves: bool = True
     """Move points normal to the path (the chord of their neighbours); ``False`` is the paper's plain gradient."""
+    line_search_steps: int = 4
+    """Step lengths ``h, 2h, 4h, ...`` (this many) tried at once along a moving point's direction: the point takes
+    the shortest that reaches the safe zone, else the one of least field value when it is lower than the point's
+    own (else ``h``); 1 is a fixed step ``h``."""
+    shortcut: bool = True
+    """On success, shorten the path by greedy exact-geometry shortcuts between its points (an addition to the
+    paper: its moved points zigzag, since each moves on its own)."""
+    bounds_margin_m: float | None = 0.0
+    """Moved points keep this far inside the workspace bounds (at most half the extent), metres; ``None``: the
+    scene's clearance. With a margin, points cannot slide along the floor under boxes that stand on it, which
+    is how they get round the obstacles of ``paper-3d-blocked``: that scene then fails."""
     ring_points: int = 16
     """Candidates on the ring (a circle in 2-D; about twice as many on the sphere in 3-D)."""
     ring_radius_m: float = 0.5
