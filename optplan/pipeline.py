@@ -11,7 +11,6 @@ import csv
 import json
 import logging
 import os
-import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from apf import SafeZone, Scene, inside_bounds, load_scene, path_min_clearance
+from optplan._io import atomic_write
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
 from optplan.planners import PlannerResult, plan_path
@@ -319,26 +319,13 @@ def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool 
 
 
 def _atomic_text(path: Path, text: str) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda fh: fh.write(text))
 
 
 def _write_csv(path: Path, header: list[str], rows: np.ndarray) -> Path:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(header)
-            w.writerows(np.round(rows, 9).tolist())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    def write(fh) -> None:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(np.round(rows, 9).tolist())
+
+    return atomic_write(path, write)

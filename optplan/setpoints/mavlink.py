@@ -25,12 +25,12 @@ from typing import Any
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
+from optplan._io import atomic_write
 from optplan.errors import InputError
 from optplan.setpoints.errors import StreamError
 from optplan.setpoints.frames import enu_to_ned, yaw_enu_to_ned
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
-from optplan.setpoints.writers import atomic_write
 
 __all__ = ["TYPE_MASK", "FRAME", "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport",
            "plan_stream", "stream_setpoints"]

@@ -21,11 +21,11 @@ from typing import Any
 import numpy as np
 import pymap3d
 
+from optplan._io import atomic_write
 from optplan.errors import InputError
 from optplan.setpoints.frames import yaw_enu_to_ned
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
-from optplan.setpoints.writers import atomic_write
 
 __all__ = ["Home", "decimate", "mission_waypoints", "write_qgc_plan", "write_wpl", "MAV_CMD_NAV_TAKEOFF",
            "MAV_CMD_NAV_WAYPOINT", "MAV_FRAME_GLOBAL_RELATIVE_ALT"]

@@ -9,14 +9,12 @@ from __future__ import annotations
 import io
 import json
 import logging
-import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
+from optplan._io import atomic_write
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
@@ -27,27 +25,6 @@ log = logging.getLogger(__name__)
 CSV_COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw", "yaw_rate")
 """Columns of ``setpoints.csv``: time (s), ENU position (m), velocity (m/s), acceleration (m/s²), jerk (m/s³),
 yaw (rad, from east, counter-clockwise) and yaw rate (rad/s)."""
-
-
-def atomic_write(path: str | Path, write: Callable[[IO], None], binary: bool = False) -> Path:
-    """Call ``write(file)`` on a temporary file next to ``path``, then rename it onto ``path``.
-
-    The destination folder must exist. On any error (or interrupt) the temporary file is removed and ``path`` is
-    left as it was.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    log.info("wrote %s", path)
-    return path
 
 
 def _table(sp: Setpoints) -> np.ndarray:
