@@ -2,7 +2,9 @@
 
 Run: ``python -m comparisons.bench_planners [--repeats N]``. Writes ``comparisons/results/planners.csv`` and
 ``planners.md`` and prints the table. Times are medians over the repeats (one process, same machine, so ratios
-compare within one run); the safe zone is built once per scene (``build_time_s``) and reused.
+compare within one run); the safe zone is built once per scene (``build_time_s``) and reused. Besides the
+planners with their default settings, ``sz-paper`` and ``mip-paper`` are the paper's plain algorithms
+(:data:`VARIANTS`). ``points_length_m`` is MIP's length before its final shortcut pass (its moved points).
 """
 
 from __future__ import annotations
@@ -20,14 +22,20 @@ import casadi as ca
 import numpy as np
 
 import apf
-from optplan.planners import PLANNERS, plan_path
+from optplan.planners import PLANNERS, MIPSettings, SZSettings, plan_path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "comparisons" / "results"
 PAPER = ("paper-2d", "paper-3d", "paper-3d-blocked")
 PAPER_MATLAB_S = {"sz": 0.82, "mip": 2.17}      # the paper's conclusions, its 3-D case, MATLAB
-COLUMNS = ["scene", "planner", "method", "success", "status", "length_m", "min_clearance_m", "clearance_m",
-           "iterations", "field_evaluations", "build_time_ms", "solve_time_ms"]
+COLUMNS = ["scene", "planner", "method", "success", "status", "length_m", "points_length_m", "min_clearance_m",
+           "clearance_m", "iterations", "field_evaluations", "build_time_ms", "solve_time_ms"]
+VARIANTS = {
+    # the paper's plain algorithms, without this project's additions
+    "sz-paper": ("sz", SZSettings(follow_boundary=False)),
+    "mip-paper": ("mip", MIPSettings(normal_moves=False, line_search_steps=1, shortcut=False)),
+}
+"""Rows beside :data:`PLANNERS` with default settings: name -> (planner, settings)."""
 
 
 def run(repeats: int) -> list[dict]:
@@ -37,11 +45,14 @@ def run(repeats: int) -> list[dict]:
         t0 = time.perf_counter()
         sz = apf.SafeZone.from_scene(scene)
         build = time.perf_counter() - t0
-        for planner in PLANNERS:
-            results = [plan_path(scene, planner, safe_zone=sz) for _ in range(repeats)]
+        cases = [(p, p, None) for p in PLANNERS] + [(k, *v) for k, v in VARIANTS.items()]
+        for label, planner, settings in cases:
+            results = [plan_path(scene, planner, settings, safe_zone=sz) for _ in range(repeats)]
             r = results[-1]
-            rows.append({"scene": scene.name, "planner": planner, "method": r.method, "success": r.success,
+            raw = r.extras.get("points_length_m")
+            rows.append({"scene": scene.name, "planner": label, "method": r.method, "success": r.success,
                          "status": r.status.value, "length_m": round(r.length_m, 3),
+                         "points_length_m": "" if raw is None else round(raw, 3),
                          "min_clearance_m": round(r.min_clearance_m, 4), "clearance_m": scene.clearance,
                          "iterations": r.iterations, "field_evaluations": r.field_evaluations,
                          "build_time_ms": round(1e3 * build, 3),
@@ -51,13 +62,19 @@ def run(repeats: int) -> list[dict]:
 
 def conclusions(rows: list[dict]) -> list[str]:
     by = {(r["scene"], r["planner"]): r for r in rows}
-    lines = ["| scene | both converge | SZ length / MIP length | SZ time / MIP time | SZ shorter | SZ faster |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = ["| scene | variant | both converge | SZ length / MIP length | SZ length / MIP points' length | "
+             "SZ time / MIP time | SZ shorter | SZ faster |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for name in PAPER:
-        s, m = by[(name, "sz")], by[(name, "mip")]
-        lr = s["length_m"] / m["length_m"]
-        tr = s["solve_time_ms"] / m["solve_time_ms"]
-        lines.append(f"| {name} | {s['success'] and m['success']} | {lr:.2f} | {tr:.2f} | {lr < 1} | {tr < 1} |")
+        for variant, (a, b) in {"default": ("sz", "mip"), "paper": ("sz-paper", "mip-paper")}.items():
+            s, m = by[(name, a)], by[(name, b)]
+            lr = s["length_m"] / m["length_m"]
+            raw = s["length_m"] / (m["points_length_m"] or m["length_m"])
+            tr = s["solve_time_ms"] / m["solve_time_ms"]
+            if not (s["success"] and m["success"]):       # ratios of failed runs compare nothing
+                lines.append(f"| {name} | {variant} | False (sz {s['success']}, mip {m['success']}) | n/a | n/a | n/a "
+                             "| n/a | n/a |")
+                continue
+            lines.append(f"| {name} | {variant} | True | {lr:.2f} | {raw:.2f} | {tr:.2f} | {lr < 1} | {tr < 1} |")
     b = "paper-3d-blocked"
     lines += ["", f"Paper (MATLAB, its 3-D case): SZ {PAPER_MATLAB_S['sz']} s, MIP {PAPER_MATLAB_S['mip']} s "
               f"(ratio {PAPER_MATLAB_S['sz'] / PAPER_MATLAB_S['mip']:.2f}). Here on {b}: SZ "
@@ -88,7 +105,10 @@ def main(argv: list[str] | None = None) -> int:
               f"Python {platform.python_version()}, CasADi {ca.__version__}, numpy {np.__version__}, "
               f"{platform.machine()} {platform.processor() or ''}, {os.cpu_count()} CPUs. "
               "Success is judged by exact geometry (every segment >= clearance, no tolerance).", ""]
-    text = header + table(rows) + ["", "## The paper's conclusions", ""] + conclusions(rows)
+    notes = ["", "`sz-paper`: `SZSettings(follow_boundary=False)`; `mip-paper`: `MIPSettings(normal_moves=False, "
+             "line_search_steps=1, shortcut=False)` (the paper's fixed step, no shortcut). `points_length_m`: MIP's "
+             "moved points before the final exact-geometry shortcut."]
+    text = header + table(rows) + notes + ["", "## The paper's conclusions", ""] + conclusions(rows)
     (OUT / "planners.md").write_text("\n".join(text) + "\n")
     sys.stdout.write("\n".join(text) + "\n")
     return 0
