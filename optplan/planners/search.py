@@ -8,9 +8,12 @@ Method: grid nodes at the cell centres of the bounds (spacing ``r``, raised so t
 free nodes (8-connected in 2-D, 26 in 3-D) are joined when the exact point clearances ``c_a, c_b`` of the two
 satisfy ``min(c_a, c_b) - L / 2 >= clearance`` (distance is 1-Lipschitz, so the whole edge of length ``L`` keeps
 the clearance). Start and goal join the free nodes within a few cells whose straight segment keeps the
-clearance. Dijkstra's algorithm (``scipy.sparse.csgraph``) is resolution-complete on this graph: a goal in no
-component of the start ends with :attr:`PlannerStatus.UNREACHABLE`. The route is then shortened by greedy
-exact-geometry shortcuts.
+clearance. Dijkstra's algorithm (``scipy.sparse.csgraph``) is resolution-complete on this graph. The safe zone is
+conservative (it begins up to a few decimetres beyond the clearance at faces, ``apf.clearance``), so a narrow
+passage that keeps the clearance, a window in a wall, can be closed in it: when the goal is in no component of the
+start, the search runs again with every node whose exact clearance admits its edges counted free (the metric free
+space at the clearance, ``free_space = "exact clearance"`` in the extras), and only a goal unreachable there too
+ends with :attr:`PlannerStatus.UNREACHABLE`. The route is then shortened by greedy exact-geometry shortcuts.
 """
 
 from __future__ import annotations
@@ -65,39 +68,50 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         return done(start[None], PlannerStatus.FIELD_ERROR, str(e))
     clear = (apf.point_box_distance(nodes, scene.lo, scene.hi).min(axis=1) if len(scene.obstacles)
              else np.full(len(nodes), np.inf))
-    ids = np.arange(len(nodes)).reshape(shape)
-    rows, cols, wts = [], [], []
-    for off in itertools.product((-1, 0, 1), repeat=d):
-        if off <= (0,) * d:                      # each undirected neighbour offset once
-            continue
-        src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(off, shape, strict=True))
-        dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(off, shape, strict=True))
-        a, b = ids[src].ravel(), ids[dst].ravel()
-        length = float(np.linalg.norm(np.array(off) * spacing))
-        ok = free[a] & free[b] & (np.minimum(clear[a], clear[b]) - 0.5 * length >= c)
-        rows.append(a[ok])
-        cols.append(b[ok])
-        wts.append(np.full(int(ok.sum()), length))
+
+    def route_through(free_nodes: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Dijkstra from the start over the free nodes; distances, predecessors, edge count."""
+        ids = np.arange(len(nodes)).reshape(shape)
+        rows, cols, wts = [], [], []
+        for off in itertools.product((-1, 0, 1), repeat=d):
+            if off <= (0,) * d:                      # each undirected neighbour offset once
+                continue
+            src = tuple(slice(max(0, -o), n - max(0, o)) for o, n in zip(off, shape, strict=True))
+            dst = tuple(slice(max(0, o), n - max(0, -o)) for o, n in zip(off, shape, strict=True))
+            a, b = ids[src].ravel(), ids[dst].ravel()
+            length = float(np.linalg.norm(np.array(off) * spacing))
+            ok = free_nodes[a] & free_nodes[b] & (np.minimum(clear[a], clear[b]) - 0.5 * length >= c)
+            rows.append(a[ok])
+            cols.append(b[ok])
+            wts.append(np.full(int(ok.sum()), length))
+        n = len(nodes)
+        reach = s.connect_cells * float(np.max(spacing))
+        for end_id, p in ((n, start), (n + 1, goal)):
+            near = np.flatnonzero(free_nodes & (np.linalg.norm(nodes - p, axis=1) <= reach))
+            if near.size:
+                near = near[ev.segments_keep(np.repeat(p[None], near.size, axis=0), nodes[near], c)]
+            rows.append(np.full(near.size, end_id))
+            cols.append(near)
+            wts.append(np.linalg.norm(nodes[near] - p, axis=1) + 1e-12)
+        R, C, W = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
+        graph = coo_matrix((W, (R, C)), shape=(n + 2, n + 2)).tocsr()
+        dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
+        return dist, pred, int(len(W))
+
     n = len(nodes)
     s_id, g_id = n, n + 1
-    reach = s.connect_cells * float(np.max(spacing))
-    for end_id, p in ((s_id, start), (g_id, goal)):
-        near = np.flatnonzero(free & (np.linalg.norm(nodes - p, axis=1) <= reach))
-        if near.size:
-            near = near[ev.segments_keep(np.repeat(p[None], near.size, axis=0), nodes[near], c)]
-        rows.append(np.full(near.size, end_id))
-        cols.append(near)
-        wts.append(np.linalg.norm(nodes[near] - p, axis=1) + 1e-12)
-    R, C, W = np.concatenate(rows), np.concatenate(cols), np.concatenate(wts)
-    graph = coo_matrix((W, (R, C)), shape=(n + 2, n + 2)).tocsr()
-    extras["edges"] = int(len(W))
+    extras["free_space"] = "safe zone"
+    dist, pred, extras["edges"] = route_through(free)
+    if not np.isfinite(dist[g_id]) and not clock.over():
+        log.info("search: the safe zone does not join start and goal; searching the exact clearance")
+        extras["free_space"] = "exact clearance"
+        dist, pred, extras["edges"] = route_through(np.ones(n, dtype=bool))
     if clock.over():
-        return done(start[None], PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent building the grid")
-    dist, pred = dijkstra(graph, directed=False, indices=s_id, return_predecessors=True)
+        return done(start[None], PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent on the grid")
     if not np.isfinite(dist[g_id]):
         return done(start[None], PlannerStatus.UNREACHABLE,
-                    f"the goal is in no component of the start on a {spacing.round(3).tolist()} m grid of the safe "
-                    f"zone ({int(free.sum())} of {n} cells free)")
+                    f"the goal is in no component of the start on a {spacing.round(3).tolist()} m grid, neither in "
+                    f"the safe zone ({int(free.sum())} of {n} cells free) nor at the exact clearance")
     route, k = [g_id], g_id
     while k != s_id:
         k = int(pred[k])
