@@ -1,8 +1,15 @@
-"""The constrained minimum-snap QP in cvxpy: problem data as sparse matrices, right-hand sides as parameters.
+"""The constrained minimum-snap QP: problem data as sparse matrices, three ways to solve it.
 
-The problem is built once per waypoint set (:class:`SnapQP`); right-hand sides (waypoints, corridor offsets,
-limits times ``T_i^r``) are ``cp.Parameter``s, so re-solving after a uniform time scaling skips cvxpy's
-canonicalisation.
+The problem is built once per waypoint set (:class:`SnapQP`); only right-hand sides (waypoints, corridor offsets,
+limits times ``T_i^r``) depend on a uniform time scaling. Solvers:
+
+``ACTIVE-SET`` (default)
+    :class:`~optplan.minsnap.active_set.BandedActiveSet`: exact KKT solves on the block-banded system, the working
+    set warm-started across re-solves; direct OSQP when it does not converge.
+``OSQP``
+    the ``osqp`` package directly on the sparse matrices (no cvxpy), set up once, warm-started across re-solves.
+any other name of :func:`available_qp_solvers`
+    through cvxpy, built lazily with ``cp.Parameter`` right-hand sides so a re-solve skips canonicalisation.
 """
 
 from __future__ import annotations
@@ -14,13 +21,15 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 import numpy as np
+import osqp
 import scipy.sparse as sp
 
 from optplan.errors import InputError
+from optplan.minsnap.active_set import BandedActiveSet
 from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_rows, snap_gram, to_full_layout
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["available_qp_solvers", "SnapQP"]
+__all__ = ["available_qp_solvers", "SnapQP", "ACTIVE_SET", "OSQP_DIRECT", "OSQP_DEFAULTS"]
 
 log = logging.getLogger(__name__)
 
@@ -28,10 +37,23 @@ _QP_CAPABLE = ("OSQP", "CLARABEL", "PIQP", "PROXQP", "DAQP", "QPALM", "HIGHS", "
                "MOSEK", "CPLEX", "XPRESS", "COPT")
 
 
+ACTIVE_SET = "ACTIVE-SET"
+"""Name of the banded active-set solver (default)."""
+OSQP_DIRECT = "OSQP"
+"""Name of the direct OSQP solver (the ``osqp`` package on the sparse matrices, not through cvxpy)."""
+OSQP_DEFAULTS = {"eps_abs": 1e-5, "eps_rel": 1e-5, "eps_prim_inf": 1e-5, "max_iter": 10000, "polishing": True,
+                 "warm_starting": True, "verbose": False, "time_limit": 2.0}
+"""Settings of the direct OSQP solve (the exact projection and the dense check follow every solve)."""
+
+_OSQP_STATUS = {"solved": "optimal", "solved inaccurate": "optimal_inaccurate", "primal infeasible": "infeasible",
+                "primal infeasible inaccurate": "infeasible_inaccurate", "dual infeasible": "unbounded",
+                "maximum iterations reached": "user_limit", "run time limit reached": "user_limit"}
+
+
 def available_qp_solvers() -> tuple[str, ...]:
-    """Names of the installed cvxpy solvers that take this QP (OSQP first when present)."""
+    """Names of the QP solvers: the active-set and direct OSQP solvers, then installed cvxpy solvers."""
     installed = set(cp.installed_solvers())
-    return tuple(s for s in _QP_CAPABLE if s in installed)
+    return (ACTIVE_SET, OSQP_DIRECT) + tuple(s for s in _QP_CAPABLE if s in installed and s != "OSQP")
 
 
 @dataclass
@@ -143,16 +165,26 @@ class SnapQP:
         rr = np.broadcast_to(np.arange(R)[:, None, None], vals.shape)
         keep = vals != 0
         self.G = sp.csr_matrix((vals[keep], (rr[keep], cols[keep])), shape=(R, 3 * S * n))
-        self.x = cp.Variable(3 * S * n)
-        self.b_par = cp.Parameter(self.b.size)
-        self.h_par = cp.Parameter(R)
-        self.b_par.value = self.b
-        self.h_par.value = self.rhs(self.durations)
-        self.problem = cp.Problem(cp.Minimize(cp.quad_form(self.x, cp.psd_wrap(self.P))),
-                                  [self.A @ self.x == self.b_par, self.G @ self.x <= self.h_par])
         self.n_rows = R
+        self.problem: cp.Problem | None = None
+        self._osqp: osqp.OSQP | None = None
+        self._active: BandedActiveSet | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self.last_info: dict = {}
+        self._osqp_iter = 0
         self.build_time_s = time.perf_counter() - t0
         self._canonicalised: set[str] = set()
+
+    def _cvxpy_problem(self) -> cp.Problem:
+        if self.problem is None:
+            self.x = cp.Variable(3 * self.S * self.n)
+            self.b_par = cp.Parameter(self.b.size)
+            self.h_par = cp.Parameter(self.n_rows)
+            self.b_par.value = self.b
+            self.h_par.value = self.rhs(self.durations)
+            self.problem = cp.Problem(cp.Minimize(cp.quad_form(self.x, cp.psd_wrap(self.P))),
+                                      [self.A @ self.x == self.b_par, self.G @ self.x <= self.h_par])
+        return self.problem
 
     def rhs(self, durations: np.ndarray) -> np.ndarray:
         """Inequality right-hand sides for segment durations ``durations`` (a uniform scaling of the built ones)."""
@@ -164,17 +196,78 @@ class SnapQP:
         return (self._scale * T ** self._order + self._offset) / self._rownorm
 
     def canonicalise(self, solver: str) -> float:
-        """Run cvxpy's canonicalisation for ``solver`` once (cached for later solves); returns the seconds spent."""
+        """Prepare ``solver`` once (cvxpy canonicalisation, OSQP setup, active-set structure); returns seconds."""
         if solver in self._canonicalised:
             return 0.0
         t0 = time.perf_counter()
-        self.problem.get_problem_data(solver)
+        if solver == ACTIVE_SET:
+            self._active_solver()
+        elif solver == OSQP_DIRECT:
+            self._osqp_solver({})
+        else:
+            self._cvxpy_problem().get_problem_data(solver)
         self._canonicalised.add(solver)
         return time.perf_counter() - t0
 
-    def solve(self, durations: np.ndarray, solver: str, options: dict) -> tuple[str, np.ndarray | None]:
-        """Solve for uniformly scaled ``durations``; returns cvxpy's status and the coefficients (or None)."""
-        self.h_par.value = self.rhs(durations)
-        self.problem.solve(solver=solver, **options)
+    def _active_solver(self) -> BandedActiveSet:
+        if self._active is None:
+            var_block = np.arange(3 * self.S * self.n) // (3 * self.n)
+            self._active = BandedActiveSet(2 * self.P, self.A, self.G, var_block, self._seg)
+        return self._active
+
+    def _osqp_solver(self, options: dict) -> osqp.OSQP:
+        if self._osqp is None:
+            M = sp.vstack([self.A, self.G], format="csc")
+            h = self.rhs(self.durations)
+            self._osqp = osqp.OSQP()
+            self._osqp.setup(sp.triu(2 * self.P, format="csc"), np.zeros(self.P.shape[0]), M,
+                             np.concatenate([self.b, np.full(h.size, -np.inf)]), np.concatenate([self.b, h]),
+                             **(OSQP_DEFAULTS | options))
+        return self._osqp
+
+    def solve(self, durations: np.ndarray, solver: str, options: dict, *,
+              fallback: bool = True) -> tuple[str, np.ndarray | None]:
+        """Solve for uniformly scaled ``durations``; returns a cvxpy-style status and the coefficients (or None).
+
+        ``ACTIVE-SET`` falls back to direct OSQP when it does not reach a KKT point and ``fallback`` is true
+        (otherwise it returns ``"no_kkt_point (<reason>)"`` at once, for the caller to slow down); details of the
+        last solve (solver used, iterations, solver time) are in :attr:`last_info`.
+        """
+        h = self.rhs(durations)
+        t0 = time.perf_counter()
+        if solver == ACTIVE_SET:
+            res = self._active_solver().solve(self.b, h, **options)
+            self.last_info = {"solver": ACTIVE_SET, "iterations": res.iterations, "status": res.status,
+                              "active_rows": int(res.working_set.size), "solve_s": time.perf_counter() - t0}
+            if res.status == "optimal":
+                return "optimal", res.x
+            if not fallback:
+                return f"no_kkt_point ({res.status})", None
+            log.debug("active set: %s after %d iterations; direct OSQP instead", res.status, res.iterations)
+            st, x = self._solve_osqp(h, {})
+            self.last_info |= {"fallback": OSQP_DIRECT, "fallback_status": st, "solve_s": time.perf_counter() - t0}
+            return st, x
+        if solver == OSQP_DIRECT:
+            st, x = self._solve_osqp(h, options)
+            self.last_info = {"solver": OSQP_DIRECT, "status": st, "solve_s": time.perf_counter() - t0,
+                              "iterations": self._osqp_iter}
+            return st, x
+        problem = self._cvxpy_problem()
+        self.h_par.value = h
+        problem.solve(solver=solver, **options)
         x = self.x.value
-        return self.problem.status, (None if x is None else np.asarray(x, dtype=float))
+        self.last_info = {"solver": f"cvxpy {solver}", "status": problem.status, "solve_s": time.perf_counter() - t0}
+        return problem.status, (None if x is None else np.asarray(x, dtype=float))
+
+    def _solve_osqp(self, h: np.ndarray, options: dict) -> tuple[str, np.ndarray | None]:
+        prob = self._osqp_solver(options)
+        prob.update(u=np.concatenate([self.b, h]))
+        if self._last is not None:
+            prob.warm_start(x=self._last[0], y=self._last[1])
+        res = prob.solve(raise_error=False)
+        st = _OSQP_STATUS.get(str(res.info.status), str(res.info.status))
+        self._osqp_iter = int(res.info.iter)
+        if st in ("optimal", "optimal_inaccurate") and res.x is not None and np.all(np.isfinite(res.x)):
+            self._last = (np.array(res.x), np.array(res.y))
+            return st, np.array(res.x, dtype=float)
+        return st, None

@@ -15,8 +15,14 @@ import apf
 from optplan.errors import InputError, SolverError
 from optplan.minsnap.basis import check_structure, project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
 from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
-from optplan.minsnap.qp import SnapQP, available_qp_solvers
-from optplan.minsnap.waypoints import allocate_times, corridor_halfspaces, direction_limits, select_waypoints
+from optplan.minsnap.qp import ACTIVE_SET, SnapQP, available_qp_solvers
+from optplan.minsnap.waypoints import (
+    allocate_times,
+    corridor_halfspaces,
+    direction_limits,
+    select_waypoints,
+    time_lower_bound_scale,
+)
 from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile, load_vehicle
 
@@ -32,7 +38,7 @@ class MinsnapStatus(StrEnum):
     PATH_COLLIDES = "infeasible: the input path itself breaks the clearance"
     LIMITS = "infeasible: vehicle limits still broken after the last time scaling"
     COLLISION = "infeasible: clearance still broken after the last waypoint insertion"
-    QP_FAILED = "failed: the QP solver found no solution even at the guaranteed-feasible time allocation"
+    QP_FAILED = "failed: the QP solver found no solution even at the slowest time allocation tried"
     MAX_ITERATIONS = "infeasible: feasibility loop ran out of iterations"
 
 
@@ -46,8 +52,9 @@ class MinsnapSettings:
     """Highest derivative continuous at interior waypoints (4: snap)."""
     boundary_order: int = 3
     """Highest derivative held at zero at start and goal (3: at rest, no acceleration or jerk)."""
-    qp_solver: str = "OSQP"
-    """cvxpy solver name (see :func:`available_qp_solvers`)."""
+    qp_solver: str = ACTIVE_SET
+    """QP solver (see :func:`available_qp_solvers`): ``"ACTIVE-SET"`` (banded KKT, direct OSQP as fallback),
+    ``"OSQP"`` (the osqp package directly, warm-started) or a cvxpy solver name such as ``"CLARABEL"``."""
     constrained: bool = True
     """Solve the QP with corridor and limits; False: the equality-only direct KKT solve, then time scaling."""
     samples_per_segment: int = 6
@@ -79,7 +86,8 @@ class MinsnapSettings:
     check_dt_s: float = 0.01
     """Sample spacing of the dense feasibility check, s."""
     solver_options: tuple = ()
-    """Extra keyword arguments for the solver as ``(name, value)`` pairs (OSQP defaults: eps 1e-6, polish)."""
+    """Extra keyword arguments for the solver as ``(name, value)`` pairs (direct OSQP: merged over
+    :data:`~optplan.minsnap.qp.OSQP_DEFAULTS`; ACTIVE-SET: ``tol``, ``max_iter``)."""
 
 
 @dataclass(frozen=True)
@@ -168,8 +176,9 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix:
     a collision inserts a waypoint (a path point, else the chord midpoint) and solves again, a dynamics violation
     scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3). A QP without a solution
-    scales all durations by ``settings.infeasible_time_scale``, and at last falls back to durations at which
-    stopping at every waypoint is feasible.
+    scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to the stop-and-go
+    durations of :func:`_safe_durations`); an allocation that the limits rule out by
+    :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved.
 
     Parameters
     ----------
@@ -209,8 +218,6 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     build_s = time.perf_counter() - t_build
     solve_s = 0.0
     opts = dict(settings.solver_options)
-    if settings.qp_solver == "OSQP":
-        opts = {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 20000, "polishing": True, "warm_start": False} | opts
     traj: Trajectory | None = None
     report: FeasibilityReport | None = None
     status = MinsnapStatus.MAX_ITERATIONS
@@ -225,6 +232,11 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
             w3 = _lift(wps, scene)
             T = allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction,
                                settings.min_segment_s)
+            k_lb = time_lower_bound_scale(w3, T, vehicle)
+            if k_lb > 1:   # the limits rule this allocation out: scale before any solver sees it
+                k_lb *= settings.time_margin
+                T = T * k_lb
+                reasons.append(f"allocation below the limits' lower bound on time: time x{k_lb:.3f} before the QP")
             if settings.constrained:
                 corridor = corridor_halfspaces(wps[:-1], wps[1:], lo, hi, scene.clearance,
                                                settings.corridor_planes, settings.corridor_reach_m)
@@ -244,23 +256,21 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
             if qp is None:
                 raise SolverError("internal: the QP was not built")
             try:
-                st, x = qp.solve(T, settings.qp_solver, opts)
+                st, x = qp.solve(T, settings.qp_solver, opts, fallback=it >= settings.max_iterations - 1)
             except cp.error.SolverError as e:
                 st, x = f"solver error: {e}", None
             qp_statuses.append(st)
             if x is None or st not in ("optimal", "optimal_inaccurate"):
                 solve_s += time.perf_counter() - t0
-                safe = _safe_durations(_lift(wps, scene), vehicle, settings.degree, settings.boundary_order)
-                k = settings.infeasible_time_scale
-                if np.all(T >= safe) or it == settings.max_iterations:
+                if it >= settings.max_iterations:
                     status = MinsnapStatus.QP_FAILED
-                    reasons.append(f"QP {st} at the guaranteed-feasible allocation")
+                    reasons.append(f"QP {st} at the last time allocation")
                     break
-                k = float(max(k, 1.0))
-                scaled = T * k
-                if it >= settings.max_iterations - 1 or np.any(scaled < safe):
+                k = settings.infeasible_time_scale
+                safe = _safe_durations(_lift(wps, scene), vehicle, settings.degree, settings.boundary_order)
+                if it >= settings.max_iterations - 2 and np.any(T * k < safe):
                     k = float(np.max(safe / T))
-                    reasons.append(f"QP {st}: time x{k:.2f} (stop-and-go allocation, feasible by construction)")
+                    reasons.append(f"QP {st}: time x{k:.2f} (stop-and-go allocation)")
                 else:
                     reasons.append(f"QP {st}: time x{k:.2f}")
                 T = T * k

@@ -9,7 +9,7 @@ import numpy as np
 import apf
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits"]
+__all__ = ["select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits", "time_lower_bound_scale"]
 
 
 def _chord_clear(path: np.ndarray, i: int, j: int, lo: np.ndarray, hi: np.ndarray, clearance: float) -> bool:
@@ -126,3 +126,50 @@ def allocate_times(waypoints: np.ndarray, vehicle: VehicleProfile, speed_fractio
     v, acc = v * speed_fraction, acc * accel_fraction
     T = np.where(L > v ** 2 / acc, L / v + v / acc, 2 * np.sqrt(L / acc))
     return np.maximum(T, min_duration)
+
+
+def _min_time_from_rest(D: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Shortest time to cover distance ``D`` from rest with speed at most ``v`` and acceleration at most ``a``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(D <= v ** 2 / (2 * a), np.sqrt(2 * D / a), D / v + v / (2 * a))
+    return np.where(D > 0, t, 0.0)
+
+
+def time_lower_bound_scale(waypoints: np.ndarray, durations: np.ndarray, vehicle: VehicleProfile) -> float:
+    """Smallest uniform factor on ``durations`` that the vehicle limits do not rule out, >= 1 (dimensionless).
+
+    Necessary conditions of any trajectory through the 3-D ``waypoints`` at the segment boundary times that keeps
+    the speed and acceleration limits (horizontal and vertical apart) and starts and ends at rest:
+
+    - per segment (mean value theorem): ``|dxy| / T_i <= v_xy``, ``dz / T_i <= v_up``, ``-dz / T_i <= v_down``;
+    - from rest at the start to every waypoint ``k`` (the speed grows at most at the acceleration limit):
+      ``t_k >= t_min(|p_k - p_0|)`` per horizontal and vertical part, ``t_min(D) = sqrt(2 D / a)`` when the
+      speed limit is not reached, else ``D / v + v / (2 a)``; the same from every waypoint to the goal, with the
+      vertical deceleration limit.
+
+    A QP at a smaller scale is infeasible (or its result would break a limit at dense samples), so the loop
+    scales time before solving instead of letting a solver discover infeasibility.
+    """
+    w = np.asarray(waypoints, dtype=float)
+    T = np.asarray(durations, dtype=float)
+    d = np.diff(w, axis=0)
+    dxy = np.linalg.norm(d[:, :2], axis=1)
+    need = [dxy / vehicle.max_speed_xy / T, np.maximum(d[:, 2], 0) / vehicle.max_speed_up / T,
+            np.maximum(-d[:, 2], 0) / vehicle.max_speed_down / T]
+    t = np.concatenate([[0.0], np.cumsum(T)])
+    total = t[-1]
+    for sign, ref, elapsed in ((1.0, w[0], t[1:]), (-1.0, w[-1], total - t[:-1])):
+        pts = w[1:] if sign > 0 else w[:-1]
+        disp = (pts - ref) * sign          # displacement in the direction of travel from rest (time reversed: to rest)
+        up, down = np.maximum(disp[:, 2], 0), np.maximum(-disp[:, 2], 0)
+        if sign > 0:   # leaving rest: climbing needs upward acceleration, descending downward
+            a_up, a_down = vehicle.max_accel_up, vehicle.max_accel_down
+        else:          # coming to rest: a climb ends braking downward, a descent braking upward
+            a_up, a_down = vehicle.max_accel_down, vehicle.max_accel_up
+        req = np.maximum.reduce([
+            _min_time_from_rest(np.linalg.norm(disp[:, :2], axis=1), np.full(len(disp), vehicle.max_speed_xy),
+                                np.full(len(disp), vehicle.max_accel_xy)),
+            _min_time_from_rest(up, np.full(len(disp), vehicle.max_speed_up), np.full(len(disp), a_up)),
+            _min_time_from_rest(down, np.full(len(disp), vehicle.max_speed_down), np.full(len(disp), a_down))])
+        need.append(req / np.maximum(elapsed, 1e-300))
+    return float(max(1.0, max(float(np.max(n_)) for n_ in need)))

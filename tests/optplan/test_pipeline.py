@@ -25,8 +25,6 @@ def read_csv(path):
 
 
 def test_plan_writes_the_contract(shipped_scene_path, tmp_path):
-    if shipped_scene_path.stem == "rotorpy-grid-forest":
-        pytest.xfail("minimum snap's QP finds no solution on the smoothed grid-forest path (issue 5, in progress)")
     out = tmp_path / "out"
     assert main(["plan", str(shipped_scene_path), "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())

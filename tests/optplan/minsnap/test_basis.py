@@ -7,27 +7,10 @@ import pytest
 
 from optplan.errors import InputError
 from optplan.minsnap import solve_unconstrained
-from optplan.minsnap.basis import basis, snap_gram
+from optplan.minsnap.basis import snap_gram
 from optplan.minsnap.qp import SnapQP
 from optplan.vehicle import load_vehicle
-
-
-def _jumps(tr, order):
-    """Largest jump of the order-th time derivative at interior waypoints, from the two segments' own ends."""
-    if tr.n_segments < 2:
-        return 0.0
-    b1, b0 = basis(1.0, tr.degree + 1, order)[0], basis(0.0, tr.degree + 1, order)[0]
-    left = tr.coeffs[:-1] @ b1 / tr.durations[:-1, None] ** order
-    right = tr.coeffs[1:] @ b0 / tr.durations[1:, None] ** order
-    return float(np.abs(left - right).max())
-
-
-def _check_conditions(tr, w, continuity=4, boundary=3):
-    np.testing.assert_allclose(tr.evaluate(tr.times), w, atol=1e-6)
-    for r in range(1, continuity + 1):
-        assert _jumps(tr, r) < 1e-6 * max(1.0, np.abs(tr.evaluate(tr.times, r)).max())
-    for r in range(1, boundary + 1):
-        assert np.abs(tr.evaluate([0.0, tr.duration], r)).max() < 1e-6
+from tests.optplan.minsnap.helpers import check_conditions
 
 
 @pytest.mark.parametrize("segments", [1, 2, 7, 60])
@@ -36,7 +19,7 @@ def test_direct_solve_conditions(segments):
     w = np.cumsum(rng.normal(size=(segments + 1, 3)), axis=0)
     T = rng.uniform(0.5, 3.0, segments)
     tr = solve_unconstrained(w, T)
-    _check_conditions(tr, w)
+    check_conditions(tr, w)
 
 
 def test_direct_solve_is_the_minimum():
