@@ -16,6 +16,7 @@ from comparisons._report import median_time, write_table
 from optplan.minsnap import MinsnapSettings, minimum_snap, solve_unconstrained
 from optplan.minsnap.qp import SnapQP
 from optplan.minsnap.solve import _safe_durations
+from optplan.minsnap.waypoints import allocate_times
 from optplan.vehicle import load_vehicle
 
 log = logging.getLogger(__name__)
@@ -42,52 +43,91 @@ def bench_direct(rows: list[dict]) -> None:
                      "median_s": t, "us_per_segment": t / S * 1e6, "solver_s": t, "note": "build + solve"})
 
 
+def _box_corridor(w: np.ndarray, margin: float = 0.5) -> list:
+    """A box ``margin`` around each segment's bounding box: 6 half-spaces per segment."""
+    out = []
+    for a, b in zip(w[:-1], w[1:], strict=True):
+        lo, hi = np.minimum(a, b) - margin, np.maximum(a, b) + margin
+        out.append((np.vstack([np.eye(3), -np.eye(3)]), np.concatenate([hi, -lo])))
+    return out
+
+
+def _time_solves(qp: SnapQP, T: np.ndarray, solver: str, repeats: int, cold: bool) -> tuple[list, str, dict]:
+    times, st = [], ""
+    for _ in range(repeats):
+        if cold:
+            qp.reset_warm_start()
+        t0 = time.perf_counter()
+        st, _x = qp.solve(T, solver, {})
+        times.append(time.perf_counter() - t0)
+    return times, st, dict(qp.last_info)
+
+
 def bench_qp(rows: list[dict], S: int = 100) -> None:
+    """The constrained QP of ``S`` segments: corridor + speed + acceleration rows at 6 samples a segment."""
     vehicle = load_vehicle("px4-default")
     w = _walk(S + 1, seed=7)
-    T = _safe_durations(w, vehicle, 7, 3) * 0.7
-    corridor = []
-    for a, b in zip(w[:-1], w[1:], strict=True):      # a box 0.5 m around each segment: 6 half-spaces
-        lo, hi = np.minimum(a, b) - 0.5, np.maximum(a, b) + 0.5
-        corridor.append((np.vstack([np.eye(3), -np.eye(3)]), np.concatenate([hi, -lo])))
-    for solver in ("OSQP", "CLARABEL"):
-        t0 = time.perf_counter()
-        qp = SnapQP(w, T, corridor, np.zeros(3), np.full(3, 40.0), 3, vehicle, degree=7, continuity=4,
+    allocations = {"stage allocation (trapezoid, 0.6 v / 0.5 a)": allocate_times(w, vehicle, 0.6, 0.5, 0.1),
+                   "tight allocation (0.7 x stop-and-go)": _safe_durations(w, vehicle, 7, 3) * 0.7}
+    for label, T in allocations.items():
+        qp = SnapQP(w, T, _box_corridor(w), np.zeros(3), np.full(3, 40.0), 3, vehicle, degree=7, continuity=4,
                     boundary_order=3, samples=6, polygon_sides=8, limit_jerk=False)
-        qp.canonicalise(solver)
-        build = time.perf_counter() - t0
-        opts = {"eps_abs": 1e-6, "eps_rel": 1e-6, "polishing": True, "warm_start": False} if solver == "OSQP" else {}
-        times, inner, st = [], [], ""
-        for _ in range(7):
-            t0 = time.perf_counter()
-            st, _x = qp.solve(T, solver, opts)
-            times.append(time.perf_counter() - t0)
-            inner.append(qp.problem.solver_stats.solve_time or float("nan"))
-        rows.append({"case": "QP corridor + speed + accel", "segments": S, "method": f"optplan cvxpy {solver}",
-                     "median_s": statistics.median(times), "us_per_segment": statistics.median(times) / S * 1e6,
-                     "solver_s": statistics.median(inner),
-                     "note": f"{st}; build {build:.3f} s once; {qp.n_rows} inequality rows"})
+        for solver in ("ACTIVE-SET", "OSQP", "CLARABEL"):
+            build = qp.build_time_s + qp.canonicalise(solver)
+            repeats = 3 if solver == "OSQP" else 7
+            cold, st, info = _time_solves(qp, T, solver, repeats, cold=True)
+            warm, _, winfo = _time_solves(qp, T * 1.05, solver, repeats, cold=False)
+            h = qp.rhs(T)
+            note = (f"{st}; {info.get('iterations', '-')} iterations cold, {winfo.get('iterations', '-')} warm "
+                    f"after a 1.05 time scaling (median {statistics.median(warm):.4f} s); build {build:.3f} s "
+                    f"once; {qp.n_rows} inequality rows")
+            if "fallback" in info:
+                note += f"; fell back to {info['fallback']}"
+            x = qp.solve(T, solver, {})[1]
+            if x is not None:
+                note += f"; max row violation {max(float((qp.G @ x - h).max()), 0.0):.1e}"
+            name = {"ACTIVE-SET": "optplan active set (banded KKT)", "OSQP": "optplan OSQP direct (cold setup)",
+                    "CLARABEL": "optplan cvxpy CLARABEL"}[solver]
+            rows.append({"case": f"QP corridor + speed + accel, {label}", "segments": S, "method": name,
+                         "median_s": statistics.median(cold), "us_per_segment": statistics.median(cold) / S * 1e6,
+                         "solver_s": statistics.median(cold), "note": note})
 
 
 def bench_peer(rows: list[dict], n: int = 50) -> None:
+    """The same ``n`` waypoints: optplan's QP solve (speed and acceleration bounded at every sample), the full
+    minimum_snap loop, and RotorPy's MinSnap (speed bounded at segment midpoints only), in one run."""
     vehicle = load_vehicle("px4-default")
     w = _walk(n, seed=3)
     scene = apf.scene_from_dict({"name": "open-cube", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [40, 40, 20]},
                                  "start": w[0].tolist(), "goal": w[-1].tolist(), "clearance": 0.3, "obstacles": []})
     settings = MinsnapSettings(waypoint_tolerance_m=1e-9)
     res = minimum_snap(scene, w, vehicle, settings)
-    t_ours = median_time(lambda: minimum_snap(scene, w, vehicle, settings), repeats=7, warmup=1)
+    t_loop = median_time(lambda: minimum_snap(scene, w, vehicle, settings), repeats=7, warmup=1)
+    # the QP alone, as the loop solves it: stage allocation, speed + acceleration + jerk + bounds rows
+    T = allocate_times(w, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
+    empty = [(np.zeros((0, 3)), np.zeros(0))] * (n - 1)
+    qp = SnapQP(w, T, empty, scene.bounds_min + settings.bounds_margin_m, scene.bounds_max - settings.bounds_margin_m,
+                3, vehicle, degree=7, continuity=4, boundary_order=3, samples=settings.samples_per_segment,
+                polygon_sides=settings.polygon_sides, limit_jerk=settings.limit_jerk)
+    qp_times, st, info = _time_solves(qp, T, "ACTIVE-SET", 11, cold=True)
+    t_qp = statistics.median(qp_times)
+    acc_ours = res.feasibility.max_accel_xy_mps2
+    rows.append({"case": f"{n} waypoints, open scene", "segments": n - 1, "method": "optplan QP solve (active set)",
+                 "median_s": t_qp, "us_per_segment": t_qp / (n - 1) * 1e6, "solver_s": t_qp,
+                 "note": f"{st}, {info.get('iterations')} iterations, cold; {qp.n_rows} rows (speed, accel, jerk, "
+                         f"bounds at {settings.samples_per_segment} samples a segment)"})
     rows.append({"case": f"{n} waypoints, open scene", "segments": res.extras["segments"],
-                 "method": "optplan minimum_snap (OSQP, full loop)", "median_s": t_ours,
-                 "us_per_segment": t_ours / (n - 1) * 1e6, "solver_s": res.solve_time_s,
-                 "note": f"{res.status.value}; max accel xy {res.feasibility.max_accel_xy_mps2:.2f} <= "
-                         f"{vehicle.max_accel_xy} m/s^2; duration {res.feasibility.duration_s:.1f} s"})
+                 "method": "optplan minimum_snap (full loop)", "median_s": t_loop,
+                 "us_per_segment": t_loop / (n - 1) * 1e6, "solver_s": res.solve_time_s,
+                 "note": f"{res.status.value}; waypoints, allocation, build, QP, dense check at 10 ms; "
+                         f"{res.iterations} iterations; max accel xy {acc_ours:.2f} <= {vehicle.max_accel_xy} m/s^2; "
+                         f"duration {res.feasibility.duration_s:.1f} s"})
     try:
         from rotorpy.trajectories.minsnap import MinSnap
     except ImportError:
         log.warning("rotorpy not installed (pip install optplan[peers]): peer skipped")
         return
-    t_peer = median_time(lambda: MinSnap(w, v_max=vehicle.max_speed_xy, v_avg=2.0, verbose=False), repeats=3,
+    t_peer = median_time(lambda: MinSnap(w, v_max=vehicle.max_speed_xy, v_avg=2.0, verbose=False), repeats=5,
                          warmup=1)
     peer = MinSnap(w, v_max=vehicle.max_speed_xy, v_avg=2.0, verbose=False)
     tt = np.linspace(0, float(np.sum(peer.delta_t)), 4000)
@@ -95,7 +135,8 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
     rows.append({"case": f"{n} waypoints, open scene", "segments": n - 1, "method": "rotorpy MinSnap (cvxopt)",
                  "median_s": t_peer, "us_per_segment": t_peer / (n - 1) * 1e6, "solver_s": float("nan"),
                  "note": f"speed bounded at midpoints only, no accel bound; max accel xy "
-                         f"{np.linalg.norm(acc[:, :2], axis=1).max():.2f} m/s^2; speed-up {t_peer / t_ours:.1f}x"})
+                         f"{np.linalg.norm(acc[:, :2], axis=1).max():.2f} m/s^2; optplan QP solve {t_peer / t_qp:.1f}x "
+                         f"faster, full loop {t_peer / t_loop:.1f}x"})
 
 
 def main() -> None:
@@ -106,8 +147,10 @@ def main() -> None:
     md = write_table("minsnap", rows, "Minimum snap: direct solve, constrained QP, RotorPy MinSnap",
                      notes="Targets: QP 100 segments <= 20 ms median solve; equality-only 1,000 segments <= 20 ms, "
                            "linear in segments; >= 10x faster than RotorPy MinSnap on the same 50 waypoints. "
-                           "median_s of the QP rows is cvxpy's re-solve (parameters only, canonicalisation "
-                           "cached at build); solver_s is the solver's own time.",
+                           "median_s of the QP rows is a cold solve (no working set, no OSQP iterate; the OSQP "
+                           "row includes its setup and factorisation), problem matrices built once; the CLARABEL "
+                           "row is cvxpy's re-solve with canonicalisation cached. The 50-waypoint QP row times "
+                           "the QP solve alone, the full-loop row everything minimum_snap does.",
                      packages=("numpy", "scipy", "cvxpy", "osqp", "clarabel", "rotorpy"))
     print(md)
 

@@ -1,5 +1,6 @@
-"""Minimum-snap trajectories: a QP (cvxpy, OSQP by default) with corridor and PX4-style limits, a direct KKT
-solve for the equality-only problem, and a dense feasibility check by exact geometry and differential flatness.
+"""Minimum-snap trajectories: a QP with corridor and PX4-style limits (a banded active-set method by default,
+direct OSQP, or any cvxpy QP solver), a direct KKT solve for the equality-only problem, and a dense feasibility
+check by exact geometry and differential flatness.
 
 >>> from optplan.minsnap import minimum_snap, MinsnapSettings
 """

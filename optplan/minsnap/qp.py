@@ -209,6 +209,15 @@ class SnapQP:
         self._canonicalised.add(solver)
         return time.perf_counter() - t0
 
+    def reset_warm_start(self) -> None:
+        """Forget the working set and OSQP iterate of earlier solves (the next solve starts cold)."""
+        self._last = None
+        if self._active is not None:
+            self._active.last_working_set = np.zeros(0, dtype=int)
+        if self._osqp is not None:
+            self._osqp = None
+            self._canonicalised.discard(OSQP_DIRECT)
+
     def _active_solver(self) -> BandedActiveSet:
         if self._active is None:
             var_block = np.arange(3 * self.S * self.n) // (3 * self.n)
