@@ -6,16 +6,18 @@ import pytest
 
 from apf import load_scene
 from optplan.fly import fly
-from tests.common import SCENES
+from optplan.pipeline import plan as plan_scene
+from tests.common import SCENES, SHIPPED_SCENES
 
 pytest.importorskip("rotorpy", reason="RotorPy (the `sim` extra: pip install 'optplan[sim]') is not installed")
-pipeline = pytest.importorskip("optplan.pipeline", reason="optplan.pipeline is not there yet")
 
 
-@pytest.mark.parametrize("name", ["rotorpy-double-pillar", "paper-2d"])
-def test_planned_trajectory_flies(name):
-    scene = load_scene(SCENES / f"{name}.yaml")
-    plan = pipeline.plan(scene)
+@pytest.mark.parametrize("path", SHIPPED_SCENES, ids=lambda p: p.stem)
+def test_planned_trajectory_flies(path):
+    """Every shipped scene: the trajectory optplan marks feasible flies without collision at the clearance minus
+    the tracking bound, with a mean tracking error under 10 cm."""
+    scene = load_scene(path)
+    plan = plan_scene(scene)
     assert plan.success, plan.reason
     r = fly(plan.minsnap.trajectory, scene, plan.vehicle)
     assert r.success, r.reason
