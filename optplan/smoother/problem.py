@@ -5,18 +5,30 @@ Parameters ``q = (start, goal, h_0, L_0)``: the initial path's even spacing and 
 or initial path reuses the program. With ``P = [start, X, goal]``, ``D_i = P_{i+1} - P_i``:
 
     minimise    w_s sum |D_{i+1} - D_i|^2 / h_0^3 + w_l (N - 1) sum |D_i|^2 / L_0 + w_f h_0 sum U(P_i) / u_safe
-    subject to  log U(P_i) - log u_safe <= 0                interior points
-                log U(P_i + t_j D_i) - log u_safe <= 0      t_j = j / (k + 1), j = 1..k, every segment
-                |D_i|^2 / h_0^2 <= (s_max / h_0)^2          maximum spacing
-                b_min <= P_i <= b_max                      workspace (variable bounds)
+    subject to  c(P_i) <= b_i                          interior points,            c(p) = log U(p) - log u_safe
+                c(P_i + t_j D_i) <= b_ij               t_j = j / (k + 1), j = 1..k, every segment
+                |D_i|^2 / h_0^2 <= (s_max / h_0)^2     maximum spacing
+                b_min <= P_i <= b_max                  workspace (variable bounds)
 
-``U`` is the safe zone's field (:attr:`apf.SafeZone.field`) called unchanged on the MX matrices through
-``field.expr`` (a ``map`` of the named ``U`` function): CasADi differentiates the apf expression itself, so the
-gradient and Hessian the solver receives are the exact ones, and the symbolic size does not grow with N.
+``U`` is the safe zone's field (:attr:`apf.SafeZone.field`): its named function ``U`` is called, unchanged, on
+an SX point to make the small per-point function ``c`` (and ``field.expr`` for the cost's field term), and CasADi
+differentiates the apf expression itself, so the gradient and Hessian the solver receives are the exact ones.
 The field constraints are taken in logarithms: away from a box ``log U`` falls about linearly with the distance
 (slope ``-gamma``), so the linearisations an SQP method relies on stay good over a step, and the constraint is
-scaled in nepers whatever ``u_safe`` is. The upper bounds (0, relaxed next to the endpoints) are solver
-arguments, not part of the program.
+scaled in nepers whatever ``u_safe`` is. The upper bounds ``b`` (0, relaxed where the initial path itself is
+outside the safe zone) are solver arguments, not part of the program.
+
+How it is built, and why it is cheap: the program is an MX graph that calls ``c`` through ``map`` over the
+``M = n + k (N - 1)`` evaluation points ``Z = [X, Q]``, never expanded as a whole (expanding and differentiating
+the whole SX graph costs time in proportion to N x samples x boxes). The Hessian of the Lagrangian is given to
+the solver as its exact block structure: every evaluation point is an affine function of at most two
+consecutive points, ``z_m = sum_v a_mv P_v``, so
+
+    hess_x L = lam_f hess(quadratic cost + spacing part) + sum_m sum_{v, w} a_mv a_mw H_m,
+    H_m = hess_p (lam_m c + lam_f w_f h_0 U / u_safe)(z_m)   (d x d, CasADi AD of the apf field at one point),
+
+assembled by one constant sparse matrix from the mapped per-point Hessians. The quadratic part's Hessian is
+CasADi AD of a small SX expression (no field in it).
 """
 
 from __future__ import annotations
@@ -38,7 +50,7 @@ class SmoothingProblem:
     Attributes
     ----------
     nlp : dict
-        ``{"x", "p", "f", "g"}`` as :func:`casadi.nlpsol` takes it.
+        ``{"x", "p", "f", "g"}`` as :func:`casadi.nlpsol` takes it (MX).
     points : int
         N.
     dimension : int
@@ -47,6 +59,9 @@ class SmoothingProblem:
         k, the field samples between consecutive points.
     functions : casadi.Function
         ``(x, p) -> (f, g)``: the program evaluated outside the solver (tests, diagnostics).
+    hessian : casadi.Function
+        ``(x, p, lam_f, lam_g) -> hess_x L``, the exact Hessian of the Lagrangian ``lam_f f + lam_g' g`` by its
+        block structure (full symmetric; :func:`casadi.triu` of it for IPOPT).
     """
 
     nlp: dict
@@ -54,6 +69,7 @@ class SmoothingProblem:
     dimension: int
     samples_per_segment: int
     functions: ca.Function
+    hessian: ca.Function
 
     @property
     def n_interior(self) -> int:
@@ -76,32 +92,115 @@ class SmoothingProblem:
     def parameters(self, start: np.ndarray, goal: np.ndarray, h0: float, length0: float) -> np.ndarray:
         return np.concatenate([start, goal, [h0, length0]])
 
+    def hess_lag(self, upper: bool) -> ca.Function:
+        """The Hessian of the Lagrangian as :func:`casadi.nlpsol`'s ``hess_lag`` option takes it: the upper
+        triangle when ``upper`` (IPOPT), else the full symmetric matrix (SQP methods)."""
+        if not upper:
+            return self.hessian
+        x, q = ca.MX.sym("x", self.hessian.sparsity_in(0)), ca.MX.sym("p", self.hessian.sparsity_in(1))
+        lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", self.hessian.sparsity_in(3))
+        H = ca.triu(self.hessian(x, q, lam_f, lam_g))
+        return ca.Function("nlp_hess_l", [x, q, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"],
+                           ["triu_hess_gamma_x_x"])
+
+
+def _quadratic_part(d: int, N: int, w_s: float, w_l: float) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """``(P, q, cost)`` of the field-free cost as an SX expression of the N points (endpoints included)."""
+    P = ca.SX.sym("P", d, N)
+    q = ca.SX.sym("q", 2 * d + 2)
+    h0, L0 = q[2 * d], q[2 * d + 1]
+    D = P[:, 1:] - P[:, :-1]
+    D2 = D[:, 1:] - D[:, :-1]
+    return P, q, w_s * ca.sumsqr(D2) / h0 ** 3 + w_l * (N - 1) * ca.sumsqr(D) / L0
+
+
+def _assembly(d: int, N: int, fractions: np.ndarray) -> tuple[ca.Sparsity, ca.DM]:
+    """Sparsity of ``sum_m A_m' H_m A_m`` (full, ``d n x d n``) and the constant matrix taking the stacked
+    per-point Hessian blocks ``vec([H_0, ..., H_{M-1}])`` (each ``d x d``) to its nonzeros."""
+    n = N - 2
+    terms: list[list[tuple[int, float]]] = [[(i, 1.0)] for i in range(n)]   # z_m = sum a_mv X_v
+    for t in fractions:
+        for i in range(N - 1):         # segment i from P_i to P_{i+1}; P_v is variable v - 1 when 1 <= v <= N - 2
+            terms.append([(v - 1, a) for v, a in ((i, 1.0 - t), (i + 1, t)) if 1 <= v <= n])
+    rr, cc = np.meshgrid(np.arange(d), np.arange(d), indexing="ij")
+    rr, cc = rr.ravel(), cc.ravel()
+    rows, cols, src, coef = [], [], [], []
+    for m, pairs in enumerate(terms):
+        for v, a in pairs:
+            for w, b in pairs:
+                rows.append(v * d + rr)
+                cols.append(w * d + cc)
+                src.append((m * d + cc) * d + rr)      # column-major position of H_m[r, c] in the stacked blocks
+                coef.append(np.full(d * d, a * b))
+    if not rows:
+        return ca.Sparsity(d * n, d * n), ca.DM(0, 0)
+    rows, cols, src, coef = (np.concatenate(v) for v in (rows, cols, src, coef))
+    key = cols * (d * n) + rows                        # column-major order, as CasADi stores nonzeros
+    uniq, target = np.unique(key, return_inverse=True)
+    sp = ca.Sparsity.triplet(d * n, d * n, (uniq % (d * n)).tolist(), (uniq // (d * n)).tolist())
+    T = ca.DM.triplet(target.tolist(), src.tolist(), coef.tolist(), len(uniq), d * d * len(terms))
+    return sp, T
+
 
 def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, weights: tuple[float, float, float]
                   ) -> SmoothingProblem:
     """Build the smoothing program (see the module docstring) for N = ``points``."""
-    d = safe_zone.field.dimension
+    field = safe_zone.field
+    d = field.dimension
     N, n, k = points, points - 2, samples_per_segment
     w_s, w_l, w_f = weights
+    u_safe = safe_zone.u_safe
+    log_u = float(np.log(u_safe))
+    # the small per-point functions, from the apf's own U (SX, exact AD)
+    p = ca.SX.sym("p", d)
+    u = field.U(p)
+    c = ca.log(u) - log_u
+    c_fun = ca.Function("log_field", [p], [c], ["p"], ["c"])
+    a, b = ca.SX.sym("a"), ca.SX.sym("b")
+    h_fun = ca.Function("field_hess", [p, a, b], [ca.densify(ca.hessian(a * c + b * u, p)[0])],
+                        ["p", "lam_c", "lam_u"], ["H"])
+    # the field-free part of the cost, as a small SX function of all N points
+    Ps, qs, quad = _quadratic_part(d, N, w_s, w_l)
+    quad_fun = ca.Function("smoothing_quadratic", [Ps, qs], [quad])
+
     x = ca.MX.sym("x", d * n)
     q = ca.MX.sym("q", 2 * d + 2)
-    start, goal, h0, L0 = q[:d], q[d:2 * d], q[2 * d], q[2 * d + 1]
-    X = ca.reshape(x, d, n)
-    P = ca.horzcat(start, X, goal)
-    D = P[:, 1:] - P[:, :-1]                        # d x (N - 1)
-    D2 = D[:, 1:] - D[:, :-1]                       # d x (N - 2)
-    field = safe_zone.field
-    log_u = float(np.log(safe_zone.u_safe))
-    U_points = field.expr(X)                        # 1 x n
-    f = w_s * ca.sumsqr(D2) / h0 ** 3 + w_l * (N - 1) * ca.sumsqr(D) / L0
+    h0 = q[2 * d]
+    fractions = np.arange(1, k + 1) / (k + 1)
+
+    def layout(xv: ca.MX, qv: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
+        X = ca.reshape(xv, d, n)
+        P = ca.horzcat(qv[:d], X, qv[d:2 * d])
+        D = P[:, 1:] - P[:, :-1]                     # d x (N - 1)
+        Z = ca.horzcat(X, *[P[:, :-1] + t * D for t in fractions])   # d x M, M = n + k (N - 1)
+        return X, P, D, Z
+
+    X, P, D, Z = layout(x, q)
+    M = Z.shape[1]
+    f = quad_fun(P, q)
     if w_f > 0:
-        f = f + w_f * h0 * ca.sum2(U_points) / safe_zone.u_safe
-    g_parts = [(ca.log(U_points) - log_u).T]
-    if k > 0:
-        Q = ca.horzcat(*[P[:, :-1] + t * D for t in np.arange(1, k + 1) / (k + 1)])   # d x k(N - 1)
-        g_parts.append((ca.log(field.expr(Q)) - log_u).T)
-    g_parts.append((ca.sum1(D ** 2) / h0 ** 2).T)
-    g = ca.vertcat(*g_parts)
+        f = f + w_f * h0 * ca.sum2(field.expr(X)) / u_safe
+    g = ca.vertcat(c_fun.map(M)(Z).T, (ca.sum1(D ** 2) / h0 ** 2).T)
     nlp = {"x": x, "p": q, "f": f, "g": g}
     fun = ca.Function("smoothing_fg", [x, q], [f, g], ["x", "p"], ["f", "g"])
-    return SmoothingProblem(nlp=nlp, points=N, dimension=d, samples_per_segment=k, functions=fun)
+
+    # exact Hessian of the Lagrangian by its structure
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M + N - 1)
+    lam_s = ca.SX.sym("lam_s", N - 1)
+    lf = ca.SX.sym("lam_f")
+    Ds = Ps[:, 1:] - Ps[:, :-1]
+    rest = lf * quad + ca.dot(lam_s, (ca.sum1(Ds ** 2) / qs[2 * d] ** 2).T)
+    Xs = ca.vec(Ps[:, 1:-1])
+    rest_h = ca.Function("smoothing_rest_hess", [Ps, qs, lf, lam_s], [ca.hessian(rest, Xs)[0]])
+    lam_u = lam_f * w_f * h0 / u_safe
+    b_row = ca.horzcat(ca.repmat(lam_u, 1, n), ca.MX(1, M - n))
+    H_rest = rest_h(P, q, lam_f, lam_g[M:])
+    sp, T = _assembly(d, N, fractions)
+    if T.numel():
+        blocks = h_fun.map(M)(Z, lam_g[:M].T, b_row)     # d x (d M)
+        H = H_rest + ca.MX(sp, ca.mtimes(T, ca.vec(blocks)))
+    else:
+        H = H_rest
+    hess = ca.Function("smoothing_hess_l", [x, q, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"],
+                       ["hess_gamma_x_x"])
+    return SmoothingProblem(nlp=nlp, points=N, dimension=d, samples_per_segment=k, functions=fun, hessian=hess)

@@ -48,7 +48,10 @@ class SmootherSettings:
     tolerance : float
         Convergence tolerance of the NLP solver (IPOPT ``tol``; SQP primal and dual tolerances), dimensionless.
     expand : bool
-        Expand the MX program into SX before solving (faster evaluation, build cost grows with N).
+        Expand the whole MX program into one SX graph and let CasADi differentiate it (the build then costs
+        time in proportion to N x samples x boxes: 0.3 s at N = 100 among 3 boxes, 1.2 s among 12). ``False``
+        (default) keeps the program in MX around the small per-point field functions and gives the solver the
+        Lagrangian's exact Hessian by its block structure (:mod:`optplan.smoother.problem`).
     jit : bool
         JIT-compile the program's functions with the system C compiler (falls back to the plain program when
         compilation fails).
@@ -66,7 +69,7 @@ class SmootherSettings:
     endpoint_segments: int = 2
     max_iter: int = 300
     tolerance: float = 1e-6
-    expand: bool = True
+    expand: bool = False
     jit: bool = False
 
     def __post_init__(self) -> None:

@@ -14,7 +14,9 @@ The method (the program itself is in :mod:`optplan.smoother.problem`):
 from __future__ import annotations
 
 import logging
+import threading
 import time
+from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
@@ -25,13 +27,54 @@ from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
 from optplan.smoother.result import SmootherResult, SmootherStatus
 from optplan.smoother.settings import SmootherSettings
-from optplan.smoother.solvers import available_solvers, solver_options, solver_plugin, uses_cost_hessian
+from optplan.smoother.solvers import (
+    accepts_hess_lag,
+    available_solvers,
+    hessian_upper,
+    solver_options,
+    solver_plugin,
+    uses_cost_hessian,
+)
 
-__all__ = ["Smoother", "smooth_path"]
+__all__ = ["CACHE_SIZE", "Smoother", "clear_cache", "smooth_path"]
 
 log = logging.getLogger(__name__)
 
 _CLEARANCE_TOL = 1e-9   # metres: float noise allowed on the exact clearance check
+_HEADROOM = 1.05        # a relaxed field bound sits this factor above the initial path's field: a strict start
+
+CACHE_SIZE = 8
+"""Number of distinct programs (safe zone x settings) the module keeps built for reuse."""
+
+_CACHE: OrderedDict[tuple, dict[int, tuple[SmoothingProblem, ca.Function]]] = OrderedDict()
+_CACHE_LOCK = threading.Lock()
+
+
+def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> tuple:
+    """What the built programs depend on: the grown boxes and their field, ``u_safe`` and the settings."""
+    field = safe_zone.field
+    boxes = tuple((tuple(map(float, b.lo)), tuple(map(float, b.hi)), float(b.beta), float(b.gamma))
+                  for b in field.boxes)
+    return field.dimension, boxes, float(safe_zone.u_safe), settings
+
+
+def _programs(safe_zone: apf.SafeZone, settings: SmootherSettings) -> dict[int, tuple[SmoothingProblem, ca.Function]]:
+    """The cache entry (samples per segment -> program and solver) of this program, most recently used."""
+    key = _program_key(safe_zone, settings)
+    with _CACHE_LOCK:
+        entry = _CACHE.pop(key, None)
+        if entry is None:
+            entry = {}
+        _CACHE[key] = entry
+        while len(_CACHE) > CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    return entry
+
+
+def clear_cache() -> None:
+    """Forget every built program (the next smoother of any scene builds afresh)."""
+    with _CACHE_LOCK:
+        _CACHE.clear()
 
 
 class Smoother:
@@ -56,6 +99,16 @@ class Smoother:
     settings : SmootherSettings, optional
     safe_zone : apf.SafeZone, optional
         Default ``apf.SafeZone.from_scene(scene)``.
+    reuse : bool, optional
+        Take the programs and solvers from the module's bounded cache (:data:`CACHE_SIZE` entries, least
+        recently used dropped first) when a smoother of the same program was built before: same safe zone
+        (grown boxes, their field parameters, ``u_safe``) and same settings. Then ``build_time_s`` is 0.
+        ``False`` builds afresh and shares nothing.
+
+    Attributes
+    ----------
+    build_time_s : float
+        Seconds this constructor spent building (0 when the first-round program came from the cache).
 
     Raises
     ------
@@ -64,7 +117,7 @@ class Smoother:
     """
 
     def __init__(self, scene: apf.Scene, settings: SmootherSettings | None = None,
-                 safe_zone: apf.SafeZone | None = None):
+                 safe_zone: apf.SafeZone | None = None, *, reuse: bool = True):
         if not isinstance(scene, apf.Scene):
             raise InputError("Smoother", "scene", type(scene).__name__, "expected an apf.Scene")
         self.settings = s = settings if settings is not None else SmootherSettings()
@@ -80,38 +133,48 @@ class Smoother:
                              f"the safe zone is {self.safe_zone.field.dimension}-D, the scene "
                              f"{scene.dimension}-D")
         self._built: dict[int, tuple[SmoothingProblem, ca.Function]] = {}
+        self._shared = _programs(self.safe_zone, s) if reuse else {}
         self._pending_build_s = 0.0
-        t0 = time.perf_counter()
         self._get(s.samples_per_segment)
-        self.build_time_s = time.perf_counter() - t0
-        self._pending_build_s = self.build_time_s
+        self.build_time_s = self._pending_build_s
 
     # -- building -------------------------------------------------------------------------------------------
     def _get(self, k: int) -> tuple[SmoothingProblem, ca.Function]:
-        """The program and solver with ``k`` field samples per segment (built on first use, then cached)."""
+        """The program and solver with ``k`` field samples per segment (built on first use, then cached here and,
+        when reusing, in the module's bounded cache shared by every smoother of the same program)."""
         if k not in self._built:
-            s = self.settings
-            t0 = time.perf_counter()
-            problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length,
-                                                                  s.weight_field))
-            opts = {**solver_options(s.solver, s.max_iter, s.tolerance), "expand": s.expand}
-            if uses_cost_hessian(s.solver):
-                opts["hess_lag"] = _cost_hessian(problem)
-            solver = None
-            if s.jit:
-                try:
-                    solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp,
-                                       {**opts, "jit": True, "compiler": "shell",
-                                        "jit_options": {"flags": ["-O2"], "verbose": False}})
-                except RuntimeError as e:
-                    log.warning("JIT compilation of the smoother failed (%s): using the plain program", e)
-            if solver is None:
-                solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp, opts)
-            self._built[k] = (problem, solver)
-            self._pending_build_s += time.perf_counter() - t0
-            log.debug("built the smoothing program: N=%d k=%d solver=%s in %.3f s", s.points, k, s.solver,
-                      time.perf_counter() - t0)
+            with _CACHE_LOCK:
+                shared = self._shared.get(k)
+            if shared is None:
+                t0 = time.perf_counter()
+                shared = self._build(k)
+                with _CACHE_LOCK:
+                    shared = self._shared.setdefault(k, shared)
+                self._pending_build_s += time.perf_counter() - t0
+                log.debug("built the smoothing program: N=%d k=%d solver=%s in %.3f s", self.settings.points, k,
+                          self.settings.solver, time.perf_counter() - t0)
+            self._built[k] = shared
         return self._built[k]
+
+    def _build(self, k: int) -> tuple[SmoothingProblem, ca.Function]:
+        s = self.settings
+        problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length, s.weight_field))
+        opts = {**solver_options(s.solver, s.max_iter, s.tolerance), "expand": s.expand}
+        if uses_cost_hessian(s.solver):
+            opts["hess_lag"] = _cost_hessian(problem)
+        elif not s.expand and accepts_hess_lag(s.solver):
+            opts["hess_lag"] = problem.hess_lag(upper=hessian_upper(s.solver))
+        solver = None
+        if s.jit:
+            try:
+                solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp,
+                                   {**opts, "jit": True, "compiler": "shell",
+                                    "jit_options": {"flags": ["-O2"], "verbose": False}})
+            except RuntimeError as e:
+                log.warning("JIT compilation of the smoother failed (%s): using the plain program", e)
+        if solver is None:
+            solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp, opts)
+        return problem, solver
 
     @property
     def problem(self) -> SmoothingProblem:
@@ -133,30 +196,29 @@ class Smoother:
             raise InputError("Smoother.solve", "path", P[0].tolist(), "the path has zero length")
         return P
 
-    def _upper_bounds(self, problem: SmoothingProblem, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
-        """``log(bound / u_safe)`` per field constraint: 0, relaxed next to the endpoints."""
+    def _upper_bounds(self, problem: SmoothingProblem, P: np.ndarray, Q: np.ndarray, relax: bool) -> np.ndarray:
+        """``log(bound / u_safe)`` per field constraint, from the initial path ``P`` and its samples ``Q``.
+
+        0 (the bound ``u_safe``) where the initial path is in the safe zone; with ``relax``, ``log(_HEADROOM U /
+        u_safe)`` where it is not (a planner's path can keep the metric clearance in a passage narrower than the
+        conservative safe zone: the program must be feasible at its start). Next to the endpoints (``m =
+        endpoint_segments``) always ``max(u_safe, _HEADROOM U, U(start), U(goal))``.
+        """
         s, N = self.settings, problem.points
         field, u_safe = self.safe_zone.field, self.safe_zone.u_safe
-        n = N - 2
-        ub = np.zeros(problem.n_field)
-        m = s.endpoint_segments
-        if m == 0:
-            return ub
-        u_end = field.values(np.vstack([P[0], P[-1]]))
-        # interior point i (1..N-2) is near an endpoint when i <= m or i >= N-1-m
-        idx = np.arange(1, N - 1)
-        near = (idx <= m) | (idx >= N - 1 - m)
-        u_pts = field.values(P[1:-1])
-        level = np.maximum.reduce([np.full(n, u_safe), u_end.max() * np.ones(n), u_pts * 1.05])
-        ub[:n] = np.where(near, np.log(level / u_safe), 0.0)
-        k = problem.samples_per_segment
-        if k:
+        n, m, k = N - 2, s.endpoint_segments, problem.samples_per_segment
+        u0 = field.values(np.vstack([P[1:-1], Q]) if k else P[1:-1])
+        level = np.where(relax & (u0 > u_safe), _HEADROOM * u0, u_safe)
+        if m:
+            idx = np.arange(1, N - 1)                      # interior point i is near an endpoint: i <= m, i >= N-1-m
             seg = np.arange(N - 1)
-            near_s = np.tile((seg < m) | (seg >= N - 1 - m), k)
-            u_q = field.values(Q)
-            level_q = np.maximum.reduce([np.full(len(u_q), u_safe), u_end.max() * np.ones(len(u_q)), u_q * 1.05])
-            ub[n:] = np.where(near_s, np.log(level_q / u_safe), 0.0)
-        return ub
+            near = np.concatenate([(idx <= m) | (idx >= N - 1 - m), np.tile((seg < m) | (seg >= N - 1 - m), k)])
+            u_end = float(field.values(np.vstack([P[0], P[-1]])).max())
+            level = np.where(near, np.maximum.reduce([level, _HEADROOM * u0, np.full(len(u0), u_end)]), level)
+        relaxed = int(np.count_nonzero(u0[:n] > u_safe))
+        if relax and relaxed:
+            log.debug("smoother: %d of %d initial points outside the safe zone: their bounds relaxed", relaxed, n)
+        return np.log(level / u_safe)
 
     def solve(self, path: np.ndarray) -> SmootherResult:
         """Smooth ``path`` (its first and last points are the start and goal).
@@ -195,12 +257,17 @@ class Smoother:
         objective = float("nan")
         status = SmootherStatus.SOLVER_FAILED
         X = None
-        for _ in range(s.max_densify + 1):
+        strict, densified, x_relaxed = False, 0, None
+        interior0 = x0
+        for _ in range(2 * (s.max_densify + 1)):
             rounds += 1
             problem, solver = self._get(k)
             t_frac = problem.sample_fractions()
             Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
-            ubg = np.concatenate([self._upper_bounds(problem, P0, Q), np.full(N - 1, (s_max / h0) ** 2)])
+            ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
+            ub_field = ub_strict if strict else self._upper_bounds(problem, P0, Q, relax=True)
+            relaxed = bool(np.any(ub_field > ub_strict))
+            ubg = np.concatenate([ub_field, np.full(N - 1, (s_max / h0) ** 2)])
             args = dict(x0=x0, p=problem.parameters(P0[0], P0[-1], h0, L0), lbx=lbx, ubx=ubx,
                         lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
             t0 = time.perf_counter()
@@ -212,7 +279,7 @@ class Smoother:
             solve_time += time.perf_counter() - t0
             extras = self._stats(solver)
             iterations += int(extras.get("iter_count", 0) or 0)
-            extras.update(rounds=rounds, samples_per_segment=k)
+            extras.update(rounds=rounds, samples_per_segment=k, relaxed_bounds=relaxed)
             if sol is None or not extras.get("success", False):
                 detail = error or str(extras.get("return_status", "unknown"))
                 extras["detail"] = detail
@@ -220,6 +287,11 @@ class Smoother:
                 status = SmootherStatus.SOLVER_FAILED
                 if sol is not None:
                     objective = float(sol["f"])
+                if strict and x_relaxed is not None and densified < s.max_densify:
+                    # the strict program fails (a passage narrower than the safe zone): back to the relaxed
+                    # bounds, with denser samples, from the relaxed solution
+                    strict, densified, k, x0 = False, densified + 1, 2 * k + 1, x_relaxed
+                    continue
                 break
             objective = float(sol["f"])
             extras["lam_g"] = np.asarray(sol["lam_g"]).ravel()
@@ -236,9 +308,16 @@ class Smoother:
                 break
             status = SmootherStatus.CLEARANCE_LOST
             extras["detail"] = f"{clearance:.3f} m < {scene.clearance} m with {k} samples per segment"
+            if relaxed:
+                # relaxed bounds let points slide to where the same field value is closer (edges, corners):
+                # the strict program (u_safe away from the endpoints) at the same samples, from the initial path
+                log.info("smoother: clearance %.3f m lost with relaxed bounds (k=%d): strict bounds", clearance, k)
+                strict, x_relaxed, x0 = True, X[1:-1].ravel(), interior0
+                continue
+            if densified >= s.max_densify:
+                break
             log.info("smoother: clearance %.3f m lost between samples (k=%d): densifying", clearance, k)
-            k = 2 * k + 1
-            x0 = X[1:-1].ravel()
+            densified, k, x0 = densified + 1, 2 * k + 1, X[1:-1].ravel()
         build_time = self._pending_build_s
         self._pending_build_s = 0.0
         out = X if status is SmootherStatus.OK else raw
@@ -274,7 +353,8 @@ def _cost_hessian(problem: SmoothingProblem) -> ca.Function:
 
 def smooth_path(scene: apf.Scene, path: np.ndarray, settings: SmootherSettings | None = None,
                 safe_zone: apf.SafeZone | None = None) -> SmootherResult:
-    """Smooth a planner's path once (builds a :class:`Smoother` and solves; see it for the program).
+    """Smooth a planner's path (a :class:`Smoother` from the module's cache, built on first use, then solved;
+    see it for the program). Re-planning the same scene with the same settings reuses the built program.
 
     Parameters
     ----------
@@ -287,6 +367,6 @@ def smooth_path(scene: apf.Scene, path: np.ndarray, settings: SmootherSettings |
     Returns
     -------
     SmootherResult
-        ``build_time_s`` includes building the program.
+        ``build_time_s`` includes building the program (0 when it was reused).
     """
     return Smoother(scene, settings, safe_zone).solve(path)
