@@ -12,7 +12,7 @@ matrix:
   planners: [sz, mip]
   smoother_solvers: [ipopt]
   points: [100]
-  qp_solvers: [OSQP]
+  qp_solvers: [ACTIVE-SET, OSQP]
 peers:
   planners: [RRTConnect, RRTstar]
   trajectories: [rotorpy-minsnap, minsnap-trajectories]

@@ -12,4 +12,4 @@ matrix:
   planners: [auto]
   smoother_solvers: [ipopt]
   points: [25, 50, 100, 200, 400]
-  qp_solvers: [OSQP]
+  qp_solvers: [ACTIVE-SET]

@@ -28,7 +28,7 @@ matrix:
   planners: [auto, sz, mip]
   smoother_solvers: [ipopt]
   points: [100]
-  qp_solvers: [OSQP]
+  qp_solvers: [ACTIVE-SET]
 peers:
   planners: [RRTConnect, RRTstar]
   trajectories: [rotorpy-minsnap, minsnap-trajectories]

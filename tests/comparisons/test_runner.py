@@ -3,6 +3,7 @@ interrupt and --resume, a local Dask cluster giving the same rows as the local r
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -14,6 +15,7 @@ import pytest
 
 from comparisons.report import write_report
 from comparisons.runner import COLUMNS, read_results, run_suite
+from comparisons.suite import load_suite
 from tests.common import REPO
 
 SCENES = REPO / "scenes"
@@ -155,3 +157,24 @@ def test_local_dask_cluster_gives_the_same_rows(tmp_path):
     for cell in a:
         for key in DETERMINISTIC:
             assert a[cell][key] == b[cell][key], (cell, key)
+
+
+def test_fly_column(tmp_path):
+    """``fly: true`` adds the RotorPy flight of each trajectory to its row."""
+    pytest.importorskip("rotorpy", reason="the sim extra (RotorPy) is not installed")
+    suite = _suite(tmp_path, f"""\
+name: flying
+time_budget_s: 120
+scenes:
+  - file: {SCENES / "rotorpy-double-pillar.yaml"}
+matrix:
+  planners: [sz]
+  smoother_solvers: [ipopt]
+  points: [30]
+  qp_solvers: [ACTIVE-SET]
+  fly: true
+""")
+    run_suite(load_suite(suite), tmp_path / "out", jobs=1, progress=False)
+    (row,) = read_results(tmp_path / "out" / "results.csv")
+    flight = json.loads(row["flight"])
+    assert row["status"] == "ok" and flight["collision"] is False and flight["tracking_error_mean_m"] < 0.10
