@@ -16,7 +16,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,9 +25,19 @@ from optplan._io import atomic_write
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
 from optplan.planners import PlannerResult, plan_path
-from optplan.setpoints import Setpoints, YawSettings, check_setpoints, sample_setpoints, write_setpoints_csv
+from optplan.setpoints import (
+    SetpointLimitError,
+    Setpoints,
+    YawSettings,
+    check_setpoints,
+    sample_setpoints,
+    write_setpoints_csv,
+)
 from optplan.smoother import SmootherResult, SmootherSettings, smooth_path
 from optplan.vehicle import VehicleProfile, load_vehicle
+
+if TYPE_CHECKING:
+    from optplan.fly import FlightResult
 
 __all__ = ["PlanSettings", "PlanResult", "PlanStatus", "plan", "write_outputs"]
 
@@ -113,7 +123,7 @@ class PlanResult:
     minsnap: MinsnapResult | None
     setpoints: Setpoints | None
     timings_s: dict[str, float]
-    flight: Any = None
+    flight: FlightResult | None = None
 
     @property
     def success(self) -> bool:
@@ -227,7 +237,7 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
     try:
         check_setpoints(candidate, vehicle)
-    except Exception as e:  # a limit broken at the setpoint samples: not flight-ready
+    except SetpointLimitError as e:  # a limit broken at the setpoint samples: not flight-ready
         return finish(PlanStatus.NO_TRAJECTORY, f"setpoints break a vehicle limit: {e}")
     flown = candidate.position[:, : scene.dimension]
     if not _keeps_clearance(scene, flown):
