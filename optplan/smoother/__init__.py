@@ -7,8 +7,8 @@ apf field keeps it in the safe zone, with the apf's exact derivatives.
 from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.result import SmootherResult, SmootherStatus
 from optplan.smoother.settings import SmootherSettings
-from optplan.smoother.smoother import Smoother, smooth_path
+from optplan.smoother.smoother import CACHE_SIZE, Smoother, clear_cache, smooth_path
 from optplan.smoother.solvers import available_solvers
 
-__all__ = ["Smoother", "SmootherResult", "SmootherSettings", "SmootherStatus", "available_solvers",
-           "bending_energy", "path_length", "resample", "smooth_path"]
+__all__ = ["CACHE_SIZE", "Smoother", "SmootherResult", "SmootherSettings", "SmootherStatus", "available_solvers",
+           "bending_energy", "clear_cache", "path_length", "resample", "smooth_path"]

@@ -7,12 +7,14 @@ import pytest
 import apf
 from optplan.errors import InputError
 from optplan.smoother import (
+    CACHE_SIZE,
     Smoother,
     SmootherResult,
     SmootherSettings,
     SmootherStatus,
     available_solvers,
     bending_energy,
+    clear_cache,
     path_length,
     resample,
     smooth_path,
@@ -70,7 +72,7 @@ def test_blocked_scene_smooth_short_and_clear_by_exact_geometry():
 
 def test_reuse_does_not_rebuild_and_takes_new_endpoints():
     scene = apf.load_scene(BLOCKED)
-    sm = Smoother(scene, SmootherSettings(points=50))
+    sm = Smoother(scene, SmootherSettings(points=50), reuse=False)
     first = sm.solve(BLOCKED_PATH)
     moved = BLOCKED_PATH.copy()
     moved[0], moved[-1] = [1.0, 1.5, 2.0], [8.5, 9.0, 1.0]
@@ -223,3 +225,122 @@ def test_smoothed_path_is_exactly_inside_the_bounds():
     result = smooth_path(scene, planned.path)
     assert result.success
     assert inside_bounds(result.path, scene.bounds_min, scene.bounds_max, tol=0.0)
+
+
+def test_structured_hessian_equals_casadi_ad_of_the_lagrangian():
+    """The Hessian given to the solver (per-point AD of the apf field, assembled by structure) is CasADi's AD of
+    the whole Lagrangian, field cost term and segment samples included."""
+    from optplan.smoother.problem import build_problem
+
+    for path, w_f, k in ((BLOCKED, 0.0, 1), (BLOCKED, 0.7, 3), (PAPER_2D, 0.3, 2)):
+        scene = apf.load_scene(path)
+        sz = apf.SafeZone.from_scene(scene)
+        pr = build_problem(sz, 30, k, (1.0, 1.3, w_f))
+        x, q = pr.nlp["x"], pr.nlp["p"]
+        lam, lam_f = ca.MX.sym("lam", pr.nlp["g"].numel()), ca.MX.sym("lam_f")
+        ref = ca.Function("H", [x, q, lam_f, lam], [ca.hessian(lam_f * pr.nlp["f"] + ca.dot(lam, pr.nlp["g"]), x)[0]])
+        rng = np.random.default_rng(3)
+        P = np.linspace(scene.start, scene.goal, 30) + rng.normal(0, 0.3, (30, scene.dimension))
+        args = (P[1:-1].ravel(), pr.parameters(P[0], P[-1], 0.4, 11.0), 0.8, rng.normal(size=pr.nlp["g"].numel()))
+        H_ref = np.asarray(ref(*args))
+        H = np.asarray(pr.hessian(*args))
+        assert np.abs(H_ref).max() > 1.0
+        np.testing.assert_allclose(H, H_ref, rtol=0, atol=1e-10 * np.abs(H_ref).max())
+        upper = pr.hess_lag(upper=True)
+        assert upper.sparsity_out(0).is_triu()
+        np.testing.assert_allclose(np.asarray(upper(*args)), np.triu(H_ref), rtol=0, atol=1e-10 * np.abs(H_ref).max())
+
+
+def test_smooth_path_reuses_the_built_program_and_gives_the_fresh_result():
+    scene = apf.load_scene(BLOCKED)
+    settings = SmootherSettings(points=60)
+    clear_cache()
+    first = smooth_path(scene, BLOCKED_PATH, settings)
+    moved = BLOCKED_PATH.copy()
+    moved[0], moved[-1] = [1.0, 1.5, 2.0], [8.5, 9.0, 1.0]
+    second = smooth_path(scene, moved, settings)          # same scene, new start, goal and initial path
+    fresh = Smoother(scene, settings, reuse=False).solve(moved)
+    assert first.build_time_s > 0 and second.build_time_s == 0.0 and fresh.build_time_s > 0
+    assert second.success and fresh.success
+    np.testing.assert_array_equal(second.path, fresh.path)
+    assert second.objective == fresh.objective and second.iterations == fresh.iterations
+    # an equal scene loaded again and an equal safe zone built again are the same program
+    again = smooth_path(apf.load_scene(BLOCKED), moved, settings, safe_zone=apf.SafeZone.from_scene(scene))
+    assert again.build_time_s == 0.0
+    np.testing.assert_array_equal(again.path, fresh.path)
+    # other settings, or another clearance, are other programs
+    assert smooth_path(scene, moved, SmootherSettings(points=60, weight_length=2.0)).build_time_s > 0
+    assert smooth_path(scene, moved, settings, safe_zone=apf.SafeZone.from_scene(scene, 0.45)).build_time_s > 0
+
+
+def test_the_cache_is_bounded():
+    from optplan.smoother import smoother as module
+
+    scene = apf.load_scene(PAPER_2D)
+    clear_cache()
+    for i in range(CACHE_SIZE + 3):
+        Smoother(scene, SmootherSettings(points=10 + i))
+    assert len(module._CACHE) == CACHE_SIZE
+    assert Smoother(scene, SmootherSettings(points=10)).build_time_s > 0                 # the oldest was dropped
+    assert Smoother(scene, SmootherSettings(points=10 + CACHE_SIZE + 2)).build_time_s == 0.0
+    clear_cache()
+    assert not module._CACHE
+
+
+# a wall (y = 4.8..5.2) with a 1 m x 1 m window centred at (5, 5, 2): 0.5 m from its sides, clearance 0.3 m
+WINDOW = {"name": "window", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [10, 10, 4]},
+          "start": [2, 1, 2], "goal": [8, 9, 2], "clearance": 0.3, "field": {"beta": 1.0, "gamma": 6.0},
+          "obstacles": [{"type": "box", "min": [0, 4.8, 0], "max": [4.5, 5.2, 4]},
+                        {"type": "box", "min": [5.5, 4.8, 0], "max": [10, 5.2, 4]},
+                        {"type": "box", "min": [4.5, 4.8, 0], "max": [5.5, 5.2, 1.5]},
+                        {"type": "box", "min": [4.5, 4.8, 2.5], "max": [5.5, 5.2, 4]}]}
+THROUGH_WINDOW = np.array([[2, 1, 2], [5, 3.5, 2], [5, 5, 2], [5, 6.5, 2], [8, 9, 2]], dtype=float)
+
+
+def test_a_window_narrower_than_the_safe_zone_is_smoothed_and_judged_by_exact_geometry():
+    scene = apf.scene_from_dict(WINDOW)
+    sz = apf.SafeZone.from_scene(scene)
+    # the hand-made path keeps the clearance by exact geometry but crosses the window outside the safe zone
+    assert apf.path_min_clearance(THROUGH_WINDOW, scene.lo, scene.hi) == pytest.approx(0.5)
+    assert sz.field.values(np.array([[5.0, 5.0, 2.0]]))[0] > 5 * sz.u_safe
+    r = smooth_path(scene, THROUGH_WINDOW, SmootherSettings(points=60))
+    assert r.success, r.message
+    assert r.extras["relaxed_bounds"]
+    exact = apf.path_min_clearance(r.path, scene.lo, scene.hi)
+    assert exact >= scene.clearance and exact == pytest.approx(r.min_clearance_m)
+    assert r.smoothness_after * 5 <= r.smoothness_before and r.length_after_m < r.length_before_m
+    # the smoothed path still goes through the window: where it crosses the wall it is inside the opening
+    P = r.path
+    j = np.flatnonzero((P[:-1, 1] < 5.0) & (P[1:, 1] >= 5.0))[0]
+    t = (5.0 - P[j, 1]) / (P[j + 1, 1] - P[j, 1])
+    crossing = P[j] + t * (P[j + 1] - P[j])
+    assert 4.8 <= crossing[0] <= 5.2 and 1.8 <= crossing[2] <= 2.2
+    assert not np.all(sz.contains(P[1:-1]))       # parts of it lie outside the safe zone: the bounds were relaxed
+
+
+def test_a_path_that_grazes_faces_falls_back_to_the_strict_bounds():
+    """The MIP planner's path on paper-3d runs 0.46 m from faces (clearance 0.4), far outside the safe zone:
+    relaxed bounds let points slide to edges; the strict program then gives a clear path."""
+    from optplan.planners import plan_path
+
+    scene = apf.load_scene(SCENES / "paper-3d.yaml")
+    planned = plan_path(scene, "mip")
+    if not planned.success:
+        pytest.skip("mip found no path")
+    r = Smoother(scene, SmootherSettings(points=40), reuse=False).solve(planned.path)
+    assert r.success, r.message
+    assert apf.path_min_clearance(r.path, scene.lo, scene.hi) >= scene.clearance
+
+
+def test_grid_forest_converges_in_few_iterations():
+    """The planner's path among RotorPy's pillars leaves the safe zone at 24 of 98 points: with the bounds relaxed
+    there and a monotone barrier, IPOPT converges quickly (it took 275 iterations before)."""
+    from optplan.planners import plan_path
+
+    scene = apf.load_scene(SCENES / "rotorpy-grid-forest.yaml")
+    planned = plan_path(scene, "auto")
+    r = Smoother(scene, SmootherSettings(points=100)).solve(planned.path)
+    assert r.success, r.message
+    assert r.iterations <= 50
+    assert apf.path_min_clearance(r.path, scene.lo, scene.hi) >= scene.clearance
+    assert r.length_after_m < r.length_before_m and r.smoothness_after * 5 <= r.smoothness_before
