@@ -89,8 +89,11 @@ class Smoother:
     with ``U`` the safe zone's field (the obstacles grown by the clearance; ``U <= u_safe`` implies the metric
     clearance, :mod:`apf.clearance`), ``h_0`` and ``L_0`` the even spacing and length of the initial path. Next
     to the endpoints (``endpoint_segments`` segments) the bound is relaxed to ``max(u_safe, U(endpoint),
-    U(initial sample))``: there the exact geometry alone judges. The derivatives are CasADi's automatic
-    differentiation of the apf field expression.
+    U(initial sample))``, and wherever the initial path itself lies outside the safe zone (passages narrower than
+    the conservative safe zone) to ``1.05 U(initial sample)``, so the program is feasible at its start; there the
+    exact geometry alone judges. When the relaxed solution loses the clearance, the strict program (``u_safe``
+    away from the endpoints) is solved from the initial path; when that one fails, the relaxed one with denser
+    samples. The derivatives are CasADi's automatic differentiation of the apf field expression.
 
     Parameters
     ----------
