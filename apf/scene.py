@@ -123,6 +123,13 @@ class Scene:
             self._arrays[attr] = np.array(rows, dtype=float).reshape(len(rows), self.dimension)
         return self._arrays[attr]
 
+    def lift(self, points: np.ndarray) -> np.ndarray:
+        """Points of the scene, ``(n, d)``, as 3-D ENU points ``(n, 3)``: a 2-D scene flies at ``altitude``."""
+        points = np.atleast_2d(np.asarray(points, dtype=float))
+        if self.dimension == 3:
+            return points
+        return np.column_stack([points, np.full(len(points), self.altitude)])
+
     def with_endpoints(self, start: Sequence[float], goal: Sequence[float]) -> Scene:
         """The same scene with a new start and goal (validated like a file's)."""
         data = self.to_dict()

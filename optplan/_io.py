@@ -18,11 +18,13 @@ def atomic_write(path: str | Path, write: Callable[[IO], None], binary: bool = F
     """Call ``write(file)`` on a temporary file next to ``path``, then rename it onto ``path``.
 
     The destination folder must exist. On any error (or interrupt) the temporary file is removed and ``path`` is
-    left as it was.
+    left as it was. The file gets the ordinary permissions of a new file (``0o666`` less the umask), not the
+    owner-only mode of a temporary file.
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as f:
             write(f)
             f.flush()
@@ -33,3 +35,9 @@ def atomic_write(path: str | Path, write: Callable[[IO], None], binary: bool = F
         raise
     log.info("wrote %s", path)
     return path
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -141,7 +141,8 @@ class PlanResult:
         p = self.planner
         out: dict[str, Any] = {
             "scene": self.scene.name, "success": self.success, "status": self.status.value,
-            "reason": self.reason, "planner": p.planner, "method": p.method, "vehicle": self.vehicle.name,
+            "reason": self.reason, "planner": p.method, "planner_requested": p.planner,
+            "scene_file": self.scene.source, "vehicle": self.vehicle.name,
             "clearance_m": self.scene.clearance, "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
             "path": {"points": int(len(p.path)), "length_m": _length(p.path), "min_clearance_m": p.min_clearance_m,
                      "status": p.status.value, "iterations": p.iterations, "field_evaluations": p.field_evaluations},
@@ -196,8 +197,13 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
             raise InputError("plan()", sorted(unknown)[0], overrides[sorted(unknown)[0]],
                              f"unknown setting (allowed: {', '.join(PlanSettings.__dataclass_fields__)})")
         settings = PlanSettings(**{**settings.__dict__, **overrides})
-    vehicle = load_vehicle(vehicle if vehicle is not None else scene.vehicle,
-                           source=scene.source if vehicle is None else "vehicle")
+    if vehicle is None:
+        vehicle = scene.vehicle
+        if isinstance(vehicle, str) and vehicle.endswith((".yaml", ".yml")) and scene.source != "<mapping>":
+            vehicle = Path(scene.source).parent / vehicle     # a profile file beside the scene file
+        vehicle = load_vehicle(vehicle, source=scene.source)
+    else:
+        vehicle = load_vehicle(vehicle, source="vehicle")
     t_total = time.perf_counter()
     timings: dict[str, float] = {}
     safe_zone = SafeZone.from_scene(scene)
@@ -289,43 +295,53 @@ OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "
 def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
     """Write the output folder of a plan (design contract) and return the files written.
 
-    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory; files of an
-    earlier plan in the same folder that this plan does not replace are removed (and logged), so the folder
-    always describes one plan. Each file is written to a temporary name and renamed into place.
+    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. The folder always
+    describes one plan: the summary of an earlier plan, and its files that this plan does not replace, are removed
+    first (and logged); ``summary.json`` is written last. Each file is written to a temporary name and renamed
+    into place. A plot that fails is logged and left out, it does not lose the plan.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
     scene = result.scene
-
-    def lift(path: np.ndarray) -> np.ndarray:
-        if scene.dimension == 2:
-            return np.column_stack([path, np.full(len(path), scene.altitude)])
-        return path
-
-    written.append(_write_csv(out / "path.csv", ["x", "y", "z"], lift(result.planner.path)))
-    if result.smoother is not None:
-        written.append(_write_csv(out / "smoothed.csv", ["x", "y", "z"], lift(result.smoother.path)))
-    if result.success and result.minsnap is not None and result.setpoints is not None:
-        written.append(result.minsnap.trajectory.save(out / "trajectory.json"))
-        written.append(Path(write_setpoints_csv(result.setpoints, out / "setpoints.csv")))
-    if plot:
-        from optplan.plots import plot_plan
-
-        written.append(plot_plan(result, out / "plot.png"))
-        if result.flight is not None and result.flight.t.size:
-            from optplan.fly import plot_flight
-
-            written.append(Path(plot_flight(result.flight, scene, out / "flight.png")))
-    summary = result.summary()
-    summary["outputs"] = sorted(p.name for p in written) + ["summary.json"]
-    written.append(_atomic_text(out / "summary.json", json.dumps(summary, indent=2) + "\n"))
+    flown = result.success and result.minsnap is not None and result.setpoints is not None
+    smoothed = result.smoother is not None and result.smoother.success
+    produced = {"summary.json", "path.csv"} | ({"smoothed.csv"} if smoothed else set())
+    produced |= {"trajectory.json", "setpoints.csv"} if flown else set()
+    produced |= ({"plot.png"} | ({"flight.png"} if result.flight is not None else set())) if plot else set()
     for name in OUTPUT_FILES:
         stale = out / name
-        if stale.exists() and stale not in written:
-            log.warning("removing %s of an earlier plan: this plan did not produce it", stale)
+        if stale.exists() and (name == "summary.json" or name not in produced):
+            if name != "summary.json":
+                log.warning("removing %s of an earlier plan: this plan does not produce it", stale)
             stale.unlink()
+
+    written = [_write_csv(out / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
+    if smoothed:
+        written.append(_write_csv(out / "smoothed.csv", ["x", "y", "z"], scene.lift(result.smoother.path)))
+    if flown:
+        written.append(result.minsnap.trajectory.save(out / "trajectory.json"))
+        written.append(Path(write_setpoints_csv(result.setpoints, out / "setpoints.csv")))
+    summary = result.summary()
+    if plot:
+        try:
+            written.extend(_plots(result, out))
+        except Exception as e:  # a figure must not lose a plan: say so, keep the data files
+            log.warning("the plot failed (%s: %s): plot.png left out", type(e).__name__, e)
+            summary["plot_error"] = f"{type(e).__name__}: {e}"
+    summary["outputs"] = sorted(p.name for p in written) + ["summary.json"]
+    written.append(_atomic_text(out / "summary.json", json.dumps(summary, indent=2) + "\n"))
     return written
+
+
+def _plots(result: PlanResult, out: Path) -> list[Path]:
+    from optplan.plots import plot_plan
+
+    files = [plot_plan(result, out / "plot.png")]
+    if result.flight is not None and result.flight.t.size:
+        from optplan.fly import plot_flight
+
+        files.append(Path(plot_flight(result.flight, result.scene, out / "flight.png")))
+    return files
 
 
 def _atomic_text(path: Path, text: str) -> Path:

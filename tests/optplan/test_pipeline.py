@@ -117,3 +117,38 @@ def test_plan_with_flight(tmp_path):
         assert key in flight
     assert flight["collision"] is False and flight["tracking_error_mean_m"] < 0.10
     assert (out / "flight.png").exists() and summary["timings_s"]["flight"] > 0
+
+
+def test_a_failing_plot_does_not_lose_the_plan(tmp_path, monkeypatch):
+    import optplan.plots
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no fonts")
+
+    monkeypatch.setattr(optplan.plots, "plot_plan", broken)
+    result = plan(load_scene(SCENES / "paper-2d.yaml"))
+    write_outputs(result, tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["success"] and "no fonts" in summary["plot_error"]
+    assert (tmp_path / "setpoints.csv").exists() and not (tmp_path / "plot.png").exists()
+
+
+def test_summary_names_the_planner_that_made_the_path():
+    summary = plan(load_scene(SCENES / "paper-3d-blocked.yaml"), minsnap=False).summary()
+    assert summary["planner_requested"] == "auto" and summary["planner"] in ("sz", "mip", "search")
+    assert summary["scene_file"].endswith("paper-3d-blocked.yaml")
+
+
+def test_scene_vehicle_file_is_found_beside_the_scene(tmp_path):
+    import yaml
+
+    (tmp_path / "drone.yaml").write_text(yaml.safe_dump({
+        "name": "my-drone", "mass": 1.2, "hover_thrust": 0.45, "max_speed_xy": 2.0, "max_speed_up": 1.0,
+        "max_speed_down": 0.8, "max_accel_xy": 2.0, "max_accel_up": 1.5, "max_accel_down": 1.0, "max_jerk": 4.0,
+        "max_tilt_deg": 20.0, "max_yaw_rate_deg": 60.0, "max_body_rate_deg": 90.0}))
+    data = yaml.safe_load((SCENES / "paper-2d.yaml").read_text())
+    data["vehicle"] = "drone.yaml"
+    (tmp_path / "scene.yaml").write_text(yaml.safe_dump(data))
+    result = plan(load_scene(tmp_path / "scene.yaml"))
+    assert result.success and result.vehicle.name == "my-drone"
+    assert result.summary()["trajectory"]["max_speed_mps"] <= 2.0 + 1e-6    # its limit, not px4-default's 12
