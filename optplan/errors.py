@@ -6,7 +6,12 @@ __all__ = ["OptplanError", "InputError", "SolverError"]
 
 
 class OptplanError(Exception):
-    """Base class of every error raised by :mod:`optplan`."""
+    """Base class of every error raised by :mod:`optplan`.
+
+    ``exit_code`` is what the command line exits with: 2 (bad input) unless a subclass says otherwise.
+    """
+
+    exit_code = 2
 
 
 class InputError(OptplanError, ValueError):
@@ -22,3 +27,5 @@ class InputError(OptplanError, ValueError):
 
 class SolverError(OptplanError, RuntimeError):
     """A numerical backend failed in a way the stage could not turn into a status (wrapped ``from e``)."""
+
+    exit_code = 1

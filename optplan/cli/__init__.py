@@ -1,7 +1,7 @@
 """The ``optplan`` command line. Each sub-command lives in a module ``optplan/cli/<name>_cmd.py`` with a
 ``register(subparsers)`` function; every such module is found and registered here.
 
-Exit codes: 0 success, 1 a plan or check that ran but failed (its status says why), 2 bad input.
+Exit codes: 0 success, 1 a plan, flight or stream that ran but failed (its status says why), 2 bad input.
 """
 
 from __future__ import annotations
@@ -43,9 +43,12 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     try:
         return int(args.func(args) or 0)
-    except (SceneError, OptplanError) as e:
+    except SceneError as e:
         print(f"optplan {args.command}: error: {e}", file=sys.stderr)
         return 2
+    except OptplanError as e:  # bad input (2), or a run that failed in a way its status could not carry (1)
+        print(f"optplan {args.command}: error: {e}", file=sys.stderr)
+        return e.exit_code
     except KeyboardInterrupt:
         print(f"optplan {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -20,10 +20,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="path planner (default auto: safe zone, then moving points, then a grid search)")
     p.add_argument("--no-smooth", action="store_true", help="skip the smoothing NLP")
     p.add_argument("--smoother-solver", default=None, metavar="NAME",
-                   help="NLP solver of the smoother (default ipopt; see `optplan solvers`)")
+                   help="NLP solver of the smoother (default ipopt; `optplan solvers` lists them)")
     p.add_argument("--points", type=int, default=None, metavar="N", help="points of the smoothed path (default 100)")
     p.add_argument("--no-minsnap", action="store_true", help="skip minimum snap (then no setpoints are written)")
-    p.add_argument("--qp-solver", default=None, metavar="NAME", help="QP solver of minimum snap (default OSQP)")
+    p.add_argument("--qp-solver", default=None, metavar="NAME",
+                   help="QP solver of minimum snap (default ACTIVE-SET; `optplan solvers` lists them)")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
                    "(default: the scene's, else px4-default)")
@@ -42,26 +43,17 @@ def _plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from optplan.cli.common import parse_vector
-    from optplan.errors import InputError
     from optplan.minsnap import MinsnapSettings
     from optplan.pipeline import PlanSettings, plan, write_outputs
     from optplan.setpoints import YawSettings
     from optplan.smoother import SmootherSettings
 
     scene = scene_from_args(args)
-    if args.fly:
-        import importlib.util
-
-        if importlib.util.find_spec("rotorpy") is None:
-            raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
-    if args.rate <= 0:
-        raise InputError("command line", "--rate", args.rate, "must be > 0 Hz (PX4 offboard needs more than 2 Hz)")
+    _check_options(args)
     smoother = SmootherSettings()
     if args.smoother_solver:
         smoother = replace(smoother, solver=args.smoother_solver)
     if args.points is not None:
-        if args.points < 3:
-            raise InputError("command line", "--points", args.points, "must be at least 3")
         smoother = replace(smoother, points=args.points)
     minsnap = MinsnapSettings() if not args.qp_solver else replace(MinsnapSettings(), qp_solver=args.qp_solver)
     yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None)
@@ -92,3 +84,31 @@ def _plan(args: argparse.Namespace) -> int:
               f"max {fl['tracking_error_max_m']} m, clearance as flown {fl['min_clearance_m']} m", file=sys.stderr)
     print(f"optplan plan: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
     return 0 if result.success else 1
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse bad options at the door, before any stage runs."""
+    import importlib.util
+    import math
+
+    from optplan.errors import InputError
+    from optplan.minsnap import available_qp_solvers
+    from optplan.smoother import available_solvers
+
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise InputError("command line", "--rate", args.rate, "expected a finite rate > 0 Hz, e.g. 50")
+    if args.points is not None and args.points < 3:
+        raise InputError("command line", "--points", args.points, "must be at least 3")
+    if args.smoother_solver and args.smoother_solver not in available_solvers():
+        raise InputError("command line", "--smoother-solver", args.smoother_solver,
+                         f"not available here: choose one of {', '.join(available_solvers())}")
+    qp = available_qp_solvers()
+    if args.qp_solver and args.qp_solver not in qp:
+        raise InputError("command line", "--qp-solver", args.qp_solver,
+                         f"not available here: choose one of {', '.join(qp)}")
+    if args.look_at and args.yaw != "look-at":
+        raise InputError("command line", "--look-at", args.look_at, "only used with --yaw look-at")
+    if args.yaw == "look-at" and not args.look_at:
+        raise InputError("command line", "--yaw", args.yaw, "needs a target: --look-at X,Y,Z")
+    if args.fly and importlib.util.find_spec("rotorpy") is None:
+        raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")

@@ -152,3 +152,20 @@ def test_scene_vehicle_file_is_found_beside_the_scene(tmp_path):
     result = plan(load_scene(tmp_path / "scene.yaml"))
     assert result.success and result.vehicle.name == "my-drone"
     assert result.summary()["trajectory"]["max_speed_mps"] <= 2.0 + 1e-6    # its limit, not px4-default's 12
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--rate", "nan"], "--rate"), (["--rate", "inf"], "--rate"), (["--points", "2"], "--points"),
+    (["--qp-solver", "FOO"], "--qp-solver"), (["--smoother-solver", "magic"], "--smoother-solver"),
+    (["--look-at", "1,2,3"], "--look-at"), (["--yaw", "look-at"], "--look-at"),
+])
+def test_bad_plan_options_are_refused_before_planning(tmp_path, capsys, extra, words):
+    out = tmp_path / "o"
+    assert main(["plan", str(SCENES / "paper-2d.yaml"), "--out", str(out), *extra]) == 2
+    assert words in capsys.readouterr().err and not out.exists()
+
+
+def test_solvers_command(capsys):
+    assert main(["solvers", "--json"]) == 0
+    found = json.loads(capsys.readouterr().out)
+    assert "ipopt" in found["smoother"]["available"] and found["minsnap"]["default"] in found["minsnap"]["available"]
