@@ -4,7 +4,7 @@
 """
 
 from apf.clearance import SafeZone, corner_level, face_distance, face_level
-from apf.errors import ApfError, SceneError
+from apf.errors import ApfError, ArgumentError, SceneError
 from apf.field import Field
 from apf.geometry import (
                           inside_bounds,
@@ -18,7 +18,7 @@ from apf.plot import plot_scene
 from apf.scene import Box, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
 
 __all__ = [
-    "ApfError", "Box", "Field", "SafeZone", "Scene", "SceneError", "corner_level", "face_distance",
+    "ApfError", "ArgumentError", "Box", "Field", "SafeZone", "Scene", "SceneError", "corner_level", "face_distance",
     "face_level", "inside_bounds", "load_scene", "path_collides", "path_min_clearance", "plot_scene",
     "point_box_distance", "polyline_clearance", "scene_from_dict", "scene_from_rotorpy_world",
     "segment_box_distance",

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from apf.errors import ArgumentError
 from apf.field import Field
 from apf.scene import Box, Scene
 
@@ -51,7 +52,7 @@ def face_level(distance: float, beta: float = 1.0, gamma: float = 6.0) -> float:
 def face_distance(level: float, beta: float = 1.0, gamma: float = 6.0) -> float:
     """Inverse of :func:`face_level`: the distance out of a large box's face where the field equals ``level``."""
     if not 0 < level < beta:
-        raise ValueError(f"level must lie in (0, beta={beta}), got {level}")
+        raise ArgumentError(f"level must lie in (0, beta={beta}), got {level}")
     return math.log(beta / level - 1.0) / gamma
 
 
@@ -86,7 +87,7 @@ class SafeZone:
     def from_scene(cls, scene: Scene, clearance: float | None = None, margin: float = DEFAULT_MARGIN) -> SafeZone:
         """Build the safe zone of ``scene`` for ``clearance`` metres (default: the scene's)."""
         if not 0 < margin < 1:
-            raise ValueError(f"margin must lie in (0, 1), got {margin}")
+            raise ArgumentError(f"margin must lie in (0, 1), got {margin}")
         c = scene.clearance if clearance is None else float(clearance)
         grown = [b.inflated(c) for b in scene.obstacles]
         field = Field(grown, scene.dimension)

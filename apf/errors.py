@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-__all__ = ["ApfError", "SceneError"]
+__all__ = ["ApfError", "ArgumentError", "SceneError"]
 
 
 class ApfError(Exception):
     """Base class of every error raised by :mod:`apf`."""
+
+
+class ArgumentError(ApfError, ValueError):
+    """A bad argument to an :mod:`apf` function (wrong shape, value out of range); the message says which."""
 
 
 class SceneError(ApfError, ValueError):

@@ -29,6 +29,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from apf.errors import ArgumentError
 from apf.scene import Box, Scene
 
 __all__ = ["Field"]
@@ -130,7 +131,7 @@ class Field:
     def _columns(self, points: np.ndarray) -> np.ndarray:
         X = np.atleast_2d(np.asarray(points, dtype=float))
         if X.shape[1] != self.dimension:
-            raise ValueError(f"points must have shape (n, {self.dimension}), got {X.shape}")
+            raise ArgumentError(f"points must have shape (n, {self.dimension}), got {X.shape}")
         return X.T
 
     def _map(self, name: str, n: int) -> ca.Function:
@@ -161,7 +162,8 @@ class Field:
             gen.generate(tmp + os.sep)
             source = Path(tmp, "field.c").read_bytes()
             flags = ["-O3", "-march=native", "-shared", "-fPIC"]
-            digest = hashlib.sha256(source + " ".join(flags + [platform.machine()]).encode()).hexdigest()[:16]
+            # -march=native: the library is for this CPU only, so the CPU is part of the cache key
+            digest = hashlib.sha256(source + " ".join(flags + [_cpu_id()]).encode()).hexdigest()[:16]
             lib = cache / f"{fm.name()}_{digest}.so"
             if not lib.exists():
                 partial = lib.with_suffix(f".{os.getpid()}.tmp")
@@ -173,3 +175,14 @@ class Field:
                     return fm
                 partial.replace(lib)
         return ca.external(fm.name(), str(lib))
+
+
+def _cpu_id() -> str:
+    """What ``-march=native`` compiles for: the machine, CPU model and feature flags."""
+    info = ""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+        info = " ".join(sorted({ln for ln in lines if ln.startswith(("model name", "flags", "Features"))}))
+    except OSError:
+        pass
+    return f"{platform.machine()} {platform.processor()} {info}"

@@ -179,7 +179,10 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
     except OSError as e:
         raise SceneError(source, "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
     try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+        data = json.loads(text, object_pairs_hook=_unique_keys) if path.suffix.lower() == ".json" else \
+            yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
+    except _DuplicateKey as e:
+        raise SceneError(source, e.key, e.value, "is given twice: keep one") from e
     except (json.JSONDecodeError, yaml.YAMLError) as e:
         raise SceneError(source, "<file>", str(path), f"is not valid {path.suffix.lstrip('.') or 'YAML'}: {e}") from e
     if not isinstance(data, Mapping):
@@ -197,6 +200,29 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
     if clearance is not None:
         data["clearance"] = clearance
     return scene_from_dict(data, source=source)
+
+
+class _DuplicateKey(ValueError):
+    def __init__(self, key: str, value: Any):
+        self.key, self.value = key, value
+        super().__init__(key)
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key, value)
+        out[key] = value
+    return out
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a mapping that gives a key twice (YAML itself keeps the last silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        pairs = [(self.construct_object(k, deep=deep), self.construct_object(v, deep=deep)) for k, v in node.value]
+        return _unique_keys(pairs)
 
 
 def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float] | None,
@@ -256,7 +282,7 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     bounds = data["bounds"]
     if not isinstance(bounds, Mapping) or set(bounds) != {"min", "max"}:
         raise SceneError(source, "bounds", bounds, "expected a mapping {min: [...], max: [...]}")
-    dim_raw = data.get("dimension", len(bounds["min"]) if isinstance(bounds["min"], list) else None)
+    dim_raw = data.get("dimension", len(bounds["min"]) if isinstance(bounds["min"], (list, tuple)) else None)
     if isinstance(dim_raw, bool) or dim_raw not in (2, 3):
         raise SceneError(source, "dimension", dim_raw, "must be 2 or 3")
     d = int(dim_raw)

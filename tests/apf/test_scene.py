@@ -146,3 +146,21 @@ def test_with_endpoints_validates():
     np.testing.assert_allclose(moved.start, [1, 9, 1])
     with pytest.raises(SceneError, match="closer than the clearance"):
         scene.with_endpoints([4, 3, 1], [9, 1, 1])
+
+
+def test_duplicate_keys_are_refused(tmp_path):
+    text = yaml.safe_dump(GOOD) + "clearance: 0.1\n"
+    (tmp_path / "dup.yaml").write_text(text)
+    with pytest.raises(SceneError, match="clearance.*given twice"):
+        load_scene(tmp_path / "dup.yaml")
+    (tmp_path / "dup.json").write_text(json.dumps(GOOD)[:-1] + ', "clearance": 0.1}')
+    with pytest.raises(SceneError, match="given twice"):
+        load_scene(tmp_path / "dup.json")
+
+
+def test_dimension_is_inferred_from_tuples():
+    data = dict(GOOD)
+    del data["dimension"]
+    data["bounds"] = {"min": (0, 0, 0), "max": (10, 10, 4)}
+    data["start"], data["goal"] = [1, 1, 1.5], [9, 9, 1.5]
+    assert scene_from_dict(data).dimension == 3
