@@ -63,6 +63,8 @@ class RunSummary:
     failed: int
     timeouts: int
     errors: int
+    skipped: int = 0
+    """Cells of peers that are not installed here."""
 
 
 def cells_of(suite: Suite) -> list[Cell]:
@@ -347,7 +349,7 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
     todo = [c for c in cells if c.cell_id not in done]
     resumed = len(cells) - len(todo)
     writer = _Writer(path, existing, machine_header(PACKAGES))
-    counts = {"ok": 0, "failed": 0, "timeout": 0, "error": 0}
+    counts = {"ok": 0, "failed": 0, "skipped": 0, "timeout": 0, "error": 0}
     defs = {c.cell_id: c.scene for c in todo}
     bar = tqdm(total=len(cells), initial=resumed, desc=f"compare {suite.name}", unit="cell", file=sys.stderr,
                disable=not progress, dynamic_ncols=True)
@@ -357,7 +359,8 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
             writer.write(row, defs[row["cell"]])
             status = row["status"]
             key = ("timeout" if status == "timeout" else "error" if status == "error"
-                   else "ok" if row.get("success") is True else "failed")
+                   else "skipped" if status.startswith("skipped") else "ok" if row.get("success") is True
+                   else "failed")
             counts[key] += 1
             bar.set_postfix_str(f"{row['scene']}: {row['method']}: {status[:40]}", refresh=False)
             bar.update(1)
@@ -366,4 +369,4 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
         bar.close()
         writer.close()
     return RunSummary(path, len(cells), resumed, len(todo), counts["ok"], counts["failed"], counts["timeout"],
-                      counts["error"])
+                      counts["error"], counts["skipped"])

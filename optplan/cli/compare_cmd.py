@@ -50,6 +50,7 @@ def _compare(args: argparse.Namespace) -> int:
                         progress=not args.no_progress)
     path = write_report(summary.results_csv)
     print(f"optplan compare: {summary.ran} cells run ({summary.resumed} kept from before): {summary.ok} ok, "
-          f"{summary.failed} failed, {summary.timeouts} timeouts, {summary.errors} errors; wrote {path}",
+          f"{summary.failed} failed, {summary.skipped} skipped (peer not installed), {summary.timeouts} timeouts, "
+          f"{summary.errors} errors; wrote {path}",
           file=sys.stderr)
     return 0

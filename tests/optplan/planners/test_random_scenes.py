@@ -43,11 +43,26 @@ def test_random_scenes_success_means_clearance(case):
     if scene is None:
         return
     sz = apf.SafeZone.from_scene(scene)
+    results = {}
     for planner in PLANNERS:
-        r = plan_path(scene, planner, safe_zone=sz)
+        r = results[planner] = plan_path(scene, planner, safe_zone=sz)
         assert np.array_equal(r.path[0], scene.start)
         assert r.solve_time_s < 15.0
         exact = apf.path_min_clearance(r.path, scene.lo, scene.hi)
         if r.success:
             assert exact >= scene.clearance
             assert np.array_equal(r.path[-1], scene.goal)
+    # never stuck: where any planner finds a path, auto finds one too
+    if any(r.success for r in results.values()):
+        assert results["auto"].success, results["auto"].status
+    VALID_SCENES.append(scene.name)
+
+
+VALID_SCENES: list[str] = []
+
+
+def test_random_scenes_were_not_all_refused():
+    """The property test above is only as good as the scenes it saw: most drawn scenes must be valid."""
+    if not VALID_SCENES:
+        test_random_scenes_success_means_clearance()
+    assert len(VALID_SCENES) >= 6
