@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from optplan._io import atomic_write
 from optplan.errors import InputError
 
 __all__ = ["Trajectory", "FORMAT", "VERSION"]
@@ -35,8 +34,24 @@ VERSION = 1
 _STATE_NAMES = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
 
 
-def _derivative_table(n_coeffs: int, order: int) -> np.ndarray:
-    """``fac[j] = j (j-1) ... (j-order+1)`` for j in 0..n_coeffs-1 (falling factorial, zero where j < order)."""
+def derivative_factors(n_coeffs: int, order: int) -> np.ndarray:
+    """Factors of the ``order``-th derivative of the monomials ``tau^j``, ``j = 0..n_coeffs-1``.
+
+    ``d^order/dtau^order tau^j = fac[j] tau^(j - order)`` with the falling factorial
+    ``fac[j] = j (j-1) ... (j-order+1)``, zero where ``j < order``. The one implementation of these factors
+    (the minimum-snap bases and cost of :mod:`optplan.minsnap.basis` use it too).
+
+    Parameters
+    ----------
+    n_coeffs : int
+        Number of coefficients (degree + 1).
+    order : int
+        Derivative order, >= 0.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n_coeffs,)
+    """
     j = np.arange(n_coeffs, dtype=float)
     fac = np.ones(n_coeffs)
     for m in range(order):
@@ -99,6 +114,17 @@ class Trajectory:
         return self._times.copy()
 
     # ------------------------------------------------------------------ evaluation
+    def _segments(self, t: np.ndarray) -> np.ndarray:
+        """Segment of each time (a boundary time belongs to the segment it starts; the end to the last one)."""
+        return np.clip(np.searchsorted(self._times, t, side="right") - 1, 0, self.n_segments - 1)
+
+    def segment_at(self, t: float) -> int:
+        """Index of the segment flown at time ``t``, s (clipped to ``[0, duration]``; the end time belongs to the
+        last segment)."""
+        if not math.isfinite(t):
+            raise InputError("Trajectory.segment_at", "t", t, "expected a finite time")
+        return int(self._segments(np.array([float(t)]))[0])
+
     def evaluate(self, t: Any, order: int = 0) -> np.ndarray:
         """Position (``order=0``) or its ``order``-th time derivative (up to 4, snap) at times ``t``.
 
@@ -118,11 +144,11 @@ class Trajectory:
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)).reshape(-1), 0.0, self.duration)
         if not np.all(np.isfinite(t)):
             raise InputError("Trajectory.evaluate", "t", "non-finite", "times must be finite")
-        seg = np.clip(np.searchsorted(self._times, t, side="right") - 1, 0, self.n_segments - 1)
+        seg = self._segments(t)
         T = self.durations[seg]
         tau = np.clip((t - self._times[seg]) / T, 0.0, 1.0)
         n = self.coeffs.shape[2]
-        fac = _derivative_table(n, order)
+        fac = derivative_factors(n, order)
         powers = np.arange(n) - order
         basis = fac[None, :] * np.where(powers[None, :] >= 0, tau[:, None] ** np.maximum(powers, 0)[None, :], 0.0)
         out = np.einsum("nk,nak->na", basis, self.coeffs[seg])
@@ -133,13 +159,30 @@ class Trajectory:
         return {name: self.evaluate(t, k) for k, name in enumerate(_STATE_NAMES)}
 
     def sample(self, rate_hz: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Times at ``rate_hz`` from 0 to the end (the end included) and the state there."""
-        if not (isinstance(rate_hz, int | float) and math.isfinite(rate_hz) and rate_hz > 0):
+        """Sample times at ``rate_hz`` and the state there, as the setpoints stage samples them.
+
+        ``floor(duration * rate_hz) + 1`` times ``k / rate_hz``, the last one replaced by exactly
+        :attr:`duration` (at least the two ends when the trajectory is shorter than one sample period), the
+        same times as :func:`optplan.setpoints.sampling.sample_times`.
+
+        Parameters
+        ----------
+        rate_hz : float
+            Sample rate, Hz, finite and > 0.
+
+        Returns
+        -------
+        t : numpy.ndarray, shape (m,)
+            Seconds, from 0 to :attr:`duration`.
+        state : dict
+            :meth:`state` at ``t``.
+        """
+        if (isinstance(rate_hz, bool) or not isinstance(rate_hz, int | float) or not math.isfinite(rate_hz)
+                or rate_hz <= 0):
             raise InputError("Trajectory.sample", "rate_hz", rate_hz, "expected a finite rate > 0 Hz")
-        n = int(math.floor(self.duration * rate_hz + 1e-9)) + 1
-        t = np.arange(n) / rate_hz
-        if t[-1] < self.duration - 1e-9:
-            t = np.append(t, self.duration)
+        m = max(int(math.floor(self.duration * rate_hz + 1e-9)), 1)
+        t = np.arange(m + 1, dtype=float) / rate_hz
+        t[-1] = self.duration
         return t, self.state(t)
 
     def time_scaled(self, k: float) -> Trajectory:
@@ -192,17 +235,10 @@ class Trajectory:
         return cls(durations, coeffs, source=source)
 
     def save(self, path: str | Path) -> Path:
-        """Write ``trajectory.json`` atomically (a temporary file in the same folder, then ``os.replace``)."""
-        path = Path(path)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(self.to_dict(), f)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        """Write ``trajectory.json`` atomically (:func:`optplan._io.atomic_write`: written, flushed and synced to
+        a temporary file in the same folder, then renamed onto ``path``); returns ``path``."""
+        data = self.to_dict()
+        return atomic_write(path, lambda f: json.dump(data, f))
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:

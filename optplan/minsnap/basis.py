@@ -6,14 +6,16 @@ segment ``i``, ``n = degree + 1``; it is ``coeffs.reshape(-1)`` of a :class:`~op
 
 from __future__ import annotations
 
+import functools
 import logging
+import warnings
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from optplan.errors import InputError, SolverError
-from optplan.trajectory import Trajectory
+from optplan.trajectory import Trajectory, derivative_factors
 
 __all__ = ["solve_unconstrained"]
 
@@ -27,9 +29,7 @@ def basis(tau: np.ndarray, n: int, order: int) -> np.ndarray:
     """Rows ``d^order/dtau^order [1, tau, ..., tau^(n-1)]`` at each ``tau``, shape ``(len(tau), n)``."""
     tau = np.atleast_1d(np.asarray(tau, dtype=float))
     j = np.arange(n)
-    fac = np.ones(n)
-    for m in range(order):
-        fac = fac * (j - m)
+    fac = derivative_factors(n, order)
     p = np.maximum(j - order, 0)
     return np.where(j >= order, fac * tau[:, None] ** p, 0.0)
 
@@ -37,9 +37,7 @@ def basis(tau: np.ndarray, n: int, order: int) -> np.ndarray:
 def snap_gram(n: int, order: int = COST_ORDER) -> np.ndarray:
     """``Q`` with ``c^T Q c = int_0^1 (d^order p / dtau^order)^2 dtau`` for ``p = sum_k c_k tau^k``."""
     j = np.arange(n)
-    fac = np.ones(n)
-    for m in range(order):
-        fac = fac * (j - m)
+    fac = derivative_factors(n, order)
     Q = np.zeros((n, n))
     hi = j[j >= order]
     if hi.size:
@@ -139,10 +137,15 @@ def project_onto_equalities(x: np.ndarray, A: sp.csr_matrix, b: np.ndarray) -> n
     res = A @ x - b
     AAt = (A @ A.T).tocsc()
     try:
-        lam = spla.spsolve(AAt, res)
-    except RuntimeError as e:   # singular factor
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", spla.MatrixRankWarning)
+            lam = spla.spsolve(AAt, res)
+    except (RuntimeError, spla.MatrixRankWarning) as e:   # singular factor
         raise SolverError(f"projection onto the continuity constraints failed: {e}") from e
-    return x - A.T @ lam
+    out = x - A.T @ lam
+    if not np.all(np.isfinite(out)):   # spsolve warns and returns NaN on a numerically singular A A^T
+        raise SolverError("projection onto the continuity constraints returned non-finite values")
+    return out
 
 
 def _banded_kkt(H1: sp.csr_matrix, A1: sp.csr_matrix, n: int) -> tuple[sp.csc_matrix, np.ndarray]:
@@ -224,11 +227,13 @@ def solve_unconstrained(waypoints: np.ndarray, durations: np.ndarray, degree: in
     return Trajectory(T, np.ascontiguousarray(coeffs))
 
 
+@functools.lru_cache(maxsize=32)
 def rest_to_rest_peaks(degree: int, boundary_order: int) -> tuple[float, float, float]:
     """Peak ``|s'|, |s''|, |s'''|`` of the lowest-snap rest-to-rest profile ``s: [0,1] -> [0,1]``.
 
     With ``s(0)=0, s(1)=1`` and derivatives ``1..boundary_order`` zero at both ends, a straight segment of length
     ``L`` flown in ``T`` has peak speed ``s'_max L / T``, acceleration ``s''_max L / T^2``, jerk ``s'''_max L / T^3``.
+    Cached per ``(degree, boundary_order)`` (it costs one direct solve and 2001 evaluations).
     """
     tr = solve_unconstrained(np.array([[0.0, 0, 0], [1.0, 0, 0]]), np.array([1.0]), degree,
                              min(boundary_order, degree - 1), boundary_order)

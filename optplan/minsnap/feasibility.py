@@ -33,7 +33,7 @@ class FeasibilityReport:
     min_clearance_t_s: float
     """Time of the closest sample, s."""
     inside_bounds: bool
-    """Every sample inside the workspace bounds."""
+    """Every sample inside the workspace bounds (the first one outside: :attr:`bounds_exit_t_s`)."""
     max_speed_mps: float
     """Peak speed (3-D norm), m/s."""
     max_speed_xy_mps: float
@@ -68,12 +68,21 @@ class FeasibilityReport:
     ratios: dict
     """Peak over limit for each dynamic quantity (> 1 means broken): speed_xy, speed_up, speed_down, accel_xy,
     accel_up, accel_down, jerk, thrust_max, thrust_min (limit over value), tilt, body_rate."""
+    bounds_exit_t_s: float | None = None
+    """Time of the first sample outside the workspace bounds, s; None when every sample is inside."""
 
     def summary(self) -> dict:
-        """The figures for ``summary.json`` (``trajectory`` entry)."""
-        return {"duration_s": self.duration_s, "max_speed_mps": self.max_speed_mps,
-                "max_accel_mps2": self.max_accel_mps2, "min_clearance_m": self.min_clearance_m,
-                "feasible": self.feasible}
+        """The figures of the ``trajectory`` entry of ``summary.json`` that come from this check.
+
+        Returns
+        -------
+        dict
+            ``duration_s``, ``max_speed_mps``, ``max_accel_mps2``, ``min_clearance_m``, ``feasible`` and
+            ``violations`` (a list of sentences), plain Python types.
+        """
+        return {"duration_s": float(self.duration_s), "max_speed_mps": float(self.max_speed_mps),
+                "max_accel_mps2": float(self.max_accel_mps2), "min_clearance_m": float(self.min_clearance_m),
+                "feasible": bool(self.feasible), "violations": list(self.violations)}
 
 
 def flat_outputs(acc: np.ndarray, jerk: np.ndarray, hover_thrust: float) -> dict[str, np.ndarray]:
@@ -126,7 +135,17 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
         t_clear = float(t[i_min])
     else:
         clearance, t_clear = math.inf, 0.0
-    inside = apf.inside_bounds(pts, scene.bounds_min, scene.bounds_max, tol=1e-6)
+    inside = apf.inside_bounds(pts, scene.bounds_min, scene.bounds_max, tol=_TOL)
+    t_exit: float | None = None
+    exit_note = ""
+    if not inside:
+        over = np.maximum(pts - scene.bounds_max, scene.bounds_min - pts)      # > 0: outside along that axis
+        i_out = int(np.argmax(np.any(over > _TOL, axis=1)))
+        t_exit = float(t[i_out])
+        ax = int(np.argmax(over[i_out]))
+        side = ">" if pts[i_out, ax] > scene.bounds_max[ax] else "<"
+        edge = scene.bounds_max[ax] if side == ">" else scene.bounds_min[ax]
+        exit_note = f" at t={t_exit:.2f} s ({'xyz'[ax]} {pts[i_out, ax]:.4f} {side} {edge:.4g} m)"
 
     speed_xy = np.linalg.norm(v[:, :2], axis=1)
     acc_xy = np.linalg.norm(a[:, :2], axis=1)
@@ -159,7 +178,7 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
     if clearance < scene.clearance - _TOL:
         violations.insert(0, f"clearance {clearance:.3f} < {scene.clearance:.3f} m at t={t_clear:.2f} s")
     if not inside:
-        violations.insert(0, "leaves the workspace bounds")
+        violations.insert(0, "leaves the workspace bounds" + exit_note)
     moving = speed_xy > 0.5
     yaw_rate = np.zeros(1)
     if np.any(moving):
@@ -175,4 +194,4 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
         max_jerk_mps3=float(jn.max()), min_thrust=float(flat["thrust"].min()),
         max_thrust=float(flat["thrust"].max()), max_tilt_deg=float(flat["tilt_deg"].max()),
         max_body_rate_deg=float(flat["body_rate_deg"].max()), max_yaw_rate_deg=float(yaw_rate.max()),
-        worst_time_s=worst, ratios=ratios)
+        worst_time_s=worst, ratios=ratios, bounds_exit_t_s=t_exit)

@@ -18,18 +18,20 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from enum import StrEnum
 
 import cvxpy as cp
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from optplan.errors import InputError
+from optplan.errors import InputError, SolverError
 from optplan.minsnap.active_set import BandedActiveSet
 from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_rows, snap_gram, to_full_layout
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["available_qp_solvers", "SnapQP", "ACTIVE_SET", "OSQP_DIRECT", "OSQP_DEFAULTS"]
+__all__ = ["available_qp_solvers", "SnapQP", "ACTIVE_SET", "OSQP_DIRECT", "OSQP_DEFAULTS", "BACKEND_ERRORS",
+           "QPOutcome", "classify_status", "fallback_solvers"]
 
 log = logging.getLogger(__name__)
 
@@ -48,6 +50,38 @@ OSQP_DEFAULTS = {"eps_abs": 1e-5, "eps_rel": 1e-5, "eps_prim_inf": 1e-5, "max_it
 _OSQP_STATUS = {"solved": "optimal", "solved inaccurate": "optimal_inaccurate", "primal infeasible": "infeasible",
                 "primal infeasible inaccurate": "infeasible_inaccurate", "dual infeasible": "unbounded",
                 "maximum iterations reached": "user_limit", "run time limit reached": "user_limit"}
+
+
+BACKEND_ERRORS: tuple[type[BaseException], ...] = (SolverError, cp.error.SolverError, osqp.OSQPException,
+                                                   np.linalg.LinAlgError, ArithmeticError)
+"""Exceptions of a numerical backend that the stage turns into a status instead of raising."""
+
+
+class QPOutcome(StrEnum):
+    """What a solver's status means for the feasibility loop."""
+
+    SOLVED = "solved"
+    """A solution (``optimal`` or ``optimal_inaccurate``): check it densely."""
+    INFEASIBLE = "infeasible"
+    """The solver certified (primal) infeasibility: only slowing down can help."""
+    STOPPED = "stopped"
+    """The solver stopped short (iteration or time limit, cycling, singular working set, numerical error): it says
+    nothing about the problem, so another solver is tried on the same one."""
+
+
+def classify_status(status: str) -> QPOutcome:
+    """The :class:`QPOutcome` of a status returned by :meth:`SnapQP.solve`."""
+    if status in ("optimal", "optimal_inaccurate"):
+        return QPOutcome.SOLVED
+    if status in ("infeasible", "infeasible_inaccurate"):
+        return QPOutcome.INFEASIBLE
+    return QPOutcome.STOPPED
+
+
+def fallback_solvers(solver: str) -> tuple[str, ...]:
+    """Solvers to try, in order, when ``solver`` stops short: CLARABEL (interior point, certifies infeasibility)
+    and the active-set method, whichever of them ``solver`` is not and is installed."""
+    return tuple(s for s in ("CLARABEL", ACTIVE_SET) if s != solver and s in available_qp_solvers())
 
 
 def available_qp_solvers() -> tuple[str, ...]:
@@ -168,6 +202,7 @@ class SnapQP:
         self.n_rows = R
         self.problem: cp.Problem | None = None
         self._osqp: osqp.OSQP | None = None
+        self._osqp_options: dict = {}
         self._active: BandedActiveSet | None = None
         self._last: tuple[np.ndarray, np.ndarray] | None = None
         self.last_info: dict = {}
@@ -195,15 +230,19 @@ class SnapQP:
         T = np.asarray(durations, dtype=float)[self._seg]
         return (self._scale * T ** self._order + self._offset) / self._rownorm
 
-    def canonicalise(self, solver: str) -> float:
-        """Prepare ``solver`` once (cvxpy canonicalisation, OSQP setup, active-set structure); returns seconds."""
+    def canonicalise(self, solver: str, options: dict | None = None) -> float:
+        """Prepare ``solver`` once (cvxpy canonicalisation, OSQP setup, active-set structure); returns seconds.
+
+        ``options`` are the direct OSQP settings the later solves will use (merged over :data:`OSQP_DEFAULTS`;
+        a solve with other options sets OSQP up again with those).
+        """
         if solver in self._canonicalised:
             return 0.0
         t0 = time.perf_counter()
         if solver == ACTIVE_SET:
             self._active_solver()
         elif solver == OSQP_DIRECT:
-            self._osqp_solver({})
+            self._osqp_solver(options or {})
         else:
             self._cvxpy_problem().get_problem_data(solver)
         self._canonicalised.add(solver)
@@ -225,6 +264,11 @@ class SnapQP:
         return self._active
 
     def _osqp_solver(self, options: dict) -> osqp.OSQP:
+        """The direct OSQP solver set up with ``OSQP_DEFAULTS | options`` (set up again when they change)."""
+        options = dict(options)
+        if self._osqp is not None and options != self._osqp_options:
+            log.debug("OSQP options changed (%s -> %s): setting OSQP up again", self._osqp_options, options)
+            self._osqp = None
         if self._osqp is None:
             M = sp.vstack([self.A, self.G], format="csc")
             h = self.rhs(self.durations)
@@ -232,6 +276,7 @@ class SnapQP:
             self._osqp.setup(sp.triu(2 * self.P, format="csc"), np.zeros(self.P.shape[0]), M,
                              np.concatenate([self.b, np.full(h.size, -np.inf)]), np.concatenate([self.b, h]),
                              **(OSQP_DEFAULTS | options))
+            self._osqp_options = options
         return self._osqp
 
     def solve(self, durations: np.ndarray, solver: str, options: dict, *,
@@ -239,8 +284,10 @@ class SnapQP:
         """Solve for uniformly scaled ``durations``; returns a cvxpy-style status and the coefficients (or None).
 
         ``ACTIVE-SET`` falls back to direct OSQP when it does not reach a KKT point and ``fallback`` is true
-        (otherwise it returns ``"no_kkt_point (<reason>)"`` at once, for the caller to slow down); details of the
-        last solve (solver used, iterations, solver time) are in :attr:`last_info`.
+        (otherwise it returns ``"no_kkt_point (<reason>)"`` at once, for the caller to choose another solver);
+        ``options`` reach the solver (direct OSQP: merged over :data:`OSQP_DEFAULTS`). Details of the last solve
+        (solver used, iterations, solver time) are in :attr:`last_info`; :func:`classify_status` tells what the
+        status means. A backend failure raises one of :data:`BACKEND_ERRORS`.
         """
         h = self.rhs(durations)
         t0 = time.perf_counter()
@@ -266,7 +313,9 @@ class SnapQP:
         problem.solve(solver=solver, **options)
         x = self.x.value
         self.last_info = {"solver": f"cvxpy {solver}", "status": problem.status, "solve_s": time.perf_counter() - t0}
-        return problem.status, (None if x is None else np.asarray(x, dtype=float))
+        if x is None or not np.all(np.isfinite(x)):
+            return problem.status, None
+        return problem.status, np.asarray(x, dtype=float)
 
     def _solve_osqp(self, h: np.ndarray, options: dict) -> tuple[str, np.ndarray | None]:
         prob = self._osqp_solver(options)

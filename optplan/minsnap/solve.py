@@ -8,14 +8,21 @@ import time
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-import cvxpy as cp
 import numpy as np
 
 import apf
-from optplan.errors import InputError, SolverError
+from optplan.errors import InputError
 from optplan.minsnap.basis import check_structure, project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
 from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
-from optplan.minsnap.qp import ACTIVE_SET, SnapQP, available_qp_solvers
+from optplan.minsnap.qp import (
+    ACTIVE_SET,
+    BACKEND_ERRORS,
+    QPOutcome,
+    SnapQP,
+    available_qp_solvers,
+    classify_status,
+    fallback_solvers,
+)
 from optplan.minsnap.waypoints import (
     allocate_times,
     corridor_halfspaces,
@@ -38,7 +45,9 @@ class MinsnapStatus(StrEnum):
     PATH_COLLIDES = "infeasible: the input path itself breaks the clearance"
     LIMITS = "infeasible: vehicle limits still broken after the last time scaling"
     COLLISION = "infeasible: clearance still broken after the last waypoint insertion"
-    QP_FAILED = "failed: the QP solver found no solution even at the slowest time allocation tried"
+    OUT_OF_BOUNDS = "infeasible: the trajectory still leaves the workspace bounds after the last waypoint insertion"
+    QP_FAILED = ("failed: no solution from the QP (infeasible at the slowest time allocation tried, every solver "
+                 "stopped short, or a numerical failure; the reasons say which)")
     MAX_ITERATIONS = "infeasible: feasibility loop ran out of iterations"
 
 
@@ -78,7 +87,8 @@ class MinsnapSettings:
     min_segment_s: float = 0.1
     """Shortest segment duration, s."""
     infeasible_time_scale: float = 1.5
-    """Factor on all durations when the QP finds no solution (dimensionless, > 1)."""
+    """Factor on all durations when the QP is (primal) infeasible (dimensionless, > 1); a solver that stops short
+    (iteration or time limit, cycling) is followed by another solver instead, not by a slow-down."""
     time_margin: float = 1.02
     """Extra factor on an exact time scaling that removes a dynamics violation (dimensionless, >= 1)."""
     max_iterations: int = 8
@@ -109,7 +119,9 @@ class MinsnapResult:
     feasibility: FeasibilityReport | None
     """Dense check of the final trajectory."""
     extras: dict = field(default_factory=dict)
-    """``reasons`` (one sentence per iteration), ``qp_statuses``, ``durations_scale`` and solver details."""
+    """``reasons`` (one sentence per fix, fallback or failure), ``qp_statuses`` (every solver call),
+    ``solvers_used`` (the solver that answered, per QP solve), ``durations_scale`` (product of every time factor
+    applied to the allocated durations), ``segments`` and ``qp_solver``."""
 
     @property
     def success(self) -> bool:
@@ -155,6 +167,64 @@ def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, degree: int, bounda
     return np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl), np.full(L.size, 1e-3)]) * 1.01
 
 
+_CLEARANCE_TOL = 1e-6
+"""Slack on the clearance comparison, m (as in the dense check)."""
+
+
+def _geometry_broken(report: FeasibilityReport, scene: apf.Scene) -> bool:
+    """Clearance or workspace bounds broken: a waypoint insertion, not a time scaling, can fix it."""
+    return report.min_clearance_m < scene.clearance - _CLEARANCE_TOL or not report.inside_bounds
+
+
+def _violation(report: FeasibilityReport, prefix: str) -> str:
+    """The report's sentence starting with ``prefix`` (the prefix itself if there is none)."""
+    return next((v for v in report.violations if v.startswith(prefix)), prefix)
+
+
+def _insert_waypoint(path: np.ndarray, idx: list[int], i: int, lo: np.ndarray, hi: np.ndarray,
+                     clearance: float) -> tuple[np.ndarray, list[int], str]:
+    """Split segment ``i`` (path points ``idx[i]..idx[i+1]``) with a new waypoint.
+
+    The middle path point between the two waypoints when both chords to it keep ``clearance`` (exact geometry),
+    else the chord midpoint, inserted into the path. Returns the path, the waypoint indices and a note.
+    """
+    a, b = idx[i], idx[i + 1]
+    if b - a >= 2:
+        m = (a + b) // 2
+        if lo.shape[0] == 0 or apf.path_min_clearance(path[[a, m, b]], lo, hi) >= clearance:
+            return path, idx[:i + 1] + [m] + idx[i + 1:], f"inserted path point {m} as a waypoint in segment {i}"
+    mid = 0.5 * (path[a] + path[b])
+    path = np.insert(path, a + 1, mid, axis=0)
+    idx = [j + 1 if j > a else j for j in idx]
+    idx.insert(i + 1, a + 1)
+    return path, idx, f"inserted the chord midpoint of segment {i}"
+
+
+def _solve_qp(qp: SnapQP, T: np.ndarray, solver: str,
+              options: dict) -> tuple[str, np.ndarray | None, QPOutcome, list[tuple[str, str]]]:
+    """Solve with ``solver``; when it stops short (a limit, cycling, a backend error), with the next solver of
+    :func:`~optplan.minsnap.qp.fallback_solvers` (user ``options`` go to ``solver`` only).
+
+    Returns the last status, the coefficients (None unless solved), the :class:`QPOutcome` and the
+    ``(solver, status)`` pairs tried.
+    """
+    tried: list[tuple[str, str]] = []
+    st, x, outcome = "", None, QPOutcome.STOPPED
+    for name in (solver, *fallback_solvers(solver)):
+        try:
+            st, x = qp.solve(T, name, options if name == solver else {}, fallback=False)
+        except BACKEND_ERRORS as e:
+            log.warning("QP solver %s failed: %s", name, e)
+            st, x = f"solver error ({type(e).__name__}: {e})", None
+        outcome = classify_status(st)
+        if outcome is QPOutcome.SOLVED and x is None:
+            outcome = QPOutcome.STOPPED
+        tried.append((name, st))
+        if outcome is not QPOutcome.STOPPED:
+            break
+    return st, x, outcome, tried
+
+
 def _time_scale_for(report: FeasibilityReport) -> float:
     r = report.ratios
     k = max(r["speed_xy"], r["speed_up"], r["speed_down"], 1.0)
@@ -174,10 +244,14 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     (minimise the integral of squared snap over piecewise polynomials in normalised time, subject to waypoints,
     continuity up to ``settings.continuity``, rest at both ends, corridor half-spaces, bounds and
     speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix:
-    a collision inserts a waypoint (a path point, else the chord midpoint) and solves again, a dynamics violation
-    scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3). A QP without a solution
-    scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to the stop-and-go
-    durations of :func:`_safe_durations`); an allocation that the limits rule out by
+    a collision inserts a waypoint (a path point, else the chord midpoint) into the segment of the closest
+    approach, leaving the workspace bounds one into the segment of the first sample outside them, and solves
+    again (the durations re-allocated for the new waypoints keep every slow-down found so far); a dynamics
+    violation scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3). A (primal)
+    infeasible QP scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to
+    the stop-and-go durations of :func:`_safe_durations`); a solver that stops short (iteration or time limit,
+    cycling, a numerical failure) is followed by another one (:func:`~optplan.minsnap.qp.fallback_solvers`),
+    said in ``extras["reasons"]``; an allocation that the limits rule out by
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved.
 
     Parameters
@@ -192,7 +266,13 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     Returns
     -------
     MinsnapResult
-        ``success`` only when the final trajectory passes the dense check.
+        ``success`` only when the final trajectory passes the dense check. A numerical failure of a backend is
+        a status (:attr:`MinsnapStatus.QP_FAILED`, the reason in ``extras["reasons"]``), never an exception.
+
+    Raises
+    ------
+    InputError
+        On bad settings or a bad path.
     """
     settings = settings or MinsnapSettings()
     _check_settings(settings)
@@ -209,10 +289,12 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     t_build = time.perf_counter()
     reasons: list[str] = []
     qp_statuses: list[str] = []
-    if lo.shape[0] and apf.path_min_clearance(path, lo, hi) < scene.clearance - 1e-6:
+    solvers_used: list[str] = []
+    if lo.shape[0]:
         c = apf.path_min_clearance(path, lo, hi)
-        return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
-                             0.0, None, {"reasons": [f"input path clearance {c:.3f} < {scene.clearance:.3f} m"]})
+        if c < scene.clearance - 1e-6:
+            return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
+                                 0.0, None, {"reasons": [f"input path clearance {c:.3f} < {scene.clearance:.3f} m"]})
     idx = list(select_waypoints(path, lo, hi, scene.clearance, settings.waypoint_tolerance_m))
     wps = path[idx]
     build_s = time.perf_counter() - t_build
@@ -225,17 +307,19 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     need_build = True
     qp: SnapQP | None = None
     T = np.zeros(0)
+    time_scale = 1.0   # product of every factor applied to the allocated durations, kept across re-allocations
     while it < settings.max_iterations:
         it += 1
         if need_build:
             t0 = time.perf_counter()
             w3 = _lift(wps, scene)
             T = allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction,
-                               settings.min_segment_s)
+                               settings.min_segment_s) * time_scale
             k_lb = time_lower_bound_scale(w3, T, vehicle)
             if k_lb > 1:   # the limits rule this allocation out: scale before any solver sees it
                 k_lb *= settings.time_margin
                 T = T * k_lb
+                time_scale *= k_lb
                 reasons.append(f"allocation below the limits' lower bound on time: time x{k_lb:.3f} before the QP")
             if settings.constrained:
                 corridor = corridor_halfspaces(wps[:-1], wps[1:], lo, hi, scene.clearance,
@@ -246,89 +330,92 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                             boundary_order=settings.boundary_order, samples=settings.samples_per_segment,
                             polygon_sides=settings.polygon_sides, limit_jerk=settings.limit_jerk)
                 try:
-                    qp.canonicalise(settings.qp_solver)
-                except cp.error.SolverError as e:   # pragma: no cover - depends on the backend
-                    log.warning("canonicalisation failed: %s", e)
+                    qp.canonicalise(settings.qp_solver, opts)
+                except BACKEND_ERRORS as e:   # the solve below meets it again and falls back to another solver
+                    log.warning("preparing %s failed: %s", settings.qp_solver, e)
             build_s += time.perf_counter() - t0
             need_build = False
         t0 = time.perf_counter()
-        if settings.constrained:
-            if qp is None:
-                raise SolverError("internal: the QP was not built")
-            try:
-                st, x = qp.solve(T, settings.qp_solver, opts, fallback=it >= settings.max_iterations - 1)
-            except cp.error.SolverError as e:
-                st, x = f"solver error: {e}", None
-            qp_statuses.append(st)
-            if x is None or st not in ("optimal", "optimal_inaccurate"):
-                solve_s += time.perf_counter() - t0
-                if it >= settings.max_iterations:
+        try:
+            if qp is not None:
+                st, x, outcome, tried = _solve_qp(qp, T, settings.qp_solver, opts)
+                qp_statuses += [t[1] for t in tried]
+                solvers_used.append(tried[-1][0])
+                if len(tried) > 1:
+                    reasons.append(f"QP {tried[0][1]} ({tried[0][0]}): fell back to "
+                                   + ", then ".join(f"{name} ({s_})" for name, s_ in tried[1:]))
+                if outcome is QPOutcome.STOPPED:
                     status = MinsnapStatus.QP_FAILED
-                    reasons.append(f"QP {st} at the last time allocation")
+                    reasons.append("QP: every solver stopped short of a solution ("
+                                   + "; ".join(f"{name} {s_}" for name, s_ in tried) + ")")
                     break
-                k = settings.infeasible_time_scale
-                safe = _safe_durations(_lift(wps, scene), vehicle, settings.degree, settings.boundary_order)
-                if it >= settings.max_iterations - 2 and np.any(T * k < safe):
-                    k = float(np.max(safe / T))
-                    reasons.append(f"QP {st}: time x{k:.2f} (stop-and-go allocation)")
-                else:
-                    reasons.append(f"QP {st}: time x{k:.2f}")
-                T = T * k
-                continue
-            x = project_onto_equalities(x, qp.A, qp.b)
-            coeffs = x.reshape(qp.S, 3, qp.n)
-            if d == 2:
-                coeffs[:, 2, :] = 0.0
-                coeffs[:, 2, 0] = scene.altitude
-            traj = Trajectory(T.copy(), coeffs)
-        else:
-            traj = solve_unconstrained(_lift(wps, scene), T, settings.degree, settings.continuity,
-                                       settings.boundary_order)
+                if outcome is QPOutcome.INFEASIBLE:
+                    solve_s += time.perf_counter() - t0
+                    if it >= settings.max_iterations:
+                        status = MinsnapStatus.QP_FAILED
+                        reasons.append(f"QP {st} at the last time allocation")
+                        break
+                    k = settings.infeasible_time_scale
+                    stop_and_go = False
+                    if it >= settings.max_iterations - 2:   # the last tries: at least the stop-and-go durations
+                        safe = _safe_durations(_lift(wps, scene), vehicle, settings.degree, settings.boundary_order)
+                        if np.any(T * k < safe):
+                            k, stop_and_go = float(np.max(safe / T)), True
+                    reasons.append(f"QP {st}: time x{k:.2f}" + (" (stop-and-go allocation)" if stop_and_go else ""))
+                    T = T * k
+                    time_scale *= k
+                    continue
+                x = project_onto_equalities(x, qp.A, qp.b)
+                coeffs = x.reshape(qp.S, 3, qp.n)
+                if d == 2:
+                    coeffs[:, 2, :] = 0.0
+                    coeffs[:, 2, 0] = scene.altitude
+                traj = Trajectory(T.copy(), coeffs)
+            else:
+                traj = solve_unconstrained(_lift(wps, scene), T, settings.degree, settings.continuity,
+                                           settings.boundary_order)
+        except BACKEND_ERRORS as e:
+            solve_s += time.perf_counter() - t0
+            status = MinsnapStatus.QP_FAILED
+            reasons.append(f"{'QP' if settings.constrained else 'direct KKT solve'} failed: {e}")
+            log.warning("minimum snap: %s", reasons[-1])
+            break
         solve_s += time.perf_counter() - t0
         while True:   # exact time scaling needs no new solve
             report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)
-            if report.feasible:
-                break
-            collides = report.min_clearance_m < scene.clearance - 1e-6 or not report.inside_bounds
-            if collides:
+            if report.feasible or _geometry_broken(report, scene) or it >= settings.max_iterations:
                 break
             k = _time_scale_for(report) * settings.time_margin
-            if it >= settings.max_iterations:
-                break
             reasons.append(f"{report.violations[0]}: time x{k:.3f}")
             traj = traj.time_scaled(k)
             T = traj.durations.copy()
+            time_scale *= k
             it += 1
         if report.feasible:
             status = MinsnapStatus.OK
             reasons.append("feasible")
             break
-        if report.min_clearance_m < scene.clearance - 1e-6 or not report.inside_bounds:
-            t_bad = report.min_clearance_t_s
-            i = int(np.clip(np.searchsorted(traj.times, t_bad, side="right") - 1, 0, traj.n_segments - 1))
-            a, b = idx[i], idx[i + 1]
-            new = None
-            if b - a >= 2:
-                m = (a + b) // 2
-                if apf.path_min_clearance(path[[a, m, b]], lo, hi) >= scene.clearance if lo.size else True:
-                    new = ("path", m)
-            if new is None:
-                mid = 0.5 * (wps[i] + wps[i + 1])
-                path = np.insert(path, a + 1, mid, axis=0)
-                idx = [j + 1 if j > a else j for j in idx]
-                idx.insert(i + 1, a + 1)
-                reasons.append(f"{report.violations[0]}: inserted the chord midpoint of segment {i}")
-            else:
-                idx.insert(i + 1, new[1])
-                reasons.append(f"{report.violations[0]}: inserted path point {new[1]} as a waypoint")
-            wps = path[idx]
-            need_build = True
-            status = MinsnapStatus.COLLISION
+        if not _geometry_broken(report, scene):
+            status = MinsnapStatus.LIMITS
             continue
-        status = MinsnapStatus.LIMITS
-    if status is not MinsnapStatus.OK and report is not None and report.feasible:
-        status = MinsnapStatus.OK
+        clearance_broken = report.min_clearance_m < scene.clearance - _CLEARANCE_TOL
+        status = MinsnapStatus.COLLISION if clearance_broken else MinsnapStatus.OUT_OF_BOUNDS
+        # act where the geometry breaks: the segment that leaves the bounds first, the closest approach
+        bad: dict[int, str] = {}
+        if not report.inside_bounds:
+            bad[traj.segment_at(report.bounds_exit_t_s)] = _violation(report, "leaves the workspace bounds")
+        if clearance_broken:
+            bad.setdefault(traj.segment_at(report.min_clearance_t_s), _violation(report, "clearance"))
+        if it >= settings.max_iterations:
+            reasons.append("; ".join(bad.values()) + ": no iteration left for a waypoint insertion")
+            break
+        for i in sorted(bad, reverse=True):   # from the last segment, so the indices before it stay valid
+            path, idx, note = _insert_waypoint(path, idx, i, lo, hi, scene.clearance)
+            reasons.append(f"{bad[i]}: {note}")
+        wps = path[idx]
+        need_build = True
     log.info("minimum snap: %s after %d iterations (%s)", status.value, it, "; ".join(reasons))
-    return MinsnapResult(traj if traj is not None else None, status, wps.copy(), it, build_s, solve_s, report,
+    return MinsnapResult(traj, status, wps.copy(), it, build_s, solve_s, report,
                          {"reasons": reasons, "qp_statuses": qp_statuses, "segments": len(wps) - 1,
+                          "durations_scale": time_scale, "solvers_used": solvers_used,
                           "qp_solver": settings.qp_solver if settings.constrained else "direct KKT"})

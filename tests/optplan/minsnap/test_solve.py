@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+import math
+import re
 
 import numpy as np
 import pytest
@@ -19,7 +21,7 @@ from optplan.minsnap import (
 )
 from optplan.minsnap.basis import rest_to_rest_peaks
 from optplan.minsnap.qp import SnapQP
-from optplan.minsnap.waypoints import allocate_times, time_lower_bound_scale
+from optplan.minsnap.waypoints import allocate_times, select_waypoints, time_lower_bound_scale
 from optplan.planners import plan_path
 from optplan.smoother import smooth_path
 from optplan.vehicle import load_vehicle
@@ -188,3 +190,150 @@ def test_bad_input():
     with pytest.raises(InputError, match="path"):
         minimum_snap(scene, np.c_[path, path[:, :1]], settings=FAST)
     assert {"OSQP", "CLARABEL"} <= set(available_qp_solvers())
+
+
+TRAP_3D_PATH = np.array([[6.5, 5, 1.5], [-3.7, 6.9, 1.5], [-2.9, 8.3, 1.5], [8.9, 7.9, 1.5], [12, 5, 1.5]])
+"""The grid search's path through trap-3d (what ``plan(..., smooth=False)`` hands to minimum snap)."""
+
+
+def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
+    """trap-3d unsmoothed: the first solve keeps the clearance but overshoots y = 10 in segment 2, while its
+    closest approach to a box is in segment 0; the waypoint goes into segment 2 and the plan succeeds."""
+    from optplan import plan
+    from optplan.pipeline import PlanStatus
+
+    r = plan(apf.load_scene("scenes/trap-3d.yaml"), smooth=False)
+    assert r.status is PlanStatus.OK, (r.status, r.reason)
+    assert r.minsnap.extras["reasons"][0].startswith("leaves the workspace bounds")
+    assert "segment 2" in r.minsnap.extras["reasons"][0]
+
+    scene = apf.load_scene("scenes/trap-3d.yaml")
+    first = minimum_snap(scene, TRAP_3D_PATH, settings=MinsnapSettings(max_iterations=1))
+    rep = first.feasibility
+    assert first.status is MinsnapStatus.OUT_OF_BOUNDS and first.status.value.startswith("infeasible:")
+    assert rep.min_clearance_m >= scene.clearance and not rep.inside_bounds
+    assert first.trajectory.segment_at(rep.bounds_exit_t_s) == 2
+    assert first.trajectory.segment_at(rep.min_clearance_t_s) == 0
+    # independently: the first 1 ms sample outside the bounds lies in segment 2, at the reported time
+    t = np.arange(0.0, first.trajectory.duration, 1e-3)
+    x = first.trajectory.evaluate(t)
+    out = np.nonzero(np.any((x > scene.bounds_max + 1e-6) | (x < scene.bounds_min - 1e-6), axis=1))[0]
+    assert out.size and abs(t[out[0]] - rep.bounds_exit_t_s) <= MinsnapSettings().check_dt_s
+    assert first.trajectory.segment_at(t[out[0]]) == 2
+    assert len(first.waypoints) == len(select_waypoints(TRAP_3D_PATH, scene.lo, scene.hi, scene.clearance, 0.25))
+    assert "no iteration left" in first.extras["reasons"][-1]
+
+    res = minimum_snap(scene, TRAP_3D_PATH)
+    assert res.success, res.extras["reasons"]
+    assert "segment 2" in res.extras["reasons"][0]
+    independent_check(scene, res.trajectory, load_vehicle(scene.vehicle))
+
+
+def test_direct_osqp_gets_the_user_options():
+    qp, w, T = _box_corridor_qp()
+    qp.canonicalise("OSQP")
+    assert qp.solve(T, "OSQP", {"max_iter": 1})[0] == "user_limit"
+    assert qp.last_info["iterations"] == 1
+    assert qp.solve(T, "OSQP", {})[0] in ("optimal", "optimal_inaccurate")
+    scene = apf.load_scene("scenes/rotorpy-double-pillar.yaml")
+    res = minimum_snap(scene, scene_path(scene.name),
+                       settings=MinsnapSettings(qp_solver="OSQP", solver_options=(("max_iter", 1),)))
+    assert res.extras["qp_statuses"][0] == "user_limit"
+    assert res.success and "fell back to CLARABEL" in res.extras["reasons"][0]
+
+
+@pytest.mark.parametrize("solver, options", [("ACTIVE-SET", (("max_iter", 1),)), ("OSQP", (("max_iter", 50),))])
+def test_a_solver_limit_falls_back_instead_of_slowing_down(solver, options):
+    """A solver stopped by its iteration limit says nothing about feasibility: the same durations as CLARABEL."""
+    for name in ("paper-3d-blocked", "rotorpy-grid-forest"):
+        scene = apf.load_scene(f"scenes/{name}.yaml")
+        path = scene_path(name)
+        limited = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver=solver, solver_options=options))
+        ref = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL"))
+        assert limited.success and ref.success
+        assert any("fell back to CLARABEL" in r for r in limited.extras["reasons"])
+        assert "CLARABEL" in limited.extras["solvers_used"]
+        np.testing.assert_allclose(limited.trajectory.durations, ref.trajectory.durations, rtol=1e-9)
+        assert limited.extras["durations_scale"] == pytest.approx(ref.extras["durations_scale"])
+
+
+def test_stop_and_go_durations_are_computed_only_when_used(monkeypatch):
+    """grid-forest's first QP is infeasible early in the loop: a plain x1.5, no stop-and-go computation."""
+    import optplan.minsnap.solve as solve_mod
+
+    calls = []
+    real = solve_mod._safe_durations
+    monkeypatch.setattr(solve_mod, "_safe_durations", lambda *a: calls.append(1) or real(*a))
+    scene = apf.load_scene("scenes/rotorpy-grid-forest.yaml")
+    res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(qp_solver="CLARABEL"))
+    assert res.success and "QP infeasible: time x1.50" in res.extras["reasons"]
+    assert calls == []
+    # near the end of the loop it is used
+    res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(qp_solver="CLARABEL",
+                                                                                max_iterations=3))
+    assert calls and res.extras["qp_statuses"][0] == "infeasible"
+
+
+def test_a_waypoint_insertion_keeps_the_slow_down_found_before():
+    """Too fast an allocation is scaled (lower bound, then an infeasible QP) before the bounds force a waypoint:
+    the durations for the new waypoints carry the same factor instead of starting again from the allocation."""
+    scene = apf.load_scene("scenes/trap-3d.yaml")
+    vehicle = load_vehicle("intel-aero")
+    s = MinsnapSettings(speed_fraction=10.0, accel_fraction=50.0)
+    res = minimum_snap(scene, TRAP_3D_PATH, vehicle, s)
+    reasons = res.extras["reasons"]
+    assert res.success, reasons
+    first_insert = next(i for i, r in enumerate(reasons) if "inserted" in r)
+    factors = [float(m) for r in reasons[:first_insert] for m in re.findall(r"time x([0-9.]+)", r)]
+    assert len(factors) >= 2                            # the lower bound and the infeasible QP
+    T0 = allocate_times(res.waypoints, vehicle, s.speed_fraction, s.accel_fraction, s.min_segment_s)
+    ratio = res.trajectory.durations / T0
+    np.testing.assert_allclose(ratio, res.extras["durations_scale"], rtol=1e-9)
+    assert res.extras["durations_scale"] == pytest.approx(math.prod(factors), rel=2e-3)
+    independent_check(scene, res.trajectory, vehicle)
+
+
+def test_backend_failures_are_a_status_not_an_exception(monkeypatch):
+    import cvxpy as cp
+
+    import optplan.minsnap.solve as solve_mod
+    from optplan.errors import SolverError
+
+    scene = apf.load_scene("scenes/paper-2d.yaml")
+    path = scene_path(scene.name)
+
+    def singular(*_a, **_k):
+        raise SolverError("the minimum-snap KKT system is singular (factor is exactly singular)")
+
+    monkeypatch.setattr(solve_mod, "solve_unconstrained", singular)
+    res = minimum_snap(scene, path, settings=MinsnapSettings(constrained=False))
+    assert res.status is MinsnapStatus.QP_FAILED and not res.success
+    assert "singular" in res.extras["reasons"][-1]
+
+    def broken(*_a, **_k):
+        raise cp.error.SolverError("Solver 'CLARABEL' failed.")
+
+    monkeypatch.setattr(SnapQP, "solve", broken)
+    res = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL"))
+    assert res.status is MinsnapStatus.QP_FAILED
+    assert "every solver stopped short" in res.extras["reasons"][-1] and "ACTIVE-SET" in res.extras["reasons"][-1]
+    monkeypatch.undo()
+
+    def bad_projection(*_a, **_k):
+        raise SolverError("projection onto the continuity constraints failed")
+
+    monkeypatch.setattr(solve_mod, "project_onto_equalities", bad_projection)
+    res = minimum_snap(scene, path, settings=FAST)
+    assert res.status is MinsnapStatus.QP_FAILED and "projection" in res.extras["reasons"][-1]
+
+
+def test_projection_on_dependent_rows_raises_solver_error():
+    """A numerically singular ``A A^T`` (a repeated row) is a SolverError, not NaN coefficients."""
+    import scipy.sparse as sp
+
+    from optplan.errors import SolverError
+    from optplan.minsnap.basis import project_onto_equalities
+
+    A = sp.csr_matrix(np.array([[1.0, 2.0, 0.0], [1.0, 2.0, 0.0]]))
+    with pytest.raises(SolverError):
+        project_onto_equalities(np.zeros(3), A, np.array([1.0, 2.0]))
