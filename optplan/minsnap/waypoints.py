@@ -1,33 +1,61 @@
-"""Waypoints from a path (Ramer-Douglas-Peucker judged by exact clearance), safe corridors, time allocation."""
+"""Waypoints from a path (Ramer-Douglas-Peucker judged by exact clearance), safe corridors, time allocation.
+
+:func:`simplify_polyline` is the general Ramer-Douglas-Peucker simplifier (optional chord predicate) for other
+modules to import: ``from optplan.minsnap.waypoints import simplify_polyline``.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 import apf
+from optplan.errors import InputError
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits", "time_lower_bound_scale"]
+__all__ = ["simplify_polyline", "select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits",
+           "time_lower_bound_scale"]
 
 
-def _chord_clear(path: np.ndarray, i: int, j: int, lo: np.ndarray, hi: np.ndarray, clearance: float) -> bool:
-    if lo.shape[0] == 0:
-        return True
-    return apf.path_min_clearance(path[[i, j]], lo, hi) >= clearance
+def simplify_polyline(points: np.ndarray, tolerance: float,
+                      chord_ok: Callable[[int, int], bool] | None = None) -> np.ndarray:
+    """Indices of the points of a polyline kept by Ramer-Douglas-Peucker (first and last always).
 
+    The chord from point ``i`` to point ``j`` replaces the points between them when every one lies within
+    ``tolerance`` of the chord (distance to the segment, in the points' units) *and* ``chord_ok(i, j)`` holds;
+    otherwise the run is split at the point farthest from the chord and both halves are simplified the same way.
 
-def select_waypoints(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,
-                     tolerance: float) -> np.ndarray:
-    """Indices of the path points kept as waypoints (first and last always).
+    Parameters
+    ----------
+    points : array, shape (n, d)
+        The polyline, any dimension ``d``.
+    tolerance : float
+        Largest distance of a dropped point from its chord, >= 0 (same units as ``points``).
+    chord_ok : callable ``(i, j) -> bool``, optional
+        Extra test of the chord from ``points[i]`` to ``points[j]`` (for example that it keeps a clearance);
+        called only for chords within the tolerance. Default: every such chord is accepted (plain RDP).
 
-    Ramer-Douglas-Peucker: the chord from point ``i`` to point ``j`` replaces the points between when every
-    point lies within ``tolerance`` metres of it *and* the chord keeps ``clearance`` from every box by exact
-    geometry; otherwise it is split at the farthest point. Every chord between kept waypoints then keeps the
-    clearance (whenever the path's own segments do).
+    Returns
+    -------
+    numpy.ndarray of int
+        Ascending indices into ``points``.
+
+    Raises
+    ------
+    InputError
+        When ``points`` is not a 2-D array or ``tolerance`` is not a finite number >= 0.
     """
-    n = len(path)
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2:
+        raise InputError("simplify_polyline", "points", list(points.shape), "expected an (n, d) array")
+    if isinstance(tolerance, bool) or not isinstance(tolerance, int | float) or not (
+            math.isfinite(tolerance) and tolerance >= 0):
+        raise InputError("simplify_polyline", "tolerance", tolerance, "expected a finite distance >= 0")
+    n = len(points)
+    if n == 0:
+        return np.zeros(0, dtype=int)
     keep = np.zeros(n, dtype=bool)
     keep[[0, n - 1]] = True
     stack = [(0, n - 1)]
@@ -35,8 +63,8 @@ def select_waypoints(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance
         i, j = stack.pop()
         if j - i < 2:
             continue
-        a, b = path[i], path[j]
-        mid = path[i + 1:j]
+        a, b = points[i], points[j]
+        mid = points[i + 1:j]
         ab = b - a
         L2 = float(ab @ ab)
         if L2 > 0:
@@ -45,12 +73,28 @@ def select_waypoints(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance
         else:
             dev = np.linalg.norm(mid - a, axis=1)
         k = int(np.argmax(dev))
-        if dev[k] <= tolerance and _chord_clear(path, i, j, lo, hi, clearance):
+        if dev[k] <= tolerance and (chord_ok is None or chord_ok(i, j)):
             continue
         m = i + 1 + k
         keep[m] = True
         stack += [(i, m), (m, j)]
-    return np.nonzero(keep)[0]
+    return np.flatnonzero(keep)
+
+
+def select_waypoints(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,
+                     tolerance: float) -> np.ndarray:
+    """Indices of the path points kept as waypoints (first and last always).
+
+    :func:`simplify_polyline` with the chord test "keeps ``clearance`` from every box by exact geometry": the
+    chord from point ``i`` to point ``j`` replaces the points between when every point lies within ``tolerance``
+    metres of it and the chord keeps the clearance; otherwise it is split at the farthest point. Every chord
+    between kept waypoints then keeps the clearance (whenever the path's own segments do).
+    """
+    path = np.asarray(path, dtype=float)
+    if lo.shape[0] == 0:
+        return simplify_polyline(path, tolerance)
+    return simplify_polyline(path, tolerance,
+                             lambda i, j: apf.path_min_clearance(path[[i, j]], lo, hi) >= clearance)
 
 
 def corridor_halfspaces(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,

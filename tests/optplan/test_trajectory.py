@@ -103,3 +103,48 @@ def test_bad_evaluate_arguments():
         tr.evaluate(0.0, order=5)
     with pytest.raises(InputError):
         tr.time_scaled(0.0)
+
+
+@pytest.mark.parametrize("duration, rate", [(2.05, 10.0), (3.0, 10.0), (0.05, 10.0), (7.3333, 50.0)])
+def test_sample_matches_the_setpoint_sampling(duration, rate):
+    """floor(duration * rate) + 1 samples (at least the two ends), the last one exactly at the end, as the
+    setpoints stage samples."""
+    from optplan.setpoints.sampling import sample_times
+
+    c = np.zeros((1, 3, 8))
+    c[0, 0, 1] = 1.0
+    tr = Trajectory([duration], c)
+    t, st = tr.sample(rate)
+    assert len(t) == max(int(np.floor(duration * rate + 1e-9)), 1) + 1
+    assert t[-1] == tr.duration and t[0] == 0.0
+    np.testing.assert_array_equal(t, sample_times(tr.duration, rate))
+    np.testing.assert_allclose(st["x"][:, 0], t / duration)
+    with pytest.raises(InputError):
+        tr.sample(0.0)
+
+
+def test_save_syncs_before_the_rename(tmp_path, monkeypatch):
+    import os
+
+    synced = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: synced.append(fd) or real(fd))
+    _random_traj().save(tmp_path / "trajectory.json")
+    assert len(synced) == 1
+
+
+def test_derivative_factors_are_shared_with_the_minsnap_basis():
+    from optplan.minsnap.basis import basis, snap_gram
+    from optplan.trajectory import derivative_factors
+
+    np.testing.assert_array_equal(derivative_factors(8, 3), [0, 0, 0, 6, 24, 60, 120, 210])
+    np.testing.assert_array_equal(basis(1.0, 8, 2)[0], derivative_factors(8, 2))
+    # the snap Gram matrix from the same factors: int_0^1 (d^4 tau^7 / dtau^4)^2 = 840^2 / 7
+    assert snap_gram(8)[7, 7] == pytest.approx(840.0 ** 2 / 7)
+
+
+def test_segment_at():
+    tr = Trajectory([1.0, 2.0, 0.5], np.zeros((3, 3, 8)))
+    assert [tr.segment_at(t) for t in (-1.0, 0.0, 0.99, 1.0, 2.5, 3.0, 3.5, 9.0)] == [0, 0, 0, 1, 1, 2, 2, 2]
+    with pytest.raises(InputError):
+        tr.segment_at(float("nan"))

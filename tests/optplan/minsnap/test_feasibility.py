@@ -69,3 +69,47 @@ def test_collision_is_reported_with_exact_geometry():
     assert rep.min_clearance_m < 0 and rep.violations[0].startswith("clearance")
     with pytest.raises(InputError):
         check_feasibility(Trajectory([20.0], c), SCENE, load_vehicle(None), dt=0.0)
+
+
+def test_body_rate_when_tilted():
+    """Constant horizontal acceleration a = (3, 0, 0): thrust f = (3, 0, g), z_b = f / |f|. Jerk along z_b only
+    changes the thrust magnitude (no roll/pitch rate); jerk perpendicular to z_b turns it at |j_perp| / |f|."""
+    a = np.array([[3.0, 0.0, 0.0]])
+    f = np.array([3.0, 0.0, GRAVITY])
+    fn = math.hypot(3.0, GRAVITY)
+    zb = f / fn
+    along = flat_outputs(a, 2.0 * zb[None], 0.5)
+    assert along["body_rate_deg"][0] == pytest.approx(0.0, abs=1e-12)
+    assert along["tilt_deg"][0] == pytest.approx(math.degrees(math.atan2(3.0, GRAVITY)))
+    in_plane = np.array([-GRAVITY, 0.0, 3.0]) / fn          # unit, perpendicular to z_b in the x-z plane
+    for j_perp in (2.0 * in_plane, np.array([0.0, 1.5, 0.0])):
+        rate = flat_outputs(a, j_perp[None], 0.5)["body_rate_deg"][0]
+        assert rate == pytest.approx(math.degrees(np.linalg.norm(j_perp) / fn))
+        # a component along z_b on top changes nothing
+        mixed = flat_outputs(a, (j_perp + 4.0 * zb)[None], 0.5)["body_rate_deg"][0]
+        assert mixed == pytest.approx(rate)
+    # the hover value |j| / g would be wrong here: the tilted thrust is larger than g
+    assert math.degrees(2.0 / fn) < math.degrees(2.0 / GRAVITY)
+
+
+def test_first_bounds_exit_time_and_axis():
+    """x(t) = t from x = 40 for 20 s: the bounds end at x = 50, left just after t = 10 s."""
+    c = np.zeros((1, 3, 8))
+    c[0, :, 0] = [40.0, 0.0, 1.0]
+    c[0, 0, 1] = 20.0
+    rep = check_feasibility(Trajectory([20.0], c), SCENE, load_vehicle(None), dt=0.01)
+    assert not rep.inside_bounds and not rep.feasible
+    assert 10.0 < rep.bounds_exit_t_s <= 10.0 + 0.01 + 1e-9
+    assert rep.violations[0].startswith("leaves the workspace bounds at t=10.01 s (x 50.01")
+    inside = check_feasibility(_quadratic([0, 0, 0]), SCENE, load_vehicle(None))
+    assert inside.inside_bounds and inside.bounds_exit_t_s is None
+
+
+def test_summary_has_the_pipeline_figures():
+    import json
+
+    rep = check_feasibility(_quadratic([3.0, 4.0, 0.0], T=1.0), SCENE, load_vehicle("intel-aero"))
+    s = rep.summary()
+    assert s == {"duration_s": 1.0, "max_speed_mps": pytest.approx(5.0), "max_accel_mps2": pytest.approx(5.0),
+                 "min_clearance_m": rep.min_clearance_m, "feasible": False, "violations": list(rep.violations)}
+    assert s["violations"] and json.loads(json.dumps(s))["violations"] == s["violations"]
