@@ -1,15 +1,24 @@
 """``optplan export``: write a trajectory's setpoints as CSV, JSON, a MAVLink .tlog, a QGroundControl .plan or
-ArduPilot ``QGC WPL 110`` text."""
+ArduPilot ``QGC WPL 110`` text.
+
+A mission (``plan``, ``wpl``) is flown as straight legs between decimated waypoints, so it needs the scene: its
+legs are checked against the obstacles and the clearance (the decimation refined until they keep it, see
+:func:`optplan.setpoints.mission.clear_decimation`). The scene comes from ``--scene FILE``, else from the
+``scene_file`` of an ``optplan plan`` output folder's ``summary.json``.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from pathlib import Path
 
+import apf
 from optplan.cli.common import parse_vector
 from optplan.errors import InputError
 from optplan.setpoints import (
+    Home,
     Setpoints,
     YawSettings,
     sample_setpoints,
@@ -19,9 +28,13 @@ from optplan.setpoints import (
     write_tlog,
     write_wpl,
 )
+from optplan.setpoints.mission import clear_decimation
 from optplan.trajectory import Trajectory
 
-__all__ = ["register", "add_trajectory_arguments", "setpoints_from_args"]
+__all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "check_options", "mission_scene"]
+
+_FLOAT_OPTIONS = ("rate", "fixed_yaw", "preroll", "start_delay", "hold", "wait_heartbeat")
+_VECTOR_OPTIONS = ("look_at", "home")
 
 FORMATS = ("csv", "json", "tlog", "plan", "wpl")
 _SUFFIXES = {".csv": "csv", ".json": "json", ".tlog": "tlog", ".plan": "plan", ".waypoints": "wpl", ".txt": "wpl"}
@@ -51,13 +64,29 @@ def _trajectory(path_text: str) -> Trajectory:
     return Trajectory.load(path)
 
 
-def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
-    """Load TRAJ and sample it with the options of :func:`add_trajectory_arguments`."""
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise InputError("command line", "--rate", args.rate, "expected a rate > 0 Hz, e.g. 50")
-    target = parse_vector(args.look_at, "--look-at") if args.look_at else None
-    if target is not None and args.yaw != "look-at":
+def check_options(args: argparse.Namespace) -> None:
+    """Refuse, before anything is loaded, a non-finite number in any option of ``export`` or ``stream`` (NaN and
+    inf parse as floats), a rate <= 0, and ``--look-at`` without ``--yaw look-at``."""
+    for key in _FLOAT_OPTIONS:
+        value = getattr(args, key, None)
+        if value is not None and not math.isfinite(value):
+            raise InputError("command line", "--" + key.replace("_", "-"), value, "must be a finite number")
+    if not args.rate > 0:
+        raise InputError("command line", "--rate", args.rate, "expected a finite rate > 0 Hz, e.g. 50")
+    for key in _VECTOR_OPTIONS:
+        text = getattr(args, key, None)
+        option = "--" + key.replace("_", "-")
+        if text and not all(math.isfinite(v) for v in parse_vector(text, option)):
+            raise InputError("command line", option, text, "every number must be finite")
+    if args.look_at and args.yaw != "look-at":
         raise InputError("command line", "--look-at", args.look_at, "only used with --yaw look-at")
+
+
+def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
+    """Check the options (:func:`check_options`), load TRAJ and sample it with the options of
+    :func:`add_trajectory_arguments`."""
+    check_options(args)
+    target = parse_vector(args.look_at, "--look-at") if args.look_at else None
     yaw = YawSettings(mode=args.yaw, target=tuple(target) if target else None,
                       fixed_yaw_rad=math.radians(args.fixed_yaw))
     return sample_setpoints(_trajectory(args.trajectory), args.rate, yaw, vehicle=_vehicle(args))
@@ -68,8 +97,6 @@ def _vehicle(args: argparse.Namespace) -> str | None:
     summary = Path(args.trajectory) / "summary.json"
     if args.vehicle or not summary.is_file():
         return args.vehicle
-    import json
-
     from optplan.vehicle import BUILTIN_VEHICLES
 
     name = json.loads(summary.read_text()).get("vehicle")
@@ -88,20 +115,52 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="output file")
     p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (degrees, m); "
                    "required for plan and wpl")
+    p.add_argument("--scene", metavar="FILE", help="scene whose obstacles the mission legs (plan, wpl) must clear; "
+                   "default: the scene_file of an `optplan plan` output folder's summary.json; required otherwise")
     p.set_defaults(func=_export)
 
 
+def mission_scene(args: argparse.Namespace, fmt: str) -> apf.Scene:
+    """The scene a mission's legs are checked against: ``--scene``, else the ``scene_file`` recorded in the
+    ``summary.json`` of the output folder TRAJ (a relative path is taken from the working directory, then from
+    the folder); an :class:`InputError` when there is neither."""
+    if args.scene:
+        return apf.load_scene(args.scene)
+    folder = Path(args.trajectory)
+    summary = folder / "summary.json"
+    recorded = json.loads(summary.read_text()).get("scene_file") if folder.is_dir() and summary.is_file() else None
+    if not recorded:
+        where = f"{summary} records no scene_file" if summary.is_file() else "TRAJ is not an `optplan plan` folder"
+        raise InputError("command line", "--scene", None, f"--format {fmt} checks the mission "
+                         f"legs against the obstacles, so it needs the scene ({where}): give --scene FILE")
+    path = Path(recorded)
+    if not path.is_absolute() and not path.is_file() and (folder / path).is_file():
+        path = folder / path
+    if not path.is_file():
+        raise InputError(str(summary), "scene_file", recorded, "no such scene file (moved?): give --scene FILE")
+    return apf.load_scene(path)
+
+
 def _export(args: argparse.Namespace) -> int:
+    check_options(args)
     out = Path(args.out)
     fmt = args.format or _SUFFIXES.get(out.suffix.lower())
     if fmt is None:
         raise InputError("command line", "--format", None, f"cannot tell the format from {out.name!r}; "
                          f"give --format {'|'.join(FORMATS)}")
-    home = parse_vector(args.home, "--home") if args.home else None
+    home = Home.of(parse_vector(args.home, "--home")) if args.home else None
     if fmt in ("plan", "wpl") and home is None:
         raise InputError("command line", "--home", None, f"--format {fmt} needs the home position, "
                          "e.g. --home 47.3977,8.5456,488")
+    scene = mission_scene(args, fmt) if fmt in ("plan", "wpl") else None
     setpoints = setpoints_from_args(args)
+    checked = ""
+    if scene is not None:
+        legs = clear_decimation(setpoints.position, scene)
+        closest = (f"closest {legs.min_clearance_m:.3f} m >= clearance {legs.required_m:.3f} m"
+                   if scene.obstacles else "it has no obstacles")
+        checked = (f"; its {len(legs.indices) - 1} straight legs were checked against the scene {scene.name!r}: "
+                   f"{closest}, waypoints decimated to {legs.tolerance_m:g} m")
     out.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "csv":
         write_setpoints_csv(setpoints, out)
@@ -110,9 +169,9 @@ def _export(args: argparse.Namespace) -> int:
     elif fmt == "tlog":
         write_tlog(setpoints, out)
     elif fmt == "plan":
-        write_qgc_plan(setpoints, out, home)
+        write_qgc_plan(setpoints, out, home, scene=scene)
     else:
-        write_wpl(setpoints, out, home)
+        write_wpl(setpoints, out, home, scene=scene)
     print(f"wrote {out} ({fmt}: {len(setpoints)} setpoints over {setpoints.duration:.2f} s at "
-          f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}, within the {setpoints.vehicle.name} limits)")
+          f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}, within the {setpoints.vehicle.name} limits{checked})")
     return 0

@@ -4,7 +4,7 @@
 >>> from optplan.setpoints import sample_setpoints, write_setpoints_csv
 """
 
-from optplan.setpoints.errors import SetpointLimitError, StreamError
+from optplan.setpoints.errors import CommandDeniedError, MissionClearanceError, SetpointLimitError, StreamError
 from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.mavlink import (
@@ -26,5 +26,5 @@ __all__ = [
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
     "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "plan_stream", "stream_setpoints",
     "Home", "write_qgc_plan", "write_wpl",
-    "SetpointLimitError", "StreamError",
+    "SetpointLimitError", "StreamError", "CommandDeniedError", "MissionClearanceError",
 ]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from optplan.errors import OptplanError
 
-__all__ = ["SetpointLimitError", "StreamError"]
+__all__ = ["SetpointLimitError", "StreamError", "CommandDeniedError", "MissionClearanceError"]
 
 
 class SetpointLimitError(OptplanError, ValueError):
@@ -29,4 +29,55 @@ class SetpointLimitError(OptplanError, ValueError):
 
 
 class StreamError(OptplanError, RuntimeError):
-    """The MAVLink connection could not be opened or written to (wrapped ``from`` the underlying error)."""
+    """The MAVLink stream failed: the connection could not be opened or written to (wrapped ``from`` the underlying
+    error), or no HEARTBEAT came from the autopilot."""
+
+
+class CommandDeniedError(StreamError):
+    """PX4 answered a command of the stream (OFFBOARD or arm) with a COMMAND_ACK other than ACCEPTED.
+
+    Raised after the stream has held the last position for ``hold_s``.
+
+    Attributes
+    ----------
+    command : str
+        ``"set_mode"`` (OFFBOARD) or ``"arm"``.
+    result : int
+        The ``MAV_RESULT`` of the COMMAND_ACK.
+    result_name : str
+        Its name, e.g. ``"MAV_RESULT_DENIED"``.
+    report : StreamReport
+        What was sent up to the stop.
+    """
+
+    def __init__(self, command: str, result: int, result_name: str, report: object, hold_s: float):
+        self.command, self.result, self.result_name, self.report = command, result, result_name, report
+        what = "the OFFBOARD mode switch (MAV_CMD_DO_SET_MODE)" if command == "set_mode" else \
+            "arming (MAV_CMD_COMPONENT_ARM_DISARM)"
+        super().__init__(f"PX4 refused {what}: COMMAND_ACK {result_name} ({result}); held the last setpoint for "
+                         f"{hold_s:g} s and stopped the stream. Check the vehicle is ready (QGroundControl shows "
+                         "the reason)")
+
+
+class MissionClearanceError(OptplanError, ValueError):
+    """A mission leg (the straight line between two consecutive waypoints) comes closer to an obstacle than the
+    scene's clearance, and no finer decimation helps: the polyline through every setpoint sample breaks it.
+
+    Attributes
+    ----------
+    leg : int
+        Index of the offending leg (0: from the first waypoint to the second) at ``tolerance_m``.
+    clearance_m : float
+        The leg's distance to the nearest obstacle, m (negative: through it).
+    required_m : float
+        The scene's clearance, m.
+    tolerance_m : float
+        Decimation tolerance of the legs judged, m (0: every sample is a waypoint).
+    """
+
+    def __init__(self, leg: int, clearance_m: float, required_m: float, tolerance_m: float):
+        self.leg, self.clearance_m, self.required_m, self.tolerance_m = leg, clearance_m, required_m, tolerance_m
+        waypoints = "every setpoint sample a waypoint" if tolerance_m == 0 else f"decimated to {tolerance_m:g} m"
+        super().__init__(f"mission leg {leg} (waypoint {leg + 1} to {leg + 2}, {waypoints}) comes "
+                         f"{clearance_m:.3f} m from an obstacle, below the scene clearance {required_m:.3f} m; the "
+                         "trajectory itself is too close to an obstacle for a mission of straight legs: re-plan it")

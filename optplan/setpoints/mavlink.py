@@ -8,6 +8,12 @@ acceleration fields are a force"). We use every field and mean acceleration, so 
 ``TYPE_MASK = 0`` (position + velocity + acceleration + yaw + yaw rate, force bit 512 clear).
 
 Messages are packed as MAVLink 2 with pymavlink's ``common`` dialect.
+
+Reaching PX4: PX4 SITL's offboard MAVLink instance listens on UDP 14580 and sends to UDP 14540, where offboard
+programs (MAVSDK, MAVROS, this stream) listen. :func:`stream_setpoints` therefore listens with
+``udpin:0.0.0.0:14540`` by default in the CLI and answers whoever sends (``udpout:127.0.0.1:14580`` reaches the
+same instance by sending first). It waits for the autopilot's HEARTBEAT before streaming and reads the
+COMMAND_ACK of the OFFBOARD and arm commands, so a wrong port fails instead of "succeeding" into the void.
 """
 
 from __future__ import annotations
@@ -27,13 +33,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from optplan._io import atomic_write
 from optplan.errors import InputError
-from optplan.setpoints.errors import StreamError
+from optplan.setpoints.errors import CommandDeniedError, StreamError
 from optplan.setpoints.frames import enu_to_ned, yaw_enu_to_ned
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
 __all__ = ["TYPE_MASK", "FRAME", "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport",
-           "plan_stream", "stream_setpoints"]
+           "plan_stream", "stream_setpoints", "ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD"]
 
 log = logging.getLogger(__name__)
 
@@ -138,13 +144,16 @@ class StreamSettings:
     start_delay_s: float = 1.0
     """Time the first setpoint is still held after the mode (and arm) commands before the trajectory starts, s."""
     hold_s: float = 3.0
-    """Time the last setpoint is held after the end of the trajectory, s."""
+    """Time the last setpoint is held after the end of the trajectory (or after a refused command), s."""
     heartbeat_hz: float = 1.0
     """Rate of the sender's HEARTBEAT, Hz."""
     arm: bool = False
     """Send ``MAV_CMD_COMPONENT_ARM_DISARM`` (arm) right after the OFFBOARD request."""
+    wait_heartbeat_s: float = 10.0
+    """Longest wait for the autopilot's HEARTBEAT before streaming, s; :class:`StreamError` when none comes.
+    0: do not wait (a write-only sink, or a peer that is not an autopilot)."""
     target_system: int = 1
-    """MAVLink system id of the autopilot."""
+    """MAVLink system id of the autopilot (0: any autopilot)."""
     target_component: int = 1
     """MAVLink component id of the autopilot."""
     source_system: int = 255
@@ -156,7 +165,7 @@ class StreamSettings:
         src = "stream settings"
         if not (math.isfinite(self.preroll_s) and self.preroll_s > 1.0):
             raise InputError(src, "preroll_s", self.preroll_s, "PX4 needs more than 1 s of setpoints before OFFBOARD")
-        for key in ("start_delay_s", "hold_s"):
+        for key in ("start_delay_s", "hold_s", "wait_heartbeat_s"):
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0):
                 raise InputError(src, key, value, "must be a finite time >= 0 s")
@@ -180,6 +189,12 @@ class StreamEvent:
     """The pymavlink message (packed when sent)."""
 
 
+ACK_ACCEPTED, ACK_DENIED, ACK_NONE, ACK_UNREAD = "accepted", "denied", "no-ack", "unread"
+"""Values of :attr:`StreamReport.acks`: COMMAND_ACK MAV_RESULT_ACCEPTED; any other final result (DENIED,
+TEMPORARILY_REJECTED, UNSUPPORTED, FAILED, CANCELLED); no COMMAND_ACK before the stream ended; a write-only
+connection that cannot be read."""
+
+
 @dataclass(frozen=True)
 class StreamReport:
     """What :func:`stream_setpoints` did."""
@@ -189,7 +204,7 @@ class StreamReport:
     setpoints_sent: int
     """SET_POSITION_TARGET_LOCAL_NED messages sent."""
     heartbeats_sent: int
-    """HEARTBEAT messages sent."""
+    """HEARTBEAT messages sent (including those sent while waiting for the autopilot's)."""
     commands_sent: tuple[str, ...]
     """Commands sent in order (``"set_mode"``, ``"arm"``)."""
     duration_s: float
@@ -200,6 +215,19 @@ class StreamReport:
     """Largest delay of a message behind its due time, s."""
     interrupted: bool
     """True when the stream was stopped by Ctrl-C (KeyboardInterrupt) before its end."""
+    acks: tuple[tuple[str, str], ...] = ()
+    """Per command sent, in order: ``(command, outcome)``, outcome one of ``"accepted"``, ``"denied"``,
+    ``"no-ack"``, ``"unread"`` (see :data:`ACK_ACCEPTED`)."""
+    heartbeat_wait_s: float = 0.0
+    """Time spent waiting for the autopilot's first HEARTBEAT, s."""
+    autopilot: tuple[int, int] | None = None
+    """``(system, component)`` of the autopilot whose HEARTBEAT was received; ``None`` if none was awaited."""
+    autopilot_heartbeats: int = 0
+    """HEARTBEATs received from the autopilot (during the wait and the stream)."""
+
+    def ack(self, command: str) -> str | None:
+        """Outcome of ``command`` (``"set_mode"`` or ``"arm"``), ``None`` if it was not sent."""
+        return dict(self.acks).get(command)
 
 
 def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings()) -> list[StreamEvent]:  # noqa: B008
@@ -213,6 +241,9 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
        then, only with ``settings.arm``, ``MAV_CMD_COMPONENT_ARM_DISARM`` (400; param1 = 1);
     4. sample ``k`` of the setpoints at ``T0 + t_k``;
     5. the last setpoint held (zero velocity, acceleration and yaw rate) at the setpoint rate for ``hold_s``.
+
+    The wait for the autopilot's HEARTBEAT (:attr:`StreamSettings.wait_heartbeat_s`) comes before time 0 and is
+    not part of this plan.
     """
     if setpoints.rate_hz <= 2.0 or (len(setpoints) > 1 and float(np.max(np.diff(setpoints.t))) >= 0.5):
         raise InputError("stream", "rate_hz", setpoints.rate_hz, "PX4 offboard needs setpoints faster than 2 Hz")
@@ -247,10 +278,14 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
         add(settings.preroll_s, 3, "arm", mav.command_long_encode(
             target[0], target[1], mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
     for i in range(int(math.floor(end * settings.heartbeat_hz + 1e-9)) + 1):
-        add(i / settings.heartbeat_hz, 0, "heartbeat", mav.heartbeat_encode(
-            mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0, mavlink2.MAV_STATE_ACTIVE))
+        add(i / settings.heartbeat_hz, 0, "heartbeat", _gcs_heartbeat(mav))
     events.sort(key=lambda e: (e[0], e[1]))
     return [e[2] for e in events]
+
+
+def _gcs_heartbeat(mav):
+    return mav.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                mavlink2.MAV_STATE_ACTIVE)
 
 
 def _open(connection: Any, settings: StreamSettings) -> tuple[Any, bool]:
@@ -269,23 +304,204 @@ def _open(connection: Any, settings: StreamSettings) -> tuple[Any, bool]:
     return conn, True
 
 
+_COMMANDS = {"set_mode": mavlink2.MAV_CMD_DO_SET_MODE, "arm": mavlink2.MAV_CMD_COMPONENT_ARM_DISARM}
+
+
+class _Link:
+    """Sends packed messages on a connection and reads what the autopilot sends back.
+
+    Incoming bytes (``connection.recv()``, non-blocking for pymavlink's UDP/TCP links) are parsed with a private
+    MAVLink 2 parser (it reads MAVLink 1 frames too), so pymavlink's process-wide defaults are left alone.
+    """
+
+    def __init__(self, conn: Any, name: str, settings: StreamSettings, clock: Callable[[], float]):
+        self.conn, self.name, self.settings, self.clock = conn, name, settings, clock
+        self.can_read = callable(getattr(conn, "recv", None))
+        self.sink = _Collector()
+        self.packer = mavlink2.MAVLink(self.sink, srcSystem=settings.source_system,
+                                       srcComponent=settings.source_component)
+        self.parser = mavlink2.MAVLink(None)
+        self.parser.robust_parsing = True
+        self.sent: list[tuple[float, str]] = []
+        self.lateness = 0.0
+        self.last_setpoint: Any = None
+        self.pending: dict[int, str] = {}          # command id -> kind, awaiting a final COMMAND_ACK
+        self.outcomes: dict[str, str] = {}         # kind -> outcome, in the order sent
+        self.denied: tuple[str, int] | None = None  # (kind, MAV_RESULT) of the first refusal
+        self.autopilot: tuple[int, int] | None = None
+        self.autopilot_heartbeats = 0
+        self.others: set[tuple[int, int]] = set()   # other autopilots heard (wrong target_system?)
+
+    def send(self, kind: str, msg: Any, due: float | None = None) -> None:
+        self.packer.send(msg)
+        try:
+            self.conn.write(self.sink.chunks.pop())
+        except OSError as e:
+            raise StreamError(f"sending {kind} on {self.name} failed: {e}") from e
+        now = self.clock()
+        if due is not None:
+            self.lateness = max(self.lateness, now - due)
+        self.sent.append((now, kind))
+        if kind == "setpoint":
+            self.last_setpoint = msg
+        elif kind in _COMMANDS:
+            log.info("sent %s", kind)
+            self.outcomes[kind] = ACK_NONE if self.can_read else ACK_UNREAD
+            if self.can_read:
+                self.pending[_COMMANDS[kind]] = kind
+
+    def poll(self, limit: int = 256) -> None:
+        """Read and handle everything waiting on the connection (returns at once when nothing is)."""
+        if not self.can_read:
+            return
+        for _ in range(limit):
+            try:
+                data = self.conn.recv()
+            except OSError as e:
+                raise StreamError(f"reading from {self.name} failed: {e}") from e
+            if not data:
+                return
+            for msg in self.parser.parse_buffer(bytes(data)) or ():
+                self._handle(msg)
+
+    def _is_autopilot(self, msg: Any) -> bool:
+        return (msg.type != mavlink2.MAV_TYPE_GCS and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID
+                and self.settings.target_system in (0, msg.get_srcSystem()))
+
+    def _handle(self, msg: Any) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT":
+            if self._is_autopilot(msg):
+                self.autopilot_heartbeats += 1
+                if self.autopilot is None:
+                    self.autopilot = (msg.get_srcSystem(), msg.get_srcComponent())
+                    log.info("autopilot heartbeat: system %d component %d", *self.autopilot)
+            elif msg.type != mavlink2.MAV_TYPE_GCS and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID:
+                self.others.add((msg.get_srcSystem(), msg.get_srcComponent()))
+        elif kind == "COMMAND_ACK" and msg.command in self.pending:
+            if getattr(msg, "target_system", 0) not in (0, self.settings.source_system):
+                return  # an answer to another ground station
+            if self.settings.target_system not in (0, msg.get_srcSystem()):
+                return
+            if msg.result == mavlink2.MAV_RESULT_IN_PROGRESS:
+                return
+            command = self.pending.pop(msg.command)
+            accepted = msg.result == mavlink2.MAV_RESULT_ACCEPTED
+            self.outcomes[command] = ACK_ACCEPTED if accepted else ACK_DENIED
+            log.log(logging.INFO if accepted else logging.ERROR, "COMMAND_ACK for %s: %s", command,
+                    _result_name(msg.result))
+            if not accepted and self.denied is None:
+                self.denied = (command, int(msg.result))
+
+    def wait_autopilot(self, timeout_s: float, sleep: Callable[[float], None]) -> float:
+        """Send GCS heartbeats and read until the autopilot's HEARTBEAT arrives; the time waited, s."""
+        if not self.can_read:
+            raise InputError("stream", "wait_heartbeat_s", timeout_s, "this connection cannot be read "
+                             "(no recv()); use a pymavlink connection or wait_heartbeat_s = 0")
+        start = self.clock()
+        deadline, next_beat, period = start + timeout_s, start, 1.0 / self.settings.heartbeat_hz
+        while True:
+            now = self.clock()
+            if now >= next_beat:  # a peer that answers senders (e.g. udpout) learns our address from this
+                self.send("heartbeat", _gcs_heartbeat(self.packer))
+                next_beat += period
+            self.poll()
+            if self.autopilot is not None:
+                return self.clock() - start
+            if now >= deadline:
+                other = (f"; heard autopilot(s) {sorted(self.others)} (system, component): check "
+                         "--target-system") if self.others else ""
+                raise StreamError(
+                    f"no HEARTBEAT from the autopilot (system {self.settings.target_system}) on {self.name} within "
+                    f"{timeout_s:g} s{other}. Is PX4 running, and is this its offboard link? PX4 SITL's offboard "
+                    "MAVLink instance listens on UDP 14580 and sends to UDP 14540: listen with "
+                    "udpin:0.0.0.0:14540 (the default) or send with udpout:127.0.0.1:14580")
+            sleep(max(0.0, min(0.01, deadline - now, next_beat - now)))
+
+    def run(self, events: list[StreamEvent], start: float, sleep: Callable[[float], None],
+            stop_on_denial: bool) -> bool:
+        """Send each event at ``start + time_s``, reading while waiting; False when a denial stopped it."""
+        for ev in events:
+            due = start + ev.time_s
+            self.poll()
+            while (now := self.clock()) < due and not (stop_on_denial and self.denied):
+                sleep(min(due - now, 0.01))
+                self.poll()
+            if stop_on_denial and self.denied:
+                return False
+            self.send(ev.kind, ev.message, due)
+        self.poll()
+        return not (stop_on_denial and self.denied)
+
+    def report(self, interrupted: bool, wait_s: float) -> StreamReport:
+        sp_times = [s for s, kind in self.sent if kind == "setpoint"]
+        rate = (len(sp_times) - 1) / (sp_times[-1] - sp_times[0]) if len(sp_times) > 1 else 0.0
+        return StreamReport(
+            messages_sent=len(self.sent), setpoints_sent=len(sp_times),
+            heartbeats_sent=sum(kind == "heartbeat" for _, kind in self.sent),
+            commands_sent=tuple(kind for _, kind in self.sent if kind in _COMMANDS),
+            duration_s=(self.sent[-1][0] - self.sent[0][0]) if self.sent else 0.0, setpoint_rate_hz=rate,
+            max_lateness_s=self.lateness, interrupted=interrupted, acks=tuple(self.outcomes.items()),
+            heartbeat_wait_s=wait_s, autopilot=self.autopilot, autopilot_heartbeats=self.autopilot_heartbeats)
+
+
+def _result_name(result: int) -> str:
+    entry = mavlink2.enums["MAV_RESULT"].get(int(result))
+    return entry.name if entry is not None else f"MAV_RESULT {result}"
+
+
+def _hold_events(link: _Link, rate_hz: float, settings: StreamSettings, since_start_s: float) -> list[StreamEvent]:
+    """The last sent setpoint held at rest for ``hold_s`` (with heartbeats), times from now."""
+    last = link.last_setpoint
+    mav = link.packer
+    target = (settings.target_system, settings.target_component)
+    events = []
+    dt = 1.0 / rate_hz
+    for i in range(int(math.floor(settings.hold_s / dt + 1e-9)) + 1):
+        t = i * dt
+        events.append((t, 1, StreamEvent(t, "setpoint", _setpoint(
+            mav, round((since_start_s + t) * 1000.0), target, (last.x, last.y, last.z), np.zeros(3), np.zeros(3),
+            last.yaw, 0.0))))
+    for i in range(1, int(math.floor(settings.hold_s * settings.heartbeat_hz + 1e-9)) + 1):
+        t = i / settings.heartbeat_hz
+        events.append((t, 0, StreamEvent(t, "heartbeat", _gcs_heartbeat(mav))))
+    events.sort(key=lambda e: (e[0], e[1]))
+    return [e[2] for e in events]
+
+
 def stream_setpoints(setpoints: Setpoints, connection: Any,
                      settings: StreamSettings = StreamSettings(),  # noqa: B008
                      vehicle: Any = None, *, clock: Callable[[], float] = time.monotonic,
                      sleep: Callable[[float], None] = time.sleep) -> StreamReport:
     """Stream the setpoints to PX4 in real time (the sequence of :func:`plan_stream`).
 
-    Limits are checked first (nothing is sent when one fails). Each message is sent at its due time on the
-    monotonic ``clock``. Ctrl-C (KeyboardInterrupt) stops the stream cleanly: nothing more is sent, the
-    connection is closed if it was opened here, and the report says ``interrupted``; PX4 then falls back after
-    COM_OF_LOSS_T. The vehicle is never disarmed by the stream: it holds the last setpoint until PX4 leaves
-    OFFBOARD.
+    1. Limits are checked first (nothing is sent when one fails).
+    2. Unless ``settings.wait_heartbeat_s`` is 0, a GCS HEARTBEAT is sent at ``heartbeat_hz`` until a HEARTBEAT
+       from the autopilot (``target_system``; not a GCS) arrives; :class:`StreamError` naming the connection if
+       none comes within ``wait_heartbeat_s``. This is what catches a wrong port: UDP sends succeed whether or
+       not anyone listens.
+    3. Each message of the plan is sent at its due time on the monotonic ``clock``. The connection is read
+       (non-blocking) while waiting between messages, so the COMMAND_ACKs of ``MAV_CMD_DO_SET_MODE`` and of the
+       arm command are collected without pausing the setpoint stream; the report gives each command's outcome.
+    4. A COMMAND_ACK other than ACCEPTED (IN_PROGRESS is waited out) stops the plan: the last sent setpoint is
+       held at rest for ``hold_s``, then :class:`CommandDeniedError` is raised (its ``report`` says what was
+       sent). A command without ACK by the end is reported ``"no-ack"`` and logged as a warning.
+
+    Ctrl-C (KeyboardInterrupt) stops the stream cleanly: nothing more is sent, the connection is closed if it was
+    opened here, and the report says ``interrupted``; PX4 then falls back after COM_OF_LOSS_T. The vehicle is
+    never disarmed by the stream: it holds the last setpoint until PX4 leaves OFFBOARD.
+
+    PX4 SITL's offboard MAVLink instance listens on UDP 14580 and sends to UDP 14540, where offboard programs
+    listen: ``"udpin:0.0.0.0:14540"`` listens there and answers whoever sends (the CLI's default);
+    ``"udpout:127.0.0.1:14580"`` sends to PX4's port instead. A ``udpin`` link knows no peer until something
+    arrives, so with ``wait_heartbeat_s = 0`` it sends into the void until the autopilot has spoken.
 
     Parameters
     ----------
     setpoints : Setpoints
     connection : str or file-like
-        A pymavlink connection string (e.g. ``"udpout:127.0.0.1:14540"``) or an object with ``write(bytes)``.
+        A pymavlink connection string (e.g. ``"udpin:0.0.0.0:14540"``) or an object with ``write(bytes)`` (and
+        ``recv()`` returning the bytes waiting, empty when none, for the heartbeat wait and the ACKs).
     settings : StreamSettings
     vehicle
         Limits to check (see :func:`check_setpoints`).
@@ -294,47 +510,41 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
 
     Raises
     ------
-    SetpointLimitError, InputError, StreamError
+    SetpointLimitError, InputError
+        Before anything is sent.
+    StreamError
+        The connection failed, or no autopilot HEARTBEAT came within ``wait_heartbeat_s``.
+    CommandDeniedError
+        PX4 refused OFFBOARD or arming (after the hold).
     """
     check_setpoints(setpoints, vehicle)
     events = plan_stream(setpoints, settings)
-    # pack everything up front (sequence numbers in send order) so that sending is one socket write each
-    sink = _Collector()
-    packer = mavlink2.MAVLink(sink, srcSystem=settings.source_system, srcComponent=settings.source_component)
-    for ev in events:
-        packer.send(ev.message)
-    packets = sink.chunks
     conn, owned = _open(connection, settings)
-    sent: list[tuple[float, str]] = []
-    lateness = 0.0
+    name = repr(connection) if isinstance(connection, str) else type(connection).__name__
+    link = _Link(conn, name, settings, clock)
     interrupted = False
-    log.info("streaming %d messages over %.2f s (%d setpoints at %g Hz)", len(events), events[-1].time_s,
-             len(setpoints), setpoints.rate_hz)
+    wait_s = 0.0
     try:
+        if settings.wait_heartbeat_s > 0:
+            wait_s = link.wait_autopilot(settings.wait_heartbeat_s, sleep)
+        log.info("streaming %d messages over %.2f s (%d setpoints at %g Hz) on %s", len(events), events[-1].time_s,
+                 len(setpoints), setpoints.rate_hz, name)
         start = clock()
-        for ev, packet in zip(events, packets, strict=True):
-            due = start + ev.time_s
-            while (now := clock()) < due:
-                sleep(min(due - now, 0.05))
-            try:
-                conn.write(packet)
-            except OSError as e:
-                raise StreamError(f"sending {ev.kind} failed: {e}") from e
-            sent_at = clock()
-            lateness = max(lateness, sent_at - due)
-            sent.append((sent_at, ev.kind))
-            if ev.kind in ("set_mode", "arm"):
-                log.info("sent %s at %.3f s", ev.kind, ev.time_s)
+        if not link.run(events, start, sleep, stop_on_denial=True):
+            command, result = link.denied
+            log.error("%s refused (%s): holding the last setpoint for %g s", command, _result_name(result),
+                      settings.hold_s)
+            link.run(_hold_events(link, setpoints.rate_hz, settings, clock() - start), clock(), sleep,
+                     stop_on_denial=False)
+            raise CommandDeniedError(command, result, _result_name(result), link.report(False, wait_s),
+                                     settings.hold_s)
     except KeyboardInterrupt:
         interrupted = True
-        log.warning("stream interrupted after %d of %d messages", len(sent), len(events))
+        log.warning("stream interrupted after %d of %d messages", len(link.sent), len(events))
     finally:
         if owned:
             conn.close()
-    sp_times = [s for s, kind in sent if kind == "setpoint"]
-    rate = (len(sp_times) - 1) / (sp_times[-1] - sp_times[0]) if len(sp_times) > 1 else 0.0
-    return StreamReport(messages_sent=len(sent), setpoints_sent=len(sp_times),
-                        heartbeats_sent=sum(kind == "heartbeat" for _, kind in sent),
-                        commands_sent=tuple(kind for _, kind in sent if kind in ("set_mode", "arm")),
-                        duration_s=(sent[-1][0] - sent[0][0]) if sent else 0.0, setpoint_rate_hz=rate,
-                        max_lateness_s=lateness, interrupted=interrupted)
+    for command, outcome in link.outcomes.items():
+        if outcome == ACK_NONE:
+            log.warning("no COMMAND_ACK for %s from the autopilot on %s", command, name)
+    return link.report(interrupted, wait_s)

@@ -7,11 +7,19 @@ differs by up to about 5 m at 1 km from home). The home altitude is the ENU orig
 are relative to it (``MAV_FRAME_GLOBAL_RELATIVE_ALT`` = 3). The mission is a take-off (``MAV_CMD_NAV_TAKEOFF`` =
 22) to the first position's altitude, then ``MAV_CMD_NAV_WAYPOINT`` (16) items through the kept positions, each
 with the setpoint's heading (PX4 convention, degrees from north, clockwise).
+
+Clearance: the vehicle flies straight legs between the kept waypoints, not the trajectory, so a coarse decimation
+can cut an obstacle's corner. Given the scene, :func:`clear_decimation` checks every leg with
+:func:`apf.path_min_clearance` (exact segment-to-box distance; a 2-D scene judges the x-y projection, its
+obstacles being extruded columns) and halves the tolerance until every leg keeps ``scene.clearance``; when even
+the polyline through all the samples breaks it, :class:`MissionClearanceError` names the leg. The take-off
+(vertical, from wherever the vehicle stands) is not judged.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -21,14 +29,19 @@ from typing import Any
 import numpy as np
 import pymap3d
 
+import apf
 from optplan._io import atomic_write
 from optplan.errors import InputError
+from optplan.setpoints.errors import MissionClearanceError
 from optplan.setpoints.frames import yaw_enu_to_ned
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
-__all__ = ["Home", "decimate", "mission_waypoints", "write_qgc_plan", "write_wpl", "MAV_CMD_NAV_TAKEOFF",
+__all__ = ["Home", "decimate", "LegCheck", "clear_decimation", "mission_waypoints", "write_qgc_plan", "write_wpl",
+           "MAV_CMD_NAV_TAKEOFF",
            "MAV_CMD_NAV_WAYPOINT", "MAV_FRAME_GLOBAL_RELATIVE_ALT"]
+
+log = logging.getLogger(__name__)
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_TAKEOFF = 22
@@ -96,6 +109,74 @@ def decimate(points: np.ndarray, tolerance_m: float) -> np.ndarray:
     return np.flatnonzero(keep)
 
 
+CLEARANCE_TOL_M = 1e-6
+"""Slack of the leg clearance test, m (the pipeline's own clearance test uses the same)."""
+MIN_TOLERANCE_M = 1e-4
+"""Below this decimation tolerance every sample is kept (the sample polyline itself, already checked)."""
+
+
+@dataclass(frozen=True)
+class LegCheck:
+    """The decimation whose legs keep the clearance (see :func:`clear_decimation`)."""
+
+    indices: np.ndarray
+    """Indices of the kept samples (the waypoints)."""
+    tolerance_m: float
+    """Decimation tolerance that gave them, m (the one asked for, or a refinement of it; 0: every sample)."""
+    min_clearance_m: float
+    """Smallest distance of a leg to an obstacle, m (``inf`` without obstacles)."""
+    required_m: float
+    """The scene's clearance, m."""
+
+
+def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 0.1) -> LegCheck:
+    """Decimate ``points`` so that every straight leg between kept points keeps the scene's clearance.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        Positions, ENU, m, shape ``(n, 3)``.
+    scene : apf.Scene
+        Obstacles and clearance; a 2-D scene judges the x-y projection (its boxes are extruded columns).
+    tolerance_m : float
+        First decimation tolerance, m; halved while a leg is too close, down to :data:`MIN_TOLERANCE_M`, below
+        which every point is kept.
+
+    Raises
+    ------
+    MissionClearanceError
+        The polyline through all the points already breaks the clearance (no decimation can help).
+    """
+    points = np.asarray(points, dtype=float)
+    d = scene.dimension
+    required = float(scene.clearance)
+    if not scene.obstacles:
+        return LegCheck(decimate(points, tolerance_m), float(tolerance_m), math.inf, required)
+    flat = points[:, :d]
+    lo, hi = scene.lo, scene.hi
+
+    def worst(idx: np.ndarray) -> tuple[float, int]:
+        if len(idx) < 2:
+            return float(apf.point_box_distance(flat[idx], lo, hi).min()), 0
+        per_leg = apf.polyline_clearance(flat[idx], lo, hi)
+        return apf.path_min_clearance(flat[idx], lo, hi), int(np.argmin(per_leg))
+
+    everything = np.arange(len(points))
+    full, leg = worst(everything)
+    if full < required - CLEARANCE_TOL_M:
+        raise MissionClearanceError(leg, full, required, 0.0)
+    tol = float(tolerance_m)
+    while tol >= MIN_TOLERANCE_M:
+        idx = decimate(points, tol)
+        clearance, leg = worst(idx)
+        if clearance >= required - CLEARANCE_TOL_M:
+            return LegCheck(idx, tol, clearance, required)
+        log.info("mission leg %d (of %d) at tolerance %g m comes %.3f m from an obstacle (< %.3f m): halving the "
+                 "tolerance", leg, len(idx) - 1, tol, clearance, required)
+        tol /= 2.0
+    return LegCheck(everything, 0.0, full, required)
+
+
 @dataclass(frozen=True)
 class _Waypoint:
     lat: float
@@ -104,9 +185,18 @@ class _Waypoint:
     yaw_deg: float  # PX4 convention, 0..360
 
 
-def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float],
-                      tolerance_m: float = 0.1) -> tuple[np.ndarray, list[_Waypoint]]:
+def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolerance_m: float = 0.1,
+                      scene: apf.Scene | None = None) -> tuple[np.ndarray, list[_Waypoint]]:
     """The decimated samples and their geodetic waypoints.
+
+    Parameters
+    ----------
+    setpoints : Setpoints
+    home : Home or (lat, lon, alt)
+    tolerance_m : float
+        Decimation tolerance, m (see :func:`decimate`).
+    scene : apf.Scene, optional
+        When given, the legs keep its clearance (:func:`clear_decimation`; the tolerance may be refined).
 
     Returns
     -------
@@ -117,7 +207,10 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float],
         clockwise, 0..360).
     """
     home = Home.of(home)
-    idx = decimate(setpoints.position, tolerance_m)
+    if scene is None:
+        idx = decimate(setpoints.position, tolerance_m)
+    else:
+        idx = clear_decimation(setpoints.position, scene, tolerance_m).indices
     p = setpoints.position[idx]
     lat, lon, h = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], home.lat, home.lon, home.alt,
                                        ell=pymap3d.Ellipsoid.from_name("wgs84"), deg=True)
@@ -136,7 +229,8 @@ def _mean_speed(sp: Setpoints) -> float:
 
 
 def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
-                   tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5) -> Path:
+                   tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5,
+                   scene: apf.Scene | None = None) -> Path:
     """Write a QGroundControl ``.plan`` mission (PX4 firmware, multirotor).
 
     Parameters
@@ -152,10 +246,19 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
         Decimation tolerance, m (see :func:`decimate`).
     acceptance_radius_m : float
         Waypoint acceptance radius (param 2 of each waypoint), m.
+    scene : apf.Scene, optional
+        Obstacles the straight legs between waypoints must clear by ``scene.clearance`` (the decimation is refined
+        until they do; see :func:`clear_decimation`). ``None``: not checked.
+
+    Raises
+    ------
+    SetpointLimitError, InputError
+    MissionClearanceError
+        With ``scene``: a leg breaks the clearance even through every sample. Nothing is written.
     """
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
-    _, wps = mission_waypoints(setpoints, home, tolerance_m)
+    _, wps = mission_waypoints(setpoints, home, tolerance_m, scene)
     first = wps[0]
     items = [{"type": "SimpleItem", "command": MAV_CMD_NAV_TAKEOFF, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
               "params": [0, 0, 0, None, first.lat, first.lon, first.alt], "autoContinue": True, "doJumpId": 1}]
@@ -173,15 +276,16 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
 
 
 def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
-              tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5) -> Path:
+              tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5, scene: apf.Scene | None = None) -> Path:
     """Write the mission of :func:`write_qgc_plan` as ArduPilot's ``QGC WPL 110`` text.
 
     Line 0 is home (frame 0, absolute altitude); then the take-off and the waypoints (frame 3). Columns, tab
-    separated: index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue.
+    separated: index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue. Parameters
+    (``scene`` included) and errors as :func:`write_qgc_plan`.
     """
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
-    _, wps = mission_waypoints(setpoints, home, tolerance_m)
+    _, wps = mission_waypoints(setpoints, home, tolerance_m, scene)
     rows = [(1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), home.lat, home.lon, home.alt),
             (0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), wps[0].lat, wps[0].lon, wps[0].alt)]
     rows += [(0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, (0, acceptance_radius_m, 0, wp.yaw_deg),

@@ -8,13 +8,34 @@ from optplan.setpoints import read_tlog
 from tests.optplan.setpoints.helpers import dogleg, free_udp_port, line, rest_to_rest
 from tests.optplan.setpoints.test_stream import Receiver, pymavlink_defaults  # noqa: F401 (fixture)
 
+SCENE = """name: dogleg-field
+dimension: 3
+bounds: {min: [-1, -1, 0], max: [10, 10, 4]}
+start: [0, 0, 1.5]
+goal: [4, 8, 2]
+clearance: 0.3
+obstacles:
+  - {type: box, min: [%s], max: [%s]}
+"""
+CLEAR_BOX = ("6, 0, 0", "8, 2, 3")
+"""Far from the dogleg (0,0,1.5) -> (4,3,2) -> (4,8,2)."""
+GRAZING_BOX = ("4.1, 4.0, 0", "5, 6, 3")
+"""0.1 m east of the dogleg's second leg (x = 4 from y = 3 to 8): inside the 0.3 m clearance."""
+
+
+def write_scene(path, box=CLEAR_BOX):
+    path.write_text(SCENE % box)
+    return path
+
 
 @pytest.fixture
 def plan_dir(tmp_path):
-    """An `optplan plan`-like output folder holding a trajectory.json."""
+    """An `optplan plan`-like output folder: trajectory.json and a summary.json whose scene_file is relative."""
     folder = tmp_path / "run"
     folder.mkdir()
     dogleg().save(folder / "trajectory.json")
+    write_scene(folder / "scene.yaml")
+    (folder / "summary.json").write_text(json.dumps({"scene": "dogleg-field", "scene_file": "scene.yaml"}))
     return folder
 
 
@@ -23,7 +44,9 @@ def test_export_every_format(plan_dir, tmp_path, fmt, capsys):
     out = tmp_path / "out" / f"sp.{fmt}"
     rc = main(["export", str(plan_dir), "--format", fmt, "--out", str(out), "--rate", "20",
                "--home", "47.3977,8.5456,488", "--yaw", "look-at", "--look-at", "10,-5,2"])
-    assert rc == 0 and out.is_file() and "wrote" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert rc == 0 and out.is_file() and "wrote" in printed
+    assert ("checked against the scene 'dogleg-field'" in printed) == (fmt in ("plan", "wpl"))
     n = int(np.floor(dogleg().duration * 20)) + 1
     if fmt == "csv":
         assert len(out.read_text().splitlines()) == n + 1
@@ -48,6 +71,10 @@ def test_export_format_from_suffix_and_vehicle(plan_dir, tmp_path):
     (["--format", "csv", "--yaw", "look-at"], "target"),
     (["--format", "csv", "--vehicle", "no-such-drone"], "vehicle"),
     (["--format", "plan", "--home", "47,8"], "three numbers"),
+    (["--format", "csv", "--rate", "nan"], "--rate"),
+    (["--format", "csv", "--rate", "inf"], "--rate"),
+    (["--format", "plan", "--home", "nan,8,488"], "finite"),
+    (["--format", "csv", "--yaw", "fixed", "--fixed-yaw", "inf"], "--fixed-yaw"),
 ])
 def test_export_errors(plan_dir, tmp_path, extra, message, capsys):
     out = tmp_path / "x.out"
@@ -64,6 +91,67 @@ def test_export_missing_trajectory_and_limits(tmp_path, capsys):
     assert not (tmp_path / "a.csv").exists()
 
 
+def test_mission_needs_the_scene(plan_dir, tmp_path, capsys):
+    """A .plan/.waypoints is checked against the scene: from summary.json's scene_file or --scene, else refused."""
+    home = ["--home", "47.3977,8.5456,488"]
+    bare = tmp_path / "bare.json"
+    dogleg().save(bare)
+    for fmt in ("plan", "wpl"):
+        out = tmp_path / f"m.{fmt}"
+        assert main(["export", str(bare), "--format", fmt, "--out", str(out), *home]) == 2
+        assert "needs the scene" in capsys.readouterr().err and not out.exists()
+        scene = write_scene(tmp_path / "s.yaml")
+        assert main(["export", str(bare), "--format", fmt, "--out", str(out), "--scene", str(scene), *home]) == 0
+        assert "checked against the scene" in capsys.readouterr().out
+    # summary.json without scene_file: --scene is required
+    (plan_dir / "summary.json").write_text(json.dumps({"scene": "dogleg-field"}))
+    assert main(["export", str(plan_dir), "--out", str(tmp_path / "x.plan"), *home]) == 2
+    assert "records no scene_file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("fmt", ["plan", "wpl"])
+def test_mission_too_close_is_refused(plan_dir, tmp_path, fmt, capsys):
+    write_scene(plan_dir / "scene.yaml", GRAZING_BOX)
+    out = tmp_path / f"m.{fmt}"
+    assert main(["export", str(plan_dir), "--format", fmt, "--out", str(out), "--home", "47.3977,8.5456,488"]) == 2
+    err = capsys.readouterr().err
+    assert "mission leg" in err and "below the scene clearance 0.300" in err and not out.exists()
+    assert main(["export", str(plan_dir), "--format", "csv", "--out", str(tmp_path / "s.csv")]) == 0  # no legs
+
+
+@pytest.mark.parametrize("command", ["export", "stream"])
+@pytest.mark.parametrize(("extra", "message"), [
+    (["--look-at", "1,2"], "--look-at = '1,2': only used with --yaw look-at"),
+    (["--rate", "nan"], "--rate = nan"),
+    (["--rate", "inf"], "--rate = inf"),
+    (["--rate=-inf"], "--rate = -inf"),
+])
+def test_refused_the_same_way_at_the_door(plan_dir, tmp_path, command, extra, message, capsys):
+    """The same InputError from export and stream, before TRAJ is even read (it does not exist here)."""
+    tail = ["--out", str(tmp_path / "x.csv")] if command == "export" else ["--dry-run"]
+    assert main([command, str(tmp_path / "missing.json"), *tail, *extra]) == 2
+    err = capsys.readouterr().err
+    assert f"optplan {command}: error: command line: {message}" in err and "trajectory" not in err
+
+
+@pytest.mark.parametrize("option", ["--hold", "--preroll", "--start-delay", "--wait-heartbeat"])
+def test_stream_refuses_non_finite_times_at_the_door(tmp_path, option, capsys):
+    assert main(["stream", str(tmp_path / "missing.json"), option, "nan"]) == 2
+    assert f"command line: {option} = nan: must be a finite number" in capsys.readouterr().err
+
+
+def test_stream_help_documents_the_px4_sitl_ports(capsys):
+    from optplan.cli.stream_cmd import DEFAULT_CONNECT
+    from optplan.cli.stream_cmd import __doc__ as doc
+
+    assert DEFAULT_CONNECT == "udpin:0.0.0.0:14540"
+    with pytest.raises(SystemExit):
+        main(["stream", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "listens on UDP 14580 and sends to UDP 14540" in text and "default udpin:0.0.0.0:14540" in text
+    assert "14580" in doc and "14540" in doc
+
+
 def test_stream_dry_run(plan_dir, capsys):
     assert main(["stream", str(plan_dir), "--dry-run"]) == 0
     out = capsys.readouterr().out
@@ -76,16 +164,26 @@ def test_stream_dry_run(plan_dir, capsys):
 def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # noqa: F811
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()
-    rx = Receiver(port)
+    rx = Receiver(port, px4=True)
     rx.start()
     try:
         rc = main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}", "--preroll", "1.1",
-                   "--start-delay", "0", "--hold", "0.2"])
+                   "--start-delay", "0", "--hold", "0.2", "--wait-heartbeat", "2"])
     finally:
         rx.close()
-    assert rc == 0 and "done:" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert rc == 0 and "done: autopilot 1/1 after" in out and "acks set_mode accepted" in out
     kinds = [m.get_type() for _, m in rx.received]
     assert kinds.count("SET_POSITION_TARGET_LOCAL_NED") == 55 + 76 + 10 and kinds.count("COMMAND_LONG") == 1
+
+
+def test_stream_command_without_autopilot(tmp_path, capsys):
+    rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
+    port = free_udp_port()
+    assert main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}",
+                 "--wait-heartbeat", "0.3"]) == 2
+    assert f"no HEARTBEAT from the autopilot (system 1) on 'udpout:127.0.0.1:{port}' within 0.3 s" in \
+        capsys.readouterr().err
 
 
 def test_export_takes_the_plans_vehicle(tmp_path):

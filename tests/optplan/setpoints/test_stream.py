@@ -1,3 +1,4 @@
+import math
 import os
 import threading
 import time
@@ -7,7 +8,9 @@ import pytest
 
 from optplan.errors import InputError
 from optplan.setpoints import (
+    CommandDeniedError,
     SetpointLimitError,
+    StreamError,
     StreamSettings,
     enu_to_ned,
     plan_stream,
@@ -40,21 +43,64 @@ def pymavlink_defaults():
 
 
 class Receiver(threading.Thread):
-    """A pymavlink peer on loopback that records every message with its arrival time."""
+    """A pymavlink peer on loopback that records every message with its arrival time and, with ``px4=True``,
+    answers like PX4: a HEARTBEAT (quadrotor, PX4 autopilot, system 1) as soon as it knows its peer, then at
+    ``heartbeat_hz``; a COMMAND_ACK for each COMMAND_LONG, ``ack_delay_s`` after it, with ``results[command]``
+    (default MAV_RESULT_ACCEPTED).
 
-    def __init__(self, port: int):
+    ``connect`` is the receiver's own pymavlink connection string: ``udpin:...`` waits for the stream to send
+    first (the stream used ``udpout``); ``udpout:...`` sends first, like PX4 SITL sending to UDP 14540 (the
+    stream listens with ``udpin``).
+    """
+
+    def __init__(self, port: int | None = None, *, px4: bool = False, connect: str | None = None,
+                 results: dict[int, int] | None = None, ack_delay_s: float = 0.0, heartbeat_hz: float = 1.0,
+                 gcs_heartbeats: bool = False):
         super().__init__(daemon=True)
         from pymavlink import mavutil
 
-        self.conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}")
+        self.conn = mavutil.mavlink_connection(connect or f"udpin:127.0.0.1:{port}", source_system=1,
+                                               source_component=1)
+        self.px4, self.results, self.ack_delay_s = px4, results or {}, ack_delay_s
+        self.period, self.gcs_heartbeats = 1.0 / heartbeat_hz, gcs_heartbeats
+        self.listening = (connect or "udpin").startswith("udpin")
         self.received: list[tuple[float, object]] = []
+        self.heartbeats_sent: list[float] = []
+        self.acks_sent: list[tuple[float, int, int]] = []
         self.stop = threading.Event()
 
+    def _beat(self):
+        from pymavlink.dialects.v20 import common as m
+
+        if self.gcs_heartbeats:  # another ground station, not an autopilot
+            self.conn.mav.heartbeat_send(m.MAV_TYPE_GCS, m.MAV_AUTOPILOT_INVALID, 0, 0, m.MAV_STATE_ACTIVE)
+        else:
+            self.conn.mav.heartbeat_send(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_PX4, 0, 0, m.MAV_STATE_STANDBY)
+        self.heartbeats_sent.append(time.monotonic())
+
     def run(self):
+        from pymavlink.dialects.v20 import common as m
+
+        next_beat, due_acks = None, []
         while not self.stop.is_set():
-            msg = self.conn.recv_match(blocking=True, timeout=0.05)
+            msg = self.conn.recv_match(blocking=True, timeout=0.005)
+            now = time.monotonic()
             if msg is not None and msg.get_type() != "BAD_DATA":
-                self.received.append((time.monotonic(), msg))
+                self.received.append((now, msg))
+                if self.px4 and msg.get_type() == "COMMAND_LONG":
+                    due_acks.append((now + self.ack_delay_s, msg.command,
+                                     self.results.get(msg.command, m.MAV_RESULT_ACCEPTED)))
+            if not (self.px4 or self.gcs_heartbeats):
+                continue
+            if next_beat is None and (self.received or not self.listening):
+                next_beat = now  # PX4 answers at once once it knows the peer
+            if next_beat is not None and now >= next_beat:
+                self._beat()
+                next_beat += self.period
+            for ack in [a for a in due_acks if a[0] <= now]:
+                due_acks.remove(ack)
+                self.conn.mav.command_ack_send(ack[1], ack[2])
+                self.acks_sent.append((time.monotonic(), ack[1], ack[2]))
 
     def close(self):
         self.stop.set()
@@ -62,34 +108,52 @@ class Receiver(threading.Thread):
         self.conn.close()
 
 
+def _split(received):
+    sps = [(t, m) for t, m in received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
+    cmds = [(t, m) for t, m in received if m.get_type() == "COMMAND_LONG"]
+    beats = [(t, m) for t, m in received if m.get_type() == "HEARTBEAT"]
+    return sps, cmds, beats
+
+
 def test_stream_on_loopback(short, pymavlink_defaults):
+    """Against a PX4-like peer that ACKs 0.3 s late: heartbeat wait, rate, handshake order, ACKs, contents."""
     port = free_udp_port()
-    rx = Receiver(port)
+    rx = Receiver(port, px4=True, ack_delay_s=0.3)
     rx.start()
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, **SETTINGS)
     try:
-        report = stream_setpoints(short, f"udpout:127.0.0.1:{port}", StreamSettings(arm=True, **SETTINGS))
+        report = stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
         time.sleep(0.1)
     finally:
         rx.close()
-    got = rx.received
-    sps = [(t, m) for t, m in got if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"]
-    cmds = [(t, m) for t, m in got if m.get_type() == "COMMAND_LONG"]
-    beats = [m for _, m in got if m.get_type() == "HEARTBEAT"]
-    planned = plan_stream(short, StreamSettings(arm=True, **SETTINGS))
+    sps, cmds, beats = _split(rx.received)
+    planned = plan_stream(short, settings)
     n_planned = sum(e.kind == "setpoint" for e in planned)
     assert report.setpoints_sent == len(sps) == n_planned and not report.interrupted
     assert report.commands_sent == ("set_mode", "arm")
+    # the autopilot was heard before the first setpoint; its heartbeats were counted
+    assert report.autopilot == (1, 1) and 0 < report.heartbeat_wait_s < 1.0
+    assert beats[0][0] < rx.heartbeats_sent[0] < sps[0][0]
+    assert report.autopilot_heartbeats >= 3
+    # both commands ACKed (ACCEPTED), 0.3 s after they were sent
+    assert report.acks == (("set_mode", "accepted"), ("arm", "accepted"))
+    assert report.ack("set_mode") == "accepted" and report.ack("nothing") is None
+    assert [c for _, c, _ in rx.acks_sent] == [176, 400]
     # rate within 5 % (measured at the receiver and at the sender)
     arrival = np.array([t for t, _ in sps])
     measured = (len(arrival) - 1) / (arrival[-1] - arrival[0])
     assert abs(measured - RATE) / RATE < 0.05, measured
     assert abs(report.setpoint_rate_hz - RATE) / RATE < 0.05
-    # heartbeat at 1 Hz from a ground station
-    assert len(beats) == report.heartbeats_sent == int(planned[-1].time_s) + 1
-    assert all(b.type == 6 for b in beats)
+    # the setpoints kept flowing while the ACKs were awaited: no gap above 3 periods around the commands
+    t_mode = cmds[0][0]
+    near = arrival[(arrival > t_mode - 0.1) & (arrival < t_mode + 0.5)]
+    assert len(near) > 0.5 * RATE and np.max(np.diff(near)) < 3.0 / RATE
+    # heartbeat at 1 Hz from a ground station (one sent during the wait)
+    assert len(beats) == report.heartbeats_sent == int(planned[-1].time_s) + 1 + 1
+    assert all(b.type == 6 for _, b in beats)
     # handshake: more than 1 s of setpoints, then OFFBOARD, then arm
     assert [m.command for _, m in cmds] == [176, 400]
-    t_mode, mode = cmds[0]
+    mode = cmds[0][1]
     assert (mode.param1, mode.param2, mode.target_system, mode.target_component) == (1.0, 6.0, 1, 1)
     assert cmds[1][1].param1 == 1.0 and cmds[1][0] >= t_mode
     assert t_mode - arrival[0] > 1.0 and np.sum(arrival < t_mode) > RATE
@@ -104,6 +168,98 @@ def test_stream_on_loopback(short, pymavlink_defaults):
     for m in msgs[:k0] + msgs[k0 + len(short):]:
         assert (m.vx, m.vy, m.vz, m.afx, m.afy, m.afz, m.yaw_rate) == (0, 0, 0, 0, 0, 0, 0)
     assert [msgs[-1].x, msgs[-1].y, msgs[-1].z] == pytest.approx(enu_to_ned(short.position[-1]), abs=1e-6)
+
+
+def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
+    """The stream listens (udpin, like the CLI's default on 14540) and PX4 sends first; replies reach PX4."""
+    port = free_udp_port()
+    settings = StreamSettings(wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.0, hold_s=0.0)
+    rx = Receiver(px4=True, connect=f"udpout:127.0.0.1:{port}", heartbeat_hz=5.0)
+    result = {}
+    sender = threading.Thread(target=lambda: result.update(
+        report=stream_setpoints(short, f"udpin:127.0.0.1:{port}", settings)), daemon=True)
+    sender.start()
+    time.sleep(0.2)   # the stream is listening before PX4 starts talking
+    rx.start()
+    try:
+        sender.join(timeout=10.0)
+        time.sleep(0.1)
+    finally:
+        rx.close()
+    report = result["report"]
+    sps, cmds, _ = _split(rx.received)
+    assert report.autopilot == (1, 1) and report.acks == (("set_mode", "accepted"),)
+    assert len(sps) == report.setpoints_sent == sum(e.kind == "setpoint" for e in plan_stream(short, settings))
+    assert [m.command for _, m in cmds] == [176]
+
+
+def test_no_autopilot_heartbeat_fails_quickly(short, pymavlink_defaults):
+    """Nobody at the port (the old wrong-port default), or only another ground station: StreamError, fast."""
+    port = free_udp_port()
+    settings = StreamSettings(wait_heartbeat_s=0.3, **SETTINGS)
+    t0 = time.monotonic()
+    with pytest.raises(StreamError, match=rf"no HEARTBEAT from the autopilot .*'udpout:127.0.0.1:{port}'.*14580"):
+        stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
+    assert time.monotonic() - t0 < 1.0
+    rx = Receiver(port, gcs_heartbeats=True)
+    rx.start()
+    try:
+        t0 = time.monotonic()
+        with pytest.raises(StreamError, match="no HEARTBEAT from the autopilot"):
+            stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
+        assert time.monotonic() - t0 < 1.0
+    finally:
+        rx.close()
+    sps, cmds, beats = _split(rx.received)
+    assert sps == [] and cmds == [] and len(beats) >= 1   # only our heartbeat went out
+    assert rx.heartbeats_sent  # the peer did answer, as a GCS
+
+
+def test_other_autopilot_is_named(short, pymavlink_defaults):
+    port = free_udp_port()
+    rx = Receiver(port, px4=True)
+    rx.start()
+    try:
+        with pytest.raises(StreamError, match=r"heard autopilot\(s\) \[\(1, 1\)\].*--target-system"):
+            stream_setpoints(short, f"udpout:127.0.0.1:{port}", StreamSettings(wait_heartbeat_s=0.3, target_system=2,
+                                                                               **SETTINGS))
+    finally:
+        rx.close()
+
+
+@pytest.mark.parametrize("refused", [176, 400])
+def test_refused_command_holds_then_stops(short, pymavlink_defaults, refused):
+    """PX4 answers MAV_RESULT_DENIED: the trajectory never starts, the position is held for hold_s, then
+    CommandDeniedError with the report."""
+    from pymavlink.dialects.v20 import common as m
+
+    port = free_udp_port()
+    rx = Receiver(port, px4=True, results={refused: m.MAV_RESULT_DENIED})
+    rx.start()
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.5, hold_s=0.4)
+    try:
+        with pytest.raises(CommandDeniedError, match="MAV_RESULT_DENIED") as err:
+            stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
+        time.sleep(0.1)
+    finally:
+        rx.close()
+    e = err.value
+    kind = "set_mode" if refused == 176 else "arm"
+    assert e.command == kind and e.result == m.MAV_RESULT_DENIED and e.result_name == "MAV_RESULT_DENIED"
+    outcomes = dict(e.report.acks)
+    assert outcomes[kind] == "denied" and outcomes["arm" if refused == 176 else "set_mode"] == "accepted"
+    sps, _, _ = _split(rx.received)
+    t_ack = next(t for t, c, _ in rx.acks_sent if c == refused)
+    after = [(t, msg) for t, msg in sps if t > t_ack + 0.05]
+    # every setpoint is the first one held at rest: the trajectory (start_delay 0.5 s later) never began
+    first = enu_to_ned(short.position[0])
+    for _, msg in sps:
+        assert [msg.x, msg.y, msg.z] == pytest.approx(first, abs=1e-6) and (msg.vx, msg.vy, msg.vz) == (0, 0, 0)
+    assert e.report.setpoints_sent == len(sps) < sum(ev.kind == "setpoint" for ev in plan_stream(short, settings))
+    # held for hold_s after the refusal, at the rate, then stopped
+    assert after and 0.4 - 0.1 < after[-1][0] - t_ack < 0.4 + 0.15
+    held = np.array([t for t, _ in after])
+    assert np.max(np.diff(held)) < 3.0 / RATE
 
 
 def test_arm_only_when_asked(short):
@@ -132,9 +288,18 @@ class InterruptAfter:
 
 def test_ctrl_c_stops_cleanly(short):
     conn = InterruptAfter(5)
-    report = stream_setpoints(short, conn, StreamSettings(**SETTINGS))
+    report = stream_setpoints(short, conn, StreamSettings(wait_heartbeat_s=0, **SETTINGS))
     assert report.interrupted and report.messages_sent == 5 == len(conn.written)
-    assert report.commands_sent == ()
+    assert report.commands_sent == () and report.acks == () and report.autopilot is None
+
+
+def test_write_only_sink_cannot_wait_nor_read_acks(short):
+    with pytest.raises(InputError, match="wait_heartbeat_s"):
+        stream_setpoints(short, InterruptAfter(100), StreamSettings(**SETTINGS))
+    conn = InterruptAfter(10_000)
+    report = stream_setpoints(short, conn, StreamSettings(wait_heartbeat_s=0, arm=True, preroll_s=1.1,
+                                                          start_delay_s=0.0, hold_s=0.0))
+    assert report.acks == (("set_mode", "unread"), ("arm", "unread")) and not report.interrupted
 
 
 def test_stream_refuses_bad_input(short):
@@ -142,6 +307,10 @@ def test_stream_refuses_bad_input(short):
         StreamSettings(preroll_s=1.0)
     with pytest.raises(InputError, match="target_system"):
         StreamSettings(target_system=300)
+    for bad in (-1.0, math.nan, math.inf):
+        with pytest.raises(InputError, match="wait_heartbeat_s"):
+            StreamSettings(wait_heartbeat_s=bad)
+    assert StreamSettings().wait_heartbeat_s == 10.0
     slow = sample_setpoints(line(), 2.0)
     with pytest.raises(InputError, match="2 Hz"):
         stream_setpoints(slow, InterruptAfter(0))
