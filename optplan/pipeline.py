@@ -158,10 +158,7 @@ class PlanResult:
             out["trajectory"] = {"status": m.status.value, "segments": max(int(len(m.waypoints)) - 1, 0),
                                  "iterations": m.iterations, "feasible": False}
             if f is not None:
-                out["trajectory"].update({
-                    "duration_s": f.duration_s, "max_speed_mps": f.max_speed_mps, "max_accel_mps2": f.max_accel_mps2,
-                    "min_clearance_m": f.min_clearance_m, "feasible": bool(f.feasible),
-                    "violations": list(f.violations)})
+                out["trajectory"].update(f.summary())
         if self.flight is not None:
             out["flight"] = self.flight.summary()
         if self.setpoints is not None:
