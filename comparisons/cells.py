@@ -223,11 +223,6 @@ def _run_ompl(scene: Scene, method: Method) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------------- trajectory peers
-def _lift(scene: Scene, pts: np.ndarray) -> np.ndarray:
-    pts = np.asarray(pts, dtype=float)
-    return np.column_stack([pts, np.full(len(pts), scene.altitude)]) if scene.dimension == 2 else pts
-
-
 def _rotorpy_minsnap(points3: np.ndarray, times: np.ndarray | None):
     from rotorpy.trajectories.minsnap import MinSnap
 
@@ -267,7 +262,7 @@ def _run_trajectory_peer(scene: Scene, method: Method) -> dict[str, Any]:
         return {"status": f"no waypoints: optplan's pipeline ({method.get('reference')}) ended with "
                           f"{res.status.value}", "success": False, "build_time_s": 0.0, "solve_time_s": 0.0}
     wps = np.asarray(ms.waypoints, dtype=float)
-    pts3 = _lift(scene, wps[:, : scene.dimension])
+    pts3 = scene.lift(wps[:, : scene.dimension])
     if ms.trajectory is not None and ms.trajectory.n_segments == len(wps) - 1:
         times = ms.trajectory.times                    # optplan's own time allocation
     else:

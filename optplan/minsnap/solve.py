@@ -150,12 +150,6 @@ def _check_settings(s: MinsnapSettings) -> None:
         raise InputError("MinsnapSettings", "time_margin", s.time_margin, "expected >= 1")
 
 
-def _lift(path: np.ndarray, scene: apf.Scene) -> np.ndarray:
-    if scene.dimension == 3:
-        return path
-    return np.column_stack([path, np.full(len(path), scene.altitude)])
-
-
 def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, degree: int, boundary_order: int) -> np.ndarray:
     """Durations at which stopping at every waypoint on straight chords keeps the speed, accel and jerk limits."""
     sv, sa, sj = rest_to_rest_peaks(degree, boundary_order)
@@ -312,7 +306,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
         it += 1
         if need_build:
             t0 = time.perf_counter()
-            w3 = _lift(wps, scene)
+            w3 = scene.lift(wps)
             T = allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction,
                                settings.min_segment_s) * time_scale
             k_lb = time_lower_bound_scale(w3, T, vehicle)
@@ -358,7 +352,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                     k = settings.infeasible_time_scale
                     stop_and_go = False
                     if it >= settings.max_iterations - 2:   # the last tries: at least the stop-and-go durations
-                        safe = _safe_durations(_lift(wps, scene), vehicle, settings.degree, settings.boundary_order)
+                        safe = _safe_durations(scene.lift(wps), vehicle, settings.degree, settings.boundary_order)
                         if np.any(T * k < safe):
                             k, stop_and_go = float(np.max(safe / T)), True
                     reasons.append(f"QP {st}: time x{k:.2f}" + (" (stop-and-go allocation)" if stop_and_go else ""))
@@ -372,7 +366,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                     coeffs[:, 2, 0] = scene.altitude
                 traj = Trajectory(T.copy(), coeffs)
             else:
-                traj = solve_unconstrained(_lift(wps, scene), T, settings.degree, settings.continuity,
+                traj = solve_unconstrained(scene.lift(wps), T, settings.degree, settings.continuity,
                                            settings.boundary_order)
         except BACKEND_ERRORS as e:
             solve_s += time.perf_counter() - t0
