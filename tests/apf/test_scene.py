@@ -164,3 +164,11 @@ def test_dimension_is_inferred_from_tuples():
     data["bounds"] = {"min": (0, 0, 0), "max": (10, 10, 4)}
     data["start"], data["goal"] = [1, 1, 1.5], [9, 9, 1.5]
     assert scene_from_dict(data).dimension == 3
+
+
+def test_lift_puts_2d_points_at_the_altitude():
+    scene = load_scene(SCENES / "paper-2d.yaml")
+    np.testing.assert_allclose(scene.lift([[1.0, 2.0], [3.0, 4.0]]), [[1, 2, 1.5], [3, 4, 1.5]])
+    scene3 = scene_from_dict(GOOD)
+    pts = np.ones((2, 3))
+    assert scene3.lift(pts) is not None and np.array_equal(scene3.lift(pts), pts)
