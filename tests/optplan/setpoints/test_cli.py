@@ -186,7 +186,7 @@ def test_stream_command_without_autopilot(tmp_path, capsys):
         capsys.readouterr().err
 
 
-def test_export_takes_the_plans_vehicle(tmp_path):
+def test_export_takes_the_plans_vehicle(tmp_path, capsys):
     """An output folder planned for intel-aero is checked against intel-aero's limits, not px4-default's."""
     import json
 
@@ -198,6 +198,9 @@ def test_export_takes_the_plans_vehicle(tmp_path):
                  "--no-plot"]) == 0
     assert json.loads((out / "summary.json").read_text())["vehicle"] == "intel-aero"
     assert main(["export", str(out), "--out", str(tmp_path / "sp.csv")]) == 0
+    # a real output folder names its scene (summary.json "scene_file"): the mission's legs are checked against it
+    assert main(["export", str(out), "--out", str(tmp_path / "m.plan"), "--home", "47.3977,8.5456,488"]) == 0
+    assert "checked against the scene 'paper-2d'" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     summary["vehicle"] = "my-drone"
     (out / "summary.json").write_text(json.dumps(summary))
