@@ -323,7 +323,7 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
         Worker processes (default: the number of CPUs). Ignored with ``scheduler``.
     resume : bool
         Keep the finished rows of an existing ``results.csv`` and run only the missing cells; without it an
-        existing ``results.csv`` is replaced.
+        existing ``results.csv`` is moved to ``results.previous.csv`` (one generation) and the run starts afresh.
     scheduler : str or distributed.Client, optional
         Address of a Dask distributed scheduler (or a client): the cells run there instead of locally.
     progress : bool
@@ -345,6 +345,10 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
         keep = set(only)
         cells = [c for c in cells if c.cell_id in keep]
     existing = read_results(path) if resume else []
+    if not resume and path.exists() and path.stat().st_size > 0:
+        previous = path.with_name("results.previous.csv")
+        os.replace(path, previous)     # a fresh run does not silently lose the last campaign
+        log.warning("%s held an earlier run: kept as %s (use --resume to continue it instead)", path, previous)
     done = {r["cell"] for r in existing}
     todo = [c for c in cells if c.cell_id not in done]
     resumed = len(cells) - len(todo)

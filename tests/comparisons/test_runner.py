@@ -178,3 +178,13 @@ matrix:
     (row,) = read_results(tmp_path / "out" / "results.csv")
     flight = json.loads(row["flight"])
     assert row["status"] == "ok" and flight["collision"] is False and flight["tracking_error_mean_m"] < 0.10
+
+
+def test_a_fresh_run_keeps_the_previous_results(tmp_path):
+    suite = _suite(tmp_path, TINY.replace("planners: [sz, mip]", "planners: [sz]").replace(
+        f"  - file: {SCENES / 'paper-3d.yaml'}\n", ""))
+    out = tmp_path / "out"
+    run_suite(load_suite(suite), out, jobs=1, progress=False)
+    first = (out / "results.csv").read_text()
+    run_suite(load_suite(suite), out, jobs=1, progress=False)
+    assert (out / "results.previous.csv").read_text() == first and len(read_results(out / "results.csv")) == 1
