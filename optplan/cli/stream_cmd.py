@@ -3,16 +3,21 @@
 PX4 SITL's offboard MAVLink instance listens on UDP 14580 and sends to UDP 14540, where offboard programs listen.
 The default ``--connect udpin:0.0.0.0:14540`` listens there and answers whoever sends; ``udpout:127.0.0.1:14580``
 sends to PX4's port instead. Before streaming, the command waits for the autopilot's HEARTBEAT
-(``--wait-heartbeat``) and fails naming the connection when none comes; the COMMAND_ACKs of the OFFBOARD and arm
-commands are read while the setpoints keep flowing, and a refusal holds the last setpoint, then stops with an
-error.
+(``--wait-heartbeat``) and fails naming the connection when none comes. The first setpoint is streamed for
+``--preroll`` s, then OFFBOARD is requested and the setpoint held until its COMMAND_ACK (``--ack-timeout``); only
+once OFFBOARD is accepted, and only with ``--arm``, the arm command follows, awaited the same way; the trajectory
+starts ``--start-delay`` s after the last ACK. A refusal or a missing ACK holds the setpoint for ``--hold`` s,
+then stops with an error (exit status 1; bad input is 2). With ``--wait-heartbeat 0`` and no autopilot heard by
+then, the commands are sent open loop on the fixed schedule, with a warning.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 from optplan.cli.export_cmd import add_trajectory_arguments, setpoints_from_args
+from optplan.errors import InputError
 from optplan.setpoints import StreamSettings, check_setpoints, plan_stream, stream_setpoints
 
 __all__ = ["register", "DEFAULT_CONNECT"]
@@ -24,26 +29,36 @@ DEFAULT_CONNECT = "udpin:0.0.0.0:14540"
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("stream", help="stream setpoints to PX4 (OFFBOARD) over MAVLink",
                        description="Wait for the autopilot's HEARTBEAT, then send a heartbeat (1 Hz) and the "
-                       "setpoints at their rate; after more than a second of setpoints ask for OFFBOARD "
-                       "(MAV_CMD_DO_SET_MODE, custom main mode 6), arm only with --arm, read the COMMAND_ACKs while "
-                       "streaming (a refusal holds the last setpoint, then stops with an error), hold the last "
-                       "setpoint at the end. Ctrl-C stops the stream. PX4 SITL's offboard MAVLink instance listens "
+                       "first setpoint at the setpoint rate; after --preroll seconds ask for OFFBOARD "
+                       "(MAV_CMD_DO_SET_MODE, custom main mode 6) and keep holding the first setpoint until its "
+                       "COMMAND_ACK (up to --ack-timeout); only once OFFBOARD is accepted, and only with --arm, "
+                       "arm (awaited the same way); the trajectory starts --start-delay seconds after the last "
+                       "ACK, and the last setpoint is held for --hold at the end. A refusal or no ACK holds the "
+                       "setpoint for --hold, then stops with an error (exit status 1; bad input 2); the stream never "
+                       "disarms. Ctrl-C stops the stream. PX4 SITL's offboard MAVLink instance listens "
                        "on UDP 14580 and sends to UDP 14540, where offboard programs listen: the default "
-                       f"{DEFAULT_CONNECT} listens there; udpout:127.0.0.1:14580 sends to PX4's port instead.")
+                       f"{DEFAULT_CONNECT} listens there; udpout:127.0.0.1:14580 sends to PX4's port instead. With "
+                       "--wait-heartbeat 0 and no autopilot heard before the OFFBOARD request, the commands go out "
+                       "open loop on a fixed schedule (a warning says so).")
     add_trajectory_arguments(p)
     p.add_argument("--connect", default=DEFAULT_CONNECT, metavar="URL",
                    help=f"pymavlink connection string (default {DEFAULT_CONNECT}: listen where PX4 SITL's offboard "
                    "instance sends; it listens on 14580, so udpout:127.0.0.1:14580 also reaches it)")
-    p.add_argument("--arm", action="store_true", help="arm the vehicle after the OFFBOARD request")
-    p.add_argument("--dry-run", action="store_true", help="print every message with its time; send nothing, wait "
-                   "for no heartbeat")
+    p.add_argument("--arm", action="store_true", help="arm the vehicle once PX4 has accepted OFFBOARD (never "
+                   "after a refused or unanswered OFFBOARD request)")
+    p.add_argument("--dry-run", action="store_true", help="print every message with its time (times after a "
+                   "COMMAND_ACK wait come later by the wait); send nothing, wait for no heartbeat")
     p.add_argument("--wait-heartbeat", type=float, default=10.0, metavar="S",
                    help="seconds to wait for the autopilot's HEARTBEAT before streaming; error when none comes "
                    "(default 10; 0: do not wait)")
     p.add_argument("--preroll", type=float, default=1.5, metavar="S",
                    help="seconds of setpoints before the OFFBOARD request (> 1, default 1.5)")
+    p.add_argument("--ack-timeout", type=float, default=3.0, metavar="S",
+                   help="seconds to wait for each command's COMMAND_ACK, holding the first setpoint; none: hold "
+                   "--hold seconds, then stop with an error (default 3)")
     p.add_argument("--start-delay", type=float, default=1.0, metavar="S",
-                   help="seconds the first setpoint is held after the request (default 1)")
+                   help="seconds the first setpoint is still held after the last accepted command (OFFBOARD, or "
+                   "arm) before the trajectory starts (default 1)")
     p.add_argument("--hold", type=float, default=3.0, metavar="S",
                    help="seconds the last setpoint is held (default 3)")
     p.add_argument("--target-system", type=int, default=1, metavar="ID", help="autopilot system id (default 1)")
@@ -52,27 +67,42 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _stream(args: argparse.Namespace) -> int:
+    if not math.isfinite(args.ack_timeout):
+        raise InputError("command line", "--ack-timeout", args.ack_timeout, "must be a finite number")
     setpoints = setpoints_from_args(args)
     settings = StreamSettings(preroll_s=args.preroll, start_delay_s=args.start_delay, hold_s=args.hold,
                               arm=args.arm, wait_heartbeat_s=0.0 if args.dry_run else args.wait_heartbeat,
-                              target_system=args.target_system, target_component=args.target_component)
+                              ack_timeout_s=args.ack_timeout, target_system=args.target_system,
+                              target_component=args.target_component)
     if args.dry_run:
         check_setpoints(setpoints)
         events = plan_stream(setpoints, settings)
         for ev in events:
-            print(f"{ev.time_s:9.3f} s  {ev.kind:9s} {ev.message}")
-        print(f"dry run: {len(events)} messages over {events[-1].time_s:.2f} s to {args.connect} (nothing sent)")
+            when = f"{ev.time_s:9.3f} s{' + waits' if ev.waits else '        '}"
+            what = ev.note if ev.message is None else ev.message
+            print(f"{when}  {ev.kind:9s} {what}")
+        n = sum(ev.message is not None for ev in events)
+        print(f"dry run: {n} messages over {events[-1].time_s:.2f} s plus the COMMAND_ACK waits to {args.connect} "
+              "(nothing sent). The trajectory starts only after the COMMAND_ACKs: times marked '+ waits' come later "
+              f"by the time PX4 takes to answer (each wait up to {settings.ack_timeout_s:g} s)")
         return 0
     wait = f"after the autopilot's heartbeat (waiting up to {args.wait_heartbeat:g} s)" if args.wait_heartbeat > 0 \
         else "without waiting for the autopilot's heartbeat"
     print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
-          f"{' (will arm)' if args.arm else ''}; Ctrl-C stops")
+          f"{' (will arm once OFFBOARD is accepted)' if args.arm else ''}; Ctrl-C stops")
     report = stream_setpoints(setpoints, args.connect, settings)
     autopilot = (f"autopilot {report.autopilot[0]}/{report.autopilot[1]} after {report.heartbeat_wait_s:.2f} s, "
                  if report.autopilot else "")
-    acks = ", ".join(f"{cmd} {outcome}" for cmd, outcome in report.acks) or "none"
+    acks = ", ".join(f"{c.command} {c.outcome}" + (f" after {c.ack_delay_s:.3f} s" if c.ack_s is not None else "")
+                     for c in report.commands) or "none"
+    start = (f", trajectory started at {report.trajectory_start_s:.2f} s" if report.trajectory_start_s is not None
+             else "")
     print(f"{'interrupted' if report.interrupted else 'done'}: {autopilot}{report.messages_sent} messages "
           f"({report.setpoints_sent} setpoints, {report.heartbeats_sent} heartbeats, commands "
-          f"{', '.join(report.commands_sent) or 'none'}; acks {acks}) in {report.duration_s:.2f} s, setpoints at "
-          f"{report.setpoint_rate_hz:.2f} Hz, worst lateness {report.max_lateness_s * 1000:.1f} ms")
+          f"{', '.join(report.commands_sent) or 'none'}; acks {acks}{start}) in {report.duration_s:.2f} s, "
+          f"setpoints at {report.setpoint_rate_hz:.2f} Hz (longest gap {report.max_setpoint_gap_s * 1000:.1f} ms), "
+          f"worst lateness {report.max_lateness_s * 1000:.1f} ms")
+    if report.open_loop:
+        print("warning: OPEN LOOP: no autopilot heard before the OFFBOARD request, so no COMMAND_ACK was awaited; "
+              "the commands and the trajectory followed the fixed schedule")
     return 130 if report.interrupted else 0

@@ -4,10 +4,17 @@
 >>> from optplan.setpoints import sample_setpoints, write_setpoints_csv
 """
 
-from optplan.setpoints.errors import CommandDeniedError, MissionClearanceError, SetpointLimitError, StreamError
+from optplan.setpoints.errors import (
+    CommandDeniedError,
+    CommandTimeoutError,
+    MissionClearanceError,
+    SetpointLimitError,
+    StreamError,
+)
 from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.mavlink import (
+    CommandRecord,
     StreamEvent,
     StreamReport,
     StreamSettings,
@@ -24,7 +31,8 @@ __all__ = [
     "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints",
     "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
-    "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "plan_stream", "stream_setpoints",
+    "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord", "plan_stream",
+    "stream_setpoints",
     "Home", "write_qgc_plan", "write_wpl",
-    "SetpointLimitError", "StreamError", "CommandDeniedError", "MissionClearanceError",
+    "SetpointLimitError", "StreamError", "CommandDeniedError", "CommandTimeoutError", "MissionClearanceError",
 ]

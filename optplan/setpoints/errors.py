@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from optplan.errors import OptplanError
 
-__all__ = ["SetpointLimitError", "StreamError", "CommandDeniedError", "MissionClearanceError"]
+__all__ = ["SetpointLimitError", "StreamError", "CommandDeniedError", "CommandTimeoutError", "MissionClearanceError"]
 
 
 class SetpointLimitError(OptplanError, ValueError):
@@ -30,7 +30,12 @@ class SetpointLimitError(OptplanError, ValueError):
 
 class StreamError(OptplanError, RuntimeError):
     """The MAVLink stream failed: the connection could not be opened or written to (wrapped ``from`` the underlying
-    error), or no HEARTBEAT came from the autopilot."""
+    error), no HEARTBEAT came from the autopilot, or a command was refused or not answered.
+
+    ``exit_code`` 1: the stream ran and failed (bad input is 2, :class:`optplan.errors.OptplanError`).
+    """
+
+    exit_code = 1
 
 
 class CommandDeniedError(StreamError):
@@ -57,6 +62,35 @@ class CommandDeniedError(StreamError):
         super().__init__(f"PX4 refused {what}: COMMAND_ACK {result_name} ({result}); held the last setpoint for "
                          f"{hold_s:g} s and stopped the stream. Check the vehicle is ready (QGroundControl shows "
                          "the reason)")
+
+
+class CommandTimeoutError(StreamError):
+    """No final COMMAND_ACK (IN_PROGRESS is not final) came for a command of the stream within ``ack_timeout_s``.
+
+    Raised after the stream has held the last setpoint for ``hold_s``; after an unanswered OFFBOARD request the
+    arm command is never sent.
+
+    Attributes
+    ----------
+    command : str
+        ``"set_mode"`` (OFFBOARD) or ``"arm"``.
+    connection : str
+        The connection the command was sent on.
+    timeout_s : float
+        The wait, s.
+    report : StreamReport
+        What was sent up to the stop.
+    """
+
+    def __init__(self, command: str, connection: str, timeout_s: float, report: object, hold_s: float):
+        self.command, self.connection, self.timeout_s, self.report = command, connection, timeout_s, report
+        if command == "set_mode":
+            what, after = "the OFFBOARD mode switch (MAV_CMD_DO_SET_MODE)", "did not arm, "
+        else:
+            what, after = "arming (MAV_CMD_COMPONENT_ARM_DISARM)", "the vehicle may be armed (never disarmed here), "
+        super().__init__(f"no COMMAND_ACK for {what} from the autopilot on {connection} within {timeout_s:g} s; "
+                         f"{after}held the last setpoint for {hold_s:g} s and stopped the stream. Is this PX4's "
+                         "offboard link, and does it answer commands?")
 
 
 class MissionClearanceError(OptplanError, ValueError):

@@ -12,12 +12,21 @@ Messages are packed as MAVLink 2 with pymavlink's ``common`` dialect.
 Reaching PX4: PX4 SITL's offboard MAVLink instance listens on UDP 14580 and sends to UDP 14540, where offboard
 programs (MAVSDK, MAVROS, this stream) listen. :func:`stream_setpoints` therefore listens with
 ``udpin:0.0.0.0:14540`` by default in the CLI and answers whoever sends (``udpout:127.0.0.1:14580`` reaches the
-same instance by sending first). It waits for the autopilot's HEARTBEAT before streaming and reads the
-COMMAND_ACK of the OFFBOARD and arm commands, so a wrong port fails instead of "succeeding" into the void.
+same instance by sending first). It waits for the autopilot's HEARTBEAT before streaming, so a wrong port fails
+instead of "succeeding" into the void.
+
+The handshake is closed loop: the first setpoint is streamed for ``preroll_s``, OFFBOARD is requested, and the
+first setpoint is held (at the setpoint rate, heartbeats going on) until PX4's COMMAND_ACK; arming is requested
+only once OFFBOARD is accepted and awaited the same way, and the trajectory's timeline starts ``start_delay_s``
+after the last accepted command. A refusal or a missing ACK (``ack_timeout_s``) holds the setpoint for
+``hold_s``, then stops with :class:`~optplan.setpoints.errors.CommandDeniedError` or
+:class:`~optplan.setpoints.errors.CommandTimeoutError`. A connection that cannot be read keeps the open-loop
+schedule of :func:`plan_stream` (arm right after OFFBOARD, trajectory at a fixed time) and says so.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import os
@@ -33,13 +42,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from optplan._io import atomic_write
 from optplan.errors import InputError
-from optplan.setpoints.errors import CommandDeniedError, StreamError
+from optplan.setpoints.errors import CommandDeniedError, CommandTimeoutError, StreamError
 from optplan.setpoints.frames import enu_to_ned, yaw_enu_to_ned
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
 __all__ = ["TYPE_MASK", "FRAME", "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport",
-           "plan_stream", "stream_setpoints", "ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD"]
+           "CommandRecord", "plan_stream", "stream_setpoints", "ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD"]
 
 log = logging.getLogger(__name__)
 
@@ -137,21 +146,33 @@ def read_tlog(path: str | Path, message_type: str = "SET_POSITION_TARGET_LOCAL_N
 
 @dataclass(frozen=True)
 class StreamSettings:
-    """How setpoints are streamed to PX4 (see :func:`stream_setpoints` for the sequence)."""
+    """How setpoints are streamed to PX4 (see :func:`stream_setpoints` for the sequence).
+
+    On a connection that can be read, the trajectory starts only after PX4 has accepted OFFBOARD (and, with
+    ``arm``, arming): the first setpoint is held while each COMMAND_ACK is awaited, for up to ``ack_timeout_s``.
+    """
 
     preroll_s: float = 1.5
     """Time the first setpoint is streamed before OFFBOARD is requested, s; PX4 wants more than 1 s."""
     start_delay_s: float = 1.0
-    """Time the first setpoint is still held after the mode (and arm) commands before the trajectory starts, s."""
+    """Time the first setpoint is still held after the last accepted command (OFFBOARD, or arm) before the
+    trajectory starts, s."""
     hold_s: float = 3.0
-    """Time the last setpoint is held after the end of the trajectory (or after a refused command), s."""
+    """Time the last setpoint is held after the end of the trajectory (or after a refused or unanswered
+    command), s."""
     heartbeat_hz: float = 1.0
     """Rate of the sender's HEARTBEAT, Hz."""
     arm: bool = False
-    """Send ``MAV_CMD_COMPONENT_ARM_DISARM`` (arm) right after the OFFBOARD request."""
+    """Send ``MAV_CMD_COMPONENT_ARM_DISARM`` (arm), only once PX4 has accepted OFFBOARD (open loop: right after
+    the OFFBOARD request)."""
+    ack_timeout_s: float = 3.0
+    """Longest wait for the COMMAND_ACK of each command (from the moment it is sent), s, the first setpoint held
+    meanwhile; MAV_RESULT_IN_PROGRESS does not extend it. No final ACK in time: hold ``hold_s``, then
+    :class:`CommandTimeoutError` (and no arm command after an unanswered OFFBOARD)."""
     wait_heartbeat_s: float = 10.0
     """Longest wait for the autopilot's HEARTBEAT before streaming, s; :class:`StreamError` when none comes.
-    0: do not wait (a write-only sink, or a peer that is not an autopilot)."""
+    0: do not wait (a write-only sink, or a peer that is not an autopilot); then, unless the autopilot's HEARTBEAT
+    arrives before the OFFBOARD request, the commands are sent open loop on the fixed schedule."""
     target_system: int = 1
     """MAVLink system id of the autopilot (0: any autopilot)."""
     target_component: int = 1
@@ -169,6 +190,8 @@ class StreamSettings:
             value = getattr(self, key)
             if not (math.isfinite(value) and value >= 0):
                 raise InputError(src, key, value, "must be a finite time >= 0 s")
+        if not (math.isfinite(self.ack_timeout_s) and self.ack_timeout_s > 0):
+            raise InputError(src, "ack_timeout_s", self.ack_timeout_s, "must be a finite time > 0 s (e.g. 3)")
         if not (math.isfinite(self.heartbeat_hz) and self.heartbeat_hz > 0):
             raise InputError(src, "heartbeat_hz", self.heartbeat_hz, "must be a finite rate > 0 Hz (e.g. 1)")
         for key in ("target_system", "target_component", "source_system", "source_component"):
@@ -179,20 +202,51 @@ class StreamSettings:
 
 @dataclass(frozen=True)
 class StreamEvent:
-    """One message of the stream, due ``time_s`` after the stream starts."""
+    """One step of the stream, due ``time_s`` after the stream starts if every COMMAND_ACK came at once."""
 
     time_s: float
-    """Due time from the start of the stream, s."""
+    """Due time from the start of the stream, s, not counting the COMMAND_ACK waits before it (``waits``)."""
     kind: str
-    """``"heartbeat"``, ``"setpoint"``, ``"set_mode"`` or ``"arm"``."""
+    """``"heartbeat"``, ``"setpoint"``, ``"set_mode"``, ``"arm"`` or ``"wait_ack"`` (no message: hold the current
+    setpoint until the COMMAND_ACK of ``command``, up to ``ack_timeout_s``)."""
     message: Any
-    """The pymavlink message (packed when sent)."""
+    """The pymavlink message (packed when sent); ``None`` for ``"wait_ack"``."""
+    waits: int = 0
+    """COMMAND_ACK waits before this event: live, it comes later by the time they took (0 for the heartbeats,
+    which keep their own clock through the waits)."""
+    command: str = ""
+    """The command awaited (``"wait_ack"``) or sent (``"set_mode"``, ``"arm"``)."""
+    sample: int | None = None
+    """Index of the trajectory sample this setpoint carries; ``None`` for the held setpoints and other kinds."""
+    note: str = ""
+    """What a ``"wait_ack"`` does, for a printed schedule."""
 
 
 ACK_ACCEPTED, ACK_DENIED, ACK_NONE, ACK_UNREAD = "accepted", "denied", "no-ack", "unread"
 """Values of :attr:`StreamReport.acks`: COMMAND_ACK MAV_RESULT_ACCEPTED; any other final result (DENIED,
-TEMPORARILY_REJECTED, UNSUPPORTED, FAILED, CANCELLED); no COMMAND_ACK before the stream ended; a write-only
-connection that cannot be read."""
+TEMPORARILY_REJECTED, UNSUPPORTED, FAILED, CANCELLED); no final COMMAND_ACK (within ``ack_timeout_s`` when it was
+awaited, else before the stream ended); a write-only connection that cannot be read."""
+
+
+@dataclass(frozen=True)
+class CommandRecord:
+    """When a command of the stream was sent and when its final COMMAND_ACK came."""
+
+    command: str
+    """``"set_mode"`` (OFFBOARD) or ``"arm"``."""
+    sent_s: float
+    """Time it was sent, s from the start of the stream (the first setpoint; monotonic clock)."""
+    ack_s: float | None
+    """Time its final COMMAND_ACK (not IN_PROGRESS) arrived, s from the start of the stream; ``None``: none came."""
+    outcome: str
+    """One of :data:`ACK_ACCEPTED`, :data:`ACK_DENIED`, :data:`ACK_NONE`, :data:`ACK_UNREAD`."""
+    result: int | None = None
+    """The ``MAV_RESULT`` of the final COMMAND_ACK."""
+
+    @property
+    def ack_delay_s(self) -> float | None:
+        """Time from sending to the final COMMAND_ACK, s."""
+        return None if self.ack_s is None else self.ack_s - self.sent_s
 
 
 @dataclass(frozen=True)
@@ -221,29 +275,51 @@ class StreamReport:
     heartbeat_wait_s: float = 0.0
     """Time spent waiting for the autopilot's first HEARTBEAT, s."""
     autopilot: tuple[int, int] | None = None
-    """``(system, component)`` of the autopilot whose HEARTBEAT was received; ``None`` if none was awaited."""
+    """``(system, component)`` of the autopilot whose HEARTBEAT was received; ``None`` if none was heard."""
     autopilot_heartbeats: int = 0
     """HEARTBEATs received from the autopilot (during the wait and the stream)."""
+    commands: tuple[CommandRecord, ...] = ()
+    """Per command sent, in order: when it was sent and when its COMMAND_ACK came."""
+    trajectory_start_s: float | None = None
+    """Time the trajectory's timeline started (its first sample was due), s from the start of the stream;
+    ``None``: it never started."""
+    open_loop: bool = False
+    """True when the commands were not awaited (a connection that cannot be read, or ``wait_heartbeat_s = 0``
+    and no autopilot heard before the OFFBOARD request): arm right after OFFBOARD, trajectory on the fixed
+    schedule of :func:`plan_stream`."""
+    max_setpoint_gap_s: float = 0.0
+    """Longest time between two consecutive setpoints sent, s (the period plus scheduling noise)."""
 
     def ack(self, command: str) -> str | None:
         """Outcome of ``command`` (``"set_mode"`` or ``"arm"``), ``None`` if it was not sent."""
         return dict(self.acks).get(command)
 
+    def command(self, command: str) -> CommandRecord | None:
+        """The record of ``command``, ``None`` if it was not sent."""
+        return next((c for c in self.commands if c.command == command), None)
+
+
+_WHAT = {"set_mode": "OFFBOARD (MAV_CMD_DO_SET_MODE)", "arm": "arm (MAV_CMD_COMPONENT_ARM_DISARM)"}
+
 
 def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings()) -> list[StreamEvent]:  # noqa: B008
-    """Every message of the stream with its due time, in the order it is sent.
+    """Every step of the stream with its due time, in order; the trajectory starts only after the COMMAND_ACKs.
 
-    The sequence, from ``T0 = preroll_s + start_delay_s``:
+    Times are those of a PX4 that answers at once; each ``"wait_ack"`` step holds the current setpoint until the
+    COMMAND_ACK comes (up to ``ack_timeout_s``), and every later step (``waits > 0``) comes that much later. The
+    sequence, with ``T0 = preroll_s + start_delay_s``:
 
     1. HEARTBEAT (MAV_TYPE_GCS) at ``heartbeat_hz`` from 0 to the end;
     2. the first setpoint held (zero velocity, acceleration and yaw rate) at the setpoint rate from 0 to ``T0``;
     3. at ``preroll_s``: ``MAV_CMD_DO_SET_MODE`` (176; param1 = 1, custom mode enabled; param2 = 6, OFFBOARD),
-       then, only with ``settings.arm``, ``MAV_CMD_COMPONENT_ARM_DISARM`` (400; param1 = 1);
-    4. sample ``k`` of the setpoints at ``T0 + t_k``;
+       then ``"wait_ack"`` for it; only with ``settings.arm``, then ``MAV_CMD_COMPONENT_ARM_DISARM`` (400;
+       param1 = 1) and ``"wait_ack"`` for it;
+    4. ``start_delay_s`` of the first setpoint held, then sample ``k`` of the setpoints at ``T0 + t_k``;
     5. the last setpoint held (zero velocity, acceleration and yaw rate) at the setpoint rate for ``hold_s``.
 
-    The wait for the autopilot's HEARTBEAT (:attr:`StreamSettings.wait_heartbeat_s`) comes before time 0 and is
-    not part of this plan.
+    Without the ``"wait_ack"`` steps this is the open-loop schedule, used when the connection cannot be read
+    (see :func:`stream_setpoints`). The wait for the autopilot's HEARTBEAT
+    (:attr:`StreamSettings.wait_heartbeat_s`) comes before time 0 and is not part of this plan.
     """
     if setpoints.rate_hz <= 2.0 or (len(setpoints) > 1 and float(np.max(np.diff(setpoints.t))) >= 0.5):
         raise InputError("stream", "rate_hz", setpoints.rate_hz, "PX4 offboard needs setpoints faster than 2 Hz")
@@ -255,32 +331,41 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     zero = np.zeros(3)
     events: list[tuple[float, int, StreamEvent]] = []
 
-    def add(when: float, order: int, kind: str, msg) -> None:
-        events.append((when, order, StreamEvent(when, kind, msg)))
+    def add(when: float, order: int, kind: str, msg, **kw) -> None:
+        events.append((when, order, StreamEvent(when, kind, msg, **kw)))
 
-    def setpoint(when: float, k: int, hold: bool) -> None:
+    def setpoint(when: float, k: int, hold: bool, order: int) -> None:
         msg = _setpoint(mav, round(when * 1000.0), target, p[k], zero if hold else v[k], zero if hold else a[k],
                         yaw[k], 0.0 if hold else yaw_rate[k])
-        add(when, 1, "setpoint", msg)
+        add(when, order, "setpoint", msg, sample=None if hold else k)
 
+    # order at equal times: heartbeat, preroll setpoint, set_mode, its wait, arm, its wait, trajectory
     for i in range(int(math.ceil(t0 / dt - 1e-9))):
-        setpoint(i * dt, 0, hold=True)
+        setpoint(i * dt, 0, hold=True, order=1)
     for k, t in enumerate(setpoints.t):
-        setpoint(t0 + t, k, hold=False)
+        setpoint(t0 + t, k, hold=False, order=6)
     end = t0 + setpoints.duration
     for i in range(1, int(math.floor(settings.hold_s / dt + 1e-9)) + 1):
-        setpoint(end + i * dt, len(setpoints) - 1, hold=True)
+        setpoint(end + i * dt, len(setpoints) - 1, hold=True, order=6)
     end += settings.hold_s
+    note = (f"(waits for COMMAND_ACK, up to {settings.ack_timeout_s:g} s, holding the first setpoint; refused or "
+            f"unanswered: hold {settings.hold_s:g} s, stop)")
     add(settings.preroll_s, 2, "set_mode", mav.command_long_encode(
         target[0], target[1], mavlink2.MAV_CMD_DO_SET_MODE, 0, float(mavlink2.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED),
-        float(PX4_CUSTOM_MAIN_MODE_OFFBOARD), 0, 0, 0, 0, 0))
+        float(PX4_CUSTOM_MAIN_MODE_OFFBOARD), 0, 0, 0, 0, 0), command="set_mode")
+    add(settings.preroll_s, 3, "wait_ack", None, command="set_mode", note=note)
     if settings.arm:
-        add(settings.preroll_s, 3, "arm", mav.command_long_encode(
-            target[0], target[1], mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
+        add(settings.preroll_s, 4, "arm", mav.command_long_encode(
+            target[0], target[1], mavlink2.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0), command="arm")
+        add(settings.preroll_s, 5, "wait_ack", None, command="arm", note=note)
     for i in range(int(math.floor(end * settings.heartbeat_hz + 1e-9)) + 1):
         add(i / settings.heartbeat_hz, 0, "heartbeat", _gcs_heartbeat(mav))
     events.sort(key=lambda e: (e[0], e[1]))
-    return [e[2] for e in events]
+    out, waits = [], 0
+    for _, _, ev in events:
+        out.append(dataclasses.replace(ev, waits=0 if ev.kind == "heartbeat" else waits))
+        waits += ev.kind == "wait_ack"
+    return out
 
 
 def _gcs_heartbeat(mav):
@@ -312,10 +397,14 @@ class _Link:
 
     Incoming bytes (``connection.recv()``, non-blocking for pymavlink's UDP/TCP links) are parsed with a private
     MAVLink 2 parser (it reads MAVLink 1 frames too), so pymavlink's process-wide defaults are left alone.
+    Setpoints go out on one grid of the setpoint period (``last_due + dt``), heartbeats on their own 1/``hz``
+    grid, whatever the phase: preroll, COMMAND_ACK waits, trajectory or hold.
     """
 
-    def __init__(self, conn: Any, name: str, settings: StreamSettings, clock: Callable[[], float]):
-        self.conn, self.name, self.settings, self.clock = conn, name, settings, clock
+    def __init__(self, conn: Any, name: str, settings: StreamSettings, clock: Callable[[], float],
+                 sleep: Callable[[float], None], rate_hz: float):
+        self.conn, self.name, self.settings, self.clock, self.sleep = conn, name, settings, clock, sleep
+        self.dt = 1.0 / rate_hz
         self.can_read = callable(getattr(conn, "recv", None))
         self.sink = _Collector()
         self.packer = mavlink2.MAVLink(self.sink, srcSystem=settings.source_system,
@@ -325,9 +414,16 @@ class _Link:
         self.sent: list[tuple[float, str]] = []
         self.lateness = 0.0
         self.last_setpoint: Any = None
+        self.last_due = 0.0                          # due time of the last setpoint sent (monotonic)
+        self.start: float | None = None              # monotonic time of the stream's start (time 0 of the plan)
+        self.next_beat: float | None = None
         self.pending: dict[int, str] = {}          # command id -> kind, awaiting a final COMMAND_ACK
         self.outcomes: dict[str, str] = {}         # kind -> outcome, in the order sent
+        self.records: dict[str, list] = {}         # kind -> [sent, ack, outcome, result] (monotonic times)
         self.denied: tuple[str, int] | None = None  # (kind, MAV_RESULT) of the first refusal
+        self.timed_out: str | None = None           # the command whose COMMAND_ACK did not come in time
+        self.open_loop = False
+        self.trajectory_start: float | None = None  # monotonic
         self.autopilot: tuple[int, int] | None = None
         self.autopilot_heartbeats = 0
         self.others: set[tuple[int, int]] = set()   # other autopilots heard (wrong target_system?)
@@ -347,6 +443,7 @@ class _Link:
         elif kind in _COMMANDS:
             log.info("sent %s", kind)
             self.outcomes[kind] = ACK_NONE if self.can_read else ACK_UNREAD
+            self.records[kind] = [now, None, self.outcomes[kind], None]
             if self.can_read:
                 self.pending[_COMMANDS[kind]] = kind
 
@@ -384,16 +481,17 @@ class _Link:
             if self.settings.target_system not in (0, msg.get_srcSystem()):
                 return
             if msg.result == mavlink2.MAV_RESULT_IN_PROGRESS:
-                return
+                return  # not final; the timeout is not extended
             command = self.pending.pop(msg.command)
             accepted = msg.result == mavlink2.MAV_RESULT_ACCEPTED
             self.outcomes[command] = ACK_ACCEPTED if accepted else ACK_DENIED
+            self.records[command][1:] = [self.clock(), self.outcomes[command], int(msg.result)]
             log.log(logging.INFO if accepted else logging.ERROR, "COMMAND_ACK for %s: %s", command,
                     _result_name(msg.result))
             if not accepted and self.denied is None:
                 self.denied = (command, int(msg.result))
 
-    def wait_autopilot(self, timeout_s: float, sleep: Callable[[float], None]) -> float:
+    def wait_autopilot(self, timeout_s: float) -> float:
         """Send GCS heartbeats and read until the autopilot's HEARTBEAT arrives; the time waited, s."""
         if not self.can_read:
             raise InputError("stream", "wait_heartbeat_s", timeout_s, "this connection cannot be read "
@@ -416,33 +514,119 @@ class _Link:
                     f"{timeout_s:g} s{other}. Is PX4 running, and is this its offboard link? PX4 SITL's offboard "
                     "MAVLink instance listens on UDP 14580 and sends to UDP 14540: listen with "
                     "udpin:0.0.0.0:14540 (the default) or send with udpout:127.0.0.1:14580")
-            sleep(max(0.0, min(0.01, deadline - now, next_beat - now)))
+            self.sleep(max(0.0, min(0.01, deadline - now, next_beat - now)))
 
-    def run(self, events: list[StreamEvent], start: float, sleep: Callable[[float], None],
-            stop_on_denial: bool) -> bool:
-        """Send each event at ``start + time_s``, reading while waiting; False when a denial stopped it."""
-        for ev in events:
-            due = start + ev.time_s
+    # -- pacing
+
+    def _wait(self, due: float, stop: Callable[[], bool] | None = None) -> bool:
+        """Read and send due heartbeats until ``due`` (monotonic); True when ``stop()`` came true first."""
+        period = 1.0 / self.settings.heartbeat_hz
+        while True:
             self.poll()
-            while (now := self.clock()) < due and not (stop_on_denial and self.denied):
-                sleep(min(due - now, 0.01))
-                self.poll()
-            if stop_on_denial and self.denied:
+            if stop is not None and stop():
+                return True
+            now = self.clock()
+            if self.next_beat is not None and now >= self.next_beat:
+                self.send("heartbeat", _gcs_heartbeat(self.packer), self.next_beat)
+                self.next_beat += period
+                continue
+            if now >= due:
                 return False
-            self.send(ev.kind, ev.message, due)
+            beat = self.next_beat - now if self.next_beat is not None else 0.01
+            self.sleep(max(0.0, min(due - now, 0.01, beat)))
+
+    def _send_setpoint(self, msg: Any, due: float, lateness_from: float | None = None) -> None:
+        msg.time_boot_ms = int(round((due - self.start) * 1000.0)) & 0xFFFFFFFF
+        self.send("setpoint", msg, due if lateness_from is None else max(due, lateness_from))
+        self.last_due = due
+
+    def _held(self) -> Any:
+        last = self.last_setpoint
+        return _setpoint(self.packer, 0, (self.settings.target_system, self.settings.target_component),
+                         (last.x, last.y, last.z), np.zeros(3), np.zeros(3), last.yaw, 0.0)
+
+    def hold(self, until: float, stop: Callable[[], bool] | None = None) -> tuple[bool, int]:
+        """Hold the last setpoint at rest on the setpoint grid until ``until`` (monotonic) or ``stop()``.
+
+        Returns (stopped, setpoints sent).
+        """
+        n = 0
+        while (due := self.last_due + self.dt) <= until:
+            if self._wait(due, stop):
+                return True, n
+            self._send_setpoint(self._held(), due)
+            n += 1
+        return self._wait(until, stop), n
+
+    def await_ack(self, command: str) -> tuple[bool, int]:
+        """Hold the current setpoint until the final COMMAND_ACK of ``command``, at most ``ack_timeout_s`` after
+        it was sent (IN_PROGRESS does not extend that). Returns (answered, setpoints sent meanwhile)."""
+        deadline = self.records[command][0] + self.settings.ack_timeout_s
+        return self.hold(deadline, stop=lambda: self.outcomes[command] != ACK_NONE)
+
+    def run(self, events: list[StreamEvent], t0: float) -> bool:
+        """Send the plan from now, holding the current setpoint at each ``"wait_ack"`` (unless open loop) and
+        shifting the rest of the plan by the wait; False when a refusal or a missing ACK stopped it."""
+        self.start = self.clock()
+        self.next_beat = self.start
+        self.last_due = self.start - self.dt
+        offset, resumed, decided = 0.0, None, False
+        for ev in events:
+            if ev.kind == "heartbeat":
+                continue  # sent on their own grid by _wait, also during the ACK waits
+            if ev.kind == "wait_ack":
+                if not decided:
+                    decided = True
+                    self.open_loop = not (self.can_read and self.autopilot is not None)
+                    if self.open_loop:
+                        why = "cannot be read" if not self.can_read else "has not heard the autopilot (wait 0 s)"
+                        log.warning("%s %s: OPEN LOOP, no COMMAND_ACK is awaited: %s, then the trajectory on a "
+                                    "fixed schedule, whatever PX4 answers", self.name, why,
+                                    "arm right after OFFBOARD" if self.settings.arm else "OFFBOARD")
+                if self.open_loop:
+                    continue
+                answered, n = self.await_ack(ev.command)
+                offset += n * self.dt  # the rest of the plan comes later by the setpoints held meanwhile
+                if not answered:
+                    self.timed_out = ev.command
+                    return False
+                if self.denied:
+                    return False
+                resumed = self.records[ev.command][1]
+                while self.start + offset + ev.time_s < resumed:  # the plan resumes no earlier than the ACK
+                    due = self.last_due + self.dt
+                    self._wait(due)
+                    self._send_setpoint(self._held(), due)
+                    offset += self.dt
+                continue
+            due = self.start + offset + ev.time_s
+            if self._wait(due, stop=lambda: self.denied is not None):
+                return False
+            if ev.kind == "setpoint":
+                self._send_setpoint(ev.message, due, resumed)
+                if ev.sample == 0:
+                    self.trajectory_start = due - (ev.time_s - t0)
+            else:
+                self.send(ev.kind, ev.message, due if resumed is None else max(due, resumed))
         self.poll()
-        return not (stop_on_denial and self.denied)
+        return self.denied is None
 
     def report(self, interrupted: bool, wait_s: float) -> StreamReport:
         sp_times = [s for s, kind in self.sent if kind == "setpoint"]
         rate = (len(sp_times) - 1) / (sp_times[-1] - sp_times[0]) if len(sp_times) > 1 else 0.0
+        origin = self.start if self.start is not None else 0.0
+        records = tuple(CommandRecord(kind, r[0] - origin, None if r[1] is None else r[1] - origin, r[2], r[3])
+                        for kind, r in self.records.items())
         return StreamReport(
             messages_sent=len(self.sent), setpoints_sent=len(sp_times),
             heartbeats_sent=sum(kind == "heartbeat" for _, kind in self.sent),
             commands_sent=tuple(kind for _, kind in self.sent if kind in _COMMANDS),
             duration_s=(self.sent[-1][0] - self.sent[0][0]) if self.sent else 0.0, setpoint_rate_hz=rate,
             max_lateness_s=self.lateness, interrupted=interrupted, acks=tuple(self.outcomes.items()),
-            heartbeat_wait_s=wait_s, autopilot=self.autopilot, autopilot_heartbeats=self.autopilot_heartbeats)
+            heartbeat_wait_s=wait_s, autopilot=self.autopilot, autopilot_heartbeats=self.autopilot_heartbeats,
+            commands=records, open_loop=self.open_loop,
+            trajectory_start_s=None if self.trajectory_start is None else float(self.trajectory_start - origin),
+            max_setpoint_gap_s=float(np.max(np.diff(sp_times))) if len(sp_times) > 1 else 0.0)
 
 
 def _result_name(result: int) -> str:
@@ -450,42 +634,39 @@ def _result_name(result: int) -> str:
     return entry.name if entry is not None else f"MAV_RESULT {result}"
 
 
-def _hold_events(link: _Link, rate_hz: float, settings: StreamSettings, since_start_s: float) -> list[StreamEvent]:
-    """The last sent setpoint held at rest for ``hold_s`` (with heartbeats), times from now."""
-    last = link.last_setpoint
-    mav = link.packer
-    target = (settings.target_system, settings.target_component)
-    events = []
-    dt = 1.0 / rate_hz
-    for i in range(int(math.floor(settings.hold_s / dt + 1e-9)) + 1):
-        t = i * dt
-        events.append((t, 1, StreamEvent(t, "setpoint", _setpoint(
-            mav, round((since_start_s + t) * 1000.0), target, (last.x, last.y, last.z), np.zeros(3), np.zeros(3),
-            last.yaw, 0.0))))
-    for i in range(1, int(math.floor(settings.hold_s * settings.heartbeat_hz + 1e-9)) + 1):
-        t = i / settings.heartbeat_hz
-        events.append((t, 0, StreamEvent(t, "heartbeat", _gcs_heartbeat(mav))))
-    events.sort(key=lambda e: (e[0], e[1]))
-    return [e[2] for e in events]
-
-
 def stream_setpoints(setpoints: Setpoints, connection: Any,
                      settings: StreamSettings = StreamSettings(),  # noqa: B008
                      vehicle: Any = None, *, clock: Callable[[], float] = time.monotonic,
                      sleep: Callable[[float], None] = time.sleep) -> StreamReport:
-    """Stream the setpoints to PX4 in real time (the sequence of :func:`plan_stream`).
+    """Stream the setpoints to PX4 in real time (the steps of :func:`plan_stream`), starting the trajectory only
+    once PX4 has accepted OFFBOARD (and arming).
 
     1. Limits are checked first (nothing is sent when one fails).
     2. Unless ``settings.wait_heartbeat_s`` is 0, a GCS HEARTBEAT is sent at ``heartbeat_hz`` until a HEARTBEAT
        from the autopilot (``target_system``; not a GCS) arrives; :class:`StreamError` naming the connection if
        none comes within ``wait_heartbeat_s``. This is what catches a wrong port: UDP sends succeed whether or
        not anyone listens.
-    3. Each message of the plan is sent at its due time on the monotonic ``clock``. The connection is read
-       (non-blocking) while waiting between messages, so the COMMAND_ACKs of ``MAV_CMD_DO_SET_MODE`` and of the
-       arm command are collected without pausing the setpoint stream; the report gives each command's outcome.
-    4. A COMMAND_ACK other than ACCEPTED (IN_PROGRESS is waited out) stops the plan: the last sent setpoint is
-       held at rest for ``hold_s``, then :class:`CommandDeniedError` is raised (its ``report`` says what was
-       sent). A command without ACK by the end is reported ``"no-ack"`` and logged as a warning.
+    3. The first setpoint is streamed, held at rest, at the setpoint rate (HEARTBEATs at ``heartbeat_hz``) for
+       ``preroll_s``; then ``MAV_CMD_DO_SET_MODE`` (OFFBOARD) is sent.
+    4. The first setpoint is still held at the rate while its COMMAND_ACK is awaited, up to ``ack_timeout_s``
+       (MAV_RESULT_IN_PROGRESS is not final and extends nothing). ACCEPTED: go on. Any other result: hold the
+       last setpoint for ``hold_s``, then :class:`CommandDeniedError`. No final ACK in time: nothing more is
+       commanded (no arm), the setpoint is held for ``hold_s``, then :class:`CommandTimeoutError` naming the
+       connection.
+    5. Only with ``settings.arm`` and only once OFFBOARD is accepted: ``MAV_CMD_COMPONENT_ARM_DISARM`` (arm),
+       awaited the same way. The stream never sends a disarm.
+    6. ``start_delay_s`` more of the held first setpoint; then the trajectory's timeline starts: sample ``k`` is
+       due ``t_k`` after that moment (monotonic ``clock``); then the last setpoint is held for ``hold_s``.
+
+    The setpoints keep one grid of the setpoint period through every phase, so the rate holds during the waits.
+    The report gives, per command, when it was sent and when its ACK came (:attr:`StreamReport.commands`), and
+    when the trajectory started.
+
+    Open loop: a connection that cannot be read (an object without ``recv()``), or ``wait_heartbeat_s = 0`` with
+    no autopilot HEARTBEAT heard by the OFFBOARD request, cannot wait for ACKs. Then the fixed schedule of
+    :func:`plan_stream` without its waits is kept (arm right after OFFBOARD, the trajectory at
+    ``preroll_s + start_delay_s``), a warning is logged and the report says ``open_loop``; a refusal that can
+    still be read stops the stream as in 4.
 
     Ctrl-C (KeyboardInterrupt) stops the stream cleanly: nothing more is sent, the connection is closed if it was
     opened here, and the report says ``interrupted``; PX4 then falls back after COM_OF_LOSS_T. The vehicle is
@@ -508,6 +689,10 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     clock, sleep
         Monotonic clock (s) and sleep function, replaceable for tests.
 
+    Returns
+    -------
+    StreamReport
+
     Raises
     ------
     SetpointLimitError, InputError
@@ -516,31 +701,40 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
         The connection failed, or no autopilot HEARTBEAT came within ``wait_heartbeat_s``.
     CommandDeniedError
         PX4 refused OFFBOARD or arming (after the hold).
+    CommandTimeoutError
+        No final COMMAND_ACK for OFFBOARD or arming within ``ack_timeout_s`` (after the hold).
     """
     check_setpoints(setpoints, vehicle)
     events = plan_stream(setpoints, settings)
     conn, owned = _open(connection, settings)
     name = repr(connection) if isinstance(connection, str) else type(connection).__name__
-    link = _Link(conn, name, settings, clock)
+    link = _Link(conn, name, settings, clock, sleep, setpoints.rate_hz)
     interrupted = False
     wait_s = 0.0
     try:
         if settings.wait_heartbeat_s > 0:
-            wait_s = link.wait_autopilot(settings.wait_heartbeat_s, sleep)
-        log.info("streaming %d messages over %.2f s (%d setpoints at %g Hz) on %s", len(events), events[-1].time_s,
-                 len(setpoints), setpoints.rate_hz, name)
-        start = clock()
-        if not link.run(events, start, sleep, stop_on_denial=True):
-            command, result = link.denied
-            log.error("%s refused (%s): holding the last setpoint for %g s", command, _result_name(result),
-                      settings.hold_s)
-            link.run(_hold_events(link, setpoints.rate_hz, settings, clock() - start), clock(), sleep,
-                     stop_on_denial=False)
-            raise CommandDeniedError(command, result, _result_name(result), link.report(False, wait_s),
-                                     settings.hold_s)
+            wait_s = link.wait_autopilot(settings.wait_heartbeat_s)
+        log.info("streaming %d setpoints at %g Hz on %s; the trajectory starts %g s after the last accepted "
+                 "command", len(setpoints), setpoints.rate_hz, name, settings.start_delay_s)
+        if not link.run(events, settings.preroll_s + settings.start_delay_s):
+            if link.denied is not None:
+                command, result = link.denied
+                log.error("%s refused (%s): holding the last setpoint for %g s", command, _result_name(result),
+                          settings.hold_s)
+            else:
+                command = link.timed_out
+                log.error("no COMMAND_ACK for %s within %g s on %s: holding the last setpoint for %g s",
+                          command, settings.ack_timeout_s, name, settings.hold_s)
+            denied = link.denied
+            link.hold(clock() + settings.hold_s + 1e-9)
+            if denied is not None:
+                raise CommandDeniedError(command, denied[1], _result_name(denied[1]), link.report(False, wait_s),
+                                         settings.hold_s)
+            raise CommandTimeoutError(command, name, settings.ack_timeout_s, link.report(False, wait_s),
+                                      settings.hold_s)
     except KeyboardInterrupt:
         interrupted = True
-        log.warning("stream interrupted after %d of %d messages", len(link.sent), len(events))
+        log.warning("stream interrupted after %d messages", len(link.sent))
     finally:
         if owned:
             conn.close()

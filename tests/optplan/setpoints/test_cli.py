@@ -134,7 +134,7 @@ def test_refused_the_same_way_at_the_door(plan_dir, tmp_path, command, extra, me
     assert f"optplan {command}: error: command line: {message}" in err and "trajectory" not in err
 
 
-@pytest.mark.parametrize("option", ["--hold", "--preroll", "--start-delay", "--wait-heartbeat"])
+@pytest.mark.parametrize("option", ["--hold", "--preroll", "--start-delay", "--wait-heartbeat", "--ack-timeout"])
 def test_stream_refuses_non_finite_times_at_the_door(tmp_path, option, capsys):
     assert main(["stream", str(tmp_path / "missing.json"), option, "nan"]) == 2
     assert f"command line: {option} = nan: must be a finite number" in capsys.readouterr().err
@@ -149,6 +149,8 @@ def test_stream_help_documents_the_px4_sitl_ports(capsys):
         main(["stream", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "listens on UDP 14580 and sends to UDP 14540" in text and "default udpin:0.0.0.0:14540" in text
+    assert "--ack-timeout" in text and "only once OFFBOARD is accepted, and only with --arm" in text
+    assert "exit status 1; bad input 2" in text
     assert "14580" in doc and "14540" in doc
 
 
@@ -156,9 +158,14 @@ def test_stream_dry_run(plan_dir, capsys):
     assert main(["stream", str(plan_dir), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "set_mode" in out and "command : 176" in out and "command : 400" not in out and "nothing sent" in out
-    assert main(["stream", str(plan_dir), "--dry-run", "--arm"]) == 0
+    assert "(waits for COMMAND_ACK, up to 3 s" in out and "starts only after the COMMAND_ACKs" in out
+    assert main(["stream", str(plan_dir), "--dry-run", "--arm", "--ack-timeout", "1.5"]) == 0
     out = capsys.readouterr().out
-    assert out.index("command : 176") < out.index("command : 400")
+    lines = out.splitlines()
+    mode = next(k for k, line in enumerate(lines) if "command : 176" in line)
+    assert "wait_ack" in lines[mode + 1] and "up to 1.5 s" in lines[mode + 1]
+    assert "command : 400" in lines[mode + 2] and "+ waits" in lines[mode + 2] and "wait_ack" in lines[mode + 3]
+    assert "+ waits" not in lines[mode]
 
 
 def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # noqa: F811
@@ -172,16 +179,35 @@ def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # no
     finally:
         rx.close()
     out = capsys.readouterr().out
-    assert rc == 0 and "done: autopilot 1/1 after" in out and "acks set_mode accepted" in out
+    assert rc == 0 and "done: autopilot 1/1 after" in out and "acks set_mode accepted after 0.0" in out
+    assert "trajectory started at 1.1" in out and "OPEN LOOP" not in out
     kinds = [m.get_type() for _, m in rx.received]
-    assert kinds.count("SET_POSITION_TARGET_LOCAL_NED") == 55 + 76 + 10 and kinds.count("COMMAND_LONG") == 1
+    # 55 preroll + 76 trajectory + 10 hold, and one or two periods held until the OFFBOARD ACK
+    assert 55 + 76 + 10 + 1 <= kinds.count("SET_POSITION_TARGET_LOCAL_NED") <= 55 + 76 + 10 + 2
+    assert kinds.count("COMMAND_LONG") == 1
+
+
+def test_stream_command_refused_offboard_exits_1(tmp_path, capsys, pymavlink_defaults):  # noqa: F811
+    from pymavlink.dialects.v20 import common as m
+
+    rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
+    port = free_udp_port()
+    rx = Receiver(port, px4=True, results={176: m.MAV_RESULT_DENIED})
+    rx.start()
+    try:
+        rc = main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}", "--preroll", "1.1",
+                   "--hold", "0.1", "--wait-heartbeat", "2", "--arm"])
+    finally:
+        rx.close()
+    assert rc == 1 and "PX4 refused the OFFBOARD mode switch" in capsys.readouterr().err
+    assert [msg.command for _, msg in rx.received if msg.get_type() == "COMMAND_LONG"] == [176]  # never armed
 
 
 def test_stream_command_without_autopilot(tmp_path, capsys):
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()
     assert main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}",
-                 "--wait-heartbeat", "0.3"]) == 2
+                 "--wait-heartbeat", "0.3"]) == 1   # a stream that ran and failed: 1 (bad input: 2)
     assert f"no HEARTBEAT from the autopilot (system 1) on 'udpout:127.0.0.1:{port}' within 0.3 s" in \
         capsys.readouterr().err
 

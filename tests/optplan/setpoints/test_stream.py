@@ -9,6 +9,7 @@ import pytest
 from optplan.errors import InputError
 from optplan.setpoints import (
     CommandDeniedError,
+    CommandTimeoutError,
     SetpointLimitError,
     StreamError,
     StreamSettings,
@@ -46,7 +47,7 @@ class Receiver(threading.Thread):
     """A pymavlink peer on loopback that records every message with its arrival time and, with ``px4=True``,
     answers like PX4: a HEARTBEAT (quadrotor, PX4 autopilot, system 1) as soon as it knows its peer, then at
     ``heartbeat_hz``; a COMMAND_ACK for each COMMAND_LONG, ``ack_delay_s`` after it, with ``results[command]``
-    (default MAV_RESULT_ACCEPTED).
+    (default MAV_RESULT_ACCEPTED; ``None``: no COMMAND_ACK at all).
 
     ``connect`` is the receiver's own pymavlink connection string: ``udpin:...`` waits for the stream to send
     first (the stream used ``udpout``); ``udpout:...`` sends first, like PX4 SITL sending to UDP 14540 (the
@@ -87,9 +88,9 @@ class Receiver(threading.Thread):
             now = time.monotonic()
             if msg is not None and msg.get_type() != "BAD_DATA":
                 self.received.append((now, msg))
-                if self.px4 and msg.get_type() == "COMMAND_LONG":
-                    due_acks.append((now + self.ack_delay_s, msg.command,
-                                     self.results.get(msg.command, m.MAV_RESULT_ACCEPTED)))
+                result = self.results.get(getattr(msg, "command", None), m.MAV_RESULT_ACCEPTED)
+                if self.px4 and msg.get_type() == "COMMAND_LONG" and result is not None:
+                    due_acks.append((now + self.ack_delay_s, msg.command, result))
             if not (self.px4 or self.gcs_heartbeats):
                 continue
             if next_beat is None and (self.received or not self.listening):
@@ -115,10 +116,16 @@ def _split(received):
     return sps, cmds, beats
 
 
+def _gaps(times) -> float:
+    return float(np.max(np.diff(np.asarray(times)))) if len(times) > 1 else 0.0
+
+
 def test_stream_on_loopback(short, pymavlink_defaults):
-    """Against a PX4-like peer that ACKs 0.3 s late: heartbeat wait, rate, handshake order, ACKs, contents."""
+    """Against a PX4-like peer that ACKs 0.3 s late: heartbeat wait, OFFBOARD ACK before arm, arm ACK before the
+    trajectory, setpoints at the rate through the waits, contents."""
+    delay = 0.3
     port = free_udp_port()
-    rx = Receiver(port, px4=True, ack_delay_s=0.3)
+    rx = Receiver(port, px4=True, ack_delay_s=delay)
     rx.start()
     settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, **SETTINGS)
     try:
@@ -129,45 +136,71 @@ def test_stream_on_loopback(short, pymavlink_defaults):
     sps, cmds, beats = _split(rx.received)
     planned = plan_stream(short, settings)
     n_planned = sum(e.kind == "setpoint" for e in planned)
-    assert report.setpoints_sent == len(sps) == n_planned and not report.interrupted
+    assert report.setpoints_sent == len(sps) and not report.interrupted and not report.open_loop
     assert report.commands_sent == ("set_mode", "arm")
     # the autopilot was heard before the first setpoint; its heartbeats were counted
     assert report.autopilot == (1, 1) and 0 < report.heartbeat_wait_s < 1.0
     assert beats[0][0] < rx.heartbeats_sent[0] < sps[0][0]
     assert report.autopilot_heartbeats >= 3
-    # both commands ACKed (ACCEPTED), 0.3 s after they were sent
+    # both commands ACKed (ACCEPTED), 0.3 s after they were sent; the report has when
     assert report.acks == (("set_mode", "accepted"), ("arm", "accepted"))
     assert report.ack("set_mode") == "accepted" and report.ack("nothing") is None
     assert [c for _, c, _ in rx.acks_sent] == [176, 400]
-    # rate within 5 % (measured at the receiver and at the sender)
+    mode, arm = report.command("set_mode"), report.command("arm")
+    assert delay - 0.01 < mode.ack_delay_s < delay + 0.1 and delay - 0.01 < arm.ack_delay_s < delay + 0.1
+    assert mode.result == arm.result == 0 and report.command("nothing") is None
+    # order at the peer: arm only after the OFFBOARD ACK (which it sent `delay` after receiving OFFBOARD)
+    assert [m.command for _, m in cmds] == [176, 400]
+    (t_mode, mode_msg), (t_arm, arm_msg) = cmds
+    t_mode_ack, t_arm_ack = rx.acks_sent[0][0], rx.acks_sent[1][0]
+    assert t_arm > t_mode_ack > t_mode + delay - 0.01 and t_arm - t_mode > delay
+    assert arm.sent_s >= mode.ack_s and arm.sent_s - mode.ack_s < 2.0 / RATE
+    # the trajectory started start_delay_s after the arm ACK (within one period), not on the fixed schedule
+    t0 = SETTINGS["preroll_s"] + SETTINGS["start_delay_s"]
+    assert arm.ack_s + SETTINGS["start_delay_s"] <= report.trajectory_start_s
+    assert report.trajectory_start_s < arm.ack_s + SETTINGS["start_delay_s"] + 1.5 / RATE
+    assert report.trajectory_start_s > t0 + 2 * delay - 0.01
+    # one extra held setpoint per period waited, no more
+    extra = round((report.trajectory_start_s - t0) * RATE)
+    assert len(sps) == n_planned + extra
+    k0 = len(sps) - len(short) - round(SETTINGS["hold_s"] * RATE)   # the first trajectory setpoint
+    moving = next(k for k, (_, m) in enumerate(sps) if (m.vx, m.vy, m.vz) != (0, 0, 0))
+    assert k0 < moving and sps[moving][0] > t_arm_ack + SETTINGS["start_delay_s"] - 0.01
+    assert sps[k0][0] > t_arm_ack + SETTINGS["start_delay_s"] - 0.01   # the peer received it after its ACK
+    # rate within 5 % (measured at the receiver and at the sender), and through the waits
     arrival = np.array([t for t, _ in sps])
     measured = (len(arrival) - 1) / (arrival[-1] - arrival[0])
     assert abs(measured - RATE) / RATE < 0.05, measured
     assert abs(report.setpoint_rate_hz - RATE) / RATE < 0.05
-    # the setpoints kept flowing while the ACKs were awaited: no gap above 3 periods around the commands
-    t_mode = cmds[0][0]
-    near = arrival[(arrival > t_mode - 0.1) & (arrival < t_mode + 0.5)]
-    assert len(near) > 0.5 * RATE and np.max(np.diff(near)) < 3.0 / RATE
-    # heartbeat at 1 Hz from a ground station (one sent during the wait)
-    assert len(beats) == report.heartbeats_sent == int(planned[-1].time_s) + 1 + 1
+    waiting = arrival[(arrival > t_mode) & (arrival < sps[k0][0])]
+    assert len(waiting) >= (2 * delay + SETTINGS["start_delay_s"]) * RATE
+    rate_waiting = (len(waiting) - 1) / (waiting[-1] - waiting[0])
+    assert abs(rate_waiting - RATE) / RATE < 0.05, rate_waiting
+    assert _gaps(waiting) < 1.5 / RATE and report.max_setpoint_gap_s < 1.5 / RATE
+    # heartbeat at 1 Hz from a ground station, also through the waits (one sent during the heartbeat wait)
+    assert len(beats) == report.heartbeats_sent
+    stream_beats = [t for t, _ in beats[1:]]
+    assert len(stream_beats) == int(arrival[-1] - arrival[0] + 1e-3) + 1
+    assert all(0.95 < g < 1.05 for g in np.diff(stream_beats))
     assert all(b.type == 6 for _, b in beats)
     # handshake: more than 1 s of setpoints, then OFFBOARD, then arm
-    assert [m.command for _, m in cmds] == [176, 400]
-    mode = cmds[0][1]
-    assert (mode.param1, mode.param2, mode.target_system, mode.target_component) == (1.0, 6.0, 1, 1)
-    assert cmds[1][1].param1 == 1.0 and cmds[1][0] >= t_mode
+    assert (mode_msg.param1, mode_msg.param2, mode_msg.target_system, mode_msg.target_component) == (1.0, 6.0, 1, 1)
+    assert arm_msg.param1 == 1.0
     assert t_mode - arrival[0] > 1.0 and np.sum(arrival < t_mode) > RATE
     # contents: the trajectory part is the ENU setpoints converted to NED; the holds are at rest
     msgs = [m for _, m in sps]
     assert {m.type_mask for m in msgs} == {0} and {m.coordinate_frame for m in msgs} == {1}
-    k0 = int(round((SETTINGS["preroll_s"] + SETTINGS["start_delay_s"]) * RATE))
     traj = msgs[k0:k0 + len(short)]
     np.testing.assert_allclose([[m.x, m.y, m.z] for m in traj], enu_to_ned(short.position), atol=1e-6)
     np.testing.assert_allclose([[m.vx, m.vy, m.vz] for m in traj], enu_to_ned(short.velocity), atol=1e-6)
     np.testing.assert_allclose([m.yaw for m in traj], yaw_enu_to_ned(short.yaw), atol=1e-6)
     for m in msgs[:k0] + msgs[k0 + len(short):]:
         assert (m.vx, m.vy, m.vz, m.afx, m.afy, m.afz, m.yaw_rate) == (0, 0, 0, 0, 0, 0, 0)
+    for m in msgs[:k0]:
+        assert [m.x, m.y, m.z] == pytest.approx(enu_to_ned(short.position[0]), abs=1e-6)
     assert [msgs[-1].x, msgs[-1].y, msgs[-1].z] == pytest.approx(enu_to_ned(short.position[-1]), abs=1e-6)
+    # time_boot_ms counts from the stream's start, one period a setpoint
+    assert np.all(np.diff([m.time_boot_ms for m in msgs]) == round(1000 / RATE))
 
 
 def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
@@ -189,7 +222,10 @@ def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
     report = result["report"]
     sps, cmds, _ = _split(rx.received)
     assert report.autopilot == (1, 1) and report.acks == (("set_mode", "accepted"),)
-    assert len(sps) == report.setpoints_sent == sum(e.kind == "setpoint" for e in plan_stream(short, settings))
+    extra = round((report.trajectory_start_s - settings.preroll_s) * RATE)  # periods held for the OFFBOARD ACK
+    assert 1 <= extra <= 3
+    planned = sum(e.kind == "setpoint" for e in plan_stream(short, settings))
+    assert len(sps) == report.setpoints_sent == planned + extra
     assert [m.command for _, m in cmds] == [176]
 
 
@@ -247,8 +283,14 @@ def test_refused_command_holds_then_stops(short, pymavlink_defaults, refused):
     kind = "set_mode" if refused == 176 else "arm"
     assert e.command == kind and e.result == m.MAV_RESULT_DENIED and e.result_name == "MAV_RESULT_DENIED"
     outcomes = dict(e.report.acks)
-    assert outcomes[kind] == "denied" and outcomes["arm" if refused == 176 else "set_mode"] == "accepted"
-    sps, _, _ = _split(rx.received)
+    sps, cmds, _ = _split(rx.received)
+    if refused == 176:  # OFFBOARD refused: the vehicle is never told to arm
+        assert outcomes == {"set_mode": "denied"} and e.report.commands_sent == ("set_mode",)
+        assert [msg.command for _, msg in cmds] == [176]
+    else:
+        assert outcomes == {"set_mode": "accepted", "arm": "denied"} and [msg.command for _, msg in cmds] == [176, 400]
+        assert cmds[1][1].param1 == 1.0  # arm; never a disarm
+    assert e.report.trajectory_start_s is None and e.exit_code == 1
     t_ack = next(t for t, c, _ in rx.acks_sent if c == refused)
     after = [(t, msg) for t, msg in sps if t > t_ack + 0.05]
     # every setpoint is the first one held at rest: the trajectory (start_delay 0.5 s later) never began
@@ -262,6 +304,111 @@ def test_refused_command_holds_then_stops(short, pymavlink_defaults, refused):
     assert np.max(np.diff(held)) < 3.0 / RATE
 
 
+@pytest.mark.parametrize("answer", ["none", "in-progress"])
+def test_unanswered_offboard_never_arms(short, pymavlink_defaults, answer):
+    """No final COMMAND_ACK for OFFBOARD (none at all, or only IN_PROGRESS, which extends nothing): after
+    ack_timeout_s the arm command is not sent, the first setpoint is held for hold_s at the rate, then a
+    StreamError naming the connection."""
+    from pymavlink.dialects.v20 import common as m
+
+    port = free_udp_port()
+    result = None if answer == "none" else m.MAV_RESULT_IN_PROGRESS
+    rx = Receiver(port, px4=True, results={176: result}, ack_delay_s=0.1)
+    rx.start()
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.2, hold_s=0.3,
+                              ack_timeout_s=0.4)
+    url = f"udpout:127.0.0.1:{port}"
+    try:
+        with pytest.raises(StreamError, match=rf"no COMMAND_ACK for the OFFBOARD .* on '{url}' within 0.4 s; "
+                           "did not arm") as err:
+            stream_setpoints(short, url, settings)
+        time.sleep(0.1)
+    finally:
+        rx.close()
+    e = err.value
+    assert isinstance(e, CommandTimeoutError) and e.command == "set_mode" and e.exit_code == 1
+    assert e.report.commands_sent == ("set_mode",) and e.report.acks == (("set_mode", "no-ack"),)
+    assert e.report.command("set_mode").ack_s is None and e.report.trajectory_start_s is None
+    sps, cmds, _ = _split(rx.received)
+    assert [msg.command for _, msg in cmds] == [176]   # never arm
+    assert [r for _, _, r in rx.acks_sent] == ([] if result is None else [m.MAV_RESULT_IN_PROGRESS])
+    # the first setpoint held at the rate through the wait and the hold, then the stream stopped
+    first = enu_to_ned(short.position[0])
+    assert all([msg.x, msg.y, msg.z] == pytest.approx(first, abs=1e-6) and msg.vx == 0 for _, msg in sps)
+    t_mode = cmds[0][0]
+    after = np.array([t for t, _ in sps if t > t_mode])
+    assert 0.4 + 0.3 - 0.05 < after[-1] - t_mode < 0.4 + 0.3 + 0.1
+    rate = (len(after) - 1) / (after[-1] - after[0])
+    assert abs(rate - RATE) / RATE < 0.05 and _gaps(after) < 1.5 / RATE
+
+
+def test_unanswered_arm_holds_then_stops(short, pymavlink_defaults):
+    """OFFBOARD accepted, arm never answered: no trajectory, no disarm, StreamError after hold_s."""
+    port = free_udp_port()
+    rx = Receiver(port, px4=True, results={400: None})
+    rx.start()
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.2, hold_s=0.2,
+                              ack_timeout_s=0.3)
+    try:
+        with pytest.raises(CommandTimeoutError, match="no COMMAND_ACK for arming") as err:
+            stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
+        time.sleep(0.1)
+    finally:
+        rx.close()
+    report = err.value.report
+    assert err.value.command == "arm" and report.acks == (("set_mode", "accepted"), ("arm", "no-ack"))
+    sps, cmds, _ = _split(rx.received)
+    assert [(msg.command, msg.param1) for _, msg in cmds] == [(176, 1.0), (400, 1.0)]   # one arm, no disarm
+    assert report.command("arm").sent_s >= report.command("set_mode").ack_s
+    assert report.trajectory_start_s is None and all(msg.vx == 0 for _, msg in sps)
+
+
+class TimedSink:
+    """A write-only connection (no ``recv()``) that records when each message was written."""
+
+    def __init__(self):
+        from pymavlink.dialects.v20 import common as m
+
+        self.parser, self.messages = m.MAVLink(None), []
+
+    def write(self, buf):
+        now = time.monotonic()
+        self.messages += [(now, msg) for msg in self.parser.parse_buffer(bytes(buf)) or ()]
+
+
+@pytest.mark.parametrize("sink", ["write-only", "udp-wait-0"])
+def test_open_loop_keeps_the_fixed_schedule_and_warns(short, caplog, pymavlink_defaults, sink):
+    """A connection that cannot be read, or wait_heartbeat_s = 0 with no autopilot heard: OFFBOARD and arm at
+    preroll_s, the trajectory at preroll_s + start_delay_s, as planned; a warning and the report say so."""
+    settings = StreamSettings(wait_heartbeat_s=0, arm=True, preroll_s=1.1, start_delay_s=0.1, hold_s=0.1)
+    rx = None
+    if sink == "write-only":
+        conn = TimedSink()
+    else:
+        port = free_udp_port()
+        rx = Receiver(port)  # not an autopilot: records, never answers
+        rx.start()
+        conn = f"udpout:127.0.0.1:{port}"
+    try:
+        with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+            report = stream_setpoints(short, conn, settings)
+        time.sleep(0.05)
+    finally:
+        if rx is not None:
+            rx.close()
+    assert "OPEN LOOP" in caplog.text and report.open_loop
+    received = conn.messages if rx is None else rx.received
+    sps, cmds, _ = _split(received)
+    planned = plan_stream(short, settings)
+    assert len(sps) == report.setpoints_sent == sum(e.kind == "setpoint" for e in planned)
+    assert [msg.command for _, msg in cmds] == [176, 400]
+    t_start = sps[0][0]
+    assert cmds[0][0] - t_start == pytest.approx(1.1, abs=0.02) and cmds[1][0] - cmds[0][0] < 0.005
+    assert report.trajectory_start_s == pytest.approx(1.2, abs=1e-6)
+    assert report.acks == ((("set_mode", "unread"), ("arm", "unread")) if rx is None else
+                           (("set_mode", "no-ack"), ("arm", "no-ack")))
+
+
 def test_arm_only_when_asked(short):
     kinds = [e.kind for e in plan_stream(short, StreamSettings(**SETTINGS))]
     assert "arm" not in kinds and kinds.count("set_mode") == 1
@@ -272,6 +419,17 @@ def test_arm_only_when_asked(short):
     assert mode_at == SETTINGS["preroll_s"]
     assert sum(e.kind == "setpoint" and e.time_s < mode_at for e in events) > RATE  # > 1 s of setpoints first
     assert all(a.time_s <= b.time_s for a, b in zip(events, events[1:], strict=False))
+    # each command is followed by its COMMAND_ACK wait, and everything after the first wait (but the heartbeats,
+    # on their own clock) comes later by the waits; the trajectory comes after both, even with no start delay
+    events = plan_stream(short, StreamSettings(arm=True, preroll_s=1.2, start_delay_s=0.0, hold_s=0.1))
+    kinds = [e.kind for e in events]
+    i = kinds.index("set_mode")
+    assert kinds[i:i + 4] == ["set_mode", "wait_ack", "arm", "wait_ack"]
+    assert [e.command for e in events[i:i + 4]] == ["set_mode", "set_mode", "arm", "arm"]
+    assert [e.waits for e in events[i:i + 4]] == [0, 0, 1, 1] and "up to 3 s" in events[i + 1].note
+    first = next(k for k, e in enumerate(events) if e.sample == 0)
+    assert first > i + 3 and events[first].waits == 2 and events[first].time_s == pytest.approx(1.2)
+    assert all(e.waits == 0 for e in events[:i + 1]) and {e.waits for e in events if e.kind == "heartbeat"} == {0}
 
 
 class InterruptAfter:
@@ -300,6 +458,7 @@ def test_write_only_sink_cannot_wait_nor_read_acks(short):
     report = stream_setpoints(short, conn, StreamSettings(wait_heartbeat_s=0, arm=True, preroll_s=1.1,
                                                           start_delay_s=0.0, hold_s=0.0))
     assert report.acks == (("set_mode", "unread"), ("arm", "unread")) and not report.interrupted
+    assert report.open_loop
 
 
 def test_stream_refuses_bad_input(short):
@@ -307,6 +466,10 @@ def test_stream_refuses_bad_input(short):
         StreamSettings(preroll_s=1.0)
     with pytest.raises(InputError, match="target_system"):
         StreamSettings(target_system=300)
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(InputError, match="ack_timeout_s"):
+            StreamSettings(ack_timeout_s=bad)
+    assert StreamSettings().ack_timeout_s == 3.0
     for bad in (-1.0, math.nan, math.inf):
         with pytest.raises(InputError, match="wait_heartbeat_s"):
             StreamSettings(wait_heartbeat_s=bad)
