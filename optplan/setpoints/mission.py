@@ -31,6 +31,7 @@ import pymap3d
 
 import apf
 from optplan._io import atomic_write
+from optplan._polyline import simplify_polyline
 from optplan.errors import InputError
 from optplan.setpoints.errors import MissionClearanceError
 from optplan.setpoints.frames import yaw_enu_to_ned
@@ -82,31 +83,9 @@ class Home:
 def decimate(points: np.ndarray, tolerance_m: float) -> np.ndarray:
     """Indices of the points kept by Ramer-Douglas-Peucker: first, last, and enough between them that every point
     lies within ``tolerance_m`` (m) of the polyline through the kept ones."""
-    points = np.asarray(points, dtype=float)
     if not (math.isfinite(tolerance_m) and tolerance_m > 0):
         raise InputError("decimate", "tolerance_m", tolerance_m, "must be a finite distance > 0 m")
-    n = len(points)
-    keep = np.zeros(n, dtype=bool)
-    keep[[0, n - 1]] = True
-    stack = [(0, n - 1)]
-    while stack:
-        i, j = stack.pop()
-        if j - i < 2:
-            continue
-        seg = points[j] - points[i]
-        rel = points[i + 1:j] - points[i]
-        length2 = float(seg @ seg)
-        if length2 > 0:
-            s = np.clip(rel @ seg / length2, 0.0, 1.0)
-            dist = np.linalg.norm(rel - s[:, None] * seg, axis=1)
-        else:
-            dist = np.linalg.norm(rel, axis=1)
-        k = int(np.argmax(dist))
-        if dist[k] > tolerance_m:
-            m = i + 1 + k
-            keep[m] = True
-            stack += [(i, m), (m, j)]
-    return np.flatnonzero(keep)
+    return simplify_polyline(np.asarray(points, dtype=float), tolerance_m)
 
 
 CLEARANCE_TOL_M = 1e-6
