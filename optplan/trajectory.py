@@ -139,8 +139,14 @@ class Trajectory:
         -------
         array, shape (n, 3)
         """
-        if isinstance(order, bool) or not isinstance(order, int | np.integer) or not 0 <= order <= 4:
-            raise InputError("Trajectory.evaluate", "order", order, "expected an integer 0..4")
+        return self.derivatives(t, (order,))[0]
+
+    def derivatives(self, t: Any, orders: tuple[int, ...] = (0, 1, 2, 3, 4)) -> list[np.ndarray]:
+        """Several derivatives at the same times ``t`` at once (segments, powers of tau and coefficients looked up
+        once): one ``(n, 3)`` array per entry of ``orders``, as :meth:`evaluate` gives them."""
+        for order in orders:
+            if isinstance(order, bool) or not isinstance(order, int | np.integer) or not 0 <= order <= 4:
+                raise InputError("Trajectory.evaluate", "order", order, "expected an integer 0..4")
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)).reshape(-1), 0.0, self.duration)
         if not np.all(np.isfinite(t)):
             raise InputError("Trajectory.evaluate", "t", "non-finite", "times must be finite")
@@ -148,15 +154,18 @@ class Trajectory:
         T = self.durations[seg]
         tau = np.clip((t - self._times[seg]) / T, 0.0, 1.0)
         n = self.coeffs.shape[2]
-        fac = derivative_factors(n, order)
-        powers = np.arange(n) - order
-        basis = fac[None, :] * np.where(powers[None, :] >= 0, tau[:, None] ** np.maximum(powers, 0)[None, :], 0.0)
-        out = np.einsum("nk,nak->na", basis, self.coeffs[seg])
-        return out / T[:, None] ** order
+        powers = tau[:, None] ** np.arange(n)[None, :]          # tau^0 .. tau^(n-1)
+        C = self.coeffs[seg]                                    # (samples, 3, n)
+        out = []
+        for order in orders:
+            fac = derivative_factors(n, order)[order:]          # the monomials of degree >= order survive
+            basis = fac[None, :] * powers[:, : n - order]
+            out.append(np.einsum("nk,nak->na", basis, C[:, :, order:]) / T[:, None] ** order)
+        return out
 
     def state(self, t: Any) -> dict[str, np.ndarray]:
         """Flat outputs at times ``t`` under RotorPy's names: ``x, x_dot, x_ddot, x_dddot, x_ddddot``, each (n, 3)."""
-        return {name: self.evaluate(t, k) for k, name in enumerate(_STATE_NAMES)}
+        return dict(zip(_STATE_NAMES, self.derivatives(t), strict=True))
 
     def sample(self, rate_hz: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Sample times at ``rate_hz`` and the state there, as the setpoints stage samples them.

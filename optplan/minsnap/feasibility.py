@@ -124,7 +124,7 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
     n = max(int(math.ceil(traj.duration / dt)), 1) + 1
     t = np.linspace(0.0, traj.duration, n)
     step = traj.duration / (n - 1)
-    x, v, a, j = (traj.evaluate(t, r) for r in range(4))
+    x, v, a, j = traj.derivatives(t, (0, 1, 2, 3))
     d = scene.dimension
     pts = x[:, :d]
     if scene.obstacles:

@@ -14,6 +14,7 @@ any other name of :func:`available_qp_solvers`
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import time
@@ -84,8 +85,11 @@ def fallback_solvers(solver: str) -> tuple[str, ...]:
     return tuple(s for s in ("CLARABEL", ACTIVE_SET) if s != solver and s in available_qp_solvers())
 
 
+@functools.cache
 def available_qp_solvers() -> tuple[str, ...]:
-    """Names of the QP solvers: the active-set and direct OSQP solvers, then installed cvxpy solvers."""
+    """Names of the QP solvers: the active-set and direct OSQP solvers, then installed cvxpy solvers.
+
+    Cached: what is installed does not change while the process runs, and cvxpy's check costs milliseconds."""
     installed = set(cp.installed_solvers())
     return (ACTIVE_SET, OSQP_DIRECT) + tuple(s for s in _QP_CAPABLE if s in installed and s != "OSQP")
 
