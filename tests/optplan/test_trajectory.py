@@ -148,3 +148,13 @@ def test_segment_at():
     assert [tr.segment_at(t) for t in (-1.0, 0.0, 0.99, 1.0, 2.5, 3.0, 3.5, 9.0)] == [0, 0, 0, 1, 1, 2, 2, 2]
     with pytest.raises(InputError):
         tr.segment_at(float("nan"))
+
+
+def test_derivatives_in_one_pass_equal_evaluate_per_order():
+    traj = _random_traj(seed=4, segments=5)
+    t = np.linspace(-0.5, traj.duration + 0.5, 301)
+    for order, got in zip((3, 0, 4, 1), traj.derivatives(t, (3, 0, 4, 1)), strict=True):
+        np.testing.assert_allclose(got, np.stack([traj.evaluate([ti], order)[0] for ti in t]), rtol=1e-12,
+                                   atol=1e-12)
+    with pytest.raises(InputError):
+        traj.derivatives(t, (0, 5))
