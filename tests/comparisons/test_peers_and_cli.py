@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from apf import load_scene, path_min_clearance
@@ -39,10 +40,13 @@ def test_trajectory_peer_is_fed_optplans_waypoints_and_checked_for_feasibility(p
     opts = {"planner": "sz", "smoother_solver": "ipopt", "points": 30, "qp_solver": "OSQP", "fly": False,
             "peer": peer, "reference": "optplan sz"}
     row = run_cell(_cell(Method("trajectory-peer", peer, tuple(sorted(opts.items())))))
-    assert row["feasible"] in (True, False)
+    assert isinstance(row["feasible"], bool)
     assert row["duration_s"] > 0 and row["snap_integral"] > 0 and row["trajectory"]
     assert row["success"] == row["feasible"]
-    if not row["feasible"]:
+    if row["feasible"]:     # feasible means what check_feasibility measured keeps the clearance and the limits
+        assert row["traj_min_clearance_m"] >= load_scene(SCENES / "paper-2d.yaml").clearance and not row["violations"]
+        assert row["max_speed_mps"] <= np.hypot(12.0, 3.0) + 1e-6     # px4-default: 12 m/s xy, 3 up
+    else:
         assert row["status"].startswith("infeasible: ") and row["violations"]
 
 
