@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="fly the trajectory in the RotorPy simulator (pip install 'optplan[sim]') and add the "
                    "flight to summary.json and flight.png")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
-    p.add_argument("--no-plot", action="store_true", help="do not draw plot.png")
+    p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
+                   help="draw plot.png (default; --no-plot skips it)")
     p.set_defaults(func=_plan)
 
 
@@ -64,7 +65,7 @@ def _plan(args: argparse.Namespace) -> int:
     print(f"optplan plan: {scene.name} ({scene.dimension}-D, {len(scene.obstacles)} obstacles) ...",
           file=sys.stderr)
     result = plan(scene, settings, vehicle=args.vehicle)
-    written = write_outputs(result, out, plot=not args.no_plot)
+    written = write_outputs(result, out, plot=args.plot)
     summary = result.summary()
     if args.json:
         print(json.dumps(json.loads((out / "summary.json").read_text()), indent=2))
