@@ -203,18 +203,19 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         vehicle = load_vehicle(vehicle, source="vehicle")
     t_total = time.perf_counter()
     timings: dict[str, float] = {}
-    safe_zone = SafeZone.from_scene(scene)
+    safe_zone = SafeZone.from_scene(scene)      # built once, shared by the planner and the smoother
+    t_safe_zone = time.perf_counter() - t_total
 
     log.info("planning %s with planner %s", scene.name, settings.planner)
     planned = plan_path(scene, settings.planner, safe_zone=safe_zone)
-    timings["planner"] = planned.build_time_s + planned.solve_time_s
+    timings["planner"] = t_safe_zone + planned.build_time_s + planned.solve_time_s
     smoothed: SmootherResult | None = None
     snapped: MinsnapResult | None = None
     setpoints: Setpoints | None = None
 
-    def finish(status: PlanStatus, reason: str) -> PlanResult:
+    def finish(status: PlanStatus, reason: str, flight: FlightResult | None = None) -> PlanResult:
         timings["total"] = time.perf_counter() - t_total
-        return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings)
+        return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings, flight)
 
     if not planned.success:
         return finish(PlanStatus.NO_PATH, planned.status.value)
@@ -252,10 +253,10 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         log.info("flying the trajectory in RotorPy")
         flight = fly(snapped.trajectory, scene, vehicle)
         timings["flight"] = flight.build_time_s + flight.solve_time_s
-        timings["total"] = time.perf_counter() - t_total
-        status = PlanStatus.OK if flight.success else PlanStatus.FLIGHT_FAILED
-        return PlanResult(scene, status, "ok" if flight.success else flight.reason, vehicle, planned, smoothed,
-                          snapped, setpoints if flight.success else None, timings, flight)
+        if not flight.success:      # not flight-ready after all: no setpoints
+            setpoints = None
+            return finish(PlanStatus.FLIGHT_FAILED, flight.reason, flight)
+        return finish(PlanStatus.OK, "ok", flight)
     return finish(PlanStatus.OK, "ok")
 
 
