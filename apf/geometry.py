@@ -117,9 +117,41 @@ def polyline_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, chunk: 
     return out
 
 
-def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Exact minimum distance from a polyline (segments included) to any box, metres (negative: inside)."""
-    return float(np.min(polyline_clearance(path, lo, hi)))
+def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+                       return_index: bool = False) -> float | tuple[float, int]:
+    """Exact minimum distance from a polyline (segments included) to any box, metres (negative: inside).
+
+    The exact segment test runs only on the segments that may hold the minimum: with ``d_i`` the exact point
+    distances and ``m = min_i d_i`` (an upper bound of the answer), a segment of length ``L`` whose lower bound
+    ``(d_a + d_b - L) / 2`` (the signed distance is 1-Lipschitz) exceeds ``m`` cannot hold it; the segment next to
+    the nearest point always passes, so the least value over the tested segments is the exact minimum, the same as
+    ``min(polyline_clearance(path, lo, hi))``.
+
+    Parameters
+    ----------
+    path : array, shape (n, d)
+    lo, hi : array, shape (M, d)
+    return_index : bool
+        Also return the index of a segment (``i``: from ``path[i]`` to ``path[i + 1]``) where the minimum is.
+    """
+    path = np.atleast_2d(np.asarray(path, dtype=float))
+    lo = np.asarray(lo, dtype=float).reshape(-1, path.shape[1])
+    hi = np.asarray(hi, dtype=float).reshape(-1, path.shape[1])
+    if lo.shape[0] == 0 or len(path) < 3:
+        seg = polyline_clearance(path, lo, hi)
+        i = int(np.argmin(seg))
+        return (float(seg[i]), i) if return_index else float(seg[i])
+    d = point_box_distance(path, lo, hi).min(axis=1)
+    lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
+    cand = np.flatnonzero(lb <= float(d.min()) + 1e-9)
+    best, where = np.inf, int(cand[0])
+    for k in range(0, len(cand), 256):   # bounded memory, as in polyline_clearance
+        idx = cand[k:k + 256]
+        seg = segment_box_distance(path[idx], path[idx + 1], lo, hi).min(axis=1)
+        j = int(np.argmin(seg))
+        if seg[j] < best:
+            best, where = float(seg[j]), int(idx[j])
+    return (best, where) if return_index else best
 
 
 def path_collides(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float = 0.0,

@@ -234,17 +234,21 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         return finish(PlanStatus.PATH_ONLY, "ok")
 
     log.info("minimum snap through %d points", len(path))
+    t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
     snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
-    timings["minsnap"] = snapped.build_time_s + snapped.solve_time_s
+    timings["minsnap"] = time.perf_counter() - t0
     if not snapped.success or snapped.trajectory is None or not snapped.feasibility or not snapped.feasibility.feasible:
         return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value)
+    t0 = time.perf_counter()
     candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
     try:
         check_setpoints(candidate, vehicle)
     except SetpointLimitError as e:  # a limit broken at the setpoint samples: not flight-ready
         return finish(PlanStatus.NO_TRAJECTORY, f"setpoints break a vehicle limit: {e}")
     flown = candidate.position[:, : scene.dimension]
-    if not _keeps_clearance(scene, flown):
+    keeps = _keeps_clearance(scene, flown)
+    timings["setpoints"] = time.perf_counter() - t0
+    if not keeps:
         return finish(PlanStatus.UNSAFE, "the sampled setpoints break the clearance or the bounds")
     setpoints = candidate
     if settings.fly:

@@ -128,10 +128,9 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
     d = scene.dimension
     pts = x[:, :d]
     if scene.obstacles:
-        seg = apf.polyline_clearance(pts, scene.lo, scene.hi)
-        i_min = int(np.argmin(seg))
+        nearest, i_min = apf.path_min_clearance(pts, scene.lo, scene.hi, return_index=True)
         chord_err = float(np.max(np.linalg.norm(a[:, :d], axis=1))) * step ** 2 / 8
-        clearance = float(seg[i_min]) - chord_err
+        clearance = nearest - chord_err
         t_clear = float(t[i_min])
     else:
         clearance, t_clear = math.inf, 0.0

@@ -190,27 +190,6 @@ def _misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) 
     return ~hits.any(axis=1)
 
 
-def polyline_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
-    """The exact minimum signed distance of a polyline (segments included) to the boxes, metres.
-
-    Equal to :func:`apf.path_min_clearance`, cheaper on long paths: the exact segment test
-    (:func:`apf.segment_box_distance`) runs only on segments that may hold the minimum. With ``d_i`` the exact
-    point distances and ``m = min_i d_i`` (an upper bound of the answer), a segment of length ``L`` whose lower
-    bound ``(d_a + d_b - L) / 2`` (1-Lipschitz distance) exceeds ``m`` cannot hold it and is skipped; every
-    point's least adjacent segment has a lower bound at most ``m``, so the minimum is among the tested ones.
-    """
-    path = np.atleast_2d(np.asarray(path, dtype=float))
-    if len(lo) == 0:
-        return float("inf")
-    if len(path) < 3:
-        return apf.path_min_clearance(path, lo, hi)
-    d = apf.point_box_distance(path, lo, hi).min(axis=1)
-    m = float(d.min())
-    lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
-    cand = np.flatnonzero(lb <= m + 1e-9)
-    return float(apf.segment_box_distance(path[cand], path[cand + 1], lo, hi).min())
-
-
 def dedupe(path: np.ndarray) -> np.ndarray:
     """Drop consecutive repeated points."""
     if len(path) < 2:
@@ -260,7 +239,7 @@ def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner
     exactly at the goal is turned into the matching failure status."""
     path = dedupe(np.atleast_2d(np.asarray(path, dtype=float)))
     extras = dict(extras or {})
-    clearance = polyline_min_clearance(path, scene.lo, scene.hi) if len(scene.obstacles) else float("inf")
+    clearance = apf.path_min_clearance(path, scene.lo, scene.hi) if len(scene.obstacles) else float("inf")
     if status is PlannerStatus.OK:
         if not (np.array_equal(path[0], scene.start) and np.array_equal(path[-1], scene.goal)) or len(path) < 2:
             status = PlannerStatus.STUCK

@@ -76,3 +76,15 @@ def test_segment_distance_is_the_minimum_over_the_segment(box, a, b):
     assert exact <= sampled.min() + 1e-9                       # never above any sampled point
     step = np.linalg.norm(b - a) / 2000
     assert exact >= sampled.min() - step - 1e-9                # and attained within one sample step
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.sampled_from([2, 3, 10, 200]), d=st.sampled_from([2, 3]))
+def test_pruned_path_minimum_is_the_minimum_over_all_segments(seed, n, d):
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(0, 6, (5, d))
+    hi = lo + rng.uniform(0.2, 2.0, (5, d))
+    path = np.cumsum(rng.normal(scale=0.3, size=(n, d)), axis=0) + rng.uniform(0, 6, d)
+    every = polyline_clearance(path, lo, hi)
+    value, i = path_min_clearance(path, lo, hi, return_index=True)
+    assert value == every.min() and every[i] == value

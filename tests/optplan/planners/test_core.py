@@ -9,7 +9,7 @@ import pytest
 
 import apf
 from optplan.planners import MIPSettings, plan_path
-from optplan.planners._core import Evaluator, polyline_min_clearance
+from optplan.planners._core import Evaluator
 from tests.common import SCENES
 
 
@@ -50,14 +50,6 @@ def test_certified_segment_checks_agree_with_exact_geometry(scene_ev, clearance)
     keep = ev.segments_keep(a, b, clearance)
     assert np.array_equal(keep, exact)
     assert 0 < keep.sum() < len(keep)
-
-
-def test_pruned_minimum_clearance_is_the_exact_one(scene_ev):
-    scene, _ = scene_ev
-    rng = np.random.default_rng(4)
-    for n in (2, 3, 10, 200):
-        path = np.cumsum(rng.normal(scale=0.3, size=(n, scene.dimension)), axis=0) + _points(scene, 1, n)
-        assert polyline_min_clearance(path, scene.lo, scene.hi) == apf.path_min_clearance(path, scene.lo, scene.hi)
 
 
 def test_mip_shortcut_and_line_search():
