@@ -154,7 +154,7 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
     # the small per-point functions, from the apf's own U (SX, exact AD)
     p = ca.SX.sym("p", d)
     u = field.U(p)
-    c = ca.log(u) - log_u
+    c = ca.log(ca.fmax(u, 1e-300)) - log_u    # far from every box (or with none) U underflows to 0: no -inf
     c_fun = ca.Function("log_field", [p], [c], ["p"], ["c"])
     a, b = ca.SX.sym("a"), ca.SX.sym("b")
     h_fun = ca.Function("field_hess", [p, a, b], [ca.densify(ca.hessian(a * c + b * u, p)[0])],

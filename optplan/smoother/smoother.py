@@ -48,6 +48,9 @@ CACHE_SIZE = 8
 
 _CACHE: OrderedDict[tuple, dict[int, tuple[SmoothingProblem, ca.Function]]] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
+_SOLVE_LOCK = threading.Lock()
+"""A cached solver is shared by every Smoother of the same program, and a CasADi solver's work memory and stats
+are not safe across threads: a solve and the reading of its stats hold this lock."""
 
 
 def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> tuple:
@@ -273,14 +276,15 @@ class Smoother:
             ubg = np.concatenate([ub_field, np.full(N - 1, (s_max / h0) ** 2)])
             args = dict(x0=x0, p=problem.parameters(P0[0], P0[-1], h0, L0), lbx=lbx, ubx=ubx,
                         lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
-            t0 = time.perf_counter()
-            try:
-                sol = solver(**args)
-                error = None
-            except RuntimeError as e:      # some plugins raise on failure instead of reporting it
-                sol, error = None, str(e).strip().splitlines()[-1][:200] if str(e).strip() else repr(e)
-            solve_time += time.perf_counter() - t0
-            extras = self._stats(solver)
+            with _SOLVE_LOCK:
+                t0 = time.perf_counter()
+                try:
+                    sol = solver(**args)
+                    error = None
+                except RuntimeError as e:      # some plugins raise on failure instead of reporting it
+                    sol, error = None, str(e).strip().splitlines()[-1][:200] if str(e).strip() else repr(e)
+                solve_time += time.perf_counter() - t0
+                extras = self._stats(solver)
             iterations += int(extras.get("iter_count", 0) or 0)
             extras.update(rounds=rounds, samples_per_segment=k, relaxed_bounds=relaxed)
             if sol is None or not extras.get("success", False):

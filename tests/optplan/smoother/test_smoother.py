@@ -344,3 +344,42 @@ def test_grid_forest_converges_in_few_iterations():
     assert r.iterations <= 50
     assert apf.path_min_clearance(r.path, scene.lo, scene.hi) >= scene.clearance
     assert r.length_after_m < r.length_before_m and r.smoothness_after * 5 <= r.smoothness_before
+
+
+def test_threads_sharing_a_cached_program_get_the_same_answer():
+    """The cached solver is shared; solves from two threads must not corrupt each other."""
+    import threading
+
+    from optplan.planners import plan_path
+    from tests.common import SCENES
+
+    scene = apf.load_scene(SCENES / "paper-3d-blocked.yaml")
+    path = plan_path(scene, "sz").path
+    reference = smooth_path(scene, path)
+    results, errors = [], []
+
+    def work():
+        try:
+            for _ in range(4):
+                results.append(smooth_path(scene, path))
+        except Exception as e:  # noqa: BLE001 - collected and asserted on below
+            errors.append(e)
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join(timeout=120)
+    assert not errors and len(results) == 8
+    for r in results:
+        assert r.success and r.iterations == reference.iterations
+        np.testing.assert_allclose(r.path, reference.path, atol=1e-9)
+
+
+def test_scene_without_obstacles_is_smoothed():
+    scene = apf.scene_from_dict({"dimension": 3, "bounds": {"min": [0, 0, 0], "max": [10, 10, 5]},
+                                 "start": [1, 1, 1], "goal": [9, 8, 2], "clearance": 0.3, "obstacles": []})
+    zigzag = np.array([[1, 1, 1], [3, 4, 1.5], [5, 3, 1.2], [7, 7, 2.2], [9, 8, 2]], dtype=float)
+    result = smooth_path(scene, zigzag)
+    assert result.success, result.status
+    assert result.smoothness_after < result.smoothness_before / 5
