@@ -321,6 +321,9 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
                   vehicle=vehicle, source=source)
     from apf.geometry import point_box_distance  # local import: geometry imports this module
 
+    if np.linalg.norm(goal - start) < 1e-9:
+        raise SceneError(source, "goal", goal.tolist(), "is the start: there is nothing to plan")
+
     for key, p in (("start", start), ("goal", goal)):
         if np.any(p < bmin) or np.any(p > bmax):
             raise SceneError(source, key, p.tolist(), f"is outside the bounds {bmin.tolist()} .. {bmax.tolist()}")

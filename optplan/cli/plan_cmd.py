@@ -77,7 +77,9 @@ def _plan(args: argparse.Namespace) -> int:
     print(f"optplan plan: {line}; {stages}", file=sys.stderr)
     if "trajectory" in summary and summary["trajectory"].get("duration_s"):
         tr = summary["trajectory"]
-        print(f"optplan plan: trajectory {tr['duration_s']:.1f} s, min clearance {tr['min_clearance_m']:.3f} m "
+        clear = tr["min_clearance_m"]
+        clear = "no obstacles" if clear is None else f"{clear:.3f} m"
+        print(f"optplan plan: trajectory {tr['duration_s']:.1f} s, min clearance {clear} "
               f"(required {scene.clearance} m), feasible: {tr['feasible']}", file=sys.stderr)
     if result.flight is not None:
         fl = summary["flight"]

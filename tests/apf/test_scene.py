@@ -172,3 +172,8 @@ def test_lift_puts_2d_points_at_the_altitude():
     scene3 = scene_from_dict(GOOD)
     pts = np.ones((2, 3))
     assert scene3.lift(pts) is not None and np.array_equal(scene3.lift(pts), pts)
+
+
+def test_goal_equal_to_start_is_refused():
+    with pytest.raises(SceneError, match="goal.*is the start"):
+        scene_from_dict(with_("goal", [1, 1, 1.5]))

@@ -169,3 +169,13 @@ def test_solvers_command(capsys):
     assert main(["solvers", "--json"]) == 0
     found = json.loads(capsys.readouterr().out)
     assert "ipopt" in found["smoother"]["available"] and found["minsnap"]["default"] in found["minsnap"]["available"]
+
+
+def test_plan_without_obstacles(tmp_path, capsys):
+    scene = tmp_path / "open.yaml"
+    scene.write_text("dimension: 3\nbounds: {min: [0, 0, 0], max: [10, 10, 5]}\nstart: [1, 1, 1]\n"
+                     "goal: [9, 8, 2]\nclearance: 0.3\nobstacles: []\n")
+    assert main(["plan", str(scene), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["success"] and summary["smoothed"]["status"] == "ok"
+    assert "no obstacles" in capsys.readouterr().err
