@@ -580,9 +580,11 @@ class _Link:
                     self.open_loop = not (self.can_read and self.autopilot is not None)
                     if self.open_loop:
                         why = "cannot be read" if not self.can_read else "has not heard the autopilot (wait 0 s)"
-                        log.warning("%s %s: OPEN LOOP, no COMMAND_ACK is awaited: %s, then the trajectory on a "
-                                    "fixed schedule, whatever PX4 answers", self.name, why,
-                                    "arm right after OFFBOARD" if self.settings.arm else "OFFBOARD")
+                        log.warning("%s %s: OPEN LOOP, no COMMAND_ACK is awaited: OFFBOARD, then the trajectory on "
+                                    "a fixed schedule, whatever PX4 answers", self.name, why)
+                        if self.settings.arm:   # arming needs PX4's acceptance of OFFBOARD, which cannot be known
+                            log.error("%s: not arming in open loop: arm only where PX4's COMMAND_ACK can be read",
+                                      self.name)
                 if self.open_loop:
                     continue
                 answered, n = self.await_ack(ev.command)
@@ -606,6 +608,8 @@ class _Link:
                 self._send_setpoint(ev.message, due, resumed)
                 if ev.sample == 0:
                     self.trajectory_start = due - (ev.time_s - t0)
+            elif ev.kind == "arm" and self.open_loop:
+                continue                # never armed without OFFBOARD accepted (see above)
             else:
                 self.send(ev.kind, ev.message, due if resumed is None else max(due, resumed))
         self.poll()

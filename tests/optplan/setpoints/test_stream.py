@@ -378,8 +378,9 @@ class TimedSink:
 
 @pytest.mark.parametrize("sink", ["write-only", "udp-wait-0"])
 def test_open_loop_keeps_the_fixed_schedule_and_warns(short, caplog, pymavlink_defaults, sink):
-    """A connection that cannot be read, or wait_heartbeat_s = 0 with no autopilot heard: OFFBOARD and arm at
-    preroll_s, the trajectory at preroll_s + start_delay_s, as planned; a warning and the report say so."""
+    """A connection that cannot be read, or wait_heartbeat_s = 0 with no autopilot heard: OFFBOARD at preroll_s,
+    the trajectory at preroll_s + start_delay_s, as planned; a warning and the report say so; never the arm
+    command, even when asked for, since PX4's acceptance of OFFBOARD cannot be known."""
     settings = StreamSettings(wait_heartbeat_s=0, arm=True, preroll_s=1.1, start_delay_s=0.1, hold_s=0.1)
     rx = None
     if sink == "write-only":
@@ -401,12 +402,12 @@ def test_open_loop_keeps_the_fixed_schedule_and_warns(short, caplog, pymavlink_d
     sps, cmds, _ = _split(received)
     planned = plan_stream(short, settings)
     assert len(sps) == report.setpoints_sent == sum(e.kind == "setpoint" for e in planned)
-    assert [msg.command for _, msg in cmds] == [176, 400]
+    assert [msg.command for _, msg in cmds] == [176]
     t_start = sps[0][0]
-    assert cmds[0][0] - t_start == pytest.approx(1.1, abs=0.02) and cmds[1][0] - cmds[0][0] < 0.005
+    assert cmds[0][0] - t_start == pytest.approx(1.1, abs=0.02)
     assert report.trajectory_start_s == pytest.approx(1.2, abs=1e-6)
-    assert report.acks == ((("set_mode", "unread"), ("arm", "unread")) if rx is None else
-                           (("set_mode", "no-ack"), ("arm", "no-ack")))
+    assert report.acks == ((("set_mode", "unread"),) if rx is None else (("set_mode", "no-ack"),))
+    assert "not arming in open loop" in caplog.text
 
 
 def test_arm_only_when_asked(short):
@@ -457,8 +458,8 @@ def test_write_only_sink_cannot_wait_nor_read_acks(short):
     conn = InterruptAfter(10_000)
     report = stream_setpoints(short, conn, StreamSettings(wait_heartbeat_s=0, arm=True, preroll_s=1.1,
                                                           start_delay_s=0.0, hold_s=0.0))
-    assert report.acks == (("set_mode", "unread"), ("arm", "unread")) and not report.interrupted
-    assert report.open_loop
+    assert report.acks == (("set_mode", "unread"),) and not report.interrupted    # no arm without an ACK
+    assert report.open_loop and "arm" not in report.commands_sent
 
 
 def test_stream_refuses_bad_input(short):
