@@ -255,7 +255,7 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         from optplan.fly import fly
 
         log.info("flying the trajectory in RotorPy")
-        flight = fly(snapped.trajectory, scene, vehicle)
+        flight = fly(snapped.trajectory, scene, vehicle, yaw_samples=(setpoints.t, setpoints.yaw))
         timings["flight"] = flight.build_time_s + flight.solve_time_s
         if not flight.success:      # not flight-ready after all: no setpoints
             setpoints = None

@@ -45,7 +45,7 @@ def _resolve_vehicle(vehicle: VehicleProfile | str | None, scene: Scene) -> Vehi
 
 
 def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | None = None,
-        settings: FlightSettings | None = None) -> FlightResult:
+        settings: FlightSettings | None = None, *, yaw_samples: tuple[Any, Any] | None = None) -> FlightResult:
     """Fly ``trajectory`` in RotorPy among the scene's obstacles and report how it went.
 
     The vehicle model is RotorPy's parameter set scaled to the profile (mass, thrust range; see
@@ -68,6 +68,9 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     vehicle : VehicleProfile or str, optional
         A profile or a profile name / YAML file; default the scene's, else ``px4-default``.
     settings : FlightSettings, optional
+    yaw_samples : (t, yaw), optional
+        The yaw PX4 is sent (e.g. ``(setpoints.t, setpoints.yaw)``, rad): flown instead of ``settings.yaw``, so
+        the flight is judged on the reference the autopilot receives.
 
     Returns
     -------
@@ -103,7 +106,7 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     t0 = time.perf_counter()
     params = rotorpy_params(profile, settings.base_model)
     world = rotorpy_world(scene, settings)
-    reference = RotorpyTrajectory(trajectory, settings)
+    reference = RotorpyTrajectory(trajectory, settings, yaw_samples=yaw_samples)
     start = reference.update(0.0)
     initial_state = {
         "x": np.asarray(start["x"], dtype=float), "v": np.asarray(start["x_dot"], dtype=float),

@@ -167,16 +167,29 @@ class RotorpyTrajectory:
     trajectory : Trajectory
     settings : FlightSettings, optional
         Uses ``yaw``, ``hover_speed_mps`` and ``yaw_smoothing_s``.
+    yaw_samples : (t, yaw), optional
+        Yaw samples (s, rad) to follow instead, e.g. the setpoints' (already rate-limited): unwrapped and
+        interpolated by a C2 cubic spline, whose derivatives are ``yaw_dot`` and ``yaw_ddot``.
     """
 
-    def __init__(self, trajectory: Trajectory, settings: FlightSettings | None = None):
+    def __init__(self, trajectory: Trajectory, settings: FlightSettings | None = None,
+                 yaw_samples: tuple[Any, Any] | None = None):
         if not isinstance(trajectory, Trajectory):
             raise InputError("RotorpyTrajectory", "trajectory", type(trajectory).__name__,
                              "expected an optplan.trajectory.Trajectory")
         self.trajectory = trajectory
         self.settings = settings or FlightSettings()
         self._spline = None
-        if self.settings.yaw == "velocity":
+        if yaw_samples is not None:
+            from scipy.interpolate import CubicSpline
+
+            t_s, yaw_s = (np.asarray(a, dtype=float).reshape(-1) for a in yaw_samples)
+            if t_s.shape != yaw_s.shape or t_s.size < 2 or np.any(np.diff(t_s) <= 0) or not np.all(
+                    np.isfinite(yaw_s)):
+                raise InputError("RotorpyTrajectory", "yaw_samples", f"{t_s.size} samples",
+                                 "expected increasing times and finite yaws of the same length (>= 2)")
+            self._spline = CubicSpline(t_s, np.unwrap(yaw_s))
+        elif self.settings.yaw == "velocity":
             self._spline = self._fit_yaw()
 
     def _fit_yaw(self):

@@ -92,3 +92,18 @@ def test_zero_yaw_and_vertical_motion():
 def test_wrapper_rejects_other_objects():
     with pytest.raises(InputError, match="Trajectory"):
         RotorpyTrajectory(np.zeros((3, 3)))
+
+
+def test_wrapper_follows_given_yaw_samples_like_the_setpoints():
+    """With the setpoints' yaw, the simulator flies the heading PX4 is sent (here look-at, rate-limited)."""
+    from optplan.setpoints import YawSettings, sample_setpoints
+    from optplan.vehicle import load_vehicle
+
+    traj = curve(6.0)
+    sp = sample_setpoints(traj, 50.0, YawSettings(mode="look-at", target=(0.0, 5.0, 1.0)), load_vehicle("intel-aero"))
+    wrapper = RotorpyTrajectory(traj, yaw_samples=(sp.t, sp.yaw))
+    yaw, yaw_dot, _ = wrapper.yaw(sp.t)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (yaw - sp.yaw))), 0.0, atol=1e-9)   # through every sample
+    assert np.max(np.abs(yaw_dot)) <= np.radians(60.0) * 1.05                            # intel-aero's yaw rate
+    with pytest.raises(InputError):
+        RotorpyTrajectory(traj, yaw_samples=(sp.t, sp.yaw[:-1]))
