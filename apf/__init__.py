@@ -19,7 +19,7 @@ from apf.scene import Box, Scene, load_scene, scene_from_dict, scene_from_rotorp
 
 __all__ = [
     "ApfError", "ArgumentError", "Box", "Field", "SafeZone", "Scene", "SceneError", "corner_level", "face_distance",
-    "face_level", "inside_bounds", "load_scene", "path_collides", "path_min_clearance", "plot_scene",
+    "face_level", "inside_bounds", "load_scene", "path_collides", "path_length", "path_min_clearance", "plot_scene",
     "point_box_distance", "polyline_clearance", "scene_from_dict", "scene_from_rotorpy_world",
     "segment_box_distance",
 ]

@@ -9,8 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["point_box_distance", "segment_box_distance", "polyline_clearance", "path_min_clearance",
+__all__ = ["path_length", "point_box_distance", "segment_box_distance", "polyline_clearance", "path_min_clearance",
            "path_collides", "inside_bounds"]
+
+
+def path_length(path: np.ndarray) -> float:
+    """Length of a polyline ``(n, d)``, metres (0 for fewer than two points)."""
+    path = np.asarray(path, dtype=float)
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
 
 
 def point_box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

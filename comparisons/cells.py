@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from apf import Scene, inside_bounds, path_min_clearance, scene_from_dict
+from apf import Scene, inside_bounds, path_length, path_min_clearance, scene_from_dict
 from comparisons.suite import Method
 
 __all__ = ["Cell", "run_cell", "peer_available"]
@@ -71,10 +71,6 @@ def peer_available(name: str) -> bool:
     return True
 
 
-def _length(path: np.ndarray) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
-
-
 def _compact(points: np.ndarray | None) -> str:
     """At most ``_STORED_POINTS`` points (endpoints kept), millimetres, as compact JSON."""
     if points is None or len(points) == 0:
@@ -91,7 +87,7 @@ def _path_metrics(scene: Scene, path: np.ndarray) -> dict[str, Any]:
 
     path = np.asarray(path, dtype=float)
     clear = path_min_clearance(path, scene.lo, scene.hi) if scene.obstacles else math.inf
-    return {"path_points": len(path), "path_length_m": _length(path), "min_clearance_m": clear,
+    return {"path_points": len(path), "path_length_m": path_length(path), "min_clearance_m": clear,
             "smoothness": bending_energy(resample(path, _SMOOTHNESS_POINTS)) if len(path) > 1 else 0.0,
             "path": _compact(path)}
 
@@ -146,7 +142,7 @@ def _run_optplan(scene: Scene, method: Method) -> dict[str, Any]:
         "solve_time_s": sum(float(s.solve_time_s) for s in stages),
         "planner_time_s": res.timings_s.get("planner", ""), "smoother_time_s": res.timings_s.get("smoother", ""),
         "minsnap_time_s": res.timings_s.get("minsnap", ""), "iterations": res.planner.iterations,
-        "planner_length_m": _length(res.planner.path),
+        "planner_length_m": path_length(res.planner.path),
         "method_used": res.planner.method,
     }
     row.update(_path_metrics(scene, res.final_path))

@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apf import SafeZone, Scene, inside_bounds, load_scene, path_min_clearance
+from apf import SafeZone, Scene, inside_bounds, load_scene, path_length, path_min_clearance
 from optplan._io import atomic_write
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
@@ -144,7 +144,7 @@ class PlanResult:
             "reason": self.reason, "planner": p.method, "planner_requested": p.planner,
             "scene_file": self.scene.source, "vehicle": self.vehicle.name,
             "clearance_m": self.scene.clearance, "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
-            "path": {"points": int(len(p.path)), "length_m": _length(p.path), "min_clearance_m": p.min_clearance_m,
+            "path": {"points": int(len(p.path)), "length_m": path_length(p.path), "min_clearance_m": p.min_clearance_m,
                      "status": p.status.value, "iterations": p.iterations, "field_evaluations": p.field_evaluations},
         }
         if self.smoother is not None:
@@ -268,10 +268,6 @@ def _keeps_clearance(scene: Scene, path: np.ndarray, tol: float = 1e-6) -> bool:
     if not inside_bounds(path, scene.bounds_min, scene.bounds_max):
         return False
     return not scene.obstacles or path_min_clearance(path, scene.lo, scene.hi) >= scene.clearance - tol
-
-
-def _length(path: np.ndarray) -> float:
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
 
 
 def _jsonable(x: Any) -> Any:

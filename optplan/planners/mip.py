@@ -90,7 +90,7 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
                 if bad.size == 0:
                     status, detail = PlannerStatus.OK, ""
                     if s.shortcut:
-                        extras["points_length_m"] = float(np.sum(np.linalg.norm(np.diff(P, axis=0), axis=1)))
+                        extras["points_length_m"] = apf.path_length(P)
                         extras["points"] = len(P)
                         P = shortcut(ev, P, c)
                     break

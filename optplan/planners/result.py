@@ -7,6 +7,8 @@ from enum import StrEnum
 
 import numpy as np
 
+import apf
+
 __all__ = ["PlannerStatus", "PlannerResult"]
 
 
@@ -73,4 +75,4 @@ class PlannerResult:
     @property
     def length_m(self) -> float:
         """Length of the polyline, metres."""
-        return float(np.sum(np.linalg.norm(np.diff(self.path, axis=0), axis=1)))
+        return apf.path_length(self.path)

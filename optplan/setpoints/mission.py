@@ -203,8 +203,7 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolera
 
 
 def _mean_speed(sp: Setpoints) -> float:
-    length = float(np.linalg.norm(np.diff(sp.position, axis=0), axis=1).sum())
-    return length / sp.duration if sp.duration > 0 else 0.0
+    return apf.path_length(sp.position) / sp.duration if sp.duration > 0 else 0.0
 
 
 def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,

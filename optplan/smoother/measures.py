@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from apf import path_length
+
 __all__ = ["bending_energy", "path_length", "resample"]
-
-
-def path_length(path: np.ndarray) -> float:
-    """Length of a polyline ``(n, d)``, metres."""
-    path = np.asarray(path, dtype=float)
-    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
 
 
 def bending_energy(path: np.ndarray) -> float:
