@@ -9,6 +9,7 @@ from apf.field import Field
 from apf.geometry import (
                           inside_bounds,
                           path_collides,
+                          path_length,
                           path_min_clearance,
                           point_box_distance,
                           polyline_clearance,
