@@ -182,8 +182,9 @@ def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # no
     assert rc == 0 and "done: autopilot 1/1 after" in out and "acks set_mode accepted after 0.0" in out
     assert "trajectory started at 1.1" in out and "OPEN LOOP" not in out
     kinds = [m.get_type() for _, m in rx.received]
-    # 55 preroll + 76 trajectory + 10 hold, and one or two periods held until the OFFBOARD ACK
-    assert 55 + 76 + 10 + 1 <= kinds.count("SET_POSITION_TARGET_LOCAL_NED") <= 55 + 76 + 10 + 2
+    # 55 preroll + 76 trajectory + 10 hold, and up to two periods held until the OFFBOARD ACK (none when the ACK
+    # arrives before the next setpoint is due)
+    assert 55 + 76 + 10 <= kinds.count("SET_POSITION_TARGET_LOCAL_NED") <= 55 + 76 + 10 + 2
     assert kinds.count("COMMAND_LONG") == 1
 
 
