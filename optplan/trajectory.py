@@ -33,6 +33,9 @@ VERSION = 1
 
 _STATE_NAMES = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
 
+_GROUPED_MIN_SAMPLES = 24
+"""Samples per segment (on average) from which :meth:`Trajectory.derivatives` evaluates segment by segment."""
+
 
 def derivative_factors(n_coeffs: int, order: int) -> np.ndarray:
     """Factors of the ``order``-th derivative of the monomials ``tau^j``, ``j = 0..n_coeffs-1``.
@@ -154,7 +157,18 @@ class Trajectory:
         T = self.durations[seg]
         tau = np.clip((t - self._times[seg]) / T, 0.0, 1.0)
         n = self.coeffs.shape[2]
-        powers = tau[:, None] ** np.arange(n)[None, :]          # tau^0 .. tau^(n-1)
+        powers = np.empty((t.size, n))                          # tau^0 .. tau^(n-1)
+        powers[:, 0] = 1.0
+        for k in range(1, n):
+            np.multiply(powers[:, k - 1], tau, out=powers[:, k])
+        ordered = bool(np.all(seg[1:] >= seg[:-1]))
+        if ordered:   # times in order (the usual case): the segments' runs from the changes of segment
+            starts = np.concatenate([[0], np.flatnonzero(seg[1:] != seg[:-1]) + 1])
+            used, count = seg[starts], np.diff(np.append(starts, seg.size))
+        else:
+            used, count = np.unique(seg, return_counts=True)
+        if t.size >= _GROUPED_MIN_SAMPLES * used.size:
+            return self._derivatives_grouped(powers, seg, used, count, orders, ordered)
         C = self.coeffs[seg]                                    # (samples, 3, n)
         out = []
         for order in orders:
@@ -162,6 +176,38 @@ class Trajectory:
             basis = fac[None, :] * powers[:, : n - order]
             out.append(np.einsum("nk,nak->na", basis, C[:, :, order:]) / T[:, None] ** order)
         return out
+
+    def _derivatives_grouped(self, powers: np.ndarray, seg: np.ndarray, used: np.ndarray, count: np.ndarray,
+                             orders: tuple[int, ...], ordered: bool) -> list[np.ndarray]:
+        """:meth:`derivatives` with many samples per segment: one matrix product per segment.
+
+        Per segment ``i``, ``M_i[m, (o, a)] = fac_o[m + o] c_(i, a, m + o) / T_i^o`` (zero where ``m + o``
+        exceeds the degree), so the samples of segment ``i`` give ``powers @ M_i`` for every order and axis at
+        once. ``used`` and ``count`` are the segments with samples and their numbers of samples, in segment order;
+        samples out of time order (``ordered`` false) are grouped by segment and put back.
+        """
+        n = self.coeffs.shape[2]
+        R = len(orders)
+        M = np.zeros((used.size, n, R, 3))
+        c = self.coeffs[used].transpose(0, 2, 1)                # (used, n, 3): power, axis
+        T = self.durations[used]
+        for q, order in enumerate(orders):
+            fac = derivative_factors(n, order)[order:]
+            M[:, : n - order, q, :] = fac[None, :, None] * c[:, order:, :] / T[:, None, None] ** order
+        M = M.reshape(used.size, n, 3 * R)
+        perm = None if ordered else np.argsort(seg, kind="stable")
+        P = powers if ordered else powers[perm]
+        res = np.empty((seg.size, 3 * R))
+        ends = np.cumsum(count)
+        start = 0
+        for g, end in enumerate(ends):
+            np.matmul(P[start:end], M[g], out=res[start:end])
+            start = end
+        if perm is not None:
+            back = np.empty_like(res)
+            back[perm] = res
+            res = back
+        return [res[:, 3 * q: 3 * q + 3] for q in range(R)]
 
     def state(self, t: Any) -> dict[str, np.ndarray]:
         """Flat outputs at times ``t`` under RotorPy's names: ``x, x_dot, x_ddot, x_dddot, x_ddddot``, each (n, 3)."""

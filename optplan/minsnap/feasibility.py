@@ -95,15 +95,18 @@ def flat_outputs(acc: np.ndarray, jerk: np.ndarray, hover_thrust: float) -> dict
 
     Returns ``thrust`` (normalised), ``tilt_deg`` and ``body_rate_deg`` (deg/s), each ``(n,)``.
     """
-    f = np.asarray(acc, dtype=float) + np.array([0.0, 0.0, GRAVITY])
-    fn = np.linalg.norm(f, axis=1)
-    safe = np.maximum(fn, 1e-9)
-    zb = f / safe[:, None]
+    acc = np.asarray(acc, dtype=float)
     j = np.asarray(jerk, dtype=float)
-    h = j - np.sum(zb * j, axis=1)[:, None] * zb
+    fx, fy, fz = acc[:, 0], acc[:, 1], acc[:, 2] + GRAVITY
+    fn = np.sqrt(fx * fx + fy * fy + fz * fz)
+    safe = np.maximum(fn, 1e-9)
+    zx, zy, zz = fx / safe, fy / safe, fz / safe
+    jx, jy, jz = j[:, 0], j[:, 1], j[:, 2]
+    dot = zx * jx + zy * jy + zz * jz
+    hx, hy, hz = jx - dot * zx, jy - dot * zy, jz - dot * zz
     return {"thrust": hover_thrust * fn / GRAVITY,
-            "tilt_deg": np.degrees(np.arccos(np.clip(zb[:, 2], -1.0, 1.0))),
-            "body_rate_deg": np.degrees(np.linalg.norm(h, axis=1) / safe)}
+            "tilt_deg": np.degrees(np.arccos(np.clip(zz, -1.0, 1.0))),
+            "body_rate_deg": np.degrees(np.sqrt(hx * hx + hy * hy + hz * hz) / safe)}
 
 
 def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfile,
@@ -126,10 +129,15 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
     step = traj.duration / (n - 1)
     x, v, a, j = traj.derivatives(t, (0, 1, 2, 3))
     d = scene.dimension
+    vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+    a_x, a_y, a_z = a[:, 0], a[:, 1], a[:, 2]
+    speed_xy2, acc_xy2 = vx * vx + vy * vy, a_x * a_x + a_y * a_y
+    speed_xy, acc_xy = np.sqrt(speed_xy2), np.sqrt(acc_xy2)
+    acc_norm = np.sqrt(acc_xy2 + a_z * a_z)
     pts = x[:, :d]
     if scene.obstacles:
         nearest, i_min = apf.path_min_clearance(pts, scene.lo, scene.hi, return_index=True)
-        chord_err = float(np.max(np.linalg.norm(a[:, :d], axis=1))) * step ** 2 / 8
+        chord_err = float(np.max(acc_norm if d == 3 else acc_xy)) * step ** 2 / 8
         clearance = nearest - chord_err
         t_clear = float(t[i_min])
     else:
@@ -146,17 +154,15 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
         edge = scene.bounds_max[ax] if side == ">" else scene.bounds_min[ax]
         exit_note = f" at t={t_exit:.2f} s ({'xyz'[ax]} {pts[i_out, ax]:.4f} {side} {edge:.4g} m)"
 
-    speed_xy = np.linalg.norm(v[:, :2], axis=1)
-    acc_xy = np.linalg.norm(a[:, :2], axis=1)
-    jn = np.linalg.norm(j, axis=1)
+    jn = np.sqrt(j[:, 0] * j[:, 0] + j[:, 1] * j[:, 1] + j[:, 2] * j[:, 2])
     flat = flat_outputs(a, j, vehicle.hover_thrust)
     values = {
         "speed_xy": (speed_xy, vehicle.max_speed_xy, "speed xy", "m/s"),
-        "speed_up": (np.maximum(v[:, 2], 0), vehicle.max_speed_up, "speed up", "m/s"),
-        "speed_down": (np.maximum(-v[:, 2], 0), vehicle.max_speed_down, "speed down", "m/s"),
+        "speed_up": (np.maximum(vz, 0), vehicle.max_speed_up, "speed up", "m/s"),
+        "speed_down": (np.maximum(-vz, 0), vehicle.max_speed_down, "speed down", "m/s"),
         "accel_xy": (acc_xy, vehicle.max_accel_xy, "accel xy", "m/s^2"),
-        "accel_up": (np.maximum(a[:, 2], 0), vehicle.max_accel_up, "accel up", "m/s^2"),
-        "accel_down": (np.maximum(-a[:, 2], 0), vehicle.max_accel_down, "accel down", "m/s^2"),
+        "accel_up": (np.maximum(a_z, 0), vehicle.max_accel_up, "accel up", "m/s^2"),
+        "accel_down": (np.maximum(-a_z, 0), vehicle.max_accel_down, "accel down", "m/s^2"),
         "jerk": (jn, vehicle.max_jerk, "jerk", "m/s^3"),
         "thrust_max": (flat["thrust"], vehicle.max_thrust, "thrust", ""),
         "tilt": (flat["tilt_deg"], vehicle.max_tilt_deg, "tilt", "deg"),
@@ -181,15 +187,15 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
     moving = speed_xy > 0.5
     yaw_rate = np.zeros(1)
     if np.any(moving):
-        cross = v[moving, 0] * a[moving, 1] - v[moving, 1] * a[moving, 0]
-        yaw_rate = np.degrees(np.abs(cross) / speed_xy[moving] ** 2)
+        cross = vx[moving] * a_y[moving] - vy[moving] * a_x[moving]
+        yaw_rate = np.degrees(np.abs(cross) / speed_xy2[moving])
     return FeasibilityReport(
         feasible=not violations, violations=tuple(violations), duration_s=traj.duration,
         min_clearance_m=clearance, min_clearance_t_s=t_clear, inside_bounds=inside,
-        max_speed_mps=float(np.max(np.linalg.norm(v, axis=1))), max_speed_xy_mps=float(speed_xy.max()),
-        max_speed_up_mps=float(max(v[:, 2].max(), 0)), max_speed_down_mps=float(max(-v[:, 2].min(), 0)),
-        max_accel_mps2=float(np.max(np.linalg.norm(a, axis=1))), max_accel_xy_mps2=float(acc_xy.max()),
-        max_accel_up_mps2=float(max(a[:, 2].max(), 0)), max_accel_down_mps2=float(max(-a[:, 2].min(), 0)),
+        max_speed_mps=float(np.sqrt(np.max(speed_xy2 + vz * vz))), max_speed_xy_mps=float(speed_xy.max()),
+        max_speed_up_mps=float(max(vz.max(), 0)), max_speed_down_mps=float(max(-vz.min(), 0)),
+        max_accel_mps2=float(acc_norm.max()), max_accel_xy_mps2=float(acc_xy.max()),
+        max_accel_up_mps2=float(max(a_z.max(), 0)), max_accel_down_mps2=float(max(-a_z.min(), 0)),
         max_jerk_mps3=float(jn.max()), min_thrust=float(flat["thrust"].min()),
         max_thrust=float(flat["thrust"].max()), max_tilt_deg=float(flat["tilt_deg"].max()),
         max_body_rate_deg=float(flat["body_rate_deg"].max()), max_yaw_rate_deg=float(yaw_rate.max()),

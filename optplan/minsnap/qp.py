@@ -18,7 +18,6 @@ import functools
 import logging
 import math
 import time
-from dataclasses import dataclass
 from enum import StrEnum
 
 import cvxpy as cp
@@ -94,21 +93,83 @@ def available_qp_solvers() -> tuple[str, ...]:
     return (ACTIVE_SET, OSQP_DIRECT) + tuple(s for s in _QP_CAPABLE if s in installed and s != "OSQP")
 
 
-@dataclass
-class _Rows:
-    """Inequality rows ``sum_a w[a] * B_order(tau) c_(seg, a) <= rhs_unit * limit * T_seg^order (+ offset)``."""
-
-    seg: list
-    order: list
-    tau: list
-    w: list
-    scale: list      # multiplies T_seg^order on the right-hand side
-    offset: list     # added to the right-hand side (corridor and bounds, order 0)
-
-
 def _polygon(m: int) -> np.ndarray:
     ang = 2 * np.pi * (np.arange(m) + 0.5) / m
     return np.stack([np.cos(ang), np.sin(ang)], axis=1)
+
+
+def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray, bounds_max: np.ndarray,
+                     dimension: int, vehicle: VehicleProfile, polygon_sides: int, limit_jerk: bool):
+    """The inequality rows of :class:`SnapQP`, built family by family with array operations.
+
+    Row ``r`` reads ``W[r] . B_order[r](taus[tau_idx[r]]) c_seg[r] <= scale[r] T_seg[r]^order[r] + offset[r]``
+    (before normalisation). Order of the rows: corridor (per segment, per half-space, per sample), position
+    bounds (per axis: upper, lower), then for velocity and acceleration the polygon sides and the vertical
+    limits (up, down; 3-D only), then the jerk box (per axis: +, -); a limit family holds every segment and
+    sample, segment-major.
+
+    Parameters
+    ----------
+    S : int
+        Number of segments.
+    taus : array, shape (samples,)
+        Normalised sample times in ``(0, 1]``.
+    corridor : sequence of (N, e)
+        Per segment, half-spaces ``N p <= e`` with ``N`` of shape ``(m_i, dimension)``.
+    bounds_min, bounds_max : array
+        Position bounds (first ``dimension`` entries used).
+    dimension : int
+        2 or 3.
+    vehicle : VehicleProfile
+    polygon_sides : int
+    limit_jerk : bool
+
+    Returns
+    -------
+    seg, order, tau_idx : int arrays, shape (R,)
+    W : array, shape (R, 3)
+        Axis weights.
+    scale, offset : arrays, shape (R,)
+    """
+    ns = taus.size
+    # corridor: every half-space of segment i at every sample of segment i
+    counts = np.array([np.shape(e)[0] for _, e in corridor], dtype=int)
+    if counts.sum():
+        Nc = np.zeros((int(counts.sum()), 3))
+        Nc[:, :dimension] = np.concatenate([np.asarray(N, dtype=float).reshape(-1, dimension) for N, _ in corridor])
+        ec = np.concatenate([np.asarray(e, dtype=float).reshape(-1) for _, e in corridor])
+    else:
+        Nc, ec = np.zeros((0, 3)), np.zeros(0)
+    cseg = np.repeat(np.arange(counts.size), counts)
+    c_seg = np.repeat(cseg, ns)
+    c_tau = np.tile(np.arange(ns), cseg.size)
+    # limit families: (order, axis weights, right-hand side scale, offset), each over every segment and sample
+    eye = np.eye(3)
+    fam: list[tuple[int, np.ndarray, float, float]] = []
+    for a in range(dimension):
+        fam += [(0, eye[a], 0.0, float(bounds_max[a])), (0, -eye[a], 0.0, -float(bounds_min[a]))]
+    poly = _polygon(polygon_sides)
+    shrink = math.cos(math.pi / polygon_sides)
+    for order, lim_xy, up, down in ((1, vehicle.max_speed_xy, vehicle.max_speed_up, vehicle.max_speed_down),
+                                    (2, vehicle.max_accel_xy, vehicle.max_accel_up, vehicle.max_accel_down)):
+        fam += [(order, np.array([h[0], h[1], 0.0]), lim_xy * shrink, 0.0) for h in poly]
+        if dimension == 3:
+            fam += [(order, eye[2], up, 0.0), (order, -eye[2], down, 0.0)]
+    if limit_jerk:
+        jl = vehicle.max_jerk / math.sqrt(3)
+        fam += [(3, sgn * eye[a], jl, 0.0) for a in range(dimension) for sgn in (1.0, -1.0)]
+    F, k = len(fam), S * ns
+    f_order = np.array([f[0] for f in fam], dtype=int)
+    f_w = np.array([f[1] for f in fam], dtype=float).reshape(F, 3)
+    f_scale = np.array([f[2] for f in fam], dtype=float)
+    f_offset = np.array([f[3] for f in fam], dtype=float)
+    seg = np.concatenate([c_seg, np.tile(np.repeat(np.arange(S), ns), F)])
+    tau_idx = np.concatenate([c_tau, np.tile(np.arange(ns), S * F)])
+    order = np.concatenate([np.zeros(c_seg.size, dtype=int), np.repeat(f_order, k)])
+    W = np.concatenate([np.repeat(Nc, ns, axis=0), np.repeat(f_w, k, axis=0)])
+    scale = np.concatenate([np.zeros(c_seg.size), np.repeat(f_scale, k)])
+    offset = np.concatenate([np.repeat(ec, ns), np.repeat(f_offset, k)])
+    return seg, order, tau_idx, W, scale, offset
 
 
 class SnapQP:
@@ -144,65 +205,25 @@ class SnapQP:
         self.P = sp.kron(sp.diags(w), sp.csr_matrix(snap_gram(n)), format="csc")
         self.P = (self.P + self.P.T) / 2
         taus = np.linspace(0.0, 1.0, samples + 1)[1:]
-        rows = _Rows([], [], [], [], [], [])
-
-        def add(seg, order, tau, wts, scale, offset):
-            rows.seg.append(seg)
-            rows.order.append(order)
-            rows.tau.append(tau)
-            rows.w.append(wts)
-            rows.scale.append(scale)
-            rows.offset.append(offset)
-
-        segs = np.repeat(np.arange(S), samples)
-        tt = np.tile(taus, S)
-        k = segs.size
-        eye = np.eye(3)
-        # corridor
-        for i, (N, e) in enumerate(corridor):
-            for r_ in range(N.shape[0]):
-                wv = np.zeros(3)
-                wv[:dimension] = N[r_]
-                add(np.full(samples, i), 0, taus, np.tile(wv, (samples, 1)), np.zeros(samples),
-                    np.full(samples, e[r_]))
-        # bounds (position)
-        for a in range(dimension):
-            add(segs, 0, tt, np.tile(eye[a], (k, 1)), np.zeros(k), np.full(k, bounds_max[a]))
-            add(segs, 0, tt, np.tile(-eye[a], (k, 1)), np.zeros(k), np.full(k, -bounds_min[a]))
-        poly = _polygon(polygon_sides)
-        shrink = math.cos(math.pi / polygon_sides)
-        for order, lim_xy, up, down in ((1, vehicle.max_speed_xy, vehicle.max_speed_up, vehicle.max_speed_down),
-                                        (2, vehicle.max_accel_xy, vehicle.max_accel_up, vehicle.max_accel_down)):
-            for h in poly:
-                add(segs, order, tt, np.tile([h[0], h[1], 0.0], (k, 1)), np.full(k, lim_xy * shrink), np.zeros(k))
-            if dimension == 3:
-                add(segs, order, tt, np.tile(eye[2], (k, 1)), np.full(k, up), np.zeros(k))
-                add(segs, order, tt, np.tile(-eye[2], (k, 1)), np.full(k, down), np.zeros(k))
-        if limit_jerk:
-            for a in range(dimension):
-                for sgn in (1.0, -1.0):
-                    add(segs, 3, tt, np.tile(sgn * eye[a], (k, 1)), np.full(k, vehicle.max_jerk / math.sqrt(3)),
-                        np.zeros(k))
-        seg = np.concatenate([np.broadcast_to(s_, np.shape(t_)) for s_, t_ in zip(rows.seg, rows.tau, strict=True)])
-        order = np.concatenate([np.full(np.size(t_), o) for o, t_ in zip(rows.order, rows.tau, strict=True)])
-        tau = np.concatenate(rows.tau)
-        W = np.concatenate(rows.w)
-        self._scale = np.concatenate(rows.scale)
-        self._offset = np.concatenate(rows.offset)
+        rows = _inequality_rows(S, taus, corridor, bounds_min, bounds_max, dimension, vehicle, polygon_sides,
+                                limit_jerk)
+        seg, order, tau_idx, W, self._scale, self._offset = rows
         self._order = order
         self._seg = seg
-        R = tau.size
-        B = np.zeros((R, n))
-        for o in np.unique(order):
-            sel = order == o
-            B[sel] = basis(tau[sel], n, int(o))
-        norm = np.linalg.norm(B, axis=1) * np.linalg.norm(W, axis=1)
+        R = seg.size
+        # the basis rows: one per (order, sample), looked up per row
+        orders = int(order.max()) + 1 if R else 1
+        Bu = np.stack([basis(taus, n, o) for o in range(orders)])                    # (orders, samples, n)
+        B = Bu[order, tau_idx]                                                         # (R, n)
+        norm = np.linalg.norm(Bu, axis=2)[order, tau_idx] * np.sqrt(np.einsum("ra,ra->r", W, W))
         self._rownorm = np.where(norm > 0, norm, 1.0)
         vals = (W[:, :, None] * B[:, None, :]) / self._rownorm[:, None, None]        # (R, 3, n)
-        cols = (seg[:, None, None] * 3 + np.arange(3)[None, :, None]) * n + np.arange(n)[None, None, :]
-        rr = np.broadcast_to(np.arange(R)[:, None, None], vals.shape)
         keep = vals != 0
-        self.G = sp.csr_matrix((vals[keep], (rr[keep], cols[keep])), shape=(R, 3 * S * n))
+        # CSR at once: the entries of a row, axis-major then power, are already in ascending column order
+        cols = np.broadcast_to((seg[:, None, None] * 3 + np.arange(3)[None, :, None]) * n
+                               + np.arange(n)[None, None, :], vals.shape)
+        indptr = np.concatenate([[0], np.cumsum(keep.reshape(R, -1).sum(axis=1))])
+        self.G = sp.csr_matrix((vals[keep], cols[keep], indptr), shape=(R, 3 * S * n))
         self.n_rows = R
         self.problem: cp.Problem | None = None
         self._osqp: osqp.OSQP | None = None

@@ -158,3 +158,35 @@ def test_derivatives_in_one_pass_equal_evaluate_per_order():
                                    atol=1e-12)
     with pytest.raises(InputError):
         traj.derivatives(t, (0, 5))
+
+
+def _reference_derivative(traj, t, order):
+    """The ``order``-th time derivative by numpy.polynomial on each sample's own segment (independent code)."""
+    t = np.clip(t, 0.0, traj.duration)
+    seg = np.clip(np.searchsorted(traj.times, t, side="right") - 1, 0, traj.n_segments - 1)
+    out = np.empty((t.size, 3))
+    for i, (ti, s) in enumerate(zip(t, seg, strict=True)):
+        tau = (ti - traj.times[s]) / traj.durations[s]
+        for a in range(3):
+            c = np.polynomial.polynomial.polyder(traj.coeffs[s, a], order)
+            out[i, a] = np.polynomial.polynomial.polyval(tau, c) / traj.durations[s] ** order
+    return out
+
+
+@pytest.mark.parametrize("layout", ["in order", "shuffled", "few segments hit", "sparse (per sample)"])
+def test_segment_by_segment_evaluation_matches_numpy_polynomials(layout):
+    traj = _random_traj(seed=9, segments=12)
+    rng = np.random.default_rng(2)
+    if layout == "sparse (per sample)":     # fewer samples than segments: the per-sample path
+        t = rng.uniform(-0.2, traj.duration + 0.2, 7)
+    elif layout == "few segments hit":      # dense in segments 3 and 7 only, the ends of both included
+        t = np.concatenate([np.linspace(traj.times[3], traj.times[4], 200), np.linspace(traj.times[7],
+                                                                                       traj.times[8], 150)])
+    else:
+        t = np.linspace(-0.3, traj.duration + 0.3, 2001)
+        if layout == "shuffled":
+            t = rng.permutation(t)
+    orders = (0, 1, 2, 3, 4)
+    for order, got in zip(orders, traj.derivatives(t, orders), strict=True):
+        ref = _reference_derivative(traj, t, order)
+        np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10 * max(1.0, float(np.abs(ref).max())))
