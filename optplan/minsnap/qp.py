@@ -130,6 +130,12 @@ def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray,
     W : array, shape (R, 3)
         Axis weights.
     scale, offset : arrays, shape (R,)
+    n_corridor : int
+        Number of corridor rows (the first ones).
+    f_order : int array, shape (F,)
+        Derivative order of each limit family.
+    f_w : array, shape (F, 3)
+        Axis weights of each limit family.
     """
     ns = taus.size
     # corridor: every half-space of segment i at every sample of segment i
@@ -169,7 +175,71 @@ def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray,
     W = np.concatenate([np.repeat(Nc, ns, axis=0), np.repeat(f_w, k, axis=0)])
     scale = np.concatenate([np.zeros(c_seg.size), np.repeat(f_scale, k)])
     offset = np.concatenate([np.repeat(ec, ns), np.repeat(f_offset, k)])
-    return seg, order, tau_idx, W, scale, offset
+    return seg, order, tau_idx, W, scale, offset, c_seg.size, f_order, f_w
+
+
+def _normalised_entries(order: np.ndarray, tau_idx: np.ndarray, W: np.ndarray, Bu: np.ndarray,
+                        n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Entries of inequality rows within their segment's block, normalised to unit row norm.
+
+    Parameters
+    ----------
+    order, tau_idx : int arrays, shape (r,)
+    W : array, shape (r, 3)
+    Bu : array, shape (orders, samples, n)
+        Basis rows per order and sample.
+    n : int
+        Coefficients per axis.
+
+    Returns
+    -------
+    data : array
+        Nonzero entries, row by row, ascending column.
+    cols : int array
+        Their columns within the segment's block (``axis * n + power``).
+    lengths : int array, shape (r,)
+        Nonzero entries per row.
+    rownorm : array, shape (r,)
+        The norm each row was divided by (1 for an all-zero row).
+    """
+    B = Bu[order, tau_idx]                                                          # (r, n)
+    norm = np.linalg.norm(Bu, axis=2)[order, tau_idx] * np.linalg.norm(W, axis=1)
+    rownorm = np.where(norm > 0, norm, 1.0)
+    vals = (W[:, :, None] * B[:, None, :]) / rownorm[:, None, None]                 # (r, 3, n)
+    keep = vals != 0
+    cols = np.broadcast_to(np.arange(3)[:, None] * n + np.arange(n)[None, :], vals.shape)
+    return vals[keep], cols[keep], keep.sum(axis=(1, 2)), rownorm
+
+
+def _inequality_matrix(S: int, n: int, taus: np.ndarray, rows: tuple) -> tuple[sp.csr_matrix, np.ndarray]:
+    """The normalised inequality matrix ``G`` (CSR) of the rows of :func:`_inequality_rows`, and the row norms.
+
+    A limit family's rows repeat one pattern per segment (the same axis weights, order and samples), shifted by
+    the segment's block of columns: the entries are computed once per family and sample and tiled over the
+    segments; corridor rows are computed one by one.
+    """
+    seg, order, tau_idx, W, _scale, _offset, nc, f_order, f_w = rows
+    ns, F = taus.size, f_order.size
+    block = 3 * n
+    Bu = np.stack([basis(taus, n, o) for o in range(int(order.max()) + 1 if order.size else 1)])
+    data_c, cols_c, len_c, rn_c = _normalised_entries(order[:nc], tau_idx[:nc], W[:nc], Bu, n)
+    cols_c = cols_c + np.repeat(seg[:nc] * block, len_c)
+    # one prototype row per (family, sample), in segment 0
+    data_p, cols_p, len_p, rn_p = _normalised_entries(np.repeat(f_order, ns), np.tile(np.arange(ns), F),
+                                                      np.repeat(f_w, ns, axis=0), Bu, n)
+    per_family = len_p.reshape(F, ns).sum(axis=1)
+    bounds = np.concatenate([[0], np.cumsum(per_family)])
+    data, cols = [data_c], [cols_c]
+    shift = np.arange(S) * block
+    for f in range(F):
+        lo, hi = bounds[f], bounds[f + 1]
+        data.append(np.tile(data_p[lo:hi], S))
+        cols.append((shift[:, None] + cols_p[None, lo:hi]).reshape(-1))
+    lengths = np.concatenate([len_c, np.tile(len_p.reshape(F, ns), (1, S)).reshape(-1)])
+    rownorm = np.concatenate([rn_c, np.tile(rn_p.reshape(F, ns), (1, S)).reshape(-1)])
+    indptr = np.concatenate([[0], np.cumsum(lengths)])
+    G = sp.csr_matrix((np.concatenate(data), np.concatenate(cols), indptr), shape=(seg.size, S * block))
+    return G, rownorm
 
 
 class SnapQP:
@@ -207,23 +277,11 @@ class SnapQP:
         taus = np.linspace(0.0, 1.0, samples + 1)[1:]
         rows = _inequality_rows(S, taus, corridor, bounds_min, bounds_max, dimension, vehicle, polygon_sides,
                                 limit_jerk)
-        seg, order, tau_idx, W, self._scale, self._offset = rows
+        seg, order, _tau_idx, _W, self._scale, self._offset = rows[:6]
         self._order = order
         self._seg = seg
         R = seg.size
-        # the basis rows: one per (order, sample), looked up per row
-        orders = int(order.max()) + 1 if R else 1
-        Bu = np.stack([basis(taus, n, o) for o in range(orders)])                    # (orders, samples, n)
-        B = Bu[order, tau_idx]                                                         # (R, n)
-        norm = np.linalg.norm(Bu, axis=2)[order, tau_idx] * np.sqrt(np.einsum("ra,ra->r", W, W))
-        self._rownorm = np.where(norm > 0, norm, 1.0)
-        vals = (W[:, :, None] * B[:, None, :]) / self._rownorm[:, None, None]        # (R, 3, n)
-        keep = vals != 0
-        # CSR at once: the entries of a row, axis-major then power, are already in ascending column order
-        cols = np.broadcast_to((seg[:, None, None] * 3 + np.arange(3)[None, :, None]) * n
-                               + np.arange(n)[None, None, :], vals.shape)
-        indptr = np.concatenate([[0], np.cumsum(keep.reshape(R, -1).sum(axis=1))])
-        self.G = sp.csr_matrix((vals[keep], cols[keep], indptr), shape=(R, 3 * S * n))
+        self.G, self._rownorm = _inequality_matrix(S, n, taus, rows)
         self.n_rows = R
         self.problem: cp.Problem | None = None
         self._osqp: osqp.OSQP | None = None
