@@ -43,6 +43,17 @@ def _trajectory_file(arg: str) -> Path:
     return path
 
 
+def _setpoint_yaw(arg: str):
+    """``(t, yaw)`` of an output folder's setpoints.csv (the heading PX4 is sent), or None for a bare file."""
+    setpoints = Path(arg) / "setpoints.csv"
+    if not setpoints.is_file():
+        return None
+    from optplan.setpoints import read_setpoints_csv
+
+    sp = read_setpoints_csv(setpoints)
+    return sp.t, sp.yaw
+
+
 def _fly(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -58,7 +69,7 @@ def _fly(args: argparse.Namespace) -> int:
     settings = FlightSettings(aero=args.aero)
     if args.tracking_bound is not None:
         settings = replace(settings, tracking_bound_m=args.tracking_bound)
-    result = fly(trajectory, scene, args.vehicle, settings)
+    result = fly(trajectory, scene, args.vehicle, settings, yaw_samples=_setpoint_yaw(args.trajectory))
     if result.status is FlightStatus.NOT_INSTALLED:
         print(f"optplan fly: error: {result.reason}", file=sys.stderr)
         return 2

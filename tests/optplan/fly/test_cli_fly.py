@@ -36,3 +36,28 @@ def test_fly_folder_and_file(tmp_path, capsys):
     rest_to_rest([1.5, 3.5, 1], [5.0, 3.5, 1], 3.0).save(tmp_path / "wall.json")
     assert main(["fly", str(tmp_path / "wall.json"), "--scene", SCENE]) == 1
     assert "collision" in capsys.readouterr().err
+
+
+def test_fly_of_an_output_folder_flies_its_setpoint_yaw(tmp_path, monkeypatch):
+    """`optplan fly OUTDIR` follows the yaw of OUTDIR/setpoints.csv (here look-at), the heading PX4 is sent."""
+    import numpy as np
+
+    import optplan.fly
+    from optplan.setpoints import read_setpoints_csv
+    from tests.common import SCENES
+
+    out = tmp_path / "plan"
+    assert main(["plan", str(SCENES / "paper-2d.yaml"), "--out", str(out), "--no-plot", "--yaw", "look-at",
+                 "--look-at", "5,9,1"]) == 0
+    seen = {}
+    real = optplan.fly.fly
+
+    def spy(*args, yaw_samples=None, **kwargs):
+        seen["yaw"] = yaw_samples
+        return real(*args, yaw_samples=yaw_samples, **kwargs)
+
+    monkeypatch.setattr(optplan.fly, "fly", spy)
+    main(["fly", str(out), "--scene", str(SCENES / "paper-2d.yaml")])
+    sp = read_setpoints_csv(out / "setpoints.csv")
+    assert seen["yaw"] is not None
+    np.testing.assert_allclose(seen["yaw"][1], sp.yaw)
