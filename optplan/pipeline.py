@@ -306,6 +306,8 @@ def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool 
     produced = {"summary.json", "path.csv"} | ({"smoothed.csv"} if smoothed else set())
     produced |= {"trajectory.json", "setpoints.csv"} if flown else set()
     produced |= ({"plot.png"} | ({"flight.png"} if result.flight is not None else set())) if plot else set()
+    if (out / "summary.json").exists():
+        log.warning("%s holds an earlier plan: replacing it", out)
     for name in OUTPUT_FILES:
         stale = out / name
         if stale.exists() and (name == "summary.json" or name not in produced):

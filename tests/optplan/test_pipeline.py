@@ -62,7 +62,7 @@ def test_library_result_is_judged_by_geometry_and_limits():
     assert result.summary()["timings_s"]["total"] >= result.summary()["timings_s"]["planner"]
 
 
-def test_enclosed_goal_fails_cleanly_and_writes_no_setpoints(tmp_path):
+def test_enclosed_goal_fails_cleanly_and_writes_no_setpoints(tmp_path, caplog):
     scene = scene_from_dict({
         "name": "enclosed", "dimension": 2, "bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 1],
         "goal": [5, 5], "clearance": 0.2,
@@ -74,10 +74,12 @@ def test_enclosed_goal_fails_cleanly_and_writes_no_setpoints(tmp_path):
     # a stale plan in the same folder must not survive a failed one
     out.mkdir()
     (out / "setpoints.csv").write_text("stale\n")
+    (out / "summary.json").write_text("{}")
     write_outputs(result, out, plot=False)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["success"] is False and summary["status"] == PlanStatus.NO_PATH.value
     assert not (out / "setpoints.csv").exists() and not (out / "trajectory.json").exists()
+    assert "holds an earlier plan: replacing it" in caplog.text and "removing" in caplog.text
 
 
 def test_cli_failed_plan_exits_1(tmp_path):
