@@ -103,23 +103,23 @@ class Field:
         """``U`` at a symbolic point (d x 1) or matrix of points (d x N, one value per column)."""
         if p.shape[1] == 1:
             return self.U(p)
-        return self._map("U", p.shape[1])(p)
+        return self.mapped("U", p.shape[1])(p)
 
     # -- numeric use (numpy in, numpy out) ------------------------------------------------------------------
     def values(self, points: np.ndarray) -> np.ndarray:
         """``U`` at each point, points shape ``(n, d)`` -> ``(n,)``."""
         X = self._columns(points)
-        return np.asarray(self._map("U", X.shape[1])(X)).reshape(-1)
+        return np.asarray(self.mapped("U", X.shape[1])(X)).reshape(-1)
 
     def gradients(self, points: np.ndarray) -> np.ndarray:
         """``grad U`` at each point, ``(n, d)`` -> ``(n, d)``."""
         X = self._columns(points)
-        return np.asarray(self._map("gradU", X.shape[1])(X)).T
+        return np.asarray(self.mapped("gradU", X.shape[1])(X)).T
 
     def hessians(self, points: np.ndarray) -> np.ndarray:
         """Hessian of ``U`` at each point, ``(n, d)`` -> ``(n, d, d)``."""
         X = self._columns(points)
-        H = np.asarray(self._map("hessU", X.shape[1])(X))      # (d, n*d)
+        H = np.asarray(self.mapped("hessU", X.shape[1])(X))      # (d, n*d)
         d = self.dimension
         return H.reshape(d, -1, d).transpose(1, 0, 2)
 
@@ -134,7 +134,9 @@ class Field:
             raise ArgumentError(f"points must have shape (n, {self.dimension}), got {X.shape}")
         return X.T
 
-    def _map(self, name: str, n: int) -> ca.Function:
+    def mapped(self, name: str, n: int) -> ca.Function:
+        """The named function (``"U"``, ``"gradU"``, ``"hessU"``, ``"U_gradU"``) mapped over ``n`` points
+        (``Function.map``), built once per ``(name, n)`` and reused; ``(d, n)`` in, one column per point out."""
         key = (name, n)
         if key not in self._maps:
             self._maps[key] = getattr(self, name).map(n)
@@ -149,7 +151,7 @@ class Field:
         libraries are cached by the hash of their source in ``cache_dir`` (default
         ``$OPTPLAN_CACHE`` or ``~/.cache/optplan``).
         """
-        fm = self._map(name, n)
+        fm = self.mapped(name, n)
         cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
         if cc is None:
             log.warning("no C compiler found: %s over %d points runs as a plain CasADi map", name, n)

@@ -45,7 +45,7 @@ def main() -> None:
     t0 = time.perf_counter()
     compiled = field.compiled("gradU", N_POINTS)
     build = time.perf_counter() - t0
-    plain = field._map("gradU", N_POINTS)
+    plain = field.mapped("gradU", N_POINTS)
     ref = numpy_gradient(lo, hi, beta, gamma, X)
     assert np.allclose(np.asarray(compiled(XT)).T, ref, rtol=1e-9, atol=1e-14)
     assert np.allclose(np.asarray(plain(XT)).T, ref, rtol=1e-9, atol=1e-14)
