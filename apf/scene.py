@@ -2,7 +2,7 @@
 
 A scene is loaded once, validated at the door (:class:`~apf.errors.SceneError` names file, key and value) and
 is immutable afterwards. Coordinates are metres in ENU (x east, y north, z up). 2-D scenes live in the x-y plane
-and fly at ``altitude``.
+and fly at ``altitude``. An optional geodetic ``origin`` (WGS84) places the ENU frame on the Earth.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import yaml
 
 from apf.errors import SceneError
 
-__all__ = ["Box", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world", "DEFAULT_BETA",
+__all__ = ["Box", "Origin", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world", "DEFAULT_BETA",
            "DEFAULT_GAMMA"]
 
 DEFAULT_BETA = 1.0
@@ -28,8 +28,11 @@ DEFAULT_GAMMA = 6.0
 """Default steepness of an obstacle's field, 1/m."""
 
 _TOP_KEYS = {"name", "dimension", "bounds", "start", "goal", "clearance", "altitude", "field", "obstacles",
-             "vehicle"}
+             "vehicle", "origin"}
 _BOX_KEYS = {"type", "min", "max", "center", "size", "beta", "gamma", "name"}
+_ORIGIN_KEYS = ("lat", "lon", "alt")
+ORIGIN_ALT_RANGE_M = (-1000.0, 10000.0)
+"""Altitudes accepted for an origin, m (below the Dead Sea shore to above Everest, with margin)."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,23 @@ class Box:
 
 
 @dataclass(frozen=True)
+class Origin:
+    """The geodetic position of a scene's ENU origin (WGS84).
+
+    Attributes
+    ----------
+    lat, lon : float
+        Latitude (-90..90) and longitude (-180..180), degrees.
+    alt : float
+        Height of the origin, m (the terrain's vertical datum, taken as ellipsoidal height).
+    """
+
+    lat: float
+    lon: float
+    alt: float = 0.0
+
+
+@dataclass(frozen=True)
 class Scene:
     """A known static scene to plan in.
 
@@ -88,6 +108,8 @@ class Scene:
         Field defaults of the scene (the obstacles carry their own, possibly overridden, values).
     vehicle : str or Mapping or None
         A vehicle profile name or mapping, resolved by :mod:`optplan`; ``None`` means the default profile.
+    origin : Origin or None
+        Where the ENU origin is on the Earth; ``None`` when the scene file gives none.
     source : str
         Where the scene came from (file path or ``"<mapping>"``), used in messages.
     """
@@ -104,6 +126,7 @@ class Scene:
     beta: float = DEFAULT_BETA
     gamma: float = DEFAULT_GAMMA
     vehicle: str | Mapping[str, Any] | None = None
+    origin: Origin | None = None
     source: str = "<mapping>"
     _arrays: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -150,6 +173,8 @@ class Scene:
             data["altitude"] = self.altitude
         if self.vehicle is not None:
             data["vehicle"] = self.vehicle if isinstance(self.vehicle, str) else dict(self.vehicle)
+        if self.origin is not None:
+            data["origin"] = {"lat": self.origin.lat, "lon": self.origin.lon, "alt": self.origin.alt}
         return data
 
 
@@ -267,7 +292,7 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     SceneError
         On unknown keys, wrong vector lengths, ``min >= max``, non-finite numbers, ``clearance < 0``,
         ``gamma <= 0`` or ``beta <= 0``, start or goal outside the bounds or closer than the clearance to an
-        obstacle.
+        obstacle, an ``origin`` with unknown keys or a latitude, longitude or altitude out of range.
     """
     if not isinstance(data, Mapping):
         raise SceneError(source, "<top level>", type(data).__name__, "a scene must be a mapping")
@@ -314,11 +339,12 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     if not isinstance(name, str) or not name.strip():
         raise SceneError(source, "name", name, "expected a non-empty string")
 
+    origin = _origin(data["origin"], source) if data.get("origin") is not None else None
     start = _vector(data["start"], d, source, "start")
     goal = _vector(data["goal"], d, source, "goal")
     scene = Scene(name=name, dimension=d, bounds_min=bmin, bounds_max=bmax, start=start, goal=goal,
                   clearance=clearance, obstacles=obstacles, altitude=altitude, beta=beta, gamma=gamma,
-                  vehicle=vehicle, source=source)
+                  vehicle=vehicle, origin=origin, source=source)
     from apf.geometry import point_box_distance  # local import: geometry imports this module
 
     if np.linalg.norm(goal - start) < 1e-9:
@@ -361,6 +387,31 @@ def _box(raw: Any, i: int, d: int, beta: float, gamma: float, source: str) -> Bo
         raise SceneError(source, key, dict(raw), "give either min and max, or center and size")
     return Box(lo, hi, _positive(raw.get("beta", beta), source, f"{key}.beta"),
                _positive(raw.get("gamma", gamma), source, f"{key}.gamma"))
+
+
+def _origin(raw: Any, source: str) -> Origin:
+    """``{lat: deg, lon: deg, alt: m}`` (``alt`` optional, default 0) as an :class:`Origin`."""
+    if not isinstance(raw, Mapping):
+        raise SceneError(source, "origin", raw, "expected a mapping {lat: degrees, lon: degrees, alt: metres}")
+    unknown = sorted(set(raw) - set(_ORIGIN_KEYS), key=str)
+    if unknown:
+        raise SceneError(source, f"origin.{unknown[0]}", raw[unknown[0]],
+                         f"unknown key (allowed: {', '.join(_ORIGIN_KEYS)})")
+    for key in ("lat", "lon"):
+        if key not in raw:
+            raise SceneError(source, f"origin.{key}", None, "is required (WGS84 degrees)")
+    lat = _number(raw["lat"], source, "origin.lat")
+    lon = _number(raw["lon"], source, "origin.lon")
+    alt = _number(raw.get("alt", 0.0), source, "origin.alt")
+    swapped = " (latitude first, then longitude: lat and lon look swapped)" if abs(lon) <= 90 < abs(lat) <= 180 else ""
+    if not -90.0 <= lat <= 90.0:
+        raise SceneError(source, "origin.lat", raw["lat"], f"latitude must be in -90..90 degrees{swapped}")
+    if not -180.0 <= lon <= 180.0:
+        raise SceneError(source, "origin.lon", raw["lon"], "longitude must be in -180..180 degrees")
+    lo, hi = ORIGIN_ALT_RANGE_M
+    if not lo <= alt <= hi:
+        raise SceneError(source, "origin.alt", raw["alt"], f"altitude must be in {lo:g}..{hi:g} m")
+    return Origin(lat, lon, alt)
 
 
 def _number(value: Any, source: str, key: str) -> float:

@@ -28,7 +28,7 @@ from optplan.setpoints import (
     write_tlog,
     write_wpl,
 )
-from optplan.setpoints.mission import clear_decimation
+from optplan.setpoints.mission import MISSION_ENDS, clear_decimation
 from optplan.trajectory import Trajectory
 
 __all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "check_options", "mission_scene"]
@@ -113,10 +113,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=FORMATS, help="output format (default: from the --out suffix: .csv .json "
                    ".tlog .plan .waypoints/.txt)")
     p.add_argument("--out", required=True, metavar="FILE", help="output file")
-    p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (degrees, m); "
-                   "required for plan and wpl")
+    p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (WGS84: latitude, "
+                   "longitude in degrees, altitude in m) for plan and wpl; default: the scene's origin")
     p.add_argument("--scene", metavar="FILE", help="scene whose obstacles the mission legs (plan, wpl) must clear; "
                    "default: the scene_file of an `optplan plan` output folder's summary.json; required otherwise")
+    p.add_argument("--end", choices=MISSION_ENDS, default="rtl", help="last mission item (plan, wpl): rtl returns "
+                   "to launch (default), land lands at the last waypoint, none holds there")
     p.set_defaults(func=_export)
 
 
@@ -148,11 +150,18 @@ def _export(args: argparse.Namespace) -> int:
     if fmt is None:
         raise InputError("command line", "--format", None, f"cannot tell the format from {out.name!r}; "
                          f"give --format {'|'.join(FORMATS)}")
-    home = Home.of(parse_vector(args.home, "--home")) if args.home else None
-    if fmt in ("plan", "wpl") and home is None:
-        raise InputError("command line", "--home", None, f"--format {fmt} needs the home position, "
-                         "e.g. --home 47.3977,8.5456,488")
+    try:
+        home = Home.of(parse_vector(args.home, "--home")) if args.home else None
+    except InputError as e:
+        raise InputError("command line", "--home", args.home, e.problem) from e
+    home_from = "--home"
     scene = mission_scene(args, fmt) if fmt in ("plan", "wpl") else None
+    if scene is not None and home is None:
+        if scene.origin is None:
+            raise InputError("command line", "--home", None, f"--format {fmt} needs the home position: give "
+                             f"--home LAT,LON,ALT (e.g. --home 47.3977,8.5456,488) or an origin in {scene.source}")
+        home = Home(scene.origin.lat, scene.origin.lon, scene.origin.alt)  # ranges checked when it was loaded
+        home_from = f"the origin of the scene {scene.source}"
     setpoints = setpoints_from_args(args)
     checked = ""
     if scene is not None:
@@ -169,9 +178,14 @@ def _export(args: argparse.Namespace) -> int:
     elif fmt == "tlog":
         write_tlog(setpoints, out)
     elif fmt == "plan":
-        write_qgc_plan(setpoints, out, home, scene=scene)
+        write_qgc_plan(setpoints, out, home, scene=scene, end=args.end)
     else:
-        write_wpl(setpoints, out, home, scene=scene)
+        write_wpl(setpoints, out, home, scene=scene, end=args.end)
+    if scene is not None:
+        ending = {"rtl": "return to launch", "land": "landing at the last waypoint",
+                  "none": "the last waypoint (no return, no landing)"}[args.end]
+        print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "
+              f"ends with {ending}")
     print(f"wrote {out} ({fmt}: {len(setpoints)} setpoints over {setpoints.duration:.2f} s at "
           f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}, within the {setpoints.vehicle.name} limits{checked})")
     return 0

@@ -6,7 +6,10 @@ with :func:`pymap3d.enu2geodetic` on the WGS84 ellipsoid (exact; PX4 itself repr
 differs by up to about 5 m at 1 km from home). The home altitude is the ENU origin's height; waypoint altitudes
 are relative to it (``MAV_FRAME_GLOBAL_RELATIVE_ALT`` = 3). The mission is a take-off (``MAV_CMD_NAV_TAKEOFF`` =
 22) to the first position's altitude, then ``MAV_CMD_NAV_WAYPOINT`` (16) items through the kept positions, each
-with the setpoint's heading (PX4 convention, degrees from north, clockwise).
+with the setpoint's heading (PX4 convention, degrees from north, clockwise), then, by ``end``: return-to-launch
+(``MAV_CMD_NAV_RETURN_TO_LAUNCH`` = 20, frame ``MAV_FRAME_MISSION`` = 2, no parameters; the default), land at the
+last waypoint's latitude and longitude (``MAV_CMD_NAV_LAND`` = 21, altitude 0 above home, the last heading) or
+nothing (the vehicle holds at the last waypoint).
 
 Clearance: the vehicle flies straight legs between the kept waypoints, not the trajectory, so a coarse decimation
 can cut an obstacle's corner. Given the scene, :func:`clear_decimation` checks every leg with
@@ -24,7 +27,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pymap3d
@@ -39,15 +42,24 @@ from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
 __all__ = ["Home", "decimate", "LegCheck", "clear_decimation", "mission_waypoints", "write_qgc_plan", "write_wpl",
-           "MAV_CMD_NAV_TAKEOFF",
-           "MAV_CMD_NAV_WAYPOINT", "MAV_FRAME_GLOBAL_RELATIVE_ALT"]
+           "MissionEnd", "MISSION_ENDS", "MAV_CMD_NAV_TAKEOFF", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_NAV_RETURN_TO_LAUNCH",
+           "MAV_CMD_NAV_LAND", "MAV_FRAME_GLOBAL_RELATIVE_ALT", "MAV_FRAME_MISSION", "HOME_ALT_RANGE_M"]
 
 log = logging.getLogger(__name__)
 
 MAV_CMD_NAV_WAYPOINT = 16
+MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_FRAME_GLOBAL = 0
+MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
+
+MissionEnd = Literal["rtl", "land", "none"]
+MISSION_ENDS = ("rtl", "land", "none")
+"""How a mission ends: return to launch, land at the last waypoint, or nothing (hold there)."""
+HOME_ALT_RANGE_M = (-1000.0, 10000.0)
+"""Home altitudes accepted, m (below the Dead Sea shore to above Everest, with margin)."""
 
 
 @dataclass(frozen=True)
@@ -62,12 +74,16 @@ class Home:
     """Altitude of the origin, m (the mission's home altitude; waypoint altitudes are relative to it)."""
 
     def __post_init__(self):
+        swapped = abs(self.lon) <= 90.0 < abs(self.lat) <= 180.0
+        hint = f" (latitude first, then longitude: did you mean {self.lon:g},{self.lat:g}?)" if swapped else ""
         if not (math.isfinite(self.lat) and -90.0 <= self.lat <= 90.0):
-            raise InputError("home", "lat", self.lat, "latitude must be in -90..90 degrees")
+            raise InputError("home", "lat", self.lat, f"latitude {self.lat:g} must be in -90..90 degrees{hint}")
         if not (math.isfinite(self.lon) and -180.0 <= self.lon <= 180.0):
-            raise InputError("home", "lon", self.lon, "longitude must be in -180..180 degrees")
-        if not math.isfinite(self.alt):
-            raise InputError("home", "alt", self.alt, "altitude must be finite (m)")
+            raise InputError("home", "lon", self.lon, f"longitude {self.lon:g} must be in -180..180 degrees")
+        lo, hi = HOME_ALT_RANGE_M
+        if not (math.isfinite(self.alt) and lo <= self.alt <= hi):
+            raise InputError("home", "alt", self.alt, f"altitude {self.alt:g} m must be finite and in {lo:g}..{hi:g} "
+                             "m (height of the ENU origin, not of the flight)")
 
     @classmethod
     def of(cls, home: Home | Sequence[float]) -> Home:
@@ -206,9 +222,16 @@ def _mean_speed(sp: Setpoints) -> float:
     return apf.path_length(sp.position) / sp.duration if sp.duration > 0 else 0.0
 
 
+def _check_end(end: Any) -> MissionEnd:
+    if end not in MISSION_ENDS:
+        raise InputError("mission", "end", end, f"expected one of {', '.join(MISSION_ENDS)} (return to launch, land "
+                         "at the last waypoint, or nothing)")
+    return end
+
+
 def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
                    tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5,
-                   scene: apf.Scene | None = None) -> Path:
+                   scene: apf.Scene | None = None, end: MissionEnd = "rtl") -> Path:
     """Write a QGroundControl ``.plan`` mission (PX4 firmware, multirotor).
 
     Parameters
@@ -227,6 +250,8 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     scene : apf.Scene, optional
         Obstacles the straight legs between waypoints must clear by ``scene.clearance`` (the decimation is refined
         until they do; see :func:`clear_decimation`). ``None``: not checked.
+    end : {"rtl", "land", "none"}
+        The last item: return to launch (default), land at the last waypoint, or none (hold there).
 
     Raises
     ------
@@ -234,16 +259,24 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     MissionClearanceError
         With ``scene``: a leg breaks the clearance even through every sample. Nothing is written.
     """
+    end = _check_end(end)
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
     _, wps = mission_waypoints(setpoints, home, tolerance_m, scene)
-    first = wps[0]
+    first, last = wps[0], wps[-1]
     items = [{"type": "SimpleItem", "command": MAV_CMD_NAV_TAKEOFF, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
               "params": [0, 0, 0, None, first.lat, first.lon, first.alt], "autoContinue": True, "doJumpId": 1}]
     for wp in wps:
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_WAYPOINT, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
                       "params": [0, float(acceptance_radius_m), 0, wp.yaw_deg, wp.lat, wp.lon, wp.alt],
                       "autoContinue": True, "doJumpId": len(items) + 1})
+    if end == "rtl":
+        items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_RETURN_TO_LAUNCH, "frame": MAV_FRAME_MISSION,
+                      "params": [0, 0, 0, 0, 0, 0, 0], "autoContinue": True, "doJumpId": len(items) + 1})
+    elif end == "land":
+        items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_LAND, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                      "params": [0, 0, 0, last.yaw_deg, last.lat, last.lon, 0], "autoContinue": True,
+                      "doJumpId": len(items) + 1})
     speed = round(_mean_speed(setpoints), 3)
     doc = {"fileType": "Plan", "version": 1, "groundStation": "QGroundControl",
            "mission": {"version": 2, "firmwareType": 12, "vehicleType": 2, "cruiseSpeed": speed,
@@ -254,13 +287,16 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
 
 
 def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
-              tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5, scene: apf.Scene | None = None) -> Path:
+              tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5, scene: apf.Scene | None = None,
+              end: MissionEnd = "rtl") -> Path:
     """Write the mission of :func:`write_qgc_plan` as ArduPilot's ``QGC WPL 110`` text.
 
-    Line 0 is home (frame 0, absolute altitude); then the take-off and the waypoints (frame 3). Columns, tab
-    separated: index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue. Parameters
-    (``scene`` included) and errors as :func:`write_qgc_plan`.
+    Line 0 is home (frame 0, absolute altitude); then the take-off and the waypoints (frame 3), then the ``end``
+    item (return to launch: frame 2, no parameters; land: frame 3 at the last waypoint). Columns, tab separated:
+    index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue. Parameters (``scene``
+    and ``end`` included) and errors as :func:`write_qgc_plan`.
     """
+    end = _check_end(end)
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
     _, wps = mission_waypoints(setpoints, home, tolerance_m, scene)
@@ -268,6 +304,12 @@ def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[floa
             (0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), wps[0].lat, wps[0].lon, wps[0].alt)]
     rows += [(0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, (0, acceptance_radius_m, 0, wp.yaw_deg),
               wp.lat, wp.lon, wp.alt) for wp in wps]
+    last = wps[-1]
+    if end == "rtl":
+        rows.append((0, MAV_FRAME_MISSION, MAV_CMD_NAV_RETURN_TO_LAUNCH, (0, 0, 0, 0), 0.0, 0.0, 0.0))
+    elif end == "land":
+        rows.append((0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_LAND, (0, 0, 0, last.yaw_deg), last.lat, last.lon,
+                     0.0))
     lines = ["QGC WPL 110"]
     for i, (current, frame, cmd, params, lat, lon, alt) in enumerate(rows):
         fields = [str(i), str(current), str(frame), str(cmd), *(f"{float(p):.6f}" for p in params),

@@ -177,3 +177,44 @@ def test_lift_puts_2d_points_at_the_altitude():
 def test_goal_equal_to_start_is_refused():
     with pytest.raises(SceneError, match="goal.*is the start"):
         scene_from_dict(with_("goal", [1, 1, 1.5]))
+
+
+def test_origin_is_optional_and_round_trips(tmp_path):
+    from apf.scene import Origin
+
+    assert scene_from_dict(GOOD).origin is None
+    scene = scene_from_dict(with_("origin", {"lat": 78.23, "lon": 15.40, "alt": 12.5}))
+    assert scene.origin == Origin(78.23, 15.40, 12.5)
+    assert scene_from_dict(scene.to_dict()).origin == scene.origin
+    assert scene.with_endpoints([1, 1, 1], [8, 8, 1]).origin == scene.origin
+    assert scene_from_dict(with_("origin", {"lat": -33.9, "lon": 151.2})).origin == Origin(-33.9, 151.2, 0.0)
+    # YAML (flow mapping as in the design) and JSON give the same origin
+    text = yaml.safe_dump(GOOD, default_flow_style=None) + "origin: {lat: 78.23, lon: 15.40, alt: 0.0}\n"
+    (tmp_path / "s.yaml").write_text(text)
+    (tmp_path / "s.json").write_text(json.dumps(with_("origin", {"lat": 78.23, "lon": 15.40, "alt": 0.0})))
+    assert load_scene(tmp_path / "s.yaml").origin == load_scene(tmp_path / "s.json").origin == Origin(78.23, 15.4, 0.0)
+
+
+@pytest.mark.parametrize(("origin", "key", "words"), [
+    ({"lat": 95.0, "lon": 15.4}, "origin.lat", "-90..90"),
+    ({"lat": 78.2, "lon": -181.0}, "origin.lon", "-180..180"),
+    ({"lat": 78.2, "lon": 15.4, "alt": 2e4}, "origin.alt", "-1000..10000 m"),
+    ({"lat": 78.2, "lon": 15.4, "alt": float("nan")}, "origin.alt", "finite"),
+    ({"lat": "78N", "lon": 15.4}, "origin.lat", "expected a number"),
+    ({"lat": True, "lon": 15.4}, "origin.lat", "expected a number"),
+    ({"lon": 15.4}, "origin.lat", "is required"),
+    ({"lat": 78.2, "lon": 15.4, "height": 3.0}, "origin.height", "unknown key (allowed: lat, lon, alt)"),
+    ([78.2, 15.4, 0.0], "origin", "expected a mapping"),
+])
+def test_bad_origin_is_refused(origin, key, words):
+    with pytest.raises(SceneError) as err:
+        scene_from_dict(with_("origin", origin), source="site.yaml")
+    e = err.value
+    assert e.source == "site.yaml" and e.key == key and words in str(e)
+
+
+def test_swapped_origin_hints_the_order(tmp_path):
+    path = tmp_path / "site.yaml"
+    path.write_text(yaml.safe_dump(with_("origin", {"lat": 151.2, "lon": -33.9})))
+    with pytest.raises(SceneError, match=r"site.yaml: origin.lat = 151.2: .*latitude first, then longitude"):
+        load_scene(path)

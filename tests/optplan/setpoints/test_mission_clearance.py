@@ -75,11 +75,11 @@ def test_refined_until_the_legs_clear(dimension):
 def test_written_missions_fly_the_refined_legs(tmp_path, fmt, dimension):
     scene = corner_scene(dimension, 0.48)
     path = tmp_path / f"m.{fmt}"
-    if fmt == "plan":
-        items = json.loads(write_qgc_plan(arc(), path, HOME, scene=scene).read_text())["mission"]["items"][1:]
+    if fmt == "plan":  # the waypoints: between the take-off and the return to launch
+        items = json.loads(write_qgc_plan(arc(), path, HOME, scene=scene).read_text())["mission"]["items"][1:-1]
         latlonalt = [it["params"][4:7] for it in items]
     else:
-        rows = [r.split("\t") for r in write_wpl(arc(), path, HOME, scene=scene).read_text().splitlines()[3:]]
+        rows = [r.split("\t") for r in write_wpl(arc(), path, HOME, scene=scene).read_text().splitlines()[3:-1]]
         latlonalt = [[float(r[8]), float(r[9]), float(r[10])] for r in rows]
     lat, lon, alt = np.array(latlonalt).T
     e, n, u = pymap3d.geodetic2enu(lat, lon, alt + HOME[2], *HOME, ell=pymap3d.Ellipsoid.from_name("wgs84"))
@@ -89,7 +89,7 @@ def test_written_missions_fly_the_refined_legs(tmp_path, fmt, dimension):
     assert path_min_clearance(back[:, :dimension], lo, hi) >= 0.48 - 0.01
     # without the scene: the corner-cutting three waypoints, as before
     write_qgc_plan(arc(), tmp_path / "unchecked.plan", HOME)
-    assert len(json.loads((tmp_path / "unchecked.plan").read_text())["mission"]["items"]) == 1 + 3
+    assert len(json.loads((tmp_path / "unchecked.plan").read_text())["mission"]["items"]) == 1 + 3 + 1
 
 
 @pytest.mark.parametrize("writer", [write_qgc_plan, write_wpl])

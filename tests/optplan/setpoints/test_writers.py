@@ -109,8 +109,11 @@ def _check_plan_items(doc):
     assert mission["version"] == 2 and mission["firmwareType"] == 12 and mission["vehicleType"] == 2
     assert "geoFence" in doc and "rallyPoints" in doc
     items = mission["items"]
-    assert items[0]["command"] == 22 and all(it["command"] == 16 for it in items[1:]) and len(items) > 2
-    assert all(it["frame"] == 3 and it["type"] == "SimpleItem" and len(it["params"]) == 7 for it in items)
+    # take-off, waypoints (relative altitude), return to launch (no location: MAV_FRAME_MISSION)
+    assert items[0]["command"] == 22 and all(it["command"] == 16 for it in items[1:-1]) and len(items) > 3
+    assert items[-1]["command"] == 20 and items[-1]["frame"] == 2 and items[-1]["params"] == [0] * 7
+    assert all(it["frame"] == 3 for it in items[:-1])
+    assert all(it["type"] == "SimpleItem" and len(it["params"]) == 7 and it["autoContinue"] for it in items)
     assert [it["doJumpId"] for it in items] == list(range(1, len(items) + 1))
     return mission
 
@@ -120,7 +123,7 @@ def test_qgc_plan_validates_and_converts_back(setpoints, tmp_path):
     mission = _check_plan_items(doc)
     lat0, lon0, alt0 = mission["plannedHomePosition"]
     assert (lat0, lon0, alt0) == HOME
-    wps = mission["items"][1:]
+    wps = mission["items"][1:-1]
     enu = np.array([pymap3d.geodetic2enu(it["params"][4], it["params"][5], alt0 + it["params"][6], lat0, lon0, alt0)
                     for it in wps])
     # every waypoint is one of the local positions (within 1 cm); first and last are the ends; the path is kept
@@ -141,8 +144,9 @@ def test_wpl_text(setpoints, tmp_path):
     assert all(len(r) == 12 for r in rows)
     assert [int(r[0]) for r in rows] == list(range(len(rows)))
     assert rows[0][1:4] == ["1", "0", "16"] and rows[1][2:4] == ["3", "22"]
-    assert all(r[2:4] == ["3", "16"] for r in rows[2:])
-    last = rows[-1]
+    assert all(r[2:4] == ["3", "16"] for r in rows[2:-1])
+    assert rows[-1][2:4] == ["2", "20"] and all(float(v) == 0 for v in rows[-1][4:11])
+    last = rows[-2]
     e, n, u = pymap3d.geodetic2enu(float(last[8]), float(last[9]), HOME[2] + float(last[10]), *HOME)
     assert np.linalg.norm(np.array([e, n, u]) - setpoints.position[-1]) < 0.01
 
@@ -161,7 +165,7 @@ def test_plan_far_from_home_converts_back_within_1_cm(tmp_path):
 
     far = sample_setpoints(rest_to_rest([[0.0, 0.0, 5.0], [600.0, -500.0, 40.0]], [200.0]), 5.0)
     doc = json.loads(write_qgc_plan(far, tmp_path / "far.plan", HOME).read_text())
-    end = doc["mission"]["items"][-1]["params"]
+    end = doc["mission"]["items"][-2]["params"]
     enu = pymap3d.geodetic2enu(end[4], end[5], HOME[2] + end[6], *HOME)
     assert np.linalg.norm(np.array(enu) - [600.0, -500.0, 40.0]) < 0.01
     assert end[6] != pytest.approx(40.0, abs=0.01)  # relative altitude is the WGS84 height, not the ENU z
