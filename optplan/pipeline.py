@@ -37,7 +37,7 @@ from optplan.smoother import SmootherResult, SmootherSettings, smooth_path
 from optplan.vehicle import VehicleProfile, load_vehicle
 
 if TYPE_CHECKING:
-    from optplan.fly import FlightResult
+    from optplan.fly import FlightResult, FlightSettings
 
 __all__ = ["PlanSettings", "PlanResult", "PlanStatus", "plan", "write_outputs"]
 
@@ -76,8 +76,10 @@ class PlanSettings:
     yaw : YawSettings
         Yaw mode of the setpoints (default: along the velocity).
     fly : bool
-        Fly the trajectory in the RotorPy simulator (the ``sim`` extra) after planning; a failed flight makes the
+        Fly the setpoints in the RotorPy simulator (the ``sim`` extra) after planning; a failed flight makes the
         plan fail.
+    flight : FlightSettings or None
+        How the flight is flown and judged (tracking bound ...); ``None`` for the defaults.
     """
 
     planner: str = "auto"
@@ -88,6 +90,7 @@ class PlanSettings:
     rate_hz: float = 50.0
     yaw: YawSettings = field(default_factory=YawSettings)
     fly: bool = False
+    flight: FlightSettings | None = None
 
 
 @dataclass(frozen=True)
@@ -112,6 +115,8 @@ class PlanResult:
         Seconds per stage (build + solve) and in total.
     flight : FlightResult or None
         The simulated flight, when asked for and the plan got that far.
+    settings : PlanSettings
+        The settings the plan was made with.
     """
 
     scene: Scene
@@ -124,6 +129,7 @@ class PlanResult:
     setpoints: Setpoints | None
     timings_s: dict[str, float]
     flight: FlightResult | None = None
+    settings: PlanSettings = field(default_factory=PlanSettings)
 
     @property
     def success(self) -> bool:
@@ -143,6 +149,7 @@ class PlanResult:
             "scene": self.scene.name, "success": self.success, "status": self.status.value,
             "reason": self.reason, "planner": p.method, "planner_requested": p.planner,
             "scene_file": self.scene.source, "vehicle": self.vehicle.name,
+            "start": self.scene.start.tolist(), "goal": self.scene.goal.tolist(),
             "clearance_m": self.scene.clearance, "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
             "path": {"points": int(len(p.path)), "length_m": path_length(p.path), "min_clearance_m": p.min_clearance_m,
                      "status": p.status.value, "iterations": p.iterations, "field_evaluations": p.field_evaluations},
@@ -162,7 +169,9 @@ class PlanResult:
         if self.flight is not None:
             out["flight"] = self.flight.summary()
         if self.setpoints is not None:
-            out["setpoints"] = {"count": int(len(self.setpoints.t)), "rate_hz": self.setpoints.rate_hz}
+            out["setpoints"] = {"count": int(len(self.setpoints.t)), "rate_hz": self.setpoints.rate_hz,
+                                "duration_s": self.setpoints.duration,
+                                "yaw": self.settings.yaw.summary(self.vehicle)}
         return _jsonable(out)
 
 
@@ -215,7 +224,8 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
 
     def finish(status: PlanStatus, reason: str, flight: FlightResult | None = None) -> PlanResult:
         timings["total"] = time.perf_counter() - t_total
-        return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings, flight)
+        return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings, flight,
+                          settings)
 
     if not planned.success:
         return finish(PlanStatus.NO_PATH, planned.status.value)
@@ -254,8 +264,8 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     if settings.fly:
         from optplan.fly import fly
 
-        log.info("flying the trajectory in RotorPy")
-        flight = fly(snapped.trajectory, scene, vehicle, yaw_samples=(setpoints.t, setpoints.yaw))
+        log.info("flying the setpoints in RotorPy")
+        flight = fly(snapped.trajectory, scene, vehicle, settings.flight, setpoints=setpoints)
         timings["flight"] = flight.build_time_s + flight.solve_time_s
         if not flight.success:      # not flight-ready after all: no setpoints
             setpoints = None

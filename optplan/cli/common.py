@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
+import os
+import sys
+from collections.abc import Iterator
 
 from apf import Scene, load_scene
 from optplan.errors import InputError
 
-__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector"]
+__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "stdout_to_stderr"]
 
 
 def parse_vector(text: str, option: str) -> list[float]:
@@ -30,3 +35,33 @@ def scene_from_args(args: argparse.Namespace) -> Scene:
     start = parse_vector(args.start, "--start") if args.start else None
     goal = parse_vector(args.goal, "--goal") if args.goal else None
     return load_scene(args.scene, start=start, goal=goal, clearance=args.clearance)
+
+
+def _flush_c_stdio() -> None:
+    with contextlib.suppress(Exception):       # no C library to flush: nothing buffered there either
+        ctypes.CDLL(None).fflush(None)
+
+
+@contextlib.contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """Send everything written to stdout, by Python or by a native backend (HiGHS's banner, IPOPT's), to stderr
+    while the block runs, so that stdout carries only the command's own result (e.g. ``--json``).
+
+    File descriptor 1 is pointed at descriptor 2 and restored afterwards, C stdio buffers flushed on both sides.
+    """
+    sys.stdout.flush()
+    _flush_c_stdio()
+    try:
+        saved = os.dup(1)
+    except OSError:                             # no stdout descriptor at all: nothing to keep clean
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        sys.stdout.flush()
+        _flush_c_stdio()
+        os.dup2(saved, 1)
+        os.close(saved)

@@ -10,13 +10,13 @@ legs are checked against the obstacles and the clearance (the decimation refined
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 import apf
 from optplan.cli.common import parse_vector
 from optplan.errors import InputError
+from optplan.folder import is_plan_folder, open_plan_folder
 from optplan.setpoints import (
     Home,
     Setpoints,
@@ -42,36 +42,29 @@ _SUFFIXES = {".csv": "csv", ".json": "json", ".tlog": "tlog", ".plan": "plan", "
 
 def add_trajectory_arguments(p: argparse.ArgumentParser) -> None:
     """TRAJ and the sampling options shared by ``export`` and ``stream``."""
-    p.add_argument("trajectory", metavar="TRAJ", help="a trajectory.json, or an `optplan plan` output folder")
-    p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate, Hz (default 50)")
-    p.add_argument("--yaw", choices=("velocity", "fixed", "look-at"), default="velocity",
-                   help="yaw mode (default velocity: along the path, held while hovering)")
+    p.add_argument("trajectory", metavar="TRAJ", help="an `optplan plan` output folder (its setpoints.csv is sent, "
+                   "yaw included), or a trajectory.json to sample")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ", help="re-sample the trajectory at this rate, "
+                   "Hz (default: a folder's own setpoints; 50 for a trajectory.json)")
+    p.add_argument("--yaw", choices=("velocity", "fixed", "look-at"), default=None,
+                   help="re-sample with this yaw mode (default: a folder's own setpoints; velocity for a "
+                   "trajectory.json: the direction of travel ahead)")
     p.add_argument("--look-at", metavar="X,Y[,Z]", help="target for --yaw look-at, m ENU")
-    p.add_argument("--fixed-yaw", type=float, default=0.0, metavar="DEG",
+    p.add_argument("--fixed-yaw", type=float, default=None, metavar="DEG",
                    help="heading for --yaw fixed, degrees from east, counter-clockwise (default 0)")
     p.add_argument("--vehicle", metavar="NAME|FILE", help="vehicle profile whose limits are checked "
                    "(px4-default, intel-aero or a YAML file; default: the plan's, from the output folder's "
                    "summary.json, else px4-default)")
 
 
-def _trajectory(path_text: str) -> Trajectory:
-    path = Path(path_text)
-    if path.is_dir():
-        path = path / "trajectory.json"
-        if not path.is_file():
-            raise InputError("command line", "TRAJ", path_text, "this folder holds no trajectory.json; run "
-                             "`optplan plan SCENE --out DIR` first or give the file")
-    return Trajectory.load(path)
-
-
 def check_options(args: argparse.Namespace) -> None:
     """Refuse, before anything is loaded, a non-finite number in any option of ``export`` or ``stream`` (NaN and
-    inf parse as floats), a rate <= 0, and ``--look-at`` without ``--yaw look-at``."""
+    inf parse as floats), a rate <= 0, and ``--look-at`` or ``--fixed-yaw`` without their ``--yaw`` mode."""
     for key in _FLOAT_OPTIONS:
         value = getattr(args, key, None)
         if value is not None and not math.isfinite(value):
             raise InputError("command line", "--" + key.replace("_", "-"), value, "must be a finite number")
-    if not args.rate > 0:
+    if args.rate is not None and not args.rate > 0:
         raise InputError("command line", "--rate", args.rate, "expected a finite rate > 0 Hz, e.g. 50")
     for key in _VECTOR_OPTIONS:
         text = getattr(args, key, None)
@@ -80,29 +73,43 @@ def check_options(args: argparse.Namespace) -> None:
             raise InputError("command line", option, text, "every number must be finite")
     if args.look_at and args.yaw != "look-at":
         raise InputError("command line", "--look-at", args.look_at, "only used with --yaw look-at")
+    if args.yaw == "look-at" and not args.look_at:
+        raise InputError("command line", "--yaw", args.yaw, "needs a target: --look-at X,Y[,Z]")
+    if args.fixed_yaw is not None and args.yaw != "fixed":
+        raise InputError("command line", "--fixed-yaw", args.fixed_yaw, "only used with --yaw fixed")
+
+
+def _resampling(args: argparse.Namespace) -> bool:
+    return args.rate is not None or args.yaw is not None
 
 
 def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
-    """Check the options (:func:`check_options`), load TRAJ and sample it with the options of
-    :func:`add_trajectory_arguments`."""
+    """The setpoints TRAJ stands for (the options checked first, :func:`check_options`).
+
+    An output folder gives its own ``setpoints.csv``, yaw included (what ``optplan plan`` made and checked), unless
+    ``--rate`` or ``--yaw`` ask to re-sample its trajectory; a ``trajectory.json`` is sampled with the options.
+    ``args.yaw`` and ``args.setpoints_source`` are set to what was used, for the messages.
+    """
     check_options(args)
+    path = Path(args.trajectory)
+    if path.is_dir():
+        folder = open_plan_folder(path)
+        if not _resampling(args):
+            args.yaw = folder.yaw.get("mode", "?")
+            args.setpoints_source = f"{path / 'setpoints.csv'} as planned"
+            return folder.setpoints(args.vehicle)
+        trajectory, vehicle = folder.trajectory(), folder.vehicle(args.vehicle)
+        args.setpoints_source = f"{path / 'trajectory.json'} re-sampled (not the folder's setpoints.csv)"
+    elif path.is_file():
+        trajectory, vehicle = Trajectory.load(path), args.vehicle
+        args.setpoints_source = f"{path} sampled"
+    else:
+        raise InputError("command line", "TRAJ", args.trajectory, "no such file or folder")
+    args.yaw = args.yaw or "velocity"
     target = parse_vector(args.look_at, "--look-at") if args.look_at else None
     yaw = YawSettings(mode=args.yaw, target=tuple(target) if target else None,
-                      fixed_yaw_rad=math.radians(args.fixed_yaw))
-    return sample_setpoints(_trajectory(args.trajectory), args.rate, yaw, vehicle=_vehicle(args))
-
-
-def _vehicle(args: argparse.Namespace) -> str | None:
-    """``--vehicle``, else the vehicle an ``optplan plan`` output folder was planned for."""
-    summary = Path(args.trajectory) / "summary.json"
-    if args.vehicle or not summary.is_file():
-        return args.vehicle
-    from optplan.vehicle import BUILTIN_VEHICLES
-
-    name = json.loads(summary.read_text()).get("vehicle")
-    if name is None or name in BUILTIN_VEHICLES:
-        return name
-    raise InputError(str(summary), "vehicle", name, "was planned with a custom profile: give it with --vehicle FILE")
+                      fixed_yaw_rad=math.radians(args.fixed_yaw or 0.0))
+    return sample_setpoints(trajectory, args.rate or 50.0, yaw, vehicle=vehicle)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -123,24 +130,16 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def mission_scene(args: argparse.Namespace, fmt: str) -> apf.Scene:
-    """The scene a mission's legs are checked against: ``--scene``, else the ``scene_file`` recorded in the
-    ``summary.json`` of the output folder TRAJ (a relative path is taken from the working directory, then from
-    the folder); an :class:`InputError` when there is neither."""
+    """The scene a mission's legs are checked against: ``--scene``, else the scene recorded in the
+    ``summary.json`` of the output folder TRAJ (:meth:`optplan.folder.PlanFolder.scene`); an :class:`InputError`
+    when there is neither."""
     if args.scene:
         return apf.load_scene(args.scene)
     folder = Path(args.trajectory)
-    summary = folder / "summary.json"
-    recorded = json.loads(summary.read_text()).get("scene_file") if folder.is_dir() and summary.is_file() else None
-    if not recorded:
-        where = f"{summary} records no scene_file" if summary.is_file() else "TRAJ is not an `optplan plan` folder"
-        raise InputError("command line", "--scene", None, f"--format {fmt} checks the mission "
-                         f"legs against the obstacles, so it needs the scene ({where}): give --scene FILE")
-    path = Path(recorded)
-    if not path.is_absolute() and not path.is_file() and (folder / path).is_file():
-        path = folder / path
-    if not path.is_file():
-        raise InputError(str(summary), "scene_file", recorded, "no such scene file (moved?): give --scene FILE")
-    return apf.load_scene(path)
+    if not is_plan_folder(folder):
+        raise InputError("command line", "--scene", None, f"--format {fmt} checks the mission legs against the "
+                         "obstacles, so it needs the scene (TRAJ is not an `optplan plan` folder): give --scene FILE")
+    return open_plan_folder(folder).scene()
 
 
 def _export(args: argparse.Namespace) -> int:
@@ -187,5 +186,6 @@ def _export(args: argparse.Namespace) -> int:
         print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "
               f"ends with {ending}")
     print(f"wrote {out} ({fmt}: {len(setpoints)} setpoints over {setpoints.duration:.2f} s at "
-          f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}, within the {setpoints.vehicle.name} limits{checked})")
+          f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}: {args.setpoints_source}; within the {setpoints.vehicle.name} "
+          f"limits{checked})")
     return 0

@@ -1,4 +1,4 @@
-"""``optplan fly TRAJ_OR_OUTDIR --scene SCENE``: fly a trajectory in RotorPy and report the flight."""
+"""``optplan fly OUTDIR``: fly a plan's setpoints in RotorPy, in its scene, and report the flight."""
 
 from __future__ import annotations
 
@@ -7,69 +7,83 @@ import json
 import sys
 from pathlib import Path
 
-__all__ = ["register"]
+__all__ = ["register", "add_flight_arguments", "flight_settings"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("fly", help="fly a trajectory in the RotorPy simulator (the sim extra) and check it")
-    p.add_argument("trajectory", metavar="TRAJ_OR_OUTDIR",
-                   help="a trajectory.json, or an `optplan plan` output folder holding one")
-    p.add_argument("--scene", required=True, metavar="SCENE", help="scene file (YAML/JSON) or RotorPy world (JSON)")
+    p = sub.add_parser("fly", help="fly a plan's setpoints in the RotorPy simulator (the sim extra) and check it")
+    p.add_argument("trajectory", metavar="OUTDIR_OR_TRAJ",
+                   help="an `optplan plan` output folder (its setpoints.csv is flown, yaw included, in its scene), "
+                   "or a trajectory.json (sampled with the default yaw; needs --scene)")
+    p.add_argument("--scene", metavar="SCENE", help="scene file (YAML/JSON) or RotorPy world (JSON); default: the "
+                   "scene recorded in the folder's summary.json")
     p.add_argument("--start", metavar="X,Y[,Z]", help="start position (RotorPy worlds only)")
     p.add_argument("--goal", metavar="X,Y[,Z]", help="goal position (RotorPy worlds only)")
     p.add_argument("--clearance", type=float, help="override the scene's clearance, metres")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
-                        "(default: the scene's, else px4-default)")
-    p.add_argument("--tracking-bound", type=float, default=None, metavar="M",
-                   help="stated tracking-error bound, metres (default 0.10): clearance is judged at clearance - bound")
-    p.add_argument("--aero", action="store_true", help="let RotorPy compute drag (SE3Control does not compensate it)")
+                        "(default: the plan's, else the scene's, else px4-default)")
+    add_flight_arguments(p)
     p.add_argument("--plot", metavar="PNG", help="draw planned vs flown path and the tracking error")
     p.add_argument("--json", action="store_true", help="print the flight summary as JSON")
     p.set_defaults(func=_fly)
 
 
-def _trajectory_file(arg: str) -> Path:
+def add_flight_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of the simulated flight shared by ``plan --fly`` and ``fly``."""
+    p.add_argument("--tracking-bound", type=float, default=None, metavar="M",
+                   help="stated tracking-error bound of the simulated controller, metres (default 0.10): the "
+                   "flight fails beyond it, and clearance is judged at clearance - bound")
+    p.add_argument("--aero", action="store_true", help="let RotorPy compute drag (SE3Control does not compensate it)")
+
+
+def flight_settings(args: argparse.Namespace):
+    """:class:`optplan.fly.FlightSettings` from :func:`add_flight_arguments`' options."""
+    from optplan.fly import FlightSettings
+
+    if args.tracking_bound is None:
+        return FlightSettings(aero=args.aero)
+    return FlightSettings(aero=args.aero, tracking_bound_m=args.tracking_bound)
+
+
+def _load(args: argparse.Namespace):
+    """(trajectory, setpoints or None, scene, vehicle) for the command's TRAJ and options."""
+    from apf import load_scene
+    from optplan.cli.common import parse_vector
     from optplan.errors import InputError
+    from optplan.folder import open_plan_folder
+    from optplan.trajectory import Trajectory
 
-    path = Path(arg)
+    path = Path(args.trajectory)
+    start = parse_vector(args.start, "--start") if args.start else None
+    goal = parse_vector(args.goal, "--goal") if args.goal else None
+    override = args.scene or start or goal or args.clearance is not None
     if path.is_dir():
-        path = path / "trajectory.json"
-        if not path.is_file():
-            raise InputError("command line", "TRAJ_OR_OUTDIR", arg,
-                             "the folder holds no trajectory.json (was `optplan plan` run with minimum snap?)")
-    elif not path.is_file():
-        raise InputError("command line", "TRAJ_OR_OUTDIR", arg, "no such file or folder")
-    return path
-
-
-def _setpoint_yaw(arg: str):
-    """``(t, yaw)`` of an output folder's setpoints.csv (the heading PX4 is sent), or None for a bare file."""
-    setpoints = Path(arg) / "setpoints.csv"
-    if not setpoints.is_file():
-        return None
-    from optplan.setpoints import read_setpoints_csv
-
-    sp = read_setpoints_csv(setpoints)
-    return sp.t, sp.yaw
+        folder = open_plan_folder(path)
+        if args.scene:
+            scene = load_scene(args.scene, start=start, goal=goal, clearance=args.clearance)
+        elif override:
+            raise InputError("command line", "--start/--goal/--clearance", args.trajectory,
+                             "the folder's scene is flown as planned; give --scene to fly another one")
+        else:
+            scene = folder.scene()
+        return folder.trajectory(), folder.setpoints(args.vehicle), scene, folder.vehicle(args.vehicle)
+    if not path.is_file():
+        raise InputError("command line", "OUTDIR_OR_TRAJ", args.trajectory, "no such file or folder")
+    if not args.scene:
+        raise InputError("command line", "--scene", None, "a trajectory.json carries no scene: give --scene FILE "
+                         "(an `optplan plan` output folder brings its own)")
+    return (Trajectory.load(path), None, load_scene(args.scene, start=start, goal=goal, clearance=args.clearance),
+            args.vehicle)
 
 
 def _fly(args: argparse.Namespace) -> int:
-    from dataclasses import replace
+    from optplan.cli.common import stdout_to_stderr
+    from optplan.fly import FlightStatus, fly, plot_flight
 
-    from apf import load_scene
-    from optplan.cli.common import parse_vector
-    from optplan.fly import FlightSettings, FlightStatus, fly, plot_flight
-    from optplan.trajectory import Trajectory
-
-    trajectory = Trajectory.load(_trajectory_file(args.trajectory))
-    start = parse_vector(args.start, "--start") if args.start else None
-    goal = parse_vector(args.goal, "--goal") if args.goal else None
-    scene = load_scene(args.scene, start=start, goal=goal, clearance=args.clearance)
-    settings = FlightSettings(aero=args.aero)
-    if args.tracking_bound is not None:
-        settings = replace(settings, tracking_bound_m=args.tracking_bound)
-    result = fly(trajectory, scene, args.vehicle, settings, yaw_samples=_setpoint_yaw(args.trajectory))
+    trajectory, setpoints, scene, vehicle = _load(args)
+    with stdout_to_stderr():
+        result = fly(trajectory, scene, vehicle, flight_settings(args), setpoints=setpoints)
     if result.status is FlightStatus.NOT_INSTALLED:
         print(f"optplan fly: error: {result.reason}", file=sys.stderr)
         return 2

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
-from optplan.cli.common import add_scene_arguments, scene_from_args
+from optplan.cli.common import add_scene_arguments, scene_from_args, stdout_to_stderr
+from optplan.cli.fly_cmd import add_flight_arguments, flight_settings
 
 __all__ = ["register"]
 
@@ -29,11 +31,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
                    "(default: the scene's, else px4-default)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
-    p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"), help="yaw mode")
+    p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"),
+                   help="yaw mode (default velocity: the direction of travel 1 m ahead along the path)")
     p.add_argument("--look-at", metavar="X,Y,Z", help="target of --yaw look-at (e.g. a point of the outcrop)")
+    p.add_argument("--fixed-yaw", type=float, default=None, metavar="DEG",
+                   help="heading for --yaw fixed, degrees from east, counter-clockwise (default 0)")
     p.add_argument("--fly", action="store_true",
-                   help="fly the trajectory in the RotorPy simulator (pip install 'optplan[sim]') and add the "
-                   "flight to summary.json and flight.png")
+                   help="fly the setpoints in the RotorPy simulator (pip install 'optplan[sim]') and add the "
+                   "flight to summary.json and flight.png; a failed flight fails the plan")
+    add_flight_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
                    help="draw plot.png (default; --no-plot skips it)")
@@ -57,15 +63,17 @@ def _plan(args: argparse.Namespace) -> int:
     if args.points is not None:
         smoother = replace(smoother, points=args.points)
     minsnap = MinsnapSettings() if not args.qp_solver else replace(MinsnapSettings(), qp_solver=args.qp_solver)
-    yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None)
+    yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None,
+                      fixed_yaw_rad=math.radians(args.fixed_yaw or 0.0))
     settings = PlanSettings(planner=args.planner, smooth=not args.no_smooth, minsnap=not args.no_minsnap,
                             smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw,
-                            fly=args.fly)
+                            fly=args.fly, flight=flight_settings(args) if args.fly else None)
     out = Path(args.out) if args.out else Path("out") / scene.name
     print(f"optplan plan: {scene.name} ({scene.dimension}-D, {len(scene.obstacles)} obstacles) ...",
           file=sys.stderr)
-    result = plan(scene, settings, vehicle=args.vehicle)
-    written = write_outputs(result, out, plot=args.plot)
+    with stdout_to_stderr():        # stdout carries only --json's summary, whatever a backend prints
+        result = plan(scene, settings, vehicle=args.vehicle)
+        written = write_outputs(result, out, plot=args.plot)
     summary = result.summary()
     if args.json:
         print(json.dumps(json.loads((out / "summary.json").read_text()), indent=2))
@@ -92,7 +100,6 @@ def _plan(args: argparse.Namespace) -> int:
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options at the door, before any stage runs."""
     import importlib.util
-    import math
 
     from optplan.errors import InputError
     from optplan.minsnap import available_qp_solvers
@@ -113,5 +120,10 @@ def _check_options(args: argparse.Namespace) -> None:
         raise InputError("command line", "--look-at", args.look_at, "only used with --yaw look-at")
     if args.yaw == "look-at" and not args.look_at:
         raise InputError("command line", "--yaw", args.yaw, "needs a target: --look-at X,Y,Z")
+    if args.fixed_yaw is not None and (args.yaw != "fixed" or not math.isfinite(args.fixed_yaw)):
+        raise InputError("command line", "--fixed-yaw", args.fixed_yaw, "only used with --yaw fixed, a finite angle")
+    if (args.tracking_bound is not None or args.aero) and not args.fly:
+        raise InputError("command line", "--tracking-bound/--aero", args.tracking_bound or args.aero,
+                         "only used with --fly")
     if args.fly and importlib.util.find_spec("rotorpy") is None:
         raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")

@@ -22,6 +22,7 @@ from optplan.fly.model import (
 )
 from optplan.fly.result import FlightResult, FlightStatus
 from optplan.fly.settings import FlightSettings
+from optplan.setpoints import Setpoints, YawSettings, sample_setpoints
 from optplan.trajectory import Trajectory
 from optplan.vehicle import DEFAULT_VEHICLE, VehicleProfile, load_vehicle
 
@@ -45,7 +46,7 @@ def _resolve_vehicle(vehicle: VehicleProfile | str | None, scene: Scene) -> Vehi
 
 
 def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | None = None,
-        settings: FlightSettings | None = None, *, yaw_samples: tuple[Any, Any] | None = None) -> FlightResult:
+        settings: FlightSettings | None = None, *, setpoints: Setpoints | None = None) -> FlightResult:
     """Fly ``trajectory`` in RotorPy among the scene's obstacles and report how it went.
 
     The vehicle model is RotorPy's parameter set scaled to the profile (mass, thrust range; see
@@ -68,9 +69,10 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     vehicle : VehicleProfile or str, optional
         A profile or a profile name / YAML file; default the scene's, else ``px4-default``.
     settings : FlightSettings, optional
-    yaw_samples : (t, yaw), optional
-        The yaw PX4 is sent (e.g. ``(setpoints.t, setpoints.yaw)``, rad): flown instead of ``settings.yaw``, so
-        the flight is judged on the reference the autopilot receives.
+    setpoints : Setpoints, optional
+        The setpoints PX4 is sent, sampled from ``trajectory``: their yaw is flown, so the flight is judged on the
+        reference the autopilot receives. ``None``: the trajectory sampled as ``optplan plan`` samples it by
+        default (:func:`optplan.setpoints.sample_setpoints` at 50 Hz, yaw along the direction of travel).
 
     Returns
     -------
@@ -106,7 +108,9 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     t0 = time.perf_counter()
     params = rotorpy_params(profile, settings.base_model)
     world = rotorpy_world(scene, settings)
-    reference = RotorpyTrajectory(trajectory, settings, yaw_samples=yaw_samples)
+    if setpoints is None:
+        setpoints = sample_setpoints(trajectory, 50.0, YawSettings(), profile)
+    reference = RotorpyTrajectory(trajectory, setpoints)
     start = reference.update(0.0)
     initial_state = {
         "x": np.asarray(start["x"], dtype=float), "v": np.asarray(start["x_dot"], dtype=float),
@@ -216,12 +220,20 @@ def _judge(out: dict[str, Any], trajectory: Trajectory, scene: Scene, profile: V
         k = int(np.argmax(np.where(during, error, -np.inf)))
         status = FlightStatus.POOR_TRACKING
         reason = (f"poor tracking: mean error {err_mean:.3f} m (limit {settings.max_mean_tracking_error_m} m), "
-                  f"max {err_max:.3f} m at t={t[k]:.2f} s (bound {bound} m)")
+                  f"max {err_max:.3f} m at t={t[k]:.2f} s (bound {bound} m), {_doing(trajectory, t[k], flown[k])}")
     else:
         status, reason = FlightStatus.OK, "ok"
     log.info("flight of %s in %s: %s; tracking mean %.3f m, max %.3f m; clearance as flown %.3f m (margin %.3f m)",
              profile.name, scene.name, reason, err_mean, err_max, min_clear, margin)
     return FlightResult(status, reason=reason, **figures)
+
+
+def _doing(trajectory: Trajectory, t: float, flown: np.ndarray) -> str:
+    """Where the vehicle was at ``t`` and what the trajectory asked of it there, for a failure message."""
+    p, v, a = (trajectory.evaluate([t], order=k)[0] for k in range(3))
+    x, y, z = flown
+    return (f"flown at ({x:.2f}, {y:.2f}, {z:.2f}) m instead of ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m while the "
+            f"trajectory asked {np.linalg.norm(v):.2f} m/s and {np.linalg.norm(a):.2f} m/s²")
 
 
 def _collision_reason(pts: np.ndarray, t: np.ndarray, seg_clear: np.ndarray, scene: Scene, margin: float,

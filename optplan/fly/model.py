@@ -138,86 +138,42 @@ def rotorpy_world(scene: Scene, settings: FlightSettings | None = None):
     return World(world_dict(scene, settings))
 
 
-def _gaussian_smooth(y: np.ndarray, sigma_samples: float) -> np.ndarray:
-    """Gaussian smoothing with the ends held (edge padding)."""
-    if sigma_samples <= 0.5:
-        return y.copy()
-    half = int(math.ceil(4 * sigma_samples))
-    k = np.exp(-0.5 * (np.arange(-half, half + 1) / sigma_samples) ** 2)
-    k /= k.sum()
-    padded = np.concatenate([np.full(half, y[0]), y, np.full(half, y[-1])])
-    return np.convolve(padded, k, mode="valid")
-
-
 class RotorpyTrajectory:
     """optplan's :class:`~optplan.trajectory.Trajectory` under RotorPy's trajectory interface.
 
     ``update(t)`` gives the flat outputs ``x, x_dot, x_ddot, x_dddot, x_ddddot`` (shape (3,), ENU, SI) straight
-    from the polynomial, and ``yaw, yaw_dot, yaw_ddot`` (rad, rad/s, rad/s^2). Before 0 and after the end the
+    from the polynomial, and ``yaw, yaw_dot, yaw_ddot`` (rad, rad/s, rad/s^2) of the setpoints' heading: the
+    cubic Hermite spline through their ``yaw`` (unwrapped) with their ``yaw_rate`` as its slopes, so at every
+    sample the flight is given exactly the yaw and yaw rate PX4 is sent. Before 0 and after the end the
     trajectory holds its end state (RotorPy asks for ``t = inf`` to find the end).
-
-    Yaw: ``"zero"`` is a constant 0 (east). ``"velocity"`` follows ``atan2(vy, vx)`` wherever the horizontal
-    speed is at least ``hover_speed_mps``, and holds the nearest such heading elsewhere (before the first move
-    the first heading, after the last the last one); the unwrapped heading sampled at 100 Hz is smoothed by a
-    Gaussian of ``yaw_smoothing_s`` and interpolated by a C2 cubic spline, whose exact first and second
-    derivatives are ``yaw_dot`` and ``yaw_ddot``: the three are consistent by construction.
 
     Parameters
     ----------
     trajectory : Trajectory
-    settings : FlightSettings, optional
-        Uses ``yaw``, ``hover_speed_mps`` and ``yaw_smoothing_s``.
-    yaw_samples : (t, yaw), optional
-        Yaw samples (s, rad) to follow instead, e.g. the setpoints' (already rate-limited): unwrapped and
-        interpolated by a C2 cubic spline, whose derivatives are ``yaw_dot`` and ``yaw_ddot``.
+    setpoints : optplan.setpoints.Setpoints
+        The setpoints sampled from ``trajectory`` (:func:`optplan.setpoints.sample_setpoints`), at least two.
     """
 
-    def __init__(self, trajectory: Trajectory, settings: FlightSettings | None = None,
-                 yaw_samples: tuple[Any, Any] | None = None):
+    def __init__(self, trajectory: Trajectory, setpoints: Any):
+        from scipy.interpolate import CubicHermiteSpline
+
+        from optplan.setpoints import Setpoints
+
         if not isinstance(trajectory, Trajectory):
             raise InputError("RotorpyTrajectory", "trajectory", type(trajectory).__name__,
                              "expected an optplan.trajectory.Trajectory")
+        if not isinstance(setpoints, Setpoints) or len(setpoints) < 2:
+            raise InputError("RotorpyTrajectory", "setpoints", type(setpoints).__name__,
+                             "expected the trajectory's Setpoints (at least two samples)")
+        if abs(setpoints.duration - trajectory.duration) > 1e-6:
+            raise InputError("RotorpyTrajectory", "setpoints", f"{setpoints.duration:.3f} s",
+                             f"do not span the trajectory ({trajectory.duration:.3f} s)")
         self.trajectory = trajectory
-        self.settings = settings or FlightSettings()
-        self._spline = None
-        if yaw_samples is not None:
-            from scipy.interpolate import CubicSpline
-
-            t_s, yaw_s = (np.asarray(a, dtype=float).reshape(-1) for a in yaw_samples)
-            if t_s.shape != yaw_s.shape or t_s.size < 2 or np.any(np.diff(t_s) <= 0) or not np.all(
-                    np.isfinite(yaw_s)):
-                raise InputError("RotorpyTrajectory", "yaw_samples", f"{t_s.size} samples",
-                                 "expected increasing times and finite yaws of the same length (>= 2)")
-            self._spline = CubicSpline(t_s, np.unwrap(yaw_s))
-        elif self.settings.yaw == "velocity":
-            self._spline = self._fit_yaw()
-
-    def _fit_yaw(self):
-        from scipy.interpolate import CubicSpline
-
-        T = self.trajectory.duration
-        n = max(int(math.ceil(T * 100.0)) + 1, 4)
-        t = np.linspace(0.0, T, n)
-        v = self.trajectory.evaluate(t, 1)
-        speed = np.hypot(v[:, 0], v[:, 1])
-        moving = speed >= self.settings.hover_speed_mps
-        if not np.any(moving):
-            return None
-        heading = np.arctan2(v[:, 1], v[:, 0])
-        idx = np.nonzero(moving)[0]
-        # hold the nearest moving heading where hovering: forward fill, then back fill before the first move
-        nearest = np.maximum.accumulate(np.where(moving, np.arange(n), -1))
-        nearest[nearest < 0] = idx[0]
-        yaw = np.unwrap(heading[nearest])
-        yaw = _gaussian_smooth(yaw, self.settings.yaw_smoothing_s * (n - 1) / T)
-        return CubicSpline(t, yaw, bc_type="clamped")
+        self._spline = CubicHermiteSpline(setpoints.t, np.unwrap(setpoints.yaw), setpoints.yaw_rate)
 
     def yaw(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Yaw, yaw rate and yaw acceleration at times ``t`` (clipped to the trajectory), each shape (n,)."""
         t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.trajectory.duration)
-        if self._spline is None:
-            z = np.zeros_like(t)
-            return z, z.copy(), z.copy()
         return self._spline(t), self._spline(t, 1), self._spline(t, 2)
 
     def update(self, t: float) -> dict[str, Any]:

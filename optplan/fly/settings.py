@@ -8,12 +8,10 @@ from typing import Literal
 
 from optplan.errors import InputError
 
-__all__ = ["FlightSettings", "BASE_MODELS", "YAW_MODES"]
+__all__ = ["FlightSettings", "BASE_MODELS"]
 
 BASE_MODELS: tuple[str, ...] = ("hummingbird", "crazyflie")
 """RotorPy parameter sets a vehicle model can be scaled from."""
-YAW_MODES: tuple[str, ...] = ("velocity", "zero")
-"""Yaw references the flight can follow."""
 
 
 @dataclass(frozen=True)
@@ -46,12 +44,6 @@ class FlightSettings:
     integral action and no drag feed-forward, so with drag on it lags by about ``drag / kp_pos`` (about 0.1 m at
     3 m/s with the scaled hummingbird's rotor drag), an error PX4's velocity integrator removes in flight; the
     default judges the trajectory, not the missing integrator. Turn it on to see the flight with drag."""
-    yaw: Literal["velocity", "zero"] = "velocity"
-    """Yaw reference: along the horizontal velocity (held while nearly hovering), or constant zero (east)."""
-    hover_speed_mps: float = 0.2
-    """Horizontal speed below which the ``"velocity"`` yaw holds its heading, m/s."""
-    yaw_smoothing_s: float = 0.2
-    """Standard deviation of the Gaussian that smooths the ``"velocity"`` yaw before its spline is fitted, s."""
     bounds_margin_m: float = 1.0
     """How much RotorPy's world bounds extend beyond the scene's bounds, m (RotorPy counts leaving them as a
     collision)."""
@@ -60,8 +52,7 @@ class FlightSettings:
 
     def __post_init__(self) -> None:
         src = "flight settings"
-        positive = ("tracking_bound_m", "max_mean_tracking_error_m", "sim_rate_hz", "hover_speed_mps",
-                    "yaw_smoothing_s", "extrude_height_m")
+        positive = ("tracking_bound_m", "max_mean_tracking_error_m", "sim_rate_hz", "extrude_height_m")
         for key in positive:
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
@@ -76,7 +67,5 @@ class FlightSettings:
                 raise InputError(src, "collision_margin_m", v, "expected a finite distance >= 0 m, or None")
         if self.base_model not in BASE_MODELS:
             raise InputError(src, "base_model", self.base_model, f"expected one of {', '.join(BASE_MODELS)}")
-        if self.yaw not in YAW_MODES:
-            raise InputError(src, "yaw", self.yaw, f"expected one of {', '.join(YAW_MODES)}")
         if self.sim_rate_hz < 50:
             raise InputError(src, "sim_rate_hz", self.sim_rate_hz, "expected at least 50 Hz for a stable SE(3) loop")

@@ -24,44 +24,56 @@ log = logging.getLogger(__name__)
 YawMode = Literal["fixed", "velocity", "look-at"]
 YAW_MODES: tuple[str, ...] = ("fixed", "velocity", "look-at")
 
-# below this horizontal distance (m) from the look-at target the bearing is undefined and the heading is held
-_LOOK_AT_MIN_DISTANCE_M = 1e-3
+DEFAULT_YAW_RATE_DEG_S = 45.0
+"""Default yaw-rate limit of the heading profile, deg/s (capped by the vehicle's ``max_yaw_rate_deg``): a gentle
+camera pan, of the order PX4 itself allows the heading in its auto modes (``MPC_YAWRAUTO_MAX``)."""
+DEFAULT_YAW_ACCEL_DEG_S2 = 60.0
+"""Default yaw-acceleration limit of the heading profile, deg/s² (PX4's ``MPC_YAWRAUTO_ACC`` is of this order)."""
+
+# horizontal distance (m) below which a heading is undefined and the neighbouring one is held: the look-at target
+# right above or below, or the chord ahead of the last move
+_MIN_BEARING_DISTANCE_M = 0.05
 
 
 @dataclass(frozen=True)
 class YawSettings:
     """How the heading is chosen along the trajectory.
 
-    The desired heading is followed exactly wherever the yaw-rate limit allows it; elsewhere the yaw turns
-    towards it at the limit rate (never faster), so the yaw is continuous and its rate bounded.
+    The yaw is the heading closest to what the mode asks for (:func:`desired_yaw`) within the rate limit and
+    the acceleration limit, at rest at both ends (:func:`yaw_profile`): both limits hold sample by sample, the yaw
+    is continuous, and ``yaw_rate`` is its derivative.
     """
 
     mode: YawMode = "velocity"
-    """``"fixed"``: constant ``fixed_yaw_rad``; ``"velocity"``: heading along the horizontal velocity; while
-    nearly hovering (below ``hover_speed_mps``) the heading the vehicle will leave in is held (the last one
-    after the last move), so turns at a stop happen while stopped; ``"look-at"``: heading towards ``target``
-    (e.g. a camera on an outcrop face), held while right above or below it."""
+    """``"fixed"``: constant ``fixed_yaw_rad``; ``"velocity"``: the direction of travel ``look_ahead_m`` ahead
+    along the horizontal path (so the heading depends on where the vehicle is on the path, not on how fast it
+    goes: where it slows down or stops the heading holds, and it turns into a corner before reaching it);
+    ``"look-at"``: towards ``target`` (e.g. a camera on an outcrop face), held while right above or below it."""
     fixed_yaw_rad: float = 0.0
-    """Heading for ``"fixed"``, and for ``"velocity"`` when the vehicle never moves, rad (ENU: from east,
-    counter-clockwise)."""
+    """Heading for ``"fixed"``, and for ``"velocity"`` when the vehicle never moves horizontally, rad (ENU: from
+    east, counter-clockwise)."""
     target: tuple[float, ...] | None = None
     """Point to look at for ``"look-at"``: ``(x, y)`` or ``(x, y, z)``, m, ENU (only x and y set the heading)."""
-    hover_speed_mps: float = 0.3
-    """Horizontal speed below which ``"velocity"`` holds its last heading, m/s."""
+    look_ahead_m: float = 1.0
+    """``"velocity"``: horizontal path distance ahead whose direction sets the heading, m."""
     max_yaw_rate_rad_s: float | None = None
-    """Yaw-rate limit, rad/s; ``None``: the vehicle's ``max_yaw_rate_deg``."""
+    """Yaw-rate limit, rad/s; ``None``: :data:`DEFAULT_YAW_RATE_DEG_S`, capped by the vehicle's
+    ``max_yaw_rate_deg``."""
+    max_yaw_accel_rad_s2: float = math.radians(DEFAULT_YAW_ACCEL_DEG_S2)
+    """Yaw-acceleration limit, rad/s²."""
 
     def __post_init__(self):
         src = "yaw settings"
         if self.mode not in YAW_MODES:
             raise InputError(src, "mode", self.mode, f"expected one of {', '.join(YAW_MODES)}")
-        if not math.isfinite(self.fixed_yaw_rad):
-            raise InputError(src, "fixed_yaw_rad", self.fixed_yaw_rad, "must be a finite angle in radians")
-        if not (math.isfinite(self.hover_speed_mps) and self.hover_speed_mps >= 0):
-            raise InputError(src, "hover_speed_mps", self.hover_speed_mps, "must be a finite speed >= 0 m/s")
-        if self.max_yaw_rate_rad_s is not None and not (math.isfinite(self.max_yaw_rate_rad_s)
-                                                        and self.max_yaw_rate_rad_s > 0):
-            raise InputError(src, "max_yaw_rate_rad_s", self.max_yaw_rate_rad_s, "must be a finite rate > 0 rad/s")
+        for key, low in (("fixed_yaw_rad", None), ("look_ahead_m", 0.0), ("max_yaw_rate_rad_s", 0.0),
+                         ("max_yaw_accel_rad_s2", 0.0)):
+            v = getattr(self, key)
+            if v is None and key == "max_yaw_rate_rad_s":
+                continue
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or (
+                    low is not None and v <= low):
+                raise InputError(src, key, v, "must be a finite number" + (" > 0" if low is not None else ""))
         if self.target is not None:
             tgt = tuple(float(v) for v in self.target)
             if len(tgt) not in (2, 3) or not all(math.isfinite(v) for v in tgt):
@@ -69,6 +81,18 @@ class YawSettings:
             object.__setattr__(self, "target", tgt)
         if self.mode == "look-at" and self.target is None:
             raise InputError(src, "target", None, "look-at yaw needs a target point (x, y[, z]), e.g. --look-at 5,8,2")
+
+    def rate_limit(self, vehicle: Any) -> float:
+        """The yaw-rate limit in force for ``vehicle`` (a :class:`~optplan.vehicle.VehicleProfile`), rad/s."""
+        cap = math.radians(float(vehicle.max_yaw_rate_deg))
+        return min(self.max_yaw_rate_rad_s if self.max_yaw_rate_rad_s is not None
+                   else math.radians(DEFAULT_YAW_RATE_DEG_S), cap)
+
+    def summary(self, vehicle: Any) -> dict[str, Any]:
+        """What ``summary.json`` records of the yaw (mode, look-at point, limits in force)."""
+        return {"mode": self.mode, "look_at": list(self.target) if self.target else None,
+                "fixed_yaw_rad": self.fixed_yaw_rad, "look_ahead_m": self.look_ahead_m,
+                "max_yaw_rate_rad_s": self.rate_limit(vehicle), "max_yaw_accel_rad_s2": self.max_yaw_accel_rad_s2}
 
 
 def _array(value, shape_tail: tuple[int, ...], n: int | None, name: str) -> np.ndarray:
@@ -144,55 +168,89 @@ def sample_times(duration: float, rate_hz: float) -> np.ndarray:
     return t
 
 
-def _fill(heading: np.ndarray, valid: np.ndarray, fallback: float, ahead: bool) -> np.ndarray:
-    """Replace invalid headings by a valid neighbour: the next valid one when ``ahead`` (the last one after the
-    last valid sample), else the previous valid one (the first one before the first valid sample)."""
+def _fill(heading: np.ndarray, valid: np.ndarray, fallback: float) -> np.ndarray:
+    """Replace invalid headings by the previous valid one (the first valid one before it; ``fallback`` when none
+    is valid)."""
     if not valid.any():
         return np.full_like(heading, fallback)
-    n = len(heading)
-    prev = np.maximum.accumulate(np.where(valid, np.arange(n), -1))
+    prev = np.maximum.accumulate(np.where(valid, np.arange(len(heading)), -1))
     prev[prev < 0] = int(np.argmax(valid))
-    if not ahead:
-        return heading[prev]
-    nxt = np.minimum.accumulate(np.where(valid, np.arange(n), n)[::-1])[::-1]
-    return heading[np.where(nxt < n, nxt, prev)]
+    return heading[prev]
 
 
-def desired_yaw(settings: YawSettings, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+def _ahead(xy: np.ndarray, distance_m: float) -> np.ndarray:
+    """For each point of the polyline ``xy`` (n, 2), the point ``distance_m`` further along it (its end when less
+    remains)."""
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    s_unique, first = np.unique(s, return_index=True)      # stops repeat a path distance
+    along = np.minimum(s + distance_m, s[-1])
+    return np.column_stack([np.interp(along, s_unique, xy[first, k]) for k in range(2)])
+
+
+def desired_yaw(settings: YawSettings, position: np.ndarray) -> np.ndarray:
     """The heading each yaw mode asks for at each sample, unwrapped (continuous), rad, ENU; before any limit."""
     n = len(position)
+    fallback = float(wrap_angle(settings.fixed_yaw_rad))
     if settings.mode == "fixed":
-        return np.full(n, float(wrap_angle(settings.fixed_yaw_rad)))
+        return np.full(n, fallback)
+    xy = position[:, :2]
     if settings.mode == "velocity":
-        vec = velocity[:, :2]
-        valid = np.hypot(vec[:, 0], vec[:, 1]) >= max(settings.hover_speed_mps, 1e-9)
+        vec = _ahead(xy, settings.look_ahead_m) - xy
     else:  # look-at
-        vec = np.asarray(settings.target[:2]) - position[:, :2]
-        valid = np.hypot(vec[:, 0], vec[:, 1]) >= _LOOK_AT_MIN_DISTANCE_M
-    heading = _fill(np.arctan2(vec[:, 1], vec[:, 0]), valid, float(wrap_angle(settings.fixed_yaw_rad)),
-                    ahead=settings.mode == "velocity")
-    return np.unwrap(heading)
+        vec = np.asarray(settings.target[:2]) - xy
+    valid = np.hypot(vec[:, 0], vec[:, 1]) >= _MIN_BEARING_DISTANCE_M
+    return np.unwrap(_fill(np.arctan2(vec[:, 1], vec[:, 0]), valid, fallback))
 
 
-def rate_limited_yaw(t: np.ndarray, desired: np.ndarray, max_rate: float) -> tuple[np.ndarray, np.ndarray]:
-    """Follow ``desired`` (unwrapped, rad) as closely as a yaw rate of at most ``max_rate`` (rad/s) allows.
+# weight of the yaw acceleration against the heading error in the yaw profile, s^4 (a little smoothness)
+_YAW_ACCEL_WEIGHT_S4 = 0.01
+# the limits are imposed this much tighter in the QP, so that its solver tolerance never breaks them
+_YAW_LIMIT_MARGIN = 1e-5
 
-    Each step moves towards the desired heading by at most ``max_rate * dt``, so wherever the desired heading is
-    reachable it is matched exactly. The yaw rate is the derivative of the yaw samples (second-order differences,
-    :func:`numpy.gradient`), a weighted mean of neighbouring step slopes, hence also within ``max_rate``.
+
+def yaw_profile(t: np.ndarray, desired: np.ndarray, max_rate: float, max_accel: float) -> tuple[np.ndarray,
+                                                                                                np.ndarray]:
+    """The yaw closest to ``desired`` that a multicopter can follow: rate- and acceleration-limited, at rest at
+    both ends.
+
+    Solves the quadratic program over the samples ``y_k`` (rad, unwrapped), with ``w_k = (y_{k+1} - y_k) /
+    dt_k`` the step rates and ``alpha_k = (w_k - w_{k-1}) / ((dt_{k-1} + dt_k) / 2)`` the accelerations::
+
+        minimise    sum_k (y_k - desired_k)^2  +  0.01 s^4 * sum_k alpha_k^2
+        subject to  |w_k| <= max_rate,  |alpha_k| <= max_accel,  w_0 = w_last = 0
+
+    (the constant heading is feasible, so it always has a solution), with OSQP. The rate is then the derivative
+    of the samples (:func:`numpy.gradient`: central differences, one-sided at the ends, hence 0 there).
 
     Returns
     -------
     yaw, yaw_rate : numpy.ndarray
         Unwrapped yaw (rad) and yaw rate (rad/s), shape ``(n,)``.
     """
-    yaw = np.empty_like(desired)
-    yaw[0] = desired[0]
-    steps = np.diff(t) * max_rate
-    for k in range(1, len(desired)):
-        yaw[k] = yaw[k - 1] + min(max(desired[k] - yaw[k - 1], -steps[k - 1]), steps[k - 1])
-    rate = np.gradient(yaw, t) if len(t) > 1 else np.zeros(1)
-    return yaw, rate
+    import osqp
+    import scipy.sparse as sp
+
+    n = len(t)
+    if n < 3 or np.ptp(desired) < 1e-6:        # nothing to turn (or no room to): hold
+        return np.full(n, desired[0]), np.zeros(n)
+    dt = np.diff(t)
+    D1 = sp.diags([-1.0 / dt, 1.0 / dt], [0, 1], shape=(n - 1, n))
+    D2 = sp.diags(2.0 / (dt[:-1] + dt[1:])) @ sp.diags([-np.ones(n - 2), np.ones(n - 2)], [0, 1],
+                                                      shape=(n - 2, n - 1)) @ D1
+    P = 2.0 * (sp.identity(n) + _YAW_ACCEL_WEIGHT_S4 * (D2.T @ D2))
+    rate = np.full(n - 1, max_rate * (1.0 - _YAW_LIMIT_MARGIN))
+    rate[[0, -1]] = 0.0
+    accel = np.full(n - 2, max_accel * (1.0 - _YAW_LIMIT_MARGIN))
+    solver = osqp.OSQP()
+    solver.setup(sp.triu(P, format="csc"), -2.0 * desired, sp.vstack([D1, D2], format="csc"),
+                 -np.concatenate([rate, accel]), np.concatenate([rate, accel]), verbose=False, polishing=True,
+                 eps_abs=1e-9, eps_rel=1e-9, max_iter=20000)
+    res = solver.solve(raise_error=False)
+    y = res.x
+    if y is None or not np.all(np.isfinite(y)):     # cannot happen for this convex, feasible problem: hold
+        log.warning("yaw profile QP: %s; holding the first heading", res.info.status)
+        y = np.full(n, desired[0])
+    return y, np.gradient(y, t)
 
 
 def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSettings(),  # noqa: B008
@@ -208,7 +266,7 @@ def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSe
         Sampling rate, Hz; ``floor(duration * rate_hz) + 1`` samples at ``k / rate_hz``, the last exactly at the
         end. PX4 offboard needs more than 2 Hz; 50 Hz is usual.
     yaw : YawSettings
-        The yaw mode and its limit (the vehicle's yaw-rate limit when ``yaw.max_yaw_rate_rad_s`` is ``None``).
+        The yaw mode and its limits (see :class:`YawSettings`).
     vehicle
         :class:`optplan.vehicle.VehicleProfile`, built-in name, YAML path or mapping (see
         :func:`optplan.vehicle.load_vehicle`); ``None``: ``px4-default``.
@@ -225,12 +283,10 @@ def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSe
     if not (math.isfinite(duration) and duration > 0):
         raise InputError("sample_setpoints", "trajectory.duration", duration, "must be a finite time > 0 s")
     profile = load_vehicle(vehicle)
-    max_rate = yaw.max_yaw_rate_rad_s
-    if max_rate is None:
-        max_rate = math.radians(float(profile.max_yaw_rate_deg))
+    max_rate = yaw.rate_limit(profile)
     t = sample_times(duration, float(rate_hz))
     p, v, a, j = (np.asarray(trajectory.evaluate(t, order=k), dtype=float) for k in range(4))
-    heading, heading_rate = rate_limited_yaw(t, desired_yaw(yaw, p, v), max_rate)
+    heading, heading_rate = yaw_profile(t, desired_yaw(yaw, p), max_rate, yaw.max_yaw_accel_rad_s2)
     log.debug("sampled %d setpoints over %.3f s at %g Hz, yaw %s (limit %.3f rad/s)", len(t), duration, rate_hz,
               yaw.mode, max_rate)
     return Setpoints(t=t, position=p, velocity=v, acceleration=a, jerk=j, yaw=wrap_angle(heading),

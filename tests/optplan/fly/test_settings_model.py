@@ -10,13 +10,13 @@ from optplan.errors import InputError
 from optplan.fly import FlightSettings, RotorpyTrajectory
 from optplan.fly.model import world_dict
 from tests.common import SCENES
-from tests.optplan.fly.trajectories import curve, rest_to_rest
+from tests.optplan.fly.trajectories import curve
 
 
 @pytest.mark.parametrize("kwargs", [
     {"tracking_bound_m": -0.1}, {"tracking_bound_m": float("nan")}, {"max_mean_tracking_error_m": 0},
     {"collision_margin_m": -1.0}, {"sim_rate_hz": 10}, {"settle_time_s": -1}, {"base_model": "x500"},
-    {"yaw": "look-at"}, {"tracking_bound_m": True},
+    {"tracking_bound_m": True},
 ])
 def test_bad_settings_raise(kwargs):
     with pytest.raises(InputError) as e:
@@ -44,9 +44,16 @@ def test_world_of_a_3d_scene_holds_its_boxes():
     assert w["blocks"][0]["extents"] == [2.75, 4.25, 2.75, 4.25, 0.0, 3.0]
 
 
+def _wrapper(traj, yaw=None):
+    from optplan.setpoints import YawSettings, sample_setpoints
+
+    sp = sample_setpoints(traj, 50.0, yaw or YawSettings())
+    return RotorpyTrajectory(traj, sp), sp
+
+
 def test_wrapper_gives_the_polynomial_and_holds_the_ends():
     traj = curve()
-    ref = RotorpyTrajectory(traj)
+    ref, _ = _wrapper(traj)
     out = ref.update(1.3)
     assert set(out) >= {"x", "x_dot", "x_ddot", "x_dddot", "x_ddddot", "yaw", "yaw_dot", "yaw_ddot"}
     for k, name in enumerate(("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")):
@@ -58,52 +65,34 @@ def test_wrapper_gives_the_polynomial_and_holds_the_ends():
     assert end["yaw_dot"] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_velocity_yaw_follows_the_heading_and_its_derivatives_are_consistent():
-    traj = curve()
-    ref = RotorpyTrajectory(traj)
-    t = np.linspace(0.4, 2.6, 23)
-    yaw, yaw_dot, yaw_ddot = ref.yaw(t)
-    h = 1e-4
+@pytest.mark.parametrize("mode", ["velocity", "look-at", "fixed"])
+def test_wrapper_flies_exactly_the_setpoints_yaw_and_rate(mode):
+    """The simulator is given the heading PX4 is sent: at every sample the setpoints' yaw and yaw rate, and in
+    between a spline whose derivatives are consistent."""
+    from optplan.setpoints import YawSettings
+
+    traj = curve(6.0)
+    ref, sp = _wrapper(traj, YawSettings(mode=mode, target=(0.0, 5.0, 1.0) if mode == "look-at" else None,
+                                         fixed_yaw_rad=1.0))
+    yaw, yaw_dot, _ = ref.yaw(sp.t)
+    np.testing.assert_allclose(np.angle(np.exp(1j * (yaw - sp.yaw))), 0.0, atol=1e-9)
+    np.testing.assert_allclose(yaw_dot, sp.yaw_rate, atol=1e-9)
+    t = np.linspace(0.4, 5.6, 53) + 0.0037
+    h = 1e-5
     y_p, yd_p, _ = ref.yaw(t + h)
     y_m, yd_m, _ = ref.yaw(t - h)
-    np.testing.assert_allclose(yaw_dot, (y_p - y_m) / (2 * h), atol=1e-5)
-    np.testing.assert_allclose(yaw_ddot, (yd_p - yd_m) / (2 * h), atol=1e-4)
-    v = traj.evaluate(t, 1)
-    heading = np.arctan2(v[:, 1], v[:, 0])
-    mid = (t > 0.8) & (t < 2.2)
-    np.testing.assert_allclose(yaw[mid], heading[mid], atol=0.08)
-    assert np.ptp(heading) > 0.3  # the test path really turns
-
-
-def test_velocity_yaw_of_a_straight_line_is_its_direction_everywhere():
-    ref = RotorpyTrajectory(rest_to_rest([0, 0, 1], [-2, 2, 1], 3.0))
-    yaw, yaw_dot, _ = ref.yaw(np.linspace(0, 3, 31))
-    np.testing.assert_allclose(yaw, 3 * np.pi / 4, atol=1e-9)
-    np.testing.assert_allclose(yaw_dot, 0, atol=1e-9)
-
-
-def test_zero_yaw_and_vertical_motion():
-    up = rest_to_rest([0, 0, 1], [0, 0, 2], 2.0)     # never moves horizontally: velocity yaw has no heading
-    for mode in ("zero", "velocity"):
-        out = RotorpyTrajectory(up, FlightSettings(yaw=mode)).update(1.0)
-        assert (out["yaw"], out["yaw_dot"], out["yaw_ddot"]) == (0.0, 0.0, 0.0)
+    y, yd, ydd = ref.yaw(t)
+    np.testing.assert_allclose(yd, (y_p - y_m) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(ydd, (yd_p - yd_m) / (2 * h), atol=1e-3)
 
 
 def test_wrapper_rejects_other_objects():
+    from optplan.setpoints import sample_setpoints
+
     with pytest.raises(InputError, match="Trajectory"):
-        RotorpyTrajectory(np.zeros((3, 3)))
-
-
-def test_wrapper_follows_given_yaw_samples_like_the_setpoints():
-    """With the setpoints' yaw, the simulator flies the heading PX4 is sent (here look-at, rate-limited)."""
-    from optplan.setpoints import YawSettings, sample_setpoints
-    from optplan.vehicle import load_vehicle
-
-    traj = curve(6.0)
-    sp = sample_setpoints(traj, 50.0, YawSettings(mode="look-at", target=(0.0, 5.0, 1.0)), load_vehicle("intel-aero"))
-    wrapper = RotorpyTrajectory(traj, yaw_samples=(sp.t, sp.yaw))
-    yaw, yaw_dot, _ = wrapper.yaw(sp.t)
-    np.testing.assert_allclose(np.angle(np.exp(1j * (yaw - sp.yaw))), 0.0, atol=1e-9)   # through every sample
-    assert np.max(np.abs(yaw_dot)) <= np.radians(60.0) * 1.05                            # intel-aero's yaw rate
-    with pytest.raises(InputError):
-        RotorpyTrajectory(traj, yaw_samples=(sp.t, sp.yaw[:-1]))
+        RotorpyTrajectory(np.zeros((3, 3)), None)
+    traj = curve()
+    with pytest.raises(InputError, match="setpoints"):
+        RotorpyTrajectory(traj, None)
+    with pytest.raises(InputError, match="span"):
+        RotorpyTrajectory(traj, sample_setpoints(curve(6.0), 50.0))

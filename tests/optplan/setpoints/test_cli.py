@@ -31,11 +31,18 @@ def write_scene(path, box=CLEAR_BOX):
 @pytest.fixture
 def plan_dir(tmp_path):
     """An `optplan plan`-like output folder: trajectory.json and a summary.json whose scene_file is relative."""
+    from optplan.setpoints import YawSettings, sample_setpoints, write_setpoints_csv
+
     folder = tmp_path / "run"
     folder.mkdir()
     dogleg().save(folder / "trajectory.json")
+    sp = sample_setpoints(dogleg(), 50.0)
+    write_setpoints_csv(sp, folder / "setpoints.csv")
     write_scene(folder / "scene.yaml")
-    (folder / "summary.json").write_text(json.dumps({"scene": "dogleg-field", "scene_file": "scene.yaml"}))
+    (folder / "summary.json").write_text(json.dumps({
+        "scene": "dogleg-field", "scene_file": "scene.yaml", "success": True, "status": "ok",
+        "vehicle": "px4-default", "trajectory": {"duration_s": sp.duration}, "setpoints": {
+            "count": len(sp), "rate_hz": 50.0, "yaw": YawSettings().summary(sp.vehicle)}}))
     return folder
 
 
@@ -84,7 +91,7 @@ def test_export_errors(plan_dir, tmp_path, extra, message, capsys):
 
 def test_export_missing_trajectory_and_limits(tmp_path, capsys):
     assert main(["export", str(tmp_path), "--out", str(tmp_path / "a.csv")]) == 2
-    assert "no trajectory.json" in capsys.readouterr().err
+    assert "is not an `optplan plan` output folder" in capsys.readouterr().err
     line(0.8).save(tmp_path / "fast.json")
     assert main(["export", str(tmp_path / "fast.json"), "--out", str(tmp_path / "a.csv")]) == 2
     assert "exceeds the vehicle limit" in capsys.readouterr().err
@@ -104,9 +111,11 @@ def test_mission_needs_the_scene(plan_dir, tmp_path, capsys):
         assert main(["export", str(bare), "--format", fmt, "--out", str(out), "--scene", str(scene), *home]) == 0
         assert "checked against the scene" in capsys.readouterr().out
     # summary.json without scene_file: --scene is required
-    (plan_dir / "summary.json").write_text(json.dumps({"scene": "dogleg-field"}))
+    summary = json.loads((plan_dir / "summary.json").read_text())
+    del summary["scene_file"]
+    (plan_dir / "summary.json").write_text(json.dumps(summary))
     assert main(["export", str(plan_dir), "--out", str(tmp_path / "x.plan"), *home]) == 2
-    assert "records no scene_file" in capsys.readouterr().err
+    assert "records no scene file" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("fmt", ["plan", "wpl"])

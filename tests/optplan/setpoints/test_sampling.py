@@ -33,15 +33,20 @@ def test_samples_are_the_trajectory_and_its_derivatives():
     assert sp.vehicle.name == "px4-default"
 
 
-def _consistent(sp: Setpoints, max_rate: float):
-    """Yaw rate within the limit and equal to the derivative of the yaw samples."""
-    assert np.all(np.abs(sp.yaw_rate) <= max_rate * (1 + 1e-9))
+DEFAULT_RATE = math.radians(45.0)
+DEFAULT_ACCEL = math.radians(60.0)
+
+
+def _consistent(sp: Setpoints, max_rate: float, max_accel: float = DEFAULT_ACCEL):
+    """The acceptance of issue 11: the yaw is continuous within the rate and acceleration limits, and ``yaw_rate``
+    is its derivative (central differences exactly, forward differences to 0.05 rad/s)."""
     yaw = np.unwrap(sp.yaw)
-    steps = np.diff(yaw)
-    assert np.all(np.abs(steps) <= max_rate * np.diff(sp.t) * (1 + 1e-9))
-    # integrating the rate gives back the yaw (trapezoid rule, error O(dt^2) where the rate is smooth)
-    integral = np.concatenate([[0.0], np.cumsum(0.5 * (sp.yaw_rate[1:] + sp.yaw_rate[:-1]) * np.diff(sp.t))])
-    np.testing.assert_allclose(yaw[0] + integral, yaw, atol=0.05)
+    dt = np.diff(sp.t)
+    assert np.all(np.abs(sp.yaw_rate) <= max_rate * (1 + 1e-9))
+    assert np.all(np.abs(np.diff(yaw)) <= max_rate * dt * (1 + 1e-9))
+    np.testing.assert_allclose(sp.yaw_rate, np.gradient(yaw, sp.t), atol=1e-9)
+    np.testing.assert_allclose(sp.yaw_rate[:-1], np.diff(yaw) / dt, atol=0.05)
+    assert np.all(np.abs(np.diff(yaw, 2)) <= max_accel * dt[1:] ** 2 * (1 + 1e-6))
     assert np.all((sp.yaw >= -np.pi) & (sp.yaw < np.pi))
 
 
@@ -51,45 +56,52 @@ def test_fixed_yaw():
     np.testing.assert_allclose(sp.yaw_rate, 0.0, atol=1e-12)
 
 
-def test_velocity_yaw_follows_heading_and_holds_when_hovering():
-    hover = 0.3
-    sp = sample_setpoints(dogleg(), 50.0, YawSettings(mode="velocity", hover_speed_mps=hover))
-    limit = math.radians(load_vehicle("px4-default").max_yaw_rate_deg)
-    _consistent(sp, limit)
-    speed = np.hypot(sp.velocity[:, 0], sp.velocity[:, 1])
-    heading = np.arctan2(sp.velocity[:, 1], sp.velocity[:, 0])
+def test_velocity_yaw_follows_the_path_ahead_and_turns_smoothly_at_a_stop():
+    sp = sample_setpoints(dogleg(), 50.0, YawSettings(mode="velocity"))
+    _consistent(sp, DEFAULT_RATE)
     first_leg = np.arctan2(3.0, 4.0)
     # at rest at the start: already pointed along the first leg; at the end: pointed north (second leg)
-    assert sp.yaw[0] == pytest.approx(first_leg)
-    assert sp.yaw[-1] == pytest.approx(np.pi / 2)
-    moving = speed >= hover
-    np.testing.assert_allclose(wrap_angle(sp.yaw[moving] - heading[moving]), 0.0, atol=1e-9)
-    # stopping at the corner, it turns to the new leg (within the rate limit) before it moves on, then holds
-    corner = (sp.t > 4.0) & (sp.t < 5.0) & ~moving
-    assert corner.any() and np.abs(sp.yaw_rate[corner]).max() > 0.5 * limit
-    assert sp.yaw[corner][-1] == pytest.approx(np.pi / 2)
+    assert sp.yaw[0] == pytest.approx(first_leg, abs=1e-3)
+    assert sp.yaw[-1] == pytest.approx(np.pi / 2, abs=1e-3)
+    speed = np.hypot(sp.velocity[:, 0], sp.velocity[:, 1])
+    heading = np.arctan2(sp.velocity[:, 1], sp.velocity[:, 0])
+    # along each leg, away from the corner, the heading is the direction of travel
+    straight = (speed > 0.5) & ((sp.t < 2.0) | (sp.t > 7.5))
+    np.testing.assert_allclose(wrap_angle(sp.yaw[straight] - heading[straight]), 0.0, atol=0.03)
+    # the turn to the second leg is spread around the stop (not a whip-round while stopped): it starts before
+    # the vehicle reaches the corner and the yaw moves less than half of it while the vehicle is stopped
+    stopped = (speed < 0.05) & (sp.t > 3.0) & (sp.t < 6.0)
+    yaw = np.unwrap(sp.yaw)
+    assert yaw[stopped][0] - first_leg > 0.5 * (np.pi / 2 - first_leg)
+    assert yaw[stopped][-1] - yaw[stopped][0] < 0.5 * (np.pi / 2 - first_leg)
 
 
 def test_velocity_yaw_rate_limited_turn():
-    slow = math.radians(30.0)
+    slow = math.radians(10.0)
     sp = sample_setpoints(dogleg(), 50.0, YawSettings(mode="velocity", max_yaw_rate_rad_s=slow))
     _consistent(sp, slow)
-    assert np.abs(sp.yaw_rate).max() == pytest.approx(slow, rel=1e-6)  # the turn at the corner uses the limit
-    assert sp.yaw[-1] == pytest.approx(np.pi / 2)
+    assert np.abs(sp.yaw_rate).max() == pytest.approx(slow, rel=0.05)  # the turn at the corner uses the limit
+    assert sp.yaw[-1] == pytest.approx(np.pi / 2, abs=1e-3)
 
 
-def test_look_at_points_at_target_at_every_sample_when_reachable():
+def test_yaw_rate_capped_by_the_vehicle():
+    vehicle = load_vehicle({**load_vehicle("px4-default").__dict__, "name": "slow-yaw", "max_yaw_rate_deg": 5.0})
+    sp = sample_setpoints(dogleg(), 50.0, YawSettings(), vehicle=vehicle)
+    _consistent(sp, math.radians(5.0))
+
+
+def test_look_at_points_at_a_far_target():
     target = (6.0, -4.0, 1.0)
     sp = sample_setpoints(line(3.0), 50.0, YawSettings(mode="look-at", target=target))
+    _consistent(sp, DEFAULT_RATE)
     bearing = np.arctan2(target[1] - sp.position[:, 1], target[0] - sp.position[:, 0])
-    np.testing.assert_allclose(wrap_angle(sp.yaw - bearing), 0.0, atol=1e-12)
-    limit = math.radians(sp.vehicle.max_yaw_rate_deg)
-    _consistent(sp, limit)
-    # the rate matches the bearing's analytic rate d/dt atan2(r_y, r_x) with r = target - p, r_dot = -v
+    np.testing.assert_allclose(wrap_angle(sp.yaw - bearing), 0.0, atol=0.05)      # smoothed: within 3 degrees
+    # the rate is that of the bearing, d/dt atan2(r_y, r_x) with r = target - p, r_dot = -v (up to 0.26 rad/s
+    # here), blurred by the smoothing
     r = np.asarray(target[:2]) - sp.position[:, :2]
     r_dot = -sp.velocity[:, :2]
     analytic = (r[:, 0] * r_dot[:, 1] - r[:, 1] * r_dot[:, 0]) / (r ** 2).sum(axis=1)
-    np.testing.assert_allclose(sp.yaw_rate, analytic, atol=2e-3)
+    np.testing.assert_allclose(sp.yaw_rate, analytic, atol=0.1)
 
 
 def test_look_at_beyond_the_rate_limit_lags_but_keeps_the_limit():
@@ -99,12 +111,13 @@ def test_look_at_beyond_the_rate_limit_lags_but_keeps_the_limit():
     _consistent(sp, slow)
     bearing = np.arctan2(target[1] - sp.position[:, 1], target[0] - sp.position[:, 0])
     error = np.abs(wrap_angle(sp.yaw - bearing))
-    assert error[0] == pytest.approx(0.0, abs=1e-12) and error.max() > 0.1
+    assert error.max() > 0.1
 
 
 @pytest.mark.parametrize(("kwargs", "key"), [({"mode": "spin"}, "mode"), ({"mode": "look-at"}, "target"),
-                                             ({"target": (1.0,)}, "target"), ({"hover_speed_mps": -1.0}, "hover"),
+                                             ({"target": (1.0,)}, "target"), ({"look_ahead_m": -1.0}, "look_ahead"),
                                              ({"max_yaw_rate_rad_s": 0.0}, "max_yaw_rate"),
+                                             ({"max_yaw_accel_rad_s2": float("inf")}, "max_yaw_accel"),
                                              ({"fixed_yaw_rad": float("nan")}, "fixed_yaw")])
 def test_bad_yaw_settings(kwargs, key):
     with pytest.raises(InputError, match=key):

@@ -134,7 +134,8 @@ def test_qgc_plan_validates_and_converts_back(setpoints, tmp_path):
     assert 3 <= len(wps) < len(setpoints) / 5
     # the dogleg's corner (4, 3, 2) is a waypoint; headings are PX4's (from north, clockwise, degrees)
     assert np.linalg.norm(enu - [4.0, 3.0, 2.0], axis=1).min() < 0.01
-    assert wps[-1]["params"][3] == pytest.approx(0.0, abs=1e-6) or wps[-1]["params"][3] == pytest.approx(360.0)
+    # the last heading is north (the second leg), to the 1e-3 rad the yaw profile ends within
+    assert min(wps[-1]["params"][3], 360.0 - wps[-1]["params"][3]) < 0.06
 
 
 def test_wpl_text(setpoints, tmp_path):
