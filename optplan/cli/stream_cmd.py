@@ -9,6 +9,11 @@ once OFFBOARD is accepted, and only with ``--arm``, the arm command follows, awa
 starts ``--start-delay`` s after the last ACK. A refusal or a missing ACK holds the setpoint for ``--hold`` s,
 then stops with an error (exit status 1; bad input is 2). With ``--wait-heartbeat 0`` and no autopilot heard by
 then, the commands are sent open loop on the fixed schedule, with a warning.
+
+Pre-flight, before any setpoint: the vehicle's LOCAL_POSITION_NED and EXTENDED_SYS_STATE are read (up to
+``--position-timeout``); the stream is refused (exit 1, no OFFBOARD request, no arm) with no position, with a
+vehicle not airborne, or farther than ``--max-start-distance`` from the first setpoint. ``--takeoff`` flies a
+smooth ramp from the vehicle's position to the first setpoint instead, after the COMMAND_ACKs.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import math
 
 from optplan.cli.export_cmd import add_trajectory_arguments, setpoints_from_args
 from optplan.errors import InputError
-from optplan.setpoints import StreamSettings, check_setpoints, plan_stream, stream_setpoints
+from optplan.setpoints import PreflightCheck, StreamSettings, check_setpoints, enu_to_ned, plan_stream, stream_setpoints
 
 __all__ = ["register", "DEFAULT_CONNECT"]
 
@@ -39,7 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "on UDP 14580 and sends to UDP 14540, where offboard programs listen: the default "
                        f"{DEFAULT_CONNECT} listens there; udpout:127.0.0.1:14580 sends to PX4's port instead. With "
                        "--wait-heartbeat 0 and no autopilot heard before the OFFBOARD request, the commands go out "
-                       "open loop on a fixed schedule (a warning says so).")
+                       "open loop on a fixed schedule (a warning says so). Pre-flight, before any setpoint, the "
+                       "vehicle's LOCAL_POSITION_NED and EXTENDED_SYS_STATE are read: the stream is refused (exit "
+                       "status 1, no OFFBOARD, no arm) without a position, with a vehicle not airborne, or farther "
+                       "than --max-start-distance from the first setpoint; with --takeoff it climbs there first.")
     add_trajectory_arguments(p)
     p.add_argument("--connect", default=DEFAULT_CONNECT, metavar="URL",
                    help=f"pymavlink connection string (default {DEFAULT_CONNECT}: listen where PX4 SITL's offboard "
@@ -61,21 +69,49 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "arm) before the trajectory starts (default 1)")
     p.add_argument("--hold", type=float, default=3.0, metavar="S",
                    help="seconds the last setpoint is held (default 3)")
+    p.add_argument("--max-start-distance", type=float, default=1.0, metavar="M",
+                   help="farthest the vehicle may be from the first setpoint before OFFBOARD, m (default 1)")
+    p.add_argument("--position-timeout", type=float, default=3.0, metavar="S",
+                   help="seconds to wait for the vehicle's LOCAL_POSITION_NED (and EXTENDED_SYS_STATE); none: "
+                   "refused (default 3)")
+    p.add_argument("--takeoff", action="store_true",
+                   help="from the ground or away from the first setpoint: after the ACKs, climb to its altitude, "
+                   "then move to it on a smooth ramp before the trajectory (a disarmed vehicle needs --arm)")
+    p.add_argument("--takeoff-speed", type=float, default=1.0, metavar="M/S",
+                   help="peak speed of the --takeoff ramp, m/s (default 1)")
     p.add_argument("--target-system", type=int, default=1, metavar="ID", help="autopilot system id (default 1)")
     p.add_argument("--target-component", type=int, default=1, metavar="ID", help="autopilot component id (default 1)")
     p.set_defaults(func=_stream)
 
 
 def _stream(args: argparse.Namespace) -> int:
-    if not math.isfinite(args.ack_timeout):
-        raise InputError("command line", "--ack-timeout", args.ack_timeout, "must be a finite number")
+    for option in ("ack_timeout", "max_start_distance", "position_timeout", "takeoff_speed"):
+        if not math.isfinite(getattr(args, option)):
+            raise InputError("command line", "--" + option.replace("_", "-"), getattr(args, option),
+                             "must be a finite number")
     setpoints = setpoints_from_args(args)
     settings = StreamSettings(preroll_s=args.preroll, start_delay_s=args.start_delay, hold_s=args.hold,
                               arm=args.arm, wait_heartbeat_s=0.0 if args.dry_run else args.wait_heartbeat,
                               ack_timeout_s=args.ack_timeout, target_system=args.target_system,
-                              target_component=args.target_component)
+                              target_component=args.target_component, max_start_distance_m=args.max_start_distance,
+                              position_timeout_s=args.position_timeout, takeoff=args.takeoff,
+                              takeoff_speed_m_s=args.takeoff_speed)
+    first = _xyz(enu_to_ned(setpoints.position[0]))
+    if args.takeoff:
+        expected = (f"on the ground{' and armed' if not args.arm else ''} or in the air, anywhere: it climbs to "
+                    f"the first setpoint (NED {first} m) at up to {args.takeoff_speed:g} m/s after the ACKs")
+    else:
+        expected = (f"airborne (MAV_LANDED_STATE_IN_AIR), hovering in position control within "
+                    f"{args.max_start_distance:g} m of the first setpoint (NED {first} m)")
+    print(f"vehicle must be {expected}; its EKF origin is the scene's ENU origin")
     if args.dry_run:
         check_setpoints(setpoints)
+        print(f"pre-flight (not in a dry run): would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to "
+              f"{args.position_timeout:g} s) and refuse without a position"
+              + ("" if args.takeoff else f", not airborne, or more than {args.max_start_distance:g} m from the "
+                 "first setpoint")
+              + ("; then plan the takeoff ramp from the vehicle's position (flown after the ACKs, not listed "
+                 "below)" if args.takeoff else ""))
         events = plan_stream(setpoints, settings)
         for ev in events:
             when = f"{ev.time_s:9.3f} s{' + waits' if ev.waits else '        '}"
@@ -90,7 +126,7 @@ def _stream(args: argparse.Namespace) -> int:
         else "without waiting for the autopilot's heartbeat"
     print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
           f"{' (will arm once OFFBOARD is accepted)' if args.arm else ''}; Ctrl-C stops")
-    report = stream_setpoints(setpoints, args.connect, settings)
+    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight)
     autopilot = (f"autopilot {report.autopilot[0]}/{report.autopilot[1]} after {report.heartbeat_wait_s:.2f} s, "
                  if report.autopilot else "")
     acks = ", ".join(f"{c.command} {c.outcome}" + (f" after {c.ack_delay_s:.3f} s" if c.ack_s is not None else "")
@@ -106,3 +142,13 @@ def _stream(args: argparse.Namespace) -> int:
         print("warning: OPEN LOOP: no autopilot heard before the OFFBOARD request, so no COMMAND_ACK was awaited; "
               "the commands and the trajectory followed the fixed schedule")
     return 130 if report.interrupted else 0
+
+
+def _xyz(v) -> str:
+    return ", ".join(f"{float(c):.2f}" for c in v)
+
+
+def _print_preflight(check: PreflightCheck) -> None:
+    ramp = f"; takeoff ramp of {check.ramp_s:.2f} s after the ACKs" if check.takeoff else ""
+    verdict = f"; REFUSED: {check.refusal}" if check.refusal else ("" if not check.checked else "; ok")
+    print(f"pre-flight: {check.summary()}{''.join(f'; {n}' for n in check.notes)}{ramp}{verdict}", flush=True)

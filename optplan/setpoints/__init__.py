@@ -15,12 +15,15 @@ from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.mavlink import (
     CommandRecord,
+    PreflightCheck,
+    PreflightError,
     StreamEvent,
     StreamReport,
     StreamSettings,
     plan_stream,
     read_tlog,
     stream_setpoints,
+    takeoff_ramp,
     write_tlog,
 )
 from optplan.setpoints.mission import Home, write_qgc_plan, write_wpl
@@ -32,7 +35,7 @@ __all__ = [
     "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
     "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord", "plan_stream",
-    "stream_setpoints",
+    "stream_setpoints", "PreflightCheck", "PreflightError", "takeoff_ramp",
     "Home", "write_qgc_plan", "write_wpl",
     "SetpointLimitError", "StreamError", "CommandDeniedError", "CommandTimeoutError", "MissionClearanceError",
 ]

@@ -22,6 +22,10 @@ after the last accepted command. A refusal or a missing ACK (``ack_timeout_s``) 
 ``hold_s``, then stops with :class:`~optplan.setpoints.errors.CommandDeniedError` or
 :class:`~optplan.setpoints.errors.CommandTimeoutError`. A connection that cannot be read keeps the open-loop
 schedule of :func:`plan_stream` (arm right after OFFBOARD, trajectory at a fixed time) and says so.
+
+Pre-flight: before any setpoint the stream reads LOCAL_POSITION_NED and EXTENDED_SYS_STATE and refuses a vehicle
+with no position, not airborne, or farther than ``max_start_distance_m`` from the first setpoint; ``takeoff``
+flies a smooth ramp to the first setpoint instead (:func:`takeoff_ramp`), after the COMMAND_ACKs.
 """
 
 from __future__ import annotations
@@ -43,12 +47,13 @@ from pymavlink.dialects.v20 import common as mavlink2
 from optplan._io import atomic_write
 from optplan.errors import InputError
 from optplan.setpoints.errors import CommandDeniedError, CommandTimeoutError, StreamError
-from optplan.setpoints.frames import enu_to_ned, yaw_enu_to_ned
+from optplan.setpoints.frames import enu_to_ned, ned_to_enu, yaw_enu_to_ned
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
 __all__ = ["TYPE_MASK", "FRAME", "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport",
-           "CommandRecord", "plan_stream", "stream_setpoints", "ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD"]
+           "CommandRecord", "PreflightCheck", "PreflightError", "plan_stream", "stream_setpoints", "takeoff_ramp",
+           "ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD"]
 
 log = logging.getLogger(__name__)
 
@@ -181,6 +186,18 @@ class StreamSettings:
     """MAVLink system id of this sender (255: a ground station)."""
     source_component: int = mavlink2.MAV_COMP_ID_MISSIONPLANNER
     """MAVLink component id of this sender."""
+    max_start_distance_m: float = 1.0
+    """Pre-flight: the farthest the vehicle (LOCAL_POSITION_NED) may be from the first setpoint, m; farther: the
+    stream is refused before OFFBOARD (unless ``takeoff``)."""
+    position_timeout_s: float = 3.0
+    """Pre-flight: longest wait for LOCAL_POSITION_NED (and EXTENDED_SYS_STATE) after the autopilot's HEARTBEAT,
+    s; no position in time: refused ("no position, no offboard")."""
+    takeoff: bool = False
+    """Instead of refusing a vehicle on the ground or far from the first setpoint, fly a smooth ramp from its
+    position to the first setpoint (climb first, then the horizontal move; see :func:`takeoff_ramp`) after the
+    COMMAND_ACKs and before the trajectory. A disarmed vehicle on the ground needs ``arm`` as well."""
+    takeoff_speed_m_s: float = 1.0
+    """Peak speed of the takeoff ramp, m/s (its peak acceleration is this per second, 1 m/s² at 1 m/s)."""
 
     def __post_init__(self):
         src = "stream settings"
@@ -194,6 +211,14 @@ class StreamSettings:
             raise InputError(src, "ack_timeout_s", self.ack_timeout_s, "must be a finite time > 0 s (e.g. 3)")
         if not (math.isfinite(self.heartbeat_hz) and self.heartbeat_hz > 0):
             raise InputError(src, "heartbeat_hz", self.heartbeat_hz, "must be a finite rate > 0 Hz (e.g. 1)")
+        if not (math.isfinite(self.max_start_distance_m) and self.max_start_distance_m > 0):
+            raise InputError(src, "max_start_distance_m", self.max_start_distance_m,
+                             "must be a finite distance > 0 m (e.g. 1)")
+        if not (math.isfinite(self.position_timeout_s) and self.position_timeout_s > 0):
+            raise InputError(src, "position_timeout_s", self.position_timeout_s, "must be a finite time > 0 s (e.g. 3)")
+        if not (math.isfinite(self.takeoff_speed_m_s) and 0 < self.takeoff_speed_m_s <= 5):
+            raise InputError(src, "takeoff_speed_m_s", self.takeoff_speed_m_s,
+                             "must be a gentle speed in (0, 5] m/s (e.g. 1)")
         for key in ("target_system", "target_component", "source_system", "source_component"):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value <= 255:
@@ -218,6 +243,8 @@ class StreamEvent:
     """The command awaited (``"wait_ack"``) or sent (``"set_mode"``, ``"arm"``)."""
     sample: int | None = None
     """Index of the trajectory sample this setpoint carries; ``None`` for the held setpoints and other kinds."""
+    ramp: int | None = None
+    """Index of the takeoff ramp sample this setpoint carries (see :func:`takeoff_ramp`); ``None`` otherwise."""
     note: str = ""
     """What a ``"wait_ack"`` does, for a printed schedule."""
 
@@ -247,6 +274,178 @@ class CommandRecord:
     def ack_delay_s(self) -> float | None:
         """Time from sending to the final COMMAND_ACK, s."""
         return None if self.ack_s is None else self.ack_s - self.sent_s
+
+
+def _landed_name(state: int | None) -> str:
+    if state is None:
+        return "unknown (no EXTENDED_SYS_STATE)"
+    entry = mavlink2.enums["MAV_LANDED_STATE"].get(int(state))
+    return entry.name if entry is not None else f"MAV_LANDED_STATE {state}"
+
+
+def _xyz(v) -> str:
+    return "(" + ", ".join(f"{float(c):.2f}" for c in v) + ")"
+
+
+@dataclass(frozen=True)
+class PreflightCheck:
+    """What the stream read from the autopilot before asking for OFFBOARD, and what it decided.
+
+    Positions are PX4's local NED (x north, y east, z down, m, from the EKF origin, which must be the scene's
+    ENU origin); ``ned_to_enu`` converts them.
+    """
+
+    checked: bool
+    """False when the checks were skipped (open loop: nothing can be read, or no autopilot heard)."""
+    first_setpoint_ned: tuple[float, float, float]
+    """The first setpoint of the trajectory, NED, m."""
+    position_ned: tuple[float, float, float] | None = None
+    """The vehicle's last LOCAL_POSITION_NED, m; ``None``: none received."""
+    distance_m: float | None = None
+    """Distance from the vehicle to the first setpoint, m."""
+    landed_state: int | None = None
+    """EXTENDED_SYS_STATE ``landed_state`` (``MAV_LANDED_STATE_*``); ``None``: never received."""
+    armed: bool | None = None
+    """HEARTBEAT ``base_mode`` has MAV_MODE_FLAG_SAFETY_ARMED; ``None``: no autopilot heartbeat."""
+    home_ned: tuple[float, float, float] | None = None
+    """HOME_POSITION's local position (x, y, z), m; ``None``: none received."""
+    refusal: str = ""
+    """Why the stream was refused; empty: it may go on."""
+    takeoff: bool = False
+    """A takeoff ramp from the vehicle's position to the first setpoint is flown before the trajectory."""
+    ramp_s: float = 0.0
+    """Duration of the takeoff ramp, s."""
+    notes: tuple[str, ...] = ()
+    """What the decision rests on, e.g. that no EXTENDED_SYS_STATE came."""
+    wait_s: float = 0.0
+    """Time spent reading the vehicle's state, s."""
+
+    @property
+    def passed(self) -> bool:
+        """True when the stream may go on (checked and not refused, or skipped in open loop)."""
+        return not self.refusal
+
+    @property
+    def landed_state_name(self) -> str:
+        """``MAV_LANDED_STATE_*`` name, or why it is unknown."""
+        return _landed_name(self.landed_state)
+
+    def summary(self) -> str:
+        """One line: the vehicle's position, its distance to the first setpoint, landed state, armed, home."""
+        if not self.checked:
+            return "pre-flight checks skipped (open loop: the vehicle's state cannot be read)"
+        if self.position_ned is None:
+            where = "no LOCAL_POSITION_NED received"
+        else:
+            where = (f"vehicle at NED {_xyz(self.position_ned)} m, {self.distance_m:.2f} m from the first setpoint "
+                     f"NED {_xyz(self.first_setpoint_ned)} m")
+        armed = "" if self.armed is None else ("; armed" if self.armed else "; disarmed")
+        home = "no HOME_POSITION received" if self.home_ned is None else f"home NED {_xyz(self.home_ned)} m"
+        return f"{where}; landed state {self.landed_state_name}{armed}; {home}"
+
+
+class PreflightError(StreamError):
+    """The pre-flight check refused the stream before OFFBOARD was requested: no position, the vehicle not
+    airborne, too far from the first setpoint, or ``--takeoff`` on a disarmed vehicle without ``--arm``.
+
+    Nothing is commanded after it (no OFFBOARD request, no arm). ``exit_code`` 1.
+
+    Attributes
+    ----------
+    check : PreflightCheck
+        What was read and why it was refused.
+    report : StreamReport
+        What was sent up to the stop.
+    """
+
+    def __init__(self, check: PreflightCheck, report: StreamReport):
+        self.check, self.report = check, report
+        super().__init__(f"pre-flight check refused the stream, no OFFBOARD requested: {check.refusal} "
+                         f"[{check.summary()}]")
+
+
+def _judge(setpoints: Setpoints, settings: StreamSettings, position_ned, landed_state: int | None,
+           armed: bool | None, home_ned, wait_s: float) -> PreflightCheck:
+    """Decide from what was read whether the stream may request OFFBOARD (see :func:`stream_setpoints`)."""
+    first = tuple(float(c) for c in enu_to_ned(setpoints.position[0]))
+    base = dict(checked=True, first_setpoint_ned=first, landed_state=landed_state, armed=armed, home_ned=home_ned,
+                wait_s=wait_s)
+    if position_ned is None:
+        return PreflightCheck(**base, refusal=(
+            f"no LOCAL_POSITION_NED from the autopilot within {settings.position_timeout_s:g} s: no position, no "
+            "offboard (does PX4 have a local position estimate, and does this link stream LOCAL_POSITION_NED?)"))
+    position = tuple(float(c) for c in position_ned)
+    distance = float(np.linalg.norm(np.subtract(position, first)))
+    base.update(position_ned=position, distance_m=distance)
+    notes = ()
+    if landed_state is None:
+        notes = ("no EXTENDED_SYS_STATE received: airborne judged from the position only",)
+    in_air = landed_state == mavlink2.MAV_LANDED_STATE_IN_AIR
+    max_d = settings.max_start_distance_m
+    if settings.takeoff:
+        if armed is False and not in_air and not settings.arm:
+            return PreflightCheck(**base, notes=notes, refusal=(
+                "--takeoff on a disarmed vehicle on the ground needs --arm (takeoff with arm=True)"))
+        check = PreflightCheck(**base, notes=notes, takeoff=True)
+        ramp = _ramp_from(check, setpoints, settings)
+        return dataclasses.replace(check, ramp_s=0.0 if ramp is None else ramp.duration)
+    if landed_state is not None and not in_air:
+        return PreflightCheck(**base, notes=notes, refusal=(
+            f"the vehicle is not airborne (landed state {_landed_name(landed_state)}, not MAV_LANDED_STATE_IN_AIR): "
+            f"hover within {max_d:g} m of the first setpoint in position mode, or take off with --takeoff --arm"))
+    if distance > max_d:
+        return PreflightCheck(**base, notes=notes, refusal=(
+            f"the vehicle is {distance:.2f} m from the first setpoint, more than {max_d:g} m: fly it there in "
+            "position mode (is the EKF origin the scene's ENU origin?), raise --max-start-distance, or use --takeoff"))
+    return PreflightCheck(**base, notes=notes)
+
+
+_MIN_JERK = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+"""s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5: 0 to 1 with zero velocity and acceleration at both ends; peak
+ds/dtau 1.875 (tau = 1/2), peak |d2s/dtau2| 10 / sqrt(3)."""
+
+
+def takeoff_ramp(start_enu, setpoints: Setpoints, speed_m_s: float = 1.0) -> Setpoints | None:
+    """A smooth move from ``start_enu`` (the vehicle's position, ENU, m) to the first setpoint: the climb (or
+    descent) to its altitude first, then the horizontal move, each a minimum-jerk profile (rest to rest: zero
+    velocity and acceleration at both ends) with matching velocity and acceleration feed-forward.
+
+    Each leg of length ``d`` lasts ``max(1.875 d / v, sqrt(5.774 d / a))`` with ``v = speed_m_s`` its peak speed
+    and ``a = speed_m_s`` per second its peak acceleration. Sampled at the setpoints' rate, the last sample exactly
+    at the first setpoint; yaw is the first setpoint's, yaw rate 0.
+
+    Returns
+    -------
+    Setpoints or None
+        ``None`` when the vehicle is already within 1 cm of the first setpoint.
+    """
+    start = np.asarray(start_enu, dtype=float)
+    goal = setpoints.position[0]
+    corner = np.array([start[0], start[1], goal[2]])
+    legs = [(a, b, float(np.linalg.norm(b - a))) for a, b in ((start, corner), (corner, goal))]
+    legs = [(a, b, d, max(1.875 * d / speed_m_s, math.sqrt(10.0 / math.sqrt(3.0) * d / speed_m_s)))
+            for a, b, d in legs if d >= 0.01]
+    if not legs:
+        return None
+    duration = sum(leg[3] for leg in legs)
+    t = np.arange(int(math.floor(duration * setpoints.rate_hz + 1e-9)) + 1, dtype=float) / setpoints.rate_hz
+    if duration - t[-1] > 1e-9:
+        t = np.append(t, duration)
+    t[-1] = duration
+    poly = np.polynomial.Polynomial(_MIN_JERK)
+    pos = np.tile(start, (len(t), 1))
+    vel, acc, jerk = (np.zeros((len(t), 3)) for _ in range(3))
+    begin = 0.0
+    for a, b, _, leg_t in legs:   # each leg adds s(tau) (b - a): 0 before it, 1 after it
+        tau = np.clip((t - begin) / leg_t, 0.0, 1.0)
+        pos += np.outer(poly(tau), b - a)
+        vel += np.outer(poly.deriv(1)(tau) / leg_t, b - a)
+        acc += np.outer(poly.deriv(2)(tau) / leg_t ** 2, b - a)
+        jerk += np.outer(np.where((tau > 0) & (tau < 1), poly.deriv(3)(tau) / leg_t ** 3, 0.0), b - a)
+        begin += leg_t
+    pos[-1] = goal
+    yaw = np.full(len(t), float(setpoints.yaw[0]))
+    return Setpoints(t, pos, vel, acc, jerk, yaw, np.zeros(len(t)), setpoints.rate_hz, setpoints.vehicle)
 
 
 @dataclass(frozen=True)
@@ -289,6 +488,8 @@ class StreamReport:
     schedule of :func:`plan_stream`."""
     max_setpoint_gap_s: float = 0.0
     """Longest time between two consecutive setpoints sent, s (the period plus scheduling noise)."""
+    preflight: PreflightCheck | None = None
+    """What the pre-flight check read and decided; ``None`` when the stream stopped before it."""
 
     def ack(self, command: str) -> str | None:
         """Outcome of ``command`` (``"set_mode"`` or ``"arm"``), ``None`` if it was not sent."""
@@ -302,7 +503,14 @@ class StreamReport:
 _WHAT = {"set_mode": "OFFBOARD (MAV_CMD_DO_SET_MODE)", "arm": "arm (MAV_CMD_COMPONENT_ARM_DISARM)"}
 
 
-def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings()) -> list[StreamEvent]:  # noqa: B008
+def _trajectory_t0(settings: StreamSettings, ramp: Setpoints | None) -> float:
+    """Plan time of the trajectory's first sample (COMMAND_ACK waits not counted)."""
+    t0 = settings.preroll_s + settings.start_delay_s
+    return t0 if ramp is None else t0 + ramp.duration + settings.start_delay_s
+
+
+def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(),  # noqa: B008
+                ramp: Setpoints | None = None) -> list[StreamEvent]:
     """Every step of the stream with its due time, in order; the trajectory starts only after the COMMAND_ACKs.
 
     Times are those of a PX4 that answers at once; each ``"wait_ack"`` step holds the current setpoint until the
@@ -317,33 +525,49 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     4. ``start_delay_s`` of the first setpoint held, then sample ``k`` of the setpoints at ``T0 + t_k``;
     5. the last setpoint held (zero velocity, acceleration and yaw rate) at the setpoint rate for ``hold_s``.
 
+    With a takeoff ``ramp`` (:func:`takeoff_ramp`, from the vehicle's position to the first setpoint), steps 2 and
+    3 hold the ramp's start instead; its samples (``StreamEvent.ramp``) follow at ``T0 + t_k``, then the first
+    setpoint is held ``start_delay_s`` more before the trajectory (at ``T0 + ramp duration + start_delay_s``).
+
     Without the ``"wait_ack"`` steps this is the open-loop schedule, used when the connection cannot be read
     (see :func:`stream_setpoints`). The wait for the autopilot's HEARTBEAT
-    (:attr:`StreamSettings.wait_heartbeat_s`) comes before time 0 and is not part of this plan.
+    (:attr:`StreamSettings.wait_heartbeat_s`) and the pre-flight check come before time 0 and are not part of
+    this plan.
     """
     if setpoints.rate_hz <= 2.0 or (len(setpoints) > 1 and float(np.max(np.diff(setpoints.t))) >= 0.5):
         raise InputError("stream", "rate_hz", setpoints.rate_hz, "PX4 offboard needs setpoints faster than 2 Hz")
     mav = mavlink2.MAVLink(_Collector(), srcSystem=settings.source_system, srcComponent=settings.source_component)
     target = (settings.target_system, settings.target_component)
     dt = 1.0 / setpoints.rate_hz
-    t0 = settings.preroll_s + settings.start_delay_s
-    p, v, a, yaw, yaw_rate = _ned_arrays(setpoints)
+    t_hold = settings.preroll_s + settings.start_delay_s   # end of the first hold
+    t0 = _trajectory_t0(settings, ramp)
+    arrays = _ned_arrays(setpoints)
     zero = np.zeros(3)
     events: list[tuple[float, int, StreamEvent]] = []
 
     def add(when: float, order: int, kind: str, msg, **kw) -> None:
         events.append((when, order, StreamEvent(when, kind, msg, **kw)))
 
-    def setpoint(when: float, k: int, hold: bool, order: int) -> None:
+    def setpoint(when: float, k: int, hold: bool, order: int, source=arrays, **kw) -> None:
+        p, v, a, yaw, yaw_rate = source
         msg = _setpoint(mav, round(when * 1000.0), target, p[k], zero if hold else v[k], zero if hold else a[k],
                         yaw[k], 0.0 if hold else yaw_rate[k])
-        add(when, order, "setpoint", msg, sample=None if hold else k)
+        add(when, order, "setpoint", msg, **kw)
 
     # order at equal times: heartbeat, preroll setpoint, set_mode, its wait, arm, its wait, trajectory
-    for i in range(int(math.ceil(t0 / dt - 1e-9))):
-        setpoint(i * dt, 0, hold=True, order=1)
+    if ramp is None:
+        held = arrays
+    else:
+        ramp_arrays = _ned_arrays(ramp)
+        held = ramp_arrays
+        for k, t in enumerate(ramp.t):
+            setpoint(t_hold + t, k, hold=False, order=6, source=ramp_arrays, ramp=k)
+        for i in range(1, int(math.ceil(settings.start_delay_s / dt - 1e-9))):
+            setpoint(t_hold + ramp.duration + i * dt, 0, hold=True, order=6)
+    for i in range(int(math.ceil(t_hold / dt - 1e-9))):
+        setpoint(i * dt, 0, hold=True, order=1, source=held)
     for k, t in enumerate(setpoints.t):
-        setpoint(t0 + t, k, hold=False, order=6)
+        setpoint(t0 + t, k, hold=False, order=6, sample=k)
     end = t0 + setpoints.duration
     for i in range(1, int(math.floor(settings.hold_s / dt + 1e-9)) + 1):
         setpoint(end + i * dt, len(setpoints) - 1, hold=True, order=6)
@@ -427,6 +651,14 @@ class _Link:
         self.autopilot: tuple[int, int] | None = None
         self.autopilot_heartbeats = 0
         self.others: set[tuple[int, int]] = set()   # other autopilots heard (wrong target_system?)
+        self.last_beat: float | None = None          # when our last heartbeat went out before the stream (monotonic)
+        self.position_ned: tuple[float, float, float] | None = None   # the autopilot's last LOCAL_POSITION_NED
+        self.landed_state: int | None = None         # its last EXTENDED_SYS_STATE landed_state
+        self.armed: bool | None = None               # its last HEARTBEAT's MAV_MODE_FLAG_SAFETY_ARMED
+        self.home_ned: tuple[float, float, float] | None = None       # its last HOME_POSITION (x, y, z)
+        self.late_check: Callable[[], PreflightCheck] | None = None   # pre-flight check still due at OFFBOARD
+        self.preflight: PreflightCheck | None = None
+        self.refused: PreflightCheck | None = None   # the pre-flight check that stopped the stream
 
     def send(self, kind: str, msg: Any, due: float | None = None) -> None:
         self.packer.send(msg)
@@ -465,6 +697,9 @@ class _Link:
         return (msg.type != mavlink2.MAV_TYPE_GCS and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID
                 and self.settings.target_system in (0, msg.get_srcSystem()))
 
+    def _from_autopilot(self, msg: Any) -> bool:
+        return self.autopilot is not None and msg.get_srcSystem() == self.autopilot[0]
+
     def _handle(self, msg: Any) -> None:
         kind = msg.get_type()
         if kind == "HEARTBEAT":
@@ -473,8 +708,16 @@ class _Link:
                 if self.autopilot is None:
                     self.autopilot = (msg.get_srcSystem(), msg.get_srcComponent())
                     log.info("autopilot heartbeat: system %d component %d", *self.autopilot)
+                if (msg.get_srcSystem(), msg.get_srcComponent()) == self.autopilot:
+                    self.armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
             elif msg.type != mavlink2.MAV_TYPE_GCS and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID:
                 self.others.add((msg.get_srcSystem(), msg.get_srcComponent()))
+        elif kind == "LOCAL_POSITION_NED" and self._from_autopilot(msg):
+            self.position_ned = (float(msg.x), float(msg.y), float(msg.z))
+        elif kind == "EXTENDED_SYS_STATE" and self._from_autopilot(msg):
+            self.landed_state = int(msg.landed_state)
+        elif kind == "HOME_POSITION" and self._from_autopilot(msg):
+            self.home_ned = (float(msg.x), float(msg.y), float(msg.z))
         elif kind == "COMMAND_ACK" and msg.command in self.pending:
             if getattr(msg, "target_system", 0) not in (0, self.settings.source_system):
                 return  # an answer to another ground station
@@ -502,6 +745,7 @@ class _Link:
             now = self.clock()
             if now >= next_beat:  # a peer that answers senders (e.g. udpout) learns our address from this
                 self.send("heartbeat", _gcs_heartbeat(self.packer))
+                self.last_beat = now
                 next_beat += period
             self.poll()
             if self.autopilot is not None:
@@ -515,6 +759,21 @@ class _Link:
                     "MAVLink instance listens on UDP 14580 and sends to UDP 14540: listen with "
                     "udpin:0.0.0.0:14540 (the default) or send with udpout:127.0.0.1:14580")
             self.sleep(max(0.0, min(0.01, deadline - now, next_beat - now)))
+
+    def read_state(self, timeout_s: float) -> float:
+        """Read (heartbeats going on at their rate) until LOCAL_POSITION_NED and EXTENDED_SYS_STATE have both
+        arrived, at most ``timeout_s``; the time waited, s."""
+        start = self.clock()
+        period = 1.0 / self.settings.heartbeat_hz
+        while True:
+            self.poll()
+            now = self.clock()
+            if (self.position_ned is not None and self.landed_state is not None) or now >= start + timeout_s:
+                return now - start
+            if self.last_beat is None or now >= self.last_beat + period:
+                self.send("heartbeat", _gcs_heartbeat(self.packer))
+                self.last_beat = now
+            self.sleep(max(0.0, min(0.01, start + timeout_s - now)))
 
     # -- pacing
 
@@ -574,17 +833,23 @@ class _Link:
         for ev in events:
             if ev.kind == "heartbeat":
                 continue  # sent on their own grid by _wait, also during the ACK waits
+            if ev.kind == "set_mode" and not decided:   # decided before the OFFBOARD request
+                self._wait(self.start + offset + ev.time_s)   # reading until then: has the autopilot spoken?
+                decided = True
+                self.open_loop = not (self.can_read and self.autopilot is not None)
+                if self.open_loop:
+                    why = "cannot be read" if not self.can_read else "has not heard the autopilot (wait 0 s)"
+                    log.warning("%s %s: OPEN LOOP, no COMMAND_ACK is awaited: OFFBOARD, then the trajectory on "
+                                "a fixed schedule, whatever PX4 answers", self.name, why)
+                    if self.settings.arm:   # arming needs PX4's acceptance of OFFBOARD, which cannot be known
+                        log.error("%s: not arming in open loop: arm only where PX4's COMMAND_ACK can be read",
+                                  self.name)
+                elif self.late_check is not None:   # the autopilot spoke only after the stream started
+                    check = self.late_check()
+                    if not check.passed:
+                        self.refused = check
+                        return False
             if ev.kind == "wait_ack":
-                if not decided:
-                    decided = True
-                    self.open_loop = not (self.can_read and self.autopilot is not None)
-                    if self.open_loop:
-                        why = "cannot be read" if not self.can_read else "has not heard the autopilot (wait 0 s)"
-                        log.warning("%s %s: OPEN LOOP, no COMMAND_ACK is awaited: OFFBOARD, then the trajectory on "
-                                    "a fixed schedule, whatever PX4 answers", self.name, why)
-                        if self.settings.arm:   # arming needs PX4's acceptance of OFFBOARD, which cannot be known
-                            log.error("%s: not arming in open loop: arm only where PX4's COMMAND_ACK can be read",
-                                      self.name)
                 if self.open_loop:
                     continue
                 answered, n = self.await_ack(ev.command)
@@ -630,7 +895,8 @@ class _Link:
             heartbeat_wait_s=wait_s, autopilot=self.autopilot, autopilot_heartbeats=self.autopilot_heartbeats,
             commands=records, open_loop=self.open_loop,
             trajectory_start_s=None if self.trajectory_start is None else float(self.trajectory_start - origin),
-            max_setpoint_gap_s=float(np.max(np.diff(sp_times))) if len(sp_times) > 1 else 0.0)
+            max_setpoint_gap_s=float(np.max(np.diff(sp_times))) if len(sp_times) > 1 else 0.0,
+            preflight=self.preflight)
 
 
 def _result_name(result: int) -> str:
@@ -638,10 +904,55 @@ def _result_name(result: int) -> str:
     return entry.name if entry is not None else f"MAV_RESULT {result}"
 
 
+def _preflight(setpoints: Setpoints, settings: StreamSettings, link: _Link, wait_s: float,
+               on_preflight: Callable[[PreflightCheck], None] | None) -> Setpoints | None:
+    """Read the vehicle's state and check it (or skip in open loop); the takeoff ramp to fly, if any.
+
+    Raises :class:`PreflightError` when refused; nothing has been commanded then."""
+    def decided(check: PreflightCheck) -> PreflightCheck:
+        link.preflight = check
+        log.info("pre-flight: %s", check.summary())
+        for note in check.notes:
+            log.warning("pre-flight: %s", note)
+        if check.refusal:
+            log.error("pre-flight check refused the stream: %s", check.refusal)
+        if on_preflight is not None:
+            on_preflight(check)
+        return check
+
+    def judge(state_wait_s: float) -> PreflightCheck:
+        return decided(_judge(setpoints, settings, link.position_ned, link.landed_state, link.armed, link.home_ned,
+                              state_wait_s))
+
+    link.poll()
+    if link.can_read and link.autopilot is not None:
+        check = judge(link.read_state(settings.position_timeout_s))
+    else:
+        why = "the connection cannot be read" if not link.can_read else "no autopilot heard (wait 0 s)"
+        refusal = (f"--takeoff needs the vehicle's position, and {why}: wait for the autopilot (--wait-heartbeat)"
+                   if settings.takeoff else "")
+        if not refusal:
+            log.warning("%s: %s: pre-flight checks SKIPPED (vehicle position, landed state); they are made at the "
+                        "OFFBOARD request should the autopilot speak by then", link.name, why)
+            if link.can_read:
+                link.late_check = lambda: judge(0.0)
+        first = tuple(float(c) for c in enu_to_ned(setpoints.position[0]))
+        check = decided(PreflightCheck(checked=False, first_setpoint_ned=first, refusal=refusal,
+                                       notes=(f"open loop: {why}",)))
+    if check.refusal:
+        raise PreflightError(check, link.report(False, wait_s))
+    return _ramp_from(check, setpoints, settings) if check.takeoff else None
+
+
+def _ramp_from(check: PreflightCheck, setpoints: Setpoints, settings: StreamSettings) -> Setpoints | None:
+    return takeoff_ramp(ned_to_enu(np.asarray(check.position_ned)), setpoints, settings.takeoff_speed_m_s)
+
+
 def stream_setpoints(setpoints: Setpoints, connection: Any,
                      settings: StreamSettings = StreamSettings(),  # noqa: B008
                      vehicle: Any = None, *, clock: Callable[[], float] = time.monotonic,
-                     sleep: Callable[[float], None] = time.sleep) -> StreamReport:
+                     sleep: Callable[[float], None] = time.sleep,
+                     on_preflight: Callable[[PreflightCheck], None] | None = None) -> StreamReport:
     """Stream the setpoints to PX4 in real time (the steps of :func:`plan_stream`), starting the trajectory only
     once PX4 has accepted OFFBOARD (and arming).
 
@@ -650,17 +961,28 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
        from the autopilot (``target_system``; not a GCS) arrives; :class:`StreamError` naming the connection if
        none comes within ``wait_heartbeat_s``. This is what catches a wrong port: UDP sends succeed whether or
        not anyone listens.
-    3. The first setpoint is streamed, held at rest, at the setpoint rate (HEARTBEATs at ``heartbeat_hz``) for
+    3. Pre-flight (:class:`PreflightCheck`, in the report): LOCAL_POSITION_NED and EXTENDED_SYS_STATE are read,
+       up to ``position_timeout_s`` (HOME_POSITION and HEARTBEAT's armed flag are kept if they come). The stream
+       is refused with :class:`PreflightError` before any setpoint (so no OFFBOARD request, no arm) when no
+       position came, when ``landed_state`` is not MAV_LANDED_STATE_IN_AIR, or when the vehicle is farther than
+       ``max_start_distance_m`` from the first setpoint (compared in NED). Without EXTENDED_SYS_STATE the position
+       alone decides, and a note says so. With ``takeoff`` the vehicle may be on the ground or far: a
+       :func:`takeoff_ramp` from its position is planned instead (refused only for a disarmed vehicle on the
+       ground without ``arm``), and the preroll and ACK waits hold the ramp's start. In open loop (below) the
+       checks are skipped with a warning, and made at the OFFBOARD request from what was read if the autopilot
+       has spoken by then; ``takeoff`` is refused there.
+    4. The first setpoint is streamed, held at rest, at the setpoint rate (HEARTBEATs at ``heartbeat_hz``) for
        ``preroll_s``; then ``MAV_CMD_DO_SET_MODE`` (OFFBOARD) is sent.
-    4. The first setpoint is still held at the rate while its COMMAND_ACK is awaited, up to ``ack_timeout_s``
+    5. The first setpoint is still held at the rate while its COMMAND_ACK is awaited, up to ``ack_timeout_s``
        (MAV_RESULT_IN_PROGRESS is not final and extends nothing). ACCEPTED: go on. Any other result: hold the
        last setpoint for ``hold_s``, then :class:`CommandDeniedError`. No final ACK in time: nothing more is
        commanded (no arm), the setpoint is held for ``hold_s``, then :class:`CommandTimeoutError` naming the
        connection.
-    5. Only with ``settings.arm`` and only once OFFBOARD is accepted: ``MAV_CMD_COMPONENT_ARM_DISARM`` (arm),
+    6. Only with ``settings.arm`` and only once OFFBOARD is accepted: ``MAV_CMD_COMPONENT_ARM_DISARM`` (arm),
        awaited the same way. The stream never sends a disarm.
-    6. ``start_delay_s`` more of the held first setpoint; then the trajectory's timeline starts: sample ``k`` is
-       due ``t_k`` after that moment (monotonic ``clock``); then the last setpoint is held for ``hold_s``.
+    7. ``start_delay_s`` more of the held first setpoint (with ``takeoff``: the ramp, then ``start_delay_s`` of
+       the first setpoint); then the trajectory's timeline starts: sample ``k`` is due ``t_k`` after that moment
+       (monotonic ``clock``); then the last setpoint is held for ``hold_s``.
 
     The setpoints keep one grid of the setpoint period through every phase, so the rate holds during the waits.
     The report gives, per command, when it was sent and when its ACK came (:attr:`StreamReport.commands`), and
@@ -692,6 +1014,9 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
         Limits to check (see :func:`check_setpoints`).
     clock, sleep
         Monotonic clock (s) and sleep function, replaceable for tests.
+    on_preflight
+        Called with the :class:`PreflightCheck` as soon as it is decided (passed, refused or skipped), e.g. to
+        print it.
 
     Returns
     -------
@@ -703,13 +1028,15 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
         Before anything is sent.
     StreamError
         The connection failed, or no autopilot HEARTBEAT came within ``wait_heartbeat_s``.
+    PreflightError
+        The pre-flight check refused the stream (nothing commanded).
     CommandDeniedError
         PX4 refused OFFBOARD or arming (after the hold).
     CommandTimeoutError
         No final COMMAND_ACK for OFFBOARD or arming within ``ack_timeout_s`` (after the hold).
     """
     check_setpoints(setpoints, vehicle)
-    events = plan_stream(setpoints, settings)
+    plan_stream(setpoints, settings)   # refuses a rate PX4 cannot take before anything is sent
     conn, owned = _open(connection, settings)
     name = repr(connection) if isinstance(connection, str) else type(connection).__name__
     link = _Link(conn, name, settings, clock, sleep, setpoints.rate_hz)
@@ -718,9 +1045,14 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     try:
         if settings.wait_heartbeat_s > 0:
             wait_s = link.wait_autopilot(settings.wait_heartbeat_s)
+        ramp = _preflight(setpoints, settings, link, wait_s, on_preflight)
+        events = plan_stream(setpoints, settings, ramp)
         log.info("streaming %d setpoints at %g Hz on %s; the trajectory starts %g s after the last accepted "
-                 "command", len(setpoints), setpoints.rate_hz, name, settings.start_delay_s)
-        if not link.run(events, settings.preroll_s + settings.start_delay_s):
+                 "command%s", len(setpoints), setpoints.rate_hz, name, _trajectory_t0(settings, ramp)
+                 - settings.preroll_s, " (takeoff ramp first)" if ramp is not None else "")
+        if not link.run(events, _trajectory_t0(settings, ramp)):
+            if link.refused is not None:   # the late pre-flight check, logged when it was made
+                raise PreflightError(link.refused, link.report(False, wait_s))
             if link.denied is not None:
                 command, result = link.denied
                 log.error("%s refused (%s): holding the last setpoint for %g s", command, _result_name(result),

@@ -10,6 +10,7 @@ from optplan.errors import InputError
 from optplan.setpoints import (
     CommandDeniedError,
     CommandTimeoutError,
+    PreflightError,
     SetpointLimitError,
     StreamError,
     StreamSettings,
@@ -17,6 +18,7 @@ from optplan.setpoints import (
     plan_stream,
     sample_setpoints,
     stream_setpoints,
+    takeoff_ramp,
     yaw_enu_to_ned,
 )
 from tests.optplan.setpoints.helpers import free_udp_port, line, rest_to_rest
@@ -43,11 +45,18 @@ def pymavlink_defaults():
         mavutil.set_dialect(dialect)
 
 
+HOVER_NED = (0.0, 0.0, -1.0)
+"""The peer's default LOCAL_POSITION_NED: hovering 1 m above the origin, at the first setpoint of ``short``."""
+
+
 class Receiver(threading.Thread):
     """A pymavlink peer on loopback that records every message with its arrival time and, with ``px4=True``,
-    answers like PX4: a HEARTBEAT (quadrotor, PX4 autopilot, system 1) as soon as it knows its peer, then at
-    ``heartbeat_hz``; a COMMAND_ACK for each COMMAND_LONG, ``ack_delay_s`` after it, with ``results[command]``
-    (default MAV_RESULT_ACCEPTED; ``None``: no COMMAND_ACK at all).
+    answers like PX4: a HEARTBEAT (quadrotor, PX4 autopilot, system 1; armed unless ``armed=False``) as soon as
+    it knows its peer, then at ``heartbeat_hz``; LOCAL_POSITION_NED ``position`` (NED; ``None``: none) at
+    ``state_hz`` and, unless ``landed_state`` is ``None``, EXTENDED_SYS_STATE with it at the same rate; a
+    HOME_POSITION ``home`` (local NED) with each heartbeat if given; a COMMAND_ACK for each COMMAND_LONG,
+    ``ack_delay_s`` after it, with ``results[command]`` (default MAV_RESULT_ACCEPTED; ``None``: no COMMAND_ACK
+    at all).
 
     ``connect`` is the receiver's own pymavlink connection string: ``udpin:...`` waits for the stream to send
     first (the stream used ``udpout``); ``udpout:...`` sends first, like PX4 SITL sending to UDP 14540 (the
@@ -56,7 +65,9 @@ class Receiver(threading.Thread):
 
     def __init__(self, port: int | None = None, *, px4: bool = False, connect: str | None = None,
                  results: dict[int, int] | None = None, ack_delay_s: float = 0.0, heartbeat_hz: float = 1.0,
-                 gcs_heartbeats: bool = False):
+                 gcs_heartbeats: bool = False, position: tuple[float, float, float] | None = HOVER_NED,
+                 landed_state: int | None = 2, armed: bool = True, home: tuple[float, float, float] | None = None,
+                 state_hz: float = 20.0):
         super().__init__(daemon=True)
         from pymavlink import mavutil
 
@@ -65,6 +76,8 @@ class Receiver(threading.Thread):
         self.px4, self.results, self.ack_delay_s = px4, results or {}, ack_delay_s
         self.period, self.gcs_heartbeats = 1.0 / heartbeat_hz, gcs_heartbeats
         self.listening = (connect or "udpin").startswith("udpin")
+        self.position, self.landed_state, self.armed, self.home = position, landed_state, armed, home
+        self.state_period = 1.0 / state_hz
         self.received: list[tuple[float, object]] = []
         self.heartbeats_sent: list[float] = []
         self.acks_sent: list[tuple[float, int, int]] = []
@@ -76,13 +89,23 @@ class Receiver(threading.Thread):
         if self.gcs_heartbeats:  # another ground station, not an autopilot
             self.conn.mav.heartbeat_send(m.MAV_TYPE_GCS, m.MAV_AUTOPILOT_INVALID, 0, 0, m.MAV_STATE_ACTIVE)
         else:
-            self.conn.mav.heartbeat_send(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_PX4, 0, 0, m.MAV_STATE_STANDBY)
+            base_mode = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (m.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
+            self.conn.mav.heartbeat_send(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_PX4, base_mode, 0,
+                                         m.MAV_STATE_ACTIVE if self.armed else m.MAV_STATE_STANDBY)
+            if self.home is not None:
+                self.conn.mav.home_position_send(473977000, 85456000, 488000, *self.home, [1, 0, 0, 0], 0, 0, 0)
         self.heartbeats_sent.append(time.monotonic())
+
+    def _state(self, now: float):
+        if self.position is not None:
+            self.conn.mav.local_position_ned_send(int(now * 1000) & 0xFFFFFFFF, *self.position, 0.0, 0.0, 0.0)
+        if self.landed_state is not None:
+            self.conn.mav.extended_sys_state_send(0, self.landed_state)
 
     def run(self):
         from pymavlink.dialects.v20 import common as m
 
-        next_beat, due_acks = None, []
+        next_beat, next_state, due_acks = None, None, []
         while not self.stop.is_set():
             msg = self.conn.recv_match(blocking=True, timeout=0.005)
             now = time.monotonic()
@@ -98,6 +121,9 @@ class Receiver(threading.Thread):
             if next_beat is not None and now >= next_beat:
                 self._beat()
                 next_beat += self.period
+            if self.px4 and next_beat is not None and (next_state is None or now >= next_state):
+                self._state(now)
+                next_state = (next_state or now) + self.state_period
             for ack in [a for a in due_acks if a[0] <= now]:
                 due_acks.remove(ack)
                 self.conn.mav.command_ack_send(ack[1], ack[2])
@@ -484,3 +510,242 @@ def test_stream_refuses_bad_input(short):
     with pytest.raises(SetpointLimitError):
         stream_setpoints(sample_setpoints(line(0.8), RATE), conn)
     assert conn.written == []  # nothing sent
+
+
+# ------------------------------------------------------------------------------------------------ pre-flight
+
+FAST = dict(preroll_s=1.1, start_delay_s=0.1, hold_s=0.1, wait_heartbeat_s=2.0, position_timeout_s=0.4)
+
+
+def _run_peer(setpoints, settings, **peer):
+    """Stream to a PX4-like peer; (report or the StreamError raised, the peer's messages)."""
+    port = free_udp_port()
+    rx = Receiver(port, px4=True, **peer)
+    rx.start()
+    try:
+        try:
+            outcome = stream_setpoints(setpoints, f"udpout:127.0.0.1:{port}", settings)
+        except StreamError as e:
+            outcome = e
+        time.sleep(0.05)
+    finally:
+        rx.close()
+    return outcome, rx.received
+
+
+@pytest.mark.parametrize("case", ["far", "on-ground", "no-position"])
+def test_preflight_refuses_before_offboard(short, pymavlink_defaults, case):
+    """Far from the first setpoint, landed, or no LOCAL_POSITION_NED: PreflightError (exit 1) before any setpoint,
+    no OFFBOARD request, no arm; the error says what was read."""
+    from pymavlink.dialects.v20 import common as m
+
+    peer = {"far": dict(position=(3.0, 4.0, -1.0)),
+            "on-ground": dict(position=(0.0, 0.0, 0.0), landed_state=m.MAV_LANDED_STATE_ON_GROUND, armed=False),
+            "no-position": dict(position=None)}[case]
+    t0 = time.monotonic()
+    err, received = _run_peer(short, StreamSettings(arm=True, **FAST), home=(0.0, 0.0, 0.0), **peer)
+    assert time.monotonic() - t0 < 2.0
+    assert isinstance(err, PreflightError) and err.exit_code == 1
+    sps, cmds, _ = _split(received)
+    assert sps == [] and cmds == []   # nothing commanded: no setpoint, no OFFBOARD, no arm
+    check = err.report.preflight
+    assert check is err.check and check.checked and not check.passed and err.report.commands_sent == ()
+    assert "no OFFBOARD requested" in str(err)
+    if case == "far":
+        assert check.distance_m == pytest.approx(5.0) and check.landed_state_name == "MAV_LANDED_STATE_IN_AIR"
+        assert "5.00 m from the first setpoint, more than 1 m" in check.refusal
+        assert "vehicle at NED (3.00, 4.00, -1.00) m" in str(err) and "home NED (0.00, 0.00, 0.00) m" in str(err)
+    elif case == "on-ground":
+        assert "not airborne (landed state MAV_LANDED_STATE_ON_GROUND" in check.refusal and check.armed is False
+        assert "--takeoff --arm" in check.refusal
+    else:
+        assert check.position_ned is None and "no LOCAL_POSITION_NED from the autopilot within 0.4 s" in str(err)
+        assert "no position, no offboard" in str(err)
+
+
+def test_preflight_distance_is_settable(short, pymavlink_defaults):
+    report, received = _run_peer(short, StreamSettings(max_start_distance_m=6.0, **FAST), position=(3.0, 4.0, -1.0))
+    assert not isinstance(report, Exception) and report.preflight.passed
+    assert [m.command for _, m in _split(received)[1]] == [176]
+
+
+def test_preflight_without_extended_sys_state_judges_the_position(short, caplog, pymavlink_defaults):
+    """No EXTENDED_SYS_STATE: the position alone decides (within 1 m: stream), and a note says so."""
+    with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+        report, received = _run_peer(short, StreamSettings(**FAST), position=(0.3, -0.4, -0.9), landed_state=None)
+    assert not isinstance(report, Exception)
+    check = report.preflight
+    assert check.passed and check.landed_state is None and check.distance_m == pytest.approx(math.sqrt(0.26))
+    assert 0.35 < check.wait_s < 0.6   # waited the whole position_timeout_s for the landed state
+    assert "airborne judged from the position only" in caplog.text and check.notes
+    assert report.trajectory_start_s is not None and report.acks == (("set_mode", "accepted"),)
+    far, _ = _run_peer(short, StreamSettings(**FAST), position=(0.0, 0.0, 1.0), landed_state=None)
+    assert isinstance(far, PreflightError) and "2.00 m from the first setpoint" in str(far)
+
+
+def test_preflight_passes_in_air_near_and_streams_as_before(short, pymavlink_defaults):
+    report, received = _run_peer(short, StreamSettings(arm=True, **FAST), home=(0.1, 0.2, 0.0))
+    check = report.preflight
+    assert check.passed and check.checked and not check.takeoff and check.distance_m == pytest.approx(0.0)
+    assert check.landed_state == 2 and check.armed is True and check.home_ned == pytest.approx((0.1, 0.2, 0.0))
+    assert check.wait_s < 0.2   # both came at once
+    sps, cmds, _ = _split(received)
+    assert [m.command for _, m in cmds] == [176, 400] and report.ack("arm") == "accepted"
+    planned = plan_stream(short, StreamSettings(arm=True, **FAST))
+    assert len(sps) >= sum(e.kind == "setpoint" for e in planned)
+    # the pre-flight read came before the first setpoint: no setpoint before the state was read
+    assert all(m.vx == 0 for _, m in sps[:round(1.1 * RATE)])
+
+
+def test_late_autopilot_is_checked_at_the_offboard_request(short, caplog, pymavlink_defaults):
+    """wait_heartbeat_s = 0: the checks are skipped at first (a warning); the autopilot speaks during the preroll,
+    so they are made at the OFFBOARD request from what was read: far, refused, no OFFBOARD."""
+    settings = StreamSettings(wait_heartbeat_s=0, preroll_s=1.1, start_delay_s=0.1, hold_s=0.1)
+    with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+        err, received = _run_peer(short, settings, position=(0.0, 3.0, -1.0))
+    assert "pre-flight checks SKIPPED" in caplog.text
+    assert isinstance(err, PreflightError) and "3.00 m from the first setpoint" in str(err)
+    sps, cmds, _ = _split(received)
+    assert cmds == [] and len(sps) >= RATE   # the preroll went out, the OFFBOARD request did not
+    assert err.report.preflight.checked and not err.report.open_loop
+
+
+def test_open_loop_skips_the_checks(short, caplog):
+    with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+        report = stream_setpoints(short, InterruptAfter(10_000), StreamSettings(wait_heartbeat_s=0, preroll_s=1.1,
+                                                                                start_delay_s=0.0, hold_s=0.0))
+    assert "pre-flight checks SKIPPED" in caplog.text and "cannot be read" in caplog.text
+    assert not report.preflight.checked and report.preflight.passed and report.open_loop
+    with pytest.raises(PreflightError, match="--takeoff needs the vehicle's position"):
+        stream_setpoints(short, InterruptAfter(100), StreamSettings(wait_heartbeat_s=0, takeoff=True, arm=True))
+
+
+def test_takeoff_ramp_is_smooth(short):
+    """Climb first (x, y fixed), then the horizontal move; rest to rest, speed and acceleration bounded, the
+    velocity and acceleration the derivatives of the position, the last sample the first setpoint."""
+    start = np.array([0.4, -0.3, 0.0])   # ENU, on the ground
+    ramp = takeoff_ramp(start, short, speed_m_s=1.0)
+    assert np.allclose(ramp.position[0], start) and np.allclose(ramp.position[-1], short.position[0])
+    assert np.allclose(ramp.velocity[[0, -1]], 0.0) and np.allclose(ramp.acceleration[[0, -1]], 0.0)
+    assert np.all(np.diff(ramp.t) <= 1.0 / RATE + 1e-9) and ramp.rate_hz == RATE
+    climbing = ramp.position[:, 2] < short.position[0, 2] - 1e-9
+    assert np.allclose(ramp.position[climbing, :2], start[:2])       # no horizontal move during the climb
+    assert np.all(np.diff(ramp.position[:, 2]) >= -1e-12)            # a monotonic climb
+    speed = np.linalg.norm(ramp.velocity, axis=1)
+    assert speed.max() <= 1.0 + 1e-9 and np.linalg.norm(ramp.acceleration, axis=1).max() <= 1.0 + 1e-9
+    mid = (ramp.t[1:] + ramp.t[:-1]) / 2
+    fd = np.diff(ramp.position, axis=0) / np.diff(ramp.t)[:, None]
+    v_mid = np.array([np.interp(mid, ramp.t, ramp.velocity[:, i]) for i in range(3)]).T
+    assert np.max(np.abs(fd - v_mid)) < 0.01
+    assert np.allclose(ramp.yaw, short.yaw[0]) and np.all(ramp.yaw_rate == 0)
+    assert takeoff_ramp(short.position[0] + 0.001, short) is None   # already there
+
+
+def test_takeoff_flies_the_ramp_after_the_acks(pymavlink_defaults):
+    """On the ground, disarmed, --takeoff --arm: preroll holds the vehicle's position, OFFBOARD, arm, then the
+    ramp from the vehicle's position to the first setpoint (small steps, velocity consistent with them), a hold,
+    then the trajectory."""
+    from pymavlink.dialects.v20 import common as m
+
+    short = sample_setpoints(rest_to_rest([[0.0, 0.0, 1.0], [0.1, 0.0, 1.0]], [1.0]), RATE)   # a quick 0.1 m move
+
+    ground = (0.2, 0.1, -0.4)   # NED: 0.6 m below and 0.22 m beside the first setpoint (0, 0, -1)
+    settings = StreamSettings(arm=True, takeoff=True, takeoff_speed_m_s=3.0, **FAST)
+    report, received = _run_peer(short, settings, position=ground, landed_state=m.MAV_LANDED_STATE_ON_GROUND,
+                                 armed=False)
+    assert not isinstance(report, Exception), report
+    check = report.preflight
+    assert check.passed and check.takeoff and 1.0 < check.ramp_s < 2.5
+    sps, cmds, _ = _split(received)
+    assert [c.command for _, c in cmds] == [176, 400]
+    t_arm = cmds[1][0]
+    pos = np.array([[s.x, s.y, s.z] for _, s in sps])
+    vel = np.array([[s.vx, s.vy, s.vz] for _, s in sps])
+    times = np.array([t for t, _ in sps])
+    before = times < t_arm
+    assert np.allclose(pos[before], ground, atol=1e-6) and np.allclose(vel[before], 0.0)  # held where it stands
+    moving = np.flatnonzero(np.linalg.norm(vel, axis=1) > 0)
+    first_traj = len(sps) - len(short) - round(settings.hold_s * RATE)
+    ramp_idx = moving[moving < first_traj]
+    assert times[ramp_idx[0]] > t_arm + settings.start_delay_s - 0.02   # flown after the arm ACK
+    k0, k1 = ramp_idx[0] - 1, ramp_idx[-1] + 1   # the rest points around the ramp
+    assert np.allclose(pos[k0], ground, atol=1e-6) and np.allclose(pos[k1], enu_to_ned(short.position[0]), atol=1e-5)
+    steps = np.linalg.norm(np.diff(pos[k0:k1 + 1], axis=0), axis=1)
+    assert steps.max() <= 3.0 / RATE + 1e-6      # never more than the peak speed allows in one period
+    mean_v = (vel[k0:k1] + vel[k0 + 1:k1 + 1]) / 2
+    np.testing.assert_allclose(np.diff(pos[k0:k1 + 1], axis=0) * RATE, mean_v, atol=0.02)
+    assert np.all(np.diff(-pos[k0:k1 + 1, 2]) >= -1e-6)   # climbs, never sinks
+    # then the held first setpoint and the trajectory, as before
+    traj = pos[first_traj:first_traj + len(short)]
+    np.testing.assert_allclose(traj, enu_to_ned(short.position), atol=1e-5)
+    assert report.trajectory_start_s > settings.preroll_s + check.ramp_s + 2 * settings.start_delay_s - 0.01
+    assert report.setpoint_rate_hz == pytest.approx(RATE, rel=0.05)
+
+
+def test_takeoff_without_arm_on_a_disarmed_vehicle_is_refused_by_the_cli(tmp_path, capsys, pymavlink_defaults):
+    from pymavlink.dialects.v20 import common as m
+
+    from optplan.cli import main
+
+    rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
+    port = free_udp_port()
+    rx = Receiver(port, px4=True, position=(0.0, 0.0, 0.0), landed_state=m.MAV_LANDED_STATE_ON_GROUND, armed=False)
+    rx.start()
+    try:
+        rc = main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}", "--takeoff",
+                   "--wait-heartbeat", "2", "--preroll", "1.1"])
+    finally:
+        rx.close()
+    out, err = capsys.readouterr()
+    assert rc == 1 and "--takeoff on a disarmed vehicle on the ground needs --arm" in err
+    assert "vehicle must be on the ground and armed or in the air" in out
+    assert "pre-flight: vehicle at NED (0.00, 0.00, 0.00) m, 1.00 m from the first setpoint" in out
+    assert "landed state MAV_LANDED_STATE_ON_GROUND; disarmed" in out and "REFUSED" in out
+    assert [msg for _, msg in rx.received if msg.get_type() in ("COMMAND_LONG", "SET_POSITION_TARGET_LOCAL_NED")] == []
+
+
+def test_cli_far_vehicle_refused_then_near_streams(tmp_path, capsys, pymavlink_defaults):
+    from optplan.cli import main
+
+    rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
+    args = ["stream", str(tmp_path / "t.json"), "--preroll", "1.1", "--start-delay", "0", "--hold", "0.1",
+            "--wait-heartbeat", "2", "--position-timeout", "0.5"]
+    for position, rc_expected in (((0.0, 1.5, -1.0), 1), ((0.0, 0.5, -1.0), 0)):
+        port = free_udp_port()
+        rx = Receiver(port, px4=True, position=position)
+        rx.start()
+        try:
+            rc = main([*args, "--connect", f"udpout:127.0.0.1:{port}", "--max-start-distance", "1.2"])
+        finally:
+            rx.close()
+        out, err = capsys.readouterr()
+        assert "vehicle must be airborne (MAV_LANDED_STATE_IN_AIR), hovering in position control within 1.2 m of " \
+               "the first setpoint (NED 0.00, 0.00, -1.00 m)" in out
+        cmds = [msg.command for _, msg in rx.received if msg.get_type() == "COMMAND_LONG"]
+        assert rc == rc_expected
+        if rc:
+            assert "1.50 m from the first setpoint, more than 1.2 m" in err and cmds == []
+        else:
+            assert "pre-flight: vehicle at NED (0.00, 0.50, -1.00) m, 0.50 m from the first setpoint" in out
+            assert "no HOME_POSITION received; ok" in out and "done:" in out and cmds == [176]
+
+
+def test_cli_dry_run_says_what_would_be_checked(tmp_path, capsys):
+    from optplan.cli import main
+
+    rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
+    assert main(["stream", str(tmp_path / "t.json"), "--dry-run", "--max-start-distance", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to 3 s)" in out
+    assert "not airborne, or more than 0.5 m from the first setpoint" in out and "nothing sent" in out
+    assert main(["stream", str(tmp_path / "t.json"), "--dry-run", "--takeoff", "--arm"]) == 0
+    out = capsys.readouterr().out
+    assert "plan the takeoff ramp from the vehicle's position" in out and "vehicle must be on the ground or in" in out
+
+
+def test_preflight_settings_are_validated():
+    assert StreamSettings().max_start_distance_m == 1.0 and not StreamSettings().takeoff
+    for key, bad in (("max_start_distance_m", 0.0), ("max_start_distance_m", math.nan), ("position_timeout_s", 0.0),
+                     ("takeoff_speed_m_s", 0.0), ("takeoff_speed_m_s", 10.0)):
+        with pytest.raises(InputError, match=key):
+            StreamSettings(**{key: bad})
