@@ -16,11 +16,11 @@ from apf.geometry import (
                           segment_box_distance,
 )
 from apf.plot import plot_scene
-from apf.scene import Box, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
+from apf.scene import Box, Origin, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
 
 __all__ = [
-    "ApfError", "ArgumentError", "Box", "Field", "SafeZone", "Scene", "SceneError", "corner_level", "face_distance",
-    "face_level", "inside_bounds", "load_scene", "path_collides", "path_length", "path_min_clearance", "plot_scene",
-    "point_box_distance", "polyline_clearance", "scene_from_dict", "scene_from_rotorpy_world",
-    "segment_box_distance",
+    "ApfError", "ArgumentError", "Box", "Field", "Origin", "SafeZone", "Scene", "SceneError", "corner_level",
+    "face_distance", "face_level", "inside_bounds", "load_scene", "path_collides", "path_length",
+    "path_min_clearance", "plot_scene", "point_box_distance", "polyline_clearance", "scene_from_dict",
+    "scene_from_rotorpy_world", "segment_box_distance",
 ]

@@ -25,8 +25,10 @@ class FlightSettings:
 
     tracking_bound_m: float = 0.10
     """Stated bound on the position tracking error, m: the largest distance from the planned position the
-    flight may have. The flown path is judged against the scene's clearance minus this bound. (Trajectories
-    optplan marks feasible, flown with the defaults, stayed within about 0.055 m on the shipped scenes.)"""
+    flight may have. The flown path is judged against the scene's clearance minus this bound. It is a property of
+    the simulated controller (RotorPy's ``SE3Control``, default gains, drag off): the setpoints optplan marks
+    feasible, their yaw included, stay within about 0.06 m on the shipped scenes and RotorPy worlds
+    (``comparisons/results/flight.md``), so the default leaves a margin of more than 1.5."""
     max_mean_tracking_error_m: float = 0.10
     """Largest acceptable mean tracking error over the trajectory's duration, m."""
     collision_margin_m: float | None = None
