@@ -90,3 +90,16 @@ def test_a_folder_whose_setpoints_do_not_match_its_summary_is_refused(look_at_pl
     (copy / "setpoints.csv").write_text("\n".join(lines[:-5]) + "\n")
     with pytest.raises(InputError, match="not one plan"):
         open_plan_folder(copy).setpoints()
+
+
+def test_json_stdout_stays_clean_whatever_the_qp_backend_prints(tmp_path, capfd):
+    """HiGHS prints a banner on the process's stdout (file descriptor 1): under --json it goes to stderr."""
+    from optplan.minsnap import available_qp_solvers
+
+    if "HIGHS" not in available_qp_solvers():
+        pytest.skip("HiGHS is not available through cvxpy here")
+    capfd.readouterr()
+    assert main(["plan", SCENE, "--out", str(tmp_path / "h"), "--no-plot", "--qp-solver", "HIGHS", "--json"]) == 0
+    out, err = capfd.readouterr()
+    assert json.loads(out)["success"] is True
+    assert "optplan plan: ok" in err
