@@ -28,8 +28,9 @@ from optplan.planners import PlannerResult, plan_path
 from optplan.setpoints import (
     SetpointLimitError,
     Setpoints,
+    UnsafeSetpointsError,
     YawSettings,
-    check_setpoints,
+    check_flyable,
     sample_setpoints,
     write_setpoints_csv,
 )
@@ -91,6 +92,28 @@ class PlanSettings:
     yaw: YawSettings = field(default_factory=YawSettings)
     fly: bool = False
     flight: FlightSettings | None = None
+
+    def __post_init__(self) -> None:
+        from optplan.fly.settings import FlightSettings
+        from optplan.planners import PLANNERS
+        from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
+
+        src = "plan settings"
+        if self.planner not in PLANNERS:
+            raise InputError(src, "planner", self.planner, f"choose one of {', '.join(PLANNERS)}")
+        for key in ("smooth", "minsnap", "fly"):
+            if not isinstance(getattr(self, key), bool):
+                raise InputError(src, key, getattr(self, key), "expected True or False")
+        for key, kind in (("smoother", SmootherSettings), ("minsnap_settings", MinsnapSettings),
+                          ("flight", FlightSettings), ("yaw", YawSettings)):
+            value = getattr(self, key)
+            if not (isinstance(value, kind) or (value is None and key != "yaw")):
+                raise InputError(src, key, type(value).__name__, f"expected {kind.__name__}"
+                                 + (" or None" if key != "yaw" else ""))
+        rate = self.rate_hz
+        if isinstance(rate, bool) or not isinstance(rate, int | float) or not MIN_RATE_HZ < rate <= MAX_RATE_HZ:
+            raise InputError(src, "rate_hz", rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz (PX4 leaves "
+                             f"OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz; 50 is usual")
 
 
 @dataclass(frozen=True)
@@ -194,8 +217,12 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         Never raises for a plan that merely fails: the status says why. Bad input raises
         :class:`apf.SceneError` or :class:`optplan.InputError`.
     """
+    if not isinstance(scene, Scene | str | os.PathLike):
+        raise InputError("plan()", "scene", type(scene).__name__, "expected an apf.Scene or a scene file path")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
+    if not isinstance(settings, PlanSettings | None):
+        raise InputError("plan()", "settings", type(settings).__name__, "expected PlanSettings or None")
     settings = settings or PlanSettings()
     if overrides:
         unknown = set(overrides) - set(PlanSettings.__dataclass_fields__)
@@ -252,14 +279,13 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     t0 = time.perf_counter()
     candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
     try:
-        check_setpoints(candidate, vehicle)
+        check_flyable(candidate, scene, vehicle)      # the same check export, stream and fly make
     except SetpointLimitError as e:  # a limit broken at the setpoint samples: not flight-ready
         return finish(PlanStatus.NO_TRAJECTORY, f"setpoints break a vehicle limit: {e}")
-    flown = candidate.position[:, : scene.dimension]
-    keeps = _keeps_clearance(scene, flown)
-    timings["setpoints"] = time.perf_counter() - t0
-    if not keeps:
-        return finish(PlanStatus.UNSAFE, "the sampled setpoints break the clearance or the bounds")
+    except UnsafeSetpointsError as e:
+        return finish(PlanStatus.UNSAFE, str(e))
+    finally:
+        timings["setpoints"] = time.perf_counter() - t0
     setpoints = candidate
     if settings.fly:
         from optplan.fly import fly

@@ -16,11 +16,12 @@ from pathlib import Path
 import apf
 from optplan.cli.common import parse_vector
 from optplan.errors import InputError
-from optplan.folder import is_plan_folder, open_plan_folder
+from optplan.folder import open_plan_folder
 from optplan.setpoints import (
     Home,
     Setpoints,
     YawSettings,
+    check_flyable,
     sample_setpoints,
     write_qgc_plan,
     write_setpoints_csv,
@@ -29,9 +30,11 @@ from optplan.setpoints import (
     write_wpl,
 )
 from optplan.setpoints.mission import MISSION_ENDS, clear_decimation
+from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 from optplan.trajectory import Trajectory
 
-__all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "check_options", "mission_scene"]
+__all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "checked_setpoints", "check_options",
+           "traj_scene"]
 
 _FLOAT_OPTIONS = ("rate", "fixed_yaw", "preroll", "start_delay", "hold", "wait_heartbeat")
 _VECTOR_OPTIONS = ("look_at", "home")
@@ -55,6 +58,9 @@ def add_trajectory_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vehicle", metavar="NAME|FILE", help="vehicle profile whose limits are checked "
                    "(px4-default, intel-aero or a YAML file; default: the plan's, from the output folder's "
                    "summary.json, else px4-default)")
+    p.add_argument("--scene", metavar="FILE", help="scene what is sent is checked against (its obstacles, "
+                   "clearance and bounds; a mission's straight legs too); default: the scene of an `optplan plan` "
+                   "output folder's summary.json; required for a trajectory.json")
 
 
 def check_options(args: argparse.Namespace) -> None:
@@ -64,8 +70,9 @@ def check_options(args: argparse.Namespace) -> None:
         value = getattr(args, key, None)
         if value is not None and not math.isfinite(value):
             raise InputError("command line", "--" + key.replace("_", "-"), value, "must be a finite number")
-    if args.rate is not None and not args.rate > 0:
-        raise InputError("command line", "--rate", args.rate, "expected a finite rate > 0 Hz, e.g. 50")
+    if args.rate is not None and not MIN_RATE_HZ < args.rate <= MAX_RATE_HZ:
+        raise InputError("command line", "--rate", args.rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
+                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
     for key in _VECTOR_OPTIONS:
         text = getattr(args, key, None)
         option = "--" + key.replace("_", "-")
@@ -112,6 +119,17 @@ def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
     return sample_setpoints(trajectory, args.rate or 50.0, yaw, vehicle=vehicle)
 
 
+def checked_setpoints(args: argparse.Namespace) -> tuple[Setpoints, apf.Scene]:
+    """The setpoints TRAJ stands for (:func:`setpoints_from_args`) and the scene they were checked in: the same
+    check ``optplan plan`` makes (:func:`optplan.setpoints.check_flyable`: limits, jumps between samples, bounds,
+    clearance), wherever the setpoints came from."""
+    check_options(args)
+    scene = traj_scene(args)
+    setpoints = setpoints_from_args(args)
+    check_flyable(setpoints, scene)
+    return setpoints, scene
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("export", help="write setpoints: csv, json, MAVLink tlog, QGroundControl plan, WPL",
                        description="Sample a trajectory into setpoints, check them against the vehicle limits and "
@@ -122,23 +140,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="FILE", help="output file")
     p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (WGS84: latitude, "
                    "longitude in degrees, altitude in m) for plan and wpl; default: the scene's origin")
-    p.add_argument("--scene", metavar="FILE", help="scene whose obstacles the mission legs (plan, wpl) must clear; "
-                   "default: the scene_file of an `optplan plan` output folder's summary.json; required otherwise")
     p.add_argument("--end", choices=MISSION_ENDS, default="rtl", help="last mission item (plan, wpl): rtl returns "
                    "to launch (default), land lands at the last waypoint, none holds there")
     p.set_defaults(func=_export)
 
 
-def mission_scene(args: argparse.Namespace, fmt: str) -> apf.Scene:
-    """The scene a mission's legs are checked against: ``--scene``, else the scene recorded in the
+def traj_scene(args: argparse.Namespace) -> apf.Scene:
+    """The scene what TRAJ stands for is checked against: ``--scene``, else the scene recorded in the
     ``summary.json`` of the output folder TRAJ (:meth:`optplan.folder.PlanFolder.scene`); an :class:`InputError`
     when there is neither."""
     if args.scene:
         return apf.load_scene(args.scene)
     folder = Path(args.trajectory)
-    if not is_plan_folder(folder):
-        raise InputError("command line", "--scene", None, f"--format {fmt} checks the mission legs against the "
-                         "obstacles, so it needs the scene (TRAJ is not an `optplan plan` folder): give --scene FILE")
+    if not folder.is_dir():
+        raise InputError("command line", "--scene", None, "what is sent is checked against the scene's obstacles, "
+                         "clearance and bounds, and a trajectory file carries no scene: give --scene FILE")
     return open_plan_folder(folder).scene()
 
 
@@ -154,21 +170,21 @@ def _export(args: argparse.Namespace) -> int:
     except InputError as e:
         raise InputError("command line", "--home", args.home, e.problem) from e
     home_from = "--home"
-    scene = mission_scene(args, fmt) if fmt in ("plan", "wpl") else None
-    if scene is not None and home is None:
+    mission = fmt in ("plan", "wpl")
+    setpoints, scene = checked_setpoints(args)
+    if mission and home is None:
         if scene.origin is None:
             raise InputError("command line", "--home", None, f"--format {fmt} needs the home position: give "
                              f"--home LAT,LON,ALT (e.g. --home 47.3977,8.5456,488) or an origin in {scene.source}")
         home = Home(scene.origin.lat, scene.origin.lon, scene.origin.alt)  # ranges checked when it was loaded
         home_from = f"the origin of the scene {scene.source}"
-    setpoints = setpoints_from_args(args)
-    checked = ""
-    if scene is not None:
+    checked = f"; checked against the scene {scene.name!r}"
+    if mission:
         legs = clear_decimation(setpoints.position, scene)
         closest = (f"closest {legs.min_clearance_m:.3f} m >= clearance {legs.required_m:.3f} m"
                    if scene.obstacles else "it has no obstacles")
-        checked = (f"; its {len(legs.indices) - 1} straight legs were checked against the scene {scene.name!r}: "
-                   f"{closest}, waypoints decimated to {legs.tolerance_m:g} m")
+        checked += (f"; its {len(legs.indices) - 1} straight legs too: {closest}, waypoints decimated to "
+                    f"{legs.tolerance_m:g} m")
     out.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "csv":
         write_setpoints_csv(setpoints, out)
@@ -180,7 +196,7 @@ def _export(args: argparse.Namespace) -> int:
         write_qgc_plan(setpoints, out, home, scene=scene, end=args.end)
     else:
         write_wpl(setpoints, out, home, scene=scene, end=args.end)
-    if scene is not None:
+    if mission:
         ending = {"rtl": "return to launch", "land": "landing at the last waypoint",
                   "none": "the last waypoint (no return, no landing)"}[args.end]
         print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "

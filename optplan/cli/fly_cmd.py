@@ -52,6 +52,7 @@ def _load(args: argparse.Namespace):
     from optplan.cli.common import parse_vector
     from optplan.errors import InputError
     from optplan.folder import open_plan_folder
+    from optplan.setpoints import check_flyable
     from optplan.trajectory import Trajectory
 
     path = Path(args.trajectory)
@@ -67,7 +68,9 @@ def _load(args: argparse.Namespace):
                              "the folder's scene is flown as planned; give --scene to fly another one")
         else:
             scene = folder.scene()
-        return folder.trajectory(), folder.setpoints(args.vehicle), scene, folder.vehicle(args.vehicle)
+        setpoints, vehicle = folder.setpoints(args.vehicle), folder.vehicle(args.vehicle)
+        check_flyable(setpoints, scene, vehicle)     # what `plan` checked, again: the files may have been edited
+        return folder.trajectory(), setpoints, scene, vehicle
     if not path.is_file():
         raise InputError("command line", "OUTDIR_OR_TRAJ", args.trajectory, "no such file or folder")
     if not args.scene:

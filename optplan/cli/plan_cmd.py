@@ -103,10 +103,12 @@ def _check_options(args: argparse.Namespace) -> None:
 
     from optplan.errors import InputError
     from optplan.minsnap import available_qp_solvers
+    from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
     from optplan.smoother import available_solvers
 
-    if not (math.isfinite(args.rate) and args.rate > 0):
-        raise InputError("command line", "--rate", args.rate, "expected a finite rate > 0 Hz, e.g. 50")
+    if not MIN_RATE_HZ < args.rate <= MAX_RATE_HZ:
+        raise InputError("command line", "--rate", args.rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
+                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
     if args.points is not None and args.points < 3:
         raise InputError("command line", "--points", args.points, "must be at least 3")
     if args.smoother_solver and args.smoother_solver not in available_solvers():

@@ -21,9 +21,9 @@ from __future__ import annotations
 import argparse
 import math
 
-from optplan.cli.export_cmd import add_trajectory_arguments, setpoints_from_args
+from optplan.cli.export_cmd import add_trajectory_arguments, checked_setpoints
 from optplan.errors import InputError
-from optplan.setpoints import PreflightCheck, StreamSettings, check_setpoints, enu_to_ned, plan_stream, stream_setpoints
+from optplan.setpoints import PreflightCheck, StreamSettings, enu_to_ned, plan_stream, stream_setpoints
 
 __all__ = ["register", "DEFAULT_CONNECT"]
 
@@ -89,7 +89,7 @@ def _stream(args: argparse.Namespace) -> int:
         if not math.isfinite(getattr(args, option)):
             raise InputError("command line", "--" + option.replace("_", "-"), getattr(args, option),
                              "must be a finite number")
-    setpoints = setpoints_from_args(args)
+    setpoints, scene = checked_setpoints(args)
     settings = StreamSettings(preroll_s=args.preroll, start_delay_s=args.start_delay, hold_s=args.hold,
                               arm=args.arm, wait_heartbeat_s=0.0 if args.dry_run else args.wait_heartbeat,
                               ack_timeout_s=args.ack_timeout, target_system=args.target_system,
@@ -103,9 +103,9 @@ def _stream(args: argparse.Namespace) -> int:
     else:
         expected = (f"airborne (MAV_LANDED_STATE_IN_AIR), hovering in position control within "
                     f"{args.max_start_distance:g} m of the first setpoint (NED {first} m)")
+    print(f"setpoints checked against the scene {scene.name!r} (limits, jumps, bounds, clearance)")
     print(f"vehicle must be {expected}; its EKF origin is the scene's ENU origin")
     if args.dry_run:
-        check_setpoints(setpoints)
         print(f"pre-flight (not in a dry run): would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to "
               f"{args.position_timeout:g} s) and refuse without a position"
               + ("" if args.takeoff else f", not airborne, or more than {args.max_start_distance:g} m from the "

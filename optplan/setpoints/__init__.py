@@ -10,7 +10,9 @@ from optplan.setpoints.errors import (
     MissionClearanceError,
     SetpointLimitError,
     StreamError,
+    UnsafeSetpointsError,
 )
+from optplan.setpoints.flyable import check_flyable
 from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.mavlink import (
@@ -31,11 +33,12 @@ from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
 from optplan.setpoints.writers import CSV_COLUMNS, read_setpoints_csv, write_setpoints_csv, write_setpoints_json
 
 __all__ = [
-    "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints",
+    "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints", "check_flyable",
     "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
     "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord", "plan_stream",
     "stream_setpoints", "PreflightCheck", "PreflightError", "takeoff_ramp",
     "Home", "write_qgc_plan", "write_wpl",
-    "SetpointLimitError", "StreamError", "CommandDeniedError", "CommandTimeoutError", "MissionClearanceError",
+    "SetpointLimitError", "UnsafeSetpointsError", "StreamError", "CommandDeniedError", "CommandTimeoutError",
+    "MissionClearanceError",
 ]

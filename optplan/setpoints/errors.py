@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from optplan.errors import OptplanError
 
-__all__ = ["SetpointLimitError", "StreamError", "CommandDeniedError", "CommandTimeoutError", "MissionClearanceError"]
+__all__ = ["SetpointLimitError", "UnsafeSetpointsError", "StreamError", "CommandDeniedError", "CommandTimeoutError",
+           "MissionClearanceError"]
 
 
 class SetpointLimitError(OptplanError, ValueError):
@@ -26,6 +27,23 @@ class SetpointLimitError(OptplanError, ValueError):
         self.time, self.quantity, self.value, self.limit, self.unit = time, quantity, value, limit, unit
         super().__init__(f"setpoint at t = {time:.3f} s: {quantity} {value:.4g} {unit} exceeds the vehicle limit "
                          f"{limit:.4g} {unit}; slow the trajectory down or choose a vehicle profile that allows it")
+
+
+class UnsafeSetpointsError(OptplanError, ValueError):
+    """Setpoints that must not be flown: a jump between samples, a position outside the workspace, or a path
+    closer to an obstacle than the clearance (:func:`optplan.setpoints.check_flyable`).
+
+    Attributes
+    ----------
+    time : float
+        Time of the first offending sample, s from the start of the trajectory.
+    problem : str
+        What is wrong, where and when.
+    """
+
+    def __init__(self, time: float, problem: str):
+        self.time, self.problem = time, problem
+        super().__init__(f"unsafe setpoints: {problem}; nothing was written or sent")
 
 
 class StreamError(OptplanError, RuntimeError):

@@ -24,6 +24,13 @@ log = logging.getLogger(__name__)
 YawMode = Literal["fixed", "velocity", "look-at"]
 YAW_MODES: tuple[str, ...] = ("fixed", "velocity", "look-at")
 
+MIN_RATE_HZ = 2.0
+"""Setpoint rates must be above this, Hz: PX4 leaves OFFBOARD when setpoints come slower than 2 Hz."""
+MAX_RATE_HZ = 1000.0
+"""Highest setpoint rate, Hz: beyond any autopilot's position loop."""
+MAX_SAMPLES = 1_000_000
+"""Most setpoints one trajectory is sampled into (5.5 h at 50 Hz): bounded memory whatever the rate."""
+
 DEFAULT_YAW_RATE_DEG_S = 45.0
 """Default yaw-rate limit of the heading profile, deg/s (capped by the vehicle's ``max_yaw_rate_deg``): a gentle
 camera pan, of the order PX4 itself allows the heading in its auto modes (``MPC_YAWRAUTO_MAX``)."""
@@ -282,6 +289,9 @@ def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSe
     duration = float(trajectory.duration)
     if not (math.isfinite(duration) and duration > 0):
         raise InputError("sample_setpoints", "trajectory.duration", duration, "must be a finite time > 0 s")
+    if duration * rate_hz > MAX_SAMPLES:
+        raise InputError("sample_setpoints", "rate_hz", rate_hz, f"{duration:.1f} s at {rate_hz:g} Hz would be more "
+                         f"than {MAX_SAMPLES:,} setpoints: lower the rate (50 Hz is usual)")
     profile = load_vehicle(vehicle)
     max_rate = yaw.rate_limit(profile)
     t = sample_times(duration, float(rate_hz))

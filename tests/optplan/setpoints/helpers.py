@@ -37,3 +37,12 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def open_scene(folder) -> str:
+    """A scene file without obstacles around the origin (x, y in -5..5 m, z in 0..5 m), for the CLI's checks of
+    what is sent; returns its path."""
+    path = folder / "open.yaml"
+    path.write_text("name: open\ndimension: 3\nbounds: {min: [-5, -5, 0], max: [5, 5, 5]}\nstart: [0, 0, 1]\n"
+                    "goal: [1, 0, 1]\nclearance: 0.3\nobstacles: []\n")
+    return str(path)

@@ -53,7 +53,8 @@ def test_export_every_format(plan_dir, tmp_path, fmt, capsys):
                "--home", "47.3977,8.5456,488", "--yaw", "look-at", "--look-at", "10,-5,2"])
     printed = capsys.readouterr().out
     assert rc == 0 and out.is_file() and "wrote" in printed
-    assert ("checked against the scene 'dogleg-field'" in printed) == (fmt in ("plan", "wpl"))
+    assert "checked against the scene 'dogleg-field'" in printed               # every format: what is sent
+    assert ("straight legs too" in printed) == (fmt in ("plan", "wpl"))
     n = int(np.floor(dogleg().duration * 20)) + 1
     if fmt == "csv":
         assert len(out.read_text().splitlines()) == n + 1
@@ -67,7 +68,8 @@ def test_export_every_format(plan_dir, tmp_path, fmt, capsys):
 
 def test_export_format_from_suffix_and_vehicle(plan_dir, tmp_path):
     out = tmp_path / "s.json"
-    assert main(["export", str(plan_dir / "trajectory.json"), "--out", str(out), "--vehicle", "intel-aero"]) == 0
+    assert main(["export", str(plan_dir / "trajectory.json"), "--out", str(out), "--vehicle", "intel-aero",
+                 "--scene", str(plan_dir / "scene.yaml")]) == 0
     assert json.loads(out.read_text())["rate_hz"] == 50.0
 
 
@@ -93,7 +95,8 @@ def test_export_missing_trajectory_and_limits(tmp_path, capsys):
     assert main(["export", str(tmp_path), "--out", str(tmp_path / "a.csv")]) == 2
     assert "is not an `optplan plan` output folder" in capsys.readouterr().err
     line(0.8).save(tmp_path / "fast.json")
-    assert main(["export", str(tmp_path / "fast.json"), "--out", str(tmp_path / "a.csv")]) == 2
+    assert main(["export", str(tmp_path / "fast.json"), "--out", str(tmp_path / "a.csv"), "--scene",
+                 str(write_scene(tmp_path / "s.yaml"))]) == 2
     assert "exceeds the vehicle limit" in capsys.readouterr().err
     assert not (tmp_path / "a.csv").exists()
 
@@ -106,7 +109,7 @@ def test_mission_needs_the_scene(plan_dir, tmp_path, capsys):
     for fmt in ("plan", "wpl"):
         out = tmp_path / f"m.{fmt}"
         assert main(["export", str(bare), "--format", fmt, "--out", str(out), *home]) == 2
-        assert "needs the scene" in capsys.readouterr().err and not out.exists()
+        assert "give --scene FILE" in capsys.readouterr().err and not out.exists()
         scene = write_scene(tmp_path / "s.yaml")
         assert main(["export", str(bare), "--format", fmt, "--out", str(out), "--scene", str(scene), *home]) == 0
         assert "checked against the scene" in capsys.readouterr().out
@@ -118,14 +121,15 @@ def test_mission_needs_the_scene(plan_dir, tmp_path, capsys):
     assert "records no scene file" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("fmt", ["plan", "wpl"])
-def test_mission_too_close_is_refused(plan_dir, tmp_path, fmt, capsys):
+@pytest.mark.parametrize("fmt", ["plan", "wpl", "csv", "tlog"])
+def test_setpoints_too_close_are_refused_in_every_format(plan_dir, tmp_path, fmt, capsys):
+    """Issue 18: what is sent is checked against the scene, whatever the format (the mission's legs as well)."""
     write_scene(plan_dir / "scene.yaml", GRAZING_BOX)
     out = tmp_path / f"m.{fmt}"
     assert main(["export", str(plan_dir), "--format", fmt, "--out", str(out), "--home", "47.3977,8.5456,488"]) == 2
     err = capsys.readouterr().err
-    assert "mission leg" in err and "below the scene clearance 0.300" in err and not out.exists()
-    assert main(["export", str(plan_dir), "--format", "csv", "--out", str(tmp_path / "s.csv")]) == 0  # no legs
+    assert "unsafe setpoints" in err and "0.100 m from a box, below the scene 'dogleg-field''s clearance 0.3" in err
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("command", ["export", "stream"])
@@ -183,7 +187,8 @@ def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # no
     rx = Receiver(port, px4=True)
     rx.start()
     try:
-        rc = main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}", "--preroll", "1.1",
+        rc = main(["stream", str(tmp_path / "t.json"), "--scene", str(write_scene(tmp_path / "s.yaml")),
+                   "--connect", f"udpout:127.0.0.1:{port}", "--preroll", "1.1",
                    "--start-delay", "0", "--hold", "0.2", "--wait-heartbeat", "2"])
     finally:
         rx.close()
@@ -205,7 +210,8 @@ def test_stream_command_refused_offboard_exits_1(tmp_path, capsys, pymavlink_def
     rx = Receiver(port, px4=True, results={176: m.MAV_RESULT_DENIED})
     rx.start()
     try:
-        rc = main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}", "--preroll", "1.1",
+        rc = main(["stream", str(tmp_path / "t.json"), "--scene", str(write_scene(tmp_path / "s.yaml")),
+                   "--connect", f"udpout:127.0.0.1:{port}", "--preroll", "1.1",
                    "--hold", "0.1", "--wait-heartbeat", "2", "--arm"])
     finally:
         rx.close()
@@ -216,7 +222,8 @@ def test_stream_command_refused_offboard_exits_1(tmp_path, capsys, pymavlink_def
 def test_stream_command_without_autopilot(tmp_path, capsys):
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()
-    assert main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}",
+    assert main(["stream", str(tmp_path / "t.json"), "--scene", str(write_scene(tmp_path / "s.yaml")),
+                 "--connect", f"udpout:127.0.0.1:{port}",
                  "--wait-heartbeat", "0.3"]) == 1   # a stream that ran and failed: 1 (bad input: 2)
     assert f"no HEARTBEAT from the autopilot (system 1) on 'udpout:127.0.0.1:{port}' within 0.3 s" in \
         capsys.readouterr().err

@@ -21,7 +21,7 @@ from optplan.setpoints import (
     takeoff_ramp,
     yaw_enu_to_ned,
 )
-from tests.optplan.setpoints.helpers import free_udp_port, line, rest_to_rest
+from tests.optplan.setpoints.helpers import free_udp_port, line, open_scene, rest_to_rest
 
 RATE = 50.0
 SETTINGS = dict(preroll_s=1.2, start_delay_s=0.2, hold_s=0.3)
@@ -692,7 +692,8 @@ def test_takeoff_without_arm_on_a_disarmed_vehicle_is_refused_by_the_cli(tmp_pat
     rx = Receiver(port, px4=True, position=(0.0, 0.0, 0.0), landed_state=m.MAV_LANDED_STATE_ON_GROUND, armed=False)
     rx.start()
     try:
-        rc = main(["stream", str(tmp_path / "t.json"), "--connect", f"udpout:127.0.0.1:{port}", "--takeoff",
+        rc = main(["stream", str(tmp_path / "t.json"), "--scene", open_scene(tmp_path), "--connect",
+                   f"udpout:127.0.0.1:{port}", "--takeoff",
                    "--wait-heartbeat", "2", "--preroll", "1.1"])
     finally:
         rx.close()
@@ -708,7 +709,8 @@ def test_cli_far_vehicle_refused_then_near_streams(tmp_path, capsys, pymavlink_d
     from optplan.cli import main
 
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
-    args = ["stream", str(tmp_path / "t.json"), "--preroll", "1.1", "--start-delay", "0", "--hold", "0.1",
+    args = ["stream", str(tmp_path / "t.json"), "--scene", open_scene(tmp_path), "--preroll", "1.1",
+            "--start-delay", "0", "--hold", "0.1",
             "--wait-heartbeat", "2", "--position-timeout", "0.5"]
     for position, rc_expected in (((0.0, 1.5, -1.0), 1), ((0.0, 0.5, -1.0), 0)):
         port = free_udp_port()
@@ -734,11 +736,13 @@ def test_cli_dry_run_says_what_would_be_checked(tmp_path, capsys):
     from optplan.cli import main
 
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
-    assert main(["stream", str(tmp_path / "t.json"), "--dry-run", "--max-start-distance", "0.5"]) == 0
+    assert main(["stream", str(tmp_path / "t.json"), "--scene", open_scene(tmp_path), "--dry-run",
+                 "--max-start-distance", "0.5"]) == 0
     out = capsys.readouterr().out
     assert "would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to 3 s)" in out
     assert "not airborne, or more than 0.5 m from the first setpoint" in out and "nothing sent" in out
-    assert main(["stream", str(tmp_path / "t.json"), "--dry-run", "--takeoff", "--arm"]) == 0
+    assert main(["stream", str(tmp_path / "t.json"), "--scene", open_scene(tmp_path), "--dry-run", "--takeoff",
+                 "--arm"]) == 0
     out = capsys.readouterr().out
     assert "plan the takeoff ramp from the vehicle's position" in out and "vehicle must be on the ground or in" in out
 

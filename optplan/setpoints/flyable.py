@@ -1,0 +1,112 @@
+"""The one check of what will be flown: ``optplan plan`` runs it on the setpoints it writes, and ``export``,
+``stream`` and ``fly`` run it again on what they send, wherever it came from (a hand-edited ``setpoints.csv``
+included).
+
+Checked, in this order (the first failure is raised):
+
+1. the vehicle limits at every sample (:func:`optplan.setpoints.check_setpoints`);
+2. continuity between consecutive samples, by the mean value theorem on the limits just checked: with ``dt`` the
+   step, ``|a_{k+1} - a_k| <= j_max dt``, ``|v_{k+1} - v_k| <= dt (max(|a_k|, |a_{k+1}|) + j_max dt / 2)``,
+   ``|p_{k+1} - p_k| <= dt (max(|v_k|, |v_{k+1}|) + a_bound dt / 2)`` with ``a_bound`` the largest acceleration
+   the step can hold, and ``|yaw_{k+1} - yaw_k| <= yaw_rate_max dt``: a jump between two samples (a teleport in
+   a hand-edited file) is caught even where each sample is within the limits;
+3. the workspace: every position inside the scene's bounds (above its floor), and for a 2-D scene at or above
+   the ground (z >= 0);
+4. the clearance: the exact distance of the polyline through the positions (x-y for a 2-D scene, whose boxes are
+   columns) to every box, at least the scene's clearance (:func:`apf.path_min_clearance`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+import apf
+from optplan.setpoints.errors import UnsafeSetpointsError
+from optplan.setpoints.limits import LIMIT_TOLERANCE, check_setpoints
+from optplan.setpoints.sampling import Setpoints
+from optplan.vehicle import load_vehicle
+
+__all__ = ["check_flyable", "CLEARANCE_TOLERANCE_M"]
+
+CLEARANCE_TOLERANCE_M = 1e-6
+"""How far below the clearance (m) a sampled position may come: the round-off of the exact distance."""
+# absolute slack of the continuity bounds (m, m/s, m/s², rad): the 12 significant digits of setpoints.csv
+_STEP_SLACK = 1e-6
+
+
+def _first(bad: np.ndarray) -> int | None:
+    idx = np.flatnonzero(bad)
+    return int(idx[0]) if idx.size else None
+
+
+def _check_continuity(sp: Setpoints, vehicle) -> None:
+    dt = np.diff(sp.t)
+    slack = 1.0 + LIMIT_TOLERANCE
+    j_max = vehicle.max_jerk * slack
+    a_norm = np.linalg.norm(sp.acceleration, axis=1)
+    v_norm = np.linalg.norm(sp.velocity, axis=1)
+    a_step = np.maximum(a_norm[:-1], a_norm[1:]) + j_max * dt
+    checks = (
+        ("acceleration", np.linalg.norm(np.diff(sp.acceleration, axis=0), axis=1), j_max * dt, "m/s^2"),
+        ("velocity", np.linalg.norm(np.diff(sp.velocity, axis=0), axis=1),
+         dt * (np.maximum(a_norm[:-1], a_norm[1:]) + 0.5 * j_max * dt), "m/s"),
+        ("position", np.linalg.norm(np.diff(sp.position, axis=0), axis=1),
+         dt * (np.maximum(v_norm[:-1], v_norm[1:]) + 0.5 * a_step * dt), "m"),
+        ("yaw", np.abs(np.angle(np.exp(1j * np.diff(sp.yaw)))),
+         math.radians(vehicle.max_yaw_rate_deg) * slack * dt, "rad"),
+    )
+    for name, step, bound, unit in checks:
+        k = _first(step > bound + _STEP_SLACK)
+        if k is not None:
+            raise UnsafeSetpointsError(float(sp.t[k]), f"the {name} jumps by {step[k]:.4g} {unit} between t = "
+                                       f"{sp.t[k]:.3f} s and {sp.t[k + 1]:.3f} s, more than the vehicle's limits "
+                                       f"allow in {dt[k]:.3g} s ({bound[k]:.4g} {unit})")
+
+
+def check_flyable(setpoints: Setpoints, scene: apf.Scene, vehicle: Any = None) -> None:
+    """Raise unless ``setpoints`` may be flown in ``scene`` by ``vehicle`` (see the module notes).
+
+    Parameters
+    ----------
+    setpoints : Setpoints
+    scene : apf.Scene
+        The obstacles, clearance and bounds the setpoints must keep.
+    vehicle
+        Profile, built-in name, YAML path or mapping; ``None``: the profile the setpoints were sampled for, else
+        ``px4-default``.
+
+    Raises
+    ------
+    SetpointLimitError
+        A vehicle limit is broken at a sample.
+    UnsafeSetpointsError
+        A jump between samples, a position outside the workspace or closer to a box than the clearance; the
+        message says when and where.
+    """
+    profile = load_vehicle(vehicle if vehicle is not None else setpoints.vehicle)
+    check_setpoints(setpoints, profile)
+    if len(setpoints) > 1:
+        _check_continuity(setpoints, profile)
+    d = scene.dimension
+    p = setpoints.position
+    outside = np.any((p[:, :d] < scene.bounds_min - 1e-9) | (p[:, :d] > scene.bounds_max + 1e-9), axis=1)
+    if d == 2:
+        outside |= p[:, 2] < 0.0
+    k = _first(outside)
+    if k is not None:
+        raise UnsafeSetpointsError(float(setpoints.t[k]), f"the position {np.round(p[k], 3).tolist()} m at t = "
+                                   f"{setpoints.t[k]:.3f} s is outside the scene {scene.name!r}'s bounds "
+                                   f"{scene.bounds_min.tolist()}..{scene.bounds_max.tolist()} m"
+                                   + (" or below the ground" if d == 2 else ""))
+    if not scene.obstacles:
+        return
+    clearance, i = apf.path_min_clearance(p[:, :d], scene.lo, scene.hi, return_index=True)
+    if clearance < scene.clearance - CLEARANCE_TOLERANCE_M:
+        k = min(int(i), len(p) - 1)
+        where = "inside a box" if clearance < 0 else f"{clearance:.3f} m from a box"
+        raise UnsafeSetpointsError(float(setpoints.t[k]), f"the path near t = {setpoints.t[k]:.3f} s "
+                                   f"({np.round(p[k], 3).tolist()} m) comes {where}, below the scene "
+                                   f"{scene.name!r}'s clearance {scene.clearance} m")
