@@ -3,14 +3,34 @@
 Distances are Euclidean, metres. The *signed* distance is positive outside a box, zero on its surface and
 minus the depth (distance to the nearest face) inside. All functions are vectorised over points, segments and
 boxes, and work in 2-D and 3-D alike.
+
+Memory is bounded: every (points x boxes) computation runs in blocks of at most :data:`BLOCK_ELEMENTS` array
+elements. The nearest-box queries (:func:`nearest_box_distance`, :func:`nearest_segment_box_distance`, and through
+them :func:`polyline_clearance` and :func:`path_min_clearance`) touch only the boxes near each query: a k-d tree on
+the box centres proposes the ``k`` nearest, and a query is settled once no other box can be nearer (a box's points
+lie within its half-diagonal of its centre), ``k`` growing until it is. The answers are the same numbers as the
+dense ``(n, M)`` arrays' row minima.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Callable
 
-__all__ = ["path_length", "point_box_distance", "segment_box_distance", "polyline_clearance", "path_min_clearance",
-           "path_collides", "inside_bounds"]
+import numpy as np
+from scipy.spatial import cKDTree
+
+__all__ = ["path_length", "point_box_distance", "segment_box_distance", "nearest_box_distance",
+           "nearest_segment_box_distance", "polyline_clearance", "path_min_clearance", "path_collides",
+           "inside_bounds", "BLOCK_ELEMENTS"]
+
+BLOCK_ELEMENTS = 1 << 22
+"""Most array elements (pairs times the per-pair work) one block of a distance computation holds."""
+
+_SEGMENT_WORK = 160
+"""Array elements per (segment, box) pair and dimension in :func:`_segment_pairs` (about 50 candidates x d ...)."""
+
+_DENSE_BOXES = 48
+"""Up to this many boxes (or for boxes far larger than the rest) the nearest box is found by a dense pass."""
 
 
 def path_length(path: np.ndarray) -> float:
@@ -32,9 +52,19 @@ def point_box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np
     -------
     array, shape (n, M)
     """
-    p = np.asarray(points, dtype=float)[:, None, :]
-    lo = np.asarray(lo, dtype=float)[None]
-    hi = np.asarray(hi, dtype=float)[None]
+    p = np.asarray(points, dtype=float)
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    out = np.empty((len(p), len(lo)))
+    rows = max(1, BLOCK_ELEMENTS // max(1, lo.size))
+    for i in range(0, len(p), rows):
+        out[i:i + rows] = _point_pairs(p[i:i + rows, None, :], lo[None], hi[None])
+    return out
+
+
+def _point_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Signed distance of points to boxes, all arrays broadcast against each other over their leading axes
+    (the last axis is the dimension)."""
     below, above = lo - p, p - hi                       # > 0 where the point is outside that face
     outside = np.sqrt(np.sum(np.maximum(np.maximum(below, above), 0.0) ** 2, axis=-1))
     depth = np.min(np.minimum(-below, -above), axis=-1)  # > 0 inside: distance to the nearest face
@@ -68,9 +98,20 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
     M = lo.shape[0]
     if S == 0 or M == 0:
         return np.full((S, M), np.inf)
-    A = a[:, None, :]                       # (S, 1, d)
-    V = (b - a)[:, None, :]                 # (S, 1, d)
-    L, H = lo[None], hi[None]               # (1, M, d)
+    out = np.empty((S, M))
+    rows = max(1, BLOCK_ELEMENTS // (_SEGMENT_WORK * M * d))
+    for i in range(0, S, rows):
+        out[i:i + rows] = _segment_pairs(a[i:i + rows, None, :], b[i:i + rows, None, :], lo[None], hi[None])
+    return out
+
+
+def _segment_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The exact minimum signed distance of segments to boxes (the method of :func:`segment_box_distance`), all
+    arrays broadcast against each other over their leading axes (the last axis is the dimension)."""
+    shape = np.broadcast_shapes(a.shape, b.shape, lo.shape, hi.shape)[:-1]
+    A = a                                   # (..., d)
+    V = b - a
+    L, H = lo, hi
     with np.errstate(divide="ignore", invalid="ignore"):
         t_lo = (L - A) / V                  # plane crossings, (S, M, d)
         t_hi = (H - A) / V
@@ -79,9 +120,9 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
         s = np.concatenate([V + 0 * L, -V + 0 * H], axis=-1)
         dc = c[..., :, None] - c[..., None, :]
         ds = s[..., :, None] - s[..., None, :]
-        t_kink = (-dc / ds).reshape(S, M, -1)
+        t_kink = (-dc / ds).reshape(*shape, -1)
     crossings = np.concatenate([t_lo, t_hi], axis=-1)
-    ends = np.broadcast_to(np.array([0.0, 1.0]), (S, M, 2))
+    ends = np.broadcast_to(np.array([0.0, 1.0]), (*shape, 2))
     breaks = np.sort(np.clip(np.nan_to_num(np.concatenate([ends, crossings], axis=-1), nan=0.0,
                                            posinf=1.0, neginf=0.0), 0.0, 1.0), axis=-1)
     # stationary point of the squared outside distance on each piece between consecutive breaks
@@ -104,23 +145,89 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
     return np.min(np.where(depth > 0, -depth, outside), axis=-1)
 
 
-def polyline_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, chunk: int = 256) -> np.ndarray:
+def nearest_box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Signed distance from each point to the nearest box, shape ``(n,)`` (``inf`` without boxes).
+
+    The same numbers as ``point_box_distance(points, lo, hi).min(axis=1)``, in bounded memory, touching only the
+    boxes near each point (see the module docstring).
+    """
+    p = np.atleast_2d(np.asarray(points, dtype=float))
+    lo, hi = _boxes(lo, hi, p.shape[1])
+    return _nearest(p, np.zeros(len(p)), lo, hi, lambda i, j: _point_pairs(p[i], lo[j], hi[j]), p.shape[1])
+
+
+def nearest_segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Exact minimum signed distance from each segment ``a_i b_i`` to the nearest box, shape ``(S,)``.
+
+    The same numbers as ``segment_box_distance(a, b, lo, hi).min(axis=1)``, in bounded memory, touching only the
+    boxes near each segment (a segment lies within half its length of its midpoint).
+    """
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    b = np.atleast_2d(np.asarray(b, dtype=float))
+    lo, hi = _boxes(lo, hi, a.shape[1])
+    return _nearest(0.5 * (a + b), 0.5 * np.linalg.norm(b - a, axis=1), lo, hi,
+                    lambda i, j: _segment_pairs(a[i], b[i], lo[j], hi[j]), _SEGMENT_WORK * a.shape[1])
+
+
+def _boxes(lo: np.ndarray, hi: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:
+    return (np.asarray(lo, dtype=float).reshape(-1, d), np.asarray(hi, dtype=float).reshape(-1, d))
+
+
+def _nearest(centre: np.ndarray, reach: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+             pairs: Callable[[np.ndarray, np.ndarray], np.ndarray], work: int) -> np.ndarray:
+    """Least ``pairs(i, j)`` over the boxes ``j`` for each query ``i``, whose points all lie within ``reach_i`` of
+    ``centre_i``. ``pairs`` takes broadcastable index arrays and returns signed distances of their shape; ``work``
+    is its array elements per pair.
+
+    Boxes much larger than the rest (and all of a few boxes) are taken densely. For the others, box ``j`` with
+    centre ``c_j`` and half-diagonal ``h_j`` is no nearer to query ``i`` than ``|centre_i - c_j| - reach_i - h_j``
+    when that is positive (and can contain a point of the query only when it is not), so once the ``k``-th nearest
+    centre is ``reach_i + max_j h_j + max(best_i, 0)`` away, no box beyond the ``k`` nearest can beat ``best_i``.
+    """
+    n, M = len(centre), len(lo)
+    out = np.full(n, np.inf)
+    if n == 0 or M == 0:
+        return out
+    half = 0.5 * np.linalg.norm(hi - lo, axis=1)
+    dense = np.ones(M, dtype=bool) if M <= _DENSE_BOXES else half > 4.0 * np.median(half)
+    far = np.flatnonzero(dense)
+    if far.size:
+        rows = max(1, BLOCK_ELEMENTS // (work * far.size))
+        for r in range(0, n, rows):
+            i = np.arange(r, min(r + rows, n))
+            out[i] = pairs(i[:, None], far[None, :]).min(axis=1)
+    near = np.flatnonzero(~dense)
+    if near.size == 0:
+        return out
+    tree = cKDTree(0.5 * (lo[near] + hi[near]))
+    h_max = float(half[near].max())
+    todo, k = np.arange(n), min(8, near.size)
+    while todo.size:
+        rows = max(1, BLOCK_ELEMENTS // (work * k))
+        left = []
+        for r in range(0, todo.size, rows):
+            i = todo[r:r + rows]
+            dist, j = tree.query(centre[i], k=list(range(1, k + 1)))
+            best = pairs(i[:, None], near[j]).min(axis=1)
+            settled = (k == near.size) | (dist[:, -1] - reach[i] - h_max >= np.maximum(best, 0.0))
+            out[i[settled]] = np.minimum(out[i[settled]], best[settled])
+            left.append(i[~settled])
+        todo, k = np.concatenate(left), min(4 * k, near.size)
+    return out
+
+
+def polyline_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Minimum signed distance of each segment of a polyline to the nearest box, shape ``(n - 1,)``.
 
     A single point (``n == 1``) gives its point distance, shape ``(1,)``. No boxes give ``inf``.
     """
     path = np.atleast_2d(np.asarray(path, dtype=float))
-    lo = np.asarray(lo, dtype=float).reshape(-1, path.shape[1])
-    hi = np.asarray(hi, dtype=float).reshape(-1, path.shape[1])
+    lo, hi = _boxes(lo, hi, path.shape[1])
     if lo.shape[0] == 0:
         return np.full(max(len(path) - 1, 1), np.inf)
     if len(path) == 1:
-        return point_box_distance(path, lo, hi).min(axis=1)
-    out = np.empty(len(path) - 1)
-    for i in range(0, len(path) - 1, chunk):   # bounded memory: (chunk, M, ~50) candidates at a time
-        j = min(i + chunk, len(path) - 1)
-        out[i:j] = segment_box_distance(path[i:j], path[i + 1:j + 1], lo, hi).min(axis=1)
-    return out
+        return nearest_box_distance(path, lo, hi)
+    return nearest_segment_box_distance(path[:-1], path[1:], lo, hi)
 
 
 def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
@@ -141,23 +248,17 @@ def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
         Also return the index of a segment (``i``: from ``path[i]`` to ``path[i + 1]``) where the minimum is.
     """
     path = np.atleast_2d(np.asarray(path, dtype=float))
-    lo = np.asarray(lo, dtype=float).reshape(-1, path.shape[1])
-    hi = np.asarray(hi, dtype=float).reshape(-1, path.shape[1])
+    lo, hi = _boxes(lo, hi, path.shape[1])
     if lo.shape[0] == 0 or len(path) < 3:
         seg = polyline_clearance(path, lo, hi)
         i = int(np.argmin(seg))
         return (float(seg[i]), i) if return_index else float(seg[i])
-    d = point_box_distance(path, lo, hi).min(axis=1)
+    d = nearest_box_distance(path, lo, hi)
     lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
     cand = np.flatnonzero(lb <= float(d.min()) + 1e-9)
-    best, where = np.inf, int(cand[0])
-    for k in range(0, len(cand), 256):   # bounded memory, as in polyline_clearance
-        idx = cand[k:k + 256]
-        seg = segment_box_distance(path[idx], path[idx + 1], lo, hi).min(axis=1)
-        j = int(np.argmin(seg))
-        if seg[j] < best:
-            best, where = float(seg[j]), int(idx[j])
-    return (best, where) if return_index else best
+    seg = nearest_segment_box_distance(path[cand], path[cand + 1], lo, hi)
+    j = int(np.argmin(seg))
+    return (float(seg[j]), int(cand[j])) if return_index else float(seg[j])
 
 
 def path_collides(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float = 0.0,

@@ -1,4 +1,4 @@
-"""Generated scene families for the comparison suites: pillar forests, mazes, U-traps and windows in walls.
+"""Generated scene families for the comparison suites: pillar forests, mazes, U-traps, windows in walls, clutter.
 
 Every generator is a pure function of its arguments (``numpy.random.default_rng(seed)``), returns a scene mapping in
 the scene-file format, and the suite loader validates it through :func:`apf.scene_from_dict`. Start and goal are
@@ -153,8 +153,38 @@ def window(dimension: int = 3, seed: int = 0, size: float = 10.0, height: float 
     return _scene(f"window-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
 
 
+def clutter(dimension: int = 3, seed: int = 0, boxes: int = 1000,
+            size: tuple[float, float, float] = (100.0, 100.0, 20.0), side: tuple[float, float] = (1.0, 3.0),
+            clearance: float = 0.3, gamma: float = 8.0) -> dict[str, Any]:
+    """``boxes`` random small axis-aligned boxes (sides uniform in ``side`` metres) in a ``size`` workspace, start and
+    goal in opposite corners at mid height (or the middle in 2-D): the clutter of the planners' memory benchmark.
+
+    Boxes are drawn until ``boxes`` are placed (at most 50 tries each); a box is rejected when it overlaps an earlier
+    one or comes within three clearances of the start or the goal, so the scene is "non-overlapping".
+    """
+    rng = np.random.default_rng(seed)
+    dims = np.array(size[:dimension], dtype=float)
+    start = np.array([2.0, 2.0, dims[2] / 2][:dimension])
+    goal = np.array([dims[0] - 2.0, dims[1] - 2.0, dims[2] / 2][:dimension])
+    los = np.empty((0, dimension))
+    his = np.empty((0, dimension))
+    tries = 0
+    while len(los) < boxes and tries < 50 * boxes:
+        tries += 1
+        w = rng.uniform(side[0], side[1], dimension)
+        lo = rng.uniform(0.0, dims - w)
+        hi = lo + w
+        if min(_point_box_gap(start, lo, hi), _point_box_gap(goal, lo, hi)) < 3 * clearance:
+            continue
+        if len(los) and np.any(np.all((lo < his) & (hi > los), axis=1)):
+            continue
+        los, his = np.vstack([los, lo]), np.vstack([his, hi])
+    out = [_box(lo, hi) for lo, hi in zip(los, his, strict=True)]
+    return _scene(f"clutter-{dimension}d-{len(out)}-s{seed}", dimension, list(dims), start, goal, clearance, out, gamma)
+
+
 FAMILIES: dict[str, Callable[..., dict[str, Any]]] = {"forest": forest, "maze": maze, "u_trap": u_trap,
-                                                       "window": window}
+                                                       "window": window, "clutter": clutter}
 """The generated families by the name a suite file uses."""
 
 

@@ -12,6 +12,7 @@ import casadi as ca
 import numpy as np
 
 import apf
+from apf.geometry import BLOCK_ELEMENTS, nearest_box_distance, nearest_segment_box_distance
 from optplan.planners.result import PlannerResult, PlannerStatus
 
 log = logging.getLogger(__name__)
@@ -121,14 +122,14 @@ class Evaluator:
         P = np.atleast_2d(P)
         if not self._boxes:
             return np.full(len(P), np.inf)
-        return apf.point_box_distance(P, self.lo, self.hi).min(axis=1)
+        return nearest_box_distance(P, self.lo, self.hi)
 
     def segment_clearance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact clearance of segments ``a_i b_i`` (rows), shape ``(S,)``."""
         a, b = np.atleast_2d(a), np.atleast_2d(b)
         if not self._boxes or len(a) == 0:
             return np.full(len(a), np.inf)
-        return apf.segment_box_distance(a, b, self.lo, self.hi).min(axis=1)
+        return nearest_segment_box_distance(a, b, self.lo, self.hi)
 
     def segments_keep(self, a: np.ndarray, b: np.ndarray, clearance: float,
                       da: np.ndarray | None = None, db: np.ndarray | None = None) -> np.ndarray:
@@ -140,7 +141,7 @@ class Evaluator:
         ``clearance`` (plus 1 nm) as a closed axis-aligned box (a point outside it is farther than the clearance
         along one axis). Broken: an end is closer than ``clearance``, or the segment meets a box grown by
         ``clearance / sqrt(d)`` (less 1 nm) as an axis-aligned box (every point of that is closer than the
-        clearance). Only the remaining segments get :func:`apf.segment_box_distance`.
+        clearance). Only the remaining segments get the exact test (:func:`apf.geometry.nearest_segment_box_distance`).
         """
         a, b = np.atleast_2d(a), np.atleast_2d(b)
         if not self._boxes:
@@ -178,7 +179,19 @@ class Evaluator:
 
 
 def _misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Whether each segment ``a_i b_i`` misses every closed box ``[lo_j, hi_j]`` (slab test), ``(S,)``."""
+    """Whether each segment ``a_i b_i`` misses every closed box ``[lo_j, hi_j]`` (slab test), ``(S,)``; in blocks of
+    bounded memory, each against only the boxes that overlap the bounding box of its segments."""
+    out = np.ones(len(a), dtype=bool)
+    rows = max(1, BLOCK_ELEMENTS // (8 * lo.size))
+    for r in range(0, len(a), rows):
+        A, B = a[r:r + rows], b[r:r + rows]
+        near = np.all((lo <= np.maximum(A, B).max(axis=0)) & (hi >= np.minimum(A, B).min(axis=0)), axis=1)
+        if near.any():
+            out[r:r + rows] = _slab_misses(A, B, lo[near], hi[near])
+    return out
+
+
+def _slab_misses(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     A, V = a[:, None, :], (b - a)[:, None, :]
     with np.errstate(divide="ignore", invalid="ignore"):
         t1, t2 = (lo[None] - A) / V, (hi[None] - A) / V
