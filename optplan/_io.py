@@ -1,15 +1,18 @@
-"""Writing files completely or not at all."""
+"""Writing files completely or not at all, and the signals around it."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import signal
 import tempfile
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
-__all__ = ["atomic_write"]
+__all__ = ["atomic_write", "InterruptWatch", "signals_deferred"]
 
 log = logging.getLogger(__name__)
 
@@ -41,3 +44,57 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+class InterruptWatch:
+    """Notice Ctrl-C even where a native solver swallows it.
+
+    CasADi turns a SIGINT during IPOPT into a failed solve (``NonIpopt_Exception_Thrown``) and OSQP into an
+    ``interrupted`` status, after which the run would go on with a fallback. While the watch is active, a SIGINT
+    is recorded (and passed to the previous handler, so the solver still stops); :meth:`check`, called between
+    stages, raises :class:`KeyboardInterrupt` once one came. Only the main thread can install signal handlers:
+    elsewhere the watch does nothing.
+    """
+
+    def __init__(self) -> None:
+        self.interrupted = False
+        self._previous: Any = None
+
+    def __enter__(self) -> InterruptWatch:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.getsignal(signal.SIGINT)
+            signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.interrupted = True
+        if callable(self._previous):
+            self._previous(signum, frame)
+        elif self._previous != signal.SIG_IGN:
+            raise KeyboardInterrupt
+
+    def check(self) -> None:
+        """Raise :class:`KeyboardInterrupt` if a SIGINT came since the watch began."""
+        if self.interrupted:
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc: Any) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if exc[0] is None:
+            self.check()
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back while the block runs (a few renames that must not be cut in two); a signal that
+    came meanwhile is delivered when the block ends. A no-op outside the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

@@ -9,17 +9,62 @@ and vehicle as ``summary.json`` records them.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from optplan.errors import InputError
 
-__all__ = ["PlanFolder", "open_plan_folder", "is_plan_folder"]
+__all__ = ["PlanFolder", "open_plan_folder", "is_plan_folder", "folder_lock", "LOCK_FILE"]
 
 _FLYABLE = ("trajectory.json", "setpoints.csv")
+LOCK_FILE = ".optplan.lock"
+"""The lock file inside an output folder that its one writer holds (``fcntl.flock``: released when the process
+ends, however it ends)."""
+_HELD: dict[Path, int] = {}
+
+
+@contextlib.contextmanager
+def folder_lock(path: str | os.PathLike) -> Iterator[Path]:
+    """Hold the output folder ``path`` (created if needed) for one writer, or refuse a second one.
+
+    Re-entrant within a process, so ``optplan plan`` holds its folder for the whole run and
+    :func:`optplan.pipeline.write_outputs` takes it again to write.
+
+    Raises
+    ------
+    InputError
+        ``path`` exists and is not a folder, cannot be created or written, or another process holds it.
+    """
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise InputError("output folder", "--out", str(folder), "exists and is not a folder: choose another --out")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        key = folder.resolve()
+        if key in _HELD:
+            yield folder
+            return
+        fd = os.open(key / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise InputError("output folder", "--out", str(folder), f"cannot be written ({e.strerror or e})") from e
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError as e:
+        os.close(fd)
+        raise InputError("output folder", "--out", str(folder), "another optplan run is writing this folder now: "
+                         "wait for it to finish or choose another --out") from e
+    _HELD[key] = fd
+    try:
+        yield folder
+    finally:
+        del _HELD[key]
+        os.close(fd)
 
 
 def is_plan_folder(path: str | os.PathLike) -> bool:

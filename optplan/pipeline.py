@@ -11,6 +11,8 @@ import csv
 import json
 import logging
 import os
+import shutil
+import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -21,8 +23,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from apf import SafeZone, Scene, inside_bounds, load_scene, path_length, path_min_clearance
-from optplan._io import atomic_write
+from optplan._io import InterruptWatch, atomic_write, signals_deferred
 from optplan.errors import InputError
+from optplan.folder import folder_lock
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
 from optplan.planners import PlannerResult, plan_path
 from optplan.setpoints import (
@@ -237,6 +240,12 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         vehicle = load_vehicle(vehicle, source=scene.source)
     else:
         vehicle = load_vehicle(vehicle, source="vehicle")
+    with InterruptWatch() as watch:        # Ctrl-C stops the plan even inside a solver that swallows it
+        return _run(scene, settings, vehicle, watch)
+
+
+def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
+    """The stages of :func:`plan` in order, ``watch.check()`` between them."""
     t_total = time.perf_counter()
     timings: dict[str, float] = {}
     safe_zone = SafeZone.from_scene(scene)      # built once, shared by the planner and the smoother
@@ -244,6 +253,7 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
 
     log.info("planning %s with planner %s", scene.name, settings.planner)
     planned = plan_path(scene, settings.planner, safe_zone=safe_zone)
+    watch.check()
     timings["planner"] = t_safe_zone + planned.build_time_s + planned.solve_time_s
     smoothed: SmootherResult | None = None
     snapped: MinsnapResult | None = None
@@ -260,6 +270,7 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     if settings.smooth:
         log.info("smoothing %d points", len(path))
         smoothed = smooth_path(scene, path, settings.smoother, safe_zone=safe_zone)
+        watch.check()
         timings["smoother"] = smoothed.build_time_s + smoothed.solve_time_s
         if smoothed.success:
             path = smoothed.path
@@ -273,6 +284,7 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     log.info("minimum snap through %d points", len(path))
     t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
     snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
+    watch.check()
     timings["minsnap"] = time.perf_counter() - t0
     if not snapped.success or snapped.trajectory is None or not snapped.feasibility or not snapped.feasibility.feasible:
         return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value)
@@ -322,6 +334,7 @@ def _jsonable(x: Any) -> Any:
 
 # -- output folder ----------------------------------------------------------------------------------------------
 
+_STAGING = ".optplan-staging-"
 OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
                 "flight.png")
 
@@ -330,43 +343,55 @@ def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool 
     """Write the output folder of a plan (design contract) and return the files written.
 
     A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. The folder always
-    describes one plan: the summary of an earlier plan, and its files that this plan does not replace, are removed
-    first (and logged); ``summary.json`` is written last. Each file is written to a temporary name and renamed
-    into place. A plot that fails is logged and left out, it does not lose the plan.
+    describes one plan and is never seen half-written: the files are written into a staging folder inside it;
+    then the earlier plan's ``summary.json`` is removed (from there on the folder holds no plan that ``export``,
+    ``stream`` or ``fly`` would take), so are its files this plan does not produce (logged), and the new files are
+    renamed into place, ``summary.json`` last, with SIGINT and SIGTERM held back meanwhile. One writer at a time
+    (:func:`optplan.folder.folder_lock`); a killed run leaves the earlier plan whole, or no ``summary.json``. A
+    plot that fails is logged and left out, it does not lose the plan.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out_dir) as out:
+        for leftover in out.glob(f"{_STAGING}*"):           # of a run killed while it wrote
+            shutil.rmtree(leftover, ignore_errors=True)
+        staging = Path(tempfile.mkdtemp(prefix=_STAGING, dir=out))
+        try:
+            names = _write_files(result, staging, plot)
+            with signals_deferred():
+                if (out / "summary.json").exists():
+                    log.warning("%s holds an earlier plan: replacing it", out)
+                    (out / "summary.json").unlink()
+                for name in OUTPUT_FILES:
+                    if name not in names and (out / name).exists():
+                        log.warning("removing %s of an earlier plan: this plan does not produce it", out / name)
+                        (out / name).unlink()
+                for name in names:                          # summary.json is the last one
+                    os.replace(staging / name, out / name)
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
+    return [out / name for name in names]
+
+
+def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
+    """Write the plan's files into ``folder``; their names, ``summary.json`` last."""
     scene = result.scene
     flown = result.success and result.minsnap is not None and result.setpoints is not None
-    smoothed = result.smoother is not None and result.smoother.success
-    produced = {"summary.json", "path.csv"} | ({"smoothed.csv"} if smoothed else set())
-    produced |= {"trajectory.json", "setpoints.csv"} if flown else set()
-    produced |= ({"plot.png"} | ({"flight.png"} if result.flight is not None else set())) if plot else set()
-    if (out / "summary.json").exists():
-        log.warning("%s holds an earlier plan: replacing it", out)
-    for name in OUTPUT_FILES:
-        stale = out / name
-        if stale.exists() and (name == "summary.json" or name not in produced):
-            if name != "summary.json":
-                log.warning("removing %s of an earlier plan: this plan does not produce it", stale)
-            stale.unlink()
-
-    written = [_write_csv(out / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
-    if smoothed:
-        written.append(_write_csv(out / "smoothed.csv", ["x", "y", "z"], scene.lift(result.smoother.path)))
+    written = [_write_csv(folder / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
+    if result.smoother is not None and result.smoother.success:
+        written.append(_write_csv(folder / "smoothed.csv", ["x", "y", "z"], scene.lift(result.smoother.path)))
     if flown:
-        written.append(result.minsnap.trajectory.save(out / "trajectory.json"))
-        written.append(Path(write_setpoints_csv(result.setpoints, out / "setpoints.csv")))
+        written.append(result.minsnap.trajectory.save(folder / "trajectory.json"))
+        written.append(Path(write_setpoints_csv(result.setpoints, folder / "setpoints.csv")))
     summary = result.summary()
     if plot:
         try:
-            written.extend(_plots(result, out))
+            written.extend(_plots(result, folder))
         except Exception as e:  # a figure must not lose a plan: say so, keep the data files
             log.warning("the plot failed (%s: %s): plot.png left out", type(e).__name__, e)
             summary["plot_error"] = f"{type(e).__name__}: {e}"
-    summary["outputs"] = sorted(p.name for p in written) + ["summary.json"]
-    written.append(_atomic_text(out / "summary.json", json.dumps(summary, indent=2) + "\n"))
-    return written
+    names = [Path(p).name for p in written]
+    summary["outputs"] = sorted(names) + ["summary.json"]
+    _atomic_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return names + ["summary.json"]
 
 
 def _plots(result: PlanResult, out: Path) -> list[Path]:

@@ -1,7 +1,8 @@
 """The ``optplan`` command line. Each sub-command lives in a module ``optplan/cli/<name>_cmd.py`` with a
 ``register(subparsers)`` function; every such module is found and registered here.
 
-Exit codes: 0 success, 1 a plan, flight or stream that ran but failed (its status says why), 2 bad input.
+Exit codes: 0 success, 1 a plan, flight or stream that ran but failed (its status says why), 2 bad input, 130
+interrupted (Ctrl-C). No input gives a traceback: an unexpected exception is reported in one line (exit 1).
 """
 
 from __future__ import annotations
@@ -50,8 +51,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"optplan {args.command}: error: {e}", file=sys.stderr)
         return e.exit_code
     except KeyboardInterrupt:
-        print(f"optplan {args.command}: interrupted", file=sys.stderr)
+        print(f"optplan {args.command}: interrupted (nothing written that could be flown)", file=sys.stderr)
         return 130
+    except OSError as e:        # a file or folder the command had to read or write
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"optplan {args.command}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except Exception as e:      # a bug: one line, not a traceback (-vv shows it)
+        logging.getLogger(__name__).debug("internal error", exc_info=True)
+        text = " ".join(str(e).split())[:300]
+        print(f"optplan {args.command}: internal error ({type(e).__name__}: {text}); this is a bug in optplan, "
+              "please report it with the command line (-vv shows the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -49,7 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from optplan._names import safe_component
     from optplan.cli.common import parse_vector
+    from optplan.folder import folder_lock
     from optplan.minsnap import MinsnapSettings
     from optplan.pipeline import PlanSettings, plan, write_outputs
     from optplan.setpoints import YawSettings
@@ -68,10 +70,10 @@ def _plan(args: argparse.Namespace) -> int:
     settings = PlanSettings(planner=args.planner, smooth=not args.no_smooth, minsnap=not args.no_minsnap,
                             smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw,
                             fly=args.fly, flight=flight_settings(args) if args.fly else None)
-    out = Path(args.out) if args.out else Path("out") / scene.name
+    out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)    # a name is never a path
     print(f"optplan plan: {scene.name} ({scene.dimension}-D, {len(scene.obstacles)} obstacles) ...",
           file=sys.stderr)
-    with stdout_to_stderr():        # stdout carries only --json's summary, whatever a backend prints
+    with folder_lock(out), stdout_to_stderr():  # one writer; stdout carries only --json's summary
         result = plan(scene, settings, vehicle=args.vehicle)
         written = write_outputs(result, out, plot=args.plot)
     summary = result.summary()

@@ -1,0 +1,220 @@
+"""Issue 18, the classes of the pipeline and the command line: nothing unsafe gets out, every folder whole, no
+traceback, names never paths, Ctrl-C stops the run."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from apf import load_scene, point_box_distance, scene_from_dict
+from optplan import plan
+from optplan.cli import main
+from optplan.errors import InputError
+from optplan.folder import open_plan_folder
+from optplan.pipeline import PlanSettings, write_outputs
+from optplan.setpoints import read_setpoints_csv
+from optplan.setpoints.limits import check_setpoints
+from tests.common import REPO, SCENES
+
+SCENE = str(SCENES / "paper-3d.yaml")
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    out = tmp_path_factory.mktemp("planned") / "paper-3d"
+    assert main(["plan", SCENE, "--out", str(out), "--no-plot"]) == 0
+    return out
+
+
+def _edited(planned, tmp_path, edit):
+    """A copy of the plan folder whose setpoints.csv went through ``edit(table) -> table``."""
+    copy = tmp_path / "edited"
+    shutil.copytree(planned, copy)
+    lines = (copy / "setpoints.csv").read_text().splitlines()
+    table = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
+    table = edit(table)
+    (copy / "setpoints.csv").write_text("\n".join([lines[0]] + [",".join(f"{v:.12g}" for v in row)
+                                                                for row in table]) + "\n")
+    return copy
+
+
+def _jump(table):
+    table[200:, 1] += 50.0          # x jumps 50 m between two samples
+    return table
+
+
+def _fast(table):
+    table[100, 4] = 100.0           # vx = 100 m/s at one sample
+    return table
+
+
+def _underground(table):
+    table[:, 3] -= 10.0             # the whole flight 10 m lower: below the floor, no jump
+    return table
+
+
+def _into_the_box(table):
+    """A straight line at constant speed through the boxes: continuous, within every limit."""
+    t = table[:, 0]
+    table[:, 1:4] = np.linspace([1.0, 1.0, 1.0], [9.0, 9.0, 1.0], len(table))
+    table[:, 4:7] = (table[-1, 1:4] - table[0, 1:4]) / (t[-1] - t[0])
+    table[:, 1:4] = table[0, 1:4] + np.outer(t - t[0], table[0, 4:7])
+    table[:, 7:13] = 0.0
+    return table
+
+
+@pytest.mark.parametrize(("edit", "message"), [(_jump, "jumps by 50"), (_fast, "horizontal speed 100"),
+                                               (_underground, "outside the scene"), (_into_the_box, "inside a box")])
+@pytest.mark.parametrize("command", ["export", "stream", "fly"])
+def test_an_edited_setpoints_file_is_judged_like_a_plan(planned, tmp_path, capsys, edit, message, command):
+    folder = _edited(planned, tmp_path, edit)
+    args = {"export": ["--out", str(tmp_path / "x.tlog")], "stream": ["--dry-run"], "fly": []}[command]
+    assert main([command, str(folder), *args]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "x.tlog").exists()
+
+
+def test_plan_refuses_wrong_argument_types():
+    with pytest.raises(InputError, match="scene"):
+        plan(None)
+    with pytest.raises(InputError, match="settings"):
+        plan(SCENE, settings={"planner": "sz"})
+    for bad in ({"planner": "SZZ"}, {"rate_hz": 1.0}, {"rate_hz": 1e7}, {"smooth": "yes"}, {"yaw": "velocity"}):
+        with pytest.raises(InputError, match=next(iter(bad))):
+            PlanSettings(**bad)
+
+
+@pytest.mark.parametrize("rate", ["1", "1e7", "0.5"])
+def test_rates_that_no_autopilot_takes_are_refused_at_the_door(tmp_path, capsys, rate):
+    assert main(["plan", SCENE, "--out", str(tmp_path / "o"), "--rate", rate]) == 2
+    assert "--rate" in capsys.readouterr().err and not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_out_that_is_a_file_is_refused_before_planning(tmp_path, capsys):
+    target = tmp_path / "file"
+    target.write_text("mine")
+    assert main(["plan", SCENE, "--out", str(target)]) == 2
+    assert "exists and is not a folder" in capsys.readouterr().err and target.read_text() == "mine"
+
+
+def test_a_scene_name_never_becomes_a_path(tmp_path, monkeypatch):
+    data = load_scene(SCENE).to_dict()
+    data["name"] = "../.."
+    (tmp_path / "work").mkdir()
+    (tmp_path / "work" / "s.yaml").write_text(json.dumps(data))
+    monkeypatch.chdir(tmp_path / "work")
+    assert main(["plan", "s.yaml", "--no-plot"]) == 0
+    written = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("summary.json"))
+    assert len(written) == 1 and written[0].parts[:2] == ("work", "out")
+
+
+def test_a_second_writer_is_refused(tmp_path, capsys):
+    out = tmp_path / "busy"
+    holder = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import sys, time
+        from optplan.folder import folder_lock
+        with folder_lock({str(out)!r}):
+            print("held", flush=True)
+            time.sleep(30)
+        """)], stdout=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        assert main(["plan", SCENE, "--out", str(out), "--no-plot"]) == 2
+        assert "another optplan run is writing this folder" in capsys.readouterr().err
+    finally:
+        holder.kill()
+        holder.wait()
+    assert main(["plan", SCENE, "--out", str(out), "--no-plot"]) == 0     # the lock went with the process
+
+
+def test_a_write_cut_short_leaves_no_plan_to_fly(planned, tmp_path, monkeypatch):
+    """A run killed between removing the earlier summary and renaming the new one in leaves no summary.json:
+    nothing there is taken for a plan; the next write cleans the staging folder up."""
+    folder = tmp_path / "folder"
+    shutil.copytree(planned, folder)
+    result = plan(SCENE)
+    real = os.replace
+
+    def crash(src, dst):       # killed while renaming the new files into the folder, after the summary went
+        if os.path.dirname(dst) == str(folder) and str(dst).endswith("setpoints.csv"):
+            raise KeyboardInterrupt
+        real(src, dst)
+
+    monkeypatch.setattr(os, "replace", crash)
+    with pytest.raises(KeyboardInterrupt):
+        write_outputs(result, folder, plot=False)
+    monkeypatch.setattr(os, "replace", real)
+    assert not (folder / "summary.json").exists()
+    with pytest.raises(InputError, match="no summary.json"):
+        open_plan_folder(folder)
+    write_outputs(result, folder, plot=False)
+    assert open_plan_folder(folder).setpoints() is not None
+    assert not list(folder.glob(".optplan-staging-*"))
+
+
+def test_ctrl_c_during_the_smoother_stops_the_run_and_keeps_the_folder(planned, tmp_path):
+    """CasADi turns Ctrl-C inside IPOPT into a failed solve; the plan must stop (exit 130), not go on with the
+    planner's path, and the earlier plan in the folder stays as it was."""
+    folder = tmp_path / "folder"
+    shutil.copytree(planned, folder)
+    before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    run = subprocess.Popen([sys.executable, "-m", "optplan.cli", "plan", str(SCENES / "trap-3d.yaml"), "--out",
+                            str(folder), "--points", "3000", "--no-plot"], cwd=REPO, stderr=subprocess.PIPE,
+                           text=True)
+    time.sleep(3.0)                 # the smoother's 3000-point NLP takes about 10 s
+    run.send_signal(signal.SIGINT)
+    _, err = run.communicate(timeout=60)
+    assert run.returncode == 130, err
+    after = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
+    assert after == before
+
+
+def _independent_recheck(scene, folder):
+    """Re-check setpoints.csv with nothing of the pipeline's judge: dense linear interpolation between samples,
+    point distances to the boxes, the bounds and the vehicle limits."""
+    sp = read_setpoints_csv(folder / "setpoints.csv")
+    check_setpoints(sp, json.loads((folder / "summary.json").read_text())["vehicle"])
+    p = sp.position[:, :scene.dimension]
+    fine = np.concatenate([p[:-1] + (p[1:] - p[:-1]) * f for f in np.linspace(0, 1, 5, endpoint=False)] + [p[-1:]])
+    assert np.all(fine >= scene.bounds_min - 1e-9) and np.all(fine <= scene.bounds_max + 1e-9)
+    if scene.obstacles:
+        assert point_box_distance(fine, scene.lo, scene.hi).min() >= scene.clearance - 1e-6
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 10_000), boxes=st.integers(0, 4), clearance=st.sampled_from([0.2, 0.4]))
+def test_every_successful_plan_survives_an_independent_recheck(tmp_path, seed, boxes, clearance):
+    rng = np.random.default_rng(seed)
+    obstacles = []
+    for _ in range(boxes):
+        lo = rng.uniform([2, 2, 0], [7, 7, 0])
+        hi = lo + rng.uniform(0.5, 2.0, 3) * [1, 1, 2]
+        obstacles.append({"type": "box", "min": lo.tolist(), "max": hi.tolist()})
+    data = {"name": "random", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [10, 10, 4]},
+            "start": [0.5, 0.5, 1.0], "goal": [9.5, 9.5, 2.0], "clearance": clearance, "obstacles": obstacles}
+    scene = scene_from_dict(data)
+    result = plan(scene)
+    if not result.success:
+        return
+    folder = tmp_path / f"plan-{seed}-{boxes}"
+    write_outputs(result, folder, plot=False)
+    _independent_recheck(scene, folder)
+
+
+def test_a_plan_whose_scene_was_changed_into_an_invalid_one_is_refused():
+    scene = load_scene(SCENE)
+    with pytest.raises(Exception, match="clearance"):
+        plan(dataclasses.replace(scene, clearance=-5.0))
