@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from apf.errors import short_repr
+
 __all__ = ["OptplanError", "InputError", "SolverError"]
 
 
@@ -17,12 +19,13 @@ class OptplanError(Exception):
 class InputError(OptplanError, ValueError):
     """Bad input other than a scene file: an option, a vehicle profile, a trajectory file.
 
-    The message names where the value came from, the key and the value, and how to fix it.
+    The message names where the value came from, the key and the value (cut by :func:`apf.errors.short_repr`),
+    and how to fix it.
     """
 
     def __init__(self, source: str, key: str, value: object, problem: str):
         self.source, self.key, self.value, self.problem = source, key, value, problem
-        super().__init__(f"{source}: {key} = {value!r}: {problem}")
+        super().__init__(f"{source}: {key} = {short_repr(value)}: {problem}")
 
 
 class SolverError(OptplanError, RuntimeError):
