@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+import os
+import re
+import stat
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,8 +23,8 @@ import yaml
 
 from apf.errors import SceneError
 
-__all__ = ["Box", "Origin", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world", "DEFAULT_BETA",
-           "DEFAULT_GAMMA"]
+__all__ = ["Box", "Origin", "Scene", "load_scene", "load_document", "scene_from_dict", "scene_from_rotorpy_world",
+           "DEFAULT_BETA", "DEFAULT_GAMMA", "MAX_FILE_BYTES", "MAX_OBSTACLES", "MAX_DEPTH", "MAX_STRING_CHARS"]
 
 DEFAULT_BETA = 1.0
 """Default peak height of an obstacle's field (dimensionless)."""
@@ -33,6 +37,14 @@ _BOX_KEYS = {"type", "min", "max", "center", "size", "beta", "gamma", "name"}
 _ORIGIN_KEYS = ("lat", "lon", "alt")
 ORIGIN_ALT_RANGE_M = (-1000.0, 10000.0)
 """Altitudes accepted for an origin, m (below the Dead Sea shore to above Everest, with margin)."""
+MAX_FILE_BYTES = 16 * 2**20
+"""Largest scene, vehicle or trajectory file read, bytes."""
+MAX_OBSTACLES = 100_000
+"""Most obstacles a scene may hold."""
+MAX_DEPTH = 64
+"""Deepest nesting of lists and mappings accepted in a file."""
+MAX_STRING_CHARS = 10_000
+"""Longest string accepted in a file, characters."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +65,22 @@ class Box:
     hi: np.ndarray
     beta: float = DEFAULT_BETA
     gamma: float = DEFAULT_GAMMA
+
+    def __post_init__(self) -> None:
+        """Validate, and keep read-only copies of the corners (an edit in place raises ``ValueError``).
+
+        Raises
+        ------
+        SceneError
+            With source ``"<box>"`` and key ``min``, ``max``, ``beta`` or ``gamma``.
+        """
+        lo = _frozen_vector(self.lo, None, "<box>", "min")
+        hi = _frozen_vector(self.hi, lo.size, "<box>", "max")
+        _check_ordered(lo, hi, "<box>", "min", "max")
+        object.__setattr__(self, "lo", lo)
+        object.__setattr__(self, "hi", hi)
+        object.__setattr__(self, "beta", _positive(self.beta, "<box>", "beta"))
+        object.__setattr__(self, "gamma", _positive(self.gamma, "<box>", "gamma"))
 
     @property
     def center(self) -> np.ndarray:
@@ -88,6 +116,10 @@ class Origin:
 class Scene:
     """A known static scene to plan in.
 
+    Construction validates everything a scene file is checked for that the object can show (so
+    ``dataclasses.replace`` with a bad value raises :class:`~apf.errors.SceneError` too), and keeps read-only
+    copies of the arrays: the scene cannot change after it was checked.
+
     Attributes
     ----------
     name : str
@@ -112,6 +144,15 @@ class Scene:
         Where the ENU origin is on the Earth; ``None`` when the scene file gives none.
     source : str
         Where the scene came from (file path or ``"<mapping>"``), used in messages.
+    lo, hi : numpy.ndarray
+        Lower and upper corners of all obstacles, shape ``(M, d)`` (derived, read-only).
+
+    Raises
+    ------
+    SceneError
+        On a wrong dimension, shape or type, a non-finite number, ``bounds.min >= bounds.max``, a negative
+        clearance, ``beta`` or ``gamma`` not > 0, more than :data:`MAX_OBSTACLES` obstacles, start or goal
+        outside the bounds, equal, or closer than the clearance to an obstacle, an origin out of range.
     """
 
     name: str
@@ -128,23 +169,64 @@ class Scene:
     vehicle: str | Mapping[str, Any] | None = None
     origin: Origin | None = None
     source: str = "<mapping>"
-    _arrays: dict = field(default_factory=dict, repr=False, compare=False)
+    lo: np.ndarray = field(init=False, repr=False, compare=False)
+    hi: np.ndarray = field(init=False, repr=False, compare=False)
 
-    @property
-    def lo(self) -> np.ndarray:
-        """Lower corners of all obstacles, shape ``(M, d)``."""
-        return self._stack("lo")
+    def __post_init__(self) -> None:
+        source = self.source if isinstance(self.source, str) else "<mapping>"
+        put = object.__setattr__
+        _check_name(self.name, source)
+        d = self.dimension
+        if isinstance(d, bool) or d not in (2, 3):
+            raise SceneError(source, "dimension", d, "must be 2 or 3")
+        d = int(d)
+        put(self, "dimension", d)
+        for attr, key in (("bounds_min", "bounds.min"), ("bounds_max", "bounds.max"), ("start", "start"),
+                          ("goal", "goal")):
+            put(self, attr, _frozen_vector(getattr(self, attr), d, source, key))
+        bmin, bmax = self.bounds_min, self.bounds_max
+        _check_ordered(bmin, bmax, source, "bounds.min", "bounds.max")
+        put(self, "clearance", _number(self.clearance, source, "clearance"))
+        if self.clearance < 0:
+            raise SceneError(source, "clearance", self.clearance, "must be >= 0 metres")
+        put(self, "altitude", _number(self.altitude, source, "altitude"))
+        put(self, "beta", _positive(self.beta, source, "field.beta"))
+        put(self, "gamma", _positive(self.gamma, source, "field.gamma"))
+        if self.vehicle is not None and not isinstance(self.vehicle, str | Mapping):
+            raise SceneError(source, "vehicle", self.vehicle, "expected a profile name or a mapping")
+        if self.origin is not None:
+            _check_origin(self.origin, source)
 
-    @property
-    def hi(self) -> np.ndarray:
-        """Upper corners of all obstacles, shape ``(M, d)``."""
-        return self._stack("hi")
+        obstacles = tuple(self.obstacles)
+        if len(obstacles) > MAX_OBSTACLES:
+            raise SceneError(source, "obstacles", f"{len(obstacles)} obstacles", f"at most {MAX_OBSTACLES} accepted")
+        for i, b in enumerate(obstacles):
+            if not isinstance(b, Box) or b.lo.shape != (d,):
+                raise SceneError(source, f"obstacles[{i}]", b, f"expected a {d}-D apf.Box")
+        put(self, "obstacles", obstacles)
+        for attr in ("lo", "hi"):
+            corners = np.array([getattr(b, attr) for b in obstacles], dtype=float).reshape(len(obstacles), d)
+            corners.setflags(write=False)
+            put(self, attr, corners)
+        self._check_endpoints()
 
-    def _stack(self, attr: str) -> np.ndarray:
-        if attr not in self._arrays:
-            rows = [getattr(b, attr) for b in self.obstacles]
-            self._arrays[attr] = np.array(rows, dtype=float).reshape(len(rows), self.dimension)
-        return self._arrays[attr]
+    def _check_endpoints(self) -> None:
+        from apf.geometry import point_box_distance  # local import: geometry imports this module
+
+        source, start, goal = self.source, self.start, self.goal
+        if np.linalg.norm(goal - start) < 1e-9:
+            raise SceneError(source, "goal", goal.tolist(), "is the start: there is nothing to plan")
+        for key, p in (("start", start), ("goal", goal)):
+            if np.any(p < self.bounds_min) or np.any(p > self.bounds_max):
+                raise SceneError(source, key, p.tolist(), f"is outside the bounds {self.bounds_min.tolist()} .. "
+                                                          f"{self.bounds_max.tolist()}")
+            if self.obstacles:
+                dist = point_box_distance(p[None, :], self.lo, self.hi)[0]
+                i = int(np.argmin(dist))
+                if dist[i] < self.clearance:
+                    raise SceneError(source, key, p.tolist(),
+                                     f"is {dist[i]:.3f} m from obstacles[{i}], closer than the clearance "
+                                     f"{self.clearance} m: move it or lower the clearance")
 
     def lift(self, points: np.ndarray) -> np.ndarray:
         """Points of the scene, ``(n, d)``, as 3-D ENU points ``(n, 3)``: a 2-D scene flies at ``altitude``."""
@@ -186,7 +268,8 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
     ----------
     path : str or Path
         A YAML or JSON scene file (``../shared/design.md`` format), or a RotorPy world file
-        (``{"bounds": {"extents": [...]}, "blocks": [...]}``).
+        (``{"bounds": {"extents": [...]}, "blocks": [...]}``). It is read by :func:`load_document`: a regular
+        UTF-8 file of at most :data:`MAX_FILE_BYTES`, without YAML aliases.
     start, goal : sequence of float, optional
         Override (scene file) or supply (RotorPy world, where they are required) the endpoints.
     clearance : float, optional
@@ -198,23 +281,12 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
         If the file cannot be read or the scene is not valid; the message names the file, key and value.
     """
     path = Path(path)
-    source = str(path)
-    try:
-        text = path.read_text()
-    except OSError as e:
-        raise SceneError(source, "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
-    try:
-        data = json.loads(text, object_pairs_hook=_unique_keys) if path.suffix.lower() == ".json" else \
-            yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 - a SafeLoader subclass
-    except _DuplicateKey as e:
-        raise SceneError(source, e.key, e.value, "is given twice: keep one") from e
-    except (json.JSONDecodeError, yaml.YAMLError) as e:
-        raise SceneError(source, "<file>", str(path), f"is not valid {path.suffix.lstrip('.') or 'YAML'}: {e}") from e
+    data = load_document(path)
     if not isinstance(data, Mapping):
-        raise SceneError(source, "<top level>", type(data).__name__, "a scene file must hold a mapping")
+        raise SceneError(str(path), "<top level>", type(data).__name__, "a scene file must hold a mapping")
     if "blocks" in data or ("bounds" in data and isinstance(data["bounds"], Mapping)
                             and "extents" in data["bounds"]):
-        return scene_from_rotorpy_world(data, start=start, goal=goal, name=path.stem, source=source,
+        return scene_from_rotorpy_world(data, start=start, goal=goal, name=path.stem, source=str(path),
                                         clearance=0.3 if clearance is None else clearance)
     data = dict(data)
     data.setdefault("name", path.stem)
@@ -224,30 +296,171 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
         data["goal"] = list(goal)
     if clearance is not None:
         data["clearance"] = clearance
-    return scene_from_dict(data, source=source)
+    return scene_from_dict(data, source=str(path))
 
 
-class _DuplicateKey(ValueError):
-    def __init__(self, key: str, value: Any):
-        self.key, self.value = key, value
-        super().__init__(key)
+def load_document(path: str | Path, *, fmt: str | None = None,
+                  error: Callable[[str, str, Any, str], Exception] = SceneError) -> Any:
+    """Read a YAML or JSON file, bounded and clean, for a loader to validate.
+
+    Refused, each with a message naming the file: anything but a regular file (a FIFO, a device such as
+    ``/dev/zero``, a folder: checked with ``os.stat`` before the file is opened), more than
+    :data:`MAX_FILE_BYTES`, bytes that are not UTF-8 (the message gives the byte offset), a NUL character, YAML
+    aliases (``*name``: a few lines can expand to gigabytes), nesting deeper than :data:`MAX_DEPTH`, a key
+    given twice, a key that is not a string, a string longer than :data:`MAX_STRING_CHARS`, an integer of more
+    digits than Python converts or beyond the float range. A YAML number with an exponent but no dot
+    (``1e308``), a string in YAML 1.1, is read as a float (``1e999`` as infinity, for the loader to refuse).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    fmt : {"json", "yaml"}, optional
+        The syntax; by default JSON for a ``.json`` file, YAML otherwise.
+    error : callable
+        Builds the exception raised, called as ``error(source, key, value, problem)``: :class:`SceneError`
+        (default) or another error class of that signature (``optplan.errors.InputError``).
+
+    Returns
+    -------
+    object
+        The document (mappings as dicts with string keys, lists, strings, numbers, booleans, None, and
+        whatever else YAML's safe tags build: dates, bytes).
+    """
+    path = Path(path)
+    source = str(path)
+    fmt = fmt or ("json" if path.suffix.lower() == ".json" else "yaml")
+    try:
+        info = os.stat(path)
+    except OSError as e:
+        raise error(source, "<file>", source, f"cannot be read ({e.strerror or e})") from e
+    if not stat.S_ISREG(info.st_mode):
+        raise error(source, "<file>", source, "is not a regular file (a folder, FIFO or device): give a file")
+    if info.st_size > MAX_FILE_BYTES:
+        raise error(source, "<file>", source, f"is {info.st_size} bytes, more than the {MAX_FILE_BYTES} accepted")
+    try:
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as e:
+        raise error(source, "<file>", source, f"cannot be read ({e.strerror or e})") from e
+    if len(raw) > MAX_FILE_BYTES:
+        raise error(source, "<file>", source, f"is more than the {MAX_FILE_BYTES} bytes accepted")
+    try:
+        text = raw.decode("utf-8").removeprefix("\ufeff")
+    except UnicodeDecodeError as e:
+        raise error(source, "<file>", source, f"is not UTF-8 text: byte {e.start} is {raw[e.start]:#04x} "
+                                              "(binary, UTF-16 or Latin-1?): save it as UTF-8") from e
+    if "\0" in text:
+        raise error(source, "<file>", source, f"holds a NUL character at byte {raw.index(0)} "
+                                              "(binary or UTF-16?): save it as UTF-8 text")
+    try:
+        if fmt == "json":
+            data = json.loads(text, object_pairs_hook=_unique_keys)
+        else:
+            data = yaml.load(text, Loader=_BoundedLoader)  # noqa: S506 - a SafeLoader subclass
+    except _Refused as e:
+        raise error(source, e.key, e.value, e.problem) from e
+    except RecursionError as e:
+        raise error(source, "<file>", source, f"nests deeper than {MAX_DEPTH} levels") from e
+    except (json.JSONDecodeError, yaml.YAMLError) as e:
+        raise error(source, "<file>", source, f"is not valid {fmt.upper()}: {_one_line(e)}") from e
+    except (ValueError, TypeError, AttributeError) as e:  # int() beyond 4300 digits; a YAML tag on a bad value
+        problem = "holds a number of too many digits" if "digits" in str(e) else \
+            f"is not valid {fmt.upper()} (a value its tag cannot be built from: {e})"
+        raise error(source, "<file>", source, problem) from e
+    try:
+        _check_document(data)
+    except _Refused as e:
+        raise error(source, e.key, e.value, e.problem) from e
+    return data
 
 
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+def _one_line(e: Exception) -> str:
+    """A parser's error on one line: YAML's problem and where (its message shows the line below it)."""
+    mark = getattr(e, "problem_mark", None)
+    if isinstance(e, yaml.MarkedYAMLError) and mark is not None:
+        context = f"{e.context}: " if e.context else ""
+        return f"{context}{e.problem} (line {mark.line + 1}, column {mark.column + 1})"
+    return " ".join(str(e).split())
+
+
+class _Refused(ValueError):
+    """A document the reader refuses: the key, value and problem for the error it raises."""
+
+    def __init__(self, key: str, value: Any, problem: str):
+        self.key, self.value, self.problem = key, value, problem
+        super().__init__(f"{key}: {problem}")
+
+
+def _unique_keys(pairs: list[tuple[Any, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise _DuplicateKey(key, value)
+            raise _Refused(key, value, "is given twice: keep one")
         out[key] = value
     return out
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """YAML's safe loader, refusing a mapping that gives a key twice (YAML itself keeps the last silently)."""
+def _check_document(data: Any) -> None:
+    """Refuse deep nesting, long strings, NUL characters and integers beyond the float range (no recursion)."""
+    todo = [(data, "<top level>", 0)]
+    while todo:
+        node, key, depth = todo.pop()
+        if depth > MAX_DEPTH:
+            raise _Refused(key, "...", f"nests deeper than {MAX_DEPTH} levels")
+        if isinstance(node, str):
+            if len(node) > MAX_STRING_CHARS:
+                raise _Refused(key, node, f"is a string of {len(node)} characters, more than {MAX_STRING_CHARS}")
+            if "\0" in node:
+                raise _Refused(key, node, "holds a NUL character")
+        elif isinstance(node, int) and not isinstance(node, bool) and abs(node) > sys.float_info.max:
+            raise _Refused(key, node, "is too large a number")
+        elif isinstance(node, Mapping):
+            prefix = "" if depth == 0 else f"{key}."
+            for k, v in node.items():
+                if not isinstance(k, str):
+                    raise _Refused(f"{prefix}{k!s:.50}", k, "keys must be strings (quote the key)")
+                todo.extend([(k, f"{prefix}{k}", depth + 1), (v, f"{prefix}{k}", depth + 1)])
+        elif isinstance(node, list | tuple | set):
+            todo.extend((v, f"{key}[{i}]", depth + 1) for i, v in enumerate(node))
+
+
+_YAML12_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$")
+"""Floats with an exponent that YAML 1.1 reads as strings (``1e308``, ``1.5E3``: no dot, or no exponent sign)."""
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """YAML's safe loader, bounded: no aliases, at most :data:`MAX_DEPTH` levels, every key a string given once."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            event = self.peek_event()
+            raise _Refused(f"line {event.start_mark.line + 1}", f"*{event.anchor}",
+                           "YAML aliases are not accepted (a few can expand to gigabytes): write the value out")
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise _Refused(f"line {mark.line + 1}", "...", f"nests deeper than {MAX_DEPTH} levels")
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
     def construct_mapping(self, node, deep=False):
-        pairs = [(self.construct_object(k, deep=deep), self.construct_object(v, deep=deep)) for k, v in node.value]
+        pairs = []
+        for key_node, value_node in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, str):
+                raise _Refused(f"line {key_node.start_mark.line + 1}", key, "keys must be strings (quote the key)")
+            pairs.append((key, self.construct_object(value_node, deep=deep)))
         return _unique_keys(pairs)
+
+
+_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, list("-+0123456789."))
 
 
 def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float] | None,
@@ -259,9 +472,9 @@ def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float]
         missing = "start" if start is None else "goal"
         raise SceneError(source, missing, None, "a RotorPy world has no start or goal: give them "
                                                 "(command line: --start X,Y,Z --goal X,Y,Z)")
-    unknown = set(world) - {"bounds", "blocks"}
+    unknown = sorted(set(world) - {"bounds", "blocks"}, key=str)
     if unknown:
-        raise SceneError(source, sorted(unknown)[0], world[sorted(unknown)[0]],
+        raise SceneError(source, str(unknown[0]), world[unknown[0]],
                          "unknown key in a RotorPy world (expected bounds, blocks)")
 
     def extents(value: Any, key: str) -> tuple[list[float], list[float]]:
@@ -296,9 +509,9 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     """
     if not isinstance(data, Mapping):
         raise SceneError(source, "<top level>", type(data).__name__, "a scene must be a mapping")
-    unknown = sorted(set(data) - _TOP_KEYS)
+    unknown = sorted(set(data) - _TOP_KEYS, key=str)
     if unknown:
-        raise SceneError(source, unknown[0], data[unknown[0]],
+        raise SceneError(source, str(unknown[0]), data[unknown[0]],
                          f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
     for key in ("bounds", "start", "goal", "clearance"):
         if key not in data:
@@ -307,13 +520,12 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     bounds = data["bounds"]
     if not isinstance(bounds, Mapping) or set(bounds) != {"min", "max"}:
         raise SceneError(source, "bounds", bounds, "expected a mapping {min: [...], max: [...]}")
-    dim_raw = data.get("dimension", len(bounds["min"]) if isinstance(bounds["min"], (list, tuple)) else None)
+    dim_raw = data.get("dimension", len(bounds["min"]) if isinstance(bounds["min"], list | tuple) else None)
     if isinstance(dim_raw, bool) or dim_raw not in (2, 3):
         raise SceneError(source, "dimension", dim_raw, "must be 2 or 3")
     d = int(dim_raw)
     bmin = _vector(bounds["min"], d, source, "bounds.min")
     bmax = _vector(bounds["max"], d, source, "bounds.max")
-    _check_ordered(bmin, bmax, source, "bounds")
 
     fld = data.get("field", {}) or {}
     if not isinstance(fld, Mapping) or set(fld) - {"beta", "gamma"}:
@@ -321,8 +533,6 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     beta = _positive(fld.get("beta", DEFAULT_BETA), source, "field.beta")
     gamma = _positive(fld.get("gamma", DEFAULT_GAMMA), source, "field.gamma")
     clearance = _number(data["clearance"], source, "clearance")
-    if clearance < 0:
-        raise SceneError(source, "clearance", data["clearance"], "must be >= 0 metres")
     altitude = _number(data.get("altitude", 1.0), source, "altitude")
     if d == 3 and "altitude" in data:
         raise SceneError(source, "altitude", data["altitude"], "only 2-D scenes take an altitude")
@@ -330,44 +540,23 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     obstacles_raw = data.get("obstacles", []) or []
     if not isinstance(obstacles_raw, list):
         raise SceneError(source, "obstacles", obstacles_raw, "expected a list of obstacles")
+    if len(obstacles_raw) > MAX_OBSTACLES:
+        raise SceneError(source, "obstacles", f"{len(obstacles_raw)} obstacles", f"at most {MAX_OBSTACLES} accepted")
     obstacles = tuple(_box(o, i, d, beta, gamma, source) for i, o in enumerate(obstacles_raw))
-
-    vehicle = data.get("vehicle")
-    if vehicle is not None and not isinstance(vehicle, (str, Mapping)):
-        raise SceneError(source, "vehicle", vehicle, "expected a profile name or a mapping")
-    name = data.get("name", "scene")
-    if not isinstance(name, str) or not name.strip():
-        raise SceneError(source, "name", name, "expected a non-empty string")
 
     origin = _origin(data["origin"], source) if data.get("origin") is not None else None
     start = _vector(data["start"], d, source, "start")
     goal = _vector(data["goal"], d, source, "goal")
-    scene = Scene(name=name, dimension=d, bounds_min=bmin, bounds_max=bmax, start=start, goal=goal,
-                  clearance=clearance, obstacles=obstacles, altitude=altitude, beta=beta, gamma=gamma,
-                  vehicle=vehicle, origin=origin, source=source)
-    from apf.geometry import point_box_distance  # local import: geometry imports this module
-
-    if np.linalg.norm(goal - start) < 1e-9:
-        raise SceneError(source, "goal", goal.tolist(), "is the start: there is nothing to plan")
-
-    for key, p in (("start", start), ("goal", goal)):
-        if np.any(p < bmin) or np.any(p > bmax):
-            raise SceneError(source, key, p.tolist(), f"is outside the bounds {bmin.tolist()} .. {bmax.tolist()}")
-        if obstacles:
-            dist = point_box_distance(p[None, :], scene.lo, scene.hi)[0]
-            i = int(np.argmin(dist))
-            if dist[i] < clearance:
-                raise SceneError(source, key, p.tolist(),
-                                 f"is {dist[i]:.3f} m from obstacles[{i}], closer than the clearance "
-                                 f"{clearance} m: move it or lower the clearance")
-    return scene
+    return Scene(name=data.get("name", "scene"), dimension=d, bounds_min=bmin, bounds_max=bmax, start=start,
+                 goal=goal, clearance=clearance, obstacles=obstacles, altitude=altitude, beta=beta, gamma=gamma,
+                 vehicle=data.get("vehicle"), origin=origin, source=source)
 
 
 def _box(raw: Any, i: int, d: int, beta: float, gamma: float, source: str) -> Box:
     key = f"obstacles[{i}]"
     if not isinstance(raw, Mapping):
         raise SceneError(source, key, raw, "expected a mapping {type: box, min: [...], max: [...]}")
-    unknown = sorted(set(raw) - _BOX_KEYS)
+    unknown = sorted(set(raw) - _BOX_KEYS, key=str)
     if unknown:
         raise SceneError(source, f"{key}.{unknown[0]}", raw[unknown[0]],
                          f"unknown key (allowed: {', '.join(sorted(_BOX_KEYS))})")
@@ -376,7 +565,6 @@ def _box(raw: Any, i: int, d: int, beta: float, gamma: float, source: str) -> Bo
     if {"min", "max"} <= set(raw) and not {"center", "size"} & set(raw):
         lo = _vector(raw["min"], d, source, f"{key}.min")
         hi = _vector(raw["max"], d, source, f"{key}.max")
-        _check_ordered(lo, hi, source, key)
     elif {"center", "size"} <= set(raw) and not {"min", "max"} & set(raw):
         center = _vector(raw["center"], d, source, f"{key}.center")
         size = _vector(raw["size"], d, source, f"{key}.size")
@@ -385,12 +573,16 @@ def _box(raw: Any, i: int, d: int, beta: float, gamma: float, source: str) -> Bo
         lo, hi = center - size / 2, center + size / 2
     else:
         raise SceneError(source, key, dict(raw), "give either min and max, or center and size")
-    return Box(lo, hi, _positive(raw.get("beta", beta), source, f"{key}.beta"),
-               _positive(raw.get("gamma", gamma), source, f"{key}.gamma"))
+    try:
+        return Box(lo, hi, _number(raw.get("beta", beta), source, f"{key}.beta"),
+                   _number(raw.get("gamma", gamma), source, f"{key}.gamma"))
+    except SceneError as e:  # the box's own checks, named in the file's terms
+        problem = e.problem.replace("than min", f"than {key}.min")
+        raise SceneError(source, f"{key}.{e.key}", e.value, problem) from e
 
 
 def _origin(raw: Any, source: str) -> Origin:
-    """``{lat: deg, lon: deg, alt: m}`` (``alt`` optional, default 0) as an :class:`Origin`."""
+    """``{lat: deg, lon: deg, alt: m}`` (``alt`` optional, default 0) as an :class:`Origin` (ranges: the Scene)."""
     if not isinstance(raw, Mapping):
         raise SceneError(source, "origin", raw, "expected a mapping {lat: degrees, lon: degrees, alt: metres}")
     unknown = sorted(set(raw) - set(_ORIGIN_KEYS), key=str)
@@ -400,26 +592,44 @@ def _origin(raw: Any, source: str) -> Origin:
     for key in ("lat", "lon"):
         if key not in raw:
             raise SceneError(source, f"origin.{key}", None, "is required (WGS84 degrees)")
-    lat = _number(raw["lat"], source, "origin.lat")
-    lon = _number(raw["lon"], source, "origin.lon")
-    alt = _number(raw.get("alt", 0.0), source, "origin.alt")
+    return Origin(_number(raw["lat"], source, "origin.lat"), _number(raw["lon"], source, "origin.lon"),
+                  _number(raw.get("alt", 0.0), source, "origin.alt"))
+
+
+def _check_origin(origin: Any, source: str) -> None:
+    if not isinstance(origin, Origin):
+        raise SceneError(source, "origin", origin, "expected an apf.Origin")
+    lat = _number(origin.lat, source, "origin.lat")
+    lon = _number(origin.lon, source, "origin.lon")
+    alt = _number(origin.alt, source, "origin.alt")
     swapped = " (latitude first, then longitude: lat and lon look swapped)" if abs(lon) <= 90 < abs(lat) <= 180 else ""
     if not -90.0 <= lat <= 90.0:
-        raise SceneError(source, "origin.lat", raw["lat"], f"latitude must be in -90..90 degrees{swapped}")
+        raise SceneError(source, "origin.lat", origin.lat, f"latitude must be in -90..90 degrees{swapped}")
     if not -180.0 <= lon <= 180.0:
-        raise SceneError(source, "origin.lon", raw["lon"], "longitude must be in -180..180 degrees")
+        raise SceneError(source, "origin.lon", origin.lon, "longitude must be in -180..180 degrees")
     lo, hi = ORIGIN_ALT_RANGE_M
     if not lo <= alt <= hi:
-        raise SceneError(source, "origin.alt", raw["alt"], f"altitude must be in {lo:g}..{hi:g} m")
-    return Origin(lat, lon, alt)
+        raise SceneError(source, "origin.alt", origin.alt, f"altitude must be in {lo:g}..{hi:g} m")
+
+
+def _check_name(name: Any, source: str) -> None:
+    if not isinstance(name, str) or not name.strip():
+        raise SceneError(source, "name", name, "expected a non-empty string")
+    if len(name) > MAX_STRING_CHARS or any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise SceneError(source, "name", name, f"expected at most {MAX_STRING_CHARS} printable characters "
+                                               "(no NUL or other control character)")
 
 
 def _number(value: Any, source: str, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise SceneError(source, key, value, "expected a number")
-    if not math.isfinite(value):
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise SceneError(source, key, value, "must be finite (it is beyond the float range)") from None
+    if not math.isfinite(x):
         raise SceneError(source, key, value, "must be finite")
-    return float(value)
+    return x
 
 
 def _positive(value: Any, source: str, key: str) -> float:
@@ -430,14 +640,27 @@ def _positive(value: Any, source: str, key: str) -> float:
 
 
 def _vector(value: Any, d: int, source: str, key: str) -> np.ndarray:
-    if not isinstance(value, (list, tuple)) or len(value) != d:
+    if not isinstance(value, list | tuple) or len(value) != d:
         raise SceneError(source, key, value, f"expected a list of {d} numbers")
     return np.array([_number(v, source, f"{key}[{k}]") for k, v in enumerate(value)], dtype=float)
 
 
-def _check_ordered(lo: np.ndarray, hi: np.ndarray, source: str, key: str) -> None:
+def _frozen_vector(value: Any, d: int | None, source: str, key: str) -> np.ndarray:
+    """A read-only float copy of a 1-D array of ``d`` finite numbers (any size > 0 when ``d`` is None)."""
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise SceneError(source, key, value, "expected an array of numbers") from None
+    if a.ndim != 1 or a.size == 0 or (d is not None and a.size != d):
+        raise SceneError(source, key, value, f"expected a list of {d or 'some'} numbers, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise SceneError(source, key, a.tolist(), "every number must be finite")
+    a.setflags(write=False)
+    return a
+
+
+def _check_ordered(lo: np.ndarray, hi: np.ndarray, source: str, key_lo: str, key_hi: str) -> None:
     bad = np.nonzero(lo >= hi)[0]
     if bad.size:
-        k = int(bad[0])
-        raise SceneError(source, f"{key}.max", hi.tolist(),
-                         f"must be greater than {key}.min {lo.tolist()} on every axis (axis {k} is not)")
+        raise SceneError(source, key_hi, hi.tolist(),
+                         f"must be greater than {key_lo} {lo.tolist()} on every axis (axis {int(bad[0])} is not)")

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from apf.scene import load_document
 from optplan._io import atomic_write
 from optplan.errors import InputError
 
@@ -297,18 +298,13 @@ class Trajectory:
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
-        """Read a ``trajectory.json``; :class:`InputError` names the file, key and value when it is bad."""
+        """Read a ``trajectory.json``; :class:`InputError` names the file, key and value when it is bad.
+
+        The file is read by :func:`apf.scene.load_document` (a regular UTF-8 file of at most 16 MiB, keys given
+        once, bounded nesting, no number beyond the float range).
+        """
         path = Path(path)
-        source = str(path)
-        try:
-            text = path.read_text()
-        except OSError as e:
-            raise InputError(source, "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise InputError(source, "<file>", str(path), f"is not valid JSON: {e}") from e
-        return cls.from_dict(data, source=source)
+        return cls.from_dict(load_document(path, fmt="json", error=InputError), source=str(path))
 
     def __repr__(self) -> str:
         return f"Trajectory(segments={self.n_segments}, degree={self.degree}, duration={self.duration:.3f} s)"

@@ -26,8 +26,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from apf.scene import load_document
 from optplan.errors import InputError
 
 __all__ = ["VehicleProfile", "load_vehicle", "BUILTIN_VEHICLES", "DEFAULT_VEHICLE", "GRAVITY"]
@@ -140,14 +139,7 @@ def load_vehicle(spec: str | Mapping[str, Any] | Path | VehicleProfile | None,
         if not (isinstance(spec, Path) or path.suffix.lower() in (".yaml", ".yml", ".json") or path.exists()):
             raise InputError(source, "vehicle", str(spec),
                              f"unknown vehicle (built-ins: {', '.join(BUILTIN_VEHICLES)}; or a YAML file)")
-        try:
-            text = path.read_text()
-        except OSError as e:
-            raise InputError(str(path), "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as e:
-            raise InputError(str(path), "<file>", str(path), f"is not valid YAML: {e}") from e
+        data = load_document(path, fmt="yaml", error=InputError)
         return _from_mapping(data, str(path), default_name=path.stem)
     if isinstance(spec, Mapping):
         return _from_mapping(spec, source, default_name="custom")
@@ -158,21 +150,32 @@ def _from_mapping(data: Any, source: str, default_name: str) -> VehicleProfile:
     if not isinstance(data, Mapping):
         raise InputError(source, "<top level>", type(data).__name__, "a vehicle profile must be a mapping")
     allowed = set(_REQUIRED) | set(_OPTIONAL)
-    unknown = sorted(str(k) for k in data if k not in allowed)
+    unknown = sorted((k for k in data if k not in allowed), key=str)
     if unknown:
-        raise InputError(source, unknown[0], data[unknown[0]],
+        raise InputError(source, str(unknown[0]), data[unknown[0]],
                          f"unknown key in a vehicle profile (allowed: {', '.join(sorted(allowed))})")
-    values: dict[str, Any] = {"name": str(data.get("name", default_name))}
+    name = data.get("name", default_name)
+    if not isinstance(name, str | int | float) or not str(name).isprintable() or len(str(name)) > 200:
+        raise InputError(source, "name", name, "expected a name of at most 200 printable characters")
+    values: dict[str, Any] = {"name": str(name)}
     for key in _REQUIRED + ("min_thrust", "max_thrust"):
         if key not in data:
             if key in _REQUIRED:
                 raise InputError(source, key, None, "is required in a vehicle profile")
             continue
-        v = data[key]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-            raise InputError(source, key, v, "expected a finite number > 0")
-        values[key] = float(v)
+        values[key] = _positive(data[key], source, key)
     try:
         return VehicleProfile(**values)
     except InputError as e:
         raise InputError(source, e.key, e.value, e.problem) from e
+
+
+def _positive(value: Any, source: str, key: str) -> float:
+    """A finite number > 0 as a float (an integer beyond the float range is not finite)."""
+    try:
+        x = float(value) if isinstance(value, int | float) and not isinstance(value, bool) else math.nan
+    except OverflowError:
+        x = math.inf
+    if not math.isfinite(x) or x <= 0:
+        raise InputError(source, key, value, "expected a finite number > 0")
+    return x
