@@ -249,18 +249,19 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
     t_total = time.perf_counter()
     timings: dict[str, float] = {}
     safe_zone = SafeZone.from_scene(scene)      # built once, shared by the planner and the smoother
-    t_safe_zone = time.perf_counter() - t_total
 
     log.info("planning %s with planner %s", scene.name, settings.planner)
     planned = plan_path(scene, settings.planner, safe_zone=safe_zone)
     watch.check()
-    timings["planner"] = t_safe_zone + planned.build_time_s + planned.solve_time_s
+    timings["planner"] = time.perf_counter() - t_total   # wall: safe zone, planner, its exact judge
     smoothed: SmootherResult | None = None
     snapped: MinsnapResult | None = None
     setpoints: Setpoints | None = None
 
     def finish(status: PlanStatus, reason: str, flight: FlightResult | None = None) -> PlanResult:
-        timings["total"] = time.perf_counter() - t_total
+        total = time.perf_counter() - t_total
+        timings["other"] = max(0.0, total - sum(timings.values()))   # checks between stages: the sum is the total
+        timings["total"] = total
         return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings, flight,
                           settings)
 
@@ -269,9 +270,10 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
     path = planned.path
     if settings.smooth:
         log.info("smoothing %d points", len(path))
+        t0 = time.perf_counter()
         smoothed = smooth_path(scene, path, settings.smoother, safe_zone=safe_zone)
         watch.check()
-        timings["smoother"] = smoothed.build_time_s + smoothed.solve_time_s
+        timings["smoother"] = time.perf_counter() - t0   # wall: program build, solves and exact checks
         if smoothed.success:
             path = smoothed.path
         else:

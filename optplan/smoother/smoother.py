@@ -20,6 +20,7 @@ from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
+from scipy.spatial import cKDTree
 
 import apf
 from optplan.errors import InputError
@@ -36,7 +37,7 @@ from optplan.smoother.solvers import (
     uses_cost_hessian,
 )
 
-__all__ = ["CACHE_SIZE", "Smoother", "clear_cache", "smooth_path"]
+__all__ = ["CACHE_SIZE", "Smoother", "clear_cache", "local_safe_zone", "smooth_path"]
 
 log = logging.getLogger(__name__)
 
@@ -376,4 +377,46 @@ def smooth_path(scene: apf.Scene, path: np.ndarray, settings: SmootherSettings |
     SmootherResult
         ``build_time_s`` includes building the program (0 when it was reused).
     """
-    return Smoother(scene, settings, safe_zone).solve(path)
+    safe_zone = safe_zone if safe_zone is not None else apf.SafeZone.from_scene(scene)
+    points = (settings or SmootherSettings()).points
+    try:
+        reach = LOCAL_REACH_M + 2.0 * path_length(np.asarray(path, dtype=float)) / (points - 1)
+    except (TypeError, ValueError):
+        reach = LOCAL_REACH_M            # a malformed path: Smoother.solve says what is wrong with it
+    return Smoother(scene, settings, local_safe_zone(safe_zone, path, reach)).solve(path)
+
+
+LOCAL_BOXES = 64
+"""Above this many boxes :func:`smooth_path` builds its program on the boxes near the path only."""
+
+LOCAL_REACH_M = 3.0
+"""How far from the initial path (beyond twice its even spacing, the default spacing bound) a box is kept in the
+program, metres."""
+
+
+def local_safe_zone(safe_zone: apf.SafeZone, path: np.ndarray, reach_m: float,
+                    min_boxes: int = LOCAL_BOXES) -> apf.SafeZone:
+    """The safe zone restricted to the boxes near ``path`` (the same ``u_safe``), for a program whose size does not
+    grow with the whole scene.
+
+    Problem: the program evaluates the field of every box at every sample in every iteration, so among thousands
+    of boxes it costs seconds, although only the boxes near the path shape it. The restriction keeps every box
+    that comes within ``reach_m`` of the path (a superset: box centres against samples of the path at most 0.25 m
+    apart, widened by the box's half-diagonal and the samples' spacing).
+    The smoothed path is still judged by exact geometry against every box of the scene. With ``min_boxes``
+    boxes or fewer the safe zone is returned unchanged.
+    """
+    boxes = safe_zone.field.boxes
+    P = np.atleast_2d(np.asarray(path, dtype=float))
+    if len(boxes) <= min_boxes or len(P) < 2:
+        return safe_zone
+    length = path_length(P)
+    samples = resample(P, max(2, int(np.ceil(length / 0.25)) + 1))
+    lo = np.array([b.lo for b in boxes])
+    hi = np.array([b.hi for b in boxes])
+    gap, _ = cKDTree(samples).query(0.5 * (lo + hi))
+    spacing = length / max(len(samples) - 1, 1)
+    keep = np.flatnonzero(gap <= reach_m + spacing + 0.5 * np.linalg.norm(hi - lo, axis=1))
+    log.debug("smoother: %d of %d boxes within %.1f m of the path", keep.size, len(boxes), reach_m)
+    field = apf.Field([boxes[j] for j in keep], safe_zone.field.dimension)
+    return apf.SafeZone(field=field, u_safe=safe_zone.u_safe, clearance=safe_zone.clearance, margin=safe_zone.margin)
