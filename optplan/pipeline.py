@@ -289,7 +289,8 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
     watch.check()
     timings["minsnap"] = time.perf_counter() - t0
     if not snapped.success or snapped.trajectory is None or not snapped.feasibility or not snapped.feasibility.feasible:
-        return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value)
+        reasons = [r for r in snapped.extras.get("reasons", []) if r != "feasible"][-3:]   # the last few: why
+        return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value + (f" ({'; '.join(reasons)})" if reasons else ""))
     t0 = time.perf_counter()
     candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
     try:
