@@ -288,3 +288,16 @@ def test_a_box_copies_what_it_is_given():
 def test_bad_box_raises(lo, hi, beta, words):
     with pytest.raises(SceneError, match=words.replace("[", r"\[")):
         Box(lo, hi, beta)
+
+
+# ---------------------------------------------------------------- the command line
+
+def test_cli_check_on_a_binary_file_exits_2_with_one_line(tmp_path, capsys):
+    from optplan.cli import main
+
+    path = tmp_path / "scene.yaml"
+    path.write_bytes(bytes(range(256)) * 16)
+    assert main(["check", str(path)]) == 2
+    captured = capsys.readouterr()
+    lines = [line for line in (captured.out + captured.err).splitlines() if line.strip()]
+    assert len(lines) == 1 and "not UTF-8" in lines[0] and "Traceback" not in lines[0], lines

@@ -190,3 +190,37 @@ def test_segment_by_segment_evaluation_matches_numpy_polynomials(layout):
     for order, got in zip(orders, traj.derivatives(t, orders), strict=True):
         ref = _reference_derivative(traj, t, order)
         np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10 * max(1.0, float(np.abs(ref).max())))
+
+
+def _refused(path, *words):
+    with pytest.raises(InputError) as e:
+        Trajectory.load(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: ") and "\n" not in msg and len(msg) < 600, msg
+    assert all(w in msg for w in words), msg
+
+
+def test_unsafe_files_are_refused(tmp_path):
+    import os
+
+    text = json.dumps(_random_traj(segments=1).to_dict())
+    path = tmp_path / "t.json"
+    os.mkfifo(path)
+    _refused(path, "not a regular file")   # and returns: a FIFO is never opened
+    path.unlink()
+    for data, words in [(text.encode("utf-16"), ("not UTF-8", "byte 0")),
+                        (text.replace('"ENU"', '"EN\u00dc"').encode("latin-1"), ("not UTF-8",)),
+                        (bytes(range(256)), ("not UTF-8",)),
+                        (text.replace('"degree": 7', '"degree": ' + "7" * 5000).encode(), ("too many digits",)),
+                        (text.replace('"degree": 7', '"degree": 1e999').encode(), ("degree",)),
+                        (text[:-1].encode() + b', "x": ' + b"[" * 5000 + b"]" * 5000 + b"}", ("nests deeper",)),
+                        (text[:-1].encode() + b', "frame": "ENU"}', ("frame", "given twice"))]:
+        path.write_bytes(data)
+        _refused(path, *words)
+
+
+def test_long_values_are_echoed_short(tmp_path):
+    data = _random_traj(segments=1).to_dict()
+    data["frame"] = "N" * 5000
+    (tmp_path / "t.json").write_text(json.dumps(data))
+    _refused(tmp_path / "t.json", "frame", "… (5002 chars)")

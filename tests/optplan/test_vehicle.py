@@ -72,3 +72,56 @@ def test_profile_is_frozen():
     with pytest.raises(AttributeError):
         v.mass = 2.0   # type: ignore[misc]
     assert isinstance(v, VehicleProfile)
+
+
+def _vehicle_yaml(**changes) -> str:
+    import yaml
+
+    data = BUILTIN_VEHICLES["intel-aero"].to_dict()
+    data.pop("name")
+    data.update(changes)
+    return yaml.safe_dump(data)
+
+
+def _refused(path, *words):
+    with pytest.raises(InputError) as e:
+        load_vehicle(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: ") and "\n" not in msg and len(msg) < 600, msg
+    assert all(w in msg for w in words), msg
+    return e.value
+
+
+def test_unsafe_vehicle_files_are_refused(tmp_path):
+    import os
+
+    path = tmp_path / "v.yaml"
+    os.mkfifo(path)
+    _refused(path, "not a regular file")
+    path.unlink()
+    text = _vehicle_yaml()
+    for data, words in [(text.encode("utf-16"), ("not UTF-8", "byte 0")),
+                        ((text + "name: Ch\u00e2teau\n").encode("latin-1"), ("not UTF-8",)),
+                        (bytes(range(256)), ("not UTF-8",)),
+                        (text.replace("mass: 1.4", "mass: " + "1" * 5000).encode(), ("too many digits",)),
+                        ((text + "name: " + "[" * 5000 + "]" * 5000 + "\n").encode(), ("nests deeper than 64",)),
+                        ((text + "1: 2\n").encode(), ("keys must be strings",)),
+                        ((text + 'name: "a\\0b"\n').encode(), ("name", "NUL")),
+                        ((text + "x: &a [1]\ny: *a\n").encode(), ("aliases are not accepted",)),
+                        (text.replace("mass: 1.4", "mass: 1e999").encode(), ("mass = inf", "finite"))]:
+        path.write_bytes(data)
+        _refused(path, *words)
+
+
+def test_yaml_exponent_without_a_dot_is_a_number(tmp_path):
+    path = tmp_path / "v.yaml"
+    path.write_text(_vehicle_yaml(mass=1.4).replace("mass: 1.4", "mass: 14e-1"))
+    assert load_vehicle(path).mass == 1.4
+
+
+def test_huge_integers_and_odd_keys_in_a_mapping_are_refused():
+    data = BUILTIN_VEHICLES["px4-default"].to_dict()
+    with pytest.raises(InputError, match="mass.*finite number"):
+        load_vehicle(dict(data, mass=10**400))
+    with pytest.raises(InputError, match="unknown key"):
+        load_vehicle({**data, 7: 1})
