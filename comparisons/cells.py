@@ -49,6 +49,9 @@ class Cell:
         Positions in the suite (the report's order).
     time_budget_s : float
         Wall-time budget, seconds.
+    cell_hash : str
+        Fingerprint of the scene and the method's settings (:func:`comparisons.runner.cell_hash`), stored in the
+        row so that ``--resume`` re-runs a cell whose scene or method was edited.
     """
 
     cell_id: str
@@ -60,6 +63,7 @@ class Cell:
     scene_index: int
     method_index: int
     time_budget_s: float
+    cell_hash: str = ""
 
 
 def peer_available(name: str) -> bool:

@@ -5,12 +5,20 @@ Parallelism comes from :class:`concurrent.futures.ProcessPoolExecutor` (local) o
 (``scheduler=ADDRESS``); both call the same :func:`execute`. Inside a worker each cell runs in a child forked from the
 worker, so a cell that exceeds its budget is killed (status ``timeout``) and one that raises or dies is recorded as
 ``error: ...``; the worker and the run go on.
+
+Nothing of an earlier run is lost: a fresh run moves the old ``results.csv`` to ``results.previous.csv`` only when it
+has produced its first row (a run that fails to start leaves both files as they were), and ``--resume`` keeps a row
+only when its ``cell_hash`` (the scene and the method's settings) matches the suite's, so an edited scene is re-run.
+Local pool workers exit when the run's process dies, even by SIGKILL (Linux: ``PR_SET_PDEATHSIG``; elsewhere a
+thread that watches the parent), and each cell's child dies with its worker.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
+import json
 import logging
 import math
 import os
@@ -18,6 +26,7 @@ import pickle
 import select
 import signal
 import sys
+import threading
 import time
 import traceback
 from collections.abc import Iterable
@@ -29,8 +38,9 @@ from typing import Any
 
 from comparisons.cells import Cell, peer_available, run_cell
 from comparisons.suite import Suite, load_suite
+from optplan.errors import InputError
 
-__all__ = ["COLUMNS", "PACKAGES", "RunSummary", "cells_of", "execute", "run_suite", "read_results"]
+__all__ = ["COLUMNS", "PACKAGES", "RunSummary", "cells_of", "cell_hash", "execute", "run_suite", "read_results"]
 
 log = logging.getLogger(__name__)
 
@@ -44,11 +54,15 @@ COLUMNS = (
     "status", "success", "error", "build_time_s", "solve_time_s", "time_s", "planner_time_s", "smoother_time_s",
     "minsnap_time_s", "wall_time_s", "iterations", "path_points", "segments", "planner_length_m", "path_length_m",
     "min_clearance_m", "smoothness", "snap_integral", "duration_s", "feasible", "traj_min_clearance_m", "max_speed_mps",
-    "max_accel_mps2", "violations", "flight", "time_budget_s", "path", "trajectory", "scene_def", "machine",
+    "max_accel_mps2", "violations", "flight", "time_budget_s", "path", "trajectory", "scene_def", "cell_hash",
+    "machine",
 )
 """The columns of ``results.csv``; ``machine`` is last and never empty, so a half-written row is recognised."""
 
 _GRACE_S = 5.0
+_CONNECT_TIMEOUT_S = 10.0
+"""How long ``--scheduler`` waits for the Dask scheduler to answer."""
+_PARENT_POLL_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -67,9 +81,20 @@ class RunSummary:
     """Cells of peers that are not installed here."""
 
 
+def cell_hash(scene: dict, method: Any) -> str:
+    """The fingerprint of what a cell runs: its scene mapping and its method's kind and settings (16 hex digits).
+
+    ``--resume`` keeps a finished row only when its ``cell_hash`` is the suite's: editing a scene or a method's
+    options re-runs its cells. The budget is not part of it (a longer budget does not invalidate a finished row).
+    """
+    text = json.dumps({"scene": scene, "kind": method.kind, "options": method.options}, sort_keys=True,
+                      separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def cells_of(suite: Suite) -> list[Cell]:
     """Every (scene, method) cell of a suite, scenes outer, methods inner."""
-    return [Cell(f"{name}|{m.label}", suite.name, name, data, prov, m, i, j, suite.time_budget_s)
+    return [Cell(f"{name}|{m.label}", suite.name, name, data, prov, m, i, j, suite.time_budget_s, cell_hash(data, m))
             for i, (name, data, prov) in enumerate(suite.scenes) for j, m in enumerate(suite.methods)]
 
 
@@ -92,14 +117,46 @@ def _child(cell: Cell, fd: int) -> None:
         os._exit(0)
 
 
-def _die_with_parent() -> None:
-    """Linux: have the kernel kill this child when the worker that forked it dies (best effort elsewhere)."""
+def _parent_death_signal(sig: int) -> bool:
+    """Linux: ask the kernel to send ``sig`` to this process when its parent dies; False where that is not possible.
+
+    The kernel sends it when the thread that created this process ends, which for the runner is the thread that
+    submits the cells (it lives as long as the run).
+    """
     try:
         import ctypes
 
-        ctypes.CDLL(None).prctl(1, signal.SIGKILL)   # PR_SET_PDEATHSIG
+        return ctypes.CDLL(None, use_errno=True).prctl(1, int(sig), 0, 0, 0) == 0   # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
-        pass
+        return False
+
+
+def _die_with_parent() -> None:
+    """In a cell's child: be killed when the worker that forked it dies (Linux; the worker kills it otherwise)."""
+    parent = os.getppid()
+    _parent_death_signal(signal.SIGKILL)
+    if os.getppid() != parent:   # the worker died before the signal was armed
+        os._exit(1)
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(_PARENT_POLL_S)
+    log.debug("pool worker %d: the run (pid %d) is gone, exiting", os.getpid(), parent)
+    os._exit(1)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """In a pool worker: exit as soon as the run's process ``parent`` dies, however it dies (SIGKILL included).
+
+    On Linux the kernel sends SIGTERM (``PR_SET_PDEATHSIG``); elsewhere a daemon thread polls :func:`os.getppid`.
+    A worker whose parent is already gone (it died while the worker started) exits at once.
+    """
+    armed = _parent_death_signal(signal.SIGTERM)
+    if os.getppid() != parent:
+        os._exit(1)
+    if not armed:
+        threading.Thread(target=_watch_parent, args=(parent,), name="optplan-parent-watch", daemon=True).start()
 
 
 def _guarded(cell: Cell) -> tuple[str, Any, float]:
@@ -211,31 +268,68 @@ def _fmt(v: Any) -> str:
 
 
 def read_results(results_csv: str | Path) -> list[dict[str, str]]:
-    """The complete rows of a ``results.csv`` (a half-written last row, from an interrupted run, is dropped)."""
+    """The complete rows of a ``results.csv`` (a half-written last row, from an interrupted run, is dropped).
+
+    Raises
+    ------
+    InputError
+        When the file exists but cannot be read, or is not UTF-8 CSV text (binary, UTF-16, Latin-1).
+    """
     path = Path(results_csv)
     if not path.exists():
         return []
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as e:
+        raise InputError(str(path), "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
+    except UnicodeDecodeError as e:
+        raise InputError(str(path), "<file>", str(path), f"is not UTF-8 text (byte {e.start}): not a results.csv "
+                         "written by optplan compare") from e
+    except csv.Error as e:
+        raise InputError(str(path), "<file>", str(path), f"is not a CSV file ({e}): not a results.csv written by "
+                         "optplan compare") from e
     return [r for r in rows if r.get("machine") and r.get("cell")]
 
 
+def _holds_rows(path: Path) -> bool:
+    """True when ``path`` holds complete rows, or cannot be read (then it is not ours to lose either)."""
+    try:
+        return bool(read_results(path))
+    except InputError:
+        return True
+
+
 class _Writer:
-    def __init__(self, path: Path, existing: list[dict[str, str]], machine: str):
-        self.path, self.machine = path, machine
+    """Appends rows to ``results.csv``; touches nothing on disk until the first row arrives.
+
+    Then, once: a fresh run (``keep_previous``) moves an old ``results.csv`` that holds complete rows to
+    ``results.previous.csv``, and the file is rewritten with the kept rows (which drops a torn last line and the
+    stale rows of ``--resume``). A run that produces no row leaves both files as they were.
+    """
+
+    def __init__(self, path: Path, existing: list[dict[str, str]], machine: str, keep_previous: bool):
+        self.path, self.existing, self.machine, self.keep_previous = path, existing, machine, keep_previous
         self.scenes_with_def = {r["scene"] for r in existing if r.get("scene_def")}
-        # rewrite the kept rows cleanly (drops a torn last line), then append
+        self.fh: io.TextIOWrapper | None = None
+
+    def _open(self) -> None:
+        path = self.path
+        if self.keep_previous and path.exists() and _holds_rows(path):
+            previous = path.with_name("results.previous.csv")
+            os.replace(path, previous)     # a fresh run does not silently lose the last campaign
+            log.warning("%s held an earlier run: kept as %s (use --resume to continue it instead)", path, previous)
         tmp = path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as fh:
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
             w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
             w.writeheader()
-            w.writerows(existing)
+            w.writerows(self.existing)
         os.replace(tmp, path)
-        self.fh = open(path, "a", newline="")  # noqa: SIM115 - closed in close()
+        self.fh = open(path, "a", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
 
     def write(self, row: dict[str, Any], scene_def: dict) -> None:
-        import json
-
+        if self.fh is None:
+            self._open()
         if row["scene"] not in self.scenes_with_def:
             row["scene_def"] = json.dumps(scene_def, separators=(",", ":"))
             self.scenes_with_def.add(row["scene"])
@@ -247,10 +341,17 @@ class _Writer:
         os.fsync(self.fh.fileno())
 
     def close(self) -> None:
-        self.fh.close()
+        if self.fh is not None:
+            self.fh.close()
 
 
 # ---------------------------------------------------------------------------------------------------- the run
+def _worker_init(parent: int) -> None:
+    """Initializer of a local pool worker: exit with the run's process, then import the heavy modules once."""
+    _exit_with_parent(parent)
+    _warm_up()
+
+
 def _warm_up() -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
@@ -259,9 +360,14 @@ def _warm_up() -> None:
         log.debug("warm-up import failed: %s", e)
 
 
+def _pool(jobs: int) -> ProcessPoolExecutor:
+    """The local pool: ``jobs`` spawned workers that exit when this process dies (see :func:`_exit_with_parent`)."""
+    return ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_init,
+                               initargs=(os.getpid(),))
+
+
 def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
-    ctx = get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_warm_up)
+    pool = _pool(jobs)
     try:
         pending = {pool.submit(execute, c): c for c in cells}
         while pending:
@@ -282,15 +388,37 @@ def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _dask(cells: list[Cell], address: Any) -> Iterable[dict[str, Any]]:
-    try:
-        from distributed import Client, as_completed
-    except ImportError as e:
-        from optplan.errors import InputError
+def _connect(address: Any) -> tuple[Any, bool]:
+    """A Dask client for ``address`` (a scheduler address or a client) and whether we own it (and close it).
 
+    Raises
+    ------
+    InputError
+        When Dask distributed is not installed, or the address is not one or its scheduler does not answer within
+        ``_CONNECT_TIMEOUT_S``; raised before the run touches any file.
+    """
+    try:
+        from distributed import Client
+    except ImportError as e:
         raise InputError("command line", "--scheduler", address,
                          "needs Dask distributed: pip install 'optplan[cluster]'") from e
-    client = address if isinstance(address, Client) else Client(address)
+    if isinstance(address, Client):
+        return address, False
+    if not isinstance(address, str) or not address.strip():
+        raise InputError("command line", "--scheduler", address, "expected a scheduler address, e.g. tcp://host:8786")
+    try:
+        return Client(address, timeout=_CONNECT_TIMEOUT_S), True
+    except (ValueError, TypeError) as e:
+        raise InputError("command line", "--scheduler", address,
+                         f"not a scheduler address ({e}); expected e.g. tcp://host:8786") from e
+    except (OSError, TimeoutError) as e:
+        raise InputError("command line", "--scheduler", address,
+                         f"no Dask scheduler answered within {_CONNECT_TIMEOUT_S:g} s ({type(e).__name__}: {e})") from e
+
+
+def _dask(cells: list[Cell], client: Any, own: bool) -> Iterable[dict[str, Any]]:
+    from distributed import as_completed
+
     try:
         futures = [client.submit(execute, c, key=f"optplan-cell-{i}-{abs(hash(c.cell_id))}", pure=False)
                    for i, c in enumerate(cells)]
@@ -304,8 +432,19 @@ def _dask(cells: list[Cell], address: Any) -> Iterable[dict[str, Any]]:
                            error=f"error: dask task failed: {type(e).__name__}: {e}")
                 yield row
     finally:
-        if not isinstance(address, Client):
+        if own:
             client.close()
+
+
+def _still_valid(rows: list[dict[str, str]], cells: list[Cell], path: Path) -> list[dict[str, str]]:
+    """The rows ``--resume`` keeps: a row of a cell of the suite only when its ``cell_hash`` is the cell's."""
+    hashes = {c.cell_id: c.cell_hash for c in cells}
+    kept = [r for r in rows if r["cell"] not in hashes or r.get("cell_hash") == hashes[r["cell"]]]
+    stale = sorted({r["scene"] for r in rows if r["cell"] in hashes and r.get("cell_hash") != hashes[r["cell"]]})
+    if stale:
+        log.warning("%s: %d rows were run on another version of their scene or method (%s): running them again",
+                    path, len(rows) - len(kept), ", ".join(stale[:5]) + (", ..." if len(stale) > 5 else ""))
+    return kept
 
 
 def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, jobs: int | None = None,
@@ -322,14 +461,20 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
     jobs : int, optional
         Worker processes (default: the number of CPUs). Ignored with ``scheduler``.
     resume : bool
-        Keep the finished rows of an existing ``results.csv`` and run only the missing cells; without it an
-        existing ``results.csv`` is moved to ``results.previous.csv`` (one generation) and the run starts afresh.
+        Keep the finished rows of an existing ``results.csv`` whose ``cell_hash`` still matches and run the other
+        cells (missing, or with an edited scene or method); without it an existing ``results.csv`` is moved to
+        ``results.previous.csv`` (one generation) when the first new row is written, and the run starts afresh.
     scheduler : str or distributed.Client, optional
         Address of a Dask distributed scheduler (or a client): the cells run there instead of locally.
     progress : bool
         Show a progress bar (tqdm) on stderr.
     only : iterable of str, optional
         Run only these cell ids (tests, re-runs).
+
+    Raises
+    ------
+    InputError
+        Bad suite, unreadable ``results.csv`` (with ``resume``) or bad ``scheduler``: before any file is touched.
     """
     from tqdm import tqdm
 
@@ -338,29 +483,29 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
     if not isinstance(suite, Suite):
         suite = load_suite(suite)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     path = out / "results.csv"
-    cells = cells_of(suite)
+    all_cells = cells_of(suite)
+    cells = all_cells
     if only is not None:
         keep = set(only)
         cells = [c for c in cells if c.cell_id in keep]
-    existing = read_results(path) if resume else []
-    if not resume and path.exists() and path.stat().st_size > 0:
-        previous = path.with_name("results.previous.csv")
-        os.replace(path, previous)     # a fresh run does not silently lose the last campaign
-        log.warning("%s held an earlier run: kept as %s (use --resume to continue it instead)", path, previous)
+    existing = _still_valid(read_results(path), all_cells, path) if resume else []
+    client, own = _connect(scheduler) if scheduler is not None else (None, False)
+    out.mkdir(parents=True, exist_ok=True)
     done = {r["cell"] for r in existing}
     todo = [c for c in cells if c.cell_id not in done]
     resumed = len(cells) - len(todo)
-    writer = _Writer(path, existing, machine_header(PACKAGES))
+    writer = _Writer(path, existing, machine_header(PACKAGES), keep_previous=not resume)
     counts = {"ok": 0, "failed": 0, "skipped": 0, "timeout": 0, "error": 0}
-    defs = {c.cell_id: c.scene for c in todo}
+    defs = {c.cell_id: c for c in todo}
     bar = tqdm(total=len(cells), initial=resumed, desc=f"compare {suite.name}", unit="cell", file=sys.stderr,
                disable=not progress, dynamic_ncols=True)
-    source = _dask(todo, scheduler) if scheduler is not None else _local(todo, jobs or os.cpu_count() or 1)
+    source = _dask(todo, client, own) if client is not None else _local(todo, jobs or os.cpu_count() or 1)
     try:
         for row in source:
-            writer.write(row, defs[row["cell"]])
+            cell = defs[row["cell"]]
+            row["cell_hash"] = cell.cell_hash
+            writer.write(row, cell.scene)
             status = row["status"]
             key = ("timeout" if status == "timeout" else "error" if status == "error"
                    else "skipped" if status.startswith("skipped") else "ok" if row.get("success") is True

@@ -29,12 +29,16 @@ A suite file::
       - {label: my-planner, callable: "mypkg.bench:run", options: {}}
 
 Every generated or inline scene is validated through :func:`apf.scene_from_dict`; a bad suite raises
-:class:`optplan.InputError` naming the file, the key and the value.
+:class:`optplan.InputError` naming the file, the key and the value. Inputs are bounded so that no suite hangs the
+loader or the run: generator options (:data:`OPTION_LIMITS`), seeds per entry, scenes, methods, cells, smoothed
+points, budgets, and the size of the file itself (:data:`LIMITS`).
 """
 
 from __future__ import annotations
 
+import inspect
 import itertools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -46,7 +50,8 @@ from apf import SceneError, load_scene, scene_from_dict
 from comparisons.generators import FAMILIES, generate
 from optplan.errors import InputError
 
-__all__ = ["Method", "Suite", "load_suite", "OPTPLAN_PLANNERS", "PEER_PLANNERS", "PEER_TRAJECTORIES"]
+__all__ = ["Method", "Suite", "load_suite", "OPTPLAN_PLANNERS", "PEER_PLANNERS", "PEER_TRAJECTORIES", "LIMITS",
+           "OPTION_LIMITS"]
 
 OPTPLAN_PLANNERS = ("auto", "sz", "mip", "search")
 PEER_PLANNERS = ("RRTConnect", "RRTstar")
@@ -56,6 +61,24 @@ _TOP = {"name", "description", "time_budget_s", "scenes", "matrix", "peers", "me
 _MATRIX = {"planners", "smoother_solvers", "points", "qp_solvers", "fly"}
 _PEERS = {"planners", "trajectories", "time_s"}
 _SCENE_KINDS = ("file", "rotorpy", "family", "scene")
+
+LIMITS = {"file_bytes": 5_000_000, "seeds": 1000, "scenes": 2000, "methods": 500, "cells": 100_000,
+          "points": 5000, "time_budget_s": 86_400.0, "peer_time_s": 3600.0, "name_chars": 200}
+"""Caps on a suite: file size, seeds per family entry, scenes, methods, cells (scenes x methods), smoothed points,
+the per-cell budget and the OMPL time (seconds), the length of a name."""
+
+OPTION_LIMITS: dict[str, tuple[type, float, float]] = {
+    "pillars": (int, 0, 200), "boxes": (int, 0, 2000), "rows": (int, 1, 30), "cols": (int, 1, 30),
+    "size": (float, 1.0, 1000.0), "height": (float, 0.5, 100.0), "cell": (float, 0.1, 50.0),
+    "width": (float, 0.01, 50.0), "wall": (float, 0.01, 50.0), "depth": (float, 0.1, 100.0),
+    "mouth": (float, 0.1, 100.0), "opening": (float, 0.1, 100.0), "side": (float, 0.01, 100.0),
+    "clearance": (float, 0.01, 10.0), "gamma": (float, 0.01, 1000.0),
+}
+"""``(type, lowest, highest)`` of each generator option (a sequence option bounds each element). An option not
+listed here is bounded by its default's type: whole numbers 0 to 1000, numbers -10000 to 10000."""
+
+_OTHER_INT = (int, 0, 1000)
+_OTHER_FLOAT = (float, -1e4, 1e4)
 
 
 @dataclass(frozen=True)
@@ -120,10 +143,43 @@ def _list(value: Any, source: str, key: str, allowed: tuple | None = None, kind:
 
 
 def _unknown(data: Mapping, allowed: set, source: str, where: str) -> None:
-    extra = sorted(set(data) - allowed)
+    extra = sorted(set(data) - allowed, key=str)
     if extra:
         raise InputError(source, f"{where}{extra[0]}", data[extra[0]],
                          f"unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _number(value: Any, kind: type) -> bool:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    return isinstance(value, int) if kind is int else math.isfinite(value)
+
+
+def _check_options(family: str, options: Mapping, source: str, key: str) -> None:
+    """Refuse an unknown generator option, or one of the wrong type or outside :data:`OPTION_LIMITS`."""
+    params = {k: p.default for k, p in inspect.signature(FAMILIES[family]).parameters.items()
+              if k not in ("dimension", "seed")}
+    for name, value in options.items():
+        where = f"{key}.options.{name}"
+        if name not in params:
+            raise InputError(source, where, value,
+                             f"not an option of {family} (options: {', '.join(sorted(params))})")
+        default = params[name]
+        sequence = isinstance(default, tuple | list)
+        example = default[0] if sequence and default else default
+        kind, lo, hi = OPTION_LIMITS.get(name, _OTHER_INT if isinstance(example, int) else _OTHER_FLOAT)
+        what = "whole number" if kind is int else "number"
+        if sequence:
+            if not isinstance(value, list) or len(value) != len(default):
+                raise InputError(source, where, value, f"expected a list of {len(default)} {what}s")
+            items = value
+        else:
+            items = [value]
+        for v in items:
+            if not _number(v, kind):
+                raise InputError(source, where, value, f"expected a {what}")
+            if not lo <= v <= hi:
+                raise InputError(source, where, value, f"must be between {lo:g} and {hi:g}")
 
 
 def _scenes(entries: Any, base: Path, source: str) -> list[tuple[str, dict, dict]]:
@@ -167,15 +223,21 @@ def _scenes(entries: Any, base: Path, source: str) -> list[tuple[str, dict, dict
                 if dim not in (2, 3):
                     raise InputError(source, f"{key}.dimension", dim, "expected 2 or 3")
                 seeds = _list(entry.get("seeds", [0]), source, f"{key}.seeds", kind=int)
+                if len(seeds) > LIMITS["seeds"]:
+                    raise InputError(source, f"{key}.seeds", len(seeds), f"at most {LIMITS['seeds']} seeds an entry")
+                for seed in seeds:
+                    if not 0 <= seed < 2 ** 63:
+                        raise InputError(source, f"{key}.seeds", seed, "a seed is a whole number from 0 to 2**63-1")
                 options = entry.get("options", {}) or {}
                 if not isinstance(options, Mapping):
                     raise InputError(source, f"{key}.options", options, "expected a mapping")
+                _check_options(family, options, source, key)
                 for seed in seeds:
                     try:
                         data = generate(family, dim, seed, **options)
-                    except TypeError as e:
-                        raise InputError(source, f"{key}.options", dict(options), f"not an option of {family}: {e}") \
-                            from e
+                    except (ValueError, ArithmeticError, IndexError) as e:
+                        raise InputError(source, f"{key}.options", dict(options),
+                                         f"{family} cannot make a scene with these options ({e})") from e
                     scene_from_dict(data, source=f"{source}: {key} ({family} seed {seed})")
                     out.append((data["name"], data, {"family": family, "seed": seed}))
             else:
@@ -185,8 +247,17 @@ def _scenes(entries: Any, base: Path, source: str) -> list[tuple[str, dict, dict
                 scene_from_dict(data, source=f"{source}: {key}")
                 out.append((str(data["name"]), scene_from_dict(data, source=source).to_dict(),
                             {"family": "inline", "seed": ""}))
+        except InputError:
+            raise
         except SceneError as e:
             raise InputError(source, key, dict(entry), f"the scene is not valid: {e}") from e
+        except UnicodeDecodeError as e:
+            raise InputError(source, key, dict(entry), "the scene file is not UTF-8 text (is it a scene file?)") from e
+        except (OSError, ValueError, TypeError, KeyError, AttributeError, IndexError, RecursionError) as e:
+            # a garbage scene file or mapping that the scene loader did not turn into a SceneError
+            raise InputError(source, key, dict(entry), f"the scene is not valid: {type(e).__name__}: {e}") from e
+        if len(out) > LIMITS["scenes"]:
+            raise InputError(source, "scenes", f"{len(out)}+", f"at most {LIMITS['scenes']} scenes in a suite")
     names = [n for n, _, _ in out]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
@@ -209,8 +280,8 @@ def _methods(data: Mapping, source: str) -> list[Method]:
         if not isinstance(fly, bool):
             raise InputError(source, "matrix.fly", fly, "expected true or false")
         for n in points:
-            if n < 3:
-                raise InputError(source, "matrix.points", n, "must be at least 3")
+            if not 3 <= n <= LIMITS["points"]:
+                raise InputError(source, "matrix.points", n, f"must be from 3 to {LIMITS['points']}")
         for planner, solver, n, qp in itertools.product(planners, solvers, points, qps):
             smooth = solver != "none"
             parts = [planner] + ([f"{solver}/{n}"] if smooth else []) + ([qp] if qp != "none" else [])
@@ -224,8 +295,9 @@ def _methods(data: Mapping, source: str) -> list[Method]:
             raise InputError(source, "peers", peers, "expected a mapping")
         _unknown(peers, _PEERS, source, "peers.")
         time_s = peers.get("time_s", 1.0)
-        if isinstance(time_s, bool) or not isinstance(time_s, int | float) or time_s <= 0:
-            raise InputError(source, "peers.time_s", time_s, "expected a number of seconds > 0")
+        if not _number(time_s, float) or not 0 < time_s <= LIMITS["peer_time_s"]:
+            raise InputError(source, "peers.time_s", time_s,
+                             f"expected a number of seconds > 0 and at most {LIMITS['peer_time_s']:g}")
         for p in _list(peers.get("planners"), source, "peers.planners", PEER_PLANNERS):
             methods.append(Method("ompl", f"ompl {p}", (("planner", p), ("time_s", float(time_s)))))
         ref = next((m for m in methods if m.kind == "optplan"), None)
@@ -249,6 +321,8 @@ def _methods(data: Mapping, source: str) -> list[Method]:
         methods.append(Method("callable", str(m["label"]), tuple(sorted(opts.items()))))
     if not methods:
         raise InputError(source, "matrix", None, "the suite runs no method: give a matrix, peers or methods")
+    if len(methods) > LIMITS["methods"]:
+        raise InputError(source, "methods", len(methods), f"at most {LIMITS['methods']} methods in a suite")
     labels = [m.label for m in methods]
     dup = sorted({x for x in labels if labels.count(x) > 1})
     if dup:
@@ -267,18 +341,38 @@ def load_suite(path: str | Path) -> Suite:
     path = Path(path)
     source = str(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        with open(path, "rb") as fh:
+            raw = fh.read(LIMITS["file_bytes"] + 1)
     except OSError as e:
         raise InputError(source, "<file>", str(path), f"cannot be read ({e.strerror or e})") from e
+    if len(raw) > LIMITS["file_bytes"]:
+        raise InputError(source, "<file>", str(path), f"is larger than {LIMITS['file_bytes']} bytes: not a suite")
+    try:
+        data = yaml.safe_load(raw.decode("utf-8-sig"))
+    except UnicodeDecodeError as e:
+        raise InputError(source, "<file>", str(path), f"is not UTF-8 text: byte {e.start} is "
+                         f"0x{raw[e.start]:02x} (binary, UTF-16 or Latin-1?): a suite is YAML, save it as UTF-8") from e
     except yaml.YAMLError as e:
         raise InputError(source, "<file>", str(path), f"is not valid YAML: {e}") from e
+    except RecursionError as e:
+        raise InputError(source, "<file>", str(path), "is nested too deeply to be a suite") from e
     if not isinstance(data, Mapping):
         raise InputError(source, "<top level>", type(data).__name__, "a suite file must hold a mapping")
     _unknown(data, _TOP, source, "")
+    name = data.get("name", path.stem)
+    if isinstance(name, int | float) and not isinstance(name, bool):
+        name = str(name)   # name: 2024
+    if not isinstance(name, str) or not name.strip() or len(name) > LIMITS["name_chars"]:
+        raise InputError(source, "name", name, f"expected a non-empty string of at most {LIMITS['name_chars']} "
+                         "characters")
     budget = data.get("time_budget_s", 120.0)
-    if isinstance(budget, bool) or not isinstance(budget, int | float) or not budget > 0:
-        raise InputError(source, "time_budget_s", budget, "expected a number of seconds > 0")
+    if not _number(budget, float) or not 0 < budget <= LIMITS["time_budget_s"]:
+        raise InputError(source, "time_budget_s", budget,
+                         f"expected a number of seconds > 0 and at most {LIMITS['time_budget_s']:g}")
     scenes = _scenes(data.get("scenes"), path.parent, source)
     methods = _methods(data, source)
-    return Suite(name=str(data.get("name", path.stem)), source=source, time_budget_s=float(budget),
+    if len(scenes) * len(methods) > LIMITS["cells"]:
+        raise InputError(source, "scenes", len(scenes), f"{len(scenes)} scenes x {len(methods)} methods is more "
+                         f"than {LIMITS['cells']} cells: split the suite")
+    return Suite(name=name, source=source, time_budget_s=float(budget),
                  scenes=tuple(scenes), methods=tuple(methods), description=str(data.get("description", "")))

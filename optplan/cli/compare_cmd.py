@@ -15,7 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run every cell (scene x method) of a suite in worker processes, append each "
                        "result to DIR/results.csv as it finishes, then write DIR/report.md with figures.")
     p.add_argument("suite", nargs="?", help="suite file (YAML), e.g. comparisons/suites/standard.yaml")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: comparisons/results/<suite name>)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: comparisons/results/<suite name>, the name "
+                   "made one safe folder name)")
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: CPU count)")
     p.add_argument("--resume", action="store_true", help="keep the finished rows of DIR/results.csv, run the rest")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the cells on a Dask distributed scheduler, "
@@ -29,6 +30,7 @@ def _compare(args: argparse.Namespace) -> int:
     from comparisons.report import write_report
     from comparisons.runner import run_suite
     from comparisons.suite import load_suite
+    from optplan._names import safe_component
     from optplan.errors import InputError
 
     if args.report_only:
@@ -43,7 +45,7 @@ def _compare(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise InputError("command line", "--jobs", args.jobs, "must be at least 1")
     suite = load_suite(args.suite)
-    out = Path(args.out) if args.out else Path("comparisons") / "results" / suite.name
+    out = Path(args.out) if args.out else Path("comparisons") / "results" / safe_component(suite.name)
     print(f"optplan compare: suite {suite.name}: {len(suite.scenes)} scenes x {len(suite.methods)} methods, "
           f"budget {suite.time_budget_s:g} s per cell -> {out}", file=sys.stderr)
     summary = run_suite(suite, out, jobs=args.jobs, resume=args.resume, scheduler=args.scheduler,

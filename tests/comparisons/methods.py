@@ -1,9 +1,11 @@
-"""User methods for the runner tests (suite ``methods:`` entries): a real straight-line planner, a crash, a hang."""
+"""User methods for the runner tests (suite ``methods:`` entries): a real straight-line planner, a crash, a hang
+(and one that tells its process ids first)."""
 
 from __future__ import annotations
 
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -26,3 +28,12 @@ def die(scene, options):
 def hang(scene, options):
     while True:
         time.sleep(0.05)
+
+
+def hang_and_tell(scene, options):
+    """Write ``<worker pid> <cell pid>`` to a file in ``options['dir']``, then hang (for the parent-death test)."""
+    path = Path(options["dir"]) / f"{scene.name}.pids"
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(f"{os.getppid()} {os.getpid()}")
+    os.replace(tmp, path)
+    hang(scene, options)
