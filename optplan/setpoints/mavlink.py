@@ -34,6 +34,7 @@ import dataclasses
 import logging
 import math
 import os
+import socket
 import struct
 import time
 from collections.abc import Callable
@@ -613,14 +614,19 @@ def _open(connection: Any, settings: StreamSettings) -> tuple[Any, bool]:
     return conn, True
 
 
+_V1_START, _V2_START = mavlink2.PROTOCOL_MARKER_V1, mavlink2.PROTOCOL_MARKER_V2
 _COMMANDS = {"set_mode": mavlink2.MAV_CMD_DO_SET_MODE, "arm": mavlink2.MAV_CMD_COMPONENT_ARM_DISARM}
 
 
 class _Link:
     """Sends packed messages on a connection and reads what the autopilot sends back.
 
-    Incoming bytes (``connection.recv()``, non-blocking for pymavlink's UDP/TCP links) are parsed with a private
-    MAVLink 2 parser (it reads MAVLink 1 frames too), so pymavlink's process-wide defaults are left alone.
+    Incoming bytes (``connection.recv()``, non-blocking for pymavlink's UDP/TCP links) are cut into frames here
+    and decoded by a private MAVLink 2 parser (it reads MAVLink 1 frames too), so pymavlink's process-wide
+    defaults are left alone. A candidate frame that fails to decode (bad CRC, unknown message, bad flags) gives
+    up only its start byte and the search for the next start resumes right after it, so a corrupted packet
+    cannot swallow the frames behind it; on a UDP link each datagram is framed on its own (PX4 never splits a
+    frame across datagrams), so a frame cut short in one datagram does not eat into the next.
     Setpoints go out on one grid of the setpoint period (``last_due + dt``), heartbeats on their own 1/``hz``
     grid, whatever the phase: preroll, COMMAND_ACK waits, trajectory or hold.
     """
@@ -634,7 +640,8 @@ class _Link:
         self.packer = mavlink2.MAVLink(self.sink, srcSystem=settings.source_system,
                                        srcComponent=settings.source_component)
         self.parser = mavlink2.MAVLink(None)
-        self.parser.robust_parsing = True
+        self.rx = bytearray()                        # bytes read and not framed yet (a frame cut across reads)
+        self.datagrams = getattr(getattr(conn, "port", None), "type", None) == socket.SOCK_DGRAM
         self.sent: list[tuple[float, str]] = []
         self.lateness = 0.0
         self.last_setpoint: Any = None
@@ -690,8 +697,49 @@ class _Link:
                 raise StreamError(f"reading from {self.name} failed: {e}") from e
             if not data:
                 return
-            for msg in self.parser.parse_buffer(bytes(data)) or ():
+            self.rx += data
+            for msg in self._frames():
                 self._handle(msg)
+            if self.datagrams:
+                self.rx.clear()
+
+    def _frames(self) -> list[Any]:
+        """Cut the decodable frames out of ``rx``, resynchronising on the next start byte after a bad one.
+
+        An incomplete frame at the end is kept for the next read, except on a datagram link, where it cannot
+        complete (so its start byte is skipped like a bad frame's).
+        """
+        buf, out, i = self.rx, [], 0
+        while True:
+            starts = [k for k in (buf.find(_V1_START, i), buf.find(_V2_START, i)) if k >= 0]
+            if not starts:
+                del buf[:]
+                return out
+            i = min(starts)
+            v2 = buf[i] == _V2_START
+            if len(buf) - i < 3:
+                if self.datagrams:
+                    i += 1
+                    continue
+                del buf[:i]
+                return out
+            signed = v2 and buf[i + 2] & mavlink2.MAVLINK_IFLAG_SIGNED
+            n = (mavlink2.HEADER_LEN_V2 if v2 else mavlink2.HEADER_LEN_V1) + buf[i + 1] + 2 + \
+                (mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0)
+            if len(buf) - i < n and not self.datagrams:
+                del buf[:i]
+                return out
+            msg = None
+            if len(buf) - i >= n and not (v2 and buf[i + 2] & ~mavlink2.MAVLINK_IFLAG_SIGNED):
+                try:
+                    msg = self.parser.decode(bytearray(buf[i:i + n]))
+                except mavlink2.MAVError:
+                    msg = None
+            if msg is None or isinstance(msg, mavlink2.MAVLink_unknown):
+                i += 1  # not a frame after all: look for the next start right after this one
+                continue
+            out.append(msg)
+            i += n
 
     def _is_autopilot(self, msg: Any) -> bool:
         return (msg.type != mavlink2.MAV_TYPE_GCS and msg.autopilot != mavlink2.MAV_AUTOPILOT_INVALID

@@ -56,7 +56,7 @@ class Receiver(threading.Thread):
     ``state_hz`` and, unless ``landed_state`` is ``None``, EXTENDED_SYS_STATE with it at the same rate; a
     HOME_POSITION ``home`` (local NED) with each heartbeat if given; a COMMAND_ACK for each COMMAND_LONG,
     ``ack_delay_s`` after it, with ``results[command]`` (default MAV_RESULT_ACCEPTED; ``None``: no COMMAND_ACK
-    at all).
+    at all); ``garbage`` (bytes), if given, is sent as one datagram right before the COMMAND_ACK of OFFBOARD.
 
     ``connect`` is the receiver's own pymavlink connection string: ``udpin:...`` waits for the stream to send
     first (the stream used ``udpout``); ``udpout:...`` sends first, like PX4 SITL sending to UDP 14540 (the
@@ -67,7 +67,7 @@ class Receiver(threading.Thread):
                  results: dict[int, int] | None = None, ack_delay_s: float = 0.0, heartbeat_hz: float = 1.0,
                  gcs_heartbeats: bool = False, position: tuple[float, float, float] | None = HOVER_NED,
                  landed_state: int | None = 2, armed: bool = True, home: tuple[float, float, float] | None = None,
-                 state_hz: float = 20.0):
+                 state_hz: float = 20.0, garbage: bytes | None = None):
         super().__init__(daemon=True)
         from pymavlink import mavutil
 
@@ -78,6 +78,7 @@ class Receiver(threading.Thread):
         self.listening = (connect or "udpin").startswith("udpin")
         self.position, self.landed_state, self.armed, self.home = position, landed_state, armed, home
         self.state_period = 1.0 / state_hz
+        self.garbage = garbage
         self.received: list[tuple[float, object]] = []
         self.heartbeats_sent: list[float] = []
         self.acks_sent: list[tuple[float, int, int]] = []
@@ -126,6 +127,8 @@ class Receiver(threading.Thread):
                 next_state = (next_state or now) + self.state_period
             for ack in [a for a in due_acks if a[0] <= now]:
                 due_acks.remove(ack)
+                if self.garbage is not None and ack[1] == m.MAV_CMD_DO_SET_MODE:
+                    self.conn.write(self.garbage)
                 self.conn.mav.command_ack_send(ack[1], ack[2])
                 self.acks_sent.append((time.monotonic(), ack[1], ack[2]))
 
@@ -227,6 +230,50 @@ def test_stream_on_loopback(short, pymavlink_defaults):
     assert [msgs[-1].x, msgs[-1].y, msgs[-1].z] == pytest.approx(enu_to_ned(short.position[-1]), abs=1e-6)
     # time_boot_ms counts from the stream's start, one period a setpoint
     assert np.all(np.diff([m.time_boot_ms for m in msgs]) == round(1000 / RATE))
+
+
+@pytest.mark.parametrize("garbage", [b"\xfd\xff\x00\x00\x07" + bytes(range(20)),   # a v2 start claiming 255 bytes
+                                     b"\xfe\x40" + bytes(30),                       # a v1 start claiming 64
+                                     bytes(range(256))], ids=["v2-start", "v1-start", "noise"])
+def test_a_corrupted_datagram_does_not_hide_the_next_ack(short, pymavlink_defaults, garbage):
+    """The peer sends one garbage datagram right before the COMMAND_ACK of OFFBOARD: the stream still reads it."""
+    port = free_udp_port()
+    rx = Receiver(port, px4=True, ack_delay_s=0.1, garbage=garbage)
+    rx.start()
+    settings = StreamSettings(wait_heartbeat_s=2.0, ack_timeout_s=1.0, preroll_s=1.1, start_delay_s=0.0, hold_s=0.0)
+    try:
+        report = stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
+    finally:
+        rx.close()
+    assert report.acks == (("set_mode", "accepted"),)
+    assert report.command("set_mode").ack_delay_s < 0.1 + 0.2
+
+
+def test_a_byte_stream_resynchronises_after_a_false_start():
+    """On a stream link (TCP, serial: reads cut anywhere) a false frame start claiming the bytes of the frames
+    behind it gives up only its start byte once enough has arrived: the ACK and heartbeat behind it are read."""
+    from pymavlink.dialects.v20 import common as m
+
+    from optplan.setpoints.mavlink import _Link
+
+    peer = m.MAVLink(None, srcSystem=1, srcComponent=1)
+    ack = peer.command_ack_encode(m.MAV_CMD_DO_SET_MODE, m.MAV_RESULT_ACCEPTED).pack(peer)
+    beat = peer.heartbeat_encode(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_PX4, 0, 0, m.MAV_STATE_ACTIVE).pack(peer)
+    data = b"\xfe\x20\x01\x02\x03" + ack + beat + b"\xfd"   # v1 start claiming 40 bytes; a start cut short
+    chunks = [data[k:k + 7] for k in range(0, len(data), 7)]
+
+    class ByteStream:
+        def recv(self):
+            return chunks.pop(0) if chunks else b""
+
+        def write(self, buf):
+            pass
+
+    link = _Link(ByteStream(), "stream", StreamSettings(), time.monotonic, time.sleep, RATE)
+    got = []
+    link._handle = lambda msg: got.append(msg.get_type())
+    link.poll()
+    assert got == ["COMMAND_ACK", "HEARTBEAT"] and link.rx == b"\xfd"   # the last start waits for its bytes
 
 
 def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
