@@ -326,6 +326,47 @@ def _scene_tables(rows: list[dict], scenes: list[str], methods: list[str]) -> li
     return out
 
 
+def _points(text: str) -> bool:
+    value = json.loads(text)
+    return isinstance(value, list) and all(isinstance(p, list) and len(p) >= 2 and
+                                           all(isinstance(v, int | float) for v in p) for p in value)
+
+
+def _check_rows(rows: list[dict], source: str) -> None:
+    """Refuse rows this report cannot draw or sort (a hand-edited or foreign ``results.csv``), naming row and key."""
+    from optplan.errors import InputError
+
+    for r in rows:
+        key = ""
+        try:
+            for key in ("scene_index", "method_index"):
+                int(r.get(key) or "")
+            key = "points"
+            if r.get(key):
+                int(r[key])
+            for key in ("scene", "method", "suite", "kind", "status", "planner"):
+                if r.get(key) is None:
+                    raise ValueError("missing")
+            for key in ("path", "trajectory"):
+                if r.get(key) and not _points(r[key]):
+                    raise ValueError("expected a JSON list of points")
+            key = "scene_def"
+            if r.get(key):
+                d = json.loads(r[key])
+                if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _points(json.dumps(
+                        [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")])) and
+                        isinstance(d.get("obstacles", []), list)):
+                    raise ValueError("expected a scene mapping with bounds, start and goal")
+                for b in d.get("obstacles", []):
+                    if not (isinstance(b, dict) and _points(json.dumps([b.get("min"), b.get("max")]))):
+                        raise ValueError("expected boxes with min and max")
+        except (ValueError, TypeError, AttributeError) as e:
+            value = r.get(key)
+            value = value if value is None or len(value) <= 60 else value[:60] + "..."
+            raise InputError(source, f"cell {r['cell']!r}: {key}", value,
+                             f"cannot be reported ({e}): not a results.csv written by optplan compare") from e
+
+
 def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,
                  figures: bool = True) -> Path:
     """Write ``report.md`` (and ``figures/``) from a ``results.csv``; returns the report's path.
@@ -346,6 +387,7 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
     rows = read_results(results_csv)
     if not rows:
         raise InputError(str(results_csv), "<rows>", 0, "no complete rows: run `optplan compare SUITE` first")
+    _check_rows(rows, str(results_csv))
     rows.sort(key=lambda r: (int(r["scene_index"]), int(r["method_index"]), r["cell"]))
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     methods = [m for _, m in sorted({(int(r["method_index"]), r["method"]) for r in rows})]

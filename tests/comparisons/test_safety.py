@@ -356,3 +356,30 @@ def test_a_garbage_scene_in_a_suite_exits_2(tmp_path, capsys, entry):
     assert code == 2
     _no_traceback(err)
     assert str(path) in err and "scenes[0]" in err
+
+
+@pytest.mark.parametrize("column, value", [("scene_index", "x"), ("scene_def", "{broken"), ("path", "[[1, 2], [3]]"),
+                                           ("scene_def", '{"bounds": 7}'), ("points", "many")])
+def test_a_hand_edited_results_file_exits_2(tmp_path, capsys, column, value):
+    out = tmp_path / "out"
+    _fake_results(out / "results.csv", 2, "r")
+    rows = read_results(out / "results.csv")
+    rows[1][column] = value
+    with open(out / "results.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    code, err = _run_cli(["compare", "--report-only", str(out)], capsys)
+    assert code == 2
+    _no_traceback(err)
+    assert column in err and "r-1|m" in err and not (out / "report.md").exists()
+
+
+def test_an_unreadable_results_csv_is_kept_as_the_previous_run(tmp_path):
+    suite = _suite(tmp_path, "name: s\nscenes:\n  - {family: window, dimension: 2, seeds: [3]}\n" + STRAIGHT)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "results.csv").write_bytes(b"\xff\xfe not ours to lose")
+    run_suite(suite, out, jobs=1, progress=False)
+    assert (out / "results.previous.csv").read_bytes() == b"\xff\xfe not ours to lose"
+    assert len(read_results(out / "results.csv")) == 1
