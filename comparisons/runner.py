@@ -40,7 +40,8 @@ from comparisons.cells import Cell, peer_available, run_cell
 from comparisons.suite import Suite, load_suite
 from optplan.errors import InputError
 
-__all__ = ["COLUMNS", "PACKAGES", "RunSummary", "cells_of", "cell_hash", "execute", "run_suite", "read_results"]
+__all__ = ["COLUMNS", "MAX_JOBS", "PACKAGES", "RunSummary", "cells_of", "cell_hash", "execute", "run_suite",
+           "read_results"]
 
 log = logging.getLogger(__name__)
 
@@ -58,6 +59,9 @@ COLUMNS = (
     "machine",
 )
 """The columns of ``results.csv``; ``machine`` is last and never empty, so a half-written row is recognised."""
+
+MAX_JOBS = 256
+"""The most local worker processes a run starts (never more than it has cells to run)."""
 
 _GRACE_S = 5.0
 _CONNECT_TIMEOUT_S = 10.0
@@ -459,7 +463,8 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
     out_dir : path
         Output folder (created); ``results.csv`` lives there.
     jobs : int, optional
-        Worker processes (default: the number of CPUs). Ignored with ``scheduler``.
+        Worker processes (default: the number of CPUs), at most :data:`MAX_JOBS` and the number of cells to run.
+        Ignored with ``scheduler``.
     resume : bool
         Keep the finished rows of an existing ``results.csv`` whose ``cell_hash`` still matches and run the other
         cells (missing, or with an edited scene or method); without it an existing ``results.csv`` is moved to
@@ -500,7 +505,8 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
     defs = {c.cell_id: c for c in todo}
     bar = tqdm(total=len(cells), initial=resumed, desc=f"compare {suite.name}", unit="cell", file=sys.stderr,
                disable=not progress, dynamic_ncols=True)
-    source = _dask(todo, client, own) if client is not None else _local(todo, jobs or os.cpu_count() or 1)
+    workers = max(1, min(jobs or os.cpu_count() or 1, MAX_JOBS, len(todo)))
+    source = _dask(todo, client, own) if client is not None else _local(todo, workers)
     try:
         for row in source:
             cell = defs[row["cell"]]

@@ -36,6 +36,7 @@ points, budgets, and the size of the file itself (:data:`LIMITS`).
 
 from __future__ import annotations
 
+import collections
 import inspect
 import itertools
 import math
@@ -374,5 +375,10 @@ def load_suite(path: str | Path) -> Suite:
     if len(scenes) * len(methods) > LIMITS["cells"]:
         raise InputError(source, "scenes", len(scenes), f"{len(scenes)} scenes x {len(methods)} methods is more "
                          f"than {LIMITS['cells']} cells: split the suite")
+    ids = collections.Counter(f"{n}|{m.label}" for n, _, _ in scenes for m in methods)
+    dup = next((i for i, k in ids.items() if k > 1), None)
+    if dup is not None:   # "a|b" x "c" and "a" x "b|c"
+        raise InputError(source, "methods", dup, "two scene and method pairs give the same cell id: rename one "
+                         "(avoid '|' in scene names and method labels)")
     return Suite(name=name, source=source, time_budget_s=float(budget),
                  scenes=tuple(scenes), methods=tuple(methods), description=str(data.get("description", "")))

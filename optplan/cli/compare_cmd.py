@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _compare(args: argparse.Namespace) -> int:
     from comparisons.report import write_report
-    from comparisons.runner import run_suite
+    from comparisons.runner import MAX_JOBS, run_suite
     from comparisons.suite import load_suite
     from optplan._names import safe_component
     from optplan.errors import InputError
@@ -42,8 +42,8 @@ def _compare(args: argparse.Namespace) -> int:
         return 0
     if not args.suite:
         raise InputError("command line", "suite", None, "give a suite file (or --report-only DIR)")
-    if args.jobs is not None and args.jobs < 1:
-        raise InputError("command line", "--jobs", args.jobs, "must be at least 1")
+    if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
+        raise InputError("command line", "--jobs", args.jobs, f"must be from 1 to {MAX_JOBS}")
     suite = load_suite(args.suite)
     out = Path(args.out) if args.out else Path("comparisons") / "results" / safe_component(suite.name)
     print(f"optplan compare: suite {suite.name}: {len(suite.scenes)} scenes x {len(suite.methods)} methods, "

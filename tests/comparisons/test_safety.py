@@ -383,3 +383,22 @@ def test_an_unreadable_results_csv_is_kept_as_the_previous_run(tmp_path):
     run_suite(suite, out, jobs=1, progress=False)
     assert (out / "results.previous.csv").read_bytes() == b"\xff\xfe not ours to lose"
     assert len(read_results(out / "results.csv")) == 1
+
+
+def test_cell_ids_cannot_collide(tmp_path):
+    scene = ("  - scene: {{name: '{n}', dimension: 2, bounds: {{min: [0, 0], max: [4, 4]}}, start: [0.5, 0.5], "
+             "goal: [3.5, 3.5], clearance: 0.2}}\n")
+    text = ("name: t\nscenes:\n" + scene.format(n="a|b") + scene.format(n="a") + "methods:\n"
+            "  - {label: c, callable: 'tests.comparisons.methods:straight'}\n"
+            "  - {label: 'b|c', callable: 'tests.comparisons.methods:straight'}\n")
+    with pytest.raises(InputError, match="same cell id") as e:
+        load_suite(_suite(tmp_path, text))
+    assert e.value.value == "a|b|c"
+
+
+def test_jobs_are_bounded(tmp_path, capsys):
+    suite = _suite(tmp_path, "name: s\nscenes:\n  - {family: window, dimension: 2, seeds: [3]}\n" + STRAIGHT)
+    for jobs in ("0", "100000"):
+        code, err = _run_cli(["compare", str(suite), "--out", str(tmp_path / "o"), "--jobs", jobs], capsys)
+        assert code == 2 and "--jobs" in err
+    assert not (tmp_path / "o").exists()
