@@ -164,22 +164,23 @@ def clutter(dimension: int = 3, seed: int = 0, boxes: int = 1000,
     """
     rng = np.random.default_rng(seed)
     dims = np.array(size[:dimension], dtype=float)
-    start = np.array([2.0, 2.0, dims[2] / 2][:dimension])
-    goal = np.array([dims[0] - 2.0, dims[1] - 2.0, dims[2] / 2][:dimension])
-    los = np.empty((0, dimension))
-    his = np.empty((0, dimension))
-    tries = 0
-    while len(los) < boxes and tries < 50 * boxes:
+    z = [dims[2] / 2] if dimension == 3 else []
+    start = np.array([2.0, 2.0, *z])
+    goal = np.array([dims[0] - 2.0, dims[1] - 2.0, *z])
+    los, his = np.empty((boxes, dimension)), np.empty((boxes, dimension))
+    placed, tries = 0, 0
+    while placed < boxes and tries < 50 * boxes:
         tries += 1
         w = rng.uniform(side[0], side[1], dimension)
         lo = rng.uniform(0.0, dims - w)
         hi = lo + w
         if min(_point_box_gap(start, lo, hi), _point_box_gap(goal, lo, hi)) < 3 * clearance:
             continue
-        if len(los) and np.any(np.all((lo < his) & (hi > los), axis=1)):
+        if np.any(np.all((lo < his[:placed]) & (hi > los[:placed]), axis=1)):
             continue
-        los, his = np.vstack([los, lo]), np.vstack([his, hi])
-    out = [_box(lo, hi) for lo, hi in zip(los, his, strict=True)]
+        los[placed], his[placed] = lo, hi
+        placed += 1
+    out = [_box(lo, hi) for lo, hi in zip(los[:placed], his[:placed], strict=True)]
     return _scene(f"clutter-{dimension}d-{len(out)}-s{seed}", dimension, list(dims), start, goal, clearance, out, gamma)
 
 
