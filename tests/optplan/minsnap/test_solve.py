@@ -127,8 +127,8 @@ def test_infeasible_allocation_is_scaled_before_the_qp():
     assert res.success, reasons
     assert "lower bound on time" in reasons[0]
     # a necessary condition only: the QP may still need a time scaling, but no solver grinds on an allocation
-    # the limits rule out, and a rejected allocation costs little
-    assert res.solve_time_s < 0.2, (res.solve_time_s, res.extras["qp_statuses"])
+    # the limits rule out: a handful of QP solves, not one per tenth of a scaling (counted, not timed)
+    assert len(res.extras["qp_statuses"]) <= 6, res.extras["qp_statuses"]
     independent_check(scene, res.trajectory, vehicle)
 
 

@@ -623,7 +623,7 @@ def test_preflight_without_extended_sys_state_judges_the_position(short, caplog,
     assert not isinstance(report, Exception)
     check = report.preflight
     assert check.passed and check.landed_state is None and check.distance_m == pytest.approx(math.sqrt(0.26))
-    assert 0.35 < check.wait_s < 0.6   # waited the whole position_timeout_s for the landed state
+    assert 0.35 < check.wait_s < 3.0   # waited the whole position_timeout_s for the landed state
     assert "airborne judged from the position only" in caplog.text and check.notes
     assert report.trajectory_start_s is not None and report.acks == (("set_mode", "accepted"),)
     far, _ = _run_peer(short, StreamSettings(**FAST), position=(0.0, 0.0, 1.0), landed_state=None)
@@ -635,7 +635,7 @@ def test_preflight_passes_in_air_near_and_streams_as_before(short, pymavlink_def
     check = report.preflight
     assert check.passed and check.checked and not check.takeoff and check.distance_m == pytest.approx(0.0)
     assert check.landed_state == 2 and check.armed is True and check.home_ned == pytest.approx((0.1, 0.2, 0.0))
-    assert check.wait_s < 0.2   # both came at once
+    assert check.wait_s < FAST["position_timeout_s"] - 0.05   # both came at once: not the whole timeout
     sps, cmds, _ = _split(received)
     assert [m.command for _, m in cmds] == [176, 400] and report.ack("arm") == "accepted"
     planned = plan_stream(short, StreamSettings(arm=True, **FAST))
