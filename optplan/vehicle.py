@@ -37,6 +37,19 @@ DEFAULT_VEHICLE = "px4-default"
 """Name of the profile used when none is given."""
 
 
+# the range each limit may take, (low, high, unit): beyond it a profile is a typo, and a limit near zero stretches
+# the trajectory without bound
+_PLAUSIBLE = {
+    "mass": (0.01, 200.0, "kg"),
+    **{k: (0.05, 100.0, "m/s") for k in ("max_speed_xy", "max_speed_up", "max_speed_down")},
+    **{k: (0.05, 100.0, "m/s^2") for k in ("max_accel_xy", "max_accel_up", "max_accel_down")},
+    "max_jerk": (0.05, 10_000.0, "m/s^3"),
+    "max_tilt_deg": (1.0, 89.0, "degrees"),
+    "max_yaw_rate_deg": (1.0, 3600.0, "deg/s"),
+    "max_body_rate_deg": (1.0, 3600.0, "deg/s"),
+}
+
+
 @dataclass(frozen=True)
 class VehicleProfile:
     """Limits of a multicopter as PX4 applies them (horizontal and vertical apart)."""
@@ -88,6 +101,11 @@ class VehicleProfile:
                              f"must lie between min_thrust {self.min_thrust} and max_thrust {self.max_thrust}")
         if self.max_tilt_deg >= 90:
             raise InputError(source, "max_tilt_deg", self.max_tilt_deg, "expected a tilt below 90 degrees")
+        for key, (low, high, unit) in _PLAUSIBLE.items():
+            v = getattr(self, key)
+            if not low <= v <= high:
+                raise InputError(source, key, v, f"outside the range of a multicopter, {low:g}..{high:g} {unit} "
+                                 "(a limit near zero would ask for a trajectory that never ends)")
 
     def to_dict(self) -> dict[str, Any]:
         """The profile as a mapping in the vehicle-file format."""

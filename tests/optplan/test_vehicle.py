@@ -125,3 +125,13 @@ def test_huge_integers_and_odd_keys_in_a_mapping_are_refused():
         load_vehicle(dict(data, mass=10**400))
     with pytest.raises(InputError, match="unknown key"):
         load_vehicle({**data, 7: 1})
+
+
+@pytest.mark.parametrize(("key", "value"), [("max_speed_xy", 1e-9), ("max_accel_up", 1e9), ("max_jerk", 1e-6),
+                                            ("mass", 1e5), ("max_yaw_rate_deg", 0.01)])
+def test_limits_outside_a_multicopters_range_are_refused(key, value):
+    """Issue 18: a limit near zero (or absurdly large) is refused before it stretches a trajectory without bound."""
+    import dataclasses
+
+    with pytest.raises(InputError, match=f"{key}.*outside the range of a multicopter"):
+        dataclasses.replace(load_vehicle("px4-default"), **{key: value})

@@ -28,16 +28,19 @@ def test_fast_trajectory_names_the_first_violation():
     ("max_accel_up", "upward acceleration"), ("max_accel_down", "downward acceleration"), ("max_jerk", "jerk"),
     ("max_tilt_deg", "tilt"), ("max_yaw_rate_deg", "yaw rate")])
 def test_each_limit_is_checked(field, quantity):
+    from optplan.vehicle import _PLAUSIBLE
+
     sp = sample_setpoints(dogleg(), 50.0)
-    tight = dataclasses.replace(load_vehicle("px4-default"), **{field: 1e-3})
+    lowest = _PLAUSIBLE[field][0]          # the tightest limit a profile may have
+    tight = dataclasses.replace(load_vehicle("px4-default"), **{field: lowest})
     with pytest.raises(SetpointLimitError, match=quantity) as err:
         check_setpoints(sp, tight)
-    assert err.value.limit == pytest.approx(1e-3)
+    assert err.value.limit == pytest.approx(lowest)
 
 
 def test_descent_speed_and_the_sampled_vehicle_is_the_default():
     down = rest_to_rest([[0.0, 0.0, 3.0], [0.0, 0.0, 0.5]], [2.0])  # peak 2.7 m/s down
-    loose = dataclasses.replace(load_vehicle("px4-default"), max_jerk=1e3, max_accel_up=1e3, max_accel_down=1e3)
+    loose = dataclasses.replace(load_vehicle("px4-default"), max_jerk=1e3, max_accel_up=100.0, max_accel_down=100.0)
     sp = sample_setpoints(down, 50.0, vehicle=loose)
     with pytest.raises(SetpointLimitError, match="descent speed") as err:
         check_setpoints(sp)
