@@ -364,7 +364,8 @@ def load_document(path: str | Path, *, fmt: str | None = None,
         raise error(source, "<file>", source, f"nests deeper than {MAX_DEPTH} levels") from e
     except (json.JSONDecodeError, yaml.YAMLError) as e:
         raise error(source, "<file>", source, f"is not valid {fmt.upper()}: {_one_line(e)}") from e
-    except (ValueError, TypeError, AttributeError) as e:  # int() beyond 4300 digits; a YAML tag on a bad value
+    except (ValueError, TypeError, AttributeError, LookupError, OverflowError) as e:  # int() beyond 4300
+        # digits; a YAML tag on a value it cannot build (PyYAML's !!float '' raises IndexError)
         problem = "holds a number of too many digits" if "digits" in str(e) else \
             f"is not valid {fmt.upper()} (a value its tag cannot be built from: {e})"
         raise error(source, "<file>", source, problem) from e

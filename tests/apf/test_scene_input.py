@@ -301,3 +301,13 @@ def test_cli_check_on_a_binary_file_exits_2_with_one_line(tmp_path, capsys):
     captured = capsys.readouterr()
     lines = [line for line in (captured.out + captured.err).splitlines() if line.strip()]
     assert len(lines) == 1 and "not UTF-8" in lines[0] and "Traceback" not in lines[0], lines
+
+
+@pytest.mark.parametrize("text", ["name: !!float ''\n", "name: !!int ''\n", "name: !!binary '='\n",
+                                  "name: !!timestamp ''\n"])
+def test_a_tag_on_a_value_it_cannot_build_is_a_scene_error(tmp_path, text):
+    """Found by hypothesis: PyYAML's own constructors raise IndexError and others on such values."""
+    path = tmp_path / "tag.yaml"
+    path.write_text(text)
+    with pytest.raises(SceneError):
+        load_scene(path)
