@@ -24,7 +24,8 @@ import yaml
 from apf.errors import SceneError
 
 __all__ = ["Box", "Origin", "Scene", "load_scene", "load_document", "scene_from_dict", "scene_from_rotorpy_world",
-           "DEFAULT_BETA", "DEFAULT_GAMMA", "MAX_FILE_BYTES", "MAX_OBSTACLES", "MAX_DEPTH", "MAX_STRING_CHARS"]
+           "DEFAULT_BETA", "DEFAULT_GAMMA", "MAX_FILE_BYTES", "MAX_YAML_BYTES", "MAX_OBSTACLES", "MAX_DEPTH",
+           "MAX_STRING_CHARS"]
 
 DEFAULT_BETA = 1.0
 """Default peak height of an obstacle's field (dimensionless)."""
@@ -38,9 +39,12 @@ _ORIGIN_KEYS = ("lat", "lon", "alt")
 ORIGIN_ALT_RANGE_M = (-1000.0, 10000.0)
 """Altitudes accepted for an origin, m (below the Dead Sea shore to above Everest, with margin)."""
 MAX_FILE_BYTES = 16 * 2**20
-"""Largest scene, vehicle or trajectory file read, bytes."""
-MAX_OBSTACLES = 100_000
-"""Most obstacles a scene may hold."""
+"""Largest JSON scene, vehicle or trajectory file read, bytes."""
+MAX_YAML_BYTES = 2 * 2**20
+"""Largest YAML file read, bytes: PyYAML's safe loader reads about 0.2 MB/s, so this bounds a load to ~10 s (the
+same content as JSON may be as large as :data:`MAX_FILE_BYTES`)."""
+MAX_OBSTACLES = 20_000
+"""Most obstacles a scene may hold (``optplan check`` of 20,000 boxes takes ~12 s, planning more)."""
 MAX_DEPTH = 64
 """Deepest nesting of lists and mappings accepted in a file."""
 MAX_STRING_CHARS = 10_000
@@ -336,8 +340,10 @@ def load_document(path: str | Path, *, fmt: str | None = None,
         raise error(source, "<file>", source, f"cannot be read ({e.strerror or e})") from e
     if not stat.S_ISREG(info.st_mode):
         raise error(source, "<file>", source, "is not a regular file (a folder, FIFO or device): give a file")
-    if info.st_size > MAX_FILE_BYTES:
-        raise error(source, "<file>", source, f"is {info.st_size} bytes, more than the {MAX_FILE_BYTES} accepted")
+    limit = MAX_FILE_BYTES if fmt == "json" else MAX_YAML_BYTES
+    if info.st_size > limit:
+        hint = "" if fmt == "json" else ": YAML this large parses slowly, save it as JSON (the same keys)"
+        raise error(source, "<file>", source, f"is {info.st_size} bytes, more than the {limit} accepted{hint}")
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)

@@ -80,8 +80,12 @@ def test_dev_zero_and_a_folder_are_refused(tmp_path):
 def test_file_larger_than_the_cap_is_refused(tmp_path, monkeypatch):
     import apf.scene
 
+    monkeypatch.setattr(apf.scene, "MAX_YAML_BYTES", 1000)
+    refused(write(tmp_path, yaml.safe_dump(SCENE) + "#" * 1000), "bytes, more than the 1000 accepted: YAML this")
     monkeypatch.setattr(apf.scene, "MAX_FILE_BYTES", 1000)
-    refused(write(tmp_path, yaml.safe_dump(SCENE) + "#" * 1000), "bytes, more than the 1000 accepted")
+    big = tmp_path / "big.json"
+    big.write_text(json.dumps(SCENE) + " " * 1000)
+    refused(big, "bytes, more than the 1000 accepted")
 
 
 def test_too_many_obstacles_are_refused(monkeypatch):
@@ -91,7 +95,7 @@ def test_too_many_obstacles_are_refused(monkeypatch):
     data = dict(SCENE, obstacles=[{"min": [2 * i, 5], "max": [2 * i + 1, 6]} for i in range(4)])
     with pytest.raises(SceneError, match="obstacles = '4 obstacles': at most 3 accepted"):
         scene_from_dict(data)
-    assert MAX_OBSTACLES == 100_000
+    assert MAX_OBSTACLES == 20_000
 
 
 @pytest.mark.parametrize("encoding, words", [("utf-16", "byte 0 is 0xff"), ("utf-16-le", "NUL character at byte 1"),
