@@ -1,10 +1,12 @@
-"""``optplan export``: write a trajectory's setpoints as CSV, JSON, a MAVLink .tlog, a QGroundControl .plan or
+"""``optplan export``: write a plan's setpoints as CSV, JSON, a MAVLink .tlog, a QGroundControl .plan or
 ArduPilot ``QGC WPL 110`` text.
 
-A mission (``plan``, ``wpl``) is flown as straight legs between decimated waypoints, so it needs the scene: its
-legs are checked against the obstacles and the clearance (the decimation refined until they keep it, see
-:func:`optplan.setpoints.mission.clear_decimation`). The scene comes from ``--scene FILE``, else from the
-``scene_file`` of an ``optplan plan`` output folder's ``summary.json``.
+What is written is what will be flown, so it is checked as ``optplan plan`` checks it
+(:func:`optplan.setpoints.check_flyable`) against the scene: ``--scene FILE``, else the one an output folder's
+``summary.json`` records. An output folder gives its own ``setpoints.csv`` (yaw included); ``--rate`` or ``--yaw``
+re-sample its trajectory instead. A mission (``plan``, ``wpl``) is flown as straight legs between decimated
+waypoints, so its legs are checked too (the decimation refined until they keep the clearance, see
+:func:`optplan.setpoints.mission.clear_decimation`); it starts with a take-off and ends as ``--end`` says.
 """
 
 from __future__ import annotations
@@ -91,13 +93,12 @@ def _resampling(args: argparse.Namespace) -> bool:
 
 
 def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
-    """The setpoints TRAJ stands for (the options checked first, :func:`check_options`).
+    """The setpoints TRAJ stands for (the options already checked, :func:`check_options`).
 
     An output folder gives its own ``setpoints.csv``, yaw included (what ``optplan plan`` made and checked), unless
     ``--rate`` or ``--yaw`` ask to re-sample its trajectory; a ``trajectory.json`` is sampled with the options.
     ``args.yaw`` and ``args.setpoints_source`` are set to what was used, for the messages.
     """
-    check_options(args)
     path = Path(args.trajectory)
     if path.is_dir():
         folder = open_plan_folder(path)
@@ -122,7 +123,7 @@ def setpoints_from_args(args: argparse.Namespace) -> Setpoints:
 def checked_setpoints(args: argparse.Namespace) -> tuple[Setpoints, apf.Scene]:
     """The setpoints TRAJ stands for (:func:`setpoints_from_args`) and the scene they were checked in: the same
     check ``optplan plan`` makes (:func:`optplan.setpoints.check_flyable`: limits, jumps between samples, bounds,
-    clearance), wherever the setpoints came from."""
+    clearance), wherever the setpoints came from; the options are checked first (:func:`check_options`)."""
     check_options(args)
     scene = traj_scene(args)
     setpoints = setpoints_from_args(args)
@@ -159,7 +160,7 @@ def traj_scene(args: argparse.Namespace) -> apf.Scene:
 
 
 def _export(args: argparse.Namespace) -> int:
-    check_options(args)
+    check_options(args)         # before --home is read
     out = Path(args.out)
     fmt = args.format or _SUFFIXES.get(out.suffix.lower())
     if fmt is None:

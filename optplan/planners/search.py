@@ -40,6 +40,8 @@ __all__ = ["plan_search", "grid_field", "grid_clearance"]
 
 log = logging.getLogger(__name__)
 
+_MIN_CELLS_ACROSS = 8
+
 
 def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSettings, *, planner: str = "search",
                 build_time_s: float = 0.0) -> PlannerResult:
@@ -61,7 +63,10 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     if ev.segments_keep(start, goal, c)[0]:
         return done(np.vstack([start, goal]), PlannerStatus.OK)
     extent = scene.bounds_max - scene.bounds_min
-    r = max(s.resolution_m, float(np.prod(extent) / s.max_cells) ** (1.0 / d))
+    # at least _MIN_CELLS_ACROSS cells across the smallest side (a centimetre-sized scene gets a fine grid), at
+    # most max_cells in all
+    r = max(min(s.resolution_m, float(np.min(extent)) / _MIN_CELLS_ACROSS),
+            float(np.prod(extent) / s.max_cells) ** (1.0 / d))
     shape = tuple(max(1, int(np.floor(e / r))) for e in extent)
     axes = [scene.bounds_min[k] + (np.arange(shape[k]) + 0.5) * extent[k] / shape[k] for k in range(d)]
     spacing = extent / np.array(shape)

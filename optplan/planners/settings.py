@@ -81,7 +81,8 @@ class SearchSettings:
     """Settings of the grid search over the safe zone (the fallback that does not get stuck)."""
 
     resolution_m: float = 0.2
-    """Grid spacing, metres (raised when the grid would exceed ``max_cells``)."""
+    """Grid spacing, metres (lowered to give at least 8 cells across the smallest side of the bounds, raised when
+    the grid would exceed ``max_cells``)."""
     max_cells: int = 250_000
     """Most grid cells."""
     connect_cells: float = 3.0

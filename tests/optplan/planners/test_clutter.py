@@ -64,3 +64,14 @@ def test_search_time_budget_ends_in_time_limit(crowd):
     res = plan_path(crowd, "search", SearchSettings(time_limit_s=0.0), safe_zone=sz)
     assert res.status is PlannerStatus.TIME_LIMIT and not res.success
     assert "spent on the grid" in res.extras["detail"]
+
+
+def test_a_centimetre_scene_gets_a_grid_fine_enough_to_find_its_route():
+    """Issue 18: a 1 cm scene with one box failed 'no route' because the 0.2 m grid had one cell."""
+    scene = apf.scene_from_dict({
+        "name": "centimetre", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [0.01, 0.01, 0.01]},
+        "start": [0.001, 0.001, 0.005], "goal": [0.009, 0.009, 0.005], "clearance": 0.001,
+        "obstacles": [{"type": "box", "min": [0.004, 0.004, 0], "max": [0.006, 0.006, 0.01]}]})
+    res = plan_path(scene, "search", safe_zone=apf.SafeZone.from_scene(scene))
+    assert res.success, res.extras
+    assert apf.path_min_clearance(res.path, scene.lo, scene.hi) >= scene.clearance - 1e-9
