@@ -126,7 +126,7 @@ def _stream(args: argparse.Namespace) -> int:
         else "without waiting for the autopilot's heartbeat"
     print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
           f"{' (will arm once OFFBOARD is accepted)' if args.arm else ''}; Ctrl-C stops")
-    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight)
+    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight, scene=scene)
     autopilot = (f"autopilot {report.autopilot[0]}/{report.autopilot[1]} after {report.heartbeat_wait_s:.2f} s, "
                  if report.autopilot else "")
     acks = ", ".join(f"{c.command} {c.outcome}" + (f" after {c.ack_delay_s:.3f} s" if c.ack_s is not None else "")

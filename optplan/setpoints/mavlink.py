@@ -953,8 +953,9 @@ def _result_name(result: int) -> str:
 
 
 def _preflight(setpoints: Setpoints, settings: StreamSettings, link: _Link, wait_s: float,
-               on_preflight: Callable[[PreflightCheck], None] | None) -> Setpoints | None:
-    """Read the vehicle's state and check it (or skip in open loop); the takeoff ramp to fly, if any.
+               on_preflight: Callable[[PreflightCheck], None] | None, scene: Any = None) -> Setpoints | None:
+    """Read the vehicle's state and check it (or skip in open loop); the takeoff ramp to fly, if any (refused
+    when ``scene`` is given and the ramp's horizontal move would not keep its clearance).
 
     Raises :class:`PreflightError` when refused; nothing has been commanded then."""
     def decided(check: PreflightCheck) -> PreflightCheck:
@@ -987,9 +988,30 @@ def _preflight(setpoints: Setpoints, settings: StreamSettings, link: _Link, wait
         first = tuple(float(c) for c in enu_to_ned(setpoints.position[0]))
         check = decided(PreflightCheck(checked=False, first_setpoint_ned=first, refusal=refusal,
                                        notes=(f"open loop: {why}",)))
+    ramp = _ramp_from(check, setpoints, settings) if check.takeoff and not check.refusal else None
+    if ramp is not None and scene is not None:
+        refusal = _ramp_refusal(ramp, scene)
+        if refusal:
+            check = decided(dataclasses.replace(check, refusal=refusal))
     if check.refusal:
         raise PreflightError(check, link.report(False, wait_s))
-    return _ramp_from(check, setpoints, settings) if check.takeoff else None
+    return ramp
+
+
+def _ramp_refusal(ramp: Setpoints, scene: Any) -> str:
+    """Why the takeoff ramp may not be flown in ``scene``, or ``""``: its horizontal move (after the climb, which
+    is a take-off and not judged) must keep the scene's clearance and stay inside its bounds."""
+    import apf
+
+    level = ramp.position[np.abs(ramp.position[:, 2] - ramp.position[-1, 2]) < 1e-9][:, :scene.dimension]
+    if not apf.inside_bounds(level, scene.bounds_min, scene.bounds_max):
+        return "the --takeoff ramp's horizontal move leaves the scene's bounds: bring the vehicle inside them first"
+    if scene.obstacles and len(level):
+        clearance = apf.path_min_clearance(level, scene.lo, scene.hi)
+        if clearance < scene.clearance - 1e-6:
+            return (f"the --takeoff ramp's horizontal move to the first setpoint comes {clearance:.2f} m from an "
+                    f"obstacle, below the clearance {scene.clearance:g} m: fly the vehicle near the start first")
+    return ""
 
 
 def _ramp_from(check: PreflightCheck, setpoints: Setpoints, settings: StreamSettings) -> Setpoints | None:
@@ -1000,7 +1022,8 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
                      settings: StreamSettings = StreamSettings(),  # noqa: B008
                      vehicle: Any = None, *, clock: Callable[[], float] = time.monotonic,
                      sleep: Callable[[float], None] = time.sleep,
-                     on_preflight: Callable[[PreflightCheck], None] | None = None) -> StreamReport:
+                     on_preflight: Callable[[PreflightCheck], None] | None = None,
+                     scene: Any = None) -> StreamReport:
     """Stream the setpoints to PX4 in real time (the steps of :func:`plan_stream`), starting the trajectory only
     once PX4 has accepted OFFBOARD (and arming).
 
@@ -1065,6 +1088,9 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     on_preflight
         Called with the :class:`PreflightCheck` as soon as it is decided (passed, refused or skipped), e.g. to
         print it.
+    scene : apf.Scene, optional
+        The scene the setpoints were checked in: a ``takeoff`` ramp whose horizontal move would come closer to an
+        obstacle than its clearance, or leave its bounds, is refused before OFFBOARD.
 
     Returns
     -------
@@ -1093,7 +1119,7 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     try:
         if settings.wait_heartbeat_s > 0:
             wait_s = link.wait_autopilot(settings.wait_heartbeat_s)
-        ramp = _preflight(setpoints, settings, link, wait_s, on_preflight)
+        ramp = _preflight(setpoints, settings, link, wait_s, on_preflight, scene)
         events = plan_stream(setpoints, settings, ramp)
         log.info("streaming %d setpoints at %g Hz on %s; the trajectory starts %g s after the last accepted "
                  "command%s", len(setpoints), setpoints.rate_hz, name, _trajectory_t0(settings, ramp)

@@ -564,14 +564,14 @@ def test_stream_refuses_bad_input(short):
 FAST = dict(preroll_s=1.1, start_delay_s=0.1, hold_s=0.1, wait_heartbeat_s=2.0, position_timeout_s=0.4)
 
 
-def _run_peer(setpoints, settings, **peer):
+def _run_peer(setpoints, settings, scene=None, **peer):
     """Stream to a PX4-like peer; (report or the StreamError raised, the peer's messages)."""
     port = free_udp_port()
     rx = Receiver(port, px4=True, **peer)
     rx.start()
     try:
         try:
-            outcome = stream_setpoints(setpoints, f"udpout:127.0.0.1:{port}", settings)
+            outcome = stream_setpoints(setpoints, f"udpout:127.0.0.1:{port}", settings, scene=scene)
         except StreamError as e:
             outcome = e
         time.sleep(0.05)
@@ -727,6 +727,28 @@ def test_takeoff_flies_the_ramp_after_the_acks(pymavlink_defaults):
     np.testing.assert_allclose(traj, enu_to_ned(short.position), atol=1e-5)
     assert report.trajectory_start_s > settings.preroll_s + check.ramp_s + 2 * settings.start_delay_s - 0.01
     assert report.setpoint_rate_hz == pytest.approx(RATE, rel=0.05)
+
+
+def test_takeoff_ramp_through_an_obstacle_is_refused(pymavlink_defaults):
+    """The ramp's horizontal move (at the first setpoint's altitude, after the climb) is judged in the scene: a box
+    between the vehicle and the first setpoint refuses the stream before OFFBOARD."""
+    from pymavlink.dialects.v20 import common as m
+
+    from apf import scene_from_dict
+
+    short = sample_setpoints(rest_to_rest([[0.0, 0.0, 1.0], [0.1, 0.0, 1.0]], [1.0]), RATE)
+    scene = scene_from_dict({"name": "wall", "dimension": 3, "bounds": {"min": [-5, -5, 0], "max": [5, 5, 5]},
+                             "start": [0, 0, 1], "goal": [0.1, 0, 1], "clearance": 0.3,
+                             "obstacles": [{"type": "box", "min": [-1, 1, 0], "max": [1, 2, 2]}]})
+    ground = (3.0, 0.0, 0.0)    # NED: 3 m north of the first setpoint, on the ground, the wall in between
+    settings = StreamSettings(arm=True, takeoff=True, **FAST)
+    report, received = _run_peer(short, settings, scene=scene, position=ground,
+                                 landed_state=m.MAV_LANDED_STATE_ON_GROUND, armed=False)
+    assert isinstance(report, PreflightError) and "ramp's horizontal move" in str(report)
+    assert [msg for _, msg in received if msg.get_type() == "COMMAND_LONG"] == []
+    report, _ = _run_peer(short, settings, scene=None, position=ground, landed_state=m.MAV_LANDED_STATE_ON_GROUND,
+                          armed=False)
+    assert not isinstance(report, Exception), report      # without the scene nothing to judge it by
 
 
 def test_takeoff_without_arm_on_a_disarmed_vehicle_is_refused_by_the_cli(tmp_path, capsys, pymavlink_defaults):
