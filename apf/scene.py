@@ -194,6 +194,9 @@ class Scene:
         if self.clearance < 0:
             raise SceneError(source, "clearance", self.clearance, "must be >= 0 metres")
         put(self, "altitude", _number(self.altitude, source, "altitude"))
+        if d == 2 and not self.altitude > 0:
+            raise SceneError(source, "altitude", self.altitude, "a 2-D scene flies at this height above the ground "
+                             "(z = 0): expected metres > 0, e.g. 1.5")
         put(self, "beta", _positive(self.beta, source, "field.beta"))
         put(self, "gamma", _positive(self.gamma, source, "field.gamma"))
         if self.vehicle is not None and not isinstance(self.vehicle, str | Mapping):

@@ -315,3 +315,12 @@ def test_a_tag_on_a_value_it_cannot_build_is_a_scene_error(tmp_path, text):
     path.write_text(text)
     with pytest.raises(SceneError):
         load_scene(path)
+
+
+@pytest.mark.parametrize("altitude", [-50, 0])
+def test_a_2d_scene_flies_above_the_ground(tmp_path, altitude):
+    """Issue 18: a 2-D scene with altitude -50 planned setpoints underground."""
+    data = load_scene("scenes/paper-2d.yaml").to_dict() | {"altitude": altitude}
+    path = tmp_path / "low.json"
+    path.write_text(json.dumps(data))
+    refused(path, "altitude", "above the ground")
