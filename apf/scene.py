@@ -230,6 +230,10 @@ class Scene:
             if self.obstacles:
                 dist = point_box_distance(p[None, :], self.lo, self.hi)[0]
                 i = int(np.argmin(dist))
+                if dist[i] < 0:
+                    raise SceneError(source, key, p.tolist(),
+                                     f"is inside obstacles[{i}], {-dist[i]:.3g} m from its surface (closer than the "
+                                     f"clearance {self.clearance} m): move it out of the box")
                 if dist[i] < self.clearance:
                     raise SceneError(source, key, p.tolist(),
                                      f"is {dist[i]:.3f} m from obstacles[{i}], closer than the clearance "

@@ -21,7 +21,7 @@ import numpy as np
 from apf import Scene, inside_bounds, path_length, path_min_clearance, scene_from_dict
 from comparisons.suite import Method
 
-__all__ = ["Cell", "run_cell", "peer_available"]
+__all__ = ["Cell", "run_cell", "peer_available", "ompl_seed"]
 
 log = logging.getLogger(__name__)
 
@@ -161,12 +161,27 @@ def _run_optplan(scene: Scene, method: Method) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------------- OMPL
-def _run_ompl(scene: Scene, method: Method) -> dict[str, Any]:
-    """OMPL planner with simplification; validity = exact clearance of the state, fine motion resolution."""
+def ompl_seed(provenance: dict) -> int:
+    """The seed of OMPL's random number generator for a cell: the scene's generator seed plus one (OMPL ignores a
+    seed of 0), 1 for a scene without a seed (a file, a RotorPy world), so that a cell gives the same path on every
+    run."""
+    seed = provenance.get("seed", "")
+    base = seed if isinstance(seed, int) and not isinstance(seed, bool) else 0
+    return base % (2 ** 32 - 1) + 1
+
+
+def _run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
+    """OMPL planner with simplification; validity = exact clearance of the state, fine motion resolution.
+
+    OMPL's random number generator is seeded with ``seed`` (recorded in the row's ``rng_seed``) before the planner
+    is made, so the same cell samples the same states on every run (RRT* still refines for as long as its
+    ``time_s`` lasts, so its path depends on how many iterations fit in that time)."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
 
+    ou.setLogLevel(ou.LOG_NONE)   # re-seeding a process that sampled before is logged as an error, yet it works
+    ou.RNG.setSeed(int(seed))
     ou.setLogLevel(ou.LOG_WARN)   # OMPL logs every query on stderr; the row holds the outcome
 
     d = scene.dimension
@@ -206,7 +221,8 @@ def _run_ompl(scene: Scene, method: Method) -> dict[str, Any]:
     if exact:
         ss.simplifySolution()
     solve = time.perf_counter() - t1
-    row: dict[str, Any] = {"build_time_s": build, "solve_time_s": solve, "method_used": f"ompl-{name}"}
+    row: dict[str, Any] = {"build_time_s": build, "solve_time_s": solve, "method_used": f"ompl-{name}",
+                           "rng_seed": int(seed)}
     if not exact:
         row.update(status=f"no exact solution within {method.get('time_s', 1.0)} s ({solved})", success=False)
         if bool(solved):
@@ -307,4 +323,6 @@ _KINDS = {"optplan": _run_optplan, "ompl": _run_ompl, "trajectory-peer": _run_tr
 def run_cell(cell: Cell) -> dict[str, Any]:
     """Run one cell in this process and return its measured fields (no guard: see :func:`comparisons.runner`)."""
     scene = scene_from_dict(cell.scene, source=f"suite {cell.suite}: {cell.scene_name}")
+    if cell.method.kind == "ompl":
+        return _run_ompl(scene, cell.method, ompl_seed(cell.provenance))
     return _KINDS[cell.method.kind](scene, cell.method)

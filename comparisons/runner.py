@@ -55,8 +55,8 @@ COLUMNS = (
     "status", "success", "error", "build_time_s", "solve_time_s", "time_s", "planner_time_s", "smoother_time_s",
     "minsnap_time_s", "wall_time_s", "iterations", "path_points", "segments", "planner_length_m", "path_length_m",
     "min_clearance_m", "smoothness", "snap_integral", "duration_s", "feasible", "traj_min_clearance_m", "max_speed_mps",
-    "max_accel_mps2", "violations", "flight", "time_budget_s", "path", "trajectory", "scene_def", "cell_hash",
-    "machine",
+    "max_accel_mps2", "violations", "flight", "time_budget_s", "rng_seed", "path", "trajectory", "scene_def",
+    "cell_hash", "machine",
 )
 """The columns of ``results.csv``; ``machine`` is last and never empty, so a half-written row is recognised."""
 

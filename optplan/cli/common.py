@@ -7,12 +7,24 @@ import contextlib
 import ctypes
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 from apf import Scene, load_scene
 from optplan.errors import InputError
 
-__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "stdout_to_stderr"]
+__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "canonical_name", "count_noun",
+           "stdout_to_stderr"]
+
+
+def count_noun(n: int, noun: str) -> str:
+    """``1 obstacle``, ``2 obstacles``, ``0 obstacles``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+def canonical_name(text: str, names: Sequence[str]) -> str:
+    """The name among ``names`` that ``text`` spells in any case (``osqp`` -> ``OSQP``), else ``text`` unchanged
+    (then the caller's check refuses it and lists ``names``)."""
+    return next((n for n in names if n.casefold() == text.casefold()), text)
 
 
 def parse_vector(text: str, option: str) -> list[float]:
@@ -25,8 +37,8 @@ def parse_vector(text: str, option: str) -> list[float]:
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene file (YAML/JSON) or RotorPy world (JSON)")
-    p.add_argument("--start", metavar="X,Y[,Z]", help="start position (required for RotorPy worlds); "
-                   "write --start=-1,2,1 when it begins with a minus sign")
+    p.add_argument("--start", metavar="X,Y[,Z]", help="start position (required for RotorPy worlds), "
+                   "e.g. --start -1,2,1")
     p.add_argument("--goal", metavar="X,Y[,Z]", help="goal position (required for RotorPy worlds)")
     p.add_argument("--clearance", type=float, help="override the clearance, metres (RotorPy worlds: 0.3)")
 

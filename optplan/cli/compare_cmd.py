@@ -1,5 +1,6 @@
-"""``optplan compare SUITE --out DIR``: run a comparison suite (planners x solvers x scenes, peers beside them)
-and write ``results.csv``, ``report.md`` and figures; ``optplan compare --report-only DIR`` rebuilds the report."""
+"""``optplan compare SUITE [--out DIR]``: run a comparison suite (planners x solvers x scenes, peers beside them)
+and write ``results.csv``, ``report.md`` and figures (default folder ``out/compare-<suite name>/``, never the
+committed ``comparisons/results/``); ``optplan compare --report-only DIR`` rebuilds the report."""
 
 from __future__ import annotations
 
@@ -15,8 +16,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run every cell (scene x method) of a suite in worker processes, append each "
                        "result to DIR/results.csv as it finishes, then write DIR/report.md with figures.")
     p.add_argument("suite", nargs="?", help="suite file (YAML), e.g. comparisons/suites/standard.yaml")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: comparisons/results/<suite name>, the name "
-                   "made one safe folder name)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/compare-<suite name>/, the name made "
+                   "one safe folder name; the committed results were written with --out "
+                   "comparisons/results/<suite name>)")
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: CPU count)")
     p.add_argument("--resume", action="store_true", help="keep the finished rows of DIR/results.csv, run the rest")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the cells on a Dask distributed scheduler, "
@@ -45,7 +47,7 @@ def _compare(args: argparse.Namespace) -> int:
     if args.jobs is not None and not 1 <= args.jobs <= MAX_JOBS:
         raise InputError("command line", "--jobs", args.jobs, f"must be from 1 to {MAX_JOBS}")
     suite = load_suite(args.suite)
-    out = Path(args.out) if args.out else Path("comparisons") / "results" / safe_component(suite.name)
+    out = Path(args.out) if args.out else Path("out") / safe_component(f"compare-{suite.name}")  # never the tracked
     print(f"optplan compare: suite {suite.name}: {len(suite.scenes)} scenes x {len(suite.methods)} methods, "
           f"budget {suite.time_budget_s:g} s per cell -> {out}", file=sys.stderr)
     summary = run_suite(suite, out, jobs=args.jobs, resume=args.resume, scheduler=args.scheduler,

@@ -51,7 +51,7 @@ def add_trajectory_arguments(p: argparse.ArgumentParser) -> None:
                    "yaw included), or a trajectory.json to sample")
     p.add_argument("--rate", type=float, default=None, metavar="HZ", help="re-sample the trajectory at this rate, "
                    "Hz (default: a folder's own setpoints; 50 for a trajectory.json)")
-    p.add_argument("--yaw", choices=("velocity", "fixed", "look-at"), default=None,
+    p.add_argument("--yaw", choices=("velocity", "fixed", "look-at"), default=None, type=str.lower,
                    help="re-sample with this yaw mode (default: a folder's own setpoints; velocity for a "
                    "trajectory.json: the direction of travel ahead)")
     p.add_argument("--look-at", metavar="X,Y[,Z]", help="target for --yaw look-at, m ENU")
@@ -136,12 +136,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Sample a trajectory into setpoints, check them against the vehicle limits and "
                        "write one file (completely or not at all).")
     add_trajectory_arguments(p)
-    p.add_argument("--format", choices=FORMATS, help="output format (default: from the --out suffix: .csv .json "
-                   ".tlog .plan .waypoints/.txt)")
+    p.add_argument("--format", choices=FORMATS, type=str.lower,
+                   help="output format (default: from the --out suffix: .csv .json .tlog .plan .waypoints/.txt)")
     p.add_argument("--out", required=True, metavar="FILE", help="output file")
     p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (WGS84: latitude, "
                    "longitude in degrees, altitude in m) for plan and wpl; default: the scene's origin")
-    p.add_argument("--end", choices=MISSION_ENDS, default="rtl", help="last mission item (plan, wpl): rtl returns "
+    p.add_argument("--end", choices=MISSION_ENDS, default="rtl", type=str.lower,
+                   help="last mission item (plan, wpl): rtl returns "
                    "to launch (default), land lands at the last waypoint, none holds there")
     p.set_defaults(func=_export)
 

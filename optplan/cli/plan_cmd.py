@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from optplan.cli.common import add_scene_arguments, scene_from_args, stdout_to_stderr
+from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args, stdout_to_stderr
 from optplan.cli.fly_cmd import add_flight_arguments, flight_settings
 
 __all__ = ["register"]
@@ -18,20 +18,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a flight-ready trajectory: planner, smoother, minimum snap, setpoints")
     add_scene_arguments(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<scene name>/)")
-    p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"),
-                   help="path planner (default auto: safe zone, then moving points, then a grid search)")
+    p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
+                   help="path planner, any case (default auto: safe zone, then moving points, then a grid search)")
     p.add_argument("--no-smooth", action="store_true", help="skip the smoothing NLP")
     p.add_argument("--smoother-solver", default=None, metavar="NAME",
-                   help="NLP solver of the smoother (default ipopt; `optplan solvers` lists them)")
+                   help="NLP solver of the smoother, any case (default ipopt; `optplan solvers` lists them)")
     p.add_argument("--points", type=int, default=None, metavar="N", help="points of the smoothed path (default 100)")
     p.add_argument("--no-minsnap", action="store_true", help="skip minimum snap (then no setpoints are written)")
     p.add_argument("--qp-solver", default=None, metavar="NAME",
-                   help="QP solver of minimum snap (default ACTIVE-SET; `optplan solvers` lists them)")
+                   help="QP solver of minimum snap, any case (default ACTIVE-SET; `optplan solvers` lists them)")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
                    "(default: the scene's, else px4-default)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
-    p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"),
+    p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"), type=str.lower,
                    help="yaw mode (default velocity: the direction of travel 1 m ahead along the path)")
     p.add_argument("--look-at", metavar="X,Y,Z", help="target of --yaw look-at (e.g. a point of the outcrop)")
     p.add_argument("--fixed-yaw", type=float, default=None, metavar="DEG",
@@ -71,7 +71,7 @@ def _plan(args: argparse.Namespace) -> int:
                             smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw,
                             fly=args.fly, flight=flight_settings(args) if args.fly else None)
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)    # a name is never a path
-    print(f"optplan plan: {scene.name} ({scene.dimension}-D, {len(scene.obstacles)} obstacles) ...",
+    print(f"optplan plan: {scene.name} ({scene.dimension}-D, {count_noun(len(scene.obstacles), 'obstacle')}) ...",
           file=sys.stderr)
     with folder_lock(out), stdout_to_stderr():  # one writer; stdout carries only --json's summary
         result = plan(scene, settings, vehicle=args.vehicle)
@@ -81,10 +81,10 @@ def _plan(args: argparse.Namespace) -> int:
         print(json.dumps(json.loads((out / "summary.json").read_text()), indent=2))
     t = summary["timings_s"]
     stages = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in t.items())
-    line = f"{'ok' if result.success else 'FAILED'}: {summary['status']}"
+    line = summary["status"] if result.success else f"FAILED: {summary['status']}"   # "ok", "ok: path only ..."
     if not result.success and summary.get("reason") and summary["reason"] != summary["status"]:
         line += f" ({summary['reason']})"
-    print(f"optplan plan: {line}; {stages}", file=sys.stderr)
+    print(f"optplan plan: {line}; {_planner_words(result.planner)}; times {stages}", file=sys.stderr)
     if "trajectory" in summary and summary["trajectory"].get("duration_s"):
         tr = summary["trajectory"]
         clear = tr["min_clearance_m"]
@@ -99,10 +99,21 @@ def _plan(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
+def _planner_words(planner) -> str:
+    """Which planner made the path: ``planner sz``, or for ``auto`` the method it chose and why the methods tried
+    before it were passed over (``planner auto -> search (sz: stuck in a local minimum: ...; mip: ...)``)."""
+    if planner.planner != "auto":
+        return f"planner {planner.method}"
+    attempts = planner.extras.get("attempts", [])
+    passed_over = [f"{a['method']}: {a['status']}" for a in attempts[:-1]]
+    return f"planner auto -> {planner.method}" + (f" ({'; '.join(passed_over)})" if passed_over else "")
+
+
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options at the door, before any stage runs."""
     import importlib.util
 
+    from optplan.cli.common import canonical_name
     from optplan.errors import InputError
     from optplan.minsnap import available_qp_solvers
     from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
@@ -113,10 +124,14 @@ def _check_options(args: argparse.Namespace) -> None:
                          f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
     if args.points is not None and args.points < 3:
         raise InputError("command line", "--points", args.points, "must be at least 3")
+    if args.smoother_solver:
+        args.smoother_solver = canonical_name(args.smoother_solver, available_solvers())
     if args.smoother_solver and args.smoother_solver not in available_solvers():
         raise InputError("command line", "--smoother-solver", args.smoother_solver,
                          f"not available here: choose one of {', '.join(available_solvers())}")
     qp = available_qp_solvers()
+    if args.qp_solver:
+        args.qp_solver = canonical_name(args.qp_solver, qp)
     if args.qp_solver and args.qp_solver not in qp:
         raise InputError("command line", "--qp-solver", args.qp_solver,
                          f"not available here: choose one of {', '.join(qp)}")

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from apf import SafeZone, Scene, point_box_distance
-from optplan.cli.common import add_scene_arguments, scene_from_args
+from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args
 
 __all__ = ["register"]
 
@@ -48,7 +48,8 @@ def _check(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
-        print(f"{scene.source}: ok: scene '{scene.name}', {scene.dimension}-D, {summary['obstacles']} obstacles, "
+        print(f"{scene.source}: ok: scene '{scene.name}', {scene.dimension}-D, "
+              f"{count_noun(summary['obstacles'], 'obstacle')}, "
               f"clearance {scene.clearance} m, start→goal {summary['straight_line_m']:.2f} m, "
               f"u_safe {summary['u_safe']:.4f} (safe zone begins up to {summary['face_excess_m']:.2f} m beyond "
               f"the clearance at faces)")

@@ -54,8 +54,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "instance sends; it listens on 14580, so udpout:127.0.0.1:14580 also reaches it)")
     p.add_argument("--arm", action="store_true", help="arm the vehicle once PX4 has accepted OFFBOARD (never "
                    "after a refused or unanswered OFFBOARD request)")
-    p.add_argument("--dry-run", action="store_true", help="print every message with its time (times after a "
-                   "COMMAND_ACK wait come later by the wait); send nothing, wait for no heartbeat")
+    p.add_argument("--dry-run", action="store_true", help="print the schedule and send nothing, wait for no "
+                   "heartbeat: the commands and their COMMAND_ACK waits, the first and last setpoints and how many "
+                   "messages go between them (times after a COMMAND_ACK wait come later by the wait)")
+    p.add_argument("--all-messages", action="store_true", help="with --dry-run: print every message with its time, "
+                   "each setpoint and heartbeat included (hundreds of lines)")
     p.add_argument("--wait-heartbeat", type=float, default=10.0, metavar="S",
                    help="seconds to wait for the autopilot's HEARTBEAT before streaming; error when none comes "
                    "(default 10; 0: do not wait)")
@@ -85,6 +88,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _stream(args: argparse.Namespace) -> int:
+    if args.all_messages and not args.dry_run:
+        raise InputError("command line", "--all-messages", True, "only used with --dry-run")
     for option in ("ack_timeout", "max_start_distance", "position_timeout", "takeoff_speed"):
         if not math.isfinite(getattr(args, option)):
             raise InputError("command line", "--" + option.replace("_", "-"), getattr(args, option),
@@ -113,10 +118,7 @@ def _stream(args: argparse.Namespace) -> int:
               + ("; then plan the takeoff ramp from the vehicle's position (flown after the ACKs, not listed "
                  "below)" if args.takeoff else ""))
         events = plan_stream(setpoints, settings)
-        for ev in events:
-            when = f"{ev.time_s:9.3f} s{' + waits' if ev.waits else '        '}"
-            what = ev.note if ev.message is None else ev.message
-            print(f"{when}  {ev.kind:9s} {what}")
+        _print_schedule(events, every=args.all_messages)
         n = sum(ev.message is not None for ev in events)
         print(f"dry run: {n} messages over {events[-1].time_s:.2f} s plus the COMMAND_ACK waits to {args.connect} "
               "(nothing sent). The trajectory starts only after the COMMAND_ACKs: times marked '+ waits' come later "
@@ -142,6 +144,36 @@ def _stream(args: argparse.Namespace) -> int:
         print("warning: OPEN LOOP: no autopilot heard before the OFFBOARD request, so no COMMAND_ACK was awaited; "
               "the commands and the trajectory followed the fixed schedule")
     return 130 if report.interrupted else 0
+
+
+def _print_schedule(events: list, every: bool) -> None:
+    """Print a dry run's events, one a line. Unless ``every``, a run of routine setpoints and heartbeats is one
+    line saying how many there are: the lines kept are the commands and their waits, the first heartbeat, the first
+    and last setpoints, and the first setpoint of the takeoff ramp and of the trajectory."""
+    setpoints = [k for k, ev in enumerate(events) if ev.kind == "setpoint"]
+    heartbeats = [k for k, ev in enumerate(events) if ev.kind == "heartbeat"]
+    marks = set(setpoints[:1] + setpoints[-1:] + heartbeats[:1])
+    skipped: list = []
+
+    def flush() -> None:
+        if skipped:
+            kinds = [ev.kind for ev in skipped]
+            counts = " and ".join(f"{kinds.count(k)} {k}{'s' if kinds.count(k) != 1 else ''}"
+                                  for k in ("setpoint", "heartbeat") if kinds.count(k))
+            print(f"{'...':>11s}{'':8s}  {counts} from {skipped[0].time_s:.3f} s to {skipped[-1].time_s:.3f} s "
+                  "(--all-messages lists them)")
+            skipped.clear()
+
+    for k, ev in enumerate(events):
+        routine = ev.kind in ("setpoint", "heartbeat") and k not in marks and ev.sample != 0 and ev.ramp != 0
+        if routine and not every:
+            skipped.append(ev)
+            continue
+        flush()
+        when = f"{ev.time_s:9.3f} s{' + waits' if ev.waits else '        '}"
+        what = ev.note if ev.message is None else ev.message
+        print(f"{when}  {ev.kind:9s} {what}")
+    flush()
 
 
 def _xyz(v) -> str:

@@ -70,3 +70,16 @@ def test_cli_runs_a_suite_and_rebuilds_the_report(tmp_path):
     (out / "report.md").unlink()
     assert main(["compare", "--report-only", str(out)]) == 0
     assert (out / "report.md").read_text() == text
+
+
+def test_ompl_cell_is_seeded_and_gives_the_same_path_twice():
+    pytest.importorskip("ompl")
+    from comparisons.cells import ompl_seed
+
+    method = Method("ompl", "ompl RRTConnect", (("planner", "RRTConnect"), ("time_s", 0.5)))
+    cell = Cell("paper-2d|ompl RRTConnect", "t", "paper-2d", load_scene(SCENES / "paper-2d.yaml").to_dict(),
+                {"family": "window", "seed": 7}, method, 0, 0, 60.0)
+    first, second = run_cell(cell), run_cell(cell)
+    assert first["rng_seed"] == second["rng_seed"] == ompl_seed(cell.provenance) == 8
+    assert first["path_length_m"] == second["path_length_m"] and first["path"] == second["path"]
+    assert ompl_seed({}) == ompl_seed({"family": "file", "seed": ""}) == 1

@@ -236,8 +236,8 @@ def test_a_worker_exits_when_its_parent_is_sigkilled(how):
 
 
 # ---------------------------------------------------------------------------------------------------- names
-@pytest.mark.parametrize("name, folder", [("../..", "-.."), ("..", "unnamed"), ("/dir", "-dir"),
-                                          ("a/../../b", "a-..-..-b")])
+@pytest.mark.parametrize("name, folder", [("../..", "compare-..-.."), ("..", "compare-.."), ("/dir", "compare--dir"),
+                                          ("a/../../b", "compare-a-..-..-b")])
 def test_a_suite_name_cannot_escape_the_results_folder(tmp_path, monkeypatch, capsys, name, folder):
     work = tmp_path / "work"
     work.mkdir()
@@ -245,11 +245,11 @@ def test_a_suite_name_cannot_escape_the_results_folder(tmp_path, monkeypatch, ca
                    + STRAIGHT)
     monkeypatch.chdir(work)
     assert main(["compare", str(suite), "--jobs", "1", "--no-progress"]) == 0
-    results = work / "comparisons" / "results"
+    results = work / "out"          # by default never the tracked comparisons/results/
     assert [p.name for p in results.iterdir()] == [folder]
     assert (results / folder / "results.csv").exists() and (results / folder / "report.md").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["suite.yaml", "work"]
-    assert sorted(p.name for p in work.iterdir()) == ["comparisons"]
+    assert sorted(p.name for p in work.iterdir()) == ["out"]
     assert not Path("/dir").exists() or name != "/dir"
     assert f"suite `{name}`" in (results / folder / "report.md").read_text()   # the name itself stays data
 

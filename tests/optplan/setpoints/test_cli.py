@@ -181,6 +181,24 @@ def test_stream_dry_run(plan_dir, capsys):
     assert "+ waits" not in lines[mode]
 
 
+def test_stream_dry_run_is_a_summary_unless_all_messages(plan_dir, capsys):
+    assert main(["stream", str(plan_dir), "--dry-run", "--arm"]) == 0
+    summary = capsys.readouterr().out.splitlines()
+    assert main(["stream", str(plan_dir), "--dry-run", "--arm", "--all-messages"]) == 0
+    every = capsys.readouterr().out.splitlines()
+    setpoints = [line for line in every if "SET_POSITION_TARGET_LOCAL_NED" in line]
+    assert len(setpoints) > 100 and len(summary) < 25
+    shown = [line for line in summary if "SET_POSITION_TARGET_LOCAL_NED" in line]
+    assert shown[0] == setpoints[0] and shown[-1] == setpoints[-1]     # the first and last setpoints
+    counted = sum(int(line.split()[1]) for line in summary if line.lstrip().startswith("...") and "setpoint" in line)
+    assert counted + len(shown) == len(setpoints)                       # every setpoint shown or counted
+    for kind in ("set_mode", "arm", "wait_ack"):                        # the handshake, all of it
+        assert [line for line in summary if f" {kind} " in line] == [line for line in every if f" {kind} " in line]
+    assert "--all-messages lists them" in "\n".join(summary) and summary[-1] == every[-1]
+    assert main(["stream", str(plan_dir), "--all-messages"]) == 2
+    assert "--all-messages = True: only used with --dry-run" in capsys.readouterr().err
+
+
 def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # noqa: F811
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()

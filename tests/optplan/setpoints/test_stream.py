@@ -814,6 +814,7 @@ def test_cli_dry_run_says_what_would_be_checked(tmp_path, capsys):
                  "--arm"]) == 0
     out = capsys.readouterr().out
     assert "plan the takeoff ramp from the vehicle's position" in out and "vehicle must be on the ground or in" in out
+    assert "(--all-messages lists them)" in out      # a summary: the routine setpoints are counted, not listed
 
 
 def test_preflight_settings_are_validated():
