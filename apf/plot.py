@@ -1,18 +1,47 @@
-"""Pictures of a scene: the 2-D field as a heat map with the safe-zone boundary, 3-D boxes with paths.
+"""Pictures of a scene: the field as a heat map with the safe zone and the clearance band, and views of 3-D scenes.
+
+Three kinds of picture, all with equal scales on their axes:
+
+- :func:`plot_scene`: a 2-D scene with its field, or the perspective view of a 3-D scene (translucent boxes);
+- :func:`plot_view`: a 3-D scene projected on a plane (top view x-y, side views x-z and y-z), no field;
+- :func:`plot_slice`: a 3-D scene cut by a plane ``x``, ``y`` or ``z`` = value, with the field on that plane.
+
+Two contours are drawn where the field is, and they are not the same thing. The *safe zone* ``U <= u_safe`` is
+where the planners keep; it begins up to ``SafeZone.face_excess()`` beyond the clearance, so a smoothed path or a
+minimum-snap curve may cross it. The *clearance band* is what is judged: every box grown by the scene's clearance
+(the Minkowski sum of the box and a ball of that radius, a rounded rectangle in a plane), drawn as an outline.
 
 Headless-safe: nothing here picks a GUI backend; the CLI selects ``Agg``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from apf.clearance import SafeZone
 from apf.scene import Scene
 
-__all__ = ["plot_scene"]
+__all__ = ["plot_scene", "plot_slice", "plot_view", "rounded_rectangle", "side_plane", "AXIS_NAMES"]
+
+AXIS_NAMES = ("x", "y", "z")
+_AXIS_LABELS = ("x east (m)", "y north (m)", "z up (m)")
+_BAND_COLOR = "#ff2bd6"   # magenta: seen on the heat map and on white
+_BOX_COLOR = "0.45"
+
+
+def _plane_corners(scene: Scene, axis: str, value: float) -> list[tuple[float, float, float]]:
+    k = AXIS_NAMES.index(axis)
+    i, j = (a for a in range(3) if a != k)
+    out = []
+    for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
+        p = np.empty(3)
+        p[k] = value
+        p[i] = (scene.bounds_min, scene.bounds_max)[a][i]
+        p[j] = (scene.bounds_min, scene.bounds_max)[b][j]
+        out.append(tuple(p))
+    return out
 
 
 def _box_faces(lo: np.ndarray, hi: np.ndarray) -> list[list[tuple[float, float, float]]]:
@@ -24,9 +53,108 @@ def _box_faces(lo: np.ndarray, hi: np.ndarray) -> list[list[tuple[float, float, 
     return [[c[i] for i in face] for face in idx]
 
 
+def side_plane(start: np.ndarray, goal: np.ndarray) -> str:
+    """The side view that shows a start-to-goal move best: ``"xz"`` when it runs more east than north, else ``"yz"``."""
+    d = np.abs(np.asarray(goal, dtype=float) - np.asarray(start, dtype=float))
+    return "xz" if d[0] >= d[1] else "yz"
+
+
+def rounded_rectangle(lo: np.ndarray, hi: np.ndarray, radius: float, per_corner: int = 16) -> np.ndarray:
+    """Outline of the rectangle ``[lo, hi]`` grown by a disc of ``radius`` (their Minkowski sum), closed, ``(n, 2)``.
+
+    The corner arcs are sampled with ``per_corner`` segments (their points lie on the exact arc).
+    """
+    (x0, y0), (x1, y1) = lo, hi
+    if radius <= 0:
+        return np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], dtype=float)
+    out = []
+    for (cx, cy), a0 in (((x1, y0), -np.pi / 2), ((x1, y1), 0.0), ((x0, y1), np.pi / 2), ((x0, y0), np.pi)):
+        a = np.linspace(a0, a0 + np.pi / 2, per_corner + 1)
+        out.append(np.column_stack([cx + radius * np.cos(a), cy + radius * np.sin(a)]))
+    out.append(out[0][:1])
+    return np.vstack(out)
+
+
+def _band_label(scene: Scene) -> str:
+    return f"clearance band: boxes grown by {scene.clearance:g} m (what is judged)"
+
+
+def _safe_zone_label(sz: SafeZone) -> str:
+    return f"safe-zone boundary U = {sz.u_safe:.3f} (where the planners keep; beyond the band)"
+
+
+def _draw_band(ax, lo2: np.ndarray, hi2: np.ndarray, radius: float, label: str | None) -> None:
+    ring = rounded_rectangle(lo2, hi2, radius)
+    ax.plot(ring[:, 0], ring[:, 1], color=_BAND_COLOR, lw=1.2, zorder=4, label=label, gid="clearance-band")
+
+
+def _draw_paths_and_ends(ax, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
+    i, j = axes
+    for label, path in paths.items():
+        path = np.asarray(path)
+        ax.plot(path[:, i], path[:, j], "-", lw=1.6, label=label, zorder=5)
+    ax.plot(scene.start[i], scene.start[j], "o", color="limegreen", mec="k", ms=8, label="start", zorder=10)
+    ax.plot(scene.goal[i], scene.goal[j], "*", color="red", mec="k", ms=13, label="goal", zorder=10)
+
+
+def _frame(ax, scene: Scene, axes: tuple[int, int]) -> None:
+    i, j = axes
+    ax.set_xlim(scene.bounds_min[i], scene.bounds_max[i])
+    ax.set_ylim(scene.bounds_min[j], scene.bounds_max[j])
+    ax.set_aspect("equal")
+    ax.set_xlabel(_AXIS_LABELS[i])
+    ax.set_ylabel(_AXIS_LABELS[j])
+
+
+def _heat_map(ax, scene: Scene, sz: SafeZone, axes: tuple[int, int], fixed: tuple[int, float] | None,
+              resolution: int) -> None:
+    """The field over the plane spanned by ``axes`` (the other coordinate ``fixed`` in 3-D), its colourbar as
+    tall as the axes, and the safe-zone boundary."""
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.axes_grid1 import make_axes_locatable
+
+    i, j = axes
+    span = scene.bounds_max - scene.bounds_min
+    n_i = max(int(resolution * min(1.0, span[i] / max(span[i], span[j]))), 2)
+    n_j = max(int(resolution * min(1.0, span[j] / max(span[i], span[j]))), 2)
+    xs = np.linspace(scene.bounds_min[i], scene.bounds_max[i], n_i)
+    ys = np.linspace(scene.bounds_min[j], scene.bounds_max[j], n_j)
+    X, Y = np.meshgrid(xs, ys)
+    P = np.zeros((X.size, scene.dimension))
+    P[:, i], P[:, j] = X.ravel(), Y.ravel()
+    if fixed is not None:
+        P[:, fixed[0]] = fixed[1]
+    U = sz.field.values(P).reshape(X.shape)
+    im = ax.pcolormesh(X, Y, U, shading="auto", cmap="viridis", zorder=0)
+    cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.08)
+    plt.colorbar(im, cax=cax, label="U (field of the boxes grown by the clearance)")
+    if U.min() < sz.u_safe < U.max():
+        ax.contour(X, Y, U, levels=[sz.u_safe], colors="w", linewidths=1.2, linestyles="--", zorder=2)
+    from matplotlib.patheffects import withStroke
+
+    ax.plot([], [], "w--", lw=1.2, label=_safe_zone_label(sz), path_effects=[withStroke(linewidth=2.6, foreground="k")])
+
+
+def _legend(ax, below: bool = False) -> None:
+    """The legend, in the axes (3-D) or below them, where it hides nothing (2-D pictures)."""
+    if below:   # under the tick labels and the axis label, whatever the height of the axes
+        from matplotlib.transforms import offset_copy
+
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, fontsize=7, frameon=False,
+                  bbox_transform=offset_copy(ax.transAxes, ax.figure, y=-30, units="points"))
+    else:
+        ax.legend(loc="best", fontsize=7, framealpha=0.85)
+
+
 def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=None, *,
-               safe_zone: SafeZone | None = None, field: bool = True, resolution: int = 200):
+               safe_zone: SafeZone | None = None, field: bool = True, resolution: int = 200,
+               planes: Sequence[tuple[str, float]] = ()):
     """Draw a scene and optional paths; returns the matplotlib axes.
+
+    A 2-D scene is drawn from above with equal scales: the field as a heat map with the safe-zone boundary, the
+    clearance band and the boxes. A 3-D scene is drawn in perspective with translucent boxes; start and goal are
+    drawn over everything (use :func:`plot_view` for projections with equal scales, :func:`plot_slice` for the
+    field).
 
     Parameters
     ----------
@@ -38,9 +166,11 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=N
     safe_zone : SafeZone, optional
         Whose field and ``u_safe`` boundary are drawn (default: the scene's own).
     field : bool
-        2-D only: draw the field as a heat map with the safe-zone boundary.
+        2-D only: draw the field as a heat map with the safe-zone boundary (the clearance band is always drawn).
     resolution : int
         Heat-map samples along the longer axis.
+    planes : sequence of (axis, value)
+        3-D only: planes to show, translucent (the slices drawn by :func:`plot_slice`).
     """
     import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
@@ -48,55 +178,134 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=N
     paths = dict(paths or {})
     if scene.dimension == 2:
         if ax is None:
-            _, ax = plt.subplots(figsize=(7, 6))
+            _, ax = plt.subplots(figsize=(7.5, 6))
         if field:
-            sz = safe_zone or SafeZone.from_scene(scene)
-            span = scene.bounds_max - scene.bounds_min
-            nx = resolution
-            ny = max(int(resolution * span[1] / span[0]), 2)
-            xs = np.linspace(scene.bounds_min[0], scene.bounds_max[0], nx)
-            ys = np.linspace(scene.bounds_min[1], scene.bounds_max[1], ny)
-            X, Y = np.meshgrid(xs, ys)
-            U = sz.field.values(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
-            im = ax.pcolormesh(X, Y, U, shading="auto", cmap="viridis")
-            plt.colorbar(im, ax=ax, label="U (field, grown by the clearance)")
-            ax.contour(X, Y, U, levels=[sz.u_safe], colors="w", linewidths=1.2, linestyles="--")
-            ax.plot([], [], "w--", label=f"safe-zone boundary U = {sz.u_safe:.3f}")
-        for b in scene.obstacles:
-            ax.add_patch(Rectangle(tuple(b.lo), *(b.hi - b.lo), facecolor="0.35", edgecolor="k", alpha=0.9))
-        for label, path in paths.items():
-            path = np.asarray(path)
-            ax.plot(path[:, 0], path[:, 1], "-", lw=1.6, label=label)
-        ax.plot(*scene.start, "go", ms=8, label="start")
-        ax.plot(*scene.goal, "r*", ms=12, label="goal")
-        ax.set_xlim(scene.bounds_min[0], scene.bounds_max[0])
-        ax.set_ylim(scene.bounds_min[1], scene.bounds_max[1])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x east (m)")
-        ax.set_ylabel("y north (m)")
+            _heat_map(ax, scene, safe_zone or SafeZone.from_scene(scene), (0, 1), None, resolution)
+        for k, b in enumerate(scene.obstacles):
+            _draw_band(ax, b.lo, b.hi, scene.clearance, _band_label(scene) if k == 0 else None)
+            ax.add_patch(Rectangle(tuple(b.lo), *(b.hi - b.lo), facecolor=_BOX_COLOR, edgecolor="k", alpha=0.9,
+                                   zorder=3))
+        _draw_paths_and_ends(ax, scene, paths, (0, 1))
+        _frame(ax, scene, (0, 1))
     else:
         from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
         if ax is None:
             fig = plt.figure(figsize=(8, 7))
             ax = fig.add_subplot(projection="3d")
+        ax.computed_zorder = False      # draw in call order: boxes, then paths, then start and goal on top
         for b in scene.obstacles:
             lo = np.maximum(b.lo, scene.bounds_min)
             hi = np.minimum(b.hi, scene.bounds_max)
-            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor="0.5", edgecolor="k",
-                                                 alpha=0.35, linewidths=0.4))
+            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=_BOX_COLOR, edgecolor="0.2",
+                                                 alpha=0.12, linewidths=0.4, zorder=1))
+        for k, (axis, value) in enumerate(planes):
+            ax.add_collection3d(Poly3DCollection([_plane_corners(scene, axis, value)], facecolor="tab:cyan",
+                                                 edgecolor="tab:cyan", alpha=0.2, zorder=2,
+                                                 label="slice" if k == 0 else None))
         for label, path in paths.items():
             path = np.asarray(path)
-            ax.plot(path[:, 0], path[:, 1], path[:, 2], "-", lw=1.6, label=label)
-        ax.scatter(*scene.start, color="g", s=40, label="start")
-        ax.scatter(*scene.goal, color="r", marker="*", s=80, label="goal")
+            ax.plot(path[:, 0], path[:, 1], path[:, 2], "-", lw=1.6, label=label, zorder=5)
+        ax.scatter(*scene.start, color="limegreen", edgecolors="k", s=50, label="start", depthshade=False, zorder=10)
+        ax.scatter(*scene.goal, color="red", edgecolors="k", marker="*", s=110, label="goal", depthshade=False,
+                   zorder=10)
         ax.set_xlim(scene.bounds_min[0], scene.bounds_max[0])
         ax.set_ylim(scene.bounds_min[1], scene.bounds_max[1])
         ax.set_zlim(scene.bounds_min[2], scene.bounds_max[2])
         ax.set_box_aspect(tuple(scene.bounds_max - scene.bounds_min))
-        ax.set_xlabel("x east (m)")
-        ax.set_ylabel("y north (m)")
-        ax.set_zlabel("z up (m)")
-    ax.set_title(f"{scene.name}  (clearance {scene.clearance} m)")
-    ax.legend(loc="best", fontsize=8)
+        for k, set_label in enumerate((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
+            set_label(_AXIS_LABELS[k])
+    ax.set_title(f"{scene.name}  (clearance {scene.clearance:g} m)")
+    _legend(ax, below=scene.dimension == 2)
+    return ax
+
+
+def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=None, *,
+              plane: str = "xy", legend: bool = True):
+    """Draw a 3-D scene projected on a coordinate plane, with equal scales; returns the axes.
+
+    The boxes are translucent (overlaps look darker), the clearance band is the projection of every box grown by
+    the clearance (a rounded rectangle: the projection of a Minkowski sum is the sum of the projections), and start
+    and goal are drawn over everything. A projection has no field.
+
+    Parameters
+    ----------
+    scene : Scene
+        A 3-D scene.
+    paths : mapping of label to array (n, 3), optional
+    ax : matplotlib axes, optional
+        A 2-D axes (a new figure otherwise).
+    plane : str
+        ``"xy"`` (top view), ``"xz"`` (side view looking north) or ``"yz"`` (side view looking east).
+    legend : bool
+        Draw a legend.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    axes = tuple(AXIS_NAMES.index(c) for c in plane)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 6))
+    for k, b in enumerate(scene.obstacles):
+        lo, hi = b.lo[list(axes)], b.hi[list(axes)]
+        _draw_band(ax, lo, hi, scene.clearance, _band_label(scene) if k == 0 else None)
+        ax.add_patch(Rectangle(tuple(lo), *(hi - lo), facecolor=_BOX_COLOR, edgecolor="0.2", alpha=0.3, lw=0.6,
+                               zorder=3, label="boxes (translucent)" if k == 0 else None))
+    _draw_paths_and_ends(ax, scene, dict(paths or {}), axes)
+    _frame(ax, scene, axes)
+    name = {"xy": "top view", "xz": "side view, looking north", "yz": "side view, looking east"}.get(plane, plane)
+    ax.set_title(f"{name} ({plane[0]}-{plane[1]})", fontsize=9)
+    if legend:
+        _legend(ax, below=True)
+    return ax
+
+
+def plot_slice(scene: Scene, axis: str, value: float, paths: Mapping[str, np.ndarray] | None = None, ax=None, *,
+               safe_zone: SafeZone | None = None, resolution: int = 200):
+    """Draw a 3-D scene cut by the plane ``axis = value``: the field on it, the safe-zone boundary, the clearance
+    band's section and the boxes' sections; returns the axes.
+
+    The band's section is exact: where the plane is ``dz`` away from a box (along ``axis``), the box grown by a ball
+    of radius ``c`` cuts it in the box's footprint grown by a disc of radius ``sqrt(c**2 - dz**2)``.
+
+    Parameters
+    ----------
+    scene : Scene
+        A 3-D scene.
+    axis : str
+        ``"x"``, ``"y"`` or ``"z"``.
+    value : float
+        Where the plane cuts, metres.
+    paths : mapping of label to array (n, 3), optional
+        Drawn projected on the plane.
+    ax : matplotlib axes, optional
+    safe_zone : SafeZone, optional
+        Default: the scene's own.
+    resolution : int
+        Heat-map samples along the longer axis.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    k = AXIS_NAMES.index(axis)
+    axes = tuple(a for a in range(3) if a != k)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7.5, 6))
+    _heat_map(ax, scene, safe_zone or SafeZone.from_scene(scene), axes, (k, float(value)), resolution)
+    c = scene.clearance
+    first_band = first_box = True
+    for b in scene.obstacles:
+        dz = max(b.lo[k] - value, value - b.hi[k], 0.0)
+        lo, hi = b.lo[list(axes)], b.hi[list(axes)]
+        if dz < c:
+            _draw_band(ax, lo, hi, float(np.sqrt(c * c - dz * dz)), _band_label(scene) if first_band else None)
+            first_band = False
+        if dz == 0.0:
+            ax.add_patch(Rectangle(tuple(lo), *(hi - lo), facecolor=_BOX_COLOR, edgecolor="k", alpha=0.9, zorder=3,
+                                   label="boxes cut by the plane" if first_box else None))
+            first_box = False
+    _draw_paths_and_ends(ax, scene, dict(paths or {}), axes)
+    _frame(ax, scene, axes)
+    ax.set_title(f"{scene.name}: slice {axis} = {value:g} m (clearance {c:g} m)", fontsize=10)
+    _legend(ax, below=True)
     return ax

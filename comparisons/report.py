@@ -28,7 +28,16 @@ PAPER_MATLAB_S = {"sz": 0.82, "mip": 2.17}
 
 TIME_SHIFT_S = 0.01
 LENGTH_SHIFT_M = 1.0
-_FIG_DPI = 72
+_FIG_DPI = 150
+_FIG_MIN_WIDTH_IN = 8.5
+"""Every figure is at least this wide (inches): 1275 px at ``_FIG_DPI``."""
+MIN_SIZES = 4
+"""A scaling panel is drawn when the successful cells have at least this many distinct sizes; a note otherwise."""
+_SCALING = (   # x key, y key, x label, y label, one curve per ...
+    ("points", "smoother_time_s", "smoothed points N", "smoother time, s", "scene"),
+    ("obstacles", "time_s", "boxes in the scene", "cell time, s (what is timed differs by kind)", "method"),
+    ("segments", "minsnap_time_s", "minimum-snap segments", "minimum-snap time, s", "method"),
+)
 
 
 def shifted_geometric_mean(values: Sequence[float], shift: float) -> float:
@@ -143,7 +152,8 @@ def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: P
         chunk = scenes[k: k + per_sheet]
         cols = min(4, len(chunk))
         nrow = math.ceil(len(chunk) / cols)
-        fig, axes = plt.subplots(nrow, cols, figsize=(3.0 * cols, 2.9 * nrow + 0.6), squeeze=False)
+        width = max(3.2 * cols, _FIG_MIN_WIDTH_IN)
+        fig, axes = plt.subplots(nrow, cols, figsize=(width, width / cols * 0.95 * nrow + 0.7), squeeze=False)
         for ax, name in zip(axes.flat, chunk, strict=False):
             d = _scene_def(rows, name)
             if d is not None:
@@ -166,7 +176,7 @@ def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: P
                  for m in ms]
         solve = [shifted_geometric_mean([_f(r, "solve_time_s") for r in ran if r["method"] == m], TIME_SHIFT_S)
                  for m in ms]
-        fig, ax = plt.subplots(figsize=(7, 0.35 * len(ms) + 1.2))
+        fig, ax = plt.subplots(figsize=(_FIG_MIN_WIDTH_IN, 0.4 * len(ms) + 1.4))
         y = np.arange(len(ms))
         b = np.nan_to_num(build)
         s = np.nan_to_num(solve)
@@ -181,42 +191,69 @@ def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: P
         plt.close(fig)
         out["times"].append("times.png")
 
-    # scaling: time against smoothed points, and minimum-snap time against segments (log-log)
-    opt = [r for r in ran if r["kind"] == "optplan" and _ok(r)]
-    curves = []
-    pts = sorted({int(r["points"]) for r in opt if r.get("points") not in ("", "0")})
-    if len(pts) > 1:
-        curves.append(("points", "smoother_time_s", "smoothed points N", "smoother time, s"))
-    if len({r.get("segments") for r in ran if r.get("segments")}) > 2:
-        curves.append(("segments", "minsnap_time_s", "minimum-snap segments", "trajectory time, s"))
-    if curves:
-        fig, axes = plt.subplots(1, len(curves), figsize=(5.0 * len(curves), 3.6), squeeze=False)
-        for ax, (xk, yk, xl, yl) in zip(axes.flat, curves, strict=True):
-            groups = defaultdict(list)
-            for r in ran:
-                if not _ok(r) or math.isnan(_f(r, xk)) or math.isnan(_f(r, yk)) or _f(r, xk) <= 0:
-                    continue
-                label = r["method"] if xk == "segments" else r["method"].rsplit("/", 1)[0]
-                groups[label].append((_f(r, xk), _f(r, yk)))
-            for label in sorted(groups):
-                xy = np.array(sorted(groups[label]))
-                if xk == "points":   # one point per N: the shifted geometric mean over scenes
-                    xs = sorted(set(xy[:, 0]))
-                    xy = np.array([(x, shifted_geometric_mean(xy[xy[:, 0] == x, 1], TIME_SHIFT_S)) for x in xs])
-                    ax.plot(xy[:, 0], xy[:, 1], "o-", ms=3, label=label)
-                else:
-                    ax.plot(xy[:, 0], xy[:, 1], "o", ms=3, label=label)
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel(xl, fontsize=8)
-            ax.set_ylabel(yl, fontsize=8)
-            ax.legend(fontsize=6)
-            ax.grid(True, which="both", lw=0.3)
-        fig.tight_layout()
-        _save(fig, fig_dir / "scaling.png")
-        plt.close(fig)
+    panels, _ = _scaling_plan(rows)
+    if panels:
+        _scaling_figure(panels, fig_dir / "scaling.png", colors)
         out["scaling"].append("scaling.png")
     return out
+
+
+def _scaling_plan(rows: list[dict]) -> tuple[list[tuple[tuple, list[dict]]], list[str]]:
+    """Which scaling panels the successful cells can draw (each with its cells), and a note for each they cannot."""
+    ok = [r for r in rows if not _skipped(r) and _ok(r)]
+    panels, notes = [], []
+    for spec in _SCALING:
+        xk, yk, xl, yl = spec[:4]
+        cells = [r for r in ok if _f(r, xk) > 0 and not math.isnan(_f(r, yk))]
+        sizes = sorted({int(_f(r, xk)) for r in cells})
+        if len(sizes) >= MIN_SIZES:
+            panels.append((spec, cells))
+        else:
+            notes.append(f"{yl.split(',')[0]} against {xl}: not drawn, the successful cells have "
+                         f"{len(sizes)} distinct value{'' if len(sizes) == 1 else 's'}"
+                         f"{' (' + ', '.join(map(str, sizes)) + ')' if sizes else ''}; a trend needs at least "
+                         f"{MIN_SIZES}.")
+    return panels, notes
+
+
+def _scaling_figure(panels: list[tuple[tuple, list[dict]]], path: Path, colors: dict[str, str]) -> None:
+    """One log-log panel per size: a curve per scene (points) or per method, through the shifted geometric mean
+    at each size, the cells themselves as faint dots; a scene's curve with 3 sizes or more gives its fitted slope
+    (within one scene only the size changes; across scenes everything else changes too, so no slope there)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.2 * len(panels), _FIG_MIN_WIDTH_IN), 4.4),
+                             squeeze=False)
+    for ax, ((xk, yk, xl, yl, per), cells) in zip(axes.flat, panels, strict=True):
+        groups = defaultdict(list)
+        for r in cells:
+            label = f"{r['scene']} ({r['obstacles']} boxes)" if per == "scene" else r["method"]
+            groups[label].append((_f(r, xk), _f(r, yk)))
+        for k, label in enumerate(groups):    # in the order of the suite (rows come sorted by scene, method)
+            xy = np.array(groups[label])
+            xs = np.array(sorted(set(xy[:, 0])))
+            ys = np.array([shifted_geometric_mean(xy[xy[:, 0] == x, 1], TIME_SHIFT_S) for x in xs])
+            color = f"C{k % 10}" if per == "scene" else colors[label]   # a method keeps its colour everywhere
+            if len(xy) > len(xs):
+                ax.plot(xy[:, 0], xy[:, 1], ".", color=color, ms=3, alpha=0.35)
+            if per == "scene" and len(xs) >= 3 and np.all(ys > 0):
+                label += f", slope {np.polyfit(np.log(xs), np.log(ys), 1)[0]:.2f}"
+            ax.plot(xs, ys, "o-", color=color, ms=3, lw=1.0, label=label)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xticks(sorted({x for r in cells for x in [int(_f(r, xk))]}))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel(xl, fontsize=8)
+        ax.set_ylabel(yl, fontsize=8)
+        ax.set_title(f"{yl.split(',')[0]} against {xl}", fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=6)
+        ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
 
 
 # ---------------------------------------------------------------------------------------------------- tables
@@ -398,11 +435,8 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
             "times": ["times.png"], "scaling": []}
     if figures:
         figs = _figures(rows, scenes, methods, out / "figures")
-    else:
-        opt = [r for r in rows if r["kind"] == "optplan" and _ok(r)]
-        if len({r["points"] for r in opt if r.get("points") not in ("", "0")}) > 1 or \
-                len({r.get("segments") for r in rows if r.get("segments")}) > 2:
-            figs["scaling"] = ["scaling.png"]
+    elif _scaling_plan(rows)[0]:
+        figs["scaling"] = ["scaling.png"]
 
     statuses = defaultdict(int)
     for r in rows:
@@ -410,8 +444,9 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
                else "failed")
         statuses[key] += 1
     lines = [f"# Comparison report: suite `{suite}`", "",
-             "Generated by `optplan compare --report-only` from `results.csv` alone; regenerating it gives this "
-             "file again, byte for byte.", "", "**Machine and versions** (as recorded by the run):", ""]
+             "Generated from `results.csv` alone (by `optplan compare`, or `optplan compare --report-only` without "
+             "re-running); regenerating it gives this file again, byte for byte.", "",
+             "**Machine and versions** (as recorded by the run):", ""]
     lines += [f"- {h}" for h in sorted({r["machine"] for r in rows})]
     lines += ["", f"{len(rows)} cells: {len(scenes)} scenes x {len(methods)} methods; "
               + ", ".join(f"{k} {v}" for k, v in sorted(statuses.items())) + ".", ""]
@@ -424,9 +459,16 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
     skipped = sorted({r["method"] + ": " + r["status"] for r in rows if _skipped(r)})
     if skipped:
         lines += ["## Not run", ""] + [f"- {s}" for s in skipped] + [""]
+    scaling_notes = _scaling_plan(rows)[1]
+    if figs["scaling"] or scaling_notes:
+        lines += ["## Scaling", ""]
     if figs["scaling"]:
-        lines += ["## Scaling", "", "Time against the size of the problem (log-log; successful cells).", "",
-                  f"![scaling](figures/{figs['scaling'][0]})", ""]
+        lines += ["Time against the size of the problem over the cells present (log-log, successful cells; each "
+                  "point the shifted geometric mean at that size, faint dots the cells). The scenes differ in more "
+                  "than the size plotted (dimension, extent, layout): this describes these cells, it is not a "
+                  "controlled sweep.", "", f"![scaling](figures/{figs['scaling'][0]})", ""]
+    if scaling_notes:
+        lines += [f"- {n}" for n in scaling_notes] + [""]
     lines += ["## Scenes", "", "Every method's path (its trajectory where it has one) on every scene, top view for "
               "3-D scenes; dotted = failed.", ""]
     lines += [f"![scenes {k + 1}](figures/{name})" for k, name in enumerate(figs["scenes"])] + [""]

@@ -1,4 +1,9 @@
-"""``plot.png`` of a plan: the scene and field with every stage's path, and speed / acceleration against the limits."""
+"""``plot.png`` of a plan: the scene with every stage's path, and speed / acceleration against the limits.
+
+A 2-D scene is drawn from above with its field; a 3-D scene as a top view and a side view with equal scales (the
+side that faces the start-to-goal direction) beside the perspective view. The speed and acceleration panels are
+scaled to the trajectory; a limit far off that scale is named in the legend instead of stretching the panel.
+"""
 
 from __future__ import annotations
 
@@ -7,12 +12,46 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apf import plot_scene
+from apf.plot import plot_scene, plot_view, side_plane
 
 if TYPE_CHECKING:
     from optplan.pipeline import PlanResult
 
 __all__ = ["plot_plan"]
+
+_NEAR_LIMIT = 1.5
+"""A limit is drawn as a line when it lies within this factor of the data's extent; it is noted otherwise."""
+
+
+def _limits_panel(ax, t: np.ndarray, q: np.ndarray, name: str, unit: str, xy: float, up: float, down: float) -> None:
+    """Horizontal and vertical curves scaled to the data; the limits as lines when near it, as notes otherwise."""
+    from matplotlib.lines import Line2D
+
+    horizontal, vertical = np.linalg.norm(q[:, :2], axis=1), q[:, 2]
+    ax.plot(t, horizontal, color="C0", label=f"horizontal {name}")
+    ax.plot(t, vertical, color="C1", label=f"vertical {name} (up +)")
+    top = max(float(horizontal.max()), float(vertical.max()), 1e-6)
+    bottom = min(float(vertical.min()), 0.0)
+    extent = top - bottom
+    hi, lo = top + 0.1 * extent, bottom - 0.1 * extent
+    notes = []
+    limits = ((xy, "C0", "--", f"max xy {xy:g} {unit}"), (up, "C1", "--", f"max up {up:g} {unit}"),
+              (-down, "C1", ":", f"max down {down:g} {unit}"))
+    for value, color, ls, label in limits:
+        near = bottom - _NEAR_LIMIT * extent <= value <= top + _NEAR_LIMIT * extent
+        if near:
+            ax.axhline(value, color=color, ls=ls, lw=0.8, label=label)
+            hi, lo = max(hi, value + 0.05 * extent), min(lo, value - 0.05 * extent)
+        else:
+            notes.append(label)
+    ax.set_ylim(lo, hi)
+    handles, labels = ax.get_legend_handles_labels()
+    for note in notes:
+        handles.append(Line2D([], [], lw=0))
+        labels.append(f"{note}: off the chart")
+    ax.legend(handles, labels, fontsize=7, loc="best", framealpha=0.85)
+    ax.set_ylabel(f"{name} ({unit})")
+    ax.grid(alpha=0.3)
 
 
 def plot_plan(result: PlanResult, out: str | Path) -> Path:
@@ -21,9 +60,6 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
 
     scene, out = result.scene, Path(out)
     has_traj = result.minsnap is not None and result.minsnap.trajectory is not None
-    fig = plt.figure(figsize=(15 if has_traj else 8, 7))
-    grid = fig.add_gridspec(2, 2 if has_traj else 1, width_ratios=[1.3, 1] if has_traj else None)
-    ax = fig.add_subplot(grid[:, 0], projection="3d" if scene.dimension == 3 else None)
     paths = {f"planner ({result.planner.method})": result.planner.path}
     if result.smoother is not None:
         paths[f"smoothed ({result.smoother.solver})"] = result.smoother.path
@@ -31,27 +67,43 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
         traj = result.minsnap.trajectory
         t = np.linspace(0.0, traj.duration, max(200, int(traj.duration * 50)))
         paths["minimum snap"] = traj.evaluate(t)[:, : scene.dimension]
-    plot_scene(scene, paths, ax=ax)
-    ax.set_title(f"{scene.name}: {result.status.value}", fontsize=10)
+    title = f"{scene.name}: {result.status.value}"
+
+    if scene.dimension == 2:
+        fig = plt.figure(figsize=(16 if has_traj else 8.5, 7))
+        grid = fig.add_gridspec(2, 2 if has_traj else 1, width_ratios=[1.25, 1] if has_traj else None)
+        ax = fig.add_subplot(grid[:, 0])
+        plot_scene(scene, paths, ax=ax)
+        ax.set_title(title, fontsize=10)
+        panels = grid[:, 1] if has_traj else None
+    else:
+        span = scene.bounds_max - scene.bounds_min
+        side = side_plane(scene.start, scene.goal)
+        h = span["xyz".index(side[0])]
+        fig = plt.figure(figsize=(20 if has_traj else 14, 9))
+        grid = fig.add_gridspec(1, 3 if has_traj else 2, width_ratios=[1, 0.95, 1] if has_traj else [1, 0.95])
+        views = grid[0, 0].subgridspec(2, 1, height_ratios=[span[1] / span[0], max(span[2] / h, 0.3)], hspace=0.45)
+        ax_top = fig.add_subplot(views[0])
+        plot_view(scene, paths, ax=ax_top, plane="xy", legend=False)
+        ax_top.set_title(f"{title}\ntop view (x-y)", fontsize=10)
+        plot_view(scene, paths, ax=fig.add_subplot(views[1]), plane=side, legend=False)
+        ax = fig.add_subplot(grid[0, 1], projection="3d")
+        plot_scene(scene, paths, ax=ax)
+        ax.legend(*ax_top.get_legend_handles_labels(), loc="upper right", fontsize=7, framealpha=0.85)
+        ax.set_title("perspective view", fontsize=10)
+        panels = grid[0, 2] if has_traj else None
     if has_traj:
         lim = result.vehicle
-        ax_v = None
-        for row, (order, name, unit, key) in enumerate(((1, "speed", "m/s", "speed"),
-                                                         (2, "acceleration", "m/s²", "accel"))):
-            q = traj.evaluate(t, order)
-            ax_q = fig.add_subplot(grid[row, 1], sharex=ax_v)
-            ax_q.plot(t, np.linalg.norm(q[:, :2], axis=1), label=f"horizontal {name}")
-            ax_q.plot(t, q[:, 2], label=f"vertical {name} (up +)")
-            xy, up, down = (getattr(lim, f"max_{key}_{s}") for s in ("xy", "up", "down"))
-            ax_q.axhline(xy, color="C0", ls="--", lw=0.8, label=f"max xy {xy} {unit}")
-            ax_q.axhline(up, color="C1", ls="--", lw=0.8, label=f"max up {up} {unit}")
-            ax_q.axhline(-down, color="C1", ls=":", lw=0.8, label=f"max down {down} {unit}")
-            ax_q.set_ylabel(unit)
-            ax_q.legend(fontsize=7, loc="best")
-            ax_q.grid(alpha=0.3)
-            ax_v = ax_v or ax_q
-        ax_q.set_xlabel("t (s)")
+        rows = panels.subgridspec(2, 1)
+        ax_v = fig.add_subplot(rows[0])
+        _limits_panel(ax_v, t, traj.evaluate(t, 1), "speed", "m/s", lim.max_speed_xy, lim.max_speed_up,
+                      lim.max_speed_down)
         ax_v.set_title(f"vehicle {lim.name}: trajectory {traj.duration:.1f} s", fontsize=10)
+        ax_a = fig.add_subplot(rows[1], sharex=ax_v)
+        _limits_panel(ax_a, t, traj.evaluate(t, 2), "acceleration", "m/s²", lim.max_accel_xy, lim.max_accel_up,
+                      lim.max_accel_down)
+        ax_a.set_xlabel("t (s)")
+        ax_v.tick_params(labelbottom=False)
     fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)

@@ -23,6 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("field", help="draw a scene's potential field and safe zone")
     add_scene_arguments(p)
     p.add_argument("--plot", required=True, metavar="PNG", help="output image")
+    p.add_argument("--slice", action="append", default=[], dest="slices", metavar="AXIS=VALUE",
+                   help="3-D scenes: draw the field, safe zone and clearance band on the plane AXIS = VALUE "
+                        "(x, y or z in metres; repeat for more; default: z at the start's height)")
     p.set_defaults(func=_field)
 
 
@@ -56,16 +59,53 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _field_slice(text: str, scene: Scene) -> tuple[str, float]:
+    """``"z=1.5"`` -> ``("z", 1.5)``, inside the scene's bounds; an :class:`InputError` naming ``--slice`` otherwise."""
+    import math
+
+    from apf.plot import AXIS_NAMES
+    from optplan.errors import InputError
+
+    axis, sep, value = text.partition("=")
+    axis = axis.strip().lower()
+    try:
+        v = float(value)
+    except ValueError:
+        v = math.nan
+    if not sep or axis not in AXIS_NAMES or not math.isfinite(v):
+        raise InputError("command line", "--slice", text, "expected AXIS=VALUE with AXIS x, y or z, e.g. z=1.5")
+    k = AXIS_NAMES.index(axis)
+    lo, hi = float(scene.bounds_min[k]), float(scene.bounds_max[k])
+    if not lo <= v <= hi:
+        raise InputError("command line", "--slice", text, f"outside the scene's bounds along {axis}: [{lo:g}, {hi:g}]")
+    return axis, v
+
+
 def _field(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
-    from apf import plot_scene
+    from apf.plot import plot_scene, plot_slice
+    from optplan.errors import InputError
 
     scene = scene_from_args(args)
-    ax = plot_scene(scene)
+    if scene.dimension == 2:
+        if args.slices:
+            raise InputError("command line", "--slice", args.slices[0], "a 2-D scene is drawn whole: --slice is for "
+                             "3-D scenes")
+        fig = plot_scene(scene).figure
+    else:
+        slices = [_field_slice(s, scene) for s in args.slices] or [("z", float(scene.start[2]))]
+        fig = plt.figure(figsize=(7.5 * len(slices) + 6.5, 6.5))
+        grid = fig.add_gridspec(1, len(slices) + 1, width_ratios=[7.5] * len(slices) + [6.5])
+        safe_zone = SafeZone.from_scene(scene)
+        for k, (axis, value) in enumerate(slices):
+            plot_slice(scene, axis, value, ax=fig.add_subplot(grid[0, k]), safe_zone=safe_zone)
+        ax = plot_scene(scene, ax=fig.add_subplot(grid[0, -1], projection="3d"), planes=slices)
+        ax.set_title(f"{scene.name}: where the slices cut", fontsize=10)
+        fig.tight_layout()
     out = Path(args.plot)
     out.parent.mkdir(parents=True, exist_ok=True)
-    ax.figure.savefig(out, dpi=120, bbox_inches="tight")
-    plt.close(ax.figure)
+    fig.savefig(out, dpi=120, bbox_inches="tight")
+    plt.close(fig)
     print(f"wrote {out}")
     return 0

@@ -1,12 +1,18 @@
-"""Picture of a flight: planned against flown path in the scene, and the tracking error over time."""
+"""Picture of a flight: planned against flown path in the scene, and the tracking error over time.
+
+A 3-D scene is drawn as a top view and a side view with equal scales (as ``plot.png``); long titles are wrapped so
+that nothing is cut at the figure's edge.
+"""
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
-from apf import Scene, plot_scene
+from apf import Scene
+from apf.plot import plot_scene, plot_view, side_plane
 from optplan.fly.result import FlightResult
 
 __all__ = ["plot_flight"]
@@ -32,17 +38,30 @@ def plot_flight(result: FlightResult, scene: Scene, out_png: str | Path) -> Path
 
     out = Path(out_png)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig = plt.figure(figsize=(13, 5.5))
+    fig = plt.figure(figsize=(13, 6))
+    grid = fig.add_gridspec(1, 2)
     d = scene.dimension
-    ax = fig.add_subplot(1, 2, 1, projection="3d" if d == 3 else None)
     paths = {}
     if len(result.planned):
         paths["planned"] = result.planned[:, :d]
     if len(result.flown):
         paths["flown"] = result.flown[:, :d]
-    plot_scene(scene, paths, ax=ax, field=False)
-    ax.set_title(f"{scene.name}: {result.vehicle} flown in RotorPy")
-    ax2 = fig.add_subplot(1, 2, 2)
+    title = textwrap.fill(f"{scene.name}: {result.vehicle} flown in RotorPy", 70)
+    if d == 2:
+        ax = fig.add_subplot(grid[0, 0])
+        plot_scene(scene, paths, ax=ax, field=False)
+    else:
+        span = scene.bounds_max - scene.bounds_min
+        side = side_plane(scene.start, scene.goal)
+        views = grid[0, 0].subgridspec(2, 1, height_ratios=[span[1] / span[0],
+                                                             max(span[2] / span["xyz".index(side[0])], 0.3)],
+                                         hspace=0.45)
+        ax = fig.add_subplot(views[0])
+        plot_view(scene, paths, ax=ax, plane="xy", legend=False)
+        plot_view(scene, paths, ax=fig.add_subplot(views[1]), plane=side)
+        title += "\ntop view (x-y)"
+    ax.set_title(title, fontsize=10)
+    ax2 = fig.add_subplot(grid[0, 1])
     if len(result.t):
         ax2.plot(result.t, result.tracking_error, label="tracking error")
         ax2.axhline(result.tracking_bound_m, color="r", ls="--", label=f"bound {result.tracking_bound_m} m")
@@ -51,7 +70,7 @@ def plot_flight(result: FlightResult, scene: Scene, out_png: str | Path) -> Path
                         label=f"mean {result.tracking_error_mean_m:.3f} m")
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("|flown - planned| [m]")
-    ax2.set_title(f"{result.status.value[:60]}\nclearance as flown {result.min_clearance_m:.3f} m "
+    ax2.set_title(textwrap.fill(result.status.value, 80) + f"\nclearance as flown {result.min_clearance_m:.3f} m "
                   f"(margin {result.collision_margin_m:.3f} m)", fontsize=9)
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=8)

@@ -1,0 +1,147 @@
+"""``plot.png`` as the user makes it (``optplan plan SCENE --out DIR``): equal scales, top and side views of 3-D
+scenes, start and goal on top, speed and acceleration panels scaled to the data, the clearance band in the legend,
+nothing cut at the figure's edge."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from PIL import Image  # noqa: E402
+
+from apf import load_scene, point_box_distance  # noqa: E402
+from optplan.cli import main  # noqa: E402
+from tests.common import SCENES  # noqa: E402
+
+
+@pytest.fixture
+def saved_figures(monkeypatch):
+    """Every figure saved while the test runs (the CLI closes them; their artists stay inspectable)."""
+    figures = []
+    save = Figure.savefig
+
+    def recording(self, *args, **kwargs):
+        figures.append(self)
+        return save(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", recording)
+    return figures
+
+
+def _plan(name, tmp_path, saved_figures):
+    out = tmp_path / name
+    assert main(["plan", str(SCENES / f"{name}.yaml"), "--out", str(out)]) == 0
+    png = out / "plot.png"
+    assert png.is_file() and png.stat().st_size > 50_000
+    fig = next(f for f in saved_figures if any(a.get_title().startswith("vehicle") for a in f.axes))
+    return fig, png, load_scene(SCENES / f"{name}.yaml")
+
+
+def _drawn(fig):
+    """The figure drawn again on an Agg canvas (the CLI closed it); returns its renderer."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def _nothing_cut(fig):
+    tight = fig.get_tightbbox(_drawn(fig))      # inches
+    w, h = fig.get_size_inches()
+    assert tight.x0 >= -0.01 and tight.y0 >= -0.01 and tight.x1 <= w + 0.01 and tight.y1 <= h + 0.01
+
+
+def _axes(fig, word):
+    return next(a for a in fig.axes if word in a.get_title())
+
+
+def test_3d_plan_has_top_and_side_views_with_equal_scales(tmp_path, saved_figures):
+    fig, png, scene = _plan("paper-3d-blocked", tmp_path, saved_figures)
+    top, side = _axes(fig, "top view"), _axes(fig, "side view")
+    assert top.get_aspect() == 1.0 and side.get_aspect() == 1.0
+    assert side.get_ylim() == pytest.approx((0, 4)) and side.get_xlim() == pytest.approx((0, 10))
+    assert side.get_ylabel().startswith("z")
+    # the path stays at z = 1.5 m: the side view shows it flat (the perspective made it look as if it climbed)
+    (snap,) = [line for line in side.get_lines() if line.get_label() == "minimum snap"]
+    np.testing.assert_allclose(snap.get_ydata(), 1.5, atol=0.05)
+    assert sum(a.name == "3d" for a in fig.axes) == 1                    # the perspective view besides
+    _nothing_cut(fig)
+    assert Image.open(png).size[0] >= 1600
+
+
+def test_3d_start_is_drawn_over_the_boxes(tmp_path, saved_figures):
+    fig, _, scene = _plan("trap-3d", tmp_path, saved_figures)        # the start sits inside a lidded box
+    for ax in (_axes(fig, "top view"), _axes(fig, "side view")):
+        (start,) = [line for line in ax.get_lines() if line.get_label() == "start"]
+        assert all(start.get_zorder() > p.get_zorder() and p.get_alpha() < 0.5 for p in ax.patches)
+    persp = next(a for a in fig.axes if a.name == "3d")
+    assert persp.computed_zorder is False
+    boxes = persp.collections[: len(scene.obstacles)]
+    start = next(c for c in persp.collections if c.get_label() == "start")
+    assert all(b.get_alpha() < 0.5 and b.get_zorder() < start.get_zorder() for b in boxes)
+
+
+def test_speed_panel_is_scaled_to_the_data_and_notes_the_limit(tmp_path, saved_figures):
+    fig, _, _ = _plan("paper-3d-blocked", tmp_path, saved_figures)
+    speed = next(a for a in fig.axes if a.get_ylabel().startswith("speed"))
+    accel = next(a for a in fig.axes if a.get_ylabel().startswith("acceleration"))
+    peak = max(np.max(line.get_ydata()) for line in speed.get_lines()[:2])
+    assert peak < 4 and speed.get_ylim()[1] < 6               # was 12.6: the 12 m/s limit squashed a 3 m/s curve
+    texts = [t.get_text() for t in speed.get_legend().get_texts()]
+    assert "max xy 12 m/s: off the chart" in texts and "max up 3 m/s" in texts
+    assert accel.get_ylim()[1] < 6
+
+
+def test_2d_plan_names_the_safe_zone_and_draws_the_judged_band(tmp_path, saved_figures):
+    fig, _, scene = _plan("paper-2d", tmp_path, saved_figures)
+    ax = _axes(fig, "paper-2d")
+    texts = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any(t.startswith("safe-zone boundary") and "planners" in t for t in texts)
+    assert any(t.startswith("clearance band") and "judged" in t for t in texts)
+    bands = [line for line in ax.get_lines() if line.get_gid() == "clearance-band"]
+    assert len(bands) == len(scene.obstacles)
+    for band, box in zip(bands, scene.obstacles, strict=True):         # exactly `clearance` from its box
+        ring = np.column_stack([band.get_xdata(), band.get_ydata()])
+        d = point_box_distance(ring, box.lo[None], box.hi[None])[:, 0]
+        np.testing.assert_allclose(d, scene.clearance, atol=1e-9)
+    # the colourbar is as tall as the axes
+    _drawn(fig)
+    cbar = next(a for a in fig.axes if a.get_ylabel().startswith("U ("))
+    assert cbar.get_position().height == pytest.approx(ax.get_position().height, rel=1e-3)
+    assert ax.get_aspect() == 1.0
+    _nothing_cut(fig)
+
+
+def test_field_slices_a_3d_scene(tmp_path, saved_figures, capsys):
+    png = tmp_path / "x.png"
+    assert main(["field", str(SCENES / "paper-3d-blocked.yaml"), "--slice", "z=1.5", "--slice", "x=5",
+                 "--plot", str(png)]) == 0
+    assert png.is_file() and Image.open(png).size[0] >= 1500
+    (fig,) = saved_figures
+    z, x = _axes(fig, "slice z = 1.5 m"), _axes(fig, "slice x = 5 m")
+    assert z.get_aspect() == 1.0 and x.get_aspect() == 1.0
+    assert z.get_xlim() == pytest.approx((0, 10)) and x.get_ylim() == pytest.approx((0, 4))
+    assert len(z.collections) >= 2                         # the field (a mesh) and the safe-zone contour
+    assert len([line for line in z.get_lines() if line.get_gid() == "clearance-band"]) == 3
+    assert sum(a.name == "3d" for a in fig.axes) == 1       # where the slices cut
+    _nothing_cut(fig)
+
+
+def test_field_default_slice_is_at_the_start_height(tmp_path, saved_figures):
+    scene = load_scene(SCENES / "paper-3d.yaml")
+    assert main(["field", str(SCENES / "paper-3d.yaml"), "--plot", str(tmp_path / "f.png")]) == 0
+    (fig,) = saved_figures
+    assert _axes(fig, f"slice z = {scene.start[2]:g} m").get_aspect() == 1.0
+
+
+@pytest.mark.parametrize(("scene", "text", "problem"), [("paper-3d", "w=1", "AXIS x, y or z"),
+                                                         ("paper-3d", "z=", "AXIS x, y or z"),
+                                                         ("paper-3d", "z=9", "outside the scene's bounds"),
+                                                         ("paper-2d", "z=1", "for 3-D scenes")])
+def test_field_bad_slice_exits_2(scene, text, problem, tmp_path, capsys):
+    assert main(["field", str(SCENES / f"{scene}.yaml"), "--slice", text, "--plot", str(tmp_path / "f.png")]) == 2
+    assert problem in capsys.readouterr().err and not (tmp_path / "f.png").exists()
