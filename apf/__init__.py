@@ -1,22 +1,32 @@
 """apf: scenes of box obstacles, the paper's sigmoid potential field in CasADi, and exact box geometry.
 
 >>> from apf import load_scene, Field, SafeZone
+
+The public names are imported from their submodules on first use (PEP 562), so ``import apf`` is cheap:
+loading a scene needs neither CasADi nor SciPy.
 """
 
-from apf.clearance import SafeZone, corner_level, face_distance, face_level
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
 from apf.errors import ApfError, ArgumentError, SceneError
-from apf.field import Field
-from apf.geometry import (
-                          inside_bounds,
-                          path_collides,
-                          path_length,
-                          path_min_clearance,
-                          point_box_distance,
-                          polyline_clearance,
-                          segment_box_distance,
-)
-from apf.plot import plot_scene
-from apf.scene import Box, Origin, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
+
+if TYPE_CHECKING:
+    from apf.clearance import SafeZone, corner_level, face_distance, face_level
+    from apf.field import Field
+    from apf.geometry import (
+        inside_bounds,
+        path_collides,
+        path_length,
+        path_min_clearance,
+        point_box_distance,
+        polyline_clearance,
+        segment_box_distance,
+    )
+    from apf.plot import plot_scene
+    from apf.scene import Box, Origin, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
 
 __all__ = [
     "ApfError", "ArgumentError", "Box", "Field", "Origin", "SafeZone", "Scene", "SceneError", "corner_level",
@@ -24,3 +34,26 @@ __all__ = [
     "path_min_clearance", "plot_scene", "point_box_distance", "polyline_clearance", "scene_from_dict",
     "scene_from_rotorpy_world", "segment_box_distance",
 ]
+
+_SUBMODULES = {
+    "apf.clearance": ("SafeZone", "corner_level", "face_distance", "face_level"),
+    "apf.field": ("Field",),
+    "apf.geometry": ("inside_bounds", "path_collides", "path_length", "path_min_clearance", "point_box_distance",
+                     "polyline_clearance", "segment_box_distance"),
+    "apf.plot": ("plot_scene",),
+    "apf.scene": ("Box", "Origin", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world"),
+}
+_LAZY = {name: module for module, names in _SUBMODULES.items() for name in names}
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name from its submodule on first access (and keep it)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["path_length", "point_box_distance", "segment_box_distance", "nearest_box_distance",
            "nearest_segment_box_distance", "polyline_clearance", "path_min_clearance", "path_collides",
@@ -199,6 +198,8 @@ def _nearest(centre: np.ndarray, reach: np.ndarray, lo: np.ndarray, hi: np.ndarr
     near = np.flatnonzero(~dense)
     if near.size == 0:
         return out
+    from scipy.spatial import cKDTree  # SciPy only for many boxes (half a second to import)
+
     tree = cKDTree(0.5 * (lo[near] + hi[near]))
     h_max = float(half[near].max())
     todo, k = np.arange(n), min(8, near.size)

@@ -2,35 +2,44 @@
 ``.tlog``, live offboard stream over MAVLink, QGroundControl ``.plan`` and ArduPilot ``QGC WPL 110`` missions.
 
 >>> from optplan.setpoints import sample_setpoints, write_setpoints_csv
+
+The names are imported from their submodules on first use (PEP 562): pymavlink and pymap3d only when a MAVLink
+or mission name is.
 """
 
-from optplan.setpoints.errors import (
-    CommandDeniedError,
-    CommandTimeoutError,
-    MissionClearanceError,
-    SetpointLimitError,
-    StreamError,
-    UnsafeSetpointsError,
-)
-from optplan.setpoints.flyable import check_flyable
-from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
-from optplan.setpoints.limits import check_setpoints
-from optplan.setpoints.mavlink import (
-    CommandRecord,
-    PreflightCheck,
-    PreflightError,
-    StreamEvent,
-    StreamReport,
-    StreamSettings,
-    plan_stream,
-    read_tlog,
-    stream_setpoints,
-    takeoff_ramp,
-    write_tlog,
-)
-from optplan.setpoints.mission import Home, write_qgc_plan, write_wpl
-from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
-from optplan.setpoints.writers import CSV_COLUMNS, read_setpoints_csv, write_setpoints_csv, write_setpoints_json
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from optplan.setpoints.errors import (
+        CommandDeniedError,
+        CommandTimeoutError,
+        MissionClearanceError,
+        SetpointLimitError,
+        StreamError,
+        UnsafeSetpointsError,
+    )
+    from optplan.setpoints.flyable import check_flyable
+    from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
+    from optplan.setpoints.limits import check_setpoints
+    from optplan.setpoints.mavlink import (
+        CommandRecord,
+        PreflightCheck,
+        PreflightError,
+        StreamEvent,
+        StreamReport,
+        StreamSettings,
+        plan_stream,
+        read_tlog,
+        stream_setpoints,
+        takeoff_ramp,
+        write_tlog,
+    )
+    from optplan.setpoints.mission import Home, write_qgc_plan, write_wpl
+    from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
+    from optplan.setpoints.writers import CSV_COLUMNS, read_setpoints_csv, write_setpoints_csv, write_setpoints_json
 
 __all__ = [
     "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints", "check_flyable",
@@ -42,3 +51,30 @@ __all__ = [
     "SetpointLimitError", "UnsafeSetpointsError", "StreamError", "CommandDeniedError", "CommandTimeoutError",
     "MissionClearanceError",
 ]
+
+_SUBMODULES = {
+    "errors": ("CommandDeniedError", "CommandTimeoutError", "MissionClearanceError", "SetpointLimitError",
+               "StreamError", "UnsafeSetpointsError"),
+    "flyable": ("check_flyable",),
+    "frames": ("enu_to_ned", "ned_to_enu", "wrap_angle", "yaw_enu_to_ned", "yaw_ned_to_enu"),
+    "limits": ("check_setpoints",),
+    "mavlink": ("CommandRecord", "PreflightCheck", "PreflightError", "StreamEvent", "StreamReport", "StreamSettings",
+                "plan_stream", "read_tlog", "stream_setpoints", "takeoff_ramp", "write_tlog"),
+    "mission": ("Home", "write_qgc_plan", "write_wpl"),
+    "sampling": ("Setpoints", "YawSettings", "sample_setpoints"),
+    "writers": ("CSV_COLUMNS", "read_setpoints_csv", "write_setpoints_csv", "write_setpoints_json"),
+}
+_LAZY = {name: f"{__name__}.{module}" for module, names in _SUBMODULES.items() for name in names}
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name from its submodule on first access (and keep it)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import pymap3d
 
 import apf
 from optplan._io import atomic_write
@@ -206,6 +205,8 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolera
         idx = decimate(setpoints.position, tolerance_m)
     else:
         idx = clear_decimation(setpoints.position, scene, tolerance_m).indices
+    import pymap3d  # only a mission needs geodetic coordinates (pymap3d probes for astropy and dateutil)
+
     p = setpoints.position[idx]
     lat, lon, h = pymap3d.enu2geodetic(p[:, 0], p[:, 1], p[:, 2], home.lat, home.lon, home.alt,
                                        ell=pymap3d.Ellipsoid.from_name("wgs84"), deg=True)

@@ -2,13 +2,43 @@
 apf field keeps it in the safe zone, with the apf's exact derivatives.
 
 >>> from optplan.smoother import smooth_path, SmootherSettings
+
+The names are imported from their submodules on first use (PEP 562): the settings need no CasADi.
 """
 
-from optplan.smoother.measures import bending_energy, path_length, resample
-from optplan.smoother.result import SmootherResult, SmootherStatus
-from optplan.smoother.settings import SmootherSettings
-from optplan.smoother.smoother import CACHE_SIZE, Smoother, clear_cache, smooth_path
-from optplan.smoother.solvers import available_solvers
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from optplan.smoother.measures import bending_energy, path_length, resample
+    from optplan.smoother.result import SmootherResult, SmootherStatus
+    from optplan.smoother.settings import SmootherSettings
+    from optplan.smoother.smoother import CACHE_SIZE, Smoother, clear_cache, smooth_path
+    from optplan.smoother.solvers import available_solvers
 
 __all__ = ["CACHE_SIZE", "Smoother", "SmootherResult", "SmootherSettings", "SmootherStatus", "available_solvers",
            "bending_energy", "clear_cache", "path_length", "resample", "smooth_path"]
+
+_SUBMODULES = {
+    "measures": ("bending_energy", "path_length", "resample"),
+    "result": ("SmootherResult", "SmootherStatus"),
+    "settings": ("SmootherSettings",),
+    "smoother": ("CACHE_SIZE", "Smoother", "clear_cache", "smooth_path"),
+    "solvers": ("available_solvers",),
+}
+_LAZY = {name: f"{__name__}.{module}" for module, names in _SUBMODULES.items() for name in names}
+
+
+def __getattr__(name: str) -> object:
+    """Import a public name from its submodule on first access (and keep it)."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
