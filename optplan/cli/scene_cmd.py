@@ -5,11 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apf import SafeZone, Scene, point_box_distance
+from apf import Scene, point_box_distance
 from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args
+
+if TYPE_CHECKING:
+    from apf import SafeZone  # CasADi: imported by the commands that use it
 
 __all__ = ["register"]
 
@@ -46,6 +50,8 @@ def scene_summary(scene: Scene, safe_zone: SafeZone) -> dict:
 
 
 def _check(args: argparse.Namespace) -> int:
+    from apf import SafeZone
+
     scene = scene_from_args(args)
     summary = scene_summary(scene, SafeZone.from_scene(scene))
     if args.json:
@@ -84,6 +90,7 @@ def _field_slice(text: str, scene: Scene) -> tuple[str, float]:
 def _field(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
+    from apf import SafeZone
     from apf.plot import plot_scene, plot_slice
     from optplan.errors import InputError
 
