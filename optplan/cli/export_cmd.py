@@ -28,7 +28,6 @@ from optplan.setpoints import (
     write_qgc_plan,
     write_setpoints_csv,
     write_setpoints_json,
-    write_tlog,
     write_wpl,
 )
 from optplan.setpoints.mission import MISSION_ENDS, clear_decimation
@@ -161,6 +160,8 @@ def traj_scene(args: argparse.Namespace) -> apf.Scene:
 
 
 def _export(args: argparse.Namespace) -> int:
+    from optplan.setpoints import write_tlog  # here: it loads pymavlink
+
     check_options(args)         # before --home is read
     out = Path(args.out)
     fmt = args.format or _SUFFIXES.get(out.suffix.lower())

@@ -23,7 +23,6 @@ import math
 
 from optplan.cli.export_cmd import add_trajectory_arguments, checked_setpoints
 from optplan.errors import InputError
-from optplan.setpoints import PreflightCheck, StreamSettings, enu_to_ned, plan_stream, stream_setpoints
 
 __all__ = ["register", "DEFAULT_CONNECT"]
 
@@ -88,6 +87,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _stream(args: argparse.Namespace) -> int:
+    from optplan.setpoints import StreamSettings, enu_to_ned, plan_stream, stream_setpoints  # these load pymavlink
+
     if args.all_messages and not args.dry_run:
         raise InputError("command line", "--all-messages", True, "only used with --dry-run")
     for option in ("ack_timeout", "max_start_distance", "position_timeout", "takeoff_speed"):
@@ -180,7 +181,8 @@ def _xyz(v) -> str:
     return ", ".join(f"{float(c):.2f}" for c in v)
 
 
-def _print_preflight(check: PreflightCheck) -> None:
+def _print_preflight(check) -> None:
+    """Print the pre-flight check (:class:`optplan.setpoints.PreflightCheck`) as soon as it is made."""
     ramp = f"; takeoff ramp of {check.ramp_s:.2f} s after the ACKs" if check.takeoff else ""
     verdict = f"; REFUSED: {check.refusal}" if check.refusal else ("" if not check.checked else "; ok")
     print(f"pre-flight: {check.summary()}{''.join(f'; {n}' for n in check.notes)}{ramp}{verdict}", flush=True)
