@@ -10,7 +10,7 @@ from tests.common import ROTORPY_ENDPOINTS, ROTORPY_WORLDS
 
 def endpoint_args(path):
     start, goal = ROTORPY_ENDPOINTS[path.stem]
-    # "--start=..." form: a value starting with "-" would otherwise read as an option
+    # the "--start=..." form (optplan also accepts "--start -1,2,1", tests/optplan/test_cli_usability.py)
     return ["--start=" + ",".join(map(str, start)), "--goal=" + ",".join(map(str, goal))]
 
 
