@@ -10,9 +10,9 @@ backends (CasADi, cvxpy, SciPy), which the stages import when they run.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
+from optplan._lazy import lazy_names
 from optplan.errors import InputError, OptplanError, SolverError
 
 if TYPE_CHECKING:
@@ -23,17 +23,5 @@ __version__ = "0.1.0"
 __all__ = ["InputError", "OptplanError", "PlanResult", "PlanSettings", "PlanStatus", "SolverError", "__version__",
            "plan", "write_outputs"]
 
-_LAZY = {name: "optplan.pipeline" for name in ("PlanResult", "PlanSettings", "PlanStatus", "plan", "write_outputs")}
-
-
-def __getattr__(name: str) -> object:
-    """Import a public name from its submodule on first access (and keep it)."""
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(_LAZY[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(
+    __name__, {"pipeline": ("PlanResult", "PlanSettings", "PlanStatus", "plan", "write_outputs")}, globals())

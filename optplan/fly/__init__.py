@@ -10,8 +10,9 @@ matplotlib.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from optplan._lazy import lazy_names
 
 if TYPE_CHECKING:
     from optplan.fly.flight import fly
@@ -30,17 +31,4 @@ _SUBMODULES = {
     "result": ("FlightResult", "FlightStatus"),
     "settings": ("FlightSettings",),
 }
-_LAZY = {name: f"{__name__}.{module}" for module, names in _SUBMODULES.items() for name in names}
-
-
-def __getattr__(name: str) -> object:
-    """Import a public name from its submodule on first access (and keep it)."""
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(_LAZY[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

@@ -9,8 +9,9 @@ The names are imported from their submodules on first use (PEP 562), the QP back
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from optplan._lazy import lazy_names
 
 if TYPE_CHECKING:
     from optplan.minsnap.basis import solve_unconstrained
@@ -27,17 +28,4 @@ _SUBMODULES = {
     "qp": ("available_qp_solvers",),
     "solve": ("MinsnapResult", "MinsnapSettings", "MinsnapStatus", "minimum_snap"),
 }
-_LAZY = {name: f"{__name__}.{module}" for module, names in _SUBMODULES.items() for name in names}
-
-
-def __getattr__(name: str) -> object:
-    """Import a public name from its submodule on first access (and keep it)."""
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(_LAZY[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

@@ -9,8 +9,9 @@ or mission name is.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
+
+from optplan._lazy import lazy_names
 
 if TYPE_CHECKING:
     from optplan.setpoints.errors import (
@@ -64,17 +65,4 @@ _SUBMODULES = {
     "sampling": ("Setpoints", "YawSettings", "sample_setpoints"),
     "writers": ("CSV_COLUMNS", "read_setpoints_csv", "write_setpoints_csv", "write_setpoints_json"),
 }
-_LAZY = {name: f"{__name__}.{module}" for module, names in _SUBMODULES.items() for name in names}
-
-
-def __getattr__(name: str) -> object:
-    """Import a public name from its submodule on first access (and keep it)."""
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(_LAZY[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())
