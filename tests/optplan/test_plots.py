@@ -10,27 +10,12 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from apf import load_scene, point_box_distance  # noqa: E402
 from optplan.cli import main  # noqa: E402
 from tests.common import SCENES  # noqa: E402
-
-
-@pytest.fixture
-def saved_figures(monkeypatch):
-    """Every figure saved while the test runs (the CLI closes them; their artists stay inspectable)."""
-    figures = []
-    save = Figure.savefig
-
-    def recording(self, *args, **kwargs):
-        figures.append(self)
-        return save(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", recording)
-    return figures
+from tests.figures import assert_nothing_cut, drawn  # noqa: E402
 
 
 def _plan(name, tmp_path, saved_figures):
@@ -40,19 +25,6 @@ def _plan(name, tmp_path, saved_figures):
     assert png.is_file() and png.stat().st_size > 50_000
     fig = next(f for f in saved_figures if any(a.get_title().startswith("vehicle") for a in f.axes))
     return fig, png, load_scene(SCENES / f"{name}.yaml")
-
-
-def _drawn(fig):
-    """The figure drawn again on an Agg canvas (the CLI closed it); returns its renderer."""
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    return canvas.get_renderer()
-
-
-def _nothing_cut(fig):
-    tight = fig.get_tightbbox(_drawn(fig))      # inches
-    w, h = fig.get_size_inches()
-    assert tight.x0 >= -0.01 and tight.y0 >= -0.01 and tight.x1 <= w + 0.01 and tight.y1 <= h + 0.01
 
 
 def _axes(fig, word):
@@ -69,7 +41,7 @@ def test_3d_plan_has_top_and_side_views_with_equal_scales(tmp_path, saved_figure
     (snap,) = [line for line in side.get_lines() if line.get_label() == "minimum snap"]
     np.testing.assert_allclose(snap.get_ydata(), 1.5, atol=0.05)
     assert sum(a.name == "3d" for a in fig.axes) == 1                    # the perspective view besides
-    _nothing_cut(fig)
+    assert_nothing_cut(fig)
     assert Image.open(png).size[0] >= 1600
 
 
@@ -109,11 +81,11 @@ def test_2d_plan_names_the_safe_zone_and_draws_the_judged_band(tmp_path, saved_f
         d = point_box_distance(ring, box.lo[None], box.hi[None])[:, 0]
         np.testing.assert_allclose(d, scene.clearance, atol=1e-9)
     # the colourbar is as tall as the axes
-    _drawn(fig)
+    drawn(fig)
     cbar = next(a for a in fig.axes if a.get_ylabel().startswith("U ("))
     assert cbar.get_position().height == pytest.approx(ax.get_position().height, rel=1e-3)
     assert ax.get_aspect() == 1.0
-    _nothing_cut(fig)
+    assert_nothing_cut(fig)
 
 
 def test_field_slices_a_3d_scene(tmp_path, saved_figures, capsys):
@@ -128,7 +100,7 @@ def test_field_slices_a_3d_scene(tmp_path, saved_figures, capsys):
     assert len(z.collections) >= 2                         # the field (a mesh) and the safe-zone contour
     assert len([line for line in z.get_lines() if line.get_gid() == "clearance-band"]) == 3
     assert sum(a.name == "3d" for a in fig.axes) == 1       # where the slices cut
-    _nothing_cut(fig)
+    assert_nothing_cut(fig)
 
 
 def test_field_default_slice_is_at_the_start_height(tmp_path, saved_figures):

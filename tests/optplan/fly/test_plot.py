@@ -9,25 +9,11 @@ matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
-from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
 
 from apf import load_scene  # noqa: E402
 from optplan.fly import FlightResult, FlightStatus, plot_flight  # noqa: E402
 from tests.common import SCENES  # noqa: E402
-
-
-@pytest.fixture
-def saved_figures(monkeypatch):
-    figures = []
-    save = Figure.savefig
-
-    def recording(self, *args, **kwargs):
-        figures.append(self)
-        return save(self, *args, **kwargs)
-
-    monkeypatch.setattr(Figure, "savefig", recording)
-    return figures
+from tests.figures import assert_nothing_cut  # noqa: E402
 
 
 def _flight(scene, status):
@@ -46,11 +32,7 @@ def test_long_titles_are_wrapped_not_cut(name, tmp_path, saved_figures):
     out = plot_flight(_flight(scene, FlightStatus.POOR_TRACKING), scene, tmp_path / "flight.png")
     assert out.stat().st_size > 20_000
     (fig,) = saved_figures
-    canvas = FigureCanvasAgg(fig)
-    canvas.draw()
-    tight = fig.get_tightbbox(canvas.get_renderer())
-    w, h = fig.get_size_inches()
-    assert tight.x0 >= -0.01 and tight.y0 >= -0.01 and tight.x1 <= w + 0.01 and tight.y1 <= h + 0.01
+    assert_nothing_cut(fig)
     titles = " ".join(a.get_title().replace("\n", " ") for a in fig.axes)
     assert FlightStatus.POOR_TRACKING.value in titles              # the whole status, not its first 60 characters
     if scene.dimension == 3:

@@ -1,0 +1,19 @@
+"""Shared checks of the figures optplan saves (import as ``from tests.figures import ...``)."""
+
+from __future__ import annotations
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+
+def drawn(fig):
+    """The figure drawn again on an Agg canvas (the CLI closed it); returns its renderer."""
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return canvas.get_renderer()
+
+
+def assert_nothing_cut(fig) -> None:
+    """Every artist of ``fig`` (titles and legends included) lies inside the figure."""
+    tight = fig.get_tightbbox(drawn(fig))      # inches
+    w, h = fig.get_size_inches()
+    assert tight.x0 >= -0.01 and tight.y0 >= -0.01 and tight.x1 <= w + 0.01 and tight.y1 <= h + 0.01
