@@ -10,6 +10,7 @@ and vehicle as ``summary.json`` records them.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import json
 import os
@@ -20,7 +21,7 @@ from typing import Any
 
 from optplan.errors import InputError
 
-__all__ = ["PlanFolder", "open_plan_folder", "is_plan_folder", "folder_lock", "LOCK_FILE"]
+__all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "LOCK_FILE"]
 
 _FLYABLE = ("trajectory.json", "setpoints.csv")
 LOCK_FILE = ".optplan.lock"
@@ -67,11 +68,6 @@ def folder_lock(path: str | os.PathLike) -> Iterator[Path]:
         os.close(fd)
 
 
-def is_plan_folder(path: str | os.PathLike) -> bool:
-    """True when ``path`` is a folder holding a ``summary.json``."""
-    return (Path(path) / "summary.json").is_file()
-
-
 @dataclass(frozen=True)
 class PlanFolder:
     """A complete, successful plan folder (see :func:`open_plan_folder`)."""
@@ -84,7 +80,7 @@ class PlanFolder:
     def setpoints(self, vehicle: str | os.PathLike | None = None):
         """The folder's ``setpoints.csv`` (yaw included), at its recorded rate, for ``vehicle`` (default the
         recorded one, see :meth:`vehicle`)."""
-        from optplan.setpoints import Setpoints, read_setpoints_csv
+        from optplan.setpoints import read_setpoints_csv
 
         recorded = self.summary.get("setpoints", {})
         sp = read_setpoints_csv(self.path / "setpoints.csv", rate_hz=recorded.get("rate_hz"))
@@ -92,9 +88,7 @@ class PlanFolder:
             raise InputError(str(self.path / "setpoints.csv"), "<rows>", len(sp),
                              f"summary.json records {recorded['count']} setpoints: the folder is not one plan; "
                              "re-run `optplan plan`")
-        return Setpoints(t=sp.t, position=sp.position, velocity=sp.velocity, acceleration=sp.acceleration,
-                         jerk=sp.jerk, yaw=sp.yaw, yaw_rate=sp.yaw_rate, rate_hz=sp.rate_hz,
-                         vehicle=self.vehicle(vehicle))
+        return dataclasses.replace(sp, vehicle=self.vehicle(vehicle))
 
     def trajectory(self):
         """The folder's ``trajectory.json``."""

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from apf import SafeZone, Scene, inside_bounds, load_scene, path_length, path_min_clearance
+from apf import SafeZone, Scene, load_scene, path_length
 from optplan._io import InterruptWatch, atomic_write, signals_deferred
 from optplan.errors import InputError
 from optplan.folder import folder_lock
@@ -37,6 +37,7 @@ from optplan.setpoints import (
     sample_setpoints,
     write_setpoints_csv,
 )
+from optplan.setpoints.flyable import scene_violation
 from optplan.smoother import SmootherResult, SmootherSettings, smooth_path
 from optplan.vehicle import VehicleProfile, load_vehicle
 
@@ -278,8 +279,10 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
             path = smoothed.path
         else:
             log.warning("smoother: %s", smoothed.status.value)
-    if not _keeps_clearance(scene, path):
-        return finish(PlanStatus.UNSAFE, "the path handed to minimum snap breaks the clearance")
+    broken = scene_violation(path, scene)          # the judge of the setpoints, on the path
+    if broken is not None:
+        return finish(PlanStatus.UNSAFE, f"the path handed to minimum snap breaks the clearance or the bounds: "
+                      f"{broken[1]}")
     if not settings.minsnap:
         return finish(PlanStatus.PATH_ONLY, "ok")
 
@@ -313,12 +316,6 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
             return finish(PlanStatus.FLIGHT_FAILED, flight.reason, flight)
         return finish(PlanStatus.OK, "ok", flight)
     return finish(PlanStatus.OK, "ok")
-
-
-def _keeps_clearance(scene: Scene, path: np.ndarray, tol: float = 1e-6) -> bool:
-    if not inside_bounds(path, scene.bounds_min, scene.bounds_max):
-        return False
-    return not scene.obstacles or path_min_clearance(path, scene.lo, scene.hi) >= scene.clearance - tol
 
 
 def _jsonable(x: Any) -> Any:

@@ -37,7 +37,8 @@ from optplan.trajectory import Trajectory
 __all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "checked_setpoints", "check_options",
            "traj_scene"]
 
-_FLOAT_OPTIONS = ("rate", "fixed_yaw", "preroll", "start_delay", "hold", "wait_heartbeat")
+_FLOAT_OPTIONS = ("rate", "fixed_yaw", "preroll", "start_delay", "hold", "wait_heartbeat", "ack_timeout",
+                  "max_start_distance", "position_timeout", "takeoff_speed")
 _VECTOR_OPTIONS = ("look_at", "home")
 
 FORMATS = ("csv", "json", "tlog", "plan", "wpl")

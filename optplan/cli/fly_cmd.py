@@ -68,9 +68,9 @@ def _load(args: argparse.Namespace):
                              "the folder's scene is flown as planned; give --scene to fly another one")
         else:
             scene = folder.scene()
-        setpoints, vehicle = folder.setpoints(args.vehicle), folder.vehicle(args.vehicle)
-        check_flyable(setpoints, scene, vehicle)     # what `plan` checked, again: the files may have been edited
-        return folder.trajectory(), setpoints, scene, vehicle
+        setpoints = folder.setpoints(args.vehicle)
+        check_flyable(setpoints, scene)     # what `plan` checked, again: the files may have been edited
+        return folder.trajectory(), setpoints, scene, setpoints.vehicle
     if not path.is_file():
         raise InputError("command line", "OUTDIR_OR_TRAJ", args.trajectory, "no such file or folder")
     if not args.scene:

@@ -19,7 +19,6 @@ smooth ramp from the vehicle's position to the first setpoint instead, after the
 from __future__ import annotations
 
 import argparse
-import math
 
 from optplan.cli.export_cmd import add_trajectory_arguments, checked_setpoints
 from optplan.errors import InputError
@@ -91,11 +90,7 @@ def _stream(args: argparse.Namespace) -> int:
 
     if args.all_messages and not args.dry_run:
         raise InputError("command line", "--all-messages", True, "only used with --dry-run")
-    for option in ("ack_timeout", "max_start_distance", "position_timeout", "takeoff_speed"):
-        if not math.isfinite(getattr(args, option)):
-            raise InputError("command line", "--" + option.replace("_", "-"), getattr(args, option),
-                             "must be a finite number")
-    setpoints, scene = checked_setpoints(args)
+    setpoints, scene = checked_setpoints(args)     # every option checked first, as export's
     settings = StreamSettings(preroll_s=args.preroll, start_delay_s=args.start_delay, hold_s=args.hold,
                               arm=args.arm, wait_heartbeat_s=0.0 if args.dry_run else args.wait_heartbeat,
                               ack_timeout_s=args.ack_timeout, target_system=args.target_system,

@@ -29,7 +29,7 @@ from optplan.setpoints.limits import LIMIT_TOLERANCE, check_setpoints
 from optplan.setpoints.sampling import Setpoints
 from optplan.vehicle import load_vehicle
 
-__all__ = ["check_flyable", "CLEARANCE_TOLERANCE_M"]
+__all__ = ["check_flyable", "scene_violation", "CLEARANCE_TOLERANCE_M"]
 
 CLEARANCE_TOLERANCE_M = 1e-6
 """How far below the clearance (m) a sampled position may come: the round-off of the exact distance."""
@@ -90,23 +90,35 @@ def check_flyable(setpoints: Setpoints, scene: apf.Scene, vehicle: Any = None) -
     check_setpoints(setpoints, profile)
     if len(setpoints) > 1:
         _check_continuity(setpoints, profile)
+    found = scene_violation(setpoints.position, scene)
+    if found is not None:
+        k, problem = found
+        raise UnsafeSetpointsError(float(setpoints.t[k]), f"at t = {setpoints.t[k]:.3f} s {problem}")
+
+
+def scene_violation(points: np.ndarray, scene: apf.Scene) -> tuple[int, str] | None:
+    """The first point of the polyline ``points`` outside the scene's bounds (for a 2-D scene's 3-D points, also
+    below the ground z = 0), else where the polyline comes closer to a box than the clearance (exact distance,
+    :func:`apf.path_min_clearance`), as ``(index, what)``; ``None`` when it keeps both.
+
+    ``points`` has the scene's dimension, or 3 columns (the scene's first ``dimension`` are judged).
+    """
     d = scene.dimension
-    p = setpoints.position
+    p = np.atleast_2d(np.asarray(points, dtype=float))
     outside = np.any((p[:, :d] < scene.bounds_min - 1e-9) | (p[:, :d] > scene.bounds_max + 1e-9), axis=1)
-    if d == 2:
+    if d == 2 and p.shape[1] == 3:
         outside |= p[:, 2] < 0.0
     k = _first(outside)
     if k is not None:
-        raise UnsafeSetpointsError(float(setpoints.t[k]), f"the position {np.round(p[k], 3).tolist()} m at t = "
-                                   f"{setpoints.t[k]:.3f} s is outside the scene {scene.name!r}'s bounds "
-                                   f"{scene.bounds_min.tolist()}..{scene.bounds_max.tolist()} m"
-                                   + (" or below the ground" if d == 2 else ""))
+        return k, (f"the position {np.round(p[k], 3).tolist()} m is outside the scene {scene.name!r}'s bounds "
+                   f"{scene.bounds_min.tolist()}..{scene.bounds_max.tolist()} m" + (" or below the ground" if d == 2
+                                                                                   else ""))
     if not scene.obstacles:
-        return
+        return None
     clearance, i = apf.path_min_clearance(p[:, :d], scene.lo, scene.hi, return_index=True)
-    if clearance < scene.clearance - CLEARANCE_TOLERANCE_M:
-        k = min(int(i), len(p) - 1)
-        where = "inside a box" if clearance < 0 else f"{clearance:.3f} m from a box"
-        raise UnsafeSetpointsError(float(setpoints.t[k]), f"the path near t = {setpoints.t[k]:.3f} s "
-                                   f"({np.round(p[k], 3).tolist()} m) comes {where}, below the scene "
-                                   f"{scene.name!r}'s clearance {scene.clearance} m")
+    if clearance >= scene.clearance - CLEARANCE_TOLERANCE_M:
+        return None
+    k = min(int(i), len(p) - 1)
+    where = "inside a box" if clearance < 0 else f"{clearance:.3f} m from a box"
+    return k, (f"the path near {np.round(p[k], 3).tolist()} m comes {where}, below the scene {scene.name!r}'s "
+               f"clearance {scene.clearance} m")
