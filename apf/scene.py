@@ -8,7 +8,6 @@ and fly at ``altitude``. An optional geodetic ``origin`` (WGS84) places the ENU 
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import stat
@@ -21,6 +20,15 @@ from typing import Any
 import numpy as np
 import yaml
 
+from apf._validate import (
+    MAX_STRING_CHARS,
+    check_name,
+    check_ordered,
+    frozen_vector,
+    number,
+    positive,
+    vector,
+)
 from apf.errors import SceneError
 
 __all__ = ["Box", "Origin", "Scene", "load_scene", "load_document", "scene_from_dict", "scene_from_rotorpy_world",
@@ -47,8 +55,6 @@ MAX_OBSTACLES = 20_000
 """Most obstacles a scene may hold (``optplan check`` of 20,000 boxes takes ~12 s, planning more)."""
 MAX_DEPTH = 64
 """Deepest nesting of lists and mappings accepted in a file."""
-MAX_STRING_CHARS = 10_000
-"""Longest string accepted in a file, characters."""
 
 
 @dataclass(frozen=True)
@@ -78,13 +84,13 @@ class Box:
         SceneError
             With source ``"<box>"`` and key ``min``, ``max``, ``beta`` or ``gamma``.
         """
-        lo = _frozen_vector(self.lo, None, "<box>", "min")
-        hi = _frozen_vector(self.hi, lo.size, "<box>", "max")
-        _check_ordered(lo, hi, "<box>", "min", "max")
+        lo = frozen_vector(self.lo, None, "<box>", "min")
+        hi = frozen_vector(self.hi, lo.size, "<box>", "max")
+        check_ordered(lo, hi, "<box>", "min", "max")
         object.__setattr__(self, "lo", lo)
         object.__setattr__(self, "hi", hi)
-        object.__setattr__(self, "beta", _positive(self.beta, "<box>", "beta"))
-        object.__setattr__(self, "gamma", _positive(self.gamma, "<box>", "gamma"))
+        object.__setattr__(self, "beta", positive(self.beta, "<box>", "beta"))
+        object.__setattr__(self, "gamma", positive(self.gamma, "<box>", "gamma"))
 
     @property
     def center(self) -> np.ndarray:
@@ -179,7 +185,7 @@ class Scene:
     def __post_init__(self) -> None:
         source = self.source if isinstance(self.source, str) else "<mapping>"
         put = object.__setattr__
-        _check_name(self.name, source)
+        check_name(self.name, source)
         d = self.dimension
         if isinstance(d, bool) or d not in (2, 3):
             raise SceneError(source, "dimension", d, "must be 2 or 3")
@@ -187,18 +193,18 @@ class Scene:
         put(self, "dimension", d)
         for attr, key in (("bounds_min", "bounds.min"), ("bounds_max", "bounds.max"), ("start", "start"),
                           ("goal", "goal")):
-            put(self, attr, _frozen_vector(getattr(self, attr), d, source, key))
+            put(self, attr, frozen_vector(getattr(self, attr), d, source, key))
         bmin, bmax = self.bounds_min, self.bounds_max
-        _check_ordered(bmin, bmax, source, "bounds.min", "bounds.max")
-        put(self, "clearance", _number(self.clearance, source, "clearance"))
+        check_ordered(bmin, bmax, source, "bounds.min", "bounds.max")
+        put(self, "clearance", number(self.clearance, source, "clearance"))
         if self.clearance < 0:
             raise SceneError(source, "clearance", self.clearance, "must be >= 0 metres")
-        put(self, "altitude", _number(self.altitude, source, "altitude"))
+        put(self, "altitude", number(self.altitude, source, "altitude"))
         if d == 2 and not self.altitude > 0:
             raise SceneError(source, "altitude", self.altitude, "a 2-D scene flies at this height above the ground "
                              "(z = 0): expected metres > 0, e.g. 1.5")
-        put(self, "beta", _positive(self.beta, source, "field.beta"))
-        put(self, "gamma", _positive(self.gamma, source, "field.gamma"))
+        put(self, "beta", positive(self.beta, source, "field.beta"))
+        put(self, "gamma", positive(self.gamma, source, "field.gamma"))
         if self.vehicle is not None and not isinstance(self.vehicle, str | Mapping):
             raise SceneError(source, "vehicle", self.vehicle, "expected a profile name or a mapping")
         if self.origin is not None:
@@ -494,7 +500,7 @@ def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float]
     def extents(value: Any, key: str) -> tuple[list[float], list[float]]:
         if not isinstance(value, Mapping) or "extents" not in value:
             raise SceneError(source, key, value, "expected a mapping with 'extents'")
-        e = _vector(value["extents"], 6, source, f"{key}.extents")
+        e = vector(value["extents"], 6, source, f"{key}.extents")
         return [e[0], e[2], e[4]], [e[1], e[3], e[5]]
 
     bmin, bmax = extents(world.get("bounds"), "bounds")
@@ -538,16 +544,16 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     if isinstance(dim_raw, bool) or dim_raw not in (2, 3):
         raise SceneError(source, "dimension", dim_raw, "must be 2 or 3")
     d = int(dim_raw)
-    bmin = _vector(bounds["min"], d, source, "bounds.min")
-    bmax = _vector(bounds["max"], d, source, "bounds.max")
+    bmin = vector(bounds["min"], d, source, "bounds.min")
+    bmax = vector(bounds["max"], d, source, "bounds.max")
 
     fld = data.get("field", {}) or {}
     if not isinstance(fld, Mapping) or set(fld) - {"beta", "gamma"}:
         raise SceneError(source, "field", fld, "expected a mapping with keys beta and/or gamma")
-    beta = _positive(fld.get("beta", DEFAULT_BETA), source, "field.beta")
-    gamma = _positive(fld.get("gamma", DEFAULT_GAMMA), source, "field.gamma")
-    clearance = _number(data["clearance"], source, "clearance")
-    altitude = _number(data.get("altitude", 1.0), source, "altitude")
+    beta = positive(fld.get("beta", DEFAULT_BETA), source, "field.beta")
+    gamma = positive(fld.get("gamma", DEFAULT_GAMMA), source, "field.gamma")
+    clearance = number(data["clearance"], source, "clearance")
+    altitude = number(data.get("altitude", 1.0), source, "altitude")
     if d == 3 and "altitude" in data:
         raise SceneError(source, "altitude", data["altitude"], "only 2-D scenes take an altitude")
 
@@ -559,8 +565,8 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
     obstacles = tuple(_box(o, i, d, beta, gamma, source) for i, o in enumerate(obstacles_raw))
 
     origin = _origin(data["origin"], source) if data.get("origin") is not None else None
-    start = _vector(data["start"], d, source, "start")
-    goal = _vector(data["goal"], d, source, "goal")
+    start = vector(data["start"], d, source, "start")
+    goal = vector(data["goal"], d, source, "goal")
     return Scene(name=data.get("name", "scene"), dimension=d, bounds_min=bmin, bounds_max=bmax, start=start,
                  goal=goal, clearance=clearance, obstacles=obstacles, altitude=altitude, beta=beta, gamma=gamma,
                  vehicle=data.get("vehicle"), origin=origin, source=source)
@@ -577,19 +583,19 @@ def _box(raw: Any, i: int, d: int, beta: float, gamma: float, source: str) -> Bo
     if raw.get("type", "box") != "box":
         raise SceneError(source, f"{key}.type", raw.get("type"), "only 'box' obstacles are supported")
     if {"min", "max"} <= set(raw) and not {"center", "size"} & set(raw):
-        lo = _vector(raw["min"], d, source, f"{key}.min")
-        hi = _vector(raw["max"], d, source, f"{key}.max")
+        lo = vector(raw["min"], d, source, f"{key}.min")
+        hi = vector(raw["max"], d, source, f"{key}.max")
     elif {"center", "size"} <= set(raw) and not {"min", "max"} & set(raw):
-        center = _vector(raw["center"], d, source, f"{key}.center")
-        size = _vector(raw["size"], d, source, f"{key}.size")
+        center = vector(raw["center"], d, source, f"{key}.center")
+        size = vector(raw["size"], d, source, f"{key}.size")
         if np.any(size <= 0):
             raise SceneError(source, f"{key}.size", size.tolist(), "every size must be > 0 metres")
         lo, hi = center - size / 2, center + size / 2
     else:
         raise SceneError(source, key, dict(raw), "give either min and max, or center and size")
     try:
-        return Box(lo, hi, _number(raw.get("beta", beta), source, f"{key}.beta"),
-                   _number(raw.get("gamma", gamma), source, f"{key}.gamma"))
+        return Box(lo, hi, number(raw.get("beta", beta), source, f"{key}.beta"),
+                   number(raw.get("gamma", gamma), source, f"{key}.gamma"))
     except SceneError as e:  # the box's own checks, named in the file's terms
         problem = e.problem.replace("than min", f"than {key}.min")
         raise SceneError(source, f"{key}.{e.key}", e.value, problem) from e
@@ -606,16 +612,16 @@ def _origin(raw: Any, source: str) -> Origin:
     for key in ("lat", "lon"):
         if key not in raw:
             raise SceneError(source, f"origin.{key}", None, "is required (WGS84 degrees)")
-    return Origin(_number(raw["lat"], source, "origin.lat"), _number(raw["lon"], source, "origin.lon"),
-                  _number(raw.get("alt", 0.0), source, "origin.alt"))
+    return Origin(number(raw["lat"], source, "origin.lat"), number(raw["lon"], source, "origin.lon"),
+                  number(raw.get("alt", 0.0), source, "origin.alt"))
 
 
 def _check_origin(origin: Any, source: str) -> None:
     if not isinstance(origin, Origin):
         raise SceneError(source, "origin", origin, "expected an apf.Origin")
-    lat = _number(origin.lat, source, "origin.lat")
-    lon = _number(origin.lon, source, "origin.lon")
-    alt = _number(origin.alt, source, "origin.alt")
+    lat = number(origin.lat, source, "origin.lat")
+    lon = number(origin.lon, source, "origin.lon")
+    alt = number(origin.alt, source, "origin.alt")
     swapped = " (latitude first, then longitude: lat and lon look swapped)" if abs(lon) <= 90 < abs(lat) <= 180 else ""
     if not -90.0 <= lat <= 90.0:
         raise SceneError(source, "origin.lat", origin.lat, f"latitude must be in -90..90 degrees{swapped}")
@@ -624,57 +630,3 @@ def _check_origin(origin: Any, source: str) -> None:
     lo, hi = ORIGIN_ALT_RANGE_M
     if not lo <= alt <= hi:
         raise SceneError(source, "origin.alt", origin.alt, f"altitude must be in {lo:g}..{hi:g} m")
-
-
-def _check_name(name: Any, source: str) -> None:
-    if not isinstance(name, str) or not name.strip():
-        raise SceneError(source, "name", name, "expected a non-empty string")
-    if len(name) > MAX_STRING_CHARS or any(ord(c) < 32 or ord(c) == 127 for c in name):
-        raise SceneError(source, "name", name, f"expected at most {MAX_STRING_CHARS} printable characters "
-                                               "(no NUL or other control character)")
-
-
-def _number(value: Any, source: str, key: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise SceneError(source, key, value, "expected a number")
-    try:
-        x = float(value)
-    except OverflowError:  # an integer beyond the float range
-        raise SceneError(source, key, value, "must be finite (it is beyond the float range)") from None
-    if not math.isfinite(x):
-        raise SceneError(source, key, value, "must be finite")
-    return x
-
-
-def _positive(value: Any, source: str, key: str) -> float:
-    x = _number(value, source, key)
-    if x <= 0:
-        raise SceneError(source, key, value, "must be > 0")
-    return x
-
-
-def _vector(value: Any, d: int, source: str, key: str) -> np.ndarray:
-    if not isinstance(value, list | tuple) or len(value) != d:
-        raise SceneError(source, key, value, f"expected a list of {d} numbers")
-    return np.array([_number(v, source, f"{key}[{k}]") for k, v in enumerate(value)], dtype=float)
-
-
-def _frozen_vector(value: Any, d: int | None, source: str, key: str) -> np.ndarray:
-    """A read-only float copy of a 1-D array of ``d`` finite numbers (any size > 0 when ``d`` is None)."""
-    try:
-        a = np.array(value, dtype=float)
-    except (TypeError, ValueError, OverflowError):
-        raise SceneError(source, key, value, "expected an array of numbers") from None
-    if a.ndim != 1 or a.size == 0 or (d is not None and a.size != d):
-        raise SceneError(source, key, value, f"expected a list of {d or 'some'} numbers, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise SceneError(source, key, a.tolist(), "every number must be finite")
-    a.setflags(write=False)
-    return a
-
-
-def _check_ordered(lo: np.ndarray, hi: np.ndarray, source: str, key_lo: str, key_hi: str) -> None:
-    bad = np.nonzero(lo >= hi)[0]
-    if bad.size:
-        raise SceneError(source, key_hi, hi.tolist(),
-                         f"must be greater than {key_lo} {lo.tolist()} on every axis (axis {int(bad[0])} is not)")

@@ -1,0 +1,152 @@
+"""The obstacle protocol: what every obstacle type gives, in one place.
+
+A type is a subclass of :class:`Obstacle` in its own module of :mod:`apf.obstacles`, registered in
+``apf/obstacles/__init__.py`` (``TYPES``). Everything else (the scene file, the field, the safe zone, the exact
+geometry that judges every stage, the plots, the RotorPy world, ``optplan check``) reaches the type only through
+this protocol, so a new type touches ``apf/obstacles/`` alone.
+
+What a type gives
+-----------------
+- **Its field** (:meth:`Obstacle.field_terms`): a CasADi SX expression of a symbolic point, the sum of the terms of
+  several obstacles of the type (boxes: the paper's sigmoid; other types: a sigmoid of a smooth distance), so that
+  every stage takes exact derivatives of the same expression.
+- **Its safe-zone inflation with the proof** (:meth:`Obstacle.inflated`, :meth:`Obstacle.least_inside_level`):
+  ``o.inflated(c)`` is an obstacle whose field term is at least ``o.inflated(c).least_inside_level()`` at every
+  point within ``c`` metres of ``o`` (inside it included). The field is a sum of non-negative terms, so with
+  ``u_safe < min least_inside_level`` over the scene, ``U(p) <= u_safe`` puts ``p`` farther than ``c`` from every
+  obstacle (:mod:`apf.clearance`). Each type's module docstring proves its bound.
+- **Exact geometry** (:meth:`Obstacle.distance`, :meth:`Obstacle.segment_distance`): the signed Euclidean distance
+  from points to the nearest obstacle of a group (negative inside, where the type has an inside), and the least
+  signed distance along segments. The segment distance is exact wherever it is >= 0; where a segment reaches
+  the obstacle it is <= 0 (a type may then return any certified value <= 0).
+- **A bounding box** (:attr:`Obstacle.bounding_box`), used to certify quickly what is far from the obstacle.
+- **Its pictures and its RotorPy blocks** (:meth:`Obstacle.outlines`, :meth:`Obstacle.faces`,
+  :meth:`Obstacle.blocks`) and **its summary** for ``optplan check`` (:meth:`Obstacle.describe`).
+- **Its scene-file form** (:meth:`Obstacle.from_dict`, :meth:`Obstacle.to_dict`), errors as
+  :class:`~apf.errors.SceneError` naming the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+__all__ = ["Obstacle", "ParseContext"]
+
+
+@dataclass(frozen=True)
+class ParseContext:
+    """What an obstacle entry of a scene file is read with.
+
+    Attributes
+    ----------
+    source : str
+        The scene file (for messages).
+    key : str
+        The entry's key in the file, e.g. ``"obstacles[3]"``.
+    dimension : int
+        The scene's dimension, 2 or 3.
+    beta, gamma : float
+        The scene's field defaults.
+    base_dir : Path or None
+        The folder that relative file names are read from (the scene file's folder).
+    origin : apf.Origin or None
+        The scene's geodetic origin.
+    bounds_min, bounds_max : numpy.ndarray
+        The scene's workspace corners (ENU metres).
+    """
+
+    source: str
+    key: str
+    dimension: int
+    beta: float
+    gamma: float
+    base_dir: Path | None = None
+    origin: Any = None
+    bounds_min: np.ndarray | None = None
+    bounds_max: np.ndarray | None = None
+
+
+class Obstacle(ABC):
+    """One obstacle of a scene (see the module docstring for the protocol).
+
+    Subclasses are frozen dataclasses with ``beta`` (the peak of the field term, > 0) and ``gamma`` (its
+    steepness, 1/m, > 0) among their fields.
+    """
+
+    kind: ClassVar[str]
+    """The scene file's ``type`` of this obstacle."""
+    keys: ClassVar[frozenset[str]]
+    """The keys its scene-file entry accepts."""
+    beta: float
+    gamma: float
+
+    # -- scene file ---------------------------------------------------------------------------------------------
+    @classmethod
+    @abstractmethod
+    def from_dict(cls, raw: Mapping[str, Any], ctx: ParseContext) -> Obstacle:
+        """The obstacle of a scene-file entry (unknown keys were refused before)."""
+
+    @abstractmethod
+    def to_dict(self) -> dict[str, Any]:
+        """The scene-file entry (round-trips through :meth:`from_dict` with the same context)."""
+
+    # -- geometry -------------------------------------------------------------------------------------------------
+    @property
+    @abstractmethod
+    def dimension(self) -> int:
+        """2 or 3."""
+
+    @property
+    @abstractmethod
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """Corners ``(lo, hi)``, each ``(d,)``, of an axis-aligned box holding the obstacle."""
+
+    @classmethod
+    @abstractmethod
+    def distance(cls, items: Sequence[Obstacle], points: np.ndarray) -> np.ndarray:
+        """Signed distance from each point ``(n, d)`` to the nearest of ``items``, ``(n,)``."""
+
+    @classmethod
+    @abstractmethod
+    def segment_distance(cls, items: Sequence[Obstacle], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Least signed distance along each segment ``a_i b_i`` to the nearest of ``items``, ``(S,)`` (exact where
+        >= 0)."""
+
+    # -- field --------------------------------------------------------------------------------------------------
+    @classmethod
+    @abstractmethod
+    def field_terms(cls, items: Sequence[Obstacle], p):
+        """The sum of the field terms of ``items`` at the symbolic point ``p`` (``casadi.SX``, d x 1)."""
+
+    @abstractmethod
+    def inflated(self, margin: float) -> Obstacle:
+        """The obstacle for the safe zone of clearance ``margin`` (see the module docstring)."""
+
+    @abstractmethod
+    def least_inside_level(self) -> float:
+        """A lower bound of this obstacle's field term over the points it stands for (for an inflated obstacle: the
+        points within the margin of the original)."""
+
+    # -- pictures, RotorPy, check ---------------------------------------------------------------------------------
+    @abstractmethod
+    def outlines(self, axes: tuple[int, int]) -> list[np.ndarray]:
+        """Closed polygons ``(k, 2)`` of the obstacle seen along the axis not in ``axes`` (its shadow on the plane of
+        ``axes``; an empty list for a type drawn otherwise, like terrain's hillshade)."""
+
+    @abstractmethod
+    def faces(self) -> list[np.ndarray]:
+        """Polygons ``(k, 3)`` that draw the obstacle in a 3-D view (a few hundred at most)."""
+
+    def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Axis-aligned boxes ``(lo, hi)`` holding the obstacle, for RotorPy's world (default: the bounding box)."""
+        return [self.bounding_box]
+
+    @abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """A summary for ``optplan check`` (``{"type": kind, ...}``, JSON-ready)."""
