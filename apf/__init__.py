@@ -1,4 +1,5 @@
-"""apf: scenes of box obstacles, the paper's sigmoid potential field in CasADi, and exact box geometry.
+"""apf: scenes of obstacles (boxes, cylinders, terrain, meshes), their potential field in CasADi, exact geometry and
+the one judge of every path.
 
 >>> from apf import load_scene, Field, SafeZone
 
@@ -25,23 +26,31 @@ if TYPE_CHECKING:
         polyline_clearance,
         segment_box_distance,
     )
+    from apf.judge import TOLERANCE_M, Verdict, judge_path
+    from apf.obstacles import Obstacle, ObstacleSet
+    from apf.obstacles.box import Box
+    from apf.obstacles.cylinder import Cylinder
     from apf.plot import plot_scene
-    from apf.scene import Box, Origin, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
+    from apf.scene import Origin, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
 
 __all__ = [
-    "ApfError", "ArgumentError", "Box", "Field", "Origin", "SafeZone", "Scene", "SceneError", "corner_level",
-    "face_distance", "face_level", "inside_bounds", "load_scene", "path_collides", "path_length",
-    "path_min_clearance", "plot_scene", "point_box_distance", "polyline_clearance", "scene_from_dict",
-    "scene_from_rotorpy_world", "segment_box_distance",
+    "ApfError", "ArgumentError", "Box", "Cylinder", "Field", "Obstacle", "ObstacleSet", "Origin", "SafeZone", "Scene",
+    "SceneError", "TOLERANCE_M", "Verdict", "corner_level", "face_distance", "face_level", "inside_bounds",
+    "judge_path", "load_scene", "path_collides", "path_length", "path_min_clearance", "plot_scene",
+    "point_box_distance", "polyline_clearance", "scene_from_dict", "scene_from_rotorpy_world", "segment_box_distance",
 ]
 
 _SUBMODULES = {
     "apf.clearance": ("SafeZone", "corner_level", "face_distance", "face_level"),
     "apf.field": ("Field",),
+    "apf.judge": ("TOLERANCE_M", "Verdict", "judge_path"),
+    "apf.obstacles": ("Obstacle", "ObstacleSet"),
+    "apf.obstacles.box": ("Box",),
+    "apf.obstacles.cylinder": ("Cylinder",),
     "apf.geometry": ("inside_bounds", "path_collides", "path_length", "path_min_clearance", "point_box_distance",
                      "polyline_clearance", "segment_box_distance"),
     "apf.plot": ("plot_scene",),
-    "apf.scene": ("Box", "Origin", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world"),
+    "apf.scene": ("Origin", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world"),
 }
 _LAZY = {name: module for module, names in _SUBMODULES.items() for name in names}
 

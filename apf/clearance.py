@@ -2,10 +2,15 @@
 
 The problem: the planners work with the field, the vehicle needs metres. Taking ``u_safe`` as the field's value
 at distance ``d`` out of a face does not give the clearance: the level set cuts inward at edges and corners
-(``../shared/library-facts.md``), and can even enter a box at a 3-D corner.
+(``docs/library-facts.md``), and can even enter a box at a 3-D corner.
 
-The mapping used here makes "safe" imply the metric clearance exactly. The field is built on the boxes grown by
-the clearance ``c`` (the configuration-space obstacles). Inside a grown box every axis factor
+The mapping used here makes "safe" imply the metric clearance exactly, for every obstacle type. The field is built
+on the obstacles inflated by the clearance ``c`` (``o.inflated(c)``), each of whose terms is at least
+``o.inflated(c).least_inside_level()`` at every point within ``c`` of ``o``; each type proves its bound in its module
+(``apf/obstacles/``). The scene's field is a sum of non-negative terms, so with
+``u_safe = margin * min_o least_inside_level`` and ``margin < 1``, ``U(p) <= u_safe`` puts ``p`` farther than ``c``
+from every obstacle. For boxes, the proof: the field is built on the boxes grown by the clearance ``c`` (the
+configuration-space obstacles). Inside a grown box every axis factor
 ``sigma(gamma (p_k - lo_k)) sigma(gamma (hi_k - p_k))`` is at least ``sigma(0) sigma(gamma w_k) = sigma(gamma w_k)/2``
 (``w_k`` the grown width), so the grown box's field is at least its corner value
 ``m_b = beta_b prod_k sigma(gamma_b w_bk) / 2`` everywhere inside it, and the scene's field (a sum of positive
@@ -29,7 +34,8 @@ import numpy as np
 
 from apf.errors import ArgumentError
 from apf.field import Field
-from apf.scene import Box, Scene
+from apf.obstacles.box import Box
+from apf.scene import Scene
 
 __all__ = ["SafeZone", "face_level", "face_distance", "corner_level"]
 
@@ -59,7 +65,7 @@ def face_distance(level: float, beta: float = 1.0, gamma: float = 6.0) -> float:
 def corner_level(box: Box) -> float:
     """The least value of the box's field over the closed box: its value at a corner,
     ``beta * prod_k sigma(gamma w_k) / 2``."""
-    return float(box.beta * np.prod(0.5 * _sigmoid(box.gamma * box.size)))
+    return box.least_inside_level()
 
 
 @dataclass(frozen=True)
@@ -89,9 +95,9 @@ class SafeZone:
         if not 0 < margin < 1:
             raise ArgumentError(f"margin must lie in (0, 1), got {margin}")
         c = scene.clearance if clearance is None else float(clearance)
-        grown = [b.inflated(c) for b in scene.obstacles]
+        grown = [o.inflated(c) for o in scene.obstacles]
         field = Field(grown, scene.dimension)
-        u_safe = margin * min((corner_level(b) for b in grown), default=1.0)
+        u_safe = margin * min((o.least_inside_level() for o in grown), default=1.0)
         return cls(field=field, u_safe=u_safe, clearance=c, margin=margin)
 
     def contains(self, points: np.ndarray) -> np.ndarray:
@@ -99,16 +105,19 @@ class SafeZone:
         return self.field.values(points) <= self.u_safe
 
     def face_excess(self) -> np.ndarray:
-        """For each box, how far beyond its grown faces (metres) the safe zone begins, on the line through the
-        middle of a face, for the box alone (neighbours only push it further out): the conservatism of the mapping.
-        The largest over the box's faces is returned.
+        """For each box (other types: 0), how far beyond its grown faces (metres) the safe zone begins, on the line
+        through the middle of a face, for the box alone (neighbours only push it further out): the conservatism of
+        the mapping. The largest over the box's faces is returned.
 
         Exact: along axis ``k`` through the centre, the box's field is ``beta prod_j F_j`` with ``F_j`` the axis
         factors of ``apf.field``; solving ``beta prod_j F_j = u_safe`` for the ``cosh`` of axis ``k`` gives the
         distance in closed form.
         """
         out = []
-        for b in self.field.boxes:
+        for b in self.field.obstacles:
+            if b.kind != "box":
+                out.append(0.0)
+                continue
             gh = b.gamma * b.size / 2
             centre = 1.0 / (1.0 + np.exp(-2 * gh) + 2 * np.exp(-gh))       # axis factors at the centre
             excess = 0.0

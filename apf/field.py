@@ -1,13 +1,11 @@
-"""The paper's sigmoid artificial potential field (equation 1), built symbolically in CasADi.
+"""The scene's artificial potential field, built symbolically in CasADi: the sum of every obstacle's term.
 
-For an axis-aligned box with faces ``lo_k, hi_k`` the field is
+For an axis-aligned box the term is the paper's equation 1,
 
-    U_box(p) = beta * prod_k sigma(gamma (p_k - lo_k)) * sigma(gamma (hi_k - p_k)),   sigma(s) = 1 / (1 + e^-s)
+    U_box(p) = beta * prod_k sigma(gamma (p_k - lo_k)) * sigma(gamma (hi_k - p_k)),   sigma(s) = 1 / (1 + e^-s);
 
-and the scene's field is the sum over boxes. With centre ``c_k`` and half-width ``h_k`` one axis' factor is,
-exactly, ``1 / (1 + e^(-2 gamma h_k) + 2 e^(-gamma h_k) cosh(gamma (p_k - c_k)))``: one exponential per axis
-instead of two, and no ``inf / inf`` in the derivatives far from the box (the argument of ``cosh`` is clamped
-where the factor is below 1e-17, where the clamp changes nothing that a float can hold).
+the other types give a sigmoid of a smooth distance. Each type writes its own terms (``apf/obstacles/<type>.py``,
+``field_terms``); this module adds them up and builds the named functions once.
 
 Every consumer (planners, smoother, plots) uses the same named :class:`casadi.Function` objects built here:
 ``U``, ``gradU``, ``hessU`` and the fused ``U_gradU``. They accept CasADi symbols (SX or MX), so the smoother
@@ -30,21 +28,20 @@ import casadi as ca
 import numpy as np
 
 from apf.errors import ArgumentError
-from apf.scene import Box, Scene
+from apf.obstacles import Obstacle
+from apf.scene import Scene
 
 __all__ = ["Field"]
 
 log = logging.getLogger(__name__)
 
-_CLAMP = 40.0  # beyond gamma*h + 40 an axis factor is below 2 e^-40: clamping there changes nothing visible
-
 
 class Field:
-    """The sigmoid field of a set of boxes, with its exact derivatives as CasADi functions.
+    """The field of a set of obstacles, with its exact derivatives as CasADi functions.
 
     Parameters
     ----------
-    boxes : sequence of Box
+    obstacles : sequence of apf.obstacles.Obstacle
         The obstacles (each with its own ``beta`` and ``gamma``).
     dimension : int
         2 or 3.
@@ -61,8 +58,8 @@ class Field:
         ``p -> (U, dU/dp)`` in one call (what a gradient-descent step needs).
     """
 
-    def __init__(self, boxes: Sequence[Box], dimension: int):
-        self.boxes = tuple(boxes)
+    def __init__(self, obstacles: Sequence[Obstacle], dimension: int):
+        self.obstacles = tuple(obstacles)
         self.dimension = d = int(dimension)
         p = ca.SX.sym("p", d)
         u = self._expression(p)
@@ -77,26 +74,21 @@ class Field:
     @classmethod
     def from_scene(cls, scene: Scene, inflation: float = 0.0) -> Field:
         """The field of a scene's obstacles, each grown by ``inflation`` metres on every side."""
-        return cls([b.inflated(inflation) for b in scene.obstacles], scene.dimension)
+        return cls([o.inflated(inflation) for o in scene.obstacles], scene.dimension)
+
+    @property
+    def boxes(self) -> tuple[Obstacle, ...]:
+        """The box obstacles (the fast paths that lay box terms onto grids use them)."""
+        return tuple(o for o in self.obstacles if o.kind == "box")
 
     def _expression(self, p: ca.SX) -> ca.SX:
-        if not self.boxes:
-            return ca.SX(0)
-        lo = np.array([b.lo for b in self.boxes]).T          # (d, M)
-        hi = np.array([b.hi for b in self.boxes]).T
-        gamma = np.tile([b.gamma for b in self.boxes], (self.dimension, 1))  # (d, M)
-        beta = np.array([b.beta for b in self.boxes])
-        c, h = (lo + hi) / 2, (hi - lo) / 2
-        gh = gamma * h
-        M = len(self.boxes)
-        lim = gh + _CLAMP
-        z = ca.fmin(ca.fmax(ca.DM(gamma) * (ca.repmat(p, 1, M) - c), -lim), lim)
-        e = ca.exp(z)
-        denom = 1 + ca.DM(np.exp(-2 * gh)) + ca.DM(np.exp(-gh)) * (e + 1 / e)   # (d, M): 1 / (one axis' two sigmoids)
-        prod = denom[0, :]
-        for k in range(1, self.dimension):
-            prod = prod * denom[k, :]
-        return ca.sum2(ca.DM(beta).T / prod)
+        groups: dict[type, list[Obstacle]] = {}
+        for o in self.obstacles:
+            groups.setdefault(type(o), []).append(o)
+        u = ca.SX(0)
+        for cls, items in groups.items():
+            u = u + cls.field_terms(tuple(items), p)
+        return u
 
     # -- symbolic use ---------------------------------------------------------------------------------------
     def expr(self, p: ca.SX | ca.MX) -> ca.SX | ca.MX:

@@ -30,6 +30,8 @@ from apf._validate import (
     vector,
 )
 from apf.errors import SceneError
+from apf.obstacles import Obstacle, ObstacleSet, ParseContext, obstacle_from_dict
+from apf.obstacles.box import Box
 
 __all__ = ["Box", "Origin", "Scene", "load_scene", "load_document", "scene_from_dict", "scene_from_rotorpy_world",
            "DEFAULT_BETA", "DEFAULT_GAMMA", "MAX_FILE_BYTES", "MAX_YAML_BYTES", "MAX_OBSTACLES", "MAX_DEPTH",
@@ -41,8 +43,7 @@ DEFAULT_GAMMA = 6.0
 """Default steepness of an obstacle's field, 1/m."""
 
 _TOP_KEYS = {"name", "dimension", "bounds", "start", "goal", "clearance", "altitude", "field", "obstacles",
-             "vehicle", "origin"}
-_BOX_KEYS = {"type", "min", "max", "center", "size", "beta", "gamma", "name"}
+             "vehicle", "origin", "ground_clearance"}
 _ORIGIN_KEYS = ("lat", "lon", "alt")
 ORIGIN_ALT_RANGE_M = (-1000.0, 10000.0)
 """Altitudes accepted for an origin, m (below the Dead Sea shore to above Everest, with margin)."""
@@ -55,54 +56,6 @@ MAX_OBSTACLES = 20_000
 """Most obstacles a scene may hold (``optplan check`` of 20,000 boxes takes ~12 s, planning more)."""
 MAX_DEPTH = 64
 """Deepest nesting of lists and mappings accepted in a file."""
-
-
-@dataclass(frozen=True)
-class Box:
-    """An axis-aligned box obstacle with its own field parameters.
-
-    Attributes
-    ----------
-    lo, hi : numpy.ndarray
-        Lower and upper corner, metres, shape ``(d,)``, ``lo < hi`` on every axis.
-    beta : float
-        Peak height of the sigmoid field of this box (dimensionless, > 0).
-    gamma : float
-        Steepness of the sigmoid field, 1/m (> 0).
-    """
-
-    lo: np.ndarray
-    hi: np.ndarray
-    beta: float = DEFAULT_BETA
-    gamma: float = DEFAULT_GAMMA
-
-    def __post_init__(self) -> None:
-        """Validate, and keep read-only copies of the corners (an edit in place raises ``ValueError``).
-
-        Raises
-        ------
-        SceneError
-            With source ``"<box>"`` and key ``min``, ``max``, ``beta`` or ``gamma``.
-        """
-        lo = frozen_vector(self.lo, None, "<box>", "min")
-        hi = frozen_vector(self.hi, lo.size, "<box>", "max")
-        check_ordered(lo, hi, "<box>", "min", "max")
-        object.__setattr__(self, "lo", lo)
-        object.__setattr__(self, "hi", hi)
-        object.__setattr__(self, "beta", positive(self.beta, "<box>", "beta"))
-        object.__setattr__(self, "gamma", positive(self.gamma, "<box>", "gamma"))
-
-    @property
-    def center(self) -> np.ndarray:
-        return (self.lo + self.hi) / 2
-
-    @property
-    def size(self) -> np.ndarray:
-        return self.hi - self.lo
-
-    def inflated(self, margin: float) -> Box:
-        """The box grown by ``margin`` metres on every side (same field parameters)."""
-        return Box(self.lo - margin, self.hi + margin, self.beta, self.gamma)
 
 
 @dataclass(frozen=True)
@@ -142,8 +95,8 @@ class Scene:
         Start and goal positions, metres, shape ``(d,)``.
     clearance : float
         Required minimum distance from the vehicle's path to any obstacle surface, metres.
-    obstacles : tuple of Box
-        The obstacles.
+    obstacles : tuple of apf.obstacles.Obstacle
+        The obstacles (boxes, cylinders, terrain, meshes: ``apf/obstacles/``).
     altitude : float
         Flight altitude of a 2-D scene, metres (ignored in 3-D).
     beta, gamma : float
@@ -154,8 +107,15 @@ class Scene:
         Where the ENU origin is on the Earth; ``None`` when the scene file gives none.
     source : str
         Where the scene came from (file path or ``"<mapping>"``), used in messages.
-    lo, hi : numpy.ndarray
-        Lower and upper corners of all obstacles, shape ``(M, d)`` (derived, read-only).
+    ground_clearance : float or None
+        Metres to keep above the ground (the floor of the bounds, or the terrain); ``None`` (the default) means
+        ``clearance``. Read back as a number.
+    geometry : apf.obstacles.ObstacleSet
+        The obstacles as one set: exact distances and certified tests (derived).
+    flight_bounds_min : numpy.ndarray
+        ``bounds_min`` with the ground rule of a 3-D scene without terrain: z at least the floor plus
+        ``ground_clearance``, or the lower of the start's and the goal's heights where they lie lower (derived;
+        see :func:`apf.judge.judge_path`).
 
     Raises
     ------
@@ -172,15 +132,16 @@ class Scene:
     start: np.ndarray
     goal: np.ndarray
     clearance: float
-    obstacles: tuple[Box, ...] = ()
+    obstacles: tuple[Obstacle, ...] = ()
     altitude: float = 1.0
     beta: float = DEFAULT_BETA
     gamma: float = DEFAULT_GAMMA
     vehicle: str | Mapping[str, Any] | None = None
     origin: Origin | None = None
     source: str = "<mapping>"
-    lo: np.ndarray = field(init=False, repr=False, compare=False)
-    hi: np.ndarray = field(init=False, repr=False, compare=False)
+    ground_clearance: float | None = None
+    geometry: ObstacleSet = field(init=False, repr=False, compare=False)
+    flight_bounds_min: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         source = self.source if isinstance(self.source, str) else "<mapping>"
@@ -214,18 +175,23 @@ class Scene:
         if len(obstacles) > MAX_OBSTACLES:
             raise SceneError(source, "obstacles", f"{len(obstacles)} obstacles", f"at most {MAX_OBSTACLES} accepted")
         for i, b in enumerate(obstacles):
-            if not isinstance(b, Box) or b.lo.shape != (d,):
-                raise SceneError(source, f"obstacles[{i}]", b, f"expected a {d}-D apf.Box")
+            if not isinstance(b, Obstacle) or b.dimension != d:
+                raise SceneError(source, f"obstacles[{i}]", b, f"expected a {d}-D obstacle (apf.Box, ...)")
         put(self, "obstacles", obstacles)
-        for attr in ("lo", "hi"):
-            corners = np.array([getattr(b, attr) for b in obstacles], dtype=float).reshape(len(obstacles), d)
-            corners.setflags(write=False)
-            put(self, attr, corners)
+        put(self, "geometry", ObstacleSet(obstacles, d))
+        gc = self.clearance if self.ground_clearance is None else number(self.ground_clearance, source,
+                                                                           "ground_clearance")
+        if gc < 0:
+            raise SceneError(source, "ground_clearance", gc, "must be >= 0 metres")
+        put(self, "ground_clearance", gc)
+        floor = self.bounds_min.copy()
+        if d == 3 and not self.geometry.ground:
+            floor[2] = max(floor[2], min(floor[2] + gc, self.start[2], self.goal[2]))
+        floor.setflags(write=False)
+        put(self, "flight_bounds_min", floor)
         self._check_endpoints()
 
     def _check_endpoints(self) -> None:
-        from apf.geometry import point_box_distance  # local import: geometry imports this module
-
         source, start, goal = self.source, self.start, self.goal
         if np.linalg.norm(goal - start) < 1e-9:
             raise SceneError(source, "goal", goal.tolist(), "is the start: there is nothing to plan")
@@ -234,16 +200,15 @@ class Scene:
                 raise SceneError(source, key, p.tolist(), f"is outside the bounds {self.bounds_min.tolist()} .. "
                                                           f"{self.bounds_max.tolist()}")
             if self.obstacles:
-                dist = point_box_distance(p[None, :], self.lo, self.hi)[0]
-                i = int(np.argmin(dist))
-                if dist[i] < 0:
+                dist, i = self.geometry.nearest(p)
+                if dist < 0:
                     raise SceneError(source, key, p.tolist(),
-                                     f"is inside obstacles[{i}], {-dist[i]:.3g} m from its surface (closer than the "
-                                     f"clearance {self.clearance} m): move it out of the box")
-                if dist[i] < self.clearance:
+                                     f"is inside obstacles[{i}] ({self.obstacles[i].kind}), {-dist:.3g} m from its "
+                                     f"surface (closer than the clearance {self.clearance} m): move it out")
+                if dist < self.clearance:
                     raise SceneError(source, key, p.tolist(),
-                                     f"is {dist[i]:.3f} m from obstacles[{i}], closer than the clearance "
-                                     f"{self.clearance} m: move it or lower the clearance")
+                                     f"is {dist:.3f} m from obstacles[{i}] ({self.obstacles[i].kind}), closer than the "
+                                     f"clearance {self.clearance} m: move it or lower the clearance")
 
     def lift(self, points: np.ndarray) -> np.ndarray:
         """Points of the scene, ``(n, d)``, as 3-D ENU points ``(n, 3)``: a 2-D scene flies at ``altitude``."""
@@ -265,9 +230,10 @@ class Scene:
             "bounds": {"min": self.bounds_min.tolist(), "max": self.bounds_max.tolist()},
             "start": self.start.tolist(), "goal": self.goal.tolist(), "clearance": self.clearance,
             "field": {"beta": self.beta, "gamma": self.gamma},
-            "obstacles": [{"type": "box", "min": b.lo.tolist(), "max": b.hi.tolist(), "beta": b.beta,
-                           "gamma": b.gamma} for b in self.obstacles],
+            "obstacles": [o.to_dict() for o in self.obstacles],
         }
+        if self.ground_clearance != self.clearance:
+            data["ground_clearance"] = self.ground_clearance
         if self.dimension == 2:
             data["altitude"] = self.altitude
         if self.vehicle is not None:
@@ -562,43 +528,17 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
         raise SceneError(source, "obstacles", obstacles_raw, "expected a list of obstacles")
     if len(obstacles_raw) > MAX_OBSTACLES:
         raise SceneError(source, "obstacles", f"{len(obstacles_raw)} obstacles", f"at most {MAX_OBSTACLES} accepted")
-    obstacles = tuple(_box(o, i, d, beta, gamma, source) for i, o in enumerate(obstacles_raw))
-
     origin = _origin(data["origin"], source) if data.get("origin") is not None else None
+    base_dir = Path(source).parent if source and not source.startswith("<") else None
+    obstacles = tuple(obstacle_from_dict(o, ParseContext(source, f"obstacles[{i}]", d, beta, gamma, base_dir, origin,
+                                                         bmin, bmax))
+                      for i, o in enumerate(obstacles_raw))
     start = vector(data["start"], d, source, "start")
     goal = vector(data["goal"], d, source, "goal")
     return Scene(name=data.get("name", "scene"), dimension=d, bounds_min=bmin, bounds_max=bmax, start=start,
                  goal=goal, clearance=clearance, obstacles=obstacles, altitude=altitude, beta=beta, gamma=gamma,
-                 vehicle=data.get("vehicle"), origin=origin, source=source)
-
-
-def _box(raw: Any, i: int, d: int, beta: float, gamma: float, source: str) -> Box:
-    key = f"obstacles[{i}]"
-    if not isinstance(raw, Mapping):
-        raise SceneError(source, key, raw, "expected a mapping {type: box, min: [...], max: [...]}")
-    unknown = sorted(set(raw) - _BOX_KEYS, key=str)
-    if unknown:
-        raise SceneError(source, f"{key}.{unknown[0]}", raw[unknown[0]],
-                         f"unknown key (allowed: {', '.join(sorted(_BOX_KEYS))})")
-    if raw.get("type", "box") != "box":
-        raise SceneError(source, f"{key}.type", raw.get("type"), "only 'box' obstacles are supported")
-    if {"min", "max"} <= set(raw) and not {"center", "size"} & set(raw):
-        lo = vector(raw["min"], d, source, f"{key}.min")
-        hi = vector(raw["max"], d, source, f"{key}.max")
-    elif {"center", "size"} <= set(raw) and not {"min", "max"} & set(raw):
-        center = vector(raw["center"], d, source, f"{key}.center")
-        size = vector(raw["size"], d, source, f"{key}.size")
-        if np.any(size <= 0):
-            raise SceneError(source, f"{key}.size", size.tolist(), "every size must be > 0 metres")
-        lo, hi = center - size / 2, center + size / 2
-    else:
-        raise SceneError(source, key, dict(raw), "give either min and max, or center and size")
-    try:
-        return Box(lo, hi, number(raw.get("beta", beta), source, f"{key}.beta"),
-                   number(raw.get("gamma", gamma), source, f"{key}.gamma"))
-    except SceneError as e:  # the box's own checks, named in the file's terms
-        problem = e.problem.replace("than min", f"than {key}.min")
-        raise SceneError(source, f"{key}.{e.key}", e.value, problem) from e
+                 vehicle=data.get("vehicle"), origin=origin, source=source,
+                 ground_clearance=data.get("ground_clearance"))
 
 
 def _origin(raw: Any, source: str) -> Origin:

@@ -150,3 +150,63 @@ class Obstacle(ABC):
     @abstractmethod
     def describe(self) -> dict[str, Any]:
         """A summary for ``optplan check`` (``{"type": kind, ...}``, JSON-ready)."""
+
+    # -- optional, with generic defaults ------------------------------------------------------------------------
+    ground: ClassVar[bool] = False
+    """True for a type that is the ground (terrain): the judge holds it to the scene's ``ground_clearance`` too."""
+
+    @classmethod
+    def planes(cls, items: Sequence[Obstacle], a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,
+               reach: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Half-spaces ``n . p >= e`` per segment ``a_i b_i`` that keep ``clearance`` from the items near it.
+
+        Generic method (any type, one item at a time): ``q``, the point of the segment nearest to the item
+        (golden-section search on the exact distance, which is convex along a segment for a convex item), its
+        distance ``s`` and the normal ``n`` (central differences of the exact distance, its gradient outside);
+        the plane is ``n . p >= n . q - s + clearance``: through the point ``clearance`` out from the surface point
+        nearest to ``q``. For a convex item every point on the plane's side keeps the clearance; for a surface that
+        is not convex (terrain, meshes) the plane is local, and the trajectory's own check is the judge.
+
+        Returns, per segment, ``(N, e)`` with ``N`` of shape ``(m, d)``: the half-spaces ``N p >= e``.
+        """
+        S, d = a.shape
+        found: list[list[tuple[float, np.ndarray, float]]] = [[] for _ in range(S)]
+        V = b - a
+        gr = (np.sqrt(5.0) - 1.0) / 2.0
+        for item in items:
+            lo, hi = item.bounding_box
+            near = np.flatnonzero(_box_gap(a, b, lo, hi) <= clearance + reach)
+            if near.size == 0:
+                continue
+            A, W = a[near], V[near]
+
+            def dist(t, A=A, W=W, item=item):
+                return cls.distance((item,), A + t[:, None] * W)
+
+            t0, t1 = np.zeros(near.size), np.ones(near.size)
+            for _ in range(40):
+                m1, m2 = t1 - gr * (t1 - t0), t0 + gr * (t1 - t0)
+                left = dist(m1) < dist(m2)
+                t1, t0 = np.where(left, m2, t1), np.where(left, t0, m1)
+            q = A + (0.5 * (t0 + t1))[:, None] * W
+            s = dist(0.5 * (t0 + t1))
+            h = 1e-6
+            grad = np.column_stack([(cls.distance((item,), q + h * e) - cls.distance((item,), q - h * e)) / (2 * h)
+                                    for e in np.eye(d)])
+            norm = np.linalg.norm(grad, axis=1)
+            for k, i in enumerate(near):
+                if s[k] < clearance + reach and s[k] > 1e-9 and norm[k] > 0.5:
+                    n = grad[k] / norm[k]
+                    found[i].append((float(s[k]), n, float(n @ q[k] - s[k] + clearance)))
+        out = []
+        for planes in found:
+            planes = sorted(planes, key=lambda x: x[0])[:max_planes]
+            out.append((np.array([p[1] for p in planes]).reshape(-1, d), np.array([p[2] for p in planes])))
+        return out
+
+
+def _box_gap(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A lower bound of the distance from each segment ``a_i b_i`` to the box ``[lo, hi]``: the gap between the
+    segment's own bounding box and it."""
+    gap = np.maximum(np.maximum(lo - np.maximum(a, b), np.minimum(a, b) - hi), 0.0)
+    return np.linalg.norm(gap, axis=1)

@@ -37,7 +37,7 @@ def test_safe_points_keep_the_clearance(d, size, gamma, clearance):
     corners = corners.reshape(d, -1).T
     X = np.vstack([X, corners[rng.integers(0, len(corners), 2000)] + rng.normal(0, 0.02, (2000, d))])
     safe = sz.contains(X)
-    dist = point_box_distance(X, scene.lo, scene.hi)[:, 0]
+    dist = point_box_distance(X, scene.geometry.lo, scene.geometry.hi)[:, 0]
     assert safe.any()
     assert dist[safe].min() >= clearance - 1e-12
     # and the conservatism at faces is what face_excess says (within the sampling of a ray)
@@ -58,7 +58,7 @@ def test_several_boxes_add_up_and_stay_safe():
     sz = SafeZone.from_scene(scene)
     X = np.random.default_rng(1).uniform([0, 0, 0], [10, 10, 4], (100000, 3))
     safe = sz.contains(X)
-    assert point_box_distance(X[safe], scene.lo, scene.hi).min() >= 0.4
+    assert point_box_distance(X[safe], scene.geometry.lo, scene.geometry.hi).min() >= 0.4
 
 
 def test_margin_is_checked():

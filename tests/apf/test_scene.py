@@ -38,14 +38,14 @@ def test_good_scene_builds():
     assert isinstance(scene, Scene) and scene.dimension == 3 and len(scene.obstacles) == 2
     np.testing.assert_allclose(scene.obstacles[1].lo, [5.5, 5.5, 0.0])
     assert scene.obstacles[1].gamma == 8.0 and scene.obstacles[0].gamma == 6.0
-    assert scene.lo.shape == (2, 3)
+    assert scene.geometry.lo.shape == (2, 3)
 
 
 def test_round_trip():
     scene = scene_from_dict(GOOD)
     again = scene_from_dict(scene.to_dict())
-    np.testing.assert_allclose(again.lo, scene.lo)
-    np.testing.assert_allclose(again.hi, scene.hi)
+    np.testing.assert_allclose(again.geometry.lo, scene.geometry.lo)
+    np.testing.assert_allclose(again.geometry.hi, scene.geometry.hi)
     assert again.clearance == scene.clearance
 
 
@@ -70,7 +70,7 @@ def test_round_trip():
     ("dimension", 4, "2 or 3"),
     ("clearance", "wide", "number"),
     ("obstacles.1.size", [1, 0, 3], "> 0"),
-    ("obstacles.0.type", "sphere", "only 'box'"),
+    ("obstacles.0.type", "sphere", "unknown obstacle type"),
     ("clearance", None, "required"),
 ])
 def test_bad_input_is_refused_with_key_and_value(key, value, words):
@@ -106,7 +106,7 @@ def test_yaml_and_json_agree(tmp_path):
     (tmp_path / "a.yaml").write_text(yaml.safe_dump(GOOD))
     (tmp_path / "a.json").write_text(json.dumps(GOOD))
     a, b = load_scene(tmp_path / "a.yaml"), load_scene(tmp_path / "a.json")
-    np.testing.assert_array_equal(a.lo, b.lo)
+    np.testing.assert_array_equal(a.geometry.lo, b.geometry.lo)
 
 
 def test_name_defaults_to_stem(tmp_path):
@@ -118,7 +118,7 @@ def test_name_defaults_to_stem(tmp_path):
 
 def test_2d_scene_with_altitude():
     scene = load_scene(SCENES / "paper-2d.yaml")
-    assert scene.dimension == 2 and scene.altitude == 1.5 and scene.lo.shape == (2, 2)
+    assert scene.dimension == 2 and scene.altitude == 1.5 and scene.geometry.lo.shape == (2, 2)
     data = with_("name", "x")
     data["altitude"] = 2.0
     with pytest.raises(SceneError, match="only 2-D"):

@@ -261,12 +261,12 @@ def test_replace_with_a_bad_value_raises(scene, change, words):
 
 def test_replace_with_a_good_value_rebuilds_the_corners(scene):
     moved = dataclasses.replace(scene, obstacles=(Box(np.array([2.0, 6.0]), np.array([3.0, 8.0])),))
-    np.testing.assert_array_equal(moved.lo, [[2.0, 6.0]])
-    np.testing.assert_array_equal(scene.lo, [[4.0, 4.0]])
+    np.testing.assert_array_equal(moved.geometry.lo, [[2.0, 6.0]])
+    np.testing.assert_array_equal(scene.geometry.lo, [[4.0, 4.0]])
 
 
 def test_arrays_cannot_be_edited_in_place(scene):
-    for array in (scene.obstacles[0].lo, scene.obstacles[0].hi, scene.lo, scene.hi, scene.start, scene.goal,
+    for array in (scene.obstacles[0].lo, scene.obstacles[0].hi, scene.geometry.lo, scene.geometry.hi, scene.start, scene.goal,
                   scene.bounds_min, scene.bounds_max):
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 5.0

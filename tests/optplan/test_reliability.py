@@ -191,7 +191,7 @@ def _independent_recheck(scene, folder):
     fine = np.concatenate([p[:-1] + (p[1:] - p[:-1]) * f for f in np.linspace(0, 1, 5, endpoint=False)] + [p[-1:]])
     assert np.all(fine >= scene.bounds_min - 1e-9) and np.all(fine <= scene.bounds_max + 1e-9)
     if scene.obstacles:
-        assert point_box_distance(fine, scene.lo, scene.hi).min() >= scene.clearance - 1e-6
+        assert point_box_distance(fine, scene.geometry.lo, scene.geometry.hi).min() >= scene.clearance - 1e-6
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -25,7 +25,7 @@ def test_plan_among_hundreds_of_boxes_ends_with_a_status(crowd, planner):
     result = plan(crowd, planner=planner)
     assert result.status.value                 # a status, never an exception
     if result.success:
-        assert apf.path_min_clearance(result.final_path, crowd.lo, crowd.hi) >= crowd.clearance - 1e-6
+        assert apf.path_min_clearance(result.final_path, crowd.geometry.lo, crowd.geometry.hi) >= crowd.clearance - 1e-6
     t = result.timings_s
     assert sum(v for k, v in t.items() if k != "total") == pytest.approx(t["total"], rel=1e-9, abs=1e-9)
 
@@ -51,9 +51,9 @@ def test_grid_field_bounds_the_dense_field(crowd):
 def test_grid_clearance_is_exact_below_its_cap(crowd):
     axes = _grid(crowd, 20)
     cap = 0.9
-    clear = grid_clearance(crowd.lo, crowd.hi, axes, cap).reshape(-1)
+    clear = grid_clearance(crowd.geometry.lo, crowd.geometry.hi, axes, cap).reshape(-1)
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    exact = apf.point_box_distance(nodes, crowd.lo, crowd.hi).min(axis=1)
+    exact = apf.point_box_distance(nodes, crowd.geometry.lo, crowd.geometry.hi).min(axis=1)
     below = exact <= cap
     assert np.array_equal(clear[below], exact[below])
     assert np.all(clear[~below] > cap)
@@ -74,4 +74,4 @@ def test_a_centimetre_scene_gets_a_grid_fine_enough_to_find_its_route():
         "obstacles": [{"type": "box", "min": [0.004, 0.004, 0], "max": [0.006, 0.006, 0.01]}]})
     res = plan_path(scene, "search", safe_zone=apf.SafeZone.from_scene(scene))
     assert res.success, res.extras
-    assert apf.path_min_clearance(res.path, scene.lo, scene.hi) >= scene.clearance - 1e-9
+    assert apf.path_min_clearance(res.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance - 1e-9

@@ -85,7 +85,7 @@ def test_written_missions_fly_the_refined_legs(tmp_path, fmt, dimension):
     e, n, u = pymap3d.geodetic2enu(lat, lon, alt + HOME[2], *HOME, ell=pymap3d.Ellipsoid.from_name("wgs84"))
     back = np.column_stack([e, n, u])
     np.testing.assert_allclose(back, arc_points([0, 22.5, 45, 67.5, 90]), atol=0.01)
-    lo, hi = scene.lo, scene.hi
+    lo, hi = scene.geometry.lo, scene.geometry.hi
     assert path_min_clearance(back[:, :dimension], lo, hi) >= 0.48 - 0.01
     # without the scene: the corner-cutting three waypoints, as before
     write_qgc_plan(arc(), tmp_path / "unchecked.plan", HOME)

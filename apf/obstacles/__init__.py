@@ -1,0 +1,246 @@
+"""Obstacle types behind one protocol (``apf/obstacles/base.py``), and a scene's obstacles as one set.
+
+The registry, ``TYPES``, maps a scene file's ``type`` to the module and class that implement it; a module is
+imported only when a scene uses its type (terrain needs rasterio, meshes trimesh).
+
+Adding a type
+-------------
+1. Write ``apf/obstacles/<type>.py``: a frozen dataclass subclassing :class:`~apf.obstacles.base.Obstacle` that
+   gives everything the protocol asks for (scene-file entry, field terms in CasADi, the safe-zone inflation and its
+   bound with the proof in the module docstring, exact point and segment distances, bounding box, pictures,
+   RotorPy blocks, summary).
+2. Add one line to ``TYPES`` below.
+3. Add its property tests in ``tests/apf/`` (exact distance against dense sampling, ``U <= u_safe`` implies the
+   clearance, segment distance never above the sampled minimum).
+
+Nothing outside ``apf/obstacles/`` names a type: the scene, the field, the safe zone, the judge, the planners, the
+smoother, minimum snap, the setpoints, the flight check and the plots reach obstacles through :class:`ObstacleSet`
+and the protocol.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from apf.errors import SceneError
+from apf.obstacles.base import Obstacle, ParseContext
+
+__all__ = ["TYPES", "Obstacle", "ObstacleSet", "ParseContext", "obstacle_from_dict", "obstacle_type"]
+
+TYPES: dict[str, str] = {
+    "box": "apf.obstacles.box:Box",
+    "cylinder": "apf.obstacles.cylinder:Cylinder",
+    "terrain": "apf.obstacles.terrain:Terrain",
+    "mesh": "apf.obstacles.mesh:Mesh",
+}
+"""Scene-file ``type`` -> ``"module:Class"`` of its implementation."""
+
+
+def obstacle_type(kind: str) -> type[Obstacle]:
+    """The class registered for ``kind`` (imported on first use)."""
+    module, name = TYPES[kind].split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def obstacle_from_dict(raw: Any, ctx: ParseContext) -> Obstacle:
+    """Read one ``obstacles[i]`` entry of a scene file (``type`` defaults to ``box``).
+
+    Raises
+    ------
+    SceneError
+        On an entry that is not a mapping, an unknown type or key, or what the type itself refuses.
+    """
+    if not isinstance(raw, Mapping):
+        raise SceneError(ctx.source, ctx.key, raw, "expected a mapping {type: box, min: [...], max: [...]}")
+    kind = raw.get("type", "box")
+    if not isinstance(kind, str) or kind.lower() not in TYPES:
+        raise SceneError(ctx.source, f"{ctx.key}.type", kind, f"unknown obstacle type (one of {', '.join(TYPES)})")
+    cls = obstacle_type(kind.lower())
+    unknown = sorted(set(raw) - cls.keys, key=str)
+    if unknown:
+        raise SceneError(ctx.source, f"{ctx.key}.{unknown[0]}", raw[unknown[0]],
+                         f"unknown key for a {cls.kind} (allowed: {', '.join(sorted(cls.keys))})")
+    return cls.from_dict(raw, ctx)
+
+
+class ObstacleSet:
+    """A scene's obstacles as one set: exact distances, certified segment tests, corridors, bounding boxes.
+
+    Obstacles are grouped by type; every query runs once per group through the type's own (vectorised) methods and
+    takes the least value. Built once per scene (:attr:`apf.Scene.geometry`).
+
+    Parameters
+    ----------
+    obstacles : sequence of Obstacle
+    dimension : int
+    """
+
+    def __init__(self, obstacles: Sequence[Obstacle], dimension: int):
+        self.obstacles = tuple(obstacles)
+        self.dimension = int(dimension)
+        groups: dict[type[Obstacle], list[int]] = {}
+        for i, o in enumerate(self.obstacles):
+            groups.setdefault(type(o), []).append(i)
+        self.groups = tuple((cls, tuple(self.obstacles[i] for i in idx), np.array(idx)) for cls, idx in groups.items())
+        d = self.dimension
+        boxes = [o.bounding_box for o in self.obstacles]
+        self.lo = np.array([b[0] for b in boxes], dtype=float).reshape(len(boxes), d)
+        self.hi = np.array([b[1] for b in boxes], dtype=float).reshape(len(boxes), d)
+        for a in (self.lo, self.hi):
+            a.setflags(write=False)
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    def __bool__(self) -> bool:
+        return bool(self.obstacles)
+
+    @property
+    def ground(self) -> ObstacleSet:
+        """The obstacles that are the ground (terrain)."""
+        return ObstacleSet([o for o in self.obstacles if type(o).ground], self.dimension)
+
+    # -- exact distances ------------------------------------------------------------------------------------------
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance from each point ``(n, d)`` to the nearest obstacle, ``(n,)`` (``inf`` without any)."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        out = np.full(len(P), np.inf)
+        for cls, items, _ in self.groups:
+            out = np.minimum(out, cls.distance(items, P))
+        return out
+
+    def nearest(self, point: np.ndarray) -> tuple[float, int]:
+        """Signed distance from one point to the nearest obstacle and that obstacle's index (for messages)."""
+        p = np.asarray(point, dtype=float).reshape(1, -1)
+        best, where = np.inf, -1
+        for cls, items, idx in self.groups:
+            if cls.distance(items, p)[0] >= best:
+                continue
+            for o, i in zip(items, idx, strict=True):
+                dist = float(cls.distance((o,), p)[0])
+                if dist < best:
+                    best, where = dist, int(i)
+        return best, where
+
+    def segment_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Least signed distance along each segment ``a_i b_i`` to the nearest obstacle, ``(S,)`` (exact where
+        >= 0, <= 0 where the segment reaches an obstacle)."""
+        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+        out = np.full(len(a), np.inf)
+        if len(a) == 0:
+            return out
+        for cls, items, _ in self.groups:
+            out = np.minimum(out, cls.segment_distance(items, a, b))
+        return out
+
+    def polyline_clearance(self, path: np.ndarray) -> np.ndarray:
+        """Least signed distance of each segment of a polyline to the obstacles, ``(n - 1,)`` (a single point: its
+        distance, ``(1,)``)."""
+        path = np.atleast_2d(np.asarray(path, dtype=float))
+        if len(path) == 1:
+            return self.distance(path)
+        return self.segment_distance(path[:-1], path[1:])
+
+    def path_clearance(self, path: np.ndarray, *, return_index: bool = False) -> float | tuple[float, int]:
+        """Least distance from a polyline (segments included) to any obstacle, metres (negative: inside).
+
+        The segment test runs only on the segments that may hold the least value: with ``d_i`` the exact point
+        distances and ``m = min_i d_i``, a segment of length ``L`` whose lower bound ``(d_a + d_b - L) / 2`` (the
+        signed distance is 1-Lipschitz) exceeds ``m`` cannot hold it. The same number as
+        ``min(polyline_clearance(path))``; ``return_index`` also gives a segment ``i`` (``path[i]`` to
+        ``path[i + 1]``) where it is.
+        """
+        path = np.atleast_2d(np.asarray(path, dtype=float))
+        if not self.obstacles or len(path) < 3:
+            seg = self.polyline_clearance(path) if self.obstacles else np.full(max(len(path) - 1, 1), np.inf)
+            i = int(np.argmin(seg))
+            return (float(seg[i]), i) if return_index else float(seg[i])
+        d = self.distance(path)
+        lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
+        cand = np.flatnonzero(lb <= float(d.min()) + 1e-9)
+        seg = self.segment_distance(path[cand], path[cand + 1])
+        j = int(np.argmin(seg))
+        return (float(seg[j]), int(cand[j])) if return_index else float(seg[j])
+
+    def segments_keep(self, a: np.ndarray, b: np.ndarray, clearance: float, da: np.ndarray | None = None,
+                      db: np.ndarray | None = None) -> np.ndarray:
+        """Whether each segment ``a_i b_i`` keeps ``clearance`` from every obstacle (exact, no tolerance), ``(S,)``.
+
+        Sufficient certificates spare the exact segment test: the point distances ``d_a, d_b`` of the ends and the
+        length ``L`` with ``(d_a + d_b - L) / 2 >= clearance`` (1-Lipschitz), or a segment that misses every
+        obstacle's bounding box grown by ``clearance`` (plus 1 nm). An end closer than ``clearance`` breaks it.
+        The rest get the exact segment distance. ``da``, ``db``: the ends' distances when already known.
+        """
+        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+        if not self.obstacles:
+            return np.ones(len(a), dtype=bool)
+        da = self.distance(a) if da is None else da
+        db = self.distance(b) if db is None else db
+        ok = 0.5 * (da + db - np.linalg.norm(b - a, axis=1)) >= clearance
+        rest = np.flatnonzero(~ok & (np.minimum(da, db) >= clearance))
+        if rest.size:
+            miss = misses_boxes(a[rest], b[rest], self.lo - clearance - 1e-9, self.hi + clearance + 1e-9)
+            ok[rest[miss]] = True
+            rest = rest[~miss]
+        if rest.size:
+            ok[rest] = self.segment_distance(a[rest], b[rest]) >= clearance
+        return ok
+
+    # -- corridors and neighbourhoods -----------------------------------------------------------------------------
+    def planes(self, a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,
+               reach: float) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Half-spaces ``N p >= e`` per segment that keep ``clearance`` from the obstacles near it (each type's
+        :meth:`~apf.obstacles.base.Obstacle.planes`), the nearest ``max_planes`` of each type."""
+        S, d = np.atleast_2d(a).shape
+        per = [cls.planes(items, a, b, clearance, max_planes, reach) for cls, items, _ in self.groups]
+        out = []
+        for i in range(S):
+            N = np.vstack([np.zeros((0, d))] + [p[i][0] for p in per])
+            e = np.concatenate([np.zeros(0)] + [p[i][1] for p in per])
+            out.append((N, e))
+        return out
+
+    def near(self, points: np.ndarray, reach: float) -> ObstacleSet:
+        """The obstacles whose bounding box comes within ``reach`` of some point (a superset of those within
+        ``reach``)."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        if not self.obstacles or len(P) == 0:
+            return ObstacleSet((), self.dimension)
+        from scipy.spatial import cKDTree
+
+        centre, half = 0.5 * (self.lo + self.hi), 0.5 * np.linalg.norm(self.hi - self.lo, axis=1)
+        gap, _ = cKDTree(P).query(centre)
+        spacing = float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1), initial=0.0))
+        keep = np.flatnonzero(gap <= reach + half + spacing)
+        return ObstacleSet([self.obstacles[i] for i in keep], self.dimension)
+
+
+def misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Whether each segment ``a_i b_i`` misses every closed box ``[lo_j, hi_j]`` (slab test), ``(S,)``; in blocks of
+    bounded memory, each against only the boxes that overlap the bounding box of its segments."""
+    from apf.geometry import BLOCK_ELEMENTS
+
+    out = np.ones(len(a), dtype=bool)
+    rows = max(1, BLOCK_ELEMENTS // max(1, 8 * lo.size))
+    for r in range(0, len(a), rows):
+        A, B = a[r:r + rows], b[r:r + rows]
+        near = np.all((lo <= np.maximum(A, B).max(axis=0)) & (hi >= np.minimum(A, B).min(axis=0)), axis=1)
+        if near.any():
+            out[r:r + rows] = _slab_misses(A, B, lo[near], hi[near])
+    return out
+
+
+def _slab_misses(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    A, V = a[:, None, :], (b - a)[:, None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1, t2 = (lo[None] - A) / V, (hi[None] - A) / V
+    flat = V == 0
+    inside = (A >= lo[None]) & (A <= hi[None])
+    t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=-1)
+    t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=-1)
+    hits = np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)
+    return ~hits.any(axis=1)
