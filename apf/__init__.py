@@ -26,7 +26,7 @@ if TYPE_CHECKING:
         polyline_clearance,
         segment_box_distance,
     )
-    from apf.judge import TOLERANCE_M, Verdict, judge_path
+    from apf.judge import TOLERANCE_M, Verdict, effective_clearance, judge_path
     from apf.obstacles import Obstacle, ObstacleSet
     from apf.obstacles.box import Box
     from apf.obstacles.cylinder import Cylinder
@@ -35,15 +35,15 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ApfError", "ArgumentError", "Box", "Cylinder", "Field", "Obstacle", "ObstacleSet", "Origin", "SafeZone", "Scene",
-    "SceneError", "TOLERANCE_M", "Verdict", "corner_level", "face_distance", "face_level", "inside_bounds",
-    "judge_path", "load_scene", "path_collides", "path_length", "path_min_clearance", "plot_scene",
+    "SceneError", "TOLERANCE_M", "Verdict", "corner_level", "effective_clearance", "face_distance", "face_level",
+    "inside_bounds", "judge_path", "load_scene", "path_collides", "path_length", "path_min_clearance", "plot_scene",
     "point_box_distance", "polyline_clearance", "scene_from_dict", "scene_from_rotorpy_world", "segment_box_distance",
 ]
 
 _SUBMODULES = {
     "apf.clearance": ("SafeZone", "corner_level", "face_distance", "face_level"),
     "apf.field": ("Field",),
-    "apf.judge": ("TOLERANCE_M", "Verdict", "judge_path"),
+    "apf.judge": ("TOLERANCE_M", "Verdict", "effective_clearance", "judge_path"),
     "apf.obstacles": ("Obstacle", "ObstacleSet"),
     "apf.obstacles.box": ("Box",),
     "apf.obstacles.cylinder": ("Cylinder",),

@@ -28,7 +28,7 @@ import numpy as np
 
 from apf.scene import Scene
 
-__all__ = ["TOLERANCE_M", "Problem", "Verdict", "judge_path"]
+__all__ = ["TOLERANCE_M", "Problem", "Verdict", "effective_clearance", "judge_path"]
 
 TOLERANCE_M = 1e-6
 """How far (metres) a path may fall short of a clearance or a bound and still pass: float noise only."""
@@ -52,7 +52,8 @@ class Verdict:
         True when the path keeps the bounds, the ground and the clearance.
     min_clearance_m : float
         Exact least distance of the path (segments included) to any obstacle, metres (``inf`` without obstacles;
-        negative: inside one).
+        negative: inside one); the terrain's distance counts less ``ground_clearance - clearance`` where the ground
+        asks for more (:func:`effective_clearance`).
     segment : int
         The segment (``path[i]`` to ``path[i + 1]``) of the least clearance, or of the first point out of bounds.
     problem : Problem or None
@@ -71,7 +72,28 @@ class Verdict:
         return self.ok
 
 
-def judge_path(scene: Scene, path: np.ndarray, *, clearance: float | None = None) -> Verdict:
+def effective_clearance(scene: Scene, path: np.ndarray) -> tuple[float, int]:
+    """The path's least clearance on the scale of ``scene.clearance``, and the segment where it is.
+
+    The least distance to the obstacles, and to the terrain less ``ground_clearance - clearance`` where the ground
+    asks for more than the clearance: the path keeps every obstacle and the terrain exactly when this is at least
+    ``scene.clearance``. Bounds (and the floor) are not in it.
+    """
+    P = np.atleast_2d(np.asarray(path, dtype=float))
+    geo = scene.geometry
+    if not geo:
+        return float("inf"), 0
+    least, seg = geo.path_clearance(P, return_index=True)
+    extra = scene.ground_clearance - scene.clearance
+    ground = geo.ground
+    if ground and extra > 0:
+        g, gi = ground.path_clearance(P, return_index=True)
+        if g - extra < least:
+            least, seg = g - extra, gi
+    return float(least), int(seg)
+
+
+def judge_path(scene: Scene, path: np.ndarray, *, margin: float = 0.0) -> Verdict:
     """Judge a polyline ``(n, d)`` in ``scene`` (see the module docstring).
 
     Parameters
@@ -79,13 +101,12 @@ def judge_path(scene: Scene, path: np.ndarray, *, clearance: float | None = None
     scene : Scene
     path : array, shape (n, d)
         Points in the scene's dimension; one point is judged as a point.
-    clearance : float, optional
-        The clearance to hold, metres (default ``scene.clearance``).
+    margin : float, optional
+        Metres added to the clearance and the ground's requirement (e.g. the chord error of a sampled curve).
     """
     P = np.atleast_2d(np.asarray(path, dtype=float))
-    c = scene.clearance if clearance is None else float(clearance)
-    geo = scene.geometry
-    least, seg = geo.path_clearance(P, return_index=True) if geo else (float("inf"), 0)
+    c = scene.clearance + margin
+    least, seg = effective_clearance(scene, P)
     low, high = scene.flight_bounds_min, scene.bounds_max
     out = np.flatnonzero(np.any((P < low - TOLERANCE_M) | (P > high + TOLERANCE_M), axis=1))
     if out.size:
@@ -98,14 +119,12 @@ def judge_path(scene: Scene, path: np.ndarray, *, clearance: float | None = None
         return Verdict(False, least, max(i - 1, 0), Problem.BOUNDS,
                        f"point {i} {np.round(P[i], 3).tolist()} is outside the bounds {low.tolist()} .. "
                        f"{high.tolist()}")
-    ground = geo.ground
-    if ground:
-        need = max(c, scene.ground_clearance)
-        g, gi = ground.path_clearance(P, return_index=True)
-        if g < need - TOLERANCE_M:
-            return Verdict(False, least, gi, Problem.GROUND,
-                           f"segment {gi} comes {g:.3f} m from the terrain, {need} m required")
     if least < c - TOLERANCE_M:
         inside = "enters an obstacle" if least < 0 else f"comes {least:.3f} m from an obstacle"
+        if scene.geometry.ground and scene.geometry.ground.path_clearance(P[seg:seg + 2]) <= least + 1e-12 + max(
+                scene.ground_clearance - scene.clearance, 0.0):
+            need = max(scene.ground_clearance, scene.clearance) + margin
+            return Verdict(False, least, seg, Problem.GROUND, f"segment {seg} comes too close to the terrain "
+                                                              f"({need} m required)")
         return Verdict(False, least, seg, Problem.CLEARANCE, f"segment {seg} {inside}, {c} m required")
     return Verdict(True, least, seg)

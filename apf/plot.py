@@ -76,7 +76,7 @@ def rounded_rectangle(lo: np.ndarray, hi: np.ndarray, radius: float, per_corner:
 
 
 def _band_label(scene: Scene) -> str:
-    return f"clearance band: boxes grown by {scene.clearance:g} m (what is judged)"
+    return f"clearance band: obstacles grown by {scene.clearance:g} m (what is judged)"
 
 
 def _safe_zone_label(sz: SafeZone) -> str:
@@ -86,6 +86,35 @@ def _safe_zone_label(sz: SafeZone) -> str:
 def _draw_band(ax, lo2: np.ndarray, hi2: np.ndarray, radius: float, label: str | None) -> None:
     ring = rounded_rectangle(lo2, hi2, radius)
     ax.plot(ring[:, 0], ring[:, 1], color=_BAND_COLOR, lw=1.2, zorder=4, label=label, gid="clearance-band")
+
+
+def _draw_obstacles(ax, scene: Scene, axes: tuple[int, int], *, alpha: float, label: str | None,
+                    band: bool = True) -> None:
+    """Every obstacle seen along the axis not in ``axes``: its outline polygons (terrain as contour lines of its
+    surface in the top view), and the clearance band (boxes: the exact rounded rectangle; other types: the outline
+    of the obstacle inflated by the clearance)."""
+    from matplotlib.patches import Polygon
+
+    c = scene.clearance
+    first_band = first = True
+    for o in scene.obstacles:
+        if band:
+            lo, hi = o.bounding_box
+            rings = ([rounded_rectangle(lo[list(axes)], hi[list(axes)], c)] if o.kind == "box"
+                     else [np.vstack([r, r[:1]]) for r in o.inflated(c).outlines(axes)])
+            for ring in rings:
+                ax.plot(ring[:, 0], ring[:, 1], color=_BAND_COLOR, lw=1.2, zorder=4, gid="clearance-band",
+                        label=_band_label(scene) if first_band else None)
+                first_band = False
+        for poly in o.outlines(axes):
+            ax.add_patch(Polygon(poly, closed=True, facecolor=_BOX_COLOR, edgecolor="0.2", alpha=alpha, lw=0.6,
+                                 zorder=3, label=label if first else None))
+            first = False
+        grid = getattr(o, "grid_xy", None)
+        if grid is not None and tuple(axes) == (0, 1):
+            x, y, z = grid()
+            cs = ax.contour(x, y, z, levels=12, colors="0.35", linewidths=0.6, zorder=2)
+            ax.clabel(cs, fontsize=6, fmt="%.0f m")
 
 
 def _draw_paths_and_ends(ax, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
@@ -173,7 +202,6 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=N
         3-D only: planes to show, translucent (the slices drawn by :func:`plot_slice`).
     """
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
 
     paths = dict(paths or {})
     if scene.dimension == 2:
@@ -181,10 +209,7 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=N
             _, ax = plt.subplots(figsize=(7.5, 6))
         if field:
             _heat_map(ax, scene, safe_zone or SafeZone.from_scene(scene), (0, 1), None, resolution)
-        for k, b in enumerate(scene.obstacles):
-            _draw_band(ax, b.lo, b.hi, scene.clearance, _band_label(scene) if k == 0 else None)
-            ax.add_patch(Rectangle(tuple(b.lo), *(b.hi - b.lo), facecolor=_BOX_COLOR, edgecolor="k", alpha=0.9,
-                                   zorder=3))
+        _draw_obstacles(ax, scene, (0, 1), alpha=0.9, label=None)
         _draw_paths_and_ends(ax, scene, paths, (0, 1))
         _frame(ax, scene, (0, 1))
     else:
@@ -194,10 +219,9 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=N
             fig = plt.figure(figsize=(8, 7))
             ax = fig.add_subplot(projection="3d")
         ax.computed_zorder = False      # draw in call order: boxes, then paths, then start and goal on top
-        for b in scene.obstacles:
-            lo = np.maximum(b.lo, scene.bounds_min)
-            hi = np.minimum(b.hi, scene.bounds_max)
-            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=_BOX_COLOR, edgecolor="0.2",
+        for o in scene.obstacles:
+            faces = [np.clip(f, scene.bounds_min, scene.bounds_max) for f in o.faces()]
+            ax.add_collection3d(Poly3DCollection(faces, facecolor=_BOX_COLOR, edgecolor="0.2",
                                                  alpha=0.12, linewidths=0.4, zorder=1))
         for k, (axis, value) in enumerate(planes):
             ax.add_collection3d(Poly3DCollection([_plane_corners(scene, axis, value)], facecolor="tab:cyan",
@@ -241,16 +265,11 @@ def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=No
         Draw a legend.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
 
     axes = tuple(AXIS_NAMES.index(c) for c in plane)
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 6))
-    for k, b in enumerate(scene.obstacles):
-        lo, hi = b.lo[list(axes)], b.hi[list(axes)]
-        _draw_band(ax, lo, hi, scene.clearance, _band_label(scene) if k == 0 else None)
-        ax.add_patch(Rectangle(tuple(lo), *(hi - lo), facecolor=_BOX_COLOR, edgecolor="0.2", alpha=0.3, lw=0.6,
-                               zorder=3, label="boxes (translucent)" if k == 0 else None))
+    _draw_obstacles(ax, scene, axes, alpha=0.3, label="obstacles (translucent)")
     _draw_paths_and_ends(ax, scene, dict(paths or {}), axes)
     _frame(ax, scene, axes)
     name = {"xy": "top view", "xz": "side view, looking north", "yz": "side view, looking east"}.get(plane, plane)
@@ -285,7 +304,7 @@ def plot_slice(scene: Scene, axis: str, value: float, paths: Mapping[str, np.nda
         Heat-map samples along the longer axis.
     """
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Polygon, Rectangle
 
     k = AXIS_NAMES.index(axis)
     axes = tuple(a for a in range(3) if a != k)
@@ -293,10 +312,18 @@ def plot_slice(scene: Scene, axis: str, value: float, paths: Mapping[str, np.nda
         _, ax = plt.subplots(figsize=(7.5, 6))
     _heat_map(ax, scene, safe_zone or SafeZone.from_scene(scene), axes, (k, float(value)), resolution)
     c = scene.clearance
-    first_band = first_box = True
-    for b in scene.obstacles:
-        dz = max(b.lo[k] - value, value - b.hi[k], 0.0)
-        lo, hi = b.lo[list(axes)], b.hi[list(axes)]
+    first_band = first_box = first_other = True
+    for o in scene.obstacles:
+        lo3, hi3 = o.bounding_box
+        dz = max(lo3[k] - value, value - hi3[k], 0.0)
+        lo, hi = lo3[list(axes)], hi3[list(axes)]
+        if o.kind != "box":           # other types: their outline when they reach the plane
+            if dz < c:
+                for poly in o.outlines(axes):
+                    ax.add_patch(Polygon(poly, closed=True, facecolor="none", edgecolor="k", lw=0.8, ls="--",
+                                         zorder=3, label="obstacles near the plane (outline)" if first_other else None))
+                    first_other = False
+            continue
         if dz < c:
             _draw_band(ax, lo, hi, float(np.sqrt(c * c - dz * dz)), _band_label(scene) if first_band else None)
             first_band = False

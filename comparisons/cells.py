@@ -1,6 +1,6 @@
 """What one cell of a suite does: run one method on one scene and measure it the same way for every method.
 
-Every method's geometric path is judged by exact segment clearance (:func:`apf.path_min_clearance`) and its
+Every method's geometric path is judged by exact segment clearance (:func:`apf.judge_path`) and its
 trajectory, when it makes one, by :func:`optplan.minsnap.check_feasibility` with the same vehicle profile. The
 smoothness of every path is the bending energy of the path resampled to 100 points by arc length, so that
 methods with different point counts compare; the snap integral is ``integral |d^4 x / dt^4|^2 dt``.
@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from apf import Scene, inside_bounds, path_length, path_min_clearance, scene_from_dict
+from apf import Scene, judge_path, path_length, scene_from_dict
 from comparisons.suite import Method
 
 __all__ = ["Cell", "run_cell", "peer_available", "ompl_seed"]
@@ -90,7 +90,7 @@ def _path_metrics(scene: Scene, path: np.ndarray) -> dict[str, Any]:
     from optplan.smoother.measures import bending_energy, resample
 
     path = np.asarray(path, dtype=float)
-    clear = path_min_clearance(path, scene.lo, scene.hi) if scene.obstacles else math.inf
+    clear = scene.geometry.path_clearance(path)
     return {"path_points": len(path), "path_length_m": path_length(path), "min_clearance_m": clear,
             "smoothness": bending_energy(resample(path, _SMOOTHNESS_POINTS)) if len(path) > 1 else 0.0,
             "path": _compact(path)}
@@ -98,11 +98,9 @@ def _path_metrics(scene: Scene, path: np.ndarray) -> dict[str, Any]:
 
 def _path_ok(scene: Scene, path: np.ndarray) -> bool:
     path = np.asarray(path, dtype=float)
-    if not inside_bounds(path, scene.bounds_min, scene.bounds_max, tol=1e-6):
-        return False
     if np.linalg.norm(path[0] - scene.start) > 1e-6 or np.linalg.norm(path[-1] - scene.goal) > 1e-6:
         return False
-    return not scene.obstacles or path_min_clearance(path, scene.lo, scene.hi) >= scene.clearance - 1e-6
+    return judge_path(scene, path).ok
 
 
 def _trajectory_metrics(scene: Scene, traj: Any, vehicle: Any) -> dict[str, Any]:
@@ -185,25 +183,24 @@ def _run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
     ou.setLogLevel(ou.LOG_WARN)   # OMPL logs every query on stderr; the row holds the outcome
 
     d = scene.dimension
-    lo, hi, clearance = scene.lo, scene.hi, scene.clearance
+    clearance = scene.clearance
+    keeps = scene.geometry.point_test(clearance)
+    low, high = scene.flight_bounds_min, scene.bounds_max
     t0 = time.perf_counter()
     space = ob.RealVectorStateSpace(d)
     bounds = ob.RealVectorBounds(d)
     for k in range(d):
-        bounds.setLow(k, float(scene.bounds_min[k]))
+        bounds.setLow(k, float(low[k]))
         bounds.setHigh(k, float(scene.bounds_max[k]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
 
     def valid(state) -> bool:
         p = np.array([state[k] for k in range(d)])
-        if not len(lo):
-            return True
-        gap = np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi)), axis=1)
-        return bool(gap.min() >= clearance)
+        return keeps(p)
 
     ss.setStateValidityChecker(valid)
-    extent = float(np.max(scene.bounds_max - scene.bounds_min))
+    extent = float(np.max(high - low))
     # motion checks every 2 cm, or a tenth of the clearance when that is finer
     ss.getSpaceInformation().setStateValidityCheckingResolution(min(0.02, max(clearance, 0.01) / 10) / extent)
     start, goal = space.allocState(), space.allocState()

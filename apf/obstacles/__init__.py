@@ -190,6 +190,21 @@ class ObstacleSet:
             ok[rest] = self.segment_distance(a[rest], b[rest]) >= clearance
         return ok
 
+    def point_test(self, clearance: float):
+        """A fast exact test of one point ``(d,)``: ``True`` when it keeps ``clearance`` from every obstacle (for
+        peers that ask point by point, like OMPL's validity checker)."""
+        if not self.obstacles:
+            return lambda p: True
+        if all(o.kind == "box" for o in self.obstacles):
+            lo, hi = self.lo, self.hi
+
+            def keeps_boxes(p: np.ndarray) -> bool:
+                gap = np.maximum(0.0, np.maximum(lo - p, p - hi))
+                return bool(np.min(np.einsum("ij,ij->i", gap, gap)) >= clearance * clearance) and (
+                    clearance > 0 or not np.any(np.all((p > lo) & (p < hi), axis=1)))
+            return keeps_boxes
+        return lambda p: bool(self.distance(np.asarray(p, dtype=float)[None])[0] >= clearance)
+
     # -- corridors and neighbourhoods -----------------------------------------------------------------------------
     def planes(self, a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,
                reach: float) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from apf import Scene, point_box_distance
+from apf import Scene
 from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args
 
 if TYPE_CHECKING:
@@ -33,13 +33,21 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_field)
 
 
+MAX_LISTED = 20
+"""Most obstacles other than boxes that ``optplan check`` describes one by one."""
+
+
 def scene_summary(scene: Scene, safe_zone: SafeZone) -> dict:
     """A short machine-readable description of a validated scene."""
-    ends = np.array([scene.start, scene.goal])
-    dist = point_box_distance(ends, scene.lo, scene.hi).min(axis=1) if scene.obstacles else [np.inf, np.inf]
+    dist = scene.geometry.distance(np.array([scene.start, scene.goal]))
+    kinds: dict[str, int] = {}
+    for o in scene.obstacles:
+        kinds[o.kind] = kinds.get(o.kind, 0) + 1
+    shown = [dict(o.describe(), index=i) for i, o in enumerate(scene.obstacles) if o.kind != "box"][:MAX_LISTED]
     return {
         "scene": scene.name, "source": scene.source, "dimension": scene.dimension,
-        "obstacles": len(scene.obstacles), "clearance_m": scene.clearance,
+        "obstacles": len(scene.obstacles), "obstacle_types": kinds, "obstacle_details": shown,
+        "clearance_m": scene.clearance, "ground_clearance_m": scene.ground_clearance,
         "bounds": {"min": scene.bounds_min.tolist(), "max": scene.bounds_max.tolist()},
         "start": scene.start.tolist(), "goal": scene.goal.tolist(),
         "straight_line_m": float(np.linalg.norm(scene.goal - scene.start)),
@@ -62,7 +70,21 @@ def _check(args: argparse.Namespace) -> int:
               f"clearance {scene.clearance} m, start→goal {summary['straight_line_m']:.2f} m, "
               f"u_safe {summary['u_safe']:.4f} (safe zone begins up to {summary['face_excess_m']:.2f} m beyond "
               f"the clearance at faces)")
+        if len(summary["obstacle_types"]) > 1 or "box" not in summary["obstacle_types"]:
+            print("  obstacles: " + ", ".join(count_noun(n, k) for k, n in summary["obstacle_types"].items()))
+        for o in summary["obstacle_details"]:
+            details = ", ".join(f"{k} {_short(v)}" for k, v in o.items() if k not in ("type", "index"))
+            print(f"  obstacles[{o['index']}]: {o['type']}: {details}")
     return 0
+
+
+def _short(value: object) -> str:
+    """A value of an obstacle's summary as a few characters (numbers rounded)."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_short(v) for v in value) + "]"
+    return str(value)
 
 
 def _field_slice(text: str, scene: Scene) -> tuple[str, float]:

@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 
 from apf import Scene
-from apf.geometry import point_box_distance, polyline_clearance, segment_box_distance
 from optplan.errors import InputError
 from optplan.fly.model import (
     RotorpyMissing,
@@ -192,7 +191,7 @@ def _judge(out: dict[str, Any], trajectory: Trajectory, scene: Scene, profile: V
     d = scene.dimension
     pts = flown[:, :d] if finite else flown[np.all(np.isfinite(flown), axis=1), :d]
     if scene.obstacles and len(pts):
-        seg_clear = polyline_clearance(pts, scene.lo, scene.hi)
+        seg_clear = scene.geometry.polyline_clearance(pts)
         min_clear = float(np.min(seg_clear))
     else:
         seg_clear = np.full(max(len(pts) - 1, 1), np.inf)
@@ -240,14 +239,11 @@ def _collision_reason(pts: np.ndarray, t: np.ndarray, seg_clear: np.ndarray, sce
                       exit_text: str, geometric: bool) -> str:
     if not geometric:
         return f"collision: RotorPy stopped the flight at t={t[-1]:.2f} s ({exit_text})"
-    if len(pts) == 1:
-        i, dist = 0, point_box_distance(pts, scene.lo, scene.hi)[0]
-    else:
-        i = int(np.argmax(seg_clear < margin))
-        dist = segment_box_distance(pts[i:i + 1], pts[i + 1:i + 2], scene.lo, scene.hi)[0]
-    box = int(np.argmin(dist))
+    i = 0 if len(pts) == 1 else int(np.argmax(seg_clear < margin))
+    dist = float(seg_clear[i])
+    _, which = scene.geometry.nearest(pts[i] if len(pts) == 1 else 0.5 * (pts[i] + pts[i + 1]))
     when = float(t[min(i, len(t) - 1)])
-    if math.isfinite(dist[box]) and dist[box] < 0:
-        return f"collision: flown path entered obstacles[{box}] at t={when:.2f} s"
-    return (f"collision: flown path came {dist[box]:.3f} m from obstacles[{box}] at t={when:.2f} s "
+    if math.isfinite(dist) and dist < 0:
+        return f"collision: flown path entered obstacles[{which}] at t={when:.2f} s"
+    return (f"collision: flown path came {dist:.3f} m from obstacles[{which}] at t={when:.2f} s "
             f"(margin {margin:.3f} m = clearance {scene.clearance} m - tracking bound)")

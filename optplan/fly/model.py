@@ -116,12 +116,13 @@ def world_dict(scene: Scene, settings: FlightSettings | None = None) -> dict[str
     m = settings.bounds_margin_m
     if scene.dimension == 3:
         lo_b, hi_b = scene.bounds_min, scene.bounds_max
-        blocks = [(b.lo, b.hi) for b in scene.obstacles]
+        blocks = [block for o in scene.obstacles for block in o.blocks()]
     else:
         top = scene.altitude + settings.extrude_height_m
         lo_b = np.array([scene.bounds_min[0], scene.bounds_min[1], min(0.0, scene.altitude)])
         hi_b = np.array([scene.bounds_max[0], scene.bounds_max[1], top])
-        blocks = [(np.array([b.lo[0], b.lo[1], 0.0]), np.array([b.hi[0], b.hi[1], top])) for b in scene.obstacles]
+        blocks = [(np.array([lo[0], lo[1], 0.0]), np.array([hi[0], hi[1], top]))
+                  for o in scene.obstacles for lo, hi in o.blocks()]
 
     def extents(lo: np.ndarray, hi: np.ndarray) -> list[float]:
         return [float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1]), float(lo[2]), float(hi[2])]

@@ -136,22 +136,23 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
     acc_norm = np.sqrt(acc_xy2 + a_z * a_z)
     pts = x[:, :d]
     if scene.obstacles:
-        nearest, i_min = apf.path_min_clearance(pts, scene.lo, scene.hi, return_index=True)
+        nearest, i_min = apf.effective_clearance(scene, pts)
         chord_err = float(np.max(acc_norm if d == 3 else acc_xy)) * step ** 2 / 8
         clearance = nearest - chord_err
         t_clear = float(t[i_min])
     else:
         clearance, t_clear = math.inf, 0.0
-    inside = apf.inside_bounds(pts, scene.bounds_min, scene.bounds_max, tol=_TOL)
+    low, high = scene.flight_bounds_min, scene.bounds_max
+    inside = apf.inside_bounds(pts, low, high, tol=_TOL)
     t_exit: float | None = None
     exit_note = ""
     if not inside:
-        over = np.maximum(pts - scene.bounds_max, scene.bounds_min - pts)      # > 0: outside along that axis
+        over = np.maximum(pts - high, low - pts)      # > 0: outside along that axis
         i_out = int(np.argmax(np.any(over > _TOL, axis=1)))
         t_exit = float(t[i_out])
         ax = int(np.argmax(over[i_out]))
-        side = ">" if pts[i_out, ax] > scene.bounds_max[ax] else "<"
-        edge = scene.bounds_max[ax] if side == ">" else scene.bounds_min[ax]
+        side = ">" if pts[i_out, ax] > high[ax] else "<"
+        edge = high[ax] if side == ">" else low[ax]
         exit_note = f" at t={t_exit:.2f} s ({'xyz'[ax]} {pts[i_out, ax]:.4f} {side} {edge:.4g} m)"
 
     jn = np.sqrt(j[:, 0] * j[:, 0] + j[:, 1] * j[:, 1] + j[:, 2] * j[:, 2])

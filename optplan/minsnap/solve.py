@@ -161,7 +161,7 @@ def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, degree: int, bounda
     return np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl), np.full(L.size, 1e-3)]) * 1.01
 
 
-_CLEARANCE_TOL = 1e-6
+_CLEARANCE_TOL = apf.TOLERANCE_M
 """Slack on the clearance comparison, m (as in the dense check)."""
 
 
@@ -175,8 +175,8 @@ def _violation(report: FeasibilityReport, prefix: str) -> str:
     return next((v for v in report.violations if v.startswith(prefix)), prefix)
 
 
-def _insert_waypoint(path: np.ndarray, idx: list[int], i: int, lo: np.ndarray, hi: np.ndarray,
-                     clearance: float) -> tuple[np.ndarray, list[int], str]:
+def _insert_waypoint(path: np.ndarray, idx: list[int], i: int,
+                     scene: apf.Scene) -> tuple[np.ndarray, list[int], str]:
     """Split segment ``i`` (path points ``idx[i]..idx[i+1]``) with a new waypoint.
 
     The middle path point between the two waypoints when both chords to it keep ``clearance`` (exact geometry),
@@ -185,7 +185,7 @@ def _insert_waypoint(path: np.ndarray, idx: list[int], i: int, lo: np.ndarray, h
     a, b = idx[i], idx[i + 1]
     if b - a >= 2:
         m = (a + b) // 2
-        if lo.shape[0] == 0 or apf.path_min_clearance(path[[a, m, b]], lo, hi) >= clearance:
+        if apf.judge_path(scene, path[[a, m, b]]).ok:
             return path, idx[:i + 1] + [m] + idx[i + 1:], f"inserted path point {m} as a waypoint in segment {i}"
     mid = 0.5 * (path[a] + path[b])
     path = np.insert(path, a + 1, mid, axis=0)
@@ -279,17 +279,15 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     path = path[keep]
     if len(path) < 2:
         raise InputError("minimum_snap", "path", "one point", "start and goal coincide")
-    lo, hi = scene.lo, scene.hi
     t_build = time.perf_counter()
     reasons: list[str] = []
     qp_statuses: list[str] = []
     solvers_used: list[str] = []
-    if lo.shape[0]:
-        c = apf.path_min_clearance(path, lo, hi)
-        if c < scene.clearance - 1e-6:
-            return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
-                                 0.0, None, {"reasons": [f"input path clearance {c:.3f} < {scene.clearance:.3f} m"]})
-    idx = list(select_waypoints(path, lo, hi, scene.clearance, settings.waypoint_tolerance_m))
+    verdict = apf.judge_path(scene, path)
+    if not verdict.ok:
+        return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
+                             0.0, None, {"reasons": [f"the input path {verdict.problem}: {verdict.detail}"]})
+    idx = list(select_waypoints(path, scene, settings.waypoint_tolerance_m))
     wps = path[idx]
     build_s = time.perf_counter() - t_build
     solve_s = 0.0
@@ -316,9 +314,9 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                 time_scale *= k_lb
                 reasons.append(f"allocation below the limits' lower bound on time: time x{k_lb:.3f} before the QP")
             if settings.constrained:
-                corridor = corridor_halfspaces(wps[:-1], wps[1:], lo, hi, scene.clearance,
-                                               settings.corridor_planes, settings.corridor_reach_m)
-                qp = SnapQP(w3, T, corridor, scene.bounds_min + settings.bounds_margin_m,
+                corridor = corridor_halfspaces(wps[:-1], wps[1:], scene, settings.corridor_planes,
+                                               settings.corridor_reach_m)
+                qp = SnapQP(w3, T, corridor, scene.flight_bounds_min + settings.bounds_margin_m,
                             scene.bounds_max - settings.bounds_margin_m, d, vehicle,
                             degree=settings.degree, continuity=settings.continuity,
                             boundary_order=settings.boundary_order, samples=settings.samples_per_segment,
@@ -404,7 +402,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
             reasons.append("; ".join(bad.values()) + ": no iteration left for a waypoint insertion")
             break
         for i in sorted(bad, reverse=True):   # from the last segment, so the indices before it stay valid
-            path, idx, note = _insert_waypoint(path, idx, i, lo, hi, scene.clearance)
+            path, idx, note = _insert_waypoint(path, idx, i, scene)
             reasons.append(f"{bad[i]}: {note}")
         wps = path[idx]
         need_build = True

@@ -6,8 +6,6 @@ setpoints' mission decimation uses it too) and is re-exported here.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 import apf
@@ -18,63 +16,28 @@ __all__ = ["simplify_polyline", "select_waypoints", "corridor_halfspaces", "allo
            "time_lower_bound_scale"]
 
 
-def select_waypoints(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,
-                     tolerance: float) -> np.ndarray:
+def select_waypoints(path: np.ndarray, scene: apf.Scene, tolerance: float) -> np.ndarray:
     """Indices of the path points kept as waypoints (first and last always).
 
-    :func:`simplify_polyline` with the chord test "keeps ``clearance`` from every box by exact geometry": the
-    chord from point ``i`` to point ``j`` replaces the points between when every point lies within ``tolerance``
-    metres of it and the chord keeps the clearance; otherwise it is split at the farthest point. Every chord
-    between kept waypoints then keeps the clearance (whenever the path's own segments do).
+    :func:`simplify_polyline` with the chord test "the judge passes the chord" (:func:`apf.judge_path`: clearance,
+    ground and bounds by exact geometry): the chord from point ``i`` to point ``j`` replaces the points between when
+    every point lies within ``tolerance`` metres of it and the chord passes; otherwise it is split at the farthest
+    point. Every chord between kept waypoints then passes (whenever the path's own segments do).
     """
     path = np.asarray(path, dtype=float)
-    if lo.shape[0] == 0:
+    if not scene.obstacles:
         return simplify_polyline(path, tolerance)
-    return simplify_polyline(path, tolerance,
-                             lambda i, j: apf.path_min_clearance(path[[i, j]], lo, hi) >= clearance)
+    return simplify_polyline(path, tolerance, lambda i, j: apf.judge_path(scene, path[[i, j]]).ok)
 
 
-def corridor_halfspaces(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray, clearance: float,
-                        max_planes: int, reach: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Half-spaces ``N p <= e`` around each segment ``a_i b_i`` that keep ``clearance`` from the boxes.
-
-    For each box within ``clearance + reach`` of the segment (the nearest ``max_planes``), with ``q`` the point of
-    the segment closest to the box (convex one-dimensional search) and ``r`` its projection onto the box, the
-    plane ``n . p >= n . r + clearance``, ``n = (q - r)/|q - r|``, contains the segment when the segment keeps the
-    clearance, and every point on its side is at least ``clearance`` from the box (the box lies in
-    ``n . p <= n . r``). Returns, per segment, ``(N, e)`` with ``N`` of shape ``(m, d)``.
-    """
-    S, d = a.shape
-    M = lo.shape[0]
-    out: list[tuple[np.ndarray, np.ndarray]] = []
-    if M == 0:
-        return [(np.zeros((0, d)), np.zeros(0)) for _ in range(S)]
-    A, V = a[:, None, :], (b - a)[:, None, :]
-    L, H = lo[None], hi[None]
-
-    def dist(t):   # (S, M): distance from a + t v to each box, convex in t outside the box
-        p = A + t[..., None] * V
-        return np.linalg.norm(p - np.clip(p, L, H), axis=-1)
-
-    t0, t1 = np.zeros((S, M)), np.ones((S, M))
-    gr = (math.sqrt(5) - 1) / 2
-    for _ in range(60):   # golden-section search, interval shrinks to 0.618^60 ~ 3e-13
-        m1, m2 = t1 - gr * (t1 - t0), t0 + gr * (t1 - t0)
-        left = dist(m1) < dist(m2)
-        t1 = np.where(left, m2, t1)
-        t0 = np.where(left, t0, m1)
-    t = 0.5 * (t0 + t1)
-    q = A + t[..., None] * V
-    r = np.clip(q, L, H)
-    gap = np.linalg.norm(q - r, axis=-1)
-    for i in range(S):
-        near = np.nonzero(gap[i] < clearance + reach)[0]
-        near = near[np.argsort(gap[i, near])][:max_planes]
-        near = near[gap[i, near] > 1e-9]
-        nrm = (q[i, near] - r[i, near]) / gap[i, near, None]
-        off = np.sum(nrm * r[i, near], axis=1) + clearance
-        out.append((-nrm, -off))          # n.p >= off  <=>  -n.p <= -off
-    return out
+def corridor_halfspaces(a: np.ndarray, b: np.ndarray, scene: apf.Scene, max_planes: int,
+                        reach: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Half-spaces ``N p <= e`` around each segment ``a_i b_i`` that keep the scene's clearance from the obstacles
+    near it: each type's supporting planes (:meth:`apf.ObstacleSet.planes`; exact for convex obstacles, local for
+    terrain and meshes, where the feasibility loop judges). Returns, per segment, ``(N, e)`` with ``N`` of shape
+    ``(m, d)``."""
+    planes = scene.geometry.planes(a, b, scene.clearance, max_planes, reach)
+    return [(-N, -e) for N, e in planes]       # n . p >= e  <=>  -n . p <= -e
 
 
 def direction_limits(u: np.ndarray, vehicle: VehicleProfile) -> tuple[np.ndarray, np.ndarray]:

@@ -12,12 +12,11 @@ import casadi as ca
 import numpy as np
 
 import apf
-from apf.geometry import BLOCK_ELEMENTS, nearest_box_distance, nearest_segment_box_distance
+from apf.judge import Problem
 from optplan.planners.result import PlannerResult, PlannerStatus
 
 log = logging.getLogger(__name__)
 
-BOUNDS_TOL = 1e-9
 """Tolerance of the bounds check, metres (clearance is judged with no tolerance)."""
 
 
@@ -79,11 +78,10 @@ class Evaluator:
         self.field = safe_zone.field
         self.u_safe = float(safe_zone.u_safe)
         self.scene = scene
-        self.lo, self.hi = scene.lo, scene.hi
-        self.bmin, self.bmax = scene.bounds_min.astype(float), scene.bounds_max.astype(float)
+        self.geometry = scene.geometry
+        self.bmin, self.bmax = scene.flight_bounds_min.astype(float), scene.bounds_max.astype(float)
         self.count = 0
         self._one = _buffered(self.field, "U_gradU", 1)
-        self._boxes = len(self.lo) > 0
 
     def one(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         """``U`` and ``grad U`` at one point."""
@@ -118,48 +116,18 @@ class Evaluator:
         return np.clip(P, self.bmin, self.bmax)
 
     def point_clearance(self, P: np.ndarray) -> np.ndarray:
-        """Exact signed distance of each row of ``P`` to the nearest box, ``(n,)``."""
-        P = np.atleast_2d(P)
-        if not self._boxes:
-            return np.full(len(P), np.inf)
-        return nearest_box_distance(P, self.lo, self.hi)
+        """Exact signed distance of each row of ``P`` to the nearest obstacle, ``(n,)``."""
+        return self.geometry.distance(np.atleast_2d(P))
 
     def segment_clearance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact clearance of segments ``a_i b_i`` (rows), shape ``(S,)``."""
-        a, b = np.atleast_2d(a), np.atleast_2d(b)
-        if not self._boxes or len(a) == 0:
-            return np.full(len(a), np.inf)
-        return nearest_segment_box_distance(a, b, self.lo, self.hi)
+        return self.geometry.segment_distance(a, b)
 
     def segments_keep(self, a: np.ndarray, b: np.ndarray, clearance: float,
                       da: np.ndarray | None = None, db: np.ndarray | None = None) -> np.ndarray:
-        """Whether each segment ``a_i b_i`` keeps ``clearance`` from every box (exact, no tolerance), ``(S,)``.
-
-        Sufficient certificates spare the exact segment test. Kept: the point clearances ``d_a, d_b`` of the
-        ends and the length ``L`` satisfy ``(d_a + d_b - L) / 2 >= clearance`` (the signed distance to the boxes
-        is 1-Lipschitz, so that bounds it along the whole segment), or the segment misses every box grown by
-        ``clearance`` (plus 1 nm) as a closed axis-aligned box (a point outside it is farther than the clearance
-        along one axis). Broken: an end is closer than ``clearance``, or the segment meets a box grown by
-        ``clearance / sqrt(d)`` (less 1 nm) as an axis-aligned box (every point of that is closer than the
-        clearance). Only the remaining segments get the exact test (:func:`apf.geometry.nearest_segment_box_distance`).
-        """
-        a, b = np.atleast_2d(a), np.atleast_2d(b)
-        if not self._boxes:
-            return np.ones(len(a), dtype=bool)
-        da = self.point_clearance(a) if da is None else da
-        db = self.point_clearance(b) if db is None else db
-        ok = 0.5 * (da + db - np.linalg.norm(b - a, axis=1)) >= clearance
-        rest = np.flatnonzero(~ok & (np.minimum(da, db) >= clearance))
-        if rest.size:
-            miss = _misses_boxes(a[rest], b[rest], self.lo - clearance - 1e-9, self.hi + clearance + 1e-9)
-            ok[rest[miss]] = True
-            rest = rest[~miss]
-        if rest.size:
-            inner = max(clearance / np.sqrt(self.lo.shape[1]) - 1e-9, 0.0)
-            rest = rest[_misses_boxes(a[rest], b[rest], self.lo - inner, self.hi + inner)]
-        if rest.size:
-            ok[rest] = self.segment_clearance(a[rest], b[rest]) >= clearance
-        return ok
+        """Whether each segment ``a_i b_i`` keeps ``clearance`` from every obstacle (exact, no tolerance), ``(S,)``:
+        :meth:`apf.ObstacleSet.segments_keep`."""
+        return self.geometry.segments_keep(a, b, clearance, da, db)
 
     def push_into_safe_zone(self, p: np.ndarray, max_push: int) -> tuple[np.ndarray, bool, float, np.ndarray]:
         """Move ``p`` along ``-grad U`` (Newton steps onto the level set ``u_safe``, 10 % beyond) until it is safe.
@@ -176,31 +144,6 @@ class Evaluator:
             p = self.clip(p - min(0.3, 1.1 * (u - self.u_safe) / gn + 1e-3) * g / gn)
         u, g = self.one(p)
         return p, bool(u <= self.u_safe), u, g
-
-
-def _misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Whether each segment ``a_i b_i`` misses every closed box ``[lo_j, hi_j]`` (slab test), ``(S,)``; in blocks of
-    bounded memory, each against only the boxes that overlap the bounding box of its segments."""
-    out = np.ones(len(a), dtype=bool)
-    rows = max(1, BLOCK_ELEMENTS // (8 * lo.size))
-    for r in range(0, len(a), rows):
-        A, B = a[r:r + rows], b[r:r + rows]
-        near = np.all((lo <= np.maximum(A, B).max(axis=0)) & (hi >= np.minimum(A, B).min(axis=0)), axis=1)
-        if near.any():
-            out[r:r + rows] = _slab_misses(A, B, lo[near], hi[near])
-    return out
-
-
-def _slab_misses(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    A, V = a[:, None, :], (b - a)[:, None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t1, t2 = (lo[None] - A) / V, (hi[None] - A) / V
-    flat = V == 0
-    inside = (A >= lo[None]) & (A <= hi[None])
-    t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=-1)
-    t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=-1)
-    hits = np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)
-    return ~hits.any(axis=1)
 
 
 def dedupe(path: np.ndarray) -> np.ndarray:
@@ -252,16 +195,16 @@ def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner
     exactly at the goal is turned into the matching failure status."""
     path = dedupe(np.atleast_2d(np.asarray(path, dtype=float)))
     extras = dict(extras or {})
-    clearance = apf.path_min_clearance(path, scene.lo, scene.hi) if len(scene.obstacles) else float("inf")
+    verdict = apf.judge_path(scene, path)
+    clearance = verdict.min_clearance_m
     if status is PlannerStatus.OK:
         if not (np.array_equal(path[0], scene.start) and np.array_equal(path[-1], scene.goal)) or len(path) < 2:
             status = PlannerStatus.STUCK
             extras.setdefault("detail", "the path does not join the start to the goal")
-        elif not apf.inside_bounds(path, scene.bounds_min, scene.bounds_max, BOUNDS_TOL):
-            status = PlannerStatus.OUT_OF_BOUNDS
-        elif clearance < scene.clearance:
-            status = PlannerStatus.CLEARANCE
-            extras.setdefault("detail", f"a segment keeps only {clearance:.4f} m, {scene.clearance} m required")
+        elif not verdict.ok:
+            status = (PlannerStatus.CLEARANCE if verdict.problem is Problem.CLEARANCE
+                      else PlannerStatus.OUT_OF_BOUNDS)
+            extras.setdefault("detail", verdict.detail)
     return PlannerResult(path=path, status=status, planner=planner, method=method, iterations=int(iterations),
                          field_evaluations=int(evaluations), build_time_s=float(build_time_s),
                          solve_time_s=float(solve_time_s), min_clearance_m=float(clearance), extras=extras)

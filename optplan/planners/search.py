@@ -15,8 +15,8 @@ start, the search runs again with every node whose exact clearance admits its ed
 space at the clearance, ``free_space = "exact clearance"`` in the extras), and only a goal unreachable there too
 ends with :attr:`PlannerStatus.UNREACHABLE`. The route is then shortened by greedy exact-geometry shortcuts.
 
-Memory and time grow with the nodes plus the boxes, not their product: the field and the clearances are laid onto
-the grid box by box, each box only onto the block of nodes near it (:func:`grid_field`, :func:`grid_clearance`).
+Memory and time grow with the nodes plus the obstacles, not their product: the field and the clearances are laid
+onto the grid obstacle by obstacle, each only onto the block of nodes near it (``apf/grid.py``).
 The run's wall-time budget (``SearchSettings.time_limit_s``) is checked between boxes and between stages, and ends
 the run with :attr:`PlannerStatus.TIME_LIMIT`.
 """
@@ -31,12 +31,12 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 import apf
-from apf.geometry import _point_pairs
+from apf.grid import grid_clearance, grid_field
 from optplan.planners._core import Clock, Evaluator, finish, shortcut
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import SearchSettings
 
-__all__ = ["plan_search", "grid_field", "grid_clearance"]
+__all__ = ["plan_search"]
 
 log = logging.getLogger(__name__)
 
@@ -62,25 +62,26 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
 
     if ev.segments_keep(start, goal, c)[0]:
         return done(np.vstack([start, goal]), PlannerStatus.OK)
-    extent = scene.bounds_max - scene.bounds_min
+    low = scene.flight_bounds_min
+    extent = scene.bounds_max - low
     # at least _MIN_CELLS_ACROSS cells across the smallest side (a centimetre-sized scene gets a fine grid), at
     # most max_cells in all
     r = max(min(s.resolution_m, float(np.min(extent)) / _MIN_CELLS_ACROSS),
             float(np.prod(extent) / s.max_cells) ** (1.0 / d))
     shape = tuple(max(1, int(np.floor(e / r))) for e in extent)
-    axes = [scene.bounds_min[k] + (np.arange(shape[k]) + 0.5) * extent[k] / shape[k] for k in range(d)]
+    axes = [low[k] + (np.arange(shape[k]) + 0.5) * extent[k] / shape[k] for k in range(d)]
     spacing = extent / np.array(shape)
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
     extras["resolution_m"] = spacing.round(4).tolist()
     extras["cells"] = int(len(nodes))
     over = f"{s.time_limit_s} s spent on the grid"
-    u_grid, tail = grid_field(safe_zone, axes, clock)
+    u_grid, tail = grid_field(safe_zone, axes, clock.over)
     if clock.over():
         return done(start[None], PlannerStatus.TIME_LIMIT, over + " (field)")
     free = (u_grid + tail <= ev.u_safe).reshape(-1)
     ev.count += len(nodes)
     # the edge test needs a node's clearance only up to c + half the longest edge: beyond that "inf" is as good
-    clear = grid_clearance(scene.lo, scene.hi, axes, c + 0.5 * float(np.linalg.norm(spacing)) + 1e-6, clock)
+    clear = grid_clearance(scene.geometry, axes, c + 0.5 * float(np.linalg.norm(spacing)) + 1e-6, clock.over)
     clear = clear.reshape(-1)
     if clock.over():
         return done(start[None], PlannerStatus.TIME_LIMIT, over + " (clearance)")
@@ -138,97 +139,3 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     if s.shortcut:
         pts = shortcut(ev, pts, c)
     return done(pts, PlannerStatus.OK, iterations=len(route))
-
-
-def _blocks(lo: np.ndarray, hi: np.ndarray, reach: np.ndarray, axes: list[np.ndarray]) -> list[tuple[slice, ...]]:
-    """For each box ``[lo_j, hi_j]`` the block of grid nodes (``axes``: sorted node coordinates per axis) within
-    ``reach_j`` of it along every axis, as slices of the grid."""
-    out = []
-    for j in range(len(lo)):
-        out.append(tuple(slice(int(np.searchsorted(ax, lo[j, k] - reach[j], "left")),
-                               int(np.searchsorted(ax, hi[j, k] + reach[j], "right")))
-                         for k, ax in enumerate(axes)))
-    return out
-
-
-def grid_field(safe_zone: apf.SafeZone, axes: list[np.ndarray], clock: Clock | None = None,
-               tail_fraction: float = 1e-3) -> tuple[np.ndarray, float]:
-    """The safe zone's field on a grid, box by box: each box's term only on the nodes near it.
-
-    Problem: the safe-zone test ``U <= u_safe`` at every node of a grid, in memory and time that grow with nodes
-    plus boxes (a batch of nodes x boxes is out of reach for thousands of boxes).
-
-    One box's term is a product of one factor per axis (:mod:`apf.field`), so on a block of the grid it is an
-    outer product of one vector per axis. Box ``j`` is laid onto the nodes within ``R_j`` of it along every axis;
-    at a node farther out along some axis that axis' factor is below ``sigma(-gamma_j R_j)`` and the others below
-    one, so the terms left out sum to at most ``tail = sum_j beta_j sigma(-gamma_j R_j)``. ``R_j`` is chosen so
-    that ``tail <= tail_fraction * u_safe``.
-
-    Parameters
-    ----------
-    safe_zone : apf.SafeZone
-    axes : list of array
-        The grid's node coordinates along each axis (sorted).
-    clock : Clock, optional
-        Stops laying boxes once over its budget (the partial field is then returned).
-    tail_fraction : float
-        Bound of the left-out terms as a fraction of ``u_safe``.
-
-    Returns
-    -------
-    u : array, shape ``tuple(len(a) for a in axes)``
-        The field's terms of the near boxes (below the field by at most ``tail``).
-    tail : float
-        The bound of the terms left out: ``u + tail >= U`` at every node, so ``u + tail <= u_safe`` is in the
-        safe zone.
-    """
-    boxes = safe_zone.field.boxes
-    u = np.zeros(tuple(len(a) for a in axes))
-    if not boxes:
-        return u, 0.0
-    lo = np.array([b.lo for b in boxes], dtype=float)
-    hi = np.array([b.hi for b in boxes], dtype=float)
-    beta = np.array([b.beta for b in boxes], dtype=float)
-    gamma = np.array([b.gamma for b in boxes], dtype=float)
-    reach = np.log(np.maximum(beta * len(boxes) / (tail_fraction * safe_zone.u_safe), 2.0)) / gamma
-    tail = float(np.sum(beta / (1.0 + np.exp(gamma * reach))))
-    for j, block in enumerate(_blocks(lo, hi, reach, axes)):
-        if j % 64 == 0 and clock is not None and clock.over():
-            break
-        if any(b.start >= b.stop for b in block):
-            continue
-        term = np.array(beta[j])
-        for k, (ax, b) in enumerate(zip(axes, block, strict=True)):
-            c, h = 0.5 * (lo[j, k] + hi[j, k]), 0.5 * (hi[j, k] - lo[j, k])
-            gh = gamma[j] * h
-            z = np.clip(gamma[j] * (ax[b] - c), -(gh + 40.0), gh + 40.0)     # the clamp of apf.field
-            e = np.exp(z)
-            factor = 1.0 / (1.0 + np.exp(-2.0 * gh) + np.exp(-gh) * (e + 1.0 / e))
-            term = np.multiply.outer(term, factor)
-        u[block] += term
-    return u, tail
-
-
-def grid_clearance(lo: np.ndarray, hi: np.ndarray, axes: list[np.ndarray], cap: float,
-                   clock: Clock | None = None) -> np.ndarray:
-    """Exact signed distance from each grid node to the nearest box, where it is below ``cap``.
-
-    Problem: the nodes' clearances for the edge test, in memory and time that grow with nodes plus boxes. Each
-    box is measured only on the nodes within ``cap`` of it along every axis; a node outside that block is farther
-    than ``cap`` from the box. So a value below ``cap`` is the exact clearance, and a larger one (``inf`` far
-    from every box) only says that the clearance is at least ``cap``.
-
-    Returns
-    -------
-    array, shape ``tuple(len(a) for a in axes)``
-    """
-    out = np.full(tuple(len(a) for a in axes), np.inf)
-    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    for j, block in enumerate(_blocks(lo, hi, np.full(len(lo), cap), axes)):
-        if j % 64 == 0 and clock is not None and clock.over():
-            break
-        if any(b.start >= b.stop for b in block):
-            continue
-        pts = np.stack(np.meshgrid(*[ax[b] for ax, b in zip(axes, block, strict=True)], indexing="ij"), axis=-1)
-        out[block] = np.minimum(out[block], _point_pairs(pts, lo[j], hi[j]))
-    return out

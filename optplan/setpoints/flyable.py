@@ -31,7 +31,7 @@ from optplan.vehicle import load_vehicle
 
 __all__ = ["check_flyable", "scene_violation", "CLEARANCE_TOLERANCE_M"]
 
-CLEARANCE_TOLERANCE_M = 1e-6
+CLEARANCE_TOLERANCE_M = apf.TOLERANCE_M
 """How far below the clearance (m) a sampled position may come: the round-off of the exact distance."""
 # absolute slack of the continuity bounds (m, m/s, m/s², rad): the 12 significant digits of setpoints.csv
 _STEP_SLACK = 1e-6
@@ -97,28 +97,21 @@ def check_flyable(setpoints: Setpoints, scene: apf.Scene, vehicle: Any = None) -
 
 
 def scene_violation(points: np.ndarray, scene: apf.Scene) -> tuple[int, str] | None:
-    """The first point of the polyline ``points`` outside the scene's bounds (for a 2-D scene's 3-D points, also
-    below the ground z = 0), else where the polyline comes closer to a box than the clearance (exact distance,
-    :func:`apf.path_min_clearance`), as ``(index, what)``; ``None`` when it keeps both.
+    """Where the polyline ``points`` breaks the judge's rule (:func:`apf.judge_path`: the bounds and the ground,
+    then the clearance by exact distance), as ``(index, what)``; ``None`` when it keeps them all. A 2-D scene's 3-D
+    points must also stay above the ground z = 0.
 
     ``points`` has the scene's dimension, or 3 columns (the scene's first ``dimension`` are judged).
     """
     d = scene.dimension
     p = np.atleast_2d(np.asarray(points, dtype=float))
-    outside = np.any((p[:, :d] < scene.bounds_min - 1e-9) | (p[:, :d] > scene.bounds_max + 1e-9), axis=1)
     if d == 2 and p.shape[1] == 3:
-        outside |= p[:, 2] < 0.0
-    k = _first(outside)
-    if k is not None:
-        return k, (f"the position {np.round(p[k], 3).tolist()} m is outside the scene {scene.name!r}'s bounds "
-                   f"{scene.bounds_min.tolist()}..{scene.bounds_max.tolist()} m" + (" or below the ground" if d == 2
-                                                                                   else ""))
-    if not scene.obstacles:
+        k = _first(p[:, 2] < 0.0)
+        if k is not None:
+            return k, f"the position {np.round(p[k], 3).tolist()} m is below the ground of the scene {scene.name!r}"
+    verdict = apf.judge_path(scene, p[:, :d])
+    if verdict.ok:
         return None
-    clearance, i = apf.path_min_clearance(p[:, :d], scene.lo, scene.hi, return_index=True)
-    if clearance >= scene.clearance - CLEARANCE_TOLERANCE_M:
-        return None
-    k = min(int(i), len(p) - 1)
-    where = "inside a box" if clearance < 0 else f"{clearance:.3f} m from a box"
-    return k, (f"the path near {np.round(p[k], 3).tolist()} m comes {where}, below the scene {scene.name!r}'s "
-               f"clearance {scene.clearance} m")
+    k = min(verdict.segment, len(p) - 1)
+    return k, (f"the path near {np.round(p[k], 3).tolist()} m {verdict.problem} of the scene {scene.name!r}: "
+               f"{verdict.detail}")

@@ -1002,16 +1002,19 @@ def _ramp_refusal(ramp: Setpoints, scene: Any) -> str:
     """Why the takeoff ramp may not be flown in ``scene``, or ``""``: its horizontal move (after the climb, which
     is a take-off and not judged) must keep the scene's clearance and stay inside its bounds."""
     import apf
+    import apf.judge
 
     level = ramp.position[np.abs(ramp.position[:, 2] - ramp.position[-1, 2]) < 1e-9][:, :scene.dimension]
-    if not apf.inside_bounds(level, scene.bounds_min, scene.bounds_max):
-        return "the --takeoff ramp's horizontal move leaves the scene's bounds: bring the vehicle inside them first"
-    if scene.obstacles and len(level):
-        clearance = apf.path_min_clearance(level, scene.lo, scene.hi)
-        if clearance < scene.clearance - 1e-6:
-            return (f"the --takeoff ramp's horizontal move to the first setpoint comes {clearance:.2f} m from an "
-                    f"obstacle, below the clearance {scene.clearance:g} m: fly the vehicle near the start first")
-    return ""
+    if not len(level):
+        return ""
+    verdict = apf.judge_path(scene, level)
+    if verdict.ok:
+        return ""
+    if verdict.problem is apf.judge.Problem.CLEARANCE:
+        return (f"the --takeoff ramp's horizontal move to the first setpoint comes {verdict.min_clearance_m:.2f} m "
+                f"from an obstacle, below the clearance {scene.clearance:g} m: fly the vehicle near the start first")
+    return (f"the --takeoff ramp's horizontal move {verdict.problem} ({verdict.detail}): bring the vehicle inside "
+            "the scene's bounds first")
 
 
 def _ramp_from(check: PreflightCheck, setpoints: Setpoints, settings: StreamSettings) -> Setpoints | None:

@@ -13,7 +13,7 @@ nothing (the vehicle holds at the last waypoint).
 
 Clearance: the vehicle flies straight legs between the kept waypoints, not the trajectory, so a coarse decimation
 can cut an obstacle's corner. Given the scene, :func:`clear_decimation` checks every leg with
-:func:`apf.path_min_clearance` (exact segment-to-box distance; a 2-D scene judges the x-y projection, its
+:func:`apf.effective_clearance` (exact segment distances; a 2-D scene judges the x-y projection, its
 obstacles being extruded columns) and halves the tolerance until every leg keeps ``scene.clearance``; when even
 the polyline through all the samples breaks it, :class:`MissionClearanceError` names the leg. The take-off
 (vertical, from wherever the vehicle stands) is not judged.
@@ -103,7 +103,7 @@ def decimate(points: np.ndarray, tolerance_m: float) -> np.ndarray:
     return simplify_polyline(np.asarray(points, dtype=float), tolerance_m)
 
 
-CLEARANCE_TOL_M = 1e-6
+CLEARANCE_TOL_M = apf.TOLERANCE_M
 """Slack of the leg clearance test, m (the pipeline's own clearance test uses the same)."""
 MIN_TOLERANCE_M = 1e-4
 """Below this decimation tolerance every sample is kept (the sample polyline itself, already checked)."""
@@ -147,13 +147,9 @@ def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 
     if not scene.obstacles:
         return LegCheck(decimate(points, tolerance_m), float(tolerance_m), math.inf, required)
     flat = points[:, :d]
-    lo, hi = scene.lo, scene.hi
 
     def worst(idx: np.ndarray) -> tuple[float, int]:
-        if len(idx) < 2:
-            return float(apf.point_box_distance(flat[idx], lo, hi).min()), 0
-        per_leg = apf.polyline_clearance(flat[idx], lo, hi)
-        return apf.path_min_clearance(flat[idx], lo, hi), int(np.argmin(per_leg))
+        return apf.effective_clearance(scene, flat[idx])
 
     everything = np.arange(len(points))
     full, leg = worst(everything)

@@ -20,7 +20,6 @@ from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
-from scipy.spatial import cKDTree
 
 import apf
 from optplan.errors import InputError
@@ -41,7 +40,6 @@ __all__ = ["CACHE_SIZE", "Smoother", "clear_cache", "local_safe_zone", "smooth_p
 
 log = logging.getLogger(__name__)
 
-_CLEARANCE_TOL = 1e-9   # metres: float noise allowed on the exact clearance check
 _HEADROOM = 1.05        # a relaxed field bound sits this factor above the initial path's field: a strict start
 
 CACHE_SIZE = 8
@@ -55,11 +53,31 @@ are not safe across threads: a solve and the reading of its stats hold this lock
 
 
 def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> tuple:
-    """What the built programs depend on: the grown boxes and their field, ``u_safe`` and the settings."""
+    """What the built programs depend on: the grown obstacles and their field, ``u_safe`` and the settings (an
+    obstacle that cannot be compared by value, like a terrain, by identity)."""
     field = safe_zone.field
-    boxes = tuple((tuple(map(float, b.lo)), tuple(map(float, b.hi)), float(b.beta), float(b.gamma))
-                  for b in field.boxes)
-    return field.dimension, boxes, float(safe_zone.u_safe), settings
+    return field.dimension, tuple(map(_Same.key, field.obstacles)), float(safe_zone.u_safe), settings
+
+
+class _Same:
+    """An obstacle in a cache key: by value where it hashes, else by identity (kept alive, so never reused)."""
+
+    def __init__(self, obj: object):
+        self.obj = obj
+
+    @staticmethod
+    def key(obj: object) -> object:
+        try:
+            hash(obj)
+            return obj
+        except TypeError:
+            return _Same(obj)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Same) and other.obj is self.obj
+
+    def __hash__(self) -> int:
+        return id(self.obj)
 
 
 def _programs(safe_zone: apf.SafeZone, settings: SmootherSettings) -> dict[int, tuple[SmoothingProblem, ca.Function]]:
@@ -253,9 +271,8 @@ class Smoother:
         h0 = L0 / (N - 1)
         s_max = s.max_spacing_m if s.max_spacing_m is not None else s.spacing_factor * h0
         s_max = max(s_max, 1.001 * h0)            # the even spacing must stay feasible
-        lo, hi = scene.lo, scene.hi
         before = dict(smoothness_before=bending_energy(P0), length_before_m=path_length(raw))
-        lbx = np.tile(scene.bounds_min, N - 2)
+        lbx = np.tile(scene.flight_bounds_min, N - 2)
         ubx = np.tile(scene.bounds_max, N - 2)
         x0 = np.clip(P0[1:-1].ravel(), lbx, ubx)
         iterations, solve_time, rounds = 0, 0.0, 0
@@ -304,14 +321,15 @@ class Smoother:
             objective = float(sol["f"])
             extras["lam_g"] = np.asarray(sol["lam_g"]).ravel()
             X = np.vstack([P0[0], np.asarray(sol["x"]).reshape(N - 2, scene.dimension), P0[-1]])
-            if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.bounds_min, scene.bounds_max, 1e-6):
+            if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.flight_bounds_min, scene.bounds_max, 1e-6):
                 status = SmootherStatus.OUT_OF_BOUNDS
                 extras["detail"] = "a point left the workspace"
                 break
             # the solver keeps variable bounds only to its tolerance: put the points exactly inside, then judge
-            X = np.clip(X, scene.bounds_min, scene.bounds_max)
-            clearance = apf.path_min_clearance(X, lo, hi) if len(scene.obstacles) else float("inf")
-            if clearance >= scene.clearance - _CLEARANCE_TOL:
+            X = np.clip(X, scene.flight_bounds_min, scene.bounds_max)
+            verdict = apf.judge_path(scene, X)
+            clearance = verdict.min_clearance_m
+            if verdict.ok:
                 status = SmootherStatus.OK
                 break
             status = SmootherStatus.CLEARANCE_LOST
@@ -329,7 +347,7 @@ class Smoother:
         build_time = self._pending_build_s
         self._pending_build_s = 0.0
         out = X if status is SmootherStatus.OK else raw
-        min_clearance = apf.path_min_clearance(out, lo, hi) if len(scene.obstacles) else float("inf")
+        min_clearance = scene.geometry.path_clearance(out)
         return SmootherResult(path=out, status=status, solver=s.solver, iterations=iterations, objective=objective,
                               build_time_s=build_time, solve_time_s=solve_time, min_clearance_m=min_clearance,
                               smoothness_after=bending_energy(out) if status is SmootherStatus.OK
@@ -406,17 +424,12 @@ def local_safe_zone(safe_zone: apf.SafeZone, path: np.ndarray, reach_m: float,
     The smoothed path is still judged by exact geometry against every box of the scene. With ``min_boxes``
     boxes or fewer the safe zone is returned unchanged.
     """
-    boxes = safe_zone.field.boxes
+    grown = apf.ObstacleSet(safe_zone.field.obstacles, safe_zone.field.dimension)
     P = np.atleast_2d(np.asarray(path, dtype=float))
-    if len(boxes) <= min_boxes or len(P) < 2:
+    if len(grown) <= min_boxes or len(P) < 2:
         return safe_zone
-    length = path_length(P)
-    samples = resample(P, max(2, int(np.ceil(length / 0.25)) + 1))
-    lo = np.array([b.lo for b in boxes])
-    hi = np.array([b.hi for b in boxes])
-    gap, _ = cKDTree(samples).query(0.5 * (lo + hi))
-    spacing = length / max(len(samples) - 1, 1)
-    keep = np.flatnonzero(gap <= reach_m + spacing + 0.5 * np.linalg.norm(hi - lo, axis=1))
-    log.debug("smoother: %d of %d boxes within %.1f m of the path", keep.size, len(boxes), reach_m)
-    field = apf.Field([boxes[j] for j in keep], safe_zone.field.dimension)
+    samples = resample(P, max(2, int(np.ceil(path_length(P) / 0.25)) + 1))
+    near = grown.near(samples, reach_m)
+    log.debug("smoother: %d of %d obstacles within %.1f m of the path", len(near), len(grown), reach_m)
+    field = apf.Field(near.obstacles, safe_zone.field.dimension)
     return apf.SafeZone(field=field, u_safe=safe_zone.u_safe, clearance=safe_zone.clearance, margin=safe_zone.margin)

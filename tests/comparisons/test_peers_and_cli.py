@@ -28,7 +28,7 @@ def test_ompl_path_is_judged_by_exact_segment_clearance():
     import numpy as np
 
     path = np.array(json.loads(row["path"]))
-    assert abs(path_min_clearance(path, scene.geometry.lo, scene.geometry.hi) - row["min_clearance_m"]) < 2e-3
+    assert abs(scene.geometry.path_clearance(path) - row["min_clearance_m"]) < 2e-3
     assert row["success"] == (row["min_clearance_m"] >= scene.clearance - 1e-6)
     assert row["status"] == "ok" if row["success"] else "breaks the clearance" in row["status"]
 

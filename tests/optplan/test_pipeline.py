@@ -46,7 +46,7 @@ def test_plan_writes_the_contract(shipped_scene_path, tmp_path):
     np.testing.assert_allclose(sp[:, 1:4], traj.evaluate(sp[:, 0]), atol=1e-6)
     # exact geometry on what will be flown, independent of what the summary says
     flown = sp[:, 1:1 + scene.dimension]
-    assert path_min_clearance(flown, scene.geometry.lo, scene.geometry.hi) >= scene.clearance - 1e-6
+    assert scene.geometry.path_clearance(flown) >= scene.clearance - 1e-6
     if scene.dimension == 2:
         assert np.allclose(sp[:, 3], scene.altitude)
     header, path = read_csv(out / "path.csv")

@@ -57,7 +57,7 @@ def test_gentle_flight_tracks_and_keeps_clearance(gentle, scene3d):
     assert r.tracking_error_max_m < r.tracking_bound_m == 0.10
     assert r.collision_margin_m == pytest.approx(scene3d.clearance - 0.10)
     # clearance as flown is the exact distance of the flown polyline, not of the plan
-    assert r.min_clearance_m == pytest.approx(path_min_clearance(r.flown, scene3d.geometry.lo, scene3d.geometry.hi))
+    assert r.min_clearance_m == pytest.approx(scene3d.geometry.path_clearance(r.flown))
     planned_clear = path_min_clearance(traj.evaluate(np.linspace(0, traj.duration, 400)), scene3d.geometry.lo, scene3d.geometry.hi)
     assert abs(r.min_clearance_m - planned_clear) <= r.tracking_error_max_m + 1e-6
     np.testing.assert_allclose(r.flown[-1], [2, 6, 1.5], atol=0.03)

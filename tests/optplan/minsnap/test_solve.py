@@ -35,7 +35,7 @@ FAST = MinsnapSettings()   # the default ACTIVE-SET solver
 def test_shipped_scenes_keep_limits_and_clearance(shipped_scene_path, vehicle_name):
     scene = apf.load_scene(shipped_scene_path)
     path = scene_path(scene.name)
-    assert apf.path_min_clearance(path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(path) >= scene.clearance
     vehicle = load_vehicle(vehicle_name)
     res = minimum_snap(scene, path, vehicle, FAST)
     assert res.success, (res.status, res.extras["reasons"])
@@ -220,7 +220,7 @@ def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
     out = np.nonzero(np.any((x > scene.bounds_max + 1e-6) | (x < scene.bounds_min - 1e-6), axis=1))[0]
     assert out.size and abs(t[out[0]] - rep.bounds_exit_t_s) <= MinsnapSettings().check_dt_s
     assert first.trajectory.segment_at(t[out[0]]) == 2
-    assert len(first.waypoints) == len(select_waypoints(TRAP_3D_PATH, scene.geometry.lo, scene.geometry.hi, scene.clearance, 0.25))
+    assert len(first.waypoints) == len(select_waypoints(TRAP_3D_PATH, scene, 0.25))
     assert "no iteration left" in first.extras["reasons"][-1]
 
     res = minimum_snap(scene, TRAP_3D_PATH)

@@ -63,7 +63,7 @@ def test_simplifier_edge_cases_and_bad_input():
 def test_waypoint_chords_keep_the_clearance():
     scene = apf.load_scene("scenes/paper-2d.yaml")
     path = scene_path(scene.name)
-    idx = select_waypoints(path, scene.geometry.lo, scene.geometry.hi, scene.clearance, 5.0)   # a tolerance that alone keeps 2
+    idx = select_waypoints(path, scene, 5.0)   # a tolerance that alone keeps 2
     assert simplify_polyline(path, 5.0).size == 2 and idx.size > 2
     for i, j in zip(idx[:-1], idx[1:], strict=True):
         assert apf.path_min_clearance(path[[i, j]], scene.geometry.lo, scene.geometry.hi) >= scene.clearance

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import apf
+from apf.grid import grid_clearance, grid_field
 from comparisons.generators import clutter
 from optplan import plan
 from optplan.planners import PlannerStatus, SearchSettings, plan_path
 from optplan.planners._core import Evaluator
-from optplan.planners.search import grid_clearance, grid_field
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def test_plan_among_hundreds_of_boxes_ends_with_a_status(crowd, planner):
     result = plan(crowd, planner=planner)
     assert result.status.value                 # a status, never an exception
     if result.success:
-        assert apf.path_min_clearance(result.final_path, crowd.geometry.lo, crowd.geometry.hi) >= crowd.clearance - 1e-6
+        assert crowd.geometry.path_clearance(result.final_path) >= crowd.clearance - 1e-6
     t = result.timings_s
     assert sum(v for k, v in t.items() if k != "total") == pytest.approx(t["total"], rel=1e-9, abs=1e-9)
 
@@ -51,7 +51,7 @@ def test_grid_field_bounds_the_dense_field(crowd):
 def test_grid_clearance_is_exact_below_its_cap(crowd):
     axes = _grid(crowd, 20)
     cap = 0.9
-    clear = grid_clearance(crowd.geometry.lo, crowd.geometry.hi, axes, cap).reshape(-1)
+    clear = grid_clearance(crowd.geometry, axes, cap).reshape(-1)
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     exact = apf.point_box_distance(nodes, crowd.geometry.lo, crowd.geometry.hi).min(axis=1)
     below = exact <= cap
@@ -74,4 +74,4 @@ def test_a_centimetre_scene_gets_a_grid_fine_enough_to_find_its_route():
         "obstacles": [{"type": "box", "min": [0.004, 0.004, 0], "max": [0.006, 0.006, 0.01]}]})
     res = plan_path(scene, "search", safe_zone=apf.SafeZone.from_scene(scene))
     assert res.success, res.extras
-    assert apf.path_min_clearance(res.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance - 1e-9
+    assert scene.geometry.path_clearance(res.path) >= scene.clearance - 1e-9

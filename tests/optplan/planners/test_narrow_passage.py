@@ -19,7 +19,7 @@ def window_scene():
 def test_window_is_closed_in_the_safe_zone_but_open_at_the_clearance():
     scene = window_scene()
     centre = np.array([[4.15, 2.3, 1.45]])
-    assert path_min_clearance(centre, scene.geometry.lo, scene.geometry.hi) > scene.clearance      # open by exact geometry
+    assert scene.geometry.path_clearance(centre) > scene.clearance      # open by exact geometry
     assert not SafeZone.from_scene(scene).contains(centre)[0]                   # closed in the safe zone
 
 
@@ -28,7 +28,7 @@ def test_auto_goes_through_the_window():
     result = plan_path(scene, "auto")
     assert result.success, result.status
     assert result.method == "search" and result.extras["attempts"][-1]["method"] == "search"
-    assert path_min_clearance(result.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(result.path) >= scene.clearance
     # where the path crosses the wall's mid-plane x = 4.15, it is inside the window
     x = result.path[:, 0]
     i = int(np.flatnonzero((x[:-1] - 4.15) * (x[1:] - 4.15) <= 0)[0])

@@ -29,7 +29,7 @@ def check_contract(scene: apf.Scene, r: PlannerResult) -> None:
     assert r.path.ndim == 2 and r.path.shape[1] == scene.dimension and len(r.path) >= 1
     assert np.array_equal(r.path[0], scene.start)
     assert r.solve_time_s < BUDGET_S and r.build_time_s >= 0
-    exact = apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi) if scene.obstacles else np.inf
+    exact = scene.geometry.path_clearance(r.path) if scene.obstacles else np.inf
     assert r.min_clearance_m == pytest.approx(exact)
     if r.success:
         assert np.array_equal(r.path[-1], scene.goal)

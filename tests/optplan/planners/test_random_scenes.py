@@ -48,7 +48,7 @@ def test_random_scenes_success_means_clearance(case):
         r = results[planner] = plan_path(scene, planner, safe_zone=sz)
         assert np.array_equal(r.path[0], scene.start)
         assert r.solve_time_s < 15.0
-        exact = apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi)
+        exact = scene.geometry.path_clearance(r.path)
         if r.success:
             assert exact >= scene.clearance
             assert np.array_equal(r.path[-1], scene.goal)

@@ -15,6 +15,6 @@ def test_smoother_after_each_planner(shipped_scene_path, planner):
         pytest.skip(f"{planner} found no path on {scene.name}: {planned.status}")
     r = Smoother(scene, SmootherSettings(points=40)).solve(planned.path)
     assert r.success, r.message
-    assert apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(r.path) >= scene.clearance
     assert apf.inside_bounds(r.path, scene.bounds_min, scene.bounds_max)
     assert r.smoothness_after < r.smoothness_before

@@ -55,12 +55,12 @@ def test_bad_input_raises_input_error():
 
 def test_blocked_scene_smooth_short_and_clear_by_exact_geometry():
     scene = apf.load_scene(BLOCKED)
-    assert apf.path_min_clearance(BLOCKED_PATH, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(BLOCKED_PATH) >= scene.clearance
     r = smooth_path(scene, BLOCKED_PATH)
     assert isinstance(r, SmootherResult) and r.success and r.status == "ok"
     assert r.path.shape == (100, 3)
     np.testing.assert_allclose(r.path[[0, -1]], BLOCKED_PATH[[0, -1]])
-    exact = apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi)
+    exact = scene.geometry.path_clearance(r.path)
     assert exact >= scene.clearance and exact == pytest.approx(r.min_clearance_m)
     assert r.smoothness_after * 5 <= r.smoothness_before
     assert r.smoothness_after == pytest.approx(bending_energy(r.path))
@@ -80,7 +80,7 @@ def test_reuse_does_not_rebuild_and_takes_new_endpoints():
     assert first.build_time_s > 0 and second.build_time_s == 0.0
     assert second.success
     np.testing.assert_allclose(second.path[[0, -1]], moved[[0, -1]])
-    assert apf.path_min_clearance(second.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(second.path) >= scene.clearance
 
 
 def test_every_solver_reaches_the_same_optimum_on_a_convex_case():
@@ -191,7 +191,7 @@ def test_forced_solver_failure_is_a_status_and_keeps_the_planners_path():
     assert not r.success and r.status is SmootherStatus.SOLVER_FAILED
     assert "Maximum_Iterations_Exceeded" in r.message and r.message.startswith("solver failed")
     np.testing.assert_array_equal(r.path, BLOCKED_PATH)
-    assert r.min_clearance_m == pytest.approx(apf.path_min_clearance(BLOCKED_PATH, scene.geometry.lo, scene.geometry.hi))
+    assert r.min_clearance_m == pytest.approx(scene.geometry.path_clearance(BLOCKED_PATH))
 
 
 def test_a_raising_backend_is_caught(monkeypatch):
@@ -301,12 +301,12 @@ def test_a_window_narrower_than_the_safe_zone_is_smoothed_and_judged_by_exact_ge
     scene = apf.scene_from_dict(WINDOW)
     sz = apf.SafeZone.from_scene(scene)
     # the hand-made path keeps the clearance by exact geometry but crosses the window outside the safe zone
-    assert apf.path_min_clearance(THROUGH_WINDOW, scene.geometry.lo, scene.geometry.hi) == pytest.approx(0.5)
+    assert scene.geometry.path_clearance(THROUGH_WINDOW) == pytest.approx(0.5)
     assert sz.field.values(np.array([[5.0, 5.0, 2.0]]))[0] > 5 * sz.u_safe
     r = smooth_path(scene, THROUGH_WINDOW, SmootherSettings(points=60))
     assert r.success, r.message
     assert r.extras["relaxed_bounds"]
-    exact = apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi)
+    exact = scene.geometry.path_clearance(r.path)
     assert exact >= scene.clearance and exact == pytest.approx(r.min_clearance_m)
     assert r.smoothness_after * 5 <= r.smoothness_before and r.length_after_m < r.length_before_m
     # the smoothed path still goes through the window: where it crosses the wall it is inside the opening
@@ -329,7 +329,7 @@ def test_a_path_that_grazes_faces_falls_back_to_the_strict_bounds():
         pytest.skip("mip found no path")
     r = Smoother(scene, SmootherSettings(points=40), reuse=False).solve(planned.path)
     assert r.success, r.message
-    assert apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(r.path) >= scene.clearance
 
 
 def test_grid_forest_converges_in_few_iterations():
@@ -342,7 +342,7 @@ def test_grid_forest_converges_in_few_iterations():
     r = Smoother(scene, SmootherSettings(points=100)).solve(planned.path)
     assert r.success, r.message
     assert r.iterations <= 50
-    assert apf.path_min_clearance(r.path, scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+    assert scene.geometry.path_clearance(r.path) >= scene.clearance
     assert r.length_after_m < r.length_before_m and r.smoothness_after * 5 <= r.smoothness_before
 
 
