@@ -1,0 +1,625 @@
+"""Terrain: the ground of a scene, from a DEM GeoTIFF.
+
+Scene file: ``{type: terrain, file: dem.tif}`` with optional ``beta``, ``gamma``, ``name``. The file (any CRS, path
+relative to the scene file) is read with rasterio, only the window over the scene's bounds plus 2 cells; the scene
+needs an ``origin`` (its ENU frame is centred there; the DEM's heights are taken as ellipsoidal heights, like the
+origin's ``alt``) and must be 3-D.
+
+Geometry
+--------
+Every cell centre of the window is a vertex, placed exactly in ENU: DEM CRS -> WGS84 (pyproj) -> ENU about the
+origin (``pymap3d.geodetic2enu``), every vertex (a projected CRS is rotated and scaled against ENU: nothing is
+shifted). Each cell between four centres is two triangles; the surface is a height field
+(:class:`~apf.obstacles.triangles.TriangleSurface`), and the terrain obstacle is the surface with everything below
+it. The distance to terrain is the Euclidean distance to that surface, negative below it. A nodata cell inside the
+bounds is refused (never a hole); nodata cells of the 2-cell rim outside the bounds drop their triangles.
+
+Field and safe zone (the proof)
+-------------------------------
+With margin ``c`` (the inflation; 0 for the plain obstacle) let ``E(x, y)`` be the largest surface height over the
+square of half-width ``c`` centred at ``(x, y)``. If ``z > E(x, y) + c``, every point ``(x', y', z')`` of the ball of
+radius ``c`` about ``p = (x, y, z)`` has ``|x' - x|, |y' - y| <= c`` and ``z' >= z - c > E(x, y) >=`` the surface
+height at ``(x', y')``: the closed ball lies strictly above the surface, so ``p`` is above the terrain and farther
+than ``c`` from it.
+
+The field term is a sigmoid of a smooth upper bound ``S`` of ``E + c``. On a regular ENU grid of spacing ``h`` over
+the bounds (nodes one ``h`` beyond them, about half the DEM's cell size, at most :data:`MAX_NODES` nodes) each node
+``v`` gets the control value
+
+    c_v = (the largest vertex height of every triangle that meets the square Q_v of half-width c + 2h about v) + c.
+
+``S(x, y) = sum_v w_v(x, y) c_v`` is the uniform bicubic B-spline of these values (control point ``v`` at the centre
+of its support): its weights are >= 0, sum to 1 on the spline's domain (which holds the bounds; outside it ``(x,
+y)`` is clamped into it, and nothing is claimed there), and ``w_v(x, y) > 0`` only for nodes within ``2h`` of
+``(x, y)`` on each axis. For such a node ``Q_v`` holds the square of half-width ``c`` about ``(x, y)``, and the
+surface over ``Q_v`` lies in the triangles that meet it, each below its largest vertex: ``c_v >= E(x, y) + c``.
+Hence ``S(x, y) >= E(x, y) + c``. The term is
+
+    U_terrain(p) = beta * sigma(gamma (S(x, y) - z)),
+
+so ``U_terrain(p) < beta / 2`` gives ``z > S(x, y) >= E(x, y) + c``: ``p`` is above the terrain and farther than
+``c`` from it. :meth:`Terrain.least_inside_level` is ``beta / 2``: the term is at least that at every point within
+``c`` of the terrain or below it, and the field (a sum of non-negative terms) too, so ``U <= u_safe < beta / 2``
+keeps the clearance.
+
+Computing ``c_v`` (conservatively, from the raster structure): the window's vertex indices ``(u, w)`` (column,
+row) are an affine function ``A`` of the vertices' ENU ``(x, y)`` up to a residual ``rho`` (fitted by least squares
+over the window; ``rho`` is the largest misfit over the vertices, about 1e-3 cells). The piecewise-linear map from
+``(x, y)`` to indices over the triangles differs from ``A`` by at most ``rho``, so a triangle meeting ``Q_v`` has
+its vertices within ``a = (c + 2h) (|J_u,x| + |J_u,y|) + rho + 1`` index units of ``A(v)`` along ``u`` (same for
+``w``), ``J`` the linear part of ``A``. A maximum filter of the vertex heights over a window of
+``floor(2 a) + 1`` vertices per axis, read at the first index of that range, bounds ``c_v - c``.
+
+The spline is a CasADi ``bspline`` of an MX point wrapped in a ``never_inline`` Function, so that the field of an SX
+point calls it with exact first and second derivatives.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import OrderedDict
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from apf._validate import positive
+from apf.errors import ArgumentError, SceneError
+from apf.obstacles.base import Obstacle, ParseContext
+
+__all__ = ["Terrain", "bspline_function", "MAX_NODES", "GRID_STEP_CELLS", "WINDOW_PAD_CELLS"]
+
+WINDOW_PAD_CELLS = 2
+"""Cells read beyond the scene's bounds on every side."""
+GRID_STEP_CELLS = 0.5
+"""The spline grid's spacing ``h`` as a fraction of the DEM's smaller cell size in metres (coarsened to keep at most
+:data:`MAX_NODES` nodes)."""
+MAX_NODES = 250_000
+"""Most nodes of the spline grid."""
+_RING = 256            # points per side of the bounds' rectangle transformed to find the window
+_MAX_QUADS = 400       # pictures: quads of faces()
+_MAX_BLOCKS = 400      # RotorPy: columns of blocks()
+_MAX_PLOT = 200        # grid_xy(): nodes per axis at most
+_CACHE = 8             # DEMs kept loaded (a scene is re-read by with_endpoints)
+_NAMES = itertools.count()
+
+
+class _Dem:
+    """The window of a DEM placed in ENU, shared by a terrain and its inflated copies (with the splines per margin).
+
+    Attributes
+    ----------
+    path : Path
+        The file read.
+    crs_name : str
+        ``"EPSG:32633"``, or the CRS's name.
+    units : str
+        The CRS's horizontal unit (``"metre"``, ``"degree"``).
+    shape : tuple of int
+        The DEM's ``(rows, cols)``.
+    window : tuple of int
+        ``(row0, col0, rows, cols)`` read.
+    res : tuple of float
+        Cell size ``(along a row, along a column)`` in the CRS units.
+    res_m : tuple of float
+        About the same in metres (median spacing of the ENU vertices).
+    nodata : float or None
+    heights : numpy.ndarray
+        The window's heights as in the file, ``(rows, cols)`` (NaN at nodata).
+    xyz : numpy.ndarray
+        The window's vertices in ENU, ``(rows, cols, 3)`` (nodata vertices placed at the median height).
+    valid : numpy.ndarray
+        ``(rows, cols)``: not nodata.
+    surface : TriangleSurface
+        The height field over the valid vertices.
+    bounds_min, bounds_max : numpy.ndarray
+        The scene's bounds (ENU metres).
+    """
+
+    def __init__(self, **kw: Any):
+        self.__dict__.update(kw)
+        self.splines: dict[float, tuple[Any, tuple[float, float, float, float], float]] = {}
+        self._affine: tuple[np.ndarray, np.ndarray] | None = None
+
+    # -- the raster's index space ---------------------------------------------------------------------------------
+    def affine(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, rho)``: window vertex index ``(u, w)`` ~= ``M @ [x, y, 1]`` (``M`` 2 x 3), ``rho`` (2,) the largest
+        misfit over the valid vertices (index units)."""
+        if self._affine is None:
+            rows, cols = self.valid.shape
+            w, u = np.nonzero(self.valid)
+            xy = self.xyz[w, u, :2]
+            ctr = xy.mean(axis=0)
+            A = np.column_stack([xy - ctr, np.ones(len(xy))])
+            sol, *_ = np.linalg.lstsq(A, np.column_stack([u, w]).astype(float), rcond=None)
+            M = sol.T.copy()                                   # (2, 3) on centred coordinates
+            M[:, 2] -= M[:, :2] @ ctr
+            fit = xy @ M[:, :2].T + M[:, 2]
+            rho = np.abs(fit - np.column_stack([u, w])).max(axis=0)
+            self._affine = (M, rho)
+        return self._affine
+
+    def index_reach(self, half_width: float) -> np.ndarray:
+        """``a`` (2,): a triangle meeting the square of ``half_width`` about ``(x, y)`` has its vertices within ``a``
+        index units of ``A(x, y)`` along ``u`` and ``w`` (see the module docstring)."""
+        M, rho = self.affine()
+        return half_width * np.abs(M[:, :2]).sum(axis=1) * (1 + 1e-9) + rho + 1.0 + 1e-9
+
+    def zmax_over(self, ranges: np.ndarray, vmax: np.ndarray) -> np.ndarray:
+        """Largest of ``vmax`` over index boxes ``ranges`` (k, 4) = ``u0, u1, w0, w1`` (inclusive, clipped)."""
+        rows, cols = vmax.shape
+        out = np.empty(len(ranges))
+        for k, (u0, u1, w0, w1) in enumerate(ranges):
+            u0, u1 = max(int(u0), 0), min(int(u1), cols - 1)
+            w0, w1 = max(int(w0), 0), min(int(w1), rows - 1)
+            out[k] = vmax[w0:w1 + 1, u0:u1 + 1].max() if u0 <= u1 and w0 <= w1 else -np.inf
+        return out
+
+    @property
+    def z_vertices(self) -> np.ndarray:
+        """Vertex ENU heights, ``(rows, cols)``, ``-inf`` at nodata."""
+        return np.where(self.valid, self.xyz[..., 2], -np.inf)
+
+    # -- the spline -----------------------------------------------------------------------------------------------
+    def grid(self) -> tuple[float, np.ndarray, np.ndarray]:
+        """``(h, x nodes, y nodes)`` of the spline grid: nodes from one ``h`` below the bounds to at least one
+        ``h`` above them on each axis (the spline's domain, from the second node to the last but one, holds the
+        bounds)."""
+        lo, hi = self.bounds_min[:2], self.bounds_max[:2]
+        span = hi - lo
+        h = GRID_STEP_CELLS * min(self.res_m)
+        while True:
+            n = np.ceil(span / h).astype(int) + 3
+            if n[0] * n[1] <= MAX_NODES:
+                break
+            h *= max(1.01, math.sqrt(n[0] * n[1] / MAX_NODES))
+        return h, lo[0] - h + h * np.arange(n[0]), lo[1] - h + h * np.arange(n[1])
+
+    def control_values(self, margin: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """``(h, gx, gy, C)``: the grid and its control values ``C[i, j]`` at ``(gx[i], gy[j])`` (module
+        docstring)."""
+        from scipy.ndimage import maximum_filter
+
+        h, gx, gy = self.grid()
+        a = self.index_reach(margin + 2 * h)                # along u (columns), w (rows)
+        L = np.floor(2 * a).astype(int) + 1                 # vertices per window, u and w
+        z = self.z_vertices
+        F = maximum_filter(z, size=(int(L[1]), int(L[0])), mode="constant", cval=-np.inf)
+        M, _ = self.affine()
+        X, Y = np.meshgrid(gx, gy, indexing="ij")
+        tu = M[0, 0] * X + M[0, 1] * Y + M[0, 2]
+        tw = M[1, 0] * X + M[1, 1] * Y + M[1, 2]
+        rows, cols = z.shape
+        ju = np.clip(np.ceil(tu - a[0]).astype(np.int64) + int(L[0]) // 2, 0, cols - 1)
+        jw = np.clip(np.ceil(tw - a[1]).astype(np.int64) + int(L[1]) // 2, 0, rows - 1)
+        C = F[jw, ju]
+        floor = float(z[self.valid].min())
+        C = np.where(np.isfinite(C), C, floor) + margin     # a node no triangle is near: any value bounds nothing
+        return h, gx, gy, C
+
+    def spline(self, margin: float) -> tuple[Any, tuple[float, float, float, float]]:
+        """The CasADi Function ``S([x, y])`` for ``margin`` and its domain ``(x0, x1, y0, y1)`` (cached)."""
+        if margin not in self.splines:
+            h, gx, gy, C = self.control_values(margin)
+            f, domain = bspline_function(gx, gy, C, f"terrain_height_{next(_NAMES)}")
+            self.splines[margin] = (f, domain, h)
+        f, domain, _h = self.splines[margin]
+        return f, domain
+
+
+_LOADED: OrderedDict[tuple, _Dem] = OrderedDict()
+
+
+def bspline_function(gx: np.ndarray, gy: np.ndarray, C: np.ndarray, name: str):
+    """The uniform bicubic B-spline ``S(x, y) = sum_ij w_ij(x, y) C[i, j]`` with control point ``(i, j)`` at
+    ``(gx[i], gy[j])``, the centre of its support (``gx``, ``gy`` evenly spaced, at least 4 each), as a CasADi
+    Function of ``[x, y]`` (never inlined: an SX point calls it with exact derivatives), and its domain
+    ``(x0, x1, y0, y1)`` (from the second node to the last but one), where the weights sum to 1.
+    """
+    import casadi as ca
+
+    knots = []
+    for g in (gx, gy):
+        h = (g[-1] - g[0]) / (g.size - 1)
+        knots.append((g[0] + h * (np.arange(g.size + 4) - 2)).tolist())   # n + 4 knots, node i at knot i + 2
+    X = ca.MX.sym("xy", 2)
+    expr = ca.bspline(X, ca.DM(np.asarray(C, dtype=float).ravel(order="F")), knots, [3, 3], 1, {})
+    f = ca.Function(name, [X], [expr], {"never_inline": True})
+    return f, (knots[0][3], knots[0][-4], knots[1][3], knots[1][-4])
+
+
+@dataclass(frozen=True)
+class Terrain(Obstacle):
+    """The ground from a DEM (see the module docstring).
+
+    Attributes
+    ----------
+    file : str
+        The scene file's ``file`` as given.
+    beta, gamma : float
+        Field peak (> 0) and steepness (1/m, > 0).
+    name : str or None
+    margin : float
+        The inflation, metres (0 for the terrain itself; :meth:`inflated`).
+    """
+
+    file: str
+    beta: float
+    gamma: float
+    name: str | None = None
+    margin: float = 0.0
+    dem: _Dem = field(default=None, repr=False, compare=True)  # type: ignore[assignment]
+
+    kind: ClassVar[str] = "terrain"
+    keys: ClassVar[frozenset[str]] = frozenset({"type", "file", "beta", "gamma", "name"})
+    ground: ClassVar[bool] = True
+
+    # -- scene file ---------------------------------------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, raw: Mapping[str, Any], ctx: ParseContext) -> Terrain:
+        key, source = ctx.key, ctx.source
+        unknown = sorted(set(raw) - cls.keys, key=str)
+        if unknown:
+            raise SceneError(source, f"{key}.{unknown[0]}", raw[unknown[0]],
+                             f"unknown key for terrain (allowed: {', '.join(sorted(cls.keys))})")
+        if "file" not in raw:
+            raise SceneError(source, f"{key}.file", None, "is required for terrain: a DEM GeoTIFF, relative to the "
+                                                          "scene file")
+        file = raw["file"]
+        if not isinstance(file, str) or not file.strip() or "\0" in file:
+            raise SceneError(source, f"{key}.file", file, "expected a file name (a DEM GeoTIFF)")
+        beta = positive(raw.get("beta", ctx.beta), source, f"{key}.beta")
+        gamma = positive(raw.get("gamma", ctx.gamma), source, f"{key}.gamma")
+        name = raw.get("name")
+        if name is not None and (not isinstance(name, str) or not name.strip() or len(name) > 200
+                                 or any(ord(ch) < 32 or ord(ch) == 127 for ch in name)):
+            raise SceneError(source, f"{key}.name", name, "expected a short printable name")
+        if ctx.dimension != 3:
+            raise SceneError(source, "dimension", ctx.dimension,
+                             f"{key} is terrain, which needs a 3-D scene (dimension: 3)")
+        if ctx.origin is None:
+            raise SceneError(source, "origin", None, f"{key} is terrain: the scene needs an origin {{lat, lon, alt}} "
+                                                     "(WGS84) to place the DEM in its ENU frame")
+        if ctx.bounds_min is None or ctx.bounds_max is None:
+            raise SceneError(source, "bounds", None, f"{key} is terrain: the scene's bounds are needed to read it")
+        path = Path(file)
+        if not path.is_absolute():
+            path = (ctx.base_dir or Path.cwd()) / path
+        return cls(file, beta, gamma, name, 0.0, _load(path, ctx, file))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "terrain", "file": self.file, "beta": self.beta, "gamma": self.gamma}
+        if self.name is not None:
+            out["name"] = self.name
+        return out
+
+    # -- geometry -------------------------------------------------------------------------------------------------
+    @property
+    def dimension(self) -> int:
+        return 3
+
+    @property
+    def surface(self):
+        """The :class:`~apf.obstacles.triangles.TriangleSurface` (shared with the inflated copies)."""
+        return self.dem.surface
+
+    @property
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The surface's box grown by the margin; below, down to the bounds' floor (the terrain holds everything
+        below its surface: the box holds the part of it in the bounds)."""
+        xyz = self.dem.xyz[self.dem.valid]
+        lo, hi = xyz.min(axis=0) - self.margin, xyz.max(axis=0) + self.margin
+        lo[2] = min(lo[2], float(self.dem.bounds_min[2]) - self.margin)
+        return lo, hi
+
+    @classmethod
+    def distance(cls, items: Sequence[Terrain], points: np.ndarray) -> np.ndarray:
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        out = np.full(len(P), np.inf)
+        for o in items:
+            out = np.minimum(out, np.asarray(o.surface.signed_distance(P), dtype=float) - o.margin)
+        return out
+
+    @classmethod
+    def segment_distance(cls, items: Sequence[Terrain], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+        out = np.full(len(a), np.inf)
+        for o in items:
+            out = np.minimum(out, np.asarray(o.surface.signed_segment_distance(a, b), dtype=float) - o.margin)
+        return out
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """The surface's ENU height at points ``(n, 2)`` (the margin added)."""
+        return np.asarray(self.surface.height(np.atleast_2d(np.asarray(xy, dtype=float))), dtype=float) + self.margin
+
+    # -- field --------------------------------------------------------------------------------------------------
+    def spline(self):
+        """``(S, (x0, x1, y0, y1))``: the CasADi Function of ``[x, y]`` bounding the surface height plus the margin
+        (see the module docstring), and its domain (which holds the bounds)."""
+        return self.dem.spline(self.margin)
+
+    @classmethod
+    def field_terms(cls, items: Sequence[Terrain], p):
+        import casadi as ca
+
+        total = ca.SX(0)
+        for o in items:
+            S, (x0, x1, y0, y1) = o.spline()
+            x = ca.fmin(ca.fmax(p[0], x0), x1)
+            y = ca.fmin(ca.fmax(p[1], y0), y1)
+            s = o.gamma * (S(ca.vertcat(x, y)) - p[2])
+            total = total + o.beta * 0.5 * (1 + ca.tanh(0.5 * s))
+        return total
+
+    def inflated(self, margin: float) -> Terrain:
+        m = float(margin)
+        if not math.isfinite(m) or m < 0:
+            raise ArgumentError(f"margin must be finite and >= 0 metres, got {margin!r}")
+        return replace(self, margin=self.margin + m)
+
+    def least_inside_level(self) -> float:
+        return 0.5 * self.beta
+
+    # -- pictures, RotorPy, check ---------------------------------------------------------------------------------
+    def grid_xy(self, n_max: int = _MAX_PLOT) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Surface heights on a regular ENU grid over the bounds, for hillshades and contours: ``x (nx,)``,
+        ``y (ny,)``, ``z (ny, nx)`` (spacing about the DEM's cell size, at most ``n_max`` nodes per axis; the margin
+        added)."""
+        dem = self.dem
+        lo, hi = dem.bounds_min[:2], dem.bounds_max[:2]
+        step = max(min(dem.res_m), float(np.max(hi - lo)) / max(n_max - 1, 1))
+        n = np.clip(np.ceil((hi - lo) / step).astype(int) + 1, 2, n_max)
+        x, y = np.linspace(lo[0], hi[0], n[0]), np.linspace(lo[1], hi[1], n[1])
+        X, Y = np.meshgrid(x, y)
+        z = self.height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
+        return x, y, z
+
+    def outlines(self, axes: tuple[int, int]) -> list[np.ndarray]:
+        """``[]`` for the top view; for a side view the silhouette: the largest height along the hidden axis over
+        the bounds, closed down to the bounds' floor."""
+        axes = tuple(int(a) for a in axes)
+        if 2 not in axes:
+            return []
+        shown = axes[0] if axes[1] == 2 else axes[1]
+        hidden = 1 - shown
+        dem = self.dem
+        lo, hi = dem.bounds_min, dem.bounds_max
+        cell = max(dem.res_m)
+        xyz = dem.xyz[dem.valid]
+        keep = ((xyz[:, hidden] >= lo[hidden] - cell) & (xyz[:, hidden] <= hi[hidden] + cell)
+                & (xyz[:, shown] >= lo[shown] - cell) & (xyz[:, shown] <= hi[shown] + cell))
+        xyz = xyz[keep]
+        nb = int(np.clip(np.ceil((hi[shown] - lo[shown]) / cell), 2, 400))
+        edges = np.linspace(lo[shown], hi[shown], nb + 1)
+        k = np.clip(np.searchsorted(edges, xyz[:, shown], side="right") - 1, 0, nb - 1)
+        top = np.full(nb, -np.inf)
+        np.maximum.at(top, k, xyz[:, 2])
+        centres = 0.5 * (edges[:-1] + edges[1:])
+        ok = np.isfinite(top)
+        if not ok.any():
+            return []
+        top = np.interp(centres, centres[ok], top[ok]) + self.margin
+        floor = float(lo[2])
+        s = np.concatenate([[lo[shown], lo[shown]], centres, [hi[shown], hi[shown]]])
+        z = np.concatenate([[floor, top[0]], top, [top[-1], floor]])
+        poly = np.column_stack([s, z]) if axes[1] == 2 else np.column_stack([z, s])
+        return [poly]
+
+    def faces(self) -> list[np.ndarray]:
+        """The surface subsampled to at most ~400 quads ``(4, 3)`` (the margin added)."""
+        dem = self.dem
+        rows, cols = dem.valid.shape
+        step = max(1, math.ceil(math.sqrt((rows - 1) * (cols - 1) / _MAX_QUADS)))
+        ri = np.unique(np.append(np.arange(0, rows, step), rows - 1))
+        ci = np.unique(np.append(np.arange(0, cols, step), cols - 1))
+        out = []
+        lift = np.array([0.0, 0.0, self.margin])
+        for r0, r1 in itertools.pairwise(ri):
+            for c0, c1 in itertools.pairwise(ci):
+                corners = [(r0, c0), (r0, c1), (r1, c1), (r1, c0)]
+                if all(dem.valid[r, c] for r, c in corners):
+                    out.append(np.array([dem.xyz[r, c] for r, c in corners]) + lift)
+        return out
+
+    def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Columns over coarse tiles of the bounds (at most ~400), each from the bounds' floor to above the surface
+        over its tile (certified like the spline's control values), for RotorPy's world."""
+        dem = self.dem
+        lo, hi = dem.bounds_min, dem.bounds_max
+        span = hi[:2] - lo[:2]
+        ratio = span[0] / span[1]
+        nx = int(np.clip(round(math.sqrt(_MAX_BLOCKS * ratio)), 1, _MAX_BLOCKS))
+        ny = int(np.clip(_MAX_BLOCKS // nx, 1, _MAX_BLOCKS))
+        ex, ey = np.linspace(lo[0], hi[0], nx + 1), np.linspace(lo[1], hi[1], ny + 1)
+        M, _ = dem.affine()
+        tx, ty = np.meshgrid(0.5 * (ex[:-1] + ex[1:]), 0.5 * (ey[:-1] + ey[1:]), indexing="ij")
+        half = 0.5 * max(span[0] / nx, span[1] / ny)
+        a = dem.index_reach(half)
+        tu = M[0, 0] * tx + M[0, 1] * ty + M[0, 2]
+        tw = M[1, 0] * tx + M[1, 1] * ty + M[1, 2]
+        ranges = np.column_stack([np.ceil(tu - a[0]).ravel(), np.floor(tu + a[0]).ravel(),
+                                  np.ceil(tw - a[1]).ravel(), np.floor(tw + a[1]).ravel()])
+        top = dem.zmax_over(ranges, dem.z_vertices).reshape(nx, ny) + self.margin
+        floor = float(lo[2])
+        out = []
+        for i in range(nx):
+            for j in range(ny):
+                if np.isfinite(top[i, j]) and top[i, j] > floor:
+                    out.append((np.array([ex[i], ey[j], floor]), np.array([ex[i + 1], ey[j + 1], top[i, j]])))
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        dem = self.dem
+        h = dem.heights[dem.valid]
+        out: dict[str, Any] = {
+            "type": "terrain", "file": self.file, "crs": dem.crs_name, "cells": [int(dem.shape[0]), int(dem.shape[1])],
+            "window": [int(dem.window[2]), int(dem.window[3])],
+            "resolution": [float(dem.res[0]), float(dem.res[1])], "resolution_units": dem.units,
+            "resolution_m": [round(float(dem.res_m[0]), 3), round(float(dem.res_m[1]), 3)],
+            "height_range_m": [float(h.min()), float(h.max())],
+            "nodata": None if dem.nodata is None else float(dem.nodata),
+        }
+        if self.name is not None:
+            out["name"] = self.name
+        if self.margin:
+            out["margin"] = self.margin
+        return out
+
+
+# -- loading ------------------------------------------------------------------------------------------------------
+def _load(path: Path, ctx: ParseContext, file: str) -> _Dem:
+    """The window of the DEM at ``path`` over the bounds of ``ctx``, placed in ENU (cached by file and scene)."""
+    key, source = f"{ctx.key}.file", ctx.source
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise SceneError(source, key, file, f"cannot be read: {path} ({e.strerror or e})") from None
+    if not path.is_file():
+        raise SceneError(source, key, file, f"{path} is not a file: give a DEM GeoTIFF")
+    o = ctx.origin
+    bmin = np.asarray(ctx.bounds_min, dtype=float).copy()
+    bmax = np.asarray(ctx.bounds_max, dtype=float).copy()
+    cache_key = (str(path.resolve()), st.st_mtime_ns, st.st_size, float(o.lat), float(o.lon), float(o.alt),
+                 tuple(bmin), tuple(bmax))
+    if cache_key in _LOADED:
+        _LOADED.move_to_end(cache_key)
+        return _LOADED[cache_key]
+    dem = _read(path, ctx, file, bmin, bmax)
+    _LOADED[cache_key] = dem
+    while len(_LOADED) > _CACHE:
+        _LOADED.popitem(last=False)
+    return dem
+
+
+def _affine(T, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An affine transform applied to coordinate arrays."""
+    return T.a * x + T.b * y + T.c, T.d * x + T.e * y + T.f
+
+
+def _crs_name(crs) -> str:
+    try:
+        epsg = crs.to_epsg()
+    except Exception:  # noqa: BLE001 - a CRS without an authority
+        epsg = None
+    if epsg:
+        return f"EPSG:{epsg}"
+    import pyproj
+
+    return pyproj.CRS.from_wkt(crs.to_wkt()).name
+
+
+def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.ndarray) -> _Dem:
+    import pymap3d
+    import pyproj
+    import rasterio
+    from rasterio.errors import RasterioError
+    from rasterio.windows import Window
+
+    key, source = f"{ctx.key}.file", ctx.source
+    o = ctx.origin
+    lat0, lon0, h0 = float(o.lat), float(o.lon), float(o.alt)
+    try:
+        src = rasterio.open(path)
+    except (RasterioError, OSError, ValueError) as e:
+        raise SceneError(source, key, file, f"{path} is not a raster rasterio can read ({e}): give a DEM "
+                                            "GeoTIFF") from None
+    with src:
+        if src.crs is None:
+            raise SceneError(source, key, file, f"{path} has no CRS: the DEM must say where it is (a GeoTIFF "
+                                                "with a CRS)")
+        T = src.transform
+        H, W = src.height, src.width
+        if H < 2 or W < 2:
+            raise SceneError(source, key, file, f"{path} has {H} x {W} cells: a DEM needs at least 2 x 2")
+        crs = pyproj.CRS.from_wkt(src.crs.to_wkt())
+        from_geo = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        to_geo = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+        inv = ~T
+
+        # the bounds' rectangle, densely, at the floor and the ceiling, in vertex index coordinates
+        t = np.linspace(0.0, 1.0, _RING, endpoint=False)
+        (x0, y0, z0), (x1, y1, z1) = bmin, bmax
+        rx = np.concatenate([x0 + (x1 - x0) * t, np.full(_RING, x1), x1 - (x1 - x0) * t, np.full(_RING, x0)])
+        ry = np.concatenate([np.full(_RING, y0), y0 + (y1 - y0) * t, np.full(_RING, y1), y1 - (y1 - y0) * t])
+        rx, ry = np.tile(rx, 2), np.tile(ry, 2)
+        rz = np.repeat([z0, z1], rx.size // 2)
+        lat, lon, _ = pymap3d.enu2geodetic(rx, ry, rz, lat0, lon0, h0)
+        e, n = from_geo.transform(lon, lat)
+        col, row = _affine(inv, np.asarray(e), np.asarray(n))
+        u, w = np.asarray(col) - 0.5, np.asarray(row) - 0.5
+        bounds_value = {"min": bmin.tolist(), "max": bmax.tolist()}
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(w))):
+            raise SceneError(source, "bounds", bounds_value, f"cannot be placed in the CRS of {path} "
+                                                             f"({_crs_name(src.crs)}): is the origin right?")
+        over = {"west/first column": -u.min(), "east/last column": u.max() - (W - 1),
+                "north/first row": -w.min(), "south/last row": w.max() - (H - 1)}
+        side, worst = max(over.items(), key=lambda kv: kv[1])
+        if worst > 1e-9:
+            raise SceneError(source, "bounds", bounds_value,
+                             f"reach {worst:.3g} cells beyond the cell centres of {path} ({H} x {W} cells, "
+                             f"{_crs_name(src.crs)}) on its {side} side: give bounds inside the DEM (or a larger "
+                             "DEM)")
+        pad = WINDOW_PAD_CELLS
+        c0, c1 = max(0, math.floor(u.min()) - pad), min(W - 1, math.ceil(u.max()) + pad)
+        r0, r1 = max(0, math.floor(w.min()) - pad), min(H - 1, math.ceil(w.max()) + pad)
+        try:
+            band = src.read(1, window=Window(c0, r0, c1 - c0 + 1, r1 - r0 + 1), masked=True)
+        except (RasterioError, OSError, ValueError) as e:
+            raise SceneError(source, key, file, f"{path} cannot be read ({e})") from None
+        nodata = src.nodata
+        res = (math.hypot(T.a, T.d), math.hypot(T.b, T.e))
+        units = crs.axis_info[0].unit_name if crs.axis_info else "unknown"
+        crs_name = _crs_name(src.crs)
+        shape = (H, W)
+
+    heights = np.ma.filled(band.astype(np.float64), np.nan)
+    valid = np.isfinite(heights)
+    if not valid.any():
+        raise SceneError(source, key, file, f"{path} holds only nodata over the scene's bounds")
+    rows, cols = heights.shape
+    rr, cc = np.meshgrid(np.arange(r0, r1 + 1) + 0.5, np.arange(c0, c1 + 1) + 0.5, indexing="ij")
+    ee, nn = _affine(T, cc.ravel(), rr.ravel())
+    lon, lat = to_geo.transform(np.asarray(ee), np.asarray(nn))
+    hv = np.where(valid, heights, np.median(heights[valid])).ravel()
+    x, y, z = pymap3d.geodetic2enu(np.asarray(lat), np.asarray(lon), hv, lat0, lon0, h0)
+    xyz = np.stack([np.asarray(x), np.asarray(y), np.asarray(z)], axis=-1).reshape(rows, cols, 3)
+    if not np.all(np.isfinite(xyz)):
+        raise SceneError(source, key, file, f"cells of {path} cannot be placed in ENU (CRS {crs_name})")
+
+    res_m = (float(np.median(np.hypot(*(xyz[:, 1:, :2] - xyz[:, :-1, :2]).reshape(-1, 2).T))),
+             float(np.median(np.hypot(*(xyz[1:, :, :2] - xyz[:-1, :, :2]).reshape(-1, 2).T))))
+    grow = 1.5 * max(res_m)
+    hole = (~valid & (xyz[..., 0] >= bmin[0] - grow) & (xyz[..., 0] <= bmax[0] + grow)
+            & (xyz[..., 1] >= bmin[1] - grow) & (xyz[..., 1] <= bmax[1] + grow))
+    if hole.any():
+        hr, hc = np.argwhere(hole)[0]
+        px, py = xyz[hr, hc, :2]
+        count = int(hole.sum())
+        raise SceneError(source, key, file,
+                         f"{path} has nodata at row {r0 + hr}, col {c0 + hc} (ENU x = {px:.1f} m, y = {py:.1f} m), "
+                         f"inside the scene's bounds{f' ({count} such cells)' if count > 1 else ''}: terrain "
+                         "cannot have holes there; fill the DEM or move the bounds")
+
+    # two triangles a cell, counter-clockwise seen from above; only between valid vertices
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[:-1, 1:], idx[1:, 1:]   # (r, c), (r+1, c), (r, c+1), (r+1, c+1)
+    tri = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([b, d, c], -1).reshape(-1, 3)])
+    flat = xyz.reshape(-1, 3)
+    p, q, s = flat[tri[0, 0]], flat[tri[0, 1]], flat[tri[0, 2]]
+    if (q[0] - p[0]) * (s[1] - p[1]) - (q[1] - p[1]) * (s[0] - p[0]) < 0:
+        tri = tri[:, [0, 2, 1]]
+    tri = tri[valid.ravel()[tri].all(axis=1)]
+    if tri.size == 0:
+        raise SceneError(source, key, file, f"{path} has no cell with four valid corners over the scene's bounds")
+    used = np.zeros(rows * cols, dtype=bool)
+    used[tri.ravel()] = True
+    renumber = np.cumsum(used) - 1
+    from apf.obstacles.triangles import TriangleSurface
+
+    surface = TriangleSurface(flat[used], renumber[tri], kind="height_field")
+    return _Dem(path=path, crs_name=crs_name, units=units, shape=shape, window=(r0, c0, rows, cols), res=res,
+                res_m=res_m, nodata=nodata, heights=heights, xyz=xyz, valid=valid, surface=surface,
+                bounds_min=bmin, bounds_max=bmax)
