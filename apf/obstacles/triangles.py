@@ -1,0 +1,548 @@
+"""Exact Euclidean distance to a surface made of triangles: a terrain TIN, a closed mesh or an open one.
+
+Problem
+-------
+Given triangles ``T_1 .. T_F`` (vertices ``(V, 3)``, faces ``(F, 3)``), find for many points ``p`` the distance
+``d(p) = min_f dist(p, T_f)`` to their union, for many segments ``[a, b]`` the least distance
+``min_f min_{x in [a, b]} dist(x, T_f)``, and the side a point is on: below a height field, inside a closed mesh.
+Every answer is exact (the same number as a brute-force pass over all triangles, up to float rounding), in memory
+bounded by blocks of :data:`apf.geometry.BLOCK_ELEMENTS` array elements, vectorised with numpy.
+
+Method
+------
+**Point to triangle** (:func:`_point_triangle`): Ericson's region method (*Real-Time Collision Detection*, 5.1.5).
+Two dot products ``d1 = ab . ap``, ``d2 = ac . ap`` and the triangle's own ``ab . ab``, ``ab . ac``, ``ac . ac``
+give the six numbers that say which Voronoi region of the triangle (a vertex, an edge, the face) holds ``p``, and
+the barycentric coordinates of the closest point in it; the distance is the length of ``p`` minus that point.
+Triangles too thin for the face formula (twice the area below 1e-12 of the longest edge squared: a width below
+1e-12 of it) take the least distance to their three edges, which is their distance up to that width.
+
+**Segment to triangle** (:func:`_segment_triangle`): zero when the segment crosses the triangle's plane inside it;
+otherwise the least distance is attained with a segment end or a triangle edge in the closest pair (else both
+closest points are interior, and moving along the segment, which is not parallel to the plane since it does not
+cross it... changes the distance to first order unless it is parallel, when sliding to an end keeps it), so it is
+the least of: the two ends' point-triangle distances, the three vertices' distances to the segment, and the three
+segment-edge distances at the interior critical pair of the two lines (each clamped into the segments, so every
+value is a true distance between points of the two sets and never below the answer). Parallel, degenerate and
+zero-length cases fall to the end-point candidates, which hold the minimum there.
+
+**Candidate pruning** (what makes it exact and fast): triangle ``f`` has centroid ``c_f`` and radius ``r_f``
+(largest centroid-to-vertex distance), so it lies in the ball ``B(c_f, r_f)``; a query (a point, or a segment:
+centre its midpoint, reach half its length) lies in ``B(m, rho)``. Then ``dist(query, T_f) >= |m - c_f| - rho - r_f``.
+The centroids sit in k-d trees (SciPy's ``cKDTree``), one per class of radius (radii within a factor 4, so that a
+few large triangles do not loosen the bound for the many small ones). A query asks a tree for its ``k`` nearest
+centroids; once the ``k``-th is farther than ``best + rho + r_max`` (``best`` the least distance found so far,
+``r_max`` the class' largest radius), every triangle not yet seen is at least ``best`` away, and the query is settled;
+otherwise ``k`` grows fourfold and the new neighbours are examined (as :func:`apf.geometry._nearest`). Within the
+``k`` examined, a triangle is evaluated only when its own bound ``|m - c_f| - rho - r_f`` (for a segment, the
+tighter ``dist(c_f, [a, b]) - r_f``) is below ``best``. Nothing that could hold the minimum is skipped, so the
+result is the brute-force minimum. A segment's ``best`` starts at the exact distances of its two ends.
+
+**Sides.** ``height_field``: a point is below when it lies over the surface's plan-view footprint and below the
+surface's height there (:meth:`TriangleSurface.height`: the triangles whose plan view holds ``(x, y)``, found with
+a 2-D k-d tree of plan-view centroids by the same settling rule with bound 0); points outside the footprint count
+as above. ``closed``: parity of the crossings of a ray, counted by the same 2-D machinery in the plane across the
+ray (a triangle is crossed when its projection holds the point strictly and it lies beyond the point along the
+ray), for three rays in fixed generic directions, the majority deciding (a ray through an edge or a vertex, which
+can miscount, spoils at most one of them in practice); points outside the bounding box are outside. ``open``: no
+sides, the signed distance is the distance.
+
+**Signed segment distance** (:meth:`TriangleSurface.signed_segment_distance`): the segment distance where both ends
+are on the positive side and the segment does not meet the surface (then the whole segment is on the positive side:
+for a closed mesh it would have to cross the surface to get in; for a height field it could also pass under the
+rim of the footprint, which is tested: crossing, in plan view, a boundary edge below it); elsewhere
+``min(0, signed end distances)``, a value ``<= 0``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from apf.errors import ArgumentError
+from apf.geometry import BLOCK_ELEMENTS
+
+__all__ = ["TriangleSurface", "KINDS"]
+
+KINDS = ("height_field", "closed", "open")
+"""The kinds of surface: what "below"/"inside" means for the signed distance."""
+
+_POINT_WORK = 64      # array elements per (point, triangle) pair in _point_triangle
+_SEGMENT_WORK = 400   # per (segment, triangle) pair in _segment_triangle
+_PLAN_WORK = 40       # per (point, plan triangle) pair
+_RIM_WORK = 40        # per (segment, rim edge) pair
+_FIRST_K = 8          # neighbours asked for first; grows fourfold
+_RADIUS_CLASS = 4.0   # radii within this factor share a k-d tree
+_MAX_CLASSES = 6
+_THIN = 1e-8          # a triangle with |ab x ac| <= _THIN * longest edge^2 is measured by its edges
+_PLAN_TOL = 1e-12     # barycentric tolerance of "over the triangle" (height), relative to the triangle
+
+# generic ray directions for the inside test of closed meshes (no axis, diagonal or simple ratio)
+_RAYS = np.array([[0.3017, 0.2113, 0.9297], [0.7071, -0.5183, 0.4811], [-0.4329, 0.8102, -0.3953]])
+
+
+def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.einsum("...k,...k->...", x, y)
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(_dot(x, x))
+
+
+def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
+    """Distance from points ``p`` to segments ``a + t d``, ``t in [0, 1]`` (``dd = d . d``; 0 allowed)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(dd > 0, _dot(p - a, d) / dd, 0.0)
+    t = np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0)
+    return _norm(p - a - t[..., None] * d)
+
+
+def _point_triangle(p: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Distance from each point ``p_i`` (``(P, 3)``) to the triangle packed in ``T_i`` (``(P, 26)``, see
+    :func:`_pack`): the distance to the triangle's plane where the point's projection falls inside the triangle
+    (three in-plane edge normals say so), else the least distance to its three edges."""
+    a, ab, ac, n = T[:, 0:3], T[:, 3:6], T[:, 6:9], T[:, 9:12]
+    ap = p - a
+    inside = ((_dot(T[:, 12:15], ap) >= 0) & (_dot(T[:, 15:18], ap) >= T[:, 24])
+              & (_dot(T[:, 18:21], ap) >= T[:, 25]))            # never for a thin triangle (n = m = 0, k = 1)
+    out = np.abs(_dot(n, ap))
+    k = np.flatnonzero(~inside)
+    if k.size:
+        apk, abk, ack = ap[k], ab[k], ac[k]
+        bpk = apk - abk
+        out[k] = np.minimum(np.minimum(_point_segment(apk, 0.0, abk, T[k, 21]), _point_segment(apk, 0.0, ack, T[k, 22])),
+                            _point_segment(bpk, 0.0, ack - abk, T[k, 23]))
+    return out
+
+
+def _segment_triangle(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Least distance between each segment ``a_i b_i`` and the triangle packed in ``T_i`` (the module's method)."""
+    A, ab, ac, n = T[:, 0:3], T[:, 3:6], T[:, 6:9], T[:, 9:12]
+    d = b - a
+    dd = _dot(d, d)
+    out = np.minimum(_point_triangle(a, T), _point_triangle(b, T))
+    B, C = A + ab, A + ac
+    for V in (A, B, C):
+        out = np.minimum(out, _point_segment(V, a, d, dd))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for P, E in ((A, ab), (A, ac), (B, ac - ab)):     # the critical pair of the two lines, clamped
+            r = a - P
+            ee, bb, c, f = _dot(E, E), _dot(d, E), _dot(d, r), _dot(E, r)
+            den = dd * ee - bb * bb
+            s = np.clip(np.nan_to_num((bb * f - c * ee) / den, nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
+            t = np.clip(np.nan_to_num((dd * f - bb * c) / den, nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
+            out = np.minimum(out, _norm(r + s[:, None] * d - t[:, None] * E))
+        da, db = _dot(n, a - A), _dot(n, b - A)            # n = 0 for thin triangles: never crossed here
+        crosses = ((da > 0) & (db < 0)) | ((da < 0) & (db > 0))
+        if crosses.any():
+            k = np.flatnonzero(crosses)
+            x = a[k] + (da[k] / (da[k] - db[k]))[:, None] * d[k] - A[k]
+            Tk = T[k]
+            inside = ((_dot(Tk[:, 12:15], x) >= 0) & (_dot(Tk[:, 15:18], x) >= Tk[:, 24])
+                      & (_dot(Tk[:, 18:21], x) >= Tk[:, 25]))
+            out[k[inside]] = 0.0
+    return out
+
+
+def _pack(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Per triangle, what the kernels read, in one row (one gather per pair), ``(F, 26)``: ``a, ab, ac`` (0:9), the
+    unit normal ``n`` (9:12), the inward in-plane normals of the edges ``m_ab = n x ab`` (12:15), ``m_bc`` (15:18),
+    ``m_ca`` (18:21), the squared edge lengths ``|ab|^2, |ac|^2, |bc|^2`` (21:24) and the offsets ``m_bc . ab``,
+    ``m_ca . ac`` (24:26) of the inside test ``m_ab . ap >= 0, m_bc . ap >= m_bc . ab, m_ca . ap >= m_ca . ac``.
+    A thin triangle (see the module docstring) gets ``n = m = 0`` and offsets 1: never inside, measured by its
+    edges."""
+    a = V[F[:, 0]]
+    ab, ac = V[F[:, 1]] - a, V[F[:, 2]] - a
+    bc = ac - ab
+    cr = np.cross(ab, ac)
+    area2 = _norm(cr)
+    longest = np.maximum(np.maximum(_dot(ab, ab), _dot(ac, ac)), _dot(bc, bc))
+    thin = area2 <= _THIN * longest
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n = np.where(thin[:, None], 0.0, cr / area2[:, None])
+    m_ab, m_bc, m_ca = np.cross(n, ab), np.cross(n, bc), np.cross(n, -ac)
+    k_bc = np.where(thin, 1.0, _dot(m_bc, ab))
+    k_ca = np.where(thin, 1.0, _dot(m_ca, ac))
+    T = np.column_stack([a, ab, ac, n, m_ab, m_bc, m_ca, _dot(ab, ab), _dot(ac, ac), _dot(bc, bc), k_bc, k_ca])
+    T.setflags(write=False)
+    return T
+
+
+class _Index:
+    """k-d trees over the centres of elements with radii (one tree per class of radius), and the exact scan of
+    the module docstring."""
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray):
+        self.centres, self.radii = centres, radii
+        self.groups: list[tuple[np.ndarray, cKDTree, float]] = []
+        if len(radii) == 0:
+            return
+        top = float(radii.max())
+        cls = np.full(len(radii), _MAX_CLASSES - 1)
+        pos = radii > 0
+        if top > 0:
+            cls[pos] = np.minimum(np.floor(np.log(top / radii[pos]) / np.log(_RADIUS_CLASS)), _MAX_CLASSES - 1)
+        for c in np.unique(cls):
+            idx = np.flatnonzero(cls == c)
+            self.groups.append((idx, cKDTree(centres[idx]), float(radii[idx].max())))
+
+    def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
+             work: int, out: np.ndarray, *, fixed: float | None = None, add: bool = False,
+             lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, tol: float = 0.0) -> np.ndarray:
+        """Fold ``evaluate(i, j)`` (query numbers ``i``, element numbers ``j``, flat arrays) into ``out``, in place.
+
+        Least-value mode (``fixed`` None): ``out[i] = min(out[i], evaluate(i, j))`` over every element ``j`` whose
+        lower bound ``|centre_i - c_j| - reach_i - r_j`` (and ``lower(i, j)`` when given) is below ``out[i]``: first
+        over the few nearest centres, which gives ``out[i]`` an upper bound ``u_i``; then, for the queries that the
+        nearest few do not settle, over all centres within ``u_i + reach_i + r_max`` of the query (one ball query:
+        no other element can be below ``u_i``). Fixed mode: every element with a bound below ``fixed`` (all centres
+        within ``fixed + reach_i + r_max``), ``out`` taking the least (with ``add``, the sum) of the values.
+
+        ``tol > 0`` (least-value mode): an element is evaluated only when its bound is below ``out[i] - tol``, so
+        the result is an upper bound at most ``tol`` above the least value (an element skipped had a bound at least
+        the final ``out[i] - tol``).
+        """
+        n = len(centre)
+        for idx, tree, rmax in self.groups:
+            if fixed is None:
+                k = min(_FIRST_K, idx.size)
+                dist, jj = tree.query(centre, k=list(range(1, k + 1)))
+                qi = np.repeat(np.arange(n), k)
+                self._fold(centre, reach, qi, idx[jj.ravel()], evaluate, work, out, None, add, lower, tol)
+                todo = np.flatnonzero((k < idx.size) & (dist[:, -1] - reach - rmax < out - tol))
+                if todo.size == 0:
+                    continue
+                radius = out[todo] - tol + reach[todo] + rmax
+            else:
+                todo = np.arange(n)
+                radius = fixed + reach + rmax
+            counts = tree.query_ball_point(centre[todo], radius, return_length=True)
+            ends = np.cumsum(counts)
+            start = 0
+            while start < todo.size:      # query blocks holding at most BLOCK_ELEMENTS // 8 candidates
+                base = ends[start - 1] if start else 0
+                stop = max(start + 1, int(np.searchsorted(ends, base + BLOCK_ELEMENTS // 8, side="right")))
+                rows = todo[start:stop]
+                found = tree.query_ball_point(centre[rows], radius[start:stop], return_sorted=False)
+                lens = counts[start:stop]
+                if lens.sum():
+                    flat = np.concatenate([np.asarray(f, dtype=np.intp) for f in found])
+                    self._fold(centre, reach, np.repeat(rows, lens), idx[flat], evaluate, work, out, fixed, add, lower,
+                               tol)
+                start = stop
+        return out
+
+    def _fold(self, centre: np.ndarray, reach: np.ndarray, qi: np.ndarray, el: np.ndarray, evaluate, work: int,
+              out: np.ndarray, fixed: float | None, add: bool, lower, tol: float) -> None:
+        """Evaluate the pairs ``(qi, el)`` whose bounds are below the query's bound, in blocks; fold into ``out``."""
+        step = max(1, BLOCK_ELEMENTS // max(work, 8))
+        for r in range(0, qi.size, step):
+            i, j = qi[r:r + step], el[r:r + step]
+            bound = out[i] - tol if fixed is None else fixed
+            need = _norm(self.centres[j] - centre[i]) - reach[i] - self.radii[j] < bound
+            if lower is not None:
+                k = np.flatnonzero(need)
+                need[k] = lower(i[k], j[k]) < (bound[k] if fixed is None else bound)
+            k = np.flatnonzero(need)
+            if k.size:
+                vals = evaluate(i[k], j[k])
+                (np.add if add else np.minimum).at(out, i[k], vals)
+class _Plan:
+    """The triangles seen along a direction ``u`` (plan view: the plane across ``u``): which triangles hold a point's
+    projection, and the height along ``u`` of each there."""
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, basis: np.ndarray):
+        self.basis = basis                                    # rows e1, e2, u
+        P = vertices @ basis.T
+        tri = P[faces]                                        # (F, 3, 3)
+        a2, ab2, ac2 = tri[:, 0, :2], tri[:, 1, :2] - tri[:, 0, :2], tri[:, 2, :2] - tri[:, 0, :2]
+        det = ab2[:, 0] * ac2[:, 1] - ab2[:, 1] * ac2[:, 0]
+        size2 = np.maximum(_dot(ab2, ab2), _dot(ac2, ac2))
+        keep = np.flatnonzero(np.abs(det) > _THIN * size2)    # edge-on triangles hold no point strictly
+        a2, ab2, ac2, det, tri = a2[keep], ab2[keep], ac2[keep], det[keep], tri[keep]
+        inv = np.column_stack([ac2[:, 1], -ac2[:, 0], -ab2[:, 1], ab2[:, 0]]) / det[:, None]
+        self.data = np.column_stack([a2, inv, tri[:, :, 2]])   # (F', 9): a, inverse matrix, heights at a, b, c
+        centre = tri[:, :, :2].mean(axis=1)
+        radius = np.linalg.norm(tri[:, :, :2] - centre[:, None, :], axis=2).max(axis=1)
+        scale = float(np.abs(P).max()) if P.size else 1.0
+        self.index = _Index(centre, radius * (1 + 1e-9) + 1e-12 * max(scale, 1.0))
+
+    def _bary(self, q: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        D = self.data[j]
+        x = q - D[:, 0:2]
+        v = D[:, 2] * x[:, 0] + D[:, 3] * x[:, 1]
+        w = D[:, 4] * x[:, 0] + D[:, 5] * x[:, 1]
+        h = D[:, 6] + v * (D[:, 7] - D[:, 6]) + w * (D[:, 8] - D[:, 6])
+        return v, w, h
+
+    def heights(self, q: np.ndarray) -> np.ndarray:
+        """The height along ``u`` of the surface over each plan point ``q`` (``(n, 2)``), the least over the triangles
+        holding it (``inf`` over none)."""
+        def evaluate(i, j):
+            v, w, h = self._bary(q[i], j)
+            inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
+            return np.where(inside, h, np.inf)
+
+        return self.index.scan(q, np.zeros(len(q)), evaluate, _PLAN_WORK, np.full(len(q), np.inf), fixed=0.0)
+
+    def crossings(self, points: np.ndarray) -> np.ndarray:
+        """How many triangles the ray from each point along ``+u`` crosses (strictly inside their projection)."""
+        Q = points @ self.basis.T
+        q, hp = Q[:, :2], Q[:, 2]
+
+        def evaluate(i, j):
+            v, w, h = self._bary(q[i], j)
+            return ((v > 0) & (w > 0) & (v + w < 1) & (h > hp[i])).astype(float)
+
+        return self.index.scan(q, np.zeros(len(q)), evaluate, _PLAN_WORK, np.zeros(len(q)), fixed=0.0, add=True)
+
+
+def _basis(u: np.ndarray) -> np.ndarray:
+    u = u / np.linalg.norm(u)
+    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    return np.array([e1, np.cross(u, e1), u])
+
+
+class TriangleSurface:
+    """A surface made of triangles, with exact point and segment distances (see the module docstring).
+
+    Parameters
+    ----------
+    vertices : array, shape (V, 3)
+        Finite coordinates, metres.
+    faces : array of int, shape (F, 3)
+        Vertex indices of each triangle (F >= 1).
+    kind : {"height_field", "closed", "open"}
+        ``height_field``: a terrain TIN (every vertical line meets it at most once; below it is negative);
+        ``closed``: a watertight mesh (inside is negative); ``open``: no sides (the signed distance is unsigned).
+
+    The object is immutable: its arrays are read-only and its attributes cannot be set.
+
+    Raises
+    ------
+    ArgumentError
+        On wrong shapes, non-finite vertices, face indices out of range, no faces, or an unknown kind.
+    """
+
+    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_index", "_lo", "_hi", "_plans", "_rim")
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open"):
+        if kind not in KINDS:
+            raise ArgumentError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
+        V = np.array(vertices, dtype=float)
+        if V.ndim != 2 or V.shape[1] != 3 or len(V) == 0:
+            raise ArgumentError(f"vertices must have shape (V, 3), V >= 1, got {V.shape}")
+        if not np.all(np.isfinite(V)):
+            raise ArgumentError("every vertex coordinate must be finite")
+        Fa = np.asarray(faces)
+        if Fa.ndim != 2 or Fa.shape[1] != 3 or len(Fa) == 0:
+            raise ArgumentError(f"faces must have shape (F, 3), F >= 1, got {Fa.shape}")
+        if not np.issubdtype(Fa.dtype, np.integer):
+            if not np.all(np.isfinite(Fa)) or not np.array_equal(Fa, np.round(Fa)):
+                raise ArgumentError("faces must hold integer vertex indices")
+        F = Fa.astype(np.int64)
+        if F.min() < 0 or F.max() >= len(V):
+            raise ArgumentError(f"face indices must lie in [0, {len(V) - 1}], got [{F.min()}, {F.max()}]")
+        for arr in (V, F):
+            arr.setflags(write=False)
+        s = object.__setattr__
+        s(self, "_vertices", V)
+        s(self, "_faces", F)
+        s(self, "_kind", kind)
+        used = V[np.unique(F)]
+        lo, hi = used.min(axis=0), used.max(axis=0)
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        s(self, "_lo", lo)
+        s(self, "_hi", hi)
+        s(self, "_T", _pack(V, F))
+        tri = V[F]
+        centre = tri.mean(axis=1)
+        radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
+        s(self, "_index", _Index(centre, radius))
+        s(self, "_plans", None)
+        s(self, "_rim", None)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        raise AttributeError(f"{type(self).__name__} is immutable")
+
+    def __repr__(self) -> str:
+        return f"TriangleSurface({len(self._faces)} faces, {len(self._vertices)} vertices, kind={self._kind!r})"
+
+    # -- the surface ----------------------------------------------------------------------------------------------
+    @property
+    def vertices(self) -> np.ndarray:
+        """``(V, 3)``, read-only."""
+        return self._vertices
+
+    @property
+    def faces(self) -> np.ndarray:
+        """``(F, 3)`` vertex indices, read-only."""
+        return self._faces
+
+    @property
+    def kind(self) -> str:
+        return self._kind
+
+    @property
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(lo, hi)``, each ``(3,)``: the corners of the box holding every triangle."""
+        return self._lo, self._hi
+
+    # -- distances ------------------------------------------------------------------------------------------------
+    def distance(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """Exact unsigned distance from each point ``(n, 3)`` to the surface, ``(n,)``.
+
+        With ``tol > 0``: an upper bound at most ``tol`` above the exact distance (the distance to a triangle, so a
+        true distance to the surface), found faster where many triangles are nearly as close (inside a sphere).
+        """
+        if not tol >= 0:
+            raise ArgumentError(f"tol must be >= 0, got {tol}")
+        p = self._points(points, "points")
+        T = self._T
+
+        def lower(i, j):      # the triangle lies in its plane
+            return np.abs(_dot(T[j, 9:12], p[i] - T[j, 0:3]))
+
+        def evaluate(i, j):
+            return _point_triangle(p[i], T[j])
+
+        return self._index.scan(p, np.zeros(len(p)), evaluate, _POINT_WORK, np.full(len(p), np.inf), lower=lower,
+                                tol=float(tol))
+
+    def segment_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Exact unsigned least distance between each segment ``a_i b_i`` and the surface, ``(S,)`` (0 where the
+        segment meets a triangle; zero-length segments are points)."""
+        a, b = self._segments(a, b)
+        return self._segment(a, b, self.distance(a), self.distance(b))
+
+    def _segment(self, a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray) -> np.ndarray:
+        d = b - a
+        dd = _dot(d, d)
+        T, centre, radii = self._T, self._index.centres, self._index.radii
+
+        def lower(i, j):      # the capsule around the segment, and the triangle's plane
+            n, A = T[j, 9:12], T[j, 0:3]
+            ha, hb = _dot(n, a[i] - A), _dot(n, b[i] - A)
+            plane = np.where(ha * hb <= 0, 0.0, np.minimum(np.abs(ha), np.abs(hb)))
+            return np.maximum(_point_segment(centre[j], a[i], d[i], dd[i]) - radii[j], plane)
+
+        def evaluate(i, j):
+            return _segment_triangle(a[i], b[i], T[j])
+
+        return self._index.scan(0.5 * (a + b), 0.5 * np.sqrt(dd), evaluate, _SEGMENT_WORK, np.minimum(da, db),
+                                lower=lower)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance, ``(n,)``: negative below a height field (over its footprint) or inside a closed mesh;
+        the distance itself for an open surface."""
+        p = self._points(points, "points")
+        d = self.distance(p)
+        if self._kind == "open":
+            return d
+        return np.where(self.negative_side(p), -d, d)
+
+    def signed_segment_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Least signed distance along each segment, where certain: :meth:`segment_distance` when both ends are on
+        the positive side and the segment does not meet the surface (nor, for a height field, pass under the rim
+        of its footprint): the whole segment is then on the positive side. Elsewhere ``min(0, signed distance of
+        the two ends)``, a value ``<= 0`` (not the depth of the segment's deepest point)."""
+        a, b = self._segments(a, b)
+        da, db = self.distance(a), self.distance(b)
+        d = self._segment(a, b, da, db)
+        if self._kind == "open":
+            return d
+        sa, sb = np.where(self.negative_side(a), -da, da), np.where(self.negative_side(b), -db, db)
+        ok = (d > 0) & (sa > 0) & (sb > 0)
+        if self._kind == "height_field" and ok.any():
+            k = np.flatnonzero(ok)
+            ok[k[self._under_rim(a[k], b[k])]] = False
+        return np.where(ok, d, np.minimum(0.0, np.minimum(sa, sb)))
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """The surface's z over each ``(x, y)`` (``(n, 2)`` -> ``(n,)``; ``nan`` outside the plan-view footprint).
+        Height fields only."""
+        if self._kind != "height_field":
+            raise ArgumentError(f"height() is for a height_field surface, this one is {self._kind!r}")
+        q = np.asarray(xy, dtype=float)
+        if q.ndim != 2 or q.shape[1] != 2:
+            raise ArgumentError(f"xy must have shape (n, 2), got {q.shape}")
+        h = self._plan_list()[0].heights(q)
+        return np.where(np.isfinite(h), h, np.nan)
+
+    # -- helpers --------------------------------------------------------------------------------------------------
+    @staticmethod
+    def _points(x: np.ndarray, name: str) -> np.ndarray:
+        p = np.asarray(x, dtype=float)
+        if p.ndim == 1 and p.size == 3:
+            p = p.reshape(1, 3)
+        if p.ndim != 2 or p.shape[1] != 3:
+            raise ArgumentError(f"{name} must have shape (n, 3), got {p.shape}")
+        return p
+
+    def _segments(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._points(a, "a"), self._points(b, "b")
+        if a.shape != b.shape:
+            raise ArgumentError(f"a and b must have the same shape, got {a.shape} and {b.shape}")
+        return a, b
+
+    def _plan_list(self) -> list[_Plan]:
+        if self._plans is None:
+            rays = [np.array([0.0, 0.0, 1.0])] if self._kind == "height_field" else list(_RAYS)
+            bases = [np.eye(3)] if self._kind == "height_field" else [_basis(u) for u in rays]
+            object.__setattr__(self, "_plans", [_Plan(self._vertices, self._faces, B) for B in bases])
+        return self._plans
+
+    def negative_side(self, points: np.ndarray) -> np.ndarray:
+        """Whether each point ``(n, 3)`` is on the negative side: below a height field (over its footprint), inside
+        a closed mesh (majority of three ray parities); never for an open surface. ``(n,)`` bool."""
+        p = self._points(points, "points")
+        if self._kind == "open":
+            return np.zeros(len(p), dtype=bool)
+        if self._kind == "height_field":
+            h = self._plan_list()[0].heights(p[:, :2])
+            return p[:, 2] < h          # inf (outside the footprint) never
+        out = np.zeros(len(p), dtype=bool)
+        box = np.flatnonzero(np.all((p >= self._lo) & (p <= self._hi), axis=1))
+        if box.size:
+            votes = sum((plan.crossings(p[box]) % 2 == 1).astype(int) for plan in self._plan_list())
+            out[box] = votes >= 2
+        return out
+
+    def _rim_index(self) -> tuple[np.ndarray, _Index]:
+        """The footprint's boundary edges (edges of one triangle), ``(E, 2, 3)``, and their 2-D index."""
+        if self._rim is None:
+            e = np.sort(np.concatenate([self._faces[:, [0, 1]], self._faces[:, [1, 2]], self._faces[:, [2, 0]]]),
+                        axis=1)
+            uniq, count = np.unique(e, axis=0, return_counts=True)
+            ends = self._vertices[uniq[count == 1]]                     # (E, 2, 3)
+            mid = 0.5 * (ends[:, 0, :2] + ends[:, 1, :2])
+            half = 0.5 * np.linalg.norm(ends[:, 1, :2] - ends[:, 0, :2], axis=1)
+            object.__setattr__(self, "_rim", (ends, _Index(mid, half * (1 + 1e-9) + 1e-12)))
+        return self._rim
+
+    def _under_rim(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Whether each segment crosses, in plan view, a boundary edge of the footprint below that edge."""
+        ends, index = self._rim_index()
+        if len(ends) == 0:
+            return np.zeros(len(a), dtype=bool)
+        d = b - a
+
+        def evaluate(i, j):
+            p, r = a[i], d[i]
+            q, u = ends[j, 0], ends[j, 1] - ends[j, 0]
+            rxu = r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0]
+            qp = q[:, :2] - p[:, :2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = (qp[:, 0] * u[:, 1] - qp[:, 1] * u[:, 0]) / rxu
+                t = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / rxu
+            hit = (rxu != 0) & (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
+            below = p[:, 2] + s * r[:, 2] < q[:, 2] + t * u[:, 2]
+            return (hit & below).astype(float)
+
+        mid = 0.5 * (a[:, :2] + b[:, :2])
+        reach = 0.5 * np.linalg.norm(d[:, :2], axis=1)
+        return index.scan(mid, reach, evaluate, _RIM_WORK, np.zeros(len(a)), fixed=0.0, add=True) > 0
