@@ -35,12 +35,13 @@ y)`` is clamped into it, and nothing is claimed there), and ``w_v(x, y) > 0`` on
 surface over ``Q_v`` lies in the triangles that meet it, each below its largest vertex: ``c_v >= E(x, y) + c``.
 Hence ``S(x, y) >= E(x, y) + c``. The term is
 
-    U_terrain(p) = beta * sigma(gamma (S(x, y) - z)),
+    U_terrain(p) = beta * sigma(gamma (S(x, y) - z)),    sigma(s) = 1 / (1 + e^-s)
 
-so ``U_terrain(p) < beta / 2`` gives ``z > S(x, y) >= E(x, y) + c``: ``p`` is above the terrain and farther than
-``c`` from it. :meth:`Terrain.least_inside_level` is ``beta / 2``: the term is at least that at every point within
-``c`` of the terrain or below it, and the field (a sum of non-negative terms) too, so ``U <= u_safe < beta / 2``
-keeps the clearance.
+(the argument clamped below at -40, where the term is 4e-18 beta: it never underflows to 0, so its logarithm and
+the derivatives stay finite). So ``U_terrain(p) < beta / 2`` gives ``z > S(x, y) >= E(x, y) + c``: ``p`` is above
+the terrain and farther than ``c`` from it. :meth:`Terrain.least_inside_level` is ``beta / 2``: the term is at least
+that at every point within ``c`` of the terrain or below it, and the field (a sum of non-negative terms) too, so
+``U <= u_safe < beta / 2`` keeps the clearance.
 
 Computing ``c_v`` (conservatively, from the raster structure): the window's vertex indices ``(u, w)`` (column,
 row) are an affine function ``A`` of the vertices' ENU ``(x, y)`` up to a residual ``rho`` (fitted by least squares
@@ -84,6 +85,7 @@ _MAX_QUADS = 400       # pictures: quads of faces()
 _MAX_BLOCKS = 400      # RotorPy: columns of blocks()
 _MAX_PLOT = 200        # grid_xy(): nodes per axis at most
 _CACHE = 8             # DEMs kept loaded (a scene is re-read by with_endpoints)
+_CLAMP = 40.0          # the sigmoid's argument is clamped below here: the term stays >= 4e-18 beta (its log finite)
 _NAMES = itertools.count()
 
 
@@ -113,6 +115,8 @@ class _Dem:
         The window's vertices in ENU, ``(rows, cols, 3)`` (nodata vertices placed at the median height).
     valid : numpy.ndarray
         ``(rows, cols)``: not nodata.
+    faces : numpy.ndarray
+        ``(F, 3)`` the triangles, as indices of the flattened vertex grid ``xyz.reshape(-1, 3)``.
     surface : TriangleSurface
         The height field over the valid vertices.
     bounds_min, bounds_max : numpy.ndarray
@@ -350,8 +354,8 @@ class Terrain(Obstacle):
             S, (x0, x1, y0, y1) = o.spline()
             x = ca.fmin(ca.fmax(p[0], x0), x1)
             y = ca.fmin(ca.fmax(p[1], y0), y1)
-            s = o.gamma * (S(ca.vertcat(x, y)) - p[2])
-            total = total + o.beta * 0.5 * (1 + ca.tanh(0.5 * s))
+            s = ca.fmax(o.gamma * (S(ca.vertcat(x, y)) - p[2]), -_CLAMP)
+            total = total + o.beta / (1 + ca.exp(-s))
         return total
 
     def inflated(self, margin: float) -> Terrain:
@@ -425,24 +429,51 @@ class Terrain(Obstacle):
         return out
 
     def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Columns over coarse tiles of the bounds (at most ~400), each from the bounds' floor to above the surface
-        over its tile (certified like the spline's control values), for RotorPy's world."""
+        """Columns over coarse tiles of the bounds (at most ~400), each from the bounds' floor to the surface's
+        largest height over its tile, for RotorPy's world.
+
+        The largest height of the TIN over a rectangle is at a vertex inside it, where an edge crosses its boundary
+        or at a corner; all are taken (a corner as the largest vertex of the cells that may hold it).
+        """
         dem = self.dem
         lo, hi = dem.bounds_min, dem.bounds_max
         span = hi[:2] - lo[:2]
-        ratio = span[0] / span[1]
-        nx = int(np.clip(round(math.sqrt(_MAX_BLOCKS * ratio)), 1, _MAX_BLOCKS))
+        nx = int(np.clip(round(math.sqrt(_MAX_BLOCKS * span[0] / span[1])), 1, _MAX_BLOCKS))
         ny = int(np.clip(_MAX_BLOCKS // nx, 1, _MAX_BLOCKS))
         ex, ey = np.linspace(lo[0], hi[0], nx + 1), np.linspace(lo[1], hi[1], ny + 1)
+        top = np.full((nx, ny), -np.inf)
+
+        def put(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
+            """Heights at points (on the tiles' edges too: each goes to every tile that holds it)."""
+            for side in ("left", "right"):                   # x on a line ex[k]: tiles k - 1 and k
+                i = np.searchsorted(ex, x, side=side) - 1
+                for yside in ("left", "right"):
+                    j = np.searchsorted(ey, y, side=yside) - 1
+                    ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+                    np.maximum.at(top, (i[ok], j[ok]), z[ok])
+
+        xyz = dem.xyz[dem.valid]
+        put(xyz[:, 0], xyz[:, 1], xyz[:, 2])
+        V = dem.xyz.reshape(-1, 3)
+        E = np.concatenate([dem.faces[:, [0, 1]], dem.faces[:, [1, 2]], dem.faces[:, [2, 0]]])
+        P, Q = V[E[:, 0]], V[E[:, 1]]
+        for axis, lines in ((0, ex), (1, ey)):                       # edges crossing the tiles' boundary lines
+            a, b = np.minimum(P[:, axis], Q[:, axis]), np.maximum(P[:, axis], Q[:, axis])
+            for line in lines:
+                k = np.flatnonzero((a <= line) & (b >= line) & (b > a))
+                if k.size == 0:
+                    continue
+                t = (line - P[k, axis]) / (Q[k, axis] - P[k, axis])
+                X = P[k] + t[:, None] * (Q[k] - P[k])
+                X[:, axis] = line
+                put(X[:, 0], X[:, 1], X[:, 2])
+        cx, cy = (g.ravel() for g in np.meshgrid(ex, ey, indexing="ij"))  # corners: the cells that may hold them
         M, _ = dem.affine()
-        tx, ty = np.meshgrid(0.5 * (ex[:-1] + ex[1:]), 0.5 * (ey[:-1] + ey[1:]), indexing="ij")
-        half = 0.5 * max(span[0] / nx, span[1] / ny)
-        a = dem.index_reach(half)
-        tu = M[0, 0] * tx + M[0, 1] * ty + M[0, 2]
-        tw = M[1, 0] * tx + M[1, 1] * ty + M[1, 2]
-        ranges = np.column_stack([np.ceil(tu - a[0]).ravel(), np.floor(tu + a[0]).ravel(),
-                                  np.ceil(tw - a[1]).ravel(), np.floor(tw + a[1]).ravel()])
-        top = dem.zmax_over(ranges, dem.z_vertices).reshape(nx, ny) + self.margin
+        a = dem.index_reach(0.0)
+        tu, tw = M[0, 0] * cx + M[0, 1] * cy + M[0, 2], M[1, 0] * cx + M[1, 1] * cy + M[1, 2]
+        ranges = np.column_stack([np.ceil(tu - a[0]), np.floor(tu + a[0]), np.ceil(tw - a[1]), np.floor(tw + a[1])])
+        put(cx, cy, dem.zmax_over(ranges, dem.z_vertices))
+        top = top + self.margin
         floor = float(lo[2])
         out = []
         for i in range(nx):
@@ -620,6 +651,7 @@ def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.n
     from apf.obstacles.triangles import TriangleSurface
 
     surface = TriangleSurface(flat[used], renumber[tri], kind="height_field")
-    return _Dem(path=path, crs_name=crs_name, units=units, shape=shape, window=(r0, c0, rows, cols), res=res,
+    tri.setflags(write=False)
+    return _Dem(faces=tri, path=path, crs_name=crs_name, units=units, shape=shape, window=(r0, c0, rows, cols), res=res,
                 res_m=res_m, nodata=nodata, heights=heights, xyz=xyz, valid=valid, surface=surface,
                 bounds_min=bmin, bounds_max=bmax)
