@@ -73,7 +73,8 @@ _POINT_WORK = 64      # array elements per (point, triangle) pair in _point_tria
 _SEGMENT_WORK = 400   # per (segment, triangle) pair in _segment_triangle
 _PLAN_WORK = 40       # per (point, plan triangle) pair
 _RIM_WORK = 40        # per (segment, rim edge) pair
-_FIRST_K = 8          # neighbours asked for first; grows fourfold
+_FIRST_K = 8          # neighbours asked for first
+_LEAF = 32            # k-d tree leaf size (measured: 16 to 64 alike, 32 a little ahead)
 _RADIUS_CLASS = 4.0   # radii within this factor share a k-d tree
 _MAX_CLASSES = 6
 _THIN = 1e-8          # a triangle with |ab x ac| <= _THIN * longest edge^2 is measured by its edges
@@ -112,8 +113,9 @@ def _point_triangle(p: np.ndarray, T: np.ndarray) -> np.ndarray:
     if k.size:
         apk, abk, ack = ap[k], ab[k], ac[k]
         bpk = apk - abk
-        out[k] = np.minimum(np.minimum(_point_segment(apk, 0.0, abk, T[k, 21]), _point_segment(apk, 0.0, ack, T[k, 22])),
-                            _point_segment(bpk, 0.0, ack - abk, T[k, 23]))
+        edge_ab = _point_segment(apk, 0.0, abk, T[k, 21])
+        edge_ac = _point_segment(apk, 0.0, ack, T[k, 22])
+        out[k] = np.minimum(np.minimum(edge_ab, edge_ac), _point_segment(bpk, 0.0, ack - abk, T[k, 23]))
     return out
 
 
@@ -186,7 +188,7 @@ class _Index:
             cls[pos] = np.minimum(np.floor(np.log(top / radii[pos]) / np.log(_RADIUS_CLASS)), _MAX_CLASSES - 1)
         for c in np.unique(cls):
             idx = np.flatnonzero(cls == c)
-            self.groups.append((idx, cKDTree(centres[idx]), float(radii[idx].max())))
+            self.groups.append((idx, cKDTree(centres[idx], leafsize=_LEAF), float(radii[idx].max())))
 
     def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
              work: int, out: np.ndarray, *, fixed: float | None = None, add: bool = False,
@@ -504,7 +506,7 @@ class TriangleSurface:
             return np.zeros(len(p), dtype=bool)
         if self._kind == "height_field":
             h = self._plan_list()[0].heights(p[:, :2])
-            return p[:, 2] < h          # inf (outside the footprint) never
+            return np.isfinite(h) & (p[:, 2] < h)      # outside the footprint (h = inf): above
         out = np.zeros(len(p), dtype=bool)
         box = np.flatnonzero(np.all((p >= self._lo) & (p <= self._hi), axis=1))
         if box.size:
