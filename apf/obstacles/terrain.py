@@ -430,10 +430,32 @@ class Terrain(Obstacle):
 
     def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Columns over coarse tiles of the bounds (at most ~400), each from the bounds' floor to the surface's
-        largest height over its tile, for RotorPy's world.
+        largest height over its tile: boxes holding the terrain within the bounds, for RotorPy's world.
 
-        The largest height of the TIN over a rectangle is at a vertex inside it, where an edge crosses its boundary
-        or at a corner; all are taken (a corner as the largest vertex of the cells that may hold it).
+        A flight that keeps the clearance over a slope can still touch these columns (a tile's column stands as
+        high as its highest corner): :meth:`inner_blocks` are columns that lie inside the terrain instead.
+        """
+        ex, ey, top, _ = self._tiles()
+        return self._columns(ex, ey, top)
+
+    def inner_blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Columns over the same tiles up to the surface's least height over each tile: boxes inside the terrain
+        (touching one means touching the terrain; for a collision check that must not be stricter than the
+        clearance)."""
+        ex, ey, _, bottom = self._tiles()
+        return self._columns(ex, ey, bottom)
+
+    def _columns(self, ex: np.ndarray, ey: np.ndarray, z: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        floor = float(self.dem.bounds_min[2])
+        return [(np.array([ex[i], ey[j], floor]), np.array([ex[i + 1], ey[j + 1], z[i, j]]))
+                for i in range(len(ex) - 1) for j in range(len(ey) - 1) if np.isfinite(z[i, j]) and z[i, j] > floor]
+
+    def _tiles(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Tile edges ``ex, ey`` over the bounds (at most :data:`_MAX_BLOCKS` tiles) and the surface's largest and
+        least height over each tile (the margin added), ``(nx, ny)`` each.
+
+        The extremes of the TIN over a rectangle are at vertices inside it, where edges cross its sides, or at its
+        corners; all are taken (a corner as the extreme vertices of the cells that may hold it: a bound).
         """
         dem = self.dem
         lo, hi = dem.bounds_min, dem.bounds_max
@@ -441,23 +463,24 @@ class Terrain(Obstacle):
         nx = int(np.clip(round(math.sqrt(_MAX_BLOCKS * span[0] / span[1])), 1, _MAX_BLOCKS))
         ny = int(np.clip(_MAX_BLOCKS // nx, 1, _MAX_BLOCKS))
         ex, ey = np.linspace(lo[0], hi[0], nx + 1), np.linspace(lo[1], hi[1], ny + 1)
-        top = np.full((nx, ny), -np.inf)
+        top, bottom = np.full((nx, ny), -np.inf), np.full((nx, ny), np.inf)
 
-        def put(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> None:
-            """Heights at points (on the tiles' edges too: each goes to every tile that holds it)."""
+        def put(x: np.ndarray, y: np.ndarray, z_hi: np.ndarray, z_lo: np.ndarray) -> None:
+            """Heights at points (on the tiles' sides too: each goes to every tile that holds it)."""
             for side in ("left", "right"):                   # x on a line ex[k]: tiles k - 1 and k
                 i = np.searchsorted(ex, x, side=side) - 1
                 for yside in ("left", "right"):
                     j = np.searchsorted(ey, y, side=yside) - 1
                     ok = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-                    np.maximum.at(top, (i[ok], j[ok]), z[ok])
+                    np.maximum.at(top, (i[ok], j[ok]), z_hi[ok])
+                    np.minimum.at(bottom, (i[ok], j[ok]), z_lo[ok])
 
         xyz = dem.xyz[dem.valid]
-        put(xyz[:, 0], xyz[:, 1], xyz[:, 2])
+        put(xyz[:, 0], xyz[:, 1], xyz[:, 2], xyz[:, 2])
         V = dem.xyz.reshape(-1, 3)
         E = np.concatenate([dem.faces[:, [0, 1]], dem.faces[:, [1, 2]], dem.faces[:, [2, 0]]])
         P, Q = V[E[:, 0]], V[E[:, 1]]
-        for axis, lines in ((0, ex), (1, ey)):                       # edges crossing the tiles' boundary lines
+        for axis, lines in ((0, ex), (1, ey)):                       # edges crossing the tiles' sides
             a, b = np.minimum(P[:, axis], Q[:, axis]), np.maximum(P[:, axis], Q[:, axis])
             for line in lines:
                 k = np.flatnonzero((a <= line) & (b >= line) & (b > a))
@@ -466,21 +489,16 @@ class Terrain(Obstacle):
                 t = (line - P[k, axis]) / (Q[k, axis] - P[k, axis])
                 X = P[k] + t[:, None] * (Q[k] - P[k])
                 X[:, axis] = line
-                put(X[:, 0], X[:, 1], X[:, 2])
+                put(X[:, 0], X[:, 1], X[:, 2], X[:, 2])
         cx, cy = (g.ravel() for g in np.meshgrid(ex, ey, indexing="ij"))  # corners: the cells that may hold them
         M, _ = dem.affine()
         a = dem.index_reach(0.0)
         tu, tw = M[0, 0] * cx + M[0, 1] * cy + M[0, 2], M[1, 0] * cx + M[1, 1] * cy + M[1, 2]
         ranges = np.column_stack([np.ceil(tu - a[0]), np.floor(tu + a[0]), np.ceil(tw - a[1]), np.floor(tw + a[1])])
-        put(cx, cy, dem.zmax_over(ranges, dem.z_vertices))
-        top = top + self.margin
-        floor = float(lo[2])
-        out = []
-        for i in range(nx):
-            for j in range(ny):
-                if np.isfinite(top[i, j]) and top[i, j] > floor:
-                    out.append((np.array([ex[i], ey[j], floor]), np.array([ex[i + 1], ey[j + 1], top[i, j]])))
-        return out
+        z = dem.xyz[..., 2]
+        put(cx, cy, dem.zmax_over(ranges, np.where(dem.valid, z, -np.inf)),
+            -dem.zmax_over(ranges, np.where(dem.valid, -z, -np.inf)))
+        return ex, ey, top + self.margin, bottom + self.margin
 
     def describe(self) -> dict[str, Any]:
         dem = self.dem

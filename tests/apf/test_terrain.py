@@ -418,18 +418,21 @@ def test_pictures(terrain):
     assert 100 < len(faces) <= 420 and all(f.shape == (4, 3) for f in faces)
 
 
-def test_blocks_hold_the_surface(terrain):
-    blocks = terrain.blocks()
-    assert 50 < len(blocks) <= 400
-    lo = np.array([b[0] for b in blocks])
-    hi = np.array([b[1] for b in blocks])
-    assert np.all(lo[:, 2] == -5) and np.all(hi[:, 2] > lo[:, 2])
+def test_blocks_hold_the_surface_and_inner_blocks_lie_under_it(terrain):
     rng = np.random.default_rng(6)
     xy = rng.uniform([-12, -14], [12, 14], (3000, 2))
     z = terrain.height(xy)
-    inside = np.all((xy[:, None] >= lo[None, :, :2]) & (xy[:, None] <= hi[None, :, :2]), axis=2)
-    assert np.all(inside.any(axis=1))
-    assert np.all((z[:, None] <= hi[None, :, 2] + 1e-9) | ~inside)
+    for blocks, below in ((terrain.blocks(), True), (terrain.inner_blocks(), False)):
+        assert 50 < len(blocks) <= 400
+        lo = np.array([b[0] for b in blocks])
+        hi = np.array([b[1] for b in blocks])
+        assert np.all(lo[:, 2] == -5) and np.all(hi[:, 2] > lo[:, 2])
+        inside = np.all((xy[:, None] >= lo[None, :, :2]) & (xy[:, None] <= hi[None, :, :2]), axis=2)
+        assert np.all(inside.any(axis=1))
+        if below:
+            assert np.all((z[:, None] <= hi[None, :, 2] + 1e-9) | ~inside)
+        else:
+            assert np.all((z[:, None] >= hi[None, :, 2] - 1e-9) | ~inside)
 
 
 # -- DEM writers and shipped scenes -------------------------------------------------------------------------------
