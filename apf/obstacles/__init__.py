@@ -29,6 +29,10 @@ import numpy as np
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 
+COARSE_POINTS = 256
+"""Points of a long polyline whose exact distances are taken first, to bound the others
+(:meth:`ObstacleSet.path_clearance`)."""
+
 __all__ = ["TYPES", "Obstacle", "ObstacleSet", "ParseContext", "obstacle_from_dict", "obstacle_type"]
 
 TYPES: dict[str, str] = {
@@ -148,23 +152,47 @@ class ObstacleSet:
     def path_clearance(self, path: np.ndarray, *, return_index: bool = False) -> float | tuple[float, int]:
         """Least distance from a polyline (segments included) to any obstacle, metres (negative: inside).
 
-        The segment test runs only on the segments that may hold the least value: with ``d_i`` the exact point
-        distances and ``m = min_i d_i``, a segment of length ``L`` whose lower bound ``(d_a + d_b - L) / 2`` (the
-        signed distance is 1-Lipschitz) exceeds ``m`` cannot hold it. The same number as
-        ``min(polyline_clearance(path))``; ``return_index`` also gives a segment ``i`` (``path[i]`` to
-        ``path[i + 1]``) where it is.
+        Exact distances are taken only where the least value may be, by the 1-Lipschitz signed distance: first at
+        every ``k``-th point (``k`` such that about :data:`COARSE_POINTS` are taken), which bounds each other point
+        from below by ``d_j - |p_i - p_j|`` (``j`` the coarse point nearest along the path); only points whose bound
+        is below the least coarse value get their exact distance. Then the segment test runs only on the segments
+        whose lower bound ``(d_a + d_b - L) / 2`` (with the exact or bounded ``d``) is below the least point value.
+        The same number as ``min(polyline_clearance(path))``; ``return_index`` also gives a segment ``i``
+        (``path[i]`` to ``path[i + 1]``) where it is.
         """
         path = np.atleast_2d(np.asarray(path, dtype=float))
         if not self.obstacles or len(path) < 3:
             seg = self.polyline_clearance(path) if self.obstacles else np.full(max(len(path) - 1, 1), np.inf)
             i = int(np.argmin(seg))
             return (float(seg[i]), i) if return_index else float(seg[i])
-        d = self.distance(path)
+        d, least = self._point_bounds(path)
         lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
-        cand = np.flatnonzero(lb <= float(d.min()) + 1e-9)
+        cand = np.flatnonzero(lb <= least + 1e-9)
         seg = self.segment_distance(path[cand], path[cand + 1])
         j = int(np.argmin(seg))
         return (float(seg[j]), int(cand[j])) if return_index else float(seg[j])
+
+    def _point_bounds(self, path: np.ndarray) -> tuple[np.ndarray, float]:
+        """Lower bounds of the points' signed distances, exact at every point that may hold the least value (and at
+        the coarse points), and the least exact value: see :meth:`path_clearance`."""
+        n = len(path)
+        k = max(1, n // COARSE_POINTS)
+        if k == 1:
+            d = self.distance(path)
+            return d, float(d.min())
+        coarse = np.unique(np.append(np.arange(0, n, k), n - 1))
+        d = np.full(n, -np.inf)
+        d[coarse] = self.distance(path[coarse])
+        nearest = coarse[np.clip(np.searchsorted(coarse, np.arange(n) - k // 2), 0, len(coarse) - 1)]
+        bound = d[nearest] - np.linalg.norm(path - path[nearest], axis=1)
+        bound[coarse] = d[coarse]
+        is_coarse = np.zeros(n, dtype=bool)
+        is_coarse[coarse] = True
+        todo = np.flatnonzero((bound <= d[coarse].min()) & ~is_coarse)
+        d = bound
+        if todo.size:
+            d[todo] = self.distance(path[todo])
+        return d, float(min(d[coarse].min(), d[todo].min(initial=np.inf)))
 
     def segments_keep(self, a: np.ndarray, b: np.ndarray, clearance: float, da: np.ndarray | None = None,
                       db: np.ndarray | None = None) -> np.ndarray:

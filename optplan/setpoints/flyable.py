@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 import apf
+import apf.judge
 from optplan.setpoints.errors import UnsafeSetpointsError
 from optplan.setpoints.limits import LIMIT_TOLERANCE, check_setpoints
 from optplan.setpoints.sampling import Setpoints
@@ -113,5 +114,13 @@ def scene_violation(points: np.ndarray, scene: apf.Scene) -> tuple[int, str] | N
     if verdict.ok:
         return None
     k = min(verdict.segment, len(p) - 1)
-    return k, (f"the path near {np.round(p[k], 3).tolist()} m {verdict.problem} of the scene {scene.name!r}: "
-               f"{verdict.detail}")
+    if verdict.problem is not apf.judge.Problem.CLEARANCE:
+        bad = np.flatnonzero(np.any((p[:, :d] < scene.flight_bounds_min - apf.TOLERANCE_M)
+                                    | (p[:, :d] > scene.bounds_max + apf.TOLERANCE_M), axis=1))
+        k = int(bad[0]) if bad.size else k
+        return k, (f"the position {np.round(p[k], 3).tolist()} m is outside the scene {scene.name!r}'s flight bounds "
+                   f"{scene.flight_bounds_min.tolist()}..{scene.bounds_max.tolist()} m ({verdict.detail})")
+    clearance = verdict.min_clearance_m
+    where = "inside an obstacle" if clearance < 0 else f"{clearance:.3f} m from an obstacle"
+    return k, (f"the path near {np.round(p[k], 3).tolist()} m comes {where}, below the scene {scene.name!r}'s "
+               f"clearance {scene.clearance} m")

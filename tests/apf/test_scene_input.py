@@ -266,7 +266,8 @@ def test_replace_with_a_good_value_rebuilds_the_corners(scene):
 
 
 def test_arrays_cannot_be_edited_in_place(scene):
-    for array in (scene.obstacles[0].lo, scene.obstacles[0].hi, scene.geometry.lo, scene.geometry.hi, scene.start, scene.goal,
+    for array in (scene.obstacles[0].lo, scene.obstacles[0].hi, scene.geometry.lo, scene.geometry.hi, scene.start,
+                  scene.goal,
                   scene.bounds_min, scene.bounds_max):
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 5.0

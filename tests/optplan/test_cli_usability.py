@@ -134,5 +134,5 @@ def test_one_obstacle_is_singular(tmp_path, capsys):
 def test_a_start_inside_a_box_is_said_to_be_inside(capsys):
     assert main(["check", str(SCENES / "paper-2d.yaml"), "--start", "3.75,5"]) == 2
     err = capsys.readouterr().err
-    assert "start = [3.75, 5.0]: is inside obstacles[0], 0.75 m from its surface" in err
+    assert "start = [3.75, 5.0]: is inside obstacles[0] (box), 0.75 m from its surface" in err
     assert "-0.750" not in err

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from apf import load_scene, path_min_clearance, scene_from_dict
+from apf import load_scene, scene_from_dict
 from optplan import plan
 from optplan.cli import main
 from optplan.errors import InputError

@@ -76,7 +76,8 @@ def _into_the_box(table):
 
 
 @pytest.mark.parametrize(("edit", "message"), [(_jump, "jumps by 50"), (_fast, "horizontal speed 100"),
-                                               (_underground, "outside the scene"), (_into_the_box, "inside a box")])
+                                               (_underground, "outside the scene"),
+                                               (_into_the_box, "inside an obstacle")])
 @pytest.mark.parametrize("command", ["export", "stream", "fly"])
 def test_an_edited_setpoints_file_is_judged_like_a_plan(planned, tmp_path, capsys, edit, message, command):
     folder = _edited(planned, tmp_path, edit)

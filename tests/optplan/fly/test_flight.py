@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf import load_scene, path_min_clearance, point_box_distance
+from apf import load_scene, point_box_distance
 from optplan.errors import InputError
 from optplan.fly import FlightResult, FlightSettings, FlightStatus, fly, plot_flight, rotorpy_params
 from optplan.fly.model import RotorpyMissing, hover_rotor_speed
@@ -58,7 +58,7 @@ def test_gentle_flight_tracks_and_keeps_clearance(gentle, scene3d):
     assert r.collision_margin_m == pytest.approx(scene3d.clearance - 0.10)
     # clearance as flown is the exact distance of the flown polyline, not of the plan
     assert r.min_clearance_m == pytest.approx(scene3d.geometry.path_clearance(r.flown))
-    planned_clear = path_min_clearance(traj.evaluate(np.linspace(0, traj.duration, 400)), scene3d.geometry.lo, scene3d.geometry.hi)
+    planned_clear = scene3d.geometry.path_clearance(traj.evaluate(np.linspace(0, traj.duration, 400)))
     assert abs(r.min_clearance_m - planned_clear) <= r.tracking_error_max_m + 1e-6
     np.testing.assert_allclose(r.flown[-1], [2, 6, 1.5], atol=0.03)
     np.testing.assert_allclose(r.planned, traj.evaluate(r.t), atol=1e-12)
@@ -103,7 +103,7 @@ def test_2d_scene_is_flown_at_its_altitude_and_judged_in_x_y():
     r = fly(traj, scene, "intel-aero")
     assert r.success, r.reason
     assert abs(r.flown[:, 2] - z).max() < 0.05
-    assert r.min_clearance_m == pytest.approx(path_min_clearance(r.flown[:, :2], scene.geometry.lo, scene.geometry.hi))
+    assert r.min_clearance_m == pytest.approx(scene.geometry.path_clearance(r.flown[:, :2]))
     d = point_box_distance(r.flown[:, :2], scene.geometry.lo, scene.geometry.hi).min()
     assert r.min_clearance_m <= d + 1e-12
 

@@ -33,8 +33,8 @@ def independent_check(scene, tr, vehicle):
     t = np.linspace(0, tr.duration, int(tr.duration / 0.002) + 2)
     x, v, a, j = (tr.evaluate(t, r) for r in range(4))
     d = scene.dimension
-    assert apf.path_min_clearance(x[:, :d], scene.geometry.lo, scene.geometry.hi) >= scene.clearance
-    assert apf.inside_bounds(x[:, :d], scene.bounds_min, scene.bounds_max)
+    assert scene.geometry.path_clearance(x[:, :d]) >= scene.clearance
+    assert apf.inside_bounds(x[:, :d], scene.flight_bounds_min, scene.bounds_max)
     tol = 1 + 1e-6
     assert np.linalg.norm(v[:, :2], axis=1).max() <= vehicle.max_speed_xy * tol
     assert v[:, 2].max() <= vehicle.max_speed_up * tol and -v[:, 2].min() <= vehicle.max_speed_down * tol

@@ -66,4 +66,4 @@ def test_waypoint_chords_keep_the_clearance():
     idx = select_waypoints(path, scene, 5.0)   # a tolerance that alone keeps 2
     assert simplify_polyline(path, 5.0).size == 2 and idx.size > 2
     for i, j in zip(idx[:-1], idx[1:], strict=True):
-        assert apf.path_min_clearance(path[[i, j]], scene.geometry.lo, scene.geometry.hi) >= scene.clearance
+        assert scene.geometry.path_clearance(path[[i, j]]) >= scene.clearance

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from apf import SafeZone, path_min_clearance, scene_from_dict
+from apf import SafeZone, scene_from_dict
 from optplan.planners import plan_path
 
 

@@ -128,7 +128,8 @@ def test_setpoints_too_close_are_refused_in_every_format(plan_dir, tmp_path, fmt
     out = tmp_path / f"m.{fmt}"
     assert main(["export", str(plan_dir), "--format", fmt, "--out", str(out), "--home", "47.3977,8.5456,488"]) == 2
     err = capsys.readouterr().err
-    assert "unsafe setpoints" in err and "0.100 m from a box, below the scene 'dogleg-field''s clearance 0.3" in err
+    assert "unsafe setpoints" in err
+    assert "0.100 m from an obstacle, below the scene 'dogleg-field''s clearance 0.3" in err
     assert not out.exists()
 
 

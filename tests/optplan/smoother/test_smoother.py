@@ -320,10 +320,14 @@ def test_a_window_narrower_than_the_safe_zone_is_smoothed_and_judged_by_exact_ge
 
 def test_a_path_that_grazes_faces_falls_back_to_the_strict_bounds():
     """The MIP planner's path on paper-3d runs 0.46 m from faces (clearance 0.4), far outside the safe zone:
-    relaxed bounds let points slide to edges; the strict program then gives a clear path."""
+    relaxed bounds let points slide to edges; the strict program then gives a clear path. (The floor is the ground
+    here, ``ground_clearance`` 0: kept 0.4 m above it, the passage under a box that this path takes is closed in
+    the safe zone, ``tests/optplan/smoother/test_after_planners.py``.)"""
+    import dataclasses
+
     from optplan.planners import plan_path
 
-    scene = apf.load_scene(SCENES / "paper-3d.yaml")
+    scene = dataclasses.replace(apf.load_scene(SCENES / "paper-3d.yaml"), ground_clearance=0.0)
     planned = plan_path(scene, "mip")
     if not planned.success:
         pytest.skip("mip found no path")
