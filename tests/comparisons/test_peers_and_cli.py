@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from apf import load_scene, path_min_clearance
+from apf import load_scene
 from comparisons.cells import Cell, run_cell
 from comparisons.runner import read_results
 from comparisons.suite import Method
