@@ -56,6 +56,7 @@ rim of the footprint, which is tested: crossing, in plan view, a boundary edge b
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 
 import numpy as np
@@ -230,7 +231,7 @@ class _Index:
                 found = tree.query_ball_point(centre[rows], radius[start:stop], return_sorted=False)
                 lens = counts[start:stop]
                 if lens.sum():
-                    flat = np.concatenate([np.asarray(f, dtype=np.intp) for f in found])
+                    flat = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(lens.sum()))
                     self._fold(centre, reach, np.repeat(rows, lens), idx[flat], evaluate, work, out, fixed, add, lower,
                                tol)
                 start = stop
@@ -329,7 +330,7 @@ class TriangleSurface:
         On wrong shapes, non-finite vertices, face indices out of range, no faces, or an unknown kind.
     """
 
-    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_index", "_lo", "_hi", "_plans", "_rim")
+    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_plane", "_index", "_lo", "_hi", "_plans", "_rim")
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open"):
         if kind not in KINDS:
@@ -360,7 +361,11 @@ class TriangleSurface:
         hi.setflags(write=False)
         s(self, "_lo", lo)
         s(self, "_hi", hi)
-        s(self, "_T", _pack(V, F))
+        T = _pack(V, F)
+        s(self, "_T", T)
+        plane = np.ascontiguousarray(np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])]))
+        plane.setflags(write=False)
+        s(self, "_plane", plane)                     # n . x = offset: the triangles' planes (n = 0 if thin)
         tri = V[F]
         centre = tri.mean(axis=1)
         radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
@@ -404,10 +409,11 @@ class TriangleSurface:
         if not tol >= 0:
             raise ArgumentError(f"tol must be >= 0, got {tol}")
         p = self._points(points, "points")
-        T = self._T
+        T, plane = self._T, self._plane
 
         def lower(i, j):      # the triangle lies in its plane
-            return np.abs(_dot(T[j, 9:12], p[i] - T[j, 0:3]))
+            q = plane[j]
+            return np.abs(_dot(q[:, :3], p[i]) - q[:, 3])
 
         def evaluate(i, j):
             return _point_triangle(p[i], T[j])
@@ -424,13 +430,13 @@ class TriangleSurface:
     def _segment(self, a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray) -> np.ndarray:
         d = b - a
         dd = _dot(d, d)
-        T, centre, radii = self._T, self._index.centres, self._index.radii
+        T, plane, centre, radii = self._T, self._plane, self._index.centres, self._index.radii
 
         def lower(i, j):      # the capsule around the segment, and the triangle's plane
-            n, A = T[j, 9:12], T[j, 0:3]
-            ha, hb = _dot(n, a[i] - A), _dot(n, b[i] - A)
-            plane = np.where(ha * hb <= 0, 0.0, np.minimum(np.abs(ha), np.abs(hb)))
-            return np.maximum(_point_segment(centre[j], a[i], d[i], dd[i]) - radii[j], plane)
+            q = plane[j]
+            ha, hb = _dot(q[:, :3], a[i]) - q[:, 3], _dot(q[:, :3], b[i]) - q[:, 3]
+            gap = np.where(ha * hb <= 0, 0.0, np.minimum(np.abs(ha), np.abs(hb)))
+            return np.maximum(_point_segment(centre[j], a[i], d[i], dd[i]) - radii[j], gap)
 
         def evaluate(i, j):
             return _segment_triangle(a[i], b[i], T[j])
