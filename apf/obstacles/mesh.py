@@ -1,0 +1,430 @@
+"""Triangle meshes: rock outcrops, buildings, structures scanned or modelled (PLY, OBJ or STL).
+
+Scene file: ``{type: mesh, file: outcrop.ply}``, optional ``beta``, ``gamma``, ``name``. The file is read with
+trimesh (relative names from the scene file's folder); its coordinates are the scene's ENU metres; 3-D scenes only,
+at most :data:`MAX_FACES` triangles. A watertight mesh (trimesh's ``is_watertight``) is a solid, with an inside;
+any other mesh is a surface, without one.
+
+Geometry: exact, through :class:`~apf.obstacles.triangles.TriangleSurface` (kind ``closed`` or ``open``): the
+signed distance (negative inside a solid) and the least signed distance along segments (exact where >= 0).
+
+Field
+-----
+The term of a mesh is a sigmoid of a smooth lower bound ``S`` of the signed distance ``s`` (the unsigned one for
+an open mesh):
+
+    U_mesh(p) = beta * sigma(gamma * (margin - S(p))),   sigma(x) = 1 / (1 + e^-x),
+
+with ``margin`` the inflation (0 for the plain obstacle). ``S`` is a tensor-product uniform cubic B-spline over a
+regular grid of nodes ``v`` of spacing ``h``, with control values ``c_v = s(v) - h``.
+
+**The bound S <= s.** Inside the spline's domain (where its weights form a partition of unity) the weights
+``w_v(p)`` of a uniform cubic B-spline are non-negative, sum to 1, reproduce linear functions
+(``sum_v w_v v = p``: control point ``i`` sits at the centre of its support, its Greville abscissa) and have
+variance ``h^2 / 3`` per axis (the cubic B-spline is the convolution of four unit boxes, each of variance 1/12; for
+degree >= 2 the spline reproduces quadratics, so ``sum_i w_i (x - v_i)^2 = h^2 / 3`` at every ``x``). In 3-D,
+``sum_v w_v |p - v|^2 = 3 h^2 / 3 = h^2``, and by Jensen ``sum_v w_v |p - v| <= h``. ``s`` is 1-Lipschitz, so
+
+    S(p) = sum_v w_v (s(v) - h) <= sum_v w_v (s(p) + |p - v|) - h <= s(p) + h - h = s(p).
+
+Any lower bound of ``s(v)`` may stand for ``s(v)`` in ``c_v`` (the chain only uses ``c_v <= s(v) - h``): the nodes
+take the distance within ``h / 4`` (:meth:`TriangleSurface.distance` with ``tol``: outside ``u - h/4 <= s``,
+inside ``-u <= s``, ``u`` the upper bound it returns). Conversely ``S >= s - 2h - h/4``.
+
+**Safe zone.** ``mesh.inflated(c)`` is the same mesh with ``margin = c``. A point within ``c`` of the mesh (or inside
+it) has ``S(p) <= s(p) <= c``, so its term is at least ``beta * sigma(0) = beta / 2``
+(:meth:`Mesh.least_inside_level`). With ``u_safe`` below that, ``U(p) <= u_safe`` puts ``p`` farther than ``c``
+from the mesh.
+
+**The grid.** Nodes cover the mesh's bounding box grown by ``G = margin + 3h + 4.6 / gamma`` on every side;
+``h`` is the smallest spacing (found by a few fixed-point steps) with at most :data:`MAX_NODES` nodes,
+``h ~ (volume of the grown box / MAX_NODES)^(1/3)``, so small meshes get a fine grid and large ones a coarser one
+(``S`` is then more conservative: ``s - S <= 2.25 h``). For ``n`` control points on an axis the knots are
+``n + 4`` uniform ones, ``t_j = x_0 + (j - 2) h``, so node ``i`` (at ``x_0 + i h``) is the centre of basis ``i``'s
+support ``[t_i, t_{i+4}]``; the weights form a partition of unity on ``[t_3, t_n] = [x_1, x_{n-2}]``, the domain.
+The point is clamped into the domain (``fmin``/``fmax``) before the spline; outside the domain a point is farther
+than ``G - h > margin`` from the mesh, so the bound is not needed there, and ``S`` grows on with the distance to
+the domain, ``sqrt(|p - p_clamped|^2 + h^2) - h``, so that the term keeps decaying (the ``4.6 / gamma`` of ``G``
+makes it at most ``beta / 100`` where the clamp starts).
+
+The spline is ``casadi.bspline`` of an ``MX`` point wrapped in a ``casadi.Function`` with ``never_inline``: it can be
+called with ``SX`` symbols, and its gradient and Hessian are exact. It is built once per margin (and gamma), when the
+field first asks for it, and shared by the copies of the mesh. The signs of the nodes of a solid are found by
+components: nodes farther than ``h / 2`` from the surface, joined along grid edges, are on one side (a grid edge
+between them cannot cross the surface); a component reaching the grid's boundary is outside, the others take the
+ray-parity test of one node; the nodes near the surface take it each.
+
+Pictures: the outline is the convex hull of the vertices seen along an axis (grown by the margin); the 3-D view
+draws at most :data:`MAX_DRAWN` triangles (a regular subsample of larger meshes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from apf._validate import number, positive
+from apf.errors import SceneError
+from apf.obstacles.base import Obstacle, ParseContext
+from apf.obstacles.triangles import TriangleSurface
+
+__all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN"]
+
+MAX_FACES = 200_000
+"""Most triangles a mesh file may hold."""
+MAX_NODES = 30_000
+"""Most nodes (control points) of a mesh's field spline."""
+MAX_DRAWN = 400
+"""Most triangles :meth:`Mesh.faces` gives for a 3-D view."""
+
+_DECAY = 4.6        # ln(99): sigma(-4.6) ~ 1/100, the term's size at the edge of the spline's domain
+_CLAMP = 40.0       # the sigmoid's exponent is clamped there (the term is then below 5e-18 beta)
+_TOL = 0.25         # the nodes' distances are taken within _TOL * h
+_NAMES = itertools.count()
+
+
+class _MeshData:
+    """What the copies of a mesh share: the surface, its file facts and the field splines, per margin and gamma."""
+
+    def __init__(self, surface: TriangleSurface, watertight: bool):
+        self.surface = surface
+        self.watertight = watertight
+        h = hashlib.sha256(surface.vertices.tobytes())
+        h.update(surface.faces.tobytes())
+        self.digest = h.hexdigest()
+        self.splines: dict[tuple[float, float], _Spline] = {}
+
+    def spline(self, margin: float, gamma: float) -> _Spline:
+        key = (margin, gamma)
+        if key not in self.splines:
+            self.splines[key] = _Spline(self.surface, self.watertight, margin, gamma)
+        return self.splines[key]
+
+
+class _Spline:
+    """The field's smooth lower bound ``S`` of the signed distance (see the module docstring)."""
+
+    def __init__(self, surface: TriangleSurface, solid: bool, margin: float, gamma: float):
+        lo, hi = surface.bounding_box
+        self.h = h = _spacing(hi - lo, margin + _DECAY / gamma)
+        grow = margin + _DECAY / gamma + 3 * h
+        self.n = n = np.ceil((hi - lo + 2 * grow) / h).astype(int) + 1
+        self.origin = x0 = 0.5 * (lo + hi) - 0.5 * (n - 1) * h
+        axes = [x0[k] + h * np.arange(n[k]) for k in range(3)]
+        nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3, order="F")
+        band = margin + _DECAY / gamma + 3 * h                        # beyond it the term is below ~beta / 100
+        self.values = _node_values(surface, solid, nodes, n, h, band)  # c_v = lower bound of s(v), minus h
+        self.lo = x0 + h                                             # the domain [x_1, x_{n-2}]
+        self.hi = x0 + (n - 2) * h
+        self._function = None
+
+    @property
+    def function(self):
+        """``casadi.Function`` ``p (3 x 1) -> S(p)``, SX- and MX-callable, built on first use."""
+        if self._function is None:
+            import casadi as ca
+
+            X = ca.MX.sym("p", 3)
+            Xc = ca.fmin(ca.fmax(X, ca.DM(self.lo)), ca.DM(self.hi))
+            knots = [list(self.origin[k] + self.h * (np.arange(self.n[k] + 4) - 2)) for k in range(3)]
+            S = ca.bspline(Xc, ca.DM(self.values), knots, [3, 3, 3], 1, {})
+            beyond = ca.sqrt(ca.sumsqr(X - Xc) + self.h ** 2) - self.h
+            self._function = ca.Function(f"mesh_distance_bound_{next(_NAMES)}", [X], [S + beyond],
+                                         {"never_inline": True})
+        return self._function
+
+
+def _spacing(extent: np.ndarray, pad: float) -> float:
+    """The grid spacing: the smallest ``h`` (to 1 %) with at most :data:`MAX_NODES` nodes over the box ``extent``
+    grown by ``pad + 3 h`` on every side."""
+    h = max(float(np.prod(extent + 2 * pad)) ** (1 / 3) / MAX_NODES ** (1 / 3), 1e-6)
+    for _ in range(20):                   # fixed point of h = (volume(h) / MAX_NODES)^(1/3)
+        h = max(float(np.prod(extent + 2 * (pad + 3 * h))) ** (1 / 3) / MAX_NODES ** (1 / 3), 1e-6)
+    while np.prod(np.ceil((extent + 2 * (pad + 3 * h)) / h) + 1) > MAX_NODES:
+        h *= 1.01
+    return h
+
+
+def _node_values(surface: TriangleSurface, solid: bool, nodes: np.ndarray, n: np.ndarray, h: float,
+                 band: float) -> np.ndarray:
+    """Control values ``c_v <= s(v) - h`` at the nodes (Fortran order over the grid of shape ``n``): the distance
+    within ``h / 4`` for the nodes that may lie within ``band`` of the surface, the distance transform's bracket
+    for the others (see :func:`_bracket`)."""
+    from scipy import ndimage
+
+    shape = tuple(int(k) for k in n)
+    tol = _TOL * h
+    lo_d, up_d = _bracket(surface, nodes[0], n, h)
+    near_band = np.flatnonzero(lo_d <= band)
+    u = np.zeros(len(nodes))
+    u[near_band] = surface.distance(nodes[near_band], tol=tol)     # d <= u <= d + tol there
+    low = lo_d.copy()                                               # a lower bound of the unsigned distance
+    low[near_band] = u[near_band] - tol
+    if not solid:
+        return low - h
+    high = up_d.copy()                                              # an upper bound
+    high[near_band] = u[near_band]
+    far = low > 0.5 * h                                 # no grid edge between two far nodes meets the surface
+    labels, count = ndimage.label(far.reshape(shape, order="F"))
+    lab = labels.ravel(order="F")
+    neg = np.zeros(len(nodes), dtype=bool)
+    near = np.flatnonzero(~far)
+    if near.size:
+        neg[near] = surface.negative_side(nodes[near])
+    if count:
+        rim = np.zeros(shape, dtype=bool)
+        rim[[0, -1], :, :] = rim[:, [0, -1], :] = rim[:, :, [0, -1]] = True
+        outside = np.zeros(count + 1, dtype=bool)
+        outside[lab[rim.ravel(order="F") & far]] = True   # the grid's rim lies outside the bounding box
+        values, first = np.unique(lab, return_index=True)
+        rest = values[(values > 0) & ~outside[values]]
+        if rest.size:
+            side = np.zeros(count + 1, dtype=bool)
+            side[rest] = surface.negative_side(nodes[first[np.searchsorted(values, rest)]])
+            neg |= far & side[lab]
+    return np.where(neg, -high, low) - h
+
+
+def _bracket(surface: TriangleSurface, x0: np.ndarray, n: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Certified bounds ``lo <= d(v) <= up`` of the unsigned distance at every node, from a Euclidean distance
+    transform: the triangles are sampled with gaps at most ``g <= h`` (their vertices, or a barycentric lattice for
+    triangles longer than ``h``), each sample marks its nearest node (at most ``h sqrt(3) / 2`` away), and ``e(v)``
+    is the distance from ``v`` to the nearest marked node. A surface point is within ``g + h sqrt(3) / 2`` of a
+    marked node, and a marked node within ``h sqrt(3) / 2`` of the surface, so
+    ``e - g - h sqrt(3) / 2 <= d <= e + h sqrt(3) / 2``."""
+    from scipy import ndimage
+
+    V, F = surface.vertices, surface.faces
+    tri = V[F]
+    longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    m = np.maximum(np.ceil(longest / h).astype(int), 1)
+    samples = [V[np.unique(F[m == 1])]]
+    for k in np.unique(m[m > 1]):
+        i, j = np.array([(i, j) for i in range(k + 1) for j in range(k + 1 - i)]).T / k
+        t = tri[m == k]
+        samples.append((t[:, None, 0] + i[None, :, None] * (t[:, None, 1] - t[:, None, 0])
+                        + j[None, :, None] * (t[:, None, 2] - t[:, None, 0])).reshape(-1, 3))
+    g = float(np.max(longest / m))
+    shape = tuple(int(k) for k in n)
+    idx = np.clip(np.rint((np.concatenate(samples) - x0) / h).astype(int), 0, np.asarray(shape) - 1)
+    free = np.ones(shape, dtype=bool)
+    free[idx[:, 0], idx[:, 1], idx[:, 2]] = False
+    e = ndimage.distance_transform_edt(free, sampling=h).ravel(order="F")
+    half = 0.5 * math.sqrt(3.0) * h
+    return np.maximum(e - g - half, 0.0), e + half
+
+
+@dataclass(frozen=True, eq=False)
+class Mesh(Obstacle):
+    """A triangle mesh obstacle (see the module docstring).
+
+    Attributes
+    ----------
+    file : str
+        The file name as the scene gives it.
+    data : object
+        The shared surface and field splines (build with :meth:`from_dict`, :meth:`load` or :meth:`from_arrays`).
+    beta, gamma : float
+        Field peak (> 0) and steepness (1/m, > 0).
+    name : str or None
+    margin : float
+        The inflation, metres (0 for the obstacle itself; :meth:`inflated` sets it).
+    """
+
+    file: str
+    data: _MeshData = field(repr=False)
+    beta: float = 1.0
+    gamma: float = 6.0
+    name: str | None = None
+    margin: float = 0.0
+
+    kind: ClassVar[str] = "mesh"
+    keys: ClassVar[frozenset[str]] = frozenset({"type", "file", "beta", "gamma", "name"})
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.data, _MeshData):
+            raise TypeError("Mesh.data must come from Mesh.load, Mesh.from_arrays or Mesh.from_dict")
+        object.__setattr__(self, "beta", positive(self.beta, "<mesh>", "beta"))
+        object.__setattr__(self, "gamma", positive(self.gamma, "<mesh>", "gamma"))
+        margin = number(self.margin, "<mesh>", "margin")
+        if margin < 0:
+            raise SceneError("<mesh>", "margin", margin, "must be >= 0")
+        object.__setattr__(self, "margin", margin)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Mesh) and self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        return hash(self._identity())
+
+    def _identity(self) -> tuple:
+        return (self.file, self.data.digest, self.beta, self.gamma, self.name, self.margin)
+
+    @property
+    def surface(self) -> TriangleSurface:
+        """The exact geometry (shared with the inflated copies)."""
+        return self.data.surface
+
+    @property
+    def watertight(self) -> bool:
+        return self.data.watertight
+
+    # -- construction -------------------------------------------------------------------------------------------
+    @classmethod
+    def from_arrays(cls, vertices: np.ndarray, faces: np.ndarray, *, file: str = "<arrays>",
+                    watertight: bool | None = None, beta: float = 1.0, gamma: float = 6.0,
+                    name: str | None = None) -> Mesh:
+        """A mesh from vertex and face arrays (``watertight`` None: as trimesh judges it)."""
+        if watertight is None:
+            import trimesh
+
+            watertight = bool(trimesh.Trimesh(vertices, faces, process=True).is_watertight)
+        surface = TriangleSurface(vertices, faces, kind="closed" if watertight else "open")
+        return cls(file, _MeshData(surface, bool(watertight)), beta, gamma, name)
+
+    @classmethod
+    def load(cls, path: str | Path, *, beta: float = 1.0, gamma: float = 6.0, name: str | None = None,
+             source: str = "<mesh>", key: str = "file", file: str | None = None) -> Mesh:
+        """A mesh from a PLY, OBJ or STL file (errors as :class:`~apf.errors.SceneError` with ``source``/``key``)."""
+        file = str(path) if file is None else file
+        return cls(file, _read(Path(path), source, key, file), beta, gamma, name)
+
+    @classmethod
+    def from_dict(cls, raw: Mapping[str, Any], ctx: ParseContext) -> Mesh:
+        """``{type: mesh, file: outcrop.ply}``, optional ``beta``, ``gamma``, ``name``."""
+        key, source = ctx.key, ctx.source
+        fkey = f"{key}.file"
+        if "file" not in raw:
+            raise SceneError(source, fkey, None, "is required for a mesh: a PLY, OBJ or STL file")
+        value = raw["file"]
+        if ctx.dimension != 3:
+            raise SceneError(source, fkey, value, "a mesh obstacle needs a 3-D scene (this one is 2-D)")
+        if not isinstance(value, str) or not value.strip():
+            raise SceneError(source, fkey, value, "expected a file name (PLY, OBJ or STL)")
+        path = Path(value).expanduser()
+        if not path.is_absolute() and ctx.base_dir is not None:
+            path = Path(ctx.base_dir) / path
+        beta = positive(raw.get("beta", ctx.beta), source, f"{key}.beta")
+        gamma = positive(raw.get("gamma", ctx.gamma), source, f"{key}.gamma")
+        name = raw.get("name")
+        if name is not None and (not isinstance(name, str) or not name.strip() or len(name) > 10_000
+                                 or any(ord(c) < 32 or ord(c) == 127 for c in name)):
+            raise SceneError(source, f"{key}.name", name, "expected a non-empty string of printable characters")
+        return cls(value, _read(path, source, fkey, value), beta, gamma, name)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": "mesh", "file": self.file, "beta": self.beta, "gamma": self.gamma}
+        return {**out, "name": self.name} if self.name is not None else out
+
+    # -- geometry -------------------------------------------------------------------------------------------------
+    @property
+    def dimension(self) -> int:
+        return 3
+
+    @property
+    def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = self.surface.bounding_box
+        return lo - self.margin, hi + self.margin
+
+    @classmethod
+    def distance(cls, items: Sequence[Mesh], points: np.ndarray) -> np.ndarray:
+        """Signed distance (negative inside a solid; for an inflated mesh, to the mesh grown by its margin)."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        out = np.full(len(P), np.inf)
+        for o in items:
+            out = np.minimum(out, o.surface.signed_distance(P) - o.margin)
+        return out
+
+    @classmethod
+    def segment_distance(cls, items: Sequence[Mesh], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Least signed distance along each segment (exact where >= 0; <= 0 where it reaches a mesh)."""
+        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+        out = np.full(len(a), np.inf)
+        for o in items:
+            out = np.minimum(out, o.surface.signed_segment_distance(a, b) - o.margin)
+        return out
+
+    # -- field --------------------------------------------------------------------------------------------------
+    def spline(self):
+        """The ``casadi.Function`` ``p -> S(p)`` of this mesh's margin (the smooth lower bound of the distance)."""
+        return self.data.spline(self.margin, self.gamma).function
+
+    @classmethod
+    def field_terms(cls, items: Sequence[Mesh], p):
+        import casadi as ca
+
+        total = ca.SX(0) if isinstance(p, ca.SX) else 0
+        for o in items:
+            z = ca.fmin(o.gamma * (o.spline()(p) - o.margin), _CLAMP)
+            total = total + o.beta / (1 + ca.exp(z))
+        return total
+
+    def inflated(self, margin: float) -> Mesh:
+        """The same mesh with its margin grown by ``margin`` metres (same surface, shared)."""
+        return Mesh(self.file, self.data, self.beta, self.gamma, self.name, self.margin + float(margin))
+
+    def least_inside_level(self) -> float:
+        """``beta / 2``: within the margin ``S <= s <= margin``, so the sigmoid is at least ``sigma(0)``."""
+        return 0.5 * self.beta
+
+    # -- pictures, RotorPy, check ---------------------------------------------------------------------------------
+    def outlines(self, axes: tuple[int, int]) -> list[np.ndarray]:
+        """The convex hull of the vertices seen along the third axis (grown by the margin): one polygon."""
+        from scipy.spatial import ConvexHull, QhullError
+
+        xy = self.surface.vertices[np.unique(self.surface.faces)][:, list(axes)]
+        if self.margin > 0:
+            t = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+            ring = self.margin / np.cos(np.pi / 16) * np.column_stack([np.cos(t), np.sin(t)])
+            xy = (xy[:, None, :] + ring[None]).reshape(-1, 2)
+        try:
+            hull = ConvexHull(xy)
+            return [xy[hull.vertices]]
+        except (QhullError, ValueError):      # all on a line seen edge-on: its bounding rectangle
+            (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
+            return [np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])]
+
+    def faces(self) -> list[np.ndarray]:
+        """At most :data:`MAX_DRAWN` triangles ``(3, 3)`` (a regular subsample of a larger mesh)."""
+        F = self.surface.faces
+        keep = np.unique(np.linspace(0, len(F) - 1, min(len(F), MAX_DRAWN)).astype(int))
+        return list(self.surface.vertices[F[keep]])
+
+    def describe(self) -> dict[str, Any]:
+        lo, hi = self.surface.bounding_box
+        out = {"type": "mesh", "file": self.file, "faces": int(len(self.surface.faces)),
+               "vertices": int(len(self.surface.vertices)), "watertight": self.watertight,
+               "extent_m": (hi - lo).tolist()}
+        return {**out, "name": self.name} if self.name is not None else out
+
+
+def _read(path: Path, source: str, key: str, value: str) -> _MeshData:
+    """Load, check and wrap a mesh file (errors name ``source``, ``key`` and ``value``)."""
+    if not path.is_file():
+        raise SceneError(source, key, value, f"no such file ({path})")
+    import trimesh
+
+    try:
+        m = trimesh.load(str(path), force="mesh", process=False)
+    except Exception as e:   # trimesh raises many kinds on a bad file
+        raise SceneError(source, key, value, f"could not be read as a mesh ({type(e).__name__}: {e})") from None
+    if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0 or len(m.vertices) == 0:
+        raise SceneError(source, key, value, "is not a triangle mesh, or holds no triangles (PLY, OBJ or STL)")
+    if len(m.faces) > MAX_FACES:
+        raise SceneError(source, key, value, f"{len(m.faces):,} triangles: at most {MAX_FACES:,} accepted "
+                                             "(simplify the mesh)")
+    V = np.asarray(m.vertices, dtype=float)
+    if not np.all(np.isfinite(V)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(V), axis=1))[0])
+        raise SceneError(source, key, value, f"every vertex must be finite (vertex {bad} is {V[bad].tolist()})")
+    m = trimesh.Trimesh(V, np.asarray(m.faces), process=True)      # merge repeated vertices (STL repeats them)
+    watertight = bool(m.is_watertight)
+    surface = TriangleSurface(m.vertices, m.faces, kind="closed" if watertight else "open")
+    return _MeshData(surface, watertight)
