@@ -38,6 +38,10 @@ import numpy as np
 
 __all__ = ["Obstacle", "ParseContext"]
 
+_PLANE_STEPS = 24
+"""Golden-section steps of the generic :meth:`Obstacle.planes` (the nearest point to 0.618^24 ~ 1e-5 of the
+segment: the plane goes through the surface point nearest to it, so this only moves the plane's footing)."""
+
 
 @dataclass(frozen=True)
 class ParseContext:
@@ -184,10 +188,15 @@ class Obstacle(ABC):
                 return cls.distance((item,), A + t[:, None] * W)
 
             t0, t1 = np.zeros(near.size), np.ones(near.size)
-            for _ in range(40):
-                m1, m2 = t1 - gr * (t1 - t0), t0 + gr * (t1 - t0)
-                left = dist(m1) < dist(m2)
+            m1, m2 = t1 - gr * (t1 - t0), t0 + gr * (t1 - t0)
+            f1, f2 = dist(m1), dist(m2)
+            for _ in range(_PLANE_STEPS):    # golden-section search, one new distance per step
+                left = f1 < f2
                 t1, t0 = np.where(left, m2, t1), np.where(left, t0, m1)
+                new = np.where(left, t1 - gr * (t1 - t0), t0 + gr * (t1 - t0))
+                fn = dist(new)
+                m1, m2 = np.where(left, new, m2), np.where(left, m1, new)
+                f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
             q = A + (0.5 * (t0 + t1))[:, None] * W
             s = dist(0.5 * (t0 + t1))
             h = 1e-6
