@@ -27,9 +27,12 @@ degree >= 2 the spline reproduces quadratics, so ``sum_i w_i (x - v_i)^2 = h^2 /
 
     S(p) = sum_v w_v (s(v) - h) <= sum_v w_v (s(p) + |p - v|) - h <= s(p) + h - h = s(p).
 
-Any lower bound of ``s(v)`` may stand for ``s(v)`` in ``c_v`` (the chain only uses ``c_v <= s(v) - h``): the nodes
-take the distance within ``h / 4`` (:meth:`TriangleSurface.distance` with ``tol``: outside ``u - h/4 <= s``,
-inside ``-u <= s``, ``u`` the upper bound it returns). Conversely ``S >= s - 2h - h/4``.
+Any lower bound of ``s(v)`` may stand for ``s(v)`` in ``c_v`` (the chain only uses ``c_v <= s(v) - h``). The nodes
+that may lie within ``band = margin + 4.6 / gamma + 3h`` of the surface take the distance within ``h / 4``
+(:meth:`TriangleSurface.distance` with ``tol``, returning ``u`` with ``d <= u <= d + h/4``: outside ``u - h/4 <= s``,
+inside ``-u <= s``), so there ``S >= s - 2h - h/4``. The others, where the term is below about ``beta / 100``
+anyway, take a certified bracket ``lo <= d <= up`` from a Euclidean distance transform of the grid (``lo`` outside,
+``-up`` inside; see :func:`_bracket`), which costs no search.
 
 **Safe zone.** ``mesh.inflated(c)`` is the same mesh with ``margin = c``. A point within ``c`` of the mesh (or inside
 it) has ``S(p) <= s(p) <= c``, so its term is at least ``beta * sigma(0) = beta / 2``
@@ -39,13 +42,13 @@ from the mesh.
 **The grid.** Nodes cover the mesh's bounding box grown by ``G = margin + 3h + 4.6 / gamma`` on every side;
 ``h`` is the smallest spacing (found by a few fixed-point steps) with at most :data:`MAX_NODES` nodes,
 ``h ~ (volume of the grown box / MAX_NODES)^(1/3)``, so small meshes get a fine grid and large ones a coarser one
-(``S`` is then more conservative: ``s - S <= 2.25 h``). For ``n`` control points on an axis the knots are
+(``S`` is then more conservative: ``s - S <= 2.25 h`` in the band). For ``n`` control points on an axis the knots are
 ``n + 4`` uniform ones, ``t_j = x_0 + (j - 2) h``, so node ``i`` (at ``x_0 + i h``) is the centre of basis ``i``'s
 support ``[t_i, t_{i+4}]``; the weights form a partition of unity on ``[t_3, t_n] = [x_1, x_{n-2}]``, the domain.
 The point is clamped into the domain (``fmin``/``fmax``) before the spline; outside the domain a point is farther
 than ``G - h > margin`` from the mesh, so the bound is not needed there, and ``S`` grows on with the distance to
 the domain, ``sqrt(|p - p_clamped|^2 + h^2) - h``, so that the term keeps decaying (the ``4.6 / gamma`` of ``G``
-makes it at most ``beta / 100`` where the clamp starts).
+keeps it near ``beta / 100`` or below where the clamp starts).
 
 The spline is ``casadi.bspline`` of an ``MX`` point wrapped in a ``casadi.Function`` with ``never_inline``: it can be
 called with ``SX`` symbols, and its gradient and Hessian are exact. It is built once per margin (and gamma), when the

@@ -10,33 +10,43 @@ bounded by blocks of :data:`apf.geometry.BLOCK_ELEMENTS` array elements, vectori
 
 Method
 ------
-**Point to triangle** (:func:`_point_triangle`): Ericson's region method (*Real-Time Collision Detection*, 5.1.5).
-Two dot products ``d1 = ab . ap``, ``d2 = ac . ap`` and the triangle's own ``ab . ab``, ``ab . ac``, ``ac . ac``
-give the six numbers that say which Voronoi region of the triangle (a vertex, an edge, the face) holds ``p``, and
-the barycentric coordinates of the closest point in it; the distance is the length of ``p`` minus that point.
-Triangles too thin for the face formula (twice the area below 1e-12 of the longest edge squared: a width below
-1e-12 of it) take the least distance to their three edges, which is their distance up to that width.
+**Point to triangle** (:func:`_point_triangle`): where the point's projection onto the triangle's plane falls in
+the triangle, the distance is the plane's, ``|n . (p - a)|``; elsewhere it is the least distance to the three edges
+(point-segment, clamped). The inside test uses the inward in-plane edge normals ``m = n x e`` (precomputed):
+``m . (p - vertex) >= 0`` for the three edges, with no projection needed since ``m`` is orthogonal to ``n``; a point
+misjudged by rounding lies within rounding of an edge, where both formulas agree. The unit normal from the cross
+product is accurate to about ``eps / sin(angle)``, which bounds the error for slivers; triangles thinner than 1e-8
+(twice the area below 1e-8 of the longest edge squared) are measured by their edges alone, within their width.
+(Ericson's region method, *Real-Time Collision Detection* 5.1.5, was tried first: its barycentric products lose
+precision as ``1 / sin^2``; it was 1e-5 off on slivers 1e-6 thin where this is 1e-11.)
 
-**Segment to triangle** (:func:`_segment_triangle`): zero when the segment crosses the triangle's plane inside it;
-otherwise the least distance is attained with a segment end or a triangle edge in the closest pair (else both
-closest points are interior, and moving along the segment, which is not parallel to the plane since it does not
-cross it... changes the distance to first order unless it is parallel, when sliding to an end keeps it), so it is
-the least of: the two ends' point-triangle distances, the three vertices' distances to the segment, and the three
-segment-edge distances at the interior critical pair of the two lines (each clamped into the segments, so every
-value is a true distance between points of the two sets and never below the answer). Parallel, degenerate and
-zero-length cases fall to the end-point candidates, which hold the minimum there.
+**Segment to triangle** (:func:`_segment_triangle`): zero when the segment crosses the triangle's plane at a point
+inside the triangle. Otherwise some closest pair holds a segment end or a point of the triangle's boundary: were both
+closest points interior, their difference would be orthogonal to the plane and to the segment, so the segment would
+be parallel to the plane and could slide, at constant distance, until an end or the boundary is reached. So the
+distance is the least of: the two ends' point-triangle distances, the three vertices' distances to the segment, and
+the three segment-edge distances at the critical pair of the two lines (clamped into both segments: every candidate
+is a true distance between a point of the segment and one of the triangle, never below the answer, and the least
+one is the answer). Parallel, degenerate and zero-length cases leave the critical pair meaningless but still a true
+distance, and the end-point candidates hold the minimum there.
 
 **Candidate pruning** (what makes it exact and fast): triangle ``f`` has centroid ``c_f`` and radius ``r_f``
 (largest centroid-to-vertex distance), so it lies in the ball ``B(c_f, r_f)``; a query (a point, or a segment:
-centre its midpoint, reach half its length) lies in ``B(m, rho)``. Then ``dist(query, T_f) >= |m - c_f| - rho - r_f``.
-The centroids sit in k-d trees (SciPy's ``cKDTree``), one per class of radius (radii within a factor 4, so that a
-few large triangles do not loosen the bound for the many small ones). A query asks a tree for its ``k`` nearest
-centroids; once the ``k``-th is farther than ``best + rho + r_max`` (``best`` the least distance found so far,
-``r_max`` the class' largest radius), every triangle not yet seen is at least ``best`` away, and the query is settled;
-otherwise ``k`` grows fourfold and the new neighbours are examined (as :func:`apf.geometry._nearest`). Within the
-``k`` examined, a triangle is evaluated only when its own bound ``|m - c_f| - rho - r_f`` (for a segment, the
-tighter ``dist(c_f, [a, b]) - r_f``) is below ``best``. Nothing that could hold the minimum is skipped, so the
-result is the brute-force minimum. A segment's ``best`` starts at the exact distances of its two ends.
+centre ``m`` its midpoint, reach ``rho`` half its length) lies in ``B(m, rho)``, so
+``dist(query, T_f) >= |m - c_f| - rho - r_f``. The centroids sit in k-d trees (SciPy's ``cKDTree``), one per class
+of radius (radii within a factor 4, so that a few large triangles do not loosen the bound for the many small ones;
+``r_max`` is the class' largest radius). A query first takes its 8 nearest centroids and evaluates their triangles:
+``best``, an upper bound of the answer. If the 8th centroid is farther than ``best + rho + r_max``, no other
+triangle can be nearer and the query is settled (the criterion of :func:`apf.geometry._nearest`); otherwise one ball
+query of radius ``best + rho + r_max`` returns every centroid whose triangle could be nearer than ``best``. A
+candidate is evaluated only when its lower bounds are below ``best``: the ball bound above, its plane
+(``|n . p - n . a|``: the triangle lies in its plane; for a segment 0 if it crosses the plane, else the nearer
+end's), and for a segment the capsule bound ``dist(c_f, [a, b]) - r_f``. Nothing that could hold the minimum is
+skipped, so the result is the brute-force minimum. A segment's ``best`` starts at its ends' distances to the
+triangles of their nearest centroids.
+With a tolerance (``distance(points, tol)``) ``best`` is replaced by ``best - tol`` in every test: the answer is then
+an upper bound within ``tol`` of the distance (what the mesh obstacle's field grid needs, much faster where many
+triangles are nearly equally near, as inside a sphere).
 
 **Sides.** ``height_field``: a point is below when it lies over the surface's plan-view footprint and below the
 surface's height there (:meth:`TriangleSurface.height`: the triangles whose plan view holds ``(x, y)``, found with
@@ -425,7 +435,16 @@ class TriangleSurface:
         """Exact unsigned least distance between each segment ``a_i b_i`` and the surface, ``(S,)`` (0 where the
         segment meets a triangle; zero-length segments are points)."""
         a, b = self._segments(a, b)
-        return self._segment(a, b, self.distance(a), self.distance(b))
+        return self._segment(a, b, self._upper(a), self._upper(b))
+
+    def _upper(self, p: np.ndarray) -> np.ndarray:
+        """An upper bound of the distance: to the triangle of the nearest centroid (of each radius class)."""
+        out = np.full(len(p), np.inf)
+        for idx, tree, _ in self._index.groups:
+            for r in range(0, len(p), max(1, BLOCK_ELEMENTS // _POINT_WORK)):
+                _, j = tree.query(p[r:r + BLOCK_ELEMENTS // _POINT_WORK], k=1)
+                out[r:r + len(j)] = np.minimum(out[r:r + len(j)], _point_triangle(p[r:r + len(j)], self._T[idx[j]]))
+        return out
 
     def _segment(self, a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray) -> np.ndarray:
         d = b - a
