@@ -227,6 +227,9 @@ def _fmt(x: object) -> str:
 
 
 def main() -> None:
+    import os
+
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     rows, facts = run()
     keys = list(rows[0])
     lines = ["# Exact distance to a triangle surface (TIN)", "",
@@ -248,7 +251,8 @@ def main() -> None:
               f"{mine['points_ratio']:.1f}x the fastest time for points and {mine['segments_ratio']:.1f}x for "
               "segments. coal and python-fcl are called once per query from Python (neither has a batch call), "
               "so their times include that overhead; optplan's include its k-d tree queries and numpy kernels, "
-              "and its segment time includes the exact distances of both ends. trimesh gives points only."]
+              "and its segment time includes finding both ends' nearest triangles. trimesh gives points only. "
+              f"Machine load average when the run began: {load:.2f} (on {os.cpu_count()} cores)."]
     md = "\n".join(lines) + "\n"
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "mesh_distance.md").write_text(md)
