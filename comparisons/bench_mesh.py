@@ -239,13 +239,17 @@ def main() -> None:
     fast_pts = min(rows, key=lambda r: r["points_ms"])["method"]
     fast_seg = min((r for r in rows if np.isfinite(r["segments_ms"])), key=lambda r: r["segments_ms"])["method"]
     mine = rows[0]
+    worst = {r["method"]: max(r["max_point_diff_m"], float(np.nan_to_num(r["max_segment_diff_m"]))) for r in rows}
+    inexact = [f"{name} is off by up to {w:.1e} m" for name, w in worst.items() if w > 1e-9]
+    approx = ("Beyond float rounding (1e-9 m): " + "; ".join(inexact) + " (coal's and fcl's shape-to-triangle "
+              "distances run GJK to a tolerance, 1e-6 by default: approximate at that level). ") if inexact else ""
     lines += ["", f"Surface: a synthetic sea cliff on {NX} x {NY} vertices, 1 m cells, {facts['faces']:,} triangles. "
               f"{N_POINTS:,} random points within {MAX_OFFSET:g} m of it ({facts['below']} of them below it) and "
               f"{N_SEGMENTS:,} random segments from them up to {MAX_LENGTH:g} m long ({facts['crossing']} cross "
               f"it). Medians of {ROUNDS} interleaved rounds; ratios against the fastest of the column in this run. "
               f"Differences are against optplan's distances (the reference: exact, tested against brute force); "
               f"a segment crossing the surface counts as 0 (coal reports a negative penetration depth there). "
-              f"\"agrees\": every distance within {AGREE:g} m.",
+              f"\"agrees\": every distance within {AGREE:g} m. {approx}",
               "",
               f"Fastest for points: {fast_pts}; for segments: {fast_seg}. optplan takes "
               f"{mine['points_ratio']:.1f}x the fastest time for points and {mine['segments_ratio']:.1f}x for "
