@@ -6,8 +6,13 @@ Nothing here downloads anything: the heights are closed-form functions of the ce
   260 x 220 cells, a beach at ~2 m, a 45 m cliff face at ~70 degrees with waviness and two gullies, a plateau
   at ~47 m. float32, DEFLATE.
 - :func:`hills_3arcsec_dem`: a 3 arc-second DEM in EPSG:4326 (cells of 1/1200 degree, about 93 m north-south by
-  78 m east-west at 32.7 N), int16 heights of rolling hills between ~300 m and ~700 m with a north-south ridge in
-  the middle, nodata (-32768) in one corner outside the area of interest (far from the scene bounds).
+  78 m east-west at 32.7 N), 48 x 64 cells, int16 heights of rolling hills between ~340 m and ~700 m with a
+  north-south ridge in the middle and two plains (~400 m) where the scene's 1.8 km hop starts and ends, nodata
+  (-32768) in one corner outside the area of interest (far from the scene bounds).
+
+The plains matter: terrain's safe zone (``apf/obstacles/terrain.py``) lies above the largest height of every
+triangle near a point, so on 93 m cells over a slope of 0.3 it sits some 40 m or more above the ground; start and
+goal 50 m above sloping ground would be outside it.
 
 :func:`main` writes both files and the scenes ``scenes/sea-cliff.yaml`` and ``scenes/hills-3arcsec.yaml``
 (start and goal placed from the DEM's heights).

@@ -669,7 +669,8 @@ def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.n
     from apf.obstacles.triangles import TriangleSurface
 
     surface = TriangleSurface(flat[used], renumber[tri], kind="height_field")
-    tri.setflags(write=False)
+    for array in (tri, heights, xyz, valid, bmin, bmax):
+        array.setflags(write=False)
     return _Dem(faces=tri, path=path, crs_name=crs_name, units=units, shape=shape, window=(r0, c0, rows, cols), res=res,
                 res_m=res_m, nodata=nodata, heights=heights, xyz=xyz, valid=valid, surface=surface,
                 bounds_min=bmin, bounds_max=bmax)
