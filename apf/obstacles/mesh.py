@@ -128,6 +128,9 @@ class _Spline:
         self.hi = x0 + (n - 2) * h
         self._function = None
 
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_function": None}       # the CasADi function is rebuilt on first use
+
     @property
     def function(self):
         """``casadi.Function`` ``p (3 x 1) -> S(p)``, SX- and MX-callable, built on first use."""

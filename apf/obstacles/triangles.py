@@ -386,6 +386,10 @@ class TriangleSurface:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"{type(self).__name__} is immutable")
 
+    def __reduce__(self):
+        """Pickled as its arrays and kind (the trees are rebuilt)."""
+        return _rebuild, (self._vertices, self._faces, self._kind)
+
     def __repr__(self) -> str:
         return f"TriangleSurface({len(self._faces)} faces, {len(self._vertices)} vertices, kind={self._kind!r})"
 
@@ -573,3 +577,7 @@ class TriangleSurface:
         mid = 0.5 * (a[:, :2] + b[:, :2])
         reach = 0.5 * np.linalg.norm(d[:, :2], axis=1)
         return index.scan(mid, reach, evaluate, _RIM_WORK, np.zeros(len(a)), fixed=0.0, add=True) > 0
+
+
+def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str) -> TriangleSurface:
+    return TriangleSurface(vertices, faces, kind=kind)

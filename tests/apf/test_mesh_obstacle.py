@@ -258,3 +258,14 @@ def test_outline_faces_blocks(cube_mesh):
     assert 0 < len(many) <= mesh_module.MAX_DRAWN
     (lo, hi), = cube_mesh.blocks()
     assert np.allclose(lo, CUBE_LO) and np.allclose(hi, CUBE_HI)
+
+
+def test_pickles_with_its_field(cube_mesh):
+    import pickle
+
+    grown = cube_mesh.inflated(0.2)
+    p = np.random.default_rng(3).uniform(CUBE_LO - 1, CUBE_HI + 1, (20, 3))
+    before = values(field_term(grown), p)[0]
+    copy = pickle.loads(pickle.dumps(grown))
+    assert copy == grown and np.array_equal(Mesh.distance((copy,), p), Mesh.distance((grown,), p))
+    assert np.allclose(values(field_term(copy), p)[0], before, rtol=0, atol=1e-15)

@@ -381,3 +381,13 @@ def test_immutable_and_checked():
         TriangleSurface(V, F).height(np.zeros((1, 2)))
     with pytest.raises(ArgumentError):
         S.distance(np.zeros((2, 2)))
+
+
+def test_pickles():
+    import pickle
+
+    V, F, *_ = cube(np.random.default_rng(8))
+    S = TriangleSurface(V, F, kind="closed")
+    p = np.random.default_rng(9).uniform(-2, 2, (50, 3))
+    T = pickle.loads(pickle.dumps(S))
+    assert T.kind == "closed" and np.array_equal(T.signed_distance(p), S.signed_distance(p))
