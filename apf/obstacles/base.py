@@ -148,8 +148,10 @@ class Obstacle(ABC):
         """Polygons ``(k, 3)`` that draw the obstacle in a 3-D view (a few hundred at most)."""
 
     def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Axis-aligned boxes ``(lo, hi)`` holding the obstacle, for RotorPy's world (default: the bounding box)."""
-        return [self.bounding_box]
+        """Axis-aligned boxes ``(lo, hi)`` inside the obstacle, for RotorPy's world: touching one means touching
+        the obstacle, so RotorPy's own collision check never fires where our exact judge would not (the judge of
+        the flown track is ours). Default: none."""
+        return []
 
     @abstractmethod
     def describe(self) -> dict[str, Any]:

@@ -225,6 +225,9 @@ class Box(Obstacle):
         idx = [[0, 1, 2, 3], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [1, 2, 6, 5], [0, 3, 7, 4]]
         return [c[i] for i in idx]
 
+    def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        return [(self.lo, self.hi)]
+
     def describe(self) -> dict[str, Any]:
         return {"type": "box", "min": self.lo.tolist(), "max": self.hi.tolist()}
 

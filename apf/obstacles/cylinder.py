@@ -205,6 +205,14 @@ class Cylinder(Obstacle):
         caps = [np.column_stack([ring, np.full(len(ring), z)]) for z in (z0, z1)]
         return (sides if self.z is not None else []) + caps
 
+    def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The square inscribed in the disc, over the cylinder's height (inside the cylinder)."""
+        half = self.radius / np.sqrt(2.0)
+        lo, hi = self.center - half, self.center + half
+        if self.z is not None:
+            lo, hi = np.append(lo, self.z[0]), np.append(hi, self.z[1])
+        return [(lo, hi)]
+
     def describe(self) -> dict[str, Any]:
         out = {"type": "cylinder", "center": self.center.tolist(), "radius": self.radius}
         return {**out, "z": list(self.z)} if self.z is not None else out

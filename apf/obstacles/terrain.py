@@ -429,21 +429,17 @@ class Terrain(Obstacle):
         return out
 
     def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Columns over coarse tiles of the bounds (at most ~400), each from the bounds' floor to the surface's
-        largest height over its tile: boxes holding the terrain within the bounds, for RotorPy's world.
-
-        A flight that keeps the clearance over a slope can still touch these columns (a tile's column stands as
-        high as its highest corner): :meth:`inner_blocks` are columns that lie inside the terrain instead.
-        """
-        ex, ey, top, _ = self._tiles()
-        return self._columns(ex, ey, top)
-
-    def inner_blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """Columns over the same tiles up to the surface's least height over each tile: boxes inside the terrain
-        (touching one means touching the terrain; for a collision check that must not be stricter than the
-        clearance)."""
+        """Columns over coarse tiles of the bounds (at most ~400), each from the bounds' floor up to the surface's
+        least height over its tile: boxes inside the terrain, for RotorPy's world (touching one means touching
+        the terrain, so RotorPy's own collision check is never stricter than our exact judge)."""
         ex, ey, _, bottom = self._tiles()
         return self._columns(ex, ey, bottom)
+
+    def holding_blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Columns over the same tiles up to the surface's largest height over each tile: boxes that hold the
+        terrain within the bounds (a flight that keeps the clearance over a slope can touch them)."""
+        ex, ey, top, _ = self._tiles()
+        return self._columns(ex, ey, top)
 
     def _columns(self, ex: np.ndarray, ey: np.ndarray, z: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         floor = float(self.dem.bounds_min[2])

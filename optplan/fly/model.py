@@ -13,7 +13,8 @@ Vehicle model (:func:`rotorpy_params`)
     acceleration and rate limits are not actuator limits in RotorPy: the flight reports what was reached
     against them.
 World (:func:`rotorpy_world`)
-    The scene's boxes as RotorPy blocks; 2-D scenes extrude every box from the ground (z = 0) to
+    Each obstacle's blocks (boxes inside it, :meth:`apf.obstacles.base.Obstacle.blocks`) as RotorPy blocks; 2-D
+    scenes extrude every block from the ground (z = 0) to
     ``altitude + extrude_height_m``. The world's bounds are the scene's grown by ``bounds_margin_m``.
 Trajectory (:class:`RotorpyTrajectory`)
     optplan's trajectory under RotorPy's interface ``update(t)``.

@@ -418,11 +418,11 @@ def test_pictures(terrain):
     assert 100 < len(faces) <= 420 and all(f.shape == (4, 3) for f in faces)
 
 
-def test_blocks_hold_the_surface_and_inner_blocks_lie_under_it(terrain):
+def test_blocks_lie_under_the_surface_and_holding_blocks_hold_it(terrain):
     rng = np.random.default_rng(6)
     xy = rng.uniform([-12, -14], [12, 14], (3000, 2))
     z = terrain.height(xy)
-    for blocks, below in ((terrain.blocks(), True), (terrain.inner_blocks(), False)):
+    for blocks, below in ((terrain.holding_blocks(), True), (terrain.blocks(), False)):
         assert 50 < len(blocks) <= 400
         lo = np.array([b[0] for b in blocks])
         hi = np.array([b[1] for b in blocks])

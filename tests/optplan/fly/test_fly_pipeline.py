@@ -23,7 +23,9 @@ def _world_args(path):
     return ["--start=" + ",".join(map(str, start)), "--goal=" + ",".join(map(str, goal)), "--clearance", "0.3"]
 
 
-CASES = [(p, []) for p in SHIPPED_SCENES] + [(p, _world_args(p)) for p in ROTORPY_WORLDS]
+# hills-3arcsec is left to comparisons/fly_shipped.py: its 1.8 km hop takes RotorPy about 280 s to simulate
+CASES = ([(p, []) for p in SHIPPED_SCENES if p.stem != "hills-3arcsec"]
+         + [(p, _world_args(p)) for p in ROTORPY_WORLDS])
 
 
 @pytest.mark.parametrize(("path", "extra"), CASES, ids=[p.stem for p, _ in CASES])
