@@ -58,7 +58,8 @@ between them cannot cross the surface); a component reaching the grid's boundary
 ray-parity test of one node; the nodes near the surface take it each.
 
 Pictures: the outline is the convex hull of the vertices seen along an axis (grown by the margin); the 3-D view
-draws at most :data:`MAX_DRAWN` triangles (a regular subsample of larger meshes).
+draws at most :data:`MAX_DRAWN` triangles (a regular subsample of larger meshes). RotorPy's blocks are boxes
+inside a solid (cells of a coarse grid deeper than their half diagonal); an open mesh gives none.
 """
 
 from __future__ import annotations
@@ -78,7 +79,7 @@ from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 from apf.obstacles.triangles import TriangleSurface
 
-__all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN"]
+__all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN", "BLOCK_CELLS"]
 
 MAX_FACES = 200_000
 """Most triangles a mesh file may hold."""
@@ -86,10 +87,13 @@ MAX_NODES = 30_000
 """Most nodes (control points) of a mesh's field spline."""
 MAX_DRAWN = 400
 """Most triangles :meth:`Mesh.faces` gives for a 3-D view."""
+BLOCK_CELLS = 12
+"""Cells along the longest side of the grid that :meth:`Mesh.blocks` fills a solid with."""
 
 _DECAY = 4.6        # ln(99): sigma(-4.6) ~ 1/100, the term's size at the edge of the spline's domain
 _CLAMP = 40.0       # the sigmoid's exponent is clamped there (the term is then below 5e-18 beta)
-_TOL = 0.25         # the nodes' distances are taken within _TOL * h
+_TOL = 0.25         # the nodes' distances are taken within _TOL * h,
+_RELATIVE = 0.25    # or within _RELATIVE of the way past the margin, if more
 _NAMES = itertools.count()
 
 
@@ -123,7 +127,7 @@ class _Spline:
         axes = [x0[k] + h * np.arange(n[k]) for k in range(3)]
         nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3, order="F")
         band = margin + _DECAY / gamma + 3 * h                        # beyond it the term is below ~beta / 100
-        self.values = _node_values(surface, solid, nodes, n, h, band)  # c_v = lower bound of s(v), minus h
+        self.values = _node_values(surface, solid, nodes, n, h, band, margin)  # c_v = lower bound of s(v), minus h
         self.lo = x0 + h                                             # the domain [x_1, x_{n-2}]
         self.hi = x0 + (n - 2) * h
         self._function = None
@@ -159,16 +163,16 @@ def _spacing(extent: np.ndarray, pad: float) -> float:
 
 
 def _node_values(surface: TriangleSurface, solid: bool, nodes: np.ndarray, n: np.ndarray, h: float,
-                 band: float) -> np.ndarray:
+                 band: float, margin: float) -> np.ndarray:
     """Control values ``c_v <= s(v) - h`` at the nodes (Fortran order over the grid of shape ``n``): the distance
     within ``h / 4`` for the nodes that may lie within ``band`` of the surface, the distance transform's bracket
     for the others (see :func:`_bracket`)."""
     from scipy import ndimage
 
     shape = tuple(int(k) for k in n)
-    tol = _TOL * h
     lo_d, up_d = _bracket(surface, nodes[0], n, h)
     near_band = np.flatnonzero(lo_d <= band)
+    tol = np.maximum(_TOL * h, _RELATIVE * (lo_d[near_band] - margin))   # h/4, or a quarter of the way past margin
     u = np.zeros(len(nodes))
     u[near_band] = surface.distance(nodes[near_band], tol=tol)     # d <= u <= d + tol there
     low = lo_d.copy()                                               # a lower bound of the unsigned distance
@@ -402,6 +406,28 @@ class Mesh(Obstacle):
         F = self.surface.faces
         keep = np.unique(np.linspace(0, len(F) - 1, min(len(F), MAX_DRAWN)).astype(int))
         return list(self.surface.vertices[F[keep]])
+
+    def blocks(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Boxes inside a solid mesh (grown by its margin) for RotorPy's world: the cells of a grid of
+        :data:`BLOCK_CELLS` cubes along the longest side whose centre is deeper than the cell's half diagonal
+        (the ball of that radius around it lies inside), runs along x merged. None for an open mesh (a surface
+        holds no box)."""
+        if not self.watertight:
+            return []
+        lo, hi = self.surface.bounding_box
+        side = float(np.max(hi - lo)) / BLOCK_CELLS
+        if not side > 0:
+            return []
+        n = np.maximum(np.ceil((hi - lo) / side - 1e-9).astype(int), 1)
+        ijk = np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"), axis=-1).reshape(-1, 3)
+        deep = (self.surface.signed_distance(lo + (ijk + 0.5) * side) - self.margin
+                <= -0.5 * math.sqrt(3.0) * side).reshape(tuple(n))
+        out = []
+        for j, k in itertools.product(range(n[1]), range(n[2])):
+            run = np.flatnonzero(np.diff(np.concatenate([[0], deep[:, j, k].astype(int), [0]])))
+            for i0, i1 in zip(run[::2], run[1::2], strict=True):      # cells i0 .. i1 - 1 are inside
+                out.append((lo + np.array([i0, j, k]) * side, lo + np.array([i1, j + 1, k + 1]) * side))
+        return out
 
     def describe(self) -> dict[str, Any]:
         lo, hi = self.surface.bounding_box

@@ -44,6 +44,10 @@ candidate is evaluated only when its lower bounds are below ``best``: the ball b
 end's), and for a segment the capsule bound ``dist(c_f, [a, b]) - r_f``. Nothing that could hold the minimum is
 skipped, so the result is the brute-force minimum. A segment's ``best`` starts at its ends' distances to the
 triangles of their nearest centroids.
+Long triangles among short ones (a cylinder's sides next to its caps' fans) would keep that bound loose near
+them, so the distances run on pieces: a triangle longer than 4 times the median longest edge is bisected at the
+midpoint of its longest edge until it is not (the same set, up to the rounding of the midpoints; at most
+``max(F, 50,000)`` triangles are added, longest first; the plan-view and rim tests keep the faces as given).
 With a tolerance (``distance(points, tol)``) ``best`` is replaced by ``best - tol`` in every test: the answer is then
 an upper bound within ``tol`` of the distance (what the mesh obstacle's field grid needs, much faster where many
 triangles are nearly equally near, as inside a sphere).
@@ -88,6 +92,8 @@ _FIRST_K = 8          # neighbours asked for first
 _LEAF = 32            # k-d tree leaf size (measured: 16 to 64 alike, 32 a little ahead)
 _RADIUS_CLASS = 4.0   # radii within this factor share a k-d tree
 _MAX_CLASSES = 6
+_SPLIT = 4.0          # triangles longer than this times the median longest edge are split for the distances
+_SPLIT_BUDGET = 50_000
 _THIN = 1e-8          # a triangle with |ab x ac| <= _THIN * longest edge^2 is measured by its edges
 _PLAN_TOL = 1e-12     # barycentric tolerance of "over the triangle" (height), relative to the triangle
 
@@ -159,15 +165,48 @@ def _segment_triangle(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray
     return out
 
 
-def _pack(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+def _pieces(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """The triangles ``(N, 3, 3)`` the distances are computed on: the faces, those longer than :data:`_SPLIT` times
+    the median longest edge bisected (at the midpoint of their longest edge, orientation kept) until they are not,
+    longest first, at most ``max(F, _SPLIT_BUDGET)`` more triangles in all. The pieces cover the same set (up to the
+    rounding of the midpoints) with tighter balls around them."""
+    tri = V[F]
+    target = _SPLIT * float(np.median(np.max(_edges2(tri), axis=1))) ** 0.5
+    room = max(len(F), _SPLIT_BUDGET)
+    for _ in range(64):
+        e2 = _edges2(tri)
+        longest = e2.max(axis=1)
+        split = np.flatnonzero(longest > target * target)
+        if split.size == 0 or room <= 0 or not target > 0:
+            break
+        if split.size > room:
+            split = split[np.argsort(-longest[split])[:room]]
+        room -= split.size
+        keep = np.ones(len(tri), dtype=bool)
+        keep[split] = False
+        k = np.argmax(e2[split], axis=1)                   # edge k joins vertices k and k + 1
+        order = (k[:, None] + np.arange(3)[None, :]) % 3
+        t = np.take_along_axis(tri[split], order[:, :, None], axis=1)
+        mid = 0.5 * (t[:, 0] + t[:, 1])
+        tri = np.concatenate([tri[keep], np.stack([t[:, 0], mid, t[:, 2]], axis=1),
+                              np.stack([mid, t[:, 1], t[:, 2]], axis=1)])
+    return tri
+
+
+def _edges2(tri: np.ndarray) -> np.ndarray:
+    """Squared lengths of the edges ``v0 v1, v1 v2, v2 v0`` of triangles ``(N, 3, 3)``, ``(N, 3)``."""
+    return np.sum((np.roll(tri, -1, axis=1) - tri) ** 2, axis=2)
+
+
+def _pack(tri: np.ndarray) -> np.ndarray:
     """Per triangle, what the kernels read, in one row (one gather per pair), ``(F, 26)``: ``a, ab, ac`` (0:9), the
     unit normal ``n`` (9:12), the inward in-plane normals of the edges ``m_ab = n x ab`` (12:15), ``m_bc`` (15:18),
     ``m_ca`` (18:21), the squared edge lengths ``|ab|^2, |ac|^2, |bc|^2`` (21:24) and the offsets ``m_bc . ab``,
     ``m_ca . ac`` (24:26) of the inside test ``m_ab . ap >= 0, m_bc . ap >= m_bc . ab, m_ca . ap >= m_ca . ac``.
     A thin triangle (see the module docstring) gets ``n = m = 0`` and offsets 1: never inside, measured by its
     edges."""
-    a = V[F[:, 0]]
-    ab, ac = V[F[:, 1]] - a, V[F[:, 2]] - a
+    a = tri[:, 0]
+    ab, ac = tri[:, 1] - a, tri[:, 2] - a
     bc = ac - ab
     cr = np.cross(ab, ac)
     area2 = _norm(cr)
@@ -203,7 +242,8 @@ class _Index:
 
     def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
              work: int, out: np.ndarray, *, fixed: float | None = None, add: bool = False,
-             lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, tol: float = 0.0) -> np.ndarray:
+             lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+             tol: float | np.ndarray = 0.0) -> np.ndarray:
         """Fold ``evaluate(i, j)`` (query numbers ``i``, element numbers ``j``, flat arrays) into ``out``, in place.
 
         Least-value mode (``fixed`` None): ``out[i] = min(out[i], evaluate(i, j))`` over every element ``j`` whose
@@ -213,11 +253,12 @@ class _Index:
         no other element can be below ``u_i``). Fixed mode: every element with a bound below ``fixed`` (all centres
         within ``fixed + reach_i + r_max``), ``out`` taking the least (with ``add``, the sum) of the values.
 
-        ``tol > 0`` (least-value mode): an element is evaluated only when its bound is below ``out[i] - tol``, so
-        the result is an upper bound at most ``tol`` above the least value (an element skipped had a bound at least
-        the final ``out[i] - tol``).
+        ``tol > 0`` (least-value mode; a number or one per query): an element is evaluated only when its bound is
+        below ``out[i] - tol[i]``, so the result is an upper bound at most ``tol[i]`` above the least value (an
+        element skipped had a bound at least the final ``out[i] - tol[i]``).
         """
         n = len(centre)
+        tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
         for idx, tree, rmax in self.groups:
             if fixed is None:
                 k = min(_FIRST_K, idx.size)
@@ -227,7 +268,7 @@ class _Index:
                 todo = np.flatnonzero((k < idx.size) & (dist[:, -1] - reach - rmax < out - tol))
                 if todo.size == 0:
                     continue
-                radius = out[todo] - tol + reach[todo] + rmax
+                radius = out[todo] - tol[todo] + reach[todo] + rmax
             else:
                 todo = np.arange(n)
                 radius = fixed + reach + rmax
@@ -248,12 +289,12 @@ class _Index:
         return out
 
     def _fold(self, centre: np.ndarray, reach: np.ndarray, qi: np.ndarray, el: np.ndarray, evaluate, work: int,
-              out: np.ndarray, fixed: float | None, add: bool, lower, tol: float) -> None:
+              out: np.ndarray, fixed: float | None, add: bool, lower, tol: np.ndarray) -> None:
         """Evaluate the pairs ``(qi, el)`` whose bounds are below the query's bound, in blocks; fold into ``out``."""
         step = max(1, BLOCK_ELEMENTS // max(work, 8))
         for r in range(0, qi.size, step):
             i, j = qi[r:r + step], el[r:r + step]
-            bound = out[i] - tol if fixed is None else fixed
+            bound = out[i] - tol[i] if fixed is None else fixed
             need = _norm(self.centres[j] - centre[i]) - reach[i] - self.radii[j] < bound
             if lower is not None:
                 k = np.flatnonzero(need)
@@ -371,12 +412,12 @@ class TriangleSurface:
         hi.setflags(write=False)
         s(self, "_lo", lo)
         s(self, "_hi", hi)
-        T = _pack(V, F)
+        tri = _pieces(V, F)
+        T = _pack(tri)
         s(self, "_T", T)
         plane = np.ascontiguousarray(np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])]))
         plane.setflags(write=False)
         s(self, "_plane", plane)                     # n . x = offset: the triangles' planes (n = 0 if thin)
-        tri = V[F]
         centre = tri.mean(axis=1)
         radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
         s(self, "_index", _Index(centre, radius))
@@ -414,15 +455,17 @@ class TriangleSurface:
         return self._lo, self._hi
 
     # -- distances ------------------------------------------------------------------------------------------------
-    def distance(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
+    def distance(self, points: np.ndarray, tol: float | np.ndarray = 0.0) -> np.ndarray:
         """Exact unsigned distance from each point ``(n, 3)`` to the surface, ``(n,)``.
 
-        With ``tol > 0``: an upper bound at most ``tol`` above the exact distance (the distance to a triangle, so a
-        true distance to the surface), found faster where many triangles are nearly as close (inside a sphere).
+        With ``tol > 0`` (a number, or one per point): an upper bound at most ``tol`` above the exact distance (the
+        distance to a triangle, so a true distance to the surface), found faster where many triangles are nearly as
+        close (inside a sphere, far from a small curved mesh).
         """
-        if not tol >= 0:
-            raise ArgumentError(f"tol must be >= 0, got {tol}")
         p = self._points(points, "points")
+        tol = np.asarray(tol, dtype=float)
+        if tol.ndim > 1 or (tol.ndim == 1 and tol.shape != (len(p),)) or not np.all(tol >= 0):
+            raise ArgumentError(f"tol must be a number >= 0 or one per point, got shape {tol.shape}")
         T, plane = self._T, self._plane
 
         def lower(i, j):      # the triangle lies in its plane
@@ -433,7 +476,7 @@ class TriangleSurface:
             return _point_triangle(p[i], T[j])
 
         return self._index.scan(p, np.zeros(len(p)), evaluate, _POINT_WORK, np.full(len(p), np.inf), lower=lower,
-                                tol=float(tol))
+                                tol=tol)
 
     def segment_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact unsigned least distance between each segment ``a_i b_i`` and the surface, ``(S,)`` (0 where the

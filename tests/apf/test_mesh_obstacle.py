@@ -256,8 +256,15 @@ def test_outline_faces_blocks(cube_mesh):
     big = trimesh.creation.icosphere(subdivisions=4)
     many = Mesh.from_arrays(big.vertices, big.faces).faces()
     assert 0 < len(many) <= mesh_module.MAX_DRAWN
-    (lo, hi), = cube_mesh.blocks()
-    assert np.allclose(lo, CUBE_LO) and np.allclose(hi, CUBE_HI)
+    blocks = cube_mesh.blocks()
+    assert blocks
+    for lo, hi in blocks:                          # inside the solid: every corner is
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        assert np.all(box_signed(corners, CUBE_LO, CUBE_HI) <= 1e-9)
+    volume = sum(float(np.prod(hi - lo)) for lo, hi in blocks)
+    assert volume > 0.3 * float(np.prod(CUBE_HI - CUBE_LO))
+    grid = trimesh.creation.box(extents=[2, 2, 2])
+    assert Mesh.from_arrays(grid.vertices, grid.faces[:10]).blocks() == []     # a surface holds no box
 
 
 def test_pickles_with_its_field(cube_mesh):
