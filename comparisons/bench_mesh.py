@@ -249,7 +249,7 @@ def main() -> None:
               f"it). Medians of {ROUNDS} interleaved rounds; ratios against the fastest of the column in this run. "
               f"Differences are against optplan's distances (the reference: exact, tested against brute force); "
               f"a segment crossing the surface counts as 0 (coal reports a negative penetration depth there). "
-              f"\"agrees\": every distance within {AGREE:g} m. {approx}",
+              f"\"agrees\": every distance within {AGREE:g} m. {approx}".rstrip(),
               "",
               f"Fastest for points: {fast_pts}; for segments: {fast_seg}. optplan takes "
               f"{mine['points_ratio']:.1f}x the fastest time for points and {mine['segments_ratio']:.1f}x for "
