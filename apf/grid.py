@@ -92,14 +92,52 @@ def grid_field(safe_zone: SafeZone, axes: list[np.ndarray], over: Callable[[], b
     return u, tail
 
 
-def grid_clearance(geometry: ObstacleSet, axes: list[np.ndarray], cap: float,
-                   over: Callable[[], bool] | None = None) -> np.ndarray:
-    """Exact signed distance from each grid node to the nearest box, where it is below ``cap``.
+def _capped_distance(distance: Callable[[np.ndarray], np.ndarray], axes: list[np.ndarray], cap: float,
+                     over: Callable[[], bool] | None, floor: float = -np.inf) -> np.ndarray:
+    """The exact distance at every node of the grid ``axes`` where it lies in ``[floor, cap)``; ``inf`` where it is
+    ``cap`` or more, and some value below ``floor`` where it is below ``floor``.
 
-    Problem: the nodes' clearances for the edge test, in memory and time that grow with nodes plus boxes. Each
+    Coarse to fine: every node of stride ``S`` is measured; a node of stride ``s < S`` (not of stride ``2 s``) lies
+    within ``s |spacing|`` of its parent (its indices rounded down to multiples of ``2 s``), so the parent's value
+    plus or minus that reach bounds it (the distance is 1-Lipschitz). Where the lower bound is ``cap`` or more, or
+    the upper bound below ``floor``, the node is not measured and keeps that bound, which its children use in turn.
+    """
+    shape = tuple(len(a) for a in axes)
+    step = float(np.linalg.norm([a[1] - a[0] if len(a) > 1 else 0.0 for a in axes]))
+    index = np.indices(shape)
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    lb = np.full(shape, -np.inf)
+    ub = np.full(shape, np.inf)
+    top = 1 << max(0, int(np.log2(max(min(shape), 1))) - 1)
+    s = top
+    while s >= 1:
+        on_level = np.all(index % s == 0, axis=0)
+        new = on_level & ~np.all(index % (2 * s) == 0, axis=0) if s < top else on_level
+        if s < top:
+            parent = tuple((index[k] // (2 * s)) * (2 * s) for k in range(len(shape)))
+            low, high = lb[parent] - s * step, ub[parent] + s * step
+            far, deep = new & (low >= cap), new & (high < floor)
+            lb[far], ub[far] = low[far], np.inf
+            lb[deep], ub[deep] = -np.inf, high[deep]
+            new &= ~(far | deep)
+        if new.any():
+            lb[new] = ub[new] = distance(nodes[new])
+        if over is not None and over():
+            break
+        s //= 2
+    return np.where(ub < floor, ub, np.where(lb < cap, lb, np.inf))
+
+
+def grid_clearance(geometry: ObstacleSet, axes: list[np.ndarray], cap: float,
+                   over: Callable[[], bool] | None = None, floor: float = -np.inf) -> np.ndarray:
+    """Exact signed distance from each grid node to the nearest obstacle, where it lies in ``[floor, cap)``.
+
+    Problem: the nodes' clearances for the edge test, in memory and time that grow with nodes plus obstacles. Each
     box is measured only on the nodes within ``cap`` of it along every axis; a node outside that block is farther
-    than ``cap`` from the box. So a value below ``cap`` is the exact clearance, and a larger one (``inf`` far
-    from every box) only says that the clearance is at least ``cap``.
+    than ``cap`` from the box. Other types are measured coarse to fine (:func:`_capped_distance`). So a value in
+    ``[floor, cap)`` is the exact clearance, a larger one (``inf`` far from every obstacle) only says that the
+    clearance is at least ``cap``, and a value below ``floor`` only that the clearance is below ``floor`` (the
+    edge test needs no more: a node nearer than the clearance joins no edge).
 
     Returns
     -------
@@ -112,9 +150,11 @@ def grid_clearance(geometry: ObstacleSet, axes: list[np.ndarray], cap: float,
         block = _blocks(geometry.lo[j:j + 1], geometry.hi[j:j + 1], np.array([cap]), axes)[0]
         if any(b.start >= b.stop for b in block):
             continue
-        pts = np.stack(np.meshgrid(*[ax[b] for ax, b in zip(axes, block, strict=True)], indexing="ij"), axis=-1)
-        dist = type(o).distance((o,), pts.reshape(-1, len(axes))).reshape(pts.shape[:-1])
-        out[block] = np.minimum(out[block], dist)
+        sub = [ax[b] for ax, b in zip(axes, block, strict=True)]
+        out[block] = np.minimum(out[block], _capped_distance(lambda P, o=o: type(o).distance((o,), P), sub, cap,
+                                                             over, floor))
+        if over is not None and over():
+            break
     boxes = [o for o in geometry.obstacles if o.kind == "box"]
     lo = np.array([b.lo for b in boxes], dtype=float).reshape(len(boxes), len(axes))
     hi = np.array([b.hi for b in boxes], dtype=float).reshape(len(boxes), len(axes))

@@ -81,7 +81,8 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     free = (u_grid + tail <= ev.u_safe).reshape(-1)
     ev.count += len(nodes)
     # the edge test needs a node's clearance only up to c + half the longest edge: beyond that "inf" is as good
-    clear = grid_clearance(scene.geometry, axes, c + 0.5 * float(np.linalg.norm(spacing)) + 1e-6, clock.over)
+    clear = grid_clearance(scene.geometry, axes, c + 0.5 * float(np.linalg.norm(spacing)) + 1e-6, clock.over,
+                           floor=c)
     clear = clear.reshape(-1)
     if clock.over():
         return done(start[None], PlannerStatus.TIME_LIMIT, over + " (clearance)")
