@@ -215,7 +215,7 @@ A sea cliff near Longyearbyen, Svalbard (synthetic 1 m DEM in UTM zone 33N, sea-
 python -m comparisons.terrain_scenes): from 6 m above the beach (~2 m) over a wavy 45 m face at ~70 degrees
 with two gullies to 6 m above the plateau (~47 m) beyond the edge. ENU about the DEM's centre, heights taken as
 ellipsoidal."""
-    text = _scene_text(comment, "sea-cliff", origin, bmin, bmax, start, goal, 2.0, 1.0, 2.0, "sea-cliff.tif")
+    text = _scene_text(comment, "sea-cliff", origin, bmin, bmax, start, goal, 2.0, 1.0, 4.0, "sea-cliff.tif")
     yaml_path = folder / "sea-cliff.yaml"
     yaml_path.write_text(text)
     return tif, yaml_path

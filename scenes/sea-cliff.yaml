@@ -9,6 +9,6 @@ bounds: {min: [-95, -115, 0], max: [95, 115, 75]}
 start: [-30, -90, 7.9]
 goal: [35, 80, 54.8]
 clearance: 2
-field: {beta: 1, gamma: 2}
+field: {beta: 1, gamma: 4}
 obstacles:
   - {type: terrain, file: sea-cliff.tif}

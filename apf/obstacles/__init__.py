@@ -33,6 +33,9 @@ COARSE_POINTS = 256
 """Points of a long polyline whose exact distances are taken first, to bound the others
 (:meth:`ObstacleSet.path_clearance`)."""
 
+_SEGMENT_CHUNK = 64
+"""Segments measured at a time by :meth:`ObstacleSet.path_clearance`'s branch and bound."""
+
 __all__ = ["TYPES", "Obstacle", "ObstacleSet", "ParseContext", "obstacle_from_dict", "obstacle_type"]
 
 TYPES: dict[str, str] = {
@@ -156,9 +159,10 @@ class ObstacleSet:
         every ``k``-th point (``k`` such that about :data:`COARSE_POINTS` are taken), which bounds each other point
         from below by ``d_j - |p_i - p_j|`` (``j`` the coarse point nearest along the path); only points whose bound
         is below the least coarse value get their exact distance. Then the segment test runs only on the segments
-        whose lower bound ``(d_a + d_b - L) / 2`` (with the exact or bounded ``d``) is below the least point value.
-        The same number as ``min(polyline_clearance(path))``; ``return_index`` also gives a segment ``i``
-        (``path[i]`` to ``path[i + 1]``) where it is.
+        whose lower bound ``(d_a + d_b - L) / 2`` (with the exact or bounded ``d``) is below the least point value,
+        least bound first, until the bounds left exceed the least value found (branch and bound). The same number
+        as ``min(polyline_clearance(path))``; ``return_index`` also gives a segment ``i`` (``path[i]`` to
+        ``path[i + 1]``) where it is.
         """
         path = np.atleast_2d(np.asarray(path, dtype=float))
         if not self.obstacles or len(path) < 3:
@@ -168,9 +172,17 @@ class ObstacleSet:
         d, least = self._point_bounds(path)
         lb = 0.5 * (d[:-1] + d[1:] - np.linalg.norm(np.diff(path, axis=0), axis=1))
         cand = np.flatnonzero(lb <= least + 1e-9)
-        seg = self.segment_distance(path[cand], path[cand + 1])
-        j = int(np.argmin(seg))
-        return (float(seg[j]), int(cand[j])) if return_index else float(seg[j])
+        cand = cand[np.argsort(lb[cand], kind="stable")]
+        best, where, start = np.inf, int(cand[0]), 0
+        while start < len(cand) and lb[cand[start]] <= best + 1e-9:   # branch and bound, least bound first
+            chunk = cand[start:start + _SEGMENT_CHUNK]
+            chunk = chunk[lb[chunk] <= best + 1e-9]
+            seg = self.segment_distance(path[chunk], path[chunk + 1])
+            j = int(np.argmin(seg))
+            if seg[j] < best:
+                best, where = float(seg[j]), int(chunk[j])
+            start += _SEGMENT_CHUNK
+        return (best, where) if return_index else best
 
     def _point_bounds(self, path: np.ndarray) -> tuple[np.ndarray, float]:
         """Lower bounds of the points' signed distances, exact at every point that may hold the least value (and at
