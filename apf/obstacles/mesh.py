@@ -77,7 +77,7 @@ import numpy as np
 from apf._validate import number, positive
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
-from apf.obstacles.triangles import TriangleSurface
+from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
 
 __all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN", "BLOCK_CELLS"]
 
@@ -232,7 +232,7 @@ def _bracket(surface: TriangleSurface, x0: np.ndarray, n: np.ndarray, h: float) 
 
 
 @dataclass(frozen=True, eq=False)
-class Mesh(Obstacle):
+class Mesh(SurfaceDistances, Obstacle):
     """A triangle mesh obstacle (see the module docstring).
 
     Attributes
@@ -342,24 +342,6 @@ class Mesh(Obstacle):
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         lo, hi = self.surface.bounding_box
         return lo - self.margin, hi + self.margin
-
-    @classmethod
-    def distance(cls, items: Sequence[Mesh], points: np.ndarray) -> np.ndarray:
-        """Signed distance (negative inside a solid; for an inflated mesh, to the mesh grown by its margin)."""
-        P = np.atleast_2d(np.asarray(points, dtype=float))
-        out = np.full(len(P), np.inf)
-        for o in items:
-            out = np.minimum(out, o.surface.signed_distance(P) - o.margin)
-        return out
-
-    @classmethod
-    def segment_distance(cls, items: Sequence[Mesh], a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Least signed distance along each segment (exact where >= 0; <= 0 where it reaches a mesh)."""
-        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
-        out = np.full(len(a), np.inf)
-        for o in items:
-            out = np.minimum(out, o.surface.signed_segment_distance(a, b) - o.margin)
-        return out
 
     # -- field --------------------------------------------------------------------------------------------------
     def spline(self):

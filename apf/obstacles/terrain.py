@@ -70,6 +70,7 @@ import numpy as np
 from apf._validate import positive
 from apf.errors import ArgumentError, SceneError
 from apf.obstacles.base import Obstacle, ParseContext
+from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
 
 __all__ = ["Terrain", "bspline_function", "MAX_NODES", "GRID_STEP_CELLS", "WINDOW_PAD_CELLS"]
 
@@ -236,7 +237,7 @@ def bspline_function(gx: np.ndarray, gy: np.ndarray, C: np.ndarray, name: str):
 
 
 @dataclass(frozen=True)
-class Terrain(Obstacle):
+class Terrain(SurfaceDistances, Obstacle):
     """The ground from a DEM (see the module docstring).
 
     Attributes
@@ -318,22 +319,6 @@ class Terrain(Obstacle):
         lo, hi = xyz.min(axis=0) - self.margin, xyz.max(axis=0) + self.margin
         lo[2] = min(lo[2], float(self.dem.bounds_min[2]) - self.margin)
         return lo, hi
-
-    @classmethod
-    def distance(cls, items: Sequence[Terrain], points: np.ndarray) -> np.ndarray:
-        P = np.atleast_2d(np.asarray(points, dtype=float))
-        out = np.full(len(P), np.inf)
-        for o in items:
-            out = np.minimum(out, np.asarray(o.surface.signed_distance(P), dtype=float) - o.margin)
-        return out
-
-    @classmethod
-    def segment_distance(cls, items: Sequence[Terrain], a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
-        out = np.full(len(a), np.inf)
-        for o in items:
-            out = np.minimum(out, np.asarray(o.surface.signed_segment_distance(a, b), dtype=float) - o.margin)
-        return out
 
     def height(self, xy: np.ndarray) -> np.ndarray:
         """The surface's ENU height at points ``(n, 2)`` (the margin added)."""
@@ -662,7 +647,6 @@ def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.n
     used = np.zeros(rows * cols, dtype=bool)
     used[tri.ravel()] = True
     renumber = np.cumsum(used) - 1
-    from apf.obstacles.triangles import TriangleSurface
 
     surface = TriangleSurface(flat[used], renumber[tri], kind="height_field")
     for array in (tri, heights, xyz, valid, bmin, bmax):

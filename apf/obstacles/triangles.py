@@ -624,3 +624,26 @@ class TriangleSurface:
 
 def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str) -> TriangleSurface:
     return TriangleSurface(vertices, faces, kind=kind)
+
+
+class SurfaceDistances:
+    """The exact distances of an obstacle that is a :class:`TriangleSurface` (attribute ``surface``) grown by its
+    ``margin`` (0 unless inflated): the protocol's ``distance`` and ``segment_distance`` for terrain and meshes."""
+
+    @classmethod
+    def distance(cls, items, points: np.ndarray) -> np.ndarray:
+        """Signed distance to the nearest of ``items`` (negative below a terrain or inside a solid mesh)."""
+        P = np.atleast_2d(np.asarray(points, dtype=float))
+        out = np.full(len(P), np.inf)
+        for o in items:
+            out = np.minimum(out, np.asarray(o.surface.signed_distance(P), dtype=float) - o.margin)
+        return out
+
+    @classmethod
+    def segment_distance(cls, items, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Least signed distance along each segment (exact where >= 0; <= 0 where it reaches a surface)."""
+        a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
+        out = np.full(len(a), np.inf)
+        for o in items:
+            out = np.minimum(out, np.asarray(o.surface.signed_segment_distance(a, b), dtype=float) - o.margin)
+        return out

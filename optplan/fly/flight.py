@@ -190,7 +190,7 @@ def _judge(out: dict[str, Any], trajectory: Trajectory, scene: Scene, profile: V
     # clearance as flown, exact
     d = scene.dimension
     pts = flown[:, :d] if finite else flown[np.all(np.isfinite(flown), axis=1), :d]
-    if scene.obstacles and len(pts):
+    if len(pts):
         seg_clear = scene.geometry.polyline_clearance(pts)
         min_clear = float(np.min(seg_clear))
     else:

@@ -321,7 +321,8 @@ class Smoother:
             objective = float(sol["f"])
             extras["lam_g"] = np.asarray(sol["lam_g"]).ravel()
             X = np.vstack([P0[0], np.asarray(sol["x"]).reshape(N - 2, scene.dimension), P0[-1]])
-            if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.flight_bounds_min, scene.bounds_max, 1e-6):
+            if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.flight_bounds_min, scene.bounds_max,
+                                                                     apf.TOLERANCE_M):
                 status = SmootherStatus.OUT_OF_BOUNDS
                 extras["detail"] = "a point left the workspace"
                 break
