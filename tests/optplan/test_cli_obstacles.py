@@ -102,3 +102,27 @@ def test_pylons_plan_keeps_the_clearance_to_every_cylinder(tmp_path, capsys):
     radial = np.array([np.hypot(pts[:, 0] - c.center[0], pts[:, 1] - c.center[1]) - c.radius for c in cylinders])
     assert radial.min() >= scene.clearance - 1e-6 or np.all(pts[:, 2] > 10.0)
     assert summary["success"] and summary["trajectory"]["min_clearance_m"] >= scene.clearance
+
+
+def test_a_mesh_outcrop_and_a_box_plan_end_to_end(tmp_path, capsys):
+    """A closed mesh (an icosphere boulder) beside a box: `optplan plan` keeps the clearance, judged here again
+    by trimesh's own closest points, independently of apf's triangle geometry."""
+    import trimesh
+
+    boulder = trimesh.creation.icosphere(subdivisions=3, radius=3.0)
+    boulder.apply_translation([10.0, 10.0, 3.0])
+    boulder.export(tmp_path / "boulder.ply")
+    data = {"name": "boulder", "bounds": {"min": [0, 0, 0], "max": [20, 20, 10]}, "start": [1, 10, 3],
+            "goal": [19, 10, 3], "clearance": 0.5,
+            "obstacles": [{"type": "mesh", "file": "boulder.ply"},
+                          {"type": "box", "min": [9, 15, 0], "max": [11, 18, 8]}]}
+    scene = _write(tmp_path, data)
+    out = tmp_path / "out"
+    assert main(["plan", str(scene), "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["success"] and summary["trajectory"]["min_clearance_m"] >= 0.5
+    table = np.loadtxt(out / "setpoints.csv", delimiter=",", skiprows=1)
+    mesh = trimesh.load(tmp_path / "boulder.ply", force="mesh")
+    _, dist, _ = trimesh.proximity.closest_point(mesh, table[:, 1:4])
+    assert dist.min() >= 0.5 - 1e-6 and not mesh.contains(table[:, 1:4]).any()
+    assert (out / "plot.png").stat().st_size > 0
