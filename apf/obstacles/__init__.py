@@ -21,7 +21,7 @@ and the protocol.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -230,20 +230,19 @@ class ObstacleSet:
             ok[rest] = self.segment_distance(a[rest], b[rest]) >= clearance
         return ok
 
-    def point_test(self, clearance: float):
-        """A fast exact test of one point ``(d,)``: ``True`` when it keeps ``clearance`` from every obstacle (for
-        peers that ask point by point, like OMPL's validity checker)."""
-        if not self.obstacles:
-            return lambda p: True
-        if all(o.kind == "box" for o in self.obstacles):
-            lo, hi = self.lo, self.hi
+    def point_test(self, clearance: float) -> Callable[[np.ndarray], bool]:
+        """A fast test of one point ``(d,)``: ``True`` when it keeps ``clearance`` from every obstacle, for peers
+        that ask point by point (OMPL's validity checker).
 
-            def keeps_boxes(p: np.ndarray) -> bool:
-                gap = np.maximum(0.0, np.maximum(lo - p, p - hi))
-                return bool(np.min(np.einsum("ij,ij->i", gap, gap)) >= clearance * clearance) and (
-                    clearance > 0 or not np.any(np.all((p > lo) & (p < hi), axis=1)))
-            return keeps_boxes
-        return lambda p: bool(self.distance(np.asarray(p, dtype=float)[None])[0] >= clearance)
+        Boxes and cylinders: their closed-form distances, vectorised over the group. Triangle surfaces (terrain,
+        meshes): a sphere of radius ``clearance`` against a bounding-volume hierarchy of the triangles (coal, which
+        answers one point ~3.5 times faster than a batched call of ours, ``comparisons/results/mesh_distance.md``);
+        a point under a terrain or inside a mesh farther than the clearance from the surface passes (a peer that
+        checks its motions finely cannot reach it without crossing the surface), as does every point when coal is
+        not installed and the exact distance is slow.
+        """
+        tests = [_group_test(cls, items, clearance) for cls, items, _ in self.groups]
+        return lambda p: all(t(p) for t in tests)
 
     # -- corridors and neighbourhoods -----------------------------------------------------------------------------
     def planes(self, a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,
@@ -272,6 +271,43 @@ class ObstacleSet:
         spacing = float(np.max(np.linalg.norm(np.diff(P, axis=0), axis=1), initial=0.0))
         keep = np.flatnonzero(gap <= reach + half + spacing)
         return ObstacleSet([self.obstacles[i] for i in keep], self.dimension)
+
+
+def _group_test(cls: type[Obstacle], items: Sequence[Obstacle], clearance: float) -> Callable[[np.ndarray], bool]:
+    """One group's part of :meth:`ObstacleSet.point_test`."""
+    c2 = clearance * clearance
+    if cls.kind == "box":
+        lo = np.array([o.bounding_box[0] for o in items])
+        hi = np.array([o.bounding_box[1] for o in items])
+
+        def keeps_boxes(p: np.ndarray) -> bool:
+            gap = np.maximum(0.0, np.maximum(lo - p, p - hi))
+            return bool(np.min(np.einsum("ij,ij->i", gap, gap)) >= c2) and (
+                clearance > 0 or not np.any(np.all((p > lo) & (p < hi), axis=1)))
+        return keeps_boxes
+    if all(hasattr(o, "surface") for o in items):
+        try:
+            import coal
+        except ImportError:
+            coal = None
+        if coal is not None and clearance > 0:
+            models = []
+            for o in items:
+                m = coal.BVHModelOBBRSS()
+                V, F = o.surface.vertices, o.surface.faces
+                m.beginModel(len(F), len(V))
+                m.addVertices(np.asarray(V, dtype=float))
+                m.addTriangles(np.asarray(F, dtype=np.int64))
+                m.endModel()
+                models.append(m)
+            ball, eye, req = coal.Sphere(clearance), coal.Transform3s(), coal.CollisionRequest()
+
+            def keeps_surfaces(p: np.ndarray) -> bool:
+                tf = coal.Transform3s()
+                tf.setTranslation(np.asarray(p, dtype=float))
+                return not any(coal.collide(m, eye, ball, tf, req, coal.CollisionResult()) for m in models)
+            return keeps_surfaces
+    return lambda p: bool(cls.distance(items, np.asarray(p, dtype=float)[None])[0] >= clearance)
 
 
 def misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

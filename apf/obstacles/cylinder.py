@@ -42,6 +42,7 @@ __all__ = ["Cylinder"]
 
 _GOLDEN_STEPS = 48   # bracket 0.618^48 ~ 1e-10 of the segment
 _SIDES = 48          # polygon sides of the pictures
+_DENSE_PAIRS = 4096  # up to this many (point, cylinder) pairs, distances are taken densely
 
 
 @dataclass(frozen=True)
@@ -138,6 +139,8 @@ class Cylinder(Obstacle):
     def distance(cls, items: Sequence[Cylinder], points: np.ndarray) -> np.ndarray:
         P = np.atleast_2d(np.asarray(points, dtype=float))
         C, R, Z0, Z1, lo, hi = _pack(items)
+        if len(P) * len(items) <= _DENSE_PAIRS:          # a few points: every pair at once
+            return _signed(P[:, None], C[None], R[None], Z0[None], Z1[None]).min(axis=1, initial=np.inf)
         return geometry._nearest(P, np.zeros(len(P)), lo, hi,
                                  lambda i, j: _signed(P[i], C[j], R[j], Z0[j], Z1[j]), 4 * P.shape[1])
 
@@ -218,8 +221,24 @@ class Cylinder(Obstacle):
         return {**out, "z": list(self.z)} if self.z is not None else out
 
 
+_PACKED: dict[int, tuple[Sequence[Cylinder], tuple[np.ndarray, ...]]] = {}
+
+
 def _pack(items: Sequence[Cylinder]) -> tuple[np.ndarray, ...]:
-    """Centres ``(M, 2)``, radii, bottoms and tops ``(M,)`` (a disc spans all z) and bounding boxes ``(M, d)``."""
+    """Centres ``(M, 2)``, radii, bottoms and tops ``(M,)`` (a disc spans all z) and bounding boxes ``(M, d)`` (kept
+    for the last few groups asked for)."""
+    hit = _PACKED.get(id(items))
+    if hit is not None and hit[0] is items:
+        return hit[1]
+    packed = _packed(items)
+    if isinstance(items, tuple):
+        if len(_PACKED) >= 16:
+            _PACKED.pop(next(iter(_PACKED)))
+        _PACKED[id(items)] = (items, packed)
+    return packed
+
+
+def _packed(items: Sequence[Cylinder]) -> tuple[np.ndarray, ...]:
     C = np.array([o.center for o in items], dtype=float).reshape(-1, 2)
     R = np.array([o.radius for o in items], dtype=float)
     Z0 = np.array([o.z[0] if o.z else -np.inf for o in items], dtype=float)

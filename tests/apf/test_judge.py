@@ -74,3 +74,25 @@ def test_long_paths_prune_points_by_lipschitz_bounds_and_stay_exact(seed):
     least, i = geo.path_clearance(path, return_index=True)
     per_segment = geo.polyline_clearance(path)
     assert np.isclose(least, per_segment.min(), atol=1e-12) and np.isclose(per_segment[i], least, atol=1e-12)
+
+
+def test_point_test_agrees_with_the_exact_distance_for_boxes_and_cylinders():
+    scene = _scene()
+    test = scene.geometry.point_test(scene.clearance)
+    P = np.random.default_rng(3).uniform([0, 0, 0], [10, 10, 5], (400, 3))
+    assert [test(p) for p in P] == list(scene.geometry.distance(P) >= scene.clearance)
+
+
+def test_point_test_of_a_terrain_refuses_points_within_the_clearance_above_it():
+    import pytest
+
+    pytest.importorskip("coal")
+    from apf import load_scene
+
+    scene = load_scene("scenes/sea-cliff.yaml")
+    test = scene.geometry.point_test(scene.clearance)
+    P = np.random.default_rng(4).uniform(scene.bounds_min, scene.bounds_max, (300, 3))
+    d = scene.geometry.distance(P)
+    got = np.array([test(p) for p in P])
+    above = d > 0
+    assert np.array_equal(got[above], d[above] >= scene.clearance)
