@@ -129,8 +129,8 @@ def _check_options(args: argparse.Namespace) -> None:
     if args.smoother_solver and args.smoother_solver not in available_solvers():
         raise InputError("command line", "--smoother-solver", args.smoother_solver,
                          f"not available here: choose one of {', '.join(available_solvers())}")
-    qp = available_qp_solvers()
     if args.qp_solver:
+        qp = available_qp_solvers()
         args.qp_solver = canonical_name(args.qp_solver, qp)
     if args.qp_solver and args.qp_solver not in qp:
         raise InputError("command line", "--qp-solver", args.qp_solver,

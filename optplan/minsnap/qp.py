@@ -20,7 +20,6 @@ import math
 import time
 from enum import StrEnum
 
-import cvxpy as cp
 import numpy as np
 import osqp
 import scipy.sparse as sp
@@ -52,9 +51,10 @@ _OSQP_STATUS = {"solved": "optimal", "solved inaccurate": "optimal_inaccurate", 
                 "maximum iterations reached": "user_limit", "run time limit reached": "user_limit"}
 
 
-BACKEND_ERRORS: tuple[type[BaseException], ...] = (SolverError, cp.error.SolverError, osqp.OSQPException,
-                                                   np.linalg.LinAlgError, ArithmeticError)
-"""Exceptions of a numerical backend that the stage turns into a status instead of raising."""
+BACKEND_ERRORS: tuple[type[BaseException], ...] = (SolverError, osqp.OSQPException, np.linalg.LinAlgError,
+                                                   ArithmeticError)
+"""Exceptions of a numerical backend that the stage turns into a status instead of raising (cvxpy's own solver
+errors arrive as :class:`~optplan.errors.SolverError`: cvxpy is imported only when one of its solvers is used)."""
 
 
 class QPOutcome(StrEnum):
@@ -78,6 +78,11 @@ def classify_status(status: str) -> QPOutcome:
     return QPOutcome.STOPPED
 
 
+def is_native(solver: str) -> bool:
+    """Whether ``solver`` is one of the two solvers that need no cvxpy (the active set and direct OSQP)."""
+    return solver in (ACTIVE_SET, OSQP_DIRECT)
+
+
 def fallback_solvers(solver: str) -> tuple[str, ...]:
     """Solvers to try, in order, when ``solver`` stops short: CLARABEL (interior point, certifies infeasibility)
     and the active-set method, whichever of them ``solver`` is not and is installed."""
@@ -88,7 +93,10 @@ def fallback_solvers(solver: str) -> tuple[str, ...]:
 def available_qp_solvers() -> tuple[str, ...]:
     """Names of the QP solvers: the active-set and direct OSQP solvers, then installed cvxpy solvers.
 
-    Cached: what is installed does not change while the process runs, and cvxpy's check costs milliseconds."""
+    Cached: what is installed does not change while the process runs, and cvxpy's check costs milliseconds (its
+    import half a second: the two native solvers are known without it, :func:`is_native`)."""
+    import cvxpy as cp
+
     installed = set(cp.installed_solvers())
     return (ACTIVE_SET, OSQP_DIRECT) + tuple(s for s in _QP_CAPABLE if s in installed and s != "OSQP")
 
@@ -283,7 +291,7 @@ class SnapQP:
         R = seg.size
         self.G, self._rownorm = _inequality_matrix(S, n, taus, rows)
         self.n_rows = R
-        self.problem: cp.Problem | None = None
+        self.problem = None       # the cvxpy problem, built on first use
         self._osqp: osqp.OSQP | None = None
         self._osqp_options: dict = {}
         self._active: BandedActiveSet | None = None
@@ -293,7 +301,9 @@ class SnapQP:
         self.build_time_s = time.perf_counter() - t0
         self._canonicalised: set[str] = set()
 
-    def _cvxpy_problem(self) -> cp.Problem:
+    def _cvxpy_problem(self):
+        import cvxpy as cp
+
         if self.problem is None:
             self.x = cp.Variable(3 * self.S * self.n)
             self.b_par = cp.Parameter(self.b.size)
@@ -391,9 +401,14 @@ class SnapQP:
             self.last_info = {"solver": OSQP_DIRECT, "status": st, "solve_s": time.perf_counter() - t0,
                               "iterations": self._osqp_iter}
             return st, x
+        import cvxpy as cp
+
         problem = self._cvxpy_problem()
         self.h_par.value = h
-        problem.solve(solver=solver, **options)
+        try:
+            problem.solve(solver=solver, **options)
+        except cp.error.SolverError as e:
+            raise SolverError(f"cvxpy {solver}: {e}") from e
         x = self.x.value
         self.last_info = {"solver": f"cvxpy {solver}", "status": problem.status, "solve_s": time.perf_counter() - t0}
         if x is None or not np.all(np.isfinite(x)):

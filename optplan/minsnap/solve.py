@@ -22,6 +22,7 @@ from optplan.minsnap.qp import (
     available_qp_solvers,
     classify_status,
     fallback_solvers,
+    is_native,
 )
 from optplan.minsnap.waypoints import (
     allocate_times,
@@ -130,7 +131,7 @@ class MinsnapResult:
 
 def _check_settings(s: MinsnapSettings) -> None:
     check_structure(s.degree, s.continuity, s.boundary_order)
-    if s.qp_solver not in available_qp_solvers():
+    if not is_native(s.qp_solver) and s.qp_solver not in available_qp_solvers():
         raise InputError("MinsnapSettings", "qp_solver", s.qp_solver,
                          f"not an installed QP solver (available: {', '.join(available_qp_solvers())})")
     for key, lo in (("samples_per_segment", 1), ("polygon_sides", 4), ("corridor_planes", 0), ("max_iterations", 1)):
@@ -204,7 +205,11 @@ def _solve_qp(qp: SnapQP, T: np.ndarray, solver: str,
     """
     tried: list[tuple[str, str]] = []
     st, x, outcome = "", None, QPOutcome.STOPPED
-    for name in (solver, *fallback_solvers(solver)):
+    def candidates():               # the fallbacks only when needed (listing them imports cvxpy)
+        yield solver
+        yield from fallback_solvers(solver)
+
+    for name in candidates():
         try:
             st, x = qp.solve(T, name, options if name == solver else {}, fallback=False)
         except BACKEND_ERRORS as e:

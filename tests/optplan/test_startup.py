@@ -95,3 +95,14 @@ def test_star_import_gives_every_public_name():
     import optplan.setpoints
 
     assert set(optplan.setpoints.__all__) <= set(names)
+
+
+def test_a_default_plan_imports_no_cvxpy():
+    """The default QP solver (active set) needs no cvxpy: half a second of imports spared on every plan."""
+    import subprocess
+    import sys
+
+    code = ("import sys, apf; from optplan import plan; r = plan(apf.load_scene('scenes/paper-2d.yaml')); "
+            "assert r.success; print('cvxpy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False", out.stderr[-500:]

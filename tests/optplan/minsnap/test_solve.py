@@ -311,12 +311,21 @@ def test_backend_failures_are_a_status_not_an_exception(monkeypatch):
     assert "singular" in res.extras["reasons"][-1]
 
     def broken(*_a, **_k):
-        raise cp.error.SolverError("Solver 'CLARABEL' failed.")
+        raise SolverError("cvxpy CLARABEL: Solver 'CLARABEL' failed.")
 
     monkeypatch.setattr(SnapQP, "solve", broken)
     res = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL"))
     assert res.status is MinsnapStatus.QP_FAILED
     assert "every solver stopped short" in res.extras["reasons"][-1] and "ACTIVE-SET" in res.extras["reasons"][-1]
+    monkeypatch.undo()
+
+    def cvxpy_fails(*_a, **_k):        # cvxpy's own error, inside SnapQP: a SolverError, then the next solver
+        raise cp.error.SolverError("Solver 'CLARABEL' failed.")
+
+    monkeypatch.setattr(cp.Problem, "solve", cvxpy_fails)
+    res = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL"))
+    assert res.success and "ACTIVE-SET" in res.extras["solvers_used"]
+    assert "CLARABEL" in " ".join(res.extras["reasons"])
     monkeypatch.undo()
 
     def bad_projection(*_a, **_k):
