@@ -591,8 +591,10 @@ class TriangleSurface:
         if self._rim is None:
             e = np.sort(np.concatenate([self._faces[:, [0, 1]], self._faces[:, [1, 2]], self._faces[:, [2, 0]]]),
                         axis=1)
-            uniq, count = np.unique(e, axis=0, return_counts=True)
-            ends = self._vertices[uniq[count == 1]]                     # (E, 2, 3)
+            n = np.int64(len(self._vertices))
+            keys, count = np.unique(e[:, 0].astype(np.int64) * n + e[:, 1], return_counts=True)  # 1-D: fast
+            once = keys[count == 1]
+            ends = self._vertices[np.column_stack([once // n, once % n])]   # (E, 2, 3)
             mid = 0.5 * (ends[:, 0, :2] + ends[:, 1, :2])
             half = 0.5 * np.linalg.norm(ends[:, 1, :2] - ends[:, 0, :2], axis=1)
             object.__setattr__(self, "_rim", (ends, _Index(mid, half * (1 + 1e-9) + 1e-12)))
