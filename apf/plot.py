@@ -156,7 +156,7 @@ def _heat_map(ax, scene: Scene, sz: SafeZone, axes: tuple[int, int], fixed: tupl
     U = sz.field.values(P).reshape(X.shape)
     im = ax.pcolormesh(X, Y, U, shading="auto", cmap="viridis", zorder=0)
     cax = make_axes_locatable(ax).append_axes("right", size="4%", pad=0.08)
-    plt.colorbar(im, cax=cax, label="U (field of the boxes grown by the clearance)")
+    plt.colorbar(im, cax=cax, label="U (field of the obstacles grown by the clearance)")
     if U.min() < sz.u_safe < U.max():
         ax.contour(X, Y, U, levels=[sz.u_safe], colors="w", linewidths=1.2, linestyles="--", zorder=2)
     from matplotlib.patheffects import withStroke

@@ -1,4 +1,4 @@
-"""The scene model: axis-aligned box obstacles, workspace bounds, start, goal and clearance.
+"""The scene model: obstacles (``apf/obstacles/``), workspace bounds, start, goal, clearance and the ground.
 
 A scene is loaded once, validated at the door (:class:`~apf.errors.SceneError` names file, key and value) and
 is immutable afterwards. Coordinates are metres in ENU (x east, y north, z up). 2-D scenes live in the x-y plane
@@ -250,7 +250,7 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
     Parameters
     ----------
     path : str or Path
-        A YAML or JSON scene file (``../shared/design.md`` format), or a RotorPy world file
+        A YAML or JSON scene file (the format in ``README.md``, "Scenes"), or a RotorPy world file
         (``{"bounds": {"extents": [...]}, "blocks": [...]}``). It is read by :func:`load_document`: a regular
         UTF-8 file of at most :data:`MAX_FILE_BYTES`, without YAML aliases.
     start, goal : sequence of float, optional
