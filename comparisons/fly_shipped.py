@@ -62,11 +62,15 @@ def measure(paths) -> list[dict]:
     return rows
 
 
+NOT_FLOWN = ("hills-3arcsec",)
+"""Shipped scenes left out of the flight table (their simulation alone takes minutes)."""
+
+
 def main() -> int:
     from tests.common import SHIPPED_SCENES
 
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
-    rows = measure(SHIPPED_SCENES)
+    rows = measure([p for p in SHIPPED_SCENES if p.stem not in NOT_FLOWN])
     notes = (f"Vehicle: each scene's profile (px4-default unless the scene names one), RotorPy's hummingbird "
              f"parameters scaled to its mass and thrust range; SE3Control at {SETTINGS.sim_rate_hz:g} Hz. "
              f"Stated tracking bound {SETTINGS.tracking_bound_m} m: clearance is judged at the scene's clearance "
@@ -75,7 +79,8 @@ def main() -> int:
              f"Planned and flown by plan(scene, fly=True), as `optplan plan SCENE --fly`: the setpoints' own yaw "
              f"(along the direction of travel; yaw_* columns: its largest rate and acceleration) is flown. "
              f"aero_* columns: the same trajectory flown with RotorPy's drag on (not compensated by SE3Control, "
-             f"which has no integrator).")
+             f"which has no integrator). Not flown: {', '.join(NOT_FLOWN)} (its 515 s trajectory takes RotorPy about "
+             f"5 minutes to simulate, twice; sea-cliff flies the terrain type).")
     print(write_table("flight", rows, "Shipped scenes flown in RotorPy", notes,
                       packages=("numpy", "scipy", "rotorpy", "cvxpy", "osqp")))
     return 0
