@@ -20,6 +20,7 @@ and the protocol.
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -106,9 +107,9 @@ class ObstacleSet:
     def __bool__(self) -> bool:
         return bool(self.obstacles)
 
-    @property
+    @functools.cached_property
     def ground(self) -> ObstacleSet:
-        """The obstacles that are the ground (terrain)."""
+        """The obstacles that are the ground (terrain), as a set of their own (built once)."""
         return ObstacleSet([o for o in self.obstacles if type(o).ground], self.dimension)
 
     # -- exact distances ------------------------------------------------------------------------------------------
