@@ -76,7 +76,8 @@ class MinsnapSettings:
     waypoint_tolerance_m: float = 0.25
     """Ramer-Douglas-Peucker tolerance, m (chords must also keep the clearance, by exact geometry)."""
     bounds_margin_m: float = 0.05
-    """The QP keeps the sampled positions this far inside the workspace bounds, m (room between samples)."""
+    """The QP keeps the sampled positions this far inside the flight bounds (or as far as the nearest waypoint
+    allows), m: room between samples."""
     corridor_planes: int = 6
     """Nearest boxes per segment that get a corridor half-space."""
     corridor_reach_m: float = 3.0
@@ -321,8 +322,11 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
             if settings.constrained:
                 corridor = corridor_halfspaces(wps[:-1], wps[1:], scene, settings.corridor_planes,
                                                settings.corridor_reach_m)
-                qp = SnapQP(w3, T, corridor, scene.flight_bounds_min + settings.bounds_margin_m,
-                            scene.bounds_max - settings.bounds_margin_m, d, vehicle,
+                # the margin inside the bounds, but never past a waypoint (a path kept just above the floor)
+                m = settings.bounds_margin_m
+                low = np.minimum(scene.flight_bounds_min + m, wps.min(axis=0))
+                high = np.maximum(scene.bounds_max - m, wps.max(axis=0))
+                qp = SnapQP(w3, T, corridor, low, high, d, vehicle,
                             degree=settings.degree, continuity=settings.continuity,
                             boundary_order=settings.boundary_order, samples=settings.samples_per_segment,
                             polygon_sides=settings.polygon_sides, limit_jerk=settings.limit_jerk)
