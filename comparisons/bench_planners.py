@@ -11,17 +11,13 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
-import platform
 import statistics
 import sys
 import time
 from pathlib import Path
 
-import casadi as ca
-import numpy as np
-
 import apf
+from comparisons._report import machine_header
 from optplan.planners import PLANNERS, MIPSettings, SZSettings, plan_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -102,9 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         w.writeheader()
         w.writerows(rows)
     header = [f"# Planners on the shipped scenes ({args.repeats} repeats, median solve time)", "",
-              f"Python {platform.python_version()}, CasADi {ca.__version__}, numpy {np.__version__}, "
-              f"{platform.machine()} {platform.processor() or ''}, {os.cpu_count()} CPUs. "
-              "Success is judged by exact geometry (every segment >= clearance, no tolerance).", ""]
+              machine_header(("casadi", "numpy", "scipy")), "",
+              "Success is judged by exact geometry (apf.judge_path: bounds and ground, then every segment >= the "
+              "clearance within 1e-6 m).", ""]
     notes = ["", "`sz-paper`: `SZSettings(follow_boundary=False)`; `mip-paper`: `MIPSettings(normal_moves=False, "
              "line_search_steps=1, shortcut=False)` (the paper's fixed step, no shortcut). `points_length_m`: MIP's "
              "moved points before the final exact-geometry shortcut."]

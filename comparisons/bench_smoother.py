@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import platform
 import statistics
 import time
 from pathlib import Path
 
-import casadi as ca
-
 import apf
+from comparisons._report import machine_header
 from optplan.planners import plan_path
 from optplan.smoother import Smoother, SmootherSettings, available_solvers
 
@@ -76,9 +74,8 @@ def write(rows: list[dict], repeat: int) -> str:
         for r in rows:
             w.writerow({k: r.get(k, "") for k in FIELDS})
     header = (f"# Smoother benchmark: paper-3d-blocked (all solvers) and rotorpy-grid-forest (IPOPT), initial path "
-              f"from the auto planner\n\n"
-              f"CasADi {ca.__version__}, Python {platform.python_version()}, "
-              f"{platform.processor() or platform.machine()}, median of {repeat} solves; clearance required 0.4 m "
+              f"from the auto planner\n\n{machine_header(('casadi', 'numpy'))}\n\n"
+              f"Median of {repeat} solves; clearance required 0.4 m "
               f"(paper-3d-blocked), 0.3 m (grid forest). build_s: a fresh build; rebuild_s: the same program again, "
               f"from the cache.\n\n")
     table = "| " + " | ".join(FIELDS) + " |\n|" + "---|" * len(FIELDS) + "\n"
