@@ -42,7 +42,7 @@ def test_figures_are_large_enough_to_read(suite, tmp_path):
 def test_scaling_figure_only_from_enough_sizes(tmp_path):
     paper = write_report(RESULTS / "paper" / "results.csv", tmp_path / "paper", figures=False).read_text()
     assert "![scaling]" not in paper                           # 2 obstacle counts, 3 segment counts, one N
-    assert f"minimum-snap segments: not drawn, the successful cells have 3 distinct values (4, 6, 7); a trend needs " \
+    assert f"minimum-snap segments: not drawn, the successful cells have 3 distinct values (3, 4, 7); a trend needs " \
            f"at least {MIN_SIZES}." in paper
     scaling = write_report(RESULTS / "scaling" / "results.csv", tmp_path / "scaling", figures=False).read_text()
     assert "![scaling](figures/scaling.png)" in scaling and "not a controlled sweep" in scaling
