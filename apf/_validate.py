@@ -13,12 +13,13 @@ from apf.errors import SceneError
 MAX_STRING_CHARS = 10_000
 """Longest string accepted in a file, characters."""
 
-def check_name(name: Any, source: str) -> None:
+def check_name(name: Any, source: str, key: str = "name", max_chars: int = MAX_STRING_CHARS) -> None:
+    """A name (of a scene or an obstacle): a non-empty string of at most ``max_chars`` printable characters."""
     if not isinstance(name, str) or not name.strip():
-        raise SceneError(source, "name", name, "expected a non-empty string")
-    if len(name) > MAX_STRING_CHARS or any(ord(c) < 32 or ord(c) == 127 for c in name):
-        raise SceneError(source, "name", name, f"expected at most {MAX_STRING_CHARS} printable characters "
-                                               "(no NUL or other control character)")
+        raise SceneError(source, key, name, "expected a non-empty string")
+    if len(name) > max_chars or any(ord(c) < 32 or ord(c) == 127 for c in name):
+        raise SceneError(source, key, name, f"expected at most {max_chars} printable characters "
+                                            "(no NUL or other control character)")
 
 
 def number(value: Any, source: str, key: str) -> float:

@@ -44,15 +44,6 @@ def _plane_corners(scene: Scene, axis: str, value: float) -> list[tuple[float, f
     return out
 
 
-def _box_faces(lo: np.ndarray, hi: np.ndarray) -> list[list[tuple[float, float, float]]]:
-    x = [lo[0], hi[0]]
-    y = [lo[1], hi[1]]
-    z = [lo[2], hi[2]]
-    c = [(x[i], y[j], z[k]) for i in (0, 1) for j in (0, 1) for k in (0, 1)]
-    idx = [(0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5)]
-    return [[c[i] for i in face] for face in idx]
-
-
 def side_plane(start: np.ndarray, goal: np.ndarray) -> str:
     """The side view that shows a start-to-goal move best: ``"xz"`` when it runs more east than north, else ``"yz"``."""
     d = np.abs(np.asarray(goal, dtype=float) - np.asarray(start, dtype=float))

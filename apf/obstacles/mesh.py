@@ -74,7 +74,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from apf._validate import number, positive
+from apf._validate import check_name, number, positive
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
@@ -324,9 +324,8 @@ class Mesh(SurfaceDistances, Obstacle):
         beta = positive(raw.get("beta", ctx.beta), source, f"{key}.beta")
         gamma = positive(raw.get("gamma", ctx.gamma), source, f"{key}.gamma")
         name = raw.get("name")
-        if name is not None and (not isinstance(name, str) or not name.strip() or len(name) > 10_000
-                                 or any(ord(c) < 32 or ord(c) == 127 for c in name)):
-            raise SceneError(source, f"{key}.name", name, "expected a non-empty string of printable characters")
+        if name is not None:
+            check_name(name, source, f"{key}.name")
         return cls(value, _read(path, source, fkey, value), beta, gamma, name)
 
     def to_dict(self) -> dict[str, Any]:

@@ -67,7 +67,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from apf._validate import positive
+from apf._validate import check_name, positive
 from apf.errors import ArgumentError, SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
@@ -279,9 +279,8 @@ class Terrain(SurfaceDistances, Obstacle):
         beta = positive(raw.get("beta", ctx.beta), source, f"{key}.beta")
         gamma = positive(raw.get("gamma", ctx.gamma), source, f"{key}.gamma")
         name = raw.get("name")
-        if name is not None and (not isinstance(name, str) or not name.strip() or len(name) > 200
-                                 or any(ord(ch) < 32 or ord(ch) == 127 for ch in name)):
-            raise SceneError(source, f"{key}.name", name, "expected a short printable name")
+        if name is not None:
+            check_name(name, source, f"{key}.name", max_chars=200)
         if ctx.dimension != 3:
             raise SceneError(source, "dimension", ctx.dimension,
                              f"{key} is terrain, which needs a 3-D scene (dimension: 3)")
