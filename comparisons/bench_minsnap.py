@@ -68,7 +68,7 @@ def bench_qp(rows: list[dict], S: int = 100) -> None:
     vehicle = load_vehicle("px4-default")
     w = _walk(S + 1, seed=7)
     allocations = {"stage allocation (trapezoid, 0.6 v / 0.5 a)": allocate_times(w, vehicle, 0.6, 0.5, 0.1),
-                   "tight allocation (0.7 x stop-and-go)": _safe_durations(w, vehicle, 7, 3) * 0.7}
+                   "tight allocation (0.7 x stop-and-go)": _safe_durations(w, vehicle, MinsnapSettings(), 3) * 0.7}
     for label, T in allocations.items():
         qp = SnapQP(w, T, _box_corridor(w), np.zeros(3), np.full(3, 40.0), 3, vehicle, degree=7, continuity=4,
                     boundary_order=3, samples=6, polygon_sides=8, limit_jerk=False)

@@ -30,7 +30,7 @@ from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_ro
 from optplan.vehicle import VehicleProfile
 
 __all__ = ["available_qp_solvers", "SnapQP", "ACTIVE_SET", "OSQP_DIRECT", "OSQP_DEFAULTS", "BACKEND_ERRORS",
-           "QPOutcome", "classify_status", "fallback_solvers"]
+           "QPOutcome", "classify_status", "fallback_solvers", "jerk_split"]
 
 log = logging.getLogger(__name__)
 
@@ -99,6 +99,19 @@ def available_qp_solvers() -> tuple[str, ...]:
 
     installed = set(cp.installed_solvers())
     return (ACTIVE_SET, OSQP_DIRECT) + tuple(s for s in _QP_CAPABLE if s in installed and s != "OSQP")
+
+
+JERK_XY_SHARE = 0.9
+"""Share of the jerk limit given to the horizontal jerk polygon of a 3-D scene (the vertical part gets the rest of
+the ball: ``sqrt(1 - 0.9^2) = 0.44`` of it); a 2-D scene's polygon gets the whole limit."""
+
+
+def jerk_split(max_jerk: float, dimension: int) -> tuple[float, float]:
+    """Horizontal and vertical jerk bounds ``(J_xy, J_z)`` of the QP with ``J_xy^2 + J_z^2 = max_jerk^2``: a
+    horizontal polygon inside the disc of radius ``J_xy`` and ``|j_z| <= J_z`` keep ``|j| <= max_jerk``."""
+    if dimension == 2:
+        return float(max_jerk), 0.0
+    return JERK_XY_SHARE * max_jerk, math.sqrt(1.0 - JERK_XY_SHARE ** 2) * max_jerk
 
 
 def _polygon(m: int) -> np.ndarray:
@@ -170,8 +183,10 @@ def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray,
         if dimension == 3:
             fam += [(order, eye[2], up, 0.0), (order, -eye[2], down, 0.0)]
     if limit_jerk:
-        jl = vehicle.max_jerk / math.sqrt(3)
-        fam += [(3, sgn * eye[a], jl, 0.0) for a in range(dimension) for sgn in (1.0, -1.0)]
+        j_xy, j_z = jerk_split(vehicle.max_jerk, dimension)
+        fam += [(3, np.array([h[0], h[1], 0.0]), j_xy * shrink, 0.0) for h in poly]
+        if dimension == 3:
+            fam += [(3, sgn * eye[2], j_z, 0.0) for sgn in (1.0, -1.0)]
     F, k = len(fam), S * ns
     f_order = np.array([f[0] for f in fam], dtype=int)
     f_w = np.array([f[1] for f in fam], dtype=float).reshape(F, 3)
@@ -263,7 +278,8 @@ class SnapQP:
                     h_j . v_xy(tau_s) <= v_xy,max cos(pi/m)   m-gon inner approximation of |v_xy| <= v_xy,max
                     -v_down <= v_z(tau_s) <= v_up
                     same for acceleration (a_xy m-gon, -a_down <= a_z <= a_up)
-                    |j_k(tau_s)| <= j_max / sqrt(3)     box inner approximation of |j| <= j_max
+                    h_j . j_xy(tau_s) <= J_xy cos(pi/m),  |j_z(tau_s)| <= J_z   inside |j| <= j_max
+                                                        (:func:`jerk_split`: J_xy^2 + J_z^2 = j_max^2)
 
     at the samples ``tau_s`` of every segment, with ``p^(r) = B_r(tau) c / T_i^r``; each limit row is multiplied
     by ``T_i^r`` so only right-hand sides depend on the durations.

@@ -12,6 +12,7 @@ import numpy as np
 
 import apf
 from optplan.errors import InputError
+from optplan.minsnap.allocation import Limits, profile_durations, retime
 from optplan.minsnap.basis import check_structure, project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
 from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
 from optplan.minsnap.qp import (
@@ -23,12 +24,15 @@ from optplan.minsnap.qp import (
     classify_status,
     fallback_solvers,
     is_native,
+    jerk_split,
 )
 from optplan.minsnap.waypoints import (
     allocate_times,
     corridor_halfspaces,
+    densify,
     direction_limits,
     select_waypoints,
+    split_long_chords,
     time_lower_bound_scale,
 )
 from optplan.trajectory import Trajectory
@@ -82,10 +86,22 @@ class MinsnapSettings:
     """Nearest boxes per segment that get a corridor half-space."""
     corridor_reach_m: float = 3.0
     """Boxes farther than clearance + this from a segment get no half-space, m."""
+    allocation: str = "retimed"
+    """Time allocation: ``"retimed"`` (a speed profile along the path, then local retiming to the limits:
+    :mod:`optplan.minsnap.allocation`) or ``"trapezoid"`` (a rest-to-rest trapezoid per segment at
+    ``speed_fraction`` and ``accel_fraction``, the earlier allocation, slower by about 1.8x)."""
+    limit_usage: float = 0.95
+    """Fraction of every limit that the retimed allocation aims each segment's peaks at (dimensionless, 0..1]:
+    the trade-off between flight time (1) and margin (smaller)."""
+    retime_iterations: int = 10
+    """Iterations of the local retiming (equality-only solves)."""
+    max_chord_m: float | None = None
+    """Chords between waypoints longer than this get path points as extra waypoints, m; None: the vehicle's
+    distance to reach full horizontal speed, ``v_xy^2 / (2 a_xy)``, at least 4 m."""
     speed_fraction: float = 0.6
-    """Fraction of the direction's speed limit used by the time allocation (dimensionless, 0..1]."""
+    """Fraction of the direction's speed limit used by the trapezoid allocation (dimensionless, 0..1]."""
     accel_fraction: float = 0.5
-    """Fraction of the direction's acceleration limit used by the time allocation (dimensionless, 0..1]."""
+    """Fraction of the direction's acceleration limit used by the trapezoid allocation (dimensionless, 0..1]."""
     min_segment_s: float = 0.1
     """Shortest segment duration, s."""
     infeasible_time_scale: float = 1.5
@@ -135,7 +151,14 @@ def _check_settings(s: MinsnapSettings) -> None:
     if not is_native(s.qp_solver) and s.qp_solver not in available_qp_solvers():
         raise InputError("MinsnapSettings", "qp_solver", s.qp_solver,
                          f"not an installed QP solver (available: {', '.join(available_qp_solvers())})")
-    for key, lo in (("samples_per_segment", 1), ("polygon_sides", 4), ("corridor_planes", 0), ("max_iterations", 1)):
+    if s.allocation not in ALLOCATIONS:
+        raise InputError("MinsnapSettings", "allocation", s.allocation, f"expected one of {', '.join(ALLOCATIONS)}")
+    if not (isinstance(s.limit_usage, int | float) and 0 < s.limit_usage <= 1):
+        raise InputError("MinsnapSettings", "limit_usage", s.limit_usage, "expected a number in (0, 1]")
+    if s.max_chord_m is not None and not (isinstance(s.max_chord_m, int | float) and s.max_chord_m > 0):
+        raise InputError("MinsnapSettings", "max_chord_m", s.max_chord_m, "expected a length > 0 m, or None")
+    for key, lo in (("samples_per_segment", 1), ("polygon_sides", 4), ("corridor_planes", 0), ("max_iterations", 1),
+                    ("retime_iterations", 0)):
         v = getattr(s, key)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
             raise InputError("MinsnapSettings", key, v, f"expected an integer >= {lo}")
@@ -152,14 +175,43 @@ def _check_settings(s: MinsnapSettings) -> None:
         raise InputError("MinsnapSettings", "time_margin", s.time_margin, "expected >= 1")
 
 
-def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, degree: int, boundary_order: int) -> np.ndarray:
+ALLOCATIONS = ("retimed", "trapezoid")
+"""Names of the time allocations of :class:`MinsnapSettings`."""
+
+
+def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settings: MinsnapSettings,
+              dimension: int) -> np.ndarray:
+    """Durations of the segments between the waypoints ``path3[idx]`` (``settings.allocation``), s."""
+    w3 = path3[idx]
+    if settings.allocation == "trapezoid":
+        return allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
+    T0 = profile_durations(path3, np.asarray(idx), vehicle, settings.limit_usage, settings.min_segment_s)
+    limits = Limits.of(vehicle, settings.polygon_sides, dimension, settings.limit_usage)
+    T, totals = retime(w3, T0, limits, degree=settings.degree, continuity=settings.continuity,
+                       boundary_order=settings.boundary_order, iterations=settings.retime_iterations,
+                       min_duration=settings.min_segment_s)
+    log.debug("retimed allocation: %s s", " -> ".join(f"{t:.2f}" for t in totals))
+    return T
+
+
+def _max_chord(vehicle: VehicleProfile, settings: MinsnapSettings) -> float:
+    if settings.max_chord_m is not None:
+        return float(settings.max_chord_m)
+    return max(vehicle.max_speed_xy ** 2 / (2 * vehicle.max_accel_xy), 4.0)
+
+
+def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, settings: MinsnapSettings,
+                    dimension: int) -> np.ndarray:
     """Durations at which stopping at every waypoint on straight chords keeps the speed, accel and jerk limits."""
-    sv, sa, sj = rest_to_rest_peaks(degree, boundary_order)
+    sv, sa, sj = rest_to_rest_peaks(settings.degree, settings.boundary_order)
     diff = np.diff(w3, axis=0)
     L = np.linalg.norm(diff, axis=1)
     u = diff / np.maximum(L, 1e-12)[:, None]
     v, a = direction_limits(u, vehicle)
-    jl = vehicle.max_jerk / math.sqrt(3)  # the QP's per-axis jerk box
+    j_xy, j_z = jerk_split(vehicle.max_jerk, dimension)   # the QP's jerk polygon and vertical bound
+    j_xy *= math.cos(math.pi / settings.polygon_sides)
+    with np.errstate(divide="ignore"):
+        jl = np.minimum(j_xy / np.linalg.norm(u[:, :2], axis=1), np.where(u[:, 2] != 0, j_z / np.abs(u[:, 2]), np.inf))
     return np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl), np.full(L.size, 1e-3)]) * 1.01
 
 
@@ -235,6 +287,30 @@ def _time_scale_for(report: FeasibilityReport) -> float:
     return k
 
 
+def _tightened(traj: Trajectory, report: FeasibilityReport, scene: apf.Scene, vehicle: VehicleProfile,
+               settings: MinsnapSettings) -> tuple[Trajectory, FeasibilityReport, float]:
+    """A feasible trajectory compressed in time until its peaks reach ``settings.limit_usage`` of the limits.
+
+    The QP keeps its limits at samples and inside polygons, so a feasible solution has slack against the true
+    limits; the exact time scaling ``t -> k t`` with ``k = max(r_v, sqrt(r_a), cbrt(r_j)) / usage`` (``r`` the
+    dense check's peak ratios) removes it without changing the geometry. Thrust, tilt and body rates do not scale
+    exactly, so the result is checked again and kept only when it passes (else a milder ``sqrt(k)``, else the
+    input). Returns the trajectory, its report and the factor applied (1 when none).
+    """
+    r, u = report.ratios, settings.limit_usage
+    k = max(max(r["speed_xy"], r["speed_up"], r["speed_down"]) / u,
+            math.sqrt(max(r["accel_xy"], r["accel_up"], r["accel_down"]) / u), math.cbrt(r["jerk"] / u))
+    k *= settings.time_margin
+    for factor in (k, math.sqrt(k)):
+        if factor >= 0.99:
+            break
+        candidate = traj.time_scaled(factor)
+        checked = check_feasibility(candidate, scene, vehicle, settings.check_dt_s)
+        if checked.feasible:
+            return candidate, checked, factor
+    return traj, report, 1.0
+
+
 def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | None = None,
                  settings: MinsnapSettings | None = None) -> MinsnapResult:
     """A dynamically feasible minimum-snap trajectory along ``path`` that keeps the scene's clearance.
@@ -293,7 +369,11 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     if not verdict.ok:
         return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
                              0.0, None, {"reasons": [f"the input path {verdict.problem}: {verdict.detail}"]})
+    if settings.allocation == "retimed":    # path points to take as extra waypoints along long chords
+        path = densify(path, _max_chord(vehicle, settings) / 2)
     idx = list(select_waypoints(path, scene, settings.waypoint_tolerance_m))
+    if settings.allocation == "retimed":
+        idx = list(split_long_chords(path, np.asarray(idx), _max_chord(vehicle, settings), scene))
     wps = path[idx]
     build_s = time.perf_counter() - t_build
     solve_s = 0.0
@@ -311,8 +391,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
         if need_build:
             t0 = time.perf_counter()
             w3 = scene.lift(wps)
-            T = allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction,
-                               settings.min_segment_s) * time_scale
+            T = _allocate(scene.lift(path), idx, vehicle, settings, d) * time_scale
             k_lb = time_lower_bound_scale(w3, T, vehicle)
             if k_lb > 1:   # the limits rule this allocation out: scale before any solver sees it
                 k_lb *= settings.time_margin
@@ -359,7 +438,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                     k = settings.infeasible_time_scale
                     stop_and_go = False
                     if it >= settings.max_iterations - 2:   # the last tries: at least the stop-and-go durations
-                        safe = _safe_durations(scene.lift(wps), vehicle, settings.degree, settings.boundary_order)
+                        safe = _safe_durations(scene.lift(wps), vehicle, settings, d)
                         if np.any(T * k < safe):
                             k, stop_and_go = float(np.max(safe / T)), True
                     reasons.append(f"QP {st}: time x{k:.2f}" + (" (stop-and-go allocation)" if stop_and_go else ""))
@@ -393,6 +472,10 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
             time_scale *= k
             it += 1
         if report.feasible:
+            traj, report, k = _tightened(traj, report, scene, vehicle, settings)
+            if k < 1:
+                reasons.append(f"slack to {settings.limit_usage:g} of the limits: time x{k:.3f}")
+                time_scale *= k
             status = MinsnapStatus.OK
             reasons.append("feasible")
             break

@@ -13,7 +13,7 @@ from optplan._polyline import simplify_polyline
 from optplan.vehicle import VehicleProfile
 
 __all__ = ["simplify_polyline", "select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits",
-           "time_lower_bound_scale"]
+           "time_lower_bound_scale", "densify", "split_long_chords"]
 
 
 def select_waypoints(path: np.ndarray, scene: apf.Scene, tolerance: float) -> np.ndarray:
@@ -28,6 +28,39 @@ def select_waypoints(path: np.ndarray, scene: apf.Scene, tolerance: float) -> np
     if not scene.obstacles:
         return simplify_polyline(path, tolerance)
     return simplify_polyline(path, tolerance, lambda i, j: apf.judge_path(scene, path[[i, j]]).ok)
+
+
+def densify(path: np.ndarray, max_step_m: float) -> np.ndarray:
+    """The path with points inserted on its own segments so that none is longer than ``max_step_m``."""
+    path = np.asarray(path, dtype=float)
+    L = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    k = np.maximum(np.ceil(L / max_step_m).astype(int), 1)
+    if np.all(k == 1):
+        return path
+    pieces = [path[:1]] + [path[i] + (path[i + 1] - path[i]) * (np.arange(1, k[i] + 1) / k[i])[:, None]
+                           for i in range(len(L))]
+    return np.concatenate(pieces)
+
+
+def split_long_chords(path: np.ndarray, idx: np.ndarray, max_chord_m: float, scene: apf.Scene) -> np.ndarray:
+    """Waypoint indices with path points added inside every chord longer than ``max_chord_m``.
+
+    A chord of length ``L`` gets the path points nearest to ``ceil(L / max_chord_m) - 1`` equally spaced arc
+    lengths between its waypoints, when every new chord passes the judge (:func:`apf.judge_path`); otherwise it
+    stays whole. So the trajectory can accelerate, cruise and brake along a long chord instead of following one
+    polynomial over it.
+    """
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+    out = [int(idx[0])]
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
+        k = int(np.ceil(np.linalg.norm(path[b] - path[a]) / max_chord_m))
+        if k > 1 and b - a >= 2:
+            targets = s[a] + (s[b] - s[a]) * np.arange(1, k) / k
+            mids = sorted({int(np.clip(np.searchsorted(s, t), a + 1, b - 1)) for t in targets})
+            if apf.judge_path(scene, path[[a, *mids, b]]).ok:
+                out += mids
+        out.append(int(b))
+    return np.asarray(out)
 
 
 def corridor_halfspaces(a: np.ndarray, b: np.ndarray, scene: apf.Scene, max_planes: int,

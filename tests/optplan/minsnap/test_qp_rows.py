@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from optplan.minsnap.qp import SnapQP
+from optplan.minsnap.qp import SnapQP, jerk_split
 from optplan.trajectory import Trajectory
 from optplan.vehicle import load_vehicle
 
@@ -43,9 +43,12 @@ def _expected_rows(tr, corridor, bmin, bmax, d, vehicle, samples, sides, jerk):
             fam(x[:, :, 2], up)
             fam(-x[:, :, 2], down)
     if jerk:
-        for ax in range(d):
-            for sgn in (1.0, -1.0):
-                fam(sgn * j[:, :, ax], vehicle.max_jerk / math.sqrt(3))
+        j_xy, j_z = jerk_split(vehicle.max_jerk, d)
+        for c, s in zip(np.cos(ang), np.sin(ang), strict=True):
+            fam(c * j[:, :, 0] + s * j[:, :, 1], j_xy * shrink)
+        if d == 3:
+            fam(j[:, :, 2], j_z)
+            fam(-j[:, :, 2], j_z)
     return np.concatenate(vals), np.concatenate(lims)
 
 

@@ -122,7 +122,7 @@ def test_infeasible_allocation_is_scaled_before_the_qp():
     scene = apf.load_scene("scenes/paper-3d.yaml")
     path = scene_path(scene.name)
     vehicle = load_vehicle("intel-aero")
-    res = minimum_snap(scene, path, vehicle, MinsnapSettings(speed_fraction=10.0, accel_fraction=50.0))
+    res = minimum_snap(scene, path, vehicle, MinsnapSettings(allocation="trapezoid", speed_fraction=10.0, accel_fraction=50.0))
     reasons = res.extras["reasons"]
     assert res.success, reasons
     assert "lower bound on time" in reasons[0]
@@ -154,7 +154,7 @@ def test_time_lower_bound_is_necessary():
 def test_time_scaling_restores_feasibility_from_a_too_fast_allocation():
     scene = apf.load_scene("scenes/paper-2d.yaml")
     path = scene_path(scene.name)
-    fast = MinsnapSettings(constrained=False, speed_fraction=4.0, accel_fraction=8.0, qp_solver="CLARABEL")
+    fast = MinsnapSettings(allocation="trapezoid", constrained=False, speed_fraction=4.0, accel_fraction=8.0, qp_solver="CLARABEL")
     res = minimum_snap(scene, path, load_vehicle("intel-aero"), fast)
     reasons = res.extras["reasons"]
     assert any("time x" in r for r in reasons), reasons
@@ -202,13 +202,14 @@ def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
     from optplan import plan
     from optplan.pipeline import PlanStatus
 
-    r = plan(apf.load_scene("scenes/trap-3d.yaml"), smooth=False)
+    r = plan(apf.load_scene("scenes/trap-3d.yaml"), smooth=False,
+             minsnap_settings=MinsnapSettings(allocation="trapezoid"))
     assert r.status is PlanStatus.OK, (r.status, r.reason)
     assert r.minsnap.extras["reasons"][0].startswith("leaves the workspace bounds")
     assert "segment 2" in r.minsnap.extras["reasons"][0]
 
     scene = apf.load_scene("scenes/trap-3d.yaml")
-    first = minimum_snap(scene, TRAP_3D_PATH, settings=MinsnapSettings(max_iterations=1))
+    first = minimum_snap(scene, TRAP_3D_PATH, settings=MinsnapSettings(max_iterations=1, allocation="trapezoid"))
     rep = first.feasibility
     assert first.status is MinsnapStatus.OUT_OF_BOUNDS and first.status.value.startswith("infeasible:")
     assert rep.min_clearance_m >= scene.clearance and not rep.inside_bounds
@@ -223,7 +224,7 @@ def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
     assert len(first.waypoints) == len(select_waypoints(TRAP_3D_PATH, scene, 0.25))
     assert "no iteration left" in first.extras["reasons"][-1]
 
-    res = minimum_snap(scene, TRAP_3D_PATH)
+    res = minimum_snap(scene, TRAP_3D_PATH, settings=MinsnapSettings(allocation="trapezoid"))
     assert res.success, res.extras["reasons"]
     assert "segment 2" in res.extras["reasons"][0]
     independent_check(scene, res.trajectory, load_vehicle(scene.vehicle))
@@ -248,8 +249,9 @@ def test_a_solver_limit_falls_back_instead_of_slowing_down(solver, options):
     for name in ("paper-3d-blocked", "rotorpy-grid-forest"):
         scene = apf.load_scene(f"scenes/{name}.yaml")
         path = scene_path(name)
-        limited = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver=solver, solver_options=options))
-        ref = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL"))
+        limited = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver=solver, solver_options=options,
+                                                                     allocation="trapezoid"))
+        ref = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL", allocation="trapezoid"))
         assert limited.success and ref.success
         assert any("fell back to CLARABEL" in r for r in limited.extras["reasons"])
         assert "CLARABEL" in limited.extras["solvers_used"]
@@ -258,19 +260,21 @@ def test_a_solver_limit_falls_back_instead_of_slowing_down(solver, options):
 
 
 def test_stop_and_go_durations_are_computed_only_when_used(monkeypatch):
-    """grid-forest's first QP is infeasible early in the loop: a plain x1.5, no stop-and-go computation."""
+    """grid-forest's first QP at a full-acceleration trapezoid is infeasible early in the loop: a plain x1.5, no
+    stop-and-go computation."""
     import optplan.minsnap.solve as solve_mod
 
     calls = []
     real = solve_mod._safe_durations
     monkeypatch.setattr(solve_mod, "_safe_durations", lambda *a: calls.append(1) or real(*a))
     scene = apf.load_scene("scenes/rotorpy-grid-forest.yaml")
-    res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(qp_solver="CLARABEL"))
+    res = minimum_snap(scene, scene_path(scene.name),
+                       settings=MinsnapSettings(qp_solver="CLARABEL", allocation="trapezoid", accel_fraction=1.0))
     assert res.success and "QP infeasible: time x1.50" in res.extras["reasons"]
     assert calls == []
     # near the end of the loop it is used
-    res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(qp_solver="CLARABEL",
-                                                                                max_iterations=3))
+    res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(
+        qp_solver="CLARABEL", allocation="trapezoid", accel_fraction=1.0, max_iterations=3))
     assert calls and res.extras["qp_statuses"][0] == "infeasible"
 
 
@@ -279,7 +283,7 @@ def test_a_waypoint_insertion_keeps_the_slow_down_found_before():
     the durations for the new waypoints carry the same factor instead of starting again from the allocation."""
     scene = apf.load_scene("scenes/trap-3d.yaml")
     vehicle = load_vehicle("intel-aero")
-    s = MinsnapSettings(speed_fraction=10.0, accel_fraction=50.0)
+    s = MinsnapSettings(allocation="trapezoid", speed_fraction=10.0, accel_fraction=50.0)
     res = minimum_snap(scene, TRAP_3D_PATH, vehicle, s)
     reasons = res.extras["reasons"]
     assert res.success, reasons
