@@ -15,7 +15,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -44,7 +44,7 @@ from optplan.vehicle import VehicleProfile, load_vehicle
 if TYPE_CHECKING:
     from optplan.fly import FlightResult, FlightSettings
 
-__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "plan", "write_outputs"]
+__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "MinsnapAttempt", "plan", "write_outputs"]
 
 log = logging.getLogger(__name__)
 
@@ -121,6 +121,21 @@ class PlanSettings:
 
 
 @dataclass(frozen=True)
+class MinsnapAttempt:
+    """One call of minimum snap in :func:`plan`'s sequence of attempts (the first success ends it)."""
+
+    what: str
+    """Which path and settings, e.g. ``"smoothed path"`` or ``"the search planner's path"``."""
+    status: str
+    """The stage's status (``"ok"`` or a sentence)."""
+    reasons: tuple[str, ...]
+    """The stage's reasons (every fix, fallback or failure)."""
+
+    def summary(self) -> dict[str, Any]:
+        return {"what": self.what, "status": self.status, "reasons": list(self.reasons)}
+
+
+@dataclass(frozen=True)
 class PlanResult:
     """Everything one plan produced, stage by stage.
 
@@ -144,6 +159,9 @@ class PlanResult:
         The simulated flight, when asked for and the plan got that far.
     settings : PlanSettings
         The settings the plan was made with.
+    minsnap_attempts : tuple of MinsnapAttempt
+        Every minimum-snap call in order (:func:`plan` tries other paths and settings when the first fails);
+        :attr:`minsnap` is the last one's result.
     """
 
     scene: Scene
@@ -157,6 +175,7 @@ class PlanResult:
     timings_s: dict[str, float]
     flight: FlightResult | None = None
     settings: PlanSettings = field(default_factory=PlanSettings)
+    minsnap_attempts: tuple[MinsnapAttempt, ...] = ()
 
     @property
     def success(self) -> bool:
@@ -193,6 +212,7 @@ class PlanResult:
                                  "iterations": m.iterations, "feasible": False}
             if f is not None:
                 out["trajectory"].update(f.summary())
+            out["trajectory"]["attempts"] = [a.summary() for a in self.minsnap_attempts]
         if self.flight is not None:
             out["flight"] = self.flight.summary()
         if self.setpoints is not None:
@@ -258,13 +278,14 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
     smoothed: SmootherResult | None = None
     snapped: MinsnapResult | None = None
     setpoints: Setpoints | None = None
+    attempts: list[MinsnapAttempt] = []
 
     def finish(status: PlanStatus, reason: str, flight: FlightResult | None = None) -> PlanResult:
         total = time.perf_counter() - t_total
         timings["other"] = max(0.0, total - sum(timings.values()))   # checks between stages: the sum is the total
         timings["total"] = total
         return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings, flight,
-                          settings)
+                          settings, tuple(attempts))
 
     if not planned.success:
         return finish(PlanStatus.NO_PATH, planned.status.value)
@@ -288,12 +309,17 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
 
     log.info("minimum snap through %d points", len(path))
     t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
-    snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
-    watch.check()
+    for what, candidate_path, minsnap_settings in _minsnap_candidates(scene, planned, smoothed, path, settings):
+        snapped = minimum_snap(scene, candidate_path, vehicle, minsnap_settings)
+        watch.check()
+        attempts.append(MinsnapAttempt(what, snapped.status.value, tuple(snapped.extras.get("reasons", []))))
+        if _flyable(snapped):
+            break
+        log.warning("minimum snap on the %s: %s; trying the next way", what, snapped.status.value)
     timings["minsnap"] = time.perf_counter() - t0
-    if not snapped.success or snapped.trajectory is None or not snapped.feasibility or not snapped.feasibility.feasible:
-        reasons = [r for r in snapped.extras.get("reasons", []) if r != "feasible"][-3:]   # the last few: why
-        return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value + (f" ({'; '.join(reasons)})" if reasons else ""))
+    if not _flyable(snapped):
+        return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value + " (every attempt failed: "
+                      + "; ".join(f"{a.what}: {_why(a)}" for a in attempts) + ")")
     t0 = time.perf_counter()
     candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
     try:
@@ -316,6 +342,41 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
             return finish(PlanStatus.FLIGHT_FAILED, flight.reason, flight)
         return finish(PlanStatus.OK, "ok", flight)
     return finish(PlanStatus.OK, "ok")
+
+
+def _flyable(snapped: MinsnapResult) -> bool:
+    return bool(snapped.success and snapped.trajectory is not None and snapped.feasibility is not None
+                and snapped.feasibility.feasible)
+
+
+def _why(attempt: MinsnapAttempt) -> str:
+    """The attempt's status with its last few reasons."""
+    reasons = [r for r in attempt.reasons if r != "feasible"][-2:]
+    return attempt.status + (f" ({'; '.join(reasons)})" if reasons else "")
+
+
+def _minsnap_candidates(scene: Scene, planned: PlannerResult, smoothed: SmootherResult | None, path: np.ndarray,
+                        settings: PlanSettings):
+    """What :func:`plan` hands minimum snap, in order, until one gives a flyable trajectory.
+
+    What a person would try when the QP fails on a path that keeps the clearance: the path itself; the same path
+    with more waypoints (a tenth of the waypoint tolerance); the planner's unsmoothed path; another planner's path
+    (the search, complete and certified by exact geometry); the first path with the stop-and-go trapezoid
+    allocation. Yields ``(what, path, MinsnapSettings)``; the later ones are built only when reached.
+    """
+    base = settings.minsnap_settings or MinsnapSettings()
+    first = "smoothed path" if smoothed is not None and smoothed.success else "planner's path"
+    yield first, path, base
+    yield (f"{first}, more waypoints", path,
+           replace(base, waypoint_tolerance_m=base.waypoint_tolerance_m / 10))
+    if first == "smoothed path":
+        yield "planner's path", planned.path, base
+    if planned.method != "search":
+        other = plan_path(scene, "search")
+        if other.success:
+            yield "search planner's path", other.path, base
+    if base.allocation != "trapezoid":
+        yield f"{first}, stop-and-go allocation", path, replace(base, allocation="trapezoid")
 
 
 def _jsonable(x: Any) -> Any:

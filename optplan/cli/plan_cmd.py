@@ -27,6 +27,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-minsnap", action="store_true", help="skip minimum snap (then no setpoints are written)")
     p.add_argument("--qp-solver", default=None, metavar="NAME",
                    help="QP solver of minimum snap, any case (default ACTIVE-SET; `optplan solvers` lists them)")
+    p.add_argument("--limit-usage", type=float, default=None, metavar="F",
+                   help="fraction of the vehicle's limits the trajectory may use, 0 < F <= 1: flight time against "
+                        "margin (default 0.95)")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
                    "(default: the scene's, else px4-default)")
@@ -64,7 +67,11 @@ def _plan(args: argparse.Namespace) -> int:
         smoother = replace(smoother, solver=args.smoother_solver)
     if args.points is not None:
         smoother = replace(smoother, points=args.points)
-    minsnap = MinsnapSettings() if not args.qp_solver else replace(MinsnapSettings(), qp_solver=args.qp_solver)
+    minsnap = MinsnapSettings()
+    if args.qp_solver:
+        minsnap = replace(minsnap, qp_solver=args.qp_solver)
+    if args.limit_usage is not None:
+        minsnap = replace(minsnap, limit_usage=args.limit_usage)
     yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None,
                       fixed_yaw_rad=math.radians(args.fixed_yaw or 0.0))
     settings = PlanSettings(planner=args.planner, smooth=not args.no_smooth, minsnap=not args.no_minsnap,
@@ -129,6 +136,8 @@ def _check_options(args: argparse.Namespace) -> None:
     if args.smoother_solver and args.smoother_solver not in available_solvers():
         raise InputError("command line", "--smoother-solver", args.smoother_solver,
                          f"not available here: choose one of {', '.join(available_solvers())}")
+    if args.limit_usage is not None and not 0 < args.limit_usage <= 1:
+        raise InputError("command line", "--limit-usage", args.limit_usage, "expected a fraction in (0, 1]")
     if args.qp_solver:
         qp = available_qp_solvers()
         args.qp_solver = canonical_name(args.qp_solver, qp)

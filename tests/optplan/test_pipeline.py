@@ -13,6 +13,7 @@ from optplan.errors import InputError
 from optplan.minsnap import check_feasibility
 from optplan.pipeline import PlanStatus, write_outputs
 from optplan.trajectory import Trajectory
+from optplan.vehicle import load_vehicle
 from tests.common import SCENES
 
 SETPOINT_COLUMNS = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "jx", "jy", "jz", "yaw", "yaw_rate"]
@@ -181,3 +182,53 @@ def test_plan_without_obstacles(tmp_path, capsys):
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["success"] and summary["smoothed"]["status"] == "ok"
     assert "no obstacles" in capsys.readouterr().err
+
+
+def test_a_failed_minimum_snap_tries_the_other_ways_and_says_so(tmp_path, capsys):
+    """trap-3d's unsmoothed path with one feasibility iteration and the trapezoid allocation: minimum snap leaves
+    the bounds, so plan() tries again with more waypoints; every attempt goes into the reason, summary.json and
+    the console, and nothing that could be flown is written."""
+    from optplan.minsnap import MinsnapSettings
+
+    r = plan(load_scene("scenes/trap-3d.yaml"), smooth=False,
+             minsnap_settings=MinsnapSettings(allocation="trapezoid", max_iterations=1))
+    assert r.status is PlanStatus.NO_TRAJECTORY and r.setpoints is None
+    whats = [a.what for a in r.minsnap_attempts]
+    assert whats[:2] == ["planner's path", "planner's path, more waypoints"]
+    assert all(a.status != "ok" for a in r.minsnap_attempts)
+    assert all(w in r.reason for w in whats) and "leaves the workspace bounds" in r.reason
+    summary = r.summary()
+    assert [a["what"] for a in summary["trajectory"]["attempts"]] == whats
+    files = write_outputs(r, tmp_path / "out", plot=False)
+    assert {f.name for f in files} == {"summary.json", "path.csv"}
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["trajectory"]["attempts"][0]["reasons"]
+
+
+def test_rotorpy_grid_forest_low_start_gives_a_feasible_trajectory_above_the_ground():
+    """Issue 12's case: on RotorPy's grid_forest.json from 0.6 m up, minimum snap once put waypoints on the floor
+    and every QP solver failed. Now: one feasible trajectory, every waypoint at least the ground clearance up."""
+    scene = load_scene(SCENES / "rotorpy" / "grid_forest.json", start=[1.11, 0.30, 0.60], goal=[3.39, 6.20, 0.60],
+                       clearance=0.3)
+    for vehicle in ("px4-default", "intel-aero"):
+        r = plan(scene, vehicle=vehicle)
+        assert r.status is PlanStatus.OK, (vehicle, r.reason)
+        assert r.minsnap.feasibility.feasible and r.minsnap_attempts[0].status == "ok"
+        assert r.minsnap.waypoints[:, 2].min() >= scene.flight_bounds_min[2] - 1e-9
+        assert r.minsnap.feasibility.min_clearance_m >= scene.clearance
+
+
+def test_cli_limit_usage_trades_time_for_margin(tmp_path, capsys):
+    """`optplan plan --limit-usage F`: a smaller fraction flies longer and keeps every peak under F of its limit;
+    a value outside (0, 1] exits 2 naming the option."""
+    durations = {}
+    for f in ("0.6", "1"):
+        out = tmp_path / f
+        assert main(["plan", "scenes/paper-3d.yaml", "--out", str(out), "--limit-usage", f, "--no-plot"]) == 0
+        durations[f] = json.loads((out / "summary.json").read_text())["trajectory"]["duration_s"]
+    assert durations["0.6"] > 1.1 * durations["1"]
+    traj = Trajectory.load(tmp_path / "0.6" / "trajectory.json")
+    rep = check_feasibility(traj, load_scene("scenes/paper-3d.yaml"), load_vehicle("px4-default"))
+    assert rep.feasible and max(rep.ratios[k] for k in ("speed_xy", "accel_xy", "jerk")) <= 0.6 * 1.02
+    capsys.readouterr()
+    assert main(["plan", "scenes/paper-3d.yaml", "--out", str(tmp_path / "bad"), "--limit-usage", "1.5"]) == 2
+    assert "--limit-usage" in capsys.readouterr().err
