@@ -19,19 +19,54 @@ smooth ramp from the vehicle's position to the first setpoint instead, after the
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 from optplan.cli.export_cmd import add_trajectory_arguments, checked_setpoints
 from optplan.errors import InputError
+from optplan.setpoints.stream_settings import StreamSettings  # plain dataclasses: no pymavlink
 
-__all__ = ["register", "DEFAULT_CONNECT"]
+__all__ = ["register", "DEFAULT_CONNECT", "SETTING_OPTIONS"]
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14540"
 """Listen where PX4 SITL's offboard MAVLink instance sends (it listens on 14580 and sends to 14540)."""
 
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(StreamSettings)}
+"""The one place of the stream's defaults: :class:`~optplan.setpoints.stream_settings.StreamSettings`."""
+
+SETTING_OPTIONS = {
+    # option: (StreamSettings field, metavar, help); the default and the type are the field's
+    "--arm": ("arm", None, "arm the vehicle once PX4 has accepted OFFBOARD (never after a refused or unanswered "
+              "OFFBOARD request)"),
+    "--wait-heartbeat": ("wait_heartbeat_s", "S", "seconds to wait for the autopilot's HEARTBEAT before "
+                         "streaming; error when none comes (default %(default)g; 0: do not wait)"),
+    "--preroll": ("preroll_s", "S", "seconds of setpoints before the OFFBOARD request (> 1, default %(default)g)"),
+    "--ack-timeout": ("ack_timeout_s", "S", "seconds to wait for each command's COMMAND_ACK, holding the first "
+                      "setpoint; none: hold --hold seconds, then stop with an error (default %(default)g)"),
+    "--start-delay": ("start_delay_s", "S", "seconds the first setpoint is still held after the last accepted "
+                      "command (OFFBOARD, or arm) before the trajectory starts (default %(default)g)"),
+    "--hold": ("hold_s", "S", "seconds the last setpoint is held (default %(default)g)"),
+    "--max-start-distance": ("max_start_distance_m", "M", "farthest the vehicle may be from the first setpoint "
+                             "before OFFBOARD, m (default %(default)g)"),
+    "--position-timeout": ("position_timeout_s", "S", "seconds to wait for the vehicle's LOCAL_POSITION_NED (and "
+                           "EXTENDED_SYS_STATE); none: refused (default %(default)g)"),
+    "--takeoff": ("takeoff", None, "from the ground or away from the first setpoint: after the ACKs, climb to its "
+                  "altitude, then move to it on a smooth ramp before the trajectory (a disarmed vehicle needs "
+                  "--arm)"),
+    "--takeoff-speed": ("takeoff_speed_m_s", "M/S", "peak speed of the --takeoff ramp, m/s (default %(default)g)"),
+    "--target-system": ("target_system", "ID", "autopilot system id (default %(default)d)"),
+    "--target-component": ("target_component", "ID", "autopilot component id (default %(default)d)"),
+}
+"""The options that set a :class:`~optplan.setpoints.stream_settings.StreamSettings` field."""
+
+
+def _dest(option: str) -> str:
+    return option[2:].replace("-", "_")
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("stream", help="stream setpoints to PX4 (OFFBOARD) over MAVLink",
-                       description="Wait for the autopilot's HEARTBEAT, then send a heartbeat (1 Hz) and the "
+                       description="Wait for the autopilot's HEARTBEAT, then send a heartbeat "
+                       f"({_DEFAULTS['heartbeat_hz']:g} Hz) and the "
                        "first setpoint at the setpoint rate; after --preroll seconds ask for OFFBOARD "
                        "(MAV_CMD_DO_SET_MODE, custom main mode 6) and keep holding the first setpoint until its "
                        "COMMAND_ACK (up to --ack-timeout); only once OFFBOARD is accepted, and only with --arm, "
@@ -50,81 +85,62 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--connect", default=DEFAULT_CONNECT, metavar="URL",
                    help=f"pymavlink connection string (default {DEFAULT_CONNECT}: listen where PX4 SITL's offboard "
                    "instance sends; it listens on 14580, so udpout:127.0.0.1:14580 also reaches it)")
-    p.add_argument("--arm", action="store_true", help="arm the vehicle once PX4 has accepted OFFBOARD (never "
-                   "after a refused or unanswered OFFBOARD request)")
     p.add_argument("--dry-run", action="store_true", help="print the schedule and send nothing, wait for no "
                    "heartbeat: the commands and their COMMAND_ACK waits, the first and last setpoints and how many "
                    "messages go between them (times after a COMMAND_ACK wait come later by the wait)")
     p.add_argument("--all-messages", action="store_true", help="with --dry-run: print every message with its time, "
                    "each setpoint and heartbeat included (hundreds of lines)")
-    p.add_argument("--wait-heartbeat", type=float, default=10.0, metavar="S",
-                   help="seconds to wait for the autopilot's HEARTBEAT before streaming; error when none comes "
-                   "(default 10; 0: do not wait)")
-    p.add_argument("--preroll", type=float, default=1.5, metavar="S",
-                   help="seconds of setpoints before the OFFBOARD request (> 1, default 1.5)")
-    p.add_argument("--ack-timeout", type=float, default=3.0, metavar="S",
-                   help="seconds to wait for each command's COMMAND_ACK, holding the first setpoint; none: hold "
-                   "--hold seconds, then stop with an error (default 3)")
-    p.add_argument("--start-delay", type=float, default=1.0, metavar="S",
-                   help="seconds the first setpoint is still held after the last accepted command (OFFBOARD, or "
-                   "arm) before the trajectory starts (default 1)")
-    p.add_argument("--hold", type=float, default=3.0, metavar="S",
-                   help="seconds the last setpoint is held (default 3)")
-    p.add_argument("--max-start-distance", type=float, default=1.0, metavar="M",
-                   help="farthest the vehicle may be from the first setpoint before OFFBOARD, m (default 1)")
-    p.add_argument("--position-timeout", type=float, default=3.0, metavar="S",
-                   help="seconds to wait for the vehicle's LOCAL_POSITION_NED (and EXTENDED_SYS_STATE); none: "
-                   "refused (default 3)")
-    p.add_argument("--takeoff", action="store_true",
-                   help="from the ground or away from the first setpoint: after the ACKs, climb to its altitude, "
-                   "then move to it on a smooth ramp before the trajectory (a disarmed vehicle needs --arm)")
-    p.add_argument("--takeoff-speed", type=float, default=1.0, metavar="M/S",
-                   help="peak speed of the --takeoff ramp, m/s (default 1)")
-    p.add_argument("--target-system", type=int, default=1, metavar="ID", help="autopilot system id (default 1)")
-    p.add_argument("--target-component", type=int, default=1, metavar="ID", help="autopilot component id (default 1)")
+    for option, (field, metavar, text) in SETTING_OPTIONS.items():
+        default = _DEFAULTS[field]
+        if isinstance(default, bool):   # a switch: off by default
+            p.add_argument(option, dest=_dest(option), action="store_true", default=default, help=text)
+        else:
+            p.add_argument(option, dest=_dest(option), type=type(default), default=default, metavar=metavar,
+                           help=text)
     p.set_defaults(func=_stream)
 
 
-def _stream(args: argparse.Namespace) -> int:
-    from optplan.setpoints import StreamSettings, enu_to_ned, plan_stream, stream_setpoints  # these load pymavlink
+def _settings(args: argparse.Namespace) -> StreamSettings:
+    """The stream settings the options give (no heartbeat wait in a dry run)."""
+    given = {field: getattr(args, _dest(option)) for option, (field, _, _) in SETTING_OPTIONS.items()}
+    if args.dry_run:
+        given["wait_heartbeat_s"] = 0.0
+    return StreamSettings(**given)
 
-    if args.all_messages and not args.dry_run:
-        raise InputError("command line", "--all-messages", True, "only used with --dry-run")
-    setpoints, scene = checked_setpoints(args)     # every option checked first, as export's
-    settings = StreamSettings(preroll_s=args.preroll, start_delay_s=args.start_delay, hold_s=args.hold,
-                              arm=args.arm, wait_heartbeat_s=0.0 if args.dry_run else args.wait_heartbeat,
-                              ack_timeout_s=args.ack_timeout, target_system=args.target_system,
-                              target_component=args.target_component, max_start_distance_m=args.max_start_distance,
-                              position_timeout_s=args.position_timeout, takeoff=args.takeoff,
-                              takeoff_speed_m_s=args.takeoff_speed)
-    first = _xyz(enu_to_ned(setpoints.position[0]))
-    if args.takeoff:
-        expected = (f"on the ground{' and armed' if not args.arm else ''} or in the air, anywhere: it climbs to "
-                    f"the first setpoint (NED {first} m) at up to {args.takeoff_speed:g} m/s after the ACKs")
+
+def _print_expectations(settings: StreamSettings, first: str, scene_name: str) -> None:
+    """What the vehicle must be doing before the stream, given the settings; ``first``: the first setpoint, NED."""
+    if settings.takeoff:
+        expected = (f"on the ground{' and armed' if not settings.arm else ''} or in the air, anywhere: it climbs "
+                    f"to the first setpoint (NED {first} m) at up to {settings.takeoff_speed_m_s:g} m/s after the "
+                    "ACKs")
     else:
         expected = (f"airborne (MAV_LANDED_STATE_IN_AIR), hovering in position control within "
-                    f"{args.max_start_distance:g} m of the first setpoint (NED {first} m)")
-    print(f"setpoints checked against the scene {scene.name!r} (limits, jumps, bounds, clearance)")
+                    f"{settings.max_start_distance_m:g} m of the first setpoint (NED {first} m)")
+    print(f"setpoints checked against the scene {scene_name!r} (limits, jumps, bounds, clearance)")
     print(f"vehicle must be {expected}; its EKF origin is the scene's ENU origin")
-    if args.dry_run:
-        print(f"pre-flight (not in a dry run): would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to "
-              f"{args.position_timeout:g} s) and refuse without a position"
-              + ("" if args.takeoff else f", not airborne, or more than {args.max_start_distance:g} m from the "
-                 "first setpoint")
-              + ("; then plan the takeoff ramp from the vehicle's position (flown after the ACKs, not listed "
-                 "below)" if args.takeoff else ""))
-        events = plan_stream(setpoints, settings)
-        _print_schedule(events, every=args.all_messages)
-        n = sum(ev.message is not None for ev in events)
-        print(f"dry run: {n} messages over {events[-1].time_s:.2f} s plus the COMMAND_ACK waits to {args.connect} "
-              "(nothing sent). The trajectory starts only after the COMMAND_ACKs: times marked '+ waits' come later "
-              f"by the time PX4 takes to answer (each wait up to {settings.ack_timeout_s:g} s)")
-        return 0
-    wait = f"after the autopilot's heartbeat (waiting up to {args.wait_heartbeat:g} s)" if args.wait_heartbeat > 0 \
-        else "without waiting for the autopilot's heartbeat"
-    print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
-          f"{' (will arm once OFFBOARD is accepted)' if args.arm else ''}; Ctrl-C stops")
-    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight, scene=scene)
+
+
+def _dry_run(setpoints, settings: StreamSettings, args: argparse.Namespace) -> int:
+    from optplan.setpoints import plan_stream  # loads pymavlink
+
+    print(f"pre-flight (not in a dry run): would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to "
+          f"{settings.position_timeout_s:g} s) and refuse without a position"
+          + ("" if settings.takeoff else f", not airborne, or more than {settings.max_start_distance_m:g} m from "
+             "the first setpoint")
+          + ("; then plan the takeoff ramp from the vehicle's position (flown after the ACKs, not listed below)"
+             if settings.takeoff else ""))
+    events = plan_stream(setpoints, settings)
+    _print_schedule(events, every=args.all_messages)
+    n = sum(ev.message is not None for ev in events)
+    print(f"dry run: {n} messages over {events[-1].time_s:.2f} s plus the COMMAND_ACK waits to {args.connect} "
+          "(nothing sent). The trajectory starts only after the COMMAND_ACKs: times marked '+ waits' come later "
+          f"by the time PX4 takes to answer (each wait up to {settings.ack_timeout_s:g} s)")
+    return 0
+
+
+def _print_report(report) -> None:
+    """One line of what the stream did (:class:`optplan.setpoints.StreamReport`), and the open-loop warning."""
     autopilot = (f"autopilot {report.autopilot[0]}/{report.autopilot[1]} after {report.heartbeat_wait_s:.2f} s, "
                  if report.autopilot else "")
     acks = ", ".join(f"{c.command} {c.outcome}" + (f" after {c.ack_delay_s:.3f} s" if c.ack_s is not None else "")
@@ -139,6 +155,24 @@ def _stream(args: argparse.Namespace) -> int:
     if report.open_loop:
         print("warning: OPEN LOOP: no autopilot heard before the OFFBOARD request, so no COMMAND_ACK was awaited; "
               "the commands and the trajectory followed the fixed schedule")
+
+
+def _stream(args: argparse.Namespace) -> int:
+    from optplan.setpoints import enu_to_ned, stream_setpoints  # loads pymavlink
+
+    if args.all_messages and not args.dry_run:
+        raise InputError("command line", "--all-messages", True, "only used with --dry-run")
+    setpoints, scene = checked_setpoints(args)     # every option checked first, as export's
+    settings = _settings(args)
+    _print_expectations(settings, _xyz(enu_to_ned(setpoints.position[0])), scene.name)
+    if args.dry_run:
+        return _dry_run(setpoints, settings, args)
+    wait = (f"after the autopilot's heartbeat (waiting up to {settings.wait_heartbeat_s:g} s)"
+            if settings.wait_heartbeat_s > 0 else "without waiting for the autopilot's heartbeat")
+    print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
+          f"{' (will arm once OFFBOARD is accepted)' if settings.arm else ''}; Ctrl-C stops")
+    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight, scene=scene)
+    _print_report(report)
     return 130 if report.interrupted else 0
 
 

@@ -4,7 +4,12 @@
 >>> from optplan.setpoints import sample_setpoints, write_setpoints_csv
 
 The names are imported from their submodules on first use (PEP 562): pymavlink and pymap3d only when a MAVLink
-or mission name is.
+or mission name is (the stream's settings, :mod:`optplan.setpoints.stream_settings`, need neither).
+
+MAVLink modules: :mod:`~optplan.setpoints.tlog` (the messages and the ``.tlog`` writer),
+:mod:`~optplan.setpoints.stream_settings`, :mod:`~optplan.setpoints.preflight` (the vehicle check and the takeoff
+ramp), :mod:`~optplan.setpoints.link` (the offboard state machine) and :mod:`~optplan.setpoints.offboard` (the
+plan and the stream).
 """
 
 from __future__ import annotations
@@ -25,29 +30,21 @@ if TYPE_CHECKING:
     from optplan.setpoints.flyable import check_flyable
     from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
     from optplan.setpoints.limits import check_setpoints
-    from optplan.setpoints.mavlink import (
-        CommandRecord,
-        PreflightCheck,
-        PreflightError,
-        StreamEvent,
-        StreamReport,
-        StreamSettings,
-        plan_stream,
-        read_tlog,
-        stream_setpoints,
-        takeoff_ramp,
-        write_tlog,
-    )
+    from optplan.setpoints.link import CommandRecord, StreamReport
     from optplan.setpoints.mission import Home, write_qgc_plan, write_wpl
+    from optplan.setpoints.offboard import StreamEvent, plan_stream, stream_setpoints
+    from optplan.setpoints.preflight import PreflightCheck, PreflightError, takeoff_ramp
     from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
+    from optplan.setpoints.stream_settings import MavlinkIds, StreamSettings
+    from optplan.setpoints.tlog import read_tlog, write_tlog
     from optplan.setpoints.writers import CSV_COLUMNS, read_setpoints_csv, write_setpoints_csv, write_setpoints_json
 
 __all__ = [
     "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints", "check_flyable",
     "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
-    "write_tlog", "read_tlog", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord", "plan_stream",
-    "stream_setpoints", "PreflightCheck", "PreflightError", "takeoff_ramp",
+    "write_tlog", "read_tlog", "MavlinkIds", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord",
+    "plan_stream", "stream_setpoints", "PreflightCheck", "PreflightError", "takeoff_ramp",
     "Home", "write_qgc_plan", "write_wpl",
     "SetpointLimitError", "UnsafeSetpointsError", "StreamError", "CommandDeniedError", "CommandTimeoutError",
     "MissionClearanceError",
@@ -59,10 +56,13 @@ _SUBMODULES = {
     "flyable": ("check_flyable",),
     "frames": ("enu_to_ned", "ned_to_enu", "wrap_angle", "yaw_enu_to_ned", "yaw_ned_to_enu"),
     "limits": ("check_setpoints",),
-    "mavlink": ("CommandRecord", "PreflightCheck", "PreflightError", "StreamEvent", "StreamReport", "StreamSettings",
-                "plan_stream", "read_tlog", "stream_setpoints", "takeoff_ramp", "write_tlog"),
+    "link": ("CommandRecord", "StreamReport"),
     "mission": ("Home", "write_qgc_plan", "write_wpl"),
+    "offboard": ("StreamEvent", "plan_stream", "stream_setpoints"),
+    "preflight": ("PreflightCheck", "PreflightError", "takeoff_ramp"),
     "sampling": ("Setpoints", "YawSettings", "sample_setpoints"),
+    "stream_settings": ("MavlinkIds", "StreamSettings"),
+    "tlog": ("read_tlog", "write_tlog"),
     "writers": ("CSV_COLUMNS", "read_setpoints_csv", "write_setpoints_csv", "write_setpoints_json"),
 }
 __getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

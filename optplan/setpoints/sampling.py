@@ -260,7 +260,7 @@ def yaw_profile(t: np.ndarray, desired: np.ndarray, max_rate: float, max_accel: 
     return y, np.gradient(y, t)
 
 
-def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSettings(),  # noqa: B008
+def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSettings(),
                      vehicle: Any = None) -> Setpoints:
     """Sample a trajectory into setpoints.
 

@@ -254,7 +254,7 @@ def test_a_byte_stream_resynchronises_after_a_false_start():
     behind it gives up only its start byte once enough has arrived: the ACK and heartbeat behind it are read."""
     from pymavlink.dialects.v20 import common as m
 
-    from optplan.setpoints.mavlink import _Link
+    from optplan.setpoints.link import Link
 
     peer = m.MAVLink(None, srcSystem=1, srcComponent=1)
     ack = peer.command_ack_encode(m.MAV_CMD_DO_SET_MODE, m.MAV_RESULT_ACCEPTED).pack(peer)
@@ -269,11 +269,11 @@ def test_a_byte_stream_resynchronises_after_a_false_start():
         def write(self, buf):
             pass
 
-    link = _Link(ByteStream(), "stream", StreamSettings(), time.monotonic, time.sleep, RATE)
+    link = Link(ByteStream(), "stream", StreamSettings(), RATE)
     got = []
     link._handle = lambda msg: got.append(msg.get_type())
     link.poll()
-    assert got == ["COMMAND_ACK", "HEARTBEAT"] and link.rx == b"\xfd"   # the last start waits for its bytes
+    assert got == ["COMMAND_ACK", "HEARTBEAT"] and link.reader.rx == b"\xfd"   # the last start waits for its bytes
 
 
 def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
@@ -464,7 +464,7 @@ def test_open_loop_keeps_the_fixed_schedule_and_warns(short, caplog, pymavlink_d
         rx.start()
         conn = f"udpout:127.0.0.1:{port}"
     try:
-        with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+        with caplog.at_level("WARNING", logger="optplan.setpoints"):
             report = stream_setpoints(short, conn, settings)
         time.sleep(0.05)
     finally:
@@ -618,7 +618,7 @@ def test_preflight_distance_is_settable(short, pymavlink_defaults):
 
 def test_preflight_without_extended_sys_state_judges_the_position(short, caplog, pymavlink_defaults):
     """No EXTENDED_SYS_STATE: the position alone decides (within 1 m: stream), and a note says so."""
-    with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+    with caplog.at_level("WARNING", logger="optplan.setpoints"):
         report, received = _run_peer(short, StreamSettings(**FAST), position=(0.3, -0.4, -0.9), landed_state=None)
     assert not isinstance(report, Exception)
     check = report.preflight
@@ -648,7 +648,7 @@ def test_late_autopilot_is_checked_at_the_offboard_request(short, caplog, pymavl
     """wait_heartbeat_s = 0: the checks are skipped at first (a warning); the autopilot speaks during the preroll,
     so they are made at the OFFBOARD request from what was read: far, refused, no OFFBOARD."""
     settings = StreamSettings(wait_heartbeat_s=0, preroll_s=1.1, start_delay_s=0.1, hold_s=0.1)
-    with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+    with caplog.at_level("WARNING", logger="optplan.setpoints"):
         err, received = _run_peer(short, settings, position=(0.0, 3.0, -1.0))
     assert "pre-flight checks SKIPPED" in caplog.text
     assert isinstance(err, PreflightError) and "3.00 m from the first setpoint" in str(err)
@@ -658,7 +658,7 @@ def test_late_autopilot_is_checked_at_the_offboard_request(short, caplog, pymavl
 
 
 def test_open_loop_skips_the_checks(short, caplog):
-    with caplog.at_level("WARNING", logger="optplan.setpoints.mavlink"):
+    with caplog.at_level("WARNING", logger="optplan.setpoints"):
         report = stream_setpoints(short, InterruptAfter(10_000), StreamSettings(wait_heartbeat_s=0, preroll_s=1.1,
                                                                                 start_delay_s=0.0, hold_s=0.0))
     assert "pre-flight checks SKIPPED" in caplog.text and "cannot be read" in caplog.text

@@ -1,0 +1,554 @@
+"""The offboard link's state machine: sends the planned messages on their grids, reads what the autopilot sends
+back (its heartbeat, position, landed state, home, the COMMAND_ACKs) and holds the setpoint while an ACK is
+awaited. :func:`optplan.setpoints.offboard.stream_setpoints` drives it; :class:`StreamReport` is what it did.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from pymavlink.dialects.v20 import common as mavlink2
+
+from optplan.errors import InputError
+from optplan.setpoints.errors import StreamError
+from optplan.setpoints.stream_settings import StreamSettings
+from optplan.setpoints.tlog import PacketSink, encode_setpoint, enum_name, gcs_heartbeat, packer
+
+if TYPE_CHECKING:
+    from optplan.setpoints.offboard import StreamEvent
+    from optplan.setpoints.preflight import PreflightCheck
+
+__all__ = ["ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD", "COMMANDS", "CommandRecord", "StreamReport",
+           "VehicleState", "Clock", "FrameReader", "Commands", "Link"]
+
+log = logging.getLogger(__name__)
+
+ACK_ACCEPTED, ACK_DENIED, ACK_NONE, ACK_UNREAD = "accepted", "denied", "no-ack", "unread"
+"""Values of :attr:`StreamReport.acks`: COMMAND_ACK MAV_RESULT_ACCEPTED; any other final result (DENIED,
+TEMPORARILY_REJECTED, UNSUPPORTED, FAILED, CANCELLED); no final COMMAND_ACK (within ``ack_timeout_s`` when it was
+awaited, else before the stream ended); a write-only connection that cannot be read."""
+
+COMMANDS = {"set_mode": mavlink2.MAV_CMD_DO_SET_MODE, "arm": mavlink2.MAV_CMD_COMPONENT_ARM_DISARM}
+"""The stream's commands by kind: their ``MAV_CMD`` ids."""
+
+_V1_START, _V2_START = mavlink2.PROTOCOL_MARKER_V1, mavlink2.PROTOCOL_MARKER_V2
+
+
+@dataclass(frozen=True)
+class CommandRecord:
+    """When a command of the stream was sent and when its final COMMAND_ACK came."""
+
+    command: str
+    """``"set_mode"`` (OFFBOARD) or ``"arm"``."""
+    sent_s: float
+    """Time it was sent, s from the start of the stream (the first setpoint; monotonic clock)."""
+    ack_s: float | None
+    """Time its final COMMAND_ACK (not IN_PROGRESS) arrived, s from the start of the stream; ``None``: none came."""
+    outcome: str
+    """One of :data:`ACK_ACCEPTED`, :data:`ACK_DENIED`, :data:`ACK_NONE`, :data:`ACK_UNREAD`."""
+    result: int | None = None
+    """The ``MAV_RESULT`` of the final COMMAND_ACK."""
+
+    @property
+    def ack_delay_s(self) -> float | None:
+        """Time from sending to the final COMMAND_ACK, s."""
+        return None if self.ack_s is None else self.ack_s - self.sent_s
+
+
+@dataclass(frozen=True)
+class StreamReport:
+    """What :func:`~optplan.setpoints.offboard.stream_setpoints` did."""
+
+    messages_sent: int
+    """All messages sent."""
+    setpoints_sent: int
+    """SET_POSITION_TARGET_LOCAL_NED messages sent."""
+    heartbeats_sent: int
+    """HEARTBEAT messages sent (including those sent while waiting for the autopilot's)."""
+    commands_sent: tuple[str, ...]
+    """Commands sent in order (``"set_mode"``, ``"arm"``)."""
+    duration_s: float
+    """Time from the first to the last message, s (monotonic clock)."""
+    setpoint_rate_hz: float
+    """Measured setpoint rate: (setpoints - 1) / time from first to last setpoint, Hz."""
+    max_lateness_s: float
+    """Largest delay of a message behind its due time, s."""
+    interrupted: bool
+    """True when the stream was stopped by Ctrl-C (KeyboardInterrupt) before its end."""
+    acks: tuple[tuple[str, str], ...] = ()
+    """Per command sent, in order: ``(command, outcome)``, outcome one of ``"accepted"``, ``"denied"``,
+    ``"no-ack"``, ``"unread"`` (see :data:`ACK_ACCEPTED`)."""
+    heartbeat_wait_s: float = 0.0
+    """Time spent waiting for the autopilot's first HEARTBEAT, s."""
+    autopilot: tuple[int, int] | None = None
+    """``(system, component)`` of the autopilot whose HEARTBEAT was received; ``None`` if none was heard."""
+    autopilot_heartbeats: int = 0
+    """HEARTBEATs received from the autopilot (during the wait and the stream)."""
+    commands: tuple[CommandRecord, ...] = ()
+    """Per command sent, in order: when it was sent and when its COMMAND_ACK came."""
+    trajectory_start_s: float | None = None
+    """Time the trajectory's timeline started (its first sample was due), s from the start of the stream;
+    ``None``: it never started."""
+    open_loop: bool = False
+    """True when the commands were not awaited (a connection that cannot be read, or ``wait_heartbeat_s = 0``
+    and no autopilot heard before the OFFBOARD request): arm right after OFFBOARD, trajectory on the fixed
+    schedule of :func:`~optplan.setpoints.offboard.plan_stream`."""
+    max_setpoint_gap_s: float = 0.0
+    """Longest time between two consecutive setpoints sent, s (the period plus scheduling noise)."""
+    preflight: PreflightCheck | None = None
+    """What the pre-flight check read and decided; ``None`` when the stream stopped before it."""
+
+    def ack(self, command: str) -> str | None:
+        """Outcome of ``command`` (``"set_mode"`` or ``"arm"``), ``None`` if it was not sent."""
+        return dict(self.acks).get(command)
+
+    def command(self, command: str) -> CommandRecord | None:
+        """The record of ``command``, ``None`` if it was not sent."""
+        return next((c for c in self.commands if c.command == command), None)
+
+
+@dataclass
+class VehicleState:
+    """The autopilot's last word on itself (``None``: not heard yet); positions are PX4's local NED, m."""
+
+    position_ned: tuple[float, float, float] | None = None
+    """Its last LOCAL_POSITION_NED."""
+    landed_state: int | None = None
+    """Its last EXTENDED_SYS_STATE ``landed_state``."""
+    armed: bool | None = None
+    """Its last HEARTBEAT's MAV_MODE_FLAG_SAFETY_ARMED."""
+    home_ned: tuple[float, float, float] | None = None
+    """Its last HOME_POSITION (x, y, z)."""
+
+    @property
+    def complete(self) -> bool:
+        """Both the position and the landed state have come."""
+        return self.position_ned is not None and self.landed_state is not None
+
+
+@dataclass(frozen=True)
+class Clock:
+    """Monotonic time (s) and sleep, replaceable for tests."""
+
+    now: Callable[[], float] = time.monotonic
+    sleep: Callable[[float], None] = time.sleep
+
+
+class FrameReader:
+    """Cuts incoming bytes into MAVLink frames and decodes them with a private MAVLink 2 parser (it reads MAVLink 1
+    frames too), so pymavlink's process-wide defaults are left alone.
+
+    A candidate frame that fails to decode (bad CRC, unknown message, bad flags) gives up only its start byte and
+    the search for the next start resumes right after it, so a corrupted packet cannot swallow the frames behind
+    it. On a datagram link (``datagrams``) each read is framed on its own (PX4 never splits a frame across
+    datagrams), so a frame cut short in one datagram does not eat into the next; on a byte stream an incomplete
+    frame at the end is kept for the next read.
+    """
+
+    def __init__(self, datagrams: bool):
+        self.datagrams = datagrams
+        self.parser = mavlink2.MAVLink(None)
+        self.rx = bytearray()                        # bytes read and not framed yet (a frame cut across reads)
+
+    def feed(self, data: bytes) -> list[Any]:
+        """The messages decoded from ``data`` (after what was kept of the previous reads)."""
+        self.rx += data
+        out = self._frames()
+        if self.datagrams:
+            self.rx.clear()
+        return out
+
+    def _frames(self) -> list[Any]:
+        buf, out, i = self.rx, [], 0
+        while (i := self._next_start(i)) >= 0:
+            n = self._length(i)
+            if n is None or len(buf) - i < n:   # cut short
+                if not self.datagrams:
+                    del buf[:i]      # wait for the rest of the frame
+                    return out
+                i += 1               # a datagram cannot complete it: skip its start byte like a bad frame's
+                continue
+            msg = self._decode(i, n)
+            if msg is None:
+                i += 1  # not a frame after all: look for the next start right after this one
+                continue
+            out.append(msg)
+            i += n
+        del buf[:]
+        return out
+
+    def _next_start(self, i: int) -> int:
+        """Index of the next frame start at or after ``i``; -1: none."""
+        starts = [k for k in (self.rx.find(_V1_START, i), self.rx.find(_V2_START, i)) if k >= 0]
+        return min(starts) if starts else -1
+
+    def _length(self, i: int) -> int | None:
+        """Length of the frame starting at ``i`` from its header; ``None``: the header is cut short."""
+        buf = self.rx
+        if len(buf) - i < 3:
+            return None
+        v2 = buf[i] == _V2_START
+        signed = v2 and buf[i + 2] & mavlink2.MAVLINK_IFLAG_SIGNED
+        return ((mavlink2.HEADER_LEN_V2 if v2 else mavlink2.HEADER_LEN_V1) + buf[i + 1] + 2
+                + (mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0))
+
+    def _decode(self, i: int, n: int) -> Any:
+        """The message of the ``n`` bytes at ``i``; ``None``: bad flags, bad CRC or an unknown message."""
+        buf = self.rx
+        if buf[i] == _V2_START and buf[i + 2] & ~mavlink2.MAVLINK_IFLAG_SIGNED:
+            return None
+        try:
+            msg = self.parser.decode(bytearray(buf[i:i + n]))
+        except mavlink2.MAVError:
+            return None
+        return None if isinstance(msg, mavlink2.MAVLink_unknown) else msg
+
+
+class Commands:
+    """The stream's commands: when each was sent, which await their final COMMAND_ACK, and how they ended."""
+
+    def __init__(self, can_read: bool):
+        self.can_read = can_read
+        self.pending: dict[int, str] = {}          # command id -> kind, awaiting a final COMMAND_ACK
+        self.outcomes: dict[str, str] = {}         # kind -> outcome, in the order sent
+        self.records: dict[str, list] = {}         # kind -> [sent, ack, outcome, result] (monotonic times)
+        self.denied: tuple[str, int] | None = None  # (kind, MAV_RESULT) of the first refusal
+        self.timed_out: str | None = None           # the command whose COMMAND_ACK did not come in time
+
+    def sent(self, kind: str, now: float) -> None:
+        log.info("sent %s", kind)
+        self.outcomes[kind] = ACK_NONE if self.can_read else ACK_UNREAD
+        self.records[kind] = [now, None, self.outcomes[kind], None]
+        if self.can_read:
+            self.pending[COMMANDS[kind]] = kind
+
+    def answered(self, msg: Any, now: float) -> None:
+        """Record a final COMMAND_ACK (already known to answer a pending command of ours)."""
+        command = self.pending.pop(msg.command)
+        accepted = msg.result == mavlink2.MAV_RESULT_ACCEPTED
+        self.outcomes[command] = ACK_ACCEPTED if accepted else ACK_DENIED
+        self.records[command][1:] = [now, self.outcomes[command], int(msg.result)]
+        log.log(logging.INFO if accepted else logging.ERROR, "COMMAND_ACK for %s: %s", command,
+                enum_name("MAV_RESULT", msg.result))
+        if not accepted and self.denied is None:
+            self.denied = (command, int(msg.result))
+
+    def records_from(self, origin: float) -> tuple[CommandRecord, ...]:
+        """The records with their times from ``origin`` (monotonic)."""
+        return tuple(CommandRecord(kind, r[0] - origin, None if r[1] is None else r[1] - origin, r[2], r[3])
+                     for kind, r in self.records.items())
+
+
+class Link:
+    """Sends packed messages on a connection and reads what the autopilot sends back.
+
+    Incoming bytes (``connection.recv()``, non-blocking for pymavlink's UDP/TCP links) are framed by a
+    :class:`FrameReader` and handled by message type. Setpoints go out on one grid of the setpoint period
+    (``last_due + dt``), heartbeats on their own 1/``hz`` grid, whatever the phase: preroll, COMMAND_ACK waits,
+    trajectory or hold.
+    """
+
+    def __init__(self, conn: Any, name: str, settings: StreamSettings, rate_hz: float, clock: Clock = Clock()):
+        self.conn, self.name, self.settings = conn, name, settings
+        self.clock, self.sleep = clock.now, clock.sleep
+        self.dt = 1.0 / rate_hz
+        self.can_read = callable(getattr(conn, "recv", None))
+        self.sink = PacketSink()
+        self.packer = packer(self.sink, settings.ids)
+        self.reader = FrameReader(getattr(getattr(conn, "port", None), "type", None) == socket.SOCK_DGRAM)
+        self.commands = Commands(self.can_read)
+        self.vehicle = VehicleState()
+        self.sent: list[tuple[float, str]] = []
+        self.lateness = 0.0
+        self.last_setpoint: Any = None
+        self.last_due = 0.0                          # due time of the last setpoint sent (monotonic)
+        self.start: float | None = None              # monotonic time of the stream's start (time 0 of the plan)
+        self.next_beat: float | None = None
+        self.open_loop = False
+        self.trajectory_start: float | None = None  # monotonic
+        self.autopilot: tuple[int, int] | None = None
+        self.autopilot_heartbeats = 0
+        self.others: set[tuple[int, int]] = set()   # other autopilots heard (wrong target_system?)
+        self.last_beat: float | None = None          # when our last heartbeat went out before the stream (monotonic)
+        self.heartbeat_wait_s = 0.0                  # time waited for the autopilot's first HEARTBEAT
+        self.late_check: Callable[[], PreflightCheck] | None = None   # pre-flight check still due at OFFBOARD
+        self.preflight: PreflightCheck | None = None
+        self.refused: PreflightCheck | None = None   # the pre-flight check that stopped the stream
+        self._handlers = {"HEARTBEAT": self._on_heartbeat, "LOCAL_POSITION_NED": self._on_position,
+                          "EXTENDED_SYS_STATE": self._on_sys_state, "HOME_POSITION": self._on_home,
+                          "COMMAND_ACK": self._on_ack}
+        self._offset, self._resumed, self._decided = 0.0, None, False   # the plan's progress (see run)
+
+    # -- sending and reading
+
+    def send(self, kind: str, msg: Any, due: float | None = None) -> None:
+        self.packer.send(msg)
+        try:
+            self.conn.write(self.sink.chunks.pop())
+        except OSError as e:
+            raise StreamError(f"sending {kind} on {self.name} failed: {e}") from e
+        now = self.clock()
+        if due is not None:
+            self.lateness = max(self.lateness, now - due)
+        self.sent.append((now, kind))
+        if kind == "setpoint":
+            self.last_setpoint = msg
+        elif kind in COMMANDS:
+            self.commands.sent(kind, now)
+
+    def poll(self, limit: int = 256) -> None:
+        """Read and handle everything waiting on the connection (returns at once when nothing is)."""
+        if not self.can_read:
+            return
+        for _ in range(limit):
+            try:
+                data = self.conn.recv()
+            except OSError as e:
+                raise StreamError(f"reading from {self.name} failed: {e}") from e
+            if not data:
+                return
+            for msg in self.reader.feed(data):
+                self._handle(msg)
+
+    def _handle(self, msg: Any) -> None:
+        handler = self._handlers.get(msg.get_type())
+        if handler is not None:
+            handler(msg)
+
+    def _on_heartbeat(self, msg: Any) -> None:
+        source = (msg.get_srcSystem(), msg.get_srcComponent())
+        if msg.type == mavlink2.MAV_TYPE_GCS or msg.autopilot == mavlink2.MAV_AUTOPILOT_INVALID:
+            return   # a ground station, not an autopilot
+        if self.settings.target_system not in (0, source[0]):
+            self.others.add(source)
+            return
+        self.autopilot_heartbeats += 1
+        if self.autopilot is None:
+            self.autopilot = source
+            log.info("autopilot heartbeat: system %d component %d", *self.autopilot)
+        if source == self.autopilot:
+            self.vehicle.armed = bool(msg.base_mode & mavlink2.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def _from_autopilot(self, msg: Any) -> bool:
+        return self.autopilot is not None and msg.get_srcSystem() == self.autopilot[0]
+
+    def _on_position(self, msg: Any) -> None:
+        if self._from_autopilot(msg):
+            self.vehicle.position_ned = (float(msg.x), float(msg.y), float(msg.z))
+
+    def _on_sys_state(self, msg: Any) -> None:
+        if self._from_autopilot(msg):
+            self.vehicle.landed_state = int(msg.landed_state)
+
+    def _on_home(self, msg: Any) -> None:
+        if self._from_autopilot(msg):
+            self.vehicle.home_ned = (float(msg.x), float(msg.y), float(msg.z))
+
+    def _on_ack(self, msg: Any) -> None:
+        ours = (msg.command in self.commands.pending
+                and getattr(msg, "target_system", 0) in (0, self.settings.source_system)  # not another GCS's
+                and self.settings.target_system in (0, msg.get_srcSystem()))
+        if ours and msg.result != mavlink2.MAV_RESULT_IN_PROGRESS:   # IN_PROGRESS: not final, timeout not extended
+            self.commands.answered(msg, self.clock())
+
+    # -- before the stream
+
+    def wait_autopilot(self, timeout_s: float) -> float:
+        """Send GCS heartbeats and read until the autopilot's HEARTBEAT arrives; the time waited, s (also kept as
+        ``heartbeat_wait_s``)."""
+        if not self.can_read:
+            raise InputError("stream", "wait_heartbeat_s", timeout_s, "this connection cannot be read "
+                             "(no recv()); use a pymavlink connection or wait_heartbeat_s = 0")
+        start = self.clock()
+        deadline, next_beat, period = start + timeout_s, start, 1.0 / self.settings.heartbeat_hz
+        while True:
+            now = self.clock()
+            if now >= next_beat:  # a peer that answers senders (e.g. udpout) learns our address from this
+                self.send("heartbeat", gcs_heartbeat(self.packer))
+                self.last_beat = now
+                next_beat += period
+            self.poll()
+            if self.autopilot is not None:
+                self.heartbeat_wait_s = self.clock() - start
+                return self.heartbeat_wait_s
+            if now >= deadline:
+                raise StreamError(self._no_heartbeat(timeout_s))
+            self.sleep(max(0.0, min(0.01, deadline - now, next_beat - now)))
+
+    def _no_heartbeat(self, timeout_s: float) -> str:
+        other = (f"; heard autopilot(s) {sorted(self.others)} (system, component): check --target-system"
+                 if self.others else "")
+        return (f"no HEARTBEAT from the autopilot (system {self.settings.target_system}) on {self.name} within "
+                f"{timeout_s:g} s{other}. Is PX4 running, and is this its offboard link? PX4 SITL's offboard "
+                "MAVLink instance listens on UDP 14580 and sends to UDP 14540: listen with udpin:0.0.0.0:14540 "
+                "(the default) or send with udpout:127.0.0.1:14580")
+
+    def read_state(self, timeout_s: float) -> float:
+        """Read (heartbeats going on at their rate) until LOCAL_POSITION_NED and EXTENDED_SYS_STATE have both
+        arrived, at most ``timeout_s``; the time waited, s."""
+        start = self.clock()
+        period = 1.0 / self.settings.heartbeat_hz
+        while True:
+            self.poll()
+            now = self.clock()
+            if self.vehicle.complete or now >= start + timeout_s:
+                return now - start
+            if self.last_beat is None or now >= self.last_beat + period:
+                self.send("heartbeat", gcs_heartbeat(self.packer))
+                self.last_beat = now
+            self.sleep(max(0.0, min(0.01, start + timeout_s - now)))
+
+    # -- pacing
+
+    def _wait(self, due: float, stop: Callable[[], bool] | None = None) -> bool:
+        """Read and send due heartbeats until ``due`` (monotonic); True when ``stop()`` came true first."""
+        period = 1.0 / self.settings.heartbeat_hz
+        while True:
+            self.poll()
+            if stop is not None and stop():
+                return True
+            now = self.clock()
+            if self.next_beat is not None and now >= self.next_beat:
+                self.send("heartbeat", gcs_heartbeat(self.packer), self.next_beat)
+                self.next_beat += period
+                continue
+            if now >= due:
+                return False
+            beat = self.next_beat - now if self.next_beat is not None else 0.01
+            self.sleep(max(0.0, min(due - now, 0.01, beat)))
+
+    def _send_setpoint(self, msg: Any, due: float, lateness_from: float | None = None) -> None:
+        msg.time_boot_ms = int(round((due - self.start) * 1000.0)) & 0xFFFFFFFF
+        self.send("setpoint", msg, due if lateness_from is None else max(due, lateness_from))
+        self.last_due = due
+
+    def _held(self) -> Any:
+        last = self.last_setpoint
+        return encode_setpoint(self.packer, 0, self.settings.ids.target,
+                               ((last.x, last.y, last.z), np.zeros(3), np.zeros(3), last.yaw, 0.0))
+
+    def hold(self, until: float, stop: Callable[[], bool] | None = None) -> tuple[bool, int]:
+        """Hold the last setpoint at rest on the setpoint grid until ``until`` (monotonic) or ``stop()``.
+
+        Returns (stopped, setpoints sent).
+        """
+        n = 0
+        while (due := self.last_due + self.dt) <= until:
+            if self._wait(due, stop):
+                return True, n
+            self._send_setpoint(self._held(), due)
+            n += 1
+        return self._wait(until, stop), n
+
+    def await_ack(self, command: str) -> tuple[bool, int]:
+        """Hold the current setpoint until the final COMMAND_ACK of ``command``, at most ``ack_timeout_s`` after
+        it was sent (IN_PROGRESS does not extend that). Returns (answered, setpoints sent meanwhile)."""
+        deadline = self.commands.records[command][0] + self.settings.ack_timeout_s
+        return self.hold(deadline, stop=lambda: self.commands.outcomes[command] != ACK_NONE)
+
+    # -- the plan
+
+    def run(self, events: list[StreamEvent], t0: float) -> bool:
+        """Send the plan from now, holding the current setpoint at each ``"wait_ack"`` (unless open loop) and
+        shifting the rest of the plan by the wait; False when a refusal or a missing ACK stopped it.
+
+        ``t0`` is the plan time of the trajectory's first sample (for :attr:`StreamReport.trajectory_start_s`).
+        """
+        self.start = self.clock()
+        self.next_beat = self.start
+        self.last_due = self.start - self.dt
+        self._offset, self._resumed, self._decided = 0.0, None, False
+        for ev in events:
+            if not self._step(ev, t0):
+                return False
+        self.poll()
+        return self.commands.denied is None
+
+    def _step(self, ev: StreamEvent, t0: float) -> bool:
+        """One event of the plan; False: the stream stops here."""
+        if ev.kind == "heartbeat":
+            return True   # sent on their own grid by _wait, also during the ACK waits
+        if ev.kind == "set_mode" and not self._decided and not self._decide(ev):
+            return False
+        if ev.kind == "wait_ack":
+            return self.open_loop or self._wait_ack(ev)
+        return self._send_event(ev, t0)
+
+    def _due(self, ev: StreamEvent) -> float:
+        """When ``ev`` is due (monotonic): its plan time, later by the COMMAND_ACK waits so far."""
+        return self.start + self._offset + ev.time_s
+
+    def _decide(self, ev: StreamEvent) -> bool:
+        """Closed or open loop, decided when the OFFBOARD request is due (reading until then: has the autopilot
+        spoken?); the late pre-flight check if one is due. False: refused."""
+        self._wait(self._due(ev))
+        self._decided = True
+        self.open_loop = not (self.can_read and self.autopilot is not None)
+        if self.open_loop:
+            why = "cannot be read" if not self.can_read else "has not heard the autopilot (wait 0 s)"
+            log.warning("%s %s: OPEN LOOP, no COMMAND_ACK is awaited: OFFBOARD, then the trajectory on a fixed "
+                        "schedule, whatever PX4 answers", self.name, why)
+            if self.settings.arm:   # arming needs PX4's acceptance of OFFBOARD, which cannot be known
+                log.error("%s: not arming in open loop: arm only where PX4's COMMAND_ACK can be read", self.name)
+            return True
+        if self.late_check is None:
+            return True
+        check = self.late_check()   # the autopilot spoke only after the stream started
+        if not check.passed:
+            self.refused = check
+        return check.passed
+
+    def _wait_ack(self, ev: StreamEvent) -> bool:
+        """Hold the setpoint until the ACK of ``ev.command``; False: refused or unanswered."""
+        answered, n = self.await_ack(ev.command)
+        self._offset += n * self.dt   # the rest of the plan comes later by the setpoints held meanwhile
+        if not answered:
+            self.commands.timed_out = ev.command
+            return False
+        if self.commands.denied:
+            return False
+        self._resumed = self.commands.records[ev.command][1]
+        while self._due(ev) < self._resumed:   # the plan resumes no earlier than the ACK
+            due = self.last_due + self.dt
+            self._wait(due)
+            self._send_setpoint(self._held(), due)
+            self._offset += self.dt
+        return True
+
+    def _send_event(self, ev: StreamEvent, t0: float) -> bool:
+        """Send a setpoint or a command when due; False: a refusal came first."""
+        due = self._due(ev)
+        if self._wait(due, stop=lambda: self.commands.denied is not None):
+            return False
+        if ev.kind == "setpoint":
+            self._send_setpoint(ev.message, due, self._resumed)
+            if ev.sample == 0:
+                self.trajectory_start = due - (ev.time_s - t0)
+        elif not (ev.kind == "arm" and self.open_loop):   # never armed without OFFBOARD accepted (see _decide)
+            self.send(ev.kind, ev.message, due if self._resumed is None else max(due, self._resumed))
+        return True
+
+    # -- the outcome
+
+    def report(self, interrupted: bool) -> StreamReport:
+        sp_times = [s for s, kind in self.sent if kind == "setpoint"]
+        rate = (len(sp_times) - 1) / (sp_times[-1] - sp_times[0]) if len(sp_times) > 1 else 0.0
+        origin = self.start if self.start is not None else 0.0
+        return StreamReport(
+            messages_sent=len(self.sent), setpoints_sent=len(sp_times),
+            heartbeats_sent=sum(kind == "heartbeat" for _, kind in self.sent),
+            commands_sent=tuple(kind for _, kind in self.sent if kind in COMMANDS),
+            duration_s=(self.sent[-1][0] - self.sent[0][0]) if self.sent else 0.0, setpoint_rate_hz=rate,
+            max_lateness_s=self.lateness, interrupted=interrupted, acks=tuple(self.commands.outcomes.items()),
+            heartbeat_wait_s=self.heartbeat_wait_s, autopilot=self.autopilot,
+            autopilot_heartbeats=self.autopilot_heartbeats, commands=self.commands.records_from(origin),
+            open_loop=self.open_loop,
+            trajectory_start_s=None if self.trajectory_start is None else float(self.trajectory_start - origin),
+            max_setpoint_gap_s=float(np.max(np.diff(sp_times))) if len(sp_times) > 1 else 0.0,
+            preflight=self.preflight)
