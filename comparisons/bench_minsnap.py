@@ -6,13 +6,16 @@ Run: ``python -m comparisons.bench_minsnap`` (writes ``comparisons/results/minsn
 from __future__ import annotations
 
 import logging
+import math
 import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
 import apf
-from comparisons._report import median_time, write_table
+from comparisons._report import RESULTS, median_time, write_table
+from comparisons.fly_shipped import NOT_FLOWN
 from optplan.minsnap import MinsnapSettings, minimum_snap, solve_unconstrained
 from optplan.minsnap.qp import SnapQP
 from optplan.minsnap.solve import _safe_durations
@@ -103,6 +106,9 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
     settings = MinsnapSettings(waypoint_tolerance_m=1e-9)
     res = minimum_snap(scene, w, vehicle, settings)
     t_loop = median_time(lambda: minimum_snap(scene, w, vehicle, settings), repeats=7, warmup=1)
+    before = replace(settings, allocation="trapezoid")        # the allocation before the retiming (issue 12)
+    res_before = minimum_snap(scene, w, vehicle, before)
+    t_before = median_time(lambda: minimum_snap(scene, w, vehicle, before), repeats=7, warmup=1)
     # the QP alone, as the loop solves it: stage allocation, speed + acceleration + jerk + bounds rows
     T = allocate_times(w, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
     empty = [(np.zeros((0, 3)), np.zeros(0))] * (n - 1)
@@ -121,7 +127,13 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
                  "us_per_segment": t_loop / (n - 1) * 1e6, "solver_s": res.solve_time_s,
                  "note": f"{res.status.value}; waypoints, allocation, build, QP, dense check at 10 ms; "
                          f"{res.iterations} iterations; max accel xy {acc_ours:.2f} <= {vehicle.max_accel_xy} m/s^2; "
-                         f"duration {res.feasibility.duration_s:.1f} s"})
+                         f"duration {res.feasibility.duration_s:.1f} s; {t_loop / t_before:.2f}x the time of the "
+                         f"trapezoid allocation's loop below (same run)"})
+    rows.append({"case": f"{n} waypoints, open scene", "segments": res_before.extras["segments"],
+                 "method": "optplan minimum_snap (full loop, trapezoid allocation)", "median_s": t_before,
+                 "us_per_segment": t_before / (n - 1) * 1e6, "solver_s": res_before.solve_time_s,
+                 "note": f"{res_before.status.value}; the allocation before the retiming; duration "
+                         f"{res_before.feasibility.duration_s:.1f} s"})
     try:
         from rotorpy.trajectories.minsnap import MinSnap
     except ImportError:
@@ -139,11 +151,58 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
                          f"faster, full loop {t_peer / t_loop:.1f}x"})
 
 
+def _duration_scenes() -> list[tuple[str, apf.Scene]]:
+    """The standard suite's scenes and the shipped scenes the suite does not hold."""
+    from comparisons.suite import load_suite
+
+    suite = load_suite(RESULTS.parent / "suites" / "standard.yaml")
+    scenes = [(name, apf.scene_from_dict(data, source=name)) for name, data, _ in suite.scenes]
+    shipped = sorted(p for p in (RESULTS.parent.parent / "scenes").glob("*.yaml")
+                     if p.stem not in {n for n, _ in scenes})
+    return scenes + [(p.stem, apf.load_scene(p)) for p in shipped]
+
+
+def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> tuple[list[dict], str]:
+    """optplan's duration over TOPP-RA's on the same smoothed path, every scene, each vehicle; each plan flown in
+    RotorPy (``optplan.plan(..., fly=True)``, the user's path). Returns the rows and a summary sentence."""
+    from comparisons.toppra_peer import toppra_duration
+    from optplan import plan
+
+    rows, summary = [], []
+    for vname in vehicles:
+        vehicle = load_vehicle(vname)
+        ratios = []
+        for name, scene in _duration_scenes():
+            r = plan(scene, vehicle=vehicle, fly=name not in NOT_FLOWN)
+            row = {"scene": name, "vehicle": vname, "status": r.status.name.lower(), "duration_s": math.nan,
+                   "toppra_s": math.nan, "ratio": math.nan, "feasible": False, "flown": "not flown",
+                   "tracking_max_m": math.nan, "minsnap_s": r.timings_s.get("minsnap", math.nan)}
+            if r.minsnap is not None and r.minsnap.trajectory is not None:
+                row["duration_s"] = r.minsnap.trajectory.duration
+                row["toppra_s"] = toppra_duration(scene.lift(r.final_path), vehicle)
+                row["ratio"] = row["duration_s"] / row["toppra_s"]
+                row["feasible"] = bool(r.minsnap.feasibility.feasible)
+            if r.flight is not None:
+                row["flown"] = r.flight.status.value
+                row["tracking_max_m"] = r.flight.tracking_error_max_m
+            if math.isfinite(row["ratio"]):
+                ratios.append(row["ratio"])
+            rows.append(row)
+            log.info("%s %s: %s", vname, name, row)
+        flown = [r for r in rows if r["vehicle"] == vname and r["flown"] != "not flown"]
+        summary.append(f"{vname}: geometric mean {math.exp(np.mean(np.log(ratios))):.3f}, worst {max(ratios):.3f} "
+                       f"over {len(ratios)} scenes; {sum(r['feasible'] for r in rows if r['vehicle'] == vname)} "
+                       f"feasible; {sum(r['flown'] == 'ok' for r in flown)}/{len(flown)} flown within the tracking "
+                       "bound")
+    return rows, "; ".join(summary) + "."
+
+
 def main() -> None:
     rows: list[dict] = []
     bench_direct(rows)
     bench_qp(rows)
     bench_peer(rows)
+    toppra_rows, toppra_summary = bench_toppra()
     md = write_table("minsnap", rows, "Minimum snap: direct solve, constrained QP, RotorPy MinSnap",
                      notes="Targets: QP 100 segments <= 20 ms median solve; equality-only 1,000 segments <= 20 ms, "
                            "linear in segments; >= 10x faster than RotorPy MinSnap on the same 50 waypoints. "
@@ -152,6 +211,17 @@ def main() -> None:
                            "row is cvxpy's re-solve with canonicalisation cached. The 50-waypoint QP row times "
                            "the QP solve alone, the full-loop row everything minimum_snap does.",
                      packages=("numpy", "scipy", "cvxpy", "osqp", "clarabel", "rotorpy"))
+    extra = write_table("minsnap_toppra", toppra_rows, "Duration against TOPP-RA",
+                        notes="duration_s: optplan.plan() with the defaults; toppra_s: TOPP-RA's time-optimal "
+                              "retiming of the same smoothed path under the same speed and acceleration limits (axis "
+                              "boxes inscribed in PX4's horizontal disc, jerk not limited: "
+                              "comparisons/toppra_peer.py); ratio = duration_s / toppra_s; feasible: "
+                              "check_feasibility; flown: plan(..., fly=True) in RotorPy (hills-3arcsec not flown: "
+                              f"its world is too big for RotorPy). {toppra_summary}",
+                        packages=("numpy", "scipy", "toppra", "rotorpy"))
+    (RESULTS / "minsnap_toppra.md").unlink()
+    md += "\n" + extra.replace("# Duration against TOPP-RA", "## Duration against TOPP-RA", 1)
+    (RESULTS / "minsnap.md").write_text(md)
     print(md)
 
 

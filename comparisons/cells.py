@@ -25,7 +25,8 @@ __all__ = ["Cell", "run_cell", "peer_available", "ompl_seed"]
 
 log = logging.getLogger(__name__)
 
-_PEER_MODULES = {"ompl": "ompl", "rotorpy-minsnap": "rotorpy", "minsnap-trajectories": "minsnap_trajectories"}
+_PEER_MODULES = {"ompl": "ompl", "rotorpy-minsnap": "rotorpy", "minsnap-trajectories": "minsnap_trajectories",
+                 "toppra": "toppra"}
 _STORED_POINTS = 80
 _SMOOTHNESS_POINTS = 100
 
@@ -150,6 +151,11 @@ def _run_optplan(scene: Scene, method: Method) -> dict[str, Any]:
     row.update(_path_metrics(scene, res.final_path))
     if res.minsnap is not None and res.minsnap.trajectory is not None:
         row.update(_trajectory_metrics(scene, res.minsnap.trajectory, res.vehicle))
+        if res.success and peer_available("toppra"):   # the time-optimal peer on the same smoothed path
+            from comparisons.toppra_peer import toppra_duration
+
+            row["toppra_duration_s"] = toppra_duration(scene.lift(res.final_path), res.vehicle)
+            row["duration_vs_toppra"] = res.minsnap.trajectory.duration / row["toppra_duration_s"]
         if method.get("fly") and res.success:
             from optplan.fly import fly
 

@@ -257,6 +257,12 @@ def _scaling_figure(panels: list[tuple[tuple, list[dict]]], path: Path, colors: 
 
 
 # ---------------------------------------------------------------------------------------------------- tables
+def _toppra_ratio(rows: list[dict]) -> str:
+    """Geometric mean and worst of ``duration_vs_toppra`` over ``rows`` ("–" without any)."""
+    r = [x for x in (_f(row, "duration_vs_toppra") for row in rows) if math.isfinite(x) and x > 0]
+    return f"{math.exp(sum(map(math.log, r)) / len(r)):.2f}, {max(r):.2f}" if r else "–"
+
+
 def _headline(rows: list[dict], methods: list[str], scenes: list[str]) -> list[str]:
     ran = [r for r in rows if not _skipped(r)]
     solved_by_all = [s for s in scenes
@@ -266,7 +272,7 @@ def _headline(rows: list[dict], methods: list[str], scenes: list[str]) -> list[s
     for m in methods:
         mr = [r for r in rows if r["method"] == m]
         if all(_skipped(r) for r in mr):
-            body.append([m, str(len(mr)), "skipped", "–", "–", "–", "–", "–", "–", "–", "–"])
+            body.append([m, str(len(mr)), "skipped", "–", "–", "–", "–", "–", "–", "–", "–", "–"])
             continue
         mr = [r for r in mr if not _skipped(r)]
         ok = [r for r in mr if _ok(r)]
@@ -285,18 +291,22 @@ def _headline(rows: list[dict], methods: list[str], scenes: list[str]) -> list[s
             _n(min([_f(r, "traj_min_clearance_m") for r in trajs], default=math.nan)),
             f"{sum(r['feasible'] == 'true' for r in trajs)}/{len(trajs)}" if trajs else "–",
             _n(shifted_geometric_mean([_f(r, "duration_s") for r in ok], 1.0)),
+            _toppra_ratio(ok),
         ])
     head = ["method", "cells", "success", "timeouts + errors", "time ms (SGM)", "build ms", "solve ms",
             f"length m (SGM, {len(solved_by_all)} common scenes)", "worst path clearance m (successes)",
             "worst trajectory clearance m",
-            "feasible trajectories", "duration s (SGM)"]
+            "feasible trajectories", "duration s (SGM)", "duration / TOPP-RA (geo. mean, worst)"]
     note = (f"Shifted geometric means (SGM): times with shift {TIME_SHIFT_S} s over every cell that ran (a timeout "
             f"or error counts at the cell budget), lengths with shift {LENGTH_SHIFT_M} m over the scenes every "
             "method solved, durations with shift 1 s over successes. Clearance is the exact distance of the final "
             "geometric path's segments to the boxes; 'feasible' is optplan.minsnap.check_feasibility of the "
             "trajectory (clearance, bounds and every vehicle limit) for methods that make one. What is timed differs "
             "by kind: optplan rows time the whole pipeline (planner + smoother + minimum snap), OMPL rows the path "
-            "alone, trajectory peers only their generation from optplan's waypoints (results.csv has the stage times).")
+            "alone, trajectory peers only their generation from optplan's waypoints (results.csv has the stage times). "
+            "Duration / TOPP-RA: the trajectory's duration over TOPP-RA's time-optimal retiming of the same smoothed "
+            "path under the same speed and acceleration limits (comparisons/toppra_peer.py; jerk not limited), "
+            "geometric mean and worst over the successes.")
     return _table(head, body) + ["", note]
 
 

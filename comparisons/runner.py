@@ -46,7 +46,7 @@ __all__ = ["COLUMNS", "MAX_JOBS", "PACKAGES", "RunSummary", "cells_of", "cell_ha
 log = logging.getLogger(__name__)
 
 PACKAGES = ("casadi", "numpy", "scipy", "cvxpy", "osqp", "clarabel", "ompl", "rotorpy", "minsnap-trajectories",
-            "distributed")
+            "toppra", "distributed")
 """Libraries whose versions go into every row's ``machine`` column (and the report header)."""
 
 COLUMNS = (
@@ -55,7 +55,8 @@ COLUMNS = (
     "status", "success", "error", "build_time_s", "solve_time_s", "time_s", "planner_time_s", "smoother_time_s",
     "minsnap_time_s", "wall_time_s", "iterations", "path_points", "segments", "planner_length_m", "path_length_m",
     "min_clearance_m", "smoothness", "snap_integral", "duration_s", "feasible", "traj_min_clearance_m", "max_speed_mps",
-    "max_accel_mps2", "violations", "flight", "time_budget_s", "rng_seed", "path", "trajectory", "scene_def",
+    "max_accel_mps2", "violations", "toppra_duration_s", "duration_vs_toppra",
+    "flight", "time_budget_s", "rng_seed", "path", "trajectory", "scene_def",
     "cell_hash", "machine",
 )
 """The columns of ``results.csv``; ``machine`` is last and never empty, so a half-written row is recognised."""

@@ -315,15 +315,20 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                  settings: MinsnapSettings | None = None) -> MinsnapResult:
     """A dynamically feasible minimum-snap trajectory along ``path`` that keeps the scene's clearance.
 
-    Steps: waypoints from the path (Ramer-Douglas-Peucker, every chord checked by exact geometry); durations
-    from a trapezoidal profile within the vehicle's limits; the QP of :class:`~optplan.minsnap.qp.SnapQP`
+    Steps: waypoints from the path (Ramer-Douglas-Peucker, every chord checked by exact geometry; long chords get
+    path points as extra waypoints); durations from the retimed allocation of :mod:`optplan.minsnap.allocation`
+    (a speed profile along the path, then local retiming to ``settings.limit_usage`` of the limits), or a
+    rest-to-rest trapezoid per segment (``settings.allocation="trapezoid"``); the QP of
+    :class:`~optplan.minsnap.qp.SnapQP`
     (minimise the integral of squared snap over piecewise polynomials in normalised time, subject to waypoints,
     continuity up to ``settings.continuity``, rest at both ends, corridor half-spaces, bounds and
     speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix:
     a collision inserts a waypoint (a path point, else the chord midpoint) into the segment of the closest
     approach, leaving the workspace bounds one into the segment of the first sample outside them, and solves
     again (the durations re-allocated for the new waypoints keep every slow-down found so far); a dynamics
-    violation scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3). A (primal)
+    violation scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3), and a feasible
+    trajectory is compressed the same way until its peaks reach ``settings.limit_usage`` of the limits
+    (:func:`_tightened`). A (primal)
     infeasible QP scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to
     the stop-and-go durations of :func:`_safe_durations`); a solver that stops short (iteration or time limit,
     cycling, a numerical failure) is followed by another one (:func:`~optplan.minsnap.qp.fallback_solvers`),

@@ -122,7 +122,8 @@ def test_infeasible_allocation_is_scaled_before_the_qp():
     scene = apf.load_scene("scenes/paper-3d.yaml")
     path = scene_path(scene.name)
     vehicle = load_vehicle("intel-aero")
-    res = minimum_snap(scene, path, vehicle, MinsnapSettings(allocation="trapezoid", speed_fraction=10.0, accel_fraction=50.0))
+    res = minimum_snap(scene, path, vehicle, MinsnapSettings(allocation="trapezoid", speed_fraction=10.0,
+                                                              accel_fraction=50.0))
     reasons = res.extras["reasons"]
     assert res.success, reasons
     assert "lower bound on time" in reasons[0]
@@ -154,7 +155,8 @@ def test_time_lower_bound_is_necessary():
 def test_time_scaling_restores_feasibility_from_a_too_fast_allocation():
     scene = apf.load_scene("scenes/paper-2d.yaml")
     path = scene_path(scene.name)
-    fast = MinsnapSettings(allocation="trapezoid", constrained=False, speed_fraction=4.0, accel_fraction=8.0, qp_solver="CLARABEL")
+    fast = MinsnapSettings(allocation="trapezoid", constrained=False, speed_fraction=4.0, accel_fraction=8.0,
+                           qp_solver="CLARABEL")
     res = minimum_snap(scene, path, load_vehicle("intel-aero"), fast)
     reasons = res.extras["reasons"]
     assert any("time x" in r for r in reasons), reasons
