@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from optplan.minsnap.basis import solve_unconstrained
+from optplan.minsnap.basis import SnapKKT
 from optplan.minsnap.qp import jerk_split
 from optplan.minsnap.waypoints import direction_limits
 from optplan.trajectory import Trajectory, derivative_factors
@@ -53,6 +53,12 @@ _CLIP = (0.5, 2.0)
 """Bounds of one step's factor on a duration (dimensionless)."""
 _SAMPLES = 16
 """Samples per segment at which the retiming measures the peaks."""
+_SOFTMAX_P = 16
+"""Exponent of the smooth maximum of the segments' time factors in the gradient steps."""
+_FD_STEP = 1e-3
+"""Finite-difference step on ``log T`` of the gradient steps."""
+GRADIENT_MAX_SEGMENTS = 24
+"""Up to this many segments the local steps are followed by gradient steps (one solve a segment each)."""
 
 
 @dataclass(frozen=True)
@@ -141,29 +147,71 @@ def segment_time_factors(traj: Trajectory, limits: Limits, samples: int = _SAMPL
     return k
 
 
-def retime(w3: np.ndarray, T0: np.ndarray, limits: Limits, *, degree: int, continuity: int, boundary_order: int,
-           iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
-    """Durations from ``T0`` by local retiming (step 2 of the module's method).
-
-    Each step moves ``log T`` along ``log k`` (the segments' own time factors) and is kept only when the feasible
-    total ``sum(T) max(k)`` falls; otherwise the step is halved. Returns the durations, scaled so that their
-    sampled peaks keep ``limits``, and the feasible total of every accepted iterate (s).
-    """
-    def feasible_total(T: np.ndarray) -> tuple[float, np.ndarray]:
-        k = segment_time_factors(solve_unconstrained(w3, T, degree, continuity, boundary_order), limits)
-        return float(T.sum() * max(float(k.max()), 1e-9)), k
-
-    T = np.maximum(np.asarray(T0, dtype=float), min_duration)
-    total, k = feasible_total(T)
-    totals, step = [total], _BETA
+def _local_steps(factors, T: np.ndarray, iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
+    """Step 2a: move ``log T`` along ``log(k / max k)``, keep a step when ``sum(T) max(k)`` falls, else halve it."""
+    k = factors(T)
+    total, totals, step = float(T.sum() * k.max()), [], _BETA
+    totals.append(total)
     for _ in range(iterations):
         if float(np.max(np.log(k.max() / np.maximum(k, 1e-12)))) < 0.02 or step < 0.05:
             break   # every segment within 2 % of its limits (a fixed point), or no step helps
         candidate = np.maximum(T * np.clip(k / k.max(), *_CLIP) ** step, min_duration)
-        c_total, c_k = feasible_total(candidate)
+        c_k = factors(candidate)
+        c_total = float(candidate.sum() * c_k.max())
         if c_total < total:
             T, total, k = candidate, c_total, c_k
             totals.append(total)
         else:
             step /= 2
-    return np.maximum(T * k.max(), min_duration), totals
+    return T, totals
+
+
+def _gradient_steps(factors, T: np.ndarray, iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
+    """Step 2b: steepest descent on ``log sum(T) + log softmax_p(k)`` in ``log T`` (finite differences, one solve a
+    segment), backtracking; returns the iterate with the least ``sum(T) max(k)``."""
+    def merit(x: np.ndarray) -> tuple[float, float]:
+        T = np.maximum(np.exp(x), min_duration)
+        k = factors(T)
+        km = float(k.max())
+        return (math.log(T.sum()) + math.log(km) + math.log(np.sum((k / km) ** _SOFTMAX_P)) / _SOFTMAX_P,
+                float(T.sum()) * km)
+
+    x = np.log(T)
+    g0, best_total = merit(x)
+    best, totals, step = x, [best_total], 0.3
+    for _ in range(iterations):
+        grad = np.array([(merit(x + _FD_STEP * e)[0] - g0) / _FD_STEP for e in np.eye(x.size)])
+        d = -grad / max(float(np.abs(grad).max()), 1e-12)
+        while step > 1e-3:
+            g1, total = merit(x + step * d)
+            if g1 < g0:
+                x, g0 = x + step * d, g1
+                if total < best_total:
+                    best, best_total = x, total
+                    totals.append(total)
+                step *= 1.5
+                break
+            step /= 2
+        else:
+            break
+    return np.maximum(np.exp(best), min_duration), totals
+
+
+def retime(w3: np.ndarray, T0: np.ndarray, limits: Limits, *, degree: int, continuity: int, boundary_order: int,
+           iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
+    """Durations from ``T0`` by retiming (step 2 of the module's method).
+
+    Returns the durations, scaled so that their sampled peaks keep ``limits``, and the feasible total
+    ``sum(T) max(k)`` of every accepted iterate (s).
+    """
+    kkt = SnapKKT(w3, degree, continuity, boundary_order)
+
+    def factors(T: np.ndarray) -> np.ndarray:
+        return segment_time_factors(kkt.solve(T), limits)
+
+    T, totals = _local_steps(factors, np.maximum(np.asarray(T0, dtype=float), min_duration), iterations,
+                             min_duration)
+    if kkt.S <= GRADIENT_MAX_SEGMENTS:
+        T, more = _gradient_steps(factors, T, iterations, min_duration)
+        totals += more[1:]
+    return np.maximum(T * float(factors(T).max()), min_duration), totals

@@ -17,7 +17,7 @@ import scipy.sparse.linalg as spla
 from optplan.errors import InputError, SolverError
 from optplan.trajectory import Trajectory, derivative_factors
 
-__all__ = ["solve_unconstrained"]
+__all__ = ["solve_unconstrained", "SnapKKT"]
 
 log = logging.getLogger(__name__)
 
@@ -171,6 +171,68 @@ def _banded_kkt(H1: sp.csr_matrix, A1: sp.csr_matrix, n: int) -> tuple[sp.csc_ma
     return sp.csc_matrix((vals, (inv[rows], inv[cols])), shape=(N, N)), inv
 
 
+class SnapKKT:
+    """The equality-only minimum-snap problem of one waypoint set, ready to be solved at many durations.
+
+    The KKT matrix's sparsity, its interleaved banded order (:func:`_banded_kkt`) and the values that do not
+    depend on the durations are built once; a solve fills in the cost weights ``(T_ref / T_i)^7`` and the
+    continuity rows' ratios ``(T_i / T_{i+1})^r``, factors (SuperLU, no reordering) and solves for the three axes.
+    The time allocation (:mod:`optplan.minsnap.allocation`) solves the same waypoints dozens of times.
+    """
+
+    def __init__(self, waypoints: np.ndarray, degree: int = 7, continuity: int = 4, boundary_order: int = 3):
+        w = np.asarray(waypoints, dtype=float)
+        if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2 or not np.all(np.isfinite(w)):
+            raise InputError("solve_unconstrained", "waypoints", list(w.shape), "expected a finite (k >= 2, 3) array")
+        check_structure(degree, continuity, boundary_order)
+        self.n = n = degree + 1
+        self.S = S = w.shape[0] - 1
+        self.continuity = continuity
+        A1, m = equality_rows(np.ones(S), n, continuity, boundary_order)
+        A1 = A1.tocoo()
+        H1 = per_axis_cost(np.ones(S), n).tocoo()
+        H1.eliminate_zeros()
+        # what scales each entry: a segment's cost weight, a junction's ratio to the power r, or nothing (last)
+        n_factors = S + continuity * (S - 1) + 1
+        group_a = np.full(A1.nnz, n_factors - 1)
+        if S > 1:
+            rr = A1.row - 2 * S
+            order, junction = rr // (S - 1) + 1, rr % (S - 1)
+            second = (rr >= 0) & (rr < continuity * (S - 1)) & (A1.col // n == junction + 1)
+            group_a[second] = S + (order[second] - 1) * (S - 1) + junction[second]
+        ids_h = sp.csr_matrix((np.arange(H1.nnz) + 1.0, (H1.row, H1.col)), shape=H1.shape)
+        ids_a = sp.csr_matrix((np.arange(A1.nnz) + 1.0 + H1.nnz, (A1.row, A1.col)), shape=A1.shape)
+        self._K, self._inv = _banded_kkt(ids_h, ids_a, n)          # data: entry ids (A^T shares A's ids)
+        entry = self._K.data.astype(int) - 1
+        self._values = np.concatenate([H1.data, A1.data])[entry]
+        self._groups = np.concatenate([H1.row // n, group_a])[entry]
+        self._factors = np.ones(n_factors)
+        rhs = np.zeros((S * n + m, 3))
+        rhs[S * n:] = equality_rhs(w, m)
+        self._rhs = rhs[np.argsort(self._inv)]
+
+    def solve(self, durations: np.ndarray) -> Trajectory:
+        """The minimum-snap trajectory through the waypoints at ``durations`` (s, one per segment)."""
+        T = np.asarray(durations, dtype=float).reshape(-1)
+        S, n = self.S, self.n
+        if T.size != S or not np.all(np.isfinite(T)) or np.any(T <= 0):
+            raise InputError("solve_unconstrained", "durations", T.tolist(), f"expected {S} finite durations > 0 s")
+        f = self._factors
+        f[:S] = cost_weights(T)
+        if S > 1:
+            ratio = T[:-1] / T[1:]
+            f[S:-1] = (ratio[None, :] ** np.arange(1, self.continuity + 1)[:, None]).reshape(-1)
+        self._K.data = self._values * f[self._groups]
+        try:
+            sol = spla.splu(self._K, permc_spec="NATURAL").solve(self._rhs)[self._inv]
+        except RuntimeError as e:
+            raise SolverError(f"the minimum-snap KKT system is singular ({e}); check degree/continuity") from e
+        if not np.all(np.isfinite(sol)):
+            raise SolverError("the minimum-snap KKT solve returned non-finite values")
+        coeffs = sol[:S * n].reshape(S, n, 3).transpose(0, 2, 1)
+        return Trajectory(T, np.ascontiguousarray(coeffs))
+
+
 def solve_unconstrained(waypoints: np.ndarray, durations: np.ndarray, degree: int = 7, continuity: int = 4,
                         boundary_order: int = 3) -> Trajectory:
     """Minimum-snap trajectory through fixed waypoints with fixed durations, no inequalities: one sparse KKT solve.
@@ -202,29 +264,12 @@ def solve_unconstrained(waypoints: np.ndarray, durations: np.ndarray, degree: in
     """
     w = np.asarray(waypoints, dtype=float)
     T = np.asarray(durations, dtype=float).reshape(-1)
-    if w.ndim != 2 or w.shape[1] != 3 or w.shape[0] < 2 or not np.all(np.isfinite(w)):
-        raise InputError("solve_unconstrained", "waypoints", list(w.shape), "expected a finite (k >= 2, 3) array")
-    if T.size != w.shape[0] - 1 or not np.all(np.isfinite(T)) or np.any(T <= 0):
+    if w.ndim == 2 and T.size != w.shape[0] - 1:
         raise InputError("solve_unconstrained", "durations", T.tolist(),
                          f"expected {w.shape[0] - 1} finite durations > 0 s")
-    check_structure(degree, continuity, boundary_order)
-    n = degree + 1
-    S = T.size
-    A1, m = equality_rows(T, n, continuity, boundary_order)
-    H1 = per_axis_cost(T, n)
-    K, inv = _banded_kkt(H1, A1, n)
-    rhs = np.zeros((S * n + m, 3))
-    rhs[S * n:] = equality_rhs(w, m)
-    try:
-        lu = spla.splu(K, permc_spec="NATURAL")
-        sol = lu.solve(rhs[np.argsort(inv)])[inv]
-    except RuntimeError as e:
-        raise SolverError(f"the minimum-snap KKT system is singular ({e}); check degree/continuity") from e
-    if not np.all(np.isfinite(sol)):
-        raise SolverError("the minimum-snap KKT solve returned non-finite values")
-    coeffs = sol[:S * n].reshape(S, n, 3).transpose(0, 2, 1)
-    log.debug("direct minimum-snap solve: %d segments, KKT %d x %d", S, K.shape[0], K.shape[1])
-    return Trajectory(T, np.ascontiguousarray(coeffs))
+    traj = SnapKKT(w, degree, continuity, boundary_order).solve(T)
+    log.debug("direct minimum-snap solve: %d segments", T.size)
+    return traj
 
 
 @functools.lru_cache(maxsize=32)

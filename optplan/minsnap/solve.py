@@ -194,6 +194,19 @@ def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settin
     return T
 
 
+_REFINED_TOLERANCE = 0.4
+"""Factor on the waypoint tolerance when the QP at the retimed allocation is infeasible (dimensionless)."""
+
+
+def _waypoints(path: np.ndarray, scene: apf.Scene, vehicle: VehicleProfile, settings: MinsnapSettings,
+               tolerance_factor: float = 1.0) -> np.ndarray:
+    """Indices of the path points taken as waypoints: the judged simplification, long chords split (retimed)."""
+    idx = select_waypoints(path, scene, settings.waypoint_tolerance_m * tolerance_factor)
+    if settings.allocation == "retimed":
+        idx = split_long_chords(path, np.asarray(idx), _max_chord(vehicle, settings), scene)
+    return np.asarray(idx)
+
+
 def _max_chord(vehicle: VehicleProfile, settings: MinsnapSettings) -> float:
     if settings.max_chord_m is not None:
         return float(settings.max_chord_m)
@@ -376,9 +389,8 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                              0.0, None, {"reasons": [f"the input path {verdict.problem}: {verdict.detail}"]})
     if settings.allocation == "retimed":    # path points to take as extra waypoints along long chords
         path = densify(path, _max_chord(vehicle, settings) / 2)
-    idx = list(select_waypoints(path, scene, settings.waypoint_tolerance_m))
-    if settings.allocation == "retimed":
-        idx = list(split_long_chords(path, np.asarray(idx), _max_chord(vehicle, settings), scene))
+    idx = _waypoints(path, scene, vehicle, settings).tolist()
+    refined = False
     wps = path[idx]
     build_s = time.perf_counter() - t_build
     solve_s = 0.0
@@ -440,6 +452,14 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
                         status = MinsnapStatus.QP_FAILED
                         reasons.append(f"QP {st} at the last time allocation")
                         break
+                    if settings.allocation == "retimed" and not refined:   # the corridor binds: follow the path
+                        refined = True                                       # closely before slowing down
+                        finer = _waypoints(path, scene, vehicle, settings, _REFINED_TOLERANCE)
+                        merged = sorted(set(idx) | set(finer.tolist()))
+                        if len(merged) > len(idx):
+                            idx, wps, need_build = merged, path[merged], True
+                            reasons.append(f"QP {st}: more waypoints ({_REFINED_TOLERANCE:g} of the tolerance)")
+                            continue
                     k = settings.infeasible_time_scale
                     stop_and_go = False
                     if it >= settings.max_iterations - 2:   # the last tries: at least the stop-and-go durations
