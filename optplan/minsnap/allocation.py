@@ -7,7 +7,8 @@ jerk inside their ``m``-gons, vertical limits apart), each used up to the fracti
 
 Method, in two steps:
 
-1. **A speed profile along the path** (:func:`profile_durations`), the classic forward-backward pass of
+1. **A speed profile along the path** (:func:`profile_durations`; the rest-to-rest trapezoid per segment of
+   :func:`~optplan.minsnap.waypoints.allocate_times` instead when it is better, as on a zigzag of short segments), the classic forward-backward pass of
    time-optimal path following on a polyline: at every path point the speed is capped by the direction's speed
    limit (:func:`~optplan.minsnap.waypoints.direction_limits`) and by the lateral acceleration the turn needs
    (``v^2 kappa <= a``, ``kappa`` the turning angle over the mean length of the two adjacent segments); a forward
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,9 +199,9 @@ def _gradient_steps(factors, T: np.ndarray, iterations: int, min_duration: float
     return np.maximum(np.exp(best), min_duration), totals
 
 
-def retime(w3: np.ndarray, T0: np.ndarray, limits: Limits, *, degree: int, continuity: int, boundary_order: int,
-           iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
-    """Durations from ``T0`` by retiming (step 2 of the module's method).
+def retime(w3: np.ndarray, starts: Sequence[np.ndarray], limits: Limits, *, degree: int, continuity: int,
+           boundary_order: int, iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
+    """Durations by retiming (step 2 of the module's method) from the best of ``starts``.
 
     Returns the durations, scaled so that their sampled peaks keep ``limits``, and the feasible total
     ``sum(T) max(k)`` of every accepted iterate (s).
@@ -209,8 +211,9 @@ def retime(w3: np.ndarray, T0: np.ndarray, limits: Limits, *, degree: int, conti
     def factors(T: np.ndarray) -> np.ndarray:
         return segment_time_factors(kkt.solve(T), limits)
 
-    T, totals = _local_steps(factors, np.maximum(np.asarray(T0, dtype=float), min_duration), iterations,
-                             min_duration)
+    starts = [np.maximum(np.asarray(T, dtype=float), min_duration) for T in starts]
+    T0 = min(starts, key=lambda T: float(T.sum() * factors(T).max()))
+    T, totals = _local_steps(factors, T0, iterations, min_duration)
     if kkt.S <= GRADIENT_MAX_SEGMENTS:
         T, more = _gradient_steps(factors, T, iterations, min_duration)
         totals += more[1:]

@@ -183,11 +183,12 @@ def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settin
               dimension: int) -> np.ndarray:
     """Durations of the segments between the waypoints ``path3[idx]`` (``settings.allocation``), s."""
     w3 = path3[idx]
+    trapezoid = allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
     if settings.allocation == "trapezoid":
-        return allocate_times(w3, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
-    T0 = profile_durations(path3, np.asarray(idx), vehicle, settings.limit_usage, settings.min_segment_s)
+        return trapezoid
+    profile = profile_durations(path3, np.asarray(idx), vehicle, settings.limit_usage, settings.min_segment_s)
     limits = Limits.of(vehicle, settings.polygon_sides, dimension, settings.limit_usage)
-    T, totals = retime(w3, T0, limits, degree=settings.degree, continuity=settings.continuity,
+    T, totals = retime(w3, (profile, trapezoid), limits, degree=settings.degree, continuity=settings.continuity,
                        boundary_order=settings.boundary_order, iterations=settings.retime_iterations,
                        min_duration=settings.min_segment_s)
     log.debug("retimed allocation: %s s", " -> ".join(f"{t:.2f}" for t in totals))
