@@ -7,21 +7,24 @@ jerk inside their ``m``-gons, vertical limits apart), each used up to the fracti
 
 Method, in two steps:
 
-1. **A speed profile along the path** (:func:`profile_durations`; the rest-to-rest trapezoid per segment of
-   :func:`~optplan.minsnap.waypoints.allocate_times` instead when it is better, as on a zigzag of short segments), the classic forward-backward pass of
+1. **A speed profile along the path** (:func:`profile_durations`), the classic forward-backward pass of
    time-optimal path following on a polyline: at every path point the speed is capped by the direction's speed
    limit (:func:`~optplan.minsnap.waypoints.direction_limits`) and by the lateral acceleration the turn needs
    (``v^2 kappa <= a``, ``kappa`` the turning angle over the mean length of the two adjacent segments); a forward
    pass from rest and a backward pass to rest bound the change of ``v^2`` by ``2 a ds``. The durations between
-   waypoints are read off this profile: no stop at a waypoint unless the path turns sharply there.
-2. **Local retiming** (:func:`retime`), a fixed point: solve the equality-only minimum-snap problem at ``T``
-   (:func:`~optplan.minsnap.basis.solve_unconstrained`, a banded KKT solve), measure per segment the factor
-   ``k_i = max(r_v, r_a^(1/2), r_j^(1/3))`` with ``r`` each peak over its limit (at dense samples), which would bring
-   the segment's peaks onto the limits under an exact time scaling, and set ``T_i <- T_i k_i^beta`` (``beta = 0.7``,
-   ``k_i`` clipped to ``[1/2, 2]``). Every iterate scaled uniformly by ``max_i k_i`` keeps the sampled limits; the
-   shortest of them is returned. Segments whose limits are slack get shorter, those over their limits longer: at
-   the fixed point every segment reaches one of its limits, the necessary condition of least time when each
-   duration's own peaks bound it.
+   waypoints are read off this profile: no stop at a waypoint unless the path turns sharply there. The
+   rest-to-rest trapezoid per segment (:func:`~optplan.minsnap.waypoints.allocate_times`) is the other start;
+   the retiming begins from the better of the two (on a zigzag of short segments the profile is too cautious).
+2. **Retiming** (:func:`retime`). The objective is the feasible total ``F(T) = sum(T) max_i k_i(T)``: the
+   equality-only minimum-snap problem is solved at ``T`` (:class:`~optplan.minsnap.basis.SnapKKT`, one banded KKT
+   built once and re-solved), and per segment ``k_i = max(r_v, r_a^(1/2), r_j^(1/3))``, ``r`` each sampled peak
+   over its limit, is the exact time scaling that would bring the segment's peaks onto its limits; ``T`` scaled
+   uniformly by ``max k`` keeps every sampled limit. (a) Local steps: ``T_i <- T_i (k_i / max k)^beta``
+   (``beta = 0.7``, clipped to ``[1/2, 2]``) shortens the segments whose limits are slack; a step is kept only
+   when ``F`` falls, otherwise ``beta`` is halved. (b) Up to :data:`GRADIENT_MAX_SEGMENTS` segments, steepest
+   descent on ``log sum(T) + log softmax_16(k)`` in ``log T`` with a finite-difference gradient (one solve a
+   segment) and backtracking, which also moves the segments coupled to the critical one. The iterate with the
+   least ``F`` is returned, scaled by its ``max k``.
 
 The trade-off between time and margin is ``limit_usage`` (``MinsnapSettings.limit_usage``, ``optplan plan
 --limit-usage``): 1 aims every segment's peak at the QP's limits (fastest), smaller values leave that fraction of
