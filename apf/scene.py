@@ -31,6 +31,7 @@ from apf._validate import (
 )
 from apf.errors import SceneError
 from apf.obstacles import Obstacle, ObstacleSet, ParseContext, obstacle_from_dict
+from apf.obstacles.base import key_name
 from apf.obstacles.box import Box
 
 __all__ = ["Box", "Origin", "Scene", "load_scene", "load_document", "scene_from_dict", "scene_from_rotorpy_world",
@@ -382,7 +383,7 @@ def _unique_keys(pairs: list[tuple[Any, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise _Refused(key, value, "is given twice: keep one")
+            raise _Refused(key_name(key), value, "is given twice: keep one")
         out[key] = value
     return out
 
@@ -406,7 +407,7 @@ def _check_document(data: Any) -> None:
             for k, v in node.items():
                 if not isinstance(k, str):
                     raise _Refused(f"{prefix}{k!s:.50}", k, "keys must be strings (quote the key)")
-                todo.extend([(k, f"{prefix}{k}", depth + 1), (v, f"{prefix}{k}", depth + 1)])
+                todo.extend([(k, f"{prefix}{key_name(k)}", depth + 1), (v, f"{prefix}{key_name(k)}", depth + 1)])
         elif isinstance(node, list | tuple | set):
             todo.extend((v, f"{key}[{i}]", depth + 1) for i, v in enumerate(node))
 
@@ -460,7 +461,7 @@ def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float]
                                                 "(command line: --start X,Y,Z --goal X,Y,Z)")
     unknown = sorted(set(world) - {"bounds", "blocks"}, key=str)
     if unknown:
-        raise SceneError(source, str(unknown[0]), world[unknown[0]],
+        raise SceneError(source, key_name(unknown[0]), world[unknown[0]],
                          "unknown key in a RotorPy world (expected bounds, blocks)")
 
     def extents(value: Any, key: str) -> tuple[list[float], list[float]]:
@@ -497,7 +498,7 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
         raise SceneError(source, "<top level>", type(data).__name__, "a scene must be a mapping")
     unknown = sorted(set(data) - _TOP_KEYS, key=str)
     if unknown:
-        raise SceneError(source, str(unknown[0]), data[unknown[0]],
+        raise SceneError(source, key_name(unknown[0]), data[unknown[0]],
                          f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
     for key in ("bounds", "start", "goal", "clearance"):
         if key not in data:
@@ -547,7 +548,7 @@ def _origin(raw: Any, source: str) -> Origin:
         raise SceneError(source, "origin", raw, "expected a mapping {lat: degrees, lon: degrees, alt: metres}")
     unknown = sorted(set(raw) - set(_ORIGIN_KEYS), key=str)
     if unknown:
-        raise SceneError(source, f"origin.{unknown[0]}", raw[unknown[0]],
+        raise SceneError(source, f"origin.{key_name(unknown[0])}", raw[unknown[0]],
                          f"unknown key (allowed: {', '.join(_ORIGIN_KEYS)})")
     for key in ("lat", "lon"):
         if key not in raw:

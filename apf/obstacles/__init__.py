@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from apf.errors import SceneError
-from apf.obstacles.base import Obstacle, ParseContext
+from apf.obstacles.base import Obstacle, ParseContext, key_name
 
 COARSE_POINTS = 256
 """Points of a long polyline whose exact distances are taken first, to bound the others
@@ -70,7 +70,7 @@ def obstacle_from_dict(raw: Any, ctx: ParseContext) -> Obstacle:
     cls = obstacle_type(kind.lower())
     unknown = sorted(set(raw) - cls.keys, key=str)
     if unknown:
-        raise SceneError(ctx.source, f"{ctx.key}.{unknown[0]}", raw[unknown[0]],
+        raise SceneError(ctx.source, f"{ctx.key}.{key_name(unknown[0])}", raw[unknown[0]],
                          f"unknown key for a {cls.kind} (allowed: {', '.join(sorted(cls.keys))})")
     return cls.from_dict(raw, ctx)
 

@@ -36,7 +36,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["Obstacle", "ParseContext"]
+__all__ = ["Obstacle", "ParseContext", "key_name"]
+
+
+def key_name(key: object) -> str:
+    """A scene file's key as a message shows it: itself when it is printable text, else its ``repr`` (a key
+    holding a line break or a control character must not break the one-line message)."""
+    return key if isinstance(key, str) and key.isprintable() else repr(key)
 
 _PLANE_STEPS = 24
 """Golden-section steps of the generic :meth:`Obstacle.planes` (the nearest point to 0.618^24 ~ 1e-5 of the
@@ -191,7 +197,7 @@ class Obstacle(ABC):
 
             t0, t1 = np.zeros(near.size), np.ones(near.size)
             m1, m2 = t1 - gr * (t1 - t0), t0 + gr * (t1 - t0)
-            f1, f2 = dist(m1), dist(m2)
+            f1, f2 = np.split(cls.distance((item,), np.vstack([A + m1[:, None] * W, A + m2[:, None] * W])), 2)
             for _ in range(_PLANE_STEPS):    # golden-section search, one new distance per step
                 left = f1 < f2
                 t1, t0 = np.where(left, m2, t1), np.where(left, t0, m1)
@@ -202,8 +208,9 @@ class Obstacle(ABC):
             q = A + (0.5 * (t0 + t1))[:, None] * W
             s = dist(0.5 * (t0 + t1))
             h = 1e-6
-            grad = np.column_stack([(cls.distance((item,), q + h * e) - cls.distance((item,), q - h * e)) / (2 * h)
-                                    for e in np.eye(d)])
+            probes = np.vstack([q + sign * h * e for e in np.eye(d) for sign in (1.0, -1.0)])   # one batch
+            fd = cls.distance((item,), probes).reshape(2 * d, near.size)
+            grad = ((fd[0::2] - fd[1::2]) / (2 * h)).T
             norm = np.linalg.norm(grad, axis=1)
             for k, i in enumerate(near):
                 if s[k] < clearance + reach and s[k] > 1e-9 and norm[k] > 0.5:

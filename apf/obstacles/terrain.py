@@ -66,10 +66,15 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
+import pymap3d
+import pyproj
+import rasterio
+from rasterio.errors import RasterioError
+from rasterio.windows import Window
 
 from apf._validate import check_name, positive
 from apf.errors import ArgumentError, SceneError
-from apf.obstacles.base import Obstacle, ParseContext
+from apf.obstacles.base import Obstacle, ParseContext, key_name
 from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
 
 __all__ = ["Terrain", "bspline_function", "MAX_NODES", "GRID_STEP_CELLS", "WINDOW_PAD_CELLS"]
@@ -186,13 +191,11 @@ class _Dem:
     def control_values(self, margin: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """``(h, gx, gy, C)``: the grid and its control values ``C[i, j]`` at ``(gx[i], gy[j])`` (module
         docstring)."""
-        from scipy.ndimage import maximum_filter
-
         h, gx, gy = self.grid()
         a = self.index_reach(margin + 2 * h)                # along u (columns), w (rows)
         L = np.floor(2 * a).astype(int) + 1                 # vertices per window, u and w
         z = self.z_vertices
-        F = maximum_filter(z, size=(int(L[1]), int(L[0])), mode="constant", cval=-np.inf)
+        F = _window_max(_window_max(z, int(L[1]), 0), int(L[0]), 1)
         M, _ = self.affine()
         X, Y = np.meshgrid(gx, gy, indexing="ij")
         tu = M[0, 0] * X + M[0, 1] * Y + M[0, 2]
@@ -216,6 +219,21 @@ class _Dem:
 
 
 _LOADED: OrderedDict[tuple, _Dem] = OrderedDict()
+
+
+def _window_max(z: np.ndarray, size: int, axis: int) -> np.ndarray:
+    """The largest value over ``size`` consecutive entries along ``axis``, ``out[i] = max z[i - size // 2 ..
+    i - size // 2 + size - 1]`` (entries beyond the array count as ``-inf``): SciPy's ``maximum_filter`` along one
+    axis with ``mode="constant", cval=-inf`` (the same numbers), by doubling windows (``log2(size)`` passes)."""
+    z = np.moveaxis(z, axis, 0)
+    n, left = z.shape[0], size // 2
+    pad = np.full((size - 1,) + z.shape[1:], -np.inf)
+    m = np.concatenate([pad[:left], z, pad[left:]])      # m[i + left] = z[i]
+    w = 1
+    while 2 * w <= size:                                 # m[i] = max of the padded z over i .. i + w - 1
+        m = np.maximum(m[:-w], m[w:])
+        w *= 2
+    return np.moveaxis(np.maximum(m[:n], m[size - w:size - w + n]), 0, axis)
 
 
 def bspline_function(gx: np.ndarray, gy: np.ndarray, C: np.ndarray, name: str):
@@ -268,7 +286,7 @@ class Terrain(SurfaceDistances, Obstacle):
         key, source = ctx.key, ctx.source
         unknown = sorted(set(raw) - cls.keys, key=str)
         if unknown:
-            raise SceneError(source, f"{key}.{unknown[0]}", raw[unknown[0]],
+            raise SceneError(source, f"{key}.{key_name(unknown[0])}", raw[unknown[0]],
                              f"unknown key for terrain (allowed: {', '.join(sorted(cls.keys))})")
         if "file" not in raw:
             raise SceneError(source, f"{key}.file", None, "is required for terrain: a DEM GeoTIFF, relative to the "
@@ -535,18 +553,10 @@ def _crs_name(crs) -> str:
         epsg = None
     if epsg:
         return f"EPSG:{epsg}"
-    import pyproj
-
     return pyproj.CRS.from_wkt(crs.to_wkt()).name
 
 
 def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.ndarray) -> _Dem:
-    import pymap3d
-    import pyproj
-    import rasterio
-    from rasterio.errors import RasterioError
-    from rasterio.windows import Window
-
     key, source = f"{ctx.key}.file", ctx.source
     o = ctx.origin
     lat0, lon0, h0 = float(o.lat), float(o.lon), float(o.alt)

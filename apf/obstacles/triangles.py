@@ -30,20 +30,22 @@ is a true distance between a point of the segment and one of the triangle, never
 one is the answer). Parallel, degenerate and zero-length cases leave the critical pair meaningless but still a true
 distance, and the end-point candidates hold the minimum there.
 
-**Candidate pruning** (what makes it exact and fast): triangle ``f`` has centroid ``c_f`` and radius ``r_f``
-(largest centroid-to-vertex distance), so it lies in the ball ``B(c_f, r_f)``; a query (a point, or a segment:
-centre ``m`` its midpoint, reach ``rho`` half its length) lies in ``B(m, rho)``, so
-``dist(query, T_f) >= |m - c_f| - rho - r_f``. The centroids sit in k-d trees (SciPy's ``cKDTree``), one per class
-of radius (radii within a factor 4, so that a few large triangles do not loosen the bound for the many small ones;
-``r_max`` is the class' largest radius). A query first takes its 8 nearest centroids and evaluates their triangles:
-``best``, an upper bound of the answer. If the 8th centroid is farther than ``best + rho + r_max``, no other
-triangle can be nearer and the query is settled (the criterion of :func:`apf.geometry._nearest`); otherwise one ball
-query of radius ``best + rho + r_max`` returns every centroid whose triangle could be nearer than ``best``. A
-candidate is evaluated only when its lower bounds are below ``best``: the ball bound above, its plane
-(``|n . p - n . a|``: the triangle lies in its plane; for a segment 0 if it crosses the plane, else the nearer
-end's), and for a segment the capsule bound ``dist(c_f, [a, b]) - r_f``. Nothing that could hold the minimum is
-skipped, so the result is the brute-force minimum. A segment's ``best`` starts at its ends' distances to the
-triangles of their nearest centroids.
+**Candidate pruning** (what makes it exact and fast): every triangle ``f`` lies in its axis-aligned box ``B_f``
+(its vertices' least and largest coordinates, grown by ``1e-12`` of the largest coordinate against the rounding of
+the kernels' ``a + ab``, ``a + ac``), so a query (a point, or a segment: centre ``m`` its midpoint, reach ``rho``
+half its length, and its own box ``Q``) is at least ``max(dist(m, B_f) - rho, gap(Q, B_f))`` from it. The boxes
+sit in a hierarchy (:class:`_Tree`): the triangles sorted along a Morton curve of their box centres, leaves of 8
+consecutive ones, every level above grouping 4 consecutive nodes in a box that holds theirs (empty boxes pad the
+last group), so the same bound holds for every triangle below a node. A query first evaluates the triangles of
+its 4 nearest centroids (a k-d tree; for a segment ``best`` starts at its ends' distances): ``best``, an upper
+bound of the answer. It then descends, all queries at once, from the deepest level with at most 16 nodes (all of
+them tested) to the leaves, keeping a node only while its bound is below ``best``; a leaf's triangles are
+evaluated only when their own lower bounds are below ``best``: the box bound, their plane (``|n . p - n . a|``: the
+triangle lies in its plane; for a segment 0 if it crosses the plane, else the nearer end's), and for a segment the
+capsule bound ``dist(c, [a, b]) - r`` of the triangle's box (centre ``c``, half-diagonal ``r``). A dropped node
+or triangle has a bound at least ``best``, which only decreases: nothing that could hold the minimum is skipped,
+and the result is the brute-force minimum (the same numbers, since the minimum over the same per-triangle values
+does not depend on the order). The descent runs in pieces of bounded size, nearest-first.
 Long triangles among short ones (a cylinder's sides next to its caps' fans) would keep that bound loose near
 them, so the distances run on pieces: a triangle longer than 4 times the median longest edge is bisected at the
 midpoint of its longest edge until it is not (the same set, up to the rounding of the midpoints; at most
@@ -54,7 +56,8 @@ triangles are nearly equally near, as inside a sphere).
 
 **Sides.** ``height_field``: a point is below when it lies over the surface's plan-view footprint and below the
 surface's height there (:meth:`TriangleSurface.height`: the triangles whose plan view holds ``(x, y)``, found with
-a 2-D k-d tree of plan-view centroids by the same settling rule with bound 0); points outside the footprint count
+the same hierarchy over their plan-view boxes, grown by ``4e-12`` of the largest coordinate, more than the
+barycentric tolerance reaches: a node is kept while its box holds the point); points outside the footprint count
 as above. ``closed``: parity of the crossings of a ray, counted by the same 2-D machinery in the plane across the
 ray (a triangle is crossed when its projection holds the point strictly and it lies beyond the point along the
 ray), for three rays in fixed generic directions, the majority deciding (a ray through an edge or a vertex, which
@@ -88,7 +91,10 @@ _POINT_WORK = 64      # array elements per (point, triangle) pair in _point_tria
 _SEGMENT_WORK = 400   # per (segment, triangle) pair in _segment_triangle
 _PLAN_WORK = 40       # per (point, plan triangle) pair
 _RIM_WORK = 40        # per (segment, rim edge) pair
-_FIRST_K = 8          # neighbours asked for first
+_FIRST_K = 4          # nearest centroids whose triangles are evaluated first (the first upper bound)
+_LEAF_TRIANGLES = 8   # triangles per leaf of the box hierarchy
+_BRANCH = 4           # children per node of the box hierarchy (measured: 4 ahead of 2 and 8)
+_TOP_NODES = 16       # a scan starts at the deepest level with at most this many nodes, all of them tested
 _LEAF = 32            # k-d tree leaf size (measured: 16 to 64 alike, 32 a little ahead)
 _RADIUS_CLASS = 4.0   # radii within this factor share a k-d tree
 _MAX_CLASSES = 6
@@ -111,10 +117,14 @@ def _norm(x: np.ndarray) -> np.ndarray:
 
 def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
     """Distance from points ``p`` to segments ``a + t d``, ``t in [0, 1]`` (``dd = d . d``; 0 allowed)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(dd > 0, _dot(p - a, d) / dd, 0.0)
-    t = np.clip(np.nan_to_num(t, nan=0.0), 0.0, 1.0)
-    return _norm(p - a - t[..., None] * d)
+    return _point_segment0(p - a, d, dd)
+
+
+def _point_segment0(r: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
+    """Distance from points ``r`` to segments ``t d``, ``t in [0, 1]`` (``dd = d . d``; 0 allowed: then ``d = 0``
+    and ``t = 0``)."""
+    t = np.clip(_dot(r, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return _norm(r - t[..., None] * d)
 
 
 def _point_triangle(p: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -130,9 +140,9 @@ def _point_triangle(p: np.ndarray, T: np.ndarray) -> np.ndarray:
     if k.size:
         apk, abk, ack = ap[k], ab[k], ac[k]
         bpk = apk - abk
-        edge_ab = _point_segment(apk, 0.0, abk, T[k, 21])
-        edge_ac = _point_segment(apk, 0.0, ack, T[k, 22])
-        out[k] = np.minimum(np.minimum(edge_ab, edge_ac), _point_segment(bpk, 0.0, ack - abk, T[k, 23]))
+        edge_ab = _point_segment0(apk, abk, T[k, 21])
+        edge_ac = _point_segment0(apk, ack, T[k, 22])
+        out[k] = np.minimum(np.minimum(edge_ab, edge_ac), _point_segment0(bpk, ack - abk, T[k, 23]))
     return out
 
 
@@ -169,33 +179,57 @@ def _pieces(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """The triangles ``(N, 3, 3)`` the distances are computed on: the faces, those longer than :data:`_SPLIT` times
     the median longest edge bisected (at the midpoint of their longest edge, orientation kept) until they are not,
     longest first, at most ``max(F, _SPLIT_BUDGET)`` more triangles in all. The pieces cover the same set (up to the
-    rounding of the midpoints) with tighter balls around them."""
+    rounding of the midpoints) with tighter boxes around them."""
     tri = V[F]
-    target = _SPLIT * float(np.median(np.max(_edges2(tri), axis=1))) ** 0.5
+    e2 = _edges2(tri)
+    longest = e2.max(axis=1)
+    target = _SPLIT * float(np.median(longest)) ** 0.5
+    big = longest > target * target
+    if not target > 0 or not big.any():
+        return tri
     room = max(len(F), _SPLIT_BUDGET)
+    done = [tri[~big]]
+    tri, e2, longest = tri[big], e2[big], longest[big]     # from here on: the triangles still too long
     for _ in range(64):
-        e2 = _edges2(tri)
-        longest = e2.max(axis=1)
-        split = np.flatnonzero(longest > target * target)
-        if split.size == 0 or room <= 0 or not target > 0:
+        if len(tri) == 0 or room <= 0:
             break
-        if split.size > room:
-            split = split[np.argsort(-longest[split])[:room]]
-        room -= split.size
-        keep = np.ones(len(tri), dtype=bool)
-        keep[split] = False
-        k = np.argmax(e2[split], axis=1)                   # edge k joins vertices k and k + 1
+        if len(tri) > room:
+            split = np.argsort(-longest, kind="stable")[:room]
+            keep = np.ones(len(tri), dtype=bool)
+            keep[split] = False
+            done.append(tri[keep])
+            tri, e2 = tri[split], e2[split]
+        room -= len(tri)
+        k = np.argmax(e2, axis=1)                           # edge k joins vertices k and k + 1
         order = (k[:, None] + np.arange(3)[None, :]) % 3
-        t = np.take_along_axis(tri[split], order[:, :, None], axis=1)
+        t = np.take_along_axis(tri, order[:, :, None], axis=1)
         mid = 0.5 * (t[:, 0] + t[:, 1])
-        tri = np.concatenate([tri[keep], np.stack([t[:, 0], mid, t[:, 2]], axis=1),
-                              np.stack([mid, t[:, 1], t[:, 2]], axis=1)])
-    return tri
+        new = np.concatenate([np.stack([t[:, 0], mid, t[:, 2]], axis=1), np.stack([mid, t[:, 1], t[:, 2]], axis=1)])
+        e2 = _edges2(new)
+        longest = e2.max(axis=1)
+        big = longest > target * target
+        done.append(new[~big])
+        tri, e2, longest = new[big], e2[big], longest[big]
+    done.append(tri)
+    return np.concatenate(done)
 
 
 def _edges2(tri: np.ndarray) -> np.ndarray:
     """Squared lengths of the edges ``v0 v1, v1 v2, v2 v0`` of triangles ``(N, 3, 3)``, ``(N, 3)``."""
-    return np.sum((np.roll(tri, -1, axis=1) - tri) ** 2, axis=2)
+    out = np.empty(tri.shape[:2])
+    for k in range(3):
+        d = tri[:, (k + 1) % 3] - tri[:, k]
+        out[:, k] = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2]
+    return out
+
+
+def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of ``(n, 3)`` arrays (``numpy.cross``'s numbers, without its overhead)."""
+    out = np.empty_like(x)
+    out[:, 0] = x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1]
+    out[:, 1] = x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2]
+    out[:, 2] = x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]
+    return out
 
 
 def _pack(tri: np.ndarray) -> np.ndarray:
@@ -205,26 +239,209 @@ def _pack(tri: np.ndarray) -> np.ndarray:
     ``m_ca . ac`` (24:26) of the inside test ``m_ab . ap >= 0, m_bc . ap >= m_bc . ab, m_ca . ap >= m_ca . ac``.
     A thin triangle (see the module docstring) gets ``n = m = 0`` and offsets 1: never inside, measured by its
     edges."""
-    a = tri[:, 0]
+    a = np.ascontiguousarray(tri[:, 0])
     ab, ac = tri[:, 1] - a, tri[:, 2] - a
     bc = ac - ab
-    cr = np.cross(ab, ac)
+    cr = _cross(ab, ac)
     area2 = _norm(cr)
-    longest = np.maximum(np.maximum(_dot(ab, ab), _dot(ac, ac)), _dot(bc, bc))
-    thin = area2 <= _THIN * longest
+    l_ab, l_ac, l_bc = _dot(ab, ab), _dot(ac, ac), _dot(bc, bc)
+    thin = area2 <= _THIN * np.maximum(np.maximum(l_ab, l_ac), l_bc)
     with np.errstate(divide="ignore", invalid="ignore"):
         n = np.where(thin[:, None], 0.0, cr / area2[:, None])
-    m_ab, m_bc, m_ca = np.cross(n, ab), np.cross(n, bc), np.cross(n, -ac)
+    m_ab, m_bc, m_ca = _cross(n, ab), _cross(n, bc), _cross(n, -ac)
     k_bc = np.where(thin, 1.0, _dot(m_bc, ab))
     k_ca = np.where(thin, 1.0, _dot(m_ca, ac))
-    T = np.column_stack([a, ab, ac, n, m_ab, m_bc, m_ca, _dot(ab, ab), _dot(ac, ac), _dot(bc, bc), k_bc, k_ca])
+    T = np.concatenate([a, ab, ac, n, m_ab, m_bc, m_ca] + [x[:, None] for x in (l_ab, l_ac, l_bc, k_bc, k_ca)], axis=1)
     T.setflags(write=False)
     return T
 
 
+def _spread(v: np.ndarray) -> np.ndarray:
+    """The low 21 bits of each ``uint64`` moved to every third bit (for 63-bit Morton codes)."""
+    v = v & np.uint64(0x1FFFFF)
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def _merge(G: np.ndarray) -> np.ndarray:
+    """The boxes ``(m, 2 d)`` holding each group of boxes ``(m, k, 2 d)`` (rows ``lo, hi``)."""
+    d = G.shape[2] // 2
+    out = G[:, 0].copy()
+    for j in range(1, G.shape[1]):
+        np.minimum(out[:, :d], G[:, j, :d], out=out[:, :d])
+        np.maximum(out[:, d:], G[:, j, d:], out=out[:, d:])
+    return out
+
+
+class _Tree:
+    """A bounding-box hierarchy over triangles, and the exact least-value scan of the module docstring.
+
+    The triangles are sorted along a Morton curve of their box centres; leaves hold :data:`_LEAF_TRIANGLES`
+    consecutive ones, each level above groups :data:`_BRANCH` consecutive nodes (empty boxes pad the last group),
+    and every node's box holds the boxes below it. The first upper bound comes from the triangles of the
+    :data:`_FIRST_K` nearest centroids (a k-d tree).
+    """
+
+    def __init__(self, tri: np.ndarray, guard: float = 1e-12, nearest: bool = True):
+        n, d = len(tri), tri.shape[2]
+        self.d = d
+        lo_t = np.minimum(np.minimum(tri[:, 0], tri[:, 1]), tri[:, 2])
+        hi_t = np.maximum(np.maximum(tri[:, 0], tri[:, 1]), tri[:, 2])
+        grow = guard * max(1.0, float(-lo_t.min()), float(hi_t.max()))   # the kernels' rounding of a + ab, a + ac
+        self.boxes = np.concatenate([lo_t - grow, hi_t + grow], axis=1)          # (n, 2 d) per triangle
+        centre = 0.5 * (lo_t + hi_t)
+        c0, span = centre.min(axis=0), float(np.ptp(centre, axis=0).max())
+        cells = np.clip((centre - c0) * ((2 ** 21 - 1) / span if span > 0 else 0.0), 0, 2 ** 21 - 1)
+        g = cells.astype(np.uint64)
+        code = np.zeros(n, dtype=np.uint64)
+        for axis in range(d):
+            code |= _spread(g[:, axis]) << np.uint64(axis)
+        order = np.argsort(code, kind="stable")
+        leaves = -(-n // _LEAF_TRIANGLES)
+        self.n = n
+        self.perm = np.concatenate([order, np.full(leaves * _LEAF_TRIANGLES - n, n)])   # n: no triangle (padding)
+        empty = np.r_[np.full(d, np.inf), np.full(d, -np.inf)]
+        levels = [_merge(np.vstack([self.boxes, empty])[self.perm].reshape(leaves, _LEAF_TRIANGLES, 2 * d))]
+        while len(levels[-1]) > 1:
+            L = levels[-1]
+            m = -(-len(L) // _BRANCH)
+            if m * _BRANCH > len(L):                          # empty boxes (lo = inf, hi = -inf): never near
+                pad = np.tile(empty, (m * _BRANCH - len(L), 1))
+                L = levels[-1] = np.vstack([L, pad])
+            levels.append(_merge(L.reshape(m, _BRANCH, 2 * d)))
+        self.levels = levels[::-1]                            # the root first, the leaves last
+        self.top = max(k for k, L in enumerate(self.levels) if len(L) <= _TOP_NODES)
+        self.kd = cKDTree((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0, leafsize=_LEAF, balanced_tree=False,
+                          compact_nodes=False) if nearest else None
+
+    def holding(self, q: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray], work: int,
+                out: np.ndarray, *, add: bool = False) -> np.ndarray:
+        """Fold ``evaluate(i, j)`` into ``out`` (the least value, or with ``add`` the sum), in place, over every
+        triangle ``j`` whose box holds the point ``q_i`` (boxes grown by the guard): root to leaves, a node is
+        kept while its box holds the point."""
+        n, d = len(q), self.d
+        last = len(self.levels) - 1
+        cap = max(_BRANCH, BLOCK_ELEMENTS // 64)
+        stack = [(0, np.arange(r, min(r + cap, n)), np.zeros(min(r + cap, n) - r, dtype=np.intp))
+                 for r in range(0, n, cap)][::-1]
+        fold = np.add if add else np.minimum
+        while stack:
+            k, i, node = stack.pop()
+            box = (self.boxes[node] if k > last else self.levels[k][node])
+            c = q[i]
+            keep = np.flatnonzero(np.all((box[:, :d] <= c) & (c <= box[:, d:]), axis=1))
+            i, node = i[keep], node[keep]
+            if i.size == 0:
+                continue
+            if k > last:                                       # triangles held: evaluate
+                for r in range(0, i.size, max(1, BLOCK_ELEMENTS // max(work, 8))):
+                    ii, jj = i[r:r + BLOCK_ELEMENTS // max(work, 8)], node[r:r + BLOCK_ELEMENTS // max(work, 8)]
+                    fold.at(out, ii, evaluate(ii, jj))
+                continue
+            width = _LEAF_TRIANGLES if k == last else _BRANCH
+            child = (node[:, None] * width + np.arange(width)).ravel()
+            i = np.repeat(i, width)
+            if k == last:
+                child = self.perm[child]
+                real = np.flatnonzero(child < self.n)
+                i, child = i[real], child[real]
+            for r in range(0, i.size, cap)[::-1]:
+                stack.append((k + 1, i[r:r + cap], child[r:r + cap]))
+        return out
+
+    def nearest(self, centre: np.ndarray, k: int) -> np.ndarray:
+        """The triangles of the ``k`` nearest centroids of each query, ``(n, k)``."""
+        k = min(k, self.kd.n)
+        _, j = self.kd.query(centre, k=k)
+        return np.asarray(j).reshape(len(centre), k)
+
+    def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
+             work: int, out: np.ndarray, *, lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+             tol: float | np.ndarray = 0.0, qbox: np.ndarray | None = None) -> np.ndarray:
+        """``out[i] = min(out[i], evaluate(i, j))`` over every triangle ``j`` that could be below ``out[i] - tol[i]``,
+        in place, for queries that lie within ``reach_i`` of ``centre_i`` (and in the box ``qbox_i``, ``(n, 6)``
+        lo and hi, when given).
+
+        First the triangles of the :data:`_FIRST_K` nearest centroids (an upper bound). Then, root to leaves, a
+        node is kept only while its box's lower bound (``dist(centre_i, box) - reach_i``, and the gap between
+        ``qbox_i`` and the box) is below ``out[i] - tol[i]``; a leaf's triangles, by their own boxes and
+        ``lower(i, j)``. A node or triangle dropped has a bound at least ``out[i] - tol[i]`` (``out`` only
+        decreases), so nothing dropped could be below the result by more than ``tol``: with ``tol = 0`` the result
+        is the least value over all triangles, with ``tol > 0`` an upper bound at most ``tol`` above it.
+        """
+        n = len(centre)
+        tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
+        if n == 0:
+            return out
+        first = self.nearest(centre, _FIRST_K)
+        self._leaves(centre, reach, qbox, np.repeat(np.arange(n), first.shape[1]), first.ravel(), evaluate, work,
+                     out, lower, tol, boxes=False)
+        cap = max(_BRANCH, BLOCK_ELEMENTS // 64)
+        top = self.top                                        # every query against every node of this level
+        m = len(self.levels[top])
+        rows = max(1, cap // m)
+        stack: list = [r for r in range(0, n, rows)][::-1]  # pieces of queries, their pairs made when taken
+        last = len(self.levels) - 1
+        while stack:
+            item = stack.pop()
+            if isinstance(item, int):
+                q = np.arange(item, min(item + rows, n))
+                k, q, node = top, np.repeat(q, m), np.tile(np.arange(m), q.size)
+            else:
+                k, q, node = item
+            box = self.levels[k][node]
+            keep = self._bound(centre, reach, qbox, q, box) < out[q] - tol[q]
+            q, node = q[keep], node[keep]
+            if q.size == 0:
+                continue
+            if k == last:
+                j = self.perm[(node[:, None] * _LEAF_TRIANGLES + np.arange(_LEAF_TRIANGLES)).ravel()]
+                real = np.flatnonzero(j < self.n)
+                self._leaves(centre, reach, qbox, np.repeat(q, _LEAF_TRIANGLES)[real], j[real], evaluate, work, out,
+                             lower, tol, boxes=True)
+                continue
+            q = np.repeat(q, _BRANCH)
+            node = (node[:, None] * _BRANCH + np.arange(_BRANCH)).ravel()
+            for r in range(0, q.size, cap)[::-1]:              # bounded pieces; the nearest-first order is kept
+                stack.append((k + 1, q[r:r + cap], node[r:r + cap]))
+        return out
+
+    @staticmethod
+    def _bound(centre: np.ndarray, reach: np.ndarray, qbox: np.ndarray | None, q: np.ndarray,
+               box: np.ndarray) -> np.ndarray:
+        """Lower bound of the distance from query ``q`` to anything in ``box`` (rows ``(lo, hi)``)."""
+        c = centre[q]
+        d = c.shape[1]
+        g = np.maximum(np.maximum(box[:, :d] - c, c - box[:, d:]), 0.0)
+        bound = _norm(g) - reach[q]
+        if qbox is not None:
+            Q = qbox[q]
+            g = np.maximum(np.maximum(box[:, :d] - Q[:, d:], Q[:, :d] - box[:, d:]), 0.0)
+            bound = np.maximum(bound, _norm(g))
+        return bound
+
+    def _leaves(self, centre, reach, qbox, qi, el, evaluate, work, out, lower, tol, *, boxes: bool) -> None:
+        """Evaluate the pairs ``(qi, el)`` whose bounds are below the query's, in blocks; fold into ``out``."""
+        step = max(1, BLOCK_ELEMENTS // max(work, 8))
+        for r in range(0, qi.size, step):
+            i, j = qi[r:r + step], el[r:r + step]
+            bound = out[i] - tol[i]
+            if boxes:
+                need = self._bound(centre, reach, qbox, i, self.boxes[j]) < bound
+                k = np.flatnonzero(need)
+                i, j, bound = i[k], j[k], bound[k]
+            if lower is not None and i.size:
+                k = np.flatnonzero(lower(i, j) < bound)
+                i, j = i[k], j[k]
+            if i.size:
+                np.minimum.at(out, i, evaluate(i, j))
+
+
 class _Index:
-    """k-d trees over the centres of elements with radii (one tree per class of radius), and the exact scan of
-    the module docstring."""
+    """k-d trees over the centres of elements with radii (one tree per class of radius): every element that may
+    lie within a fixed distance of a query (the rim edges of a height field, against segments in plan view)."""
 
     def __init__(self, centres: np.ndarray, radii: np.ndarray):
         self.centres, self.radii = centres, radii
@@ -241,37 +458,14 @@ class _Index:
             self.groups.append((idx, cKDTree(centres[idx], leafsize=_LEAF), float(radii[idx].max())))
 
     def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
-             work: int, out: np.ndarray, *, fixed: float | None = None, add: bool = False,
-             lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-             tol: float | np.ndarray = 0.0) -> np.ndarray:
-        """Fold ``evaluate(i, j)`` (query numbers ``i``, element numbers ``j``, flat arrays) into ``out``, in place.
-
-        Least-value mode (``fixed`` None): ``out[i] = min(out[i], evaluate(i, j))`` over every element ``j`` whose
-        lower bound ``|centre_i - c_j| - reach_i - r_j`` (and ``lower(i, j)`` when given) is below ``out[i]``: first
-        over the few nearest centres, which gives ``out[i]`` an upper bound ``u_i``; then, for the queries that the
-        nearest few do not settle, over all centres within ``u_i + reach_i + r_max`` of the query (one ball query:
-        no other element can be below ``u_i``). Fixed mode: every element with a bound below ``fixed`` (all centres
-        within ``fixed + reach_i + r_max``), ``out`` taking the least (with ``add``, the sum) of the values.
-
-        ``tol > 0`` (least-value mode; a number or one per query): an element is evaluated only when its bound is
-        below ``out[i] - tol[i]``, so the result is an upper bound at most ``tol[i]`` above the least value (an
-        element skipped had a bound at least the final ``out[i] - tol[i]``).
-        """
-        n = len(centre)
-        tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
+             work: int, out: np.ndarray, *, fixed: float, add: bool = False) -> np.ndarray:
+        """Fold ``evaluate(i, j)`` (query numbers ``i``, element numbers ``j``, flat arrays) into ``out``, in place,
+        over every element ``j`` whose lower bound ``|centre_i - c_j| - reach_i - r_j`` is below ``fixed`` (all
+        centres within ``fixed + reach_i + r_max``, one ball query per class), ``out`` taking the least (with
+        ``add``, the sum) of the values."""
         for idx, tree, rmax in self.groups:
-            if fixed is None:
-                k = min(_FIRST_K, idx.size)
-                dist, jj = tree.query(centre, k=list(range(1, k + 1)))
-                qi = np.repeat(np.arange(n), k)
-                self._fold(centre, reach, qi, idx[jj.ravel()], evaluate, work, out, None, add, lower, tol)
-                todo = np.flatnonzero((k < idx.size) & (dist[:, -1] - reach - rmax < out - tol))
-                if todo.size == 0:
-                    continue
-                radius = out[todo] - tol[todo] + reach[todo] + rmax
-            else:
-                todo = np.arange(n)
-                radius = fixed + reach + rmax
+            todo = np.arange(len(centre))
+            radius = fixed + reach + rmax
             counts = tree.query_ball_point(centre[todo], radius, return_length=True)
             ends = np.cumsum(counts)
             start = 0
@@ -283,26 +477,21 @@ class _Index:
                 lens = counts[start:stop]
                 if lens.sum():
                     flat = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(lens.sum()))
-                    self._fold(centre, reach, np.repeat(rows, lens), idx[flat], evaluate, work, out, fixed, add, lower,
-                               tol)
+                    self._fold(centre, reach, np.repeat(rows, lens), idx[flat], evaluate, work, out, fixed, add)
                 start = stop
         return out
 
     def _fold(self, centre: np.ndarray, reach: np.ndarray, qi: np.ndarray, el: np.ndarray, evaluate, work: int,
-              out: np.ndarray, fixed: float | None, add: bool, lower, tol: np.ndarray) -> None:
-        """Evaluate the pairs ``(qi, el)`` whose bounds are below the query's bound, in blocks; fold into ``out``."""
+              out: np.ndarray, fixed: float, add: bool) -> None:
+        """Evaluate the pairs ``(qi, el)`` whose bounds are below ``fixed``, in blocks; fold into ``out``."""
         step = max(1, BLOCK_ELEMENTS // max(work, 8))
         for r in range(0, qi.size, step):
             i, j = qi[r:r + step], el[r:r + step]
-            bound = out[i] - tol[i] if fixed is None else fixed
-            need = _norm(self.centres[j] - centre[i]) - reach[i] - self.radii[j] < bound
-            if lower is not None:
-                k = np.flatnonzero(need)
-                need[k] = lower(i[k], j[k]) < (bound[k] if fixed is None else bound)
-            k = np.flatnonzero(need)
+            k = np.flatnonzero(_norm(self.centres[j] - centre[i]) - reach[i] - self.radii[j] < fixed)
             if k.size:
-                vals = evaluate(i[k], j[k])
-                (np.add if add else np.minimum).at(out, i[k], vals)
+                (np.add if add else np.minimum).at(out, i[k], evaluate(i[k], j[k]))
+
+
 class _Plan:
     """The triangles seen along a direction ``u`` (plan view: the plane across ``u``): which triangles hold a point's
     projection, and the height along ``u`` of each there."""
@@ -318,10 +507,10 @@ class _Plan:
         a2, ab2, ac2, det, tri = a2[keep], ab2[keep], ac2[keep], det[keep], tri[keep]
         inv = np.column_stack([ac2[:, 1], -ac2[:, 0], -ab2[:, 1], ab2[:, 0]]) / det[:, None]
         self.data = np.column_stack([a2, inv, tri[:, :, 2]])   # (F', 9): a, inverse matrix, heights at a, b, c
-        centre = tri[:, :, :2].mean(axis=1)
-        radius = np.linalg.norm(tri[:, :, :2] - centre[:, None, :], axis=2).max(axis=1)
-        scale = float(np.abs(P).max()) if P.size else 1.0
-        self.index = _Index(centre, radius * (1 + 1e-9) + 1e-12 * max(scale, 1.0))
+        # boxes grown by 4e-12 of the largest coordinate: more than the barycentric tolerance (1e-12 of a triangle,
+        # whose size is at most twice the largest coordinate) reaches outside a triangle
+        self.index = _Tree(np.ascontiguousarray(tri[:, :, :2]), guard=4 * _PLAN_TOL, nearest=False) if len(tri) \
+            else None
 
     def _bary(self, q: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         D = self.data[j]
@@ -339,7 +528,8 @@ class _Plan:
             inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
             return np.where(inside, h, np.inf)
 
-        return self.index.scan(q, np.zeros(len(q)), evaluate, _PLAN_WORK, np.full(len(q), np.inf), fixed=0.0)
+        out = np.full(len(q), np.inf)
+        return out if self.index is None else self.index.holding(q, evaluate, _PLAN_WORK, out)
 
     def crossings(self, points: np.ndarray) -> np.ndarray:
         """How many triangles the ray from each point along ``+u`` crosses (strictly inside their projection)."""
@@ -350,7 +540,8 @@ class _Plan:
             v, w, h = self._bary(q[i], j)
             return ((v > 0) & (w > 0) & (v + w < 1) & (h > hp[i])).astype(float)
 
-        return self.index.scan(q, np.zeros(len(q)), evaluate, _PLAN_WORK, np.zeros(len(q)), fixed=0.0, add=True)
+        out = np.zeros(len(q))
+        return out if self.index is None else self.index.holding(q, evaluate, _PLAN_WORK, out, add=True)
 
 
 def _basis(u: np.ndarray) -> np.ndarray:
@@ -381,7 +572,7 @@ class TriangleSurface:
         On wrong shapes, non-finite vertices, face indices out of range, no faces, or an unknown kind.
     """
 
-    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_plane", "_index", "_lo", "_hi", "_plans", "_rim")
+    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_plane", "_tree", "_lo", "_hi", "_plans", "_rim")
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open"):
         if kind not in KINDS:
@@ -406,8 +597,9 @@ class TriangleSurface:
         s(self, "_vertices", V)
         s(self, "_faces", F)
         s(self, "_kind", kind)
-        used = V[np.unique(F)]
-        lo, hi = used.min(axis=0), used.max(axis=0)
+        used = np.zeros(len(V), dtype=bool)
+        used[F.ravel()] = True
+        lo, hi = V[used].min(axis=0), V[used].max(axis=0)
         lo.setflags(write=False)
         hi.setflags(write=False)
         s(self, "_lo", lo)
@@ -418,9 +610,7 @@ class TriangleSurface:
         plane = np.ascontiguousarray(np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])]))
         plane.setflags(write=False)
         s(self, "_plane", plane)                     # n . x = offset: the triangles' planes (n = 0 if thin)
-        centre = tri.mean(axis=1)
-        radius = np.linalg.norm(tri - centre[:, None, :], axis=2).max(axis=1)
-        s(self, "_index", _Index(centre, radius))
+        s(self, "_tree", _Tree(tri))
         s(self, "_plans", None)
         s(self, "_rim", None)
 
@@ -475,8 +665,8 @@ class TriangleSurface:
         def evaluate(i, j):
             return _point_triangle(p[i], T[j])
 
-        return self._index.scan(p, np.zeros(len(p)), evaluate, _POINT_WORK, np.full(len(p), np.inf), lower=lower,
-                                tol=tol)
+        return self._tree.scan(p, np.zeros(len(p)), evaluate, _POINT_WORK, np.full(len(p), np.inf), lower=lower,
+                               tol=tol)
 
     def segment_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact unsigned least distance between each segment ``a_i b_i`` and the surface, ``(S,)`` (0 where the
@@ -485,30 +675,31 @@ class TriangleSurface:
         return self._segment(a, b, self._upper(a), self._upper(b))
 
     def _upper(self, p: np.ndarray) -> np.ndarray:
-        """An upper bound of the distance: to the triangle of the nearest centroid (of each radius class)."""
-        out = np.full(len(p), np.inf)
-        for idx, tree, _ in self._index.groups:
-            for r in range(0, len(p), max(1, BLOCK_ELEMENTS // _POINT_WORK)):
-                _, j = tree.query(p[r:r + BLOCK_ELEMENTS // _POINT_WORK], k=1)
-                out[r:r + len(j)] = np.minimum(out[r:r + len(j)], _point_triangle(p[r:r + len(j)], self._T[idx[j]]))
+        """An upper bound of the distance: to the triangle of the nearest centroid."""
+        out = np.empty(len(p))
+        for r in range(0, len(p), max(1, BLOCK_ELEMENTS // _POINT_WORK)):
+            q = p[r:r + BLOCK_ELEMENTS // _POINT_WORK]
+            out[r:r + len(q)] = _point_triangle(q, self._T[self._tree.nearest(q, 1)[:, 0]])
         return out
 
     def _segment(self, a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray) -> np.ndarray:
         d = b - a
         dd = _dot(d, d)
-        T, plane, centre, radii = self._T, self._plane, self._index.centres, self._index.radii
+        T, plane, boxes = self._T, self._plane, self._tree.boxes
 
-        def lower(i, j):      # the capsule around the segment, and the triangle's plane
-            q = plane[j]
+        def lower(i, j):      # the capsule around the segment and the triangle's box, and the triangle's plane
+            q, box = plane[j], boxes[j]
             ha, hb = _dot(q[:, :3], a[i]) - q[:, 3], _dot(q[:, :3], b[i]) - q[:, 3]
             gap = np.where(ha * hb <= 0, 0.0, np.minimum(np.abs(ha), np.abs(hb)))
-            return np.maximum(_point_segment(centre[j], a[i], d[i], dd[i]) - radii[j], gap)
+            centre, half = 0.5 * (box[:, :3] + box[:, 3:]), 0.5 * _norm(box[:, 3:] - box[:, :3])
+            return np.maximum(_point_segment(centre, a[i], d[i], dd[i]) - half, gap)
 
         def evaluate(i, j):
             return _segment_triangle(a[i], b[i], T[j])
 
-        return self._index.scan(0.5 * (a + b), 0.5 * np.sqrt(dd), evaluate, _SEGMENT_WORK, np.minimum(da, db),
-                                lower=lower)
+        qbox = np.concatenate([np.minimum(a, b), np.maximum(a, b)], axis=1)
+        return self._tree.scan(0.5 * (a + b), 0.5 * np.sqrt(dd), evaluate, _SEGMENT_WORK, np.minimum(da, db),
+                               lower=lower, qbox=qbox)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance, ``(n,)``: negative below a height field (over its footprint) or inside a closed mesh;

@@ -129,8 +129,10 @@ class Evaluator:
         :meth:`apf.ObstacleSet.segments_keep`."""
         return self.geometry.segments_keep(a, b, clearance, da, db)
 
-    def push_into_safe_zone(self, p: np.ndarray, max_push: int) -> tuple[np.ndarray, bool, float, np.ndarray]:
-        """Move ``p`` along ``-grad U`` (Newton steps onto the level set ``u_safe``, 10 % beyond) until it is safe.
+    def push_into_safe_zone(self, p: np.ndarray, max_push: int, max_move: float = 0.3
+                            ) -> tuple[np.ndarray, bool, float, np.ndarray]:
+        """Move ``p`` along ``-grad U`` (Newton steps onto the level set ``u_safe``, 10 % beyond, each at most
+        ``max_move`` metres) until it is safe.
 
         Returns the point, whether it is in the safe zone, and ``U`` and ``grad U`` there.
         """
@@ -141,7 +143,7 @@ class Evaluator:
             gn = float(np.sqrt(g @ g))
             if gn < 1e-12:
                 return p, False, u, g
-            p = self.clip(p - min(0.3, 1.1 * (u - self.u_safe) / gn + 1e-3) * g / gn)
+            p = self.clip(p - min(max_move, 1.1 * (u - self.u_safe) / gn + 1e-3) * g / gn)
         u, g = self.one(p)
         return p, bool(u <= self.u_safe), u, g
 
@@ -155,16 +157,18 @@ def dedupe(path: np.ndarray) -> np.ndarray:
     return path[keep]
 
 
-def repair(ev: Evaluator, path: np.ndarray, clearance: float, rounds: int, max_push: int = 12) -> np.ndarray:
-    """Insert midpoints, pushed into the safe zone, into every segment that comes closer than ``clearance`` to a
-    box (exact geometry); repeat for up to ``rounds`` rounds. The end points are never moved."""
+def repair(ev: Evaluator, path: np.ndarray, clearance: float, rounds: int, max_push: int = 12,
+           max_move: float = 0.3) -> np.ndarray:
+    """Insert midpoints, pushed into the safe zone (:meth:`Evaluator.push_into_safe_zone`), into every segment that
+    comes closer than ``clearance`` to a box (exact geometry); repeat for up to ``rounds`` rounds. The end points
+    are never moved."""
     for _ in range(rounds):
         bad = np.flatnonzero(~ev.segments_keep(path[:-1], path[1:], clearance))
         if bad.size == 0 or len(path) > 5000:
             break
         pieces, last = [], 0
         for i in bad:
-            m, *_ = ev.push_into_safe_zone(0.5 * (path[i] + path[i + 1]), max_push)
+            m, *_ = ev.push_into_safe_zone(0.5 * (path[i] + path[i + 1]), max_push, max_move)
             pieces.append(path[last:i + 1])
             pieces.append(m[None, :])
             last = i + 1

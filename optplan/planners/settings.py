@@ -22,6 +22,10 @@ class SZSettings:
     follow_boundary: bool = True
     """Keep turning the same way around an obstacle until closer to the goal than where it was met (bug-style
     leave rule); ``False`` is the paper's plain greedy slide."""
+    wall_tilt_deg: float = 45.0
+    """The leave rule applies where the obstacle's normal (the field's gradient) is within this angle of the
+    horizontal, degrees (3-D scenes; always in 2-D): against ground, slopes and the tops of obstacles the walk
+    slides greedily over them."""
     max_iterations: int = 3000
     """Most steps of the walk."""
     no_progress_m: float = 18.0
@@ -33,6 +37,13 @@ class SZSettings:
     """Most rounds of inserting safe midpoints into segments that cut the clearance."""
     time_limit_s: float = 5.0
     """Wall-time budget of one run, seconds."""
+    steps_per_hop: int | None = 1000
+    """On a long hop the walk's lengths grow with it: when the straight start-goal distance exceeds
+    ``steps_per_hop * step_m``, ``step_m``, ``goal_tolerance_m``, ``connect_radius_m``, ``no_progress_m`` and the
+    longest push-back move are all multiplied by ``distance / (steps_per_hop * step_m)``, so that the straight walk
+    takes ``steps_per_hop`` steps (a 1.8 km hop over terrain would otherwise need 9,000 steps of 0.2 m and run out of
+    ``max_iterations``). Hops up to ``steps_per_hop * step_m`` (200 m by default) are walked as set; ``None``: never
+    scaled. Safety does not depend on it: every segment is still checked by exact geometry."""
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,14 @@ plane normal to ``n`` -- while being pushed back along ``-n`` until the point is
 the goal. When that projection vanishes (head-on), a consistent sense is chosen: the walk turns the same way
 around the obstacle (``n`` turned by +-90 degrees in the horizontal plane) and keeps that sense until it is
 closer to the goal than where it met the obstacle (a bug-style leave rule, ``SZSettings.follow_boundary``; off,
-the walk is the paper's plain greedy slide). Near the goal the straight segment to it is tried with exact
-geometry. The walk stops as stuck (no progress towards the goal for a bounded detour), oscillating (the same
-places revisited) or at its iteration and time caps; it never loops forever.
+the walk is the paper's plain greedy slide). The rule is for walls: where the normal is tilted more than
+``SZSettings.wall_tilt_deg`` from the horizontal (ground, a slope, the top of an obstacle) the walk slides
+greedily, over it, as a horizontal turn there would lead it along a ridge instead of across. Near the goal the
+straight segment to it is tried with exact geometry. The walk stops as stuck (no progress towards the goal for a
+bounded detour), oscillating (the same places revisited) or at its iteration and time caps; it never loops
+forever. On a hop longer than ``SZSettings.steps_per_hop`` steps every length of the walk grows in proportion (its
+step, tolerances, detour and push-back moves), so a kilometre hop over terrain is walked in about as many steps as
+a 200 m one.
 """
 
 from __future__ import annotations
@@ -53,6 +58,11 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
     clock = Clock(s.time_limit_s)
     start, goal = scene.start.astype(float), scene.goal.astype(float)
     c = scene.clearance
+    hop = float(np.linalg.norm(goal - start))
+    scale = max(1.0, hop / (s.steps_per_hop * s.step_m)) if s.steps_per_hop else 1.0
+    step, goal_tol, connect = s.step_m * scale, s.goal_tolerance_m * scale, s.connect_radius_m * scale
+    no_progress, max_move = s.no_progress_m * scale, 0.3 * scale      # 0.3 m: push_into_safe_zone's default
+    wall_nz = float(np.sin(np.radians(s.wall_tilt_deg)))     # |n_z| of a normal tilted that much
     p = start.copy()
     path = [p]
     best = float(np.linalg.norm(goal - p))
@@ -66,16 +76,16 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
             it += 1
             dg = goal - p
             dist = float(np.linalg.norm(dg))
-            if dist <= s.goal_tolerance_m or (dist <= s.connect_radius_m and ev.segments_keep(p, goal, c)[0]):
+            if dist <= goal_tol or (dist <= connect and ev.segments_keep(p, goal, c)[0]):
                 status, detail = PlannerStatus.OK, ""
                 break
             if clock.over():
                 status, detail = PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent after {it} steps"
                 break
             e = dg / dist
-            h = min(s.step_m, dist)
+            h = min(step, dist)
             q = None
-            if not following or dist < d_hit - 1e-3 * s.step_m:
+            if not following or dist < d_hit - 1e-3 * step:
                 cand = ev.clip(p + h * e)
                 u, g = ev.one(cand)
                 if u <= ev.u_safe:
@@ -93,7 +103,8 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                     n = -e
                 t_goal = e - float(e @ n) * n
                 turn = _turn(n)
-                if s.follow_boundary and following and float(turn @ turn) > 0:
+                wall = len(n) == 2 or abs(float(n[2])) <= wall_nz
+                if s.follow_boundary and following and wall and float(turn @ turn) > 0:
                     base = sense * turn
                     t = base + (t_goal - float(t_goal @ turn) * turn)
                     t = t_goal if float(t_goal @ base) > 1e-9 else t
@@ -103,22 +114,22 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                 t = _unit(t)
                 if t is None:
                     t = _unit(sense * _turn(n)) if float(_turn(n) @ _turn(n)) > 0 else _unit(np.cross(n, [1, 0, 0]))
-                q, safe, _, g_p = ev.push_into_safe_zone(ev.clip(p + h * t + 0.5 * h * n), s.max_push)
+                q, safe, _, g_p = ev.push_into_safe_zone(ev.clip(p + h * t + 0.5 * h * n), s.max_push, max_move)
                 if not safe:
                     status, detail = PlannerStatus.STUCK, f"could not return to the safe zone at {q.round(3).tolist()}"
                     break
             p = q
             path.append(p)
             d_new = float(np.linalg.norm(goal - p))
-            if d_new < best - 1e-3 * s.step_m:
+            if d_new < best - 1e-3 * step:
                 best, since_best = d_new, 0
             else:
                 since_best += 1
-                if since_best * s.step_m >= s.no_progress_m:
+                if since_best * step >= no_progress:
                     status = PlannerStatus.STUCK
                     detail = f"no progress towards the goal for {since_best} steps, {best:.3f} m from it"
                     break
-            cell = tuple(np.floor(p / (0.5 * s.step_m)).astype(int))
+            cell = tuple(np.floor(p / (0.5 * step)).astype(int))
             visits[cell] = visits.get(cell, 0) + 1
             if visits[cell] >= s.revisit_limit:
                 status = PlannerStatus.OSCILLATING
@@ -127,7 +138,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                 break
         arr = np.array(path)
         if status is PlannerStatus.OK:
-            arr = repair(ev, np.vstack([arr, goal]), c, s.max_repair_rounds, s.max_push)
+            arr = repair(ev, np.vstack([arr, goal]), c, s.max_repair_rounds, s.max_push, max_move)
     except FieldError as e:
         status, detail, arr = PlannerStatus.FIELD_ERROR, str(e), np.array(path)
     solve = clock.elapsed()

@@ -224,6 +224,21 @@ def test_spline_reproduces_constants_and_lines():
     assert float(f([gx[6], gy[5]])) == pytest.approx((2 / 3) ** 2)
 
 
+@pytest.mark.parametrize("shape", [(1, 1), (5, 3), (17, 40)])
+def test_window_max_is_scipys_maximum_filter(shape):
+    from scipy.ndimage import maximum_filter
+
+    from apf.obstacles.terrain import _window_max
+
+    rng = np.random.default_rng(sum(shape))
+    z = rng.normal(size=shape)
+    z[rng.random(shape) < 0.2] = -np.inf
+    for size in (1, 2, 3, 4, 7, 8, 45):
+        for axis in (0, 1):
+            want = maximum_filter(z, size=(size, 1) if axis == 0 else (1, size), mode="constant", cval=-np.inf)
+            np.testing.assert_array_equal(_window_max(z, size, axis), want)
+
+
 @pytest.mark.parametrize("margin", [0.0, 1.5])
 def test_spline_bounds_the_largest_height_over_the_square(terrain, margin):
     grown = terrain.inflated(margin)

@@ -177,6 +177,46 @@ def test_distance_with_mixed_triangle_sizes():
     assert np.allclose(S.distance(p), brute_distance(p, V, F), rtol=0, atol=1e-9)
 
 
+@pytest.mark.parametrize("count", [1, 2, 7, 9, 33, 257, 1031])
+def test_distance_exact_whatever_the_number_of_triangles(count):
+    """The box hierarchy pads its last leaf and its last groups (repeated triangles, empty boxes): any number of
+    triangles, in one cluster or scattered, gives the brute-force distance; with a tolerance an upper bound within
+    it."""
+    rng = np.random.default_rng(count)
+    centres = rng.uniform(-50, 50, (count, 3)) * (rng.random((count, 1)) < 0.5)
+    V = (centres[:, None, :] + rng.normal(size=(count, 3, 3)) * rng.uniform(0.1, 5.0, (count, 1, 1))).reshape(-1, 3)
+    F = np.arange(3 * count).reshape(-1, 3)
+    S = TriangleSurface(V, F)
+    p = np.vstack([points_near(rng, V, 150, spread=3.0), rng.uniform(-200, 200, (50, 3))])
+    exact = brute_distance(p, V, F)
+    assert np.allclose(S.distance(p), exact, rtol=0, atol=1e-9)
+    tol = rng.uniform(0.0, 2.0, len(p))
+    d = S.distance(p, tol)
+    assert np.all(d >= exact - 1e-9) and np.all(d <= exact + tol + 1e-9)
+
+
+def test_distance_and_segments_on_a_long_cliff():
+    """A height field with a cliff (long steep triangles among flat ones, split into pieces) and points and
+    segments at every distance from it: the brute-force values."""
+    rng = np.random.default_rng(5)
+    x, y = np.meshgrid(np.arange(30.0), np.arange(24.0), indexing="ij")
+    z = 40.0 / (1.0 + np.exp(-(x - 15.0) * 2.5)) + 0.3 * np.sin(y)
+    V = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    idx = np.arange(V.shape[0]).reshape(x.shape)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[:-1, 1:], idx[1:, 1:]
+    F = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([b, d, c], -1).reshape(-1, 3)])
+    S = TriangleSurface(V, F, kind="height_field")
+    p = np.column_stack([rng.uniform(-5, 35, 300), rng.uniform(-5, 28, 300), rng.uniform(-10, 80, 300)])
+    assert np.allclose(S.distance(p), brute_distance(p, V, F), rtol=0, atol=1e-9)
+    q = p[:40] + rng.normal(size=(40, 3)) * 4.0
+    seg = S.segment_distance(p[:40], q)
+    t = np.linspace(0.0, 1.0, 401)
+    along = brute_distance((p[:40, None] + t[None, :, None] * (q - p[:40])[:, None]).reshape(-1, 3), V, F)
+    along = along.reshape(40, -1).min(axis=1)
+    assert np.all(seg <= along + 1e-9)
+    assert np.all(along - seg <= np.linalg.norm(q - p[:40], axis=1) / 800 + 1e-9)
+
+
 def test_degenerate_triangles_are_their_edges():
     V = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 0, 0], [0, 1, 0]])
     F = np.array([[0, 1, 2], [0, 3, 4]])          # collinear; two equal vertices

@@ -122,6 +122,27 @@ def test_no_success_for_a_colliding_path():
         assert r.status is not PlannerStatus.OK
 
 
+def test_sz_walks_a_long_hop_over_terrain():
+    """The 1.8 km hop of hills-3arcsec: the walk's lengths grow with the hop (1,000 steps instead of 9,000 of
+    0.2 m) and it slides over the ridge instead of following it sideways; the exact judge passes the path."""
+    scene = apf.load_scene(SCENES / "hills-3arcsec.yaml")
+    sz = apf.SafeZone.from_scene(scene)
+    r = plan_path(scene, "sz", safe_zone=sz)
+    check_contract(scene, r)
+    assert r.success and r.iterations < SZSettings().max_iterations / 2
+
+
+def test_sz_short_hops_are_walked_as_set():
+    """Hops up to steps_per_hop * step_m (200 m) are not scaled, and box walls keep the leave rule: the same walk
+    as without either change."""
+    for name in ("paper-3d", "pylons"):
+        scene = apf.load_scene(SCENES / f"{name}.yaml")
+        sz = apf.SafeZone.from_scene(scene)
+        a = plan_path(scene, "sz", safe_zone=sz)
+        b = plan_path(scene, "sz", SZSettings(steps_per_hop=None, wall_tilt_deg=90.0), safe_zone=sz)
+        assert a.status is b.status and np.array_equal(a.path, b.path)
+
+
 def test_settings_are_frozen():
     s = SearchSettings()
     with pytest.raises(AttributeError):
