@@ -79,8 +79,8 @@ def main() -> int:
              f"Planned and flown by plan(scene, fly=True), as `optplan plan SCENE --fly`: the setpoints' own yaw "
              f"(along the direction of travel; yaw_* columns: its largest rate and acceleration) is flown. "
              f"aero_* columns: the same trajectory flown with RotorPy's drag on (not compensated by SE3Control, "
-             f"which has no integrator). Not flown: {', '.join(NOT_FLOWN)} (its 515 s trajectory takes RotorPy about "
-             f"5 minutes to simulate, twice; sea-cliff flies the terrain type).")
+             f"which has no integrator). Not flown: {', '.join(NOT_FLOWN)} (a 1.8 km flight of about 5 minutes, "
+             f"which RotorPy takes minutes to simulate, twice; sea-cliff flies the terrain type).")
     print(write_table("flight", rows, "Shipped scenes flown in RotorPy", notes,
                       packages=("numpy", "scipy", "rotorpy", "cvxpy", "osqp")))
     return 0
