@@ -343,7 +343,7 @@ def load_document(path: str | Path, *, fmt: str | None = None,
         if fmt == "json":
             data = json.loads(text, object_pairs_hook=_unique_keys)
         else:
-            data = yaml.load(text, Loader=_BoundedLoader)  # noqa: S506 - a SafeLoader subclass
+            data = yaml.load(text, Loader=_BoundedLoader)
     except _Refused as e:
         raise error(source, e.key, e.value, e.problem) from e
     except RecursionError as e:

@@ -71,7 +71,7 @@ def peer_available(name: str) -> bool:
     """True when the peer's package imports (``ompl``, ``rotorpy-minsnap``, ``minsnap-trajectories``)."""
     try:
         importlib.import_module(_PEER_MODULES[name])
-    except Exception:  # noqa: BLE001 - any import failure means "not installed"
+    except Exception:
         return False
     return True
 
@@ -290,7 +290,7 @@ def _run_trajectory_peer(scene: Scene, method: Method) -> dict[str, Any]:
     t0 = time.perf_counter()
     try:
         traj = _rotorpy_minsnap(pts3, None) if peer == "rotorpy-minsnap" else _minsnap_trajectories(pts3, times)
-    except Exception as e:  # noqa: BLE001 - a peer's own failure is a result, not a crash of the cell
+    except Exception as e:
         return {"status": f"peer failed: {type(e).__name__}: {e}", "success": False, "build_time_s": 0.0,
                 "solve_time_s": time.perf_counter() - t0, **_path_metrics(scene, wps[:, : scene.dimension])}
     solve = time.perf_counter() - t0

@@ -108,7 +108,7 @@ def _child(cell: Cell, fd: int) -> None:
     try:
         try:
             payload = ("ok", run_cell(cell))
-        except BaseException as e:  # noqa: BLE001 - everything the cell raises becomes its row
+        except BaseException as e:
             tb = traceback.extract_tb(e.__traceback__)
             where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
             payload = ("error", f"{type(e).__name__}: {e}{where}")
@@ -203,7 +203,7 @@ def _guarded(cell: Cell) -> tuple[str, Any, float]:
         return "timeout", f"timeout: killed after the budget of {cell.time_budget_s:g} s", wall
     try:
         kind, value = pickle.loads(b"".join(chunks))
-    except Exception:  # noqa: BLE001 - no complete answer: the child died
+    except Exception:
         if os.WIFSIGNALED(status):
             why = f"killed by signal {os.WTERMSIG(status)}"
         else:
@@ -330,7 +330,7 @@ class _Writer:
             w.writeheader()
             w.writerows(self.existing)
         os.replace(tmp, path)
-        self.fh = open(path, "a", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
+        self.fh = open(path, "a", newline="", encoding="utf-8")
 
     def write(self, row: dict[str, Any], scene_def: dict) -> None:
         if self.fh is None:
@@ -361,7 +361,7 @@ def _warm_up() -> None:
     os.environ.setdefault("MPLBACKEND", "Agg")
     try:
         import optplan.pipeline  # noqa: F401 - import the heavy modules once per worker, before forking cells
-    except Exception as e:  # noqa: BLE001 - a broken import shows up in the cells' rows instead
+    except Exception as e:
         log.debug("warm-up import failed: %s", e)
 
 
@@ -381,7 +381,7 @@ def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
                 cell = pending.pop(fut)
                 try:
                     yield fut.result()
-                except Exception as e:  # noqa: BLE001 - the worker itself broke: record, go on
+                except Exception as e:
                     row = dict.fromkeys(COLUMNS, "")
                     row.update(_scene_columns(cell), status="error", success=False,
                                error=f"error: worker failed: {type(e).__name__}: {e}")
@@ -431,7 +431,7 @@ def _dask(cells: list[Cell], client: Any, own: bool) -> Iterable[dict[str, Any]]
         for fut in as_completed(futures):
             try:
                 yield fut.result()
-            except Exception as e:  # noqa: BLE001
+            except Exception as e:
                 row = dict.fromkeys(COLUMNS, "")
                 row.update(_scene_columns(by_key[fut.key]), status="error", success=False,
                            error=f"error: dask task failed: {type(e).__name__}: {e}")

@@ -549,7 +549,7 @@ def _affine(T, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _crs_name(crs) -> str:
     try:
         epsg = crs.to_epsg()
-    except Exception:  # noqa: BLE001 - a CRS without an authority
+    except Exception:
         epsg = None
     if epsg:
         return f"EPSG:{epsg}"

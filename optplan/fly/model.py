@@ -46,10 +46,10 @@ def import_rotorpy() -> Any:
     """Import and return the :mod:`rotorpy` package, or raise :class:`RotorpyMissing` with the install hint."""
     try:
         import rotorpy
-        import rotorpy.controllers.quadrotor_control  # noqa: F401
-        import rotorpy.environments  # noqa: F401
-        import rotorpy.vehicles.multirotor  # noqa: F401
-        import rotorpy.world  # noqa: F401
+        import rotorpy.controllers.quadrotor_control
+        import rotorpy.environments
+        import rotorpy.vehicles.multirotor
+        import rotorpy.world
     except ImportError as e:
         raise RotorpyMissing(f"rotorpy is not installed ({e}): {INSTALL_HINT}") from e
     return rotorpy

@@ -87,12 +87,12 @@ class MinsnapSettings:
     corridor_reach_m: float = 3.0
     """Boxes farther than clearance + this from a segment get no half-space, m."""
     allocation: str = "retimed"
-    """Time allocation: ``"retimed"`` (a speed profile along the path, then local retiming to the limits:
-    :mod:`optplan.minsnap.allocation`) or ``"trapezoid"`` (a rest-to-rest trapezoid per segment at
-    ``speed_fraction`` and ``accel_fraction``, the earlier allocation, slower by about 1.8x)."""
+    """Time allocation: ``"retimed"`` (a speed profile along the path, then retiming to the limits:
+    :mod:`optplan.minsnap.allocation`) or ``"trapezoid"`` (the earlier allocation: a rest-to-rest trapezoid per
+    segment at ``speed_fraction`` and ``accel_fraction``)."""
     limit_usage: float = 0.95
-    """Fraction of every limit that the retimed allocation aims each segment's peaks at (dimensionless, 0..1]:
-    the trade-off between flight time (1) and margin (smaller)."""
+    """Fraction of every limit that the retimed allocation aims each segment's peaks at, and that a feasible
+    trajectory is compressed to (dimensionless, 0..1]: the trade-off between flight time (1) and margin."""
     retime_iterations: int = 10
     """Iterations of the local retiming (equality-only solves)."""
     max_chord_m: float | None = None
@@ -330,23 +330,22 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     """A dynamically feasible minimum-snap trajectory along ``path`` that keeps the scene's clearance.
 
     Steps: waypoints from the path (Ramer-Douglas-Peucker, every chord checked by exact geometry; long chords get
-    path points as extra waypoints); durations from the retimed allocation of :mod:`optplan.minsnap.allocation`
-    (a speed profile along the path, then local retiming to ``settings.limit_usage`` of the limits), or a
-    rest-to-rest trapezoid per segment (``settings.allocation="trapezoid"``); the QP of
-    :class:`~optplan.minsnap.qp.SnapQP`
+    path points as extra waypoints); durations from the retimed allocation of :mod:`optplan.minsnap.allocation` (a
+    speed profile along the path, then local retiming to ``settings.limit_usage`` of the limits), or a rest-to-rest
+    trapezoid per segment (``settings.allocation="trapezoid"``); the QP of :class:`~optplan.minsnap.qp.SnapQP`
     (minimise the integral of squared snap over piecewise polynomials in normalised time, subject to waypoints,
     continuity up to ``settings.continuity``, rest at both ends, corridor half-spaces, bounds and
-    speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix:
-    a collision inserts a waypoint (a path point, else the chord midpoint) into the segment of the closest
-    approach, leaving the workspace bounds one into the segment of the first sample outside them, and solves
-    again (the durations re-allocated for the new waypoints keep every slow-down found so far); a dynamics
-    violation scales time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3), and a feasible
-    trajectory is compressed the same way until its peaks reach ``settings.limit_usage`` of the limits
-    (:func:`_tightened`). A (primal)
-    infeasible QP scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to
-    the stop-and-go durations of :func:`_safe_durations`); a solver that stops short (iteration or time limit,
-    cycling, a numerical failure) is followed by another one (:func:`~optplan.minsnap.qp.fallback_solvers`),
-    said in ``extras["reasons"]``; an allocation that the limits rule out by
+    speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix: a
+    collision inserts a waypoint (a path point, else the chord midpoint) into the segment of the closest approach,
+    leaving the workspace bounds one into the segment of the first sample outside them, and solves again (the
+    durations re-allocated for the new waypoints keep every slow-down found so far); a dynamics violation scales
+    time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3), and a feasible trajectory is
+    compressed the same way until its peaks reach ``settings.limit_usage`` of the limits (:func:`_tightened`). A
+    (primal) infeasible QP at the retimed allocation first takes more waypoints (a ``0.4`` of the tolerance), then
+    scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to the stop-and-go
+    durations of :func:`_safe_durations`); a solver that stops short (iteration or time limit, cycling, a numerical
+    failure) is followed by another one (:func:`~optplan.minsnap.qp.fallback_solvers`), said in
+    ``extras["reasons"]``; an allocation that the limits rule out by
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved.
 
     Parameters

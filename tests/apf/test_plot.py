@@ -4,12 +4,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
 
-from apf import load_scene, plot_scene, point_box_distance  # noqa: E402
-from tests.common import SCENES  # noqa: E402
+from apf import load_scene, plot_scene, point_box_distance
+from tests.common import SCENES
 
 
 def test_2d_and_3d_pictures(tmp_path):

@@ -3,6 +3,7 @@ to read, and the scaling figure is drawn only from sizes that can show a trend (
 
 from __future__ import annotations
 
+import csv
 import shutil
 
 import pytest
@@ -40,10 +41,22 @@ def test_figures_are_large_enough_to_read(suite, tmp_path):
 
 
 def test_scaling_figure_only_from_enough_sizes(tmp_path):
-    paper = write_report(RESULTS / "paper" / "results.csv", tmp_path / "paper", figures=False).read_text()
-    assert "![scaling]" not in paper                           # 2 obstacle counts, 3 segment counts, one N
-    assert f"minimum-snap segments: not drawn, the successful cells have 3 distinct values (3, 4, 7); a trend needs " \
-           f"at least {MIN_SIZES}." in paper
+    """The paper suite's cells cut down to fewer segment counts than a trend needs: a note, no scaling figure."""
+    with open(RESULTS / "paper" / "results.csv", newline="") as fh:
+        reader = csv.DictReader(fh)
+        fields, rows = reader.fieldnames, list(reader)
+    counts = sorted({int(r["segments"]) for r in rows if r["success"] == "true" and r["segments"]})
+    keep = counts[:MIN_SIZES - 1]
+    rows = [r for r in rows if not r["segments"] or int(r["segments"]) in keep]
+    few = tmp_path / "few.csv"
+    with open(few, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    paper = write_report(few, tmp_path / "paper", figures=False).read_text()
+    assert "![scaling]" not in paper                           # 2 obstacle counts, too few segment counts, one N
+    assert (f"minimum-snap segments: not drawn, the successful cells have {len(keep)} distinct values "
+            f"({', '.join(map(str, keep))}); a trend needs at least {MIN_SIZES}.") in paper
     scaling = write_report(RESULTS / "scaling" / "results.csv", tmp_path / "scaling", figures=False).read_text()
     assert "![scaling](figures/scaling.png)" in scaling and "not a controlled sweep" in scaling
     assert "smoothed points N: not drawn" not in scaling and "boxes in the scene: not drawn" not in scaling

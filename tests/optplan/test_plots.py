@@ -8,14 +8,14 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from PIL import Image  # noqa: E402
+import numpy as np
+import pytest
+from PIL import Image
 
-from apf import load_scene, point_box_distance  # noqa: E402
-from optplan.cli import main  # noqa: E402
-from tests.common import SCENES  # noqa: E402
-from tests.figures import assert_nothing_cut, drawn  # noqa: E402
+from apf import load_scene, point_box_distance
+from optplan.cli import main
+from tests.common import SCENES
+from tests.figures import assert_nothing_cut, drawn
 
 
 def _plan(name, tmp_path, saved_figures):

@@ -7,13 +7,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-from apf import load_scene  # noqa: E402
-from optplan.fly import FlightResult, FlightStatus, plot_flight  # noqa: E402
-from tests.common import SCENES  # noqa: E402
-from tests.figures import assert_nothing_cut  # noqa: E402
+from apf import load_scene
+from optplan.fly import FlightResult, FlightStatus, plot_flight
+from tests.common import SCENES
+from tests.figures import assert_nothing_cut
 
 
 def _flight(scene, status):

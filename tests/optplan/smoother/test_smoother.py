@@ -366,7 +366,7 @@ def test_threads_sharing_a_cached_program_get_the_same_answer():
         try:
             for _ in range(4):
                 results.append(smooth_path(scene, path))
-        except Exception as e:  # noqa: BLE001 - collected and asserted on below
+        except Exception as e:
             errors.append(e)
 
     threads = [threading.Thread(target=work) for _ in range(2)]
