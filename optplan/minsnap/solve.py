@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -224,7 +225,7 @@ def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, settings: MinsnapSe
     v, a = direction_limits(u, vehicle)
     j_xy, j_z = jerk_split(vehicle.max_jerk, dimension)   # the QP's jerk polygon and vertical bound
     j_xy *= math.cos(math.pi / settings.polygon_sides)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):    # a vertical chord, a 2-D scene's zero vertical bound
         jl = np.minimum(j_xy / np.linalg.norm(u[:, :2], axis=1), np.where(u[:, 2] != 0, j_z / np.abs(u[:, 2]), np.inf))
     return np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl), np.full(L.size, 1e-3)]) * 1.01
 
@@ -348,6 +349,11 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     ``extras["reasons"]``; an allocation that the limits rule out by
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved.
 
+    The loop is a short driver of steps that each act on one :class:`_Run` and return the next step:
+    :func:`_build` (allocate, build the QP), :func:`_solve` (one iteration), :func:`_on_infeasible` (more
+    waypoints or slower), :func:`_check` (dense check, exact time scaling, compression) and :func:`_insert`
+    (a waypoint where the geometry breaks); every action is said in ``extras["reasons"]``.
+
     Parameters
     ----------
     scene : apf.Scene
@@ -380,151 +386,214 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     if len(path) < 2:
         raise InputError("minimum_snap", "path", "one point", "start and goal coincide")
     t_build = time.perf_counter()
-    reasons: list[str] = []
-    qp_statuses: list[str] = []
-    solvers_used: list[str] = []
     verdict = apf.judge_path(scene, path)
     if not verdict.ok:
         return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
                              0.0, None, {"reasons": [f"the input path {verdict.problem}: {verdict.detail}"]})
     if settings.allocation == "retimed":    # path points to take as extra waypoints along long chords
         path = densify(path, _max_chord(vehicle, settings) / 2)
-    idx = _waypoints(path, scene, vehicle, settings).tolist()
-    refined = False
-    wps = path[idx]
-    build_s = time.perf_counter() - t_build
-    solve_s = 0.0
-    opts = dict(settings.solver_options)
+    run = _Run(scene, vehicle, settings, path, _waypoints(path, scene, vehicle, settings).tolist())
+    run.build_s = time.perf_counter() - t_build
+    step: _Step | None = _build
+    while step is not None:    # each step does one thing and says what comes next
+        step = step(run)
+    return run.result()
+
+
+_Step = Callable[["_Run"], "_Step | None"]
+"""A step of :func:`minimum_snap`'s loop: it acts on the run and returns the next step, or None when done."""
+
+
+@dataclass
+class _Run:
+    """What the steps of one :func:`minimum_snap` call read and change."""
+
+    scene: apf.Scene
+    vehicle: VehicleProfile
+    settings: MinsnapSettings
+    path: np.ndarray
+    """The (densified) path; waypoint insertions may add chord midpoints."""
+    idx: list[int]
+    """Indices of the waypoints in :attr:`path`."""
+    T: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    time_scale: float = 1.0
+    """Product of every factor applied to the allocated durations, kept across re-allocations."""
+    qp: SnapQP | None = None
     traj: Trajectory | None = None
     report: FeasibilityReport | None = None
-    status = MinsnapStatus.MAX_ITERATIONS
-    it = 0
-    need_build = True
-    qp: SnapQP | None = None
-    T = np.zeros(0)
-    time_scale = 1.0   # product of every factor applied to the allocated durations, kept across re-allocations
-    while it < settings.max_iterations:
-        it += 1
-        if need_build:
-            t0 = time.perf_counter()
-            w3 = scene.lift(wps)
-            T = _allocate(scene.lift(path), idx, vehicle, settings, d) * time_scale
-            k_lb = time_lower_bound_scale(w3, T, vehicle)
-            if k_lb > 1:   # the limits rule this allocation out: scale before any solver sees it
-                k_lb *= settings.time_margin
-                T = T * k_lb
-                time_scale *= k_lb
-                reasons.append(f"allocation below the limits' lower bound on time: time x{k_lb:.3f} before the QP")
-            if settings.constrained:
-                corridor = corridor_halfspaces(wps[:-1], wps[1:], scene, settings.corridor_planes,
-                                               settings.corridor_reach_m)
-                # the margin inside the bounds, but never past a waypoint (a path kept just above the floor)
-                m = settings.bounds_margin_m
-                low = np.minimum(scene.flight_bounds_min + m, wps.min(axis=0))
-                high = np.maximum(scene.bounds_max - m, wps.max(axis=0))
-                qp = SnapQP(w3, T, corridor, low, high, d, vehicle,
-                            degree=settings.degree, continuity=settings.continuity,
-                            boundary_order=settings.boundary_order, samples=settings.samples_per_segment,
-                            polygon_sides=settings.polygon_sides, limit_jerk=settings.limit_jerk)
-                try:
-                    qp.canonicalise(settings.qp_solver, opts)
-                except BACKEND_ERRORS as e:   # the solve below meets it again and falls back to another solver
-                    log.warning("preparing %s failed: %s", settings.qp_solver, e)
-            build_s += time.perf_counter() - t0
-            need_build = False
-        t0 = time.perf_counter()
+    status: MinsnapStatus = MinsnapStatus.MAX_ITERATIONS
+    iterations: int = 0
+    refined: bool = False
+    """Whether the waypoints were already refined once after an infeasible QP."""
+    reasons: list[str] = field(default_factory=list)
+    qp_statuses: list[str] = field(default_factory=list)
+    solvers_used: list[str] = field(default_factory=list)
+    build_s: float = 0.0
+    solve_s: float = 0.0
+
+    @property
+    def waypoints(self) -> np.ndarray:
+        return self.path[self.idx]
+
+    @property
+    def last_iteration(self) -> bool:
+        return self.iterations >= self.settings.max_iterations
+
+    def scale_time(self, k: float, reason: str) -> None:
+        self.T = self.T * k
+        self.time_scale *= k
+        self.reasons.append(reason)
+
+    def fail(self, status: MinsnapStatus, reason: str) -> None:
+        self.status = status
+        self.reasons.append(reason)
+
+    def result(self) -> MinsnapResult:
+        s = self.settings
+        log.info("minimum snap: %s after %d iterations (%s)", self.status.value, self.iterations,
+                 "; ".join(self.reasons))
+        wps = self.waypoints
+        return MinsnapResult(self.traj, self.status, wps.copy(), self.iterations, self.build_s, self.solve_s,
+                             self.report, {"reasons": self.reasons, "qp_statuses": self.qp_statuses,
+                                           "segments": len(wps) - 1, "durations_scale": self.time_scale,
+                                           "solvers_used": self.solvers_used,
+                                           "qp_solver": s.qp_solver if s.constrained else "direct KKT"})
+
+
+def _build(run: _Run) -> _Step:
+    """Allocate durations for the waypoints (scaled by every slow-down so far) and build the QP."""
+    t0 = time.perf_counter()
+    s, scene, wps = run.settings, run.scene, run.waypoints
+    w3 = scene.lift(wps)
+    run.T = _allocate(scene.lift(run.path), run.idx, run.vehicle, s, scene.dimension) * run.time_scale
+    k_lb = time_lower_bound_scale(w3, run.T, run.vehicle)
+    if k_lb > 1:   # the limits rule this allocation out: scale before any solver sees it
+        k_lb *= s.time_margin
+        run.scale_time(k_lb, f"allocation below the limits' lower bound on time: time x{k_lb:.3f} before the QP")
+    if s.constrained:
+        corridor = corridor_halfspaces(wps[:-1], wps[1:], scene, s.corridor_planes, s.corridor_reach_m)
+        # the margin inside the bounds, but never past a waypoint (a path kept just above the floor)
+        low = np.minimum(scene.flight_bounds_min + s.bounds_margin_m, wps.min(axis=0))
+        high = np.maximum(scene.bounds_max - s.bounds_margin_m, wps.max(axis=0))
+        run.qp = SnapQP(w3, run.T, corridor, low, high, scene.dimension, run.vehicle, degree=s.degree,
+                        continuity=s.continuity, boundary_order=s.boundary_order, samples=s.samples_per_segment,
+                        polygon_sides=s.polygon_sides, limit_jerk=s.limit_jerk)
         try:
-            if qp is not None:
-                st, x, outcome, tried = _solve_qp(qp, T, settings.qp_solver, opts)
-                qp_statuses += [t[1] for t in tried]
-                solvers_used.append(tried[-1][0])
-                if len(tried) > 1:
-                    reasons.append(f"QP {tried[0][1]} ({tried[0][0]}): fell back to "
-                                   + ", then ".join(f"{name} ({s_})" for name, s_ in tried[1:]))
-                if outcome is QPOutcome.STOPPED:
-                    status = MinsnapStatus.QP_FAILED
-                    reasons.append("QP: every solver stopped short of a solution ("
-                                   + "; ".join(f"{name} {s_}" for name, s_ in tried) + ")")
-                    break
-                if outcome is QPOutcome.INFEASIBLE:
-                    solve_s += time.perf_counter() - t0
-                    if it >= settings.max_iterations:
-                        status = MinsnapStatus.QP_FAILED
-                        reasons.append(f"QP {st} at the last time allocation")
-                        break
-                    if settings.allocation == "retimed" and not refined:   # the corridor binds: follow the path
-                        refined = True                                       # closely before slowing down
-                        finer = _waypoints(path, scene, vehicle, settings, _REFINED_TOLERANCE)
-                        merged = sorted(set(idx) | set(finer.tolist()))
-                        if len(merged) > len(idx):
-                            idx, wps, need_build = merged, path[merged], True
-                            reasons.append(f"QP {st}: more waypoints ({_REFINED_TOLERANCE:g} of the tolerance)")
-                            continue
-                    k = settings.infeasible_time_scale
-                    stop_and_go = False
-                    if it >= settings.max_iterations - 2:   # the last tries: at least the stop-and-go durations
-                        safe = _safe_durations(scene.lift(wps), vehicle, settings, d)
-                        if np.any(T * k < safe):
-                            k, stop_and_go = float(np.max(safe / T)), True
-                    reasons.append(f"QP {st}: time x{k:.2f}" + (" (stop-and-go allocation)" if stop_and_go else ""))
-                    T = T * k
-                    time_scale *= k
-                    continue
-                x = project_onto_equalities(x, qp.A, qp.b)
-                coeffs = x.reshape(qp.S, 3, qp.n)
-                if d == 2:
-                    coeffs[:, 2, :] = 0.0
-                    coeffs[:, 2, 0] = scene.altitude
-                traj = Trajectory(T.copy(), coeffs)
-            else:
-                traj = solve_unconstrained(scene.lift(wps), T, settings.degree, settings.continuity,
-                                           settings.boundary_order)
-        except BACKEND_ERRORS as e:
-            solve_s += time.perf_counter() - t0
-            status = MinsnapStatus.QP_FAILED
-            reasons.append(f"{'QP' if settings.constrained else 'direct KKT solve'} failed: {e}")
-            log.warning("minimum snap: %s", reasons[-1])
+            run.qp.canonicalise(s.qp_solver, dict(s.solver_options))
+        except BACKEND_ERRORS as e:   # the solve meets it again and falls back to another solver
+            log.warning("preparing %s failed: %s", s.qp_solver, e)
+    run.build_s += time.perf_counter() - t0
+    return _solve
+
+
+def _solve(run: _Run) -> _Step | None:
+    """One iteration: solve the QP (or the equality-only problem) at the current durations."""
+    if run.last_iteration:
+        return None
+    run.iterations += 1
+    s = run.settings
+    t0 = time.perf_counter()
+    try:
+        if run.qp is None:
+            run.traj = solve_unconstrained(run.scene.lift(run.waypoints), run.T, s.degree, s.continuity,
+                                           s.boundary_order)
+            return _check
+        st, x, outcome, tried = _solve_qp(run.qp, run.T, s.qp_solver, dict(s.solver_options))
+        run.qp_statuses += [t[1] for t in tried]
+        run.solvers_used.append(tried[-1][0])
+        if len(tried) > 1:
+            run.reasons.append(f"QP {tried[0][1]} ({tried[0][0]}): fell back to "
+                               + ", then ".join(f"{name} ({s_})" for name, s_ in tried[1:]))
+        if outcome is QPOutcome.STOPPED:
+            run.fail(MinsnapStatus.QP_FAILED, "QP: every solver stopped short of a solution ("
+                     + "; ".join(f"{name} {s_}" for name, s_ in tried) + ")")
+            return None
+        if outcome is QPOutcome.INFEASIBLE:
+            return _on_infeasible(run, st)
+        run.traj = _trajectory(run, x)
+        return _check
+    except BACKEND_ERRORS as e:
+        run.fail(MinsnapStatus.QP_FAILED, f"{'QP' if s.constrained else 'direct KKT solve'} failed: {e}")
+        log.warning("minimum snap: %s", run.reasons[-1])
+        return None
+    finally:
+        run.solve_s += time.perf_counter() - t0
+
+
+def _trajectory(run: _Run, x: np.ndarray) -> Trajectory:
+    """The QP's solution projected exactly onto the equalities (waypoints, continuity, rest) as a trajectory."""
+    qp = run.qp
+    coeffs = project_onto_equalities(x, qp.A, qp.b).reshape(qp.S, 3, qp.n)
+    if run.scene.dimension == 2:
+        coeffs[:, 2, :] = 0.0
+        coeffs[:, 2, 0] = run.scene.altitude
+    return Trajectory(run.T.copy(), coeffs)
+
+
+def _on_infeasible(run: _Run, st: str) -> _Step | None:
+    """A (primal) infeasible QP: more waypoints once (retimed: the corridor binds), else slow down."""
+    s = run.settings
+    if run.last_iteration:
+        run.fail(MinsnapStatus.QP_FAILED, f"QP {st} at the last time allocation")
+        return None
+    if s.allocation == "retimed" and not run.refined:   # follow the path closely before slowing down
+        run.refined = True
+        finer = _waypoints(run.path, run.scene, run.vehicle, s, _REFINED_TOLERANCE)
+        merged = sorted(set(run.idx) | set(finer.tolist()))
+        if len(merged) > len(run.idx):
+            run.idx = merged
+            run.reasons.append(f"QP {st}: more waypoints ({_REFINED_TOLERANCE:g} of the tolerance)")
+            return _build
+    k, stop_and_go = s.infeasible_time_scale, False
+    if run.iterations >= s.max_iterations - 2:   # the last tries: at least the stop-and-go durations
+        safe = _safe_durations(run.scene.lift(run.waypoints), run.vehicle, s, run.scene.dimension)
+        if np.any(run.T * k < safe):
+            k, stop_and_go = float(np.max(safe / run.T)), True
+    run.scale_time(k, f"QP {st}: time x{k:.2f}" + (" (stop-and-go allocation)" if stop_and_go else ""))
+    return _solve
+
+
+def _check(run: _Run) -> _Step | None:
+    """Check densely; a dynamics violation scales time exactly (an iteration each, no new solve)."""
+    s, scene = run.settings, run.scene
+    while True:
+        run.report = check_feasibility(run.traj, scene, run.vehicle, s.check_dt_s)
+        if run.report.feasible or _geometry_broken(run.report, scene) or run.last_iteration:
             break
-        solve_s += time.perf_counter() - t0
-        while True:   # exact time scaling needs no new solve
-            report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)
-            if report.feasible or _geometry_broken(report, scene) or it >= settings.max_iterations:
-                break
-            k = _time_scale_for(report) * settings.time_margin
-            reasons.append(f"{report.violations[0]}: time x{k:.3f}")
-            traj = traj.time_scaled(k)
-            T = traj.durations.copy()
-            time_scale *= k
-            it += 1
-        if report.feasible:
-            traj, report, k = _tightened(traj, report, scene, vehicle, settings)
-            if k < 1:
-                reasons.append(f"slack to {settings.limit_usage:g} of the limits: time x{k:.3f}")
-                time_scale *= k
-            status = MinsnapStatus.OK
-            reasons.append("feasible")
-            break
-        if not _geometry_broken(report, scene):
-            status = MinsnapStatus.LIMITS
-            continue
-        clearance_broken = report.min_clearance_m < scene.clearance - _CLEARANCE_TOL
-        status = MinsnapStatus.COLLISION if clearance_broken else MinsnapStatus.OUT_OF_BOUNDS
-        # act where the geometry breaks: the segment that leaves the bounds first, the closest approach
-        bad: dict[int, str] = {}
-        if not report.inside_bounds:
-            bad[traj.segment_at(report.bounds_exit_t_s)] = _violation(report, "leaves the workspace bounds")
-        if clearance_broken:
-            bad.setdefault(traj.segment_at(report.min_clearance_t_s), _violation(report, "clearance"))
-        if it >= settings.max_iterations:
-            reasons.append("; ".join(bad.values()) + ": no iteration left for a waypoint insertion")
-            break
-        for i in sorted(bad, reverse=True):   # from the last segment, so the indices before it stay valid
-            path, idx, note = _insert_waypoint(path, idx, i, scene)
-            reasons.append(f"{bad[i]}: {note}")
-        wps = path[idx]
-        need_build = True
-    log.info("minimum snap: %s after %d iterations (%s)", status.value, it, "; ".join(reasons))
-    return MinsnapResult(traj, status, wps.copy(), it, build_s, solve_s, report,
-                         {"reasons": reasons, "qp_statuses": qp_statuses, "segments": len(wps) - 1,
-                          "durations_scale": time_scale, "solvers_used": solvers_used,
-                          "qp_solver": settings.qp_solver if settings.constrained else "direct KKT"})
+        k = _time_scale_for(run.report) * s.time_margin
+        run.traj = run.traj.time_scaled(k)
+        run.scale_time(k, f"{run.report.violations[0]}: time x{k:.3f}")
+        run.T = run.traj.durations.copy()
+        run.iterations += 1
+    if run.report.feasible:
+        run.traj, run.report, k = _tightened(run.traj, run.report, scene, run.vehicle, s)
+        if k < 1:
+            run.time_scale *= k
+            run.reasons.append(f"slack to {s.limit_usage:g} of the limits: time x{k:.3f}")
+        run.status = MinsnapStatus.OK
+        run.reasons.append("feasible")
+        return None
+    if not _geometry_broken(run.report, scene):
+        run.status = MinsnapStatus.LIMITS      # no iteration left for another time scaling
+        return None
+    return _insert
+
+
+def _insert(run: _Run) -> _Step | None:
+    """Clearance or bounds broken: a waypoint into the segment where it breaks, then build again."""
+    report, traj = run.report, run.traj
+    clearance_broken = report.min_clearance_m < run.scene.clearance - _CLEARANCE_TOL
+    run.status = MinsnapStatus.COLLISION if clearance_broken else MinsnapStatus.OUT_OF_BOUNDS
+    # act where the geometry breaks: the segment that leaves the bounds first, the closest approach
+    bad: dict[int, str] = {}
+    if not report.inside_bounds:
+        bad[traj.segment_at(report.bounds_exit_t_s)] = _violation(report, "leaves the workspace bounds")
+    if clearance_broken:
+        bad.setdefault(traj.segment_at(report.min_clearance_t_s), _violation(report, "clearance"))
+    if run.last_iteration:
+        run.reasons.append("; ".join(bad.values()) + ": no iteration left for a waypoint insertion")
+        return None
+    for i in sorted(bad, reverse=True):   # from the last segment, so the indices before it stay valid
+        run.path, run.idx, note = _insert_waypoint(run.path, run.idx, i, run.scene)
+        run.reasons.append(f"{bad[i]}: {note}")
+    return _build

@@ -108,7 +108,7 @@ def test_interrupted_cli_run_keeps_its_rows_and_resumes(tmp_path):
         time.sleep(0.2)
     assert len(read_results(out / "results.csv")) >= 3
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=30) == 130
+    assert proc.wait(timeout=60) == 130      # 2 shared cores: generous, it only guards against a hang
     kept = read_results(out / "results.csv")
     assert 3 <= len(kept) < 8
     suite.write_text(USER_SUITE.format(budget=2, extra=HANG))        # the hang now times out quickly
