@@ -125,7 +125,7 @@ class MinsnapAttempt:
     """One call of minimum snap in :func:`plan`'s sequence of attempts (the first success ends it)."""
 
     what: str
-    """Which path and settings, e.g. ``"smoothed path"`` or ``"the search planner's path"``."""
+    """Which path and settings, e.g. ``"smoothed path"`` or ``"search planner's path"``."""
     status: str
     """The stage's status (``"ok"`` or a sentence)."""
     reasons: tuple[str, ...]
@@ -309,7 +309,8 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
 
     log.info("minimum snap through %d points", len(path))
     t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
-    for what, candidate_path, minsnap_settings in _minsnap_candidates(scene, planned, smoothed, path, settings):
+    candidates = _minsnap_candidates(scene, planned, smoothed, path, settings, safe_zone)
+    for what, candidate_path, minsnap_settings in candidates:
         snapped = minimum_snap(scene, candidate_path, vehicle, minsnap_settings)
         watch.check()
         attempts.append(MinsnapAttempt(what, snapped.status.value, tuple(snapped.extras.get("reasons", []))))
@@ -356,7 +357,7 @@ def _why(attempt: MinsnapAttempt) -> str:
 
 
 def _minsnap_candidates(scene: Scene, planned: PlannerResult, smoothed: SmootherResult | None, path: np.ndarray,
-                        settings: PlanSettings):
+                        settings: PlanSettings, safe_zone: SafeZone):
     """What :func:`plan` hands minimum snap, in order, until one gives a flyable trajectory.
 
     What a person would try when the QP fails on a path that keeps the clearance: the path itself; the same path
@@ -372,7 +373,7 @@ def _minsnap_candidates(scene: Scene, planned: PlannerResult, smoothed: Smoother
     if first == "smoothed path":
         yield "planner's path", planned.path, base
     if planned.method != "search":
-        other = plan_path(scene, "search")
+        other = plan_path(scene, "search", safe_zone=safe_zone)     # the plan's own safe zone, not a new one
         if other.success:
             yield "search planner's path", other.path, base
     if base.allocation != "trapezoid":

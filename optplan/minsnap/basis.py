@@ -262,13 +262,8 @@ def solve_unconstrained(waypoints: np.ndarray, durations: np.ndarray, degree: in
     InputError
         On bad shapes or values. :class:`SolverError` if the KKT system is singular.
     """
-    w = np.asarray(waypoints, dtype=float)
-    T = np.asarray(durations, dtype=float).reshape(-1)
-    if w.ndim == 2 and T.size != w.shape[0] - 1:
-        raise InputError("solve_unconstrained", "durations", T.tolist(),
-                         f"expected {w.shape[0] - 1} finite durations > 0 s")
-    traj = SnapKKT(w, degree, continuity, boundary_order).solve(T)
-    log.debug("direct minimum-snap solve: %d segments", T.size)
+    traj = SnapKKT(waypoints, degree, continuity, boundary_order).solve(durations)   # both check their input
+    log.debug("direct minimum-snap solve: %d segments", traj.n_segments)
     return traj
 
 
