@@ -57,6 +57,9 @@ MAX_OBSTACLES = 20_000
 """Most obstacles a scene may hold (``optplan check`` of 20,000 boxes takes ~12 s, planning more)."""
 MAX_DEPTH = 64
 """Deepest nesting of lists and mappings accepted in a file."""
+LOW_ENDPOINT_M = 1e-6
+"""How far (metres) a start or goal must lie below the flight band to be a low one (:attr:`Scene.low_start`):
+the judge's tolerance (``apf.judge.TOLERANCE_M``), so an endpoint the judge passes in the band is not low."""
 
 
 @dataclass(frozen=True)
@@ -114,16 +117,25 @@ class Scene:
     geometry : apf.obstacles.ObstacleSet
         The obstacles as one set: exact distances and certified tests (derived).
     flight_bounds_min : numpy.ndarray
-        ``bounds_min`` with the ground rule of a 3-D scene without terrain: z at least the floor plus
-        ``ground_clearance``, or the lower of the start's and the goal's heights where they lie lower (derived;
-        see :func:`apf.judge.judge_path`).
+        ``bounds_min`` with the ground rule of a 3-D scene without terrain: z is the floor plus
+        ``ground_clearance`` (derived; a low start or goal never lowers it: see :attr:`takeoff_point` and
+        :func:`apf.judge.judge_path`).
+    takeoff_point, landing_point : numpy.ndarray
+        The start (goal) raised vertically to ``flight_bounds_min[2]`` when it lies lower (a take-off from, or a
+        landing on, the ground), else the start (goal) itself; in 2-D and with terrain the start (goal) (derived).
+        The planners plan between these two; the vertical legs to the start and the goal are flown as they are.
+    low_start, low_goal : bool
+        Whether the start (goal) lies lower than the flight band, so that the path climbs out of it (descends into
+        it) vertically (derived).
 
     Raises
     ------
     SceneError
         On a wrong dimension, shape or type, a non-finite number, ``bounds.min >= bounds.max``, a negative
         clearance, ``beta`` or ``gamma`` not > 0, more than :data:`MAX_OBSTACLES` obstacles, start or goal
-        outside the bounds, equal, or closer than the clearance to an obstacle, an origin out of range.
+        outside the bounds, equal, or closer than the clearance to an obstacle, an origin out of range, a floor plus
+        ``ground_clearance`` at or above ``bounds.max`` (no room to fly), a low start or goal whose vertical climb
+        to the flight band comes closer than the clearance to an obstacle.
     """
 
     name: str
@@ -143,6 +155,10 @@ class Scene:
     ground_clearance: float | None = None
     geometry: ObstacleSet = field(init=False, repr=False, compare=False)
     flight_bounds_min: np.ndarray = field(init=False, repr=False, compare=False)
+    takeoff_point: np.ndarray = field(init=False, repr=False, compare=False)
+    landing_point: np.ndarray = field(init=False, repr=False, compare=False)
+    low_start: bool = field(init=False, repr=False, compare=False)
+    low_goal: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         source = self.source if isinstance(self.source, str) else "<mapping>"
@@ -187,10 +203,24 @@ class Scene:
         put(self, "ground_clearance", gc)
         floor = self.bounds_min.copy()
         if d == 3 and not self.geometry.ground:
-            floor[2] = max(floor[2], min(floor[2] + gc, self.start[2], self.goal[2]))
+            band = floor[2] + gc
+            if band >= bmax[2]:
+                raise SceneError(source, "ground_clearance", gc,
+                                 f"leaves no room to fly: the floor {floor[2]:g} m plus {gc:g} m is at or above "
+                                 f"bounds.max z = {bmax[2]:g} m (lower it or raise bounds.max)")
+            floor[2] = band
         floor.setflags(write=False)
         put(self, "flight_bounds_min", floor)
         self._check_endpoints()
+        for key, p, attr in (("start", self.start, "takeoff_point"), ("goal", self.goal, "landing_point")):
+            low = d == 3 and p[2] < floor[2] - LOW_ENDPOINT_M
+            q = p.copy()
+            if low:
+                q[2] = floor[2]
+                self._check_climb(key, p, q)
+            q.setflags(write=False)
+            put(self, attr, q)
+            put(self, f"low_{key}", bool(low))
 
     def _check_endpoints(self) -> None:
         source, start, goal = self.source, self.start, self.goal
@@ -210,6 +240,20 @@ class Scene:
                     raise SceneError(source, key, p.tolist(),
                                      f"is {dist:.3f} m from obstacles[{i}] ({self.obstacles[i].kind}), closer than the "
                                      f"clearance {self.clearance} m: move it or lower the clearance")
+
+    def _check_climb(self, key: str, p: np.ndarray, q: np.ndarray) -> None:
+        """Refuse a low start or goal ``p`` whose vertical leg to ``q`` (in the flight band) breaks the clearance."""
+        if self.geometry.segments_keep(p[None], q[None], self.clearance)[0]:
+            return
+        for i, o in enumerate(self.obstacles):
+            dist = float(type(o).segment_distance((o,), p[None], q[None])[0])
+            if dist < self.clearance:
+                verb = "climb out of" if key == "start" else "descent into"
+                raise SceneError(self.source, key, p.tolist(),
+                                 f"lies below the flight band (z >= {q[2]:g} m, {self.ground_clearance:g} m above "
+                                 f"the floor) and the vertical {verb} it comes {max(dist, 0.0):.3f} m from "
+                                 f"obstacles[{i}] ({o.kind}), closer than the clearance {self.clearance} m: move it "
+                                 f"clear of what is above it")
 
     def lift(self, points: np.ndarray) -> np.ndarray:
         """Points of the scene, ``(n, d)``, as 3-D ENU points ``(n, 3)``: a 2-D scene flies at ``altitude``."""

@@ -39,8 +39,8 @@ def test_bounds_and_the_floor():
     v = judge_path(scene, [[1, 1, 2], [1, 9, 0.2], [9, 9, 2]])
     assert v.problem is Problem.GROUND and "floor" in v.detail
     assert judge_path(scene, [[1, 1, 2], [1, 11, 2]]).problem is Problem.BOUNDS
-    low = _scene(start=[1, 1, 0.1], ground_clearance=2.0)      # a start on the ground lowers the rule to its height
-    assert low.flight_bounds_min[2] == 0.1 and judge_path(low, [[1, 1, 0.1], [1, 9, 0.1]]).ok
+    low = _scene(start=[1, 1, 0.1], ground_clearance=2.0)      # a start on the ground never lowers the rule
+    assert low.flight_bounds_min[2] == 2.0 and low.low_start and low.takeoff_point.tolist() == [1, 1, 2.0]
 
 
 def test_terrainless_2d_scenes_have_no_floor_rule():

@@ -218,3 +218,30 @@ def test_swapped_origin_hints_the_order(tmp_path):
     path.write_text(yaml.safe_dump(with_("origin", {"lat": 151.2, "lon": -33.9})))
     with pytest.raises(SceneError, match=r"site.yaml: origin.lat = 151.2: .*latitude first, then longitude"):
         load_scene(path)
+
+
+def test_the_flight_band_is_never_lowered_and_low_endpoints_get_a_takeoff_and_a_landing_point():
+    """Issue 13: floor + ground_clearance for the whole scene; a low start (goal) climbs (descends) vertically."""
+    scene = scene_from_dict({**GOOD, "start": [1, 1, 0.05], "goal": [9, 9, 0.0], "ground_clearance": 1.0})
+    assert scene.flight_bounds_min.tolist() == [0, 0, 1.0] and scene.low_start and scene.low_goal
+    assert scene.takeoff_point.tolist() == [1, 1, 1.0] and scene.landing_point.tolist() == [9, 9, 1.0]
+    high = scene_from_dict(GOOD)
+    assert not high.low_start and not high.low_goal and high.flight_bounds_min[2] == 0.4
+    assert np.array_equal(high.takeoff_point, high.start) and np.array_equal(high.landing_point, high.goal)
+    with pytest.raises(ValueError):
+        scene.takeoff_point[2] = 0.0                              # read-only, like the scene's other arrays
+    flat = scene_from_dict({**GOOD, "dimension": 2, "bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 1],
+                            "goal": [9, 9], "obstacles": []})
+    assert not flat.low_start and np.array_equal(flat.takeoff_point, flat.start)
+
+
+def test_no_room_to_fly_and_a_blocked_climb_are_refused():
+    with pytest.raises(SceneError, match="ground_clearance.*no room to fly"):
+        scene_from_dict({**GOOD, "ground_clearance": 4.0})
+    under = {**GOOD, "start": [4, 3, 0.05], "ground_clearance": 1.0,
+             "obstacles": [{"type": "box", "min": [3, 2, 1.2], "max": [5, 4, 3]}]}
+    with pytest.raises(SceneError, match=r"start.*climb out of it comes 0\.200 m from obstacles\[0\] \(box\)"):
+        scene_from_dict(under)
+    goal_under = {**under, "start": [1, 1, 1.5], "goal": [4, 3, 0.05]}
+    with pytest.raises(SceneError, match=r"goal.*descent into it.*obstacles\[0\]"):
+        scene_from_dict(goal_under)
