@@ -7,11 +7,15 @@ decide whether a polyline, or the polyline through a sampled trajectory, is safe
 The rule, for a path in the scene's dimension (a 2-D scene's obstacles are extruded columns, its path flies at
 ``altitude``):
 
-- **bounds**: every point within the flight bounds, ``scene.flight_bounds_min .. scene.bounds_max``;
-- **ground**: in a 3-D scene without terrain the floor of the bounds is the ground and the flight bounds keep the
-  vehicle ``scene.ground_clearance`` above it (``Scene.flight_bounds_min``: a start or goal lower than that lowers
-  the rule to its own height, the take-off and the landing); the terrain is the ground where the scene has
-  terrain, and every segment keeps ``max(clearance, ground_clearance)`` from it;
+- **bounds**: every point within the bounds, ``scene.bounds_min .. scene.bounds_max``;
+- **ground**: in a 3-D scene without terrain the floor of the bounds is the ground, and every point and every part
+  of a segment keeps ``scene.ground_clearance`` above it: z at least ``scene.flight_bounds_min[2]`` (the flight
+  band), except inside the **climb column** of a low start and the **descent column** of a low goal
+  (``Scene.low_start``, ``Scene.low_goal``: the take-off and the landing), the points within
+  :data:`CLIMB_RADIUS_M` of the start's (goal's) x-y, from its height up to the band. z is linear along a segment
+  and a column is convex, so the part of a segment below the band is one interval of the segment's parameter, and
+  it lies in a column exactly when both its ends do. Where the scene has terrain, the terrain is the ground and
+  every segment keeps ``max(clearance, ground_clearance)`` from it;
 - **clearance**: every segment (not only its points) keeps ``scene.clearance`` from every obstacle, by the exact
   distances of ``apf/obstacles/``.
 
@@ -28,10 +32,16 @@ import numpy as np
 
 from apf.scene import Scene
 
-__all__ = ["TOLERANCE_M", "Problem", "Verdict", "effective_clearance", "judge_path"]
+__all__ = ["CLIMB_RADIUS_M", "TOLERANCE_M", "Problem", "Verdict", "bounds_problem", "effective_clearance",
+           "judge_path"]
 
 TOLERANCE_M = 1e-6
 """How far (metres) a path may fall short of a clearance or a bound and still pass: float noise only."""
+CLIMB_RADIUS_M = 0.5
+"""Radius (metres) of the climb column of a low start and the descent column of a low goal: below the flight band
+a path may move this far horizontally from the start's (goal's) x-y, room for a minimum-snap trajectory that
+leaves the vertical take-off leg at speed (``optplan.minsnap`` keeps that leg inside a polygon within this
+radius)."""
 
 
 class Problem(StrEnum):
@@ -93,6 +103,66 @@ def effective_clearance(scene: Scene, path: np.ndarray) -> tuple[float, int]:
     return float(least), int(seg)
 
 
+def bounds_problem(scene: Scene, path: np.ndarray) -> tuple[int, Problem, str] | None:
+    """Where a polyline ``(n, d)`` breaks the bounds or the ground rule (the module docstring), or ``None``.
+
+    Returns
+    -------
+    (index, problem, detail) or None
+        The first point out of the bounds (:attr:`Problem.BOUNDS`), else the first segment (``path[index]`` to
+        ``path[index + 1]``; a single point: 0) whose part below the flight band lies outside the columns of the
+        low start and the low goal (:attr:`Problem.GROUND`), and a sentence saying where and by how much.
+    """
+    P = np.atleast_2d(np.asarray(path, dtype=float))
+    low, high = scene.bounds_min, scene.bounds_max
+    out = np.flatnonzero(np.any((P < low - TOLERANCE_M) | (P > high + TOLERANCE_M), axis=1))
+    if out.size:
+        i = int(out[0])
+        return i, Problem.BOUNDS, (f"point {i} {np.round(P[i], 3).tolist()} is outside the bounds {low.tolist()} .. "
+                                   f"{high.tolist()}")
+    band = float(scene.flight_bounds_min[2]) if scene.dimension == 3 else -np.inf
+    if not np.any(P[:, 2:3] < band - TOLERANCE_M):
+        return None
+    a, b = (P, P) if len(P) == 1 else (P[:-1], P[1:])
+    za, zb, lim = a[:, 2], b[:, 2], band - TOLERANCE_M
+    below = np.minimum(za, zb) < lim
+    dz = zb - za
+    tc = np.clip((lim - za) / np.where(dz != 0, dz, 1.0), 0.0, 1.0)     # where z = lim (a level segment: unused)
+    t0 = np.where(za < lim, 0.0, tc)[:, None]
+    t1 = np.where(zb < lim, 1.0, tc)[:, None]
+    q0, q1 = a + t0 * (b - a), a + t1 * (b - a)         # the ends of the part below the band
+    columns = [(name, p) for name, p, is_low in (("climb column of the start", scene.start, scene.low_start),
+                                                 ("descent column of the goal", scene.goal, scene.low_goal)) if is_low]
+    inside = np.zeros(len(a), dtype=bool)
+    for _, c in columns:
+        inside |= _in_column(q0, c) & _in_column(q1, c)
+    bad = np.flatnonzero(below & ~inside)
+    if not bad.size:
+        return None
+    i = int(bad[0])
+    zmin = min(za[i], zb[i])
+    what = f"point {i}" if len(P) == 1 else f"segment {i}"
+    detail = (f"{what} flies down to z = {zmin:.3f} m, {band - zmin:.3f} m lower than {band:.3f} m "
+              f"({scene.ground_clearance} m above the floor)")
+    if columns:
+        name, c = min(columns, key=lambda nc: _column_excess(q0[i], q1[i], nc[1]))
+        h = max(np.linalg.norm(q0[i, :2] - c[:2]), np.linalg.norm(q1[i, :2] - c[:2]))
+        detail += (f", outside the {name} (within {CLIMB_RADIUS_M} m of x-y {np.round(c[:2], 3).tolist()}, from "
+                   f"z = {c[2]:.3f} m up): {h:.3f} m from that x-y")
+    return i, Problem.GROUND, detail
+
+
+def _in_column(q: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Whether each point ``q`` (m, 3) lies in the column of the low endpoint ``c`` (below the band is implied)."""
+    return (np.linalg.norm(q[:, :2] - c[:2], axis=1) <= CLIMB_RADIUS_M + TOLERANCE_M) & (q[:, 2] >= c[2] - TOLERANCE_M)
+
+
+def _column_excess(q0: np.ndarray, q1: np.ndarray, c: np.ndarray) -> float:
+    """How far (m) the worse of two points is outside the column of ``c`` (for the message's choice)."""
+    h = max(np.linalg.norm(q0[:2] - c[:2]), np.linalg.norm(q1[:2] - c[:2])) - CLIMB_RADIUS_M
+    return max(h, c[2] - q0[2], c[2] - q1[2], 0.0)
+
+
 def judge_path(scene: Scene, path: np.ndarray, *, margin: float = 0.0) -> Verdict:
     """Judge a polyline ``(n, d)`` in ``scene`` (see the module docstring).
 
@@ -102,23 +172,15 @@ def judge_path(scene: Scene, path: np.ndarray, *, margin: float = 0.0) -> Verdic
     path : array, shape (n, d)
         Points in the scene's dimension; one point is judged as a point.
     margin : float, optional
-        Metres added to the clearance and the ground's requirement (e.g. the chord error of a sampled curve).
+        Metres added to the clearance and the terrain's requirement (e.g. the chord error of a sampled curve).
     """
     P = np.atleast_2d(np.asarray(path, dtype=float))
     c = scene.clearance + margin
     least, seg = effective_clearance(scene, P)
-    low, high = scene.flight_bounds_min, scene.bounds_max
-    out = np.flatnonzero(np.any((P < low - TOLERANCE_M) | (P > high + TOLERANCE_M), axis=1))
-    if out.size:
-        i = int(out[0])
-        below_floor = scene.dimension == 3 and P[i, 2] < low[2] - TOLERANCE_M and P[i, 2] >= scene.bounds_min[2]
-        if below_floor:
-            return Verdict(False, least, max(i - 1, 0), Problem.GROUND,
-                           f"point {i} at z = {P[i, 2]:.3f} m flies lower than {low[2]:.3f} m, "
-                           f"{scene.ground_clearance} m above the floor")
-        return Verdict(False, least, max(i - 1, 0), Problem.BOUNDS,
-                       f"point {i} {np.round(P[i], 3).tolist()} is outside the bounds {low.tolist()} .. "
-                       f"{high.tolist()}")
+    broken = bounds_problem(scene, P)
+    if broken is not None:
+        i, problem, detail = broken
+        return Verdict(False, least, max(i - 1, 0) if problem is Problem.BOUNDS else i, problem, detail)
     if least < c - TOLERANCE_M:
         inside = "enters an obstacle" if least < 0 else f"comes {least:.3f} m from an obstacle"
         if scene.geometry.ground and scene.geometry.ground.path_clearance(P[seg:seg + 2]) <= least + 1e-12 + max(

@@ -4,8 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import apf.judge
 from apf import TOLERANCE_M, judge_path, scene_from_dict
-from apf.judge import Problem
+from apf.judge import CLIMB_RADIUS_M, Problem
 
 BASE = {"bounds": {"min": [0, 0, 0], "max": [10, 10, 5]}, "start": [1, 1, 2], "goal": [9, 9, 2],
         "clearance": 0.5, "obstacles": [{"type": "box", "min": [4, 4, 0], "max": [6, 6, 3]},
@@ -41,6 +42,47 @@ def test_bounds_and_the_floor():
     assert judge_path(scene, [[1, 1, 2], [1, 11, 2]]).problem is Problem.BOUNDS
     low = _scene(start=[1, 1, 0.1], ground_clearance=2.0)      # a start on the ground never lowers the rule
     assert low.flight_bounds_min[2] == 2.0 and low.low_start and low.takeoff_point.tolist() == [1, 1, 2.0]
+
+
+def test_below_the_band_only_in_the_climb_and_descent_columns():
+    """Issue 13: a low start (goal) allows the vertical climb (descent) within CLIMB_RADIUS_M of its x-y only."""
+    scene = _scene(start=[1, 1, 0.05], goal=[9, 9, 0.0], ground_clearance=1.0)
+    up, down = scene.takeoff_point.tolist(), scene.landing_point.tolist()
+    assert judge_path(scene, [scene.start, up, [1, 9, 1.5], [9, 9, 1.5], down, scene.goal]).ok
+    assert judge_path(scene, scene.start).ok and judge_path(scene, [[1, 1, 0.5]]).ok
+    r = CLIMB_RADIUS_M
+    assert judge_path(scene, [scene.start, [1 + r * 0.99, 1, 0.5], [1 + r * 0.99, 1, 1.0], [1, 9, 1.5]]).ok
+    leaves = judge_path(scene, [scene.start, [1 + r * 1.01, 1, 0.5], [1, 9, 1.5]])
+    assert leaves.problem is Problem.GROUND and leaves.segment == 0 and "climb column of the start" in leaves.detail
+    assert f"{r * 1.01:.3f} m from that x-y" in leaves.detail and "0.950 m lower than 1.000 m" in leaves.detail
+    # a segment that crosses the band: only its part below the band is judged (it ends in the column here)
+    assert judge_path(scene, [scene.start, [1.3, 1, 0.95], [1.5, 1, 1.05]]).ok   # crosses the band at x = 1.4
+    assert not judge_path(scene, [scene.start, [1.3, 1, 0.95], [3, 1, 1.05]]).ok  # at x = 2.15
+    # below the start's own height, or along the floor, or low near the other endpoint's x-y: not a column
+    assert judge_path(scene, [scene.start, [1, 1, 0.01], up]).problem is Problem.GROUND
+    assert judge_path(scene, [scene.start, [1, 9, 0.05], [1, 9, 1.5]]).problem is Problem.GROUND
+    assert judge_path(scene, [[9, 9, 0.5], [9, 9, 1.5]]).ok and "descent column of the goal" in \
+        judge_path(scene, [[9, 9, 1.5], [9.8, 9, 0.3]]).detail
+    assert judge_path(scene, [[1, 1, 1.5], [1, 1, 1 - 2 * TOLERANCE_M]]).ok     # in the start's column
+    high = _scene(ground_clearance=1.0)                                          # no low endpoint: no column
+    v = judge_path(high, [[1, 1, 2], [1, 1, 0.9]])
+    assert v.problem is Problem.GROUND and "column" not in v.detail and "floor" in v.detail
+    assert judge_path(high, [[1, 1, 2], [1, 1, 1 - TOLERANCE_M / 2]]).ok
+    assert judge_path(scene, [[1, 1, 1.0], [1, 1, -0.1]]).problem is Problem.BOUNDS   # under the floor
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 100_000))
+def test_the_column_rule_agrees_with_dense_points(seed):
+    """A segment passes the ground rule exactly when its dense points each pass it (up to the sampling)."""
+    rng = np.random.default_rng(seed)
+    scene = _scene(start=[1, 1, 0.05], goal=[9, 9, 0.3], ground_clearance=1.0, obstacles=[])
+    c = scene.start if rng.random() < 0.5 else scene.goal
+    a = np.array([*(c[:2] + rng.uniform(-0.8, 0.8, 2)), rng.uniform(0, 1.6)])
+    b = np.array([*(c[:2] + rng.uniform(-0.8, 0.8, 2)), rng.uniform(0, 1.6)])
+    dense = a + np.linspace(0, 1, 401)[:, None] * (b - a)
+    each = [apf.judge.bounds_problem(scene, p) is None for p in dense]
+    assert judge_path(scene, [a, b]).ok == all(each)
 
 
 def test_terrainless_2d_scenes_have_no_floor_rule():
