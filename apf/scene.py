@@ -255,6 +255,35 @@ class Scene:
                                  f"obstacles[{i}] ({o.kind}), closer than the clearance {self.clearance} m: move it "
                                  f"clear of what is above it")
 
+    def leg_indices(self, path: np.ndarray) -> tuple[int, int]:
+        """Where a path's vertical take-off and landing legs end: ``(i, j)`` with ``path[:i + 1]`` the climb from a
+        low start to :attr:`takeoff_point` and ``path[j:]`` the descent from :attr:`landing_point` to a low goal.
+
+        A leg is the path's first (last) points on the start's (goal's) vertical, no higher than the flight band,
+        up to the first (from the last) one at the take-off (landing) point, within 1 nm. Without such a leg ``i``
+        is 0 (``j`` is ``n - 1``); the legs meet (``i == j``) only where the start and the goal share a vertical;
+        legs that would overlap (``i > j``) are not taken. What lies between ``i`` and ``j`` is the part of the path
+        that keeps ``ground_clearance``.
+        """
+        P = np.atleast_2d(np.asarray(path, dtype=float))
+        n = len(P)
+        top = float(self.flight_bounds_min[2]) + 1e-9
+
+        def leg(order: np.ndarray, end: np.ndarray, point: np.ndarray) -> int | None:
+            if len(P) < 2 or not np.allclose(P[order[0]], end, rtol=0, atol=1e-9):
+                return None
+            for k in order[1:]:
+                if not (np.allclose(P[k, :2], end[:2], rtol=0, atol=1e-9) and P[k, 2] <= top):
+                    return None
+                if np.allclose(P[k], point, rtol=0, atol=1e-9):
+                    return int(k)
+            return None
+
+        i = leg(np.arange(n), self.start, self.takeoff_point) if self.low_start else None
+        j = leg(np.arange(n)[::-1], self.goal, self.landing_point) if self.low_goal else None
+        i, j = (0 if i is None else i), (n - 1 if j is None else j)
+        return (i, j) if i <= j else (0, n - 1)
+
     def lift(self, points: np.ndarray) -> np.ndarray:
         """Points of the scene, ``(n, d)``, as 3-D ENU points ``(n, 3)``: a 2-D scene flies at ``altitude``."""
         points = np.atleast_2d(np.asarray(points, dtype=float))

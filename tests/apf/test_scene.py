@@ -245,3 +245,15 @@ def test_no_room_to_fly_and_a_blocked_climb_are_refused():
     goal_under = {**under, "start": [1, 1, 1.5], "goal": [4, 3, 0.05]}
     with pytest.raises(SceneError, match=r"goal.*descent into it.*obstacles\[0\]"):
         scene_from_dict(goal_under)
+
+
+def test_leg_indices_find_the_vertical_take_off_and_landing_legs():
+    scene = scene_from_dict({**GOOD, "start": [1, 1, 0.05], "goal": [9, 9, 0.0], "ground_clearance": 1.0})
+    up, down = scene.takeoff_point, scene.landing_point
+    path = np.array([scene.start, up, [1, 9, 1.5], [9, 9, 1.5], down, scene.goal])
+    assert scene.leg_indices(path) == (1, 4)
+    dense = np.array([scene.start, [1, 1, 0.5], up, [1, 9, 1.5], down, [9, 9, 0.5], scene.goal])
+    assert scene.leg_indices(dense) == (2, 4)                       # a leg of several points
+    assert scene.leg_indices(path[[0, 2, 3, 4, 5]]) == (0, 3)       # no take-off point: no climb leg
+    high = scene_from_dict(GOOD)
+    assert high.leg_indices([high.start, [5, 5, 1.5], high.goal]) == (0, 2)
