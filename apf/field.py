@@ -14,6 +14,7 @@ puts the very same expression into its nonlinear program, and numpy arrays at th
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 import os
@@ -64,12 +65,17 @@ class Field:
         p = ca.SX.sym("p", d)
         u = self._expression(p)
         g = ca.gradient(u, p)
-        h = ca.jacobian(g, p)
+        self._p, self._g = p, g
         self.U = ca.Function("U", [p], [u], ["p"], ["U"])
         self.gradU = ca.Function("gradU", [p], [g], ["p"], ["gradU"])
-        self.hessU = ca.Function("hessU", [p], [h], ["p"], ["hessU"])
         self.U_gradU = ca.Function("U_gradU", [p], [u, g], ["p"], ["U", "gradU"])
         self._maps: dict[tuple[str, int], ca.Function] = {}
+
+    @functools.cached_property
+    def hessU(self) -> ca.Function:
+        """``p -> d2U/dp2 (d x d)``, by automatic differentiation (built on first use: the planners need only
+        ``U`` and its gradient, and with many obstacles the Hessian's graph costs as much as the rest)."""
+        return ca.Function("hessU", [self._p], [ca.jacobian(self._g, self._p)], ["p"], ["hessU"])
 
     @classmethod
     def from_scene(cls, scene: Scene, inflation: float = 0.0) -> Field:

@@ -20,7 +20,7 @@ import numpy as np
 
 __all__ = ["path_length", "point_box_distance", "segment_box_distance", "nearest_box_distance",
            "nearest_segment_box_distance", "polyline_clearance", "path_min_clearance", "path_collides",
-           "inside_bounds", "BLOCK_ELEMENTS"]
+           "inside_bounds", "paired_segment_box_gap", "BLOCK_ELEMENTS"]
 
 BLOCK_ELEMENTS = 1 << 22
 """Most array elements (pairs times the per-pair work) one block of a distance computation holds."""
@@ -104,9 +104,11 @@ def segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.nd
     return out
 
 
-def _segment_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _segment_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray, signed: bool = True) -> np.ndarray:
     """The exact minimum signed distance of segments to boxes (the method of :func:`segment_box_distance`), all
-    arrays broadcast against each other over their leading axes (the last axis is the dimension)."""
+    arrays broadcast against each other over their leading axes (the last axis is the dimension). With
+    ``signed=False`` the distance outside only (0 where the segment meets the box), without the kinks inside: a
+    segment that enters a box crosses a face plane on the box, a break point where the outside distance is 0."""
     shape = np.broadcast_shapes(a.shape, b.shape, lo.shape, hi.shape)[:-1]
     A = a                                   # (..., d)
     V = b - a
@@ -114,12 +116,12 @@ def _segment_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray)
     with np.errstate(divide="ignore", invalid="ignore"):
         t_lo = (L - A) / V                  # plane crossings, (S, M, d)
         t_hi = (H - A) / V
-        # kinks inside: face distances f_j(t) = c_j + s_j t are equal pairwise
-        c = np.concatenate([A - L, H - A], axis=-1)          # (S, M, 2d)
-        s = np.concatenate([V + 0 * L, -V + 0 * H], axis=-1)
-        dc = c[..., :, None] - c[..., None, :]
-        ds = s[..., :, None] - s[..., None, :]
-        t_kink = (-dc / ds).reshape(*shape, -1)
+        if signed:   # kinks inside: face distances f_j(t) = c_j + s_j t are equal pairwise
+            c = np.concatenate([A - L, H - A], axis=-1)          # (S, M, 2d)
+            s = np.concatenate([V + 0 * L, -V + 0 * H], axis=-1)
+            dc = c[..., :, None] - c[..., None, :]
+            ds = s[..., :, None] - s[..., None, :]
+            t_kink = (-dc / ds).reshape(*shape, -1)
     crossings = np.concatenate([t_lo, t_hi], axis=-1)
     ends = np.broadcast_to(np.array([0.0, 1.0]), (*shape, 2))
     breaks = np.sort(np.clip(np.nan_to_num(np.concatenate([ends, crossings], axis=-1), nan=0.0,
@@ -135,11 +137,16 @@ def _segment_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray)
     with np.errstate(divide="ignore", invalid="ignore"):
         t_star = np.where(den > 0, -num / den, mid)
     t_star = np.clip(t_star, breaks[..., :-1], breaks[..., 1:])
-    kinks = np.clip(np.nan_to_num(t_kink, nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
-    cand = np.concatenate([breaks, t_star, kinks], axis=-1)               # (S, M, K')
+    if signed:
+        kinks = np.clip(np.nan_to_num(t_kink, nan=0.0, posinf=0.0, neginf=0.0), 0.0, 1.0)
+        cand = np.concatenate([breaks, t_star, kinks], axis=-1)           # (S, M, K')
+    else:
+        cand = np.concatenate([breaks, t_star], axis=-1)
     P = A[..., None, :] + cand[..., None] * V[..., None, :]              # (S, M, K', d)
     below, above = L[..., None, :] - P, P - H[..., None, :]
     outside = np.sqrt(np.sum(np.maximum(np.maximum(below, above), 0.0) ** 2, axis=-1))
+    if not signed:
+        return np.min(outside, axis=-1)
     depth = np.min(np.minimum(-below, -above), axis=-1)
     return np.min(np.where(depth > 0, -depth, outside), axis=-1)
 
@@ -166,6 +173,18 @@ def nearest_segment_box_distance(a: np.ndarray, b: np.ndarray, lo: np.ndarray, h
     lo, hi = _boxes(lo, hi, a.shape[1])
     return _nearest(0.5 * (a + b), 0.5 * np.linalg.norm(b - a, axis=1), lo, hi,
                     lambda i, j: _segment_pairs(a[i], b[i], lo[j], hi[j]), _SEGMENT_WORK * a.shape[1])
+
+
+def paired_segment_box_gap(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Exact distance from segment ``a_k b_k`` to box ``[lo_k, hi_k]`` outside it (0 where the segment meets the
+    box), row by row, ``(P,)``: the method of :func:`segment_box_distance` without its inside part, in blocks of
+    bounded memory."""
+    out = np.empty(len(a))
+    rows = max(1, BLOCK_ELEMENTS // (_SEGMENT_WORK * a.shape[1]))
+    for r in range(0, len(a), rows):
+        k = slice(r, r + rows)
+        out[k] = _segment_pairs(a[k], b[k], lo[k], hi[k], signed=False)
+    return out
 
 
 def _boxes(lo: np.ndarray, hi: np.ndarray, d: int) -> tuple[np.ndarray, np.ndarray]:

@@ -34,6 +34,9 @@ COARSE_POINTS = 256
 """Points of a long polyline whose exact distances are taken first, to bound the others
 (:meth:`ObstacleSet.path_clearance`)."""
 
+_DENSE_OBSTACLES = 64
+"""Up to this many obstacles a segment test tries every one's bounding box; beyond, a k-d tree picks the near ones."""
+
 _SEGMENT_CHUNK = 64
 """Segments measured at a time by :meth:`ObstacleSet.path_clearance`'s branch and bound."""
 
@@ -212,9 +215,11 @@ class ObstacleSet:
         """Whether each segment ``a_i b_i`` keeps ``clearance`` from every obstacle (exact, no tolerance), ``(S,)``.
 
         Sufficient certificates spare the exact segment test: the point distances ``d_a, d_b`` of the ends and the
-        length ``L`` with ``(d_a + d_b - L) / 2 >= clearance`` (1-Lipschitz), or a segment that misses every
-        obstacle's bounding box grown by ``clearance`` (plus 1 nm). An end closer than ``clearance`` breaks it.
-        The rest get the exact segment distance. ``da``, ``db``: the ends' distances when already known.
+        length ``L`` with ``(d_a + d_b - L) / 2 >= clearance`` (1-Lipschitz). An end closer than ``clearance``
+        breaks it. For the rest, an obstacle whose bounding box grown by ``clearance`` (plus 1 nm) the segment misses
+        is farther than ``clearance`` from it (the obstacle lies in its box), so the exact segment distance is taken
+        only to the obstacles whose grown box the segment crosses (:meth:`_hit_pairs`). ``da``, ``db``: the ends'
+        distances when already known.
         """
         a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
         if not self.obstacles:
@@ -224,12 +229,65 @@ class ObstacleSet:
         ok = 0.5 * (da + db - np.linalg.norm(b - a, axis=1)) >= clearance
         rest = np.flatnonzero(~ok & (np.minimum(da, db) >= clearance))
         if rest.size:
-            miss = misses_boxes(a[rest], b[rest], self.lo - clearance - 1e-9, self.hi + clearance + 1e-9)
-            ok[rest[miss]] = True
-            rest = rest[~miss]
-        if rest.size:
-            ok[rest] = self.segment_distance(a[rest], b[rest]) >= clearance
+            seg, obs = self._hit_pairs(a[rest], b[rest], clearance + 1e-9)
+            ok[rest] = True
+            if seg.size:
+                gap = self._paired_distance(obs, a[rest[seg]], b[rest[seg]])
+                near = (gap < clearance) | (gap <= 0)       # <= 0: the segment meets the obstacle
+                ok[rest[seg[near]]] = False
         return ok
+
+    @functools.cached_property
+    def _box_index(self) -> tuple[np.ndarray, np.ndarray, Any]:
+        """The obstacles much larger than the rest (a terrain's box: tried with every segment), the others, and a
+        k-d tree of the others' box centres (``None`` for a few obstacles: all are tried)."""
+        half = 0.5 * np.linalg.norm(self.hi - self.lo, axis=1)
+        big = half > 4.0 * np.median(half)
+        small = np.flatnonzero(~big)
+        tree = None
+        if small.size > _DENSE_OBSTACLES:
+            from scipy.spatial import cKDTree
+
+            tree = cKDTree(0.5 * (self.lo[small] + self.hi[small]))
+        return np.flatnonzero(big), small, tree
+
+    def _hit_pairs(self, a: np.ndarray, b: np.ndarray, grow: float) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs ``(i, j)`` where segment ``a_i b_i`` meets obstacle ``j``'s bounding box grown by ``grow``
+        (slab test), as two index arrays. Candidates: every pair for a few obstacles; otherwise those whose box
+        centre is within half the segment's length plus the box's grown half-diagonal of the segment's midpoint
+        (k-d tree), and every segment with the boxes much larger than the rest. The slab test runs on the
+        candidates in blocks of bounded memory."""
+        from apf.geometry import BLOCK_ELEMENTS
+
+        S, d = a.shape
+        big, small, tree = self._box_index
+        if tree is None:
+            i, j = np.repeat(np.arange(S), len(self.lo)), np.tile(np.arange(len(self.lo)), S)
+        else:
+            half = 0.5 * np.linalg.norm(self.hi[small] - self.lo[small], axis=1)
+            reach = 0.5 * np.linalg.norm(b - a, axis=1) + float(half.max()) + grow * np.sqrt(d)
+            found = tree.query_ball_point(0.5 * (a + b), reach)
+            counts = np.fromiter(map(len, found), dtype=int, count=S)
+            i = np.concatenate([np.repeat(np.arange(S), counts), np.repeat(np.arange(S), big.size)])
+            j = np.concatenate([small[np.fromiter((k for f in found for k in f), dtype=int, count=int(counts.sum()))],
+                                np.tile(big, S)])
+        hit = np.empty(i.size, dtype=bool)
+        rows = max(1, BLOCK_ELEMENTS // (8 * d))
+        for r in range(0, i.size, rows):
+            k = slice(r, r + rows)
+            hit[k] = _slab_hits(a[i[k]], b[i[k]], self.lo[j[k]] - grow, self.hi[j[k]] + grow)
+        return i[hit], j[hit]
+
+    def _paired_distance(self, obs: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Signed distance along segment ``a_k b_k`` to obstacle ``obs_k`` (exact where >= 0), ``(P,)``."""
+        out = np.empty(len(obs))
+        for cls, items, idx in self.groups:
+            pos = np.full(len(self.obstacles), -1)
+            pos[idx] = np.arange(len(idx))
+            k = np.flatnonzero(pos[obs] >= 0)
+            if k.size:
+                out[k] = cls.paired_segment_distance(items, pos[obs[k]], a[k], b[k])
+        return out
 
     def point_test(self, clearance: float) -> Callable[[np.ndarray], bool]:
         """A fast test of one point ``(d,)``: ``True`` when it keeps ``clearance`` from every obstacle, for peers
@@ -311,28 +369,13 @@ def _group_test(cls: type[Obstacle], items: Sequence[Obstacle], clearance: float
     return lambda p: bool(cls.distance(items, np.asarray(p, dtype=float)[None])[0] >= clearance)
 
 
-def misses_boxes(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Whether each segment ``a_i b_i`` misses every closed box ``[lo_j, hi_j]`` (slab test), ``(S,)``; in blocks of
-    bounded memory, each against only the boxes that overlap the bounding box of its segments."""
-    from apf.geometry import BLOCK_ELEMENTS
-
-    out = np.ones(len(a), dtype=bool)
-    rows = max(1, BLOCK_ELEMENTS // max(1, 8 * lo.size))
-    for r in range(0, len(a), rows):
-        A, B = a[r:r + rows], b[r:r + rows]
-        near = np.all((lo <= np.maximum(A, B).max(axis=0)) & (hi >= np.minimum(A, B).min(axis=0)), axis=1)
-        if near.any():
-            out[r:r + rows] = _slab_misses(A, B, lo[near], hi[near])
-    return out
-
-
-def _slab_misses(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    A, V = a[:, None, :], (b - a)[:, None, :]
+def _slab_hits(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Whether segment ``a_k b_k`` meets box ``[lo_k, hi_k]``, row by row, ``(P,)``."""
+    V = b - a
     with np.errstate(divide="ignore", invalid="ignore"):
-        t1, t2 = (lo[None] - A) / V, (hi[None] - A) / V
+        t1, t2 = (lo - a) / V, (hi - a) / V
     flat = V == 0
-    inside = (A >= lo[None]) & (A <= hi[None])
+    inside = (a >= lo) & (a <= hi)
     t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=-1)
     t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=-1)
-    hits = np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)
-    return ~hits.any(axis=1)
+    return np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)

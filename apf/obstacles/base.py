@@ -128,6 +128,19 @@ class Obstacle(ABC):
         """Least signed distance along each segment ``a_i b_i`` to the nearest of ``items``, ``(S,)`` (exact where
         >= 0)."""
 
+    @classmethod
+    def paired_segment_distance(cls, items: Sequence[Obstacle], which: np.ndarray, a: np.ndarray,
+                                b: np.ndarray) -> np.ndarray:
+        """Distance along each segment ``a_k b_k`` to the one obstacle ``items[which_k]``, ``(P,)``: exact where > 0,
+        at most 0 where the segment meets the obstacle (a type may return 0 there rather than the signed depth).
+        Default: :meth:`segment_distance` once per obstacle met; a type overrides it when it can pair obstacles and
+        segments in one vectorised call."""
+        out = np.empty(len(which))
+        for j in np.unique(which):
+            k = np.flatnonzero(which == j)
+            out[k] = cls.segment_distance((items[int(j)],), a[k], b[k])
+        return out
+
     # -- field --------------------------------------------------------------------------------------------------
     @classmethod
     @abstractmethod

@@ -137,6 +137,12 @@ class Box(Obstacle):
         lo, hi = corners(items)
         return geometry.nearest_segment_box_distance(a, b, lo, hi)
 
+    @classmethod
+    def paired_segment_distance(cls, items: Sequence[Box], which: np.ndarray, a: np.ndarray,
+                                b: np.ndarray) -> np.ndarray:
+        lo, hi = corners(items)
+        return geometry.paired_segment_box_gap(a, b, lo[which], hi[which])
+
     # -- field --------------------------------------------------------------------------------------------------
     @classmethod
     def field_terms(cls, items: Sequence[Box], p):

@@ -1,5 +1,5 @@
-"""The paper's two gradient-descent planners (safe zone, moving independent points) and a grid-search fallback,
-behind one entry point.
+"""The paper's two gradient-descent planners (safe zone, moving independent points) and a lazy-roadmap fallback,
+behind one entry point that shortens every path found in the exact free space.
 
 >>> from optplan.planners import plan_path
 
@@ -15,14 +15,14 @@ from optplan._lazy import lazy_names
 if TYPE_CHECKING:
     from optplan.planners.api import PLANNERS, plan_path
     from optplan.planners.result import PlannerResult, PlannerStatus
-    from optplan.planners.settings import AutoSettings, MIPSettings, SearchSettings, SZSettings
+    from optplan.planners.settings import AutoSettings, MIPSettings, SearchSettings, ShortenSettings, SZSettings
 
 __all__ = ["PLANNERS", "AutoSettings", "MIPSettings", "PlannerResult", "PlannerStatus", "SZSettings",
-           "SearchSettings", "plan_path"]
+           "SearchSettings", "ShortenSettings", "plan_path"]
 
 _SUBMODULES = {
     "api": ("PLANNERS", "plan_path"),
     "result": ("PlannerResult", "PlannerStatus"),
-    "settings": ("AutoSettings", "MIPSettings", "SearchSettings", "SZSettings"),
+    "settings": ("AutoSettings", "MIPSettings", "SearchSettings", "ShortenSettings", "SZSettings"),
 }
 __getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

@@ -80,6 +80,7 @@ class Evaluator:
         self.scene = scene
         self.geometry = scene.geometry
         self.bmin, self.bmax = scene.flight_bounds_min.astype(float), scene.bounds_max.astype(float)
+        self.clearance = float(scene.clearance)
         self.count = 0
         self._one = _buffered(self.field, "U_gradU", 1)
 
@@ -129,6 +130,18 @@ class Evaluator:
         :meth:`apf.ObstacleSet.segments_keep`."""
         return self.geometry.segments_keep(a, b, clearance, da, db)
 
+    def keeps(self, a: np.ndarray, b: np.ndarray, da: np.ndarray | None = None,
+              db: np.ndarray | None = None) -> np.ndarray:
+        """Whether each segment ``a_i b_i`` keeps what the judge asks (:func:`apf.judge_path`): the clearance from
+        every obstacle, and ``ground_clearance`` from the terrain where that is more (exact), ``(S,)``. ``da``,
+        ``db``: the ends' exact clearances when known."""
+        ok = self.geometry.segments_keep(a, b, self.clearance, da, db)
+        ground = self.geometry.ground
+        if ground and self.scene.ground_clearance > self.clearance and ok.any():
+            k = np.flatnonzero(ok)
+            ok[k] = ground.segments_keep(a[k], b[k], self.scene.ground_clearance)
+        return ok
+
     def push_into_safe_zone(self, p: np.ndarray, max_push: int, max_move: float = 0.3
                             ) -> tuple[np.ndarray, bool, float, np.ndarray]:
         """Move ``p`` along ``-grad U`` (Newton steps onto the level set ``u_safe``, 10 % beyond, each at most
@@ -177,15 +190,16 @@ def repair(ev: Evaluator, path: np.ndarray, clearance: float, rounds: int, max_p
     return path
 
 
-def shortcut(ev: Evaluator, path: np.ndarray, clearance: float) -> np.ndarray:
+def shortcut(ev: Evaluator, path: np.ndarray) -> np.ndarray:
     """Greedy exact-geometry shortcutting: from each kept point jump to the farthest later point whose straight
-    segment keeps ``clearance`` (never worse than the input, whose own segments are kept as fallback)."""
+    segment keeps what the judge asks (:meth:`Evaluator.keeps`; never worse than the input, whose own segments are
+    kept as fallback)."""
     out, i, n = [path[0]], 0, len(path)
     dist = ev.point_clearance(path)
     while i < n - 1:
         cand = np.arange(i + 1, n)
-        ok = ev.segments_keep(np.repeat(path[i][None], len(cand), axis=0), path[cand], clearance,
-                              np.full(len(cand), dist[i]), dist[cand])
+        ok = ev.keeps(np.repeat(path[i][None], len(cand), axis=0), path[cand], np.full(len(cand), dist[i]),
+                      dist[cand])
         j = int(cand[np.flatnonzero(ok)].max()) if ok.any() else i + 1
         out.append(path[j])
         i = j

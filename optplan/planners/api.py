@@ -1,16 +1,22 @@
-"""``plan_path``: one entry point for the planners, and ``auto``, which never stays stuck."""
+"""``plan_path``: one entry point for the planners, ``auto``, which never stays stuck, and the shortening of every
+path found (``optplan/planners/shorten.py``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 
+import numpy as np
+
 import apf
 from optplan.errors import InputError
+from optplan.planners._core import Evaluator, finish
 from optplan.planners.mip import plan_mip
 from optplan.planners.result import PlannerResult
 from optplan.planners.search import plan_search
-from optplan.planners.settings import AutoSettings, MIPSettings, SearchSettings, SZSettings
+from optplan.planners.settings import AutoSettings, MIPSettings, SearchSettings, ShortenSettings, SZSettings
+from optplan.planners.shorten import shorten as shorten_path
 from optplan.planners.sz import plan_sz
 
 __all__ = ["plan_path", "PLANNERS"]
@@ -20,11 +26,15 @@ log = logging.getLogger(__name__)
 PLANNERS = ("sz", "mip", "search", "auto")
 """Names accepted by :func:`plan_path`."""
 
+DEFAULT_SHORTEN = ShortenSettings()
+"""The shortening :func:`plan_path` applies unless told otherwise."""
+
 _METHODS = {"sz": (plan_sz, SZSettings), "mip": (plan_mip, MIPSettings), "search": (plan_search, SearchSettings)}
 
 
 def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
-              safe_zone: apf.SafeZone | None = None) -> PlannerResult:
+              safe_zone: apf.SafeZone | None = None,
+              shorten: ShortenSettings | None = DEFAULT_SHORTEN) -> PlannerResult:
     """Plan a polyline from ``scene.start`` to ``scene.goal`` that keeps ``scene.clearance`` on every segment.
 
     Parameters
@@ -32,20 +42,26 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     scene : apf.Scene
         The validated scene.
     planner : str
-        One of :data:`PLANNERS`: ``"sz"`` (safe zone), ``"mip"`` (moving independent points), ``"search"`` (grid
-        search over the safe zone) or ``"auto"`` (safe zone, then moving points, then the search; the first
-        success wins).
+        One of :data:`PLANNERS`: ``"sz"`` (safe zone), ``"mip"`` (moving independent points), ``"search"`` (lazy
+        roadmap, ``optplan/planners/search.py``) or ``"auto"`` (the methods of :attr:`AutoSettings.order` until
+        one succeeds, the search as well after a gradient planner's success, the shortest path kept).
     settings : SZSettings, MIPSettings, SearchSettings or AutoSettings, optional
         Settings of the chosen planner (defaults when ``None``).
     safe_zone : apf.SafeZone, optional
         A safe zone built before (``apf.SafeZone.from_scene(scene)``); built here when ``None`` (its time is the
         result's ``build_time_s``).
+    shorten : ShortenSettings or None
+        How a path found is shortened in the exact free space (``optplan/planners/shorten.py``; its time counts in
+        ``solve_time_s``, the length before it is ``extras["unshortened_length_m"]``); ``None`` returns the
+        planner's own path, as the paper's methods make it.
 
     Returns
     -------
     PlannerResult
         Success only when the path joins start and goal exactly, stays in the bounds and every segment keeps the
-        clearance by exact geometry (no tolerance).
+        clearance by exact geometry (no tolerance). A start or goal lower than the flight band (``floor +
+        ground_clearance``) is joined by a vertical climb to ``scene.takeoff_point`` (a descent from
+        ``scene.landing_point``); the planners plan in between.
 
     Raises
     ------
@@ -60,11 +76,6 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     if not isinstance(settings, expected):
         raise InputError("plan_path", "settings", type(settings).__name__,
                          f"planner {planner!r} takes {expected.__name__}")
-    if planner == "auto":
-        unknown = [m for m in settings.order if m not in _METHODS]
-        if unknown or not settings.order:
-            raise InputError("AutoSettings", "order", settings.order,
-                             f"methods must be among {', '.join(_METHODS)} (unknown: {unknown})")
     t0 = time.perf_counter()
     if safe_zone is None:
         safe_zone = apf.SafeZone.from_scene(scene)
@@ -72,23 +83,85 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
         raise InputError("plan_path", "safe_zone.clearance", safe_zone.clearance,
                          f"the safe zone guarantees less than the scene's clearance {scene.clearance} m")
     build = time.perf_counter() - t0
+    band = _between_takeoff_and_landing(scene)
     if planner != "auto":
-        return _METHODS[planner][0](scene, safe_zone, settings, planner=planner, build_time_s=build)
-    return _auto(scene, safe_zone, settings, build)
+        result = _METHODS[planner][0](band, safe_zone, settings, planner=planner, build_time_s=build)
+        result = _shortened(band, safe_zone, result, shorten)
+    else:
+        result = _auto(band, safe_zone, settings, build, shorten)
+    return result if band is scene else _with_climb_and_descent(scene, result)
 
 
-def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, build: float) -> PlannerResult:
+def _between_takeoff_and_landing(scene: apf.Scene) -> apf.Scene:
+    """The scene the planners plan in: from the take-off point to the landing point (the start and the goal raised
+    to the flight band where they lie lower, ``apf.Scene.takeoff_point``); the scene itself otherwise."""
+    if not (scene.low_start or scene.low_goal) or np.array_equal(scene.takeoff_point, scene.landing_point):
+        return scene
+    return dataclasses.replace(scene, start=scene.takeoff_point.copy(), goal=scene.landing_point.copy())
+
+
+def _with_climb_and_descent(scene: apf.Scene, result: PlannerResult) -> PlannerResult:
+    """The band's result as a result in ``scene``: the vertical climb from a low start before its path and the
+    descent to a low goal after it, judged again in ``scene`` (where the judge allows them)."""
+    path = result.path
+    if result.success:
+        path = np.vstack([scene.start, path, scene.goal])
+    elif scene.low_start:
+        path = np.vstack([scene.start, path])
+    return finish(scene, path, result.status, planner=result.planner, method=result.method,
+                  iterations=result.iterations, evaluations=result.field_evaluations,
+                  build_time_s=result.build_time_s, solve_time_s=result.solve_time_s, extras=result.extras)
+
+
+def _shortened(scene: apf.Scene, safe_zone: apf.SafeZone, result: PlannerResult,
+               settings: ShortenSettings | None) -> PlannerResult:
+    """A successful result with its path shortened and judged again (unchanged when ``settings`` is ``None``, the
+    result failed or its path is one segment)."""
+    if settings is None or not result.success or len(result.path) < 3:
+        return result
+    t0 = time.perf_counter()
+    path = shorten_path(Evaluator(safe_zone, scene), result.path, settings)
+    extras = dict(result.extras, unshortened_length_m=round(float(apf.geometry.path_length(result.path)), 4))
+    short = finish(scene, path, result.status, planner=result.planner, method=result.method,
+                   iterations=result.iterations, evaluations=result.field_evaluations,
+                   build_time_s=result.build_time_s, solve_time_s=result.solve_time_s + time.perf_counter() - t0,
+                   extras=extras)
+    if not short.success:       # never: every step of the shortening is certified; kept as the judge's word
+        log.warning("shortening broke the judge on %s (%s); keeping the planner's path", scene.name,
+                    short.extras.get("detail"))
+        return result
+    return short
+
+
+def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, build: float,
+          shorten: ShortenSettings | None) -> PlannerResult:
+    """The methods of ``settings.order`` in turn until one succeeds; with ``settings.compare_search`` a success of
+    another method is followed by the search as well. Of the successes (each shortened) the shortest path wins;
+    without one, the search's result (why the goal was not reached at its resolution), else the last."""
     attempts, results = [], []
     for name in settings.order:
-        res = _METHODS[name][0](scene, safe_zone, getattr(settings, name), planner="auto", build_time_s=0.0)
+        res = _shortened(scene, safe_zone, _METHODS[name][0](scene, safe_zone, getattr(settings, name),
+                                                             planner="auto", build_time_s=0.0), shorten)
         results.append(res)
         attempts.append({"method": name, "status": res.status.value, "solve_time_s": res.solve_time_s,
                          "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
+                         "length_m": round(float(apf.geometry.path_length(res.path)), 4) if res.success else None,
                          "detail": res.extras.get("detail", "")})
         log.info("auto on %s: %s -> %s", scene.name, name, res.status.value)
         if res.success:
             break
-    final = next((r for r in results if r.success), results[-1])
+    if (settings.compare_search and results[-1].success and results[-1].method != "search"
+            and "search" in settings.order):
+        res = _shortened(scene, safe_zone, plan_search(scene, safe_zone, settings.search, planner="auto"), shorten)
+        results.append(res)
+        attempts.append({"method": "search", "status": res.status.value, "solve_time_s": res.solve_time_s,
+                         "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
+                         "length_m": round(float(apf.geometry.path_length(res.path)), 4) if res.success else None,
+                         "detail": "compared with " + results[-2].method})
+    wins = [r for r in results if r.success]
+    searched = [r for r in results if r.method == "search"]      # without a success, the search says most
+    final = (min(wins, key=lambda r: apf.geometry.path_length(r.path)) if wins
+             else (searched or results)[-1])
     extras = dict(final.extras)
     extras["attempts"] = attempts
     return PlannerResult(path=final.path, status=final.status, planner="auto", method=final.method,

@@ -92,7 +92,7 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
                     if s.shortcut:
                         extras["points_length_m"] = apf.path_length(P)
                         extras["points"] = len(P)
-                        P = shortcut(ev, P, c)
+                        P = shortcut(ev, P)
                     break
                 if rounds >= s.max_insert_rounds or len(P) + bad.size > s.max_points:
                     status = PlannerStatus.CLEARANCE

@@ -20,7 +20,7 @@ class PlannerStatus(StrEnum):
     OSCILLATING = "oscillating: the planner keeps revisiting the same places without progress"
     ITERATION_LIMIT = "stopped: iteration limit reached before the goal"
     TIME_LIMIT = "stopped: time limit reached before the goal"
-    UNREACHABLE = "goal unreachable: no route through the safe zone"
+    UNREACHABLE = "goal unreachable: no route at the roadmap's finest resolution"
     CLEARANCE = "path breaks the clearance: a segment comes closer to an obstacle than required"
     OUT_OF_BOUNDS = "path leaves the workspace bounds"
     FIELD_ERROR = "failed: evaluating the field raised an error"

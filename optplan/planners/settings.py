@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings"]
+from optplan.errors import InputError
+
+__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings", "ShortenSettings"]
 
 
 @dataclass(frozen=True)
@@ -89,30 +91,77 @@ class MIPSettings:
 
 @dataclass(frozen=True)
 class SearchSettings:
-    """Settings of the grid search over the safe zone (the fallback that does not get stuck)."""
+    """Settings of the lazy roadmap search (the fallback that does not get stuck, ``optplan/planners/search.py``)."""
 
-    resolution_m: float = 0.2
-    """Grid spacing, metres (lowered to give at least 8 cells across the smallest side of the bounds, raised when
-    the grid would exceed ``max_cells``)."""
-    max_cells: int = 250_000
-    """Most grid cells."""
-    connect_cells: float = 3.0
-    """Start and goal connect to grid nodes within this many cells (exact segment check)."""
-    shortcut: bool = True
-    """Shorten the grid route by exact-geometry shortcuts."""
+    first_nodes: int = 256
+    """Halton points of the first roadmap (doubled while no route is found), >= 16."""
+    max_nodes: int = 1 << 15
+    """Most Halton points: the finest roadmap before the search reports the goal unreachable."""
+    radius_factor: float = 3.0
+    """Nodes within ``radius_factor * (V / n)^(1/d)`` metres are joined (``V`` the volume of the flight bounds,
+    ``n`` the points drawn); > 2.8, twice the dispersion of the sequence (``optplan/planners/search.py``)."""
+    resolution_m: float | None = None
+    """The roadmap is refined until its radius would fall below this, metres (> 0); ``None``: half the
+    clearance."""
     time_limit_s: float = 20.0
-    """Wall-time budget of one run, seconds."""
+    """Wall-time budget of one run, seconds, > 0."""
+
+    def __post_init__(self) -> None:
+        _check(self, "first_nodes", self.first_nodes >= 16, "must be an integer >= 16")
+        _check(self, "max_nodes", self.max_nodes >= self.first_nodes, "must be >= first_nodes")
+        _check(self, "radius_factor", self.radius_factor > 2.8, "must be > 2.8 (twice the sequence's dispersion)")
+        _check(self, "resolution_m", self.resolution_m is None or self.resolution_m > 0, "must be > 0 metres or None")
+        _check(self, "time_limit_s", self.time_limit_s >= 0, "must be >= 0 seconds")
+
+
+@dataclass(frozen=True)
+class ShortenSettings:
+    """Settings of the shortening pass after every planner (``optplan/planners/shorten.py``)."""
+
+    first_pieces: int = 8
+    """Pieces of the path's length at the first, coarsest subdivision (>= 1)."""
+    levels: int = 3
+    """Subdivision levels, each twice as fine as the last (>= 0; 0 keeps only the greedy shortcuts)."""
+    sweeps: int = 8
+    """Most even/odd sweeps of vertex moves at a level (>= 1)."""
+    tolerance: float = 2e-4
+    """A level's sweeps stop when a pair of them shortens the path by less than this fraction of its length (> 0)."""
+
+    def __post_init__(self) -> None:
+        _check(self, "first_pieces", self.first_pieces >= 1, "must be >= 1")
+        _check(self, "levels", self.levels >= 0, "must be >= 0")
+        _check(self, "sweeps", self.sweeps >= 1, "must be >= 1")
+        _check(self, "tolerance", self.tolerance > 0, "must be > 0")
 
 
 @dataclass(frozen=True)
 class AutoSettings:
-    """Settings of ``auto``: safe zone first, then moving points, then the grid search."""
+    """Settings of ``auto``: safe zone first, then moving points, then the roadmap search."""
 
     sz: SZSettings = field(default_factory=SZSettings)
     """Settings of the safe-zone attempt."""
     mip: MIPSettings = field(default_factory=MIPSettings)
     """Settings of the moving-points attempt."""
     search: SearchSettings = field(default_factory=SearchSettings)
-    """Settings of the search fallback."""
-    order: tuple[str, ...] = ("sz", "mip", "search")
-    """Methods in the order they are tried."""
+    """Settings of the roadmap search."""
+    order: tuple[str, ...] = ("sz", "search", "mip")
+    """Methods in the order they are tried until one succeeds. The safe zone, the paper's method, goes first; the
+    search before moving points, since it is complete at its resolution and faster in clutter (moving points then
+    run only where the search fails)."""
+    compare_search: bool = True
+    """After another method succeeds, run the search as well and keep the shorter of the two (shortened) paths: a
+    gradient planner follows the field round an obstacle, possibly on its long side, where the roadmap's route
+    is the shortest of its graph."""
+
+    def __post_init__(self) -> None:
+        known = ("sz", "mip", "search")
+        unknown = [m for m in self.order if m not in known]
+        _check(self, "order", bool(self.order) and not unknown,
+               f"methods must be among {', '.join(known)} (unknown: {unknown})")
+
+
+def _check(settings: object, key: str, ok: bool, rule: str) -> None:
+    """Refuse a setting at construction: :class:`~optplan.errors.InputError` naming the class, field and value."""
+    if not ok:
+        name = type(settings).__name__
+        raise InputError(name, key, getattr(settings, key), rule)

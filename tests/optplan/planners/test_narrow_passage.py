@@ -27,7 +27,7 @@ def test_auto_goes_through_the_window():
     scene = window_scene()
     result = plan_path(scene, "auto")
     assert result.success, result.status
-    assert result.method == "search" and result.extras["attempts"][-1]["method"] == "search"
+    assert result.method == "search"
     assert scene.geometry.path_clearance(result.path) >= scene.clearance
     # where the path crosses the wall's mid-plane x = 4.15, it is inside the window
     x = result.path[:, 0]
@@ -37,7 +37,9 @@ def test_auto_goes_through_the_window():
     assert 1.6 + 0.3 <= crossing[1] <= 3.0 - 0.3 and 0.75 + 0.3 <= crossing[2] <= 2.15 - 0.3
 
 
-def test_search_says_which_free_space_it_used():
+def test_search_reports_its_roadmap():
     scene = window_scene()
     result = plan_path(scene, "search")
-    assert result.success and result.extras["free_space"] == "exact clearance"
+    assert result.success
+    e = result.extras
+    assert e["free_nodes"] <= e["nodes"] and e["radius_m"] > 0 and e["exact_edge_tests"] > 0

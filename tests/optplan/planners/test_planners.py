@@ -55,7 +55,9 @@ def test_auto_on_every_shipped_scene(shipped_scene_path):
     check_contract(scene, r)
     assert r.success, (r.status.value, r.extras)
     assert r.planner == "auto" and r.method in ("sz", "mip", "search")
-    assert [a["method"] for a in r.extras["attempts"]][-1] == r.method
+    wins = [a for a in r.extras["attempts"] if a["length_m"] is not None]
+    assert r.method == min(wins, key=lambda a: a["length_m"])["method"]        # the shortest success is kept
+    assert apf.path_length(r.path) == pytest.approx(min(a["length_m"] for a in wins), abs=1e-4)
 
 
 @pytest.mark.parametrize("world", ROTORPY_WORLDS, ids=lambda p: p.stem)

@@ -1,0 +1,124 @@
+"""Shortening a planner's path in the exact free space, before smoothing.
+
+Problem: given a polyline from start to goal whose segments keep the clearance (exact geometry), find a shorter one
+in the same free space with the same end points: ideally the locally shortest (taut) path of its homotopy class.
+
+Method, every change certified by the exact segment test (:meth:`optplan.planners._core.Evaluator.keeps`), so the
+path keeps the clearance after every step and its length never grows:
+
+1. Greedy shortcuts: from each kept point jump to the farthest later point in straight sight.
+2. Levels, coarse to fine, each: subdividing every segment longer than the level's spacing (the points that can
+   bend round an obstacle; ``first_pieces`` pieces of the path's length at the first level, twice as many at each
+   next, never finer than half the clearance), then sweeps of vertex moves, then dropping the vertices whose
+   neighbours see each other. A move takes vertex ``p_k`` towards its projection ``q_k`` on the
+   chord ``p_{k-1} p_{k+1}``: ``|p_{k-1} - x| + |x - p_{k+1}|`` is convex in ``x`` and least at ``q_k``, so every
+   point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter; the largest ``alpha`` of ``1, 1/2, 1/4, 1/8``
+   whose two segments keep the clearance is taken. Vertices of even and of odd index move in turn (they share no
+   segment, so each half moves as one batch). A convex combination of points in the bounds stays in them.
+3. A level's sweeps stop when a pair of them gains less than ``tolerance`` of the length (coarse levels converge in
+   few sweeps and hand the fine ones a nearly taut path: the moves smooth like a Laplacian, slowly on fine points).
+
+The result is a taut path up to the subdivision's chord error: it touches the clearance at the obstacles it wraps.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from optplan.planners._core import Evaluator, shortcut
+from optplan.planners.settings import ShortenSettings
+
+__all__ = ["shorten"]
+
+log = logging.getLogger(__name__)
+
+_STEPS = tuple(0.5 ** k for k in range(4))
+"""Fractions ``alpha`` of a vertex's move to its chord that are tried, largest first."""
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+
+
+def _subdivide(path: np.ndarray, spacing: float) -> np.ndarray:
+    """Insert evenly spaced points so that no segment is longer than ``spacing``."""
+    pieces = [path[:1]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        k = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+        t = np.arange(1, k + 1)[:, None] / k
+        pieces.append(a + t * (b - a))
+    return np.vstack(pieces)
+
+
+def _sweep(ev: Evaluator, path: np.ndarray, clear: np.ndarray, parity: int) -> float:
+    """Move the interior vertices of index ``parity (mod 2)`` towards their chords (step 2); ``path`` and its
+    points' exact clearances ``clear`` in place. Returns the metres the path got shorter."""
+    k = np.arange(1 + (parity + 1) % 2, len(path) - 1, 2)
+    a, b, p = path[k - 1], path[k + 1], path[k]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+    gain = np.linalg.norm(p - a, axis=1) + np.linalg.norm(b - p, axis=1) - np.linalg.norm(ab, axis=1)
+    todo = np.flatnonzero(gain > 1e-9)
+    if todo.size == 0:
+        return 0.0
+    # every fraction of every vertex's move at once: rows (fraction, vertex)
+    m = np.tile(todo, len(_STEPS))
+    x = p[m] + np.repeat(_STEPS, todo.size)[:, None] * (a[m] + t[m, None] * ab[m] - p[m])
+    dx = ev.point_clearance(x)
+    ok = dx >= ev.clearance
+    if ok.any():
+        j = np.flatnonzero(ok)
+        da, db = clear[k[m[j]] - 1], clear[k[m[j]] + 1]
+        both = ev.keeps(np.vstack([a[m[j]], x[j]]), np.vstack([x[j], b[m[j]]]), np.concatenate([da, dx[j]]),
+                        np.concatenate([dx[j], db]))
+        ok[j] = both.reshape(2, -1).all(axis=0)
+    ok = ok.reshape(len(_STEPS), todo.size)
+    moves = ok.any(axis=0)
+    rows = np.argmax(ok, axis=0)[moves] * todo.size + np.flatnonzero(moves)   # the largest fraction that keeps
+    before = _length(path)
+    path[k[todo[moves]]] = x[rows]
+    clear[k[todo[moves]]] = dx[rows]
+    return before - _length(path)
+
+
+def _drop(ev: Evaluator, path: np.ndarray) -> np.ndarray:
+    """Drop interior vertices whose neighbours see each other (even and odd ones in turn, until none is left)."""
+    while len(path) > 2:
+        dropped = False
+        for parity in (0, 1):
+            k = np.arange(1 + parity, len(path) - 1, 2)
+            if k.size == 0:
+                continue
+            gone = ev.keeps(path[k - 1], path[k + 1])
+            if gone.any():
+                path = np.delete(path, k[gone], axis=0)
+                dropped = True
+        if not dropped:
+            return path
+    return path
+
+
+def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.ndarray:
+    """The path shortened by the method of the module docstring.
+
+    Parameters
+    ----------
+    ev : Evaluator
+        The scene's exact geometry (and what the judge asks of the ground).
+    path : array, shape (n, d)
+        A path whose segments keep the clearance; its first and last points are kept.
+    settings : ShortenSettings
+    """
+    s = settings
+    work = shortcut(ev, np.asarray(path, dtype=float))
+    length = _length(work)
+    for level in range(s.levels):
+        work = _subdivide(work, max(0.5 * ev.clearance, length / (s.first_pieces << level)))
+        clear = ev.point_clearance(work)
+        for _ in range(s.sweeps):
+            if _sweep(ev, work, clear, 0) + _sweep(ev, work, clear, 1) < s.tolerance * length:
+                break
+        work = _drop(ev, work)
+    return work
