@@ -267,6 +267,8 @@ class Scene:
         """
         P = np.atleast_2d(np.asarray(path, dtype=float))
         n = len(P)
+        if not (self.low_start or self.low_goal):          # 2-D, terrain, or both endpoints in the band
+            return 0, n - 1
         top = float(self.flight_bounds_min[2]) + 1e-9
 
         def leg(order: np.ndarray, end: np.ndarray, point: np.ndarray) -> int | None:

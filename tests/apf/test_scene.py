@@ -257,3 +257,6 @@ def test_leg_indices_find_the_vertical_take_off_and_landing_legs():
     assert scene.leg_indices(path[[0, 2, 3, 4, 5]]) == (0, 3)       # no take-off point: no climb leg
     high = scene_from_dict(GOOD)
     assert high.leg_indices([high.start, [5, 5, 1.5], high.goal]) == (0, 2)
+    flat = scene_from_dict({**GOOD, "dimension": 2, "bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 1],
+                            "goal": [9, 9], "obstacles": []})
+    assert flat.leg_indices([[1, 1], [5, 5], [9, 9]]) == (0, 2)
