@@ -28,7 +28,7 @@ BLOCK_ELEMENTS = 1 << 22
 _SEGMENT_WORK = 160
 """Array elements per (segment, box) pair and dimension in :func:`_segment_pairs` (about 50 candidates x d ...)."""
 
-_DENSE_BOXES = 48
+_DENSE_BOXES = 24
 """Up to this many boxes (or for boxes far larger than the rest) the nearest box is found by a dense pass."""
 
 

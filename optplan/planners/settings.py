@@ -9,6 +9,10 @@ from optplan.errors import InputError
 __all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings", "ShortenSettings"]
 
 
+AUTO_SZ_TIME_S = 0.25
+"""Wall-time budget of the safe-zone walk inside ``auto``, seconds."""
+
+
 @dataclass(frozen=True)
 class SZSettings:
     """Settings of the safe-zone planner (the paper's algorithm of staying in the safe zone)."""
@@ -138,8 +142,9 @@ class ShortenSettings:
 class AutoSettings:
     """Settings of ``auto``: safe zone first, then moving points, then the roadmap search."""
 
-    sz: SZSettings = field(default_factory=SZSettings)
-    """Settings of the safe-zone attempt."""
+    sz: SZSettings = field(default_factory=lambda: SZSettings(time_limit_s=AUTO_SZ_TIME_S))
+    """Settings of the safe-zone attempt (its wall-time budget :data:`AUTO_SZ_TIME_S`: the search follows anyway,
+    and a walk of thousands of steps among a thousand boxes would take seconds)."""
     mip: MIPSettings = field(default_factory=MIPSettings)
     """Settings of the moving-points attempt."""
     search: SearchSettings = field(default_factory=SearchSettings)

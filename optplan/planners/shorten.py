@@ -6,7 +6,9 @@ in the same free space with the same end points: ideally the locally shortest (t
 Method, every change certified by the exact segment test (:meth:`optplan.planners._core.Evaluator.keeps`), so the
 path keeps the clearance after every step and its length never grows:
 
-1. Greedy shortcuts: from each kept point jump to the farthest later point in straight sight.
+1. Dropping every vertex whose neighbours see each other (even and odd vertices in turn: cheap tests of short
+   segments that thin a walk of thousands of small steps), then greedy shortcuts: from each kept point jump to the
+   farthest later point in straight sight.
 2. Levels, coarse to fine, each: subdividing every segment longer than the level's spacing (the points that can
    bend round an obstacle; ``first_pieces`` pieces of the path's length at the first level, twice as many at each
    next, never finer than half the clearance), then sweeps of vertex moves, then dropping the vertices whose
@@ -112,7 +114,7 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
     settings : ShortenSettings
     """
     s = settings
-    work = shortcut(ev, np.asarray(path, dtype=float))
+    work = shortcut(ev, _drop(ev, np.asarray(path, dtype=float)))
     length = _length(work)
     for level in range(s.levels):
         work = _subdivide(work, max(0.5 * ev.clearance, length / (s.first_pieces << level)))
