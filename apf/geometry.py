@@ -28,8 +28,9 @@ BLOCK_ELEMENTS = 1 << 22
 _SEGMENT_WORK = 160
 """Array elements per (segment, box) pair and dimension in :func:`_segment_pairs` (about 50 candidates x d ...)."""
 
-_DENSE_BOXES = 24
-"""Up to this many boxes (or for boxes far larger than the rest) the nearest box is found by a dense pass."""
+_DENSE_WORK = 24 * 160 * 3
+"""The nearest box is found by a dense pass over all boxes while their count times the work per pair is at most
+this and they are at most 256 (24 boxes for segments, 256 for points), and for boxes far larger than the rest."""
 
 
 def path_length(path: np.ndarray) -> float:
@@ -207,7 +208,7 @@ def _nearest(centre: np.ndarray, reach: np.ndarray, lo: np.ndarray, hi: np.ndarr
     if n == 0 or M == 0:
         return out
     half = 0.5 * np.linalg.norm(hi - lo, axis=1)
-    dense = np.ones(M, dtype=bool) if M <= _DENSE_BOXES else half > 4.0 * np.median(half)
+    dense = np.ones(M, dtype=bool) if M <= min(256, _DENSE_WORK // work) else half > 4.0 * np.median(half)
     far = np.flatnonzero(dense)
     if far.size:
         rows = max(1, BLOCK_ELEMENTS // (work * far.size))
