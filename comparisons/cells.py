@@ -214,7 +214,8 @@ def _run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
         start[k], goal[k] = float(scene.start[k]), float(scene.goal[k])
     ss.setStartAndGoalStates(start, goal)
     name = method.get("planner")
-    planner = {"RRTConnect": og.RRTConnect, "RRTstar": og.RRTstar}[name](ss.getSpaceInformation())
+    planner = {"RRTConnect": og.RRTConnect, "RRTstar": og.RRTstar, "BITstar": og.BITstar}[name](
+        ss.getSpaceInformation())
     ss.setPlanner(planner)
     ss.setup()
     build = time.perf_counter() - t0

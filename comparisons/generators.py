@@ -1,4 +1,5 @@
-"""Generated scene families for the comparison suites: pillar forests, mazes, U-traps, windows in walls, clutter.
+"""Generated scene families for the comparison suites: pillar forests, mazes, U-traps, windows in walls, clutter,
+city blocks, large forests and a cliff with an overhang.
 
 Every generator is a pure function of its arguments (``numpy.random.default_rng(seed)``), returns a scene mapping in
 the scene-file format, and the suite loader validates it through :func:`apf.scene_from_dict`. Start and goal are
@@ -184,8 +185,138 @@ def clutter(dimension: int = 3, seed: int = 0, boxes: int = 1000,
     return _scene(f"clutter-{dimension}d-{len(out)}-s{seed}", dimension, list(dims), start, goal, clearance, out, gamma)
 
 
+def _z(dims: np.ndarray, z: float) -> list[float]:
+    """The start's and goal's height in a 3-D workspace (``z``, at most half its height); nothing in 2-D."""
+    return [min(z, dims[2] / 2)] if len(dims) == 3 else []
+
+
+def city(dimension: int = 3, seed: int = 0, boxes: int = 300, size: tuple[float, float, float] = (200.0, 200.0, 40.0),
+         street: float = 10.0, alley: float = 2.0, tall: float = 0.15, clearance: float = 0.5,
+         gamma: float = 8.0) -> dict[str, Any]:
+    """City blocks: ``boxes`` buildings on a street grid, start and goal at street level in opposite corners.
+
+    The workspace is cut by streets ``street`` metres wide (one along each side of the bounds too) into ``B x B``
+    blocks, each block into ``p x p`` lots separated by alleys ``alley`` metres wide; ``B`` and ``p`` are the
+    smallest grid with at least ``boxes`` lots of at least 1 m, and the spare lots are left empty (squares, at
+    random). A building fills its lot less a random setback (up to 15 % of the lot on each side). Its height is
+    uniform in 15-75 % of the workspace's height, or, with probability ``tall``, the full height (its top is the
+    bounds' top: the planner must go around it, not over). Start and goal are at the crossings of the outer
+    streets, ``(street / 2, street / 2)`` and the opposite corner, 5 m above the ground (3-D; a 2-D scene keeps the
+    footprints). ``seed`` draws the empty lots, the setbacks and the heights.
+
+    Raises
+    ------
+    ValueError
+        When ``boxes`` lots of at least 1 m do not fit in the workspace with these streets and alleys.
+    """
+    rng = np.random.default_rng(seed)
+    dims = np.array(size[:dimension], dtype=float)
+    span = float(min(dims[0], dims[1])) - street
+    best = None
+    for blocks in range(1, 101):
+        block = span / blocks - street
+        for per in range(1, 21):
+            lots = (blocks * per) ** 2
+            if lots < boxes or (block - (per - 1) * alley) / per < 1.0:
+                continue
+            if best is None or lots < best[0]:
+                best = (lots, blocks, per)
+    if best is None:
+        raise ValueError(f"{boxes} buildings of at least 1 m do not fit in {dims[:2].tolist()} m with streets "
+                         f"{street} m and alleys {alley} m wide")
+    lots, blocks, per = best
+    pitch = (dims[:2] - street) / blocks               # block plus one street, per axis
+    lot = (pitch - street - (per - 1) * alley) / per
+    i = np.arange(blocks * per)
+    lot_lo = street + (i // per)[:, None] * pitch + (i % per)[:, None] * (lot + alley)   # (blocks*per, 2)
+    gx, gy = np.meshgrid(np.arange(blocks * per), np.arange(blocks * per), indexing="ij")
+    keep = np.sort(rng.choice(lots, size=boxes, replace=False))
+    lo2 = np.column_stack([lot_lo[gx.ravel()[keep], 0], lot_lo[gy.ravel()[keep], 1]])
+    setback = rng.uniform(0.0, 0.15, (boxes, 4)) * np.concatenate([lot, lot])
+    lo2, hi2 = lo2 + setback[:, :2], lo2 + lot - setback[:, 2:]
+    out = []
+    if dimension == 3:
+        top = dims[2]
+        heights = np.where(rng.uniform(size=boxes) < tall, top, rng.uniform(0.15 * top, 0.75 * top, boxes))
+        out = [_box([*lo, 0.0], [*hi, h]) for lo, hi, h in zip(lo2, hi2, heights, strict=True)]
+    else:
+        out = [_box(lo, hi) for lo, hi in zip(lo2, hi2, strict=True)]
+    start = [street / 2, street / 2, *_z(dims, 5.0)]
+    goal = [dims[0] - street / 2, dims[1] - street / 2, *_z(dims, 5.0)]
+    return _scene(f"city-{dimension}d-{boxes}-s{seed}", dimension, list(dims), start, goal, clearance, out, gamma)
+
+
+def big_forest(dimension: int = 3, seed: int = 0, boxes: int = 300,
+               size: tuple[float, float, float] = (200.0, 200.0, 40.0), width: tuple[float, float] = (1.0, 4.0),
+               clearance: float = 0.5, gamma: float = 8.0) -> dict[str, Any]:
+    """A large forest: ``boxes`` full-height square pillars (sides uniform in ``width`` metres) in a ``size``
+    workspace, start and goal on opposite sides (x = 2 m and x = size - 2 m, y near the middle, 5 m high in 3-D).
+
+    :func:`forest` at scale: pillars are drawn until ``boxes`` are placed (at most 50 tries each); a pillar is
+    rejected when it comes within 2.5 clearances of another (so every gap is passable) or within 3 clearances of
+    the start or the goal. The name holds the count placed.
+    """
+    rng = np.random.default_rng(seed)
+    dims = np.array(size[:dimension], dtype=float)
+    mid = dims[1] / 2
+    start = np.array([2.0, mid + rng.uniform(-5.0, 5.0), *_z(dims, 5.0)])
+    goal = np.array([dims[0] - 2.0, mid + rng.uniform(-5.0, 5.0), *_z(dims, 5.0)])
+    los, his = np.empty((boxes, 2)), np.empty((boxes, 2))
+    placed, tries = 0, 0
+    gap = 2.5 * clearance
+    while placed < boxes and tries < 50 * boxes:
+        tries += 1
+        w = rng.uniform(width[0], width[1])
+        c = rng.uniform(w / 2, dims[:2] - w / 2)
+        lo, hi = c - w / 2, c + w / 2
+        if min(_point_box_gap(start[:2], lo, hi), _point_box_gap(goal[:2], lo, hi)) < 3 * clearance:
+            continue
+        if np.any(np.all(np.maximum(lo - his[:placed], los[:placed] - hi) < gap, axis=1)):
+            continue
+        los[placed], his[placed] = lo, hi
+        placed += 1
+    z0, z1 = ([0.0], [float(dims[2])]) if dimension == 3 else ([], [])
+    out = [_box([*lo, *z0], [*hi, *z1]) for lo, hi in zip(los[:placed], his[:placed], strict=True)]
+    return _scene(f"bigforest-{dimension}d-{placed}-s{seed}", dimension, list(dims), start, goal, clearance, out,
+                  gamma)
+
+
+def cliff(dimension: int = 3, seed: int = 0, size: tuple[float, float, float] = (24.0, 10.0, 16.0),
+          height: float = 10.0, overhang: float = 3.0, shelf: float = 1.0, clearance: float = 0.4,
+          gamma: float = 8.0) -> dict[str, Any]:
+    """A cliff with an overhang: a vertical wall whose top juts out as a shelf, start at the wall's foot under the
+    shelf, goal on the plateau behind the edge, so that the shortest path goes out around the shelf's lip.
+
+    In 3-D the cliff spans the whole width (y) of the workspace: its body is the box ``x >= xw`` (``xw`` half the
+    length), ``z <= height``, the shelf the box ``xw - overhang <= x <= xw``, ``height - shelf <= z <= height``.
+    The start is 1.2 m in front of the wall, 1.5 m high; the goal 3 m behind the edge, 2 m above the plateau. The
+    seed scales the overhang and the shelf (x 0.85-1.15), shifts the height (+-1 m) and the endpoints' y. A 2-D
+    scene is the same side view laid flat (x, z becomes x, y; size's third value is its y extent).
+    """
+    rng = np.random.default_rng(seed)
+    overhang *= rng.uniform(0.85, 1.15)
+    shelf *= rng.uniform(0.85, 1.15)
+    height += rng.uniform(-1.0, 1.0)
+    length, width, top = map(float, size)
+    xw = length / 2
+    if not (0 < shelf < height and height + 2.0 + 2 * clearance < top and 2 * clearance < overhang < xw - 2.0):
+        raise ValueError(f"a cliff of height {height:.3g} m, overhang {overhang:.3g} m and shelf {shelf:.3g} m does "
+                         f"not fit in {list(size)} m")
+    ys = width / 2 + rng.uniform(-0.3, 0.3) * width
+    yg = width / 2 + rng.uniform(-0.3, 0.3) * width
+    if dimension == 3:
+        boxes = [_box([xw, 0.0, 0.0], [length, width, height]),
+                 _box([xw - overhang, 0.0, height - shelf], [xw, width, height])]
+        start, goal, dims = [xw - 1.2, ys, 1.5], [xw + 3.0, yg, height + 2.0], [length, width, top]
+    else:
+        boxes = [_box([xw, 0.0], [length, height]), _box([xw - overhang, height - shelf], [xw, height])]
+        start, goal, dims = [xw - 1.2, 1.5], [xw + 3.0, height + 2.0], [length, top]
+    return _scene(f"cliff-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+
+
 FAMILIES: dict[str, Callable[..., dict[str, Any]]] = {"forest": forest, "maze": maze, "u_trap": u_trap,
-                                                       "window": window, "clutter": clutter}
+                                                       "window": window, "clutter": clutter, "city": city,
+                                                       "big_forest": big_forest, "cliff": cliff}
 """The generated families by the name a suite file uses."""
 
 

@@ -10,7 +10,7 @@ A suite file::
         start: [-3, 0, 1]
         goal: [2, 0, 1.5]
         clearance: 0.3
-      - family: forest                                     # generated: forest, maze, u_trap, window
+      - family: forest                                     # generated: comparisons.generators.FAMILIES
         dimension: 3
         seeds: [1, 2, 3]
         options: {pillars: 14}
@@ -22,7 +22,7 @@ A suite file::
       qp_solvers: [OSQP]        # "none" skips minimum snap (path only)
       fly: false                # also fly each trajectory in the RotorPy simulator
     peers:                      # optional; rows are skipped with a note when a peer is not installed
-      planners: [RRTConnect, RRTstar]                      # OMPL, with path simplification
+      planners: [RRTConnect, RRTstar]                      # OMPL, with path simplification (or BITstar)
       trajectories: [rotorpy-minsnap, minsnap-trajectories] # fed the waypoints of optplan's first pipeline
       time_s: 1.0               # OMPL planning time per query, seconds
     methods:                    # optional user methods: a callable "module:function"(scene, options) -> dict
@@ -55,7 +55,7 @@ __all__ = ["Method", "Suite", "load_suite", "OPTPLAN_PLANNERS", "PEER_PLANNERS",
            "OPTION_LIMITS"]
 
 OPTPLAN_PLANNERS = ("auto", "sz", "mip", "search")
-PEER_PLANNERS = ("RRTConnect", "RRTstar")
+PEER_PLANNERS = ("RRTConnect", "RRTstar", "BITstar")
 PEER_TRAJECTORIES = ("rotorpy-minsnap", "minsnap-trajectories")
 
 _TOP = {"name", "description", "time_budget_s", "scenes", "matrix", "peers", "methods"}
@@ -73,7 +73,9 @@ OPTION_LIMITS: dict[str, tuple[type, float, float]] = {
     "size": (float, 1.0, 1000.0), "height": (float, 0.5, 100.0), "cell": (float, 0.1, 50.0),
     "width": (float, 0.01, 50.0), "wall": (float, 0.01, 50.0), "depth": (float, 0.1, 100.0),
     "mouth": (float, 0.1, 100.0), "opening": (float, 0.1, 100.0), "side": (float, 0.01, 100.0),
-    "clearance": (float, 0.01, 10.0), "gamma": (float, 0.01, 1000.0),
+    "clearance": (float, 0.01, 10.0), "gamma": (float, 0.01, 1000.0), "street": (float, 0.5, 100.0),
+    "alley": (float, 0.1, 50.0), "tall": (float, 0.0, 1.0), "overhang": (float, 0.1, 100.0),
+    "shelf": (float, 0.1, 100.0),
 }
 """``(type, lowest, highest)`` of each generator option (a sequence option bounds each element). An option not
 listed here is bounded by its default's type: whole numbers 0 to 1000, numbers -10000 to 10000."""
