@@ -8,6 +8,7 @@ or initial path reuses the program. With ``P = [start, X, goal]``, ``D_i = P_{i+
     subject to  c(P_i) <= b_i                          interior points,            c(p) = log U(p) - log u_safe
                 c(P_i + t_j D_i) <= b_ij               t_j = j / (k + 1), j = 1..k, every segment
                 |D_i|^2 / h_0^2 <= (s_max / h_0)^2     maximum spacing
+                sum_i sqrt(|D_i|^2 + eps) / L_0 <= (L_in + (N - 1) sqrt(eps)) / L_0     no longer than the input
                 b_min <= P_i <= b_max                  workspace (variable bounds)
 
 ``U`` is the safe zone's field (:attr:`apf.SafeZone.field`): its named function ``U`` is called, unchanged, on
@@ -16,7 +17,10 @@ differentiates the apf expression itself, so the gradient and Hessian the solver
 The field constraints are taken in logarithms: away from a box ``log U`` falls about linearly with the distance
 (slope ``-gamma``), so the linearisations an SQP method relies on stay good over a step, and the constraint is
 scaled in nepers whatever ``u_safe`` is. The upper bounds ``b`` (0, relaxed where the initial path itself is
-outside the safe zone) are solver arguments, not part of the program.
+outside the safe zone) are solver arguments, not part of the program, and so is the length cap's ``L_in`` (the
+length of the path handed to the smoother: :meth:`SmoothingProblem.length_bound`). The cap's ``eps``
+(:data:`LENGTH_EPS_M2`) makes it differentiable where two points meet; it lets the length exceed ``L_in`` by at
+most ``(N - 1) sqrt(eps)`` (``1e-4`` m at N = 100), which the smoother removes after the solve.
 
 How it is built, and why it is cheap: the program is an MX graph that calls ``c`` through ``map`` over the
 ``M = n + k (N - 1)`` evaluation points ``Z = [X, Q]``, never expanded as a whole (expanding and differentiating
@@ -40,7 +44,10 @@ import numpy as np
 
 from apf import SafeZone
 
-__all__ = ["SmoothingProblem", "build_problem"]
+__all__ = ["LENGTH_EPS_M2", "SmoothingProblem", "build_problem"]
+
+LENGTH_EPS_M2 = 1e-12
+"""``eps`` of the length cap ``sum_i sqrt(|D_i|^2 + eps)``, m^2: smooth where two points meet, 1 um per segment."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +89,13 @@ class SmoothingProblem:
 
     @property
     def n_constraints(self) -> int:
-        return self.n_field + (self.points - 1)
+        """Field constraints, then the spacing of every segment, then the length cap (one row)."""
+        return self.n_field + (self.points - 1) + 1
+
+    def length_bound(self, length: float, length0: float) -> float:
+        """The length cap's upper bound (``ubg``) for a smoothed path no longer than ``length`` metres; the row is
+        scaled by the initial path's length ``length0`` (the parameter ``L_0``), so it reads about 1."""
+        return (float(length) + (self.points - 1) * float(np.sqrt(LENGTH_EPS_M2))) / float(length0)
 
     def sample_fractions(self) -> np.ndarray:
         """``t_j`` of the segment samples."""
@@ -180,16 +193,18 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
     f = quad_fun(P, q)
     if w_f > 0:
         f = f + w_f * h0 * ca.sum2(field.expr(X)) / u_safe
-    g = ca.vertcat(c_fun.map(M)(Z).T, (ca.sum1(D ** 2) / h0 ** 2).T)
+    g = ca.vertcat(c_fun.map(M)(Z).T, (ca.sum1(D ** 2) / h0 ** 2).T,
+                   ca.sum2(ca.sqrt(ca.sum1(D ** 2) + LENGTH_EPS_M2)) / q[2 * d + 1])
     nlp = {"x": x, "p": q, "f": f, "g": g}
     fun = ca.Function("smoothing_fg", [x, q], [f, g], ["x", "p"], ["f", "g"])
 
     # exact Hessian of the Lagrangian by its structure
-    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M + N - 1)
-    lam_s = ca.SX.sym("lam_s", N - 1)
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M + N)
+    lam_s = ca.SX.sym("lam_s", N)             # the spacing rows, then the length cap
     lf = ca.SX.sym("lam_f")
     Ds = Ps[:, 1:] - Ps[:, :-1]
-    rest = lf * quad + ca.dot(lam_s, (ca.sum1(Ds ** 2) / qs[2 * d] ** 2).T)
+    rest = lf * quad + ca.dot(lam_s[:N - 1], (ca.sum1(Ds ** 2) / qs[2 * d] ** 2).T) \
+        + lam_s[N - 1] * ca.sum2(ca.sqrt(ca.sum1(Ds ** 2) + LENGTH_EPS_M2)) / qs[2 * d + 1]
     Xs = ca.vec(Ps[:, 1:-1])
     rest_h = ca.Function("smoothing_rest_hess", [Ps, qs, lf, lam_s], [ca.hessian(rest, Xs)[0]])
     lam_u = lam_f * w_f * h0 / u_safe

@@ -26,7 +26,8 @@ class SmootherResult:
     Attributes
     ----------
     path : numpy.ndarray
-        ``(N, d)`` smoothed path, metres; the planner's path unchanged when the status is not ``OK``.
+        ``(N, d)`` smoothed path, metres, with the vertical take-off and landing legs of a low start or goal
+        before and after it (``(N + 2, d)`` for both); the planner's path unchanged when the status is not ``OK``.
     status : SmootherStatus
         ``OK`` only when the returned path was smoothed, keeps the clearance by exact geometry (segments
         included) and stays inside the workspace.
@@ -44,9 +45,10 @@ class SmootherResult:
         Exact minimum distance of the returned polyline (segments included) to any obstacle, metres.
     smoothness_before, smoothness_after : float
         Bending energy (:func:`bending_energy`, 1/m) of the input path resampled to N points, and of the
-        returned path.
+        returned path (both without the vertical take-off and landing legs of a low start or goal).
     length_before_m, length_after_m : float
-        Length of the input polyline and of the returned polyline, metres.
+        Length of the input polyline and of the returned polyline, metres (after <= before: the smoother may not
+        make the path longer).
     extras : dict
         The solver's own statistics (``return_status``, ``iter_count``, ``t_wall_total``, ``success`` ...) and
         the smoother's (``rounds``, ``samples_per_segment``, ``detail``; ``lam_g`` the constraint multipliers of

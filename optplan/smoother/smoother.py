@@ -2,13 +2,20 @@
 
 The method (the program itself is in :mod:`optplan.smoother.problem`):
 
-1. resample the planner's path by arc length to N points (the warm start, and the endpoints' parameters);
-2. solve the program with the chosen NLP method;
-3. judge the result with exact geometry (:func:`apf.polyline_clearance`, segments included); where the
-   clearance is lost between samples, solve again with twice as many field samples per segment (plus one),
-   warm-started from the last solution, up to ``max_densify`` times;
-4. return the smoothed path only when it keeps the clearance and the workspace; otherwise the planner's path
-   unchanged, with a status that says why. Solver exceptions never escape: they become a status.
+1. set aside the vertical take-off and landing legs of a low start or goal (:meth:`apf.Scene.leg_indices`: the
+   path ``[start, takeoff_point, ..., landing_point, goal]``); they are kept as they are, and what lies between
+   them is smoothed inside the flight bounds (``ground_clearance`` above the floor);
+2. resample that part by arc length to N points (the warm start, and the endpoints' parameters);
+3. solve the program with the chosen NLP method, its length at most the length of the part handed over (the
+   smoother may not make the path longer);
+4. judge the result, legs included, by the one judge (:func:`apf.judge_path`: exact geometry, segments included);
+   where the clearance is lost between samples, solve again with twice as many field samples per segment (plus
+   one), warm-started from the last solution, up to ``max_densify`` times;
+5. return the smoothed path only when it passes the judge and is no longer than the input; otherwise the
+   planner's path unchanged, with a status that says why. Solver exceptions never escape: they become a status.
+
+A planner's path shortened in the exact free space is taut: where it wraps an obstacle at the clearance, any
+smoother path near it is longer, so there the cap keeps (nearly) the planner's path.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 import apf
+import apf.judge
 from optplan.errors import InputError
 from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
@@ -116,6 +124,12 @@ class Smoother:
     exact geometry alone judges. When the relaxed solution loses the clearance, the strict program (``u_safe``
     away from the endpoints) is solved from the initial path; when that one fails, the relaxed one with denser
     samples. The derivatives are CasADi's automatic differentiation of the apf field expression.
+
+    The length ``sum |D_i|`` is at most the input's (:meth:`SmoothingProblem.length_bound`): a constraint of the
+    relaxed program, which is feasible at its start (the resampled input is no longer than the input); the strict
+    program's safe zone may need a longer path than a taut input's, so there, and wherever the solver's tolerance
+    leaves the result a little longer, the result is moved towards the resampled input until its length is the
+    input's (:func:`_capped`), and judged.
 
     Parameters
     ----------
@@ -265,13 +279,22 @@ class Smoother:
         """
         s, scene = self.settings, self.scene
         raw = self._check_path(path)
+        up, down = scene.leg_indices(raw)          # the vertical take-off and landing legs are kept as they are
+        head, tail, middle = raw[:up], raw[down + 1:], raw[up:down + 1]
+        if path_length(middle) <= 0:               # the start and the goal share a vertical: nothing to smooth
+            return SmootherResult(path=raw, status=SmootherStatus.OK, solver=s.solver, iterations=0,
+                                  objective=float("nan"), build_time_s=0.0, solve_time_s=0.0,
+                                  min_clearance_m=scene.geometry.path_clearance(raw), smoothness_before=0.0,
+                                  smoothness_after=0.0, length_before_m=path_length(raw),
+                                  length_after_m=path_length(raw), extras={"detail": "a vertical path: kept"})
         N = s.points
-        P0 = resample(raw, N)
+        P0 = resample(middle, N)
         L0 = path_length(P0)
         h0 = L0 / (N - 1)
         s_max = s.max_spacing_m if s.max_spacing_m is not None else s.spacing_factor * h0
         s_max = max(s_max, 1.001 * h0)            # the even spacing must stay feasible
         before = dict(smoothness_before=bending_energy(P0), length_before_m=path_length(raw))
+        length_in = path_length(middle)            # the smoothed part may not be longer than this (the cap)
         lbx = np.tile(scene.flight_bounds_min, N - 2)
         ubx = np.tile(scene.bounds_max, N - 2)
         x0 = np.clip(P0[1:-1].ravel(), lbx, ubx)
@@ -291,7 +314,10 @@ class Smoother:
             ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
             ub_field = ub_strict if strict else self._upper_bounds(problem, P0, Q, relax=True)
             relaxed = bool(np.any(ub_field > ub_strict))
-            ubg = np.concatenate([ub_field, np.full(N - 1, (s_max / h0) ** 2)])
+            # the length cap: in the program with relaxed bounds (feasible at the start); a strict round's safe zone
+            # may need a longer path than the input's, so there the cap is made after the solve (_capped)
+            cap = np.inf if strict else problem.length_bound(length_in, L0)
+            ubg = np.concatenate([ub_field, np.full(N - 1, (s_max / h0) ** 2), [cap]])
             args = dict(x0=x0, p=problem.parameters(P0[0], P0[-1], h0, L0), lbx=lbx, ubx=ubx,
                         lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
             with _SOLVE_LOCK:
@@ -326,12 +352,18 @@ class Smoother:
                 status = SmootherStatus.OUT_OF_BOUNDS
                 extras["detail"] = "a point left the workspace"
                 break
-            # the solver keeps variable bounds only to its tolerance: put the points exactly inside, then judge
-            X = np.clip(X, scene.flight_bounds_min, scene.bounds_max)
-            verdict = apf.judge_path(scene, X)
+            # the solver keeps variable bounds and the length cap only to its tolerance: put the points exactly
+            # inside and the length exactly under the cap, then judge the whole path, legs included
+            X = _capped(np.clip(X, scene.flight_bounds_min, scene.bounds_max), P0, length_in)
+            verdict = apf.judge_path(scene, np.vstack([head, X, tail]))
             clearance = verdict.min_clearance_m
             if verdict.ok:
                 status = SmootherStatus.OK
+                break
+            outside = apf.judge.bounds_problem(scene, np.vstack([head, X, tail]))
+            if outside is not None:             # the floor's rule or the bounds: more samples cannot help
+                status = SmootherStatus.OUT_OF_BOUNDS
+                extras["detail"] = outside[2]
                 break
             status = SmootherStatus.CLEARANCE_LOST
             extras["detail"] = f"{clearance:.3f} m < {scene.clearance} m with {k} samples per segment"
@@ -347,12 +379,12 @@ class Smoother:
             densified, k, x0 = densified + 1, 2 * k + 1, X[1:-1].ravel()
         build_time = self._pending_build_s
         self._pending_build_s = 0.0
-        out = X if status is SmootherStatus.OK else raw
+        out = np.vstack([head, X, tail]) if status is SmootherStatus.OK else raw
         min_clearance = scene.geometry.path_clearance(out)
         return SmootherResult(path=out, status=status, solver=s.solver, iterations=iterations, objective=objective,
                               build_time_s=build_time, solve_time_s=solve_time, min_clearance_m=min_clearance,
-                              smoothness_after=bending_energy(out) if status is SmootherStatus.OK
-                              else bending_energy(resample(raw, N)),
+                              smoothness_after=bending_energy(X) if status is SmootherStatus.OK
+                              else bending_energy(P0),
                               length_after_m=path_length(out), extras=extras, **before)
 
     @staticmethod
@@ -367,6 +399,22 @@ class Smoother:
                 keep[key] = value
         keep.setdefault("success", False)
         return keep
+
+
+def _capped(X: np.ndarray, P0: np.ndarray, length: float) -> np.ndarray:
+    """``X`` (the solution), or the point ``P0 + t (X - P0)`` nearest it whose length is at most ``length``.
+
+    The solver keeps the length cap to its tolerance (and the cap's smoothing ``eps`` lets it exceed by
+    ``(N - 1) sqrt(eps)``); the polyline's length is convex in ``t`` and the initial path ``P0`` (points on the
+    input path) is no longer than it, so a bisection on ``t`` finds the exact cap. The result is judged after.
+    """
+    if path_length(X) <= length:
+        return X
+    lo, hi = 0.0, 1.0
+    for _ in range(60):
+        t = 0.5 * (lo + hi)
+        lo, hi = (t, hi) if path_length(P0 + t * (X - P0)) <= length else (lo, t)
+    return P0 + lo * (X - P0)
 
 
 def _cost_hessian(problem: SmoothingProblem) -> ca.Function:

@@ -3,6 +3,8 @@
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import apf
 from optplan.errors import InputError
@@ -19,6 +21,7 @@ from optplan.smoother import (
     resample,
     smooth_path,
 )
+from optplan.smoother.problem import LENGTH_EPS_M2
 from tests.common import SCENES
 
 BLOCKED = SCENES / "paper-3d-blocked.yaml"
@@ -173,7 +176,7 @@ def test_kkt_at_the_solution_holds_with_the_apf_gradients():
     U_p, G_p = sz.field.values(P[1:-1]), sz.field.gradients(P[1:-1])
     M = 0.5 * (P[:-1] + P[1:])
     U_m, G_m = sz.field.values(M), sz.field.gradients(M)
-    lp, lm, ls = lam_g[:n], lam_g[n:n + N - 1], lam_g[n + N - 1:]
+    lp, lm, ls, ll = lam_g[:n], lam_g[n:n + N - 1], lam_g[n + N - 1:-1], lam_g[-1]
     grad[1:-1] += lp[:, None] * G_p / U_p[:, None]
     cm = lm[:, None] * G_m / U_m[:, None]
     grad[:-1] += 0.5 * cm
@@ -181,6 +184,9 @@ def test_kkt_at_the_solution_holds_with_the_apf_gradients():
     cs = ls[:, None] * 2 * D / h0 ** 2
     grad[:-1] -= cs
     grad[1:] += cs
+    cl = ll * D / np.sqrt(np.sum(D ** 2, axis=1) + LENGTH_EPS_M2)[:, None]      # the length cap
+    grad[:-1] -= cl
+    grad[1:] += cl
     assert np.max(np.abs(lp)) + np.max(np.abs(lm)) > 1e-3          # the field constraints are active
     np.testing.assert_allclose(grad[1:-1], 0, atol=1e-5)
 
@@ -213,18 +219,17 @@ def test_a_raising_backend_is_caught(monkeypatch):
 
 
 def test_smoothed_path_is_exactly_inside_the_bounds():
-    """IPOPT keeps variable bounds only to its tolerance (1e-8): the result is put exactly inside the workspace.
+    """IPOPT keeps variable bounds only to its tolerance (1e-8): the result is put exactly inside the flight bounds.
 
-    RotorPy's grid forest with the floor at z = 0 is a case where the optimum lies on the bound."""
+    A path that rises from the flight band and comes back to it: its straight, smooth optimum lies on the bound."""
     from apf import inside_bounds
-    from optplan.planners import plan_path
-    from tests.common import ROTORPY_WORLDS, rotorpy_scene
 
-    scene = rotorpy_scene(next(w for w in ROTORPY_WORLDS if w.stem == "grid_forest"))
-    planned = plan_path(scene, "auto")
-    result = smooth_path(scene, planned.path)
-    assert result.success
-    assert inside_bounds(result.path, scene.bounds_min, scene.bounds_max, tol=0.0)
+    scene = apf.scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [10, 10, 4]}, "start": [1, 1, 0.4],
+                                 "goal": [9, 9, 0.4], "clearance": 0.4, "obstacles": []})
+    result = smooth_path(scene, np.array([[1, 1, 0.4], [5, 5, 1.4], [9, 9, 0.4]]), SmootherSettings(points=40))
+    assert result.success, result.message
+    assert inside_bounds(result.path, scene.flight_bounds_min, scene.bounds_max, tol=0.0)
+    assert result.path[:, 2].min() == scene.flight_bounds_min[2]       # on the bound, not a float below it
 
 
 def test_structured_hessian_equals_casadi_ad_of_the_lagrangian():
@@ -332,8 +337,9 @@ def test_a_path_that_grazes_faces_falls_back_to_the_strict_bounds():
     if not planned.success:
         pytest.skip("mip found no path")
     r = Smoother(scene, SmootherSettings(points=40), reuse=False).solve(planned.path)
-    assert r.success, r.message
-    assert scene.geometry.path_clearance(r.path) >= scene.clearance
+    assert r.extras["rounds"] >= 2 and not r.extras["relaxed_bounds"], r.extras      # the strict program ran
+    assert scene.geometry.path_clearance(r.path) >= scene.clearance and apf.judge_path(scene, r.path).ok
+    assert r.length_after_m <= r.length_before_m      # smoothed, or (taut: any smoothing lengthens) the planner's
 
 
 def test_grid_forest_converges_in_few_iterations():
@@ -347,7 +353,7 @@ def test_grid_forest_converges_in_few_iterations():
     assert r.success, r.message
     assert r.iterations <= 50
     assert scene.geometry.path_clearance(r.path) >= scene.clearance
-    assert r.length_after_m < r.length_before_m and r.smoothness_after * 5 <= r.smoothness_before
+    assert r.length_after_m <= r.length_before_m and r.smoothness_after <= r.smoothness_before
 
 
 def test_threads_sharing_a_cached_program_get_the_same_answer():
@@ -387,3 +393,67 @@ def test_scene_without_obstacles_is_smoothed():
     result = smooth_path(scene, zigzag)
     assert result.success, result.status
     assert result.smoothness_after < result.smoothness_before / 5
+
+
+def test_the_length_cap_binds_where_smoothing_would_lengthen_the_path(monkeypatch):
+    """Issue 13: the smoother may not make the path longer. A taut path over a box (segments tangent to circles of
+    the clearance about its corners, as a shortened planner's path is) can only be smoothed longer: without the cap
+    the smoother does so, with it the input is kept. The blocked scene's slack hand-made path is smoothed shorter."""
+    from optplan.smoother import problem as problem_module
+    from optplan.smoother import smoother as module
+
+    scene = apf.scene_from_dict({"bounds": {"min": [0, 0], "max": [10, 10]}, "start": [1, 5], "goal": [9, 5],
+                                 "clearance": 0.3, "obstacles": [{"type": "box", "min": [4, 3], "max": [6, 6]}]})
+    r, s0, corner = 0.3 + 1e-3, np.array([1.0, 5.0]), np.array([4.0, 6.0])
+    d = corner - s0
+    a = np.arctan2(d[1], d[0]) + np.arcsin(r / np.linalg.norm(d))        # the upper tangent from the start
+    v1 = s0 + (6 + r - s0[1]) / np.sin(a) * np.array([np.cos(a), np.sin(a)])
+    taut = np.array([s0, v1, [10 - v1[0], v1[1]], [9, 5]])
+    assert apf.judge_path(scene, taut).ok
+    kept = Smoother(scene, SmootherSettings(points=40), reuse=False).solve(taut)
+    assert kept.length_after_m <= path_length(taut) and apf.judge_path(scene, kept.path).ok
+    blocked = apf.load_scene(BLOCKED)
+    slack = Smoother(blocked, SmootherSettings(points=40), reuse=False).solve(BLOCKED_PATH)
+    assert slack.success and slack.length_after_m < path_length(BLOCKED_PATH)
+    assert slack.smoothness_after < slack.smoothness_before
+    monkeypatch.setattr(problem_module.SmoothingProblem, "length_bound", lambda self, length, length0: np.inf)
+    monkeypatch.setattr(module, "_capped", lambda X, P0, length: X)
+    free = Smoother(scene, SmootherSettings(points=40), reuse=False).solve(taut)
+    assert free.success and free.length_after_m > path_length(taut) + 0.1
+
+
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 10_000))
+def test_smoothed_paths_are_never_longer_than_their_input(seed):
+    """Random zigzags among the blocked scene's boxes: whatever the smoother returns is no longer than its input
+    and passes the judge (a smoothed path, or the input kept)."""
+    scene = apf.load_scene(BLOCKED)
+    rng = np.random.default_rng(seed)
+    free = rng.uniform(scene.flight_bounds_min, scene.bounds_max, (400, 3))
+    free = free[scene.geometry.distance(free) > scene.clearance + 0.3]
+    path = np.vstack([scene.start, free[:int(rng.integers(1, 4))], scene.goal])
+    if not apf.judge_path(scene, path).ok:
+        path = BLOCKED_PATH
+    r = smooth_path(scene, path, SmootherSettings(points=30))
+    assert r.length_after_m <= path_length(path) + 1e-9 and r.length_after_m == pytest.approx(path_length(r.path))
+    assert apf.judge_path(scene, r.path).ok
+
+
+def test_the_vertical_take_off_and_landing_legs_are_kept_and_the_rest_keeps_the_ground_clearance():
+    """A low start and goal (issue 13): the path handed over is [start, take-off point, ..., landing point, goal];
+    the smoother smooths between the take-off and landing points only, never below the flight band."""
+    scene = apf.scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [10, 10, 4]}, "start": [1, 1, 0.05],
+                                 "goal": [9, 9, 0.0], "clearance": 0.3, "ground_clearance": 1.0,
+                                 "obstacles": [{"type": "box", "min": [4, 4, 0], "max": [6, 6, 3]}]})
+    up, down = scene.takeoff_point, scene.landing_point
+    path = np.array([scene.start, up, [3, 7, 1.0], [7, 7, 1.0], down, scene.goal])
+    assert apf.judge_path(scene, path).ok
+    r = smooth_path(scene, path, SmootherSettings(points=30))
+    assert r.success, r.message
+    np.testing.assert_array_equal(r.path[:2], path[:2])
+    np.testing.assert_array_equal(r.path[-2:], path[-2:])
+    assert len(r.path) == 32 and r.path[2:-2, 2].min() >= scene.flight_bounds_min[2]
+    assert apf.judge_path(scene, r.path).ok and r.length_after_m <= r.length_before_m
+    # a path without the legs is smoothed whole: its points stay in the band, the judge decides the rest
+    plain = smooth_path(scene, path[1:-1], SmootherSettings(points=30))
+    assert plain.success and len(plain.path) == 30
