@@ -122,6 +122,8 @@ class SearchSettings:
 class ShortenSettings:
     """Settings of the shortening pass after every planner (``optplan/planners/shorten.py``)."""
 
+    margin: float = 0.2
+    """Every change keeps the clearance plus this fraction of it (>= 0): room for the smoother's field constraint."""
     first_pieces: int = 8
     """Pieces of the path's length at the first, coarsest subdivision (>= 1)."""
     levels: int = 3
@@ -132,6 +134,7 @@ class ShortenSettings:
     """A level's sweeps stop when a pair of them shortens the path by less than this fraction of its length (> 0)."""
 
     def __post_init__(self) -> None:
+        _check(self, "margin", self.margin >= 0, "must be >= 0")
         _check(self, "first_pieces", self.first_pieces >= 1, "must be >= 1")
         _check(self, "levels", self.levels >= 0, "must be >= 0")
         _check(self, "sweeps", self.sweeps >= 1, "must be >= 1")

@@ -3,8 +3,11 @@
 Problem: given a polyline from start to goal whose segments keep the clearance (exact geometry), find a shorter one
 in the same free space with the same end points: ideally the locally shortest (taut) path of its homotopy class.
 
-Method, every change certified by the exact segment test (:meth:`optplan.planners._core.Evaluator.keeps`), so the
-path keeps the clearance after every step and its length never grows:
+Method, every change certified by the exact segment test (:meth:`optplan.planners._core.Evaluator.keeps`) at the
+clearance plus ``margin`` of it, so the path keeps the clearance after every step and its length never grows (the
+margin leaves the smoother room: its field constraint cannot hold a path that touches the clearance at every corner,
+and such a path made IPOPT report infeasibility after a minute of densifying; 20 % costs 0.4-0.6 % of length on the
+forest and blocked scenes):
 
 1. Dropping every vertex whose neighbours see each other (even and odd vertices in turn: cheap tests of short
    segments that thin a walk of thousands of small steps), then greedy shortcuts: from each kept point jump to the
@@ -20,11 +23,13 @@ path keeps the clearance after every step and its length never grows:
 3. A level's sweeps stop when a pair of them gains less than ``tolerance`` of the length (coarse levels converge in
    few sweeps and hand the fine ones a nearly taut path: the moves smooth like a Laplacian, slowly on fine points).
 
-The result is a taut path up to the subdivision's chord error: it touches the clearance at the obstacles it wraps.
+The result is a taut path up to the subdivision's chord error: it touches the clearance plus the margin at the obstacles
+it wraps.
 """
 
 from __future__ import annotations
 
+import copy
 import logging
 
 import numpy as np
@@ -114,6 +119,8 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
     settings : ShortenSettings
     """
     s = settings
+    ev = copy.copy(ev)
+    ev.clearance *= 1.0 + s.margin          # the clearance every change keeps: room for the smoother
     work = shortcut(ev, _drop(ev, np.asarray(path, dtype=float)))
     length = _length(work)
     for level in range(s.levels):

@@ -34,12 +34,14 @@ def _shortest_round_box(c: float) -> float:
     return 2 * (tangent + c * arc) + 2.0
 
 
-def test_reaches_the_analytic_shortest_path_round_a_box():
+@pytest.mark.parametrize("margin", [0.0, 0.2])
+def test_reaches_the_analytic_shortest_path_round_a_box(margin):
+    """Taut round the box grown by the clearance plus the margin (the default margin leaves the smoother room)."""
     scene = _box_scene()
-    r = plan_path(scene, "search")
+    r = plan_path(scene, "search", shorten=ShortenSettings(margin=margin))
     assert r.success
     length = apf.path_length(r.path)
-    best = _shortest_round_box(scene.clearance)
+    best = _shortest_round_box(scene.clearance * (1 + margin))
     assert best <= length <= 1.005 * best
     assert r.extras["unshortened_length_m"] >= length
 
@@ -72,7 +74,8 @@ def test_never_longer_never_unsafe_same_ends(seed, boxes, c):
     assert apf.judge_path(scene, out).ok
 
 
-@pytest.mark.parametrize("key, value", [("first_pieces", 0), ("levels", -1), ("sweeps", 0), ("tolerance", 0.0)])
+@pytest.mark.parametrize("key, value", [("margin", -0.1), ("first_pieces", 0), ("levels", -1), ("sweeps", 0),
+                                        ("tolerance", 0.0)])
 def test_settings_are_checked_at_construction(key, value):
     with pytest.raises(InputError, match=f"ShortenSettings: {key}"):
         ShortenSettings(**{key: value})
