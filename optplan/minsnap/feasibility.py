@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import apf
+import apf.judge
 from optplan.errors import InputError
 from optplan.trajectory import Trajectory
 from optplan.vehicle import GRAVITY, VehicleProfile
@@ -33,7 +34,8 @@ class FeasibilityReport:
     min_clearance_t_s: float
     """Time of the closest sample, s."""
     inside_bounds: bool
-    """Every sample inside the workspace bounds (the first one outside: :attr:`bounds_exit_t_s`)."""
+    """Every sample inside the workspace bounds and the polyline through them above the flight band but in the climb
+    and descent columns (:func:`apf.judge.bounds_problem`; the first sample outside: :attr:`bounds_exit_t_s`)."""
     max_speed_mps: float
     """Peak speed (3-D norm), m/s."""
     max_speed_xy_mps: float
@@ -142,18 +144,22 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
         t_clear = float(t[i_min])
     else:
         clearance, t_clear = math.inf, 0.0
-    low, high = scene.flight_bounds_min, scene.bounds_max
-    inside = apf.inside_bounds(pts, low, high, tol=_TOL)
+    low, high = scene.bounds_min, scene.bounds_max
+    broken = apf.judge.bounds_problem(scene, pts)       # the judge's bounds and ground (the climb columns)
+    inside = broken is None
     t_exit: float | None = None
     exit_note = ""
-    if not inside:
-        over = np.maximum(pts - high, low - pts)      # > 0: outside along that axis
-        i_out = int(np.argmax(np.any(over > _TOL, axis=1)))
+    if broken is not None:
+        i_out, problem, detail = broken
         t_exit = float(t[i_out])
-        ax = int(np.argmax(over[i_out]))
-        side = ">" if pts[i_out, ax] > high[ax] else "<"
-        edge = high[ax] if side == ">" else low[ax]
-        exit_note = f" at t={t_exit:.2f} s ({'xyz'[ax]} {pts[i_out, ax]:.4f} {side} {edge:.4g} m)"
+        if problem is apf.judge.Problem.BOUNDS:
+            over = np.maximum(pts[i_out] - high, low - pts[i_out])      # > 0: outside along that axis
+            ax = int(np.argmax(over))
+            side = ">" if pts[i_out, ax] > high[ax] else "<"
+            edge = high[ax] if side == ">" else low[ax]
+            exit_note = f" at t={t_exit:.2f} s ({'xyz'[ax]} {pts[i_out, ax]:.4f} {side} {edge:.4g} m)"
+        else:
+            exit_note = f" at t={t_exit:.2f} s ({problem}: {detail})"
 
     jn = np.sqrt(j[:, 0] * j[:, 0] + j[:, 1] * j[:, 1] + j[:, 2] * j[:, 2])
     flat = flat_outputs(a, j, vehicle.hover_thrust)

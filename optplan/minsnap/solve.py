@@ -12,6 +12,7 @@ from enum import StrEnum
 import numpy as np
 
 import apf
+import apf.judge
 from optplan.errors import InputError
 from optplan.minsnap.allocation import Limits, profile_durations, retime
 from optplan.minsnap.basis import check_structure, project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
@@ -29,6 +30,7 @@ from optplan.minsnap.qp import (
 )
 from optplan.minsnap.waypoints import (
     allocate_times,
+    column_halfspaces,
     corridor_halfspaces,
     densify,
     direction_limits,
@@ -203,7 +205,7 @@ _REFINED_TOLERANCE = 0.4
 def _waypoints(path: np.ndarray, scene: apf.Scene, vehicle: VehicleProfile, settings: MinsnapSettings,
                tolerance_factor: float = 1.0) -> np.ndarray:
     """Indices of the path points taken as waypoints: the judged simplification, long chords split (retimed)."""
-    idx = select_waypoints(path, scene, settings.waypoint_tolerance_m * tolerance_factor)
+    idx = select_waypoints(path, scene, settings.waypoint_tolerance_m * tolerance_factor, scene.leg_indices(path))
     if settings.allocation == "retimed":
         idx = split_long_chords(path, np.asarray(idx), _max_chord(vehicle, settings), scene)
     return np.asarray(idx)
@@ -336,9 +338,12 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     trapezoid per segment (``settings.allocation="trapezoid"``); the QP of :class:`~optplan.minsnap.qp.SnapQP`
     (minimise the integral of squared snap over piecewise polynomials in normalised time, subject to waypoints,
     continuity up to ``settings.continuity``, rest at both ends, corridor half-spaces, bounds and
-    speed/acceleration/jerk limits at sampled times); then a dense check (:func:`check_feasibility`) and a fix: a
-    collision inserts a waypoint (a path point, else the chord midpoint) into the segment of the closest approach,
-    leaving the workspace bounds one into the segment of the first sample outside them, and solves again (the
+    speed/acceleration/jerk limits at sampled times; from a low start or to a low goal the take-off and landing
+    points are waypoints, the vertical legs' segments stay in a polygonal column inside the judge's climb and
+    descent columns and the others above the flight band: :func:`_columns`); then a dense check
+    (:func:`check_feasibility`) and a fix: a collision inserts a waypoint (a path point, else the chord midpoint)
+    into the segment of the closest approach, leaving the workspace bounds (or going below the flight band outside
+    the columns) one into the segment of the first sample outside them, and solves again (the
     durations re-allocated for the new waypoints keep every slow-down found so far); a dynamics violation scales
     time exactly (``t -> k t``: velocity / k, acceleration / k^2, jerk / k^3), and a feasible trajectory is
     compressed the same way until its peaks reach ``settings.limit_usage`` of the limits (:func:`_tightened`). A
@@ -475,6 +480,7 @@ def _build(run: _Run) -> _Step:
         # the margin inside the bounds, but never past a waypoint (a path kept just above the floor)
         low = np.minimum(scene.flight_bounds_min + s.bounds_margin_m, wps.min(axis=0))
         high = np.maximum(scene.bounds_max - s.bounds_margin_m, wps.max(axis=0))
+        corridor = _columns(run, corridor, low)
         run.qp = SnapQP(w3, run.T, corridor, low, high, scene.dimension, run.vehicle, degree=s.degree,
                         continuity=s.continuity, boundary_order=s.boundary_order, samples=s.samples_per_segment,
                         polygon_sides=s.polygon_sides, limit_jerk=s.limit_jerk)
@@ -484,6 +490,38 @@ def _build(run: _Run) -> _Step:
             log.warning("preparing %s failed: %s", s.qp_solver, e)
     run.build_s += time.perf_counter() - t0
     return _solve
+
+
+COLUMN_SHARE = 0.8
+"""Share of :data:`apf.judge.CLIMB_RADIUS_M` that the QP's column around a vertical take-off or landing leg is
+wide (the radius of the polygon's inscribed circle): room for the trajectory between the QP's samples."""
+
+
+def _columns(run: _Run, corridor: list, low: np.ndarray) -> list:
+    """The corridor with the ground rule of a plan from a low start or to a low goal (:meth:`apf.Scene.leg_indices`).
+
+    A segment of the vertical take-off (landing) leg stays in a polygonal prism within the judge's climb (descent)
+    column; every other segment keeps z at least the flight band (less nothing: its waypoints are in the band,
+    the margin as for the bounds), since the QP's own bounds go down to the low start's or goal's height.
+    """
+    scene, idx = run.scene, run.idx
+    up, down = scene.leg_indices(run.path)
+    if (up, down) == (0, len(run.path) - 1):
+        return corridor
+    sides, radius = run.settings.polygon_sides, COLUMN_SHARE * apf.judge.CLIMB_RADIUS_M
+    inner = [k for k in idx if up <= k <= down]
+    floor = min(float(scene.flight_bounds_min[2]) + run.settings.bounds_margin_m,
+                float(run.path[inner, 2].min()))
+    out = []
+    for k, (N, e) in enumerate(corridor):
+        if idx[k + 1] <= up or idx[k] >= down:
+            extra = column_halfspaces(scene.start if idx[k + 1] <= up else scene.goal, radius, sides)
+        elif floor > low[2]:
+            extra = (np.array([[0.0, 0.0, -1.0]]), np.array([-floor]))
+        else:
+            extra = (np.zeros((0, 3)), np.zeros(0))
+        out.append((np.vstack([np.reshape(N, (-1, 3)), extra[0]]), np.concatenate([np.reshape(e, -1), extra[1]])))
+    return out
 
 
 def _solve(run: _Run) -> _Step | None:

@@ -12,22 +12,28 @@ import apf
 from optplan._polyline import simplify_polyline
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["simplify_polyline", "select_waypoints", "corridor_halfspaces", "allocate_times", "direction_limits",
-           "time_lower_bound_scale", "densify", "split_long_chords"]
+__all__ = ["simplify_polyline", "select_waypoints", "corridor_halfspaces", "column_halfspaces", "allocate_times",
+           "direction_limits", "time_lower_bound_scale", "densify", "split_long_chords"]
 
 
-def select_waypoints(path: np.ndarray, scene: apf.Scene, tolerance: float) -> np.ndarray:
-    """Indices of the path points kept as waypoints (first and last always).
+def select_waypoints(path: np.ndarray, scene: apf.Scene, tolerance: float,
+                     keep: tuple[int, ...] = ()) -> np.ndarray:
+    """Indices of the path points kept as waypoints (first, last and ``keep`` always).
 
     :func:`simplify_polyline` with the chord test "the judge passes the chord" (:func:`apf.judge_path`: clearance,
     ground and bounds by exact geometry): the chord from point ``i`` to point ``j`` replaces the points between when
     every point lies within ``tolerance`` metres of it and the chord passes; otherwise it is split at the farthest
-    point. Every chord between kept waypoints then passes (whenever the path's own segments do).
+    point. Every chord between kept waypoints then passes (whenever the path's own segments do). Each piece between
+    two ``keep`` indices (the take-off and landing points, :meth:`apf.Scene.leg_indices`) is simplified alone.
     """
     path = np.asarray(path, dtype=float)
-    if not scene.obstacles:
-        return simplify_polyline(path, tolerance)
-    return simplify_polyline(path, tolerance, lambda i, j: apf.judge_path(scene, path[[i, j]]).ok)
+    cuts = sorted({0, len(path) - 1, *(int(k) for k in keep)})
+    out = [0]
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        piece = path[a:b + 1]
+        test = None if not scene.obstacles else (lambda i, j, p=piece: apf.judge_path(scene, p[[i, j]]).ok)
+        out += (simplify_polyline(piece, tolerance, test)[1:] + a).tolist()
+    return np.asarray(out)
 
 
 def densify(path: np.ndarray, max_step_m: float) -> np.ndarray:
@@ -71,6 +77,14 @@ def corridor_halfspaces(a: np.ndarray, b: np.ndarray, scene: apf.Scene, max_plan
     ``(m, d)``."""
     planes = scene.geometry.planes(a, b, scene.clearance, max_planes, reach)
     return [(-N, -e) for N, e in planes]       # n . p >= e  <=>  -n . p <= -e
+
+
+def column_halfspaces(center: np.ndarray, radius: float, sides: int) -> tuple[np.ndarray, np.ndarray]:
+    """``N p <= e`` (``N`` of shape ``(sides, 3)``): a vertical prism over the regular polygon of ``sides`` sides
+    inscribed in the circle of ``radius`` metres about ``center``'s x-y (a climb or descent column)."""
+    ang = 2 * np.pi * (np.arange(sides) + 0.5) / sides
+    N = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(sides)])
+    return N, N[:, :2] @ np.asarray(center, dtype=float)[:2] + radius * np.cos(np.pi / sides)
 
 
 def direction_limits(u: np.ndarray, vehicle: VehicleProfile) -> tuple[np.ndarray, np.ndarray]:

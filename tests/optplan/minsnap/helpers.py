@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import apf
+import apf.judge
 from optplan.minsnap.basis import basis
 from optplan.minsnap.feasibility import flat_outputs
 
@@ -34,7 +35,7 @@ def independent_check(scene, tr, vehicle):
     x, v, a, j = (tr.evaluate(t, r) for r in range(4))
     d = scene.dimension
     assert scene.geometry.path_clearance(x[:, :d]) >= scene.clearance
-    assert apf.inside_bounds(x[:, :d], scene.flight_bounds_min, scene.bounds_max)
+    assert apf.judge.bounds_problem(scene, x[:, :d]) is None          # the bounds, the ground and the columns
     tol = 1 + 1e-6
     assert np.linalg.norm(v[:, :2], axis=1).max() <= vehicle.max_speed_xy * tol
     assert v[:, 2].max() <= vehicle.max_speed_up * tol and -v[:, 2].min() <= vehicle.max_speed_down * tol

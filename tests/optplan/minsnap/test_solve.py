@@ -199,17 +199,9 @@ TRAP_3D_PATH = np.array([[6.5, 5, 1.5], [-3.7, 6.9, 1.5], [-2.9, 8.3, 1.5], [8.9
 
 
 def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
-    """trap-3d unsmoothed: the first solve keeps the clearance but overshoots y = 10 in segment 2, while its
-    closest approach to a box is in segment 0; the waypoint goes into segment 2 and the plan succeeds."""
-    from optplan import plan
-    from optplan.pipeline import PlanStatus
-
-    r = plan(apf.load_scene("scenes/trap-3d.yaml"), smooth=False,
-             minsnap_settings=MinsnapSettings(allocation="trapezoid"))
-    assert r.status is PlanStatus.OK, (r.status, r.reason)
-    assert r.minsnap.extras["reasons"][0].startswith("leaves the workspace bounds")
-    assert "segment 2" in r.minsnap.extras["reasons"][0]
-
+    """trap-3d unsmoothed (the grid search's path of an earlier planner): the first solve keeps the clearance but
+    overshoots y = 10 in segment 2, while its closest approach to a box is in segment 0; the waypoint goes into
+    segment 2 and minimum snap succeeds."""
     scene = apf.load_scene("scenes/trap-3d.yaml")
     first = minimum_snap(scene, TRAP_3D_PATH, settings=MinsnapSettings(max_iterations=1, allocation="trapezoid"))
     rep = first.feasibility
@@ -228,7 +220,8 @@ def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
 
     res = minimum_snap(scene, TRAP_3D_PATH, settings=MinsnapSettings(allocation="trapezoid"))
     assert res.success, res.extras["reasons"]
-    assert "segment 2" in res.extras["reasons"][0]
+    first_fix = res.extras["reasons"][0]
+    assert first_fix.startswith("leaves the workspace bounds") and "segment 2" in first_fix
     independent_check(scene, res.trajectory, load_vehicle(scene.vehicle))
 
 
