@@ -10,8 +10,9 @@ Checked, in this order (the first failure is raised):
    ``|p_{k+1} - p_k| <= dt (max(|v_k|, |v_{k+1}|) + a_bound dt / 2)`` with ``a_bound`` the largest acceleration
    the step can hold, and ``|yaw_{k+1} - yaw_k| <= yaw_rate_max dt``: a jump between two samples (a teleport in
    a hand-edited file) is caught even where each sample is within the limits;
-3. the workspace: every position inside the scene's bounds (above its floor), and for a 2-D scene at or above
-   the ground (z >= 0);
+3. the workspace: every position inside the scene's bounds, the polyline through them ``ground_clearance`` above
+   the floor except in the climb column of a low start and the descent column of a low goal (the judge's rule,
+   :func:`apf.judge.bounds_problem`), and for a 2-D scene at or above the ground (z >= 0);
 4. the clearance: the exact distance of the polyline through the positions (x-y for a 2-D scene, whose boxes are
    columns) to every box, at least the scene's clearance (:func:`apf.path_min_clearance`).
 """
@@ -114,12 +115,14 @@ def scene_violation(points: np.ndarray, scene: apf.Scene) -> tuple[int, str] | N
     if verdict.ok:
         return None
     k = min(verdict.segment, len(p) - 1)
-    if verdict.problem is not apf.judge.Problem.CLEARANCE:
-        bad = np.flatnonzero(np.any((p[:, :d] < scene.flight_bounds_min - apf.TOLERANCE_M)
-                                    | (p[:, :d] > scene.bounds_max + apf.TOLERANCE_M), axis=1))
-        k = int(bad[0]) if bad.size else k
-        return k, (f"the position {np.round(p[k], 3).tolist()} m is outside the scene {scene.name!r}'s flight bounds "
-                   f"{scene.flight_bounds_min.tolist()}..{scene.bounds_max.tolist()} m ({verdict.detail})")
+    outside = apf.judge.bounds_problem(scene, p[:, :d])
+    if outside is not None:
+        k, problem, detail = outside
+        if problem is apf.judge.Problem.BOUNDS:
+            return k, (f"the position {np.round(p[k], 3).tolist()} m is outside the scene {scene.name!r}'s bounds "
+                       f"{scene.bounds_min.tolist()}..{scene.bounds_max.tolist()} m ({detail})")
+        return k, (f"the path near {np.round(p[k], 3).tolist()} m flies lower than {scene.ground_clearance} m above "
+                   f"the floor of the scene {scene.name!r} outside the take-off and landing columns ({detail})")
     clearance = verdict.min_clearance_m
     where = "inside an obstacle" if clearance < 0 else f"{clearance:.3f} m from an obstacle"
     return k, (f"the path near {np.round(p[k], 3).tolist()} m comes {where}, below the scene {scene.name!r}'s "

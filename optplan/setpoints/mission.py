@@ -14,9 +14,11 @@ nothing (the vehicle holds at the last waypoint).
 Clearance: the vehicle flies straight legs between the kept waypoints, not the trajectory, so a coarse decimation
 can cut an obstacle's corner. Given the scene, :func:`clear_decimation` checks every leg with
 :func:`apf.effective_clearance` (exact segment distances; a 2-D scene judges the x-y projection, its
-obstacles being extruded columns) and halves the tolerance until every leg keeps ``scene.clearance``; when even
-the polyline through all the samples breaks it, :class:`MissionClearanceError` names the leg. The take-off
-(vertical, from wherever the vehicle stands) is not judged.
+obstacles being extruded columns) and the judge's ground rule (:func:`apf.judge.bounds_problem`: no leg cuts
+below the flight band outside the climb column of a low start and the descent column of a low goal), and halves
+the tolerance until every leg keeps them; when even the polyline through all the samples breaks the clearance,
+:class:`MissionClearanceError` names the leg. The take-off (vertical, from wherever the vehicle stands) is not
+judged.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Any, Literal
 import numpy as np
 
 import apf
+import apf.judge
 from optplan._io import atomic_write
 from optplan._polyline import simplify_polyline
 from optplan.errors import InputError
@@ -144,9 +147,9 @@ def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 
     points = np.asarray(points, dtype=float)
     d = scene.dimension
     required = float(scene.clearance)
-    if not scene.obstacles:
-        return LegCheck(decimate(points, tolerance_m), float(tolerance_m), math.inf, required)
     flat = points[:, :d]
+    if not scene.obstacles and not (scene.low_start or scene.low_goal):
+        return LegCheck(decimate(points, tolerance_m), float(tolerance_m), math.inf, required)
 
     def worst(idx: np.ndarray) -> tuple[float, int]:
         return apf.effective_clearance(scene, flat[idx])
@@ -159,8 +162,13 @@ def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 
     while tol >= MIN_TOLERANCE_M:
         idx = decimate(points, tol)
         clearance, leg = worst(idx)
-        if clearance >= required - CLEARANCE_TOL_M:
+        low = apf.judge.bounds_problem(scene, flat[idx])     # a leg that cuts below the flight band
+        if clearance >= required - CLEARANCE_TOL_M and low is None:
             return LegCheck(idx, tol, clearance, required)
+        if low is not None:
+            log.info("mission leg %d at tolerance %g m: %s: halving the tolerance", low[0], tol, low[2])
+            tol /= 2.0
+            continue
         log.info("mission leg %d (of %d) at tolerance %g m comes %.3f m from an obstacle (< %.3f m): halving the "
                  "tolerance", leg, len(idx) - 1, tol, clearance, required)
         tol /= 2.0

@@ -248,6 +248,9 @@ def ramp_refusal(ramp: Setpoints, scene: Any) -> str:
     if verdict.problem is apf.judge.Problem.CLEARANCE:
         return (f"the --takeoff ramp's horizontal move to the first setpoint comes {verdict.min_clearance_m:.2f} m "
                 f"from an obstacle, below the clearance {scene.clearance:g} m: fly the vehicle near the start first")
+    if verdict.problem is apf.judge.Problem.GROUND:
+        return (f"the --takeoff ramp's horizontal move {verdict.problem} ({verdict.detail}): place the vehicle at the "
+                "start, or fly it to the first setpoint first")
     return (f"the --takeoff ramp's horizontal move {verdict.problem} ({verdict.detail}): bring the vehicle inside "
             "the scene's bounds first")
 

@@ -111,3 +111,20 @@ def test_no_obstacles_is_plain_decimation():
     check = clear_decimation(arc().position, scene, 0.1)
     np.testing.assert_array_equal(check.indices, [0, 50, 100])
     assert check.min_clearance_m == math.inf
+
+
+def test_mission_legs_keep_the_ground_rule_of_a_low_start():
+    """Issue 13: a leg from the climb column to a point just above the flight band, far out, cuts below the band
+    outside the column: the decimation is refined until no leg does (the samples themselves keep the rule)."""
+    import apf.judge
+
+    scene = scene_from_dict({"bounds": {"min": [0, -2, 0], "max": [4, 2, 3]}, "start": [0, 0, 0.05],
+                             "goal": [3, 0, 1.02], "clearance": 0.3, "ground_clearance": 1.0})
+    corners = np.array([[0, 0, 0.05], [0, 0, 0.9], [0.45, 0, 0.95], [0.5, 0, 1.02], [3, 0, 1.02]])
+    steps = [np.linspace(a, b, max(int(np.linalg.norm(b - a) / 0.01), 1), endpoint=False)
+             for a, b in zip(corners[:-1], corners[1:], strict=True)]
+    points = np.vstack([*steps, corners[-1:]])
+    assert apf.judge.bounds_problem(scene, points) is None
+    assert apf.judge.bounds_problem(scene, points[decimate(points, 0.1)]) is not None
+    check = clear_decimation(points, scene, 0.1)
+    assert apf.judge.bounds_problem(scene, points[check.indices]) is None and check.tolerance_m < 0.1
