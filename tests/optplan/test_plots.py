@@ -37,9 +37,11 @@ def test_3d_plan_has_top_and_side_views_with_equal_scales(tmp_path, saved_figure
     assert top.get_aspect() == 1.0 and side.get_aspect() == 1.0
     assert side.get_ylim() == pytest.approx((0, 4)) and side.get_xlim() == pytest.approx((0, 10))
     assert side.get_ylabel().startswith("z")
-    # the path stays at z = 1.5 m: the side view shows it flat (the perspective made it look as if it climbed)
+    # the side view shows the trajectory's true heights (a perspective once made a flat path look as if it climbed)
     (snap,) = [line for line in side.get_lines() if line.get_label() == "minimum snap"]
-    np.testing.assert_allclose(snap.get_ydata(), 1.5, atol=0.05)
+    z = np.loadtxt(tmp_path / "paper-3d-blocked" / "setpoints.csv", delimiter=",", skiprows=1)[:, 3]
+    assert min(snap.get_ydata()) == pytest.approx(z.min(), abs=0.05)
+    assert max(snap.get_ydata()) == pytest.approx(z.max(), abs=0.05)
     assert sum(a.name == "3d" for a in fig.axes) == 1                    # the perspective view besides
     assert_nothing_cut(fig)
     assert Image.open(png).size[0] >= 1600
