@@ -304,7 +304,7 @@ class Smoother:
         objective = float("nan")
         status = SmootherStatus.SOLVER_FAILED
         X = None
-        strict, densified, x_relaxed = False, 0, None
+        strict, densified, x_relaxed, strict_failed = False, 0, None, False
         interior0 = x0
         for _ in range(2 * (s.max_densify + 1)):
             rounds += 1
@@ -340,8 +340,9 @@ class Smoother:
                     objective = float(sol["f"])
                 if strict and x_relaxed is not None and densified < s.max_densify:
                     # the strict program fails (a passage narrower than the safe zone): back to the relaxed
-                    # bounds, with denser samples, from the relaxed solution
-                    strict, densified, k, x0 = False, densified + 1, 2 * k + 1, x_relaxed
+                    # bounds, with denser samples, from the relaxed solution; not to the strict one again (with
+                    # more samples it is harder still: a taut path far outside the safe zone costs max_iter each)
+                    strict, densified, k, x0, strict_failed = False, densified + 1, 2 * k + 1, x_relaxed, True
                     continue
                 break
             objective = float(sol["f"])
@@ -367,7 +368,7 @@ class Smoother:
                 break
             status = SmootherStatus.CLEARANCE_LOST
             extras["detail"] = f"{clearance:.3f} m < {scene.clearance} m with {k} samples per segment"
-            if relaxed:
+            if relaxed and not strict_failed:
                 # relaxed bounds let points slide to where the same field value is closer (edges, corners):
                 # the strict program (u_safe away from the endpoints) at the same samples, from the initial path
                 log.info("smoother: clearance %.3f m lost with relaxed bounds (k=%d): strict bounds", clearance, k)

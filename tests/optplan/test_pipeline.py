@@ -184,12 +184,20 @@ def test_plan_without_obstacles(tmp_path, capsys):
     assert "no obstacles" in capsys.readouterr().err
 
 
-def test_a_failed_minimum_snap_tries_the_other_ways_and_says_so(tmp_path, capsys):
-    """trap-3d's unsmoothed path with one feasibility iteration and the trapezoid allocation: minimum snap leaves
-    the bounds, so plan() tries again with more waypoints; every attempt goes into the reason, summary.json and
-    the console, and nothing that could be flown is written."""
-    from optplan.minsnap import MinsnapSettings
+def test_a_failed_minimum_snap_tries_the_other_ways_and_says_so(tmp_path, capsys, monkeypatch):
+    """trap-3d's unsmoothed path (an earlier grid search's, handed over by every planner here) with one feasibility
+    iteration and the trapezoid allocation: minimum snap leaves the bounds, so plan() tries again with more
+    waypoints; every attempt goes into the reason, summary.json and the console, and nothing that could be flown
+    is written."""
+    import dataclasses
 
+    import optplan.pipeline
+    from optplan.minsnap import MinsnapSettings
+    from tests.optplan.minsnap.test_solve import TRAP_3D_PATH
+
+    real = optplan.pipeline.plan_path
+    monkeypatch.setattr(optplan.pipeline, "plan_path",
+                        lambda *args, **kwargs: dataclasses.replace(real(*args, **kwargs), path=TRAP_3D_PATH))
     r = plan(load_scene("scenes/trap-3d.yaml"), smooth=False,
              minsnap_settings=MinsnapSettings(allocation="trapezoid", max_iterations=1))
     assert r.status is PlanStatus.NO_TRAJECTORY and r.setpoints is None
