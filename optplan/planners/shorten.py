@@ -17,9 +17,11 @@ forest and blocked scenes):
    next, never finer than half the clearance), then sweeps of vertex moves, then dropping the vertices whose
    neighbours see each other. A move takes vertex ``p_k`` towards its projection ``q_k`` on the
    chord ``p_{k-1} p_{k+1}``: ``|p_{k-1} - x| + |x - p_{k+1}|`` is convex in ``x`` and least at ``q_k``, so every
-   point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter; the largest ``alpha`` of ``1, 1/2, 1/4, 1/8``
-   whose two segments keep the clearance is taken. Vertices of even and of odd index move in turn (they share no
-   segment, so each half moves as one batch). A convex combination of points in the bounds stays in them.
+   point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter. Of ``alpha`` in ``1, 1/2, 1/4, 1/8``, then in
+   3-D of the move's vertical part alone (a vertex held by a pillar can still level out), the first candidate that
+   shortens the path and keeps the clearance on both of its segments is taken. Vertices of even and of odd index
+   move in turn (they share no segment, so each half moves as one batch). A convex combination of points in the
+   bounds stays in them.
 3. A level's sweeps stop when a pair of them gains less than ``tolerance`` of the length (coarse levels converge in
    few sweeps and hand the fine ones a nearly taut path: the moves smooth like a Laplacian, slowly on fine points).
 
@@ -44,6 +46,9 @@ log = logging.getLogger(__name__)
 _STEPS = tuple(0.5 ** k for k in range(4))
 """Fractions ``alpha`` of a vertex's move to its chord that are tried, largest first."""
 
+_VERTICAL = np.array([0.0, 0.0, 1.0])
+"""In 3-D the move's vertical part alone is tried too: a vertex held by a pillar can still level out."""
+
 
 def _length(path: np.ndarray) -> float:
     return float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
@@ -66,27 +71,31 @@ def _sweep(ev: Evaluator, path: np.ndarray, clear: np.ndarray, parity: int) -> f
     a, b, p = path[k - 1], path[k + 1], path[k]
     ab = b - a
     t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
-    gain = np.linalg.norm(p - a, axis=1) + np.linalg.norm(b - p, axis=1) - np.linalg.norm(ab, axis=1)
-    todo = np.flatnonzero(gain > 1e-9)
+    here = np.linalg.norm(p - a, axis=1) + np.linalg.norm(b - p, axis=1)
+    todo = np.flatnonzero(here - np.linalg.norm(ab, axis=1) > 1e-9)
     if todo.size == 0:
         return 0.0
-    # every fraction of every vertex's move at once: rows (fraction, vertex)
-    m = np.tile(todo, len(_STEPS))
-    x = p[m] + np.repeat(_STEPS, todo.size)[:, None] * (a[m] + t[m, None] * ab[m] - p[m])
+    move = a[todo] + t[todo, None] * ab[todo] - p[todo]
+    moves = np.stack([move] + ([move * _VERTICAL] if path.shape[1] == 3 else []))           # (directions, T, d)
+    # every direction and fraction of every vertex's move at once: rows (direction, fraction, vertex)
+    n = moves.shape[0] * len(_STEPS)
+    m = np.tile(todo, n)
+    x = p[m] + (np.asarray(_STEPS)[None, :, None, None] * moves[:, None]).reshape(-1, path.shape[1])
     dx = ev.point_clearance(x)
-    ok = dx >= ev.clearance
+    shorter = np.linalg.norm(x - a[m], axis=1) + np.linalg.norm(b[m] - x, axis=1) < here[m] - 1e-12
+    ok = (dx >= ev.clearance) & shorter
     if ok.any():
         j = np.flatnonzero(ok)
         da, db = clear[k[m[j]] - 1], clear[k[m[j]] + 1]
         both = ev.keeps(np.vstack([a[m[j]], x[j]]), np.vstack([x[j], b[m[j]]]), np.concatenate([da, dx[j]]),
                         np.concatenate([dx[j], db]))
         ok[j] = both.reshape(2, -1).all(axis=0)
-    ok = ok.reshape(len(_STEPS), todo.size)
-    moves = ok.any(axis=0)
-    rows = np.argmax(ok, axis=0)[moves] * todo.size + np.flatnonzero(moves)   # the largest fraction that keeps
+    ok = ok.reshape(n, todo.size)
+    moved = ok.any(axis=0)
+    rows = np.argmax(ok, axis=0)[moved] * todo.size + np.flatnonzero(moved)   # the first candidate that keeps
     before = _length(path)
-    path[k[todo[moves]]] = x[rows]
-    clear[k[todo[moves]]] = dx[rows]
+    path[k[todo[moved]]] = x[rows]
+    clear[k[todo[moved]]] = dx[rows]
     return before - _length(path)
 
 
