@@ -103,7 +103,7 @@ def references(scenes: Sequence[Scene], *, cache: str | Path | None = CACHE, ref
     for scene in scenes:
         hit = cached(scene, stored)
         if hit is not None:
-            out[(scene.name, hit.scene_hash)] = hit
+            out[(scene.name, scene_hash(scene))] = hit
         elif all(s.name != scene.name or scene_hash(s) != scene_hash(scene) for s in todo):
             todo.append(scene)
     if todo:
@@ -115,7 +115,7 @@ def references(scenes: Sequence[Scene], *, cache: str | Path | None = CACHE, ref
             done = [shortest_reference(s, **options) for s in todo]
         for scene, ref in zip(todo, done, strict=True):
             print(f"  {scene.name}: {ref.length_m:.4f} m, {ref.time_s:.1f} s, {ref.method}", flush=True)
-            out[(scene.name, ref.scene_hash)] = ref
+            out[(scene.name, scene_hash(scene))] = ref
         if cache is not None:
             store(done, cache)
     return out
@@ -252,13 +252,14 @@ def legend(columns: Iterable[str]) -> str:
     return "\n".join(f"- `{c}`: {COLUMNS[c]}" for c in columns if c in COLUMNS)
 
 
-def summary(rows: Sequence[dict[str, Any]], key: str = "smoothed_ratio") -> str:
-    """One sentence: how many rows break a limit, and the worst and median of ``key``."""
-    vals = [r[key] for r in rows if isinstance(r.get(key), float)]
+def summary(rows: Sequence[dict[str, Any]], keys: Sequence[str] = ("smoothed_ratio",)) -> str:
+    """One sentence: how many rows break a limit, and the median and worst of each column in ``keys``."""
     over = [r["scene"] for r in rows if r["over_limits"]]
     text = f"{len(over)} of {len(rows)} rows over a limit" + (f" ({', '.join(over)})" if over else "")
-    if vals:
-        text += f"; {key}: median {np.median(vals):.3f}, worst {max(vals):.3f}"
+    for key in keys:
+        vals = [r[key] for r in rows if isinstance(r.get(key), float)]
+        if vals:
+            text += f"; {key}: median {np.median(vals):.3f}, worst {max(vals):.3f}"
     return text + "."
 
 
@@ -278,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = run(items, refs)
     notes = (f"Acceptance (issue 13): smoothed_ratio <= {RATIO_LIMIT:g} on every scene; stage_s <= "
              f"{FOREST_LIMIT_S * 1000:.0f} ms on the forest kind (48 full-height pillars, "
-             "forest(3, pillars=48, size=20, height=5, clearance=0.4)). " + summary(rows) + " One plan() per scene in "
+             "forest(3, pillars=48, size=20, height=5, clearance=0.4)). "
+             + summary(rows, ("smoothed_ratio", "planner_ratio", "planner_vs_rrtconnect")) + " One plan() per scene in "
              "one process, after one unmeasured plan; the peers plan the same scene in the same run, OMPL seeded "
              "with 1, exact point clearance checks every 2 cm (or a tenth of the clearance). The reference is a "
              "feasible path, so a ratio below 1 means the measured path beat it.\n\nColumns:\n\n"

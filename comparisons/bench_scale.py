@@ -6,9 +6,9 @@ OMPL's RRTConnect (simplified, stops at its first path) and BIT* (1 s), and how 
 shortest reference (:mod:`comparisons.reference`). The measurement is :func:`comparisons.bench_paths.measure`.
 
 Acceptance: the planner stage on 1,000 boxes within 1 s (rows over it say so in ``over_limits``). The references
-of these scenes come from a shorter search than on the small scenes (BIT* for 5 s, or RRTConnect when BIT* finds
-nothing, then shortening; the visibility graph is skipped where the boxes that may matter are too many), so their
-ratios are against a feasible path that may not be the shortest (a ratio below 1 means optplan's path is shorter).
+are found as on the small scenes (BIT* for 5 s, the visibility graph, sparse where the boxes are many, shortening
+in exact geometry), with budgets that keep each under a minute; they are feasible paths, upper bounds of the
+shortest length (a ratio below 1 means optplan's path is shorter).
 
 Run: ``python -m comparisons.bench_scale`` (writes ``results/scale.csv`` and ``.md``); ``--scene NAME ...`` for some
 scenes, ``--refresh`` recomputes the references, ``--jobs 2`` computes missing references in two processes first.
@@ -54,15 +54,15 @@ def main(argv: list[str] | None = None) -> int:
                                   options=REFERENCE)
     rows = bench_paths.run(items, refs, rrtconnect_s=RRTCONNECT_S, ratio_limit=None)
     notes = (f"Acceptance (issue 13): stage_s <= {LIMIT_S:g} s on 1,000 boxes over 200 x 200 x 40 m. "
-             + bench_paths.summary(rows, "planner_vs_rrtconnect")
+             + bench_paths.summary(rows, ("planner_vs_rrtconnect", "smoothed_ratio"))
              + " Scenes: comparisons.generators.city (buildings on a street grid, 10 m streets, 15 % of them as "
              "tall as the bounds; start and goal at the outer street crossings, 5 m up) and big_forest (full-height "
              "square pillars 1-4 m wide); clearance 0.5 m. One plan() per scene in one process, after one "
              "unmeasured plan; the peers plan the same scene in the same run (RRTConnect up to "
-             f"{RRTCONNECT_S:g} s), OMPL seeded with 1, exact point clearance checks every 2 cm. References: BIT* "
-             f"{REFERENCE['time_s']:g} s (RRTConnect when it finds nothing) and the visibility graph where the "
-             "boxes that may matter are few enough, shortened in exact geometry; an upper bound of the shortest "
-             "length.\n\nColumns:\n\n" + bench_paths.legend(rows[0]))
+             f"{RRTCONNECT_S:g} s), OMPL seeded with 1, exact point clearance checks every 2 cm. References: the "
+             f"shorter of BIT* ({REFERENCE['time_s']:g} s) and the visibility graph (sparse among many boxes), "
+             "shortened in exact geometry: feasible, so an upper bound of the shortest length.\n\nColumns:\n\n"
+             + bench_paths.legend(rows[0]))
     print(write_table(args.table, rows, "Planning at scale: planner time and path length, OMPL beside", notes,
                       packages=("casadi", "numpy", "scipy", "ompl")))
     return 0

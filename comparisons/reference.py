@@ -20,8 +20,9 @@ Method
    the clearance, inside the ellipsoid of paths up to 1.05 times the best candidate's length, every pair an edge
    when its segment keeps the clearance, searched by A* (edges checked in batches as nodes are expanded). A
    shortest path among convex obstacles bends only at their edges, so the graph finds the way round that
-   sampling may miss (in a forest, the gap BIT* did not try); it is skipped when the obstacles that may matter
-   have more corners than ``max_nodes``.
+   sampling may miss (in a forest, the gap BIT* did not try). Where the obstacles that may matter have more
+   corners than ``max_nodes`` (hundreds of boxes), the graph is sparse: the corners and each edge's point nearest
+   the straight line, each node joined to its 96 nearest and to the goal.
 3. :func:`shorten` tightens a path in exact geometry: greedy shortcuts (from each kept vertex, the farthest vertex
    it sees), then rounds of moves. A run of 32, 16, ... 1 consecutive vertices slides along a coordinate axis
    (the way its two end segments say the length falls), so that an arc wrapped round a box edge can move along
@@ -423,64 +424,96 @@ def _with_legs(scene: Scene, P: np.ndarray) -> np.ndarray:
     return np.vstack(parts)
 
 
+def _nearest_on(p0: np.ndarray, p1: np.ndarray, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The point of each segment ``p0_k p1_k`` nearest to the segment ``s t`` (closest points of two segments)."""
+    d1, d2, r = p1 - p0, t - s, p0 - s
+    a, e, f = np.einsum("ij,ij->i", d1, d1), float(d2 @ d2), r @ d2
+    b, c = d1 @ d2, np.einsum("ij,ij->i", d1, r)
+    den = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.where(den > 1e-12 * np.maximum(a * e, 1e-300), np.clip((b * f - c * e) / den, 0.0, 1.0), 0.0)
+        w = (b * u + f) / max(e, 1e-300)
+        u = np.where(w < 0, np.clip(-c / np.maximum(a, 1e-300), 0.0, 1.0),
+                     np.where(w > 1, np.clip((b - c) / np.maximum(a, 1e-300), 0.0, 1.0), u))
+    return p0 + u[:, None] * d1
+
+
 def _nodes(scene: Scene, spacing: float, max_nodes: int, limit: float | None, s: np.ndarray,
-           t: np.ndarray) -> np.ndarray | None:
-    """The visibility graph's nodes: points along the edges (3-D) or the corners (2-D) of every obstacle's bounding
-    box grown by slightly more than the clearance, in the flight bounds, keeping the clearance, inside the ellipsoid
-    ``|x - s| + |x - t| <= limit`` (no path longer than ``limit`` is sought); ``None`` when more than ``max_nodes``
-    corners alone."""
+           t: np.ndarray) -> tuple[np.ndarray | None, bool]:
+    """The visibility graph's nodes, and whether the graph is dense (every pair an edge).
+
+    Points along the edges (3-D) or the corners (2-D) of every obstacle's bounding box grown by slightly more than
+    the clearance, in the flight bounds, keeping the clearance, inside the ellipsoid ``|x - s| + |x - t| <= limit``
+    (no path longer than ``limit`` is sought; a box farther from the segment ``s t`` than the ellipsoid's half
+    width is left out). When the corners of the boxes left are more than ``max_nodes``, the graph is sparse: the
+    corners and, in 3-D, each edge's point nearest the segment ``s t``, each joined to its nearest nodes only
+    (``None`` when even those are more than ten times ``max_nodes``)."""
+    from apf.geometry import segment_box_distance
+
     d, c = scene.dimension, float(scene.clearance)
     grow = c * (1 + 1e-4) + 1e-6
-    boxes = [(np.asarray(o.bounding_box[0], float) - grow, np.asarray(o.bounding_box[1], float) + grow)
-             for o in scene.obstacles]
+    lo = np.array([o.bounding_box[0] for o in scene.obstacles], dtype=float).reshape(-1, d) - grow
+    hi = np.array([o.bounding_box[1] for o in scene.obstacles], dtype=float).reshape(-1, d) + grow
+    if limit is not None and len(lo):
+        half_width = math.sqrt(max(limit ** 2 - float(np.sum((t - s) ** 2)), 0.0)) / 2
+        near = segment_box_distance(s[None], t[None], lo, hi)[0] <= half_width + 1e-9
+        lo, hi = lo[near], hi[near]
     corner_bits = np.array([[(k >> j) & 1 for j in range(d)] for k in range(2 ** d)], dtype=float)
-    if limit is not None:   # a box whose nearest point lies outside the ellipsoid adds nothing
-        keep = []
-        for lo, hi in boxes:
-            q = np.clip(0.5 * (s + t), lo, hi)
-            keep.append(np.linalg.norm(q - s) + np.linalg.norm(q - t) <= limit * (1 + 1e-9)
-                        or np.linalg.norm(np.clip(s, lo, hi) - s) + np.linalg.norm(np.clip(s, lo, hi) - t) <= limit
-                        or np.linalg.norm(np.clip(t, lo, hi) - s) + np.linalg.norm(np.clip(t, lo, hi) - t) <= limit)
-        boxes = [b for b, k in zip(boxes, keep, strict=True) if k]
-    if len(boxes) * 2 ** d > max_nodes:
-        return None
-    pts = []
-    if d == 2:
-        pts = [lo + corner_bits * (hi - lo) for lo, hi in boxes]
-    else:
-        total = sum(4 * float(np.sum(hi - lo)) for lo, hi in boxes)
-        step = max(spacing, total / max(max_nodes - 8 * len(boxes), 1))
-        for lo, hi in boxes:
+    dense = len(lo) * 2 ** d <= max_nodes
+    if not dense and len(lo) * (2 ** d + (12 if d == 3 else 0)) > 10 * max_nodes:
+        return None, False
+    pts = [(lo[:, None, :] + corner_bits[None] * (hi - lo)[:, None, :]).reshape(-1, d)]
+    if d == 3 and dense:
+        total = 4 * float(np.sum(hi - lo))
+        step = max(spacing, total / max(max_nodes - 8 * len(lo), 1))
+        for j in range(len(lo)):
             for axis in range(3):
                 others = [k for k in range(3) if k != axis]
-                n = int(np.clip(np.ceil((hi[axis] - lo[axis]) / step), 1, 64)) + 1
-                u = np.linspace(lo[axis], hi[axis], n)
+                n = int(np.clip(np.ceil((hi[j, axis] - lo[j, axis]) / step), 1, 64)) + 1
+                u = np.linspace(lo[j, axis], hi[j, axis], n)
                 for bits in ((0, 0), (0, 1), (1, 0), (1, 1)):
                     e = np.empty((n, 3))
                     e[:, axis] = u
                     for k, bit in zip(others, bits, strict=True):
-                        e[:, k] = hi[k] if bit else lo[k]
+                        e[:, k] = hi[j, k] if bit else lo[j, k]
                     pts.append(e)
-    X = np.unique(np.round(np.vstack(pts), 12), axis=0) if pts else np.zeros((0, d))
+    elif d == 3:
+        for axis in range(3):
+            for bits in ((0, 0), (0, 1), (1, 0), (1, 1)):
+                p0, p1 = lo.copy(), lo.copy()
+                p1[:, axis] = hi[:, axis]
+                for k, bit in zip([k for k in range(3) if k != axis], bits, strict=True):
+                    if bit:
+                        p0[:, k] = p1[:, k] = hi[:, k]
+                pts.append(_nearest_on(p0, p1, s, t))
+    X = np.unique(np.round(np.vstack(pts), 12), axis=0) if len(lo) else np.zeros((0, d))
     low, high = scene.flight_bounds_min, scene.bounds_max
     X = X[np.all((X >= low) & (X <= high), axis=1)]
     if limit is not None:
         X = X[np.linalg.norm(X - s, axis=1) + np.linalg.norm(X - t, axis=1) <= limit]
     if len(X) and scene.geometry:
         X = X[scene.geometry.distance(X) >= c]
-    return X
+    return X, dense
 
 
 def _graph_path(scene: Scene, s: np.ndarray, t: np.ndarray, *, spacing: float, max_nodes: int,
-                limit: float | None, time_s: float) -> tuple[np.ndarray | None, int]:
-    """A* from ``s`` to ``t`` over the visibility graph of :func:`_nodes` (every pair of nodes an edge when its
-    segment keeps the clearance, checked exactly and in batches when a node is expanded); the path and the node
-    count (``None`` and the count when there is no path, too many nodes or no time left)."""
-    X = _nodes(scene, spacing, max_nodes, limit, s, t)
+                limit: float | None, time_s: float, neighbours: int = 96) -> tuple[np.ndarray | None, int]:
+    """A* from ``s`` to ``t`` over the visibility graph of :func:`_nodes`: every pair of nodes is an edge when its
+    segment keeps the clearance (a sparse graph: every node and its ``neighbours`` nearest), checked exactly and in
+    batches as nodes are expanded. The path and the node count (``None`` and the count when there is no path or no
+    time left; ``None`` and -1 when the nodes would be too many)."""
+    X, dense = _nodes(scene, spacing, max_nodes, limit, s, t)
     if X is None:
         return None, -1
     X = np.vstack([s, t, X])
     m = len(X)
+    nbrs = None
+    if not dense:
+        from scipy.spatial import cKDTree
+
+        k = min(neighbours + 1, m)
+        _, nbrs = cKDTree(X).query(X, k=k)
+        nbrs = np.asarray(nbrs).reshape(m, k)[:, 1:]
     keeps = _keeper(scene)
     h = np.linalg.norm(X - t, axis=1)
     g = np.full(m, np.inf)
@@ -499,12 +532,14 @@ def _graph_path(scene: Scene, s: np.ndarray, t: np.ndarray, *, spacing: float, m
                 order.append(int(parent[order[-1]]))
             return X[order[::-1]], m
         closed[v] = True
-        via = g[v] + np.linalg.norm(X - X[v], axis=1)
-        cand = np.flatnonzero(~closed & (via < g - 1e-12))
+        pool = np.arange(m) if nbrs is None else np.unique(np.append(nbrs[v], 1))   # the goal: tried from everywhere
+        via = g[v] + np.linalg.norm(X[pool] - X[v], axis=1)
+        sel = ~closed[pool] & (via < g[pool] - 1e-12)
+        cand, via = pool[sel], via[sel]
         if cand.size:
             ok = keeps(np.repeat(X[v][None], cand.size, axis=0), X[cand])
             better = cand[ok]
-            g[better], parent[better] = via[better], v
+            g[better], parent[better] = via[ok], v
     return None, m
 
 
@@ -596,8 +631,8 @@ def shortest_reference(scene: Scene, *, time_s: float = 5.0, seed: int = 1, runs
     graph_s : float
         Wall-time budget of the visibility graph's search, seconds.
     max_nodes : int
-        Most nodes of the visibility graph (the spacing along edges grows to fit; no graph when the corners of the
-        obstacles that may matter are more).
+        Most nodes of the dense visibility graph (the spacing along edges grows to fit); beyond, the sparse graph
+        (none when even that would have more than ten times as many nodes).
 
     Returns
     -------
