@@ -210,8 +210,8 @@ def _run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
     # motion checks every 2 cm, or a tenth of the clearance when that is finer
     ss.getSpaceInformation().setStateValidityCheckingResolution(min(0.02, max(clearance, 0.01) / 10) / extent)
     start, goal = space.allocState(), space.allocState()
-    for k in range(d):
-        start[k], goal[k] = float(scene.start[k]), float(scene.goal[k])
+    for k in range(d):     # a low start or goal: OMPL plans between the take-off and landing points, legs added after
+        start[k], goal[k] = float(scene.takeoff_point[k]), float(scene.landing_point[k])
     ss.setStartAndGoalStates(start, goal)
     name = method.get("planner")
     planner = {"RRTConnect": og.RRTConnect, "RRTstar": og.RRTstar, "BITstar": og.BITstar}[name](
@@ -234,12 +234,21 @@ def _run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
             row.update(_path_metrics(scene, np.array([[s[k] for k in range(d)] for s in path.getStates()])))
         return row
     states = ss.getSolutionPath().getStates()
-    path = np.array([[s[k] for k in range(d)] for s in states])
+    path = _with_legs(scene, np.array([[s[k] for k in range(d)] for s in states]))
     row.update(_path_metrics(scene, path))
     ok = _path_ok(scene, path)
     row.update(status="ok" if ok else f"simplified path breaks the clearance (exact min "
                                       f"{row['min_clearance_m']:.5f} m < {clearance} m)", success=ok)
     return row
+
+
+def _with_legs(scene: Scene, path: np.ndarray) -> np.ndarray:
+    """A path between the take-off and landing points with the vertical legs of a low start and goal added."""
+    if scene.low_start:
+        path = np.vstack([scene.start, path])
+    if scene.low_goal:
+        path = np.vstack([path, scene.goal])
+    return path
 
 
 # ---------------------------------------------------------------------------------------------------- trajectory peers
