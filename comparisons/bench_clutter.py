@@ -3,8 +3,8 @@
 Problem measured: how wall time and peak memory of the whole pipeline (``optplan.plan``: safe zone, planner,
 smoother, minimum snap, setpoints) grow with the number of boxes in a 100 x 100 x 20 m workspace
 (:func:`comparisons.generators.clutter`, seed 0, start and goal in opposite corners at z = 10), with the default
-``auto`` planner and with the grid search forced (the fallback ``auto`` reaches when the others fail). The peer
-is OMPL's RRTConnect with exact clearance checks on the same scene (path only, no smoothing or timing), so
+``auto`` planner and with the roadmap search forced (``optplan/planners/search.py``, which ``auto`` runs too). The
+peer is OMPL's RRTConnect with exact clearance checks on the same scene (path only, no smoothing or timing), so
 ``planner / ompl`` compares path-planning times in the same run.
 
 Every run is a fresh subprocess under ``/usr/bin/time -v`` (peak RSS, wall time including Python's start and the

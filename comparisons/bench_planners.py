@@ -27,7 +27,7 @@ PAPER_MATLAB_S = {"sz": 0.82, "mip": 2.17}      # the paper's conclusions, its 3
 COLUMNS = ["scene", "planner", "method", "success", "status", "length_m", "points_length_m", "min_clearance_m",
            "clearance_m", "iterations", "field_evaluations", "build_time_ms", "solve_time_ms"]
 VARIANTS = {
-    # the paper's plain algorithms, without this project's additions
+    # the paper's plain algorithms, without this project's additions (nor the shortening of every path)
     "sz-paper": ("sz", SZSettings(follow_boundary=False)),
     "mip-paper": ("mip", MIPSettings(normal_moves=False, line_search_steps=1, shortcut=False)),
 }
@@ -43,7 +43,9 @@ def run(repeats: int) -> list[dict]:
         build = time.perf_counter() - t0
         cases = [(p, p, None) for p in PLANNERS] + [(k, *v) for k, v in VARIANTS.items()]
         for label, planner, settings in cases:
-            results = [plan_path(scene, planner, settings, safe_zone=sz) for _ in range(repeats)]
+            raw_path = label in VARIANTS          # the paper's algorithms: their own paths, not shortened
+            results = [plan_path(scene, planner, settings, safe_zone=sz, **({"shorten": None} if raw_path else {}))
+                       for _ in range(repeats)]
             r = results[-1]
             raw = r.extras.get("points_length_m")
             rows.append({"scene": scene.name, "planner": label, "method": r.method, "success": r.success,
