@@ -108,9 +108,16 @@ def _with_climb_and_descent(scene: apf.Scene, result: PlannerResult) -> PlannerR
         path = np.vstack([scene.start, path, scene.goal])
     elif scene.low_start:
         path = np.vstack([scene.start, path])
+    return _rejudged(scene, result, path)
+
+
+def _rejudged(scene: apf.Scene, result: PlannerResult, path: np.ndarray, *, extra_s: float = 0.0,
+              extras: dict | None = None) -> PlannerResult:
+    """``result`` with a new path, judged by :func:`~optplan.planners._core.finish` in ``scene``."""
     return finish(scene, path, result.status, planner=result.planner, method=result.method,
                   iterations=result.iterations, evaluations=result.field_evaluations,
-                  build_time_s=result.build_time_s, solve_time_s=result.solve_time_s, extras=result.extras)
+                  build_time_s=result.build_time_s, solve_time_s=result.solve_time_s + extra_s,
+                  extras=result.extras if extras is None else extras)
 
 
 def _shortened(scene: apf.Scene, safe_zone: apf.SafeZone, result: PlannerResult,
@@ -122,10 +129,7 @@ def _shortened(scene: apf.Scene, safe_zone: apf.SafeZone, result: PlannerResult,
     t0 = time.perf_counter()
     path = shorten_path(Evaluator(safe_zone, scene), result.path, settings)
     extras = dict(result.extras, unshortened_length_m=round(float(apf.geometry.path_length(result.path)), 4))
-    short = finish(scene, path, result.status, planner=result.planner, method=result.method,
-                   iterations=result.iterations, evaluations=result.field_evaluations,
-                   build_time_s=result.build_time_s, solve_time_s=result.solve_time_s + time.perf_counter() - t0,
-                   extras=extras)
+    short = _rejudged(scene, result, path, extra_s=time.perf_counter() - t0, extras=extras)
     if not short.success:       # never: every step of the shortening is certified; kept as the judge's word
         log.warning("shortening broke the judge on %s (%s); keeping the planner's path", scene.name,
                     short.extras.get("detail"))
@@ -136,28 +140,30 @@ def _shortened(scene: apf.Scene, safe_zone: apf.SafeZone, result: PlannerResult,
 def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, build: float,
           shorten: ShortenSettings | None) -> PlannerResult:
     """The methods of ``settings.order`` in turn until one succeeds; with ``settings.compare_search`` a success of
-    another method is followed by the search as well. Of the successes (each shortened) the shortest path wins;
+    another method longer than ``settings.near_straight`` times the straight line is followed by the search as
+    well. Of the successes (each shortened) the shortest path wins;
     without one, the search's result (why the goal was not reached at its resolution), else the last."""
     attempts, results = [], []
-    for name in settings.order:
+
+    def attempt(name: str, detail: str = "") -> PlannerResult:
         res = _shortened(scene, safe_zone, _METHODS[name][0](scene, safe_zone, getattr(settings, name),
                                                              planner="auto", build_time_s=0.0), shorten)
         results.append(res)
         attempts.append({"method": name, "status": res.status.value, "solve_time_s": res.solve_time_s,
                          "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
                          "length_m": round(float(apf.geometry.path_length(res.path)), 4) if res.success else None,
-                         "detail": res.extras.get("detail", "")})
+                         "detail": detail or res.extras.get("detail", "")})
         log.info("auto on %s: %s -> %s", scene.name, name, res.status.value)
-        if res.success:
+        return res
+
+    for name in settings.order:
+        if attempt(name).success:
             break
-    if (settings.compare_search and results[-1].success and results[-1].method != "search"
-            and "search" in settings.order):
-        res = _shortened(scene, safe_zone, plan_search(scene, safe_zone, settings.search, planner="auto"), shorten)
-        results.append(res)
-        attempts.append({"method": "search", "status": res.status.value, "solve_time_s": res.solve_time_s,
-                         "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
-                         "length_m": round(float(apf.geometry.path_length(res.path)), 4) if res.success else None,
-                         "detail": "compared with " + results[-2].method})
+    last = results[-1]
+    if (settings.compare_search and last.success and last.method != "search" and "search" in settings.order
+            and apf.geometry.path_length(last.path) > settings.near_straight * float(np.linalg.norm(
+                scene.goal - scene.start))):
+        attempt("search", f"compared with {last.method}")
     wins = [r for r in results if r.success]
     searched = [r for r in results if r.method == "search"]      # without a success, the search says most
     final = (min(wins, key=lambda r: apf.geometry.path_length(r.path)) if wins

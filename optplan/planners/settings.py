@@ -160,12 +160,16 @@ class AutoSettings:
     """After another method succeeds, run the search as well and keep the shorter of the two (shortened) paths: a
     gradient planner follows the field round an obstacle, possibly on its long side, where the roadmap's route
     is the shortest of its graph."""
+    near_straight: float = 1.05
+    """The search is not run for comparison when the first success is at most this many times the straight line
+    from start to goal (>= 1): no path is shorter than that line, so the search could gain at most the excess."""
 
     def __post_init__(self) -> None:
         known = ("sz", "mip", "search")
         unknown = [m for m in self.order if m not in known]
         _check(self, "order", bool(self.order) and not unknown,
                f"methods must be among {', '.join(known)} (unknown: {unknown})")
+        _check(self, "near_straight", self.near_straight >= 1, "must be >= 1")
 
 
 def _check(settings: object, key: str, ok: bool, rule: str) -> None:
