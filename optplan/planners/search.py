@@ -139,25 +139,20 @@ def _lazy_route(road: _Roadmap, radius: float, clock: Clock) -> tuple[list[int] 
             ok = road.check(i[unsure], j[unsure])
             sure[unsure[ok]] = True
             alive[unsure[~ok]] = False
-        if unsure.size == 0 or (not_route := _route_if_sure(pred, live, keys, i, j, sure)) is not None:
-            return _trace(pred) if unsure.size == 0 else not_route, searches
+        route = _trace(pred)      # certified when every edge is: always so when the tree had no unchecked edge
+        a, b = np.minimum(route[:-1], route[1:]), np.maximum(route[:-1], route[1:])
+        if sure[live[np.searchsorted(keys, _keys(a, b))]].all():
+            return route, searches
     return None, searches
 
 
 def _trace(pred: np.ndarray) -> list[int]:
+    """The route from node 0 to node 1 along Dijkstra's predecessors."""
     route, k = [1], 1
     while k != 0:
         k = int(pred[k])
         route.append(k)
     return route[::-1]
-
-
-def _route_if_sure(pred, live, keys, i, j, sure) -> list[int] | None:
-    """The tree's route to the goal when all its edges are certified now, else ``None``."""
-    route = _trace(pred)
-    a, b = np.minimum(route[:-1], route[1:]), np.maximum(route[:-1], route[1:])
-    k = live[np.searchsorted(keys, _keys(a, b))]
-    return route if sure[k].all() else None
 
 
 def _keys(i: np.ndarray, j: np.ndarray) -> np.ndarray:
