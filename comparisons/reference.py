@@ -37,9 +37,9 @@ Method
 4. The result is judged by :func:`apf.judge_path` (the exact judge every stage uses); a path the judge rejects is
    reported as such (``judge_ok`` False, ``judge_detail``), never dropped silently.
 
-The segment test is :meth:`apf.obstacles.ObstacleSet.segments_keep`'s rule (a segment keeps the clearance when its
-exact distance to every obstacle is at least the clearance), with a slab test against the grown bounding boxes
-first, so that a single segment (OMPL asks one at a time) is measured only against the obstacles it comes near.
+The segment test is :meth:`apf.obstacles.ObstacleSet.segments_keep` (a segment keeps the clearance when its exact
+distance to every obstacle is at least the clearance), which slab-tests the grown bounding boxes first, so that a
+single segment (OMPL asks one at a time) is measured only against the obstacles it comes near.
 
 The result is a feasible path, so its length is an upper bound of the true shortest length; the shortening makes it
 locally shortest, so it is close to the true one when a candidate found the right way round (a ratio below 1 means
@@ -157,53 +157,12 @@ def scene_hash(scene: Scene) -> str:
 
 
 # ---------------------------------------------------------------------------------------------------- exact shortening
-def _hits(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """``(S, B)``: whether segment ``a_s b_s`` meets the closed box ``lo_j .. hi_j`` (slab test)."""
-    out = np.empty((len(a), len(lo)), dtype=bool)
-    for k in range(0, len(a), 256):
-        A, D = a[k:k + 256, None, :], (b[k:k + 256] - a[k:k + 256])[:, None, :]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t1, t2 = (lo[None] - A) / D, (hi[None] - A) / D
-        flat = D == 0
-        inside = (A >= lo[None]) & (A <= hi[None])
-        t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2))
-        t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2))
-        enter, leave = np.max(t_in, axis=2), np.min(t_out, axis=2)
-        out[k:k + 256] = (enter <= leave) & (leave >= 0.0) & (enter <= 1.0)
-    return out
-
-
 def _keeper(scene: Scene) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """``keeps(a, b)``: whether each segment ``a_i b_i`` stays in the flight bounds (both ends in them) and keeps the
-    clearance, exactly as :meth:`apf.obstacles.ObstacleSet.segments_keep` decides. A segment that misses every
-    obstacle's bounding box grown by the clearance (plus 1 nm) keeps it; a few others get the exact distance to the
-    obstacles whose grown box they meet, many others ``segments_keep``."""
+    clearance, as :meth:`apf.obstacles.ObstacleSet.segments_keep` decides (which measures a segment only against the
+    obstacles whose bounding box, grown by the clearance, it meets)."""
     geo, c = scene.geometry, float(scene.clearance)
     low, high = scene.flight_bounds_min, scene.bounds_max
-    obs = scene.obstacles
-    lo = np.array([o.bounding_box[0] for o in obs], dtype=float).reshape(len(obs), scene.dimension) - c - 1e-9
-    hi = np.array([o.bounding_box[1] for o in obs], dtype=float).reshape(len(obs), scene.dimension) + c + 1e-9
-    kinds = [type(o) for o in obs]
-
-    def clear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        if not geo:
-            return np.ones(len(a), dtype=bool)
-        if len(a) > 4 and len(obs) > 64:    # many of both: apf's own batch is faster than the slab test
-            return geo.segments_keep(a, b, c)
-        H = _hits(a, b, lo, hi)
-        ok = ~H.any(axis=1)
-        rest = np.flatnonzero(~ok)
-        if rest.size > 4:
-            ok[rest] = geo.segments_keep(a[rest], b[rest], c)
-            return ok
-        for k in rest:
-            idx = np.flatnonzero(H[k])
-            least = np.inf
-            for cls in {kinds[i] for i in idx}:
-                items = tuple(obs[i] for i in idx if kinds[i] is cls)
-                least = min(least, float(cls.segment_distance(items, a[k:k + 1], b[k:k + 1])[0]))
-            ok[k] = least >= c
-        return ok
 
     def keeps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
@@ -211,7 +170,7 @@ def _keeper(scene: Scene) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
         ok = np.zeros(len(a), dtype=bool)
         k = np.flatnonzero(inside)
         if k.size:
-            ok[k] = clear(a[k], b[k])
+            ok[k] = geo.segments_keep(a[k], b[k], c)
         return ok
 
     return keeps
