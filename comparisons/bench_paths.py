@@ -34,7 +34,7 @@ from apf import Scene, path_length, scene_from_dict
 from comparisons._report import write_table
 from comparisons.reference import CACHE, Reference, cached, load_cache, scene_hash, shortest_reference, store
 
-__all__ = ["Entry", "entries", "measure", "references", "run", "main", "RATIO_LIMIT", "FOREST_LIMIT_S"]
+__all__ = ["Entry", "entries", "measure", "parser", "references", "run", "main", "RATIO_LIMIT", "FOREST_LIMIT_S"]
 
 SUITES = Path(__file__).resolve().parent / "suites"
 RATIO_LIMIT = 1.05
@@ -263,14 +263,21 @@ def summary(rows: Sequence[dict[str, Any]], keys: Sequence[str] = ("smoothed_rat
     return text + "."
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--suite", nargs="+", default=["standard", "paths"], help="suite names or files")
+def parser(description: str, suites: Sequence[str], table: str) -> argparse.ArgumentParser:
+    """The command line of this benchmark and of :mod:`comparisons.bench_scale` (their default suites and table)."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--suite", nargs="+", default=list(suites),
+                    help=f"suite names or files (default {' '.join(suites)})")
     ap.add_argument("--scene", nargs="*", default=None, help="only these scene names")
     ap.add_argument("--refresh", action="store_true", help="recompute the references")
     ap.add_argument("--jobs", type=int, default=1, help="processes computing missing references (default 1)")
     ap.add_argument("--cache", default=str(CACHE), help="the reference cache (default results/reference_lengths.csv)")
-    ap.add_argument("--table", default="paths", help="results/<table>.csv and .md (default paths)")
+    ap.add_argument("--table", default=table, help=f"results/<table>.csv and .md (default {table})")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = parser(__doc__.splitlines()[0], ("standard", "paths"), "paths")
     args = ap.parse_args(argv)
     items = entries(args.suite, args.scene)
     if not items:

@@ -16,11 +16,8 @@ scenes, ``--refresh`` recomputes the references, ``--jobs 2`` computes missing r
 
 from __future__ import annotations
 
-import argparse
-
 from comparisons import bench_paths
 from comparisons._report import write_table
-from comparisons.reference import CACHE
 
 __all__ = ["LIMIT_S", "main"]
 
@@ -39,13 +36,7 @@ def _limit(kind: str, scene) -> float | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--suite", nargs="+", default=["clutter"], help="suite names or files (default clutter)")
-    ap.add_argument("--scene", nargs="*", default=None, help="only these scene names")
-    ap.add_argument("--refresh", action="store_true", help="recompute the references")
-    ap.add_argument("--jobs", type=int, default=1, help="processes computing missing references (default 1)")
-    ap.add_argument("--cache", default=str(CACHE), help="the reference cache (default results/reference_lengths.csv)")
-    ap.add_argument("--table", default="scale", help="results/<table>.csv and .md (default scale)")
+    ap = bench_paths.parser(__doc__.splitlines()[0], ("clutter",), "scale")
     args = ap.parse_args(argv)
     items = bench_paths.entries(args.suite, args.scene, kind=_kind, limit=_limit)
     if not items:
