@@ -278,13 +278,21 @@ class ObstacleSet:
             hit[k] = _slab_hits(a[i[k]], b[i[k]], self.lo[j[k]] - grow, self.hi[j[k]] + grow)
         return i[hit], j[hit]
 
+    @functools.cached_property
+    def _group_of(self) -> tuple[np.ndarray, np.ndarray]:
+        """For every obstacle, its group's index in :attr:`groups` and its position in that group."""
+        group, pos = np.empty(len(self.obstacles), dtype=int), np.empty(len(self.obstacles), dtype=int)
+        for g, (_, _, idx) in enumerate(self.groups):
+            group[idx], pos[idx] = g, np.arange(len(idx))
+        return group, pos
+
     def _paired_distance(self, obs: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Signed distance along segment ``a_k b_k`` to obstacle ``obs_k`` (exact where >= 0), ``(P,)``."""
+        """Distance along segment ``a_k b_k`` to obstacle ``obs_k`` (exact where > 0, <= 0 where they meet),
+        ``(P,)``."""
         out = np.empty(len(obs))
-        for cls, items, idx in self.groups:
-            pos = np.full(len(self.obstacles), -1)
-            pos[idx] = np.arange(len(idx))
-            k = np.flatnonzero(pos[obs] >= 0)
+        group, pos = self._group_of
+        for g, (cls, items, _) in enumerate(self.groups):
+            k = np.flatnonzero(group[obs] == g)
             if k.size:
                 out[k] = cls.paired_segment_distance(items, pos[obs[k]], a[k], b[k])
         return out

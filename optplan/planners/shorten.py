@@ -32,7 +32,6 @@ it wraps.
 from __future__ import annotations
 
 import copy
-import logging
 
 import numpy as np
 
@@ -40,8 +39,6 @@ from optplan.planners._core import Evaluator, shortcut
 from optplan.planners.settings import ShortenSettings
 
 __all__ = ["shorten"]
-
-log = logging.getLogger(__name__)
 
 _STEPS = tuple(0.5 ** k for k in range(4))
 """Fractions ``alpha`` of a vertex's move to its chord that are tried, largest first."""
