@@ -97,16 +97,18 @@ def _sweep(ev: Evaluator, path: np.ndarray, clear: np.ndarray, parity: int) -> f
 
 
 def _drop(ev: Evaluator, path: np.ndarray) -> np.ndarray:
-    """Drop interior vertices whose neighbours see each other (even and odd ones in turn, until none is left)."""
+    """Drop interior vertices whose neighbours see each other (even and odd ones in turn, until none is left); the
+    points' exact clearances are measured once (a terrain's point distance is the expensive part)."""
+    clear = ev.point_clearance(path)
     while len(path) > 2:
         dropped = False
         for parity in (0, 1):
             k = np.arange(1 + parity, len(path) - 1, 2)
             if k.size == 0:
                 continue
-            gone = ev.keeps(path[k - 1], path[k + 1])
-            if gone.any():
-                path = np.delete(path, k[gone], axis=0)
+            gone = k[ev.keeps(path[k - 1], path[k + 1], clear[k - 1], clear[k + 1])]
+            if gone.size:
+                path, clear = np.delete(path, gone, axis=0), np.delete(clear, gone)
                 dropped = True
         if not dropped:
             return path
