@@ -122,8 +122,9 @@ class SearchSettings:
 class ShortenSettings:
     """Settings of the shortening pass after every planner (``optplan/planners/shorten.py``)."""
 
-    margin: float = 0.2
-    """Every change keeps the clearance plus this fraction of it (>= 0): room for the smoother's field constraint."""
+    margin: float = 0.5
+    """Every change keeps the clearance plus this fraction of it (>= 0): room for the smoother's field constraint
+    and for a jerk-limited trajectory round the corners (``optplan/planners/shorten.py`` has the measurements)."""
     first_pieces: int = 8
     """Pieces of the path's length at the first, coarsest subdivision (>= 1)."""
     levels: int = 3

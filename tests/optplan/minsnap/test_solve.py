@@ -345,3 +345,24 @@ def test_projection_on_dependent_rows_raises_solver_error():
     A = sp.csr_matrix(np.array([[1.0, 2.0, 0.0], [1.0, 2.0, 0.0]]))
     with pytest.raises(SolverError):
         project_onto_equalities(np.zeros(3), A, np.array([1.0, 2.0]))
+
+
+def test_a_slow_down_for_an_infeasible_qp_gets_a_second_start():
+    """The standard suite's forest-2d-s4, planned as the user plans it: the QP at the retimed allocation is
+    infeasible, time is scaled, and the second start with chords of at most RETRY_CHORD_M is kept only when it is
+    feasible and faster (here it is: more pieces give the corridor and the jerk limit room)."""
+    from comparisons.suite import load_suite
+    from optplan import plan
+    from optplan.minsnap.solve import RETRY_CHORD_M
+
+    suite = load_suite("comparisons/suites/standard.yaml")
+    scene = next(apf.scene_from_dict(d, source=n) for n, d, _ in suite.scenes if n == "forest-2d-s4")
+    r = plan(scene)
+    reasons = r.minsnap.extras["reasons"]
+    assert any(x.startswith("QP infeasible: time x") for x in reasons), reasons
+    note = next(x for x in reasons if x.startswith("second start"))
+    assert f"chords of at most {RETRY_CHORD_M:g} m" in note
+    assert r.minsnap.success and r.minsnap.feasibility.feasible
+    assert note.endswith("; kept"), note
+    assert f"{r.minsnap.trajectory.duration:.2f} s" in note
+    assert r.minsnap.extras["segments"] == len(r.minsnap.waypoints) - 1

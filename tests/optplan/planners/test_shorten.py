@@ -34,15 +34,16 @@ def _shortest_round_box(c: float) -> float:
     return 2 * (tangent + c * arc) + 2.0
 
 
-@pytest.mark.parametrize("margin", [0.0, 0.2])
+@pytest.mark.parametrize("margin", [0.0, 0.2, 0.5])
 def test_reaches_the_analytic_shortest_path_round_a_box(margin):
     """Taut round the box grown by the clearance plus the margin (the default margin leaves the smoother room)."""
     scene = _box_scene()
     r = plan_path(scene, "search", shorten=ShortenSettings(margin=margin))
     assert r.success
     length = apf.path_length(r.path)
-    best = _shortest_round_box(scene.clearance * (1 + margin))
-    assert best <= length <= 1.005 * best
+    # never shorter than the shortest path at the clearance; taut at the clearance plus the margin (vertices that no
+    # change could move, left from the planner's path, may sit between the two)
+    assert _shortest_round_box(scene.clearance) <= length <= 1.005 * _shortest_round_box(scene.clearance * (1 + margin))
     assert r.extras["unshortened_length_m"] >= length
 
 
