@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -109,6 +110,13 @@ class ObstacleSet:
 
     def __bool__(self) -> bool:
         return bool(self.obstacles)
+
+    def spans(self, z_low: float, z_high: float) -> bool:
+        """Whether every obstacle is a vertical prism (:attr:`Obstacle.prism`) whose heights cover
+        ``[z_low, z_high]`` (3-D; at least one obstacle): between those heights the scene is planar, a point's
+        distance to every obstacle depends on its x and y only."""
+        return (self.dimension == 3 and bool(self.obstacles) and all(cls.prism for cls, _, _ in self.groups)
+                and bool(np.all(self.lo[:, 2] <= z_low)) and bool(np.all(self.hi[:, 2] >= z_high)))
 
     @functools.cached_property
     def ground(self) -> ObstacleSet:
@@ -266,11 +274,11 @@ class ObstacleSet:
         else:
             half = 0.5 * np.linalg.norm(self.hi[small] - self.lo[small], axis=1)
             reach = 0.5 * np.linalg.norm(b - a, axis=1) + float(half.max()) + grow * np.sqrt(d)
-            found = tree.query_ball_point(0.5 * (a + b), reach)
+            found = tree.query_ball_point(0.5 * (a + b), reach, return_sorted=False)
             counts = np.fromiter(map(len, found), dtype=int, count=S)
+            flat = np.fromiter(itertools.chain.from_iterable(found), dtype=int, count=int(counts.sum()))
             i = np.concatenate([np.repeat(np.arange(S), counts), np.repeat(np.arange(S), big.size)])
-            j = np.concatenate([small[np.fromiter((k for f in found for k in f), dtype=int, count=int(counts.sum()))],
-                                np.tile(big, S)])
+            j = np.concatenate([small[flat], np.tile(big, S)])
         hit = np.empty(i.size, dtype=bool)
         rows = max(1, BLOCK_ELEMENTS // (8 * d))
         for r in range(0, i.size, rows):

@@ -179,6 +179,9 @@ class Obstacle(ABC):
     # -- optional, with generic defaults ------------------------------------------------------------------------
     ground: ClassVar[bool] = False
     """True for a type that is the ground (terrain): the judge holds it to the scene's ``ground_clearance`` too."""
+    prism: ClassVar[bool] = False
+    """True for a type that is a vertical prism in 3-D (the same cross-section at every height of its bounding
+    box): within those heights a point's distance to it depends on x and y only."""
 
     @classmethod
     def planes(cls, items: Sequence[Obstacle], a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,

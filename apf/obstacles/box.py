@@ -58,6 +58,7 @@ class Box(Obstacle):
     gamma: float = DEFAULT_GAMMA
 
     kind: ClassVar[str] = "box"
+    prism: ClassVar[bool] = True
     keys: ClassVar[frozenset[str]] = frozenset({"type", "min", "max", "center", "size", "beta", "gamma", "name"})
 
     def __post_init__(self) -> None:

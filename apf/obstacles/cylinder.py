@@ -68,6 +68,7 @@ class Cylinder(Obstacle):
     gamma: float = 6.0
 
     kind: ClassVar[str] = "cylinder"
+    prism: ClassVar[bool] = True
     keys: ClassVar[frozenset[str]] = frozenset({"type", "center", "radius", "z", "beta", "gamma", "name"})
 
     def __post_init__(self) -> None:

@@ -27,6 +27,13 @@ the first few hundred nodes and long certified edges, and ``n`` doubles only whi
 Terrain (the ground) is kept at ``max(clearance, ground_clearance)`` like the judge asks. The route is then
 shortened in the exact free space (:mod:`optplan.planners.shorten`, by :func:`optplan.planners.plan_path`).
 
+Planar scenes: when every obstacle is a vertical prism (boxes, cylinders) as tall as the flight band
+(:meth:`apf.ObstacleSet.spans`), a point's distance to the obstacles does not depend on its height inside the band,
+so the roadmap is drawn in the plane (2-D Halton points at the start's height, ``d = 2`` in ``r_n``, the same
+guarantees in the plane), and the route's height is made linear in its horizontal length from the start's to the
+goal's; every exact test made at the start's height holds at every height of the band. A forest of full-height
+pillars needs far fewer nodes so (:func:`_lifted`).
+
 The run's wall-time budget (``SearchSettings.time_limit_s``) is checked between rounds and ends the run with
 :attr:`PlannerStatus.TIME_LIMIT`.
 """
@@ -70,17 +77,24 @@ class _Roadmap:
     """Nodes (start 0, goal 1, then the free Halton points) with their exact clearances, and the edges whose exact
     test has been made, kept across rounds."""
 
-    def __init__(self, ev: Evaluator, start: np.ndarray, goal: np.ndarray):
+    def __init__(self, ev: Evaluator, start: np.ndarray, goal: np.ndarray, plane_z: float | None = None):
         self.ev = ev
+        self.plane_z = plane_z
         self.points = np.vstack([start, goal])
+        if plane_z is not None:
+            self.points[:, 2] = plane_z
         self.clear = ev.point_clearance(self.points)
         self.drawn = 0
         self.known: dict[tuple[int, int], bool] = {}
 
     def grow(self, n: int) -> None:
-        """Draw the sequence up to ``n`` points and keep the free ones."""
+        """Draw the sequence up to ``n`` points and keep the free ones (at height ``plane_z`` when planar)."""
         low, high = self.ev.bmin, self.ev.bmax
+        if self.plane_z is not None:
+            low, high = low[:2], high[:2]
         new = low + halton(self.drawn + 1, n - self.drawn, len(low)) * (high - low)
+        if self.plane_z is not None:
+            new = np.column_stack([new, np.full(len(new), self.plane_z)])
         d = self.ev.point_clearance(new)
         keep = d >= self.ev.clearance
         self.points = np.vstack([self.points, new[keep]])
@@ -155,6 +169,16 @@ def _trace(pred: np.ndarray) -> list[int]:
     return route[::-1]
 
 
+def _lifted(route: np.ndarray, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+    """A planar route (every point at the start's height) from ``start`` to ``goal``, its height linear in its
+    horizontal length: every point stays between the two heights, where the planar distances hold."""
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route[:, :2], axis=0), axis=1))])
+    out = route.copy()
+    out[:, 2] = start[2] + (goal[2] - start[2]) * s / max(s[-1], 1e-300)
+    out[0], out[-1] = start, goal
+    return out
+
+
 def _keys(i: np.ndarray, j: np.ndarray) -> np.ndarray:
     return np.asarray(i, dtype=np.int64) * (1 << 32) + np.asarray(j, dtype=np.int64)
 
@@ -176,11 +200,14 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
 
     if ev.keeps(start[None], goal[None])[0]:
         return done(np.vstack([start, goal]), PlannerStatus.OK)
-    d = scene.dimension
-    volume = float(np.prod(ev.bmax - ev.bmin))
-    road = _Roadmap(ev, start, goal)
+    planar = scene.geometry.spans(float(ev.bmin[2]), float(ev.bmax[2])) if scene.dimension == 3 else False
+    d = 2 if planar else scene.dimension
+    volume = float(np.prod((ev.bmax - ev.bmin)[:d]))
+    road = _Roadmap(ev, start, goal, float(start[2]) if planar else None)
+    extras["planar"] = planar
     n, searches = s.first_nodes, 0
     finest = s.resolution_m or 0.5 * scene.clearance
+    best, rounds = None, 0
     while n <= s.max_nodes and not clock.over():
         radius = s.radius_factor * (volume / n) ** (1.0 / d)
         if radius < finest and n > s.first_nodes:
@@ -188,12 +215,25 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         road.grow(n)
         route, k = _lazy_route(road, radius, clock)
         searches += k
-        extras.update(nodes=int(n), free_nodes=int(len(road.points) - 2), radius_m=round(radius, 4),
-                      exact_edge_tests=len(road.known))
         if route is not None:
-            return done(road.points[route], PlannerStatus.OK, iterations=searches)
-        log.debug("search: no route with %d nodes (radius %.3g m); doubling", n, radius)
+            points = road.points[route]
+            gained = best is None or apf.geometry.path_length(points) < (1 - s.refine_gain) * apf.geometry.path_length(best)
+            if best is None or apf.geometry.path_length(points) < apf.geometry.path_length(best):
+                best = points
+                extras.update(nodes=int(n), free_nodes=int(len(road.points) - 2), radius_m=round(radius, 4))
+            if not gained or rounds >= s.refine_rounds:
+                break
+            rounds += 1
+            log.debug("search: a route with %d nodes; refining", n)
+        elif best is not None:
+            break                   # the finer roadmap lost the route's long edges: keep the coarser route
+        else:
+            extras.update(nodes=int(n), free_nodes=int(len(road.points) - 2), radius_m=round(radius, 4))
+            log.debug("search: no route with %d nodes (radius %.3g m); doubling", n, radius)
         n *= 2
+    extras["exact_edge_tests"] = len(road.known)
+    if best is not None:
+        return done(_lifted(best, start, goal) if planar else best, PlannerStatus.OK, iterations=searches)
     if clock.over():
         return done(start[None], PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent on the roadmap",
                     iterations=searches)

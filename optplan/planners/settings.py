@@ -109,9 +109,16 @@ class SearchSettings:
     clearance."""
     time_limit_s: float = 20.0
     """Wall-time budget of one run, seconds, > 0."""
+    refine_rounds: int = 1
+    """After the first route, the roadmap doubles up to this many more times while a round shortens the route by
+    at least ``refine_gain`` (>= 0; 0: the first route): a coarse roadmap's route may take a long way round."""
+    refine_gain: float = 0.02
+    """Least fraction of the route's length that a refinement round must gain to be followed by another (>= 0)."""
 
     def __post_init__(self) -> None:
         _check(self, "first_nodes", self.first_nodes >= 16, "must be an integer >= 16")
+        _check(self, "refine_rounds", self.refine_rounds >= 0, "must be an integer >= 0")
+        _check(self, "refine_gain", self.refine_gain >= 0, "must be >= 0")
         _check(self, "max_nodes", self.max_nodes >= self.first_nodes, "must be >= first_nodes")
         _check(self, "radius_factor", self.radius_factor > 2.8, "must be > 2.8 (twice the sequence's dispersion)")
         _check(self, "resolution_m", self.resolution_m is None or self.resolution_m > 0, "must be > 0 metres or None")

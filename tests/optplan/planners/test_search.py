@@ -52,8 +52,52 @@ def test_search_reports_a_closed_wall_unreachable_at_its_finest_resolution():
 
 
 @pytest.mark.parametrize("key, value", [("first_nodes", 8), ("max_nodes", 100), ("radius_factor", 2.0),
-                                        ("resolution_m", 0.0), ("time_limit_s", -1.0)])
+                                        ("resolution_m", 0.0), ("time_limit_s", -1.0), ("refine_rounds", -1),
+                                        ("refine_gain", -0.1)])
 def test_settings_are_checked_at_construction(key, value):
     from optplan.errors import InputError
     with pytest.raises(InputError, match=f"SearchSettings: {key}"):
         SearchSettings(**{key: value})
+
+
+def _pillars(top: float = 6.0) -> apf.Scene:
+    """A 3-D forest of square pillars from the ground to ``top`` (the bounds are 5 m high): start low, goal high."""
+    rng = np.random.default_rng(3)
+    boxes = []
+    while len(boxes) < 30:
+        c = rng.uniform(2.0, 18.0, size=2)
+        if all(np.max(np.abs(c - np.asarray(b["min"][:2]) - 0.4)) > 1.6 for b in boxes):
+            boxes.append({"min": [*(c - 0.4), 0.0], "max": [*(c + 0.4), top]})
+    return apf.scene_from_dict({"name": "pillars", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [20, 20, 5]},
+                                "start": [0.5, 0.5, 1.0], "goal": [19.5, 19.5, 4.0], "clearance": 0.3,
+                                "ground_clearance": 0.3, "obstacles": boxes})
+
+
+def test_full_height_prisms_make_the_scene_planar():
+    scene = _pillars()
+    band = scene.flight_bounds_min[2], scene.bounds_max[2]
+    assert scene.geometry.spans(*band)
+    assert not _pillars(top=4.0).geometry.spans(*band)            # lower than the ceiling: 3-D
+    assert not _slot_scene(0.9).geometry.spans(0.0, 1.0)          # 2-D scenes are not lifted
+
+
+def test_planar_search_flies_a_height_ramp_that_the_judge_passes():
+    """Searched in the plane at the start's height, the route climbs linearly in its horizontal length to the
+    goal's height; every segment is judged in 3-D."""
+    scene = _pillars()
+    r = plan_path(scene, "search", shorten=None)
+    assert r.success and r.extras["planar"], r.extras
+    assert apf.judge_path(scene, r.path).ok
+    assert np.array_equal(r.path[0], scene.start) and np.array_equal(r.path[-1], scene.goal)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(r.path[:, :2], axis=0), axis=1))])
+    np.testing.assert_allclose(r.path[:, 2], 1.0 + 3.0 * s / s[-1], atol=1e-12)
+    assert not plan_path(_pillars(top=4.0), "search", shorten=None).extras["planar"]
+
+
+def test_refinement_never_returns_a_longer_route():
+    scene = _pillars()
+    coarse = plan_path(scene, "search", SearchSettings(refine_rounds=0), shorten=None)
+    fine = plan_path(scene, "search", SearchSettings(refine_rounds=3, refine_gain=0.0), shorten=None)
+    assert coarse.success and fine.success
+    assert fine.extras["nodes"] >= coarse.extras["nodes"]
+    assert apf.path_length(fine.path) <= apf.path_length(coarse.path)
