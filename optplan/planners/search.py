@@ -207,7 +207,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     extras["planar"] = planar
     n, searches = s.first_nodes, 0
     finest = s.resolution_m or 0.5 * scene.clearance
-    best, rounds = None, 0
+    best, best_length, rounds = None, np.inf, 0
     while n <= s.max_nodes and not clock.over():
         radius = s.radius_factor * (volume / n) ** (1.0 / d)
         if radius < finest and n > s.first_nodes:
@@ -217,9 +217,10 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         searches += k
         if route is not None:
             points = road.points[route]
-            gained = best is None or apf.geometry.path_length(points) < (1 - s.refine_gain) * apf.geometry.path_length(best)
-            if best is None or apf.geometry.path_length(points) < apf.geometry.path_length(best):
-                best = points
+            length = apf.geometry.path_length(points)
+            gained = best is None or length < (1 - s.refine_gain) * best_length
+            if best is None or length < best_length:
+                best, best_length = points, length
                 extras.update(nodes=int(n), free_nodes=int(len(road.points) - 2), radius_m=round(radius, 4))
             if not gained or rounds >= s.refine_rounds:
                 break
