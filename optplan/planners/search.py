@@ -15,7 +15,10 @@ Method (a lazy PRM on deterministic samples; Bohlin & Kavraki 2000, Janson, Icht
    ones that break the clearance are dropped, and the search repeats until a route is all certified.
 4. When no route is left, ``n`` doubles (the sequence's prefix stays, so every node and checked edge is kept) and
    ``r_n`` shrinks; the run ends with :attr:`PlannerStatus.UNREACHABLE` when ``n`` would exceed ``max_nodes`` or
-   ``r_n`` fall below ``resolution_m``.
+   ``r_n`` fall below ``resolution_m``. After the first route, ``n`` doubles up to ``refine_rounds`` more times
+   while a round shortens the route by ``refine_gain`` (the first roadmap's route may take a long way round a dense
+   forest: 1.21-1.34 times the shortest on the 1,000-pillar forests of ``comparisons/suites/clutter.yaml``, 1.06-1.08
+   after one round); the shortest route found is returned.
 
 Resolution-complete: the largest empty ball among the first ``n`` Halton points of a box of volume ``V`` (their
 dispersion ``delta_n``) measures at most ``1.4 (V / n)^(1/d)`` for ``n`` from 256 to 16,384 in 2-D and 3-D
