@@ -44,7 +44,8 @@ class SmootherSettings:
         ``max(u_safe, U(endpoint), U(initial sample))``: the endpoints are validated by exact geometry only and may
         sit in the (more conservative) unsafe zone.
     max_iter : int
-        Iteration limit of the NLP solver.
+        Iteration limit of the NLP solver (default 100: IPOPT's successes on the standard suite and the path kinds
+        take 11-31 iterations; a solve that will fail no longer spends 300 iterations, 1.9 s on window-3d-s1).
     tolerance : float
         Convergence tolerance of the NLP solver (IPOPT ``tol``; SQP primal and dual tolerances), dimensionless.
     expand : bool
@@ -67,7 +68,7 @@ class SmootherSettings:
     samples_per_segment: int = 1
     max_densify: int = 2
     endpoint_segments: int = 2
-    max_iter: int = 300
+    max_iter: int = 100
     tolerance: float = 1e-6
     expand: bool = False
     jit: bool = False
