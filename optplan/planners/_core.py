@@ -124,12 +124,6 @@ class Evaluator:
         """Exact clearance of segments ``a_i b_i`` (rows), shape ``(S,)``."""
         return self.geometry.segment_distance(a, b)
 
-    def segments_keep(self, a: np.ndarray, b: np.ndarray, clearance: float,
-                      da: np.ndarray | None = None, db: np.ndarray | None = None) -> np.ndarray:
-        """Whether each segment ``a_i b_i`` keeps ``clearance`` from every obstacle (exact, no tolerance), ``(S,)``:
-        :meth:`apf.ObstacleSet.segments_keep`."""
-        return self.geometry.segments_keep(a, b, clearance, da, db)
-
     def keeps(self, a: np.ndarray, b: np.ndarray, da: np.ndarray | None = None,
               db: np.ndarray | None = None) -> np.ndarray:
         """Whether each segment ``a_i b_i`` keeps what the judge asks (:func:`apf.judge_path`): the clearance from
@@ -170,13 +164,12 @@ def dedupe(path: np.ndarray) -> np.ndarray:
     return path[keep]
 
 
-def repair(ev: Evaluator, path: np.ndarray, clearance: float, rounds: int, max_push: int = 12,
-           max_move: float = 0.3) -> np.ndarray:
+def repair(ev: Evaluator, path: np.ndarray, rounds: int, max_push: int = 12, max_move: float = 0.3) -> np.ndarray:
     """Insert midpoints, pushed into the safe zone (:meth:`Evaluator.push_into_safe_zone`), into every segment that
-    comes closer than ``clearance`` to a box (exact geometry); repeat for up to ``rounds`` rounds. The end points
-    are never moved."""
+    breaks what the judge asks (:meth:`Evaluator.keeps`: the clearance, and ``ground_clearance`` from terrain);
+    repeat for up to ``rounds`` rounds. The end points are never moved."""
     for _ in range(rounds):
-        bad = np.flatnonzero(~ev.segments_keep(path[:-1], path[1:], clearance))
+        bad = np.flatnonzero(~ev.keeps(path[:-1], path[1:]))
         if bad.size == 0 or len(path) > 5000:
             break
         pieces, last = [], 0

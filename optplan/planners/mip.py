@@ -86,7 +86,7 @@ def plan_mip(scene: apf.Scene, safe_zone: apf.SafeZone, settings: MIPSettings, *
             u, g = ev.batch(inner) if len(inner) else (np.zeros(0), np.zeros((0, scene.dimension)))
             unsafe = u > ev.u_safe
             if not unsafe.any():
-                bad = np.flatnonzero(~ev.segments_keep(P[:-1], P[1:], c))
+                bad = np.flatnonzero(~ev.keeps(P[:-1], P[1:]))
                 if bad.size == 0:
                     status, detail = PlannerStatus.OK, ""
                     if s.shortcut:

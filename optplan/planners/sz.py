@@ -57,7 +57,6 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
     ev = Evaluator(safe_zone, scene)
     clock = Clock(s.time_limit_s)
     start, goal = scene.start.astype(float), scene.goal.astype(float)
-    c = scene.clearance
     hop = float(np.linalg.norm(goal - start))
     scale = max(1.0, hop / (s.steps_per_hop * s.step_m)) if s.steps_per_hop else 1.0
     step, goal_tol, connect = s.step_m * scale, s.goal_tolerance_m * scale, s.connect_radius_m * scale
@@ -76,7 +75,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
             it += 1
             dg = goal - p
             dist = float(np.linalg.norm(dg))
-            if dist <= goal_tol or (dist <= connect and ev.segments_keep(p, goal, c)[0]):
+            if dist <= goal_tol or (dist <= connect and ev.keeps(p[None], goal[None])[0]):
                 status, detail = PlannerStatus.OK, ""
                 break
             if clock.over():
@@ -138,7 +137,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                 break
         arr = np.array(path)
         if status is PlannerStatus.OK:
-            arr = repair(ev, np.vstack([arr, goal]), c, s.max_repair_rounds, s.max_push, max_move)
+            arr = repair(ev, np.vstack([arr, goal]), s.max_repair_rounds, s.max_push, max_move)
     except FieldError as e:
         status, detail, arr = PlannerStatus.FIELD_ERROR, str(e), np.array(path)
     solve = clock.elapsed()

@@ -47,7 +47,7 @@ def test_certified_segment_checks_agree_with_exact_geometry(scene_ev, clearance)
     a, b = _points(scene, 400, 2), _points(scene, 400, 3)
     b[:200] = a[:200] + 0.3 * (b[:200] - a[:200]) / np.linalg.norm(b[:200] - a[:200], axis=1)[:, None]
     exact = apf.segment_box_distance(a, b, scene.geometry.lo, scene.geometry.hi).min(axis=1) >= clearance
-    keep = ev.segments_keep(a, b, clearance)
+    keep = scene.geometry.segments_keep(a, b, clearance)
     assert np.array_equal(keep, exact)
     assert 0 < keep.sum() < len(keep)
 
