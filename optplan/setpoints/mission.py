@@ -18,7 +18,10 @@ obstacles being extruded columns) and the judge's ground rule (:func:`apf.judge.
 below the flight band outside the climb column of a low start and the descent column of a low goal), and halves
 the tolerance until every leg keeps them; when even the polyline through all the samples breaks the clearance,
 :class:`MissionClearanceError` names the leg. The take-off (vertical, from wherever the vehicle stands) is not
-judged.
+judged. From a low start (:attr:`apf.Scene.low_start`) the take-off flies the plan's vertical climb: the mission
+starts at the first sample at the take-off point's height, and the take-off goes to that altitude (PX4 climbs to at
+least ``MIS_TAKEOFF_ALT``, 2.5 m by default, and a take-off below about 0.7 m may not leave the ground: PX4 issue
+12471), so no waypoint sends the vehicle back down to the start.
 """
 
 from __future__ import annotations
@@ -208,7 +211,7 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolera
     if scene is None:
         idx = decimate(setpoints.position, tolerance_m)
     else:
-        idx = clear_decimation(setpoints.position, scene, tolerance_m).indices
+        idx = _after_climb(clear_decimation(setpoints.position, scene, tolerance_m).indices, setpoints, scene)
     import pymap3d  # only a mission needs geodetic coordinates (pymap3d probes for astropy and dateutil)
 
     p = setpoints.position[idx]
@@ -221,6 +224,22 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolera
         raise InputError("mission", "start altitude", wps[0].alt,
                          "the trajectory must start above the home altitude for a take-off (z > 0 m)")
     return idx, wps
+
+
+def _after_climb(idx: np.ndarray, setpoints: Setpoints, scene: apf.Scene) -> np.ndarray:
+    """The kept samples from the top of a low start's vertical climb on (all of them otherwise).
+
+    The take-off item flies the climb (PX4 climbs vertically to the take-off altitude, and to at least its parameter
+    ``MIS_TAKEOFF_ALT``, 2.5 m by default), so the mission starts at the first sample that reaches the take-off
+    point's height (:attr:`apf.Scene.takeoff_point`): a first waypoint at the low start would send the vehicle back
+    down to it after the take-off."""
+    if not scene.low_start:
+        return idx
+    top = float(scene.takeoff_point[-1]) - apf.TOLERANCE_M
+    k = int(np.argmax(setpoints.position[:, -1] >= top))
+    if setpoints.position[k, -1] < top:
+        return idx
+    return np.concatenate([[k], idx[idx > k]])
 
 
 def _mean_speed(sp: Setpoints) -> float:

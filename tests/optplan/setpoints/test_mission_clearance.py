@@ -128,3 +128,26 @@ def test_mission_legs_keep_the_ground_rule_of_a_low_start():
     assert apf.judge.bounds_problem(scene, points[decimate(points, 0.1)]) is not None
     check = clear_decimation(points, scene, 0.1)
     assert apf.judge.bounds_problem(scene, points[check.indices]) is None and check.tolerance_m < 0.1
+
+
+def test_a_low_start_mission_takes_off_to_the_top_of_the_climb(tmp_path):
+    """Planned and exported as the user does (``optplan plan``, then ``optplan export DIR --out m.plan``): from a
+    start 5 cm above the floor, the take-off goes to the take-off point's height and the first waypoint is there,
+    not back down at the start."""
+    import yaml
+
+    from optplan.cli import main
+
+    scene_file = tmp_path / "low.yaml"
+    scene_file.write_text(yaml.safe_dump({
+        "name": "low", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [10, 10, 5]}, "start": [1, 1, 0.05],
+        "goal": [9, 9, 2.0], "clearance": 0.3, "ground_clearance": 1.0,
+        "obstacles": [{"min": [4, 4, 0], "max": [6, 6, 5]}]}))
+    assert main(["plan", str(scene_file), "--out", str(tmp_path / "out")]) == 0
+    assert main(["export", str(tmp_path / "out"), "--out", str(tmp_path / "m.plan"),
+                 "--home", ",".join(map(str, HOME))]) == 0
+    items = json.loads((tmp_path / "m.plan").read_text())["mission"]["items"]
+    takeoff, first = items[0], items[1]
+    assert takeoff["command"] == 22 and first["command"] == 16
+    assert takeoff["params"][6] == first["params"][6] >= 1.0 - 1e-3            # the band's floor, 1 m
+    assert min(it["params"][6] for it in items[1:-1]) >= 1.0 - 1e-3        # the goal is in the band
