@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from optplan.errors import InputError
@@ -51,6 +52,19 @@ class SZSettings:
     ``max_iterations``). Hops up to ``steps_per_hop * step_m`` (200 m by default) are walked as set; ``None``: never
     scaled. Safety does not depend on it: every segment is still checked by exact geometry."""
 
+    def __post_init__(self) -> None:
+        for key in ("step_m", "goal_tolerance_m", "no_progress_m"):
+            _number(self, key, 0.0, strict=True)
+        for key in ("connect_radius_m", "time_limit_s"):
+            _number(self, key, 0.0)
+        _number(self, "wall_tilt_deg", 0.0)
+        _check(self, "wall_tilt_deg", self.wall_tilt_deg <= 90, "must be between 0 and 90 degrees")
+        for key, low in (("max_push", 0), ("max_iterations", 1), ("revisit_limit", 1), ("max_repair_rounds", 0)):
+            _integer(self, key, low)
+        _flag(self, "follow_boundary")
+        if self.steps_per_hop is not None:
+            _integer(self, "steps_per_hop", 1)
+
 
 @dataclass(frozen=True)
 class MIPSettings:
@@ -91,6 +105,20 @@ class MIPSettings:
     """Most points of the path."""
     time_limit_s: float = 5.0
     """Wall-time budget of one run, seconds."""
+
+    def __post_init__(self) -> None:
+        for key in ("step_m", "ring_radius_m"):
+            _number(self, key, 0.0, strict=True)
+        for key in ("gradient_floor", "time_limit_s"):
+            _number(self, key, 0.0)
+        if self.bounds_margin_m is not None:
+            _number(self, "bounds_margin_m", 0.0)
+        for key, low in (("n_points", 3), ("line_search_steps", 1), ("ring_points", 4), ("max_iterations", 1),
+                         ("no_progress_iterations", 1), ("reversal_limit", 1), ("max_insert_rounds", 0)):
+            _integer(self, key, low)
+        _integer(self, "max_points", self.n_points)
+        for key in ("normal_moves", "shortcut"):
+            _flag(self, key)
 
 
 @dataclass(frozen=True)
@@ -185,3 +213,20 @@ def _check(settings: object, key: str, ok: bool, rule: str) -> None:
     if not ok:
         name = type(settings).__name__
         raise InputError(name, key, getattr(settings, key), rule)
+
+
+def _number(settings: object, key: str, low: float, strict: bool = False) -> None:
+    """A finite number at least (``strict``: above) ``low``."""
+    v = getattr(settings, key)
+    ok = isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) and (v > low or
+                                                                                          (v == low and not strict))
+    _check(settings, key, ok, f"must be a finite number {'>' if strict else '>='} {low:g}")
+
+
+def _integer(settings: object, key: str, low: int) -> None:
+    v = getattr(settings, key)
+    _check(settings, key, isinstance(v, int) and not isinstance(v, bool) and v >= low, f"must be an integer >= {low}")
+
+
+def _flag(settings: object, key: str) -> None:
+    _check(settings, key, isinstance(getattr(settings, key), bool), "must be true or false")

@@ -159,3 +159,14 @@ def test_obstacle_free_scene():
         r = plan_path(scene, planner)
         check_contract(scene, r)
         assert r.success and r.length_m == pytest.approx(np.sqrt(12))
+
+
+@pytest.mark.parametrize("cls, key, value", [
+    (SZSettings, "step_m", 0.0), (SZSettings, "wall_tilt_deg", 120.0), (SZSettings, "max_iterations", 0),
+    (SZSettings, "follow_boundary", "yes"), (SZSettings, "steps_per_hop", 0), (SZSettings, "time_limit_s", -1.0),
+    (SZSettings, "no_progress_m", float("nan")), (MIPSettings, "n_points", 2), (MIPSettings, "max_points", 10),
+    (MIPSettings, "ring_radius_m", -0.5), (MIPSettings, "bounds_margin_m", -0.1), (MIPSettings, "shortcut", 1),
+    (MIPSettings, "line_search_steps", 1.5)])
+def test_sz_and_mip_settings_are_checked_at_construction(cls, key, value):
+    with pytest.raises(InputError, match=f"{cls.__name__}: {key}"):
+        cls(**{key: value})
