@@ -421,9 +421,11 @@ def _faster_of(first: _Run, second: _Run) -> _Run:
     """The second start when it is feasible and faster, else the first; both runs' reasons and times in it."""
     kept = second.status is MinsnapStatus.OK and (first.status is not MinsnapStatus.OK
                                                   or second.traj.duration < first.traj.duration)
+    def outcome(run: _Run) -> str:
+        return run.status.value + (f", {run.traj.duration:.2f} s" if run.traj is not None else "")
+
     note = (f"second start (chords of at most {RETRY_CHORD_M:g} m, {len(second.idx) - 1} segments): "
-            f"{second.status.value}" + (f", {second.traj.duration:.2f} s" if second.traj is not None else "")
-            + ("; kept" if kept else "; not kept"))
+            f"{outcome(second)}; {'kept' if kept else 'not kept'} (first start: {outcome(first)})")
     best = second if kept else first
     best.reasons = first.reasons + [note] + (second.reasons if kept else [])
     best.qp_statuses = first.qp_statuses + second.qp_statuses

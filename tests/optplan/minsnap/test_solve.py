@@ -347,22 +347,30 @@ def test_projection_on_dependent_rows_raises_solver_error():
         project_onto_equalities(np.zeros(3), A, np.array([1.0, 2.0]))
 
 
+MAZE_PATH = [[1.0, 1.0], [1.84, 1.404], [2.008, 1.485], [2.176, 1.565], [2.344, 1.646], [2.438, 1.909],
+             [2.488, 2.151], [2.539, 2.392], [2.59, 2.634], [3.445, 5.684], [3.496, 5.926], [3.547, 6.167],
+             [3.641, 6.431], [3.887, 6.477], [4.133, 6.524], [4.379, 6.571], [7.0, 7.0]]
+"""A taut path through the standard suite's maze-2d-s2 (the planner's, at the commit that added the second start):
+round its corners the QP at the retimed allocation is infeasible."""
+
+
 def test_a_slow_down_for_an_infeasible_qp_gets_a_second_start():
-    """The standard suite's forest-2d-s4, planned as the user plans it: the QP at the retimed allocation is
-    infeasible, time is scaled, and the second start with chords of at most RETRY_CHORD_M is kept only when it is
-    feasible and faster (here it is: more pieces give the corridor and the jerk limit room)."""
+    """The QP at the retimed allocation is infeasible, time is scaled, and the second start with chords of at most
+    RETRY_CHORD_M is kept only when it is feasible and faster (here it is: more pieces give the corridor and the
+    jerk limit room)."""
     from comparisons.suite import load_suite
-    from optplan import plan
     from optplan.minsnap.solve import RETRY_CHORD_M
 
     suite = load_suite("comparisons/suites/standard.yaml")
-    scene = next(apf.scene_from_dict(d, source=n) for n, d, _ in suite.scenes if n == "forest-2d-s4")
-    r = plan(scene)
-    reasons = r.minsnap.extras["reasons"]
-    assert any(x.startswith("QP infeasible: time x") for x in reasons), reasons
+    scene = next(apf.scene_from_dict(d, source=n) for n, d, _ in suite.scenes if n == "maze-2d-s2")
+    r = minimum_snap(scene, np.array(MAZE_PATH))
+    reasons = r.extras["reasons"]
+    first = [x for x in reasons if x.startswith("QP infeasible: time x")]
     note = next(x for x in reasons if x.startswith("second start"))
-    assert f"chords of at most {RETRY_CHORD_M:g} m" in note
-    assert r.minsnap.success and r.minsnap.feasibility.feasible
-    assert note.endswith("; kept"), note
-    assert f"{r.minsnap.trajectory.duration:.2f} s" in note
-    assert r.minsnap.extras["segments"] == len(r.minsnap.waypoints) - 1
+    assert first and reasons.index(first[0]) < reasons.index(note), reasons
+    found = re.fullmatch(rf"second start \(chords of at most {RETRY_CHORD_M:g} m, \d+ segments\): ok, "
+                         r"([\d.]+) s; kept \(first start: ok, ([\d.]+) s\)", note)
+    assert found, note
+    assert r.success and r.feasibility.feasible
+    assert float(found[1]) == round(r.trajectory.duration, 2) < float(found[2])
+    assert r.extras["segments"] == len(r.waypoints) - 1
