@@ -361,7 +361,8 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved. When time was
     scaled for an infeasible QP, a second start with every chord split to at most :data:`RETRY_CHORD_M` (more
     polynomial pieces: room for the corridor and the jerk limit where the path hugs an obstacle) runs the same loop,
-    and the faster feasible trajectory is kept (on the standard suite's forest-2d-s4: 6.19 s -> 4.44 s).
+    and the faster feasible trajectory is kept (on the taut maze path of ``tests/optplan/minsnap/test_solve.py``: 6.22 s
+    -> 5.64 s).
 
     The loop is a short driver of steps that each act on one :class:`_Run` and return the next step:
     :func:`_build` (allocate, build the QP), :func:`_solve` (one iteration), :func:`_on_infeasible` (more
@@ -421,6 +422,7 @@ def _faster_of(first: _Run, second: _Run) -> _Run:
     """The second start when it is feasible and faster, else the first; both runs' reasons and times in it."""
     kept = second.status is MinsnapStatus.OK and (first.status is not MinsnapStatus.OK
                                                   or second.traj.duration < first.traj.duration)
+
     def outcome(run: _Run) -> str:
         return run.status.value + (f", {run.traj.duration:.2f} s" if run.traj is not None else "")
 
