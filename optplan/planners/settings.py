@@ -145,8 +145,8 @@ class SearchSettings:
 
     def __post_init__(self) -> None:
         _check(self, "first_nodes", self.first_nodes >= 16, "must be an integer >= 16")
-        _check(self, "refine_rounds", self.refine_rounds >= 0, "must be an integer >= 0")
-        _check(self, "refine_gain", self.refine_gain >= 0, "must be >= 0")
+        _integer(self, "refine_rounds", 0)
+        _number(self, "refine_gain", 0.0)
         _check(self, "max_nodes", self.max_nodes >= self.first_nodes, "must be >= first_nodes")
         _check(self, "radius_factor", self.radius_factor > 2.8, "must be > 2.8 (twice the sequence's dispersion)")
         _check(self, "resolution_m", self.resolution_m is None or self.resolution_m > 0, "must be > 0 metres or None")
