@@ -85,6 +85,9 @@ class PlanSettings:
         plan fail.
     flight : FlightSettings or None
         How the flight is flown and judged (tracking bound ...); ``None`` for the defaults.
+    planner_settings : SZSettings, MIPSettings, SearchSettings, AutoSettings or None
+        Settings of that planner (the class :data:`optplan.planners.PLANNER_SETTINGS` names for it); ``None`` for
+        the defaults.
     """
 
     planner: str = "auto"
@@ -96,15 +99,20 @@ class PlanSettings:
     yaw: YawSettings = field(default_factory=YawSettings)
     fly: bool = False
     flight: FlightSettings | None = None
+    planner_settings: Any = None
 
     def __post_init__(self) -> None:
         from optplan.fly.settings import FlightSettings
-        from optplan.planners import PLANNERS
+        from optplan.planners import PLANNER_SETTINGS, PLANNERS
         from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 
         src = "plan settings"
         if self.planner not in PLANNERS:
             raise InputError(src, "planner", self.planner, f"choose one of {', '.join(PLANNERS)}")
+        kind = PLANNER_SETTINGS[self.planner]
+        if not (self.planner_settings is None or isinstance(self.planner_settings, kind)):
+            raise InputError(src, "planner_settings", type(self.planner_settings).__name__,
+                             f"planner {self.planner!r} takes {kind.__name__} or None")
         for key in ("smooth", "minsnap", "fly"):
             if not isinstance(getattr(self, key), bool):
                 raise InputError(src, key, getattr(self, key), "expected True or False")
@@ -272,7 +280,7 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
     safe_zone = SafeZone.from_scene(scene)      # built once, shared by the planner and the smoother
 
     log.info("planning %s with planner %s", scene.name, settings.planner)
-    planned = plan_path(scene, settings.planner, safe_zone=safe_zone)
+    planned = plan_path(scene, settings.planner, settings.planner_settings, safe_zone=safe_zone)
     watch.check()
     timings["planner"] = time.perf_counter() - t_total   # wall: safe zone, planner, its exact judge
     smoothed: SmootherResult | None = None

@@ -15,14 +15,22 @@ from optplan._lazy import lazy_names
 if TYPE_CHECKING:
     from optplan.planners.api import PLANNERS, plan_path
     from optplan.planners.result import PlannerResult, PlannerStatus
-    from optplan.planners.settings import AutoSettings, MIPSettings, SearchSettings, ShortenSettings, SZSettings
+    from optplan.planners.settings import (
+        PLANNER_SETTINGS,
+        AutoSettings,
+        MIPSettings,
+        SearchSettings,
+        ShortenSettings,
+        SZSettings,
+    )
 
-__all__ = ["PLANNERS", "AutoSettings", "MIPSettings", "PlannerResult", "PlannerStatus", "SZSettings",
-           "SearchSettings", "ShortenSettings", "plan_path"]
+__all__ = ["PLANNERS", "PLANNER_SETTINGS", "AutoSettings", "MIPSettings", "PlannerResult", "PlannerStatus",
+           "SZSettings", "SearchSettings", "ShortenSettings", "plan_path"]
 
 _SUBMODULES = {
     "api": ("PLANNERS", "plan_path"),
     "result": ("PlannerResult", "PlannerStatus"),
-    "settings": ("AutoSettings", "MIPSettings", "SearchSettings", "ShortenSettings", "SZSettings"),
+    "settings": ("AutoSettings", "MIPSettings", "PLANNER_SETTINGS", "SearchSettings", "ShortenSettings",
+                 "SZSettings"),
 }
 __getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

@@ -15,7 +15,7 @@ from optplan.planners._core import Evaluator, finish
 from optplan.planners.mip import plan_mip
 from optplan.planners.result import PlannerResult
 from optplan.planners.search import plan_search
-from optplan.planners.settings import AutoSettings, MIPSettings, SearchSettings, ShortenSettings, SZSettings
+from optplan.planners.settings import PLANNER_SETTINGS, AutoSettings, ShortenSettings
 from optplan.planners.shorten import shorten as shorten_path
 from optplan.planners.sz import plan_sz
 
@@ -29,7 +29,7 @@ PLANNERS = ("sz", "mip", "search", "auto")
 DEFAULT_SHORTEN = ShortenSettings()
 """The shortening :func:`plan_path` applies unless told otherwise."""
 
-_METHODS = {"sz": (plan_sz, SZSettings), "mip": (plan_mip, MIPSettings), "search": (plan_search, SearchSettings)}
+_METHODS = {"sz": plan_sz, "mip": plan_mip, "search": plan_search}
 
 
 def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
@@ -70,7 +70,7 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     """
     if planner not in PLANNERS:
         raise InputError("plan_path", "planner", planner, f"unknown planner: choose one of {', '.join(PLANNERS)}")
-    expected = AutoSettings if planner == "auto" else _METHODS[planner][1]
+    expected = PLANNER_SETTINGS[planner]
     if settings is None:
         settings = expected()
     if not isinstance(settings, expected):
@@ -85,7 +85,7 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     build = time.perf_counter() - t0
     band = _between_takeoff_and_landing(scene)
     if planner != "auto":
-        result = _METHODS[planner][0](band, safe_zone, settings, planner=planner, build_time_s=build)
+        result = _METHODS[planner](band, safe_zone, settings, planner=planner, build_time_s=build)
         result = _shortened(band, safe_zone, result, shorten)
     else:
         result = _auto(band, safe_zone, settings, build, shorten)
@@ -146,7 +146,7 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
     attempts, results = [], []
 
     def attempt(name: str, detail: str = "") -> PlannerResult:
-        res = _shortened(scene, safe_zone, _METHODS[name][0](scene, safe_zone, getattr(settings, name),
+        res = _shortened(scene, safe_zone, _METHODS[name](scene, safe_zone, getattr(settings, name),
                                                              planner="auto", build_time_s=0.0), shorten)
         results.append(res)
         attempts.append({"method": name, "status": res.status.value, "solve_time_s": res.solve_time_s,

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 from optplan.errors import InputError
 
-__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings", "ShortenSettings"]
+__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings", "ShortenSettings", "PLANNER_SETTINGS"]
 
 
 AUTO_SZ_TIME_S = 0.25
@@ -206,6 +206,11 @@ class AutoSettings:
         _check(self, "order", bool(self.order) and not unknown,
                f"methods must be among {', '.join(known)} (unknown: {unknown})")
         _check(self, "near_straight", self.near_straight >= 1, "must be >= 1")
+
+
+PLANNER_SETTINGS: dict[str, type] = {"sz": SZSettings, "mip": MIPSettings, "search": SearchSettings,
+                                     "auto": AutoSettings}
+"""The settings class of each planner name of :func:`optplan.planners.plan_path`."""
 
 
 def _check(settings: object, key: str, ok: bool, rule: str) -> None:

@@ -240,3 +240,19 @@ def test_cli_limit_usage_trades_time_for_margin(tmp_path, capsys):
     capsys.readouterr()
     assert main(["plan", "scenes/paper-3d.yaml", "--out", str(tmp_path / "bad"), "--limit-usage", "1.5"]) == 2
     assert "--limit-usage" in capsys.readouterr().err
+
+
+def test_plan_carries_the_planner_settings():
+    """``PlanSettings.planner_settings`` reaches the planner (issue 17), and the wrong class for the planner is
+    refused at construction."""
+    from optplan.pipeline import PlanSettings
+    from optplan.planners import AutoSettings, SearchSettings
+
+    scene = load_scene(SCENES / "paper-3d-blocked.yaml")
+    fine = plan(scene, PlanSettings(planner="search", smooth=False, minsnap=False,
+                                    planner_settings=SearchSettings(first_nodes=1024, refine_rounds=0)))
+    assert fine.planner.method == "search" and fine.planner.extras["nodes"] == 1024
+    coarse = plan(scene, planner="search", smooth=False, minsnap=False)
+    assert coarse.planner.extras["nodes"] < 1024
+    with pytest.raises(InputError, match="planner_settings.*planner 'search' takes SearchSettings"):
+        PlanSettings(planner="search", planner_settings=AutoSettings())
