@@ -405,6 +405,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     if not verdict.ok:
         return MinsnapResult(None, MinsnapStatus.PATH_COLLIDES, path[[0, -1]], 0, time.perf_counter() - t_build,
                              0.0, None, {"reasons": [f"the input path {verdict.problem}: {verdict.detail}"]})
+    path, lifted = _off_the_floor(path, scene, settings.bounds_margin_m)
     if settings.allocation == "retimed":    # path points to take as extra waypoints along long chords
         path = densify(path, _max_chord(vehicle, settings) / 2)
     idx = _waypoints(path, scene, vehicle, settings)
@@ -415,7 +416,32 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
         idx = _waypoints(path, scene, vehicle, settings, max_chord_m=RETRY_CHORD_M)
         if len(run.idx) < len(idx) <= RETRY_MAX_SEGMENTS + 1:   # a second start: more pieces, more freedom
             run = _faster_of(run, _drive(_Run(scene, vehicle, settings, path, idx.tolist())))
+    if lifted:
+        run.reasons.insert(0, f"{lifted} path points raised to {settings.bounds_margin_m:g} m above the flight "
+                              "band's floor (room for the trajectory between the QP's samples)")
     return run.result()
+
+
+def _off_the_floor(path: np.ndarray, scene: apf.Scene, margin: float) -> tuple[np.ndarray, int]:
+    """The path with its points between the take-off and landing points (:meth:`apf.Scene.leg_indices`) raised to at
+    least ``margin`` above the flight band's floor, when the judge passes it so; else the path. Returns the path and
+    the number of points raised.
+
+    The QP keeps its sampled positions above the lowest waypoint, so a path lying on the band's floor (a safe-zone
+    walk or moving points clipped to it, a chord between a low start's take-off point and a low goal's landing
+    point) gave trajectories that dipped micrometres below the floor between the samples, which the judge refuses.
+    """
+    if scene.dimension != 3 or margin <= 0:
+        return path, 0
+    band = float(scene.flight_bounds_min[2])
+    up, down = scene.leg_indices(path)
+    k = np.arange(len(path))
+    low = (k > up) & (k < down) & (path[:, 2] < band + margin)
+    if not low.any():
+        return path, 0
+    lifted = path.copy()
+    lifted[low, 2] = min(band + margin, float(scene.bounds_max[2]))
+    return (lifted, int(low.sum())) if apf.judge_path(scene, lifted).ok else (path, 0)
 
 
 def _faster_of(first: _Run, second: _Run) -> _Run:

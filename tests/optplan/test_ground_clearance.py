@@ -47,13 +47,39 @@ def _in_columns(scene, p):
     return inside
 
 
+def _floor_hugging(start, goal, gc, boxes):
+    return apf.scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [10, 8, 4]}, "start": start, "goal": goal,
+                                "clearance": CLEARANCE, "ground_clearance": gc,
+                                "obstacles": [{"type": "box", "min": lo, "max": hi} for lo, hi in boxes]})
+
+
+FLOOR_HUGGING = [    # hypothesis found these: a low start and a low goal, the path on the band's floor between them
+    _floor_hugging([0.765625, 4.28125, 0.05], [8.6875, 1.546875, 0.05], 0.3,
+                   [([3.0, 2.5, 0.0], [3.5, 3.25, 1.0]), ([2.203125, 1.453125, 0.0], [3.796875, 3.421875, 2.0])]),
+    _floor_hugging([0.75379138, 4.27943216, 0.05], [8.66103157, 1.54651934, 0.05], 0.3017,
+                   [([2.75, 2.5387728, 0.0], [3.25, 3.27929721, 3.41731332]),
+                    ([2.20321411, 2.93278385, 0.0], [3.79678589, 3.90184279, 1.92816757])])]
+
+
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(low_scenes())
 def test_every_stage_keeps_the_ground_clearance_but_for_the_take_off_and_landing(scene):
+    _every_stage_keeps_the_ground_clearance(scene)
+
+
+def test_a_path_on_the_band_floor_gives_a_trajectory_above_it():
+    """minimum snap raises the path off the band's floor by its bounds margin: the trajectory no longer dips
+    micrometres below the floor between the QP's samples (the plan was refused as unsafe, nothing written)."""
+    for scene in FLOOR_HUGGING:
+        r = _every_stage_keeps_the_ground_clearance(scene)
+        assert r.success and "raised to 0.05 m above the flight band's floor" in r.minsnap.extras["reasons"][0]
+
+
+def _every_stage_keeps_the_ground_clearance(scene):
     r = plan(scene)
     assert r.status is not PlanStatus.UNSAFE, r.reason         # no stage hands on what the judge refuses
     if not r.success:
-        return
+        return r
     tr = r.minsnap.trajectory
     stages = {"path": r.planner.path, "smoothed": r.smoother.path, "final": r.final_path,
               "trajectory": tr.evaluate(np.linspace(0.0, tr.duration, max(int(tr.duration / 0.005), 2))),
@@ -71,3 +97,4 @@ def test_every_stage_keeps_the_ground_clearance_but_for_the_take_off_and_landing
         up, down = scene.leg_indices(p)
         assert p[up:down + 1, 2].min() >= band - TOLERANCE_M, name
         assert up == int(scene.low_start) and down == len(p) - 1 - int(scene.low_goal), name
+    return r
