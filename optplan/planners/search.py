@@ -218,13 +218,14 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         road.grow(n)
         route, k = _lazy_route(road, radius, clock)
         searches += k
+        roadmap = {"nodes": int(n), "free_nodes": int(len(road.points) - 2), "radius_m": round(radius, 4)}
         if route is not None:
             points = road.points[route]
             length = apf.geometry.path_length(points)
             gained = best is None or length < (1 - s.refine_gain) * best_length
             if best is None or length < best_length:
                 best, best_length = points, length
-                extras.update(nodes=int(n), free_nodes=int(len(road.points) - 2), radius_m=round(radius, 4))
+                extras.update(roadmap)
             if not gained or rounds >= s.refine_rounds:
                 break
             rounds += 1
@@ -232,7 +233,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         elif best is not None:
             break                   # the finer roadmap lost the route's long edges: keep the coarser route
         else:
-            extras.update(nodes=int(n), free_nodes=int(len(road.points) - 2), radius_m=round(radius, 4))
+            extras.update(roadmap)
             log.debug("search: no route with %d nodes (radius %.3g m); doubling", n, radius)
         n *= 2
     extras["exact_edge_tests"] = len(road.known)

@@ -258,7 +258,7 @@ def yaw_profile(t: np.ndarray, desired: np.ndarray, max_rate: float, max_accel: 
                                       np.concatenate([bound, bound]), [clarabel.NonnegativeConeT(2 * len(bound))],
                                       settings).solve()
     y = np.asarray(solution.x, dtype=float)
-    if str(solution.status) != "Solved" or y.shape != (n,) or not np.all(np.isfinite(y)):
+    if solution.status != clarabel.SolverStatus.Solved or y.shape != (n,) or not np.all(np.isfinite(y)):
         log.warning("yaw profile QP: %s; holding the first heading", solution.status)   # convex, feasible: never
         y = np.full(n, desired[0])
     return y, np.gradient(y, t)
