@@ -3,7 +3,8 @@
 Problem measured (issue 13, "Planning in clutter"): on every scene of the standard suite and of the path kinds
 (``suites/paths.yaml``: the forest of 48 full-height pillars, the cliff with an overhang, the cup, the blocked
 scene), ``optplan.plan(scene)`` with its default settings (the ``auto`` planner, the smoother, minimum snap) is run
-once and its planner's and smoother's paths are measured against the shortest reference path
+once (the planner stage :data:`TIMED_RUNS` times on a row with a time limit, the median reported) and its planner's
+and smoother's paths are measured against the shortest reference path
 (:mod:`comparisons.reference`, cached in ``results/reference_lengths.csv``). OMPL's RRTConnect (simplified, stops at
 its first path) and BIT* (1 s, simplified) plan the same scene in the same run with exact point clearance checks
 (:func:`comparisons.cells._run_ompl`), so their times and ratios compare.
@@ -43,6 +44,9 @@ FOREST_LIMIT_S = 0.100
 """Acceptance: the planner stage on the 48-pillar forest kind, seconds."""
 BITSTAR_S = 1.0
 RRTCONNECT_S = 10.0
+TIMED_RUNS = 3
+"""On a row with a planner-time limit, optplan's planner stage and RRTConnect's time are each the median of this
+many runs in the same process (one run is at the mercy of a shared machine's neighbours)."""
 REFERENCE = {"time_s": 5.0, "runs": 1}
 """How the references are computed when missing (:func:`comparisons.reference.shortest_reference`)."""
 _KINDS = {"forest": "forest", "cliff": "cliff", "u_trap": "cup", "file": "blocked"}
@@ -126,18 +130,25 @@ def _r(x: float | None, digits: int = 4) -> float | str:
     return "" if x is None or not math.isfinite(x) else round(float(x), digits)
 
 
-def _ompl(scene: Scene, planner: str, time_s: float) -> dict[str, Any]:
+def _ompl(scene: Scene, planner: str, time_s: float, seed: int = 1) -> dict[str, Any]:
     from comparisons.cells import _run_ompl
     from comparisons.suite import Method
 
     try:
         row = _run_ompl(scene, Method("ompl", f"ompl {planner}", (("planner", planner), ("time_s", float(time_s)))),
-                        seed=1)
+                        seed=seed)
     except Exception as e:   # a peer that raises is a row, not a crash of the benchmark
         return {"status": f"raised {type(e).__name__}: {e}", "success": False, "time_s": None, "length_m": None}
     return {"status": row["status"], "success": bool(row["success"]),
             "time_s": float(row["build_time_s"]) + float(row["solve_time_s"]),
             "length_m": float(row["path_length_m"]) if row.get("success") else None}
+
+
+def _stage_s(scene: Scene) -> float:
+    """The planner stage of one more ``optplan.plan(scene)``, path only (the later stages do not change it)."""
+    import optplan
+
+    return float(optplan.plan(scene, optplan.PlanSettings(smooth=False, minsnap=False)).timings_s["planner"])
 
 
 def _reference_label(ref: Reference) -> str:
@@ -161,6 +172,8 @@ def measure(scene: Scene, ref: Reference, *, bitstar_s: float = BITSTAR_S, rrtco
         method = res.planner.method
         planner_s = float(res.planner.build_time_s) + float(res.planner.solve_time_s)
         stage_s = float(res.timings_s.get("planner", float("nan")))
+        if limit_s is not None:         # a timed row: the median of TIMED_RUNS planner stages
+            stage_s = float(np.median([stage_s] + [_stage_s(scene) for _ in range(TIMED_RUNS - 1)]))
         smoother_s = res.timings_s.get("smoother")
         plan_s = res.timings_s.get("total")
         if res.planner.success:
@@ -180,6 +193,9 @@ def measure(scene: Scene, ref: Reference, *, bitstar_s: float = BITSTAR_S, rrtco
 
     row.update(planner_ratio=_r(ratio(planner_m)), smoothed_ratio=_r(ratio(smoothed_m)))
     rrt, bit = _ompl(scene, "RRTConnect", rrtconnect_s), _ompl(scene, "BITstar", bitstar_s)
+    if limit_s is not None and rrt["success"]:      # its time as a median of as many runs (seeds 1, 2, ...)
+        more = [_ompl(scene, "RRTConnect", rrtconnect_s, seed) for seed in range(2, TIMED_RUNS + 1)]
+        rrt["time_s"] = float(np.median([rrt["time_s"]] + [m["time_s"] for m in more if m["success"]]))
     row.update(rrtconnect_s=_r(rrt["time_s"]), rrtconnect_ratio=_r(ratio(rrt["length_m"])),
                bitstar_s=_r(bit["time_s"]), bitstar_ratio=_r(ratio(bit["length_m"])))
     row["planner_vs_rrtconnect"] = (_r(stage_s / rrt["time_s"], 3) if stage_s is not None and rrt["success"]
@@ -206,7 +222,7 @@ COLUMNS = {
     "status": "optplan.plan(scene)'s outcome (default settings)", "planner": "the method auto's path came from",
     "planner_s": "the planner's own build + solve time (PlannerResult.build_time_s + solve_time_s), seconds",
     "stage_s": "the pipeline's planner stage, wall (safe zone, planner, its exact judge: plan()'s "
-    "timings_s['planner']), seconds; the time limits apply to it",
+    f"timings_s['planner']), seconds; the time limits apply to it (on their rows the median of {TIMED_RUNS} runs)",
     "smoother_s": "the smoother stage, wall, seconds", "plan_s": "the whole plan() (with minimum snap and "
     "setpoints), seconds",
     "planner_m": "length of the planner's path, metres", "smoothed_m": "length of the smoother's path, metres",
@@ -214,7 +230,8 @@ COLUMNS = {
     "straight_m": "|goal - start|, metres (no path is shorter)",
     "planner_ratio": "planner_m / reference_m", "smoothed_ratio": "smoothed_m / reference_m (limit "
     f"{RATIO_LIMIT:g})", "rrtconnect_s": "OMPL RRTConnect's setup + solve + simplification, seconds (it stops at "
-    "its first path)", "rrtconnect_ratio": "RRTConnect's simplified path / reference_m",
+    f"its first path; on rows with a time limit the median of {TIMED_RUNS} runs)",
+    "rrtconnect_ratio": "RRTConnect's simplified path / reference_m",
     "bitstar_s": f"OMPL BIT*'s setup + solve ({BITSTAR_S:g} s) + simplification, seconds",
     "bitstar_ratio": "BIT*'s simplified path / reference_m",
     "planner_vs_rrtconnect": "stage_s / rrtconnect_s (below 1: optplan's planner is faster)",
@@ -288,9 +305,11 @@ def main(argv: list[str] | None = None) -> int:
              f"{FOREST_LIMIT_S * 1000:.0f} ms on the forest kind (48 full-height pillars, "
              "forest(3, pillars=48, size=20, height=5, clearance=0.4)). "
              + summary(rows, ("smoothed_ratio", "planner_ratio", "planner_vs_rrtconnect")) + " One plan() per scene in "
-             "one process, after one unmeasured plan; the peers plan the same scene in the same run, OMPL seeded "
-             "with 1, exact point clearance checks every 2 cm (or a tenth of the clearance). The reference is a "
-             "feasible path, so a ratio below 1 means the measured path beat it.\n\nColumns:\n\n"
+             "one process, after one unmeasured plan (on a row with a time limit, optplan's planner stage and "
+             f"RRTConnect's time are medians of {TIMED_RUNS} runs, RRTConnect seeded 1, 2, ...); the peers plan the "
+             "same scene in the same run, OMPL seeded with 1, exact point clearance checks every 2 cm (or a tenth "
+             "of the clearance). The reference is a feasible path, so a ratio below 1 means the measured path "
+             "beat it.\n\nColumns:\n\n"
              + legend(rows[0]))
     print(write_table(args.table, rows, "Path length against the shortest reference, planner time, OMPL beside",
                       notes, packages=("casadi", "numpy", "scipy", "ompl")))

@@ -172,7 +172,9 @@ class ObstacleSet:
         from below by ``d_j - |p_i - p_j|`` (``j`` the coarse point nearest along the path); only points whose bound
         is below the least coarse value get their exact distance. Then the segment test runs only on the segments
         whose lower bound ``(d_a + d_b - L) / 2`` (with the exact or bounded ``d``) is below the least point value,
-        least bound first, until the bounds left exceed the least value found (branch and bound). The same number
+        least bound first, until the bounds left exceed the least value found (branch and bound); a segment's exact
+        distance is taken only to the obstacles whose bounding box, grown by the least value so far, it crosses
+        (:meth:`_segment_distance_below`). The same number
         as ``min(polyline_clearance(path))``; ``return_index`` also gives a segment ``i`` (``path[i]`` to
         ``path[i + 1]``) where it is.
         """
@@ -189,12 +191,30 @@ class ObstacleSet:
         while start < len(cand) and lb[cand[start]] <= best + 1e-9:   # branch and bound, least bound first
             chunk = cand[start:start + _SEGMENT_CHUNK]
             chunk = chunk[lb[chunk] <= best + 1e-9]
-            seg = self.segment_distance(path[chunk], path[chunk + 1])
+            seg = self._segment_distance_below(path[chunk], path[chunk + 1], min(best, least))
             j = int(np.argmin(seg))
             if seg[j] < best:
                 best, where = float(seg[j]), int(chunk[j])
             start += _SEGMENT_CHUNK
         return (best, where) if return_index else best
+
+    def _segment_distance_below(self, a: np.ndarray, b: np.ndarray, cap: float) -> np.ndarray:
+        """:meth:`segment_distance` where it is at most ``cap``, and more than ``cap`` where it is more, ``(S,)``.
+
+        An obstacle whose bounding box grown by ``cap`` the segment misses is farther than ``cap`` from it, so only the
+        pairs the slab test finds (:meth:`_hit_pairs`) get their exact distance; a segment meeting an obstacle gets
+        its signed value from :meth:`segment_distance`. A ``cap`` of zero or less (a point inside an obstacle)
+        takes :meth:`segment_distance` at once."""
+        if not np.isfinite(cap) or cap <= 0:
+            return self.segment_distance(a, b)
+        out = np.full(len(a), cap + 1e-9)
+        seg, obs = self._hit_pairs(a, b, cap + 1e-9)
+        if seg.size:
+            np.minimum.at(out, seg, self._paired_distance(obs, a[seg], b[seg]))
+        meet = np.flatnonzero(out <= 0)
+        if meet.size:
+            out[meet] = self.segment_distance(a[meet], b[meet])
+        return out
 
     def _point_bounds(self, path: np.ndarray) -> tuple[np.ndarray, float]:
         """Lower bounds of the points' signed distances, exact at every point that may hold the least value (and at
@@ -270,7 +290,7 @@ class ObstacleSet:
         S, d = a.shape
         big, small, tree = self._box_index
         if tree is None:
-            i, j = np.repeat(np.arange(S), len(self.lo)), np.tile(np.arange(len(self.lo)), S)
+            i, j = self._box_overlaps(a, b, grow)
         else:
             half = 0.5 * np.linalg.norm(self.hi[small] - self.lo[small], axis=1)
             reach = 0.5 * np.linalg.norm(b - a, axis=1) + float(half.max()) + grow * np.sqrt(d)
@@ -285,6 +305,22 @@ class ObstacleSet:
             k = slice(r, r + rows)
             hit[k] = _slab_hits(a[i[k]], b[i[k]], self.lo[j[k]] - grow, self.hi[j[k]] + grow)
         return i[hit], j[hit]
+
+    def _box_overlaps(self, a: np.ndarray, b: np.ndarray, grow: float) -> tuple[np.ndarray, np.ndarray]:
+        """The pairs ``(i, j)`` where the bounding box of segment ``a_i b_i`` overlaps obstacle ``j``'s bounding box
+        grown by ``grow`` (every obstacle against every segment, in blocks of bounded memory): the candidates of the
+        slab test for a few obstacles."""
+        from apf.geometry import BLOCK_ELEMENTS
+
+        lo, hi = self.lo - grow, self.hi + grow
+        low, high = np.minimum(a, b), np.maximum(a, b)
+        rows = max(1, BLOCK_ELEMENTS // (2 * lo.size))
+        i, j = [np.zeros(0, dtype=int)], [np.zeros(0, dtype=int)]
+        for r in range(0, len(a), rows):
+            ii, jj = np.nonzero(np.all((low[r:r + rows, None] <= hi) & (high[r:r + rows, None] >= lo), axis=-1))
+            i.append(ii + r)
+            j.append(jj)
+        return np.concatenate(i), np.concatenate(j)
 
     @functools.cached_property
     def _group_of(self) -> tuple[np.ndarray, np.ndarray]:

@@ -4,6 +4,7 @@ shortcutting. Private to :mod:`optplan.planners`."""
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 import weakref
@@ -114,7 +115,8 @@ class Evaluator:
         return fb()[0][:, 0].copy()
 
     def clip(self, P: np.ndarray) -> np.ndarray:
-        return np.clip(P, self.bmin, self.bmax)
+        """``P`` clipped to the flight bounds."""
+        return np.minimum(np.maximum(P, self.bmin), self.bmax)
 
     def point_clearance(self, P: np.ndarray) -> np.ndarray:
         """Exact signed distance of each row of ``P`` to the nearest obstacle, ``(n,)``."""
@@ -147,7 +149,7 @@ class Evaluator:
             u, g = self.one(p)
             if u <= self.u_safe:
                 return p, True, u, g
-            gn = float(np.sqrt(g @ g))
+            gn = math.sqrt(float(g @ g))
             if gn < 1e-12:
                 return p, False, u, g
             p = self.clip(p - min(max_move, 1.1 * (u - self.u_safe) / gn + 1e-3) * g / gn)

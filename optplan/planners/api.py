@@ -128,7 +128,8 @@ def _shortened(scene: apf.Scene, safe_zone: apf.SafeZone, result: PlannerResult,
         return result
     t0 = time.perf_counter()
     path = shorten_path(Evaluator(safe_zone, scene), result.path, settings)
-    extras = dict(result.extras, unshortened_length_m=round(float(apf.geometry.path_length(result.path)), 4))
+    extras = dict(result.extras)
+    extras.setdefault("unshortened_length_m", round(float(apf.geometry.path_length(result.path)), 4))
     short = _rejudged(scene, result, path, extra_s=time.perf_counter() - t0, extras=extras)
     if not short.success:       # never: every step of the shortening is certified; kept as the judge's word
         log.warning("shortening broke the judge on %s (%s); keeping the planner's path", scene.name,
@@ -141,13 +142,15 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
           shorten: ShortenSettings | None) -> PlannerResult:
     """The methods of ``settings.order`` in turn until one succeeds; with ``settings.compare_search`` a success of
     another method longer than ``settings.near_straight`` times the straight line is followed by the search as
-    well. Of the successes (each shortened) the shortest path wins;
+    well. Of the successes the shortest path wins, each compared after the shortening's greedy part (its drops and
+    shortcuts, ``ShortenSettings.levels`` = 0: the route round the obstacles), the winner then shortened in full;
     without one, the search's result (why the goal was not reached at its resolution), else the last."""
     attempts, results = [], []
+    greedy = None if shorten is None else dataclasses.replace(shorten, levels=0)
 
     def attempt(name: str, detail: str = "") -> PlannerResult:
         res = _shortened(scene, safe_zone, _METHODS[name](scene, safe_zone, getattr(settings, name),
-                                                             planner="auto", build_time_s=0.0), shorten)
+                                                             planner="auto", build_time_s=0.0), greedy)
         results.append(res)
         attempts.append({"method": name, "status": res.status.value, "solve_time_s": res.solve_time_s,
                          "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
@@ -168,11 +171,12 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
     searched = [r for r in results if r.method == "search"]      # without a success, the search says most
     final = (min(wins, key=lambda r: apf.geometry.path_length(r.path)) if wins
              else (searched or results)[-1])
-    extras = dict(final.extras)
+    shortened = _shortened(scene, safe_zone, final, shorten if shorten and shorten.levels else None)
+    extras = dict(shortened.extras)
     extras["attempts"] = attempts
-    return PlannerResult(path=final.path, status=final.status, planner="auto", method=final.method,
+    return PlannerResult(path=shortened.path, status=shortened.status, planner="auto", method=final.method,
                          iterations=sum(r.iterations for r in results),
                          field_evaluations=sum(r.field_evaluations for r in results),
                          build_time_s=build + sum(r.build_time_s for r in results),
-                         solve_time_s=sum(r.solve_time_s for r in results),
-                         min_clearance_m=final.min_clearance_m, extras=extras)
+                         solve_time_s=sum(r.solve_time_s for r in results) + shortened.solve_time_s
+                         - final.solve_time_s, min_clearance_m=shortened.min_clearance_m, extras=extras)

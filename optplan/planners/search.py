@@ -16,7 +16,8 @@ Method (a lazy PRM on deterministic samples; Bohlin & Kavraki 2000, Janson, Icht
 4. When no route is left, ``n`` doubles (the sequence's prefix stays, so every node and checked edge is kept) and
    ``r_n`` shrinks; the run ends with :attr:`PlannerStatus.UNREACHABLE` when ``n`` would exceed ``max_nodes`` or
    ``r_n`` fall below ``resolution_m``. After the first route, ``n`` doubles up to ``refine_rounds`` more times
-   while a round shortens the route by ``refine_gain`` (the first roadmap's route may take a long way round a dense
+   while a round shortens the route by ``refine_gain`` and the route is longer than ``refine_above`` times the
+   straight line from start to goal (the first roadmap's route may take a long way round a dense
    forest: 1.21-1.34 times the shortest on the 1,000-pillar forests of ``comparisons/suites/clutter.yaml``, 1.06-1.08
    after one round); the shortest route found is returned.
 
@@ -211,6 +212,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     n, searches = s.first_nodes, 0
     finest = s.resolution_m or 0.5 * scene.clearance
     best, best_length, rounds = None, np.inf, 0
+    straight = float(np.linalg.norm(goal - start))
     while n <= s.max_nodes and not clock.over():
         radius = s.radius_factor * (volume / n) ** (1.0 / d)
         if radius < finest and n > s.first_nodes:
@@ -226,7 +228,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
             if best is None or length < best_length:
                 best, best_length = points, length
                 extras.update(roadmap)
-            if not gained or rounds >= s.refine_rounds:
+            if not gained or rounds >= s.refine_rounds or length <= s.refine_above * straight:
                 break
             rounds += 1
             log.debug("search: a route with %d nodes; refining", n)

@@ -142,11 +142,17 @@ class SearchSettings:
     at least ``refine_gain`` (>= 0; 0: the first route): a coarse roadmap's route may take a long way round."""
     refine_gain: float = 0.02
     """Least fraction of the route's length that a refinement round must gain to be followed by another (>= 0)."""
+    refine_above: float = 1.1
+    """A route at most this many times the straight line from start to goal is not refined (>= 1): a finer roadmap
+    could gain at most the excess, and the shortening after the search takes most of it (on the 48-pillar forests
+    of ``comparisons/suites/paths.yaml``, routes 1.02-1.06 times the line, a refinement round cost a fifth of the
+    planner's time and gave no shorter path after the shortening)."""
 
     def __post_init__(self) -> None:
         _check(self, "first_nodes", self.first_nodes >= 16, "must be an integer >= 16")
         _integer(self, "refine_rounds", 0)
         _number(self, "refine_gain", 0.0)
+        _number(self, "refine_above", 1.0)
         _check(self, "max_nodes", self.max_nodes >= self.first_nodes, "must be >= first_nodes")
         _check(self, "radius_factor", self.radius_factor > 2.8, "must be > 2.8 (twice the sequence's dispersion)")
         _check(self, "resolution_m", self.resolution_m is None or self.resolution_m > 0, "must be > 0 metres or None")

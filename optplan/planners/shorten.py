@@ -37,13 +37,17 @@ import copy
 
 import numpy as np
 
-from optplan.planners._core import Evaluator, shortcut
+from optplan.planners._core import Evaluator
 from optplan.planners.settings import ShortenSettings
 
 __all__ = ["shorten"]
 
 _STEPS = tuple(0.5 ** k for k in range(4))
 """Fractions ``alpha`` of a vertex's move to its chord that are tried, largest first."""
+
+_ALL_PAIRS = 256
+"""Up to this many segments every pair of points is tested for a shortcut (a path of 32 points); above, the jumps of
+:func:`_jumps` double (a walk of hundreds of small steps)."""
 
 _VERTICAL = np.array([0.0, 0.0, 1.0])
 """In 3-D the move's vertical part alone is tried too: a vertex held by a pillar can still level out."""
@@ -98,22 +102,38 @@ def _sweep(ev: Evaluator, path: np.ndarray, clear: np.ndarray, parity: int) -> f
     return before - _length(path)
 
 
-def _drop(ev: Evaluator, path: np.ndarray) -> np.ndarray:
-    """Drop interior vertices whose neighbours see each other (even and odd ones in turn, until none is left); the
-    points' exact clearances are measured once (a terrain's point distance is the expensive part)."""
+def _jumps(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The segments :func:`_shortcut` tests on a path of ``n`` points: every pair ``(i, j)`` with ``j >= i + 2``
+    while there are at most :data:`_ALL_PAIRS` of them, else ``j = i + 2, i + 4, i + 8, ...`` (and the last point)."""
+    if n * (n - 1) // 2 <= _ALL_PAIRS:
+        i, j = np.triu_indices(n, 2)
+        return i, j
+    offsets = 1 << np.arange(1, max(2, int(np.ceil(np.log2(n)))) + 1)
+    i = np.repeat(np.arange(n - 2), len(offsets))
+    j = np.minimum(i + np.tile(offsets, n - 2), n - 1)
+    keep = np.r_[True, (i[1:] != i[:-1]) | (j[1:] != j[:-1])]
+    return i[keep], j[keep]
+
+
+def _shortcut(ev: Evaluator, path: np.ndarray) -> np.ndarray:
+    """Greedy shortcuts in straight sight: from each kept point jump to the farthest later point of :func:`_jumps`
+    whose segment keeps what the judge asks (the next point when none does), repeated until no point goes. All the
+    segments of a pass are tested in one batch (:meth:`Evaluator.keeps`), a pass per halving of the path at worst;
+    the points' exact clearances are measured once (a terrain's point distance is the expensive part). A straight
+    segment is never longer than the part of the path it replaces."""
     clear = ev.point_clearance(path)
     while len(path) > 2:
-        dropped = False
-        for parity in (0, 1):
-            k = np.arange(1 + parity, len(path) - 1, 2)
-            if k.size == 0:
-                continue
-            gone = k[ev.keeps(path[k - 1], path[k + 1], clear[k - 1], clear[k + 1])]
-            if gone.size:
-                path, clear = np.delete(path, gone, axis=0), np.delete(clear, gone)
-                dropped = True
-        if not dropped:
-            return path
+        i, j = _jumps(len(path))
+        ok = ev.keeps(path[i], path[j], clear[i], clear[j])
+        reach = np.arange(1, len(path) + 1)                      # the next point, by default
+        np.maximum.at(reach, i[ok], j[ok])
+        kept, k = [0], 0
+        while k < len(path) - 1:
+            k = int(reach[k])
+            kept.append(k)
+        if len(kept) == len(path):
+            break
+        path, clear = path[kept], clear[kept]
     return path
 
 
@@ -131,7 +151,7 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
     s = settings
     ev = copy.copy(ev)
     ev.clearance *= 1.0 + s.margin          # the clearance every change keeps: room for the smoother
-    work = shortcut(ev, _drop(ev, np.asarray(path, dtype=float)))
+    work = _shortcut(ev, np.asarray(path, dtype=float))
     length = _length(work)
     for level in range(s.levels):
         work = _subdivide(work, max(0.5 * ev.clearance, length / (s.first_pieces << level)))
@@ -139,5 +159,5 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
         for _ in range(s.sweeps):
             if _sweep(ev, work, clear, 0) + _sweep(ev, work, clear, 1) < s.tolerance * length:
                 break
-        work = _drop(ev, work)
+        work = _shortcut(ev, work)
     return work

@@ -23,6 +23,7 @@ a 200 m one.
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 
@@ -35,18 +36,21 @@ __all__ = ["plan_sz"]
 
 log = logging.getLogger(__name__)
 
-_Z = np.array([0.0, 0.0, 1.0])
+
+def _norm(v: np.ndarray) -> float:
+    """Euclidean norm of one short vector (a tenth of ``np.linalg.norm``'s overhead, which a walk pays per step)."""
+    return math.sqrt(float(v @ v))
 
 
 def _turn(n: np.ndarray) -> np.ndarray:
-    """``n`` turned by +90 degrees in the horizontal plane (unit; zero when ``n`` is vertical)."""
-    t = np.array([-n[1], n[0]]) if len(n) == 2 else np.cross(_Z, n)
-    norm = float(np.linalg.norm(t))
+    """``n`` turned by +90 degrees in the horizontal plane (unit; zero when ``n`` is vertical): ``z x n``."""
+    t = np.array([-n[1], n[0]]) if len(n) == 2 else np.array([-n[1], n[0], 0.0])
+    norm = _norm(t)
     return t / norm if norm > 1e-6 else np.zeros_like(n)
 
 
 def _unit(v: np.ndarray) -> np.ndarray | None:
-    norm = float(np.linalg.norm(v))
+    norm = _norm(v)
     return v / norm if norm > 1e-9 else None
 
 
@@ -74,7 +78,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
         while it < s.max_iterations:
             it += 1
             dg = goal - p
-            dist = float(np.linalg.norm(dg))
+            dist = _norm(dg)
             if dist <= goal_tol or (dist <= connect and ev.keeps(p[None], goal[None])[0]):
                 status, detail = PlannerStatus.OK, ""
                 break
@@ -108,7 +112,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                     t = base + (t_goal - float(t_goal @ turn) * turn)
                     t = t_goal if float(t_goal @ base) > 1e-9 else t
                 else:
-                    t = t_goal if np.linalg.norm(t_goal) > 0.2 else (sense * turn if float(turn @ turn) > 0
+                    t = t_goal if _norm(t_goal) > 0.2 else (sense * turn if float(turn @ turn) > 0
                                                                       else t_goal)
                 t = _unit(t)
                 if t is None:
@@ -119,7 +123,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                     break
             p = q
             path.append(p)
-            d_new = float(np.linalg.norm(goal - p))
+            d_new = _norm(goal - p)
             if d_new < best - 1e-3 * step:
                 best, since_best = d_new, 0
             else:

@@ -138,3 +138,26 @@ def test_point_test_of_a_terrain_refuses_points_within_the_clearance_above_it():
     got = np.array([test(p) for p in P])
     above = d > 0
     assert np.array_equal(got[above], d[above] >= scene.clearance)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000))
+def test_path_clearance_in_clutter_prunes_by_grown_boxes_and_stays_exact(seed):
+    """Many boxes and cylinders (a k-d tree proposes the pairs): the least value and its segment are those of every
+    segment's exact distance, on a path that skims the obstacles and on one that enters them."""
+    rng = np.random.default_rng(seed)
+    obstacles = []
+    for c in rng.uniform([2, 2], [18, 18], (90, 2)):
+        w = rng.uniform(0.2, 0.8)
+        obstacles.append({"type": "box", "min": [*(c - w), 0], "max": [*(c + w), float(rng.uniform(1, 5))]}
+                         if rng.random() < 0.6 else
+                         {"type": "cylinder", "center": c.tolist(), "radius": w, "z": [0, float(rng.uniform(1, 5))]})
+    scene = scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [20, 20, 5]}, "start": [0.1, 0.1, 4.9],
+                             "goal": [19.9, 19.9, 4.9], "clearance": 0.3, "obstacles": obstacles})
+    geo = scene.geometry
+    walk = np.clip(rng.uniform([0, 0, 0], [20, 20, 5]) + np.cumsum(rng.normal(0, 0.3, (300, 3)), axis=0),
+                   [0, 0, 0], [20, 20, 5])
+    for path in (walk, rng.uniform([0, 0, 0], [20, 20, 5], (int(rng.integers(3, 40)), 3))):
+        least, i = geo.path_clearance(path, return_index=True)
+        per_segment = geo.polyline_clearance(path)
+        assert np.isclose(least, per_segment.min(), atol=1e-12) and np.isclose(per_segment[i], least, atol=1e-12)

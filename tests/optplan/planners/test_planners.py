@@ -57,7 +57,8 @@ def test_auto_on_every_shipped_scene(shipped_scene_path):
     assert r.planner == "auto" and r.method in ("sz", "mip", "search")
     wins = [a for a in r.extras["attempts"] if a["length_m"] is not None]
     assert r.method == min(wins, key=lambda a: a["length_m"])["method"]        # the shortest success is kept
-    assert apf.path_length(r.path) == pytest.approx(min(a["length_m"] for a in wins), abs=1e-4)
+    # attempts are compared after the shortening's greedy part; the winner's full shortening never lengthens it
+    assert apf.path_length(r.path) <= min(a["length_m"] for a in wins) + 1e-4
 
 
 @pytest.mark.parametrize("world", ROTORPY_WORLDS, ids=lambda p: p.stem)
