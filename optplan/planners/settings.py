@@ -172,8 +172,10 @@ class ShortenSettings:
     """Subdivision levels, each twice as fine as the last (>= 0; 0 keeps only the greedy shortcuts)."""
     sweeps: int = 8
     """Most even/odd sweeps of vertex moves at a level (>= 1)."""
-    tolerance: float = 2e-4
-    """A level's sweeps stop when a pair of them shortens the path by less than this fraction of its length (> 0)."""
+    tolerance: float = 1e-3
+    """A level's sweeps stop when a pair of them shortens the path by less than this fraction of its length (> 0;
+    2e-4 gave paths at most 0.25 % shorter on the standard and path suites, for a tenth more planner time on the
+    48-pillar forests)."""
 
     def __post_init__(self) -> None:
         _check(self, "margin", self.margin >= 0, "must be >= 0")

@@ -11,15 +11,15 @@ jerk-limited trajectory cannot turn tightly round a corner at speed, and on the 
 flights up to 1.80 times TOPP-RA's time-optimal duration on the same path (paper-2d, 7.08 s), 50 % at most 1.48 times
 (paper-2d 5.26 s), for a median path 1.018 instead of 1.009 times the shortest reference, on px4-default):
 
-1. Dropping every vertex whose neighbours see each other (even and odd vertices in turn: cheap tests of short
-   segments that thin a walk of thousands of small steps), then greedy shortcuts: from each kept point jump to the
-   farthest later point in straight sight.
+1. Greedy shortcuts (:func:`_shortcut`): from each kept point jump to the farthest later point in straight sight,
+   every pair of points tested in one batch on a short path, jumps of 2, 4, 8 ... points on a long one (a walk of
+   thousands of small steps), pass after pass until no point goes.
 2. Levels, coarse to fine, each: subdividing every segment longer than the level's spacing (the points that can
    bend round an obstacle; ``first_pieces`` pieces of the path's length at the first level, twice as many at each
-   next, never finer than half the clearance), then sweeps of vertex moves, then dropping the vertices whose
-   neighbours see each other. A move takes vertex ``p_k`` towards its projection ``q_k`` on the
-   chord ``p_{k-1} p_{k+1}``: ``|p_{k-1} - x| + |x - p_{k+1}|`` is convex in ``x`` and least at ``q_k``, so every
-   point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter. Of ``alpha`` in ``1, 1/2, 1/4, 1/8``, then in
+   next, never finer than half the clearance), then sweeps of vertex moves; after the last level, the greedy
+   shortcuts again drop the points left on straight stretches. A move takes vertex ``p_k`` towards its projection
+   ``q_k`` on the chord ``p_{k-1} p_{k+1}``: ``|p_{k-1} - x| + |x - p_{k+1}|`` is convex in ``x`` and least at
+   ``q_k``, so every point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter. Of ``alpha`` in ``1, 1/2, 1/4, 1/8``, then in
    3-D of the move's vertical part alone (a vertex held by a pillar can still level out), the first candidate that
    shortens the path and keeps the clearance on both of its segments is taken. Vertices of even and of odd index
    move in turn (they share no segment, so each half moves as one batch). A convex combination of points in the
@@ -159,5 +159,4 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
         for _ in range(s.sweeps):
             if _sweep(ev, work, clear, 0) + _sweep(ev, work, clear, 1) < s.tolerance * length:
                 break
-        work = _shortcut(ev, work)
-    return work
+    return _shortcut(ev, work) if s.levels else work
