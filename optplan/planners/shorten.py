@@ -19,11 +19,11 @@ flights up to 1.80 times TOPP-RA's time-optimal duration on the same path (paper
    next, never finer than half the clearance), then sweeps of vertex moves; after the last level, the greedy
    shortcuts again drop the points left on straight stretches. A move takes vertex ``p_k`` towards its projection
    ``q_k`` on the chord ``p_{k-1} p_{k+1}``: ``|p_{k-1} - x| + |x - p_{k+1}|`` is convex in ``x`` and least at
-   ``q_k``, so every point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter. Of ``alpha`` in ``1, 1/2, 1/4, 1/8``, then in
-   3-D of the move's vertical part alone (a vertex held by a pillar can still level out), the first candidate that
-   shortens the path and keeps the clearance on both of its segments is taken. Vertices of even and of odd index
-   move in turn (they share no segment, so each half moves as one batch). A convex combination of points in the
-   bounds stays in them.
+   ``q_k``, so every point ``p_k + alpha (q_k - p_k)`` with ``0 < alpha <= 1`` is shorter. Of ``alpha`` in
+   ``1, 1/2, 1/4, 1/8``, then in 3-D of the move's vertical part alone (a vertex held by a pillar can still level
+   out), the first candidate that shortens the path and keeps the clearance on both of its segments is taken.
+   Vertices of even and of odd index move in turn (they share no segment, so each half moves as one batch). A convex
+   combination of points in the bounds stays in them.
 3. A level's sweeps stop when a pair of them gains less than ``tolerance`` of the length (coarse levels converge in
    few sweeps and hand the fine ones a nearly taut path: the moves smooth like a Laplacian, slowly on fine points).
 
