@@ -44,7 +44,7 @@ FOREST_LIMIT_S = 0.100
 """Acceptance: the planner stage on the 48-pillar forest kind, seconds."""
 BITSTAR_S = 1.0
 RRTCONNECT_S = 10.0
-TIMED_RUNS = 3
+TIMED_RUNS = 5
 """On a row with a planner-time limit, optplan's planner stage and RRTConnect's time are each the median of this
 many runs in the same process (one run is at the mercy of a shared machine's neighbours)."""
 REFERENCE = {"time_s": 5.0, "runs": 1}

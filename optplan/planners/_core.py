@@ -235,3 +235,7 @@ class Clock:
 
     def over(self) -> bool:
         return self.elapsed() > self.limit
+
+    def left(self) -> float:
+        """Seconds left of the budget (negative when over)."""
+        return self.limit - self.elapsed()

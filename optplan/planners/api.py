@@ -31,6 +31,11 @@ DEFAULT_SHORTEN = ShortenSettings()
 
 _METHODS = {"sz": plan_sz, "mip": plan_mip, "search": plan_search}
 
+CONTENDERS = 1.05
+"""In ``auto``, the successes whose path after the shortening's greedy part is at most this many times the shortest
+are shortened in full, and the shortest of those wins (the levels take up to 4.2 % more off a greedy path, on
+``scenes/paper-3d.yaml``; a path 5 % longer after the greedy part is not worth their time)."""
+
 
 def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
               safe_zone: apf.SafeZone | None = None,
@@ -142,9 +147,10 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
           shorten: ShortenSettings | None) -> PlannerResult:
     """The methods of ``settings.order`` in turn until one succeeds; with ``settings.compare_search`` a success of
     another method longer than ``settings.near_straight`` times the straight line is followed by the search as
-    well. Of the successes the shortest path wins, each compared after the shortening's greedy part (its drops and
-    shortcuts, ``ShortenSettings.levels`` = 0: the route round the obstacles), the winner then shortened in full;
-    without one, the search's result (why the goal was not reached at its resolution), else the last."""
+    well. Of the successes the shortest path wins: each is shortened by the shortening's greedy part (its drops and
+    shortcuts, ``ShortenSettings.levels`` = 0: the route round the obstacles), those within :data:`CONTENDERS` of
+    the shortest then in full; without one, the search's result (why the goal was not reached at its resolution),
+    else the last."""
     attempts, results = [], []
     greedy = None if shorten is None else dataclasses.replace(shorten, levels=0)
 
@@ -169,14 +175,19 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
         attempt("search", f"compared with {last.method}")
     wins = [r for r in results if r.success]
     searched = [r for r in results if r.method == "search"]      # without a success, the search says most
-    final = (min(wins, key=lambda r: apf.geometry.path_length(r.path)) if wins
-             else (searched or results)[-1])
-    shortened = _shortened(scene, safe_zone, final, shorten if shorten and shorten.levels else None)
-    extras = dict(shortened.extras)
+    final = (searched or results)[-1]
+    extra_s = 0.0
+    if wins:
+        least = min(apf.geometry.path_length(r.path) for r in wins)
+        contenders = [r for r in wins if apf.geometry.path_length(r.path) <= CONTENDERS * least]
+        full = [_shortened(scene, safe_zone, r, shorten if shorten and shorten.levels else None) for r in contenders]
+        final = min(full, key=lambda r: apf.geometry.path_length(r.path))
+        extra_s = sum(f.solve_time_s - r.solve_time_s for f, r in zip(full, contenders, strict=True))
+    extras = dict(final.extras)
     extras["attempts"] = attempts
-    return PlannerResult(path=shortened.path, status=shortened.status, planner="auto", method=final.method,
+    return PlannerResult(path=final.path, status=final.status, planner="auto", method=final.method,
                          iterations=sum(r.iterations for r in results),
                          field_evaluations=sum(r.field_evaluations for r in results),
                          build_time_s=build + sum(r.build_time_s for r in results),
-                         solve_time_s=sum(r.solve_time_s for r in results) + shortened.solve_time_s
-                         - final.solve_time_s, min_clearance_m=shortened.min_clearance_m, extras=extras)
+                         solve_time_s=sum(r.solve_time_s for r in results) + extra_s,
+                         min_clearance_m=final.min_clearance_m, extras=extras)

@@ -11,9 +11,12 @@ jerk-limited trajectory cannot turn tightly round a corner at speed, and on the 
 flights up to 1.80 times TOPP-RA's time-optimal duration on the same path (paper-2d, 7.08 s), 50 % at most 1.48 times
 (paper-2d 5.26 s), for a median path 1.018 instead of 1.009 times the shortest reference, on px4-default):
 
-1. Greedy shortcuts (:func:`_shortcut`): from each kept point jump to the farthest later point in straight sight,
-   every pair of points tested in one batch on a short path, jumps of 2, 4, 8 ... points on a long one (a walk of
-   thousands of small steps), pass after pass until no point goes.
+1. Dropping every vertex whose neighbours see each other (even and odd vertices in turn: cheap tests of short
+   segments that thin a walk of thousands of small steps), then greedy shortcuts (:func:`_shortcut`): from each
+   kept point jump to the farthest later point in straight sight, every pair of points tested in one batch on a
+   short path, jumps of 2, 4, 8 ... points on a long one, pass after pass until no point goes. (Long jumps across a
+   raw walk over terrain are what costs: on ``scenes/sea-cliff.yaml`` the thinning first takes 0.2 s, the jumps on
+   the raw walk of 998 points 6 s.)
 2. Levels, coarse to fine, each: subdividing every segment longer than the level's spacing (the points that can
    bend round an obstacle; ``first_pieces`` pieces of the path's length at the first level, twice as many at each
    next, never finer than half the clearance), then sweeps of vertex moves; after the last level, the greedy
@@ -102,6 +105,25 @@ def _sweep(ev: Evaluator, path: np.ndarray, clear: np.ndarray, parity: int) -> f
     return before - _length(path)
 
 
+def _drop(ev: Evaluator, path: np.ndarray) -> np.ndarray:
+    """Drop interior vertices whose neighbours see each other (even and odd ones in turn, until none is left); the
+    points' exact clearances are measured once (a terrain's point distance is the expensive part)."""
+    clear = ev.point_clearance(path)
+    while len(path) > 2:
+        dropped = False
+        for parity in (0, 1):
+            k = np.arange(1 + parity, len(path) - 1, 2)
+            if k.size == 0:
+                continue
+            gone = k[ev.keeps(path[k - 1], path[k + 1], clear[k - 1], clear[k + 1])]
+            if gone.size:
+                path, clear = np.delete(path, gone, axis=0), np.delete(clear, gone)
+                dropped = True
+        if not dropped:
+            return path
+    return path
+
+
 def _jumps(n: int) -> tuple[np.ndarray, np.ndarray]:
     """The segments :func:`_shortcut` tests on a path of ``n`` points: every pair ``(i, j)`` with ``j >= i + 2``
     while there are at most :data:`_ALL_PAIRS` of them, else ``j = i + 2, i + 4, i + 8, ...`` (and the last point)."""
@@ -151,7 +173,7 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
     s = settings
     ev = copy.copy(ev)
     ev.clearance *= 1.0 + s.margin          # the clearance every change keeps: room for the smoother
-    work = _shortcut(ev, np.asarray(path, dtype=float))
+    work = _shortcut(ev, _drop(ev, np.asarray(path, dtype=float)))
     length = _length(work)
     for level in range(s.levels):
         work = _subdivide(work, max(0.5 * ev.clearance, length / (s.first_pieces << level)))

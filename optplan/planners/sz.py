@@ -14,8 +14,9 @@ the walk is the paper's plain greedy slide). The rule is for walls: where the no
 ``SZSettings.wall_tilt_deg`` from the horizontal (ground, a slope, the top of an obstacle) the walk slides
 greedily, over it, as a horizontal turn there would lead it along a ridge instead of across. Near the goal the
 straight segment to it is tried with exact geometry. The walk stops as stuck (no progress towards the goal for a
-bounded detour), oscillating (the same places revisited) or at its iteration and time caps; it never loops
-forever. On a hop longer than ``SZSettings.steps_per_hop`` steps every length of the walk grows in proportion (its
+bounded detour), oscillating (the same places revisited) or at its iteration and time caps (also as soon as the time
+left cannot cover the distance left at its pace so far); it never loops forever. On a hop longer than
+``SZSettings.steps_per_hop`` steps every length of the walk grows in proportion (its
 step, tolerances, detour and push-back moves), so a kilometre hop over terrain is walked in about as many steps as
 a 200 m one.
 """
@@ -35,6 +36,11 @@ from optplan.planners.settings import SZSettings
 __all__ = ["plan_sz"]
 
 log = logging.getLogger(__name__)
+
+_FORECAST_EVERY = 10
+"""Every this many steps the walk checks that its budget can still cover the distance left to the goal, at no more
+than a step per ``step`` metres and its mean time per step so far; a walk that cannot finish in time stops at once
+with :attr:`PlannerStatus.TIME_LIMIT` (among a thousand boxes a field evaluation costs a millisecond)."""
 
 
 def _norm(v: np.ndarray) -> float:
@@ -84,6 +90,12 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                 break
             if clock.over():
                 status, detail = PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent after {it} steps"
+                break
+            if it % _FORECAST_EVERY == 0 and (need := clock.elapsed() / it * dist / step) > clock.left():
+                status = PlannerStatus.TIME_LIMIT
+                detail = (f"the {dist:.1f} m left would take at least {need:.2f} s at "
+                          f"{1000 * clock.elapsed() / it:.2f} ms per {step:g} m step, beyond the {s.time_limit_s} s "
+                          f"budget")
                 break
             e = dg / dist
             h = min(step, dist)

@@ -17,6 +17,7 @@ from optplan.planners import (
     SZSettings,
     plan_path,
 )
+from optplan.planners.api import CONTENDERS
 from tests.common import ROTORPY_WORLDS, SCENES, SHIPPED_SCENES, rotorpy_scene
 
 PAPER = ["paper-2d", "paper-3d", "paper-3d-blocked"]
@@ -56,9 +57,11 @@ def test_auto_on_every_shipped_scene(shipped_scene_path):
     assert r.success, (r.status.value, r.extras)
     assert r.planner == "auto" and r.method in ("sz", "mip", "search")
     wins = [a for a in r.extras["attempts"] if a["length_m"] is not None]
-    assert r.method == min(wins, key=lambda a: a["length_m"])["method"]        # the shortest success is kept
-    # attempts are compared after the shortening's greedy part; the winner's full shortening never lengthens it
-    assert apf.path_length(r.path) <= min(a["length_m"] for a in wins) + 1e-4
+    # attempts are measured after the shortening's greedy part; those within CONTENDERS of the shortest are
+    # shortened in full and the shortest of them kept, never longer than the shortest attempt
+    least = min(a["length_m"] for a in wins)
+    assert r.method in {a["method"] for a in wins if a["length_m"] <= CONTENDERS * least + 1e-9}
+    assert apf.path_length(r.path) <= least + 1e-4
 
 
 @pytest.mark.parametrize("world", ROTORPY_WORLDS, ids=lambda p: p.stem)
@@ -133,6 +136,18 @@ def test_sz_walks_a_long_hop_over_terrain():
     r = plan_path(scene, "sz", safe_zone=sz)
     check_contract(scene, r)
     assert r.success and r.iterations < SZSettings().max_iterations / 2
+
+
+def test_sz_stops_at_once_when_its_budget_cannot_cover_the_distance_left():
+    """A 250 m hop of 1,000 steps on a 30 ms budget: after 10 steps the walk knows it cannot reach the goal in time
+    (at least the steps left, at its pace so far) and stops then, saying so, instead of walking out the budget."""
+    scene = apf.scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [260, 20, 10]}, "start": [5, 10, 5],
+                                 "goal": [255, 10, 5], "clearance": 0.3,
+                                 "obstacles": [{"type": "box", "min": [100, 0, 0], "max": [101, 2, 10]}]})
+    r = plan_path(scene, "sz", SZSettings(time_limit_s=0.03), shorten=None)
+    assert r.status is PlannerStatus.TIME_LIMIT and r.iterations == 10, (r.status, r.extras)
+    assert "would take at least" in r.extras["detail"]
+    assert plan_path(scene, "sz", SZSettings(time_limit_s=5.0), shorten=None).success   # it can, with the time
 
 
 def test_sz_short_hops_are_walked_as_set():
