@@ -7,8 +7,9 @@ boxes, and work in 2-D and 3-D alike.
 Memory is bounded: every (points x boxes) computation runs in blocks of at most :data:`BLOCK_ELEMENTS` array
 elements. The nearest-box queries (:func:`nearest_box_distance`, :func:`nearest_segment_box_distance`, and through
 them :func:`polyline_clearance` and :func:`path_min_clearance`) touch only the boxes near each query: a k-d tree on
-the box centres proposes the ``k`` nearest, and a query is settled once no other box can be nearer (a box's points
-lie within its half-diagonal of its centre), ``k`` growing until it is. The answers are the same numbers as the
+the box centres in the horizontal plane proposes the ``k`` nearest, and a query is settled once no other box can be
+nearer (a box's points lie within its horizontal half-diagonal of its centre, horizontally), ``k`` growing until it
+is. The answers are the same numbers as the
 dense ``(n, M)`` arrays' row minima.
 """
 
@@ -199,9 +200,12 @@ def _nearest(centre: np.ndarray, reach: np.ndarray, lo: np.ndarray, hi: np.ndarr
     is its array elements per pair.
 
     Boxes much larger than the rest (and all of a few boxes) are taken densely. For the others, box ``j`` with
-    centre ``c_j`` and half-diagonal ``h_j`` is no nearer to query ``i`` than ``|centre_i - c_j| - reach_i - h_j``
-    when that is positive (and can contain a point of the query only when it is not), so once the ``k``-th nearest
-    centre is ``reach_i + max_j h_j + max(best_i, 0)`` away, no box beyond the ``k`` nearest can beat ``best_i``.
+    centre ``c_j`` and half-diagonal ``h_j``, both in the horizontal plane, is no nearer to query ``i`` than
+    ``|centre_i - c_j| - reach_i - h_j`` (horizontal distances: a distance is no less than its horizontal part) when
+    that is positive (and can contain a point of the query only when it is not), so once the ``k``-th nearest centre
+    is ``reach_i + max_j h_j + max(best_i, 0)`` away, no box beyond the ``k`` nearest can beat ``best_i``. The
+    horizontal plane, as obstacles are mostly taller than wide: a 40 m pillar's box reaches 20 m from its centre
+    in 3-D, half a metre across.
     """
     n, M = len(centre), len(lo)
     out = np.full(n, np.inf)
@@ -220,15 +224,16 @@ def _nearest(centre: np.ndarray, reach: np.ndarray, lo: np.ndarray, hi: np.ndarr
         return out
     from scipy.spatial import cKDTree  # SciPy only for many boxes (half a second to import)
 
-    tree = cKDTree(0.5 * (lo[near] + hi[near]))
-    h_max = float(half[near].max())
+    lo_h, hi_h = lo[near, :2], hi[near, :2]          # horizontal: obstacles are mostly taller than wide
+    tree = cKDTree(0.5 * (lo_h + hi_h))
+    h_max = float(0.5 * np.linalg.norm(hi_h - lo_h, axis=1).max())
     todo, k = np.arange(n), min(8, near.size)
     while todo.size:
         rows = max(1, BLOCK_ELEMENTS // (work * k))
         left = []
         for r in range(0, todo.size, rows):
             i = todo[r:r + rows]
-            dist, j = tree.query(centre[i], k=list(range(1, k + 1)))
+            dist, j = tree.query(centre[i, :2], k=list(range(1, k + 1)))
             best = pairs(i[:, None], near[j]).min(axis=1)
             settled = (k == near.size) | (dist[:, -1] - reach[i] - h_max >= np.maximum(best, 0.0))
             out[i[settled]] = np.minimum(out[i[settled]], best[settled])

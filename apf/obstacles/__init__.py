@@ -266,35 +266,38 @@ class ObstacleSet:
         return ok
 
     @functools.cached_property
-    def _box_index(self) -> tuple[np.ndarray, np.ndarray, Any]:
-        """The obstacles much larger than the rest (a terrain's box: tried with every segment), the others, and a
-        k-d tree of the others' box centres (``None`` for a few obstacles: all are tried)."""
+    def _box_index(self) -> tuple[np.ndarray, np.ndarray, Any, float]:
+        """The obstacles much larger than the rest (a terrain's box: tried with every segment), the others, a k-d tree
+        of the others' box centres in the horizontal plane (``None`` for a few obstacles: all are tried) and the
+        largest horizontal half-diagonal of their boxes. Horizontal, as obstacles are mostly taller than wide
+        (pillars, buildings): a 40 m pillar's box reaches 20 m from its centre in 3-D, half a metre across."""
         half = 0.5 * np.linalg.norm(self.hi - self.lo, axis=1)
         big = half > 4.0 * np.median(half)
         small = np.flatnonzero(~big)
-        tree = None
+        tree, reach = None, 0.0
         if small.size > _DENSE_OBSTACLES:
             from scipy.spatial import cKDTree
 
-            tree = cKDTree(0.5 * (self.lo[small] + self.hi[small]))
-        return np.flatnonzero(big), small, tree
+            lo, hi = self.lo[small, :2], self.hi[small, :2]
+            tree, reach = cKDTree(0.5 * (lo + hi)), float(0.5 * np.linalg.norm(hi - lo, axis=1).max())
+        return np.flatnonzero(big), small, tree, reach
 
     def _hit_pairs(self, a: np.ndarray, b: np.ndarray, grow: float) -> tuple[np.ndarray, np.ndarray]:
         """The pairs ``(i, j)`` where segment ``a_i b_i`` meets obstacle ``j``'s bounding box grown by ``grow``
-        (slab test), as two index arrays. Candidates: every pair for a few obstacles; otherwise those whose box
-        centre is within half the segment's length plus the box's grown half-diagonal of the segment's midpoint
-        (k-d tree), and every segment with the boxes much larger than the rest. The slab test runs on the
+        (slab test), as two index arrays. Candidates: for a few obstacles, those whose box overlaps the segment's
+        (:meth:`_box_overlaps`); otherwise those whose box centre is horizontally within half the segment's
+        horizontal length plus the largest grown horizontal half-diagonal of the segment's midpoint (k-d tree), and
+        every segment with the boxes much larger than the rest. The slab test runs on the
         candidates in blocks of bounded memory."""
         from apf.geometry import BLOCK_ELEMENTS
 
         S, d = a.shape
-        big, small, tree = self._box_index
+        big, small, tree, half = self._box_index
         if tree is None:
             i, j = self._box_overlaps(a, b, grow)
         else:
-            half = 0.5 * np.linalg.norm(self.hi[small] - self.lo[small], axis=1)
-            reach = 0.5 * np.linalg.norm(b - a, axis=1) + float(half.max()) + grow * np.sqrt(d)
-            found = tree.query_ball_point(0.5 * (a + b), reach, return_sorted=False)
+            reach = 0.5 * np.linalg.norm(b[:, :2] - a[:, :2], axis=1) + half + grow * np.sqrt(2.0)
+            found = tree.query_ball_point(0.5 * (a[:, :2] + b[:, :2]), reach, return_sorted=False)
             counts = np.fromiter(map(len, found), dtype=int, count=S)
             flat = np.fromiter(itertools.chain.from_iterable(found), dtype=int, count=int(counts.sum()))
             i = np.concatenate([np.repeat(np.arange(S), counts), np.repeat(np.arange(S), big.size)])

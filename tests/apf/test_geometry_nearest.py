@@ -38,6 +38,22 @@ def test_nearest_queries_equal_the_dense_row_minima(d, m):
         assert path_min_clearance(path, lo, hi, return_index=True) == (float(seg.min()), int(np.argmin(seg)))
 
 
+def test_tall_pillars_and_flat_slabs_equal_the_dense_row_minima():
+    """The k-d tree works in the horizontal plane: 40 m pillars (whose boxes reach 20 m from their centres in 3-D)
+    and wide slabs stacked at several heights (where the horizontal bound is weak) give the dense numbers too."""
+    rng = np.random.default_rng(7)
+    c = rng.uniform(0, 60, (300, 2))
+    w = rng.uniform(0.3, 1.5, (300, 1))
+    pillars = np.column_stack([c - w, np.zeros(300)]), np.column_stack([c + w, np.full(300, 40.0)])
+    s, z = rng.uniform(0, 60, (100, 2)), rng.uniform(0, 40, (100, 1))
+    slabs = np.column_stack([s - 6, z]), np.column_stack([s + 6, z + 0.3])
+    lo, hi = np.vstack([pillars[0], slabs[0]]), np.vstack([pillars[1], slabs[1]])
+    P = rng.uniform([-2, -2, -2], [62, 62, 42], (400, 3))
+    a, b = P[:200], P[:200] + rng.normal(0, 2.0, (200, 3))
+    assert np.array_equal(nearest_box_distance(P, lo, hi), point_box_distance(P, lo, hi).min(axis=1))
+    assert np.array_equal(nearest_segment_box_distance(a, b, lo, hi), segment_box_distance(a, b, lo, hi).min(axis=1))
+
+
 def test_blocked_arrays_equal_one_block(monkeypatch):
     rng = np.random.default_rng(3)
     lo, hi = _boxes(rng, 3, 90)

@@ -161,3 +161,4 @@ def test_path_clearance_in_clutter_prunes_by_grown_boxes_and_stays_exact(seed):
         least, i = geo.path_clearance(path, return_index=True)
         per_segment = geo.polyline_clearance(path)
         assert np.isclose(least, per_segment.min(), atol=1e-12) and np.isclose(per_segment[i], least, atol=1e-12)
+        assert np.array_equal(geo.segments_keep(path[:-1], path[1:], 0.3), per_segment >= 0.3)
