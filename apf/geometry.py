@@ -8,9 +8,8 @@ Memory is bounded: every (points x boxes) computation runs in blocks of at most 
 elements. The nearest-box queries (:func:`nearest_box_distance`, :func:`nearest_segment_box_distance`, and through
 them :func:`polyline_clearance` and :func:`path_min_clearance`) touch only the boxes near each query: a k-d tree on
 the box centres in the horizontal plane proposes the ``k`` nearest, and a query is settled once no other box can be
-nearer (a box's points lie within its horizontal half-diagonal of its centre, horizontally), ``k`` growing until it
-is. The answers are the same numbers as the
-dense ``(n, M)`` arrays' row minima.
+nearer (a box's points lie horizontally within its horizontal half-diagonal of its centre), ``k`` growing until it
+is. The answers are the same numbers as the dense ``(n, M)`` arrays' row minima.
 """
 
 from __future__ import annotations

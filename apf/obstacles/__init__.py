@@ -274,21 +274,21 @@ class ObstacleSet:
         half = 0.5 * np.linalg.norm(self.hi - self.lo, axis=1)
         big = half > 4.0 * np.median(half)
         small = np.flatnonzero(~big)
-        tree, reach = None, 0.0
+        tree, half_xy = None, 0.0
         if small.size > _DENSE_OBSTACLES:
             from scipy.spatial import cKDTree
 
             lo, hi = self.lo[small, :2], self.hi[small, :2]
-            tree, reach = cKDTree(0.5 * (lo + hi)), float(0.5 * np.linalg.norm(hi - lo, axis=1).max())
-        return np.flatnonzero(big), small, tree, reach
+            tree, half_xy = cKDTree(0.5 * (lo + hi)), float(0.5 * np.linalg.norm(hi - lo, axis=1).max())
+        return np.flatnonzero(big), small, tree, half_xy
 
     def _hit_pairs(self, a: np.ndarray, b: np.ndarray, grow: float) -> tuple[np.ndarray, np.ndarray]:
         """The pairs ``(i, j)`` where segment ``a_i b_i`` meets obstacle ``j``'s bounding box grown by ``grow``
         (slab test), as two index arrays. Candidates: for a few obstacles, those whose box overlaps the segment's
         (:meth:`_box_overlaps`); otherwise those whose box centre is horizontally within half the segment's
         horizontal length plus the largest grown horizontal half-diagonal of the segment's midpoint (k-d tree), and
-        every segment with the boxes much larger than the rest. The slab test runs on the
-        candidates in blocks of bounded memory."""
+        every segment with the boxes much larger than the rest. The slab test runs on the candidates in blocks of
+        bounded memory."""
         from apf.geometry import BLOCK_ELEMENTS
 
         S, d = a.shape

@@ -49,8 +49,8 @@ _STEPS = tuple(0.5 ** k for k in range(4))
 """Fractions ``alpha`` of a vertex's move to its chord that are tried, largest first."""
 
 _ALL_PAIRS = 256
-"""Up to this many segments every pair of points is tested for a shortcut (a path of 32 points); above, the jumps of
-:func:`_jumps` double (a walk of hundreds of small steps)."""
+"""Up to this many segments every pair of points is tested for a shortcut (a path of up to 23 points); above, the
+jumps of :func:`_jumps` double (a walk of hundreds of small steps)."""
 
 _VERTICAL = np.array([0.0, 0.0, 1.0])
 """In 3-D the move's vertical part alone is tried too: a vertex held by a pillar can still level out."""

@@ -16,9 +16,8 @@ greedily, over it, as a horizontal turn there would lead it along a ridge instea
 straight segment to it is tried with exact geometry. The walk stops as stuck (no progress towards the goal for a
 bounded detour), oscillating (the same places revisited) or at its iteration and time caps (also as soon as the time
 left cannot cover the distance left at its pace so far); it never loops forever. On a hop longer than
-``SZSettings.steps_per_hop`` steps every length of the walk grows in proportion (its
-step, tolerances, detour and push-back moves), so a kilometre hop over terrain is walked in about as many steps as
-a 200 m one.
+``SZSettings.steps_per_hop`` steps every length of the walk grows in proportion (its step, tolerances, detour and
+push-back moves), so a kilometre hop over terrain is walked in about as many steps as a 200 m one.
 """
 
 from __future__ import annotations
@@ -124,8 +123,7 @@ def plan_sz(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SZSettings, *, 
                     t = base + (t_goal - float(t_goal @ turn) * turn)
                     t = t_goal if float(t_goal @ base) > 1e-9 else t
                 else:
-                    t = t_goal if _norm(t_goal) > 0.2 else (sense * turn if float(turn @ turn) > 0
-                                                                      else t_goal)
+                    t = t_goal if _norm(t_goal) > 0.2 else (sense * turn if float(turn @ turn) > 0 else t_goal)
                 t = _unit(t)
                 if t is None:
                     t = _unit(sense * _turn(n)) if float(_turn(n) @ _turn(n)) > 0 else _unit(np.cross(n, [1, 0, 0]))

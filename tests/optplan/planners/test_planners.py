@@ -139,15 +139,15 @@ def test_sz_walks_a_long_hop_over_terrain():
 
 
 def test_sz_stops_at_once_when_its_budget_cannot_cover_the_distance_left():
-    """A 250 m hop of 1,000 steps on a 30 ms budget: after 10 steps the walk knows it cannot reach the goal in time
+    """A 500 m hop of 2,500 steps on a 30 ms budget: after 10 steps the walk knows it cannot reach the goal in time
     (at least the steps left, at its pace so far) and stops then, saying so, instead of walking out the budget."""
-    scene = apf.scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [260, 20, 10]}, "start": [5, 10, 5],
-                                 "goal": [255, 10, 5], "clearance": 0.3,
+    scene = apf.scene_from_dict({"bounds": {"min": [0, 0, 0], "max": [510, 20, 10]}, "start": [5, 10, 5],
+                                 "goal": [505, 10, 5], "clearance": 0.3,
                                  "obstacles": [{"type": "box", "min": [100, 0, 0], "max": [101, 2, 10]}]})
-    r = plan_path(scene, "sz", SZSettings(time_limit_s=0.03), shorten=None)
+    r = plan_path(scene, "sz", SZSettings(time_limit_s=0.03, steps_per_hop=None), shorten=None)
     assert r.status is PlannerStatus.TIME_LIMIT and r.iterations == 10, (r.status, r.extras)
     assert "would take at least" in r.extras["detail"]
-    assert plan_path(scene, "sz", SZSettings(time_limit_s=5.0), shorten=None).success   # it can, with the time
+    assert plan_path(scene, "sz", SZSettings(time_limit_s=10.0, steps_per_hop=None), shorten=None).success
 
 
 def test_sz_short_hops_are_walked_as_set():
