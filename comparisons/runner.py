@@ -371,12 +371,34 @@ def _pool(jobs: int) -> ProcessPoolExecutor:
                                initargs=(os.getpid(),))
 
 
+_WAIT_S = 0.5
+"""How long :func:`_wait_first` waits with Ctrl-C held back, seconds (an interrupt is taken within this)."""
+
+
+def _wait_first(pending: dict) -> set:
+    """The futures of ``pending`` done after a wait of at most :data:`_WAIT_S`, with a Ctrl-C meanwhile held back
+    and taken when the wait returns: a KeyboardInterrupt raised inside ``concurrent.futures.wait`` can leave futures'
+    locks held (it takes them one by one), and the pool's shutdown then waits for them forever."""
+    if threading.current_thread() is not threading.main_thread():
+        return wait(pending, timeout=_WAIT_S, return_when=FIRST_COMPLETED)[0]
+    held: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
+    try:
+        return wait(pending, timeout=_WAIT_S, return_when=FIRST_COMPLETED)[0]
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if held and callable(previous):
+            previous(signal.SIGINT, None)           # Python's default handler raises KeyboardInterrupt here
+        elif held and previous == signal.SIG_DFL:
+            raise KeyboardInterrupt
+
+
 def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
     pool = _pool(jobs)
     try:
         pending = {pool.submit(execute, c): c for c in cells}
         while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            done = _wait_first(pending)
             for fut in done:
                 cell = pending.pop(fut)
                 try:
