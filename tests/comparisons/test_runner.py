@@ -108,7 +108,8 @@ def test_interrupted_cli_run_keeps_its_rows_and_resumes(tmp_path):
         time.sleep(0.2)
     assert len(read_results(out / "results.csv")) >= 3
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=60) == 130      # 2 shared cores: generous, it only guards against a hang
+    _, err = proc.communicate(timeout=60)    # read stderr meanwhile: a full pipe would block the run's exit
+    assert proc.returncode == 130, err[-2000:]      # 2 shared cores: 60 s is generous, it only guards against a hang
     kept = read_results(out / "results.csv")
     assert 3 <= len(kept) < 8
     suite.write_text(USER_SUITE.format(budget=2, extra=HANG))        # the hang now times out quickly
