@@ -105,9 +105,10 @@ def _sweep(ev: Evaluator, path: np.ndarray, clear: np.ndarray, parity: int) -> f
     return before - _length(path)
 
 
-def _drop(ev: Evaluator, path: np.ndarray) -> np.ndarray:
+def _drop(ev: Evaluator, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drop interior vertices whose neighbours see each other (even and odd ones in turn, until none is left); the
-    points' exact clearances are measured once (a terrain's point distance is the expensive part)."""
+    points' exact clearances are measured once (a terrain's point distance is the expensive part) and returned with
+    the path kept."""
     clear = ev.point_clearance(path)
     while len(path) > 2:
         dropped = False
@@ -120,8 +121,8 @@ def _drop(ev: Evaluator, path: np.ndarray) -> np.ndarray:
                 path, clear = np.delete(path, gone, axis=0), np.delete(clear, gone)
                 dropped = True
         if not dropped:
-            return path
-    return path
+            break
+    return path, clear
 
 
 def _jumps(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -137,13 +138,12 @@ def _jumps(n: int) -> tuple[np.ndarray, np.ndarray]:
     return i[keep], j[keep]
 
 
-def _shortcut(ev: Evaluator, path: np.ndarray) -> np.ndarray:
+def _shortcut(ev: Evaluator, path: np.ndarray, clear: np.ndarray) -> np.ndarray:
     """Greedy shortcuts in straight sight: from each kept point jump to the farthest later point of :func:`_jumps`
     whose segment keeps what the judge asks (the next point when none does), repeated until no point goes. All the
     segments of a pass are tested in one batch (:meth:`Evaluator.keeps`), a pass per halving of the path at worst;
-    the points' exact clearances are measured once (a terrain's point distance is the expensive part). A straight
-    segment is never longer than the part of the path it replaces."""
-    clear = ev.point_clearance(path)
+    ``clear``: the points' exact clearances, known to the caller (a terrain's point distance is the expensive part).
+    A straight segment is never longer than the part of the path it replaces."""
     while len(path) > 2:
         i, j = _jumps(len(path))
         ok = ev.keeps(path[i], path[j], clear[i], clear[j])
@@ -173,12 +173,13 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
     s = settings
     ev = copy.copy(ev)
     ev.clearance *= 1.0 + s.margin          # the clearance every change keeps: room for the smoother
-    work = _shortcut(ev, _drop(ev, np.asarray(path, dtype=float)))
+    work = _shortcut(ev, *_drop(ev, np.asarray(path, dtype=float)))
     length = _length(work)
+    clear = None
     for level in range(s.levels):
         work = _subdivide(work, max(0.5 * ev.clearance, length / (s.first_pieces << level)))
         clear = ev.point_clearance(work)
         for _ in range(s.sweeps):
             if _sweep(ev, work, clear, 0) + _sweep(ev, work, clear, 1) < s.tolerance * length:
                 break
-    return _shortcut(ev, work) if s.levels else work
+    return _shortcut(ev, work, clear) if s.levels else work
