@@ -44,7 +44,7 @@ DEFAULT_GAMMA = 6.0
 """Default steepness of an obstacle's field, 1/m."""
 
 _TOP_KEYS = {"name", "dimension", "bounds", "start", "goal", "clearance", "altitude", "field", "obstacles",
-             "vehicle", "origin", "ground_clearance"}
+             "vehicle", "origin", "ground_clearance", "survey"}
 _ORIGIN_KEYS = ("lat", "lon", "alt")
 ORIGIN_ALT_RANGE_M = (-1000.0, 10000.0)
 """Altitudes accepted for an origin, m (below the Dead Sea shore to above Everest, with margin)."""
@@ -114,6 +114,9 @@ class Scene:
     ground_clearance : float or None
         Metres to keep above the ground (the floor of the bounds, or the terrain); ``None`` (the default) means
         ``clearance``. Read back as a number.
+    survey : Mapping or None
+        The scene file's ``survey`` section as given (validated by :mod:`optplan.survey`, which owns its meaning);
+        a survey scene may have its goal at its start (the survey returns home).
     geometry : apf.obstacles.ObstacleSet
         The obstacles as one set: exact distances and certified tests (derived).
     flight_bounds_min : numpy.ndarray
@@ -153,6 +156,7 @@ class Scene:
     origin: Origin | None = None
     source: str = "<mapping>"
     ground_clearance: float | None = None
+    survey: Mapping[str, Any] | None = None
     geometry: ObstacleSet = field(init=False, repr=False, compare=False)
     flight_bounds_min: np.ndarray = field(init=False, repr=False, compare=False)
     takeoff_point: np.ndarray = field(init=False, repr=False, compare=False)
@@ -187,6 +191,8 @@ class Scene:
             raise SceneError(source, "vehicle", self.vehicle, "expected a profile name or a mapping")
         if self.origin is not None:
             _check_origin(self.origin, source)
+        if self.survey is not None and not isinstance(self.survey, Mapping):
+            raise SceneError(source, "survey", self.survey, "expected a mapping (target, gsd_cm, overlap, ...)")
 
         obstacles = tuple(self.obstacles)
         if len(obstacles) > MAX_OBSTACLES:
@@ -224,7 +230,7 @@ class Scene:
 
     def _check_endpoints(self) -> None:
         source, start, goal = self.source, self.start, self.goal
-        if np.linalg.norm(goal - start) < 1e-9:
+        if np.linalg.norm(goal - start) < 1e-9 and self.survey is None:
             raise SceneError(source, "goal", goal.tolist(), "is the start: there is nothing to plan")
         for key, p in (("start", start), ("goal", goal)):
             if np.any(p < self.bounds_min) or np.any(p > self.bounds_max):
@@ -316,6 +322,8 @@ class Scene:
             data["vehicle"] = self.vehicle if isinstance(self.vehicle, str) else dict(self.vehicle)
         if self.origin is not None:
             data["origin"] = {"lat": self.origin.lat, "lon": self.origin.lon, "alt": self.origin.alt}
+        if self.survey is not None:
+            data["survey"] = dict(self.survey)
         return data
 
 
@@ -576,8 +584,9 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
         raise SceneError(source, key_name(unknown[0]), data[unknown[0]],
                          f"unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
     for key in ("bounds", "start", "goal", "clearance"):
-        if key not in data:
-            raise SceneError(source, key, None, "is required")
+        if key not in data and not (key == "goal" and data.get("survey") is not None):
+            raise SceneError(source, key, None, "is required" + (" (a survey scene may leave it out: it returns "
+                                                                 "to its start)" if key == "goal" else ""))
 
     bounds = data["bounds"]
     if not isinstance(bounds, Mapping) or set(bounds) != {"min", "max"}:
@@ -610,11 +619,11 @@ def scene_from_dict(data: Mapping[str, Any], *, source: str = "<mapping>") -> Sc
                                                          bmin, bmax))
                       for i, o in enumerate(obstacles_raw))
     start = vector(data["start"], d, source, "start")
-    goal = vector(data["goal"], d, source, "goal")
+    goal = vector(data["goal"], d, source, "goal") if "goal" in data else start
     return Scene(name=data.get("name", "scene"), dimension=d, bounds_min=bmin, bounds_max=bmax, start=start,
                  goal=goal, clearance=clearance, obstacles=obstacles, altitude=altitude, beta=beta, gamma=gamma,
                  vehicle=data.get("vehicle"), origin=origin, source=source,
-                 ground_clearance=data.get("ground_clearance"))
+                 ground_clearance=data.get("ground_clearance"), survey=data.get("survey"))
 
 
 def _origin(raw: Any, source: str) -> Origin:

@@ -16,12 +16,14 @@ from optplan._lazy import lazy_names
 from optplan.errors import InputError, OptplanError, SolverError
 
 if TYPE_CHECKING:
+    from optplan.photogrammetry import SurveyResult, SurveyStatus, survey, write_survey
     from optplan.pipeline import PlanResult, PlanSettings, PlanStatus, plan, write_outputs
 
 __version__ = "0.1.0"
 
-__all__ = ["InputError", "OptplanError", "PlanResult", "PlanSettings", "PlanStatus", "SolverError", "__version__",
-           "plan", "write_outputs"]
+__all__ = ["InputError", "OptplanError", "PlanResult", "PlanSettings", "PlanStatus", "SolverError", "SurveyResult",
+           "SurveyStatus", "__version__", "plan", "survey", "write_outputs", "write_survey"]
 
 __getattr__, __dir__ = lazy_names(
-    __name__, {"pipeline": ("PlanResult", "PlanSettings", "PlanStatus", "plan", "write_outputs")}, globals())
+    __name__, {"pipeline": ("PlanResult", "PlanSettings", "PlanStatus", "plan", "write_outputs"),
+               "photogrammetry": ("SurveyResult", "SurveyStatus", "survey", "write_survey")}, globals())

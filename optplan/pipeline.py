@@ -14,7 +14,7 @@ import os
 import shutil
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
@@ -262,15 +262,23 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
             raise InputError("plan()", sorted(unknown)[0], overrides[sorted(unknown)[0]],
                              f"unknown setting (allowed: {', '.join(PlanSettings.__dataclass_fields__)})")
         settings = PlanSettings(**{**settings.__dict__, **overrides})
-    if vehicle is None:
-        vehicle = scene.vehicle
-        if isinstance(vehicle, str) and vehicle.endswith((".yaml", ".yml")) and scene.source != "<mapping>":
-            vehicle = Path(scene.source).parent / vehicle     # a profile file beside the scene file
-        vehicle = load_vehicle(vehicle, source=scene.source)
-    else:
-        vehicle = load_vehicle(vehicle, source="vehicle")
+    if scene.survey is not None and np.allclose(scene.start, scene.goal):
+        raise InputError(scene.source, "goal", scene.goal.tolist(), "is the start: this scene is a survey that "
+                         "returns home; fly it with optplan survey (optplan.survey), or give a goal")
+    vehicle = scene_vehicle(scene, vehicle)
     with InterruptWatch() as watch:        # Ctrl-C stops the plan even inside a solver that swallows it
         return _run(scene, settings, vehicle, watch)
+
+
+def scene_vehicle(scene: Scene, vehicle: VehicleProfile | str | Mapping | os.PathLike | None) -> VehicleProfile:
+    """The vehicle to plan for: ``vehicle`` when given, else the scene's (a profile file beside the scene file),
+    else ``px4-default``."""
+    if vehicle is not None:
+        return load_vehicle(vehicle, source="vehicle")
+    vehicle = scene.vehicle
+    if isinstance(vehicle, str) and vehicle.endswith((".yaml", ".yml")) and scene.source != "<mapping>":
+        vehicle = Path(scene.source).parent / vehicle     # a profile file beside the scene file
+    return load_vehicle(vehicle, source=scene.source)
 
 
 def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
@@ -406,26 +414,37 @@ def _jsonable(x: Any) -> Any:
 
 _STAGING = ".optplan-staging-"
 OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
-                "flight.png")
+                "flight.png", "photos.csv", "mission.plan", "survey.png")
+"""Every file an output folder may hold (``optplan plan`` and ``optplan survey``): a new plan removes the earlier
+plan's files it does not write."""
 
 
 def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
     """Write the output folder of a plan (design contract) and return the files written.
 
-    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. The folder always
-    describes one plan and is never seen half-written: the files are written into a staging folder inside it;
-    then the earlier plan's ``summary.json`` is removed (from there on the folder holds no plan that ``export``,
-    ``stream`` or ``fly`` would take), so are its files this plan does not produce (logged), and the new files are
-    renamed into place, ``summary.json`` last, with SIGINT and SIGTERM held back meanwhile. One writer at a time
-    (:func:`optplan.folder.folder_lock`); a killed run leaves the earlier plan whole, or no ``summary.json``. A
-    plot that fails is logged and left out, it does not lose the plan.
+    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. The folder is
+    replaced as :func:`write_folder` says: never seen half-written, the earlier plan's files gone.
+    """
+    return write_folder(out_dir, lambda staging: _write_files(result, staging, plot))
+
+
+def write_folder(out_dir: str | os.PathLike, write: Callable[[Path], list[str]]) -> list[Path]:
+    """Replace the output folder's plan with the files ``write(staging)`` writes (their names, ``summary.json``
+    last), and return them.
+
+    The folder always describes one plan and is never seen half-written: the files are written into a staging
+    folder inside it; then the earlier plan's ``summary.json`` is removed (from there on the folder holds no plan
+    that ``export``, ``stream`` or ``fly`` would take), so are its files this plan does not produce (logged), and
+    the new files are renamed into place, ``summary.json`` last, with SIGINT and SIGTERM held back meanwhile. One
+    writer at a time (:func:`optplan.folder.folder_lock`); a killed run leaves the earlier plan whole, or no
+    ``summary.json``. A plot that fails is logged and left out, it does not lose the plan.
     """
     with folder_lock(out_dir) as out:
         for leftover in out.glob(f"{_STAGING}*"):           # of a run killed while it wrote
             shutil.rmtree(leftover, ignore_errors=True)
         staging = Path(tempfile.mkdtemp(prefix=_STAGING, dir=out))
         try:
-            names = _write_files(result, staging, plot)
+            names = write(staging)
             with signals_deferred():
                 if (out / "summary.json").exists():
                     log.warning("%s holds an earlier plan: replacing it", out)
@@ -453,14 +472,26 @@ def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
         written.append(Path(write_setpoints_csv(result.setpoints, folder / "setpoints.csv")))
     summary = result.summary()
     if plot:
-        try:
-            written.extend(_plots(result, folder))
-        except Exception as e:  # a figure must not lose a plan: say so, keep the data files
-            log.warning("the plot failed (%s: %s): plot.png left out", type(e).__name__, e)
-            summary["plot_error"] = f"{type(e).__name__}: {e}"
+        written.extend(plots_or_note(lambda: _plots(result, folder), summary, "plot.png"))
+    return finish_folder(folder, written, summary)
+
+
+def plots_or_note(draw: Callable[[], list[Path]], summary: dict[str, Any], what: str) -> list[Path]:
+    """The figures ``draw()`` writes; a figure that fails is logged and noted in ``summary``, it must not lose a
+    plan."""
+    try:
+        return draw()
+    except Exception as e:  # any failure of a figure
+        log.warning("the plot failed (%s: %s): %s left out", type(e).__name__, e, what)
+        summary["plot_error"] = f"{type(e).__name__}: {e}"
+        return []
+
+
+def finish_folder(folder: Path, written: list[Path | str], summary: dict[str, Any]) -> list[str]:
+    """Write ``summary.json`` (with its list of outputs) after the other files; every name, ``summary.json`` last."""
     names = [Path(p).name for p in written]
     summary["outputs"] = sorted(names) + ["summary.json"]
-    _atomic_text(folder / "summary.json", json.dumps(summary, indent=2) + "\n")
+    _atomic_text(folder / "summary.json", json.dumps(_jsonable(summary), indent=2) + "\n")
     return names + ["summary.json"]
 
 

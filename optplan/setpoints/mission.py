@@ -29,7 +29,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -101,12 +101,17 @@ class Home:
         return cls(*(float(v) for v in values))
 
 
-def decimate(points: np.ndarray, tolerance_m: float) -> np.ndarray:
-    """Indices of the points kept by Ramer-Douglas-Peucker: first, last, and enough between them that every point
-    lies within ``tolerance_m`` (m) of the polyline through the kept ones."""
+def decimate(points: np.ndarray, tolerance_m: float, keep: Sequence[int] = ()) -> np.ndarray:
+    """Indices of the points kept by Ramer-Douglas-Peucker: first, last, every index in ``keep``, and enough between
+    them that every point lies within ``tolerance_m`` (m) of the polyline through the kept ones."""
     if not (math.isfinite(tolerance_m) and tolerance_m > 0):
         raise InputError("decimate", "tolerance_m", tolerance_m, "must be a finite distance > 0 m")
-    return simplify_polyline(np.asarray(points, dtype=float), tolerance_m)
+    points = np.asarray(points, dtype=float)
+    cuts = np.unique(np.concatenate([[0, len(points) - 1], np.asarray(keep, dtype=int)]))
+    if len(points) == 0 or len(cuts) <= 2:
+        return simplify_polyline(points, tolerance_m)
+    return np.unique(np.concatenate([a + simplify_polyline(points[a:b + 1], tolerance_m)
+                                     for a, b in zip(cuts[:-1], cuts[1:], strict=True)]))
 
 
 CLEARANCE_TOL_M = apf.TOLERANCE_M
@@ -129,7 +134,8 @@ class LegCheck:
     """The scene's clearance, m."""
 
 
-def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 0.1) -> LegCheck:
+def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 0.1,
+                     keep: Sequence[int] = ()) -> LegCheck:
     """Decimate ``points`` so that every straight leg between kept points keeps the scene's clearance.
 
     Parameters
@@ -141,6 +147,8 @@ def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 
     tolerance_m : float
         First decimation tolerance, m; halved while a leg is too close, down to :data:`MIN_TOLERANCE_M`, below
         which every point is kept.
+    keep : sequence of int
+        Indices that stay waypoints whatever the tolerance (where a mission item acts, e.g. a camera trigger).
 
     Raises
     ------
@@ -152,7 +160,7 @@ def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 
     required = float(scene.clearance)
     flat = points[:, :d]
     if not scene.obstacles and not (scene.low_start or scene.low_goal):
-        return LegCheck(decimate(points, tolerance_m), float(tolerance_m), math.inf, required)
+        return LegCheck(decimate(points, tolerance_m, keep), float(tolerance_m), math.inf, required)
 
     def worst(idx: np.ndarray) -> tuple[float, int]:
         return apf.effective_clearance(scene, flat[idx])
@@ -163,7 +171,7 @@ def clear_decimation(points: np.ndarray, scene: apf.Scene, tolerance_m: float = 
         raise MissionClearanceError(leg, full, required, 0.0)
     tol = float(tolerance_m)
     while tol >= MIN_TOLERANCE_M:
-        idx = decimate(points, tol)
+        idx = decimate(points, tol, keep)
         clearance, leg = worst(idx)
         low = apf.judge.bounds_problem(scene, flat[idx])     # a leg that cuts below the flight band
         if clearance >= required - CLEARANCE_TOL_M and low is None:
@@ -187,7 +195,7 @@ class _Waypoint:
 
 
 def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolerance_m: float = 0.1,
-                      scene: apf.Scene | None = None) -> tuple[np.ndarray, list[_Waypoint]]:
+                      scene: apf.Scene | None = None, keep: Sequence[int] = ()) -> tuple[np.ndarray, list[_Waypoint]]:
     """The decimated samples and their geodetic waypoints.
 
     Parameters
@@ -198,6 +206,8 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolera
         Decimation tolerance, m (see :func:`decimate`).
     scene : apf.Scene, optional
         When given, the legs keep its clearance (:func:`clear_decimation`; the tolerance may be refined).
+    keep : sequence of int
+        Sample indices that must be waypoints.
 
     Returns
     -------
@@ -209,9 +219,9 @@ def mission_waypoints(setpoints: Setpoints, home: Home | Sequence[float], tolera
     """
     home = Home.of(home)
     if scene is None:
-        idx = decimate(setpoints.position, tolerance_m)
+        idx = decimate(setpoints.position, tolerance_m, keep)
     else:
-        idx = _after_climb(clear_decimation(setpoints.position, scene, tolerance_m).indices, setpoints, scene)
+        idx = _after_climb(clear_decimation(setpoints.position, scene, tolerance_m, keep).indices, setpoints, scene)
     import pymap3d  # only a mission needs geodetic coordinates (pymap3d probes for astropy and dateutil)
 
     p = setpoints.position[idx]
@@ -255,7 +265,8 @@ def _check_end(end: Any) -> MissionEnd:
 
 def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
                    tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5,
-                   scene: apf.Scene | None = None, end: MissionEnd = "rtl") -> Path:
+                   scene: apf.Scene | None = None, end: MissionEnd = "rtl",
+                   actions: Mapping[int, Sequence[tuple[int, Sequence[float | None]]]] | None = None) -> Path:
     """Write a QGroundControl ``.plan`` mission (PX4 firmware, multirotor).
 
     Parameters
@@ -276,6 +287,10 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
         until they do; see :func:`clear_decimation`). ``None``: not checked.
     end : {"rtl", "land", "none"}
         The last item: return to launch (default), land at the last waypoint, or none (hold there).
+    actions : mapping, optional
+        ``{sample index: [(command, params), ...]}``: each sample becomes a waypoint, followed by these commands
+        (MAV_CMD ``DO_*`` items, frame ``MAV_FRAME_MISSION``, seven params, ``None`` for NaN), which PX4 runs when
+        it reaches that waypoint: a camera trigger, a gimbal pitch.
 
     Raises
     ------
@@ -286,14 +301,19 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     end = _check_end(end)
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
-    _, wps = mission_waypoints(setpoints, home, tolerance_m, scene)
+    actions = dict(actions or {})
+    idx, wps = mission_waypoints(setpoints, home, tolerance_m, scene, sorted(actions))
     first, last = wps[0], wps[-1]
     items = [{"type": "SimpleItem", "command": MAV_CMD_NAV_TAKEOFF, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
               "params": [0, 0, 0, None, first.lat, first.lon, first.alt], "autoContinue": True, "doJumpId": 1}]
-    for wp in wps:
+    for k, wp in zip(idx, wps, strict=True):
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_WAYPOINT, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
                       "params": [0, float(acceptance_radius_m), 0, wp.yaw_deg, wp.lat, wp.lon, wp.alt],
                       "autoContinue": True, "doJumpId": len(items) + 1})
+        for command, params in actions.get(int(k), ()):
+            items.append({"type": "SimpleItem", "command": int(command), "frame": MAV_FRAME_MISSION,
+                          "params": [None if p is None else float(p) for p in params], "autoContinue": True,
+                          "doJumpId": len(items) + 1})
     if end == "rtl":
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_RETURN_TO_LAUNCH, "frame": MAV_FRAME_MISSION,
                       "params": [0, 0, 0, 0, 0, 0, 0], "autoContinue": True, "doJumpId": len(items) + 1})

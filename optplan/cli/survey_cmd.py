@@ -1,0 +1,111 @@
+"""``optplan survey SCENE``: photographs of a face for photogrammetry in one flight, into an output folder
+(``docs/survey.md``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from optplan.cli.common import count_noun, stdout_to_stderr
+from optplan.cli.fly_cmd import add_flight_arguments, flight_settings
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("survey", help="photograph a face for photogrammetry: lanes at the GSD, one safe flight, "
+                       "photos.csv, mission.plan, survey.png")
+    p.add_argument("scene", help="scene file (YAML/JSON) with a survey section")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: out/<scene name>/)")
+    p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
+                   help="vehicle profile: px4-default, intel-aero or a YAML file (default: the scene's, else "
+                        "px4-default)")
+    p.add_argument("--camera", default=None, metavar="NAME",
+                   help="camera profile (dji-p4p, sony-a6000-16mm, zenmuse-p1-35mm; default: the scene's)")
+    p.add_argument("--gsd", type=float, default=None, metavar="CM", help="worst GSD accepted, cm/px (default: the "
+                   "scene's gsd_cm)")
+    p.add_argument("--overlap", default=None, metavar="F,S", help="front and side overlap, fractions (e.g. 0.75,0.65)")
+    p.add_argument("--pitches", default=None, metavar="DEG[,DEG]", help="gimbal pitch of each pass, degrees "
+                   "(0 horizontal, negative down; e.g. 0,-30)")
+    p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
+                   help="planner of the transits that a straight line cannot fly (default auto)")
+    p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
+    p.add_argument("--home", default=None, metavar="LAT,LON,ALT",
+                   help="geodetic position of the scene's ENU origin for mission.plan (default: the scene's origin)")
+    p.add_argument("--fly", action="store_true",
+                   help="fly the survey in the RotorPy simulator (pip install 'optplan[sim]'), report where the "
+                   "photos were taken as flown; a failed flight fails the survey")
+    add_flight_arguments(p)
+    p.add_argument("--json", action="store_true", help="print summary.json to stdout")
+    p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
+                   help="draw plot.png and survey.png (default; --no-plot skips them)")
+    p.set_defaults(func=_survey)
+
+
+def _overrides(args: argparse.Namespace) -> dict:
+    from optplan.cli.common import parse_vector
+    from optplan.errors import InputError
+
+    out: dict = {"gsd_cm": args.gsd, "camera": args.camera}
+    if args.overlap is not None:
+        values = parse_vector(args.overlap, "--overlap")
+        if len(values) != 2:
+            raise InputError("command line", "--overlap", args.overlap, "expected two fractions F,S (e.g. 0.75,0.65)")
+        out["front"], out["side"] = values
+    if args.pitches is not None:
+        out["pitches_deg"] = tuple(parse_vector(args.pitches, "--pitches"))
+    return out
+
+
+def _survey(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    from apf import load_scene
+    from optplan._names import safe_component
+    from optplan.cli.common import parse_vector
+    from optplan.errors import InputError
+    from optplan.folder import folder_lock
+    from optplan.photogrammetry import survey, write_survey
+    from optplan.pipeline import PlanSettings
+    from optplan.setpoints.mission import Home
+
+    if (args.tracking_bound is not None or args.aero) and not args.fly:
+        raise InputError("command line", "--tracking-bound/--aero", args.tracking_bound or args.aero,
+                         "only used with --fly")
+    if args.fly and importlib.util.find_spec("rotorpy") is None:
+        raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
+    if not (math.isfinite(args.rate) and 2 < args.rate <= 1000):
+        raise InputError("command line", "--rate", args.rate, "expected a setpoint rate above 2 Hz, e.g. 50")
+    home = Home.of(parse_vector(args.home, "--home")) if args.home else None
+    scene = load_scene(args.scene)
+    settings = PlanSettings(planner=args.planner, rate_hz=args.rate, fly=args.fly,
+                            flight=flight_settings(args) if args.fly else None)
+    overrides = _overrides(args)
+    out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
+    print(f"optplan survey: {scene.name} ({count_noun(len(scene.obstacles), 'obstacle')}) ...", file=sys.stderr)
+    with folder_lock(out), stdout_to_stderr():
+        result = survey(scene, settings, vehicle=args.vehicle, **overrides)
+        written = write_survey(result, out, plot=args.plot, home=home)
+    summary = json.loads((out / "summary.json").read_text())
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    s = summary["survey"]
+    line = "ok" if result.success else f"FAILED: {s['status']} ({s['reason']})"
+    print(f"optplan survey: {line}", file=sys.stderr)
+    if "lanes" in s:
+        ln = s["lanes"]
+        print(f"optplan survey: {ln['count']} lanes at {ln['standoff_m']:.1f} m, {ln['speed_mps']:.2f} m/s; "
+              f"target {s['target']['area_m2']:.0f} m^2", file=sys.stderr)
+    if s.get("photos"):
+        print(f"optplan survey: {s['photos']} photos, coverage {s['coverage']:.3f} (asked "
+              f"{s['coverage_required']:g}), worst GSD {s['worst_gsd_cm']:.2f} cm/px, blur {s['max_blur_px']:.2f} px, flight "
+              f"{s['flight_time_s'] / 60:.1f} min; planned in {s['timings_s']['total']:.1f} s", file=sys.stderr)
+    if "flown" in s:
+        f = s["flown"]
+        print(f"optplan survey: as flown in RotorPy: photos within {f['max_photo_offset_m']:.3f} m of plan, coverage "
+              f"{f['coverage']:.3f}", file=sys.stderr)
+    print(f"optplan survey: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
+    return 0 if result.success else 1

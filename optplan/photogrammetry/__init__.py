@@ -1,0 +1,30 @@
+"""Photogrammetry surveys (``optplan survey``): photographs of a cliff face in one safe flight (``docs/survey.md``).
+
+>>> from optplan import survey, write_survey
+>>> result = survey("scenes/sea-cliff-survey.yaml")
+>>> result.success, result.summary()["survey"]["coverage"]
+
+Names are imported on first use, as in :mod:`optplan`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from optplan._lazy import lazy_names
+
+if TYPE_CHECKING:
+    from optplan.photogrammetry.camera import CAMERAS, Camera
+    from optplan.photogrammetry.coverage import Coverage, compute_coverage
+    from optplan.photogrammetry.outputs import write_survey
+    from optplan.photogrammetry.result import Photos, SurveyResult, SurveyStatus
+    from optplan.photogrammetry.run import survey
+    from optplan.photogrammetry.spec import SurveySpec, survey_spec
+
+__all__ = ["CAMERAS", "Camera", "Coverage", "Photos", "SurveyResult", "SurveySpec", "SurveyStatus",
+           "compute_coverage", "survey", "survey_spec", "write_survey"]
+
+__getattr__, __dir__ = lazy_names(__name__, {
+    "camera": ("CAMERAS", "Camera"), "coverage": ("Coverage", "compute_coverage"), "outputs": ("write_survey",),
+    "result": ("Photos", "SurveyResult", "SurveyStatus"), "run": ("survey",), "spec": ("SurveySpec", "survey_spec"),
+}, globals())

@@ -1,0 +1,200 @@
+"""Survey lanes: horizontal passes facing the face at the standoff of the GSD, one pass per gimbal pitch.
+
+Problem
+-------
+Place camera stations so that every point of the target is seen by at least two photos at no worse than the GSD:
+along a lane the photos are ``W (1 - front)`` apart (``W`` the frame's width at the standoff), the lanes of a pass
+``H_t (1 - side)`` apart up the face (``H_t`` the frame's height foreshortened onto the face), and the standoff
+``R`` is :data:`STANDOFF` of the depth at which the camera gives the GSD.
+
+Method
+------
+The camera faces the face: yaw along the horizontal part of ``-n`` (the target's face frame,
+``optplan/photogrammetry/target.py``), the pass's pitch. A lane aims at a height ``t_k`` on the face's mean plane; at every
+:data:`STEP_M` along the face (and at each photo station) a ray along the optical axis is cast onto the scene by
+sphere tracing on the judge's exact signed distance (``apf.ObstacleSet.distance``), which gives the depth of the
+real surface behind the plane; that depth, averaged over one photo spacing, puts the camera ``R`` in front of the
+surface: the lane follows the ledges, bulges and gullies at the scale of a frame, never a flat plane through rock.
+A camera point closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a
+lane that then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
+Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+import apf
+from optplan.photogrammetry.camera import camera_axes
+from optplan.photogrammetry.coverage import photo_gsd_bounds
+from optplan.photogrammetry.result import SurveyRefusal, SurveyStatus
+from optplan.photogrammetry.spec import SurveySpec
+from optplan.photogrammetry.target import Target
+
+__all__ = ["Lane", "LanePlan", "plan_lanes", "STANDOFF", "MARGIN_M", "STEP_M"]
+
+STANDOFF = 0.85
+"""Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
+MARGIN_M = 0.5
+"""Clearance margin of the lanes over the scene's clearance, m (room for minimum snap's corridor)."""
+STEP_M = 2.0
+"""Spacing of the lane points along the face, m."""
+RUN_M = 4.0
+"""Straight run before the first and after the last station of a lane, m (the turns to the next lane happen
+outside the stations)."""
+_BACK_M = 30.0
+_TRACE_TOL_M = 0.02
+
+
+@dataclass(frozen=True)
+class Lane:
+    """One lane, in flying order."""
+
+    pitch_deg: float
+    path: np.ndarray
+    """``(m, 3)`` camera positions, ENU, m."""
+    stations: np.ndarray
+    """``(k, 3)`` the planned photo positions (points of ``path``)."""
+
+
+@dataclass(frozen=True)
+class LanePlan:
+    """The lanes of a survey and the numbers that made them."""
+
+    lanes: tuple[Lane, ...]
+    yaw_rad: float
+    """The camera's (and the vehicle's) heading, rad, ENU."""
+    standoff_m: float
+    photo_spacing_m: float
+    lane_spacing_m: tuple[float, ...]
+    """Per pass, m along the face."""
+    speed_mps: float
+    """Lane speed, m/s: the blur limit at the finest GSD each station's frame holds (occlusion not counted: a bound),
+    the trigger interval and the vehicle's horizontal speed."""
+
+    def summary(self) -> dict[str, Any]:
+        return {"count": len(self.lanes), "standoff_m": self.standoff_m, "photo_spacing_m": self.photo_spacing_m,
+                "lane_spacing_m": list(self.lane_spacing_m), "speed_mps": self.speed_mps,
+                "yaw_deg": math.degrees(self.yaw_rad), "planned_photos": int(sum(len(ln.stations)
+                                                                                   for ln in self.lanes))}
+
+
+def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps: float) -> LanePlan:
+    """The lanes of ``spec`` over ``target`` (see the module docstring).
+
+    Raises
+    ------
+    SurveyRefusal
+        ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance, ``OUT_OF_BOUNDS`` when a lane leaves
+        the bounds, ``LANE_BLOCKED`` when a lane cannot keep the clearance; each says what would work.
+    """
+    cam = spec.camera
+    depth = cam.depth_for_gsd(spec.gsd_m)
+    need = scene.clearance + MARGIN_M
+    if STANDOFF * depth < need:
+        best = 100 * cam.gsd_m(need / STANDOFF)
+        raise SurveyRefusal(SurveyStatus.GSD_UNREACHABLE,
+                            f"{spec.gsd_cm:g} cm/px needs the {cam.name} camera {STANDOFF * depth:.2f} m from the "
+                            f"face, inside the clearance {scene.clearance:g} m plus {MARGIN_M:g} m: the best GSD "
+                            f"reachable is {best:.2f} cm/px (or lower the clearance, or use a longer lens)")
+    R = STANDOFF * depth
+    yaw = math.atan2(-target.n[1], -target.n[0])
+    width, height = cam.footprint_m(R)
+    st = target.face_coords(target.points)
+    (s_lo, t_lo), (s_hi, t_hi) = st.min(axis=0), st.max(axis=0)
+    n_photos = max(2, math.ceil((s_hi - s_lo) / (width * (1 - spec.front))) + 1)
+    stations = np.linspace(s_lo, s_hi, n_photos)
+    s = np.union1d(stations, np.append(np.arange(s_lo - RUN_M, s_hi + RUN_M, STEP_M), s_hi + RUN_M))
+    spacing = float(stations[1] - stations[0])
+    lanes, lane_spacing = [], []
+    for pitch in spec.pitches_deg:
+        axis = camera_axes(yaw, pitch)[0][0]
+        a, b = float(axis @ target.n), float(axis @ target.v)
+        foreshortened = height / max(abs(a) / math.hypot(a, b), 0.5)
+        n_lanes = max(1, math.ceil((t_hi - t_lo) / (foreshortened * (1 - spec.side))) + 1)
+        heights = np.linspace(t_lo, t_hi, n_lanes) if n_lanes > 1 else np.array([(t_lo + t_hi) / 2])
+        lane_spacing.append(float(heights[1] - heights[0]) if n_lanes > 1 else 0.0)
+        for t in heights:
+            path = _lane_points(target, scene, axis, R, s, t, spacing)
+            lanes.append(Lane(float(pitch), path, path[np.isin(s, stations)]))
+            _check_lane(lanes[-1], scene, need, len(lanes) - 1)
+    stations_xyz = np.concatenate([ln.stations for ln in lanes])
+    pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes])
+    finest = float(np.nanmin(photo_gsd_bounds(target, stations_xyz, yaw, pitches, cam, spec.gsd_m)))
+    speed = min(max_speed_mps, 0.95 * 0.5 * finest / cam.shutter_s, spacing / (1.1 * cam.min_trigger_interval_s))
+    return LanePlan(_serpentine(lanes, scene.start), yaw, R, spacing, tuple(lane_spacing), float(speed))
+
+
+def _lane_points(target: Target, scene: apf.Scene, axis: np.ndarray, R: float, s: np.ndarray, t: float,
+                 spacing: float) -> np.ndarray:
+    """The camera positions of the lane aiming at face height ``t``, at face positions ``s``."""
+    q0 = target.centre + np.outer(s, target.u) + t * target.v
+    behind = _cast(scene.geometry, q0 - (R + _BACK_M) * axis, axis, 2 * (R + _BACK_M)) - (R + _BACK_M)
+    behind = np.where(np.isfinite(behind), behind, 0.0)
+    window = np.abs(s[:, None] - s[None, :]) <= spacing / 2
+    behind = (window * behind).sum(axis=1) / window.sum(axis=1)
+    cams = q0 + (behind - R)[:, None] * axis
+    for _ in range(5):                      # back away along the axis from what is too close
+        gap = scene.clearance + MARGIN_M - scene.geometry.distance(cams)
+        if not np.any(gap > 0):
+            break
+        cams = cams - (1.2 * np.maximum(gap, 0.0))[:, None] * axis
+    return cams
+
+
+def _cast(geometry: apf.obstacles.ObstacleSet, origin: np.ndarray, axis: np.ndarray, reach: float) -> np.ndarray:
+    """Distance along ``axis`` from each origin to the first obstacle surface (``inf`` within ``reach``), by sphere
+    tracing on the exact signed distance (1-Lipschitz: a step of the distance never crosses a surface)."""
+    lam = np.zeros(len(origin))
+    hit = np.full(len(origin), np.inf)
+    live = np.arange(len(origin))
+    for _ in range(500):
+        if not live.size:
+            break
+        d = geometry.distance(origin[live] + lam[live, None] * axis)
+        done = d < _TRACE_TOL_M
+        hit[live[done]] = lam[live[done]] + np.maximum(d[done], 0.0)
+        lam[live] += np.maximum(d, _TRACE_TOL_M)
+        live = live[~done & (lam[live] < reach)]
+    return hit
+
+
+def _check_lane(lane: Lane, scene: apf.Scene, need: float, k: int) -> None:
+    P = lane.path
+    lo, hi = scene.flight_bounds_min, scene.bounds_max
+    out = np.flatnonzero(np.any((P < lo) | (P > hi), axis=1))
+    if out.size:
+        p = P[out[0]]
+        raise SurveyRefusal(SurveyStatus.OUT_OF_BOUNDS,
+                            f"lane {k} (pitch {lane.pitch_deg:g} deg) reaches {np.round(p, 1).tolist()}, outside the "
+                            f"bounds {lo.tolist()} .. {hi.tolist()}: enlarge the bounds, narrow the target, or ask for "
+                            "a finer GSD (a closer standoff)")
+    keep = scene.geometry.segments_keep(P[:-1], P[1:], need - MARGIN_M / 2)
+    if not keep.all():
+        i = int(np.flatnonzero(~keep)[0])
+        raise SurveyRefusal(SurveyStatus.LANE_BLOCKED,
+                            f"lane {k} (pitch {lane.pitch_deg:g} deg) between {np.round(P[i], 1).tolist()} and "
+                            f"{np.round(P[i + 1], 1).tolist()} comes closer than the clearance {scene.clearance:g} m: "
+                            "move the target away from what stands in front of it, or change the pitches")
+
+
+def _serpentine(lanes: list[Lane], start: np.ndarray) -> tuple[Lane, ...]:
+    """The lanes in flying order: each pass from the lane nearest to where the last one ended, each lane from its
+    end nearest to that point."""
+    out: list[Lane] = []
+    here = np.asarray(start, dtype=float)
+    passes: dict[float, list[Lane]] = {}
+    for lane in lanes:
+        passes.setdefault(lane.pitch_deg, []).append(lane)
+    for group in passes.values():
+        ends = [min(np.linalg.norm(g.path[[0, -1]] - here, axis=1)) for g in (group[0], group[-1])]
+        for lane in (group if ends[0] <= ends[1] else group[::-1]):
+            if np.linalg.norm(lane.path[-1] - here) < np.linalg.norm(lane.path[0] - here):
+                lane = Lane(lane.pitch_deg, lane.path[::-1], lane.stations[::-1])
+            out.append(lane)
+            here = lane.path[-1]
+    return tuple(out)

@@ -1,0 +1,127 @@
+"""What a survey ended with: its status and everything it produced."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from apf import Scene
+    from optplan.pipeline import PlanResult
+    from optplan.photogrammetry.coverage import Coverage
+    from optplan.photogrammetry.lanes import LanePlan
+    from optplan.photogrammetry.spec import SurveySpec
+    from optplan.photogrammetry.target import Target
+
+__all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos"]
+
+
+class SurveyStatus(StrEnum):
+    """How a survey ended."""
+
+    OK = "ok"
+    GSD_UNREACHABLE = "refused: the GSD asked for needs the camera closer to the face than the clearance allows"
+    OUT_OF_BOUNDS = "refused: the lanes at the standoff for this GSD leave the bounds"
+    LANE_BLOCKED = "refused: a lane at the standoff for this GSD comes closer than the clearance to an obstacle"
+    NO_TRANSIT = "no path: no safe transit between the start and the lanes"
+    NO_TRAJECTORY = "no flyable trajectory: minimum snap could not fly the survey within the clearance and limits"
+    PHOTO_LIMITS = "refused: the photos break the motion-blur or trigger-interval limit"
+    COVERAGE_SHORT = "refused: the photos cover less of the target than asked for"
+    FLIGHT_FAILED = "rejected: the simulated flight (RotorPy) did not track the survey safely"
+
+
+class SurveyRefusal(Exception):
+    """Raised inside the survey's steps to end it with a status and a reason (caught by :func:`optplan.survey`)."""
+
+    def __init__(self, status: SurveyStatus, reason: str):
+        super().__init__(reason)
+        self.status, self.reason = status, reason
+
+
+@dataclass(frozen=True)
+class Photos:
+    """The photos, in the order they are taken."""
+
+    t: np.ndarray
+    """``(k,)`` time on the setpoints' clock, s."""
+    position: np.ndarray
+    """``(k, 3)`` camera positions on the trajectory at ``t``, ENU, m."""
+    yaw: np.ndarray
+    """``(k,)`` heading, rad (ENU, as in ``setpoints.csv``)."""
+    pitch_deg: np.ndarray
+    """``(k,)`` gimbal pitch, degrees."""
+    lane: np.ndarray
+    """``(k,)`` index of the lane each photo belongs to."""
+    speed: np.ndarray
+    """``(k,)`` speed at ``t``, m/s."""
+    lane_t: np.ndarray
+    """``(L, 2)`` when each lane's straight run starts and ends, s (the gimbal turns and the trigger stops there)."""
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
+@dataclass(frozen=True)
+class SurveyResult:
+    """A survey: the request, the target, the lanes, the flight (a plan of the whole survey path) and its photos.
+
+    ``plan`` is ``None`` when the survey was refused before the flight was planned; ``photos`` and ``coverage``
+    are ``None`` until there was a flyable trajectory. ``success`` needs the status ``OK``: the coverage, the
+    clearance, every vehicle limit, the blur and the trigger interval (and the flight, with ``--fly``).
+    """
+
+    scene: Scene
+    status: SurveyStatus
+    reason: str
+    spec: SurveySpec
+    target: Target | None
+    lanes: LanePlan | None
+    plan: PlanResult | None
+    photos: Photos | None = None
+    coverage: Coverage | None = None
+    flown_coverage: Coverage | None = None
+    flown_positions: np.ndarray | None = None
+    """``(k, 3)`` where the simulated vehicle was at each photo's time (with ``fly``)."""
+    timings_s: dict[str, float] = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status is SurveyStatus.OK
+
+    def summary(self) -> dict[str, Any]:
+        """The machine-readable summary (``summary.json``): the flight's plan summary (without setpoints unless
+        the survey succeeded), the survey's status as the status, and the ``survey`` key."""
+        if self.plan is not None:
+            out = self.plan.summary()
+            if not self.success:
+                out.pop("setpoints", None)
+        else:
+            sc = self.scene
+            out = {"scene": sc.name, "scene_file": sc.source, "start": sc.start.tolist(), "goal": sc.goal.tolist(),
+                   "clearance_m": sc.clearance}
+        out.update(success=self.success, status=self.status.value, reason=self.reason, planner="survey")
+        out["timings_s"] = {**out.get("timings_s", {}), **{k: round(v, 6) for k, v in self.timings_s.items()}}
+        out["survey"] = self.survey_summary()
+        return out
+
+    def survey_summary(self) -> dict[str, Any]:
+        """The ``survey`` key of ``summary.json``."""
+        out: dict[str, Any] = {"status": self.status.value, "reason": self.reason, **self.spec.summary(),
+                               "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()}}
+        if self.target is not None:
+            out["target"] = {"points": len(self.target.points), "area_m2": self.target.area_m2,
+                             "slope_deg": self.target.slope_deg}
+        if self.lanes is not None:
+            out["lanes"] = self.lanes.summary()
+        if self.photos is not None:
+            out["photos"] = len(self.photos)
+        if self.coverage is not None:
+            out.update(self.coverage.summary())
+        if self.flown_coverage is not None:
+            out["flown"] = {"coverage": self.flown_coverage.fraction, **self.extras.get("flown", {})}
+        out.update({k: v for k, v in self.extras.items() if k != "flown"})
+        return out

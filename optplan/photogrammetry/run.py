@@ -1,0 +1,310 @@
+"""The survey flight: lanes, transits, one trajectory, the photos on it, and the coverage they give.
+
+Steps (each a small function; :func:`survey` drives them and turns a :class:`SurveyRefusal` into the result):
+
+1. the request (:func:`optplan.photogrammetry.spec.survey_spec`) and the target (:func:`build_target`);
+2. the lanes (:func:`plan_lanes`) at the lane speed: the blur limit, the trigger interval and the vehicle;
+3. one path: from the start to the first lane, lane to lane, and back to the start, each transit a straight
+   segment where it keeps the clearance and the ground rule, else planned by the pipeline (planner and smoother,
+   :func:`optplan.plan` without minimum snap);
+4. one minimum-snap trajectory along it for the vehicle with its horizontal speed capped at the lane speed, sampled
+   into setpoints with the heading fixed facing the face, checked as ``optplan plan`` checks its own
+   (:func:`optplan.setpoints.check_flyable`);
+5. the photos: at each station, the time the trajectory passes closest to it (in flying order), the camera's
+   position there taken from the trajectory itself; the motion blur (speed times shutter over the finest GSD of
+   the photo's views) and the trigger interval are measured, and when either is broken the speed cap is lowered
+   by what was missed and step 4 runs again (at most :data:`SPEED_ROUNDS` times);
+6. the coverage of those photos (:func:`compute_coverage`), and with ``fly`` the flight in RotorPy and the photos
+   where the simulated vehicle actually was.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+import apf
+from apf import Scene, load_scene
+from optplan.errors import InputError
+from optplan.minsnap import MinsnapResult, minimum_snap
+from optplan.pipeline import MinsnapAttempt, PlanResult, PlanSettings, PlanStatus, plan, scene_vehicle
+from optplan.planners import PlannerResult
+from optplan.planners.result import PlannerStatus
+from optplan.setpoints import (
+    SetpointLimitError,
+    Setpoints,
+    UnsafeSetpointsError,
+    YawSettings,
+    check_flyable,
+    sample_setpoints,
+)
+from optplan.photogrammetry.coverage import Coverage, compute_coverage
+from optplan.photogrammetry.lanes import LanePlan, plan_lanes
+from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
+from optplan.photogrammetry.spec import SurveySpec, survey_spec
+from optplan.photogrammetry.target import Target, build_target
+from optplan.vehicle import VehicleProfile
+
+__all__ = ["survey", "MAX_BLUR_PX", "SPEED_ROUNDS"]
+
+log = logging.getLogger(__name__)
+
+MAX_BLUR_PX = 0.5
+"""Most motion blur accepted in a photo, pixels."""
+SPEED_ROUNDS = 3
+"""Most trajectories tried with a lowered speed cap when the blur or the trigger interval is broken."""
+_DT = 0.01
+
+
+def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
+           vehicle: VehicleProfile | str | Mapping | os.PathLike | None = None, spec: SurveySpec | None = None,
+           **overrides: Any) -> SurveyResult:
+    """Plan (and with ``settings.fly`` fly) the survey of a scene's ``survey`` section in one flight.
+
+    Parameters
+    ----------
+    scene : Scene or path
+        A scene with a ``survey`` section (``docs/survey.md``); its goal may be its start.
+    settings : PlanSettings, optional
+        The transits' planner and smoother, minimum snap's settings, the setpoint rate and ``fly``; the yaw is the
+        survey's own (facing the face), so ``settings.yaw`` must be the default.
+    vehicle : VehicleProfile, name, mapping or YAML path, optional
+        Default: the scene's, else ``px4-default``.
+    spec : SurveySpec, optional
+        The request; default: the scene's ``survey`` section with ``overrides`` (``gsd_cm``, ``front``, ``side``,
+        ``pitches_deg``, ``camera``, ``coverage``).
+
+    Returns
+    -------
+    SurveyResult
+        Never raises for a survey that merely fails: the status says why and what would work. Bad input raises
+        :class:`apf.SceneError` or :class:`optplan.InputError`.
+    """
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    settings = settings or PlanSettings()
+    if not isinstance(settings, PlanSettings):
+        raise InputError("survey()", "settings", type(settings).__name__, "expected PlanSettings or None")
+    if settings.yaw != YawSettings():
+        raise InputError("survey()", "settings.yaw", settings.yaw.mode, "the survey sets the yaw itself (the camera "
+                         "faces the face): leave it at the default")
+    if not settings.minsnap:
+        raise InputError("survey()", "settings.minsnap", False, "a survey needs minimum snap (photos are timed on "
+                         "the trajectory)")
+    spec = spec or survey_spec(scene.survey, scene.source, **overrides)
+    vehicle = scene_vehicle(scene, vehicle)
+    timings: dict[str, float] = {}
+    state: dict[str, Any] = {"target": None, "lanes": None, "plan": None}
+    t0 = time.perf_counter()
+    try:
+        return _survey(scene, settings, vehicle, spec, timings, state)
+    except SurveyRefusal as e:
+        log.warning("survey: %s", e.reason)
+        timings["total"] = time.perf_counter() - t0
+        return SurveyResult(scene, e.status, e.reason, spec, state["target"], state["lanes"], state["plan"],
+                            state.get("photos"), state.get("coverage"), timings_s=timings,
+                            extras=state.get("extras", {}))
+
+
+def _survey(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, spec: SurveySpec,
+            timings: dict[str, float], state: dict[str, Any]) -> SurveyResult:
+    t0 = time.perf_counter()
+    target = state["target"] = build_target(spec.target, scene, scene.source)
+    lanes = state["lanes"] = plan_lanes(target, spec, scene, vehicle.max_speed_xy)
+    timings["lanes"] = time.perf_counter() - t0
+    log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(lanes.lanes), lanes.standoff_m, lanes.speed_mps)
+    t1 = time.perf_counter()
+    path = _one_path(scene, lanes, settings)
+    timings["transits"] = time.perf_counter() - t1
+    speed = lanes.speed_mps
+    for _ in range(SPEED_ROUNDS):
+        t1 = time.perf_counter()
+        flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed))
+        snapped, setpoints = _trajectory(scene, path, flying, settings, lanes.yaw_rad)
+        timings["minsnap"] = timings.get("minsnap", 0.0) + time.perf_counter() - t1
+        t1 = time.perf_counter()
+        photos = _photos(snapped.trajectory, setpoints, lanes)
+        coverage = compute_coverage(target, photos.position, photos.yaw, photos.pitch_deg, spec.camera, spec.gsd_m,
+                                    scene)
+        timings["coverage"] = timings.get("coverage", 0.0) + time.perf_counter() - t1
+        checks = _photo_checks(photos, coverage, spec, lanes, setpoints)
+        checks["flight_time_s"] = _flight_time(scene, setpoints, flying)
+        state.update(photos=photos, coverage=coverage, extras=checks,
+                     plan=_plan_result(scene, path, snapped, setpoints, flying, settings, timings, lanes))
+        slower = min(MAX_BLUR_PX / max(checks["max_blur_px"], 1e-9),
+                     checks["min_photo_interval_s"] / spec.camera.min_trigger_interval_s)
+        if slower >= 1:
+            break
+        speed *= 0.95 * slower
+        log.info("survey: blur %.2f px, interval %.2f s: lowering the speed to %.2f m/s", checks["max_blur_px"],
+                 checks["min_photo_interval_s"], speed)
+    else:
+        raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
+                            f"after {SPEED_ROUNDS} speeds the photos still break a limit: blur "
+                            f"{checks['max_blur_px']:.2f} px (at most {MAX_BLUR_PX}), interval "
+                            f"{checks['min_photo_interval_s']:.2f} s (at least {spec.camera.min_trigger_interval_s} s)"
+                            ": use a shorter shutter time")
+    if coverage.fraction < spec.coverage:
+        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, spec, target))
+    flown_coverage = None
+    if settings.fly:
+        flown_coverage = _fly(scene, snapped, setpoints, flying, settings, photos, target, spec, state, timings)
+    timings["total"] = time.perf_counter() - t0
+    return SurveyResult(scene, SurveyStatus.OK, "ok", spec, target, lanes, state["plan"], photos, coverage, flown_coverage,
+                        state.get("flown_positions"), timings, state["extras"])
+
+
+# -- step 3: one path ---------------------------------------------------------------------------------------------
+
+def _one_path(scene: Scene, lanes: LanePlan, settings: PlanSettings) -> np.ndarray:
+    """The whole survey path: transit, lane, transit, ..., lane, transit home."""
+    pieces: list[np.ndarray] = []
+    here = scene.start
+    for k, lane in enumerate(lanes.lanes):
+        pieces += [_transit(scene, here, lane.path[0], settings, f"to lane {k}")[:-1], lane.path]
+        here = lane.path[-1]
+    pieces.append(_transit(scene, here, scene.goal, settings, "home")[1:])
+    return np.concatenate(pieces)
+
+
+def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings, what: str) -> np.ndarray:
+    """A path from ``a`` to ``b``: the straight segment when it keeps the clearance and the ground rule, else the
+    pipeline's planner and smoother."""
+    straight = np.array([a, b], dtype=float)
+    if apf.judge_path(scene, straight).ok:
+        return straight
+    leg = replace(scene, start=a, goal=b, survey=None)
+    log.info("survey: planning the transit %s", what)
+    result = plan(leg, replace(settings, minsnap=False, fly=False))
+    if not result.success:
+        raise SurveyRefusal(SurveyStatus.NO_TRANSIT, f"the transit {what} from {np.round(a, 1).tolist()} to "
+                            f"{np.round(b, 1).tolist()}: {result.reason}")
+    return result.final_path
+
+
+# -- step 4: the trajectory -----------------------------------------------------------------------------------
+
+def _trajectory(scene: Scene, path: np.ndarray, vehicle: VehicleProfile, settings: PlanSettings,
+                yaw_rad: float) -> tuple[MinsnapResult, Setpoints]:
+    snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
+    f = snapped.feasibility
+    if not (snapped.success and snapped.trajectory is not None and f is not None and f.feasible):
+        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"minimum snap along the survey path: {snapped.status.value}")
+    yaw = YawSettings(mode="fixed", fixed_yaw_rad=yaw_rad)
+    setpoints = sample_setpoints(snapped.trajectory, settings.rate_hz, yaw, vehicle)
+    try:
+        check_flyable(setpoints, scene, vehicle)
+    except (SetpointLimitError, UnsafeSetpointsError) as e:
+        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's setpoints: {e}") from None
+    return snapped, setpoints
+
+
+def _plan_result(scene: Scene, path: np.ndarray, snapped: MinsnapResult, setpoints: Setpoints,
+                 vehicle: VehicleProfile, settings: PlanSettings, timings: dict[str, float],
+                 lanes: LanePlan) -> PlanResult:
+    """The survey flight as a plan (the output folder's plan files, ``optplan export`` and ``stream``)."""
+    clearance = scene.geometry.path_clearance(path) if scene.obstacles else math.inf
+    planned = PlannerResult(path, PlannerStatus.OK, "survey", "survey", len(lanes.lanes), 0, 0.0,
+                            timings.get("lanes", 0.0) + timings.get("transits", 0.0), clearance,
+                            {"detail": f"{len(lanes.lanes)} lanes joined by transits"})
+    yaw = YawSettings(mode="fixed", fixed_yaw_rad=lanes.yaw_rad)
+    attempt = MinsnapAttempt("survey path", snapped.status.value, tuple(snapped.extras.get("reasons", [])))
+    return PlanResult(scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
+                      {"planner": planned.solve_time_s, "minsnap": timings.get("minsnap", 0.0)}, None,
+                      replace(settings, yaw=yaw, fly=False), (attempt,))
+
+
+# -- step 5: the photos -----------------------------------------------------------------------------------------
+
+def _photos(trajectory: Any, setpoints: Setpoints, lanes: LanePlan) -> Photos:
+    """Each station's photo at the time the trajectory passes closest to it, in flying order."""
+    ts = np.arange(0.0, trajectory.duration, _DT)
+    X = trajectory.evaluate(ts, 0)
+    times, lane_of, pitch, lane_t = [], [], [], []
+    j = 0
+    for k, lane in enumerate(lanes.lanes):
+        begin = j = _pass_by(X, j, lane.path[0])
+        for station in lane.stations:
+            j = _pass_by(X, j, station)
+            times.append(ts[j])
+            lane_of.append(k)
+            pitch.append(lane.pitch_deg)
+        j = _pass_by(X, j, lane.path[-1])
+        lane_t.append((ts[begin], ts[j]))
+    t = np.array(times)
+    speed = np.linalg.norm(trajectory.evaluate(t, 1), axis=1)
+    yaw = np.interp(t, setpoints.t, np.unwrap(setpoints.yaw))
+    return Photos(t, trajectory.evaluate(t, 0), yaw, np.array(pitch, dtype=float), np.array(lane_of), speed,
+                  np.array(lane_t))
+
+
+def _pass_by(X: np.ndarray, j: int, point: np.ndarray) -> int:
+    """The index from ``j`` on where the sampled trajectory ``X`` first passes closest to ``point``: the nearest
+    sample of the first run of samples within 0.5 m of the least distance."""
+    d = np.linalg.norm(X[j:] - point, axis=1)
+    near = np.flatnonzero(d <= d.min() + 0.5)
+    run = near[: int(np.argmax(np.diff(np.append(near, near[-1] + 2)) > 1)) + 1]
+    return j + int(run[np.argmin(d[run])])
+
+
+def _photo_checks(photos: Photos, coverage: Coverage, spec: SurveySpec, lanes: LanePlan,
+                  setpoints: Setpoints) -> dict[str, Any]:
+    """Blur, trigger interval and the photos' distance from the setpoints at their times."""
+    cam = spec.camera
+    gsd = np.where(np.isnan(coverage.photo_gsd_m), cam.gsd_m(lanes.standoff_m), coverage.photo_gsd_m)
+    blur = photos.speed * cam.shutter_s / gsd
+    sp = np.column_stack([np.interp(photos.t, setpoints.t, setpoints.position[:, i]) for i in range(3)])
+    interval = float(np.diff(photos.t).min()) if len(photos) > 1 else math.inf
+    duration = float(setpoints.duration)
+    return {"max_blur_px": float(blur.max()), "min_photo_interval_s": interval,
+            "max_photo_offset_m": float(np.linalg.norm(sp - photos.position, axis=1).max()),
+            "duration_s": duration, "max_photo_speed_mps": float(photos.speed.max())}
+
+
+def _flight_time(scene: Scene, setpoints: Setpoints, vehicle: VehicleProfile) -> float:
+    """What the battery sees, s: the take-off from the ground below the start, the trajectory, the landing there."""
+    start = scene.start
+    ground = [float(o.height(start[None, :2])[0]) for o in scene.obstacles if type(o).ground]
+    h = max(float(start[2]) - max(ground, default=float(scene.bounds_min[2])), 0.0)
+    return float(setpoints.duration) + h / vehicle.max_speed_up + h / vehicle.max_speed_down
+
+
+def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target) -> str:
+    uncovered = target.points[~coverage.covered]
+    lo, hi = uncovered.min(axis=0), uncovered.max(axis=0)
+    seen_fine = float(target.areas[coverage.views >= 2].sum() / target.areas.sum())
+    hint = ("occlusion hides part of it: add a pass at another pitch" if seen_fine > coverage.fraction + 0.01 else
+            "raise the overlap, add a pass at another pitch, or accept a coarser GSD")
+    return (f"coverage {coverage.fraction:.3f} < {spec.coverage:g}: {len(uncovered)} of {len(target.points)} target "
+            f"points between {np.round(lo, 1).tolist()} and {np.round(hi, 1).tolist()} have fewer than 2 views; "
+            f"{hint}")
+
+
+# -- step 6: the flight ---------------------------------------------------------------------------------------------
+
+def _fly(scene: Scene, snapped: MinsnapResult, setpoints: Setpoints, vehicle: VehicleProfile,
+         settings: PlanSettings, photos: Photos, target: Target, spec: SurveySpec, state: dict[str, Any],
+         timings: dict[str, float]) -> Coverage:
+    from optplan.fly import fly
+
+    log.info("survey: flying the setpoints in RotorPy")
+    flight = fly(snapped.trajectory, scene, vehicle, settings.flight, setpoints=setpoints)
+    timings["flight"] = flight.build_time_s + flight.solve_time_s
+    state["plan"] = replace(state["plan"], flight=flight)
+    if not flight.success:
+        state["plan"] = replace(state["plan"], status=PlanStatus.FLIGHT_FAILED, reason=flight.reason, setpoints=None)
+        raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, flight.reason)
+    flown = np.column_stack([np.interp(photos.t, flight.t, flight.flown[:, i]) for i in range(3)])
+    coverage = compute_coverage(target, flown, photos.yaw, photos.pitch_deg, spec.camera, spec.gsd_m, scene)
+    offset = np.linalg.norm(flown - photos.position, axis=1)
+    state["extras"]["flown"] = {"max_photo_offset_m": float(offset.max()),
+                                "mean_photo_offset_m": float(offset.mean())}
+    state["flown_positions"] = flown
+    return coverage

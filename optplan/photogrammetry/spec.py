@@ -1,0 +1,184 @@
+"""What a survey asks for: the scene file's ``survey`` section, validated (``docs/survey.md``).
+
+```yaml
+survey:
+  target: {region: [[x, y], ...], z: [zmin, zmax], min_slope_deg: 40}   # terrain or mesh inside a plan-view polygon
+  # or target: {polygon: [[x, y, z], ...]}                              # a planar polygon (a box face)
+  gsd_cm: 1.0
+  overlap: {front: 0.75, side: 0.65}
+  pitches_deg: [0, -30]
+  camera: dji-p4p            # a built-in name or a mapping of the Camera's fields
+  coverage: 0.95
+```
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from optplan.errors import InputError
+from optplan.photogrammetry.camera import Camera, load_camera
+
+__all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec"]
+
+_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage")
+MAX_PITCHES = 4
+"""Most passes (gimbal pitches) a survey flies."""
+
+
+@dataclass(frozen=True)
+class RegionTarget:
+    """The terrain or mesh surface inside a plan-view polygon and a height band, steeper than a slope."""
+
+    region: tuple[tuple[float, float], ...]
+    """Plan-view polygon, ENU metres (at least 3 corners, not self-intersecting)."""
+    z: tuple[float, float]
+    """Height band ``(zmin, zmax)``, m."""
+    min_slope_deg: float = 40.0
+    """Least slope of a surface element that belongs to the face, degrees from horizontal."""
+
+
+@dataclass(frozen=True)
+class PolygonTarget:
+    """A planar polygon in 3-D (a wall, a box face), ENU metres."""
+
+    polygon: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True)
+class SurveySpec:
+    """A validated survey request (see the module docstring); construct it with :func:`survey_spec`, or directly.
+
+    Raises
+    ------
+    InputError
+        On a value out of range (named by its key under ``survey``).
+    """
+
+    target: RegionTarget | PolygonTarget
+    gsd_cm: float
+    """Worst ground sample distance accepted, cm/px."""
+    front: float = 0.75
+    """Overlap of consecutive photos along a lane, fraction."""
+    side: float = 0.65
+    """Overlap of neighbouring lanes, fraction."""
+    pitches_deg: tuple[float, ...] = (0.0,)
+    """Gimbal pitch of each pass, degrees (0 horizontal, negative down), flown in this order."""
+    camera: Camera = field(default_factory=lambda: load_camera("dji-p4p"))
+    coverage: float = 0.95
+    """Fraction of the target's area to cover."""
+    source: str = "survey"
+    """Where the request came from (for messages)."""
+
+    def __post_init__(self) -> None:
+        src = self.source
+        _positive(self.gsd_cm, src, "survey.gsd_cm", "cm/px, e.g. 1.0")
+        for key in ("front", "side"):
+            v = getattr(self, key)
+            if not _number(v) or not 0 <= v <= 0.95:
+                raise InputError(src, f"survey.overlap.{key}", v, "expected a fraction in 0..0.95 (e.g. 0.75)")
+        p = self.pitches_deg
+        if not isinstance(p, tuple) or not 1 <= len(p) <= MAX_PITCHES or not all(
+                _number(v) and -90 <= v <= 30 for v in p):
+            raise InputError(src, "survey.pitches_deg", p, f"expected 1 to {MAX_PITCHES} gimbal pitches in -90..30 "
+                             "degrees (0 horizontal, negative down), e.g. [0, -30]")
+        if not isinstance(self.camera, Camera):
+            raise InputError(src, "survey.camera", self.camera, "expected a Camera")
+        if not _number(self.coverage) or not 0 < self.coverage <= 1:
+            raise InputError(src, "survey.coverage", self.coverage, "expected a fraction in (0, 1], e.g. 0.95")
+
+    @property
+    def gsd_m(self) -> float:
+        return self.gsd_cm / 100.0
+
+    def summary(self) -> dict[str, Any]:
+        return {"gsd_cm": self.gsd_cm, "overlap": {"front": self.front, "side": self.side},
+                "pitches_deg": list(self.pitches_deg), "coverage_required": self.coverage,
+                "camera": self.camera.name}
+
+
+def _number(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+
+
+def _positive(v: Any, source: str, key: str, hint: str) -> float:
+    if not _number(v) or v <= 0:
+        raise InputError(source, key, v, f"expected a number > 0 ({hint})")
+    return float(v)
+
+
+def _points(raw: Any, dim: int, source: str, key: str) -> tuple[tuple[float, ...], ...]:
+    if not isinstance(raw, Sequence) or isinstance(raw, str) or len(raw) < 3:
+        raise InputError(source, key, raw, f"expected a list of at least 3 points of {dim} coordinates")
+    out = []
+    for i, p in enumerate(raw):
+        if (not isinstance(p, Sequence) or isinstance(p, str) or len(p) != dim
+                or not all(_number(v) for v in p)):
+            raise InputError(source, f"{key}[{i}]", p, f"expected {dim} finite coordinates (metres, ENU)")
+        out.append(tuple(float(v) for v in p))
+    return tuple(out)
+
+
+def _target(raw: Any, source: str) -> RegionTarget | PolygonTarget:
+    key = "survey.target"
+    if not isinstance(raw, Mapping) or not ({"region", "polygon"} & set(raw)):
+        raise InputError(source, key, raw, "expected {region: [[x, y], ...], z: [zmin, zmax], min_slope_deg: 40} "
+                         "or {polygon: [[x, y, z], ...]}")
+    if "polygon" in raw:
+        extra = sorted(set(raw) - {"polygon"}, key=str)
+        if extra:
+            raise InputError(source, f"{key}.{extra[0]}", raw[extra[0]], "a polygon target takes only 'polygon'")
+        return PolygonTarget(_points(raw["polygon"], 3, source, f"{key}.polygon"))
+    extra = sorted(set(raw) - {"region", "z", "min_slope_deg"}, key=str)
+    if extra:
+        raise InputError(source, f"{key}.{extra[0]}", raw[extra[0]], "unknown key (allowed: region, z, "
+                         "min_slope_deg)")
+    region = _points(raw["region"], 2, source, f"{key}.region")
+    z = raw.get("z")
+    if (not isinstance(z, Sequence) or isinstance(z, str) or len(z) != 2 or not all(_number(v) for v in z)
+            or not z[0] < z[1]):
+        raise InputError(source, f"{key}.z", z, "expected the height band [zmin, zmax], m, zmin < zmax")
+    slope = raw.get("min_slope_deg", 40.0)
+    if not _number(slope) or not 0 <= slope < 90:
+        raise InputError(source, f"{key}.min_slope_deg", slope, "expected degrees in 0..90 (e.g. 40)")
+    return RegionTarget(region, (float(z[0]), float(z[1])), float(slope))
+
+
+def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpec:
+    """Validate a ``survey`` section (a mapping as in the module docstring) into a :class:`SurveySpec`.
+
+    ``overrides`` replace fields after reading (the command line's ``--gsd``, ``--overlap``, ``--camera``).
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and the key under ``survey`` on anything missing, unknown or out of range.
+    """
+    if raw is None:
+        raise InputError(source, "survey", None, "the scene has no survey section: add one (target, gsd_cm, "
+                         "overlap, pitches_deg, camera: see docs/survey.md)")
+    if not isinstance(raw, Mapping):
+        raise InputError(source, "survey", raw, "expected a mapping (target, gsd_cm, overlap, ...)")
+    unknown = sorted(set(raw) - set(_KEYS), key=str)
+    if unknown:
+        raise InputError(source, f"survey.{unknown[0]}", raw[unknown[0]], f"unknown key (allowed: {', '.join(_KEYS)})")
+    for key in ("target", "gsd_cm"):
+        if key not in raw:
+            raise InputError(source, f"survey.{key}", None, "is required")
+    overlap = raw.get("overlap", {})
+    if not isinstance(overlap, Mapping) or set(overlap) - {"front", "side"}:
+        raise InputError(source, "survey.overlap", overlap, "expected {front: 0.75, side: 0.65}")
+    pitches = raw.get("pitches_deg", [0.0])
+    pitches = tuple(pitches) if isinstance(pitches, list | tuple) else pitches
+    kw: dict[str, Any] = {"target": _target(raw["target"], source), "gsd_cm": raw["gsd_cm"],
+                          "front": overlap.get("front", 0.75), "side": overlap.get("side", 0.65),
+                          "pitches_deg": pitches, "camera": load_camera(raw.get("camera", "dji-p4p"), source),
+                          "coverage": raw.get("coverage", 0.95), "source": source}
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    if "camera" in overrides:
+        overrides["camera"] = load_camera(overrides["camera"], "command line", "--camera")
+    kw.update(overrides)
+    return SurveySpec(**kw)

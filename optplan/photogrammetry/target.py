@@ -1,0 +1,172 @@
+"""The surface to photograph, as area-weighted sample points with outward normals, and its face frame.
+
+A region target takes the triangles of the scene's terrain and meshes (the same triangles the judge measures,
+``apf/obstacles/triangles.py``) whose centroid lies inside the plan-view polygon and the height band and whose slope
+(the angle of the outward normal from the vertical) is at least ``min_slope_deg``: each triangle is one sample,
+weighted by its area. A polygon target is sampled on a square grid in its plane (at most about
+:data:`MAX_POINTS` cells), its normal pointing to the side away from the obstacles (else towards the start).
+
+The face frame: ``n`` the area-weighted mean outward normal, ``u = z x n / |z x n|`` horizontal along the face and
+``v = n x u`` up the face; a point's face coordinates are ``s = (p - c) . u`` and ``t = (p - c) . v`` about the
+area-weighted centre ``c``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+import apf
+from optplan.errors import InputError
+from optplan.photogrammetry.spec import PolygonTarget, RegionTarget
+
+__all__ = ["Target", "build_target", "MAX_POINTS", "MIN_FACE_SLOPE_DEG"]
+
+MAX_POINTS = 6000
+"""Most sample points of a target (a larger set is thinned with a fixed seed, the weights kept)."""
+MIN_FACE_SLOPE_DEG = 30.0
+"""Least mean slope of a target: the survey flies horizontal lanes facing a face, not a roof."""
+_PLANAR_TOL = 0.05
+
+
+@dataclass(frozen=True)
+class Target:
+    """Sample points of the target surface and its face frame (see the module docstring)."""
+
+    points: np.ndarray
+    """``(N, 3)`` ENU, m."""
+    normals: np.ndarray
+    """``(N, 3)`` unit outward normals."""
+    areas: np.ndarray
+    """``(N,)`` area each point stands for, m^2."""
+    centre: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    n: np.ndarray
+
+    @property
+    def area_m2(self) -> float:
+        return float(self.areas.sum())
+
+    def face_coords(self, p: np.ndarray) -> np.ndarray:
+        """``(s, t)`` of points ``(n, 3)``, ``(n, 2)``."""
+        q = np.atleast_2d(p) - self.centre
+        return np.column_stack([q @ self.u, q @ self.v])
+
+    @property
+    def slope_deg(self) -> float:
+        """The mean slope of the face, degrees from horizontal."""
+        return math.degrees(math.acos(float(np.clip(self.n[2], -1, 1))))
+
+
+def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: str = "survey") -> Target:
+    """Sample the target of a survey in ``scene``.
+
+    Raises
+    ------
+    InputError
+        On a region that holds no surface steep enough, a polygon that is not planar or not simple, or a target
+        that is not a face (mean slope below :data:`MIN_FACE_SLOPE_DEG`).
+    """
+    if isinstance(spec, PolygonTarget):
+        P, N, A = _polygon_samples(spec, scene, source)
+    else:
+        P, N, A = _region_samples(spec, scene, source)
+    if len(P) > MAX_POINTS:
+        keep = np.sort(np.random.default_rng(0).choice(len(P), MAX_POINTS, replace=False))
+        P, N, A = P[keep], N[keep], A[keep] * (A.sum() / A[keep].sum())
+    n = (A[:, None] * N).sum(axis=0)
+    n /= np.linalg.norm(n)
+    slope = math.degrees(math.acos(float(np.clip(n[2], -1, 1))))
+    if not MIN_FACE_SLOPE_DEG <= slope <= 180 - MIN_FACE_SLOPE_DEG:
+        raise InputError(source, "survey.target", f"mean slope {slope:.0f} degrees",
+                         f"the survey flies horizontal lanes facing a face: the target's mean slope must be at least "
+                         f"{MIN_FACE_SLOPE_DEG:g} degrees (narrow the region to the face, or raise min_slope_deg)")
+    u = np.cross([0.0, 0.0, 1.0], n)
+    u /= np.linalg.norm(u)
+    v = np.cross(n, u)
+    centre = (A[:, None] * P).sum(axis=0) / A.sum()
+    for a in (P, N, A, centre, u, v, n):
+        a.setflags(write=False)
+    return Target(P, N, A, centre, u, v, n)
+
+
+def _surfaces(scene: apf.Scene) -> list[tuple[apf.obstacles.Obstacle, np.ndarray]]:
+    """Each terrain or mesh obstacle with its triangles ``(F, 3, 3)``."""
+    out = []
+    for o in scene.obstacles:
+        surface = getattr(o, "surface", None)
+        if surface is not None:
+            out.append((o, np.asarray(surface.vertices)[np.asarray(surface.faces)]))
+    return out
+
+
+def _region_samples(spec: RegionTarget, scene: apf.Scene, source: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    region = shapely.Polygon(spec.region)
+    if not region.is_valid or region.area <= 0:
+        raise InputError(source, "survey.target.region", [list(p) for p in spec.region],
+                         "expected a simple polygon (corners in order, edges not crossing) of non-zero area")
+    surfaces = _surfaces(scene)
+    if not surfaces:
+        raise InputError(source, "survey.target", "region", "a region target photographs terrain or a mesh, and the "
+                         "scene has neither: give target: {polygon: [[x, y, z], ...]} for a box face")
+    P, N, A = [], [], []
+    for o, T in surfaces:
+        c = T.mean(axis=1)
+        cr = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+        area = 0.5 * np.linalg.norm(cr, axis=1)
+        ok = area > 1e-12
+        c, cr, area = c[ok], cr[ok], area[ok]
+        nrm = cr / (2 * area[:, None])
+        if type(o).ground:
+            nrm *= np.where(nrm[:, 2] < 0, -1.0, 1.0)[:, None]          # a height field's outside is up
+        else:
+            step = 0.05 * np.sqrt(area)[:, None]
+            outside = scene.geometry.distance(c + step * nrm) >= scene.geometry.distance(c - step * nrm)
+            nrm *= np.where(outside, 1.0, -1.0)[:, None]
+        inside = shapely.contains_xy(region, c[:, 0], c[:, 1]) & (c[:, 2] >= spec.z[0]) & (c[:, 2] <= spec.z[1])
+        slope = np.degrees(np.arccos(np.clip(nrm[:, 2], -1, 1)))
+        keep = inside & (slope >= spec.min_slope_deg)
+        if not keep.any():
+            continue
+        P.append(c[keep])
+        N.append(nrm[keep])
+        A.append(area[keep])
+    if not P:
+        raise InputError(source, "survey.target", "region", f"no surface steeper than {spec.min_slope_deg:g} degrees "
+                         f"lies inside the region and the height band {list(spec.z)} m: check them against the "
+                         "terrain (optplan scene draws it)")
+    return np.concatenate(P), np.concatenate(N), np.concatenate(A)
+
+
+def _polygon_samples(spec: PolygonTarget, scene: apf.Scene, source: str) -> tuple[np.ndarray, np.ndarray,
+                                                                                    np.ndarray]:
+    key = "survey.target.polygon"
+    corners = np.array(spec.polygon, dtype=float)
+    c = corners.mean(axis=0)
+    _, sv, Vt = np.linalg.svd(corners - c)
+    e1, e2, n = Vt
+    off = float(np.abs((corners - c) @ n).max())
+    if sv[1] < 1e-9 or off > _PLANAR_TOL:
+        raise InputError(source, key, corners.tolist(), f"expected a planar polygon of non-zero area (a corner is "
+                         f"{off:.3f} m off its plane, at most {_PLANAR_TOL} m accepted)")
+    flat = shapely.Polygon((corners - c) @ np.column_stack([e1, e2]))
+    if not flat.is_valid or flat.area <= 0:
+        raise InputError(source, key, corners.tolist(), "expected a simple polygon (corners in order, edges not "
+                         "crossing)")
+    if scene.obstacles:
+        ahead, behind = scene.geometry.distance(np.array([c + n, c - n]))
+        flip = behind > ahead
+    else:
+        flip = float((scene.start - c) @ n) < 0
+    n = -n if flip else n
+    h = float(np.clip(math.sqrt(flat.area / MAX_POINTS), 0.05, 1.0))
+    x0, y0, x1, y1 = flat.bounds
+    gx, gy = np.meshgrid(np.arange(x0 + h / 2, x1, h), np.arange(y0 + h / 2, y1, h))
+    gx, gy = gx.ravel(), gy.ravel()
+    inside = shapely.contains_xy(flat, gx, gy)
+    P = c + np.outer(gx[inside], e1) + np.outer(gy[inside], e2)
+    return P, np.tile(n, (len(P), 1)), np.full(len(P), flat.area / max(int(inside.sum()), 1))
