@@ -15,8 +15,9 @@ The camera faces the face: yaw along the horizontal part of ``-n`` (the target's
 sphere tracing on the judge's exact signed distance (``apf.ObstacleSet.distance``), which gives the depth of the
 real surface behind the plane; that depth, averaged over one photo spacing, puts the camera ``R`` in front of the
 surface: the lane follows the ledges, bulges and gullies at the scale of a frame, never a flat plane through rock.
-A camera point closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a
-lane that then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
+A camera point below the flight band (the floor plus the ground clearance, plus :data:`FLOOR_M`) is raised to
+it; one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
+then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
 Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
 """
 
@@ -35,7 +36,7 @@ from optplan.photogrammetry.result import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.target import Target
 
-__all__ = ["Lane", "LanePlan", "plan_lanes", "STANDOFF", "MARGIN_M", "STEP_M"]
+__all__ = ["Lane", "LanePlan", "plan_lanes", "STANDOFF", "MARGIN_M", "FLOOR_M", "STEP_M", "RUN_M"]
 
 STANDOFF = 0.85
 """Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
@@ -43,6 +44,9 @@ MARGIN_M = 0.5
 """Clearance margin of the lanes over the scene's clearance, m (room for minimum snap's corridor)."""
 STEP_M = 2.0
 """Spacing of the lane points along the face, m."""
+FLOOR_M = 1.0
+"""Height of the lowest lanes above the flight band (the floor plus the ground clearance), m: room for minimum
+snap's waypoint tolerance and its corners."""
 RUN_M = 4.0
 """Straight run before the first and after the last station of a lane, m (the turns to the next lane happen
 outside the stations)."""
@@ -138,6 +142,7 @@ def _lane_points(target: Target, scene: apf.Scene, axis: np.ndarray, R: float, s
     window = np.abs(s[:, None] - s[None, :]) <= spacing / 2
     behind = (window * behind).sum(axis=1) / window.sum(axis=1)
     cams = q0 + (behind - R)[:, None] * axis
+    cams[:, 2] = np.maximum(cams[:, 2], scene.flight_bounds_min[2] + FLOOR_M)   # a low lane flies above the floor
     for _ in range(5):                      # back away along the axis from what is too close
         gap = scene.clearance + MARGIN_M - scene.geometry.distance(cams)
         if not np.any(gap > 0):

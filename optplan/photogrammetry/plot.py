@@ -56,7 +56,8 @@ def plot_survey(result: SurveyResult, path: str | Path) -> Path:
             ax.plot([], [], c=c, lw=1, label=f"footprints, pitch {p:g} deg")
     ax.set(xlabel="along the face s (m)", ylabel="up the face t (m)", aspect="equal",
            title=f"coverage {cov.fraction:.3f}" if cov is not None else "target")
-    ax.legend(loc="upper right", fontsize=7)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=7)
     ax = axes[1]
     gsd = 100 * (cov.best_gsd_m if cov is not None else np.full(len(st), np.nan))
     sc = ax.scatter(st[:, 0], st[:, 1], c=np.where(np.isfinite(gsd), gsd, np.nan), cmap="magma_r", s=6,

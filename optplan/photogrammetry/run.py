@@ -7,7 +7,8 @@ Steps (each a small function; :func:`survey` drives them and turns a :class:`Sur
 3. one path: from the start to the first lane, lane to lane, and back to the start, each transit a straight
    segment where it keeps the clearance and the ground rule, else planned by the pipeline (planner and smoother,
    :func:`optplan.plan` without minimum snap);
-4. one minimum-snap trajectory along it for the vehicle with its horizontal speed capped at the lane speed, sampled
+4. one minimum-snap trajectory along it for the vehicle with its speeds capped at the lane speed (even durations
+   along the path: a vertical limit far above the horizontal one makes the polynomials overshoot at the turns), sampled
    into setpoints with the heading fixed facing the face, checked as ``optplan plan`` checks its own
    (:func:`optplan.setpoints.check_flyable`);
 5. the photos: at each station, the time the trajectory passes closest to it (in flying order), the camera's
@@ -125,8 +126,10 @@ def _survey(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, spec:
     timings["transits"] = time.perf_counter() - t1
     speed = lanes.speed_mps
     for _ in range(SPEED_ROUNDS):
+        state.update(photos=None, coverage=None)
         t1 = time.perf_counter()
-        flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed))
+        flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed),
+                         max_speed_up=min(vehicle.max_speed_up, speed), max_speed_down=min(vehicle.max_speed_down, speed))
         snapped, setpoints = _trajectory(scene, path, flying, settings, lanes.yaw_rad)
         timings["minsnap"] = timings.get("minsnap", 0.0) + time.perf_counter() - t1
         t1 = time.perf_counter()
@@ -175,11 +178,16 @@ def _one_path(scene: Scene, lanes: LanePlan, settings: PlanSettings) -> np.ndarr
 
 
 def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings, what: str) -> np.ndarray:
-    """A path from ``a`` to ``b``: the straight segment when it keeps the clearance and the ground rule, else the
-    pipeline's planner and smoother."""
-    straight = np.array([a, b], dtype=float)
-    if apf.judge_path(scene, straight).ok:
-        return straight
+    """A path from ``a`` to ``b``: the straight segment, else a vertical climb at ``a`` then straight, else
+    straight then a vertical descent at ``b`` (a take-off from, a landing on the ground), the first that keeps the
+    clearance and the ground rule (:func:`apf.judge_path`); else the pipeline's planner and smoother."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    top = max(a[2], b[2], float(scene.flight_bounds_min[2]))
+    for legs in ([a, b], [a, [a[0], a[1], top], b], [a, [b[0], b[1], top], b]):
+        candidate = np.unique(np.array(legs, dtype=float), axis=0, return_index=True)[1]
+        candidate = np.array(legs, dtype=float)[np.sort(candidate)]
+        if apf.judge_path(scene, candidate).ok:
+            return candidate
     leg = replace(scene, start=a, goal=b, survey=None)
     log.info("survey: planning the transit %s", what)
     result = plan(leg, replace(settings, minsnap=False, fly=False))
