@@ -101,8 +101,8 @@ def _survey(args: argparse.Namespace) -> int:
               f"target {s['target']['area_m2']:.0f} m^2", file=sys.stderr)
     if s.get("photos"):
         print(f"optplan survey: {s['photos']} photos, coverage {s['coverage']:.3f} (asked "
-              f"{s['coverage_required']:g}), worst GSD {s['worst_gsd_cm']:.2f} cm/px, blur {s['max_blur_px']:.2f} px, flight "
-              f"{s['flight_time_s'] / 60:.1f} min; planned in {s['timings_s']['total']:.1f} s", file=sys.stderr)
+              f"{s['coverage_required']:g}), worst GSD {s['worst_gsd_cm']:.2f} cm/px, blur {s['max_blur_px']:.2f} px, "
+              f"flight {s['flight_time_s'] / 60:.1f} min; planned in {s['timings_s']['total']:.1f} s", file=sys.stderr)
     if "flown" in s:
         f = s["flown"]
         print(f"optplan survey: as flown in RotorPy: photos within {f['max_photo_offset_m']:.3f} m of plan, coverage "

@@ -10,8 +10,8 @@ along a lane the photos are ``W (1 - front)`` apart (``W`` the frame's width at 
 Method
 ------
 The camera faces the face: yaw along the horizontal part of ``-n`` (the target's face frame,
-``optplan/photogrammetry/target.py``), the pass's pitch. A lane aims at a height ``t_k`` on the face's mean plane; at every
-:data:`STEP_M` along the face (and at each photo station) a ray along the optical axis is cast onto the scene by
+``optplan/photogrammetry/target.py``), the pass's pitch. A lane aims at a height ``t_k`` on the face's mean plane; at
+every :data:`STEP_M` along the face (and at each photo station) a ray along the optical axis is cast onto the scene by
 sphere tracing on the judge's exact signed distance (``apf.ObstacleSet.distance``), which gives the depth of the
 real surface behind the plane; that depth, averaged over one photo spacing, puts the camera ``R`` in front of the
 surface: the lane follows the ledges, bulges and gullies at the scale of a frame, never a flat plane through rock.

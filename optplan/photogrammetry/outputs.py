@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
+from optplan.photogrammetry.result import SurveyResult
 from optplan.pipeline import _plots, _write_csv, finish_folder, plots_or_note, write_folder
 from optplan.setpoints import write_setpoints_csv
 from optplan.setpoints.mission import Home, write_qgc_plan
-from optplan.photogrammetry.result import SurveyResult
 
 __all__ = ["write_survey", "MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW", "MAV_CMD_DO_SET_CAM_TRIGG_DIST",
            "MAV_CMD_IMAGE_START_CAPTURE"]

@@ -10,11 +10,11 @@ import numpy as np
 
 if TYPE_CHECKING:
     from apf import Scene
-    from optplan.pipeline import PlanResult
     from optplan.photogrammetry.coverage import Coverage
     from optplan.photogrammetry.lanes import LanePlan
     from optplan.photogrammetry.spec import SurveySpec
     from optplan.photogrammetry.target import Target
+    from optplan.pipeline import PlanResult
 
 __all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos"]
 

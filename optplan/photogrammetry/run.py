@@ -35,6 +35,11 @@ import apf
 from apf import Scene, load_scene
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, minimum_snap
+from optplan.photogrammetry.coverage import Coverage, compute_coverage
+from optplan.photogrammetry.lanes import LanePlan, plan_lanes
+from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
+from optplan.photogrammetry.spec import SurveySpec, survey_spec
+from optplan.photogrammetry.target import Target, build_target
 from optplan.pipeline import MinsnapAttempt, PlanResult, PlanSettings, PlanStatus, plan, scene_vehicle
 from optplan.planners import PlannerResult
 from optplan.planners.result import PlannerStatus
@@ -46,11 +51,6 @@ from optplan.setpoints import (
     check_flyable,
     sample_setpoints,
 )
-from optplan.photogrammetry.coverage import Coverage, compute_coverage
-from optplan.photogrammetry.lanes import LanePlan, plan_lanes
-from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
-from optplan.photogrammetry.spec import SurveySpec, survey_spec
-from optplan.photogrammetry.target import Target, build_target
 from optplan.vehicle import VehicleProfile
 
 __all__ = ["survey", "MAX_BLUR_PX", "SPEED_ROUNDS"]
@@ -128,8 +128,8 @@ def _survey(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, spec:
     for _ in range(SPEED_ROUNDS):
         state.update(photos=None, coverage=None)
         t1 = time.perf_counter()
-        flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed),
-                         max_speed_up=min(vehicle.max_speed_up, speed), max_speed_down=min(vehicle.max_speed_down, speed))
+        flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed), max_speed_up=min(
+            vehicle.max_speed_up, speed), max_speed_down=min(vehicle.max_speed_down, speed))
         snapped, setpoints = _trajectory(scene, path, flying, settings, lanes.yaw_rad)
         timings["minsnap"] = timings.get("minsnap", 0.0) + time.perf_counter() - t1
         t1 = time.perf_counter()
@@ -160,8 +160,8 @@ def _survey(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, spec:
     if settings.fly:
         flown_coverage = _fly(scene, snapped, setpoints, flying, settings, photos, target, spec, state, timings)
     timings["total"] = time.perf_counter() - t0
-    return SurveyResult(scene, SurveyStatus.OK, "ok", spec, target, lanes, state["plan"], photos, coverage, flown_coverage,
-                        state.get("flown_positions"), timings, state["extras"])
+    return SurveyResult(scene, SurveyStatus.OK, "ok", spec, target, lanes, state["plan"], photos, coverage,
+                        flown_coverage, state.get("flown_positions"), timings, state["extras"])
 
 
 # -- step 3: one path ---------------------------------------------------------------------------------------------
