@@ -159,7 +159,7 @@ def _duration_scenes() -> list[tuple[str, apf.Scene]]:
     scenes = [(name, apf.scene_from_dict(data, source=name)) for name, data, _ in suite.scenes]
     shipped = sorted(p for p in (RESULTS.parent.parent / "scenes").glob("*.yaml")
                      if p.stem not in {n for n, _ in scenes})
-    return scenes + [(p.stem, apf.load_scene(p)) for p in shipped]
+    return scenes + [(p.stem, sc) for p in shipped if (sc := apf.load_scene(p)).survey is None]
 
 
 def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> tuple[list[dict], str]:

@@ -38,6 +38,8 @@ def run(repeats: int) -> list[dict]:
     rows = []
     for path in sorted((ROOT / "scenes").glob("*.yaml")):
         scene = apf.load_scene(path)
+        if scene.survey is not None:        # a survey (optplan survey), not a hop
+            continue
         t0 = time.perf_counter()
         sz = apf.SafeZone.from_scene(scene)
         build = time.perf_counter() - t0

@@ -6,7 +6,10 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = REPO / "scenes"
-SHIPPED_SCENES = sorted(SCENES.glob("*.yaml"))
+SURVEY_SCENES = sorted(SCENES.glob("*-survey.yaml"))
+"""The shipped survey scenes (``optplan survey``; they have no goal)."""
+SHIPPED_SCENES = sorted(set(SCENES.glob("*.yaml")) - set(SURVEY_SCENES))
+"""The shipped point-to-point scenes (``optplan plan``)."""
 ROTORPY_WORLDS = sorted((SCENES / "rotorpy").glob("*.json"))
 
 # start and goal for each RotorPy world: free, and not in line of sight where the world allows it

@@ -105,7 +105,7 @@ def _survey(args: argparse.Namespace) -> int:
               f"flight {s['flight_time_s'] / 60:.1f} min; planned in {s['timings_s']['total']:.1f} s", file=sys.stderr)
     if "flown" in s:
         f = s["flown"]
-        print(f"optplan survey: as flown in RotorPy: photos within {f['max_photo_offset_m']:.3f} m of plan, coverage "
+        print(f"optplan survey: as flown in RotorPy: photos within {f['max_photo_offset_m']:.4f} m of plan, coverage "
               f"{f['coverage']:.3f}", file=sys.stderr)
     print(f"optplan survey: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
     return 0 if result.success else 1

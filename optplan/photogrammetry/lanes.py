@@ -13,7 +13,8 @@ The camera faces the face: yaw along the horizontal part of ``-n`` (the target's
 ``optplan/photogrammetry/target.py``), the pass's pitch. A lane aims at a height ``t_k`` on the face's mean plane; at
 every :data:`STEP_M` along the face (and at each photo station) a ray along the optical axis is cast onto the scene by
 sphere tracing on the judge's exact signed distance (``apf.ObstacleSet.distance``), which gives the depth of the
-real surface behind the plane; that depth, averaged over one photo spacing, puts the camera ``R`` in front of the
+real surface behind the plane (the ray starts at the nominal camera position, or :data:`_BACK_M` further back where
+that lies inside rock); that depth, averaged over one photo spacing, puts the camera ``R`` in front of the
 surface: the lane follows the ledges, bulges and gullies at the scale of a frame, never a flat plane through rock.
 A camera point below the flight band (the floor plus the ground clearance, plus :data:`FLOOR_M`) is raised to
 it; one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
@@ -50,6 +51,8 @@ snap's waypoint tolerance and its corners."""
 RUN_M = 4.0
 """Straight run before the first and after the last station of a lane, m (the turns to the next lane happen
 outside the stations)."""
+MIN_SPEED_MPS = 0.2
+"""Slowest lane speed flown, m/s (slower, a gust moves the vehicle more than the lane does)."""
 _BACK_M = 30.0
 _TRACE_TOL_M = 0.02
 
@@ -94,7 +97,8 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
     ------
     SurveyRefusal
         ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance, ``OUT_OF_BOUNDS`` when a lane leaves
-        the bounds, ``LANE_BLOCKED`` when a lane cannot keep the clearance; each says what would work.
+        the bounds, ``LANE_BLOCKED`` when a lane cannot keep the clearance, ``PHOTO_LIMITS`` when the blur limit and
+        the trigger interval leave less than :data:`MIN_SPEED_MPS`; each says what would work.
     """
     cam = spec.camera
     depth = cam.depth_for_gsd(spec.gsd_m)
@@ -130,6 +134,12 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
     pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes])
     finest = float(np.nanmin(photo_gsd_bounds(target, stations_xyz, yaw, pitches, cam, spec.gsd_m)))
     speed = min(max_speed_mps, 0.95 * 0.5 * finest / cam.shutter_s, spacing / (1.1 * cam.min_trigger_interval_s))
+    if speed < MIN_SPEED_MPS:
+        raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
+                            f"half a pixel of blur at the finest GSD in frame ({100 * finest:.2f} cm/px) with a "
+                            f"{cam.shutter_s:g} s shutter, and the trigger interval {cam.min_trigger_interval_s:g} s "
+                            f"over {spacing:.2f} m, allow {speed:.3f} m/s, below {MIN_SPEED_MPS:g} m/s: use a shutter "
+                            f"of at most {0.95 * 0.5 * finest / MIN_SPEED_MPS:.4f} s, or less front overlap")
     return LanePlan(_serpentine(lanes, scene.start), yaw, R, spacing, tuple(lane_spacing), float(speed))
 
 
@@ -137,7 +147,8 @@ def _lane_points(target: Target, scene: apf.Scene, axis: np.ndarray, R: float, s
                  spacing: float) -> np.ndarray:
     """The camera positions of the lane aiming at face height ``t``, at face positions ``s``."""
     q0 = target.centre + np.outer(s, target.u) + t * target.v
-    behind = _cast(scene.geometry, q0 - (R + _BACK_M) * axis, axis, 2 * (R + _BACK_M)) - (R + _BACK_M)
+    back = np.where(scene.geometry.distance(q0 - R * axis) > 0, R, R + _BACK_M)    # from inside rock: further back
+    behind = _cast(scene.geometry, q0 - back[:, None] * axis, axis, 2 * R + _BACK_M) - back
     behind = np.where(np.isfinite(behind), behind, 0.0)
     window = np.abs(s[:, None] - s[None, :]) <= spacing / 2
     behind = (window * behind).sum(axis=1) / window.sum(axis=1)

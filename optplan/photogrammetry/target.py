@@ -4,7 +4,8 @@ A region target takes the triangles of the scene's terrain and meshes (the same 
 ``apf/obstacles/triangles.py``) whose centroid lies inside the plan-view polygon and the height band and whose slope
 (the angle of the outward normal from the vertical) is at least ``min_slope_deg``: each triangle is one sample,
 weighted by its area. A polygon target is sampled on a square grid in its plane (at most about
-:data:`MAX_POINTS` cells), its normal pointing to the side away from the obstacles (else towards the start).
+:data:`MAX_POINTS` cells), its normal pointing out of an obstacle it bounds (a box's face: 5 cm behind it is inside
+the box), else towards the start.
 
 The face frame: ``n`` the area-weighted mean outward normal, ``u = z x n / |z x n|`` horizontal along the face and
 ``v = n x u`` up the face; a point's face coordinates are ``s = (p - c) . u`` and ``t = (p - c) . v`` about the
@@ -157,11 +158,9 @@ def _polygon_samples(spec: PolygonTarget, scene: apf.Scene, source: str) -> tupl
     if not flat.is_valid or flat.area <= 0:
         raise InputError(source, key, corners.tolist(), "expected a simple polygon (corners in order, edges not "
                          "crossing)")
-    if scene.obstacles:
-        ahead, behind = scene.geometry.distance(np.array([c + n, c - n]))
-        flip = behind > ahead
-    else:
-        flip = float((scene.start - c) @ n) < 0
+    ahead, behind = (scene.geometry.distance(np.array([c + 0.05 * n, c - 0.05 * n])) if scene.obstacles
+                     else (np.inf, np.inf))
+    flip = ahead < 0 <= behind if (ahead < 0) != (behind < 0) else float((scene.start - c) @ n) < 0
     n = -n if flip else n
     h = float(np.clip(math.sqrt(flat.area / MAX_POINTS), 0.05, 1.0))
     x0, y0, x1, y1 = flat.bounds

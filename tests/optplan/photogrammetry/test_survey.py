@@ -1,0 +1,193 @@
+"""``optplan survey`` as a user runs it (README): the sea cliff and the box wall of ``scenes/``, every acceptance
+point checked again from the output folder with the judge and the camera model, every refusal through the command
+line."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+import apf
+from optplan import survey, write_survey
+from optplan.cli import main
+from optplan.photogrammetry import CAMERAS, SurveyStatus, compute_coverage, survey_spec
+from optplan.photogrammetry.outputs import MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, MAV_CMD_DO_SET_CAM_TRIGG_DIST
+from optplan.photogrammetry.target import build_target
+from optplan.setpoints.limits import check_setpoints
+from optplan.setpoints.mission import MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_TAKEOFF
+from optplan.setpoints.writers import read_setpoints_csv
+from optplan.vehicle import load_vehicle
+from tests.common import SCENES
+
+CLIFF = SCENES / "sea-cliff-survey.yaml"
+WALL = SCENES / "wall-survey.yaml"
+
+
+def _photos(folder):
+    with open(folder / "photos.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+@pytest.fixture(scope="module")
+def cliff_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cliff") / "out"
+    code = main(["survey", str(CLIFF), "--out", str(out)])
+    return code, out
+
+
+def check_folder(out, scene_path, vehicle="px4-default"):
+    """Every acceptance point, from the folder's own files."""
+    scene = apf.load_scene(scene_path)
+    summary = json.loads((out / "summary.json").read_text())
+    s = summary["survey"]
+    assert summary["success"] and summary["status"] == "ok" and s["status"] == "ok"
+    sp = read_setpoints_csv(out / "setpoints.csv")
+    ph = _photos(out)
+    cam = CAMERAS[scene.survey["camera"]]
+    # every photo on the trajectory: within 0.3 m of the setpoints at its time, facing as the setpoints do
+    at = np.column_stack([np.interp(ph["t"], sp.t, sp.position[:, i]) for i in range(3)])
+    P = np.column_stack([ph["x"], ph["y"], ph["z"]])
+    assert np.linalg.norm(at - P, axis=1).max() <= 0.3
+    np.testing.assert_allclose(ph["yaw"], np.interp(ph["t"], sp.t, sp.yaw), atol=1e-6)
+    # intervals, coverage and blur recomputed from the photos
+    assert np.diff(ph["t"]).min() >= cam.min_trigger_interval_s
+    target = build_target(survey_spec(scene.survey, str(scene_path)).target, scene)
+    cov = compute_coverage(target, P, ph["yaw"], ph["pitch"], cam, scene.survey["gsd_cm"] / 100, scene)
+    assert cov.fraction >= 0.95 and cov.fraction == pytest.approx(s["coverage"])
+    assert cov.worst_gsd_m <= scene.survey["gsd_cm"] / 100
+    speed = np.linalg.norm(np.column_stack([np.interp(ph["t"], sp.t, sp.velocity[:, i]) for i in range(3)]), axis=1)
+    blur = speed * cam.shutter_s / cov.photo_gsd_m
+    assert np.nanmax(blur) <= 0.5
+    # the whole flight keeps the clearance (exact, to the terrain or box) and every vehicle limit
+    judged = apf.judge_path(scene, sp.position)
+    assert judged.ok, judged
+    check_setpoints(sp, load_vehicle(vehicle))
+    # mission.plan: take-off first, gimbal and camera items, return to launch last
+    items = json.loads((out / "mission.plan").read_text())["mission"]["items"]
+    commands = [i["command"] for i in items]
+    assert commands[0] == MAV_CMD_NAV_TAKEOFF and commands[-1] == MAV_CMD_NAV_RETURN_TO_LAUNCH
+    lanes = s["lanes"]["count"]
+    assert commands.count(MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW) == lanes
+    trig = [i["params"][0] for i in items if i["command"] == MAV_CMD_DO_SET_CAM_TRIGG_DIST]
+    assert trig == [pytest.approx(s["lanes"]["photo_spacing_m"]), 0.0] * lanes
+    assert {p.name for p in out.iterdir()} >= {"photos.csv", "mission.plan", "survey.png", "setpoints.csv",
+                                               "trajectory.json", "summary.json", "plot.png"}
+    return summary
+
+
+def test_the_sea_cliff_survey_meets_every_acceptance_point(cliff_run):
+    code, out = cliff_run
+    assert code == 0
+    summary = check_folder(out, CLIFF)
+    s = summary["survey"]
+    assert s["pitches_deg"] == [0, -30] and s["target"]["area_m2"] > 1800      # 60 m x 30 m of face and more
+    assert s["max_blur_px"] <= 0.5 and s["flight_time_s"] > s["duration_s"]
+    assert summary["setpoints"]["yaw"]["mode"] == "fixed"
+
+
+def test_the_lanes_follow_the_face(cliff_run):
+    # the face is wavy with a gully: the horizontal lanes are not straight lines in plan view
+    _, out = cliff_run
+    ph = _photos(out)
+    lanes = np.round(ph["z"])
+    ys = [np.ptp(ph["y"][lanes == z]) for z in np.unique(lanes) if (lanes == z).sum() >= 5]
+    assert max(ys) > 2.0
+
+
+def test_a_box_wall_survey_from_python(tmp_path):
+    result = survey(WALL)
+    assert result.success, result.reason
+    assert result.photos is not None and len(result.photos) >= 6
+    assert result.coverage.fraction >= 0.95
+    write_survey(result, tmp_path / "out")
+    check_folder(tmp_path / "out", WALL)
+
+
+def _refused(tmp_path, capsys, change=None, args=(), status=None):
+    data = yaml.safe_load(WALL.read_text())
+    for k, v in (change or {}).items():
+        data[k] = v
+    path = tmp_path / "wall.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert main(["survey", str(path), "--out", str(out), *args]) == 1
+    err = capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["success"] and summary["status"] == status.value and "Traceback" not in err
+    assert not {"setpoints.csv", "photos.csv", "mission.plan", "trajectory.json"} & {p.name for p in out.iterdir()}
+    return summary["reason"]
+
+
+def test_refused_when_the_gsd_needs_the_camera_inside_the_clearance(tmp_path, capsys):
+    reason = _refused(tmp_path, capsys, args=["--gsd", "0.05"], status=SurveyStatus.GSD_UNREACHABLE)
+    assert "best GSD reachable is 0.06 cm/px" in reason
+
+
+def test_refused_when_the_face_is_too_big_for_the_bounds(tmp_path, capsys):
+    assert "outside the bounds" in _refused(tmp_path, capsys, args=["--gsd", "2"], status=SurveyStatus.OUT_OF_BOUNDS)
+
+
+def test_refused_when_an_obstacle_blocks_a_lane(tmp_path, capsys):
+    fence = {"type": "box", "min": [3.0, -38, 0], "max": [3.2, 9, 25]}   # along the camera's axis, through a lane
+    wall = yaml.safe_load(WALL.read_text())["obstacles"]
+    assert "closer than the clearance" in _refused(tmp_path, capsys, {"obstacles": wall + [fence]},
+                                                   status=SurveyStatus.LANE_BLOCKED)
+
+
+def test_refused_when_an_obstacle_hides_part_of_the_face(tmp_path, capsys):
+    pillar = {"type": "box", "min": [-3, 5, 0], "max": [3, 7, 12]}           # 3 m in front of the wall
+    wall = yaml.safe_load(WALL.read_text())["obstacles"]
+    reason = _refused(tmp_path, capsys, {"obstacles": wall + [pillar]}, status=SurveyStatus.COVERAGE_SHORT)
+    assert "occlusion" in reason and "< 0.95" in reason
+
+
+def test_refused_when_the_shutter_is_too_slow(tmp_path, capsys):
+    cam = {**CAMERAS["dji-p4p"].summary(), "shutter_s": 0.5}
+    data = yaml.safe_load(WALL.read_text())
+    reason = _refused(tmp_path, capsys, {"survey": {**data["survey"], "camera": cam}}, status=SurveyStatus.PHOTO_LIMITS)
+    assert "use a shutter of at most" in reason
+
+
+def test_refused_when_no_transit_reaches_the_lanes(tmp_path, capsys):
+    data = yaml.safe_load(WALL.read_text())
+    room = [{"type": "box", "min": lo, "max": hi} for lo, hi in (
+        ([-3, -38, 0], [3, -37, 12]), ([-3, -33, 0], [3, -32, 12]), ([-4, -38, 0], [-3, -32, 12]),
+        ([3, -38, 0], [4, -32, 12]), ([-4, -38, 12], [4, -32, 13]))]
+    reason = _refused(tmp_path, capsys, {"start": [0, -35, 5], "obstacles": data["obstacles"] + room},
+                      status=SurveyStatus.NO_TRANSIT)
+    assert "transit to lane 0" in reason
+
+
+def test_a_region_without_a_face_is_bad_input(tmp_path, capsys):
+    data = yaml.safe_load(CLIFF.read_text())
+    data["obstacles"][0]["file"] = str(SCENES / "sea-cliff.tif")
+    data["survey"]["target"] = {"region": [[-60, -100], [0, -100], [0, -60]], "z": [0, 10]}   # the beach
+    path = tmp_path / "beach.yaml"
+    path.write_text(yaml.safe_dump(data))
+    assert main(["survey", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "no surface steeper than 40" in capsys.readouterr().err
+
+
+def test_fly_reports_the_photos_as_flown(tmp_path):
+    pytest.importorskip("rotorpy")
+    data = yaml.safe_load(WALL.read_text())
+    data.update(bounds={"min": [-20, -20, 0], "max": [20, 20, 15]}, start=[0, 0, 2.5],
+                obstacles=[{"type": "box", "min": [-3, 10, 0], "max": [3, 11, 4]}])
+    cam = {**CAMERAS["dji-p4p"].summary(), "shutter_s": 0.0005}
+    data["survey"] = {"target": {"polygon": [[-3, 10, 1], [3, 10, 1], [3, 10, 4], [-3, 10, 4]]}, "gsd_cm": 0.3,
+                      "pitches_deg": [0], "camera": cam}
+    path = tmp_path / "small-wall.yaml"
+    path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert main(["survey", str(path), "--out", str(out), "--fly"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    flown = summary["survey"]["flown"]
+    assert summary["flight"]["success"] and flown["coverage"] >= 0.95
+    assert 0 <= flown["max_photo_offset_m"] <= summary["flight"]["tracking_bound_m"]
+    assert (out / "flight.png").exists() and math.isfinite(flown["mean_photo_offset_m"])
