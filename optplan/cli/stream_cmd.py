@@ -90,6 +90,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "messages go between them (times after a COMMAND_ACK wait come later by the wait)")
     p.add_argument("--all-messages", action="store_true", help="with --dry-run: print every message with its time, "
                    "each setpoint and heartbeat included (hundreds of lines)")
+    p.add_argument("--camera-command", choices=("digicam", "capture", "none"), default="digicam", type=str.lower,
+                   help="for a survey folder (its photos.csv): how each photo is taken at its time, with the gimbal "
+                   "pitched per pass: digicam (MAV_CMD_DO_DIGICAM_CONTROL to PX4's camera trigger; default), "
+                   "capture (MAV_CMD_IMAGE_START_CAPTURE to a MAVLink camera) or none")
     for option, (field, metavar, text) in SETTING_OPTIONS.items():
         default = _DEFAULTS[field]
         if isinstance(default, bool):   # a switch: off by default
@@ -121,7 +125,7 @@ def _print_expectations(settings: StreamSettings, first: str, scene_name: str) -
     print(f"vehicle must be {expected}; its EKF origin is the scene's ENU origin")
 
 
-def _dry_run(setpoints, settings: StreamSettings, args: argparse.Namespace) -> int:
+def _dry_run(setpoints, settings: StreamSettings, args: argparse.Namespace, camera=None) -> int:
     from optplan.setpoints import plan_stream  # loads pymavlink
 
     print(f"pre-flight (not in a dry run): would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to "
@@ -130,7 +134,7 @@ def _dry_run(setpoints, settings: StreamSettings, args: argparse.Namespace) -> i
              "the first setpoint")
           + ("; then plan the takeoff ramp from the vehicle's position (flown after the ACKs, not listed below)"
              if settings.takeoff else ""))
-    events = plan_stream(setpoints, settings)
+    events = plan_stream(setpoints, settings, camera=camera)
     _print_schedule(events, every=args.all_messages)
     n = sum(ev.message is not None for ev in events)
     print(f"dry run: {n} messages over {events[-1].time_s:.2f} s plus the COMMAND_ACK waits to {args.connect} "
@@ -157,6 +161,35 @@ def _print_report(report) -> None:
               "the commands and the trajectory followed the fixed schedule")
 
 
+def _camera_plan(args: argparse.Namespace, setpoints):
+    """The photos of a survey folder (``photos.csv``) as a :class:`~optplan.setpoints.CameraPlan`, or ``None``."""
+    import csv
+    from pathlib import Path
+
+    from optplan.setpoints import CameraPlan
+
+    photos = Path(args.trajectory) / "photos.csv"
+    if args.camera_command == "none" or not photos.is_file():
+        return None
+    with open(photos, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    if not rows:
+        return None
+    try:
+        t = [float(r["t"]) for r in rows]
+        pitch = [float(r["pitch"]) for r in rows]
+    except (KeyError, ValueError) as e:
+        raise InputError(str(photos), "t,pitch", rows[0],
+                         f"expected the columns of optplan survey's photos.csv: {e}") from None
+    if t[-1] > setpoints.duration + 1e-6:
+        raise InputError(str(photos), "t", t[-1], f"after the setpoints' end ({setpoints.duration:.2f} s): the folder "
+                         "was changed by hand?")
+    plan = CameraPlan(t, pitch, args.camera_command)
+    print(f"survey: {len(t)} photos ({args.camera_command}) at their times on the trajectory, gimbal pitch "
+          + ", ".join(f"{p:g} deg at {w:.1f} s" for w, p in plan.gimbal()))
+    return plan
+
+
 def _stream(args: argparse.Namespace) -> int:
     from optplan.setpoints import enu_to_ned, stream_setpoints  # loads pymavlink
 
@@ -164,14 +197,16 @@ def _stream(args: argparse.Namespace) -> int:
         raise InputError("command line", "--all-messages", True, "only used with --dry-run")
     setpoints, scene = checked_setpoints(args)     # every option checked first, as export's
     settings = _settings(args)
+    camera = _camera_plan(args, setpoints)
     _print_expectations(settings, _xyz(enu_to_ned(setpoints.position[0])), scene.name)
     if args.dry_run:
-        return _dry_run(setpoints, settings, args)
+        return _dry_run(setpoints, settings, args, camera)
     wait = (f"after the autopilot's heartbeat (waiting up to {settings.wait_heartbeat_s:g} s)"
             if settings.wait_heartbeat_s > 0 else "without waiting for the autopilot's heartbeat")
     print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
           f"{' (will arm once OFFBOARD is accepted)' if settings.arm else ''}; Ctrl-C stops")
-    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight, scene=scene)
+    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight, scene=scene,
+                              camera=camera)
     _print_report(report)
     return 130 if report.interrupted else 0
 

@@ -47,14 +47,20 @@ from optplan.setpoints.tlog import (
     NedTrack,
     PacketSink,
     arm_command,
+    camera_shot,
     encode_setpoint,
     enum_name,
     gcs_heartbeat,
+    gimbal_pitch,
     packer,
     set_mode_offboard,
 )
 
-__all__ = ["StreamEvent", "plan_stream", "stream_setpoints"]
+__all__ = ["CameraPlan", "StreamEvent", "plan_stream", "stream_setpoints", "CAMERA_COMMANDS"]
+
+CAMERA_COMMANDS = ("digicam", "capture")
+"""How a photo is commanded: ``MAV_CMD_DO_DIGICAM_CONTROL`` to PX4's camera trigger driver, or
+``MAV_CMD_IMAGE_START_CAPTURE`` to a MAVLink camera (see :func:`optplan.setpoints.tlog.camera_shot`)."""
 
 log = logging.getLogger(__name__)
 
@@ -66,8 +72,8 @@ class StreamEvent:
     time_s: float
     """Due time from the start of the stream, s, not counting the COMMAND_ACK waits before it (``waits``)."""
     kind: str
-    """``"heartbeat"``, ``"setpoint"``, ``"set_mode"``, ``"arm"`` or ``"wait_ack"`` (no message: hold the current
-    setpoint until the COMMAND_ACK of ``command``, up to ``ack_timeout_s``)."""
+    """``"heartbeat"``, ``"setpoint"``, ``"set_mode"``, ``"arm"``, ``"camera"``, ``"gimbal"`` or ``"wait_ack"`` (no
+    message: hold the current setpoint until the COMMAND_ACK of ``command``, up to ``ack_timeout_s``)."""
     message: Any
     """The pymavlink message (packed when sent); ``None`` for ``"wait_ack"``."""
     waits: int = 0
@@ -82,6 +88,39 @@ class StreamEvent:
     :func:`~optplan.setpoints.preflight.takeoff_ramp`); ``None`` otherwise."""
     note: str = ""
     """What a ``"wait_ack"`` does, for a printed schedule."""
+
+
+@dataclass(frozen=True)
+class CameraPlan:
+    """The photos of a survey on the setpoints' clock (``photos.csv`` of ``optplan survey``), sent with the stream.
+
+    Each photo is one camera command at its time (``command``, one of :data:`CAMERA_COMMANDS`); the gimbal's
+    pitch is commanded at the start of the trajectory and, where it changes, halfway between the two photos.
+    """
+
+    t: np.ndarray
+    """Photo times, s, increasing."""
+    pitch_deg: np.ndarray
+    """Gimbal pitch of each photo, degrees."""
+    command: str = "digicam"
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        pitch = np.asarray(self.pitch_deg, dtype=float)
+        if t.ndim != 1 or t.shape != pitch.shape or not len(t) or not np.all(np.isfinite(t)) or np.any(
+                np.diff(t) <= 0) or t[0] < 0:
+            raise InputError("camera plan", "t", self.t, "expected increasing photo times >= 0 s, one pitch each")
+        if self.command not in CAMERA_COMMANDS:
+            raise InputError("camera plan", "command", self.command, f"expected one of {', '.join(CAMERA_COMMANDS)}")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "pitch_deg", pitch)
+
+    def gimbal(self) -> list[tuple[float, float]]:
+        """``(time, pitch)`` of each gimbal command."""
+        out = [(0.0, float(self.pitch_deg[0]))]
+        for k in np.flatnonzero(np.diff(self.pitch_deg) != 0) + 1:
+            out.append((0.5 * float(self.t[k - 1] + self.t[k]), float(self.pitch_deg[k])))
+        return out
 
 
 # ------------------------------------------------------------------------------------------------------- the plan
@@ -154,7 +193,7 @@ def _check_rate(setpoints: Setpoints) -> None:
 
 
 def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(),  # noqa: B008 (frozen)
-                ramp: Setpoints | None = None) -> list[StreamEvent]:
+                ramp: Setpoints | None = None, camera: CameraPlan | None = None) -> list[StreamEvent]:
     """Every step of the stream with its due time, in order; the trajectory starts only after the COMMAND_ACKs.
 
     Times are those of a PX4 that answers at once; each ``"wait_ack"`` step holds the current setpoint until the
@@ -167,7 +206,9 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
        then ``"wait_ack"`` for it; only with ``settings.arm``, then ``MAV_CMD_COMPONENT_ARM_DISARM`` (400;
        param1 = 1) and ``"wait_ack"`` for it;
     4. ``start_delay_s`` of the first setpoint held, then sample ``k`` of the setpoints at ``T0 + t_k``;
-    5. the last setpoint held (zero velocity, acceleration and yaw rate) at the setpoint rate for ``hold_s``.
+    5. the last setpoint held (zero velocity, acceleration and yaw rate) at the setpoint rate for ``hold_s``;
+    6. with a ``camera`` plan, at ``T0 + t`` of each photo its camera command (``"camera"``) and at ``T0 + t`` of
+       each gimbal change the gimbal command (``"gimbal"``); neither waits for an ACK.
 
     With a takeoff ``ramp`` (:func:`~optplan.setpoints.preflight.takeoff_ramp`, from the vehicle's position to the
     first setpoint), steps 2 and 3 hold the ramp's start instead; its samples (``StreamEvent.ramp``) follow at
@@ -186,6 +227,8 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     settings : StreamSettings
     ramp : Setpoints, optional
         The takeoff ramp flown before the trajectory.
+    camera : CameraPlan, optional
+        The photos to take (a survey's).
 
     Returns
     -------
@@ -205,6 +248,12 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     for i in range(1, int(math.floor(settings.hold_s / plan.dt + 1e-9)) + 1):
         plan.setpoint(end + i * plan.dt, _FLIGHT, track.state(len(setpoints) - 1, hold=True))
     plan.commands()
+    if camera is not None:
+        target = settings.ids.target
+        for when, pitch in camera.gimbal():
+            plan.add(t0 + when, _FLIGHT, "gimbal", gimbal_pitch(plan.mav, target, pitch))
+        for k, when in enumerate(camera.t):
+            plan.add(t0 + when, _FLIGHT, "camera", camera_shot(plan.mav, target, camera.command, k + 1))
     plan.heartbeats(end + settings.hold_s)
     return plan.ordered()
 
@@ -229,7 +278,7 @@ def _open(connection: Any, settings: StreamSettings) -> tuple[Any, bool]:
 
 
 def _fly(setpoints: Setpoints, link: Link, on_preflight: Callable[[PreflightCheck], None] | None,
-         scene: Any) -> None:
+         scene: Any, camera: CameraPlan | None) -> None:
     """Wait for the autopilot, check the vehicle, run the plan; raise when it was stopped."""
     settings = link.settings
     if settings.wait_heartbeat_s > 0:
@@ -239,7 +288,7 @@ def _fly(setpoints: Setpoints, link: Link, on_preflight: Callable[[PreflightChec
     log.info("streaming %d setpoints at %g Hz on %s; the trajectory starts %g s after the last accepted "
              "command%s", len(setpoints), setpoints.rate_hz, link.name, t0 - settings.preroll_s,
              " (takeoff ramp first)" if ramp is not None else "")
-    if not link.run(plan_stream(setpoints, settings, ramp), t0):
+    if not link.run(plan_stream(setpoints, settings, ramp, camera), t0):
         _stopped(link)
 
 
@@ -269,7 +318,7 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
                      vehicle: Any = None, *, clock: Callable[[], float] = time.monotonic,
                      sleep: Callable[[float], None] = time.sleep,
                      on_preflight: Callable[[PreflightCheck], None] | None = None,
-                     scene: Any = None) -> StreamReport:
+                     scene: Any = None, camera: CameraPlan | None = None) -> StreamReport:
     """Stream the setpoints to PX4 in real time (the steps of :func:`plan_stream`), starting the trajectory only
     once PX4 has accepted OFFBOARD (and arming).
 
@@ -337,6 +386,9 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     scene : apf.Scene, optional
         The scene the setpoints were checked in: a ``takeoff`` ramp whose horizontal move would come closer to an
         obstacle than its clearance, or leave its bounds, is refused before OFFBOARD.
+    camera : CameraPlan, optional
+        The survey's photos: a camera command at each photo's time on the trajectory's timeline, gimbal pitch
+        commands where the pass changes (:func:`plan_stream`, step 6).
 
     Returns
     -------
@@ -362,7 +414,7 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     link = Link(conn, name, settings, setpoints.rate_hz, Clock(clock, sleep))
     interrupted = False
     try:
-        _fly(setpoints, link, on_preflight, scene)
+        _fly(setpoints, link, on_preflight, scene, camera)
     except KeyboardInterrupt:
         interrupted = True
         log.warning("stream interrupted after %d messages", len(link.sent))

@@ -93,6 +93,30 @@ def encode_setpoint(mav: Any, time_boot_ms: int, target: tuple[int, int], state:
         float(a[0]), float(a[1]), float(a[2]), float(yaw), float(yaw_rate))
 
 
+MAV_COMP_ID_CAMERA = 100
+"""The component id of a MAVLink camera (Camera Protocol v2)."""
+
+
+def camera_shot(mav: Any, target: tuple[int, int], command: str, sequence: int) -> Any:
+    """One photo: ``"digicam"``: ``MAV_CMD_DO_DIGICAM_CONTROL`` (203; param5 = 1, shoot) to the autopilot, whose
+    camera trigger driver fires the camera on its outputs or a simple MAVLink camera (Camera Protocol v1);
+    ``"capture"``: ``MAV_CMD_IMAGE_START_CAPTURE`` (2000; one image, param4 the 1-based sequence number) to the
+    MAVLink camera component (:data:`MAV_COMP_ID_CAMERA`, Camera Protocol v2)."""
+    if command == "digicam":
+        return mav.command_long_encode(target[0], target[1], mavlink2.MAV_CMD_DO_DIGICAM_CONTROL, 0,
+                                       0, 0, 0, 0, 1, 0, 0)
+    return mav.command_long_encode(target[0], MAV_COMP_ID_CAMERA, mavlink2.MAV_CMD_IMAGE_START_CAPTURE, 0,
+                                   0, 0, 1, float(sequence), 0, 0, 0)
+
+
+def gimbal_pitch(mav: Any, target: tuple[int, int], pitch_deg: float) -> Any:
+    """``MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW`` (1000) to the autopilot's gimbal manager: ``pitch_deg`` (negative
+    down), yaw 0 relative to the vehicle (flags 0: the camera's heading is the vehicle's), rates unset (NaN)."""
+    nan = float("nan")
+    return mav.command_long_encode(target[0], target[1], mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, 0,
+                                   float(pitch_deg), 0.0, nan, nan, 0, 0, 0)
+
+
 def gcs_heartbeat(mav: Any) -> Any:
     """The HEARTBEAT of a ground station (MAV_TYPE_GCS, no autopilot, active)."""
     return mav.heartbeat_encode(mavlink2.MAV_TYPE_GCS, mavlink2.MAV_AUTOPILOT_INVALID, 0, 0,

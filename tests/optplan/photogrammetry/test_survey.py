@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 import apf
-from optplan import survey, write_survey
+from optplan import InputError, survey, write_survey
 from optplan.cli import main
 from optplan.photogrammetry import CAMERAS, SurveyStatus, compute_coverage, survey_spec
 from optplan.photogrammetry.outputs import MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, MAV_CMD_DO_SET_CAM_TRIGG_DIST
@@ -191,3 +191,35 @@ def test_fly_reports_the_photos_as_flown(tmp_path):
     assert summary["flight"]["success"] and flown["coverage"] >= 0.95
     assert 0 <= flown["max_photo_offset_m"] <= summary["flight"]["tracking_bound_m"]
     assert (out / "flight.png").exists() and math.isfinite(flown["mean_photo_offset_m"])
+
+
+def test_the_stream_takes_each_photo_at_its_time(cliff_run, capsys):
+    _, out = cliff_run
+    ph = _photos(out)
+    assert main(["stream", str(out), "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    shots = [float(ln.split()[0]) for ln in lines if " camera " in ln and "command : 203" in ln]
+    gimbal = [ln for ln in lines if " gimbal " in ln and "command : 1000" in ln]
+    start = next(float(ln.split()[0]) for ln in lines if "x : " in ln and "+ waits" in ln)   # the trajectory's t = 0
+    np.testing.assert_allclose(shots, start + ph["t"], atol=1e-3)
+    assert len(gimbal) == len(set(ph["pitch"])) and "param1 : -30.0" in gimbal[-1]
+
+
+def test_capture_commands_go_to_the_camera_component(cliff_run):
+    from optplan.setpoints import CameraPlan, StreamSettings, plan_stream
+    from optplan.setpoints.tlog import MAV_COMP_ID_CAMERA
+
+    sp = read_setpoints_csv(cliff_run[1] / "setpoints.csv")
+    camera = CameraPlan([10.0, 20.0, 30.0], [0, 0, -30], "capture")
+    assert camera.gimbal() == [(0.0, 0.0), (25.0, -30.0)]
+    events = plan_stream(sp, StreamSettings(), camera=camera)
+    t0 = next(ev.time_s for ev in events if ev.sample == 0)
+    shots = [ev for ev in events if ev.kind == "camera"]
+    assert [ev.time_s - t0 for ev in shots] == pytest.approx([10.0, 20.0, 30.0])
+    assert {ev.message.command for ev in shots} == {2000} and {ev.message.target_component for ev in shots} == {
+        MAV_COMP_ID_CAMERA}
+    assert [ev.message.param4 for ev in shots] == [1, 2, 3]
+    gimbal = [ev for ev in events if ev.kind == "gimbal"]
+    assert [(ev.time_s - t0, ev.message.param1) for ev in gimbal] == [(0.0, 0.0), (pytest.approx(25.0), -30.0)]
+    with pytest.raises(InputError, match="increasing"):
+        CameraPlan([2.0, 1.0], [0, 0])
