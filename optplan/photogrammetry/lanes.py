@@ -37,7 +37,8 @@ from optplan.photogrammetry.result import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.target import Target
 
-__all__ = ["Lane", "LanePlan", "plan_lanes", "STANDOFF", "MARGIN_M", "FLOOR_M", "STEP_M", "RUN_M"]
+__all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "STANDOFF", "MARGIN_M", "FLOOR_M", "STEP_M",
+           "RUN_M", "MIN_SPEED_MPS"]
 
 STANDOFF = 0.85
 """Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
@@ -90,15 +91,35 @@ class LanePlan:
                                                                                    for ln in self.lanes))}
 
 
-def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps: float) -> LanePlan:
-    """The lanes of ``spec`` over ``target`` (see the module docstring).
+@dataclass(frozen=True)
+class LaneGrid:
+    """Where the lanes aim on the face's mean plane (face coordinates, ``optplan/photogrammetry/target.py``)."""
+
+    standoff_m: float
+    yaw_rad: float
+    s: np.ndarray
+    """Face positions of the lane points (the stations, every :data:`STEP_M`, :data:`RUN_M` beyond the ends)."""
+    stations: np.ndarray
+    """Face positions of the photos."""
+    passes: tuple[tuple[float, np.ndarray, np.ndarray], ...]
+    """Per pass: the gimbal pitch, the optical axis, the face heights ``t`` of its lanes."""
+
+    @property
+    def spacing_m(self) -> float:
+        return float(self.stations[1] - self.stations[0])
+
+    def aims(self, target: Target, t: float) -> np.ndarray:
+        """The points of the mean plane a lane at face height ``t`` aims at, ``(len(s), 3)``."""
+        return target.centre + np.outer(self.s, target.u) + t * target.v
+
+
+def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
+    """The standoff, the heading, the stations along the face and the lanes' heights of each pass.
 
     Raises
     ------
     SurveyRefusal
-        ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance, ``OUT_OF_BOUNDS`` when a lane leaves
-        the bounds, ``LANE_BLOCKED`` when a lane cannot keep the clearance, ``PHOTO_LIMITS`` when the blur limit and
-        the trigger interval leave less than :data:`MIN_SPEED_MPS`; each says what would work.
+        ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance (with the best GSD reachable).
     """
     cam = spec.camera
     depth = cam.depth_for_gsd(spec.gsd_m)
@@ -114,25 +135,49 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
     width, height = cam.footprint_m(R)
     st = target.face_coords(target.points)
     (s_lo, t_lo), (s_hi, t_hi) = st.min(axis=0), st.max(axis=0)
-    n_photos = max(2, math.ceil((s_hi - s_lo) / (width * (1 - spec.front))) + 1)
-    stations = np.linspace(s_lo, s_hi, n_photos)
+    stations = np.linspace(s_lo, s_hi, max(2, math.ceil((s_hi - s_lo) / (width * (1 - spec.front))) + 1))
     s = np.union1d(stations, np.append(np.arange(s_lo - RUN_M, s_hi + RUN_M, STEP_M), s_hi + RUN_M))
-    spacing = float(stations[1] - stations[0])
-    lanes, lane_spacing = [], []
+    passes = []
     for pitch in spec.pitches_deg:
         axis = camera_axes(yaw, pitch)[0][0]
         a, b = float(axis @ target.n), float(axis @ target.v)
         foreshortened = height / max(abs(a) / math.hypot(a, b), 0.5)
         n_lanes = max(1, math.ceil((t_hi - t_lo) / (foreshortened * (1 - spec.side))) + 1)
         heights = np.linspace(t_lo, t_hi, n_lanes) if n_lanes > 1 else np.array([(t_lo + t_hi) / 2])
-        lane_spacing.append(float(heights[1] - heights[0]) if n_lanes > 1 else 0.0)
+        passes.append((float(pitch), axis, heights))
+    return LaneGrid(R, yaw, s, stations, tuple(passes))
+
+
+def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps: float) -> LanePlan:
+    """The lanes of ``spec`` over ``target`` (see the module docstring).
+
+    Raises
+    ------
+    SurveyRefusal
+        ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance, ``OUT_OF_BOUNDS`` when a lane leaves
+        the bounds, ``LANE_BLOCKED`` when a lane cannot keep the clearance, ``PHOTO_LIMITS`` when the blur limit and
+        the trigger interval leave less than :data:`MIN_SPEED_MPS`; each says what would work.
+    """
+    grid = lane_grid(target, spec, scene)
+    lanes = []
+    for pitch, axis, heights in grid.passes:
         for t in heights:
-            path = _lane_points(target, scene, axis, R, s, t, spacing)
-            lanes.append(Lane(float(pitch), path, path[np.isin(s, stations)]))
-            _check_lane(lanes[-1], scene, need, len(lanes) - 1)
-    stations_xyz = np.concatenate([ln.stations for ln in lanes])
+            path = _lane_points(grid, target, scene, axis, t)
+            lanes.append(Lane(pitch, path, path[np.isin(grid.s, grid.stations)]))
+            _check_lane(lanes[-1], scene, scene.clearance + MARGIN_M, len(lanes) - 1)
+    speed = _lane_speed(lanes, grid, target, spec, max_speed_mps)
+    spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
+    return LanePlan(_serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing, speed)
+
+
+def _lane_speed(lanes: list[Lane], grid: LaneGrid, target: Target, spec: SurveySpec, max_speed_mps: float) -> float:
+    """The fastest speed that keeps half a pixel of blur at the finest GSD each station's frame holds and the
+    trigger interval, within the vehicle's; refused below :data:`MIN_SPEED_MPS`."""
+    cam = spec.camera
+    stations = np.concatenate([ln.stations for ln in lanes])
     pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes])
-    finest = float(np.nanmin(photo_gsd_bounds(target, stations_xyz, yaw, pitches, cam, spec.gsd_m)))
+    finest = float(np.nanmin(photo_gsd_bounds(target, stations, grid.yaw_rad, pitches, cam, spec.gsd_m)))
+    spacing = grid.spacing_m
     speed = min(max_speed_mps, 0.95 * 0.5 * finest / cam.shutter_s, spacing / (1.1 * cam.min_trigger_interval_s))
     if speed < MIN_SPEED_MPS:
         raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
@@ -140,17 +185,17 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
                             f"{cam.shutter_s:g} s shutter, and the trigger interval {cam.min_trigger_interval_s:g} s "
                             f"over {spacing:.2f} m, allow {speed:.3f} m/s, below {MIN_SPEED_MPS:g} m/s: use a shutter "
                             f"of at most {0.95 * 0.5 * finest / MIN_SPEED_MPS:.4f} s, or less front overlap")
-    return LanePlan(_serpentine(lanes, scene.start), yaw, R, spacing, tuple(lane_spacing), float(speed))
+    return float(speed)
 
 
-def _lane_points(target: Target, scene: apf.Scene, axis: np.ndarray, R: float, s: np.ndarray, t: float,
-                 spacing: float) -> np.ndarray:
-    """The camera positions of the lane aiming at face height ``t``, at face positions ``s``."""
-    q0 = target.centre + np.outer(s, target.u) + t * target.v
+def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndarray, t: float) -> np.ndarray:
+    """The camera positions of the lane aiming at face height ``t``, at the grid's face positions."""
+    R = grid.standoff_m
+    q0 = grid.aims(target, t)
     back = np.where(scene.geometry.distance(q0 - R * axis) > 0, R, R + _BACK_M)    # from inside rock: further back
     behind = _cast(scene.geometry, q0 - back[:, None] * axis, axis, 2 * R + _BACK_M) - back
     behind = np.where(np.isfinite(behind), behind, 0.0)
-    window = np.abs(s[:, None] - s[None, :]) <= spacing / 2
+    window = np.abs(grid.s[:, None] - grid.s[None, :]) <= grid.spacing_m / 2
     behind = (window * behind).sum(axis=1) / window.sum(axis=1)
     cams = q0 + (behind - R)[:, None] * axis
     cams[:, 2] = np.maximum(cams[:, 2], scene.flight_bounds_min[2] + FLOOR_M)   # a low lane flies above the floor

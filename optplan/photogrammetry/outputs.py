@@ -3,16 +3,16 @@
 A survey that did not succeed writes ``summary.json``, the path it had and ``survey.png`` (where the coverage falls
 short), never setpoints, a trajectory, photos or a mission: nothing that could be flown by mistake.
 
-``mission.plan`` (QGroundControl, PX4): take-off, the trajectory's waypoints (:func:`optplan.setpoints.write_qgc_plan`,
-legs checked against the clearance) and, per lane, at the start of its straight run a gimbal pitch
-(``MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW`` = 1000: pitch, yaw 0 relative to the vehicle), at its first station
-distance triggering (``MAV_CMD_DO_SET_CAM_TRIGG_DIST`` = 206: the photo spacing, one photo at once) and at the end
-of the run the trigger stopped (distance 0); then return to launch.
+``mission.plan`` (QGroundControl, PX4): take-off, the lane speed as the mission's ground speed
+(``MAV_CMD_DO_CHANGE_SPEED`` = 178: the blur limit holds for the whole mission), the trajectory's waypoints
+(:func:`optplan.setpoints.write_qgc_plan`, legs checked against the clearance) and, per lane, at the start of its
+straight run a gimbal pitch (``MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW`` = 1000: pitch, yaw 0 relative to the vehicle),
+at its first station distance triggering (``MAV_CMD_DO_SET_CAM_TRIGG_DIST`` = 206: the photo spacing, one photo at
+once) and at the end of the run the trigger stopped (distance 0); then return to launch.
 """
 
 from __future__ import annotations
 
-import logging
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,14 +24,12 @@ from optplan.pipeline import _plots, _write_csv, finish_folder, plots_or_note, w
 from optplan.setpoints import write_setpoints_csv
 from optplan.setpoints.mission import Home, write_qgc_plan
 
-__all__ = ["write_survey", "MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW", "MAV_CMD_DO_SET_CAM_TRIGG_DIST",
-           "MAV_CMD_IMAGE_START_CAPTURE"]
+__all__ = ["write_survey", "mission_actions", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW",
+           "MAV_CMD_DO_SET_CAM_TRIGG_DIST"]
 
-log = logging.getLogger(__name__)
-
+MAV_CMD_DO_CHANGE_SPEED = 178
 MAV_CMD_DO_SET_CAM_TRIGG_DIST = 206
 MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
-MAV_CMD_IMAGE_START_CAPTURE = 2000
 
 
 def write_survey(result: SurveyResult, out_dir: str | os.PathLike, *, plot: bool = True,
@@ -82,7 +80,8 @@ def mission_actions(result: SurveyResult) -> dict[int, list[tuple[int, list[floa
     def at(t: float) -> int:
         return int(np.clip(round(t * sp.rate_hz), 0, n - 1))
 
-    actions: dict[int, list[tuple[int, list[float | None]]]] = {}
+    actions: dict[int, list[tuple[int, list[float | None]]]] = {
+        0: [(MAV_CMD_DO_CHANGE_SPEED, [1, lanes.speed_mps, -1, 0, 0, 0, 0])]}
     for k, lane in enumerate(lanes.lanes):
         t = photos.t[photos.lane == k]
         (begin, end) = photos.lane_t[k]

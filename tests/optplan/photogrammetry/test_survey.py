@@ -16,7 +16,11 @@ import apf
 from optplan import InputError, survey, write_survey
 from optplan.cli import main
 from optplan.photogrammetry import CAMERAS, SurveyStatus, compute_coverage, survey_spec
-from optplan.photogrammetry.outputs import MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, MAV_CMD_DO_SET_CAM_TRIGG_DIST
+from optplan.photogrammetry.outputs import (
+    MAV_CMD_DO_CHANGE_SPEED,
+    MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW,
+    MAV_CMD_DO_SET_CAM_TRIGG_DIST,
+)
 from optplan.photogrammetry.target import build_target
 from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.mission import MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_CMD_NAV_TAKEOFF
@@ -72,6 +76,8 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     items = json.loads((out / "mission.plan").read_text())["mission"]["items"]
     commands = [i["command"] for i in items]
     assert commands[0] == MAV_CMD_NAV_TAKEOFF and commands[-1] == MAV_CMD_NAV_RETURN_TO_LAUNCH
+    speed = next(i["params"] for i in items if i["command"] == MAV_CMD_DO_CHANGE_SPEED)
+    assert commands.index(MAV_CMD_DO_CHANGE_SPEED) == 2 and speed[:2] == [1, pytest.approx(s["lanes"]["speed_mps"])]
     lanes = s["lanes"]["count"]
     assert commands.count(MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW) == lanes
     trig = [i["params"][0] for i in items if i["command"] == MAV_CMD_DO_SET_CAM_TRIGG_DIST]
