@@ -290,7 +290,8 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     actions : mapping, optional
         ``{sample index: [(command, params), ...]}``: each sample becomes a waypoint, followed by these commands
         (MAV_CMD ``DO_*`` items, frame ``MAV_FRAME_MISSION``, seven params, ``None`` for NaN), which PX4 runs when
-        it reaches that waypoint: a camera trigger, a gimbal pitch.
+        it reaches that waypoint: a camera trigger, a gimbal pitch. An index inside a low start's climb (flown by
+        the take-off) acts at the first waypoint.
 
     Raises
     ------
@@ -303,6 +304,9 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     home = Home.of(home)
     actions = dict(actions or {})
     idx, wps = mission_waypoints(setpoints, home, tolerance_m, scene, sorted(actions))
+    at: dict[int, list] = {}     # an action before the first waypoint (in a take-off's climb) goes with it
+    for k in sorted(actions):
+        at.setdefault(int(idx[min(int(np.searchsorted(idx, k)), len(idx) - 1)]), []).extend(actions[k])
     first, last = wps[0], wps[-1]
     items = [{"type": "SimpleItem", "command": MAV_CMD_NAV_TAKEOFF, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
               "params": [0, 0, 0, None, first.lat, first.lon, first.alt], "autoContinue": True, "doJumpId": 1}]
@@ -310,7 +314,7 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_WAYPOINT, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
                       "params": [0, float(acceptance_radius_m), 0, wp.yaw_deg, wp.lat, wp.lon, wp.alt],
                       "autoContinue": True, "doJumpId": len(items) + 1})
-        for command, params in actions.get(int(k), ()):
+        for command, params in at.get(int(k), ()):
             items.append({"type": "SimpleItem", "command": int(command), "frame": MAV_FRAME_MISSION,
                           "params": [None if p is None else float(p) for p in params], "autoContinue": True,
                           "doJumpId": len(items) + 1})
