@@ -12,7 +12,8 @@ box face at 0.5 cm/px from a take-off on the ground).
   out by the standoff instead of following the surface; the photos taken there exactly (no trajectory, no blur),
   their coverage computed by the same rule, and the least exact distance of its lanes to the scene.
 
-Run: ``python -m comparisons.bench_survey`` (writes ``results/survey.csv`` and ``.md``).
+The sea cliff also runs at 0.5 cm/px (:data:`CASES`). Run: ``python -m comparisons.bench_survey`` (writes
+``results/survey.csv`` and ``.md``).
 """
 
 from __future__ import annotations
@@ -30,17 +31,19 @@ import numpy as np
 from comparisons._report import write_table
 
 ROOT = Path(__file__).resolve().parent.parent
-SCENES = ("sea-cliff-survey", "wall-survey")
+CASES = (("sea-cliff-survey", {}), ("sea-cliff-survey", {"gsd_cm": 0.5}), ("wall-survey", {}))
+"""The scenes and what changes from their survey section (at 0.5 cm/px the standoff halves and the cliff's relief
+weighs twice as much against it)."""
 REPEATS = 3
 
 
-def _optplan(scene) -> tuple[dict, object]:
+def _optplan(scene, overrides: dict) -> tuple[dict, object]:
     from optplan import survey
 
     runs = []
     for _ in range(REPEATS):
         t0 = time.perf_counter()
-        result = survey(scene)
+        result = survey(scene, **overrides)
         runs.append((time.perf_counter() - t0, result))
     plan_s, result = sorted(runs, key=lambda r: r[0])[len(runs) // 2]
     s = result.survey_summary()
@@ -89,21 +92,21 @@ def main(argv: list[str] | None = None) -> int:
     import apf
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--scenes", nargs="+", default=list(SCENES))
-    args = ap.parse_args(argv)
+    ap.parse_args(argv)
     rows = []
-    for name in args.scenes:
+    for name, overrides in CASES:
         path = ROOT / "scenes" / f"{name}.yaml"
         scene = apf.load_scene(path)
-        ours, result = _optplan(scene)
+        ours, result = _optplan(scene, overrides)
+        extra = [f"--gsd={overrides['gsd_cm']}"] if "gsd_cm" in overrides else []
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
-            cli = subprocess.run([sys.executable, "-m", "optplan.cli", "survey", str(path), "--out", out],
+            cli = subprocess.run([sys.executable, "-m", "optplan.cli", "survey", str(path), "--out", out, *extra],
                                  capture_output=True, text=True, cwd=ROOT)
             ours.update(cli_exit=cli.returncode, wall_s=round(time.perf_counter() - t0, 1))
         flat = _flat(scene, result)
         for row in (ours, flat):
-            row = {"scene": name, "clearance_m": scene.clearance, **row}
+            row = {"scene": name, "gsd_cm": result.spec.gsd_cm, "clearance_m": scene.clearance, **row}
             rows.append(row)
             print(json.dumps(row), flush=True)
         ratio = flat["coverage"] / max(ours["coverage"] or 0.0, 1e-9)
@@ -119,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
              "finest GSD; min_interval_s: between photos; flight_min: take-off, the trajectory, landing. "
              "min_clearance_m: the least exact distance of the trajectory (optplan) or of the lanes (flat facade) "
              "to the scene; the flat facade is not timed (its stations come from optplan's grid).")
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    rows = [{k: r.get(k, "") for k in keys} for r in rows]
     print(write_table("survey", rows, "optplan survey: the shipped survey scenes against a flat facade", notes,
                       packages=("casadi", "numpy", "scipy", "shapely", "rasterio", "pyproj")))
     return 0
