@@ -229,3 +229,24 @@ def test_capture_commands_go_to_the_camera_component(cliff_run):
     assert [(ev.time_s - t0, ev.message.param1) for ev in gimbal] == [(0.0, 0.0), (pytest.approx(25.0), -30.0)]
     with pytest.raises(InputError, match="increasing"):
         CameraPlan([2.0, 1.0], [0, 0])
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--overlap", "0.7"], "--overlap"),
+    (["--pitches", "down"], "--pitches"),
+    (["--camera", "gopro"], "unknown camera"),
+    (["--gsd", "0"], "survey.gsd_cm"),
+    (["--home", "95,6,400"], "latitude 95"),
+    (["--aero"], "only used with --fly"),
+])
+def test_bad_options_exit_2_before_anything_is_written(tmp_path, capsys, args, words):
+    out = tmp_path / "out"
+    assert main(["survey", str(WALL), "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err
+    assert not (out / "summary.json").exists()
+
+
+def test_a_scene_without_a_survey_section(tmp_path, capsys):
+    assert main(["survey", str(SCENES / "paper-3d.yaml"), "--out", str(tmp_path / "out")]) == 2
+    assert "no survey section" in capsys.readouterr().err
