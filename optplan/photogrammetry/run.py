@@ -21,12 +21,13 @@ Steps (each a small function; :func:`survey` drives them and turns a :class:`Sur
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
 import time
-from collections.abc import Mapping
-from dataclasses import replace
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,36 @@ SPEED_ROUNDS = 3
 _DT = 0.01
 
 
+@dataclass
+class _Draft:
+    """What a survey has produced so far; a refusal keeps it (the result shows how far the survey got)."""
+
+    scene: Scene
+    spec: SurveySpec
+    target: Target | None = None
+    lanes: LanePlan | None = None
+    plan: PlanResult | None = None
+    photos: Photos | None = None
+    coverage: Coverage | None = None
+    flown_coverage: Coverage | None = None
+    flown_positions: np.ndarray | None = None
+    extras: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @contextlib.contextmanager
+    def timed(self, stage: str) -> Iterator[None]:
+        """Add the block's wall time to ``timings[stage]``."""
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[stage] = self.timings.get(stage, 0.0) + time.perf_counter() - t0
+
+    def result(self, status: SurveyStatus, reason: str) -> SurveyResult:
+        return SurveyResult(self.scene, status, reason, self.spec, self.target, self.lanes, self.plan, self.photos,
+                            self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras)
+
+
 def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
            vehicle: VehicleProfile | str | Mapping | os.PathLike | None = None, spec: SurveySpec | None = None,
            **overrides: Any) -> SurveyResult:
@@ -99,69 +130,62 @@ def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = Non
     if not settings.minsnap:
         raise InputError("survey()", "settings.minsnap", False, "a survey needs minimum snap (photos are timed on "
                          "the trajectory)")
-    spec = spec or survey_spec(scene.survey, scene.source, **overrides)
+    draft = _Draft(scene, spec or survey_spec(scene.survey, scene.source, **overrides))
     vehicle = scene_vehicle(scene, vehicle)
-    timings: dict[str, float] = {}
-    state: dict[str, Any] = {"target": None, "lanes": None, "plan": None}
-    t0 = time.perf_counter()
-    try:
-        return _survey(scene, settings, vehicle, spec, timings, state)
-    except SurveyRefusal as e:
-        log.warning("survey: %s", e.reason)
-        timings["total"] = time.perf_counter() - t0
-        return SurveyResult(scene, e.status, e.reason, spec, state["target"], state["lanes"], state["plan"],
-                            state.get("photos"), state.get("coverage"), timings_s=timings,
-                            extras=state.get("extras", {}))
+    status, reason = SurveyStatus.OK, "ok"
+    with draft.timed("total"):
+        try:
+            _steps(draft, settings, vehicle)
+        except SurveyRefusal as e:
+            log.warning("survey: %s", e.reason)
+            status, reason = e.status, e.reason
+    return draft.result(status, reason)
 
 
-def _survey(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, spec: SurveySpec,
-            timings: dict[str, float], state: dict[str, Any]) -> SurveyResult:
-    t0 = time.perf_counter()
-    target = state["target"] = build_target(spec.target, scene, scene.source)
-    lanes = state["lanes"] = plan_lanes(target, spec, scene, vehicle.max_speed_xy)
-    timings["lanes"] = time.perf_counter() - t0
-    log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(lanes.lanes), lanes.standoff_m, lanes.speed_mps)
-    t1 = time.perf_counter()
-    path = _one_path(scene, lanes, settings)
-    timings["transits"] = time.perf_counter() - t1
-    speed = lanes.speed_mps
+def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
+    """Steps 1 to 6 of the module docstring; a :class:`SurveyRefusal` ends them."""
+    with d.timed("lanes"):
+        d.target = build_target(d.spec.target, d.scene, d.scene.source)
+        d.lanes = plan_lanes(d.target, d.spec, d.scene, vehicle.max_speed_xy)
+    log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(d.lanes.lanes), d.lanes.standoff_m,
+             d.lanes.speed_mps)
+    with d.timed("transits"):
+        path = _one_path(d.scene, d.lanes, settings)
+    _photographed(d, path, settings, vehicle)
+    if d.coverage.fraction < d.spec.coverage:
+        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target))
+    if settings.fly:
+        with d.timed("flight"):
+            _fly(d, settings)
+
+
+def _photographed(d: _Draft, path: np.ndarray, settings: PlanSettings, vehicle: VehicleProfile) -> None:
+    """Steps 4 and 5: the trajectory at the lane speed and its photos, the speed lowered while they break the blur
+    or the trigger interval (:data:`SPEED_ROUNDS` at most)."""
+    cam, speed = d.spec.camera, d.lanes.speed_mps
     for _ in range(SPEED_ROUNDS):
-        state.update(photos=None, coverage=None)
-        t1 = time.perf_counter()
+        d.photos = d.coverage = None
         flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed), max_speed_up=min(
             vehicle.max_speed_up, speed), max_speed_down=min(vehicle.max_speed_down, speed))
-        snapped, setpoints = _trajectory(scene, path, flying, settings, lanes.yaw_rad)
-        timings["minsnap"] = timings.get("minsnap", 0.0) + time.perf_counter() - t1
-        t1 = time.perf_counter()
-        photos = _photos(snapped.trajectory, setpoints, lanes)
-        coverage = compute_coverage(target, photos.position, photos.yaw, photos.pitch_deg, spec.camera, spec.gsd_m,
-                                    scene)
-        timings["coverage"] = timings.get("coverage", 0.0) + time.perf_counter() - t1
-        checks = _photo_checks(photos, coverage, spec, lanes, setpoints)
-        checks["flight_time_s"] = _flight_time(scene, setpoints, flying)
-        state.update(photos=photos, coverage=coverage, extras=checks,
-                     plan=_plan_result(scene, path, snapped, setpoints, flying, settings, timings, lanes))
-        slower = min(MAX_BLUR_PX / max(checks["max_blur_px"], 1e-9),
-                     checks["min_photo_interval_s"] / spec.camera.min_trigger_interval_s)
+        with d.timed("minsnap"):
+            snapped, setpoints = _trajectory(d.scene, path, flying, settings, d.lanes.yaw_rad)
+        with d.timed("coverage"):
+            d.photos = _photos(snapped.trajectory, setpoints, d.lanes)
+            d.coverage = compute_coverage(d.target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
+                                          d.spec.gsd_m, d.scene)
+        d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, d.lanes, setpoints),
+                    "flight_time_s": _flight_time(d.scene, setpoints, flying)}
+        d.plan = _plan_result(d, path, snapped, setpoints, flying, settings)
+        blur, interval = d.extras["max_blur_px"], d.extras["min_photo_interval_s"]
+        slower = min(MAX_BLUR_PX / max(blur, 1e-9), interval / cam.min_trigger_interval_s)
         if slower >= 1:
-            break
+            return
         speed *= 0.95 * slower
-        log.info("survey: blur %.2f px, interval %.2f s: lowering the speed to %.2f m/s", checks["max_blur_px"],
-                 checks["min_photo_interval_s"], speed)
-    else:
-        raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
-                            f"after {SPEED_ROUNDS} speeds the photos still break a limit: blur "
-                            f"{checks['max_blur_px']:.2f} px (at most {MAX_BLUR_PX}), interval "
-                            f"{checks['min_photo_interval_s']:.2f} s (at least {spec.camera.min_trigger_interval_s} s)"
-                            ": use a shorter shutter time")
-    if coverage.fraction < spec.coverage:
-        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, spec, target))
-    flown_coverage = None
-    if settings.fly:
-        flown_coverage = _fly(scene, snapped, setpoints, flying, settings, photos, target, spec, state, timings)
-    timings["total"] = time.perf_counter() - t0
-    return SurveyResult(scene, SurveyStatus.OK, "ok", spec, target, lanes, state["plan"], photos, coverage,
-                        flown_coverage, state.get("flown_positions"), timings, state["extras"])
+        log.info("survey: blur %.2f px, interval %.2f s: lowering the speed to %.2f m/s", blur, interval, speed)
+    raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
+                        f"after {SPEED_ROUNDS} speeds the photos still break a limit: blur {blur:.2f} px (at most "
+                        f"{MAX_BLUR_PX}), interval {interval:.2f} s (at least {cam.min_trigger_interval_s} s): use a "
+                        "shorter shutter time")
 
 
 # -- step 3: one path ---------------------------------------------------------------------------------------------
@@ -214,18 +238,18 @@ def _trajectory(scene: Scene, path: np.ndarray, vehicle: VehicleProfile, setting
     return snapped, setpoints
 
 
-def _plan_result(scene: Scene, path: np.ndarray, snapped: MinsnapResult, setpoints: Setpoints,
-                 vehicle: VehicleProfile, settings: PlanSettings, timings: dict[str, float],
-                 lanes: LanePlan) -> PlanResult:
+def _plan_result(d: _Draft, path: np.ndarray, snapped: MinsnapResult, setpoints: Setpoints,
+                 vehicle: VehicleProfile, settings: PlanSettings) -> PlanResult:
     """The survey flight as a plan (the output folder's plan files, ``optplan export`` and ``stream``)."""
+    scene, lanes, t = d.scene, d.lanes, d.timings
     clearance = scene.geometry.path_clearance(path) if scene.obstacles else math.inf
     planned = PlannerResult(path, PlannerStatus.OK, "survey", "survey", len(lanes.lanes), 0, 0.0,
-                            timings.get("lanes", 0.0) + timings.get("transits", 0.0), clearance,
+                            t.get("lanes", 0.0) + t.get("transits", 0.0), clearance,
                             {"detail": f"{len(lanes.lanes)} lanes joined by transits"})
     yaw = YawSettings(mode="fixed", fixed_yaw_rad=lanes.yaw_rad)
     attempt = MinsnapAttempt("survey path", snapped.status.value, tuple(snapped.extras.get("reasons", [])))
     return PlanResult(scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
-                      {"planner": planned.solve_time_s, "minsnap": timings.get("minsnap", 0.0)}, None,
+                      {"planner": planned.solve_time_s, "minsnap": t.get("minsnap", 0.0)}, None,
                       replace(settings, yaw=yaw, fly=False), (attempt,))
 
 
@@ -297,22 +321,20 @@ def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target) -> str:
 
 # -- step 6: the flight ---------------------------------------------------------------------------------------------
 
-def _fly(scene: Scene, snapped: MinsnapResult, setpoints: Setpoints, vehicle: VehicleProfile,
-         settings: PlanSettings, photos: Photos, target: Target, spec: SurveySpec, state: dict[str, Any],
-         timings: dict[str, float]) -> Coverage:
+def _fly(d: _Draft, settings: PlanSettings) -> None:
+    """The survey flown in RotorPy, and the coverage of the photos where the simulated vehicle was."""
     from optplan.fly import fly
 
     log.info("survey: flying the setpoints in RotorPy")
-    flight = fly(snapped.trajectory, scene, vehicle, settings.flight, setpoints=setpoints)
-    timings["flight"] = flight.build_time_s + flight.solve_time_s
-    state["plan"] = replace(state["plan"], flight=flight)
+    plan_ = d.plan
+    flight = fly(plan_.minsnap.trajectory, d.scene, plan_.vehicle, settings.flight, setpoints=plan_.setpoints)
+    d.plan = replace(plan_, flight=flight)
     if not flight.success:
-        state["plan"] = replace(state["plan"], status=PlanStatus.FLIGHT_FAILED, reason=flight.reason, setpoints=None)
+        d.plan = replace(d.plan, status=PlanStatus.FLIGHT_FAILED, reason=flight.reason, setpoints=None)
         raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, flight.reason)
-    flown = np.column_stack([np.interp(photos.t, flight.t, flight.flown[:, i]) for i in range(3)])
-    coverage = compute_coverage(target, flown, photos.yaw, photos.pitch_deg, spec.camera, spec.gsd_m, scene)
-    offset = np.linalg.norm(flown - photos.position, axis=1)
-    state["extras"]["flown"] = {"max_photo_offset_m": float(offset.max()),
-                                "mean_photo_offset_m": float(offset.mean())}
-    state["flown_positions"] = flown
-    return coverage
+    ph = d.photos
+    flown = np.column_stack([np.interp(ph.t, flight.t, flight.flown[:, i]) for i in range(3)])
+    d.flown_coverage = compute_coverage(d.target, flown, ph.yaw, ph.pitch_deg, d.spec.camera, d.spec.gsd_m, d.scene)
+    offset = np.linalg.norm(flown - ph.position, axis=1)
+    d.extras["flown"] = {"max_photo_offset_m": float(offset.max()), "mean_photo_offset_m": float(offset.mean())}
+    d.flown_positions = flown
