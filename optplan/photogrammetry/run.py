@@ -4,17 +4,19 @@ Steps (each a small function; :func:`survey` drives them and turns a :class:`Sur
 
 1. the request (:func:`optplan.photogrammetry.spec.survey_spec`) and the target (:func:`build_target`);
 2. the lanes (:func:`plan_lanes`) at the lane speed: the blur limit, the trigger interval and the vehicle;
-3. one path: from the start to the first lane, lane to lane, and back to the start, each transit a straight
-   segment where it keeps the clearance and the ground rule, else planned by the pipeline (planner and smoother,
-   :func:`optplan.plan` without minimum snap);
-4. one minimum-snap trajectory along it for the vehicle with its speeds capped at the lane speed (even durations
-   along the path: a vertical limit far above the horizontal one makes the polynomials overshoot at the turns), sampled
-   into setpoints with the heading fixed facing the face, checked as ``optplan plan`` checks its own
-   (:func:`optplan.setpoints.check_flyable`);
+3. the path in three pieces: from the start to the first lane; the lanes and the transits between them; back to
+   the start. Each transit is a straight segment (or climbs out of a take-off, descends into a landing) where it
+   keeps the clearance and the ground rule, else planned by the pipeline (planner and smoother, :func:`optplan.plan`
+   without minimum snap);
+4. one minimum-snap trajectory per piece, rest to rest: the transits out and home at the vehicle's limits, the lanes
+   with every speed capped at the lane speed (capped alike on every axis: a vertical limit far above the horizontal
+   one makes the polynomials overshoot at the turns); joined into one trajectory, checked densely as one (exact
+   clearance, the limits), sampled into setpoints with the heading fixed facing the face, checked as ``optplan
+   plan`` checks its own (:func:`optplan.setpoints.check_flyable`);
 5. the photos: at each station, the time the trajectory passes closest to it (in flying order), the camera's
    position there taken from the trajectory itself; the motion blur (speed times shutter over the finest GSD of
    the photo's views) and the trigger interval are measured, and when either is broken the speed cap is lowered
-   by what was missed and step 4 runs again (at most :data:`SPEED_ROUNDS` times);
+   by what was missed and the lanes of step 4 are solved again (at most :data:`SPEED_ROUNDS` times);
 6. the coverage of those photos (:func:`compute_coverage`), and with ``fly`` the flight in RotorPy and the photos
    where the simulated vehicle actually was.
 """
@@ -35,7 +37,7 @@ import numpy as np
 import apf
 from apf import Scene, load_scene
 from optplan.errors import InputError
-from optplan.minsnap import MinsnapResult, minimum_snap
+from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
 from optplan.photogrammetry.lanes import LanePlan, plan_lanes
 from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
@@ -52,6 +54,7 @@ from optplan.setpoints import (
     check_flyable,
     sample_setpoints,
 )
+from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile
 
 __all__ = ["survey", "MAX_BLUR_PX", "SPEED_ROUNDS"]
@@ -150,8 +153,8 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
     log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(d.lanes.lanes), d.lanes.standoff_m,
              d.lanes.speed_mps)
     with d.timed("transits"):
-        path = _one_path(d.scene, d.lanes, settings)
-    _photographed(d, path, settings, vehicle)
+        pieces = _pieces(d.scene, d.lanes, settings)
+    _photographed(d, pieces, settings, vehicle)
     if d.coverage.fraction < d.spec.coverage:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target))
     if settings.fly:
@@ -159,23 +162,30 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
             _fly(d, settings)
 
 
-def _photographed(d: _Draft, path: np.ndarray, settings: PlanSettings, vehicle: VehicleProfile) -> None:
-    """Steps 4 and 5: the trajectory at the lane speed and its photos, the speed lowered while they break the blur
-    or the trigger interval (:data:`SPEED_ROUNDS` at most)."""
+def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: PlanSettings,
+                  vehicle: VehicleProfile) -> None:
+    """Steps 4 and 5: the trajectory (out and home at the vehicle's limits, the lanes at the lane speed) and its
+    photos, the lane speed lowered while they break the blur or the trigger interval (:data:`SPEED_ROUNDS` at
+    most)."""
     cam, speed = d.spec.camera, d.lanes.speed_mps
+    with d.timed("minsnap"):
+        transits = {i: _snap(d.scene, p, vehicle, settings) for i, (lane, p) in enumerate(pieces) if not lane}
     for _ in range(SPEED_ROUNDS):
         d.photos = d.coverage = None
-        flying = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed), max_speed_up=min(
+        lane_vehicle = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed), max_speed_up=min(
             vehicle.max_speed_up, speed), max_speed_down=min(vehicle.max_speed_down, speed))
         with d.timed("minsnap"):
-            snapped, setpoints = _trajectory(d.scene, path, flying, settings, d.lanes.yaw_rad)
+            snaps = [_snap(d.scene, p, lane_vehicle, settings) if lane else transits[i]
+                     for i, (lane, p) in enumerate(pieces)]
+            snapped, setpoints = _joined(d.scene, snaps, vehicle, settings, d.lanes.yaw_rad)
         with d.timed("coverage"):
             d.photos = _photos(snapped.trajectory, setpoints, d.lanes)
             d.coverage = compute_coverage(d.target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
                                           d.spec.gsd_m, d.scene)
         d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, d.lanes, setpoints),
-                    "flight_time_s": _flight_time(d.scene, setpoints, flying)}
-        d.plan = _plan_result(d, path, snapped, setpoints, flying, settings)
+                    "flight_time_s": _flight_time(d.scene, setpoints, vehicle)}
+        path = np.concatenate([p if k == 0 else p[1:] for k, (_, p) in enumerate(pieces)])
+        d.plan = _plan_result(d, path, snapped, setpoints, vehicle, settings)
         blur, interval = d.extras["max_blur_px"], d.extras["min_photo_interval_s"]
         slower = min(MAX_BLUR_PX / max(blur, 1e-9), interval / cam.min_trigger_interval_s)
         if slower >= 1:
@@ -190,26 +200,28 @@ def _photographed(d: _Draft, path: np.ndarray, settings: PlanSettings, vehicle: 
 
 # -- step 3: one path ---------------------------------------------------------------------------------------------
 
-def _one_path(scene: Scene, lanes: LanePlan, settings: PlanSettings) -> np.ndarray:
-    """The whole survey path: transit, lane, transit, ..., lane, transit home."""
-    pieces: list[np.ndarray] = []
-    here = scene.start
-    for k, lane in enumerate(lanes.lanes):
-        pieces += [_transit(scene, here, lane.path[0], settings, f"to lane {k}")[:-1], lane.path]
-        here = lane.path[-1]
-    pieces.append(_transit(scene, here, scene.goal, settings, "home")[1:])
-    return np.concatenate(pieces)
+def _pieces(scene: Scene, lanes: LanePlan, settings: PlanSettings) -> list[tuple[bool, np.ndarray]]:
+    """The survey path in three pieces, each ``(at lane speed, path)``: the transit from the start to the first
+    lane, the lanes with the transits between them, the transit home."""
+    body = [lanes.lanes[0].path]
+    for k, lane in enumerate(lanes.lanes[1:], start=1):
+        body += [_transit(scene, body[-1][-1], lane.path[0], settings, f"to lane {k}")[1:-1], lane.path]
+    return [(False, _transit(scene, scene.start, lanes.lanes[0].path[0], settings, "to lane 0")),
+            (True, np.concatenate(body)), (False, _transit(scene, body[-1][-1], scene.goal, settings, "home"))]
 
 
 def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings, what: str) -> np.ndarray:
     """A path from ``a`` to ``b``: the straight segment, else a vertical climb at ``a`` then straight, else
-    straight then a vertical descent at ``b`` (a take-off from, a landing on the ground), the first that keeps the
-    clearance and the ground rule (:func:`apf.judge_path`); else the pipeline's planner and smoother."""
+    straight then a vertical descent at ``b`` (a take-off from, a landing on the ground: through the flight band's
+    floor, the take-off and landing points of :meth:`apf.Scene.leg_indices`), the first that keeps the clearance and
+    the ground rule (:func:`apf.judge_path`); else the pipeline's planner and smoother."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    top = max(a[2], b[2], float(scene.flight_bounds_min[2]))
-    for legs in ([a, b], [a, [a[0], a[1], top], b], [a, [b[0], b[1], top], b]):
-        candidate = np.unique(np.array(legs, dtype=float), axis=0, return_index=True)[1]
-        candidate = np.array(legs, dtype=float)[np.sort(candidate)]
+    band = float(scene.flight_bounds_min[2])
+    top = max(a[2], b[2], band)
+    for legs in ([a, b], [a, [a[0], a[1], max(a[2], band)], [a[0], a[1], top], b],
+                 [a, [b[0], b[1], top], [b[0], b[1], max(b[2], band)], b]):
+        candidate = np.array(legs, dtype=float)
+        candidate = candidate[np.r_[True, np.linalg.norm(np.diff(candidate, axis=0), axis=1) > 1e-9]]
         if apf.judge_path(scene, candidate).ok:
             return candidate
     leg = replace(scene, start=a, goal=b, survey=None)
@@ -223,14 +235,35 @@ def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings,
 
 # -- step 4: the trajectory -----------------------------------------------------------------------------------
 
-def _trajectory(scene: Scene, path: np.ndarray, vehicle: VehicleProfile, settings: PlanSettings,
-                yaw_rad: float) -> tuple[MinsnapResult, Setpoints]:
+def _snap(scene: Scene, path: np.ndarray, vehicle: VehicleProfile, settings: PlanSettings) -> MinsnapResult:
+    """Minimum snap, rest to rest, along one piece of the survey path."""
     snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
     f = snapped.feasibility
     if not (snapped.success and snapped.trajectory is not None and f is not None and f.feasible):
-        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"minimum snap along the survey path: {snapped.status.value}")
-    yaw = YawSettings(mode="fixed", fixed_yaw_rad=yaw_rad)
-    setpoints = sample_setpoints(snapped.trajectory, settings.rate_hz, yaw, vehicle)
+        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"minimum snap along the survey path from "
+                            f"{np.round(path[0], 1).tolist()} to {np.round(path[-1], 1).tolist()}: "
+                            f"{snapped.status.value}")
+    return snapped
+
+
+def _joined(scene: Scene, pieces: list[MinsnapResult], vehicle: VehicleProfile, settings: PlanSettings,
+            yaw_rad: float) -> tuple[MinsnapResult, Setpoints]:
+    """The pieces' trajectories one after the other (each at rest at its ends: continuous up to jerk), checked
+    densely as one (:func:`optplan.minsnap.check_feasibility`, exact clearance and the vehicle's limits), and its
+    setpoints, heading fixed, checked as ``optplan plan`` checks its own."""
+    trajectory = Trajectory(np.concatenate([p.trajectory.durations for p in pieces]),
+                            np.concatenate([p.trajectory.coeffs for p in pieces]))
+    report = check_feasibility(trajectory, scene, vehicle)
+    if not report.feasible:
+        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's trajectory: {'; '.join(report.violations)}")
+    reasons = [r for p in pieces for r in p.extras.get("reasons", [])]
+    snapped = replace(pieces[0], trajectory=trajectory, waypoints=np.concatenate([p.waypoints for p in pieces]),
+                      iterations=sum(p.iterations for p in pieces), feasibility=report,
+                      build_time_s=sum(p.build_time_s for p in pieces),
+                      solve_time_s=sum(p.solve_time_s for p in pieces),
+                      extras={"reasons": reasons, "pieces": len(pieces)})
+    setpoints = sample_setpoints(trajectory, settings.rate_hz, YawSettings(mode="fixed", fixed_yaw_rad=yaw_rad),
+                                 vehicle)
     try:
         check_flyable(setpoints, scene, vehicle)
     except (SetpointLimitError, UnsafeSetpointsError) as e:

@@ -95,6 +95,15 @@ def test_the_sea_cliff_survey_meets_every_acceptance_point(cliff_run):
     assert s["pitches_deg"] == [0, -30] and s["target"]["area_m2"] > 1800      # 60 m x 30 m of face and more
     assert s["max_blur_px"] <= 0.5 and s["flight_time_s"] > s["duration_s"]
     assert summary["setpoints"]["yaw"]["mode"] == "fixed"
+    # the transits fly at the vehicle's speed, the lanes at the lane speed
+    sp = read_setpoints_csv(out / "setpoints.csv")
+    speed = np.linalg.norm(sp.velocity, axis=1)
+    ph = _photos(out)
+    lane_speed = s["lanes"]["speed_mps"]
+    assert speed[sp.t < ph["t"][0] - 10].max() > 3 * lane_speed
+    lanes = (sp.t > ph["t"][0]) & (sp.t < ph["t"][-1])
+    assert np.linalg.norm(sp.velocity[lanes, :2], axis=1).max() <= lane_speed * 1.001
+    assert np.abs(sp.velocity[lanes, 2]).max() <= lane_speed * 1.001
 
 
 def test_the_lanes_follow_the_face(cliff_run):
