@@ -37,6 +37,19 @@ def add_flight_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--aero", action="store_true", help="let RotorPy compute drag (SE3Control does not compensate it)")
 
 
+def check_flight_options(args: argparse.Namespace) -> None:
+    """Refuse :func:`add_flight_arguments`' options without ``--fly``, and ``--fly`` without RotorPy."""
+    import importlib.util
+
+    from optplan.errors import InputError
+
+    if (args.tracking_bound is not None or args.aero) and not args.fly:
+        raise InputError("command line", "--tracking-bound/--aero", args.tracking_bound or args.aero,
+                         "only used with --fly")
+    if args.fly and importlib.util.find_spec("rotorpy") is None:
+        raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
+
+
 def flight_settings(args: argparse.Namespace):
     """:class:`optplan.fly.FlightSettings` from :func:`add_flight_arguments`' options."""
     from optplan.fly import FlightSettings

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args, stdout_to_stderr
-from optplan.cli.fly_cmd import add_flight_arguments, flight_settings
+from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flight_settings
 
 __all__ = ["register"]
 
@@ -118,7 +118,6 @@ def _planner_words(planner) -> str:
 
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options at the door, before any stage runs."""
-    import importlib.util
 
     from optplan.cli.common import canonical_name
     from optplan.errors import InputError
@@ -150,8 +149,4 @@ def _check_options(args: argparse.Namespace) -> None:
         raise InputError("command line", "--yaw", args.yaw, "needs a target: --look-at X,Y,Z")
     if args.fixed_yaw is not None and (args.yaw != "fixed" or not math.isfinite(args.fixed_yaw)):
         raise InputError("command line", "--fixed-yaw", args.fixed_yaw, "only used with --yaw fixed, a finite angle")
-    if (args.tracking_bound is not None or args.aero) and not args.fly:
-        raise InputError("command line", "--tracking-bound/--aero", args.tracking_bound or args.aero,
-                         "only used with --fly")
-    if args.fly and importlib.util.find_spec("rotorpy") is None:
-        raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
+    check_flight_options(args)

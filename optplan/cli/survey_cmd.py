@@ -5,12 +5,11 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 
 from optplan.cli.common import count_noun, stdout_to_stderr
-from optplan.cli.fly_cmd import add_flight_arguments, flight_settings
+from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flight_settings
 
 __all__ = ["register"]
 
@@ -61,8 +60,6 @@ def _overrides(args: argparse.Namespace) -> dict:
 
 
 def _survey(args: argparse.Namespace) -> int:
-    import importlib.util
-
     from apf import load_scene
     from optplan._names import safe_component
     from optplan.cli.common import parse_vector
@@ -71,14 +68,12 @@ def _survey(args: argparse.Namespace) -> int:
     from optplan.photogrammetry import survey, write_survey
     from optplan.pipeline import PlanSettings
     from optplan.setpoints.mission import Home
+    from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 
-    if (args.tracking_bound is not None or args.aero) and not args.fly:
-        raise InputError("command line", "--tracking-bound/--aero", args.tracking_bound or args.aero,
-                         "only used with --fly")
-    if args.fly and importlib.util.find_spec("rotorpy") is None:
-        raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
-    if not (math.isfinite(args.rate) and 2 < args.rate <= 1000):
-        raise InputError("command line", "--rate", args.rate, "expected a setpoint rate above 2 Hz, e.g. 50")
+    check_flight_options(args)
+    if not MIN_RATE_HZ < args.rate <= MAX_RATE_HZ:
+        raise InputError("command line", "--rate", args.rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
+                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
     home = Home.of(parse_vector(args.home, "--home")) if args.home else None
     scene = load_scene(args.scene)
     settings = PlanSettings(planner=args.planner, rate_hz=args.rate, fly=args.fly,
