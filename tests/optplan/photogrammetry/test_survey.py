@@ -189,7 +189,8 @@ def test_a_region_without_a_face_is_bad_input(tmp_path, capsys):
     assert "no surface steeper than 40" in capsys.readouterr().err
 
 
-def test_fly_reports_the_photos_as_flown(tmp_path):
+def _small_wall(tmp_path):
+    """A 6 m x 3 m box face, one pass, a 1/2000 s shutter: a survey of a minute, flown in about 20 s."""
     pytest.importorskip("rotorpy")
     data = yaml.safe_load(WALL.read_text())
     data.update(bounds={"min": [-20, -20, 0], "max": [20, 20, 15]}, start=[0, 0, 2.5],
@@ -199,13 +200,26 @@ def test_fly_reports_the_photos_as_flown(tmp_path):
                       "pitches_deg": [0], "camera": cam}
     path = tmp_path / "small-wall.yaml"
     path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_fly_reports_the_photos_as_flown(tmp_path):
     out = tmp_path / "out"
-    assert main(["survey", str(path), "--out", str(out), "--fly"]) == 0
+    assert main(["survey", str(_small_wall(tmp_path)), "--out", str(out), "--fly"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     flown = summary["survey"]["flown"]
     assert summary["flight"]["success"] and flown["coverage"] >= 0.95
     assert 0 <= flown["max_photo_offset_m"] <= summary["flight"]["tracking_bound_m"]
     assert (out / "flight.png").exists() and math.isfinite(flown["mean_photo_offset_m"])
+
+
+def test_a_flight_beyond_the_tracking_bound_fails_the_survey(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["survey", str(_small_wall(tmp_path)), "--out", str(out), "--fly", "--tracking-bound", "1e-5"]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert not summary["success"] and summary["status"] == SurveyStatus.FLIGHT_FAILED.value
+    assert "tracking" in summary["reason"] and "FAILED" in capsys.readouterr().err
+    assert not {"setpoints.csv", "photos.csv", "mission.plan", "trajectory.json"} & {p.name for p in out.iterdir()}
 
 
 def test_the_stream_takes_each_photo_at_its_time(cliff_run, capsys):
