@@ -95,9 +95,11 @@ def _survey(args: argparse.Namespace) -> int:
         print(f"optplan survey: {ln['count']} lanes at {ln['standoff_m']:.1f} m, {ln['speed_mps']:.2f} m/s; "
               f"target {s['target']['area_m2']:.0f} m^2", file=sys.stderr)
     if s.get("photos"):
+        t = s["timings_s"]
         print(f"optplan survey: {s['photos']} photos, coverage {s['coverage']:.3f} (asked "
               f"{s['coverage_required']:g}), worst GSD {s['worst_gsd_cm']:.2f} cm/px, blur {s['max_blur_px']:.2f} px, "
-              f"flight {s['flight_time_s'] / 60:.1f} min; planned in {s['timings_s']['total']:.1f} s", file=sys.stderr)
+              f"flight {s['flight_time_s'] / 60:.1f} min; planned in {t['total'] - t.get('flight', 0.0):.1f} s"
+              + (f" (RotorPy flew it in {t['flight']:.0f} s)" if "flight" in t else ""), file=sys.stderr)
     if "flown" in s:
         f = s["flown"]
         print(f"optplan survey: as flown in RotorPy: photos within {f['max_photo_offset_m']:.4f} m of plan, coverage "
