@@ -156,7 +156,7 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         pieces = _pieces(d.scene, d.lanes, settings)
     _photographed(d, pieces, settings, vehicle)
     if d.coverage.fraction < d.spec.coverage:
-        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target))
+        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target, d.lanes.yaw_rad))
     if settings.fly:
         with d.timed("flight"):
             _fly(d, settings)
@@ -341,13 +341,21 @@ def _flight_time(scene: Scene, setpoints: Setpoints, vehicle: VehicleProfile) ->
     return float(setpoints.duration) + h / vehicle.max_speed_up + h / vehicle.max_speed_down
 
 
-def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target) -> str:
-    uncovered = target.points[~coverage.covered]
-    lo, hi = uncovered.min(axis=0), uncovered.max(axis=0)
+def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target, yaw_rad: float) -> str:
+    """Why the coverage falls short, and what would help."""
+    miss = ~coverage.covered
+    lo, hi = target.points[miss].min(axis=0), target.points[miss].max(axis=0)
     seen_fine = float(target.areas[coverage.views >= 2].sum() / target.areas.sum())
-    hint = ("occlusion hides part of it: add a pass at another pitch" if seen_fine > coverage.fraction + 0.01 else
-            "raise the overlap, add a pass at another pitch, or accept a coarser GSD")
-    return (f"coverage {coverage.fraction:.3f} < {spec.coverage:g}: {len(uncovered)} of {len(target.points)} target "
+    facing = -target.normals[miss, :2] @ np.array([math.cos(yaw_rad), math.sin(yaw_rad)])
+    aside = facing < 0.5 * np.linalg.norm(target.normals[miss, :2], axis=1)      # more than 60 degrees off
+    if aside.mean() > 0.5:
+        hint = ("most of it faces more than 60 degrees away from the camera's heading (the ends of a slab, a "
+                "gully's walls): narrow the region, or survey that side on its own")
+    elif seen_fine > coverage.fraction + 0.01:
+        hint = "occlusion hides part of it: add a pass at another pitch"
+    else:
+        hint = "raise the overlap, add a pass at another pitch, or accept a coarser GSD"
+    return (f"coverage {coverage.fraction:.3f} < {spec.coverage:g}: {int(miss.sum())} of {len(target.points)} target "
             f"points between {np.round(lo, 1).tolist()} and {np.round(hi, 1).tolist()} have fewer than 2 views; "
             f"{hint}")
 

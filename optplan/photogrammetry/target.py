@@ -1,11 +1,13 @@
 """The surface to photograph, as area-weighted sample points with outward normals, and its face frame.
 
 A region target takes the triangles of the scene's terrain and meshes (the same triangles the judge measures,
-``apf/obstacles/triangles.py``) whose centroid lies inside the plan-view polygon and the height band and whose slope
-(the angle of the outward normal from the vertical) is at least ``min_slope_deg``: each triangle is one sample,
-weighted by its area. A polygon target is sampled on a square grid in its plane (at most about
+``apf/obstacles/triangles.py``) whose slope (the angle of the outward normal from the vertical) is at least
+``min_slope_deg``; each is one sample at its centroid weighted by its area (a big one, as a coarse mesh's, is cut
+into sub-triangles first: :func:`_subdivided`), kept where it lies inside the plan-view polygon and the height
+band. A polygon target is sampled on a square grid in its plane (at most about
 :data:`MAX_POINTS` cells), its normal pointing out of an obstacle it bounds (a box's face: 5 cm behind it is inside
-the box), else towards the start.
+the box), else towards the start. Samples facing away from the target's main horizontal direction (the back of a
+slab inside the same region) are left out, with a warning: one heading cannot photograph both sides.
 
 The face frame: ``n`` the area-weighted mean outward normal, ``u = z x n / |z x n|`` horizontal along the face and
 ``v = n x u`` up the face; a point's face coordinates are ``s = (p - c) . u`` and ``t = (p - c) . v`` about the
@@ -14,6 +16,7 @@ area-weighted centre ``c``.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -28,9 +31,13 @@ __all__ = ["Target", "build_target", "MAX_POINTS", "MIN_FACE_SLOPE_DEG"]
 
 MAX_POINTS = 6000
 """Most sample points of a target (a larger set is thinned with a fixed seed, the weights kept)."""
+SAMPLES = 1500
+"""A region's triangles more than 4 times its area over this are cut into sub-triangles of about that area."""
 MIN_FACE_SLOPE_DEG = 30.0
 """Least mean slope of a target: the survey flies horizontal lanes facing a face, not a roof."""
 _PLANAR_TOL = 0.05
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -76,6 +83,10 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
         P, N, A = _polygon_samples(spec, scene, source)
     else:
         P, N, A = _region_samples(spec, scene, source)
+    P, N, A, away = _one_side(P, N, A, scene.start)
+    if away > 0:
+        log.warning("%s: survey.target: %.0f m^2 of it faces away from the rest (the back of a slab, an overhang "
+                    "seen from behind): left out, one heading cannot photograph both sides", source, away)
     if len(P) > MAX_POINTS:
         keep = np.sort(np.random.default_rng(0).choice(len(P), MAX_POINTS, replace=False))
         P, N, A = P[keep], N[keep], A[keep] * (A.sum() / A[keep].sum())
@@ -93,6 +104,23 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
     for a in (P, N, A, centre, u, v, n):
         a.setflags(write=False)
     return Target(P, N, A, centre, u, v, n)
+
+
+def _one_side(P: np.ndarray, N: np.ndarray, A: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray,
+                                                                                  np.ndarray, float]:
+    """The samples facing the target's main horizontal direction (the principal axis of the area-weighted
+    horizontal normals, on the side with more area, towards the start on a tie), and the area left out: the samples
+    facing more than about 100 degrees away from it."""
+    h = N[:, :2]
+    _, vecs = np.linalg.eigh((A[:, None, None] * h[:, :, None] * h[:, None, :]).sum(axis=0))
+    d = vecs[:, -1]
+    side = h @ d
+    ahead, behind = A[side > 0].sum(), A[side < 0].sum()
+    if abs(ahead - behind) <= 0.05 * (ahead + behind):
+        ahead = float((start[:2] - (A[:, None] * P).sum(axis=0)[:2] / A.sum()) @ d)
+        behind = -ahead
+    keep = side * (1.0 if ahead >= behind else -1.0) > -0.2
+    return P[keep], N[keep], A[keep], float(A[~keep].sum())
 
 
 def _surfaces(scene: apf.Scene) -> list[tuple[apf.obstacles.Obstacle, np.ndarray]]:
@@ -114,32 +142,50 @@ def _region_samples(spec: RegionTarget, scene: apf.Scene, source: str) -> tuple[
     if not surfaces:
         raise InputError(source, "survey.target", "region", "a region target photographs terrain or a mesh, and the "
                          "scene has neither: give target: {polygon: [[x, y, z], ...]} for a box face")
-    P, N, A = [], [], []
+    x0, y0, x1, y1 = region.bounds
+    (z0, z1), box = spec.z, np.array([[x0, y0, spec.z[0]], [x1, y1, spec.z[1]]])
+    tris, normals = [], []
     for o, T in surfaces:
-        c = T.mean(axis=1)
+        T = T[np.all((T.max(axis=1) >= box[0]) & (T.min(axis=1) <= box[1]), axis=1)]    # near the region
         cr = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
-        area = 0.5 * np.linalg.norm(cr, axis=1)
-        ok = area > 1e-12
-        c, cr, area = c[ok], cr[ok], area[ok]
-        nrm = cr / (2 * area[:, None])
+        twice = np.linalg.norm(cr, axis=1)
+        T, nrm = T[twice > 1e-12], cr[twice > 1e-12] / twice[twice > 1e-12, None]
         if type(o).ground:
             nrm *= np.where(nrm[:, 2] < 0, -1.0, 1.0)[:, None]          # a height field's outside is up
-        else:
-            step = 0.05 * np.sqrt(area)[:, None]
+        elif len(T):
+            c, step = T.mean(axis=1), 0.01 * np.sqrt(twice[twice > 1e-12])[:, None]
             outside = scene.geometry.distance(c + step * nrm) >= scene.geometry.distance(c - step * nrm)
             nrm *= np.where(outside, 1.0, -1.0)[:, None]
-        inside = shapely.contains_xy(region, c[:, 0], c[:, 1]) & (c[:, 2] >= spec.z[0]) & (c[:, 2] <= spec.z[1])
-        slope = np.degrees(np.arccos(np.clip(nrm[:, 2], -1, 1)))
-        keep = inside & (slope >= spec.min_slope_deg)
-        if not keep.any():
-            continue
-        P.append(c[keep])
-        N.append(nrm[keep])
-        A.append(area[keep])
+        steep = np.degrees(np.arccos(np.clip(nrm[:, 2], -1, 1))) >= spec.min_slope_deg
+        tris.append(T[steep])
+        normals.append(nrm[steep])
+    T, nrm = np.concatenate(tris), np.concatenate(normals)
+    P, N, A = _subdivided(T, nrm)
+    inside = shapely.contains_xy(region, P[:, 0], P[:, 1]) & (P[:, 2] >= z0) & (P[:, 2] <= z1)
+    P, N, A = ([P[inside]], [N[inside]], [A[inside]]) if inside.any() else ([], [], [])
     if not P:
         raise InputError(source, "survey.target", "region", f"no surface steeper than {spec.min_slope_deg:g} degrees "
                          f"lies inside the region and the height band {list(spec.z)} m: check them against the "
                          "terrain (optplan scene draws it)")
+    return np.concatenate(P), np.concatenate(N), np.concatenate(A)
+
+
+def _subdivided(T: np.ndarray, nrm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sample points of triangles ``(F, 3, 3)``: each triangle's centroid, or where it is more than 4 times the
+    area a sample may stand for (the total over :data:`SAMPLES`; a coarse mesh's big faces), the centroids of its
+    ``k^2`` sub-triangles (each side cut in ``k``); with their normals and areas."""
+    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    a_max = max(float(area.sum()) / SAMPLES, 1e-9)
+    k = np.where(area > 4 * a_max, np.ceil(np.sqrt(area / a_max)), 1).astype(int)
+    P, N, A = [T[k == 1].mean(axis=1)], [nrm[k == 1]], [area[k == 1]]
+    for f in np.flatnonzero(k > 1):
+        n = k[f]
+        i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+        up, down = (i + j) <= n - 1, (i + j) <= n - 2
+        b = np.vstack([np.column_stack([i[up], j[up]]) + 1 / 3, np.column_stack([i[down], j[down]]) + 2 / 3]) / n
+        P.append(T[f, 0] + b[:, :1] * (T[f, 1] - T[f, 0]) + b[:, 1:] * (T[f, 2] - T[f, 0]))
+        N.append(np.tile(nrm[f], (len(b), 1)))
+        A.append(np.full(len(b), area[f] / n**2))
     return np.concatenate(P), np.concatenate(N), np.concatenate(A)
 
 

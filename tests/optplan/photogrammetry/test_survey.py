@@ -273,3 +273,32 @@ def test_bad_options_exit_2_before_anything_is_written(tmp_path, capsys, args, w
 def test_a_scene_without_a_survey_section(tmp_path, capsys):
     assert main(["survey", str(SCENES / "paper-3d.yaml"), "--out", str(tmp_path / "out")]) == 2
     assert "no survey section" in capsys.readouterr().err
+
+
+def test_a_mesh_outcrop_region(tmp_path, caplog):
+    # a slab of rock leaning back 20 degrees, as a closed mesh with big faces; the region takes its south face
+    # (outward normals from the mesh's own side test), not its top, and not its back (left out, with a warning)
+    import trimesh
+
+    slab = trimesh.creation.box(extents=[16.0, 2.0, 10.0])
+    slab.apply_transform(trimesh.transformations.rotation_matrix(np.radians(-20), [1, 0, 0]))
+    slab.apply_translation([0, 12, 5])
+    slab.export(tmp_path / "slab.stl")
+
+    def run(x):
+        scene = apf.scene_from_dict({
+            "dimension": 3, "bounds": {"min": [-40, -30, 0], "max": [40, 40, 30]}, "start": [0, -20, 3],
+            "clearance": 1.0, "obstacles": [{"type": "mesh", "file": "slab.stl"}],
+            "survey": {"target": {"region": [[-x, 0], [x, 0], [x, 16], [-x, 16]], "z": [1, 9], "min_slope_deg": 50},
+                       "gsd_cm": 0.5, "pitches_deg": [0]}}, source=str(tmp_path / "slab.yaml"))
+        return survey(scene)
+
+    result = run(7.5)
+    assert result.success, result.reason
+    assert "faces away" in caplog.text
+    assert result.target.n[1] < -0.9 and result.target.slope_deg == pytest.approx(70, abs=1)   # south, 70 degrees
+    assert result.target.area_m2 == pytest.approx(15 * 8 / math.cos(math.radians(20)), rel=0.03)
+    assert result.coverage.fraction >= 0.95 and result.photos.yaw[0] == pytest.approx(math.pi / 2, abs=0.01)
+    # with the slab's ends (facing east and west) in the region, they cannot be covered from the south: said so
+    wide = run(9.0)
+    assert wide.status is SurveyStatus.COVERAGE_SHORT and "60 degrees away from the camera's heading" in wide.reason
