@@ -7,6 +7,7 @@ and fly at ``altitude``. An optional geodetic ``origin`` (WGS84) places the ENU 
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import re
@@ -15,6 +16,7 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -115,8 +117,8 @@ class Scene:
         Metres to keep above the ground (the floor of the bounds, or the terrain); ``None`` (the default) means
         ``clearance``. Read back as a number.
     survey : Mapping or None
-        The scene file's ``survey`` section as given (validated by :mod:`optplan.survey`, which owns its meaning);
-        a survey scene may have its goal at its start (the survey returns home).
+        The scene file's ``survey`` section as given, a read-only copy (validated by :mod:`optplan.photogrammetry`,
+        which owns its meaning); a survey scene may have its goal at its start (the survey returns home).
     geometry : apf.obstacles.ObstacleSet
         The obstacles as one set: exact distances and certified tests (derived).
     flight_bounds_min : numpy.ndarray
@@ -191,8 +193,10 @@ class Scene:
             raise SceneError(source, "vehicle", self.vehicle, "expected a profile name or a mapping")
         if self.origin is not None:
             _check_origin(self.origin, source)
-        if self.survey is not None and not isinstance(self.survey, Mapping):
-            raise SceneError(source, "survey", self.survey, "expected a mapping (target, gsd_cm, overlap, ...)")
+        if self.survey is not None:
+            if not isinstance(self.survey, Mapping):
+                raise SceneError(source, "survey", self.survey, "expected a mapping (target, gsd_cm, overlap, ...)")
+            put(self, "survey", MappingProxyType(copy.deepcopy(dict(self.survey))))
 
         obstacles = tuple(self.obstacles)
         if len(obstacles) > MAX_OBSTACLES:
@@ -323,7 +327,7 @@ class Scene:
         if self.origin is not None:
             data["origin"] = {"lat": self.origin.lat, "lon": self.origin.lon, "alt": self.origin.alt}
         if self.survey is not None:
-            data["survey"] = dict(self.survey)
+            data["survey"] = copy.deepcopy(dict(self.survey))
         return data
 
 
