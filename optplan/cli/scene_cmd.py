@@ -62,6 +62,8 @@ def _check(args: argparse.Namespace) -> int:
 
     scene = scene_from_args(args)
     summary = scene_summary(scene, SafeZone.from_scene(scene))
+    if scene.survey is not None:
+        summary["survey"] = survey_summary(scene)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -75,7 +77,25 @@ def _check(args: argparse.Namespace) -> int:
         for o in summary["obstacle_details"]:
             details = ", ".join(f"{k} {_short(v)}" for k, v in o.items() if k not in ("type", "index"))
             print(f"  obstacles[{o['index']}]: {o['type']}: {details}")
+        if "survey" in summary:
+            v = summary["survey"]
+            print(f"  survey: {v['area_m2']:.0f} m^2 of face at {v['slope_deg']:.0f} degrees, {v['gsd_cm']:g} cm/px "
+                  f"with {v['camera']} from {v['standoff_m']:.1f} m, pitches {v['pitches_deg']}; fly it with "
+                  "optplan survey")
     return 0
+
+
+def survey_summary(scene: Scene) -> dict:
+    """The survey section of a scene, checked: its target sampled, the standoff its GSD needs (an
+    :class:`~optplan.errors.InputError` for a bad section, as ``optplan survey`` gives)."""
+    from optplan.photogrammetry import survey_spec
+    from optplan.photogrammetry.lanes import STANDOFF
+    from optplan.photogrammetry.target import build_target
+
+    spec = survey_spec(scene.survey, scene.source)
+    target = build_target(spec.target, scene, scene.source)
+    return {**spec.summary(), "area_m2": target.area_m2, "slope_deg": target.slope_deg,
+            "standoff_m": STANDOFF * spec.camera.depth_for_gsd(spec.gsd_m)}
 
 
 def _short(value: object) -> str:

@@ -72,3 +72,15 @@ def test_targets_that_are_no_face_are_refused(tmp_path):
     refused({"polygon": [[-10, 10, 1], [10, 10, 10], [10, 10, 1], [-10, 10, 10]]}, "simple polygon")
     refused({"polygon": [[-10, -10, 12], [10, -10, 12], [10, 10, 12], [-10, 10, 12]]}, "mean slope")
     refused({"region": [[-10, -10], [10, -10], [10, 10]], "z": [0, 10]}, "neither")
+
+
+def test_optplan_check_checks_the_survey_section(tmp_path, capsys):
+    from optplan.cli import main
+
+    assert main(["check", str(SCENES / "wall-survey.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "survey: 190 m^2 of face at 90 degrees, 0.5 cm/px with dji-p4p from 15.5 m" in out
+    bad = tmp_path / "wall.yaml"
+    bad.write_text(yaml.safe_dump({**WALL, "survey": {**WALL["survey"], "gsd_cm": -1}}))
+    assert main(["check", str(bad)]) == 2
+    assert "survey.gsd_cm" in capsys.readouterr().err
