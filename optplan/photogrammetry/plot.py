@@ -1,4 +1,4 @@
-"""``survey.png``: the target seen from the face (views and GSD), the photos' footprints, and the track."""
+"""``survey.png``: the target seen from the face (views and GSD), the photos' footprints, and the track in elevation."""
 
 from __future__ import annotations
 
@@ -31,8 +31,8 @@ def footprints(result: SurveyResult, positions: np.ndarray | None = None) -> lis
 
 
 def plot_survey(result: SurveyResult, path: str | Path) -> Path:
-    """Draw ``survey.png``: views per target point with the footprints, the finest GSD per point, and the plan
-    view of the track with the photos."""
+    """Draw ``survey.png``: views per target point with the footprints, the finest GSD per point, and the track
+    with the photos in elevation (along the face and up)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -65,15 +65,17 @@ def plot_survey(result: SurveyResult, path: str | Path) -> Path:
     fig.colorbar(sc, ax=ax, label="finest GSD of the views (cm/px)")
     ax.set(xlabel="along the face s (m)", ylabel="up the face t (m)", aspect="equal",
            title=f"GSD asked: {result.spec.gsd_cm:g} cm/px")
-    ax = axes[2]
-    ax.scatter(tg.points[:, 0], tg.points[:, 1], s=2, c="0.6", label="target")
+    ax = axes[2]                                    # elevation seen from the face: along it, and up
+    ax.scatter(st[:, 0], tg.points[:, 2], s=2, c="0.6", label="target")
     if result.plan is not None:
         P = result.plan.planner.path
-        ax.plot(P[:, 0], P[:, 1], lw=0.8, c="C0", label="survey path")
+        ax.plot(tg.face_coords(P)[:, 0], P[:, 2], lw=0.8, c="C0", label="survey path")
     if result.photos is not None:
-        ax.scatter(*result.photos.position[:, :2].T, s=10, c="C3", zorder=3, label=f"{len(result.photos)} photos")
-    ax.plot(*result.scene.start[:2], "k^", label="start / home")
-    ax.set(xlabel="x east (m)", ylabel="y north (m)", aspect="equal", title=f"{result.scene.name}: "
+        ax.scatter(tg.face_coords(result.photos.position)[:, 0], result.photos.position[:, 2], s=10, c="C3",
+                   zorder=3, label=f"{len(result.photos)} photos")
+    start = result.scene.start
+    ax.plot(tg.face_coords(start)[0, 0], start[2], "k^", label="start / home")
+    ax.set(xlabel="along the face s (m)", ylabel="z up (m)", title=f"{result.scene.name}: "
            f"{result.status.value}"[:90])
     ax.legend(loc="best", fontsize=7)
     fig.savefig(path, dpi=110)
