@@ -31,9 +31,11 @@ import numpy as np
 from comparisons._report import write_table
 
 ROOT = Path(__file__).resolve().parent.parent
-CASES = (("sea-cliff-survey", {}), ("sea-cliff-survey", {"gsd_cm": 0.5}), ("wall-survey", {}))
+CASES = (("sea-cliff-survey", {}), ("sea-cliff-survey", {"gsd_cm": 0.5, "max_flight_min": 120}), ("wall-survey", {}))
 """The scenes and what changes from their survey section (at 0.5 cm/px the standoff halves and the cliff's relief
-weighs twice as much against it)."""
+weighs twice as much against it; that flight is longer than the scene's battery, which is lifted here to compare
+the coverage)."""
+OPTIONS = {"gsd_cm": "--gsd", "max_flight_min": "--max-flight-min"}
 REPEATS = 3
 
 
@@ -98,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         path = ROOT / "scenes" / f"{name}.yaml"
         scene = apf.load_scene(path)
         ours, result = _optplan(scene, overrides)
-        extra = [f"--gsd={overrides['gsd_cm']}"] if "gsd_cm" in overrides else []
+        extra = [f"{OPTIONS[k]}={v}" for k, v in overrides.items()]
         with tempfile.TemporaryDirectory() as out:
             t0 = time.perf_counter()
             cli = subprocess.run([sys.executable, "-m", "optplan.cli", "survey", str(path), "--out", out, *extra],

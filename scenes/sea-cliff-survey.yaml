@@ -18,3 +18,4 @@ survey:
   pitches_deg: [0, -30]
   camera: dji-p4p
   coverage: 0.95
+  max_flight_min: 25      # a Phantom 4 Pro's battery gives about 30 minutes: keep 5 in reserve

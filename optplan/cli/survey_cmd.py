@@ -29,6 +29,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--overlap", default=None, metavar="F,S", help="front and side overlap, fractions (e.g. 0.75,0.65)")
     p.add_argument("--pitches", default=None, metavar="DEG[,DEG]", help="gimbal pitch of each pass, degrees "
                    "(0 horizontal, negative down; e.g. 0,-30)")
+    p.add_argument("--max-flight-min", type=float, default=None, metavar="MIN",
+                   help="longest flight the battery allows, minutes (default: the scene's max_flight_min, else none)")
     p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
                    help="planner of the transits that a straight line cannot fly (default auto)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
@@ -48,7 +50,7 @@ def _overrides(args: argparse.Namespace) -> dict:
     from optplan.cli.common import parse_vector
     from optplan.errors import InputError
 
-    out: dict = {"gsd_cm": args.gsd, "camera": args.camera}
+    out: dict = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min}
     if args.overlap is not None:
         values = parse_vector(args.overlap, "--overlap")
         if len(values) != 2:

@@ -30,6 +30,7 @@ class SurveyStatus(StrEnum):
     NO_TRAJECTORY = "no flyable trajectory: minimum snap could not fly the survey within the clearance and limits"
     PHOTO_LIMITS = "refused: the photos break the motion-blur or trigger-interval limit"
     COVERAGE_SHORT = "refused: the photos cover less of the target than asked for"
+    TOO_LONG = "refused: the flight takes longer than the battery allows (max_flight_min)"
     FLIGHT_FAILED = "rejected: the simulated flight (RotorPy) did not track the survey safely"
 
 

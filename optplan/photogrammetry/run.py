@@ -157,6 +157,13 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
     _photographed(d, pieces, settings, vehicle)
     if d.coverage.fraction < d.spec.coverage:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target, d.lanes.yaw_rad))
+    minutes, limit = d.extras["flight_time_s"] / 60, d.spec.max_flight_min
+    if limit is not None and minutes > limit:
+        parts = math.ceil(minutes / limit)
+        raise SurveyRefusal(SurveyStatus.TOO_LONG,
+                            f"the survey flies {minutes:.1f} min, more than max_flight_min {limit:g}: split the target "
+                            f"into {parts} parts along the face (regions about {1 / parts:.0%} as wide), or use a "
+                            f"shorter shutter time (the lanes fly at {d.lanes.speed_mps:.2f} m/s for the blur limit)")
     if settings.fly:
         with d.timed("flight"):
             _fly(d, settings)

@@ -9,6 +9,7 @@ survey:
   pitches_deg: [0, -30]
   camera: dji-p4p            # a built-in name or a mapping of the Camera's fields
   coverage: 0.95
+  max_flight_min: 25         # optional: the battery's flight time
 ```
 """
 
@@ -24,7 +25,7 @@ from optplan.photogrammetry.camera import Camera, load_camera
 
 __all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec"]
 
-_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage")
+_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min")
 MAX_PITCHES = 4
 """Most passes (gimbal pitches) a survey flies."""
 
@@ -70,6 +71,8 @@ class SurveySpec:
     camera: Camera = field(default_factory=lambda: load_camera("dji-p4p"))
     coverage: float = 0.95
     """Fraction of the target's area to cover."""
+    max_flight_min: float | None = None
+    """Longest flight the battery allows, minutes (take-off to landing); ``None``: not limited."""
     source: str = "survey"
     """Where the request came from (for messages)."""
 
@@ -89,6 +92,8 @@ class SurveySpec:
             raise InputError(src, "survey.camera", self.camera, "expected a Camera")
         if not _number(self.coverage) or not 0 < self.coverage <= 1:
             raise InputError(src, "survey.coverage", self.coverage, "expected a fraction in (0, 1], e.g. 0.95")
+        if self.max_flight_min is not None:
+            _positive(self.max_flight_min, src, "survey.max_flight_min", "minutes of flight a battery allows, e.g. 25")
 
     @property
     def gsd_m(self) -> float:
@@ -97,7 +102,7 @@ class SurveySpec:
     def summary(self) -> dict[str, Any]:
         return {"gsd_cm": self.gsd_cm, "overlap": {"front": self.front, "side": self.side},
                 "pitches_deg": list(self.pitches_deg), "coverage_required": self.coverage,
-                "camera": self.camera.name}
+                "camera": self.camera.name, "max_flight_min": self.max_flight_min}
 
 
 def _number(v: Any) -> bool:
@@ -176,7 +181,8 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
     kw: dict[str, Any] = {"target": _target(raw["target"], source), "gsd_cm": raw["gsd_cm"],
                           "front": overlap.get("front", 0.75), "side": overlap.get("side", 0.65),
                           "pitches_deg": pitches, "camera": load_camera(raw.get("camera", "dji-p4p"), source),
-                          "coverage": raw.get("coverage", 0.95), "source": source}
+                          "coverage": raw.get("coverage", 0.95), "max_flight_min": raw.get("max_flight_min"),
+                          "source": source}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if "camera" in overrides:
         overrides["camera"] = load_camera(overrides["camera"], "command line", "--camera")

@@ -47,6 +47,7 @@ def test_the_section_is_read_with_its_defaults():
     ({"pitches_deg": [0, -100]}, "survey.pitches_deg"),
     ({"pitches_deg": []}, "survey.pitches_deg"),
     ({"coverage": 0}, "survey.coverage"),
+    ({"max_flight_min": -5}, "survey.max_flight_min"),
     ({"camera": "hasselblad"}, "survey.camera"),
     ({"lens": 24}, "survey.lens"),
     ({"target": {"polygon": [[0, 0, 0], [1, 0, 0]]}}, "survey.target.polygon"),
