@@ -35,6 +35,16 @@ def parse_vector(text: str, option: str) -> list[float]:
         raise InputError("command line", option, text, "expected comma-separated numbers, e.g. 1,2,1.5") from e
 
 
+def check_rate(rate: float) -> None:
+    """Refuse a ``--rate`` PX4 cannot take (:class:`~optplan.errors.InputError` naming the option)."""
+    from optplan.errors import InputError
+    from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
+
+    if not MIN_RATE_HZ < rate <= MAX_RATE_HZ:
+        raise InputError("command line", "--rate", rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
+                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
+
+
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene file (YAML/JSON) or RotorPy world (JSON)")
     p.add_argument("--start", metavar="X,Y[,Z]", help="start position (required for RotorPy worlds), "

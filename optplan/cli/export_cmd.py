@@ -16,7 +16,7 @@ import math
 from pathlib import Path
 
 import apf
-from optplan.cli.common import parse_vector
+from optplan.cli.common import check_rate, parse_vector
 from optplan.errors import InputError
 from optplan.folder import open_plan_folder
 from optplan.setpoints import (
@@ -31,7 +31,6 @@ from optplan.setpoints import (
     write_wpl,
 )
 from optplan.setpoints.mission import MISSION_ENDS, clear_decimation
-from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 from optplan.trajectory import Trajectory
 
 __all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "checked_setpoints", "check_options",
@@ -72,9 +71,8 @@ def check_options(args: argparse.Namespace) -> None:
         value = getattr(args, key, None)
         if value is not None and not math.isfinite(value):
             raise InputError("command line", "--" + key.replace("_", "-"), value, "must be a finite number")
-    if args.rate is not None and not MIN_RATE_HZ < args.rate <= MAX_RATE_HZ:
-        raise InputError("command line", "--rate", args.rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
-                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
+    if args.rate is not None:
+        check_rate(args.rate)
     for key in _VECTOR_OPTIONS:
         text = getattr(args, key, None)
         option = "--" + key.replace("_", "-")

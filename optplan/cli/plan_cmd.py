@@ -119,15 +119,12 @@ def _planner_words(planner) -> str:
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options at the door, before any stage runs."""
 
-    from optplan.cli.common import canonical_name
+    from optplan.cli.common import canonical_name, check_rate
     from optplan.errors import InputError
     from optplan.minsnap import available_qp_solvers
-    from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
     from optplan.smoother import available_solvers
 
-    if not MIN_RATE_HZ < args.rate <= MAX_RATE_HZ:
-        raise InputError("command line", "--rate", args.rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
-                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
+    check_rate(args.rate)
     if args.points is not None and args.points < 3:
         raise InputError("command line", "--points", args.points, "must be at least 3")
     if args.smoother_solver:

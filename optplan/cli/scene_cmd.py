@@ -89,13 +89,13 @@ def survey_summary(scene: Scene) -> dict:
     """The survey section of a scene, checked: its target sampled, the standoff its GSD needs (an
     :class:`~optplan.errors.InputError` for a bad section, as ``optplan survey`` gives)."""
     from optplan.photogrammetry import survey_spec
-    from optplan.photogrammetry.lanes import STANDOFF
+    from optplan.photogrammetry.lanes import standoff_m
     from optplan.photogrammetry.target import build_target
 
     spec = survey_spec(scene.survey, scene.source)
     target = build_target(spec.target, scene, scene.source)
     return {**spec.summary(), "area_m2": target.area_m2, "slope_deg": target.slope_deg,
-            "standoff_m": STANDOFF * spec.camera.depth_for_gsd(spec.gsd_m)}
+            "standoff_m": standoff_m(spec)}
 
 
 def _short(value: object) -> str:

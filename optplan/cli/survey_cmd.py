@@ -64,18 +64,14 @@ def _overrides(args: argparse.Namespace) -> dict:
 def _survey(args: argparse.Namespace) -> int:
     from apf import load_scene
     from optplan._names import safe_component
-    from optplan.cli.common import parse_vector
-    from optplan.errors import InputError
+    from optplan.cli.common import check_rate, parse_vector
     from optplan.folder import folder_lock
     from optplan.photogrammetry import survey, write_survey
     from optplan.pipeline import PlanSettings
     from optplan.setpoints.mission import Home
-    from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 
     check_flight_options(args)
-    if not MIN_RATE_HZ < args.rate <= MAX_RATE_HZ:
-        raise InputError("command line", "--rate", args.rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
-                         f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
+    check_rate(args.rate)
     home = Home.of(parse_vector(args.home, "--home")) if args.home else None
     scene = load_scene(args.scene)
     settings = PlanSettings(planner=args.planner, rate_hz=args.rate, fly=args.fly,

@@ -19,7 +19,10 @@ import numpy as np
 
 from optplan.errors import InputError
 
-__all__ = ["Camera", "CAMERAS", "load_camera", "camera_axes"]
+__all__ = ["Camera", "CAMERAS", "load_camera", "camera_axes", "MAX_BLUR_PX"]
+
+MAX_BLUR_PX = 0.5
+"""Most motion blur accepted in a photo, pixels (design contract: speed x shutter <= GSD / 2)."""
 
 
 @dataclass(frozen=True)

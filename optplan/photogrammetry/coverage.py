@@ -84,10 +84,8 @@ def compute_coverage(target: Target, positions: np.ndarray, yaw: np.ndarray, pit
         np.add.at(found, pts, visible[idx])
         tried += take
     covered = found >= MIN_VIEWS
-    best = np.full(n, np.inf)
-    np.minimum.at(best, pi, g)
-    photo = np.full(len(C), np.inf)
-    np.minimum.at(photo, ki, g)
+    best = _finest(n, pi, g)
+    photo = _finest(len(C), ki, g)
     photo[~np.isfinite(photo)] = np.nan
     counted = visible & covered[pi]
     return Coverage(views, covered, best, photo, float(target.areas[covered].sum() / target.areas.sum()),
@@ -100,9 +98,15 @@ def photo_gsd_bounds(target: Target, positions: np.ndarray, yaw: float | np.ndar
     ``(k,)``, m/px (``nan`` where it has none)."""
     C = np.atleast_2d(positions)
     _, ki, g = _candidates(target, C, np.broadcast_to(yaw, len(C)), pitch_deg, camera, gsd_m)
-    out = np.full(len(C), np.inf)
-    np.minimum.at(out, ki, g)
+    out = _finest(len(C), ki, g)
     return np.where(np.isfinite(out), out, np.nan)
+
+
+def _finest(n: int, index: np.ndarray, gsd: np.ndarray) -> np.ndarray:
+    """The least ``gsd`` of each of ``n`` items over the views ``index`` holds, ``(n,)`` (``inf`` with none)."""
+    out = np.full(n, np.inf)
+    np.minimum.at(out, index, gsd)
+    return out
 
 
 def _candidates(target: Target, C: np.ndarray, yaw: np.ndarray, pitch_deg: np.ndarray, camera: Camera,

@@ -31,14 +31,14 @@ from typing import Any
 import numpy as np
 
 import apf
-from optplan.photogrammetry.camera import camera_axes
+from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes
 from optplan.photogrammetry.coverage import photo_gsd_bounds
 from optplan.photogrammetry.result import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.target import Target
 
-__all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "STANDOFF", "MARGIN_M", "FLOOR_M", "STEP_M",
-           "RUN_M", "MIN_SPEED_MPS"]
+__all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "standoff_m", "STANDOFF", "MARGIN_M",
+           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS"]
 
 STANDOFF = 0.85
 """Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
@@ -113,6 +113,11 @@ class LaneGrid:
         return target.centre + np.outer(self.s, target.u) + t * target.v
 
 
+def standoff_m(spec: SurveySpec) -> float:
+    """The lanes' standoff from the face, m: :data:`STANDOFF` of the depth at which the camera gives the GSD."""
+    return STANDOFF * spec.camera.depth_for_gsd(spec.gsd_m)
+
+
 def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
     """The standoff, the heading, the stations along the face and the lanes' heights of each pass.
 
@@ -122,15 +127,14 @@ def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
         ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance (with the best GSD reachable).
     """
     cam = spec.camera
-    depth = cam.depth_for_gsd(spec.gsd_m)
+    R = standoff_m(spec)
     need = scene.clearance + MARGIN_M
-    if STANDOFF * depth < need:
+    if R < need:
         best = 100 * cam.gsd_m(need / STANDOFF)
         raise SurveyRefusal(SurveyStatus.GSD_UNREACHABLE,
-                            f"{spec.gsd_cm:g} cm/px needs the {cam.name} camera {STANDOFF * depth:.2f} m from the "
-                            f"face, inside the clearance {scene.clearance:g} m plus {MARGIN_M:g} m: the best GSD "
-                            f"reachable is {best:.2f} cm/px (or lower the clearance, or use a longer lens)")
-    R = STANDOFF * depth
+                            f"{spec.gsd_cm:g} cm/px needs the {cam.name} camera {R:.2f} m from the face, inside the "
+                            f"clearance {scene.clearance:g} m plus {MARGIN_M:g} m: the best GSD reachable is "
+                            f"{best:.2f} cm/px (or lower the clearance, or use a longer lens)")
     yaw = math.atan2(-target.n[1], -target.n[0])
     width, height = cam.footprint_m(R)
     st = target.face_coords(target.points)
@@ -178,13 +182,14 @@ def _lane_speed(lanes: list[Lane], grid: LaneGrid, target: Target, spec: SurveyS
     pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes])
     finest = float(np.nanmin(photo_gsd_bounds(target, stations, grid.yaw_rad, pitches, cam, spec.gsd_m)))
     spacing = grid.spacing_m
-    speed = min(max_speed_mps, 0.95 * 0.5 * finest / cam.shutter_s, spacing / (1.1 * cam.min_trigger_interval_s))
+    blur_m = 0.95 * MAX_BLUR_PX * finest          # what the vehicle may move during an exposure, with 5 % margin
+    speed = min(max_speed_mps, blur_m / cam.shutter_s, spacing / (1.1 * cam.min_trigger_interval_s))
     if speed < MIN_SPEED_MPS:
         raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
                             f"half a pixel of blur at the finest GSD in frame ({100 * finest:.2f} cm/px) with a "
                             f"{cam.shutter_s:g} s shutter, and the trigger interval {cam.min_trigger_interval_s:g} s "
                             f"over {spacing:.2f} m, allow {speed:.3f} m/s, below {MIN_SPEED_MPS:g} m/s: use a shutter "
-                            f"of at most {0.95 * 0.5 * finest / MIN_SPEED_MPS:.4f} s, or less front overlap")
+                            f"of at most {blur_m / MIN_SPEED_MPS:.4f} s, or less front overlap")
     return float(speed)
 
 

@@ -38,6 +38,7 @@ import apf
 from apf import Scene, load_scene
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
+from optplan.photogrammetry.camera import MAX_BLUR_PX
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
 from optplan.photogrammetry.lanes import LanePlan, plan_lanes
 from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
@@ -57,12 +58,10 @@ from optplan.setpoints import (
 from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["survey", "MAX_BLUR_PX", "SPEED_ROUNDS"]
+__all__ = ["survey", "SPEED_ROUNDS"]
 
 log = logging.getLogger(__name__)
 
-MAX_BLUR_PX = 0.5
-"""Most motion blur accepted in a photo, pixels."""
 SPEED_ROUNDS = 3
 """Most trajectories tried with a lowered speed cap when the blur or the trigger interval is broken."""
 _DT = 0.01
