@@ -174,6 +174,7 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
     photos, the lane speed lowered while they break the blur or the trigger interval (:data:`SPEED_ROUNDS` at
     most)."""
     cam, speed = d.spec.camera, d.lanes.speed_mps
+    planned = _survey_path(d, pieces)
     with d.timed("minsnap"):
         transits = {i: _snap(d.scene, p, vehicle, settings) for i, (lane, p) in enumerate(pieces) if not lane}
     for _ in range(SPEED_ROUNDS):
@@ -190,8 +191,7 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
                                           d.spec.gsd_m, d.scene)
         d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, d.lanes, setpoints),
                     "flight_time_s": _flight_time(d.scene, setpoints, vehicle)}
-        path = np.concatenate([p if k == 0 else p[1:] for k, (_, p) in enumerate(pieces)])
-        d.plan = _plan_result(d, path, snapped, setpoints, vehicle, settings)
+        d.plan = _plan_result(d, planned, snapped, setpoints, vehicle, settings)
         blur, interval = d.extras["max_blur_px"], d.extras["min_photo_interval_s"]
         slower = min(MAX_BLUR_PX / max(blur, 1e-9), interval / cam.min_trigger_interval_s)
         if slower >= 1:
@@ -277,18 +277,23 @@ def _joined(scene: Scene, pieces: list[MinsnapResult], vehicle: VehicleProfile, 
     return snapped, setpoints
 
 
-def _plan_result(d: _Draft, path: np.ndarray, snapped: MinsnapResult, setpoints: Setpoints,
+def _survey_path(d: _Draft, pieces: list[tuple[bool, np.ndarray]]) -> PlannerResult:
+    """The whole survey path as the planner stage's result (``path.csv``, the plan summary's ``path``)."""
+    path = np.concatenate([p if k == 0 else p[1:] for k, (_, p) in enumerate(pieces)])
+    clearance = d.scene.geometry.path_clearance(path) if d.scene.obstacles else math.inf
+    n, t = len(d.lanes.lanes), d.timings
+    return PlannerResult(path, PlannerStatus.OK, "survey", "survey", n, 0, 0.0,
+                         t.get("lanes", 0.0) + t.get("transits", 0.0), clearance,
+                         {"detail": f"{n} lanes joined by transits"})
+
+
+def _plan_result(d: _Draft, planned: PlannerResult, snapped: MinsnapResult, setpoints: Setpoints,
                  vehicle: VehicleProfile, settings: PlanSettings) -> PlanResult:
     """The survey flight as a plan (the output folder's plan files, ``optplan export`` and ``stream``)."""
-    scene, lanes, t = d.scene, d.lanes, d.timings
-    clearance = scene.geometry.path_clearance(path) if scene.obstacles else math.inf
-    planned = PlannerResult(path, PlannerStatus.OK, "survey", "survey", len(lanes.lanes), 0, 0.0,
-                            t.get("lanes", 0.0) + t.get("transits", 0.0), clearance,
-                            {"detail": f"{len(lanes.lanes)} lanes joined by transits"})
-    yaw = YawSettings(mode="fixed", fixed_yaw_rad=lanes.yaw_rad)
+    yaw = YawSettings(mode="fixed", fixed_yaw_rad=d.lanes.yaw_rad)
     attempt = MinsnapAttempt("survey path", snapped.status.value, tuple(snapped.extras.get("reasons", [])))
-    return PlanResult(scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
-                      {"planner": planned.solve_time_s, "minsnap": t.get("minsnap", 0.0)}, None,
+    return PlanResult(d.scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
+                      {"planner": planned.solve_time_s, "minsnap": d.timings.get("minsnap", 0.0)}, None,
                       replace(settings, yaw=yaw, fly=False), (attempt,))
 
 
@@ -331,12 +336,17 @@ def _photo_checks(photos: Photos, coverage: Coverage, spec: SurveySpec, lanes: L
     cam = spec.camera
     gsd = np.where(np.isnan(coverage.photo_gsd_m), cam.gsd_m(lanes.standoff_m), coverage.photo_gsd_m)
     blur = photos.speed * cam.shutter_s / gsd
-    sp = np.column_stack([np.interp(photos.t, setpoints.t, setpoints.position[:, i]) for i in range(3)])
+    sp = _at(photos.t, setpoints.t, setpoints.position)
     interval = float(np.diff(photos.t).min()) if len(photos) > 1 else math.inf
     duration = float(setpoints.duration)
     return {"max_blur_px": float(blur.max()), "min_photo_interval_s": interval,
             "max_photo_offset_m": float(np.linalg.norm(sp - photos.position, axis=1).max()),
             "duration_s": duration, "max_photo_speed_mps": float(photos.speed.max())}
+
+
+def _at(t: np.ndarray, times: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """``positions`` ``(n, 3)`` sampled at ``times``, linearly interpolated at ``t``, ``(len(t), 3)``."""
+    return np.column_stack([np.interp(t, times, positions[:, i]) for i in range(3)])
 
 
 def _flight_time(scene: Scene, setpoints: Setpoints, vehicle: VehicleProfile) -> float:
@@ -380,7 +390,7 @@ def _fly(d: _Draft, settings: PlanSettings) -> None:
         d.plan = replace(d.plan, status=PlanStatus.FLIGHT_FAILED, reason=flight.reason, setpoints=None)
         raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, flight.reason)
     ph = d.photos
-    flown = np.column_stack([np.interp(ph.t, flight.t, flight.flown[:, i]) for i in range(3)])
+    flown = _at(ph.t, flight.t, flight.flown)
     d.flown_coverage = compute_coverage(d.target, flown, ph.yaw, ph.pitch_deg, d.spec.camera, d.spec.gsd_m, d.scene)
     offset = np.linalg.norm(flown - ph.position, axis=1)
     d.extras["flown"] = {"max_photo_offset_m": float(offset.max()), "mean_photo_offset_m": float(offset.mean())}
