@@ -17,7 +17,8 @@ import apf
 from comparisons._report import RESULTS, median_time, write_table
 from comparisons.fly_shipped import NOT_FLOWN
 from optplan.minsnap import MinsnapSettings, minimum_snap, solve_unconstrained
-from optplan.minsnap.qp import SnapQP
+from optplan.minsnap.backends import BackendSet, QPSolution
+from optplan.minsnap.qp import SnapQP, SnapShape
 from optplan.minsnap.solve import _safe_durations
 from optplan.minsnap.waypoints import allocate_times
 from optplan.vehicle import load_vehicle
@@ -55,15 +56,23 @@ def _box_corridor(w: np.ndarray, margin: float = 0.5) -> list:
     return out
 
 
-def _time_solves(qp: SnapQP, T: np.ndarray, solver: str, repeats: int, cold: bool) -> tuple[list, str, dict]:
-    times, st = [], ""
+def _time_solves(solvers: BackendSet, T: np.ndarray, solver: str, repeats: int,
+                 cold: bool) -> tuple[list, QPSolution]:
+    """Seconds of ``repeats`` solves with ``solver`` (``cold``: each without the last solve's warm start), and the
+    last solve."""
+    times = []
     for _ in range(repeats):
         if cold:
-            qp.reset_warm_start()
+            solvers.reset()
         t0 = time.perf_counter()
-        st, _x = qp.solve(T, solver, {})
+        sol = solvers.solve(T, solver)
         times.append(time.perf_counter() - t0)
-    return times, st, dict(qp.last_info)
+    return times, sol
+
+
+QP_SOLVERS = {"ACTIVE-SET": "optplan active set (banded KKT)", "PIQP": "optplan PIQP direct",
+              "OSQP": "optplan OSQP direct (cold setup)", "CLARABEL": "optplan cvxpy CLARABEL"}
+"""The QP backends benchmarked, with their row names."""
 
 
 def bench_qp(rows: list[dict], S: int = 100) -> None:
@@ -73,24 +82,20 @@ def bench_qp(rows: list[dict], S: int = 100) -> None:
     allocations = {"stage allocation (trapezoid, 0.6 v / 0.5 a)": allocate_times(w, vehicle, 0.6, 0.5, 0.1),
                    "tight allocation (0.7 x stop-and-go)": _safe_durations(w, vehicle, MinsnapSettings(), 3) * 0.7}
     for label, T in allocations.items():
-        qp = SnapQP(w, T, _box_corridor(w), np.zeros(3), np.full(3, 40.0), 3, vehicle, degree=7, continuity=4,
-                    boundary_order=3, samples=6, polygon_sides=8, limit_jerk=False)
-        for solver in ("ACTIVE-SET", "OSQP", "CLARABEL"):
-            build = qp.build_time_s + qp.canonicalise(solver)
+        qp = SnapQP(w, T, _box_corridor(w), (np.zeros(3), np.full(3, 40.0)), 3, vehicle, SnapShape(limit_jerk=False))
+        for solver in QP_SOLVERS:
+            solvers = BackendSet(qp)
+            build = qp.build_time_s + solvers.prepare(solver)
             repeats = 3 if solver == "OSQP" else 7
-            cold, st, info = _time_solves(qp, T, solver, repeats, cold=True)
-            warm, _, winfo = _time_solves(qp, T * 1.05, solver, repeats, cold=False)
+            cold, sol = _time_solves(solvers, T, solver, repeats, cold=True)
+            warm, wsol = _time_solves(solvers, T * 1.05, solver, repeats, cold=False)
             h = qp.rhs(T)
-            note = (f"{st}; {info.get('iterations', '-')} iterations cold, {winfo.get('iterations', '-')} warm "
+            note = (f"{sol}; {sol.iterations or '-'} iterations cold, {wsol.iterations or '-'} warm "
                     f"after a 1.05 time scaling (median {statistics.median(warm):.4f} s); build {build:.3f} s "
                     f"once; {qp.n_rows} inequality rows")
-            if "fallback" in info:
-                note += f"; fell back to {info['fallback']}"
-            x = qp.solve(T, solver, {})[1]
-            if x is not None:
-                note += f"; max row violation {max(float((qp.G @ x - h).max()), 0.0):.1e}"
-            name = {"ACTIVE-SET": "optplan active set (banded KKT)", "OSQP": "optplan OSQP direct (cold setup)",
-                    "CLARABEL": "optplan cvxpy CLARABEL"}[solver]
+            if sol.x is not None:
+                note += f"; max row violation {max(float((qp.G @ sol.x - h).max()), 0.0):.1e}"
+            name = QP_SOLVERS[solver]
             rows.append({"case": f"QP corridor + speed + accel, {label}", "segments": S, "method": name,
                          "median_s": statistics.median(cold), "us_per_segment": statistics.median(cold) / S * 1e6,
                          "solver_s": statistics.median(cold), "note": note})
@@ -112,15 +117,14 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
     # the QP alone, as the loop solves it: stage allocation, speed + acceleration + jerk + bounds rows
     T = allocate_times(w, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
     empty = [(np.zeros((0, 3)), np.zeros(0))] * (n - 1)
-    qp = SnapQP(w, T, empty, scene.bounds_min + settings.bounds_margin_m, scene.bounds_max - settings.bounds_margin_m,
-                3, vehicle, degree=7, continuity=4, boundary_order=3, samples=settings.samples_per_segment,
-                polygon_sides=settings.polygon_sides, limit_jerk=settings.limit_jerk)
-    qp_times, st, info = _time_solves(qp, T, "ACTIVE-SET", 11, cold=True)
+    qp = SnapQP(w, T, empty, (scene.bounds_min + settings.bounds_margin_m, scene.bounds_max - settings.bounds_margin_m),
+                3, vehicle, SnapShape.of(settings))
+    qp_times, sol = _time_solves(BackendSet(qp), T, "ACTIVE-SET", 11, cold=True)
     t_qp = statistics.median(qp_times)
     acc_ours = res.feasibility.max_accel_xy_mps2
     rows.append({"case": f"{n} waypoints, open scene", "segments": n - 1, "method": "optplan QP solve (active set)",
                  "median_s": t_qp, "us_per_segment": t_qp / (n - 1) * 1e6, "solver_s": t_qp,
-                 "note": f"{st}, {info.get('iterations')} iterations, cold; {qp.n_rows} rows (speed, accel, jerk, "
+                 "note": f"{sol}, {sol.iterations} iterations, cold; {qp.n_rows} rows (speed, accel, jerk, "
                          f"bounds at {settings.samples_per_segment} samples a segment)"})
     rows.append({"case": f"{n} waypoints, open scene", "segments": res.extras["segments"],
                  "method": "optplan minimum_snap (full loop)", "median_s": t_loop,

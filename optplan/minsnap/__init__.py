@@ -1,5 +1,5 @@
 """Minimum-snap trajectories: a QP with corridor and PX4-style limits (a banded active-set method by default,
-direct OSQP, or any cvxpy QP solver), a direct KKT solve for the equality-only problem, and a dense feasibility
+direct OSQP or PIQP, or any cvxpy QP solver: one backend module each, ``optplan/minsnap/backends/``), a direct KKT solve for the equality-only problem, and a dense feasibility
 check by exact geometry and differential flatness.
 
 >>> from optplan.minsnap import minimum_snap, MinsnapSettings
@@ -16,8 +16,9 @@ from optplan._lazy import lazy_names
 if TYPE_CHECKING:
     from optplan.minsnap.basis import solve_unconstrained
     from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility, flat_outputs
-    from optplan.minsnap.qp import available_qp_solvers
-    from optplan.minsnap.solve import MinsnapResult, MinsnapSettings, MinsnapStatus, minimum_snap
+    from optplan.minsnap.backends import available_qp_solvers
+    from optplan.minsnap.settings import MinsnapSettings
+    from optplan.minsnap.solve import MinsnapResult, MinsnapStatus, minimum_snap
 
 __all__ = ["FeasibilityReport", "MinsnapResult", "MinsnapSettings", "MinsnapStatus", "available_qp_solvers",
            "check_feasibility", "flat_outputs", "minimum_snap", "solve_unconstrained"]
@@ -25,7 +26,8 @@ __all__ = ["FeasibilityReport", "MinsnapResult", "MinsnapSettings", "MinsnapStat
 _SUBMODULES = {
     "basis": ("solve_unconstrained",),
     "feasibility": ("FeasibilityReport", "check_feasibility", "flat_outputs"),
-    "qp": ("available_qp_solvers",),
-    "solve": ("MinsnapResult", "MinsnapSettings", "MinsnapStatus", "minimum_snap"),
+    "backends": ("available_qp_solvers",),
+    "settings": ("MinsnapSettings",),
+    "solve": ("MinsnapResult", "MinsnapStatus", "minimum_snap"),
 }
 __getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

@@ -1,104 +1,47 @@
-"""The constrained minimum-snap QP: problem data as sparse matrices, three ways to solve it.
+"""The constrained minimum-snap QP as data: sparse matrices built once per waypoint set.
 
-The problem is built once per waypoint set (:class:`SnapQP`); only right-hand sides (waypoints, corridor offsets,
-limits times ``T_i^r``) depend on a uniform time scaling. Solvers:
-
-``ACTIVE-SET`` (default)
-    :class:`~optplan.minsnap.active_set.BandedActiveSet`: exact KKT solves on the block-banded system, the working
-    set warm-started across re-solves; direct OSQP when it does not converge.
-``OSQP``
-    the ``osqp`` package directly on the sparse matrices (no cvxpy), set up once, warm-started across re-solves.
-any other name of :func:`available_qp_solvers`
-    through cvxpy, built lazily with ``cp.Parameter`` right-hand sides so a re-solve skips canonicalisation.
+Only the inequality right-hand sides (corridor offsets, limits times ``T_i^r``) depend on a uniform time scaling,
+so a re-solve changes ``h`` alone. The solvers are backends, one module each: ``optplan/minsnap/backends/``.
 """
 
 from __future__ import annotations
 
-import functools
-import logging
 import math
 import time
-from enum import StrEnum
+from dataclasses import dataclass
 
 import numpy as np
-import osqp
 import scipy.sparse as sp
 
-from optplan.errors import InputError, SolverError
-from optplan.minsnap.active_set import BandedActiveSet
+from optplan.errors import InputError
 from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_rows, snap_gram, to_full_layout
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["available_qp_solvers", "SnapQP", "ACTIVE_SET", "OSQP_DIRECT", "OSQP_DEFAULTS", "BACKEND_ERRORS",
-           "QPOutcome", "classify_status", "fallback_solvers", "jerk_split"]
-
-log = logging.getLogger(__name__)
-
-_QP_CAPABLE = ("OSQP", "CLARABEL", "PIQP", "PROXQP", "DAQP", "QPALM", "HIGHS", "SCS", "CVXOPT", "ECOS", "GUROBI",
-               "MOSEK", "CPLEX", "XPRESS", "COPT")
+__all__ = ["SnapQP", "SnapShape", "jerk_split"]
 
 
-ACTIVE_SET = "ACTIVE-SET"
-"""Name of the banded active-set solver (default)."""
-OSQP_DIRECT = "OSQP"
-"""Name of the direct OSQP solver (the ``osqp`` package on the sparse matrices, not through cvxpy)."""
-OSQP_DEFAULTS = {"eps_abs": 1e-5, "eps_rel": 1e-5, "eps_prim_inf": 1e-5, "max_iter": 10000, "polishing": True,
-                 "warm_starting": True, "verbose": False, "time_limit": 2.0}
-"""Settings of the direct OSQP solve (the exact projection and the dense check follow every solve)."""
+@dataclass(frozen=True)
+class SnapShape:
+    """What the QP is made of (the fields of the same name in ``optplan/minsnap/settings.py``)."""
 
-_OSQP_STATUS = {"solved": "optimal", "solved inaccurate": "optimal_inaccurate", "primal infeasible": "infeasible",
-                "primal infeasible inaccurate": "infeasible_inaccurate", "dual infeasible": "unbounded",
-                "maximum iterations reached": "user_limit", "run time limit reached": "user_limit"}
+    degree: int = 7
+    """Polynomial degree per segment and axis."""
+    continuity: int = 4
+    """Highest derivative continuous at interior waypoints."""
+    boundary_order: int = 3
+    """Highest derivative held at zero at start and goal."""
+    samples: int = 6
+    """Sampled times per segment at which the inequalities hold."""
+    polygon_sides: int = 8
+    """Sides of the inner polygon of the horizontal speed, acceleration and jerk discs."""
+    limit_jerk: bool = True
+    """Whether jerk is bounded."""
 
-
-BACKEND_ERRORS: tuple[type[BaseException], ...] = (SolverError, osqp.OSQPException, np.linalg.LinAlgError,
-                                                   ArithmeticError)
-"""Exceptions of a numerical backend that the stage turns into a status instead of raising (cvxpy's own solver
-errors arrive as :class:`~optplan.errors.SolverError`: cvxpy is imported only when one of its solvers is used)."""
-
-
-class QPOutcome(StrEnum):
-    """What a solver's status means for the feasibility loop."""
-
-    SOLVED = "solved"
-    """A solution (``optimal`` or ``optimal_inaccurate``): check it densely."""
-    INFEASIBLE = "infeasible"
-    """The solver certified (primal) infeasibility: only slowing down can help."""
-    STOPPED = "stopped"
-    """The solver stopped short (iteration or time limit, cycling, singular working set, numerical error): it says
-    nothing about the problem, so another solver is tried on the same one."""
-
-
-def classify_status(status: str) -> QPOutcome:
-    """The :class:`QPOutcome` of a status returned by :meth:`SnapQP.solve`."""
-    if status in ("optimal", "optimal_inaccurate"):
-        return QPOutcome.SOLVED
-    if status in ("infeasible", "infeasible_inaccurate"):
-        return QPOutcome.INFEASIBLE
-    return QPOutcome.STOPPED
-
-
-def is_native(solver: str) -> bool:
-    """Whether ``solver`` is one of the two solvers that need no cvxpy (the active set and direct OSQP)."""
-    return solver in (ACTIVE_SET, OSQP_DIRECT)
-
-
-def fallback_solvers(solver: str) -> tuple[str, ...]:
-    """Solvers to try, in order, when ``solver`` stops short: CLARABEL (interior point, certifies infeasibility)
-    and the active-set method, whichever of them ``solver`` is not and is installed."""
-    return tuple(s for s in ("CLARABEL", ACTIVE_SET) if s != solver and s in available_qp_solvers())
-
-
-@functools.cache
-def available_qp_solvers() -> tuple[str, ...]:
-    """Names of the QP solvers: the active-set and direct OSQP solvers, then installed cvxpy solvers.
-
-    Cached: what is installed does not change while the process runs, and cvxpy's check costs milliseconds (its
-    import half a second: the two native solvers are known without it, :func:`is_native`)."""
-    import cvxpy as cp
-
-    installed = set(cp.installed_solvers())
-    return (ACTIVE_SET, OSQP_DIRECT) + tuple(s for s in _QP_CAPABLE if s in installed and s != "OSQP")
+    @classmethod
+    def of(cls, settings) -> SnapShape:
+        """The shape of a :class:`~optplan.minsnap.settings.MinsnapSettings`."""
+        return cls(settings.degree, settings.continuity, settings.boundary_order, settings.samples_per_segment,
+                   settings.polygon_sides, settings.limit_jerk)
 
 
 JERK_XY_SHARE = 0.9
@@ -285,50 +228,25 @@ class SnapQP:
     by ``T_i^r`` so only right-hand sides depend on the durations.
     """
 
-    def __init__(self, waypoints: np.ndarray, durations: np.ndarray, corridor, bounds_min: np.ndarray,
-                 bounds_max: np.ndarray, dimension: int, vehicle: VehicleProfile, *, degree: int, continuity: int,
-                 boundary_order: int, samples: int, polygon_sides: int, limit_jerk: bool):
+    def __init__(self, waypoints: np.ndarray, durations: np.ndarray, corridor, bounds: tuple[np.ndarray, np.ndarray],
+                 dimension: int, vehicle: VehicleProfile, shape: SnapShape = SnapShape()):
         t0 = time.perf_counter()
-        self.n = n = degree + 1
+        self.n = n = shape.degree + 1
         self.S = S = durations.size
         self.durations = np.asarray(durations, dtype=float)
-        A1, m = equality_rows(self.durations, n, continuity, boundary_order)
+        A1, m = equality_rows(self.durations, n, shape.continuity, shape.boundary_order)
         self.A = sp.vstack([to_full_layout(A1, S, n, a) for a in range(3)], format="csr")
         self.b = equality_rhs(waypoints, m).T.reshape(-1)
         w = np.repeat(cost_weights(self.durations), 3)
-        self.P = sp.kron(sp.diags(w), sp.csr_matrix(snap_gram(n)), format="csc")
-        self.P = (self.P + self.P.T) / 2
-        taus = np.linspace(0.0, 1.0, samples + 1)[1:]
-        rows = _inequality_rows(S, taus, corridor, bounds_min, bounds_max, dimension, vehicle, polygon_sides,
-                                limit_jerk)
-        seg, order, _tau_idx, _W, self._scale, self._offset = rows[:6]
-        self._order = order
-        self._seg = seg
-        R = seg.size
+        P = sp.kron(sp.diags(w), sp.csr_matrix(snap_gram(n)), format="csc")
+        self.P = (P + P.T) / 2
+        taus = np.linspace(0.0, 1.0, shape.samples + 1)[1:]
+        rows = _inequality_rows(S, taus, corridor, bounds[0], bounds[1], dimension, vehicle, shape.polygon_sides,
+                                shape.limit_jerk)
+        self.seg, self._order, _tau_idx, _W, self._scale, self._offset = rows[:6]     # seg: each row's segment
         self.G, self._rownorm = _inequality_matrix(S, n, taus, rows)
-        self.n_rows = R
-        self.problem = None       # the cvxpy problem, built on first use
-        self._osqp: osqp.OSQP | None = None
-        self._osqp_options: dict = {}
-        self._active: BandedActiveSet | None = None
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
-        self.last_info: dict = {}
-        self._osqp_iter = 0
+        self.n_rows = self.seg.size
         self.build_time_s = time.perf_counter() - t0
-        self._canonicalised: set[str] = set()
-
-    def _cvxpy_problem(self):
-        import cvxpy as cp
-
-        if self.problem is None:
-            self.x = cp.Variable(3 * self.S * self.n)
-            self.b_par = cp.Parameter(self.b.size)
-            self.h_par = cp.Parameter(self.n_rows)
-            self.b_par.value = self.b
-            self.h_par.value = self.rhs(self.durations)
-            self.problem = cp.Problem(cp.Minimize(cp.quad_form(self.x, cp.psd_wrap(self.P))),
-                                      [self.A @ self.x == self.b_par, self.G @ self.x <= self.h_par])
-        return self.problem
 
     def rhs(self, durations: np.ndarray) -> np.ndarray:
         """Inequality right-hand sides for segment durations ``durations`` (a uniform scaling of the built ones)."""
@@ -336,110 +254,5 @@ class SnapQP:
         if not np.allclose(ratio, ratio[0], rtol=1e-12):
             raise InputError("SnapQP.rhs", "durations", "non-uniform", "only a uniform time scaling keeps the "
                              "continuity rows; build a new SnapQP")
-        T = np.asarray(durations, dtype=float)[self._seg]
+        T = np.asarray(durations, dtype=float)[self.seg]
         return (self._scale * T ** self._order + self._offset) / self._rownorm
-
-    def canonicalise(self, solver: str, options: dict | None = None) -> float:
-        """Prepare ``solver`` once (cvxpy canonicalisation, OSQP setup, active-set structure); returns seconds.
-
-        ``options`` are the direct OSQP settings the later solves will use (merged over :data:`OSQP_DEFAULTS`;
-        a solve with other options sets OSQP up again with those).
-        """
-        if solver in self._canonicalised:
-            return 0.0
-        t0 = time.perf_counter()
-        if solver == ACTIVE_SET:
-            self._active_solver()
-        elif solver == OSQP_DIRECT:
-            self._osqp_solver(options or {})
-        else:
-            self._cvxpy_problem().get_problem_data(solver)
-        self._canonicalised.add(solver)
-        return time.perf_counter() - t0
-
-    def reset_warm_start(self) -> None:
-        """Forget the working set and OSQP iterate of earlier solves (the next solve starts cold)."""
-        self._last = None
-        if self._active is not None:
-            self._active.last_working_set = np.zeros(0, dtype=int)
-        if self._osqp is not None:
-            self._osqp = None
-            self._canonicalised.discard(OSQP_DIRECT)
-
-    def _active_solver(self) -> BandedActiveSet:
-        if self._active is None:
-            var_block = np.arange(3 * self.S * self.n) // (3 * self.n)
-            self._active = BandedActiveSet(2 * self.P, self.A, self.G, var_block, self._seg)
-        return self._active
-
-    def _osqp_solver(self, options: dict) -> osqp.OSQP:
-        """The direct OSQP solver set up with ``OSQP_DEFAULTS | options`` (set up again when they change)."""
-        options = dict(options)
-        if self._osqp is not None and options != self._osqp_options:
-            log.debug("OSQP options changed (%s -> %s): setting OSQP up again", self._osqp_options, options)
-            self._osqp = None
-        if self._osqp is None:
-            M = sp.vstack([self.A, self.G], format="csc")
-            h = self.rhs(self.durations)
-            self._osqp = osqp.OSQP()
-            self._osqp.setup(sp.triu(2 * self.P, format="csc"), np.zeros(self.P.shape[0]), M,
-                             np.concatenate([self.b, np.full(h.size, -np.inf)]), np.concatenate([self.b, h]),
-                             **(OSQP_DEFAULTS | options))
-            self._osqp_options = options
-        return self._osqp
-
-    def solve(self, durations: np.ndarray, solver: str, options: dict, *,
-              fallback: bool = True) -> tuple[str, np.ndarray | None]:
-        """Solve for uniformly scaled ``durations``; returns a cvxpy-style status and the coefficients (or None).
-
-        ``ACTIVE-SET`` falls back to direct OSQP when it does not reach a KKT point and ``fallback`` is true
-        (otherwise it returns ``"no_kkt_point (<reason>)"`` at once, for the caller to choose another solver);
-        ``options`` reach the solver (direct OSQP: merged over :data:`OSQP_DEFAULTS`). Details of the last solve
-        (solver used, iterations, solver time) are in :attr:`last_info`; :func:`classify_status` tells what the
-        status means. A backend failure raises one of :data:`BACKEND_ERRORS`.
-        """
-        h = self.rhs(durations)
-        t0 = time.perf_counter()
-        if solver == ACTIVE_SET:
-            res = self._active_solver().solve(self.b, h, **options)
-            self.last_info = {"solver": ACTIVE_SET, "iterations": res.iterations, "status": res.status,
-                              "active_rows": int(res.working_set.size), "solve_s": time.perf_counter() - t0}
-            if res.status == "optimal":
-                return "optimal", res.x
-            if not fallback:
-                return f"no_kkt_point ({res.status})", None
-            log.debug("active set: %s after %d iterations; direct OSQP instead", res.status, res.iterations)
-            st, x = self._solve_osqp(h, {})
-            self.last_info |= {"fallback": OSQP_DIRECT, "fallback_status": st, "solve_s": time.perf_counter() - t0}
-            return st, x
-        if solver == OSQP_DIRECT:
-            st, x = self._solve_osqp(h, options)
-            self.last_info = {"solver": OSQP_DIRECT, "status": st, "solve_s": time.perf_counter() - t0,
-                              "iterations": self._osqp_iter}
-            return st, x
-        import cvxpy as cp
-
-        problem = self._cvxpy_problem()
-        self.h_par.value = h
-        try:
-            problem.solve(solver=solver, **options)
-        except cp.error.SolverError as e:
-            raise SolverError(f"cvxpy {solver}: {e}") from e
-        x = self.x.value
-        self.last_info = {"solver": f"cvxpy {solver}", "status": problem.status, "solve_s": time.perf_counter() - t0}
-        if x is None or not np.all(np.isfinite(x)):
-            return problem.status, None
-        return problem.status, np.asarray(x, dtype=float)
-
-    def _solve_osqp(self, h: np.ndarray, options: dict) -> tuple[str, np.ndarray | None]:
-        prob = self._osqp_solver(options)
-        prob.update(u=np.concatenate([self.b, h]))
-        if self._last is not None:
-            prob.warm_start(x=self._last[0], y=self._last[1])
-        res = prob.solve(raise_error=False)
-        st = _OSQP_STATUS.get(str(res.info.status), str(res.info.status))
-        self._osqp_iter = int(res.info.iter)
-        if st in ("optimal", "optimal_inaccurate") and res.x is not None and np.all(np.isfinite(res.x)):
-            self._last = (np.array(res.x), np.array(res.y))
-            return st, np.array(res.x, dtype=float)
-        return st, None

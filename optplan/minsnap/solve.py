@@ -15,19 +15,11 @@ import apf
 import apf.judge
 from optplan.errors import InputError
 from optplan.minsnap.allocation import Limits, profile_durations, retime
-from optplan.minsnap.basis import check_structure, project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
+from optplan.minsnap.backends import BACKEND_ERRORS, BackendSet, QPSolution, QPStatus, fallback_solvers
+from optplan.minsnap.basis import project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
 from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
-from optplan.minsnap.qp import (
-    ACTIVE_SET,
-    BACKEND_ERRORS,
-    QPOutcome,
-    SnapQP,
-    available_qp_solvers,
-    classify_status,
-    fallback_solvers,
-    is_native,
-    jerk_split,
-)
+from optplan.minsnap.qp import SnapQP, SnapShape, jerk_split
+from optplan.minsnap.settings import MinsnapSettings
 from optplan.minsnap.waypoints import (
     allocate_times,
     column_halfspaces,
@@ -43,6 +35,7 @@ from optplan.vehicle import VehicleProfile, load_vehicle
 
 __all__ = ["MinsnapSettings", "MinsnapStatus", "MinsnapResult", "minimum_snap"]
 
+
 log = logging.getLogger(__name__)
 
 
@@ -57,68 +50,6 @@ class MinsnapStatus(StrEnum):
     QP_FAILED = ("failed: no solution from the QP (infeasible at the slowest time allocation tried, every solver "
                  "stopped short, or a numerical failure; the reasons say which)")
     MAX_ITERATIONS = "infeasible: feasibility loop ran out of iterations"
-
-
-@dataclass(frozen=True)
-class MinsnapSettings:
-    """Settings of the minimum-snap stage."""
-
-    degree: int = 7
-    """Polynomial degree per segment and axis."""
-    continuity: int = 4
-    """Highest derivative continuous at interior waypoints (4: snap)."""
-    boundary_order: int = 3
-    """Highest derivative held at zero at start and goal (3: at rest, no acceleration or jerk)."""
-    qp_solver: str = ACTIVE_SET
-    """QP solver (see :func:`available_qp_solvers`): ``"ACTIVE-SET"`` (banded KKT, direct OSQP as fallback),
-    ``"OSQP"`` (the osqp package directly, warm-started) or a cvxpy solver name such as ``"CLARABEL"``."""
-    constrained: bool = True
-    """Solve the QP with corridor and limits; False: the equality-only direct KKT solve, then time scaling."""
-    samples_per_segment: int = 6
-    """Sampled times per segment at which the QP's inequalities are imposed."""
-    polygon_sides: int = 8
-    """Sides of the inner polygon approximating the horizontal speed and acceleration discs."""
-    limit_jerk: bool = True
-    """Bound jerk in the QP (per-axis box inside the jerk ball)."""
-    waypoint_tolerance_m: float = 0.25
-    """Ramer-Douglas-Peucker tolerance, m (chords must also keep the clearance, by exact geometry)."""
-    bounds_margin_m: float = 0.05
-    """The QP keeps the sampled positions this far inside the flight bounds (or as far as the nearest waypoint
-    allows), m: room between samples."""
-    corridor_planes: int = 6
-    """Nearest boxes per segment that get a corridor half-space."""
-    corridor_reach_m: float = 3.0
-    """Boxes farther than clearance + this from a segment get no half-space, m."""
-    allocation: str = "retimed"
-    """Time allocation: ``"retimed"`` (a speed profile along the path, then retiming to the limits:
-    :mod:`optplan.minsnap.allocation`) or ``"trapezoid"`` (the earlier allocation: a rest-to-rest trapezoid per
-    segment at ``speed_fraction`` and ``accel_fraction``)."""
-    limit_usage: float = 0.95
-    """Fraction of every limit that the retimed allocation aims each segment's peaks at, and that a feasible
-    trajectory is compressed to (dimensionless, 0..1]: the trade-off between flight time (1) and margin."""
-    retime_iterations: int = 10
-    """Iterations of the local retiming (equality-only solves)."""
-    max_chord_m: float | None = None
-    """Chords between waypoints longer than this get path points as extra waypoints, m; None: the vehicle's
-    distance to reach full horizontal speed, ``v_xy^2 / (2 a_xy)``, at least 4 m."""
-    speed_fraction: float = 0.6
-    """Fraction of the direction's speed limit used by the trapezoid allocation (dimensionless, 0..1]."""
-    accel_fraction: float = 0.5
-    """Fraction of the direction's acceleration limit used by the trapezoid allocation (dimensionless, 0..1]."""
-    min_segment_s: float = 0.1
-    """Shortest segment duration, s."""
-    infeasible_time_scale: float = 1.5
-    """Factor on all durations when the QP is (primal) infeasible (dimensionless, > 1); a solver that stops short
-    (iteration or time limit, cycling) is followed by another solver instead, not by a slow-down."""
-    time_margin: float = 1.02
-    """Extra factor on an exact time scaling that removes a dynamics violation (dimensionless, >= 1)."""
-    max_iterations: int = 8
-    """Iterations of the feasibility loop (QP solve, dense check, fix)."""
-    check_dt_s: float = 0.01
-    """Sample spacing of the dense feasibility check, s."""
-    solver_options: tuple = ()
-    """Extra keyword arguments for the solver as ``(name, value)`` pairs (direct OSQP: merged over
-    :data:`~optplan.minsnap.qp.OSQP_DEFAULTS`; ACTIVE-SET: ``tol``, ``max_iter``)."""
 
 
 @dataclass(frozen=True)
@@ -147,39 +78,6 @@ class MinsnapResult:
     @property
     def success(self) -> bool:
         return self.status is MinsnapStatus.OK
-
-
-def _check_settings(s: MinsnapSettings) -> None:
-    check_structure(s.degree, s.continuity, s.boundary_order)
-    if not is_native(s.qp_solver) and s.qp_solver not in available_qp_solvers():
-        raise InputError("MinsnapSettings", "qp_solver", s.qp_solver,
-                         f"not an installed QP solver (available: {', '.join(available_qp_solvers())})")
-    if s.allocation not in ALLOCATIONS:
-        raise InputError("MinsnapSettings", "allocation", s.allocation, f"expected one of {', '.join(ALLOCATIONS)}")
-    if not (isinstance(s.limit_usage, int | float) and 0 < s.limit_usage <= 1):
-        raise InputError("MinsnapSettings", "limit_usage", s.limit_usage, "expected a number in (0, 1]")
-    if s.max_chord_m is not None and not (isinstance(s.max_chord_m, int | float) and s.max_chord_m > 0):
-        raise InputError("MinsnapSettings", "max_chord_m", s.max_chord_m, "expected a length > 0 m, or None")
-    for key, lo in (("samples_per_segment", 1), ("polygon_sides", 4), ("corridor_planes", 0), ("max_iterations", 1),
-                    ("retime_iterations", 0)):
-        v = getattr(s, key)
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise InputError("MinsnapSettings", key, v, f"expected an integer >= {lo}")
-    if not (math.isfinite(s.bounds_margin_m) and s.bounds_margin_m >= 0):
-        raise InputError("MinsnapSettings", "bounds_margin_m", s.bounds_margin_m, "expected a finite number >= 0")
-    for key in ("waypoint_tolerance_m", "corridor_reach_m", "speed_fraction", "accel_fraction", "min_segment_s",
-                "check_dt_s"):
-        v = getattr(s, key)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-            raise InputError("MinsnapSettings", key, v, "expected a finite number > 0")
-    if not s.infeasible_time_scale > 1:
-        raise InputError("MinsnapSettings", "infeasible_time_scale", s.infeasible_time_scale, "expected > 1")
-    if not s.time_margin >= 1:
-        raise InputError("MinsnapSettings", "time_margin", s.time_margin, "expected >= 1")
-
-
-ALLOCATIONS = ("retimed", "trapezoid")
-"""Names of the time allocations of :class:`MinsnapSettings`."""
 
 
 def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settings: MinsnapSettings,
@@ -271,33 +169,26 @@ def _insert_waypoint(path: np.ndarray, idx: list[int], i: int,
     return path, idx, f"inserted the chord midpoint of segment {i}"
 
 
-def _solve_qp(qp: SnapQP, T: np.ndarray, solver: str,
-              options: dict) -> tuple[str, np.ndarray | None, QPOutcome, list[tuple[str, str]]]:
+def _solve_qp(solvers: BackendSet, T: np.ndarray, solver: str, options: dict) -> list[QPSolution]:
     """Solve with ``solver``; when it stops short (a limit, cycling, a backend error), with the next solver of
-    :func:`~optplan.minsnap.qp.fallback_solvers` (user ``options`` go to ``solver`` only).
+    :func:`~optplan.minsnap.backends.fallback_solvers` (user ``options`` go to ``solver`` only). Returns every
+    solve tried, the answer last."""
+    tried: list[QPSolution] = []
 
-    Returns the last status, the coefficients (None unless solved), the :class:`QPOutcome` and the
-    ``(solver, status)`` pairs tried.
-    """
-    tried: list[tuple[str, str]] = []
-    st, x, outcome = "", None, QPOutcome.STOPPED
     def candidates():               # the fallbacks only when needed (listing them imports cvxpy)
         yield solver
         yield from fallback_solvers(solver)
 
     for name in candidates():
         try:
-            st, x = qp.solve(T, name, options if name == solver else {}, fallback=False)
+            sol = solvers.solve(T, name, options if name == solver else {})
         except BACKEND_ERRORS as e:
             log.warning("QP solver %s failed: %s", name, e)
-            st, x = f"solver error ({type(e).__name__}: {e})", None
-        outcome = classify_status(st)
-        if outcome is QPOutcome.SOLVED and x is None:
-            outcome = QPOutcome.STOPPED
-        tried.append((name, st))
-        if outcome is not QPOutcome.STOPPED:
+            sol = QPSolution(QPStatus.STOPPED, None, name, f"solver error ({type(e).__name__}: {e})")
+        tried.append(sol)
+        if sol.status is not QPStatus.STOPPED:
             break
-    return st, x, outcome, tried
+    return tried
 
 
 def _time_scale_for(report: FeasibilityReport) -> float:
@@ -356,7 +247,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     (primal) infeasible QP at the retimed allocation first takes more waypoints (a ``0.4`` of the tolerance), then
     scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to the stop-and-go
     durations of :func:`_safe_durations`); a solver that stops short (iteration or time limit, cycling, a numerical
-    failure) is followed by another one (:func:`~optplan.minsnap.qp.fallback_solvers`), said in
+    failure) is followed by another one (:func:`~optplan.minsnap.backends.fallback_solvers`), said in
     ``extras["reasons"]``; an allocation that the limits rule out by
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved. When time was
     scaled for an infeasible QP, a second start with every chord split to at most :data:`RETRY_CHORD_M` (more
@@ -390,7 +281,6 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
         On bad settings or a bad path.
     """
     settings = settings or MinsnapSettings()
-    _check_settings(settings)
     vehicle = vehicle if vehicle is not None else load_vehicle(scene.vehicle, source=scene.source)
     path = np.asarray(path, dtype=float)
     d = scene.dimension
@@ -488,6 +378,8 @@ class _Run:
     time_scale: float = 1.0
     """Product of every factor applied to the allocated durations, kept across re-allocations."""
     qp: SnapQP | None = None
+    solvers: BackendSet | None = None
+    """The QP's backends, kept across the iterations of one waypoint set (warm starts)."""
     traj: Trajectory | None = None
     report: FeasibilityReport | None = None
     status: MinsnapStatus = MinsnapStatus.MAX_ITERATIONS
@@ -547,11 +439,10 @@ def _build(run: _Run) -> _Step:
         low = np.minimum(scene.flight_bounds_min + s.bounds_margin_m, wps.min(axis=0))
         high = np.maximum(scene.bounds_max - s.bounds_margin_m, wps.max(axis=0))
         corridor = _columns(run, corridor, low)
-        run.qp = SnapQP(w3, run.T, corridor, low, high, scene.dimension, run.vehicle, degree=s.degree,
-                        continuity=s.continuity, boundary_order=s.boundary_order, samples=s.samples_per_segment,
-                        polygon_sides=s.polygon_sides, limit_jerk=s.limit_jerk)
+        run.qp = SnapQP(w3, run.T, corridor, (low, high), scene.dimension, run.vehicle, SnapShape.of(s))
+        run.solvers = BackendSet(run.qp)
         try:
-            run.qp.canonicalise(s.qp_solver, dict(s.solver_options))
+            run.solvers.prepare(s.qp_solver, dict(s.solver_options))
         except BACKEND_ERRORS as e:   # the solve meets it again and falls back to another solver
             log.warning("preparing %s failed: %s", s.qp_solver, e)
     run.build_s += time.perf_counter() - t0
@@ -602,19 +493,20 @@ def _solve(run: _Run) -> _Step | None:
             run.traj = solve_unconstrained(run.scene.lift(run.waypoints), run.T, s.degree, s.continuity,
                                            s.boundary_order)
             return _check
-        st, x, outcome, tried = _solve_qp(run.qp, run.T, s.qp_solver, dict(s.solver_options))
-        run.qp_statuses += [t[1] for t in tried]
-        run.solvers_used.append(tried[-1][0])
+        tried = _solve_qp(run.solvers, run.T, s.qp_solver, dict(s.solver_options))
+        run.qp_statuses += [str(t) for t in tried]
+        last = tried[-1]
+        run.solvers_used.append(last.solver)
         if len(tried) > 1:
-            run.reasons.append(f"QP {tried[0][1]} ({tried[0][0]}): fell back to "
-                               + ", then ".join(f"{name} ({s_})" for name, s_ in tried[1:]))
-        if outcome is QPOutcome.STOPPED:
+            run.reasons.append(f"QP {tried[0]} ({tried[0].solver}): fell back to "
+                               + ", then ".join(f"{t.solver} ({t})" for t in tried[1:]))
+        if last.status is QPStatus.STOPPED:
             run.fail(MinsnapStatus.QP_FAILED, "QP: every solver stopped short of a solution ("
-                     + "; ".join(f"{name} {s_}" for name, s_ in tried) + ")")
+                     + "; ".join(f"{t.solver} {t}" for t in tried) + ")")
             return None
-        if outcome is QPOutcome.INFEASIBLE:
-            return _on_infeasible(run, st)
-        run.traj = _trajectory(run, x)
+        if last.status is QPStatus.INFEASIBLE:
+            return _on_infeasible(run, str(last))
+        run.traj = _trajectory(run, last.x)
         return _check
     except BACKEND_ERRORS as e:
         run.fail(MinsnapStatus.QP_FAILED, f"{'QP' if s.constrained else 'direct KKT solve'} failed: {e}")

@@ -69,7 +69,8 @@ def test_retimed_durations_keep_the_sampled_limits_and_never_lose_time(seed, n, 
     k = segment_time_factors(solve_unconstrained(w, T), limits)
     assert k.max() <= 1 + 1e-9
     first = T0.sum() * segment_time_factors(solve_unconstrained(w, T0), limits).max()
-    assert T.sum() <= first * (1 + 1e-9) and totals == sorted(totals, reverse=True)
+    assert T.sum() <= first * (1 + 1e-9)
+    assert all(b <= a * (1 + 1e-12) for a, b in zip(totals, totals[1:]))     # never longer (to rounding)
 
 
 def test_retimed_trajectory_is_faster_and_passes_waypoints_moving():

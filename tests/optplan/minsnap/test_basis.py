@@ -8,7 +8,8 @@ import pytest
 from optplan.errors import InputError
 from optplan.minsnap import solve_unconstrained
 from optplan.minsnap.basis import snap_gram
-from optplan.minsnap.qp import SnapQP
+from optplan.minsnap.backends import BackendSet
+from optplan.minsnap.qp import SnapQP, SnapShape
 from optplan.vehicle import load_vehicle
 from tests.optplan.minsnap.helpers import check_conditions
 
@@ -50,11 +51,11 @@ def test_direct_solve_agrees_with_qp_when_nothing_is_active():
     w = np.array([[0, 0, 1], [3, 1, 1.5], [5, 4, 2], [8, 4, 2]], float)
     T = np.array([6.0, 6.0, 6.0])             # slow: far from every limit
     direct = solve_unconstrained(w, T)
-    qp = SnapQP(w, T, [(np.zeros((0, 3)), np.zeros(0))] * 3, np.full(3, -50.0), np.full(3, 50.0), 3,
-                load_vehicle("px4-default"), degree=7, continuity=4, boundary_order=3, samples=6,
-                polygon_sides=8, limit_jerk=True)
-    status, x = qp.solve(T, "CLARABEL", {})
-    assert status == "optimal"
+    qp = SnapQP(w, T, [(np.zeros((0, 3)), np.zeros(0))] * 3, (np.full(3, -50.0), np.full(3, 50.0)), 3,
+                load_vehicle("px4-default"), SnapShape())
+    sol = BackendSet(qp).solve(T, "CLARABEL")
+    assert sol.status == "optimal"
+    x = sol.x
     t = np.linspace(0, direct.duration, 200)
     from optplan.trajectory import Trajectory
     other = Trajectory(T, x.reshape(3, 3, 8))

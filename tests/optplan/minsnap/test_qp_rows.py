@@ -7,14 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from optplan.minsnap.qp import SnapQP, jerk_split
+from optplan.minsnap.qp import SnapQP, SnapShape, jerk_split
 from optplan.trajectory import Trajectory
 from optplan.vehicle import load_vehicle
 
 
-def _expected_rows(tr, corridor, bmin, bmax, d, vehicle, samples, sides, jerk):
+def _expected_rows(tr, corridor, bounds, d, vehicle, shape):
     """Rows ``(value, limit)`` in SnapQP's documented order, measured on ``tr`` at each segment's samples."""
     S = tr.n_segments
+    (bmin, bmax), samples, sides, jerk = bounds, shape.samples, shape.polygon_sides, shape.limit_jerk
     taus = np.arange(1, samples + 1) / samples
     P = np.polynomial.polynomial
     # each segment's own polynomial at its samples (tau = 1 is the segment's end, not the next one's start)
@@ -62,19 +63,19 @@ def test_rows_measure_what_they_bound(d, sides, jerk):
     corridor[2] = (np.zeros((0, d)), np.zeros(0))
     vehicle = load_vehicle("px4-default")
     bmin, bmax = np.array([0.5, -1.0, 0.2]), np.array([30.0, 25.0, 18.0])
-    qp = SnapQP(w, T, corridor, bmin, bmax, d, vehicle, degree=7, continuity=4, boundary_order=3, samples=samples,
-                polygon_sides=sides, limit_jerk=jerk)
+    shape = SnapShape(samples=samples, polygon_sides=sides, limit_jerk=jerk)
+    qp = SnapQP(w, T, corridor, (bmin, bmax), d, vehicle, shape)
     k = 1.7   # a uniform time scaling: only the right-hand sides change
     coeffs = rng.normal(size=(S, 3, 8))
     tr = Trajectory(T * k, coeffs)
-    value, limit = _expected_rows(tr, corridor, bmin, bmax, d, vehicle, samples, sides, jerk)
+    value, limit = _expected_rows(tr, corridor, (bmin, bmax), d, vehicle, shape)
     assert qp.n_rows == value.size
     # a row is ``T^r value <= T^r limit``, normalised: recover value and limit through the row's norm and order
-    scale = (T * k)[qp._seg] ** qp._order / qp._rownorm
+    scale = (T * k)[qp.seg] ** qp._order / qp._rownorm
     np.testing.assert_allclose(qp.G @ coeffs.reshape(-1) / scale, value, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(qp.rhs(T * k) / scale, limit, rtol=1e-12, atol=1e-12)
     # unit rows (up to rounding), columns only in the row's own segment
     norms = np.sqrt(np.asarray(qp.G.multiply(qp.G).sum(axis=1)).ravel())
     np.testing.assert_allclose(norms, 1.0, rtol=1e-12)
     G = qp.G.tocoo()
-    assert np.all(G.col // (3 * 8) == qp._seg[G.row])
+    assert np.all(G.col // (3 * 8) == qp.seg[G.row])

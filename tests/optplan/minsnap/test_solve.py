@@ -20,7 +20,8 @@ from optplan.minsnap import (
     solve_unconstrained,
 )
 from optplan.minsnap.basis import rest_to_rest_peaks
-from optplan.minsnap.qp import SnapQP
+from optplan.minsnap.backends import BackendSet, QPStatus
+from optplan.minsnap.qp import SnapQP, SnapShape
 from optplan.minsnap.waypoints import allocate_times, select_waypoints, time_lower_bound_scale
 from optplan.planners import plan_path
 from optplan.smoother import smooth_path
@@ -92,17 +93,15 @@ def _box_corridor_qp(S=12, seed=7, margin=0.3):
     corridor = [(np.vstack([np.eye(3), -np.eye(3)]),
                  np.concatenate([np.maximum(a, b) + margin, -(np.minimum(a, b) - margin)]))
                 for a, b in zip(w[:-1], w[1:], strict=True)]
-    return SnapQP(w, T, corridor, np.zeros(3), np.full(3, 40.0), 3, vehicle, degree=7, continuity=4,
-                  boundary_order=3, samples=6, polygon_sides=8, limit_jerk=False), w, T
+    return SnapQP(w, T, corridor, (np.zeros(3), np.full(3, 40.0)), 3, vehicle, SnapShape(limit_jerk=False)), w, T
 
 
 def test_active_set_is_the_qp_optimum_with_active_rows():
     qp, w, T = _box_corridor_qp()
-    st_c, xc = qp.solve(T, "CLARABEL", {})
-    st_a, xa = qp.solve(T, "ACTIVE-SET", {}, fallback=False)
-    st_o, xo = qp.solve(T, "OSQP", {})
-    assert st_c == "optimal" and st_a == "optimal" and st_o in ("optimal", "optimal_inaccurate")
-    assert qp.last_info["solver"] == "OSQP"
+    solvers = BackendSet(qp)
+    (st_c, xc), (st_a, xa), (st_o, xo) = ((s.status, s.x) for s in (solvers.solve(T, name)
+                                                                     for name in ("CLARABEL", "ACTIVE-SET", "OSQP")))
+    assert st_c is QPStatus.OPTIMAL and st_a is QPStatus.OPTIMAL and st_o.solved
     h = qp.rhs(T)
     # the active set really had work to do: the equality-only optimum breaks some rows
     direct = solve_unconstrained(w, T)
@@ -183,12 +182,12 @@ def test_colliding_path_gives_a_status_not_a_trajectory():
 def test_bad_input():
     scene = apf.load_scene("scenes/paper-2d.yaml")
     path = scene_path(scene.name)
-    with pytest.raises(InputError, match="qp_solver"):
-        minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="NOPE"))
-    with pytest.raises(InputError, match="degree"):
-        minimum_snap(scene, path, settings=MinsnapSettings(degree=3))
-    with pytest.raises(InputError, match="samples_per_segment"):
-        minimum_snap(scene, path, settings=MinsnapSettings(samples_per_segment=0))
+    for bad, key in (({"qp_solver": "NOPE"}, "qp_solver"), ({"degree": 3}, "degree"),
+                     ({"samples_per_segment": 0}, "samples_per_segment"), ({"limit_usage": 1.5}, "limit_usage"),
+                     ({"time_margin": float("nan")}, "time_margin"), ({"allocation": "fast"}, "allocation"),
+                     ({"solver_options": {"max_iter": 1}}, "solver_options"), ({"limit_jerk": "yes"}, "limit_jerk")):
+        with pytest.raises(InputError, match=key):      # at construction, before any solve
+            MinsnapSettings(**bad)
     with pytest.raises(InputError, match="path"):
         minimum_snap(scene, np.c_[path, path[:, :1]], settings=FAST)
     assert {"OSQP", "CLARABEL"} <= set(available_qp_solvers())
@@ -227,14 +226,15 @@ def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
 
 def test_direct_osqp_gets_the_user_options():
     qp, w, T = _box_corridor_qp()
-    qp.canonicalise("OSQP")
-    assert qp.solve(T, "OSQP", {"max_iter": 1})[0] == "user_limit"
-    assert qp.last_info["iterations"] == 1
-    assert qp.solve(T, "OSQP", {})[0] in ("optimal", "optimal_inaccurate")
+    solvers = BackendSet(qp)
+    limited = solvers.solve(T, "OSQP", {"max_iter": 1})
+    assert limited.status is QPStatus.STOPPED and limited.x is None
+    assert limited.detail == "maximum iterations reached" and limited.iterations == 1
+    assert solvers.solve(T, "OSQP").status.solved
     scene = apf.load_scene("scenes/rotorpy-double-pillar.yaml")
     res = minimum_snap(scene, scene_path(scene.name),
                        settings=MinsnapSettings(qp_solver="OSQP", solver_options=(("max_iter", 1),)))
-    assert res.extras["qp_statuses"][0] == "user_limit"
+    assert res.extras["qp_statuses"][0] == "stopped (maximum iterations reached)"
     assert res.success and "fell back to CLARABEL" in res.extras["reasons"][0]
 
 
@@ -312,13 +312,13 @@ def test_backend_failures_are_a_status_not_an_exception(monkeypatch):
     def broken(*_a, **_k):
         raise SolverError("cvxpy CLARABEL: Solver 'CLARABEL' failed.")
 
-    monkeypatch.setattr(SnapQP, "solve", broken)
+    monkeypatch.setattr(BackendSet, "solve", broken)
     res = minimum_snap(scene, path, settings=MinsnapSettings(qp_solver="CLARABEL"))
     assert res.status is MinsnapStatus.QP_FAILED
     assert "every solver stopped short" in res.extras["reasons"][-1] and "ACTIVE-SET" in res.extras["reasons"][-1]
     monkeypatch.undo()
 
-    def cvxpy_fails(*_a, **_k):        # cvxpy's own error, inside SnapQP: a SolverError, then the next solver
+    def cvxpy_fails(*_a, **_k):        # cvxpy's own error, inside its backend: a SolverError, then the next solver
         raise cp.error.SolverError("Solver 'CLARABEL' failed.")
 
     monkeypatch.setattr(cp.Problem, "solve", cvxpy_fails)
