@@ -16,6 +16,7 @@ import numpy as np
 import apf
 from comparisons._report import RESULTS, median_time, write_table
 from comparisons.fly_shipped import NOT_FLOWN
+from optplan.fly import FlightSettings
 from optplan.minsnap import MinsnapSettings, minimum_snap, solve_unconstrained
 from optplan.minsnap.backends import BackendSet, QPSolution
 from optplan.minsnap.qp import SnapQP, SnapShape
@@ -168,7 +169,8 @@ def _duration_scenes() -> list[tuple[str, apf.Scene]]:
 
 def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> tuple[list[dict], str]:
     """optplan's duration over TOPP-RA's on the same smoothed path, every scene, each vehicle; each plan flown in
-    RotorPy (``optplan.plan(..., fly=True)``, the user's path). Returns the rows and a summary sentence."""
+    RotorPy (``optplan.plan(..., flight=FlightSettings())``, the user's path). Returns the rows and a summary
+    sentence."""
     from comparisons.toppra_peer import toppra_duration
     from optplan import plan
 
@@ -177,7 +179,7 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
         vehicle = load_vehicle(vname)
         ratios = []
         for name, scene in _duration_scenes():
-            r = plan(scene, vehicle=vehicle, fly=name not in NOT_FLOWN)
+            r = plan(scene, vehicle=vehicle, flight=None if name in NOT_FLOWN else FlightSettings())
             row = {"scene": name, "vehicle": vname, "status": r.status.name.lower(), "duration_s": math.nan,
                    "toppra_s": math.nan, "ratio": math.nan, "feasible": False, "flown": "not flown",
                    "tracking_max_m": math.nan, "minsnap_s": r.timings_s.get("minsnap", math.nan)}
@@ -220,7 +222,8 @@ def main() -> None:
                               "retiming of the same smoothed path under the same speed and acceleration limits (axis "
                               "boxes inscribed in PX4's horizontal disc, jerk not limited: "
                               "comparisons/toppra_peer.py); ratio = duration_s / toppra_s; feasible: "
-                              "check_feasibility; flown: plan(..., fly=True) in RotorPy (hills-3arcsec not flown: "
+                              "check_feasibility; flown: plan(..., flight=FlightSettings()) in RotorPy "
+                              "(hills-3arcsec not flown: "
                               f"its world is too big for RotorPy). {toppra_summary}",
                         packages=("numpy", "scipy", "toppra", "rotorpy"))
     (RESULTS / "minsnap_toppra.md").unlink()

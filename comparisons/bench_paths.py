@@ -148,7 +148,7 @@ def _stage_s(scene: Scene) -> float:
     """The planner stage of one more ``optplan.plan(scene)``, path only (the later stages do not change it)."""
     import optplan
 
-    return float(optplan.plan(scene, optplan.PlanSettings(smooth=False, minsnap=False)).timings_s["planner"])
+    return float(optplan.plan(scene, optplan.PlanSettings(smoother=None, minsnap=None)).timings_s["planner"])
 
 
 def _reference_label(ref: Reference) -> str:

@@ -127,10 +127,10 @@ def _settings(method: Method):
     from optplan.smoother import SmootherSettings
 
     solver, qp = method.get("smoother_solver"), method.get("qp_solver")
-    return PlanSettings(planner=method.get("planner", "auto"), smooth=bool(solver), minsnap=bool(qp),
+    return PlanSettings(planner=method.get("planner", "auto"),
                         smoother=SmootherSettings(points=int(method.get("points", 100)), solver=solver)
                         if solver else None,
-                        minsnap_settings=MinsnapSettings(qp_solver=qp) if qp else None)
+                        minsnap=MinsnapSettings(qp_solver=qp) if qp else None)
 
 
 def _run_optplan(scene: Scene, method: Method) -> dict[str, Any]:

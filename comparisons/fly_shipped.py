@@ -1,9 +1,10 @@
 """Fly optplan's plan of every shipped scene in RotorPy: tracking error, clearance as flown, the yaw flown.
 
 Run: ``python -m comparisons.fly_shipped`` (needs the ``sim`` extra). Writes ``results/flight.csv`` and
-``results/flight.md``. Each scene is planned and flown by ``optplan.pipeline.plan(scene, fly=True)``, exactly what
-``optplan plan SCENE --fly`` runs (default options: its setpoints, their yaw included, are flown), then again with
-RotorPy's drag on (``FlightSettings(aero=True)``; SE3Control has no integrator to remove the steady drag lag).
+``results/flight.md``. Each scene is planned and flown by ``optplan.pipeline.plan(scene, flight=FlightSettings())``,
+exactly what ``optplan plan SCENE --fly`` runs (default options: its setpoints, their yaw included, are flown),
+then again with RotorPy's drag on (``FlightSettings(aero=True)``; SE3Control has no integrator to remove the steady
+drag lag).
 """
 
 from __future__ import annotations
@@ -36,14 +37,14 @@ def measure(paths) -> list[dict]:
     rows = []
     for path in paths:
         scene = load_scene(path)
-        result = plan(scene, fly=True, flight=SETTINGS)
+        result = plan(scene, flight=SETTINGS)
         row = {"scene": scene.name, "clearance_m": scene.clearance, "plan": result.status.value[:40]}
         f = result.flight
         if f is None:
             rows.append(row | {"plan": f"{result.status.value}: {result.reason}"[:90]}
                         | dict.fromkeys(_FLIGHT_COLUMNS, ""))
             continue
-        aero = plan(scene, fly=True, flight=FlightSettings(aero=True)).flight
+        aero = plan(scene, flight=FlightSettings(aero=True)).flight
         sp = result.setpoints
         yaw_rate = np.gradient(np.unwrap(sp.yaw), sp.t) if sp is not None else np.zeros(1)
         yaw_accel = np.gradient(yaw_rate, sp.t) if sp is not None else np.zeros(1)
@@ -76,8 +77,9 @@ def main() -> int:
              f"Stated tracking bound {SETTINGS.tracking_bound_m} m: clearance is judged at the scene's clearance "
              f"minus it (judged_at_m), by exact geometry of the flown path (x-y for 2-D scenes). Acceptance: no "
              f"collision at judged_at_m, tracking max <= bound, mean < {SETTINGS.max_mean_tracking_error_m} m. "
-             f"Planned and flown by plan(scene, fly=True), as `optplan plan SCENE --fly`: the setpoints' own yaw "
-             f"(along the direction of travel; yaw_* columns: its largest rate and acceleration) is flown. "
+             f"Planned and flown by plan(scene, flight=FlightSettings()), as `optplan plan SCENE --fly`: the "
+             f"setpoints' own yaw (along the direction of travel; yaw_* columns: its largest rate and acceleration) "
+             f"is flown. "
              f"aero_* columns: the same trajectory flown with RotorPy's drag on (not compensated by SE3Control, "
              f"which has no integrator). Not flown: {', '.join(NOT_FLOWN)} (a 1.8 km flight of about 5 minutes, "
              f"which RotorPy takes minutes to simulate, twice; sea-cliff flies the terrain type).")

@@ -62,61 +62,48 @@ class PlanStatus(StrEnum):
 
 @dataclass(frozen=True)
 class PlanSettings:
-    """Settings of :func:`plan`.
+    """Settings of :func:`plan`: one field per stage, named after it; a stage runs when its field is not None.
 
     Attributes
     ----------
-    planner : str
-        ``"auto"`` (never stays stuck), ``"sz"``, ``"mip"`` or ``"search"``.
-    smooth : bool
-        Run the smoothing NLP.
-    minsnap : bool
-        Run the minimum-snap QP (without it there is no timing, hence no setpoints).
+    planner : str or SZSettings, MIPSettings, SearchSettings, AutoSettings
+        The planner's settings (their class names the planner: :data:`optplan.planners.PLANNER_SETTINGS`), or a
+        planner's name for its defaults: ``"auto"`` (never stays stuck), ``"sz"``, ``"mip"`` or ``"search"``. A
+        name is stored as its default settings; :attr:`planner_name` gives the name back.
     smoother : SmootherSettings or None
-        Smoother settings (points, solver ...); ``None`` for the defaults.
-    minsnap_settings : MinsnapSettings or None
-        Minimum-snap settings (degree, QP solver ...); ``None`` for the defaults.
+        The smoothing NLP (points, solver ...); ``None``: no smoothing.
+    minsnap : MinsnapSettings or None
+        The minimum-snap QP (degree, QP solver ...); ``None``: the path only (no timing, hence no setpoints).
     rate_hz : float
         Setpoint rate, Hz.
     yaw : YawSettings
         Yaw mode of the setpoints (default: along the velocity).
-    fly : bool
-        Fly the setpoints in the RotorPy simulator (the ``sim`` extra) after planning; a failed flight makes the
-        plan fail.
     flight : FlightSettings or None
-        How the flight is flown and judged (tracking bound ...); ``None`` for the defaults.
-    planner_settings : SZSettings, MIPSettings, SearchSettings, AutoSettings or None
-        Settings of that planner (the class :data:`optplan.planners.PLANNER_SETTINGS` names for it); ``None`` for
-        the defaults.
+        Fly the setpoints in the RotorPy simulator (the ``sim`` extra) after planning, flown and judged with these
+        settings (tracking bound ...); a failed flight makes the plan fail. ``None``: no flight.
     """
 
-    planner: str = "auto"
-    smooth: bool = True
-    minsnap: bool = True
-    smoother: SmootherSettings | None = None
-    minsnap_settings: MinsnapSettings | None = None
+    planner: Any = "auto"
+    smoother: SmootherSettings | None = field(default_factory=SmootherSettings)
+    minsnap: MinsnapSettings | None = field(default_factory=MinsnapSettings)
     rate_hz: float = 50.0
     yaw: YawSettings = field(default_factory=YawSettings)
-    fly: bool = False
     flight: FlightSettings | None = None
-    planner_settings: Any = None
 
     def __post_init__(self) -> None:
         from optplan.fly.settings import FlightSettings
-        from optplan.planners import PLANNER_SETTINGS, PLANNERS
+        from optplan.planners import PLANNER_SETTINGS
         from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 
         src = "plan settings"
-        if self.planner not in PLANNERS:
-            raise InputError(src, "planner", self.planner, f"choose one of {', '.join(PLANNERS)}")
-        kind = PLANNER_SETTINGS[self.planner]
-        if not (self.planner_settings is None or isinstance(self.planner_settings, kind)):
-            raise InputError(src, "planner_settings", type(self.planner_settings).__name__,
-                             f"planner {self.planner!r} takes {kind.__name__} or None")
-        for key in ("smooth", "minsnap", "fly"):
-            if not isinstance(getattr(self, key), bool):
-                raise InputError(src, key, getattr(self, key), "expected True or False")
-        for key, kind in (("smoother", SmootherSettings), ("minsnap_settings", MinsnapSettings),
+        if isinstance(self.planner, str):
+            if self.planner not in PLANNER_SETTINGS:
+                raise InputError(src, "planner", self.planner, f"choose one of {', '.join(PLANNER_SETTINGS)}")
+            object.__setattr__(self, "planner", PLANNER_SETTINGS[self.planner]())
+        if type(self.planner) not in PLANNER_SETTINGS.values():
+            raise InputError(src, "planner", type(self.planner).__name__, "expected a planner name or settings ("
+                             + ", ".join(k.__name__ for k in PLANNER_SETTINGS.values()) + ")")
+        for key, kind in (("smoother", SmootherSettings), ("minsnap", MinsnapSettings),
                           ("flight", FlightSettings), ("yaw", YawSettings)):
             value = getattr(self, key)
             if not (isinstance(value, kind) or (value is None and key != "yaw")):
@@ -126,6 +113,13 @@ class PlanSettings:
         if isinstance(rate, bool) or not isinstance(rate, int | float) or not MIN_RATE_HZ < rate <= MAX_RATE_HZ:
             raise InputError(src, "rate_hz", rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz (PX4 leaves "
                              f"OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz; 50 is usual")
+
+    @property
+    def planner_name(self) -> str:
+        """The planner's name (``"auto"``, ``"sz"``, ``"mip"`` or ``"search"``)."""
+        from optplan.planners import PLANNER_SETTINGS
+
+        return next(name for name, kind in PLANNER_SETTINGS.items() if type(self.planner) is kind)
 
 
 @dataclass(frozen=True)
@@ -281,84 +275,125 @@ def scene_vehicle(scene: Scene, vehicle: VehicleProfile | str | Mapping | os.Pat
     return load_vehicle(vehicle, source=scene.source)
 
 
-def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
-    """The stages of :func:`plan` in order, ``watch.check()`` between them."""
-    t_total = time.perf_counter()
-    timings: dict[str, float] = {}
-    safe_zone = SafeZone.from_scene(scene)      # built once, shared by the planner and the smoother
+@dataclass
+class _Plan:
+    """What the steps of one :func:`plan` read and change; :meth:`finish` makes the result of what is there."""
 
-    log.info("planning %s with planner %s", scene.name, settings.planner)
-    planned = plan_path(scene, settings.planner, settings.planner_settings, safe_zone=safe_zone)
-    watch.check()
-    timings["planner"] = time.perf_counter() - t_total   # wall: safe zone, planner, its exact judge
+    scene: Scene
+    settings: PlanSettings
+    vehicle: VehicleProfile
+    watch: InterruptWatch
+    safe_zone: SafeZone
+    t_total: float = field(default_factory=time.perf_counter)
+    timings: dict[str, float] = field(default_factory=dict)
+    planned: PlannerResult | None = None
     smoothed: SmootherResult | None = None
     snapped: MinsnapResult | None = None
     setpoints: Setpoints | None = None
-    attempts: list[MinsnapAttempt] = []
+    flight: FlightResult | None = None
+    attempts: list[MinsnapAttempt] = field(default_factory=list)
+    path: np.ndarray | None = None
+    """The path the next stage takes (the planner's, then the smoothed one when smoothing succeeded)."""
 
-    def finish(status: PlanStatus, reason: str, flight: FlightResult | None = None) -> PlanResult:
-        total = time.perf_counter() - t_total
-        timings["other"] = max(0.0, total - sum(timings.values()))   # checks between stages: the sum is the total
-        timings["total"] = total
-        return PlanResult(scene, status, reason, vehicle, planned, smoothed, snapped, setpoints, timings, flight,
-                          settings, tuple(attempts))
+    def finish(self, status: PlanStatus, reason: str) -> PlanResult:
+        total = time.perf_counter() - self.t_total
+        self.timings["other"] = max(0.0, total - sum(self.timings.values()))   # checks between stages
+        self.timings["total"] = total
+        return PlanResult(self.scene, status, reason, self.vehicle, self.planned, self.smoothed, self.snapped,
+                          self.setpoints, self.timings, self.flight, self.settings, tuple(self.attempts))
 
-    if not planned.success:
-        return finish(PlanStatus.NO_PATH, planned.status.value)
-    path = planned.path
-    if settings.smooth:
-        log.info("smoothing %d points", len(path))
-        t0 = time.perf_counter()
-        smoothed = smooth_path(scene, path, settings.smoother, safe_zone=safe_zone)
-        watch.check()
-        timings["smoother"] = time.perf_counter() - t0   # wall: program build, solves and exact checks
-        if smoothed.success:
-            path = smoothed.path
-        else:
-            log.warning("smoother: %s", smoothed.status.value)
-    broken = scene_violation(path, scene)          # the judge of the setpoints, on the path
-    if broken is not None:
-        return finish(PlanStatus.UNSAFE, f"the path handed to minimum snap breaks the clearance or the bounds: "
-                      f"{broken[1]}")
-    if not settings.minsnap:
-        return finish(PlanStatus.PATH_ONLY, "ok")
 
-    log.info("minimum snap through %d points", len(path))
-    t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
-    candidates = _minsnap_candidates(scene, planned, smoothed, path, settings, safe_zone)
-    for what, candidate_path, minsnap_settings in candidates:
-        snapped = minimum_snap(scene, candidate_path, vehicle, minsnap_settings)
-        watch.check()
-        attempts.append(MinsnapAttempt(what, snapped.status.value, tuple(snapped.extras.get("reasons", []))))
-        if _flyable(snapped):
-            break
-        log.warning("minimum snap on the %s: %s; trying the next way", what, snapped.status.value)
-    timings["minsnap"] = time.perf_counter() - t0
-    if not _flyable(snapped):
-        return finish(PlanStatus.NO_TRAJECTORY, snapped.status.value + " (every attempt failed: "
-                      + "; ".join(f"{a.what}: {_why(a)}" for a in attempts) + ")")
+def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
+    """The stages of :func:`plan` in order: each step returns the result when the plan ends there, else None."""
+    run = _Plan(scene, settings, vehicle, watch, SafeZone.from_scene(scene))  # one safe zone for planner, smoother
+    for step in (_plan_path, _smooth, _judge_path, _snap, _sample, _fly):
+        result = step(run)
+        if result is not None:
+            return result
+    return run.finish(PlanStatus.OK, "ok")
+
+
+def _plan_path(run: _Plan) -> PlanResult | None:
+    s = run.settings
+    log.info("planning %s with planner %s", run.scene.name, s.planner_name)
+    run.planned = plan_path(run.scene, s.planner_name, s.planner, safe_zone=run.safe_zone)
+    run.watch.check()
+    run.timings["planner"] = time.perf_counter() - run.t_total   # wall: safe zone, planner, its exact judge
+    if not run.planned.success:
+        return run.finish(PlanStatus.NO_PATH, run.planned.status.value)
+    run.path = run.planned.path
+    return None
+
+
+def _smooth(run: _Plan) -> None:
+    if run.settings.smoother is None:
+        return
+    log.info("smoothing %d points", len(run.path))
     t0 = time.perf_counter()
-    candidate = sample_setpoints(snapped.trajectory, settings.rate_hz, settings.yaw, vehicle)
-    try:
-        check_flyable(candidate, scene, vehicle)      # the same check export, stream and fly make
-    except SetpointLimitError as e:  # a limit broken at the setpoint samples: not flight-ready
-        return finish(PlanStatus.NO_TRAJECTORY, f"setpoints break a vehicle limit: {e}")
-    except UnsafeSetpointsError as e:
-        return finish(PlanStatus.UNSAFE, str(e))
-    finally:
-        timings["setpoints"] = time.perf_counter() - t0
-    setpoints = candidate
-    if settings.fly:
-        from optplan.fly import fly
+    run.smoothed = smooth_path(run.scene, run.path, run.settings.smoother, safe_zone=run.safe_zone)
+    run.watch.check()
+    run.timings["smoother"] = time.perf_counter() - t0   # wall: program build, solves and exact checks
+    if run.smoothed.success:
+        run.path = run.smoothed.path
+    else:
+        log.warning("smoother: %s", run.smoothed.status.value)
 
-        log.info("flying the setpoints in RotorPy")
-        flight = fly(snapped.trajectory, scene, vehicle, settings.flight, setpoints=setpoints)
-        timings["flight"] = flight.build_time_s + flight.solve_time_s
-        if not flight.success:      # not flight-ready after all: no setpoints
-            setpoints = None
-            return finish(PlanStatus.FLIGHT_FAILED, flight.reason, flight)
-        return finish(PlanStatus.OK, "ok", flight)
-    return finish(PlanStatus.OK, "ok")
+
+def _judge_path(run: _Plan) -> PlanResult | None:
+    broken = scene_violation(run.path, run.scene)          # the judge of the setpoints, on the path
+    if broken is not None:
+        return run.finish(PlanStatus.UNSAFE, f"the path handed to minimum snap breaks the clearance or the bounds: "
+                          f"{broken[1]}")
+    if run.settings.minsnap is None:
+        return run.finish(PlanStatus.PATH_ONLY, "ok")
+    return None
+
+
+def _snap(run: _Plan) -> PlanResult | None:
+    log.info("minimum snap through %d points", len(run.path))
+    t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
+    for what, candidate_path, minsnap_settings in _minsnap_candidates(run):
+        run.snapped = minimum_snap(run.scene, candidate_path, run.vehicle, minsnap_settings)
+        run.watch.check()
+        run.attempts.append(MinsnapAttempt(what, run.snapped.status.value,
+                                           tuple(run.snapped.extras.get("reasons", []))))
+        if _flyable(run.snapped):
+            break
+        log.warning("minimum snap on the %s: %s; trying the next way", what, run.snapped.status.value)
+    run.timings["minsnap"] = time.perf_counter() - t0
+    if not _flyable(run.snapped):
+        return run.finish(PlanStatus.NO_TRAJECTORY, run.snapped.status.value + " (every attempt failed: "
+                          + "; ".join(f"{a.what}: {_why(a)}" for a in run.attempts) + ")")
+    return None
+
+
+def _sample(run: _Plan) -> PlanResult | None:
+    t0 = time.perf_counter()
+    candidate = sample_setpoints(run.snapped.trajectory, run.settings.rate_hz, run.settings.yaw, run.vehicle)
+    try:
+        check_flyable(candidate, run.scene, run.vehicle)      # the same check export, stream and fly make
+    except SetpointLimitError as e:  # a limit broken at the setpoint samples: not flight-ready
+        return run.finish(PlanStatus.NO_TRAJECTORY, f"setpoints break a vehicle limit: {e}")
+    except UnsafeSetpointsError as e:
+        return run.finish(PlanStatus.UNSAFE, str(e))
+    finally:
+        run.timings["setpoints"] = time.perf_counter() - t0
+    run.setpoints = candidate
+    return None
+
+
+def _fly(run: _Plan) -> PlanResult | None:
+    if run.settings.flight is None:
+        return None
+    from optplan.fly import fly
+
+    log.info("flying the setpoints in RotorPy")
+    run.flight = fly(run.snapped.trajectory, run.scene, run.vehicle, run.settings.flight, setpoints=run.setpoints)
+    run.timings["flight"] = run.flight.build_time_s + run.flight.solve_time_s
+    if not run.flight.success:      # not flight-ready after all: no setpoints
+        run.setpoints = None
+        return run.finish(PlanStatus.FLIGHT_FAILED, run.flight.reason)
+    return None
 
 
 def _flyable(snapped: MinsnapResult) -> bool:
@@ -372,8 +407,7 @@ def _why(attempt: MinsnapAttempt) -> str:
     return attempt.status + (f" ({'; '.join(reasons)})" if reasons else "")
 
 
-def _minsnap_candidates(scene: Scene, planned: PlannerResult, smoothed: SmootherResult | None, path: np.ndarray,
-                        settings: PlanSettings, safe_zone: SafeZone):
+def _minsnap_candidates(run: _Plan):
     """What :func:`plan` hands minimum snap, in order, until one gives a flyable trajectory.
 
     What a person would try when the QP fails on a path that keeps the clearance: the path itself; the same path
@@ -381,7 +415,7 @@ def _minsnap_candidates(scene: Scene, planned: PlannerResult, smoothed: Smoother
     (the search, complete and certified by exact geometry); the first path with the stop-and-go trapezoid
     allocation. Yields ``(what, path, MinsnapSettings)``; the later ones are built only when reached.
     """
-    base = settings.minsnap_settings or MinsnapSettings()
+    scene, planned, smoothed, path, base = run.scene, run.planned, run.smoothed, run.path, run.settings.minsnap
     first = "smoothed path" if smoothed is not None and smoothed.success else "planner's path"
     yield first, path, base
     yield (f"{first}, more waypoints", path,
@@ -389,7 +423,7 @@ def _minsnap_candidates(scene: Scene, planned: PlannerResult, smoothed: Smoother
     if first == "smoothed path":
         yield "planner's path", planned.path, base
     if planned.method != "search":
-        other = plan_path(scene, "search", safe_zone=safe_zone)     # the plan's own safe zone, not a new one
+        other = plan_path(scene, "search", safe_zone=run.safe_zone)     # the plan's own safe zone, not a new one
         if other.success:
             yield "search planner's path", other.path, base
     if base.allocation != "trapezoid":

@@ -74,9 +74,9 @@ def _plan(args: argparse.Namespace) -> int:
         minsnap = replace(minsnap, limit_usage=args.limit_usage)
     yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None,
                       fixed_yaw_rad=math.radians(args.fixed_yaw or 0.0))
-    settings = PlanSettings(planner=args.planner, smooth=not args.no_smooth, minsnap=not args.no_minsnap,
-                            smoother=smoother, minsnap_settings=minsnap, rate_hz=args.rate, yaw=yaw,
-                            fly=args.fly, flight=flight_settings(args) if args.fly else None)
+    settings = PlanSettings(planner=args.planner, smoother=None if args.no_smooth else smoother,
+                            minsnap=None if args.no_minsnap else minsnap, rate_hz=args.rate, yaw=yaw,
+                            flight=flight_settings(args) if args.fly else None)
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)    # a name is never a path
     print(f"optplan plan: {scene.name} ({scene.dimension}-D, {count_noun(len(scene.obstacles), 'obstacle')}) ...",
           file=sys.stderr)

@@ -74,8 +74,7 @@ def _survey(args: argparse.Namespace) -> int:
     check_rate(args.rate)
     home = Home.of(parse_vector(args.home, "--home")) if args.home else None
     scene = load_scene(args.scene)
-    settings = PlanSettings(planner=args.planner, rate_hz=args.rate, fly=args.fly,
-                            flight=flight_settings(args) if args.fly else None)
+    settings = PlanSettings(planner=args.planner, rate_hz=args.rate, flight=flight_settings(args) if args.fly else None)
     overrides = _overrides(args)
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
     print(f"optplan survey: {scene.name} ({count_noun(len(scene.obstacles), 'obstacle')}) ...", file=sys.stderr)

@@ -1,6 +1,6 @@
 """Minimum-snap trajectories: a QP with corridor and PX4-style limits (a banded active-set method by default,
-direct OSQP or PIQP, or any cvxpy QP solver: one backend module each, ``optplan/minsnap/backends/``), a direct KKT solve for the equality-only problem, and a dense feasibility
-check by exact geometry and differential flatness.
+direct OSQP or PIQP, or any cvxpy QP solver: one backend module each, ``optplan/minsnap/backends/``), a direct
+KKT solve for the equality-only problem, and a dense feasibility check by exact geometry and differential flatness.
 
 >>> from optplan.minsnap import minimum_snap, MinsnapSettings
 
@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING
 from optplan._lazy import lazy_names
 
 if TYPE_CHECKING:
+    from optplan.minsnap.backends import available_qp_solvers
     from optplan.minsnap.basis import solve_unconstrained
     from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility, flat_outputs
-    from optplan.minsnap.backends import available_qp_solvers
     from optplan.minsnap.settings import MinsnapSettings
     from optplan.minsnap.solve import MinsnapResult, MinsnapStatus, minimum_snap
 

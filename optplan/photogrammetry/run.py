@@ -100,14 +100,14 @@ class _Draft:
 def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
            vehicle: VehicleProfile | str | Mapping | os.PathLike | None = None, spec: SurveySpec | None = None,
            **overrides: Any) -> SurveyResult:
-    """Plan (and with ``settings.fly`` fly) the survey of a scene's ``survey`` section in one flight.
+    """Plan (and with ``settings.flight`` fly) the survey of a scene's ``survey`` section in one flight.
 
     Parameters
     ----------
     scene : Scene or path
         A scene with a ``survey`` section (``docs/survey.md``); its goal may be its start.
     settings : PlanSettings, optional
-        The transits' planner and smoother, minimum snap's settings, the setpoint rate and ``fly``; the yaw is the
+        The transits' planner and smoother, minimum snap's settings, the setpoint rate and ``flight``; the yaw is the
         survey's own (facing the face), so ``settings.yaw`` must be the default.
     vehicle : VehicleProfile, name, mapping or YAML path, optional
         Default: the scene's, else ``px4-default``.
@@ -129,8 +129,8 @@ def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = Non
     if settings.yaw != YawSettings():
         raise InputError("survey()", "settings.yaw", settings.yaw.mode, "the survey sets the yaw itself (the camera "
                          "faces the face): leave it at the default")
-    if not settings.minsnap:
-        raise InputError("survey()", "settings.minsnap", False, "a survey needs minimum snap (photos are timed on "
+    if settings.minsnap is None:
+        raise InputError("survey()", "settings.minsnap", None, "a survey needs minimum snap (photos are timed on "
                          "the trajectory)")
     draft = _Draft(scene, spec or survey_spec(scene.survey, scene.source, **overrides))
     vehicle = scene_vehicle(scene, vehicle)
@@ -163,7 +163,7 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
                             f"the survey flies {minutes:.1f} min, more than max_flight_min {limit:g}: split the target "
                             f"into {parts} parts along the face (regions about {1 / parts:.0%} as wide), or use a "
                             f"shorter shutter time (the lanes fly at {d.lanes.speed_mps:.2f} m/s for the blur limit)")
-    if settings.fly:
+    if settings.flight is not None:
         with d.timed("flight"):
             _fly(d, settings)
 
@@ -232,7 +232,7 @@ def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings,
             return candidate
     leg = replace(scene, start=a, goal=b, survey=None)
     log.info("survey: planning the transit %s", what)
-    result = plan(leg, replace(settings, minsnap=False, fly=False))
+    result = plan(leg, replace(settings, minsnap=None, flight=None))
     if not result.success:
         raise SurveyRefusal(SurveyStatus.NO_TRANSIT, f"the transit {what} from {np.round(a, 1).tolist()} to "
                             f"{np.round(b, 1).tolist()}: {result.reason}")
@@ -243,7 +243,7 @@ def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings,
 
 def _snap(scene: Scene, path: np.ndarray, vehicle: VehicleProfile, settings: PlanSettings) -> MinsnapResult:
     """Minimum snap, rest to rest, along one piece of the survey path."""
-    snapped = minimum_snap(scene, path, vehicle, settings.minsnap_settings)
+    snapped = minimum_snap(scene, path, vehicle, settings.minsnap)
     f = snapped.feasibility
     if not (snapped.success and snapped.trajectory is not None and f is not None and f.feasible):
         raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"minimum snap along the survey path from "
@@ -294,7 +294,7 @@ def _plan_result(d: _Draft, planned: PlannerResult, snapped: MinsnapResult, setp
     attempt = MinsnapAttempt("survey path", snapped.status.value, tuple(snapped.extras.get("reasons", [])))
     return PlanResult(d.scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
                       {"planner": planned.solve_time_s, "minsnap": d.timings.get("minsnap", 0.0)}, None,
-                      replace(settings, yaw=yaw, fly=False), (attempt,))
+                      replace(settings, yaw=yaw, flight=None), (attempt,))
 
 
 # -- step 5: the photos -----------------------------------------------------------------------------------------

@@ -137,7 +137,7 @@ def test_a_failing_plot_does_not_lose_the_plan(tmp_path, monkeypatch):
 
 
 def test_summary_names_the_planner_that_made_the_path():
-    summary = plan(load_scene(SCENES / "paper-3d-blocked.yaml"), minsnap=False).summary()
+    summary = plan(load_scene(SCENES / "paper-3d-blocked.yaml"), minsnap=None).summary()
     assert summary["planner_requested"] == "auto" and summary["planner"] in ("sz", "mip", "search")
     assert summary["scene_file"].endswith("paper-3d-blocked.yaml")
 
@@ -198,8 +198,8 @@ def test_a_failed_minimum_snap_tries_the_other_ways_and_says_so(tmp_path, capsys
     real = optplan.pipeline.plan_path
     monkeypatch.setattr(optplan.pipeline, "plan_path",
                         lambda *args, **kwargs: dataclasses.replace(real(*args, **kwargs), path=TRAP_3D_PATH))
-    r = plan(load_scene("scenes/trap-3d.yaml"), smooth=False,
-             minsnap_settings=MinsnapSettings(allocation="trapezoid", max_iterations=1))
+    r = plan(load_scene("scenes/trap-3d.yaml"), smoother=None,
+             minsnap=MinsnapSettings(allocation="trapezoid", max_iterations=1))
     assert r.status is PlanStatus.NO_TRAJECTORY and r.setpoints is None
     whats = [a.what for a in r.minsnap_attempts]
     assert whats[:2] == ["planner's path", "planner's path, more waypoints"]
@@ -243,16 +243,19 @@ def test_cli_limit_usage_trades_time_for_margin(tmp_path, capsys):
 
 
 def test_plan_carries_the_planner_settings():
-    """``PlanSettings.planner_settings`` reaches the planner (issue 17), and the wrong class for the planner is
-    refused at construction."""
+    """``PlanSettings.planner`` carries the planner's settings to the planner (issue 17), a name stands for its
+    defaults, and what is neither is refused at construction."""
     from optplan.pipeline import PlanSettings
     from optplan.planners import AutoSettings, SearchSettings
+    from optplan.smoother import SmootherSettings
 
     scene = load_scene(SCENES / "paper-3d-blocked.yaml")
-    fine = plan(scene, PlanSettings(planner="search", smooth=False, minsnap=False,
-                                    planner_settings=SearchSettings(first_nodes=1024, refine_rounds=0)))
+    fine = plan(scene, PlanSettings(planner=SearchSettings(first_nodes=1024, refine_rounds=0), smoother=None,
+                                    minsnap=None))
     assert fine.planner.method == "search" and fine.planner.extras["nodes"] == 1024
-    coarse = plan(scene, planner="search", smooth=False, minsnap=False)
-    assert coarse.planner.extras["nodes"] < 1024
-    with pytest.raises(InputError, match="planner_settings.*planner 'search' takes SearchSettings"):
-        PlanSettings(planner="search", planner_settings=AutoSettings())
+    assert fine.settings.planner_name == "search"
+    coarse = plan(scene, planner="search", smoother=None, minsnap=None)
+    assert coarse.planner.extras["nodes"] < 1024 and coarse.settings.planner == SearchSettings()
+    assert PlanSettings().planner == AutoSettings() and PlanSettings().planner_name == "auto"
+    with pytest.raises(InputError, match="planner.*expected a planner name or settings"):
+        PlanSettings(planner=SmootherSettings())

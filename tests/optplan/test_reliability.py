@@ -93,7 +93,8 @@ def test_plan_refuses_wrong_argument_types():
         plan(None)
     with pytest.raises(InputError, match="settings"):
         plan(SCENE, settings={"planner": "sz"})
-    for bad in ({"planner": "SZZ"}, {"rate_hz": 1.0}, {"rate_hz": 1e7}, {"smooth": "yes"}, {"yaw": "velocity"}):
+    for bad in ({"planner": "SZZ"}, {"rate_hz": 1.0}, {"rate_hz": 1e7}, {"smoother": "yes"}, {"minsnap": True},
+                {"flight": True}, {"yaw": "velocity"}):
         with pytest.raises(InputError, match=next(iter(bad))):
             PlanSettings(**bad)
 

@@ -70,7 +70,7 @@ def test_retimed_durations_keep_the_sampled_limits_and_never_lose_time(seed, n, 
     assert k.max() <= 1 + 1e-9
     first = T0.sum() * segment_time_factors(solve_unconstrained(w, T0), limits).max()
     assert T.sum() <= first * (1 + 1e-9)
-    assert all(b <= a * (1 + 1e-12) for a, b in zip(totals, totals[1:]))     # never longer (to rounding)
+    assert all(b <= a * (1 + 1e-12) for a, b in zip(totals, totals[1:], strict=False))     # never longer (to rounding)
 
 
 def test_retimed_trajectory_is_faster_and_passes_waypoints_moving():
@@ -79,7 +79,7 @@ def test_retimed_trajectory_is_faster_and_passes_waypoints_moving():
     from optplan import plan
 
     scene = apf.load_scene("scenes/paper-3d.yaml")
-    r = plan(scene, minsnap=False)
+    r = plan(scene, minsnap=None)
     fast = minimum_snap(scene, r.final_path, VEHICLE)
     slow = minimum_snap(scene, r.final_path, VEHICLE, MinsnapSettings(allocation="trapezoid"))
     assert fast.success and slow.success and fast.feasibility.feasible

@@ -7,8 +7,8 @@ import pytest
 
 from optplan.errors import InputError
 from optplan.minsnap import solve_unconstrained
-from optplan.minsnap.basis import snap_gram
 from optplan.minsnap.backends import BackendSet
+from optplan.minsnap.basis import snap_gram
 from optplan.minsnap.qp import SnapQP, SnapShape
 from optplan.vehicle import load_vehicle
 from tests.optplan.minsnap.helpers import check_conditions

@@ -19,8 +19,8 @@ from optplan.minsnap import (
     minimum_snap,
     solve_unconstrained,
 )
-from optplan.minsnap.basis import rest_to_rest_peaks
 from optplan.minsnap.backends import BackendSet, QPStatus
+from optplan.minsnap.basis import rest_to_rest_peaks
 from optplan.minsnap.qp import SnapQP, SnapShape
 from optplan.minsnap.waypoints import allocate_times, select_waypoints, time_lower_bound_scale
 from optplan.planners import plan_path
@@ -194,7 +194,7 @@ def test_bad_input():
 
 
 TRAP_3D_PATH = np.array([[6.5, 5, 1.5], [-3.7, 6.9, 1.5], [-2.9, 8.3, 1.5], [8.9, 7.9, 1.5], [12, 5, 1.5]])
-"""The grid search's path through trap-3d (what ``plan(..., smooth=False)`` hands to minimum snap)."""
+"""The grid search's path through trap-3d (what ``plan(..., smoother=None)`` hands to minimum snap)."""
 
 
 def test_leaving_the_bounds_inserts_a_waypoint_where_the_bounds_are_left():
