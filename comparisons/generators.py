@@ -4,28 +4,261 @@ city blocks, large forests and a cliff with an overhang.
 Every generator is a pure function of its arguments (``numpy.random.default_rng(seed)``), returns a scene mapping in
 the scene-file format, and the suite loader validates it through :func:`apf.scene_from_dict`. Start and goal are
 placed so that they keep at least twice the clearance from every box.
+
+A generator takes ``dimension``, ``seed`` and its options: keywords named like the fields of its layout (a frozen
+dataclass stating their units and defaults, :data:`LAYOUTS`), or a whole ``layout=`` of that class, whose fields
+keywords then override (``forest(3, seed=1, pillars=16)`` is ``forest(3, seed=1, layout=ForestLayout(pillars=16))``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["FAMILIES", "generate"]
+__all__ = ["FAMILIES", "generate", "LAYOUTS", "option_defaults", "Layout", "ForestLayout", "MazeLayout",
+           "UTrapLayout", "WindowLayout", "ClutterLayout", "CityLayout", "BigForestLayout", "CliffLayout"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Layout:
+    """The options every family has: the scene's clearance and the field's steepness.
+
+    Attributes
+    ----------
+    clearance : float
+        The scene's clearance, metres.
+    gamma : float
+        The field's ``gamma`` (steepness of the boxes' sigmoids, per metre; ``beta`` is 1).
+    """
+
+    clearance: float = 0.3
+    gamma: float = 8.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ForestLayout(Layout):
+    """The options of :func:`forest`.
+
+    Attributes
+    ----------
+    pillars : int
+        Pillars to place (fewer when 200 tries a pillar do not find room for them).
+    size : float
+        The side of the square workspace, metres.
+    height : float
+        The workspace's (and the pillars') height in 3-D, metres.
+    width : float
+        A pillar's nominal side, metres (each is 0.7 to 1.4 times it).
+    clearance, gamma : float
+        As :class:`Layout` (0.3 m, 8 per metre).
+    """
+
+    pillars: int = 12
+    size: float = 10.0
+    height: float = 4.0
+    width: float = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class MazeLayout(Layout):
+    """The options of :func:`maze`.
+
+    Attributes
+    ----------
+    rows, cols : int
+        Cells along y and along x.
+    cell : float
+        A cell's side, metres.
+    wall : float
+        A wall's thickness, metres.
+    height : float
+        The workspace's (and the walls') height in 3-D, metres.
+    clearance, gamma : float
+        As :class:`Layout` (0.3 m, 10 per metre).
+    """
+
+    rows: int = 4
+    cols: int = 4
+    cell: float = 2.0
+    wall: float = 0.2
+    height: float = 3.0
+    gamma: float = 10.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class UTrapLayout(Layout):
+    """The options of :func:`u_trap`.
+
+    Attributes
+    ----------
+    size : float
+        The side of the square workspace, metres.
+    height : float
+        The workspace's height in 3-D, metres (the cup is three quarters of it).
+    depth : float
+        The cup's nominal depth, metres (0.8 to 1.2 times it).
+    mouth : float
+        The cup's nominal inner width, metres (0.8 to 1.2 times it).
+    wall : float
+        The cup's wall thickness, metres.
+    clearance, gamma : float
+        As :class:`Layout` (0.3 m, 6 per metre).
+    """
+
+    size: float = 10.0
+    height: float = 4.0
+    depth: float = 3.0
+    mouth: float = 3.0
+    wall: float = 0.4
+    gamma: float = 6.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class WindowLayout(Layout):
+    """The options of :func:`window`.
+
+    Attributes
+    ----------
+    size : float
+        The side of the square workspace, metres.
+    height : float
+        The workspace's (and the wall's) height in 3-D, metres.
+    opening : float
+        The window's nominal side, metres (0.9 to 1.3 times it).
+    wall : float
+        The wall's thickness, metres.
+    clearance, gamma : float
+        As :class:`Layout` (0.3 m, 8 per metre).
+    """
+
+    size: float = 10.0
+    height: float = 5.0
+    opening: float = 1.4
+    wall: float = 0.3
+
+
+@dataclass(frozen=True, kw_only=True)
+class ClutterLayout(Layout):
+    """The options of :func:`clutter`.
+
+    Attributes
+    ----------
+    boxes : int
+        Boxes to place (fewer when 50 tries a box do not find room for them).
+    size : tuple of 3 floats
+        The workspace's extent along x, y and z, metres (2-D uses the first two).
+    side : tuple of 2 floats
+        The range a box's sides are drawn from, metres.
+    clearance, gamma : float
+        As :class:`Layout` (0.3 m, 8 per metre).
+    """
+
+    boxes: int = 1000
+    size: tuple[float, float, float] = (100.0, 100.0, 20.0)
+    side: tuple[float, float] = (1.0, 3.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CityLayout(Layout):
+    """The options of :func:`city`.
+
+    Attributes
+    ----------
+    boxes : int
+        Buildings.
+    size : tuple of 3 floats
+        The workspace's extent along x, y and z, metres (2-D uses the first two).
+    street : float
+        A street's width, metres.
+    alley : float
+        An alley's width, metres.
+    tall : float
+        The probability that a building is as tall as the workspace (0 to 1).
+    clearance, gamma : float
+        As :class:`Layout` (0.5 m, 8 per metre).
+    """
+
+    boxes: int = 300
+    size: tuple[float, float, float] = (200.0, 200.0, 40.0)
+    street: float = 10.0
+    alley: float = 2.0
+    tall: float = 0.15
+    clearance: float = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class BigForestLayout(Layout):
+    """The options of :func:`big_forest`.
+
+    Attributes
+    ----------
+    boxes : int
+        Pillars to place (fewer when 50 tries a pillar do not find room for them).
+    size : tuple of 3 floats
+        The workspace's extent along x, y and z, metres (2-D uses the first two).
+    width : tuple of 2 floats
+        The range a pillar's side is drawn from, metres.
+    clearance, gamma : float
+        As :class:`Layout` (0.5 m, 8 per metre).
+    """
+
+    boxes: int = 300
+    size: tuple[float, float, float] = (200.0, 200.0, 40.0)
+    width: tuple[float, float] = (1.0, 4.0)
+    clearance: float = 0.5
+
+
+@dataclass(frozen=True, kw_only=True)
+class CliffLayout(Layout):
+    """The options of :func:`cliff`.
+
+    Attributes
+    ----------
+    size : tuple of 3 floats
+        The workspace's length (x), width (y) and height (z), metres.
+    height : float
+        The cliff's nominal height, metres (shifted by up to 1 m either way).
+    overhang : float
+        How far the shelf juts out of the wall, nominal, metres (0.85 to 1.15 times it).
+    shelf : float
+        The shelf's nominal thickness, metres (0.85 to 1.15 times it).
+    clearance, gamma : float
+        As :class:`Layout` (0.4 m, 8 per metre).
+    """
+
+    size: tuple[float, float, float] = (24.0, 10.0, 16.0)
+    height: float = 10.0
+    overhang: float = 3.0
+    shelf: float = 1.0
+    clearance: float = 0.4
+
+
+def _layout(generator: str, cls: type[Layout], layout: Layout | None, options: Mapping[str, Any]) -> Any:
+    """The layout a generator works with: ``layout`` (``cls()`` when None) with the fields named in ``options``
+    replaced; a name that is not a field raises the ``TypeError`` of a call with an unknown keyword."""
+    fields = {f.name for f in dataclasses.fields(cls)}
+    unknown = next((name for name in options if name not in fields), None)
+    if unknown is not None:
+        raise TypeError(f"{generator}() got an unexpected keyword argument '{unknown}'")
+    return dataclasses.replace(cls() if layout is None else layout, **options)
 
 
 def _box(lo, hi) -> dict[str, Any]:
     return {"type": "box", "min": [round(float(v), 4) for v in lo], "max": [round(float(v), 4) for v in hi]}
 
 
-def _scene(name: str, dimension: int, size: list[float], start, goal, clearance: float, boxes: list[dict],
-           gamma: float) -> dict[str, Any]:
+def _scene(name: str, dimension: int, size: list[float], start, goal, boxes: list[dict],
+           layout: Layout) -> dict[str, Any]:
+    """The scene mapping: bounds from the origin to ``size``, the clearance and ``gamma`` of ``layout``."""
     data: dict[str, Any] = {
         "name": name, "dimension": dimension, "bounds": {"min": [0.0] * dimension, "max": list(map(float, size))},
         "start": [round(float(v), 4) for v in start], "goal": [round(float(v), 4) for v in goal],
-        "clearance": float(clearance), "field": {"beta": 1.0, "gamma": float(gamma)}, "obstacles": boxes,
+        "clearance": float(layout.clearance), "field": {"beta": 1.0, "gamma": float(layout.gamma)},
+        "obstacles": boxes,
     }
     if dimension == 2:
         data["altitude"] = 1.5
@@ -36,9 +269,14 @@ def _point_box_gap(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     return float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - p, p - hi))))
 
 
-def forest(dimension: int = 3, seed: int = 0, pillars: int = 12, size: float = 10.0, height: float = 4.0,
-           width: float = 0.5, clearance: float = 0.3, gamma: float = 8.0) -> dict[str, Any]:
-    """Random square pillars (full height in 3-D) between a start at one side and a goal at the other."""
+def forest(dimension: int = 3, seed: int = 0, *, layout: ForestLayout | None = None,
+           **options: Any) -> dict[str, Any]:
+    """Random square pillars (full height in 3-D) between a start at one side and a goal at the other.
+
+    The options are the fields of :class:`ForestLayout` (see the module docstring).
+    """
+    spec = _layout("forest", ForestLayout, layout, options)
+    pillars, size, height, width, clearance = spec.pillars, spec.size, spec.height, spec.width, spec.clearance
     rng = np.random.default_rng(seed)
     dims = [size, size] + ([height] if dimension == 3 else [])
     z = [1.5] if dimension == 3 else []
@@ -61,16 +299,17 @@ def forest(dimension: int = 3, seed: int = 0, pillars: int = 12, size: float = 1
             continue
         los.append((lo, hi))
         boxes.append(_box(lo, hi))
-    return _scene(f"forest-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+    return _scene(f"forest-{dimension}d-s{seed}", dimension, dims, start, goal, boxes, spec)
 
 
-def maze(dimension: int = 2, seed: int = 0, rows: int = 4, cols: int = 4, cell: float = 2.0, wall: float = 0.2,
-         height: float = 3.0, clearance: float = 0.3, gamma: float = 10.0) -> dict[str, Any]:
+def maze(dimension: int = 2, seed: int = 0, *, layout: MazeLayout | None = None, **options: Any) -> dict[str, Any]:
     """A perfect maze (randomised depth-first carving) of ``rows x cols`` cells; start and goal in opposite corners.
 
     Walls are thin boxes (full height in 3-D, where the ceiling is the workspace bound); the outer wall is the
-    workspace boundary itself.
+    workspace boundary itself. The options are the fields of :class:`MazeLayout` (see the module docstring).
     """
+    spec = _layout("maze", MazeLayout, layout, options)
+    rows, cols, cell, wall, height = spec.rows, spec.cols, spec.cell, spec.wall, spec.height
     rng = np.random.default_rng(seed)
     # walls[r][c] = [east open, north open]
     east = np.zeros((rows, cols), bool)
@@ -108,12 +347,17 @@ def maze(dimension: int = 2, seed: int = 0, rows: int = 4, cols: int = 4, cell: 
     start = [cell / 2, cell / 2] + z
     goal = [(cols - 0.5) * cell, (rows - 0.5) * cell] + z
     dims = [cols * cell, rows * cell] + zh
-    return _scene(f"maze-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+    return _scene(f"maze-{dimension}d-s{seed}", dimension, dims, start, goal, boxes, spec)
 
 
-def u_trap(dimension: int = 2, seed: int = 0, size: float = 10.0, height: float = 4.0, depth: float = 3.0,
-           mouth: float = 3.0, wall: float = 0.4, clearance: float = 0.3, gamma: float = 6.0) -> dict[str, Any]:
-    """A U-shaped cup opening towards the start, with the goal straight behind it: the gradient walks into it."""
+def u_trap(dimension: int = 2, seed: int = 0, *, layout: UTrapLayout | None = None,
+           **options: Any) -> dict[str, Any]:
+    """A U-shaped cup opening towards the start, with the goal straight behind it: the gradient walks into it.
+
+    The options are the fields of :class:`UTrapLayout` (see the module docstring).
+    """
+    spec = _layout("u_trap", UTrapLayout, layout, options)
+    size, height, depth, mouth, wall = spec.size, spec.height, spec.depth, spec.mouth, spec.wall
     rng = np.random.default_rng(seed)
     depth *= rng.uniform(0.8, 1.2)
     mouth *= rng.uniform(0.8, 1.2)
@@ -129,12 +373,17 @@ def u_trap(dimension: int = 2, seed: int = 0, size: float = 10.0, height: float 
     start = [max(0.6, xo - 2.5), yc] + z
     goal = [min(size - 0.6, xb + 2.5), yc] + z
     dims = [size, size] + ([height] if dimension == 3 else [])
-    return _scene(f"utrap-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+    return _scene(f"utrap-{dimension}d-s{seed}", dimension, dims, start, goal, boxes, spec)
 
 
-def window(dimension: int = 3, seed: int = 0, size: float = 10.0, height: float = 5.0, opening: float = 1.4,
-           wall: float = 0.3, clearance: float = 0.3, gamma: float = 8.0) -> dict[str, Any]:
-    """A wall across the whole workspace with one window (a gap in 2-D, a rectangular hole in 3-D) off the line."""
+def window(dimension: int = 3, seed: int = 0, *, layout: WindowLayout | None = None,
+           **options: Any) -> dict[str, Any]:
+    """A wall across the whole workspace with one window (a gap in 2-D, a rectangular hole in 3-D) off the line.
+
+    The options are the fields of :class:`WindowLayout` (see the module docstring).
+    """
+    spec = _layout("window", WindowLayout, layout, options)
+    size, height, opening, wall = spec.size, spec.height, spec.opening, spec.wall
     rng = np.random.default_rng(seed)
     xw = size / 2 + rng.uniform(-1.0, 1.0)
     opening *= rng.uniform(0.9, 1.3)
@@ -151,18 +400,20 @@ def window(dimension: int = 3, seed: int = 0, size: float = 10.0, height: float 
         boxes = [_box([x0, 0.0, 0.0], [x1, y0, height]), _box([x0, y1, 0.0], [x1, size, height]),
                  _box([x0, y0, 0.0], [x1, y1, z0]), _box([x0, y0, z1], [x1, y1, height])]
         start, goal, dims = [1.0, size / 2, 1.5], [size - 1.0, size / 2, 1.5], [size, size, height]
-    return _scene(f"window-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+    return _scene(f"window-{dimension}d-s{seed}", dimension, dims, start, goal, boxes, spec)
 
 
-def clutter(dimension: int = 3, seed: int = 0, boxes: int = 1000,
-            size: tuple[float, float, float] = (100.0, 100.0, 20.0), side: tuple[float, float] = (1.0, 3.0),
-            clearance: float = 0.3, gamma: float = 8.0) -> dict[str, Any]:
+def clutter(dimension: int = 3, seed: int = 0, *, layout: ClutterLayout | None = None,
+            **options: Any) -> dict[str, Any]:
     """``boxes`` random small axis-aligned boxes (sides uniform in ``side`` metres) in a ``size`` workspace, start and
     goal in opposite corners at mid height (or the middle in 2-D): the clutter of the planners' memory benchmark.
 
     Boxes are drawn until ``boxes`` are placed (at most 50 tries each); a box is rejected when it overlaps an earlier
-    one or comes within three clearances of the start or the goal, so the scene is "non-overlapping".
+    one or comes within three clearances of the start or the goal, so the scene is "non-overlapping". The options
+    are the fields of :class:`ClutterLayout` (see the module docstring).
     """
+    spec = _layout("clutter", ClutterLayout, layout, options)
+    boxes, size, side, clearance = spec.boxes, spec.size, spec.side, spec.clearance
     rng = np.random.default_rng(seed)
     dims = np.array(size[:dimension], dtype=float)
     z = [dims[2] / 2] if dimension == 3 else []
@@ -182,7 +433,7 @@ def clutter(dimension: int = 3, seed: int = 0, boxes: int = 1000,
         los[placed], his[placed] = lo, hi
         placed += 1
     out = [_box(lo, hi) for lo, hi in zip(los[:placed], his[:placed], strict=True)]
-    return _scene(f"clutter-{dimension}d-{len(out)}-s{seed}", dimension, list(dims), start, goal, clearance, out, gamma)
+    return _scene(f"clutter-{dimension}d-{len(out)}-s{seed}", dimension, list(dims), start, goal, out, spec)
 
 
 def _z(dims: np.ndarray, z: float) -> list[float]:
@@ -190,9 +441,7 @@ def _z(dims: np.ndarray, z: float) -> list[float]:
     return [min(z, dims[2] / 2)] if len(dims) == 3 else []
 
 
-def city(dimension: int = 3, seed: int = 0, boxes: int = 300, size: tuple[float, float, float] = (200.0, 200.0, 40.0),
-         street: float = 10.0, alley: float = 2.0, tall: float = 0.15, clearance: float = 0.5,
-         gamma: float = 8.0) -> dict[str, Any]:
+def city(dimension: int = 3, seed: int = 0, *, layout: CityLayout | None = None, **options: Any) -> dict[str, Any]:
     """City blocks: ``boxes`` buildings on a street grid, start and goal at street level in opposite corners.
 
     The workspace is cut by streets ``street`` metres wide (one along each side of the bounds too) into ``B x B``
@@ -202,13 +451,16 @@ def city(dimension: int = 3, seed: int = 0, boxes: int = 300, size: tuple[float,
     uniform in 15-75 % of the workspace's height, or, with probability ``tall``, the full height (its top is the
     bounds' top: the planner must go around it, not over). Start and goal are at the crossings of the outer
     streets, ``(street / 2, street / 2)`` and the opposite corner, 5 m above the ground (3-D; a 2-D scene keeps the
-    footprints). ``seed`` draws the empty lots, the setbacks and the heights.
+    footprints). ``seed`` draws the empty lots, the setbacks and the heights. The options are the fields of
+    :class:`CityLayout` (see the module docstring).
 
     Raises
     ------
     ValueError
         When ``boxes`` lots of at least 1 m do not fit in the workspace with these streets and alleys.
     """
+    spec = _layout("city", CityLayout, layout, options)
+    boxes, size, street, alley, tall = spec.boxes, spec.size, spec.street, spec.alley, spec.tall
     rng = np.random.default_rng(seed)
     dims = np.array(size[:dimension], dtype=float)
     span = float(min(dims[0], dims[1])) - street
@@ -243,19 +495,21 @@ def city(dimension: int = 3, seed: int = 0, boxes: int = 300, size: tuple[float,
         out = [_box(lo, hi) for lo, hi in zip(lo2, hi2, strict=True)]
     start = [street / 2, street / 2, *_z(dims, 5.0)]
     goal = [dims[0] - street / 2, dims[1] - street / 2, *_z(dims, 5.0)]
-    return _scene(f"city-{dimension}d-{boxes}-s{seed}", dimension, list(dims), start, goal, clearance, out, gamma)
+    return _scene(f"city-{dimension}d-{boxes}-s{seed}", dimension, list(dims), start, goal, out, spec)
 
 
-def big_forest(dimension: int = 3, seed: int = 0, boxes: int = 300,
-               size: tuple[float, float, float] = (200.0, 200.0, 40.0), width: tuple[float, float] = (1.0, 4.0),
-               clearance: float = 0.5, gamma: float = 8.0) -> dict[str, Any]:
+def big_forest(dimension: int = 3, seed: int = 0, *, layout: BigForestLayout | None = None,
+               **options: Any) -> dict[str, Any]:
     """A large forest: ``boxes`` full-height square pillars (sides uniform in ``width`` metres) in a ``size``
     workspace, start and goal on opposite sides (x = 2 m and x = size - 2 m, y near the middle, 5 m high in 3-D).
 
     :func:`forest` at scale: pillars are drawn until ``boxes`` are placed (at most 50 tries each); a pillar is
     rejected when it comes within 2.5 clearances of another (so every gap is passable) or within 3 clearances of
-    the start or the goal. The name holds the count placed.
+    the start or the goal. The name holds the count placed. The options are the fields of :class:`BigForestLayout`
+    (see the module docstring).
     """
+    spec = _layout("big_forest", BigForestLayout, layout, options)
+    boxes, size, width, clearance = spec.boxes, spec.size, spec.width, spec.clearance
     rng = np.random.default_rng(seed)
     dims = np.array(size[:dimension], dtype=float)
     mid = dims[1] / 2
@@ -277,13 +531,11 @@ def big_forest(dimension: int = 3, seed: int = 0, boxes: int = 300,
         placed += 1
     z0, z1 = ([0.0], [float(dims[2])]) if dimension == 3 else ([], [])
     out = [_box([*lo, *z0], [*hi, *z1]) for lo, hi in zip(los[:placed], his[:placed], strict=True)]
-    return _scene(f"bigforest-{dimension}d-{placed}-s{seed}", dimension, list(dims), start, goal, clearance, out,
-                  gamma)
+    return _scene(f"bigforest-{dimension}d-{placed}-s{seed}", dimension, list(dims), start, goal, out, spec)
 
 
-def cliff(dimension: int = 3, seed: int = 0, size: tuple[float, float, float] = (24.0, 10.0, 16.0),
-          height: float = 10.0, overhang: float = 3.0, shelf: float = 1.0, clearance: float = 0.4,
-          gamma: float = 8.0) -> dict[str, Any]:
+def cliff(dimension: int = 3, seed: int = 0, *, layout: CliffLayout | None = None,
+          **options: Any) -> dict[str, Any]:
     """A cliff with an overhang: a vertical wall whose top juts out as a shelf, start at the wall's foot under the
     shelf, goal on the plateau behind the edge, so that the shortest path goes out around the shelf's lip.
 
@@ -291,8 +543,11 @@ def cliff(dimension: int = 3, seed: int = 0, size: tuple[float, float, float] = 
     length), ``z <= height``, the shelf the box ``xw - overhang <= x <= xw``, ``height - shelf <= z <= height``.
     The start is 1.2 m in front of the wall, 1.5 m high; the goal 3 m behind the edge, 2 m above the plateau. The
     seed scales the overhang and the shelf (x 0.85-1.15), shifts the height (+-1 m) and the endpoints' y. A 2-D
-    scene is the same side view laid flat (x, z becomes x, y; size's third value is its y extent).
+    scene is the same side view laid flat (x, z becomes x, y; size's third value is its y extent). The options are
+    the fields of :class:`CliffLayout` (see the module docstring).
     """
+    spec = _layout("cliff", CliffLayout, layout, options)
+    size, height, overhang, shelf, clearance = spec.size, spec.height, spec.overhang, spec.shelf, spec.clearance
     rng = np.random.default_rng(seed)
     overhang *= rng.uniform(0.85, 1.15)
     shelf *= rng.uniform(0.85, 1.15)
@@ -311,13 +566,23 @@ def cliff(dimension: int = 3, seed: int = 0, size: tuple[float, float, float] = 
     else:
         boxes = [_box([xw, 0.0], [length, height]), _box([xw - overhang, height - shelf], [xw, height])]
         start, goal, dims = [xw - 1.2, 1.5], [xw + 3.0, height + 2.0], [length, top]
-    return _scene(f"cliff-{dimension}d-s{seed}", dimension, dims, start, goal, clearance, boxes, gamma)
+    return _scene(f"cliff-{dimension}d-s{seed}", dimension, dims, start, goal, boxes, spec)
 
 
 FAMILIES: dict[str, Callable[..., dict[str, Any]]] = {"forest": forest, "maze": maze, "u_trap": u_trap,
                                                        "window": window, "clutter": clutter, "city": city,
                                                        "big_forest": big_forest, "cliff": cliff}
 """The generated families by the name a suite file uses."""
+
+LAYOUTS: dict[str, type[Layout]] = {"forest": ForestLayout, "maze": MazeLayout, "u_trap": UTrapLayout,
+                                    "window": WindowLayout, "clutter": ClutterLayout, "city": CityLayout,
+                                    "big_forest": BigForestLayout, "cliff": CliffLayout}
+"""The layout (the options and their defaults) of each family of :data:`FAMILIES`."""
+
+
+def option_defaults(family: str) -> dict[str, Any]:
+    """The options of a family (the fields of its layout, :data:`LAYOUTS`) and their defaults."""
+    return {f.name: f.default for f in dataclasses.fields(LAYOUTS[family])}
 
 
 def generate(family: str, dimension: int, seed: int, **options: Any) -> dict[str, Any]:

@@ -338,32 +338,41 @@ def shorten(scene: Scene, path: np.ndarray, *, levels: int = 5, rounds: int = 20
         active = np.ones(len(P), dtype=bool)
         tiny = 1e-3 * tol * path_length(P)
         for _ in range(rounds):
-            gained = 0.0
-            nxt = np.zeros(len(P), dtype=bool)
-            for width in _RUNS:            # runs of vertices slid together along an axis
-                for lo in range(1, len(P) - width, max(width // 2, 1)):
-                    g = _slide(P, lo, lo + width, keeps)
-                    gained += g
-                    if g > tiny:
-                        nxt[max(lo - 1, 1):lo + width + 1] = True
-                    if time.perf_counter() > deadline:
-                        break
-            for i in range(1, len(P) - 1):
-                if not active[i]:
-                    continue
-                g = _move(scene, P, i, keeps, reach)
-                gained += g
-                if g > tiny:     # the neighbours may move further now
-                    nxt[max(i - 1, 1):i + 2] = True
-                if time.perf_counter() > deadline:
-                    break
-            active = nxt
+            gained, active = _round(scene, P, keeps, active, reach, tiny, deadline)
             if gained < tol * path_length(P) or time.perf_counter() > deadline:
                 break
         P = _shortcut(P, keeps)
         if time.perf_counter() > deadline:
             break
     return P
+
+
+def _round(scene: Scene, P: np.ndarray, keeps: Callable, active: np.ndarray, reach: float, tiny: float,
+           deadline: float) -> tuple[float, np.ndarray]:
+    """One round of :func:`shorten`'s moves on ``P`` (in place): runs of vertices slid along an axis, then each
+    ``active`` vertex moved (at most ``reach`` metres). The length gained, and which vertices the next round moves
+    (those beside a move that gained more than ``tiny`` metres). Each kind of move stops at ``deadline`` (a
+    ``time.perf_counter()`` value)."""
+    gained = 0.0
+    nxt = np.zeros(len(P), dtype=bool)
+    for width in _RUNS:            # runs of vertices slid together along an axis
+        for lo in range(1, len(P) - width, max(width // 2, 1)):
+            g = _slide(P, lo, lo + width, keeps)
+            gained += g
+            if g > tiny:
+                nxt[max(lo - 1, 1):lo + width + 1] = True
+            if time.perf_counter() > deadline:
+                break
+    for i in range(1, len(P) - 1):
+        if not active[i]:
+            continue
+        g = _move(scene, P, i, keeps, reach)
+        gained += g
+        if g > tiny:     # the neighbours may move further now
+            nxt[max(i - 1, 1):i + 2] = True
+        if time.perf_counter() > deadline:
+            break
+    return gained, nxt
 
 
 # ---------------------------------------------------------------------------------------------------- candidates
@@ -407,6 +416,25 @@ def _nodes(scene: Scene, spacing: float, max_nodes: int, limit: float | None, s:
     width is left out). When the corners of the boxes left are more than ``max_nodes``, the graph is sparse: the
     corners and, in 3-D, each edge's point nearest the segment ``s t``, each joined to its nearest nodes only
     (``None`` when even those are more than ten times ``max_nodes``)."""
+    d = scene.dimension
+    lo, hi = _grown_boxes(scene, limit, s, t)
+    corner_bits = np.array([[(k >> j) & 1 for j in range(d)] for k in range(2 ** d)], dtype=float)
+    dense = len(lo) * 2 ** d <= max_nodes
+    if not dense and len(lo) * (2 ** d + (12 if d == 3 else 0)) > 10 * max_nodes:
+        return None, False
+    pts = [(lo[:, None, :] + corner_bits[None] * (hi - lo)[:, None, :]).reshape(-1, d)]
+    if d == 3 and dense:
+        pts += _edge_points(lo, hi, spacing, max_nodes)
+    elif d == 3:
+        pts += _nearest_edge_points(lo, hi, s, t)
+    X = np.unique(np.round(np.vstack(pts), 12), axis=0) if len(lo) else np.zeros((0, d))
+    return _free_nodes(scene, X, limit, s, t), dense
+
+
+def _grown_boxes(scene: Scene, limit: float | None, s: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The corners ``lo``, ``hi`` (each ``(boxes, d)``) of the obstacles' bounding boxes grown by slightly more than
+    the clearance, less those farther from the segment ``s t`` than the half width of the ellipsoid
+    ``|x - s| + |x - t| <= limit`` (none left out when ``limit`` is None)."""
     from apf.geometry import segment_box_distance
 
     d, c = scene.dimension, float(scene.clearance)
@@ -417,51 +445,88 @@ def _nodes(scene: Scene, spacing: float, max_nodes: int, limit: float | None, s:
         half_width = math.sqrt(max(limit ** 2 - float(np.sum((t - s) ** 2)), 0.0)) / 2
         near = segment_box_distance(s[None], t[None], lo, hi)[0] <= half_width + 1e-9
         lo, hi = lo[near], hi[near]
-    corner_bits = np.array([[(k >> j) & 1 for j in range(d)] for k in range(2 ** d)], dtype=float)
-    dense = len(lo) * 2 ** d <= max_nodes
-    if not dense and len(lo) * (2 ** d + (12 if d == 3 else 0)) > 10 * max_nodes:
-        return None, False
-    pts = [(lo[:, None, :] + corner_bits[None] * (hi - lo)[:, None, :]).reshape(-1, d)]
-    if d == 3 and dense:
-        total = 4 * float(np.sum(hi - lo))
-        step = max(spacing, total / max(max_nodes - 8 * len(lo), 1))
-        for j in range(len(lo)):
-            for axis in range(3):
-                others = [k for k in range(3) if k != axis]
-                n = int(np.clip(np.ceil((hi[j, axis] - lo[j, axis]) / step), 1, 64)) + 1
-                u = np.linspace(lo[j, axis], hi[j, axis], n)
-                for bits in ((0, 0), (0, 1), (1, 0), (1, 1)):
-                    e = np.empty((n, 3))
-                    e[:, axis] = u
-                    for k, bit in zip(others, bits, strict=True):
-                        e[:, k] = hi[j, k] if bit else lo[j, k]
-                    pts.append(e)
-    elif d == 3:
+    return lo, hi
+
+
+def _edge_points(lo: np.ndarray, hi: np.ndarray, spacing: float, max_nodes: int) -> list[np.ndarray]:
+    """The nodes of a dense 3-D graph along the 12 edges of every box ``lo``, ``hi``: evenly spaced, at most
+    ``spacing`` metres apart, or wider where the edges would hold more nodes than ``max_nodes`` less the corners
+    (2 to 65 an edge, its ends included)."""
+    total = 4 * float(np.sum(hi - lo))
+    step = max(spacing, total / max(max_nodes - 8 * len(lo), 1))
+    pts = []
+    for j in range(len(lo)):
         for axis in range(3):
+            others = [k for k in range(3) if k != axis]
+            n = int(np.clip(np.ceil((hi[j, axis] - lo[j, axis]) / step), 1, 64)) + 1
+            u = np.linspace(lo[j, axis], hi[j, axis], n)
             for bits in ((0, 0), (0, 1), (1, 0), (1, 1)):
-                p0, p1 = lo.copy(), lo.copy()
-                p1[:, axis] = hi[:, axis]
-                for k, bit in zip([k for k in range(3) if k != axis], bits, strict=True):
-                    if bit:
-                        p0[:, k] = p1[:, k] = hi[:, k]
-                pts.append(_nearest_on(p0, p1, s, t))
-    X = np.unique(np.round(np.vstack(pts), 12), axis=0) if len(lo) else np.zeros((0, d))
+                e = np.empty((n, 3))
+                e[:, axis] = u
+                for k, bit in zip(others, bits, strict=True):
+                    e[:, k] = hi[j, k] if bit else lo[j, k]
+                pts.append(e)
+    return pts
+
+
+def _nearest_edge_points(lo: np.ndarray, hi: np.ndarray, s: np.ndarray, t: np.ndarray) -> list[np.ndarray]:
+    """The nodes of a sparse 3-D graph besides the corners: the point of each of the 12 edges of every box ``lo``,
+    ``hi`` nearest the segment ``s t`` (12 arrays, one per edge, of one point a box)."""
+    pts = []
+    for axis in range(3):
+        for bits in ((0, 0), (0, 1), (1, 0), (1, 1)):
+            p0, p1 = lo.copy(), lo.copy()
+            p1[:, axis] = hi[:, axis]
+            for k, bit in zip([k for k in range(3) if k != axis], bits, strict=True):
+                if bit:
+                    p0[:, k] = p1[:, k] = hi[:, k]
+            pts.append(_nearest_on(p0, p1, s, t))
+    return pts
+
+
+def _free_nodes(scene: Scene, X: np.ndarray, limit: float | None, s: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """The candidate nodes ``X`` that are in the flight bounds, inside the ellipsoid ``|x - s| + |x - t| <= limit``
+    (when ``limit`` is not None) and keep the clearance."""
     low, high = scene.flight_bounds_min, scene.bounds_max
     X = X[np.all((X >= low) & (X <= high), axis=1)]
     if limit is not None:
         X = X[np.linalg.norm(X - s, axis=1) + np.linalg.norm(X - t, axis=1) <= limit]
     if len(X) and scene.geometry:
-        X = X[scene.geometry.distance(X) >= c]
-    return X, dense
+        X = X[scene.geometry.distance(X) >= float(scene.clearance)]
+    return X
 
 
-def _graph_path(scene: Scene, s: np.ndarray, t: np.ndarray, *, spacing: float, max_nodes: int,
-                limit: float | None, time_s: float, neighbours: int = 96) -> tuple[np.ndarray | None, int]:
-    """A* from ``s`` to ``t`` over the visibility graph of :func:`_nodes`: every pair of nodes is an edge when its
-    segment keeps the clearance (a sparse graph: every node and its ``neighbours`` nearest), checked exactly and in
-    batches as nodes are expanded. The path and the node count (``None`` and the count when there is no path or no
-    time left; ``None`` and -1 when the nodes would be too many)."""
-    X, dense = _nodes(scene, spacing, max_nodes, limit, s, t)
+@dataclass(frozen=True)
+class _GraphSpec:
+    """How :func:`_graph_path` builds its visibility graph (the arguments of :func:`_nodes`).
+
+    Attributes
+    ----------
+    spacing : float
+        Metres between neighbouring nodes along a box edge in a dense 3-D graph (at most; wider where the edges
+        would hold more nodes than ``max_nodes`` less the corners).
+    max_nodes : int
+        The most corners of a dense graph (every pair of nodes an edge); more make the graph sparse.
+    limit : float or None
+        The longest path sought, metres: the nodes lie in the ellipsoid of such paths (``None``: anywhere).
+    neighbours : int
+        How many nearest nodes each node of a sparse graph is joined to.
+    """
+
+    spacing: float
+    max_nodes: int
+    limit: float | None
+    neighbours: int = 96
+
+
+def _graph_path(scene: Scene, s: np.ndarray, t: np.ndarray, graph: _GraphSpec, *,
+                time_s: float) -> tuple[np.ndarray | None, int]:
+    """A* from ``s`` to ``t`` over the visibility graph of :func:`_nodes` (built as ``graph`` says): every pair of
+    nodes is an edge when its segment keeps the clearance (a sparse graph: every node and its ``graph.neighbours``
+    nearest), checked exactly and in batches as nodes are expanded, for at most ``time_s`` seconds. The path and the
+    node count (``None`` and the count when there is no path or no time left; ``None`` and -1 when the nodes would
+    be too many)."""
+    X, dense = _nodes(scene, graph.spacing, graph.max_nodes, graph.limit, s, t)
     if X is None:
         return None, -1
     X = np.vstack([s, t, X])
@@ -470,7 +535,7 @@ def _graph_path(scene: Scene, s: np.ndarray, t: np.ndarray, *, spacing: float, m
     if not dense:
         from scipy.spatial import cKDTree
 
-        k = min(neighbours + 1, m)
+        k = min(graph.neighbours + 1, m)
         _, nbrs = cKDTree(X).query(X, k=k)
         nbrs = np.asarray(nbrs).reshape(m, k)[:, 1:]
     keeps = _keeper(scene)
@@ -630,8 +695,8 @@ def shortest_reference(scene: Scene, *, time_s: float = 5.0, seed: int = 1, runs
                 tried.append(f"ompl-RRTConnect {time_s:g} s: no path")
         extent = float(np.max(scene.bounds_max - scene.flight_bounds_min))
         limit = 1.05 * path_length(best) if best is not None else None   # room for the graph's sharp corners
-        G, m = _graph_path(scene, s, t, spacing=max(float(scene.clearance), extent / 40), max_nodes=max_nodes,
-                           limit=limit, time_s=graph_s)
+        graph = _GraphSpec(spacing=max(float(scene.clearance), extent / 40), max_nodes=max_nodes, limit=limit)
+        G, m = _graph_path(scene, s, t, graph, time_s=graph_s)
         if G is not None:
             G = shorten(scene, G, levels=1, time_s=shorten_s)
             tried.append(f"visibility graph ({m} nodes): {path_length(G):.4f} m")

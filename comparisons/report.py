@@ -379,6 +379,19 @@ def _points(text: str) -> bool:
                                            all(isinstance(v, int | float) for v in p) for p in value)
 
 
+def _check_scene_def(text: str) -> None:
+    """Refuse a row's ``scene_def`` that is not a scene mapping with bounds, start, goal and boxes (``ValueError``,
+    or the ``TypeError`` or ``AttributeError`` of a value of the wrong kind)."""
+    d = json.loads(text)
+    if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _points(json.dumps(
+            [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")])) and
+            isinstance(d.get("obstacles", []), list)):
+        raise ValueError("expected a scene mapping with bounds, start and goal")
+    for b in d.get("obstacles", []):
+        if not (isinstance(b, dict) and _points(json.dumps([b.get("min"), b.get("max")]))):
+            raise ValueError("expected boxes with min and max")
+
+
 def _check_rows(rows: list[dict], source: str) -> None:
     """Refuse rows this report cannot draw or sort (a hand-edited or foreign ``results.csv``), naming row and key."""
     from optplan.errors import InputError
@@ -399,14 +412,7 @@ def _check_rows(rows: list[dict], source: str) -> None:
                     raise ValueError("expected a JSON list of points")
             key = "scene_def"
             if r.get(key):
-                d = json.loads(r[key])
-                if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _points(json.dumps(
-                        [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")])) and
-                        isinstance(d.get("obstacles", []), list)):
-                    raise ValueError("expected a scene mapping with bounds, start and goal")
-                for b in d.get("obstacles", []):
-                    if not (isinstance(b, dict) and _points(json.dumps([b.get("min"), b.get("max")]))):
-                        raise ValueError("expected boxes with min and max")
+                _check_scene_def(r[key])
         except (ValueError, TypeError, AttributeError) as e:
             value = r.get(key)
             value = value if value is None or len(value) <= 60 else value[:60] + "..."

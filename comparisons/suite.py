@@ -37,7 +37,6 @@ points, budgets, and the size of the file itself (:data:`LIMITS`).
 from __future__ import annotations
 
 import collections
-import inspect
 import itertools
 import math
 from collections.abc import Mapping
@@ -48,7 +47,7 @@ from typing import Any
 import yaml
 
 from apf import SceneError, load_scene, scene_from_dict
-from comparisons.generators import FAMILIES, generate
+from comparisons.generators import FAMILIES, generate, option_defaults
 from optplan.errors import InputError
 
 __all__ = ["Method", "Suite", "load_suite", "OPTPLAN_PLANNERS", "PEER_PLANNERS", "PEER_TRAJECTORIES", "LIMITS",
@@ -160,8 +159,7 @@ def _number(value: Any, kind: type) -> bool:
 
 def _check_options(family: str, options: Mapping, source: str, key: str) -> None:
     """Refuse an unknown generator option, or one of the wrong type or outside :data:`OPTION_LIMITS`."""
-    params = {k: p.default for k, p in inspect.signature(FAMILIES[family]).parameters.items()
-              if k not in ("dimension", "seed")}
+    params = option_defaults(family)
     for name, value in options.items():
         where = f"{key}.options.{name}"
         if name not in params:
@@ -185,80 +183,108 @@ def _check_options(family: str, options: Mapping, source: str, key: str) -> None
                 raise InputError(source, where, value, f"must be between {lo:g} and {hi:g}")
 
 
+def _file_scene(entry: Mapping, base: Path, source: str, key: str) -> list[tuple[str, dict, dict]]:
+    """The scene of a ``file:`` entry (a scene file, relative to the suite file), renamed by its ``name``."""
+    _unknown(entry, {"file", "name"}, source, f"{key}.")
+    scene = load_scene(base / str(entry["file"]))
+    data = scene.to_dict()
+    if "name" in entry:
+        data["name"] = str(entry["name"])
+    return [(data["name"], data, {"family": "file", "seed": ""})]
+
+
+def _rotorpy_scene(entry: Mapping, base: Path, source: str, key: str) -> list[tuple[str, dict, dict]]:
+    """The scene of a ``rotorpy:`` entry: a RotorPy world with the entry's start, goal and clearance."""
+    _unknown(entry, {"rotorpy", "start", "goal", "clearance", "name"}, source, f"{key}.")
+    for k in ("start", "goal"):
+        if k not in entry:
+            raise InputError(source, f"{key}.{k}", None, "a RotorPy world needs start and goal")
+    path = base / str(entry["rotorpy"])
+    scene = load_scene(path, start=entry["start"], goal=entry["goal"], clearance=entry.get("clearance", 0.3))
+    data = scene.to_dict()
+    data["name"] = str(entry.get("name", f"rotorpy-{path.stem}"))
+    return [(data["name"], data, {"family": "rotorpy", "seed": ""})]
+
+
+def _seeds(entry: Mapping, source: str, key: str) -> list:
+    """The seeds of a ``family:`` entry (``[0]`` when it gives none), each checked, at most :data:`LIMITS` of them."""
+    seeds = _list(entry.get("seeds", [0]), source, f"{key}.seeds", kind=int)
+    if len(seeds) > LIMITS["seeds"]:
+        raise InputError(source, f"{key}.seeds", len(seeds), f"at most {LIMITS['seeds']} seeds an entry")
+    for seed in seeds:
+        if not 0 <= seed < 2 ** 63:
+            raise InputError(source, f"{key}.seeds", seed, "a seed is a whole number from 0 to 2**63-1")
+    return seeds
+
+
+def _family_scenes(entry: Mapping, base: Path, source: str, key: str) -> list[tuple[str, dict, dict]]:
+    """The scenes of a ``family:`` entry: one generated scene per seed, each validated (``base`` is unused)."""
+    _unknown(entry, {"family", "dimension", "seeds", "options"}, source, f"{key}.")
+    family = entry["family"]
+    if family not in FAMILIES:
+        raise InputError(source, f"{key}.family", family, f"unknown family (allowed: {', '.join(FAMILIES)})")
+    dim = entry.get("dimension", 3)
+    if dim not in (2, 3):
+        raise InputError(source, f"{key}.dimension", dim, "expected 2 or 3")
+    seeds = _seeds(entry, source, key)
+    options = entry.get("options", {}) or {}
+    if not isinstance(options, Mapping):
+        raise InputError(source, f"{key}.options", options, "expected a mapping")
+    _check_options(family, options, source, key)
+    out: list[tuple[str, dict, dict]] = []
+    for seed in seeds:
+        try:
+            data = generate(family, dim, seed, **options)
+        except (ValueError, ArithmeticError, IndexError) as e:
+            raise InputError(source, f"{key}.options", dict(options),
+                             f"{family} cannot make a scene with these options ({e})") from e
+        scene_from_dict(data, source=f"{source}: {key} ({family} seed {seed})")
+        out.append((data["name"], data, {"family": family, "seed": seed}))
+    return out
+
+
+def _inline_scene(entry: Mapping, base: Path, source: str, key: str) -> list[tuple[str, dict, dict]]:
+    """The scene of a ``scene:`` entry (a scene mapping in the suite file), validated (``base`` is unused)."""
+    data = entry["scene"]
+    if not isinstance(data, Mapping) or "name" not in data:
+        raise InputError(source, f"{key}.scene", data, "expected a scene mapping with a name")
+    scene_from_dict(data, source=f"{source}: {key}")
+    return [(str(data["name"]), scene_from_dict(data, source=source).to_dict(), {"family": "inline", "seed": ""})]
+
+
+_SCENE_LOADERS = {"file": _file_scene, "rotorpy": _rotorpy_scene, "family": _family_scenes, "scene": _inline_scene}
+"""The ``(name, scene mapping, provenance)`` list of one scene entry, by its kind (:data:`_SCENE_KINDS`)."""
+
+
+def _entry_scenes(entry: Any, base: Path, source: str, key: str) -> list[tuple[str, dict, dict]]:
+    """The scenes of one entry of ``scenes`` (at ``key``): its kind's loader, with any failure of the scene loader
+    or the generator turned into an :class:`InputError` naming the entry."""
+    if not isinstance(entry, Mapping):
+        raise InputError(source, key, entry, "expected a mapping with one of: " + ", ".join(_SCENE_KINDS))
+    kinds = [k for k in _SCENE_KINDS if k in entry]
+    if len(kinds) != 1:
+        raise InputError(source, key, dict(entry), "give exactly one of: " + ", ".join(_SCENE_KINDS))
+    try:
+        return _SCENE_LOADERS[kinds[0]](entry, base, source, key)
+    except InputError:
+        raise
+    except SceneError as e:
+        raise InputError(source, key, dict(entry), f"the scene is not valid: {e}") from e
+    except UnicodeDecodeError as e:
+        raise InputError(source, key, dict(entry), "the scene file is not UTF-8 text (is it a scene file?)") from e
+    except (OSError, ValueError, TypeError, KeyError, AttributeError, IndexError, RecursionError) as e:
+        # a garbage scene file or mapping that the scene loader did not turn into a SceneError
+        raise InputError(source, key, dict(entry), f"the scene is not valid: {type(e).__name__}: {e}") from e
+
+
 def _scenes(entries: Any, base: Path, source: str) -> list[tuple[str, dict, dict]]:
+    """The ``(name, scene mapping, provenance)`` of every scene of the ``scenes`` list, in file order (names unique,
+    at most :data:`LIMITS` of them)."""
     if not isinstance(entries, list) or not entries:
         raise InputError(source, "scenes", entries, "expected a non-empty list of scene entries")
     out: list[tuple[str, dict, dict]] = []
     for i, entry in enumerate(entries):
-        key = f"scenes[{i}]"
-        if not isinstance(entry, Mapping):
-            raise InputError(source, key, entry, "expected a mapping with one of: " + ", ".join(_SCENE_KINDS))
-        kinds = [k for k in _SCENE_KINDS if k in entry]
-        if len(kinds) != 1:
-            raise InputError(source, key, dict(entry), "give exactly one of: " + ", ".join(_SCENE_KINDS))
-        kind = kinds[0]
-        try:
-            if kind == "file":
-                _unknown(entry, {"file", "name"}, source, f"{key}.")
-                scene = load_scene(base / str(entry["file"]))
-                data = scene.to_dict()
-                if "name" in entry:
-                    data["name"] = str(entry["name"])
-                out.append((data["name"], data, {"family": "file", "seed": ""}))
-            elif kind == "rotorpy":
-                _unknown(entry, {"rotorpy", "start", "goal", "clearance", "name"}, source, f"{key}.")
-                for k in ("start", "goal"):
-                    if k not in entry:
-                        raise InputError(source, f"{key}.{k}", None, "a RotorPy world needs start and goal")
-                path = base / str(entry["rotorpy"])
-                scene = load_scene(path, start=entry["start"], goal=entry["goal"],
-                                   clearance=entry.get("clearance", 0.3))
-                data = scene.to_dict()
-                data["name"] = str(entry.get("name", f"rotorpy-{path.stem}"))
-                out.append((data["name"], data, {"family": "rotorpy", "seed": ""}))
-            elif kind == "family":
-                _unknown(entry, {"family", "dimension", "seeds", "options"}, source, f"{key}.")
-                family = entry["family"]
-                if family not in FAMILIES:
-                    raise InputError(source, f"{key}.family", family,
-                                     f"unknown family (allowed: {', '.join(FAMILIES)})")
-                dim = entry.get("dimension", 3)
-                if dim not in (2, 3):
-                    raise InputError(source, f"{key}.dimension", dim, "expected 2 or 3")
-                seeds = _list(entry.get("seeds", [0]), source, f"{key}.seeds", kind=int)
-                if len(seeds) > LIMITS["seeds"]:
-                    raise InputError(source, f"{key}.seeds", len(seeds), f"at most {LIMITS['seeds']} seeds an entry")
-                for seed in seeds:
-                    if not 0 <= seed < 2 ** 63:
-                        raise InputError(source, f"{key}.seeds", seed, "a seed is a whole number from 0 to 2**63-1")
-                options = entry.get("options", {}) or {}
-                if not isinstance(options, Mapping):
-                    raise InputError(source, f"{key}.options", options, "expected a mapping")
-                _check_options(family, options, source, key)
-                for seed in seeds:
-                    try:
-                        data = generate(family, dim, seed, **options)
-                    except (ValueError, ArithmeticError, IndexError) as e:
-                        raise InputError(source, f"{key}.options", dict(options),
-                                         f"{family} cannot make a scene with these options ({e})") from e
-                    scene_from_dict(data, source=f"{source}: {key} ({family} seed {seed})")
-                    out.append((data["name"], data, {"family": family, "seed": seed}))
-            else:
-                data = entry["scene"]
-                if not isinstance(data, Mapping) or "name" not in data:
-                    raise InputError(source, f"{key}.scene", data, "expected a scene mapping with a name")
-                scene_from_dict(data, source=f"{source}: {key}")
-                out.append((str(data["name"]), scene_from_dict(data, source=source).to_dict(),
-                            {"family": "inline", "seed": ""}))
-        except InputError:
-            raise
-        except SceneError as e:
-            raise InputError(source, key, dict(entry), f"the scene is not valid: {e}") from e
-        except UnicodeDecodeError as e:
-            raise InputError(source, key, dict(entry), "the scene file is not UTF-8 text (is it a scene file?)") from e
-        except (OSError, ValueError, TypeError, KeyError, AttributeError, IndexError, RecursionError) as e:
-            # a garbage scene file or mapping that the scene loader did not turn into a SceneError
-            raise InputError(source, key, dict(entry), f"the scene is not valid: {type(e).__name__}: {e}") from e
+        out += _entry_scenes(entry, base, source, f"scenes[{i}]")
         if len(out) > LIMITS["scenes"]:
             raise InputError(source, "scenes", f"{len(out)}+", f"at most {LIMITS['scenes']} scenes in a suite")
     names = [n for n, _, _ in out]
@@ -268,51 +294,60 @@ def _scenes(entries: Any, base: Path, source: str) -> list[tuple[str, dict, dict
     return out
 
 
-def _methods(data: Mapping, source: str) -> list[Method]:
+def _matrix_methods(matrix: Any, source: str) -> list[Method]:
+    """The optplan pipelines of ``matrix``: planners x smoother solvers x points x QP solvers."""
+    if not isinstance(matrix, Mapping):
+        raise InputError(source, "matrix", matrix, "expected a mapping")
+    _unknown(matrix, _MATRIX, source, "matrix.")
+    planners = _list(matrix.get("planners", ["auto"]), source, "matrix.planners", OPTPLAN_PLANNERS)
+    solvers = _list(matrix.get("smoother_solvers", ["ipopt"]), source, "matrix.smoother_solvers", kind=str)
+    points = _list(matrix.get("points", [100]), source, "matrix.points", kind=int)
+    qps = _list(matrix.get("qp_solvers", ["OSQP"]), source, "matrix.qp_solvers", kind=str)
+    fly = matrix.get("fly", False)
+    if not isinstance(fly, bool):
+        raise InputError(source, "matrix.fly", fly, "expected true or false")
+    for n in points:
+        if not 3 <= n <= LIMITS["points"]:
+            raise InputError(source, "matrix.points", n, f"must be from 3 to {LIMITS['points']}")
     methods: list[Method] = []
-    matrix = data.get("matrix")
-    if matrix is not None:
-        if not isinstance(matrix, Mapping):
-            raise InputError(source, "matrix", matrix, "expected a mapping")
-        _unknown(matrix, _MATRIX, source, "matrix.")
-        planners = _list(matrix.get("planners", ["auto"]), source, "matrix.planners", OPTPLAN_PLANNERS)
-        solvers = _list(matrix.get("smoother_solvers", ["ipopt"]), source, "matrix.smoother_solvers", kind=str)
-        points = _list(matrix.get("points", [100]), source, "matrix.points", kind=int)
-        qps = _list(matrix.get("qp_solvers", ["OSQP"]), source, "matrix.qp_solvers", kind=str)
-        fly = matrix.get("fly", False)
-        if not isinstance(fly, bool):
-            raise InputError(source, "matrix.fly", fly, "expected true or false")
-        for n in points:
-            if not 3 <= n <= LIMITS["points"]:
-                raise InputError(source, "matrix.points", n, f"must be from 3 to {LIMITS['points']}")
-        for planner, solver, n, qp in itertools.product(planners, solvers, points, qps):
-            smooth = solver != "none"
-            parts = [planner] + ([f"{solver}/{n}"] if smooth else []) + ([qp] if qp != "none" else [])
-            label = "optplan " + "+".join(parts)
-            opts = {"planner": planner, "smoother_solver": solver if smooth else "", "points": n if smooth else 0,
-                    "qp_solver": qp if qp != "none" else "", "fly": fly}
-            methods.append(Method("optplan", label, tuple(sorted(opts.items()))))
-    peers = data.get("peers")
-    if peers is not None:
-        if not isinstance(peers, Mapping):
-            raise InputError(source, "peers", peers, "expected a mapping")
-        _unknown(peers, _PEERS, source, "peers.")
-        time_s = peers.get("time_s", 1.0)
-        if not _number(time_s, float) or not 0 < time_s <= LIMITS["peer_time_s"]:
-            raise InputError(source, "peers.time_s", time_s,
-                             f"expected a number of seconds > 0 and at most {LIMITS['peer_time_s']:g}")
-        for p in _list(peers.get("planners"), source, "peers.planners", PEER_PLANNERS):
-            methods.append(Method("ompl", f"ompl {p}", (("planner", p), ("time_s", float(time_s)))))
-        ref = next((m for m in methods if m.kind == "optplan"), None)
-        trajs = _list(peers.get("trajectories"), source, "peers.trajectories", PEER_TRAJECTORIES)
-        if trajs and ref is None:
-            raise InputError(source, "peers.trajectories", trajs,
-                             "trajectory peers are fed optplan's waypoints: give a matrix with at least one planner")
-        for t in trajs:
-            opts = dict(ref.options) if ref else {}
-            opts.update(peer=t, reference=ref.label if ref else "")
-            methods.append(Method("trajectory-peer", t, tuple(sorted(opts.items()))))
-    for i, m in enumerate(data.get("methods") or []):
+    for planner, solver, n, qp in itertools.product(planners, solvers, points, qps):
+        smooth = solver != "none"
+        parts = [planner] + ([f"{solver}/{n}"] if smooth else []) + ([qp] if qp != "none" else [])
+        label = "optplan " + "+".join(parts)
+        opts = {"planner": planner, "smoother_solver": solver if smooth else "", "points": n if smooth else 0,
+                "qp_solver": qp if qp != "none" else "", "fly": fly}
+        methods.append(Method("optplan", label, tuple(sorted(opts.items()))))
+    return methods
+
+
+def _peer_methods(peers: Any, optplan: list[Method], source: str) -> list[Method]:
+    """The peers of ``peers``: OMPL planners, then trajectory generators fed the waypoints of the first of the
+    ``optplan`` pipelines."""
+    if not isinstance(peers, Mapping):
+        raise InputError(source, "peers", peers, "expected a mapping")
+    _unknown(peers, _PEERS, source, "peers.")
+    time_s = peers.get("time_s", 1.0)
+    if not _number(time_s, float) or not 0 < time_s <= LIMITS["peer_time_s"]:
+        raise InputError(source, "peers.time_s", time_s,
+                         f"expected a number of seconds > 0 and at most {LIMITS['peer_time_s']:g}")
+    methods = [Method("ompl", f"ompl {p}", (("planner", p), ("time_s", float(time_s))))
+               for p in _list(peers.get("planners"), source, "peers.planners", PEER_PLANNERS)]
+    ref = next((m for m in optplan if m.kind == "optplan"), None)
+    trajs = _list(peers.get("trajectories"), source, "peers.trajectories", PEER_TRAJECTORIES)
+    if trajs and ref is None:
+        raise InputError(source, "peers.trajectories", trajs,
+                         "trajectory peers are fed optplan's waypoints: give a matrix with at least one planner")
+    for t in trajs:
+        opts = dict(ref.options) if ref else {}
+        opts.update(peer=t, reference=ref.label if ref else "")
+        methods.append(Method("trajectory-peer", t, tuple(sorted(opts.items()))))
+    return methods
+
+
+def _callable_methods(entries: Any, source: str) -> list[Method]:
+    """The user methods of ``methods``: ``{label, callable: "module:function", options}`` each."""
+    methods: list[Method] = []
+    for i, m in enumerate(entries or []):
         key = f"methods[{i}]"
         if not isinstance(m, Mapping) or "callable" not in m or "label" not in m:
             raise InputError(source, key, m, "expected {label: ..., callable: 'module:function', options: {...}}")
@@ -322,6 +357,20 @@ def _methods(data: Mapping, source: str) -> list[Method]:
         opts = dict(m.get("options") or {})
         opts["callable"] = str(m["callable"])
         methods.append(Method("callable", str(m["label"]), tuple(sorted(opts.items()))))
+    return methods
+
+
+def _methods(data: Mapping, source: str) -> list[Method]:
+    """Every method of a suite: the matrix's pipelines, the peers, the user methods (labels unique, at most
+    :data:`LIMITS` of them)."""
+    methods: list[Method] = []
+    matrix = data.get("matrix")
+    if matrix is not None:
+        methods += _matrix_methods(matrix, source)
+    peers = data.get("peers")
+    if peers is not None:
+        methods += _peer_methods(peers, methods, source)
+    methods += _callable_methods(data.get("methods"), source)
     if not methods:
         raise InputError(source, "matrix", None, "the suite runs no method: give a matrix, peers or methods")
     if len(methods) > LIMITS["methods"]:

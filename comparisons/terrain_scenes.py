@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -183,20 +185,55 @@ def _vec(v) -> str:
     return "[" + ", ".join(f"{float(a):g}" for a in v) + "]"
 
 
-def _scene_text(comment: str, name: str, origin: dict, bmin, bmax, start, goal, clearance: float, beta: float,
-                gamma: float, tif: str) -> str:
+@dataclass(frozen=True)
+class _TerrainScene:
+    """What a shipped terrain scene file holds (:func:`_scene_text` writes it).
+
+    Attributes
+    ----------
+    name : str
+        The scene's name.
+    origin : dict
+        Where the ENU origin is: ``lat`` and ``lon`` (degrees), ``alt`` (metres).
+    bounds_min, bounds_max : sequence of 3 floats
+        The bounds, ENU metres.
+    start, goal : sequence of 3 floats
+        ENU metres.
+    clearance : float
+        Metres.
+    beta, gamma : float
+        The field's height and steepness (``gamma`` per metre).
+    tif : str
+        The DEM file, relative to the scene file.
+    """
+
+    name: str
+    origin: dict
+    bounds_min: Sequence[float]
+    bounds_max: Sequence[float]
+    start: Sequence[float]
+    goal: Sequence[float]
+    clearance: float
+    beta: float
+    gamma: float
+    tif: str
+
+
+def _scene_text(comment: str, scene: _TerrainScene) -> str:
+    """The YAML text of ``scene``'s file, ``comment`` (one or more lines) on top as ``#`` lines."""
+    origin = scene.origin
     lines = [f"# {line}" for line in comment.strip().splitlines()]
     lines += [
-        f"name: {name}",
+        f"name: {scene.name}",
         "dimension: 3",
         f"origin: {{lat: {origin['lat']}, lon: {origin['lon']}, alt: {origin['alt']:g}}}",
-        f"bounds: {{min: {_vec(bmin)}, max: {_vec(bmax)}}}",
-        f"start: {_vec(start)}",
-        f"goal: {_vec(goal)}",
-        f"clearance: {clearance:g}",
-        f"field: {{beta: {beta:g}, gamma: {gamma:g}}}",
+        f"bounds: {{min: {_vec(scene.bounds_min)}, max: {_vec(scene.bounds_max)}}}",
+        f"start: {_vec(scene.start)}",
+        f"goal: {_vec(scene.goal)}",
+        f"clearance: {scene.clearance:g}",
+        f"field: {{beta: {scene.beta:g}, gamma: {scene.gamma:g}}}",
         "obstacles:",
-        f"  - {{type: terrain, file: {tif}}}",
+        f"  - {{type: terrain, file: {scene.tif}}}",
     ]
     return "\n".join(lines) + "\n"
 
@@ -215,7 +252,8 @@ A sea cliff near Longyearbyen, Svalbard (synthetic 1 m DEM in UTM zone 33N, sea-
 python -m comparisons.terrain_scenes): from 6 m above the beach (~2 m) over a wavy 45 m face at ~70 degrees
 with two gullies to 6 m above the plateau (~47 m) beyond the edge. ENU about the DEM's centre, heights taken as
 ellipsoidal."""
-    text = _scene_text(comment, "sea-cliff", origin, bmin, bmax, start, goal, 2.0, 1.0, 4.0, "sea-cliff.tif")
+    text = _scene_text(comment, _TerrainScene("sea-cliff", origin, bmin, bmax, start, goal, clearance=2.0, beta=1.0,
+                                              gamma=4.0, tif="sea-cliff.tif"))
     yaml_path = folder / "sea-cliff.yaml"
     yaml_path.write_text(text)
     return tif, yaml_path
@@ -235,8 +273,8 @@ A 1.8 km hop over a ridge in rolling hills (synthetic 3 arc-second DEM in EPSG:4
 93 m x 78 m, int16 with nodata outside the area of interest: hills-3arcsec.tif, written by
 python -m comparisons.terrain_scenes). Start and goal 50 m above the ground. ENU about the DEM's centre, heights
 taken as ellipsoidal."""
-    text = _scene_text(comment, "hills-3arcsec", origin, bmin, bmax, start, goal, 10.0, 1.0, 0.1,
-                       "hills-3arcsec.tif")
+    text = _scene_text(comment, _TerrainScene("hills-3arcsec", origin, bmin, bmax, start, goal, clearance=10.0,
+                                              beta=1.0, gamma=0.1, tif="hills-3arcsec.tif"))
     yaml_path = folder / "hills-3arcsec.yaml"
     yaml_path.write_text(text)
     return tif, yaml_path
