@@ -8,6 +8,7 @@ import math
 import threading
 import time
 import weakref
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -201,8 +202,18 @@ def shortcut(ev: Evaluator, path: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner: str, method: str,
-           iterations: int, evaluations: int, build_time_s: float, solve_time_s: float,
+@dataclass(frozen=True)
+class Effort:
+    """What one planner run cost."""
+
+    iterations: int
+    evaluations: int
+    """Field evaluations (points)."""
+    build_time_s: float
+    solve_time_s: float
+
+
+def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner: str, method: str, effort: Effort,
            extras: dict | None = None) -> PlannerResult:
     """The result, judged by exact geometry: a claimed success that collides, leaves the bounds or does not end
     exactly at the goal is turned into the matching failure status."""
@@ -218,9 +229,9 @@ def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner
             status = (PlannerStatus.CLEARANCE if verdict.problem is Problem.CLEARANCE
                       else PlannerStatus.OUT_OF_BOUNDS)
             extras.setdefault("detail", verdict.detail)
-    return PlannerResult(path=path, status=status, planner=planner, method=method, iterations=int(iterations),
-                         field_evaluations=int(evaluations), build_time_s=float(build_time_s),
-                         solve_time_s=float(solve_time_s), min_clearance_m=float(clearance), extras=extras)
+    return PlannerResult(path=path, status=status, planner=planner, method=method, iterations=int(effort.iterations),
+                         field_evaluations=int(effort.evaluations), build_time_s=float(effort.build_time_s),
+                         solve_time_s=float(effort.solve_time_s), min_clearance_m=float(clearance), extras=extras)
 
 
 class Clock:

@@ -11,7 +11,7 @@ import numpy as np
 
 import apf
 from optplan.errors import InputError
-from optplan.planners._core import Evaluator, finish
+from optplan.planners._core import Effort, Evaluator, finish
 from optplan.planners.mip import plan_mip
 from optplan.planners.result import PlannerResult
 from optplan.planners.search import plan_search
@@ -119,9 +119,8 @@ def _with_climb_and_descent(scene: apf.Scene, result: PlannerResult) -> PlannerR
 def _rejudged(scene: apf.Scene, result: PlannerResult, path: np.ndarray, *, extra_s: float = 0.0,
               extras: dict | None = None) -> PlannerResult:
     """``result`` with a new path, judged by :func:`~optplan.planners._core.finish` in ``scene``."""
-    return finish(scene, path, result.status, planner=result.planner, method=result.method,
-                  iterations=result.iterations, evaluations=result.field_evaluations,
-                  build_time_s=result.build_time_s, solve_time_s=result.solve_time_s + extra_s,
+    effort = Effort(result.iterations, result.field_evaluations, result.build_time_s, result.solve_time_s + extra_s)
+    return finish(scene, path, result.status, planner=result.planner, method=result.method, effort=effort,
                   extras=result.extras if extras is None else extras)
 
 

@@ -52,7 +52,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 import apf
-from optplan.planners._core import Clock, Evaluator, finish
+from optplan.planners._core import Clock, Effort, Evaluator, finish
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import SearchSettings
 
@@ -199,8 +199,8 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     def done(path: np.ndarray, status: PlannerStatus, detail: str = "", iterations: int = 0) -> PlannerResult:
         if detail:
             extras["detail"] = detail
-        return finish(scene, path, status, planner=planner, method="search", iterations=iterations,
-                      evaluations=ev.count, build_time_s=build_time_s, solve_time_s=clock.elapsed(), extras=extras)
+        return finish(scene, path, status, planner=planner, method="search",
+                      effort=Effort(iterations, ev.count, build_time_s, clock.elapsed()), extras=extras)
 
     if ev.keeps(start[None], goal[None])[0]:
         return done(np.vstack([start, goal]), PlannerStatus.OK)
