@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from optplan.minsnap.basis import SnapKKT
-from optplan.minsnap.qp import jerk_split
+from optplan.minsnap.qp import SnapShape, jerk_split
 from optplan.minsnap.waypoints import direction_limits
 from optplan.trajectory import Trajectory, derivative_factors
 from optplan.vehicle import VehicleProfile
@@ -202,14 +202,15 @@ def _gradient_steps(factors, T: np.ndarray, iterations: int, min_duration: float
     return np.maximum(np.exp(best), min_duration), totals
 
 
-def retime(w3: np.ndarray, starts: Sequence[np.ndarray], limits: Limits, *, degree: int, continuity: int,
-           boundary_order: int, iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
-    """Durations by retiming (step 2 of the module's method) from the best of ``starts``.
+def retime(w3: np.ndarray, starts: Sequence[np.ndarray], limits: Limits, shape: SnapShape, *, iterations: int,
+           min_duration: float) -> tuple[np.ndarray, list[float]]:
+    """Durations by retiming (step 2 of the module's method) from the best of ``starts``, for the polynomials of
+    ``shape`` (its degree, continuity and boundary order).
 
     Returns the durations, scaled so that their sampled peaks keep ``limits``, and the feasible total
     ``sum(T) max(k)`` of every accepted iterate (s).
     """
-    kkt = SnapKKT(w3, degree, continuity, boundary_order)
+    kkt = SnapKKT(w3, shape.degree, shape.continuity, shape.boundary_order)
 
     def factors(T: np.ndarray) -> np.ndarray:
         return segment_time_factors(kkt.solve(T), limits)

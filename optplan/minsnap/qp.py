@@ -62,8 +62,8 @@ def _polygon(m: int) -> np.ndarray:
     return np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
-def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray, bounds_max: np.ndarray,
-                     dimension: int, vehicle: VehicleProfile, polygon_sides: int, limit_jerk: bool):
+def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds: tuple[np.ndarray, np.ndarray], dimension: int,
+                     vehicle: VehicleProfile, shape: SnapShape):
     """The inequality rows of :class:`SnapQP`, built family by family with array operations.
 
     Row ``r`` reads ``W[r] . B_order[r](taus[tau_idx[r]]) c_seg[r] <= scale[r] T_seg[r]^order[r] + offset[r]``
@@ -80,13 +80,13 @@ def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray,
         Normalised sample times in ``(0, 1]``.
     corridor : sequence of (N, e)
         Per segment, half-spaces ``N p <= e`` with ``N`` of shape ``(m_i, dimension)``.
-    bounds_min, bounds_max : array
-        Position bounds (first ``dimension`` entries used).
+    bounds : (array, array)
+        Position bounds, lower and upper (first ``dimension`` entries used).
     dimension : int
         2 or 3.
     vehicle : VehicleProfile
-    polygon_sides : int
-    limit_jerk : bool
+    shape : SnapShape
+        Its ``polygon_sides`` and ``limit_jerk`` are used here.
 
     Returns
     -------
@@ -102,6 +102,7 @@ def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds_min: np.ndarray,
         Axis weights of each limit family.
     """
     ns = taus.size
+    (bounds_min, bounds_max), polygon_sides, limit_jerk = bounds, shape.polygon_sides, shape.limit_jerk
     # corridor: every half-space of segment i at every sample of segment i
     counts = np.array([np.shape(e)[0] for _, e in corridor], dtype=int)
     if counts.sum():
@@ -241,8 +242,7 @@ class SnapQP:
         P = sp.kron(sp.diags(w), sp.csr_matrix(snap_gram(n)), format="csc")
         self.P = (P + P.T) / 2
         taus = np.linspace(0.0, 1.0, shape.samples + 1)[1:]
-        rows = _inequality_rows(S, taus, corridor, bounds[0], bounds[1], dimension, vehicle, shape.polygon_sides,
-                                shape.limit_jerk)
+        rows = _inequality_rows(S, taus, corridor, bounds, dimension, vehicle, shape)
         self.seg, self._order, _tau_idx, _W, self._scale, self._offset = rows[:6]     # seg: each row's segment
         self.G, self._rownorm = _inequality_matrix(S, n, taus, rows)
         self.n_rows = self.seg.size

@@ -89,8 +89,7 @@ def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settin
         return trapezoid
     profile = profile_durations(path3, np.asarray(idx), vehicle, settings.limit_usage, settings.min_segment_s)
     limits = Limits.of(vehicle, settings.polygon_sides, dimension, settings.limit_usage)
-    T, totals = retime(w3, (profile, trapezoid), limits, degree=settings.degree, continuity=settings.continuity,
-                       boundary_order=settings.boundary_order, iterations=settings.retime_iterations,
+    T, totals = retime(w3, (profile, trapezoid), limits, SnapShape.of(settings), iterations=settings.retime_iterations,
                        min_duration=settings.min_segment_s)
     log.debug("retimed allocation: %s s", " -> ".join(f"{t:.2f}" for t in totals))
     return T

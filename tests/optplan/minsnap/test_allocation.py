@@ -13,6 +13,7 @@ import apf
 from optplan.minsnap import MinsnapSettings, minimum_snap
 from optplan.minsnap.allocation import Limits, profile_durations, retime, segment_time_factors
 from optplan.minsnap.basis import SnapKKT, solve_unconstrained
+from optplan.minsnap.qp import SnapShape
 from optplan.vehicle import load_vehicle
 
 VEHICLE = load_vehicle("px4-default")
@@ -65,7 +66,7 @@ def test_retimed_durations_keep_the_sampled_limits_and_never_lose_time(seed, n, 
     w = _walk(seed, n)
     limits = Limits.of(VEHICLE, 8, 3, usage)
     T0 = np.maximum(np.linalg.norm(np.diff(w, axis=0), axis=1) / 3.0, 0.1)
-    T, totals = retime(w, [T0], limits, degree=7, continuity=4, boundary_order=3, iterations=10, min_duration=0.1)
+    T, totals = retime(w, [T0], limits, SnapShape(), iterations=10, min_duration=0.1)
     k = segment_time_factors(solve_unconstrained(w, T), limits)
     assert k.max() <= 1 + 1e-9
     first = T0.sum() * segment_time_factors(solve_unconstrained(w, T0), limits).max()
