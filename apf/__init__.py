@@ -12,7 +12,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-from apf.errors import ApfError, ArgumentError, SceneError
+from apf.errors import ApfError, ArgumentError, FieldError, SceneError
 
 if TYPE_CHECKING:
     from apf.clearance import SafeZone, corner_level, face_distance, face_level
@@ -34,10 +34,11 @@ if TYPE_CHECKING:
     from apf.scene import Origin, Scene, load_scene, scene_from_dict, scene_from_rotorpy_world
 
 __all__ = [
-    "ApfError", "ArgumentError", "Box", "Cylinder", "Field", "Obstacle", "ObstacleSet", "Origin", "SafeZone", "Scene",
-    "SceneError", "TOLERANCE_M", "Verdict", "corner_level", "effective_clearance", "face_distance", "face_level",
-    "inside_bounds", "judge_path", "load_scene", "path_collides", "path_length", "path_min_clearance", "plot_scene",
-    "point_box_distance", "polyline_clearance", "scene_from_dict", "scene_from_rotorpy_world", "segment_box_distance",
+    "ApfError", "ArgumentError", "Box", "Cylinder", "Field", "FieldError", "Obstacle", "ObstacleSet", "Origin",
+    "SafeZone", "Scene", "SceneError", "TOLERANCE_M", "Verdict", "corner_level", "effective_clearance",
+    "face_distance", "face_level", "inside_bounds", "judge_path", "load_scene", "path_collides", "path_length",
+    "path_min_clearance", "plot_scene", "point_box_distance", "polyline_clearance", "scene_from_dict",
+    "scene_from_rotorpy_world", "segment_box_distance",
 ]
 
 _SUBMODULES = {

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import reprlib
 
-__all__ = ["ApfError", "ArgumentError", "SceneError", "short_repr"]
+__all__ = ["ApfError", "ArgumentError", "FieldError", "SceneError", "short_repr"]
 
 SHORT_REPR_CHARS = 200
 """Longest value an error message echoes, characters (longer ones are cut, saying how long they were)."""
@@ -58,3 +58,7 @@ class SceneError(ApfError, ValueError):
     def __init__(self, source: str, key: str, value: object, problem: str):
         self.source, self.key, self.value, self.problem = source, key, value, problem
         super().__init__(f"{source}: {key} = {short_repr(value)}: {problem}")
+
+
+class FieldError(ApfError, RuntimeError):
+    """A CasADi evaluation of the field failed (the planners turn it into their ``FIELD_ERROR`` status)."""

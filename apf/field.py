@@ -22,19 +22,47 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from apf.errors import ArgumentError
+from apf.errors import ArgumentError, FieldError
 from apf.obstacles import Obstacle
 from apf.scene import Scene
 
 __all__ = ["Field"]
 
 log = logging.getLogger(__name__)
+
+
+_MAX_BUFFERS = 256
+"""Function buffers a field keeps (:meth:`Field.buffered`) before it forgets them all."""
+
+
+class Buffered:
+    """A CasADi function evaluated through its :class:`casadi.FunctionBuffer`: numpy arrays bound once to its
+    inputs and outputs, so a call costs about a microsecond instead of the 20-60 us of ``Function.__call__``
+    (argument checks and numpy <-> DM conversions). Inputs are written into :attr:`arg` in place; a matrix
+    argument ``(d, n)`` is bound as a C-ordered ``(n, d)`` array (the same memory as CasADi's column-major)."""
+
+    def __init__(self, fn: ca.Function, n: int, d: int):
+        self.fn = fn
+        self.arg = np.zeros((n, d))
+        self.res = [np.zeros((n, fn.size1_out(k) * fn.size2_out(k) // n)) for k in range(fn.n_out())]
+        self._buf, self._eval = fn.buffer()
+        self._buf.set_arg(0, memoryview(self.arg))
+        for k, r in enumerate(self.res):
+            self._buf.set_res(k, memoryview(r))
+
+    def __call__(self) -> list[np.ndarray]:
+        """Evaluate on :attr:`arg`; the outputs are :attr:`res` (overwritten by the next call)."""
+        self._eval()
+        if self._buf.ret() != 0:
+            raise FieldError(f"{self.fn.name()} returned {self._buf.ret()}")
+        return self.res
 
 
 class Field:
@@ -70,6 +98,8 @@ class Field:
         self.gradU = ca.Function("gradU", [p], [g], ["p"], ["gradU"])
         self.U_gradU = ca.Function("U_gradU", [p], [u, g], ["p"], ["U", "gradU"])
         self._maps: dict[tuple[str, int], ca.Function] = {}
+        self._buffers: dict[tuple[str, int, int], Buffered] = {}
+        self._buffers_lock = threading.Lock()
 
     @functools.cached_property
     def hessU(self) -> ca.Function:
@@ -139,6 +169,21 @@ class Field:
         if key not in self._maps:
             self._maps[key] = getattr(self, name).map(n)
         return self._maps[key]
+
+    def buffered(self, name: str, n: int) -> Buffered:
+        """The named function over ``n`` points (mapped for ``n > 1``, :meth:`mapped`) behind a CasADi function
+        buffer bound to numpy arrays (:class:`Buffered`), one per thread (a buffer's arrays are its own), kept by
+        the field and reused."""
+        key = (name, n, threading.get_ident())
+        with self._buffers_lock:
+            fb = self._buffers.get(key)
+        if fb is None:
+            fb = Buffered(getattr(self, name) if n == 1 else self.mapped(name, n), n, self.dimension)
+            with self._buffers_lock:
+                if len(self._buffers) > _MAX_BUFFERS:            # bounded: moving-point counts vary
+                    self._buffers.clear()
+                self._buffers[key] = fb
+        return fb
 
     # -- generated C ----------------------------------------------------------------------------------------
     def compiled(self, name: str, n: int, cache_dir: str | Path | None = None) -> Callable[[np.ndarray], np.ndarray]:

@@ -5,12 +5,9 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
-import weakref
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 import apf
@@ -22,57 +19,11 @@ log = logging.getLogger(__name__)
 """Tolerance of the bounds check, metres (clearance is judged with no tolerance)."""
 
 
-class FieldError(RuntimeError):
-    """A CasADi evaluation failed (turned into :attr:`PlannerStatus.FIELD_ERROR` by the planners)."""
-
-
-class _Buffered:
-    """A CasADi function evaluated through its :class:`casadi.FunctionBuffer`: numpy arrays bound once to its
-    inputs and outputs, so a call costs about a microsecond instead of the 20-60 us of ``Function.__call__``
-    (argument checks and numpy <-> DM conversions). Inputs are written into :attr:`arg` in place; a matrix
-    argument ``(d, n)`` is bound as a C-ordered ``(n, d)`` array (the same memory as CasADi's column-major)."""
-
-    def __init__(self, fn: ca.Function, n: int, d: int):
-        self.fn = fn
-        self.arg = np.zeros((n, d))
-        self.res = [np.zeros((n, fn.size1_out(k) * fn.size2_out(k) // n)) for k in range(fn.n_out())]
-        self._buf, self._eval = fn.buffer()
-        self._buf.set_arg(0, memoryview(self.arg))
-        for k, r in enumerate(self.res):
-            self._buf.set_res(k, memoryview(r))
-
-    def __call__(self) -> list[np.ndarray]:
-        self._eval()
-        if self._buf.ret() != 0:
-            raise FieldError(f"{self.fn.name()} returned {self._buf.ret()}")
-        return self.res
-
-
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_CACHE_LOCK = threading.Lock()
-
-
-def _buffered(field: apf.Field, name: str, n: int) -> _Buffered:
-    """The buffered (mapped, for ``n > 1``) function ``name`` of ``field``, cached per field and thread."""
-    key = (name, n, threading.get_ident())
-    with _CACHE_LOCK:
-        per_field = _CACHE.setdefault(field, {})
-        fb = per_field.get(key)
-    if fb is None:
-        fn = getattr(field, name)
-        fb = _Buffered(fn if n == 1 else fn.map(n), n, field.dimension)
-        with _CACHE_LOCK:
-            if len(per_field) > 256:            # bounded: MIP point counts vary
-                per_field.clear()
-            per_field[key] = fb
-    return fb
-
-
 class Evaluator:
     """The safe zone's field at numpy points, counting evaluated points.
 
     Uses the field's named functions (``U_gradU`` at one point, its ``map`` over a batch, ``U``'s map for
-    value-only batches) through CasADi function buffers, cached per field (:class:`_Buffered`).
+    value-only batches) through CasADi function buffers, which the field keeps (:meth:`apf.Field.buffered`).
     """
 
     def __init__(self, safe_zone: apf.SafeZone, scene: apf.Scene):
@@ -84,7 +35,7 @@ class Evaluator:
         self.bmin, self.bmax = scene.flight_bounds_min.astype(float), scene.bounds_max.astype(float)
         self.clearance = float(scene.clearance)
         self.count = 0
-        self._one = _buffered(self.field, "U_gradU", 1)
+        self._one = self.field.buffered("U_gradU", 1)
 
     def one(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         """``U`` and ``grad U`` at one point."""
@@ -100,7 +51,7 @@ class Evaluator:
         self.count += n
         if n == 0:
             return np.zeros(0), np.zeros((0, self.field.dimension))
-        fb = _buffered(self.field, "U_gradU", n)
+        fb = self.field.buffered("U_gradU", n)
         fb.arg[:] = P
         u, g = fb()
         return u[:, 0].copy(), g.copy()
@@ -111,7 +62,7 @@ class Evaluator:
         self.count += n
         if n == 0:
             return np.zeros(0)
-        fb = _buffered(self.field, "U", n)
+        fb = self.field.buffered("U", n)
         fb.arg[:] = P
         return fb()[0][:, 0].copy()
 

@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import apf
-from optplan.planners._core import Clock, Effort, Evaluator, FieldError, finish, shortcut
+from apf.errors import FieldError
+from optplan.planners._core import Clock, Effort, Evaluator, finish, shortcut
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import MIPSettings
 

@@ -29,7 +29,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import apf
-from optplan.planners._core import Clock, Effort, Evaluator, FieldError, finish, repair
+from apf.errors import FieldError
+from optplan.planners._core import Clock, Effort, Evaluator, finish, repair
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import SZSettings
 
