@@ -24,6 +24,7 @@ import logging
 import threading
 import time
 from collections import OrderedDict
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -53,11 +54,18 @@ _HEADROOM = 1.05        # a relaxed field bound sits this factor above the initi
 CACHE_SIZE = 8
 """Number of distinct programs (safe zone x settings) the module keeps built for reuse."""
 
-_CACHE: OrderedDict[tuple, dict[int, tuple[SmoothingProblem, ca.Function]]] = OrderedDict()
+class _Program(NamedTuple):
+    """A built program: the problem, its solver, and the lock its solves hold (the solver is shared by every
+    Smoother of the same program, and a CasADi solver's work memory and stats are not safe across threads; solves
+    of different programs run in parallel, IPOPT itself guarding its MUMPS calls)."""
+
+    problem: SmoothingProblem
+    solver: ca.Function
+    lock: threading.Lock
+
+
+_CACHE: OrderedDict[tuple, dict[int, _Program]] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
-_SOLVE_LOCK = threading.Lock()
-"""A cached solver is shared by every Smoother of the same program, and a CasADi solver's work memory and stats
-are not safe across threads: a solve and the reading of its stats hold this lock."""
 
 
 def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> tuple:
@@ -88,7 +96,7 @@ class _Same:
         return id(self.obj)
 
 
-def _programs(safe_zone: apf.SafeZone, settings: SmootherSettings) -> dict[int, tuple[SmoothingProblem, ca.Function]]:
+def _programs(safe_zone: apf.SafeZone, settings: SmootherSettings) -> dict[int, _Program]:
     """The cache entry (samples per segment -> program and solver) of this program, most recently used."""
     key = _program_key(safe_zone, settings)
     with _CACHE_LOCK:
@@ -171,14 +179,14 @@ class Smoother:
             raise InputError("Smoother", "safe_zone", self.safe_zone.field.dimension,
                              f"the safe zone is {self.safe_zone.field.dimension}-D, the scene "
                              f"{scene.dimension}-D")
-        self._built: dict[int, tuple[SmoothingProblem, ca.Function]] = {}
+        self._built: dict[int, _Program] = {}
         self._shared = _programs(self.safe_zone, s) if reuse else {}
         self._pending_build_s = 0.0
         self._get(s.samples_per_segment)
         self.build_time_s = self._pending_build_s
 
     # -- building -------------------------------------------------------------------------------------------
-    def _get(self, k: int) -> tuple[SmoothingProblem, ca.Function]:
+    def _get(self, k: int) -> _Program:
         """The program and solver with ``k`` field samples per segment (built on first use, then cached here and,
         when reusing, in the module's bounded cache shared by every smoother of the same program)."""
         if k not in self._built:
@@ -195,7 +203,7 @@ class Smoother:
             self._built[k] = shared
         return self._built[k]
 
-    def _build(self, k: int) -> tuple[SmoothingProblem, ca.Function]:
+    def _build(self, k: int) -> _Program:
         s = self.settings
         problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length, s.weight_field))
         opts = {**solver_options(s.solver, s.max_iter, s.tolerance), "expand": s.expand}
@@ -213,12 +221,12 @@ class Smoother:
                 log.warning("JIT compilation of the smoother failed (%s): using the plain program", e)
         if solver is None:
             solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp, opts)
-        return problem, solver
+        return _Program(problem, solver, threading.Lock())
 
     @property
     def problem(self) -> SmoothingProblem:
         """The first-round program (for inspection)."""
-        return self._get(self.settings.samples_per_segment)[0]
+        return self._get(self.settings.samples_per_segment).problem
 
     # -- solving --------------------------------------------------------------------------------------------
     def _check_path(self, path: np.ndarray) -> np.ndarray:
@@ -308,7 +316,7 @@ class Smoother:
         interior0 = x0
         for _ in range(2 * (s.max_densify + 1)):
             rounds += 1
-            problem, solver = self._get(k)
+            problem, solver, lock = self._get(k)
             t_frac = problem.sample_fractions()
             Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
             ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
@@ -320,7 +328,7 @@ class Smoother:
             ubg = np.concatenate([ub_field, np.full(N - 1, (s_max / h0) ** 2), [cap]])
             args = dict(x0=x0, p=problem.parameters(P0[0], P0[-1], h0, L0), lbx=lbx, ubx=ubx,
                         lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
-            with _SOLVE_LOCK:
+            with lock:
                 t0 = time.perf_counter()
                 try:
                     sol = solver(**args)

@@ -203,7 +203,7 @@ def test_forced_solver_failure_is_a_status_and_keeps_the_planners_path():
 def test_a_raising_backend_is_caught(monkeypatch):
     scene = apf.load_scene(PAPER_2D)
     sm = Smoother(scene, SmootherSettings(points=10))
-    problem, _ = sm._get(1)
+    program = sm._get(1)
 
     class Broken:       # stands for a CasADi solver whose plugin raises during the call
         def __call__(self, **_):
@@ -212,7 +212,7 @@ def test_a_raising_backend_is_caught(monkeypatch):
         def stats(self):
             return {"success": False}
 
-    sm._built[1] = (problem, Broken())
+    sm._built[1] = program._replace(solver=Broken())
     r = sm.solve(FREE_2D)
     assert r.status is SmootherStatus.SOLVER_FAILED and "plugin exploded" in r.message
     np.testing.assert_array_equal(r.path, FREE_2D)
@@ -457,3 +457,12 @@ def test_the_vertical_take_off_and_landing_legs_are_kept_and_the_rest_keeps_the_
     # a path without the legs is smoothed whole: its points stay in the band, the judge decides the rest
     plain = smooth_path(scene, path[1:-1], SmootherSettings(points=30))
     assert plain.success and len(plain.path) == 30
+
+
+def test_each_program_has_its_own_solve_lock():
+    """Smoothers of one program share its solver and so its lock; another program solves in parallel."""
+    scene, other = apf.load_scene(PAPER_2D), apf.load_scene(BLOCKED)
+    a, b = Smoother(scene, SmootherSettings(points=10)), Smoother(scene, SmootherSettings(points=10))
+    c = Smoother(other, SmootherSettings(points=10))
+    assert a._get(1).lock is b._get(1).lock and a._get(1).solver is b._get(1).solver
+    assert c._get(1).lock is not a._get(1).lock
