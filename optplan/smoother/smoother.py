@@ -24,6 +24,8 @@ import logging
 import threading
 import time
 from collections import OrderedDict
+from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import NamedTuple
 
 import casadi as ca
@@ -113,6 +115,72 @@ def clear_cache() -> None:
     """Forget every built program (the next smoother of any scene builds afresh)."""
     with _CACHE_LOCK:
         _CACHE.clear()
+
+
+class _Next(StrEnum):
+    """What a round of :meth:`Smoother.solve` leads to."""
+
+    DONE = "done"
+    STRICT = "strict bounds"
+    """The clearance was lost with relaxed field bounds: the strict program at the same samples."""
+    DENSER = "denser samples"
+    """The clearance was lost between samples: twice as many, plus one, from this solution."""
+    RELAXED_DENSER = "relaxed bounds, denser samples"
+    """The strict program failed: relaxed bounds again, denser, from the relaxed solution."""
+
+
+@dataclass
+class _Rounds:
+    """The input and state of the rounds of one :meth:`Smoother.solve` (what its steps read and change)."""
+
+    P0: np.ndarray
+    """The middle of the path resampled to ``points`` evenly spaced points."""
+    head: np.ndarray
+    tail: np.ndarray
+    """The vertical take-off and landing legs, kept as they are."""
+    L0: float
+    h0: float
+    """Length and even spacing of :attr:`P0`, m."""
+    s_max: float
+    """Largest spacing allowed, m."""
+    length_in: float
+    """The length cap: the input middle's length, m."""
+    lbx: np.ndarray
+    ubx: np.ndarray
+    interior0: np.ndarray
+    """The initial interior points (flattened, inside the bounds)."""
+    k: int
+    x0: np.ndarray
+    strict: bool = False
+    relaxed: bool = False
+    """Whether the last round's field bounds were relaxed anywhere."""
+    densified: int = 0
+    x_relaxed: np.ndarray | None = None
+    strict_failed: bool = False
+    rounds: int = 0
+    iterations: int = 0
+    solve_time: float = 0.0
+    extras: dict = field(default_factory=dict)
+    objective: float = float("nan")
+    status: SmootherStatus = SmootherStatus.SOLVER_FAILED
+    X: np.ndarray | None = None
+    attempts: list[str] = field(default_factory=list)
+    """One line per round: samples, bounds, outcome and what came next."""
+
+    @classmethod
+    def start(cls, scene: apf.Scene, s: SmootherSettings, raw: np.ndarray, legs: tuple[int, int]) -> _Rounds:
+        """The first round's state for the path ``raw`` whose take-off and landing legs end at ``legs``."""
+        up, down = legs
+        middle = raw[up:down + 1]
+        N = s.points
+        P0 = resample(middle, N)
+        L0 = path_length(P0)
+        h0 = L0 / (N - 1)
+        s_max = s.max_spacing_m if s.max_spacing_m is not None else s.spacing_factor * h0
+        lbx, ubx = np.tile(scene.flight_bounds_min, N - 2), np.tile(scene.bounds_max, N - 2)
+        x0 = np.clip(P0[1:-1].ravel(), lbx, ubx)
+        return cls(P0, raw[:up], raw[down + 1:], L0, h0, max(s_max, 1.001 * h0),    # the even spacing stays feasible
+                   path_length(middle), lbx, ubx, x0, s.samples_per_segment, x0)
 
 
 class Smoother:
@@ -288,113 +356,121 @@ class Smoother:
         s, scene = self.settings, self.scene
         raw = self._check_path(path)
         up, down = scene.leg_indices(raw)          # the vertical take-off and landing legs are kept as they are
-        head, tail, middle = raw[:up], raw[down + 1:], raw[up:down + 1]
-        if path_length(middle) <= 0:               # the start and the goal share a vertical: nothing to smooth
+        if path_length(raw[up:down + 1]) <= 0:     # the start and the goal share a vertical: nothing to smooth
             return SmootherResult(path=raw, status=SmootherStatus.OK, solver=s.solver, iterations=0,
                                   objective=float("nan"), build_time_s=0.0, solve_time_s=0.0,
                                   min_clearance_m=scene.geometry.path_clearance(raw), smoothness_before=0.0,
                                   smoothness_after=0.0, length_before_m=path_length(raw),
                                   length_after_m=path_length(raw), extras={"detail": "a vertical path: kept"})
-        N = s.points
-        P0 = resample(middle, N)
-        L0 = path_length(P0)
-        h0 = L0 / (N - 1)
-        s_max = s.max_spacing_m if s.max_spacing_m is not None else s.spacing_factor * h0
-        s_max = max(s_max, 1.001 * h0)            # the even spacing must stay feasible
-        before = dict(smoothness_before=bending_energy(P0), length_before_m=path_length(raw))
-        length_in = path_length(middle)            # the smoothed part may not be longer than this (the cap)
-        lbx = np.tile(scene.flight_bounds_min, N - 2)
-        ubx = np.tile(scene.bounds_max, N - 2)
-        x0 = np.clip(P0[1:-1].ravel(), lbx, ubx)
-        iterations, solve_time, rounds = 0, 0.0, 0
-        k = s.samples_per_segment
-        extras: dict = {}
-        objective = float("nan")
-        status = SmootherStatus.SOLVER_FAILED
-        X = None
-        strict, densified, x_relaxed, strict_failed = False, 0, None, False
-        interior0 = x0
-        for _ in range(2 * (s.max_densify + 1)):
-            rounds += 1
-            problem, solver, lock = self._get(k)
-            t_frac = problem.sample_fractions()
-            Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
-            ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
-            ub_field = ub_strict if strict else self._upper_bounds(problem, P0, Q, relax=True)
-            relaxed = bool(np.any(ub_field > ub_strict))
-            # the length cap: in the program with relaxed bounds (feasible at the start); a strict round's safe zone
-            # may need a longer path than the input's, so there the cap is made after the solve (_capped)
-            cap = np.inf if strict else problem.length_bound(length_in, L0)
-            ubg = np.concatenate([ub_field, np.full(N - 1, (s_max / h0) ** 2), [cap]])
-            args = dict(x0=x0, p=problem.parameters(P0[0], P0[-1], h0, L0), lbx=lbx, ubx=ubx,
-                        lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
-            with lock:
-                t0 = time.perf_counter()
-                try:
-                    sol = solver(**args)
-                    error = None
-                except RuntimeError as e:      # some plugins raise on failure instead of reporting it
-                    sol, error = None, str(e).strip().splitlines()[-1][:200] if str(e).strip() else repr(e)
-                solve_time += time.perf_counter() - t0
-                extras = self._stats(solver)
-            iterations += int(extras.get("iter_count", 0) or 0)
-            extras.update(rounds=rounds, samples_per_segment=k, relaxed_bounds=relaxed)
-            if sol is None or not extras.get("success", False):
-                detail = error or str(extras.get("return_status", "unknown"))
-                extras["detail"] = detail
-                log.info("smoother: %s failed (%s)", s.solver, detail)
-                status = SmootherStatus.SOLVER_FAILED
-                if sol is not None:
-                    objective = float(sol["f"])
-                if strict and x_relaxed is not None and densified < s.max_densify:
-                    # the strict program fails (a passage narrower than the safe zone): back to the relaxed
-                    # bounds, with denser samples, from the relaxed solution; not to the strict one again (with
-                    # more samples it is harder still: a taut path far outside the safe zone costs max_iter each)
-                    strict, densified, k, x0, strict_failed = False, densified + 1, 2 * k + 1, x_relaxed, True
-                    continue
+        r = _Rounds.start(scene, s, raw, (up, down))
+        for _ in range(2 * (s.max_densify + 1)):    # each round: one solve, then what to do next
+            sol, error = self._solve_round(r)
+            step = self._after_failure(r, sol, error) if sol is None or not r.extras.get("success", False) \
+                else self._after_solution(r, sol)
+            r.attempts.append(f"k={r.extras['samples_per_segment']} {'strict' if r.extras['strict'] else 'relaxed'}"
+                              f" bounds: {r.status.value}" + (f", then {step.value}" if step is not _Next.DONE else ""))
+            if step is _Next.DONE:
                 break
-            objective = float(sol["f"])
-            extras["lam_g"] = np.asarray(sol["lam_g"]).ravel()
-            X = np.vstack([P0[0], np.asarray(sol["x"]).reshape(N - 2, scene.dimension), P0[-1]])
-            if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.flight_bounds_min, scene.bounds_max,
-                                                                     apf.TOLERANCE_M):
-                status = SmootherStatus.OUT_OF_BOUNDS
-                extras["detail"] = "a point left the workspace"
-                break
-            # the solver keeps variable bounds and the length cap only to its tolerance: put the points exactly
-            # inside and the length exactly under the cap, then judge the whole path, legs included
-            X = _capped(np.clip(X, scene.flight_bounds_min, scene.bounds_max), P0, length_in)
-            verdict = apf.judge_path(scene, np.vstack([head, X, tail]))
-            clearance = verdict.min_clearance_m
-            if verdict.ok:
-                status = SmootherStatus.OK
-                break
-            outside = apf.judge.bounds_problem(scene, np.vstack([head, X, tail]))
-            if outside is not None:             # the floor's rule or the bounds: more samples cannot help
-                status = SmootherStatus.OUT_OF_BOUNDS
-                extras["detail"] = outside[2]
-                break
-            status = SmootherStatus.CLEARANCE_LOST
-            extras["detail"] = f"{clearance:.3f} m < {scene.clearance} m with {k} samples per segment"
-            if relaxed and not strict_failed:
-                # relaxed bounds let points slide to where the same field value is closer (edges, corners):
-                # the strict program (u_safe away from the endpoints) at the same samples, from the initial path
-                log.info("smoother: clearance %.3f m lost with relaxed bounds (k=%d): strict bounds", clearance, k)
-                strict, x_relaxed, x0 = True, X[1:-1].ravel(), interior0
-                continue
-            if densified >= s.max_densify:
-                break
-            log.info("smoother: clearance %.3f m lost between samples (k=%d): densifying", clearance, k)
-            densified, k, x0 = densified + 1, 2 * k + 1, X[1:-1].ravel()
+        return self._result(r, raw)
+
+    def _solve_round(self, r: _Rounds) -> tuple[dict | None, str | None]:
+        """One solve of the program with ``r.k`` samples per segment, strict or relaxed field bounds, from ``r.x0``;
+        returns the solution (None when the plugin raised) and the error."""
+        N = self.settings.points
+        r.rounds += 1
+        problem, solver, lock = self._get(r.k)
+        t_frac = problem.sample_fractions()
+        P0 = r.P0
+        Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
+        ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
+        ub_field = ub_strict if r.strict else self._upper_bounds(problem, P0, Q, relax=True)
+        r.relaxed = bool(np.any(ub_field > ub_strict))
+        # the length cap: in the program with relaxed bounds (feasible at the start); a strict round's safe zone
+        # may need a longer path than the input's, so there the cap is made after the solve (_capped)
+        cap = np.inf if r.strict else problem.length_bound(r.length_in, r.L0)
+        ubg = np.concatenate([ub_field, np.full(N - 1, (r.s_max / r.h0) ** 2), [cap]])
+        args = dict(x0=r.x0, p=problem.parameters(P0[0], P0[-1], r.h0, r.L0), lbx=r.lbx, ubx=r.ubx,
+                    lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
+        with lock:
+            t0 = time.perf_counter()
+            try:
+                sol = solver(**args)
+                error = None
+            except RuntimeError as e:      # some plugins raise on failure instead of reporting it
+                sol, error = None, str(e).strip().splitlines()[-1][:200] if str(e).strip() else repr(e)
+            r.solve_time += time.perf_counter() - t0
+            r.extras = self._stats(solver)
+        r.iterations += int(r.extras.get("iter_count", 0) or 0)
+        r.extras.update(rounds=r.rounds, samples_per_segment=r.k, relaxed_bounds=r.relaxed, strict=r.strict)
+        return sol, error
+
+    def _after_failure(self, r: _Rounds, sol: dict | None, error: str | None) -> _Next:
+        """The solver failed: with strict bounds after a relaxed solution, back to relaxed bounds with denser
+        samples from that solution (not to the strict program again: with more samples it is harder still, and a
+        taut path far outside the safe zone costs ``max_iter`` each); else done."""
+        s = self.settings
+        detail = error or str(r.extras.get("return_status", "unknown"))
+        r.extras["detail"] = detail
+        log.info("smoother: %s failed (%s)", s.solver, detail)
+        r.status = SmootherStatus.SOLVER_FAILED
+        if sol is not None:
+            r.objective = float(sol["f"])
+        if r.strict and r.x_relaxed is not None and r.densified < s.max_densify:
+            r.strict, r.densified, r.k, r.x0, r.strict_failed = False, r.densified + 1, 2 * r.k + 1, r.x_relaxed, True
+            return _Next.RELAXED_DENSER
+        return _Next.DONE
+
+    def _after_solution(self, r: _Rounds, sol: dict) -> _Next:
+        """A solution: put it exactly inside the bounds and under the length cap and judge the whole path; when it
+        loses the clearance, strict bounds (after relaxed ones) or more samples, while rounds are left."""
+        s, scene, N = self.settings, self.scene, self.settings.points
+        r.objective = float(sol["f"])
+        r.extras["lam_g"] = np.asarray(sol["lam_g"]).ravel()
+        X = np.vstack([r.P0[0], np.asarray(sol["x"]).reshape(N - 2, scene.dimension), r.P0[-1]])
+        if not np.all(np.isfinite(X)) or not apf.inside_bounds(X, scene.flight_bounds_min, scene.bounds_max,
+                                                                 apf.TOLERANCE_M):
+            r.status = SmootherStatus.OUT_OF_BOUNDS
+            r.extras["detail"] = "a point left the workspace"
+            return _Next.DONE
+        # the solver keeps variable bounds and the length cap only to its tolerance: put the points exactly
+        # inside and the length exactly under the cap, then judge the whole path, legs included
+        r.X = X = _capped(np.clip(X, scene.flight_bounds_min, scene.bounds_max), r.P0, r.length_in)
+        verdict = apf.judge_path(scene, np.vstack([r.head, X, r.tail]))
+        clearance = verdict.min_clearance_m
+        if verdict.ok:
+            r.status = SmootherStatus.OK
+            return _Next.DONE
+        outside = apf.judge.bounds_problem(scene, np.vstack([r.head, X, r.tail]))
+        if outside is not None:             # the floor's rule or the bounds: more samples cannot help
+            r.status = SmootherStatus.OUT_OF_BOUNDS
+            r.extras["detail"] = outside[2]
+            return _Next.DONE
+        r.status = SmootherStatus.CLEARANCE_LOST
+        r.extras["detail"] = f"{clearance:.3f} m < {scene.clearance} m with {r.k} samples per segment"
+        if r.relaxed and not r.strict_failed:
+            # relaxed bounds let points slide to where the same field value is closer (edges, corners):
+            # the strict program (u_safe away from the endpoints) at the same samples, from the initial path
+            log.info("smoother: clearance %.3f m lost with relaxed bounds (k=%d): strict bounds", clearance, r.k)
+            r.strict, r.x_relaxed, r.x0 = True, X[1:-1].ravel(), r.interior0
+            return _Next.STRICT
+        if r.densified >= s.max_densify:
+            return _Next.DONE
+        log.info("smoother: clearance %.3f m lost between samples (k=%d): densifying", clearance, r.k)
+        r.densified, r.k, r.x0 = r.densified + 1, 2 * r.k + 1, X[1:-1].ravel()
+        return _Next.DENSER
+
+    def _result(self, r: _Rounds, raw: np.ndarray) -> SmootherResult:
+        ok = r.status is SmootherStatus.OK
         build_time = self._pending_build_s
         self._pending_build_s = 0.0
-        out = np.vstack([head, X, tail]) if status is SmootherStatus.OK else raw
-        min_clearance = scene.geometry.path_clearance(out)
-        return SmootherResult(path=out, status=status, solver=s.solver, iterations=iterations, objective=objective,
-                              build_time_s=build_time, solve_time_s=solve_time, min_clearance_m=min_clearance,
-                              smoothness_after=bending_energy(X) if status is SmootherStatus.OK
-                              else bending_energy(P0),
-                              length_after_m=path_length(out), extras=extras, **before)
+        out = np.vstack([r.head, r.X, r.tail]) if ok else raw
+        r.extras["attempts"] = r.attempts
+        return SmootherResult(path=out, status=r.status, solver=self.settings.solver, iterations=r.iterations,
+                              objective=r.objective, build_time_s=build_time, solve_time_s=r.solve_time,
+                              min_clearance_m=self.scene.geometry.path_clearance(out),
+                              smoothness_after=bending_energy(r.X) if ok else bending_energy(r.P0),
+                              length_after_m=path_length(out), extras=r.extras,
+                              smoothness_before=bending_energy(r.P0), length_before_m=path_length(raw))
 
     @staticmethod
     def _stats(solver: ca.Function) -> dict:
