@@ -1,5 +1,5 @@
-"""An ``optplan plan`` output folder read back: what downstream commands fly (design.md, "What the output folder
-means downstream").
+"""An ``optplan plan`` output folder read back: what downstream commands fly (README.md, "The folder is the truth
+downstream").
 
 ``setpoints.csv`` is what will be flown. :func:`open_plan_folder` refuses a folder that holds nothing flyable and
 says why (the plan failed, its simulated flight was rejected, it was planned without minimum snap, files are

@@ -1,4 +1,4 @@
-"""The output folder is the truth downstream (design.md): export sends the folder's own setpoints, yaw included,
+"""The output folder is the truth downstream (README.md): export sends the folder's own setpoints, yaw included,
 and a folder with nothing flyable is refused with what happened and what to run."""
 
 from __future__ import annotations
