@@ -20,7 +20,7 @@ from optplan.fly import FlightSettings
 from optplan.minsnap import MinsnapSettings, minimum_snap, solve_unconstrained
 from optplan.minsnap.backends import BackendSet, QPSolution
 from optplan.minsnap.qp import SnapQP, SnapShape
-from optplan.minsnap.solve import _safe_durations
+from optplan.minsnap.solve import stop_and_go_durations
 from optplan.minsnap.waypoints import allocate_times
 from optplan.vehicle import load_vehicle
 
@@ -81,7 +81,7 @@ def bench_qp(rows: list[dict], S: int = 100) -> None:
     vehicle = load_vehicle("px4-default")
     w = _walk(S + 1, seed=7)
     allocations = {"stage allocation (trapezoid, 0.6 v / 0.5 a)": allocate_times(w, vehicle, 0.6, 0.5, 0.1),
-                   "tight allocation (0.7 x stop-and-go)": _safe_durations(w, vehicle, MinsnapSettings(), 3) * 0.7}
+                   "tight allocation (0.7 x stop-and-go)": stop_and_go_durations(w, vehicle, MinsnapSettings(), 3) * 0.7}
     for label, T in allocations.items():
         qp = SnapQP(w, T, _box_corridor(w), (np.zeros(3), np.full(3, 40.0)), 3, vehicle, SnapShape(limit_jerk=False))
         for solver in QP_SOLVERS:

@@ -33,7 +33,7 @@ from optplan.minsnap.waypoints import (
 from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile, load_vehicle
 
-__all__ = ["MinsnapSettings", "MinsnapStatus", "MinsnapResult", "minimum_snap"]
+__all__ = ["MinsnapSettings", "MinsnapStatus", "MinsnapResult", "minimum_snap", "stop_and_go_durations"]
 
 
 log = logging.getLogger(__name__)
@@ -120,8 +120,8 @@ def _max_chord(vehicle: VehicleProfile, settings: MinsnapSettings) -> float:
     return max(vehicle.max_speed_xy ** 2 / (2 * vehicle.max_accel_xy), 4.0)
 
 
-def _safe_durations(w3: np.ndarray, vehicle: VehicleProfile, settings: MinsnapSettings,
-                    dimension: int) -> np.ndarray:
+def stop_and_go_durations(w3: np.ndarray, vehicle: VehicleProfile, settings: MinsnapSettings,
+                          dimension: int) -> np.ndarray:
     """Durations at which stopping at every waypoint on straight chords keeps the speed, accel and jerk limits."""
     sv, sa, sj = rest_to_rest_peaks(settings.degree, settings.boundary_order)
     diff = np.diff(w3, axis=0)
@@ -245,7 +245,7 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     compressed the same way until its peaks reach ``settings.limit_usage`` of the limits (:func:`_tightened`). A
     (primal) infeasible QP at the retimed allocation first takes more waypoints (a ``0.4`` of the tolerance), then
     scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to the stop-and-go
-    durations of :func:`_safe_durations`); a solver that stops short (iteration or time limit, cycling, a numerical
+    durations of :func:`stop_and_go_durations`); a solver that stops short (iteration or time limit, cycling, a numerical
     failure) is followed by another one (:func:`~optplan.minsnap.backends.fallback_solvers`), said in
     ``extras["reasons"]``; an allocation that the limits rule out by
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved. When time was
@@ -541,7 +541,7 @@ def _on_infeasible(run: _Run, st: str) -> _Step | None:
             return _build
     k, stop_and_go = s.infeasible_time_scale, False
     if run.iterations >= s.max_iterations - 2:   # the last tries: at least the stop-and-go durations
-        safe = _safe_durations(run.scene.lift(run.waypoints), run.vehicle, s, run.scene.dimension)
+        safe = stop_and_go_durations(run.scene.lift(run.waypoints), run.vehicle, s, run.scene.dimension)
         if np.any(run.T * k < safe):
             k, stop_and_go = float(np.max(safe / run.T)), True
     run.slowed = True

@@ -260,8 +260,8 @@ def test_stop_and_go_durations_are_computed_only_when_used(monkeypatch):
     import optplan.minsnap.solve as solve_mod
 
     calls = []
-    real = solve_mod._safe_durations
-    monkeypatch.setattr(solve_mod, "_safe_durations", lambda *a: calls.append(1) or real(*a))
+    real = solve_mod.stop_and_go_durations
+    monkeypatch.setattr(solve_mod, "stop_and_go_durations", lambda *a: calls.append(1) or real(*a))
     scene = apf.load_scene("scenes/rotorpy-grid-forest.yaml")
     res = minimum_snap(scene, scene_path(scene.name),
                        settings=MinsnapSettings(qp_solver="CLARABEL", allocation="trapezoid", accel_fraction=1.0))
