@@ -81,7 +81,8 @@ def bench_qp(rows: list[dict], S: int = 100) -> None:
     vehicle = load_vehicle("px4-default")
     w = _walk(S + 1, seed=7)
     allocations = {"stage allocation (trapezoid, 0.6 v / 0.5 a)": allocate_times(w, vehicle, 0.6, 0.5, 0.1),
-                   "tight allocation (0.7 x stop-and-go)": stop_and_go_durations(w, vehicle, MinsnapSettings(), 3) * 0.7}
+                   "tight allocation (0.7 x stop-and-go)":
+                       stop_and_go_durations(w, vehicle, MinsnapSettings(), 3) * 0.7}
     for label, T in allocations.items():
         qp = SnapQP(w, T, _box_corridor(w), (np.zeros(3), np.full(3, 40.0)), 3, vehicle, SnapShape(limit_jerk=False))
         for solver in QP_SOLVERS:

@@ -245,8 +245,8 @@ def minimum_snap(scene: apf.Scene, path: np.ndarray, vehicle: VehicleProfile | N
     compressed the same way until its peaks reach ``settings.limit_usage`` of the limits (:func:`_tightened`). A
     (primal) infeasible QP at the retimed allocation first takes more waypoints (a ``0.4`` of the tolerance), then
     scales all durations by ``settings.infeasible_time_scale`` (before the last tries at least to the stop-and-go
-    durations of :func:`stop_and_go_durations`); a solver that stops short (iteration or time limit, cycling, a numerical
-    failure) is followed by another one (:func:`~optplan.minsnap.backends.fallback_solvers`), said in
+    durations of :func:`stop_and_go_durations`); a solver that stops short (iteration or time limit, cycling, a
+    numerical failure) is followed by another one (:func:`~optplan.minsnap.backends.fallback_solvers`), said in
     ``extras["reasons"]``; an allocation that the limits rule out by
     :func:`~optplan.minsnap.waypoints.time_lower_bound_scale` is scaled before any QP is solved. When time was
     scaled for an infeasible QP, a second start with every chord split to at most :data:`RETRY_CHORD_M` (more
