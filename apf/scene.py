@@ -63,6 +63,9 @@ LOW_ENDPOINT_M = 1e-6
 """How far (metres) a start or goal must lie below the flight band to be a low one (:attr:`Scene.low_start`):
 the judge's tolerance (``apf.judge.TOLERANCE_M``), so an endpoint the judge passes in the band is not low."""
 
+_put = object.__setattr__
+"""Sets a field of a frozen :class:`Scene` while it is being validated."""
+
 
 @dataclass(frozen=True)
 class Origin:
@@ -168,27 +171,41 @@ class Scene:
 
     def __post_init__(self) -> None:
         source = self.source if isinstance(self.source, str) else "<mapping>"
-        put = object.__setattr__
+        self._check_frame(source)
+        self._check_numbers(source)
+        self._check_extras(source)
+        self._set_obstacles(source)
+        self._set_flight_band(source)
+        self._check_endpoints()
+        self._set_endpoint_legs()
+
+    def _check_frame(self, source: str) -> None:
+        """Check the name and the dimension, and keep read-only copies of the bounds, start and goal."""
         check_name(self.name, source)
         d = self.dimension
         if isinstance(d, bool) or d not in (2, 3):
             raise SceneError(source, "dimension", d, "must be 2 or 3")
         d = int(d)
-        put(self, "dimension", d)
+        _put(self, "dimension", d)
         for attr, key in (("bounds_min", "bounds.min"), ("bounds_max", "bounds.max"), ("start", "start"),
                           ("goal", "goal")):
-            put(self, attr, frozen_vector(getattr(self, attr), d, source, key))
-        bmin, bmax = self.bounds_min, self.bounds_max
-        check_ordered(bmin, bmax, source, "bounds.min", "bounds.max")
-        put(self, "clearance", number(self.clearance, source, "clearance"))
+            _put(self, attr, frozen_vector(getattr(self, attr), d, source, key))
+        check_ordered(self.bounds_min, self.bounds_max, source, "bounds.min", "bounds.max")
+
+    def _check_numbers(self, source: str) -> None:
+        """Check the clearance (m, >= 0), the altitude (m, > 0 in 2-D) and the field's beta and gamma (> 0)."""
+        _put(self, "clearance", number(self.clearance, source, "clearance"))
         if self.clearance < 0:
             raise SceneError(source, "clearance", self.clearance, "must be >= 0 metres")
-        put(self, "altitude", number(self.altitude, source, "altitude"))
-        if d == 2 and not self.altitude > 0:
+        _put(self, "altitude", number(self.altitude, source, "altitude"))
+        if self.dimension == 2 and not self.altitude > 0:
             raise SceneError(source, "altitude", self.altitude, "a 2-D scene flies at this height above the ground "
                              "(z = 0): expected metres > 0, e.g. 1.5")
-        put(self, "beta", positive(self.beta, source, "field.beta"))
-        put(self, "gamma", positive(self.gamma, source, "field.gamma"))
+        _put(self, "beta", positive(self.beta, source, "field.beta"))
+        _put(self, "gamma", positive(self.gamma, source, "field.gamma"))
+
+    def _check_extras(self, source: str) -> None:
+        """Check the vehicle, the origin and the survey section; keep a read-only copy of the survey."""
         if self.vehicle is not None and not isinstance(self.vehicle, str | Mapping):
             raise SceneError(source, "vehicle", self.vehicle, "expected a profile name or a mapping")
         if self.origin is not None:
@@ -196,41 +213,53 @@ class Scene:
         if self.survey is not None:
             if not isinstance(self.survey, Mapping):
                 raise SceneError(source, "survey", self.survey, "expected a mapping (target, gsd_cm, overlap, ...)")
-            put(self, "survey", MappingProxyType(copy.deepcopy(dict(self.survey))))
+            _put(self, "survey", MappingProxyType(copy.deepcopy(dict(self.survey))))
 
+    def _set_obstacles(self, source: str) -> None:
+        """Check the obstacles (at most :data:`MAX_OBSTACLES`, each of the scene's dimension); build the geometry."""
+        d = self.dimension
         obstacles = tuple(self.obstacles)
         if len(obstacles) > MAX_OBSTACLES:
             raise SceneError(source, "obstacles", f"{len(obstacles)} obstacles", f"at most {MAX_OBSTACLES} accepted")
         for i, b in enumerate(obstacles):
             if not isinstance(b, Obstacle) or b.dimension != d:
                 raise SceneError(source, f"obstacles[{i}]", b, f"expected a {d}-D obstacle (apf.Box, ...)")
-        put(self, "obstacles", obstacles)
-        put(self, "geometry", ObstacleSet(obstacles, d))
+        _put(self, "obstacles", obstacles)
+        _put(self, "geometry", ObstacleSet(obstacles, d))
+
+    def _set_flight_band(self, source: str) -> None:
+        """Check ``ground_clearance`` (m, >= 0; ``None``: the clearance) and derive :attr:`flight_bounds_min`: in
+        3-D without terrain the floor raised by it, which must stay below ``bounds.max``."""
         gc = self.clearance if self.ground_clearance is None else number(self.ground_clearance, source,
                                                                            "ground_clearance")
         if gc < 0:
             raise SceneError(source, "ground_clearance", gc, "must be >= 0 metres")
-        put(self, "ground_clearance", gc)
+        _put(self, "ground_clearance", gc)
         floor = self.bounds_min.copy()
-        if d == 3 and not self.geometry.ground:
+        if self.dimension == 3 and not self.geometry.ground:
             band = floor[2] + gc
-            if band >= bmax[2]:
+            top = self.bounds_max[2]
+            if band >= top:
                 raise SceneError(source, "ground_clearance", gc,
                                  f"leaves no room to fly: the floor {floor[2]:g} m plus {gc:g} m is at or above "
-                                 f"bounds.max z = {bmax[2]:g} m (lower it or raise bounds.max)")
+                                 f"bounds.max z = {top:g} m (lower it or raise bounds.max)")
             floor[2] = band
         floor.setflags(write=False)
-        put(self, "flight_bounds_min", floor)
-        self._check_endpoints()
+        _put(self, "flight_bounds_min", floor)
+
+    def _set_endpoint_legs(self) -> None:
+        """Derive the take-off and landing points and whether the start and goal are low (below the flight band,
+        in 3-D), checking the vertical leg of a low one (:meth:`_check_climb`)."""
+        floor = self.flight_bounds_min
         for key, p, attr in (("start", self.start, "takeoff_point"), ("goal", self.goal, "landing_point")):
-            low = d == 3 and p[2] < floor[2] - LOW_ENDPOINT_M
+            low = self.dimension == 3 and p[2] < floor[2] - LOW_ENDPOINT_M
             q = p.copy()
             if low:
                 q[2] = floor[2]
                 self._check_climb(key, p, q)
             q.setflags(write=False)
-            put(self, attr, q)
-            put(self, f"low_{key}", bool(low))
+            _put(self, attr, q)
+            _put(self, f"low_{key}", bool(low))
 
     def _check_endpoints(self) -> None:
         source, start, goal = self.source, self.start, self.goal
@@ -401,6 +430,19 @@ def load_document(path: str | Path, *, fmt: str | None = None,
     path = Path(path)
     source = str(path)
     fmt = fmt or ("json" if path.suffix.lower() == ".json" else "yaml")
+    raw = _read_bytes(path, fmt, error)
+    data = _parse(_decode(raw, source, error), fmt, source, error)
+    try:
+        _check_document(data)
+    except _Refused as e:
+        raise error(source, e.key, e.value, e.problem) from e
+    return data
+
+
+def _read_bytes(path: Path, fmt: str, error: Callable[[str, str, Any, str], Exception]) -> bytes:
+    """The bytes of ``path``, refused (``error``) unless it is a regular file of at most :data:`MAX_FILE_BYTES`
+    (:data:`MAX_YAML_BYTES` for YAML), checked with ``os.stat`` before it is opened and again as it is read."""
+    source = str(path)
     try:
         info = os.stat(path)
     except OSError as e:
@@ -418,6 +460,11 @@ def load_document(path: str | Path, *, fmt: str | None = None,
         raise error(source, "<file>", source, f"cannot be read ({e.strerror or e})") from e
     if len(raw) > MAX_FILE_BYTES:
         raise error(source, "<file>", source, f"is more than the {MAX_FILE_BYTES} bytes accepted")
+    return raw
+
+
+def _decode(raw: bytes, source: str, error: Callable[[str, str, Any, str], Exception]) -> str:
+    """``raw`` as UTF-8 text without a byte-order mark, refused (``error``) if it is not UTF-8 or holds a NUL."""
     try:
         text = raw.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as e:
@@ -426,11 +473,15 @@ def load_document(path: str | Path, *, fmt: str | None = None,
     if "\0" in text:
         raise error(source, "<file>", source, f"holds a NUL character at byte {raw.index(0)} "
                                               "(binary or UTF-16?): save it as UTF-8 text")
+    return text
+
+
+def _parse(text: str, fmt: str, source: str, error: Callable[[str, str, Any, str], Exception]) -> Any:
+    """The document in ``text`` (JSON, or YAML with :class:`_BoundedLoader`), every parser failure as ``error``."""
     try:
         if fmt == "json":
-            data = json.loads(text, object_pairs_hook=_unique_keys)
-        else:
-            data = yaml.load(text, Loader=_BoundedLoader)
+            return json.loads(text, object_pairs_hook=_unique_keys)
+        return yaml.load(text, Loader=_BoundedLoader)
     except _Refused as e:
         raise error(source, e.key, e.value, e.problem) from e
     except RecursionError as e:
@@ -442,11 +493,6 @@ def load_document(path: str | Path, *, fmt: str | None = None,
         problem = "holds a number of too many digits" if "digits" in str(e) else \
             f"is not valid {fmt.upper()} (a value its tag cannot be built from: {e})"
         raise error(source, "<file>", source, problem) from e
-    try:
-        _check_document(data)
-    except _Refused as e:
-        raise error(source, e.key, e.value, e.problem) from e
-    return data
 
 
 def _one_line(e: Exception) -> str:
@@ -539,9 +585,29 @@ _BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _YAML12_FLOAT, l
 
 def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float] | None,
                              goal: Sequence[float] | None, clearance: float = 0.3, name: str = "rotorpy-world",
-                             source: str = "<mapping>", beta: float = DEFAULT_BETA,
-                             gamma: float = DEFAULT_GAMMA) -> Scene:
-    """Build a 3-D scene from a RotorPy world map (``extents = [xmin, xmax, ymin, ymax, zmin, zmax]``)."""
+                             source: str = "<mapping>", field: Mapping[str, float] | None = None) -> Scene:
+    """Build a 3-D scene from a RotorPy world map (``extents = [xmin, xmax, ymin, ymax, zmin, zmax]``).
+
+    Parameters
+    ----------
+    world : Mapping
+        The world: ``bounds`` and optional ``blocks``, each a mapping with ``extents`` (metres).
+    start, goal : sequence of float
+        The endpoints, metres (required: a RotorPy world has none).
+    clearance : float
+        Required minimum distance to any block, metres.
+    name, source : str
+        The scene's name, and where the world came from (for messages).
+    field : Mapping, optional
+        The scene's ``field`` section, ``{beta: ..., gamma: ...}`` (dimensionless and 1/m; each may be left
+        out): by default :data:`DEFAULT_BETA` and :data:`DEFAULT_GAMMA`. Validated as a scene file's.
+
+    Raises
+    ------
+    SceneError
+        On a missing start or goal, an unknown key, a bound or block without ``extents``, and everything
+        :func:`scene_from_dict` refuses.
+    """
     if start is None or goal is None:
         missing = "start" if start is None else "goal"
         raise SceneError(source, missing, None, "a RotorPy world has no start or goal: give them "
@@ -566,8 +632,8 @@ def scene_from_rotorpy_world(world: Mapping[str, Any], *, start: Sequence[float]
         lo, hi = extents(block, f"blocks[{i}]")
         obstacles.append({"type": "box", "min": lo, "max": hi})
     data = {"name": name, "dimension": 3, "bounds": {"min": bmin, "max": bmax}, "start": list(start),
-            "goal": list(goal), "clearance": clearance, "field": {"beta": beta, "gamma": gamma},
-            "obstacles": obstacles}
+            "goal": list(goal), "clearance": clearance,
+            "field": {"beta": DEFAULT_BETA, "gamma": DEFAULT_GAMMA} if field is None else field, "obstacles": obstacles}
     return scene_from_dict(data, source=source)
 
 

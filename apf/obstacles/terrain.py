@@ -556,6 +556,21 @@ def _crs_name(crs) -> str:
     return pyproj.CRS.from_wkt(crs.to_wkt()).name
 
 
+def _triangulate(xyz: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """The TIN of a vertex grid (ENU, metres, ``(rows, cols, 3)``): two triangles a cell, (r, c) (r+1, c) (r, c+1)
+    and (r+1, c) (r+1, c+1) (r, c+1), turned counter-clockwise seen from above, only those whose three vertices
+    are ``valid``; ``(F, 3)`` indices into the grid flattened row by row."""
+    rows, cols = valid.shape
+    idx = np.arange(rows * cols).reshape(rows, cols)
+    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[:-1, 1:], idx[1:, 1:]   # (r, c), (r+1, c), (r, c+1), (r+1, c+1)
+    tri = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([b, d, c], -1).reshape(-1, 3)])
+    flat = xyz.reshape(-1, 3)
+    p, q, s = flat[tri[0, 0]], flat[tri[0, 1]], flat[tri[0, 2]]
+    if (q[0] - p[0]) * (s[1] - p[1]) - (q[1] - p[1]) * (s[0] - p[0]) < 0:
+        tri = tri[:, [0, 2, 1]]
+    return tri[valid.ravel()[tri].all(axis=1)]
+
+
 def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.ndarray) -> _Dem:
     key, source = f"{ctx.key}.file", ctx.source
     o = ctx.origin
@@ -642,15 +657,8 @@ def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.n
                          f"inside the scene's bounds{f' ({count} such cells)' if count > 1 else ''}: terrain "
                          "cannot have holes there; fill the DEM or move the bounds")
 
-    # two triangles a cell, counter-clockwise seen from above; only between valid vertices
-    idx = np.arange(rows * cols).reshape(rows, cols)
-    a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[:-1, 1:], idx[1:, 1:]   # (r, c), (r+1, c), (r, c+1), (r+1, c+1)
-    tri = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([b, d, c], -1).reshape(-1, 3)])
+    tri = _triangulate(xyz, valid)
     flat = xyz.reshape(-1, 3)
-    p, q, s = flat[tri[0, 0]], flat[tri[0, 1]], flat[tri[0, 2]]
-    if (q[0] - p[0]) * (s[1] - p[1]) - (q[1] - p[1]) * (s[0] - p[0]) < 0:
-        tri = tri[:, [0, 2, 1]]
-    tri = tri[valid.ravel()[tri].all(axis=1)]
     if tri.size == 0:
         raise SceneError(source, key, file, f"{path} has no cell with four valid corners over the scene's bounds")
     used = np.zeros(rows * cols, dtype=bool)

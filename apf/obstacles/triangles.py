@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -275,6 +276,35 @@ def _merge(G: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class _Queries:
+    """A batch of ``n`` queries of a scan (:meth:`_Tree.scan`, :meth:`_Index.scan`) and what to evaluate for them.
+
+    Attributes
+    ----------
+    centre : numpy.ndarray
+        ``(n, d)``: every query lies within ``reach`` of its centre (a point: itself; a segment: its midpoint), m.
+    reach : numpy.ndarray
+        ``(n,)``: how far each query reaches from its centre, m (0 for a point, half its length for a segment).
+    evaluate : callable
+        ``evaluate(i, j)``: the values (distances, m) of the queries ``i`` against the elements ``j`` (flat index
+        arrays of one length).
+    work : int
+        Array elements ``evaluate`` uses per pair: pairs are evaluated in blocks of ``BLOCK_ELEMENTS // work``.
+    lower : callable, optional
+        ``lower(i, j)``: lower bounds of ``evaluate(i, j)``, cheaper, tested first (:meth:`_Tree.scan` only).
+    qbox : numpy.ndarray, optional
+        ``(n, 2 d)``: the box holding each query, lo then hi, m (a segment's; :meth:`_Tree.scan` only).
+    """
+
+    centre: np.ndarray
+    reach: np.ndarray
+    evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    work: int
+    lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    qbox: np.ndarray | None = None
+
+
 class _Tree:
     """A bounding-box hierarchy over triangles, and the exact least-value scan of the module docstring.
 
@@ -357,12 +387,10 @@ class _Tree:
         _, j = self.kd.query(centre, k=k)
         return np.asarray(j).reshape(len(centre), k)
 
-    def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
-             work: int, out: np.ndarray, *, lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
-             tol: float | np.ndarray = 0.0, qbox: np.ndarray | None = None) -> np.ndarray:
+    def scan(self, queries: _Queries, out: np.ndarray, *, tol: float | np.ndarray = 0.0) -> np.ndarray:
         """``out[i] = min(out[i], evaluate(i, j))`` over every triangle ``j`` that could be below ``out[i] - tol[i]``,
         in place, for queries that lie within ``reach_i`` of ``centre_i`` (and in the box ``qbox_i``, ``(n, 6)``
-        lo and hi, when given).
+        lo and hi, when given): the fields of ``queries``.
 
         First the triangles of the :data:`_FIRST_K` nearest centroids (an upper bound). Then, root to leaves, a
         node is kept only while its box's lower bound (``dist(centre_i, box) - reach_i``, and the gap between
@@ -371,13 +399,12 @@ class _Tree:
         decreases), so nothing dropped could be below the result by more than ``tol``: with ``tol = 0`` the result
         is the least value over all triangles, with ``tol > 0`` an upper bound at most ``tol`` above it.
         """
-        n = len(centre)
+        n = len(queries.centre)
         tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
         if n == 0:
             return out
-        first = self.nearest(centre, _FIRST_K)
-        self._leaves(centre, reach, qbox, np.repeat(np.arange(n), first.shape[1]), first.ravel(), evaluate, work,
-                     out, lower, tol, boxes=False)
+        first = self.nearest(queries.centre, _FIRST_K)
+        self._leaves(queries, np.repeat(np.arange(n), first.shape[1]), first.ravel(), out, tol, boxes=False)
         cap = max(_BRANCH, BLOCK_ELEMENTS // 64)
         top = self.top                                        # every query against every node of this level
         m = len(self.levels[top])
@@ -392,15 +419,14 @@ class _Tree:
             else:
                 k, q, node = item
             box = self.levels[k][node]
-            keep = self._bound(centre, reach, qbox, q, box) < out[q] - tol[q]
+            keep = self._bound(queries, q, box) < out[q] - tol[q]
             q, node = q[keep], node[keep]
             if q.size == 0:
                 continue
             if k == last:
                 j = self.perm[(node[:, None] * _LEAF_TRIANGLES + np.arange(_LEAF_TRIANGLES)).ravel()]
                 real = np.flatnonzero(j < self.n)
-                self._leaves(centre, reach, qbox, np.repeat(q, _LEAF_TRIANGLES)[real], j[real], evaluate, work, out,
-                             lower, tol, boxes=True)
+                self._leaves(queries, np.repeat(q, _LEAF_TRIANGLES)[real], j[real], out, tol, boxes=True)
                 continue
             q = np.repeat(q, _BRANCH)
             node = (node[:, None] * _BRANCH + np.arange(_BRANCH)).ravel()
@@ -409,34 +435,35 @@ class _Tree:
         return out
 
     @staticmethod
-    def _bound(centre: np.ndarray, reach: np.ndarray, qbox: np.ndarray | None, q: np.ndarray,
-               box: np.ndarray) -> np.ndarray:
-        """Lower bound of the distance from query ``q`` to anything in ``box`` (rows ``(lo, hi)``)."""
-        c = centre[q]
+    def _bound(queries: _Queries, q: np.ndarray, box: np.ndarray) -> np.ndarray:
+        """Lower bound of the distance from the queries ``q`` to anything in ``box`` (rows ``(lo, hi)``)."""
+        c = queries.centre[q]
         d = c.shape[1]
         g = np.maximum(np.maximum(box[:, :d] - c, c - box[:, d:]), 0.0)
-        bound = _norm(g) - reach[q]
-        if qbox is not None:
-            Q = qbox[q]
+        bound = _norm(g) - queries.reach[q]
+        if queries.qbox is not None:
+            Q = queries.qbox[q]
             g = np.maximum(np.maximum(box[:, :d] - Q[:, d:], Q[:, :d] - box[:, d:]), 0.0)
             bound = np.maximum(bound, _norm(g))
         return bound
 
-    def _leaves(self, centre, reach, qbox, qi, el, evaluate, work, out, lower, tol, *, boxes: bool) -> None:
+    def _leaves(self, queries: _Queries, qi: np.ndarray, el: np.ndarray, out: np.ndarray, tol: np.ndarray, *,
+                boxes: bool) -> None:
         """Evaluate the pairs ``(qi, el)`` whose bounds are below the query's, in blocks; fold into ``out``."""
-        step = max(1, BLOCK_ELEMENTS // max(work, 8))
+        step = max(1, BLOCK_ELEMENTS // max(queries.work, 8))
+        lower = queries.lower
         for r in range(0, qi.size, step):
             i, j = qi[r:r + step], el[r:r + step]
             bound = out[i] - tol[i]
             if boxes:
-                need = self._bound(centre, reach, qbox, i, self.boxes[j]) < bound
+                need = self._bound(queries, i, self.boxes[j]) < bound
                 k = np.flatnonzero(need)
                 i, j, bound = i[k], j[k], bound[k]
             if lower is not None and i.size:
                 k = np.flatnonzero(lower(i, j) < bound)
                 i, j = i[k], j[k]
             if i.size:
-                np.minimum.at(out, i, evaluate(i, j))
+                np.minimum.at(out, i, queries.evaluate(i, j))
 
 
 class _Index:
@@ -457,12 +484,13 @@ class _Index:
             idx = np.flatnonzero(cls == c)
             self.groups.append((idx, cKDTree(centres[idx], leafsize=_LEAF), float(radii[idx].max())))
 
-    def scan(self, centre: np.ndarray, reach: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray],
-             work: int, out: np.ndarray, *, fixed: float, add: bool = False) -> np.ndarray:
+    def scan(self, queries: _Queries, out: np.ndarray, *, fixed: float, add: bool = False) -> np.ndarray:
         """Fold ``evaluate(i, j)`` (query numbers ``i``, element numbers ``j``, flat arrays) into ``out``, in place,
         over every element ``j`` whose lower bound ``|centre_i - c_j| - reach_i - r_j`` is below ``fixed`` (all
         centres within ``fixed + reach_i + r_max``, one ball query per class), ``out`` taking the least (with
-        ``add``, the sum) of the values."""
+        ``add``, the sum) of the values; ``centre``, ``reach``, ``evaluate`` and ``work`` are those of ``queries``
+        (its ``lower`` and ``qbox`` are not used)."""
+        centre, reach = queries.centre, queries.reach
         for idx, tree, rmax in self.groups:
             todo = np.arange(len(centre))
             radius = fixed + reach + rmax
@@ -477,19 +505,20 @@ class _Index:
                 lens = counts[start:stop]
                 if lens.sum():
                     flat = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(lens.sum()))
-                    self._fold(centre, reach, np.repeat(rows, lens), idx[flat], evaluate, work, out, fixed, add)
+                    self._fold(queries, np.repeat(rows, lens), idx[flat], out, fixed, add)
                 start = stop
         return out
 
-    def _fold(self, centre: np.ndarray, reach: np.ndarray, qi: np.ndarray, el: np.ndarray, evaluate, work: int,
-              out: np.ndarray, fixed: float, add: bool) -> None:
+    def _fold(self, queries: _Queries, qi: np.ndarray, el: np.ndarray, out: np.ndarray, fixed: float,
+              add: bool) -> None:
         """Evaluate the pairs ``(qi, el)`` whose bounds are below ``fixed``, in blocks; fold into ``out``."""
-        step = max(1, BLOCK_ELEMENTS // max(work, 8))
+        centre, reach = queries.centre, queries.reach
+        step = max(1, BLOCK_ELEMENTS // max(queries.work, 8))
         for r in range(0, qi.size, step):
             i, j = qi[r:r + step], el[r:r + step]
             k = np.flatnonzero(_norm(self.centres[j] - centre[i]) - reach[i] - self.radii[j] < fixed)
             if k.size:
-                (np.add if add else np.minimum).at(out, i[k], evaluate(i[k], j[k]))
+                (np.add if add else np.minimum).at(out, i[k], queries.evaluate(i[k], j[k]))
 
 
 class _Plan:
@@ -665,8 +694,8 @@ class TriangleSurface:
         def evaluate(i, j):
             return _point_triangle(p[i], T[j])
 
-        return self._tree.scan(p, np.zeros(len(p)), evaluate, _POINT_WORK, np.full(len(p), np.inf), lower=lower,
-                               tol=tol)
+        return self._tree.scan(_Queries(p, np.zeros(len(p)), evaluate, _POINT_WORK, lower=lower),
+                               np.full(len(p), np.inf), tol=tol)
 
     def segment_distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Exact unsigned least distance between each segment ``a_i b_i`` and the surface, ``(S,)`` (0 where the
@@ -698,8 +727,8 @@ class TriangleSurface:
             return _segment_triangle(a[i], b[i], T[j])
 
         qbox = np.concatenate([np.minimum(a, b), np.maximum(a, b)], axis=1)
-        return self._tree.scan(0.5 * (a + b), 0.5 * np.sqrt(dd), evaluate, _SEGMENT_WORK, np.minimum(da, db),
-                               lower=lower, qbox=qbox)
+        queries = _Queries(0.5 * (a + b), 0.5 * np.sqrt(dd), evaluate, _SEGMENT_WORK, lower=lower, qbox=qbox)
+        return self._tree.scan(queries, np.minimum(da, db))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance, ``(n,)``: negative below a height field (over its footprint) or inside a closed mesh;
@@ -812,7 +841,7 @@ class TriangleSurface:
 
         mid = 0.5 * (a[:, :2] + b[:, :2])
         reach = 0.5 * np.linalg.norm(d[:, :2], axis=1)
-        return index.scan(mid, reach, evaluate, _RIM_WORK, np.zeros(len(a)), fixed=0.0, add=True) > 0
+        return index.scan(_Queries(mid, reach, evaluate, _RIM_WORK), np.zeros(len(a)), fixed=0.0, add=True) > 0
 
 
 def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str) -> TriangleSurface:

@@ -30,7 +30,7 @@ from optplan.setpoints import (
     write_setpoints_json,
     write_wpl,
 )
-from optplan.setpoints.mission import MISSION_ENDS, clear_decimation
+from optplan.setpoints.mission import MISSION_ENDS, MissionOptions, clear_decimation
 from optplan.trajectory import Trajectory
 
 __all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "checked_setpoints", "check_options",
@@ -195,9 +195,9 @@ def _export(args: argparse.Namespace) -> int:
     elif fmt == "tlog":
         write_tlog(setpoints, out)
     elif fmt == "plan":
-        write_qgc_plan(setpoints, out, home, scene=scene, end=args.end)
+        write_qgc_plan(setpoints, out, home, scene=scene, options=MissionOptions(end=args.end))
     else:
-        write_wpl(setpoints, out, home, scene=scene, end=args.end)
+        write_wpl(setpoints, out, home, scene=scene, options=MissionOptions(end=args.end))
     if mission:
         ending = {"rtl": "return to launch", "land": "landing at the last waypoint",
                   "none": "the last waypoint (no return, no landing)"}[args.end]

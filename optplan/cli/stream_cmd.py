@@ -192,6 +192,7 @@ def _camera_plan(args: argparse.Namespace, setpoints):
 
 def _stream(args: argparse.Namespace) -> int:
     from optplan.setpoints import enu_to_ned, stream_setpoints  # loads pymavlink
+    from optplan.setpoints.offboard import StreamHooks
 
     if args.all_messages and not args.dry_run:
         raise InputError("command line", "--all-messages", True, "only used with --dry-run")
@@ -205,8 +206,8 @@ def _stream(args: argparse.Namespace) -> int:
             if settings.wait_heartbeat_s > 0 else "without waiting for the autopilot's heartbeat")
     print(f"streaming {len(setpoints)} setpoints at {setpoints.rate_hz:g} Hz on {args.connect} {wait}"
           f"{' (will arm once OFFBOARD is accepted)' if settings.arm else ''}; Ctrl-C stops")
-    report = stream_setpoints(setpoints, args.connect, settings, on_preflight=_print_preflight, scene=scene,
-                              camera=camera)
+    report = stream_setpoints(setpoints, args.connect, settings, hooks=StreamHooks(on_preflight=_print_preflight),
+                              scene=scene, camera=camera)
     _print_report(report)
     return 130 if report.interrupted else 0
 

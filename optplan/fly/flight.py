@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,6 +35,36 @@ _LIMIT_TOLERANCE = 0.05
 # end-of-flight hover: position (m) and speed (m/s) within which the flight counts as arrived
 _ARRIVED_POSITION_M = 0.02
 _ARRIVED_SPEED_MPS = 0.05
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """What a flight was set up with, for judging it (:func:`_judge`).
+
+    Attributes
+    ----------
+    trajectory : Trajectory
+        The planned trajectory (3-D ENU, m, s).
+    scene : apf.Scene
+        The obstacles and the clearance.
+    profile : VehicleProfile
+        The vehicle flown: its mass and hover thrust, and the limits the peaks reached are compared with.
+    params : dict
+        RotorPy's parameter set of the vehicle (:func:`optplan.fly.rotorpy_params`).
+    settings : FlightSettings
+    margin : float
+        The collision margin, m: a flown path closer than this to an obstacle is a collision.
+    common : dict
+        The figures every :class:`FlightResult` of this flight carries (bound, margin, clearance, vehicle, model).
+    """
+
+    trajectory: Trajectory
+    scene: Scene
+    profile: VehicleProfile
+    params: dict[str, Any]
+    settings: FlightSettings
+    margin: float
+    common: dict[str, Any]
 
 
 def _resolve_vehicle(vehicle: VehicleProfile | str | None, scene: Scene) -> VehicleProfile:
@@ -140,14 +171,17 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
         return FlightResult(FlightStatus.DIVERGED, reason=f"diverged: RotorPy failed during the flight ({e})",
                             exit=f"error: {e}", build_time_s=build, solve_time_s=solve, **common)
     solve = time.perf_counter() - t1
-    return _judge(out, trajectory, scene, profile, params, settings, margin, common, build, solve, ExitStatus)
+    return _judge(out, _Setup(trajectory, scene, profile, params, settings, margin, common), build, solve)
 
 
-def _judge(out: dict[str, Any], trajectory: Trajectory, scene: Scene, profile: VehicleProfile,
-           params: dict[str, Any], settings: FlightSettings, margin: float, common: dict[str, Any],
-           build: float, solve: float, exit_status_type: Any) -> FlightResult:
+def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> FlightResult:
+    """The result of a flight: RotorPy's output ``out`` (times s, states in SI units, exit status) judged against
+    ``setup`` (tracking, clearance as flown, limits reached); ``build`` and ``solve`` are its set-up and simulation
+    times, s."""
     from scipy.spatial.transform import Rotation
 
+    trajectory, scene, profile, params = setup.trajectory, setup.scene, setup.profile, setup.params
+    settings, margin, common = setup.settings, setup.margin, setup.common
     t = np.asarray(out["time"], dtype=float)
     state = out["state"]
     flown = np.asarray(state["x"], dtype=float).reshape(-1, 3)

@@ -31,8 +31,8 @@ if TYPE_CHECKING:
     from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
     from optplan.setpoints.limits import check_setpoints
     from optplan.setpoints.link import CommandRecord, StreamReport
-    from optplan.setpoints.mission import Home, write_qgc_plan, write_wpl
-    from optplan.setpoints.offboard import CameraPlan, StreamEvent, plan_stream, stream_setpoints
+    from optplan.setpoints.mission import Home, MissionOptions, write_qgc_plan, write_wpl
+    from optplan.setpoints.offboard import CameraPlan, StreamEvent, StreamHooks, plan_stream, stream_setpoints
     from optplan.setpoints.preflight import PreflightCheck, PreflightError, takeoff_ramp
     from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
     from optplan.setpoints.stream_settings import MavlinkIds, StreamSettings
@@ -44,8 +44,8 @@ __all__ = [
     "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
     "write_tlog", "read_tlog", "MavlinkIds", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord",
-    "plan_stream", "stream_setpoints", "CameraPlan", "PreflightCheck", "PreflightError", "takeoff_ramp",
-    "Home", "write_qgc_plan", "write_wpl",
+    "plan_stream", "stream_setpoints", "CameraPlan", "StreamHooks", "PreflightCheck", "PreflightError", "takeoff_ramp",
+    "Home", "MissionOptions", "write_qgc_plan", "write_wpl",
     "SetpointLimitError", "UnsafeSetpointsError", "StreamError", "CommandDeniedError", "CommandTimeoutError",
     "MissionClearanceError",
 ]
@@ -57,8 +57,8 @@ _SUBMODULES = {
     "frames": ("enu_to_ned", "ned_to_enu", "wrap_angle", "yaw_enu_to_ned", "yaw_ned_to_enu"),
     "limits": ("check_setpoints",),
     "link": ("CommandRecord", "StreamReport"),
-    "mission": ("Home", "write_qgc_plan", "write_wpl"),
-    "offboard": ("CameraPlan", "StreamEvent", "plan_stream", "stream_setpoints"),
+    "mission": ("Home", "MissionOptions", "write_qgc_plan", "write_wpl"),
+    "offboard": ("CameraPlan", "StreamEvent", "StreamHooks", "plan_stream", "stream_setpoints"),
     "preflight": ("PreflightCheck", "PreflightError", "takeoff_ramp"),
     "sampling": ("Setpoints", "YawSettings", "sample_setpoints"),
     "stream_settings": ("MavlinkIds", "StreamSettings"),

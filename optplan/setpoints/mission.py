@@ -6,7 +6,8 @@ with :func:`pymap3d.enu2geodetic` on the WGS84 ellipsoid (exact; PX4 itself repr
 differs by up to about 5 m at 1 km from home). The home altitude is the ENU origin's height; waypoint altitudes
 are relative to it (``MAV_FRAME_GLOBAL_RELATIVE_ALT`` = 3). The mission is a take-off (``MAV_CMD_NAV_TAKEOFF`` =
 22) to the first position's altitude, then ``MAV_CMD_NAV_WAYPOINT`` (16) items through the kept positions, each
-with the setpoint's heading (PX4 convention, degrees from north, clockwise), then, by ``end``: return-to-launch
+with the setpoint's heading (PX4 convention, degrees from north, clockwise), then, by ``end`` (of
+:class:`MissionOptions`, with ``tolerance_m`` and the waypoints' ``acceptance_radius_m``): return-to-launch
 (``MAV_CMD_NAV_RETURN_TO_LAUNCH`` = 20, frame ``MAV_FRAME_MISSION`` = 2, no parameters; the default), land at the
 last waypoint's latitude and longitude (``MAV_CMD_NAV_LAND`` = 21, altitude 0 above home, the last heading) or
 nothing (the vehicle holds at the last waypoint).
@@ -47,8 +48,9 @@ from optplan.setpoints.limits import check_setpoints
 from optplan.setpoints.sampling import Setpoints
 
 __all__ = ["Home", "decimate", "LegCheck", "clear_decimation", "mission_waypoints", "write_qgc_plan", "write_wpl",
-           "MissionEnd", "MISSION_ENDS", "MAV_CMD_NAV_TAKEOFF", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_NAV_RETURN_TO_LAUNCH",
-           "MAV_CMD_NAV_LAND", "MAV_FRAME_GLOBAL_RELATIVE_ALT", "MAV_FRAME_MISSION", "HOME_ALT_RANGE_M"]
+           "MissionOptions", "MissionEnd", "MISSION_ENDS", "MAV_CMD_NAV_TAKEOFF", "MAV_CMD_NAV_WAYPOINT",
+           "MAV_CMD_NAV_RETURN_TO_LAUNCH", "MAV_CMD_NAV_LAND", "MAV_FRAME_GLOBAL_RELATIVE_ALT", "MAV_FRAME_MISSION",
+           "HOME_ALT_RANGE_M"]
 
 log = logging.getLogger(__name__)
 
@@ -263,10 +265,38 @@ def _check_end(end: Any) -> MissionEnd:
     return end
 
 
-def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
-                   tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5,
-                   scene: apf.Scene | None = None, end: MissionEnd = "rtl",
-                   actions: Mapping[int, Sequence[tuple[int, Sequence[float | None]]]] | None = None) -> Path:
+@dataclass(frozen=True)
+class MissionOptions:
+    """How a mission is built from the setpoints (:func:`write_qgc_plan`, :func:`write_wpl`); ``end`` is checked
+    at construction (:class:`~optplan.errors.InputError`), ``tolerance_m`` when the mission is written."""
+
+    end: MissionEnd = "rtl"
+    """The last item: ``"rtl"`` return to launch (default), ``"land"`` land at the last waypoint, or ``"none"``
+    (hold there)."""
+    tolerance_m: float = 0.1
+    """Decimation tolerance, m (see :func:`decimate`; with a scene, the first of a refinement, see
+    :func:`clear_decimation`)."""
+    acceptance_radius_m: float = 0.5
+    """Waypoint acceptance radius (param 2 of each waypoint), m."""
+
+    def __post_init__(self):
+        _check_end(self.end)
+
+
+def _options(options: MissionOptions | None) -> MissionOptions:
+    """The options given, or the defaults for ``None``."""
+    if options is None:
+        return MissionOptions()
+    if not isinstance(options, MissionOptions):
+        raise InputError("mission", "options", options, "expected MissionOptions (end, tolerance_m, "
+                         "acceptance_radius_m) or None")
+    return options
+
+
+def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None, *,
+                   scene: apf.Scene | None = None,
+                   actions: Mapping[int, Sequence[tuple[int, Sequence[float | None]]]] | None = None,
+                   options: MissionOptions | None = None) -> Path:
     """Write a QGroundControl ``.plan`` mission (PX4 firmware, multirotor).
 
     Parameters
@@ -278,20 +308,17 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
         Geodetic position of the ENU origin (degrees, m); ``plannedHomePosition``.
     vehicle
         Limits to check (see :func:`check_setpoints`).
-    tolerance_m : float
-        Decimation tolerance, m (see :func:`decimate`).
-    acceptance_radius_m : float
-        Waypoint acceptance radius (param 2 of each waypoint), m.
     scene : apf.Scene, optional
         Obstacles the straight legs between waypoints must clear by ``scene.clearance`` (the decimation is refined
         until they do; see :func:`clear_decimation`). ``None``: not checked.
-    end : {"rtl", "land", "none"}
-        The last item: return to launch (default), land at the last waypoint, or none (hold there).
     actions : mapping, optional
         ``{sample index: [(command, params), ...]}``: each sample becomes a waypoint, followed by these commands
         (MAV_CMD ``DO_*`` items, frame ``MAV_FRAME_MISSION``, seven params, ``None`` for NaN), which PX4 runs when
         it reaches that waypoint: a camera trigger, a gimbal pitch. An index inside a low start's climb (flown by
         the take-off) acts at the first waypoint.
+    options : MissionOptions, optional
+        How the mission ends (``end``: return to launch by default), the decimation tolerance (``tolerance_m``,
+        0.1 m) and the waypoints' acceptance radius (``acceptance_radius_m``, 0.5 m); ``None``: the defaults.
 
     Raises
     ------
@@ -299,11 +326,11 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     MissionClearanceError
         With ``scene``: a leg breaks the clearance even through every sample. Nothing is written.
     """
-    end = _check_end(end)
+    options = _options(options)
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
     actions = dict(actions or {})
-    idx, wps = mission_waypoints(setpoints, home, tolerance_m, scene, sorted(actions))
+    idx, wps = mission_waypoints(setpoints, home, options.tolerance_m, scene, sorted(actions))
     at: dict[int, list] = {}     # an action before the first waypoint (in a take-off's climb) goes with it
     for k in sorted(actions):
         at.setdefault(int(idx[min(int(np.searchsorted(idx, k)), len(idx) - 1)]), []).extend(actions[k])
@@ -312,16 +339,16 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
               "params": [0, 0, 0, None, first.lat, first.lon, first.alt], "autoContinue": True, "doJumpId": 1}]
     for k, wp in zip(idx, wps, strict=True):
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_WAYPOINT, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                      "params": [0, float(acceptance_radius_m), 0, wp.yaw_deg, wp.lat, wp.lon, wp.alt],
+                      "params": [0, float(options.acceptance_radius_m), 0, wp.yaw_deg, wp.lat, wp.lon, wp.alt],
                       "autoContinue": True, "doJumpId": len(items) + 1})
         for command, params in at.get(int(k), ()):
             items.append({"type": "SimpleItem", "command": int(command), "frame": MAV_FRAME_MISSION,
                           "params": [None if p is None else float(p) for p in params], "autoContinue": True,
                           "doJumpId": len(items) + 1})
-    if end == "rtl":
+    if options.end == "rtl":
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_RETURN_TO_LAUNCH, "frame": MAV_FRAME_MISSION,
                       "params": [0, 0, 0, 0, 0, 0, 0], "autoContinue": True, "doJumpId": len(items) + 1})
-    elif end == "land":
+    elif options.end == "land":
         items.append({"type": "SimpleItem", "command": MAV_CMD_NAV_LAND, "frame": MAV_FRAME_GLOBAL_RELATIVE_ALT,
                       "params": [0, 0, 0, last.yaw_deg, last.lat, last.lon, 0], "autoContinue": True,
                       "doJumpId": len(items) + 1})
@@ -334,28 +361,28 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     return atomic_write(path, lambda f: json.dump(doc, f, indent=2))
 
 
-def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None,
-              tolerance_m: float = 0.1, acceptance_radius_m: float = 0.5, scene: apf.Scene | None = None,
-              end: MissionEnd = "rtl") -> Path:
+def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None, *,
+              scene: apf.Scene | None = None, options: MissionOptions | None = None) -> Path:
     """Write the mission of :func:`write_qgc_plan` as ArduPilot's ``QGC WPL 110`` text.
 
-    Line 0 is home (frame 0, absolute altitude); then the take-off and the waypoints (frame 3), then the ``end``
-    item (return to launch: frame 2, no parameters; land: frame 3 at the last waypoint). Columns, tab separated:
-    index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue. Parameters (``scene``
-    and ``end`` included) and errors as :func:`write_qgc_plan`.
+    Line 0 is home (frame 0, absolute altitude); then the take-off and the waypoints (frame 3), then the
+    ``options.end`` item (return to launch: frame 2, no parameters; land: frame 3 at the last waypoint). Columns,
+    tab separated: index, current, frame, command, param1..4, latitude, longitude, altitude, autocontinue.
+    Parameters (``scene`` and ``options`` included; no ``actions``) and errors as :func:`write_qgc_plan`.
     """
-    end = _check_end(end)
+    options = _options(options)
     check_setpoints(setpoints, vehicle)
     home = Home.of(home)
-    _, wps = mission_waypoints(setpoints, home, tolerance_m, scene)
+    _, wps = mission_waypoints(setpoints, home, options.tolerance_m, scene)
     rows = [(1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), home.lat, home.lon, home.alt),
             (0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), wps[0].lat, wps[0].lon, wps[0].alt)]
-    rows += [(0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, (0, acceptance_radius_m, 0, wp.yaw_deg),
-              wp.lat, wp.lon, wp.alt) for wp in wps]
+    radius = options.acceptance_radius_m
+    rows += [(0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, (0, radius, 0, wp.yaw_deg), wp.lat, wp.lon,
+              wp.alt) for wp in wps]
     last = wps[-1]
-    if end == "rtl":
+    if options.end == "rtl":
         rows.append((0, MAV_FRAME_MISSION, MAV_CMD_NAV_RETURN_TO_LAUNCH, (0, 0, 0, 0), 0.0, 0.0, 0.0))
-    elif end == "land":
+    elif options.end == "land":
         rows.append((0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_LAND, (0, 0, 0, last.yaw_deg), last.lat, last.lon,
                      0.0))
     lines = ["QGC WPL 110"]

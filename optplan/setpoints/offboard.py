@@ -56,7 +56,7 @@ from optplan.setpoints.tlog import (
     set_mode_offboard,
 )
 
-__all__ = ["CameraPlan", "StreamEvent", "plan_stream", "stream_setpoints", "CAMERA_COMMANDS"]
+__all__ = ["CameraPlan", "StreamEvent", "StreamHooks", "plan_stream", "stream_setpoints", "CAMERA_COMMANDS"]
 
 CAMERA_COMMANDS = ("digicam", "capture")
 """How a photo is commanded: ``MAV_CMD_DO_DIGICAM_CONTROL`` to PX4's camera trigger driver, or
@@ -88,6 +88,20 @@ class StreamEvent:
     :func:`~optplan.setpoints.preflight.takeoff_ramp`); ``None`` otherwise."""
     note: str = ""
     """What a ``"wait_ack"`` does, for a printed schedule."""
+
+
+@dataclass(frozen=True)
+class StreamHooks:
+    """What :func:`stream_setpoints` calls besides the connection: its clock and sleep (replaceable for tests) and
+    the caller's pre-flight callback."""
+
+    clock: Callable[[], float] = time.monotonic
+    """Monotonic clock, s."""
+    sleep: Callable[[float], None] = time.sleep
+    """Sleeps for the time it is given, s."""
+    on_preflight: Callable[[PreflightCheck], None] | None = None
+    """Called with the :class:`~optplan.setpoints.preflight.PreflightCheck` as soon as it is decided (passed,
+    refused or skipped), e.g. to print it; ``None``: nothing is called."""
 
 
 @dataclass(frozen=True)
@@ -260,6 +274,15 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
 
 # ----------------------------------------------------------------------------------------------------- the stream
 
+def _hooks(hooks: StreamHooks | None) -> StreamHooks:
+    """The hooks given, or the defaults for ``None``."""
+    if hooks is None:
+        return StreamHooks()
+    if not isinstance(hooks, StreamHooks):
+        raise InputError("stream", "hooks", hooks, "expected StreamHooks (clock, sleep, on_preflight) or None")
+    return hooks
+
+
 def _open(connection: Any, settings: StreamSettings) -> tuple[Any, bool]:
     """The connection to write to, and whether it was opened here (and is to be closed here)."""
     if not isinstance(connection, str):
@@ -315,10 +338,8 @@ def _stopped(link: Link) -> None:
 
 def stream_setpoints(setpoints: Setpoints, connection: Any,
                      settings: StreamSettings = StreamSettings(),  # noqa: B008 (frozen)
-                     vehicle: Any = None, *, clock: Callable[[], float] = time.monotonic,
-                     sleep: Callable[[float], None] = time.sleep,
-                     on_preflight: Callable[[PreflightCheck], None] | None = None,
-                     scene: Any = None, camera: CameraPlan | None = None) -> StreamReport:
+                     vehicle: Any = None, *, hooks: StreamHooks | None = None, scene: Any = None,
+                     camera: CameraPlan | None = None) -> StreamReport:
     """Stream the setpoints to PX4 in real time (the steps of :func:`plan_stream`), starting the trajectory only
     once PX4 has accepted OFFBOARD (and arming).
 
@@ -348,7 +369,7 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
        awaited the same way. The stream never sends a disarm.
     7. ``start_delay_s`` more of the held first setpoint (with ``takeoff``: the ramp, then ``start_delay_s`` of
        the first setpoint); then the trajectory's timeline starts: sample ``k`` is due ``t_k`` after that moment
-       (monotonic ``clock``); then the last setpoint is held for ``hold_s``.
+       (monotonic ``hooks.clock``); then the last setpoint is held for ``hold_s``.
 
     The setpoints keep one grid of the setpoint period through every phase, so the rate holds during the waits.
     The report gives, per command, when it was sent and when its ACK came (:attr:`StreamReport.commands`), and
@@ -378,11 +399,10 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     settings : StreamSettings
     vehicle
         Limits to check (see :func:`~optplan.setpoints.limits.check_setpoints`).
-    clock, sleep
-        Monotonic clock (s) and sleep function, replaceable for tests.
-    on_preflight
-        Called with the :class:`PreflightCheck` as soon as it is decided (passed, refused or skipped), e.g. to
-        print it.
+    hooks : StreamHooks, optional
+        The monotonic clock (s) and sleep function, replaceable for tests, and ``on_preflight``, called with the
+        :class:`PreflightCheck` as soon as it is decided (passed, refused or skipped), e.g. to print it.
+        ``None``: ``time.monotonic``, ``time.sleep`` and no callback.
     scene : apf.Scene, optional
         The scene the setpoints were checked in: a ``takeoff`` ramp whose horizontal move would come closer to an
         obstacle than its clearance, or leave its bounds, is refused before OFFBOARD.
@@ -407,14 +427,15 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     CommandTimeoutError
         No final COMMAND_ACK for OFFBOARD or arming within ``ack_timeout_s`` (after the hold).
     """
+    hooks = _hooks(hooks)
     check_setpoints(setpoints, vehicle)
     plan_stream(setpoints, settings)   # refuses a rate PX4 cannot take before anything is sent
     conn, owned = _open(connection, settings)
     name = repr(connection) if isinstance(connection, str) else type(connection).__name__
-    link = Link(conn, name, settings, setpoints.rate_hz, Clock(clock, sleep))
+    link = Link(conn, name, settings, setpoints.rate_hz, Clock(hooks.clock, hooks.sleep))
     interrupted = False
     try:
-        _fly(setpoints, link, on_preflight, scene, camera)
+        _fly(setpoints, link, hooks.on_preflight, scene, camera)
     except KeyboardInterrupt:
         interrupted = True
         log.warning("stream interrupted after %d messages", len(link.sent))

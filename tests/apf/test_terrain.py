@@ -39,12 +39,13 @@ def cliff(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return 1.0 + 0.05 * X + 15.0 * t + 0.3 * np.sin(X / 3.0) * np.cos(Y / 5.0)
 
 
-def utm_dem(path, fn=cliff, *, rows=40, cols=36, cell=1.0, nodata=None, dtype="float32", holes=()):
-    """Write a UTM 33N DEM centred at (LAT, LON) with heights ``fn(east, north)`` (metres from the centre)."""
+def utm_dem(path, fn=cliff, *, rows=40, cols=36, cell=1.0, nodata=None, holes=()):
+    """Write a UTM 33N float32 DEM centred at (LAT, LON) with heights ``fn(east, north)`` (metres from the centre),
+    ``rows x cols`` cells of ``cell`` metres, ``nodata`` at the ``(row, col)`` cells in ``holes``."""
     e0, n0 = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True).transform(LON, LAT)
     x = (np.arange(cols) + 0.5) * cell - cols * cell / 2
     y = rows * cell / 2 - (np.arange(rows) + 0.5) * cell
-    Z = fn(*np.meshgrid(x, y)).astype(dtype)
+    Z = fn(*np.meshgrid(x, y)).astype("float32")
     for r, c in holes:
         Z[r, c] = nodata
     transform = Affine(cell, 0.0, e0 - cols * cell / 2, 0.0, -cell, n0 + rows * cell / 2)

@@ -6,7 +6,7 @@ import pytest
 from optplan.cli import main
 from optplan.setpoints import read_tlog
 from tests.optplan.setpoints.helpers import dogleg, free_udp_port, line, rest_to_rest
-from tests.optplan.setpoints.test_stream import Receiver, pymavlink_defaults  # noqa: F401 (fixture)
+from tests.optplan.setpoints.test_stream import Peer, Receiver, pymavlink_defaults  # noqa: F401 (fixture)
 
 SCENE = """name: dogleg-field
 dimension: 3
@@ -203,7 +203,7 @@ def test_stream_dry_run_is_a_summary_unless_all_messages(plan_dir, capsys):
 def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # noqa: F811
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()
-    rx = Receiver(port, px4=True)
+    rx = Receiver(port, Peer(px4=True))
     rx.start()
     try:
         rc = main(["stream", str(tmp_path / "t.json"), "--scene", str(write_scene(tmp_path / "s.yaml")),
@@ -226,7 +226,7 @@ def test_stream_command_refused_offboard_exits_1(tmp_path, capsys, pymavlink_def
 
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()
-    rx = Receiver(port, px4=True, results={176: m.MAV_RESULT_DENIED})
+    rx = Receiver(port, Peer(px4=True, results={176: m.MAV_RESULT_DENIED}))
     rx.start()
     try:
         rc = main(["stream", str(tmp_path / "t.json"), "--scene", str(write_scene(tmp_path / "s.yaml")),

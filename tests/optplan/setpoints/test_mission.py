@@ -7,6 +7,7 @@ import pytest
 from optplan.cli import main
 from optplan.errors import InputError
 from optplan.setpoints import Home, sample_setpoints, write_qgc_plan, write_wpl
+from optplan.setpoints.mission import MissionOptions
 from tests.common import SCENES
 from tests.optplan.setpoints.helpers import dogleg
 
@@ -29,7 +30,7 @@ def wpl_rows(path):
 
 @pytest.mark.parametrize("end", ["rtl", "land", "none"])
 def test_plan_starts_with_take_off_and_ends_as_asked(setpoints, tmp_path, end):
-    items = plan_items(write_qgc_plan(setpoints, tmp_path / "m.plan", HOME, end=end))
+    items = plan_items(write_qgc_plan(setpoints, tmp_path / "m.plan", HOME, options=MissionOptions(end=end)))
     takeoff, last_wp = items[0], items[-1] if end == "none" else items[-2]
     assert takeoff["command"] == 22 and takeoff["frame"] == 3
     assert takeoff["params"][4:7] == items[1]["params"][4:7]  # to the first waypoint, at its altitude
@@ -50,7 +51,7 @@ def test_plan_starts_with_take_off_and_ends_as_asked(setpoints, tmp_path, end):
 
 @pytest.mark.parametrize("end", ["rtl", "land", "none"])
 def test_wpl_starts_with_take_off_and_ends_as_asked(setpoints, tmp_path, end):
-    rows = wpl_rows(write_wpl(setpoints, tmp_path / "m.waypoints", HOME, end=end))
+    rows = wpl_rows(write_wpl(setpoints, tmp_path / "m.waypoints", HOME, options=MissionOptions(end=end)))
     assert rows[0][1:4] == ["1", "0", "16"]  # home
     assert rows[1][2:4] == ["3", "22"] and rows[1][8:11] == rows[2][8:11]
     assert [int(r[0]) for r in rows] == list(range(len(rows))) and all(len(r) == 12 for r in rows)
@@ -65,7 +66,7 @@ def test_wpl_starts_with_take_off_and_ends_as_asked(setpoints, tmp_path, end):
 @pytest.mark.parametrize("writer", [write_qgc_plan, write_wpl])
 def test_unknown_end_is_refused(setpoints, tmp_path, writer):
     with pytest.raises(InputError, match=r"mission: end = 'return': expected one of rtl, land, none"):
-        writer(setpoints, tmp_path / "m.out", HOME, end="return")
+        writer(setpoints, tmp_path / "m.out", HOME, options=MissionOptions(end="return"))
     assert list(tmp_path.iterdir()) == []
 
 

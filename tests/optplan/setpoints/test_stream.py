@@ -2,6 +2,7 @@ import math
 import os
 import threading
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -49,36 +50,54 @@ HOVER_NED = (0.0, 0.0, -1.0)
 """The peer's default LOCAL_POSITION_NED: hovering 1 m above the origin, at the first setpoint of ``short``."""
 
 
+@dataclass(frozen=True)
+class Peer:
+    """How a :class:`Receiver` answers. With ``px4=True``, like PX4: a HEARTBEAT (quadrotor, PX4 autopilot, system
+    1; armed unless ``armed=False``) as soon as it knows its peer, then at ``heartbeat_hz``; LOCAL_POSITION_NED
+    ``position`` (NED, m; ``None``: none) at ``state_hz`` and, unless ``landed_state`` is ``None``,
+    EXTENDED_SYS_STATE with it at the same rate; a HOME_POSITION ``home`` (local NED, m) with each heartbeat if
+    given; a COMMAND_ACK for each COMMAND_LONG, ``ack_delay_s`` after it, with ``results[command]`` (default
+    MAV_RESULT_ACCEPTED; ``None``: no COMMAND_ACK at all); ``garbage`` (bytes), if given, is sent as one datagram
+    right before the COMMAND_ACK of OFFBOARD. With ``gcs_heartbeats=True``, HEARTBEATs of a ground station (not an
+    autopilot) at ``heartbeat_hz``. Neither: it only records.
+    """
+
+    px4: bool = False
+    results: dict[int, int | None] | None = None
+    ack_delay_s: float = 0.0
+    heartbeat_hz: float = 1.0
+    gcs_heartbeats: bool = False
+    position: tuple[float, float, float] | None = HOVER_NED
+    landed_state: int | None = 2
+    armed: bool = True
+    home: tuple[float, float, float] | None = None
+    state_hz: float = 20.0
+    garbage: bytes | None = None
+
+
 class Receiver(threading.Thread):
-    """A pymavlink peer on loopback that records every message with its arrival time and, with ``px4=True``,
-    answers like PX4: a HEARTBEAT (quadrotor, PX4 autopilot, system 1; armed unless ``armed=False``) as soon as
-    it knows its peer, then at ``heartbeat_hz``; LOCAL_POSITION_NED ``position`` (NED; ``None``: none) at
-    ``state_hz`` and, unless ``landed_state`` is ``None``, EXTENDED_SYS_STATE with it at the same rate; a
-    HOME_POSITION ``home`` (local NED) with each heartbeat if given; a COMMAND_ACK for each COMMAND_LONG,
-    ``ack_delay_s`` after it, with ``results[command]`` (default MAV_RESULT_ACCEPTED; ``None``: no COMMAND_ACK
-    at all); ``garbage`` (bytes), if given, is sent as one datagram right before the COMMAND_ACK of OFFBOARD.
+    """A pymavlink peer on loopback that records every message with its arrival time and answers as ``peer`` says
+    (:class:`Peer`; by default it only records).
 
     ``connect`` is the receiver's own pymavlink connection string: ``udpin:...`` waits for the stream to send
     first (the stream used ``udpout``); ``udpout:...`` sends first, like PX4 SITL sending to UDP 14540 (the
-    stream listens with ``udpin``).
+    stream listens with ``udpin``). Without it: ``udpin:127.0.0.1:{port}``.
     """
 
-    def __init__(self, port: int | None = None, *, px4: bool = False, connect: str | None = None,
-                 results: dict[int, int] | None = None, ack_delay_s: float = 0.0, heartbeat_hz: float = 1.0,
-                 gcs_heartbeats: bool = False, position: tuple[float, float, float] | None = HOVER_NED,
-                 landed_state: int | None = 2, armed: bool = True, home: tuple[float, float, float] | None = None,
-                 state_hz: float = 20.0, garbage: bytes | None = None):
+    def __init__(self, port: int | None = None, peer: Peer | None = None, *, connect: str | None = None):
         super().__init__(daemon=True)
         from pymavlink import mavutil
 
+        peer = Peer() if peer is None else peer
         self.conn = mavutil.mavlink_connection(connect or f"udpin:127.0.0.1:{port}", source_system=1,
                                                source_component=1)
-        self.px4, self.results, self.ack_delay_s = px4, results or {}, ack_delay_s
-        self.period, self.gcs_heartbeats = 1.0 / heartbeat_hz, gcs_heartbeats
+        self.px4, self.results, self.ack_delay_s = peer.px4, peer.results or {}, peer.ack_delay_s
+        self.period, self.gcs_heartbeats = 1.0 / peer.heartbeat_hz, peer.gcs_heartbeats
         self.listening = (connect or "udpin").startswith("udpin")
-        self.position, self.landed_state, self.armed, self.home = position, landed_state, armed, home
-        self.state_period = 1.0 / state_hz
-        self.garbage = garbage
+        self.position, self.landed_state = peer.position, peer.landed_state
+        self.armed, self.home = peer.armed, peer.home
+        self.state_period = 1.0 / peer.state_hz
+        self.garbage = peer.garbage
         self.received: list[tuple[float, object]] = []
         self.heartbeats_sent: list[float] = []
         self.acks_sent: list[tuple[float, int, int]] = []
@@ -154,7 +173,7 @@ def test_stream_on_loopback(short, pymavlink_defaults):
     trajectory, setpoints at the rate through the waits, contents."""
     delay = 0.3
     port = free_udp_port()
-    rx = Receiver(port, px4=True, ack_delay_s=delay)
+    rx = Receiver(port, Peer(px4=True, ack_delay_s=delay))
     rx.start()
     settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, **SETTINGS)
     try:
@@ -238,7 +257,7 @@ def test_stream_on_loopback(short, pymavlink_defaults):
 def test_a_corrupted_datagram_does_not_hide_the_next_ack(short, pymavlink_defaults, garbage):
     """The peer sends one garbage datagram right before the COMMAND_ACK of OFFBOARD: the stream still reads it."""
     port = free_udp_port()
-    rx = Receiver(port, px4=True, ack_delay_s=0.1, garbage=garbage)
+    rx = Receiver(port, Peer(px4=True, ack_delay_s=0.1, garbage=garbage))
     rx.start()
     settings = StreamSettings(wait_heartbeat_s=2.0, ack_timeout_s=1.0, preroll_s=1.1, start_delay_s=0.0, hold_s=0.0)
     try:
@@ -280,7 +299,7 @@ def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
     """The stream listens (udpin, like the CLI's default on 14540) and PX4 sends first; replies reach PX4."""
     port = free_udp_port()
     settings = StreamSettings(wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.0, hold_s=0.0)
-    rx = Receiver(px4=True, connect=f"udpout:127.0.0.1:{port}", heartbeat_hz=5.0)
+    rx = Receiver(peer=Peer(px4=True, heartbeat_hz=5.0), connect=f"udpout:127.0.0.1:{port}")
     result = {}
     sender = threading.Thread(target=lambda: result.update(
         report=stream_setpoints(short, f"udpin:127.0.0.1:{port}", settings)), daemon=True)
@@ -310,7 +329,7 @@ def test_no_autopilot_heartbeat_fails_quickly(short, pymavlink_defaults):
     with pytest.raises(StreamError, match=rf"no HEARTBEAT from the autopilot .*'udpout:127.0.0.1:{port}'.*14580"):
         stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
     assert time.monotonic() - t0 < 1.0
-    rx = Receiver(port, gcs_heartbeats=True)
+    rx = Receiver(port, Peer(gcs_heartbeats=True))
     rx.start()
     try:
         t0 = time.monotonic()
@@ -326,7 +345,7 @@ def test_no_autopilot_heartbeat_fails_quickly(short, pymavlink_defaults):
 
 def test_other_autopilot_is_named(short, pymavlink_defaults):
     port = free_udp_port()
-    rx = Receiver(port, px4=True)
+    rx = Receiver(port, Peer(px4=True))
     rx.start()
     try:
         with pytest.raises(StreamError, match=r"heard autopilot\(s\) \[\(1, 1\)\].*--target-system"):
@@ -343,7 +362,7 @@ def test_refused_command_holds_then_stops(short, pymavlink_defaults, refused):
     from pymavlink.dialects.v20 import common as m
 
     port = free_udp_port()
-    rx = Receiver(port, px4=True, results={refused: m.MAV_RESULT_DENIED})
+    rx = Receiver(port, Peer(px4=True, results={refused: m.MAV_RESULT_DENIED}))
     rx.start()
     settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.5, hold_s=0.4)
     try:
@@ -386,7 +405,7 @@ def test_unanswered_offboard_never_arms(short, pymavlink_defaults, answer):
 
     port = free_udp_port()
     result = None if answer == "none" else m.MAV_RESULT_IN_PROGRESS
-    rx = Receiver(port, px4=True, results={176: result}, ack_delay_s=0.1)
+    rx = Receiver(port, Peer(px4=True, results={176: result}, ack_delay_s=0.1))
     rx.start()
     settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.2, hold_s=0.3,
                               ack_timeout_s=0.4)
@@ -418,7 +437,7 @@ def test_unanswered_offboard_never_arms(short, pymavlink_defaults, answer):
 def test_unanswered_arm_holds_then_stops(short, pymavlink_defaults):
     """OFFBOARD accepted, arm never answered: no trajectory, no disarm, StreamError after hold_s."""
     port = free_udp_port()
-    rx = Receiver(port, px4=True, results={400: None})
+    rx = Receiver(port, Peer(px4=True, results={400: None}))
     rx.start()
     settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.2, hold_s=0.2,
                               ack_timeout_s=0.3)
@@ -567,7 +586,7 @@ FAST = dict(preroll_s=1.1, start_delay_s=0.1, hold_s=0.1, wait_heartbeat_s=2.0, 
 def _run_peer(setpoints, settings, scene=None, **peer):
     """Stream to a PX4-like peer; (report or the StreamError raised, the peer's messages)."""
     port = free_udp_port()
-    rx = Receiver(port, px4=True, **peer)
+    rx = Receiver(port, Peer(px4=True, **peer))
     rx.start()
     try:
         try:
@@ -758,7 +777,8 @@ def test_takeoff_without_arm_on_a_disarmed_vehicle_is_refused_by_the_cli(tmp_pat
 
     rest_to_rest([[0.0, 0.0, 1.0], [0.3, 0.0, 1.0]], [1.5]).save(tmp_path / "t.json")
     port = free_udp_port()
-    rx = Receiver(port, px4=True, position=(0.0, 0.0, 0.0), landed_state=m.MAV_LANDED_STATE_ON_GROUND, armed=False)
+    rx = Receiver(port, Peer(px4=True, position=(0.0, 0.0, 0.0), landed_state=m.MAV_LANDED_STATE_ON_GROUND,
+                             armed=False))
     rx.start()
     try:
         rc = main(["stream", str(tmp_path / "t.json"), "--scene", open_scene(tmp_path), "--connect",
@@ -783,7 +803,7 @@ def test_cli_far_vehicle_refused_then_near_streams(tmp_path, capsys, pymavlink_d
             "--wait-heartbeat", "2", "--position-timeout", "0.5"]
     for position, rc_expected in (((0.0, 1.5, -1.0), 1), ((0.0, 0.5, -1.0), 0)):
         port = free_udp_port()
-        rx = Receiver(port, px4=True, position=position)
+        rx = Receiver(port, Peer(px4=True, position=position))
         rx.start()
         try:
             rc = main([*args, "--connect", f"udpout:127.0.0.1:{port}", "--max-start-distance", "1.2"])
