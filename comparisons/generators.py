@@ -25,61 +25,47 @@ __all__ = ["FAMILIES", "generate", "LAYOUTS", "option_defaults", "Layout", "Fore
 
 @dataclass(frozen=True, kw_only=True)
 class Layout:
-    """The options every family has: the scene's clearance and the field's steepness.
-
-    Attributes
-    ----------
-    clearance : float
-        The scene's clearance, metres.
-    gamma : float
-        The field's ``gamma`` (steepness of the boxes' sigmoids, per metre; ``beta`` is 1).
-    """
+    """The options every family has."""
 
     clearance: float = 0.3
+    """The scene's clearance, m."""
     gamma: float = 8.0
+    """The field's ``gamma``, the steepness of the boxes' sigmoids, 1/m (``beta`` is 1)."""
 
 
 @dataclass(frozen=True, kw_only=True)
-class ForestLayout(Layout):
-    """The options of :func:`forest`.
+class _Square(Layout):
+    """A square workspace."""
 
-    Attributes
-    ----------
-    pillars : int
-        Pillars to place (fewer when 200 tries a pillar do not find room for them).
-    size : float
-        The side of the square workspace, metres.
-    height : float
-        The workspace's (and the pillars') height in 3-D, metres.
-    width : float
-        A pillar's nominal side, metres (each is 0.7 to 1.4 times it).
-    clearance, gamma : float
-        As :class:`Layout` (0.3 m, 8 per metre).
-    """
+    size: float = 10.0
+    """Its side, m."""
+    height: float = 4.0
+    """Its height in 3-D (and the obstacles' where they are full height), m."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Area(Layout):
+    """A large workspace with many boxes."""
+
+    boxes: int = 300
+    """Boxes to place (fewer when 50 tries a box find no room)."""
+    size: tuple[float, float, float] = (200.0, 200.0, 40.0)
+    """Its extent along x, y and z, m (2-D uses the first two)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ForestLayout(_Square):
+    """The options of :func:`forest`: ``pillars`` (fewer when 200 tries a pillar find no room) of nominal side
+    ``width`` (m; each 0.7 to 1.4 times it)."""
 
     pillars: int = 12
-    size: float = 10.0
-    height: float = 4.0
     width: float = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)
 class MazeLayout(Layout):
-    """The options of :func:`maze`.
-
-    Attributes
-    ----------
-    rows, cols : int
-        Cells along y and along x.
-    cell : float
-        A cell's side, metres.
-    wall : float
-        A wall's thickness, metres.
-    height : float
-        The workspace's (and the walls') height in 3-D, metres.
-    clearance, gamma : float
-        As :class:`Layout` (0.3 m, 10 per metre).
-    """
+    """The options of :func:`maze`: ``rows`` x ``cols`` cells of side ``cell`` (m), walls ``wall`` thick and
+    ``height`` high in 3-D (m)."""
 
     rows: int = 4
     cols: int = 4
@@ -90,27 +76,10 @@ class MazeLayout(Layout):
 
 
 @dataclass(frozen=True, kw_only=True)
-class UTrapLayout(Layout):
-    """The options of :func:`u_trap`.
+class UTrapLayout(_Square):
+    """The options of :func:`u_trap`: a cup of nominal ``depth`` and inner width ``mouth`` (m; each 0.8 to 1.2 times
+    it), walls ``wall`` thick (m), three quarters of the workspace high in 3-D."""
 
-    Attributes
-    ----------
-    size : float
-        The side of the square workspace, metres.
-    height : float
-        The workspace's height in 3-D, metres (the cup is three quarters of it).
-    depth : float
-        The cup's nominal depth, metres (0.8 to 1.2 times it).
-    mouth : float
-        The cup's nominal inner width, metres (0.8 to 1.2 times it).
-    wall : float
-        The cup's wall thickness, metres.
-    clearance, gamma : float
-        As :class:`Layout` (0.3 m, 6 per metre).
-    """
-
-    size: float = 10.0
-    height: float = 4.0
     depth: float = 3.0
     mouth: float = 3.0
     wall: float = 0.4
@@ -118,44 +87,18 @@ class UTrapLayout(Layout):
 
 
 @dataclass(frozen=True, kw_only=True)
-class WindowLayout(Layout):
-    """The options of :func:`window`.
+class WindowLayout(_Square):
+    """The options of :func:`window`: a wall ``wall`` thick (m) with a window of nominal side ``opening`` (m; 0.9 to
+    1.3 times it)."""
 
-    Attributes
-    ----------
-    size : float
-        The side of the square workspace, metres.
-    height : float
-        The workspace's (and the wall's) height in 3-D, metres.
-    opening : float
-        The window's nominal side, metres (0.9 to 1.3 times it).
-    wall : float
-        The wall's thickness, metres.
-    clearance, gamma : float
-        As :class:`Layout` (0.3 m, 8 per metre).
-    """
-
-    size: float = 10.0
     height: float = 5.0
     opening: float = 1.4
     wall: float = 0.3
 
 
 @dataclass(frozen=True, kw_only=True)
-class ClutterLayout(Layout):
-    """The options of :func:`clutter`.
-
-    Attributes
-    ----------
-    boxes : int
-        Boxes to place (fewer when 50 tries a box do not find room for them).
-    size : tuple of 3 floats
-        The workspace's extent along x, y and z, metres (2-D uses the first two).
-    side : tuple of 2 floats
-        The range a box's sides are drawn from, metres.
-    clearance, gamma : float
-        As :class:`Layout` (0.3 m, 8 per metre).
-    """
+class ClutterLayout(_Area):
+    """The options of :func:`clutter`: box sides drawn from the range ``side`` (m)."""
 
     boxes: int = 1000
     size: tuple[float, float, float] = (100.0, 100.0, 20.0)
@@ -163,27 +106,10 @@ class ClutterLayout(Layout):
 
 
 @dataclass(frozen=True, kw_only=True)
-class CityLayout(Layout):
-    """The options of :func:`city`.
+class CityLayout(_Area):
+    """The options of :func:`city`: buildings between streets ``street`` and alleys ``alley`` wide (m), each as tall
+    as the workspace with probability ``tall``."""
 
-    Attributes
-    ----------
-    boxes : int
-        Buildings.
-    size : tuple of 3 floats
-        The workspace's extent along x, y and z, metres (2-D uses the first two).
-    street : float
-        A street's width, metres.
-    alley : float
-        An alley's width, metres.
-    tall : float
-        The probability that a building is as tall as the workspace (0 to 1).
-    clearance, gamma : float
-        As :class:`Layout` (0.5 m, 8 per metre).
-    """
-
-    boxes: int = 300
-    size: tuple[float, float, float] = (200.0, 200.0, 40.0)
     street: float = 10.0
     alley: float = 2.0
     tall: float = 0.15
@@ -191,44 +117,18 @@ class CityLayout(Layout):
 
 
 @dataclass(frozen=True, kw_only=True)
-class BigForestLayout(Layout):
-    """The options of :func:`big_forest`.
+class BigForestLayout(_Area):
+    """The options of :func:`big_forest`: pillar sides drawn from the range ``width`` (m)."""
 
-    Attributes
-    ----------
-    boxes : int
-        Pillars to place (fewer when 50 tries a pillar do not find room for them).
-    size : tuple of 3 floats
-        The workspace's extent along x, y and z, metres (2-D uses the first two).
-    width : tuple of 2 floats
-        The range a pillar's side is drawn from, metres.
-    clearance, gamma : float
-        As :class:`Layout` (0.5 m, 8 per metre).
-    """
-
-    boxes: int = 300
-    size: tuple[float, float, float] = (200.0, 200.0, 40.0)
     width: tuple[float, float] = (1.0, 4.0)
     clearance: float = 0.5
 
 
 @dataclass(frozen=True, kw_only=True)
 class CliffLayout(Layout):
-    """The options of :func:`cliff`.
-
-    Attributes
-    ----------
-    size : tuple of 3 floats
-        The workspace's length (x), width (y) and height (z), metres.
-    height : float
-        The cliff's nominal height, metres (shifted by up to 1 m either way).
-    overhang : float
-        How far the shelf juts out of the wall, nominal, metres (0.85 to 1.15 times it).
-    shelf : float
-        The shelf's nominal thickness, metres (0.85 to 1.15 times it).
-    clearance, gamma : float
-        As :class:`Layout` (0.4 m, 8 per metre).
-    """
+    """The options of :func:`cliff`: a workspace of length, width and height ``size`` (m), a cliff of nominal
+    ``height`` (m, shifted by up to 1 m either way) with a shelf jutting ``overhang`` out of it, ``shelf`` thick
+    (m; each 0.85 to 1.15 times it)."""
 
     size: tuple[float, float, float] = (24.0, 10.0, 16.0)
     height: float = 10.0

@@ -35,7 +35,6 @@ from optplan.vehicle import VehicleProfile, load_vehicle
 
 __all__ = ["MinsnapSettings", "MinsnapStatus", "MinsnapResult", "minimum_snap", "stop_and_go_durations"]
 
-
 log = logging.getLogger(__name__)
 
 
