@@ -338,6 +338,9 @@ def test_a_path_that_grazes_faces_falls_back_to_the_strict_bounds():
         pytest.skip("mip found no path")
     r = Smoother(scene, SmootherSettings(points=40), reuse=False).solve(planned.path)
     assert r.success or (r.extras["rounds"] >= 2 and not r.extras["relaxed_bounds"]), r.message   # else strict ran
+    attempts = r.extras["attempts"]                   # every round said, with what came after it
+    assert len(attempts) == r.extras["rounds"] and attempts[-1].endswith(r.status.value)
+    assert all(", then " in line for line in attempts[:-1])
     assert scene.geometry.path_clearance(r.path) >= scene.clearance and apf.judge_path(scene, r.path).ok
     assert r.length_after_m <= r.length_before_m      # smoothed, or (taut: any smoothing lengthens) the planner's
 
