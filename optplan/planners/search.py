@@ -205,14 +205,30 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     if ev.keeps(start[None], goal[None])[0]:
         return done(np.vstack([start, goal]), PlannerStatus.OK)
     planar = scene.geometry.spans(float(ev.bmin[2]), float(ev.bmax[2])) if scene.dimension == 3 else False
-    d = 2 if planar else scene.dimension
-    volume = float(np.prod((ev.bmax - ev.bmin)[:d]))
-    road = _Roadmap(ev, start, goal, float(start[2]) if planar else None)
     extras["planar"] = planar
+    road = _Roadmap(ev, start, goal, float(start[2]) if planar else None)
+    best, searches = _refined_route(road, scene, s, clock, extras, 2 if planar else scene.dimension)
+    extras["exact_edge_tests"] = len(road.known)
+    if best is not None:
+        return done(_lifted(best, start, goal) if planar else best, PlannerStatus.OK, iterations=searches)
+    if clock.over():
+        return done(start[None], PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent on the roadmap",
+                    iterations=searches)
+    return done(start[None], PlannerStatus.UNREACHABLE,
+                f"no route on a roadmap of {extras['nodes']} nodes (radius {extras['radius_m']} m, the finest "
+                f"allowed): the goal is in no component of the start at that resolution", iterations=searches)
+
+
+def _refined_route(road: _Roadmap, scene: apf.Scene, s: SearchSettings, clock: Clock, extras: dict,
+                   d: int) -> tuple[np.ndarray | None, int]:
+    """The roadmap doubled from ``s.first_nodes`` until it holds a route (down to the finest radius), then while
+    doubling it again shortens the route enough (``refine_rounds``, ``refine_gain``, ``refine_above``); the best
+    route's points (None without one) and the searches made. The last roadmap's size goes into ``extras``."""
     n, searches = s.first_nodes, 0
+    volume = float(np.prod((road.ev.bmax - road.ev.bmin)[:d]))
     finest = s.resolution_m or 0.5 * scene.clearance
     best, best_length, rounds = None, np.inf, 0
-    straight = float(np.linalg.norm(goal - start))
+    straight = float(np.linalg.norm(scene.goal.astype(float) - scene.start.astype(float)))
     while n <= s.max_nodes and not clock.over():
         radius = s.radius_factor * (volume / n) ** (1.0 / d)
         if radius < finest and n > s.first_nodes:
@@ -221,7 +237,12 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
         route, k = _lazy_route(road, radius, clock)
         searches += k
         roadmap = {"nodes": int(n), "free_nodes": int(len(road.points) - 2), "radius_m": round(radius, 4)}
-        if route is not None:
+        if route is None:
+            if best is not None:
+                break               # the finer roadmap lost the route's long edges: keep the coarser route
+            extras.update(roadmap)
+            log.debug("search: no route with %d nodes (radius %.3g m); doubling", n, radius)
+        else:
             points = road.points[route]
             length = apf.geometry.path_length(points)
             gained = best is None or length < (1 - s.refine_gain) * best_length
@@ -232,18 +253,5 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
                 break
             rounds += 1
             log.debug("search: a route with %d nodes; refining", n)
-        elif best is not None:
-            break                   # the finer roadmap lost the route's long edges: keep the coarser route
-        else:
-            extras.update(roadmap)
-            log.debug("search: no route with %d nodes (radius %.3g m); doubling", n, radius)
         n *= 2
-    extras["exact_edge_tests"] = len(road.known)
-    if best is not None:
-        return done(_lifted(best, start, goal) if planar else best, PlannerStatus.OK, iterations=searches)
-    if clock.over():
-        return done(start[None], PlannerStatus.TIME_LIMIT, f"{s.time_limit_s} s spent on the roadmap",
-                    iterations=searches)
-    return done(start[None], PlannerStatus.UNREACHABLE,
-                f"no route on a roadmap of {extras['nodes']} nodes (radius {extras['radius_m']} m, the finest "
-                f"allowed): the goal is in no component of the start at that resolution", iterations=searches)
+    return best, searches
