@@ -215,9 +215,11 @@ def main() -> None:
                            "linear in segments; >= 10x faster than RotorPy MinSnap on the same 50 waypoints. "
                            "median_s of the QP rows is a cold solve (no working set, no OSQP iterate; the OSQP "
                            "row includes its setup and factorisation), problem matrices built once; the CLARABEL "
-                           "row is cvxpy's re-solve with canonicalisation cached. The 50-waypoint QP row times "
+                           "row is cvxpy's re-solve with canonicalisation cached; the PIQP row is the sparse "
+                           "interior-point solver on the matrices directly (optplan/minsnap/backends/piqp_direct.py, "
+                           "set up once; it starts every solve from its own point). The 50-waypoint QP row times "
                            "the QP solve alone, the full-loop row everything minimum_snap does.",
-                     packages=("numpy", "scipy", "cvxpy", "osqp", "clarabel", "rotorpy"))
+                     packages=("numpy", "scipy", "cvxpy", "osqp", "clarabel", "piqp", "rotorpy"))
     extra = write_table("minsnap_toppra", toppra_rows, "Duration against TOPP-RA",
                         notes="duration_s: optplan.plan() with the defaults; toppra_s: TOPP-RA's time-optimal "
                               "retiming of the same smoothed path under the same speed and acceleration limits (axis "
