@@ -284,7 +284,8 @@ class _Plan:
     vehicle: VehicleProfile
     watch: InterruptWatch
     safe_zone: SafeZone
-    t_total: float = field(default_factory=time.perf_counter)
+    t_total: float
+    """When the plan started (``time.perf_counter``), s."""
     timings: dict[str, float] = field(default_factory=dict)
     planned: PlannerResult | None = None
     smoothed: SmootherResult | None = None
@@ -305,7 +306,8 @@ class _Plan:
 
 def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
     """The stages of :func:`plan` in order: each step returns the result when the plan ends there, else None."""
-    run = _Plan(scene, settings, vehicle, watch, SafeZone.from_scene(scene))  # one safe zone for planner, smoother
+    t_total = time.perf_counter()      # the planner's time includes the safe zone, shared with the smoother
+    run = _Plan(scene, settings, vehicle, watch, SafeZone.from_scene(scene), t_total)
     for step in (_plan_path, _smooth, _judge_path, _snap, _sample, _fly):
         result = step(run)
         if result is not None:
