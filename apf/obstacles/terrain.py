@@ -1,18 +1,53 @@
 """Terrain: the ground of a scene, from a DEM GeoTIFF.
 
-Scene file: ``{type: terrain, file: dem.tif}`` with optional ``beta``, ``gamma``, ``name``. The file (any CRS, path
-relative to the scene file) is read with rasterio, only the window over the scene's bounds plus 2 cells; the scene
-needs an ``origin`` (its ENU frame is centred there; the DEM's heights are taken as ellipsoidal heights, like the
-origin's ``alt``) and must be 3-D.
+Scene file: ``{type: terrain, file: dem.tif}`` with optional ``beta``, ``gamma``, ``name`` and ``decimate``. The file
+(any CRS, path relative to the scene file) is read with rasterio, only the window over the scene's bounds plus 2
+cells; the scene needs an ``origin`` (its ENU frame is centred there; the DEM's heights are taken as ellipsoidal
+heights, like the origin's ``alt``: no geoid is applied, whatever vertical datum a compound CRS names) and must be 3-D.
+
+Encodings (what rasterio reports, each applied or refused)
+---------------------------------------------------------
+- **Band 1** holds the heights. A raster with more bands is refused (which band is the ground is not guessed),
+  except when the others are alpha bands that GDAL uses as band 1's mask.
+- **Scale and offset** (``src.scales``, ``src.offsets``): height = stored * scale + offset; a scale that is zero or
+  not finite, or an offset that is not finite, is refused.
+- **Vertical unit**: the band's unit (``src.units``) and the vertical axis of a compound (or 3-D) CRS; metres, feet
+  (0.3048 m) and US survey feet (1200/3937 m) are converted to metres; any other unit is refused naming it, and so are
+  a band unit and a CRS axis that disagree, or a vertical axis that points down (depths). Neither given: metres
+  (logged as a warning when the horizontal unit is a foot).
+- **Nodata**: the band's mask as GDAL gives it (the declared nodata value, NaN as nodata, a per-dataset mask band, an
+  alpha band), and NaN cells even if undeclared. A nodata cell inside the bounds is refused (never a hole); nodata
+  cells of the 2-cell rim outside the bounds drop their triangles.
+- **Undeclared nodata**: any valid cell of the window whose height (after scale, offset and unit) lies outside
+  :data:`HEIGHT_RANGE_M` (``-500 .. 9000`` m: the heights on Earth), or is infinite, is refused with its row, column,
+  stored value and height: it looks like a nodata value (``-3.4028235e38``, ``-9999``, ``32767`` ...) that the file
+  does not declare.
+
+Size: the window is bounded
+---------------------------
+The surface is triangulated cell by cell (about 2 kB of memory per cell while loading, measured): a window over
+the bounds of more than :data:`MAX_CELLS` vertices is refused before anything is read, saying how many and the
+least ``decimate`` that fits. ``decimate: N`` (an integer, 1 to :data:`MAX_DECIMATE`; default 1) reads the DEM in
+blocks of ``N x N`` cells (aligned to the raster's first row and column; full blocks only), one vertex at each block's
+centre, its height the **largest** height of the ``3N x 3N`` cells of the block and its eight neighbours. The DEM
+cells that the fine TIN interpolates at a point of a coarse triangle (within one block of each corner along each
+axis) lie in the neighbourhood of each of its three corners: every corner is at least as high as the fine surface
+there, and so is their interpolation. So the coarse surface lies on or above the DEM's own TIN over the bounds (up to
+the rounding of the placement, far below a millimetre): the ground is never lowered, and clearances measured from it
+are conservative (it is raised by up to the relief over about ``1.5 N`` cells). A block with a nodata cell is a
+nodata vertex; the plausible range is checked on every cell read. The blocks are read in pieces of at most
+:data:`CHUNK_CELLS` cells (bounded memory); more than :data:`MAX_READ_CELLS` cells to read is refused (resample the
+DEM first, e.g. ``gdalwarp -r max -tr DX DY``).
 
 Geometry
 --------
-Every cell centre of the window is a vertex, placed exactly in ENU: DEM CRS -> WGS84 (pyproj) -> ENU about the
-origin (``pymap3d.geodetic2enu``), every vertex (a projected CRS is rotated and scaled against ENU: nothing is
-shifted). Each cell between four centres is two triangles; the surface is a height field
-(:class:`~apf.obstacles.triangles.TriangleSurface`), and the terrain obstacle is the surface with everything below
-it. The distance to terrain is the Euclidean distance to that surface, negative below it. A nodata cell inside the
-bounds is refused (never a hole); nodata cells of the 2-cell rim outside the bounds drop their triangles.
+Every cell centre of the window (with ``decimate``, every block centre) is a vertex, placed exactly in ENU: the
+DEM's horizontal CRS -> WGS84 (pyproj) -> ENU about the origin (``pymap3d.geodetic2enu``, with the decoded heights),
+every vertex (a projected CRS is rotated and scaled against ENU: nothing is shifted). Each cell between four centres
+is two triangles; the surface is a height field (:class:`~apf.obstacles.triangles.TriangleSurface`), and the terrain
+obstacle is the surface with everything below it. The distance to terrain is the Euclidean distance to that surface,
+negative below it. A nodata cell inside the bounds is refused (never a hole); nodata cells of the 2-cell rim outside
+the bounds drop their triangles.
 
 Field and safe zone (the proof)
 -------------------------------
@@ -58,6 +93,7 @@ point calls it with exact first and second derivatives.
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 from collections import OrderedDict
 from collections.abc import Mapping, Sequence
@@ -77,7 +113,10 @@ from apf.errors import ArgumentError, SceneError
 from apf.obstacles.base import Obstacle, ParseContext, key_name
 from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
 
-__all__ = ["Terrain", "bspline_function", "MAX_NODES", "GRID_STEP_CELLS", "WINDOW_PAD_CELLS"]
+__all__ = ["Terrain", "bspline_function", "MAX_NODES", "GRID_STEP_CELLS", "WINDOW_PAD_CELLS", "MAX_CELLS",
+           "MAX_DECIMATE", "MAX_READ_CELLS", "CHUNK_CELLS", "HEIGHT_RANGE_M"]
+
+logger = logging.getLogger(__name__)
 
 WINDOW_PAD_CELLS = 2
 """Cells read beyond the scene's bounds on every side."""
@@ -86,6 +125,19 @@ GRID_STEP_CELLS = 0.5
 :data:`MAX_NODES` nodes)."""
 MAX_NODES = 250_000
 """Most nodes of the spline grid."""
+MAX_CELLS = 160_000
+"""Most vertices of the window over the bounds (cells, or blocks with ``decimate``), 400 x 400: such a window loaded
+in 4.5 s with a peak of 0.32 GB of arrays (0.47 GB resident) on 2 busy cores, most of it the triangle hierarchy
+(500 x 500: 5.4-7.9 s, 0.5 GB, 0.6 GB resident); beyond it the scene is refused."""
+MAX_DECIMATE = 1000
+"""Largest ``decimate``."""
+MAX_READ_CELLS = 100_000_000
+"""Most DEM cells read for one window with ``decimate`` (about 5 s of reading, measured)."""
+CHUNK_CELLS = 2_000_000
+"""Most DEM cells read at once (bounded memory: about 40 MB of temporaries)."""
+HEIGHT_RANGE_M = (-500.0, 9000.0)
+"""Plausible heights on Earth, metres: a DEM cell outside (after scale, offset and unit) is refused as an undeclared
+nodata."""
 _RING = 256            # points per side of the bounds' rectangle transformed to find the window
 _MAX_QUADS = 400       # pictures: quads of faces()
 _MAX_BLOCKS = 400      # RotorPy: columns of blocks()
@@ -109,14 +161,19 @@ class _Dem:
     shape : tuple of int
         The DEM's ``(rows, cols)``.
     window : tuple of int
-        ``(row0, col0, rows, cols)`` read.
+        ``(row0, col0, rows, cols)``: the first cell read (a raster row and column) and the vertices per axis (a
+        vertex a cell, or a block of ``decimate`` x ``decimate`` cells).
+    decimate : int
+        Cells per block and axis (1: every cell is a vertex).
     res : tuple of float
-        Cell size ``(along a row, along a column)`` in the CRS units.
+        Vertex spacing ``(along a row, along a column)`` in the CRS units (the cell size times ``decimate``).
     res_m : tuple of float
         About the same in metres (median spacing of the ENU vertices).
     nodata : float or None
+    encoding : _Encoding
+        Band 1's scale, offset and vertical unit.
     heights : numpy.ndarray
-        The window's heights as in the file, ``(rows, cols)`` (NaN at nodata).
+        The vertices' heights in metres (decoded; NaN at nodata), ``(rows, cols)``.
     xyz : numpy.ndarray
         The window's vertices in ENU, ``(rows, cols, 3)`` (nodata vertices placed at the median height).
     valid : numpy.ndarray
@@ -277,7 +334,7 @@ class Terrain(SurfaceDistances, Obstacle):
     dem: _Dem = field(default=None, repr=False, compare=True)  # type: ignore[assignment]
 
     kind: ClassVar[str] = "terrain"
-    keys: ClassVar[frozenset[str]] = frozenset({"type", "file", "beta", "gamma", "name"})
+    keys: ClassVar[frozenset[str]] = frozenset({"type", "file", "beta", "gamma", "name", "decimate"})
     ground: ClassVar[bool] = True
 
     # -- scene file ---------------------------------------------------------------------------------------------
@@ -299,6 +356,7 @@ class Terrain(SurfaceDistances, Obstacle):
         name = raw.get("name")
         if name is not None:
             check_name(name, source, f"{key}.name", max_chars=200)
+        decimate = _decimate(raw, source, key)
         if ctx.dimension != 3:
             raise SceneError(source, "dimension", ctx.dimension,
                              f"{key} is terrain, which needs a 3-D scene (dimension: 3)")
@@ -310,12 +368,14 @@ class Terrain(SurfaceDistances, Obstacle):
         path = Path(file)
         if not path.is_absolute():
             path = (ctx.base_dir or Path.cwd()) / path
-        return cls(file, beta, gamma, name, 0.0, _load(path, ctx, file))
+        return cls(file, beta, gamma, name, 0.0, _load(path, ctx, file, decimate))
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"type": "terrain", "file": self.file, "beta": self.beta, "gamma": self.gamma}
         if self.name is not None:
             out["name"] = self.name
+        if self.dem is not None and self.dem.decimate != 1:
+            out["decimate"] = self.dem.decimate
         return out
 
     # -- geometry -------------------------------------------------------------------------------------------------
@@ -507,8 +567,13 @@ class Terrain(SurfaceDistances, Obstacle):
             "resolution": [float(dem.res[0]), float(dem.res[1])], "resolution_units": dem.units,
             "resolution_m": [round(float(dem.res_m[0]), 3), round(float(dem.res_m[1]), 3)],
             "height_range_m": [float(h.min()), float(h.max())],
-            "nodata": None if dem.nodata is None else float(dem.nodata),
+            "height_scale": dem.encoding.scale, "height_offset": dem.encoding.offset,
+            "vertical_unit": dem.encoding.unit,
+            "nodata": None if dem.nodata is None else (float(dem.nodata) if math.isfinite(dem.nodata)
+                                                       else str(dem.nodata)),
         }
+        if dem.decimate != 1:
+            out["decimate"] = dem.decimate
         if self.name is not None:
             out["name"] = self.name
         if self.margin:
@@ -517,8 +582,63 @@ class Terrain(SurfaceDistances, Obstacle):
 
 
 # -- loading ------------------------------------------------------------------------------------------------------
-def _load(path: Path, ctx: ParseContext, file: str) -> _Dem:
-    """The window of the DEM at ``path`` over the bounds of ``ctx``, placed in ENU (cached by file and scene)."""
+_FOOT, _US_FOOT = 0.3048, 1200.0 / 3937.0
+_LENGTHS = {"metre": 1.0, "foot": _FOOT, "US survey foot": _US_FOOT}
+_UNITS = {**dict.fromkeys(("m", "metre", "meter", "metres", "meters"), "metre"),
+          **dict.fromkeys(("ft", "foot", "feet", "international foot", "foot (international)", "international feet"),
+                          "foot"),
+          **dict.fromkeys(("us survey foot", "us survey feet", "ftus", "us-ft", "us_ft", "us ft", "us foot", "us-foot",
+                           "us_survey_foot", "foot_us", "survey foot", "foot (us survey)"), "US survey foot")}
+"""Band unit strings (lower case) understood, and the unit they name."""
+
+
+@dataclass(frozen=True)
+class _Source:
+    """The DEM being read, for messages: its path, the scene file, the key and the value an error names."""
+
+    path: Path
+    source: str
+    key: str
+    value: Any
+
+    def error(self, problem: str) -> SceneError:
+        return SceneError(self.source, self.key, self.value, f"{self.path} {problem}")
+
+
+@dataclass(frozen=True)
+class _Encoding:
+    """Band 1's heights: metres = (stored * scale + offset) * factor; ``unit`` says where the unit came from."""
+
+    scale: float
+    offset: float
+    unit: str
+    factor: float
+
+    def metres(self, band: np.ma.MaskedArray) -> np.ndarray:
+        """Decoded heights, metres, NaN where masked."""
+        z = np.ma.filled(np.ma.asarray(band).astype(np.float64), np.nan)
+        return (z * self.scale + self.offset) * self.factor
+
+    def how(self) -> str:
+        """The decoding in words, ``""`` when it is the identity."""
+        parts = ([f"x {self.scale:g}"] if self.scale != 1.0 else []) + \
+                ([f"{self.offset:+g}"] if self.offset != 0.0 else []) + \
+                ([f"in {self.unit}"] if self.factor != 1.0 else [])
+        return f", decoded {' '.join(parts)}" if parts else ""
+
+
+def _decimate(raw: Mapping[str, Any], source: str, key: str) -> int:
+    n = raw.get("decimate", 1)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= n <= MAX_DECIMATE:
+        raise SceneError(source, f"{key}.decimate", n, f"expected an integer from 1 to {MAX_DECIMATE}: the DEM is "
+                                                       "read in blocks of decimate x decimate cells (each vertex the "
+                                                       "highest height near its block)")
+    return int(n)
+
+
+def _load(path: Path, ctx: ParseContext, file: str, decimate: int = 1) -> _Dem:
+    """The window of the DEM at ``path`` over the bounds of ``ctx``, placed in ENU (cached by file, scene and
+    ``decimate``)."""
     key, source = f"{ctx.key}.file", ctx.source
     try:
         st = path.stat()
@@ -530,11 +650,11 @@ def _load(path: Path, ctx: ParseContext, file: str) -> _Dem:
     bmin = np.asarray(ctx.bounds_min, dtype=float).copy()
     bmax = np.asarray(ctx.bounds_max, dtype=float).copy()
     cache_key = (str(path.resolve()), st.st_mtime_ns, st.st_size, float(o.lat), float(o.lon), float(o.alt),
-                 tuple(bmin), tuple(bmax))
+                 tuple(bmin), tuple(bmax), decimate)
     if cache_key in _LOADED:
         _LOADED.move_to_end(cache_key)
         return _LOADED[cache_key]
-    dem = _read(path, ctx, file, bmin, bmax)
+    dem = _read(path, ctx, file, (bmin, bmax), decimate)
     _LOADED[cache_key] = dem
     while len(_LOADED) > _CACHE:
         _LOADED.popitem(last=False)
@@ -571,103 +691,298 @@ def _triangulate(xyz: np.ndarray, valid: np.ndarray) -> np.ndarray:
     return tri[valid.ravel()[tri].all(axis=1)]
 
 
-def _read(path: Path, ctx: ParseContext, file: str, bmin: np.ndarray, bmax: np.ndarray) -> _Dem:
-    key, source = f"{ctx.key}.file", ctx.source
-    o = ctx.origin
-    lat0, lon0, h0 = float(o.lat), float(o.lon), float(o.alt)
-    try:
-        src = rasterio.open(path)
-    except (RasterioError, OSError, ValueError) as e:
-        raise SceneError(source, key, file, f"{path} is not a raster rasterio can read ({e}): give a DEM "
-                                            "GeoTIFF") from None
-    with src:
-        if src.crs is None:
-            raise SceneError(source, key, file, f"{path} has no CRS: the DEM must say where it is (a GeoTIFF "
-                                                "with a CRS)")
-        T = src.transform
-        H, W = src.height, src.width
-        if H < 2 or W < 2:
-            raise SceneError(source, key, file, f"{path} has {H} x {W} cells: a DEM needs at least 2 x 2")
-        crs = pyproj.CRS.from_wkt(src.crs.to_wkt())
-        from_geo = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
-        to_geo = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
-        inv = ~T
+# -- the encoding -------------------------------------------------------------------------------------------------
+def _check_bands(src, dem: _Source) -> None:
+    """Band 1 is the heights: other bands only as alpha bands that GDAL uses as band 1's mask."""
+    from rasterio.enums import ColorInterp, MaskFlags
 
-        # the bounds' rectangle, densely, at the floor and the ceiling, in vertex index coordinates
-        t = np.linspace(0.0, 1.0, _RING, endpoint=False)
-        (x0, y0, z0), (x1, y1, z1) = bmin, bmax
-        rx = np.concatenate([x0 + (x1 - x0) * t, np.full(_RING, x1), x1 - (x1 - x0) * t, np.full(_RING, x0)])
-        ry = np.concatenate([np.full(_RING, y0), y0 + (y1 - y0) * t, np.full(_RING, y1), y1 - (y1 - y0) * t])
-        rx, ry = np.tile(rx, 2), np.tile(ry, 2)
-        rz = np.repeat([z0, z1], rx.size // 2)
-        lat, lon, _ = pymap3d.enu2geodetic(rx, ry, rz, lat0, lon0, h0)
-        e, n = from_geo.transform(lon, lat)
-        col, row = _affine(inv, np.asarray(e), np.asarray(n))
-        u, w = np.asarray(col) - 0.5, np.asarray(row) - 0.5
-        bounds_value = {"min": bmin.tolist(), "max": bmax.tolist()}
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(w))):
-            raise SceneError(source, "bounds", bounds_value, f"cannot be placed in the CRS of {path} "
-                                                             f"({_crs_name(src.crs)}): is the origin right?")
-        over = {"west/first column": -u.min(), "east/last column": u.max() - (W - 1),
-                "north/first row": -w.min(), "south/last row": w.max() - (H - 1)}
+    if src.count == 1:
+        return
+    extra = src.colorinterp[1:]
+    if all(c == ColorInterp.alpha for c in extra) and MaskFlags.alpha in src.mask_flag_enums[0]:
+        return
+    kinds = ", ".join(getattr(c, "name", str(c)) for c in src.colorinterp)
+    raise dem.error(f"has {src.count} bands ({kinds}): a DEM is one band of heights, and band 1 is not taken "
+                    "silently; write the heights alone (gdal_translate -b 1 IN OUT), with a nodata value or a mask")
+
+
+def _vertical_unit(src, crs: pyproj.CRS, dem: _Source) -> tuple[str, float]:
+    """The heights' unit and metres per unit, from the band's unit and the CRS's vertical axis (refused when either
+    is not a known length, when they disagree, or when the axis points down)."""
+    given = str(src.units[0] or "").strip() if src.units else ""
+    band = None
+    if given:
+        band = _UNITS.get(given.lower())
+        if band is None:
+            raise dem.error(f"gives its heights in the unit {given!r} (the band's unit), which is not metre, foot or "
+                            "US survey foot: convert the heights, or set the band's unit (gdal_edit.py -units m)")
+    axis = next((a for a in crs.axis_info if a.direction in ("up", "down")), None)
+    if axis is None:
+        if band is not None:
+            return band, _LENGTHS[band]
+        horizontal = crs.axis_info[0].unit_name if crs.axis_info else ""
+        if "foot" in horizontal.lower() or "feet" in horizontal.lower():
+            logger.warning("%s: no vertical unit (neither the band's unit nor the CRS's) and the horizontal unit is "
+                           "%s: heights taken as metres; set the band's unit (gdal_edit.py -units ft) if they are feet",
+                           dem.path, horizontal)
+        return "metre (not stated)", 1.0
+    f = float(axis.unit_conversion_factor)
+    known = next((u for u, m in _LENGTHS.items() if abs(m - f) <= 1e-5 * m), None)
+    if axis.direction == "down" or known is None:
+        why = "points down (depths, not heights)" if axis.direction == "down" else \
+            f"is in {axis.unit_name!r}, which is not metre, foot or US survey foot"
+        raise dem.error(f"has a CRS whose vertical axis {why} ({crs.name}): give heights in metres or feet")
+    if band is not None and abs(_LENGTHS[band] - f) > 1e-5 * f:
+        raise dem.error(f"gives its heights in {given!r} (the band's unit) but its CRS's vertical axis is in "
+                        f"{axis.unit_name} ({crs.name}): which one holds is not guessed; fix the band's unit or the "
+                        "CRS")
+    return f"{axis.unit_name} (the CRS's vertical axis)", f
+
+
+def _encoding(src, crs: pyproj.CRS, dem: _Source) -> _Encoding:
+    """Band 1's scale, offset and unit (see the module docstring), each refused when unusable."""
+    _check_bands(src, dem)
+    if np.dtype(src.dtypes[0]).kind == "c":
+        raise dem.error(f"holds complex numbers ({src.dtypes[0]}): a DEM holds real heights")
+    scale = float(src.scales[0]) if src.scales else 1.0
+    offset = float(src.offsets[0]) if src.offsets else 0.0
+    if not math.isfinite(scale) or scale == 0.0:
+        raise dem.error(f"has a band scale of {scale!r}: heights are stored * scale + offset, with a finite scale "
+                        "other than 0")
+    if not math.isfinite(offset):
+        raise dem.error(f"has a band offset of {offset!r}: heights are stored * scale + offset, with a finite offset")
+    unit, factor = _vertical_unit(src, crs, dem)
+    return _Encoding(scale, offset, unit, factor)
+
+
+# -- the window ---------------------------------------------------------------------------------------------------
+def _ring_indices(T, crs: pyproj.CRS, ctx: ParseContext, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """The bounds' rectangle, densely, at the floor and the ceiling, in the raster's vertex index coordinates
+    (column, row: the cell centres at integers), ``(2, n)``."""
+    o = ctx.origin
+    from_geo = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+    t = np.linspace(0.0, 1.0, _RING, endpoint=False)
+    (x0, y0, z0), (x1, y1, z1) = bounds
+    rx = np.concatenate([x0 + (x1 - x0) * t, np.full(_RING, x1), x1 - (x1 - x0) * t, np.full(_RING, x0)])
+    ry = np.concatenate([np.full(_RING, y0), y0 + (y1 - y0) * t, np.full(_RING, y1), y1 - (y1 - y0) * t])
+    rx, ry = np.tile(rx, 2), np.tile(ry, 2)
+    rz = np.repeat([z0, z1], rx.size // 2)
+    lat, lon, _ = pymap3d.enu2geodetic(rx, ry, rz, float(o.lat), float(o.lon), float(o.alt))
+    e, n = from_geo.transform(lon, lat)
+    col, row = _affine(~T, np.asarray(e), np.asarray(n))
+    return np.stack([np.asarray(col) - 0.5, np.asarray(row) - 0.5])
+
+
+def _blocks(uw: np.ndarray, n: int, shape: tuple[int, int]) -> tuple[dict[str, float], tuple[int, int, int, int]]:
+    """For points at vertex index coordinates ``uw`` (column, row) and blocks of ``n`` x ``n`` cells (aligned to the
+    raster's first cell, full blocks only): how many blocks they reach beyond the outermost block centres on each side,
+    and the window of blocks ``(row0, col0, rows, cols)`` that holds them plus :data:`WINDOW_PAD_CELLS` blocks."""
+    H, W = shape[0] // n, shape[1] // n
+    u, w = (uw - (n - 1) / 2) / n
+    over = {"west/first column": -u.min(), "east/last column": u.max() - (W - 1),
+            "north/first row": -w.min(), "south/last row": w.max() - (H - 1)}
+    pad = WINDOW_PAD_CELLS
+    c0, c1 = max(0, math.floor(u.min()) - pad), min(W - 1, math.ceil(u.max()) + pad)
+    r0, r1 = max(0, math.floor(w.min()) - pad), min(H - 1, math.ceil(w.max()) + pad)
+    return over, (r0, c0, r1 - r0 + 1, c1 - c0 + 1)
+
+
+def _least_decimate(uw: np.ndarray, n: int, shape: tuple[int, int]) -> int | None:
+    """The least ``decimate`` above ``n`` whose window holds at most :data:`MAX_CELLS` vertices with the bounds inside
+    the block centres, or None."""
+    _, (_, _, rows, cols) = _blocks(uw, n, shape)
+    for k in range(max(n + 1, math.floor(n * math.sqrt(rows * cols / MAX_CELLS))), MAX_DECIMATE + 1):
+        over, (_, _, rows, cols) = _blocks(uw, k, shape)
+        if max(over.values()) > 1e-9 or min(shape) // k < 2:
+            return None
+        if rows * cols <= MAX_CELLS:
+            return k
+    return None
+
+
+def _check_size(uw: np.ndarray, n: int, shape: tuple[int, int], window: tuple[int, int, int, int],
+                dem: _Source) -> None:
+    """Refuse a window of more than :data:`MAX_CELLS` vertices or :data:`MAX_READ_CELLS` cells to read, before
+    anything is read."""
+    _, _, rows, cols = window
+    what = "cells" if n == 1 else f"blocks of {n} x {n} cells"
+    resample = "resample the DEM to coarser cells first (gdalwarp -r max -tr DX DY IN OUT: the highest height per cell)"
+    if rows * cols > MAX_CELLS:
+        k = _least_decimate(uw, n, shape)
+        how = (f"add `decimate: {k}` to the terrain entry (blocks of {k} x {k} cells, each vertex the highest height "
+               "of the 3 x 3 blocks about it: the ground is never lowered), " if k else "")
+        raise dem.error(f"over the scene's bounds is a window of {rows} x {cols} = {rows * cols:,} {what}, more than "
+                        f"the cap of {MAX_CELLS:,} (the terrain is triangulated cell by cell): {how}shrink the bounds, "
+                        f"or {resample}")
+    if rows * cols * n * n > MAX_READ_CELLS:
+        raise dem.error(f"over the scene's bounds needs {rows * cols * n * n:,} cells read ({rows} x {cols} {what}), "
+                        f"more than the cap of {MAX_READ_CELLS:,}: {resample}, or shrink the bounds")
+
+
+# -- reading ------------------------------------------------------------------------------------------------------
+def _value(x: Any) -> str:
+    """A stored value for a message: integers in full, floats short."""
+    return str(int(x)) if np.issubdtype(np.asarray(x).dtype, np.integer) else f"{float(x):g}"
+
+
+def _check_plausible(z: np.ndarray, band: np.ma.MaskedArray, at: tuple[int, int], enc: _Encoding, dem: _Source,
+                     where) -> None:
+    """Refuse a valid height outside :data:`HEIGHT_RANGE_M` (or infinite): an undeclared nodata. ``at`` is the raster
+    row and column of ``z[0, 0]``; ``where(row, col)`` says where a cell is."""
+    lo, hi = HEIGHT_RANGE_M
+    bad = ~((z >= lo) & (z <= hi)) & ~np.isnan(z)
+    if not bad.any():
+        return
+    r, c = np.argwhere(bad)[0]
+    stored = _value(np.ma.getdata(band)[r, c])
+    count = int(bad.sum())
+    more = f" ({count} such cells in this part of the window)" if count > 1 else ""
+    raise dem.error(f"has a height of {z[r, c]:g} m at {where(at[0] + r, at[1] + c)} (stored value {stored}"
+                    f"{enc.how()}){more}, outside {lo:g} .. {hi:g} m, the heights on Earth: it looks like an "
+                    f"undeclared nodata; declare it as the band's nodata (gdal_edit.py -a_nodata {stored} FILE), or "
+                    "fix the DEM's scale, offset or unit")
+
+
+def _read_blocks(src, enc: _Encoding, window: tuple[int, int, int, int], n: int, dem: _Source,
+                 where) -> tuple[np.ndarray, np.ndarray]:
+    """Band 1 over a window of blocks ``(row0, col0, rows, cols)`` of ``n`` x ``n`` cells, in pieces of at most
+    :data:`CHUNK_CELLS` cells (or one block): ``top`` each block's largest decoded height (``-inf`` without a valid
+    cell) and ``full`` whether every cell of it is valid, ``(rows, cols)`` each. Every cell read is checked for an
+    undeclared nodata."""
+    r0, c0, rows, cols = window
+    top = np.full((rows, cols), -np.inf)
+    full = np.zeros((rows, cols), dtype=bool)
+    bc = max(1, min(cols, CHUNK_CELLS // (n * n)))
+    br = max(1, min(rows, CHUNK_CELLS // (n * n * bc)))
+    for i in range(0, rows, br):
+        for j in range(0, cols, bc):
+            h, w = min(br, rows - i), min(bc, cols - j)
+            at = ((r0 + i) * n, (c0 + j) * n)
+            try:
+                band = src.read(1, window=Window(at[1], at[0], w * n, h * n), masked=True)
+            except (RasterioError, OSError, ValueError, MemoryError) as e:
+                raise dem.error(f"cannot be read ({e})") from None
+            z = enc.metres(band)
+            _check_plausible(z, band, at, enc, dem, where)
+            ok = ~np.isnan(z)
+            top[i:i + h, j:j + w] = np.where(ok, z, -np.inf).reshape(h, n, w, n).max(axis=(1, 3))
+            full[i:i + h, j:j + w] = ok.reshape(h, n, w, n).all(axis=(1, 3))
+    return top, full
+
+
+@dataclass(frozen=True)
+class _Raster:
+    """What the reading of one DEM needs beyond the file: the scene's frame and the raster's geometry."""
+
+    T: Any                      # the geotransform
+    to_geo: Any                 # the horizontal CRS -> WGS84 (lon, lat)
+    origin: tuple[float, float, float]
+    decimate: int
+
+    def enu(self, rows: np.ndarray, cols: np.ndarray, heights: np.ndarray) -> np.ndarray:
+        """ENU ``(..., 3)`` of points at raster pixel coordinates (cell corners at integers) and heights (metres)."""
+        ee, nn = _affine(self.T, cols, rows)
+        lon, lat = self.to_geo.transform(np.asarray(ee), np.asarray(nn))
+        x, y, z = pymap3d.geodetic2enu(np.asarray(lat), np.asarray(lon), heights, *self.origin)
+        return np.stack([np.asarray(x), np.asarray(y), np.asarray(z)], axis=-1)
+
+    def where(self, row: int, col: int) -> str:
+        """A cell's raster row and column and its ENU position."""
+        x, y, _ = self.enu(np.array(row + 0.5), np.array(col + 0.5), np.array(0.0))
+        return f"row {row}, col {col} (ENU x = {x:.1f} m, y = {y:.1f} m)"
+
+
+def _open(path: Path, dem: _Source):
+    try:
+        return rasterio.open(path)
+    except (RasterioError, OSError, ValueError) as e:
+        raise dem.error(f"is not a raster rasterio can read ({e}): give a DEM GeoTIFF") from None
+
+
+def _read(path: Path, ctx: ParseContext, file: str, bounds: tuple[np.ndarray, np.ndarray], n: int) -> _Dem:
+    """Read, check and place the window of the DEM over ``bounds`` (see the module docstring)."""
+    dem = _Source(path, ctx.source, f"{ctx.key}.file", file)
+    sized = _Source(path, ctx.source, f"{ctx.key}.decimate", n) if n != 1 else dem
+    with _open(path, dem) as src:
+        if src.crs is None:
+            raise dem.error("has no CRS: the DEM must say where it is (a GeoTIFF with a CRS)")
+        T, shape = src.transform, (src.height, src.width)
+        if shape[0] // n < 2 or shape[1] // n < 2:
+            raise sized.error(f"has {shape[0]} x {shape[1]} cells: a DEM needs at least 2 x 2"
+                              + (f" blocks of {n} x {n} cells (decimate)" if n != 1 else ""))
+        full_crs = pyproj.CRS.from_wkt(src.crs.to_wkt())
+        crs = full_crs.to_2d()
+        enc = _encoding(src, full_crs, dem)
+        uw = _ring_indices(T, crs, ctx, bounds)
+        bounds_value = {"min": bounds[0].tolist(), "max": bounds[1].tolist()}
+        if not np.all(np.isfinite(uw)):
+            raise SceneError(ctx.source, "bounds", bounds_value, f"cannot be placed in the CRS of {path} "
+                                                                 f"({_crs_name(src.crs)}): is the origin right?")
+        over, window = _blocks(uw, n, shape)
         side, worst = max(over.items(), key=lambda kv: kv[1])
         if worst > 1e-9:
-            raise SceneError(source, "bounds", bounds_value,
-                             f"reach {worst:.3g} cells beyond the cell centres of {path} ({H} x {W} cells, "
-                             f"{_crs_name(src.crs)}) on its {side} side: give bounds inside the DEM (or a larger "
-                             "DEM)")
-        pad = WINDOW_PAD_CELLS
-        c0, c1 = max(0, math.floor(u.min()) - pad), min(W - 1, math.ceil(u.max()) + pad)
-        r0, r1 = max(0, math.floor(w.min()) - pad), min(H - 1, math.ceil(w.max()) + pad)
-        try:
-            band = src.read(1, window=Window(c0, r0, c1 - c0 + 1, r1 - r0 + 1), masked=True)
-        except (RasterioError, OSError, ValueError) as e:
-            raise SceneError(source, key, file, f"{path} cannot be read ({e})") from None
-        nodata = src.nodata
-        res = (math.hypot(T.a, T.d), math.hypot(T.b, T.e))
-        units = crs.axis_info[0].unit_name if crs.axis_info else "unknown"
-        crs_name = _crs_name(src.crs)
-        shape = (H, W)
+            what = "cells" if n == 1 else f"blocks of {n} x {n} cells (decimate)"
+            raise SceneError(ctx.source, "bounds", bounds_value,
+                             f"reach {worst:.3g} {what} beyond the {'cell' if n == 1 else 'block'} centres of {path} "
+                             f"({shape[0]} x {shape[1]} cells, {_crs_name(src.crs)}) on its {side} side: give bounds "
+                             "inside the DEM (or a larger DEM)")
+        _check_size(uw, n, shape, window, sized)
+        raster = _Raster(T, pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True),
+                         (float(ctx.origin.lat), float(ctx.origin.lon), float(ctx.origin.alt)), n)
+        top, valid = _read_blocks(src, enc, window, n, dem, raster.where)
+        info = {"crs_name": _crs_name(src.crs), "shape": shape, "nodata": src.nodata, "encoding": enc,
+                "units": crs.axis_info[0].unit_name if crs.axis_info else "unknown",
+                "res": (math.hypot(T.a, T.d) * n, math.hypot(T.b, T.e) * n)}
+    if n > 1:                                    # each vertex: the highest of the 3 x 3 blocks about it
+        top = _window_max(_window_max(top, 3, 0), 3, 1)
+    heights = np.where(valid, top, np.nan)
+    return _build(heights, valid, window, raster, dem, bounds, info)
 
-    heights = np.ma.filled(band.astype(np.float64), np.nan)
-    valid = np.isfinite(heights)
+
+def _build(heights: np.ndarray, valid: np.ndarray, window: tuple[int, int, int, int], raster: _Raster, dem: _Source,
+           bounds: tuple[np.ndarray, np.ndarray], info: dict[str, Any]) -> _Dem:
+    """Place the vertices in ENU, refuse holes inside the bounds, triangulate."""
     if not valid.any():
-        raise SceneError(source, key, file, f"{path} holds only nodata over the scene's bounds")
-    rows, cols = heights.shape
-    rr, cc = np.meshgrid(np.arange(r0, r1 + 1) + 0.5, np.arange(c0, c1 + 1) + 0.5, indexing="ij")
-    ee, nn = _affine(T, cc.ravel(), rr.ravel())
-    lon, lat = to_geo.transform(np.asarray(ee), np.asarray(nn))
-    hv = np.where(valid, heights, np.median(heights[valid])).ravel()
-    x, y, z = pymap3d.geodetic2enu(np.asarray(lat), np.asarray(lon), hv, lat0, lon0, h0)
-    xyz = np.stack([np.asarray(x), np.asarray(y), np.asarray(z)], axis=-1).reshape(rows, cols, 3)
+        raise dem.error("holds only nodata over the scene's bounds")
+    n = raster.decimate
+    r0, c0, rows, cols = window
+    rr, cc = np.meshgrid((r0 + np.arange(rows)) * n + n / 2, (c0 + np.arange(cols)) * n + n / 2, indexing="ij")
+    hv = np.where(valid, heights, np.median(heights[valid]))
+    xyz = raster.enu(rr.ravel(), cc.ravel(), hv.ravel()).reshape(rows, cols, 3)
     if not np.all(np.isfinite(xyz)):
-        raise SceneError(source, key, file, f"cells of {path} cannot be placed in ENU (CRS {crs_name})")
-
+        raise dem.error(f"has cells that cannot be placed in ENU (CRS {info['crs_name']})")
     res_m = (float(np.median(np.hypot(*(xyz[:, 1:, :2] - xyz[:, :-1, :2]).reshape(-1, 2).T))),
              float(np.median(np.hypot(*(xyz[1:, :, :2] - xyz[:-1, :, :2]).reshape(-1, 2).T))))
-    grow = 1.5 * max(res_m)
-    hole = (~valid & (xyz[..., 0] >= bmin[0] - grow) & (xyz[..., 0] <= bmax[0] + grow)
-            & (xyz[..., 1] >= bmin[1] - grow) & (xyz[..., 1] <= bmax[1] + grow))
-    if hole.any():
-        hr, hc = np.argwhere(hole)[0]
-        px, py = xyz[hr, hc, :2]
-        count = int(hole.sum())
-        raise SceneError(source, key, file,
-                         f"{path} has nodata at row {r0 + hr}, col {c0 + hc} (ENU x = {px:.1f} m, y = {py:.1f} m), "
-                         f"inside the scene's bounds{f' ({count} such cells)' if count > 1 else ''}: terrain "
-                         "cannot have holes there; fill the DEM or move the bounds")
-
+    _check_holes(xyz, valid, (r0 * n, c0 * n, n), bounds, max(res_m), dem)
     tri = _triangulate(xyz, valid)
-    flat = xyz.reshape(-1, 3)
     if tri.size == 0:
-        raise SceneError(source, key, file, f"{path} has no cell with four valid corners over the scene's bounds")
+        raise dem.error("has no cell with four valid corners over the scene's bounds")
+    flat = xyz.reshape(-1, 3)
     used = np.zeros(rows * cols, dtype=bool)
     used[tri.ravel()] = True
     renumber = np.cumsum(used) - 1
-
     surface = TriangleSurface(flat[used], renumber[tri], kind="height_field")
+    bmin, bmax = bounds
     for array in (tri, heights, xyz, valid, bmin, bmax):
         array.setflags(write=False)
-    return _Dem(faces=tri, path=path, crs_name=crs_name, units=units, shape=shape, window=(r0, c0, rows, cols), res=res,
-                res_m=res_m, nodata=nodata, heights=heights, xyz=xyz, valid=valid, surface=surface,
-                bounds_min=bmin, bounds_max=bmax)
+    return _Dem(faces=tri, path=dem.path, window=(r0 * n, c0 * n, rows, cols), decimate=n, res_m=res_m,
+                heights=heights, xyz=xyz, valid=valid, surface=surface, bounds_min=bmin, bounds_max=bmax, **info)
+
+
+def _check_holes(xyz: np.ndarray, valid: np.ndarray, first: tuple[int, int, int],
+                 bounds: tuple[np.ndarray, np.ndarray], cell: float, dem: _Source) -> None:
+    """Refuse a nodata vertex within 1.5 vertex spacings of the bounds (``first``: the raster row and column of
+    vertex (0, 0) and the cells per vertex)."""
+    (bmin, bmax), grow = bounds, 1.5 * cell
+    hole = (~valid & (xyz[..., 0] >= bmin[0] - grow) & (xyz[..., 0] <= bmax[0] + grow)
+            & (xyz[..., 1] >= bmin[1] - grow) & (xyz[..., 1] <= bmax[1] + grow))
+    if not hole.any():
+        return
+    hr, hc = np.argwhere(hole)[0]
+    r0, c0, n = first
+    px, py = xyz[hr, hc, :2]
+    count = int(hole.sum())
+    block = f" (in the block of {n} x {n} cells from there)" if n > 1 else ""
+    raise dem.error(f"has nodata at row {r0 + hr * n}, col {c0 + hc * n}{block} (ENU x = {px:.1f} m, y = {py:.1f} m), "
+                    f"inside the scene's bounds{f' ({count} such vertices)' if count > 1 else ''}: terrain cannot have "
+                    "holes there; fill the DEM or move the bounds")

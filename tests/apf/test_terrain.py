@@ -496,3 +496,237 @@ def test_shipped_terrain_scene(name):
     u = np.array(field_function([grown]).map(2)(ends.T)[0]).ravel()
     assert np.all(u <= 0.9 * grown.least_inside_level())          # both ends in the safe zone
     assert Terrain.segment_distance([t], ends[:1], ends[1:])[0] <= 0    # the straight line goes through the ground
+
+
+# -- the window's size: the cap and decimate ----------------------------------------------------------------------
+def sparse_dem(path, cells: int, cell: float):
+    """A tiled, sparse UTM DEM of ``cells`` x ``cells`` cells of ``cell`` metres centred at (LAT, LON): one block
+    written, the rest never stored (the issue's case: a file of a few hundred kB over kilometres of tiny cells)."""
+    from rasterio.windows import Window
+
+    e0, n0 = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True).transform(LON, LAT)
+    with rasterio.open(path, "w", driver="GTiff", height=cells, width=cells, count=1, dtype="float32",
+                       crs="EPSG:32633", transform=Affine(cell, 0.0, e0 - cells * cell / 2, 0.0, -cell,
+                                                          n0 + cells * cell / 2),
+                       tiled=True, blockxsize=512, blockysize=512, sparse_ok=True, compress="deflate") as dst:
+        dst.write(np.full((512, 512), 100.0, "float32"), 1, window=Window(0, 0, 512, 512))
+    return path
+
+
+@pytest.fixture
+def no_reading(monkeypatch):
+    """Any read of raster cells fails the test: refusals must come before anything is read."""
+    def read(*args, **kwargs):
+        raise AssertionError("a raster was read")
+
+    monkeypatch.setattr(rasterio.io.DatasetReader, "read", read)
+
+
+def _decimated(folder, n, **kw) -> Terrain:
+    from apf.obstacles import terrain as module
+
+    module._LOADED.clear()
+    return Terrain.from_dict({"type": "terrain", "file": "dem.tif", "decimate": n}, context(folder, **kw))
+
+
+def test_the_issues_case_is_refused_fast_before_reading(tmp_path, no_reading):
+    """A 0.2 MB GeoTIFF of 80,000 x 80,000 cells of 0.1 m, bounds of 5.8 km: refused before a cell is read, in
+    bounded memory, saying how many cells, the cap and the decimate that fits."""
+    import tracemalloc
+
+    from apf.obstacles.terrain import MAX_CELLS
+
+    sparse_dem(tmp_path / "dem.tif", 80_000, 0.1)
+    assert (tmp_path / "dem.tif").stat().st_size < 400_000
+    tracemalloc.start()
+    e = _error(tmp_path, bmin=(-2900.0, -2900.0, 0.0), bmax=(2900.0, 2900.0, 300.0))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 50e6
+    msg = str(e)
+    assert e.key == "obstacles[0].file" and "dem.tif" in msg
+    rows, cols = _window_in(msg)
+    gamma = math.atan(math.tan(math.radians(LON - 15.0)) * math.sin(math.radians(LAT)))   # the grid's turn
+    assert rows == cols and abs(rows - 58_000 * (math.cos(gamma) + math.sin(gamma))) < 30
+    assert f"{rows * cols:,} cells" in msg
+    k = _suggested(msg)
+    assert f"cap of {MAX_CELLS:,}" in msg and "gdalwarp -r max" in msg
+    wide = {"bmin": (-2900.0, -2900.0, 0.0), "bmax": (2900.0, 2900.0, 300.0)}
+    with pytest.raises(SceneError) as e1:                                   # the least that fits
+        _decimated(tmp_path, k - 1, **wide)
+    assert f"cap of {MAX_CELLS:,}" in str(e1.value) and f"decimate: {k}`" in str(e1.value)
+    # the suggested decimate fits the window, but reading 3.6e9 cells is refused too (before reading)
+    with pytest.raises(SceneError) as e2:
+        _decimated(tmp_path, k, **wide)
+    assert e2.value.key == "obstacles[0].decimate" and "cells read" in str(e2.value) and "gdalwarp" in str(e2.value)
+
+
+def _window_in(msg: str) -> tuple[int, int]:
+    """The window's rows and columns that a refusal names."""
+    rows, cols = (int(s) for s in msg.split("window of ")[1].split(" =")[0].split(" x "))
+    return rows, cols
+
+
+def _suggested(msg: str) -> int:
+    """The decimate that a refusal suggests."""
+    return int(msg.split("decimate: ")[1].split("`")[0])
+
+
+@pytest.mark.parametrize("cap", [100, 400, 1000])
+def test_a_window_over_the_cap_is_refused_and_the_suggested_decimate_fits(tmp_path, monkeypatch, cap):
+    from apf.obstacles import terrain as module
+
+    monkeypatch.setattr(module, "MAX_CELLS", cap)
+    utm_dem(tmp_path / "dem.tif", rows=60, cols=56)
+    module._LOADED.clear()
+    msg = str(_error(tmp_path))
+    rows, cols = _window_in(msg)
+    assert rows * cols > cap and f"cap of {cap:,}" in msg
+    k = _suggested(msg)
+    t = _decimated(tmp_path, k)
+    assert t.dem.valid.size <= cap and t.dem.decimate == k
+    if k > 2:                                          # the least that fits
+        with pytest.raises(SceneError):
+            _decimated(tmp_path, k - 1)
+
+
+def rough_dem(path, rng, rows=48, cols=44, cell=1.0, crs="EPSG:32633"):
+    """A rough random terrain: noise, spikes and a few pits."""
+    Z = 50.0 + rng.normal(0.0, 2.0, (rows, cols))
+    Z[rng.random((rows, cols)) < 0.03] += rng.uniform(5, 30)
+    Z[rng.random((rows, cols)) < 0.03] -= rng.uniform(5, 30)
+    if crs == "EPSG:32633":
+        e0, n0 = pyproj.Transformer.from_crs("EPSG:4326", crs, always_xy=True).transform(LON, LAT)
+    else:
+        e0, n0 = LON, LAT
+    write_dem(path, Z.astype("float32"), Affine(cell, 0.0, e0 - cols * cell / 2, 0.0, -cell, n0 + rows * cell / 2),
+              crs)
+    return Z.astype("float32").astype(float)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 7])
+@pytest.mark.parametrize("crs", ["EPSG:32633", "EPSG:4326"])
+def test_a_decimated_surface_lies_on_or_above_the_dem(tmp_path, n, crs):
+    """Vertices at the blocks' centres carry the largest height of the 3n x 3n cells about them (an own numpy max
+    over the raster), placed by an own pyproj + pymap3d chain; the coarse TIN is nowhere below the fine one."""
+    rng = np.random.default_rng(100 + n)
+    cell = 1.0 if crs == "EPSG:32633" else 2e-5
+    Z = rough_dem(tmp_path / "dem.tif", rng, cell=cell, crs=crs)
+    kw = {"bmin": (-10.0, -12.0, 0.0), "bmax": (10.0, 12.0, 120.0)}
+    fine, coarse = _decimated(tmp_path, 1, **kw), _decimated(tmp_path, n, **kw)
+    r0, c0, rows, cols = coarse.dem.window
+    assert r0 % n == 0 and c0 % n == 0 and coarse.dem.decimate == n
+    with rasterio.open(tmp_path / "dem.tif") as src:
+        T = src.transform
+    to_geo = pyproj.Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+    for i, j in [(0, 0), (rows - 1, cols - 1), (rows // 2, cols // 3), (1, cols - 2)]:
+        br, bc = r0 // n + i, c0 // n + j
+        want = Z[max(0, (br - 1) * n):(br + 2) * n, max(0, (bc - 1) * n):(bc + 2) * n].max()
+        if 0 < i < rows - 1 and 0 < j < cols - 1:
+            assert coarse.dem.heights[i, j] == pytest.approx(want)
+        px, py = bc * n + n / 2, br * n + n / 2
+        lon, lat = to_geo.transform(T.c + T.a * px + T.b * py, T.f + T.d * px + T.e * py)
+        expect = pymap3d.geodetic2enu(lat, lon, coarse.dem.heights[i, j], LAT, LON, 0.0)
+        np.testing.assert_allclose(coarse.dem.xyz[i, j], expect, atol=1e-6)
+    xy = np.vstack([rng.uniform([-10, -12], [10, 12], (3000, 2)),
+                    fine.dem.xyz[fine.dem.valid][:, :2]])              # every fine vertex too
+    inside = (np.abs(xy[:, 0]) <= 10) & (np.abs(xy[:, 1]) <= 12)
+    assert np.all(coarse.height(xy[inside]) >= fine.height(xy[inside]) - 1e-6)
+    P = np.column_stack([xy[inside][:500], fine.height(xy[inside][:500]) + rng.uniform(0.1, 20.0, 500)])
+    assert np.all(Terrain.distance([coarse], P) <= Terrain.distance([fine], P) + 1e-6)   # clearances conservative
+    assert coarse.describe()["decimate"] == n and coarse.to_dict()["decimate"] == n
+    assert "decimate" not in fine.to_dict() and "decimate" not in fine.describe()
+
+
+def test_decimate_keeps_refusing_nodata_and_undeclared_nodata(tmp_path):
+    rng = np.random.default_rng(7)
+    Z = rough_dem(tmp_path / "dem.tif", rng).astype("float32")
+    kw = {"bmin": (-10.0, -12.0, 0.0), "bmax": (10.0, 12.0, 120.0)}
+    r0, c0, rows, cols = _decimated(tmp_path, 3, **kw).dem.window
+    e0, n0 = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True).transform(LON, LAT)
+    T = Affine(1.0, 0.0, e0 - 22, 0.0, -1.0, n0 + 24)
+    r, c = r0 + 3 * (rows // 2) + 1, c0 + 3 * (cols // 2) + 2           # a cell inside a block inside the bounds
+    holed = Z.copy()
+    holed[r, c] = -9999.0
+    write_dem(tmp_path / "dem.tif", holed, T, "EPSG:32633", nodata=-9999.0)
+    with pytest.raises(SceneError) as e:
+        _decimated(tmp_path, 3, **kw)
+    br, bc = r - (r - r0) % 3, c - (c - c0) % 3
+    assert f"row {br}, col {bc} (in the block of 3 x 3 cells" in str(e.value) and "nodata" in str(e.value)
+    write_dem(tmp_path / "dem.tif", holed, T, "EPSG:32633")                      # undeclared: a spike down
+    with pytest.raises(SceneError) as e:
+        _decimated(tmp_path, 3, **kw)
+    assert f"row {r}, col {c}" in str(e.value) and "undeclared nodata" in str(e.value)
+    rim = Z.copy()
+    rim[r0, c0] = np.nan                                                  # the rim: that block's vertex is dropped
+    write_dem(tmp_path / "dem.tif", rim, T, "EPSG:32633")
+    t = _decimated(tmp_path, 3, **kw)
+    assert not t.dem.valid[0, 0] and t.dem.valid.sum() == t.dem.valid.size - 1
+
+
+@pytest.mark.parametrize("value", [0, -1, 2.5, "3", True, None, [2], 1e9, 10 ** 30, float("nan"), 1001, 2.0])
+def test_bad_decimate_values(cliff_dir, value):
+    e = _error(cliff_dir, {"type": "terrain", "file": "dem.tif", "decimate": value})
+    assert e.key == "obstacles[0].decimate" and "integer from 1 to 1000" in str(e)
+
+
+def test_decimate_too_coarse_for_the_dem_or_the_bounds(cliff_dir):
+    e = _error(cliff_dir, {"type": "terrain", "file": "dem.tif", "decimate": 30})       # 40 x 36 cells
+    assert e.key == "obstacles[0].decimate" and "2 x 2 blocks of 30 x 30" in str(e)
+    e = _error(cliff_dir, {"type": "terrain", "file": "dem.tif", "decimate": 10})       # centres 10 m apart
+    assert e.key == "bounds" and "blocks of 10 x 10 cells" in str(e)
+
+
+def test_decimate_is_cached_apart(cliff_dir):
+    from apf.obstacles import terrain as module
+
+    module._LOADED.clear()
+    a = Terrain.from_dict({"type": "terrain", "file": "dem.tif"}, context(cliff_dir))
+    b = Terrain.from_dict({"type": "terrain", "file": "dem.tif", "decimate": 2}, context(cliff_dir))
+    c = Terrain.from_dict({"type": "terrain", "file": "dem.tif", "decimate": 2}, context(cliff_dir))
+    assert c.dem is b.dem and a.dem is not b.dem and len(module._LOADED) == 2
+    assert Terrain.from_dict(c.to_dict(), context(cliff_dir)) == c
+
+
+def test_check_refuses_an_oversized_window_and_accepts_decimate(tmp_path, capsys, monkeypatch):
+    """`optplan check`: exit 2 naming the file, the cells, the cap and the key to add; with it, ok."""
+    from apf.obstacles import terrain as module
+    from optplan.cli import main
+
+    monkeypatch.setattr(module, "MAX_CELLS", 300)
+    module._LOADED.clear()
+    utm_dem(tmp_path / "dem.tif")
+    scene = tmp_path / "scene.yaml"
+    data = {"name": "big", "dimension": 3, "origin": {"lat": LAT, "lon": LON, "alt": 0.0},
+            "bounds": {"min": [-12, -14, -5], "max": [12, 14, 30]}, "start": [-8, -12, 25], "goal": [8, 12, 25],
+            "clearance": 1.0, "obstacles": [{"type": "terrain", "file": "dem.tif"}]}
+    scene.write_text(yaml.safe_dump(data))
+    assert main(["check", str(scene)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and str(scene) in err and "obstacles[0].file" in err and "dem.tif" in err
+    k = _suggested(err)
+    assert "cap of 300" in err and 2 <= k <= 3
+    data["obstacles"][0]["decimate"] = k
+    scene.write_text(yaml.safe_dump(data))
+    assert main(["check", str(scene), "--json"]) == 0
+    (terrain,) = json.loads(capsys.readouterr().out)["obstacle_details"]
+    assert terrain["decimate"] == k and terrain["window"][0] * terrain["window"][1] <= 300
+
+
+def test_the_issues_case_through_the_command_line(tmp_path, capsys, no_reading):
+    from apf.obstacles.terrain import MAX_CELLS
+    from optplan.cli import main
+
+    sparse_dem(tmp_path / "dem.tif", 80_000, 0.1)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(yaml.safe_dump({
+        "name": "wide", "dimension": 3, "origin": {"lat": LAT, "lon": LON, "alt": 0.0},
+        "bounds": {"min": [-2900, -2900, 0], "max": [2900, 2900, 300]}, "start": [-2000, -2000, 200],
+        "goal": [2000, 2000, 200], "clearance": 2.0, "obstacles": [{"type": "terrain", "file": "dem.tif"}]}))
+    for command in (["check", str(scene)], ["plan", str(scene), "--out", str(tmp_path / "out")]):
+        assert main(command) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" not in err and f"cap of {MAX_CELLS:,}" in err and "decimate: " in err
+        rows, _ = _window_in(err)
+        assert (rows / _suggested(err) + 5) ** 2 <= MAX_CELLS
+    assert not (tmp_path / "out" / "setpoints.csv").exists()
