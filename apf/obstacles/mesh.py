@@ -1,12 +1,37 @@
 """Triangle meshes: rock outcrops, buildings, structures scanned or modelled (PLY, OBJ or STL).
 
-Scene file: ``{type: mesh, file: outcrop.ply}``, optional ``beta``, ``gamma``, ``name``. The file is read with
-trimesh (relative names from the scene file's folder); its coordinates are the scene's ENU metres; 3-D scenes only,
-at most :data:`MAX_FACES` triangles. A watertight mesh (trimesh's ``is_watertight``) is a solid, with an inside;
-any other mesh is a surface, without one.
+Scene file: ``{type: mesh, file: outcrop.ply}``, optional ``beta``, ``gamma``, ``name``, ``solid``. The file is
+read with trimesh (a regular file; relative names from the scene file's folder; repeated vertices merged); its
+coordinates are the scene's ENU metres; 3-D scenes only, at most :data:`MAX_FACES` triangles.
 
-Geometry: exact, through :class:`~apf.obstacles.triangles.TriangleSurface` (kind ``closed`` or ``open``): the
-signed distance (negative inside a solid) and the least signed distance along segments (exact where >= 0).
+Inside
+------
+The mesh is cut into pieces, faces joined by shared edges. Each piece's faces are turned to agree with their
+neighbours and to point out of it (:func:`~apf.obstacles.triangles.outward`), a triangle repeated counts once, and
+its boundary (the edges whose uses do not cancel: a hole) is closed by flat fans from the mean of each hole's
+vertices (:func:`~apf.obstacles.triangles.closing_fans`). A piece's *holes* are the fans' area over the piece's
+(:func:`~apf.obstacles.triangles.hole_fractions`), and the rule is:
+
+- holes at most :data:`SOLID_HOLES` (25 %; none for a watertight piece): a **solid**, its fans part of its surface
+  (a box with a triangle or a whole face missing, a duplicated, flipped or double-sided face, any number of
+  shells, overlapping or nested, whatever their winding);
+- holes at least :data:`OPEN_HOLES` (50 %): a **surface**, without an inside (a sheet, a terrain patch, a
+  hemisphere);
+- in between (a cup as deep as it is wide): refused with a :class:`~apf.errors.SceneError` saying how large the
+  holes are, since it cannot be told whether it is a solid with holes or a curved sheet. ``solid: true`` makes
+  every piece a solid, closed up by its fans; ``solid: false`` makes the whole mesh a surface.
+
+A point is inside when the winding number of the solid pieces closed by their fans is not zero. Without holes that
+is the generalised winding number of the faces (Jacobson et al. 2013: the sum of their signed solid angles over
+``4 pi``; 1 inside, 2 where two shells overlap or one is nested in another), and with small flat holes it is
+inside exactly where that number is at least 1/2 (:meth:`TriangleSurface.winding_number` computes it). The
+surface distances are measured to are the faces and the fans, so the signed distance is 1-Lipschitz and changes
+sign only on them: the judge (segments included), the field, the scene's start and goal check and RotorPy's
+blocks all read the same inside.
+
+Geometry: exact, through :class:`~apf.obstacles.triangles.TriangleSurface` (kind ``closed`` when some piece is a
+solid, else ``open``): the signed distance (negative inside a solid) and the least signed distance along segments
+(exact where >= 0).
 
 Field
 -----
@@ -53,9 +78,9 @@ keeps it near ``beta / 100`` or below where the clamp starts).
 The spline is ``casadi.bspline`` of an ``MX`` point wrapped in a ``casadi.Function`` with ``never_inline``: it can be
 called with ``SX`` symbols, and its gradient and Hessian are exact. It is built once per margin (and gamma), when the
 field first asks for it, and shared by the copies of the mesh. The signs of the nodes of a solid are found by
-components: nodes farther than ``h / 2`` from the surface, joined along grid edges, are on one side (a grid edge
-between them cannot cross the surface); a component reaching the grid's boundary is outside, the others take the
-ray-parity test of one node; the nodes near the surface take it each.
+components: nodes farther than ``h / 2`` from the surface (faces and fans), joined along grid edges, are on one
+side (a grid edge between them cannot cross the surface); a component reaching the grid's boundary is outside, the
+others take the inside test of one node; the nodes near the surface take it each.
 
 Pictures: the outline is the convex hull of the vertices seen along an axis (grown by the margin); the 3-D view
 draws at most :data:`MAX_DRAWN` triangles (a regular subsample of larger meshes). RotorPy's blocks are boxes
@@ -66,7 +91,10 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import logging
 import math
+import os
+import stat
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -77,9 +105,9 @@ import numpy as np
 from apf._validate import check_name, number, positive
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
-from apf.obstacles.triangles import SurfaceDistances, TriangleSurface
+from apf.obstacles.triangles import SurfaceDistances, TriangleSurface, hole_fractions
 
-__all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN", "BLOCK_CELLS"]
+__all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN", "BLOCK_CELLS", "SOLID_HOLES", "OPEN_HOLES"]
 
 MAX_FACES = 200_000
 """Most triangles a mesh file may hold."""
@@ -89,29 +117,38 @@ MAX_DRAWN = 400
 """Most triangles :meth:`Mesh.faces` gives for a 3-D view."""
 BLOCK_CELLS = 12
 """Cells along the longest side of the grid that :meth:`Mesh.blocks` fills a solid with."""
+SOLID_HOLES = 0.25
+"""A piece whose holes are at most this fraction of its area is a solid, closed up (see the module docstring)."""
+OPEN_HOLES = 0.5
+"""A piece whose holes are at least this fraction of its area is a surface; in between it is refused."""
 
 _DECAY = 4.6        # ln(99): sigma(-4.6) ~ 1/100, the term's size at the edge of the spline's domain
 _CLAMP = 40.0       # the sigmoid's exponent is clamped there (the term is then below 5e-18 beta)
 _TOL = 0.25         # the nodes' distances are taken within _TOL * h,
 _RELATIVE = 0.25    # or within _RELATIVE of the way past the margin, if more
 _NAMES = itertools.count()
+logger = logging.getLogger(__name__)
 
 
 class _MeshData:
-    """What the copies of a mesh share: the surface, its file facts and the field splines, per margin and gamma."""
+    """What the copies of a mesh share: the surface, its file facts (trimesh's ``is_watertight``, the largest holes
+    of a solid piece) and the field splines, per margin and gamma."""
 
-    def __init__(self, surface: TriangleSurface, watertight: bool):
+    def __init__(self, surface: TriangleSurface, watertight: bool, holes: float = 0.0, option: bool | None = None):
         self.surface = surface
         self.watertight = watertight
+        self.holes = holes
+        self.option = option                          # the scene's ``solid``, None when not given
         h = hashlib.sha256(surface.vertices.tobytes())
         h.update(surface.faces.tobytes())
+        h.update(surface.solid.tobytes())
         self.digest = h.hexdigest()
         self.splines: dict[tuple[float, float], _Spline] = {}
 
     def spline(self, margin: float, gamma: float) -> _Spline:
         key = (margin, gamma)
         if key not in self.splines:
-            self.splines[key] = _Spline(self.surface, self.watertight, margin, gamma)
+            self.splines[key] = _Spline(self.surface, self.surface.kind == "closed", margin, gamma)
         return self.splines[key]
 
 
@@ -204,18 +241,17 @@ def _node_values(surface: TriangleSurface, solid: bool, nodes: np.ndarray, n: np
 
 def _bracket(surface: TriangleSurface, x0: np.ndarray, n: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Certified bounds ``lo <= d(v) <= up`` of the unsigned distance at every node, from a Euclidean distance
-    transform: the triangles are sampled with gaps at most ``g <= h`` (their vertices, or a barycentric lattice for
-    triangles longer than ``h``), each sample marks its nearest node (at most ``h sqrt(3) / 2`` away), and ``e(v)``
-    is the distance from ``v`` to the nearest marked node. A surface point is within ``g + h sqrt(3) / 2`` of a
-    marked node, and a marked node within ``h sqrt(3) / 2`` of the surface, so
+    transform: the triangles (faces and fans) are sampled with gaps at most ``g <= h`` (their vertices, or a
+    barycentric lattice for triangles longer than ``h``), each sample marks its nearest node (at most
+    ``h sqrt(3) / 2`` away), and ``e(v)`` is the distance from ``v`` to the nearest marked node. A surface point is
+    within ``g + h sqrt(3) / 2`` of a marked node, and a marked node within ``h sqrt(3) / 2`` of the surface, so
     ``e - g - h sqrt(3) / 2 <= d <= e + h sqrt(3) / 2``."""
     from scipy import ndimage
 
-    V, F = surface.vertices, surface.faces
-    tri = V[F]
+    tri = surface.triangles                          # the faces and the fans that close a solid's holes
     longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
     m = np.maximum(np.ceil(longest / h).astype(int), 1)
-    samples = [V[np.unique(F[m == 1])]]
+    samples = [tri[m == 1].reshape(-1, 3)]
     for k in np.unique(m[m > 1]):
         i, j = np.array([(i, j) for i in range(k + 1) for j in range(k + 1 - i)]).T / k
         t = tri[m == k]
@@ -256,7 +292,7 @@ class Mesh(SurfaceDistances, Obstacle):
     margin: float = 0.0
 
     kind: ClassVar[str] = "mesh"
-    keys: ClassVar[frozenset[str]] = frozenset({"type", "file", "beta", "gamma", "name"})
+    keys: ClassVar[frozenset[str]] = frozenset({"type", "file", "beta", "gamma", "name", "solid"})
 
     def __post_init__(self) -> None:
         if not isinstance(self.data, _MeshData):
@@ -284,31 +320,32 @@ class Mesh(SurfaceDistances, Obstacle):
 
     @property
     def watertight(self) -> bool:
+        """Whether trimesh finds the file's mesh watertight (every edge in two faces); see :attr:`solid`."""
         return self.data.watertight
+
+    @property
+    def solid(self) -> bool:
+        """Whether the mesh has an inside (some piece is a solid: see the module docstring)."""
+        return self.surface.kind == "closed"
 
     # -- construction -------------------------------------------------------------------------------------------
     @classmethod
     def from_arrays(cls, vertices: np.ndarray, faces: np.ndarray, *, file: str = "<arrays>",
-                    watertight: bool | None = None, beta: float = 1.0, gamma: float = 6.0,
+                    solid: bool | None = None, beta: float = 1.0, gamma: float = 6.0,
                     name: str | None = None) -> Mesh:
-        """A mesh from vertex and face arrays (``watertight`` None: as trimesh judges it)."""
-        if watertight is None:
-            import trimesh
-
-            watertight = bool(trimesh.Trimesh(vertices, faces, process=True).is_watertight)
-        surface = TriangleSurface(vertices, faces, kind="closed" if watertight else "open")
-        return cls(file, _MeshData(surface, bool(watertight)), beta, gamma, name)
+        """A mesh from vertex and face arrays (``solid``: as the scene key; None: the module's rule)."""
+        return cls(file, _classify(vertices, faces, solid, "<arrays>", "faces", file), beta, gamma, name)
 
     @classmethod
     def load(cls, path: str | Path, *, beta: float = 1.0, gamma: float = 6.0, name: str | None = None,
-             source: str = "<mesh>", key: str = "file", file: str | None = None) -> Mesh:
-        """A mesh from a PLY, OBJ or STL file (errors as :class:`~apf.errors.SceneError` with ``source``/``key``)."""
-        file = str(path) if file is None else file
-        return cls(file, _read(Path(path), source, key, file), beta, gamma, name)
+             source: str = "<mesh>", solid: bool | None = None) -> Mesh:
+        """A mesh from a PLY, OBJ or STL file (``solid`` as the scene key; errors as
+        :class:`~apf.errors.SceneError` naming ``source`` and the key ``file``)."""
+        return cls(str(path), _read(Path(path), source, "file", str(path), solid), beta, gamma, name)
 
     @classmethod
     def from_dict(cls, raw: Mapping[str, Any], ctx: ParseContext) -> Mesh:
-        """``{type: mesh, file: outcrop.ply}``, optional ``beta``, ``gamma``, ``name``."""
+        """``{type: mesh, file: outcrop.ply}``, optional ``beta``, ``gamma``, ``name``, ``solid`` (true or false)."""
         key, source = ctx.key, ctx.source
         fkey = f"{key}.file"
         if "file" not in raw:
@@ -326,11 +363,19 @@ class Mesh(SurfaceDistances, Obstacle):
         name = raw.get("name")
         if name is not None:
             check_name(name, source, f"{key}.name")
-        return cls(value, _read(path, source, fkey, value), beta, gamma, name)
+        solid = raw.get("solid")
+        if "solid" in raw and not isinstance(solid, bool):
+            raise SceneError(source, f"{key}.solid", solid, "expected true (every piece a solid, its holes closed) "
+                                                            "or false (a surface, no inside)")
+        return cls(value, _read(path, source, fkey, value, solid), beta, gamma, name)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"type": "mesh", "file": self.file, "beta": self.beta, "gamma": self.gamma}
-        return {**out, "name": self.name} if self.name is not None else out
+        if self.name is not None:
+            out["name"] = self.name
+        if self.data.option is not None:
+            out["solid"] = self.data.option
+        return out
 
     # -- geometry -------------------------------------------------------------------------------------------------
     @property
@@ -393,7 +438,7 @@ class Mesh(SurfaceDistances, Obstacle):
         :data:`BLOCK_CELLS` cubes along the longest side whose centre is deeper than the cell's half diagonal
         (the ball of that radius around it lies inside), runs along x merged. None for an open mesh (a surface
         holds no box)."""
-        if not self.watertight:
+        if not self.solid:
             return []
         lo, hi = self.surface.bounding_box
         side = float(np.max(hi - lo)) / BLOCK_CELLS
@@ -413,15 +458,22 @@ class Mesh(SurfaceDistances, Obstacle):
     def describe(self) -> dict[str, Any]:
         lo, hi = self.surface.bounding_box
         out = {"type": "mesh", "file": self.file, "faces": int(len(self.surface.faces)),
-               "vertices": int(len(self.surface.vertices)), "watertight": self.watertight,
-               "extent_m": (hi - lo).tolist()}
+               "vertices": int(len(self.surface.vertices)), "watertight": self.watertight, "solid": self.solid,
+               "holes_closed": round(self.data.holes, 4), "extent_m": (hi - lo).tolist()}
         return {**out, "name": self.name} if self.name is not None else out
 
 
-def _read(path: Path, source: str, key: str, value: str) -> _MeshData:
+def _read(path: Path, source: str, key: str, value: str, solid: bool | None = None) -> _MeshData:
     """Load, check and wrap a mesh file (errors name ``source``, ``key`` and ``value``)."""
-    if not path.is_file():
-        raise SceneError(source, key, value, f"no such file ({path})")
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise SceneError(source, key, value, f"no such file ({path})") from None
+    except OSError as e:
+        raise SceneError(source, key, value, f"cannot be read ({e.strerror or e})") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise SceneError(source, key, value, f"is not a regular file (a folder, FIFO or device: {path}): give a "
+                                             "PLY, OBJ or STL file")
     import trimesh
 
     try:
@@ -437,7 +489,41 @@ def _read(path: Path, source: str, key: str, value: str) -> _MeshData:
     if not np.all(np.isfinite(V)):
         bad = int(np.flatnonzero(~np.all(np.isfinite(V), axis=1))[0])
         raise SceneError(source, key, value, f"every vertex must be finite (vertex {bad} is {V[bad].tolist()})")
-    m = trimesh.Trimesh(V, np.asarray(m.faces), process=True)      # merge repeated vertices (STL repeats them)
-    watertight = bool(m.is_watertight)
-    surface = TriangleSurface(m.vertices, m.faces, kind="closed" if watertight else "open")
-    return _MeshData(surface, watertight)
+    return _classify(V, np.asarray(m.faces), solid, source, key, value)
+
+
+def _classify(vertices: np.ndarray, faces: np.ndarray, solid: bool | None, source: str, key: str,
+              value: Any) -> _MeshData:
+    """The surface of a mesh, its pieces solid or not by the module's rule (``solid`` True or False: all, none),
+    repeated vertices merged first (STL repeats them)."""
+    import trimesh
+
+    m = trimesh.Trimesh(vertices, faces, process=True)
+    V, F = np.asarray(m.vertices, dtype=float), np.asarray(m.faces)
+    if len(F) == 0:
+        raise SceneError(source, key, value, "holds no triangles")
+    piece, holes = hole_fractions(V, F)
+    if solid is None:
+        between = np.flatnonzero((holes > SOLID_HOLES) & (holes < OPEN_HOLES))
+        if between.size:
+            k = int(between[np.argmax(holes[between])])
+            where = V[np.unique(F[piece == k])].mean(axis=0)
+            raise SceneError(source, key, value,
+                             f"has a piece ({int(np.sum(piece == k))} triangles about {np.round(where, 2).tolist()}) "
+                             f"whose holes are {holes[k]:.0%} of its area: more than the {SOLID_HOLES:.0%} closed up "
+                             f"as a solid, less than the {OPEN_HOLES:.0%} of an open surface, so its inside cannot be "
+                             "told. Close the holes, or say solid: true (closed up by flat fans) or solid: false "
+                             "(a surface, no inside) in the scene's entry")
+        keep = holes <= SOLID_HOLES
+    else:
+        keep = np.full(len(holes), bool(solid))
+    mask = keep[piece]
+    kind = "closed" if mask.any() else "open"
+    surface = TriangleSurface(V, F, kind=kind, solid=mask if kind == "closed" else None)
+    largest = float(holes[keep].max()) if keep.any() else 0.0
+    if largest > 0:
+        logger.info("%s: %s: holes of up to %.1f%% of a piece's area closed by flat fans (a solid)", source, value,
+                    100 * largest)
+    if (~keep).any():
+        logger.info("%s: %s: %d piece(s) without an inside (open surfaces)", source, value, int((~keep).sum()))
+    return _MeshData(surface, bool(m.is_watertight), largest, solid)

@@ -83,7 +83,8 @@ from scipy.spatial import cKDTree
 from apf.errors import ArgumentError
 from apf.geometry import BLOCK_ELEMENTS
 
-__all__ = ["TriangleSurface", "KINDS"]
+__all__ = ["TriangleSurface", "KINDS", "closing_fans", "components", "hole_fractions", "orient", "outward",
+           "solid_angles"]
 
 KINDS = ("height_field", "closed", "open")
 """The kinds of surface: what "below"/"inside" means for the signed distance."""
@@ -92,6 +93,7 @@ _POINT_WORK = 64      # array elements per (point, triangle) pair in _point_tria
 _SEGMENT_WORK = 400   # per (segment, triangle) pair in _segment_triangle
 _PLAN_WORK = 40       # per (point, plan triangle) pair
 _RIM_WORK = 40        # per (segment, rim edge) pair
+_ANGLE_WORK = 40      # per (point, triangle) pair in solid_angles
 _FIRST_K = 4          # nearest centroids whose triangles are evaluated first (the first upper bound)
 _LEAF_TRIANGLES = 8   # triangles per leaf of the box hierarchy
 _BRANCH = 4           # children per node of the box hierarchy (measured: 4 ahead of 2 and 8)
@@ -176,19 +178,18 @@ def _segment_triangle(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray
     return out
 
 
-def _pieces(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """The triangles ``(N, 3, 3)`` the distances are computed on: the faces, those longer than :data:`_SPLIT` times
-    the median longest edge bisected (at the midpoint of their longest edge, orientation kept) until they are not,
-    longest first, at most ``max(F, _SPLIT_BUDGET)`` more triangles in all. The pieces cover the same set (up to the
-    rounding of the midpoints) with tighter boxes around them."""
-    tri = V[F]
+def _pieces(tri: np.ndarray) -> np.ndarray:
+    """The triangles ``(N, 3, 3)`` the distances are computed on: the given ones ``(F, 3, 3)``, those longer than
+    :data:`_SPLIT` times the median longest edge bisected (at the midpoint of their longest edge, orientation kept)
+    until they are not, longest first, at most ``max(F, _SPLIT_BUDGET)`` more triangles in all. The pieces cover the
+    same set (up to the rounding of the midpoints) with tighter boxes around them."""
     e2 = _edges2(tri)
     longest = e2.max(axis=1)
     target = _SPLIT * float(np.median(longest)) ** 0.5
     big = longest > target * target
     if not target > 0 or not big.any():
         return tri
-    room = max(len(F), _SPLIT_BUDGET)
+    room = max(len(tri), _SPLIT_BUDGET)
     done = [tri[~big]]
     tri, e2, longest = tri[big], e2[big], longest[big]     # from here on: the triangles still too long
     for _ in range(64):
@@ -525,17 +526,18 @@ class _Plan:
     """The triangles seen along a direction ``u`` (plan view: the plane across ``u``): which triangles hold a point's
     projection, and the height along ``u`` of each there."""
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, basis: np.ndarray):
-        self.basis = basis                                    # rows e1, e2, u
-        P = vertices @ basis.T
-        tri = P[faces]                                        # (F, 3, 3)
+    def __init__(self, triangles: np.ndarray, basis: np.ndarray, weights: np.ndarray | None = None):
+        self.basis = basis                                    # rows e1, e2, u (right-handed: e1 x e2 = u)
+        tri = triangles @ basis.T                             # (F, 3, 3)
         a2, ab2, ac2 = tri[:, 0, :2], tri[:, 1, :2] - tri[:, 0, :2], tri[:, 2, :2] - tri[:, 0, :2]
-        det = ab2[:, 0] * ac2[:, 1] - ab2[:, 1] * ac2[:, 0]
+        det = ab2[:, 0] * ac2[:, 1] - ab2[:, 1] * ac2[:, 0]  # its sign is that of n . u
         size2 = np.maximum(_dot(ab2, ab2), _dot(ac2, ac2))
         keep = np.flatnonzero(np.abs(det) > _THIN * size2)    # edge-on triangles hold no point strictly
-        a2, ab2, ac2, det, tri = a2[keep], ab2[keep], ac2[keep], det[keep], tri[keep]
+        w = np.ones(len(tri)) if weights is None else np.asarray(weights, dtype=float)
+        a2, ab2, ac2, det, tri, w = a2[keep], ab2[keep], ac2[keep], det[keep], tri[keep], w[keep]
         inv = np.column_stack([ac2[:, 1], -ac2[:, 0], -ab2[:, 1], ab2[:, 0]]) / det[:, None]
-        self.data = np.column_stack([a2, inv, tri[:, :, 2]])   # (F', 9): a, inverse matrix, heights at a, b, c
+        # (F', 10): a, inverse matrix, heights at a, b, c, and the signed weight of a crossing (n . u > 0: +weight)
+        self.data = np.column_stack([a2, inv, tri[:, :, 2], np.sign(det) * w])
         # boxes grown by 4e-12 of the largest coordinate: more than the barycentric tolerance (1e-12 of a triangle,
         # whose size is at most twice the largest coordinate) reaches outside a triangle
         self.index = _Tree(np.ascontiguousarray(tri[:, :, :2]), guard=4 * _PLAN_TOL, nearest=False) if len(tri) \
@@ -561,16 +563,212 @@ class _Plan:
         return out if self.index is None else self.index.holding(q, evaluate, _PLAN_WORK, out)
 
     def crossings(self, points: np.ndarray) -> np.ndarray:
-        """How many triangles the ray from each point along ``+u`` crosses (strictly inside their projection)."""
+        """The signed crossings of the ray from each point along ``+u``: the sum over the triangles it crosses
+        (strictly inside their projection, beyond the point) of their weight, positive where the triangle's normal
+        points along ``u`` (the ray leaves through it), negative where against."""
         Q = points @ self.basis.T
         q, hp = Q[:, :2], Q[:, 2]
 
         def evaluate(i, j):
             v, w, h = self._bary(q[i], j)
-            return ((v > 0) & (w > 0) & (v + w < 1) & (h > hp[i])).astype(float)
+            return np.where((v > 0) & (w > 0) & (v + w < 1) & (h > hp[i]), self.data[j, 9], 0.0)
 
         out = np.zeros(len(q))
         return out if self.index is None else self.index.holding(q, evaluate, _PLAN_WORK, out, add=True)
+
+
+def _edge_keys(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The directed edges ``a b, b c, c a`` of every face as undirected keys ``lo * n + hi`` (``(3 F,)``, ``n`` one
+    more than the largest index) and their direction (+1 from ``lo`` to ``hi``, -1 back, 0 for ``a a``)."""
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]).astype(np.int64)
+    n = np.int64(int(faces.max()) + 1)
+    lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
+    return lo * n + hi, np.sign(e[:, 1] - e[:, 0])
+
+
+def components(faces: np.ndarray) -> np.ndarray:
+    """The connected piece of each face, ``(F,)`` labels ``0 .. k - 1``: faces sharing an edge are in one piece."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    F = np.asarray(faces, dtype=np.int64)
+    keys, _ = _edge_keys(F)
+    _, edge = np.unique(keys, return_inverse=True)
+    nf, ne = len(F), int(edge.max()) + 1
+    graph = coo_matrix((np.ones(3 * nf), (np.tile(np.arange(nf), 3), nf + edge.ravel())), shape=(nf + ne,) * 2)
+    return connected_components(graph, directed=False)[1][:nf]
+
+
+def orient(faces: np.ndarray) -> np.ndarray:
+    """The faces turned to agree with their neighbours, ``(F, 3)``: across every edge that two faces share (an edge
+    of exactly two faces) one uses it from ``i`` to ``j`` and the other back. Breadth first through each patch of
+    faces joined by such edges, a face is reversed when its edge with its parent runs the same way (after the
+    parent's own turn); then the patch keeps the orientation most of its faces had. An edge of three faces or more
+    (a duplicated face) joins nothing. Patches already consistent are left as they are."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    F = np.asarray(faces, dtype=np.int64)
+    keys, sign = _edge_keys(F)
+    order = np.argsort(keys, kind="stable")
+    _, start, count = np.unique(keys[order], return_index=True, return_counts=True)
+    two = start[count == 2]
+    e1, e2 = order[two], order[two + 1]                             # the two uses of each edge of two faces
+    f1, f2 = e1 % len(F), e2 % len(F)
+    keep = f1 != f2
+    f1, f2, turn = f1[keep], f2[keep], (sign[e1] == sign[e2])[keep]
+    if not turn.any():
+        return F
+    rel = turn.astype(np.int8) + 1                                  # 1: they agree, 2: one of them must turn
+    R = csr_matrix((np.concatenate([rel, rel]), (np.concatenate([f1, f2]), np.concatenate([f2, f1]))),
+                   shape=(len(F), len(F)))
+    visited = np.zeros(len(F), dtype=bool)
+    flip = np.zeros(len(F), dtype=bool)
+    for root in np.unique(f1[turn]).tolist():                      # a face of each patch to mend
+        if visited[root]:
+            continue
+        nodes, parent = breadth_first_order(R, root, directed=False, return_predecessors=True)
+        visited[nodes] = True
+        child = nodes[1:]
+        change = np.asarray(R[child, parent[child]]).ravel() == 2
+        patch = np.zeros(len(F), dtype=bool)
+        for f, p, c in zip(child.tolist(), parent[child].tolist(), change.tolist(), strict=True):
+            patch[f] = patch[p] ^ c
+        if 2 * patch[nodes].sum() > len(nodes):                    # most faces turned: turn the others instead
+            patch[nodes] = ~patch[nodes]
+        flip |= patch
+    out = F.copy()
+    out[flip] = out[flip][:, ::-1]
+    return out
+
+
+def outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The faces of a solid oriented (:func:`orient`) and each piece (:func:`components`) turned so that the volume
+    its closed chain (its faces less its weighted fans, :func:`closing_fans`) bounds is positive: its normals
+    point out, its winding number is 1 inside it. A shell inside another, or one overlapping it, then adds to the
+    solid whatever its winding was (never a cavity)."""
+    V = np.asarray(vertices, dtype=float)
+    F = orient(faces)
+    piece = components(F)
+    tri, w, face = closing_fans(V, F)
+    owner = piece[face]
+    ref = V[F[np.unique(piece, return_index=True)[1], 0]]         # a vertex of each piece: volumes about it
+
+    def six_volumes(t, label, weight):
+        a, b, c = (t[:, k] - ref[label] for k in range(3))
+        return np.bincount(label, weights=weight * _dot(a, _cross(b, c)), minlength=len(ref))
+
+    volume = six_volumes(V[F], piece, np.ones(len(F))) - six_volumes(tri, owner, w)
+    turn = (volume < 0)[piece]
+    if not turn.any():
+        return F
+    F = F.copy()
+    F[turn] = F[turn][:, ::-1]
+    return F
+
+
+def hole_fractions(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How open each piece of a mesh is: the piece of each face (:func:`components`), ``(F,)``, and per piece the
+    area of the fans that close its boundary (:func:`closing_fans`, after :func:`outward`, each triangle counted
+    once) over the area of its faces, ``(P,)``: 0 for a closed piece, about 1 for a flat sheet, ``inf`` for a
+    piece of no area."""
+    V = np.asarray(vertices, dtype=float)
+    F = outward(V, faces)
+    piece = components(F)
+    chain, rep, _, _ = _net(F)
+    tri, _, face = closing_fans(V, chain)
+
+    def area(t):
+        return 0.5 * _norm(_cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
+
+    n = int(piece.max()) + 1
+    holes = np.bincount(piece[rep[face]], weights=area(tri), minlength=n)
+    total = np.bincount(piece[rep], weights=area(V[chain]), minlength=n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return piece, np.where(total > 0, holes / np.where(total > 0, total, 1.0), np.inf)
+
+
+def _net(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The faces as a chain with each triangle at most once: per set of three vertices, the net count of its faces
+    (those reversed counting -1), kept once with that sign; ``(C, 3)``, and for each the index of one of its faces
+    ``(C,)``. Also the rest, the copies taken out (triangles ``(X, 3)`` and weights ``(X,)``, so that the faces are
+    the chain plus the weighted rest). A face and its reverse cancel; a face with a repeated vertex is no
+    triangle."""
+    F = np.asarray(faces, dtype=np.int64)
+    S = np.sort(F, axis=1)
+    inversions = (F[:, 0] > F[:, 1]).astype(int) + (F[:, 0] > F[:, 2]) + (F[:, 1] > F[:, 2])
+    sign = np.where((S[:, 0] == S[:, 1]) | (S[:, 1] == S[:, 2]), 0, 1 - 2 * (inversions % 2))
+    triples, first, inv = np.unique(S, axis=0, return_index=True, return_inverse=True)
+    net = np.bincount(inv.ravel(), weights=sign, minlength=len(triples)).astype(np.int64)
+    keep = net != 0
+    chain = np.where((net[keep] > 0)[:, None], triples[keep], triples[keep][:, [0, 2, 1]])
+    more = np.flatnonzero(np.abs(net) > 1)
+    return chain, first[keep], triples[more], (net[more] - np.sign(net[more])).astype(float)
+
+
+def closing_fans(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Triangles that close the boundary of the faces, ``(K, 3, 3)``, their integer weights ``(K,)`` and for each
+    a face whose edge it stands on, ``(K,)`` (an index into ``faces``).
+
+    The boundary is the chain of the edges whose uses do not cancel: an edge ``i j`` used ``p`` times from ``i`` to
+    ``j`` and ``q`` times back has multiplicity ``m = p - q`` (1 along a hole or a duplicated face, 2 along a
+    flipped one, 0 inside a closed surface). Each connected run of boundary edges of one piece is coned from the
+    mean of its vertices ``o``: the triangle ``(o, i, j)`` of weight ``m``. The fans have the faces' boundary, so
+    the faces less the weighted fans are a closed chain (every edge's uses cancel), whose winding number is an
+    integer off its triangles.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    V, F = np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)
+    none = np.zeros((0, 3, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
+    if len(F) == 0:
+        return none
+    piece = components(F)
+    keys, sign = _edge_keys(F)
+    uniq, first, inv = np.unique(keys, return_index=True, return_inverse=True)
+    m = np.bincount(inv.ravel(), weights=sign).astype(np.int64)
+    open_ = np.flatnonzero(m != 0)
+    if open_.size == 0:
+        return none
+    n = np.int64(int(F.max()) + 1)
+    ends = np.column_stack([uniq[open_] // n, uniq[open_] % n])      # lo, hi
+    face = first[open_] % len(F)                                     # a face using the edge
+    owner = piece[face]
+    nodes, node = np.unique((owner[:, None] * n + ends).ravel(), return_inverse=True)
+    node = node.reshape(-1, 2)
+    graph = coo_matrix((np.ones(len(ends)), (node[:, 0], node[:, 1])), shape=(len(nodes),) * 2)
+    runs, run = connected_components(graph, directed=False)
+    apex = np.zeros((runs, 3))
+    np.add.at(apex, run, V[nodes % n])
+    apex /= np.bincount(run, minlength=runs)[:, None]
+    tri = np.stack([apex[run[node[:, 0]]], V[ends[:, 0]], V[ends[:, 1]]], axis=1)
+    return tri, m[open_].astype(float), face
+
+
+def solid_angles(triangles: np.ndarray, points: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """The weighted sum over triangles ``(K, 3, 3)`` of their signed solid angles at each point ``(n, 3)``, over
+    ``4 pi`` (their generalised winding number), ``(n,)``, by van Oosterom and Strackee's formula
+    ``tan(omega / 2) = a . (b x c) / (|a||b||c| + (a . b)|c| + (a . c)|b| + (b . c)|a|)`` (``a, b, c`` the
+    vertices less the point), every pair, in blocks. Positive where the point sees the triangle's back (inside a
+    solid whose normals ``ab x ac`` point out)."""
+    T = np.asarray(triangles, dtype=float)
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    w = np.ones(len(T)) if weights is None else np.asarray(weights, dtype=float)
+    out = np.zeros(len(P))
+    if len(T) == 0:
+        return out
+    rows = max(1, BLOCK_ELEMENTS // (_ANGLE_WORK * len(T)))
+    for r in range(0, len(P), rows):
+        q = P[r:r + rows, None, None, :]
+        a, b, c = T[None, :, 0] - q[:, :, 0], T[None, :, 1] - q[:, :, 0], T[None, :, 2] - q[:, :, 0]
+        la, lb, lc = _norm(a), _norm(b), _norm(c)
+        num = a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1]) \
+            + a[..., 1] * (b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2]) \
+            + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
+        den = la * lb * lc + _dot(a, b) * lc + _dot(a, c) * lb + _dot(b, c) * la
+        out[r:r + rows] = (np.arctan2(num, den) * w).sum(axis=1) / (2 * np.pi)
+    return out
 
 
 def _basis(u: np.ndarray) -> np.ndarray:
@@ -591,7 +789,13 @@ class TriangleSurface:
         Vertex indices of each triangle (F >= 1).
     kind : {"height_field", "closed", "open"}
         ``height_field``: a terrain TIN (every vertical line meets it at most once; below it is negative);
-        ``closed``: a watertight mesh (inside is negative); ``open``: no sides (the signed distance is unsigned).
+        ``closed``: a solid (inside is negative): the faces turned to agree with their neighbours and to point out
+        of each piece (:func:`outward`; :attr:`faces` holds them so), the ``solid`` ones closed by the fans over
+        their boundary (:func:`closing_fans`; none for a watertight mesh), inside where the winding number of that
+        closed chain is not zero; ``open``: no sides (the signed distance is unsigned).
+    solid : array of bool, shape (F,), optional
+        ``closed`` only: the faces that bound the solid (default all); the others are a surface beside it (they
+        count for the distances, not for the inside).
 
     The object is immutable: its arrays are read-only and its attributes cannot be set.
 
@@ -601,9 +805,11 @@ class TriangleSurface:
         On wrong shapes, non-finite vertices, face indices out of range, no faces, or an unknown kind.
     """
 
-    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_plane", "_tree", "_lo", "_hi", "_plans", "_rim")
+    __slots__ = ("_vertices", "_faces", "_kind", "_T", "_plane", "_tree", "_lo", "_hi", "_plans", "_rim", "_solid",
+                 "_fans", "_chain")
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open"):
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open",
+                 solid: np.ndarray | None = None):
         if kind not in KINDS:
             raise ArgumentError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
         V = np.array(vertices, dtype=float)
@@ -620,12 +826,24 @@ class TriangleSurface:
         F = Fa.astype(np.int64)
         if F.min() < 0 or F.max() >= len(V):
             raise ArgumentError(f"face indices must lie in [0, {len(V) - 1}], got [{F.min()}, {F.max()}]")
-        for arr in (V, F):
+        mask = np.ones(len(F), dtype=bool) if solid is None else np.asarray(solid)
+        if mask.shape != (len(F),) or mask.dtype != bool or (kind != "closed" and solid is not None):
+            raise ArgumentError(f"solid must be one bool per face, for a closed surface only, got {mask.shape}")
+        mask = mask.copy()
+        chain, _, extra, extra_w = _net(F[:0])
+        if kind == "closed":
+            F = outward(V, F)
+            chain, _, extra, extra_w = _net(F[mask])        # the solid faces, a repeated one once
+        fans = closing_fans(V, chain)
+        for arr in (V, F, mask, chain, extra, extra_w, *fans):
             arr.setflags(write=False)
         s = object.__setattr__
         s(self, "_vertices", V)
         s(self, "_faces", F)
         s(self, "_kind", kind)
+        s(self, "_solid", mask)
+        s(self, "_fans", fans)
+        s(self, "_chain", (chain, V[extra], extra_w))
         used = np.zeros(len(V), dtype=bool)
         used[F.ravel()] = True
         lo, hi = V[used].min(axis=0), V[used].max(axis=0)
@@ -633,7 +851,7 @@ class TriangleSurface:
         hi.setflags(write=False)
         s(self, "_lo", lo)
         s(self, "_hi", hi)
-        tri = _pieces(V, F)
+        tri = _pieces(np.concatenate([V[F], fans[0]]))
         T = _pack(tri)
         s(self, "_T", T)
         plane = np.ascontiguousarray(np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])]))
@@ -648,7 +866,7 @@ class TriangleSurface:
 
     def __reduce__(self):
         """Pickled as its arrays and kind (the trees are rebuilt)."""
-        return _rebuild, (self._vertices, self._faces, self._kind)
+        return _rebuild, (self._vertices, self._faces, self._kind, self._solid if self._kind == "closed" else None)
 
     def __repr__(self) -> str:
         return f"TriangleSurface({len(self._faces)} faces, {len(self._vertices)} vertices, kind={self._kind!r})"
@@ -672,6 +890,23 @@ class TriangleSurface:
     def bounding_box(self) -> tuple[np.ndarray, np.ndarray]:
         """``(lo, hi)``, each ``(3,)``: the corners of the box holding every triangle."""
         return self._lo, self._hi
+
+    @property
+    def solid(self) -> np.ndarray:
+        """``(F,)`` bool, read-only: the faces that bound the solid (all of a closed surface unless told; none of
+        another kind)."""
+        return self._solid if self._kind == "closed" else np.zeros(len(self._faces), dtype=bool)
+
+    @property
+    def fans(self) -> tuple[np.ndarray, np.ndarray]:
+        """The triangles that close the solid faces' boundary ``(K, 3, 3)`` and their weights ``(K,)``
+        (:func:`closing_fans`; none for a watertight solid or a surface of another kind). Read-only."""
+        return self._fans[0], self._fans[1]
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """``(F + K, 3, 3)``: the triangles the distances are measured to, the faces and the fans."""
+        return np.concatenate([self._vertices[self._faces], self._fans[0]])
 
     # -- distances ------------------------------------------------------------------------------------------------
     def distance(self, points: np.ndarray, tol: float | np.ndarray = 0.0) -> np.ndarray:
@@ -784,27 +1019,53 @@ class TriangleSurface:
         return a, b
 
     def _plan_list(self) -> list[_Plan]:
+        """Height field: the plan view from above. Closed: the chain of the solid faces (each triangle once,
+        :func:`_net`) less the weighted fans, seen along each of :data:`_RAYS`."""
         if self._plans is None:
-            rays = [np.array([0.0, 0.0, 1.0])] if self._kind == "height_field" else list(_RAYS)
-            bases = [np.eye(3)] if self._kind == "height_field" else [_basis(u) for u in rays]
-            object.__setattr__(self, "_plans", [_Plan(self._vertices, self._faces, B) for B in bases])
+            if self._kind == "height_field":
+                plans = [_Plan(self._vertices[self._faces], np.eye(3))]
+            else:
+                tri, w, _ = self._fans
+                faces = self._chain[0]
+                chain = np.concatenate([self._vertices[faces], tri])
+                weights = np.concatenate([np.ones(len(faces)), -w])
+                plans = [_Plan(chain, _basis(u), weights) for u in _RAYS]
+            object.__setattr__(self, "_plans", plans)
         return self._plans
 
     def negative_side(self, points: np.ndarray) -> np.ndarray:
         """Whether each point ``(n, 3)`` is on the negative side: below a height field (over its footprint), inside
-        a closed mesh (majority of three ray parities); never for an open surface. ``(n,)`` bool."""
+        a closed surface (the winding number of its closed chain is not 0); never for an open surface.
+        ``(n,)`` bool."""
         p = self._points(points, "points")
         if self._kind == "open":
             return np.zeros(len(p), dtype=bool)
         if self._kind == "height_field":
             h = self._plan_list()[0].heights(p[:, :2])
             return np.isfinite(h) & (p[:, 2] < h)      # outside the footprint (h = inf): above
-        out = np.zeros(len(p), dtype=bool)
+        return self._closed_winding(p) != 0
+
+    def _closed_winding(self, p: np.ndarray) -> np.ndarray:
+        """The winding number of the closed chain (solid faces less the weighted fans) at each point, ``(n,)``: an
+        integer, the signed crossings of a ray, the median of three rays; 0 outside the bounding box."""
+        out = np.zeros(len(p))
         box = np.flatnonzero(np.all((p >= self._lo) & (p <= self._hi), axis=1))
         if box.size:
-            votes = sum((plan.crossings(p[box]) % 2 == 1).astype(int) for plan in self._plan_list())
-            out[box] = votes >= 2
+            out[box] = np.median([plan.crossings(p[box]) for plan in self._plan_list()], axis=0)
         return out
+
+    def winding_number(self, points: np.ndarray) -> np.ndarray:
+        """The generalised winding number of the solid faces as given at each point ``(n, 3)``, ``(n,)``: the sum
+        of their signed solid angles over ``4 pi`` (1 inside a closed surface whose normals point out, -1 if they
+        point in, 2 where two shells overlap, near 1/2 across a hole), computed as the integer winding number of
+        the closed chain plus the solid angles of the fans (:func:`solid_angles`): the same number, exact up to
+        rounding, at the cost of the inside test and the fans. Closed surfaces only; undefined on the faces."""
+        if self._kind != "closed":
+            raise ArgumentError(f"winding_number() is for a closed surface, this one is {self._kind!r}")
+        p = self._points(points, "points")
+        tri, w, _ = self._fans
+        _, rest, rest_w = self._chain
+        return self._closed_winding(p) + solid_angles(tri, p, w) + solid_angles(rest, p, rest_w)
 
     def _rim_index(self) -> tuple[np.ndarray, _Index]:
         """The footprint's boundary edges (edges of one triangle), ``(E, 2, 3)``, and their 2-D index."""
@@ -844,8 +1105,8 @@ class TriangleSurface:
         return index.scan(_Queries(mid, reach, evaluate, _RIM_WORK), np.zeros(len(a)), fixed=0.0, add=True) > 0
 
 
-def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str) -> TriangleSurface:
-    return TriangleSurface(vertices, faces, kind=kind)
+def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str, solid: np.ndarray | None = None) -> TriangleSurface:
+    return TriangleSurface(vertices, faces, kind=kind, solid=solid)
 
 
 class SurfaceDistances:

@@ -61,10 +61,11 @@ def test_closed_mesh_loads_from_each_format(tmp_path, suffix):
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
     name = write(tmp_path, sphere, f"rock.{suffix}")
     m = Mesh.from_dict({"type": "mesh", "file": name, "beta": 2.0, "name": "rock"}, ctx(tmp_path))
-    assert m.watertight and m.surface.kind == "closed" and m.dimension == 3
+    assert m.watertight and m.solid and m.surface.kind == "closed" and m.dimension == 3
     assert len(m.surface.faces) == len(sphere.faces)
     info = m.describe()
     assert info["type"] == "mesh" and info["file"] == name and info["faces"] == 320 and info["watertight"] is True
+    assert info["solid"] is True and info["holes_closed"] == 0
     assert info["vertices"] == 162 and np.allclose(info["extent_m"], sphere.extents, atol=1e-6)
     entry = m.to_dict()
     assert entry == {"type": "mesh", "file": name, "beta": 2.0, "gamma": 6.0, "name": "rock"}
@@ -77,10 +78,14 @@ def test_closed_mesh_loads_from_each_format(tmp_path, suffix):
 
 def test_open_mesh_is_a_surface(tmp_path):
     grid = trimesh.creation.box(extents=[2, 2, 2])
-    half = trimesh.Trimesh(grid.vertices, grid.faces[:10])            # two faces missing: not watertight
+    half = trimesh.Trimesh(grid.vertices, grid.faces[:6])             # three sides missing: holes of 67 %
     m = Mesh.from_dict({"type": "mesh", "file": write(tmp_path, half, "open.ply")}, ctx(tmp_path))
-    assert not m.watertight and m.surface.kind == "open"
+    assert not m.watertight and m.surface.kind == "open" and not m.solid
     assert m.distance((m,), np.zeros((1, 3)))[0] == pytest.approx(1.0)    # unsigned: no inside
+    cup = trimesh.Trimesh(grid.vertices, grid.faces[:10])              # one side missing: closed up, a solid
+    m = Mesh.from_dict({"type": "mesh", "file": write(tmp_path, cup, "cup.ply")}, ctx(tmp_path))
+    assert not m.watertight and m.solid and m.describe()["holes_closed"] == pytest.approx(0.2)
+    assert m.distance((m,), np.zeros((1, 3)))[0] == pytest.approx(-1.0)
 
 
 def test_relative_to_the_scene_folder_and_absolute(tmp_path):
@@ -264,7 +269,7 @@ def test_outline_faces_blocks(cube_mesh):
     volume = sum(float(np.prod(hi - lo)) for lo, hi in blocks)
     assert volume > 0.3 * float(np.prod(CUBE_HI - CUBE_LO))
     grid = trimesh.creation.box(extents=[2, 2, 2])
-    assert Mesh.from_arrays(grid.vertices, grid.faces[:10]).blocks() == []     # a surface holds no box
+    assert Mesh.from_arrays(grid.vertices, grid.faces[:6]).blocks() == []      # a surface holds no box
 
 
 def test_pickles_with_its_field(cube_mesh):
