@@ -1,4 +1,10 @@
-"""``optplan fly OUTDIR``: fly a plan's setpoints in RotorPy, in its scene, and report the flight."""
+"""``optplan fly OUTDIR``: fly a plan's setpoints in RotorPy, in its scene, and report the flight.
+
+What is flown is what ``optplan stream`` would send: the folder's ``setpoints.csv`` (positions, velocity and
+acceleration feed-forward, yaw and yaw rate), checked first as ``export`` and ``stream`` check it
+(:func:`optplan.setpoints.check_flyable`); the folder's ``trajectory.json`` is not flown. A bare trajectory file is
+sampled as ``optplan plan`` samples it by default.
+"""
 
 from __future__ import annotations
 
@@ -13,8 +19,9 @@ __all__ = ["register", "add_flight_arguments", "flight_settings"]
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fly", help="fly a plan's setpoints in the RotorPy simulator (the sim extra) and check it")
     p.add_argument("trajectory", metavar="OUTDIR_OR_TRAJ",
-                   help="an `optplan plan` output folder (its setpoints.csv is flown, yaw included, in its scene), "
-                   "or a trajectory.json (sampled with the default yaw; needs --scene)")
+                   help="an `optplan plan` output folder (its setpoints.csv is flown as `optplan stream` sends it: "
+                   "positions, velocities, accelerations, yaw and yaw rate, in its scene; not its trajectory.json), "
+                   "or a trajectory.json (sampled at 50 Hz with the default yaw; needs --scene)")
     p.add_argument("--scene", metavar="SCENE", help="scene file (YAML/JSON) or RotorPy world (JSON); default: the "
                    "scene recorded in the folder's summary.json")
     p.add_argument("--start", metavar="X,Y[,Z]", help="start position (RotorPy worlds only)")
@@ -60,7 +67,8 @@ def flight_settings(args: argparse.Namespace):
 
 
 def _load(args: argparse.Namespace):
-    """(trajectory, setpoints or None, scene, vehicle) for the command's TRAJ and options."""
+    """(trajectory or None, setpoints or None, scene, vehicle) for the command's TRAJ and options: a folder gives
+    its setpoints (checked), a trajectory file the trajectory."""
     from apf import load_scene
     from optplan.cli.common import parse_vector
     from optplan.errors import InputError
@@ -83,7 +91,7 @@ def _load(args: argparse.Namespace):
             scene = folder.scene()
         setpoints = folder.setpoints(args.vehicle)
         check_flyable(setpoints, scene)     # what `plan` checked, again: the files may have been edited
-        return folder.trajectory(), setpoints, scene, setpoints.vehicle
+        return None, setpoints, scene, setpoints.vehicle
     if not path.is_file():
         raise InputError("command line", "OUTDIR_OR_TRAJ", args.trajectory, "no such file or folder")
     if not args.scene:

@@ -1,4 +1,4 @@
-"""Fly a trajectory in RotorPy with its SE(3) geometric controller and judge the flight by exact geometry."""
+"""Fly setpoints in RotorPy with its SE(3) geometric controller and judge the flight by exact geometry."""
 
 from __future__ import annotations
 
@@ -43,8 +43,8 @@ class _Setup:
 
     Attributes
     ----------
-    trajectory : Trajectory
-        The planned trajectory (3-D ENU, m, s).
+    reference : RotorpyTrajectory
+        What is flown: the setpoints, interpolated (3-D ENU, m, s).
     scene : apf.Scene
         The obstacles and the clearance.
     profile : VehicleProfile
@@ -58,7 +58,7 @@ class _Setup:
         The figures every :class:`FlightResult` of this flight carries (bound, margin, clearance, vehicle, model).
     """
 
-    trajectory: Trajectory
+    reference: RotorpyTrajectory
     scene: Scene
     profile: VehicleProfile
     params: dict[str, Any]
@@ -75,42 +75,60 @@ def _resolve_vehicle(vehicle: VehicleProfile | str | None, scene: Scene) -> Vehi
     return load_vehicle(vehicle)
 
 
-def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | None = None,
+def _to_fly(trajectory: Trajectory | Setpoints | None, setpoints: Setpoints | None,
+            profile: VehicleProfile) -> Setpoints:
+    """The setpoints a flight flies: ``setpoints``, else ``trajectory`` if it is setpoints, else the trajectory
+    sampled as ``optplan plan`` samples it by default."""
+    if setpoints is None and isinstance(trajectory, Setpoints):
+        setpoints = trajectory
+    if setpoints is not None:
+        if not isinstance(setpoints, Setpoints) or len(setpoints) < 2:
+            raise InputError("fly", "setpoints", type(setpoints).__name__,
+                             "expected optplan.setpoints.Setpoints (at least two samples) or None")
+        return setpoints
+    if not isinstance(trajectory, Trajectory):
+        raise InputError("fly", "trajectory", type(trajectory).__name__,
+                         "expected an optplan.trajectory.Trajectory or optplan.setpoints.Setpoints")
+    return sample_setpoints(trajectory, 50.0, YawSettings(), profile)
+
+
+def fly(trajectory: Trajectory | Setpoints | None, scene: Scene, vehicle: VehicleProfile | str | None = None,
         settings: FlightSettings | None = None, *, setpoints: Setpoints | None = None) -> FlightResult:
-    """Fly ``trajectory`` in RotorPy among the scene's obstacles and report how it went.
+    """Fly setpoints in RotorPy among the scene's obstacles, as PX4 is sent them, and report how it went.
 
-    The vehicle model is RotorPy's parameter set scaled to the profile (mass, thrust range; see
-    :func:`optplan.fly.rotorpy_params`), controlled by RotorPy's ``SE3Control`` with the trajectory's position,
-    velocity, acceleration and yaw as feed-forward, simulated at ``settings.sim_rate_hz`` from a hover at the
-    trajectory's start until it hovers at the end (at most ``settle_time_s`` after the trajectory's duration).
+    What is flown is always setpoints: ``setpoints`` when given (a folder's ``setpoints.csv``: what ``optplan
+    stream`` sends), else ``trajectory`` sampled as ``optplan plan`` samples it by default. They are interpolated
+    (:class:`optplan.fly.RotorpyTrajectory`: at every sample their position, velocity, acceleration, yaw and yaw
+    rate exactly) and given to RotorPy's ``SE3Control`` as feed-forward. The vehicle model is RotorPy's parameter
+    set scaled to the profile (mass, thrust range; see :func:`optplan.fly.rotorpy_params`), simulated at
+    ``settings.sim_rate_hz`` from a hover at the first setpoint until it hovers at the last (at most
+    ``settle_time_s`` after the setpoints' duration).
 
-    The flight is judged on the flown positions: the tracking error ``|x_flown(t) - x_planned(t)|`` over the
-    trajectory's duration, and the exact minimum distance of the flown polyline to the boxes (x-y only for 2-D
+    The flight is judged on the flown positions: the tracking error ``|x_flown(t) - x_setpoint(t)|`` over the
+    setpoints' duration, and the exact minimum distance of the flown polyline to the boxes (x-y only for 2-D
     scenes) against the collision margin ``clearance - tracking_bound_m``. It succeeds when RotorPy kept the
     vehicle under control, nothing came closer than the margin, the tracking error stayed within
     ``tracking_bound_m`` and its mean below ``max_mean_tracking_error_m``.
 
     Parameters
     ----------
-    trajectory : Trajectory
-        The trajectory to fly (3-D ENU; 2-D scenes are flown at their altitude).
+    trajectory : Trajectory or Setpoints or None
+        The trajectory to sample and fly (3-D ENU; 2-D scenes are flown at their altitude) when no ``setpoints``
+        are given, or the setpoints themselves; ignored when ``setpoints`` are given.
     scene : apf.Scene
         The obstacles, the clearance, and the bounds.
     vehicle : VehicleProfile or str, optional
         A profile or a profile name / YAML file; default the scene's, else ``px4-default``.
     settings : FlightSettings, optional
     setpoints : Setpoints, optional
-        The setpoints PX4 is sent, sampled from ``trajectory``: their yaw is flown, so the flight is judged on the
-        reference the autopilot receives. ``None``: the trajectory sampled as ``optplan plan`` samples it by
-        default (:func:`optplan.setpoints.sample_setpoints` at 50 Hz, yaw along the direction of travel).
+        What PX4 is sent, flown as they are (positions, feed-forward, yaw), so the flight is judged on the reference
+        the autopilot receives.
 
     Returns
     -------
     FlightResult
         Status ``NOT_INSTALLED`` (and no figures) when RotorPy cannot be imported.
     """
-    if not isinstance(trajectory, Trajectory):
-        raise InputError("fly", "trajectory", type(trajectory).__name__, "expected an optplan.trajectory.Trajectory")
     if not isinstance(scene, Scene):
         raise InputError("fly", "scene", type(scene).__name__, "expected an apf.Scene (apf.load_scene(path))")
     if settings is None:
@@ -118,6 +136,7 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     elif not isinstance(settings, FlightSettings):
         raise InputError("fly", "settings", type(settings).__name__, "expected FlightSettings or None")
     profile = _resolve_vehicle(vehicle, scene)
+    setpoints = _to_fly(trajectory, setpoints, profile)
     bound = settings.tracking_bound_m
     margin = (max(scene.clearance - bound, 0.0) if settings.collision_margin_m is None
               else settings.collision_margin_m)
@@ -138,9 +157,7 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     t0 = time.perf_counter()
     params = rotorpy_params(profile, settings.base_model)
     world = rotorpy_world(scene, settings)
-    if setpoints is None:
-        setpoints = sample_setpoints(trajectory, 50.0, YawSettings(), profile)
-    reference = RotorpyTrajectory(trajectory, setpoints)
+    reference = RotorpyTrajectory(setpoints)
     start = reference.update(0.0)
     initial_state = {
         "x": np.asarray(start["x"], dtype=float), "v": np.asarray(start["x_dot"], dtype=float),
@@ -151,8 +168,8 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
     controller = SE3Control(params)
     env = Environment(vehicle=multirotor, controller=controller, trajectory=reference, world=world,
                       sim_rate=int(round(settings.sim_rate_hz)), safety_margin=margin)
-    T = trajectory.duration
-    x_end = trajectory.evaluate(T)[0]
+    T = reference.duration
+    x_end = setpoints.position[-1]
 
     def arrived(t: float, state: dict[str, Any]):
         if (t >= T and np.linalg.norm(state["x"] - x_end) < _ARRIVED_POSITION_M
@@ -171,7 +188,7 @@ def fly(trajectory: Trajectory, scene: Scene, vehicle: VehicleProfile | str | No
         return FlightResult(FlightStatus.DIVERGED, reason=f"diverged: RotorPy failed during the flight ({e})",
                             exit=f"error: {e}", build_time_s=build, solve_time_s=solve, **common)
     solve = time.perf_counter() - t1
-    return _judge(out, _Setup(trajectory, scene, profile, params, settings, margin, common), build, solve)
+    return _judge(out, _Setup(reference, scene, profile, params, settings, margin, common), build, solve)
 
 
 def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> FlightResult:
@@ -180,7 +197,7 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
     times, s."""
     from scipy.spatial.transform import Rotation
 
-    trajectory, scene, profile, params = setup.trajectory, setup.scene, setup.profile, setup.params
+    trajectory, scene, profile, params = setup.reference, setup.scene, setup.profile, setup.params
     settings, margin, common = setup.settings, setup.margin, setup.common
     t = np.asarray(out["time"], dtype=float)
     state = out["state"]
@@ -261,12 +278,12 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
     return FlightResult(status, reason=reason, **figures)
 
 
-def _doing(trajectory: Trajectory, t: float, flown: np.ndarray) -> str:
-    """Where the vehicle was at ``t`` and what the trajectory asked of it there, for a failure message."""
+def _doing(trajectory: RotorpyTrajectory, t: float, flown: np.ndarray) -> str:
+    """Where the vehicle was at ``t`` and what the setpoints asked of it there, for a failure message."""
     p, v, a = (trajectory.evaluate([t], order=k)[0] for k in range(3))
     x, y, z = flown
     return (f"flown at ({x:.2f}, {y:.2f}, {z:.2f}) m instead of ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m while the "
-            f"trajectory asked {np.linalg.norm(v):.2f} m/s and {np.linalg.norm(a):.2f} m/s²")
+            f"setpoints asked {np.linalg.norm(v):.2f} m/s and {np.linalg.norm(a):.2f} m/s²")
 
 
 def _collision_reason(pts: np.ndarray, t: np.ndarray, seg_clear: np.ndarray, scene: Scene, margin: float,

@@ -17,7 +17,8 @@ World (:func:`rotorpy_world`)
     scenes extrude every block from the ground (z = 0) to
     ``altitude + extrude_height_m``. The world's bounds are the scene's grown by ``bounds_margin_m``.
 Trajectory (:class:`RotorpyTrajectory`)
-    optplan's trajectory under RotorPy's interface ``update(t)``.
+    The setpoints PX4 is sent (positions, velocity and acceleration feed-forward, yaw and yaw rate), interpolated,
+    under RotorPy's interface ``update(t)``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ import numpy as np
 from apf import Scene
 from optplan.errors import InputError, OptplanError
 from optplan.fly.settings import BASE_MODELS, FlightSettings
-from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile
 
 __all__ = ["RotorpyTrajectory", "rotorpy_params", "rotorpy_world", "RotorpyMissing", "import_rotorpy"]
@@ -141,47 +141,69 @@ def rotorpy_world(scene: Scene, settings: FlightSettings | None = None):
 
 
 class RotorpyTrajectory:
-    """optplan's :class:`~optplan.trajectory.Trajectory` under RotorPy's trajectory interface.
+    """Setpoints, as PX4 is sent them, under RotorPy's trajectory interface.
 
-    ``update(t)`` gives the flat outputs ``x, x_dot, x_ddot, x_dddot, x_ddddot`` (shape (3,), ENU, SI) straight
-    from the polynomial, and ``yaw, yaw_dot, yaw_ddot`` (rad, rad/s, rad/s^2) of the setpoints' heading: the
-    cubic Hermite spline through their ``yaw`` (unwrapped) with their ``yaw_rate`` as its slopes, so at every
-    sample the flight is given exactly the yaw and yaw rate PX4 is sent. Before 0 and after the end the
+    ``update(t)`` gives the flat outputs ``x, x_dot, x_ddot, x_dddot, x_ddddot`` (shape (3,), ENU, SI) of the quintic
+    Hermite interpolant of the setpoints: on each step the polynomial of degree 5 whose position, velocity and
+    acceleration are the two samples' (``p``, ``v``, ``a``), so at every sample the flight is given exactly the
+    position, velocity and acceleration feed-forward PX4 receives (C2 between samples; jerk and snap are its
+    derivatives). ``yaw, yaw_dot, yaw_ddot`` (rad, rad/s, rad/s^2) are the cubic Hermite spline through the
+    setpoints' ``yaw`` (unwrapped) with their ``yaw_rate`` as its slopes. Before 0 and after the end the
     trajectory holds its end state (RotorPy asks for ``t = inf`` to find the end).
 
     Parameters
     ----------
-    trajectory : Trajectory
     setpoints : optplan.setpoints.Setpoints
-        The setpoints sampled from ``trajectory`` (:func:`optplan.setpoints.sample_setpoints`), at least two.
+        What is flown (a folder's ``setpoints.csv``, or a trajectory sampled by
+        :func:`optplan.setpoints.sample_setpoints`), at least two samples.
     """
 
-    def __init__(self, trajectory: Trajectory, setpoints: Any):
+    def __init__(self, setpoints: Any):
         from scipy.interpolate import CubicHermiteSpline
 
         from optplan.setpoints import Setpoints
 
-        if not isinstance(trajectory, Trajectory):
-            raise InputError("RotorpyTrajectory", "trajectory", type(trajectory).__name__,
-                             "expected an optplan.trajectory.Trajectory")
         if not isinstance(setpoints, Setpoints) or len(setpoints) < 2:
             raise InputError("RotorpyTrajectory", "setpoints", type(setpoints).__name__,
-                             "expected the trajectory's Setpoints (at least two samples)")
-        if abs(setpoints.duration - trajectory.duration) > 1e-6:
-            raise InputError("RotorpyTrajectory", "setpoints", f"{setpoints.duration:.3f} s",
-                             f"do not span the trajectory ({trajectory.duration:.3f} s)")
-        self.trajectory = trajectory
-        self._spline = CubicHermiteSpline(setpoints.t, np.unwrap(setpoints.yaw), setpoints.yaw_rate)
+                             "expected the Setpoints to fly (optplan.setpoints.Setpoints, at least two samples)")
+        self.setpoints = setpoints
+        self.duration = setpoints.duration
+        t, p, v, a = setpoints.t, setpoints.position, setpoints.velocity, setpoints.acceleration
+        h = np.diff(t)[:, None, None]
+        dp, v0, v1, a0, a1 = (p[1:] - p[:-1])[:, None], v[:-1, None], v[1:, None], a[:-1, None], a[1:, None]
+        hv0, hv1, ha0, ha1 = h * v0, h * v1, h * h * a0, h * h * a1
+        # coefficients of tau^0..5, tau = (t - t_k) / h_k, shape (n - 1, 6, 3)
+        self._coeffs = np.concatenate([
+            p[:-1, None], hv0, 0.5 * ha0,
+            10 * dp - 6 * hv0 - 4 * hv1 - 1.5 * ha0 + 0.5 * ha1,
+            -15 * dp + 8 * hv0 + 7 * hv1 + 1.5 * ha0 - ha1,
+            6 * dp - 3 * hv0 - 3 * hv1 - 0.5 * ha0 + 0.5 * ha1], axis=1)
+        self._spline = CubicHermiteSpline(t, np.unwrap(setpoints.yaw), setpoints.yaw_rate)
+
+    def evaluate(self, t: Any, order: int = 0) -> np.ndarray:
+        """Derivative ``order`` (0..5) of the interpolated position at times ``t`` (clipped to the setpoints'
+        span), shape (n, 3), ENU, SI."""
+        sp = self.setpoints
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
+        k = np.clip(np.searchsorted(sp.t, t, side="right") - 1, 0, len(sp) - 2)
+        h = sp.t[k + 1] - sp.t[k]
+        tau = (t - sp.t[k]) / h
+        out = np.zeros((len(t), 3))
+        for m in range(order, 6):
+            factor = math.perm(m, order)
+            out += (factor * tau ** (m - order) / h ** order)[:, None] * self._coeffs[k, m]
+        return out
 
     def yaw(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Yaw, yaw rate and yaw acceleration at times ``t`` (clipped to the trajectory), each shape (n,)."""
-        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.trajectory.duration)
+        """Yaw, yaw rate and yaw acceleration at times ``t`` (clipped to the setpoints' span), each shape (n,)."""
+        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, self.duration)
         return self._spline(t), self._spline(t, 1), self._spline(t, 2)
 
     def update(self, t: float) -> dict[str, Any]:
         """RotorPy's flat outputs at time ``t``, seconds (``inf`` gives the end state)."""
-        t = float(min(max(t, 0.0), self.trajectory.duration))
-        out = {name: value[0] for name, value in self.trajectory.state(t).items()}
+        t = float(min(max(t, 0.0), self.duration))
+        names = ("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")
+        out: dict[str, Any] = {name: self.evaluate(t, k)[0] for k, name in enumerate(names)}
         yaw, yaw_dot, yaw_ddot = self.yaw(t)
         out.update(yaw=float(yaw[0]), yaw_dot=float(yaw_dot[0]), yaw_ddot=float(yaw_ddot[0]))
         return out

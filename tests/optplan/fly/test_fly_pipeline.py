@@ -55,7 +55,7 @@ def test_a_rejected_flight_says_why_and_where_and_leaves_nothing_to_fly(tmp_path
     assert main(["plan", scene, "--out", str(out), "--fly", "--tracking-bound", "0.005", "--no-plot"]) == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["flight"]["status"].startswith("poor tracking")
-    assert "flown at (" in summary["reason"] and "while the trajectory asked" in summary["reason"]
+    assert "flown at (" in summary["reason"] and "while the setpoints asked" in summary["reason"]
     assert not (out / "setpoints.csv").exists() and not (out / "trajectory.json").exists()
     capsys.readouterr()
     for command in (["fly", str(out)], ["export", str(out), "--out", str(tmp_path / "x.csv")],

@@ -1,4 +1,4 @@
-"""Settings validation, the world built from a scene, and the trajectory wrapper (no RotorPy needed)."""
+"""Settings validation, the world built from a scene, and the setpoints wrapper (no RotorPy needed)."""
 
 from __future__ import annotations
 
@@ -48,17 +48,21 @@ def _wrapper(traj, yaw=None):
     from optplan.setpoints import YawSettings, sample_setpoints
 
     sp = sample_setpoints(traj, 50.0, yaw or YawSettings())
-    return RotorpyTrajectory(traj, sp), sp
+    return RotorpyTrajectory(sp), sp
 
 
-def test_wrapper_gives_the_polynomial_and_holds_the_ends():
+def test_wrapper_interpolates_the_setpoints_and_holds_the_ends():
+    """The setpoints' position, velocity and acceleration at every sample; between samples the quintic Hermite
+    interpolant, within round-off of the polynomial they were sampled from (degree 7 here: close, not exact)."""
     traj = curve()
-    ref, _ = _wrapper(traj)
+    ref, sp = _wrapper(traj)
     out = ref.update(1.3)
     assert set(out) >= {"x", "x_dot", "x_ddot", "x_dddot", "x_ddddot", "yaw", "yaw_dot", "yaw_ddot"}
     for k, name in enumerate(("x", "x_dot", "x_ddot", "x_dddot", "x_ddddot")):
-        np.testing.assert_allclose(out[name], traj.evaluate(1.3, k)[0])
+        np.testing.assert_allclose(out[name], traj.evaluate(1.3, k)[0], atol=(1e-7, 1e-5, 1e-3, 0.05, 5.0)[k])
         assert out[name].shape == (3,)
+    for k, column in enumerate((sp.position, sp.velocity, sp.acceleration)):
+        np.testing.assert_allclose(ref.evaluate(sp.t, k), column, atol=1e-9)
     end = ref.update(np.inf)
     np.testing.assert_allclose(end["x"], traj.evaluate(traj.duration)[0])
     np.testing.assert_allclose(end["x_dot"], 0.0, atol=1e-9)
@@ -89,10 +93,37 @@ def test_wrapper_flies_exactly_the_setpoints_yaw_and_rate(mode):
 def test_wrapper_rejects_other_objects():
     from optplan.setpoints import sample_setpoints
 
-    with pytest.raises(InputError, match="Trajectory"):
-        RotorpyTrajectory(np.zeros((3, 3)), None)
-    traj = curve()
-    with pytest.raises(InputError, match="setpoints"):
-        RotorpyTrajectory(traj, None)
-    with pytest.raises(InputError, match="span"):
-        RotorpyTrajectory(traj, sample_setpoints(curve(6.0), 50.0))
+    for wrong in (np.zeros((3, 3)), None, curve(), "setpoints.csv"):
+        with pytest.raises(InputError, match="Setpoints to fly"):
+            RotorpyTrajectory(wrong)
+    one = sample_setpoints(curve(), 50.0)
+    with pytest.raises(InputError, match="at least two"):
+        RotorpyTrajectory(type(one)(one.t[:1], one.position[:1], one.velocity[:1], one.acceleration[:1],
+                                    one.jerk[:1], one.yaw[:1], one.yaw_rate[:1], 50.0))
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_wrapper_is_c2_and_its_derivatives_are_consistent_for_any_setpoints(seed):
+    """Random (even inconsistent) samples at uneven times: the interpolant passes through each one's position,
+    velocity and acceleration, is continuous to the acceleration across samples, and each returned derivative is
+    the derivative of the one before (central differences)."""
+    from optplan.setpoints import Setpoints
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 30))
+    t = np.cumsum(np.concatenate([[0.0], rng.uniform(0.05, 0.3, n - 1)]))
+    p, v, a, j = (rng.normal(scale=s, size=(n, 3)) for s in (3.0, 1.0, 1.0, 1.0))
+    sp = Setpoints(t, p, v, a, j, rng.uniform(-np.pi, np.pi, n), rng.normal(size=n), 50.0)
+    ref = RotorpyTrajectory(sp)
+    for k, column in enumerate((p, v, a)):
+        np.testing.assert_allclose(ref.evaluate(t, k), column, atol=1e-9)
+        np.testing.assert_allclose(ref.evaluate(t[1:-1] - 1e-12, k), ref.evaluate(t[1:-1] + 1e-12, k), atol=1e-5)
+    tt = rng.uniform(t[0] + 1e-3, t[-1] - 1e-3, 40)
+    tt = tt[np.min(np.abs(tt[:, None] - t[None, :]), axis=1) > 2e-5]      # away from the knots
+    h = 1e-6
+    for k in range(5):
+        fd = (ref.evaluate(tt + h, k) - ref.evaluate(tt - h, k)) / (2 * h)
+        scale = 1.0 + np.abs(ref.evaluate(tt, k + 1))
+        np.testing.assert_allclose(fd / scale, ref.evaluate(tt, k + 1) / scale, atol=1e-3)
+    end = ref.update(np.inf)
+    np.testing.assert_allclose(end["x"], p[-1]) and np.testing.assert_allclose(end["x_dot"], v[-1])
