@@ -17,6 +17,7 @@ class SmootherStatus(StrEnum):
     SOLVER_FAILED = "solver failed: kept the planner's path"
     CLEARANCE_LOST = "clearance lost between samples: kept the planner's path"
     OUT_OF_BOUNDS = "the smoothed path left the workspace: kept the planner's path"
+    TIME_CAP = "the smoother reached its time cap: kept the planner's path"
 
 
 @dataclass(frozen=True)

@@ -39,8 +39,10 @@ from optplan.smoother.problem import SmoothingProblem, build_problem
 from optplan.smoother.result import SmootherResult, SmootherStatus
 from optplan.smoother.settings import SmootherSettings
 from optplan.smoother.solvers import (
+    EXPERIMENTAL,
     accepts_hess_lag,
     available_solvers,
+    calls_back,
     hessian_upper,
     solver_options,
     solver_plugin,
@@ -56,6 +58,43 @@ _HEADROOM = 1.05        # a relaxed field bound sits this factor above the initi
 CACHE_SIZE = 8
 """Number of distinct programs (safe zone x settings) the module keeps built for reuse."""
 
+_clock = time.perf_counter
+"""The clock of the time cap (``SmootherSettings.max_time_s``), s; tests replace it."""
+
+_STOPPED = ("User_Requested_Stop", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded")
+"""Return statuses of a solve stopped by the time cap (the iteration callback, IPOPT's own wall-time limit)."""
+
+
+class _Deadline(ca.Callback):
+    """nlpsol's iteration callback: asks the solver to stop (``User_Requested_Stop``) at its first iteration after
+    :attr:`at` on :data:`_clock`. One per built solver, set before each solve under the program's lock."""
+
+    def __init__(self, nlp: dict):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": nlp["x"].numel(), "lam_x": nlp["x"].numel(), "g": nlp["g"].numel(),
+                       "lam_g": nlp["g"].numel(), "f": 1, "lam_p": nlp["p"].numel()}
+        self.at = float("inf")
+        self.construct("smoother_deadline", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
+
+    def eval(self, arg: list) -> list:
+        return [1 if _clock() >= self.at else 0]
+
+
 class _Program(NamedTuple):
     """A built program: the problem, its solver, and the lock its solves hold (the solver is shared by every
     Smoother of the same program, and a CasADi solver's work memory and stats are not safe across threads; solves
@@ -64,6 +103,8 @@ class _Program(NamedTuple):
     problem: SmoothingProblem
     solver: ca.Function
     lock: threading.Lock
+    deadline: _Deadline | None
+    """The time cap's iteration callback (None for a plugin that calls none: FATROP)."""
 
 
 _CACHE: OrderedDict[tuple, dict[int, _Program]] = OrderedDict()
@@ -151,6 +192,8 @@ class _Rounds:
     """The initial interior points (flattened, inside the bounds)."""
     k: int
     x0: np.ndarray
+    deadline: float = float("inf")
+    """When the time cap ends the rounds, on :data:`_clock`."""
     strict: bool = False
     relaxed: bool = False
     """Whether the last round's field bounds were relaxed anywhere."""
@@ -180,7 +223,7 @@ class _Rounds:
         lbx, ubx = np.tile(scene.flight_bounds_min, N - 2), np.tile(scene.bounds_max, N - 2)
         x0 = np.clip(P0[1:-1].ravel(), lbx, ubx)
         return cls(P0, raw[:up], raw[down + 1:], L0, h0, max(s_max, 1.001 * h0),    # the even spacing stays feasible
-                   path_length(middle), lbx, ubx, x0, s.samples_per_segment, x0)
+                   path_length(middle), lbx, ubx, x0, s.samples_per_segment, x0, _clock() + s.max_time_s)
 
 
 class Smoother:
@@ -238,9 +281,12 @@ class Smoother:
         self.settings = s = settings if settings is not None else SmootherSettings()
         if not isinstance(s, SmootherSettings):
             raise InputError("Smoother", "settings", type(s).__name__, "expected a SmootherSettings")
-        if s.solver not in available_solvers():
+        if s.solver not in available_solvers(experimental=True):
             raise InputError("SmootherSettings", "solver", s.solver,
                              f"not available here (choose one of {', '.join(available_solvers())})")
+        if s.solver in EXPERIMENTAL:
+            log.warning("smoother: %s is experimental (%s); stopped at %g s", s.solver, EXPERIMENTAL[s.solver],
+                        s.max_time_s)
         self.scene = scene
         self.safe_zone = safe_zone if safe_zone is not None else apf.SafeZone.from_scene(scene)
         if self.safe_zone.field.dimension != scene.dimension:
@@ -274,7 +320,10 @@ class Smoother:
     def _build(self, k: int) -> _Program:
         s = self.settings
         problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length, s.weight_field))
-        opts = {**solver_options(s.solver, s.max_iter, s.tolerance), "expand": s.expand}
+        opts = {**solver_options(s.solver, s.max_iter, s.tolerance, s.max_time_s), "expand": s.expand}
+        deadline = _Deadline(problem.nlp) if calls_back(s.solver) else None
+        if deadline is not None:
+            opts["iteration_callback"] = deadline
         if uses_cost_hessian(s.solver):
             opts["hess_lag"] = _cost_hessian(problem)
         elif not s.expand and accepts_hess_lag(s.solver):
@@ -289,7 +338,7 @@ class Smoother:
                 log.warning("JIT compilation of the smoother failed (%s): using the plain program", e)
         if solver is None:
             solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp, opts)
-        return _Program(problem, solver, threading.Lock())
+        return _Program(problem, solver, threading.Lock(), deadline)
 
     @property
     def problem(self) -> SmoothingProblem:
@@ -364,6 +413,9 @@ class Smoother:
                                   length_after_m=path_length(raw), extras={"detail": "a vertical path: kept"})
         r = _Rounds.start(scene, s, raw, (up, down))
         for _ in range(2 * (s.max_densify + 1)):    # each round: one solve, then what to do next
+            if r.rounds and _clock() >= r.deadline:
+                self._out_of_time(r)
+                break
             sol, error = self._solve_round(r)
             step = self._after_failure(r, sol, error) if sol is None or not r.extras.get("success", False) \
                 else self._after_solution(r, sol)
@@ -378,7 +430,7 @@ class Smoother:
         returns the solution (None when the plugin raised) and the error."""
         N = self.settings.points
         r.rounds += 1
-        problem, solver, lock = self._get(r.k)
+        problem, solver, lock, deadline = self._get(r.k)
         t_frac = problem.sample_fractions()
         P0 = r.P0
         Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
@@ -392,6 +444,8 @@ class Smoother:
         args = dict(x0=r.x0, p=problem.parameters(P0[0], P0[-1], r.h0, r.L0), lbx=r.lbx, ubx=r.ubx,
                     lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
         with lock:
+            if deadline is not None:
+                deadline.at = r.deadline
             t0 = time.perf_counter()
             try:
                 sol = solver(**args)
@@ -409,16 +463,31 @@ class Smoother:
         samples from that solution (not to the strict program again: with more samples it is harder still, and a
         taut path far outside the safe zone costs ``max_iter`` each); else done."""
         s = self.settings
-        detail = error or str(r.extras.get("return_status", "unknown"))
+        returned = r.extras.get("return_status", "unknown")
+        if sol is not None:
+            r.objective = float(sol["f"])
+        if returned in _STOPPED or _clock() >= r.deadline:
+            self._out_of_time(r)
+            return _Next.DONE
+        detail = error or f"{s.solver} returned {returned} after {r.extras.get('iter_count', '?')} iterations"
         r.extras["detail"] = detail
         log.info("smoother: %s failed (%s)", s.solver, detail)
         r.status = SmootherStatus.SOLVER_FAILED
-        if sol is not None:
-            r.objective = float(sol["f"])
         if r.strict and r.x_relaxed is not None and r.densified < s.max_densify:
             r.strict, r.densified, r.k, r.x0, r.strict_failed = False, r.densified + 1, 2 * r.k + 1, r.x_relaxed, True
             return _Next.RELAXED_DENSER
         return _Next.DONE
+
+    def _out_of_time(self, r: _Rounds) -> None:
+        """The time cap ended the rounds: say so, with the solver's own status and what the last round found."""
+        s = self.settings
+        last = r.extras.get("detail") if r.status is not SmootherStatus.SOLVER_FAILED else None
+        r.status = SmootherStatus.TIME_CAP
+        r.extras["detail"] = (f"{s.solver} stopped at the time cap of {s.max_time_s:g} s (max_time_s) after "
+                              f"{r.iterations} iterations in {r.rounds} rounds, returning "
+                              f"{r.extras.get('return_status', 'unknown')}" + (f"; the last round: {last}" if last
+                                                                               else ""))
+        log.info("smoother: %s", r.extras["detail"])
 
     def _after_solution(self, r: _Rounds, sol: dict) -> _Next:
         """A solution: put it exactly inside the bounds and under the length cap and judge the whole path; when it

@@ -1,13 +1,30 @@
 """The NLP methods the smoother can use, each registered only where its CasADi plugin loads.
 
-One entry per name: the :func:`casadi.nlpsol` plugin and its options (printing silenced, iteration limit and
-tolerance from :class:`SmootherSettings`). ``sqpmethod`` with OSQP needs a convex QP: OSQP rejects the
+One entry per name: the :func:`casadi.nlpsol` plugin and its options (printing silenced, iteration limit, tolerance
+and time cap from :class:`SmootherSettings`). ``sqpmethod`` with OSQP needs a convex QP: OSQP rejects the
 indefinite exact Hessian of the field constraints, and CasADi 3.8's ``eigen-reflect``/``eigen-clip``
 convexification stops silently on this program (one dense block), ``regularize`` hits the iteration limit. So that
 method takes the exact Hessian of the cost alone (by AD; positive definite) and leaves the constraints' curvature
 out of the QP: a sequential convex programme, still with the exact constraint Jacobian. ``blocksqp`` is not
 registered: it needs the HSL MA27 library, which the CasADi wheel does not ship. ``fatrop`` takes no
 ``hess_lag``: it gets CasADi's own exact Hessian of the (unexpanded, or with ``expand`` the expanded) program.
+
+**Which ones work.** Measured on the ten shipped point-to-point scenes (default settings, N = 100, the auto
+planner's path, each program built afresh; CasADi 3.8.2 on the shared 2-core machine while other jobs ran):
+IPOPT smooths all ten, keeping the clearance, in 0.4-6.2 s (build included; 12-77 iterations). FATROP converges on
+all ten too, but in 2.0-24 s (4-60 times IPOPT) and it cannot be held to the time cap (below). ``sqpmethod-osqp``
+converges on five (9-29 s) and runs into the cap or its iteration limit on the others; ``sqpmethod-qrqp`` converges
+on one (rotorpy-double-pillar) and on the others reaches the cap (each QP takes qrqp hundreds of active-set
+iterations: 2-3 SQP iterations in 30 s) or stops with ``Search_Direction_Becomes_Too_Small``. So IPOPT is
+offered, the other three are *experimental* (:data:`EXPERIMENTAL`, each with why): :func:`available_solvers`
+leaves them out unless asked, the command line lists them apart; they still run when named.
+
+**The time cap.** Every solve stops at ``SmootherSettings.max_time_s``: IPOPT and ``sqpmethod`` call the
+smoother's iteration callback (nlpsol's ``iteration_callback``), which asks them to stop once the clock passes the
+deadline (return status ``User_Requested_Stop``), and IPOPT has its own ``max_wall_time`` besides; a QP inside one
+SQP iteration cannot be interrupted, so qrqp's QPs are capped at :data:`QRQP_MAX_ITER` iterations (OSQP's at
+20,000; CasADi's OSQP takes no ``time_limit``). FATROP calls no callback and has no time option: its caps are its
+iteration limit and the smoother's check of the clock between rounds.
 """
 
 from __future__ import annotations
@@ -17,61 +34,83 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import casadi as ca
-
-__all__ = ["accepts_hess_lag", "available_solvers", "hessian_upper", "solver_options", "solver_plugin",
-           "uses_cost_hessian"]
+__all__ = ["EXPERIMENTAL", "QRQP_MAX_ITER", "SOLVER_NAMES", "accepts_hess_lag", "available_solvers", "calls_back",
+           "hessian_upper", "solver_options", "solver_plugin", "uses_cost_hessian"]
 
 log = logging.getLogger(__name__)
+
+QRQP_MAX_ITER = 50
+"""Active-set iterations of one qrqp QP inside ``sqpmethod-qrqp`` (qrqp's default 1,000 took 46 s for one QP of the
+smoother's N = 100 program on paper-3d, 200 took 10-35 s on the loaded machine; a QP cannot be interrupted by the
+time cap, so this bounds how far past it a solve runs)."""
+
+EXPERIMENTAL: dict[str, str] = {
+    "fatrop": "converges on the shipped scenes but takes 4-60 times IPOPT's time (2-24 s) and cannot be stopped at "
+              "the time cap (it calls no iteration callback and has no time option: only its iteration limit and "
+              "the check between rounds hold it)",
+    "sqpmethod-qrqp": "converges on 1 of the 10 shipped scenes: on the others it reaches the time cap (each of its "
+                      "QPs takes hundreds of active-set iterations) or stops with Search_Direction_Becomes_Too_Small",
+    "sqpmethod-osqp": "converges on 5 of the 10 shipped scenes, in 9-29 s: on the others it reaches the time cap or "
+                      "its iteration limit (Maximum_Iterations_Exceeded on paper-3d)",
+}
+"""Solvers that load but do not work on the shipped scenes, and why (measured; see the module docstring)."""
 
 
 @dataclass(frozen=True)
 class _Method:
     plugin: str
     qp: str | None
-    options: Callable[[int, float], dict]
+    options: Callable[[int, float, float], dict]
     cost_hessian: bool = False
     hessian_upper: bool = False     # takes the upper triangle of the Lagrangian's Hessian (IPOPT)
     hess_lag: bool = True           # the plugin accepts nlpsol's ``hess_lag`` option (fatrop does not)
+    calls_back: bool = True         # the plugin calls nlpsol's ``iteration_callback`` every iteration
 
 
-def _ipopt(max_iter: int, tol: float) -> dict:
+def _ipopt(max_iter: int, tol: float, max_time_s: float) -> dict:
     # Warm-started from the planner's path, which is feasible (relaxed bounds) and near the optimum, without
     # multipliers: a small fixed barrier (mu_init 1e-3) decreased monotonically converges in 8-25 iterations on
     # the shipped scenes. The adaptive strategy wandered from that start on rotorpy-grid-forest (steps of 58 m,
     # Hessian regularisation up to 1e14, then the restoration phase: 168 iterations at N = 100).
     return {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.max_iter": max_iter,
             "ipopt.tol": tol, "ipopt.acceptable_tol": 10 * tol, "ipopt.mu_strategy": "monotone",
-            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3}
+            "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3, "ipopt.max_wall_time": max_time_s}
 
 
-def _sqp(qp: str, qp_options: dict, extra: dict | None = None) -> Callable[[int, float], dict]:
-    def options(max_iter: int, tol: float) -> dict:
+def _sqp(qp: str, qp_options: Callable[[float], dict], extra: dict | None = None) -> Callable[[int, float, float],
+                                                                                              dict]:
+    def options(max_iter: int, tol: float, max_time_s: float) -> dict:
         opts = {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
                 "max_iter": max_iter, "tol_pr": tol, "tol_du": tol, "qpsol": qp,
-                "qpsol_options": {"error_on_fail": False, **qp_options}}
+                "qpsol_options": {"error_on_fail": False, **qp_options(max_time_s)}}
         opts.update(extra or {})
         return opts
     return options
 
 
-def _fatrop(max_iter: int, tol: float) -> dict:
+def _fatrop(max_iter: int, tol: float, max_time_s: float) -> dict:
     return {"print_time": False, "structure_detection": "none", "fatrop.print_level": 0,
             "fatrop.max_iter": max_iter, "fatrop.tol": tol}
 
 
 _METHODS: dict[str, _Method] = {
     "ipopt": _Method("ipopt", None, _ipopt, hessian_upper=True),
-    "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", {"print_iter": False, "print_header": False,
-                                                                 "print_info": False})),
-    "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp(
-        "osqp", {"osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000,
-                          "polish": True}}), cost_hessian=True),
-    "fatrop": _Method("fatrop", None, _fatrop, hess_lag=False),
+    "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", lambda _: {
+        "print_iter": False, "print_header": False, "print_info": False, "max_iter": QRQP_MAX_ITER})),
+    "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp("osqp", lambda _: {
+        "osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000, "polish": True}}),
+        cost_hessian=True),
+    "fatrop": _Method("fatrop", None, _fatrop, hess_lag=False, calls_back=False),
 }
 
 
+SOLVER_NAMES: tuple[str, ...] = tuple(_METHODS)
+"""Every registered name, whether its plugin loads here or not (the command line's help reads it: no CasADi)."""
+
+
 def _loads(m: _Method) -> bool:
+    import casadi as ca
+
     try:
         return ca.has_nlpsol(m.plugin) and (m.qp is None or ca.has_conic(m.qp))
     except RuntimeError as e:   # a plugin whose shared library is missing raises while loading
@@ -80,9 +119,10 @@ def _loads(m: _Method) -> bool:
 
 
 @functools.cache
-def available_solvers() -> tuple[str, ...]:
-    """Names of the smoother's solvers whose CasADi plugins (NLP and, where used, QP) load here."""
-    return tuple(name for name, m in _METHODS.items() if _loads(m))
+def available_solvers(*, experimental: bool = False) -> tuple[str, ...]:
+    """Names of the smoother's solvers whose CasADi plugins (NLP and, where used, QP) load here and that work on
+    the shipped scenes; with ``experimental`` also those that load but do not (:data:`EXPERIMENTAL`)."""
+    return tuple(name for name, m in _METHODS.items() if _loads(m) and (experimental or name not in EXPERIMENTAL))
 
 
 def solver_plugin(name: str) -> str:
@@ -90,9 +130,9 @@ def solver_plugin(name: str) -> str:
     return _METHODS[name].plugin
 
 
-def solver_options(name: str, max_iter: int, tol: float) -> dict:
-    """The plugin options of ``name`` (silent, with the given iteration limit and tolerance)."""
-    return _METHODS[name].options(max_iter, tol)
+def solver_options(name: str, max_iter: int, tol: float, max_time_s: float) -> dict:
+    """The plugin options of ``name`` (silent, with the given iteration limit, tolerance and time cap in s)."""
+    return _METHODS[name].options(max_iter, tol, max_time_s)
 
 
 def uses_cost_hessian(name: str) -> bool:
@@ -108,3 +148,8 @@ def hessian_upper(name: str) -> bool:
 def accepts_hess_lag(name: str) -> bool:
     """True when ``name``'s plugin takes a user Hessian of the Lagrangian (``hess_lag``); else CasADi derives it."""
     return _METHODS[name].hess_lag
+
+
+def calls_back(name: str) -> bool:
+    """True when ``name``'s plugin calls nlpsol's ``iteration_callback`` every iteration (the time cap's hook)."""
+    return _METHODS[name].calls_back

@@ -33,9 +33,10 @@ AROUND_2D = np.array([[1, 5], [3, 8.3], [5, 8.3], [9, 5]], dtype=float)         
 
 
 def test_available_solvers_has_ipopt_and_the_sqp_pair():
-    names = available_solvers()
-    assert isinstance(names, tuple)
+    names = available_solvers(experimental=True)
+    assert isinstance(names, tuple) and isinstance(available_solvers(), tuple)
     assert {"ipopt", "sqpmethod-qrqp", "sqpmethod-osqp"} <= set(names)
+    assert "ipopt" in available_solvers() and "sqpmethod-qrqp" not in available_solvers()     # experimental
 
 
 @pytest.mark.parametrize("kwargs", [{"points": 2}, {"solver": 3}, {"weight_length": -1.0}, {"tolerance": 0.0},
@@ -89,7 +90,7 @@ def test_reuse_does_not_rebuild_and_takes_new_endpoints():
 def test_every_solver_reaches_the_same_optimum_on_a_convex_case():
     scene = apf.load_scene(PAPER_2D)
     results = {name: smooth_path(scene, FREE_2D, SmootherSettings(points=20, solver=name, tolerance=1e-8))
-               for name in available_solvers()}
+               for name in available_solvers(experimental=True)}
     for name, r in results.items():
         assert r.success, (name, r.message)
     ref = results["ipopt"]
@@ -104,7 +105,7 @@ def test_solvers_that_converge_agree_with_ipopt_when_the_field_is_active():
     assert ref.success
     assert ref.min_clearance_m < 0.6          # the path is pulled to the safe zone's edge: constraints active
     for name in ("fatrop", "sqpmethod-osqp"):
-        if name in available_solvers():
+        if name in available_solvers(experimental=True):
             r = smooth_path(scene, AROUND_2D, SmootherSettings(points=40, solver=name, tolerance=1e-8))
             assert r.success, (name, r.message)
             assert r.objective == pytest.approx(ref.objective, rel=1e-5), name
