@@ -75,22 +75,109 @@ class Peer:
     garbage: bytes | None = None
 
 
+class FakeClock:
+    """A monotonic clock that moves only when the stream sleeps (by at least 1 µs, so that a float rounding never
+    stalls it): every time the stream reads is exact, whatever the machine's load."""
+
+    def __init__(self, start: float = 100.0):
+        self.t = start
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep(self, dt: float) -> None:
+        self.t += max(dt, 1e-6)
+
+    def hooks(self, **kw):
+        from optplan.setpoints import StreamHooks
+
+        return StreamHooks(clock=self.now, sleep=self.sleep, **kw)
+
+
+class SimPX4:
+    """A PX4 on a :class:`FakeClock`, as a stream connection (``write``, ``recv``, a byte stream like a serial
+    link): it answers as ``peer`` says (:class:`Peer`, as a :class:`Receiver` does, from the first bytes it gets)
+    and records every message it gets with its (fake) arrival time in ``received``."""
+
+    def __init__(self, clock: FakeClock, peer: Peer | None = None):
+        from pymavlink.dialects.v20 import common as m
+
+        self.clock, self.peer = clock, peer or Peer(px4=True)
+        self.parser, self.mav = m.MAVLink(None), m.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.received: list[tuple[float, object]] = []
+        self.heartbeats_sent: list[float] = []
+        self.acks_sent: list[tuple[float, int, int]] = []
+        self.due_acks: list[tuple[float, int, int]] = []
+        self.next_beat = self.next_state = None
+
+    def write(self, buf):
+        from pymavlink.dialects.v20 import common as m
+
+        now = self.clock.now()
+        for msg in self.parser.parse_buffer(bytes(buf)) or ():
+            self.received.append((now, msg))
+            result = (self.peer.results or {}).get(getattr(msg, "command", None), m.MAV_RESULT_ACCEPTED)
+            if self.peer.px4 and msg.get_type() == "COMMAND_LONG" and result is not None:
+                self.due_acks.append((now + self.peer.ack_delay_s, msg.command, result))
+        if self.next_beat is None and (self.peer.px4 or self.peer.gcs_heartbeats):
+            self.next_beat = self.next_state = now   # it answers once it knows its peer
+
+    def recv(self) -> bytes:
+        from pymavlink.dialects.v20 import common as m
+
+        now, peer, out = self.clock.now(), self.peer, []
+        while self.next_beat is not None and now >= self.next_beat:
+            if peer.gcs_heartbeats:
+                out.append(self.mav.heartbeat_encode(m.MAV_TYPE_GCS, m.MAV_AUTOPILOT_INVALID, 0, 0, 0))
+            else:
+                mode = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (m.MAV_MODE_FLAG_SAFETY_ARMED if peer.armed else 0)
+                out.append(self.mav.heartbeat_encode(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_PX4, mode, 0, 4))
+                if peer.home is not None:
+                    out.append(self.mav.home_position_encode(0, 0, 0, *peer.home, [1, 0, 0, 0], 0, 0, 0))
+            self.heartbeats_sent.append(self.next_beat)
+            self.next_beat += 1.0 / peer.heartbeat_hz
+        while peer.px4 and self.next_state is not None and now >= self.next_state:
+            if peer.position is not None:
+                out.append(self.mav.local_position_ned_encode(0, *peer.position, 0.0, 0.0, 0.0))
+            if peer.landed_state is not None:
+                out.append(self.mav.extended_sys_state_encode(0, peer.landed_state))
+            self.next_state += 1.0 / peer.state_hz
+        for ack in [a for a in self.due_acks if a[0] <= now]:
+            self.due_acks.remove(ack)
+            out.append(self.mav.command_ack_encode(ack[1], ack[2]))
+            self.acks_sent.append((now, ack[1], ack[2]))
+        return b"".join(msg.pack(self.mav) for msg in out)
+
+
+def simulate(setpoints, settings, peer: Peer | None = None, **kw):
+    """Stream to a :class:`SimPX4` on a :class:`FakeClock`: (report or the StreamError raised, the sim, clock)."""
+    clock = FakeClock()
+    sim = SimPX4(clock, peer)
+    try:
+        outcome = stream_setpoints(setpoints, sim, settings, hooks=clock.hooks(), **kw)
+    except StreamError as e:
+        outcome = e
+    return outcome, sim, clock
+
+
 class Receiver(threading.Thread):
     """A pymavlink peer on loopback that records every message with its arrival time and answers as ``peer`` says
     (:class:`Peer`; by default it only records).
 
     ``connect`` is the receiver's own pymavlink connection string: ``udpin:...`` waits for the stream to send
     first (the stream used ``udpout``); ``udpout:...`` sends first, like PX4 SITL sending to UDP 14540 (the
-    stream listens with ``udpin``). Without it: ``udpin:127.0.0.1:{port}``.
+    stream listens with ``udpin``). Without it: ``udpin:127.0.0.1:{port}``; or ``conn``, a pymavlink connection
+    already open (the far end of a pseudo-terminal, say), which answers once it has heard the stream.
     """
 
-    def __init__(self, port: int | None = None, peer: Peer | None = None, *, connect: str | None = None):
+    def __init__(self, port: int | None = None, peer: Peer | None = None, *, connect: str | None = None,
+                 conn=None):
         super().__init__(daemon=True)
         from pymavlink import mavutil
 
         peer = Peer() if peer is None else peer
-        self.conn = mavutil.mavlink_connection(connect or f"udpin:127.0.0.1:{port}", source_system=1,
-                                               source_component=1)
+        self.conn = conn or mavutil.mavlink_connection(connect or f"udpin:127.0.0.1:{port}", source_system=1,
+                                                       source_component=1)
         self.px4, self.results, self.ack_delay_s = peer.px4, peer.results or {}, peer.ack_delay_s
         self.period, self.gcs_heartbeats = 1.0 / peer.heartbeat_hz, peer.gcs_heartbeats
         self.listening = (connect or "udpin").startswith("udpin")
@@ -164,78 +251,9 @@ def _split(received):
     return sps, cmds, beats
 
 
-def _gaps(times) -> float:
-    return float(np.max(np.diff(np.asarray(times)))) if len(times) > 1 else 0.0
-
-
-def test_stream_on_loopback(short, pymavlink_defaults):
-    """Against a PX4-like peer that ACKs 0.3 s late: heartbeat wait, OFFBOARD ACK before arm, arm ACK before the
-    trajectory, setpoints at the rate through the waits, contents."""
-    delay = 0.3
-    port = free_udp_port()
-    rx = Receiver(port, Peer(px4=True, ack_delay_s=delay))
-    rx.start()
-    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, **SETTINGS)
-    try:
-        report = stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
-        time.sleep(0.1)
-    finally:
-        rx.close()
-    sps, cmds, beats = _split(rx.received)
-    planned = plan_stream(short, settings)
-    n_planned = sum(e.kind == "setpoint" for e in planned)
-    assert report.setpoints_sent == len(sps) and not report.interrupted and not report.open_loop
-    assert report.commands_sent == ("set_mode", "arm")
-    # the autopilot was heard before the first setpoint; its heartbeats were counted
-    assert report.autopilot == (1, 1) and 0 < report.heartbeat_wait_s < 1.0
-    assert beats[0][0] < rx.heartbeats_sent[0] < sps[0][0]
-    assert report.autopilot_heartbeats >= 3
-    # both commands ACKed (ACCEPTED), 0.3 s after they were sent; the report has when
-    assert report.acks == (("set_mode", "accepted"), ("arm", "accepted"))
-    assert report.ack("set_mode") == "accepted" and report.ack("nothing") is None
-    assert [c for _, c, _ in rx.acks_sent] == [176, 400]
-    mode, arm = report.command("set_mode"), report.command("arm")
-    assert delay - 0.01 < mode.ack_delay_s < delay + 0.1 and delay - 0.01 < arm.ack_delay_s < delay + 0.1
-    assert mode.result == arm.result == 0 and report.command("nothing") is None
-    # order at the peer: arm only after the OFFBOARD ACK (which it sent `delay` after receiving OFFBOARD)
-    assert [m.command for _, m in cmds] == [176, 400]
-    (t_mode, mode_msg), (t_arm, arm_msg) = cmds
-    t_mode_ack, t_arm_ack = rx.acks_sent[0][0], rx.acks_sent[1][0]
-    assert t_arm > t_mode_ack > t_mode + delay - 0.01 and t_arm - t_mode > delay
-    assert arm.sent_s >= mode.ack_s and arm.sent_s - mode.ack_s < 2.0 / RATE
-    # the trajectory started start_delay_s after the arm ACK (within one period), not on the fixed schedule
-    t0 = SETTINGS["preroll_s"] + SETTINGS["start_delay_s"]
-    assert arm.ack_s + SETTINGS["start_delay_s"] <= report.trajectory_start_s
-    assert report.trajectory_start_s < arm.ack_s + SETTINGS["start_delay_s"] + 1.5 / RATE
-    assert report.trajectory_start_s > t0 + 2 * delay - 0.01
-    # one extra held setpoint per period waited, no more
-    extra = round((report.trajectory_start_s - t0) * RATE)
-    assert len(sps) == n_planned + extra
-    k0 = len(sps) - len(short) - round(SETTINGS["hold_s"] * RATE)   # the first trajectory setpoint
-    moving = next(k for k, (_, m) in enumerate(sps) if (m.vx, m.vy, m.vz) != (0, 0, 0))
-    assert k0 < moving and sps[moving][0] > t_arm_ack + SETTINGS["start_delay_s"] - 0.01
-    assert sps[k0][0] > t_arm_ack + SETTINGS["start_delay_s"] - 0.01   # the peer received it after its ACK
-    # rate within 5 % (measured at the receiver and at the sender), and through the waits
-    arrival = np.array([t for t, _ in sps])
-    measured = (len(arrival) - 1) / (arrival[-1] - arrival[0])
-    assert abs(measured - RATE) / RATE < 0.05, measured
-    assert abs(report.setpoint_rate_hz - RATE) / RATE < 0.05
-    waiting = arrival[(arrival > t_mode) & (arrival < sps[k0][0])]
-    assert len(waiting) >= (2 * delay + SETTINGS["start_delay_s"]) * RATE
-    rate_waiting = (len(waiting) - 1) / (waiting[-1] - waiting[0])
-    assert abs(rate_waiting - RATE) / RATE < 0.05, rate_waiting
-    assert _gaps(waiting) < 1.5 / RATE and report.max_setpoint_gap_s < 1.5 / RATE
-    # heartbeat at 1 Hz from a ground station, also through the waits (one sent during the heartbeat wait)
-    assert len(beats) == report.heartbeats_sent
-    stream_beats = [t for t, _ in beats[1:]]
-    assert len(stream_beats) == int(arrival[-1] - arrival[0] + 1e-3) + 1
-    assert all(0.95 < g < 1.05 for g in np.diff(stream_beats))
-    assert all(b.type == 6 for _, b in beats)
-    # handshake: more than 1 s of setpoints, then OFFBOARD, then arm
-    assert (mode_msg.param1, mode_msg.param2, mode_msg.target_system, mode_msg.target_component) == (1.0, 6.0, 1, 1)
-    assert arm_msg.param1 == 1.0
-    assert t_mode - arrival[0] > 1.0 and np.sum(arrival < t_mode) > RATE
-    # contents: the trajectory part is the ENU setpoints converted to NED; the holds are at rest
+def _check_contents(short, sps, k0):
+    """The trajectory part of the received setpoints is the ENU setpoints converted to NED; the holds are at rest;
+    time_boot_ms counts from the stream's start, one period a setpoint."""
     msgs = [m for _, m in sps]
     assert {m.type_mask for m in msgs} == {0} and {m.coordinate_frame for m in msgs} == {1}
     traj = msgs[k0:k0 + len(short)]
@@ -247,8 +265,103 @@ def test_stream_on_loopback(short, pymavlink_defaults):
     for m in msgs[:k0]:
         assert [m.x, m.y, m.z] == pytest.approx(enu_to_ned(short.position[0]), abs=1e-6)
     assert [msgs[-1].x, msgs[-1].y, msgs[-1].z] == pytest.approx(enu_to_ned(short.position[-1]), abs=1e-6)
-    # time_boot_ms counts from the stream's start, one period a setpoint
     assert np.all(np.diff([m.time_boot_ms for m in msgs]) == round(1000 / RATE))
+
+
+def _in_order(received):
+    """The kinds of the messages received, in order: "S" a setpoint, "M" OFFBOARD, "A" arm, "H" a heartbeat."""
+    names = {"SET_POSITION_TARGET_LOCAL_NED": "S", "HEARTBEAT": "H"}
+    return "".join(names.get(m.get_type(), {176: "M", 400: "A"}.get(getattr(m, "command", None), "?"))
+                   for _, m in received)
+
+
+def test_stream_on_loopback(short, pymavlink_defaults):
+    """Against a PX4-like peer on a real UDP socket that ACKs 0.3 s late: the order and number of the messages and
+    their contents (what PX4 gets), not their wall-clock rate (see test_stream_timing_on_a_fake_clock): heartbeat
+    wait, more than 1 s of setpoints, OFFBOARD, its ACK before arm, arm's ACK before the trajectory, one extra held
+    setpoint per period waited."""
+    delay = 0.3
+    port = free_udp_port()
+    rx = Receiver(port, Peer(px4=True, ack_delay_s=delay))
+    rx.start()
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, **SETTINGS)
+    try:
+        report = stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
+        time.sleep(0.1)
+    finally:
+        rx.close()
+    sps, cmds, beats = _split(rx.received)
+    n_planned = sum(e.kind == "setpoint" for e in plan_stream(short, settings))
+    assert report.setpoints_sent == len(sps) and not report.interrupted and not report.open_loop
+    assert report.commands_sent == ("set_mode", "arm")
+    # the autopilot was heard before the first setpoint; its heartbeats were counted
+    assert report.autopilot == (1, 1) and report.heartbeat_wait_s > 0
+    assert beats[0][0] < rx.heartbeats_sent[0] < sps[0][0] and report.autopilot_heartbeats >= 1
+    # both commands ACKed (ACCEPTED), each no earlier than the peer's delay after it was sent
+    assert report.acks == (("set_mode", "accepted"), ("arm", "accepted"))
+    assert report.ack("set_mode") == "accepted" and report.ack("nothing") is None
+    assert [c for _, c, _ in rx.acks_sent] == [176, 400]
+    mode, arm = report.command("set_mode"), report.command("arm")
+    assert mode.ack_delay_s >= delay - 0.01 and arm.ack_delay_s >= delay - 0.01
+    assert mode.result == arm.result == 0 and report.command("nothing") is None
+    # order at the peer: arm only after the OFFBOARD ACK; the trajectory only after the arm ACK and start_delay_s
+    assert [m.command for _, m in cmds] == [176, 400]
+    (t_mode, mode_msg), (t_arm, arm_msg) = cmds
+    t_mode_ack, t_arm_ack = rx.acks_sent[0][0], rx.acks_sent[1][0]
+    assert t_arm > t_mode_ack > t_mode and arm.sent_s >= mode.ack_s
+    t0 = SETTINGS["preroll_s"] + SETTINGS["start_delay_s"]
+    assert arm.ack_s + SETTINGS["start_delay_s"] <= report.trajectory_start_s
+    assert report.trajectory_start_s < arm.ack_s + SETTINGS["start_delay_s"] + 1.0 / RATE + 1e-9
+    # one extra held setpoint per period waited, no more
+    extra = round((report.trajectory_start_s - t0) * RATE)
+    assert extra >= round(2 * delay * RATE) - 1 and len(sps) == n_planned + extra
+    k0 = len(sps) - len(short) - round(SETTINGS["hold_s"] * RATE)   # the first trajectory setpoint
+    moving = next(k for k, (_, m) in enumerate(sps) if (m.vx, m.vy, m.vz) != (0, 0, 0))
+    assert k0 < moving and sps[k0][0] > t_arm_ack + SETTINGS["start_delay_s"] - 0.01
+    # in order: more than 1 s of setpoints, OFFBOARD, setpoints held through both waits, arm, then the rest
+    order = _in_order(rx.received).replace("H", "")
+    assert order.count("M") == order.count("A") == 1 and "?" not in order
+    planned = "".join({"setpoint": "S", "set_mode": "M"}.get(e.kind, "") for e in plan_stream(short, settings))
+    assert order.index("M") > RATE and order.index("M") == planned.index("M")
+    held = order[order.index("M") + 1:order.index("A")]
+    assert held == "S" * len(held) and len(held) >= round(delay * RATE) - 1
+    assert order.index("A") < k0 + 2   # the trajectory's setpoints come after the arm command
+    # a ground station's heartbeats (one sent during the heartbeat wait), also through the waits
+    assert len(beats) == report.heartbeats_sent and all(b.type == 6 for _, b in beats)
+    # the handshake's contents
+    assert (mode_msg.param1, mode_msg.param2, mode_msg.target_system, mode_msg.target_component) == (1.0, 6.0, 1, 1)
+    assert arm_msg.param1 == 1.0
+    _check_contents(short, sps, k0)
+
+
+def test_stream_timing_on_a_fake_clock(short):
+    """The same stream against a simulated PX4 on a fake clock: every time is the stream's own, so the rates are
+    exact, through the ACK waits too: setpoints every 1/rate s, heartbeats every second, each ACK awaited as long
+    as PX4 took (plus at most one 10 ms read), the trajectory start_delay_s after the arm ACK."""
+    delay = 0.3
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, **SETTINGS)
+    report, sim, _ = simulate(short, settings, Peer(px4=True, ack_delay_s=delay))
+    sps, cmds, beats = _split(sim.received)
+    arrival = np.array([t for t, _ in sps])
+    assert report.setpoints_sent == len(sps) and report.acks == (("set_mode", "accepted"), ("arm", "accepted"))
+    np.testing.assert_allclose(np.diff(arrival), 1.0 / RATE, atol=2e-6)
+    assert report.setpoint_rate_hz == pytest.approx(RATE, rel=1e-4) and report.max_setpoint_gap_s < 1.0 / RATE + 2e-6
+    assert report.max_lateness_s < 2e-6
+    mode, arm = report.command("set_mode"), report.command("arm")
+    for command in (mode, arm):
+        assert delay - 1e-6 <= command.ack_delay_s <= delay + 0.01 + 1e-6
+    assert 0 <= arm.sent_s - mode.ack_s <= 1.0 / RATE + 1e-6            # arm at the next setpoint after the ACK
+    assert mode.sent_s == pytest.approx(SETTINGS["preroll_s"], abs=1e-6)
+    start = report.trajectory_start_s
+    assert arm.ack_s + SETTINGS["start_delay_s"] <= start < arm.ack_s + SETTINGS["start_delay_s"] + 1.0 / RATE
+    k0 = len(sps) - len(short) - round(SETTINGS["hold_s"] * RATE)
+    assert arrival[k0] - arrival[0] == pytest.approx(start, abs=1e-5)
+    # heartbeats every second on their own grid, through the waits, from the stream's start (one before it)
+    stream_beats = np.array([t for t, _ in beats[1:]])
+    np.testing.assert_allclose(np.diff(stream_beats), 1.0, atol=2e-6)
+    assert stream_beats[0] == pytest.approx(arrival[0], abs=1e-6)
+    assert len(stream_beats) == int(arrival[-1] - arrival[0] + 1e-6) + 1 == report.heartbeats_sent - 1
+    _check_contents(short, sps, k0)
 
 
 @pytest.mark.parametrize("garbage", [b"\xfd\xff\x00\x00\x07" + bytes(range(20)),   # a v2 start claiming 255 bytes
@@ -264,8 +377,7 @@ def test_a_corrupted_datagram_does_not_hide_the_next_ack(short, pymavlink_defaul
         report = stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
     finally:
         rx.close()
-    assert report.acks == (("set_mode", "accepted"),)
-    assert report.command("set_mode").ack_delay_s < 0.1 + 0.2
+    assert report.acks == (("set_mode", "accepted"),) and report.command("set_mode").ack_s is not None
 
 
 def test_a_byte_stream_resynchronises_after_a_false_start():
@@ -315,7 +427,7 @@ def test_stream_listening_like_px4_sitl(short, pymavlink_defaults):
     sps, cmds, _ = _split(rx.received)
     assert report.autopilot == (1, 1) and report.acks == (("set_mode", "accepted"),)
     extra = round((report.trajectory_start_s - settings.preroll_s) * RATE)  # periods held for the OFFBOARD ACK
-    assert 1 <= extra <= 3
+    assert extra >= 1
     planned = sum(e.kind == "setpoint" for e in plan_stream(short, settings))
     assert len(sps) == report.setpoints_sent == planned + extra
     assert [m.command for _, m in cmds] == [176]
@@ -325,22 +437,44 @@ def test_no_autopilot_heartbeat_fails_quickly(short, pymavlink_defaults):
     """Nobody at the port (the old wrong-port default), or only another ground station: StreamError, fast."""
     port = free_udp_port()
     settings = StreamSettings(wait_heartbeat_s=0.3, **SETTINGS)
-    t0 = time.monotonic()
     with pytest.raises(StreamError, match=rf"no HEARTBEAT from the autopilot .*'udpout:127.0.0.1:{port}'.*14580"):
         stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
-    assert time.monotonic() - t0 < 1.0
     rx = Receiver(port, Peer(gcs_heartbeats=True))
     rx.start()
     try:
-        t0 = time.monotonic()
         with pytest.raises(StreamError, match="no HEARTBEAT from the autopilot"):
             stream_setpoints(short, f"udpout:127.0.0.1:{port}", settings)
-        assert time.monotonic() - t0 < 1.0
     finally:
         rx.close()
     sps, cmds, beats = _split(rx.received)
     assert sps == [] and cmds == [] and len(beats) >= 1   # only our heartbeat went out
     assert rx.heartbeats_sent  # the peer did answer, as a GCS
+
+
+@pytest.mark.parametrize("peer", ["silent", "gcs"])
+def test_waits_on_a_fake_clock(short, peer):
+    """No autopilot: the stream waits exactly wait_heartbeat_s, a GCS heartbeat a second meanwhile, then fails;
+    an autopilot whose position comes at once is checked at once, and one without EXTENDED_SYS_STATE after the
+    whole position_timeout_s; the open-loop schedule sends OFFBOARD at preroll_s, the trajectory at
+    preroll_s + start_delay_s."""
+    settings = StreamSettings(wait_heartbeat_s=2.5, **SETTINGS)
+    err, sim, clock = simulate(short, settings, Peer(px4=False, gcs_heartbeats=peer == "gcs"))
+    assert isinstance(err, StreamError) and "no HEARTBEAT from the autopilot" in str(err)
+    sent = [t for t, _ in sim.received]
+    assert clock.now() - sent[0] == pytest.approx(2.5, abs=0.011) and np.diff(sent) == pytest.approx([1.0, 1.0])
+    assert _in_order(sim.received) == "HHH"
+    report, sim, _ = simulate(short, StreamSettings(**FAST))
+    assert report.preflight.passed and report.preflight.wait_s <= 0.01 + 1e-6     # position and state came at once
+    report, sim, _ = simulate(short, StreamSettings(**FAST), Peer(px4=True, landed_state=None))
+    assert report.preflight.wait_s == pytest.approx(FAST["position_timeout_s"], abs=0.011)
+    clock = FakeClock()
+    sink = TimedSink(clock.now)
+    report = stream_setpoints(short, sink, StreamSettings(wait_heartbeat_s=0, preroll_s=1.1, start_delay_s=0.1,
+                                                          hold_s=0.1), hooks=clock.hooks())
+    sps, cmds, _ = _split(sink.messages)
+    assert report.open_loop and cmds[0][0] - sps[0][0] == pytest.approx(1.1, abs=2e-6)
+    moving = next(t for t, m in sps if m.vx != 0)
+    assert moving - sps[0][0] == pytest.approx(1.2 + 1.0 / RATE, abs=2e-6)   # sample 0 is at rest, sample 1 moves
 
 
 def test_other_autopilot_is_named(short, pymavlink_defaults):
@@ -390,10 +524,7 @@ def test_refused_command_holds_then_stops(short, pymavlink_defaults, refused):
     for _, msg in sps:
         assert [msg.x, msg.y, msg.z] == pytest.approx(first, abs=1e-6) and (msg.vx, msg.vy, msg.vz) == (0, 0, 0)
     assert e.report.setpoints_sent == len(sps) < sum(ev.kind == "setpoint" for ev in plan_stream(short, settings))
-    # held for hold_s after the refusal, at the rate, then stopped
-    assert after and 0.4 - 0.1 < after[-1][0] - t_ack < 0.4 + 0.15
-    held = np.array([t for t, _ in after])
-    assert np.max(np.diff(held)) < 3.0 / RATE
+    assert after   # held after the refusal (for how long: test_holds_on_a_fake_clock)
 
 
 @pytest.mark.parametrize("answer", ["none", "in-progress"])
@@ -424,14 +555,42 @@ def test_unanswered_offboard_never_arms(short, pymavlink_defaults, answer):
     sps, cmds, _ = _split(rx.received)
     assert [msg.command for _, msg in cmds] == [176]   # never arm
     assert [r for _, _, r in rx.acks_sent] == ([] if result is None else [m.MAV_RESULT_IN_PROGRESS])
-    # the first setpoint held at the rate through the wait and the hold, then the stream stopped
+    # the first setpoint held through the wait and the hold, then the stream stopped (for how long, at which rate:
+    # test_holds_on_a_fake_clock)
     first = enu_to_ned(short.position[0])
     assert all([msg.x, msg.y, msg.z] == pytest.approx(first, abs=1e-6) and msg.vx == 0 for _, msg in sps)
-    t_mode = cmds[0][0]
-    after = np.array([t for t, _ in sps if t > t_mode])
-    assert 0.4 + 0.3 - 0.05 < after[-1] - t_mode < 0.4 + 0.3 + 0.1
-    rate = (len(after) - 1) / (after[-1] - after[0])
-    assert abs(rate - RATE) / RATE < 0.05 and _gaps(after) < 1.5 / RATE
+    order = _in_order(rx.received).replace("H", "")
+    assert order.count("M") == 1 and set(order[order.index("M") + 1:]) == {"S"}   # setpoints held after it
+    assert order.count("S") == e.report.setpoints_sent
+
+
+@pytest.mark.parametrize("answer", ["none", "in-progress", "offboard-denied", "arm-denied", "arm-none"])
+def test_holds_on_a_fake_clock(short, answer):
+    """A refused or unanswered command, on a fake clock: the setpoint is held at the rate (a setpoint every
+    1/rate s, no gap) for ack_timeout_s after an unanswered command, then for hold_s, then the stream stops;
+    nothing is commanded after it."""
+    from pymavlink.dialects.v20 import common as m
+
+    results = {"none": {176: None}, "in-progress": {176: m.MAV_RESULT_IN_PROGRESS},
+               "offboard-denied": {176: m.MAV_RESULT_DENIED}, "arm-denied": {400: m.MAV_RESULT_DENIED},
+               "arm-none": {400: None}}[answer]
+    settings = StreamSettings(arm=True, wait_heartbeat_s=2.0, preroll_s=1.1, start_delay_s=0.2, hold_s=0.3,
+                              ack_timeout_s=0.4)
+    err, sim, clock = simulate(short, settings, Peer(px4=True, results=results, ack_delay_s=0.1))
+    expected = CommandTimeoutError if answer in ("none", "in-progress", "arm-none") else CommandDeniedError
+    assert isinstance(err, expected) and err.report.trajectory_start_s is None
+    sps, cmds, _ = _split(sim.received)
+    arrival = np.array([t for t, _ in sps])
+    np.testing.assert_allclose(np.diff(arrival), 1.0 / RATE, atol=2e-6)     # no gap, through waits and holds
+    last = cmds[-1][0]                  # the command refused or unanswered
+    kind = "set_mode" if cmds[-1][1].command == 176 else "arm"
+    assert [c.command for _, c in cmds] == ([176] if 176 in results else [176, 400]) and err.command == kind
+    record = err.report.command(kind)
+    stop = record.sent_s + settings.ack_timeout_s if expected is CommandTimeoutError else record.ack_s
+    assert stop == pytest.approx(record.sent_s + (0.4 if expected is CommandTimeoutError else 0.1), abs=0.011)
+    # held hold_s after the timeout or the refusal, to within one period, then nothing more
+    assert arrival[-1] - last == pytest.approx(stop - record.sent_s + settings.hold_s, abs=1.0 / RATE + 1e-5)
+    assert all(msg.vx == 0 for _, msg in sps)
 
 
 def test_unanswered_arm_holds_then_stops(short, pymavlink_defaults):
@@ -456,15 +615,15 @@ def test_unanswered_arm_holds_then_stops(short, pymavlink_defaults):
 
 
 class TimedSink:
-    """A write-only connection (no ``recv()``) that records when each message was written."""
+    """A write-only connection (no ``recv()``) that records when each message was written (on ``clock``)."""
 
-    def __init__(self):
+    def __init__(self, clock=time.monotonic):
         from pymavlink.dialects.v20 import common as m
 
-        self.parser, self.messages = m.MAVLink(None), []
+        self.parser, self.messages, self.clock = m.MAVLink(None), [], clock
 
     def write(self, buf):
-        now = time.monotonic()
+        now = self.clock()
         self.messages += [(now, msg) for msg in self.parser.parse_buffer(bytes(buf)) or ()]
 
 
@@ -495,8 +654,8 @@ def test_open_loop_keeps_the_fixed_schedule_and_warns(short, caplog, pymavlink_d
     planned = plan_stream(short, settings)
     assert len(sps) == report.setpoints_sent == sum(e.kind == "setpoint" for e in planned)
     assert [msg.command for _, msg in cmds] == [176]
-    t_start = sps[0][0]
-    assert cmds[0][0] - t_start == pytest.approx(1.1, abs=0.02)
+    planned_order = "".join({"setpoint": "S", "set_mode": "M"}.get(e.kind, "") for e in planned)
+    assert _in_order(received).replace("H", "") == planned_order    # OFFBOARD after the preroll's setpoints
     assert report.trajectory_start_s == pytest.approx(1.2, abs=1e-6)
     assert report.acks == ((("set_mode", "unread"),) if rx is None else (("set_mode", "no-ack"),))
     assert "not arming in open loop" in caplog.text
@@ -608,9 +767,7 @@ def test_preflight_refuses_before_offboard(short, pymavlink_defaults, case):
     peer = {"far": dict(position=(3.0, 4.0, -1.0)),
             "on-ground": dict(position=(0.0, 0.0, 0.0), landed_state=m.MAV_LANDED_STATE_ON_GROUND, armed=False),
             "no-position": dict(position=None)}[case]
-    t0 = time.monotonic()
     err, received = _run_peer(short, StreamSettings(arm=True, **FAST), home=(0.0, 0.0, 0.0), **peer)
-    assert time.monotonic() - t0 < 2.0
     assert isinstance(err, PreflightError) and err.exit_code == 1
     sps, cmds, _ = _split(received)
     assert sps == [] and cmds == []   # nothing commanded: no setpoint, no OFFBOARD, no arm
@@ -642,7 +799,7 @@ def test_preflight_without_extended_sys_state_judges_the_position(short, caplog,
     assert not isinstance(report, Exception)
     check = report.preflight
     assert check.passed and check.landed_state is None and check.distance_m == pytest.approx(math.sqrt(0.26))
-    assert 0.35 < check.wait_s < 3.0   # waited the whole position_timeout_s for the landed state
+    assert check.wait_s >= FAST["position_timeout_s"]   # waited the whole position_timeout_s for the landed state
     assert "airborne judged from the position only" in caplog.text and check.notes
     assert report.trajectory_start_s is not None and report.acks == (("set_mode", "accepted"),)
     far, _ = _run_peer(short, StreamSettings(**FAST), position=(0.0, 0.0, 1.0), landed_state=None)
@@ -654,7 +811,6 @@ def test_preflight_passes_in_air_near_and_streams_as_before(short, pymavlink_def
     check = report.preflight
     assert check.passed and check.checked and not check.takeoff and check.distance_m == pytest.approx(0.0)
     assert check.landed_state == 2 and check.armed is True and check.home_ned == pytest.approx((0.1, 0.2, 0.0))
-    assert check.wait_s < FAST["position_timeout_s"] - 0.05   # both came at once: not the whole timeout
     sps, cmds, _ = _split(received)
     assert [m.command for _, m in cmds] == [176, 400] and report.ack("arm") == "accepted"
     planned = plan_stream(short, StreamSettings(arm=True, **FAST))
@@ -745,7 +901,6 @@ def test_takeoff_flies_the_ramp_after_the_acks(pymavlink_defaults):
     traj = pos[first_traj:first_traj + len(short)]
     np.testing.assert_allclose(traj, enu_to_ned(short.position), atol=1e-5)
     assert report.trajectory_start_s > settings.preroll_s + check.ramp_s + 2 * settings.start_delay_s - 0.01
-    assert report.setpoint_rate_hz == pytest.approx(RATE, rel=0.05)
 
 
 def test_takeoff_ramp_through_an_obstacle_is_refused(pymavlink_defaults):
