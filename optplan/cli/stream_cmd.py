@@ -14,16 +14,35 @@ Pre-flight, before any setpoint: the vehicle's LOCAL_POSITION_NED and EXTENDED_S
 ``--position-timeout``); the stream is refused (exit 1, no OFFBOARD request, no arm) with no position, with a
 vehicle not airborne, or farther than ``--max-start-distance`` from the first setpoint. ``--takeoff`` flies a
 smooth ramp from the vehicle's position to the first setpoint instead, after the COMMAND_ACKs.
+
+Refused at once (exit 2, the option and the value named) before anything is loaded: a setting outside its range
+(:data:`~optplan.setpoints.stream_settings.SETTING_BOUNDS`, printed in ``--help``), a ``--connect`` that is not
+``udpin|udpout|tcp|tcpin:HOST:PORT`` or a serial device path (pymavlink's log replays and executables are never
+opened), ``--baud`` other than a serial baud rate or without a serial device. Then, with the setpoints: more held
+setpoints than :data:`~optplan.setpoints.stream_settings.MAX_HELD_SETPOINTS`, a baud rate too slow for the setpoint
+rate, a missing serial device or one that is not a character device, and a survey folder's ``photos.csv`` whose
+rows are not photos of this flight (or a survey folder without it, unless ``--camera-command none``).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
+import os
+import stat
+from pathlib import Path
 
-from optplan.cli.export_cmd import add_trajectory_arguments, checked_setpoints
+from optplan.cli.export_cmd import add_trajectory_arguments, check_options, checked_setpoints
 from optplan.errors import InputError
-from optplan.setpoints.stream_settings import StreamSettings  # plain dataclasses: no pymavlink
+from optplan.setpoints.stream_settings import (  # plain dataclasses: no pymavlink
+    DEFAULT_BAUD,
+    GIMBAL_PITCH_DEG,
+    SERIAL_BAUDS,
+    SETTING_BOUNDS,
+    StreamSettings,
+    check_held,
+)
 
 __all__ = ["register", "DEFAULT_CONNECT", "SETTING_OPTIONS"]
 
@@ -39,7 +58,8 @@ SETTING_OPTIONS = {
               "OFFBOARD request)"),
     "--wait-heartbeat": ("wait_heartbeat_s", "S", "seconds to wait for the autopilot's HEARTBEAT before "
                          "streaming; error when none comes (default %(default)g; 0: do not wait)"),
-    "--preroll": ("preroll_s", "S", "seconds of setpoints before the OFFBOARD request (> 1, default %(default)g)"),
+    "--preroll": ("preroll_s", "S", "seconds of setpoints before the OFFBOARD request (PX4 wants more than 1; default "
+                 "%(default)g)"),
     "--ack-timeout": ("ack_timeout_s", "S", "seconds to wait for each command's COMMAND_ACK, holding the first "
                       "setpoint; none: hold --hold seconds, then stop with an error (default %(default)g)"),
     "--start-delay": ("start_delay_s", "S", "seconds the first setpoint is still held after the last accepted "
@@ -56,7 +76,12 @@ SETTING_OPTIONS = {
     "--target-system": ("target_system", "ID", "autopilot system id (default %(default)d)"),
     "--target-component": ("target_component", "ID", "autopilot component id (default %(default)d)"),
 }
-"""The options that set a :class:`~optplan.setpoints.stream_settings.StreamSettings` field."""
+"""The options that set a :class:`~optplan.setpoints.stream_settings.StreamSettings` field (``--baud`` apart: it
+is only for a serial device)."""
+
+_OPTION_OF = {field: option for option, (field, _, _) in SETTING_OPTIONS.items()} | {"baud": "--baud"}
+
+_MAX_PHOTOS_BYTES = 16 * 2 ** 20
 
 
 def _dest(option: str) -> str:
@@ -83,33 +108,67 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "than --max-start-distance from the first setpoint; with --takeoff it climbs there first.")
     add_trajectory_arguments(p)
     p.add_argument("--connect", default=DEFAULT_CONNECT, metavar="URL",
-                   help=f"pymavlink connection string (default {DEFAULT_CONNECT}: listen where PX4 SITL's offboard "
-                   "instance sends; it listens on 14580, so udpout:127.0.0.1:14580 also reaches it)")
+                   help="udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT or a serial device "
+                   "(/dev/ttyACM0: a Pixhawk on USB; /dev/ttyUSB0: a telemetry radio; see --baud); default "
+                   f"{DEFAULT_CONNECT}: listen where PX4 SITL's offboard instance sends; it listens on 14580, so "
+                   "udpout:127.0.0.1:14580 also reaches it")
     p.add_argument("--dry-run", action="store_true", help="print the schedule and send nothing, wait for no "
                    "heartbeat: the commands and their COMMAND_ACK waits, the first and last setpoints and how many "
                    "messages go between them (times after a COMMAND_ACK wait come later by the wait)")
     p.add_argument("--all-messages", action="store_true", help="with --dry-run: print every message with its time, "
                    "each setpoint and heartbeat included (hundreds of lines)")
+    p.add_argument("--baud", type=int, default=None, metavar="BAUD",
+                   help=f"baud rate of a serial --connect (/dev/tty...): default {DEFAULT_BAUD}, a telemetry radio's; "
+                   "115200 is usual for a Pixhawk's USB port (USB ignores it); one of "
+                   f"{', '.join(map(str, SERIAL_BAUDS))}. The setpoint rate must fit: 50 Hz needs 57600")
     p.add_argument("--camera-command", choices=("digicam", "capture", "none"), default="digicam", type=str.lower,
-                   help="for a survey folder (its photos.csv): how each photo is taken at its time, with the gimbal "
-                   "pitched per pass: digicam (MAV_CMD_DO_DIGICAM_CONTROL to PX4's camera trigger; default), "
-                   "capture (MAV_CMD_IMAGE_START_CAPTURE to a MAVLink camera) or none")
+                   help="for a survey folder (its photos.csv, checked: times within the setpoints and increasing, "
+                   f"gimbal pitch in {GIMBAL_PITCH_DEG[0]:g}..{GIMBAL_PITCH_DEG[1]:g} degrees): how each photo is "
+                   "taken at its time, with the gimbal pitched per pass: digicam (MAV_CMD_DO_DIGICAM_CONTROL to "
+                   "PX4's camera trigger; default), capture (MAV_CMD_IMAGE_START_CAPTURE to a MAVLink camera) or none "
+                   "(no camera commands: the only way to stream a survey folder without its photos.csv)")
     for option, (field, metavar, text) in SETTING_OPTIONS.items():
         default = _DEFAULTS[field]
         if isinstance(default, bool):   # a switch: off by default
             p.add_argument(option, dest=_dest(option), action="store_true", default=default, help=text)
         else:
+            bound = SETTING_BOUNDS.get(field)
             p.add_argument(option, dest=_dest(option), type=type(default), default=default, metavar=metavar,
-                           help=text)
+                           help=text + (f"; in {bound.text()}" if bound else "; 0..255"))
     p.set_defaults(func=_stream)
 
 
 def _settings(args: argparse.Namespace) -> StreamSettings:
-    """The stream settings the options give (no heartbeat wait in a dry run)."""
+    """The stream settings the options give (no heartbeat wait in a dry run); a value out of its range is refused
+    naming its option (:data:`~optplan.setpoints.stream_settings.SETTING_BOUNDS`)."""
     given = {field: getattr(args, _dest(option)) for option, (field, _, _) in SETTING_OPTIONS.items()}
-    if args.dry_run:
-        given["wait_heartbeat_s"] = 0.0
-    return StreamSettings(**given)
+    given["baud"] = DEFAULT_BAUD if getattr(args, "baud", None) is None else args.baud
+    try:
+        settings = StreamSettings(**given)
+    except InputError as e:
+        if e.key not in _OPTION_OF:
+            raise
+        raise InputError("command line", _OPTION_OF[e.key], e.value, e.problem) from None
+    return dataclasses.replace(settings, wait_heartbeat_s=0.0) if args.dry_run else settings
+
+
+def _connection(args: argparse.Namespace, settings: StreamSettings, rate_hz: float) -> None:
+    """The ``--connect`` string checked (:func:`~optplan.setpoints.link.parse_connection`); a serial device must
+    exist and be one (a dry run only notes a device that is not plugged in now) and carry the setpoint rate at
+    ``--baud``, given only with a serial device."""
+    from optplan.setpoints.link import check_serial_device, check_serial_rate, parse_connection
+
+    spec = parse_connection(args.connect, "command line", "--connect")
+    if getattr(args, "baud", None) is not None and not spec.serial:
+        raise InputError("command line", "--baud", args.baud, f"only for a serial device, not {spec.scheme}: "
+                         "leave it out, or --connect /dev/ttyACM0 (say)")
+    if not spec.serial:
+        return
+    check_serial_rate(spec, rate_hz, settings.baud, "command line", "--baud")
+    if args.dry_run and not os.path.lexists(spec.device):
+        print(f"note: {spec.device} is not there now (plug the autopilot or radio in before streaming)")
+    else:
+        check_serial_device(spec, "command line", "--connect")
 
 
 def _print_expectations(settings: StreamSettings, first: str, scene_name: str) -> None:
@@ -161,43 +220,144 @@ def _print_report(report) -> None:
               "the commands and the trajectory followed the fixed schedule")
 
 
-def _camera_plan(args: argparse.Namespace, setpoints):
-    """The photos of a survey folder (``photos.csv``) as a :class:`~optplan.setpoints.CameraPlan`, or ``None``."""
-    import csv
-    from pathlib import Path
+def _survey_folder(path: Path) -> bool:
+    """TRAJ is the folder of a survey (its ``summary.json`` has a ``survey`` key)."""
+    if not path.is_dir():
+        return False
+    from optplan.folder import open_plan_folder
 
+    return "survey" in open_plan_folder(path).summary
+
+
+def _photos_text(photos: Path) -> str:
+    """``photos.csv``'s text: a regular UTF-8 file of at most 16 MiB."""
+    try:
+        info = os.stat(photos)
+        if not stat.S_ISREG(info.st_mode):
+            raise InputError(str(photos), "<file>", str(photos), "is not a regular file")
+        if info.st_size > _MAX_PHOTOS_BYTES:
+            raise InputError(str(photos), "<file>", info.st_size, f"bytes, more than {_MAX_PHOTOS_BYTES} for a "
+                             "photos.csv")
+        return photos.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError(str(photos), "<file>", str(photos), f"cannot be read ({e})") from None
+
+
+def _photo_rows(photos: Path, setpoints) -> tuple[list[float], list[float]]:
+    """The times and pitches of ``photos.csv``, each row checked against the setpoints (see :func:`_camera_plan`)."""
+    import csv
+
+    reader = csv.reader(_photos_text(photos).splitlines())
+    header = next(reader, None)
+    columns = ("t", "x", "y", "z", "yaw", "pitch")
+    if header is None or tuple(c.strip() for c in header) != columns:
+        raise InputError(str(photos), "<header>", header, f"expected {','.join(columns)} (optplan survey's photos.csv)")
+    rows = list(reader)
+    if not rows or len(rows) > len(setpoints):
+        raise InputError(str(photos), "<rows>", len(rows), f"expected 1 to {len(setpoints)} photos (one a setpoint "
+                         "at most): re-run `optplan survey`")
+    t, pitch = [], []
+    for k, row in enumerate(rows, start=1):
+        values = _photo_values(photos, k, row, columns)
+        _check_photo(photos, k, values, t[-1] if t else None, setpoints)
+        t.append(values["t"])
+        pitch.append(values["pitch"])
+    return t, pitch
+
+
+def _check_photo(photos: Path, k: int, values: dict[str, float], before: float | None, setpoints) -> None:
+    """Row ``k`` of ``photos.csv``: its time within the setpoints' span and after ``before``, its pitch within
+    :data:`GIMBAL_PITCH_DEG`, its position within 1 m of the setpoints at its time."""
+    import numpy as np
+
+    source, when = str(photos), values["t"]
+    if not -1e-6 <= when <= setpoints.duration + 1e-6:
+        raise InputError(source, f"row {k}, t", when, f"outside the setpoints' span 0..{setpoints.duration:.3f} s: "
+                         "the folder was changed by hand? re-run `optplan survey`")
+    if before is not None and when <= before:
+        raise InputError(source, f"row {k}, t", when, f"not after the photo before it ({before:g} s): photo times "
+                         "must increase")
+    low, high = GIMBAL_PITCH_DEG
+    if not low <= values["pitch"] <= high:
+        raise InputError(source, f"row {k}, pitch", values["pitch"], f"outside the gimbal's {low:g}..{high:g} degrees "
+                         "a survey commands (0 horizontal, negative down)")
+    at = [float(np.interp(when, setpoints.t, setpoints.position[:, i])) for i in range(3)]
+    xyz = [values["x"], values["y"], values["z"]]
+    if (off := math.dist(at, xyz)) > 1.0:
+        raise InputError(source, f"row {k}, x,y,z", xyz, f"{off:.2f} m from the setpoints at t = {when:g} s (more "
+                         "than 1 m): the photos are not of this flight; re-run `optplan survey`")
+
+
+def _photo_values(photos: Path, k: int, row: list[str], columns: tuple[str, ...]) -> dict[str, float]:
+    """Row ``k``'s values by column, each a finite number."""
+    if len(row) != len(columns):
+        raise InputError(str(photos), f"row {k}", ",".join(row), f"expected {len(columns)} values "
+                         f"({','.join(columns)})")
+    out = {}
+    for column, text in zip(columns, row, strict=True):
+        try:
+            out[column] = float(text)
+        except ValueError:
+            out[column] = math.nan
+        if not math.isfinite(out[column]):
+            raise InputError(str(photos), f"row {k}, {column}", text, "expected a finite number")
+    return out
+
+
+def _camera_plan(args: argparse.Namespace, setpoints):
+    """The photos of a survey folder (``photos.csv``) as a :class:`~optplan.setpoints.CameraPlan`, or ``None``.
+
+    Every row is checked (file, row, column and value named): finite numbers, times within the setpoints' span and
+    increasing, the gimbal pitch within :data:`GIMBAL_PITCH_DEG`, the position within 1 m of the setpoints at the
+    photo's time. A survey folder without ``photos.csv`` is refused unless ``--camera-command none`` says to fly
+    it without the camera.
+    """
     from optplan.setpoints import CameraPlan
 
-    photos = Path(args.trajectory) / "photos.csv"
-    if args.camera_command == "none" or not photos.is_file():
+    folder = Path(args.trajectory)
+    photos = folder / "photos.csv"
+    if args.camera_command == "none":
+        if _survey_folder(folder):
+            print("survey: no camera commands (--camera-command none): no photo will be taken")
         return None
-    with open(photos, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
+    if not folder.is_dir() or not (photos.exists() or _survey_folder(folder)):
         return None
-    try:
-        t = [float(r["t"]) for r in rows]
-        pitch = [float(r["pitch"]) for r in rows]
-    except (KeyError, ValueError) as e:
-        raise InputError(str(photos), "t,pitch", rows[0],
-                         f"expected the columns of optplan survey's photos.csv: {e}") from None
-    if t[-1] > setpoints.duration + 1e-6:
-        raise InputError(str(photos), "t", t[-1], f"after the setpoints' end ({setpoints.duration:.2f} s): the folder "
-                         "was changed by hand?")
+    if not photos.exists():
+        raise InputError(str(folder), "photos.csv", None, "missing in a survey folder (summary.json has a 'survey' "
+                         "key): streamed, it would take no photo. Re-run `optplan survey`, or give --camera-command "
+                         "none to fly it without the camera")
+    t, pitch = _photo_rows(photos, setpoints)
     plan = CameraPlan(t, pitch, args.camera_command)
     print(f"survey: {len(t)} photos ({args.camera_command}) at their times on the trajectory, gimbal pitch "
           + ", ".join(f"{p:g} deg at {w:.1f} s" for w, p in plan.gimbal()))
     return plan
 
 
+def _check_types(args: argparse.Namespace) -> None:
+    """Refuse what argparse gives for ``--hold=--`` (an empty list) in place of a number or a vector."""
+    numbers = ["rate", "fixed_yaw", "baud", *(_dest(o) for o, (f, _, _) in SETTING_OPTIONS.items()
+                                             if not isinstance(_DEFAULTS[f], bool))]
+    for dest, kind in [*((d, (int, float)) for d in numbers), ("look_at", str)]:
+        value = getattr(args, dest, None)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, kind)):
+            raise InputError("command line", "--" + dest.replace("_", "-"), value,
+                             "expected X,Y[,Z]" if kind is str else "expected a number")
+
+
 def _stream(args: argparse.Namespace) -> int:
     from optplan.setpoints import enu_to_ned, stream_setpoints  # loads pymavlink
+    from optplan.setpoints.link import parse_connection
     from optplan.setpoints.offboard import StreamHooks
 
     if args.all_messages and not args.dry_run:
         raise InputError("command line", "--all-messages", True, "only used with --dry-run")
-    setpoints, scene = checked_setpoints(args)     # every option checked first, as export's
-    settings = _settings(args)
+    _check_types(args)
+    check_options(args)                            # every option checked first, at once: as export's, then
+    settings = _settings(args)                     # the stream's
+    parse_connection(args.connect, "command line", "--connect")
+    setpoints, scene = checked_setpoints(args)
+    check_held(settings, setpoints.rate_hz, "command line", "--preroll + --start-delay + --hold")
+    _connection(args, settings, setpoints.rate_hz)
     camera = _camera_plan(args, setpoints)
     _print_expectations(settings, _xyz(enu_to_ned(setpoints.position[0])), scene.name)
     if args.dry_run:

@@ -5,8 +5,13 @@ awaited. :func:`optplan.setpoints.offboard.stream_setpoints` drives it; :class:`
 
 from __future__ import annotations
 
+import errno
+import ipaddress
 import logging
+import os
+import re
 import socket
+import stat
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,7 +30,9 @@ if TYPE_CHECKING:
     from optplan.setpoints.preflight import PreflightCheck
 
 __all__ = ["ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD", "COMMANDS", "CommandRecord", "StreamReport",
-           "VehicleState", "Clock", "FrameReader", "Commands", "Link"]
+           "VehicleState", "Clock", "FrameReader", "Commands", "Link", "NETWORK_SCHEMES", "ConnectionSpec",
+           "parse_connection", "SerialPort", "check_serial_device", "check_serial_rate", "open_serial",
+           "SETPOINT_BYTES"]
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +45,173 @@ COMMANDS = {"set_mode": mavlink2.MAV_CMD_DO_SET_MODE, "arm": mavlink2.MAV_CMD_CO
 """The stream's commands by kind: their ``MAV_CMD`` ids."""
 
 _V1_START, _V2_START = mavlink2.PROTOCOL_MARKER_V1, mavlink2.PROTOCOL_MARKER_V2
+
+
+# ------------------------------------------------------------------------------------------------ connections
+
+NETWORK_SCHEMES = ("udpin", "udpout", "tcp", "tcpin")
+"""The network connections a stream may use, each ``SCHEME:HOST:PORT``: listen on UDP (``udpin``, PX4 SITL's
+offboard link sends to 14540), send on UDP (``udpout``), connect to or listen on TCP."""
+
+_FORMS = ("udpin:HOST:PORT (e.g. udpin:0.0.0.0:14540, where PX4 SITL sends), udpout:HOST:PORT (e.g. "
+          "udpout:127.0.0.1:14580), tcp:HOST:PORT, tcpin:HOST:PORT, or a serial device such as /dev/ttyACM0 "
+          "(a Pixhawk on USB) or /dev/ttyUSB0 (a telemetry radio; its baud rate with --baud)")
+_LABEL = re.compile(r"[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?")
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    """A connection string that :func:`parse_connection` accepted."""
+
+    text: str
+    """The string as given."""
+    scheme: str
+    """One of :data:`NETWORK_SCHEMES`, or ``"serial"``."""
+    host: str = ""
+    """Host name or IPv4 address (network connections)."""
+    port: int = 0
+    """Port 1..65535 (network connections)."""
+    device: str = ""
+    """Path of the serial device (``"serial"``)."""
+
+    @property
+    def serial(self) -> bool:
+        return self.scheme == "serial"
+
+
+def _host_problem(host: str) -> str:
+    """Why ``host`` is neither an IPv4 address nor a host name, or ``""``."""
+    try:
+        address = ipaddress.ip_address(host)
+    except ValueError:
+        labels = host.split(".")
+        if len(host) > 253 or not all(_LABEL.fullmatch(label) for label in labels):
+            return "is not a host name or an IPv4 address"
+        if all(label.isdigit() for label in labels):
+            return "is not an IPv4 address (four numbers 0..255)"
+        return ""
+    return "" if address.version == 4 else "is IPv6, which pymavlink's UDP and TCP links do not take: give IPv4"
+
+
+def parse_connection(text: object, source: str = "stream", key: str = "connection") -> ConnectionSpec:
+    """Check a connection string and say what it is (nothing is opened and no name is looked up).
+
+    Accepted: ``SCHEME:HOST:PORT`` with a scheme of :data:`NETWORK_SCHEMES`, an IPv4 address or a host name and a
+    port 1..65535; or an absolute path, a serial device (its baud rate is :attr:`StreamSettings.baud`). Everything
+    else pymavlink would take (log files it would replay, executables it would run, bare ``HOST:PORT``) is refused.
+
+    Raises
+    ------
+    InputError
+        Naming ``source`` and ``key``, the string and the accepted forms.
+    """
+    def bad(problem: str) -> InputError:
+        return InputError(source, key, text, f"{problem}; expected {_FORMS}")
+
+    if not isinstance(text, str) or not text:
+        raise bad("expected a connection string")
+    if len(text) > 1024 or not text.isprintable() or any(c.isspace() for c in text):
+        raise bad("has spaces, control characters or more than 1024 characters")
+    if text.startswith("/"):
+        if "," in text:
+            raise bad("give the serial baud rate with --baud (StreamSettings.baud), not after a comma")
+        return ConnectionSpec(text, "serial", device=text)
+    scheme, _, rest = text.partition(":")
+    if ":" not in text:
+        raise bad("neither SCHEME:HOST:PORT nor the path of a serial device (log files are not replayed)")
+    if scheme not in NETWORK_SCHEMES:
+        hint = " (udp: is ambiguous: say udpin or udpout)" if scheme == "udp" else ""
+        raise bad(f"unknown connection {scheme!r}{hint}")
+    host, _, port = rest.rpartition(":")
+    if not host:
+        raise bad(f"{scheme} needs HOST:PORT")
+    if problem := _host_problem(host):
+        raise bad(f"host {host!r} {problem}")
+    if not (port.isascii() and port.isdigit() and 1 <= int(port) <= 65535):
+        raise bad(f"port {port!r} is not a port number 1..65535")
+    return ConnectionSpec(text, scheme, host=host, port=int(port))
+
+
+class SerialPort:
+    """A serial device opened with pyserial, as a stream connection: ``write(bytes)`` and ``recv()`` (the bytes
+    waiting, empty when none; never blocks). A write that cannot go out within ``write_timeout_s`` (nobody
+    reading, a radio link saturated) raises ``OSError``, and so does a read of an unplugged device."""
+
+    def __init__(self, device: str, baud: int, write_timeout_s: float = 1.0):
+        import serial
+
+        self.device = device
+        self.port = serial.Serial(device, baud, timeout=0, write_timeout=write_timeout_s, exclusive=True,
+                                  dsrdtr=False, rtscts=False, xonxoff=False)
+
+    def write(self, buf: bytes) -> None:
+        self.port.write(bytes(buf))
+
+    def recv(self) -> bytes:
+        return self.port.read(4096)
+
+    def close(self) -> None:
+        self.port.close()
+
+
+def _devices() -> str:
+    from glob import glob
+
+    found = sorted(glob("/dev/ttyACM*") + glob("/dev/ttyUSB*") + glob("/dev/serial/by-id/*"))
+    return f"serial devices here: {', '.join(found[:8])}" if found else "no /dev/ttyACM* or /dev/ttyUSB* here"
+
+
+def check_serial_device(spec: ConnectionSpec, source: str = "stream", key: str = "connection") -> None:
+    """Refuse a serial device that does not exist (saying which serial devices do) or is not a character device
+    (a file, a folder, a FIFO); nothing is opened."""
+    device = spec.device
+    try:
+        mode = os.stat(device).st_mode
+    except FileNotFoundError:
+        raise InputError(source, key, device, f"no such device: is the autopilot or radio plugged in? "
+                         f"({_devices()})") from None
+    except OSError as e:
+        raise InputError(source, key, device, f"cannot be read ({e.strerror})") from None
+    if not stat.S_ISCHR(mode):
+        kind = "folder" if stat.S_ISDIR(mode) else "FIFO" if stat.S_ISFIFO(mode) else "file"
+        raise InputError(source, key, device, f"is not a serial device (a terminal such as /dev/ttyACM0) but a {kind}")
+
+
+SETPOINT_BYTES = 65
+"""Size of a packed MAVLink 2 SET_POSITION_TARGET_LOCAL_NED (53 bytes of payload, 10 of header, 2 of CRC)."""
+
+
+def check_serial_rate(spec: ConnectionSpec, rate_hz: float, baud: int, source: str = "stream",
+                      key: str = "baud") -> None:
+    """Refuse a setpoint rate the serial link cannot carry at ``baud``: 10 bits a byte, the setpoints at most
+    80 % of it (the heartbeats, commands and what the autopilot sends share the rest)."""
+    needed, capacity = rate_hz * SETPOINT_BYTES, 0.8 * baud / 10.0
+    if needed > capacity:
+        raise InputError(source, key, baud, f"{spec.device} at {baud} baud carries {capacity:.0f} bytes/s of "
+                         f"setpoints, and {rate_hz:g} Hz needs {needed:.0f}: raise the baud rate (if the radio is set "
+                         f"so) or lower the setpoint rate to at most {capacity / SETPOINT_BYTES:.0f} Hz")
+
+
+def open_serial(spec: ConnectionSpec, baud: int, source: str = "stream", key: str = "connection") -> SerialPort:
+    """Open the serial device of ``spec`` at ``baud`` (checked first by :func:`check_serial_device`).
+
+    Raises
+    ------
+    InputError
+        No such device, not a character device, not a terminal (``/dev/null`` and the like), no permission, or
+        held by another program.
+    """
+    check_serial_device(spec, source, key)
+    try:
+        return SerialPort(spec.device, baud)
+    except OSError as e:   # serial.SerialException is an OSError
+        if e.errno == errno.EACCES:
+            why = "permission denied: add yourself to the dialout group (sudo usermod -aG dialout $USER), log in again"
+        elif e.errno is None and "configure" in str(e):
+            why = "is not a serial port (not a terminal device)"
+        else:
+            why = f"cannot be opened ({e}); is another program (QGroundControl, MAVProxy) using it?"
+        raise InputError(source, key, spec.device, why) from None
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,9 @@ Reaching PX4: PX4 SITL's offboard MAVLink instance listens on UDP 14580 and send
 programs (MAVSDK, MAVROS, this stream) listen. :func:`stream_setpoints` therefore listens with
 ``udpin:0.0.0.0:14540`` by default in the CLI and answers whoever sends (``udpout:127.0.0.1:14580`` reaches the
 same instance by sending first). It waits for the autopilot's HEARTBEAT before streaming, so a wrong port fails
-instead of "succeeding" into the void.
+instead of "succeeding" into the void. A Pixhawk on USB or a telemetry radio is a serial device (``/dev/ttyACM0``,
+``/dev/ttyUSB0``), opened with pyserial at :attr:`StreamSettings.baud`; connection strings are checked by
+:func:`~optplan.setpoints.link.parse_connection` (nothing else pymavlink would open: no log replay, no program).
 
 The handshake is closed loop: the first setpoint is streamed for ``preroll_s``, OFFBOARD is requested, and the
 first setpoint is held (at the setpoint rate, heartbeats going on) until PX4's COMMAND_ACK; arming is requested
@@ -26,9 +28,10 @@ The messages are those of :mod:`optplan.setpoints.tlog`; the state machine that 
 
 from __future__ import annotations
 
-import dataclasses
+import errno
 import logging
 import math
+import socket
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -37,12 +40,20 @@ from typing import Any
 import numpy as np
 
 from optplan.errors import InputError
-from optplan.setpoints.errors import CommandDeniedError, CommandTimeoutError, StreamError
+from optplan.setpoints.errors import CommandDeniedError, CommandTimeoutError
 from optplan.setpoints.limits import check_setpoints
-from optplan.setpoints.link import ACK_NONE, Clock, Link, StreamReport
+from optplan.setpoints.link import (
+    ACK_NONE,
+    Clock,
+    Link,
+    StreamReport,
+    check_serial_rate,
+    open_serial,
+    parse_connection,
+)
 from optplan.setpoints.preflight import PreflightCheck, PreflightError, run_preflight
 from optplan.setpoints.sampling import Setpoints
-from optplan.setpoints.stream_settings import StreamSettings
+from optplan.setpoints.stream_settings import GIMBAL_PITCH_DEG, StreamSettings, check_held
 from optplan.setpoints.tlog import (
     NedTrack,
     PacketSink,
@@ -115,15 +126,22 @@ class CameraPlan:
     t: np.ndarray
     """Photo times, s, increasing."""
     pitch_deg: np.ndarray
-    """Gimbal pitch of each photo, degrees."""
+    """Gimbal pitch of each photo, degrees, within
+    :data:`~optplan.setpoints.stream_settings.GIMBAL_PITCH_DEG`."""
     command: str = "digicam"
 
     def __post_init__(self) -> None:
-        t = np.asarray(self.t, dtype=float)
-        pitch = np.asarray(self.pitch_deg, dtype=float)
+        try:
+            t, pitch = np.asarray(self.t, dtype=float), np.asarray(self.pitch_deg, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError("camera plan", "t, pitch_deg", (self.t, self.pitch_deg), "expected numbers") from None
         if t.ndim != 1 or t.shape != pitch.shape or not len(t) or not np.all(np.isfinite(t)) or np.any(
                 np.diff(t) <= 0) or t[0] < 0:
             raise InputError("camera plan", "t", self.t, "expected increasing photo times >= 0 s, one pitch each")
+        low, high = GIMBAL_PITCH_DEG
+        if not np.all((low <= pitch) & (pitch <= high)):
+            raise InputError("camera plan", "pitch_deg", self.pitch_deg, f"expected gimbal pitches in "
+                             f"{low:g}..{high:g} degrees (0 horizontal, negative down)")
         if self.command not in CAMERA_COMMANDS:
             raise InputError("camera plan", "command", self.command, f"expected one of {', '.join(CAMERA_COMMANDS)}")
         object.__setattr__(self, "t", t)
@@ -148,15 +166,15 @@ class _Schedule:
 
     def __init__(self, settings: StreamSettings, rate_hz: float):
         self.settings, self.dt = settings, 1.0 / rate_hz
-        self.mav = packer(PacketSink(), settings.ids)
-        self.events: list[tuple[float, int, StreamEvent]] = []
+        self.mav, self.target = packer(PacketSink(), settings.ids), settings.ids.target
+        self.events: list[tuple[float, int, str, Any, dict]] = []   # made StreamEvents once ordered
 
     def add(self, when: float, order: int, kind: str, msg: Any, **kw) -> None:
-        self.events.append((when, order, StreamEvent(when, kind, msg, **kw)))
+        self.events.append((when, order, kind, msg, kw))
 
     def setpoint(self, when: float, order: int, state: tuple, **kw) -> None:
         """A setpoint of ``state`` (see :meth:`NedTrack.state`) due ``when``."""
-        msg = encode_setpoint(self.mav, round(when * 1000.0), self.settings.ids.target, state)
+        msg = encode_setpoint(self.mav, round(when * 1000.0), self.target, state)
         self.add(when, order, "setpoint", msg, **kw)
 
     def ramp(self, ramp: Setpoints, start: float, first: tuple) -> NedTrack:
@@ -189,9 +207,9 @@ class _Schedule:
     def ordered(self) -> list[StreamEvent]:
         """The events in time order, each with the number of ACK waits before it."""
         out, waits = [], 0
-        for _, _, ev in sorted(self.events, key=lambda e: (e[0], e[1])):
-            out.append(dataclasses.replace(ev, waits=0 if ev.kind == "heartbeat" else waits))
-            waits += ev.kind == "wait_ack"
+        for when, _, kind, msg, kw in sorted(self.events, key=lambda e: (e[0], e[1])):
+            out.append(StreamEvent(when, kind, msg, waits=0 if kind == "heartbeat" else waits, **kw))
+            waits += kind == "wait_ack"
         return out
 
 
@@ -239,6 +257,8 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     setpoints : Setpoints
         Faster than 2 Hz (:class:`~optplan.errors.InputError` otherwise).
     settings : StreamSettings
+        Holding at most :data:`~optplan.setpoints.stream_settings.MAX_HELD_SETPOINTS` setpoints at the setpoints'
+        rate in the preroll, the start delay and the hold (:class:`~optplan.errors.InputError` otherwise).
     ramp : Setpoints, optional
         The takeoff ramp flown before the trajectory.
     camera : CameraPlan, optional
@@ -249,6 +269,7 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     list of StreamEvent
     """
     _check_rate(setpoints)
+    check_held(settings, setpoints.rate_hz)
     plan = _Schedule(settings, setpoints.rate_hz)
     t_hold = settings.preroll_s + settings.start_delay_s   # end of the first hold
     t0 = _trajectory_t0(settings, ramp)
@@ -284,19 +305,33 @@ def _hooks(hooks: StreamHooks | None) -> StreamHooks:
 
 
 def _open(connection: Any, settings: StreamSettings) -> tuple[Any, bool]:
-    """The connection to write to, and whether it was opened here (and is to be closed here)."""
+    """The connection to write to, and whether it was opened here (and is to be closed here).
+
+    A string is checked first (:func:`~optplan.setpoints.link.parse_connection`); a serial device is opened with
+    pyserial at ``settings.baud``, a network connection with pymavlink after its host name is looked up.
+    """
     if not isinstance(connection, str):
         if not callable(getattr(connection, "write", None)):
             raise InputError("stream", "connection", connection, "expected a connection string or an object with "
                              "write(bytes), e.g. a pymavlink mavutil connection")
         return connection, False
+    spec = parse_connection(connection)
+    if spec.serial:
+        return open_serial(spec, settings.baud), True
     from pymavlink import mavutil
 
     try:
-        conn = mavutil.mavlink_connection(connection, source_system=settings.source_system,
+        socket.getaddrinfo(spec.host, spec.port, socket.AF_INET)
+    except OSError as e:
+        raise InputError("stream", "connection", connection, f"cannot look up the host {spec.host!r} ({e})") from None
+    try:
+        conn = mavutil.mavlink_connection(f"{spec.scheme}:{spec.host}:{spec.port}", retries=0,
+                                          source_system=settings.source_system,
                                           source_component=settings.source_component)
-    except (OSError, ValueError) as e:
-        raise StreamError(f"cannot open MAVLink connection {connection!r}: {e}") from e
+    except OSError as e:
+        hint = (": is another program (QGroundControl, MAVProxy) listening there?" if e.errno == errno.EADDRINUSE
+                else "")
+        raise InputError("stream", "connection", connection, f"cannot be opened ({e.strerror or e}){hint}") from None
     return conn, True
 
 
@@ -394,8 +429,11 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     ----------
     setpoints : Setpoints
     connection : str or file-like
-        A pymavlink connection string (e.g. ``"udpin:0.0.0.0:14540"``) or an object with ``write(bytes)`` (and
-        ``recv()`` returning the bytes waiting, empty when none, for the heartbeat wait and the ACKs).
+        A connection string (:func:`~optplan.setpoints.link.parse_connection`: ``"udpin:0.0.0.0:14540"``,
+        ``"udpout:HOST:PORT"``, ``"tcp:HOST:PORT"``, ``"tcpin:HOST:PORT"``, or a serial device such as
+        ``"/dev/ttyACM0"`` opened at ``settings.baud``, whose rate must carry the setpoints) or an object with
+        ``write(bytes)`` (and ``recv()`` returning the bytes waiting, empty when none, for the heartbeat wait and
+        the ACKs).
     settings : StreamSettings
     vehicle
         Limits to check (see :func:`~optplan.setpoints.limits.check_setpoints`).
@@ -417,7 +455,8 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     Raises
     ------
     SetpointLimitError, InputError
-        Before anything is sent.
+        Before anything is sent (a malformed connection string, a connection that cannot be opened, a serial
+        device missing or too slow for the rate included).
     StreamError
         The connection failed, or no autopilot HEARTBEAT came within ``wait_heartbeat_s``.
     PreflightError
@@ -430,6 +469,8 @@ def stream_setpoints(setpoints: Setpoints, connection: Any,
     hooks = _hooks(hooks)
     check_setpoints(setpoints, vehicle)
     plan_stream(setpoints, settings)   # refuses a rate PX4 cannot take before anything is sent
+    if isinstance(connection, str) and (spec := parse_connection(connection)).serial:
+        check_serial_rate(spec, setpoints.rate_hz, settings.baud)
     conn, owned = _open(connection, settings)
     name = repr(connection) if isinstance(connection, str) else type(connection).__name__
     link = Link(conn, name, settings, setpoints.rate_hz, Clock(hooks.clock, hooks.sleep))

@@ -1,7 +1,8 @@
 """The stream's pre-flight check: before any setpoint, read the vehicle's state (LOCAL_POSITION_NED,
-EXTENDED_SYS_STATE, HOME_POSITION, the HEARTBEAT's armed flag) and refuse a vehicle with no position, not
-airborne, or farther than ``max_start_distance_m`` from the first setpoint; with ``takeoff``, plan a smooth
-:func:`takeoff_ramp` from its position to the first setpoint instead.
+EXTENDED_SYS_STATE, HOME_POSITION, the HEARTBEAT's armed flag) and refuse a vehicle with no position (none, or
+NaN/inf), not airborne, or farther than ``max_start_distance_m`` from the first setpoint; with ``takeoff``, plan a
+smooth :func:`takeoff_ramp` from its position (at most :data:`MAX_TAKEOFF_DISTANCE_M` away) to the first setpoint
+instead.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from optplan.setpoints.tlog import enum_name
 if TYPE_CHECKING:
     from optplan.setpoints.link import Link, StreamReport, VehicleState
 
-__all__ = ["PreflightCheck", "PreflightError", "judge", "takeoff_ramp", "ramp_refusal", "run_preflight"]
+__all__ = ["PreflightCheck", "PreflightError", "judge", "takeoff_ramp", "ramp_refusal", "run_preflight",
+           "MAX_TAKEOFF_DISTANCE_M"]
 
 log = logging.getLogger(__name__)
 
@@ -137,6 +139,10 @@ def judge(setpoints: Setpoints, settings: StreamSettings, vehicle: VehicleState,
             f"no LOCAL_POSITION_NED from the autopilot within {settings.position_timeout_s:g} s: no position, no "
             "offboard (does PX4 have a local position estimate, and does this link stream LOCAL_POSITION_NED?)"))
     position = tuple(float(c) for c in vehicle.position_ned)
+    if not all(math.isfinite(c) for c in position):
+        return dataclasses.replace(check, refusal=(
+            f"LOCAL_POSITION_NED is not a position ({', '.join(f'{c:g}' for c in position)}): PX4 has no valid "
+            "local position estimate; no position, no offboard"))
     check = dataclasses.replace(
         check, position_ned=position, distance_m=float(np.linalg.norm(np.subtract(position, first))),
         notes=() if vehicle.landed_state is not None else (
@@ -146,8 +152,17 @@ def judge(setpoints: Setpoints, settings: StreamSettings, vehicle: VehicleState,
     return dataclasses.replace(check, refusal=_hover_refusal(check, settings))
 
 
+MAX_TAKEOFF_DISTANCE_M = 100.0
+"""Farthest the vehicle may be from the first setpoint for a ``takeoff`` ramp, m."""
+
+
 def _takeoff_check(check: PreflightCheck, setpoints: Setpoints, settings: StreamSettings) -> PreflightCheck:
-    """With ``takeoff``: any position will do, but a disarmed vehicle on the ground needs ``arm``."""
+    """With ``takeoff``: any position within :data:`MAX_TAKEOFF_DISTANCE_M` will do, but a disarmed vehicle on the
+    ground needs ``arm``."""
+    if check.distance_m > MAX_TAKEOFF_DISTANCE_M:
+        return dataclasses.replace(check, refusal=(
+            f"the vehicle is {check.distance_m:.2f} m from the first setpoint, more than {MAX_TAKEOFF_DISTANCE_M:g} m "
+            "for a --takeoff ramp: fly it near the start first (is the EKF origin the scene's ENU origin?)"))
     if check.armed is False and not _in_air(check) and not settings.arm:
         return dataclasses.replace(check, refusal=(
             "--takeoff on a disarmed vehicle on the ground needs --arm (takeoff with arm=True)"))
