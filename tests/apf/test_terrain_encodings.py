@@ -42,6 +42,8 @@ CRSS = {
     "local": ("+proj=tmerc +lat_0=46.2 +lon_0=-1.1 +k=0.9999 +x_0=5000 +y_0=-3000 +ellps=WGS84 +units=m +no_defs",
               None, 46.21, -1.08, 2.0),
     "compound-ftUS": ("EPSG:2222+6360", "EPSG:2222", 33.4, -110.6, 6.0),
+    "geographic-3d": ("EPSG:4979", "EPSG:4326", -33.9, 151.2, 2.5e-5),
+    "depth": ("EPSG:32633+5715", "EPSG:32633", 60.0, 17.5, 2.0),
 }
 ROWS, COLS = 40, 36
 
@@ -171,13 +173,16 @@ def encode(real_m: np.ndarray, dtype: str, scale: float, offset: float, factor: 
     return stored, (stored.astype(np.float64) * scale + offset) * factor
 
 
-@pytest.mark.parametrize("crs_name", ["utm", "geographic", "local"])
+@pytest.mark.parametrize("crs_name", ["utm", "geographic", "local", "geographic-3d"])
 @pytest.mark.parametrize("encoding", list(ENCODINGS))
 def test_heights_are_decoded_and_placed_in_enu(tmp_path, crs_name, encoding):
     dtype, scale, offset, unit, factor = ENCODINGS[encoding]
     seed = sorted(ENCODINGS).index(encoding) * 10 + sorted(CRSS).index(crs_name)
     stored, real = encode(terrain_heights(np.random.default_rng(seed)), dtype, scale, offset, factor)
     path = write(tmp_path / "dem.tif", stored, crs_name, scale=scale, offset=offset, units=unit)
+    if crs_name == "geographic-3d" and factor != 1.0:        # feet against the CRS's ellipsoidal height in metres
+        assert "CRS's vertical axis is in metre" in str(refused(tmp_path, crs_name=crs_name))
+        return
     alt = float(np.random.default_rng(seed).uniform(-30, 60))
     t = load(tmp_path, crs_name=crs_name, alt=alt)
     want = independent_enu(path, crs_name, real, t.dem.window, origin_of(crs_name, alt))
@@ -200,6 +205,25 @@ def test_a_compound_crs_in_us_survey_feet(tmp_path):
     want = independent_enu(path, "compound-ftUS", real, t.dem.window, origin_of("compound-ftUS"))
     np.testing.assert_allclose(t.dem.xyz, want, atol=1e-6)
     assert "US survey foot" in t.describe()["vertical_unit"]
+
+
+def test_a_vertical_axis_pointing_down_is_refused(tmp_path):
+    write(tmp_path / "dem.tif", terrain_heights(np.random.default_rng(7)).astype("float32"), "depth")
+    e = refused(tmp_path, crs_name="depth")
+    assert "points down" in str(e) and "depth" in str(e).lower()
+
+
+@pytest.mark.parametrize("turn_deg", [17.0, -40.0, 90.0])
+def test_a_rotated_geotransform(tmp_path, turn_deg):
+    """A grid turned against the CRS's axes (GDAL's rotation terms): cells placed by the whole affine transform."""
+    stored, real = encode(terrain_heights(np.random.default_rng(int(turn_deg) + 50)), "int16", 0.1, 0.0, 1.0)
+    T0 = grid_transform("utm")
+    centre = T0 * (COLS / 2, ROWS / 2)
+    T = (Affine.translation(*centre) * Affine.rotation(turn_deg) * Affine.translation(-centre[0], -centre[1]) * T0)
+    path = write(tmp_path / "dem.tif", stored, scale=0.1, transform=T)
+    t = load(tmp_path, span=0.4)
+    np.testing.assert_allclose(t.dem.xyz, independent_enu(path, "utm", real, t.dem.window, origin_of("utm")),
+                               atol=1e-6)
 
 
 def test_a_compound_crs_and_a_scaled_band_in_feet(tmp_path):
@@ -286,6 +310,8 @@ def test_a_nan_nodata_inside_the_bounds_is_refused_and_in_the_rim_drops_triangle
         write(tmp_path / "dem.tif", rimmed, crs_name, nodata=declared)
         t = load(tmp_path, crs_name=crs_name)
         assert not t.dem.valid[0, 0] and t.dem.valid.sum() == t.dem.valid.size - 1
+        assert t.describe()["nodata"] == (None if declared is None else "nan")
+        json.dumps(t.describe(), allow_nan=False)
 
 
 @pytest.mark.parametrize("where", ["inside", "rim"])
@@ -313,6 +339,13 @@ def test_an_alpha_band_counts_like_nodata_and_is_the_only_second_band_taken(tmp_
     t = load(tmp_path)
     assert t.dem.valid.sum() == t.dem.valid.size - 1
     assert t.describe()["height_range_m"][1] == pytest.approx(z.max() * 0.1, abs=2.0)
+
+
+def test_an_alpha_band_gdal_does_not_use_as_a_mask_is_refused(tmp_path):
+    z = terrain_heights(np.random.default_rng(6)).astype("float32")        # float alpha: GDAL ignores it as a mask
+    write(tmp_path / "dem.tif", z, alpha=np.where(np.arange(COLS)[None, :] < 3, 0.0, 255.0) + 0 * z)
+    e = refused(tmp_path)
+    assert "2 bands" in str(e) and "alpha" in str(e)
 
 
 @pytest.mark.parametrize("bands", [2, 3, 4])
@@ -428,27 +461,30 @@ def _scene(folder, dem: str, start_z: float, goal_z: float, crs_name: str = "utm
 
 @pytest.fixture(scope="module")
 def encoded_scenes(tmp_path_factory):
-    """The same ground three ways: plain float32, int16 height/10 with a band scale of 10, height - 15 with an
-    offset of 15; a ridge between start and goal."""
+    """The same ground several ways: plain float32; height/10 with a band scale of 10 (float32, and int16 against
+    its own plain copy); height - 15 with an offset of 15. A ridge between start and goal."""
     folder = tmp_path_factory.mktemp("encoded")
-    stored = np.round(terrain_heights(np.random.default_rng(21)) / 10.0 * 4).astype("int16")  # 2.5 m steps
-    real = stored * 2.5
+    real = terrain_heights(np.random.default_rng(21))
     write(folder / "plain.tif", real.astype("float32"))
-    write(folder / "scaled.tif", stored, scale=2.5)
+    write(folder / "scaled.tif", (real / 10.0).astype("float32"), scale=10.0)
     write(folder / "offset.tif", (real - 15.0).astype("float32"), offset=15.0)
-    return folder, real
+    tenths = np.round(real / 10.0).astype("int16")
+    write(folder / "int16.tif", tenths, scale=10.0)
+    write(folder / "int16-plain.tif", (tenths * 10.0).astype("float32"))
+    return folder, (real / 10.0).astype("float32").astype(np.float64) * 10.0      # what scaled.tif holds
 
 
 def test_check_reports_the_same_terrain_height_range(encoded_scenes, capsys):
     folder, real = encoded_scenes
     ranges = {}
-    for dem in ("plain.tif", "scaled.tif", "offset.tif"):
+    for dem in ("plain.tif", "scaled.tif", "offset.tif", "int16.tif", "int16-plain.tif"):
         assert main(["check", _scene(folder, dem, 160.0, 160.0), "--json"]) == 0
         (terrain,) = json.loads(capsys.readouterr().out)["obstacle_details"]
         ranges[dem] = terrain["height_range_m"]
-    assert ranges["scaled.tif"] == pytest.approx(ranges["plain.tif"], abs=1e-9)
+    assert ranges["scaled.tif"] == pytest.approx(ranges["plain.tif"], abs=1e-4)
     assert ranges["offset.tif"] == pytest.approx(ranges["plain.tif"], abs=1e-4)
-    assert 100 < ranges["plain.tif"][0] < ranges["plain.tif"][1] <= real.max()
+    assert ranges["int16.tif"] == ranges["int16-plain.tif"]
+    assert 100 < ranges["plain.tif"][0] < ranges["plain.tif"][1] <= real.max() + 1e-4
 
 
 def test_check_refuses_an_undeclared_nodata_with_exit_2(tmp_path, capsys):
@@ -471,7 +507,7 @@ def test_plan_over_a_scaled_dem_keeps_the_clearance_from_the_real_ground(encoded
     from scipy.interpolate import LinearNDInterpolator
 
     folder, real = encoded_scenes
-    scene = _scene(folder, "scaled.tif", 140.0, 140.0)
+    scene = _scene(folder, "scaled.tif", 146.0, 146.0)
     out = tmp_path / "out"
     assert main(["plan", scene, "--out", str(out), "--json", "--no-plot"]) == 0
     summary = json.loads(capsys.readouterr().out)
@@ -483,4 +519,4 @@ def test_plan_over_a_scaled_dem_keeps_the_clearance_from_the_real_ground(encoded
     assert np.all(np.isfinite(ground)) and np.all(P[:, 2] > ground)
     nearest = np.min(np.linalg.norm(P[:, None, :] - V[None, :, :], axis=2), axis=1)
     assert nearest.min() >= 3.0 - 1e-6
-    assert P[:, 2].max() > real.max() - 5.0           # it climbed over the ridge (145 m), not through it
+    assert P[:, 2].max() > real.max() - 5.0           # it climbed over the ridge (about 148 m), not through it
