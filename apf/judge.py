@@ -20,7 +20,9 @@ The rule, for a path in the scene's dimension (a 2-D scene's obstacles are extru
   distances of ``apf/obstacles/``.
 
 A path passes when each holds within :data:`TOLERANCE_M` (float noise of solvers that keep their bounds to a
-tolerance), never by the field.
+tolerance), never by the field. What is not a path is refused with :class:`~apf.errors.ArgumentError` (never
+judged): anything but a scene and an ``(n >= 1, d)`` array of finite numbers (a single point ``(d,)`` is one point),
+strings, ``None``, ragged lists, NaN or infinity, a margin that is not a finite number >= 0.
 """
 
 from __future__ import annotations
@@ -30,9 +32,10 @@ from enum import StrEnum
 
 import numpy as np
 
+from apf.errors import ArgumentError, short_repr
 from apf.scene import Scene
 
-__all__ = ["CLIMB_RADIUS_M", "TOLERANCE_M", "Problem", "Verdict", "bounds_problem", "effective_clearance",
+__all__ = ["CLIMB_RADIUS_M", "TOLERANCE_M", "Problem", "Verdict", "as_path", "bounds_problem", "effective_clearance",
            "judge_path"]
 
 TOLERANCE_M = 1e-6
@@ -82,14 +85,38 @@ class Verdict:
         return self.ok
 
 
+def as_path(scene: Scene, path: object, who: str = "judge_path") -> np.ndarray:
+    """``path`` as a float ``(n, d)`` array in ``scene``'s dimension (a single ``(d,)`` point as ``(1, d)``), or an
+    :class:`~apf.errors.ArgumentError` naming ``who`` and what is wrong."""
+    if not isinstance(scene, Scene):
+        raise ArgumentError(f"{who}: scene must be an apf.Scene (apf.load_scene), got {type(scene).__name__}")
+    d = scene.dimension
+    try:
+        raw = np.asarray(path)
+    except (TypeError, ValueError) as e:          # ragged nesting
+        raise ArgumentError(f"{who}: path must be an (n, {d}) array of numbers, got {short_repr(path)} ({e})") from None
+    if raw.dtype.kind not in "iuf":
+        raise ArgumentError(f"{who}: path must be an (n, {d}) array of numbers (metres), got {short_repr(path)} "
+                            f"(numpy dtype {raw.dtype})")
+    P = raw.astype(float)[None] if raw.shape == (d,) else raw.astype(float)
+    if P.ndim != 2 or P.shape[1] != d or len(P) == 0:
+        raise ArgumentError(f"{who}: path must have shape (n >= 1, {d}) in this {d}-D scene, got shape {raw.shape}")
+    bad = np.flatnonzero(~np.all(np.isfinite(P), axis=1))
+    if bad.size:
+        raise ArgumentError(f"{who}: path point {int(bad[0])} is {P[bad[0]].tolist()}: every coordinate must be "
+                            "finite")
+    return P
+
+
 def effective_clearance(scene: Scene, path: np.ndarray) -> tuple[float, int]:
     """The path's least clearance on the scale of ``scene.clearance``, and the segment where it is.
 
     The least distance to the obstacles, and to the terrain less ``ground_clearance - clearance`` where the ground
     asks for more than the clearance: the path keeps every obstacle and the terrain exactly when this is at least
-    ``scene.clearance``. Bounds (and the floor) are not in it.
+    ``scene.clearance``. Bounds (and the floor) are not in it. A bad path raises :class:`~apf.errors.ArgumentError`
+    (:func:`as_path`).
     """
-    P = np.atleast_2d(np.asarray(path, dtype=float))
+    P = as_path(scene, path, "effective_clearance")
     geo = scene.geometry
     if not geo:
         return float("inf"), 0
@@ -112,8 +139,13 @@ def bounds_problem(scene: Scene, path: np.ndarray) -> tuple[int, Problem, str] |
         The first point out of the bounds (:attr:`Problem.BOUNDS`), else the first segment (``path[index]`` to
         ``path[index + 1]``; a single point: 0) whose part below the flight band lies outside the columns of the
         low start and the low goal (:attr:`Problem.GROUND`), and a sentence saying where and by how much.
+
+    Raises
+    ------
+    ArgumentError
+        If ``path`` is not a path of the scene (:func:`as_path`).
     """
-    P = np.atleast_2d(np.asarray(path, dtype=float))
+    P = as_path(scene, path, "bounds_problem")
     low, high = scene.bounds_min, scene.bounds_max
     out = np.flatnonzero(np.any((P < low - TOLERANCE_M) | (P > high + TOLERANCE_M), axis=1))
     if out.size:
@@ -172,9 +204,19 @@ def judge_path(scene: Scene, path: np.ndarray, *, margin: float = 0.0) -> Verdic
     path : array, shape (n, d)
         Points in the scene's dimension; one point is judged as a point.
     margin : float, optional
-        Metres added to the clearance and the terrain's requirement (e.g. the chord error of a sampled curve).
+        Metres (finite, >= 0) added to the clearance and the terrain's requirement (e.g. the chord error of a
+        sampled curve).
+
+    Raises
+    ------
+    ArgumentError
+        If ``scene`` is not a scene, ``path`` not an ``(n >= 1, d)`` array of finite numbers (:func:`as_path`), or
+        ``margin`` not a finite number >= 0.
     """
-    P = np.atleast_2d(np.asarray(path, dtype=float))
+    P = as_path(scene, path)
+    if isinstance(margin, bool) or not isinstance(margin, int | float | np.integer | np.floating) \
+            or not np.isfinite(margin) or margin < 0:
+        raise ArgumentError(f"judge_path: margin must be a finite number of metres >= 0, got {short_repr(margin)}")
     c = scene.clearance + margin
     least, seg = effective_clearance(scene, P)
     broken = bounds_problem(scene, P)

@@ -1,11 +1,12 @@
 """The one judge (apf/judge.py) and the obstacle set it asks (apf/obstacles/__init__.py)."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import apf.judge
-from apf import TOLERANCE_M, judge_path, scene_from_dict
+from apf import TOLERANCE_M, ArgumentError, judge_path, scene_from_dict
 from apf.judge import CLIMB_RADIUS_M, Problem
 
 BASE = {"bounds": {"min": [0, 0, 0], "max": [10, 10, 5]}, "start": [1, 1, 2], "goal": [9, 9, 2],
@@ -162,3 +163,64 @@ def test_path_clearance_in_clutter_prunes_by_grown_boxes_and_stays_exact(seed):
         per_segment = geo.polyline_clearance(path)
         assert np.isclose(least, per_segment.min(), atol=1e-12) and np.isclose(per_segment[i], least, atol=1e-12)
         assert np.array_equal(geo.segments_keep(path[:-1], path[1:], 0.3), per_segment >= 0.3)
+
+
+# ------------------------------------------------------------------------------------- what is not a path (issue 28)
+NOT_PATHS = [
+    [[np.nan, 0, 0]], [[1, 1, 2], [np.inf, 1, 2]], [[1, 1, -np.inf]], [[0, 0]], [[0, 0, 0, 0]], [], [[]],
+    np.zeros((0, 3)), np.zeros((2, 3, 1)), np.zeros((3, 2)), "abc", b"abc", [["a", "b", "c"]], [["1", "1", "2"]],
+    [[1, 2, 3], [1, 2]], None, [[None, 1, 2]], [[True, False, True]], [[1 + 1j, 1, 2]], {"x": 1}, 5.0,
+    [[1, 1, {}]], np.array([[1, 1, 2]], dtype=object),
+]
+
+
+@pytest.mark.parametrize("path", NOT_PATHS, ids=lambda p: repr(p)[:30])
+def test_what_is_not_a_path_is_refused_never_judged(path):
+    scene = _scene()
+    for judge in (judge_path, apf.judge.effective_clearance, apf.judge.bounds_problem):
+        with pytest.raises(ArgumentError, match="path"):
+            judge(scene, path)
+
+
+def test_nan_is_refused_where_it_once_failed_on_the_ground_with_a_nan_clearance():
+    with pytest.raises(ArgumentError, match=r"point 1 is \[1.0, nan, 2.0\]: every coordinate must be finite"):
+        judge_path(_scene(), [[1, 1, 2], [1, np.nan, 2]])
+
+
+@pytest.mark.parametrize("margin", [np.nan, np.inf, -0.1, "0.1", None, True])
+def test_a_margin_that_would_lower_the_clearance_is_refused(margin):
+    with pytest.raises(ArgumentError, match="margin"):
+        judge_path(_scene(), [[1, 1, 2], [1, 9, 2]], margin=margin)
+
+
+def test_the_scene_must_be_a_scene():
+    for scene in (None, BASE, "scenes/paper-3d.yaml"):
+        with pytest.raises(ArgumentError, match="apf.Scene"):
+            judge_path(scene, [[1, 1, 2]])
+
+
+def test_one_point_and_every_numeric_dtype_are_judged():
+    scene = _scene()
+    assert judge_path(scene, [1, 1, 2]).ok and judge_path(scene, np.array([[1, 1, 2]], dtype=np.int8)).ok
+    assert judge_path(scene, np.array([[1, 1, 2], [1, 9, 2]], dtype=np.float32)).ok
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_random_arrays_are_judged_or_refused_never_a_raw_error(seed):
+    """Random shapes, dtypes and non-finite entries: a verdict with a finite clearance, or an ArgumentError."""
+    rng = np.random.default_rng(seed)
+    scene = _scene()
+    for _ in range(60):
+        shape = tuple(int(k) for k in rng.integers(0, 5, size=rng.integers(1, 4)))
+        a = rng.uniform(-2, 12, size=shape)
+        if a.size and rng.random() < 0.3:
+            a.flat[rng.integers(a.size)] = rng.choice([np.nan, np.inf, -np.inf])
+        kind = rng.choice(["float", "int", "str", "list"])
+        value = np.where(np.isfinite(a), a, 0).astype(int) if kind == "int" else a.astype(str) if kind == "str" else \
+            a.tolist() if kind == "list" else a
+        try:
+            v = judge_path(scene, value)
+        except ArgumentError:
+            continue
+        assert np.asarray(value).shape[-1:] == (3,) and np.all(np.isfinite(np.asarray(value, dtype=float)))
+        assert isinstance(v.ok, bool) and not np.isnan(v.min_clearance_m)
