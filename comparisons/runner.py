@@ -136,11 +136,17 @@ def _parent_death_signal(sig: int) -> bool:
         return False
 
 
-def _die_with_parent() -> None:
-    """In a cell's child: be killed when the worker that forked it dies (Linux; the worker kills it otherwise)."""
-    parent = os.getppid()
+def _die_with_parent(worker: int) -> None:
+    """In a cell's child: be killed when ``worker``, the process that forked it, dies (Linux; the worker kills it
+    otherwise).
+
+    ``worker`` is the pid the worker read before the fork. Read in the child, it could already be the reaper's: a
+    worker stopped between the fork and that read (Ctrl-C as the next cell starts) left a child that passed the
+    check, ran its cell as an orphan and held the worker's pipes open, so the pool never saw its worker die and the
+    interrupted run waited for it forever.
+    """
     _parent_death_signal(signal.SIGKILL)
-    if os.getppid() != parent:   # the worker died before the signal was armed
+    if os.getppid() != worker:   # the worker died before the signal was armed
         os._exit(1)
 
 
@@ -168,12 +174,19 @@ def _guarded(cell: Cell) -> tuple[str, Any, float]:
     """Run ``cell`` in a forked child under its budget: ``("ok", row)``, ``("error", msg)`` or ``("timeout", msg)``."""
     r, w = os.pipe()
     t0 = time.perf_counter()
+    worker = os.getpid()
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})   # no Ctrl-C between the fork and the try
     pid = os.fork()
     if pid == 0:  # pragma: no cover - the child
-        os.close(r)
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        _die_with_parent()
-        _child(cell, w)
+        try:      # whatever happens, the child never returns into the worker's code (it would become a worker)
+            os.close(r)
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+            _die_with_parent(worker)
+            _child(cell, w)
+        finally:
+            os._exit(1)
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     os.close(w)
     chunks: list[bytes] = []
     deadline = t0 + cell.time_budget_s

@@ -98,7 +98,8 @@ def test_resume_runs_only_the_missing_cells_and_drops_a_torn_row(tmp_path):
 
 def _shell_signals() -> None:
     """In the child before it runs: SIGINT delivered and handled as a shell starts a command (the test process's
-    own mask and handlers are not the user's)."""
+    own mask and handlers are not the user's: under a parent that ignores SIGINT, as a script's ``pytest &`` does,
+    the compare would ignore the test's Ctrl-C and run on)."""
     signal.pthread_sigmask(signal.SIG_SETMASK, set())
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
@@ -115,14 +116,13 @@ def test_interrupted_cli_run_keeps_its_rows_and_resumes(tmp_path):
         time.sleep(0.2)
     assert len(read_results(out / "results.csv")) >= 3
     proc.send_signal(signal.SIGINT)
-    try:
+    try:    # a hang guard, not a speed check (the hang it once met: tests/comparisons/test_interrupt.py)
         _, err = proc.communicate(timeout=60)    # read stderr meanwhile: a full pipe would block the run's exit
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.communicate()
-        pytest.xfail("the interrupted compare did not exit within 60 s: seen only inside the full suite on a clean "
-                     "clone (never alone), under investigation")
-    assert proc.returncode == 130, err[-2000:]      # 2 shared cores: 60 s is generous, it only guards against a hang
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err[-2000:]
     kept = read_results(out / "results.csv")
     assert 3 <= len(kept) < 8
     suite.write_text(USER_SUITE.format(budget=2, extra=HANG))        # the hang now times out quickly
