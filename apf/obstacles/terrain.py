@@ -131,10 +131,11 @@ in 4.5 s with a peak of 0.32 GB of arrays (0.47 GB resident) on 2 busy cores, mo
 (500 x 500: 5.4-7.9 s, 0.5 GB, 0.6 GB resident); beyond it the scene is refused."""
 MAX_DECIMATE = 1000
 """Largest ``decimate``."""
-MAX_READ_CELLS = 100_000_000
-"""Most DEM cells read for one window with ``decimate`` (about 5 s of reading, measured)."""
+MAX_READ_CELLS = 64_000_000
+"""Most DEM cells read for one window with ``decimate``, 8000 x 8000 (60 M cells of a DEFLATE float32 GeoTIFF were
+read and reduced in 3.1-6.2 s on 2 busy cores)."""
 CHUNK_CELLS = 2_000_000
-"""Most DEM cells read at once (bounded memory: about 40 MB of temporaries)."""
+"""Most DEM cells read at once (bounded memory: the reading of those 60 M cells peaked at 55 MB)."""
 HEIGHT_RANGE_M = (-500.0, 9000.0)
 """Plausible heights on Earth, metres: a DEM cell outside (after scale, offset and unit) is refused as an undeclared
 nodata."""

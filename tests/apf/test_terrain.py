@@ -730,3 +730,42 @@ def test_the_issues_case_through_the_command_line(tmp_path, capsys, no_reading):
         rows, _ = _window_in(err)
         assert (rows / _suggested(err) + 5) ** 2 <= MAX_CELLS
     assert not (tmp_path / "out" / "setpoints.csv").exists()
+
+
+@pytest.mark.parametrize("chunk", [1, 7, 50, 333])
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_reading_in_pieces_gives_the_same_surface(tmp_path, monkeypatch, chunk, n):
+    """The window read in pieces of at most CHUNK_CELLS cells (or one block) gives the same vertices as one read."""
+    from apf.obstacles import terrain as module
+
+    rough_dem(tmp_path / "dem.tif", np.random.default_rng(chunk + n))
+    kw = {"bmin": (-10.0, -12.0, 0.0), "bmax": (10.0, 12.0, 120.0)}
+    whole = _decimated(tmp_path, n, **kw)
+    reads = []
+    real_read = rasterio.io.DatasetReader.read
+
+    def counted(self, *args, **kwargs):
+        out = real_read(self, *args, **kwargs)
+        reads.append(out.size)
+        return out
+
+    monkeypatch.setattr(rasterio.io.DatasetReader, "read", counted)
+    monkeypatch.setattr(module, "CHUNK_CELLS", chunk)
+    pieces = _decimated(tmp_path, n, **kw)
+    np.testing.assert_array_equal(pieces.dem.heights, whole.dem.heights)
+    np.testing.assert_array_equal(pieces.dem.xyz, whole.dem.xyz)
+    assert max(reads) <= max(chunk, n * n) and sum(reads) == whole.dem.valid.size * n * n
+
+
+def test_the_read_cap(tmp_path, monkeypatch):
+    from apf.obstacles import terrain as module
+
+    rough_dem(tmp_path / "dem.tif", np.random.default_rng(5))
+    kw = {"bmin": (-10.0, -12.0, 0.0), "bmax": (10.0, 12.0, 120.0)}
+    cells = _decimated(tmp_path, 3, **kw).dem.valid.size * 9
+    monkeypatch.setattr(module, "MAX_READ_CELLS", cells)
+    assert _decimated(tmp_path, 3, **kw).dem.decimate == 3
+    monkeypatch.setattr(module, "MAX_READ_CELLS", cells - 1)
+    with pytest.raises(SceneError) as e:
+        _decimated(tmp_path, 3, **kw)
+    assert e.value.key == "obstacles[0].decimate" and f"{cells:,} cells read" in str(e.value)

@@ -218,8 +218,8 @@ def test_a_rotated_geotransform(tmp_path, turn_deg):
     """A grid turned against the CRS's axes (GDAL's rotation terms): cells placed by the whole affine transform."""
     stored, real = encode(terrain_heights(np.random.default_rng(int(turn_deg) + 50)), "int16", 0.1, 0.0, 1.0)
     T0 = grid_transform("utm")
-    centre = T0 * (COLS / 2, ROWS / 2)
-    T = (Affine.translation(*centre) * Affine.rotation(turn_deg) * Affine.translation(-centre[0], -centre[1]) * T0)
+    centre = (T0.c + T0.a * COLS / 2, T0.f + T0.e * ROWS / 2)
+    T = Affine.translation(*centre) @ Affine.rotation(turn_deg) @ Affine.translation(-centre[0], -centre[1]) @ T0
     path = write(tmp_path / "dem.tif", stored, scale=0.1, transform=T)
     t = load(tmp_path, span=0.4)
     np.testing.assert_allclose(t.dem.xyz, independent_enu(path, "utm", real, t.dem.window, origin_of("utm")),
