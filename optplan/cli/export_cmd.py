@@ -6,7 +6,10 @@ What is written is what will be flown, so it is checked as ``optplan plan`` chec
 ``summary.json`` records. An output folder gives its own ``setpoints.csv`` (yaw included); ``--rate`` or ``--yaw``
 re-sample its trajectory instead. A mission (``plan``, ``wpl``) is flown as straight legs between decimated
 waypoints, so its legs are checked too (the decimation refined until they keep the clearance, see
-:func:`optplan.setpoints.mission.clear_decimation`); it starts with a take-off and ends as ``--end`` says.
+:func:`optplan.setpoints.mission.clear_decimation`); it starts with a take-off and ends as ``--end`` says, and that
+end is checked like the legs (:func:`optplan.setpoints.mission.check_mission_end`: PX4's return to launch climbs to
+``RTL_RETURN_ALT``, 60 m above home unless ``--rtl-alt`` says what the vehicle is set to, then flies home; a landing
+descends at the last waypoint).
 """
 
 from __future__ import annotations
@@ -30,14 +33,14 @@ from optplan.setpoints import (
     write_setpoints_json,
     write_wpl,
 )
-from optplan.setpoints.mission import MISSION_ENDS, MissionOptions, clear_decimation
+from optplan.setpoints.mission import MISSION_ENDS, MissionOptions, check_mission_end, clear_decimation
 from optplan.trajectory import Trajectory
 
 __all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "checked_setpoints", "check_options",
            "traj_scene"]
 
 _FLOAT_OPTIONS = ("rate", "fixed_yaw", "preroll", "start_delay", "hold", "wait_heartbeat", "ack_timeout",
-                  "max_start_distance", "position_timeout", "takeoff_speed")
+                  "max_start_distance", "position_timeout", "takeoff_speed", "rtl_alt")
 _VECTOR_OPTIONS = ("look_at", "home")
 
 FORMATS = ("csv", "json", "tlog", "plan", "wpl")
@@ -141,7 +144,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "longitude in degrees, altitude in m) for plan and wpl; default: the scene's origin")
     p.add_argument("--end", choices=MISSION_ENDS, default="rtl", type=str.lower,
                    help="last mission item (plan, wpl): rtl returns "
-                   "to launch (default), land lands at the last waypoint, none holds there")
+                   "to launch (default), land lands at the last waypoint, none holds there; checked against the "
+                   "scene like the legs (RTL's climb to its return altitude and the way home; the landing's descent)")
+    p.add_argument("--rtl-alt", type=float, default=None, metavar="M",
+                   help="with --end rtl: the vehicle's RTL_RETURN_ALT, m above home (0..150; default PX4's 60), "
+                   "which the return is checked with; a mission cannot set it: set it on the vehicle")
     p.set_defaults(func=_export)
 
 
@@ -173,6 +180,10 @@ def _export(args: argparse.Namespace) -> int:
         raise InputError("command line", "--home", args.home, e.problem) from e
     home_from = "--home"
     mission = fmt in ("plan", "wpl")
+    if args.rtl_alt is not None and not (mission and args.end == "rtl"):
+        raise InputError("command line", "--rtl-alt", args.rtl_alt, "only used with --end rtl and a mission "
+                         "(--format plan or wpl)")
+    options = MissionOptions(end=args.end, rtl_alt_m=args.rtl_alt) if mission else None
     setpoints, scene = checked_setpoints(args)
     if mission and home is None:
         if scene.origin is None:
@@ -183,26 +194,23 @@ def _export(args: argparse.Namespace) -> int:
     checked = f"; checked against the scene {scene.name!r}"
     if mission:
         legs = clear_decimation(setpoints.position, scene)
+        ending = check_mission_end(setpoints.position, scene, options)
         closest = (f"closest {legs.min_clearance_m:.3f} m >= clearance {legs.required_m:.3f} m"
                    if scene.obstacles else "it has no obstacles")
         checked += (f"; its {len(legs.indices) - 1} straight legs too: {closest}, waypoints decimated to "
                     f"{legs.tolerance_m:g} m")
     out.parent.mkdir(parents=True, exist_ok=True)
-    if fmt == "csv":
-        write_setpoints_csv(setpoints, out)
-    elif fmt == "json":
-        write_setpoints_json(setpoints, out)
-    elif fmt == "tlog":
-        write_tlog(setpoints, out)
-    elif fmt == "plan":
-        write_qgc_plan(setpoints, out, home, scene=scene, options=MissionOptions(end=args.end))
-    else:
-        write_wpl(setpoints, out, home, scene=scene, options=MissionOptions(end=args.end))
+    writers = {"csv": lambda: write_setpoints_csv(setpoints, out), "json": lambda: write_setpoints_json(setpoints, out),
+               "tlog": lambda: write_tlog(setpoints, out),
+               "plan": lambda: write_qgc_plan(setpoints, out, home, scene=scene, options=options),
+               "wpl": lambda: write_wpl(setpoints, out, home, scene=scene, options=options)}
+    writers[fmt]()
     if mission:
-        ending = {"rtl": "return to launch", "land": "landing at the last waypoint",
-                  "none": "the last waypoint (no return, no landing)"}[args.end]
         print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "
-              f"ends with {ending}")
+              f"ends with {ending.summary}")
+        for name, value in ending.parameters.items():
+            print(f"set {name} = {value:g} on the vehicle before flying: a mission cannot set it, and the end was "
+                  "checked with it")
     print(f"wrote {out} ({fmt}: {len(setpoints)} setpoints over {setpoints.duration:.2f} s at "
           f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}: {args.setpoints_source}; within the {setpoints.vehicle.name} "
           f"limits{checked})")

@@ -50,7 +50,7 @@ def plan_dir(tmp_path):
 def test_export_every_format(plan_dir, tmp_path, fmt, capsys):
     out = tmp_path / "out" / f"sp.{fmt}"
     rc = main(["export", str(plan_dir), "--format", fmt, "--out", str(out), "--rate", "20",
-               "--home", "47.3977,8.5456,488", "--yaw", "look-at", "--look-at", "10,-5,2"])
+               "--home", "47.3977,8.5456,488", "--yaw", "look-at", "--look-at", "10,-5,2", "--end", "land"])
     printed = capsys.readouterr().out
     assert rc == 0 and out.is_file() and "wrote" in printed
     assert "checked against the scene 'dogleg-field'" in printed               # every format: what is sent
@@ -111,7 +111,8 @@ def test_mission_needs_the_scene(plan_dir, tmp_path, capsys):
         assert main(["export", str(bare), "--format", fmt, "--out", str(out), *home]) == 2
         assert "give --scene FILE" in capsys.readouterr().err and not out.exists()
         scene = write_scene(tmp_path / "s.yaml")
-        assert main(["export", str(bare), "--format", fmt, "--out", str(out), "--scene", str(scene), *home]) == 0
+        assert main(["export", str(bare), "--format", fmt, "--out", str(out), "--scene", str(scene), *home,
+                     "--end", "land"]) == 0       # a return to launch would climb above the 4 m bounds
         assert "checked against the scene" in capsys.readouterr().out
     # summary.json without scene_file: --scene is required
     summary = json.loads((plan_dir / "summary.json").read_text())
@@ -261,7 +262,8 @@ def test_export_takes_the_plans_vehicle(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["vehicle"] == "intel-aero"
     assert main(["export", str(out), "--out", str(tmp_path / "sp.csv")]) == 0
     # a real output folder names its scene (summary.json "scene_file"): the mission's legs are checked against it
-    assert main(["export", str(out), "--out", str(tmp_path / "m.plan"), "--home", "47.3977,8.5456,488"]) == 0
+    assert main(["export", str(out), "--out", str(tmp_path / "m.plan"), "--home", "47.3977,8.5456,488",
+                 "--end", "land"]) == 0
     assert "checked against the scene 'paper-2d'" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     summary["vehicle"] = "my-drone"

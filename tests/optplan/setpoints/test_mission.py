@@ -101,28 +101,31 @@ def plan_dir(tmp_path_factory):
     return base / "run"
 
 
-def test_export_plan_takes_off_returns_and_echoes_home(plan_dir, tmp_path, capsys):
+def test_export_plan_takes_off_lands_and_echoes_home(plan_dir, tmp_path, capsys):
     out = tmp_path / "x.plan"
     capsys.readouterr()
-    assert main(["export", str(plan_dir), "--out", str(out), "--home", "47.3977,8.5456,488"]) == 0
+    # the default end, a return to launch, climbs 8 m from home to 16 m: above the 2-D scene's altitude, unchecked
+    assert main(["export", str(plan_dir), "--out", str(out), "--home", "47.3977,8.5456,488"]) == 2
+    assert "the only height it describes" in capsys.readouterr().err and not out.exists()
+    assert main(["export", str(plan_dir), "--out", str(out), "--home", "47.3977,8.5456,488", "--end", "land"]) == 0
     printed = capsys.readouterr().out
     assert "home lat 47.3977000, lon 8.5456000, alt 488 m (from --home)" in printed  # --home wins over the origin
-    assert "ends with return to launch" in printed
+    assert "ends with land at the last waypoint" in printed
     mission = json.loads(out.read_text())["mission"]
-    assert mission["items"][0]["command"] == 22 and mission["items"][-1]["command"] == 20
+    assert mission["items"][0]["command"] == 22 and mission["items"][-1]["command"] == 21
     assert mission["plannedHomePosition"] == [47.3977, 8.5456, 488.0]
 
 
 def test_export_takes_home_from_the_scene_origin(plan_dir, tmp_path, capsys):
     out = tmp_path / "x.plan"
     capsys.readouterr()
-    assert main(["export", str(plan_dir), "--out", str(out)]) == 0
+    assert main(["export", str(plan_dir), "--out", str(out), "--end", "none"]) == 0
     printed = capsys.readouterr().out
     assert "home lat 78.2300000, lon 15.4000000, alt 0 m (from the origin of the scene " in printed
     assert "site.yaml" in printed
     mission = json.loads(out.read_text())["mission"]
     assert mission["plannedHomePosition"] == [78.23, 15.4, 0.0]
-    assert mission["items"][0]["command"] == 22 and mission["items"][-1]["command"] == 20
+    assert mission["items"][0]["command"] == 22 and mission["items"][-1]["command"] == 16
     assert abs(mission["items"][1]["params"][4] - 78.23) < 1e-3  # the waypoints are around the origin
 
 

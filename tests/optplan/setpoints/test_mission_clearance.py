@@ -17,9 +17,11 @@ import pytest
 
 from apf import path_min_clearance, scene_from_dict
 from optplan.setpoints import MissionClearanceError, Setpoints, write_qgc_plan, write_wpl
-from optplan.setpoints.mission import clear_decimation, decimate
+from optplan.setpoints.mission import MissionOptions, clear_decimation, decimate
 
 HOME = (47.397742, 8.545594, 488.0)
+LAND = MissionOptions(end="land")
+"""The scenes here are low: a return to launch would climb beyond their bounds (checked elsewhere)."""
 R, T, RATE, Z = 0.5, 2.0, 50.0, 1.5
 
 
@@ -76,10 +78,12 @@ def test_written_missions_fly_the_refined_legs(tmp_path, fmt, dimension):
     scene = corner_scene(dimension, 0.48)
     path = tmp_path / f"m.{fmt}"
     if fmt == "plan":  # the waypoints: between the take-off and the return to launch
-        items = json.loads(write_qgc_plan(arc(), path, HOME, scene=scene).read_text())["mission"]["items"][1:-1]
+        items = json.loads(write_qgc_plan(arc(), path, HOME, scene=scene, options=LAND).read_text())["mission"][
+            "items"][1:-1]
         latlonalt = [it["params"][4:7] for it in items]
     else:
-        rows = [r.split("\t") for r in write_wpl(arc(), path, HOME, scene=scene).read_text().splitlines()[3:-1]]
+        rows = [r.split("\t") for r in write_wpl(arc(), path, HOME, scene=scene, options=LAND).read_text()
+                .splitlines()[3:-1]]
         latlonalt = [[float(r[8]), float(r[9]), float(r[10])] for r in rows]
     lat, lon, alt = np.array(latlonalt).T
     e, n, u = pymap3d.geodetic2enu(lat, lon, alt + HOME[2], *HOME, ell=pymap3d.Ellipsoid.from_name("wgs84"))
@@ -145,7 +149,7 @@ def test_a_low_start_mission_takes_off_to_the_top_of_the_climb(tmp_path):
         "obstacles": [{"min": [4, 4, 0], "max": [6, 6, 5]}]}))
     assert main(["plan", str(scene_file), "--out", str(tmp_path / "out")]) == 0
     assert main(["export", str(tmp_path / "out"), "--out", str(tmp_path / "m.plan"),
-                 "--home", ",".join(map(str, HOME))]) == 0
+                 "--home", ",".join(map(str, HOME)), "--end", "land"]) == 0     # RTL's climb: above the bounds
     items = json.loads((tmp_path / "m.plan").read_text())["mission"]["items"]
     takeoff, first = items[0], items[1]
     assert takeoff["command"] == 22 and first["command"] == 16
