@@ -520,3 +520,24 @@ def test_plan_over_a_scaled_dem_keeps_the_clearance_from_the_real_ground(encoded
     nearest = np.min(np.linalg.norm(P[:, None, :] - V[None, :, :], axis=2), axis=1)
     assert nearest.min() >= 3.0 - 1e-6
     assert P[:, 2].max() > real.max() - 5.0           # it climbed over the ridge (about 148 m), not through it
+
+
+@pytest.mark.parametrize("n", [2, 3])
+@pytest.mark.parametrize("encoding", ["negative-scale", "us-survey-feet-scaled", "scale-10-int16"])
+def test_decimate_takes_the_highest_decoded_height(tmp_path, n, encoding):
+    """With decimate the block maxima are of the decoded heights (a negative scale turns the stored maximum into the
+    least height): the same surface as the plain DEM holding the decoded heights."""
+    dtype, scale, offset, unit, factor = ENCODINGS[encoding]
+    stored, real = encode(terrain_heights(np.random.default_rng(n)), dtype, scale, offset, factor)
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    write(tmp_path / "a" / "dem.tif", real.astype("float64"))
+    write(tmp_path / "b" / "dem.tif", stored, scale=scale, offset=offset, units=unit)
+    ctx_a, ctx_b = context(tmp_path / "a"), context(tmp_path / "b")
+    terrain_module._LOADED.clear()
+    plain = Terrain.from_dict({"type": "terrain", "file": "dem.tif", "decimate": n}, ctx_a)
+    coded = Terrain.from_dict({"type": "terrain", "file": "dem.tif", "decimate": n}, ctx_b)
+    np.testing.assert_allclose(coded.dem.heights, plain.dem.heights, atol=1e-9)
+    r0, c0, rows, cols = coded.dem.window
+    block = real[r0 + n:r0 + 2 * n, c0 + n:c0 + 2 * n]
+    assert coded.dem.heights[1, 1] >= block.max() - 1e-9
