@@ -8,6 +8,8 @@ and fly at ``altitude``. An optional geodetic ``origin`` (WGS84) places the ENU 
 from __future__ import annotations
 
 import copy
+import difflib
+import itertools
 import json
 import os
 import re
@@ -31,7 +33,7 @@ from apf._validate import (
     positive,
     vector,
 )
-from apf.errors import SceneError
+from apf.errors import ArgumentError, SceneError, short_repr
 from apf.obstacles import Obstacle, ObstacleSet, ParseContext, obstacle_from_dict
 from apf.obstacles.base import key_name
 from apf.obstacles.box import Box
@@ -45,6 +47,10 @@ DEFAULT_BETA = 1.0
 DEFAULT_GAMMA = 6.0
 """Default steepness of an obstacle's field, 1/m."""
 
+_REQUIRED = "bounds, start, goal and clearance (obstacles, name and the rest optional: README.md, Scenes)"
+"""What a scene file must give, for messages."""
+_LISTED_FILES = 10_000
+"""Most names of a folder compared with a missing file's for a suggestion."""
 _TOP_KEYS = {"name", "dimension", "bounds", "start", "goal", "clearance", "altitude", "field", "obstacles",
              "vehicle", "origin", "ground_clearance", "survey"}
 _ORIGIN_KEYS = ("lat", "lon", "alt")
@@ -378,12 +384,19 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
     Raises
     ------
     SceneError
-        If the file cannot be read or the scene is not valid; the message names the file, key and value.
+        If the file cannot be read (a missing file's message suggests the closest name in its folder), is empty or
+        holds no mapping, or the scene is not valid; the message names the file, key and value.
+    ArgumentError
+        If ``path`` is not a path (``None``, a number, bytes ...).
     """
-    path = Path(path)
+    path = _as_path(path, "load_scene")
     data = load_document(path)
+    if data is None:
+        raise SceneError(str(path), "<file>", str(path), f"the file is empty (or only comments, or null): expected a "
+                                                         f"mapping with {_REQUIRED}")
     if not isinstance(data, Mapping):
-        raise SceneError(str(path), "<top level>", type(data).__name__, "a scene file must hold a mapping")
+        raise SceneError(str(path), "<top level>", data, f"is a {type(data).__name__}: a scene file holds a mapping "
+                                                         f"with {_REQUIRED}")
     if "blocks" in data or ("bounds" in data and isinstance(data["bounds"], Mapping)
                             and "extents" in data["bounds"]):
         return scene_from_rotorpy_world(data, start=start, goal=goal, name=path.stem, source=str(path),
@@ -391,12 +404,35 @@ def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: 
     data = dict(data)
     data.setdefault("name", path.stem)
     if start is not None:
-        data["start"] = list(start)
+        data["start"] = _listed(start)
     if goal is not None:
-        data["goal"] = list(goal)
+        data["goal"] = _listed(goal)
     if clearance is not None:
         data["clearance"] = clearance
     return scene_from_dict(data, source=str(path))
+
+
+def _listed(value: Any) -> Any:
+    """An endpoint given to :func:`load_scene` as a list (any sequence or array), else as it is (then the scene's
+    check refuses it, naming the key)."""
+    if isinstance(value, str | bytes | Mapping):
+        return value
+    try:
+        return list(value)
+    except TypeError:
+        return value
+
+
+def _as_path(path: Any, who: str) -> Path:
+    """``path`` (str or os.PathLike of str) as a :class:`Path`; an :class:`ArgumentError` for anything else."""
+    if isinstance(path, str | os.PathLike):
+        fs = os.fspath(path)
+        if isinstance(fs, str):
+            return Path(fs)
+    hint = " (a scene's text: yaml.safe_load it, then apf.scene_from_dict)" if isinstance(path, bytes | bytearray) \
+        else ""
+    raise ArgumentError(f"{who}: path must be a file path (str or os.PathLike), got {type(path).__name__} "
+                        f"{short_repr(path, 60)}{hint}")
 
 
 def load_document(path: str | Path, *, fmt: str | None = None,
@@ -425,9 +461,14 @@ def load_document(path: str | Path, *, fmt: str | None = None,
     -------
     object
         The document (mappings as dicts with string keys, lists, strings, numbers, booleans, None, and
-        whatever else YAML's safe tags build: dates, bytes).
+        whatever else YAML's safe tags build: dates, bytes); ``None`` for an empty file.
+
+    Raises
+    ------
+    ArgumentError
+        If ``path`` is not a path (``None``, a number, bytes ...).
     """
-    path = Path(path)
+    path = _as_path(path, "load_document")
     source = str(path)
     fmt = fmt or ("json" if path.suffix.lower() == ".json" else "yaml")
     raw = _read_bytes(path, fmt, error)
@@ -445,8 +486,12 @@ def _read_bytes(path: Path, fmt: str, error: Callable[[str, str, Any, str], Exce
     source = str(path)
     try:
         info = os.stat(path)
+    except FileNotFoundError as e:
+        raise error(source, "<file>", source, _missing(path)) from e
     except OSError as e:
         raise error(source, "<file>", source, f"cannot be read ({e.strerror or e})") from e
+    except ValueError as e:         # a NUL character in the path
+        raise error(source, "<file>", source, f"is not a file name ({e})") from e
     if not stat.S_ISREG(info.st_mode):
         raise error(source, "<file>", source, "is not a regular file (a folder, FIFO or device): give a file")
     limit = MAX_FILE_BYTES if fmt == "json" else MAX_YAML_BYTES
@@ -461,6 +506,19 @@ def _read_bytes(path: Path, fmt: str, error: Callable[[str, str, Any, str], Exce
     if len(raw) > MAX_FILE_BYTES:
         raise error(source, "<file>", source, f"is more than the {MAX_FILE_BYTES} bytes accepted")
     return raw
+
+
+def _missing(path: Path) -> str:
+    """"cannot be read: no such file", with the closest name in its folder (``paper3d.yaml``: did you mean
+    ``paper-3d.yaml``?)."""
+    folder = path.parent
+    try:
+        with os.scandir(folder) as entries:
+            names = [e.name for e in itertools.islice(entries, _LISTED_FILES)]
+    except OSError:
+        return f"cannot be read: no such file (and no folder {folder})"
+    close = difflib.get_close_matches(path.name, names, n=1, cutoff=0.6)
+    return "cannot be read: no such file" + (f"; did you mean {folder / close[0]}?" if close else "")
 
 
 def _decode(raw: bytes, source: str, error: Callable[[str, str, Any, str], Exception]) -> str:
