@@ -103,9 +103,19 @@ class YawSettings:
 
 
 def _array(value, shape_tail: tuple[int, ...], n: int | None, name: str) -> np.ndarray:
-    a = np.array(value, dtype=float)
+    """A read-only float copy of ``value``, of shape ``(n, *shape_tail)``, every entry a finite number; an
+    :class:`InputError` naming the field and what is wrong otherwise (strings, ragged lists, ``None``, a wrong
+    shape, NaN or infinity)."""
+    want = f"({n if n is not None else 'n'}{''.join(', ' + str(s) for s in shape_tail)})"
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError) as e:        # ragged nesting
+        raise InputError("setpoints", name, value, f"expected an array of numbers of shape {want} ({e})") from None
+    if raw.dtype.kind not in "iuf":
+        raise InputError("setpoints", name, value, f"expected numbers (SI units) of shape {want}, got numpy dtype "
+                                                   f"{raw.dtype}")
+    a = raw.astype(float)
     if a.ndim != 1 + len(shape_tail) or a.shape[1:] != shape_tail or (n is not None and a.shape[0] != n):
-        want = f"({n if n is not None else 'n'}{''.join(', ' + str(s) for s in shape_tail)})"
         raise InputError("setpoints", name, a.shape, f"expected an array of shape {want}")
     if not np.all(np.isfinite(a)):
         k = int(np.argwhere(~np.isfinite(a.reshape(len(a), -1)))[0, 0])
@@ -118,8 +128,15 @@ def _array(value, shape_tail: tuple[int, ...], n: int | None, name: str) -> np.n
 class Setpoints:
     """Setpoints sampled in time, ENU, SI units.
 
-    Arrays are read-only copies. ``vehicle`` is the profile the setpoints were sampled for (used by the writers
-    to check the limits when no other profile is given), or ``None``.
+    Arrays are read-only float copies. ``vehicle`` is the profile the setpoints were sampled for (used by the
+    writers to check the limits when no other profile is given), or ``None``.
+
+    Raises
+    ------
+    InputError
+        Naming the field, when an array is not numbers (strings, ``None``, ragged lists), has another shape than
+        ``(n,)`` or ``(n, 3)``, holds NaN or infinity, when the times do not increase strictly, or when ``rate_hz``
+        is not a number in (0, :data:`MAX_RATE_HZ`] Hz.
     """
 
     t: np.ndarray
@@ -154,8 +171,11 @@ class Setpoints:
             object.__setattr__(self, name, _array(getattr(self, name), (3,), n, name))
         for name in ("yaw", "yaw_rate"):
             object.__setattr__(self, name, _array(getattr(self, name), (), n, name))
-        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise InputError("setpoints", "rate_hz", self.rate_hz, "must be a finite rate > 0 Hz")
+        r = self.rate_hz
+        if isinstance(r, bool) or not isinstance(r, int | float | np.integer | np.floating) or not math.isfinite(r) \
+                or not 0 < r <= MAX_RATE_HZ:
+            raise InputError("setpoints", "rate_hz", r, f"must be a rate > 0 and at most {MAX_RATE_HZ:g} Hz")
+        object.__setattr__(self, "rate_hz", float(r))
 
     def __len__(self) -> int:
         return len(self.t)
