@@ -209,8 +209,12 @@ def _export(args: argparse.Namespace) -> int:
         print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "
               f"ends with {ending.summary}")
         for name, value in ending.parameters.items():
-            print(f"set {name} = {value:g} on the vehicle before flying: a mission cannot set it, and the end was "
-                  "checked with it")
+            if args.rtl_alt is None:
+                print(f"the end was checked with PX4's default {name} = {value:g}: make sure the vehicle has it (a "
+                      "mission cannot set it), or give --rtl-alt M for the value it has")
+            else:
+                print(f"set {name} = {value:g} on the vehicle before flying: a mission cannot set it, and the end was "
+                      "checked with it")
     print(f"wrote {out} ({fmt}: {len(setpoints)} setpoints over {setpoints.duration:.2f} s at "
           f"{setpoints.rate_hz:g} Hz, yaw {args.yaw}: {args.setpoints_source}; within the {setpoints.vehicle.name} "
           f"limits{checked})")

@@ -31,7 +31,7 @@ if TYPE_CHECKING:
     from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
     from optplan.setpoints.limits import check_setpoints
     from optplan.setpoints.link import CommandRecord, StreamReport
-    from optplan.setpoints.mission import Home, MissionOptions, write_qgc_plan, write_wpl
+    from optplan.setpoints.mission import Home, MissionEndError, MissionOptions, write_qgc_plan, write_wpl
     from optplan.setpoints.offboard import CameraPlan, StreamEvent, StreamHooks, plan_stream, stream_setpoints
     from optplan.setpoints.preflight import PreflightCheck, PreflightError, takeoff_ramp
     from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
@@ -45,7 +45,7 @@ __all__ = [
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
     "write_tlog", "read_tlog", "MavlinkIds", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord",
     "plan_stream", "stream_setpoints", "CameraPlan", "StreamHooks", "PreflightCheck", "PreflightError", "takeoff_ramp",
-    "Home", "MissionOptions", "write_qgc_plan", "write_wpl",
+    "Home", "MissionOptions", "MissionEndError", "write_qgc_plan", "write_wpl",
     "SetpointLimitError", "UnsafeSetpointsError", "StreamError", "CommandDeniedError", "CommandTimeoutError",
     "MissionClearanceError",
 ]
@@ -57,7 +57,7 @@ _SUBMODULES = {
     "frames": ("enu_to_ned", "ned_to_enu", "wrap_angle", "yaw_enu_to_ned", "yaw_ned_to_enu"),
     "limits": ("check_setpoints",),
     "link": ("CommandRecord", "StreamReport"),
-    "mission": ("Home", "MissionOptions", "write_qgc_plan", "write_wpl"),
+    "mission": ("Home", "MissionEndError", "MissionOptions", "write_qgc_plan", "write_wpl"),
     "offboard": ("CameraPlan", "StreamEvent", "StreamHooks", "plan_stream", "stream_setpoints"),
     "preflight": ("PreflightCheck", "PreflightError", "takeoff_ramp"),
     "sampling": ("Setpoints", "YawSettings", "sample_setpoints"),
