@@ -25,7 +25,7 @@ import numpy as np
 from apf import SafeZone, Scene, load_scene, path_length
 from optplan._io import InterruptWatch, atomic_write, signals_deferred
 from optplan.errors import InputError
-from optplan.folder import folder_lock
+from optplan.folder import STAGING_PREFIX, earlier_outputs, folder_lock, plan_reference, remove_old_lock
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
 from optplan.planners import PlannerResult, plan_path
 from optplan.setpoints import (
@@ -198,7 +198,9 @@ class PlanResult:
             "reason": self.reason, "planner": p.method, "planner_requested": p.planner,
             "scene_file": self.scene.source, "vehicle": self.vehicle.name,
             "start": self.scene.start.tolist(), "goal": self.scene.goal.tolist(),
-            "clearance_m": self.scene.clearance, "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
+            "clearance_m": self.scene.clearance, "ground_clearance_m": self.scene.ground_clearance,
+            "reference": plan_reference(self.scene, self.vehicle),
+            "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
             "path": {"points": int(len(p.path)), "length_m": path_length(p.path), "min_clearance_m": p.min_clearance_m,
                      "status": p.status.value, "iterations": p.iterations, "field_evaluations": p.field_evaluations},
         }
@@ -448,18 +450,13 @@ def _jsonable(x: Any) -> Any:
 
 # -- output folder ----------------------------------------------------------------------------------------------
 
-_STAGING = ".optplan-staging-"
-OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
-                "flight.png", "photos.csv", "mission.plan", "survey.png")
-"""Every file an output folder may hold (``optplan plan`` and ``optplan survey``): a new plan removes the earlier
-plan's files it does not write."""
-
-
 def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
     """Write the output folder of a plan (design contract) and return the files written.
 
-    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. The folder is
-    replaced as :func:`write_folder` says: never seen half-written, the earlier plan's files gone.
+    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. What a successful
+    plan would have flown is judged again before anything is written (:func:`check_written`: a result changed
+    after :func:`plan` is not written as a success). The folder is replaced as :func:`write_folder` says: never
+    seen half-written, the earlier plan's files gone, no other file touched.
     """
     return write_folder(out_dir, lambda staging: _write_files(result, staging, plot))
 
@@ -469,37 +466,66 @@ def write_folder(out_dir: str | os.PathLike, write: Callable[[Path], list[str]])
     last), and return them.
 
     The folder always describes one plan and is never seen half-written: the files are written into a staging
-    folder inside it; then the earlier plan's ``summary.json`` is removed (from there on the folder holds no plan
-    that ``export``, ``stream`` or ``fly`` would take), so are its files this plan does not produce (logged), and
-    the new files are renamed into place, ``summary.json`` last, with SIGINT and SIGTERM held back meanwhile. One
-    writer at a time (:func:`optplan.folder.folder_lock`); a killed run leaves the earlier plan whole, or no
-    ``summary.json``. A plot that fails is logged and left out, it does not lose the plan.
+    folder inside it; then, with SIGINT and SIGTERM held back, the earlier plan's ``summary.json`` is replaced by
+    one that says the folder is being written (``success: false``, so ``export``, ``stream`` and ``fly`` take
+    nothing from it, and its ``outputs`` name every file of both plans), the earlier plan's files this plan does not
+    produce are removed (logged), and the new files are renamed into place, ``summary.json`` last. One writer at a
+    time (:func:`optplan.folder.folder_lock`); a killed run leaves the earlier plan whole, or a folder that says it
+    was cut short. Only files of the earlier plan (its ``summary.json``'s ``outputs``) are removed or replaced: a
+    folder with files and no plan of ours is refused (:func:`optplan.folder.earlier_outputs`), and so is a plan
+    that would replace a file the earlier plan did not write, before anything is changed. A plot that fails is
+    logged and left out, it does not lose the plan.
+
+    Raises
+    ------
+    InputError
+        The folder holds files but no plan of ours, or a file this plan writes that is not the earlier plan's.
     """
     with folder_lock(out_dir) as out:
-        for leftover in out.glob(f"{_STAGING}*"):           # of a run killed while it wrote
+        earlier = earlier_outputs(out)
+        for leftover in out.glob(f"{STAGING_PREFIX}*"):          # of a run killed while it wrote
             shutil.rmtree(leftover, ignore_errors=True)
-        staging = Path(tempfile.mkdtemp(prefix=_STAGING, dir=out))
+        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
         try:
             names = write(staging)
+            _refuse_theirs(out, earlier, names)
             with signals_deferred():
-                if (out / "summary.json").exists():
+                if earlier:
                     log.warning("%s holds an earlier plan: replacing it", out)
-                    (out / "summary.json").unlink()
-                for name in OUTPUT_FILES:
-                    if name not in names and (out / name).exists():
+                _atomic_text(out / "summary.json", json.dumps(_REPLACING | {"outputs": sorted(earlier | set(names))}))
+                for name in sorted(earlier - set(names)):
+                    if os.path.lexists(out / name):
                         log.warning("removing %s of an earlier plan: this plan does not produce it", out / name)
                         (out / name).unlink()
                 for name in names:                          # summary.json is the last one
                     os.replace(staging / name, out / name)
         finally:
             shutil.rmtree(staging, ignore_errors=True)
+        remove_old_lock(out)
     return [out / name for name in names]
+
+
+_REPLACING = {"success": False, "status": "incomplete: an optplan run was cut short while it wrote this folder",
+              "reason": "the folder holds parts of two plans"}
+"""The ``summary.json`` of a folder while its plan is replaced (left there if the run is killed meanwhile)."""
+
+
+def _refuse_theirs(out: Path, earlier: set[str], names: list[str]) -> None:
+    """Refuse to replace a file (or remove a folder) that the earlier plan did not write."""
+    theirs = [n for n in sorted(set(names) | earlier) if os.path.lexists(out / n)
+              and (n not in earlier or (out / n).is_dir() and not (out / n).is_symlink())]
+    if theirs:
+        raise InputError("output folder", "--out", str(out), f"holds {', '.join(theirs)}, which its earlier plan did "
+                         "not write (not in its summary.json's outputs, or a folder): optplan replaces only its own "
+                         "files; move them away or choose another --out")
 
 
 def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
     """Write the plan's files into ``folder``; their names, ``summary.json`` last."""
     scene = result.scene
     flown = result.success and result.minsnap is not None and result.setpoints is not None
+    if flown:
+        check_written(result)
     written = [_write_csv(folder / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
     if result.smoother is not None and result.smoother.success:
         written.append(_write_csv(folder / "smoothed.csv", ["x", "y", "z"], scene.lift(result.smoother.path)))
@@ -510,6 +536,37 @@ def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
     if plot:
         written.extend(plots_or_note(lambda: _plots(result, folder), summary, "plot.png"))
     return finish_folder(folder, written, summary)
+
+
+def check_written(result: PlanResult) -> None:
+    """Judge what a successful plan's folder would let be flown, again, before it is written: the setpoints by the
+    one check of what is flown (:func:`optplan.setpoints.check_flyable`, in the result's scene for its vehicle), and
+    the trajectory (what ``fly`` flies and ``--rate``/``--yaw`` re-sample) against them: its position, velocity and
+    acceleration at every setpoint's time within 1 mm (1 mm/s, 1 mm/s²), and its duration the setpoints'.
+
+    Raises
+    ------
+    SetpointLimitError, UnsafeSetpointsError
+        The setpoints may not be flown (a result whose setpoints were changed after :func:`plan`).
+    InputError
+        The result has no trajectory, or one that is not the setpoints'.
+    """
+    check_flyable(result.setpoints, result.scene, result.vehicle)
+    sp, trajectory = result.setpoints, getattr(result.minsnap, "trajectory", None)
+    src = "write_outputs()"
+    if trajectory is None:
+        raise InputError(src, "result.minsnap.trajectory", None, "a successful plan needs its trajectory")
+    if not 0.0 <= trajectory.duration - sp.t[-1] < 1.0 / sp.rate_hz + 1e-9 or sp.t[0] != 0.0:
+        raise InputError(src, "result.minsnap.trajectory", f"{trajectory.duration:.6g} s", f"does not last as long as "
+                         f"the setpoints ({sp.t[0]:.6g} to {sp.t[-1]:.6g} s at {sp.rate_hz:g} Hz): not their "
+                         "trajectory")
+    for order, (name, column) in enumerate((("position", sp.position), ("velocity", sp.velocity),
+                                            ("acceleration", sp.acceleration))):
+        gap = np.abs(np.asarray(trajectory.evaluate(sp.t, order), dtype=float) - column).max(axis=1)
+        if gap.max() > 1e-3:
+            k = int(np.argmax(gap))
+            raise InputError(src, "result.minsnap.trajectory", f"{name} at t = {sp.t[k]:.3f} s", f"is {gap[k]:.3g} "
+                             f"away from the setpoints': not their trajectory (changed after plan()?)")
 
 
 def plots_or_note(draw: Callable[[], list[Path]], summary: dict[str, Any], what: str) -> list[Path]:

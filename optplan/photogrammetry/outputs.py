@@ -1,7 +1,10 @@
 """The output folder of ``optplan survey``: the plan folder's files, ``photos.csv``, ``mission.plan``, ``survey.png``.
 
 A survey that did not succeed writes ``summary.json``, the path it had and ``survey.png`` (where the coverage falls
-short), never setpoints, a trajectory, photos or a mission: nothing that could be flown by mistake.
+short), never setpoints, a trajectory, photos or a mission: nothing that could be flown by mistake. A successful
+survey's setpoints and trajectory are judged again before they are written
+(:func:`optplan.pipeline.check_written`), and its ``summary.json`` binds the re-check to the scene's files and the
+vehicle (``reference``, :func:`optplan.folder.plan_reference`).
 
 ``mission.plan`` (QGroundControl, PX4): take-off, the lane speed as the mission's ground speed
 (``MAV_CMD_DO_CHANGE_SPEED`` = 178: the blur limit holds for the whole mission), the trajectory's waypoints
@@ -20,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from optplan.photogrammetry.result import SurveyResult
-from optplan.pipeline import _plots, _write_csv, finish_folder, plots_or_note, write_folder
+from optplan.pipeline import _plots, _write_csv, check_written, finish_folder, plots_or_note, write_folder
 from optplan.setpoints import write_setpoints_csv
 from optplan.setpoints.mission import Home, write_qgc_plan
 
@@ -50,6 +53,7 @@ def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence
     if plan is not None:
         written.append(_write_csv(folder / "path.csv", ["x", "y", "z"], plan.planner.path))
     if result.success:
+        check_written(plan)             # what the folder lets be flown, judged again (a result changed after survey())
         photos = result.photos
         written.append(plan.minsnap.trajectory.save(folder / "trajectory.json"))
         written.append(write_setpoints_csv(plan.setpoints, folder / "setpoints.csv"))

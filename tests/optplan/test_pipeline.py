@@ -1,6 +1,7 @@
 """The whole pipeline on every shipped scene: contract files, exact clearance, limits, failure paths."""
 
 import csv
+import dataclasses
 import json
 
 import numpy as np
@@ -75,7 +76,7 @@ def test_enclosed_goal_fails_cleanly_and_writes_no_setpoints(tmp_path, caplog):
     # a stale plan in the same folder must not survive a failed one
     out.mkdir()
     (out / "setpoints.csv").write_text("stale\n")
-    (out / "summary.json").write_text("{}")
+    (out / "summary.json").write_text(json.dumps({"success": True, "outputs": ["setpoints.csv", "summary.json"]}))
     write_outputs(result, out, plot=False)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["success"] is False and summary["status"] == PlanStatus.NO_PATH.value
@@ -259,3 +260,70 @@ def test_plan_carries_the_planner_settings():
     assert PlanSettings().planner == AutoSettings() and PlanSettings().planner_name == "auto"
     with pytest.raises(InputError, match="planner.*expected a planner name or settings"):
         PlanSettings(planner=SmootherSettings())
+
+
+# -- issue 28, item 11: write_outputs judges what it would let be flown, again -----------------------------------
+
+@pytest.fixture(scope="module")
+def paper_3d_result():
+    result = plan(load_scene(SCENES / "paper-3d.yaml"))
+    assert result.success
+    return result
+
+
+def _moved(result, offset):
+    sp = result.setpoints
+    return dataclasses.replace(result, setpoints=dataclasses.replace(sp, position=sp.position + offset))
+
+
+def _retimed(result, k):
+    return dataclasses.replace(result, minsnap=dataclasses.replace(
+        result.minsnap, trajectory=result.minsnap.trajectory.time_scaled(k)))
+
+
+def _other_trajectory(result, shift):
+    tr = result.minsnap.trajectory
+    coeffs = np.array(tr.coeffs, dtype=float)
+    coeffs[..., 0] += shift          # the constant term of every piece, on every axis: the path moved
+    return dataclasses.replace(result, minsnap=dataclasses.replace(result.minsnap, trajectory=Trajectory(
+        tr.durations, coeffs)))
+
+
+def _mutations(result):
+    rng = np.random.default_rng(28)
+    cases = {"setpoints 10 m up (out of the bounds)": _moved(result, [0.0, 0.0, 10.0]),
+             "setpoints into the first box": _moved(result, np.array([3.5, 3.5, 1.5]) - result.setpoints.position),
+             "no trajectory": dataclasses.replace(result, minsnap=dataclasses.replace(result.minsnap,
+                                                                                      trajectory=None))}
+    for k in rng.uniform(0.3, 3.0, 6):
+        cases[f"trajectory retimed x{k:.2f}"] = _retimed(result, float(k))
+    for _ in range(6):
+        offset = rng.normal(size=3) * rng.choice([0.01, 0.1, 1.0])
+        cases[f"setpoints moved by {np.round(offset, 3).tolist()}"] = _moved(result, offset)
+        cases[f"trajectory moved by {np.round(offset, 3).tolist()}"] = _other_trajectory(result, 0.02 + abs(
+            float(offset[0])))
+    return cases
+
+
+def test_write_outputs_refuses_a_result_changed_after_plan(paper_3d_result, tmp_path):
+    from optplan.errors import OptplanError
+
+    folder = tmp_path / "out"
+    write_outputs(paper_3d_result, folder, plot=False)
+    before = {p.name: p.read_bytes() for p in folder.iterdir()}
+    for what, mutated in _mutations(paper_3d_result).items():
+        with pytest.raises(OptplanError):
+            write_outputs(mutated, folder, plot=False)
+            pytest.fail(f"wrote a success folder from a result with its {what}")
+        assert {p.name: p.read_bytes() for p in folder.iterdir()} == before, what     # the earlier plan, whole
+        fresh = tmp_path / "fresh"
+        with pytest.raises(OptplanError):
+            write_outputs(mutated, fresh, plot=False)
+        assert not list(fresh.iterdir()), what                                        # nothing at all
+
+
+def test_a_result_whose_vehicle_was_changed_is_written_but_not_sent(paper_3d_result, tmp_path, capsys):
+    looser = dataclasses.replace(paper_3d_result.vehicle, max_speed_xy=30.0)
+    write_outputs(dataclasses.replace(paper_3d_result, vehicle=looser), tmp_path / "v", plot=False)
+    assert main(["export", str(tmp_path / "v"), "--out", str(tmp_path / "x.csv")]) == 2
+    assert "vehicle = 'px4-default': is not the vehicle profile the plan was made for" in capsys.readouterr().err

@@ -22,7 +22,7 @@ from apf import load_scene, point_box_distance, scene_from_dict
 from optplan import plan
 from optplan.cli import main
 from optplan.errors import InputError
-from optplan.folder import open_plan_folder
+from optplan.folder import folder_lock, open_plan_folder
 from optplan.pipeline import PlanSettings, write_outputs
 from optplan.setpoints import read_setpoints_csv
 from optplan.setpoints.limits import check_setpoints
@@ -134,6 +134,7 @@ def test_a_second_writer_is_refused(tmp_path, capsys):
         """)], stdout=subprocess.PIPE, text=True, cwd=REPO)
     try:
         assert holder.stdout.readline().strip() == "held"
+        assert not list(out.iterdir())                  # the lock is the folder's own, not a file in it
         assert main(["plan", SCENE, "--out", str(out), "--no-plot"]) == 2
         assert "another optplan run is writing this folder" in capsys.readouterr().err
     finally:
@@ -143,8 +144,8 @@ def test_a_second_writer_is_refused(tmp_path, capsys):
 
 
 def test_a_write_cut_short_leaves_no_plan_to_fly(planned, tmp_path, monkeypatch):
-    """A run killed between removing the earlier summary and renaming the new one in leaves no summary.json:
-    nothing there is taken for a plan; the next write cleans the staging folder up."""
+    """A run killed while it renames the new files in leaves a summary.json that says the folder was cut short:
+    nothing there is taken for a plan; the next write takes the folder back and cleans the staging folder up."""
     folder = tmp_path / "folder"
     shutil.copytree(planned, folder)
     result = plan(SCENE)
@@ -159,8 +160,8 @@ def test_a_write_cut_short_leaves_no_plan_to_fly(planned, tmp_path, monkeypatch)
     with pytest.raises(KeyboardInterrupt):
         write_outputs(result, folder, plot=False)
     monkeypatch.setattr(os, "replace", real)
-    assert not (folder / "summary.json").exists()
-    with pytest.raises(InputError, match="no summary.json"):
+    assert json.loads((folder / "summary.json").read_text())["success"] is False
+    with pytest.raises(InputError, match="cut short"):
         open_plan_folder(folder)
     write_outputs(result, folder, plot=False)
     assert open_plan_folder(folder).setpoints() is not None
@@ -220,3 +221,93 @@ def test_a_plan_whose_scene_was_changed_into_an_invalid_one_is_refused():
     scene = load_scene(SCENE)
     with pytest.raises(Exception, match="clearance"):
         plan(dataclasses.replace(scene, clearance=-5.0))
+
+
+# -- issue 28, item 6: --out never deletes a file it did not write --------------------------------------------------
+
+OUR_NAMES = ["summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
+             "flight.png", "photos.csv", "mission.plan", "survey.png"]
+USER_NAMES = ["notes.txt", "mission.plan.bak", "README", "data.bin", "Plot.PNG", "setpoints.csv~"]
+HIDDEN = [".hidden", ".DS_Store", ".optplan", ".optplan-staging", ".git/config"]
+FOREIGN_SUMMARIES = [b"", b"not json", b"[]", b"{}", b'{"outputs": "summary.json"}', b'{"outputs": ["mission.plan"]}',
+                     b'{"outputs": ["summary.json", "../../etc/passwd"]}', b'{"outputs": [1, "summary.json"]}',
+                     b'{"success": true, "status": "ok"}', b"\xff\xfe\x00binary", b'{"outputs": null}']
+
+
+def _snapshot(folder):
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _user_folders():
+    """Folders of a user's own files: optplan's names among them, hidden files, subfolders, and summary.json files
+    that optplan did not write (seeded)."""
+    rng = np.random.default_rng(6)
+    cases = [{"mission.plan": b"my mission", "photos.csv": b"t,x\n1,2\n", "plot.png": b"\x89PNG mine"}]
+    for _ in range(24):
+        names = list(rng.choice(OUR_NAMES[1:] + USER_NAMES + HIDDEN, size=rng.integers(1, 8), replace=False))
+        names += [f"sub{k}/{rng.choice(OUR_NAMES)}" for k in range(rng.integers(0, 3))]
+        files = {name: rng.bytes(int(rng.integers(0, 64))) for name in names}
+        if rng.random() < 0.5:
+            files["summary.json"] = FOREIGN_SUMMARIES[int(rng.integers(len(FOREIGN_SUMMARIES)))]
+        cases.append(files)
+    cases += [{"summary.json": s, "mission.plan": b"mine"} for s in FOREIGN_SUMMARIES]
+    cases += [{".hidden": b"only a hidden file"}, {"empty-subfolder/.keep": b""}]
+    return cases
+
+
+@pytest.mark.parametrize("files", _user_folders(), ids=lambda f: ",".join(sorted(f))[:60])
+def test_out_never_deletes_a_users_files(tmp_path, capsys, files):
+    folder = tmp_path / "mine"
+    for name, data in files.items():
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(data)
+    before = _snapshot(folder)
+    assert main(["plan", SCENE, "--out", str(folder), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "choose an empty folder or a new one" in err and "Traceback" not in err
+    assert _snapshot(folder) == before
+    with pytest.raises(InputError, match="choose an empty folder"):
+        write_outputs(plan(SCENE, minsnap=None), folder, plot=False)
+    assert _snapshot(folder) == before
+
+
+def test_a_plan_replaces_only_its_own_files(planned, tmp_path, capsys):
+    """Beside an earlier plan of ours, a user's files stay; the earlier plan's own files are replaced or removed."""
+    folder = tmp_path / "plan"
+    shutil.copytree(planned, folder)
+    mine = {"notes.txt": b"mine", "mission.plan": b"my own mission", "photos.csv": b"my photos", ".hidden": b"h",
+            "sub/setpoints.csv": b"not the plan's", "plot.png": b"my figure"}
+    for name, data in mine.items():
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(data)
+    assert main(["plan", SCENE, "--out", str(folder), "--no-plot", "--no-smooth"]) == 0
+    assert not (folder / "smoothed.csv").exists()                      # the earlier plan's, not this one's
+    assert {n: (folder / n).read_bytes() for n in mine} == mine
+    assert open_plan_folder(folder).setpoints() is not None
+    capsys.readouterr()
+    # this plan would write smoothed.csv, and a user put one there since: refused, nothing changed
+    (folder / "smoothed.csv").write_bytes(b"my smoothing")
+    before = _snapshot(folder)
+    assert main(["plan", SCENE, "--out", str(folder), "--no-plot"]) == 2
+    assert "holds smoothed.csv, which its earlier plan did not write" in capsys.readouterr().err
+    assert _snapshot(folder) == before
+
+
+def test_a_folder_left_by_an_older_optplan_or_a_killed_run_is_taken_back(tmp_path):
+    folder = tmp_path / "old"
+    (folder / ".optplan-staging-abc").mkdir(parents=True)
+    (folder / ".optplan-staging-abc" / "setpoints.csv").write_text("half")
+    (folder / ".optplan.lock").write_text("")
+    assert main(["plan", SCENE, "--out", str(folder), "--no-plot"]) == 0
+    assert sorted(p.name for p in folder.iterdir()) == ["path.csv", "setpoints.csv", "smoothed.csv", "summary.json",
+                                                        "trajectory.json"]
+
+
+# -- issue 28, item 13: no lock file is left in an output folder -----------------------------------------------------
+
+def test_no_lock_file_is_left_in_the_folder(planned, tmp_path):
+    assert not [p.name for p in planned.iterdir() if p.name.startswith(".")]
+    out = tmp_path / "held"
+    with folder_lock(out):
+        assert not list(out.iterdir())                  # held without a file in it
+    assert not list(out.iterdir())
