@@ -12,17 +12,33 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 
 from optplan.errors import InputError
 
-__all__ = ["Camera", "CAMERAS", "load_camera", "camera_axes", "MAX_BLUR_PX"]
+__all__ = ["Camera", "CAMERAS", "load_camera", "with_shutter", "shutter_hint", "camera_axes", "MAX_BLUR_PX", "RANGES"]
 
 MAX_BLUR_PX = 0.5
 """Most motion blur accepted in a photo, pixels (design contract: speed x shutter <= GSD / 2)."""
+RANGES: dict[str, tuple[float, float]] = {
+    "sensor_width_mm": (1.0, 100.0), "sensor_height_mm": (1.0, 100.0), "focal_mm": (1.0, 2000.0),
+    "image_width_px": (100, 100_000), "image_height_px": (100, 100_000), "shutter_s": (1e-6, 30.0),
+    "min_trigger_interval_s": (0.01, 3600.0)}
+"""Accepted range of each of a :class:`Camera`'s numbers (a phone's sensor to a medium-format back, a fisheye to a
+2 m telephoto, 1/1,000,000 s to 30 s exposures, a photo every 10 ms to every hour)."""
+
+
+def shutter_hint(shutter_s: str = "S") -> str:
+    """Where a user sets the shutter time: ``optplan survey``'s ``--shutter``, or the scene file."""
+    return (f"--shutter {shutter_s}, or survey.camera.shutter_s: {shutter_s} in the scene with the camera given as a "
+            "mapping of its fields")
+
+
+def _finite(v: Any) -> bool:
+    return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
 
 
 @dataclass(frozen=True)
@@ -32,7 +48,8 @@ class Camera:
     Raises
     ------
     InputError
-        On a value that is not a finite number > 0, or a pixel that is not square within 5 %.
+        On a value that is not a number in its :data:`RANGES` (the image sizes whole numbers), or a pixel that is
+        not square within 5 %.
     """
 
     sensor_width_mm: float
@@ -53,12 +70,16 @@ class Camera:
     """Profile name (for the summary)."""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not 0 < len(self.name) <= 100:
+            raise InputError("camera", "name", self.name, "expected a name of 1 to 100 characters")
         for f in fields(self):
             if f.name == "name":
                 continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-                raise InputError(f"camera {self.name}", f.name, v, "must be a finite number > 0")
+            v, (lo, hi) = getattr(self, f.name), RANGES[f.name]
+            whole = f.name.startswith("image_")
+            if not _finite(v) or not lo <= v <= hi or (whole and v != int(v)):
+                raise InputError(f"camera {self.name}", f.name, v, f"must be a {'whole ' if whole else ''}number in "
+                                 f"{lo:g}..{hi:g}")
         ratio = (self.sensor_width_mm / self.image_width_px) / (self.sensor_height_mm / self.image_height_px)
         if not 0.95 <= ratio <= 1.05:
             raise InputError(f"camera {self.name}", "sensor_height_mm", self.sensor_height_mm,
@@ -132,6 +153,21 @@ def load_camera(raw: Any, source: str = "survey", key: str = "survey.camera") ->
         return Camera(**raw)
     except InputError as e:
         raise InputError(source, f"{key}.{e.key}", e.value, e.problem) from None
+
+
+def with_shutter(camera: Camera, shutter_s: Any, option: str = "--shutter") -> Camera:
+    """``camera`` with another exposure time (the command line's ``--shutter``).
+
+    Raises
+    ------
+    InputError
+        Naming ``option`` on a shutter outside :data:`RANGES`.
+    """
+    try:
+        return replace(camera, shutter_s=shutter_s, name=f"{camera.name} at {shutter_s:g} s" if _finite(shutter_s)
+                       else camera.name)
+    except InputError as e:
+        raise InputError("command line", option, shutter_s, f"the shutter time in seconds {e.problem}") from None
 
 
 def camera_axes(yaw_rad: float | np.ndarray, pitch_deg: float | np.ndarray) -> tuple[np.ndarray, np.ndarray,

@@ -21,13 +21,23 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from optplan.errors import InputError
-from optplan.photogrammetry.camera import Camera, load_camera
+from optplan.photogrammetry.camera import Camera, load_camera, with_shutter
 
-__all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec"]
+__all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec", "OVERRIDES"]
 
 _KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min")
+OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "max_flight_min", "shutter_s")
+"""What :func:`survey_spec` (and :func:`optplan.survey`) take as keyword overrides of the section."""
 MAX_PITCHES = 4
 """Most passes (gimbal pitches) a survey flies."""
+MAX_GSD_CM = 100.0
+"""Coarsest GSD asked for, cm/px (1 m/px: a satellite's, not a survey's)."""
+MAX_FLIGHT_MIN = 1440.0
+"""Longest battery time accepted, minutes (a day)."""
+MAX_CORNERS = 1000
+"""Most corners of a target polygon or region."""
+MAX_COORD_M = 1e6
+"""Largest coordinate of a target corner or height band, m (scenes are local ENU frames)."""
 
 
 @dataclass(frozen=True)
@@ -78,7 +88,11 @@ class SurveySpec:
 
     def __post_init__(self) -> None:
         src = self.source
-        _positive(self.gsd_cm, src, "survey.gsd_cm", "cm/px, e.g. 1.0")
+        if not isinstance(src, str):
+            raise InputError("survey()", "source", src, "expected a string naming where the request came from")
+        if not isinstance(self.target, RegionTarget | PolygonTarget):
+            raise InputError(src, "survey.target", self.target, "expected a RegionTarget or a PolygonTarget")
+        _positive(self.gsd_cm, src, "survey.gsd_cm", "cm/px, e.g. 1.0", MAX_GSD_CM)
         for key in ("front", "side"):
             v = getattr(self, key)
             if not _number(v) or not 0 <= v <= 0.95:
@@ -88,12 +102,16 @@ class SurveySpec:
                 _number(v) and -90 <= v <= 30 for v in p):
             raise InputError(src, "survey.pitches_deg", p, f"expected 1 to {MAX_PITCHES} gimbal pitches in -90..30 "
                              "degrees (0 horizontal, negative down), e.g. [0, -30]")
+        if len(set(p)) < len(p):
+            raise InputError(src, "survey.pitches_deg", p, "each pitch once: a pass flown twice takes the same photos "
+                             "twice")
         if not isinstance(self.camera, Camera):
             raise InputError(src, "survey.camera", self.camera, "expected a Camera")
         if not _number(self.coverage) or not 0 < self.coverage <= 1:
             raise InputError(src, "survey.coverage", self.coverage, "expected a fraction in (0, 1], e.g. 0.95")
         if self.max_flight_min is not None:
-            _positive(self.max_flight_min, src, "survey.max_flight_min", "minutes of flight a battery allows, e.g. 25")
+            _positive(self.max_flight_min, src, "survey.max_flight_min", "minutes of flight a battery allows, e.g. 25",
+                      MAX_FLIGHT_MIN)
 
     @property
     def gsd_m(self) -> float:
@@ -109,20 +127,25 @@ def _number(v: Any) -> bool:
     return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
 
 
-def _positive(v: Any, source: str, key: str, hint: str) -> float:
-    if not _number(v) or v <= 0:
-        raise InputError(source, key, v, f"expected a number > 0 ({hint})")
+def _coordinate(v: Any) -> bool:
+    return _number(v) and abs(v) <= MAX_COORD_M
+
+
+def _positive(v: Any, source: str, key: str, hint: str, most: float) -> float:
+    if not _number(v) or not 0 < v <= most:
+        raise InputError(source, key, v, f"expected a number > 0 and at most {most:g} ({hint})")
     return float(v)
 
 
 def _points(raw: Any, dim: int, source: str, key: str) -> tuple[tuple[float, ...], ...]:
-    if not isinstance(raw, Sequence) or isinstance(raw, str) or len(raw) < 3:
-        raise InputError(source, key, raw, f"expected a list of at least 3 points of {dim} coordinates")
+    if not isinstance(raw, Sequence) or isinstance(raw, str) or not 3 <= len(raw) <= MAX_CORNERS:
+        raise InputError(source, key, raw, f"expected a list of 3 to {MAX_CORNERS} points of {dim} coordinates")
     out = []
     for i, p in enumerate(raw):
         if (not isinstance(p, Sequence) or isinstance(p, str) or len(p) != dim
-                or not all(_number(v) for v in p)):
-            raise InputError(source, f"{key}[{i}]", p, f"expected {dim} finite coordinates (metres, ENU)")
+                or not all(_coordinate(v) for v in p)):
+            raise InputError(source, f"{key}[{i}]", p, f"expected {dim} finite coordinates (metres, ENU, at most "
+                             f"{MAX_COORD_M:g} from the origin)")
         out.append(tuple(float(v) for v in p))
     return tuple(out)
 
@@ -143,9 +166,10 @@ def _target(raw: Any, source: str) -> RegionTarget | PolygonTarget:
                          "min_slope_deg)")
     region = _points(raw["region"], 2, source, f"{key}.region")
     z = raw.get("z")
-    if (not isinstance(z, Sequence) or isinstance(z, str) or len(z) != 2 or not all(_number(v) for v in z)
+    if (not isinstance(z, Sequence) or isinstance(z, str) or len(z) != 2 or not all(_coordinate(v) for v in z)
             or not z[0] < z[1]):
-        raise InputError(source, f"{key}.z", z, "expected the height band [zmin, zmax], m, zmin < zmax")
+        raise InputError(source, f"{key}.z", z, f"expected the height band [zmin, zmax], m, zmin < zmax, each at most "
+                         f"{MAX_COORD_M:g} from 0")
     slope = raw.get("min_slope_deg", 40.0)
     if not _number(slope) or not 0 <= slope < 90:
         raise InputError(source, f"{key}.min_slope_deg", slope, "expected degrees in 0..90 (e.g. 40)")
@@ -155,13 +179,21 @@ def _target(raw: Any, source: str) -> RegionTarget | PolygonTarget:
 def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpec:
     """Validate a ``survey`` section (a mapping as in the module docstring) into a :class:`SurveySpec`.
 
-    ``overrides`` replace fields after reading (the command line's ``--gsd``, ``--overlap``, ``--camera``).
+    ``overrides`` replace fields after reading (the command line's ``--gsd``, ``--overlap``, ``--camera``,
+    ``--shutter``): any of :data:`OVERRIDES`, ``None`` meaning not given; ``shutter_s`` replaces the camera's.
 
     Raises
     ------
     InputError
-        Naming ``source`` and the key under ``survey`` on anything missing, unknown or out of range.
+        Naming ``source`` and the key under ``survey`` on anything missing, unknown or out of range, or the override
+        on an unknown or bad one.
     """
+    if not isinstance(source, str):
+        raise InputError("survey_spec()", "source", source, "expected a string naming where the section came from")
+    unknown = sorted(set(overrides) - set(OVERRIDES))
+    if unknown:
+        raise InputError("survey()", unknown[0], overrides[unknown[0]], f"unknown setting (allowed: "
+                         f"{', '.join(OVERRIDES)})")
     if raw is None:
         raise InputError(source, "survey", None, "the scene has no survey section: add one (target, gsd_cm, "
                          "overlap, pitches_deg, camera: see docs/survey.md)")
@@ -186,5 +218,10 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if "camera" in overrides:
         overrides["camera"] = load_camera(overrides["camera"], "command line", "--camera")
+    if isinstance(overrides.get("pitches_deg"), list):
+        overrides["pitches_deg"] = tuple(overrides["pitches_deg"])
+    shutter = overrides.pop("shutter_s", None)
     kw.update(overrides)
+    if shutter is not None:
+        kw["camera"] = with_shutter(kw["camera"], shutter)
     return SurveySpec(**kw)
