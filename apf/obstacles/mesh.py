@@ -105,7 +105,7 @@ import numpy as np
 from apf._validate import check_name, number, positive
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
-from apf.obstacles.triangles import SurfaceDistances, TriangleSurface, hole_fractions
+from apf.obstacles.triangles import SurfaceDistances, TriangleSurface, hole_fractions, outward
 
 __all__ = ["Mesh", "MAX_FACES", "MAX_NODES", "MAX_DRAWN", "BLOCK_CELLS", "SOLID_HOLES", "OPEN_HOLES"]
 
@@ -502,6 +502,7 @@ def _classify(vertices: np.ndarray, faces: np.ndarray, solid: bool | None, sourc
     V, F = np.asarray(m.vertices, dtype=float), np.asarray(m.faces)
     if len(F) == 0:
         raise SceneError(source, key, value, "holds no triangles")
+    F = outward(V, F)
     piece, holes = hole_fractions(V, F)
     if solid is None:
         between = np.flatnonzero((holes > SOLID_HOLES) & (holes < OPEN_HOLES))

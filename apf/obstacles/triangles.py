@@ -669,11 +669,11 @@ def outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 def hole_fractions(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """How open each piece of a mesh is: the piece of each face (:func:`components`), ``(F,)``, and per piece the
-    area of the fans that close its boundary (:func:`closing_fans`, after :func:`outward`, each triangle counted
-    once) over the area of its faces, ``(P,)``: 0 for a closed piece, about 1 for a flat sheet, ``inf`` for a
-    piece of no area."""
+    area of the fans that close its boundary (:func:`closing_fans`, each triangle counted once) over the area of its
+    faces, ``(P,)``: 0 for a closed piece, about 1 for a flat sheet, ``inf`` for a piece of no area. The faces are
+    taken as :func:`outward` turns them (a flipped face is no hole)."""
     V = np.asarray(vertices, dtype=float)
-    F = outward(V, faces)
+    F = np.asarray(faces, dtype=np.int64)
     piece = components(F)
     chain, rep, _, _ = _net(F)
     tri, _, face = closing_fans(V, chain)
@@ -698,7 +698,9 @@ def _net(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
     S = np.sort(F, axis=1)
     inversions = (F[:, 0] > F[:, 1]).astype(int) + (F[:, 0] > F[:, 2]) + (F[:, 1] > F[:, 2])
     sign = np.where((S[:, 0] == S[:, 1]) | (S[:, 1] == S[:, 2]), 0, 1 - 2 * (inversions % 2))
-    triples, first, inv = np.unique(S, axis=0, return_index=True, return_inverse=True)
+    n = np.int64(int(F.max()) + 1 if len(F) else 1)
+    _, first, inv = np.unique((S[:, 0] * n + S[:, 1]) * n + S[:, 2], return_index=True, return_inverse=True)
+    triples = S[first]
     net = np.bincount(inv.ravel(), weights=sign, minlength=len(triples)).astype(np.int64)
     keep = net != 0
     chain = np.where((net[keep] > 0)[:, None], triples[keep], triples[keep][:, [0, 2, 1]])
@@ -724,13 +726,13 @@ def closing_fans(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     none = np.zeros((0, 3, 3)), np.zeros(0), np.zeros(0, dtype=np.int64)
     if len(F) == 0:
         return none
-    piece = components(F)
     keys, sign = _edge_keys(F)
     uniq, first, inv = np.unique(keys, return_index=True, return_inverse=True)
     m = np.bincount(inv.ravel(), weights=sign).astype(np.int64)
     open_ = np.flatnonzero(m != 0)
     if open_.size == 0:
         return none
+    piece = components(F)
     n = np.int64(int(F.max()) + 1)
     ends = np.column_stack([uniq[open_] // n, uniq[open_] % n])      # lo, hi
     face = first[open_] % len(F)                                     # a face using the edge

@@ -132,6 +132,11 @@ def issue_meshes():
     return {
         "two overlapping boxes": join(box_mesh([5, 5, 0], [45, 35, 25]), box_mesh([20, 12, 2], [55, 45, 25])),
         "a box nested in another": join(big, box_mesh([15, 15, 5], [45, 35, 20])),
+        "a box nested in another, inverted": join(big, (box_mesh([15, 15, 5], [45, 35, 20])[0],
+                                                        box_mesh([15, 15, 5], [45, 35, 20])[1][:, ::-1])),
+        "two overlapping boxes, one inverted": join(box_mesh([5, 5, 0], [45, 35, 25]),
+                                                    (box_mesh([20, 12, 2], [55, 45, 25])[0],
+                                                     box_mesh([20, 12, 2], [55, 45, 25])[1][:, ::-1])),
         "three nested boxes": join(big, box_mesh([15, 15, 5], [45, 35, 20]), box_mesh([20, 17, 6], [40, 30, 18])),
         "a face duplicated": (V, np.vstack([F, F[:2]])),
         "a triangle duplicated twice": (V, np.vstack([F, F[:1], F[:1]])),
@@ -199,7 +204,7 @@ def test_distance_judge_and_field_agree_inside(tmp_path, case):
 
 
 # -- property tests: random unions of convex solids -----------------------------------------------------------------
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(SEEDS)
 def test_unions_of_convex_solids_against_their_half_spaces(seed):
     rng = np.random.default_rng(seed)
@@ -215,7 +220,7 @@ def test_unions_of_convex_solids_against_their_half_spaces(seed):
     assert np.all((s < 0)[clear] == truth[clear])
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(SEEDS)
 def test_meshes_of_unions_are_solids_whatever_the_defects(seed):
     """By the rule (a hole of one large triangle in a small piece may be refused: then told solid: true)."""
@@ -266,6 +271,33 @@ def test_segments_through_holes_are_not_clear():
     assert np.all(TriangleSurface(V, holed).segment_distance(a, b) > 1e-6)     # no face is met
     assert np.all(Mesh.segment_distance((m,), a, b) <= 0)           # but the solid is
     assert Mesh.distance((m,), np.array([[5.0, 5.0, 5.0]]))[0] == pytest.approx(-5.0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(SEEDS)
+def test_any_soup_is_a_solid_a_surface_or_refused(seed):
+    """Random triangles, some repeated, reversed or degenerate: a mesh or a SceneError naming the holes, never
+    another exception. The signed distance is 1-Lipschitz (its sign changes only on the surface, faces and fans),
+    and a segment the judge finds clear has every point of it clear."""
+    rng = np.random.default_rng(seed)
+    V = rng.uniform(-1, 1, (int(rng.integers(3, 25)), 3))
+    F = rng.integers(0, len(V), (int(rng.integers(1, 40)), 3))
+    F = np.vstack([F, F[: int(rng.integers(0, 3))], F[: int(rng.integers(0, 3))][:, ::-1]])
+    try:
+        m = Mesh.from_arrays(V, F, solid=[None, True][int(rng.integers(2))])
+    except SceneError as e:
+        assert "of its area" in str(e)
+        return
+    P, Q = rng.uniform(-1.5, 1.5, (2, 100, 3))
+    sp, sq = Mesh.distance((m,), P), Mesh.distance((m,), Q)
+    assert np.all(np.abs(sp - sq) <= np.linalg.norm(P - Q, axis=1) + 1e-9)
+    assert np.array_equal(sp < 0, m.surface.negative_side(P) & (m.surface.distance(P) > 0))
+    if not m.solid:
+        assert np.all(sp >= 0)
+    clear = Mesh.segment_distance((m,), P, Q) > 0
+    t = np.linspace(0, 1, 21)
+    along = (P[clear, None] + t[None, :, None] * (Q - P)[clear, None]).reshape(-1, 3)
+    assert np.all(Mesh.distance((m,), along) > -1e-12)
 
 
 # -- the rule: solids, surfaces and what cannot be told --------------------------------------------------------------

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from apf.errors import ArgumentError
-from apf.obstacles.triangles import TriangleSurface
+from apf.obstacles.triangles import TriangleSurface, closing_fans, components, hole_fractions, outward, solid_angles
 
 SEEDS = st.integers(0, 2**32 - 1)
 FAST = settings(max_examples=25, deadline=None)
@@ -414,7 +414,10 @@ def test_immutable_and_checked():
     assert np.allclose(lo, V.min(axis=0)) and np.allclose(hi, V.max(axis=0))
     for bad in [dict(vertices=V[:, :2], faces=F), dict(vertices=V, faces=F + 100),
                 dict(vertices=np.where(V == V[0, 0], np.nan, V), faces=F), dict(vertices=V, faces=F[:0]),
-                dict(vertices=V, faces=F, kind="solid"), dict(vertices=V, faces=F + 0.5)]:
+                dict(vertices=V, faces=F, kind="solid"), dict(vertices=V, faces=F + 0.5),
+                dict(vertices=V, faces=F, solid=np.ones(len(F), dtype=bool)),
+                dict(vertices=V, faces=F, kind="closed", solid=np.ones(len(F) - 1, dtype=bool)),
+                dict(vertices=V, faces=F, kind="closed", solid=np.ones(len(F)))]:
         with pytest.raises(ArgumentError):
             TriangleSurface(**bad)
     with pytest.raises(ArgumentError):
@@ -431,3 +434,76 @@ def test_pickles():
     p = np.random.default_rng(9).uniform(-2, 2, (50, 3))
     T = pickle.loads(pickle.dumps(S))
     assert T.kind == "closed" and np.array_equal(T.signed_distance(p), S.signed_distance(p))
+    W = np.vstack([V, V + 5.0])                       # a solid box beside a box-shaped sheet
+    mask = np.r_[np.ones(len(F), dtype=bool), np.zeros(len(F), dtype=bool)]
+    S = TriangleSurface(W, np.vstack([F, F + 8]), kind="closed", solid=mask)
+    T = pickle.loads(pickle.dumps(S))
+    assert np.array_equal(T.solid, mask) and np.array_equal(T.signed_distance(p), S.signed_distance(p))
+
+
+# -- the inside of solids: orientation, fans, winding numbers -------------------------------------------------------
+def edge_balance(F, tri=None, w=None):
+    """Net uses of every undirected edge ``(lo, hi)`` of the faces (+1 from lo to hi, -1 back), the nonzero ones:
+    an independent count over Python tuples."""
+    net = {}
+    for f in F:
+        for a, b in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0])):
+            if a != b:                                 # an edge from a vertex to itself is none
+                key, s = ((a, b), 1) if a < b else ((b, a), -1)
+                net[key] = net.get(key, 0) + s
+    return {k: v for k, v in net.items() if v}
+
+
+@FAST
+@given(SEEDS)
+def test_outward_mends_flips_and_turns_inverted_pieces(seed):
+    rng = np.random.default_rng(seed)
+    pieces = [cube(rng)[:2] for _ in range(int(rng.integers(1, 4)))]
+    V = np.vstack([p[0] for p in pieces])
+    F = np.vstack([p[1] + 8 * k for k, p in enumerate(pieces)])
+    assert np.array_equal(outward(V, F), F) and not edge_balance(F)       # already outward: as it was
+    G = F.copy()
+    flip = rng.random(len(G)) < rng.uniform(0.05, 0.95)
+    G[flip] = G[flip][:, ::-1]
+    H = outward(V, G)
+    assert not edge_balance(H)                                         # every edge used once each way
+    assert {tuple(sorted(f)) for f in H} == {tuple(sorted(f)) for f in F}
+    centres = np.array([p[0].mean(axis=0) for p in pieces])
+    w = solid_angles(V[H], centres)                                   # 1 inside each, more where they overlap
+    assert np.allclose(w, np.round(w), atol=1e-9) and np.all(np.round(w) >= 1)
+
+
+@FAST
+@given(SEEDS)
+def test_fans_close_any_soup(seed):
+    """Faces less their weighted fans use every edge as often each way, whatever the triangles."""
+    rng = np.random.default_rng(seed)
+    V = rng.uniform(-1, 1, (int(rng.integers(3, 20)), 3))
+    F = rng.integers(0, len(V), (int(rng.integers(1, 30)), 3))
+    tri, w, face = closing_fans(V, F)
+    assert len(tri) == len(w) == len(face) and np.all(w == np.round(w)) and np.all(w != 0)
+    index = {tuple(v): k for k, v in enumerate(V)}
+    net = edge_balance(F)
+    for t, m in zip(tri, w, strict=True):                              # each fan (o, i, j) of weight m
+        i, j = index[tuple(t[1])], index[tuple(t[2])]
+        o = index.setdefault(("apex", *t[0]), len(index))
+        for a, b in ((o, i), (i, j), (j, o)):
+            key, s = ((a, b), 1) if a < b else ((b, a), -1)
+            net[key] = net.get(key, 0) - m * s
+    assert not {k: v for k, v in net.items() if v}                     # every edge balanced, the apexes' too
+    labels = components(F)
+    assert labels.shape == (len(F),) and np.all(labels[face] >= 0)
+
+
+def test_hole_fractions_of_known_shapes():
+    V, F, *_ = cube(np.random.default_rng(4))
+    piece, holes = hole_fractions(V, F)
+    assert np.all(piece == 0) and holes.tolist() == [0.0]
+    area = 0.5 * np.linalg.norm(np.cross(V[F][:, 1] - V[F][:, 0], V[F][:, 2] - V[F][:, 0]), axis=1)
+    _, holes = hole_fractions(V, F[1:])
+    assert holes[0] == pytest.approx(area[0] / area[1:].sum())
+    _, holes = hole_fractions(V, np.vstack([F, F[:3]]))                 # duplicates are no holes
+    assert holes.tolist() == [0.0]
+    flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float)
+    assert hole_fractions(flat, np.array([[0, 1, 2]]))[1][0] == pytest.approx(1.0)     # a sheet: its own lid
+    assert hole_fractions(flat, np.array([[0, 1, 1]]))[1][0] == np.inf                 # no area
