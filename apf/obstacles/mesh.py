@@ -26,8 +26,12 @@ is the generalised winding number of the faces (Jacobson et al. 2013: the sum of
 ``4 pi``; 1 inside, 2 where two shells overlap or one is nested in another), and with small flat holes it is
 inside exactly where that number is at least 1/2 (:meth:`TriangleSurface.winding_number` computes it). The
 surface distances are measured to are the faces and the fans, so the signed distance is 1-Lipschitz and changes
-sign only on them: the judge (segments included), the field, the scene's start and goal check and RotorPy's
-blocks all read the same inside.
+sign only on them: the judge (segments included: one through a hole meets its fan), the field, the scene's start and
+goal check and RotorPy's blocks all read the same inside. Inside, the distance is to the nearest face or fan, the
+inner faces of overlapping or nested shells included: it may be less than the depth below the outer surface, never
+more, which only makes the field and the judge more cautious. Not checked: a solid whose pieces are cut apart by
+seams that share no vertices (each piece is then a sheet, or refused), and the inside near a hole whose edges are far
+from flat, which is the fan's (the generalised winding number may differ there, within the hole's size of it).
 
 Geometry: exact, through :class:`~apf.obstacles.triangles.TriangleSurface` (kind ``closed`` when some piece is a
 solid, else ``open``): the signed distance (negative inside a solid) and the least signed distance along segments

@@ -4,7 +4,7 @@ Problem
 -------
 Given triangles ``T_1 .. T_F`` (vertices ``(V, 3)``, faces ``(F, 3)``), find for many points ``p`` the distance
 ``d(p) = min_f dist(p, T_f)`` to their union, for many segments ``[a, b]`` the least distance
-``min_f min_{x in [a, b]} dist(x, T_f)``, and the side a point is on: below a height field, inside a closed mesh.
+``min_f min_{x in [a, b]} dist(x, T_f)``, and the side a point is on: below a height field, inside a solid.
 Every answer is exact (the same number as a brute-force pass over all triangles, up to float rounding), in memory
 bounded by blocks of :data:`apf.geometry.BLOCK_ELEMENTS` array elements, vectorised with numpy.
 
@@ -58,16 +58,30 @@ triangles are nearly equally near, as inside a sphere).
 surface's height there (:meth:`TriangleSurface.height`: the triangles whose plan view holds ``(x, y)``, found with
 the same hierarchy over their plan-view boxes, grown by ``4e-12`` of the largest coordinate, more than the
 barycentric tolerance reaches: a node is kept while its box holds the point); points outside the footprint count
-as above. ``closed``: parity of the crossings of a ray, counted by the same 2-D machinery in the plane across the
-ray (a triangle is crossed when its projection holds the point strictly and it lies beyond the point along the
-ray), for three rays in fixed generic directions, the majority deciding (a ray through an edge or a vertex, which
-can miscount, spoils at most one of them in practice); points outside the bounding box are outside. ``open``: no
-sides, the signed distance is the distance.
+as above. ``closed``: a solid, inside where its **winding number** is not zero. The faces are first turned to
+agree with their neighbours (:func:`orient`: across an edge of two faces, one uses it each way) and each piece (faces
+joined by edges, :func:`components`) to point out of itself (:func:`outward`: the volume it bounds positive), so
+that a shell nested in another or overlapping it adds to the solid whatever its winding was. A triangle repeated
+counts once (a face and its reverse cancel: :func:`_net`), and what is left open (a hole; the edges whose uses do not
+cancel) is closed by fans from the mean of each hole's vertices (:func:`closing_fans`), which take part in the
+distances as well. The faces less the weighted fans are then a closed chain, whose winding number ``w`` is an
+integer off its triangles: the generalised winding number (Jacobson et al. 2013, the sum of the triangles' signed
+solid angles over ``4 pi``, :func:`solid_angles`) of the closed-up solid, 1 inside one shell, 2 inside two, 0
+outside. It is counted exactly and fast by **signed crossings** of a ray: the sum over the triangles the ray crosses
+(its projection strictly inside theirs, beyond the point, by the same 2-D machinery in the plane across the ray) of
++1 where the triangle faces along the ray and -1 against (times its weight), for three rays in fixed generic
+directions, the median deciding (a ray through an edge or a vertex, which can miscount, spoils at most one of them in
+practice); points outside the bounding box are outside. For small flat holes that is the generalised winding number
+of the faces themselves at least 1/2 in size (:meth:`TriangleSurface.winding_number` adds the fans' solid angles
+back to give it exactly), and since the fans are part of the surface the signed distance changes sign only on it.
+Summing solid angles over every triangle instead costs about 100 times as much (measured: 5 s against 50 ms for
+1,000 points on 10,400 triangles). ``open``: no sides, the signed distance is the distance.
 
 **Signed segment distance** (:meth:`TriangleSurface.signed_segment_distance`): the segment distance where both ends
 are on the positive side and the segment does not meet the surface (then the whole segment is on the positive side:
 for a closed mesh it would have to cross the surface to get in; for a height field it could also pass under the
-rim of the footprint, which is tested: crossing, in plan view, a boundary edge below it); elsewhere
+rim of the footprint, which is tested: crossing, in plan view, a boundary edge below it; for a solid, the surface
+includes its fans, so a segment through a hole meets them); elsewhere
 ``min(0, signed end distances)``, a value ``<= 0``.
 """
 

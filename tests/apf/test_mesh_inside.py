@@ -203,6 +203,28 @@ def test_distance_judge_and_field_agree_inside(tmp_path, case):
     assert np.all(u >= m.least_inside_level() - 1e-12)     # the field's inside agrees
 
 
+def test_a_plan_goes_round_a_box_with_holes_on_its_way(tmp_path, capsys):
+    """A 10 m box with one triangle missing on each end, both on the straight line from start to goal: `optplan
+    plan` goes round it, every setpoint outside the box by the clearance (the box's own distance, in closed form).
+    Read as an open surface the straight line through the holes kept 2.8 m from every face."""
+    lo, hi = np.array([10.0, 5.0, 0.0]), np.array([20.0, 15.0, 10.0])
+    V = lo + (hi - lo) * np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)])
+    F = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                  [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    holed = np.delete(F, [1, 2], axis=0)              # the x = 10 and x = 20 triangles below their diagonal
+    scene = write_scene(tmp_path, V, holed, start=[2.0, 12.0, 3.0], goal=[28.0, 12.0, 3.0])
+    data = yaml.safe_load(scene.read_text())
+    data["bounds"] = {"min": [0, 0, 0], "max": [30, 20, 14]}
+    scene.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert main(["plan", str(scene), "--out", str(out), "--no-plot"]) == 0
+    capsys.readouterr()
+    P = np.loadtxt(out / "setpoints.csv", delimiter=",", skiprows=1)[:, 1:4]
+    gap = np.maximum(np.maximum(lo - P, P - hi), 0.0)
+    outside = np.linalg.norm(gap, axis=1)
+    assert outside.min() >= 1.0 - 1e-6
+
+
 # -- property tests: random unions of convex solids -----------------------------------------------------------------
 @settings(max_examples=20, deadline=None)
 @given(SEEDS)
