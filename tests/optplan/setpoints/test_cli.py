@@ -28,6 +28,20 @@ def write_scene(path, box=CLEAR_BOX):
     return path
 
 
+def record_scene(folder):
+    """Bind the folder's summary.json to its scene.yaml as `optplan plan` does (optplan.folder.plan_reference)."""
+    from apf import load_scene
+    from optplan.folder import plan_reference
+    from optplan.vehicle import load_vehicle
+
+    scene = load_scene(folder / "scene.yaml")
+    summary = json.loads((folder / "summary.json").read_text())
+    summary.update(start=scene.start.tolist(), goal=scene.goal.tolist(), clearance_m=scene.clearance,
+                   ground_clearance_m=scene.ground_clearance,
+                   reference=plan_reference(scene, load_vehicle(summary["vehicle"])))
+    (folder / "summary.json").write_text(json.dumps(summary))
+
+
 @pytest.fixture
 def plan_dir(tmp_path):
     """An `optplan plan`-like output folder: trajectory.json and a summary.json whose scene_file is relative."""
@@ -42,7 +56,9 @@ def plan_dir(tmp_path):
     (folder / "summary.json").write_text(json.dumps({
         "scene": "dogleg-field", "scene_file": "scene.yaml", "success": True, "status": "ok",
         "vehicle": "px4-default", "trajectory": {"duration_s": sp.duration}, "setpoints": {
-            "count": len(sp), "rate_hz": 50.0, "yaw": YawSettings().summary(sp.vehicle)}}))
+            "count": len(sp), "rate_hz": 50.0, "duration_s": sp.duration,
+            "yaw": YawSettings().summary(sp.vehicle)}}))
+    record_scene(folder)
     return folder
 
 
@@ -126,6 +142,7 @@ def test_mission_needs_the_scene(plan_dir, tmp_path, capsys):
 def test_setpoints_too_close_are_refused_in_every_format(plan_dir, tmp_path, fmt, capsys):
     """Issue 18: what is sent is checked against the scene, whatever the format (the mission's legs as well)."""
     write_scene(plan_dir / "scene.yaml", GRAZING_BOX)
+    record_scene(plan_dir)          # planned in that scene (else the changed scene file is refused first)
     out = tmp_path / f"m.{fmt}"
     assert main(["export", str(plan_dir), "--format", fmt, "--out", str(out), "--home", "47.3977,8.5456,488"]) == 2
     err = capsys.readouterr().err
