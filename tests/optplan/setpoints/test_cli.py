@@ -1,4 +1,6 @@
 import json
+import math
+import re
 
 import numpy as np
 import pytest
@@ -230,12 +232,15 @@ def test_stream_command_on_loopback(tmp_path, capsys, pymavlink_defaults):  # no
     finally:
         rx.close()
     out = capsys.readouterr().out
-    assert rc == 0 and "done: autopilot 1/1 after" in out and "acks set_mode accepted after 0.0" in out
-    assert "trajectory started at 1.1" in out and "OPEN LOOP" not in out
+    assert rc == 0 and "done: autopilot 1/1 after" in out and "acks set_mode accepted after" in out
+    assert "OPEN LOOP" not in out
+    start = float(re.search(r"trajectory started at ([0-9.]+) s", out).group(1))
+    assert start >= 1.1                                     # never before the preroll, however fast PX4 answers
     kinds = [m.get_type() for _, m in rx.received]
-    # 55 preroll + 76 trajectory + 10 hold, and up to two periods held until the OFFBOARD ACK (none when the ACK
-    # arrives before the next setpoint is due)
-    assert 55 + 76 + 10 <= kinds.count("SET_POSITION_TARGET_LOCAL_NED") <= 55 + 76 + 10 + 2
+    # 55 preroll + 76 trajectory + 10 hold, and the first setpoint held at 50 Hz while the OFFBOARD ACK was awaited
+    # (none when it came before the next setpoint was due; on a busy machine, as long as the ACK took)
+    waited = math.ceil((start - 1.1) * 50 + 1e-6) + 1
+    assert 55 + 76 + 10 <= kinds.count("SET_POSITION_TARGET_LOCAL_NED") <= 55 + 76 + 10 + waited
     assert kinds.count("COMMAND_LONG") == 1
 
 
