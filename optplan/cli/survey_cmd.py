@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -29,6 +30,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--overlap", default=None, metavar="F,S", help="front and side overlap, fractions (e.g. 0.75,0.65)")
     p.add_argument("--pitches", default=None, metavar="DEG[,DEG]", help="gimbal pitch of each pass, degrees "
                    "(0 horizontal, negative down; e.g. 0,-30)")
+    p.add_argument("--shutter", type=float, default=None, metavar="S",
+                   help="exposure time of the camera, s (default: the camera's; a shorter one lets the lanes fly "
+                   "faster within half a pixel of blur)")
     p.add_argument("--max-flight-min", type=float, default=None, metavar="MIN",
                    help="longest flight the battery allows, minutes (default: the scene's max_flight_min, else none)")
     p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
@@ -50,14 +54,17 @@ def _overrides(args: argparse.Namespace) -> dict:
     from optplan.cli.common import parse_vector
     from optplan.errors import InputError
 
-    out: dict = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min}
+    out: dict = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min,
+                 "shutter_s": args.shutter}
     if args.overlap is not None:
         values = parse_vector(args.overlap, "--overlap")
-        if len(values) != 2:
+        if len(values) != 2 or not all(math.isfinite(v) for v in values):
             raise InputError("command line", "--overlap", args.overlap, "expected two fractions F,S (e.g. 0.75,0.65)")
         out["front"], out["side"] = values
     if args.pitches is not None:
         out["pitches_deg"] = tuple(parse_vector(args.pitches, "--pitches"))
+        if not all(math.isfinite(v) for v in out["pitches_deg"]):
+            raise InputError("command line", "--pitches", args.pitches, "expected gimbal pitches, degrees, e.g. 0,-30")
     return out
 
 
@@ -65,6 +72,7 @@ def _survey(args: argparse.Namespace) -> int:
     from apf import load_scene
     from optplan._names import safe_component
     from optplan.cli.common import check_rate, parse_vector
+    from optplan.errors import InputError
     from optplan.folder import folder_lock
     from optplan.photogrammetry import survey, write_survey
     from optplan.pipeline import PlanSettings
@@ -77,15 +85,29 @@ def _survey(args: argparse.Namespace) -> int:
     settings = PlanSettings(planner=args.planner, rate_hz=args.rate, flight=flight_settings(args) if args.fly else None)
     overrides = _overrides(args)
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
+    if out.exists() and not out.is_dir():
+        raise InputError("output folder", "--out", str(out), "exists and is not a folder: choose another --out")
     print(f"optplan survey: {scene.name} ({count_noun(len(scene.obstacles), 'obstacle')}) ...", file=sys.stderr)
-    with folder_lock(out), stdout_to_stderr():
+    with stdout_to_stderr():    # bad input is refused here, before the folder exists
         result = survey(scene, settings, vehicle=args.vehicle, **overrides)
+    with folder_lock(out), stdout_to_stderr():
         written = write_survey(result, out, plot=args.plot, home=home)
     summary = json.loads((out / "summary.json").read_text())
     if args.json:
         print(json.dumps(summary, indent=2))
-    s = summary["survey"]
-    line = "ok" if result.success else f"FAILED: {s['status']} ({s['reason']})"
+    _report(summary["survey"], result.success)
+    print(f"optplan survey: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
+    return 0 if result.success else 1
+
+
+def _number(v: object, fmt: str) -> str:
+    """``v`` formatted, or ``-`` where the survey has no such number (nothing covered: no worst GSD)."""
+    return format(v, fmt) if isinstance(v, int | float) and math.isfinite(v) else "-"
+
+
+def _report(s: dict, success: bool) -> None:
+    """The survey's lines on stderr, from the ``survey`` key of ``summary.json``."""
+    line = "ok" if success else f"FAILED: {s['status']} ({s['reason']})"
     print(f"optplan survey: {line}", file=sys.stderr)
     if "lanes" in s:
         ln = s["lanes"]
@@ -93,13 +115,12 @@ def _survey(args: argparse.Namespace) -> int:
               f"target {s['target']['area_m2']:.0f} m^2", file=sys.stderr)
     if s.get("photos"):
         t = s["timings_s"]
-        print(f"optplan survey: {s['photos']} photos, coverage {s['coverage']:.3f} (asked "
-              f"{s['coverage_required']:g}), worst GSD {s['worst_gsd_cm']:.2f} cm/px, blur {s['max_blur_px']:.2f} px, "
-              f"flight {s['flight_time_s'] / 60:.1f} min; planned in {t['total'] - t.get('flight', 0.0):.1f} s"
+        print(f"optplan survey: {s['photos']} photos, coverage {_number(s.get('coverage'), '.3f')} (asked "
+              f"{s['coverage_required']:g}), worst GSD {_number(s.get('worst_gsd_cm'), '.2f')} cm/px, blur "
+              f"{_number(s.get('max_blur_px'), '.2f')} px, flight {_number(s.get('flight_time_s', 0) / 60, '.1f')} "
+              f"min; planned in {t['total'] - t.get('flight', 0.0):.1f} s"
               + (f" (RotorPy flew it in {t['flight']:.0f} s)" if "flight" in t else ""), file=sys.stderr)
     if "flown" in s:
         f = s["flown"]
-        print(f"optplan survey: as flown in RotorPy: photos within {f['max_photo_offset_m']:.4f} m of plan, coverage "
-              f"{f['coverage']:.3f}", file=sys.stderr)
-    print(f"optplan survey: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
-    return 0 if result.success else 1
+        print(f"optplan survey: as flown in RotorPy: photos within {_number(f.get('max_photo_offset_m'), '.4f')} m "
+              f"of plan, coverage {_number(f.get('coverage'), '.3f')}", file=sys.stderr)

@@ -24,21 +24,23 @@ Lanes are flown as a serpentine, pass after pass, each one starting at the end n
 
 from __future__ import annotations
 
+import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 import apf
-from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes
-from optplan.photogrammetry.coverage import photo_gsd_bounds
+from optplan.errors import InputError
+from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes, shutter_hint
+from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds
 from optplan.photogrammetry.result import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.target import Target
 
 __all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "standoff_m", "STANDOFF", "MARGIN_M",
-           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS"]
+           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS", "round_down"]
 
 STANDOFF = 0.85
 """Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
@@ -56,6 +58,10 @@ MIN_SPEED_MPS = 0.2
 """Slowest lane speed flown, m/s (slower, a gust moves the vehicle more than the lane does)."""
 _BACK_M = 30.0
 _TRACE_TOL_M = 0.02
+_SAME_LANE_M = 0.01
+"""Lanes of a pass whose camera positions all lie within this of one another are one lane (flown once), m."""
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -81,12 +87,21 @@ class LanePlan:
     lane_spacing_m: tuple[float, ...]
     """Per pass, m along the face."""
     speed_mps: float
-    """Lane speed, m/s: the blur limit at the finest GSD each station's frame holds (occlusion not counted: a bound),
-    the trigger interval and the vehicle's horizontal speed."""
+    """Lane speed, m/s: the least of :attr:`speed_limits_mps`."""
+    speed_limits_mps: dict[str, float] = field(default_factory=dict)
+    """What bounds the lane speed, m/s: ``blur`` (half a pixel at the finest GSD each station's frame holds, occlusion
+    not counted: a bound, over the shutter time), ``trigger interval`` (the photo spacing over 1.1 times the
+    camera's interval) and ``vehicle`` (its horizontal speed)."""
+
+    @property
+    def held_by(self) -> str:
+        """The limit that sets the lane speed (a key of :attr:`speed_limits_mps`)."""
+        return min(self.speed_limits_mps, key=self.speed_limits_mps.__getitem__)
 
     def summary(self) -> dict[str, Any]:
         return {"count": len(self.lanes), "standoff_m": self.standoff_m, "photo_spacing_m": self.photo_spacing_m,
                 "lane_spacing_m": list(self.lane_spacing_m), "speed_mps": self.speed_mps,
+                "speed_limits_mps": dict(self.speed_limits_mps),
                 "yaw_deg": math.degrees(self.yaw_rad), "planned_photos": int(sum(len(ln.stations)
                                                                                    for ln in self.lanes))}
 
@@ -139,17 +154,42 @@ def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
     width, height = cam.footprint_m(R)
     st = target.face_coords(target.points)
     (s_lo, t_lo), (s_hi, t_hi) = st.min(axis=0), st.max(axis=0)
-    stations = np.linspace(s_lo, s_hi, max(2, math.ceil((s_hi - s_lo) / (width * (1 - spec.front))) + 1))
-    s = np.union1d(stations, np.append(np.arange(s_lo - RUN_M, s_hi + RUN_M, STEP_M), s_hi + RUN_M))
+    step = width * (1 - spec.front)
+    if s_hi - s_lo < step:          # narrower than the photo spacing: two photos a spacing apart about its middle
+        stations = (s_lo + s_hi) / 2 + np.array([-step / 2, step / 2])
+    else:
+        stations = np.linspace(s_lo, s_hi, math.ceil((s_hi - s_lo) / step) + 1)
+    first, last = stations[0] - RUN_M, stations[-1] + RUN_M
+    s = np.union1d(stations, np.append(np.arange(first, last, STEP_M), last))
     passes = []
-    for pitch in spec.pitches_deg:
+    for k, pitch in enumerate(spec.pitches_deg):
         axis = camera_axes(yaw, pitch)[0][0]
         a, b = float(axis @ target.n), float(axis @ target.v)
         foreshortened = height / max(abs(a) / math.hypot(a, b), 0.5)
         n_lanes = max(1, math.ceil((t_hi - t_lo) / (foreshortened * (1 - spec.side))) + 1)
         heights = np.linspace(t_lo, t_hi, n_lanes) if n_lanes > 1 else np.array([(t_lo + t_hi) / 2])
         passes.append((float(pitch), axis, heights))
+        _check_pass_sees(target, spec, LaneGrid(R, yaw, s, stations, tuple(passes)), k)
     return LaneGrid(R, yaw, s, stations, tuple(passes))
+
+
+def _check_pass_sees(target: Target, spec: SurveySpec, grid: LaneGrid, k: int) -> None:
+    """Refuse pass ``k`` when its photos, the standoff in front of the face's mean plane, would see no point of the
+    target at the GSD within the incidence limit (a pitch of -90 over a vertical wall): what the pitch is, not the
+    vehicle or the lanes, is the reason."""
+    pitch, axis, heights = grid.passes[k]
+    cams = np.concatenate([grid.aims(target, t)[np.isin(grid.s, grid.stations)] for t in heights])
+    cams = cams[:: max(1, len(cams) // 200)] - grid.standoff_m * axis
+    seen = photo_gsd_bounds(target, cams, grid.yaw_rad, np.full(len(cams), pitch), spec.camera, spec.gsd_m)
+    if np.isfinite(seen).any():
+        return
+    facing = round(float(np.clip(math.degrees(math.asin(float(np.clip(-target.n[2], -1, 1)))), -90, 30))) + 0
+    raise InputError(spec.source, f"survey.pitches_deg[{k}]", pitch,
+                     f"a camera pitched {pitch:g} degrees {grid.standoff_m:.1f} m from the face (the standoff of "
+                     f"{spec.gsd_cm:g} cm/px) sees no point of the target within {MAX_INCIDENCE_DEG:g} degrees of its "
+                     f"surface normal at that GSD: the face's mean slope is {target.slope_deg:.0f} degrees, so a "
+                     f"pitch near {facing:d} faces it squarely (give pitches within about {MAX_INCIDENCE_DEG:g} "
+                     "degrees of that)")
 
 
 def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps: float) -> LanePlan:
@@ -165,32 +205,60 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
     grid = lane_grid(target, spec, scene)
     lanes = []
     for pitch, axis, heights in grid.passes:
+        placed: list[np.ndarray] = []
         for t in heights:
             path = _lane_points(grid, target, scene, axis, t)
+            if any(np.abs(path - other).max() < _SAME_LANE_M for other in placed):
+                log.info("survey: pitch %g: the lane at face height %.2f m coincides with one below it (both raised "
+                         "to the flight band's floor): flown once", pitch, t)
+                continue
+            placed.append(path)
             lanes.append(Lane(pitch, path, path[np.isin(grid.s, grid.stations)]))
             _check_lane(lanes[-1], scene, scene.clearance + MARGIN_M, len(lanes) - 1)
-    speed = _lane_speed(lanes, grid, target, spec, max_speed_mps)
+    limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
-    return LanePlan(_serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing, speed)
+    return LanePlan(_serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
+                    min(limits.values()), limits)
 
 
-def _lane_speed(lanes: list[Lane], grid: LaneGrid, target: Target, spec: SurveySpec, max_speed_mps: float) -> float:
-    """The fastest speed that keeps half a pixel of blur at the finest GSD each station's frame holds and the
-    trigger interval, within the vehicle's; refused below :data:`MIN_SPEED_MPS`."""
+def _speed_limits(lanes: list[Lane], grid: LaneGrid, target: Target, spec: SurveySpec,
+                  max_speed_mps: float) -> dict[str, float]:
+    """The three bounds of the lane speed (:attr:`LanePlan.speed_limits_mps`): half a pixel of blur at the finest GSD
+    each station's frame holds, the trigger interval, the vehicle's; refused when their least is below
+    :data:`MIN_SPEED_MPS`, or when no station's frame holds the target at the GSD."""
     cam = spec.camera
     stations = np.concatenate([ln.stations for ln in lanes])
     pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes])
-    finest = float(np.nanmin(photo_gsd_bounds(target, stations, grid.yaw_rad, pitches, cam, spec.gsd_m)))
+    gsd = photo_gsd_bounds(target, stations, grid.yaw_rad, pitches, cam, spec.gsd_m)
+    if not np.isfinite(gsd).any():
+        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT,
+                            f"no photo station sees the target at {spec.gsd_cm:g} cm/px: the lanes were moved from "
+                            f"the standoff {grid.standoff_m:.1f} m (raised to the flight band's floor, or backed away "
+                            "from obstacles); ask for a coarser GSD or other pitches")
+    finest = float(np.nanmin(gsd))
     spacing = grid.spacing_m
     blur_m = 0.95 * MAX_BLUR_PX * finest          # what the vehicle may move during an exposure, with 5 % margin
-    speed = min(max_speed_mps, blur_m / cam.shutter_s, spacing / (1.1 * cam.min_trigger_interval_s))
+    limits = {"blur": blur_m / cam.shutter_s, "trigger interval": spacing / (1.1 * cam.min_trigger_interval_s),
+              "vehicle": float(max_speed_mps)}
+    speed = min(limits.values())
     if speed < MIN_SPEED_MPS:
+        shutter = round_down(blur_m / MIN_SPEED_MPS)
+        hint = {"blur": f"use a shutter of at most {shutter} s ({shutter_hint(shutter)})",
+                "trigger interval": f"photos {spacing:.2f} m apart at one every {cam.min_trigger_interval_s:g} s "
+                                    "need less front overlap (--overlap, or survey.overlap.front)",
+                "vehicle": "the vehicle's max_speed_xy is below it"}[min(limits, key=limits.__getitem__)]
         raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
                             f"half a pixel of blur at the finest GSD in frame ({100 * finest:.2f} cm/px) with a "
-                            f"{cam.shutter_s:g} s shutter, and the trigger interval {cam.min_trigger_interval_s:g} s "
-                            f"over {spacing:.2f} m, allow {speed:.3f} m/s, below {MIN_SPEED_MPS:g} m/s: use a shutter "
-                            f"of at most {blur_m / MIN_SPEED_MPS:.4f} s, or less front overlap")
-    return float(speed)
+                            f"{cam.shutter_s:g} s shutter allows {limits['blur']:.3f} m/s, the trigger interval "
+                            f"{cam.min_trigger_interval_s:g} s over {spacing:.2f} m {limits['trigger interval']:.3f} "
+                            f"m/s: below the slowest lane speed {MIN_SPEED_MPS:g} m/s; {hint}")
+    return limits
+
+
+def round_down(v: float) -> str:
+    """``v`` to 3 significant figures, rounded towards zero (advice that still holds once rounded)."""
+    e = math.floor(math.log10(v)) - 2
+    return f"{math.floor(v / 10.0**e) * 10.0**e:.3g}"
 
 
 def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndarray, t: float) -> np.ndarray:

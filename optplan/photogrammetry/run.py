@@ -38,11 +38,11 @@ import apf
 from apf import Scene, load_scene
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
-from optplan.photogrammetry.camera import MAX_BLUR_PX
+from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
-from optplan.photogrammetry.lanes import LanePlan, plan_lanes
+from optplan.photogrammetry.lanes import MIN_SPEED_MPS, LanePlan, plan_lanes, round_down
 from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
-from optplan.photogrammetry.spec import SurveySpec, survey_spec
+from optplan.photogrammetry.spec import OVERRIDES, SurveySpec, survey_spec
 from optplan.photogrammetry.target import Target, build_target
 from optplan.pipeline import MinsnapAttempt, PlanResult, PlanSettings, PlanStatus, plan, scene_vehicle
 from optplan.planners import PlannerResult
@@ -64,6 +64,12 @@ log = logging.getLogger(__name__)
 
 SPEED_ROUNDS = 3
 """Most trajectories tried with a lowered speed cap when the blur or the trigger interval is broken."""
+CLOSE_LANES_M = 2.0
+"""Lanes or photos closer than this get the lanes' trajectory with chords of at most :data:`CLOSE_LANES_M` between
+its waypoints (minimum snap's ``max_chord_m``, at least 4 m by default): over longer chords the polynomials bulge
+between the turns by up to about 0.5 m (0.6 m over lanes 0.42 m apart), more than half the spacing of close lanes,
+and photos would be taken off their lanes. Farther apart, the default keeps the trajectory's waypoints (and minimum
+snap's time) fewer."""
 _DT = 0.01
 
 
@@ -119,11 +125,24 @@ def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = Non
     -------
     SurveyResult
         Never raises for a survey that merely fails: the status says why and what would work. Bad input raises
-        :class:`apf.SceneError` or :class:`optplan.InputError`.
+        :class:`apf.SceneError` or :class:`optplan.InputError` (an argument of the wrong type, an unknown override,
+        a scene without a survey section, a value out of range, a target no photo can see).
     """
+    if not isinstance(scene, Scene | str | os.PathLike):
+        raise InputError("survey()", "scene", type(scene).__name__, "expected an apf.Scene or a scene file's path")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    settings = settings or PlanSettings()
+    unknown = sorted(set(overrides) - set(OVERRIDES))
+    if unknown:
+        raise InputError("survey()", unknown[0], overrides[unknown[0]], f"unknown setting (allowed: "
+                         f"{', '.join(OVERRIDES)})")
+    if spec is not None and not isinstance(spec, SurveySpec):
+        raise InputError("survey()", "spec", type(spec).__name__, "expected a SurveySpec (optplan.photogrammetry."
+                         "survey_spec) or None")
+    if spec is not None and any(v is not None for v in overrides.values()):
+        raise InputError("survey()", next(k for k, v in overrides.items() if v is not None), "given with spec",
+                         "give either spec or overrides of the scene's survey section, not both")
+    settings = PlanSettings() if settings is None else settings
     if not isinstance(settings, PlanSettings):
         raise InputError("survey()", "settings", type(settings).__name__, "expected PlanSettings or None")
     if settings.yaw != YawSettings():
@@ -138,8 +157,8 @@ def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = Non
     with draft.timed("total"):
         try:
             _steps(draft, settings, vehicle)
-        except SurveyRefusal as e:
-            log.warning("survey: %s", e.reason)
+        except SurveyRefusal as e:          # the result carries it (the command line prints it once)
+            log.info("survey: %s", e.reason)
             status, reason = e.status, e.reason
     return draft.result(status, reason)
 
@@ -147,7 +166,7 @@ def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = Non
 def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
     """Steps 1 to 6 of the module docstring; a :class:`SurveyRefusal` ends them."""
     with d.timed("lanes"):
-        d.target = build_target(d.spec.target, d.scene, d.scene.source)
+        d.target = build_target(d.spec.target, d.scene, d.scene.source, coverage=d.spec.coverage)
         d.lanes = plan_lanes(d.target, d.spec, d.scene, vehicle.max_speed_xy)
     log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(d.lanes.lanes), d.lanes.standoff_m,
              d.lanes.speed_mps)
@@ -158,11 +177,7 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target, d.lanes.yaw_rad))
     minutes, limit = d.extras["flight_time_s"] / 60, d.spec.max_flight_min
     if limit is not None and minutes > limit:
-        parts = math.ceil(minutes / limit)
-        raise SurveyRefusal(SurveyStatus.TOO_LONG,
-                            f"the survey flies {minutes:.1f} min, more than max_flight_min {limit:g}: split the target "
-                            f"into {parts} parts along the face (regions about {1 / parts:.0%} as wide), or use a "
-                            f"shorter shutter time (the lanes fly at {d.lanes.speed_mps:.2f} m/s for the blur limit)")
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(minutes, limit, d.lanes, d.spec))
     if settings.flight is not None:
         with d.timed("flight"):
             _fly(d, settings)
@@ -175,6 +190,10 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
     most)."""
     cam, speed = d.spec.camera, d.lanes.speed_mps
     planned = _survey_path(d, pieces)
+    lane_settings = settings
+    if min([h for h in d.lanes.lane_spacing_m if h > 0] + [d.lanes.photo_spacing_m]) < CLOSE_LANES_M:
+        chord = min(settings.minsnap.max_chord_m or math.inf, CLOSE_LANES_M)
+        lane_settings = replace(settings, minsnap=replace(settings.minsnap, max_chord_m=chord))
     with d.timed("minsnap"):
         transits = {i: _snap(d.scene, p, vehicle, settings) for i, (lane, p) in enumerate(pieces) if not lane}
     for _ in range(SPEED_ROUNDS):
@@ -182,11 +201,12 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
         lane_vehicle = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed), max_speed_up=min(
             vehicle.max_speed_up, speed), max_speed_down=min(vehicle.max_speed_down, speed))
         with d.timed("minsnap"):
-            snaps = [_snap(d.scene, p, lane_vehicle, settings) if lane else transits[i]
+            snaps = [_snap(d.scene, p, lane_vehicle, lane_settings) if lane else transits[i]
                      for i, (lane, p) in enumerate(pieces)]
             snapped, setpoints = _joined(d.scene, snaps, vehicle, settings, d.lanes.yaw_rad)
         with d.timed("coverage"):
             d.photos = _photos(snapped.trajectory, setpoints, d.lanes)
+            _check_on_lanes(d.photos, d.lanes)
             d.coverage = compute_coverage(d.target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
                                           d.spec.gsd_m, d.scene)
         d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, d.lanes, setpoints),
@@ -196,12 +216,40 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
         slower = min(MAX_BLUR_PX / max(blur, 1e-9), interval / cam.min_trigger_interval_s)
         if slower >= 1:
             return
+        if 0.95 * slower * speed < MIN_SPEED_MPS:
+            break
         speed *= 0.95 * slower
+        d.lanes = replace(d.lanes, speed_mps=speed)
         log.info("survey: blur %.2f px, interval %.2f s: lowering the speed to %.2f m/s", blur, interval, speed)
     raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
-                        f"after {SPEED_ROUNDS} speeds the photos still break a limit: blur {blur:.2f} px (at most "
-                        f"{MAX_BLUR_PX}), interval {interval:.2f} s (at least {cam.min_trigger_interval_s} s): use a "
-                        "shorter shutter time")
+                        f"at a lane speed of {speed:.2f} m/s the photos break a limit: blur {blur:.2f} px (at most "
+                        f"{MAX_BLUR_PX}), least interval between photos {interval:.2f} s (at least "
+                        f"{cam.min_trigger_interval_s:g} s), and flying slower than {MIN_SPEED_MPS:g} m/s or more "
+                        f"than {SPEED_ROUNDS} times is not tried: use a shorter shutter ({shutter_hint()}), or "
+                        "less front overlap (--overlap, or survey.overlap.front)")
+
+
+def _too_long_reason(minutes: float, limit: float, lanes: LanePlan, spec: SurveySpec) -> str:
+    """Why the flight is longer than the battery's, and what would shorten it: parts of the target, and what holds
+    the lane speed (a shorter shutter only where the blur limit holds it, with the speed it would allow)."""
+    parts = math.ceil(minutes / limit)
+    out = (f"the survey flies {minutes:.1f} min, more than max_flight_min {limit:g}: split the target into at least "
+           f"{parts} parts along the face (regions about {1 / parts:.0%} as wide), each flown on its own battery")
+    limits, speed, cam = lanes.speed_limits_mps, lanes.speed_mps, spec.camera
+    held = lanes.held_by
+    if held == "blur":
+        others = {k: v for k, v in limits.items() if k != "blur"}
+        nxt = min(others, key=others.__getitem__)
+        shutter = round_down(cam.shutter_s * limits["blur"] / others[nxt])
+        return (f"{out}; or shorten the exposure: the lanes fly {speed:.2f} m/s, held by the blur limit of "
+                f"{MAX_BLUR_PX:g} px with the {cam.shutter_s:g} s shutter: a shutter of {shutter} s "
+                f"({shutter_hint(shutter)}) would let them fly {others[nxt]:.2f} m/s, where the {nxt} limit holds "
+                "them")
+    if held == "trigger interval":
+        return (f"{out}; the lanes fly {speed:.2f} m/s, held by the camera's trigger interval "
+                f"{cam.min_trigger_interval_s:g} s over the photo spacing {lanes.photo_spacing_m:.2f} m: less front "
+                f"overlap (--overlap, or survey.overlap.front, now {spec.front:g}) spaces the photos further")
+    return f"{out}; the lanes fly {speed:.2f} m/s, the vehicle's max_speed_xy"
 
 
 # -- step 3: one path ---------------------------------------------------------------------------------------------
@@ -319,6 +367,20 @@ def _photos(trajectory: Any, setpoints: Setpoints, lanes: LanePlan) -> Photos:
     yaw = np.interp(t, setpoints.t, np.unwrap(setpoints.yaw))
     return Photos(t, trajectory.evaluate(t, 0), yaw, np.array(pitch, dtype=float), np.array(lane_of), speed,
                   np.array(lane_t))
+
+
+def _check_on_lanes(photos: Photos, lanes: LanePlan) -> None:
+    """Refuse a trajectory that strays from its stations by more than half the least spacing of the lanes and
+    photos (a photo could then be taken at a neighbouring lane's station, or twice at one)."""
+    spacings = [h for h in lanes.lane_spacing_m if h > 0] + [lanes.photo_spacing_m]
+    stations = np.concatenate([ln.stations for ln in lanes.lanes])
+    off = np.linalg.norm(photos.position - stations, axis=1)
+    k = int(np.argmax(off))
+    if off[k] > 0.5 * min(spacings):
+        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY,
+                            f"minimum snap's trajectory passes {off[k]:.2f} m from the station "
+                            f"{np.round(stations[k], 2).tolist()} of lane {int(photos.lane[k])}, more than half the "
+                            f"spacing of the lanes and photos ({min(spacings):.2f} m): lower the overlap (--overlap)")
 
 
 def _pass_by(X: np.ndarray, j: int, point: np.ndarray) -> int:

@@ -27,7 +27,7 @@ import apf
 from optplan.errors import InputError
 from optplan.photogrammetry.spec import PolygonTarget, RegionTarget
 
-__all__ = ["Target", "build_target", "MAX_POINTS", "MIN_FACE_SLOPE_DEG"]
+__all__ = ["Target", "build_target", "MAX_POINTS", "MIN_FACE_SLOPE_DEG", "MIN_AREA_M2", "MIN_SAMPLES"]
 
 MAX_POINTS = 6000
 """Most sample points of a target (a larger set is thinned with a fixed seed, the weights kept)."""
@@ -35,6 +35,10 @@ SAMPLES = 1500
 """A region's triangles more than 4 times its area over this are cut into sub-triangles of about that area."""
 MIN_FACE_SLOPE_DEG = 30.0
 """Least mean slope of a target: the survey flies horizontal lanes facing a face, not a roof."""
+MIN_AREA_M2 = 0.01
+"""Least area of a target, m^2 (a 10 cm square; a polygon's samples are at most 5 cm apart)."""
+MIN_SAMPLES = 4
+"""Fewest sample points of a target (a region's height band a hair thick holds one triangle's centroid)."""
 _PLANAR_TOL = 0.05
 
 log = logging.getLogger(__name__)
@@ -70,19 +74,32 @@ class Target:
         return math.degrees(math.acos(float(np.clip(self.n[2], -1, 1))))
 
 
-def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: str = "survey") -> Target:
+def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: str = "survey", *,
+                 coverage: float = 0.95) -> Target:
     """Sample the target of a survey in ``scene``.
+
+    Checked: the target is at least :data:`MIN_AREA_M2` and holds :data:`MIN_SAMPLES` sample points, lies inside
+    the scene's bounds, is a face (mean slope at least :data:`MIN_FACE_SLOPE_DEG`), and can be seen: a sample whose
+    point
+    :data:`~optplan.photogrammetry.coverage.SURFACE_OFFSET_M` in front of it (along its normal) lies inside or on an
+    obstacle is one no photo can cover (the coverage's line of sight ends there); more of them than ``1 -
+    coverage`` of the area (inside a box, behind one standing flush against it, under the terrain) is refused,
+    fewer are a warning.
 
     Raises
     ------
     InputError
-        On a region that holds no surface steep enough, a polygon that is not planar or not simple, or a target
-        that is not a face (mean slope below :data:`MIN_FACE_SLOPE_DEG`).
+        Naming ``survey.target`` (or its key) and the target on any of those, a region that holds no surface steep
+        enough, or a polygon that is not planar or not simple.
     """
     if isinstance(spec, PolygonTarget):
         P, N, A = _polygon_samples(spec, scene, source)
-    else:
+    elif isinstance(spec, RegionTarget):
         P, N, A = _region_samples(spec, scene, source)
+    else:
+        raise InputError(source, "survey.target", spec, "expected a RegionTarget or a PolygonTarget")
+    _check_size(spec, P, A, source)
+    _check_bounds(spec, P, A, scene, source)
     P, N, A, away = _one_side(P, N, A, scene.start)
     if away > 0:
         log.warning("%s: survey.target: %.0f m^2 of it faces away from the rest (the back of a slab, an overhang "
@@ -90,13 +107,18 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
     if len(P) > MAX_POINTS:
         keep = np.sort(np.random.default_rng(0).choice(len(P), MAX_POINTS, replace=False))
         P, N, A = P[keep], N[keep], A[keep] * (A.sum() / A[keep].sum())
+    _check_seen(spec, P, N, A, scene, source, coverage)
     n = (A[:, None] * N).sum(axis=0)
+    if np.linalg.norm(n) < 1e-6 * A.sum():
+        raise InputError(source, "survey.target", _described(spec), "its parts face opposite ways and cancel out: "
+                         "no heading faces it (narrow the region to one face)")
     n /= np.linalg.norm(n)
     slope = math.degrees(math.acos(float(np.clip(n[2], -1, 1))))
     if not MIN_FACE_SLOPE_DEG <= slope <= 180 - MIN_FACE_SLOPE_DEG:
-        raise InputError(source, "survey.target", f"mean slope {slope:.0f} degrees",
-                         f"the survey flies horizontal lanes facing a face: the target's mean slope must be at least "
-                         f"{MIN_FACE_SLOPE_DEG:g} degrees (narrow the region to the face, or raise min_slope_deg)")
+        raise InputError(source, "survey.target", _described(spec),
+                         f"its mean slope is {slope:.0f} degrees: the survey flies horizontal lanes facing a face, so "
+                         f"the target's mean slope must be at least {MIN_FACE_SLOPE_DEG:g} degrees (narrow the region "
+                         "to the face, or raise min_slope_deg)")
     u = np.cross([0.0, 0.0, 1.0], n)
     u /= np.linalg.norm(u)
     v = np.cross(n, u)
@@ -104,6 +126,55 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
     for a in (P, N, A, centre, u, v, n):
         a.setflags(write=False)
     return Target(P, N, A, centre, u, v, n)
+
+
+def _described(spec: RegionTarget | PolygonTarget) -> dict:
+    """The target as the scene file gives it (for messages)."""
+    if isinstance(spec, PolygonTarget):
+        return {"polygon": [list(p) for p in spec.polygon]}
+    return {"region": [list(p) for p in spec.region], "z": list(spec.z), "min_slope_deg": spec.min_slope_deg}
+
+
+def _check_size(spec: RegionTarget | PolygonTarget, P: np.ndarray, A: np.ndarray, source: str) -> None:
+    area = float(A.sum()) if len(A) else 0.0
+    if len(P) < MIN_SAMPLES or not area >= MIN_AREA_M2:
+        raise InputError(source, "survey.target", _described(spec), f"the target is {area:.2g} m^2 and holds "
+                         f"{len(P)} sample points: at least {MIN_AREA_M2:g} m^2 and {MIN_SAMPLES} points (5 cm apart "
+                         "on a polygon) are needed: too small or too thin to photograph (widen the polygon, the "
+                         "region or the height band)")
+
+
+def _check_bounds(spec: RegionTarget | PolygonTarget, P: np.ndarray, A: np.ndarray, scene: apf.Scene,
+                  source: str) -> None:
+    lo, hi = scene.bounds_min, scene.bounds_max
+    out = np.any((P < lo - 1e-6) | (P > hi + 1e-6), axis=1)
+    if out.any():
+        raise InputError(source, "survey.target", _described(spec), f"{A[out].sum():.3g} m^2 of it (points such as "
+                         f"{np.round(P[np.flatnonzero(out)[0]], 2).tolist()}) lies outside the scene's bounds "
+                         f"{lo.tolist()} .. {hi.tolist()}: move or narrow the target, or enlarge the bounds")
+
+
+def _check_seen(spec: RegionTarget | PolygonTarget, P: np.ndarray, N: np.ndarray, A: np.ndarray, scene: apf.Scene,
+                source: str, coverage: float) -> None:
+    """Refuse a target of which more than ``1 - coverage`` no photo can see (see :func:`build_target`); name the
+    obstacle that hides most of it."""
+    from optplan.photogrammetry.coverage import SURFACE_OFFSET_M
+
+    if not scene.obstacles:
+        return
+    front = P + SURFACE_OFFSET_M * N
+    hidden = np.flatnonzero(scene.geometry.distance(front) <= 0)
+    if not hidden.size:
+        return
+    share = float(A[hidden].sum() / A.sum())
+    where = [float(A[hidden][type(o).distance([o], front[hidden]) <= 0].sum()) for o in scene.obstacles]
+    i = int(np.argmax(where))
+    what = (f"{share:.0%} of the target ({A[hidden].sum():.3g} m^2) lies inside obstacles[{i}] "
+            f"({scene.obstacles[i].kind}) or right behind it: no photo can see it")
+    if share > 1 - coverage + 1e-9:
+        raise InputError(source, "survey.target", _described(spec), f"{what}, and coverage {coverage:g} is asked "
+                         "for: move the target onto a face in the open (a box's outer face), or lower the coverage")
+    log.warning("%s: survey.target: %s (it counts as uncovered)", source, what)
 
 
 def _one_side(P: np.ndarray, N: np.ndarray, A: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray,
@@ -140,8 +211,8 @@ def _region_samples(spec: RegionTarget, scene: apf.Scene, source: str) -> tuple[
                          "expected a simple polygon (corners in order, edges not crossing) of non-zero area")
     surfaces = _surfaces(scene)
     if not surfaces:
-        raise InputError(source, "survey.target", "region", "a region target photographs terrain or a mesh, and the "
-                         "scene has neither: give target: {polygon: [[x, y, z], ...]} for a box face")
+        raise InputError(source, "survey.target", _described(spec), "a region target photographs terrain or a mesh, "
+                         "and the scene has neither: give target: {polygon: [[x, y, z], ...]} for a box face")
     x0, y0, x1, y1 = region.bounds
     (z0, z1), box = spec.z, np.array([[x0, y0, spec.z[0]], [x1, y1, spec.z[1]]])
     tris, normals = [], []
@@ -164,9 +235,9 @@ def _region_samples(spec: RegionTarget, scene: apf.Scene, source: str) -> tuple[
     inside = shapely.contains_xy(region, P[:, 0], P[:, 1]) & (P[:, 2] >= z0) & (P[:, 2] <= z1)
     P, N, A = ([P[inside]], [N[inside]], [A[inside]]) if inside.any() else ([], [], [])
     if not P:
-        raise InputError(source, "survey.target", "region", f"no surface steeper than {spec.min_slope_deg:g} degrees "
-                         f"lies inside the region and the height band {list(spec.z)} m: check them against the "
-                         "terrain (optplan scene draws it)")
+        raise InputError(source, "survey.target", _described(spec), f"no surface steeper than "
+                         f"{spec.min_slope_deg:g} degrees lies inside the region and the height band {list(spec.z)} m: "
+                         "check them against the terrain (optplan scene draws it)")
     return np.concatenate(P), np.concatenate(N), np.concatenate(A)
 
 
