@@ -26,8 +26,9 @@ def _command_modules() -> list[str]:
     return sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name.endswith("_cmd"))
 
 
-_NEGATIVE = re.compile(r"^-\.?\d")
-"""A value that begins like a negative number (``-1,2,1``, ``-.5``), which argparse would take for an option."""
+_NEGATIVE = re.compile(r"^-(\.?\d|inf|nan)", re.IGNORECASE)
+"""A value that begins like a negative number (``-1,2,1``, ``-.5``, ``-inf``), which argparse would take for an
+option (the option's own check then refuses what it cannot take)."""
 
 
 def _version() -> str:
@@ -50,8 +51,23 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose "invalid choice" error suggests the closest choice (``optplan plann``: did you mean
+    'plan'?; ``--planner sx``: did you mean 'sz'?). Sub-command parsers are of the same class."""
+
+    def _check_value(self, action: argparse.Action, value: object) -> None:
+        try:
+            super()._check_value(action, value)
+        except argparse.ArgumentError as e:
+            choices = [str(c) for c in action.choices or ()]
+            close = difflib.get_close_matches(str(value), choices, n=1, cutoff=0.6)
+            if not close:
+                raise
+            raise argparse.ArgumentError(action, f"{e.message}; did you mean {close[0]!r}?") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="optplan", description="Reference-trajectory planner for quadrotors: "
+    parser = _Parser(prog="optplan", description="Reference-trajectory planner for quadrotors: "
                                      "sigmoid potential field, gradient-descent planners, smoothing NLP, "
                                      "minimum-snap QP, PX4 setpoints.")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output (-vv for debug)")

@@ -8,11 +8,12 @@ import ctypes
 import os
 import sys
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 from apf import Scene, load_scene
 from optplan.errors import InputError
 
-__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "canonical_name", "count_noun",
+__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "canonical_name", "count_noun", "save_figure",
            "stdout_to_stderr"]
 
 
@@ -43,6 +44,37 @@ def check_rate(rate: float) -> None:
     if not MIN_RATE_HZ < rate <= MAX_RATE_HZ:
         raise InputError("command line", "--rate", rate, f"expected a setpoint rate above {MIN_RATE_HZ:g} Hz "
                          f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
+
+
+def save_figure(fig, path: str | os.PathLike, option: str, **savefig_kwargs) -> Path:
+    """Save a matplotlib figure to exactly ``path`` (never ``path.png``: the format is the suffix's, PNG without one)
+    and close it; returns the path.
+
+    A suffix matplotlib cannot write, or a write that fails (no space left, ``/dev/full``, a folder, no permission)
+    is an :class:`InputError` naming ``option``, the file and the system's reason, never a success; a file this call
+    created is removed again when the write fails.
+    """
+    out = Path(path)
+    try:
+        fmt = out.suffix.lstrip(".").lower() or "png"
+        supported = fig.canvas.get_supported_filetypes()
+        if fmt not in supported:
+            raise InputError("command line", option, str(out), f"matplotlib cannot write a .{fmt} file: give one of "
+                             f"{', '.join('.' + k for k in sorted(supported))}, e.g. {out.stem or 'figure'}.png")
+        existed = os.path.lexists(out)
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            fig.savefig(out, format=fmt, **savefig_kwargs)
+        except OSError as e:
+            if not existed and out.is_file():
+                with contextlib.suppress(OSError):
+                    out.unlink()
+            raise InputError("command line", option, str(out), f"cannot be written ({e.strerror or e})") from e
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return out
 
 
 def add_scene_arguments(p: argparse.ArgumentParser) -> None:

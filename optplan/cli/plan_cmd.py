@@ -13,29 +13,49 @@ from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flig
 
 __all__ = ["register"]
 
+PLANNER_HELP = ("path planner, any case: auto (the default: the paper's safe zone first, then a lazy roadmap search, "
+                "then moving independent points only where both fail), sz (the paper's safe zone), mip (moving "
+                "independent points), search (the lazy roadmap search)")
+YAW_HELP = ("yaw mode: velocity (the default: along the path 1 m ahead of the vehicle), fixed (one heading, "
+            "--fixed-yaw), look-at (towards a target, --look-at)")
+
+
+def _smoother_help() -> str:
+    """``--smoother-solver``'s help from the solver table (no CasADi loaded: whether a plugin loads is for
+    ``optplan solvers``)."""
+    from optplan.smoother.settings import SmootherSettings
+    from optplan.smoother.solvers import EXPERIMENTAL, SOLVER_NAMES
+
+    default = SmootherSettings().solver
+    offered = [f"{n} (the default)" if n == default else n for n in SOLVER_NAMES if n not in EXPERIMENTAL]
+    return (f"NLP solver of the smoother, any case: {', '.join(offered)}; experimental (slow, "
+            f"beyond the time cap or not converging on the shipped scenes): {', '.join(EXPERIMENTAL)}; a smoothing "
+            f"stops at {SmootherSettings().max_time_s:g} s and keeps the planner's path (`optplan solvers` lists "
+            "those that load here, and why the experimental ones are)")
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a flight-ready trajectory: planner, smoother, minimum snap, setpoints")
     add_scene_arguments(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<scene name>/)")
     p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
-                   help="path planner, any case (default auto: safe zone, then moving points, then a grid search)")
+                   help=PLANNER_HELP)
     p.add_argument("--no-smooth", action="store_true", help="skip the smoothing NLP")
-    p.add_argument("--smoother-solver", default=None, metavar="NAME",
-                   help="NLP solver of the smoother, any case (default ipopt; `optplan solvers` lists them)")
-    p.add_argument("--points", type=int, default=None, metavar="N", help="points of the smoothed path (default 100)")
+    p.add_argument("--smoother-solver", default=None, metavar="NAME", help=_smoother_help())
+    p.add_argument("--points", type=int, default=None, metavar="N",
+                   help=f"points of the smoothed path, 3..{_max_points()} (default 100)")
     p.add_argument("--no-minsnap", action="store_true", help="skip minimum snap (then no setpoints are written)")
     p.add_argument("--qp-solver", default=None, metavar="NAME",
                    help="QP solver of minimum snap, any case (default ACTIVE-SET; `optplan solvers` lists them)")
     p.add_argument("--limit-usage", type=float, default=None, metavar="F",
-                   help="fraction of the vehicle's limits the trajectory may use, 0 < F <= 1: flight time against "
+                   help="fraction of the vehicle's limits the trajectory may use, 0.1 <= F <= 1: flight time against "
                         "margin (default 0.95)")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
                    "(default: the scene's, else px4-default)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
     p.add_argument("--yaw", default="velocity", choices=("velocity", "fixed", "look-at"), type=str.lower,
-                   help="yaw mode (default velocity: the direction of travel 1 m ahead along the path)")
+                   help=YAW_HELP)
     p.add_argument("--look-at", metavar="X,Y,Z", help="target of --yaw look-at (e.g. a point of the outcrop)")
     p.add_argument("--fixed-yaw", type=float, default=None, metavar="DEG",
                    help="heading for --yaw fixed, degrees from east, counter-clockwise (default 0)")
@@ -49,9 +69,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_plan)
 
 
-def _plan(args: argparse.Namespace) -> int:
-    from dataclasses import replace
+def _max_points() -> int:
+    from optplan.smoother.settings import MAX_POINTS
 
+    return MAX_POINTS
+
+
+def _plan(args: argparse.Namespace) -> int:
     from optplan._names import safe_component
     from optplan.cli.common import parse_vector
     from optplan.folder import folder_lock
@@ -62,16 +86,10 @@ def _plan(args: argparse.Namespace) -> int:
 
     scene = scene_from_args(args)
     _check_options(args)
-    smoother = SmootherSettings()
-    if args.smoother_solver:
-        smoother = replace(smoother, solver=args.smoother_solver)
-    if args.points is not None:
-        smoother = replace(smoother, points=args.points)
-    minsnap = MinsnapSettings()
-    if args.qp_solver:
-        minsnap = replace(minsnap, qp_solver=args.qp_solver)
-    if args.limit_usage is not None:
-        minsnap = replace(minsnap, limit_usage=args.limit_usage)
+    smoother = _settings(SmootherSettings(), {"solver": ("--smoother-solver", args.smoother_solver),
+                                              "points": ("--points", args.points)})
+    minsnap = _settings(MinsnapSettings(), {"qp_solver": ("--qp-solver", args.qp_solver),
+                                            "limit_usage": ("--limit-usage", args.limit_usage)})
     yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None,
                       fixed_yaw_rad=math.radians(args.fixed_yaw or 0.0))
     settings = PlanSettings(planner=args.planner, smoother=None if args.no_smooth else smoother,
@@ -92,6 +110,8 @@ def _plan(args: argparse.Namespace) -> int:
     if not result.success and summary.get("reason") and summary["reason"] != summary["status"]:
         line += f" ({summary['reason']})"
     print(f"optplan plan: {line}; {_planner_words(result.planner)}; times {stages}", file=sys.stderr)
+    if result.smoother is not None and not result.smoother.success:     # why the planner's path was kept
+        print(f"optplan plan: smoother {result.smoother.solver}: {result.smoother.message}", file=sys.stderr)
     if "trajectory" in summary and summary["trajectory"].get("duration_s"):
         tr = summary["trajectory"]
         clear = tr["min_clearance_m"]
@@ -104,6 +124,22 @@ def _plan(args: argparse.Namespace) -> int:
               f"max {fl['tracking_error_max_m']} m, clearance as flown {fl['min_clearance_m']} m", file=sys.stderr)
     print(f"optplan plan: wrote {', '.join(p.name for p in written)} to {out}", file=sys.stderr)
     return 0 if result.success else 1
+
+
+def _settings(base, options: dict[str, tuple[str, object]]):
+    """``base`` with the command line's values (field -> (option, value); ``None``/empty: not given), checked by the
+    settings class itself; its refusal names the option (``--points = 1000000: expected an integer in 3..1000``)."""
+    from dataclasses import replace
+
+    from optplan.errors import InputError
+
+    given = {key: value for key, (_, value) in options.items() if value is not None and value != ""}
+    try:
+        return replace(base, **given)
+    except InputError as e:
+        if e.key in given:
+            raise InputError("command line", options[e.key][0], e.value, e.problem) from None
+        raise
 
 
 def _planner_words(planner) -> str:
@@ -125,15 +161,11 @@ def _check_options(args: argparse.Namespace) -> None:
     from optplan.smoother import available_solvers
 
     check_rate(args.rate)
-    if args.points is not None and args.points < 3:
-        raise InputError("command line", "--points", args.points, "must be at least 3")
     if args.smoother_solver:
-        args.smoother_solver = canonical_name(args.smoother_solver, available_solvers())
-    if args.smoother_solver and args.smoother_solver not in available_solvers():
+        args.smoother_solver = canonical_name(args.smoother_solver, available_solvers(experimental=True))
+    if args.smoother_solver and args.smoother_solver not in available_solvers(experimental=True):
         raise InputError("command line", "--smoother-solver", args.smoother_solver,
                          f"not available here: choose one of {', '.join(available_solvers())}")
-    if args.limit_usage is not None and not 0 < args.limit_usage <= 1:
-        raise InputError("command line", "--limit-usage", args.limit_usage, "expected a fraction in (0, 1]")
     if args.qp_solver:
         qp = available_qp_solvers()
         args.qp_solver = canonical_name(args.qp_solver, qp)

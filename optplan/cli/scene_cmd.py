@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from apf import Scene
-from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args
+from optplan.cli.common import add_scene_arguments, count_noun, save_figure, scene_from_args
 
 if TYPE_CHECKING:
     from apf import SafeZone  # CasADi: imported by the commands that use it
@@ -26,7 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("field", help="draw a scene's potential field and safe zone")
     add_scene_arguments(p)
-    p.add_argument("--plot", required=True, metavar="PNG", help="output image")
+    p.add_argument("--plot", required=True, metavar="PNG", help="output image, written exactly there (PNG, or the "
+                   "format of its suffix: .pdf, .svg ...)")
     p.add_argument("--slice", action="append", default=[], dest="slices", metavar="AXIS=VALUE",
                    help="3-D scenes: draw the field, safe zone and clearance band on the plane AXIS = VALUE "
                         "(x, y or z in metres; repeat for more; default: z at the start's height)")
@@ -152,9 +152,6 @@ def _field(args: argparse.Namespace) -> int:
         ax = plot_scene(scene, ax=fig.add_subplot(grid[0, -1], projection="3d"), planes=slices)
         ax.set_title(f"{scene.name}: where the slices cut", fontsize=10)
         fig.tight_layout()
-    out = Path(args.plot)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    out = save_figure(fig, args.plot, "--plot", dpi=120, bbox_inches="tight")
     print(f"wrote {out}")
     return 0
