@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 
@@ -17,3 +19,11 @@ def assert_nothing_cut(fig) -> None:
     tight = fig.get_tightbbox(drawn(fig))      # inches
     w, h = fig.get_size_inches()
     assert tight.x0 >= -0.01 and tight.y0 >= -0.01 and tight.x1 <= w + 0.01 and tight.y1 <= h + 0.01
+
+
+def image_size(path: str | Path) -> tuple[int, int]:
+    """Width and height in pixels of a saved image, the file closed again (no ResourceWarning)."""
+    from PIL import Image
+
+    with Image.open(path) as image:
+        return image.size

@@ -10,12 +10,11 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
-from PIL import Image
 
 from apf import load_scene, point_box_distance
 from optplan.cli import main
 from tests.common import SCENES
-from tests.figures import assert_nothing_cut, drawn
+from tests.figures import assert_nothing_cut, drawn, image_size
 
 
 def _plan(name, tmp_path, saved_figures):
@@ -44,7 +43,7 @@ def test_3d_plan_has_top_and_side_views_with_equal_scales(tmp_path, saved_figure
     assert max(snap.get_ydata()) == pytest.approx(z.max(), abs=0.05)
     assert sum(a.name == "3d" for a in fig.axes) == 1                    # the perspective view besides
     assert_nothing_cut(fig)
-    assert Image.open(png).size[0] >= 1600
+    assert image_size(png)[0] >= 1600
 
 
 def test_3d_start_is_drawn_over_the_boxes(tmp_path, saved_figures):
@@ -94,7 +93,7 @@ def test_field_slices_a_3d_scene(tmp_path, saved_figures, capsys):
     png = tmp_path / "x.png"
     assert main(["field", str(SCENES / "paper-3d-blocked.yaml"), "--slice", "z=1.5", "--slice", "x=5",
                  "--plot", str(png)]) == 0
-    assert png.is_file() and Image.open(png).size[0] >= 1500
+    assert png.is_file() and image_size(png)[0] >= 1500
     (fig,) = saved_figures
     z, x = _axes(fig, "slice z = 1.5 m"), _axes(fig, "slice x = 5 m")
     assert z.get_aspect() == 1.0 and x.get_aspect() == 1.0
