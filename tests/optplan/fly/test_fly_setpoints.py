@@ -37,13 +37,13 @@ def planned(tmp_path_factory):
 
 
 def replace_setpoints(folder, sp) -> None:
-    """Hand-edit the folder: its setpoints.csv becomes ``sp`` (summary.json's count and rate kept in step)."""
+    """Hand-edit the folder: its setpoints.csv becomes ``sp`` (summary.json's count, rate, duration in step)."""
     table = np.column_stack([sp.t, sp.position, sp.velocity, sp.acceleration, sp.jerk, sp.yaw, sp.yaw_rate])
     buf = io.StringIO()
     np.savetxt(buf, table, fmt="%.12g", delimiter=",", header=",".join(CSV_COLUMNS), comments="")
     (folder / "setpoints.csv").write_text(buf.getvalue())
     summary = json.loads((folder / "summary.json").read_text())
-    summary["setpoints"].update(count=len(sp), rate_hz=sp.rate_hz)
+    summary["setpoints"].update(count=len(sp), rate_hz=sp.rate_hz, duration_s=sp.duration)
     (folder / "summary.json").write_text(json.dumps(summary))
 
 

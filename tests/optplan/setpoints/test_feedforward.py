@@ -48,13 +48,15 @@ def folder(planned, tmp_path):
 
 def write_csv(folder, table: np.ndarray) -> None:
     """Write ``table`` (columns :data:`CSV_COLUMNS`) as the folder's setpoints.csv, as an editor would (12 digits),
-    and keep summary.json's count and rate in step with it."""
+    and keep summary.json's count, rate and duration in step with it."""
     buf = io.StringIO()
     np.savetxt(buf, table, fmt="%.12g", delimiter=",", header=",".join(CSV_COLUMNS), comments="")
     (folder / "setpoints.csv").write_text(buf.getvalue())
     summary = json.loads((folder / "summary.json").read_text())
     summary["setpoints"]["count"] = len(table)
-    summary["setpoints"]["rate_hz"] = float(round(1.0 / np.median(np.diff(table[:, 0])), 9))
+    written = np.loadtxt(folder / "setpoints.csv", delimiter=",", skiprows=1, ndmin=2)[:, 0]
+    # samples at k / rate, the last one at the end (every table here is at a whole number of Hz)
+    summary["setpoints"].update(rate_hz=float(round(1.0 / (written[1] - written[0]))), duration_s=float(written[-1]))
     (folder / "summary.json").write_text(json.dumps(summary))
 
 
@@ -158,8 +160,8 @@ def _lie(kind: str, table: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         out[:, 7:10] *= float(rng.uniform(1.5, 2.0))
     elif kind == "velocity-axis-flipped":
         out[:, 4] *= -1.0
-    elif kind == "time-stretched":
-        out[:, 0] *= float(rng.uniform(1.05, 1.5))
+    elif kind == "time-stretched":         # the same samples sent at a slower rate (the summary says so too)
+        out[:, 0] = np.arange(n) / float(rng.choice([25.0, 30.0, 40.0, 45.0]))
     else:                                  # "yaw-rate": the heading is held while its rate says it turns
         k0, k1 = sorted(rng.integers(0, n, size=2))
         out[k0:k1 + 1, 14] += float(rng.uniform(0.1, 0.6)) * rng.choice([-1, 1])
