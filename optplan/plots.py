@@ -20,6 +20,9 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_plan"]
 
+MAX_PLOT_SAMPLES = 20_000
+"""Most trajectory samples drawn (50 a second up to this: a long flight is drawn in bounded time and memory)."""
+
 _NEAR_LIMIT = 1.5
 """A limit is drawn as a line when it lies within this factor of the data's extent; it is noted otherwise."""
 
@@ -85,7 +88,7 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
         paths[f"smoothed ({result.smoother.solver})"] = result.smoother.path
     if has_traj:
         traj = result.minsnap.trajectory
-        t = np.linspace(0.0, traj.duration, max(200, int(traj.duration * 50)))
+        t = np.linspace(0.0, traj.duration, int(np.clip(traj.duration * 50, 200, MAX_PLOT_SAMPLES)))
         paths["minimum snap"] = traj.evaluate(t)[:, : scene.dimension]
     title = f"{scene.name}: {result.status.value}"
 
@@ -124,7 +127,9 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
                       _Limits("acceleration", "m/s²", lim.max_accel_xy, lim.max_accel_up, lim.max_accel_down))
         ax_a.set_xlabel("t (s)")
         ax_v.tick_params(labelbottom=False)
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:
+        fig.tight_layout()
+        fig.savefig(out, dpi=110, format="png")      # exactly ``out``: no suffix of its own added
+    finally:
+        plt.close(fig)
     return out
