@@ -199,3 +199,35 @@ def test_field_plot_writes_exactly_the_file_named(tmp_path, capsys):
     assert main(["field", PAPER_2D, "--plot", str(target)]) == 0
     assert capsys.readouterr().out.strip() == f"wrote {target}"
     assert target.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and not (tmp_path / "field.png").exists()
+
+
+def test_random_option_values_run_or_are_refused_before_any_work(tmp_path, capsys, monkeypatch):
+    """Seeded random --points and --limit-usage: out of bounds, exit 2 naming the option before planning; within,
+    the plan would run (stopped here at the planner: nothing of the pipeline is exercised)."""
+    import numpy as np
+
+    import optplan.pipeline
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(optplan.pipeline, "plan", stop)
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        points = int(rng.choice([-1, 1]) * 10 ** rng.uniform(0, 7))
+        usage = float(rng.choice([-1, 1]) * 10 ** rng.uniform(-12, 1))
+        code = main(["plan", PAPER_2D, "--out", str(tmp_path / "o"), "--points", str(points), "--limit-usage",
+                     repr(usage), "--no-plot"])
+        err = capsys.readouterr().err
+        if 3 <= points <= MAX_POINTS and MIN_LIMIT_USAGE <= usage <= 1:
+            assert code == 130, err                   # reached plan(), stopped there
+        else:
+            assert code == 2 and ("--points" in err or "--limit-usage" in err), err
+    assert not (tmp_path / "o" / "summary.json").exists()
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
+def test_plan_out_on_a_device_is_refused(capsys):
+    for out in ("/dev/full", "/dev/full/x"):
+        assert main(["plan", PAPER_2D, "--out", out, "--no-plot"]) == 2
+        assert f"--out = '{out}'" in capsys.readouterr().err
