@@ -170,6 +170,11 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         d.lanes = plan_lanes(d.target, d.spec, d.scene, vehicle.max_speed_xy)
     log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(d.lanes.lanes), d.lanes.standoff_m,
              d.lanes.speed_mps)
+    lanes_min = sum(float(np.linalg.norm(np.diff(ln.path, axis=0), axis=1).sum()) for ln in d.lanes.lanes) / (
+        60 * d.lanes.speed_mps)
+    if d.spec.max_flight_min is not None and lanes_min > d.spec.max_flight_min:     # known before any trajectory
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(lanes_min, d.spec.max_flight_min, d.lanes, d.spec,
+                                                                    "at least"))
     with d.timed("transits"):
         pieces = _pieces(d.scene, d.lanes, settings)
     _photographed(d, pieces, settings, vehicle)
@@ -229,12 +234,14 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
                         "less front overlap (--overlap, or survey.overlap.front)")
 
 
-def _too_long_reason(minutes: float, limit: float, lanes: LanePlan, spec: SurveySpec) -> str:
+def _too_long_reason(minutes: float, limit: float, lanes: LanePlan, spec: SurveySpec, bound: str = "") -> str:
     """Why the flight is longer than the battery's, and what would shorten it: parts of the target, and what holds
-    the lane speed (a shorter shutter only where the blur limit holds it, with the speed it would allow)."""
+    the lane speed (a shorter shutter only where the blur limit holds it, with the speed it would allow).
+    ``bound``: ``"at least"`` when ``minutes`` is the lanes' alone at the lane speed (before any trajectory)."""
     parts = math.ceil(minutes / limit)
-    out = (f"the survey flies {minutes:.1f} min, more than max_flight_min {limit:g}: split the target into at least "
-           f"{parts} parts along the face (regions about {1 / parts:.0%} as wide), each flown on its own battery")
+    what = f"flies at least {minutes:.1f} min on its lanes alone" if bound else f"flies {minutes:.1f} min"
+    out = (f"the survey {what}, more than max_flight_min {limit:g}: split the target into at least {parts} parts "
+           f"along the face (regions about {1 / parts:.0%} as wide), each flown on its own battery")
     limits, speed, cam = lanes.speed_limits_mps, lanes.speed_mps, spec.camera
     held = lanes.held_by
     if held == "blur":

@@ -399,3 +399,14 @@ def test_every_refusal_is_printed_once(tmp_path, capsys):
     reason = json.loads((out / "summary.json").read_text())["reason"]
     assert err.count(reason) == 1, err
     assert "--shutter" in reason and math.isfinite(float(re.search(r"--shutter ([0-9.e-]+)", reason).group(1)))
+
+
+def test_a_battery_shorter_than_the_lanes_alone_is_refused_before_any_trajectory():
+    # 0.95 both ways: 5 lanes of 14 m at 0.3 m/s are 3.9 min of flight before any transit; a 1-minute battery
+    scene = apf.scene_from_dict(SMALL_WALL, source="wall.yaml")
+    result = survey(scene, front=0.95, side=0.9, max_flight_min=1.0)
+    assert result.status is SurveyStatus.TOO_LONG and "on its lanes alone" in result.reason, result.reason
+    assert result.plan is None and "minsnap" not in result.timings_s
+    minutes = float(re.search(r"at least ([0-9.]+) min", result.reason).group(1))
+    lanes = sum(np.linalg.norm(np.diff(ln.path, axis=0), axis=1).sum() for ln in result.lanes.lanes)
+    assert minutes == pytest.approx(lanes / result.lanes.speed_mps / 60, abs=0.05)
