@@ -11,13 +11,14 @@ import json
 import logging
 import math
 import os
+import re
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from comparisons.runner import read_results
+from comparisons.runner import read_results, row_problem
 
 __all__ = ["write_report", "shifted_geometric_mean", "PAPER_MATLAB_S"]
 
@@ -373,51 +374,31 @@ def _scene_tables(rows: list[dict], scenes: list[str], methods: list[str]) -> li
     return out
 
 
-def _points(text: str) -> bool:
-    value = json.loads(text)
-    return isinstance(value, list) and all(isinstance(p, list) and len(p) >= 2 and
-                                           all(isinstance(v, int | float) for v in p) for p in value)
-
-
-def _check_scene_def(text: str) -> None:
-    """Refuse a row's ``scene_def`` that is not a scene mapping with bounds, start, goal and boxes (``ValueError``,
-    or the ``TypeError`` or ``AttributeError`` of a value of the wrong kind)."""
-    d = json.loads(text)
-    if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _points(json.dumps(
-            [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")])) and
-            isinstance(d.get("obstacles", []), list)):
-        raise ValueError("expected a scene mapping with bounds, start and goal")
-    for b in d.get("obstacles", []):
-        if not (isinstance(b, dict) and _points(json.dumps([b.get("min"), b.get("max")]))):
-            raise ValueError("expected boxes with min and max")
-
-
 def _check_rows(rows: list[dict], source: str) -> None:
-    """Refuse rows this report cannot draw or sort (a hand-edited or foreign ``results.csv``), naming row and key."""
+    """Refuse rows this report cannot draw or sort (a hand-edited or foreign ``results.csv``), naming row and key
+    (:func:`comparisons.runner.row_problem`)."""
     from optplan.errors import InputError
 
     for r in rows:
-        key = ""
-        try:
-            for key in ("scene_index", "method_index"):
-                int(r.get(key) or "")
-            key = "points"
-            if r.get(key):
-                int(r[key])
-            for key in ("scene", "method", "suite", "kind", "status", "planner"):
-                if r.get(key) is None:
-                    raise ValueError("missing")
-            for key in ("path", "trajectory"):
-                if r.get(key) and not _points(r[key]):
-                    raise ValueError("expected a JSON list of points")
-            key = "scene_def"
-            if r.get(key):
-                _check_scene_def(r[key])
-        except (ValueError, TypeError, AttributeError) as e:
+        problem = row_problem(r)
+        if problem is not None:
+            key, why = problem
             value = r.get(key)
             value = value if value is None or len(value) <= 60 else value[:60] + "..."
             raise InputError(source, f"cell {r['cell']!r}: {key}", value,
-                             f"cannot be reported ({e}): not a results.csv written by optplan compare") from e
+                             f"cannot be reported ({why}): not a results.csv written by optplan compare")
+
+
+_FIGURE_NAME = re.compile(r"scenes-\d+\.png|times\.png|scaling\.png")
+
+
+def _drop_old_figures(fig_dir: Path, drawn: set[str]) -> None:
+    """Remove the figures an earlier report drew that this one does not link (a scene sheet of scenes that left the
+    suite); only names the report itself writes are touched."""
+    for path in fig_dir.glob("*.png"):
+        if _FIGURE_NAME.fullmatch(path.name) and path.name not in drawn:
+            path.unlink()
+            log.info("removed %s: the report no longer shows it", path)
 
 
 def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,
@@ -451,6 +432,7 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
             "times": ["times.png"], "scaling": []}
     if figures:
         figs = _figures(rows, scenes, methods, out / "figures")
+        _drop_old_figures(out / "figures", {n for names in figs.values() for n in names})
     elif _scaling_plan(rows)[0]:
         figs["scaling"] = ["scaling.png"]
 

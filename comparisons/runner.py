@@ -8,7 +8,9 @@ worker, so a cell that exceeds its budget is killed (status ``timeout``) and one
 
 Nothing of an earlier run is lost: a fresh run moves the old ``results.csv`` to ``results.previous.csv`` only when it
 has produced its first row (a run that fails to start leaves both files as they were), and ``--resume`` keeps a row
-only when its ``cell_hash`` (the scene and the method's settings) matches the suite's, so an edited scene is re-run.
+only when its cell is still in the suite, its ``cell_hash`` (the scene and the method's settings) matches the suite's
+and its result is well formed (:func:`row_problem`), so an edited scene is re-run and the rows of cells that left the
+suite leave ``results.csv`` (a resume that drops rows keeps the file as it was as ``results.previous.csv``).
 Local pool workers exit when the run's process dies, even by SIGKILL (Linux: ``PR_SET_PDEATHSIG``; elsewhere a
 thread that watches the parent), and each cell's child dies with its worker.
 """
@@ -41,7 +43,7 @@ from comparisons.suite import Suite, load_suite
 from optplan.errors import InputError
 
 __all__ = ["COLUMNS", "MAX_JOBS", "PACKAGES", "RunSummary", "cells_of", "cell_hash", "execute", "run_suite",
-           "read_results"]
+           "read_results", "row_problem"]
 
 log = logging.getLogger(__name__)
 
@@ -84,6 +86,9 @@ class RunSummary:
     errors: int
     skipped: int = 0
     """Cells of peers that are not installed here."""
+    dropped: int = 0
+    """Rows of the earlier ``results.csv`` that ``--resume`` did not keep: of cells no longer in the suite, run on
+    another version of their scene or method, malformed, or repeated (see :func:`run_suite`)."""
 
 
 def cell_hash(scene: dict, method: Any) -> str:
@@ -310,6 +315,100 @@ def read_results(results_csv: str | Path) -> list[dict[str, str]]:
     return [r for r in rows if r.get("machine") and r.get("cell")]
 
 
+_KINDS = ("optplan", "ompl", "trajectory-peer", "callable")
+_WHOLE = ("scene_index", "method_index", "obstacles", "dimension", "iterations", "path_points", "segments", "points",
+          "seed", "rng_seed")
+_NUMBERS = ("clearance_m", "build_time_s", "solve_time_s", "time_s", "planner_time_s", "smoother_time_s",
+            "minsnap_time_s", "wall_time_s", "planner_length_m", "path_length_m", "min_clearance_m", "smoothness",
+            "snap_integral", "duration_s", "traj_min_clearance_m", "max_speed_mps", "max_accel_mps2",
+            "toppra_duration_s", "duration_vs_toppra", "time_budget_s")
+
+
+def _points(text: str) -> bool:
+    """True when ``text`` is a JSON list of points (lists of at least two numbers)."""
+    value = json.loads(text)
+    return isinstance(value, list) and all(isinstance(p, list) and len(p) >= 2 and
+                                           all(isinstance(v, int | float) for v in p) for p in value)
+
+
+def _check_scene_def(text: str) -> None:
+    """Refuse a ``scene_def`` that is not a scene mapping with bounds, start, goal and boxes (``ValueError``, or the
+    ``TypeError`` or ``AttributeError`` of a value of the wrong kind)."""
+    d = json.loads(text)
+    if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _points(json.dumps(
+            [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")])) and
+            isinstance(d.get("obstacles", []), list)):
+        raise ValueError("expected a scene mapping with bounds, start and goal")
+    for b in d.get("obstacles", []):
+        if not (isinstance(b, dict) and _points(json.dumps([b.get("min"), b.get("max")]))):
+            raise ValueError("expected boxes with min and max")
+
+
+def _whole(text: str) -> None:
+    int(text)
+
+
+def _number(text: str) -> None:
+    float(text)
+
+
+def _flag(text: str) -> None:
+    if text not in ("true", "false"):
+        raise ValueError("expected true, false or nothing")
+
+
+def _point_list(text: str) -> None:
+    if not _points(text):
+        raise ValueError("expected a JSON list of points")
+
+
+def _mapping(text: str) -> None:
+    if not isinstance(json.loads(text), dict):
+        raise ValueError("expected a JSON mapping")
+
+
+_CHECKS = {**dict.fromkeys(_WHOLE, _whole), **dict.fromkeys(_NUMBERS, _number), "success": _flag, "feasible": _flag,
+           "path": _point_list, "trajectory": _point_list, "flight": _mapping, "scene_def": _check_scene_def}
+"""How each typed column of a non-empty cell of ``results.csv`` is checked (each raises on a bad value)."""
+
+
+def _cell_mismatch(row: dict[str, str], cell: Cell) -> tuple[str, str] | None:
+    """The first column of ``row`` that disagrees with the suite's ``cell`` (or with the row's own status)."""
+    if row["kind"] not in _KINDS:
+        return "kind", f"unknown kind (known: {', '.join(_KINDS)})"
+    if not row["status"]:
+        return "status", "empty"
+    if not row.get("success") and not row["status"].startswith("skipped"):
+        return "success", "empty for a cell that was not skipped"
+    expected = {"scene": cell.scene_name, "method": cell.method.label, "kind": cell.method.kind,
+                "dimension": str(cell.scene.get("dimension", ""))}
+    for key, value in expected.items():
+        if row.get(key) != value:
+            return key, f"is not the suite's {value!r} for this cell"
+    return None
+
+
+def row_problem(row: dict[str, str], cell: Cell | None = None) -> tuple[str, str] | None:
+    """The first column of a ``results.csv`` row that ``optplan compare`` could not have written, and why, or None.
+
+    Checked: positions and counts are whole numbers, times, lengths and clearances numbers (``nan`` and ``inf``
+    included), ``success`` and ``feasible`` true, false or empty, ``path`` and ``trajectory`` JSON lists of points,
+    ``flight`` a JSON mapping, ``scene_def`` a scene mapping; with ``cell``, also that the row is that cell's (scene,
+    method, kind, dimension), has a status, and a success unless it was skipped. ``--resume`` runs a cell again
+    whose row has a problem; the report refuses such a row.
+    """
+    for key in ("scene_index", "method_index", "scene", "method", "suite", "kind", "status", "planner"):
+        if row.get(key) is None or (key.endswith("_index") and not row[key]):
+            return key, "missing"
+    for key, check in _CHECKS.items():
+        if row.get(key):
+            try:
+                check(row[key])
+            except (ValueError, TypeError, AttributeError, RecursionError) as e:
+                return key, str(e) or type(e).__name__
+    return _cell_mismatch(row, cell) if cell is not None else None
+
+
 def _holds_rows(path: Path) -> bool:
     """True when ``path`` holds complete rows, or cannot be read (then it is not ours to lose either)."""
     try:
@@ -321,13 +420,16 @@ def _holds_rows(path: Path) -> bool:
 class _Writer:
     """Appends rows to ``results.csv``; touches nothing on disk until the first row arrives.
 
-    Then, once: a fresh run (``keep_previous``) moves an old ``results.csv`` that holds complete rows to
-    ``results.previous.csv``, and the file is rewritten with the kept rows (which drops a torn last line and the
-    stale rows of ``--resume``). A run that produces no row leaves both files as they were.
+    Then, once: a fresh run, or a ``--resume`` that drops rows (``keep_previous``), moves an old ``results.csv``
+    that holds complete rows to ``results.previous.csv``, and the file is rewritten with the kept rows (which drops
+    a torn last line and the stale rows of ``--resume``). A run that produces no row leaves both files as they
+    were, unless the kept rows differ from the file's (``rewrite``: a ``--resume`` that only drops or reorders).
     """
 
-    def __init__(self, path: Path, existing: list[dict[str, str]], machine: str, keep_previous: bool):
+    def __init__(self, path: Path, existing: list[dict[str, str]], machine: str, keep_previous: bool,
+                 rewrite: bool = False):
         self.path, self.existing, self.machine, self.keep_previous = path, existing, machine, keep_previous
+        self.rewrite = rewrite
         self.scenes_with_def = {r["scene"] for r in existing if r.get("scene_def")}
         self.fh: io.TextIOWrapper | None = None
 
@@ -336,7 +438,8 @@ class _Writer:
         if self.keep_previous and path.exists() and _holds_rows(path):
             previous = path.with_name("results.previous.csv")
             os.replace(path, previous)     # a fresh run does not silently lose the last campaign
-            log.warning("%s held an earlier run: kept as %s (use --resume to continue it instead)", path, previous)
+            log.warning("%s held an earlier run: kept as %s%s", path, previous,
+                        "" if self.rewrite else " (use --resume to continue it instead)")
         tmp = path.with_suffix(".csv.tmp")
         with open(tmp, "w", newline="", encoding="utf-8") as fh:
             w = csv.DictWriter(fh, fieldnames=COLUMNS, extrasaction="ignore")
@@ -359,6 +462,8 @@ class _Writer:
         os.fsync(self.fh.fileno())
 
     def close(self) -> None:
+        if self.fh is None and self.rewrite:
+            self._open()
         if self.fh is not None:
             self.fh.close()
 
@@ -476,15 +581,60 @@ def _dask(cells: list[Cell], client: Any, own: bool) -> Iterable[dict[str, Any]]
             client.close()
 
 
-def _still_valid(rows: list[dict[str, str]], cells: list[Cell], path: Path) -> list[dict[str, str]]:
-    """The rows ``--resume`` keeps: a row of a cell of the suite only when its ``cell_hash`` is the cell's."""
-    hashes = {c.cell_id: c.cell_hash for c in cells}
-    kept = [r for r in rows if r["cell"] not in hashes or r.get("cell_hash") == hashes[r["cell"]]]
-    stale = sorted({r["scene"] for r in rows if r["cell"] in hashes and r.get("cell_hash") != hashes[r["cell"]]})
-    if stale:
-        log.warning("%s: %d rows were run on another version of their scene or method (%s): running them again",
-                    path, len(rows) - len(kept), ", ".join(stale[:5]) + (", ..." if len(stale) > 5 else ""))
-    return kept
+_DROPPED = {"gone": "of cells no longer in the suite", "edited": "run on another version of their scene or method",
+            "malformed": "malformed", "repeated": "repeating a cell (its last row kept)"}
+"""Why ``--resume`` drops a row, as its warning says it."""
+
+
+def _refreshed(row: dict[str, str], cell: Cell) -> dict[str, str]:
+    """A kept row with the suite's current name, positions and provenance (they order the report; no result)."""
+    return {**row, "suite": cell.suite, "scene_index": str(cell.scene_index), "method_index": str(cell.method_index),
+            "family": str(cell.provenance.get("family", "")), "seed": str(cell.provenance.get("seed", ""))}
+
+
+def _with_scene_defs(rows: list[dict[str, str]], cells: dict[str, Cell]) -> list[dict[str, str]]:
+    """``rows`` with each scene's drawing (``scene_def``) on one of them: it is stored once per scene, and the row
+    that held it may be the one dropped."""
+    drawn = {r["scene"] for r in rows if r.get("scene_def")}
+    for r in rows:
+        if r["scene"] not in drawn:
+            r["scene_def"] = json.dumps(cells[r["cell"]].scene, separators=(",", ":"))
+            drawn.add(r["scene"])
+    return rows
+
+
+def _still_valid(rows: list[dict[str, str]], cells: list[Cell], path: Path) -> tuple[list[dict[str, str]], int]:
+    """The rows ``--resume`` keeps, and how many it drops.
+
+    A row is kept only when its cell is in the suite, its ``cell_hash`` is the cell's and its result is well formed
+    (:func:`row_problem`); of a cell written twice, the last such row. Rows of cells no longer in the suite are
+    dropped for good, the others' cells run again. Kept rows stay in the file's order and take the suite's name,
+    positions and provenance (:func:`_refreshed`).
+    """
+    by_id = {c.cell_id: c for c in cells}
+    last: dict[str, dict[str, str]] = {}
+    why: dict[str, list[str]] = {k: [] for k in _DROPPED}
+    for r in rows:
+        cell = by_id.get(r["cell"])
+        problem = row_problem(r, cell) if cell is not None else None
+        if cell is None:
+            why["gone"].append(r["cell"])
+        elif r.get("cell_hash") != cell.cell_hash:
+            why["edited"].append(r["cell"])
+        elif problem is not None:
+            why["malformed"].append(f"{r['cell']} ({problem[0]}: {problem[1]})")
+        else:
+            if r["cell"] in last:
+                why["repeated"].append(r["cell"])
+            last[r["cell"]] = r
+    kept = _with_scene_defs([_refreshed(r, by_id[cell]) for cell, r in last.items()], by_id)
+    dropped = sum(len(v) for v in why.values())
+    if dropped:
+        parts = [f"{len(v)} {_DROPPED[k]} ({', '.join(v[:3])}{', ...' if len(v) > 3 else ''})"
+                 for k, v in why.items() if v]
+        log.warning("%s: --resume drops %d of its %d rows: %s; only cells of the suite run again (the file as it "
+                    "was: results.previous.csv)", path, dropped, len(rows), "; ".join(parts))
+    return kept, dropped
 
 
 def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, jobs: int | None = None,
@@ -530,13 +680,15 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
     if only is not None:
         keep = set(only)
         cells = [c for c in cells if c.cell_id in keep]
-    existing = _still_valid(read_results(path), all_cells, path) if resume else []
+    stored = read_results(path) if resume else []
+    existing, dropped = _still_valid(stored, all_cells, path)
     client, own = _connect(scheduler) if scheduler is not None else (None, False)
     out.mkdir(parents=True, exist_ok=True)
     done = {r["cell"] for r in existing}
     todo = [c for c in cells if c.cell_id not in done]
     resumed = len(cells) - len(todo)
-    writer = _Writer(path, existing, machine_header(PACKAGES), keep_previous=not resume)
+    writer = _Writer(path, existing, machine_header(PACKAGES), keep_previous=not resume or dropped > 0,
+                     rewrite=resume and existing != stored)
     counts = {"ok": 0, "failed": 0, "skipped": 0, "timeout": 0, "error": 0}
     defs = {c.cell_id: c for c in todo}
     bar = tqdm(total=len(cells), initial=resumed, desc=f"compare {suite.name}", unit="cell", file=sys.stderr,
@@ -560,4 +712,4 @@ def run_suite(suite: Suite | str | os.PathLike, out_dir: str | os.PathLike, *, j
         bar.close()
         writer.close()
     return RunSummary(path, len(cells), resumed, len(todo), counts["ok"], counts["failed"], counts["timeout"],
-                      counts["error"], counts["skipped"])
+                      counts["error"], counts["skipped"], dropped)

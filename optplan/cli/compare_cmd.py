@@ -20,7 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "one safe folder name; the committed results were written with --out "
                    "comparisons/results/<suite name>)")
     p.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: CPU count)")
-    p.add_argument("--resume", action="store_true", help="keep the finished rows of DIR/results.csv, run the rest")
+    p.add_argument("--resume", action="store_true", help="keep the finished rows of DIR/results.csv that are still "
+                   "the suite's, run the rest; rows of cells no longer in the suite (or malformed) are dropped, the "
+                   "file as it was kept as DIR/results.previous.csv")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run the cells on a Dask distributed scheduler, "
                    "e.g. tcp://10.0.0.5:8786 (needs optplan[cluster])")
     p.add_argument("--report-only", metavar="DIR", help="only rebuild DIR/report.md from DIR/results.csv")
@@ -53,7 +55,10 @@ def _compare(args: argparse.Namespace) -> int:
     summary = run_suite(suite, out, jobs=args.jobs, resume=args.resume, scheduler=args.scheduler,
                         progress=not args.no_progress)
     path = write_report(summary.results_csv)
-    print(f"optplan compare: {summary.ran} cells run ({summary.resumed} kept from before): {summary.ok} ok, "
+    kept = f"{summary.resumed} kept from before"
+    if args.resume:     # what --resume dropped from results.csv (the warning above says which and why)
+        kept += f", {summary.dropped} row{'' if summary.dropped == 1 else 's'} dropped"
+    print(f"optplan compare: {summary.ran} cells run ({kept}): {summary.ok} ok, "
           f"{summary.failed} failed, {summary.skipped} skipped (peer not installed), {summary.timeouts} timeouts, "
           f"{summary.errors} errors; wrote {path}",
           file=sys.stderr)

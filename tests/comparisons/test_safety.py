@@ -359,7 +359,9 @@ def test_a_garbage_scene_in_a_suite_exits_2(tmp_path, capsys, entry):
 
 
 @pytest.mark.parametrize("column, value", [("scene_index", "x"), ("scene_def", "{broken"), ("path", "[[1, 2], [3]]"),
-                                           ("scene_def", '{"bounds": 7}'), ("points", "many")])
+                                           ("scene_def", '{"bounds": 7}'), ("points", "many"), ("success", "yes"),
+                                           ("wall_time_s", "abc"), ("flight", "[1]"), ("path_points", "2.5"),
+                                           ("feasible", "1"), ("trajectory", "[[1, 2], ["), ("method_index", "")])
 def test_a_hand_edited_results_file_exits_2(tmp_path, capsys, column, value):
     out = tmp_path / "out"
     _fake_results(out / "results.csv", 2, "r")
