@@ -303,3 +303,50 @@ def test_the_report_drops_the_figures_of_what_left_the_suite(first_run, tmp_path
     report = (out / "report.md").read_text()
     assert "figures/scenes-1.png" in report and "scenes-2" not in report
     assert sorted(p.name for p in figures.iterdir()) == ["mine.png", "notes.txt", "scenes-1.png", "times.png"]
+
+
+# ---------------------------------------------------------------------------------------------------- optplan matrix
+MATRIX_BASE = {"planners": "sz, search", "solvers": "none, ipopt", "points": "20"}
+
+
+def _matrix(planners: str, solvers: str, points: str) -> str:
+    return ("name: mx\ntime_budget_s: 60\nscenes:\n" + OPEN.format(name="a", gx=3.5) + f"matrix: {{planners: "
+            f"[{planners}], smoother_solvers: [{solvers}], points: [{points}], qp_solvers: [none]}}\n")
+
+
+@pytest.fixture(scope="module")
+def matrix_run(tmp_path_factory):
+    import contextlib
+    import io
+
+    root = tmp_path_factory.mktemp("matrix")
+    suite = root / "suite.yaml"
+    suite.write_text(_matrix(**MATRIX_BASE))
+    with contextlib.redirect_stderr(io.StringIO()):
+        assert main(["compare", str(suite), "--out", str(root / "out"), "--jobs", "2", "--no-progress"]) == 0
+    return root / "out"
+
+
+@pytest.mark.parametrize("change, expect", [
+    ({"solvers": "none"}, {"a|optplan sz", "a|optplan search"}),
+    ({"points": "25"}, {"a|optplan sz", "a|optplan search", "a|optplan sz+ipopt/25", "a|optplan search+ipopt/25"}),
+    ({"planners": "search"}, {"a|optplan search", "a|optplan search+ipopt/20"}),
+    ({"planners": "search, sz"}, {"a|optplan sz", "a|optplan search", "a|optplan sz+ipopt/20",
+                                   "a|optplan search+ipopt/20"}),
+], ids=["smoother solver removed", "points changed", "planner removed", "planners reordered"])
+def test_resume_after_the_optplan_matrix_changed(matrix_run, tmp_path, capsys, change, expect):
+    out = _copy(matrix_run, tmp_path)
+    before = {r["cell"]: r for r in read_results(out / "results.csv")}
+    suite = tmp_path / "suite.yaml"
+    suite.write_text(_matrix(**{**MATRIX_BASE, **change}))
+    code, err = _compare(capsys, suite, out, "--resume")
+    assert code == 0, err
+    rows = {r["cell"]: r for r in read_results(out / "results.csv")}
+    assert set(rows) == expect
+    kept = expect & set(before)
+    assert _kept(err) == (len(expect - kept), len(kept), len(set(before) - kept))
+    for cell in kept:
+        assert rows[cell]["wall_time_s"] == before[cell]["wall_time_s"]
+    report = (out / "report.md").read_text()
+    for cell in set(before) - expect:
+        assert f"| {cell.split('|')[1]} |" not in report
