@@ -213,22 +213,30 @@ MALFORMED = [
 ]
 
 
-@pytest.mark.parametrize("values", MALFORMED, ids=lambda v: "-".join(f"{k}={v[k]}" for k in v))
-def test_a_malformed_row_of_a_current_cell_runs_again(first_run, tmp_path, capsys, caplog, values):
+@pytest.mark.parametrize("group", range(3))
+def test_malformed_rows_of_current_cells_run_again(first_run, tmp_path, capsys, caplog, group):
+    """Each damage of MALFORMED on a cell of its own (a third of them per run): exactly those cells run again,
+    the warning names each one with the column, and the rows run again are the fresh ones."""
     out = _copy(first_run, tmp_path)
-    cell = "b|line"
-    _edit(out / "results.csv", cell, values)
+    fresh = {r["cell"]: r for r in read_results(first_run / "results.csv")}
+    damage = dict(zip(sorted(fresh), MALFORMED[group::3], strict=False))
+    for cell, values in damage.items():
+        _edit(out / "results.csv", cell, values)
     suite = tmp_path / "suite.yaml"
     suite.write_text(BASE)
     code, err = _compare(capsys, suite, out, "--resume")
     assert code == 0, err
-    assert _kept(err) == (1, 11, 1), err
-    assert f"1 malformed ({cell} ({next(iter(values))}: " in caplog.text
+    assert _kept(err) == (len(damage), 12 - len(damage), len(damage)), err
+    assert f"{len(damage)} malformed (" in caplog.text
+    shown = re.search(r"malformed \((.*?)\)(;|$| \(the)", caplog.text)[1]
+    first = sorted(damage, key=[r["cell"] for r in read_results(first_run / "results.csv")].index)[:3]
+    for cell in first:                          # the warning names the first three, each with its column
+        assert f"{cell} ({next(iter(damage[cell]))}: " in shown, (cell, shown)
     rows = {r["cell"]: r for r in read_results(out / "results.csv")}
     assert len(rows) == 12
-    fresh = {r["cell"]: r for r in read_results(first_run / "results.csv")}[cell]
-    for key in ("status", "success", "path", "path_length_m", "scene", "method", "kind"):
-        assert rows[cell][key] == fresh[key], key
+    for cell in damage:
+        for key in ("status", "success", "path", "path_length_m", "scene", "method", "kind", "dimension"):
+            assert rows[cell][key] == fresh[cell][key], (cell, key)
 
 
 def test_random_damage_is_rerun_and_nothing_else(first_run, tmp_path, capsys):
