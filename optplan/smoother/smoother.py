@@ -285,8 +285,8 @@ class Smoother:
             raise InputError("SmootherSettings", "solver", s.solver,
                              f"not available here (choose one of {', '.join(available_solvers())})")
         if s.solver in EXPERIMENTAL:
-            log.warning("smoother: %s is experimental (%s); stopped at %g s", s.solver, EXPERIMENTAL[s.solver],
-                        s.max_time_s)
+            log.warning("smoother: %s is experimental: it %s (a smoothing stops at its time cap, %g s)", s.solver,
+                        EXPERIMENTAL[s.solver], s.max_time_s)
         self.scene = scene
         self.safe_zone = safe_zone if safe_zone is not None else apf.SafeZone.from_scene(scene)
         if self.safe_zone.field.dimension != scene.dimension:
