@@ -209,7 +209,8 @@ class PlanResult:
             out["smoothed"] = {"points": int(len(s.path)), "length_m": s.length_after_m,
                                "min_clearance_m": s.min_clearance_m, "status": s.status.value, "solver": s.solver,
                                "iterations": s.iterations, "smoothness_before": s.smoothness_before,
-                               "smoothness_after": s.smoothness_after}
+                               "smoothness_after": s.smoothness_after, "message": s.message,
+                               "return_status": s.extras.get("return_status")}
         if self.minsnap is not None:
             m, f = self.minsnap, self.minsnap.feasibility
             out["trajectory"] = {"status": m.status.value, "segments": max(int(len(m.waypoints)) - 1, 0),
@@ -340,7 +341,7 @@ def _smooth(run: _Plan) -> None:
     if run.smoothed.success:
         run.path = run.smoothed.path
     else:
-        log.warning("smoother: %s", run.smoothed.status.value)
+        log.warning("smoother: %s", run.smoothed.message)
 
 
 def _judge_path(run: _Plan) -> PlanResult | None:

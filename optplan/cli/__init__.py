@@ -120,6 +120,17 @@ def _refuse_unknown(parser: argparse.ArgumentParser, args: argparse.Namespace, e
     sub.error(message + (f" ({'; '.join(hints)})" if hints else ""))
 
 
+def _refuse_empty_values(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """argparse gives ``[]`` for ``--rate=--`` (``--`` ends the options) where one value was expected: refuse it as
+    argparse refuses a missing value (exit 2)."""
+    sub = _sub_parsers(parser).get(args.command, parser)
+    for action in sub._actions:
+        value = getattr(args, action.dest, None)
+        given = value if isinstance(action, argparse._AppendAction) and isinstance(value, list) else [value]
+        if action.nargs is None and action.option_strings and [] in given:
+            sub.error(f"argument {'/'.join(action.option_strings)}: expected one argument, got '--'")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit code."""
     os.environ.setdefault("MPLBACKEND", "Agg")
@@ -128,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     args, extras = parser.parse_known_args(argv)
     if extras:
         _refuse_unknown(parser, args, extras)
+    _refuse_empty_values(parser, args)
     level = logging.WARNING - 10 * min(args.verbose + getattr(args, "verbose_after", 0), 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     try:

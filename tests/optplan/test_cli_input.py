@@ -231,3 +231,25 @@ def test_plan_out_on_a_device_is_refused(capsys):
     for out in ("/dev/full", "/dev/full/x"):
         assert main(["plan", PAPER_2D, "--out", out, "--no-plot"]) == 2
         assert f"--out = '{out}'" in capsys.readouterr().err
+
+
+def _single_value_options() -> list[tuple[str, list[str], str]]:
+    """Every single-value option of every command, with the positional arguments and required options the command
+    needs besides (dummies: the probe must fail at parsing, before any of them is read)."""
+    subs = build_parser()._subparsers._group_actions[0].choices
+    out = []
+    for name, sub in sorted(subs.items()):
+        needed = [x for a in sub._actions if not a.option_strings and a.nargs in (None, "+") for x in ["x"]]
+        needed += [x for a in sub._actions if a.option_strings and a.required for x in [a.option_strings[-1], "x"]]
+        out += [(name, needed, a.option_strings[-1]) for a in sub._actions if a.nargs is None and a.option_strings]
+    return out
+
+
+@pytest.mark.parametrize(("command", "needed", "option"), _single_value_options())
+def test_an_option_given_double_dash_as_its_value_exits_2(command, needed, option, capsys):
+    """``--rate=--``: argparse hands ``[]`` on where one value was expected (an internal error in ``export`` once);
+    every single-value option of every command refuses it before any work."""
+    with pytest.raises(SystemExit) as e:
+        main([command, *needed, f"{option}=--"])
+    assert e.value.code == 2
+    assert f"{option}: expected one argument, got '--'" in capsys.readouterr().err
