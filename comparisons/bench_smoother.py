@@ -104,7 +104,7 @@ def write(rows: list[dict], repeat: int) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--points", default="50,100,200,400")
-    ap.add_argument("--solvers", default=",".join(available_solvers()))
+    ap.add_argument("--solvers", default=",".join(available_solvers(experimental=True)))
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--max-solve-s", type=float, default=5.0, help="skip larger N for a solver slower than this")
     ap.add_argument("--no-grid-forest", dest="grid_forest", action="store_false",

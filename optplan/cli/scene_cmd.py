@@ -93,7 +93,7 @@ def survey_summary(scene: Scene) -> dict:
     from optplan.photogrammetry.target import build_target
 
     spec = survey_spec(scene.survey, scene.source)
-    target = build_target(spec.target, scene, scene.source)
+    target = build_target(spec.target, scene, scene.source, coverage=spec.coverage)
     return {**spec.summary(), "area_m2": target.area_m2, "slope_deg": target.slope_deg,
             "standoff_m": standoff_m(spec)}
 

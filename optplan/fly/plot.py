@@ -75,6 +75,8 @@ def plot_flight(result: FlightResult, scene: Scene, out_png: str | Path) -> Path
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    try:                                    # exactly ``out``: no suffix of matplotlib's own added
+        fig.savefig(out, dpi=110, format=Path(out).suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return out

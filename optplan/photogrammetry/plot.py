@@ -78,6 +78,8 @@ def plot_survey(result: SurveyResult, path: str | Path) -> Path:
     ax.set(xlabel="along the face s (m)", ylabel="z up (m)", title=f"{result.scene.name}: "
            f"{result.status.value}"[:90])
     ax.legend(loc="best", fontsize=7)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:                                    # exactly ``path``: no suffix of matplotlib's own added
+        fig.savefig(path, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return Path(path)
