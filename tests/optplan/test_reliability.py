@@ -175,11 +175,17 @@ def test_ctrl_c_during_the_smoother_stops_the_run_and_keeps_the_folder(planned, 
     shutil.copytree(planned, folder)
     before = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
     run = subprocess.Popen([sys.executable, "-m", "optplan.cli", "plan", str(SCENES / "trap-3d.yaml"), "--out",
-                            str(folder), "--points", "3000", "--no-plot"], cwd=REPO, stderr=subprocess.PIPE,
+                            str(folder), "--points", "1000", "--no-plot", "-v"], cwd=REPO, stderr=subprocess.PIPE,
                            text=True)
-    time.sleep(3.0)                 # the smoother's 3000-point NLP takes about 10 s
+    seen = []
+    for line in run.stderr:         # the smoother's 1000-point NLP takes about 4 s once it says so
+        seen.append(line)
+        if "smoothing" in line:
+            break
+    time.sleep(0.5)
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=60)
+    err = "".join(seen) + err
     assert run.returncode == 130, err
     after = {p.name: p.read_bytes() for p in folder.iterdir() if p.is_file()}
     assert after == before

@@ -77,8 +77,8 @@ def _names(value: str, err: str) -> bool:
         return True
     try:
         number = float(value)
-    except ValueError:    # "--": argparse gives [] for it
-        return " = " in err
+    except ValueError:    # "--": argparse hands [] on, refused as a missing value
+        return "expected one argument, got '--'" in err
     return f"= {number!r}" in err or (number.is_integer() and f"= {int(number)}:" in err)
 
 
