@@ -27,3 +27,12 @@ def rotorpy_scene(path: Path, clearance: float = 0.3):
 
     start, goal = ROTORPY_ENDPOINTS[path.stem]
     return load_scene(path, start=start, goal=goal, clearance=clearance)
+
+
+def plan_folder(root: Path, name: str, scene_text: str) -> Path:
+    """``optplan plan`` of the scene ``scene_text`` written to ``root/NAME.yaml``: the folder ``root/plan``."""
+    from optplan.cli import main
+
+    (root / f"{name}.yaml").write_text(scene_text)
+    assert main(["plan", str(root / f"{name}.yaml"), "--out", str(root / "plan"), "--no-plot"]) == 0
+    return root / "plan"

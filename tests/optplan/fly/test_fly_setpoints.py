@@ -13,6 +13,7 @@ import pytest
 
 from optplan.cli import main
 from optplan.setpoints import CSV_COLUMNS, YawSettings, read_setpoints_csv, sample_setpoints
+from tests.common import plan_folder
 from tests.optplan.fly.trajectories import rest_to_rest
 
 pytest.importorskip("rotorpy", reason="RotorPy (the `sim` extra) is not installed")
@@ -30,10 +31,7 @@ obstacles:
 
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory):
-    root = tmp_path_factory.mktemp("fly-setpoints")
-    (root / "room.yaml").write_text(SCENE)
-    assert main(["plan", str(root / "room.yaml"), "--out", str(root / "plan"), "--no-plot"]) == 0
-    return root / "plan"
+    return plan_folder(tmp_path_factory.mktemp("fly-setpoints"), "room", SCENE)
 
 
 def replace_setpoints(folder, sp) -> None:

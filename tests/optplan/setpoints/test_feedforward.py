@@ -15,7 +15,7 @@ import pytest
 
 from optplan.cli import main
 from optplan.setpoints import CSV_COLUMNS, YawSettings, check_flyable, read_setpoints_csv, sample_setpoints
-from tests.common import SCENES
+from tests.common import SCENES, plan_folder
 from tests.optplan.setpoints.helpers import rest_to_rest
 
 SCENE = """name: north-box
@@ -34,10 +34,7 @@ obstacles:
 @pytest.fixture(scope="module")
 def planned(tmp_path_factory):
     """A real `optplan plan` folder in :data:`SCENE` (planned once for the module)."""
-    root = tmp_path_factory.mktemp("feedforward")
-    (root / "north-box.yaml").write_text(SCENE)
-    assert main(["plan", str(root / "north-box.yaml"), "--out", str(root / "plan"), "--no-plot"]) == 0
-    return root / "plan"
+    return plan_folder(tmp_path_factory.mktemp("feedforward"), "north-box", SCENE)
 
 
 @pytest.fixture
