@@ -16,8 +16,9 @@ from optplan._lazy import lazy_names
 from optplan.errors import InputError, OptplanError, SolverError
 
 if TYPE_CHECKING:
+    from optplan.outputs import write_outputs
     from optplan.photogrammetry import SurveyResult, SurveyStatus, survey, write_survey
-    from optplan.pipeline import PlanResult, PlanSettings, PlanStatus, plan, write_outputs
+    from optplan.pipeline import PlanResult, PlanSettings, PlanStatus, plan
 
 __version__ = "0.1.0"
 
@@ -25,5 +26,5 @@ __all__ = ["InputError", "OptplanError", "PlanResult", "PlanSettings", "PlanStat
            "SurveyStatus", "__version__", "plan", "survey", "write_outputs", "write_survey"]
 
 __getattr__, __dir__ = lazy_names(
-    __name__, {"pipeline": ("PlanResult", "PlanSettings", "PlanStatus", "plan", "write_outputs"),
+    __name__, {"pipeline": ("PlanResult", "PlanSettings", "PlanStatus", "plan"), "outputs": ("write_outputs",),
                "photogrammetry": ("SurveyResult", "SurveyStatus", "survey", "write_survey")}, globals())

@@ -62,7 +62,7 @@ def folder_lock(path: str | os.PathLike) -> Iterator[Path]:
 
     The lock is ``fcntl.flock`` on the folder's own descriptor (released when the process ends, however it ends;
     no file is left in the folder). Re-entrant within a process, so ``optplan plan`` holds its folder for the whole
-    run and :func:`optplan.pipeline.write_outputs` takes it again to write. On first taking it, a folder that holds
+    run and :func:`optplan.outputs.write_outputs` takes it again to write. On first taking it, a folder that holds
     files but no plan of ours is refused (:func:`earlier_outputs`), before any planning.
 
     Raises

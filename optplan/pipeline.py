@@ -7,14 +7,10 @@ clearance and every vehicle limit.
 
 from __future__ import annotations
 
-import csv
-import json
 import logging
 import os
-import shutil
-import tempfile
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
@@ -23,9 +19,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from apf import SafeZone, Scene, load_scene, path_length
-from optplan._io import InterruptWatch, atomic_write, signals_deferred
+from optplan._io import InterruptWatch, jsonable
 from optplan.errors import InputError
-from optplan.folder import STAGING_PREFIX, earlier_outputs, folder_lock, plan_reference, remove_old_lock
+from optplan.folder import plan_reference
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
 from optplan.planners import PlannerResult, plan_path
 from optplan.setpoints import (
@@ -35,7 +31,6 @@ from optplan.setpoints import (
     YawSettings,
     check_flyable,
     sample_setpoints,
-    write_setpoints_csv,
 )
 from optplan.setpoints.flyable import scene_violation
 from optplan.smoother import SmootherResult, SmootherSettings, smooth_path
@@ -44,7 +39,7 @@ from optplan.vehicle import VehicleProfile, load_vehicle
 if TYPE_CHECKING:
     from optplan.fly import FlightResult, FlightSettings
 
-__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "MinsnapAttempt", "plan", "write_outputs"]
+__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "MinsnapAttempt", "plan"]
 
 log = logging.getLogger(__name__)
 
@@ -224,7 +219,7 @@ class PlanResult:
             out["setpoints"] = {"count": int(len(self.setpoints.t)), "rate_hz": self.setpoints.rate_hz,
                                 "duration_s": self.setpoints.duration,
                                 "yaw": self.settings.yaw.summary(self.vehicle)}
-        return _jsonable(out)
+        return jsonable(out)
 
 
 def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
@@ -433,181 +428,3 @@ def _minsnap_candidates(run: _Plan):
             yield "search planner's path", other.path, base
     if base.allocation != "trapezoid":
         yield f"{first}, stop-and-go allocation", path, replace(base, allocation="trapezoid")
-
-
-def _jsonable(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.floating, float)):
-        return None if not np.isfinite(x) else float(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
-# -- output folder ----------------------------------------------------------------------------------------------
-
-def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
-    """Write the output folder of a plan (design contract) and return the files written.
-
-    A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. What a successful
-    plan would have flown is judged again before anything is written (:func:`check_written`: a result changed
-    after :func:`plan` is not written as a success). The folder is replaced as :func:`write_folder` says: never
-    seen half-written, the earlier plan's files gone, no other file touched.
-    """
-    return write_folder(out_dir, lambda staging: _write_files(result, staging, plot))
-
-
-def write_folder(out_dir: str | os.PathLike, write: Callable[[Path], list[str]]) -> list[Path]:
-    """Replace the output folder's plan with the files ``write(staging)`` writes (their names, ``summary.json``
-    last), and return them.
-
-    The folder always describes one plan and is never seen half-written: the files are written into a staging
-    folder inside it; then, with SIGINT and SIGTERM held back, the earlier plan's ``summary.json`` is replaced by
-    one that says the folder is being written (``success: false``, so ``export``, ``stream`` and ``fly`` take
-    nothing from it, and its ``outputs`` name every file of both plans), the earlier plan's files this plan does not
-    produce are removed (logged), and the new files are renamed into place, ``summary.json`` last. One writer at a
-    time (:func:`optplan.folder.folder_lock`); a killed run leaves the earlier plan whole, or a folder that says it
-    was cut short. Only files of the earlier plan (its ``summary.json``'s ``outputs``) are removed or replaced: a
-    folder with files and no plan of ours is refused (:func:`optplan.folder.earlier_outputs`), and so is a plan
-    that would replace a file the earlier plan did not write, before anything is changed. A plot that fails is
-    logged and left out, it does not lose the plan.
-
-    Raises
-    ------
-    InputError
-        The folder holds files but no plan of ours, or a file this plan writes that is not the earlier plan's.
-    """
-    with folder_lock(out_dir) as out:
-        earlier = earlier_outputs(out)
-        for leftover in out.glob(f"{STAGING_PREFIX}*"):          # of a run killed while it wrote
-            shutil.rmtree(leftover, ignore_errors=True)
-        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
-        try:
-            names = write(staging)
-            _refuse_theirs(out, earlier, names)
-            with signals_deferred():
-                if earlier:
-                    log.warning("%s holds an earlier plan: replacing it", out)
-                _atomic_text(out / "summary.json", json.dumps(_REPLACING | {"outputs": sorted(earlier | set(names))}))
-                for name in sorted(earlier - set(names)):
-                    if os.path.lexists(out / name):
-                        log.warning("removing %s of an earlier plan: this plan does not produce it", out / name)
-                        (out / name).unlink()
-                for name in names:                          # summary.json is the last one
-                    os.replace(staging / name, out / name)
-        finally:
-            shutil.rmtree(staging, ignore_errors=True)
-        remove_old_lock(out)
-    return [out / name for name in names]
-
-
-_REPLACING = {"success": False, "status": "incomplete: an optplan run was cut short while it wrote this folder",
-              "reason": "the folder holds parts of two plans"}
-"""The ``summary.json`` of a folder while its plan is replaced (left there if the run is killed meanwhile)."""
-
-
-def _refuse_theirs(out: Path, earlier: set[str], names: list[str]) -> None:
-    """Refuse to replace a file (or remove a folder) that the earlier plan did not write."""
-    theirs = [n for n in sorted(set(names) | earlier) if os.path.lexists(out / n)
-              and (n not in earlier or (out / n).is_dir() and not (out / n).is_symlink())]
-    if theirs:
-        raise InputError("output folder", "--out", str(out), f"holds {', '.join(theirs)}, which its earlier plan did "
-                         "not write (not in its summary.json's outputs, or a folder): optplan replaces only its own "
-                         "files; move them away or choose another --out")
-
-
-def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
-    """Write the plan's files into ``folder``; their names, ``summary.json`` last."""
-    scene = result.scene
-    flown = result.success and result.minsnap is not None and result.setpoints is not None
-    if flown:
-        check_written(result)
-    written = [_write_csv(folder / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
-    if result.smoother is not None and result.smoother.success:
-        written.append(_write_csv(folder / "smoothed.csv", ["x", "y", "z"], scene.lift(result.smoother.path)))
-    if flown:
-        written.append(result.minsnap.trajectory.save(folder / "trajectory.json"))
-        written.append(Path(write_setpoints_csv(result.setpoints, folder / "setpoints.csv")))
-    summary = result.summary()
-    if plot:
-        written.extend(plots_or_note(lambda: _plots(result, folder), summary, "plot.png"))
-    return finish_folder(folder, written, summary)
-
-
-def check_written(result: PlanResult) -> None:
-    """Judge what a successful plan's folder would let be flown, again, before it is written: the setpoints by the
-    one check of what is flown (:func:`optplan.setpoints.check_flyable`, in the result's scene for its vehicle), and
-    the trajectory (what ``fly`` flies and ``--rate``/``--yaw`` re-sample) against them: its position, velocity and
-    acceleration at every setpoint's time within 1 mm (1 mm/s, 1 mm/s²), and its duration the setpoints'.
-
-    Raises
-    ------
-    SetpointLimitError, UnsafeSetpointsError
-        The setpoints may not be flown (a result whose setpoints were changed after :func:`plan`).
-    InputError
-        The result has no trajectory, or one that is not the setpoints'.
-    """
-    check_flyable(result.setpoints, result.scene, result.vehicle)
-    sp, trajectory = result.setpoints, getattr(result.minsnap, "trajectory", None)
-    src = "write_outputs()"
-    if trajectory is None:
-        raise InputError(src, "result.minsnap.trajectory", None, "a successful plan needs its trajectory")
-    if not 0.0 <= trajectory.duration - sp.t[-1] < 1.0 / sp.rate_hz + 1e-9 or sp.t[0] != 0.0:
-        raise InputError(src, "result.minsnap.trajectory", f"{trajectory.duration:.6g} s", f"does not last as long as "
-                         f"the setpoints ({sp.t[0]:.6g} to {sp.t[-1]:.6g} s at {sp.rate_hz:g} Hz): not their "
-                         "trajectory")
-    for order, (name, column) in enumerate((("position", sp.position), ("velocity", sp.velocity),
-                                            ("acceleration", sp.acceleration))):
-        gap = np.abs(np.asarray(trajectory.evaluate(sp.t, order), dtype=float) - column).max(axis=1)
-        if gap.max() > 1e-3:
-            k = int(np.argmax(gap))
-            raise InputError(src, "result.minsnap.trajectory", f"{name} at t = {sp.t[k]:.3f} s", f"is {gap[k]:.3g} "
-                             f"away from the setpoints': not their trajectory (changed after plan()?)")
-
-
-def plots_or_note(draw: Callable[[], list[Path]], summary: dict[str, Any], what: str) -> list[Path]:
-    """The figures ``draw()`` writes; a figure that fails is logged and noted in ``summary``, it must not lose a
-    plan."""
-    try:
-        return draw()
-    except Exception as e:  # any failure of a figure
-        log.warning("the plot failed (%s: %s): %s left out", type(e).__name__, e, what)
-        summary["plot_error"] = f"{type(e).__name__}: {e}"
-        return []
-
-
-def finish_folder(folder: Path, written: list[Path | str], summary: dict[str, Any]) -> list[str]:
-    """Write ``summary.json`` (with its list of outputs) after the other files; every name, ``summary.json`` last."""
-    names = [Path(p).name for p in written]
-    summary["outputs"] = sorted(names) + ["summary.json"]
-    _atomic_text(folder / "summary.json", json.dumps(_jsonable(summary), indent=2) + "\n")
-    return names + ["summary.json"]
-
-
-def _plots(result: PlanResult, out: Path) -> list[Path]:
-    from optplan.plots import plot_plan
-
-    files = [plot_plan(result, out / "plot.png")]
-    if result.flight is not None and result.flight.t.size:
-        from optplan.fly import plot_flight
-
-        files.append(Path(plot_flight(result.flight, result.scene, out / "flight.png")))
-    return files
-
-
-def _atomic_text(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda fh: fh.write(text))
-
-
-def _write_csv(path: Path, header: list[str], rows: np.ndarray) -> Path:
-    def write(fh) -> None:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(np.round(rows, 9).tolist())
-
-    return atomic_write(path, write)

@@ -80,7 +80,8 @@ def _plan(args: argparse.Namespace) -> int:
     from optplan.cli.common import parse_vector
     from optplan.folder import folder_lock
     from optplan.minsnap import MinsnapSettings
-    from optplan.pipeline import PlanSettings, plan, write_outputs
+    from optplan.outputs import write_outputs
+    from optplan.pipeline import PlanSettings, plan
     from optplan.setpoints import YawSettings
     from optplan.smoother import SmootherSettings
 

@@ -18,14 +18,12 @@ import numpy as np
 
 import apf
 from optplan.photogrammetry.camera import Camera, camera_axes
-from optplan.photogrammetry.target import Target
+from optplan.photogrammetry.target import SURFACE_OFFSET_M, Target
 
 __all__ = ["Coverage", "compute_coverage", "photo_gsd_bounds", "MIN_VIEWS", "MAX_INCIDENCE_DEG", "SURFACE_OFFSET_M"]
 
 MIN_VIEWS = 2
 MAX_INCIDENCE_DEG = 60.0
-SURFACE_OFFSET_M = 0.1
-"""How far in front of a target point the line of sight is judged to end, m (the point lies on the surface)."""
 _PAIRS = 200_000
 
 

@@ -35,8 +35,8 @@ import apf
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes, shutter_hint
 from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds
-from optplan.photogrammetry.result import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.spec import SurveySpec
+from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target
 
 __all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "standoff_m", "STANDOFF", "MARGIN_M",

@@ -3,7 +3,7 @@
 A survey that did not succeed writes ``summary.json``, the path it had and ``survey.png`` (where the coverage falls
 short), never setpoints, a trajectory, photos or a mission: nothing that could be flown by mistake. A successful
 survey's setpoints and trajectory are judged again before they are written
-(:func:`optplan.pipeline.check_written`), and its ``summary.json`` binds the re-check to the scene's files and the
+(:func:`optplan.outputs.check_written`), and its ``summary.json`` binds the re-check to the scene's files and the
 vehicle (``reference``, :func:`optplan.folder.plan_reference`).
 
 ``mission.plan`` (QGroundControl, PX4): take-off, the lane speed as the mission's ground speed
@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from optplan.outputs import check_written, finish_folder, plan_plots, plots_or_note, write_csv, write_folder
 from optplan.photogrammetry.result import SurveyResult
-from optplan.pipeline import _plots, _write_csv, check_written, finish_folder, plots_or_note, write_folder
 from optplan.setpoints import write_setpoints_csv
 from optplan.setpoints.mission import Home, write_qgc_plan
 
@@ -41,7 +41,7 @@ def write_survey(result: SurveyResult, out_dir: str | os.PathLike, *, plot: bool
 
     ``home``: the geodetic position of the ENU origin for ``mission.plan``; default the scene's ``origin``. Without
     either the mission is left out (said in ``summary.json``). The folder is replaced as
-    :func:`optplan.pipeline.write_folder` says.
+    :func:`optplan.outputs.write_folder` says.
     """
     return write_folder(out_dir, lambda staging: _files(result, staging, plot, home))
 
@@ -51,13 +51,13 @@ def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence
     written: list[Path | str] = []
     summary = result.summary()
     if plan is not None:
-        written.append(_write_csv(folder / "path.csv", ["x", "y", "z"], plan.planner.path))
+        written.append(write_csv(folder / "path.csv", ["x", "y", "z"], plan.planner.path))
     if result.success:
         check_written(plan)             # what the folder lets be flown, judged again (a result changed after survey())
         photos = result.photos
         written.append(plan.minsnap.trajectory.save(folder / "trajectory.json"))
         written.append(write_setpoints_csv(plan.setpoints, folder / "setpoints.csv"))
-        written.append(_write_csv(folder / "photos.csv", ["t", "x", "y", "z", "yaw", "pitch"],
+        written.append(write_csv(folder / "photos.csv", ["t", "x", "y", "z", "yaw", "pitch"],
                                   np.column_stack([photos.t, photos.position, photos.yaw, photos.pitch_deg])))
         if home is None and scene.origin is not None:
             home = (scene.origin.lat, scene.origin.lon, scene.origin.alt)
@@ -68,7 +68,7 @@ def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence
                                           scene=scene, actions=mission_actions(result)))
     if plot:
         if plan is not None:
-            written += plots_or_note(lambda: _plots(plan, folder), summary, "plot.png")
+            written += plots_or_note(lambda: plan_plots(plan, folder), summary, "plot.png")
         if result.target is not None:
             from optplan.photogrammetry.plot import plot_survey
 

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 
 if TYPE_CHECKING:
     from apf import Scene
@@ -17,29 +18,6 @@ if TYPE_CHECKING:
     from optplan.pipeline import PlanResult
 
 __all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos"]
-
-
-class SurveyStatus(StrEnum):
-    """How a survey ended."""
-
-    OK = "ok"
-    GSD_UNREACHABLE = "refused: the GSD asked for needs the camera closer to the face than the clearance allows"
-    OUT_OF_BOUNDS = "refused: the lanes at the standoff for this GSD leave the bounds"
-    LANE_BLOCKED = "refused: a lane at the standoff for this GSD comes closer than the clearance to an obstacle"
-    NO_TRANSIT = "no path: no safe transit between the start and the lanes"
-    NO_TRAJECTORY = "no flyable trajectory: minimum snap could not fly the survey within the clearance and limits"
-    PHOTO_LIMITS = "refused: the photos break the motion-blur or trigger-interval limit"
-    COVERAGE_SHORT = "refused: the photos cover less of the target than asked for"
-    TOO_LONG = "refused: the flight takes longer than the battery allows (max_flight_min)"
-    FLIGHT_FAILED = "rejected: the simulated flight (RotorPy) did not track the survey safely"
-
-
-class SurveyRefusal(Exception):
-    """Raised inside the survey's steps to end it with a status and a reason (caught by :func:`optplan.survey`)."""
-
-    def __init__(self, status: SurveyStatus, reason: str):
-        super().__init__(reason)
-        self.status, self.reason = status, reason
 
 
 @dataclass(frozen=True)

@@ -41,8 +41,9 @@ from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
 from optplan.photogrammetry.lanes import MIN_SPEED_MPS, LanePlan, plan_lanes, round_down
-from optplan.photogrammetry.result import Photos, SurveyRefusal, SurveyResult, SurveyStatus
+from optplan.photogrammetry.result import Photos, SurveyResult
 from optplan.photogrammetry.spec import OVERRIDES, SurveySpec, survey_spec
+from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target, build_target
 from optplan.pipeline import MinsnapAttempt, PlanResult, PlanSettings, PlanStatus, plan, scene_vehicle
 from optplan.planners import PlannerResult

@@ -27,7 +27,8 @@ import apf
 from optplan.errors import InputError
 from optplan.photogrammetry.spec import PolygonTarget, RegionTarget
 
-__all__ = ["Target", "build_target", "MAX_POINTS", "MIN_FACE_SLOPE_DEG", "MIN_AREA_M2", "MIN_SAMPLES"]
+__all__ = ["Target", "build_target", "MAX_POINTS", "MIN_FACE_SLOPE_DEG", "MIN_AREA_M2", "MIN_SAMPLES",
+           "SURFACE_OFFSET_M"]
 
 MAX_POINTS = 6000
 """Most sample points of a target (a larger set is thinned with a fixed seed, the weights kept)."""
@@ -39,6 +40,9 @@ MIN_AREA_M2 = 0.01
 """Least area of a target, m^2 (a 10 cm square; a polygon's samples are at most 5 cm apart)."""
 MIN_SAMPLES = 4
 """Fewest sample points of a target (a region's height band a hair thick holds one triangle's centroid)."""
+SURFACE_OFFSET_M = 0.1
+"""How far in front of a target point its line of sight is judged to end, m (the point lies on the surface): the
+coverage's visibility and the target's own check of what no photo can see."""
 _PLANAR_TOL = 0.05
 
 log = logging.getLogger(__name__)
@@ -81,7 +85,7 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
     Checked: the target is at least :data:`MIN_AREA_M2` and holds :data:`MIN_SAMPLES` sample points, lies inside
     the scene's bounds, is a face (mean slope at least :data:`MIN_FACE_SLOPE_DEG`), and can be seen: a sample whose
     point
-    :data:`~optplan.photogrammetry.coverage.SURFACE_OFFSET_M` in front of it (along its normal) lies inside or on an
+    :data:`SURFACE_OFFSET_M` in front of it (along its normal) lies inside or on an
     obstacle is one no photo can cover (the coverage's line of sight ends there); more of them than ``1 -
     coverage`` of the area (inside a box, behind one standing flush against it, under the terrain) is refused,
     fewer are a warning.
@@ -158,8 +162,6 @@ def _check_seen(spec: RegionTarget | PolygonTarget, P: np.ndarray, N: np.ndarray
                 source: str, coverage: float) -> None:
     """Refuse a target of which more than ``1 - coverage`` no photo can see (see :func:`build_target`); name the
     obstacle that hides most of it."""
-    from optplan.photogrammetry.coverage import SURFACE_OFFSET_M
-
     if not scene.obstacles:
         return
     front = P + SURFACE_OFFSET_M * N

@@ -7,9 +7,9 @@ The names are imported from their submodules on first use (PEP 562): pymavlink a
 or mission name is (the stream's settings, :mod:`optplan.setpoints.stream_settings`, need neither).
 
 MAVLink modules: :mod:`~optplan.setpoints.tlog` (the messages and the ``.tlog`` writer),
-:mod:`~optplan.setpoints.stream_settings`, :mod:`~optplan.setpoints.preflight` (the vehicle check and the takeoff
-ramp), :mod:`~optplan.setpoints.link` (the offboard state machine) and :mod:`~optplan.setpoints.offboard` (the
-plan and the stream).
+:mod:`~optplan.setpoints.stream_settings`, :mod:`~optplan.setpoints.records` (what a stream sends, reads and
+did), :mod:`~optplan.setpoints.preflight` (the vehicle check and the takeoff ramp), :mod:`~optplan.setpoints.link`
+(the offboard state machine) and :mod:`~optplan.setpoints.offboard` (the plan and the stream).
 """
 
 from __future__ import annotations
@@ -30,10 +30,10 @@ if TYPE_CHECKING:
     from optplan.setpoints.flyable import check_flyable
     from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
     from optplan.setpoints.limits import check_setpoints
-    from optplan.setpoints.link import CommandRecord, StreamReport
     from optplan.setpoints.mission import Home, MissionEndError, MissionOptions, write_qgc_plan, write_wpl
-    from optplan.setpoints.offboard import CameraPlan, StreamEvent, StreamHooks, plan_stream, stream_setpoints
-    from optplan.setpoints.preflight import PreflightCheck, PreflightError, takeoff_ramp
+    from optplan.setpoints.offboard import CameraPlan, StreamHooks, plan_stream, stream_setpoints
+    from optplan.setpoints.preflight import PreflightError, takeoff_ramp
+    from optplan.setpoints.records import CommandRecord, PreflightCheck, StreamEvent, StreamReport
     from optplan.setpoints.sampling import Setpoints, YawSettings, sample_setpoints
     from optplan.setpoints.stream_settings import MavlinkIds, StreamSettings
     from optplan.setpoints.tlog import read_tlog, write_tlog
@@ -56,10 +56,10 @@ _SUBMODULES = {
     "flyable": ("check_flyable",),
     "frames": ("enu_to_ned", "ned_to_enu", "wrap_angle", "yaw_enu_to_ned", "yaw_ned_to_enu"),
     "limits": ("check_setpoints",),
-    "link": ("CommandRecord", "StreamReport"),
     "mission": ("Home", "MissionEndError", "MissionOptions", "write_qgc_plan", "write_wpl"),
-    "offboard": ("CameraPlan", "StreamEvent", "StreamHooks", "plan_stream", "stream_setpoints"),
-    "preflight": ("PreflightCheck", "PreflightError", "takeoff_ramp"),
+    "offboard": ("CameraPlan", "StreamHooks", "plan_stream", "stream_setpoints"),
+    "preflight": ("PreflightError", "takeoff_ramp"),
+    "records": ("CommandRecord", "PreflightCheck", "StreamEvent", "StreamReport"),
     "sampling": ("Setpoints", "YawSettings", "sample_setpoints"),
     "stream_settings": ("MavlinkIds", "StreamSettings"),
     "tlog": ("read_tlog", "write_tlog"),

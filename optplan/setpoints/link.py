@@ -15,19 +15,26 @@ import stat
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink2
 
 from optplan.errors import InputError
 from optplan.setpoints.errors import StreamError
+from optplan.setpoints.records import (
+    ACK_ACCEPTED,
+    ACK_DENIED,
+    ACK_NONE,
+    ACK_UNREAD,
+    CommandRecord,
+    PreflightCheck,
+    StreamEvent,
+    StreamReport,
+    VehicleState,
+)
 from optplan.setpoints.stream_settings import StreamSettings
 from optplan.setpoints.tlog import PacketSink, encode_setpoint, enum_name, gcs_heartbeat, packer
-
-if TYPE_CHECKING:
-    from optplan.setpoints.offboard import StreamEvent
-    from optplan.setpoints.preflight import PreflightCheck
 
 __all__ = ["ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD", "COMMANDS", "CommandRecord", "StreamReport",
            "VehicleState", "Clock", "FrameReader", "Commands", "Link", "NETWORK_SCHEMES", "ConnectionSpec",
@@ -35,11 +42,6 @@ __all__ = ["ACK_ACCEPTED", "ACK_DENIED", "ACK_NONE", "ACK_UNREAD", "COMMANDS", "
            "SETPOINT_BYTES"]
 
 log = logging.getLogger(__name__)
-
-ACK_ACCEPTED, ACK_DENIED, ACK_NONE, ACK_UNREAD = "accepted", "denied", "no-ack", "unread"
-"""Values of :attr:`StreamReport.acks`: COMMAND_ACK MAV_RESULT_ACCEPTED; any other final result (DENIED,
-TEMPORARILY_REJECTED, UNSUPPORTED, FAILED, CANCELLED); no final COMMAND_ACK (within ``ack_timeout_s`` when it was
-awaited, else before the stream ended); a write-only connection that cannot be read."""
 
 COMMANDS = {"set_mode": mavlink2.MAV_CMD_DO_SET_MODE, "arm": mavlink2.MAV_CMD_COMPONENT_ARM_DISARM}
 """The stream's commands by kind: their ``MAV_CMD`` ids."""
@@ -212,98 +214,6 @@ def open_serial(spec: ConnectionSpec, baud: int, source: str = "stream", key: st
         else:
             why = f"cannot be opened ({e}); is another program (QGroundControl, MAVProxy) using it?"
         raise InputError(source, key, spec.device, why) from None
-
-
-@dataclass(frozen=True)
-class CommandRecord:
-    """When a command of the stream was sent and when its final COMMAND_ACK came."""
-
-    command: str
-    """``"set_mode"`` (OFFBOARD) or ``"arm"``."""
-    sent_s: float
-    """Time it was sent, s from the start of the stream (the first setpoint; monotonic clock)."""
-    ack_s: float | None
-    """Time its final COMMAND_ACK (not IN_PROGRESS) arrived, s from the start of the stream; ``None``: none came."""
-    outcome: str
-    """One of :data:`ACK_ACCEPTED`, :data:`ACK_DENIED`, :data:`ACK_NONE`, :data:`ACK_UNREAD`."""
-    result: int | None = None
-    """The ``MAV_RESULT`` of the final COMMAND_ACK."""
-
-    @property
-    def ack_delay_s(self) -> float | None:
-        """Time from sending to the final COMMAND_ACK, s."""
-        return None if self.ack_s is None else self.ack_s - self.sent_s
-
-
-@dataclass(frozen=True)
-class StreamReport:
-    """What :func:`~optplan.setpoints.offboard.stream_setpoints` did."""
-
-    messages_sent: int
-    """All messages sent."""
-    setpoints_sent: int
-    """SET_POSITION_TARGET_LOCAL_NED messages sent."""
-    heartbeats_sent: int
-    """HEARTBEAT messages sent (including those sent while waiting for the autopilot's)."""
-    commands_sent: tuple[str, ...]
-    """Commands sent in order (``"set_mode"``, ``"arm"``)."""
-    duration_s: float
-    """Time from the first to the last message, s (monotonic clock)."""
-    setpoint_rate_hz: float
-    """Measured setpoint rate: (setpoints - 1) / time from first to last setpoint, Hz."""
-    max_lateness_s: float
-    """Largest delay of a message behind its due time, s."""
-    interrupted: bool
-    """True when the stream was stopped by Ctrl-C (KeyboardInterrupt) before its end."""
-    acks: tuple[tuple[str, str], ...] = ()
-    """Per command sent, in order: ``(command, outcome)``, outcome one of ``"accepted"``, ``"denied"``,
-    ``"no-ack"``, ``"unread"`` (see :data:`ACK_ACCEPTED`)."""
-    heartbeat_wait_s: float = 0.0
-    """Time spent waiting for the autopilot's first HEARTBEAT, s."""
-    autopilot: tuple[int, int] | None = None
-    """``(system, component)`` of the autopilot whose HEARTBEAT was received; ``None`` if none was heard."""
-    autopilot_heartbeats: int = 0
-    """HEARTBEATs received from the autopilot (during the wait and the stream)."""
-    commands: tuple[CommandRecord, ...] = ()
-    """Per command sent, in order: when it was sent and when its COMMAND_ACK came."""
-    trajectory_start_s: float | None = None
-    """Time the trajectory's timeline started (its first sample was due), s from the start of the stream;
-    ``None``: it never started."""
-    open_loop: bool = False
-    """True when the commands were not awaited (a connection that cannot be read, or ``wait_heartbeat_s = 0``
-    and no autopilot heard before the OFFBOARD request): arm right after OFFBOARD, trajectory on the fixed
-    schedule of :func:`~optplan.setpoints.offboard.plan_stream`."""
-    max_setpoint_gap_s: float = 0.0
-    """Longest time between two consecutive setpoints sent, s (the period plus scheduling noise)."""
-    preflight: PreflightCheck | None = None
-    """What the pre-flight check read and decided; ``None`` when the stream stopped before it."""
-
-    def ack(self, command: str) -> str | None:
-        """Outcome of ``command`` (``"set_mode"`` or ``"arm"``), ``None`` if it was not sent."""
-        return dict(self.acks).get(command)
-
-    def command(self, command: str) -> CommandRecord | None:
-        """The record of ``command``, ``None`` if it was not sent."""
-        return next((c for c in self.commands if c.command == command), None)
-
-
-@dataclass
-class VehicleState:
-    """The autopilot's last word on itself (``None``: not heard yet); positions are PX4's local NED, m."""
-
-    position_ned: tuple[float, float, float] | None = None
-    """Its last LOCAL_POSITION_NED."""
-    landed_state: int | None = None
-    """Its last EXTENDED_SYS_STATE ``landed_state``."""
-    armed: bool | None = None
-    """Its last HEARTBEAT's MAV_MODE_FLAG_SAFETY_ARMED."""
-    home_ned: tuple[float, float, float] | None = None
-    """Its last HOME_POSITION (x, y, z)."""
-
-    @property
-    def complete(self) -> bool:
-        """Both the position and the landed state have come."""
-        return self.position_ned is not None and self.landed_state is not None
 
 
 @dataclass(frozen=True)

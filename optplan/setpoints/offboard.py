@@ -51,7 +51,8 @@ from optplan.setpoints.link import (
     open_serial,
     parse_connection,
 )
-from optplan.setpoints.preflight import PreflightCheck, PreflightError, run_preflight
+from optplan.setpoints.preflight import PreflightError, run_preflight
+from optplan.setpoints.records import PreflightCheck, StreamEvent
 from optplan.setpoints.sampling import Setpoints
 from optplan.setpoints.stream_settings import GIMBAL_PITCH_DEG, StreamSettings, check_held
 from optplan.setpoints.tlog import (
@@ -74,31 +75,6 @@ CAMERA_COMMANDS = ("digicam", "capture")
 ``MAV_CMD_IMAGE_START_CAPTURE`` to a MAVLink camera (see :func:`optplan.setpoints.tlog.camera_shot`)."""
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class StreamEvent:
-    """One step of the stream, due ``time_s`` after the stream starts if every COMMAND_ACK came at once."""
-
-    time_s: float
-    """Due time from the start of the stream, s, not counting the COMMAND_ACK waits before it (``waits``)."""
-    kind: str
-    """``"heartbeat"``, ``"setpoint"``, ``"set_mode"``, ``"arm"``, ``"camera"``, ``"gimbal"`` or ``"wait_ack"`` (no
-    message: hold the current setpoint until the COMMAND_ACK of ``command``, up to ``ack_timeout_s``)."""
-    message: Any
-    """The pymavlink message (packed when sent); ``None`` for ``"wait_ack"``."""
-    waits: int = 0
-    """COMMAND_ACK waits before this event: live, it comes later by the time they took (0 for the heartbeats,
-    which keep their own clock through the waits)."""
-    command: str = ""
-    """The command awaited (``"wait_ack"``) or sent (``"set_mode"``, ``"arm"``)."""
-    sample: int | None = None
-    """Index of the trajectory sample this setpoint carries; ``None`` for the held setpoints and other kinds."""
-    ramp: int | None = None
-    """Index of the takeoff ramp sample this setpoint carries (see
-    :func:`~optplan.setpoints.preflight.takeoff_ramp`); ``None`` otherwise."""
-    note: str = ""
-    """What a ``"wait_ack"`` does, for a printed schedule."""
 
 
 @dataclass(frozen=True)

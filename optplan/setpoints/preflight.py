@@ -12,7 +12,6 @@ import functools
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,82 +19,17 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from optplan.setpoints.errors import StreamError
 from optplan.setpoints.frames import enu_to_ned, ned_to_enu
+from optplan.setpoints.records import PreflightCheck, StreamReport, VehicleState, landed_name
 from optplan.setpoints.sampling import Setpoints
 from optplan.setpoints.stream_settings import StreamSettings
-from optplan.setpoints.tlog import enum_name
 
 if TYPE_CHECKING:
-    from optplan.setpoints.link import Link, StreamReport, VehicleState
+    from optplan.setpoints.link import Link
 
 __all__ = ["PreflightCheck", "PreflightError", "judge", "takeoff_ramp", "ramp_refusal", "run_preflight",
            "MAX_TAKEOFF_DISTANCE_M"]
 
 log = logging.getLogger(__name__)
-
-
-def _landed_name(state: int | None) -> str:
-    return "unknown (no EXTENDED_SYS_STATE)" if state is None else enum_name("MAV_LANDED_STATE", state)
-
-
-def _xyz(v) -> str:
-    return "(" + ", ".join(f"{float(c):.2f}" for c in v) + ")"
-
-
-@dataclass(frozen=True)
-class PreflightCheck:
-    """What the stream read from the autopilot before asking for OFFBOARD, and what it decided.
-
-    Positions are PX4's local NED (x north, y east, z down, m, from the EKF origin, which must be the scene's
-    ENU origin); ``ned_to_enu`` converts them.
-    """
-
-    checked: bool
-    """False when the checks were skipped (open loop: nothing can be read, or no autopilot heard)."""
-    first_setpoint_ned: tuple[float, float, float]
-    """The first setpoint of the trajectory, NED, m."""
-    position_ned: tuple[float, float, float] | None = None
-    """The vehicle's last LOCAL_POSITION_NED, m; ``None``: none received."""
-    distance_m: float | None = None
-    """Distance from the vehicle to the first setpoint, m."""
-    landed_state: int | None = None
-    """EXTENDED_SYS_STATE ``landed_state`` (``MAV_LANDED_STATE_*``); ``None``: never received."""
-    armed: bool | None = None
-    """HEARTBEAT ``base_mode`` has MAV_MODE_FLAG_SAFETY_ARMED; ``None``: no autopilot heartbeat."""
-    home_ned: tuple[float, float, float] | None = None
-    """HOME_POSITION's local position (x, y, z), m; ``None``: none received."""
-    refusal: str = ""
-    """Why the stream was refused; empty: it may go on."""
-    takeoff: bool = False
-    """A takeoff ramp from the vehicle's position to the first setpoint is flown before the trajectory."""
-    ramp_s: float = 0.0
-    """Duration of the takeoff ramp, s."""
-    notes: tuple[str, ...] = ()
-    """What the decision rests on, e.g. that no EXTENDED_SYS_STATE came."""
-    wait_s: float = 0.0
-    """Time spent reading the vehicle's state, s."""
-
-    @property
-    def passed(self) -> bool:
-        """True when the stream may go on (checked and not refused, or skipped in open loop)."""
-        return not self.refusal
-
-    @property
-    def landed_state_name(self) -> str:
-        """``MAV_LANDED_STATE_*`` name, or why it is unknown."""
-        return _landed_name(self.landed_state)
-
-    def summary(self) -> str:
-        """One line: the vehicle's position, its distance to the first setpoint, landed state, armed, home."""
-        if not self.checked:
-            return "pre-flight checks skipped (open loop: the vehicle's state cannot be read)"
-        if self.position_ned is None:
-            where = "no LOCAL_POSITION_NED received"
-        else:
-            where = (f"vehicle at NED {_xyz(self.position_ned)} m, {self.distance_m:.2f} m from the first setpoint "
-                     f"NED {_xyz(self.first_setpoint_ned)} m")
-        armed = "" if self.armed is None else ("; armed" if self.armed else "; disarmed")
-        home = "no HOME_POSITION received" if self.home_ned is None else f"home NED {_xyz(self.home_ned)} m"
-        return f"{where}; landed state {self.landed_state_name}{armed}; {home}"
 
 
 class PreflightError(StreamError):
@@ -175,7 +109,7 @@ def _hover_refusal(check: PreflightCheck, settings: StreamSettings) -> str:
     """Without ``takeoff``: why a vehicle that is not hovering near the first setpoint is refused, or ``""``."""
     max_d = settings.max_start_distance_m
     if check.landed_state is not None and not _in_air(check):
-        return (f"the vehicle is not airborne (landed state {_landed_name(check.landed_state)}, not "
+        return (f"the vehicle is not airborne (landed state {landed_name(check.landed_state)}, not "
                 f"MAV_LANDED_STATE_IN_AIR): hover within {max_d:g} m of the first setpoint in position mode, or take "
                 "off with --takeoff --arm")
     if check.distance_m > max_d:

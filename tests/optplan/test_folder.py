@@ -281,7 +281,7 @@ def test_a_scene_changed_in_python_after_loading_is_not_taken_for_the_file(own_p
 
     from apf import load_scene
     from optplan import plan
-    from optplan.pipeline import write_outputs
+    from optplan.outputs import write_outputs
 
     scene = load_scene(json.loads((own_plan / "summary.json").read_text())["scene_file"])
     edited = dataclasses.replace(scene, obstacles=scene.obstacles[:1])

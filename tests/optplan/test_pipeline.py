@@ -12,7 +12,8 @@ from optplan import plan
 from optplan.cli import main
 from optplan.errors import InputError
 from optplan.minsnap import check_feasibility
-from optplan.pipeline import PlanStatus, write_outputs
+from optplan.outputs import write_outputs
+from optplan.pipeline import PlanStatus
 from optplan.trajectory import Trajectory
 from optplan.vehicle import load_vehicle
 from tests.common import SCENES

@@ -23,7 +23,8 @@ from optplan import plan
 from optplan.cli import main
 from optplan.errors import InputError
 from optplan.folder import folder_lock, open_plan_folder
-from optplan.pipeline import PlanSettings, write_outputs
+from optplan.outputs import write_outputs
+from optplan.pipeline import PlanSettings
 from optplan.setpoints import read_setpoints_csv
 from optplan.setpoints.limits import check_setpoints
 from tests.common import REPO, SCENES
