@@ -36,7 +36,7 @@ def lazy_names(package: str, submodules: Mapping[str, tuple[str, ...]],
         namespace[name] = value
         return value
 
-    def __dir__() -> list[str]:
-        return sorted(set(namespace) | set(where))
+    def __dir__() -> list[str]:      # the public names, not what the package imported for itself
+        return sorted(set(namespace.get("__all__", ())) | set(where))
 
     return __getattr__, __dir__

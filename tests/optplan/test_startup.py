@@ -106,3 +106,39 @@ def test_a_default_plan_imports_no_cvxpy():
             "assert r.success; print('cvxpy' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False", out.stderr[-500:]
+
+
+def test_each_stages_settings_result_and_status_come_from_optplan():
+    """``from optplan import MinsnapSettings`` and the like (issue 31): the same objects as in their stages."""
+    import optplan
+    from optplan.fly.settings import FlightSettings
+    from optplan.minsnap.settings import MinsnapSettings
+    from optplan.photogrammetry.status import SurveyStatus
+    from optplan.planners.settings import SZSettings
+    from optplan.smoother.result import SmootherStatus
+
+    assert optplan.MinsnapSettings is MinsnapSettings and optplan.SZSettings is SZSettings
+    assert optplan.FlightSettings is FlightSettings and optplan.SmootherStatus is SmootherStatus
+    assert optplan.SurveyStatus is SurveyStatus
+    stages = ("Plan", "Planner", "Smoother", "Minsnap", "Flight", "Survey")
+    assert {f"{s}Status" for s in stages} | {f"{s}Result" for s in stages} <= set(optplan.__all__)
+    assert heavy_after("from optplan import SmootherSettings, SZSettings, FlightSettings, YawSettings") == []
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_dir_lists_the_public_names_only(package):
+    """``dir(optplan)`` shows what the package offers, not ``TYPE_CHECKING``, ``annotations`` or ``lazy_names``."""
+    module = importlib.import_module(package)
+    assert not {"TYPE_CHECKING", "annotations", "lazy_names"} & set(dir(module))
+    assert set(module.__all__) <= set(dir(module))
+
+
+def test_the_packages_are_marked_typed():
+    """PEP 561: ``py.typed`` in apf and optplan, installed with them."""
+    import apf
+    import optplan
+
+    for package in (apf, optplan):
+        assert (Path(package.__file__).parent / "py.typed").is_file()
+    text = (ROOT / "pyproject.toml").read_text()
+    assert '"py.typed"' in text
