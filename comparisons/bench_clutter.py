@@ -49,10 +49,10 @@ def _one(boxes: int, planner: str) -> dict:
     scene = _scene(boxes)
     t_scene = time.perf_counter() - t0
     if planner == "ompl":
-        from comparisons.cells import _run_ompl
+        from comparisons.cells import run_ompl
         from comparisons.suite import Method
 
-        row = _run_ompl(scene, Method("ompl", "ompl", (("planner", "RRTConnect"), ("time_s", OMPL_TIME_S))))
+        row = run_ompl(scene, Method("ompl", "ompl", (("planner", "RRTConnect"), ("time_s", OMPL_TIME_S))))
         return {"boxes": len(scene.obstacles), "status": row["status"], "success": bool(row["success"]),
                 "scene_s": t_scene, "timings_s": {"planner": row["build_time_s"] + row["solve_time_s"]}}
     t0 = time.perf_counter()

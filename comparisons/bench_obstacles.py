@@ -42,7 +42,7 @@ def _one(name: str) -> dict:
     import apf
     import optplan
     from apf.obstacles import obstacle_type
-    from comparisons.cells import _run_ompl
+    from comparisons.cells import run_ompl
     from comparisons.suite import Method
     from optplan.minsnap import solve  # noqa: F401  (the stages' modules and what they import)
     from optplan.smoother import smoother  # noqa: F401
@@ -57,7 +57,7 @@ def _one(name: str) -> dict:
     result = optplan.plan(scene)
     plan_s = time.perf_counter() - t0
     summary = result.summary()
-    peer = _run_ompl(scene, Method("ompl", "ompl", (("planner", "RRTConnect"), ("time_s", OMPL_TIME_S))))
+    peer = run_ompl(scene, Method("ompl", "ompl", (("planner", "RRTConnect"), ("time_s", OMPL_TIME_S))))
     return {"scene": name, "obstacles": len(scene.obstacles), "status": result.status.value, "import_s": import_s,
             "success": result.success, "planner": result.planner.method, "load_s": load_s, "plan_s": plan_s,
             "timings_s": dict(result.timings_s), "duration_s": summary["trajectory"]["duration_s"],

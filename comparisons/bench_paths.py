@@ -7,7 +7,7 @@ once (the planner stage :data:`TIMED_RUNS` times on a row with a time limit, the
 and smoother's paths are measured against the shortest reference path
 (:mod:`comparisons.reference`, cached in ``results/reference_lengths.csv``). OMPL's RRTConnect (simplified, stops at
 its first path) and BIT* (1 s, simplified) plan the same scene in the same run with exact point clearance checks
-(:func:`comparisons.cells._run_ompl`), so their times and ratios compare.
+(:func:`comparisons.cells.run_ompl`), so their times and ratios compare.
 
 Acceptance: smoothed / reference <= 1.05 on every scene; the forest kind's planner stage <= 100 ms. Rows over a
 limit say so in ``over_limits``.
@@ -131,11 +131,11 @@ def _r(x: float | None, digits: int = 4) -> float | str:
 
 
 def _ompl(scene: Scene, planner: str, time_s: float, seed: int = 1) -> dict[str, Any]:
-    from comparisons.cells import _run_ompl
+    from comparisons.cells import run_ompl
     from comparisons.suite import Method
 
     try:
-        row = _run_ompl(scene, Method("ompl", f"ompl {planner}", (("planner", planner), ("time_s", float(time_s)))),
+        row = run_ompl(scene, Method("ompl", f"ompl {planner}", (("planner", planner), ("time_s", float(time_s)))),
                         seed=seed)
     except Exception as e:   # a peer that raises is a row, not a crash of the benchmark
         return {"status": f"raised {type(e).__name__}: {e}", "success": False, "time_s": None, "length_m": None}

@@ -21,7 +21,7 @@ import numpy as np
 from apf import Scene, judge_path, path_length, scene_from_dict
 from comparisons.suite import Method
 
-__all__ = ["Cell", "run_cell", "peer_available", "ompl_seed"]
+__all__ = ["Cell", "run_cell", "run_ompl", "peer_available", "ompl_seed"]
 
 log = logging.getLogger(__name__)
 
@@ -174,7 +174,7 @@ def ompl_seed(provenance: dict) -> int:
     return base % (2 ** 32 - 1) + 1
 
 
-def _run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
+def run_ompl(scene: Scene, method: Method, seed: int = 1) -> dict[str, Any]:
     """OMPL planner with simplification; validity = exact clearance of the state, fine motion resolution.
 
     OMPL's random number generator is seeded with ``seed`` (recorded in the row's ``rng_seed``) before the planner
@@ -329,7 +329,7 @@ def _run_callable(scene: Scene, method: Method) -> dict[str, Any]:
     return out
 
 
-_KINDS = {"optplan": _run_optplan, "ompl": _run_ompl, "trajectory-peer": _run_trajectory_peer,
+_KINDS = {"optplan": _run_optplan, "ompl": run_ompl, "trajectory-peer": _run_trajectory_peer,
           "callable": _run_callable}
 
 
@@ -337,5 +337,5 @@ def run_cell(cell: Cell) -> dict[str, Any]:
     """Run one cell in this process and return its measured fields (no guard: see :func:`comparisons.runner`)."""
     scene = scene_from_dict(cell.scene, source=f"suite {cell.suite}: {cell.scene_name}")
     if cell.method.kind == "ompl":
-        return _run_ompl(scene, cell.method, ompl_seed(cell.provenance))
+        return run_ompl(scene, cell.method, ompl_seed(cell.provenance))
     return _KINDS[cell.method.kind](scene, cell.method)

@@ -13,7 +13,7 @@ Method
 1. When the straight segment keeps the clearance, it is the answer.
 2. Candidates. OMPL's BIT* (ABIT* or RRT* when BIT* is missing) optimises path length for ``time_s`` seconds,
    once per seed (``runs`` seeds from ``seed``); RRTConnect when BIT* finds nothing. States are valid when they
-   keep the clearance (the point test of the OMPL peer, :func:`comparisons.cells._run_ompl`, in the same flight
+   keep the clearance (the point test of the OMPL peer, :func:`comparisons.cells.run_ompl`, in the same flight
    bounds); a motion is valid when its segment keeps the clearance by the exact segment test (not by sampled
    states), so every path found is feasible; OMPL's ``simplifyMax`` shortens it with the same checks. Then a
    dense visibility graph: nodes along the edges (the corners in 2-D) of every obstacle's bounding box grown by

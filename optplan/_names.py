@@ -1,10 +1,12 @@
-"""Names that become paths: a scene or suite name is data, never a path, so it is turned into one safe component."""
+"""Names: a scene or suite name that becomes a path is turned into one safe component (it is data, never a path),
+and a name chosen from a table (planner, vehicle, camera, solver, yaw mode) is read in any case."""
 
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 
-__all__ = ["safe_component", "MAX_COMPONENT"]
+__all__ = ["safe_component", "MAX_COMPONENT", "canonical"]
 
 MAX_COMPONENT = 100
 """The longest component :func:`safe_component` returns, in characters."""
@@ -44,3 +46,21 @@ def safe_component(name: str) -> str:
     """
     text = _UNSAFE.sub("-", str(name)).lstrip(".")[:MAX_COMPONENT]
     return text if text.strip(".") else "unnamed"
+
+
+def canonical(name: object, names: Iterable[str]) -> object:
+    """The entry of ``names`` that ``name`` spells in another case (``"SZ"`` for ``"sz"``, ``"Intel-Aero"`` for
+    ``"intel-aero"``), else ``name`` as it is (what is not a string included), for the caller to refuse.
+
+    >>> canonical("SZ", ("sz", "mip"))
+    'sz'
+    >>> canonical("fast", ("sz", "mip"))
+    'fast'
+    """
+    if not isinstance(name, str):
+        return name
+    names = tuple(names)
+    if name in names:
+        return name
+    folded = [n for n in names if n.casefold() == name.casefold()]
+    return folded[0] if len(folded) == 1 else name

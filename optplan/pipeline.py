@@ -20,6 +20,7 @@ import numpy as np
 
 from apf import SafeZone, Scene, load_scene, path_length
 from optplan._io import InterruptWatch, jsonable
+from optplan._names import canonical
 from optplan.errors import InputError
 from optplan.folder import plan_reference
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
@@ -92,6 +93,7 @@ class PlanSettings:
 
         src = "plan settings"
         if isinstance(self.planner, str):
+            object.__setattr__(self, "planner", canonical(self.planner, PLANNER_SETTINGS))
             if self.planner not in PLANNER_SETTINGS:
                 raise InputError(src, "planner", self.planner, f"choose one of {', '.join(PLANNER_SETTINGS)}")
             object.__setattr__(self, "planner", PLANNER_SETTINGS[self.planner]())

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from apf.scene import load_document
+from optplan._names import canonical
 from optplan.errors import InputError
 
 __all__ = ["VehicleProfile", "load_vehicle", "BUILTIN_VEHICLES", "DEFAULT_VEHICLE", "GRAVITY"]
@@ -150,8 +151,8 @@ def load_vehicle(spec: str | Mapping[str, Any] | Path | VehicleProfile | None,
         return BUILTIN_VEHICLES[DEFAULT_VEHICLE]
     if isinstance(spec, VehicleProfile):
         return spec
-    if isinstance(spec, str) and spec in BUILTIN_VEHICLES:
-        return BUILTIN_VEHICLES[spec]
+    if isinstance(spec, str) and canonical(spec, BUILTIN_VEHICLES) in BUILTIN_VEHICLES:
+        return BUILTIN_VEHICLES[canonical(spec, BUILTIN_VEHICLES)]
     if isinstance(spec, str | Path):
         path = Path(spec)
         if not (isinstance(spec, Path) or path.suffix.lower() in (".yaml", ".yml", ".json") or path.exists()):

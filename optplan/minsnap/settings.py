@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from optplan._names import canonical
 from optplan.errors import InputError
-from optplan.minsnap.backends import ACTIVE_SET, available_qp_solvers, is_registered
+from optplan.minsnap.backends import ACTIVE_SET, REGISTRY, available_qp_solvers, is_registered
 from optplan.minsnap.basis import check_structure
 
 __all__ = ["ALLOCATIONS", "MAX_SLOWDOWN", "MIN_LIMIT_USAGE", "MinsnapSettings"]
@@ -112,6 +113,9 @@ def _fail(key: str, value, expected: str) -> None:
 def _check_solver(s: MinsnapSettings) -> None:
     if not isinstance(s.qp_solver, str):
         _fail("qp_solver", s.qp_solver, "expected a solver name")
+    object.__setattr__(s, "qp_solver", canonical(s.qp_solver, REGISTRY))
+    if not is_registered(s.qp_solver):
+        object.__setattr__(s, "qp_solver", canonical(s.qp_solver, available_qp_solvers()))
     if not is_registered(s.qp_solver) and s.qp_solver not in available_qp_solvers():
         _fail("qp_solver", s.qp_solver, f"not an installed QP solver (available: {', '.join(available_qp_solvers())})")
     if not isinstance(s.solver_options, tuple) or not all(isinstance(o, tuple) and len(o) == 2

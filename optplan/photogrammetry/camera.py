@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from optplan._names import canonical
 from optplan.errors import InputError
 
 __all__ = ["Camera", "CAMERAS", "load_camera", "with_shutter", "shutter_hint", "camera_axes", "MAX_BLUR_PX", "RANGES"]
@@ -136,6 +137,7 @@ def load_camera(raw: Any, source: str = "survey", key: str = "survey.camera") ->
     if isinstance(raw, Camera):
         return raw
     if isinstance(raw, str):
+        raw = canonical(raw, CAMERAS)
         if raw not in CAMERAS:
             raise InputError(source, key, raw, f"unknown camera: choose one of {', '.join(CAMERAS)} or give a "
                              "mapping {sensor_width_mm, sensor_height_mm, focal_mm, image_width_px, ...}")

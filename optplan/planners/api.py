@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 import apf
+from optplan._names import canonical
 from optplan.errors import InputError
 from optplan.planners._core import Effort, Evaluator, finish
 from optplan.planners.mip import plan_mip
@@ -73,6 +74,7 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     InputError
         For an unknown planner name, settings of the wrong type, or a safe zone for a smaller clearance.
     """
+    planner = canonical(planner, PLANNERS)
     if planner not in PLANNERS:
         raise InputError("plan_path", "planner", planner, f"unknown planner: choose one of {', '.join(PLANNERS)}")
     expected = PLANNER_SETTINGS[planner]

@@ -13,6 +13,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from optplan._names import canonical
 from optplan.errors import InputError
 from optplan.setpoints.frames import wrap_angle
 from optplan.vehicle import load_vehicle
@@ -71,6 +72,7 @@ class YawSettings:
 
     def __post_init__(self):
         src = "yaw settings"
+        object.__setattr__(self, "mode", canonical(self.mode, YAW_MODES))
         if self.mode not in YAW_MODES:
             raise InputError(src, "mode", self.mode, f"expected one of {', '.join(YAW_MODES)}")
         for key, low in (("fixed_yaw_rad", None), ("look_ahead_m", 0.0), ("max_yaw_rate_rad_s", 0.0),
