@@ -22,6 +22,7 @@ from optplan.fly.model import (
 )
 from optplan.fly.result import FlightResult, FlightStatus
 from optplan.fly.settings import FlightSettings
+from optplan.limits import limit
 from optplan.setpoints import Setpoints, YawSettings, sample_setpoints
 from optplan.trajectory import Trajectory
 from optplan.vehicle import DEFAULT_VEHICLE, VehicleProfile, load_vehicle
@@ -228,15 +229,12 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
     def peak(a: np.ndarray) -> float:
         return float(np.nanmax(a)) if a.size and finite else float("nan")
 
-    reached = {"speed_xy": (peak(speed_xy), profile.max_speed_xy), "speed_up": (peak(v[:, 2]), profile.max_speed_up),
-               "speed_down": (peak(-v[:, 2]), profile.max_speed_down),
-               "accel_xy": (peak(accel_xy), profile.max_accel_xy),
-               "accel_up": (peak(accel[:, 2]), profile.max_accel_up),
-               "accel_down": (peak(-accel[:, 2]), profile.max_accel_down),
-               "tilt": (peak(tilt), profile.max_tilt_deg), "thrust": (peak(thrust), profile.max_thrust),
-               "body_rate": (peak(body_rate), profile.max_body_rate_deg)}
-    exceeded = tuple(k for k, (got, lim) in reached.items() if np.isfinite(got) and got > lim * (1 + _LIMIT_TOLERANCE)
-                     - (0.01 if k == "thrust" else 0.0))
+    flown_values = {"speed_xy": speed_xy, "speed_up": v[:, 2], "speed_down": -v[:, 2], "accel_xy": accel_xy,
+                    "accel_up": accel[:, 2], "accel_down": -accel[:, 2], "tilt": tilt, "thrust_max": thrust,
+                    "body_rate": body_rate}
+    exceeded = tuple(key for key, values in flown_values.items()          # the keys and bounds of the one table
+                     if np.isfinite(got := peak(values)) and got > limit(key).bound(profile) * (1 + _LIMIT_TOLERANCE)
+                     - (0.01 if key == "thrust_max" else 0.0))
 
     # clearance as flown, exact
     d = scene.dimension

@@ -62,7 +62,8 @@ class FlightResult:
     peak_body_rate_deg : float
         Largest roll/pitch body rate, deg/s.
     limits_exceeded : tuple of str
-        Profile limits the flight went beyond (``"tilt"``, ``"thrust"``, ``"speed_xy"`` ...), for information.
+        Profile limits the flight went beyond, by their keys in :data:`optplan.limits.LIMITS` (``"tilt"``,
+        ``"thrust_max"``, ``"speed_xy"`` ...), for information.
     t : array, shape (n,)
         Simulation times, s.
     flown, planned : array, shape (n, 3)

@@ -10,12 +10,13 @@ import numpy as np
 import apf
 import apf.judge
 from optplan.errors import InputError
+from optplan.limits import LIMIT_TOLERANCE, Motion, applicable, flat_outputs
 from optplan.trajectory import Trajectory
-from optplan.vehicle import GRAVITY, VehicleProfile
+from optplan.vehicle import VehicleProfile
 
 __all__ = ["FeasibilityReport", "check_feasibility", "flat_outputs"]
 
-_TOL = 1e-6
+_TOL = LIMIT_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -25,7 +26,8 @@ class FeasibilityReport:
     feasible: bool
     """True when no violation was found (clearance, bounds and every vehicle limit kept)."""
     violations: tuple[str, ...]
-    """One sentence per broken limit, e.g. ``"accel xy 6.10 > 5.00 m/s^2 at t=3.20 s"``."""
+    """One sentence per broken limit, e.g. ``"horizontal acceleration 6.1 > 5 m/s^2 at t=3.20 s"``
+    (:meth:`optplan.limits.Limit.sentence`)."""
     duration_s: float
     """Trajectory duration, s."""
     min_clearance_m: float
@@ -87,30 +89,6 @@ class FeasibilityReport:
                 "feasible": bool(self.feasible), "violations": list(self.violations)}
 
 
-def flat_outputs(acc: np.ndarray, jerk: np.ndarray, hover_thrust: float) -> dict[str, np.ndarray]:
-    """Thrust, tilt and roll/pitch body rate of a multicopter following ``acc``, ``jerk`` (differential flatness).
-
-    With the mass-normalised thrust vector ``f = a + g e_z`` and body axis ``z_b = f / |f|``: collective thrust
-    ``hover_thrust |f| / g`` (thrust proportional to the normalised command, hover at ``hover_thrust``), tilt
-    ``arccos(z_b . e_z)``, and the body rate about the x and y body axes of magnitude
-    ``|j - (z_b . j) z_b| / |f|`` (Mellinger & Kumar), independent of yaw.
-
-    Returns ``thrust`` (normalised), ``tilt_deg`` and ``body_rate_deg`` (deg/s), each ``(n,)``.
-    """
-    acc = np.asarray(acc, dtype=float)
-    j = np.asarray(jerk, dtype=float)
-    fx, fy, fz = acc[:, 0], acc[:, 1], acc[:, 2] + GRAVITY
-    fn = np.sqrt(fx * fx + fy * fy + fz * fz)
-    safe = np.maximum(fn, 1e-9)
-    zx, zy, zz = fx / safe, fy / safe, fz / safe
-    jx, jy, jz = j[:, 0], j[:, 1], j[:, 2]
-    dot = zx * jx + zy * jy + zz * jz
-    hx, hy, hz = jx - dot * zx, jy - dot * zy, jz - dot * zz
-    return {"thrust": hover_thrust * fn / GRAVITY,
-            "tilt_deg": np.degrees(np.arccos(np.clip(zz, -1.0, 1.0))),
-            "body_rate_deg": np.degrees(np.sqrt(hx * hx + hy * hy + hz * hz) / safe)}
-
-
 def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfile,
                       dt: float = 0.01) -> FeasibilityReport:
     """Check a trajectory densely against the scene (exact geometry) and the vehicle limits.
@@ -161,32 +139,15 @@ def check_feasibility(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfil
         else:
             exit_note = f" at t={t_exit:.2f} s ({problem}: {detail})"
 
-    jn = np.sqrt(j[:, 0] * j[:, 0] + j[:, 1] * j[:, 1] + j[:, 2] * j[:, 2])
-    flat = flat_outputs(a, j, vehicle.hover_thrust)
-    values = {
-        "speed_xy": (speed_xy, vehicle.max_speed_xy, "speed xy", "m/s"),
-        "speed_up": (np.maximum(vz, 0), vehicle.max_speed_up, "speed up", "m/s"),
-        "speed_down": (np.maximum(-vz, 0), vehicle.max_speed_down, "speed down", "m/s"),
-        "accel_xy": (acc_xy, vehicle.max_accel_xy, "accel xy", "m/s^2"),
-        "accel_up": (np.maximum(a_z, 0), vehicle.max_accel_up, "accel up", "m/s^2"),
-        "accel_down": (np.maximum(-a_z, 0), vehicle.max_accel_down, "accel down", "m/s^2"),
-        "jerk": (jn, vehicle.max_jerk, "jerk", "m/s^3"),
-        "thrust_max": (flat["thrust"], vehicle.max_thrust, "thrust", ""),
-        "tilt": (flat["tilt_deg"], vehicle.max_tilt_deg, "tilt", "deg"),
-        "body_rate": (flat["body_rate_deg"], vehicle.max_body_rate_deg, "body rate", "deg/s"),
-    }
+    motion = Motion(v, a, j, vehicle.hover_thrust)
     ratios, worst, violations = {}, {}, []
-    for key, (val, limit, label, unit) in values.items():
-        i = int(np.argmax(val))
-        ratios[key] = float(val[i]) / limit
-        worst[key] = float(t[i])
-        if val[i] > limit * (1 + _TOL):
-            violations.append(f"{label} {val[i]:.3g} > {limit:.3g} {unit} at t={t[i]:.2f} s".replace("  ", " "))
-    i = int(np.argmin(flat["thrust"]))
-    ratios["thrust_min"] = vehicle.min_thrust / max(float(flat["thrust"][i]), 1e-12)
-    worst["thrust_min"] = float(t[i])
-    if flat["thrust"][i] < vehicle.min_thrust * (1 - _TOL):
-        violations.append(f"thrust {flat['thrust'][i]:.3g} < {vehicle.min_thrust:.3g} at t={t[i]:.2f} s")
+    for lim in applicable(motion):                   # the one limits table (no yaw here: see max_yaw_rate_deg)
+        val, bound = lim.value(motion), lim.bound(vehicle)
+        i = lim.worst(val)
+        ratios[lim.key], worst[lim.key] = lim.ratio(float(val[i]), bound), float(t[i])
+        if lim.broken(val[i:i + 1], bound)[0]:
+            violations.append(lim.sentence(float(val[i]), bound, float(t[i])))
+    flat, jn = motion.flat, np.linalg.norm(j, axis=1)
     if clearance < scene.clearance - _TOL:
         violations.insert(0, f"clearance {clearance:.3f} < {scene.clearance:.3f} m at t={t_clear:.2f} s")
     if not inside:

@@ -21,12 +21,18 @@ class SetpointLimitError(OptplanError, ValueError):
         The value and the limit, in the unit given by ``unit``.
     unit : str
         Unit of ``value`` and ``limit``.
+    lower : bool
+        The limit is a least value (the lowest thrust), which ``value`` falls below.
     """
 
-    def __init__(self, time: float, quantity: str, value: float, limit: float, unit: str):
+    def __init__(self, time: float, quantity: str, value: float, limit: float, unit: str, lower: bool = False):
         self.time, self.quantity, self.value, self.limit, self.unit = time, quantity, value, limit, unit
-        super().__init__(f"setpoint at t = {time:.3f} s: {quantity} {value:.4g} {unit} exceeds the vehicle limit "
-                         f"{limit:.4g} {unit}; slow the trajectory down or choose a vehicle profile that allows it")
+        self.lower = lower
+        u = f" {unit}" if unit else ""
+        broken = (f"falls below the vehicle's least {limit:.4g}{u}" if lower
+                  else f"exceeds the vehicle limit {limit:.4g}{u}")
+        super().__init__(f"setpoint at t = {time:.3f} s: {quantity} {value:.4g}{u} {broken}; slow the trajectory "
+                         "down or choose a vehicle profile that allows it")
 
 
 class UnsafeSetpointsError(OptplanError, ValueError):

@@ -44,15 +44,15 @@ def test_constant_horizontal_acceleration_of_g():
     assert rep.max_tilt_deg == pytest.approx(math.degrees(math.atan2(5.0, GRAVITY)))
     assert rep.max_thrust == pytest.approx(0.5 * math.hypot(5.0, GRAVITY) / GRAVITY)
     rep2 = check_feasibility(tr, SCENE, load_vehicle("intel-aero"))   # 2.5 m/s^2, 25 deg
-    assert not rep2.feasible and any(v.startswith("accel xy") for v in rep2.violations)
+    assert not rep2.feasible and any(v.startswith("horizontal acceleration") for v in rep2.violations)
 
 
 def test_free_fall_breaks_min_thrust_and_climb_breaks_up_limits():
     rep = check_feasibility(_quadratic([0, 0, -GRAVITY], T=0.3, p0=(0, 0, 2)), SCENE, load_vehicle(None))
     assert rep.min_thrust == pytest.approx(0.0, abs=1e-9) and any("thrust" in v for v in rep.violations)
     rep = check_feasibility(_quadratic([0, 0, 5.0], T=1.0), SCENE, load_vehicle(None))
-    assert any(v.startswith("accel up") for v in rep.violations)
-    assert any(v.startswith("speed up") for v in rep.violations)
+    assert any(v.startswith("upward acceleration") for v in rep.violations)
+    assert any(v.startswith("climb speed") for v in rep.violations)
 
 
 def test_body_rate_of_a_jerk():
