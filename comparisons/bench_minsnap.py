@@ -128,14 +128,14 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
                  "median_s": t_qp, "us_per_segment": t_qp / (n - 1) * 1e6, "solver_s": t_qp,
                  "note": f"{sol}, {sol.iterations} iterations, cold; {qp.n_rows} rows (speed, accel, jerk, "
                          f"bounds at {settings.samples_per_segment} samples a segment)"})
-    rows.append({"case": f"{n} waypoints, open scene", "segments": res.extras["segments"],
+    rows.append({"case": f"{n} waypoints, open scene", "segments": res.segments,
                  "method": "optplan minimum_snap (full loop)", "median_s": t_loop,
                  "us_per_segment": t_loop / (n - 1) * 1e6, "solver_s": res.solve_time_s,
                  "note": f"{res.status.value}; waypoints, allocation, build, QP, dense check at 10 ms; "
                          f"{res.iterations} iterations; max accel xy {acc_ours:.2f} <= {vehicle.max_accel_xy} m/s^2; "
                          f"duration {res.feasibility.duration_s:.1f} s; {t_loop / t_before:.2f}x the time of the "
                          f"trapezoid allocation's loop below (same run)"})
-    rows.append({"case": f"{n} waypoints, open scene", "segments": res_before.extras["segments"],
+    rows.append({"case": f"{n} waypoints, open scene", "segments": res_before.segments,
                  "method": "optplan minimum_snap (full loop, trapezoid allocation)", "median_s": t_before,
                  "us_per_segment": t_before / (n - 1) * 1e6, "solver_s": res_before.solve_time_s,
                  "note": f"{res_before.status.value}; the allocation before the retiming; duration "

@@ -49,7 +49,7 @@ def run(repeats: int) -> list[dict]:
             results = [plan_path(scene, planner, settings, safe_zone=sz, **({"shorten": None} if raw_path else {}))
                        for _ in range(repeats)]
             r = results[-1]
-            raw = r.extras.get("points_length_m")
+            raw = r.points_length_m
             rows.append({"scene": scene.name, "planner": label, "method": r.method, "success": r.success,
                          "status": r.status.value, "length_m": round(r.length_m, 3),
                          "points_length_m": "" if raw is None else round(raw, 3),

@@ -207,7 +207,7 @@ class PlanResult:
                                "min_clearance_m": s.min_clearance_m, "status": s.status.value, "solver": s.solver,
                                "iterations": s.iterations, "smoothness_before": s.smoothness_before,
                                "smoothness_after": s.smoothness_after, "message": s.message,
-                               "return_status": s.extras.get("return_status")}
+                               "return_status": s.return_status}
         if self.minsnap is not None:
             m, f = self.minsnap, self.minsnap.feasibility
             out["trajectory"] = {"status": m.status.value, "segments": max(int(len(m.waypoints)) - 1, 0),
@@ -357,8 +357,7 @@ def _snap(run: _Plan) -> PlanResult | None:
     for what, candidate_path, minsnap_settings in _minsnap_candidates(run):
         run.snapped = minimum_snap(run.scene, candidate_path, run.vehicle, minsnap_settings)
         run.watch.check()
-        run.attempts.append(MinsnapAttempt(what, run.snapped.status.value,
-                                           tuple(run.snapped.extras.get("reasons", []))))
+        run.attempts.append(MinsnapAttempt(what, run.snapped.status.value, run.snapped.reasons))
         if _flyable(run.snapped):
             break
         log.warning("minimum snap on the %s: %s; trying the next way", what, run.snapped.status.value)

@@ -148,7 +148,7 @@ def _planner_words(planner) -> str:
     before it were passed over (``planner auto -> search (sz: stuck in a local minimum: ...; mip: ...)``)."""
     if planner.planner != "auto":
         return f"planner {planner.method}"
-    attempts = planner.extras.get("attempts", [])
+    attempts = planner.attempts
     passed_over = [f"{a['method']}: {a['status']}" for a in attempts[:-1]]
     return f"planner auto -> {planner.method}" + (f" ({'; '.join(passed_over)})" if passed_over else "")
 

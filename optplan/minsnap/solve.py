@@ -78,6 +78,16 @@ class MinsnapResult:
     def success(self) -> bool:
         return self.status is MinsnapStatus.OK
 
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """One sentence per fix, fallback or failure, in order (``extras["reasons"]``)."""
+        return tuple(self.extras.get("reasons", ()))
+
+    @property
+    def segments(self) -> int:
+        """Segments of the last solve."""
+        return int(self.extras.get("segments", max(len(self.waypoints) - 1, 0)))
+
 
 def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settings: MinsnapSettings,
               dimension: int) -> np.ndarray:

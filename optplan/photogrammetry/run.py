@@ -318,7 +318,7 @@ def _joined(scene: Scene, pieces: list[MinsnapResult], vehicle: VehicleProfile, 
     report = check_feasibility(trajectory, scene, vehicle)
     if not report.feasible:
         raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's trajectory: {'; '.join(report.violations)}")
-    reasons = [r for p in pieces for r in p.extras.get("reasons", [])]
+    reasons = [r for p in pieces for r in p.reasons]
     snapped = replace(pieces[0], trajectory=trajectory, waypoints=np.concatenate([p.waypoints for p in pieces]),
                       iterations=sum(p.iterations for p in pieces), feasibility=report,
                       build_time_s=sum(p.build_time_s for p in pieces),
@@ -347,7 +347,7 @@ def _plan_result(d: _Draft, planned: PlannerResult, snapped: MinsnapResult, setp
                  vehicle: VehicleProfile, settings: PlanSettings) -> PlanResult:
     """The survey flight as a plan (the output folder's plan files, ``optplan export`` and ``stream``)."""
     yaw = YawSettings(mode="fixed", fixed_yaw_rad=d.lanes.yaw_rad)
-    attempt = MinsnapAttempt("survey path", snapped.status.value, tuple(snapped.extras.get("reasons", [])))
+    attempt = MinsnapAttempt("survey path", snapped.status.value, snapped.reasons)
     return PlanResult(d.scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
                       {"planner": planned.solve_time_s, "minsnap": d.timings.get("minsnap", 0.0)}, None,
                       replace(settings, yaw=yaw, flight=None), (attempt,))

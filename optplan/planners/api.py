@@ -139,7 +139,7 @@ def _shortened(scene: apf.Scene, safe_zone: apf.SafeZone, result: PlannerResult,
     short = _rejudged(scene, result, path, extra_s=time.perf_counter() - t0, extras=extras)
     if not short.success:       # never: every step of the shortening is certified; kept as the judge's word
         log.warning("shortening broke the judge on %s (%s); keeping the planner's path", scene.name,
-                    short.extras.get("detail"))
+                    short.detail)
         return result
     return short
 
@@ -162,7 +162,7 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
         attempts.append({"method": name, "status": res.status.value, "solve_time_s": res.solve_time_s,
                          "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
                          "length_m": round(float(apf.geometry.path_length(res.path)), 4) if res.success else None,
-                         "detail": detail or res.extras.get("detail", "")})
+                         "detail": detail or res.detail})
         log.info("auto on %s: %s -> %s", scene.name, name, res.status.value)
         return res
 

@@ -76,3 +76,19 @@ class PlannerResult:
     def length_m(self) -> float:
         """Length of the polyline, metres."""
         return apf.path_length(self.path)
+
+    @property
+    def detail(self) -> str:
+        """Why the planner ended as it did, a sentence with numbers (empty when there is nothing to add)."""
+        return str(self.extras.get("detail", ""))
+
+    @property
+    def attempts(self) -> tuple[dict, ...]:
+        """For ``auto``: one entry per method tried (``method``, ``status``, ``detail``), in order; else empty."""
+        return tuple(self.extras.get("attempts", ()))
+
+    @property
+    def points_length_m(self) -> float | None:
+        """For moving independent points: the length through the points themselves before the final path was
+        drawn, metres; ``None`` for the other methods."""
+        return self.extras.get("points_length_m")

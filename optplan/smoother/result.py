@@ -76,6 +76,11 @@ class SmootherResult:
         return self.status is SmootherStatus.OK
 
     @property
+    def return_status(self) -> str | None:
+        """The NLP solver's own return status (e.g. IPOPT's ``"Solve_Succeeded"``), ``None`` when it did not run."""
+        return self.extras.get("return_status")
+
+    @property
     def message(self) -> str:
         """The status as a sentence, with the solver's detail when there is one."""
         detail = self.extras.get("detail")
