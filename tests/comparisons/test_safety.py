@@ -219,6 +219,23 @@ PARENT = textwrap.dedent("""\
 """)
 
 
+def test_the_parent_watch_exits_at_the_first_poll_after_the_parent_is_gone(monkeypatch):
+    """Where the kernel sends no signal, a worker notices its parent's death within one poll (a fake clock: the
+    polls counted, no time read)."""
+    parents = iter([100, 100, 100, 1])                # the run, then init once the run is gone
+    sleeps = []
+    monkeypatch.setattr(runner.os, "getppid", lambda: next(parents))
+    monkeypatch.setattr(runner.time, "sleep", sleeps.append)
+
+    def exit_(code):
+        raise SystemExit(code)
+
+    monkeypatch.setattr(runner.os, "_exit", exit_)
+    with pytest.raises(SystemExit) as e:
+        runner._watch_parent(100)
+    assert e.value.code == 1 and sleeps == [runner._PARENT_POLL_S] * 3
+
+
 @linux_only
 @pytest.mark.parametrize("how", ["kernel", "poll"])
 def test_a_worker_exits_when_its_parent_is_sigkilled(how):
@@ -270,12 +287,19 @@ BAD = "name: t\nscenes:\n  - {{family: {family}, dimension: 2, options: {{{optio
     ("window", "colour: red", "scenes[0].options.colour", "not an option of window"),
     ("window", "seed: 3", "scenes[0].options.seed", "not an option"),
 ])
-def test_generator_options_are_bounded(tmp_path, family, options, key, problem):
+def test_generator_options_are_bounded(tmp_path, monkeypatch, family, options, key, problem):
+    """Refused before any work they would ask for: an option out of its bounds or of the wrong type generates no
+    scene at all (counted, not timed: a busy machine changes nothing); options within bounds that cannot make a
+    scene are refused at the one scene the entry asks for."""
+    import comparisons.suite
+
+    calls = []
+    real = comparisons.suite.generate
+    monkeypatch.setattr(comparisons.suite, "generate", lambda *a, **k: calls.append(a) or real(*a, **k))
     path = _suite(tmp_path, BAD.format(family=family, options=options))
-    t0 = time.perf_counter()
     with pytest.raises(InputError) as e:
         load_suite(path)
-    assert time.perf_counter() - t0 < 5
+    assert len(calls) == (1 if problem == "cannot make a scene" else 0)
     assert e.value.key == key and problem in e.value.problem and str(path) in str(e.value)
 
 
