@@ -240,11 +240,12 @@ def _edges2(tri: np.ndarray) -> np.ndarray:
 
 
 def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of ``(n, 3)`` arrays (``numpy.cross``'s numbers, without its overhead)."""
-    out = np.empty_like(x)
-    out[:, 0] = x[:, 1] * y[:, 2] - x[:, 2] * y[:, 1]
-    out[:, 1] = x[:, 2] * y[:, 0] - x[:, 0] * y[:, 2]
-    out[:, 2] = x[:, 0] * y[:, 1] - x[:, 1] * y[:, 0]
+    """Cross products along the last axis of ``(..., 3)`` arrays (``numpy.cross``'s numbers, without its
+    overhead)."""
+    out = np.empty(np.broadcast_shapes(x.shape, y.shape))
+    out[..., 0] = x[..., 1] * y[..., 2] - x[..., 2] * y[..., 1]
+    out[..., 1] = x[..., 2] * y[..., 0] - x[..., 0] * y[..., 2]
+    out[..., 2] = x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]
     return out
 
 
@@ -779,9 +780,7 @@ def solid_angles(triangles: np.ndarray, points: np.ndarray, weights: np.ndarray 
         q = P[r:r + rows, None, None, :]
         a, b, c = T[None, :, 0] - q[:, :, 0], T[None, :, 1] - q[:, :, 0], T[None, :, 2] - q[:, :, 0]
         la, lb, lc = _norm(a), _norm(b), _norm(c)
-        num = a[..., 0] * (b[..., 1] * c[..., 2] - b[..., 2] * c[..., 1]) \
-            + a[..., 1] * (b[..., 2] * c[..., 0] - b[..., 0] * c[..., 2]) \
-            + a[..., 2] * (b[..., 0] * c[..., 1] - b[..., 1] * c[..., 0])
+        num = _dot(a, _cross(b, c))
         den = la * lb * lc + _dot(a, b) * lc + _dot(a, c) * lb + _dot(b, c) * la
         out[r:r + rows] = (np.arctan2(num, den) * w).sum(axis=1) / (2 * np.pi)
     return out
@@ -867,7 +866,7 @@ class TriangleSurface:
         hi.setflags(write=False)
         s(self, "_lo", lo)
         s(self, "_hi", hi)
-        tri = _pieces(np.concatenate([V[F], fans[0]]))
+        tri = _pieces(self.triangles)
         T = _pack(tri)
         s(self, "_T", T)
         plane = np.ascontiguousarray(np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])]))
