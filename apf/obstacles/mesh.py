@@ -524,7 +524,7 @@ def _classify(vertices: np.ndarray, faces: np.ndarray, solid: bool | None, sourc
         keep = np.full(len(holes), bool(solid))
     mask = keep[piece]
     kind = "closed" if mask.any() else "open"
-    surface = TriangleSurface(V, F, kind=kind, solid=mask if kind == "closed" else None)
+    surface = TriangleSurface(V, F, kind=kind, solid=mask if kind == "closed" else None, oriented=kind == "closed")
     largest = float(holes[keep].max()) if keep.any() else 0.0
     if largest > 0:
         logger.info("%s: %s: holes of up to %.1f%% of a piece's area closed by flat fans (a solid)", source, value,

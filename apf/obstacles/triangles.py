@@ -811,6 +811,9 @@ class TriangleSurface:
     solid : array of bool, shape (F,), optional
         ``closed`` only: the faces that bound the solid (default all); the others are a surface beside it (they
         count for the distances, not for the inside).
+    oriented : bool
+        ``closed`` only: the faces are already as :func:`outward` turns them (its result, or this class's
+        :attr:`faces`), so they are not turned again.
 
     The object is immutable: its arrays are read-only and its attributes cannot be set.
 
@@ -824,7 +827,7 @@ class TriangleSurface:
                  "_fans", "_chain")
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open",
-                 solid: np.ndarray | None = None):
+                 solid: np.ndarray | None = None, oriented: bool = False):
         if kind not in KINDS:
             raise ArgumentError(f"kind must be one of {', '.join(KINDS)}, got {kind!r}")
         V = np.array(vertices, dtype=float)
@@ -847,7 +850,7 @@ class TriangleSurface:
         mask = mask.copy()
         chain, _, extra, extra_w = _net(F[:0])
         if kind == "closed":
-            F = outward(V, F)
+            F = F if oriented else outward(V, F)
             chain, _, extra, extra_w = _net(F[mask])        # the solid faces, a repeated one once
         fans = closing_fans(V, chain)
         for arr in (V, F, mask, chain, extra, extra_w, *fans):
@@ -1121,7 +1124,7 @@ class TriangleSurface:
 
 
 def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str, solid: np.ndarray | None = None) -> TriangleSurface:
-    return TriangleSurface(vertices, faces, kind=kind, solid=solid)
+    return TriangleSurface(vertices, faces, kind=kind, solid=solid, oriented=True)   # its faces, already turned
 
 
 class SurfaceDistances:
