@@ -152,13 +152,12 @@ def _settings(args: argparse.Namespace) -> StreamSettings:
     return dataclasses.replace(settings, wait_heartbeat_s=0.0) if args.dry_run else settings
 
 
-def _connection(args: argparse.Namespace, settings: StreamSettings, rate_hz: float) -> None:
-    """The ``--connect`` string checked (:func:`~optplan.setpoints.link.parse_connection`); a serial device must
+def _connection(args: argparse.Namespace, spec, settings: StreamSettings, rate_hz: float) -> None:
+    """The parsed ``--connect`` (:func:`~optplan.setpoints.link.parse_connection`) checked further: a serial device must
     exist and be one (a dry run only notes a device that is not plugged in now) and carry the setpoint rate at
     ``--baud``, given only with a serial device."""
-    from optplan.setpoints.link import check_serial_device, check_serial_rate, parse_connection
+    from optplan.setpoints.link import check_serial_device, check_serial_rate
 
-    spec = parse_connection(args.connect, "command line", "--connect")
     if getattr(args, "baud", None) is not None and not spec.serial:
         raise InputError("command line", "--baud", args.baud, f"only for a serial device, not {spec.scheme}: "
                          "leave it out, or --connect /dev/ttyACM0 (say)")
@@ -333,17 +332,6 @@ def _camera_plan(args: argparse.Namespace, setpoints):
     return plan
 
 
-def _check_types(args: argparse.Namespace) -> None:
-    """Refuse what argparse gives for ``--hold=--`` (an empty list) in place of a number or a vector."""
-    numbers = ["rate", "fixed_yaw", "baud", *(_dest(o) for o, (f, _, _) in SETTING_OPTIONS.items()
-                                             if not isinstance(_DEFAULTS[f], bool))]
-    for dest, kind in [*((d, (int, float)) for d in numbers), ("look_at", str)]:
-        value = getattr(args, dest, None)
-        if value is not None and (isinstance(value, bool) or not isinstance(value, kind)):
-            raise InputError("command line", "--" + dest.replace("_", "-"), value,
-                             "expected X,Y[,Z]" if kind is str else "expected a number")
-
-
 def _stream(args: argparse.Namespace) -> int:
     from optplan.setpoints import enu_to_ned, stream_setpoints  # loads pymavlink
     from optplan.setpoints.link import parse_connection
@@ -351,13 +339,12 @@ def _stream(args: argparse.Namespace) -> int:
 
     if args.all_messages and not args.dry_run:
         raise InputError("command line", "--all-messages", True, "only used with --dry-run")
-    _check_types(args)
     check_options(args)                            # every option checked first, at once: as export's, then
     settings = _settings(args)                     # the stream's
-    parse_connection(args.connect, "command line", "--connect")
+    spec = parse_connection(args.connect, "command line", "--connect")
     setpoints, scene = checked_setpoints(args)
     check_held(settings, setpoints.rate_hz, "command line", "--preroll + --start-delay + --hold")
-    _connection(args, settings, setpoints.rate_hz)
+    _connection(args, spec, settings, setpoints.rate_hz)
     camera = _camera_plan(args, setpoints)
     _print_expectations(settings, _xyz(enu_to_ned(setpoints.position[0])), scene.name)
     if args.dry_run:
