@@ -7,25 +7,19 @@ import contextlib
 import ctypes
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator
 from pathlib import Path
 
 from apf import Scene, load_scene
 from optplan.errors import InputError
 
-__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "canonical_name", "count_noun", "save_figure",
+__all__ = ["add_scene_arguments", "scene_from_args", "parse_vector", "count_noun", "save_figure",
            "stdout_to_stderr"]
 
 
 def count_noun(n: int, noun: str) -> str:
     """``1 obstacle``, ``2 obstacles``, ``0 obstacles``."""
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
-
-
-def canonical_name(text: str, names: Sequence[str]) -> str:
-    """The name among ``names`` that ``text`` spells in any case (``osqp`` -> ``OSQP``), else ``text`` unchanged
-    (then the caller's check refuses it and lists ``names``)."""
-    return next((n for n in names if n.casefold() == text.casefold()), text)
 
 
 def parse_vector(text: str, option: str) -> list[float]:

@@ -156,20 +156,21 @@ def _planner_words(planner) -> str:
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options at the door, before any stage runs."""
 
-    from optplan.cli.common import canonical_name, check_rate
+    from optplan._names import canonical
+    from optplan.cli.common import check_rate
     from optplan.errors import InputError
     from optplan.minsnap import available_qp_solvers
     from optplan.smoother import available_solvers
 
     check_rate(args.rate)
     if args.smoother_solver:
-        args.smoother_solver = canonical_name(args.smoother_solver, available_solvers(experimental=True))
+        args.smoother_solver = canonical(args.smoother_solver, available_solvers(experimental=True))
     if args.smoother_solver and args.smoother_solver not in available_solvers(experimental=True):
         raise InputError("command line", "--smoother-solver", args.smoother_solver,
                          f"not available here: choose one of {', '.join(available_solvers())}")
     if args.qp_solver:
         qp = available_qp_solvers()
-        args.qp_solver = canonical_name(args.qp_solver, qp)
+        args.qp_solver = canonical(args.qp_solver, qp)
     if args.qp_solver and args.qp_solver not in qp:
         raise InputError("command line", "--qp-solver", args.qp_solver,
                          f"not available here: choose one of {', '.join(qp)}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from optplan._names import canonical
 from optplan.errors import InputError
 
 __all__ = ["MAX_FIELD_SAMPLES", "MAX_ITER", "MAX_POINTS", "MAX_TIME_S", "MAX_WEIGHT", "SmootherSettings"]
@@ -132,6 +133,9 @@ class SmootherSettings:
         self._check_samples(src)
         if not isinstance(self.solver, str):
             raise InputError(src, "solver", self.solver, "expected a solver name (see available_solvers())")
+        from optplan.smoother.solvers import SOLVER_NAMES  # the table only: no CasADi loaded
+
+        object.__setattr__(self, "solver", canonical(self.solver, SOLVER_NAMES))       # any case: "IPOPT"
         for key in ("expand", "jit"):
             if not isinstance(getattr(self, key), bool):
                 raise InputError(src, key, getattr(self, key), "expected true or false")

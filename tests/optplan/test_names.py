@@ -49,13 +49,14 @@ def test_canonical_reads_a_tables_name_in_any_case():
 
 
 def test_python_names_in_any_case():
-    from optplan import MinsnapSettings, PlanSettings, SZSettings, YawSettings
+    from optplan import MinsnapSettings, PlanSettings, SmootherSettings, SZSettings, YawSettings
     from optplan.photogrammetry.camera import CAMERAS, load_camera
     from optplan.vehicle import BUILTIN_VEHICLES, load_vehicle
 
     assert isinstance(PlanSettings(planner="SZ").planner, SZSettings)
     assert YawSettings(mode="Look-At", target=(1.0, 2.0, 3.0)).mode == "look-at"
     assert MinsnapSettings(qp_solver="active-set").qp_solver == "ACTIVE-SET"
+    assert SmootherSettings(solver="IPOPT").solver == "ipopt"
     assert load_vehicle("Intel-Aero") is BUILTIN_VEHICLES["intel-aero"]
     assert load_camera("DJI-P4P") is CAMERAS["dji-p4p"]
     with pytest.raises(InputError, match="planner"):
