@@ -188,8 +188,7 @@ def _references(scene: Any, scene_path: str | Path) -> list[tuple[str, Path]]:
     for obstacle in scene.obstacles:
         name = getattr(obstacle, "file", None)
         if isinstance(name, str) and name not in out:
-            path = Path(name).expanduser()
-            out[name] = path if path.is_absolute() else Path(scene_path).parent / path
+            out[name] = _resolved(name, Path(scene_path))
     return list(out.items())
 
 
@@ -273,11 +272,12 @@ class PlanFolder:
         if len(sp) != count:
             raise InputError(str(csv), "<rows>", len(sp), f"summary.json records {count} setpoints "
                              "(setpoints.count): the folder is not one plan; re-run `optplan plan`")
-        gap = np.abs(sp.t - sample_times(recorded["duration_s"], rate))
+        due = sample_times(recorded["duration_s"], rate)
+        gap = np.abs(sp.t - due)
         if gap.max() > 1e-6:
             k = int(np.argmax(gap))
             raise InputError(self._file, "setpoints.rate_hz", rate, f"is not the rate of setpoints.csv (sample {k} "
-                             f"at t = {sp.t[k]:.6g} s, not {sample_times(recorded['duration_s'], rate)[k]:.6g} s): "
+                             f"at t = {sp.t[k]:.6g} s, not {due[k]:.6g} s): "
                              "they would be sent faster or slower than they were checked; re-run `optplan plan`")
         return dataclasses.replace(sp, vehicle=self.vehicle(vehicle))
 
