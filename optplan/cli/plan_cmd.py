@@ -102,9 +102,9 @@ def _plan(args: argparse.Namespace) -> int:
     with folder_lock(out), stdout_to_stderr():  # one writer; stdout carries only --json's summary
         result = plan(scene, settings, vehicle=args.vehicle)
         written = write_outputs(result, out, plot=args.plot)
-    summary = result.summary()
+    summary = json.loads((out / "summary.json").read_text())      # what was written, not computed again
     if args.json:
-        print(json.dumps(json.loads((out / "summary.json").read_text()), indent=2))
+        print(json.dumps(summary, indent=2))
     t = summary["timings_s"]
     stages = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in t.items())
     line = summary["status"] if result.success else f"FAILED: {summary['status']}"   # "ok", "ok: path only ..."
