@@ -98,6 +98,11 @@ class LanePlan:
         """The limit that sets the lane speed (a key of :attr:`speed_limits_mps`)."""
         return min(self.speed_limits_mps, key=self.speed_limits_mps.__getitem__)
 
+    @property
+    def least_spacing_m(self) -> float:
+        """The least spacing of the lanes (of a pass with more than one) and of the photos along them, m."""
+        return min([h for h in self.lane_spacing_m if h > 0] + [self.photo_spacing_m])
+
     def summary(self) -> dict[str, Any]:
         return {"count": len(self.lanes), "standoff_m": self.standoff_m, "photo_spacing_m": self.photo_spacing_m,
                 "lane_spacing_m": list(self.lane_spacing_m), "speed_mps": self.speed_mps,

@@ -197,7 +197,7 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
     cam, speed = d.spec.camera, d.lanes.speed_mps
     planned = _survey_path(d, pieces)
     lane_settings = settings
-    if min([h for h in d.lanes.lane_spacing_m if h > 0] + [d.lanes.photo_spacing_m]) < CLOSE_LANES_M:
+    if d.lanes.least_spacing_m < CLOSE_LANES_M:
         chord = min(settings.minsnap.max_chord_m or math.inf, CLOSE_LANES_M)
         lane_settings = replace(settings, minsnap=replace(settings.minsnap, max_chord_m=chord))
     with d.timed("minsnap"):
@@ -380,15 +380,15 @@ def _photos(trajectory: Any, setpoints: Setpoints, lanes: LanePlan) -> Photos:
 def _check_on_lanes(photos: Photos, lanes: LanePlan) -> None:
     """Refuse a trajectory that strays from its stations by more than half the least spacing of the lanes and
     photos (a photo could then be taken at a neighbouring lane's station, or twice at one)."""
-    spacings = [h for h in lanes.lane_spacing_m if h > 0] + [lanes.photo_spacing_m]
+    spacing = lanes.least_spacing_m
     stations = np.concatenate([ln.stations for ln in lanes.lanes])
     off = np.linalg.norm(photos.position - stations, axis=1)
     k = int(np.argmax(off))
-    if off[k] > 0.5 * min(spacings):
+    if off[k] > 0.5 * spacing:
         raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY,
                             f"minimum snap's trajectory passes {off[k]:.2f} m from the station "
                             f"{np.round(stations[k], 2).tolist()} of lane {int(photos.lane[k])}, more than half the "
-                            f"spacing of the lanes and photos ({min(spacings):.2f} m): lower the overlap (--overlap)")
+                            f"spacing of the lanes and photos ({spacing:.2f} m): lower the overlap (--overlap)")
 
 
 def _pass_by(X: np.ndarray, j: int, point: np.ndarray) -> int:

@@ -84,11 +84,9 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
 
     Checked: the target is at least :data:`MIN_AREA_M2` and holds :data:`MIN_SAMPLES` sample points, lies inside
     the scene's bounds, is a face (mean slope at least :data:`MIN_FACE_SLOPE_DEG`), and can be seen: a sample whose
-    point
-    :data:`SURFACE_OFFSET_M` in front of it (along its normal) lies inside or on an
-    obstacle is one no photo can cover (the coverage's line of sight ends there); more of them than ``1 -
-    coverage`` of the area (inside a box, behind one standing flush against it, under the terrain) is refused,
-    fewer are a warning.
+    point :data:`SURFACE_OFFSET_M` in front of it (along its normal) lies inside or on an obstacle is one no photo can
+    cover (the coverage's line of sight ends there); more of them than ``1 - coverage`` of the area (inside a box,
+    behind one standing flush against it, under the terrain) is refused, fewer are a warning.
 
     Raises
     ------
