@@ -77,12 +77,11 @@ def _ipopt(max_iter: int, tol: float, max_time_s: float) -> dict:
             "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3, "ipopt.max_wall_time": max_time_s}
 
 
-def _sqp(qp: str, qp_options: Callable[[float], dict], extra: dict | None = None) -> Callable[[int, float, float],
-                                                                                              dict]:
-    def options(max_iter: int, tol: float, max_time_s: float) -> dict:
+def _sqp(qp: str, qp_options: dict, extra: dict | None = None) -> Callable[[int, float, float], dict]:
+    def options(max_iter: int, tol: float, max_time_s: float) -> dict:   # the cap: the iteration callback's
         opts = {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
                 "max_iter": max_iter, "tol_pr": tol, "tol_du": tol, "qpsol": qp,
-                "qpsol_options": {"error_on_fail": False, **qp_options(max_time_s)}}
+                "qpsol_options": {"error_on_fail": False, **qp_options}}
         opts.update(extra or {})
         return opts
     return options
@@ -95,9 +94,9 @@ def _fatrop(max_iter: int, tol: float, max_time_s: float) -> dict:
 
 _METHODS: dict[str, _Method] = {
     "ipopt": _Method("ipopt", None, _ipopt, hessian_upper=True),
-    "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", lambda _: {
+    "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", {
         "print_iter": False, "print_header": False, "print_info": False, "max_iter": QRQP_MAX_ITER})),
-    "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp("osqp", lambda _: {
+    "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp("osqp", {
         "osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000, "polish": True}}),
         cost_hessian=True),
     "fatrop": _Method("fatrop", None, _fatrop, hess_lag=False, calls_back=False),
