@@ -324,9 +324,8 @@ _NUMBERS = ("clearance_m", "build_time_s", "solve_time_s", "time_s", "planner_ti
             "toppra_duration_s", "duration_vs_toppra", "time_budget_s")
 
 
-def _points(text: str) -> bool:
-    """True when ``text`` is a JSON list of points (lists of at least two numbers)."""
-    value = json.loads(text)
+def _is_points(value: Any) -> bool:
+    """True when ``value`` is a list of points (lists of at least two numbers)."""
     return isinstance(value, list) and all(isinstance(p, list) and len(p) >= 2 and
                                            all(isinstance(v, int | float) for v in p) for p in value)
 
@@ -335,12 +334,12 @@ def _check_scene_def(text: str) -> None:
     """Refuse a ``scene_def`` that is not a scene mapping with bounds, start, goal and boxes (``ValueError``, or the
     ``TypeError`` or ``AttributeError`` of a value of the wrong kind)."""
     d = json.loads(text)
-    if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _points(json.dumps(
-            [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")])) and
+    if not (isinstance(d, dict) and isinstance(d.get("bounds"), dict) and _is_points(
+            [d["bounds"].get("min"), d["bounds"].get("max"), d.get("start"), d.get("goal")]) and
             isinstance(d.get("obstacles", []), list)):
         raise ValueError("expected a scene mapping with bounds, start and goal")
     for b in d.get("obstacles", []):
-        if not (isinstance(b, dict) and _points(json.dumps([b.get("min"), b.get("max")]))):
+        if not (isinstance(b, dict) and _is_points([b.get("min"), b.get("max")])):
             raise ValueError("expected boxes with min and max")
 
 
@@ -358,7 +357,7 @@ def _flag(text: str) -> None:
 
 
 def _point_list(text: str) -> None:
-    if not _points(text):
+    if not _is_points(json.loads(text)):
         raise ValueError("expected a JSON list of points")
 
 
