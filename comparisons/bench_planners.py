@@ -18,7 +18,7 @@ from pathlib import Path
 
 import apf
 from comparisons._report import machine_header
-from optplan.planners import PLANNERS, MIPSettings, SZSettings, plan_path
+from optplan.planners import MIPSettings, SZSettings, plan_path, planner_names
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "comparisons" / "results"
@@ -31,7 +31,7 @@ VARIANTS = {
     "sz-paper": ("sz", SZSettings(follow_boundary=False)),
     "mip-paper": ("mip", MIPSettings(normal_moves=False, line_search_steps=1, shortcut=False)),
 }
-"""Rows beside :data:`PLANNERS` with default settings: name -> (planner, settings)."""
+"""Rows beside :func:`~optplan.planners.planner_names` with default settings: name -> (planner, settings)."""
 
 
 def run(repeats: int) -> list[dict]:
@@ -43,7 +43,7 @@ def run(repeats: int) -> list[dict]:
         t0 = time.perf_counter()
         sz = apf.SafeZone.from_scene(scene)
         build = time.perf_counter() - t0
-        cases = [(p, p, None) for p in PLANNERS] + [(k, *v) for k, v in VARIANTS.items()]
+        cases = [(p, p, None) for p in planner_names()] + [(k, *v) for k, v in VARIANTS.items()]
         for label, planner, settings in cases:
             raw_path = label in VARIANTS          # the paper's algorithms: their own paths, not shortened
             results = [plan_path(scene, planner, settings, safe_zone=sz, **({"shorten": None} if raw_path else {}))

@@ -49,11 +49,11 @@ import yaml
 from apf import SceneError, load_scene, scene_from_dict
 from comparisons.generators import FAMILIES, generate, option_defaults
 from optplan.errors import InputError
+from optplan.planners.registry import planner_names
 
-__all__ = ["Method", "Suite", "load_suite", "OPTPLAN_PLANNERS", "PEER_PLANNERS", "PEER_TRAJECTORIES", "LIMITS",
+__all__ = ["Method", "Suite", "load_suite", "PEER_PLANNERS", "PEER_TRAJECTORIES", "LIMITS",
            "OPTION_LIMITS"]
 
-OPTPLAN_PLANNERS = ("auto", "sz", "mip", "search")
 PEER_PLANNERS = ("RRTConnect", "RRTstar", "BITstar")
 PEER_TRAJECTORIES = ("rotorpy-minsnap", "minsnap-trajectories")
 
@@ -299,7 +299,7 @@ def _matrix_methods(matrix: Any, source: str) -> list[Method]:
     if not isinstance(matrix, Mapping):
         raise InputError(source, "matrix", matrix, "expected a mapping")
     _unknown(matrix, _MATRIX, source, "matrix.")
-    planners = _list(matrix.get("planners", ["auto"]), source, "matrix.planners", OPTPLAN_PLANNERS)
+    planners = _list(matrix.get("planners", ["auto"]), source, "matrix.planners", planner_names())
     solvers = _list(matrix.get("smoother_solvers", ["ipopt"]), source, "matrix.smoother_solvers", kind=str)
     points = _list(matrix.get("points", [100]), source, "matrix.points", kind=int)
     qps = _list(matrix.get("qp_solvers", ["OSQP"]), source, "matrix.qp_solvers", kind=str)

@@ -4,7 +4,8 @@ and a name chosen from a table (planner, vehicle, camera, solver, yaw mode) is r
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+
+from apf.plugins import canonical
 
 __all__ = ["safe_component", "MAX_COMPONENT", "canonical"]
 
@@ -46,21 +47,3 @@ def safe_component(name: str) -> str:
     """
     text = _UNSAFE.sub("-", str(name)).lstrip(".")[:MAX_COMPONENT]
     return text if text.strip(".") else "unnamed"
-
-
-def canonical(name: object, names: Iterable[str]) -> object:
-    """The entry of ``names`` that ``name`` spells in another case (``"SZ"`` for ``"sz"``, ``"Intel-Aero"`` for
-    ``"intel-aero"``), else ``name`` as it is (what is not a string included), for the caller to refuse.
-
-    >>> canonical("SZ", ("sz", "mip"))
-    'sz'
-    >>> canonical("fast", ("sz", "mip"))
-    'fast'
-    """
-    if not isinstance(name, str):
-        return name
-    names = tuple(names)
-    if name in names:
-        return name
-    folded = [n for n in names if n.casefold() == name.casefold()]
-    return folded[0] if len(folded) == 1 else name

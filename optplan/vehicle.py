@@ -26,8 +26,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
+from apf.plugins import Registry
 from apf.scene import load_document
-from optplan._names import canonical
 from optplan.errors import InputError
 
 __all__ = ["VehicleProfile", "load_vehicle", "BUILTIN_VEHICLES", "DEFAULT_VEHICLE", "GRAVITY"]
@@ -116,7 +116,7 @@ class VehicleProfile:
 _REQUIRED = tuple(f.name for f in fields(VehicleProfile) if f.name not in ("name", "min_thrust", "max_thrust"))
 _OPTIONAL = ("name", "min_thrust", "max_thrust")
 
-BUILTIN_VEHICLES: dict[str, VehicleProfile] = {
+BUILTIN_VEHICLES: Registry[VehicleProfile] = Registry("vehicle", {
     "px4-default": VehicleProfile(
         name="px4-default", mass=1.5, hover_thrust=0.5, max_speed_xy=12.0, max_speed_up=3.0, max_speed_down=1.5,
         max_accel_xy=5.0, max_accel_up=4.0, max_accel_down=3.0, max_jerk=8.0, max_tilt_deg=45.0,
@@ -125,8 +125,9 @@ BUILTIN_VEHICLES: dict[str, VehicleProfile] = {
         name="intel-aero", mass=1.4, hover_thrust=0.5, max_speed_xy=3.0, max_speed_up=1.5, max_speed_down=1.0,
         max_accel_xy=2.5, max_accel_up=2.0, max_accel_down=1.5, max_jerk=4.0, max_tilt_deg=25.0,
         max_yaw_rate_deg=60.0, max_body_rate_deg=90.0),
-}
-"""The built-in profiles by name (see the module docstring for where each number comes from)."""
+})
+"""The built-in profiles by name, read in any case (see the module docstring for where each number comes from; a
+profile of one's own: ``BUILTIN_VEHICLES.register(name, VehicleProfile(...))``, or a YAML file)."""
 
 
 def load_vehicle(spec: str | Mapping[str, Any] | Path | VehicleProfile | None,
@@ -151,8 +152,8 @@ def load_vehicle(spec: str | Mapping[str, Any] | Path | VehicleProfile | None,
         return BUILTIN_VEHICLES[DEFAULT_VEHICLE]
     if isinstance(spec, VehicleProfile):
         return spec
-    if isinstance(spec, str) and canonical(spec, BUILTIN_VEHICLES) in BUILTIN_VEHICLES:
-        return BUILTIN_VEHICLES[canonical(spec, BUILTIN_VEHICLES)]
+    if isinstance(spec, str) and spec in BUILTIN_VEHICLES:
+        return BUILTIN_VEHICLES[spec]
     if isinstance(spec, str | Path):
         path = Path(spec)
         if not (isinstance(spec, Path) or path.suffix.lower() in (".yaml", ".yml", ".json") or path.exists()):

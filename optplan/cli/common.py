@@ -113,3 +113,11 @@ def stdout_to_stderr() -> Iterator[None]:
         _flush_c_stdio()
         os.dup2(saved, 1)
         os.close(saved)
+
+
+def add_planner_argument(p: argparse.ArgumentParser, help: str) -> None:
+    """``--planner``: a name of :func:`optplan.planners.planner_names` (the registry's methods and ``auto``), in any
+    case."""
+    from optplan.planners.registry import AUTO, canonical_planner, planner_names
+
+    p.add_argument("--planner", default=AUTO, choices=planner_names(), type=canonical_planner, help=help)

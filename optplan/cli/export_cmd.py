@@ -22,17 +22,8 @@ import apf
 from optplan.cli.common import check_rate, parse_vector
 from optplan.errors import InputError
 from optplan.folder import open_plan_folder
-from optplan.setpoints import (
-    Home,
-    Setpoints,
-    YawSettings,
-    check_flyable,
-    sample_setpoints,
-    write_qgc_plan,
-    write_setpoints_csv,
-    write_setpoints_json,
-    write_wpl,
-)
+from optplan.setpoints import Home, Setpoints, YawSettings, check_flyable, sample_setpoints
+from optplan.setpoints.formats import FORMATS, Export, format_for
 from optplan.setpoints.mission import MISSION_ENDS, MissionOptions, check_mission_end, clear_decimation
 from optplan.trajectory import Trajectory
 
@@ -42,9 +33,6 @@ __all__ = ["register", "add_trajectory_arguments", "setpoints_from_args", "check
 _FLOAT_OPTIONS = ("rate", "fixed_yaw", "preroll", "start_delay", "hold", "wait_heartbeat", "ack_timeout",
                   "max_start_distance", "position_timeout", "takeoff_speed", "rtl_alt")
 _VECTOR_OPTIONS = ("look_at", "home")
-
-FORMATS = ("csv", "json", "tlog", "plan", "wpl")
-_SUFFIXES = {".csv": "csv", ".json": "json", ".tlog": "tlog", ".plan": "plan", ".waypoints": "wpl", ".txt": "wpl"}
 
 
 def add_trajectory_arguments(p: argparse.ArgumentParser) -> None:
@@ -137,7 +125,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Sample a trajectory into setpoints, check them against the vehicle limits and "
                        "write one file (completely or not at all).")
     add_trajectory_arguments(p)
-    p.add_argument("--format", choices=FORMATS, type=str.lower,
+    p.add_argument("--format", choices=FORMATS.names, type=FORMATS.canonical,
                    help="output format (default: from the --out suffix: .csv .json .tlog .plan .waypoints/.txt)")
     p.add_argument("--out", required=True, metavar="FILE", help="output file")
     p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (WGS84: latitude, "
@@ -166,23 +154,19 @@ def traj_scene(args: argparse.Namespace) -> apf.Scene:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from optplan.setpoints import write_tlog  # here: it loads pymavlink
-
     check_options(args)         # before --home is read
     out = Path(args.out)
-    fmt = args.format or _SUFFIXES.get(out.suffix.lower())
-    if fmt is None:
-        raise InputError("command line", "--format", None, f"cannot tell the format from {out.name!r}; "
-                         f"give --format {'|'.join(FORMATS)}")
+    fmt = format_for(out, args.format)
     try:
         home = Home.of(parse_vector(args.home, "--home")) if args.home else None
     except InputError as e:
         raise InputError("command line", "--home", args.home, e.problem) from e
     home_from = "--home"
-    mission = fmt in ("plan", "wpl")
+    mission = FORMATS[fmt].mission
     if args.rtl_alt is not None and not (mission and args.end == "rtl"):
-        raise InputError("command line", "--rtl-alt", args.rtl_alt, "only used with --end rtl and a mission "
-                         "(--format plan or wpl)")
+        missions = " or ".join(n for n, f in FORMATS.items() if f.mission)
+        raise InputError("command line", "--rtl-alt", args.rtl_alt, f"only used with --end rtl and a mission "
+                         f"(--format {missions})")
     options = MissionOptions(end=args.end, rtl_alt_m=args.rtl_alt) if mission else None
     setpoints, scene = checked_setpoints(args)
     if mission and home is None:
@@ -200,11 +184,7 @@ def _export(args: argparse.Namespace) -> int:
         checked += (f"; its {len(legs.indices) - 1} straight legs too: {closest}, waypoints decimated to "
                     f"{legs.tolerance_m:g} m")
     out.parent.mkdir(parents=True, exist_ok=True)
-    writers = {"csv": lambda: write_setpoints_csv(setpoints, out), "json": lambda: write_setpoints_json(setpoints, out),
-               "tlog": lambda: write_tlog(setpoints, out),
-               "plan": lambda: write_qgc_plan(setpoints, out, home, scene=scene, options=options),
-               "wpl": lambda: write_wpl(setpoints, out, home, scene=scene, options=options)}
-    writers[fmt]()
+    FORMATS[fmt].write(Export(setpoints, scene, home, options), out)
     if mission:
         print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "
               f"ends with {ending.summary}")

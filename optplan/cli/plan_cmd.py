@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from optplan.cli.common import add_scene_arguments, count_noun, scene_from_args, stdout_to_stderr
+from optplan.cli.common import add_planner_argument, add_scene_arguments, count_noun, scene_from_args, stdout_to_stderr
 from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flight_settings
 
 __all__ = ["register"]
@@ -38,8 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plan", help="plan a flight-ready trajectory: planner, smoother, minimum snap, setpoints")
     add_scene_arguments(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<scene name>/)")
-    p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
-                   help=PLANNER_HELP)
+    add_planner_argument(p, PLANNER_HELP)
     p.add_argument("--no-smooth", action="store_true", help="skip the smoothing NLP")
     p.add_argument("--smoother-solver", default=None, metavar="NAME", help=_smoother_help())
     p.add_argument("--points", type=int, default=None, metavar="N",

@@ -9,7 +9,7 @@ import math
 import sys
 from pathlib import Path
 
-from optplan.cli.common import count_noun, stdout_to_stderr
+from optplan.cli.common import add_planner_argument, count_noun, stdout_to_stderr
 from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flight_settings
 
 __all__ = ["register"]
@@ -35,8 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "faster within half a pixel of blur)")
     p.add_argument("--max-flight-min", type=float, default=None, metavar="MIN",
                    help="longest flight the battery allows, minutes (default: the scene's max_flight_min, else none)")
-    p.add_argument("--planner", default="auto", choices=("auto", "sz", "mip", "search"), type=str.lower,
-                   help="planner of the transits that a straight line cannot fly (default auto)")
+    add_planner_argument(p, "planner of the transits that a straight line cannot fly (default auto)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
     p.add_argument("--home", default=None, metavar="LAT,LON,ALT",
                    help="geodetic position of the scene's ENU origin for mission.plan (default: the scene's origin)")

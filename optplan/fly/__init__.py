@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from optplan._lazy import lazy_names
+from apf.plugins import lazy_names
 
 if TYPE_CHECKING:
     from optplan.fly.flight import fly

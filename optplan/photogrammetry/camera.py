@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from optplan._names import canonical
+from apf.plugins import Registry
 from optplan.errors import InputError
 
 __all__ = ["Camera", "CAMERAS", "load_camera", "with_shutter", "shutter_hint", "camera_axes", "MAX_BLUR_PX", "RANGES"]
@@ -112,7 +112,7 @@ class Camera:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-CAMERAS: dict[str, Camera] = {
+CAMERAS: Registry[Camera] = Registry("camera", {
     # DJI Phantom 4 Pro / P4 RTK camera (FC6310): 1" CMOS 13.2 x 8.8 mm, 8.8 mm lens (24 mm equivalent), 5472 x 3648
     # px, mechanical shutter to 1/2000 s, interval shooting from 2 s (DJI's published specifications); 1/500 s.
     "dji-p4p": Camera(13.2, 8.8, 8.8, 5472, 3648, 0.002, 2.0, "dji-p4p"),
@@ -122,8 +122,9 @@ CAMERAS: dict[str, Camera] = {
     # DJI Zenmuse P1 with the DL 35 mm lens: full frame 35.9 x 24 mm, 8192 x 5460 px, 1/1000 s, photo interval from
     # 0.7 s (DJI's published specifications).
     "zenmuse-p1-35mm": Camera(35.9, 24.0, 35.0, 8192, 5460, 0.001, 0.7, "zenmuse-p1-35mm"),
-}
-"""Built-in camera profiles, by name (sources in the comments of ``optplan/photogrammetry/camera.py``)."""
+})
+"""Built-in camera profiles, by name in any case (sources in the comments of ``optplan/photogrammetry/camera.py``;
+one of one's own: ``CAMERAS.register(name, Camera(...))``, or a mapping of its fields in the scene)."""
 
 
 def load_camera(raw: Any, source: str = "survey", key: str = "survey.camera") -> Camera:
@@ -137,7 +138,7 @@ def load_camera(raw: Any, source: str = "survey", key: str = "survey.camera") ->
     if isinstance(raw, Camera):
         return raw
     if isinstance(raw, str):
-        raw = canonical(raw, CAMERAS)
+        raw = CAMERAS.canonical(raw)
         if raw not in CAMERAS:
             raise InputError(source, key, raw, f"unknown camera: choose one of {', '.join(CAMERAS)} or give a "
                              "mapping {sensor_width_mm, sensor_height_mm, focal_mm, image_width_px, ...}")

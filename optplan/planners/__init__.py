@@ -10,27 +10,33 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from optplan._lazy import lazy_names
+from apf.plugins import lazy_names
 
 if TYPE_CHECKING:
-    from optplan.planners.api import PLANNERS, plan_path
+    from optplan.planners._core import Effort, finish
+    from optplan.planners.api import plan_path
+    from optplan.planners.registry import METHODS, Planner, planner_names
     from optplan.planners.result import PlannerResult, PlannerStatus
     from optplan.planners.settings import (
-        PLANNER_SETTINGS,
         AutoSettings,
         MIPSettings,
         SearchSettings,
         ShortenSettings,
         SZSettings,
+        planner_of,
+        settings_class,
     )
 
-__all__ = ["PLANNERS", "PLANNER_SETTINGS", "AutoSettings", "MIPSettings", "PlannerResult", "PlannerStatus",
-           "SZSettings", "SearchSettings", "ShortenSettings", "plan_path"]
+__all__ = ["METHODS", "AutoSettings", "Effort", "MIPSettings", "Planner", "PlannerResult", "PlannerStatus",
+           "SZSettings", "SearchSettings", "ShortenSettings", "finish", "plan_path", "planner_names", "planner_of",
+           "settings_class"]
 
 _SUBMODULES = {
-    "api": ("PLANNERS", "plan_path"),
+    "_core": ("Effort", "finish"),
+    "api": ("plan_path",),
+    "registry": ("METHODS", "Planner", "planner_names"),
     "result": ("PlannerResult", "PlannerStatus"),
-    "settings": ("AutoSettings", "MIPSettings", "PLANNER_SETTINGS", "SearchSettings", "ShortenSettings",
-                 "SZSettings"),
+    "settings": ("AutoSettings", "MIPSettings", "SearchSettings", "ShortenSettings", "SZSettings", "planner_of",
+                 "settings_class"),
 }
 __getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

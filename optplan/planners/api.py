@@ -6,31 +6,24 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
+from typing import Any
 
 import numpy as np
 
 import apf
-from optplan._names import canonical
 from optplan.errors import InputError
 from optplan.planners._core import Effort, Evaluator, finish
-from optplan.planners.mip import plan_mip
+from optplan.planners.registry import AUTO, METHODS, canonical_planner, planner_names
 from optplan.planners.result import PlannerResult
-from optplan.planners.search import plan_search
-from optplan.planners.settings import PLANNER_SETTINGS, AutoSettings, ShortenSettings
+from optplan.planners.settings import AutoSettings, ShortenSettings, settings_class
 from optplan.planners.shorten import shorten as shorten_path
-from optplan.planners.sz import plan_sz
 
-__all__ = ["plan_path", "PLANNERS"]
+__all__ = ["plan_path"]
 
 log = logging.getLogger(__name__)
 
-PLANNERS = ("sz", "mip", "search", "auto")
-"""Names accepted by :func:`plan_path`."""
-
 DEFAULT_SHORTEN = ShortenSettings()
 """The shortening :func:`plan_path` applies unless told otherwise."""
-
-_METHODS = {"sz": plan_sz, "mip": plan_mip, "search": plan_search}
 
 CONTENDERS = 1.05
 """In ``auto``, the successes whose path after the shortening's greedy part is at most this many times the shortest
@@ -38,7 +31,7 @@ are shortened in full, and the shortest of those wins (the levels take up to 4.2
 ``scenes/paper-3d.yaml``; a path 5 % longer after the greedy part is not worth their time)."""
 
 
-def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
+def plan_path(scene: apf.Scene, planner: str = AUTO, settings: Any = None,
               safe_zone: apf.SafeZone | None = None,
               shorten: ShortenSettings | None = DEFAULT_SHORTEN) -> PlannerResult:
     """Plan a polyline from ``scene.start`` to ``scene.goal`` that keeps ``scene.clearance`` on every segment.
@@ -48,10 +41,11 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     scene : apf.Scene
         The validated scene.
     planner : str
-        One of :data:`PLANNERS`: ``"sz"`` (safe zone), ``"mip"`` (moving independent points), ``"search"`` (lazy
-        roadmap, ``optplan/planners/search.py``) or ``"auto"`` (the methods of :attr:`AutoSettings.order` until
-        one succeeds, the search as well after a gradient planner's success, the shortest path kept).
-    settings : SZSettings, MIPSettings, SearchSettings or AutoSettings, optional
+        A method of :data:`~optplan.planners.registry.METHODS` (any case): ``"sz"`` (safe zone), ``"mip"`` (moving
+        independent points), ``"search"`` (lazy roadmap, ``optplan/planners/search.py``), or ``"auto"`` (the
+        methods of :attr:`AutoSettings.order` until one succeeds, the search as well after a gradient planner's
+        success, the shortest path kept).
+    settings : the planner's settings class (SZSettings, MIPSettings, SearchSettings, AutoSettings ...), optional
         Settings of the chosen planner (defaults when ``None``).
     safe_zone : apf.SafeZone, optional
         A safe zone built before (``apf.SafeZone.from_scene(scene)``); built here when ``None`` (its time is the
@@ -74,10 +68,11 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
     InputError
         For an unknown planner name, settings of the wrong type, or a safe zone for a smaller clearance.
     """
-    planner = canonical(planner, PLANNERS)
-    if planner not in PLANNERS:
-        raise InputError("plan_path", "planner", planner, f"unknown planner: choose one of {', '.join(PLANNERS)}")
-    expected = PLANNER_SETTINGS[planner]
+    planner = canonical_planner(planner)
+    if planner not in planner_names():
+        raise InputError("plan_path", "planner", planner,
+                         f"unknown planner: choose one of {', '.join(planner_names())}")
+    expected = settings_class(planner)
     if settings is None:
         settings = expected()
     if not isinstance(settings, expected):
@@ -91,8 +86,8 @@ def plan_path(scene: apf.Scene, planner: str = "auto", settings=None,
                          f"the safe zone guarantees less than the scene's clearance {scene.clearance} m")
     build = time.perf_counter() - t0
     band = _between_takeoff_and_landing(scene)
-    if planner != "auto":
-        result = _METHODS[planner](band, safe_zone, settings, planner=planner, build_time_s=build)
+    if planner != AUTO:
+        result = METHODS[planner](band, safe_zone, settings, planner=planner, build_time_s=build)
         result = _shortened(band, safe_zone, result, shorten)
     else:
         result = _auto(band, safe_zone, settings, build, shorten)
@@ -156,8 +151,8 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
     greedy = None if shorten is None else dataclasses.replace(shorten, levels=0)
 
     def attempt(name: str, detail: str = "") -> PlannerResult:
-        res = _shortened(scene, safe_zone, _METHODS[name](scene, safe_zone, getattr(settings, name),
-                                                             planner="auto", build_time_s=0.0), greedy)
+        res = _shortened(scene, safe_zone, METHODS[name](scene, safe_zone, settings.method(name), planner=AUTO,
+                                                         build_time_s=0.0), greedy)
         results.append(res)
         attempts.append({"method": name, "status": res.status.value, "solve_time_s": res.solve_time_s,
                          "iterations": res.iterations, "min_clearance_m": res.min_clearance_m,
@@ -186,7 +181,7 @@ def _auto(scene: apf.Scene, safe_zone: apf.SafeZone, settings: AutoSettings, bui
         extra_s = sum(f.solve_time_s - r.solve_time_s for f, r in zip(full, contenders, strict=True))
     extras = dict(final.extras)
     extras["attempts"] = attempts
-    return PlannerResult(path=final.path, status=final.status, planner="auto", method=final.method,
+    return PlannerResult(path=final.path, status=final.status, planner=AUTO, method=final.method,
                          iterations=sum(r.iterations for r in results),
                          field_evaluations=sum(r.field_evaluations for r in results),
                          build_time_s=build + sum(r.build_time_s for r in results),

@@ -32,6 +32,7 @@ import numpy as np
 import apf
 from apf.errors import FieldError
 from optplan.planners._core import Clock, Effort, Evaluator, finish, shortcut
+from optplan.planners.registry import Planner
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import MIPSettings
 
@@ -223,3 +224,7 @@ def _ring_moves(m: _Points, x: np.ndarray, tau: np.ndarray | None) -> tuple[np.n
     delta = pick - x
     dl = np.linalg.norm(delta, axis=1)
     return delta / np.maximum(dl, 1e-300)[:, None], dl
+
+
+PLANNER = Planner(MIPSettings, plan_mip)
+"""The moving independent points (a line of :data:`optplan.planners.registry.METHODS`)."""

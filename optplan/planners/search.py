@@ -53,6 +53,7 @@ from scipy.spatial import cKDTree
 
 import apf
 from optplan.planners._core import Clock, Effort, Evaluator, finish
+from optplan.planners.registry import Planner
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import SearchSettings
 
@@ -255,3 +256,7 @@ def _refined_route(road: _Roadmap, scene: apf.Scene, s: SearchSettings, clock: C
             log.debug("search: a route with %d nodes; refining", n)
         n *= 2
     return best, searches
+
+
+PLANNER = Planner(SearchSettings, plan_search)
+"""The lazy roadmap search (a line of :data:`optplan.planners.registry.METHODS`)."""

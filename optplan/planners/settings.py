@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from optplan.errors import InputError
+from optplan.planners.registry import AUTO, METHODS, canonical_planner, planner_names
 
-__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings", "ShortenSettings", "PLANNER_SETTINGS"]
+__all__ = ["SZSettings", "MIPSettings", "SearchSettings", "AutoSettings", "ShortenSettings", "planner_of",
+           "settings_class"]
 
 
 AUTO_SZ_TIME_S = 0.25
@@ -197,9 +200,10 @@ class AutoSettings:
     search: SearchSettings = field(default_factory=SearchSettings)
     """Settings of the roadmap search."""
     order: tuple[str, ...] = ("sz", "search", "mip")
-    """Methods in the order they are tried until one succeeds. The safe zone, the paper's method, goes first; the
-    search before moving points, since it is complete at its resolution and faster in clutter (moving points then
-    run only where the search fails)."""
+    """Methods (names of :data:`~optplan.planners.registry.METHODS`) in the order they are tried until one
+    succeeds; a method without a field here runs with its default settings. The safe zone, the paper's method, goes
+    first; the search before moving points, since it is complete at its resolution and faster in clutter (moving
+    points then run only where the search fails)."""
     compare_search: bool = True
     """After another method succeeds, run the search as well and keep the shorter of the two (shortened) paths: a
     gradient planner follows the field round an obstacle, possibly on its long side, where the roadmap's route
@@ -209,16 +213,33 @@ class AutoSettings:
     from start to goal (>= 1): no path is shorter than that line, so the search could gain at most the excess."""
 
     def __post_init__(self) -> None:
-        known = ("sz", "mip", "search")
-        unknown = [m for m in self.order if m not in known]
+        object.__setattr__(self, "order", tuple(METHODS.canonical(m) for m in self.order))
+        unknown = [m for m in self.order if m not in METHODS]
         _check(self, "order", bool(self.order) and not unknown,
-               f"methods must be among {', '.join(known)} (unknown: {unknown})")
+               f"methods must be among {', '.join(METHODS)} (unknown: {unknown})")
         _check(self, "near_straight", self.near_straight >= 1, "must be >= 1")
 
 
-PLANNER_SETTINGS: dict[str, type] = {"sz": SZSettings, "mip": MIPSettings, "search": SearchSettings,
-                                     "auto": AutoSettings}
-"""The settings class of each planner name of :func:`optplan.planners.plan_path`."""
+    def method(self, name: str) -> Any:
+        """The settings of method ``name``: this object's field of that name, else the method's defaults."""
+        own, kind = getattr(self, name, None), METHODS[name].settings
+        return own if isinstance(own, kind) else kind()
+
+
+def settings_class(name: str) -> type:
+    """The settings class of the planner ``name`` (any case) of :func:`optplan.planners.plan_path`.
+
+    Raises
+    ------
+    UnknownPlugin
+        For a name that is not a planner (the message lists them).
+    """
+    return AutoSettings if canonical_planner(name) == AUTO else METHODS[name].settings
+
+
+def planner_of(settings: object) -> str | None:
+    """The planner name whose settings class ``settings`` is an instance of, else ``None``."""
+    return next((name for name in planner_names() if type(settings) is settings_class(name)), None)
 
 
 def _check(settings: object, key: str, ok: bool, rule: str) -> None:

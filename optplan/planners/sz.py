@@ -31,6 +31,7 @@ import numpy as np
 import apf
 from apf.errors import FieldError
 from optplan.planners._core import Clock, Effort, Evaluator, finish, repair
+from optplan.planners.registry import Planner
 from optplan.planners.result import PlannerResult, PlannerStatus
 from optplan.planners.settings import SZSettings
 
@@ -229,3 +230,7 @@ def _progress(w: _Walk) -> _Stop | None:
         return PlannerStatus.OSCILLATING, (f"entered the same place {w.visits[cell]} times near "
                                            f"{w.p.round(3).tolist()}, {w.best:.3f} m from the goal")
     return None
+
+
+PLANNER = Planner(SZSettings, plan_sz)
+"""The safe-zone walk (a line of :data:`optplan.planners.registry.METHODS`)."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from optplan._lazy import lazy_names
+from apf.plugins import lazy_names
 
 if TYPE_CHECKING:
     from optplan.setpoints.errors import (
@@ -28,6 +28,7 @@ if TYPE_CHECKING:
         UnsafeSetpointsError,
     )
     from optplan.setpoints.flyable import check_flyable
+    from optplan.setpoints.formats import FORMATS, Export, Format
     from optplan.setpoints.frames import enu_to_ned, ned_to_enu, wrap_angle, yaw_enu_to_ned, yaw_ned_to_enu
     from optplan.setpoints.limits import check_setpoints
     from optplan.setpoints.mission import Home, MissionEndError, MissionOptions, write_qgc_plan, write_wpl
@@ -40,7 +41,7 @@ if TYPE_CHECKING:
     from optplan.setpoints.writers import CSV_COLUMNS, read_setpoints_csv, write_setpoints_csv, write_setpoints_json
 
 __all__ = [
-    "Setpoints", "YawSettings", "sample_setpoints", "check_setpoints", "check_flyable",
+    "Setpoints", "YawSettings", "sample_setpoints", "FORMATS", "Export", "Format", "check_setpoints", "check_flyable",
     "enu_to_ned", "ned_to_enu", "yaw_enu_to_ned", "yaw_ned_to_enu", "wrap_angle",
     "CSV_COLUMNS", "write_setpoints_csv", "read_setpoints_csv", "write_setpoints_json",
     "write_tlog", "read_tlog", "MavlinkIds", "StreamSettings", "StreamEvent", "StreamReport", "CommandRecord",
@@ -54,6 +55,7 @@ _SUBMODULES = {
     "errors": ("CommandDeniedError", "CommandTimeoutError", "MissionClearanceError", "SetpointLimitError",
                "StreamError", "UnsafeSetpointsError"),
     "flyable": ("check_flyable",),
+    "formats": ("FORMATS", "Export", "Format"),
     "frames": ("enu_to_ned", "ned_to_enu", "wrap_angle", "yaw_enu_to_ned", "yaw_ned_to_enu"),
     "limits": ("check_setpoints",),
     "mission": ("Home", "MissionEndError", "MissionOptions", "write_qgc_plan", "write_wpl"),

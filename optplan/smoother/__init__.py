@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from optplan._lazy import lazy_names
+from apf.plugins import lazy_names
 
 if TYPE_CHECKING:
     from optplan.smoother.measures import bending_energy, path_length, resample

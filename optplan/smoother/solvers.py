@@ -34,7 +34,10 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["EXPERIMENTAL", "QRQP_MAX_ITER", "SOLVER_NAMES", "accepts_hess_lag", "available_solvers", "calls_back",
+from apf.plugins import Registry
+
+__all__ = ["EXPERIMENTAL", "NLPMethod", "QRQP_MAX_ITER", "SOLVERS", "SOLVER_NAMES",
+           "accepts_hess_lag", "available_solvers", "calls_back",
            "hessian_upper", "solver_options", "solver_plugin", "uses_cost_hessian"]
 
 log = logging.getLogger(__name__)
@@ -57,14 +60,23 @@ EXPERIMENTAL: dict[str, str] = {
 
 
 @dataclass(frozen=True)
-class _Method:
+class NLPMethod:
+    """A smoother solver (the protocol of :data:`SOLVERS`): a CasADi ``nlpsol`` plugin and how it is driven."""
+
     plugin: str
+    """The :func:`casadi.nlpsol` plugin."""
     qp: str | None
-    options: Callable[[int, float, float], dict]
+    """The ``conic`` plugin of its QPs (an SQP method's), else ``None``."""
+    options: Callable[[int, float, float], dict[str, object]]
+    """``options(max_iter, tol, max_time_s)``: the plugin's options, silenced."""
     cost_hessian: bool = False
-    hessian_upper: bool = False     # takes the upper triangle of the Lagrangian's Hessian (IPOPT)
-    hess_lag: bool = True           # the plugin accepts nlpsol's ``hess_lag`` option (fatrop does not)
-    calls_back: bool = True         # the plugin calls nlpsol's ``iteration_callback`` every iteration
+    """Takes the cost's Hessian alone (a convex QP) instead of the Lagrangian's."""
+    hessian_upper: bool = False
+    """Takes the upper triangle of the Lagrangian's Hessian (IPOPT)."""
+    hess_lag: bool = True
+    """Accepts nlpsol's ``hess_lag`` option (fatrop does not)."""
+    calls_back: bool = True
+    """Calls nlpsol's ``iteration_callback`` every iteration (the time cap's hook)."""
 
 
 def _ipopt(max_iter: int, tol: float, max_time_s: float) -> dict:
@@ -92,22 +104,23 @@ def _fatrop(max_iter: int, tol: float, max_time_s: float) -> dict:
             "fatrop.max_iter": max_iter, "fatrop.tol": tol}
 
 
-_METHODS: dict[str, _Method] = {
-    "ipopt": _Method("ipopt", None, _ipopt, hessian_upper=True),
-    "sqpmethod-qrqp": _Method("sqpmethod", "qrqp", _sqp("qrqp", {
+SOLVERS: Registry[NLPMethod] = Registry("smoother solver", {
+    "ipopt": NLPMethod("ipopt", None, _ipopt, hessian_upper=True),
+    "sqpmethod-qrqp": NLPMethod("sqpmethod", "qrqp", _sqp("qrqp", {
         "print_iter": False, "print_header": False, "print_info": False, "max_iter": QRQP_MAX_ITER})),
-    "sqpmethod-osqp": _Method("sqpmethod", "osqp", _sqp("osqp", {
+    "sqpmethod-osqp": NLPMethod("sqpmethod", "osqp", _sqp("osqp", {
         "osqp": {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000, "polish": True}}),
         cost_hessian=True),
-    "fatrop": _Method("fatrop", None, _fatrop, hess_lag=False, calls_back=False),
-}
+    "fatrop": NLPMethod("fatrop", None, _fatrop, hess_lag=False, calls_back=False),
+})
+"""The smoother's NLP methods by name (a new one: one :class:`NLPMethod` line here, or ``SOLVERS.register``)."""
 
 
-SOLVER_NAMES: tuple[str, ...] = tuple(_METHODS)
+SOLVER_NAMES: tuple[str, ...] = SOLVERS.names
 """Every registered name, whether its plugin loads here or not (the command line's help reads it: no CasADi)."""
 
 
-def _loads(m: _Method) -> bool:
+def _loads(m: NLPMethod) -> bool:
     import casadi as ca
 
     try:
@@ -121,34 +134,34 @@ def _loads(m: _Method) -> bool:
 def available_solvers(*, experimental: bool = False) -> tuple[str, ...]:
     """Names of the smoother's solvers whose CasADi plugins (NLP and, where used, QP) load here and that work on
     the shipped scenes; with ``experimental`` also those that load but do not (:data:`EXPERIMENTAL`)."""
-    return tuple(name for name, m in _METHODS.items() if _loads(m) and (experimental or name not in EXPERIMENTAL))
+    return tuple(name for name, m in SOLVERS.items() if _loads(m) and (experimental or name not in EXPERIMENTAL))
 
 
 def solver_plugin(name: str) -> str:
     """The :func:`casadi.nlpsol` plugin behind ``name``."""
-    return _METHODS[name].plugin
+    return SOLVERS[name].plugin
 
 
 def solver_options(name: str, max_iter: int, tol: float, max_time_s: float) -> dict:
     """The plugin options of ``name`` (silent, with the given iteration limit, tolerance and time cap in s)."""
-    return _METHODS[name].options(max_iter, tol, max_time_s)
+    return SOLVERS[name].options(max_iter, tol, max_time_s)
 
 
 def uses_cost_hessian(name: str) -> bool:
     """True when ``name`` takes the cost's Hessian alone (a convex QP) instead of the Lagrangian's."""
-    return _METHODS[name].cost_hessian
+    return SOLVERS[name].cost_hessian
 
 
 def hessian_upper(name: str) -> bool:
     """True when ``name``'s plugin takes the upper triangle of the Lagrangian's Hessian, False for the full one."""
-    return _METHODS[name].hessian_upper
+    return SOLVERS[name].hessian_upper
 
 
 def accepts_hess_lag(name: str) -> bool:
     """True when ``name``'s plugin takes a user Hessian of the Lagrangian (``hess_lag``); else CasADi derives it."""
-    return _METHODS[name].hess_lag
+    return SOLVERS[name].hess_lag
 
 
 def calls_back(name: str) -> bool:
     """True when ``name``'s plugin calls nlpsol's ``iteration_callback`` every iteration (the time cap's hook)."""
-    return _METHODS[name].calls_back
+    return SOLVERS[name].calls_back

@@ -8,7 +8,6 @@ import pytest
 import apf
 from optplan.errors import InputError
 from optplan.planners import (
-    PLANNERS,
     AutoSettings,
     MIPSettings,
     PlannerResult,
@@ -16,6 +15,7 @@ from optplan.planners import (
     SearchSettings,
     SZSettings,
     plan_path,
+    planner_names,
 )
 from optplan.planners.api import CONTENDERS
 from tests.common import ROTORPY_WORLDS, SCENES, SHIPPED_SCENES, rotorpy_scene
@@ -94,7 +94,7 @@ def _enclosed_goal_scene() -> apf.Scene:
                                 "obstacles": [{"type": "box", "min": lo, "max": hi} for lo, hi in walls]})
 
 
-@pytest.mark.parametrize("planner", PLANNERS)
+@pytest.mark.parametrize("planner", planner_names())
 def test_enclosed_goal_ends_with_a_status(planner):
     scene = _enclosed_goal_scene()
     r = plan_path(scene, planner)
@@ -171,7 +171,7 @@ def test_settings_are_frozen():
 def test_obstacle_free_scene():
     scene = apf.scene_from_dict({"dimension": 3, "bounds": {"min": [0, 0, 0], "max": [4, 4, 4]},
                                  "start": [1, 1, 1], "goal": [3, 3, 3], "clearance": 0.2, "obstacles": []})
-    for planner in PLANNERS:
+    for planner in planner_names():
         r = plan_path(scene, planner)
         check_contract(scene, r)
         assert r.success and r.length_m == pytest.approx(np.sqrt(12))

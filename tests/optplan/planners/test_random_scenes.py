@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import apf
-from optplan.planners import PLANNERS, plan_path
+from optplan.planners import plan_path, planner_names
 
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
@@ -44,7 +44,7 @@ def test_random_scenes_success_means_clearance(case):
         return
     sz = apf.SafeZone.from_scene(scene)
     results = {}
-    for planner in PLANNERS:
+    for planner in planner_names():
         r = results[planner] = plan_path(scene, planner, safe_zone=sz)
         assert np.array_equal(r.path[0], scene.start)
         assert r.solve_time_s < 15.0

@@ -7,11 +7,11 @@ where smoothing a path would lengthen it (a taut path around an obstacle), the s
 import pytest
 
 import apf
-from optplan.planners import PLANNERS, plan_path
+from optplan.planners import plan_path, planner_names
 from optplan.smoother import Smoother, SmootherSettings, SmootherStatus
 
 
-@pytest.mark.parametrize("planner", [p for p in PLANNERS if p != "auto"])
+@pytest.mark.parametrize("planner", [p for p in planner_names() if p != "auto"])
 def test_smoother_after_each_planner(shipped_scene_path, planner):
     scene = apf.load_scene(shipped_scene_path)
     planned = plan_path(scene, planner)
