@@ -20,7 +20,6 @@ import numpy as np
 
 from apf import SafeZone, Scene, load_scene, path_length
 from optplan._io import InterruptWatch, jsonable
-from optplan._names import canonical
 from optplan.errors import InputError
 from optplan.folder import plan_reference
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
@@ -63,9 +62,10 @@ class PlanSettings:
     Attributes
     ----------
     planner : str or SZSettings, MIPSettings, SearchSettings, AutoSettings
-        The planner's settings (their class names the planner: :data:`optplan.planners.PLANNER_SETTINGS`), or a
-        planner's name for its defaults: ``"auto"`` (never stays stuck), ``"sz"``, ``"mip"`` or ``"search"``. A
-        name is stored as its default settings; :attr:`planner_name` gives the name back.
+        The planner's settings (their class names the planner: :func:`optplan.planners.settings_class`), or a
+        planner's name (any case) for its defaults: ``"auto"`` (never stays stuck), ``"sz"``, ``"mip"``,
+        ``"search"`` or a method registered in :data:`optplan.planners.METHODS`. A name is stored as its default
+        settings; :attr:`planner_name` gives the name back.
     smoother : SmootherSettings or None
         The smoothing NLP (points, solver ...); ``None``: no smoothing.
     minsnap : MinsnapSettings or None
@@ -88,18 +88,19 @@ class PlanSettings:
 
     def __post_init__(self) -> None:
         from optplan.fly.settings import FlightSettings
-        from optplan.planners import PLANNER_SETTINGS
+        from optplan.planners.registry import canonical_planner, planner_names
+        from optplan.planners.settings import planner_of, settings_class
         from optplan.setpoints.sampling import MAX_RATE_HZ, MIN_RATE_HZ
 
         src = "plan settings"
         if isinstance(self.planner, str):
-            object.__setattr__(self, "planner", canonical(self.planner, PLANNER_SETTINGS))
-            if self.planner not in PLANNER_SETTINGS:
-                raise InputError(src, "planner", self.planner, f"choose one of {', '.join(PLANNER_SETTINGS)}")
-            object.__setattr__(self, "planner", PLANNER_SETTINGS[self.planner]())
-        if type(self.planner) not in PLANNER_SETTINGS.values():
+            name = canonical_planner(self.planner)
+            if name not in planner_names():
+                raise InputError(src, "planner", self.planner, f"choose one of {', '.join(planner_names())}")
+            object.__setattr__(self, "planner", settings_class(name)())
+        if planner_of(self.planner) is None:
             raise InputError(src, "planner", type(self.planner).__name__, "expected a planner name or settings ("
-                             + ", ".join(k.__name__ for k in PLANNER_SETTINGS.values()) + ")")
+                             + ", ".join(settings_class(n).__name__ for n in planner_names()) + ")")
         for key, kind in (("smoother", SmootherSettings), ("minsnap", MinsnapSettings),
                           ("flight", FlightSettings), ("yaw", YawSettings)):
             value = getattr(self, key)
@@ -113,10 +114,12 @@ class PlanSettings:
 
     @property
     def planner_name(self) -> str:
-        """The planner's name (``"auto"``, ``"sz"``, ``"mip"`` or ``"search"``)."""
-        from optplan.planners import PLANNER_SETTINGS
+        """The planner's name (``"auto"``, ``"sz"``, ``"mip"``, ``"search"`` or a registered method's)."""
+        from optplan.planners.settings import planner_of
 
-        return next(name for name, kind in PLANNER_SETTINGS.items() if type(self.planner) is kind)
+        name = planner_of(self.planner)
+        assert name is not None     # checked at construction
+        return name
 
 
 @dataclass(frozen=True)
