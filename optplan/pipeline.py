@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
@@ -39,7 +39,8 @@ from optplan.vehicle import VehicleProfile, load_vehicle
 if TYPE_CHECKING:
     from optplan.fly import FlightResult, FlightSettings
 
-__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "MinsnapAttempt", "plan"]
+__all__ = ["PlanSettings", "PlanResult", "PlanStatus", "MinsnapAttempt", "PlanRun", "STAGES", "plan", "run_stages",
+           "stage_fly", "stage_sample"]
 
 log = logging.getLogger(__name__)
 
@@ -279,15 +280,21 @@ def scene_vehicle(scene: Scene, vehicle: VehicleProfile | str | Mapping | os.Pat
 
 
 @dataclass
-class _Plan:
-    """What the steps of one :func:`plan` read and change; :meth:`finish` makes the result of what is there."""
+class PlanRun:
+    """What the stages of one plan read and change; :meth:`finish` makes the result of what is there.
+
+    :func:`plan` runs :data:`STAGES` on it; a survey (``optplan/photogrammetry/run.py``) fills in its own path and
+    trajectory and runs the same :func:`stage_sample` and :func:`stage_fly` on them.
+    """
 
     scene: Scene
     settings: PlanSettings
     vehicle: VehicleProfile
-    watch: InterruptWatch
-    safe_zone: SafeZone
-    t_total: float
+    safe_zone: SafeZone | None = None
+    """Built by :func:`plan` for the planner and the smoother; the later stages do not need it."""
+    watch: InterruptWatch = field(default_factory=InterruptWatch)
+    """Ctrl-C noticed between stages (:func:`plan` enters it; one never entered never fires)."""
+    t_total: float = field(default_factory=time.perf_counter)
     """When the plan started (``time.perf_counter``), s."""
     timings: dict[str, float] = field(default_factory=dict)
     planned: PlannerResult | None = None
@@ -301,24 +308,34 @@ class _Plan:
 
     def finish(self, status: PlanStatus, reason: str) -> PlanResult:
         total = time.perf_counter() - self.t_total
-        self.timings["other"] = max(0.0, total - sum(self.timings.values()))   # checks between stages
+        stages = sum(v for k, v in self.timings.items() if k not in ("other", "total"))
+        self.timings["other"] = max(0.0, total - stages)   # checks between stages
         self.timings["total"] = total
         return PlanResult(self.scene, status, reason, self.vehicle, self.planned, self.smoothed, self.snapped,
                           self.setpoints, self.timings, self.flight, self.settings, tuple(self.attempts))
 
 
-def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
-    """The stages of :func:`plan` in order: each step returns the result when the plan ends there, else None."""
-    t_total = time.perf_counter()      # the planner's time includes the safe zone, shared with the smoother
-    run = _Plan(scene, settings, vehicle, watch, SafeZone.from_scene(scene), t_total)
-    for step in (_plan_path, _smooth, _judge_path, _snap, _sample, _fly):
-        result = step(run)
+Stage = Callable[[PlanRun], "PlanResult | None"]
+"""One stage: reads and fills a :class:`PlanRun`; returns the plan's result when the plan ends there, else None."""
+
+
+def run_stages(run: PlanRun, stages: Sequence[Stage]) -> PlanResult | None:
+    """Run ``stages`` in order on ``run``; the result of the one that ends the plan, else None (go on)."""
+    for stage in stages:
+        result = stage(run)
         if result is not None:
             return result
-    return run.finish(PlanStatus.OK, "ok")
+    return None
 
 
-def _plan_path(run: _Plan) -> PlanResult | None:
+def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: InterruptWatch) -> PlanResult:
+    """The stages of :func:`plan` in order (:data:`STAGES`)."""
+    t_total = time.perf_counter()      # the planner's time includes the safe zone, shared with the smoother
+    run = PlanRun(scene, settings, vehicle, SafeZone.from_scene(scene), watch, t_total)
+    return run_stages(run, STAGES) or run.finish(PlanStatus.OK, "ok")
+
+
+def _plan_path(run: PlanRun) -> PlanResult | None:
     s = run.settings
     log.info("planning %s with planner %s", run.scene.name, s.planner_name)
     run.planned = plan_path(run.scene, s.planner_name, s.planner, safe_zone=run.safe_zone)
@@ -330,7 +347,7 @@ def _plan_path(run: _Plan) -> PlanResult | None:
     return None
 
 
-def _smooth(run: _Plan) -> None:
+def _smooth(run: PlanRun) -> None:
     if run.settings.smoother is None:
         return
     log.info("smoothing %d points", len(run.path))
@@ -344,7 +361,7 @@ def _smooth(run: _Plan) -> None:
         log.warning("smoother: %s", run.smoothed.message)
 
 
-def _judge_path(run: _Plan) -> PlanResult | None:
+def _judge_path(run: PlanRun) -> PlanResult | None:
     broken = scene_violation(run.path, run.scene)          # the judge of the setpoints, on the path
     if broken is not None:
         return run.finish(PlanStatus.UNSAFE, f"the path handed to minimum snap breaks the clearance or the bounds: "
@@ -354,7 +371,7 @@ def _judge_path(run: _Plan) -> PlanResult | None:
     return None
 
 
-def _snap(run: _Plan) -> PlanResult | None:
+def _snap(run: PlanRun) -> PlanResult | None:
     log.info("minimum snap through %d points", len(run.path))
     t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
     for what, candidate_path, minsnap_settings in _minsnap_candidates(run):
@@ -371,7 +388,9 @@ def _snap(run: _Plan) -> PlanResult | None:
     return None
 
 
-def _sample(run: _Plan) -> PlanResult | None:
+def stage_sample(run: PlanRun) -> PlanResult | None:
+    """The setpoints of ``run.snapped``'s trajectory at the settings' rate and yaw, checked as export, stream and
+    fly check them (:func:`optplan.setpoints.check_flyable`); a broken limit or clearance ends the plan."""
     t0 = time.perf_counter()
     candidate = sample_setpoints(run.snapped.trajectory, run.settings.rate_hz, run.settings.yaw, run.vehicle)
     try:
@@ -386,7 +405,9 @@ def _sample(run: _Plan) -> PlanResult | None:
     return None
 
 
-def _fly(run: _Plan) -> PlanResult | None:
+def stage_fly(run: PlanRun) -> PlanResult | None:
+    """With ``settings.flight``, the setpoints flown in RotorPy; a failed flight ends the plan and takes its
+    setpoints away (nothing is left that could be flown by mistake)."""
     if run.settings.flight is None:
         return None
     from optplan.fly import fly
@@ -400,6 +421,10 @@ def _fly(run: _Plan) -> PlanResult | None:
     return None
 
 
+STAGES: tuple[Stage, ...] = (_plan_path, _smooth, _judge_path, _snap, stage_sample, stage_fly)
+"""The stages of :func:`plan`, in order."""
+
+
 def _flyable(snapped: MinsnapResult) -> bool:
     return bool(snapped.success and snapped.trajectory is not None and snapped.feasibility is not None
                 and snapped.feasibility.feasible)
@@ -411,7 +436,7 @@ def _why(attempt: MinsnapAttempt) -> str:
     return attempt.status + (f" ({'; '.join(reasons)})" if reasons else "")
 
 
-def _minsnap_candidates(run: _Plan):
+def _minsnap_candidates(run: PlanRun):
     """What :func:`plan` hands minimum snap, in order, until one gives a flyable trajectory.
 
     What a person would try when the QP fails on a path that keeps the clearance: the path itself; the same path

@@ -11,14 +11,15 @@ Steps (each a small function; :func:`survey` drives them and turns a :class:`Sur
 4. one minimum-snap trajectory per piece, rest to rest: the transits out and home at the vehicle's limits, the lanes
    with every speed capped at the lane speed (capped alike on every axis: a vertical limit far above the horizontal
    one makes the polynomials overshoot at the turns); joined into one trajectory, checked densely as one (exact
-   clearance, the limits), sampled into setpoints with the heading fixed facing the face, checked as ``optplan
-   plan`` checks its own (:func:`optplan.setpoints.check_flyable`);
+   clearance, the limits); from there on the survey flight is a plan on the pipeline's stages
+   (:class:`optplan.pipeline.PlanRun`): sampled into setpoints with the heading fixed facing the face and checked as
+   ``optplan plan`` checks its own (:func:`optplan.pipeline.stage_sample`);
 5. the photos: at each station, the time the trajectory passes closest to it (in flying order), the camera's
    position there taken from the trajectory itself; the motion blur (speed times shutter over the finest GSD of
    the photo's views) and the trigger interval are measured, and when either is broken the speed cap is lowered
    by what was missed and the lanes of step 4 are solved again (at most :data:`SPEED_ROUNDS` times);
-6. the coverage of those photos (:func:`compute_coverage`), and with ``fly`` the flight in RotorPy and the photos
-   where the simulated vehicle actually was.
+6. the coverage of those photos (:func:`compute_coverage`), and with ``fly`` the flight in RotorPy
+   (:func:`optplan.pipeline.stage_fly`) and the photos where the simulated vehicle actually was.
 """
 
 from __future__ import annotations
@@ -45,16 +46,22 @@ from optplan.photogrammetry.result import Photos, SurveyResult
 from optplan.photogrammetry.spec import OVERRIDES, SurveySpec, survey_spec
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target, build_target
-from optplan.pipeline import MinsnapAttempt, PlanResult, PlanSettings, PlanStatus, plan, scene_vehicle
+from optplan.pipeline import (
+    MinsnapAttempt,
+    PlanResult,
+    PlanRun,
+    PlanSettings,
+    PlanStatus,
+    plan,
+    scene_vehicle,
+    stage_fly,
+    stage_sample,
+)
 from optplan.planners import PlannerResult
 from optplan.planners.result import PlannerStatus
 from optplan.setpoints import (
-    SetpointLimitError,
     Setpoints,
-    UnsafeSetpointsError,
     YawSettings,
-    check_flyable,
-    sample_setpoints,
 )
 from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile
@@ -83,6 +90,8 @@ class _Draft:
     target: Target | None = None
     lanes: LanePlan | None = None
     plan: PlanResult | None = None
+    run: PlanRun | None = None
+    """The survey flight on the pipeline's stages (its setpoints sampled and checked, flown)."""
     photos: Photos | None = None
     coverage: Coverage | None = None
     flown_coverage: Coverage | None = None
@@ -186,7 +195,7 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(minutes, limit, d.lanes, d.spec))
     if settings.flight is not None:
         with d.timed("flight"):
-            _fly(d, settings)
+            _fly(d)
 
 
 def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: PlanSettings,
@@ -209,15 +218,17 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
         with d.timed("minsnap"):
             snaps = [_snap(d.scene, p, lane_vehicle, lane_settings) if lane else transits[i]
                      for i, (lane, p) in enumerate(pieces)]
-            snapped, setpoints = _joined(d.scene, snaps, vehicle, settings, d.lanes.yaw_rad)
+            d.run = run = _joined(d, planned, snaps, vehicle, settings)
+        setpoints = run.setpoints
         with d.timed("coverage"):
-            d.photos = _photos(snapped.trajectory, setpoints, d.lanes)
+            d.photos = _photos(run.snapped.trajectory, setpoints, d.lanes)
             _check_on_lanes(d.photos, d.lanes)
             d.coverage = compute_coverage(d.target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
                                           d.spec.gsd_m, d.scene)
         d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, d.lanes, setpoints),
                     "flight_time_s": _flight_time(d.scene, setpoints, vehicle)}
-        d.plan = _plan_result(d, planned, snapped, setpoints, vehicle, settings)
+        run.timings.update(planner=planned.solve_time_s, minsnap=d.timings.get("minsnap", 0.0))
+        d.plan = run.finish(PlanStatus.OK, "ok")
         blur, interval = d.extras["max_blur_px"], d.extras["min_photo_interval_s"]
         slower = min(MAX_BLUR_PX / max(blur, 1e-9), interval / cam.min_trigger_interval_s)
         if slower >= 1:
@@ -308,14 +319,15 @@ def _snap(scene: Scene, path: np.ndarray, vehicle: VehicleProfile, settings: Pla
     return snapped
 
 
-def _joined(scene: Scene, pieces: list[MinsnapResult], vehicle: VehicleProfile, settings: PlanSettings,
-            yaw_rad: float) -> tuple[MinsnapResult, Setpoints]:
+def _joined(d: _Draft, planned: PlannerResult, pieces: list[MinsnapResult], vehicle: VehicleProfile,
+            settings: PlanSettings) -> PlanRun:
     """The pieces' trajectories one after the other (each at rest at its ends: continuous up to jerk), checked
-    densely as one (:func:`optplan.minsnap.check_feasibility`, exact clearance and the vehicle's limits), and its
-    setpoints, heading fixed, checked as ``optplan plan`` checks its own."""
+    densely as one (:func:`optplan.minsnap.check_feasibility`, exact clearance and the vehicle's limits), as a plan
+    whose setpoints, heading fixed facing the face, are the pipeline's stage (:func:`optplan.pipeline.stage_sample`:
+    checked as ``optplan plan`` checks its own)."""
     trajectory = Trajectory(np.concatenate([p.trajectory.durations for p in pieces]),
                             np.concatenate([p.trajectory.coeffs for p in pieces]))
-    report = check_feasibility(trajectory, scene, vehicle)
+    report = check_feasibility(trajectory, d.scene, vehicle)
     if not report.feasible:
         raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's trajectory: {'; '.join(report.violations)}")
     reasons = [r for p in pieces for r in p.reasons]
@@ -324,13 +336,13 @@ def _joined(scene: Scene, pieces: list[MinsnapResult], vehicle: VehicleProfile, 
                       build_time_s=sum(p.build_time_s for p in pieces),
                       solve_time_s=sum(p.solve_time_s for p in pieces),
                       extras={"reasons": reasons, "pieces": len(pieces)})
-    setpoints = sample_setpoints(trajectory, settings.rate_hz, YawSettings(mode="fixed", fixed_yaw_rad=yaw_rad),
-                                 vehicle)
-    try:
-        check_flyable(setpoints, scene, vehicle)
-    except (SetpointLimitError, UnsafeSetpointsError) as e:
-        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's setpoints: {e}") from None
-    return snapped, setpoints
+    yaw = YawSettings(mode="fixed", fixed_yaw_rad=d.lanes.yaw_rad)
+    run = PlanRun(d.scene, replace(settings, yaw=yaw), vehicle, planned=planned, snapped=snapped,
+                  attempts=[MinsnapAttempt("survey path", snapped.status.value, snapped.reasons)])
+    ended = stage_sample(run)
+    if ended is not None:
+        raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's setpoints: {ended.reason}")
+    return run
 
 
 def _survey_path(d: _Draft, pieces: list[tuple[bool, np.ndarray]]) -> PlannerResult:
@@ -341,16 +353,6 @@ def _survey_path(d: _Draft, pieces: list[tuple[bool, np.ndarray]]) -> PlannerRes
     return PlannerResult(path, PlannerStatus.OK, "survey", "survey", n, 0, 0.0,
                          t.get("lanes", 0.0) + t.get("transits", 0.0), clearance,
                          {"detail": f"{n} lanes joined by transits"})
-
-
-def _plan_result(d: _Draft, planned: PlannerResult, snapped: MinsnapResult, setpoints: Setpoints,
-                 vehicle: VehicleProfile, settings: PlanSettings) -> PlanResult:
-    """The survey flight as a plan (the output folder's plan files, ``optplan export`` and ``stream``)."""
-    yaw = YawSettings(mode="fixed", fixed_yaw_rad=d.lanes.yaw_rad)
-    attempt = MinsnapAttempt("survey path", snapped.status.value, snapped.reasons)
-    return PlanResult(d.scene, PlanStatus.OK, "ok", vehicle, planned, None, snapped, setpoints,
-                      {"planner": planned.solve_time_s, "minsnap": d.timings.get("minsnap", 0.0)}, None,
-                      replace(settings, yaw=yaw, flight=None), (attempt,))
 
 
 # -- step 5: the photos -----------------------------------------------------------------------------------------
@@ -448,17 +450,15 @@ def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target, yaw_rad:
 
 # -- step 6: the flight ---------------------------------------------------------------------------------------------
 
-def _fly(d: _Draft, settings: PlanSettings) -> None:
-    """The survey flown in RotorPy, and the coverage of the photos where the simulated vehicle was."""
-    from optplan.fly import fly
-
+def _fly(d: _Draft) -> None:
+    """The survey flown in RotorPy (the pipeline's stage), and the coverage of the photos where the simulated
+    vehicle was."""
     log.info("survey: flying the setpoints in RotorPy")
-    plan_ = d.plan
-    flight = fly(plan_.minsnap.trajectory, d.scene, plan_.vehicle, settings.flight, setpoints=plan_.setpoints)
-    d.plan = replace(plan_, flight=flight)
-    if not flight.success:
-        d.plan = replace(d.plan, status=PlanStatus.FLIGHT_FAILED, reason=flight.reason, setpoints=None)
-        raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, flight.reason)
+    ended = stage_fly(d.run)
+    d.plan = ended or d.run.finish(PlanStatus.OK, "ok")
+    if ended is not None:           # the pipeline's rule: a failed flight leaves no setpoints
+        raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, ended.reason)
+    flight = d.run.flight
     ph = d.photos
     flown = _at(ph.t, flight.t, flight.flown)
     d.flown_coverage = compute_coverage(d.target, flown, ph.yaw, ph.pitch_deg, d.spec.camera, d.spec.gsd_m, d.scene)
