@@ -7,16 +7,17 @@ scaled to the trajectory; a limit far off that scale is named in the legend inst
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from apf.plot import plot_scene, plot_view, side_plane
+from optplan.limits import limit
 
 if TYPE_CHECKING:
     from optplan.pipeline import PlanResult
+    from optplan.vehicle import VehicleProfile
 
 __all__ = ["plot_plan"]
 
@@ -27,28 +28,16 @@ _NEAR_LIMIT = 1.5
 """A limit is drawn as a line when it lies within this factor of the data's extent; it is noted otherwise."""
 
 
-@dataclass(frozen=True)
-class _Limits:
-    """A quantity of a panel and the vehicle's limits of it, in ``unit``: horizontal, up and down (each >= 0)."""
-
-    name: str
-    """What is drawn ("speed", "acceleration")."""
-    unit: str
-    """Its unit ("m/s", "m/s²")."""
-    xy: float
-    """Largest horizontal magnitude."""
-    up: float
-    """Largest upward value."""
-    down: float
-    """Largest downward value (drawn at ``-down``)."""
-
-
-def _limits_panel(ax, t: np.ndarray, q: np.ndarray, limits: _Limits) -> None:
-    """Horizontal and vertical curves of ``q`` (``(n, 3)``, against the times ``t``, s) scaled to the data; the limits
-    as lines when near it, as notes otherwise."""
+def _limits_panel(ax, t: np.ndarray, q: np.ndarray, name: str, vehicle: VehicleProfile) -> None:
+    """Horizontal and vertical curves of ``q`` (``(n, 3)``, against the times ``t``, s) scaled to the data; the
+    vehicle's limits of that quantity (``name``: ``"speed"`` or ``"accel"``, the keys ``{name}_xy``, ``_up``, ``_down``
+    of :data:`optplan.limits.LIMITS`) as lines when near it, as notes otherwise."""
     from matplotlib.lines import Line2D
 
-    name, unit, xy, up, down = limits.name, limits.unit, limits.xy, limits.up, limits.down
+    xy_lim, up_lim, down_lim = (limit(f"{name}_{k}") for k in ("xy", "up", "down"))
+    xy, up, down = (lim.bound(vehicle) for lim in (xy_lim, up_lim, down_lim))
+    unit = xy_lim.unit
+    name = {"speed": "speed", "accel": "acceleration"}[name]
 
     horizontal, vertical = np.linalg.norm(q[:, :2], axis=1), q[:, 2]
     ax.plot(t, horizontal, color="C0", label=f"horizontal {name}")
@@ -58,8 +47,9 @@ def _limits_panel(ax, t: np.ndarray, q: np.ndarray, limits: _Limits) -> None:
     extent = top - bottom
     hi, lo = top + 0.1 * extent, bottom - 0.1 * extent
     notes = []
-    lines = ((xy, "C0", "--", f"max xy {xy:g} {unit}"), (up, "C1", "--", f"max up {up:g} {unit}"),
-             (-down, "C1", ":", f"max down {down:g} {unit}"))
+    lines = ((xy, "C0", "--", f"max {xy_lim.label} {xy:g} {unit}"),
+             (up, "C1", "--", f"max {up_lim.label} {up:g} {unit}"),
+             (-down, "C1", ":", f"max {down_lim.label} {down:g} {unit}"))
     for value, color, ls, label in lines:
         near = bottom - _NEAR_LIMIT * extent <= value <= top + _NEAR_LIMIT * extent
         if near:
@@ -119,12 +109,10 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
         lim = result.vehicle
         rows = panels.subgridspec(2, 1)
         ax_v = fig.add_subplot(rows[0])
-        _limits_panel(ax_v, t, traj.evaluate(t, 1),
-                      _Limits("speed", "m/s", lim.max_speed_xy, lim.max_speed_up, lim.max_speed_down))
+        _limits_panel(ax_v, t, traj.evaluate(t, 1), "speed", lim)
         ax_v.set_title(f"vehicle {lim.name}: trajectory {traj.duration:.1f} s", fontsize=10)
         ax_a = fig.add_subplot(rows[1], sharex=ax_v)
-        _limits_panel(ax_a, t, traj.evaluate(t, 2),
-                      _Limits("acceleration", "m/s²", lim.max_accel_xy, lim.max_accel_up, lim.max_accel_down))
+        _limits_panel(ax_a, t, traj.evaluate(t, 2), "accel", lim)
         ax_a.set_xlabel("t (s)")
         ax_v.tick_params(labelbottom=False)
     try:
