@@ -65,7 +65,7 @@ def test_speed_panel_is_scaled_to_the_data_and_notes_the_limit(tmp_path, saved_f
     peak = max(np.max(line.get_ydata()) for line in speed.get_lines()[:2])
     assert peak < 6 and speed.get_ylim()[1] < 1.5 * peak      # was 12.6: the 12 m/s limit squashed a 3 m/s curve
     texts = [t.get_text() for t in speed.get_legend().get_texts()]
-    assert "max horizontal speed 12 m/s: off the chart" in texts and "max climb speed 3 m/s" in texts   # the table's labels
+    assert "max horizontal speed 12 m/s: off the chart" in texts and "max climb speed 3 m/s" in texts
     assert accel.get_ylim()[1] < 6
 
 
