@@ -44,7 +44,8 @@ DEFAULT_MARGIN = 0.9
 
 
 def _sigmoid(s: np.ndarray | float) -> np.ndarray | float:
-    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(s)))
+    value: np.ndarray | float = 0.5 * (1.0 + np.tanh(0.5 * np.asarray(s)))
+    return value
 
 
 def face_level(distance: float, beta: float = 1.0, gamma: float = 6.0) -> float:
@@ -118,6 +119,7 @@ class SafeZone:
             if b.kind != "box":
                 out.append(0.0)
                 continue
+            assert isinstance(b, Box)                  # the type registered as "box"
             gh = b.gamma * b.size / 2
             centre = 1.0 / (1.0 + np.exp(-2 * gh) + 2 * np.exp(-gh))       # axis factors at the centre
             excess = 0.0

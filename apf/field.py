@@ -23,7 +23,7 @@ import shutil
 import subprocess
 import tempfile
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import casadi as ca
@@ -53,9 +53,11 @@ class Buffered:
         self.arg = np.zeros((n, d))
         self.res = [np.zeros((n, fn.size1_out(k) * fn.size2_out(k) // n)) for k in range(fn.n_out())]
         self._buf, self._eval = fn.buffer()
-        self._buf.set_arg(0, memoryview(self.arg))
+        # ignored: casadi's stub asks for the byte size its wrapper takes from the buffer itself, and numpy types an
+        # array as a buffer for Python >= 3.12 only (mypy checks for 3.11)
+        self._buf.set_arg(0, memoryview(self.arg))  # type: ignore[call-arg, arg-type]
         for k, r in enumerate(self.res):
-            self._buf.set_res(k, memoryview(r))
+            self._buf.set_res(k, memoryview(r))  # type: ignore[call-arg, arg-type]
 
     def __call__(self) -> list[np.ndarray]:
         """Evaluate on :attr:`arg`; the outputs are :attr:`res` (overwritten by the next call)."""
@@ -118,7 +120,7 @@ class Field:
         return tuple(o for o in self.obstacles if o.kind == "box")
 
     def _expression(self, p: ca.SX) -> ca.SX:
-        groups: dict[type, list[Obstacle]] = {}
+        groups: dict[type[Obstacle], list[Obstacle]] = {}
         for o in self.obstacles:
             groups.setdefault(type(o), []).append(o)
         u = ca.SX(0)
@@ -186,7 +188,7 @@ class Field:
         return fb
 
     # -- generated C ----------------------------------------------------------------------------------------
-    def compiled(self, name: str, n: int, cache_dir: str | Path | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    def compiled(self, name: str, n: int, cache_dir: str | Path | None = None) -> ca.Function:
         """The batched function ``name`` over ``n`` points as generated, compiled C (loaded with
         :func:`casadi.external`), or the plain CasADi map when no C compiler is found.
 

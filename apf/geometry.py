@@ -15,8 +15,11 @@ is. The answers are the same numbers as the dense ``(n, M)`` arrays' row minima.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Literal, overload
 
 import numpy as np
+
+from apf._types import FloatArray
 
 __all__ = ["path_length", "point_box_distance", "segment_box_distance", "nearest_box_distance",
            "nearest_segment_box_distance", "polyline_clearance", "path_min_clearance", "path_collides",
@@ -67,7 +70,7 @@ def _point_pairs(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     (the last axis is the dimension)."""
     below, above = lo - p, p - hi                       # > 0 where the point is outside that face
     outside = np.sqrt(np.sum(np.maximum(np.maximum(below, above), 0.0) ** 2, axis=-1))
-    depth = np.min(np.minimum(-below, -above), axis=-1)  # > 0 inside: distance to the nearest face
+    depth: FloatArray = np.min(np.minimum(-below, -above), axis=-1)  # > 0 inside: distance to the nearest face
     return np.where(depth > 0, -depth, outside)
 
 
@@ -147,9 +150,11 @@ def _segment_pairs(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray,
     below, above = L[..., None, :] - P, P - H[..., None, :]
     outside = np.sqrt(np.sum(np.maximum(np.maximum(below, above), 0.0) ** 2, axis=-1))
     if not signed:
-        return np.min(outside, axis=-1)
-    depth = np.min(np.minimum(-below, -above), axis=-1)
-    return np.min(np.where(depth > 0, -depth, outside), axis=-1)
+        gap: FloatArray = np.min(outside, axis=-1)
+        return gap
+    depth: FloatArray = np.min(np.minimum(-below, -above), axis=-1)
+    least: FloatArray = np.min(np.where(depth > 0, -depth, outside), axis=-1)
+    return least
 
 
 def nearest_box_distance(points: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -255,6 +260,15 @@ def polyline_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.n
     return nearest_segment_box_distance(path[:-1], path[1:], lo, hi)
 
 
+@overload
+def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+                       return_index: Literal[False] = False) -> float: ...
+@overload
+def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+                       return_index: Literal[True]) -> tuple[float, int]: ...
+@overload
+def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
+                       return_index: bool = False) -> float | tuple[float, int]: ...
 def path_min_clearance(path: np.ndarray, lo: np.ndarray, hi: np.ndarray, *,
                        return_index: bool = False) -> float | tuple[float, int]:
     """Exact minimum distance from a polyline (segments included) to any box, metres (negative: inside).

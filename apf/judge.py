@@ -32,6 +32,7 @@ from enum import StrEnum
 
 import numpy as np
 
+from apf._types import BoolArray
 from apf.errors import ArgumentError, short_repr
 from apf.scene import Scene
 
@@ -121,6 +122,7 @@ def effective_clearance(scene: Scene, path: np.ndarray) -> tuple[float, int]:
     if not geo:
         return float("inf"), 0
     least, seg = geo.path_clearance(P, return_index=True)
+    assert scene.ground_clearance is not None          # a Scene puts a number there (its clearance when not given)
     extra = scene.ground_clearance - scene.clearance
     ground = geo.ground
     if ground and extra > 0:
@@ -186,7 +188,9 @@ def bounds_problem(scene: Scene, path: np.ndarray) -> tuple[int, Problem, str] |
 
 def _in_column(q: np.ndarray, c: np.ndarray) -> np.ndarray:
     """Whether each point ``q`` (m, 3) lies in the column of the low endpoint ``c`` (below the band is implied)."""
-    return (np.linalg.norm(q[:, :2] - c[:2], axis=1) <= CLIMB_RADIUS_M + TOLERANCE_M) & (q[:, 2] >= c[2] - TOLERANCE_M)
+    inside: BoolArray = ((np.linalg.norm(q[:, :2] - c[:2], axis=1) <= CLIMB_RADIUS_M + TOLERANCE_M)
+                         & (q[:, 2] >= c[2] - TOLERANCE_M))
+    return inside
 
 
 def _column_excess(q0: np.ndarray, q1: np.ndarray, c: np.ndarray) -> float:
@@ -225,6 +229,7 @@ def judge_path(scene: Scene, path: np.ndarray, *, margin: float = 0.0) -> Verdic
         return Verdict(False, least, max(i - 1, 0) if problem is Problem.BOUNDS else i, problem, detail)
     if least < c - TOLERANCE_M:
         inside = "enters an obstacle" if least < 0 else f"comes {least:.3f} m from an obstacle"
+        assert scene.ground_clearance is not None      # a Scene puts a number there (its clearance when not given)
         if scene.geometry.ground and scene.geometry.ground.path_clearance(P[seg:seg + 2]) <= least + 1e-12 + max(
                 scene.ground_clearance - scene.clearance, 0.0):
             need = max(scene.ground_clearance, scene.clearance) + margin

@@ -17,11 +17,15 @@ Headless-safe: nothing here picks a GUI backend; the CLI selects ``Agg``.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from apf.clearance import SafeZone
 from apf.scene import Scene
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 __all__ = ["plot_scene", "plot_slice", "plot_view", "rounded_rectangle", "side_plane", "AXIS_NAMES"]
 
@@ -31,10 +35,10 @@ _BAND_COLOR = "#ff2bd6"   # magenta: seen on the heat map and on white
 _BOX_COLOR = "0.45"
 
 
-def _plane_corners(scene: Scene, axis: str, value: float) -> list[tuple[float, float, float]]:
+def _plane_corners(scene: Scene, axis: str, value: float) -> list[tuple[float, ...]]:
     k = AXIS_NAMES.index(axis)
     i, j = (a for a in range(3) if a != k)
-    out = []
+    out: list[tuple[float, ...]] = []
     for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
         p = np.empty(3)
         p[k] = value
@@ -74,12 +78,12 @@ def _safe_zone_label(sz: SafeZone) -> str:
     return f"safe-zone boundary U = {sz.u_safe:.3f} (where the planners keep; beyond the band)"
 
 
-def _draw_band(ax, lo2: np.ndarray, hi2: np.ndarray, radius: float, label: str | None) -> None:
+def _draw_band(ax: Axes, lo2: np.ndarray, hi2: np.ndarray, radius: float, label: str | None) -> None:
     ring = rounded_rectangle(lo2, hi2, radius)
     ax.plot(ring[:, 0], ring[:, 1], color=_BAND_COLOR, lw=1.2, zorder=4, label=label, gid="clearance-band")
 
 
-def _draw_obstacles(ax, scene: Scene, axes: tuple[int, int], *, alpha: float, label: str | None,
+def _draw_obstacles(ax: Axes, scene: Scene, axes: tuple[int, int], *, alpha: float, label: str | None,
                     band: bool = True) -> None:
     """Every obstacle seen along the axis not in ``axes``: its outline polygons (terrain as contour lines of its
     surface in the top view), and the clearance band (boxes: the exact rounded rectangle; other types: the outline
@@ -108,7 +112,7 @@ def _draw_obstacles(ax, scene: Scene, axes: tuple[int, int], *, alpha: float, la
             ax.clabel(cs, fontsize=6, fmt="%.0f m")
 
 
-def _draw_paths_and_ends(ax, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
+def _draw_paths_and_ends(ax: Axes, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
     i, j = axes
     for label, path in paths.items():
         path = np.asarray(path)
@@ -117,7 +121,7 @@ def _draw_paths_and_ends(ax, scene: Scene, paths: Mapping[str, np.ndarray], axes
     ax.plot(scene.goal[i], scene.goal[j], "*", color="red", mec="k", ms=13, label="goal", zorder=10)
 
 
-def _frame(ax, scene: Scene, axes: tuple[int, int]) -> None:
+def _frame(ax: Axes, scene: Scene, axes: tuple[int, int]) -> None:
     i, j = axes
     ax.set_xlim(scene.bounds_min[i], scene.bounds_max[i])
     ax.set_ylim(scene.bounds_min[j], scene.bounds_max[j])
@@ -126,7 +130,7 @@ def _frame(ax, scene: Scene, axes: tuple[int, int]) -> None:
     ax.set_ylabel(_AXIS_LABELS[j])
 
 
-def _heat_map(ax, scene: Scene, sz: SafeZone, axes: tuple[int, int], fixed: tuple[int, float] | None,
+def _heat_map(ax: Axes, scene: Scene, sz: SafeZone, axes: tuple[int, int], fixed: tuple[int, float] | None,
               resolution: int) -> None:
     """The field over the plane spanned by ``axes`` (the other coordinate ``fixed`` in 3-D), its colourbar as
     tall as the axes, and the safe-zone boundary."""
@@ -155,7 +159,7 @@ def _heat_map(ax, scene: Scene, sz: SafeZone, axes: tuple[int, int], fixed: tupl
     ax.plot([], [], "w--", lw=1.2, label=_safe_zone_label(sz), path_effects=[withStroke(linewidth=2.6, foreground="k")])
 
 
-def _legend(ax, below: bool = False) -> None:
+def _legend(ax: Any, below: bool = False) -> None:
     """The legend, in the axes (3-D) or below them, where it hides nothing (2-D pictures)."""
     if below:   # under the tick labels and the axis label, whatever the height of the axes
         from matplotlib.transforms import offset_copy
@@ -166,9 +170,9 @@ def _legend(ax, below: bool = False) -> None:
         ax.legend(loc="best", fontsize=7, framealpha=0.85)
 
 
-def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=None, *,
+def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax: Any = None, *,
                safe_zone: SafeZone | None = None, field: bool = True, resolution: int = 200,
-               planes: Sequence[tuple[str, float]] = ()):
+               planes: Sequence[tuple[str, float]] = ()) -> Any:
     """Draw a scene and optional paths; returns the matplotlib axes.
 
     A 2-D scene is drawn from above with equal scales: the field as a heat map with the safe-zone boundary, the
@@ -235,8 +239,8 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=N
     return ax
 
 
-def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=None, *,
-              plane: str = "xy", legend: bool = True):
+def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax: Axes | None = None, *,
+              plane: str = "xy", legend: bool = True) -> Axes:
     """Draw a 3-D scene projected on a coordinate plane, with equal scales; returns the axes.
 
     The boxes are translucent (overlaps look darker), the clearance band is the projection of every box grown by
@@ -257,7 +261,7 @@ def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=No
     """
     import matplotlib.pyplot as plt
 
-    axes = tuple(AXIS_NAMES.index(c) for c in plane)
+    axes = cast(tuple[int, int], tuple(AXIS_NAMES.index(c) for c in plane))    # the plane names two axes
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 6))
     _draw_obstacles(ax, scene, axes, alpha=0.3, label="obstacles (translucent)")
@@ -270,8 +274,8 @@ def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax=No
     return ax
 
 
-def plot_slice(scene: Scene, axis: str, value: float, paths: Mapping[str, np.ndarray] | None = None, ax=None, *,
-               safe_zone: SafeZone | None = None, resolution: int = 200):
+def plot_slice(scene: Scene, axis: str, value: float, paths: Mapping[str, np.ndarray] | None = None,
+               ax: Axes | None = None, *, safe_zone: SafeZone | None = None, resolution: int = 200) -> Axes:
     """Draw a 3-D scene cut by the plane ``axis = value``: the field on it, the safe-zone boundary, the clearance
     band's section and the boxes' sections; returns the axes.
 
@@ -298,7 +302,7 @@ def plot_slice(scene: Scene, axis: str, value: float, paths: Mapping[str, np.nda
     from matplotlib.patches import Polygon, Rectangle
 
     k = AXIS_NAMES.index(axis)
-    axes = tuple(a for a in range(3) if a != k)
+    axes = cast(tuple[int, int], tuple(a for a in range(3) if a != k))     # the two axes other than k
     if ax is None:
         _, ax = plt.subplots(figsize=(7.5, 6))
     _heat_map(ax, scene, safe_zone or SafeZone.from_scene(scene), axes, (k, float(value)), resolution)

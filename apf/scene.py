@@ -607,14 +607,14 @@ _YAML12_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][
 """Floats with an exponent that YAML 1.1 reads as strings (``1e308``, ``1.5E3``: no dot, or no exponent sign)."""
 
 
-class _BoundedLoader(yaml.SafeLoader):
+class _BoundedLoader(yaml.SafeLoader):  # type: ignore[misc]  # PyYAML has no type information here (Any)
     """YAML's safe loader, bounded: no aliases, at most :data:`MAX_DEPTH` levels, every key a string given once."""
 
-    def __init__(self, stream):
+    def __init__(self, stream: str) -> None:
         super().__init__(stream)
         self._depth = 0
 
-    def compose_node(self, parent, index):
+    def compose_node(self, parent: Any, index: Any) -> Any:
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
             raise _Refused(f"line {event.start_mark.line + 1}", f"*{event.anchor}",
@@ -628,7 +628,7 @@ class _BoundedLoader(yaml.SafeLoader):
         finally:
             self._depth -= 1
 
-    def construct_mapping(self, node, deep=False):
+    def construct_mapping(self, node: Any, deep: bool = False) -> dict[str, Any]:
         pairs = []
         for key_node, value_node in node.value:
             key = self.construct_object(key_node, deep=deep)

@@ -24,10 +24,11 @@ import functools
 import importlib
 import itertools
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 
+from apf._types import BoolArray
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext, key_name
 
@@ -55,7 +56,8 @@ TYPES: dict[str, str] = {
 def obstacle_type(kind: str) -> type[Obstacle]:
     """The class registered for ``kind`` (imported on first use)."""
     module, name = TYPES[kind].split(":")
-    return getattr(importlib.import_module(module), name)
+    cls: type[Obstacle] = getattr(importlib.import_module(module), name)
+    return cls
 
 
 def obstacle_from_dict(raw: Any, ctx: ParseContext) -> Obstacle:
@@ -164,6 +166,12 @@ class ObstacleSet:
             return self.distance(path)
         return self.segment_distance(path[:-1], path[1:])
 
+    @overload
+    def path_clearance(self, path: np.ndarray, *, return_index: Literal[False] = False) -> float: ...
+    @overload
+    def path_clearance(self, path: np.ndarray, *, return_index: Literal[True]) -> tuple[float, int]: ...
+    @overload
+    def path_clearance(self, path: np.ndarray, *, return_index: bool = False) -> float | tuple[float, int]: ...
     def path_clearance(self, path: np.ndarray, *, return_index: bool = False) -> float | tuple[float, int]:
         """Least distance from a polyline (segments included) to any obstacle, metres (negative: inside).
 
@@ -254,7 +262,7 @@ class ObstacleSet:
             return np.ones(len(a), dtype=bool)
         da = self.distance(a) if da is None else da
         db = self.distance(b) if db is None else db
-        ok = 0.5 * (da + db - np.linalg.norm(b - a, axis=1)) >= clearance
+        ok: BoolArray = 0.5 * (da + db - np.linalg.norm(b - a, axis=1)) >= clearance
         rest = np.flatnonzero(~ok & (np.minimum(da, db) >= clearance))
         if rest.size:
             seg, obs = self._hit_pairs(a[rest], b[rest], clearance + 1e-9)
@@ -407,6 +415,7 @@ def _group_test(cls: type[Obstacle], items: Sequence[Obstacle], clearance: float
         if coal is not None and clearance > 0:
             models = []
             for o in items:
+                assert hasattr(o, "surface")        # every item has one (above): a terrain or a mesh
                 m = coal.BVHModelOBBRSS()
                 V, F = o.surface.vertices, o.surface.faces
                 m.beginModel(len(F), len(V))
@@ -433,4 +442,5 @@ def _slab_hits(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> 
     inside = (a >= lo) & (a <= hi)
     t_in = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t1, t2)).max(axis=-1)
     t_out = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t1, t2)).min(axis=-1)
-    return np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)
+    hits: BoolArray = np.maximum(t_in, 0.0) <= np.minimum(t_out, 1.0)
+    return hits

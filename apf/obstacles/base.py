@@ -32,9 +32,11 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Self
 
 import numpy as np
+
+from apf._types import FloatArray
 
 __all__ = ["Obstacle", "ParseContext", "key_name"]
 
@@ -119,17 +121,17 @@ class Obstacle(ABC):
 
     @classmethod
     @abstractmethod
-    def distance(cls, items: Sequence[Obstacle], points: np.ndarray) -> np.ndarray:
+    def distance(cls, items: Sequence[Self], points: np.ndarray) -> np.ndarray:
         """Signed distance from each point ``(n, d)`` to the nearest of ``items``, ``(n,)``."""
 
     @classmethod
     @abstractmethod
-    def segment_distance(cls, items: Sequence[Obstacle], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def segment_distance(cls, items: Sequence[Self], a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Least signed distance along each segment ``a_i b_i`` to the nearest of ``items``, ``(S,)`` (exact where
         >= 0)."""
 
     @classmethod
-    def paired_segment_distance(cls, items: Sequence[Obstacle], which: np.ndarray, a: np.ndarray,
+    def paired_segment_distance(cls, items: Sequence[Self], which: np.ndarray, a: np.ndarray,
                                 b: np.ndarray) -> np.ndarray:
         """Distance along each segment ``a_k b_k`` to the one obstacle ``items[which_k]``, ``(P,)``: exact where > 0,
         at most 0 where the segment meets the obstacle (a type may return 0 there rather than the signed depth).
@@ -144,7 +146,7 @@ class Obstacle(ABC):
     # -- field --------------------------------------------------------------------------------------------------
     @classmethod
     @abstractmethod
-    def field_terms(cls, items: Sequence[Obstacle], p):
+    def field_terms(cls, items: Sequence[Self], p: Any) -> Any:
         """The sum of the field terms of ``items`` at the symbolic point ``p`` (``casadi.SX``, d x 1)."""
 
     @abstractmethod
@@ -184,7 +186,7 @@ class Obstacle(ABC):
     box): within those heights a point's distance to it depends on x and y only."""
 
     @classmethod
-    def planes(cls, items: Sequence[Obstacle], a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,
+    def planes(cls, items: Sequence[Self], a: np.ndarray, b: np.ndarray, clearance: float, max_planes: int,
                reach: float) -> list[tuple[np.ndarray, np.ndarray]]:
         """Half-spaces ``n . p >= e`` per segment ``a_i b_i`` that keep ``clearance`` from the items near it.
 
@@ -208,7 +210,7 @@ class Obstacle(ABC):
                 continue
             A, W = a[near], V[near]
 
-            def dist(t, A=A, W=W, item=item):
+            def dist(t: FloatArray, A: FloatArray = A, W: FloatArray = W, item: Self = item) -> FloatArray:
                 return cls.distance((item,), A + t[:, None] * W)
 
             t0, t1 = np.zeros(near.size), np.ones(near.size)
@@ -243,4 +245,5 @@ def _box_gap(a: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np
     """A lower bound of the distance from each segment ``a_i b_i`` to the box ``[lo, hi]``: the gap between the
     segment's own bounding box and it."""
     gap = np.maximum(np.maximum(lo - np.maximum(a, b), np.minimum(a, b) - hi), 0.0)
-    return np.linalg.norm(gap, axis=1)
+    out: FloatArray = np.linalg.norm(gap, axis=1)
+    return out

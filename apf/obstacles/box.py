@@ -27,6 +27,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from apf import geometry
+from apf._types import FloatArray
 from apf._validate import check_ordered, frozen_vector, number, positive, vector
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
@@ -86,11 +87,13 @@ class Box(Obstacle):
 
     @property
     def center(self) -> np.ndarray:
-        return (self.lo + self.hi) / 2
+        c: FloatArray = (self.lo + self.hi) / 2
+        return c
 
     @property
     def size(self) -> np.ndarray:
-        return self.hi - self.lo
+        s: FloatArray = self.hi - self.lo
+        return s
 
     # -- scene file ---------------------------------------------------------------------------------------------
     @classmethod
@@ -146,7 +149,7 @@ class Box(Obstacle):
 
     # -- field --------------------------------------------------------------------------------------------------
     @classmethod
-    def field_terms(cls, items: Sequence[Box], p):
+    def field_terms(cls, items: Sequence[Box], p: Any) -> Any:
         import casadi as ca
 
         if not items:
@@ -194,9 +197,10 @@ class Box(Obstacle):
         A, V = a[:, None, :], (b - a)[:, None, :]
         L, H = lo[None], hi[None]
 
-        def dist(t):   # (S, M): distance from a + t v to each box, convex in t outside the box
+        def dist(t: FloatArray) -> FloatArray:  # (S, M): distance from a + t v to each box, convex in t outside the box
             p = A + t[..., None] * V
-            return np.linalg.norm(p - np.clip(p, L, H), axis=-1)
+            gaps: FloatArray = np.linalg.norm(p - np.clip(p, L, H), axis=-1)
+            return gaps
 
         t0, t1 = np.zeros((S, len(lo))), np.ones((S, len(lo)))
         gr = (math.sqrt(5) - 1) / 2

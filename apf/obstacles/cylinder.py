@@ -27,13 +27,14 @@ bracket width, the distance being 1-Lipschitz), a certified lower bound within 1
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
 from apf import geometry
+from apf._types import FloatArray, IntArray
 from apf._validate import number, positive, vector
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
@@ -141,7 +142,8 @@ class Cylinder(Obstacle):
         P = np.atleast_2d(np.asarray(points, dtype=float))
         C, R, Z0, Z1, lo, hi = _pack(items)
         if len(P) * len(items) <= _DENSE_PAIRS:          # a few points: every pair at once
-            return _signed(P[:, None], C[None], R[None], Z0[None], Z1[None]).min(axis=1, initial=np.inf)
+            least: FloatArray = _signed(P[:, None], C[None], R[None], Z0[None], Z1[None]).min(axis=1, initial=np.inf)
+            return least
         return geometry._nearest(P, np.zeros(len(P)), lo, hi,
                                  lambda i, j: _signed(P[i], C[j], R[j], Z0[j], Z1[j]), 4 * P.shape[1])
 
@@ -150,10 +152,10 @@ class Cylinder(Obstacle):
         a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
         C, R, Z0, Z1, lo, hi = _pack(items)
 
-        def pairs(i, j):
+        def pairs(i: IntArray, j: IntArray) -> FloatArray:
             A, V = a[i], b[i] - a[i]                                   # (.., 1, d) against (.., k) cylinders
 
-            def f(t):
+            def f(t: FloatArray) -> FloatArray:
                 return _signed(A + t[..., None] * V, C[j], R[j], Z0[j], Z1[j])
 
             shape = np.broadcast_shapes(i.shape, j.shape)
@@ -164,7 +166,7 @@ class Cylinder(Obstacle):
 
     # -- field --------------------------------------------------------------------------------------------------
     @classmethod
-    def field_terms(cls, items: Sequence[Cylinder], p):
+    def field_terms(cls, items: Sequence[Cylinder], p: Any) -> Any:
         import casadi as ca
 
         total = ca.SX(0)
@@ -253,16 +255,17 @@ def _packed(items: Sequence[Cylinder]) -> tuple[np.ndarray, ...]:
 
 def _signed(P: np.ndarray, c: np.ndarray, r: np.ndarray, z0: np.ndarray, z1: np.ndarray) -> np.ndarray:
     """Signed distance of points ``P (..., d)`` to cylinders (arrays broadcast over the leading axes)."""
-    radial = np.hypot(P[..., 0] - c[..., 0], P[..., 1] - c[..., 1]) - r
+    radial: FloatArray = np.hypot(P[..., 0] - c[..., 0], P[..., 1] - c[..., 1]) - r
     if P.shape[-1] == 2:
         return radial
     with np.errstate(invalid="ignore"):
         axial = np.maximum(z0 - P[..., 2], P[..., 2] - z1)
     outside = np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0))
-    return np.where((radial > 0) | (axial > 0), outside, np.maximum(radial, axial))
+    signed: FloatArray = np.where((radial > 0) | (axial > 0), outside, np.maximum(radial, axial))
+    return signed
 
 
-def _golden_min(f, shape: tuple[int, ...], length: np.ndarray) -> np.ndarray:
+def _golden_min(f: Callable[[FloatArray], FloatArray], shape: tuple[int, ...], length: np.ndarray) -> np.ndarray:
     """A certified lower bound (within ``length * 0.618^steps``) of the least value over ``t in [0, 1]`` of the
     convex, ``length``-Lipschitz functions ``f(t)`` (``t`` of ``shape``), by golden-section search."""
     gr = (np.sqrt(5.0) - 1.0) / 2.0
@@ -278,4 +281,5 @@ def _golden_min(f, shape: tuple[int, ...], length: np.ndarray) -> np.ndarray:
         m1, m2 = np.where(left, new, m2), np.where(left, m1, new)
         f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
         best = np.minimum(best, fn)
-    return best - np.broadcast_to(length, shape) * (t1 - t0)
+    bound: FloatArray = best - np.broadcast_to(length, shape) * (t1 - t0)
+    return bound

@@ -106,6 +106,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from apf._types import FloatArray
 from apf._validate import check_name, number, positive
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
@@ -171,13 +172,13 @@ class _Spline:
         self.values = _node_values(surface, solid, nodes, n, h, band, margin)  # c_v = lower bound of s(v), minus h
         self.lo = x0 + h                                             # the domain [x_1, x_{n-2}]
         self.hi = x0 + (n - 2) * h
-        self._function = None
+        self._function: Any = None
 
-    def __getstate__(self) -> dict:
+    def __getstate__(self) -> dict[str, Any]:
         return {**self.__dict__, "_function": None}       # the CasADi function is rebuilt on first use
 
     @property
-    def function(self):
+    def function(self) -> Any:
         """``casadi.Function`` ``p (3 x 1) -> S(p)``, SX- and MX-callable, built on first use."""
         if self._function is None:
             import casadi as ca
@@ -216,7 +217,7 @@ def _node_values(surface: TriangleSurface, solid: bool, nodes: np.ndarray, n: np
     tol = np.maximum(_TOL * h, _RELATIVE * (lo_d[near_band] - margin))   # h/4, or a quarter of the way past margin
     u = np.zeros(len(nodes))
     u[near_band] = surface.distance(nodes[near_band], tol=tol)     # d <= u <= d + tol there
-    low = lo_d.copy()                                               # a lower bound of the unsigned distance
+    low: FloatArray = lo_d.copy()                                   # a lower bound of the unsigned distance
     low[near_band] = u[near_band] - tol
     if not solid:
         return low - h
@@ -314,7 +315,7 @@ class Mesh(SurfaceDistances, Obstacle):
     def __hash__(self) -> int:
         return hash(self._identity())
 
-    def _identity(self) -> tuple:
+    def _identity(self) -> tuple[str, str, float, float, str | None, float]:
         return (self.file, self.data.digest, self.beta, self.gamma, self.name, self.margin)
 
     @property
@@ -392,15 +393,15 @@ class Mesh(SurfaceDistances, Obstacle):
         return lo - self.margin, hi + self.margin
 
     # -- field --------------------------------------------------------------------------------------------------
-    def spline(self):
+    def spline(self) -> Any:
         """The ``casadi.Function`` ``p -> S(p)`` of this mesh's margin (the smooth lower bound of the distance)."""
         return self.data.spline(self.margin, self.gamma).function
 
     @classmethod
-    def field_terms(cls, items: Sequence[Mesh], p):
+    def field_terms(cls, items: Sequence[Mesh], p: Any) -> Any:
         import casadi as ca
 
-        total = ca.SX(0) if isinstance(p, ca.SX) else 0
+        total: ca.SX | float = ca.SX(0) if isinstance(p, ca.SX) else 0
         for o in items:
             z = ca.fmin(o.gamma * (o.spline()(p) - o.margin), _CLAMP)
             total = total + o.beta / (1 + ca.exp(z))

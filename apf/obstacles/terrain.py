@@ -96,10 +96,10 @@ import itertools
 import logging
 import math
 from collections import OrderedDict
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeAlias
 
 import numpy as np
 import pymap3d
@@ -108,6 +108,7 @@ import rasterio
 from rasterio.errors import RasterioError
 from rasterio.windows import Window
 
+from apf._types import BoolArray, FloatArray, IntArray
 from apf._validate import check_name, positive
 from apf.errors import ArgumentError, SceneError
 from apf.obstacles.base import Obstacle, ParseContext, key_name
@@ -187,6 +188,24 @@ class _Dem:
         The scene's bounds (ENU metres).
     """
 
+    path: Path
+    crs_name: str
+    units: str
+    shape: tuple[int, int]
+    window: tuple[int, int, int, int]
+    decimate: int
+    res: tuple[float, float]
+    res_m: tuple[float, float]
+    nodata: float | None
+    encoding: _Encoding
+    heights: FloatArray
+    xyz: FloatArray
+    valid: BoolArray
+    faces: IntArray
+    surface: TriangleSurface
+    bounds_min: FloatArray
+    bounds_max: FloatArray
+
     def __init__(self, **kw: Any):
         self.__dict__.update(kw)
         self.splines: dict[float, tuple[Any, tuple[float, float, float, float], float]] = {}
@@ -214,7 +233,8 @@ class _Dem:
         """``a`` (2,): a triangle meeting the square of ``half_width`` about ``(x, y)`` has its vertices within ``a``
         index units of ``A(x, y)`` along ``u`` and ``w`` (see the module docstring)."""
         M, rho = self.affine()
-        return half_width * np.abs(M[:, :2]).sum(axis=1) * (1 + 1e-9) + rho + 1.0 + 1e-9
+        a: FloatArray = half_width * np.abs(M[:, :2]).sum(axis=1) * (1 + 1e-9) + rho + 1.0 + 1e-9
+        return a
 
     def zmax_over(self, ranges: np.ndarray, vmax: np.ndarray) -> np.ndarray:
         """Largest of ``vmax`` over index boxes ``ranges`` (k, 4) = ``u0, u1, w0, w1`` (inclusive, clipped)."""
@@ -276,7 +296,9 @@ class _Dem:
         return f, domain
 
 
-_LOADED: OrderedDict[tuple, _Dem] = OrderedDict()
+_DemKey: TypeAlias = tuple[str, int, int, float, float, float, tuple[float, ...], tuple[float, ...], int]
+"""What a loaded DEM is cached by: the file (resolved path, mtime, size), the origin, the bounds and ``decimate``."""
+_LOADED: OrderedDict[_DemKey, _Dem] = OrderedDict()
 
 
 def _window_max(z: np.ndarray, size: int, axis: int) -> np.ndarray:
@@ -291,10 +313,12 @@ def _window_max(z: np.ndarray, size: int, axis: int) -> np.ndarray:
     while 2 * w <= size:                                 # m[i] = max of the padded z over i .. i + w - 1
         m = np.maximum(m[:-w], m[w:])
         w *= 2
-    return np.moveaxis(np.maximum(m[:n], m[size - w:size - w + n]), 0, axis)
+    out: FloatArray = np.moveaxis(np.maximum(m[:n], m[size - w:size - w + n]), 0, axis)
+    return out
 
 
-def bspline_function(gx: np.ndarray, gy: np.ndarray, C: np.ndarray, name: str):
+def bspline_function(gx: np.ndarray, gy: np.ndarray, C: np.ndarray,
+                     name: str) -> tuple[Any, tuple[float, float, float, float]]:
     """The uniform bicubic B-spline ``S(x, y) = sum_ij w_ij(x, y) C[i, j]`` with control point ``(i, j)`` at
     ``(gx[i], gy[j])``, the centre of its support (``gx``, ``gy`` evenly spaced, at least 4 each), as a CasADi
     Function of ``[x, y]`` (never inlined: an SX point calls it with exact derivatives), and its domain
@@ -385,7 +409,7 @@ class Terrain(SurfaceDistances, Obstacle):
         return 3
 
     @property
-    def surface(self):
+    def surface(self) -> TriangleSurface:
         """The :class:`~apf.obstacles.triangles.TriangleSurface` (shared with the inflated copies)."""
         return self.dem.surface
 
@@ -400,16 +424,18 @@ class Terrain(SurfaceDistances, Obstacle):
 
     def height(self, xy: np.ndarray) -> np.ndarray:
         """The surface's ENU height at points ``(n, 2)`` (the margin added)."""
-        return np.asarray(self.surface.height(np.atleast_2d(np.asarray(xy, dtype=float))), dtype=float) + self.margin
+        z: FloatArray = (np.asarray(self.surface.height(np.atleast_2d(np.asarray(xy, dtype=float))), dtype=float)
+                         + self.margin)
+        return z
 
     # -- field --------------------------------------------------------------------------------------------------
-    def spline(self):
+    def spline(self) -> tuple[Any, tuple[float, float, float, float]]:
         """``(S, (x0, x1, y0, y1))``: the CasADi Function of ``[x, y]`` bounding the surface height plus the margin
         (see the module docstring), and its domain (which holds the bounds)."""
         return self.dem.spline(self.margin)
 
     @classmethod
-    def field_terms(cls, items: Sequence[Terrain], p):
+    def field_terms(cls, items: Sequence[Terrain], p: Any) -> Any:
         import casadi as ca
 
         total = ca.SX(0)
@@ -444,7 +470,7 @@ class Terrain(SurfaceDistances, Obstacle):
         z = self.height(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
         return x, y, z
 
-    def outlines(self, axes: tuple[int, int]) -> list[np.ndarray]:
+    def outlines(self, axes: Sequence[int]) -> list[np.ndarray]:
         """``[]`` for the top view; for a side view the silhouette: the largest height along the hidden axis over
         the bounds, closed down to the bounds' floor."""
         axes = tuple(int(a) for a in axes)
@@ -662,12 +688,12 @@ def _load(path: Path, ctx: ParseContext, file: str, decimate: int = 1) -> _Dem:
     return dem
 
 
-def _affine(T, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _affine(T: Any, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """An affine transform applied to coordinate arrays."""
     return T.a * x + T.b * y + T.c, T.d * x + T.e * y + T.f
 
 
-def _crs_name(crs) -> str:
+def _crs_name(crs: Any) -> str:
     try:
         epsg = crs.to_epsg()
     except Exception:
@@ -689,11 +715,12 @@ def _triangulate(xyz: np.ndarray, valid: np.ndarray) -> np.ndarray:
     p, q, s = flat[tri[0, 0]], flat[tri[0, 1]], flat[tri[0, 2]]
     if (q[0] - p[0]) * (s[1] - p[1]) - (q[1] - p[1]) * (s[0] - p[0]) < 0:
         tri = tri[:, [0, 2, 1]]
-    return tri[valid.ravel()[tri].all(axis=1)]
+    kept: IntArray = tri[valid.ravel()[tri].all(axis=1)]
+    return kept
 
 
 # -- the encoding -------------------------------------------------------------------------------------------------
-def _check_bands(src, dem: _Source) -> None:
+def _check_bands(src: Any, dem: _Source) -> None:
     """Band 1 is the heights: other bands only as alpha bands that GDAL uses as band 1's mask."""
     from rasterio.enums import ColorInterp, MaskFlags
 
@@ -707,7 +734,7 @@ def _check_bands(src, dem: _Source) -> None:
                     "silently; write the heights alone (gdal_translate -b 1 IN OUT), with a nodata value or a mask")
 
 
-def _vertical_unit(src, crs: pyproj.CRS, dem: _Source) -> tuple[str, float]:
+def _vertical_unit(src: Any, crs: pyproj.CRS, dem: _Source) -> tuple[str, float]:
     """The heights' unit and metres per unit, from the band's unit and the CRS's vertical axis (refused when either
     is not a known length, when they disagree, or when the axis points down)."""
     given = str(src.units[0] or "").strip() if src.units else ""
@@ -740,7 +767,7 @@ def _vertical_unit(src, crs: pyproj.CRS, dem: _Source) -> tuple[str, float]:
     return f"{axis.unit_name} (the CRS's vertical axis)", f
 
 
-def _encoding(src, crs: pyproj.CRS, dem: _Source) -> _Encoding:
+def _encoding(src: Any, crs: pyproj.CRS, dem: _Source) -> _Encoding:
     """Band 1's scale, offset and unit (see the module docstring), each refused when unusable."""
     _check_bands(src, dem)
     if np.dtype(src.dtypes[0]).kind == "c":
@@ -757,7 +784,7 @@ def _encoding(src, crs: pyproj.CRS, dem: _Source) -> _Encoding:
 
 
 # -- the window ---------------------------------------------------------------------------------------------------
-def _ring_indices(T, crs: pyproj.CRS, ctx: ParseContext, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+def _ring_indices(T: Any, crs: pyproj.CRS, ctx: ParseContext, bounds: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """The bounds' rectangle, densely, at the floor and the ceiling, in the raster's vertex index coordinates
     (column, row: the cell centres at integers), ``(2, n)``."""
     o = ctx.origin
@@ -827,7 +854,7 @@ def _value(x: Any) -> str:
 
 
 def _check_plausible(z: np.ndarray, band: np.ma.MaskedArray, at: tuple[int, int], enc: _Encoding, dem: _Source,
-                     where) -> None:
+                     where: Callable[[int, int], str]) -> None:
     """Refuse a valid height outside :data:`HEIGHT_RANGE_M` (or infinite): an undeclared nodata. ``at`` is the raster
     row and column of ``z[0, 0]``; ``where(row, col)`` says where a cell is."""
     lo, hi = HEIGHT_RANGE_M
@@ -844,8 +871,8 @@ def _check_plausible(z: np.ndarray, band: np.ma.MaskedArray, at: tuple[int, int]
                     "fix the DEM's scale, offset or unit")
 
 
-def _read_blocks(src, enc: _Encoding, window: tuple[int, int, int, int], n: int, dem: _Source,
-                 where) -> tuple[np.ndarray, np.ndarray]:
+def _read_blocks(src: Any, enc: _Encoding, window: tuple[int, int, int, int], n: int, dem: _Source,
+                 where: Callable[[int, int], str]) -> tuple[np.ndarray, np.ndarray]:
     """Band 1 over a window of blocks ``(row0, col0, rows, cols)`` of ``n`` x ``n`` cells, in pieces of at most
     :data:`CHUNK_CELLS` cells (or one block): ``top`` each block's largest decoded height (``-inf`` without a valid
     cell) and ``full`` whether every cell of it is valid, ``(rows, cols)`` each. Every cell read is checked for an
@@ -893,7 +920,7 @@ class _Raster:
         return f"row {row}, col {col} (ENU x = {x:.1f} m, y = {y:.1f} m)"
 
 
-def _open(path: Path, dem: _Source):
+def _open(path: Path, dem: _Source) -> Any:
     try:
         return rasterio.open(path)
     except (RasterioError, OSError, ValueError) as e:

@@ -88,12 +88,15 @@ includes its fans, so a segment through a hole meets them); elsewhere
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from apf._types import BoolArray, FloatArray, IntArray
 from apf.errors import ArgumentError
 from apf.geometry import BLOCK_ELEMENTS
 
@@ -124,27 +127,28 @@ _PLAN_TOL = 1e-12     # barycentric tolerance of "over the triangle" (height), r
 _RAYS = np.array([[0.3017, 0.2113, 0.9297], [0.7071, -0.5183, 0.4811], [-0.4329, 0.8102, -0.3953]])
 
 
-def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.einsum("...k,...k->...", x, y)
+def _dot(x: np.ndarray, y: np.ndarray) -> FloatArray:
+    out: FloatArray = np.einsum("...k,...k->...", x, y)
+    return out
 
 
-def _norm(x: np.ndarray) -> np.ndarray:
+def _norm(x: np.ndarray) -> FloatArray:
     return np.sqrt(_dot(x, x))
 
 
-def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
+def _point_segment(p: np.ndarray, a: np.ndarray, d: np.ndarray, dd: np.ndarray) -> FloatArray:
     """Distance from points ``p`` to segments ``a + t d``, ``t in [0, 1]`` (``dd = d . d``; 0 allowed)."""
     return _point_segment0(p - a, d, dd)
 
 
-def _point_segment0(r: np.ndarray, d: np.ndarray, dd: np.ndarray) -> np.ndarray:
+def _point_segment0(r: np.ndarray, d: np.ndarray, dd: np.ndarray) -> FloatArray:
     """Distance from points ``r`` to segments ``t d``, ``t in [0, 1]`` (``dd = d . d``; 0 allowed: then ``d = 0``
     and ``t = 0``)."""
     t = np.clip(_dot(r, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
     return _norm(r - t[..., None] * d)
 
 
-def _point_triangle(p: np.ndarray, T: np.ndarray) -> np.ndarray:
+def _point_triangle(p: np.ndarray, T: np.ndarray) -> FloatArray:
     """Distance from each point ``p_i`` (``(P, 3)``) to the triangle packed in ``T_i`` (``(P, 26)``, see
     :func:`_pack`): the distance to the triangle's plane where the point's projection falls inside the triangle
     (three in-plane edge normals say so), else the least distance to its three edges."""
@@ -163,7 +167,7 @@ def _point_triangle(p: np.ndarray, T: np.ndarray) -> np.ndarray:
     return out
 
 
-def _segment_triangle(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> np.ndarray:
+def _segment_triangle(a: np.ndarray, b: np.ndarray, T: np.ndarray) -> FloatArray:
     """Least distance between each segment ``a_i b_i`` and the triangle packed in ``T_i`` (the module's method)."""
     A, ab, ac, n = T[:, 0:3], T[:, 3:6], T[:, 6:9], T[:, 9:12]
     d = b - a
@@ -273,7 +277,7 @@ def _pack(tri: np.ndarray) -> np.ndarray:
     return T
 
 
-def _spread(v: np.ndarray) -> np.ndarray:
+def _spread(v: NDArray[np.uint64]) -> NDArray[np.uint64]:
     """The low 21 bits of each ``uint64`` moved to every third bit (for 63-bit Morton codes)."""
     v = v & np.uint64(0x1FFFFF)
     for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
@@ -313,12 +317,12 @@ class _Queries:
         ``(n, 2 d)``: the box holding each query, lo then hi, m (a segment's; :meth:`_Tree.scan` only).
     """
 
-    centre: np.ndarray
-    reach: np.ndarray
-    evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    centre: FloatArray
+    reach: FloatArray
+    evaluate: Callable[[IntArray, IntArray], FloatArray]
     work: int
-    lower: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
-    qbox: np.ndarray | None = None
+    lower: Callable[[IntArray, IntArray], FloatArray] | None = None
+    qbox: FloatArray | None = None
 
 
 class _Tree:
@@ -399,6 +403,7 @@ class _Tree:
 
     def nearest(self, centre: np.ndarray, k: int) -> np.ndarray:
         """The triangles of the ``k`` nearest centroids of each query, ``(n, k)``."""
+        assert self.kd is not None          # a tree built for distances (nearest=True): only those are asked
         k = min(k, self.kd.n)
         _, j = self.kd.query(centre, k=k)
         return np.asarray(j).reshape(len(centre), k)
@@ -425,7 +430,8 @@ class _Tree:
         top = self.top                                        # every query against every node of this level
         m = len(self.levels[top])
         rows = max(1, cap // m)
-        stack: list = [r for r in range(0, n, rows)][::-1]  # pieces of queries, their pairs made when taken
+        # pieces of queries, their pairs made when taken
+        stack: list[int | tuple[int, IntArray, IntArray]] = [r for r in range(0, n, rows)[::-1]]
         last = len(self.levels) - 1
         while stack:
             item = stack.pop()
@@ -456,7 +462,7 @@ class _Tree:
         c = queries.centre[q]
         d = c.shape[1]
         g = np.maximum(np.maximum(box[:, :d] - c, c - box[:, d:]), 0.0)
-        bound = _norm(g) - queries.reach[q]
+        bound: FloatArray = _norm(g) - queries.reach[q]
         if queries.qbox is not None:
             Q = queries.qbox[q]
             g = np.maximum(np.maximum(box[:, :d] - Q[:, d:], Q[:, :d] - box[:, d:]), 0.0)
@@ -569,7 +575,7 @@ class _Plan:
     def heights(self, q: np.ndarray) -> np.ndarray:
         """The height along ``u`` of the surface over each plan point ``q`` (``(n, 2)``), the least over the triangles
         holding it (``inf`` over none)."""
-        def evaluate(i, j):
+        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
             v, w, h = self._bary(q[i], j)
             inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
             return np.where(inside, h, np.inf)
@@ -584,7 +590,7 @@ class _Plan:
         Q = points @ self.basis.T
         q, hp = Q[:, :2], Q[:, 2]
 
-        def evaluate(i, j):
+        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
             v, w, h = self._bary(q[i], j)
             return np.where((v > 0) & (w > 0) & (v + w < 1) & (h > hp[i]), self.data[j, 9], 0.0)
 
@@ -611,7 +617,8 @@ def components(faces: np.ndarray) -> np.ndarray:
     _, edge = np.unique(keys, return_inverse=True)
     nf, ne = len(F), int(edge.max()) + 1
     graph = coo_matrix((np.ones(3 * nf), (np.tile(np.arange(nf), 3), nf + edge.ravel())), shape=(nf + ne,) * 2)
-    return connected_components(graph, directed=False)[1][:nf]
+    labels: IntArray = connected_components(graph, directed=False)[1][:nf]
+    return labels
 
 
 def orient(faces: np.ndarray) -> np.ndarray:
@@ -669,7 +676,7 @@ def outward(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     owner = piece[face]
     ref = V[F[np.unique(piece, return_index=True)[1], 0]]         # a vertex of each piece: volumes about it
 
-    def six_volumes(t, label, weight):
+    def six_volumes(t: FloatArray, label: IntArray, weight: FloatArray) -> np.ndarray:
         a, b, c = (t[:, k] - ref[label] for k in range(3))
         return np.bincount(label, weights=weight * _dot(a, _cross(b, c)), minlength=len(ref))
 
@@ -693,7 +700,7 @@ def hole_fractions(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     chain, rep, _, _ = _net(F)
     tri, _, face = closing_fans(V, chain)
 
-    def area(t):
+    def area(t: FloatArray) -> FloatArray:
         return 0.5 * _norm(_cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]))
 
     n = int(piece.max()) + 1
@@ -763,7 +770,7 @@ def closing_fans(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, n
     return tri, m[open_].astype(float), face
 
 
-def solid_angles(triangles: np.ndarray, points: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+def solid_angles(triangles: np.ndarray, points: np.ndarray, weights: np.ndarray | None = None) -> FloatArray:
     """The weighted sum over triangles ``(K, 3, 3)`` of their signed solid angles at each point ``(n, 3)``, over
     ``4 pi`` (their generalised winding number), ``(n,)``, by van Oosterom and Strackee's formula
     ``tan(omega / 2) = a . (b x c) / (|a||b||c| + (a . b)|c| + (a . c)|b| + (b . c)|a|)`` (``a, b, c`` the
@@ -825,6 +832,19 @@ class TriangleSurface:
 
     __slots__ = ("_vertices", "_faces", "_kind", "_T", "_plane", "_tree", "_lo", "_hi", "_plans", "_rim", "_solid",
                  "_fans", "_chain")
+    _vertices: FloatArray
+    _faces: IntArray
+    _kind: str
+    _T: FloatArray
+    _plane: FloatArray
+    _tree: _Tree
+    _lo: FloatArray
+    _hi: FloatArray
+    _plans: list[_Plan] | None
+    _rim: tuple[FloatArray, _Index] | None
+    _solid: BoolArray
+    _fans: tuple[FloatArray, FloatArray, IntArray]
+    _chain: tuple[IntArray, FloatArray, FloatArray]
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, *, kind: str = "open",
                  solid: np.ndarray | None = None, oriented: bool = False):
@@ -882,7 +902,7 @@ class TriangleSurface:
     def __setattr__(self, name: str, value: object) -> None:
         raise AttributeError(f"{type(self).__name__} is immutable")
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[Callable[..., TriangleSurface], tuple[FloatArray, IntArray, str, BoolArray | None]]:
         """Pickled as its arrays and kind (the trees are rebuilt)."""
         return _rebuild, (self._vertices, self._faces, self._kind, self._solid if self._kind == "closed" else None)
 
@@ -940,11 +960,11 @@ class TriangleSurface:
             raise ArgumentError(f"tol must be a number >= 0 or one per point, got shape {tol.shape}")
         T, plane = self._T, self._plane
 
-        def lower(i, j):      # the triangle lies in its plane
+        def lower(i: IntArray, j: IntArray) -> FloatArray:      # the triangle lies in its plane
             q = plane[j]
             return np.abs(_dot(q[:, :3], p[i]) - q[:, 3])
 
-        def evaluate(i, j):
+        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
             return _point_triangle(p[i], T[j])
 
         return self._tree.scan(_Queries(p, np.zeros(len(p)), evaluate, _POINT_WORK, lower=lower),
@@ -969,14 +989,15 @@ class TriangleSurface:
         dd = _dot(d, d)
         T, plane, boxes = self._T, self._plane, self._tree.boxes
 
-        def lower(i, j):      # the capsule around the segment and the triangle's box, and the triangle's plane
+        # the capsule around the segment and the triangle's box, and the triangle's plane
+        def lower(i: IntArray, j: IntArray) -> FloatArray:
             q, box = plane[j], boxes[j]
             ha, hb = _dot(q[:, :3], a[i]) - q[:, 3], _dot(q[:, :3], b[i]) - q[:, 3]
             gap = np.where(ha * hb <= 0, 0.0, np.minimum(np.abs(ha), np.abs(hb)))
             centre, half = 0.5 * (box[:, :3] + box[:, 3:]), 0.5 * _norm(box[:, 3:] - box[:, :3])
             return np.maximum(_point_segment(centre, a[i], d[i], dd[i]) - half, gap)
 
-        def evaluate(i, j):
+        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
             return _segment_triangle(a[i], b[i], T[j])
 
         qbox = np.concatenate([np.minimum(a, b), np.maximum(a, b)], axis=1)
@@ -1049,6 +1070,7 @@ class TriangleSurface:
                 weights = np.concatenate([np.ones(len(faces)), -w])
                 plans = [_Plan(chain, _basis(u), weights) for u in _RAYS]
             object.__setattr__(self, "_plans", plans)
+        assert self._plans is not None          # set just above
         return self._plans
 
     def negative_side(self, points: np.ndarray) -> np.ndarray:
@@ -1060,10 +1082,12 @@ class TriangleSurface:
             return np.zeros(len(p), dtype=bool)
         if self._kind == "height_field":
             h = self._plan_list()[0].heights(p[:, :2])
-            return np.isfinite(h) & (p[:, 2] < h)      # outside the footprint (h = inf): above
-        return self._closed_winding(p) != 0
+            below: BoolArray = np.isfinite(h) & (p[:, 2] < h)      # outside the footprint (h = inf): above
+            return below
+        inside: BoolArray = self._closed_winding(p) != 0
+        return inside
 
-    def _closed_winding(self, p: np.ndarray) -> np.ndarray:
+    def _closed_winding(self, p: np.ndarray) -> FloatArray:
         """The winding number of the closed chain (solid faces less the weighted fans) at each point, ``(n,)``: an
         integer, the signed crossings of a ray, the median of three rays; 0 outside the bounding box."""
         out = np.zeros(len(p))
@@ -1097,6 +1121,7 @@ class TriangleSurface:
             mid = 0.5 * (ends[:, 0, :2] + ends[:, 1, :2])
             half = 0.5 * np.linalg.norm(ends[:, 1, :2] - ends[:, 0, :2], axis=1)
             object.__setattr__(self, "_rim", (ends, _Index(mid, half * (1 + 1e-9) + 1e-12)))
+        assert self._rim is not None            # set just above
         return self._rim
 
     def _under_rim(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -1106,7 +1131,7 @@ class TriangleSurface:
             return np.zeros(len(a), dtype=bool)
         d = b - a
 
-        def evaluate(i, j):
+        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
             p, r = a[i], d[i]
             q, u = ends[j, 0], ends[j, 1] - ends[j, 0]
             rxu = r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0]
@@ -1116,7 +1141,8 @@ class TriangleSurface:
                 t = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / rxu
             hit = (rxu != 0) & (s >= 0) & (s <= 1) & (t >= 0) & (t <= 1)
             below = p[:, 2] + s * r[:, 2] < q[:, 2] + t * u[:, 2]
-            return (hit & below).astype(float)
+            crossed: FloatArray = (hit & below).astype(float)
+            return crossed
 
         mid = 0.5 * (a[:, :2] + b[:, :2])
         reach = 0.5 * np.linalg.norm(d[:, :2], axis=1)
@@ -1127,12 +1153,21 @@ def _rebuild(vertices: np.ndarray, faces: np.ndarray, kind: str, solid: np.ndarr
     return TriangleSurface(vertices, faces, kind=kind, solid=solid, oriented=True)   # its faces, already turned
 
 
+class _Surfaced(Protocol):
+    """An obstacle that is a :class:`TriangleSurface` grown by a margin (what :class:`SurfaceDistances` reads)."""
+
+    @property
+    def surface(self) -> TriangleSurface: ...
+    @property
+    def margin(self) -> float: ...
+
+
 class SurfaceDistances:
     """The exact distances of an obstacle that is a :class:`TriangleSurface` (attribute ``surface``) grown by its
     ``margin`` (0 unless inflated): the protocol's ``distance`` and ``segment_distance`` for terrain and meshes."""
 
     @classmethod
-    def distance(cls, items, points: np.ndarray) -> np.ndarray:
+    def distance(cls, items: Sequence[_Surfaced], points: np.ndarray) -> np.ndarray:
         """Signed distance to the nearest of ``items`` (negative below a terrain or inside a solid mesh)."""
         P = np.atleast_2d(np.asarray(points, dtype=float))
         out = np.full(len(P), np.inf)
@@ -1141,7 +1176,7 @@ class SurfaceDistances:
         return out
 
     @classmethod
-    def segment_distance(cls, items, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def segment_distance(cls, items: Sequence[_Surfaced], a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Least signed distance along each segment (exact where >= 0; <= 0 where it reaches a surface)."""
         a, b = np.atleast_2d(np.asarray(a, dtype=float)), np.atleast_2d(np.asarray(b, dtype=float))
         out = np.full(len(a), np.inf)
