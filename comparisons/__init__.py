@@ -11,16 +11,10 @@ Command line: ``optplan compare SUITE --out DIR [--jobs N] [--resume] [--schedul
 
 from __future__ import annotations
 
-from typing import Any
+from apf.plugins import lazy_names
 
 __all__ = ["load_suite", "run_suite", "write_report"]
 
-_WHERE = {"load_suite": "comparisons.suite", "run_suite": "comparisons.runner", "write_report": "comparisons.report"}
-
-
-def __getattr__(name: str) -> Any:   # lazy: the benchmarks import this package without the runner's dependencies
-    if name in _WHERE:
-        import importlib
-
-        return getattr(importlib.import_module(_WHERE[name]), name)
-    raise AttributeError(f"module 'comparisons' has no attribute {name!r}")
+# lazy: the benchmarks import this package without the runner's dependencies
+__getattr__, __dir__ = lazy_names(__name__, {"suite": ("load_suite",), "runner": ("run_suite",),
+                                             "report": ("write_report",)}, globals())
