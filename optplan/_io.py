@@ -19,7 +19,7 @@ __all__ = ["atomic_write", "InterruptWatch", "signals_deferred", "jsonable"]
 log = logging.getLogger(__name__)
 
 
-def atomic_write(path: str | Path, write: Callable[[IO], None], binary: bool = False) -> Path:
+def atomic_write(path: str | Path, write: Callable[[IO[Any]], object], binary: bool = False) -> Path:
     """Call ``write(file)`` on a temporary file next to ``path``, then rename it onto ``path``.
 
     The destination folder must exist. On any error (or interrupt) the temporary file is removed and ``path`` is
@@ -30,7 +30,8 @@ def atomic_write(path: str | Path, write: Callable[[IO], None], binary: bool = F
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as f:
+        text: dict[str, Any] = {} if binary else {"newline": "", "encoding": "utf-8"}
+        with os.fdopen(fd, "wb" if binary else "w", **text) as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())

@@ -29,9 +29,15 @@ import os
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from optplan.errors import InputError
+
+if TYPE_CHECKING:
+    from apf.scene import Scene
+    from optplan.setpoints.sampling import Setpoints
+    from optplan.trajectory import Trajectory
+    from optplan.vehicle import VehicleProfile
 
 __all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES"]
 
@@ -57,7 +63,7 @@ _BOUND_FIELDS = {"start": "start", "goal": "goal", "clearance_m": "clearance", "
 # -- the one writer ------------------------------------------------------------------------------------------------
 
 @contextlib.contextmanager
-def folder_lock(path: str | os.PathLike) -> Iterator[Path]:
+def folder_lock(path: str | os.PathLike[str]) -> Iterator[Path]:
     """Hold the output folder ``path`` (created if needed) for one writer, or refuse a second one.
 
     The lock is ``fcntl.flock`` on the folder's own descriptor (released when the process ends, however it ends;
@@ -84,6 +90,7 @@ def folder_lock(path: str | os.PathLike) -> Iterator[Path]:
     if held:
         yield folder
         return
+    assert fd is not None  # opened above when the folder was not held
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError as e:
@@ -101,7 +108,7 @@ def folder_lock(path: str | os.PathLike) -> Iterator[Path]:
         os.close(fd)
 
 
-def earlier_outputs(folder: str | os.PathLike) -> set[str]:
+def earlier_outputs(folder: str | os.PathLike[str]) -> set[str]:
     """The files of the plan ``folder`` holds, which a new plan may replace: its ``summary.json``'s ``outputs``
     (names of :data:`OUTPUT_FILES`); the empty set for an empty folder (or one holding only what a writer leaves
     when it is killed).
@@ -247,7 +254,7 @@ class PlanFolder:
     def _file(self) -> str:
         return str(self.path / "summary.json")
 
-    def setpoints(self, vehicle: str | os.PathLike | None = None):
+    def setpoints(self, vehicle: str | Path | None = None) -> Setpoints:
         """The folder's ``setpoints.csv`` (yaw included), at its recorded rate, for ``vehicle`` (default the
         recorded one, see :meth:`vehicle`).
 
@@ -281,7 +288,7 @@ class PlanFolder:
                              "they would be sent faster or slower than they were checked; re-run `optplan plan`")
         return dataclasses.replace(sp, vehicle=self.vehicle(vehicle))
 
-    def trajectory(self):
+    def trajectory(self) -> Trajectory:
         """The folder's ``trajectory.json``."""
         from optplan.trajectory import Trajectory
 
@@ -293,7 +300,7 @@ class PlanFolder:
         limits)."""
         return dict(self.summary["setpoints"]["yaw"])
 
-    def vehicle(self, override: str | os.PathLike | None = None):
+    def vehicle(self, override: str | Path | None = None) -> VehicleProfile:
         """The vehicle profile: ``override``, else the one recorded (a custom profile must be given again); either
         must have the limits the plan was made for (``reference.vehicle_sha256``).
 
@@ -321,7 +328,7 @@ class PlanFolder:
                              f"one (`optplan plan SCENE --vehicle {value} --out {self.path}`)")
         return profile
 
-    def scene(self):
+    def scene(self) -> Scene:
         """The scene the plan was made in: ``scene_file`` with the recorded start, goal and clearance (a relative
         path is taken from the working directory, then from the folder), refused unless its files and every key
         are the plan's (``reference``).
@@ -402,7 +409,7 @@ def _resolved(name: str, scene_path: Path) -> Path:
     return path if path.is_absolute() else scene_path.parent / path
 
 
-def open_plan_folder(path: str | os.PathLike) -> PlanFolder:
+def open_plan_folder(path: str | os.PathLike[str]) -> PlanFolder:
     """Open the output folder of a successful ``optplan plan`` run, or say why there is nothing to fly in it.
 
     Every field of ``summary.json`` that is read downstream is checked for its type and range (``success`` is a

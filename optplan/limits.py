@@ -20,6 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import NDArray
 
 from optplan.vehicle import GRAVITY, VehicleProfile
 
@@ -104,8 +105,14 @@ class Limit:
             "  ", " ")
 
 
-def _xy(x: np.ndarray) -> np.ndarray:
+def _xy(x: NDArray[np.float64]) -> np.ndarray:
     return np.hypot(x[:, 0], x[:, 1])
+
+
+def _yaw_rate_deg(m: Motion) -> np.ndarray:
+    assert m.yaw_rate is not None  # the yaw rate is checked only where a yaw is given (applicable)
+    deg: np.ndarray = np.degrees(np.abs(m.yaw_rate))
+    return deg
 
 
 LIMITS: tuple[Limit, ...] = (
@@ -123,8 +130,7 @@ LIMITS: tuple[Limit, ...] = (
     Limit("thrust_max", "thrust", "", lambda p: p.max_thrust, lambda m: m.flat["thrust"]),
     Limit("thrust_min", "thrust", "", lambda p: p.min_thrust, lambda m: m.flat["thrust"], lower=True),
     Limit("body_rate", "body rate", "deg/s", lambda p: p.max_body_rate_deg, lambda m: m.flat["body_rate_deg"]),
-    Limit("yaw_rate", "yaw rate", "deg/s", lambda p: p.max_yaw_rate_deg,
-          lambda m: np.degrees(np.abs(m.yaw_rate))),
+    Limit("yaw_rate", "yaw rate", "deg/s", lambda p: p.max_yaw_rate_deg, _yaw_rate_deg),
 )
 """Every limit of a :class:`~optplan.vehicle.VehicleProfile`, in the order messages list them."""
 

@@ -101,7 +101,8 @@ class Trajectory:
     @property
     def degree(self) -> int:
         """Polynomial degree of every segment."""
-        return self.coeffs.shape[2] - 1
+        degree: int = self.coeffs.shape[2] - 1
+        return degree
 
     @property
     def n_segments(self) -> int:
@@ -189,7 +190,7 @@ class Trajectory:
         """
         n = self.coeffs.shape[2]
         R = len(orders)
-        M = np.zeros((used.size, n, R, 3))
+        M: np.ndarray = np.zeros((used.size, n, R, 3))
         c = self.coeffs[used].transpose(0, 2, 1)                # (used, n, 3): power, axis
         T = self.durations[used]
         for q, order in enumerate(orders):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -68,7 +69,7 @@ class _Setup:
     common: dict[str, Any]
 
 
-def _resolve_vehicle(vehicle: VehicleProfile | str | None, scene: Scene) -> VehicleProfile:
+def _resolve_vehicle(vehicle: VehicleProfile | str | Mapping[str, Any] | None, scene: Scene) -> VehicleProfile:
     if isinstance(vehicle, VehicleProfile):
         return vehicle
     if vehicle is None:
@@ -141,8 +142,8 @@ def fly(trajectory: Trajectory | Setpoints | None, scene: Scene, vehicle: Vehicl
     bound = settings.tracking_bound_m
     margin = (max(scene.clearance - bound, 0.0) if settings.collision_margin_m is None
               else settings.collision_margin_m)
-    common = dict(tracking_bound_m=bound, collision_margin_m=margin, clearance_m=scene.clearance,
-                  vehicle=profile.name, model=settings.base_model)
+    common: dict[str, Any] = dict(tracking_bound_m=bound, collision_margin_m=margin, clearance_m=scene.clearance,
+                                  vehicle=profile.name, model=settings.base_model)
     try:
         import_rotorpy()
     except RotorpyMissing as e:
@@ -172,7 +173,7 @@ def fly(trajectory: Trajectory | Setpoints | None, scene: Scene, vehicle: Vehicl
     T = reference.duration
     x_end = setpoints.position[-1]
 
-    def arrived(t: float, state: dict[str, Any]):
+    def arrived(t: float, state: dict[str, Any]) -> ExitStatus | None:
         if (t >= T and np.linalg.norm(state["x"] - x_end) < _ARRIVED_POSITION_M
                 and np.linalg.norm(state["v"]) < _ARRIVED_SPEED_MPS):
             return ExitStatus.COMPLETE
@@ -214,7 +215,7 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
     err_max = float(np.max(error[during])) if finite else float("inf")
 
     # peaks actually reached
-    v = np.asarray(state["v"], dtype=float).reshape(-1, 3)
+    v: np.ndarray = np.asarray(state["v"], dtype=float).reshape(-1, 3)
     speed_xy = np.hypot(v[:, 0], v[:, 1])
     accel = np.gradient(v, t, axis=0) if len(t) > 2 else np.zeros_like(v)
     accel_xy = np.hypot(accel[:, 0], accel[:, 1])

@@ -132,7 +132,7 @@ def world_dict(scene: Scene, settings: FlightSettings | None = None) -> dict[str
             "blocks": [{"extents": extents(lo, hi), "color": [1, 0, 0]} for lo, hi in blocks]}
 
 
-def rotorpy_world(scene: Scene, settings: FlightSettings | None = None):
+def rotorpy_world(scene: Scene, settings: FlightSettings | None = None) -> Any:
     """A RotorPy ``World`` holding the scene's boxes (2-D scenes extruded; see the module notes)."""
     import_rotorpy()
     from rotorpy.world import World

@@ -77,7 +77,7 @@ class BandedActiveSet:
         self._vals = np.concatenate([Pc.data, Ac.data, Ac.data])
         self.last_working_set = np.zeros(0, dtype=int)
 
-    def _kkt_solve(self, W: np.ndarray, b: np.ndarray, h: np.ndarray):
+    def _kkt_solve(self, W: np.ndarray, b: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nv, me = self.nv, self.me
         GW = self.G[W].tocoo()
         N = nv + me + W.size

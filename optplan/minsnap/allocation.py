@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,6 +62,8 @@ _SOFTMAX_P = 16
 """Exponent of the smooth maximum of the segments' time factors in the gradient steps."""
 _FD_STEP = 1e-3
 """Finite-difference step on ``log T`` of the gradient steps."""
+_Factors = Callable[[np.ndarray], np.ndarray]
+"""Per segment, the time factors (:func:`segment_time_factors`) of the trajectory at durations ``T``."""
 GRADIENT_MAX_SEGMENTS = 24
 """Up to this many segments the local steps are followed by gradient steps (one solve a segment each)."""
 
@@ -126,7 +128,8 @@ def profile_durations(path3: np.ndarray, idx: np.ndarray, vehicle: VehicleProfil
         v2[j] = min(v2[j], v2[j + 1] + 2 * a_dir[j] * L[j])
     v = np.sqrt(v2)
     t = np.concatenate([[0.0], np.cumsum(2 * L / np.maximum(v[:-1] + v[1:], 1e-9))])
-    return np.maximum(np.diff(t[np.asarray(idx)]), min_duration)
+    durations: np.ndarray = np.maximum(np.diff(t[np.asarray(idx)]), min_duration)
+    return durations
 
 
 def segment_time_factors(traj: Trajectory, limits: Limits, samples: int = _SAMPLES) -> np.ndarray:
@@ -152,7 +155,8 @@ def segment_time_factors(traj: Trajectory, limits: Limits, samples: int = _SAMPL
     return k
 
 
-def _local_steps(factors, T: np.ndarray, iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
+def _local_steps(factors: _Factors, T: np.ndarray, iterations: int,
+                 min_duration: float) -> tuple[np.ndarray, list[float]]:
     """Step 2a: move ``log T`` along ``log(k / max k)``, keep a step when ``sum(T) max(k)`` falls, else halve it."""
     k = factors(T)
     total, totals, step = float(T.sum() * k.max()), [], _BETA
@@ -171,7 +175,8 @@ def _local_steps(factors, T: np.ndarray, iterations: int, min_duration: float) -
     return T, totals
 
 
-def _gradient_steps(factors, T: np.ndarray, iterations: int, min_duration: float) -> tuple[np.ndarray, list[float]]:
+def _gradient_steps(factors: _Factors, T: np.ndarray, iterations: int,
+                    min_duration: float) -> tuple[np.ndarray, list[float]]:
     """Step 2b: steepest descent on ``log sum(T) + log softmax_p(k)`` in ``log T`` (finite differences, one solve a
     segment), backtracking; returns the iterate with the least ``sum(T) max(k)``."""
     def merit(x: np.ndarray) -> tuple[float, float]:

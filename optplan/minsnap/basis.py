@@ -13,6 +13,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
 
 from optplan.errors import InputError, SolverError
 from optplan.trajectory import Trajectory, derivative_factors
@@ -25,7 +26,7 @@ COST_ORDER = 4
 """Derivative whose squared integral is minimised (4: snap)."""
 
 
-def basis(tau: np.ndarray, n: int, order: int) -> np.ndarray:
+def basis(tau: np.ndarray | float, n: int, order: int) -> np.ndarray:
     """Rows ``d^order/dtau^order [1, tau, ..., tau^(n-1)]`` at each ``tau``, shape ``(len(tau), n)``."""
     tau = np.atleast_1d(np.asarray(tau, dtype=float))
     j = np.arange(n)
@@ -58,7 +59,7 @@ def check_structure(degree: int, continuity: int, boundary_order: int) -> None:
                          f"expected an integer in 1..{(degree - 1) // 2} for degree {degree}")
 
 
-def equality_rows(durations: np.ndarray, n: int, continuity: int, boundary_order: int):
+def equality_rows(durations: np.ndarray, n: int, continuity: int, boundary_order: int) -> tuple[sp.csr_matrix, int]:
     """Per-axis equality constraints ``A1 c = b1`` of the problem in normalised time.
 
     Rows: position at both ends of every segment (right-hand side: the waypoints, filled by
@@ -113,7 +114,7 @@ def equality_rhs(waypoints: np.ndarray, m: int) -> np.ndarray:
     return b
 
 
-def cost_weights(durations: np.ndarray) -> np.ndarray:
+def cost_weights(durations: NDArray[np.float64]) -> np.ndarray:
     """Per-segment weights ``(T_ref / T_i)^(2 order - 1)``: ``int snap^2 dt = sum_i c_i^T Q c_i / T_i^7``, scaled."""
     t_ref = float(np.exp(np.mean(np.log(durations))))
     return (t_ref / durations) ** (2 * COST_ORDER - 1)
@@ -142,7 +143,7 @@ def project_onto_equalities(x: np.ndarray, A: sp.csr_matrix, b: np.ndarray) -> n
             lam = spla.spsolve(AAt, res)
     except (RuntimeError, spla.MatrixRankWarning) as e:   # singular factor
         raise SolverError(f"projection onto the continuity constraints failed: {e}") from e
-    out = x - A.T @ lam
+    out: np.ndarray = x - A.T @ lam
     if not np.all(np.isfinite(out)):   # spsolve warns and returns NaN on a numerically singular A A^T
         raise SolverError("projection onto the continuity constraints returned non-finite values")
     return out

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -67,15 +68,15 @@ class FeasibilityReport:
     max_yaw_rate_deg: float
     """Peak yaw rate if yaw follows the horizontal velocity (where it exceeds 0.5 m/s), deg/s; informative only:
     the setpoints stage chooses and rate-limits yaw."""
-    worst_time_s: dict
+    worst_time_s: dict[str, float]
     """Time of the worst sample of each checked quantity, s (keys as in :attr:`ratios`)."""
-    ratios: dict
+    ratios: dict[str, float]
     """Peak over limit for each dynamic quantity (> 1 means broken): speed_xy, speed_up, speed_down, accel_xy,
     accel_up, accel_down, jerk, thrust_max, thrust_min (limit over value), tilt, body_rate."""
     bounds_exit_t_s: float | None = None
     """Time of the first sample outside the workspace bounds, s; None when every sample is inside."""
 
-    def summary(self) -> dict:
+    def summary(self) -> dict[str, Any]:
         """The figures of the ``trajectory`` entry of ``summary.json`` that come from this check.
 
         Returns

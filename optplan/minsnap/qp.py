@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -16,6 +18,9 @@ import scipy.sparse as sp
 from optplan.errors import InputError
 from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_rows, snap_gram, to_full_layout
 from optplan.vehicle import VehicleProfile
+
+if TYPE_CHECKING:
+    from optplan.minsnap.settings import MinsnapSettings
 
 __all__ = ["SnapQP", "SnapShape", "jerk_split"]
 
@@ -38,7 +43,7 @@ class SnapShape:
     """Whether jerk is bounded."""
 
     @classmethod
-    def of(cls, settings) -> SnapShape:
+    def of(cls, settings: MinsnapSettings) -> SnapShape:
         """The shape of a :class:`~optplan.minsnap.settings.MinsnapSettings`."""
         return cls(settings.degree, settings.continuity, settings.boundary_order, settings.samples_per_segment,
                    settings.polygon_sides, settings.limit_jerk)
@@ -57,13 +62,19 @@ def jerk_split(max_jerk: float, dimension: int) -> tuple[float, float]:
     return JERK_XY_SHARE * max_jerk, math.sqrt(1.0 - JERK_XY_SHARE ** 2) * max_jerk
 
 
+_Corridor = Sequence[tuple[np.ndarray, np.ndarray]]
+"""Per segment, the half-spaces ``N p <= e`` of the corridor: ``(N, e)`` with ``N`` of shape ``(m_i, dimension)``."""
+_Rows = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, np.ndarray, np.ndarray]
+"""What :func:`_inequality_rows` returns: ``seg, order, tau_idx, W, scale, offset, n_corridor, f_order, f_w``."""
+
+
 def _polygon(m: int) -> np.ndarray:
     ang = 2 * np.pi * (np.arange(m) + 0.5) / m
     return np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
-def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds: tuple[np.ndarray, np.ndarray], dimension: int,
-                     vehicle: VehicleProfile, shape: SnapShape):
+def _inequality_rows(S: int, taus: np.ndarray, corridor: _Corridor, bounds: tuple[np.ndarray, np.ndarray],
+                     dimension: int, vehicle: VehicleProfile, shape: SnapShape) -> _Rows:
     """The inequality rows of :class:`SnapQP`, built family by family with array operations.
 
     Row ``r`` reads ``W[r] . B_order[r](taus[tau_idx[r]]) c_seg[r] <= scale[r] T_seg[r]^order[r] + offset[r]``
@@ -121,11 +132,11 @@ def _inequality_rows(S: int, taus: np.ndarray, corridor, bounds: tuple[np.ndarra
         fam += [(0, eye[a], 0.0, float(bounds_max[a])), (0, -eye[a], 0.0, -float(bounds_min[a]))]
     poly = _polygon(polygon_sides)
     shrink = math.cos(math.pi / polygon_sides)
-    for order, lim_xy, up, down in ((1, vehicle.max_speed_xy, vehicle.max_speed_up, vehicle.max_speed_down),
-                                    (2, vehicle.max_accel_xy, vehicle.max_accel_up, vehicle.max_accel_down)):
-        fam += [(order, np.array([h[0], h[1], 0.0]), lim_xy * shrink, 0.0) for h in poly]
+    for o, lim_xy, up, down in ((1, vehicle.max_speed_xy, vehicle.max_speed_up, vehicle.max_speed_down),
+                                (2, vehicle.max_accel_xy, vehicle.max_accel_up, vehicle.max_accel_down)):
+        fam += [(o, np.array([h[0], h[1], 0.0]), lim_xy * shrink, 0.0) for h in poly]
         if dimension == 3:
-            fam += [(order, eye[2], up, 0.0), (order, -eye[2], down, 0.0)]
+            fam += [(o, eye[2], up, 0.0), (o, -eye[2], down, 0.0)]
     if limit_jerk:
         j_xy, j_z = jerk_split(vehicle.max_jerk, dimension)
         fam += [(3, np.array([h[0], h[1], 0.0]), j_xy * shrink, 0.0) for h in poly]
@@ -178,7 +189,7 @@ def _normalised_entries(order: np.ndarray, tau_idx: np.ndarray, W: np.ndarray, B
     return vals[keep], cols[keep], keep.sum(axis=(1, 2)), rownorm
 
 
-def _inequality_matrix(S: int, n: int, taus: np.ndarray, rows: tuple) -> tuple[sp.csr_matrix, np.ndarray]:
+def _inequality_matrix(S: int, n: int, taus: np.ndarray, rows: _Rows) -> tuple[sp.csr_matrix, np.ndarray]:
     """The normalised inequality matrix ``G`` (CSR) of the rows of :func:`_inequality_rows`, and the row norms.
 
     A limit family's rows repeat one pattern per segment (the same axis weights, order and samples), shifted by
@@ -229,8 +240,9 @@ class SnapQP:
     by ``T_i^r`` so only right-hand sides depend on the durations.
     """
 
-    def __init__(self, waypoints: np.ndarray, durations: np.ndarray, corridor, bounds: tuple[np.ndarray, np.ndarray],
-                 dimension: int, vehicle: VehicleProfile, shape: SnapShape = SnapShape()):
+    def __init__(self, waypoints: np.ndarray, durations: np.ndarray, corridor: _Corridor,
+                 bounds: tuple[np.ndarray, np.ndarray], dimension: int, vehicle: VehicleProfile,
+                 shape: SnapShape = SnapShape()) -> None:
         t0 = time.perf_counter()
         self.n = n = shape.degree + 1
         self.S = S = durations.size
@@ -255,4 +267,5 @@ class SnapQP:
             raise InputError("SnapQP.rhs", "durations", "non-uniform", "only a uniform time scaling keeps the "
                              "continuity rows; build a new SnapQP")
         T = np.asarray(durations, dtype=float)[self.seg]
-        return (self._scale * T ** self._order + self._offset) / self._rownorm
+        h: np.ndarray = (self._scale * T ** self._order + self._offset) / self._rownorm
+        return h

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from optplan._names import canonical
 from optplan.errors import InputError
@@ -93,7 +94,7 @@ class MinsnapSettings:
     check_dt_s: float = 0.01
     """Sample spacing of the dense feasibility check, s (0.001..0.05: coarser would miss a peak between samples,
     finer multiplies the work)."""
-    solver_options: tuple = ()
+    solver_options: tuple[tuple[str, Any], ...] = ()
     """Extra keyword arguments for the solver as ``(name, value)`` pairs (direct OSQP: merged over
     ``DEFAULTS`` of ``optplan/minsnap/backends/osqp_direct.py``; PIQP: its settings; ACTIVE-SET: ``tol``,
     ``max_iter``; a cvxpy solver: ``Problem.solve``'s keywords)."""
@@ -106,7 +107,7 @@ class MinsnapSettings:
             check(self)
 
 
-def _fail(key: str, value, expected: str) -> None:
+def _fail(key: str, value: object, expected: str) -> None:
     raise InputError("MinsnapSettings", key, value, expected)
 
 
@@ -139,7 +140,7 @@ def _check_integers(s: MinsnapSettings) -> None:
             _fail(key, v, f"expected an integer in {lo}..{hi}, e.g. {getattr(MinsnapSettings, key)} (the default)")
 
 
-def _number(v) -> bool:
+def _number(v: object) -> bool:
     return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
 
 

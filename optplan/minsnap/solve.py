@@ -5,9 +5,10 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -69,7 +70,7 @@ class MinsnapResult:
     """Time spent in solves (QP or KKT), s."""
     feasibility: FeasibilityReport | None
     """Dense check of the final trajectory."""
-    extras: dict = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
     """``reasons`` (one sentence per fix, fallback or failure), ``qp_statuses`` (every solver call),
     ``solvers_used`` (the solver that answered, per QP solve), ``durations_scale`` (product of every time factor
     applied to the allocated durations), ``segments`` and ``qp_solver``."""
@@ -141,7 +142,9 @@ def stop_and_go_durations(w3: np.ndarray, vehicle: VehicleProfile, settings: Min
     j_xy *= math.cos(math.pi / settings.polygon_sides)
     with np.errstate(divide="ignore", invalid="ignore"):    # a vertical chord, a 2-D scene's zero vertical bound
         jl = np.minimum(j_xy / np.linalg.norm(u[:, :2], axis=1), np.where(u[:, 2] != 0, j_z / np.abs(u[:, 2]), np.inf))
-    return np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl), np.full(L.size, 1e-3)]) * 1.01
+    durations: np.ndarray = np.maximum.reduce([sv * L / v, np.sqrt(sa * L / a), np.cbrt(sj * L / jl),
+                                               np.full(L.size, 1e-3)]) * 1.01
+    return durations
 
 
 _CLEARANCE_TOL = apf.TOLERANCE_M
@@ -177,13 +180,13 @@ def _insert_waypoint(path: np.ndarray, idx: list[int], i: int,
     return path, idx, f"inserted the chord midpoint of segment {i}"
 
 
-def _solve_qp(solvers: BackendSet, T: np.ndarray, solver: str, options: dict) -> list[QPSolution]:
+def _solve_qp(solvers: BackendSet, T: np.ndarray, solver: str, options: dict[str, Any]) -> list[QPSolution]:
     """Solve with ``solver``; when it stops short (a limit, cycling, a backend error), with the next solver of
     :func:`~optplan.minsnap.backends.fallback_solvers` (user ``options`` go to ``solver`` only). Returns every
     solve tried, the answer last."""
     tried: list[QPSolution] = []
 
-    def candidates():               # the fallbacks only when needed (listing them imports cvxpy)
+    def candidates() -> Iterator[str]:  # the fallbacks only when needed (listing them imports cvxpy)
         yield solver
         yield from fallback_solvers(solver)
 
@@ -342,10 +345,16 @@ def _off_the_floor(path: np.ndarray, scene: apf.Scene, margin: float) -> tuple[n
     return (lifted, int(low.sum())) if apf.judge_path(scene, lifted).ok else (path, 0)
 
 
+def _duration(run: _Run) -> float:
+    """The duration of a successful run's trajectory."""
+    assert run.traj is not None   # a run whose status is OK has its trajectory
+    return run.traj.duration
+
+
 def _faster_of(first: _Run, second: _Run) -> _Run:
     """The second start when it is feasible and faster, else the first; both runs' reasons and times in it."""
     kept = second.status is MinsnapStatus.OK and (first.status is not MinsnapStatus.OK
-                                                  or second.traj.duration < first.traj.duration)
+                                                  or _duration(second) < _duration(first))
 
     def outcome(run: _Run) -> str:
         return run.status.value + (f", {run.traj.duration:.2f} s" if run.traj is not None else "")
@@ -462,7 +471,8 @@ COLUMN_SHARE = 0.8
 wide (the radius of the polygon's inscribed circle): room for the trajectory between the QP's samples."""
 
 
-def _columns(run: _Run, corridor: list, low: np.ndarray) -> list:
+def _columns(run: _Run, corridor: list[tuple[np.ndarray, np.ndarray]],
+             low: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     """The corridor with the ground rule of a plan from a low start or to a low goal (:meth:`apf.Scene.leg_indices`).
 
     A segment of the vertical take-off (landing) leg stays in a polygonal prism within the judge's climb (descent)
@@ -501,6 +511,7 @@ def _solve(run: _Run) -> _Step | None:
             run.traj = solve_unconstrained(run.scene.lift(run.waypoints), run.T, s.degree, s.continuity,
                                            s.boundary_order)
             return _check
+        assert run.solvers is not None   # built with the QP (_build)
         tried = _solve_qp(run.solvers, run.T, s.qp_solver, dict(s.solver_options))
         run.qp_statuses += [str(t) for t in tried]
         last = tried[-1]
@@ -514,6 +525,7 @@ def _solve(run: _Run) -> _Step | None:
             return None
         if last.status is QPStatus.INFEASIBLE:
             return _on_infeasible(run, str(last))
+        assert last.x is not None        # neither stopped nor infeasible: solved, with a finite point
         run.traj = _trajectory(run, last.x)
         return _check
     except BACKEND_ERRORS as e:
@@ -527,6 +539,7 @@ def _solve(run: _Run) -> _Step | None:
 def _trajectory(run: _Run, x: np.ndarray) -> Trajectory:
     """The QP's solution projected exactly onto the equalities (waypoints, continuity, rest) as a trajectory."""
     qp = run.qp
+    assert qp is not None   # called only after a QP solve
     coeffs = project_onto_equalities(x, qp.A, qp.b).reshape(qp.S, 3, qp.n)
     if run.scene.dimension == 2:
         coeffs[:, 2, :] = 0.0
@@ -561,6 +574,7 @@ def _on_infeasible(run: _Run, st: str) -> _Step | None:
 def _check(run: _Run) -> _Step | None:
     """Check densely; a dynamics violation scales time exactly (an iteration each, no new solve)."""
     s, scene = run.settings, run.scene
+    assert run.traj is not None   # set by the solve before the check
     while True:
         run.report = check_feasibility(run.traj, scene, run.vehicle, s.check_dt_s)
         if run.report.feasible or _geometry_broken(run.report, scene) or run.last_iteration:
@@ -587,11 +601,13 @@ def _check(run: _Run) -> _Step | None:
 def _insert(run: _Run) -> _Step | None:
     """Clearance or bounds broken: a waypoint into the segment where it breaks, then build again."""
     report, traj = run.report, run.traj
+    assert report is not None and traj is not None   # after a check (_check)
     clearance_broken = report.min_clearance_m < run.scene.clearance - _CLEARANCE_TOL
     run.status = MinsnapStatus.COLLISION if clearance_broken else MinsnapStatus.OUT_OF_BOUNDS
     # act where the geometry breaks: the segment that leaves the bounds first, the closest approach
     bad: dict[int, str] = {}
     if not report.inside_bounds:
+        assert report.bounds_exit_t_s is not None   # a report outside the bounds says when it left them
         bad[traj.segment_at(report.bounds_exit_t_s)] = _violation(report, "leaves the workspace bounds")
     if clearance_broken:
         bad.setdefault(traj.segment_at(report.min_clearance_t_s), _violation(report, "clearance"))

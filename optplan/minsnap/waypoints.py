@@ -116,7 +116,8 @@ def allocate_times(waypoints: np.ndarray, vehicle: VehicleProfile, speed_fractio
     v, acc = direction_limits(u, vehicle)
     v, acc = v * speed_fraction, acc * accel_fraction
     T = np.where(L > v ** 2 / acc, L / v + v / acc, 2 * np.sqrt(L / acc))
-    return np.maximum(T, min_duration)
+    durations: np.ndarray = np.maximum(T, min_duration)
+    return durations
 
 
 def _min_time_from_rest(D: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:

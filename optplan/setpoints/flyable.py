@@ -39,7 +39,7 @@ import apf.judge
 from optplan.setpoints.errors import UnsafeSetpointsError
 from optplan.setpoints.limits import LIMIT_TOLERANCE, check_setpoints
 from optplan.setpoints.sampling import Setpoints
-from optplan.vehicle import load_vehicle
+from optplan.vehicle import VehicleProfile, load_vehicle
 
 __all__ = ["check_flyable", "scene_violation", "feedforward_problem", "CLEARANCE_TOLERANCE_M",
            "ALTITUDE_TOLERANCE_M", "POSITION_GAIN", "YAW_ACCEL_BOUND_DEG_S2"]
@@ -66,7 +66,7 @@ def _first(bad: np.ndarray) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
-def _check_continuity(sp: Setpoints, vehicle) -> None:
+def _check_continuity(sp: Setpoints, vehicle: VehicleProfile) -> None:
     dt = np.diff(sp.t)
     slack = 1.0 + LIMIT_TOLERANCE
     j_max = vehicle.max_jerk * slack
@@ -90,7 +90,8 @@ def _check_continuity(sp: Setpoints, vehicle) -> None:
                                        f"allow in {dt[k]:.3g} s ({bound[k]:.4g} {unit})")
 
 
-def _integrals(sp: Setpoints, vehicle) -> list[tuple[str, str, np.ndarray, np.ndarray, np.ndarray, str]]:
+def _integrals(sp: Setpoints,
+               vehicle: VehicleProfile) -> list[tuple[str, str, np.ndarray, np.ndarray, np.ndarray, str]]:
     """Per step, for the positions, the velocities and the yaw: (what, integrated from, change, integral of the
     feed-forward, bound, unit); see :func:`feedforward_problem`."""
     h = np.diff(sp.t)

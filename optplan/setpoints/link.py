@@ -150,7 +150,8 @@ class SerialPort:
         self.port.write(bytes(buf))
 
     def recv(self) -> bytes:
-        return self.port.read(4096)
+        data: bytes = self.port.read(4096)
+        return data
 
     def close(self) -> None:
         self.port.close()
@@ -249,7 +250,8 @@ class FrameReader:
         return out
 
     def _frames(self) -> list[Any]:
-        buf, out, i = self.rx, [], 0
+        buf, i = self.rx, 0
+        out: list[Any] = []
         while (i := self._next_start(i)) >= 0:
             n = self._length(i)
             if n is None or len(buf) - i < n:   # cut short
@@ -279,8 +281,9 @@ class FrameReader:
             return None
         v2 = buf[i] == _V2_START
         signed = v2 and buf[i + 2] & mavlink2.MAVLINK_IFLAG_SIGNED
-        return ((mavlink2.HEADER_LEN_V2 if v2 else mavlink2.HEADER_LEN_V1) + buf[i + 1] + 2
-                + (mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0))
+        n: int = ((mavlink2.HEADER_LEN_V2 if v2 else mavlink2.HEADER_LEN_V1) + buf[i + 1] + 2
+                  + (mavlink2.MAVLINK_SIGNATURE_BLOCK_LEN if signed else 0))
+        return n
 
     def _decode(self, i: int, n: int) -> Any:
         """The message of the ``n`` bytes at ``i``; ``None``: bad flags, bad CRC or an unknown message."""
@@ -301,7 +304,7 @@ class Commands:
         self.can_read = can_read
         self.pending: dict[int, str] = {}          # command id -> kind, awaiting a final COMMAND_ACK
         self.outcomes: dict[str, str] = {}         # kind -> outcome, in the order sent
-        self.records: dict[str, list] = {}         # kind -> [sent, ack, outcome, result] (monotonic times)
+        self.records: dict[str, list[Any]] = {}    # kind -> [sent, ack, outcome, result] (monotonic times)
         self.denied: tuple[str, int] | None = None  # (kind, MAV_RESULT) of the first refusal
         self.timed_out: str | None = None           # the command whose COMMAND_ACK did not come in time
 
@@ -508,6 +511,7 @@ class Link:
             self.sleep(max(0.0, min(due - now, 0.01, beat)))
 
     def _send_setpoint(self, msg: Any, due: float, lateness_from: float | None = None) -> None:
+        assert self.start is not None   # set when the plan starts (run), before any setpoint is sent
         msg.time_boot_ms = int(round((due - self.start) * 1000.0)) & 0xFFFFFFFF
         self.send("setpoint", msg, due if lateness_from is None else max(due, lateness_from))
         self.last_due = due
@@ -566,6 +570,7 @@ class Link:
 
     def _due(self, ev: StreamEvent) -> float:
         """When ``ev`` is due (monotonic): its plan time, later by the COMMAND_ACK waits so far."""
+        assert self.start is not None   # set when the plan starts (run)
         return self.start + self._offset + ev.time_s
 
     def _decide(self, ev: StreamEvent) -> bool:

@@ -88,7 +88,7 @@ class Home:
     alt: float
     """Altitude of the origin, m (the mission's home altitude; waypoint altitudes are relative to it)."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         swapped = abs(self.lon) <= 90.0 < abs(self.lat) <= 180.0
         hint = f" (latitude first, then longitude: did you mean {self.lon:g},{self.lat:g}?)" if swapped else ""
         if not (math.isfinite(self.lat) and -90.0 <= self.lat <= 90.0):
@@ -270,7 +270,8 @@ def _check_end(end: Any) -> MissionEnd:
     if end not in MISSION_ENDS:
         raise InputError("mission", "end", end, f"expected one of {', '.join(MISSION_ENDS)} (return to launch, land "
                          "at the last waypoint, or nothing)")
-    return end
+    checked: MissionEnd = end
+    return checked
 
 
 @dataclass(frozen=True)
@@ -290,7 +291,7 @@ class MissionOptions:
     """With ``end="rtl"``: the ``RTL_RETURN_ALT`` (m above home) the vehicle will have, which the end is checked
     with (and which must be set on it: a mission cannot); ``None``: PX4's default, 60 m."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_end(self.end)
         alt = self.rtl_alt_m
         if alt is not None:
@@ -355,7 +356,8 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     actions = dict(actions or {})
     idx, wps = mission_waypoints(setpoints, home, options.tolerance_m, scene, sorted(actions))
     ending = None if scene is None else check_mission_end(setpoints.position, scene, options)
-    at: dict[int, list] = {}     # an action before the first waypoint (in a take-off's climb) goes with it
+    # an action before the first waypoint (in a take-off's climb) goes with it
+    at: dict[int, list[tuple[int, Sequence[float | None]]]] = {}
     for k in sorted(actions):
         at.setdefault(int(idx[min(int(np.searchsorted(idx, k)), len(idx) - 1)]), []).extend(actions[k])
     first, last = wps[0], wps[-1]
@@ -389,6 +391,10 @@ def write_qgc_plan(setpoints: Setpoints, path: str | Path, home: Home | Sequence
     return atomic_write(path, lambda f: json.dump(doc, f, indent=2))
 
 
+_WplRow = tuple[int, int, int, tuple[float, float, float, float], float, float, float]
+"""A row of :func:`write_wpl`: current, frame, command, param1..4, latitude, longitude, altitude."""
+
+
 def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[float], vehicle: Any = None, *,
               scene: apf.Scene | None = None, options: MissionOptions | None = None) -> Path:
     """Write the mission of :func:`write_qgc_plan` as ArduPilot's ``QGC WPL 110`` text.
@@ -404,8 +410,9 @@ def write_wpl(setpoints: Setpoints, path: str | Path, home: Home | Sequence[floa
     _, wps = mission_waypoints(setpoints, home, options.tolerance_m, scene)
     if scene is not None:
         check_mission_end(setpoints.position, scene, options)
-    rows = [(1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), home.lat, home.lon, home.alt),
-            (0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), wps[0].lat, wps[0].lon, wps[0].alt)]
+    rows: list[_WplRow] = [
+        (1, MAV_FRAME_GLOBAL, MAV_CMD_NAV_WAYPOINT, (0, 0, 0, 0), home.lat, home.lon, home.alt),
+        (0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_TAKEOFF, (0, 0, 0, 0), wps[0].lat, wps[0].lon, wps[0].alt)]
     radius = options.acceptance_radius_m
     rows += [(0, MAV_FRAME_GLOBAL_RELATIVE_ALT, MAV_CMD_NAV_WAYPOINT, (0, radius, 0, wp.yaw_deg), wp.lat, wp.lon,
               wp.alt) for wp in wps]

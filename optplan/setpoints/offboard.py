@@ -58,6 +58,7 @@ from optplan.setpoints.stream_settings import GIMBAL_PITCH_DEG, StreamSettings, 
 from optplan.setpoints.tlog import (
     NedTrack,
     PacketSink,
+    SetpointState,
     arm_command,
     camera_shot,
     encode_setpoint,
@@ -143,17 +144,17 @@ class _Schedule:
     def __init__(self, settings: StreamSettings, rate_hz: float):
         self.settings, self.dt = settings, 1.0 / rate_hz
         self.mav, self.target = packer(PacketSink(), settings.ids), settings.ids.target
-        self.events: list[tuple[float, int, str, Any, dict]] = []   # made StreamEvents once ordered
+        self.events: list[tuple[float, int, str, Any, dict[str, Any]]] = []   # made StreamEvents once ordered
 
-    def add(self, when: float, order: int, kind: str, msg: Any, **kw) -> None:
+    def add(self, when: float, order: int, kind: str, msg: Any, **kw: Any) -> None:
         self.events.append((when, order, kind, msg, kw))
 
-    def setpoint(self, when: float, order: int, state: tuple, **kw) -> None:
+    def setpoint(self, when: float, order: int, state: SetpointState, **kw: Any) -> None:
         """A setpoint of ``state`` (see :meth:`NedTrack.state`) due ``when``."""
         msg = encode_setpoint(self.mav, round(when * 1000.0), self.target, state)
         self.add(when, order, "setpoint", msg, **kw)
 
-    def ramp(self, ramp: Setpoints, start: float, first: tuple) -> NedTrack:
+    def ramp(self, ramp: Setpoints, start: float, first: SetpointState) -> NedTrack:
         """The takeoff ramp from ``start``, then the first setpoint (``first``, at rest) held ``start_delay_s``;
         the ramp's track."""
         track = NedTrack.of(ramp)
@@ -337,6 +338,7 @@ def _stopped(link: Link) -> None:
         log.error("%s refused (%s): holding the last setpoint for %g s", command, enum_name("MAV_RESULT", denied[1]),
                   settings.hold_s)
     else:
+        assert link.commands.timed_out is not None   # neither refused nor denied: a command went unanswered
         command = link.commands.timed_out
         log.error("no COMMAND_ACK for %s within %g s on %s: holding the last setpoint for %g s", command,
                   settings.ack_timeout_s, link.name, settings.hold_s)

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pymavlink.dialects.v20 import common as mavlink2
 
 from optplan.setpoints.errors import StreamError
@@ -55,11 +56,13 @@ class PreflightError(StreamError):
 # ---------------------------------------------------------------------------------------------------- the decision
 
 def _first_ned(setpoints: Setpoints) -> tuple[float, float, float]:
-    return tuple(float(c) for c in enu_to_ned(setpoints.position[0]))
+    north, east, down = (float(c) for c in enu_to_ned(setpoints.position[0]))
+    return north, east, down
 
 
 def _in_air(check: PreflightCheck) -> bool:
-    return check.landed_state == mavlink2.MAV_LANDED_STATE_IN_AIR
+    in_air: bool = check.landed_state == mavlink2.MAV_LANDED_STATE_IN_AIR
+    return in_air
 
 
 def judge(setpoints: Setpoints, settings: StreamSettings, vehicle: VehicleState, wait_s: float) -> PreflightCheck:
@@ -72,7 +75,8 @@ def judge(setpoints: Setpoints, settings: StreamSettings, vehicle: VehicleState,
         return dataclasses.replace(check, refusal=(
             f"no LOCAL_POSITION_NED from the autopilot within {settings.position_timeout_s:g} s: no position, no "
             "offboard (does PX4 have a local position estimate, and does this link stream LOCAL_POSITION_NED?)"))
-    position = tuple(float(c) for c in vehicle.position_ned)
+    north, east, down = (float(c) for c in vehicle.position_ned)
+    position = (north, east, down)
     if not all(math.isfinite(c) for c in position):
         return dataclasses.replace(check, refusal=(
             f"LOCAL_POSITION_NED is not a position ({', '.join(f'{c:g}' for c in position)}): PX4 has no valid "
@@ -93,6 +97,7 @@ MAX_TAKEOFF_DISTANCE_M = 100.0
 def _takeoff_check(check: PreflightCheck, setpoints: Setpoints, settings: StreamSettings) -> PreflightCheck:
     """With ``takeoff``: any position within :data:`MAX_TAKEOFF_DISTANCE_M` will do, but a disarmed vehicle on the
     ground needs ``arm``."""
+    assert check.distance_m is not None   # judged with a position (judge)
     if check.distance_m > MAX_TAKEOFF_DISTANCE_M:
         return dataclasses.replace(check, refusal=(
             f"the vehicle is {check.distance_m:.2f} m from the first setpoint, more than {MAX_TAKEOFF_DISTANCE_M:g} m "
@@ -108,6 +113,7 @@ def _takeoff_check(check: PreflightCheck, setpoints: Setpoints, settings: Stream
 def _hover_refusal(check: PreflightCheck, settings: StreamSettings) -> str:
     """Without ``takeoff``: why a vehicle that is not hovering near the first setpoint is refused, or ``""``."""
     max_d = settings.max_start_distance_m
+    assert check.distance_m is not None   # judged with a position (judge)
     if check.landed_state is not None and not _in_air(check):
         return (f"the vehicle is not airborne (landed state {landed_name(check.landed_state)}, not "
                 f"MAV_LANDED_STATE_IN_AIR): hover within {max_d:g} m of the first setpoint in position mode, or take "
@@ -126,7 +132,7 @@ _MIN_JERK = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
 ds/dtau 1.875 (tau = 1/2), peak |d2s/dtau2| 10 / sqrt(3)."""
 
 
-def takeoff_ramp(start_enu, setpoints: Setpoints, speed_m_s: float = 1.0) -> Setpoints | None:
+def takeoff_ramp(start_enu: ArrayLike, setpoints: Setpoints, speed_m_s: float = 1.0) -> Setpoints | None:
     """A smooth move from ``start_enu`` (the vehicle's position, ENU, m) to the first setpoint: the climb (or
     descent) to its altitude first, then the horizontal move, each a minimum-jerk profile (rest to rest: zero
     velocity and acceleration at both ends) with matching velocity and acceleration feed-forward.
@@ -152,9 +158,9 @@ def takeoff_ramp(start_enu, setpoints: Setpoints, speed_m_s: float = 1.0) -> Set
     start = np.asarray(start_enu, dtype=float)
     goal = setpoints.position[0]
     corner = np.array([start[0], start[1], goal[2]])
-    legs = [(a, b, float(np.linalg.norm(b - a))) for a, b in ((start, corner), (corner, goal))]
+    chords = [(a, b, float(np.linalg.norm(b - a))) for a, b in ((start, corner), (corner, goal))]
     legs = [(a, b, d, max(1.875 * d / speed_m_s, math.sqrt(10.0 / math.sqrt(3.0) * d / speed_m_s)))
-            for a, b, d in legs if d >= 0.01]
+            for a, b, d in chords if d >= 0.01]
     if not legs:
         return None
     duration = sum(leg[3] for leg in legs)

@@ -7,6 +7,7 @@ for its types.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,7 +52,7 @@ def landed_name(state: int | None) -> str:
     return "unknown (no EXTENDED_SYS_STATE)" if state is None else enum_name("MAV_LANDED_STATE", state)
 
 
-def _xyz(v) -> str:
+def _xyz(v: Iterable[float]) -> str:
     return "(" + ", ".join(f"{float(c):.2f}" for c in v) + ")"
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -70,7 +70,7 @@ class YawSettings:
     max_yaw_accel_rad_s2: float = math.radians(DEFAULT_YAW_ACCEL_DEG_S2)
     """Yaw-acceleration limit, rad/s²."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         src = "yaw settings"
         object.__setattr__(self, "mode", canonical(self.mode, YAW_MODES))
         if self.mode not in YAW_MODES:
@@ -104,7 +104,7 @@ class YawSettings:
                 "max_yaw_rate_rad_s": self.rate_limit(vehicle), "max_yaw_accel_rad_s2": self.max_yaw_accel_rad_s2}
 
 
-def _array(value, shape_tail: tuple[int, ...], n: int | None, name: str) -> np.ndarray:
+def _array(value: object, shape_tail: tuple[int, ...], n: int | None, name: str) -> np.ndarray:
     """A read-only float copy of ``value``, of shape ``(n, *shape_tail)``, every entry a finite number; an
     :class:`InputError` naming the field and what is wrong otherwise (strings, ragged lists, ``None``, a wrong
     shape, NaN or infinity)."""
@@ -160,7 +160,7 @@ class Setpoints:
     vehicle: Any = field(default=None, repr=False)
     """The vehicle profile the setpoints were sampled for, or ``None``."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         t = _array(self.t, (), None, "t")
         n = len(t)
         if n < 1:
@@ -226,6 +226,7 @@ def desired_yaw(settings: YawSettings, position: np.ndarray) -> np.ndarray:
     if settings.mode == "velocity":
         vec = _ahead(xy, settings.look_ahead_m) - xy
     else:  # look-at
+        assert settings.target is not None   # YawSettings refuses a look-at without a target
         vec = np.asarray(settings.target[:2]) - xy
     valid = np.hypot(vec[:, 0], vec[:, 1]) >= _MIN_BEARING_DISTANCE_M
     return np.unwrap(_fill(np.arctan2(vec[:, 1], vec[:, 0]), valid, fallback))
@@ -286,7 +287,16 @@ def yaw_profile(t: np.ndarray, desired: np.ndarray, max_rate: float, max_accel: 
     return y, np.gradient(y, t)
 
 
-def sample_setpoints(trajectory, rate_hz: float = 50.0, yaw: YawSettings = YawSettings(),
+class _Sampled(Protocol):
+    """What :func:`sample_setpoints` samples: a duration in s and ``evaluate(t, order) -> (n, 3)`` (ENU, SI)."""
+
+    @property
+    def duration(self) -> float: ...
+
+    def evaluate(self, t: np.ndarray, order: int) -> np.ndarray: ...
+
+
+def sample_setpoints(trajectory: _Sampled, rate_hz: float = 50.0, yaw: YawSettings = YawSettings(),
                      vehicle: Any = None) -> Setpoints:
     """Sample a trajectory into setpoints.
 

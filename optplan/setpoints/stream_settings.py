@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass
+from typing import TypeGuard
 
 from optplan.errors import InputError
 
@@ -42,7 +43,7 @@ class MavlinkIds:
     source_component: int = MAV_COMP_ID_MISSIONPLANNER
     """MAVLink component id of this sender."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_ids("MAVLink ids", self)
 
     @property
@@ -101,7 +102,7 @@ MAX_HELD_SETPOINTS = 40_000
 hold_s) x rate``: every longest time at 50 Hz (36,000), 40 s at 1000 Hz; planned ahead at about 1 KB each."""
 
 
-def _number(value: object) -> bool:
+def _number(value: object) -> TypeGuard[float]:   # any real number but a bool (int, float, numpy's)
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
@@ -190,7 +191,7 @@ class StreamSettings:
     """Baud rate of a serial connection (``/dev/tty...``): 57600 for a telemetry radio (SiK), 115200 usual for a
     Pixhawk's USB port (USB CDC ignores it); one of :data:`SERIAL_BAUDS`. Unused on UDP and TCP."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for key in SETTING_BOUNDS:
             check_setting(key, getattr(self, key))
         for key in ("arm", "takeoff"):

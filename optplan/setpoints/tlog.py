@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import struct
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,11 +44,15 @@ PX4_CUSTOM_MAIN_MODE_OFFBOARD = 6
 
 _ZERO = np.zeros(3)
 
+_Vector = np.ndarray | Sequence[float]
+SetpointState = tuple[_Vector, _Vector, _Vector, float, float]
+"""``(p, v, a, yaw, yaw_rate)`` of one setpoint (NED, PX4's yaw): :meth:`NedTrack.state`, :func:`encode_setpoint`."""
+
 
 class PacketSink:
     """A file-like sink for :class:`pymavlink` packing (``MAVLink.send`` writes the packed bytes here)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.chunks: list[bytes] = []
 
     def write(self, buf: bytes) -> None:
@@ -75,7 +80,7 @@ class NedTrack:
         return cls(enu_to_ned(sp.position), enu_to_ned(sp.velocity), enu_to_ned(sp.acceleration),
                    yaw_enu_to_ned(sp.yaw), -sp.yaw_rate)
 
-    def state(self, k: int, hold: bool = False) -> tuple:
+    def state(self, k: int, hold: bool = False) -> SetpointState:
         """``(p, v, a, yaw, yaw_rate)`` of sample ``k``; ``hold``: at rest there (zero velocity, acceleration and
         yaw rate)."""
         if hold:
@@ -83,7 +88,7 @@ class NedTrack:
         return self.position[k], self.velocity[k], self.acceleration[k], self.yaw[k], self.yaw_rate[k]
 
 
-def encode_setpoint(mav: Any, time_boot_ms: int, target: tuple[int, int], state: tuple) -> Any:
+def encode_setpoint(mav: Any, time_boot_ms: int, target: tuple[int, int], state: SetpointState) -> Any:
     """``SET_POSITION_TARGET_LOCAL_NED`` to ``target`` (system, component) of ``state = (p, v, a, yaw,
     yaw_rate)`` (NED), frame :data:`FRAME`, type_mask :data:`TYPE_MASK`."""
     p, v, a, yaw, yaw_rate = state

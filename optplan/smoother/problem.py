@@ -71,7 +71,7 @@ class SmoothingProblem:
         block structure (full symmetric; :func:`casadi.triu` of it for IPOPT).
     """
 
-    nlp: dict
+    nlp: dict[str, ca.MX]
     points: int
     dimension: int
     samples_per_segment: int
@@ -135,19 +135,24 @@ def _assembly(d: int, N: int, fractions: np.ndarray) -> tuple[ca.Sparsity, ca.DM
     for t in fractions:
         for i in range(N - 1):         # segment i from P_i to P_{i+1}; P_v is variable v - 1 when 1 <= v <= N - 2
             terms.append([(v - 1, a) for v, a in ((i, 1.0 - t), (i + 1, t)) if 1 <= v <= n])
+    rr: np.ndarray
+    cc: np.ndarray
     rr, cc = np.meshgrid(np.arange(d), np.arange(d), indexing="ij")
     rr, cc = rr.ravel(), cc.ravel()
-    rows, cols, src, coef = [], [], [], []
+    row_parts: list[np.ndarray] = []
+    col_parts: list[np.ndarray] = []
+    src_parts: list[np.ndarray] = []
+    coef_parts: list[np.ndarray] = []
     for m, pairs in enumerate(terms):
         for v, a in pairs:
             for w, b in pairs:
-                rows.append(v * d + rr)
-                cols.append(w * d + cc)
-                src.append((m * d + cc) * d + rr)      # column-major position of H_m[r, c] in the stacked blocks
-                coef.append(np.full(d * d, a * b))
-    if not rows:
+                row_parts.append(v * d + rr)
+                col_parts.append(w * d + cc)
+                src_parts.append((m * d + cc) * d + rr)      # column-major position of H_m[r, c] in the stacked blocks
+                coef_parts.append(np.full(d * d, a * b))
+    if not row_parts:
         return ca.Sparsity(d * n, d * n), ca.DM(0, 0)
-    rows, cols, src, coef = (np.concatenate(v) for v in (rows, cols, src, coef))
+    rows, cols, src, coef = (np.concatenate(v) for v in (row_parts, col_parts, src_parts, coef_parts))
     key = cols * (d * n) + rows                        # column-major order, as CasADi stores nonzeros
     uniq, target = np.unique(key, return_inverse=True)
     sp = ca.Sparsity.triplet(d * n, d * n, (uniq % (d * n)).tolist(), (uniq // (d * n)).tolist())

@@ -143,7 +143,7 @@ class SmootherSettings:
     @property
     def last_samples(self) -> int:
         """Field constraints of the last densification round, ``(N - 2) + k_last (N - 1)``."""
-        k_last = 2 ** self.max_densify * (self.samples_per_segment + 1) - 1
+        k_last: int = 2 ** self.max_densify * (self.samples_per_segment + 1) - 1
         return (self.points - 2) + k_last * (self.points - 1)
 
     def _check_samples(self, src: str) -> None:

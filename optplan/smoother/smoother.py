@@ -24,9 +24,10 @@ import logging
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -69,7 +70,7 @@ class _Deadline(ca.Callback):
     """nlpsol's iteration callback: asks the solver to stop (``User_Requested_Stop``) at its first iteration after
     :attr:`at` on :data:`_clock`. One per built solver, set before each solve under the program's lock."""
 
-    def __init__(self, nlp: dict):
+    def __init__(self, nlp: dict[str, ca.MX]):
         ca.Callback.__init__(self)
         self._sizes = {"x": nlp["x"].numel(), "lam_x": nlp["x"].numel(), "g": nlp["g"].numel(),
                        "lam_g": nlp["g"].numel(), "f": 1, "lam_p": nlp["p"].numel()}
@@ -91,8 +92,12 @@ class _Deadline(ca.Callback):
     def get_sparsity_in(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self._sizes.get(ca.nlpsol_out(i), 0), 1)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[ca.DM]) -> list[int]:
         return [1 if _clock() >= self.at else 0]
+
+
+_Key = tuple[int, tuple[object, ...], float, SmootherSettings]
+"""What a built program depends on (:func:`_program_key`)."""
 
 
 class _Program(NamedTuple):
@@ -107,11 +112,11 @@ class _Program(NamedTuple):
     """The time cap's iteration callback (None for a plugin that calls none: FATROP)."""
 
 
-_CACHE: OrderedDict[tuple, dict[int, _Program]] = OrderedDict()
+_CACHE: OrderedDict[_Key, dict[int, _Program]] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
-def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> tuple:
+def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> _Key:
     """What the built programs depend on: the grown obstacles and their field, ``u_safe`` and the settings (an
     obstacle that cannot be compared by value, like a terrain, by identity)."""
     field = safe_zone.field
@@ -203,12 +208,18 @@ class _Rounds:
     rounds: int = 0
     iterations: int = 0
     solve_time: float = 0.0
-    extras: dict = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
     objective: float = float("nan")
     status: SmootherStatus = SmootherStatus.SOLVER_FAILED
     X: np.ndarray | None = None
     attempts: list[str] = field(default_factory=list)
     """One line per round: samples, bounds, outcome and what came next."""
+
+    @property
+    def smoothed(self) -> np.ndarray:
+        """:attr:`X` of a round that succeeded."""
+        assert self.X is not None   # an OK round has its points (_after_solution)
+        return self.X
 
     @classmethod
     def start(cls, scene: apf.Scene, s: SmootherSettings, raw: np.ndarray, legs: tuple[int, int]) -> _Rounds:
@@ -425,7 +436,7 @@ class Smoother:
                 break
         return self._result(r, raw)
 
-    def _solve_round(self, r: _Rounds) -> tuple[dict | None, str | None]:
+    def _solve_round(self, r: _Rounds) -> tuple[dict[str, Any] | None, str | None]:
         """One solve of the program with ``r.k`` samples per segment, strict or relaxed field bounds, from ``r.x0``;
         returns the solution (None when the plugin raised) and the error."""
         N = self.settings.points
@@ -458,7 +469,7 @@ class Smoother:
         r.extras.update(rounds=r.rounds, samples_per_segment=r.k, relaxed_bounds=r.relaxed, strict=r.strict)
         return sol, error
 
-    def _after_failure(self, r: _Rounds, sol: dict | None, error: str | None) -> _Next:
+    def _after_failure(self, r: _Rounds, sol: dict[str, Any] | None, error: str | None) -> _Next:
         """The solver failed: with strict bounds after a relaxed solution, back to relaxed bounds with denser
         samples from that solution (not to the strict program again: with more samples it is harder still, and a
         taut path far outside the safe zone costs ``max_iter`` each); else done."""
@@ -489,7 +500,7 @@ class Smoother:
                                                                                else ""))
         log.info("smoother: %s", r.extras["detail"])
 
-    def _after_solution(self, r: _Rounds, sol: dict) -> _Next:
+    def _after_solution(self, r: _Rounds, sol: dict[str, Any]) -> _Next:
         """A solution: put it exactly inside the bounds and under the length cap and judge the whole path; when it
         loses the clearance, strict bounds (after relaxed ones) or more samples, while rounds are left."""
         s, scene, N = self.settings, self.scene, self.settings.points
@@ -532,17 +543,17 @@ class Smoother:
         ok = r.status is SmootherStatus.OK
         build_time = self._pending_build_s
         self._pending_build_s = 0.0
-        out = np.vstack([r.head, r.X, r.tail]) if ok else raw
+        out = np.vstack([r.head, r.smoothed, r.tail]) if ok else raw
         r.extras["attempts"] = r.attempts
         return SmootherResult(path=out, status=r.status, solver=self.settings.solver, iterations=r.iterations,
                               objective=r.objective, build_time_s=build_time, solve_time_s=r.solve_time,
                               min_clearance_m=self.scene.geometry.path_clearance(out),
-                              smoothness_after=bending_energy(r.X) if ok else bending_energy(r.P0),
+                              smoothness_after=bending_energy(r.smoothed) if ok else bending_energy(r.P0),
                               length_after_m=path_length(out), extras=r.extras,
                               smoothness_before=bending_energy(r.P0), length_before_m=path_length(raw))
 
     @staticmethod
-    def _stats(solver: ca.Function) -> dict:
+    def _stats(solver: ca.Function) -> dict[str, Any]:
         try:
             stats = dict(solver.stats())
         except RuntimeError as e:   # sqpmethod cannot report stats after some QP failures
@@ -568,7 +579,8 @@ def _capped(X: np.ndarray, P0: np.ndarray, length: float) -> np.ndarray:
     for _ in range(60):
         t = 0.5 * (lo + hi)
         lo, hi = (t, hi) if path_length(P0 + t * (X - P0)) <= length else (lo, t)
-    return P0 + lo * (X - P0)
+    capped: np.ndarray = P0 + lo * (X - P0)
+    return capped
 
 
 def _cost_hessian(problem: SmoothingProblem) -> ca.Function:

@@ -18,7 +18,7 @@ import importlib
 import importlib.util
 import logging
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, Protocol
@@ -138,7 +138,7 @@ def available_qp_solvers() -> tuple[str, ...]:
     import half a second: the registered ones are known without it, :func:`is_registered`)."""
     import cvxpy as cp
 
-    installed = set(cp.installed_solvers())
+    installed = set(cp.installed_solvers())  # type: ignore[no-untyped-call]  # cvxpy leaves it unannotated
     native = tuple(name for name in REGISTRY if is_registered(name))
     return native + tuple(s for s in _CVXPY_QP if s in installed and s not in native)
 
@@ -149,10 +149,12 @@ def fallback_solvers(solver: str) -> tuple[str, ...]:
     return tuple(s for s in ("CLARABEL", ACTIVE_SET) if s != solver and s in available_qp_solvers())
 
 
-def _backend_class(name: str) -> type:
+def _backend_class(name: str) -> Callable[[SnapQP, str, dict[str, Any]], QPBackend]:
     entry = REGISTRY.get(name) if is_registered(name) else None
     module = entry.module if entry is not None else "cvxpy_family"
-    return importlib.import_module(f"{__name__}.{module}").Backend
+    backend: Callable[[SnapQP, str, dict[str, Any]], QPBackend] = importlib.import_module(
+        f"{__name__}.{module}").Backend
+    return backend
 
 
 class BackendSet:
@@ -164,7 +166,7 @@ class BackendSet:
 
     def __init__(self, qp: SnapQP):
         self.qp = qp
-        self._backends: dict[tuple, QPBackend] = {}
+        self._backends: dict[tuple[str, tuple[tuple[str, Any], ...]], QPBackend] = {}
 
     def prepare(self, name: str, options: Mapping[str, Any] | None = None) -> float:
         """Set ``name`` up with ``options`` (cvxpy canonicalisation, OSQP set-up ...) now; returns seconds."""

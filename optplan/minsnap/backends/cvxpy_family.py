@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING, Any
 
 import cvxpy as cp
 import numpy as np
+from cvxpy.atoms.affine.wraps import psd_wrap
+from cvxpy.atoms.quad_form import quad_form
 
 from optplan.errors import SolverError
 from optplan.minsnap.backends import QPSolution, QPStatus
@@ -26,7 +28,7 @@ class Backend:
         self.qp, self.name, self.options = qp, name, options
         self.x = cp.Variable(qp.A.shape[1])
         self.h = cp.Parameter(qp.n_rows, value=qp.rhs(qp.durations))
-        self.problem = cp.Problem(cp.Minimize(cp.quad_form(self.x, cp.psd_wrap(qp.P))),
+        self.problem = cp.Problem(cp.Minimize(quad_form(self.x, psd_wrap(qp.P))),
                                   [qp.A @ self.x == qp.b, qp.G @ self.x <= self.h])
         try:
             self.problem.get_problem_data(name)
@@ -37,7 +39,7 @@ class Backend:
         t0 = time.perf_counter()
         self.h.value = h
         try:
-            self.problem.solve(solver=self.name, **self.options)
+            self.problem.solve(solver=self.name, **self.options)  # type: ignore[no-untyped-call]  # cvxpy: unannotated
         except cp.error.SolverError as e:
             raise SolverError(f"cvxpy {self.name}: {e}") from e
         words = str(self.problem.status)
