@@ -9,10 +9,10 @@ loading a scene needs neither CasADi nor SciPy.
 
 from __future__ import annotations
 
-import importlib
 from typing import TYPE_CHECKING
 
 from apf.errors import ApfError, ArgumentError, FieldError, SceneError
+from apf.plugins import lazy_names
 
 if TYPE_CHECKING:
     from apf.clearance import SafeZone, corner_level, face_distance, face_level
@@ -53,17 +53,4 @@ _SUBMODULES = {
     "apf.plot": ("plot_scene",),
     "apf.scene": ("Origin", "Scene", "load_scene", "scene_from_dict", "scene_from_rotorpy_world"),
 }
-_LAZY = {name: module for module, names in _SUBMODULES.items() for name in names}
-
-
-def __getattr__(name: str) -> object:
-    """Import a public name from its submodule on first access (and keep it)."""
-    if name not in _LAZY:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(_LAZY[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(__all__)          # the public names, not what the package imported for itself
+__getattr__, __dir__ = lazy_names(__name__, _SUBMODULES, globals())

@@ -10,11 +10,11 @@ from __future__ import annotations
 import logging
 import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -38,11 +38,14 @@ from optplan.vehicle import VehicleProfile, load_vehicle
 
 if TYPE_CHECKING:
     from optplan.fly import FlightResult, FlightSettings
+    from optplan.trajectory import Trajectory
 
 __all__ = ["PlanSettings", "PlanResult", "PlanStatus", "MinsnapAttempt", "PlanRun", "STAGES", "plan", "run_stages",
            "stage_fly", "stage_sample"]
 
 log = logging.getLogger(__name__)
+
+T = TypeVar("T")
 
 
 class PlanStatus(StrEnum):
@@ -80,7 +83,7 @@ class PlanSettings:
         settings (tracking bound ...); a failed flight makes the plan fail. ``None``: no flight.
     """
 
-    planner: Any = "auto"
+    planner: object = "auto"
     smoother: SmootherSettings | None = field(default_factory=SmootherSettings)
     minsnap: MinsnapSettings | None = field(default_factory=MinsnapSettings)
     rate_hz: float = 50.0
@@ -225,11 +228,16 @@ class PlanResult:
             out["setpoints"] = {"count": int(len(self.setpoints.t)), "rate_hz": self.setpoints.rate_hz,
                                 "duration_s": self.setpoints.duration,
                                 "yaw": self.settings.yaw.summary(self.vehicle)}
-        return jsonable(out)
+        summary: dict[str, Any] = jsonable(out)
+        return summary
 
 
-def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
-         vehicle: VehicleProfile | str | Mapping | os.PathLike | None = None, **overrides: Any) -> PlanResult:
+VehicleSpec = VehicleProfile | str | Mapping[str, Any] | os.PathLike[str] | None
+"""A vehicle as :func:`plan` takes it: a profile, a built-in's name, a mapping of its fields or a YAML file."""
+
+
+def plan(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None = None, *,
+         vehicle: VehicleSpec = None, **overrides: Any) -> PlanResult:
     """Plan a flight-ready reference trajectory through a scene.
 
     Parameters
@@ -250,7 +258,7 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
     if not isinstance(scene, Scene | str | os.PathLike):
         raise InputError("plan()", "scene", type(scene).__name__, "expected an apf.Scene or a scene file path")
     if not isinstance(scene, Scene):
-        scene = load_scene(scene)
+        scene = load_scene(os.fspath(scene))
     if not isinstance(settings, PlanSettings | None):
         raise InputError("plan()", "settings", type(settings).__name__, "expected PlanSettings or None")
     settings = settings or PlanSettings()
@@ -268,11 +276,11 @@ def plan(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None,
         return _run(scene, settings, vehicle, watch)
 
 
-def scene_vehicle(scene: Scene, vehicle: VehicleProfile | str | Mapping | os.PathLike | None) -> VehicleProfile:
+def scene_vehicle(scene: Scene, vehicle: VehicleSpec) -> VehicleProfile:
     """The vehicle to plan for: ``vehicle`` when given, else the scene's (a profile file beside the scene file),
     else ``px4-default``."""
     if vehicle is not None:
-        return load_vehicle(vehicle, source="vehicle")
+        return load_vehicle(Path(vehicle) if isinstance(vehicle, os.PathLike) else vehicle, source="vehicle")
     vehicle = scene.vehicle
     if isinstance(vehicle, str) and vehicle.endswith((".yaml", ".yml")) and scene.source != "<mapping>":
         vehicle = Path(scene.source).parent / vehicle     # a profile file beside the scene file
@@ -306,12 +314,24 @@ class PlanRun:
     path: np.ndarray | None = None
     """The path the next stage takes (the planner's, then the smoothed one when smoothing succeeded)."""
 
+    @property
+    def current_path(self) -> np.ndarray:
+        """The path the next stage takes (the planner's stage sets it)."""
+        return _required(self.path, "a path")
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """Minimum snap's trajectory (its stage sets it)."""
+        snapped = _required(self.snapped, "a minimum-snap result")
+        return _required(snapped.trajectory, "a trajectory")
+
     def finish(self, status: PlanStatus, reason: str) -> PlanResult:
         total = time.perf_counter() - self.t_total
         stages = sum(v for k, v in self.timings.items() if k not in ("other", "total"))
         self.timings["other"] = max(0.0, total - stages)   # checks between stages
         self.timings["total"] = total
-        return PlanResult(self.scene, status, reason, self.vehicle, self.planned, self.smoothed, self.snapped,
+        return PlanResult(self.scene, status, reason, self.vehicle, _required(self.planned, "the planner's result"),
+                          self.smoothed, self.snapped,
                           self.setpoints, self.timings, self.flight, self.settings, tuple(self.attempts))
 
 
@@ -350,9 +370,9 @@ def _plan_path(run: PlanRun) -> PlanResult | None:
 def _smooth(run: PlanRun) -> None:
     if run.settings.smoother is None:
         return
-    log.info("smoothing %d points", len(run.path))
+    log.info("smoothing %d points", len(run.current_path))
     t0 = time.perf_counter()
-    run.smoothed = smooth_path(run.scene, run.path, run.settings.smoother, safe_zone=run.safe_zone)
+    run.smoothed = smooth_path(run.scene, run.current_path, run.settings.smoother, safe_zone=run.safe_zone)
     run.watch.check()
     run.timings["smoother"] = time.perf_counter() - t0   # wall: program build, solves and exact checks
     if run.smoothed.success:
@@ -362,7 +382,7 @@ def _smooth(run: PlanRun) -> None:
 
 
 def _judge_path(run: PlanRun) -> PlanResult | None:
-    broken = scene_violation(run.path, run.scene)          # the judge of the setpoints, on the path
+    broken = scene_violation(run.current_path, run.scene)          # the judge of the setpoints, on the path
     if broken is not None:
         return run.finish(PlanStatus.UNSAFE, f"the path handed to minimum snap breaks the clearance or the bounds: "
                           f"{broken[1]}")
@@ -372,18 +392,20 @@ def _judge_path(run: PlanRun) -> PlanResult | None:
 
 
 def _snap(run: PlanRun) -> PlanResult | None:
-    log.info("minimum snap through %d points", len(run.path))
+    log.info("minimum snap through %d points", len(run.current_path))
     t0 = time.perf_counter()     # wall time: the stage's build + solve and its own dense feasibility checks
+    snapped = None
     for what, candidate_path, minsnap_settings in _minsnap_candidates(run):
-        run.snapped = minimum_snap(run.scene, candidate_path, run.vehicle, minsnap_settings)
+        run.snapped = snapped = minimum_snap(run.scene, candidate_path, run.vehicle, minsnap_settings)
         run.watch.check()
-        run.attempts.append(MinsnapAttempt(what, run.snapped.status.value, run.snapped.reasons))
-        if _flyable(run.snapped):
+        run.attempts.append(MinsnapAttempt(what, snapped.status.value, snapped.reasons))
+        if _flyable(snapped):
             break
-        log.warning("minimum snap on the %s: %s; trying the next way", what, run.snapped.status.value)
+        log.warning("minimum snap on the %s: %s; trying the next way", what, snapped.status.value)
     run.timings["minsnap"] = time.perf_counter() - t0
-    if not _flyable(run.snapped):
-        return run.finish(PlanStatus.NO_TRAJECTORY, run.snapped.status.value + " (every attempt failed: "
+    snapped = _required(snapped, "a minimum-snap result")     # the first candidate is always tried
+    if not _flyable(snapped):
+        return run.finish(PlanStatus.NO_TRAJECTORY, snapped.status.value + " (every attempt failed: "
                           + "; ".join(f"{a.what}: {_why(a)}" for a in run.attempts) + ")")
     return None
 
@@ -392,7 +414,7 @@ def stage_sample(run: PlanRun) -> PlanResult | None:
     """The setpoints of ``run.snapped``'s trajectory at the settings' rate and yaw, checked as export, stream and
     fly check them (:func:`optplan.setpoints.check_flyable`); a broken limit or clearance ends the plan."""
     t0 = time.perf_counter()
-    candidate = sample_setpoints(run.snapped.trajectory, run.settings.rate_hz, run.settings.yaw, run.vehicle)
+    candidate = sample_setpoints(run.trajectory, run.settings.rate_hz, run.settings.yaw, run.vehicle)
     try:
         check_flyable(candidate, run.scene, run.vehicle)      # the same check export, stream and fly make
     except SetpointLimitError as e:  # a limit broken at the setpoint samples: not flight-ready
@@ -413,7 +435,7 @@ def stage_fly(run: PlanRun) -> PlanResult | None:
     from optplan.fly import fly
 
     log.info("flying the setpoints in RotorPy")
-    run.flight = fly(run.snapped.trajectory, run.scene, run.vehicle, run.settings.flight, setpoints=run.setpoints)
+    run.flight = fly(run.trajectory, run.scene, run.vehicle, run.settings.flight, setpoints=run.setpoints)
     run.timings["flight"] = run.flight.build_time_s + run.flight.solve_time_s
     if not run.flight.success:      # not flight-ready after all: no setpoints
         run.setpoints = None
@@ -436,7 +458,14 @@ def _why(attempt: MinsnapAttempt) -> str:
     return attempt.status + (f" ({'; '.join(reasons)})" if reasons else "")
 
 
-def _minsnap_candidates(run: PlanRun):
+def _required(value: T | None, what: str) -> T:
+    """``value``, set by an earlier stage; a :class:`RuntimeError` when a stage runs before the one that sets it."""
+    if value is None:
+        raise RuntimeError(f"{what} is not there yet: the stages run in order (optplan.pipeline.STAGES)")
+    return value
+
+
+def _minsnap_candidates(run: PlanRun) -> Iterator[tuple[str, np.ndarray, MinsnapSettings]]:
     """What :func:`plan` hands minimum snap, in order, until one gives a flyable trajectory.
 
     What a person would try when the QP fails on a path that keeps the clearance: the path itself; the same path
@@ -444,7 +473,8 @@ def _minsnap_candidates(run: PlanRun):
     (the search, complete and certified by exact geometry); the first path with the stop-and-go trapezoid
     allocation. Yields ``(what, path, MinsnapSettings)``; the later ones are built only when reached.
     """
-    scene, planned, smoothed, path, base = run.scene, run.planned, run.smoothed, run.path, run.settings.minsnap
+    scene, planned, smoothed, path = run.scene, _required(run.planned, "a path"), run.smoothed, run.current_path
+    base = _required(run.settings.minsnap, "minimum snap's settings")     # the judge's stage ends a plan without
     first = "smoothed path" if smoothed is not None and smoothed.success else "planner's path"
     yield first, path, base
     yield (f"{first}, more waypoints", path,

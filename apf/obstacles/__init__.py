@@ -9,7 +9,7 @@ Adding a type
    gives everything the protocol asks for (scene-file entry, field terms in CasADi, the safe-zone inflation and its
    bound with the proof in the module docstring, exact point and segment distances, bounding box, pictures,
    RotorPy blocks, summary).
-2. Add one line to ``TYPES`` below.
+2. Add one line to ``TYPES`` below (:class:`apf.plugins.Registry`: the idiom of every family of plug-ins).
 3. Add its property tests in ``tests/apf/`` (exact distance against dense sampling, ``U <= u_safe`` implies the
    clearance, segment distance never above the sampled minimum).
 
@@ -21,7 +21,6 @@ and the protocol.
 from __future__ import annotations
 
 import functools
-import importlib
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Literal, overload
@@ -31,6 +30,7 @@ import numpy as np
 from apf._types import BoolArray
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext, key_name
+from apf.plugins import Registry
 
 COARSE_POINTS = 256
 """Points of a long polyline whose exact distances are taken first, to bound the others
@@ -44,20 +44,19 @@ _SEGMENT_CHUNK = 64
 
 __all__ = ["TYPES", "Obstacle", "ObstacleSet", "ParseContext", "obstacle_from_dict", "obstacle_type"]
 
-TYPES: dict[str, str] = {
+TYPES: Registry[type[Obstacle]] = Registry("obstacle type", {
     "box": "apf.obstacles.box:Box",
     "cylinder": "apf.obstacles.cylinder:Cylinder",
     "terrain": "apf.obstacles.terrain:Terrain",
     "mesh": "apf.obstacles.mesh:Mesh",
-}
-"""Scene-file ``type`` -> ``"module:Class"`` of its implementation."""
+})
+"""Scene-file ``type`` (any case) -> its class, ``"module:Class"`` imported on first use (a type of one's own, from
+outside the package: ``TYPES.register("name", "module:Class")``)."""
 
 
 def obstacle_type(kind: str) -> type[Obstacle]:
     """The class registered for ``kind`` (imported on first use)."""
-    module, name = TYPES[kind].split(":")
-    cls: type[Obstacle] = getattr(importlib.import_module(module), name)
-    return cls
+    return TYPES[kind]
 
 
 def obstacle_from_dict(raw: Any, ctx: ParseContext) -> Obstacle:
@@ -71,9 +70,9 @@ def obstacle_from_dict(raw: Any, ctx: ParseContext) -> Obstacle:
     if not isinstance(raw, Mapping):
         raise SceneError(ctx.source, ctx.key, raw, "expected a mapping {type: box, min: [...], max: [...]}")
     kind = raw.get("type", "box")
-    if not isinstance(kind, str) or kind.lower() not in TYPES:
+    if not isinstance(kind, str) or kind not in TYPES:
         raise SceneError(ctx.source, f"{ctx.key}.type", kind, f"unknown obstacle type (one of {', '.join(TYPES)})")
-    cls = obstacle_type(kind.lower())
+    cls = TYPES[kind]
     unknown = sorted(set(raw) - cls.keys, key=str)
     if unknown:
         raise SceneError(ctx.source, f"{ctx.key}.{key_name(unknown[0])}", raw[unknown[0]],

@@ -10,7 +10,6 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
@@ -18,9 +17,6 @@ import scipy.sparse as sp
 from optplan.errors import InputError
 from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_rows, snap_gram, to_full_layout
 from optplan.vehicle import VehicleProfile
-
-if TYPE_CHECKING:
-    from optplan.minsnap.settings import MinsnapSettings
 
 __all__ = ["SnapQP", "SnapShape", "jerk_split"]
 
@@ -41,12 +37,6 @@ class SnapShape:
     """Sides of the inner polygon of the horizontal speed, acceleration and jerk discs."""
     limit_jerk: bool = True
     """Whether jerk is bounded."""
-
-    @classmethod
-    def of(cls, settings: MinsnapSettings) -> SnapShape:
-        """The shape of a :class:`~optplan.minsnap.settings.MinsnapSettings`."""
-        return cls(settings.degree, settings.continuity, settings.boundary_order, settings.samples_per_segment,
-                   settings.polygon_sides, settings.limit_jerk)
 
 
 JERK_XY_SHARE = 0.9

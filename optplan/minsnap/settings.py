@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from optplan._names import canonical
+from apf.plugins import canonical
 from optplan.errors import InputError
 from optplan.minsnap.backends import ACTIVE_SET, REGISTRY, available_qp_solvers, is_registered
 from optplan.minsnap.basis import check_structure
@@ -114,7 +114,7 @@ def _fail(key: str, value: object, expected: str) -> None:
 def _check_solver(s: MinsnapSettings) -> None:
     if not isinstance(s.qp_solver, str):
         _fail("qp_solver", s.qp_solver, "expected a solver name")
-    object.__setattr__(s, "qp_solver", canonical(s.qp_solver, REGISTRY))
+    object.__setattr__(s, "qp_solver", REGISTRY.canonical(s.qp_solver))
     if not is_registered(s.qp_solver):
         object.__setattr__(s, "qp_solver", canonical(s.qp_solver, available_qp_solvers()))
     if not is_registered(s.qp_solver) and s.qp_solver not in available_qp_solvers():

@@ -7,6 +7,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -64,11 +65,11 @@ class Evaluator:
             return np.zeros(0)
         fb = self.field.buffered("U", n)
         fb.arg[:] = P
-        return fb()[0][:, 0].copy()
+        return np.asarray(fb()[0][:, 0]).copy()
 
     def clip(self, P: np.ndarray) -> np.ndarray:
         """``P`` clipped to the flight bounds."""
-        return np.minimum(np.maximum(P, self.bmin), self.bmax)
+        return np.asarray(np.minimum(np.maximum(P, self.bmin), self.bmax))
 
     def point_clearance(self, P: np.ndarray) -> np.ndarray:
         """Exact signed distance of each row of ``P`` to the nearest obstacle, ``(n,)``."""
@@ -84,10 +85,10 @@ class Evaluator:
         every obstacle, and ``ground_clearance`` from the terrain where that is more (exact), ``(S,)``. ``da``,
         ``db``: the ends' exact clearances when known."""
         ok = self.geometry.segments_keep(a, b, self.clearance, da, db)
-        ground = self.geometry.ground
-        if ground and self.scene.ground_clearance > self.clearance and ok.any():
+        ground, ground_clearance = self.geometry.ground, self.scene.ground_clearance
+        if ground and ground_clearance is not None and ground_clearance > self.clearance and ok.any():
             k = np.flatnonzero(ok)
-            ok[k] = ground.segments_keep(a[k], b[k], self.scene.ground_clearance)
+            ok[k] = ground.segments_keep(a[k], b[k], ground_clearance)
         return ok
 
     def push_into_safe_zone(self, p: np.ndarray, max_push: int, max_move: float = 0.3
@@ -127,7 +128,7 @@ def repair(ev: Evaluator, path: np.ndarray, rounds: int, max_push: int = 12, max
         if bad.size == 0 or len(path) > 5000:
             break
         pieces, last = [], 0
-        for i in bad:
+        for i in bad.tolist():
             m, *_ = ev.push_into_safe_zone(0.5 * (path[i] + path[i + 1]), max_push, max_move)
             pieces.append(path[last:i + 1])
             pieces.append(m[None, :])
@@ -165,7 +166,7 @@ class Effort:
 
 
 def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner: str, method: str, effort: Effort,
-           extras: dict | None = None) -> PlannerResult:
+           extras: dict[str, Any] | None = None) -> PlannerResult:
     """The result, judged by exact geometry: a claimed success that collides, leaves the bounds or does not end
     exactly at the goal is turned into the matching failure status."""
     path = dedupe(np.atleast_2d(np.asarray(path, dtype=float)))

@@ -86,11 +86,11 @@ def plan_path(scene: apf.Scene, planner: str = AUTO, settings: Any = None,
                          f"the safe zone guarantees less than the scene's clearance {scene.clearance} m")
     build = time.perf_counter() - t0
     band = _between_takeoff_and_landing(scene)
-    if planner != AUTO:
+    if isinstance(settings, AutoSettings):      # planner == "auto": its settings were checked above
+        result = _auto(band, safe_zone, settings, build, shorten)
+    else:
         result = METHODS[planner](band, safe_zone, settings, planner=planner, build_time_s=build)
         result = _shortened(band, safe_zone, result, shorten)
-    else:
-        result = _auto(band, safe_zone, settings, build, shorten)
     return result if band is scene else _with_climb_and_descent(scene, result)
 
 
@@ -114,7 +114,7 @@ def _with_climb_and_descent(scene: apf.Scene, result: PlannerResult) -> PlannerR
 
 
 def _rejudged(scene: apf.Scene, result: PlannerResult, path: np.ndarray, *, extra_s: float = 0.0,
-              extras: dict | None = None) -> PlannerResult:
+              extras: dict[str, Any] | None = None) -> PlannerResult:
     """``result`` with a new path, judged by :func:`~optplan.planners._core.finish` in ``scene``."""
     effort = Effort(result.iterations, result.field_evaluations, result.build_time_s, result.solve_time_s + extra_s)
     return finish(scene, path, result.status, planner=result.planner, method=result.method, effort=effort,

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -71,7 +72,7 @@ class _Points:
     """The line search's steps ``h, 2h, 4h, ...``, m."""
     P: np.ndarray
     rounds: int = 0
-    extras: dict = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
     best_u: np.ndarray = field(init=False)
     since: np.ndarray = field(init=False)
     prev_dir: np.ndarray = field(init=False)
@@ -87,7 +88,7 @@ class _Points:
         self.prev_dir, self.reversals = np.zeros((m, self.dimension)), np.zeros(m, dtype=int)
 
     def clip(self, X: np.ndarray) -> np.ndarray:
-        return np.clip(X, self.bmin, self.bmax)
+        return np.asarray(np.clip(X, self.bmin, self.bmax))
 
 
 _Stop = tuple[PlannerStatus, str]

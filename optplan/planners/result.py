@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ class PlannerResult:
     build_time_s: float
     solve_time_s: float
     min_clearance_m: float
-    extras: dict = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
 
     @property
     def success(self) -> bool:
@@ -83,7 +84,7 @@ class PlannerResult:
         return str(self.extras.get("detail", ""))
 
     @property
-    def attempts(self) -> tuple[dict, ...]:
+    def attempts(self) -> tuple[dict[str, Any], ...]:
         """For ``auto``: one entry per method tried (``method``, ``status``, ``detail``), in order; else empty."""
         return tuple(self.extras.get("attempts", ()))
 

@@ -45,6 +45,7 @@ The run's wall-time budget (``SearchSettings.time_limit_s``) is checked between 
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
 from scipy.sparse import coo_matrix
@@ -133,7 +134,8 @@ class _Roadmap:
 def _tree(n: int, i: np.ndarray, j: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Dijkstra from node 0 over the edges given: distances and predecessors (``-9999``: none)."""
     graph = coo_matrix((w, (i, j)), shape=(n, n)).tocsr()
-    return dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    dist, pred = dijkstra(graph, directed=False, indices=0, return_predecessors=True)
+    return np.asarray(dist), np.asarray(pred)
 
 
 def _lazy_route(road: _Roadmap, radius: float, clock: Clock) -> tuple[list[int] | None, int]:
@@ -195,7 +197,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
     ev = Evaluator(safe_zone, scene)
     clock = Clock(s.time_limit_s)
     start, goal = scene.start.astype(float), scene.goal.astype(float)
-    extras: dict = {}
+    extras: dict[str, Any] = {}
 
     def done(path: np.ndarray, status: PlannerStatus, detail: str = "", iterations: int = 0) -> PlannerResult:
         if detail:
@@ -220,7 +222,7 @@ def plan_search(scene: apf.Scene, safe_zone: apf.SafeZone, settings: SearchSetti
                 f"allowed): the goal is in no component of the start at that resolution", iterations=searches)
 
 
-def _refined_route(road: _Roadmap, scene: apf.Scene, s: SearchSettings, clock: Clock, extras: dict,
+def _refined_route(road: _Roadmap, scene: apf.Scene, s: SearchSettings, clock: Clock, extras: dict[str, Any],
                    d: int) -> tuple[np.ndarray | None, int]:
     """The roadmap doubled from ``s.first_nodes`` until it holds a route (down to the finest radius), then while
     doubling it again shortens the route enough (``refine_rounds``, ``refine_gain``, ``refine_above``); the best

@@ -174,12 +174,13 @@ def shorten(ev: Evaluator, path: np.ndarray, settings: ShortenSettings) -> np.nd
     ev = copy.copy(ev)
     ev.clearance *= 1.0 + s.margin          # the clearance every change keeps: room for the smoother
     work = _shortcut(ev, *_drop(ev, np.asarray(path, dtype=float)))
+    if not s.levels:
+        return work
     length = _length(work)
-    clear = None
     for level in range(s.levels):
         work = _subdivide(work, max(0.5 * ev.clearance, length / (s.first_pieces << level)))
         clear = ev.point_clearance(work)
         for _ in range(s.sweeps):
             if _sweep(ev, work, clear, 0) + _sweep(ev, work, clear, 1) < s.tolerance * length:
                 break
-    return _shortcut(ev, work, clear) if s.levels else work
+    return _shortcut(ev, work, clear)

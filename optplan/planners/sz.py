@@ -139,13 +139,12 @@ def _advance(w: _Walk) -> _Stop | None:
         return stop
     e = dg / dist
     h = min(w.step, dist)
-    q = None
-    if not w.following or dist < w.d_hit - 1e-3 * w.step:
-        q = _straight(w, e, h, dist)
+    q = _straight(w, e, h, dist) if not w.following or dist < w.d_hit - 1e-3 * w.step else None
     if q is None:                            # slide perpendicular to n, pushed back along -n
-        q = _slide(w, e, h)
-        if isinstance(q, tuple):
-            return q
+        slid = _slide(w, e, h)
+        if isinstance(slid, tuple):
+            return slid
+        q = slid
     w.p = q
     w.path.append(q)
     return _progress(w)
@@ -176,7 +175,8 @@ def _straight(w: _Walk, e: np.ndarray, h: float, dist: float) -> np.ndarray | No
     if not w.following:
         w.g_p = g                          # the normal where the walk met the obstacle
         w.following, w.d_hit = True, dist
-        n = _unit(g) if _unit(g) is not None else -e
+        unit = _unit(g)
+        n = unit if unit is not None else -e
         t_goal = e - float(e @ n) * n
         w.sense = -1.0 if float(t_goal @ _turn(n)) < -1e-9 else 1.0
     return None
@@ -207,10 +207,11 @@ def _slide_direction(w: _Walk, e: np.ndarray, n: np.ndarray) -> np.ndarray:
         t = t_goal if float(t_goal @ base) > 1e-9 else t
     else:
         t = t_goal if _norm(t_goal) > 0.2 else (w.sense * turn if float(turn @ turn) > 0 else t_goal)
-    t = _unit(t)
-    if t is None:
-        t = _unit(w.sense * _turn(n)) if float(_turn(n) @ _turn(n)) > 0 else _unit(np.cross(n, [1, 0, 0]))
-    return t
+    unit = _unit(t)
+    if unit is None:
+        unit = _unit(w.sense * _turn(n)) if float(_turn(n) @ _turn(n)) > 0 else _unit(np.cross(n, [1, 0, 0]))
+    assert unit is not None     # a turn of a unit normal, or its cross product with x: never zero together
+    return unit
 
 
 def _progress(w: _Walk) -> _Stop | None:

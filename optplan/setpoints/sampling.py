@@ -13,7 +13,7 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 
-from optplan._names import canonical
+from apf.plugins import canonical
 from optplan.errors import InputError
 from optplan.setpoints.frames import wrap_angle
 from optplan.vehicle import load_vehicle

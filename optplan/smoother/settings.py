@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from optplan._names import canonical
 from optplan.errors import InputError
 
 __all__ = ["MAX_FIELD_SAMPLES", "MAX_ITER", "MAX_POINTS", "MAX_TIME_S", "MAX_WEIGHT", "SmootherSettings"]
@@ -133,9 +132,9 @@ class SmootherSettings:
         self._check_samples(src)
         if not isinstance(self.solver, str):
             raise InputError(src, "solver", self.solver, "expected a solver name (see available_solvers())")
-        from optplan.smoother.solvers import SOLVER_NAMES  # the table only: no CasADi loaded
+        from optplan.smoother.solvers import SOLVERS  # the registry only: no CasADi loaded
 
-        object.__setattr__(self, "solver", canonical(self.solver, SOLVER_NAMES))       # any case: "IPOPT"
+        object.__setattr__(self, "solver", SOLVERS.canonical(self.solver))       # any case: "IPOPT"
         for key in ("expand", "jit"):
             if not isinstance(getattr(self, key), bool):
                 raise InputError(src, key, getattr(self, key), "expected true or false")

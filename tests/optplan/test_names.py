@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from optplan._names import MAX_COMPONENT, canonical, safe_component
+from apf.plugins import canonical
+from optplan._names import MAX_COMPONENT, safe_component
 from optplan.errors import InputError
 
 

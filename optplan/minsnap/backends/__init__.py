@@ -6,7 +6,8 @@ where its method allows. Every backend answers with a :class:`QPSolution` whose 
 outcomes, the solver's own words kept in :attr:`QPSolution.detail`.
 
 Adding a solver is one module here (a class ``Backend`` with the :class:`QPBackend` protocol) and one line of
-:data:`REGISTRY`; any other name is a cvxpy solver (``cvxpy_family.py``).
+:data:`REGISTRY` (an :class:`apf.plugins.Registry`, the idiom of every family of plug-ins); any other name is a
+cvxpy solver (``cvxpy_family.py``).
 
 >>> from optplan.minsnap.backends import BackendSet, available_qp_solvers
 """
@@ -14,8 +15,6 @@ Adding a solver is one module here (a class ``Backend`` with the :class:`QPBacke
 from __future__ import annotations
 
 import functools
-import importlib
-import importlib.util
 import logging
 import time
 from collections.abc import Callable, Mapping
@@ -25,6 +24,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from apf.plugins import Line, Registry
 from optplan.errors import SolverError
 
 if TYPE_CHECKING:
@@ -39,20 +39,15 @@ ACTIVE_SET = "ACTIVE-SET"
 """Name of the banded active-set solver (the default)."""
 
 
-@dataclass(frozen=True)
-class Entry:
-    """A line of :data:`REGISTRY`: the backend's module in this package and the package it needs installed."""
-
-    module: str
-    requires: str | None = None
-
-
-REGISTRY: dict[str, Entry] = {
-    ACTIVE_SET: Entry("active_set"),
-    "OSQP": Entry("osqp_direct", "osqp"),
-    "PIQP": Entry("piqp_direct", "piqp"),
-}
+REGISTRY: Registry[Callable[[SnapQP, str, dict[str, Any]], QPBackend]] = Registry("QP backend", {
+    ACTIVE_SET: Line(f"{__name__}.active_set:Backend"),
+    "OSQP": Line(f"{__name__}.osqp_direct:Backend", requires="osqp"),
+    "PIQP": Line(f"{__name__}.piqp_direct:Backend", requires="piqp"),
+})
 """The backends that need no cvxpy, by solver name (imported on first use)."""
+
+_CVXPY = Line(f"{__name__}.cvxpy_family:Backend", requires="cvxpy")
+"""Every name not in :data:`REGISTRY`: a cvxpy solver."""
 
 _CVXPY_QP = ("OSQP", "CLARABEL", "PIQP", "PROXQP", "DAQP", "QPALM", "HIGHS", "SCS", "CVXOPT", "ECOS", "GUROBI",
              "MOSEK", "CPLEX", "XPRESS", "COPT")
@@ -126,8 +121,7 @@ class QPBackend(Protocol):
 
 def is_registered(name: str) -> bool:
     """Whether ``name`` is a backend of :data:`REGISTRY` whose package is installed (known without cvxpy)."""
-    entry = REGISTRY.get(name)
-    return entry is not None and (entry.requires is None or importlib.util.find_spec(entry.requires) is not None)
+    return name in REGISTRY.names and REGISTRY.installed(name)
 
 
 @functools.cache
@@ -150,10 +144,8 @@ def fallback_solvers(solver: str) -> tuple[str, ...]:
 
 
 def _backend_class(name: str) -> Callable[[SnapQP, str, dict[str, Any]], QPBackend]:
-    entry = REGISTRY.get(name) if is_registered(name) else None
-    module = entry.module if entry is not None else "cvxpy_family"
-    backend: Callable[[SnapQP, str, dict[str, Any]], QPBackend] = importlib.import_module(
-        f"{__name__}.{module}").Backend
+    backend: Callable[[SnapQP, str, dict[str, Any]], QPBackend] = (REGISTRY[name] if is_registered(name)
+                                                                   else _CVXPY.load())
     return backend
 
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import apf
+from apf.plugins import Line
 from optplan.minsnap import MinsnapSettings, available_qp_solvers, minimum_snap
-from optplan.minsnap.backends import REGISTRY, BackendSet, Entry, QPSolution, QPStatus
+from optplan.minsnap.backends import REGISTRY, BackendSet, QPSolution, QPStatus
 from tests.optplan.minsnap.paths import scene_path
 from tests.optplan.minsnap.test_solve import _box_corridor_qp
 
@@ -45,11 +46,14 @@ def test_a_solution_without_a_finite_point_is_stopped():
     assert QPSolution(QPStatus.INFEASIBLE, np.ones(2), "X").x is None
 
 
-def test_a_new_backend_is_one_registry_line(monkeypatch):
+def test_a_new_backend_is_one_registry_line():
     """A name registered to a backend module is a valid ``qp_solver`` and answers the stage's solves."""
-    monkeypatch.setitem(REGISTRY, "MY-QP", Entry("piqp_direct", "piqp"))
-    scene = apf.load_scene("scenes/paper-3d.yaml")
-    res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(qp_solver="MY-QP"))
+    REGISTRY.register("MY-QP", Line("optplan.minsnap.backends.piqp_direct:Backend", requires="piqp"))
+    try:
+        scene = apf.load_scene("scenes/paper-3d.yaml")
+        res = minimum_snap(scene, scene_path(scene.name), settings=MinsnapSettings(qp_solver="MY-QP"))
+    finally:
+        REGISTRY.unregister("MY-QP")
     assert res.success and set(res.extras["solvers_used"]) == {"MY-QP"}
 
 
