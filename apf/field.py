@@ -25,6 +25,7 @@ import tempfile
 import threading
 from collections.abc import Sequence
 from pathlib import Path
+from typing import overload
 
 import casadi as ca
 import numpy as np
@@ -129,8 +130,15 @@ class Field:
         return u
 
     # -- symbolic use ---------------------------------------------------------------------------------------
+    @overload
+    def expr(self, p: ca.SX) -> ca.SX: ...
+
+    @overload
+    def expr(self, p: ca.MX) -> ca.MX: ...
+
     def expr(self, p: ca.SX | ca.MX) -> ca.SX | ca.MX:
-        """``U`` at a symbolic point (d x 1) or matrix of points (d x N, one value per column)."""
+        """``U`` at a symbolic point (d x 1) or matrix of points (d x N, one value per column), of the point's own
+        symbolic type."""
         if p.shape[1] == 1:
             return self.U(p)
         return self.mapped("U", p.shape[1])(p)
