@@ -15,6 +15,8 @@ import os
 import pkgutil
 import re
 import sys
+from collections.abc import Sequence
+from typing import Any
 
 from apf import SceneError
 from optplan.errors import OptplanError
@@ -43,10 +45,11 @@ def _version() -> str:
 class _Version(argparse.Action):
     """``--version``: print the installed package's version and exit (looked up only when asked)."""
 
-    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS, **kwargs) -> None:
+    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS, **kwargs: Any) -> None:
         super().__init__(option_strings, dest=dest, default=argparse.SUPPRESS, nargs=0, **kwargs)
 
-    def __call__(self, parser, namespace, values, option_string=None) -> None:
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: str | Sequence[Any] | None, option_string: str | None = None) -> None:
         sys.stdout.write(f"optplan {_version()}\n")
         parser.exit()
 

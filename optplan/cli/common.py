@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from apf import Scene, load_scene
 from optplan.errors import InputError
@@ -40,7 +41,7 @@ def check_rate(rate: float) -> None:
                          f"(PX4 leaves OFFBOARD below it) and at most {MAX_RATE_HZ:g} Hz, e.g. 50")
 
 
-def save_figure(fig, path: str | os.PathLike, option: str, **savefig_kwargs) -> Path:
+def save_figure(fig: Any, path: str | os.PathLike[str], option: str, **savefig_kwargs: Any) -> Path:
     """Save a matplotlib figure to exactly ``path`` (never ``path.png``: the format is the suffix's, PNG without one)
     and close it; returns the path.
 

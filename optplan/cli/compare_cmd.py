@@ -11,7 +11,7 @@ from pathlib import Path
 __all__ = ["register"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("compare", help="run a comparison suite and write results.csv and report.md",
                        description="Run every cell (scene x method) of a suite in worker processes, append each "
                        "result to DIR/results.csv as it finishes, then write DIR/report.md with figures.")

@@ -120,7 +120,7 @@ def checked_setpoints(args: argparse.Namespace) -> tuple[Setpoints, apf.Scene]:
     return setpoints, scene
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("export", help="write setpoints: csv, json, MAVLink tlog, QGroundControl plan, WPL",
                        description="Sample a trajectory into setpoints, check them against the vehicle limits and "
                        "write one file (completely or not at all).")
@@ -186,6 +186,7 @@ def _export(args: argparse.Namespace) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     FORMATS[fmt].write(Export(setpoints, scene, home, options), out)
     if mission:
+        assert home is not None  # a mission always has one: --home, else the scene's origin (above)
         print(f"home lat {home.lat:.7f}, lon {home.lon:.7f}, alt {home.alt:g} m (from {home_from}); the mission "
               f"ends with {ending.summary}")
         for name, value in ending.parameters.items():

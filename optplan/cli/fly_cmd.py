@@ -12,11 +12,19 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from apf import Scene
+    from optplan.fly import FlightSettings
+    from optplan.setpoints import Setpoints
+    from optplan.trajectory import Trajectory
+    from optplan.vehicle import VehicleProfile
 
 __all__ = ["register", "add_flight_arguments", "flight_settings"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("fly", help="fly a plan's setpoints in the RotorPy simulator (the sim extra) and check it")
     p.add_argument("trajectory", metavar="OUTDIR_OR_TRAJ",
                    help="an `optplan plan` output folder (its setpoints.csv is flown as `optplan stream` sends it: "
@@ -57,7 +65,7 @@ def check_flight_options(args: argparse.Namespace) -> None:
         raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
 
 
-def flight_settings(args: argparse.Namespace):
+def flight_settings(args: argparse.Namespace) -> FlightSettings:
     """:class:`optplan.fly.FlightSettings` from :func:`add_flight_arguments`' options."""
     from optplan.fly import FlightSettings
 
@@ -66,7 +74,7 @@ def flight_settings(args: argparse.Namespace):
     return FlightSettings(aero=args.aero, tracking_bound_m=args.tracking_bound)
 
 
-def _load(args: argparse.Namespace):
+def _load(args: argparse.Namespace) -> tuple[Trajectory | None, Setpoints | None, Scene, VehicleProfile | str | None]:
     """(trajectory or None, setpoints or None, scene, vehicle) for the command's TRAJ and options: a folder gives
     its setpoints (checked), a trajectory file the trajectory."""
     from apf import load_scene

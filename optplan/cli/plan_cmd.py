@@ -7,11 +7,20 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, TypeVar
 
 from optplan.cli.common import add_planner_argument, add_scene_arguments, count_noun, scene_from_args, stdout_to_stderr
 from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flight_settings
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
+    from optplan.planners import PlannerResult
+
 __all__ = ["register"]
+
+_S = TypeVar("_S", bound="DataclassInstance")
+"""A settings dataclass."""
 
 PLANNER_HELP = ("path planner, any case: auto (the default: the paper's safe zone first, then a lazy roadmap search, "
                 "then moving independent points only where both fail), sz (the paper's safe zone), mip (moving "
@@ -34,7 +43,7 @@ def _smoother_help() -> str:
             "those that load here, and why the experimental ones are)")
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("plan", help="plan a flight-ready trajectory: planner, smoother, minimum snap, setpoints")
     add_scene_arguments(p)
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/<scene name>/)")
@@ -126,7 +135,7 @@ def _plan(args: argparse.Namespace) -> int:
     return 0 if result.success else 1
 
 
-def _settings(base, options: dict[str, tuple[str, object]]):
+def _settings(base: _S, options: dict[str, tuple[str, object]]) -> _S:
     """``base`` with the command line's values (field -> (option, value); ``None``/empty: not given), checked by the
     settings class itself; its refusal names the option (``--points = 1000000: expected an integer in 3..1000``)."""
     from dataclasses import replace
@@ -142,7 +151,7 @@ def _settings(base, options: dict[str, tuple[str, object]]):
         raise
 
 
-def _planner_words(planner) -> str:
+def _planner_words(planner: PlannerResult) -> str:
     """Which planner made the path: ``planner sz``, or for ``auto`` the method it chose and why the methods tried
     before it were passed over (``planner auto -> search (sz: stuck in a local minimum: ...; mip: ...)``)."""
     if planner.planner != "auto":
@@ -155,7 +164,7 @@ def _planner_words(planner) -> str:
 def _check_options(args: argparse.Namespace) -> None:
     """Refuse bad options at the door, before any stage runs."""
 
-    from optplan._names import canonical
+    from apf.plugins import canonical
     from optplan.cli.common import check_rate
     from optplan.errors import InputError
     from optplan.minsnap import available_qp_solvers

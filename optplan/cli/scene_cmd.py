@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 __all__ = ["register"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("check", help="validate a scene and print a short summary")
     add_scene_arguments(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -37,7 +37,7 @@ MAX_LISTED = 20
 """Most obstacles other than boxes that ``optplan check`` describes one by one."""
 
 
-def scene_summary(scene: Scene, safe_zone: SafeZone) -> dict:
+def scene_summary(scene: Scene, safe_zone: SafeZone) -> dict[str, Any]:
     """A short machine-readable description of a validated scene."""
     dist = scene.geometry.distance(np.array([scene.start, scene.goal]))
     kinds: dict[str, int] = {}
@@ -85,7 +85,7 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
-def survey_summary(scene: Scene) -> dict:
+def survey_summary(scene: Scene) -> dict[str, Any]:
     """The survey section of a scene, checked: its target sampled, the standoff its GSD needs (an
     :class:`~optplan.errors.InputError` for a bad section, as ``optplan survey`` gives)."""
     from optplan.photogrammetry import survey_spec

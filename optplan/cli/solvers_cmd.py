@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import Any
 
 __all__ = ["register"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("solvers", help="list the NLP and QP solvers that work here (for --smoother-solver, "
                        "--qp-solver), and the experimental ones")
     p.add_argument("--json", action="store_true", help="print them as JSON")
@@ -23,6 +24,7 @@ def _solvers(args: argparse.Namespace) -> int:
 
     smoother = SmootherSettings()
     experimental = {n: EXPERIMENTAL[n] for n in available_solvers(experimental=True) if n in EXPERIMENTAL}
+    found: dict[str, dict[str, Any]]  # printed as JSON: values of several types
     found = {"smoother": {"default": smoother.solver, "available": list(available_solvers()),
                           "experimental": experimental, "max_time_s": smoother.max_time_s},
              "minsnap": {"default": MinsnapSettings().qp_solver, "available": list(available_qp_solvers())}}

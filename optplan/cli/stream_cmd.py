@@ -32,6 +32,7 @@ import math
 import os
 import stat
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from optplan.cli.export_cmd import add_trajectory_arguments, check_options, checked_setpoints
 from optplan.errors import InputError
@@ -43,6 +44,11 @@ from optplan.setpoints.stream_settings import (  # plain dataclasses: no pymavli
     StreamSettings,
     check_held,
 )
+
+if TYPE_CHECKING:
+    from apf._types import FloatArray
+    from optplan.setpoints import CameraPlan, PreflightCheck, Setpoints, StreamEvent, StreamReport
+    from optplan.setpoints.link import ConnectionSpec  # the module loads pymavlink
 
 __all__ = ["register", "DEFAULT_CONNECT", "SETTING_OPTIONS"]
 
@@ -88,7 +94,7 @@ def _dest(option: str) -> str:
     return option[2:].replace("-", "_")
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("stream", help="stream setpoints to PX4 (OFFBOARD) over MAVLink",
                        description="Wait for the autopilot's HEARTBEAT, then send a heartbeat "
                        f"({_DEFAULTS['heartbeat_hz']:g} Hz) and the "
@@ -152,7 +158,7 @@ def _settings(args: argparse.Namespace) -> StreamSettings:
     return dataclasses.replace(settings, wait_heartbeat_s=0.0) if args.dry_run else settings
 
 
-def _connection(args: argparse.Namespace, spec, settings: StreamSettings, rate_hz: float) -> None:
+def _connection(args: argparse.Namespace, spec: ConnectionSpec, settings: StreamSettings, rate_hz: float) -> None:
     """The parsed ``--connect`` (:func:`~optplan.setpoints.link.parse_connection`) checked further: a serial device must
     exist and be one (a dry run only notes a device that is not plugged in now) and carry the setpoint rate at
     ``--baud``, given only with a serial device."""
@@ -183,7 +189,8 @@ def _print_expectations(settings: StreamSettings, first: str, scene_name: str) -
     print(f"vehicle must be {expected}; its EKF origin is the scene's ENU origin")
 
 
-def _dry_run(setpoints, settings: StreamSettings, args: argparse.Namespace, camera=None) -> int:
+def _dry_run(setpoints: Setpoints, settings: StreamSettings, args: argparse.Namespace,
+             camera: CameraPlan | None = None) -> int:
     from optplan.setpoints import plan_stream  # loads pymavlink
 
     print(f"pre-flight (not in a dry run): would read LOCAL_POSITION_NED and EXTENDED_SYS_STATE (up to "
@@ -201,7 +208,7 @@ def _dry_run(setpoints, settings: StreamSettings, args: argparse.Namespace, came
     return 0
 
 
-def _print_report(report) -> None:
+def _print_report(report: StreamReport) -> None:
     """One line of what the stream did (:class:`optplan.setpoints.StreamReport`), and the open-loop warning."""
     autopilot = (f"autopilot {report.autopilot[0]}/{report.autopilot[1]} after {report.heartbeat_wait_s:.2f} s, "
                  if report.autopilot else "")
@@ -242,7 +249,7 @@ def _photos_text(photos: Path) -> str:
         raise InputError(str(photos), "<file>", str(photos), f"cannot be read ({e})") from None
 
 
-def _photo_rows(photos: Path, setpoints) -> tuple[list[float], list[float]]:
+def _photo_rows(photos: Path, setpoints: Setpoints) -> tuple[list[float], list[float]]:
     """The times and pitches of ``photos.csv``, each row checked against the setpoints (see :func:`_camera_plan`)."""
     import csv
 
@@ -255,7 +262,8 @@ def _photo_rows(photos: Path, setpoints) -> tuple[list[float], list[float]]:
     if not rows or len(rows) > len(setpoints):
         raise InputError(str(photos), "<rows>", len(rows), f"expected 1 to {len(setpoints)} photos (one a setpoint "
                          "at most): re-run `optplan survey`")
-    t, pitch = [], []
+    t: list[float] = []
+    pitch: list[float] = []
     for k, row in enumerate(rows, start=1):
         values = _photo_values(photos, k, row, columns)
         _check_photo(photos, k, values, t[-1] if t else None, setpoints)
@@ -264,7 +272,7 @@ def _photo_rows(photos: Path, setpoints) -> tuple[list[float], list[float]]:
     return t, pitch
 
 
-def _check_photo(photos: Path, k: int, values: dict[str, float], before: float | None, setpoints) -> None:
+def _check_photo(photos: Path, k: int, values: dict[str, float], before: float | None, setpoints: Setpoints) -> None:
     """Row ``k`` of ``photos.csv``: its time within the setpoints' span and after ``before``, its pitch within
     :data:`GIMBAL_PITCH_DEG`, its position within 1 m of the setpoints at its time."""
     import numpy as np
@@ -303,7 +311,7 @@ def _photo_values(photos: Path, k: int, row: list[str], columns: tuple[str, ...]
     return out
 
 
-def _camera_plan(args: argparse.Namespace, setpoints):
+def _camera_plan(args: argparse.Namespace, setpoints: Setpoints) -> CameraPlan | None:
     """The photos of a survey folder (``photos.csv``) as a :class:`~optplan.setpoints.CameraPlan`, or ``None``.
 
     Every row is checked (file, row, column and value named): finite numbers, times within the setpoints' span and
@@ -359,14 +367,14 @@ def _stream(args: argparse.Namespace) -> int:
     return 130 if report.interrupted else 0
 
 
-def _print_schedule(events: list, every: bool) -> None:
+def _print_schedule(events: list[StreamEvent], every: bool) -> None:
     """Print a dry run's events, one a line. Unless ``every``, a run of routine setpoints and heartbeats is one
     line saying how many there are: the lines kept are the commands and their waits, the first heartbeat, the first
     and last setpoints, and the first setpoint of the takeoff ramp and of the trajectory."""
     setpoints = [k for k, ev in enumerate(events) if ev.kind == "setpoint"]
     heartbeats = [k for k, ev in enumerate(events) if ev.kind == "heartbeat"]
     marks = set(setpoints[:1] + setpoints[-1:] + heartbeats[:1])
-    skipped: list = []
+    skipped: list[StreamEvent] = []
 
     def flush() -> None:
         if skipped:
@@ -389,11 +397,11 @@ def _print_schedule(events: list, every: bool) -> None:
     flush()
 
 
-def _xyz(v) -> str:
+def _xyz(v: FloatArray) -> str:
     return ", ".join(f"{float(c):.2f}" for c in v)
 
 
-def _print_preflight(check) -> None:
+def _print_preflight(check: PreflightCheck) -> None:
     """Print the pre-flight check (:class:`optplan.setpoints.PreflightCheck`) as soon as it is made."""
     ramp = f"; takeoff ramp of {check.ramp_s:.2f} s after the ACKs" if check.takeoff else ""
     verdict = f"; REFUSED: {check.refusal}" if check.refusal else ("" if not check.checked else "; ok")

@@ -8,6 +8,7 @@ import json
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from optplan.cli.common import add_planner_argument, count_noun, stdout_to_stderr
 from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flight_settings
@@ -15,7 +16,7 @@ from optplan.cli.fly_cmd import add_flight_arguments, check_flight_options, flig
 __all__ = ["register"]
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p = sub.add_parser("survey", help="photograph a face for photogrammetry: lanes at the GSD, one safe flight, "
                        "photos.csv, mission.plan, survey.png")
     p.add_argument("scene", help="scene file (YAML/JSON) with a survey section")
@@ -49,12 +50,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_survey)
 
 
-def _overrides(args: argparse.Namespace) -> dict:
+def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     from optplan.cli.common import parse_vector
     from optplan.errors import InputError
 
-    out: dict = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min,
-                 "shutter_s": args.shutter}
+    out: dict[str, Any] = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min,
+                           "shutter_s": args.shutter}
     if args.overlap is not None:
         values = parse_vector(args.overlap, "--overlap")
         if len(values) != 2 or not all(math.isfinite(v) for v in values):
@@ -104,7 +105,7 @@ def _number(v: object, fmt: str) -> str:
     return format(v, fmt) if isinstance(v, int | float) and math.isfinite(v) else "-"
 
 
-def _report(s: dict, success: bool) -> None:
+def _report(s: dict[str, Any], success: bool) -> None:
     """The survey's lines on stderr, from the ``survey`` key of ``summary.json``."""
     line = "ok" if success else f"FAILED: {s['status']} ({s['reason']})"
     print(f"optplan survey: {line}", file=sys.stderr)

@@ -50,7 +50,7 @@ def write_setpoints_csv(setpoints: Setpoints, path: str | Path, vehicle: Any = N
     check_setpoints(setpoints, vehicle)
     table = _table(setpoints)
 
-    def write(f: IO) -> None:
+    def write(f: IO[str]) -> None:
         buf = io.StringIO()
         np.savetxt(buf, table, fmt="%.12g", delimiter=",", header=",".join(CSV_COLUMNS), comments="")
         f.write(buf.getvalue())

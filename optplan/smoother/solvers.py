@@ -33,6 +33,7 @@ import functools
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from apf.plugins import Registry
 
@@ -79,7 +80,7 @@ class NLPMethod:
     """Calls nlpsol's ``iteration_callback`` every iteration (the time cap's hook)."""
 
 
-def _ipopt(max_iter: int, tol: float, max_time_s: float) -> dict:
+def _ipopt(max_iter: int, tol: float, max_time_s: float) -> dict[str, Any]:
     # Warm-started from the planner's path, which is feasible (relaxed bounds) and near the optimum, without
     # multipliers: a small fixed barrier (mu_init 1e-3) decreased monotonically converges in 8-25 iterations on
     # the shipped scenes. The adaptive strategy wandered from that start on rotorpy-grid-forest (steps of 58 m,
@@ -89,8 +90,9 @@ def _ipopt(max_iter: int, tol: float, max_time_s: float) -> dict:
             "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3, "ipopt.max_wall_time": max_time_s}
 
 
-def _sqp(qp: str, qp_options: dict, extra: dict | None = None) -> Callable[[int, float, float], dict]:
-    def options(max_iter: int, tol: float, max_time_s: float) -> dict:   # the cap: the iteration callback's
+def _sqp(qp: str, qp_options: dict[str, Any], extra: dict[str, Any] | None = None
+         ) -> Callable[[int, float, float], dict[str, Any]]:
+    def options(max_iter: int, tol: float, max_time_s: float) -> dict[str, Any]:  # the cap: the iteration callback's
         opts = {"print_time": False, "print_header": False, "print_iteration": False, "print_status": False,
                 "max_iter": max_iter, "tol_pr": tol, "tol_du": tol, "qpsol": qp,
                 "qpsol_options": {"error_on_fail": False, **qp_options}}
@@ -99,7 +101,7 @@ def _sqp(qp: str, qp_options: dict, extra: dict | None = None) -> Callable[[int,
     return options
 
 
-def _fatrop(max_iter: int, tol: float, max_time_s: float) -> dict:
+def _fatrop(max_iter: int, tol: float, max_time_s: float) -> dict[str, Any]:
     return {"print_time": False, "structure_detection": "none", "fatrop.print_level": 0,
             "fatrop.max_iter": max_iter, "fatrop.tol": tol}
 
@@ -142,7 +144,7 @@ def solver_plugin(name: str) -> str:
     return SOLVERS[name].plugin
 
 
-def solver_options(name: str, max_iter: int, tol: float, max_time_s: float) -> dict:
+def solver_options(name: str, max_iter: int, tol: float, max_time_s: float) -> dict[str, Any]:
     """The plugin options of ``name`` (silent, with the given iteration limit, tolerance and time cap in s)."""
     return SOLVERS[name].options(max_iter, tol, max_time_s)
 
