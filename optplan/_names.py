@@ -1,13 +1,12 @@
-"""Names: a scene or suite name that becomes a path is turned into one safe component (it is data, never a path),
-and a name chosen from a table (planner, vehicle, camera, solver, yaw mode) is read in any case."""
+"""Names that become paths: a scene or suite name is turned into one safe component (it is data, never a path).
+A name chosen from a table (planner, vehicle, camera, solver, yaw mode) is read in any case by
+:func:`apf.plugins.canonical`."""
 
 from __future__ import annotations
 
 import re
 
-from apf.plugins import canonical
-
-__all__ = ["safe_component", "MAX_COMPONENT", "canonical"]
+__all__ = ["safe_component", "MAX_COMPONENT"]
 
 MAX_COMPONENT = 100
 """The longest component :func:`safe_component` returns, in characters."""

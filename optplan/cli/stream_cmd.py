@@ -319,6 +319,8 @@ def _camera_plan(args: argparse.Namespace, setpoints: Setpoints) -> CameraPlan |
     photo's time. A survey folder without ``photos.csv`` is refused unless ``--camera-command none`` says to fly
     it without the camera.
     """
+    import numpy as np
+
     from optplan.setpoints import CameraPlan
 
     folder = Path(args.trajectory)
@@ -334,7 +336,7 @@ def _camera_plan(args: argparse.Namespace, setpoints: Setpoints) -> CameraPlan |
                          "key): streamed, it would take no photo. Re-run `optplan survey`, or give --camera-command "
                          "none to fly it without the camera")
     t, pitch = _photo_rows(photos, setpoints)
-    plan = CameraPlan(t, pitch, args.camera_command)
+    plan = CameraPlan(np.asarray(t, dtype=float), np.asarray(pitch, dtype=float), args.camera_command)
     print(f"survey: {len(t)} photos ({args.camera_command}) at their times on the trajectory, gimbal pitch "
           + ", ".join(f"{p:g} deg at {w:.1f} s" for w, p in plan.gimbal()))
     return plan
