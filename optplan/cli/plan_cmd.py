@@ -33,10 +33,10 @@ def _smoother_help() -> str:
     """``--smoother-solver``'s help from the solver table (no CasADi loaded: whether a plugin loads is for
     ``optplan solvers``)."""
     from optplan.smoother.settings import SmootherSettings
-    from optplan.smoother.solvers import EXPERIMENTAL, SOLVER_NAMES
+    from optplan.smoother.solvers import EXPERIMENTAL, SOLVERS
 
     default = SmootherSettings().solver
-    offered = [f"{n} (the default)" if n == default else n for n in SOLVER_NAMES if n not in EXPERIMENTAL]
+    offered = [f"{n} (the default)" if n == default else n for n in SOLVERS if n not in EXPERIMENTAL]
     return (f"NLP solver of the smoother, any case: {', '.join(offered)}; experimental (slow, "
             f"beyond the time cap or not converging on the shipped scenes): {', '.join(EXPERIMENTAL)}; a smoothing "
             f"stops at {SmootherSettings().max_time_s:g} s and keeps the planner's path (`optplan solvers` lists "

@@ -39,16 +39,7 @@ from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
 from optplan.smoother.result import SmootherResult, SmootherStatus
 from optplan.smoother.settings import SmootherSettings
-from optplan.smoother.solvers import (
-    EXPERIMENTAL,
-    accepts_hess_lag,
-    available_solvers,
-    calls_back,
-    hessian_upper,
-    solver_options,
-    solver_plugin,
-    uses_cost_hessian,
-)
+from optplan.smoother.solvers import EXPERIMENTAL, SOLVERS, available_solvers
 
 __all__ = ["CACHE_SIZE", "Smoother", "clear_cache", "local_safe_zone", "smooth_path"]
 
@@ -331,24 +322,25 @@ class Smoother:
     def _build(self, k: int) -> _Program:
         s = self.settings
         problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length, s.weight_field))
-        opts = {**solver_options(s.solver, s.max_iter, s.tolerance, s.max_time_s), "expand": s.expand}
-        deadline = _Deadline(problem.nlp) if calls_back(s.solver) else None
+        method = SOLVERS[s.solver]
+        opts = {**method.options(s.max_iter, s.tolerance, s.max_time_s), "expand": s.expand}
+        deadline = _Deadline(problem.nlp) if method.calls_back else None
         if deadline is not None:
             opts["iteration_callback"] = deadline
-        if uses_cost_hessian(s.solver):
+        if method.cost_hessian:
             opts["hess_lag"] = _cost_hessian(problem)
-        elif not s.expand and accepts_hess_lag(s.solver):
-            opts["hess_lag"] = problem.hess_lag(upper=hessian_upper(s.solver))
+        elif not s.expand and method.hess_lag:
+            opts["hess_lag"] = problem.hess_lag(upper=method.hessian_upper)
         solver = None
         if s.jit:
             try:
-                solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp,
+                solver = ca.nlpsol("smoother", method.plugin, problem.nlp,
                                    {**opts, "jit": True, "compiler": "shell",
                                     "jit_options": {"flags": ["-O2"], "verbose": False}})
             except RuntimeError as e:
                 log.warning("JIT compilation of the smoother failed (%s): using the plain program", e)
         if solver is None:
-            solver = ca.nlpsol("smoother", solver_plugin(s.solver), problem.nlp, opts)
+            solver = ca.nlpsol("smoother", method.plugin, problem.nlp, opts)
         return _Program(problem, solver, threading.Lock(), deadline)
 
     @property

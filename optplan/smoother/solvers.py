@@ -37,9 +37,7 @@ from typing import Any
 
 from apf.plugins import Registry
 
-__all__ = ["EXPERIMENTAL", "NLPMethod", "QRQP_MAX_ITER", "SOLVERS", "SOLVER_NAMES",
-           "accepts_hess_lag", "available_solvers", "calls_back",
-           "hessian_upper", "solver_options", "solver_plugin", "uses_cost_hessian"]
+__all__ = ["EXPERIMENTAL", "NLPMethod", "QRQP_MAX_ITER", "SOLVERS", "available_solvers"]
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +66,7 @@ class NLPMethod:
     """The :func:`casadi.nlpsol` plugin."""
     qp: str | None
     """The ``conic`` plugin of its QPs (an SQP method's), else ``None``."""
-    options: Callable[[int, float, float], dict[str, object]]
+    options: Callable[[int, float, float], dict[str, Any]]
     """``options(max_iter, tol, max_time_s)``: the plugin's options, silenced."""
     cost_hessian: bool = False
     """Takes the cost's Hessian alone (a convex QP) instead of the Lagrangian's."""
@@ -118,10 +116,6 @@ SOLVERS: Registry[NLPMethod] = Registry("smoother solver", {
 """The smoother's NLP methods by name (a new one: one :class:`NLPMethod` line here, or ``SOLVERS.register``)."""
 
 
-SOLVER_NAMES: tuple[str, ...] = SOLVERS.names
-"""Every registered name, whether its plugin loads here or not (the command line's help reads it: no CasADi)."""
-
-
 def _loads(m: NLPMethod) -> bool:
     import casadi as ca
 
@@ -137,33 +131,3 @@ def available_solvers(*, experimental: bool = False) -> tuple[str, ...]:
     """Names of the smoother's solvers whose CasADi plugins (NLP and, where used, QP) load here and that work on
     the shipped scenes; with ``experimental`` also those that load but do not (:data:`EXPERIMENTAL`)."""
     return tuple(name for name, m in SOLVERS.items() if _loads(m) and (experimental or name not in EXPERIMENTAL))
-
-
-def solver_plugin(name: str) -> str:
-    """The :func:`casadi.nlpsol` plugin behind ``name``."""
-    return SOLVERS[name].plugin
-
-
-def solver_options(name: str, max_iter: int, tol: float, max_time_s: float) -> dict[str, Any]:
-    """The plugin options of ``name`` (silent, with the given iteration limit, tolerance and time cap in s)."""
-    return SOLVERS[name].options(max_iter, tol, max_time_s)
-
-
-def uses_cost_hessian(name: str) -> bool:
-    """True when ``name`` takes the cost's Hessian alone (a convex QP) instead of the Lagrangian's."""
-    return SOLVERS[name].cost_hessian
-
-
-def hessian_upper(name: str) -> bool:
-    """True when ``name``'s plugin takes the upper triangle of the Lagrangian's Hessian, False for the full one."""
-    return SOLVERS[name].hessian_upper
-
-
-def accepts_hess_lag(name: str) -> bool:
-    """True when ``name``'s plugin takes a user Hessian of the Lagrangian (``hess_lag``); else CasADi derives it."""
-    return SOLVERS[name].hess_lag
-
-
-def calls_back(name: str) -> bool:
-    """True when ``name``'s plugin calls nlpsol's ``iteration_callback`` every iteration (the time cap's hook)."""
-    return SOLVERS[name].calls_back

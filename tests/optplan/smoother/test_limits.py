@@ -15,7 +15,7 @@ import optplan.smoother.smoother as smoother_module
 from optplan.errors import InputError
 from optplan.smoother import Smoother, SmootherSettings, SmootherStatus, available_solvers, smooth_path
 from optplan.smoother.settings import MAX_FIELD_SAMPLES, MAX_ITER, MAX_POINTS, MAX_TIME_S, MAX_WEIGHT
-from optplan.smoother.solvers import EXPERIMENTAL, SOLVER_NAMES
+from optplan.smoother.solvers import EXPERIMENTAL, SOLVERS
 from tests.common import SCENES
 
 PAPER_2D = SCENES / "paper-2d.yaml"
@@ -156,16 +156,16 @@ def test_a_failure_says_the_solvers_return_status_and_iterations():
 
 
 def test_ipopt_gets_its_own_wall_time_limit_as_well():
-    from optplan.smoother.solvers import solver_options
+    from optplan.smoother.solvers import SOLVERS
 
-    assert solver_options("ipopt", 100, 1e-6, 12.5)["ipopt.max_wall_time"] == 12.5
+    assert SOLVERS["ipopt"].options(100, 1e-6, 12.5)["ipopt.max_wall_time"] == 12.5
 
 
 # ------------------------------------------------------------------------------------------- what is offered
 def test_only_solvers_that_work_are_offered_and_the_others_are_experimental():
     offered, every = available_solvers(), available_solvers(experimental=True)
     assert "ipopt" in offered and not set(offered) & set(EXPERIMENTAL)
-    assert set(offered) <= set(every) <= set(SOLVER_NAMES)
+    assert set(offered) <= set(every) <= set(SOLVERS)
     assert {"sqpmethod-qrqp", "sqpmethod-osqp"} <= set(EXPERIMENTAL)
     assert all(len(why) > 40 for why in EXPERIMENTAL.values())          # each says why, measured
 
