@@ -13,7 +13,7 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,7 +31,7 @@ __all__ = ["write_outputs", "write_folder", "check_written", "plots_or_note", "f
 log = logging.getLogger(__name__)
 
 
-def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool = True) -> list[Path]:
+def write_outputs(result: PlanResult, out_dir: str | os.PathLike[str], *, plot: bool = True) -> list[Path]:
     """Write the output folder of a plan (design contract) and return the files written.
 
     A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. What a successful
@@ -42,7 +42,7 @@ def write_outputs(result: PlanResult, out_dir: str | os.PathLike, *, plot: bool 
     return write_folder(out_dir, lambda staging: _write_files(result, staging, plot))
 
 
-def write_folder(out_dir: str | os.PathLike, write: Callable[[Path], list[str]]) -> list[Path]:
+def write_folder(out_dir: str | os.PathLike[str], write: Callable[[Path], list[str]]) -> list[Path]:
     """Replace the output folder's plan with the files ``write(staging)`` writes (their names, ``summary.json``
     last), and return them.
 
@@ -107,12 +107,15 @@ def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
     flown = result.success and result.minsnap is not None and result.setpoints is not None
     if flown:
         check_written(result)
-    written = [write_csv(folder / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
+    written: list[Path | str] = [write_csv(folder / "path.csv", ["x", "y", "z"], scene.lift(result.planner.path))]
     if result.smoother is not None and result.smoother.success:
         written.append(write_csv(folder / "smoothed.csv", ["x", "y", "z"], scene.lift(result.smoother.path)))
     if flown:
-        written.append(result.minsnap.trajectory.save(folder / "trajectory.json"))
-        written.append(Path(write_setpoints_csv(result.setpoints, folder / "setpoints.csv")))
+        minsnap, setpoints = result.minsnap, result.setpoints
+        # flown: both set; check_written above found the trajectory (it raises without one)
+        assert minsnap is not None and minsnap.trajectory is not None and setpoints is not None
+        written.append(minsnap.trajectory.save(folder / "trajectory.json"))
+        written.append(Path(write_setpoints_csv(setpoints, folder / "setpoints.csv")))
     summary = result.summary()
     if plot:
         written.extend(plots_or_note(lambda: plan_plots(result, folder), summary, "plot.png"))
@@ -132,9 +135,11 @@ def check_written(result: PlanResult) -> None:
     InputError
         The result has no trajectory, or one that is not the setpoints'.
     """
-    check_flyable(result.setpoints, result.scene, result.vehicle)
     sp, trajectory = result.setpoints, getattr(result.minsnap, "trajectory", None)
     src = "write_outputs()"
+    if sp is None:
+        raise InputError(src, "result.setpoints", None, "a successful plan needs its setpoints")
+    check_flyable(sp, result.scene, result.vehicle)
     if trajectory is None:
         raise InputError(src, "result.minsnap.trajectory", None, "a successful plan needs its trajectory")
     if not 0.0 <= trajectory.duration - sp.t[-1] < 1.0 / sp.rate_hz + 1e-9 or sp.t[0] != 0.0:
@@ -187,7 +192,7 @@ def _atomic_text(path: Path, text: str) -> Path:
 
 def write_csv(path: Path, header: list[str], rows: np.ndarray) -> Path:
     """Write ``rows`` under ``header`` to the CSV file ``path`` (9 decimals, atomically)."""
-    def write(fh) -> None:
+    def write(fh: IO[str]) -> None:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(np.round(rows, 9).tolist())

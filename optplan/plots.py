@@ -16,6 +16,8 @@ from apf.plot import plot_scene, plot_view, side_plane
 from optplan.limits import limit
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
     from optplan.pipeline import PlanResult
     from optplan.vehicle import VehicleProfile
 
@@ -28,7 +30,7 @@ _NEAR_LIMIT = 1.5
 """A limit is drawn as a line when it lies within this factor of the data's extent; it is noted otherwise."""
 
 
-def _limits_panel(ax, t: np.ndarray, q: np.ndarray, name: str, vehicle: VehicleProfile) -> None:
+def _limits_panel(ax: Axes, t: np.ndarray, q: np.ndarray, name: str, vehicle: VehicleProfile) -> None:
     """Horizontal and vertical curves of ``q`` (``(n, 3)``, against the times ``t``, s) scaled to the data; the
     vehicle's limits of that quantity (``name``: ``"speed"`` or ``"accel"``, the keys ``{name}_xy``, ``_up``, ``_down``
     of :data:`optplan.limits.LIMITS`) as lines when near it, as notes otherwise."""
@@ -72,12 +74,12 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     scene, out = result.scene, Path(out)
-    has_traj = result.minsnap is not None and result.minsnap.trajectory is not None
+    traj = result.minsnap.trajectory if result.minsnap is not None else None
+    has_traj = traj is not None
     paths = {f"planner ({result.planner.method})": result.planner.path}
     if result.smoother is not None:
         paths[f"smoothed ({result.smoother.solver})"] = result.smoother.path
-    if has_traj:
-        traj = result.minsnap.trajectory
+    if traj is not None:
         t = np.linspace(0.0, traj.duration, int(np.clip(traj.duration * 50, 200, MAX_PLOT_SAMPLES)))
         paths["minimum snap"] = traj.evaluate(t)[:, : scene.dimension]
     title = f"{scene.name}: {result.status.value}"
@@ -105,7 +107,8 @@ def plot_plan(result: PlanResult, out: str | Path) -> Path:
         ax.legend(*ax_top.get_legend_handles_labels(), loc="upper right", fontsize=7, framealpha=0.85)
         ax.set_title("perspective view", fontsize=10)
         panels = grid[0, 2] if has_traj else None
-    if has_traj:
+    if traj is not None:
+        assert panels is not None       # set with the trajectory above
         lim = result.vehicle
         rows = panels.subgridspec(2, 1)
         ax_v = fig.add_subplot(rows[0])

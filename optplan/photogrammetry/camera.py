@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -90,6 +90,12 @@ class Camera:
     def pixel_pitch_mm(self) -> float:
         """The larger of the pixel's width and height, mm."""
         return max(self.sensor_width_mm / self.image_width_px, self.sensor_height_mm / self.image_height_px)
+
+    @overload
+    def gsd_m(self, depth_m: float) -> float: ...
+
+    @overload
+    def gsd_m(self, depth_m: np.ndarray) -> np.ndarray: ...
 
     def gsd_m(self, depth_m: float | np.ndarray) -> float | np.ndarray:
         """Ground sample distance at ``depth_m`` along the optical axis, m/px."""

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 import apf
+from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes, shutter_hint
 from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds
@@ -117,7 +118,7 @@ class LaneGrid:
 
     standoff_m: float
     yaw_rad: float
-    s: np.ndarray
+    s: FloatArray
     """Face positions of the lane points (the stations, every :data:`STEP_M`, :data:`RUN_M` beyond the ends)."""
     stations: np.ndarray
     """Face positions of the photos."""
@@ -275,7 +276,7 @@ def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndar
     behind = np.where(np.isfinite(behind), behind, 0.0)
     window = np.abs(grid.s[:, None] - grid.s[None, :]) <= grid.spacing_m / 2
     behind = (window * behind).sum(axis=1) / window.sum(axis=1)
-    cams = q0 + (behind - R)[:, None] * axis
+    cams: FloatArray = q0 + (behind - R)[:, None] * axis
     cams[:, 2] = np.maximum(cams[:, 2], scene.flight_bounds_min[2] + FLOOR_M)   # a low lane flies above the floor
     for _ in range(5):                      # back away along the axis from what is too close
         gap = scene.clearance + MARGIN_M - scene.geometry.distance(cams)

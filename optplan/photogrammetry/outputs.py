@@ -35,7 +35,7 @@ MAV_CMD_DO_SET_CAM_TRIGG_DIST = 206
 MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
 
 
-def write_survey(result: SurveyResult, out_dir: str | os.PathLike, *, plot: bool = True,
+def write_survey(result: SurveyResult, out_dir: str | os.PathLike[str], *, plot: bool = True,
                  home: Home | Sequence[float] | None = None) -> list[Path]:
     """Write the survey's output folder (see the module docstring) and return the files written.
 
@@ -53,10 +53,13 @@ def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence
     if plan is not None:
         written.append(write_csv(folder / "path.csv", ["x", "y", "z"], plan.planner.path))
     if result.success:
+        assert plan is not None         # a successful survey planned its flight (survey() sets it before OK)
         check_written(plan)             # what the folder lets be flown, judged again (a result changed after survey())
-        photos = result.photos
-        written.append(plan.minsnap.trajectory.save(folder / "trajectory.json"))
-        written.append(write_setpoints_csv(plan.setpoints, folder / "setpoints.csv"))
+        photos, minsnap, setpoints = result.photos, plan.minsnap, plan.setpoints
+        # check_written found the trajectory and the setpoints (it raises without them); a successful survey has photos
+        assert minsnap is not None and minsnap.trajectory is not None and setpoints is not None and photos is not None
+        written.append(minsnap.trajectory.save(folder / "trajectory.json"))
+        written.append(write_setpoints_csv(setpoints, folder / "setpoints.csv"))
         written.append(write_csv(folder / "photos.csv", ["t", "x", "y", "z", "yaw", "pitch"],
                                   np.column_stack([photos.t, photos.position, photos.yaw, photos.pitch_deg])))
         if home is None and scene.origin is not None:
@@ -64,7 +67,7 @@ def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence
         if home is None:
             summary["survey"]["mission"] = "left out: the scene has no origin (give --home LAT,LON,ALT)"
         else:
-            written.append(write_qgc_plan(plan.setpoints, folder / "mission.plan", home, plan.vehicle,
+            written.append(write_qgc_plan(setpoints, folder / "mission.plan", home, plan.vehicle,
                                           scene=scene, actions=mission_actions(result)))
     if plot:
         if plan is not None:
@@ -78,7 +81,10 @@ def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence
 
 def mission_actions(result: SurveyResult) -> dict[int, list[tuple[int, list[float | None]]]]:
     """``{setpoint index: [(command, params), ...]}`` of the camera and gimbal items (see the module docstring)."""
-    sp, photos, lanes = result.plan.setpoints, result.photos, result.lanes
+    plan, photos, lanes = result.plan, result.photos, result.lanes
+    # the items of a successful survey's mission (write_survey asks only then): its plan, setpoints, photos and lanes
+    assert plan is not None and plan.setpoints is not None and photos is not None and lanes is not None
+    sp = plan.setpoints
     n = len(sp.t)
 
     def at(t: float) -> int:

@@ -16,6 +16,7 @@ def footprints(result: SurveyResult, positions: np.ndarray | None = None) -> lis
     """Each photo's frame corners projected along their rays onto the target's mean plane, in face coordinates
     ``(4, 2)`` (a photo whose corner ray misses the plane in front is left out)."""
     tg, ph, cam = result.target, result.photos, result.spec.camera
+    assert tg is not None and ph is not None        # the footprints of a survey's photos (plot_survey asks then)
     C = ph.position if positions is None else positions
     axis, right, up = camera_axes(ph.yaw, ph.pitch_deg)
     th, tv = cam.half_tangents
@@ -39,6 +40,7 @@ def plot_survey(result: SurveyResult, path: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     tg = result.target
+    assert tg is not None       # survey.png is drawn for a survey that has its target (write_survey asks then)
     st = tg.face_coords(tg.points)
     fig, axes = plt.subplots(1, 3, figsize=(18, 5.5), constrained_layout=True)
     cov = result.coverage

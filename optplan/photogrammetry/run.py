@@ -37,6 +37,7 @@ import numpy as np
 
 import apf
 from apf import Scene, load_scene
+from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
@@ -113,8 +114,9 @@ class _Draft:
                             self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras)
 
 
-def survey(scene: Scene | str | os.PathLike, settings: PlanSettings | None = None, *,
-           vehicle: VehicleProfile | str | Mapping | os.PathLike | None = None, spec: SurveySpec | None = None,
+def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None = None, *,
+           vehicle: VehicleProfile | str | Mapping[str, Any] | os.PathLike[str] | None = None,
+           spec: SurveySpec | None = None,
            **overrides: Any) -> SurveyResult:
     """Plan (and with ``settings.flight`` fly) the survey of a scene's ``survey`` section in one flight.
 
@@ -188,8 +190,10 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
     with d.timed("transits"):
         pieces = _pieces(d.scene, d.lanes, settings)
     _photographed(d, pieces, settings, vehicle)
-    if d.coverage.fraction < d.spec.coverage:
-        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(d.coverage, d.spec, d.target, d.lanes.yaw_rad))
+    coverage = d.coverage
+    assert coverage is not None         # _photographed returns only with the photos' coverage
+    if coverage.fraction < d.spec.coverage:
+        raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, d.spec, d.target, d.lanes.yaw_rad))
     minutes, limit = d.extras["flight_time_s"] / 60, d.spec.max_flight_min
     if limit is not None and minutes > limit:
         raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(minutes, limit, d.lanes, d.spec))
@@ -203,12 +207,16 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
     """Steps 4 and 5: the trajectory (out and home at the vehicle's limits, the lanes at the lane speed) and its
     photos, the lane speed lowered while they break the blur or the trigger interval (:data:`SPEED_ROUNDS` at
     most)."""
-    cam, speed = d.spec.camera, d.lanes.speed_mps
+    lanes, target = d.lanes, d.target
+    assert lanes is not None and target is not None     # step 2 (_steps) set them
+    cam, speed = d.spec.camera, lanes.speed_mps
     planned = _survey_path(d, pieces)
     lane_settings = settings
-    if d.lanes.least_spacing_m < CLOSE_LANES_M:
-        chord = min(settings.minsnap.max_chord_m or math.inf, CLOSE_LANES_M)
-        lane_settings = replace(settings, minsnap=replace(settings.minsnap, max_chord_m=chord))
+    if lanes.least_spacing_m < CLOSE_LANES_M:
+        minsnap = settings.minsnap
+        assert minsnap is not None      # survey() refuses settings without minimum snap
+        chord = min(minsnap.max_chord_m or math.inf, CLOSE_LANES_M)
+        lane_settings = replace(settings, minsnap=replace(minsnap, max_chord_m=chord))
     with d.timed("minsnap"):
         transits = {i: _snap(d.scene, p, vehicle, settings) for i, (lane, p) in enumerate(pieces) if not lane}
     for _ in range(SPEED_ROUNDS):
@@ -219,13 +227,14 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
             snaps = [_snap(d.scene, p, lane_vehicle, lane_settings) if lane else transits[i]
                      for i, (lane, p) in enumerate(pieces)]
             d.run = run = _joined(d, planned, snaps, vehicle, settings)
-        setpoints = run.setpoints
+        setpoints, snapped = run.setpoints, run.snapped
+        assert setpoints is not None and snapped is not None    # _joined built the run on its trajectory and sampled it
         with d.timed("coverage"):
-            d.photos = _photos(run.snapped.trajectory, setpoints, d.lanes)
-            _check_on_lanes(d.photos, d.lanes)
-            d.coverage = compute_coverage(d.target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
+            d.photos = _photos(snapped.trajectory, setpoints, lanes)
+            _check_on_lanes(d.photos, lanes)
+            d.coverage = compute_coverage(target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
                                           d.spec.gsd_m, d.scene)
-        d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, d.lanes, setpoints),
+        d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, lanes, setpoints),
                     "flight_time_s": _flight_time(d.scene, setpoints, vehicle)}
         run.timings.update(planner=planned.solve_time_s, minsnap=d.timings.get("minsnap", 0.0))
         d.plan = run.finish(PlanStatus.OK, "ok")
@@ -236,7 +245,7 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
         if 0.95 * slower * speed < MIN_SPEED_MPS:
             break
         speed *= 0.95 * slower
-        d.lanes = replace(d.lanes, speed_mps=speed)
+        d.lanes = lanes = replace(lanes, speed_mps=speed)
         log.info("survey: blur %.2f px, interval %.2f s: lowering the speed to %.2f m/s", blur, interval, speed)
     raise SurveyRefusal(SurveyStatus.PHOTO_LIMITS,
                         f"at a lane speed of {speed:.2f} m/s the photos break a limit: blur {blur:.2f} px (at most "
@@ -293,7 +302,7 @@ def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings,
     top = max(a[2], b[2], band)
     for legs in ([a, b], [a, [a[0], a[1], max(a[2], band)], [a[0], a[1], top], b],
                  [a, [b[0], b[1], top], [b[0], b[1], max(b[2], band)], b]):
-        candidate = np.array(legs, dtype=float)
+        candidate: FloatArray = np.array(legs, dtype=float)
         candidate = candidate[np.r_[True, np.linalg.norm(np.diff(candidate, axis=0), axis=1) > 1e-9]]
         if apf.judge_path(scene, candidate).ok:
             return candidate
@@ -325,8 +334,12 @@ def _joined(d: _Draft, planned: PlannerResult, pieces: list[MinsnapResult], vehi
     densely as one (:func:`optplan.minsnap.check_feasibility`, exact clearance and the vehicle's limits), as a plan
     whose setpoints, heading fixed facing the face, are the pipeline's stage (:func:`optplan.pipeline.stage_sample`:
     checked as ``optplan plan`` checks its own)."""
-    trajectory = Trajectory(np.concatenate([p.trajectory.durations for p in pieces]),
-                            np.concatenate([p.trajectory.coeffs for p in pieces]))
+    parts: list[Trajectory] = []
+    for p in pieces:
+        assert p.trajectory is not None     # _snap returns only pieces with a trajectory
+        parts.append(p.trajectory)
+    trajectory = Trajectory(np.concatenate([tr.durations for tr in parts]),
+                            np.concatenate([tr.coeffs for tr in parts]))
     report = check_feasibility(trajectory, d.scene, vehicle)
     if not report.feasible:
         raise SurveyRefusal(SurveyStatus.NO_TRAJECTORY, f"the survey's trajectory: {'; '.join(report.violations)}")
@@ -336,6 +349,7 @@ def _joined(d: _Draft, planned: PlannerResult, pieces: list[MinsnapResult], vehi
                       build_time_s=sum(p.build_time_s for p in pieces),
                       solve_time_s=sum(p.solve_time_s for p in pieces),
                       extras={"reasons": reasons, "pieces": len(pieces)})
+    assert d.lanes is not None          # step 2 (_steps) set them
     yaw = YawSettings(mode="fixed", fixed_yaw_rad=d.lanes.yaw_rad)
     run = PlanRun(d.scene, replace(settings, yaw=yaw), vehicle, planned=planned, snapped=snapped,
                   attempts=[MinsnapAttempt("survey path", snapped.status.value, snapped.reasons)])
@@ -349,6 +363,7 @@ def _survey_path(d: _Draft, pieces: list[tuple[bool, np.ndarray]]) -> PlannerRes
     """The whole survey path as the planner stage's result (``path.csv``, the plan summary's ``path``)."""
     path = np.concatenate([p if k == 0 else p[1:] for k, (_, p) in enumerate(pieces)])
     clearance = d.scene.geometry.path_clearance(path) if d.scene.obstacles else math.inf
+    assert d.lanes is not None          # step 2 (_steps) set them
     n, t = len(d.lanes.lanes), d.timings
     return PlannerResult(path, PlannerStatus.OK, "survey", "survey", n, 0, 0.0,
                          t.get("lanes", 0.0) + t.get("transits", 0.0), clearance,
@@ -454,14 +469,16 @@ def _fly(d: _Draft) -> None:
     """The survey flown in RotorPy (the pipeline's stage), and the coverage of the photos where the simulated
     vehicle was."""
     log.info("survey: flying the setpoints in RotorPy")
-    ended = stage_fly(d.run)
-    d.plan = ended or d.run.finish(PlanStatus.OK, "ok")
+    run, ph, target = d.run, d.photos, d.target
+    assert run is not None and ph is not None and target is not None    # steps 2 to 5 set them
+    ended = stage_fly(run)
+    d.plan = ended or run.finish(PlanStatus.OK, "ok")
     if ended is not None:           # the pipeline's rule: a failed flight leaves no setpoints
         raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, ended.reason)
-    flight = d.run.flight
-    ph = d.photos
+    flight = run.flight
+    assert flight is not None       # _fly runs with settings.flight set, and the flight did not end the plan
     flown = _at(ph.t, flight.t, flight.flown)
-    d.flown_coverage = compute_coverage(d.target, flown, ph.yaw, ph.pitch_deg, d.spec.camera, d.spec.gsd_m, d.scene)
+    d.flown_coverage = compute_coverage(target, flown, ph.yaw, ph.pitch_deg, d.spec.camera, d.spec.gsd_m, d.scene)
     offset = np.linalg.norm(flown - ph.position, axis=1)
     d.extras["flown"] = {"max_photo_offset_m": float(offset.max()), "mean_photo_offset_m": float(offset.mean())}
     d.flown_positions = flown

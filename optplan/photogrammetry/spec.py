@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, overload
 
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import Camera, load_camera, with_shutter
@@ -135,6 +135,14 @@ def _positive(v: Any, source: str, key: str, hint: str, most: float) -> float:
     if not _number(v) or not 0 < v <= most:
         raise InputError(source, key, v, f"expected a number > 0 and at most {most:g} ({hint})")
     return float(v)
+
+
+@overload
+def _points(raw: Any, dim: Literal[2], source: str, key: str) -> tuple[tuple[float, float], ...]: ...
+
+
+@overload
+def _points(raw: Any, dim: Literal[3], source: str, key: str) -> tuple[tuple[float, float, float], ...]: ...
 
 
 def _points(raw: Any, dim: int, source: str, key: str) -> tuple[tuple[float, ...], ...]:

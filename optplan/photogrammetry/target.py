@@ -19,11 +19,13 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import shapely
 
 import apf
+from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.photogrammetry.spec import PolygonTarget, RegionTarget
 
@@ -52,16 +54,16 @@ log = logging.getLogger(__name__)
 class Target:
     """Sample points of the target surface and its face frame (see the module docstring)."""
 
-    points: np.ndarray
+    points: FloatArray
     """``(N, 3)`` ENU, m."""
-    normals: np.ndarray
+    normals: FloatArray
     """``(N, 3)`` unit outward normals."""
-    areas: np.ndarray
+    areas: FloatArray
     """``(N,)`` area each point stands for, m^2."""
-    centre: np.ndarray
-    u: np.ndarray
-    v: np.ndarray
-    n: np.ndarray
+    centre: FloatArray
+    u: FloatArray
+    v: FloatArray
+    n: FloatArray
 
     @property
     def area_m2(self) -> float:
@@ -130,7 +132,7 @@ def build_target(spec: RegionTarget | PolygonTarget, scene: apf.Scene, source: s
     return Target(P, N, A, centre, u, v, n)
 
 
-def _described(spec: RegionTarget | PolygonTarget) -> dict:
+def _described(spec: RegionTarget | PolygonTarget) -> dict[str, Any]:
     """The target as the scene file gives it (for messages)."""
     if isinstance(spec, PolygonTarget):
         return {"polygon": [list(p) for p in spec.polygon]}
@@ -233,12 +235,12 @@ def _region_samples(spec: RegionTarget, scene: apf.Scene, source: str) -> tuple[
     T, nrm = np.concatenate(tris), np.concatenate(normals)
     P, N, A = _subdivided(T, nrm)
     inside = shapely.contains_xy(region, P[:, 0], P[:, 1]) & (P[:, 2] >= z0) & (P[:, 2] <= z1)
-    P, N, A = ([P[inside]], [N[inside]], [A[inside]]) if inside.any() else ([], [], [])
-    if not P:
+    kept_P, kept_N, kept_A = ([P[inside]], [N[inside]], [A[inside]]) if inside.any() else ([], [], [])
+    if not kept_P:
         raise InputError(source, "survey.target", _described(spec), f"no surface steeper than "
                          f"{spec.min_slope_deg:g} degrees lies inside the region and the height band {list(spec.z)} m: "
                          "check them against the terrain (optplan scene draws it)")
-    return np.concatenate(P), np.concatenate(N), np.concatenate(A)
+    return np.concatenate(kept_P), np.concatenate(kept_N), np.concatenate(kept_A)
 
 
 def _subdivided(T: np.ndarray, nrm: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
