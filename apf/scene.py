@@ -366,8 +366,8 @@ class Scene:
         return data
 
 
-def load_scene(path: str | Path, *, start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
-               clearance: float | None = None) -> Scene:
+def load_scene(path: str | os.PathLike[str], *, start: Sequence[float] | None = None,
+               goal: Sequence[float] | None = None, clearance: float | None = None) -> Scene:
     """Load and validate a scene file.
 
     Parameters

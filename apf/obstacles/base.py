@@ -180,7 +180,13 @@ class Obstacle(ABC):
 
     # -- optional, with generic defaults ------------------------------------------------------------------------
     ground: ClassVar[bool] = False
-    """True for a type that is the ground (terrain): the judge holds it to the scene's ``ground_clearance`` too."""
+    """True for a type that is the ground (terrain): the judge holds it to the scene's ``ground_clearance`` too, and
+    it gives its :meth:`height`."""
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """The ground's height at each horizontal point ``xy`` ``(n, 2)``, metres ``(n,)``: a :attr:`ground` type's
+        (where a take-off or landing starts); the others have none."""
+        raise NotImplementedError(f"a {self.kind} is not the ground: it has no height (ground is False)")
     prism: ClassVar[bool] = False
     """True for a type that is a vertical prism in 3-D (the same cross-section at every height of its bounding
     box): within those heights a point's distance to it depends on x and y only."""
