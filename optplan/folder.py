@@ -39,12 +39,18 @@ if TYPE_CHECKING:
     from optplan.trajectory import Trajectory
     from optplan.vehicle import VehicleProfile
 
-__all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES"]
+__all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES",
+           "PLAN_FILES", "SURVEY_FILES"]
 
-OUTPUT_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
-                "flight.png", "photos.csv", "mission.plan", "survey.png")
-"""Every file an output folder may hold (``optplan plan`` and ``optplan survey``): a new plan replaces those of
-the earlier plan's that its ``summary.json`` lists (``outputs``), and no other file."""
+PLAN_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
+              "flight.png")
+"""The files of a plan's folder (``optplan plan``, :func:`optplan.outputs.write_outputs`)."""
+SURVEY_FILES = (*PLAN_FILES, "photos.csv", "mission.plan", "survey.png")
+"""The files of a survey's folder (``optplan survey``, :func:`optplan.photogrammetry.write_survey`): a plan's and
+the survey's own."""
+OUTPUT_FILES = tuple(dict.fromkeys(PLAN_FILES + SURVEY_FILES))
+"""Every file an output folder of either kind may hold: a new plan replaces those of the earlier plan's that its
+``summary.json`` lists (``outputs``), and no other file."""
 STAGING_PREFIX = ".optplan-staging-"
 """The staging folders a writer makes inside the output folder (removed when it ends; a killed run's are removed by
 the next writer)."""

@@ -19,7 +19,7 @@ import numpy as np
 
 from optplan._io import atomic_write, jsonable, signals_deferred
 from optplan.errors import InputError
-from optplan.folder import STAGING_PREFIX, earlier_outputs, folder_lock, remove_old_lock
+from optplan.folder import PLAN_FILES, STAGING_PREFIX, earlier_outputs, folder_lock, remove_old_lock
 from optplan.setpoints import check_flyable, write_setpoints_csv
 
 if TYPE_CHECKING:
@@ -39,12 +39,14 @@ def write_outputs(result: PlanResult, out_dir: str | os.PathLike[str], *, plot: 
     after :func:`plan` is not written as a success). The folder is replaced as :func:`write_folder` says: never
     seen half-written, the earlier plan's files gone, no other file touched.
     """
-    return write_folder(out_dir, lambda staging: _write_files(result, staging, plot))
+    return write_folder(out_dir, lambda staging: _write_files(result, staging, plot), PLAN_FILES)
 
 
-def write_folder(out_dir: str | os.PathLike[str], write: Callable[[Path], list[str]]) -> list[Path]:
+def write_folder(out_dir: str | os.PathLike[str], write: Callable[[Path], list[str]],
+                 files: tuple[str, ...]) -> list[Path]:
     """Replace the output folder's plan with the files ``write(staging)`` writes (their names, ``summary.json``
-    last), and return them.
+    last; each one of the folder kind's ``files``, :data:`optplan.folder.PLAN_FILES` or ``SURVEY_FILES``), and
+    return them.
 
     The folder always describes one plan and is never seen half-written: the files are written into a staging
     folder inside it; then, with SIGINT and SIGTERM held back, the earlier plan's ``summary.json`` is replaced by
@@ -69,6 +71,9 @@ def write_folder(out_dir: str | os.PathLike[str], write: Callable[[Path], list[s
         staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out))
         try:
             names = write(staging)
+            undeclared = sorted(set(names) - set(files))
+            if undeclared:      # a writer's slip: the folder's reader and the next writer would not know the file
+                raise RuntimeError(f"wrote {', '.join(undeclared)}, not a file of this kind of folder ({files})")
             _refuse_theirs(out, earlier, names)
             with signals_deferred():
                 if earlier:

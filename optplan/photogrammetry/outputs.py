@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from optplan.folder import SURVEY_FILES
 from optplan.outputs import check_written, finish_folder, plan_plots, plots_or_note, write_csv, write_folder
 from optplan.photogrammetry.result import SurveyResult
 from optplan.setpoints import write_setpoints_csv
@@ -43,7 +44,7 @@ def write_survey(result: SurveyResult, out_dir: str | os.PathLike[str], *, plot:
     either the mission is left out (said in ``summary.json``). The folder is replaced as
     :func:`optplan.outputs.write_folder` says.
     """
-    return write_folder(out_dir, lambda staging: _files(result, staging, plot, home))
+    return write_folder(out_dir, lambda staging: _files(result, staging, plot, home), SURVEY_FILES)
 
 
 def _files(result: SurveyResult, folder: Path, plot: bool, home: Home | Sequence[float] | None) -> list[str]:
