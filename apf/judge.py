@@ -34,7 +34,9 @@ import numpy as np
 
 from apf._types import BoolArray
 from apf.errors import ArgumentError, short_repr
+from apf.obstacles import ObstacleSet
 from apf.scene import Scene
+from apf.takeoff import Leg
 
 __all__ = ["CLIMB_RADIUS_M", "TOLERANCE_M", "Problem", "Verdict", "as_path", "bounds_problem", "effective_clearance",
            "judge_path"]
@@ -114,22 +116,114 @@ def effective_clearance(scene: Scene, path: np.ndarray) -> tuple[float, int]:
 
     The least distance to the obstacles, and to the terrain less ``ground_clearance - clearance`` where the ground
     asks for more than the clearance: the path keeps every obstacle and the terrain exactly when this is at least
-    ``scene.clearance``. Bounds (and the floor) are not in it. A bad path raises :class:`~apf.errors.ArgumentError`
-    (:func:`as_path`).
+    ``scene.clearance``. Inside the column of a take-off or landing leg (:mod:`apf.takeoff`) the obstacles the leg
+    rises from count only when the path enters them (their distance where negative). Bounds (and the floor) are not
+    in it. A bad path raises :class:`~apf.errors.ArgumentError` (:func:`as_path`).
     """
     P = as_path(scene, path, "effective_clearance")
-    geo = scene.geometry
+    if not scene.geometry:
+        return float("inf"), 0
+    legs = [leg for leg in (scene.takeoff_leg, scene.landing_leg) if leg.low and leg.ground]
+    if not legs:
+        return _plain_clearance(scene, scene.geometry, P)
+    return _clearance_with_columns(scene, P, legs)
+
+
+def _plain_clearance(scene: Scene, geo: ObstacleSet, P: np.ndarray) -> tuple[float, int]:
+    """:func:`effective_clearance` against the obstacles of ``geo``, without columns."""
     if not geo:
         return float("inf"), 0
     least, seg = geo.path_clearance(P, return_index=True)
-    assert scene.ground_clearance is not None          # a Scene puts a number there (its clearance when not given)
-    extra = scene.ground_clearance - scene.clearance
+    extra = float(scene.ground_clearance or 0.0) - scene.clearance
     ground = geo.ground
     if ground and extra > 0:
         g, gi = ground.path_clearance(P, return_index=True)
         if g - extra < least:
             least, seg = g - extra, gi
     return float(least), int(seg)
+
+
+def _piece_clearance(scene: Scene, geo: ObstacleSet | None, a: np.ndarray, b: np.ndarray) -> float:
+    """The least clearance of the segment ``a b`` against ``geo`` (the terrain's extra requirement counted)."""
+    if geo is None or not geo:
+        return float("inf")
+    least = float(geo.segment_distance(a[None], b[None])[0])
+    extra = float(scene.ground_clearance or 0.0) - scene.clearance
+    if geo.ground and extra > 0:
+        least = min(least, float(geo.ground.segment_distance(a[None], b[None])[0]) - extra)
+    return least
+
+
+def _clearance_with_columns(scene: Scene, P: np.ndarray, legs: list[Leg]) -> tuple[float, int]:
+    """:func:`effective_clearance` of a path whose segments may enter the columns of ``legs``: the segments that
+    do not are judged as one polyline per run, the others piece by piece (outside a column against every obstacle,
+    inside it against the others and by the entry into what the leg rises from)."""
+    a, b = (P, P) if len(P) == 1 else (P[:-1], P[1:])
+    spans = [_column_span(a, b, leg) for leg in legs]
+    touched = np.zeros(len(a), dtype=bool)
+    for t0, t1 in spans:
+        touched |= t0 <= t1
+    least, seg = float("inf"), 0
+    for first, last in _runs(~touched):
+        value, k = _plain_clearance(scene, scene.geometry, P[first:last + 2] if len(P) > 1 else P)
+        if value < least:
+            least, seg = value, first + k
+    for k in np.flatnonzero(touched).tolist():
+        cuts = sorted({0.0, 1.0, *(float(np.clip(t[k], 0.0, 1.0)) for span in spans for t in span)})
+        for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
+            mid = 0.5 * (lo + hi)
+            inside = [leg for leg, (t0, t1) in zip(legs, spans, strict=True) if t0[k] <= mid <= t1[k]]
+            q0, q1 = a[k] + lo * (b[k] - a[k]), a[k] + hi * (b[k] - a[k])
+            value = _piece_clearance(scene, inside[0].clear_of if inside else scene.geometry, q0, q1)
+            for leg in inside[:1]:
+                for i in leg.ground:    # what the leg rises from: only entering it (deeper than its base) counts
+                    o = scene.obstacles[i]
+                    entered = float(type(o).segment_distance((o,), q0[None], q1[None])[0])
+                    value = min(value, entered if entered < -(leg.depth + TOLERANCE_M) else float("inf"))
+            if value < least:
+                least, seg = value, k
+    return least, seg
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The first and last index of each run of true values of ``mask``."""
+    idx = np.flatnonzero(mask)
+    if not idx.size:
+        return []
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.r_[idx[0], idx[breaks + 1]]
+    ends = np.r_[idx[breaks], idx[-1]]
+    return [(int(s), int(e)) for s, e in zip(starts, ends, strict=True)]
+
+
+def _column_span(a: np.ndarray, b: np.ndarray, leg: Leg) -> tuple[np.ndarray, np.ndarray]:
+    """For each segment ``a_i b_i``, the interval ``[t0, t1]`` of its parameter inside the leg's column (within
+    :data:`CLIMB_RADIUS_M` of its x-y, between its ends' heights); ``t0 > t1`` where it does not enter it. The
+    column is convex, so that part is one interval."""
+    n, r = len(a), CLIMB_RADIUS_M + TOLERANCE_M
+    t0, t1 = np.zeros(n), np.ones(n)
+    d = b - a
+    e = a[:, :2] - leg.base[:2]
+    A = np.einsum("ij,ij->i", d[:, :2], d[:, :2])
+    B = 2.0 * np.einsum("ij,ij->i", e, d[:, :2])
+    C = np.einsum("ij,ij->i", e, e) - r * r
+    flat = A < 1e-18
+    disc = B * B - 4.0 * A * C
+    root = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h0, h1 = (-B - root) / (2.0 * A), (-B + root) / (2.0 * A)
+    t0 = np.where(flat, np.where(C <= 0, 0.0, 2.0), np.maximum(t0, h0))
+    t1 = np.where(flat, np.where(C <= 0, 1.0, -1.0), np.minimum(t1, h1))
+    t1 = np.where(~flat & (disc < 0), -1.0, t1)
+    lo, hi = float(leg.base[2]) - TOLERANCE_M, float(leg.top[2]) + TOLERANCE_M
+    level = np.abs(d[:, 2]) < 1e-15
+    with np.errstate(divide="ignore", invalid="ignore"):
+        z0, z1 = (lo - a[:, 2]) / d[:, 2], (hi - a[:, 2]) / d[:, 2]
+    zl, zh = np.minimum(z0, z1), np.maximum(z0, z1)
+    within = (a[:, 2] >= lo) & (a[:, 2] <= hi)
+    t0 = np.where(level, np.where(within, t0, 2.0), np.maximum(t0, zl))
+    t1 = np.where(level, np.where(within, t1, -1.0), np.minimum(t1, zh))
+    return t0, t1
 
 
 def bounds_problem(scene: Scene, path: np.ndarray) -> tuple[int, Problem, str] | None:

@@ -37,6 +37,7 @@ from apf.errors import ArgumentError, SceneError, short_repr
 from apf.obstacles import Obstacle, ObstacleSet, ParseContext, obstacle_from_dict
 from apf.obstacles.base import key_name
 from apf.obstacles.box import Box
+from apf.takeoff import Leg, endpoint_leg
 
 __all__ = ["Box", "Origin", "Scene", "load_scene", "load_document", "scene_from_dict", "scene_from_rotorpy_world",
            "DEFAULT_BETA", "DEFAULT_GAMMA", "MAX_FILE_BYTES", "MAX_YAML_BYTES", "MAX_OBSTACLES", "MAX_DEPTH",
@@ -135,21 +136,26 @@ class Scene:
         ``ground_clearance`` (derived; a low start or goal never lowers it: see :attr:`takeoff_point` and
         :func:`apf.judge.judge_path`).
     takeoff_point, landing_point : numpy.ndarray
-        The start (goal) raised vertically to ``flight_bounds_min[2]`` when it lies lower (a take-off from, or a
-        landing on, the ground), else the start (goal) itself; in 2-D and with terrain the start (goal) (derived).
-        The planners plan between these two; the vertical legs to the start and the goal are flown as they are.
+        The start (goal) raised vertically to the lowest point that keeps the flight band's rules when it breaks
+        them: below ``flight_bounds_min[2]``, or on the ground (the floor, the terrain, a mesh or the top of a box)
+        or closer to it than the clearance and ``ground_clearance`` (a take-off from, or a landing on, the ground);
+        else the start (goal) itself; in 2-D the start (goal) (derived, :mod:`apf.takeoff`). The planners plan
+        between these two; the vertical legs to the start and the goal are flown as they are.
     low_start, low_goal : bool
-        Whether the start (goal) lies lower than the flight band, so that the path climbs out of it (descends into
-        it) vertically (derived).
+        Whether the start (goal) has such a leg, so that the path climbs out of it (descends into it) vertically
+        (derived).
+    takeoff_leg, landing_leg : apf.takeoff.Leg
+        The legs: their ends and the obstacles they rise from, which the judge lets a path come closer to inside
+        the leg's column (derived).
 
     Raises
     ------
     SceneError
         On a wrong dimension, shape or type, a non-finite number, ``bounds.min >= bounds.max``, a negative
         clearance, ``beta`` or ``gamma`` not > 0, more than :data:`MAX_OBSTACLES` obstacles, start or goal
-        outside the bounds, equal, or closer than the clearance to an obstacle, an origin out of range, a floor plus
-        ``ground_clearance`` at or above ``bounds.max`` (no room to fly), a low start or goal whose vertical climb
-        to the flight band comes closer than the clearance to an obstacle.
+        outside the bounds, equal, inside an obstacle or closer than the clearance to one beside it, an origin out of
+        range, a floor plus ``ground_clearance`` at or above ``bounds.max`` (no room to fly), a low start or goal
+        without room to climb or whose vertical leg comes closer than the clearance to what it does not rise from.
     """
 
     name: str
@@ -174,6 +180,8 @@ class Scene:
     landing_point: np.ndarray = field(init=False, repr=False, compare=False)
     low_start: bool = field(init=False, repr=False, compare=False)
     low_goal: bool = field(init=False, repr=False, compare=False)
+    takeoff_leg: Leg = field(init=False, repr=False, compare=False)
+    landing_leg: Leg = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         source = self.source if isinstance(self.source, str) else "<mapping>"
@@ -254,18 +262,17 @@ class Scene:
         _put(self, "flight_bounds_min", floor)
 
     def _set_endpoint_legs(self) -> None:
-        """Derive the take-off and landing points and whether the start and goal are low (below the flight band,
-        in 3-D), checking the vertical leg of a low one (:meth:`_check_climb`)."""
-        floor = self.flight_bounds_min
-        for key, p, attr in (("start", self.start, "takeoff_point"), ("goal", self.goal, "landing_point")):
-            low = self.dimension == 3 and p[2] < floor[2] - LOW_ENDPOINT_M
-            q = p.copy()
-            if low:
-                q[2] = floor[2]
-                self._check_climb(key, p, q)
-            q.setflags(write=False)
-            _put(self, attr, q)
-            _put(self, f"low_{key}", bool(low))
+        """Derive the take-off and landing legs (:func:`apf.takeoff.endpoint_leg`): an endpoint below the flight
+        band or on the ground (closer to what is beneath it than the clearances) takes a vertical leg up to the
+        lowest point that keeps the band's rules; one inside or beside an obstacle, or without room to climb, is
+        refused."""
+        for key, attr in (("start", "takeoff"), ("goal", "landing")):
+            leg = endpoint_leg(self, key, getattr(self, key))
+            top = leg.top.copy()
+            top.setflags(write=False)
+            _put(self, f"{attr}_leg", leg)
+            _put(self, f"{attr}_point", top)
+            _put(self, f"low_{key}", leg.low)
 
     def _check_endpoints(self) -> None:
         source, start, goal = self.source, self.start, self.goal
@@ -275,36 +282,12 @@ class Scene:
             if np.any(p < self.bounds_min) or np.any(p > self.bounds_max):
                 raise SceneError(source, key, p.tolist(), f"is outside the bounds {self.bounds_min.tolist()} .. "
                                                           f"{self.bounds_max.tolist()}")
-            if self.obstacles:
-                dist, i = self.geometry.nearest(p)
-                if dist < 0:
-                    raise SceneError(source, key, p.tolist(),
-                                     f"is inside obstacles[{i}] ({self.obstacles[i].kind}), {-dist:.3g} m from its "
-                                     f"surface (closer than the clearance {self.clearance} m): move it out")
-                if dist < self.clearance:
-                    raise SceneError(source, key, p.tolist(),
-                                     f"is {dist:.3f} m from obstacles[{i}] ({self.obstacles[i].kind}), closer than the "
-                                     f"clearance {self.clearance} m: move it or lower the clearance")
-
-    def _check_climb(self, key: str, p: np.ndarray, q: np.ndarray) -> None:
-        """Refuse a low start or goal ``p`` whose vertical leg to ``q`` (in the flight band) breaks the clearance."""
-        if self.geometry.segments_keep(p[None], q[None], self.clearance)[0]:
-            return
-        for i, o in enumerate(self.obstacles):
-            dist = float(type(o).segment_distance((o,), p[None], q[None])[0])
-            if dist < self.clearance:
-                verb = "climb out of" if key == "start" else "descent into"
-                raise SceneError(self.source, key, p.tolist(),
-                                 f"lies below the flight band (z >= {q[2]:g} m, {self.ground_clearance:g} m above "
-                                 f"the floor) and the vertical {verb} it comes {max(dist, 0.0):.3f} m from "
-                                 f"obstacles[{i}] ({o.kind}), closer than the clearance {self.clearance} m: move it "
-                                 f"clear of what is above it")
 
     def leg_indices(self, path: np.ndarray) -> tuple[int, int]:
         """Where a path's vertical take-off and landing legs end: ``(i, j)`` with ``path[:i + 1]`` the climb from a
         low start to :attr:`takeoff_point` and ``path[j:]`` the descent from :attr:`landing_point` to a low goal.
 
-        A leg is the path's first (last) points on the start's (goal's) vertical, no higher than the flight band,
+        A leg is the path's first (last) points on the start's (goal's) vertical, no higher than its take-off point,
         up to the first (from the last) one at the take-off (landing) point, within 1 nm. Without such a leg ``i``
         is 0 (``j`` is ``n - 1``); the legs meet (``i == j``) only where the start and the goal share a vertical;
         legs that would overlap (``i > j``) are not taken. What lies between ``i`` and ``j`` is the part of the path
@@ -312,15 +295,14 @@ class Scene:
         """
         P = np.atleast_2d(np.asarray(path, dtype=float))
         n = len(P)
-        if not (self.low_start or self.low_goal):          # 2-D, terrain, or both endpoints in the band
+        if not (self.low_start or self.low_goal):          # 2-D, or both endpoints in the band
             return 0, n - 1
-        top = float(self.flight_bounds_min[2]) + 1e-9
 
         def leg(order: np.ndarray, end: np.ndarray, point: np.ndarray) -> int | None:
             if len(P) < 2 or not np.allclose(P[order[0]], end, rtol=0, atol=1e-9):
                 return None
             for k in order[1:]:
-                if not (np.allclose(P[k, :2], end[:2], rtol=0, atol=1e-9) and P[k, 2] <= top):
+                if not (np.allclose(P[k, :2], end[:2], rtol=0, atol=1e-9) and P[k, 2] <= point[2] + 1e-9):
                     return None
                 if np.allclose(P[k], point, rtol=0, atol=1e-9):
                     return int(k)

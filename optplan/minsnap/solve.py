@@ -490,13 +490,26 @@ def _columns(run: _Run, corridor: list[tuple[np.ndarray, np.ndarray]],
     out = []
     for k, (N, e) in enumerate(corridor):
         if idx[k + 1] <= up or idx[k] >= down:
-            extra = column_halfspaces(scene.start if idx[k + 1] <= up else scene.goal, radius, sides)
+            leg = scene.takeoff_leg if idx[k + 1] <= up else scene.landing_leg
+            extra = column_halfspaces(leg.base, radius, sides)
+            if leg.ground:          # in its column the leg keeps the clearance from the others only
+                N, e = _leg_corridor(run, leg.clear_of, k)
         elif floor > low[2]:
             extra = (np.array([[0.0, 0.0, -1.0]]), np.array([-floor]))
         else:
             extra = (np.zeros((0, 3)), np.zeros(0))
         out.append((np.vstack([np.reshape(N, (-1, 3)), extra[0]]), np.concatenate([np.reshape(e, -1), extra[1]])))
     return out
+
+
+def _leg_corridor(run: _Run, others: apf.ObstacleSet | None, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The corridor of waypoint segment ``k`` of a take-off or landing leg: the supporting planes of the obstacles
+    the leg does not rise from (``others``; none: no plane)."""
+    if others is None or not others:
+        return np.zeros((0, 3)), np.zeros(0)
+    a, b = run.waypoints[k:k + 1], run.waypoints[k + 1:k + 2]
+    (N, e), = others.planes(a, b, run.scene.clearance, run.settings.corridor_planes, run.settings.corridor_reach_m)
+    return -N, -e
 
 
 def _solve(run: _Run) -> _Step | None:

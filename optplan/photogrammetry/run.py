@@ -294,14 +294,13 @@ def _pieces(scene: Scene, lanes: LanePlan, settings: PlanSettings) -> list[tuple
 
 def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings, what: str) -> np.ndarray:
     """A path from ``a`` to ``b``: the straight segment, else a vertical climb at ``a`` then straight, else
-    straight then a vertical descent at ``b`` (a take-off from, a landing on the ground: through the flight band's
-    floor, the take-off and landing points of :meth:`apf.Scene.leg_indices`), the first that keeps the clearance and
-    the ground rule (:func:`apf.judge_path`); else the pipeline's planner and smoother."""
+    straight then a vertical descent at ``b`` (each through the take-off or landing point of a start or goal on the
+    ground, :attr:`apf.Scene.takeoff_leg`, or the flight band's floor), the first that keeps the clearance and the
+    ground rule (:func:`apf.judge_path`); else the pipeline's planner and smoother."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    band = float(scene.flight_bounds_min[2])
-    top = max(a[2], b[2], band)
-    for legs in ([a, b], [a, [a[0], a[1], max(a[2], band)], [a[0], a[1], top], b],
-                 [a, [b[0], b[1], top], [b[0], b[1], max(b[2], band)], b]):
+    up, down = _leg_end(scene, a, scene.takeoff_leg), _leg_end(scene, b, scene.landing_leg)
+    top = max(up[2], down[2])
+    for legs in ([a, up, down, b], [a, up, [a[0], a[1], top], down, b], [a, up, [b[0], b[1], top], down, b]):
         candidate: FloatArray = np.array(legs, dtype=float)
         candidate = candidate[np.r_[True, np.linalg.norm(np.diff(candidate, axis=0), axis=1) > 1e-9]]
         if apf.judge_path(scene, candidate).ok:
@@ -313,6 +312,14 @@ def _transit(scene: Scene, a: np.ndarray, b: np.ndarray, settings: PlanSettings,
         raise SurveyRefusal(SurveyStatus.NO_TRANSIT, f"the transit {what} from {np.round(a, 1).tolist()} to "
                             f"{np.round(b, 1).tolist()}: {result.reason}")
     return result.final_path
+
+
+def _leg_end(scene: Scene, p: np.ndarray, leg: apf.takeoff.Leg) -> np.ndarray:
+    """Where a transit from (to) ``p`` leaves (joins) the vertical above it: the scene's take-off (landing) point
+    when ``p`` is that leg's base, else ``p`` raised to the flight band's floor where it lies lower."""
+    if leg.low and np.array_equal(p, leg.base):
+        return np.asarray(leg.top, dtype=float)
+    return np.array([p[0], p[1], max(float(p[2]), float(scene.flight_bounds_min[2]))])
 
 
 # -- step 4: the trajectory -----------------------------------------------------------------------------------

@@ -178,8 +178,8 @@ def finish(scene: apf.Scene, path: np.ndarray, status: PlannerStatus, *, planner
             status = PlannerStatus.STUCK
             extras.setdefault("detail", "the path does not join the start to the goal")
         elif not verdict.ok:
-            status = (PlannerStatus.CLEARANCE if verdict.problem is Problem.CLEARANCE
-                      else PlannerStatus.OUT_OF_BOUNDS)
+            status = {Problem.CLEARANCE: PlannerStatus.CLEARANCE, Problem.GROUND: PlannerStatus.GROUND,
+                      Problem.BOUNDS: PlannerStatus.OUT_OF_BOUNDS}[verdict.problem or Problem.BOUNDS]
             extras.setdefault("detail", verdict.detail)
     return PlannerResult(path=path, status=status, planner=planner, method=method, iterations=int(effort.iterations),
                          field_evaluations=int(effort.evaluations), build_time_s=float(effort.build_time_s),

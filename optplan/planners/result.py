@@ -24,6 +24,7 @@ class PlannerStatus(StrEnum):
     UNREACHABLE = "goal unreachable: no route at the roadmap's finest resolution"
     CLEARANCE = "path breaks the clearance: a segment comes closer to an obstacle than required"
     OUT_OF_BOUNDS = "path leaves the workspace bounds"
+    GROUND = "path comes closer to the ground than the ground clearance"
     FIELD_ERROR = "failed: evaluating the field raised an error"
 
 

@@ -186,3 +186,19 @@ def test_obstacle_free_scene():
 def test_sz_and_mip_settings_are_checked_at_construction(cls, key, value):
     with pytest.raises(InputError, match=f"{cls.__name__}: {key}"):
         cls(**{key: value})
+
+
+def test_a_path_too_close_to_the_ground_is_called_so_not_out_of_bounds():
+    """A path inside the bounds that dips below the flight band is a ground failure (it was reported as leaving the
+    workspace bounds); one that leaves the bounds is still that."""
+    from optplan.planners import Effort, finish
+
+    scene = apf.scene_from_dict({"name": "g", "dimension": 3, "bounds": {"min": [0, 0, 0], "max": [10, 10, 10]},
+                                 "start": [1, 1, 3], "goal": [9, 9, 3], "clearance": 1.0})
+    effort = Effort(0, 0, 0.0, 0.0)
+    low = finish(scene, np.array([[1, 1, 3], [5, 5, 0.5], [9, 9, 3]]), PlannerStatus.OK, planner="x", method="x",
+                 effort=effort)
+    assert low.status is PlannerStatus.GROUND and "ground" in low.status.value
+    out = finish(scene, np.array([[1, 1, 3], [5, 12, 3], [9, 9, 3]]), PlannerStatus.OK, planner="x", method="x",
+                 effort=effort)
+    assert out.status is PlannerStatus.OUT_OF_BOUNDS
