@@ -17,7 +17,9 @@ real surface behind the plane (the ray starts at the nominal camera position, or
 that lies inside rock); that depth, averaged over one photo spacing, puts the camera ``R`` in front of the
 surface: the lane follows the ledges, bulges and gullies at the scale of a frame, never a flat plane through rock.
 A camera point below the flight band (the floor plus the ground clearance, plus :data:`FLOOR_M`) is raised to
-it; one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
+it, and over terrain to ``max(clearance, ground_clearance) + FLOOR_M`` above the highest ground near it (the ray is
+cast from there: a lane over a rising beach rises with it, smoothly, the greatest rise within a photo spacing);
+one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
 then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
 Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
 """
@@ -271,6 +273,7 @@ def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndar
     """The camera positions of the lane aiming at face height ``t``, at the grid's face positions."""
     R = grid.standoff_m
     q0 = grid.aims(target, t)
+    q0[:, 2] += _ground_lift(scene, q0 - R * axis, grid)           # a lane over rising ground rises with it
     back = np.where(scene.geometry.distance(q0 - R * axis) > 0, R, R + _BACK_M)    # from inside rock: further back
     behind = _cast(scene.geometry, q0 - back[:, None] * axis, axis, 2 * R + _BACK_M) - back
     behind = np.where(np.isfinite(behind), behind, 0.0)
@@ -278,12 +281,36 @@ def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndar
     behind = (window * behind).sum(axis=1) / window.sum(axis=1)
     cams: FloatArray = q0 + (behind - R)[:, None] * axis
     cams[:, 2] = np.maximum(cams[:, 2], scene.flight_bounds_min[2] + FLOOR_M)   # a low lane flies above the floor
+    cams[:, 2] += _ground_lift(scene, cams, grid)                                # and above the terrain
     for _ in range(5):                      # back away along the axis from what is too close
         gap = scene.clearance + MARGIN_M - scene.geometry.distance(cams)
         if not np.any(gap > 0):
             break
         cams = cams - (1.2 * np.maximum(gap, 0.0))[:, None] * axis
     return cams
+
+
+_RING = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.7, 0.7], [0.7, -0.7],
+                  [-0.7, 0.7], [-0.7, -0.7]])
+
+
+def _ground_lift(scene: apf.Scene, cams: np.ndarray, grid: LaneGrid) -> np.ndarray:
+    """How far (m) each camera point of a lane must rise to fly ``max(clearance, ground_clearance) + FLOOR_M`` above
+    the highest ground within that distance of it (the terrain under a lane: a beach, scree, a bench), as a smooth
+    envelope along the lane: the greatest rise within one photo spacing, so that the lane climbs before a bump and
+    comes down after it. Zero without terrain."""
+    ground = [o for o in scene.obstacles if type(o).ground]
+    if not ground:
+        return np.zeros(len(cams))
+    need = max(scene.clearance, float(scene.ground_clearance or 0.0)) + FLOOR_M
+    xy = (cams[:, None, :2] + need * _RING[None]).reshape(-1, 2)
+    inside = np.all((xy >= scene.bounds_min[:2]) & (xy <= scene.bounds_max[:2]), axis=1)
+    xy = np.clip(xy, scene.bounds_min[:2], scene.bounds_max[:2])
+    heights = np.max([np.where(inside, o.height(xy), -np.inf) for o in ground], axis=0).reshape(len(cams), -1)
+    lift = np.maximum(heights.max(axis=1) + need - cams[:, 2], 0.0)
+    window = np.abs(grid.s[:, None] - grid.s[None, :]) <= grid.spacing_m
+    out: FloatArray = np.max(np.where(window, lift[None, :], 0.0), axis=1)
+    return out
 
 
 def _cast(geometry: apf.obstacles.ObstacleSet, origin: np.ndarray, axis: np.ndarray, reach: float) -> np.ndarray:

@@ -1,0 +1,105 @@
+"""Survey scenes of faces that are not the shipped one, their DEMs written here (no download): a cliff with a rough
+toe (seeded bumps of a few metres), a benched quarry face, a curved cliff (a bay), a face with a buttress in front
+of part of it, a target whose lowest band starts just above the ground clearance; each with a survey section and
+its start on the beach below (a take-off). Used by ``tests/optplan/photogrammetry/test_faces.py`` and
+``comparisons/bench_survey.py``."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pyproj
+import yaml
+from affine import Affine
+
+from comparisons.terrain_scenes import write_dem
+
+LAT, LON = 60.0, 17.5
+"""The DEMs' centre (UTM zone 33N, 2.5 degrees east of its central meridian: the grid is rotated against ENU)."""
+
+SIZE = 90
+"""Cells a side (1 m each); the scene spans +-40 m about the DEM's centre (a UTM grid is rotated against ENU)."""
+HEIGHT_M = 24.0
+"""Height of the faces above the beach, metres."""
+
+
+def utm_dem(path: Path, fn: Callable[[np.ndarray, np.ndarray], np.ndarray], size: int = SIZE) -> Path:
+    """Write a UTM 33N float32 DEM of ``size`` x ``size`` 1 m cells centred at (:data:`LAT`, :data:`LON`), heights
+    ``fn(east, north)`` in metres from the centre."""
+    e0, n0 = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True).transform(LON, LAT)
+    x = np.arange(size) + 0.5 - size / 2
+    Z = fn(*np.meshgrid(x, -x)).astype("float32")
+    return write_dem(path, Z, Affine(1.0, 0.0, e0 - size / 2, 0.0, -1.0, n0 + size / 2), "EPSG:32633")
+
+
+def _smooth_step(t: np.ndarray) -> np.ndarray:
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3 - 2 * t)
+
+
+def _face(foot: Callable[[np.ndarray], np.ndarray], slope_deg: float = 70.0,
+          steps: int = 1) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """Heights of a face rising north of ``foot(x)`` (metres north of the centre), in ``steps`` equal benches."""
+    run = HEIGHT_M / steps / math.tan(math.radians(slope_deg))
+
+    def fn(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        y0 = foot(X)
+        z = np.zeros_like(X)
+        for k in range(steps):                      # each bench 4 m deep behind the last one's top
+            z += HEIGHT_M / steps * _smooth_step((Y - y0 - k * (run + 4.0)) / run)
+        return 1.0 + 0.01 * X + z
+    return fn
+
+
+def rough_toe(seed: int, bump_m: float = 2.0) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """A straight cliff whose toe is a rough beach: seeded bumps up to ``bump_m`` within ~10 m of its foot."""
+    rng = np.random.default_rng(seed)
+    centres = np.column_stack([rng.uniform(-40, 40, 14), rng.uniform(-14, -3, 14)])
+    heights, widths = rng.uniform(0.3, 1.0, 14) * bump_m, rng.uniform(1.5, 4.0, 14)
+    base = _face(lambda x: np.zeros_like(x))
+
+    def fn(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        bumps = sum(h * np.exp(-((X - cx) ** 2 + (Y - cy) ** 2) / (2 * w * w))
+                    for (cx, cy), h, w in zip(centres, heights, widths, strict=True))
+        return base(X, Y) + bumps
+    return fn
+
+
+SHAPES: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
+    "quarry": _face(lambda x: np.zeros_like(x), slope_deg=75.0, steps=2),
+    "bay": _face(lambda x: 8.0 * (1.0 - np.cos(x / 45.0 * math.pi / 2.0))),
+    "buttress": lambda X, Y: _face(lambda x: np.zeros_like(x))(X, Y)
+    + 9.0 * np.exp(-(((X - 14.0) / 3.0) ** 2 + ((Y + 4.0) / 2.5) ** 2)),
+}
+"""Faces of other shapes: a benched quarry face, a bay (a curved cliff), a buttress standing in front of the face."""
+
+
+def survey_scene(folder: Path, name: str, heights: Callable[[np.ndarray, np.ndarray], np.ndarray], *,
+                 z: tuple[float, float] = (4.0, 16.0), width: float = 24.0) -> Path:
+    """Write ``name``.tif and ``name``.yaml in ``folder``: the face, a target ``width`` m wide from ``z[0]`` to
+    ``z[1]`` m up it at 0.7 cm/px (a horizontal pass, 70 % front and 60 % side overlap, DJI P4P), the start on the
+    beach 20 m south of the face (on the ground: a take-off)."""
+    dem = utm_dem(folder / f"{name}.tif", heights)
+    half = width / 2
+    data = {"name": name, "dimension": 3, "origin": {"lat": LAT, "lon": LON, "alt": 0.0},
+            "bounds": {"min": [-40, -40, -4], "max": [40, 40, 45]}, "clearance": 2.0,
+            "start": [0.0, -22.0, round(float(heights(np.array([0.0]), np.array([-22.0]))[0]), 3)],
+            "obstacles": [{"type": "terrain", "file": dem.name}],
+            "survey": {"target": {"region": [[-half, -12], [half, -12], [half, 25], [-half, 25]], "z": list(z),
+                                  "min_slope_deg": 40},
+                       "gsd_cm": 0.7, "overlap": {"front": 0.7, "side": 0.6}, "pitches_deg": [0],
+                       "camera": "dji-p4p", "coverage": 0.95, "max_flight_min": 25}}
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def write_faces(folder: Path, seeds: tuple[int, ...] = (1, 2, 3, 4, 5)) -> list[Path]:
+    """Every face of this module as a scene in ``folder``: the rough toes of ``seeds`` with their target's lowest
+    band 3 m up (just above the ground clearance over the beach's bumps), then the other shapes."""
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [survey_scene(folder, f"rough-toe-{s}", rough_toe(s), z=(3.0, 14.0)) for s in seeds]
+    return paths + [survey_scene(folder, name, fn) for name, fn in SHAPES.items()]
