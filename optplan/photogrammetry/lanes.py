@@ -38,6 +38,7 @@ from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes, shutter_hint
 from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds
+from optplan.photogrammetry.places import where
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target
@@ -222,7 +223,7 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
                 continue
             placed.append(path)
             lanes.append(Lane(pitch, path, path[np.isin(grid.s, grid.stations)]))
-            _check_lane(lanes[-1], scene, scene.clearance + MARGIN_M, len(lanes) - 1)
+            _check_lane(lanes, scene, scene.clearance + MARGIN_M)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
     return LanePlan(_serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
@@ -330,23 +331,35 @@ def _cast(geometry: apf.obstacles.ObstacleSet, origin: np.ndarray, axis: np.ndar
     return hit
 
 
-def _check_lane(lane: Lane, scene: apf.Scene, need: float, k: int) -> None:
-    P = lane.path
+def _check_lane(lanes: list[Lane], scene: apf.Scene, need: float) -> None:
+    """Refuse the last of ``lanes`` where it leaves the bounds or breaks the clearance, saying where (ENU and, with
+    the scene's origin, latitude and longitude), what is in the way and what would work; the refusal carries the
+    place and the lanes planned so far (the picture marks them)."""
+    lane, k = lanes[-1], len(lanes) - 1
+    P, paths = lane.path, [ln.path for ln in lanes]
     lo, hi = scene.flight_bounds_min, scene.bounds_max
     out = np.flatnonzero(np.any((P < lo) | (P > hi), axis=1))
     if out.size:
         p = P[out[0]]
         raise SurveyRefusal(SurveyStatus.OUT_OF_BOUNDS,
-                            f"lane {k} (pitch {lane.pitch_deg:g} deg) reaches {np.round(p, 1).tolist()}, outside the "
+                            f"lane {k} (pitch {lane.pitch_deg:g} deg) reaches {where(scene, p)}, outside the "
                             f"bounds {lo.tolist()} .. {hi.tolist()}: enlarge the bounds, narrow the target, or ask for "
-                            "a finer GSD (a closer standoff)")
+                            "a finer GSD (a closer standoff)", p, paths)
     keep = scene.geometry.segments_keep(P[:-1], P[1:], need - MARGIN_M / 2)
     if not keep.all():
         i = int(np.flatnonzero(~keep)[0])
+        mid = 0.5 * (P[i] + P[i + 1])
+        j = scene.geometry.nearest(mid)[1]
+        o = scene.obstacles[j]
+        dist = float(type(o).segment_distance((o,), P[i:i + 1], P[i + 1:i + 2])[0])
+        what = ("the terrain in front of the face (a buttress, a ledge or a rise of the ground)" if type(o).ground
+                else f"obstacles[{j}] ({o.kind})")
         raise SurveyRefusal(SurveyStatus.LANE_BLOCKED,
-                            f"lane {k} (pitch {lane.pitch_deg:g} deg) between {np.round(P[i], 1).tolist()} and "
-                            f"{np.round(P[i + 1], 1).tolist()} comes closer than the clearance {scene.clearance:g} m: "
-                            "move the target away from what stands in front of it, or change the pitches")
+                            f"lane {k} (pitch {lane.pitch_deg:g} deg) near {where(scene, mid)} comes {dist:.2f} m from "
+                            f"{what}, closer than the clearance {scene.clearance:g} m and the lanes' margin "
+                            f"{MARGIN_M / 2:g} m: narrow the target's region to leave that part out, move the target "
+                            "away from what stands in front of it, or change the pitches (a pass looking down flies "
+                            "higher)", mid, paths)
 
 
 def _serpentine(lanes: list[Lane], start: np.ndarray) -> tuple[Lane, ...]:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,57 +33,110 @@ def footprints(result: SurveyResult, positions: np.ndarray | None = None) -> lis
     return out
 
 
+def _lane_paths(result: SurveyResult) -> list[np.ndarray]:
+    """The lanes' camera paths: the survey's, else those planned before a refusal in the lanes' step."""
+    if result.lanes is not None:
+        return [ln.path for ln in result.lanes.lanes]
+    return list(result.lanes_so_far)
+
+
+def _mark_refusal(ax: Any, result: SurveyResult, to_axes: Any) -> None:
+    """A red star where the survey was refused (:attr:`SurveyResult.refused_at`), in the panel's coordinates."""
+    if result.refused_at is not None:
+        x, y = to_axes(np.asarray(result.refused_at)[None])
+        ax.plot([x], [y], marker="*", ms=16, c="red", ls="none", zorder=5, label="refused here")
+
+
 def plot_survey(result: SurveyResult, path: str | Path) -> Path:
-    """Draw ``survey.png``: views per target point with the footprints, the finest GSD per point, and the track
-    with the photos in elevation (along the face and up)."""
+    """Draw ``survey.png``: views per target point with the footprints, the finest GSD per point (or, for a survey
+    refused before its photos, the lanes planned so far), and the track with the photos in elevation (along the
+    face and up); where a refusal says where it happened, a red star marks the place in every panel, and the
+    heading gives the status and the whole reason."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    tg = result.target
-    assert tg is not None       # survey.png is drawn for a survey that has its target (write_survey asks then)
+    assert result.target is not None    # survey.png is drawn for a survey that has its target (write_survey asks)
+    fig, axes = plt.subplots(1, 3, figsize=(18, 6), constrained_layout=True)
+    _views_panel(fig, axes[0], result)
+    _gsd_panel(fig, axes[1], result)
+    _track_panel(axes[2], result)
+    heading = f"{result.scene.name}: {result.status.value}" + ("" if result.success else f"\n{result.reason}")
+    fig.suptitle("\n".join(textwrap.fill(line, 170) for line in heading.split("\n")), fontsize=9)
+    try:                                    # exactly ``path``: no suffix of matplotlib's own added
+        fig.savefig(path, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
+    return Path(path)
+
+
+def _face_axes(ax: Any, title: str) -> None:
+    ax.set(xlabel="along the face s (m)", ylabel="up the face t (m)", aspect="equal", title=title)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right", fontsize=7)
+
+
+def _views_panel(fig: Any, ax: Any, result: SurveyResult) -> None:
+    """Views per target point, the points not covered and the photos' footprints."""
+    tg, cov = result.target, result.coverage
+    assert tg is not None
     st = tg.face_coords(tg.points)
-    fig, axes = plt.subplots(1, 3, figsize=(18, 5.5), constrained_layout=True)
-    cov = result.coverage
-    ax = axes[0]
-    views = cov.views if cov is not None else np.zeros(len(st))
-    sc = ax.scatter(st[:, 0], st[:, 1], c=np.minimum(views, 12), cmap="viridis", s=6, vmin=0, vmax=12)
-    fig.colorbar(sc, ax=ax, label="views (in frame, at the GSD, within 60 deg; 12+)")
-    if cov is not None and (~cov.covered).any():
-        ax.scatter(*st[~cov.covered].T, marker="x", c="red", s=12, label="not covered (< 2 unoccluded views)")
+    if cov is None:
+        ax.scatter(st[:, 0], st[:, 1], s=6, c="0.7", label="target (no photo planned)")
+    else:
+        sc = ax.scatter(st[:, 0], st[:, 1], c=np.minimum(cov.views, 12), cmap="viridis", s=6, vmin=0, vmax=12)
+        fig.colorbar(sc, ax=ax, label="views (in frame, at the GSD, within 60 deg; 12+)")
+        if (~cov.covered).any():
+            ax.scatter(*st[~cov.covered].T, marker="x", c="red", s=12, label="not covered (< 2 unoccluded views)")
     if result.photos is not None:
         colours = {p: f"C{i}" for i, p in enumerate(result.spec.pitches_deg)}
         for k, fp in enumerate(footprints(result)):
             ax.fill(*fp.T, fill=False, lw=0.5, ec=colours[result.photos.pitch_deg[k]], alpha=0.6)
         for p, c in colours.items():
             ax.plot([], [], c=c, lw=1, label=f"footprints, pitch {p:g} deg")
-    ax.set(xlabel="along the face s (m)", ylabel="up the face t (m)", aspect="equal",
-           title=f"coverage {cov.fraction:.3f}" if cov is not None else "target")
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right", fontsize=7)
-    ax = axes[1]
-    gsd = 100 * (cov.best_gsd_m if cov is not None else np.full(len(st), np.nan))
-    sc = ax.scatter(st[:, 0], st[:, 1], c=np.where(np.isfinite(gsd), gsd, np.nan), cmap="magma_r", s=6,
-                    vmax=result.spec.gsd_cm)
-    fig.colorbar(sc, ax=ax, label="finest GSD of the views (cm/px)")
-    ax.set(xlabel="along the face s (m)", ylabel="up the face t (m)", aspect="equal",
-           title=f"GSD asked: {result.spec.gsd_cm:g} cm/px")
-    ax = axes[2]                                    # elevation seen from the face: along it, and up
-    ax.scatter(st[:, 0], tg.points[:, 2], s=2, c="0.6", label="target")
+    _mark_refusal(ax, result, lambda q: tg.face_coords(q)[0])
+    _face_axes(ax, f"coverage {cov.fraction:.3f}" if cov is not None else "target: no photo planned")
+
+
+def _gsd_panel(fig: Any, ax: Any, result: SurveyResult) -> None:
+    """The finest GSD per target point; for a survey refused before its photos, the lanes planned so far."""
+    tg, cov = result.target, result.coverage
+    assert tg is not None
+    st = tg.face_coords(tg.points)
+    if cov is not None:
+        gsd = 100 * cov.best_gsd_m
+        sc = ax.scatter(st[:, 0], st[:, 1], c=np.where(np.isfinite(gsd), gsd, np.nan), cmap="magma_r", s=6,
+                        vmax=result.spec.gsd_cm)
+        fig.colorbar(sc, ax=ax, label="finest GSD of the views (cm/px)")
+        title = f"GSD asked: {result.spec.gsd_cm:g} cm/px"
+    else:                   # refused before the photos: the lanes planned so far, projected onto the face
+        ax.scatter(st[:, 0], st[:, 1], s=6, c="0.8", label="target")
+        lanes = _lane_paths(result)
+        for k, lane in enumerate(lanes):
+            ax.plot(*tg.face_coords(lane).T, lw=1, c="C0", label="lanes planned (on the face)" if k == 0 else None)
+        n = len(lanes)
+        title = f"{n} lane{'s' if n != 1 else ''} planned before the refusal (GSD asked {result.spec.gsd_cm:g} cm/px)"
+    _mark_refusal(ax, result, lambda q: tg.face_coords(q)[0])
+    _face_axes(ax, title)
+
+
+def _track_panel(ax: Any, result: SurveyResult) -> None:
+    """The target, the survey path (or the lanes planned so far) and the photos in elevation."""
+    tg = result.target
+    assert tg is not None
+    ax.scatter(tg.face_coords(tg.points)[:, 0], tg.points[:, 2], s=2, c="0.6", label="target")
     if result.plan is not None:
         P = result.plan.planner.path
         ax.plot(tg.face_coords(P)[:, 0], P[:, 2], lw=0.8, c="C0", label="survey path")
+    else:
+        for k, lane in enumerate(_lane_paths(result)):
+            ax.plot(tg.face_coords(lane)[:, 0], lane[:, 2], lw=1, c="C0", label="lanes planned" if k == 0 else None)
     if result.photos is not None:
         ax.scatter(tg.face_coords(result.photos.position)[:, 0], result.photos.position[:, 2], s=10, c="C3",
                    zorder=3, label=f"{len(result.photos)} photos")
     start = result.scene.start
     ax.plot(tg.face_coords(start)[0, 0], start[2], "k^", label="start / home")
-    ax.set(xlabel="along the face s (m)", ylabel="z up (m)", title=f"{result.scene.name}: "
-           f"{result.status.value}"[:90])
+    _mark_refusal(ax, result, lambda q: np.array([tg.face_coords(q)[0, 0], q[0, 2]]))
+    ax.set(xlabel="along the face s (m)", ylabel="z up (m)", title="the track in elevation (along the face, up)")
     ax.legend(loc="best", fontsize=7)
-    try:                                    # exactly ``path``: no suffix of matplotlib's own added
-        fig.savefig(path, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
-    finally:
-        plt.close(fig)
-    return Path(path)

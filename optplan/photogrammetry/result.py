@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from optplan.photogrammetry.places import place
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 
 if TYPE_CHECKING:
@@ -66,6 +67,10 @@ class SurveyResult:
     """``(k, 3)`` where the simulated vehicle was at each photo's time (with ``fly``)."""
     timings_s: dict[str, float] = field(default_factory=dict)
     extras: dict[str, Any] = field(default_factory=dict)
+    refused_at: np.ndarray | None = None
+    """Where a refusal happened, ENU metres (a lane's blocked segment, the point out of the bounds), when it says."""
+    lanes_so_far: tuple[np.ndarray, ...] = ()
+    """The lane paths planned before a refusal in the lanes' step (``lanes`` is ``None`` then)."""
 
     @property
     def success(self) -> bool:
@@ -102,5 +107,7 @@ class SurveyResult:
             out.update(self.coverage.summary())
         if self.flown_coverage is not None:
             out["flown"] = {"coverage": self.flown_coverage.fraction, **self.extras.get("flown", {})}
+        if self.refused_at is not None:
+            out["refused_at"] = place(self.scene, self.refused_at)
         out.update({k: v for k, v in self.extras.items() if k != "flown"})
         return out

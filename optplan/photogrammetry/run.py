@@ -99,6 +99,8 @@ class _Draft:
     flown_positions: np.ndarray | None = None
     extras: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
+    refused_at: np.ndarray | None = None
+    lanes_so_far: tuple[np.ndarray, ...] = ()
 
     @contextlib.contextmanager
     def timed(self, stage: str) -> Iterator[None]:
@@ -111,7 +113,8 @@ class _Draft:
 
     def result(self, status: SurveyStatus, reason: str) -> SurveyResult:
         return SurveyResult(self.scene, status, reason, self.spec, self.target, self.lanes, self.plan, self.photos,
-                            self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras)
+                            self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras,
+                            self.refused_at, self.lanes_so_far)
 
 
 def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None = None, *,
@@ -172,6 +175,7 @@ def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None 
         except SurveyRefusal as e:          # the result carries it (the command line prints it once)
             log.info("survey: %s", e.reason)
             status, reason = e.status, e.reason
+            draft.refused_at, draft.lanes_so_far = e.where, e.lanes
     return draft.result(status, reason)
 
 

@@ -4,7 +4,10 @@ part of."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from enum import StrEnum
+
+import numpy as np
 
 __all__ = ["SurveyStatus", "SurveyRefusal"]
 
@@ -25,8 +28,12 @@ class SurveyStatus(StrEnum):
 
 
 class SurveyRefusal(Exception):
-    """Raised inside the survey's steps to end it with a status and a reason (caught by :func:`optplan.survey`)."""
+    """Raised inside the survey's steps to end it with a status and a reason (caught by :func:`optplan.survey`),
+    and where it can say so, the place (``where``, ENU metres) and the lanes planned before it (``lanes``, paths)."""
 
-    def __init__(self, status: SurveyStatus, reason: str):
+    def __init__(self, status: SurveyStatus, reason: str, where: np.ndarray | None = None,
+                 lanes: Sequence[np.ndarray] = ()):
         super().__init__(reason)
         self.status, self.reason = status, reason
+        self.where = None if where is None else np.asarray(where, dtype=float)
+        self.lanes = tuple(lanes)

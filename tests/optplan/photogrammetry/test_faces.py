@@ -48,3 +48,34 @@ def test_a_rough_toe_through_the_command_line(tmp_path, capsys):
     assert summary["success"] is True and summary["survey"]["coverage"] >= 0.95
     sp = read_setpoints_csv(out / "setpoints.csv")
     assert apf.judge_path(apf.load_scene(scene), sp.position).ok
+
+
+def test_a_refusal_says_where_and_its_picture_marks_it(tmp_path, capsys, saved_figures):
+    """A fence in front of the box wall blocks the lowest lane: the reason gives the place in ENU and latitude and
+    longitude, summary.json records it, and survey.png has every panel drawn, the place starred in each, and the
+    whole reason in its heading."""
+    import yaml
+
+    from tests.common import SCENES
+    from tests.figures import assert_nothing_cut
+
+    data = yaml.safe_load((SCENES / "wall-survey.yaml").read_text())
+    data["obstacles"].append({"type": "box", "min": [3.0, -38, 0], "max": [3.2, 9, 25]})
+    scene = tmp_path / "fence.yaml"
+    scene.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert main(["survey", str(scene), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "m ENU (lat 46.5" in err and "obstacles[1] (box)" in err and "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    at = summary["survey"]["refused_at"]
+    assert len(at["enu_m"]) == 3 and 46 < at["lat"] < 47
+    fig = next(f for f in saved_figures if len(f.axes) >= 3)
+    panels = [a for a in fig.axes if a.get_xlabel().startswith("along the face")]
+    assert len(panels) == 3
+    for ax in panels:
+        assert "refused here" in ax.get_legend_handles_labels()[1]
+        x0, x1 = ax.get_xlim()
+        assert x1 - x0 > 1.0                      # data drawn (the empty panel's axes were -0.04 .. 0.04)
+    assert summary["reason"] in fig._suptitle.get_text().replace("\n", " ")
+    assert_nothing_cut(fig)
