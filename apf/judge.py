@@ -39,7 +39,7 @@ from apf.scene import Scene
 from apf.takeoff import Leg
 
 __all__ = ["CLIMB_RADIUS_M", "TOLERANCE_M", "Problem", "Verdict", "as_path", "bounds_problem", "effective_clearance",
-           "judge_path"]
+           "judge_path", "segments_pass"]
 
 TOLERANCE_M = 1e-6
 """How far (metres) a path may fall short of a clearance or a bound and still pass: float noise only."""
@@ -291,6 +291,43 @@ def _column_excess(q0: np.ndarray, q1: np.ndarray, c: np.ndarray) -> float:
     """How far (m) the worse of two points is outside the column of ``c`` (for the message's choice)."""
     h = max(np.linalg.norm(q0[:2] - c[:2]), np.linalg.norm(q1[:2] - c[:2])) - CLIMB_RADIUS_M
     return max(h, c[2] - q0[2], c[2] - q1[2], 0.0)
+
+
+def segments_pass(scene: Scene, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Whether each segment ``a_i b_i``, judged alone, passes: ``judge_path(scene, [a_i, b_i]).ok`` for many
+    segments at once (the chord tests of minimum snap's waypoint selection), ``(S,)`` bool.
+
+    The same rule and tolerance: both ends in the bounds (a box: then the whole segment), the part below the
+    flight band inside a take-off or landing column, every obstacle and the terrain's requirement kept by exact
+    segment distance; a segment that enters the column of a leg rising from an obstacle is judged as a path.
+    """
+    A = as_path(scene, a, "segments_pass")
+    B = as_path(scene, b, "segments_pass")
+    if A.shape != B.shape:
+        raise ArgumentError(f"segments_pass: {len(A)} segment starts but {len(B)} ends")
+    low, high = scene.bounds_min - TOLERANCE_M, scene.bounds_max + TOLERANCE_M
+    ok: BoolArray = np.all((A >= low) & (A <= high) & (B >= low) & (B <= high), axis=1)
+    band = float(scene.flight_bounds_min[2]) if scene.dimension == 3 else -np.inf
+    for k in np.flatnonzero(ok & (np.minimum(A[:, -1], B[:, -1]) < band - TOLERANCE_M)).tolist():
+        ok[k] = bounds_problem(scene, np.array([A[k], B[k]])) is None
+    geo = scene.geometry
+    if not geo or not ok.any():
+        return ok
+    legs = [leg for leg in (scene.takeoff_leg, scene.landing_leg) if leg.low and leg.ground]
+    touched = np.zeros(len(A), dtype=bool)
+    for leg in legs:
+        t0, t1 = _column_span(A, B, leg)
+        touched |= t0 <= t1
+    plain = np.flatnonzero(ok & ~touched)
+    if plain.size:
+        d = geo.segment_distance(A[plain], B[plain])
+        extra = float(scene.ground_clearance or 0.0) - scene.clearance
+        if geo.ground and extra > 0:
+            d = np.minimum(d, geo.ground.segment_distance(A[plain], B[plain]) - extra)
+        ok[plain] = d >= scene.clearance - TOLERANCE_M
+    for k in np.flatnonzero(ok & touched).tolist():
+        ok[k] = effective_clearance(scene, np.array([A[k], B[k]]))[0] >= scene.clearance - TOLERANCE_M
+    return ok
 
 
 def judge_path(scene: Scene, path: np.ndarray, *, margin: float = 0.0) -> Verdict:

@@ -31,7 +31,7 @@ def select_waypoints(path: np.ndarray, scene: apf.Scene, tolerance: float,
     out = [0]
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
         piece = path[a:b + 1]
-        test = None if not scene.obstacles else (lambda i, j, p=piece: apf.judge_path(scene, p[[i, j]]).ok)
+        test = None if not scene.obstacles else (lambda i, j, p=piece: apf.judge.segments_pass(scene, p[i], p[j]))
         out += (simplify_polyline(piece, tolerance, test)[1:] + a).tolist()
     return np.asarray(out)
 
@@ -57,15 +57,26 @@ def split_long_chords(path: np.ndarray, idx: np.ndarray, max_chord_m: float, sce
     polynomial over it.
     """
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-    out = [int(idx[0])]
+    chords: list[list[int]] = []
     for a, b in zip(idx[:-1], idx[1:], strict=True):
         k = int(np.ceil(np.linalg.norm(path[b] - path[a]) / max_chord_m))
+        mids: list[int] = []
         if k > 1 and b - a >= 2:
             targets = s[a] + (s[b] - s[a]) * np.arange(1, k) / k
             mids = sorted({int(np.clip(np.searchsorted(s, t), a + 1, b - 1)) for t in targets})
-            if apf.judge_path(scene, path[[a, *mids, b]]).ok:
-                out += mids
-        out.append(int(b))
+        chords.append([int(a), *mids, int(b)])
+    split = [c for c in chords if len(c) > 2]            # every new chord of every split judged at once
+    owner = np.concatenate([np.full(len(c) - 1, k) for k, c in enumerate(split)]) if split else np.zeros(0, int)
+    ends = np.concatenate([np.array([c[:-1], c[1:]]).T for c in split]) if split else np.zeros((0, 2), int)
+    passed = apf.judge.segments_pass(scene, path[ends[:, 0]], path[ends[:, 1]]) if split else np.zeros(0, bool)
+    good = {k for k in range(len(split)) if passed[owner == k].all()}
+    out = [int(idx[0])]
+    n = 0
+    for c in chords:
+        if len(c) > 2:
+            out += c[1:-1] if n in good else []
+            n += 1
+        out.append(c[-1])
     return np.asarray(out)
 
 

@@ -224,3 +224,19 @@ def test_random_arrays_are_judged_or_refused_never_a_raw_error(seed):
             continue
         assert np.asarray(value).shape[-1:] == (3,) and np.all(np.isfinite(np.asarray(value, dtype=float)))
         assert isinstance(v.ok, bool) and not np.isnan(v.min_clearance_m)
+
+
+@pytest.mark.parametrize("name", ["paper-3d", "pylons", "sea-cliff", "trap-3d", "paper-2d"])
+def test_segments_pass_is_the_judge_of_each_segment(name):
+    """segments_pass (many chords at once) answers what judge_path answers of each segment alone."""
+    from apf.judge import segments_pass
+    from tests.common import SCENES
+
+    scene = apf.load_scene(SCENES / f"{name}.yaml")
+    rng = np.random.default_rng(7)
+    lo, hi = scene.bounds_min - 0.5, scene.bounds_max + 0.5
+    a = rng.uniform(lo, hi, size=(150, scene.dimension))
+    b = a + rng.normal(0.0, (hi - lo) / 8, size=a.shape)
+    a[:20] = scene.start                                   # from the start too
+    want = [judge_path(scene, np.array([p, q])).ok for p, q in zip(a, b, strict=True)]
+    np.testing.assert_array_equal(segments_pass(scene, a, b), want)

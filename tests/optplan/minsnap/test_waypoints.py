@@ -39,13 +39,13 @@ def test_chord_predicate_splits_chords_it_rejects():
     seen = []
 
     def short(i, j):
-        seen.append((i, j))
+        seen.extend(zip(i.tolist(), j.tolist(), strict=True))
         return j - i <= 3
 
     keep = simplify_polyline(pts, 0.1, short)
     assert keep[0] == 0 and keep[-1] == 10 and np.all(np.diff(keep) <= 3)
     assert (0, 10) in seen
-    assert all(short(i, j) for i, j in zip(keep[:-1], keep[1:], strict=True))
+    assert np.all(short(keep[:-1], keep[1:]))
 
 
 def test_simplifier_edge_cases_and_bad_input():
