@@ -12,7 +12,9 @@ box face at 0.5 cm/px from a take-off on the ground).
   out by the standoff instead of following the surface; the photos taken there exactly (no trajectory, no blur),
   their coverage computed by the same rule, and the least exact distance of its lanes to the scene.
 
-The sea cliff also runs at 0.5 cm/px (:data:`CASES`). Run: ``python -m comparisons.bench_survey`` (writes
+The sea cliff also runs at 0.5 cm/px (:data:`CASES`); then the faces of ``comparisons/survey_faces.py`` (seeded rough
+toes with the target's lowest band 3 m up, a benched quarry face, a bay, a buttress in front of the face; each from
+a take-off on its beach), written to a temporary folder. Run: ``python -m comparisons.bench_survey`` (writes
 ``results/survey.csv`` and ``.md``).
 """
 
@@ -29,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from comparisons._report import write_table
+from comparisons.survey_faces import write_faces
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = (("sea-cliff-survey", {}), ("sea-cliff-survey", {"gsd_cm": 0.5, "max_flight_min": 120}), ("wall-survey", {}))
@@ -96,8 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.parse_args(argv)
     rows = []
-    for name, overrides in CASES:
-        path = ROOT / "scenes" / f"{name}.yaml"
+    faces = tempfile.TemporaryDirectory()
+    cases = [(name, ROOT / "scenes" / f"{name}.yaml", overrides) for name, overrides in CASES]
+    cases += [(p.stem, p, {}) for p in write_faces(Path(faces.name))]
+    for name, path, overrides in cases:
         scene = apf.load_scene(path)
         ours, result = _optplan(scene, overrides)
         extra = [f"{OPTIONS[k]}={v}" for k, v in overrides.items()]
@@ -113,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(row), flush=True)
         ratio = flat["coverage"] / max(ours["coverage"] or 0.0, 1e-9)
         print(f"{name}: flat facade's coverage / optplan's = {ratio:.3f}", file=sys.stderr)
+    faces.cleanup()
     notes = (f"On this machine (2 shared cores). plan_s: optplan.survey() from a loaded scene to setpoints with the "
              f"photos and the coverage, median of {REPEATS} runs in one process (plan_s_runs: each); lanes_s, "
              "transits_s, minsnap_s, coverage_s: its stages in that run (minsnap_s: one trajectory of the whole "
@@ -126,7 +132,8 @@ def main(argv: list[str] | None = None) -> int:
              "to the scene; the flat facade is not timed (its stations come from optplan's grid).")
     keys = list(dict.fromkeys(k for r in rows for k in r))
     rows = [{k: r.get(k, "") for k in keys} for r in rows]
-    print(write_table("survey", rows, "optplan survey: the shipped survey scenes against a flat facade", notes,
+    print(write_table("survey", rows, "optplan survey: the shipped survey scenes and faces of other shapes against a "
+                      "flat facade", notes,
                       packages=("casadi", "numpy", "scipy", "shapely", "rasterio", "pyproj")))
     return 0
 
