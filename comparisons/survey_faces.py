@@ -78,10 +78,16 @@ SHAPES: dict[str, Callable[[np.ndarray, np.ndarray], np.ndarray]] = {
 
 
 def survey_scene(folder: Path, name: str, heights: Callable[[np.ndarray, np.ndarray], np.ndarray], *,
-                 z: tuple[float, float] = (4.0, 16.0), width: float = 24.0) -> Path:
+                 z: tuple[float, float] = (4.0, 16.0), width: float = 24.0, camera: str = "dji-p4p") -> Path:
     """Write ``name``.tif and ``name``.yaml in ``folder``: the face, a target ``width`` m wide from ``z[0]`` to
-    ``z[1]`` m up it at 0.7 cm/px (a horizontal pass, 70 % front and 60 % side overlap, DJI P4P), the start on the
-    beach 20 m south of the face (on the ground: a take-off)."""
+    ``z[1]`` m up it (a horizontal pass, 70 % front and 60 % side overlap) with a shipped ``camera`` at the GSD
+    that puts it ~22 m from the face (0.7 cm/px with the DJI P4P), the start on the beach 20 m south of the face
+    (on the ground: a take-off)."""
+    from optplan.photogrammetry import CAMERAS
+
+    cam, p4p = CAMERAS[camera], CAMERAS["dji-p4p"]
+    ratio = (cam.sensor_width_mm / cam.image_width_px / cam.focal_mm) / (
+        p4p.sensor_width_mm / p4p.image_width_px / p4p.focal_mm)
     dem = utm_dem(folder / f"{name}.tif", heights)
     half = width / 2
     data = {"name": name, "dimension": 3, "origin": {"lat": LAT, "lon": LON, "alt": 0.0},
@@ -90,8 +96,8 @@ def survey_scene(folder: Path, name: str, heights: Callable[[np.ndarray, np.ndar
             "obstacles": [{"type": "terrain", "file": dem.name}],
             "survey": {"target": {"region": [[-half, -12], [half, -12], [half, 25], [-half, 25]], "z": list(z),
                                   "min_slope_deg": 40},
-                       "gsd_cm": 0.7, "overlap": {"front": 0.7, "side": 0.6}, "pitches_deg": [0],
-                       "camera": "dji-p4p", "coverage": 0.95, "max_flight_min": 25}}
+                       "gsd_cm": round(0.7 * ratio, 3), "overlap": {"front": 0.7, "side": 0.6},
+                       "pitches_deg": [0], "camera": camera, "coverage": 0.95, "max_flight_min": 25}}
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data))
     return path

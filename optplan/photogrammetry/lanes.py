@@ -18,7 +18,9 @@ that lies inside rock); that depth, averaged over one photo spacing, puts the ca
 surface: the lane follows the ledges, bulges and gullies at the scale of a frame, never a flat plane through rock.
 A camera point below the flight band (the floor plus the ground clearance, plus :data:`FLOOR_M`) is raised to
 it, and over terrain to ``max(clearance, ground_clearance) + FLOOR_M`` above the highest ground near it (the ray is
-cast from there: a lane over a rising beach rises with it, smoothly, the greatest rise within a photo spacing);
+cast from there: a lane over a rising beach rises with it, smoothly, the greatest rise within a photo spacing); a
+station within half a photo spacing of one of a lower lane of the pass (two low lanes raised onto each other) is
+not taken twice, and a lane left without a station is not flown;
 one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
 then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
 Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
@@ -215,14 +217,19 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
     lanes = []
     for pitch, axis, heights in grid.passes:
         placed: list[np.ndarray] = []
+        shots = np.zeros((0, 3))
         for t in heights:
             path = _lane_points(grid, target, scene, axis, t)
-            if any(np.abs(path - other).max() < _SAME_LANE_M for other in placed):
+            stations = path[np.isin(grid.s, grid.stations)]
+            new = np.min(np.linalg.norm(stations[:, None] - shots[None], axis=2), axis=1, initial=np.inf) > (
+                0.5 * grid.spacing_m)
+            if any(np.abs(path - other).max() < _SAME_LANE_M for other in placed) or not new.any():
                 log.info("survey: pitch %g: the lane at face height %.2f m coincides with one below it (both raised "
-                         "to the flight band's floor): flown once", pitch, t)
+                         "over the ground): flown once", pitch, t)
                 continue
             placed.append(path)
-            lanes.append(Lane(pitch, path, path[np.isin(grid.s, grid.stations)]))
+            shots = np.vstack([shots, stations[new]])
+            lanes.append(Lane(pitch, path, stations[new]))
             _check_lane(lanes, scene, scene.clearance + MARGIN_M)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)

@@ -79,3 +79,8 @@ def test_a_refusal_says_where_and_its_picture_marks_it(tmp_path, capsys, saved_f
         assert x1 - x0 > 1.0                      # data drawn (the empty panel's axes were -0.04 .. 0.04)
     assert summary["reason"] in fig._suptitle.get_text().replace("\n", " ")
     assert_nothing_cut(fig)
+
+
+@pytest.mark.parametrize("camera", ["sony-a6000-16mm", "zenmuse-p1-35mm"])
+def test_a_rough_toe_with_the_other_shipped_cameras(tmp_path, camera):
+    _check(survey(survey_scene(tmp_path, f"rough-{camera}", rough_toe(3), z=(3.0, 14.0), camera=camera)))
