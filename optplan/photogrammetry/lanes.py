@@ -20,7 +20,8 @@ A camera point below the flight band (the floor plus the ground clearance, plus 
 it, and over terrain to ``max(clearance, ground_clearance) + FLOOR_M`` above the highest ground near it (the ray is
 cast from there: a lane over a rising beach rises with it, smoothly, the greatest rise within a photo spacing); a
 station within half a photo spacing of one of a lower lane of the pass (two low lanes raised onto each other) is
-not taken twice, and a lane left without a station is not flown;
+not taken twice, and a lane left without a station is not flown; a run-in or run-out that meets rock beyond the
+target's end is shortened to its clear part;
 one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
 then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
 Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
@@ -229,7 +230,7 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
                 continue
             placed.append(path)
             shots = np.vstack([shots, stations[new]])
-            lanes.append(Lane(pitch, path, stations[new]))
+            lanes.append(Lane(pitch, _trimmed(path, grid, scene, scene.clearance + MARGIN_M), stations[new]))
             _check_lane(lanes, scene, scene.clearance + MARGIN_M)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
@@ -336,6 +337,22 @@ def _cast(geometry: apf.obstacles.ObstacleSet, origin: np.ndarray, axis: np.ndar
         lam[live] += np.maximum(d, _TRACE_TOL_M)
         live = live[~done & (lam[live] < reach)]
     return hit
+
+
+def _trimmed(path: np.ndarray, grid: LaneGrid, scene: apf.Scene, need: float) -> np.ndarray:
+    """The lane with a run-in (run-out) that comes closer than ``need`` less half the margin to an obstacle (rock
+    standing beyond the target's end) shortened to its clear part next to the first (last) station."""
+    if not scene.obstacles:
+        return path
+    i0, i1 = (int(np.searchsorted(grid.s, grid.stations[k])) for k in (0, -1))
+    keep = scene.geometry.segments_keep(path[:-1], path[1:], need - MARGIN_M / 2)
+    bad_in, bad_out = np.flatnonzero(~keep[:i0]), np.flatnonzero(~keep[i1:])
+    start = int(bad_in[-1]) + 1 if bad_in.size else 0
+    end = i1 + int(bad_out[0]) if bad_out.size else len(path) - 1
+    if (start, end) != (0, len(path) - 1):
+        log.info("survey: a lane's run-in or run-out shortened by %.1f m where rock stands",
+                 float(np.linalg.norm(path[0] - path[start]) + np.linalg.norm(path[-1] - path[end])))
+    return path[start:end + 1]
 
 
 def _check_lane(lanes: list[Lane], scene: apf.Scene, need: float) -> None:

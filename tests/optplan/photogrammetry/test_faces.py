@@ -84,3 +84,20 @@ def test_a_refusal_says_where_and_its_picture_marks_it(tmp_path, capsys, saved_f
 @pytest.mark.parametrize("camera", ["sony-a6000-16mm", "zenmuse-p1-35mm"])
 def test_a_rough_toe_with_the_other_shipped_cameras(tmp_path, camera):
     _check(survey(survey_scene(tmp_path, f"rough-{camera}", rough_toe(3), z=(3.0, 14.0), camera=camera)))
+
+
+def test_a_run_in_shortens_where_rock_stands_beyond_the_target(tmp_path):
+    """A pillar beyond the box wall's end, where the lanes run out past their last station: the run-outs are
+    shortened to their clear part and the survey flies (it was refused, LANE_BLOCKED); the stations are all kept."""
+    import yaml
+
+    from tests.common import SCENES
+
+    data = yaml.safe_load((SCENES / "wall-survey.yaml").read_text())
+    plain = survey(apf.scene_from_dict(data, source="wall"))
+    data["obstacles"].append({"type": "box", "min": [13.0, -11.0, 0], "max": [14.0, -6.5, 25]})
+    result = survey(apf.scene_from_dict(data, source="wall + pillar"))
+    assert result.status is SurveyStatus.OK, result.reason
+    assert len(result.photos) == len(plain.photos)
+    assert any(ln.path[:, 0].max() < 12.0 for ln in result.lanes.lanes)       # some run-out cut before the pillar
+    assert apf.judge_path(result.scene, result.plan.setpoints.position).ok
