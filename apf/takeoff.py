@@ -210,7 +210,7 @@ def _refuse_blocked(scene: Scene, key: str, p: np.ndarray, q: np.ndarray, others
     verb = "climb out of" if key == "start" else "descent into"
     d = others.segment_distance(p[None], q[None])
     k = int(np.argmin([float(type(o).segment_distance((o,), p[None], q[None])[0]) for o in others.obstacles]))
-    i = scene.obstacles.index(others.obstacles[k])
+    i = next(j for j, o in enumerate(scene.obstacles) if o is others.obstacles[k])
     why = (f"lies below the flight band (z >= {scene.flight_bounds_min[2]:g} m, {scene.ground_clearance:g} m above "
            "the floor)" if p[2] < scene.flight_bounds_min[2] - TOL_M else
            "is on the ground or closer to it than the clearances")
@@ -226,14 +226,7 @@ def _check_leg(scene: Scene, key: str, p: np.ndarray, top: np.ndarray, beneath: 
     rises from (an overhang of the same rock)."""
     verb = "climb out of" if key == "start" else "descent into"
     if others and not others.segments_keep(p[None], top[None], scene.clearance)[0]:
-        i = min(range(len(scene.obstacles)), key=lambda j: float("inf") if j in beneath else float(
-            type(scene.obstacles[j]).segment_distance((scene.obstacles[j],), p[None], top[None])[0]))
-        o = scene.obstacles[i]
-        dist = float(type(o).segment_distance((o,), p[None], top[None])[0])
-        raise SceneError(scene.source, key, p.tolist(),
-                         f"takes a vertical {verb} it up to z = {top[2]:.2f} m (where the flight band's rules hold) "
-                         f"and that leg comes {max(dist, 0.0):.3f} m from obstacles[{i}] ({o.kind}), closer than the "
-                         f"clearance {scene.clearance} m: move it clear of what is above or beside it")
+        _refuse_blocked(scene, key, p, top, others)
     zs = np.append(np.arange(float(p[2]), float(top[2]), PROBE_M), top[2])
     column = np.column_stack([np.full(len(zs), p[0]), np.full(len(zs), p[1]), zs])
     for i in beneath:
