@@ -120,7 +120,7 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
     T = allocate_times(w, vehicle, settings.speed_fraction, settings.accel_fraction, settings.min_segment_s)
     empty = [(np.zeros((0, 3)), np.zeros(0))] * (n - 1)
     qp = SnapQP(w, T, empty, (scene.bounds_min + settings.bounds_margin_m, scene.bounds_max - settings.bounds_margin_m),
-                3, vehicle, SnapShape.of(settings))
+                3, vehicle, settings.shape())
     qp_times, sol = _time_solves(BackendSet(qp), T, "ACTIVE-SET", 11, cold=True)
     t_qp = statistics.median(qp_times)
     acc_ours = res.feasibility.max_accel_xy_mps2

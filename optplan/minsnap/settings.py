@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from apf.plugins import canonical
 from optplan.errors import InputError
 from optplan.minsnap.backends import ACTIVE_SET, REGISTRY, available_qp_solvers, is_registered
 from optplan.minsnap.basis import check_structure
+
+if TYPE_CHECKING:
+    from optplan.minsnap.qp import SnapShape
 
 __all__ = ["ALLOCATIONS", "MAX_SLOWDOWN", "MIN_LIMIT_USAGE", "MinsnapSettings"]
 
@@ -105,6 +108,13 @@ class MinsnapSettings:
         check_structure(self.degree, self.continuity, self.boundary_order)
         for check in (_check_solver, _check_choices, _check_integers, _check_numbers):
             check(self)
+
+    def shape(self) -> SnapShape:
+        """The QP's shape (:class:`~optplan.minsnap.qp.SnapShape`): the fields of the same names."""
+        from optplan.minsnap.qp import SnapShape  # here: the QP module loads SciPy, the settings need none
+
+        return SnapShape(self.degree, self.continuity, self.boundary_order, self.samples_per_segment,
+                         self.polygon_sides, self.limit_jerk)
 
 
 def _fail(key: str, value: object, expected: str) -> None:

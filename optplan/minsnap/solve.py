@@ -19,7 +19,7 @@ from optplan.minsnap.allocation import Limits, profile_durations, retime
 from optplan.minsnap.backends import BACKEND_ERRORS, BackendSet, QPSolution, QPStatus, fallback_solvers
 from optplan.minsnap.basis import project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
 from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
-from optplan.minsnap.qp import SnapQP, SnapShape, jerk_split
+from optplan.minsnap.qp import SnapQP, jerk_split
 from optplan.minsnap.settings import MinsnapSettings
 from optplan.minsnap.waypoints import (
     allocate_times,
@@ -99,7 +99,7 @@ def _allocate(path3: np.ndarray, idx: list[int], vehicle: VehicleProfile, settin
         return trapezoid
     profile = profile_durations(path3, np.asarray(idx), vehicle, settings.limit_usage, settings.min_segment_s)
     limits = Limits.of(vehicle, settings.polygon_sides, dimension, settings.limit_usage)
-    T, totals = retime(w3, (profile, trapezoid), limits, _shape(settings), iterations=settings.retime_iterations,
+    T, totals = retime(w3, (profile, trapezoid), limits, settings.shape(), iterations=settings.retime_iterations,
                        min_duration=settings.min_segment_s)
     log.debug("retimed allocation: %s s", " -> ".join(f"{t:.2f}" for t in totals))
     return T
@@ -456,7 +456,7 @@ def _build(run: _Run) -> _Step:
         low = np.minimum(scene.flight_bounds_min + s.bounds_margin_m, wps.min(axis=0))
         high = np.maximum(scene.bounds_max - s.bounds_margin_m, wps.max(axis=0))
         corridor = _columns(run, corridor, low)
-        run.qp = SnapQP(w3, run.T, corridor, (low, high), scene.dimension, run.vehicle, _shape(s))
+        run.qp = SnapQP(w3, run.T, corridor, (low, high), scene.dimension, run.vehicle, s.shape())
         run.solvers = BackendSet(run.qp)
         try:
             run.solvers.prepare(s.qp_solver, dict(s.solver_options))
@@ -631,9 +631,3 @@ def _insert(run: _Run) -> _Step | None:
         run.path, run.idx, note = _insert_waypoint(run.path, run.idx, i, run.scene)
         run.reasons.append(f"{bad[i]}: {note}")
     return _build
-
-
-def _shape(settings: MinsnapSettings) -> SnapShape:
-    """The QP's shape from the stage's settings (the fields of the same names)."""
-    return SnapShape(settings.degree, settings.continuity, settings.boundary_order, settings.samples_per_segment,
-                     settings.polygon_sides, settings.limit_jerk)
