@@ -143,21 +143,22 @@ def _plain_clearance(scene: Scene, geo: ObstacleSet, P: np.ndarray) -> tuple[flo
     return float(least), int(seg)
 
 
-def _piece_clearance(scene: Scene, geo: ObstacleSet | None, a: np.ndarray, b: np.ndarray) -> float:
-    """The least clearance of the segment ``a b`` against ``geo`` (the terrain's extra requirement counted)."""
-    if geo is None or not geo:
-        return float("inf")
-    least = float(geo.segment_distance(a[None], b[None])[0])
+def _pieces_clearance(scene: Scene, geo: ObstacleSet | None, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The least clearance of each segment ``a_i b_i`` against ``geo`` (the terrain's extra requirement counted)."""
+    if geo is None or not geo or not len(a):
+        return np.full(len(a), np.inf)
+    least: np.ndarray = geo.segment_distance(a, b)
     extra = float(scene.ground_clearance or 0.0) - scene.clearance
     if geo.ground and extra > 0:
-        least = min(least, float(geo.ground.segment_distance(a[None], b[None])[0]) - extra)
+        least = np.minimum(least, geo.ground.segment_distance(a, b) - extra)
     return least
 
 
 def _clearance_with_columns(scene: Scene, P: np.ndarray, legs: list[Leg]) -> tuple[float, int]:
     """:func:`effective_clearance` of a path whose segments may enter the columns of ``legs``: the segments that
-    do not are judged as one polyline per run, the others piece by piece (outside a column against every obstacle,
-    inside it against the others and by the entry into what the leg rises from)."""
+    do not are judged as one polyline per run, the others cut into pieces, all the pieces of a kind at once (outside
+    a column against every obstacle, inside it against the others and by the entry into what the leg rises
+    from)."""
     a, b = (P, P) if len(P) == 1 else (P[:-1], P[1:])
     spans = [_column_span(a, b, leg) for leg in legs]
     touched = np.zeros(len(a), dtype=bool)
@@ -168,20 +169,33 @@ def _clearance_with_columns(scene: Scene, P: np.ndarray, legs: list[Leg]) -> tup
         value, k = _plain_clearance(scene, scene.geometry, P[first:last + 2] if len(P) > 1 else P)
         if value < least:
             least, seg = value, first + k
+    owner, q0, q1, where = [], [], [], []
     for k in np.flatnonzero(touched).tolist():
         cuts = sorted({0.0, 1.0, *(float(np.clip(t[k], 0.0, 1.0)) for span in spans for t in span)})
         for lo, hi in zip(cuts[:-1], cuts[1:], strict=True):
             mid = 0.5 * (lo + hi)
-            inside = [leg for leg, (t0, t1) in zip(legs, spans, strict=True) if t0[k] <= mid <= t1[k]]
-            q0, q1 = a[k] + lo * (b[k] - a[k]), a[k] + hi * (b[k] - a[k])
-            value = _piece_clearance(scene, inside[0].clear_of if inside else scene.geometry, q0, q1)
-            for leg in inside[:1]:
-                for i in leg.ground:    # what the leg rises from: only entering it (deeper than its base) counts
-                    o = scene.obstacles[i]
-                    entered = float(type(o).segment_distance((o,), q0[None], q1[None])[0])
-                    value = min(value, entered if entered < -(leg.depth + TOLERANCE_M) else float("inf"))
-            if value < least:
-                least, seg = value, k
+            inside = [j for j, (t0, t1) in enumerate(spans) if t0[k] <= mid <= t1[k]]
+            owner.append(k)
+            q0.append(a[k] + lo * (b[k] - a[k]))
+            q1.append(a[k] + hi * (b[k] - a[k]))
+            where.append(inside[0] if inside else -1)
+    if owner:
+        Q0, Q1, W = np.array(q0), np.array(q1), np.array(where)
+        vals = np.full(len(W), np.inf)
+        for j in np.unique(W).tolist():
+            m = W == j
+            if j < 0:
+                vals[m] = _pieces_clearance(scene, scene.geometry, Q0[m], Q1[m])
+                continue
+            leg = legs[j]
+            vals[m] = _pieces_clearance(scene, leg.clear_of, Q0[m], Q1[m])
+            for i in leg.ground:        # what the leg rises from: only entering it (deeper than its base) counts
+                o = scene.obstacles[i]
+                entered = type(o).segment_distance((o,), Q0[m], Q1[m])
+                vals[m] = np.minimum(vals[m], np.where(entered < -(leg.depth + TOLERANCE_M), entered, np.inf))
+        k = int(np.argmin(vals))
+        if vals[k] < least:
+            least, seg = float(vals[k]), owner[k]
     return least, seg
 
 
