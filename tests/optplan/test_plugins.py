@@ -73,3 +73,13 @@ def test_a_registry_reads_names_in_any_case_and_refuses_a_second_line():
         reg.register("ALPHA", 2)
     with pytest.raises(UnknownPlugin, match="choose one of alpha, Beta"):
         reg["gamma"]
+
+
+def test_a_line_says_what_it_needs_without_importing_it():
+    from apf.plugins import Line
+
+    reg = Registry("thing", {"here": Line(f"{TOY}:FORMAT", requires="numpy"),
+                             "missing": Line("no_such_module_xyz:THING", requires="no_such_module_xyz")})
+    assert reg.installed("HERE") and not reg.installed("missing") and not reg.installed("other")
+    with pytest.raises(ValueError, match="module:attribute"):
+        Line("no-colon")
