@@ -50,7 +50,7 @@ def machine_header(packages: Sequence[str] = ("casadi", "numpy", "cvxpy", "osqp"
             f"CPU: {_cpu()}, {os.cpu_count()} cores; {time.strftime('%Y-%m-%d %H:%M')}")
 
 
-def median_time(fn: Callable[[], object], repeats: int = 20, warmup: int = 2) -> float:
+def median_time(fn: Callable[..., object], repeats: int = 20, warmup: int = 2) -> float:
     """Median wall-clock seconds of ``fn()`` over ``repeats`` calls after ``warmup`` calls."""
     for _ in range(warmup):
         fn()

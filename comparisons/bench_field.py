@@ -51,7 +51,7 @@ def main() -> None:
     assert np.allclose(np.asarray(plain(XT)).T, ref, rtol=1e-9, atol=1e-14)
 
     # interleave the three so that machine noise hits them alike
-    times = {"casadi map": [], "casadi generated C": [], "numpy": []}
+    times: dict[str, list[float]] = {"casadi map": [], "casadi generated C": [], "numpy": []}
     fns = {"casadi map": lambda: plain(XT), "casadi generated C": lambda: compiled(XT),
            "numpy": lambda: numpy_gradient(lo, hi, beta, gamma, X)}
     for _ in range(5):

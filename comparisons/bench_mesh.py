@@ -22,6 +22,7 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -171,7 +172,7 @@ class Trimesh:
     segments = None
 
 
-def _seconds(fn: Callable[[], object]) -> tuple[float, object]:
+def _seconds(fn: Callable[..., Any]) -> tuple[float, Any]:
     t0 = time.perf_counter()
     out = fn()
     return time.perf_counter() - t0, out
@@ -181,7 +182,7 @@ def run() -> tuple[list[dict], dict]:
     V, F = cliff_tin()
     rng = np.random.default_rng(0)
     P, A, B = queries(TriangleSurface(V, F, kind="height_field"), rng)
-    libs = [Optplan(), Coal(), Fcl(), Trimesh()]
+    libs: list[Any] = [Optplan(), Coal(), Fcl(), Trimesh()]  # four unrelated classes of one shape
     models = {lib.name: lib.build(V, F) for lib in libs}
     for lib in libs:                                     # warm-up: imports, lazy structures, caches
         lib.points(models[lib.name], P[:20])

@@ -10,6 +10,7 @@ import math
 import statistics
 import time
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -123,6 +124,7 @@ def bench_peer(rows: list[dict], n: int = 50) -> None:
                 3, vehicle, settings.shape())
     qp_times, sol = _time_solves(BackendSet(qp), T, "ACTIVE-SET", 11, cold=True)
     t_qp = statistics.median(qp_times)
+    assert res.feasibility is not None and res_before.feasibility is not None   # both loops ran their dense check
     acc_ours = res.feasibility.max_accel_xy_mps2
     rows.append({"case": f"{n} waypoints, open scene", "segments": n - 1, "method": "optplan QP solve (active set)",
                  "median_s": t_qp, "us_per_segment": t_qp / (n - 1) * 1e6, "solver_s": t_qp,
@@ -181,13 +183,15 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
         ratios = []
         for name, scene in _duration_scenes():
             r = plan(scene, vehicle=vehicle, flight=None if name in NOT_FLOWN else FlightSettings())
-            row = {"scene": name, "vehicle": vname, "status": r.status.name.lower(), "duration_s": math.nan,
-                   "toppra_s": math.nan, "ratio": math.nan, "feasible": False, "flown": "not flown",
-                   "tracking_max_m": math.nan, "minsnap_s": r.timings_s.get("minsnap", math.nan)}
+            row: dict[str, Any] = {"scene": name, "vehicle": vname, "status": r.status.name.lower(),
+                                   "duration_s": math.nan, "toppra_s": math.nan, "ratio": math.nan, "feasible": False,
+                                   "flown": "not flown", "tracking_max_m": math.nan,
+                                   "minsnap_s": r.timings_s.get("minsnap", math.nan)}
             if r.minsnap is not None and r.minsnap.trajectory is not None:
                 row["duration_s"] = r.minsnap.trajectory.duration
                 row["toppra_s"] = toppra_duration(scene.lift(r.final_path), vehicle)
                 row["ratio"] = row["duration_s"] / row["toppra_s"]
+                assert r.minsnap.feasibility is not None   # a trajectory comes with its dense check
                 row["feasible"] = bool(r.minsnap.feasibility.feasible)
             if r.flight is not None:
                 row["flown"] = r.flight.status.value

@@ -103,7 +103,7 @@ def references(scenes: Sequence[Scene], *, cache: str | Path | None = CACHE, ref
     options = dict(REFERENCE if options is None else options)
     stored = load_cache(cache) if cache is not None and not refresh else {}
     out: dict[tuple[str, str], Reference] = {}
-    todo = []
+    todo: list[Scene] = []
     for scene in scenes:
         hit = cached(scene, stored)
         if hit is not None:

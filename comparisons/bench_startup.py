@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=7, help="fresh processes per case (default 7)")
     repeats = parser.parse_args(argv).repeats
 
-    runs = {case: [] for case in CASES}
+    runs: dict[str, list[dict[str, float]]] = {case: [] for case in CASES}
     for _ in range(repeats):                # interleaved, so that machine noise hits every case alike
         for case, args in CASES.items():
             runs[case].append(import_run(args))

@@ -27,6 +27,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,8 @@ from comparisons._report import write_table
 from comparisons.survey_faces import write_faces
 
 ROOT = Path(__file__).resolve().parent.parent
-CASES = (("sea-cliff-survey", {}), ("sea-cliff-survey", {"gsd_cm": 0.5, "max_flight_min": 120}), ("wall-survey", {}))
+CASES: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("sea-cliff-survey", {}), ("sea-cliff-survey", {"gsd_cm": 0.5, "max_flight_min": 120}), ("wall-survey", {}))
 """The scenes and what changes from their survey section (at 0.5 cm/px the standoff halves and the cliff's relief
 weighs twice as much against it; that flight is longer than the scene's battery, which is lifted here to compare
 the coverage)."""
@@ -42,7 +44,7 @@ OPTIONS = {"gsd_cm": "--gsd", "max_flight_min": "--max-flight-min"}
 REPEATS = 3
 
 
-def _optplan(scene, overrides: dict) -> tuple[dict, object]:
+def _optplan(scene, overrides: dict) -> tuple[dict, Any]:
     from optplan import survey
 
     runs = []
@@ -54,8 +56,8 @@ def _optplan(scene, overrides: dict) -> tuple[dict, object]:
     s = result.survey_summary()
     traj = result.plan.summary()["trajectory"] if result.plan is not None else {}
     t = result.timings_s
-    row = {"method": "optplan", "status": result.status.value, "plan_s": round(plan_s, 2),
-           "plan_s_runs": " ".join(f"{r[0]:.2f}" for r in runs)}
+    row: dict[str, Any] = {"method": "optplan", "status": result.status.value, "plan_s": round(plan_s, 2),
+                           "plan_s_runs": " ".join(f"{r[0]:.2f}" for r in runs)}
     row.update({f"{k}_s": round(t.get(k, float("nan")), 2) for k in ("lanes", "transits", "minsnap", "coverage")})
     row.update(lanes=s.get("lanes", {}).get("count"), photos=s.get("photos"), coverage=_r(s.get("coverage"), 4),
                worst_gsd_cm=_r(s.get("worst_gsd_cm"), 3), max_blur_px=_r(s.get("max_blur_px"), 3),

@@ -45,6 +45,8 @@ def measure(paths) -> list[dict]:
                         | dict.fromkeys(_FLIGHT_COLUMNS, ""))
             continue
         aero = plan(scene, flight=FlightSettings(aero=True)).flight
+        assert aero is not None   # the same plan as above (it flew), flown with aero effects
+        assert result.minsnap is not None and result.minsnap.trajectory is not None   # it flew that trajectory
         sp = result.setpoints
         yaw_rate = np.gradient(np.unwrap(sp.yaw), sp.t) if sp is not None else np.zeros(1)
         yaw_accel = np.gradient(yaw_rate, sp.t) if sp is not None else np.zeros(1)

@@ -183,7 +183,7 @@ def forest(dimension: int = 3, seed: int = 0, *, layout: ForestLayout | None = N
     start = np.array([0.6, size / 2 + rng.uniform(-1, 1)] + z)
     goal = np.array([size - 0.6, size / 2 + rng.uniform(-1, 1)] + z)
     boxes: list[dict] = []
-    los: list[np.ndarray] = []
+    los: list[tuple[np.ndarray, np.ndarray]] = []
     tries = 0
     while len(boxes) < pillars and tries < 200 * pillars:
         tries += 1

@@ -436,7 +436,7 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
     elif _scaling_plan(rows)[0]:
         figs["scaling"] = ["scaling.png"]
 
-    statuses = defaultdict(int)
+    statuses: defaultdict[str, int] = defaultdict(int)
     for r in rows:
         key = ("ok" if _ok(r) else "skipped" if _skipped(r) else r["status"] if r["status"] in ("timeout", "error")
                else "failed")

@@ -31,7 +31,7 @@ import sys
 import threading
 import time
 import traceback
-from collections.abc import Iterable
+from collections.abc import Generator, Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -112,7 +112,7 @@ def cells_of(suite: Suite) -> list[Cell]:
 def _child(cell: Cell, fd: int) -> None:
     try:
         try:
-            payload = ("ok", run_cell(cell))
+            payload: tuple[str, Any] = ("ok", run_cell(cell))
         except BaseException as e:
             tb = traceback.extract_tb(e.__traceback__)
             where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
@@ -450,6 +450,7 @@ class _Writer:
     def write(self, row: dict[str, Any], scene_def: dict) -> None:
         if self.fh is None:
             self._open()
+        assert self.fh is not None   # _open opens it
         if row["scene"] not in self.scenes_with_def:
             row["scene_def"] = json.dumps(scene_def, separators=(",", ":"))
             self.scenes_with_def.add(row["scene"])
@@ -510,7 +511,7 @@ def _wait_first(pending: dict) -> set:
             raise KeyboardInterrupt
 
 
-def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
+def _local(cells: list[Cell], jobs: int) -> Generator[dict[str, Any], None, None]:
     pool = _pool(jobs)
     try:
         pending = {pool.submit(execute, c): c for c in cells}
@@ -521,7 +522,7 @@ def _local(cells: list[Cell], jobs: int) -> Iterable[dict[str, Any]]:
                 try:
                     yield fut.result()
                 except Exception as e:
-                    row = dict.fromkeys(COLUMNS, "")
+                    row: dict[str, Any] = dict.fromkeys(COLUMNS, "")
                     row.update(_scene_columns(cell), status="error", success=False,
                                error=f"error: worker failed: {type(e).__name__}: {e}")
                     yield row
@@ -560,7 +561,7 @@ def _connect(address: Any) -> tuple[Any, bool]:
                          f"no Dask scheduler answered within {_CONNECT_TIMEOUT_S:g} s ({type(e).__name__}: {e})") from e
 
 
-def _dask(cells: list[Cell], client: Any, own: bool) -> Iterable[dict[str, Any]]:
+def _dask(cells: list[Cell], client: Any, own: bool) -> Generator[dict[str, Any], None, None]:
     from distributed import as_completed
 
     try:
@@ -571,7 +572,7 @@ def _dask(cells: list[Cell], client: Any, own: bool) -> Iterable[dict[str, Any]]
             try:
                 yield fut.result()
             except Exception as e:
-                row = dict.fromkeys(COLUMNS, "")
+                row: dict[str, Any] = dict.fromkeys(COLUMNS, "")
                 row.update(_scene_columns(by_key[fut.key]), status="error", success=False,
                            error=f"error: dask task failed: {type(e).__name__}: {e}")
                 yield row

@@ -39,10 +39,11 @@ from __future__ import annotations
 import collections
 import itertools
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import yaml
 
@@ -62,8 +63,23 @@ _MATRIX = {"planners", "smoother_solvers", "points", "qp_solvers", "fly"}
 _PEERS = {"planners", "trajectories", "time_s"}
 _SCENE_KINDS = ("file", "rotorpy", "family", "scene")
 
-LIMITS = {"file_bytes": 5_000_000, "seeds": 1000, "scenes": 2000, "methods": 500, "cells": 100_000,
-          "points": 5000, "time_budget_s": 86_400.0, "peer_time_s": 3600.0, "name_chars": 200}
+
+class _Limits(TypedDict):
+    """The keys of :data:`LIMITS`."""
+
+    file_bytes: int
+    seeds: int
+    scenes: int
+    methods: int
+    cells: int
+    points: int
+    time_budget_s: float
+    peer_time_s: float
+    name_chars: int
+
+
+LIMITS: _Limits = {"file_bytes": 5_000_000, "seeds": 1000, "scenes": 2000, "methods": 500, "cells": 100_000,
+                   "points": 5000, "time_budget_s": 86_400.0, "peer_time_s": 3600.0, "name_chars": 200}
 """Caps on a suite: file size, seeds per family entry, scenes, methods, cells (scenes x methods), smoothed points,
 the per-cell budget and the OMPL time (seconds), the length of a name."""
 
@@ -382,7 +398,7 @@ def _methods(data: Mapping, source: str) -> list[Method]:
     return methods
 
 
-def load_suite(path: str | Path) -> Suite:
+def load_suite(path: str | os.PathLike[str]) -> Suite:
     """Load and validate a suite file (YAML).
 
     Raises

@@ -25,6 +25,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -32,14 +33,42 @@ __all__ = ["write_dem", "sea_cliff_dem", "hills_3arcsec_dem", "main", "SEA_CLIFF
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
-SEA_CLIFF = {
+
+class _SeaCliff(TypedDict):
+    """The keys of :data:`SEA_CLIFF`."""
+
+    crs: str
+    rows: int
+    cols: int
+    cell: float
+    west: float
+    north: float
+    beach: float
+    cliff: float
+    slope_deg: float
+
+
+class _Hills(TypedDict):
+    """The keys of :data:`HILLS`."""
+
+    crs: str
+    rows: int
+    cols: int
+    cell: float
+    west: float
+    north: float
+    nodata: int
+    plains: tuple[tuple[float, float], tuple[float, float]]
+
+
+SEA_CLIFF: _SeaCliff = {
     "crs": "EPSG:32633", "rows": 260, "cols": 220, "cell": 1.0,
     "west": 513590.0, "north": 8680890.0,            # upper-left corner of the upper-left cell, metres (UTM 33N)
     "beach": 2.0, "cliff": 45.0, "slope_deg": 70.0,  # beach height, face height, face angle
 }
 """The sea-cliff DEM's parameters."""
 
-HILLS = {
+HILLS: _Hills = {
     "crs": "EPSG:4326", "rows": 48, "cols": 64, "cell": 1.0 / 1200.0,
     "west": -116.8 - 32 / 1200, "north": 32.7 + 24 / 1200,  # upper-left corner, degrees
     "nodata": -32768,
@@ -164,7 +193,8 @@ def _ground(path: Path, origin: dict, points: list[tuple[float, float]]) -> list
                 lat, lon, _alt = pymap3d.enu2geodetic(x, y, h, origin["lat"], origin["lon"], origin["alt"])
                 e, n = to_crs.transform(lon, lat)
                 row, col = src.index(e, n)
-                lat2, lon2 = to_crs.transform(*src.xy(row, col), direction="INVERSE")[::-1]
+                xy: tuple[Any, Any] = src.xy(row, col)
+                lat2, lon2 = to_crs.transform(*xy, direction="INVERSE")[::-1]
                 h = float(pymap3d.geodetic2enu(lat2, lon2, z[row, col], origin["lat"], origin["lon"],
                                                origin["alt"])[2])
             out.append(h)
