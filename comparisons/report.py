@@ -142,6 +142,7 @@ def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: P
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
 
     fig_dir.mkdir(parents=True, exist_ok=True)
     colors = _colors(methods)
@@ -161,7 +162,7 @@ def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: P
                 _draw_scene(ax, d, by_scene[name], colors)
         for ax in list(axes.flat)[len(chunk):]:
             ax.axis("off")
-        handles = [plt.Line2D([], [], color=colors[m], lw=1.5) for m in methods]
+        handles = [Line2D([], [], color=colors[m], lw=1.5) for m in methods]
         fig.legend(handles, methods, loc="lower center", ncol=min(4, len(methods)), fontsize=7, frameon=False)
         fig.tight_layout(rect=(0, 0.06 if nrow > 1 else 0.12, 1, 1))
         name = f"scenes-{k // per_sheet + 1}.png"
