@@ -17,7 +17,9 @@ The rule, for a path in the scene's dimension (a 2-D scene's obstacles are extru
   it lies in a column exactly when both its ends do. Where the scene has terrain, the terrain is the ground and
   every segment keeps ``max(clearance, ground_clearance)`` from it;
 - **clearance**: every segment (not only its points) keeps ``scene.clearance`` from every obstacle, by the exact
-  distances of ``apf/obstacles/``.
+  distances of ``apf/obstacles/``; inside the column of a take-off or landing leg that rises from an obstacle (a
+  start on the terrain, a mesh or a box top: ``apf/takeoff.py``) the path may come closer than that to what the leg
+  rises from, never into it (deeper than the endpoint itself stands), and keeps the clearance from everything else.
 
 A path passes when each holds within :data:`TOLERANCE_M` (float noise of solvers that keep their bounds to a
 tolerance), never by the field. What is not a path is refused with :class:`~apf.errors.ArgumentError` (never
