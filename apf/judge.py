@@ -127,14 +127,13 @@ def effective_clearance(scene: Scene, path: np.ndarray) -> tuple[float, int]:
         return float("inf"), 0
     legs = [leg for leg in (scene.takeoff_leg, scene.landing_leg) if leg.low and leg.ground]
     if not legs:
-        return _plain_clearance(scene, scene.geometry, P)
+        return _plain_clearance(scene, P)
     return _clearance_with_columns(scene, P, legs)
 
 
-def _plain_clearance(scene: Scene, geo: ObstacleSet, P: np.ndarray) -> tuple[float, int]:
-    """:func:`effective_clearance` against the obstacles of ``geo``, without columns."""
-    if not geo:
-        return float("inf"), 0
+def _plain_clearance(scene: Scene, P: np.ndarray) -> tuple[float, int]:
+    """:func:`effective_clearance` of a path that enters no take-off column."""
+    geo = scene.geometry
     least, seg = geo.path_clearance(P, return_index=True)
     extra = float(scene.ground_clearance or 0.0) - scene.clearance
     ground = geo.ground
@@ -168,7 +167,7 @@ def _clearance_with_columns(scene: Scene, P: np.ndarray, legs: list[Leg]) -> tup
         touched |= t0 <= t1
     least, seg = float("inf"), 0
     for first, last in _runs(~touched):
-        value, k = _plain_clearance(scene, scene.geometry, P[first:last + 2] if len(P) > 1 else P)
+        value, k = _plain_clearance(scene, P[first:last + 2] if len(P) > 1 else P)
         if value < least:
             least, seg = value, first + k
     owner, q0, q1, where = [], [], [], []
@@ -336,11 +335,7 @@ def segments_pass(scene: Scene, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         touched |= t0 <= t1
     plain = np.flatnonzero(ok & ~touched)
     if plain.size:
-        d = geo.segment_distance(A[plain], B[plain])
-        extra = float(scene.ground_clearance or 0.0) - scene.clearance
-        if geo.ground and extra > 0:
-            d = np.minimum(d, geo.ground.segment_distance(A[plain], B[plain]) - extra)
-        ok[plain] = d >= scene.clearance - TOLERANCE_M
+        ok[plain] = _pieces_clearance(scene, geo, A[plain], B[plain]) >= scene.clearance - TOLERANCE_M
     for k in np.flatnonzero(ok & touched).tolist():
         ok[k] = effective_clearance(scene, np.array([A[k], B[k]]))[0] >= scene.clearance - TOLERANCE_M
     return ok

@@ -171,9 +171,8 @@ def _keeps(scene: Scene, points: np.ndarray) -> np.ndarray:
     """Whether each point keeps the band's rules: the band's floor, the clearance, the terrain's requirement."""
     geo, c = scene.geometry, scene.clearance
     ok = points[:, 2] >= scene.flight_bounds_min[2] - TOL_M
-    rest = ObstacleSet([o for o in scene.obstacles if not type(o).ground], scene.dimension)
-    if rest:
-        ok &= rest.distance(points) >= c - TOL_M
+    if geo:         # the clearance from every obstacle; the terrain's larger requirement below
+        ok &= geo.distance(points) >= c - TOL_M
     if geo.ground:
         ok &= geo.ground.distance(points) >= max(c, float(scene.ground_clearance or 0.0)) - TOL_M
     return np.asarray(ok, dtype=bool)

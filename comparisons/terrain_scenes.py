@@ -34,8 +34,8 @@ __all__ = ["write_dem", "sea_cliff_dem", "hills_3arcsec_dem", "main", "SEA_CLIFF
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
-class _SeaCliff(TypedDict):
-    """The keys of :data:`SEA_CLIFF`."""
+class _Grid(TypedDict):
+    """A DEM's grid: its CRS, size and upper-left corner."""
 
     crs: str
     rows: int
@@ -43,20 +43,19 @@ class _SeaCliff(TypedDict):
     cell: float
     west: float
     north: float
+
+
+class _SeaCliff(_Grid):
+    """The keys of :data:`SEA_CLIFF`."""
+
     beach: float
     cliff: float
     slope_deg: float
 
 
-class _Hills(TypedDict):
+class _Hills(_Grid):
     """The keys of :data:`HILLS`."""
 
-    crs: str
-    rows: int
-    cols: int
-    cell: float
-    west: float
-    north: float
     nodata: int
     plains: tuple[tuple[float, float], tuple[float, float]]
 

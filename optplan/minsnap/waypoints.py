@@ -69,13 +69,12 @@ def split_long_chords(path: np.ndarray, idx: np.ndarray, max_chord_m: float, sce
     owner = np.concatenate([np.full(len(c) - 1, k) for k, c in enumerate(split)]) if split else np.zeros(0, int)
     ends = np.concatenate([np.array([c[:-1], c[1:]]).T for c in split]) if split else np.zeros((0, 2), int)
     passed = apf.judge.segments_pass(scene, path[ends[:, 0]], path[ends[:, 1]]) if split else np.zeros(0, bool)
-    good = {k for k in range(len(split)) if passed[owner == k].all()}
+    good = np.ones(len(split), dtype=bool)
+    np.logical_and.at(good, owner, passed)           # a split is kept when every one of its chords passes
+    verdict = iter(good.tolist())
     out = [int(idx[0])]
-    n = 0
     for c in chords:
-        if len(c) > 2:
-            out += c[1:-1] if n in good else []
-            n += 1
+        out += c[1:-1] if len(c) > 2 and next(verdict) else []
         out.append(c[-1])
     return np.asarray(out)
 
