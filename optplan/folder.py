@@ -40,13 +40,17 @@ if TYPE_CHECKING:
     from optplan.vehicle import VehicleProfile
 
 __all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES",
-           "PLAN_FILES", "SURVEY_FILES"]
+           "PLAN_FILES", "SURVEY_FILES", "FLIGHT_FOLDERS", "MAX_FLIGHTS", "scene_sha256"]
 
 PLAN_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
               "flight.png")
 """The files of a plan's folder (``optplan plan``, :func:`optplan.outputs.write_outputs`)."""
+MAX_FLIGHTS = 20
+"""Most flights a survey is split into (more is a survey to plan in parts, or with a larger battery)."""
+FLIGHT_FOLDERS = tuple(f"flight-{k}" for k in range(1, MAX_FLIGHTS + 1))
+"""The folders of a survey's flights (``flight-1/``...), each a survey folder of one flight."""
 SURVEY_FILES = (*PLAN_FILES, "photos.csv", "mission.plan", "vehicle.params", "geo.txt", "reference.csv", "gcp.csv",
-                "survey.png")
+                "kept.csv", "survey.png", *FLIGHT_FOLDERS)
 """The files of a survey's folder (``optplan survey``, :func:`optplan.photogrammetry.write_survey`): a plan's and
 the survey's own."""
 OUTPUT_FILES = tuple(dict.fromkeys(PLAN_FILES + SURVEY_FILES))
@@ -177,12 +181,23 @@ def plan_reference(scene: Any, vehicle: Any) -> dict[str, Any]:
     A scene planned from a mapping (no file) records no files. Bytes rather than the loaded geometry: the hash
     needs no parse to check, names the file that changed, and does not depend on the reader's version.
     """
-    files = [] if _no_file(scene.source) else [(scene.source, Path(scene.source))] + _references(scene,
-                                                                                                 scene.source)
-    entries = [{"file": name, "sha256": _file_sha256(path)} for name, path in files]
+    entries = _scene_files(scene)
     return {"scene_sha256": _combined(entries), "scene_files": entries,
             "scene_keys": {k: _digest(v) for k, v in _scene_record(scene).items()},
             "vehicle_sha256": vehicle_digest(vehicle)}
+
+
+def scene_sha256(scene: Any) -> str | None:
+    """The digest of the bytes of the scene's file and of every file it references (``reference.scene_sha256``
+    of :func:`plan_reference`); ``None`` when one cannot be read or the scene has no file."""
+    entries = _scene_files(scene)
+    return _combined(entries) if entries else None
+
+
+def _scene_files(scene: Any) -> list[dict[str, Any]]:
+    files = [] if _no_file(scene.source) else [(scene.source, Path(scene.source))] + _references(scene,
+                                                                                                 scene.source)
+    return [{"file": name, "sha256": _file_sha256(path)} for name, path in files]
 
 
 def vehicle_digest(vehicle: Any) -> str:
@@ -471,6 +486,15 @@ def _check_outcome(summary: dict[str, Any], check: _Checker, rerun: str) -> None
             raise InputError(check.source, "status", why, f"the plan was rejected: {hint}; then {rerun}")
         raise InputError(check.source, "status", why, f"the plan failed, so nothing in the folder may be flown; "
                          f"fix the scene or the options and {rerun}")
+    survey = summary.get("survey")
+    flights = survey.get("flights") if isinstance(survey, dict) else None
+    if flights:
+        here = Path(check.source).parent
+        names = ", ".join(str(here / f"flight-{k}") for k in range(1, len(flights) + 1)) if isinstance(
+            flights, list) else "flight-1, ..."
+        raise InputError(check.source, "survey.flights", f"{len(flights)} flights", "the survey is flown in "
+                         f"several flights, each from its own folder: give them one at a time, in order: {names} "
+                         "(docs/survey.md, Several flights)")
     if "trajectory" not in summary:
         raise InputError(check.source, "status", status, f"the plan has a path only (planned with --no-minsnap), "
                          f"no trajectory or setpoints: {rerun} without --no-minsnap")

@@ -44,8 +44,10 @@ def _replay(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0 if result.ok else 1
+    asked = ("asked of the survey's flights together, not of one" if result.required is None
+             else f"asked {result.required:g}")
     print(f"replayed as PX4 flies it: {len(r.shots)} of {len(result.offsets_m)} photos, coverage "
-          f"{result.coverage.fraction:.3f} (planned {result.planned_coverage:.3f}, asked {result.required:g}), "
+          f"{result.coverage.fraction:.3f} (planned {result.planned_coverage:.3f}, {asked}), "
           f"photos within {out['max_photo_offset_m']:.2f} m of photos.csv, pitch off by at most "
           f"{out['max_pitch_error_deg']:g} deg: {'ok' if result.ok else 'NOT as planned'}")
     if r.refused:

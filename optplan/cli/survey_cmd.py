@@ -37,6 +37,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    "faster within half a pixel of blur)")
     p.add_argument("--max-flight-min", type=float, default=None, metavar="MIN",
                    help="longest flight the battery allows, minutes (default: the scene's max_flight_min, else none)")
+    p.add_argument("--reserve", type=float, default=None, metavar="FRACTION",
+                   help="fraction of max_flight_min kept in reserve (default: the scene's reserve, else 0.2); a "
+                   "longer survey is split into flights, flight-1/ ...")
+    p.add_argument("--resume", default=None, metavar="DIR",
+                   help="resume the survey planned in DIR (its --out folder) from photo --from-photo N: photos "
+                   "before N are kept, the rest is planned again from the start")
+    p.add_argument("--from-photo", type=int, default=None, metavar="N",
+                   help="with --resume: the number of the first photo not taken (photo_000N.jpg of DIR's geo.txt)")
     add_planner_argument(p, "planner of the transits that a straight line cannot fly (default auto)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
     p.add_argument("--home", default=None, metavar="LAT,LON,ALT",
@@ -56,7 +64,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     from optplan.errors import InputError
 
     out: dict[str, Any] = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min,
-                           "shutter_s": args.shutter}
+                           "reserve": args.reserve, "shutter_s": args.shutter}
     if args.overlap is not None:
         values = parse_vector(args.overlap, "--overlap")
         if len(values) != 2 or not all(math.isfinite(v) for v in values):
@@ -75,7 +83,7 @@ def _survey(args: argparse.Namespace) -> int:
     from optplan.cli.common import check_rate, parse_vector
     from optplan.errors import InputError
     from optplan.folder import folder_lock
-    from optplan.photogrammetry import survey, write_survey
+    from optplan.photogrammetry import read_resume, survey, survey_spec, write_survey
     from optplan.pipeline import PlanSettings
     from optplan.setpoints.mission import Home
 
@@ -88,9 +96,17 @@ def _survey(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
     if out.exists() and not out.is_dir():
         raise InputError("output folder", "--out", str(out), "exists and is not a folder: choose another --out")
+    if (args.resume is None) != (args.from_photo is None):
+        raise InputError("command line", "--resume" if args.resume is None else "--from-photo", None, "give both "
+                         "--resume DIR and --from-photo N (the first photo not taken)")
+    if args.resume is not None and out.resolve() == Path(args.resume).resolve():
+        raise InputError("command line", "--out", str(out), "is the folder being resumed: give the resumed survey "
+                         "another --out (the photos taken are those of --resume's folder)")
     print(f"optplan survey: {scene.name} ({count_noun(len(scene.obstacles), 'obstacle')}) ...", file=sys.stderr)
     with stdout_to_stderr():    # bad input is refused here, before the folder exists
-        result = survey(scene, settings, vehicle=args.vehicle, home=home, **overrides)
+        spec = survey_spec(scene.survey, scene.source, **overrides)
+        resume = None if args.resume is None else read_resume(args.resume, args.from_photo, scene, spec)
+        result = survey(scene, settings, vehicle=args.vehicle, home=home, spec=spec, resume=resume)
     with folder_lock(out), stdout_to_stderr():
         written = write_survey(result, out, plot=args.plot)
     summary = json.loads((out / "summary.json").read_text())
@@ -118,18 +134,37 @@ def _report(s: dict[str, Any], success: bool) -> None:
         t = s["timings_s"]
         print(f"optplan survey: {s['photos']} photos, coverage {_number(s.get('coverage'), '.3f')} (asked "
               f"{s['coverage_required']:g}), worst GSD {_number(s.get('worst_gsd_cm'), '.2f')} cm/px, blur "
-              f"{_number(s.get('max_blur_px'), '.2f')} px, flight {_number(s.get('flight_time_s', 0) / 60, '.1f')} "
-              f"min; planned in {t['total'] - t.get('flight', 0.0):.1f} s"
+              f"{_number(s.get('max_blur_px'), '.2f')} px, {'flights' if 'flights' in s else 'flight'} "
+              f"{_number(s.get('flight_time_s', 0) / 60, '.1f')} min{' in all' if 'flights' in s else ''}; "
+              f"planned in {t['total'] - t.get('flight', 0.0):.1f} s"
               + (f" (RotorPy flew it in {t['flight']:.0f} s)" if "flight" in t else ""), file=sys.stderr)
+    if s.get("photos_kept"):
+        print(f"optplan survey: resumed: {s['photos_kept']} photos kept (kept.csv), the new ones numbered from "
+              f"photo_{s['first_photo']:04d}.jpg; the coverage counts both", file=sys.stderr)
+    for f in s.get("flights", []):
+        battery = f" ({f['battery']:.0%} of the battery)" if f.get("battery") else ""
+        print(f"optplan survey: {f['folder']}/: {f['photos']} photos from photo_{f['first_photo']:04d}.jpg, "
+              f"{f['lanes']} lanes, {f['flight_time_s'] / 60:.1f} min{battery}", file=sys.stderr)
+    if s.get("flights"):
+        print(f"optplan survey: fly the {len(s['flights'])} flights in order, each from its own folder (export, "
+              "stream, replay each flight-k/), a fresh battery for each", file=sys.stderr)
     if "flown" in s:
         f = s["flown"]
         print(f"optplan survey: as flown in RotorPy: photos within {_number(f.get('max_photo_offset_m'), '.4f')} m "
               f"of plan, coverage {_number(f.get('coverage'), '.3f')}", file=sys.stderr)
-    if isinstance(s.get("mission"), dict):
-        m, r = s["mission"], s["mission"]["replay"]
-        print(f"optplan survey: mission.plan replayed as PX4 flies it: {r['photos']} photos within "
+    missions = [(f"{f['folder']}/", f["mission"]) for f in s.get("flights", []) if "mission" in f] or (
+        [("", s["mission"])] if isinstance(s.get("mission"), dict) else [])
+    for where, m in missions:
+        r = m["replay"]
+        print(f"optplan survey: {where}mission.plan replayed as PX4 flies it: {r['photos']} photos within "
               f"{_number(r.get('max_photo_offset_m'), '.2f')} m of photos.csv, coverage "
               f"{_number(r['coverage'], '.3f')}; {m['datum']}", file=sys.stderr)
+    if "replayed_coverage" in s and (len(missions) > 1 or s.get("photos_kept")):
+        kept = " with the photos kept" if s.get("photos_kept") else ""
+        print(f"optplan survey: the replayed photos together{kept} cover {s['replayed_coverage']:.3f}",
+              file=sys.stderr)
+    if missions:
+        m = missions[0][1]
         params = ", ".join(f"{k} = {v:g}" for k, v in m["vehicle_parameters"].items())
         print(f"optplan survey: set on the vehicle before flying it (vehicle.params; a mission cannot): {params} "
               "(docs/px4-mission.md)", file=sys.stderr)

@@ -1,4 +1,5 @@
-"""Photogrammetry surveys (``optplan survey``): photographs of a cliff face in one safe flight (``docs/survey.md``).
+"""Photogrammetry surveys (``optplan survey``): photographs of a cliff face in safe flights, as many as the battery
+needs (``docs/survey.md``).
 
 >>> from optplan import survey, write_survey
 >>> result = survey("scenes/sea-cliff-survey.yaml")
@@ -20,16 +21,19 @@ if TYPE_CHECKING:
     from optplan.photogrammetry.outputs import write_survey
     from optplan.photogrammetry.photos import Photos
     from optplan.photogrammetry.result import SurveyResult
+    from optplan.photogrammetry.resume import Resume, read_resume
     from optplan.photogrammetry.run import survey
     from optplan.photogrammetry.spec import SurveySpec, survey_spec
     from optplan.photogrammetry.status import SurveyStatus
 
 __all__ = ["CAMERAS", "Camera", "Coverage", "Photos", "SurveyResult", "SurveySpec", "SurveyStatus",
-           "SurveyMission", "compute_coverage", "replay_folder", "survey", "survey_spec", "write_survey"]
+           "SurveyMission", "Resume", "compute_coverage", "read_resume", "replay_folder", "survey", "survey_spec",
+           "write_survey"]
 
 __getattr__, __dir__ = lazy_names(__name__, {
     "camera": ("CAMERAS", "Camera"), "coverage": ("Coverage", "compute_coverage"), "outputs": ("write_survey",),
     "mission": ("SurveyMission", "replay_folder"), "photos": ("Photos",), "result": ("SurveyResult",),
+    "resume": ("Resume", "read_resume"),
     "run": ("survey",), "spec": ("SurveySpec", "survey_spec"),
     "status": ("SurveyStatus",),
 }, globals())

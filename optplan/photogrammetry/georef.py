@@ -11,7 +11,8 @@
   longitude latitude height yaw pitch roll``, whitespace separated; ODM reads it from the project folder) and
   ``reference.csv`` (Metashape, *Reference > Import Reference*: comma separated, one header row to skip, columns
   label, longitude, latitude, height, yaw, pitch, roll; coordinate system WGS 84, heights ellipsoidal). Photos are
-  named ``photo_0001.jpg``... in the order they are taken: rename to the camera's file names in that order.
+  named ``photo_0001.jpg``... in the order they are taken, numbered on across the flights of a survey split into
+  several (and after a resume): rename to the camera's file names in that order.
 - **Ground control** (:func:`suggest_gcps`): markers spread over the target and the ground at its foot, each seen by
   at least :data:`GCP_MIN_PHOTOS` photos (in frame, unoccluded, at most twice the survey's GSD, within 75 degrees of
   the marker's normal); spread by farthest-point sampling, at least :data:`GCP_MIN_COUNT`, one per 400 m^2 of target
@@ -79,18 +80,18 @@ def photo_geo(photos: Photos, home: Home) -> PhotoGeo:
     return PhotoGeo(lat, lon, h, msl, yaw, np.asarray(photos.pitch_deg) + 90.0, np.zeros(len(photos)))
 
 
-def write_geo_txt(geo: PhotoGeo, path: Path) -> Path:
-    """OpenDroneMap's ``geo.txt`` (module docstring)."""
+def write_geo_txt(geo: PhotoGeo, path: Path, first_photo: int = 1) -> Path:
+    """OpenDroneMap's ``geo.txt`` (module docstring), the photos numbered from ``first_photo``."""
     lines = ["EPSG:4326", "# optplan: heights above the WGS84 ellipsoid; yaw from north, pitch 0 nadir and 90 level"]
-    lines += [f"{photo_name(i)} {geo.lon[i]:.9f} {geo.lat[i]:.9f} {geo.alt_ellipsoid_m[i]:.3f} {geo.yaw_deg[i]:.3f} "
+    lines += [f"{photo_name(first_photo - 1 + i)} {geo.lon[i]:.9f} {geo.lat[i]:.9f} {geo.alt_ellipsoid_m[i]:.3f} {geo.yaw_deg[i]:.3f} "
               f"{geo.pitch_deg[i]:.3f} {geo.roll_deg[i]:.3f}" for i in range(len(geo.lat))]
     return atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"))
 
 
-def write_reference_csv(geo: PhotoGeo, path: Path) -> Path:
-    """Agisoft Metashape's camera reference (module docstring)."""
+def write_reference_csv(geo: PhotoGeo, path: Path, first_photo: int = 1) -> Path:
+    """Agisoft Metashape's camera reference (module docstring), the photos numbered from ``first_photo``."""
     lines = ["# Label,Longitude,Latitude,Altitude (ellipsoidal),Yaw,Pitch,Roll"]
-    lines += [f"{photo_name(i)},{geo.lon[i]:.9f},{geo.lat[i]:.9f},{geo.alt_ellipsoid_m[i]:.3f},{geo.yaw_deg[i]:.3f},"
+    lines += [f"{photo_name(first_photo - 1 + i)},{geo.lon[i]:.9f},{geo.lat[i]:.9f},{geo.alt_ellipsoid_m[i]:.3f},{geo.yaw_deg[i]:.3f},"
               f"{geo.pitch_deg[i]:.3f},{geo.roll_deg[i]:.3f}" for i in range(len(geo.lat))]
     return atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"))
 

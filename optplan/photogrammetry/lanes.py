@@ -47,7 +47,7 @@ from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target
 
 __all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "standoff_m", "STANDOFF", "MARGIN_M",
-           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS", "round_down"]
+           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS", "round_down", "serpentine"]
 
 STANDOFF = 0.85
 """Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
@@ -234,7 +234,7 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
             _check_lane(lanes, scene, scene.clearance + MARGIN_M)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
-    return LanePlan(_serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
+    return LanePlan(serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
                     min(limits.values()), limits)
 
 
@@ -386,7 +386,7 @@ def _check_lane(lanes: list[Lane], scene: apf.Scene, need: float) -> None:
                             "higher)", mid, paths)
 
 
-def _serpentine(lanes: list[Lane], start: np.ndarray) -> tuple[Lane, ...]:
+def serpentine(lanes: list[Lane], start: np.ndarray) -> tuple[Lane, ...]:
     """The lanes in flying order: each pass from the lane nearest to where the last one ended, each lane from its
     end nearest to that point."""
     out: list[Lane] = []

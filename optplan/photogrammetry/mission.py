@@ -158,7 +158,8 @@ class FolderReplay:
     coverage: Coverage
     planned_coverage: float
     """Coverage of the folder's own photos (``summary.json``)."""
-    required: float
+    required: float | None
+    """The coverage asked for; ``None`` for one flight of several (the survey's union is judged, not a part)."""
     offsets_m: np.ndarray
     """Per planned photo, the distance to the replay's photo of the same rank, m (``inf`` where missing)."""
     pitch_errors_deg: np.ndarray
@@ -172,7 +173,7 @@ class FolderReplay:
         """Every photo taken, within 1 m of its station and at its pass's pitch, and the coverage asked for."""
         return (self.replay.refused is None and len(self.replay.shots) == len(self.offsets_m)
                 and bool(np.all(self.offsets_m <= 1.0)) and bool(np.all(np.abs(self.pitch_errors_deg) <= 0.01))
-                and self.coverage.fraction >= self.required)
+                and (self.required is None or self.coverage.fraction >= self.required))
 
 
 def replay_folder(folder: str | Path, parameters: Mapping[str, float] | None = None,
@@ -180,7 +181,7 @@ def replay_folder(folder: str | Path, parameters: Mapping[str, float] | None = N
     """Replay a survey folder's ``mission.plan`` as PX4 flies it (:func:`optplan.px4.replay.replay_mission`) with
     ``parameters`` set on the vehicle (default: the folder's ``vehicle.params``; ``{}`` for PX4's defaults), armed
     ``arm_offset_m`` (east, north, up, m) from the plan's home, the ground at the take-off point (default: there),
-    and compute the coverage of the photos it takes.
+    and compute the coverage of the photos it takes (with those a resumed survey kept, ``kept.csv``).
 
     Raises
     ------
@@ -229,9 +230,14 @@ def replay_folder(folder: str | Path, parameters: Mapping[str, float] | None = N
     settings = ReplaySettings(params, arm_at, camera.trigger, camera.min_trigger_interval_s)
     flown = replay_mission(plan, home, settings)
     target = build_target(spec.target, scene, scene.source, coverage=spec.coverage)
-    coverage = compute_coverage(target, flown.shots, flown.shot_yaw, flown.shot_pitch_deg, camera, spec.gsd_m, scene)
+    shots, yaw, pitch = flown.shots, flown.shot_yaw, flown.shot_pitch_deg
+    if (folder / "kept.csv").is_file():         # a resumed survey: the photos taken before count too
+        kept = _planned_photos(folder / "kept.csv")
+        shots, yaw, pitch = np.vstack([kept[:, 1:4], shots]), np.r_[kept[:, 4], yaw], np.r_[kept[:, 5], pitch]
+    coverage = compute_coverage(target, shots, yaw, pitch, camera, spec.gsd_m, scene)
     photos = _planned_photos(folder / "photos.csv")
-    return FolderReplay(flown, coverage, float(s["coverage"]), float(s["coverage_required"]),
+    required = None if isinstance(s.get("flight"), dict) else float(s["coverage_required"])
+    return FolderReplay(flown, coverage, float(s["coverage"]), required,
                         *_against(flown, photos[:, 1:4], photos[:, 5]))
 
 

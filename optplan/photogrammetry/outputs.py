@@ -27,7 +27,8 @@ from optplan.folder import SURVEY_FILES
 from optplan.outputs import check_written, finish_folder, plan_plots, plots_or_note, write_csv, write_folder
 from optplan.photogrammetry.camera import TRIGGERS
 from optplan.photogrammetry.georef import photo_geo, write_geo_txt, write_reference_csv
-from optplan.photogrammetry.result import SurveyResult
+from optplan.photogrammetry.result import SurveyResult, flight_folder
+from optplan.photogrammetry.resume import KEPT_COLUMNS
 from optplan.px4.parameters import write_params_file
 from optplan.setpoints import write_setpoints_csv
 
@@ -51,39 +52,40 @@ def _rows(fh: IO[str], rows: list[dict[str, Any]]) -> None:
 
 
 def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
+    """The folder's files (module docstring); a survey of several flights gets a plan folder per flight
+    (``flight-1/``...: each written as a survey of one flight, its photos numbered on) and, beside them, the photos
+    of them all (``photos.csv`` with the flight of each, ``geo.txt``, ``reference.csv``), the markers, the picture
+    and the summary."""
     plan = result.plan
     written: list[Path | str] = []
     summary = result.summary()
     if plan is not None:
         written.append(write_csv(folder / "path.csv", ["x", "y", "z"], plan.planner.path))
-    if result.success:
+    if result.success and result.flights:
+        for k, flight in enumerate(result.flights):
+            sub = folder / flight_folder(k)
+            sub.mkdir()
+            _files(flight, sub, plot)
+            written.append(sub)
+        written += _photo_files(result, folder, summary)
+        if result.flights[0].mission is None:
+            summary["survey"]["mission"] = _no_mission(result)
+    elif result.success:
         assert plan is not None         # a successful survey planned its flight (survey() sets it before OK)
         check_written(plan)             # what the folder lets be flown, judged again (a result changed after survey())
-        photos, minsnap, setpoints = result.photos, plan.minsnap, plan.setpoints
-        # check_written found the trajectory and the setpoints (it raises without them); a successful survey has photos
-        assert minsnap is not None and minsnap.trajectory is not None and setpoints is not None and photos is not None
+        minsnap, setpoints = plan.minsnap, plan.setpoints
+        # check_written found the trajectory and the setpoints (it raises without them)
+        assert minsnap is not None and minsnap.trajectory is not None and setpoints is not None
         written.append(minsnap.trajectory.save(folder / "trajectory.json"))
         written.append(write_setpoints_csv(setpoints, folder / "setpoints.csv"))
-        home = result.home
-        columns = {"t": photos.t, "x": photos.position[:, 0], "y": photos.position[:, 1], "z": photos.position[:, 2],
-                   "yaw": photos.yaw, "pitch": photos.pitch_deg}
-        if home is not None:
-            geo = photo_geo(photos, home)
-            columns.update(geo.columns())
-            written += [write_geo_txt(geo, folder / "geo.txt"), write_reference_csv(geo, folder / "reference.csv")]
-        written.append(write_csv(folder / "photos.csv", list(columns), np.column_stack(list(columns.values()))))
-        rows = summary["survey"].get("gcp")         # the markers, as summary.json has them
-        if rows:
-            written.append(atomic_write(folder / "gcp.csv", lambda f: _rows(f, rows)))
+        written += _photo_files(result, folder, summary)
         mission = result.mission
         if mission is not None:
             doc = mission.document
             written.append(atomic_write(folder / "mission.plan", lambda f: json.dump(doc, f, indent=2)))
             written.append(write_params_file(mission.parameters, folder / "vehicle.params"))
-        elif result.spec.camera.trigger == "dji":
-            summary["survey"]["mission"] = (f"left out: the camera {result.spec.camera.name} is {TRIGGERS['dji']}")
         else:
-            summary["survey"]["mission"] = "left out: the scene has no origin (give --home LAT,LON,ALT)"
+            summary["survey"]["mission"] = _no_mission(result)
     if plot:
         if plan is not None:
             written += plots_or_note(lambda: plan_plots(plan, folder), summary, "plot.png")
@@ -92,3 +94,37 @@ def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
 
             written += plots_or_note(lambda: [plot_survey(result, folder / "survey.png")], summary, "survey.png")
     return finish_folder(folder, written, summary)
+
+
+def _no_mission(result: SurveyResult) -> str:
+    """Why the survey has no ``mission.plan``."""
+    if result.spec.camera.trigger == "dji":
+        return f"left out: the camera {result.spec.camera.name} is {TRIGGERS['dji']}"
+    return "left out: the scene has no origin (give --home LAT,LON,ALT)"
+
+
+def _photo_files(result: SurveyResult, folder: Path, summary: dict[str, Any]) -> list[Path]:
+    """``photos.csv`` (with the flight of each photo when the survey has several), the camera reference files,
+    ``gcp.csv`` and, after a resume, ``kept.csv`` (the photos taken before it)."""
+    photos, home, first = result.photos, result.home, result.first_photo
+    assert photos is not None           # a successful survey has photos
+    written = []
+    columns = {"t": photos.t, "x": photos.position[:, 0], "y": photos.position[:, 1], "z": photos.position[:, 2],
+               "yaw": photos.yaw, "pitch": photos.pitch_deg}
+    if home is not None:
+        geo = photo_geo(photos, home)
+        columns.update(geo.columns())
+        written += [write_geo_txt(geo, folder / "geo.txt", first),
+                    write_reference_csv(geo, folder / "reference.csv", first)]
+    if result.flights:
+        columns["flight"] = np.concatenate([np.full(len(f.photos), k + 1) for k, f in enumerate(result.flights)
+                                            if f.photos is not None])
+    written.append(write_csv(folder / "photos.csv", list(columns), np.column_stack(list(columns.values()))))
+    rows = summary["survey"].get("gcp")         # the markers, as summary.json has them
+    if rows:
+        written.append(atomic_write(folder / "gcp.csv", lambda f: _rows(f, rows)))
+    if result.kept is not None and len(result.kept):
+        k = result.kept
+        written.append(write_csv(folder / "kept.csv", list(KEPT_COLUMNS), np.column_stack(
+            [k.t, k.position, k.yaw, k.pitch_deg])))
+    return written

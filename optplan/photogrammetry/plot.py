@@ -62,7 +62,9 @@ def plot_survey(result: SurveyResult, path: str | Path) -> Path:
     _views_panel(fig, axes[0], result)
     _gsd_panel(fig, axes[1], result)
     _track_panel(axes[2], result)
-    heading = f"{result.scene.name}: {result.status.value}" + ("" if result.success else f"\n{result.reason}")
+    flights = f" in {len(result.flights)} flights (flight-1/ ...)" if result.flights else ""
+    heading = f"{result.scene.name}: {result.status.value}{flights}" + ("" if result.success else
+                                                                          f"\n{result.reason}")
     fig.suptitle("\n".join(textwrap.fill(line, 170) for line in heading.split("\n")), fontsize=9)
     try:                                    # exactly ``path``: no suffix of matplotlib's own added
         fig.savefig(path, dpi=110, format=Path(path).suffix.lstrip(".").lower() or "png")
@@ -126,14 +128,26 @@ def _track_panel(ax: Any, result: SurveyResult) -> None:
     tg = result.target
     assert tg is not None
     ax.scatter(tg.face_coords(tg.points)[:, 0], tg.points[:, 2], s=2, c="0.6", label="target")
-    if result.plan is not None:
+    if result.flights:
+        limit = result.spec.max_flight_min
+        for k, f in enumerate(result.flights):
+            assert f.plan is not None       # a flight of a survey has its plan
+            P, minutes = f.plan.planner.path, f.extras.get("flight_time_s", np.nan) / 60
+            battery = f", {minutes / limit:.0%} of the battery" if limit else ""
+            ax.plot(tg.face_coords(P)[:, 0], P[:, 2], lw=0.8, c=f"C{k % 10}",
+                    label=f"flight {k + 1}: {minutes:.1f} min{battery}, {len(f.photos or ())} photos")
+    elif result.plan is not None:
         P = result.plan.planner.path
         ax.plot(tg.face_coords(P)[:, 0], P[:, 2], lw=0.8, c="C0", label="survey path")
     else:
         for k, lane in enumerate(_lane_paths(result)):
             ax.plot(tg.face_coords(lane)[:, 0], lane[:, 2], lw=1, c="C0", label="lanes planned" if k == 0 else None)
+    if result.kept is not None and len(result.kept):
+        ax.scatter(tg.face_coords(result.kept.position)[:, 0], result.kept.position[:, 2], s=10, c="0.3",
+                   zorder=3, label=f"{len(result.kept)} photos kept (taken before the resume)")
     if result.photos is not None:
-        ax.scatter(tg.face_coords(result.photos.position)[:, 0], result.photos.position[:, 2], s=10, c="C3",
+        ax.scatter(tg.face_coords(result.photos.position)[:, 0], result.photos.position[:, 2], s=10,
+                   c="C3" if not result.flights else "k", marker="o" if not result.flights else ".",
                    zorder=3, label=f"{len(result.photos)} photos")
     start = result.scene.start
     ax.plot(tg.face_coords(start)[0, 0], start[2], "k^", label="start / home")

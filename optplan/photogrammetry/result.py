@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
     from optplan.pipeline import PlanResult
     from optplan.setpoints.mission import Home
 
-__all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos"]
+__all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos", "flight_folder"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,14 @@ class SurveyResult:
     """Suggested ground control markers (:func:`optplan.photogrammetry.georef.suggest_gcps`)."""
     home: Home | None = None
     """The geodetic position of the ENU origin (the scene's ``origin``, or the one given), ``None`` without."""
+    flights: tuple[SurveyResult, ...] = ()
+    """The flights of a survey longer than a battery, each a survey of its part of the lanes with its own plan,
+    photos and mission (``coverage`` theirs alone); empty when the survey is one flight (this result). The survey's
+    ``photos`` are then theirs one after the other, its ``coverage`` that of them all."""
+    first_photo: int = 1
+    """The number of the first photo (``photo_0001.jpg`` is 1; on from the photos kept after a resume)."""
+    kept: Photos | None = None
+    """The photos taken before a resume, kept (they count in ``coverage``; their stations are not flown again)."""
 
     @property
     def success(self) -> bool:
@@ -75,6 +84,9 @@ class SurveyResult:
             sc = self.scene
             out = {"scene": sc.name, "scene_file": sc.source, "start": sc.start.tolist(), "goal": sc.goal.tolist(),
                    "clearance_m": sc.clearance}
+            first = self.flights[0].plan if self.flights else None
+            if first is not None:       # the flights' scene and vehicle, as each flight's summary binds them
+                out.update({k: v for k, v in first.summary().items() if k in ("vehicle", "reference")})
         out.update(success=self.success, status=self.status.value, reason=self.reason, planner="survey")
         out["timings_s"] = {**out.get("timings_s", {}), **{k: round(v, 6) for k, v in self.timings_s.items()}}
         out["survey"] = self.survey_summary()
@@ -91,6 +103,11 @@ class SurveyResult:
             out["lanes"] = self.lanes.summary()
         if self.photos is not None:
             out["photos"] = len(self.photos)
+            out["first_photo"] = self.first_photo
+        if self.kept is not None:
+            out["photos_kept"] = len(self.kept)         # taken before the resume (kept.csv), in the coverage
+        if self.flights:
+            out["flights"] = [_flight_row(k, f, self.spec.max_flight_min) for k, f in enumerate(self.flights)]
         if self.coverage is not None:
             out.update(self.coverage.summary())
         if self.flown_coverage is not None:
@@ -105,3 +122,21 @@ class SurveyResult:
             out["gcp"] = gcp_rows(list(self.gcps), self.home)
         out.update({k: v for k, v in self.extras.items() if k != "flown"})
         return out
+
+
+def flight_folder(k: int) -> str:
+    """The folder of flight ``k`` (0 the first) in a survey's folder."""
+    return f"flight-{k + 1}"
+
+
+def _flight_row(k: int, flight: SurveyResult, max_flight_min: float | None) -> dict[str, Any]:
+    """A flight's line in the survey's summary: its folder, photos, lanes, time and share of the battery."""
+    seconds = float(flight.extras.get("flight_time_s", math.nan))
+    photos = 0 if flight.photos is None else len(flight.photos)
+    out = {"folder": flight_folder(k), "photos": photos, "first_photo": flight.first_photo,
+           "lanes": 0 if flight.lanes is None else len(flight.lanes.lanes), "flight_time_s": seconds,
+           "battery": seconds / (60 * max_flight_min) if max_flight_min else None,
+           "coverage_alone": None if flight.coverage is None else flight.coverage.fraction}
+    if flight.mission is not None:
+        out["mission"] = flight.mission.summary()
+    return out

@@ -45,10 +45,12 @@ from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
 from optplan.photogrammetry.georef import Gcp, suggest_gcps
-from optplan.photogrammetry.lanes import MIN_SPEED_MPS, LanePlan, plan_lanes, round_down
+from optplan.photogrammetry.flights import MAX_FLIGHTS, UnitTimes, cut_lane, partition, piece, unit_times, untaken
+from optplan.photogrammetry.lanes import MIN_SPEED_MPS, Lane, LanePlan, plan_lanes, round_down, serpentine
 from optplan.photogrammetry.mission import SurveyMission, plan_mission
 from optplan.photogrammetry.photos import Photos
 from optplan.photogrammetry.result import SurveyResult
+from optplan.photogrammetry.resume import Resume
 from optplan.photogrammetry.spec import OVERRIDES, SurveySpec, survey_spec
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target, build_target
@@ -74,12 +76,17 @@ from optplan.setpoints.mission import Home, MissionEndError
 from optplan.trajectory import Trajectory
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["survey", "SPEED_ROUNDS"]
+__all__ = ["survey", "SPEED_ROUNDS", "SPLIT_ROUNDS"]
 
 log = logging.getLogger(__name__)
 
 SPEED_ROUNDS = 3
 """Most trajectories tried with a lowered speed cap when the blur or the trigger interval is broken."""
+PIECE = 0.25
+"""Lanes are cut for the split into pieces of at most this fraction of a flight (a flight may end within a lane
+where that saves a flight; a split at the end of a lane is preferred)."""
+SPLIT_ROUNDS = 4
+"""Most splits into flights tried, each with the estimates scaled by what the last one's flights took longer."""
 CLOSE_LANES_M = 2.0
 """Lanes or photos closer than this get the lanes' trajectory with chords of at most :data:`CLOSE_LANES_M` between
 its waypoints (minimum snap's ``max_chord_m``, at least 4 m by default): over longer chords the polynomials bulge
@@ -111,6 +118,16 @@ class _Draft:
     home: Home | None = None
     mission: SurveyMission | None = None
     gcps: tuple[Gcp, ...] = ()
+    flights: tuple[_Draft, ...] = ()
+    """The flights of a survey split into several (empty: the survey is one flight, this draft)."""
+    taken: Photos | None = None
+    """The photos taken before a resume (kept: they count in the coverage, their stations are not flown again)."""
+    first_photo: int = 1
+    """The number of the survey's first photo (``photo_0001.jpg``...: after a resume, the next one's)."""
+    piece_s: tuple[float, ...] = ()
+    """The durations of the flight's trajectory pieces (out, the lanes, home), s."""
+    transits: dict[bytes, MinsnapResult] = field(default_factory=dict)
+    """Minimum snap along each transit path planned, by the path (shared by the flights: many start alike)."""
 
     @contextlib.contextmanager
     def timed(self, stage: str) -> Iterator[None]:
@@ -122,16 +139,27 @@ class _Draft:
             self.timings[stage] = self.timings.get(stage, 0.0) + time.perf_counter() - t0
 
     def result(self, status: SurveyStatus, reason: str) -> SurveyResult:
+        flights, first = [], self.first_photo
+        for k, f in enumerate(self.flights):
+            n = len(self.flights)
+            part = {"index": k + 1, "of": n, "survey_coverage": None if self.coverage is None else
+                    self.coverage.fraction, "note": f"flight {k + 1} of the {n} this survey is flown in, in order: "
+                    "its coverage is of its own photos; the survey's, of them all, is in the survey folder"}
+            flights.append(replace(f, gcps=self.gcps, first_photo=first, extras={**f.extras, "flight": part})
+                           .result(status, f"flight {k + 1} of {n}: {reason}"))
+            first += len(f.photos) if f.photos is not None else 0
         return SurveyResult(self.scene, status, reason, self.spec, self.target, self.lanes, self.plan, self.photos,
                             self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras,
-                            self.refused_at, self.lanes_so_far, self.mission, self.gcps, self.home)
+                            self.refused_at, self.lanes_so_far, self.mission, self.gcps, self.home, tuple(flights),
+                            self.first_photo, self.taken)
 
 
 def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None = None, *,
            vehicle: VehicleProfile | str | Mapping[str, Any] | os.PathLike[str] | None = None,
            spec: SurveySpec | None = None, home: Home | Sequence[float] | None = None,
-           **overrides: Any) -> SurveyResult:
-    """Plan (and with ``settings.flight`` fly) the survey of a scene's ``survey`` section in one flight.
+           resume: Resume | None = None, **overrides: Any) -> SurveyResult:
+    """Plan (and with ``settings.flight`` fly) the survey of a scene's ``survey`` section: in one flight, or split
+    into the fewest flights that each fit the battery (``max_flight_min`` less the reserve).
 
     Parameters
     ----------
@@ -148,6 +176,9 @@ def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None 
     home : Home or (lat, lon, alt[, geoid_height_m]), optional
         The geodetic position of the ENU origin for the mission; default the scene's ``origin`` (a scene with
         terrain must not be given another: its origin places the DEM). Without either there is no mission.
+    resume : Resume, optional
+        The photos taken before (:func:`optplan.photogrammetry.resume.read_resume`): kept, counted in the coverage,
+        their stations not flown again; the photos are numbered on from ``resume.first_photo``.
 
     Returns
     -------
@@ -179,8 +210,13 @@ def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None 
     if settings.minsnap is None:
         raise InputError("survey()", "settings.minsnap", None, "a survey needs minimum snap (photos are timed on "
                          "the trajectory)")
+    if resume is not None and not isinstance(resume, Resume):
+        raise InputError("survey()", "resume", type(resume).__name__, "expected a Resume (optplan.photogrammetry."
+                         "read_resume) or None")
     draft = _Draft(scene, spec or survey_spec(scene.survey, scene.source, **overrides),
                    home=Home.for_scene(scene, home))
+    if resume is not None:
+        draft.taken, draft.first_photo = resume.photos, resume.first_photo
     vehicle = scene_vehicle(scene, vehicle)
     status, reason = SurveyStatus.OK, "ok"
     with draft.timed("total"):
@@ -200,49 +236,237 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         d.lanes = plan_lanes(d.target, d.spec, d.scene, vehicle.max_speed_xy)
     log.info("survey: %d lanes at %.1f m standoff, %.2f m/s", len(d.lanes.lanes), d.lanes.standoff_m,
              d.lanes.speed_mps)
-    lanes_min = sum(float(np.linalg.norm(np.diff(ln.path, axis=0), axis=1).sum()) for ln in d.lanes.lanes) / (
-        60 * d.lanes.speed_mps)
-    if d.spec.max_flight_min is not None and lanes_min > d.spec.max_flight_min:     # known before any trajectory
-        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(lanes_min, d.spec.max_flight_min, d.lanes, d.spec,
-                                                                    "at least"))
-    with d.timed("transits"):
-        pieces = _pieces(d.scene, d.lanes, settings)
-    _photographed(d, pieces, settings, vehicle)
+    flights = _flights(d, settings, vehicle)
+    if len(flights) == 1:           # the survey is its one flight
+        one = flights[0]
+        d.lanes, d.plan, d.run, d.photos, d.extras = one.lanes, one.plan, one.run, one.photos, one.extras
+        d.coverage = one.coverage if d.taken is None else _union_coverage(d, [_views(one.photos)])
+        flights = [d]
+    else:
+        _join_flights(d, flights)
     coverage = d.coverage
-    assert coverage is not None         # _photographed returns only with the photos' coverage
+    assert coverage is not None and d.target is not None and d.photos is not None   # every flight has its photos
     if coverage.fraction < d.spec.coverage:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, d.spec, d.target, d.lanes.yaw_rad))
-    minutes, limit = d.extras["flight_time_s"] / 60, d.spec.max_flight_min
-    if limit is not None and minutes > limit:
-        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(minutes, limit, d.lanes, d.spec))
     with d.timed("gcp"):
-        assert d.target is not None and d.photos is not None      # _photographed set them
         d.gcps = tuple(suggest_gcps(d.scene, d.target, d.photos, d.spec.camera, d.spec.gsd_m))
     if d.home is not None and d.spec.camera.trigger != "dji":
         with d.timed("mission"):
-            _mission(d)
+            for k, f in enumerate(flights):
+                _mission(f, f"flight {k + 1}: " if len(flights) > 1 else "")
+            _check_replays(d, flights)
     if settings.flight is not None:
         with d.timed("flight"):
-            _fly(d)
+            for k, f in enumerate(flights):
+                _fly(f, f"flight {k + 1}: " if len(flights) > 1 else "")
+            if d.flights or d.taken is not None:
+                d.flown_coverage = _union_coverage(d, [_views(f.photos, f.flown_positions) for f in flights])
 
 
-def _mission(d: _Draft) -> None:
-    """Step 6: ``mission.plan``, replayed as PX4 flies it; refused when the replay's photos cover less than asked
-    or a leg or the landing breaks the scene's rule."""
+def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list[_Draft]:
+    """The survey's flights (:mod:`optplan.photogrammetry.flights`), each planned (steps 3 to 5): one without a
+    battery limit, else the fewest that fit it. The split is made on estimates, the flights are planned, the
+    estimates of the transits and of the lanes are scaled by what the planned ones took (:func:`_scales`), and the
+    survey is split again while that promises fewer flights or a flight did not fit (:data:`SPLIT_ROUNDS` at
+    most); a flight planned once is not planned again."""
+    lanes = d.lanes
+    assert lanes is not None        # step 2 (_steps) set them
+    units = list(lanes.lanes) if d.taken is None else _untaken(d)
+    budget = d.spec.budget_s
+    if budget is None:
+        return [_flight(d, units, settings, vehicle)]
+    planned: dict[tuple[tuple[int, int, int], ...], _Draft] = {}
+    best: list[_Draft] | None = None
+    scales = (1.0, 1.0)
+    for _ in range(SPLIT_ROUNDS):
+        groups = _split(d, units, vehicle, budget, scales)
+        if best is not None and len(groups) >= len(best) or all(key in planned for key, _ in groups):
+            break
+        drafts = []
+        for key, group in groups:
+            if key not in planned:
+                planned[key] = _flight(d, group, settings, vehicle)
+            drafts.append(planned[key])
+        if all(f.extras["flight_time_s"] <= budget for f in drafts) and (best is None or len(drafts) < len(best)):
+            best = drafts
+        scales = _scales(d, vehicle, list(planned.values()))
+        log.info("survey: %d flights of %s min for %.1f min each; the estimates scaled by %.2f (transits) and %.2f "
+                 "(lanes)", len(drafts), ", ".join(f"{f.extras['flight_time_s'] / 60:.1f}" for f in drafts),
+                 budget / 60, *scales)
+    if best is None:
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
+            f"is not split into flights within the {_duration(budget)} a flight may take in {SPLIT_ROUNDS} tries",
+            lanes, d.spec))
+    return best
+
+
+def _scales(d: _Draft, vehicle: VehicleProfile, flights: list[_Draft]) -> tuple[float, float]:
+    """What the planned ``flights`` took over their estimates, the most of any of them: the transits out and home
+    with the take-off and landing, and the lanes with the turns between them (minimum snap's pieces apart)."""
+    transit, body = 1.0, 1.0
+    climb = _climb_s(d.scene, vehicle)
+    for f in flights:
+        assert f.lanes is not None and len(f.piece_s) == 3     # _flight planned its three pieces
+        t = unit_times(list(f.lanes.lanes), d.scene.start, d.scene.goal, f.lanes.speed_mps, vehicle, climb)
+        out, lanes_s, home = f.piece_s
+        transit = max(transit, (out + home + climb) / (t.out_s[0] + t.home_s[-1]))
+        body = max(body, lanes_s / t.body_s(0, len(t.lane_s) - 1))
+    return 1.02 * transit, 1.02 * body
+
+
+def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float,
+           scales: tuple[float, float]) -> list[tuple[tuple[tuple[int, int, int], ...], list[Lane]]]:
+    """The flights of the split (:func:`optplan.photogrammetry.flights.partition`) with the estimates scaled by
+    ``scales`` (transits, lanes), each ``(key, its lanes or pieces of lanes)``: the lanes cut into pieces
+    (:func:`optplan.photogrammetry.flights.cut_lane`) of at most :data:`PIECE` of a flight, and more where a piece
+    does not fit a flight of its own."""
+    lanes, scene = d.lanes, d.scene
+    assert lanes is not None        # step 2 (_steps) set them
+    climb = _climb_s(scene, vehicle)
+
+    def times(group: list[Lane], joined: list[Lane | None] | None = None) -> UnitTimes:
+        return unit_times(group, scene.start, scene.goal, lanes.speed_mps, vehicle, climb, joined).scaled(*scales)
+
+    alone = times(units)
+    cut: list[tuple[int, np.ndarray]] = []          # (unit, the indices of its stations)
+    for k, unit in enumerate(units):
+        room = budget - alone.out_s[k] - alone.home_s[k]
+        if room <= 0.1 * budget:
+            raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
+                f"needs {_duration(alone.out_s[k] + alone.home_s[k])} to reach its lane {k} and come back alone "
+                f"(take-off, transits and landing), more than 90 % of the {_duration(budget)} a flight may take "
+                f"(max_flight_min {d.spec.max_flight_min:g} less the {d.spec.reserve:.0%} reserve): take off nearer "
+                "the face (the scene's start), or give a larger battery (--max-flight-min) or less reserve "
+                "(--reserve)", lanes, d.spec, split=False))
+        pieces = max(1, math.ceil(alone.lane_s[k] / room), math.ceil(alone.lane_s[k] / (PIECE * budget)))
+        while True:             # a piece's run-in and run-out lengthen it: more pieces until each one fits
+            parts = cut_lane(unit, pieces)
+            t = times([piece(unit, p) for p in parts])
+            if pieces >= len(unit.stations) or all(t.flight_s(i, i) <= budget for i in range(len(parts))):
+                break
+            pieces += 1
+        cut += [(k, p) for p in parts]
+    pairs = list(zip(cut, cut[1:], strict=False))
+    t = times([piece(units[k], p) for k, p in cut], [piece(units[a], np.r_[p, q]) if a == b else None
+                                                      for (a, p), (b, q) in pairs])
+    split = partition(t, budget, np.array([a == b for (a, _), (b, _) in pairs], dtype=bool))
+    if split is None:
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
+            f"cannot fly one photo station of a lane within the {_duration(budget)} a flight may take", lanes,
+            d.spec))
+    if len(split) > MAX_FLIGHTS:
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
+            f"needs {len(split)} flights (more than {MAX_FLIGHTS}) within the {_duration(budget)} a flight may take",
+            lanes, d.spec))
+    return [_group(units, cut[i:j + 1]) for i, j in split]
+
+
+def _group(units: list[Lane], cut: list[tuple[int, np.ndarray]]) -> tuple[tuple[tuple[int, int, int], ...],
+                                                                          list[Lane]]:
+    """A flight's key and lanes from its pieces: the pieces of one lane that fall in one flight flown as one."""
+    merged: dict[int, np.ndarray] = {}
+    for k, p in cut:
+        merged[k] = np.concatenate([merged[k], p]) if k in merged else p
+    key = tuple((k, int(p[0]), int(p[-1])) for k, p in merged.items())
+    return key, [piece(units[k], p) for k, p in merged.items()]
+
+
+def _duration(seconds: float) -> str:
+    """``seconds`` in minutes, or seconds below a minute."""
+    return f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.0f} s"
+
+
+def _flight(d: _Draft, units: list[Lane], settings: PlanSettings, vehicle: VehicleProfile) -> _Draft:
+    """One flight over ``units`` (lanes or pieces of lanes, flown as a serpentine from the start): steps 3 to 5."""
+    assert d.lanes is not None      # step 2 (_steps) set them
+    whole = len(units) == len(d.lanes.lanes) and all(u is ln for u, ln in zip(units, d.lanes.lanes, strict=True))
+    lanes = d.lanes if whole else replace(d.lanes, lanes=serpentine(units, d.scene.start))
+    f = _Draft(d.scene, d.spec, d.target, lanes, home=d.home, timings=d.timings, transits=d.transits)
+    with f.timed("transits"):
+        pieces = _pieces(f.scene, lanes, settings)
+    _photographed(f, pieces, settings, vehicle)
+    return f
+
+
+def _untaken(d: _Draft) -> list[Lane]:
+    """The lanes, or their pieces, whose stations were not photographed before the survey resumed."""
+    lanes, taken = d.lanes, d.taken
+    assert lanes is not None and taken is not None      # called on a resumed survey after step 2
+    tol = 0.5 * lanes.least_spacing_m
+    units = [piece for lane in lanes.lanes for piece in untaken(lane, taken.position, tol)]
+    if not units:
+        raise InputError("command line", "--from-photo", len(taken) + 1, "every photo station of the survey was "
+                         "photographed before it: nothing is left to fly")
+    return units
+
+
+def _join_flights(d: _Draft, flights: list[_Draft]) -> None:
+    """The survey of several flights: their photos one after the other (each on its own flight's clock, its lanes
+    numbered on from the last flight's), the coverage of them all (and of the photos kept when resumed)."""
+    photos = [f.photos for f in flights if f.photos is not None]     # _flight returns only with the photos
+    base = np.cumsum([0] + [int(p.lane.max()) + 1 for p in photos])
+    d.photos = Photos(*(np.concatenate([getattr(p, k) for p in photos]) for k in ("t", "position", "yaw",
+                                                                                  "pitch_deg")),
+                      np.concatenate([p.lane + b for p, b in zip(photos, base, strict=False)]),
+                      np.concatenate([p.speed for p in photos]), np.concatenate([p.lane_t for p in photos]))
+    d.coverage = _union_coverage(d, [_views(p) for p in photos])
+    d.flights = tuple(flights)
+    d.extras = {"flight_time_s": float(sum(f.extras["flight_time_s"] for f in flights)),
+                "max_blur_px": max(f.extras["max_blur_px"] for f in flights),
+                "min_photo_interval_s": min(f.extras["min_photo_interval_s"] for f in flights)}
+
+
+_Views = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""Photos as ``(positions (k, 3), yaw rad (k,), gimbal pitch degrees (k,))``."""
+
+
+def _views(photos: Photos | None, positions: np.ndarray | None = None) -> _Views:
+    """``photos`` as :data:`_Views` (at ``positions`` instead of their own, where given: where they were flown)."""
+    assert photos is not None       # a flight's photos, taken before anything asks for their coverage
+    return (photos.position if positions is None else positions), photos.yaw, photos.pitch_deg
+
+
+def _union_coverage(d: _Draft, views: Sequence[_Views]) -> Coverage:
+    """The coverage of the photos of every flight (``views``) and of those kept from before a resume."""
+    assert d.target is not None     # step 1 (_steps) set it
+    every = ([_views(d.taken)] if d.taken is not None else []) + list(views)
+    P, yaw, pitch = (np.concatenate([v[i] for v in every]) for i in range(3))
+    return compute_coverage(d.target, P, yaw, pitch, d.spec.camera, d.spec.gsd_m, d.scene)
+
+
+def _mission(d: _Draft, which: str = "") -> None:
+    """Step 6: a flight's ``mission.plan``, replayed as PX4 flies it; refused when a leg or the landing breaks the
+    scene's rule or PX4 would refuse the mission (``which`` names the flight in the reason)."""
     run, photos, lanes, target, home = d.run, d.photos, d.lanes, d.target, d.home
     assert run is not None and run.setpoints is not None and photos is not None and lanes is not None
     assert target is not None and home is not None      # steps 2 to 5 set them; _steps calls this with a home
     try:
-        d.mission = mission = plan_mission(d.scene, home, run.setpoints, photos, lanes, d.spec, target)
+        d.mission = plan_mission(d.scene, home, run.setpoints, photos, lanes, d.spec, target)
     except (MissionClearanceError, MissionEndError) as e:
-        raise SurveyRefusal(SurveyStatus.MISSION_FAILED, f"mission.plan cannot be flown safely: {e}") from None
-    flown = mission.replay
-    if mission.coverage.fraction < d.spec.coverage:
-        missed = [e for e in flown.events if "photo" in e] if len(flown.shots) < len(photos) else []
-        what = flown.refused or next(iter(missed or flown.events), "the photos land elsewhere")
-        raise SurveyRefusal(SurveyStatus.MISSION_FAILED, f"mission.plan replayed as PX4 flies it takes "
-                            f"{len(flown.shots)} of {len(photos)} photos, covering {mission.coverage.fraction:.3f} < "
-                            f"{d.spec.coverage:g}: {what}")
+        raise SurveyRefusal(SurveyStatus.MISSION_FAILED, f"{which}mission.plan cannot be flown safely: {e}") from None
+    if d.mission.replay.refused:
+        raise SurveyRefusal(SurveyStatus.MISSION_FAILED, f"{which}mission.plan replayed as PX4 flies it: "
+                            f"{d.mission.replay.refused}")
+
+
+def _check_replays(d: _Draft, flights: list[_Draft]) -> None:
+    """Refuse the survey when the photos its missions take, replayed as PX4 flies them (with those kept from before
+    a resume), cover less than asked."""
+    missions = [f.mission for f in flights if f.mission is not None]        # _mission set every flight's
+    assert d.photos is not None                                             # _steps joined the flights' photos
+    replays = [m.replay for m in missions]
+    coverage = missions[0].coverage if len(flights) == 1 and d.taken is None else _union_coverage(
+        d, [(r.shots, r.shot_yaw, r.shot_pitch_deg) for r in replays])
+    d.extras["replayed_coverage"] = coverage.fraction
+    if coverage.fraction >= d.spec.coverage:
+        return
+    short = [(r, m) for r, m in zip(replays, missions, strict=True) if len(r.shots) < len(m.offsets_m)]
+    flown = short[0][0] if short else replays[0]
+    missed = [e for e in flown.events if "photo" in e] if short else []
+    what = next(iter(missed or flown.events), "the photos land elsewhere")
+    shots = sum(len(r.shots) for r in replays)
+    raise SurveyRefusal(SurveyStatus.MISSION_FAILED, f"mission.plan replayed as PX4 flies it takes {shots} of "
+                        f"{len(d.photos)} photos, covering {coverage.fraction:.3f} < {d.spec.coverage:g}: {what}")
 
 
 def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: PlanSettings,
@@ -261,7 +485,8 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
         chord = min(minsnap.max_chord_m or math.inf, CLOSE_LANES_M)
         lane_settings = replace(settings, minsnap=replace(minsnap, max_chord_m=chord))
     with d.timed("minsnap"):
-        transits = {i: _snap(d.scene, p, vehicle, settings) for i, (lane, p) in enumerate(pieces) if not lane}
+        transits = {i: d.transits.get(p.tobytes()) or d.transits.setdefault(p.tobytes(), _snap(
+            d.scene, p, vehicle, settings)) for i, (lane, p) in enumerate(pieces) if not lane}
     for _ in range(SPEED_ROUNDS):
         d.photos = d.coverage = None
         lane_vehicle = replace(vehicle, max_speed_xy=min(vehicle.max_speed_xy, speed), max_speed_up=min(
@@ -270,6 +495,7 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
             snaps = [_snap(d.scene, p, lane_vehicle, lane_settings) if lane else transits[i]
                      for i, (lane, p) in enumerate(pieces)]
             d.run = run = _joined(d, planned, snaps, vehicle, settings)
+            d.piece_s = tuple(float(sn.trajectory.duration) for sn in snaps if sn.trajectory is not None)
         setpoints, snapped = run.setpoints, run.snapped
         assert setpoints is not None and snapped is not None    # _joined built the run on its trajectory and sampled it
         with d.timed("coverage"):
@@ -298,14 +524,12 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
                         "less front overlap (--overlap, or survey.overlap.front)")
 
 
-def _too_long_reason(minutes: float, limit: float, lanes: LanePlan, spec: SurveySpec, bound: str = "") -> str:
-    """Why the flight is longer than the battery's, and what would shorten it: parts of the target, and what holds
-    the lane speed (a shorter shutter only where the blur limit holds it, with the speed it would allow).
-    ``bound``: ``"at least"`` when ``minutes`` is the lanes' alone at the lane speed (before any trajectory)."""
-    parts = math.ceil(minutes / limit)
-    what = f"flies at least {minutes:.1f} min on its lanes alone" if bound else f"flies {minutes:.1f} min"
-    out = (f"the survey {what}, more than max_flight_min {limit:g}: split the target into at least {parts} parts "
-           f"along the face (regions about {1 / parts:.0%} as wide), each flown on its own battery")
+def _too_long_reason(what: str, lanes: LanePlan, spec: SurveySpec, split: bool = True) -> str:
+    """Why the survey does not fit the battery (``what`` it does), and what would shorten it: what holds the lane
+    speed (a shorter shutter only where the blur limit holds it, with the speed it would allow); with ``split``
+    first a larger battery or less reserve."""
+    out = f"the survey {what}" + ("; give a larger battery (--max-flight-min) or less reserve (--reserve)" if split
+                                   else "")
     limits, speed, cam = lanes.speed_limits_mps, lanes.speed_mps, spec.camera
     held = lanes.held_by
     if held == "blur":
@@ -488,10 +712,15 @@ def _at(t: np.ndarray, times: np.ndarray, positions: np.ndarray) -> np.ndarray:
 
 def _flight_time(scene: Scene, setpoints: Setpoints, vehicle: VehicleProfile) -> float:
     """What the battery sees, s: the take-off from the ground below the start, the trajectory, the landing there."""
+    return float(setpoints.duration) + _climb_s(scene, vehicle)
+
+
+def _climb_s(scene: Scene, vehicle: VehicleProfile) -> float:
+    """The take-off from the ground below the start to it and the landing back there, s."""
     start = scene.start
     ground = [float(o.height(start[None, :2])[0]) for o in scene.obstacles if type(o).ground]
     h = max(float(start[2]) - max(ground, default=float(scene.bounds_min[2])), 0.0)
-    return float(setpoints.duration) + h / vehicle.max_speed_up + h / vehicle.max_speed_down
+    return h / vehicle.max_speed_up + h / vehicle.max_speed_down
 
 
 def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target, yaw_rad: float) -> str:
@@ -515,16 +744,16 @@ def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target, yaw_rad:
 
 # -- step 6: the flight ---------------------------------------------------------------------------------------------
 
-def _fly(d: _Draft) -> None:
-    """The survey flown in RotorPy (the pipeline's stage), and the coverage of the photos where the simulated
-    vehicle was."""
+def _fly(d: _Draft, which: str = "") -> None:
+    """A flight flown in RotorPy (the pipeline's stage), and the coverage of the photos where the simulated vehicle
+    was (``which`` names the flight in the reason)."""
     log.info("survey: flying the setpoints in RotorPy")
     run, ph, target = d.run, d.photos, d.target
     assert run is not None and ph is not None and target is not None    # steps 2 to 5 set them
     ended = stage_fly(run)
     d.plan = ended or run.finish(PlanStatus.OK, "ok")
     if ended is not None:           # the pipeline's rule: a failed flight leaves no setpoints
-        raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, ended.reason)
+        raise SurveyRefusal(SurveyStatus.FLIGHT_FAILED, f"{which}{ended.reason}")
     flight = run.flight
     assert flight is not None       # _fly runs with settings.flight set, and the flight did not end the plan
     flown = _at(ph.t, flight.t, flight.flown)

@@ -9,7 +9,8 @@ survey:
   pitches_deg: [0, -30]
   camera: sony-a6000-16mm    # a built-in name or a mapping of the Camera's fields
   coverage: 0.95
-  max_flight_min: 25         # optional: the battery's flight time
+  max_flight_min: 25         # optional: the battery's flight time; longer surveys are split into flights
+  reserve: 0.2               # the fraction of it kept in reserve (default 0.2)
 ```
 """
 
@@ -25,8 +26,9 @@ from optplan.photogrammetry.camera import DEFAULT_CAMERA, Camera, load_camera, w
 
 __all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec", "OVERRIDES"]
 
-_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min")
-OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "max_flight_min", "shutter_s")
+_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve")
+OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve",
+             "shutter_s")
 """What :func:`survey_spec` (and :func:`optplan.survey`) take as keyword overrides of the section."""
 MAX_PITCHES = 4
 """Most passes (gimbal pitches) a survey flies."""
@@ -34,6 +36,8 @@ MAX_GSD_CM = 100.0
 """Coarsest GSD asked for, cm/px (1 m/px: a satellite's, not a survey's)."""
 MAX_FLIGHT_MIN = 1440.0
 """Longest battery time accepted, minutes (a day)."""
+MAX_RESERVE = 0.9
+"""Largest reserve, a fraction of the battery's flight time."""
 MAX_CORNERS = 1000
 """Most corners of a target polygon or region."""
 MAX_COORD_M = 1e6
@@ -83,6 +87,8 @@ class SurveySpec:
     """Fraction of the target's area to cover."""
     max_flight_min: float | None = None
     """Longest flight the battery allows, minutes (take-off to landing); ``None``: not limited."""
+    reserve: float = 0.2
+    """Fraction of ``max_flight_min`` kept in reserve: each flight lasts at most ``max_flight_min * (1 - reserve)``."""
     source: str = "survey"
     """Where the request came from (for messages)."""
 
@@ -112,6 +118,14 @@ class SurveySpec:
         if self.max_flight_min is not None:
             _positive(self.max_flight_min, src, "survey.max_flight_min", "minutes of flight a battery allows, e.g. 25",
                       MAX_FLIGHT_MIN)
+        if not _number(self.reserve) or not 0 <= self.reserve <= MAX_RESERVE:
+            raise InputError(src, "survey.reserve", self.reserve, f"expected the fraction of max_flight_min kept in "
+                             f"reserve, 0..{MAX_RESERVE:g} (e.g. 0.2)")
+
+    @property
+    def budget_s(self) -> float | None:
+        """The longest flight planned, s: ``max_flight_min`` less the reserve (``None``: not limited)."""
+        return None if self.max_flight_min is None else 60.0 * self.max_flight_min * (1.0 - self.reserve)
 
     @property
     def gsd_m(self) -> float:
@@ -121,7 +135,7 @@ class SurveySpec:
         return {"gsd_cm": self.gsd_cm, "overlap": {"front": self.front, "side": self.side},
                 "pitches_deg": list(self.pitches_deg), "coverage_required": self.coverage,
                 "camera": self.camera.name, "camera_profile": self.camera.summary(),
-                "max_flight_min": self.max_flight_min}
+                "max_flight_min": self.max_flight_min, "reserve": self.reserve}
 
 
 def _number(v: Any) -> bool:
@@ -223,7 +237,7 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
                           "front": overlap.get("front", 0.75), "side": overlap.get("side", 0.65),
                           "pitches_deg": pitches, "camera": load_camera(raw.get("camera", DEFAULT_CAMERA), source),
                           "coverage": raw.get("coverage", 0.95), "max_flight_min": raw.get("max_flight_min"),
-                          "source": source}
+                          "reserve": raw.get("reserve", 0.2), "source": source}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if "camera" in overrides:
         overrides["camera"] = load_camera(overrides["camera"], "command line", "--camera")

@@ -366,7 +366,7 @@ def test_the_too_long_refusal_is_printed_once_and_its_advice_holds(tmp_path, cap
     summary = json.loads((out / "summary.json").read_text())
     reason = summary["reason"]
     assert summary["status"] == SurveyStatus.TOO_LONG.value
-    assert err.count("more than max_flight_min") == 1, err
+    assert err.count("a flight may take") == 1, err
     assert "--shutter" in reason and "survey.camera.shutter_s" in reason, reason
     speed = summary["survey"]["lanes"]["speed_mps"]
     m = re.search(r"held by the blur limit.*?--shutter ([0-9.e-]+),.*?would let them fly ([0-9.]+) m/s", reason)
@@ -401,12 +401,14 @@ def test_every_refusal_is_printed_once(tmp_path, capsys):
     assert "--shutter" in reason and math.isfinite(float(re.search(r"--shutter ([0-9.e-]+)", reason).group(1)))
 
 
-def test_a_battery_shorter_than_the_lanes_alone_is_refused_before_any_trajectory():
-    # 0.95 both ways: 5 lanes of 14 m at 0.3 m/s are 3.9 min of flight before any transit; a 1-minute battery
+def test_a_battery_too_short_for_the_transits_alone_is_refused_before_any_trajectory():
+    # 0.95 both ways: 5 lanes of 14 m at 0.3 m/s; a 3-second battery cannot even reach the face and come back
     scene = apf.scene_from_dict(SMALL_WALL, source="wall.yaml")
-    result = survey(scene, front=0.95, side=0.9, max_flight_min=1.0)
-    assert result.status is SurveyStatus.TOO_LONG and "on its lanes alone" in result.reason, result.reason
+    result = survey(scene, front=0.95, side=0.9, max_flight_min=0.05)
+    assert result.status is SurveyStatus.TOO_LONG, result.reason
+    assert "to reach its lane 0 and come back" in result.reason and "take off nearer the face" in result.reason
     assert result.plan is None and "minsnap" not in result.timings_s
-    minutes = float(re.search(r"at least ([0-9.]+) min", result.reason).group(1))
-    lanes = sum(np.linalg.norm(np.diff(ln.path, axis=0), axis=1).sum() for ln in result.lanes.lanes)
-    assert minutes == pytest.approx(lanes / result.lanes.speed_mps / 60, abs=0.05)
+    seconds = float(re.search(r"needs ([0-9.]+) s to reach", result.reason).group(1))
+    assert seconds > 0.9 * 0.05 * 60 * 0.8
+
+

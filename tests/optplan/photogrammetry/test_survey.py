@@ -185,11 +185,6 @@ def test_refused_when_the_shutter_is_too_slow(tmp_path, capsys):
     assert "use a shutter of at most" in reason
 
 
-def test_refused_when_the_flight_is_longer_than_the_battery(tmp_path, capsys):
-    reason = _refused(tmp_path, capsys, args=["--max-flight-min", "1.5"], status=SurveyStatus.TOO_LONG)
-    assert "more than max_flight_min 1.5: split the target into at least 2 parts" in reason
-
-
 def test_refused_when_no_transit_reaches_the_lanes(tmp_path, capsys):
     data = yaml.safe_load(WALL.read_text())
     room = [{"type": "box", "min": lo, "max": hi} for lo, hi in (
