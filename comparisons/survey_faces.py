@@ -39,6 +39,43 @@ def utm_dem(path: Path, fn: Callable[[np.ndarray, np.ndarray], np.ndarray], size
     return write_dem(path, Z, Affine(1.0, 0.0, e0 - size / 2, 0.0, -1.0, n0 + size / 2), "EPSG:32633")
 
 
+def big_face(folder: Path, name: str = "big-face", width: float = 300.0, height: float = 80.0, seed: int = 7,
+             cell_m: float = 2.0) -> Path:
+    """Write ``name``.tif and ``name``.yaml in ``folder``: a face ``width`` m wide and ``height`` m high (70
+    degrees, its foot wavy by up to 6 m, seeded), on a DEM of ``cell_m`` cells (UTM 33N about :data:`LAT`,
+    :data:`LON`), surveyed whole at 1 cm/px with the default camera in a horizontal pass and one 30 degrees down,
+    from a take-off on the beach 45 m in front of the face's middle, on a 30-minute battery."""
+    rng = np.random.default_rng(seed)
+    phase, waves = rng.uniform(0, 2 * math.pi, 3), rng.uniform(0.5, 2.0, 3)
+    run = height / math.tan(math.radians(70.0))
+
+    def fn(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        foot = sum(w * np.sin(X / (width / (k + 2)) * math.pi + p) for k, (w, p) in enumerate(zip(waves, phase,
+                                                                                                strict=True)))
+        return 1.0 + height * _smooth_step((Y - foot) / run)
+
+    e0, n0 = pyproj.Transformer.from_crs("EPSG:4326", "EPSG:32633", always_xy=True).transform(LON, LAT)
+    nx, ny = int((width + 180) / cell_m), int((run + 200) / cell_m)      # the bounds and the grid's rotation
+    x = (np.arange(nx) + 0.5) * cell_m - nx * cell_m / 2
+    y = (np.arange(ny) + 0.5) * cell_m - 120.0
+    Z = fn(*np.meshgrid(x, y[::-1])).astype("float32")
+    dem = write_dem(folder / f"{name}.tif", Z, Affine(cell_m, 0.0, e0 - nx * cell_m / 2, 0.0, -cell_m,
+                                                     n0 + y[-1] + cell_m / 2), "EPSG:32633")
+    half = width / 2
+    data = {"name": name, "dimension": 3,
+            "origin": {"lat": LAT, "lon": LON, "alt": GEOID_HEIGHT_M, "geoid_height_m": GEOID_HEIGHT_M},
+            "bounds": {"min": [-half - 50, -85, -4], "max": [half + 50, run + 50, height + 40]}, "clearance": 2.0,
+            "start": [0.0, -45.0, round(float(fn(np.array([0.0]), np.array([-45.0]))[0]), 3)],
+            "obstacles": [{"type": "terrain", "file": dem.name, "heights": "geoid"}],
+            "survey": {"target": {"region": [[-half, -15], [half, -15], [half, run + 10], [-half, run + 10]],
+                                  "z": [4.0, height - 2.0], "min_slope_deg": 40},
+                       "gsd_cm": 1.0, "overlap": {"front": 0.75, "side": 0.65}, "pitches_deg": [0, -30],
+                       "camera": "sony-a6000-16mm", "coverage": 0.95, "max_flight_min": 30}}
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
 def _smooth_step(t: np.ndarray) -> np.ndarray:
     t = np.clip(t, 0.0, 1.0)
     return t * t * (3 - 2 * t)

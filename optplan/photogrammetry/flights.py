@@ -28,10 +28,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from optplan.folder import MAX_FLIGHTS
-from optplan.vehicle import VehicleProfile
 from optplan.photogrammetry.lanes import RUN_M, Lane
+from optplan.vehicle import VehicleProfile
 
-__all__ = ["UnitTimes", "unit_times", "rest_to_rest_s", "partition", "cut_lane", "piece", "untaken", "lane_piece", "MAX_FLIGHTS"]
+__all__ = ["UnitTimes", "unit_times", "rest_to_rest_s", "partition", "cut_lane", "piece", "untaken", "lane_piece",
+           "MAX_FLIGHTS"]
 
 @dataclass(frozen=True)
 class UnitTimes:
@@ -63,7 +64,8 @@ def rest_to_rest_s(length_m: np.ndarray | float, speed: float, accel: float) -> 
     """The least time to fly ``length_m`` from rest to rest at most ``speed`` and ``accel``, s (the trapezoid; a
     minimum-snap trajectory within jerk takes longer: the driver scales it by what the planned flights took)."""
     L = np.asarray(length_m, dtype=float)
-    return np.where(L >= speed ** 2 / accel, L / speed + speed / accel, 2.0 * np.sqrt(L / accel))
+    return np.asarray(np.where(L >= speed ** 2 / accel, L / speed + speed / accel, 2.0 * np.sqrt(L / accel)),
+                      dtype=float)
 
 
 def unit_times(units: list[Lane], start: np.ndarray, goal: np.ndarray, lane_speed: float, vehicle: VehicleProfile,
@@ -91,43 +93,64 @@ def unit_times(units: list[Lane], start: np.ndarray, goal: np.ndarray, lane_spee
         rise = d[:, 2] if up else -d[:, 2]           # the vehicle climbs out to the lanes and descends home
         vertical = np.where(rise >= 0, rest_to_rest_s(np.abs(rise), v.max_speed_up, v.max_accel_up),
                             rest_to_rest_s(np.abs(rise), v.max_speed_down, v.max_accel_down))
-        return (rest_to_rest_s(np.hypot(d[:, 0], d[:, 1]), v.max_speed_xy, v.max_accel_xy) + vertical
-                + climb_s / 2 + lane_speed / v.max_accel_xy)
+        out: np.ndarray = (rest_to_rest_s(np.hypot(d[:, 0], d[:, 1]), v.max_speed_xy, v.max_accel_xy) + vertical
+                           + climb_s / 2 + lane_speed / v.max_accel_xy)
+        return out
 
     return UnitTimes(lengths / lane_speed, turn / lane_speed, transit(start, True), transit(goal, False))
 
 
-def partition(times: UnitTimes, budget_s: float, inside: np.ndarray | None = None) -> list[tuple[int, int]] | None:
+def partition(times: UnitTimes, budget_s: float, inside: np.ndarray | None = None,
+              flights: int | None = None) -> list[tuple[int, int]] | None:
     """The fewest contiguous flights ``(first, last)`` of the units each within ``budget_s``; among those the ones
     that cut fewest lanes (``inside[i]``: units ``i`` and ``i + 1`` are pieces of one lane), then whose longest
-    flight is shortest; ``None`` when a unit alone does not fit."""
+    flight is shortest; ``None`` when a unit alone does not fit. With ``flights``: exactly that many, the longest
+    shortest (then the fewest lanes cut), whatever the budget.
+
+    A dynamic programme over ``best[c][j]``, the best way to fly units ``0 .. j - 1`` in ``c`` flights: its key
+    ``(c, lanes cut, longest)`` (or ``(longest, lanes cut, longest)`` for a given number of flights) and where its
+    last flight starts; both orders are kept by extending a prefix (the cuts add up, the longest is a maximum)."""
     n = len(times.lane_s)
     inside = np.zeros(max(n - 1, 0), dtype=bool) if inside is None else inside
+    limit = math.inf if flights is not None else budget_s
+    cost = _costs(times, limit)
+    if flights is None and not np.all(np.diag(cost) <= budget_s) or flights is not None and not 1 <= flights <= n:
+        return None
+    Key = tuple[float, int, float]
+    best: dict[int, dict[int, tuple[Key, int]]] = {0: {0: ((0.0, 0, 0.0), 0)}}
+    for c in range(1, (flights or n) + 1):
+        best[c] = {}
+        for j in range(c, n + 1):
+            options: list[tuple[Key, int]] = []
+            for i, (key, _) in best[c - 1].items():
+                if i < j and cost[i, j - 1] <= limit:
+                    cuts, longest = key[1] + int(i > 0 and inside[i - 1]), max(key[2], cost[i, j - 1])
+                    options.append(((float(c), cuts, longest) if flights is None else (longest, cuts, longest), i))
+            if options:
+                best[c][j] = min(options)
+        if flights is None and n in best[c]:
+            break
+    last = flights if flights is not None else max(best)
+    if n not in best[last]:
+        return None
+    out, j = [], n
+    for c in range(last, 0, -1):
+        i = best[c][j][1]
+        out.append((i, j - 1))
+        j = i
+    return out[::-1]
+
+
+def _costs(times: UnitTimes, limit: float) -> np.ndarray:
+    """``(n, n)`` the estimate of a flight of units ``i`` to ``j``, ``inf`` past the first beyond ``limit``."""
+    n = len(times.lane_s)
     cost = np.full((n, n), math.inf)
     for i in range(n):
         for j in range(i, n):
             cost[i, j] = times.flight_s(i, j)
-            if cost[i, j] > budget_s:
+            if cost[i, j] > limit:
                 break
-    if not np.all(np.diag(cost) <= budget_s):
-        return None
-    # best[j]: (flights, lanes cut, longest) of the units 0..j-1, and start[j] where its last flight starts
-    best: list[tuple[int, int, float]] = [(0, 0, 0.0)] + [(n + 1, n, math.inf)] * n
-    start = [0] * (n + 1)
-    for j in range(1, n + 1):
-        for i in range(j):
-            c = cost[i, j - 1]
-            if c > budget_s:
-                continue
-            flights, cuts, longest = best[i]
-            option = (flights + 1, cuts + int(i > 0 and inside[i - 1]), max(longest, c))
-            if option < best[j]:
-                best[j], start[j] = option, i
-    out, j = [], n
-    while j > 0:
-        out.append((start[j], j - 1))
-        j = start[j]
-    return out[::-1]
+    return cost
 
 
 def cut_lane(lane: Lane, pieces: int) -> list[np.ndarray]:

@@ -83,16 +83,16 @@ def photo_geo(photos: Photos, home: Home) -> PhotoGeo:
 def write_geo_txt(geo: PhotoGeo, path: Path, first_photo: int = 1) -> Path:
     """OpenDroneMap's ``geo.txt`` (module docstring), the photos numbered from ``first_photo``."""
     lines = ["EPSG:4326", "# optplan: heights above the WGS84 ellipsoid; yaw from north, pitch 0 nadir and 90 level"]
-    lines += [f"{photo_name(first_photo - 1 + i)} {geo.lon[i]:.9f} {geo.lat[i]:.9f} {geo.alt_ellipsoid_m[i]:.3f} {geo.yaw_deg[i]:.3f} "
-              f"{geo.pitch_deg[i]:.3f} {geo.roll_deg[i]:.3f}" for i in range(len(geo.lat))]
+    lines += [f"{photo_name(first_photo - 1 + i)} {geo.lon[i]:.9f} {geo.lat[i]:.9f} {geo.alt_ellipsoid_m[i]:.3f} "
+              f"{geo.yaw_deg[i]:.3f} {geo.pitch_deg[i]:.3f} {geo.roll_deg[i]:.3f}" for i in range(len(geo.lat))]
     return atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"))
 
 
 def write_reference_csv(geo: PhotoGeo, path: Path, first_photo: int = 1) -> Path:
     """Agisoft Metashape's camera reference (module docstring), the photos numbered from ``first_photo``."""
     lines = ["# Label,Longitude,Latitude,Altitude (ellipsoidal),Yaw,Pitch,Roll"]
-    lines += [f"{photo_name(first_photo - 1 + i)},{geo.lon[i]:.9f},{geo.lat[i]:.9f},{geo.alt_ellipsoid_m[i]:.3f},{geo.yaw_deg[i]:.3f},"
-              f"{geo.pitch_deg[i]:.3f},{geo.roll_deg[i]:.3f}" for i in range(len(geo.lat))]
+    lines += [f"{photo_name(first_photo - 1 + i)},{geo.lon[i]:.9f},{geo.lat[i]:.9f},{geo.alt_ellipsoid_m[i]:.3f},"
+              f"{geo.yaw_deg[i]:.3f},{geo.pitch_deg[i]:.3f},{geo.roll_deg[i]:.3f}" for i in range(len(geo.lat))]
     return atomic_write(path, lambda f: f.write("\n".join(lines) + "\n"))
 
 

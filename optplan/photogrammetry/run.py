@@ -44,8 +44,8 @@ from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
-from optplan.photogrammetry.georef import Gcp, suggest_gcps
 from optplan.photogrammetry.flights import MAX_FLIGHTS, UnitTimes, cut_lane, partition, piece, unit_times, untaken
+from optplan.photogrammetry.georef import Gcp, suggest_gcps
 from optplan.photogrammetry.lanes import MIN_SPEED_MPS, Lane, LanePlan, plan_lanes, round_down, serpentine
 from optplan.photogrammetry.mission import SurveyMission, plan_mission
 from optplan.photogrammetry.photos import Photos
@@ -85,7 +85,10 @@ SPEED_ROUNDS = 3
 PIECE = 0.25
 """Lanes are cut for the split into pieces of at most this fraction of a flight (a flight may end within a lane
 where that saves a flight; a split at the end of a lane is preferred)."""
-SPLIT_ROUNDS = 4
+FEWER = 0.2
+"""One flight fewer than a split that fits is planned when its estimate is over the budget by at most this fraction
+(the estimates are bounds scaled by the flights planned, not the flights)."""
+SPLIT_ROUNDS = 5
 """Most splits into flights tried, each with the estimates scaled by what the last one's flights took longer."""
 CLOSE_LANES_M = 2.0
 """Lanes or photos closer than this get the lanes' trajectory with chords of at most :data:`CLOSE_LANES_M` between
@@ -246,6 +249,7 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         _join_flights(d, flights)
     coverage = d.coverage
     assert coverage is not None and d.target is not None and d.photos is not None   # every flight has its photos
+    assert d.lanes is not None
     if coverage.fraction < d.spec.coverage:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, d.spec, d.target, d.lanes.yaw_rad))
     with d.timed("gcp"):
@@ -279,8 +283,9 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
     best: list[_Draft] | None = None
     scales = (1.0, 1.0)
     for _ in range(SPLIT_ROUNDS):
-        groups = _split(d, units, vehicle, budget, scales)
-        if best is not None and len(groups) >= len(best) or all(key in planned for key, _ in groups):
+        fewer = None if best is None else len(best) - 1          # once a split fits, one flight fewer is tried
+        groups = _split(d, units, vehicle, budget, scales, fewer)
+        if fewer == 0 or groups is None or all(key in planned for key, _ in groups):
             break
         drafts = []
         for key, group in groups:
@@ -314,12 +319,13 @@ def _scales(d: _Draft, vehicle: VehicleProfile, flights: list[_Draft]) -> tuple[
     return 1.02 * transit, 1.02 * body
 
 
-def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float,
-           scales: tuple[float, float]) -> list[tuple[tuple[tuple[int, int, int], ...], list[Lane]]]:
+def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float, scales: tuple[float, float],
+           flights: int | None = None) -> list[tuple[tuple[tuple[int, int, int], ...], list[Lane]]] | None:
     """The flights of the split (:func:`optplan.photogrammetry.flights.partition`) with the estimates scaled by
     ``scales`` (transits, lanes), each ``(key, its lanes or pieces of lanes)``: the lanes cut into pieces
     (:func:`optplan.photogrammetry.flights.cut_lane`) of at most :data:`PIECE` of a flight, and more where a piece
-    does not fit a flight of its own."""
+    does not fit a flight of its own. With ``flights``: that many, the longest shortest, or ``None`` when its
+    estimate is beyond the budget by more than :data:`FEWER`."""
     lanes, scene = d.lanes, d.scene
     assert lanes is not None        # step 2 (_steps) set them
     climb = _climb_s(scene, vehicle)
@@ -349,11 +355,19 @@ def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float,
     pairs = list(zip(cut, cut[1:], strict=False))
     t = times([piece(units[k], p) for k, p in cut], [piece(units[a], np.r_[p, q]) if a == b else None
                                                       for (a, p), (b, q) in pairs])
-    split = partition(t, budget, np.array([a == b for (a, _), (b, _) in pairs], dtype=bool))
+    inside = np.array([a == b for (a, _), (b, _) in pairs], dtype=bool)
+    if flights is not None:
+        split = partition(t, budget, inside, flights)
+        if split is None or max(t.flight_s(i, j) for i, j in split) > (1 + FEWER) * budget:
+            return None
+        return [_group(units, cut[i:j + 1]) for i, j in split]
+    split = partition(t, budget, inside)
     if split is None:
+        need = max(t.flight_s(i, i) for i in range(len(cut))) / (1 - d.spec.reserve) / 60
         raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
-            f"cannot fly one photo station of a lane within the {_duration(budget)} a flight may take", lanes,
-            d.spec))
+            f"cannot fly one photo station of a lane within the {_duration(budget)} a flight may take (a battery of "
+            f"at least --max-flight-min {math.ceil(need * 10) / 10:g} with the {d.spec.reserve:.0%} reserve would "
+            "fly each station on its own)", lanes, d.spec))
     if len(split) > MAX_FLIGHTS:
         raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
             f"needs {len(split)} flights (more than {MAX_FLIGHTS}) within the {_duration(budget)} a flight may take",
@@ -393,7 +407,8 @@ def _untaken(d: _Draft) -> list[Lane]:
     lanes, taken = d.lanes, d.taken
     assert lanes is not None and taken is not None      # called on a resumed survey after step 2
     tol = 0.5 * lanes.least_spacing_m
-    units = [piece for lane in lanes.lanes for piece in untaken(lane, taken.position, tol)]
+    units = [piece for lane in lanes.lanes      # a photo of another pass may stand at the same place
+             for piece in untaken(lane, taken.position[taken.pitch_deg == lane.pitch_deg], tol)]
     if not units:
         raise InputError("command line", "--from-photo", len(taken) + 1, "every photo station of the survey was "
                          "photographed before it: nothing is left to fly")
@@ -405,10 +420,12 @@ def _join_flights(d: _Draft, flights: list[_Draft]) -> None:
     numbered on from the last flight's), the coverage of them all (and of the photos kept when resumed)."""
     photos = [f.photos for f in flights if f.photos is not None]     # _flight returns only with the photos
     base = np.cumsum([0] + [int(p.lane.max()) + 1 for p in photos])
-    d.photos = Photos(*(np.concatenate([getattr(p, k) for p in photos]) for k in ("t", "position", "yaw",
-                                                                                  "pitch_deg")),
-                      np.concatenate([p.lane + b for p, b in zip(photos, base, strict=False)]),
-                      np.concatenate([p.speed for p in photos]), np.concatenate([p.lane_t for p in photos]))
+    def joined(k: str) -> np.ndarray:
+        return np.concatenate([getattr(p, k) for p in photos])
+
+    d.photos = Photos(joined("t"), joined("position"), joined("yaw"), joined("pitch_deg"),
+                      np.concatenate([p.lane + b for p, b in zip(photos, base, strict=False)]), joined("speed"),
+                      joined("lane_t"))
     d.coverage = _union_coverage(d, [_views(p) for p in photos])
     d.flights = tuple(flights)
     d.extras = {"flight_time_s": float(sum(f.extras["flight_time_s"] for f in flights)),
