@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyproj
@@ -37,6 +38,21 @@ def utm_dem(path: Path, fn: Callable[[np.ndarray, np.ndarray], np.ndarray], size
     x = np.arange(size) + 0.5 - size / 2
     Z = fn(*np.meshgrid(x, -x)).astype("float32")
     return write_dem(path, Z, Affine(1.0, 0.0, e0 - size / 2, 0.0, -1.0, n0 + size / 2), "EPSG:32633")
+
+
+def long_wall(width_m: float = 24.0) -> dict[str, Any]:
+    """A box face ``width_m`` wide and 3 m high 10 m in front of the start, at a geodetic origin, surveyed at
+    0.3 cm/px with the DJI P4P's optics fired by cable (1/2000 s): a scene mapping (``apf.scene_from_dict``)."""
+    from optplan.photogrammetry import CAMERAS
+
+    cam = {**CAMERAS["dji-p4p"].summary(), "shutter_s": 0.0005, "trigger": "cable"}
+    cam.pop("name")
+    w = width_m / 2
+    return {"name": "long-wall", "dimension": 3, "origin": {"lat": 46.52, "lon": 6.57, "alt": 420.0},
+            "bounds": {"min": [-w - 15, -20, 0], "max": [w + 15, 20, 15]}, "start": [0, 0, 2.5], "clearance": 1.5,
+            "obstacles": [{"type": "box", "min": [-w, 10, 0], "max": [w, 11, 4]}],
+            "survey": {"target": {"polygon": [[-w, 10, 1], [w, 10, 1], [w, 10, 4], [-w, 10, 4]]},
+                       "gsd_cm": 0.3, "pitches_deg": [0], "camera": cam}}
 
 
 def big_face(folder: Path, name: str = "big-face", width: float = 300.0, height: float = 80.0, seed: int = 7,

@@ -5,7 +5,6 @@ through the command line as a user runs it."""
 
 from __future__ import annotations
 
-import copy
 import csv
 import json
 
@@ -13,6 +12,7 @@ import numpy as np
 import pytest
 
 import apf
+from comparisons.survey_faces import long_wall
 from optplan import InputError, survey
 from optplan.cli import main
 from optplan.folder import open_plan_folder
@@ -26,17 +26,6 @@ from tests.optplan.photogrammetry.test_hostile import SMALL_WALL
 CLIFF = SCENES / "sea-cliff-survey.yaml"
 SLOW = {"front": 0.9, "side": 0.8, "shutter_s": 0.004}
 """Slow lanes (0.3 m/s, held by the blur): the lanes, not the transits, take a battery's time."""
-
-
-def _long_wall(width_m: float = 24.0) -> dict:
-    """A box face ``width_m`` wide and 3 m high, 10 m in front of the start, placed at a geodetic origin (missions)."""
-    data = copy.deepcopy(SMALL_WALL)
-    w = width_m / 2
-    data.update(name="long-wall", origin={"lat": 46.52, "lon": 6.57, "alt": 420.0},
-                bounds={"min": [-w - 15, -20, 0], "max": [w + 15, 20, 15]},
-                obstacles=[{"type": "box", "min": [-w, 10, 0], "max": [w, 11, 4]}])
-    data["survey"]["target"] = {"polygon": [[-w, 10, 1], [w, 10, 1], [w, 10, 4], [-w, 10, 4]]}
-    return data
 
 
 def _photos_csv(path):
@@ -103,8 +92,8 @@ def test_what_is_left_of_a_lane_after_photos_were_taken():
 # -- surveys of our own, 1 to 5 flights -----------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def long_wall():
-    scene = apf.scene_from_dict(_long_wall(), source="long-wall.yaml")
+def wall_in_one():
+    scene = apf.scene_from_dict(long_wall(), source="long-wall.yaml")
     return scene, survey(scene, **SLOW)
 
 
@@ -134,8 +123,8 @@ def _check_split(result, one, flights):
 
 
 @pytest.mark.parametrize(("battery_min", "flights"), [(8.0, 1), (5.0, 2), (3.0, 3), (2.5, 4), (2.1, 5)])
-def test_a_long_wall_in_one_to_five_flights(long_wall, battery_min, flights):
-    scene, one = long_wall
+def test_a_long_wall_in_one_to_five_flights(wall_in_one, battery_min, flights):
+    scene, one = wall_in_one
     result = survey(scene, max_flight_min=battery_min, **SLOW)
     _check_split(result, one, flights)
     if flights == 1:                # it fits: the one flight, as planned without a battery
@@ -156,7 +145,7 @@ def test_rough_toes_in_several_flights(tmp_path, seed):
 
 def test_a_lane_longer_than_a_battery_is_flown_in_pieces():
     # one lane 60 m long at 0.3 m/s (200 s) and a battery of 2.5 minutes: the lane is cut between flights
-    data = _long_wall(60.0)
+    data = long_wall(60.0)
     data["survey"]["target"]["polygon"] = [[-30, 10, 2], [30, 10, 2], [30, 10, 3], [-30, 10, 3]]
     scene = apf.scene_from_dict(data, source="long-wall.yaml")
     one = survey(scene, front=0.9, side=0.5, shutter_s=0.004)
@@ -277,7 +266,7 @@ def test_a_one_flight_survey_replaces_the_flights_of_an_earlier_one(tmp_path, ca
     path = tmp_path / "long-wall.yaml"
     import yaml
 
-    path.write_text(yaml.safe_dump(_long_wall()))
+    path.write_text(yaml.safe_dump(long_wall()))
     out = tmp_path / "out"
     base = ["survey", str(path), "--out", str(out), "--no-plot", "--overlap", "0.9,0.8", "--shutter", "0.004"]
     assert main([*base, "--max-flight-min", "5"]) == 0
@@ -292,7 +281,7 @@ def test_each_flight_flies_in_the_simulator(tmp_path):
     import yaml
 
     path = tmp_path / "long-wall.yaml"
-    path.write_text(yaml.safe_dump(_long_wall(12.0)))
+    path.write_text(yaml.safe_dump(long_wall(12.0)))
     out = tmp_path / "out"
     assert main(["survey", str(path), "--out", str(out), "--no-plot", "--overlap", "0.9,0.8", "--shutter", "0.004",
                  "--max-flight-min", "2.5", "--fly"]) == 0
