@@ -62,6 +62,10 @@ def read_resume(folder: str | Path, from_photo: int, scene: apf.Scene, spec: Sur
     if not isinstance(s, dict) or summary.get("success") is not True:
         raise InputError(str(summary_file), "success", summary.get("success") if isinstance(summary, dict) else None,
                          "not a successful survey's folder: only a survey that was flown can be resumed")
+    if isinstance(s.get("flight"), dict):
+        raise InputError("command line", "--resume", str(folder), f"is flight {s['flight'].get('index')} of a survey "
+                         f"in several: give the survey's folder ({folder.parent}), whose photos are numbered across "
+                         "its flights (the flights before this one are kept then too)")
     ref = summary.get("reference", {})
     if not isinstance(ref, dict) or ref.get("scene_sha256") != scene_sha256(scene):
         raise InputError(str(summary_file), "reference.scene_sha256", ref.get("scene_sha256") if isinstance(

@@ -249,7 +249,7 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         _join_flights(d, flights)
     coverage = d.coverage
     assert coverage is not None and d.target is not None and d.photos is not None   # every flight has its photos
-    assert d.lanes is not None
+    assert d.lanes is not None                                                      # and its lanes
     if coverage.fraction < d.spec.coverage:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, d.spec, d.target, d.lanes.yaw_rad))
     with d.timed("gcp"):
@@ -265,6 +265,11 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
                 _fly(f, f"flight {k + 1}: " if len(flights) > 1 else "")
             if d.flights or d.taken is not None:
                 d.flown_coverage = _union_coverage(d, [_views(f.photos, f.flown_positions) for f in flights])
+            if d.flights:
+                offset = np.concatenate([np.linalg.norm(f.flown_positions - f.photos.position, axis=1)
+                                         for f in flights if f.flown_positions is not None and f.photos is not None])
+                d.extras["flown"] = {"max_photo_offset_m": float(offset.max()),
+                                     "mean_photo_offset_m": float(offset.mean())}
 
 
 def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list[_Draft]:
@@ -287,11 +292,15 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
         groups = _split(d, units, vehicle, budget, scales, fewer)
         if fewer == 0 or groups is None or all(key in planned for key, _ in groups):
             break
-        drafts = []
-        for key, group in groups:
-            if key not in planned:
-                planned[key] = _flight(d, group, settings, vehicle)
-            drafts.append(planned[key])
+        try:
+            for key, group in groups:
+                if key not in planned:
+                    planned[key] = _flight(d, group, settings, vehicle)
+        except SurveyRefusal:
+            if best is None:
+                raise
+            break                   # one flight fewer cannot be flown: the split that fits stands
+        drafts = [planned[key] for key, _ in groups]
         if all(f.extras["flight_time_s"] <= budget for f in drafts) and (best is None or len(drafts) < len(best)):
             best = drafts
         scales = _scales(d, vehicle, list(planned.values()))
@@ -310,9 +319,10 @@ def _scales(d: _Draft, vehicle: VehicleProfile, flights: list[_Draft]) -> tuple[
     with the take-off and landing, and the lanes with the turns between them (minimum snap's pieces apart)."""
     transit, body = 1.0, 1.0
     climb = _climb_s(d.scene, vehicle)
-    for f in flights:
+    assert d.lanes is not None      # step 2 (_steps) set them
+    for f in flights:               # at the lane speed the split assumed (a flight may have had to fly slower)
         assert f.lanes is not None and len(f.piece_s) == 3     # _flight planned its three pieces
-        t = unit_times(list(f.lanes.lanes), d.scene.start, d.scene.goal, f.lanes.speed_mps, vehicle, climb)
+        t = unit_times(list(f.lanes.lanes), d.scene.start, d.scene.goal, d.lanes.speed_mps, vehicle, climb)
         out, lanes_s, home = f.piece_s
         transit = max(transit, (out + home + climb) / (t.out_s[0] + t.home_s[-1]))
         body = max(body, lanes_s / t.body_s(0, len(t.lane_s) - 1))

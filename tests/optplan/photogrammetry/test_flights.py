@@ -242,6 +242,7 @@ def test_a_survey_resumed_halfway_through_its_first_flight(cliff_flights, tmp_pa
     (["--resume", "{out}", "--from-photo", "100000"], "--from-photo"),
     (["--resume", "{out}", "--from-photo", "3", "--gsd", "0.6"], "survey.gsd_cm"),
     (["--resume", "{out}", "--from-photo", "3", "--out", "{out}"], "--out"),
+    (["--resume", "{out}/flight-2", "--from-photo", "90"], "--resume"),
     (["--reserve", "0.95"], "survey.reserve"),
 ])
 def test_a_bad_resume_or_reserve_is_bad_input(cliff_flights, tmp_path, capsys, args, key):
@@ -281,12 +282,13 @@ def test_each_flight_flies_in_the_simulator(tmp_path):
     import yaml
 
     path = tmp_path / "long-wall.yaml"
-    path.write_text(yaml.safe_dump(long_wall(12.0)))
+    path.write_text(yaml.safe_dump(long_wall(6.0)))
     out = tmp_path / "out"
     assert main(["survey", str(path), "--out", str(out), "--no-plot", "--overlap", "0.9,0.8", "--shutter", "0.004",
-                 "--max-flight-min", "2.5", "--fly"]) == 0
+                 "--max-flight-min", "1.7", "--fly"]) == 0
     s = json.loads((out / "summary.json").read_text())["survey"]
     assert len(s["flights"]) >= 2 and s["flown"]["coverage"] >= 0.95
+    assert 0 <= s["flown"]["max_photo_offset_m"] <= 0.1          # the tracking bound
     for f in s["flights"]:
         flown = json.loads((out / f["folder"] / "summary.json").read_text())
         assert flown["flight"]["success"]
