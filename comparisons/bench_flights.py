@@ -4,7 +4,7 @@ Problem measured: from a scene whose survey one battery cannot fly to flights th
 less the 20 % reserve), each planned, checked and its mission replayed as PX4 flies it, their photos covering the
 target together (``docs/survey.md``, Several flights):
 
-- ``sea-cliff-survey`` at 0.5 cm/px on the scene's 25-minute battery, beside the same survey in one flight (the
+- ``sea-cliff-survey`` at 0.5 cm/px on the scene's 30-minute battery, beside the same survey in one flight (the
   battery lifted to 120 minutes: what the split costs in planning time and flight time);
 - ``big-face`` (``comparisons/survey_faces.py``: 300 m x 80 m of a 70 degree face on a 2 m DEM, 1 cm/px, passes at 0
   and -30 degrees, a 30-minute battery), beside it in one flight;

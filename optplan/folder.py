@@ -490,7 +490,7 @@ def _check_outcome(summary: dict[str, Any], check: _Checker, rerun: str) -> None
     flights = survey.get("flights") if isinstance(survey, dict) else None
     if flights:
         here = Path(check.source).parent
-        names = ", ".join(str(here / f"flight-{k}") for k in range(1, len(flights) + 1)) if isinstance(
+        names = ", ".join(str(here / name) for name in FLIGHT_FOLDERS[:len(flights)]) if isinstance(
             flights, list) else "flight-1, ..."
         raise InputError(check.source, "survey.flights", f"{len(flights)} flights", "the survey is flown in "
                          f"several flights, each from its own folder: give them one at a time, in order: {names} "

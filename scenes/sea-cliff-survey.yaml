@@ -20,4 +20,4 @@ survey:
   pitches_deg: [0, -30]
   camera: sony-a6000-16mm
   coverage: 0.95
-  max_flight_min: 25      # a survey quadrotor's battery gives about 30 minutes: keep 5 in reserve
+  max_flight_min: 30      # a survey quadrotor's battery, take-off to landing; 20 % kept in reserve: 24 min a flight

@@ -126,7 +126,9 @@ class SurveyResult:
 
 def flight_folder(k: int) -> str:
     """The folder of flight ``k`` (0 the first) in a survey's folder."""
-    return f"flight-{k + 1}"
+    from optplan.folder import FLIGHT_FOLDERS
+
+    return FLIGHT_FOLDERS[k]
 
 
 def _flight_row(k: int, flight: SurveyResult, max_flight_min: float | None) -> dict[str, Any]:
