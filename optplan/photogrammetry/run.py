@@ -85,6 +85,10 @@ SPEED_ROUNDS = 3
 PIECE = 0.25
 """Lanes are cut for the split into pieces of at most this fraction of a flight (a flight may end within a lane
 where that saves a flight; a split at the end of a lane is preferred)."""
+PRIOR_SCALES = (1.2, 1.25)
+"""What minimum snap's flights take over the estimates before any is planned (transits, lanes): the least of what
+the surveys of ``comparisons/bench_flights.py`` and the tests took (transits 1.02 to 1.34, lanes 1.21 to 1.55),
+so that a survey a little longer than a battery is split in the first round rather than planned whole first."""
 FEWER = 0.2
 """One flight fewer than a split that fits is planned when its estimate is over the budget by at most this fraction
 (the estimates are bounds scaled by the flights planned, not the flights)."""
@@ -286,7 +290,7 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
         return [_flight(d, units, settings, vehicle)]
     planned: dict[tuple[tuple[int, int, int], ...], _Draft] = {}
     best: list[_Draft] | None = None
-    scales = (1.0, 1.0)
+    scales = PRIOR_SCALES
     for _ in range(SPLIT_ROUNDS):
         fewer = None if best is None else len(best) - 1          # once a split fits, one flight fewer is tried
         groups = _split(d, units, vehicle, budget, scales, fewer)
@@ -304,8 +308,8 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
         if all(f.extras["flight_time_s"] <= budget for f in drafts) and (best is None or len(drafts) < len(best)):
             best = drafts
         scales = _scales(d, vehicle, list(planned.values()))
-        log.info("survey: %d flights of %s min for %.1f min each; the estimates scaled by %.2f (transits) and %.2f "
-                 "(lanes)", len(drafts), ", ".join(f"{f.extras['flight_time_s'] / 60:.1f}" for f in drafts),
+        log.info("survey: %d flight(s) of %s min for %.1f min each; the estimates scaled by %.2f (transits) and "
+                 "%.2f (lanes)", len(drafts), ", ".join(f"{f.extras['flight_time_s'] / 60:.1f}" for f in drafts),
                  budget / 60, *scales)
     if best is None:
         raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
