@@ -23,16 +23,32 @@ and splits again with the estimates scaled by what the planned flights took long
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from optplan.folder import MAX_FLIGHTS
-from optplan.photogrammetry.lanes import RUN_M, Lane
+from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
+from optplan.photogrammetry.lanes import RUN_M, Lane, LanePlan, round_down
+from optplan.photogrammetry.spec import SurveySpec
+from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.vehicle import VehicleProfile
 
-__all__ = ["UnitTimes", "unit_times", "rest_to_rest_s", "partition", "cut_lane", "piece", "untaken", "lane_piece",
-           "MAX_FLIGHTS"]
+__all__ = ["UnitTimes", "unit_times", "rest_to_rest_s", "partition", "split", "cut_lane", "piece", "untaken",
+           "lane_piece", "duration", "too_long_reason", "MAX_FLIGHTS", "PIECE", "FEWER", "PRIOR_SCALES"]
+
+PIECE = 0.25
+"""Lanes are cut for the split into pieces of at most this fraction of a flight (a flight may end within a lane
+where that saves a flight; a split at the end of a lane is preferred)."""
+PRIOR_SCALES = (1.2, 1.25)
+"""What minimum snap's flights take over the estimates before any is planned (transits, lanes): the least of what
+the surveys of ``comparisons/bench_flights.py`` and the tests took (transits 1.02 to 1.34, lanes 1.21 to 1.55),
+so that a survey a little longer than a battery is split in the first round rather than planned whole first."""
+FEWER = 0.2
+"""One flight fewer than a split that fits is planned when its estimate is over the budget by at most this fraction
+(the estimates are bounds scaled by the flights planned, not the flights)."""
+
 
 @dataclass(frozen=True)
 class UnitTimes:
@@ -184,3 +200,98 @@ def lane_piece(lane: Lane, stations: np.ndarray) -> Lane:
     hi = int(np.searchsorted(along, along[at[1]] + RUN_M, side="left"))
     lo, hi = max(min(lo, at[0] - 1), 0), min(max(hi, at[1] + 1), len(lane.path) - 1)
     return Lane(lane.pitch_deg, lane.path[lo:hi + 1], lane.stations[stations])
+
+
+def split(units: list[Lane], times: Callable[[list[Lane], list[Lane | None] | None], UnitTimes], budget: float,
+          spec: SurveySpec, lanes: LanePlan,
+          flights: int | None = None) -> list[tuple[tuple[tuple[int, int, int], ...], list[Lane]]] | None:
+    """The flights of the split (:func:`partition`), each ``(key, its lanes or pieces of lanes)``, on the estimates
+    ``times(units, joined)`` (:func:`unit_times`, scaled): the lanes cut into pieces (:func:`cut_lane`) of at most
+    :data:`PIECE` of a flight, and more where a piece does not fit a flight of its own. With ``flights``: that many,
+    the longest shortest, or ``None`` when its estimate is beyond the budget by more than :data:`FEWER`.
+
+    Raises
+    ------
+    SurveyRefusal
+        ``TOO_LONG`` (with what would work) when the transits to a lane and back alone take more than 90 % of
+        ``budget``, when one photo station cannot be flown on its own, or when more than :data:`MAX_FLIGHTS` would
+        be needed.
+    """
+    alone = times(units, None)
+    cut: list[tuple[int, np.ndarray]] = []          # (unit, the indices of its stations)
+    for k, unit in enumerate(units):
+        room = budget - alone.out_s[k] - alone.home_s[k]
+        if room <= 0.1 * budget:
+            raise SurveyRefusal(SurveyStatus.TOO_LONG, too_long_reason(
+                f"needs {duration(alone.out_s[k] + alone.home_s[k])} to reach its lane {k} and come back alone "
+                f"(take-off, transits and landing), more than 90 % of the {duration(budget)} a flight may take "
+                f"(max_flight_min {spec.max_flight_min:g} less the {spec.reserve:.0%} reserve): take off nearer "
+                "the face (the scene's start), or give a larger battery (--max-flight-min) or less reserve "
+                "(--reserve)", lanes, spec, split=False))
+        pieces = max(1, math.ceil(alone.lane_s[k] / room), math.ceil(alone.lane_s[k] / (PIECE * budget)))
+        while True:             # a piece's run-in and run-out lengthen it: more pieces until each one fits
+            parts = cut_lane(unit, pieces)
+            t = times([piece(unit, p) for p in parts], None)
+            if pieces >= len(unit.stations) or all(t.flight_s(i, i) <= budget for i in range(len(parts))):
+                break
+            pieces += 1
+        cut += [(k, p) for p in parts]
+    pairs = list(zip(cut, cut[1:], strict=False))
+    t = times([piece(units[k], p) for k, p in cut], [piece(units[a], np.r_[p, q]) if a == b else None
+                                                      for (a, p), (b, q) in pairs])
+    inside = np.array([a == b for (a, _), (b, _) in pairs], dtype=bool)
+    if flights is not None:
+        split = partition(t, budget, inside, flights)
+        if split is None or max(t.flight_s(i, j) for i, j in split) > (1 + FEWER) * budget:
+            return None
+        return [_group(units, cut[i:j + 1]) for i, j in split]
+    split = partition(t, budget, inside)
+    if split is None:
+        need = max(t.flight_s(i, i) for i in range(len(cut))) / (1 - spec.reserve) / 60
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, too_long_reason(
+            f"cannot fly one photo station of a lane within the {duration(budget)} a flight may take (a battery of "
+            f"at least --max-flight-min {math.ceil(need * 10) / 10:g} with the {spec.reserve:.0%} reserve would "
+            "fly each station on its own)", lanes, spec))
+    if len(split) > MAX_FLIGHTS:
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, too_long_reason(
+            f"needs {len(split)} flights (more than {MAX_FLIGHTS}) within the {duration(budget)} a flight may take",
+            lanes, spec))
+    return [_group(units, cut[i:j + 1]) for i, j in split]
+
+
+def _group(units: list[Lane], cut: list[tuple[int, np.ndarray]]) -> tuple[tuple[tuple[int, int, int], ...],
+                                                                          list[Lane]]:
+    """A flight's key and lanes from its pieces: the pieces of one lane that fall in one flight flown as one."""
+    merged: dict[int, np.ndarray] = {}
+    for k, p in cut:
+        merged[k] = np.concatenate([merged[k], p]) if k in merged else p
+    key = tuple((k, int(p[0]), int(p[-1])) for k, p in merged.items())
+    return key, [piece(units[k], p) for k, p in merged.items()]
+
+
+def duration(seconds: float) -> str:
+    """``seconds`` in minutes, or seconds below a minute."""
+    return f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.0f} s"
+
+
+def too_long_reason(what: str, lanes: LanePlan, spec: SurveySpec, split: bool = True) -> str:
+    """Why the survey does not fit the battery (``what`` it does), and what would shorten it: what holds the lane
+    speed (a shorter shutter only where the blur limit holds it, with the speed it would allow); with ``split``
+    first a larger battery or less reserve."""
+    out = f"the survey {what}" + ("; give a larger battery (--max-flight-min) or less reserve (--reserve)" if split
+                                   else "")
+    limits, speed, cam = lanes.speed_limits_mps, lanes.speed_mps, spec.camera
+    held = lanes.held_by
+    if held == "blur":
+        others = {k: v for k, v in limits.items() if k != "blur"}
+        nxt = min(others, key=others.__getitem__)
+        shutter = round_down(cam.shutter_s * limits["blur"] / others[nxt])
+        return (f"{out}; or shorten the exposure: the lanes fly {speed:.2f} m/s, held by the blur limit of "
+                f"{MAX_BLUR_PX:g} px with the {cam.shutter_s:g} s shutter: a shutter of {shutter} s "
+                f"({shutter_hint(shutter)}) would let them fly {others[nxt]:.2f} m/s, where the {nxt} limit holds "
+                "them")
+    if held == "trigger interval":
+        return (f"{out}; the lanes fly {speed:.2f} m/s, held by the camera's trigger interval "
+                f"{cam.min_trigger_interval_s:g} s over the photo spacing {lanes.photo_spacing_m:.2f} m: less front "
+                f"overlap (--overlap, or survey.overlap.front, now {spec.front:g}) spaces the photos further")
+    return f"{out}; the lanes fly {speed:.2f} m/s, the vehicle's max_speed_xy"

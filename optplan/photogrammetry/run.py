@@ -3,7 +3,10 @@
 Steps (each a small function; :func:`survey` drives them and turns a :class:`SurveyRefusal` into the result):
 
 1. the request (:func:`optplan.photogrammetry.spec.survey_spec`) and the target (:func:`build_target`);
-2. the lanes (:func:`plan_lanes`) at the lane speed: the blur limit, the trigger interval and the vehicle;
+2. the lanes (:func:`plan_lanes`) at the lane speed: the blur limit, the trigger interval and the vehicle; with a
+   battery (``max_flight_min`` less the reserve) too short for them all, split into the fewest flights that fit it
+   (:mod:`optplan.photogrammetry.flights`), steps 3 to 6 then made for each flight (:func:`_flights`) and the
+   coverage counted on the photos of them all;
 3. the path in three pieces: from the start to the first lane; the lanes and the transits between them; back to
    the start. Each transit is a straight segment (or climbs out of a take-off, descends into a landing) where it
    keeps the clearance and the ground rule, else planned by the pipeline (planner and smoother, :func:`optplan.plan`
@@ -44,9 +47,17 @@ from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
-from optplan.photogrammetry.flights import MAX_FLIGHTS, UnitTimes, cut_lane, partition, piece, unit_times, untaken
+from optplan.photogrammetry.flights import (
+    PRIOR_SCALES,
+    UnitTimes,
+    duration,
+    split,
+    too_long_reason,
+    unit_times,
+    untaken,
+)
 from optplan.photogrammetry.georef import Gcp, suggest_gcps
-from optplan.photogrammetry.lanes import MIN_SPEED_MPS, Lane, LanePlan, plan_lanes, round_down, serpentine
+from optplan.photogrammetry.lanes import MIN_SPEED_MPS, Lane, LanePlan, plan_lanes, serpentine
 from optplan.photogrammetry.mission import SurveyMission, plan_mission
 from optplan.photogrammetry.photos import Photos
 from optplan.photogrammetry.result import SurveyResult
@@ -82,16 +93,6 @@ log = logging.getLogger(__name__)
 
 SPEED_ROUNDS = 3
 """Most trajectories tried with a lowered speed cap when the blur or the trigger interval is broken."""
-PIECE = 0.25
-"""Lanes are cut for the split into pieces of at most this fraction of a flight (a flight may end within a lane
-where that saves a flight; a split at the end of a lane is preferred)."""
-PRIOR_SCALES = (1.2, 1.25)
-"""What minimum snap's flights take over the estimates before any is planned (transits, lanes): the least of what
-the surveys of ``comparisons/bench_flights.py`` and the tests took (transits 1.02 to 1.34, lanes 1.21 to 1.55),
-so that a survey a little longer than a battery is split in the first round rather than planned whole first."""
-FEWER = 0.2
-"""One flight fewer than a split that fits is planned when its estimate is over the budget by at most this fraction
-(the estimates are bounds scaled by the flights planned, not the flights)."""
 SPLIT_ROUNDS = 5
 """Most splits into flights tried, each with the estimates scaled by what the last one's flights took longer."""
 CLOSE_LANES_M = 2.0
@@ -312,8 +313,8 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
                  "%.2f (lanes)", len(drafts), ", ".join(f"{f.extras['flight_time_s'] / 60:.1f}" for f in drafts),
                  budget / 60, *scales)
     if best is None:
-        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
-            f"is not split into flights within the {_duration(budget)} a flight may take in {SPLIT_ROUNDS} tries",
+        raise SurveyRefusal(SurveyStatus.TOO_LONG, too_long_reason(
+            f"is not split into flights within the {duration(budget)} a flight may take in {SPLIT_ROUNDS} tries",
             lanes, d.spec))
     return best
 
@@ -335,11 +336,8 @@ def _scales(d: _Draft, vehicle: VehicleProfile, flights: list[_Draft]) -> tuple[
 
 def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float, scales: tuple[float, float],
            flights: int | None = None) -> list[tuple[tuple[tuple[int, int, int], ...], list[Lane]]] | None:
-    """The flights of the split (:func:`optplan.photogrammetry.flights.partition`) with the estimates scaled by
-    ``scales`` (transits, lanes), each ``(key, its lanes or pieces of lanes)``: the lanes cut into pieces
-    (:func:`optplan.photogrammetry.flights.cut_lane`) of at most :data:`PIECE` of a flight, and more where a piece
-    does not fit a flight of its own. With ``flights``: that many, the longest shortest, or ``None`` when its
-    estimate is beyond the budget by more than :data:`FEWER`."""
+    """:func:`optplan.photogrammetry.flights.split` of ``units`` on the estimates of this scene and vehicle scaled by
+    ``scales`` (transits, lanes)."""
     lanes, scene = d.lanes, d.scene
     assert lanes is not None        # step 2 (_steps) set them
     climb = _climb_s(scene, vehicle)
@@ -347,61 +345,7 @@ def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float,
     def times(group: list[Lane], joined: list[Lane | None] | None = None) -> UnitTimes:
         return unit_times(group, scene.start, scene.goal, lanes.speed_mps, vehicle, climb, joined).scaled(*scales)
 
-    alone = times(units)
-    cut: list[tuple[int, np.ndarray]] = []          # (unit, the indices of its stations)
-    for k, unit in enumerate(units):
-        room = budget - alone.out_s[k] - alone.home_s[k]
-        if room <= 0.1 * budget:
-            raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
-                f"needs {_duration(alone.out_s[k] + alone.home_s[k])} to reach its lane {k} and come back alone "
-                f"(take-off, transits and landing), more than 90 % of the {_duration(budget)} a flight may take "
-                f"(max_flight_min {d.spec.max_flight_min:g} less the {d.spec.reserve:.0%} reserve): take off nearer "
-                "the face (the scene's start), or give a larger battery (--max-flight-min) or less reserve "
-                "(--reserve)", lanes, d.spec, split=False))
-        pieces = max(1, math.ceil(alone.lane_s[k] / room), math.ceil(alone.lane_s[k] / (PIECE * budget)))
-        while True:             # a piece's run-in and run-out lengthen it: more pieces until each one fits
-            parts = cut_lane(unit, pieces)
-            t = times([piece(unit, p) for p in parts])
-            if pieces >= len(unit.stations) or all(t.flight_s(i, i) <= budget for i in range(len(parts))):
-                break
-            pieces += 1
-        cut += [(k, p) for p in parts]
-    pairs = list(zip(cut, cut[1:], strict=False))
-    t = times([piece(units[k], p) for k, p in cut], [piece(units[a], np.r_[p, q]) if a == b else None
-                                                      for (a, p), (b, q) in pairs])
-    inside = np.array([a == b for (a, _), (b, _) in pairs], dtype=bool)
-    if flights is not None:
-        split = partition(t, budget, inside, flights)
-        if split is None or max(t.flight_s(i, j) for i, j in split) > (1 + FEWER) * budget:
-            return None
-        return [_group(units, cut[i:j + 1]) for i, j in split]
-    split = partition(t, budget, inside)
-    if split is None:
-        need = max(t.flight_s(i, i) for i in range(len(cut))) / (1 - d.spec.reserve) / 60
-        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
-            f"cannot fly one photo station of a lane within the {_duration(budget)} a flight may take (a battery of "
-            f"at least --max-flight-min {math.ceil(need * 10) / 10:g} with the {d.spec.reserve:.0%} reserve would "
-            "fly each station on its own)", lanes, d.spec))
-    if len(split) > MAX_FLIGHTS:
-        raise SurveyRefusal(SurveyStatus.TOO_LONG, _too_long_reason(
-            f"needs {len(split)} flights (more than {MAX_FLIGHTS}) within the {_duration(budget)} a flight may take",
-            lanes, d.spec))
-    return [_group(units, cut[i:j + 1]) for i, j in split]
-
-
-def _group(units: list[Lane], cut: list[tuple[int, np.ndarray]]) -> tuple[tuple[tuple[int, int, int], ...],
-                                                                          list[Lane]]:
-    """A flight's key and lanes from its pieces: the pieces of one lane that fall in one flight flown as one."""
-    merged: dict[int, np.ndarray] = {}
-    for k, p in cut:
-        merged[k] = np.concatenate([merged[k], p]) if k in merged else p
-    key = tuple((k, int(p[0]), int(p[-1])) for k, p in merged.items())
-    return key, [piece(units[k], p) for k, p in merged.items()]
-
-
-def _duration(seconds: float) -> str:
-    """``seconds`` in minutes, or seconds below a minute."""
-    return f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.0f} s"
+    return split(units, times, budget, d.spec, lanes, flights)
 
 
 def _flight(d: _Draft, units: list[Lane], settings: PlanSettings, vehicle: VehicleProfile) -> _Draft:
@@ -553,29 +497,6 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
                         f"{cam.min_trigger_interval_s:g} s), and flying slower than {MIN_SPEED_MPS:g} m/s or more "
                         f"than {SPEED_ROUNDS} times is not tried: use a shorter shutter ({shutter_hint()}), or "
                         "less front overlap (--overlap, or survey.overlap.front)")
-
-
-def _too_long_reason(what: str, lanes: LanePlan, spec: SurveySpec, split: bool = True) -> str:
-    """Why the survey does not fit the battery (``what`` it does), and what would shorten it: what holds the lane
-    speed (a shorter shutter only where the blur limit holds it, with the speed it would allow); with ``split``
-    first a larger battery or less reserve."""
-    out = f"the survey {what}" + ("; give a larger battery (--max-flight-min) or less reserve (--reserve)" if split
-                                   else "")
-    limits, speed, cam = lanes.speed_limits_mps, lanes.speed_mps, spec.camera
-    held = lanes.held_by
-    if held == "blur":
-        others = {k: v for k, v in limits.items() if k != "blur"}
-        nxt = min(others, key=others.__getitem__)
-        shutter = round_down(cam.shutter_s * limits["blur"] / others[nxt])
-        return (f"{out}; or shorten the exposure: the lanes fly {speed:.2f} m/s, held by the blur limit of "
-                f"{MAX_BLUR_PX:g} px with the {cam.shutter_s:g} s shutter: a shutter of {shutter} s "
-                f"({shutter_hint(shutter)}) would let them fly {others[nxt]:.2f} m/s, where the {nxt} limit holds "
-                "them")
-    if held == "trigger interval":
-        return (f"{out}; the lanes fly {speed:.2f} m/s, held by the camera's trigger interval "
-                f"{cam.min_trigger_interval_s:g} s over the photo spacing {lanes.photo_spacing_m:.2f} m: less front "
-                f"overlap (--overlap, or survey.overlap.front, now {spec.front:g}) spaces the photos further")
-    return f"{out}; the lanes fly {speed:.2f} m/s, the vehicle's max_speed_xy"
 
 
 # -- step 3: one path ---------------------------------------------------------------------------------------------

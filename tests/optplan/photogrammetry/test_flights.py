@@ -292,3 +292,35 @@ def test_each_flight_flies_in_the_simulator(tmp_path):
     for f in s["flights"]:
         flown = json.loads((out / f["folder"] / "summary.json").read_text())
         assert flown["flight"]["success"]
+
+
+def test_a_folder_of_the_users_named_like_a_flight_is_never_replaced(tmp_path, capsys):
+    import yaml
+
+    path = tmp_path / "long-wall.yaml"
+    path.write_text(yaml.safe_dump(long_wall()))
+    out = tmp_path / "out"
+    base = ["survey", str(path), "--out", str(out), "--no-plot", "--overlap", "0.9,0.8", "--shutter", "0.004"]
+    assert main([*base, "--max-flight-min", "8"]) == 0            # one flight: no flight folders
+    mine = out / "flight-1"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("field notes")
+    assert main([*base, "--max-flight-min", "5"]) == 2            # two flights would replace flight-1/
+    assert "flight-1" in capsys.readouterr().err
+    assert (mine / "notes.txt").read_text() == "field notes" and (out / "setpoints.csv").is_file()
+
+
+def test_a_tampered_photos_file_is_refused_on_resume(cliff_flights, tmp_path):
+    import shutil
+
+    from optplan.photogrammetry import survey_spec
+
+    _, out = cliff_flights
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    rows = (copy / "photos.csv").read_text().splitlines()
+    rows[3] = rows[3].replace(rows[3].split(",")[1], "nan", 1)
+    (copy / "photos.csv").write_text("\n".join(rows) + "\n")
+    scene = apf.load_scene(CLIFF)
+    with pytest.raises(InputError, match="photos.csv"):
+        read_resume(copy, 5, scene, survey_spec(scene.survey, scene.source, gsd_cm=0.5))
