@@ -29,7 +29,7 @@ import apf
 from optplan.errors import InputError
 from optplan.photogrammetry.coverage import Coverage, compute_coverage
 from optplan.photogrammetry.lanes import LanePlan
-from optplan.photogrammetry.photos import Photos
+from optplan.photogrammetry.photos import Photos, read_photo_rows
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.target import Target
 from optplan.px4 import commands as cmd
@@ -232,26 +232,13 @@ def replay_folder(folder: str | Path, parameters: Mapping[str, float] | None = N
     target = build_target(spec.target, scene, scene.source, coverage=spec.coverage)
     shots, yaw, pitch = flown.shots, flown.shot_yaw, flown.shot_pitch_deg
     if (folder / "kept.csv").is_file():         # a resumed survey: the photos taken before count too
-        kept = _planned_photos(folder / "kept.csv")
+        kept = read_photo_rows(folder / "kept.csv")
         shots, yaw, pitch = np.vstack([kept[:, 1:4], shots]), np.r_[kept[:, 4], yaw], np.r_[kept[:, 5], pitch]
     coverage = compute_coverage(target, shots, yaw, pitch, camera, spec.gsd_m, scene)
-    photos = _planned_photos(folder / "photos.csv")
+    photos = read_photo_rows(folder / "photos.csv")
     required = None if isinstance(s.get("flight"), dict) else float(s["coverage_required"])
     return FolderReplay(flown, coverage, float(s["coverage"]), required,
                         *_against(flown, photos[:, 1:4], photos[:, 5]))
-
-
-def _planned_photos(path: Path) -> np.ndarray:
-    """``photos.csv``'s rows (``t,x,y,z,yaw,pitch`` first), checked to be finite numbers."""
-    try:
-        rows = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError) as e:
-        raise InputError(str(path), "<rows>", None, f"not optplan survey's photos.csv ({e}): re-run `optplan "
-                         "survey`") from None
-    if rows.shape[1] < 6 or len(rows) == 0 or not np.all(np.isfinite(rows)):
-        raise InputError(str(path), "<rows>", rows.shape, "expected finite t,x,y,z,yaw,pitch in every row: re-run "
-                         "`optplan survey`")
-    return rows
 
 
 def _check_arming(scene: apf.Scene, p: np.ndarray) -> None:

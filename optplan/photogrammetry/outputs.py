@@ -10,6 +10,10 @@ vehicle (``reference``, :func:`optplan.folder.plan_reference`).
 ``mission.plan`` is the survey's mission (:mod:`optplan.photogrammetry.mission`: its items, replayed as PX4 flies
 them before the survey is called ``ok``) and ``vehicle.params`` the PX4 parameters it relies on, as a
 QGroundControl parameter file.
+
+A survey split into flights writes each into ``flight-1/``, ``flight-2/``... as the folder of a survey of one
+flight (its setpoints judged again there), and beside them the photos of them all, ``gcp.csv``, ``survey.png`` and
+the summary; nothing there is flyable itself. After a resume ``kept.csv`` holds the photos taken before it.
 """
 
 from __future__ import annotations

@@ -4,10 +4,16 @@ what reads them, the mission and the georeferencing, need not import the result 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Photos"]
+from optplan.errors import InputError
+
+__all__ = ["Photos", "read_photo_rows", "PHOTO_COLUMNS"]
+
+PHOTO_COLUMNS = ("t", "x", "y", "z", "yaw", "pitch")
+"""The first columns of ``photos.csv`` (and all of ``kept.csv``)."""
 
 
 @dataclass(frozen=True)
@@ -31,3 +37,24 @@ class Photos:
 
     def __len__(self) -> int:
         return len(self.t)
+
+
+def read_photo_rows(path: Path) -> np.ndarray:
+    """The ``t,x,y,z,yaw,pitch`` (:data:`PHOTO_COLUMNS`) of each row of ``photos.csv`` or ``kept.csv``, ``(k, 6)``,
+    checked to be finite numbers.
+
+    Raises
+    ------
+    InputError
+        A file that does not read, has no photo, or a row that is not six finite numbers at least.
+    """
+    n = len(PHOTO_COLUMNS)
+    try:
+        rows = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as e:
+        raise InputError(str(path), "<rows>", None, f"not optplan survey's photos ({e}): re-run `optplan "
+                         "survey`") from None
+    if rows.shape[1] < n or len(rows) == 0 or not np.all(np.isfinite(rows)):
+        raise InputError(str(path), "<rows>", rows.shape, "expected finite t,x,y,z,yaw,pitch in every row: re-run "
+                         "`optplan survey`")
+    return rows[:, :n]

@@ -18,13 +18,13 @@ import numpy as np
 
 import apf
 from optplan.errors import InputError
-from optplan.photogrammetry.photos import Photos
+from optplan.photogrammetry.photos import PHOTO_COLUMNS, Photos, read_photo_rows
 from optplan.photogrammetry.spec import SurveySpec
 
 __all__ = ["Resume", "read_resume", "KEPT_COLUMNS"]
 
-KEPT_COLUMNS = ("t", "x", "y", "z", "yaw", "pitch")
-"""The columns of ``kept.csv`` (and the first of ``photos.csv``)."""
+KEPT_COLUMNS = PHOTO_COLUMNS
+"""The columns of ``kept.csv``."""
 _SAME = ("gsd_cm", "overlap", "pitches_deg", "camera_profile")
 """What the resumed survey must ask for as the folder's did (else its stations are not the folder's)."""
 
@@ -78,13 +78,14 @@ def read_resume(folder: str | Path, from_photo: int, scene: apf.Scene, spec: Sur
                              f"{asked[key]}: resume with the request the folder was planned with (its stations are "
                              "where it took its photos)")
     first = s.get("first_photo", 1)
-    rows = _rows(folder / "photos.csv")
+    rows = read_photo_rows(folder / "photos.csv")
     last = first + len(rows) - 1
     if isinstance(from_photo, bool) or not isinstance(from_photo, int) or not first <= from_photo <= last:
         raise InputError("command line", "--from-photo", from_photo, f"expected the number of the first photo not "
                          f"taken, {first}..{last} (photo_{first:04d}.jpg to photo_{last:04d}.jpg of {folder})")
-    kept = np.vstack([_rows(folder / "kept.csv"), rows[:from_photo - first]]) if (folder / "kept.csv").is_file() \
-        else rows[:from_photo - first]
+    kept = rows[:from_photo - first]
+    if (folder / "kept.csv").is_file():         # a resumed survey's own kept photos come first
+        kept = np.vstack([read_photo_rows(folder / "kept.csv"), kept])
     k = len(kept)
     photos = Photos(kept[:, 0], kept[:, 1:4], kept[:, 4], kept[:, 5], np.zeros(k, dtype=int), np.zeros(k),
                     np.zeros((0, 2)))
@@ -93,15 +94,3 @@ def read_resume(folder: str | Path, from_photo: int, scene: apf.Scene, spec: Sur
 
 def _plain(v: Any) -> Any:
     return json.loads(json.dumps(v))
-
-
-def _rows(path: Path) -> np.ndarray:
-    """The ``t,x,y,z,yaw,pitch`` of each row of a photos file, checked to be finite numbers."""
-    try:
-        rows = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    except (OSError, ValueError) as e:
-        raise InputError(str(path), "<rows>", None, f"not optplan survey's photos ({e}): re-run `optplan survey`") \
-            from None
-    if rows.size and (rows.shape[1] < len(KEPT_COLUMNS) or not np.all(np.isfinite(rows))):
-        raise InputError(str(path), "<rows>", rows.shape, "expected finite t,x,y,z,yaw,pitch in every row")
-    return rows[:, :len(KEPT_COLUMNS)].reshape(-1, len(KEPT_COLUMNS))
