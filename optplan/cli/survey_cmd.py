@@ -43,8 +43,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--resume", default=None, metavar="DIR",
                    help="resume the survey planned in DIR (its --out folder) from photo --from-photo N: photos "
                    "before N are kept, the rest is planned again from the start")
-    p.add_argument("--from-photo", type=int, default=None, metavar="N",
-                   help="with --resume: the number of the first photo not taken (photo_000N.jpg of DIR's geo.txt)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--from-photo", type=int, default=None, metavar="N",
+                       help="with --resume: the number of the first photo not taken (photo_000N.jpg of DIR's geo.txt)")
+    where.add_argument("--from-log", default=None, metavar="ULG",
+                       help="with --resume: the PX4 flight log (.ulg) of the flight that stopped: the photos it took")
     add_planner_argument(p, "planner of the transits that a straight line cannot fly (default auto)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ", help="setpoint rate (default 50)")
     p.add_argument("--home", default=None, metavar="LAT,LON,ALT",
@@ -96,16 +99,22 @@ def _survey(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
     if out.exists() and not out.is_dir():
         raise InputError("output folder", "--out", str(out), "exists and is not a folder: choose another --out")
-    if (args.resume is None) != (args.from_photo is None):
+    given = "--from-photo" if args.from_photo is not None else "--from-log" if args.from_log is not None else None
+    if (args.resume is None) != (given is None):
         raise InputError("command line", "--resume" if args.resume is None else "--from-photo", None, "give both "
-                         "--resume DIR and --from-photo N (the first photo not taken)")
+                         "--resume DIR and --from-photo N (the first photo not taken) or --from-log FLIGHT.ulg")
     if args.resume is not None and out.resolve() == Path(args.resume).resolve():
         raise InputError("command line", "--out", str(out), "is the folder being resumed: give the resumed survey "
                          "another --out (the photos taken are those of --resume's folder)")
     print(f"optplan survey: {scene.name} ({count_noun(len(scene.obstacles), 'obstacle')}) ...", file=sys.stderr)
     with stdout_to_stderr():    # bad input is refused here, before the folder exists
         spec = survey_spec(scene.survey, scene.source, **overrides)
-        resume = None if args.resume is None else read_resume(args.resume, args.from_photo, scene, spec)
+        resume = None
+        if args.resume is not None:
+            resume = read_resume(args.resume, args.from_photo, scene, spec, args.from_log)
+            if args.from_log is not None:
+                print(f"optplan survey: {args.from_log}: the flight took the photos up to photo_"
+                      f"{resume.first_photo - 1:04d}.jpg; resuming from photo {resume.first_photo}", file=sys.stderr)
         result = survey(scene, settings, vehicle=args.vehicle, home=home, spec=spec, resume=resume)
     with folder_lock(out), stdout_to_stderr():
         written = write_survey(result, out, plot=args.plot)

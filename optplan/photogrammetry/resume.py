@@ -1,10 +1,16 @@
 """Resuming a survey after a battery swap or an interruption: the photos already taken, read from the survey's
-folder (``optplan survey SCENE --resume DIR --from-photo N``).
+folder (``optplan survey SCENE --resume DIR --from-photo N``, or ``--from-log FLIGHT.ulg``).
 
 Photos are numbered in the order they are taken across the survey's flights (``photo_0001.jpg``... in ``geo.txt``
 and ``reference.csv``; the rows of the survey folder's ``photos.csv``). Resuming from photo ``N`` keeps photos
 ``first`` to ``N - 1`` of the folder (and those it had kept itself, ``kept.csv``): their stations are not flown
 again and they count in the coverage; the survey plans what is left, numbering its photos on from ``N``.
+
+From the PX4 flight log of the flight that stopped (:func:`photo_from_log`, through pyulog): where each photo was
+taken, ``camera_capture`` (what PX4's camera feedback publishes at each trigger: latitude, longitude, altitude above
+mean sea level) or else each ``camera_trigger`` at the vehicle's ``vehicle_global_position`` then; each matched to the
+nearest planned photo within half the least spacing of the lanes and photos (in 3-D where the origin gives the
+geoid's height, else in plan view); ``N`` is the one after the last matched.
 """
 
 from __future__ import annotations
@@ -21,10 +27,12 @@ from optplan.errors import InputError
 from optplan.photogrammetry.photos import PHOTO_COLUMNS, Photos, read_photo_rows
 from optplan.photogrammetry.spec import SurveySpec
 
-__all__ = ["Resume", "read_resume", "KEPT_COLUMNS"]
+__all__ = ["Resume", "read_resume", "photo_from_log", "KEPT_COLUMNS", "LOG_TOPICS"]
 
 KEPT_COLUMNS = PHOTO_COLUMNS
 """The columns of ``kept.csv``."""
+LOG_TOPICS = ("camera_capture", "camera_trigger", "vehicle_global_position")
+"""The topics of a PX4 ULog a resume reads."""
 _SAME = ("gsd_cm", "overlap", "pitches_deg", "camera_profile")
 """What the resumed survey must ask for as the folder's did (else its stations are not the folder's)."""
 
@@ -39,9 +47,11 @@ class Resume:
     folder: str
 
 
-def read_resume(folder: str | Path, from_photo: int, scene: apf.Scene, spec: SurveySpec) -> Resume:
-    """The photos of the survey folder ``folder`` before photo ``from_photo`` (module docstring), checked to be of
-    this scene's survey as ``spec`` asks for it.
+def read_resume(folder: str | Path, from_photo: int | None, scene: apf.Scene, spec: SurveySpec,
+                log: str | Path | None = None) -> Resume:
+    """The photos of the survey folder ``folder`` before photo ``from_photo``, or before the one after the last that
+    the PX4 flight log ``log`` took (module docstring), checked to be of this scene's survey as ``spec`` asks for
+    it.
 
     Raises
     ------
@@ -80,6 +90,8 @@ def read_resume(folder: str | Path, from_photo: int, scene: apf.Scene, spec: Sur
     first = s.get("first_photo", 1)
     rows = read_photo_rows(folder / "photos.csv")
     last = first + len(rows) - 1
+    if log is not None:
+        from_photo = photo_from_log(log, rows, s, scene)
     if isinstance(from_photo, bool) or not isinstance(from_photo, int) or not first <= from_photo <= last:
         raise InputError("command line", "--from-photo", from_photo, f"expected the number of the first photo not "
                          f"taken, {first}..{last} (photo_{first:04d}.jpg to photo_{last:04d}.jpg of {folder})")
@@ -94,3 +106,67 @@ def read_resume(folder: str | Path, from_photo: int, scene: apf.Scene, spec: Sur
 
 def _plain(v: Any) -> Any:
     return json.loads(json.dumps(v))
+
+
+def photo_from_log(log: str | Path, planned: np.ndarray, survey: dict[str, Any], scene: apf.Scene) -> int:
+    """The number of the first photo not taken (module docstring) by the flight the PX4 ULog ``log`` recorded, of
+    the survey whose photos are ``planned`` (``photos.csv``'s rows) and whose summary is ``survey`` (the ``survey``
+    key of its ``summary.json``).
+
+    Raises
+    ------
+    InputError
+        A file that is not a ULog; a log without photos or whose photos match none planned; a scene without an
+        origin (the log's positions cannot be placed); a survey of which the log took the last photo.
+    """
+    from optplan.setpoints.mission import Home
+
+    log = Path(log)
+    home = Home.of_scene(scene)
+    if home is None:
+        raise InputError("command line", "--from-log", str(log), f"the scene {scene.name!r} has no origin, so the "
+                         "log's latitudes and longitudes cannot be placed in it: give --from-photo N")
+    lat, lon, alt = _logged_photos(log)
+    if home.geoid_height_m is None:     # heights above mean sea level unknown: matched in plan view
+        taken = home.enu(lat, lon, np.full(len(lat), home.alt))[:, :2]
+    else:
+        taken = home.enu(lat, lon, alt + home.geoid_height_m)
+    s = survey
+    lanes = s.get("lanes", {})
+    spacing = [v for v in [lanes.get("photo_spacing_m"), *lanes.get("lane_spacing_m", [])]
+               if isinstance(v, int | float) and v > 0]
+    tol = 0.5 * min(spacing, default=1.0)
+    d = np.linalg.norm(taken[:, None] - planned[None, :, 1:1 + taken.shape[1]], axis=2)
+    near = d.min(axis=1) <= tol
+    if not near.any():
+        raise InputError(str(log), "camera_capture", f"{len(taken)} photos", f"none within {tol:.1f} m of a photo "
+                         "planned in the survey resumed: the log is of another survey (or its positions are off): give "
+                         "--from-photo N")
+    first = int(s.get("first_photo", 1))
+    nxt = first + int(d[near].argmin(axis=1).max()) + 1
+    if nxt > first + len(planned) - 1:
+        raise InputError(str(log), "camera_capture", f"{len(taken)} photos", "the log's flight took the survey's last "
+                         "photo: nothing is left to fly")
+    return nxt
+
+
+def _logged_photos(log: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Latitude, longitude (degrees) and altitude above mean sea level (m) of each photo a PX4 ULog recorded."""
+    from pyulog import ULog
+
+    try:
+        data = {d.name: d.data for d in ULog(str(log), list(LOG_TOPICS)).data_list}
+    except Exception as e:      # pyulog raises what its parser meets (struct, index, value errors) on a bad file
+        raise InputError("command line", "--from-log", str(log), f"not a PX4 ULog that reads ({type(e).__name__}: "
+                         f"{e})") from None
+    if "camera_capture" in data:
+        c = data["camera_capture"]
+        ok = c["result"] != 0                   # 1 a photo confirmed, -1 a trigger without feedback; 0 failed
+        return c["lat"][ok], c["lon"][ok], c["alt"][ok].astype(float)
+    if "camera_trigger" in data and "vehicle_global_position" in data:
+        t, g = data["camera_trigger"]["timestamp"].astype(float), data["vehicle_global_position"]
+        gt = g["timestamp"].astype(float)
+        return (np.interp(t, gt, g["lat"]), np.interp(t, gt, g["lon"]),
+                np.interp(t, gt, g["alt"].astype(float)))
+    raise InputError("command line", "--from-log", str(log), "holds no photo (no camera_capture, nor camera_trigger "
+                     "with vehicle_global_position): was the camera trigger on (TRIG_MODE)? Give --from-photo N")

@@ -324,3 +324,66 @@ def test_a_tampered_photos_file_is_refused_on_resume(cliff_flights, tmp_path):
     scene = apf.load_scene(CLIFF)
     with pytest.raises(InputError, match="photos.csv"):
         read_resume(copy, 5, scene, survey_spec(scene.survey, scene.source, gsd_cm=0.5))
+
+
+def _flight_log(path, photos, noise_m=0.3, capture=True):
+    """A PX4 ULog of a flight that took ``photos`` (rows of photos.csv as read by :func:`_photos_csv`), each
+    ``noise_m`` east of where it was planned (GNSS)."""
+    from tests.ulog import write_ulog
+
+    lat, lon, alt = photos["lat"], photos["lon"] + noise_m / (111_320 * np.cos(np.radians(photos["lat"]))), \
+        photos["alt_msl_m"]
+    t = (1_000_000 * (10 + photos["t"])).astype(int)
+    if capture:
+        rows = [{"timestamp": int(t[k]), "seq": k, "lat": lat[k], "lon": lon[k], "alt": alt[k], "result": -1,
+                 "q": [1.0, 0.0, 0.0, 0.0]} for k in range(len(t))]
+        return write_ulog(path, {"camera_capture": rows})
+    position = [{"timestamp": int(t[k] + dt), "lat": lat[k], "lon": lon[k], "alt": alt[k]}
+                for k in range(len(t)) for dt in (-20_000, 20_000)]
+    triggers = [{"timestamp": int(t[k]), "seq": k} for k in range(len(t))]
+    return write_ulog(path, {"camera_trigger": triggers, "vehicle_global_position": position})
+
+
+def test_a_survey_resumed_from_the_flight_log(cliff_flights, tmp_path, capsys):
+    _, out = cliff_flights
+    flown = _photos_csv(out / "flight-1" / "photos.csv")
+    stop = 30                                           # the flight came home after its 29th photo
+    log = _flight_log(tmp_path / "flight.ulg", {k: v[: stop - 1] for k, v in flown.items()})
+    again = tmp_path / "resumed"
+    assert main(["survey", str(CLIFF), "--out", str(again), "--gsd", "0.5", "--resume", str(out),
+                 "--from-log", str(log)]) == 0
+    assert f"resuming from photo {stop}" in capsys.readouterr().err
+    r = json.loads((again / "summary.json").read_text())["survey"]
+    assert r["first_photo"] == stop and r["photos_kept"] == stop - 1 and r["coverage"] >= 0.95
+
+
+def test_the_log_of_the_second_flight_keeps_the_first_and_its_triggers_read_without_feedback(cliff_flights,
+                                                                                                tmp_path):
+    from optplan.photogrammetry import survey_spec
+
+    _, out = cliff_flights
+    flown = _photos_csv(out / "flight-2" / "photos.csv")
+    first = json.loads((out / "flight-2" / "summary.json").read_text())["survey"]["first_photo"]
+    log = _flight_log(tmp_path / "flight.ulg", {k: v[:10] for k, v in flown.items()}, capture=False)
+    scene = apf.load_scene(CLIFF)
+    resume = read_resume(out, None, scene, survey_spec(scene.survey, scene.source, gsd_cm=0.5), log)
+    assert resume.first_photo == first + 10 and len(resume.photos) == first + 9
+
+
+@pytest.mark.parametrize("kind", ["empty", "garbage", "elsewhere"])
+def test_a_log_without_the_surveys_photos_is_bad_input(cliff_flights, tmp_path, capsys, kind):
+    from tests.ulog import write_ulog
+
+    _, out = cliff_flights
+    log = tmp_path / "flight.ulg"
+    if kind == "empty":
+        write_ulog(log, {"vehicle_global_position": [{"timestamp": 1, "lat": 78.2, "lon": 15.6, "alt": 5.0}]})
+    elif kind == "garbage":
+        log.write_bytes(b"not a log at all" * 10)
+    else:
+        flown = _photos_csv(out / "flight-1" / "photos.csv")
+        _flight_log(log, {k: v[:5] for k, v in flown.items()}, noise_m=50.0)
+    assert main(["survey", str(CLIFF), "--out", str(tmp_path / "new"), "--gsd", "0.5", "--resume", str(out),
+                 "--from-log", str(log)]) == 2
+    err = capsys.readouterr().err
+    assert ("--from-log" in err or "camera_capture" in err) and "Traceback" not in err
