@@ -387,3 +387,15 @@ def test_a_log_without_the_surveys_photos_is_bad_input(cliff_flights, tmp_path, 
                  "--from-log", str(log)]) == 2
     err = capsys.readouterr().err
     assert ("--from-log" in err or "camera_capture" in err) and "Traceback" not in err
+
+
+def test_every_flight_lands_at_the_second_site_the_scene_names():
+    data = long_wall()
+    data["goal"] = [8.0, 0.0, 2.5]                      # a landing site 8 m east of the take-off
+    scene = apf.scene_from_dict(data, source="long-wall.yaml")
+    result = survey(scene, max_flight_min=5.0, **SLOW)
+    assert result.status is SurveyStatus.OK and len(result.flights) >= 2, result.reason
+    for f in result.flights:
+        sp = f.plan.setpoints
+        np.testing.assert_allclose(sp.position[0], scene.start, atol=1e-6)
+        np.testing.assert_allclose(sp.position[-1], scene.goal, atol=1e-6)
