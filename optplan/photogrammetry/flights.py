@@ -227,7 +227,7 @@ def split(units: list[Lane], times: Callable[[list[Lane], list[Lane | None] | No
                 f"(take-off, transits and landing), more than 90 % of the {duration(budget)} a flight may take "
                 f"(max_flight_min {spec.max_flight_min:g} less the {spec.reserve:.0%} reserve): take off nearer "
                 "the face (the scene's start), or give a larger battery (--max-flight-min) or less reserve "
-                "(--reserve)", lanes, spec, split=False))
+                "(--reserve)", lanes, spec, battery=False))
         pieces = max(1, math.ceil(alone.lane_s[k] / room), math.ceil(alone.lane_s[k] / (PIECE * budget)))
         while True:             # a piece's run-in and run-out lengthen it: more pieces until each one fits
             parts = cut_lane(unit, pieces)
@@ -241,22 +241,22 @@ def split(units: list[Lane], times: Callable[[list[Lane], list[Lane | None] | No
                                                       for (a, p), (b, q) in pairs])
     inside = np.array([a == b for (a, _), (b, _) in pairs], dtype=bool)
     if flights is not None:
-        split = partition(t, budget, inside, flights)
-        if split is None or max(t.flight_s(i, j) for i, j in split) > (1 + FEWER) * budget:
+        chosen = partition(t, budget, inside, flights)
+        if chosen is None or max(t.flight_s(i, j) for i, j in chosen) > (1 + FEWER) * budget:
             return None
-        return [_group(units, cut[i:j + 1]) for i, j in split]
-    split = partition(t, budget, inside)
-    if split is None:
+        return [_group(units, cut[i:j + 1]) for i, j in chosen]
+    chosen = partition(t, budget, inside)
+    if chosen is None:
         need = max(t.flight_s(i, i) for i in range(len(cut))) / (1 - spec.reserve) / 60
         raise SurveyRefusal(SurveyStatus.TOO_LONG, too_long_reason(
             f"cannot fly one photo station of a lane within the {duration(budget)} a flight may take (a battery of "
             f"at least --max-flight-min {math.ceil(need * 10) / 10:g} with the {spec.reserve:.0%} reserve would "
             "fly each station on its own)", lanes, spec))
-    if len(split) > MAX_FLIGHTS:
+    if len(chosen) > MAX_FLIGHTS:
         raise SurveyRefusal(SurveyStatus.TOO_LONG, too_long_reason(
-            f"needs {len(split)} flights (more than {MAX_FLIGHTS}) within the {duration(budget)} a flight may take",
+            f"needs {len(chosen)} flights (more than {MAX_FLIGHTS}) within the {duration(budget)} a flight may take",
             lanes, spec))
-    return [_group(units, cut[i:j + 1]) for i, j in split]
+    return [_group(units, cut[i:j + 1]) for i, j in chosen]
 
 
 def _group(units: list[Lane], cut: list[tuple[int, np.ndarray]]) -> tuple[tuple[tuple[int, int, int], ...],
@@ -274,12 +274,12 @@ def duration(seconds: float) -> str:
     return f"{seconds / 60:.1f} min" if seconds >= 60 else f"{seconds:.0f} s"
 
 
-def too_long_reason(what: str, lanes: LanePlan, spec: SurveySpec, split: bool = True) -> str:
+def too_long_reason(what: str, lanes: LanePlan, spec: SurveySpec, battery: bool = True) -> str:
     """Why the survey does not fit the battery (``what`` it does), and what would shorten it: what holds the lane
-    speed (a shorter shutter only where the blur limit holds it, with the speed it would allow); with ``split``
+    speed (a shorter shutter only where the blur limit holds it, with the speed it would allow); with ``battery``
     first a larger battery or less reserve."""
-    out = f"the survey {what}" + ("; give a larger battery (--max-flight-min) or less reserve (--reserve)" if split
-                                   else "")
+    out = f"the survey {what}" + ("; give a larger battery (--max-flight-min) or less reserve (--reserve)"
+                                   if battery else "")
     limits, speed, cam = lanes.speed_limits_mps, lanes.speed_mps, spec.camera
     held = lanes.held_by
     if held == "blur":

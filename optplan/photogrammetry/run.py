@@ -378,6 +378,7 @@ def _join_flights(d: _Draft, flights: list[_Draft]) -> None:
     numbered on from the last flight's), the coverage of them all (and of the photos kept when resumed)."""
     photos = [f.photos for f in flights if f.photos is not None]     # _flight returns only with the photos
     base = np.cumsum([0] + [int(p.lane.max()) + 1 for p in photos])
+
     def joined(k: str) -> np.ndarray:
         return np.concatenate([getattr(p, k) for p in photos])
 
