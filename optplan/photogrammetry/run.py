@@ -34,7 +34,7 @@ import logging
 import math
 import os
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -261,13 +261,11 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
         d.gcps = tuple(suggest_gcps(d.scene, d.target, d.photos, d.spec.camera, d.spec.gsd_m))
     if d.home is not None and d.spec.camera.trigger != "dji":
         with d.timed("mission"):
-            for k, f in enumerate(flights):
-                _mission(f, f"flight {k + 1}: " if len(flights) > 1 else "")
+            _each(d, flights, "mission", _mission)
             _check_replays(d, flights)
     if settings.flight is not None:
         with d.timed("flight"):
-            for k, f in enumerate(flights):
-                _fly(f, f"flight {k + 1}: " if len(flights) > 1 else "")
+            _each(d, flights, "flight", _fly)
             if d.flights or d.taken is not None:
                 d.flown_coverage = _union_coverage(d, [_views(f.photos, f.flown_positions) for f in flights])
             if d.flights:
@@ -275,6 +273,15 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
                                          for f in flights if f.flown_positions is not None and f.photos is not None])
                 d.extras["flown"] = {"max_photo_offset_m": float(offset.max()),
                                      "mean_photo_offset_m": float(offset.mean())}
+
+
+def _each(d: _Draft, flights: list[_Draft], stage: str, step: Callable[[_Draft, str], None]) -> None:
+    """``step(flight, which)`` on each flight in order (``which`` names it in a reason when there are several), timed
+    in the flight's own ``timings`` (the survey's times the whole)."""
+    for k, f in enumerate(flights):
+        which = f"flight {k + 1}: " if len(flights) > 1 else ""
+        with f.timed(stage) if f is not d else contextlib.nullcontext():
+            step(f, which)
 
 
 def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list[_Draft]:
@@ -286,9 +293,27 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
     lanes = d.lanes
     assert lanes is not None        # step 2 (_steps) set them
     units = list(lanes.lanes) if d.taken is None else _untaken(d)
-    budget = d.spec.budget_s
+    clocks: list[dict[str, float]] = []         # each flight tried times its own stages; the survey, all of them
+    try:
+        return _split_and_plan(d, units, settings, vehicle, clocks)
+    finally:
+        for clock in clocks:
+            for stage, seconds in clock.items():
+                d.timings[stage] = d.timings.get(stage, 0.0) + seconds
+
+
+def _split_and_plan(d: _Draft, units: list[Lane], settings: PlanSettings, vehicle: VehicleProfile,
+                    clocks: list[dict[str, float]]) -> list[_Draft]:
+    """:func:`_flights`' rounds; each flight planned with a clock of its own, appended to ``clocks``."""
+    lanes, budget = d.lanes, d.spec.budget_s
+    assert lanes is not None        # step 2 (_steps) set them
+
+    def flight(group: list[Lane]) -> _Draft:
+        clocks.append({})
+        return _flight(d, group, settings, vehicle, clocks[-1])
+
     if budget is None:
-        return [_flight(d, units, settings, vehicle)]
+        return [flight(units)]
     planned: dict[tuple[tuple[int, int, int], ...], _Draft] = {}
     best: list[_Draft] | None = None
     scales = PRIOR_SCALES
@@ -300,7 +325,7 @@ def _flights(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> list
         try:
             for key, group in groups:
                 if key not in planned:
-                    planned[key] = _flight(d, group, settings, vehicle)
+                    planned[key] = flight(group)
         except SurveyRefusal:
             if best is None:
                 raise
@@ -348,12 +373,14 @@ def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float,
     return split(units, times, budget, d.spec, lanes, flights)
 
 
-def _flight(d: _Draft, units: list[Lane], settings: PlanSettings, vehicle: VehicleProfile) -> _Draft:
-    """One flight over ``units`` (lanes or pieces of lanes, flown as a serpentine from the start): steps 3 to 5."""
+def _flight(d: _Draft, units: list[Lane], settings: PlanSettings, vehicle: VehicleProfile,
+            timings: dict[str, float]) -> _Draft:
+    """One flight over ``units`` (lanes or pieces of lanes, flown as a serpentine from the start): steps 3 to 5,
+    timed in ``timings``."""
     assert d.lanes is not None      # step 2 (_steps) set them
     whole = len(units) == len(d.lanes.lanes) and all(u is ln for u, ln in zip(units, d.lanes.lanes, strict=True))
     lanes = d.lanes if whole else replace(d.lanes, lanes=serpentine(units, d.scene.start))
-    f = _Draft(d.scene, d.spec, d.target, lanes, home=d.home, timings=d.timings, transits=d.transits)
+    f = _Draft(d.scene, d.spec, d.target, lanes, home=d.home, timings=timings, transits=d.transits)
     with f.timed("transits"):
         pieces = _pieces(f.scene, lanes, settings)
     _photographed(f, pieces, settings, vehicle)
