@@ -86,7 +86,9 @@ class SurveyResult:
                    "clearance_m": sc.clearance}
             first = self.flights[0].plan if self.flights else None
             if first is not None:       # the flights' scene and vehicle, as each flight's summary binds them
-                out.update({k: v for k, v in first.summary().items() if k in ("vehicle", "reference")})
+                from optplan.folder import plan_reference
+
+                out.update(vehicle=first.vehicle.name, reference=plan_reference(sc, first.vehicle))
         out.update(success=self.success, status=self.status.value, reason=self.reason, planner="survey")
         out["timings_s"] = {**out.get("timings_s", {}), **{k: round(v, 6) for k, v in self.timings_s.items()}}
         out["survey"] = self.survey_summary()

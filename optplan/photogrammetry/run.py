@@ -349,10 +349,9 @@ def _scales(d: _Draft, vehicle: VehicleProfile, flights: list[_Draft]) -> tuple[
     with the take-off and landing, and the lanes with the turns between them (minimum snap's pieces apart)."""
     transit, body = 1.0, 1.0
     climb = _climb_s(d.scene, vehicle)
-    assert d.lanes is not None      # step 2 (_steps) set them
     for f in flights:               # at the lane speed the split assumed (a flight may have had to fly slower)
         assert f.lanes is not None and len(f.piece_s) == 3     # _flight planned its three pieces
-        t = unit_times(list(f.lanes.lanes), d.scene.start, d.scene.goal, d.lanes.speed_mps, vehicle, climb)
+        t = _estimates(d, vehicle, list(f.lanes.lanes))
         out, lanes_s, home = f.piece_s
         transit = max(transit, (out + home + climb) / (t.out_s[0] + t.home_s[-1]))
         body = max(body, lanes_s / t.body_s(0, len(t.lane_s) - 1))
@@ -363,14 +362,21 @@ def _split(d: _Draft, units: list[Lane], vehicle: VehicleProfile, budget: float,
            flights: int | None = None) -> list[tuple[tuple[tuple[int, int, int], ...], list[Lane]]] | None:
     """:func:`optplan.photogrammetry.flights.split` of ``units`` on the estimates of this scene and vehicle scaled by
     ``scales`` (transits, lanes)."""
-    lanes, scene = d.lanes, d.scene
-    assert lanes is not None        # step 2 (_steps) set them
-    climb = _climb_s(scene, vehicle)
+    assert d.lanes is not None      # step 2 (_steps) set them
 
     def times(group: list[Lane], joined: list[Lane | None] | None = None) -> UnitTimes:
-        return unit_times(group, scene.start, scene.goal, lanes.speed_mps, vehicle, climb, joined).scaled(*scales)
+        return _estimates(d, vehicle, group, joined).scaled(*scales)
 
-    return split(units, times, budget, d.spec, lanes, flights)
+    return split(units, times, budget, d.spec, d.lanes, flights)
+
+
+def _estimates(d: _Draft, vehicle: VehicleProfile, group: list[Lane],
+               joined: list[Lane | None] | None = None) -> UnitTimes:
+    """:func:`optplan.photogrammetry.flights.unit_times` of ``group`` in this survey: from its start to its goal, at
+    the lane speed the split assumes, with the take-off and landing below the start."""
+    assert d.lanes is not None      # step 2 (_steps) set them
+    return unit_times(group, d.scene.start, d.scene.goal, d.lanes.speed_mps, vehicle, _climb_s(d.scene, vehicle),
+                      joined)
 
 
 def _flight(d: _Draft, units: list[Lane], settings: PlanSettings, vehicle: VehicleProfile,
