@@ -11,6 +11,7 @@ survey:
   coverage: 0.95
   max_flight_min: 25         # optional: the battery's flight time; longer surveys are split into flights
   reserve: 0.2               # the fraction of it kept in reserve (default 0.2)
+  rehearsal: {min_complete: 0.95}   # optional: ok only if a rehearsal's model covers this share at 3 points/m^2
 ```
 """
 
@@ -24,9 +25,11 @@ from typing import Any, Literal, overload
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import DEFAULT_CAMERA, Camera, load_camera, with_shutter
 
-__all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec", "OVERRIDES"]
+__all__ = ["RegionTarget", "PolygonTarget", "RehearsalRequirement", "SurveySpec", "survey_spec", "OVERRIDES",
+           "REHEARSAL_DENSITIES"]
 
-_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve")
+_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve",
+         "rehearsal")
 OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve",
              "shutter_s")
 """What :func:`survey_spec` (and :func:`optplan.survey`) take as keyword overrides of the section."""
@@ -63,6 +66,34 @@ class PolygonTarget:
     polygon: tuple[tuple[float, float, float], ...]
 
 
+REHEARSAL_DENSITIES = (1.0, 3.0, 10.0, 30.0)
+"""Model point densities a rehearsal reports its completeness at, points/m^2 (``optplan.rehearsal.metrics``)."""
+
+
+@dataclass(frozen=True)
+class RehearsalRequirement:
+    """What a survey asks of its rehearsal (``survey.rehearsal``): ``min_complete`` of the target's area at
+    ``density`` model points/m^2 or more (``docs/rehearsal.md``).
+
+    Raises
+    ------
+    InputError
+        On a fraction out of (0, 1] or a density not among :data:`REHEARSAL_DENSITIES`.
+    """
+
+    min_complete: float = 0.95
+    density: float = 3.0
+    source: str = "survey"
+    key: str = "survey.rehearsal.min_complete"
+
+    def __post_init__(self) -> None:
+        if not _number(self.min_complete) or not 0 < self.min_complete <= 1:
+            raise InputError(self.source, self.key, self.min_complete, "expected a fraction in (0, 1], e.g. 0.95")
+        if self.density not in REHEARSAL_DENSITIES:
+            raise InputError(self.source, "survey.rehearsal.density", self.density, "expected one of "
+                             f"{', '.join(f'{d:g}' for d in REHEARSAL_DENSITIES)} points/m^2")
+
+
 @dataclass(frozen=True)
 class SurveySpec:
     """A validated survey request (see the module docstring); construct it with :func:`survey_spec`, or directly.
@@ -89,6 +120,8 @@ class SurveySpec:
     """Longest flight the battery allows, minutes (take-off to landing); ``None``: not limited."""
     reserve: float = 0.2
     """Fraction of ``max_flight_min`` kept in reserve: each flight lasts at most ``max_flight_min * (1 - reserve)``."""
+    rehearsal: RehearsalRequirement | None = None
+    """What a rehearsal of the photos must show for the survey to be ``ok`` (``None``: no rehearsal needed)."""
     source: str = "survey"
     """Where the request came from (for messages)."""
 
@@ -111,6 +144,8 @@ class SurveySpec:
         if len(set(p)) < len(p):
             raise InputError(src, "survey.pitches_deg", p, "each pitch once: a pass flown twice takes the same photos "
                              "twice")
+        if self.rehearsal is not None and not isinstance(self.rehearsal, RehearsalRequirement):
+            raise InputError(src, "survey.rehearsal", self.rehearsal, "expected a RehearsalRequirement")
         if not isinstance(self.camera, Camera):
             raise InputError(src, "survey.camera", self.camera, "expected a Camera")
         if not _number(self.coverage) or not 0 < self.coverage <= 1:
@@ -135,7 +170,9 @@ class SurveySpec:
         return {"gsd_cm": self.gsd_cm, "overlap": {"front": self.front, "side": self.side},
                 "pitches_deg": list(self.pitches_deg), "coverage_required": self.coverage,
                 "camera": self.camera.name, "camera_profile": self.camera.summary(),
-                "max_flight_min": self.max_flight_min, "reserve": self.reserve}
+                "max_flight_min": self.max_flight_min, "reserve": self.reserve,
+                "rehearsal_required": None if self.rehearsal is None else {
+                    "min_complete": self.rehearsal.min_complete, "density_per_m2": self.rehearsal.density}}
 
 
 def _number(v: Any) -> bool:
@@ -199,6 +236,15 @@ def _target(raw: Any, source: str) -> RegionTarget | PolygonTarget:
     return RegionTarget(region, (float(z[0]), float(z[1])), float(slope))
 
 
+def _rehearsal(raw: Any, source: str) -> RehearsalRequirement | None:
+    if raw is None:
+        return None
+    if not isinstance(raw, Mapping) or set(raw) - {"min_complete", "density"}:
+        raise InputError(source, "survey.rehearsal", raw, "expected {min_complete: 0.95} (and optionally density: 3, "
+                         "points/m^2)")
+    return RehearsalRequirement(raw.get("min_complete", 0.95), raw.get("density", 3.0), source)
+
+
 def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpec:
     """Validate a ``survey`` section (a mapping as in the module docstring) into a :class:`SurveySpec`.
 
@@ -237,7 +283,8 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
                           "front": overlap.get("front", 0.75), "side": overlap.get("side", 0.65),
                           "pitches_deg": pitches, "camera": load_camera(raw.get("camera", DEFAULT_CAMERA), source),
                           "coverage": raw.get("coverage", 0.95), "max_flight_min": raw.get("max_flight_min"),
-                          "reserve": raw.get("reserve", 0.2), "source": source}
+                          "reserve": raw.get("reserve", 0.2), "rehearsal": _rehearsal(raw.get("rehearsal"), source),
+                          "source": source}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if "camera" in overrides:
         overrides["camera"] = load_camera(overrides["camera"], "command line", "--camera")

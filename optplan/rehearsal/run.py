@@ -1,0 +1,368 @@
+"""The rehearsal: the survey's photos rendered from the scene, reconstructed by COLMAP, and the model judged.
+
+``rehearse_photos`` is the stage (photos in, :class:`RehearsalResult` out); ``rehearse`` runs it on a survey folder
+(``optplan rehearse DIR``) and writes ``rehearsal.json``, ``rehearsal.png`` and ``rehearsal/`` (the sparse model in
+COLMAP's format beside the rendered images, so that COLMAP's GUI opens it).
+
+The steps: render each photo (:mod:`optplan.rehearsal.render`; from the cache when it holds the same pose, scene,
+camera and texture), choose the pairs to match from the poses, reconstruct (:mod:`optplan.rehearsal.sfm`), align
+to ENU by the camera centres and measure (:mod:`optplan.rehearsal.metrics`).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import shutil
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import apf
+from optplan.errors import InputError
+from optplan.photogrammetry.camera import Camera
+from optplan.photogrammetry.spec import RehearsalRequirement
+from optplan.photogrammetry.target import Target
+from optplan.rehearsal import metrics
+from optplan.rehearsal.render import Intrinsics, RockTexture, SceneSurface, Texture, cached_render, pose_key, render
+
+__all__ = ["RehearsalSettings", "RehearsalRequirement", "RehearsalResult", "RehearsalStatus", "rehearse",
+           "rehearse_photos", "Site", "SurveyFolder", "open_survey_folder", "write_rehearsal", "MATCHING",
+           "EXHAUSTIVE_UP_TO", "default_cache"]
+
+MATCHING = ("auto", "poses", "exhaustive")
+"""How the image pairs to match are chosen: ``poses`` from the planned poses (:func:`~optplan.rehearsal.sfm.
+pairs_from_poses`), ``exhaustive`` every pair, ``auto`` every pair up to :data:`EXHAUSTIVE_UP_TO` photos, else by
+the poses."""
+EXHAUSTIVE_UP_TO = 20
+"""Most photos ``auto`` matches exhaustively."""
+log = logging.getLogger(__name__)
+
+
+def default_cache() -> Path:
+    """The render cache: ``$XDG_CACHE_HOME/optplan/renders`` (``~/.cache/optplan/renders``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "optplan" / "renders"
+
+
+@dataclass(frozen=True)
+class RehearsalSettings:
+    """How a rehearsal renders and reconstructs.
+
+    Raises
+    ------
+    InputError
+        On a value out of range.
+    """
+
+    width_px: int = 960
+    """Width of the rendered photos, px (their height keeps the camera's aspect)."""
+    max_features: int = 4096
+    """Most SIFT features an image."""
+    matching: str = "auto"
+    """:data:`MATCHING`."""
+    seed: int = 0
+    """Seed of the procedural texture and of COLMAP's random choices."""
+    cache: Path | None = field(default_factory=default_cache)
+    """Folder of cached renders (``None``: no cache)."""
+    threads: int = -1
+    """COLMAP's threads (-1: every core)."""
+
+    def __post_init__(self) -> None:
+        src = "rehearsal"
+        for key, lo, hi in (("width_px", 160, 8000), ("max_features", 256, 65536)):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise InputError(src, key, v, f"expected a whole number in {lo}..{hi}")
+        if self.matching not in MATCHING:
+            raise InputError(src, "matching", self.matching, f"expected one of {', '.join(MATCHING)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(src, "seed", self.seed, "expected a whole number >= 0")
+        if isinstance(self.threads, bool) or not isinstance(self.threads, int) or self.threads == 0:
+            raise InputError(src, "threads", self.threads, "expected -1 (every core) or a number of threads >= 1")
+
+    @classmethod
+    def quick(cls, **kw: Any) -> RehearsalSettings:
+        """Half the resolution and features: an answer in seconds, a lower bound on the model's density."""
+        return cls(**{"width_px": 480, "max_features": 2048, **kw})
+
+    def summary(self) -> dict[str, Any]:
+        return {"width_px": self.width_px, "max_features": self.max_features, "matching": self.matching,
+                "seed": self.seed, "cache": self.cache is not None}
+
+
+class RehearsalStatus(StrEnum):
+    OK = "ok"
+    SHORT = "short: the model covers less of the target than the survey asks"
+    FAILED = "failed: COLMAP made no model of the photos that can be placed"
+
+
+@dataclass(frozen=True)
+class RehearsalResult:
+    """A rehearsal's outcome (``rehearsal.json``)."""
+
+    status: RehearsalStatus
+    reason: str
+    settings: RehearsalSettings
+    photos: int
+    registered: int = 0
+    points: int = 0
+    pairs: int = 0
+    reprojection_px: float = math.nan
+    track_length: float = math.nan
+    camera: dict[str, float] = field(default_factory=dict)
+    camera_residual_m: dict[str, float] = field(default_factory=dict)
+    distance_m: dict[str, float | int] = field(default_factory=dict)
+    completeness: dict[float, float] = field(default_factory=dict)
+    holes: list[dict[str, Any]] = field(default_factory=list)
+    doming: metrics.Doming | None = None
+    requirement: RehearsalRequirement | None = None
+    timings_s: dict[str, float] = field(default_factory=dict)
+    density: np.ndarray | None = field(default=None, repr=False)
+    """``(N,)`` points/m^2 about each target sample (for the picture)."""
+    on_target: np.ndarray | None = field(default=None, repr=False)
+    """``(m, 3)`` the aligned points near the target, ENU."""
+    signed_m: np.ndarray | None = field(default=None, repr=False)
+    """``(m,)`` their signed distances to the surface."""
+    model: Any = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status is RehearsalStatus.OK
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "status": self.status.value, "reason": self.reason, "settings": self.settings.summary(),
+            "photos": self.photos, "registered": self.registered, "points": self.points, "pairs_matched": self.pairs,
+            "reprojection_error_px": self.reprojection_px, "mean_track_length": self.track_length,
+            "camera": self.camera, "camera_residual_m": self.camera_residual_m,
+            "distance_to_surface_m": self.distance_m,
+            "completeness": {f"{d:g}_per_m2": v for d, v in self.completeness.items()},
+            "completeness_radius_m": metrics.RADIUS_M, "holes": self.holes,
+            "doming": None if self.doming is None else {"spread_m": self.doming.spread_m, "bend_m": self.doming.bend_m,
+                                                        "rms_m": self.doming.rms_m, "bias_m": self.doming.bias_m},
+            "timings_s": {k: round(v, 3) for k, v in self.timings_s.items()},
+            "note": "rendered photos are an upper bound on what real photos give (no distortion, blur, noise, "
+                    "exposure change, vegetation or water)"}
+        if self.requirement is not None:
+            r = self.requirement
+            out["required"] = {"min_complete": r.min_complete, "density_per_m2": r.density}
+        return dict(_json_safe(out))
+
+
+@dataclass(frozen=True)
+class Site:
+    """Where and how the photos are taken: the scene, the survey's target, its camera and GSD (m/px)."""
+
+    scene: apf.Scene
+    target: Target
+    camera: Camera
+    gsd_m: float
+
+
+def rehearse_photos(site: Site, photos: np.ndarray, settings: RehearsalSettings, work: Path, *,
+                    texture: Texture | None = None, requirement: RehearsalRequirement | None = None,
+                    progress: Callable[[str], None] | None = None) -> RehearsalResult:
+    """Rehearse the photos ``photos`` ``(k, 6)`` (``t,x,y,z,yaw,pitch`` as in ``photos.csv``: ENU position,
+    heading in rad, gimbal pitch in degrees) of a survey of ``site`` (module docstring); ``work`` receives
+    ``images/`` and the model (``sparse/``). ``texture`` default: a :class:`~optplan.rehearsal.render.RockTexture`
+    of ``settings.seed`` whose finest octave is two render pixels at the depth of the GSD."""
+    from optplan.folder import scene_sha256
+    from optplan.rehearsal.sfm import SfmError, pairs_from_poses, reconstruct, require_pycolmap
+
+    require_pycolmap()
+    say = progress or (lambda _m: None)
+    scene, target = site.scene, site.target
+    positions, yaw, pitch_deg = photos[:, 1:4], photos[:, 4], photos[:, 5]
+    K = Intrinsics.of(site.camera, settings.width_px)
+    depth = site.camera.depth_for_gsd(site.gsd_m)
+    tex = texture or RockTexture(settings.seed, 2.0 * depth / K.f)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    surface = SceneSurface(scene)
+    images = work / "images"
+    if images.exists():
+        shutil.rmtree(images)
+    images.mkdir(parents=True)
+    digest = scene_sha256(scene) or "unsaved"
+    names = [f"photo_{k + 1:04d}.png" for k in range(len(positions))]
+    from PIL import Image
+
+    for k, name in enumerate(names):
+        pose = (positions[k], float(yaw[k]), float(pitch_deg[k]))
+        img = cached_render(settings.cache, pose_key(digest, tex, K, *pose), partial(render, surface, tex, K, *pose))
+        Image.fromarray(img).save(images / name)
+        if (k + 1) % 10 == 0 or k + 1 == len(names):
+            say(f"rendered {k + 1}/{len(names)} photos")
+    timings["render"] = time.perf_counter() - t0
+    matching = settings.matching
+    if matching == "auto":
+        matching = "exhaustive" if len(names) <= EXHAUSTIVE_UP_TO else "poses"
+    pairs = None if matching == "exhaustive" else pairs_from_poses(K, positions, yaw, pitch_deg, target.points,
+                                                                   3.0 * depth)
+    say(f"COLMAP: features, {'every pair' if pairs is None else f'{len(pairs)} pairs from the poses'}, mapping")
+    t1 = time.perf_counter()
+    base = RehearsalResult(RehearsalStatus.FAILED, "", settings, len(names), requirement=requirement)
+    try:
+        model = reconstruct(work, names, K, pairs, max_features=settings.max_features, seed=settings.seed,
+                            threads=settings.threads)
+    except SfmError as e:
+        return replace(base, reason=str(e), timings_s={**timings, "sfm": time.perf_counter() - t1})
+    timings["sfm"] = time.perf_counter() - t1
+    index = {n: k for k, n in enumerate(names)}
+    truth = positions[[index[n] for n in model.names]]
+    try:
+        sim = metrics.align(model.centres, truth)
+    except metrics.AlignmentError as e:
+        return replace(base, reason=str(e), registered=len(model.names), points=len(model.points), timings_s=timings)
+    sparse = work / "sparse"
+    if sparse.exists():
+        shutil.rmtree(sparse)
+    sparse.mkdir()
+    model.reconstruction.write(sparse)
+    return _measure(base, site, model, sim, truth, timings, requirement)
+
+
+def _measure(base: RehearsalResult, site: Site, model: Any, sim: metrics.Similarity, truth: np.ndarray,
+             timings: dict[str, float], requirement: RehearsalRequirement | None) -> RehearsalResult:
+    t = time.perf_counter()
+    scene, target = site.scene, site.target
+    P = sim(model.points) if len(model.points) else np.zeros((0, 3))
+    counts, near = metrics.near_target(target, P)
+    on = P[near]
+    signed = metrics.surface_distance(scene, on) if len(on) else np.zeros(0)
+    full = metrics.completeness(target, counts)
+    residual = np.linalg.norm(sim(model.centres) - truth, axis=1)
+    timings["measure"] = time.perf_counter() - t
+    a = np.abs(signed)
+    distance: dict[str, float | int] = {"points_on_target": int(len(on))}
+    if len(on):
+        distance.update(median=float(np.median(a)), p95=float(np.percentile(a, 95)), max=float(a.max()),
+                        mean_signed=float(signed.mean()))
+    status, reason = RehearsalStatus.OK, f"{len(model.names)} of {base.photos} photos registered"
+    if requirement is not None:
+        got = full.at(requirement.density)
+        if got < requirement.min_complete:
+            status = RehearsalStatus.SHORT
+            reason = (f"the model covers {got:.3f} of the target at {requirement.density:g} points/m^2, "
+                      f"{requirement.min_complete:g} asked ({reason})")
+    f = model.camera
+    return replace(
+        base, status=status, reason=reason, registered=len(model.names), points=len(model.points),
+        pairs=model.verified_pairs, reprojection_px=float(model.point_errors_px.mean()) if len(P) else math.nan,
+        track_length=float(model.track_lengths.mean()) if len(P) else math.nan,
+        camera={**f, "scale_m_per_unit": sim.scale},
+        camera_residual_m={"median": float(np.median(residual)), "max": float(residual.max())},
+        distance_m=distance, completeness=full.fractions,
+        holes=[h.summary(scene) for h in metrics.holes(target, full.density)],
+        doming=metrics.doming(target, on, signed), timings_s=timings, density=full.density, on_target=on,
+        signed_m=signed, model=model)
+
+
+def _json_safe(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_json_safe(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+# -- the survey folder --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SurveyFolder:
+    """What a rehearsal reads of a survey folder: its scene (checked to be the survey's), request and photos."""
+
+    path: Path
+    summary: dict[str, Any]
+    site: Site
+    photos: np.ndarray
+    """``(k, 6)`` ``t,x,y,z,yaw,pitch`` of every photo (those kept by a resume first)."""
+    requirement: RehearsalRequirement | None
+    """The scene's ``survey.rehearsal``."""
+
+
+def open_survey_folder(folder: str | Path) -> SurveyFolder:
+    """A successful survey's folder (one flight, a flight of several, or the folder of them all).
+
+    Raises
+    ------
+    InputError
+        Not a survey folder, not a successful one, or one whose scene changed since.
+    """
+    from apf.scene import load_document
+    from optplan.folder import PlanFolder
+    from optplan.photogrammetry.photos import read_photo_rows
+    from optplan.photogrammetry.spec import survey_spec
+    from optplan.photogrammetry.target import build_target
+
+    path = Path(folder)
+    file = path / "summary.json"
+    if not file.is_file():
+        raise InputError("command line", "DIR", str(path), "is not an `optplan survey` output folder (no "
+                         "summary.json): run `optplan survey SCENE --out DIR` first")
+    summary = load_document(file, fmt="json", error=InputError)
+    s = summary.get("survey") if isinstance(summary, dict) else None
+    if not isinstance(s, dict):
+        raise InputError(str(file), "survey", None, "not a survey's folder: run `optplan survey SCENE --out DIR`")
+    if summary.get("success") is not True:
+        raise InputError(str(file), "success", summary.get("success"), f"the survey did not succeed "
+                         f"({s.get('reason', 'no reason recorded')}): there are no photos to rehearse")
+    for key in ("reference", "scene_file", "start", "goal", "clearance_m"):
+        if key not in summary:
+            raise InputError(str(file), key, None, "missing: re-run `optplan survey`")
+    scene = PlanFolder(path, summary).scene()
+    try:
+        camera = Camera(**s["camera_profile"])
+    except (KeyError, TypeError, InputError) as e:
+        raise InputError(str(file), "survey.camera_profile", s.get("camera_profile"), f"does not read ({e}): "
+                         "re-run `optplan survey`") from None
+    spec = survey_spec(scene.survey, scene.source, gsd_cm=s["gsd_cm"], pitches_deg=s["pitches_deg"], camera=camera)
+    target = build_target(spec.target, scene, scene.source, coverage=spec.coverage)
+    rows = read_photo_rows(path / "photos.csv")
+    if (path / "kept.csv").is_file():
+        rows = np.vstack([read_photo_rows(path / "kept.csv"), rows])
+    return SurveyFolder(path, summary, Site(scene, target, camera, spec.gsd_m), rows, spec.rehearsal)
+
+
+def rehearse(folder: str | Path | SurveyFolder, settings: RehearsalSettings | None = None, *,
+             texture: Texture | None = None, requirement: RehearsalRequirement | None = None,
+             progress: Callable[[str], None] | None = None) -> RehearsalResult:
+    """Rehearse a survey folder's photos (module docstring) and write ``rehearsal.json``, ``rehearsal.png`` and
+    ``rehearsal/`` in it (replacing an earlier rehearsal's). ``requirement`` default: the scene's
+    ``survey.rehearsal``.
+
+    Raises
+    ------
+    InputError
+        Not a successful survey folder (:func:`open_survey_folder`).
+    optplan.rehearsal.sfm.SfmError
+        pycolmap or embreex missing.
+    """
+    sf = folder if isinstance(folder, SurveyFolder) else open_survey_folder(folder)
+    settings = settings or RehearsalSettings()
+    requirement = requirement or sf.requirement
+    result = rehearse_photos(sf.site, sf.photos, settings, sf.path / "rehearsal", texture=texture,
+                             requirement=requirement, progress=progress)
+    write_rehearsal(sf.path, result, sf.site)
+    return result
+
+
+def write_rehearsal(folder: Path, result: RehearsalResult, site: Site) -> None:
+    """``rehearsal.json`` and ``rehearsal.png`` in ``folder``."""
+    from optplan.rehearsal.plot import plot_rehearsal
+
+    tmp = folder / ".rehearsal.json.tmp"
+    tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
+    tmp.replace(folder / "rehearsal.json")
+    plot_rehearsal(result, site.target, site.scene, folder / "rehearsal.png")
+
