@@ -56,6 +56,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="fly the survey in the RotorPy simulator (pip install 'optplan[sim]'), report where the "
                    "photos were taken as flown; a failed flight fails the survey")
     add_flight_arguments(p)
+    p.add_argument("--rehearse", nargs="?", const="full", default=None, choices=("full", "quick"),
+                   help="rehearse the photos: render them from the scene, reconstruct them with COLMAP (pip install "
+                   "'optplan[rehearsal]'), write rehearsal.json, rehearsal.png; 'quick' at half the resolution "
+                   "(default: only when the scene's survey.rehearsal asks for a result, then full)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
                    help="draw plot.png and survey.png (default; --no-plot skips them)")
@@ -95,6 +99,11 @@ def _survey(args: argparse.Namespace) -> int:
     home = Home.of(parse_vector(args.home, "--home")) if args.home else None
     scene = load_scene(args.scene)
     settings = PlanSettings(planner=args.planner, rate_hz=args.rate, flight=flight_settings(args) if args.fly else None)
+    rehearsal = None
+    if args.rehearse is not None:
+        from optplan.rehearsal import RehearsalSettings
+
+        rehearsal = RehearsalSettings.quick() if args.rehearse == "quick" else RehearsalSettings()
     overrides = _overrides(args)
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
     if out.exists() and not out.is_dir():
@@ -115,7 +124,8 @@ def _survey(args: argparse.Namespace) -> int:
             if args.from_log is not None:
                 print(f"optplan survey: {args.from_log}: the flight took the photos up to photo_"
                       f"{resume.first_photo - 1:04d}.jpg; resuming from photo {resume.first_photo}", file=sys.stderr)
-        result = survey(scene, settings, vehicle=args.vehicle, home=home, spec=spec, resume=resume)
+        result = survey(scene, settings, vehicle=args.vehicle, home=home, spec=spec, resume=resume,
+                        rehearsal=rehearsal)
     with folder_lock(out), stdout_to_stderr():
         written = write_survey(result, out, plot=args.plot)
     summary = json.loads((out / "summary.json").read_text())
@@ -129,6 +139,15 @@ def _survey(args: argparse.Namespace) -> int:
 def _number(v: object, fmt: str) -> str:
     """``v`` formatted, or ``-`` where the survey has no such number (nothing covered: no worst GSD)."""
     return format(v, fmt) if isinstance(v, int | float) and math.isfinite(v) else "-"
+
+
+def _report_rehearsal(s: dict[str, Any]) -> None:
+    if "rehearsal" in s:
+        r = s["rehearsal"]
+        done = ", ".join(f"{v:.2f} at {k.replace('_per_m2', '')}/m^2" for k, v in r["completeness"].items())
+        print(f"optplan survey: rehearsal (rendered photos, COLMAP): {r['registered']}/{r['photos']} registered, "
+              f"{r['points']:,} points, target complete {done or '-'}: {r['status']} (rehearsal.json, rehearsal.png)",
+              file=sys.stderr)
 
 
 def _report(s: dict[str, Any], success: bool) -> None:
@@ -179,6 +198,7 @@ def _report(s: dict[str, Any], success: bool) -> None:
               "(docs/px4-mission.md)", file=sys.stderr)
     elif isinstance(s.get("mission"), str):
         print(f"optplan survey: mission.plan {s['mission']}", file=sys.stderr)
+    _report_rehearsal(s)
     if s.get("gcp"):
         print(f"optplan survey: {len(s['gcp'])} ground control markers suggested (gcp.csv): "
               + "; ".join(f"{g['id']} on the {g['on']} at {g['x']:.1f}, {g['y']:.1f}, {g['z']:.1f} m, in "

@@ -21,6 +21,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 from pathlib import Path
 from typing import IO, Any
 
@@ -90,6 +91,12 @@ def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
             written.append(write_params_file(mission.parameters, folder / "vehicle.params"))
         else:
             summary["survey"]["mission"] = _no_mission(result)
+    if result.rehearsal is not None:
+        from optplan.rehearsal.run import write_rehearsal
+
+        r = result.rehearsal
+        written += write_rehearsal(folder, r.result, r.site, r.work)
+        shutil.rmtree(r.work, ignore_errors=True)          # its images and model are the folder's now
     if plot:
         if plan is not None:
             written += plots_or_note(lambda: plan_plots(plan, folder), summary, "plot.png")

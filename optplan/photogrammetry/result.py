@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,9 +22,20 @@ if TYPE_CHECKING:
     from optplan.photogrammetry.spec import SurveySpec
     from optplan.photogrammetry.target import Target
     from optplan.pipeline import PlanResult
+    from optplan.rehearsal.run import RehearsalResult, Site
     from optplan.setpoints.mission import Home
 
-__all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos", "flight_folder"]
+__all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos", "RehearsalOutcome", "flight_folder"]
+
+
+@dataclass(frozen=True)
+class RehearsalOutcome:
+    """A survey's rehearsal: its result, where it was made (the scene, target, camera) and the work folder holding
+    its images and model until the output folder takes them (``rehearsal/``)."""
+
+    result: RehearsalResult
+    site: Site
+    work: Path
 
 
 @dataclass(frozen=True)
@@ -68,6 +80,8 @@ class SurveyResult:
     """The number of the first photo (``photo_0001.jpg`` is 1; on from the photos kept after a resume)."""
     kept: Photos | None = None
     """The photos taken before a resume, kept (they count in ``coverage``; their stations are not flown again)."""
+    rehearsal: RehearsalOutcome | None = None
+    """The rehearsal of the photos (:mod:`optplan.rehearsal`), when one was asked for."""
 
     @property
     def success(self) -> bool:
@@ -122,6 +136,8 @@ class SurveyResult:
             from optplan.photogrammetry.georef import gcp_rows
 
             out["gcp"] = gcp_rows(list(self.gcps), self.home)
+        if self.rehearsal is not None:
+            out["rehearsal"] = self.rehearsal.result.brief()
         out.update({k: v for k, v in self.extras.items() if k != "flown"})
         return out
 

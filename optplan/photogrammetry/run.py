@@ -24,7 +24,10 @@ Steps (each a small function; :func:`survey` drives them and turns a :class:`Sur
 6. the coverage of those photos (:func:`compute_coverage`); the mission (``mission.plan``,
    :func:`optplan.photogrammetry.mission.plan_mission`) replayed as PX4 flies it, the coverage of the photos the
    replay takes (below the request: ``MISSION_FAILED``); and with ``fly`` the flight in RotorPy
-   (:func:`optplan.pipeline.stage_fly`) and the photos where the simulated vehicle actually was.
+   (:func:`optplan.pipeline.stage_fly`) and the photos where the simulated vehicle actually was;
+7. with ``rehearsal`` settings or a ``survey.rehearsal`` requirement, the rehearsal of the photos
+   (:func:`optplan.rehearsal.rehearse_photos`: rendered, reconstructed by COLMAP, judged); below the requirement,
+   ``REHEARSAL_SHORT``.
 """
 
 from __future__ import annotations
@@ -60,7 +63,7 @@ from optplan.photogrammetry.georef import Gcp, suggest_gcps
 from optplan.photogrammetry.lanes import MIN_SPEED_MPS, Lane, LanePlan, plan_lanes, serpentine
 from optplan.photogrammetry.mission import SurveyMission, plan_mission
 from optplan.photogrammetry.photos import Photos
-from optplan.photogrammetry.result import SurveyResult
+from optplan.photogrammetry.result import RehearsalOutcome, SurveyResult
 from optplan.photogrammetry.resume import Resume
 from optplan.photogrammetry.spec import OVERRIDES, SurveySpec, survey_spec
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
@@ -78,6 +81,7 @@ from optplan.pipeline import (
 )
 from optplan.planners import PlannerResult
 from optplan.planners.result import PlannerStatus
+from optplan.rehearsal.run import RehearsalSettings
 from optplan.setpoints import (
     Setpoints,
     YawSettings,
@@ -136,6 +140,8 @@ class _Draft:
     """The durations of the flight's trajectory pieces (out, the lanes, home), s."""
     transits: dict[bytes, MinsnapResult] = field(default_factory=dict)
     """Minimum snap along each transit path planned, by the path (shared by the flights: many start alike)."""
+    rehearsal_settings: RehearsalSettings | None = None
+    rehearsal: RehearsalOutcome | None = None
 
     @contextlib.contextmanager
     def timed(self, stage: str) -> Iterator[None]:
@@ -159,13 +165,14 @@ class _Draft:
         return SurveyResult(self.scene, status, reason, self.spec, self.target, self.lanes, self.plan, self.photos,
                             self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras,
                             self.refused_at, self.lanes_so_far, self.mission, self.gcps, self.home, tuple(flights),
-                            self.first_photo, self.taken)
+                            self.first_photo, self.taken, self.rehearsal)
 
 
 def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None = None, *,
            vehicle: VehicleProfile | str | Mapping[str, Any] | os.PathLike[str] | None = None,
            spec: SurveySpec | None = None, home: Home | Sequence[float] | None = None,
-           resume: Resume | None = None, **overrides: Any) -> SurveyResult:
+           resume: Resume | None = None, rehearsal: RehearsalSettings | None = None,
+           **overrides: Any) -> SurveyResult:
     """Plan (and with ``settings.flight`` fly) the survey of a scene's ``survey`` section: in one flight, or split
     into the fewest flights that each fit the battery (``max_flight_min`` less the reserve).
 
@@ -187,6 +194,9 @@ def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None 
     resume : Resume, optional
         The photos taken before (:func:`optplan.photogrammetry.resume.read_resume`): kept, counted in the coverage,
         their stations not flown again; the photos are numbered on from ``resume.first_photo``.
+    rehearsal : RehearsalSettings, optional
+        Rehearse the photos (render, COLMAP, judge: :mod:`optplan.rehearsal`); default: only when the request
+        asks for a rehearsal result (``survey.rehearsal``), then with the default settings.
 
     Returns
     -------
@@ -209,22 +219,12 @@ def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None 
     if spec is not None and any(v is not None for v in overrides.values()):
         raise InputError("survey()", next(k for k, v in overrides.items() if v is not None), "given with spec",
                          "give either spec or overrides of the scene's survey section, not both")
-    settings = PlanSettings() if settings is None else settings
-    if not isinstance(settings, PlanSettings):
-        raise InputError("survey()", "settings", type(settings).__name__, "expected PlanSettings or None")
-    if settings.yaw != YawSettings():
-        raise InputError("survey()", "settings.yaw", settings.yaw.mode, "the survey sets the yaw itself (the camera "
-                         "faces the face): leave it at the default")
-    if settings.minsnap is None:
-        raise InputError("survey()", "settings.minsnap", None, "a survey needs minimum snap (photos are timed on "
-                         "the trajectory)")
-    if resume is not None and not isinstance(resume, Resume):
-        raise InputError("survey()", "resume", type(resume).__name__, "expected a Resume (optplan.photogrammetry."
-                         "read_resume) or None")
+    settings = _checked(PlanSettings() if settings is None else settings, resume, rehearsal)
     draft = _Draft(scene, spec or survey_spec(scene.survey, scene.source, **overrides),
                    home=Home.for_scene(scene, home))
     if resume is not None:
         draft.taken, draft.first_photo = resume.photos, resume.first_photo
+    draft.rehearsal_settings = rehearsal
     vehicle = scene_vehicle(scene, vehicle)
     status, reason = SurveyStatus.OK, "ok"
     with draft.timed("total"):
@@ -235,6 +235,25 @@ def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None 
             status, reason = e.status, e.reason
             draft.refused_at, draft.lanes_so_far = e.where, e.lanes
     return draft.result(status, reason)
+
+
+def _checked(settings: PlanSettings, resume: Resume | None, rehearsal: RehearsalSettings | None) -> PlanSettings:
+    """``settings``, refused unless they are a survey's (and ``resume``, ``rehearsal`` of their types)."""
+    if not isinstance(settings, PlanSettings):
+        raise InputError("survey()", "settings", type(settings).__name__, "expected PlanSettings or None")
+    if settings.yaw != YawSettings():
+        raise InputError("survey()", "settings.yaw", settings.yaw.mode, "the survey sets the yaw itself (the camera "
+                         "faces the face): leave it at the default")
+    if settings.minsnap is None:
+        raise InputError("survey()", "settings.minsnap", None, "a survey needs minimum snap (photos are timed on "
+                         "the trajectory)")
+    if rehearsal is not None and not isinstance(rehearsal, RehearsalSettings):
+        raise InputError("survey()", "rehearsal", type(rehearsal).__name__, "expected RehearsalSettings "
+                         "(optplan.rehearsal) or None")
+    if resume is not None and not isinstance(resume, Resume):
+        raise InputError("survey()", "resume", type(resume).__name__, "expected a Resume (optplan.photogrammetry."
+                         "read_resume) or None")
+    return settings
 
 
 def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
@@ -273,6 +292,32 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
                                          for f in flights if f.flown_positions is not None and f.photos is not None])
                 d.extras["flown"] = {"max_photo_offset_m": float(offset.max()),
                                      "mean_photo_offset_m": float(offset.mean())}
+    if d.rehearsal_settings is not None or d.spec.rehearsal is not None:
+        with d.timed("rehearsal"):
+            _rehearse(d)
+
+
+def _rehearse(d: _Draft) -> None:
+    """Step 7: the rehearsal of every photo (those kept by a resume too) into a work folder the output folder takes
+    over (:func:`optplan.photogrammetry.write_survey`)."""
+    import tempfile
+    from pathlib import Path
+
+    from optplan.rehearsal import RehearsalSettings, rehearse_photos
+    from optplan.rehearsal.run import Site
+
+    assert d.target is not None and d.photos is not None        # step 7 follows the photos
+    shots = [d.taken, d.photos] if d.taken is not None else [d.photos]
+    rows = np.vstack([np.column_stack([p.t, p.position, p.yaw, p.pitch_deg]) for p in shots])
+    work = Path(tempfile.mkdtemp(prefix="optplan-rehearsal-"))
+    site = Site(d.scene, d.target, d.spec.camera, d.spec.gsd_m)
+    result = rehearse_photos(site, rows, d.rehearsal_settings or RehearsalSettings(), work,
+                             requirement=d.spec.rehearsal,
+                             progress=lambda m: log.warning("survey: rehearsal: %s", m))
+    d.rehearsal = RehearsalOutcome(result, site, work)
+    if d.spec.rehearsal is not None and not result.ok:
+        raise SurveyRefusal(SurveyStatus.REHEARSAL_SHORT, f"the rehearsal's model {result.reason} "
+                            "(rehearsal.png shows where: fly more views there, or a finer GSD)")
 
 
 def _each(d: _Draft, flights: list[_Draft], stage: str, step: Callable[[_Draft, str], None]) -> None:

@@ -27,6 +27,8 @@ class SurveyStatus(StrEnum):
     MISSION_FAILED = ("rejected: the mission, replayed as PX4 flies it, does not take the photos planned or cannot be "
                       "flown safely")
     FLIGHT_FAILED = "rejected: the simulated flight (RotorPy) did not track the survey safely"
+    REHEARSAL_SHORT = ("rejected: the rehearsal's model (the photos rendered and reconstructed by COLMAP) covers less "
+                       "of the target than survey.rehearsal asks, or no model was made")
 
 
 class SurveyRefusal(Exception):

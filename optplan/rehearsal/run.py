@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import shutil
+import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -119,6 +120,8 @@ class RehearsalResult:
     reprojection_px: float = math.nan
     track_length: float = math.nan
     camera: dict[str, float] = field(default_factory=dict)
+    alignment: dict[str, Any] = field(default_factory=dict)
+    """The similarity from the model's frame to ENU (``x_enu = scale * rotation @ x + translation_m``)."""
     camera_residual_m: dict[str, float] = field(default_factory=dict)
     distance_m: dict[str, float | int] = field(default_factory=dict)
     completeness: dict[float, float] = field(default_factory=dict)
@@ -138,12 +141,18 @@ class RehearsalResult:
     def ok(self) -> bool:
         return self.status is RehearsalStatus.OK
 
+    def brief(self) -> dict[str, Any]:
+        """The outcome in a few keys (the survey's ``summary.json``, ``survey.rehearsal``)."""
+        full = self.summary()
+        return {k: full[k] for k in ("status", "reason", "photos", "registered", "points", "completeness",
+                                     "distance_to_surface_m")} | {"file": "rehearsal.json"}
+
     def summary(self) -> dict[str, Any]:
         out: dict[str, Any] = {
             "status": self.status.value, "reason": self.reason, "settings": self.settings.summary(),
             "photos": self.photos, "registered": self.registered, "points": self.points, "pairs_matched": self.pairs,
             "reprojection_error_px": self.reprojection_px, "mean_track_length": self.track_length,
-            "camera": self.camera, "camera_residual_m": self.camera_residual_m,
+            "camera": self.camera, "alignment": self.alignment, "camera_residual_m": self.camera_residual_m,
             "distance_to_surface_m": self.distance_m,
             "completeness": {f"{d:g}_per_m2": v for d, v in self.completeness.items()},
             "completeness_radius_m": metrics.RADIUS_M, "holes": self.holes,
@@ -228,19 +237,20 @@ def rehearse_photos(site: Site, photos: np.ndarray, settings: RehearsalSettings,
         shutil.rmtree(sparse)
     sparse.mkdir()
     model.reconstruction.write(sparse)
-    return _measure(base, site, model, sim, truth, timings, requirement)
+    return _measure(base, site, model, sim, truth, work, timings)
 
 
 def _measure(base: RehearsalResult, site: Site, model: Any, sim: metrics.Similarity, truth: np.ndarray,
-             timings: dict[str, float], requirement: RehearsalRequirement | None) -> RehearsalResult:
+             work: Path, timings: dict[str, float]) -> RehearsalResult:
     t = time.perf_counter()
     scene, target = site.scene, site.target
     P = sim(model.points) if len(model.points) else np.zeros((0, 3))
     counts, near = metrics.near_target(target, P)
-    on = P[near]
-    signed = metrics.surface_distance(scene, on) if len(on) else np.zeros(0)
+    d_all = metrics.surface_distance(scene, P) if len(P) else np.zeros(0)
+    on, signed = P[near], d_all[near]
     full = metrics.completeness(target, counts)
     residual = np.linalg.norm(sim(model.centres) - truth, axis=1)
+    _write_points(work / "points.csv", P, d_all, near, model)
     timings["measure"] = time.perf_counter() - t
     a = np.abs(signed)
     distance: dict[str, float | int] = {"points_on_target": int(len(on))}
@@ -248,6 +258,7 @@ def _measure(base: RehearsalResult, site: Site, model: Any, sim: metrics.Similar
         distance.update(median=float(np.median(a)), p95=float(np.percentile(a, 95)), max=float(a.max()),
                         mean_signed=float(signed.mean()))
     status, reason = RehearsalStatus.OK, f"{len(model.names)} of {base.photos} photos registered"
+    requirement = base.requirement
     if requirement is not None:
         got = full.at(requirement.density)
         if got < requirement.min_complete:
@@ -259,12 +270,24 @@ def _measure(base: RehearsalResult, site: Site, model: Any, sim: metrics.Similar
         base, status=status, reason=reason, registered=len(model.names), points=len(model.points),
         pairs=model.verified_pairs, reprojection_px=float(model.point_errors_px.mean()) if len(P) else math.nan,
         track_length=float(model.track_lengths.mean()) if len(P) else math.nan,
-        camera={**f, "scale_m_per_unit": sim.scale},
+        camera=f, alignment={"scale": sim.scale, "rotation": sim.R.tolist(), "translation_m": sim.t.tolist()},
         camera_residual_m={"median": float(np.median(residual)), "max": float(residual.max())},
         distance_m=distance, completeness=full.fractions,
         holes=[h.summary(scene) for h in metrics.holes(target, full.density)],
         doming=metrics.doming(target, on, signed), timings_s=timings, density=full.density, on_target=on,
         signed_m=signed, model=model)
+
+
+POINT_COLUMNS = ("x", "y", "z", "distance_m", "on_target", "error_px", "track_length")
+"""The columns of ``rehearsal/points.csv``: every model point in ENU (m), its exact signed distance to the scene's
+surface (m, positive in front), whether it lies within ``RADIUS_M`` of the target, its reprojection error (px) and
+the photos that see it."""
+
+
+def _write_points(path: Path, P: np.ndarray, distance: np.ndarray, near: np.ndarray, model: Any) -> None:
+    rows = np.column_stack([P, distance, near.astype(float), model.point_errors_px, model.track_lengths])
+    np.savetxt(path, rows, delimiter=",", header=",".join(POINT_COLUMNS), comments="",
+               fmt=["%.17g"] * 4 + ["%d", "%.6g", "%d"])
 
 
 def _json_safe(x: Any) -> Any:
@@ -337,32 +360,58 @@ def open_survey_folder(folder: str | Path) -> SurveyFolder:
 def rehearse(folder: str | Path | SurveyFolder, settings: RehearsalSettings | None = None, *,
              texture: Texture | None = None, requirement: RehearsalRequirement | None = None,
              progress: Callable[[str], None] | None = None) -> RehearsalResult:
-    """Rehearse a survey folder's photos (module docstring) and write ``rehearsal.json``, ``rehearsal.png`` and
-    ``rehearsal/`` in it (replacing an earlier rehearsal's). ``requirement`` default: the scene's
-    ``survey.rehearsal``.
+    """Rehearse a survey folder's photos (module docstring) and add ``rehearsal.json``, ``rehearsal.png`` and
+    ``rehearsal/`` to it (replacing an earlier rehearsal's; ``summary.json`` lists them in its ``outputs``, so that
+    the next survey written there replaces them too). ``requirement`` default: the scene's ``survey.rehearsal``.
 
     Raises
     ------
     InputError
-        Not a successful survey folder (:func:`open_survey_folder`).
+        Not a successful survey folder (:func:`open_survey_folder`), or one another optplan run is writing.
     optplan.rehearsal.sfm.SfmError
         pycolmap or embreex missing.
     """
+    from optplan.folder import folder_lock
+
     sf = folder if isinstance(folder, SurveyFolder) else open_survey_folder(folder)
     settings = settings or RehearsalSettings()
-    requirement = requirement or sf.requirement
-    result = rehearse_photos(sf.site, sf.photos, settings, sf.path / "rehearsal", texture=texture,
-                             requirement=requirement, progress=progress)
-    write_rehearsal(sf.path, result, sf.site)
+    with folder_lock(sf.path):
+        work = Path(tempfile.mkdtemp(prefix=".optplan-staging-rehearsal-", dir=sf.path))
+        try:
+            result = rehearse_photos(sf.site, sf.photos, settings, work, texture=texture,
+                                     requirement=requirement or sf.requirement, progress=progress)
+            write_rehearsal(sf.path, result, sf.site, work)
+            _list_outputs(sf.path, result)
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
     return result
 
 
-def write_rehearsal(folder: Path, result: RehearsalResult, site: Site) -> None:
-    """``rehearsal.json`` and ``rehearsal.png`` in ``folder``."""
+def write_rehearsal(folder: Path, result: RehearsalResult, site: Site, work: Path) -> list[str]:
+    """``rehearsal.json``, ``rehearsal.png`` and ``rehearsal/`` (``work``'s images and sparse model, moved) in
+    ``folder``; their names."""
+    from optplan._io import atomic_write
     from optplan.rehearsal.plot import plot_rehearsal
 
-    tmp = folder / ".rehearsal.json.tmp"
-    tmp.write_text(json.dumps(result.summary(), indent=2) + "\n")
-    tmp.replace(folder / "rehearsal.json")
+    atomic_write(folder / "rehearsal.json", lambda f: f.write(json.dumps(result.summary(), indent=2) + "\n"))
     plot_rehearsal(result, site.target, site.scene, folder / "rehearsal.png")
+    keep = folder / "rehearsal"
+    if keep.exists():
+        shutil.rmtree(keep)
+    keep.mkdir()
+    for name in ("images", "sparse", "points.csv"):
+        if (work / name).exists():
+            os.replace(work / name, keep / name)
+    return ["rehearsal.json", "rehearsal.png", "rehearsal"]
 
+
+def _list_outputs(folder: Path, result: RehearsalResult) -> None:
+    """Add the rehearsal's files to ``summary.json``'s ``outputs`` and its outcome to ``survey.rehearsal``."""
+    from optplan._io import atomic_write
+    from optplan.folder import REHEARSAL_FILES
+
+    file = folder / "summary.json"
+    summary = json.loads(file.read_text())
+    summary["outputs"] = sorted(set(summary.get("outputs", [])) | set(REHEARSAL_FILES))
+    summary["survey"]["rehearsal"] = result.brief()
+    atomic_write(file, lambda f: f.write(json.dumps(summary, indent=2) + "\n"))
