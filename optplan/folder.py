@@ -40,7 +40,8 @@ if TYPE_CHECKING:
     from optplan.vehicle import VehicleProfile
 
 __all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES",
-           "PLAN_FILES", "SURVEY_FILES", "REHEARSAL_FILES", "FLIGHT_FOLDERS", "MAX_FLIGHTS", "scene_sha256"]
+           "PLAN_FILES", "SURVEY_FILES", "REHEARSAL_FILES", "OUTPUT_FOLDERS", "FLIGHT_FOLDERS", "MAX_FLIGHTS",
+           "scene_sha256"]
 
 PLAN_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
               "flight.png")
@@ -52,6 +53,8 @@ FLIGHT_FOLDERS = tuple(f"flight-{k}" for k in range(1, MAX_FLIGHTS + 1))
 REHEARSAL_FILES = ("rehearsal.json", "rehearsal.png", "rehearsal")
 """What a rehearsal adds to a survey's folder (``optplan rehearse``, ``optplan survey --rehearse``): its summary, its
 picture, and ``rehearsal/`` (the rendered images and COLMAP's sparse model)."""
+OUTPUT_FOLDERS = (*FLIGHT_FOLDERS, "rehearsal")
+"""The outputs that are folders (replaced whole)."""
 SURVEY_FILES = (*PLAN_FILES, "photos.csv", "mission.plan", "vehicle.params", "geo.txt", "reference.csv", "gcp.csv",
                 "kept.csv", "survey.png", *REHEARSAL_FILES, *FLIGHT_FOLDERS)
 """The files of a survey's folder (``optplan survey``, :func:`optplan.photogrammetry.write_survey`): a plan's and

@@ -19,7 +19,7 @@ import numpy as np
 
 from optplan._io import atomic_write, jsonable, signals_deferred
 from optplan.errors import InputError
-from optplan.folder import FLIGHT_FOLDERS, PLAN_FILES, STAGING_PREFIX, earlier_outputs, folder_lock, remove_old_lock
+from optplan.folder import OUTPUT_FOLDERS, PLAN_FILES, STAGING_PREFIX, earlier_outputs, folder_lock, remove_old_lock
 from optplan.setpoints import check_flyable, write_setpoints_csv
 
 if TYPE_CHECKING:
@@ -99,7 +99,7 @@ _REPLACING = {"success": False, "status": "incomplete: an optplan run was cut sh
 
 
 def _remove(path: Path) -> None:
-    """Remove an earlier plan's file, or its flight folder (:data:`optplan.folder.FLIGHT_FOLDERS`)."""
+    """Remove an earlier plan's file, or its flight or rehearsal folder (:data:`optplan.folder.OUTPUT_FOLDERS`)."""
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path)
     else:
@@ -109,7 +109,7 @@ def _remove(path: Path) -> None:
 def _refuse_theirs(out: Path, earlier: set[str], names: list[str]) -> None:
     """Refuse to replace a file (or remove a folder) that the earlier plan did not write."""
     theirs = [n for n in sorted(set(names) | earlier) if os.path.lexists(out / n)
-              and (n not in earlier or (out / n).is_dir() != (n in FLIGHT_FOLDERS) or (out / n).is_symlink())]
+              and (n not in earlier or (out / n).is_dir() != (n in OUTPUT_FOLDERS) or (out / n).is_symlink())]
     if theirs:
         raise InputError("output folder", "--out", str(out), f"holds {', '.join(theirs)}, which its earlier plan did "
                          "not write (not in its summary.json's outputs, or a folder): optplan replaces only its own "

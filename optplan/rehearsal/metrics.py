@@ -7,9 +7,12 @@ the rock, how much of the target does it cover densely enough, where are the hol
 
 Method
 ------
-- **Alignment**: the similarity (scale, rotation, translation) that takes the model's camera centres onto the
-  planned ones in the least-squares sense (Umeyama 1991), as a survey georeferenced by its cameras' GNSS positions
-  is; the camera residuals are what remains at each centre.
+- **Alignment**: the similarity (scale, rotation, translation) that takes the model's cameras (centres, and points
+  ahead along their axes) onto the planned ones in the least-squares sense (Umeyama 1991), as a survey
+  georeferenced by its cameras' GNSS positions and attitudes is; the camera residuals are what remains at each
+  centre. A model whose residuals exceed :data:`MAX_RESIDUAL_PX` rendered pixels at the GSD's depth, or whose
+  refined focal length is off the camera's by more than :data:`MAX_FOCAL_ERROR`, is not the scene (a degenerate
+  reconstruction: a single strip of photos leaves the focal length free).
 - **Distance to the surface**: the exact signed distance of every aligned point to the scene
   (``apf.ObstacleSet.distance``: the judge's, for terrain, meshes, boxes and cylinders; the floor of a scene without
   terrain by its height), for the points within :data:`RADIUS_M` of a target sample.
@@ -36,8 +39,12 @@ from optplan.photogrammetry.spec import REHEARSAL_DENSITIES
 from optplan.photogrammetry.target import Target
 
 __all__ = ["Similarity", "align", "surface_distance", "Completeness", "completeness", "Hole", "holes", "Doming",
-           "doming", "RADIUS_M", "DENSITIES", "HOLE_DENSITY"]
+           "doming", "MAX_RESIDUAL_PX", "MAX_FOCAL_ERROR", "RADIUS_M", "DENSITIES", "HOLE_DENSITY"]
 
+MAX_RESIDUAL_PX = 10.0
+"""Largest median camera residual of a model that is the scene, in rendered pixels at the GSD's depth."""
+MAX_FOCAL_ERROR = 0.1
+"""Largest relative error of the refined focal length of a model that is the scene."""
 RADIUS_M = 1.0
 """Radius of the disc about a target sample in which points are counted, m."""
 DENSITIES = REHEARSAL_DENSITIES
@@ -47,7 +54,7 @@ HOLE_DENSITY = 3.0
 
 
 class AlignmentError(ValueError):
-    """The model's camera centres do not fix a similarity (fewer than three, or on a line)."""
+    """The model's cameras do not fix a similarity (fewer than two)."""
 
 
 @dataclass(frozen=True)
@@ -62,21 +69,29 @@ class Similarity:
         return np.asarray(self.scale * np.atleast_2d(x) @ self.R.T + self.t, dtype=float)
 
 
-def align(model: np.ndarray, world: np.ndarray) -> Similarity:
-    """The similarity taking ``model`` ``(k, 3)`` onto ``world`` ``(k, 3)`` in least squares (Umeyama).
+def align(model: np.ndarray, world: np.ndarray, model_axes: np.ndarray, world_axes: np.ndarray,
+          depth_m: float) -> Similarity:
+    """The similarity taking the camera centres ``model`` ``(k, 3)`` onto ``world`` ``(k, 3)``, and the points
+    ``depth_m`` ahead of them along their optical axes (``model_axes``, ``world_axes``, unit) onto each other, in
+    least squares (Umeyama): the cameras' positions and attitudes, as GNSS and the gimbal's IMU give them; the axes
+    fix the roll about a single strip of cameras, which the centres alone leave free.
 
     Raises
     ------
     AlignmentError
-        Fewer than three centres, or centres on a line (the rotation about it is not fixed).
+        Fewer than two cameras.
     """
-    if len(model) < 3:
-        raise AlignmentError(f"{len(model)} cameras registered: at least three are needed to place the model")
+    if len(model) < 2:
+        raise AlignmentError(f"{len(model)} camera registered: at least two are needed to place the model")
+    spread = float(np.sqrt(((model - model.mean(axis=0)) ** 2).sum() / len(model)))
+    scale = float(np.sqrt(((world - world.mean(axis=0)) ** 2).sum() / len(world))) / max(spread, 1e-300)
+    return _umeyama(np.vstack([model, model + depth_m / scale * model_axes]),
+                    np.vstack([world, world + depth_m * world_axes]))
+
+
+def _umeyama(model: np.ndarray, world: np.ndarray) -> Similarity:
     mu_m, mu_w = model.mean(axis=0), world.mean(axis=0)
     A, B = model - mu_m, world - mu_w
-    sv = np.linalg.svd(B, compute_uv=False)
-    if sv[1] < 1e-3 * sv[0]:
-        raise AlignmentError("the registered cameras lie on a line: the model's roll about it is not fixed")
     U, S, Vt = np.linalg.svd(B.T @ A / len(A))
     D = np.eye(3)
     if np.linalg.det(U) * np.linalg.det(Vt) < 0:

@@ -29,7 +29,7 @@ import numpy as np
 
 import apf
 from optplan.errors import InputError
-from optplan.photogrammetry.camera import Camera
+from optplan.photogrammetry.camera import Camera, camera_axes
 from optplan.photogrammetry.spec import RehearsalRequirement
 from optplan.photogrammetry.target import Target
 from optplan.rehearsal import metrics
@@ -227,9 +227,10 @@ def rehearse_photos(site: Site, photos: np.ndarray, settings: RehearsalSettings,
         return replace(base, reason=str(e), timings_s={**timings, "sfm": time.perf_counter() - t1})
     timings["sfm"] = time.perf_counter() - t1
     index = {n: k for k, n in enumerate(names)}
-    truth = positions[[index[n] for n in model.names]]
+    seen = [index[n] for n in model.names]
+    truth = positions[seen]
     try:
-        sim = metrics.align(model.centres, truth)
+        sim = metrics.align(model.centres, truth, model.axes, camera_axes(yaw[seen], pitch_deg[seen])[0], depth)
     except metrics.AlignmentError as e:
         return replace(base, reason=str(e), registered=len(model.names), points=len(model.points), timings_s=timings)
     sparse = work / "sparse"
@@ -237,12 +238,12 @@ def rehearse_photos(site: Site, photos: np.ndarray, settings: RehearsalSettings,
         shutil.rmtree(sparse)
     sparse.mkdir()
     model.reconstruction.write(sparse)
-    return _measure(base, site, model, sim, truth, work, timings)
+    return _measure(replace(base, timings_s=timings), site, model, sim, truth, work, (K, depth))
 
 
 def _measure(base: RehearsalResult, site: Site, model: Any, sim: metrics.Similarity, truth: np.ndarray,
-             work: Path, timings: dict[str, float]) -> RehearsalResult:
-    t = time.perf_counter()
+             work: Path, optics: tuple[Intrinsics, float]) -> RehearsalResult:
+    t, timings = time.perf_counter(), base.timings_s
     scene, target = site.scene, site.target
     P = sim(model.points) if len(model.points) else np.zeros((0, 3))
     counts, near = metrics.near_target(target, P)
@@ -258,8 +259,16 @@ def _measure(base: RehearsalResult, site: Site, model: Any, sim: metrics.Similar
         distance.update(median=float(np.median(a)), p95=float(np.percentile(a, 95)), max=float(a.max()),
                         mean_signed=float(signed.mean()))
     status, reason = RehearsalStatus.OK, f"{len(model.names)} of {base.photos} photos registered"
+    K, depth = optics
+    focal, far = model.camera["f"] / K.f - 1.0, float(np.median(residual)) / (depth / K.f)
     requirement = base.requirement
-    if requirement is not None:
+    if abs(focal) > metrics.MAX_FOCAL_ERROR or far > metrics.MAX_RESIDUAL_PX:
+        status = RehearsalStatus.FAILED
+        reason = (f"the model is not the scene: its refined focal length is {focal:+.0%} off the camera's and its "
+                  f"cameras {far:.0f} rendered pixels from the planned ones (a degenerate reconstruction: a single "
+                  "strip of photos, or too little overlap, leaves the geometry free); fly more lanes or another "
+                  "pass")
+    elif requirement is not None:
         got = full.at(requirement.density)
         if got < requirement.min_complete:
             status = RehearsalStatus.SHORT

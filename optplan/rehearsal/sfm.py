@@ -60,6 +60,8 @@ class Model:
     """The registered images' names."""
     centres: np.ndarray
     """``(k, 3)`` their camera centres."""
+    axes: np.ndarray
+    """``(k, 3)`` their optical axes (unit)."""
     points: np.ndarray
     """``(m, 3)`` the 3-D points."""
     point_errors_px: np.ndarray
@@ -164,6 +166,7 @@ def _model(rec: Any, pairs: int, verified: int) -> Model:
     ids = sorted(rec.reg_image_ids())
     names = tuple(rec.image(i).name for i in ids)
     centres = np.array([rec.image(i).projection_center() for i in ids], dtype=float).reshape(-1, 3)
+    axes = np.array([rec.image(i).viewing_direction() for i in ids], dtype=float).reshape(-1, 3)
     pts = rec.points3D
     keys = sorted(pts)
     P = np.array([pts[k].xyz for k in keys], dtype=float).reshape(-1, 3)
@@ -171,4 +174,4 @@ def _model(rec: Any, pairs: int, verified: int) -> Model:
     track = np.array([pts[k].track.length() for k in keys], dtype=int)
     cam = next(iter(rec.cameras.values()))
     f, cx, cy, k1 = (float(v) for v in cam.params[:4])
-    return Model(names, centres, P, err, track, {"f": f, "cx": cx, "cy": cy, "k1": k1}, pairs, verified, rec)
+    return Model(names, centres, axes, P, err, track, {"f": f, "cx": cx, "cy": cy, "k1": k1}, pairs, verified, rec)
