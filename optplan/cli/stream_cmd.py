@@ -250,8 +250,9 @@ def _photos_text(photos: Path) -> str:
         raise InputError(str(photos), "<file>", str(photos), f"cannot be read ({e})") from None
 
 
-GEO_COLUMNS = ("lat", "lon", "alt_ellipsoid_m", "alt_msl_m", "yaw_deg", "pitch_deg", "roll_deg")
-"""The georeferenced columns of ``photos.csv`` after its first six (read as numbers, not used by the stream)."""
+GEO_COLUMNS = ("gimbal_yaw_deg", "lat", "lon", "alt_ellipsoid_m", "alt_msl_m", "yaw_deg", "pitch_deg", "roll_deg")
+"""The columns of ``photos.csv`` after its first six (read as numbers): the gimbal's yaw from the vehicle (commanded
+with the pitch) and the georeferenced columns (not used by the stream)."""
 
 
 def _photo_rows(photos: Path, setpoints: Setpoints) -> tuple[list[float], list[float]]:

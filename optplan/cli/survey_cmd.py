@@ -30,6 +30,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--gsd", type=float, default=None, metavar="CM", help="worst GSD accepted, cm/px (default: the "
                    "scene's gsd_cm)")
     p.add_argument("--overlap", default=None, metavar="F,S", help="front and side overlap, fractions (e.g. 0.75,0.65)")
+    p.add_argument("--convergence", type=float, default=None, metavar="DEG",
+                   help="convergent views: the gimbal's yaw off the face on alternate lanes, +- DEG (default: the "
+                   "scene's convergence_deg, else 10; 0: every photo faces the face)")
     p.add_argument("--pitches", default=None, metavar="DEG[,DEG]", help="gimbal pitch of each pass, degrees "
                    "(0 horizontal, negative down; e.g. 0,-30)")
     p.add_argument("--shutter", type=float, default=None, metavar="S",
@@ -67,7 +70,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     from optplan.errors import InputError
 
     out: dict[str, Any] = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min,
-                           "reserve": args.reserve, "shutter_s": args.shutter}
+                           "reserve": args.reserve, "shutter_s": args.shutter, "convergence_deg": args.convergence}
     if args.overlap is not None:
         values = parse_vector(args.overlap, "--overlap")
         if len(values) != 2 or not all(math.isfinite(v) for v in values):

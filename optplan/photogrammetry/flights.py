@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -199,7 +199,7 @@ def lane_piece(lane: Lane, stations: np.ndarray) -> Lane:
     lo = int(np.searchsorted(along, along[at[0]] - RUN_M, side="right")) - 1
     hi = int(np.searchsorted(along, along[at[1]] + RUN_M, side="left"))
     lo, hi = max(min(lo, at[0] - 1), 0), min(max(hi, at[1] + 1), len(lane.path) - 1)
-    return Lane(lane.pitch_deg, lane.path[lo:hi + 1], lane.stations[stations])
+    return replace(lane, path=lane.path[lo:hi + 1], stations=lane.stations[stations])
 
 
 def split(units: list[Lane], times: Callable[[list[Lane], list[Lane | None] | None], UnitTimes], budget: float,

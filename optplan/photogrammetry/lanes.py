@@ -19,19 +19,35 @@ surface: the lane follows the ledges, bulges and gullies at the scale of a frame
 A camera point below the flight band (the floor plus the ground clearance, plus :data:`FLOOR_M`) is raised to
 it, and over terrain to ``max(clearance, ground_clearance) + FLOOR_M`` above the highest ground near it (the ray is
 cast from there: a lane over a rising beach rises with it, smoothly, the greatest rise within a photo spacing); a
-station within half a photo spacing of one of a lower lane of the pass (two low lanes raised onto each other) is
-not taken twice, and a lane left without a station is not flown; a run-in or run-out that meets rock beyond the
+station whose frame is centred within half a photo spacing of one of a lower lane of the pass (two low lanes raised
+onto each other) is not taken twice, and a lane left without a station is not flown; a run-in or run-out that meets rock beyond the
 target's end is shortened to its clear part;
 one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
 then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
 Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
+
+Convergent views
+----------------
+Photos that all share one heading leave a systematic ("doming") error in self-calibrating structure from motion
+(James and Robson 2014, Earth Surf. Process. Landforms 39:1413); convergent views remove it. The vehicle keeps its
+heading facing the face; the gimbal yaws the camera ``c`` (:attr:`SurveySpec.convergence_deg`) to the right on
+alternate lanes of a pass and to the left on the others, starting the other way on the next pass, so that a point
+seen by two neighbouring lanes (the side overlap), or by two passes, is seen from headings ``2c`` apart. A yawed
+lane aims its optical axis at the face as a facing one does, its aims moved along the face so that its frame's
+footprint on the face's mean plane is centred where the facing one's is (its near half narrower, its far half
+wider: the ends of the target stay covered), and is placed, lifted and backed away from rock as above. The lanes are
+planned facing the face first (any refusal is the survey's), then at ``c`` and at ``c / 2``: the first that keeps the
+clearance, the bounds, the blur and trigger limits and, counted on the stations (in frame, at the GSD, within the
+incidence limit; occlusion not tested), the area seen by two photos within :data:`COVERAGE_SLACK` of the facing
+lanes' is flown; else the facing lanes, and the summary says why (a survey of one lane has no neighbour to converge
+with).
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -40,14 +56,14 @@ import apf
 from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes, shutter_hint
-from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds
+from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, MIN_VIEWS, _candidates, photo_gsd_bounds
 from optplan.photogrammetry.places import where
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 from optplan.photogrammetry.target import Target
 
 __all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "standoff_m", "STANDOFF", "MARGIN_M",
-           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS", "round_down", "serpentine"]
+           "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS", "COVERAGE_SLACK", "round_down", "serpentine"]
 
 STANDOFF = 0.85
 """Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
@@ -63,6 +79,9 @@ RUN_M = 4.0
 outside the stations)."""
 MIN_SPEED_MPS = 0.2
 """Slowest lane speed flown, m/s (slower, a gust moves the vehicle more than the lane does)."""
+COVERAGE_SLACK = 0.005
+"""Most predicted coverage convergent lanes may lose against lanes facing the face (a fraction of the target's
+area) before the convergence is reduced."""
 _BACK_M = 30.0
 _TRACE_TOL_M = 0.02
 _SAME_LANE_M = 0.01
@@ -80,6 +99,14 @@ class Lane:
     """``(m, 3)`` camera positions, ENU, m."""
     stations: np.ndarray
     """``(k, 3)`` the planned photo positions (points of ``path``)."""
+    gimbal_yaw_deg: float = 0.0
+    """The gimbal's yaw from the vehicle's heading, degrees, positive to the right (clockwise seen from above, as
+    MAVLink's ``DO_GIMBAL_MANAGER_PITCHYAW`` counts it): the camera's heading is :meth:`camera_yaw`."""
+
+    def camera_yaw(self, vehicle_yaw_rad: float) -> float:
+        """The camera's heading, rad (ENU, counter-clockwise from east), on the vehicle's heading ``vehicle_yaw_rad``:
+        that less the gimbal's yaw."""
+        return vehicle_yaw_rad - math.radians(self.gimbal_yaw_deg)
 
 
 @dataclass(frozen=True)
@@ -88,7 +115,8 @@ class LanePlan:
 
     lanes: tuple[Lane, ...]
     yaw_rad: float
-    """The camera's (and the vehicle's) heading, rad, ENU."""
+    """The vehicle's heading, rad, ENU: facing the face (the camera's where the gimbal does not yaw it,
+    :attr:`Lane.gimbal_yaw_deg`)."""
     standoff_m: float
     photo_spacing_m: float
     lane_spacing_m: tuple[float, ...]
@@ -99,6 +127,13 @@ class LanePlan:
     """What bounds the lane speed, m/s: ``blur`` (half a pixel at the finest GSD each station's frame holds, occlusion
     not counted: a bound, over the shutter time), ``trigger interval`` (the photo spacing over 1.1 times the
     camera's interval) and ``vehicle`` (its horizontal speed)."""
+    convergence_deg: float = 0.0
+    """The convergence flown, degrees: each lane's gimbal yaw is plus or minus it (module docstring)."""
+    convergence_note: str = ""
+    """Why the convergence flown is less than asked for (empty when it is what was asked)."""
+    two_headings: float = 0.0
+    """Fraction of the target's area seen from both headings of the convergence, counted on the stations (in frame,
+    at the GSD, within the incidence limit; occlusion not tested)."""
 
     @property
     def held_by(self) -> str:
@@ -115,7 +150,11 @@ class LanePlan:
                 "lane_spacing_m": list(self.lane_spacing_m), "speed_mps": self.speed_mps,
                 "speed_limits_mps": dict(self.speed_limits_mps),
                 "yaw_deg": math.degrees(self.yaw_rad), "planned_photos": int(sum(len(ln.stations)
-                                                                                   for ln in self.lanes))}
+                                                                                   for ln in self.lanes)),
+                "convergence_deg": self.convergence_deg, "convergence_note": self.convergence_note,
+                "two_headings": self.two_headings,
+                "gimbal_yaw_deg": [ln.gimbal_yaw_deg for ln in self.lanes],
+                "camera_yaw_deg": [math.degrees(ln.camera_yaw(self.yaw_rad)) for ln in self.lanes]}
 
 
 @dataclass(frozen=True)
@@ -205,37 +244,112 @@ def _check_pass_sees(target: Target, spec: SurveySpec, grid: LaneGrid, k: int) -
 
 
 def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps: float) -> LanePlan:
-    """The lanes of ``spec`` over ``target`` (see the module docstring).
+    """The lanes of ``spec`` over ``target`` (see the module docstring), at the convergence the face allows.
 
     Raises
     ------
     SurveyRefusal
         ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance, ``OUT_OF_BOUNDS`` when a lane leaves
         the bounds, ``LANE_BLOCKED`` when a lane cannot keep the clearance, ``PHOTO_LIMITS`` when the blur limit and
-        the trigger interval leave less than :data:`MIN_SPEED_MPS`; each says what would work.
+        the trigger interval leave less than :data:`MIN_SPEED_MPS`; each says what would work (of the lanes facing
+        the face: a convergence that cannot be flown is reduced instead).
     """
     grid = lane_grid(target, spec, scene)
+    facing = _plan(grid, target, spec, scene, max_speed_mps, 0.0)
+    wanted = spec.convergence_deg
+    if wanted == 0:
+        return facing
+    if len(facing.lanes) < 2:
+        return _reduced(facing, wanted, "the survey has a single lane, with no neighbour to converge with (more "
+                        "side overlap, or a second pitch, gives it one)")
+    base = _predicted(target, facing, spec)[0]
+    why = []
+    for c in (wanted, wanted / 2):
+        try:
+            plan = _plan(grid, target, spec, scene, max_speed_mps, c)
+        except SurveyRefusal as e:
+            why.append(f"at {c:g} degrees {e.reason}")
+            continue
+        seen, both = _predicted(target, plan, spec)
+        if seen >= base - COVERAGE_SLACK:
+            note = "" if c == wanted else f"reduced from {wanted:g} degrees: {'; '.join(why)}"
+            if note:
+                log.info("survey: convergence %s", note)
+            return replace(plan, convergence_deg=c, convergence_note=note, two_headings=both)
+        why.append(f"at {c:g} degrees the stations see {seen:.3f} of the target's area in {MIN_VIEWS} photos at the "
+                   f"GSD, facing the face {base:.3f}")
+    return _reduced(facing, wanted, "; ".join(why))
+
+
+def _reduced(facing: LanePlan, wanted: float, why: str) -> LanePlan:
+    """The lanes facing the face, saying why the convergence ``wanted`` was not flown."""
+    note = f"reduced from {wanted:g} degrees to 0: {why}"
+    log.info("survey: convergence %s", note)
+    return replace(facing, convergence_note=note)
+
+
+def _plan(grid: LaneGrid, target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps: float,
+          convergence_deg: float) -> LanePlan:
+    """The lanes of ``grid``, the gimbal of the ``j``-th lane flown of pass ``p`` yawed ``+convergence_deg`` (to the
+    right) when ``j + p`` is even, else ``-convergence_deg`` (module docstring)."""
     lanes = []
-    for pitch, axis, heights in grid.passes:
+    for p, (pitch, _, heights) in enumerate(grid.passes):
         placed: list[np.ndarray] = []
         shots = np.zeros((0, 3))
         for t in heights:
-            path = _lane_points(grid, target, scene, axis, t)
+            gimbal = convergence_deg if (len(placed) + p) % 2 == 0 else -convergence_deg
+            axis = camera_axes(grid.yaw_rad - math.radians(gimbal), pitch)[0][0]
+            shift = _aim_shift(grid, spec, target, axis, gimbal)
+            path = _lane_points(grid, target, scene, axis, t, shift)
             stations = path[np.isin(grid.s, grid.stations)]
-            new = np.min(np.linalg.norm(stations[:, None] - shots[None], axis=2), axis=1, initial=np.inf) > (
+            looks = stations + grid.standoff_m * axis - shift * target.u    # where the frames are centred
+            new = np.min(np.linalg.norm(looks[:, None] - shots[None], axis=2), axis=1, initial=np.inf) > (
                 0.5 * grid.spacing_m)
             if any(np.abs(path - other).max() < _SAME_LANE_M for other in placed) or not new.any():
                 log.info("survey: pitch %g: the lane at face height %.2f m coincides with one below it (both raised "
                          "over the ground): flown once", pitch, t)
                 continue
             placed.append(path)
-            shots = np.vstack([shots, stations[new]])
-            lanes.append(Lane(pitch, _trimmed(path, grid, scene, scene.clearance + MARGIN_M), stations[new]))
+            shots = np.vstack([shots, looks[new]])
+            lanes.append(Lane(pitch, _trimmed(path, grid, scene, scene.clearance + MARGIN_M), stations[new],
+                              gimbal + 0.0))
             _check_lane(lanes, scene, scene.clearance + MARGIN_M)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
     return LanePlan(serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
-                    min(limits.values()), limits)
+                    min(limits.values()), limits, convergence_deg)
+
+
+def _aim_shift(grid: LaneGrid, spec: SurveySpec, target: Target, axis: np.ndarray, gimbal_deg: float) -> float:
+    """How far along the face (m, along ``target.u``) a lane yawed ``gimbal_deg`` moves its aims so that its frame's
+    footprint on a plane facing the lanes is centred where a facing lane's is: a camera ``R cos d`` from the plane,
+    its axis ``d`` off the normal and half the horizontal field of view ``h``, sees from ``tan(d - h)`` to
+    ``tan(d + h)`` times that distance about the foot of the normal, its axis meeting the plane at ``tan d``."""
+    d, h = math.radians(abs(gimbal_deg)), math.atan(spec.camera.half_tangents[0])
+    if d == 0:
+        return 0.0
+    half_gap = 0.5 * grid.standoff_m * math.cos(d) * (math.tan(d + h) - 2 * math.tan(d) + math.tan(d - h))
+    return -math.copysign(half_gap, float(axis @ target.u))
+
+
+def _station_yaws(lanes: list[Lane] | tuple[Lane, ...], yaw_rad: float) -> np.ndarray:
+    """The camera's heading at every station of ``lanes``, in their order, rad."""
+    return np.concatenate([np.full(len(ln.stations), ln.camera_yaw(yaw_rad)) for ln in lanes])
+
+
+def _predicted(target: Target, plan: LanePlan, spec: SurveySpec) -> tuple[float, float]:
+    """Counted on the stations of ``plan`` (in frame, at the GSD, within the incidence limit; occlusion not tested):
+    the fraction of the target's area seen by :data:`MIN_VIEWS` photos, and the fraction seen from a gimbal yawed to
+    the right and from one yawed to the left."""
+    stations = np.concatenate([ln.stations for ln in plan.lanes])
+    pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in plan.lanes])
+    side = np.concatenate([np.full(len(ln.stations), np.sign(ln.gimbal_yaw_deg)) for ln in plan.lanes])
+    pi, ki, _ = _candidates(target, stations, _station_yaws(plan.lanes, plan.yaw_rad), pitches, spec.camera,
+                            spec.gsd_m)
+    n, share = len(target.points), target.areas / target.areas.sum()
+    views = np.bincount(pi, minlength=n)
+    right, left = (np.bincount(pi[side[ki] == s], minlength=n) > 0 for s in (1, -1))
+    return float(share[views >= MIN_VIEWS].sum()), float(share[right & left].sum())
 
 
 def _speed_limits(lanes: list[Lane], grid: LaneGrid, target: Target, spec: SurveySpec,
@@ -246,7 +360,7 @@ def _speed_limits(lanes: list[Lane], grid: LaneGrid, target: Target, spec: Surve
     cam = spec.camera
     stations = np.concatenate([ln.stations for ln in lanes])
     pitches = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes])
-    gsd = photo_gsd_bounds(target, stations, grid.yaw_rad, pitches, cam, spec.gsd_m)
+    gsd = photo_gsd_bounds(target, stations, _station_yaws(lanes, grid.yaw_rad), pitches, cam, spec.gsd_m)
     if not np.isfinite(gsd).any():
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT,
                             f"no photo station sees the target at {spec.gsd_cm:g} cm/px: the lanes were moved from "
@@ -278,10 +392,12 @@ def round_down(v: float) -> str:
     return f"{math.floor(v / 10.0**e) * 10.0**e:.3g}"
 
 
-def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndarray, t: float) -> np.ndarray:
-    """The camera positions of the lane aiming at face height ``t``, at the grid's face positions."""
+def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndarray, t: float,
+                 shift: float = 0.0) -> np.ndarray:
+    """The camera positions of the lane aiming at face height ``t``, at the grid's face positions moved ``shift``
+    along the face (m, :func:`_aim_shift`), its optical axis ``axis``."""
     R = grid.standoff_m
-    q0 = grid.aims(target, t)
+    q0 = grid.aims(target, t) + shift * target.u
     q0[:, 2] += _ground_lift(scene, q0 - R * axis, grid)           # a lane over rising ground rises with it
     back = np.where(scene.geometry.distance(q0 - R * axis) > 0, R, R + _BACK_M)    # from inside rock: further back
     behind = _cast(scene.geometry, q0 - back[:, None] * axis, axis, 2 * R + _BACK_M) - back
@@ -398,7 +514,7 @@ def serpentine(lanes: list[Lane], start: np.ndarray) -> tuple[Lane, ...]:
         ends = [min(np.linalg.norm(g.path[[0, -1]] - here, axis=1)) for g in (group[0], group[-1])]
         for lane in (group if ends[0] <= ends[1] else group[::-1]):
             if np.linalg.norm(lane.path[-1] - here) < np.linalg.norm(lane.path[0] - here):
-                lane = Lane(lane.pitch_deg, lane.path[::-1], lane.stations[::-1])
+                lane = replace(lane, path=lane.path[::-1], stations=lane.stations[::-1])
             out.append(lane)
             here = lane.path[-1]
     return tuple(out)

@@ -1,14 +1,15 @@
 """The survey's ``mission.plan`` as PX4 flies it, and its replay's verdict.
 
 The items (``docs/px4-mission.md`` gives the PX4 source each rests on): the take-off; at the first waypoint gimbal
-control taken by the mission (``MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE``, -2/-2: "itself": without it PX4's gimbal
-manager denies every pitch) and the transit speed (``MAV_CMD_DO_CHANGE_SPEED``); per lane, at the start of its
-straight run, the lane speed and the pass's gimbal pitch (``MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW``: pitch from the
-horizon, flags ``GIMBAL_MANAGER_FLAGS_PITCH_LOCK``; yaw 0 with the vehicle); a waypoint at every photo station
-followed by one photo (``MAV_CMD_DO_DIGICAM_CONTROL``, param 5 = 1), so that a lane that bends or climbs is
-photographed where it was planned (PX4's distance trigger measures straight horizontal distance from the last photo
-and fires early on a bending lane); at the end of the run the transit speed again; the landing at the take-off
-point. Every waypoint holds the heading facing the face (param 4, which PX4 holds within ``MIS_YAW_ERR``).
+control taken by the mission (``MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE``, -2/-2: "itself": without it PX4's gimbal manager
+denies every pitch) and the transit speed (``MAV_CMD_DO_CHANGE_SPEED``); per lane, at the start of its straight run, the
+lane speed and the lane's gimbal attitude (``MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW``: the pass's pitch from the horizon,
+flags ``GIMBAL_MANAGER_FLAGS_PITCH_LOCK``; the lane's yaw (:attr:`~optplan.photogrammetry.lanes.Lane.gimbal_yaw_deg`,
+convergent views) from the vehicle's heading, ``YAW_LOCK`` clear); a waypoint at every photo station followed by one
+photo (``MAV_CMD_DO_DIGICAM_CONTROL``, param 5 = 1), so that a lane that bends or climbs is photographed where it was
+planned (PX4's distance trigger measures straight horizontal distance from the last photo and fires early on a bending
+lane); at the end of the run the transit speed again; the landing at the take-off point. Every waypoint holds the
+heading facing the face (param 4, which PX4 holds within ``MIS_YAW_ERR``).
 
 :func:`plan_mission` builds it, reads it back as QGroundControl would, replays it as PX4 flies it
 (:func:`optplan.px4.replay.replay_mission`) with the parameters it needs set (:func:`mission_parameters`), armed on
@@ -48,6 +49,9 @@ GIMBAL_CONTROL = [-2, -2, -1, -1, 0, 0, 0]
 """``DO_GIMBAL_MANAGER_CONFIGURE``: primary control to the sender (the mission itself), secondary unchanged."""
 PHOTO = [0, 0, 0, 0, 1, 0, 0]
 """``DO_DIGICAM_CONTROL``: one photo (param 5, "shoot", 1)."""
+HEADING_TOLERANCE_DEG = 0.5
+"""Most difference between a replayed photo's camera heading and the planned one, degrees (the heading of a waypoint
+is written to a hundredth of a degree, and PX4 holds it within ``MIS_YAW_ERR``)."""
 
 
 @dataclass(frozen=True)
@@ -64,23 +68,29 @@ class SurveyMission:
     """``(k,)`` per planned photo, the distance to the replay's photo of the same rank, m (``inf`` where missing)."""
     pitch_errors_deg: np.ndarray
     """``(k,)`` per planned photo, the replay's gimbal pitch less the planned one, degrees."""
+    heading_errors_deg: np.ndarray
+    """``(k,)`` per planned photo, the replay's camera heading less the planned one, degrees (in -180..180; 180
+    where missing)."""
     datum: str
 
     def summary(self) -> dict[str, Any]:
         return {"datum": self.datum, "frame": self.document["mission"]["items"][0]["frame"],
                 "items": len(self.document["mission"]["items"]),
                 "vehicle_parameters": {p.name: p.value for p in self.parameters},
-                "replay": {**_replay_summary(self.replay, self.coverage, self.offsets_m, self.pitch_errors_deg),
+                "replay": {**_replay_summary(self.replay, self.coverage, self.offsets_m, self.pitch_errors_deg,
+                                             self.heading_errors_deg),
                            "armed_at": "the ground at the take-off point, with the parameters above set"}}
 
 
-def _replay_summary(replay: Replay, coverage: Coverage, offsets_m: np.ndarray,
-                    pitch_errors_deg: np.ndarray) -> dict[str, Any]:
-    """What a replay took against the plan: its photos, their coverage, the largest distance and pitch error."""
+def _replay_summary(replay: Replay, coverage: Coverage, offsets_m: np.ndarray, pitch_errors_deg: np.ndarray,
+                    heading_errors_deg: np.ndarray) -> dict[str, Any]:
+    """What a replay took against the plan: its photos, their coverage, the largest distance, pitch and heading
+    error."""
     finite = offsets_m[np.isfinite(offsets_m)]
     return {**replay.summary(), "planned_photos": len(offsets_m), "coverage": coverage.fraction,
             "max_photo_offset_m": float(finite.max()) if len(finite) else math.nan,
-            "max_pitch_error_deg": float(np.abs(pitch_errors_deg).max(initial=0.0))}
+            "max_pitch_error_deg": float(np.abs(pitch_errors_deg).max(initial=0.0)),
+            "max_heading_error_deg": float(np.abs(heading_errors_deg).max(initial=0.0))}
 
 
 def mission_actions(setpoints: Setpoints, photos: Photos, lanes: LanePlan) -> Actions:
@@ -99,7 +109,8 @@ def mission_actions(setpoints: Setpoints, photos: Photos, lanes: LanePlan) -> Ac
         begin, end = photos.lane_t[k]
         actions.setdefault(at(begin), []).extend([
             (cmd.DO_CHANGE_SPEED, [1, round(lanes.speed_mps, 3), -1, 0, 0, 0, 0]),
-            (cmd.DO_GIMBAL_MANAGER_PITCHYAW, [lane.pitch_deg, 0.0, None, None, cmd.GIMBAL_PITCH_LOCK, 0, 0])])
+            (cmd.DO_GIMBAL_MANAGER_PITCHYAW, [lane.pitch_deg, lane.gimbal_yaw_deg, None, None, cmd.GIMBAL_PITCH_LOCK,
+                                              0, 0])])
         for t in photos.t[photos.lane == k]:
             actions.setdefault(at(t), []).append((cmd.DO_DIGICAM_CONTROL, list(PHOTO)))
         last = max(at(end), at(float(photos.t[photos.lane == k][-1])) + 1)
@@ -117,14 +128,18 @@ def _transit_speed(setpoints: Setpoints, photos: Photos) -> float:
     return max(float(speed.max(initial=0.0)), 0.5)
 
 
-def _against(flown: Replay, position: np.ndarray, pitch_deg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per planned photo (``position``, ``pitch_deg``), the distance to the replay's photo of the same rank (m,
-    ``inf`` where the replay took fewer) and its pitch less the planned one (degrees, 180 where missing)."""
+def _against(flown: Replay, position: np.ndarray, pitch_deg: np.ndarray,
+             yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per planned photo (``position``, ``pitch_deg``, the camera's heading ``yaw`` in rad), the distance to the
+    replay's photo of the same rank (m, ``inf`` where the replay took fewer), its pitch and its camera's heading less
+    the planned ones (degrees, 180 where missing)."""
     k = min(len(flown.shots), len(position))
-    offsets, errors = np.full(len(position), math.inf), np.full(len(position), 180.0)
+    offsets, errors, headings = np.full(len(position), math.inf), np.full(len(position), 180.0), np.full(
+        len(position), 180.0)
     offsets[:k] = np.linalg.norm(flown.shots[:k] - position[:k], axis=1)
     errors[:k] = flown.shot_pitch_deg[:k] - pitch_deg[:k]
-    return offsets, errors
+    headings[:k] = (np.degrees(flown.shot_yaw[:k] - yaw[:k]) + 180.0) % 360.0 - 180.0
+    return offsets, errors, headings
 
 
 def plan_mission(scene: apf.Scene, home: Home, setpoints: Setpoints, photos: Photos, lanes: LanePlan,
@@ -146,8 +161,8 @@ def plan_mission(scene: apf.Scene, home: Home, setpoints: Setpoints, photos: Pho
                               camera_trigger=camera.trigger, min_trigger_interval_s=camera.min_trigger_interval_s)
     flown = replay_mission(load_plan(doc), home, settings)
     coverage = compute_coverage(target, flown.shots, flown.shot_yaw, flown.shot_pitch_deg, camera, spec.gsd_m, scene)
-    return SurveyMission(doc, params, flown, coverage, *_against(flown, photos.position, photos.pitch_deg),
-                         doc["optplan"]["datum"])
+    return SurveyMission(doc, params, flown, coverage, *_against(flown, photos.position, photos.pitch_deg,
+                                                                 photos.yaw), doc["optplan"]["datum"])
 
 
 @dataclass(frozen=True)
@@ -163,16 +178,21 @@ class FolderReplay:
     offsets_m: np.ndarray
     """Per planned photo, the distance to the replay's photo of the same rank, m (``inf`` where missing)."""
     pitch_errors_deg: np.ndarray
+    heading_errors_deg: np.ndarray
+    """Per planned photo, the replay's camera heading less ``photos.csv``'s, degrees (180 where missing)."""
 
     def summary(self) -> dict[str, Any]:
-        return {"ok": self.ok, **_replay_summary(self.replay, self.coverage, self.offsets_m, self.pitch_errors_deg),
+        return {"ok": self.ok, **_replay_summary(self.replay, self.coverage, self.offsets_m, self.pitch_errors_deg,
+                                                 self.heading_errors_deg),
                 "planned_coverage": self.planned_coverage, "coverage_required": self.required}
 
     @property
     def ok(self) -> bool:
-        """Every photo taken, within 1 m of its station and at its pass's pitch, and the coverage asked for."""
+        """Every photo taken, within 1 m of its station, at its pass's pitch and its lane's camera heading (within
+        :data:`HEADING_TOLERANCE_DEG`), and the coverage asked for."""
         return (self.replay.refused is None and len(self.replay.shots) == len(self.offsets_m)
                 and bool(np.all(self.offsets_m <= 1.0)) and bool(np.all(np.abs(self.pitch_errors_deg) <= 0.01))
+                and bool(np.all(np.abs(self.heading_errors_deg) <= HEADING_TOLERANCE_DEG))
                 and (self.required is None or self.coverage.fraction >= self.required))
 
 
@@ -238,7 +258,7 @@ def replay_folder(folder: str | Path, parameters: Mapping[str, float] | None = N
     photos = read_photo_rows(folder / "photos.csv")
     required = None if isinstance(s.get("flight"), dict) else float(s["coverage_required"])
     return FolderReplay(flown, coverage, float(s["coverage"]), required,
-                        *_against(flown, photos[:, 1:4], photos[:, 5]))
+                        *_against(flown, photos[:, 1:4], photos[:, 5], photos[:, 4]))
 
 
 def _check_arming(scene: apf.Scene, p: np.ndarray) -> None:

@@ -114,7 +114,7 @@ def _photo_files(result: SurveyResult, folder: Path, summary: dict[str, Any]) ->
     assert photos is not None           # a successful survey has photos
     written = []
     columns = {"t": photos.t, "x": photos.position[:, 0], "y": photos.position[:, 1], "z": photos.position[:, 2],
-               "yaw": photos.yaw, "pitch": photos.pitch_deg}
+               "yaw": photos.yaw, "pitch": photos.pitch_deg, "gimbal_yaw_deg": photos.gimbal_yaw_deg}
     if home is not None:
         geo = photo_geo(photos, home)
         columns.update(geo.columns())

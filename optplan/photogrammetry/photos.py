@@ -13,7 +13,10 @@ from optplan.errors import InputError
 __all__ = ["Photos", "read_photo_rows", "PHOTO_COLUMNS"]
 
 PHOTO_COLUMNS = ("t", "x", "y", "z", "yaw", "pitch")
-"""The first columns of ``photos.csv`` (and all of ``kept.csv``)."""
+"""The first columns of ``photos.csv`` (and all of ``kept.csv``): the time, the camera's position, the camera's
+heading (rad, ENU: the vehicle's heading less the gimbal's yaw) and the gimbal's pitch (degrees); ``photos.csv``
+then has the gimbal's yaw from the vehicle (``gimbal_yaw_deg``, :attr:`Photos.gimbal_yaw_deg`) and the
+georeferenced columns."""
 
 
 @dataclass(frozen=True)
@@ -25,7 +28,8 @@ class Photos:
     position: np.ndarray
     """``(k, 3)`` camera positions on the trajectory at ``t``, ENU, m."""
     yaw: np.ndarray
-    """``(k,)`` heading, rad (ENU, as in ``setpoints.csv``)."""
+    """``(k,)`` the camera's heading, rad (ENU, counter-clockwise from east, as the yaw of ``setpoints.csv``): the
+    vehicle's heading at ``t`` less the gimbal's yaw :attr:`gimbal_yaw_deg`."""
     pitch_deg: np.ndarray
     """``(k,)`` gimbal pitch, degrees."""
     lane: np.ndarray
@@ -34,6 +38,10 @@ class Photos:
     """``(k,)`` speed at ``t``, m/s."""
     lane_t: np.ndarray
     """``(L, 2)`` when each lane's straight run starts and ends, s (the gimbal turns and the trigger stops there)."""
+    gimbal_yaw_deg: np.ndarray
+    """``(k,)`` the gimbal's yaw from the vehicle's heading, degrees, positive to the right (clockwise seen from
+    above, as MAVLink's ``DO_GIMBAL_MANAGER_PITCHYAW``): convergent views (``nan`` for photos kept from before a
+    resume, whose files do not record it)."""
 
     def __len__(self) -> int:
         return len(self.t)

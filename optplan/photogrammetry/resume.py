@@ -100,7 +100,7 @@ def read_resume(folder: str | Path, from_photo: int | None, scene: apf.Scene, sp
         kept = np.vstack([read_photo_rows(folder / "kept.csv"), kept])
     k = len(kept)
     photos = Photos(kept[:, 0], kept[:, 1:4], kept[:, 4], kept[:, 5], np.zeros(k, dtype=int), np.zeros(k),
-                    np.zeros((0, 2)))
+                    np.zeros((0, 2)), np.full(k, np.nan))
     return Resume(photos, from_photo, str(folder))
 
 

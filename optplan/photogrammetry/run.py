@@ -417,7 +417,7 @@ def _join_flights(d: _Draft, flights: list[_Draft]) -> None:
 
     d.photos = Photos(joined("t"), joined("position"), joined("yaw"), joined("pitch_deg"),
                       np.concatenate([p.lane + b for p, b in zip(photos, base, strict=False)]), joined("speed"),
-                      joined("lane_t"))
+                      joined("lane_t"), joined("gimbal_yaw_deg"))
     d.coverage = _union_coverage(d, [_views(p) for p in photos])
     d.flights = tuple(flights)
     d.extras = {"flight_time_s": float(sum(f.extras["flight_time_s"] for f in flights)),
@@ -633,10 +633,11 @@ def _survey_path(d: _Draft, pieces: list[tuple[bool, np.ndarray]]) -> PlannerRes
 # -- step 5: the photos -----------------------------------------------------------------------------------------
 
 def _photos(trajectory: Any, setpoints: Setpoints, lanes: LanePlan) -> Photos:
-    """Each station's photo at the time the trajectory passes closest to it, in flying order."""
+    """Each station's photo at the time the trajectory passes closest to it, in flying order; its camera's heading
+    the vehicle's there less its lane's gimbal yaw."""
     ts = np.arange(0.0, trajectory.duration, _DT)
     X = trajectory.evaluate(ts, 0)
-    times, lane_of, pitch, lane_t = [], [], [], []
+    times, lane_of, pitch, lane_t, gimbal = [], [], [], [], []
     j = 0
     for k, lane in enumerate(lanes.lanes):
         begin = j = _pass_by(X, j, lane.path[0])
@@ -645,13 +646,15 @@ def _photos(trajectory: Any, setpoints: Setpoints, lanes: LanePlan) -> Photos:
             times.append(ts[j])
             lane_of.append(k)
             pitch.append(lane.pitch_deg)
+            gimbal.append(lane.gimbal_yaw_deg)
         j = _pass_by(X, j, lane.path[-1])
         lane_t.append((ts[begin], ts[j]))
     t = np.array(times)
     speed = np.linalg.norm(trajectory.evaluate(t, 1), axis=1)
-    yaw = np.interp(t, setpoints.t, np.unwrap(setpoints.yaw))
+    gimbal_yaw = np.array(gimbal, dtype=float)
+    yaw = np.interp(t, setpoints.t, np.unwrap(setpoints.yaw)) - np.radians(gimbal_yaw)
     return Photos(t, trajectory.evaluate(t, 0), yaw, np.array(pitch, dtype=float), np.array(lane_of), speed,
-                  np.array(lane_t))
+                  np.array(lane_t), gimbal_yaw)
 
 
 def _check_on_lanes(photos: Photos, lanes: LanePlan) -> None:

@@ -11,6 +11,7 @@ survey:
   coverage: 0.95
   max_flight_min: 25         # optional: the battery's flight time; longer surveys are split into flights
   reserve: 0.2               # the fraction of it kept in reserve (default 0.2)
+  convergence_deg: 10        # the gimbal's yaw off the face of alternate lanes, +- this (0: every photo faces it)
 ```
 """
 
@@ -24,11 +25,13 @@ from typing import Any, Literal, overload
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import DEFAULT_CAMERA, Camera, load_camera, with_shutter
 
-__all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec", "OVERRIDES"]
+__all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec", "OVERRIDES", "CONVERGENCE_DEG",
+           "MAX_CONVERGENCE_DEG"]
 
-_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve")
+_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve",
+         "convergence_deg")
 OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve",
-             "shutter_s")
+             "shutter_s", "convergence_deg")
 """What :func:`survey_spec` (and :func:`optplan.survey`) take as keyword overrides of the section."""
 MAX_PITCHES = 4
 """Most passes (gimbal pitches) a survey flies."""
@@ -42,6 +45,15 @@ MAX_CORNERS = 1000
 """Most corners of a target polygon or region."""
 MAX_COORD_M = 1e6
 """Largest coordinate of a target corner or height band, m (scenes are local ENU frames)."""
+CONVERGENCE_DEG = 10.0
+"""Default :attr:`SurveySpec.convergence_deg`: every point of the face seen from two headings 20 degrees apart
+(convergent views, the remedy for the doming that parallel views leave in self-calibrating structure from motion:
+James and Robson 2014, Earth Surf. Process. Landforms 39:1413), and small enough that the far edge of the frame of
+every built-in camera (half a horizontal field of view up to 37 degrees) still lies within the GSD at the lanes'
+standoff on a plane (its depth ``cos d cos h / cos(d + h)`` = 1.15 of the centre's, below ``1 / STANDOFF`` = 1.18)."""
+MAX_CONVERGENCE_DEG = 30.0
+"""Largest :attr:`SurveySpec.convergence_deg` accepted, degrees (beyond it the far half of a wide frame leaves the
+GSD and the incidence limit of 60 degrees)."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +101,11 @@ class SurveySpec:
     """Longest flight the battery allows, minutes (take-off to landing); ``None``: not limited."""
     reserve: float = 0.2
     """Fraction of ``max_flight_min`` kept in reserve: each flight lasts at most ``max_flight_min * (1 - reserve)``."""
+    convergence_deg: float = CONVERGENCE_DEG
+    """Convergent views, degrees: the gimbal yaws the camera this far off the face's heading, to the right on
+    alternate lanes and to the left on the others (and the other way round on the next pass), so that neighbouring
+    lanes see the face from headings twice this apart; 0: every photo faces the face. The lanes reduce it where the
+    face does not allow it (:func:`optplan.photogrammetry.lanes.plan_lanes`)."""
     source: str = "survey"
     """Where the request came from (for messages)."""
 
@@ -121,6 +138,10 @@ class SurveySpec:
         if not _number(self.reserve) or not 0 <= self.reserve <= MAX_RESERVE:
             raise InputError(src, "survey.reserve", self.reserve, f"expected the fraction of max_flight_min kept in "
                              f"reserve, 0..{MAX_RESERVE:g} (e.g. 0.2)")
+        if not _number(self.convergence_deg) or not 0 <= self.convergence_deg <= MAX_CONVERGENCE_DEG:
+            raise InputError(src, "survey.convergence_deg", self.convergence_deg, f"expected degrees in "
+                             f"0..{MAX_CONVERGENCE_DEG:g}: the gimbal's yaw off the face on alternate lanes (e.g. "
+                             f"{CONVERGENCE_DEG:g}; 0 for every photo facing the face)")
 
     @property
     def budget_s(self) -> float | None:
@@ -135,7 +156,8 @@ class SurveySpec:
         return {"gsd_cm": self.gsd_cm, "overlap": {"front": self.front, "side": self.side},
                 "pitches_deg": list(self.pitches_deg), "coverage_required": self.coverage,
                 "camera": self.camera.name, "camera_profile": self.camera.summary(),
-                "max_flight_min": self.max_flight_min, "reserve": self.reserve}
+                "max_flight_min": self.max_flight_min, "reserve": self.reserve,
+                "convergence_deg_requested": self.convergence_deg}
 
 
 def _number(v: Any) -> bool:
@@ -203,7 +225,8 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
     """Validate a ``survey`` section (a mapping as in the module docstring) into a :class:`SurveySpec`.
 
     ``overrides`` replace fields after reading (the command line's ``--gsd``, ``--overlap``, ``--camera``,
-    ``--shutter``): any of :data:`OVERRIDES`, ``None`` meaning not given; ``shutter_s`` replaces the camera's.
+    ``--shutter``, ``--convergence``): any of :data:`OVERRIDES`, ``None`` meaning not given; ``shutter_s`` replaces
+    the camera's.
 
     Raises
     ------
@@ -237,7 +260,8 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
                           "front": overlap.get("front", 0.75), "side": overlap.get("side", 0.65),
                           "pitches_deg": pitches, "camera": load_camera(raw.get("camera", DEFAULT_CAMERA), source),
                           "coverage": raw.get("coverage", 0.95), "max_flight_min": raw.get("max_flight_min"),
-                          "reserve": raw.get("reserve", 0.2), "source": source}
+                          "reserve": raw.get("reserve", 0.2),
+                          "convergence_deg": raw.get("convergence_deg", CONVERGENCE_DEG), "source": source}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if "camera" in overrides:
         overrides["camera"] = load_camera(overrides["camera"], "command line", "--camera")

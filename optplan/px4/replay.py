@@ -24,7 +24,11 @@ then decides what happens. This replay follows PX4 (release 1.15-1.16 and main o
   ``DO_GIMBAL_MANAGER_PITCHYAW`` is obeyed only after ``DO_GIMBAL_MANAGER_CONFIGURE`` gave the mission control
   (param 1 = param 2 = -2: "itself"), else denied; its pitch is from the horizon with
   ``GIMBAL_MANAGER_FLAGS_PITCH_LOCK`` (8) in param 5, else from the vehicle's body (which tilts as it accelerates:
-  said in the events); ``DO_MOUNT_CONTROL`` takes control itself. Until then the gimbal stays at pitch 0.
+  said in the events); its yaw (param 2, degrees, positive to the right) is from the vehicle's heading without
+  ``GIMBAL_MANAGER_FLAGS_YAW_LOCK`` (16) in param 5 (the gimbal turns with the vehicle: the camera's heading is the
+  vehicle's less it, in ENU), from north with it; NaN holds the yaw it had (a yaw rate is not replayed);
+  ``DO_MOUNT_CONTROL`` takes control itself (its param 3 the yaw from the vehicle). Until then the gimbal stays at
+  pitch 0, yaw 0 from the vehicle.
 - **The end**: ``NAV_LAND`` flies to the item's latitude and longitude at the vehicle's altitude and descends;
   ``NAV_RETURN_TO_LAUNCH`` climbs to ``RTL_RETURN_ALT`` above home, returns and descends (the end is checked against
   the scene when the mission is written, :func:`optplan.setpoints.mission.check_mission_end`).
@@ -108,7 +112,7 @@ class Replay:
     shot_t: np.ndarray
     """``(k,)`` when, s from the take-off."""
     shot_yaw: np.ndarray
-    """``(k,)`` the vehicle's heading at each photo, rad (ENU)."""
+    """``(k,)`` the camera's heading at each photo, rad (ENU): the vehicle's less the gimbal's yaw from it."""
     shot_pitch_deg: np.ndarray
     """``(k,)`` the gimbal's pitch at each photo, degrees."""
     events: tuple[str, ...]
@@ -133,6 +137,9 @@ class _Vehicle:
         self.yaw = math.nan
         self.speed = cruise
         self.pitch = 0.0
+        self.gimbal_yaw = 0.0
+        """The gimbal's yaw, rad, positive to the right: from the vehicle's heading, or from north when locked."""
+        self.yaw_locked = False
         self.gimbal_running = settings.value("MNT_MODE_IN") >= 0
         self.gimbal_ours = False
         self.trigger_running = settings.value("TRIG_MODE") > 0
@@ -153,8 +160,12 @@ class _Vehicle:
                                f"camera needs {gap:g} s)")
             self.last_shot = self.p.copy()          # the driver fired; the camera was not ready
             return
-        self.shots.append((self.p.copy(), self.t, self.yaw, self.pitch))
+        self.shots.append((self.p.copy(), self.t, self.camera_yaw(), self.pitch))
         self.last_shot = self.p.copy()
+
+    def camera_yaw(self) -> float:
+        """The camera's heading, rad (ENU): the vehicle's less the gimbal's yaw, or north's less it when locked."""
+        return (math.pi / 2 if self.yaw_locked else self.yaw) - self.gimbal_yaw
 
     def why_not(self) -> str:
         if not self.trigger_running:
@@ -311,6 +322,9 @@ def _pitchyaw(v: _Vehicle, it: MissionItem, position: Position, where: str) -> N
                         f"before it); the gimbal stays at pitch {v.pitch:g}")
         return
     v.pitch, flags = it.params[0], it.params[4]
+    if math.isfinite(it.params[1]):
+        v.gimbal_yaw = math.radians(it.params[1])
+    v.yaw_locked = math.isfinite(flags) and bool(int(flags) & cmd.GIMBAL_YAW_LOCK)
     if not math.isfinite(flags) or not int(flags) & cmd.GIMBAL_PITCH_LOCK:
         v.events.append(f"{where}: pitch {v.pitch:g} is from the vehicle's body, not the horizon (no "
                         "GIMBAL_MANAGER_FLAGS_PITCH_LOCK in param 5)")
@@ -318,7 +332,8 @@ def _pitchyaw(v: _Vehicle, it: MissionItem, position: Position, where: str) -> N
 
 def _mount(v: _Vehicle, it: MissionItem, position: Position, where: str) -> None:
     if not _gimbal_off(v, where):
-        v.gimbal_ours, v.pitch = True, it.params[0]
+        v.gimbal_ours, v.pitch, v.yaw_locked = True, it.params[0], False
+        v.gimbal_yaw = math.radians(it.params[2]) if math.isfinite(it.params[2]) else 0.0
 
 
 def _digicam(v: _Vehicle, it: MissionItem, position: Position, where: str) -> None:
