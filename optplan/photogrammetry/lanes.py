@@ -20,8 +20,8 @@ A camera point below the flight band (the floor plus the ground clearance, plus 
 it, and over terrain to ``max(clearance, ground_clearance) + FLOOR_M`` above the highest ground near it (the ray is
 cast from there: a lane over a rising beach rises with it, smoothly, the greatest rise within a photo spacing); a
 station whose frame is centred within half a photo spacing of one of a lower lane of the pass (two low lanes raised
-onto each other) is not taken twice, and a lane left without a station is not flown; a run-in or run-out that meets rock beyond the
-target's end is shortened to its clear part;
+onto each other) is not taken twice, and a lane left without a station is not flown; a run-in or run-out that meets
+rock beyond the target's end is shortened to its clear part;
 one closer than the clearance plus :data:`MARGIN_M` to an obstacle is moved back along the axis; a lane that
 then still breaks the clearance (judged on its segments), or leaves the bounds, refuses the survey.
 Lanes are flown as a serpentine, pass after pass, each one starting at the end nearest to where the last ended.
