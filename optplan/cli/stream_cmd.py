@@ -255,8 +255,9 @@ GEO_COLUMNS = ("gimbal_yaw_deg", "lat", "lon", "alt_ellipsoid_m", "alt_msl_m", "
 with the pitch) and the georeferenced columns (not used by the stream)."""
 
 
-def _photo_rows(photos: Path, setpoints: Setpoints) -> tuple[list[float], list[float]]:
-    """The times and pitches of ``photos.csv``, each row checked against the setpoints (see :func:`_camera_plan`)."""
+def _photo_rows(photos: Path, setpoints: Setpoints) -> tuple[list[float], list[float], list[float]]:
+    """The times, pitches and gimbal yaws (0 where the file has no ``gimbal_yaw_deg``: an older optplan's) of
+    ``photos.csv``, each row checked against the setpoints (see :func:`_camera_plan`)."""
     import csv
 
     reader = csv.reader(_photos_text(photos).splitlines())
@@ -272,17 +273,19 @@ def _photo_rows(photos: Path, setpoints: Setpoints) -> tuple[list[float], list[f
                          "at most): re-run `optplan survey`")
     t: list[float] = []
     pitch: list[float] = []
+    yaw: list[float] = []
     for k, row in enumerate(rows, start=1):
         values = _photo_values(photos, k, row, columns)
         _check_photo(photos, k, values, t[-1] if t else None, setpoints)
         t.append(values["t"])
         pitch.append(values["pitch"])
-    return t, pitch
+        yaw.append(values.get("gimbal_yaw_deg", 0.0))
+    return t, pitch, yaw
 
 
 def _check_photo(photos: Path, k: int, values: dict[str, float], before: float | None, setpoints: Setpoints) -> None:
     """Row ``k`` of ``photos.csv``: its time within the setpoints' span and after ``before``, its pitch within
-    :data:`GIMBAL_PITCH_DEG`, its position within 1 m of the setpoints at its time."""
+    :data:`GIMBAL_PITCH_DEG` (its gimbal yaw within -180..180), its position within 1 m of the setpoints at its time."""
     import numpy as np
 
     source, when = str(photos), values["t"]
@@ -296,6 +299,9 @@ def _check_photo(photos: Path, k: int, values: dict[str, float], before: float |
     if not low <= values["pitch"] <= high:
         raise InputError(source, f"row {k}, pitch", values["pitch"], f"outside the gimbal's {low:g}..{high:g} degrees "
                          "a survey commands (0 horizontal, negative down)")
+    if not -180 <= values.get("gimbal_yaw_deg", 0.0) <= 180:
+        raise InputError(source, f"row {k}, gimbal_yaw_deg", values["gimbal_yaw_deg"], "outside -180..180 degrees "
+                         "from the vehicle's heading")
     at = [float(np.interp(when, setpoints.t, setpoints.position[:, i])) for i in range(3)]
     xyz = [values["x"], values["y"], values["z"]]
     if (off := math.dist(at, xyz)) > 1.0:
@@ -344,11 +350,12 @@ def _camera_plan(args: argparse.Namespace, setpoints: Setpoints) -> CameraPlan |
         raise InputError(str(folder), "photos.csv", None, "missing in a survey folder (summary.json has a 'survey' "
                          "key): streamed, it would take no photo. Re-run `optplan survey`, or give --camera-command "
                          "none to fly it without the camera")
-    t, pitch = _photo_rows(photos, setpoints)
+    t, pitch, yaw = _photo_rows(photos, setpoints)
     needs = tuple(mission_parameters(_trigger(folder) if args.camera_command == "digicam" else None, True))
-    plan = CameraPlan(np.asarray(t, dtype=float), np.asarray(pitch, dtype=float), args.camera_command, needs)
+    plan = CameraPlan(np.asarray(t, dtype=float), np.asarray(pitch, dtype=float), args.camera_command, needs,
+                      np.asarray(yaw, dtype=float))
     print(f"survey: {len(t)} photos ({args.camera_command}) at their times on the trajectory, gimbal pitch "
-          + ", ".join(f"{p:g} deg at {w:.1f} s" for w, p in plan.gimbal()))
+          + ", ".join(f"{p:g} deg (yaw {y:+g} deg) at {w:.1f} s" for w, p, y in plan.gimbal()))
     print("survey: the vehicle must have " + ", ".join(f"{p.name} = {p.value:g}" for p in needs if p.compare)
           + " (read back before anything is commanded)")
     return plan

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from optplan.photogrammetry.camera import camera_axes
+from optplan.photogrammetry.headings import draw_headings
 from optplan.photogrammetry.result import SurveyResult
 
 __all__ = ["plot_survey", "footprints"]
@@ -158,6 +159,7 @@ def _track_panel(ax: Any, result: SurveyResult) -> None:
         for i, q in enumerate(g):
             ax.annotate(f"GCP{i + 1}", (tg.face_coords(q[None])[0, 0], q[2]), fontsize=6, color="m",
                         xytext=(3, 3), textcoords="offset points")
+    draw_headings(ax, result)
     _mark_refusal(ax, result, lambda q: np.array([tg.face_coords(q)[0, 0], q[0, 2]]))
     ax.set(xlabel="along the face s (m)", ylabel="z up (m)", title="the track in elevation (along the face, up)")
     ax.legend(loc="best", fontsize=7)

@@ -99,7 +99,8 @@ class CameraPlan:
     """The photos of a survey on the setpoints' clock (``photos.csv`` of ``optplan survey``), sent with the stream.
 
     Each photo is one camera command at its time (``command``, one of :data:`CAMERA_COMMANDS`); the gimbal's
-    pitch is commanded at the start of the trajectory and, where it changes, halfway between the two photos.
+    pitch and yaw are commanded at the start of the trajectory and, where either changes, halfway between the two
+    photos.
     """
 
     t: np.ndarray
@@ -111,6 +112,9 @@ class CameraPlan:
     parameters: tuple[Parameter, ...] = ()
     """The PX4 parameters these commands need (the camera trigger driver's, the gimbal manager's): read back from
     the vehicle before anything is commanded, and the stream refused when they differ."""
+    gimbal_yaw_deg: np.ndarray | None = None
+    """Gimbal yaw of each photo from the vehicle's heading, degrees, positive to the right (convergent views), within
+    -180..180; ``None``: 0 for every photo."""
 
     def __post_init__(self) -> None:
         try:
@@ -126,14 +130,21 @@ class CameraPlan:
                              f"{low:g}..{high:g} degrees (0 horizontal, negative down)")
         if self.command not in CAMERA_COMMANDS:
             raise InputError("camera plan", "command", self.command, f"expected one of {', '.join(CAMERA_COMMANDS)}")
+        yaw = np.zeros_like(t) if self.gimbal_yaw_deg is None else np.asarray(self.gimbal_yaw_deg, dtype=float)
+        if yaw.shape != t.shape or not np.all(np.abs(yaw) <= 180):
+            raise InputError("camera plan", "gimbal_yaw_deg", self.gimbal_yaw_deg, "expected one gimbal yaw per photo, "
+                             "degrees in -180..180 from the vehicle's heading")
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "pitch_deg", pitch)
+        object.__setattr__(self, "gimbal_yaw_deg", yaw)
 
-    def gimbal(self) -> list[tuple[float, float]]:
-        """``(time, pitch)`` of each gimbal command."""
-        out = [(0.0, float(self.pitch_deg[0]))]
-        for k in np.flatnonzero(np.diff(self.pitch_deg) != 0) + 1:
-            out.append((0.5 * float(self.t[k - 1] + self.t[k]), float(self.pitch_deg[k])))
+    def gimbal(self) -> list[tuple[float, float, float]]:
+        """``(time, pitch, yaw)`` of each gimbal command (degrees; the yaw from the vehicle's heading)."""
+        yaw = np.zeros_like(self.t) if self.gimbal_yaw_deg is None else self.gimbal_yaw_deg
+        out = [(0.0, float(self.pitch_deg[0]), float(yaw[0]))]
+        changes = (np.diff(self.pitch_deg) != 0) | (np.diff(yaw) != 0)
+        for k in np.flatnonzero(changes) + 1:
+            out.append((0.5 * float(self.t[k - 1] + self.t[k]), float(self.pitch_deg[k]), float(yaw[k])))
         return out
 
 
@@ -269,11 +280,11 @@ def plan_stream(setpoints: Setpoints, settings: StreamSettings = StreamSettings(
     if camera is not None:
         ids = settings.ids
         target = ids.target
-        for i, (when, pitch) in enumerate(camera.gimbal()):
+        for i, (when, pitch, yaw) in enumerate(camera.gimbal()):
             if i == 0:          # control of PX4's gimbal manager first: it denies a pitch from anyone else
                 plan.add(t0 + when, _FLIGHT, "gimbal", gimbal_control(plan.mav, target, (ids.source_system,
                                                                                           ids.source_component)))
-            plan.add(t0 + when, _FLIGHT, "gimbal", gimbal_pitch(plan.mav, target, pitch))
+            plan.add(t0 + when, _FLIGHT, "gimbal", gimbal_pitch(plan.mav, target, pitch, yaw))
         for k, when in enumerate(camera.t):
             plan.add(t0 + when, _FLIGHT, "camera", camera_shot(plan.mav, target, camera.command, k + 1))
     plan.heartbeats(end + settings.hold_s)

@@ -114,14 +114,15 @@ def camera_shot(mav: Any, target: tuple[int, int], command: str, sequence: int) 
                                    0, 0, 1, float(sequence), 0, 0, 0)
 
 
-def gimbal_pitch(mav: Any, target: tuple[int, int], pitch_deg: float) -> Any:
+def gimbal_pitch(mav: Any, target: tuple[int, int], pitch_deg: float, yaw_deg: float = 0.0) -> Any:
     """``MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW`` (1000) to the autopilot's gimbal manager: ``pitch_deg`` (negative
-    down) from the horizon (flags ``GIMBAL_MANAGER_FLAGS_PITCH_LOCK``), yaw 0 relative to the vehicle (the camera's
-    heading is the vehicle's), rates unset (NaN). PX4 obeys it only from the sender in control
-    (:func:`gimbal_control`)."""
+    down) from the horizon (flags ``GIMBAL_MANAGER_FLAGS_PITCH_LOCK``), ``yaw_deg`` (positive to the right) relative
+    to the vehicle (``YAW_LOCK`` clear: the camera's heading is the vehicle's less it; 0 for the vehicle's own),
+    rates unset (NaN). PX4 obeys it only from the sender in control (:func:`gimbal_control`)."""
     nan = float("nan")
     return mav.command_long_encode(target[0], target[1], mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW, 0,
-                                   float(pitch_deg), 0.0, nan, nan, mavlink2.GIMBAL_MANAGER_FLAGS_PITCH_LOCK, 0, 0)
+                                   float(pitch_deg), float(yaw_deg), nan, nan, mavlink2.GIMBAL_MANAGER_FLAGS_PITCH_LOCK,
+                                   0, 0)
 
 
 def gimbal_control(mav: Any, target: tuple[int, int], ids: tuple[int, int]) -> Any:

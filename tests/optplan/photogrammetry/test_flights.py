@@ -24,8 +24,9 @@ from tests.common import SCENES
 from tests.optplan.photogrammetry.test_hostile import SMALL_WALL
 
 CLIFF = SCENES / "sea-cliff-survey.yaml"
-SLOW = {"front": 0.9, "side": 0.8, "shutter_s": 0.004}
-"""Slow lanes (0.3 m/s, held by the blur): the lanes, not the transits, take a battery's time."""
+SLOW = {"front": 0.9, "side": 0.8, "shutter_s": 0.004, "convergence_deg": 0}
+"""Slow lanes (0.3 m/s, held by the blur): the lanes, not the transits, take a battery's time (facing the wall: the
+batteries below were chosen for those lanes; convergent lanes fly slower, ``test_convergence.py``)."""
 
 
 def _photos_csv(path):

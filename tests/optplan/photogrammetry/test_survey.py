@@ -52,11 +52,15 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     sp = read_setpoints_csv(out / "setpoints.csv")
     ph = _photos(out)
     cam = CAMERAS[scene.survey.get("camera", "sony-a6000-16mm")]
-    # every photo on the trajectory: within 0.3 m of the setpoints at its time, facing as the setpoints do
+    # every photo on the trajectory: within 0.3 m of the setpoints at its time, the camera's heading the setpoints'
+    # less the gimbal's yaw (convergent views: +-convergence_deg, alternating between lanes)
     at = np.column_stack([np.interp(ph["t"], sp.t, sp.position[:, i]) for i in range(3)])
     P = np.column_stack([ph["x"], ph["y"], ph["z"]])
     assert np.linalg.norm(at - P, axis=1).max() <= 0.3
-    np.testing.assert_allclose(ph["yaw"], np.interp(ph["t"], sp.t, sp.yaw), atol=1e-6)
+    np.testing.assert_allclose(ph["yaw"], np.interp(ph["t"], sp.t, sp.yaw) - np.radians(ph["gimbal_yaw_deg"]),
+                               atol=1e-6)
+    lanes = s["lanes"]
+    assert set(np.abs(ph["gimbal_yaw_deg"])) == {lanes["convergence_deg"]}
     # intervals, coverage and blur recomputed from the photos
     assert np.diff(ph["t"]).min() >= cam.min_trigger_interval_s
     target = build_target(survey_spec(scene.survey, str(scene_path)).target, scene)
@@ -77,6 +81,8 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     assert commands[0] == cmd.NAV_TAKEOFF and commands[-1] == cmd.NAV_LAND
     assert commands.index(cmd.DO_GIMBAL_MANAGER_CONFIGURE) < commands.index(cmd.DO_GIMBAL_MANAGER_PITCHYAW)
     assert commands.count(cmd.DO_GIMBAL_MANAGER_PITCHYAW) == s["lanes"]["count"]
+    assert [it.params[1] for it in plan.items if it.command == cmd.DO_GIMBAL_MANAGER_PITCHYAW] == lanes[
+        "gimbal_yaw_deg"]
     assert commands.count(cmd.DO_DIGICAM_CONTROL) == len(P) == s["photos"]
     speeds = [it.params[1] for it in plan.items if it.command == cmd.DO_CHANGE_SPEED]
     assert speeds.count(pytest.approx(s["lanes"]["speed_mps"], abs=1e-3)) == s["lanes"]["count"]
@@ -90,6 +96,7 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     assert flown.refused is None and not flown.events
     assert len(flown.shots) == len(P) and np.linalg.norm(flown.shots - P, axis=1).max() <= 1.0
     np.testing.assert_array_equal(flown.shot_pitch_deg, ph["pitch"])
+    np.testing.assert_allclose(flown.shot_yaw, ph["yaw"], atol=1e-6)        # the camera's heading, gimbal yaw in
     replayed = compute_coverage(target, flown.shots, flown.shot_yaw, flown.shot_pitch_deg, cam,
                                 scene.survey["gsd_cm"] / 100, scene)
     assert replayed.fraction >= cov.fraction - 0.01
@@ -247,7 +254,9 @@ def test_the_stream_takes_each_photo_at_its_time(cliff_run, capsys):
     gimbal = [ln for ln in lines if " gimbal " in ln and "command : 1000" in ln]
     start = next(float(ln.split()[0]) for ln in lines if "x : " in ln and "+ waits" in ln)   # the trajectory's t = 0
     np.testing.assert_allclose(shots, start + ph["t"], atol=1e-3)
-    assert len(gimbal) == len(set(ph["pitch"])) and "param1 : -30.0" in gimbal[-1]
+    changes = 1 + int(np.count_nonzero((np.diff(ph["pitch"]) != 0) | (np.diff(ph["gimbal_yaw_deg"]) != 0)))
+    assert len(gimbal) == changes and "param1 : -30.0" in gimbal[-1]
+    assert f"param2 : {ph['gimbal_yaw_deg'][-1]}" in gimbal[-1]        # the gimbal's yaw, from the vehicle
 
 
 def test_capture_commands_go_to_the_camera_component(cliff_run):
@@ -256,7 +265,7 @@ def test_capture_commands_go_to_the_camera_component(cliff_run):
 
     sp = read_setpoints_csv(cliff_run[1] / "setpoints.csv")
     camera = CameraPlan([10.0, 20.0, 30.0], [0, 0, -30], "capture")
-    assert camera.gimbal() == [(0.0, 0.0), (25.0, -30.0)]
+    assert camera.gimbal() == [(0.0, 0.0, 0.0), (25.0, -30.0, 0.0)]
     events = plan_stream(sp, StreamSettings(), camera=camera)
     t0 = next(ev.time_s for ev in events if ev.sample == 0)
     shots = [ev for ev in events if ev.kind == "camera"]
@@ -315,7 +324,7 @@ def test_a_mesh_outcrop_region(tmp_path, caplog):
     assert "faces away" in caplog.text
     assert result.target.n[1] < -0.9 and result.target.slope_deg == pytest.approx(70, abs=1)   # south, 70 degrees
     assert result.target.area_m2 == pytest.approx(15 * 8 / math.cos(math.radians(20)), rel=0.03)
-    assert result.coverage.fraction >= 0.95 and result.photos.yaw[0] == pytest.approx(math.pi / 2, abs=0.01)
+    assert result.coverage.fraction >= 0.95 and result.lanes.yaw_rad == pytest.approx(math.pi / 2, abs=0.01)
     # with the slab's ends (facing east and west) in the region, they cannot be covered from the south: said so
     wide = run(9.0)
     assert wide.status is SurveyStatus.COVERAGE_SHORT and "60 degrees away from the camera's heading" in wide.reason

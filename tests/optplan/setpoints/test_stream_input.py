@@ -397,7 +397,11 @@ def test_a_camera_plan_refuses_a_gimbal_pitch_out_of_range(pitch):
         CameraPlan([1.0, 2.0], [0.0, pitch])
     with pytest.raises(InputError, match="numbers"):
         CameraPlan(["a"], [0.0])
-    assert CameraPlan([1.0, 2.0], [-90.0, 30.0]).gimbal() == [(0.0, -90.0), (1.5, 30.0)]
+    assert CameraPlan([1.0, 2.0], [-90.0, 30.0]).gimbal() == [(0.0, -90.0, 0.0), (1.5, 30.0, 0.0)]
+    assert CameraPlan([1.0, 2.0], [0.0, 0.0], gimbal_yaw_deg=[10.0, -10.0]).gimbal() == [(0.0, 0.0, 10.0),
+                                                                                          (1.5, 0.0, -10.0)]
+    with pytest.raises(InputError, match="gimbal_yaw_deg"):
+        CameraPlan([1.0, 2.0], [0.0, 0.0], gimbal_yaw_deg=[0.0, 200.0])
 
 
 # ------------------------------------------------------------------------------------- what the autopilot says
