@@ -87,6 +87,11 @@ def read_resume(folder: str | Path, from_photo: int | None, scene: apf.Scene, sp
             raise InputError(str(summary_file), f"survey.{key}", s.get(key), f"the resumed survey asks for "
                              f"{asked[key]}: resume with the request the folder was planned with (its stations are "
                              "where it took its photos)")
+    was = s.get("convergence_deg_requested", 0.0)      # a folder of an older optplan faced the face
+    if _plain(was) != _plain(asked["convergence_deg_requested"]):
+        raise InputError(str(summary_file), "survey.convergence_deg_requested", was, f"the resumed survey asks for "
+                         f"{asked['convergence_deg_requested']:g} degrees of convergence: resume with the folder's "
+                         f"(--convergence {was:g}; its lanes, and so its stations, depend on it)")
     first = s.get("first_photo", 1)
     rows = read_photo_rows(folder / "photos.csv")
     last = first + len(rows) - 1

@@ -225,3 +225,25 @@ def test_the_distance_trigger_fires_every_distance_as_px4_measures_it():
     late = ReplaySettings({"TRIG_MODE": 4}, min_trigger_interval_s=3.0)                # a camera that needs 3 s
     slow = replay_mission(_hand_plan(items), origin, late)
     assert len(slow.shots) < len(flown.shots) and any("photo lost" in e for e in slow.events)
+
+
+def test_the_gimbal_yaw_turns_the_camera_from_the_vehicle_heading_or_from_north_when_locked():
+    """``DO_GIMBAL_MANAGER_PITCHYAW``'s yaw (param 2, positive to the right) is from the vehicle's heading without
+    ``YAW_LOCK`` (PX4's body frame), from north with it; the photo's heading is the camera's."""
+    origin = Home(47.0, 8.0, 400.0)
+    lat, lon, _ = origin.geodetic(np.array([[20.0, 0.0, 0.0]]))
+    wp = (cmd.NAV_WAYPOINT, 3, [0, 0.5, 0, 90.0, float(lat[0]), float(lon[0]), 10.0])      # heading east
+    shot = (cmd.DO_DIGICAM_CONTROL, 2, [0, 0, 0, 0, 1, 0, 0])
+    control = (cmd.DO_GIMBAL_MANAGER_CONFIGURE, 2, [-2, -2, -1, -1, 0, 0, 0])
+
+    def heading(flags, yaw_deg):
+        items = [(cmd.NAV_TAKEOFF, 3, [0, 0, 0, None, 47.0, 8.0, 10.0]), wp, control,
+                 (cmd.DO_GIMBAL_MANAGER_PITCHYAW, 2, [-10.0, yaw_deg, None, None, flags, 0, 0]), shot]
+        flown = replay_mission(_hand_plan(items), origin, ReplaySettings({"TRIG_MODE": 4, "MNT_MODE_IN": 4}))
+        assert len(flown.shots) == 1 and not flown.events and flown.shot_pitch_deg[0] == -10.0
+        return float(np.degrees(flown.shot_yaw[0]))
+
+    assert heading(cmd.GIMBAL_PITCH_LOCK, 10.0) == pytest.approx(-10.0)      # east turned 10 degrees right: ESE
+    assert heading(cmd.GIMBAL_PITCH_LOCK, -10.0) == pytest.approx(10.0)
+    assert heading(cmd.GIMBAL_PITCH_LOCK, 0.0) == pytest.approx(0.0)
+    assert heading(cmd.GIMBAL_PITCH_LOCK | cmd.GIMBAL_YAW_LOCK, 10.0) == pytest.approx(80.0)   # from north: NNE
