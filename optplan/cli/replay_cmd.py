@@ -49,7 +49,7 @@ def _replay(args: argparse.Namespace) -> int:
     print(f"replayed as PX4 flies it: {len(r.shots)} of {len(result.offsets_m)} photos, coverage "
           f"{result.coverage.fraction:.3f} (planned {result.planned_coverage:.3f}, {asked}), "
           f"photos within {out['max_photo_offset_m']:.2f} m of photos.csv, pitch off by at most "
-          f"{out['max_pitch_error_deg']:g} deg, camera heading by at most {out['max_heading_error_deg']:.2g} deg: "
+          f"{out['max_pitch_error_deg']:g} deg, camera heading by at most {out['max_heading_error_deg']:.2f} deg: "
           f"{'ok' if result.ok else 'NOT as planned'}")
     if r.refused:
         print(f"PX4 refuses the mission: {r.refused}")
