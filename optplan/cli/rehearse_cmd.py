@@ -31,7 +31,7 @@ def add_rehearsal_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--width", type=int, default=None, metavar="PX",
                    help="width of the rendered photos, pixels (default 960; 480 with --quick)")
     p.add_argument("--features", type=int, default=None, metavar="N", help="most SIFT features a photo "
-                   "(default 4096; 2048 with --quick)")
+                   "(default 8192, COLMAP's; 2048 with --quick)")
     p.add_argument("--matching", default="auto", choices=("auto", "poses", "exhaustive"),
                    help="pairs matched: from the planned poses, every pair, or auto (every pair up to 20 photos)")
     p.add_argument("--seed", type=int, default=0, help="seed of the rock texture and of COLMAP (default 0)")

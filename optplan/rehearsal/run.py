@@ -66,7 +66,7 @@ class RehearsalSettings:
 
     width_px: int = 960
     """Width of the rendered photos, px (their height keeps the camera's aspect)."""
-    max_features: int = 4096
+    max_features: int = 8192
     """Most SIFT features an image."""
     matching: str = "auto"
     """:data:`MATCHING`."""
