@@ -87,7 +87,8 @@ def _flat(scene, result) -> dict:
             pitch += [p] * len(grid.stations)
     C = np.concatenate(cams)
     t0 = time.perf_counter()
-    cov = compute_coverage(target, C, np.full(len(C), grid.yaw_rad), np.array(pitch), spec.camera, spec.gsd_m, scene)
+    cov = compute_coverage(target, (C, np.full(len(C), grid.yaw_rad), np.array(pitch)), spec.camera, spec.gsd_m, scene,
+                           spec.min_views)
     cov_s = time.perf_counter() - t0
     clearance = min(float(scene.geometry.path_clearance(p)) for p in lanes)
     return {"method": "flat facade", "status": "ok" if clearance >= scene.clearance else "breaks the clearance",

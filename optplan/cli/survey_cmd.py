@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--overlap", default=None, metavar="F,S", help="front and side overlap, fractions (e.g. 0.75,0.65)")
     p.add_argument("--pitches", default=None, metavar="DEG[,DEG]", help="gimbal pitch of each pass, degrees "
                    "(0 horizontal, negative down; e.g. 0,-30)")
+    p.add_argument("--min-views", type=int, default=None, metavar="N",
+                   help="unoccluded views at the GSD on the rock a covered point needs, 2..10 (default: the scene's "
+                   "min_views, else 3)")
     p.add_argument("--shutter", type=float, default=None, metavar="S",
                    help="exposure time of the camera, s (default: the camera's; a shorter one lets the lanes fly "
                    "faster within half a pixel of blur)")
@@ -67,7 +70,7 @@ def _overrides(args: argparse.Namespace) -> dict[str, Any]:
     from optplan.errors import InputError
 
     out: dict[str, Any] = {"gsd_cm": args.gsd, "camera": args.camera, "max_flight_min": args.max_flight_min,
-                           "reserve": args.reserve, "shutter_s": args.shutter}
+                           "reserve": args.reserve, "shutter_s": args.shutter, "min_views": args.min_views}
     if args.overlap is not None:
         values = parse_vector(args.overlap, "--overlap")
         if len(values) != 2 or not all(math.isfinite(v) for v in values):

@@ -2,10 +2,14 @@
 
 Problem
 -------
-Place camera stations so that every point of the target is seen by at least two photos at no worse than the GSD:
-along a lane the photos are ``W (1 - front)`` apart (``W`` the frame's width at the standoff), the lanes of a pass
-``H_t (1 - side)`` apart up the face (``H_t`` the frame's height foreshortened onto the face), and the standoff
-``R`` is :data:`STANDOFF` of the depth at which the camera gives the GSD.
+Place camera stations so that every point of the target is viewed by at least ``min_views`` photos at no worse
+than the GSD on the rock (the coverage rule, ``optplan/photogrammetry/coverage.py``): each pass's standoff ``R`` is
+:data:`STANDOFF` of the range at which its optical axis gives the GSD on the face's mean plane (:func:`standoff_m`:
+the depth giving the GSD on a plane parallel to the sensor times the cosine of the axis' incidence on the face);
+along a lane the photos are ``d_s`` apart and the lanes of a pass ``d_t`` apart up the face, the largest shifts of
+the part of the mean plane a photo views (in frame, within the incidence limit, at the GSD on the rock) that keep
+``front`` (``side``) of it (:func:`_spacings`: on a plane parallel to the sensor ``W (1 - front)`` and
+``H (1 - side)``, ``W`` and ``H`` the frame's width and height at the standoff).
 
 Method
 ------
@@ -31,7 +35,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -40,7 +44,7 @@ import apf
 from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.photogrammetry.camera import MAX_BLUR_PX, camera_axes, shutter_hint
-from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds
+from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, photo_gsd_bounds, rock_gsd_m
 from optplan.photogrammetry.places import where
 from optplan.photogrammetry.spec import SurveySpec
 from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
@@ -50,7 +54,7 @@ __all__ = ["Lane", "LaneGrid", "LanePlan", "lane_grid", "plan_lanes", "standoff_
            "FLOOR_M", "STEP_M", "RUN_M", "MIN_SPEED_MPS", "round_down", "serpentine"]
 
 STANDOFF = 0.85
-"""Standoff as a fraction of the depth giving the GSD (room for the surface's relief within a frame)."""
+"""Standoff as a fraction of the range giving the GSD on the rock (room for the surface's relief within a frame)."""
 MARGIN_M = 0.5
 """Clearance margin of the lanes over the scene's clearance, m (room for minimum snap's corridor)."""
 STEP_M = 2.0
@@ -99,6 +103,8 @@ class LanePlan:
     """What bounds the lane speed, m/s: ``blur`` (half a pixel at the finest GSD each station's frame holds, occlusion
     not counted: a bound, over the shutter time), ``trigger interval`` (the photo spacing over 1.1 times the
     camera's interval) and ``vehicle`` (its horizontal speed)."""
+    pass_standoffs_m: tuple[float, ...] = ()
+    """Per pass, m (:func:`standoff_m`; :attr:`standoff_m` is the least)."""
 
     @property
     def held_by(self) -> str:
@@ -111,7 +117,8 @@ class LanePlan:
         return min([h for h in self.lane_spacing_m if h > 0] + [self.photo_spacing_m])
 
     def summary(self) -> dict[str, Any]:
-        return {"count": len(self.lanes), "standoff_m": self.standoff_m, "photo_spacing_m": self.photo_spacing_m,
+        return {"count": len(self.lanes), "standoff_m": self.standoff_m,
+                "standoff_per_pass_m": list(self.pass_standoffs_m), "photo_spacing_m": self.photo_spacing_m,
                 "lane_spacing_m": list(self.lane_spacing_m), "speed_mps": self.speed_mps,
                 "speed_limits_mps": dict(self.speed_limits_mps),
                 "yaw_deg": math.degrees(self.yaw_rad), "planned_photos": int(sum(len(ln.stations)
@@ -130,6 +137,12 @@ class LaneGrid:
     """Face positions of the photos."""
     passes: tuple[tuple[float, np.ndarray, np.ndarray], ...]
     """Per pass: the gimbal pitch, the optical axis, the face heights ``t`` of its lanes."""
+    pass_standoffs_m: tuple[float, ...] = ()
+    """Per pass, m (:func:`standoff_m`; :attr:`standoff_m`, the least, where not given)."""
+
+    def for_pass(self, k: int) -> LaneGrid:
+        """The grid at pass ``k``'s standoff."""
+        return replace(self, standoff_m=self.pass_standoffs_m[k]) if self.pass_standoffs_m else self
 
     @property
     def spacing_m(self) -> float:
@@ -140,9 +153,58 @@ class LaneGrid:
         return target.centre + np.outer(self.s, target.u) + t * target.v
 
 
-def standoff_m(spec: SurveySpec) -> float:
-    """The lanes' standoff from the face, m: :data:`STANDOFF` of the depth at which the camera gives the GSD."""
-    return STANDOFF * spec.camera.depth_for_gsd(spec.gsd_m)
+def standoff_m(spec: SurveySpec, axis: np.ndarray | None = None, n: np.ndarray | None = None) -> float:
+    """A pass's standoff from the face along its optical ``axis``, m: :data:`STANDOFF` of the range at which the axis
+    gives the GSD on the rock where it meets a plane of outward normal ``n`` (the face's mean plane): on the axis the
+    GSD on the rock is the slant-range GSD over the cosine of the incidence (``optplan/photogrammetry/coverage.py``),
+    so the range is the depth giving the GSD times that cosine (at most :data:`MAX_INCIDENCE_DEG`). Without ``axis``
+    and ``n``: on a plane parallel to the sensor."""
+    cos_i = 1.0 if axis is None or n is None else float(np.clip(-(axis @ n), math.cos(math.radians(
+        MAX_INCIDENCE_DEG)), 1.0))
+    return STANDOFF * spec.camera.depth_for_gsd(spec.gsd_m) * cos_i
+
+
+_CELLS = 240
+"""Cells a side of the sampling of the mean plane about a frame's footprint (:func:`_spacings`)."""
+
+
+def _spacings(target: Target, spec: SurveySpec, yaw: float, pitch: float, R: float) -> tuple[float, float, float]:
+    """The photo spacing along the face and the lane spacing up it of a pass, m: the largest shifts along ``u``
+    (``v``) of the part of the face's mean plane that a photo ``R`` in front of it views (in frame, within
+    :data:`MAX_INCIDENCE_DEG` of the normal, at the GSD on the rock), sampled on a grid of :data:`_CELLS` cells a
+    side, that keep ``front`` (``side``) of its area; and how far up the face from where the axis meets it the
+    centre of that part lies (a pass looking down views more above its aim than below), m. Where it views none of
+    it: the frame's footprint at ``R`` foreshortened onto the face, and 0 (the pass is then refused by
+    :func:`_check_pass_sees`)."""
+    cam = spec.camera
+    axis, right, up = (a[0] for a in camera_axes(yaw, pitch))
+    width, height = cam.footprint_m(R)
+    a, b = float(axis @ target.n), float(axis @ target.v)
+    foreshortened = height / max(abs(a) / math.hypot(a, b), 0.5)
+    span = 2.0 * max(width, foreshortened)
+    cell = 2 * span / _CELLS
+    x = (np.arange(_CELLS) + 0.5) * cell - span
+    S, T = np.meshgrid(x, x, indexing="ij")                            # S along u (rows), T up v (columns)
+    C = target.centre - R * axis
+    Q = target.centre + S.reshape(-1, 1) * target.u + T.reshape(-1, 1) * target.v
+    w = Q - C
+    z = w @ axis
+    th, tv = cam.half_tangents
+    N = np.broadcast_to(target.n, Q.shape)
+    seen = ((z > 0) & (np.abs(w @ right) <= z * th) & (np.abs(w @ up) <= z * tv)
+            & (-(w @ target.n) >= math.cos(math.radians(MAX_INCIDENCE_DEG)) * np.linalg.norm(w, axis=1))
+            & (rock_gsd_m(Q, N, C, axis, right, up, cam) <= spec.gsd_m)).reshape(_CELLS, _CELLS)
+    if not seen.any():
+        return width * (1 - spec.front), foreshortened * (1 - spec.side), 0.0
+
+    def largest_shift(mask: np.ndarray, keep: float) -> float:
+        area = mask.sum()
+        k = 1
+        while k < _CELLS and (mask[k:] & mask[:-k]).sum() >= keep * area:
+            k += 1
+        return max(k - 1, 1) * cell
+
+    return largest_shift(seen, spec.front), largest_shift(seen.T, spec.side), float(T[seen].mean())
 
 
 def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
@@ -154,35 +216,35 @@ def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
         ``GSD_UNREACHABLE`` when the GSD needs the camera within the clearance (with the best GSD reachable).
     """
     cam = spec.camera
-    R = standoff_m(spec)
+    yaw = math.atan2(-target.n[1], -target.n[0])
+    axes = [camera_axes(yaw, pitch)[0][0] for pitch in spec.pitches_deg]
+    standoffs = tuple(standoff_m(spec, axis, target.n) for axis in axes)
+    R = min(standoffs)
     need = scene.clearance + MARGIN_M
     if R < need:
-        best = 100 * cam.gsd_m(need / STANDOFF)
+        best = 100 * spec.gsd_m * need / R
         raise SurveyRefusal(SurveyStatus.GSD_UNREACHABLE,
                             f"{spec.gsd_cm:g} cm/px needs the {cam.name} camera {R:.2f} m from the face, inside the "
                             f"clearance {scene.clearance:g} m plus {MARGIN_M:g} m: the best GSD reachable is "
                             f"{best:.2f} cm/px (or lower the clearance, or use a longer lens)")
-    yaw = math.atan2(-target.n[1], -target.n[0])
-    width, height = cam.footprint_m(R)
+    spacings = [_spacings(target, spec, yaw, pitch, r) for pitch, r in zip(spec.pitches_deg, standoffs, strict=True)]
     st = target.face_coords(target.points)
     (s_lo, t_lo), (s_hi, t_hi) = st.min(axis=0), st.max(axis=0)
-    step = width * (1 - spec.front)
-    if s_hi - s_lo < step:          # narrower than the photo spacing: two photos a spacing apart about its middle
-        stations = (s_lo + s_hi) / 2 + np.array([-step / 2, step / 2])
+    step = min(d_s for d_s, _, _ in spacings)
+    if s_hi - s_lo < step:          # narrower than the photo spacing: min_views photos a spacing apart about its middle
+        stations = (s_lo + s_hi) / 2 + step * (np.arange(spec.min_views) - (spec.min_views - 1) / 2)
     else:
         stations = np.linspace(s_lo, s_hi, math.ceil((s_hi - s_lo) / step) + 1)
     first, last = stations[0] - RUN_M, stations[-1] + RUN_M
     s = np.union1d(stations, np.append(np.arange(first, last, STEP_M), last))
     passes = []
-    for k, pitch in enumerate(spec.pitches_deg):
-        axis = camera_axes(yaw, pitch)[0][0]
-        a, b = float(axis @ target.n), float(axis @ target.v)
-        foreshortened = height / max(abs(a) / math.hypot(a, b), 0.5)
-        n_lanes = max(1, math.ceil((t_hi - t_lo) / (foreshortened * (1 - spec.side))) + 1)
-        heights = np.linspace(t_lo, t_hi, n_lanes) if n_lanes > 1 else np.array([(t_lo + t_hi) / 2])
+    for k, (pitch, axis) in enumerate(zip(spec.pitches_deg, axes, strict=True)):
+        _, d_t, centre_t = spacings[k]      # the lanes aim so that what their photos view spans the face
+        n_lanes = max(1, math.ceil((t_hi - t_lo) / d_t) + 1)
+        heights = (np.linspace(t_lo, t_hi, n_lanes) if n_lanes > 1 else np.array([(t_lo + t_hi) / 2])) - centre_t
         passes.append((float(pitch), axis, heights))
-        _check_pass_sees(target, spec, LaneGrid(R, yaw, s, stations, tuple(passes)), k)
-    return LaneGrid(R, yaw, s, stations, tuple(passes))
+        _check_pass_sees(target, spec, LaneGrid(standoffs[k], yaw, s, stations, tuple(passes)), k)
+    return LaneGrid(R, yaw, s, stations, tuple(passes), standoffs)
 
 
 def _check_pass_sees(target: Target, spec: SurveySpec, grid: LaneGrid, k: int) -> None:
@@ -216,11 +278,12 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
     """
     grid = lane_grid(target, spec, scene)
     lanes = []
-    for pitch, axis, heights in grid.passes:
+    for k, (pitch, axis, heights) in enumerate(grid.passes):
         placed: list[np.ndarray] = []
         shots = np.zeros((0, 3))
+        at = grid.for_pass(k)
         for t in heights:
-            path = _lane_points(grid, target, scene, axis, t)
+            path = _lane_points(at, target, scene, axis, t)
             stations = path[np.isin(grid.s, grid.stations)]
             new = np.min(np.linalg.norm(stations[:, None] - shots[None], axis=2), axis=1, initial=np.inf) > (
                 0.5 * grid.spacing_m)
@@ -230,12 +293,12 @@ def plan_lanes(target: Target, spec: SurveySpec, scene: apf.Scene, max_speed_mps
                 continue
             placed.append(path)
             shots = np.vstack([shots, stations[new]])
-            lanes.append(Lane(pitch, _trimmed(path, grid, scene, scene.clearance + MARGIN_M), stations[new]))
+            lanes.append(Lane(pitch, _trimmed(path, at, scene, scene.clearance + MARGIN_M), stations[new]))
             _check_lane(lanes, scene, scene.clearance + MARGIN_M)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
     return LanePlan(serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
-                    min(limits.values()), limits)
+                    min(limits.values()), limits, grid.pass_standoffs_m)
 
 
 def _speed_limits(lanes: list[Lane], grid: LaneGrid, target: Target, spec: SurveySpec,

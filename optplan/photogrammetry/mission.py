@@ -145,7 +145,8 @@ def plan_mission(scene: apf.Scene, home: Home, setpoints: Setpoints, photos: Pho
     settings = ReplaySettings({p.name: p.value for p in params if p.name in PX4_DEFAULTS},
                               camera_trigger=camera.trigger, min_trigger_interval_s=camera.min_trigger_interval_s)
     flown = replay_mission(load_plan(doc), home, settings)
-    coverage = compute_coverage(target, flown.shots, flown.shot_yaw, flown.shot_pitch_deg, camera, spec.gsd_m, scene)
+    coverage = compute_coverage(target, (flown.shots, flown.shot_yaw, flown.shot_pitch_deg), camera, spec.gsd_m, scene,
+                                spec.min_views)
     return SurveyMission(doc, params, flown, coverage, *_against(flown, photos.position, photos.pitch_deg),
                          doc["optplan"]["datum"])
 
@@ -234,7 +235,7 @@ def replay_folder(folder: str | Path, parameters: Mapping[str, float] | None = N
     if (folder / "kept.csv").is_file():         # a resumed survey: the photos taken before count too
         kept = read_photo_rows(folder / "kept.csv")
         shots, yaw, pitch = np.vstack([kept[:, 1:4], shots]), np.r_[kept[:, 4], yaw], np.r_[kept[:, 5], pitch]
-    coverage = compute_coverage(target, shots, yaw, pitch, camera, spec.gsd_m, scene)
+    coverage = compute_coverage(target, (shots, yaw, pitch), camera, spec.gsd_m, scene, spec.min_views)
     photos = read_photo_rows(folder / "photos.csv")
     required = None if isinstance(s.get("flight"), dict) else float(s["coverage_required"])
     return FolderReplay(flown, coverage, float(s["coverage"]), required,

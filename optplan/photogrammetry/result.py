@@ -14,7 +14,7 @@ from optplan.photogrammetry.status import SurveyRefusal, SurveyStatus
 
 if TYPE_CHECKING:
     from apf import Scene
-    from optplan.photogrammetry.coverage import Coverage
+    from optplan.photogrammetry.coverage import Coverage, Overlaps
     from optplan.photogrammetry.georef import Gcp
     from optplan.photogrammetry.lanes import LanePlan
     from optplan.photogrammetry.mission import SurveyMission
@@ -68,6 +68,9 @@ class SurveyResult:
     """The number of the first photo (``photo_0001.jpg`` is 1; on from the photos kept after a resume)."""
     kept: Photos | None = None
     """The photos taken before a resume, kept (they count in ``coverage``; their stations are not flown again)."""
+    overlaps: Overlaps | None = None
+    """The forward overlap of each photo and the side overlap of each lane achieved on the rock (``None`` until the
+    survey has its photos, and for each flight of a split survey: the survey's is of all of them)."""
 
     @property
     def success(self) -> bool:
@@ -112,6 +115,8 @@ class SurveyResult:
             out["flights"] = [_flight_row(k, f, self.spec.max_flight_min) for k, f in enumerate(self.flights)]
         if self.coverage is not None:
             out.update(self.coverage.summary())
+        if self.overlaps is not None and self.photos is not None:
+            out["overlap_achieved"] = self.overlaps.summary(self.scene, self.photos.position, self.first_photo)
         if self.flown_coverage is not None:
             out["flown"] = {"coverage": self.flown_coverage.fraction, **self.extras.get("flown", {})}
         if self.refused_at is not None:

@@ -46,7 +46,14 @@ from apf._types import FloatArray
 from optplan.errors import InputError
 from optplan.minsnap import MinsnapResult, check_feasibility, minimum_snap
 from optplan.photogrammetry.camera import MAX_BLUR_PX, shutter_hint
-from optplan.photogrammetry.coverage import Coverage, compute_coverage
+from optplan.photogrammetry.coverage import (
+    MIN_TRIANGULATION_DEG,
+    Coverage,
+    Overlaps,
+    Shots,
+    compute_coverage,
+    photo_overlaps,
+)
 from optplan.photogrammetry.flights import (
     PRIOR_SCALES,
     UnitTimes,
@@ -136,6 +143,8 @@ class _Draft:
     """The durations of the flight's trajectory pieces (out, the lanes, home), s."""
     transits: dict[bytes, MinsnapResult] = field(default_factory=dict)
     """Minimum snap along each transit path planned, by the path (shared by the flights: many start alike)."""
+    overlaps: Overlaps | None = None
+    """The forward and side overlap the survey's photos achieve (of them all, not of each flight's)."""
 
     @contextlib.contextmanager
     def timed(self, stage: str) -> Iterator[None]:
@@ -159,7 +168,7 @@ class _Draft:
         return SurveyResult(self.scene, status, reason, self.spec, self.target, self.lanes, self.plan, self.photos,
                             self.coverage, self.flown_coverage, self.flown_positions, self.timings, self.extras,
                             self.refused_at, self.lanes_so_far, self.mission, self.gcps, self.home, tuple(flights),
-                            self.first_photo, self.taken)
+                            self.first_photo, self.taken, self.overlaps)
 
 
 def survey(scene: Scene | str | os.PathLike[str], settings: PlanSettings | None = None, *,
@@ -255,6 +264,8 @@ def _steps(d: _Draft, settings: PlanSettings, vehicle: VehicleProfile) -> None:
     coverage = d.coverage
     assert coverage is not None and d.target is not None and d.photos is not None   # every flight has its photos
     assert d.lanes is not None                                                      # and its lanes
+    with d.timed("coverage"):
+        d.overlaps = _overlaps(d.target, d.photos, d.lanes, d.spec)
     if coverage.fraction < d.spec.coverage:
         raise SurveyRefusal(SurveyStatus.COVERAGE_SHORT, _short_reason(coverage, d.spec, d.target, d.lanes.yaw_rad))
     with d.timed("gcp"):
@@ -425,22 +436,19 @@ def _join_flights(d: _Draft, flights: list[_Draft]) -> None:
                 "min_photo_interval_s": min(f.extras["min_photo_interval_s"] for f in flights)}
 
 
-_Views = tuple[np.ndarray, np.ndarray, np.ndarray]
-"""Photos as ``(positions (k, 3), yaw rad (k,), gimbal pitch degrees (k,))``."""
-
-
-def _views(photos: Photos | None, positions: np.ndarray | None = None) -> _Views:
-    """``photos`` as :data:`_Views` (at ``positions`` instead of their own, where given: where they were flown)."""
+def _views(photos: Photos | None, positions: np.ndarray | None = None) -> Shots:
+    """``photos`` as :data:`~optplan.photogrammetry.coverage.Shots` (at ``positions`` instead of their own, where
+    given: where they were flown)."""
     assert photos is not None       # a flight's photos, taken before anything asks for their coverage
     return (photos.position if positions is None else positions), photos.yaw, photos.pitch_deg
 
 
-def _union_coverage(d: _Draft, views: Sequence[_Views]) -> Coverage:
+def _union_coverage(d: _Draft, views: Sequence[Shots]) -> Coverage:
     """The coverage of the photos of every flight (``views``) and of those kept from before a resume."""
     assert d.target is not None     # step 1 (_steps) set it
     every = ([_views(d.taken)] if d.taken is not None else []) + list(views)
     P, yaw, pitch = (np.concatenate([v[i] for v in every]) for i in range(3))
-    return compute_coverage(d.target, P, yaw, pitch, d.spec.camera, d.spec.gsd_m, d.scene)
+    return compute_coverage(d.target, (P, yaw, pitch), d.spec.camera, d.spec.gsd_m, d.scene, d.spec.min_views)
 
 
 def _mission(d: _Draft, which: str = "") -> None:
@@ -510,8 +518,7 @@ def _photographed(d: _Draft, pieces: list[tuple[bool, np.ndarray]], settings: Pl
         with d.timed("coverage"):
             d.photos = _photos(snapped.trajectory, setpoints, lanes)
             _check_on_lanes(d.photos, lanes)
-            d.coverage = compute_coverage(target, d.photos.position, d.photos.yaw, d.photos.pitch_deg, cam,
-                                          d.spec.gsd_m, d.scene)
+            d.coverage = compute_coverage(target, _views(d.photos), cam, d.spec.gsd_m, d.scene, d.spec.min_views)
         d.extras = {**_photo_checks(d.photos, d.coverage, d.spec, lanes, setpoints),
                     "flight_time_s": _flight_time(d.scene, setpoints, vehicle)}
         run.timings.update(planner=planned.solve_time_s, minsnap=d.timings.get("minsnap", 0.0))
@@ -709,11 +716,25 @@ def _climb_s(scene: Scene, vehicle: VehicleProfile) -> float:
     return h / vehicle.max_speed_up + h / vehicle.max_speed_down
 
 
+def _overlaps(target: Target, photos: Photos, lanes: LanePlan, spec: SurveySpec) -> Overlaps:
+    """The overlaps the photos achieve (:func:`optplan.photogrammetry.coverage.photo_overlaps`), each photo in the
+    lane of the plan whose station of its pass it was taken at (the nearest: a flight may fly a piece of a lane),
+    in the stations' order along it."""
+    stations = np.concatenate([ln.stations for ln in lanes.lanes])
+    lane = np.concatenate([np.full(len(ln.stations), k) for k, ln in enumerate(lanes.lanes)])
+    rank = np.concatenate([np.arange(len(ln.stations)) for ln in lanes.lanes])
+    pitch = np.concatenate([np.full(len(ln.stations), ln.pitch_deg) for ln in lanes.lanes])
+    gap = np.linalg.norm(photos.position[:, None] - stations[None], axis=2)
+    gap[photos.pitch_deg[:, None] != pitch[None]] = np.inf          # a photo of another pass may stand there too
+    at = np.argmin(gap, axis=1)
+    return photo_overlaps(target, _views(photos), spec, lane[at], rank[at])
+
+
 def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target, yaw_rad: float) -> str:
     """Why the coverage falls short, and what would help."""
     miss = ~coverage.covered
     lo, hi = target.points[miss].min(axis=0), target.points[miss].max(axis=0)
-    seen_fine = float(target.areas[coverage.views >= 2].sum() / target.areas.sum())
+    seen_fine = float(target.areas[coverage.views >= coverage.min_views].sum() / target.areas.sum())
     facing = -target.normals[miss, :2] @ np.array([math.cos(yaw_rad), math.sin(yaw_rad)])
     aside = facing < 0.5 * np.linalg.norm(target.normals[miss, :2], axis=1)      # more than 60 degrees off
     if aside.mean() > 0.5:
@@ -724,8 +745,9 @@ def _short_reason(coverage: Coverage, spec: SurveySpec, target: Target, yaw_rad:
     else:
         hint = "raise the overlap, add a pass at another pitch, or accept a coarser GSD"
     return (f"coverage {coverage.fraction:.3f} < {spec.coverage:g}: {int(miss.sum())} of {len(target.points)} target "
-            f"points between {np.round(lo, 1).tolist()} and {np.round(hi, 1).tolist()} have fewer than 2 views; "
-            f"{hint}")
+            f"points between {np.round(lo, 1).tolist()} and {np.round(hi, 1).tolist()} have fewer than "
+            f"{coverage.min_views} unoccluded views at {spec.gsd_cm:g} cm/px on the rock (incidence counted), or none "
+            f"{MIN_TRIANGULATION_DEG:g} degrees apart; {hint}")
 
 
 # -- step 6: the flight ---------------------------------------------------------------------------------------------
@@ -743,7 +765,8 @@ def _fly(d: _Draft, which: str = "") -> None:
     flight = run.flight
     assert flight is not None       # _fly runs with settings.flight set, and the flight did not end the plan
     flown = _at(ph.t, flight.t, flight.flown)
-    d.flown_coverage = compute_coverage(target, flown, ph.yaw, ph.pitch_deg, d.spec.camera, d.spec.gsd_m, d.scene)
+    d.flown_coverage = compute_coverage(target, (flown, ph.yaw, ph.pitch_deg), d.spec.camera, d.spec.gsd_m, d.scene,
+                                        d.spec.min_views)
     offset = np.linalg.norm(flown - ph.position, axis=1)
     d.extras["flown"] = {"max_photo_offset_m": float(offset.max()), "mean_photo_offset_m": float(offset.mean())}
     d.flown_positions = flown

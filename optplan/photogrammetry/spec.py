@@ -9,6 +9,7 @@ survey:
   pitches_deg: [0, -30]
   camera: sony-a6000-16mm    # a built-in name or a mapping of the Camera's fields
   coverage: 0.95
+  min_views: 3               # unoccluded views of a covered point at the GSD on the rock (2..10, default 3)
   max_flight_min: 25         # optional: the battery's flight time; longer surveys are split into flights
   reserve: 0.2               # the fraction of it kept in reserve (default 0.2)
 ```
@@ -26,10 +27,17 @@ from optplan.photogrammetry.camera import DEFAULT_CAMERA, Camera, load_camera, w
 
 __all__ = ["RegionTarget", "PolygonTarget", "SurveySpec", "survey_spec", "OVERRIDES"]
 
-_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve")
-OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "max_flight_min", "reserve",
-             "shutter_s")
+_KEYS = ("target", "gsd_cm", "overlap", "pitches_deg", "camera", "coverage", "min_views", "max_flight_min",
+         "reserve")
+OVERRIDES = ("gsd_cm", "front", "side", "pitches_deg", "camera", "coverage", "min_views", "max_flight_min",
+             "reserve", "shutter_s")
 """What :func:`survey_spec` (and :func:`optplan.survey`) take as keyword overrides of the section."""
+MIN_VIEWS = 3
+"""Unoccluded views a covered point needs by default (``optplan/photogrammetry/coverage.py``'s rule): two views
+triangulate a point but nothing checks it; a third checks every match (a blunder of one pair shows), and SfM guidance
+asks for at least three (``docs/survey.md``, the coverage rule's sources)."""
+VIEWS_RANGE = (2, 10)
+"""Accepted ``min_views``: two views triangulate a point; more than ten asks what no survey plan gives."""
 MAX_PITCHES = 4
 """Most passes (gimbal pitches) a survey flies."""
 MAX_GSD_CM = 100.0
@@ -85,6 +93,9 @@ class SurveySpec:
     camera: Camera = field(default_factory=lambda: load_camera(DEFAULT_CAMERA))
     coverage: float = 0.95
     """Fraction of the target's area to cover."""
+    min_views: int = MIN_VIEWS
+    """Unoccluded views (in frame, within 60 degrees of the normal, at the GSD on the rock) a covered point needs,
+    :data:`VIEWS_RANGE`."""
     max_flight_min: float | None = None
     """Longest flight the battery allows, minutes (take-off to landing); ``None``: not limited."""
     reserve: float = 0.2
@@ -115,6 +126,10 @@ class SurveySpec:
             raise InputError(src, "survey.camera", self.camera, "expected a Camera")
         if not _number(self.coverage) or not 0 < self.coverage <= 1:
             raise InputError(src, "survey.coverage", self.coverage, "expected a fraction in (0, 1], e.g. 0.95")
+        lo, hi = VIEWS_RANGE
+        if isinstance(self.min_views, bool) or not isinstance(self.min_views, int) or not lo <= self.min_views <= hi:
+            raise InputError(src, "survey.min_views", self.min_views, f"expected a whole number of views in {lo}..{hi} "
+                             f"(default {MIN_VIEWS}: each covered point seen, unoccluded, by that many photos)")
         if self.max_flight_min is not None:
             _positive(self.max_flight_min, src, "survey.max_flight_min", "minutes of flight a battery allows, e.g. 25",
                       MAX_FLIGHT_MIN)
@@ -134,6 +149,7 @@ class SurveySpec:
     def summary(self) -> dict[str, Any]:
         return {"gsd_cm": self.gsd_cm, "overlap": {"front": self.front, "side": self.side},
                 "pitches_deg": list(self.pitches_deg), "coverage_required": self.coverage,
+                "min_views": self.min_views,
                 "camera": self.camera.name, "camera_profile": self.camera.summary(),
                 "max_flight_min": self.max_flight_min, "reserve": self.reserve}
 
@@ -236,7 +252,8 @@ def survey_spec(raw: Any, source: str = "survey", **overrides: Any) -> SurveySpe
     kw: dict[str, Any] = {"target": _target(raw["target"], source), "gsd_cm": raw["gsd_cm"],
                           "front": overlap.get("front", 0.75), "side": overlap.get("side", 0.65),
                           "pitches_deg": pitches, "camera": load_camera(raw.get("camera", DEFAULT_CAMERA), source),
-                          "coverage": raw.get("coverage", 0.95), "max_flight_min": raw.get("max_flight_min"),
+                          "coverage": raw.get("coverage", 0.95), "min_views": raw.get("min_views", MIN_VIEWS),
+                          "max_flight_min": raw.get("max_flight_min"),
                           "reserve": raw.get("reserve", 0.2), "source": source}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if "camera" in overrides:

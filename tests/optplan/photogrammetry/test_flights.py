@@ -115,7 +115,7 @@ def _check_split(result, one, flights):
     assert len(P) == len(one.photos)
     near = np.linalg.norm(P[:, None] - one.photos.position[None], axis=2)
     assert near.min(axis=1).max() <= 0.5 and len(set(near.argmin(axis=1))) == len(P)   # each station once
-    cov = compute_coverage(result.target, P, result.photos.yaw, result.photos.pitch_deg, result.spec.camera,
+    cov = compute_coverage(result.target, (P, result.photos.yaw, result.photos.pitch_deg), result.spec.camera,
                            result.spec.gsd_m, result.scene)
     assert cov.fraction >= result.spec.coverage and cov.fraction == pytest.approx(result.coverage.fraction)
     names = [f.first_photo for f in result.flights]

@@ -60,7 +60,7 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     # intervals, coverage and blur recomputed from the photos
     assert np.diff(ph["t"]).min() >= cam.min_trigger_interval_s
     target = build_target(survey_spec(scene.survey, str(scene_path)).target, scene)
-    cov = compute_coverage(target, P, ph["yaw"], ph["pitch"], cam, scene.survey["gsd_cm"] / 100, scene)
+    cov = compute_coverage(target, (P, ph["yaw"], ph["pitch"]), cam, scene.survey["gsd_cm"] / 100, scene)
     assert cov.fraction >= 0.95 and cov.fraction == pytest.approx(s["coverage"])
     assert cov.worst_gsd_m <= scene.survey["gsd_cm"] / 100
     speed = np.linalg.norm(np.column_stack([np.interp(ph["t"], sp.t, sp.velocity[:, i]) for i in range(3)]), axis=1)
@@ -90,7 +90,7 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     assert flown.refused is None and not flown.events
     assert len(flown.shots) == len(P) and np.linalg.norm(flown.shots - P, axis=1).max() <= 1.0
     np.testing.assert_array_equal(flown.shot_pitch_deg, ph["pitch"])
-    replayed = compute_coverage(target, flown.shots, flown.shot_yaw, flown.shot_pitch_deg, cam,
+    replayed = compute_coverage(target, (flown.shots, flown.shot_yaw, flown.shot_pitch_deg), cam,
                                 scene.survey["gsd_cm"] / 100, scene)
     assert replayed.fraction >= cov.fraction - 0.01
     assert s["mission"]["replay"]["coverage"] == pytest.approx(replayed.fraction)
