@@ -177,11 +177,11 @@ class Overlaps:
     (:func:`photo_overlaps`)."""
 
     forward: np.ndarray
-    """``(k,)`` per photo: the share of the target's area it views that the next photo of its lane views too
-    (``nan``: the last of its lane, or it views nothing)."""
+    """``(k,)`` per photo: the area it and the next photo of its lane both view over the smaller of their views
+    (``nan``: the last of its lane, or one of them views nothing)."""
     side: np.ndarray
-    """``(L,)`` per lane: the share of the area its photos view that the next lane up of its pass views too
-    (``nan``: the top lane of its pass, or it views nothing)."""
+    """``(L,)`` per lane: the area its photos and those of the next lane up of its pass both view over the smaller
+    of the two (``nan``: the top lane of its pass, or one of them views nothing)."""
     lane: np.ndarray
     """``(k,)`` each photo's lane (an index of :attr:`side`)."""
     lane_pitch_deg: np.ndarray
@@ -236,10 +236,12 @@ def photo_overlaps(target: Target, shots: Shots, spec: SurveySpec, lane: np.ndar
     the order ``rank`` ``(k,)`` along each lane, against those ``spec`` asks for, at its GSD with its camera.
 
     What a photo views is the set of target points it views (in frame, within :data:`MAX_INCIDENCE_DEG`, at ``gsd_m``
-    or finer on the rock; occlusion not counted), weighted by area. The forward overlap of a photo is the share of
-    what it views that the next photo of its lane (by ``rank``) views too; the side overlap of a lane is the share of
-    what its photos view that the photos of the next lane up of its pass view too (lanes of one gimbal pitch, ordered
-    by the median face height of their photos)."""
+    or finer on the rock; occlusion not counted), weighted by area. The forward overlap of a photo is the area it
+    and the next photo of its lane (by ``rank``) both view over the smaller of the two views (equal views on a plane
+    parallel to the sensor: the share of a frame, as a flight planner counts it; at the target's end, where the next
+    photo views only what is left of it, not a shortfall); the side overlap of a lane is the same of the area its
+    photos view and the next lane up of its pass views (lanes of one gimbal pitch, ordered by the median face height
+    of their photos)."""
     positions, yaw, pitch_deg = shots
     C = np.atleast_2d(np.asarray(positions, dtype=float))
     lane = np.asarray(lane, dtype=int)
@@ -255,7 +257,8 @@ def photo_overlaps(target: Target, shots: Shots, spec: SurveySpec, lane: np.ndar
     same = lane[order[:-1]] == lane[order[1:]]
     k, nxt = order[:-1][same], order[1:][same]
     with np.errstate(invalid="ignore", divide="ignore"):
-        forward[k] = np.where(own[k] > 0, (A @ (seen[:, k] & seen[:, nxt])) / own[k], np.nan)
+        least = np.minimum(own[k], own[nxt])
+        forward[k] = np.where(least > 0, (A @ (seen[:, k] & seen[:, nxt])) / least, np.nan)
     n_lanes = int(lane.max(initial=-1)) + 1
     pitch = np.array([pitch_deg[lane == j][0] if (lane == j).any() else np.nan for j in range(n_lanes)])
     height = np.array([np.median(target.face_coords(C[lane == j])[:, 1]) if (lane == j).any() else np.nan
@@ -265,8 +268,8 @@ def photo_overlaps(target: Target, shots: Shots, spec: SurveySpec, lane: np.ndar
     for p in np.unique(pitch[np.isfinite(pitch)]):
         up = [j for j in np.argsort(height) if pitch[j] == p]
         for j, above in zip(up[:-1], up[1:], strict=True):
-            mine = A @ union[:, j]
-            sides[j] = A @ (union[:, j] & union[:, above]) / mine if mine > 0 else np.nan
+            least = min(A @ union[:, j], A @ union[:, above])
+            sides[j] = A @ (union[:, j] & union[:, above]) / least if least > 0 else np.nan
     return Overlaps(forward, sides, lane, pitch, spec.front, spec.side, centres)
 
 

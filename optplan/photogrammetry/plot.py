@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from optplan.photogrammetry.camera import camera_axes
+from optplan.photogrammetry.coverage import MIN_TRIANGULATION_DEG
 from optplan.photogrammetry.result import SurveyResult
 
 __all__ = ["plot_survey", "footprints"]
@@ -88,17 +89,42 @@ def _views_panel(fig: Any, ax: Any, result: SurveyResult) -> None:
         ax.scatter(st[:, 0], st[:, 1], s=6, c="0.7", label="target (no photo planned)")
     else:
         sc = ax.scatter(st[:, 0], st[:, 1], c=np.minimum(cov.views, 12), cmap="viridis", s=6, vmin=0, vmax=12)
-        fig.colorbar(sc, ax=ax, label="views (in frame, at the GSD, within 60 deg; 12+)")
+        fig.colorbar(sc, ax=ax, label="views (in frame, at the GSD on the rock, within 60 deg; 12+)")
         if (~cov.covered).any():
-            ax.scatter(*st[~cov.covered].T, marker="x", c="red", s=12, label="not covered (< 2 unoccluded views)")
+            ax.scatter(*st[~cov.covered].T, marker="x", c="red", s=12,
+                       label=f"not covered (< {cov.min_views} unoccluded views, or none {MIN_TRIANGULATION_DEG:g} deg "
+                       "apart)")
     if result.photos is not None:
         colours = {p: f"C{i}" for i, p in enumerate(result.spec.pitches_deg)}
         for k, fp in enumerate(footprints(result)):
             ax.fill(*fp.T, fill=False, lw=0.5, ec=colours[result.photos.pitch_deg[k]], alpha=0.6)
         for p, c in colours.items():
             ax.plot([], [], c=c, lw=1, label=f"footprints, pitch {p:g} deg")
+    _mark_overlaps(ax, result)
     _mark_refusal(ax, result, lambda q: tg.face_coords(q)[0])
     _face_axes(ax, f"coverage {cov.fraction:.3f}" if cov is not None else "target: no photo planned")
+
+
+def _mark_overlaps(ax: Any, result: SurveyResult) -> None:
+    """Where the overlap achieved falls below what was asked: a ring on the centre of what each such photo views
+    (forward overlap with the next photo of its lane), a square on the middle of each such lane's photos' views
+    (side overlap with the next lane up), in face coordinates."""
+    ov, tg, ph = result.overlaps, result.target, result.photos
+    if ov is None or tg is None or ph is None:
+        return
+    low_f, low_s = ov.below()
+    low_f &= np.isfinite(ov.centres).all(axis=1)
+    if low_f.any():
+        worst = float(np.nanmin(ov.forward))
+        ax.scatter(*tg.face_coords(ov.centres[low_f]).T, marker="o", s=60, facecolors="none", edgecolors="orange",
+                   zorder=4, label=f"forward overlap < {ov.front_asked:g} asked: {int(low_f.sum())} photos "
+                   f"(least {worst:.2f})")
+    lanes = [j for j in np.flatnonzero(low_s) if np.isfinite(ov.centres[ov.lane == j]).all(axis=1).any()]
+    if lanes:
+        mids = np.array([np.nanmedian(ov.centres[ov.lane == j], axis=0) for j in lanes])
+        ax.scatter(*tg.face_coords(mids).T, marker="s", s=70, facecolors="none", edgecolors="magenta", zorder=4,
+                   label=f"side overlap < {ov.side_asked:g} asked: {len(lanes)} lanes (least "
+                   f"{float(np.nanmin(ov.side)):.2f})")
 
 
 def _gsd_panel(fig: Any, ax: Any, result: SurveyResult) -> None:

@@ -278,6 +278,8 @@ def test_capture_commands_go_to_the_camera_component(cliff_run):
     (["--gsd", "0"], "survey.gsd_cm"),
     (["--home", "95,6,400"], "latitude 95"),
     (["--aero"], "only used with --fly"),
+    (["--min-views", "1"], "survey.min_views"),
+    (["--min-views", "11"], "survey.min_views"),
 ])
 def test_bad_options_exit_2_before_anything_is_written(tmp_path, capsys, args, words):
     out = tmp_path / "out"
@@ -319,3 +321,73 @@ def test_a_mesh_outcrop_region(tmp_path, caplog):
     # with the slab's ends (facing east and west) in the region, they cannot be covered from the south: said so
     wide = run(9.0)
     assert wide.status is SurveyStatus.COVERAGE_SHORT and "60 degrees away from the camera's heading" in wide.reason
+
+
+def test_a_bad_min_views_in_the_scene_exits_2_naming_the_key(tmp_path, capsys):
+    data = yaml.safe_load(WALL.read_text())
+    for bad in (1, 11, 2.5, "three", True):
+        data["survey"]["min_views"] = bad
+        scene = tmp_path / "bad.yaml"
+        scene.write_text(yaml.safe_dump(data))
+        assert main(["survey", str(scene), "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert "survey.min_views" in err and "2..10" in err and "Traceback" not in err
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def _wall(tmp_path, data, name):
+    scene = tmp_path / f"{name}.yaml"
+    scene.write_text(yaml.safe_dump(data))
+    out = tmp_path / name
+    assert main(["survey", str(scene), "--out", str(out)]) == 0
+    return json.loads((out / "summary.json").read_text())["survey"]
+
+
+def test_the_summary_reports_the_coverage_rule_and_the_overlaps_achieved_on_a_flat_wall(tmp_path, capsys):
+    """A 40 m box wall, one lane: summary.json's survey key gives the rule (three views by default, the GSD on the
+    rock), the triangulation angles, and the forward overlap of each photo, the asked one on the flat wall; the
+    worst photo with its place; --min-views 2 is the rule the summary states."""
+    from comparisons.survey_faces import long_wall
+
+    s = _wall(tmp_path, long_wall(40.0), "wall")
+    assert s["min_views"] == 3 and s["coverage_rule"]["min_views"] == 3 and s["coverage"] >= 0.95
+    assert s["coverage_rule"]["gsd"].startswith("on the rock")
+    tri = s["triangulation_deg"]
+    assert 10.0 <= tri["min"] <= tri["p05"] <= tri["median"] < 90
+    front, side = s["overlap_achieved"]["front"], s["overlap_achieved"]["side"]
+    assert front["asked"] == 0.75 and side["asked"] == 0.65
+    (lane,) = front["per_lane"]                                     # one lane, its last photo has no next
+    assert len(lane) == s["photos"] and lane[-1] is None
+    assert front["min"] >= 0.75 - 0.01 and front["median"] == pytest.approx(0.75, abs=0.03)
+    assert front["photos_below"] == 0 and side["per_lane"] == [None]
+    worst = front["worst_photo"]
+    assert 1 <= worst["photo"] <= s["photos"] and 46 < worst["camera"]["lat"] < 47
+    assert len(worst["on_face"]["enu_m"]) == 3
+    assert s["worst_gsd_cm"] <= s["gsd_cm"]
+    out = tmp_path / "two"
+    assert main(["survey", str(tmp_path / "wall.yaml"), "--out", str(out), "--min-views", "2", "--no-plot"]) == 0
+    two = json.loads((out / "summary.json").read_text())["survey"]
+    assert two["min_views"] == 2 and two["coverage_rule"]["min_views"] == 2
+
+
+def test_the_overlap_drops_where_a_gully_is_cut_into_the_face(tmp_path, capsys, saved_figures):
+    """A straight face 50 m wide with a gully 6 m deep cut into it: the worst forward overlap is at the gully, below
+    what was asked (whether or not the gully's walls leave the coverage short, summary.json says so), and survey.png
+    rings the photos below it; the straight face keeps more everywhere."""
+    from comparisons.survey_faces import _face, survey_scene
+
+    gully = _face(lambda x: 6.0 * np.exp(-((x / 4.0) ** 2)))
+    straight = _face(lambda x: np.zeros_like(x))
+    s, figures = {}, {}
+    for name, fn in (("gully", gully), ("straight", straight)):
+        before = len(saved_figures)
+        code = main(["survey", str(survey_scene(tmp_path, name, fn, width=50.0)), "--out", str(tmp_path / name)])
+        assert code in (0, 1)
+        s[name] = json.loads((tmp_path / name / "summary.json").read_text())["survey"]["overlap_achieved"]["front"]
+        figures[name] = [lb for f in saved_figures[before:] for ax in f.axes
+                         for lb in ax.get_legend_handles_labels()[1]]
+    assert code == 0                                                # the straight face is surveyed
+    worst = s["gully"]["worst_photo"]
+    assert abs(worst["on_face"]["enu_m"][0]) < 8.0 and worst["overlap"] < s["gully"]["asked"] - 0.1
+    assert s["gully"]["min"] < s["straight"]["min"] - 0.1 and s["gully"]["photos_below"] > 0
+    assert any(lb.startswith("forward overlap < 0.7 asked") for lb in figures["gully"])
