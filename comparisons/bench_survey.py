@@ -79,9 +79,9 @@ def _flat(scene, result) -> dict:
     spec, target = result.spec, result.target
     grid = lane_grid(target, spec, scene)
     cams, pitch, lanes = [], [], []
-    for p, axis, heights in grid.passes:
+    for k, (p, axis, heights) in enumerate(grid.passes):
         for t in heights:
-            path = grid.aims(target, t) - grid.standoff_m * axis
+            path = grid.aims(target, t) - grid.for_pass(k).standoff_m * axis
             lanes.append(path)
             cams.append(path[np.isin(grid.s, grid.stations)])
             pitch += [p] * len(grid.stations)

@@ -204,7 +204,8 @@ def test_the_sea_cliff_at_half_a_centimetre_flies_in_three_or_fewer_flights(clif
     # each flight's summary times its own stages; the survey's, every flight tried
     own = [json.loads((out / f["folder"] / "summary.json").read_text())["survey"]["timings_s"] for f in s["flights"]]
     assert all(0 < t["minsnap"] < s["timings_s"]["minsnap"] and "mission" in t for t in own)
-    assert sum(t["minsnap"] for t in own) <= s["timings_s"]["minsnap"] + 1e-6
+    # (each rounded to 1e-6 s in its summary: the sum of the flights' may exceed the survey's by their count's half-us)
+    assert sum(t["minsnap"] for t in own) <= s["timings_s"]["minsnap"] + 1e-6 * len(own)
     # the survey folder itself has nothing to fly: it says which folders to fly, in order
     with pytest.raises(InputError, match="flight-1.*flight-2"):
         open_plan_folder(out)
