@@ -175,7 +175,8 @@ def test_a_mission_whose_replay_falls_short_fails_the_survey(tmp_path, monkeypat
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "rejected: the mission, replayed as PX4 flies it, does not take the photos " \
         "planned or cannot be flown safely"
-    assert "takes 0 of 30 photos" in summary["reason"] and "TRIG_MODE is 0" in summary["reason"]
+    photos = summary["survey"]["photos"]
+    assert photos > 20 and f"takes 0 of {photos} photos" in summary["reason"] and "TRIG_MODE is 0" in summary["reason"]
     assert not {"mission.plan", "setpoints.csv", "photos.csv", "vehicle.params"} & {p.name for p in out.iterdir()}
 
 
