@@ -79,15 +79,16 @@ def _flat(scene, result) -> dict:
     spec, target = result.spec, result.target
     grid = lane_grid(target, spec, scene)
     cams, pitch, lanes = [], [], []
-    for p, axis, heights in grid.passes:
+    for k, (p, axis, heights) in enumerate(grid.passes):
         for t in heights:
-            path = grid.aims(target, t) - grid.standoff_m * axis
+            path = grid.aims(target, t) - grid.for_pass(k).standoff_m * axis
             lanes.append(path)
             cams.append(path[np.isin(grid.s, grid.stations)])
             pitch += [p] * len(grid.stations)
     C = np.concatenate(cams)
     t0 = time.perf_counter()
-    cov = compute_coverage(target, C, np.full(len(C), grid.yaw_rad), np.array(pitch), spec.camera, spec.gsd_m, scene)
+    cov = compute_coverage(target, (C, np.full(len(C), grid.yaw_rad), np.array(pitch)), spec.camera, spec.gsd_m, scene,
+                           spec.min_views)
     cov_s = time.perf_counter() - t0
     clearance = min(float(scene.geometry.path_clearance(p)) for p in lanes)
     return {"method": "flat facade", "status": "ok" if clearance >= scene.clearance else "breaks the clearance",

@@ -336,7 +336,9 @@ def load_orthophoto(path: str | Path, scene: apf.Scene, seed: int = 0) -> OrthoT
     X, Y = np.meshgrid(gx, gy)
     lat, lon, _ = pymap3d.enu2geodetic(X.ravel(), Y.ravel(), 0.0, o.lat, o.lon, o.alt)
     cx, cy = to.transform(lon, lat)
-    col, row = ~T * (np.asarray(cx), np.asarray(cy))
+    inv = ~T
+    cx, cy = np.asarray(cx), np.asarray(cy)
+    col, row = inv.a * cx + inv.b * cy + inv.c, inv.d * cx + inv.e * cy + inv.f
     inside = (col >= 0) & (col < img.shape[1]) & (row >= 0) & (row < img.shape[0])
     if not inside.any():
         raise InputError("command line", key, str(path), f"does not overlap the scene {scene.name!r}'s bounds")

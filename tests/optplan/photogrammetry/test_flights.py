@@ -116,7 +116,7 @@ def _check_split(result, one, flights):
     assert len(P) == len(one.photos)
     near = np.linalg.norm(P[:, None] - one.photos.position[None], axis=2)
     assert near.min(axis=1).max() <= 0.5 and len(set(near.argmin(axis=1))) == len(P)   # each station once
-    cov = compute_coverage(result.target, P, result.photos.yaw, result.photos.pitch_deg, result.spec.camera,
+    cov = compute_coverage(result.target, (P, result.photos.yaw, result.photos.pitch_deg), result.spec.camera,
                            result.spec.gsd_m, result.scene)
     assert cov.fraction >= result.spec.coverage and cov.fraction == pytest.approx(result.coverage.fraction)
     names = [f.first_photo for f in result.flights]
@@ -205,7 +205,8 @@ def test_the_sea_cliff_at_half_a_centimetre_flies_in_three_or_fewer_flights(clif
     # each flight's summary times its own stages; the survey's, every flight tried
     own = [json.loads((out / f["folder"] / "summary.json").read_text())["survey"]["timings_s"] for f in s["flights"]]
     assert all(0 < t["minsnap"] < s["timings_s"]["minsnap"] and "mission" in t for t in own)
-    assert sum(t["minsnap"] for t in own) <= s["timings_s"]["minsnap"] + 1e-6
+    # (each rounded to 1e-6 s in its summary: the sum of the flights' may exceed the survey's by their count's half-us)
+    assert sum(t["minsnap"] for t in own) <= s["timings_s"]["minsnap"] + 1e-6 * len(own)
     # the survey folder itself has nothing to fly: it says which folders to fly, in order
     with pytest.raises(InputError, match="flight-1.*flight-2"):
         open_plan_folder(out)
