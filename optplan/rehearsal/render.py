@@ -24,6 +24,8 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
+import os
+import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -264,25 +266,21 @@ def pose_key(scene_digest: str, texture: Texture, K: Intrinsics, position: np.nd
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
-def cached_render(cache: Path | None, key: str, make: Callable[[], np.ndarray]) -> np.ndarray:
-    """The render ``key`` from ``cache`` (a folder of PNGs), made and stored there when missing."""
+def render_to(path: Path, cache: Path | None, key: str, make: Callable[[], np.ndarray]) -> None:
+    """Write the render ``key`` to ``path`` (PNG): copied from ``cache`` (a folder of PNGs) when it holds it, else
+    made, written, and stored there."""
     from PIL import Image
 
-    if cache is not None:
-        path = cache / f"{key}.png"
-        if path.is_file():
-            try:
-                return np.asarray(Image.open(path), dtype=np.uint8)
-            except OSError:
-                log.warning("rehearsal: cached render %s does not read; rendering it again", path)
-    img = make()
-    if cache is not None:
-        cache.mkdir(parents=True, exist_ok=True)
-        tmp = cache / f".{key}.tmp.png"
-        Image.fromarray(img).save(tmp)
-        tmp.replace(cache / f"{key}.png")
-    return img
-
+    cached = None if cache is None else cache / f"{key}.png"
+    if cached is not None and cached.is_file():
+        shutil.copyfile(cached, path)
+        return
+    Image.fromarray(make()).save(path, compress_level=1)
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_name(f".{key}.{os.getpid()}.tmp")
+        shutil.copyfile(path, tmp)
+        tmp.replace(cached)
 
 MAX_ORTHO_PX = 4096
 """Largest side of the ENU grid an orthophoto is resampled onto, px."""

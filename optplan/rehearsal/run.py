@@ -19,6 +19,7 @@ import shutil
 import tempfile
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from functools import partial
@@ -33,7 +34,7 @@ from optplan.photogrammetry.camera import Camera, camera_axes
 from optplan.photogrammetry.spec import RehearsalRequirement
 from optplan.photogrammetry.target import Target
 from optplan.rehearsal import metrics
-from optplan.rehearsal.render import Intrinsics, RockTexture, SceneSurface, Texture, cached_render, pose_key, render
+from optplan.rehearsal.render import Intrinsics, RockTexture, SceneSurface, Texture, pose_key, render, render_to
 
 __all__ = ["RehearsalSettings", "RehearsalRequirement", "RehearsalResult", "RehearsalStatus", "rehearse",
            "rehearse_photos", "Site", "SurveyFolder", "open_survey_folder", "write_rehearsal", "MATCHING",
@@ -203,14 +204,17 @@ def rehearse_photos(site: Site, photos: np.ndarray, settings: RehearsalSettings,
     images.mkdir(parents=True)
     digest = scene_sha256(scene) or "unsaved"
     names = [f"photo_{k + 1:04d}.png" for k in range(len(positions))]
-    from PIL import Image
 
-    for k, name in enumerate(names):
+    def one(k: int) -> None:
         pose = (positions[k], float(yaw[k]), float(pitch_deg[k]))
-        img = cached_render(settings.cache, pose_key(digest, tex, K, *pose), partial(render, surface, tex, K, *pose))
-        Image.fromarray(img).save(images / name)
-        if (k + 1) % 10 == 0 or k + 1 == len(names):
-            say(f"rendered {k + 1}/{len(names)} photos")
+        render_to(images / names[k], settings.cache, pose_key(digest, tex, K, *pose),
+                  partial(render, surface, tex, K, *pose))
+
+    workers = settings.threads if settings.threads > 0 else (os.cpu_count() or 1)
+    with ThreadPoolExecutor(workers) as pool:          # Embree and numpy let go of the GIL: the cores share it
+        for done, _ in enumerate(pool.map(one, range(len(names))), 1):
+            if done % 10 == 0 or done == len(names):
+                say(f"rendered {done}/{len(names)} photos")
     timings["render"] = time.perf_counter() - t0
     matching = settings.matching
     if matching == "auto":
