@@ -336,7 +336,6 @@ def open_survey_folder(folder: str | Path) -> SurveyFolder:
         Not a survey folder, not a successful one, or one whose scene changed since.
     """
     from apf.scene import load_document
-    from optplan.folder import PlanFolder
     from optplan.photogrammetry.photos import read_photo_rows
     from optplan.photogrammetry.spec import survey_spec
     from optplan.photogrammetry.target import build_target
@@ -353,10 +352,7 @@ def open_survey_folder(folder: str | Path) -> SurveyFolder:
     if summary.get("success") is not True:
         raise InputError(str(file), "success", summary.get("success"), f"the survey did not succeed "
                          f"({s.get('reason', 'no reason recorded')}): there are no photos to rehearse")
-    for key in ("reference", "scene_file", "start", "goal", "clearance_m"):
-        if key not in summary:
-            raise InputError(str(file), key, None, "missing: re-run `optplan survey`")
-    scene = PlanFolder(path, summary).scene()
+    scene = _scene(path, summary)
     try:
         camera = Camera(**s["camera_profile"])
     except (KeyError, TypeError, InputError) as e:
@@ -368,6 +364,32 @@ def open_survey_folder(folder: str | Path) -> SurveyFolder:
     if (path / "kept.csv").is_file():
         rows = np.vstack([read_photo_rows(path / "kept.csv"), rows])
     return SurveyFolder(path, summary, Site(scene, target, camera, spec.gsd_m), rows, spec.rehearsal)
+
+
+def _scene(path: Path, summary: dict[str, Any]) -> apf.Scene:
+    """The scene of a survey folder, checked to be the one it was planned in; that of its first flight for the
+    folder of a survey in several (the flights' scene, bound to the folder by its digest)."""
+    from optplan.folder import FLIGHT_FOLDERS, PlanFolder
+
+    file = path / "summary.json"
+    ref = summary.get("reference")
+    if not isinstance(ref, dict):
+        raise InputError(str(file), "reference", None, "missing: re-run `optplan survey`")
+    if summary["survey"].get("flights"):
+        first = path / FLIGHT_FOLDERS[0] / "summary.json"
+        try:
+            flight = json.loads(first.read_text())
+        except (OSError, ValueError) as e:
+            raise InputError(str(first), "<file>", None, f"the survey's first flight does not read ({e}): re-run "
+                             "`optplan survey`") from None
+        if not isinstance(flight, dict) or flight.get("reference", {}).get("scene_sha256") != ref.get("scene_sha256"):
+            raise InputError(str(first), "reference.scene_sha256", None, "not the scene of the survey's folder: "
+                             "re-run `optplan survey`")
+        return PlanFolder(first.parent, flight).scene()
+    for key in ("scene_file", "start", "goal", "clearance_m"):
+        if key not in summary:
+            raise InputError(str(file), key, None, "missing: re-run `optplan survey`")
+    return PlanFolder(path, summary).scene()
 
 
 def rehearse(folder: str | Path | SurveyFolder, settings: RehearsalSettings | None = None, *,

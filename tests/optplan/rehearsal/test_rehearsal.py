@@ -51,8 +51,9 @@ def _render_gsd(folder, width):
 
 def test_the_wall_reconstructs_close_to_its_true_surface(wall):
     r = _report(wall)
-    assert r["status"] == "ok" and r["photos"] == 30
-    assert r["registered"] >= 27 and r["points"] >= 500
+    photos = json.loads((wall / "summary.json").read_text())["survey"]["photos"]
+    assert r["status"] == "ok" and r["photos"] == photos
+    assert r["registered"] >= 0.9 * photos and r["points"] >= 500
     assert r["reprojection_error_px"] < 1.0
     gsd = _render_gsd(wall, 480)
     # within a rendered pixel or so: parallel views and a self-calibrated lens bend the model (doming)
@@ -64,7 +65,7 @@ def test_the_wall_reconstructs_close_to_its_true_surface(wall):
     assert "upper bound" in r["note"]
     for name in ("cameras.bin", "images.bin", "points3D.bin"):
         assert (wall / "rehearsal" / "sparse" / name).is_file()
-    assert len(list((wall / "rehearsal" / "images").glob("*.png"))) == 30
+    assert len(list((wall / "rehearsal" / "images").glob("*.png"))) == photos
     assert (wall / "rehearsal.png").stat().st_size > 10_000
 
 
@@ -96,7 +97,7 @@ def test_the_folder_lists_the_rehearsal_and_a_new_survey_replaces_it(wall, tmp_p
 
 def test_a_second_rehearsal_takes_the_cached_renders_and_agrees(wall, cache, tmp_path):
     before = sorted(p.name for p in cache.glob("*.png"))
-    assert len(before) >= 30
+    assert len(before) >= _report(wall)["photos"]
     first = _report(wall)
     assert main(["rehearse", str(wall), "--quick", "--cache", str(cache)]) == 0
     assert sorted(p.name for p in cache.glob("*.png")) == before          # nothing rendered again
@@ -197,3 +198,21 @@ def test_a_bad_rehearsal_requirement_names_its_key(tmp_path, capsys):
         assert main(["survey", str(scene), "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert "survey.rehearsal" in err and key in err
+
+
+def test_a_survey_in_several_flights_is_rehearsed_whole(tmp_path, cache):
+    """The folder of a survey split into flights: the photos of them all, in the scene of its flights."""
+    from comparisons.survey_faces import long_wall
+
+    data = long_wall()
+    data["survey"].update(max_flight_min=2.5, overlap={"front": 0.9, "side": 0.8})
+    scene = tmp_path / "long-wall.yaml"
+    scene.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    assert main(["survey", str(scene), "--out", str(out), "--no-plot"]) == 0
+    flights = json.loads((out / "summary.json").read_text())["survey"]["flights"]
+    assert len(flights) >= 2
+    assert main(["rehearse", str(out), "--quick", "--cache", str(cache)]) in (0, 1)
+    r = _report(out)
+    assert r["photos"] == sum(f["photos"] for f in flights)
+    assert "rehearsal.json" in json.loads((out / "summary.json").read_text())["outputs"]
