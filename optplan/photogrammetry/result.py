@@ -22,7 +22,7 @@ if TYPE_CHECKING:
     from optplan.photogrammetry.spec import SurveySpec
     from optplan.photogrammetry.target import Target
     from optplan.pipeline import PlanResult
-    from optplan.rehearsal.run import RehearsalResult, Site
+    from optplan.rehearsal.result import RehearsalResult, Site
     from optplan.setpoints.mission import Home
 
 __all__ = ["SurveyStatus", "SurveyResult", "SurveyRefusal", "Photos", "RehearsalOutcome", "flight_folder"]

@@ -88,7 +88,7 @@ from optplan.pipeline import (
 )
 from optplan.planners import PlannerResult
 from optplan.planners.result import PlannerStatus
-from optplan.rehearsal.run import RehearsalSettings
+from optplan.rehearsal.result import RehearsalSettings
 from optplan.setpoints import (
     Setpoints,
     YawSettings,
@@ -314,8 +314,8 @@ def _rehearse(d: _Draft) -> None:
     import tempfile
     from pathlib import Path
 
-    from optplan.rehearsal import RehearsalSettings, rehearse_photos
-    from optplan.rehearsal.run import Site
+    from optplan.rehearsal.result import Site
+    from optplan.rehearsal.run import rehearse_photos
 
     assert d.target is not None and d.photos is not None        # step 7 follows the photos
     shots = [d.taken, d.photos] if d.taken is not None else [d.photos]

@@ -7,14 +7,8 @@ vegetation or water.
 
 from optplan.photogrammetry.spec import RehearsalRequirement
 from optplan.rehearsal.render import OrthoTexture, RockTexture, load_orthophoto
-from optplan.rehearsal.run import (
-                                   RehearsalResult,
-                                   RehearsalSettings,
-                                   RehearsalStatus,
-                                   default_cache,
-                                   rehearse,
-                                   rehearse_photos,
-)
+from optplan.rehearsal.result import RehearsalResult, RehearsalSettings, RehearsalStatus, default_cache
+from optplan.rehearsal.run import rehearse, rehearse_photos
 
 __all__ = ["rehearse", "rehearse_photos", "RehearsalSettings", "RehearsalRequirement", "RehearsalResult",
            "RehearsalStatus", "RockTexture", "OrthoTexture", "load_orthophoto", "default_cache"]

@@ -12,7 +12,7 @@ from optplan.photogrammetry.target import Target
 from optplan.rehearsal import metrics
 
 if TYPE_CHECKING:
-    from optplan.rehearsal.run import RehearsalResult
+    from optplan.rehearsal.result import RehearsalResult
 
 __all__ = ["plot_rehearsal"]
 
