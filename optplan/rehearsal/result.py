@@ -27,6 +27,8 @@ pairs_from_poses`), ``exhaustive`` every pair, ``auto`` every pair up to :data:`
 the poses."""
 EXHAUSTIVE_UP_TO = 20
 """Most photos ``auto`` matches exhaustively."""
+
+
 def default_cache() -> Path:
     """The render cache: ``$XDG_CACHE_HOME/optplan/renders`` (``~/.cache/optplan/renders``)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
@@ -54,7 +56,7 @@ class RehearsalSettings:
     cache: Path | None = field(default_factory=default_cache)
     """Folder of cached renders (``None``: no cache)."""
     threads: int = -1
-    """COLMAP's threads (-1: every core)."""
+    """Threads of the renders and of COLMAP (-1: every core)."""
 
     def __post_init__(self) -> None:
         src = "rehearsal"
@@ -82,7 +84,7 @@ class RehearsalSettings:
 class RehearsalStatus(StrEnum):
     OK = "ok"
     SHORT = "short: the model covers less of the target than the survey asks"
-    FAILED = "failed: COLMAP made no model of the photos that can be placed"
+    FAILED = "failed: COLMAP made no model of the photos that is the scene"
 
 
 @dataclass(frozen=True)
