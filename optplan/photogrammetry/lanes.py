@@ -246,17 +246,6 @@ def _spacings(target: Target, spec: SurveySpec, yaw: float, pitch: float, R: flo
     return largest_shift(seen, spec.front), largest_shift(seen.T, spec.side), float(T[seen].mean())
 
 
-def _convergent_spacings(target: Target, spec: SurveySpec, yaw: float, pitch: float,
-                         R: float) -> tuple[float, float, float]:
-    """:func:`_spacings` whose photo spacing keeps the forward overlap for the facing camera and for it yawed by the
-    gimbal either way by the convergence asked (a yawed frame views less of the face at the GSD along it: its far
-    side is farther): the least photo spacing of the three; the lane spacing and centre of the facing camera (the
-    yaw turns the frame about the vertical: what it views up the face changes little)."""
-    c = math.radians(spec.convergence_deg)
-    each = [_spacings(target, spec, yaw + d, pitch, R) for d in ((0.0, c, -c) if c else (0.0,))]
-    return min(e[0] for e in each), each[0][1], each[0][2]
-
-
 def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
     """The standoff, the heading, the stations along the face and the lanes' heights of each pass.
 
@@ -277,8 +266,7 @@ def lane_grid(target: Target, spec: SurveySpec, scene: apf.Scene) -> LaneGrid:
                             f"{spec.gsd_cm:g} cm/px needs the {cam.name} camera {R:.2f} m from the face, inside the "
                             f"clearance {scene.clearance:g} m plus {MARGIN_M:g} m: the best GSD reachable is "
                             f"{best:.2f} cm/px (or lower the clearance, or use a longer lens)")
-    spacings = [_convergent_spacings(target, spec, yaw, pitch, r)
-                for pitch, r in zip(spec.pitches_deg, standoffs, strict=True)]
+    spacings = [_spacings(target, spec, yaw, pitch, r) for pitch, r in zip(spec.pitches_deg, standoffs, strict=True)]
     st = target.face_coords(target.points)
     (s_lo, t_lo), (s_hi, t_hi) = st.min(axis=0), st.max(axis=0)
     step = min(d_s for d_s, _, _ in spacings)

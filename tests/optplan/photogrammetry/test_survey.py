@@ -390,7 +390,8 @@ def test_the_overlap_drops_where_a_gully_is_cut_into_the_face(tmp_path, capsys, 
     s, figures = {}, {}
     for name, fn in (("gully", gully), ("straight", straight)):
         before = len(saved_figures)
-        code = main(["survey", str(survey_scene(tmp_path, name, fn, width=50.0)), "--out", str(tmp_path / name)])
+        code = main(["survey", str(survey_scene(tmp_path, name, fn, width=50.0)), "--out", str(tmp_path / name),
+                     "--convergence", "0"])                           # facing frames: the overlap asked on a plane
         assert code in (0, 1)
         s[name] = json.loads((tmp_path / name / "summary.json").read_text())["survey"]["overlap_achieved"]["front"]
         figures[name] = [lb for f in saved_figures[before:] for ax in f.axes
