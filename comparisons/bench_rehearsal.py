@@ -13,8 +13,8 @@ photo sets, per scene:
 
 Scenes: the shipped ``sea-cliff-survey`` (a 60 m DEM face), and two of ``comparisons/survey_faces.py`` that the
 rehearsal was not built on: a rough-toed cliff (seed 3) and a bay (a curved cliff), each surveyed in passes at 0 and
--25 degrees. Speed: the sea cliff's full plan rehearsed with an empty render cache, again with the cache, with
-``--quick``, and with exhaustive matching (every pair, as the issue's first run did). Run: ``python -m
+-25 degrees. Speed, after those: the sea cliff's full plan rehearsed with an empty render cache, again with the
+cache, with ``--quick`` (empty cache), and with exhaustive matching (every pair, as the issue's first run did). Run: ``python -m
 comparisons.bench_rehearsal [--fast]`` (writes ``results/rehearsal.csv`` and ``.md``; ``--fast`` skips the
 exhaustive run).
 """
@@ -120,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(_row(name, label, result, seconds, focal))
                 print(json.dumps(rows[-1]), flush=True)
         full = base / "sea-cliff-survey-full"
-        speed = [("full, renders cached", settings), ("full --quick", RehearsalSettings.quick(cache=base / "q"))]
+        speed = [("full, empty cache", RehearsalSettings(cache=base / "cold")), ("full, renders cached", settings),
+                 ("full --quick", RehearsalSettings.quick(cache=base / "q"))]
         if not args.fast:
             speed.append(("full, exhaustive matching", RehearsalSettings(cache=cache, matching="exhaustive")))
         for label, s in speed:
@@ -137,9 +138,9 @@ def main(argv: list[str] | None = None) -> int:
              "quadratic terms of their signed distances (doming), bias_cm: their mean offset; focal_error: the "
              "refined focal length against the camera's; holes_m2: the area of the five largest holes (below "
              "3 points/m^2). status failed: the model is not the scene (its focal length or cameras off: a "
-             "degenerate reconstruction). seconds: the rehearsal (render, COLMAP, measures); the first sea-cliff "
-             "row renders into an empty cache, 'renders cached' takes them from it. Rendered photos are an upper "
-             "bound on what real photos give.")
+             "degenerate reconstruction). seconds: the rehearsal (render, COLMAP, measures), one run; the speed rows "
+             "last: 'empty cache' renders every photo, 'renders cached' takes them from the cache. Rendered photos "
+             "are an upper bound on what real photos give.")
     print(write_table("rehearsal", rows, "optplan rehearse: photo sets rendered and reconstructed by COLMAP", notes,
                       packages=("pycolmap", "embreex", "numpy", "trimesh")))
     return 0
