@@ -14,9 +14,9 @@ photo sets, per scene:
 Scenes: the shipped ``sea-cliff-survey`` (a 60 m DEM face), and two of ``comparisons/survey_faces.py`` that the
 rehearsal was not built on: a rough-toed cliff (seed 3) and a bay (a curved cliff), each surveyed in passes at 0 and
 -25 degrees. Speed, after those: the sea cliff's full plan rehearsed with an empty render cache, again with the
-cache, with ``--quick`` (empty cache), and with exhaustive matching (every pair, as the issue's first run did). Run: ``python -m
-comparisons.bench_rehearsal [--fast]`` (writes ``results/rehearsal.csv`` and ``.md``; ``--fast`` skips the
-exhaustive run).
+cache, with ``--quick`` (empty cache), and with exhaustive matching (every pair, as the issue's first run did).
+Run: ``python -m comparisons.bench_rehearsal [--fast]`` (writes ``results/rehearsal.csv`` and ``.md``; ``--fast``
+skips the exhaustive run).
 """
 
 from __future__ import annotations
