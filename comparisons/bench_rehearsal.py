@@ -41,6 +41,7 @@ def _scenes(folder: Path) -> dict[str, Path]:
     from comparisons.survey_faces import SHAPES, rough_toe, survey_scene
 
     out = {"sea-cliff-survey": CLIFF}
+    folder.mkdir(parents=True, exist_ok=True)
     for name, heights in (("rough-toe-3", rough_toe(3)), ("bay", SHAPES["bay"])):
         path = survey_scene(folder, name, heights, z=(3.0, 20.0))
         data = yaml.safe_load(path.read_text())
