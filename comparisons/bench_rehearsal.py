@@ -9,7 +9,8 @@ photo sets, per scene:
 - ``facing``: the same survey with ``convergence_deg: 0`` (every photo faces the face: parallel views);
 - ``every 3rd``: every third photo of ``full``;
 - ``first pass``: the photos of ``full``'s first pass only (its first gimbal pitch);
-- ``single -30``: a survey of one pass pitched -30 degrees.
+- ``single -30``: a survey of one pass pitched -30 degrees (its coverage asked lowered to 0.5, so that it is planned
+  where one pass covers less than 0.95 by optplan's rule).
 
 Scenes: the shipped ``sea-cliff-survey`` (a 60 m DEM face), and two of ``comparisons/survey_faces.py`` that the
 rehearsal was not built on: a rough-toed cliff (seed 3) and a bay (a curved cliff), each surveyed in passes at 0 and
@@ -115,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             sets: list[tuple[str, Path, Any]] = [
                 ("full", full, None), ("facing", _survey(scene, base / f"{name}-facing", convergence_deg=0), None),
                 ("every 3rd", full, sf.photos[::3]), ("first pass", full, sf.photos[first]),
-                ("single -30", _survey(scene, base / f"{name}-low", pitches_deg=[-30]), None)]
+                ("single -30", _survey(scene, base / f"{name}-low", pitches_deg=[-30], coverage=0.5), None)]
             for label, folder, photos in sets:
                 result, seconds = _rehearse(folder, photos, settings, base / f"work-{name}-{label}")
                 rows.append(_row(name, label, result, seconds, focal))
