@@ -27,7 +27,14 @@ WALL = REPO / "scenes" / "wall-survey.yaml"
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("renders")
+    """The module's render cache, where ``XDG_CACHE_HOME`` puts it too (``optplan survey --rehearse``)."""
+    return tmp_path_factory.mktemp("xdg") / "optplan" / "renders"
+
+
+@pytest.fixture(autouse=True)
+def _renders_in_the_module_cache(cache, monkeypatch):
+    """No test renders into the user's own cache."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(cache.parent.parent))
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +133,7 @@ def _rough_face(tmp_path, pitches):
     return scene
 
 
-def test_another_face_on_a_dem(tmp_path, cache):
+def test_another_face_on_a_dem(tmp_path):
     """A rough-toed cliff on a DEM (UTM 33N) of ``comparisons/survey_faces.py`` in two passes: registered, and the
     points on the terrain's exact surface within a rendered pixel."""
     scene = _rough_face(tmp_path, [0, -25])
@@ -139,7 +146,7 @@ def test_another_face_on_a_dem(tmp_path, cache):
     assert json.loads((out / "summary.json").read_text())["survey"]["rehearsal"]["registered"] == r["registered"]
 
 
-def test_a_single_pass_of_parallel_photos_is_a_degenerate_model(tmp_path, cache):
+def test_a_single_pass_of_parallel_photos_is_a_degenerate_model(tmp_path):
     """One horizontal pass facing a nearly planar face: the focal length is not fixed by parallel views of a plane,
     and the self-calibrated model is not the scene; the rehearsal says so (the survey itself is not refused: it
     asked for no rehearsal result)."""
@@ -151,8 +158,7 @@ def test_a_single_pass_of_parallel_photos_is_a_degenerate_model(tmp_path, cache)
     assert r["status"].startswith("failed") and "not the scene" in r["reason"]
 
 
-def test_a_required_rehearsal_that_falls_short_fails_the_survey(tmp_path, cache, monkeypatch):
-    monkeypatch.setenv("XDG_CACHE_HOME", str(cache.parent))
+def test_a_required_rehearsal_that_falls_short_fails_the_survey(tmp_path):
     data = yaml.safe_load(WALL.read_text())
     data["survey"]["rehearsal"] = {"min_complete": 0.99, "density": 30}
     scene = tmp_path / "wall.yaml"
