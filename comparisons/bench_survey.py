@@ -127,21 +127,23 @@ def main(argv: list[str] | None = None) -> int:
         ratio = flat["coverage"] / max(ours["coverage"] or 0.0, 1e-9)
         print(f"{name}: flat facade's coverage / optplan's = {ratio:.3f}", file=sys.stderr)
     faces.cleanup()
-    notes = (f"On this machine (2 shared cores). plan_s: optplan.survey() from a loaded scene to setpoints with the "
+    notes = ("On this machine (2 shared cores). plan_s: optplan.survey() from a loaded scene to setpoints with the "
              f"photos and the coverage, median of {REPEATS} runs in one process (plan_s_runs: each); lanes_s, "
-             "transits_s, minsnap_s, coverage_s: its stages in that run (minsnap_s: one trajectory of the whole "
-             "flight and its setpoints; coverage_s: every view in frame, occlusion tested exactly until each point has "
-             "two; gcp_s: the ground control markers; mission_s: mission.plan built, read back as QGroundControl "
-             "does and replayed as PX4 flies it, and the coverage of the replay's photos). replay_photos, "
-             "replay_coverage, replay_offset_m: the photos the replay takes (vehicle.params set, armed at the take-off "
-             "point), their coverage and their largest distance to photos.csv. wall_s: `optplan survey SCENE --out "
-             "DIR` as a command (Python's start, the imports, the DEM, plot.png and survey.png included). coverage: "
-             "the fraction of the target's area seen by at least two photos inside the frame, at no worse than the "
-             "GSD asked, within 60 degrees of the normal, unoccluded; "
-             "worst_gsd_cm over the views that count; max_blur_px: speed at the photo times shutter over the photo's "
-             "finest GSD; min_interval_s: between photos; flight_min: take-off, the trajectory, landing. "
-             "min_clearance_m: the least exact distance of the trajectory (optplan) or of the lanes (flat facade) "
-             "to the scene; the flat facade is not timed (its stations come from optplan's grid).")
+             "transits_s, minsnap_s, coverage_s: its stages in that run (minsnap_s: one trajectory of the whole flight"
+             " and its setpoints; coverage_s: every view in frame, occlusion tested exactly until each point has its "
+             "three counted views; gcp_s: the ground control markers; mission_s: mission.plan built, read back as "
+             "QGroundControl does and replayed as PX4 flies it, and the coverage of the replay's photos). "
+             "replay_photos, replay_coverage, replay_offset_m: the photos the replay takes (vehicle.params set, armed "
+             "at the take-off point), their coverage and their largest distance to photos.csv. wall_s: `optplan survey"
+             " SCENE --out DIR` as a command (Python's start, the imports, the DEM, plot.png and survey.png included)."
+             " coverage: the fraction of the target's area seen by at least three photos inside the frame, at no worse"
+             " than the GSD asked on the rock (incidence counted), within 60 degrees of the normal, unoccluded, two of"
+             " them at least 10 degrees apart (docs/survey.md); worst_gsd_cm on the rock over the views that count; "
+             "the lanes converge (gimbal yaw +-10 degrees); sea-cliff-survey's rows ran beside the rehearsal benchmark"
+             " (a busier machine); max_blur_px: speed at the photo times shutter over the photo's finest GSD; "
+             "min_interval_s: between photos; flight_min: take-off, the trajectory, landing. min_clearance_m: the "
+             "least exact distance of the trajectory (optplan) or of the lanes (flat facade) to the scene; the flat "
+             "facade is not timed (its stations come from optplan's grid).")
     keys = list(dict.fromkeys(k for r in rows for k in r))
     rows = [{k: r.get(k, "") for k in keys} for r in rows]
     print(write_table("survey", rows, "optplan survey: the shipped survey scenes and faces of other shapes against a "
