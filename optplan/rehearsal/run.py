@@ -287,7 +287,7 @@ def write_rehearsal(folder: Path, result: RehearsalResult, site: Site, work: Pat
     keep.mkdir()
     for name in ("images", "sparse", "points.csv"):
         if (work / name).exists():
-            os.replace(work / name, keep / name)
+            shutil.move(work / name, keep / name)          # the work folder may be on another file system
     return ["rehearsal.json", "rehearsal.png", "rehearsal"]
 
 
