@@ -26,7 +26,7 @@ import hashlib
 import json
 import math
 import os
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -41,10 +41,10 @@ if TYPE_CHECKING:
 
 __all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES",
            "PLAN_FILES", "SURVEY_FILES", "REHEARSAL_FILES", "OUTPUT_FOLDERS", "FLIGHT_FOLDERS", "MAX_FLIGHTS",
-           "scene_sha256"]
+           "scene_sha256", "add_outputs"]
 
 PLAN_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
-              "flight.png")
+              "flight.png", "preview.html")
 """The files of a plan's folder (``optplan plan``, :func:`optplan.outputs.write_outputs`)."""
 MAX_FLIGHTS = 20
 """Most flights a survey is split into (more is a survey to plan in parts, or with a larger battery)."""
@@ -165,6 +165,20 @@ def _outputs_of(summary_file: Path) -> set[str] | None:
             and all(isinstance(n, str) and n in OUTPUT_FILES for n in outputs)):
         return None
     return set(outputs)
+
+
+def add_outputs(folder: Path, names: tuple[str, ...], change: Callable[[dict[str, Any]], None] | None = None) -> None:
+    """Add ``names`` (files written into an existing output folder, under its lock) to its ``summary.json``'s
+    ``outputs``, so the next plan replaces them, after ``change(summary)`` if given."""
+    from optplan._io import atomic_write, jsonable
+
+    file = folder / "summary.json"
+    summary = json.loads(file.read_text())
+    summary["outputs"] = sorted(set(summary.get("outputs", [])) | set(names))
+    if change is not None:
+        change(summary)
+    text = json.dumps(jsonable(summary), indent=2) + "\n"
+    atomic_write(file, lambda fh: fh.write(text))
 
 
 def remove_old_lock(folder: Path) -> None:

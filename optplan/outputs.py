@@ -26,20 +26,22 @@ if TYPE_CHECKING:
     from optplan.pipeline import PlanResult
 
 __all__ = ["write_outputs", "write_folder", "check_written", "plots_or_note", "finish_folder", "plan_plots",
-           "write_csv"]
+           "plan_preview", "write_csv"]
 
 log = logging.getLogger(__name__)
 
 
-def write_outputs(result: PlanResult, out_dir: str | os.PathLike[str], *, plot: bool = True) -> list[Path]:
+def write_outputs(result: PlanResult, out_dir: str | os.PathLike[str], *, plot: bool = True,
+                  preview: bool = True) -> list[Path]:
     """Write the output folder of a plan (design contract) and return the files written.
 
     A failed plan writes ``summary.json`` and the paths it has, never setpoints or a trajectory. What a successful
     plan would have flown is judged again before anything is written (:func:`check_written`: a result changed
     after :func:`plan` is not written as a success). The folder is replaced as :func:`write_folder` says: never
-    seen half-written, the earlier plan's files gone, no other file touched.
+    seen half-written, the earlier plan's files gone, no other file touched. ``plot`` draws ``plot.png``
+    (``flight.png``), ``preview`` writes ``preview.html`` (:mod:`optplan.preview`).
     """
-    return write_folder(out_dir, lambda staging: _write_files(result, staging, plot), PLAN_FILES)
+    return write_folder(out_dir, lambda staging: _write_files(result, staging, plot, preview), PLAN_FILES)
 
 
 def write_folder(out_dir: str | os.PathLike[str], write: Callable[[Path], list[str]],
@@ -116,7 +118,7 @@ def _refuse_theirs(out: Path, earlier: set[str], names: list[str]) -> None:
                          "files; move them away or choose another --out")
 
 
-def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
+def _write_files(result: PlanResult, folder: Path, plot: bool, preview: bool) -> list[str]:
     """Write the plan's files into ``folder``; their names, ``summary.json`` last."""
     scene = result.scene
     flown = result.success and result.minsnap is not None and result.setpoints is not None
@@ -134,7 +136,16 @@ def _write_files(result: PlanResult, folder: Path, plot: bool) -> list[str]:
     summary = result.summary()
     if plot:
         written.extend(plots_or_note(lambda: plan_plots(result, folder), summary, "plot.png"))
+    if preview:
+        written.extend(plots_or_note(lambda: [plan_preview(result, folder)], summary, "preview.html"))
     return finish_folder(folder, written, summary)
+
+
+def plan_preview(result: PlanResult, folder: Path) -> Path:
+    """Write ``preview.html`` of ``result`` into the folder ``folder``."""
+    from optplan.preview import PREVIEW_FILE, preview_of_plan, write_preview
+
+    return write_preview(preview_of_plan(result), folder / PREVIEW_FILE)
 
 
 def check_written(result: PlanResult) -> None:

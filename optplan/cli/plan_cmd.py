@@ -74,6 +74,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
                    help="draw plot.png (default; --no-plot skips it)")
+    p.add_argument("--preview", action=argparse.BooleanOptionalAction, default=True,
+                   help="write preview.html, the plan in a browser (default; --no-preview skips it)")
     p.set_defaults(func=_plan)
 
 
@@ -109,7 +111,7 @@ def _plan(args: argparse.Namespace) -> int:
           file=sys.stderr)
     with folder_lock(out), stdout_to_stderr():  # one writer; stdout carries only --json's summary
         result = plan(scene, settings, vehicle=args.vehicle)
-        written = write_outputs(result, out, plot=args.plot)
+        written = write_outputs(result, out, plot=args.plot, preview=args.preview)
     summary = json.loads((out / "summary.json").read_text())      # what was written, not computed again
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -69,6 +69,8 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
                    help="draw plot.png and survey.png (default; --no-plot skips them)")
+    p.add_argument("--preview", action=argparse.BooleanOptionalAction, default=True,
+                   help="write preview.html, the survey in a browser (default; --no-preview skips it)")
     p.set_defaults(func=_survey)
 
 
@@ -134,7 +136,7 @@ def _survey(args: argparse.Namespace) -> int:
         result = survey(scene, settings, vehicle=args.vehicle, home=home, spec=spec, resume=resume,
                         rehearsal=rehearsal)
     with folder_lock(out), stdout_to_stderr():
-        written = write_survey(result, out, plot=args.plot)
+        written = write_survey(result, out, plot=args.plot, preview=args.preview)
     summary = json.loads((out / "summary.json").read_text())
     if args.json:
         print(json.dumps(summary, indent=2))

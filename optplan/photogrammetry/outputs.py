@@ -40,14 +40,15 @@ from optplan.setpoints import write_setpoints_csv
 __all__ = ["write_survey"]
 
 
-def write_survey(result: SurveyResult, out_dir: str | os.PathLike[str], *, plot: bool = True) -> list[Path]:
+def write_survey(result: SurveyResult, out_dir: str | os.PathLike[str], *, plot: bool = True,
+                 preview: bool = True) -> list[Path]:
     """Write the survey's output folder (see the module docstring) and return the files written.
 
     The mission is the one :func:`optplan.survey` planned and replayed (``result.mission``); without it (no origin
     and no ``home``, or a camera PX4 cannot fire) ``summary.json`` says why. The folder is replaced as
     :func:`optplan.outputs.write_folder` says.
     """
-    return write_folder(out_dir, lambda staging: _files(result, staging, plot), SURVEY_FILES)
+    return write_folder(out_dir, lambda staging: _files(result, staging, plot, preview), SURVEY_FILES)
 
 
 def _rows(fh: IO[str], rows: list[dict[str, Any]]) -> None:
@@ -56,7 +57,7 @@ def _rows(fh: IO[str], rows: list[dict[str, Any]]) -> None:
     w.writerows(rows)
 
 
-def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
+def _files(result: SurveyResult, folder: Path, plot: bool, preview: bool) -> list[str]:
     """The folder's files (module docstring); a survey of several flights gets a plan folder per flight
     (``flight-1/``...: each written as a survey of one flight, its photos numbered on) and, beside them, the photos
     of them all (``photos.csv`` with the flight of each, ``geo.txt``, ``reference.csv``), the markers, the picture
@@ -70,7 +71,7 @@ def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
         for k, flight in enumerate(result.flights):
             sub = folder / flight_folder(k)
             sub.mkdir()
-            _files(flight, sub, plot)
+            _files(flight, sub, plot, preview)
             written.append(sub)
         written += _photo_files(result, folder, summary)
         if result.flights[0].mission is None:
@@ -104,7 +105,16 @@ def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
             from optplan.photogrammetry.plot import plot_survey
 
             written += plots_or_note(lambda: [plot_survey(result, folder / "survey.png")], summary, "survey.png")
+    if preview:
+        written += plots_or_note(lambda: [survey_preview(result, folder)], summary, "preview.html")
     return finish_folder(folder, written, summary)
+
+
+def survey_preview(result: SurveyResult, folder: Path) -> Path:
+    """Write ``preview.html`` of the survey into the folder ``folder``."""
+    from optplan.preview import PREVIEW_FILE, preview_of_survey, write_preview
+
+    return write_preview(preview_of_survey(result), folder / PREVIEW_FILE)
 
 
 def _no_mission(result: SurveyResult) -> str:

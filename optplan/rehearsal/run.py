@@ -293,11 +293,6 @@ def write_rehearsal(folder: Path, result: RehearsalResult, site: Site, work: Pat
 
 def _list_outputs(folder: Path, result: RehearsalResult) -> None:
     """Add the rehearsal's files to ``summary.json``'s ``outputs`` and its outcome to ``survey.rehearsal``."""
-    from optplan._io import atomic_write
-    from optplan.folder import REHEARSAL_FILES
+    from optplan.folder import REHEARSAL_FILES, add_outputs
 
-    file = folder / "summary.json"
-    summary = json.loads(file.read_text())
-    summary["outputs"] = sorted(set(summary.get("outputs", [])) | set(REHEARSAL_FILES))
-    summary["survey"]["rehearsal"] = result.brief()
-    atomic_write(file, lambda f: f.write(json.dumps(summary, indent=2) + "\n"))
+    add_outputs(folder, REHEARSAL_FILES, lambda summary: summary["survey"].__setitem__("rehearsal", result.brief()))
