@@ -27,12 +27,24 @@ from apf.scene import Scene
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-__all__ = ["plot_scene", "plot_slice", "plot_view", "rounded_rectangle", "side_plane", "AXIS_NAMES"]
+__all__ = ["plot_scene", "plot_slice", "plot_view", "rounded_rectangle", "side_plane", "densify", "passing",
+           "AXIS_NAMES"]
 
 AXIS_NAMES = ("x", "y", "z")
 _AXIS_LABELS = ("x east (m)", "y north (m)", "z up (m)")
 _BAND_COLOR = "#ff2bd6"   # magenta: seen on the heat map and on white
 _BOX_COLOR = "0.45"
+_GROUND_COLOR = "sienna"
+_PLAIN_GID = "path"
+"""``gid`` of a path's line drawn plain: where it is not over, under, in front of or behind an obstacle."""
+_PASSING_GID = "path-passing"
+"""``gid`` of the parts of a path drawn dashed: its projection falls on an obstacle it does not enter."""
+_PASSING_STYLE = (0, (1.2, 1.2))
+_MAX_LABELLED = 16
+"""Obstacles are labelled with their extent along the hidden axis when a view has at most this many."""
+_PASSING_TEXT = {2: "passes above or below an obstacle, not through it",
+                 1: "passes in front of or behind an obstacle, not through it",
+                 0: "passes in front of or behind an obstacle, not through it"}
 
 
 def _plane_corners(scene: Scene, axis: str, value: float) -> list[tuple[float, ...]]:
@@ -93,6 +105,8 @@ def _draw_obstacles(ax: Axes, scene: Scene, axes: tuple[int, int], *, alpha: flo
     c = scene.clearance
     first_band = first = True
     for o in scene.obstacles:
+        if o.ground and 2 in axes:      # a side view: the ground is drawn under the track (_draw_ground)
+            continue
         if band:
             lo, hi = o.bounding_box
             rings = ([rounded_rectangle(lo[list(axes)], hi[list(axes)], c)] if o.kind == "box"
@@ -112,11 +126,130 @@ def _draw_obstacles(ax: Axes, scene: Scene, axes: tuple[int, int], *, alpha: flo
             ax.clabel(cs, fontsize=6, fmt="%.0f m")
 
 
+def densify(path: np.ndarray, step: float) -> np.ndarray:
+    """The polyline ``path`` ``(n, d)`` with points added on its segments so that none is longer than ``step``
+    (the given points kept, in order)."""
+    path = np.asarray(path, dtype=float)
+    if len(path) < 2 or step <= 0:
+        return path
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    k = np.maximum(np.ceil(seg / step).astype(int), 1)
+    if np.all(k == 1):
+        return path
+    frac = np.concatenate([np.arange(n) / n for n in k])
+    idx = np.repeat(np.arange(len(seg)), k)
+    out = path[idx] + frac[:, None] * (path[idx + 1] - path[idx])
+    return np.vstack([out, path[-1:]])
+
+
+def _silhouettes(scene: Scene, axes: tuple[int, int]) -> list[tuple[Any, list[np.ndarray]]]:
+    """Each obstacle drawn in the view of ``axes`` with its outline polygons (the ground's side silhouette is not
+    drawn, so not listed)."""
+    return [(o, o.outlines(axes)) for o in scene.obstacles if not (o.ground and 2 in axes)]
+
+
+def passing(scene: Scene, points: np.ndarray, axes: tuple[int, int]) -> np.ndarray:
+    """Which ``points`` ``(n, 3)`` project onto an obstacle's silhouette in the view of ``axes`` without being
+    inside that obstacle in 3-D: over or under it (top view), in front of or behind it (side views).
+
+    Returns a boolean mask ``(n,)``; the view draws those points in the dashed style, never plain.
+    """
+    from matplotlib.path import Path as MplPath
+
+    points = np.asarray(points, dtype=float)
+    covered = np.zeros(len(points), dtype=bool)
+    entered = np.zeros(len(points), dtype=bool)
+    flat = points[:, list(axes)]
+    for o, polys in _silhouettes(scene, axes):
+        on = np.zeros(len(points), dtype=bool)
+        for poly in polys:
+            on |= MplPath(poly).contains_points(flat)
+        if on.any():
+            covered |= on
+            k = np.flatnonzero(on)
+            entered[k] |= type(o).distance([o], points[k]) < 0.0
+    out: np.ndarray = covered & ~entered
+    return out
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``(first, last)`` index of each run of True in ``mask``."""
+    d = np.diff(np.concatenate([[0], mask.astype(int), [0]]))
+    return list(zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1) - 1, strict=True))
+
+
+def _label_obstacles(ax: Axes, scene: Scene, axes: tuple[int, int]) -> None:
+    """Each obstacle's extent along the axis the view hides (``z 0-3 m`` on a box in the top view), when there are
+    few enough to read."""
+    k = next(a for a in range(3) if a not in axes)
+    shown = [(o, polys) for o, polys in _silhouettes(scene, axes) if polys]
+    if not shown or len(shown) > _MAX_LABELLED:
+        return
+    for o, polys in shown:
+        lo, hi = (np.clip(v, scene.bounds_min, scene.bounds_max) for v in o.bounding_box)
+        ring = np.vstack(polys)
+        top = k == 2                    # the top view: bottom-left corner; a side view: top-left, under the top
+        x, y = ring[:, 0].min(), ring[:, 1].min() if top else ring[:, 1].max()
+        ax.text(x, y, f" {AXIS_NAMES[k]} {lo[k]:g}–{hi[k]:g} m", fontsize=6, color="0.1", ha="left",
+                va="bottom" if top else "top", zorder=4.5, gid="obstacle-extent", clip_on=True)
+
+
+def _draw_ground(ax: Axes, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
+    """A side view of a scene with ground: the ground's height under the last path (the one flown), and the
+    ground clearance kept above it, in place of the ground's silhouette (which would hide every track in front of a
+    cliff)."""
+    grounds = [o for o in scene.obstacles if o.ground]
+    if not grounds or 2 not in axes or not paths:
+        return
+    path = np.asarray(list(paths.values())[-1], dtype=float)
+    h = np.max([g.height(path[:, :2]) for g in grounds], axis=0)
+    x = path[:, axes[0] if axes[1] == 2 else axes[1]]
+    ax.plot(x, h, color=_GROUND_COLOR, lw=1.0, zorder=3, gid="ground-under-track",
+            label="the ground under the track (not a silhouette)")
+    ax.plot(x, h + scene.ground_clearance, color=_GROUND_COLOR, lw=0.8, ls=":", zorder=3,
+            label=f"ground clearance {scene.ground_clearance:g} m above it, clearance {scene.clearance:g} m from "
+            "it (what is judged)")
+
+
 def _draw_paths_and_ends(ax: Axes, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
     i, j = axes
     for label, path in paths.items():
         path = np.asarray(path)
-        ax.plot(path[:, i], path[:, j], "-", lw=1.6, label=label, zorder=5)
+        ax.plot(path[:, i], path[:, j], "-", lw=1.6, label=label, zorder=5, gid=_PLAIN_GID)
+    ax.plot(scene.start[i], scene.start[j], "o", color="limegreen", mec="k", ms=8, label="start", zorder=10)
+    ax.plot(scene.goal[i], scene.goal[j], "*", color="red", mec="k", ms=13, label="goal", zorder=10)
+
+
+def _draw_projected_paths(ax: Axes, scene: Scene, paths: Mapping[str, np.ndarray], axes: tuple[int, int]) -> None:
+    """Paths in a projection: plain where nothing is hidden, dashed where the projection falls on an obstacle the
+    path does not enter (:func:`passing`), the height (or depth) of the last path written at each such passage;
+    start and goal on top."""
+    i, j = axes
+    k = next(a for a in range(3) if a not in axes)
+    step = float(np.max(scene.bounds_max - scene.bounds_min)) / 400
+    any_passing = False
+    for n, (label, raw) in enumerate(paths.items()):
+        path = densify(np.asarray(raw, dtype=float), step)
+        hidden = passing(scene, path, axes)
+        plain = path.copy()
+        plain[hidden] = np.nan
+        (line,) = ax.plot(plain[:, i], plain[:, j], "-", lw=1.6, label=label, zorder=5, gid=_PLAIN_GID)
+        if not hidden.any():
+            continue
+        any_passing = True
+        dashed = np.full_like(path, np.nan)
+        near = hidden | np.concatenate([hidden[1:], [False]]) | np.concatenate([[False], hidden[:-1]])
+        dashed[near] = path[near]
+        ax.plot(dashed[:, i], dashed[:, j], color=line.get_color(), lw=1.6, ls=_PASSING_STYLE, zorder=5,
+                gid=_PASSING_GID)
+        if n == len(paths) - 1:
+            for a, b in _runs(hidden)[:12]:
+                m = (a + b) // 2
+                ax.annotate(f"{AXIS_NAMES[k]} {path[m, k]:.1f} m", (path[m, i], path[m, j]), fontsize=6,
+                            color=line.get_color(), xytext=(3, 3), textcoords="offset points", zorder=6,
+                            gid="passing-label")
+    if any_passing:
+        ax.plot([], [], color="0.3", lw=1.6, ls=_PASSING_STYLE, label=f"dashed: {_PASSING_TEXT[k]}")
     ax.plot(scene.start[i], scene.start[j], "o", color="limegreen", mec="k", ms=8, label="start", zorder=10)
     ax.plot(scene.goal[i], scene.goal[j], "*", color="red", mec="k", ms=13, label="goal", zorder=10)
 
@@ -264,8 +397,11 @@ def plot_view(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax: A
     axes = cast(tuple[int, int], tuple(AXIS_NAMES.index(c) for c in plane))    # the plane names two axes
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 6))
+    paths = dict(paths or {})
     _draw_obstacles(ax, scene, axes, alpha=0.3, label="obstacles (translucent)")
-    _draw_paths_and_ends(ax, scene, dict(paths or {}), axes)
+    _label_obstacles(ax, scene, axes)
+    _draw_ground(ax, scene, paths, axes)
+    _draw_projected_paths(ax, scene, paths, axes)
     _frame(ax, scene, axes)
     name = {"xy": "top view", "xz": "side view, looking north", "yz": "side view, looking east"}.get(plane, plane)
     ax.set_title(f"{name} ({plane[0]}-{plane[1]})", fontsize=9)

@@ -58,14 +58,18 @@ def test_3d_start_is_drawn_over_the_boxes(tmp_path, saved_figures):
     assert all(b.get_alpha() < 0.5 and b.get_zorder() < start.get_zorder() for b in boxes)
 
 
-def test_speed_panel_is_scaled_to_the_data_and_notes_the_limit(tmp_path, saved_figures):
+def test_speed_panels_are_scaled_to_the_data_and_each_curve_has_only_its_own_limits(tmp_path, saved_figures):
     fig, _, _ = _plan("paper-3d-blocked", tmp_path, saved_figures)
-    speed = next(a for a in fig.axes if a.get_ylabel().startswith("speed"))
-    accel = next(a for a in fig.axes if a.get_ylabel().startswith("acceleration"))
-    peak = max(np.max(line.get_ydata()) for line in speed.get_lines()[:2])
+    speed = next(a for a in fig.axes if a.get_ylabel().startswith("horizontal speed"))
+    peak = np.max(speed.get_lines()[0].get_ydata())
     assert peak < 6 and speed.get_ylim()[1] < 1.5 * peak      # was 12.6: the 12 m/s limit squashed a 3 m/s curve
     texts = [t.get_text() for t in speed.get_legend().get_texts()]
-    assert "max horizontal speed 12 m/s: off the chart" in texts and "max climb speed 3 m/s" in texts
+    assert texts == ["horizontal speed", "max horizontal speed 12 m/s: off the chart (above)"]
+    vertical = next(a for a in fig.axes if a.get_ylabel().startswith("vertical speed"))
+    texts = [t.get_text() for t in vertical.get_legend().get_texts()]
+    assert "max climb speed 3 m/s (up)" in texts and "max descent speed 1.5 m/s (down)" in texts
+    assert not any("horizontal" in t for t in texts)         # the climb limit is not drawn across horizontal speed
+    accel = next(a for a in fig.axes if a.get_ylabel().startswith("horizontal acceleration"))
     assert accel.get_ylim()[1] < 6
 
 
@@ -118,3 +122,100 @@ def test_field_default_slice_is_at_the_start_height(tmp_path, saved_figures):
 def test_field_bad_slice_exits_2(scene, text, problem, tmp_path, capsys):
     assert main(["field", str(SCENES / f"{scene}.yaml"), "--slice", text, "--plot", str(tmp_path / "f.png")]) == 2
     assert problem in capsys.readouterr().err and not (tmp_path / "f.png").exists()
+
+
+# ---- issue 34: pictures that cannot be misread ---------------------------------------------------------------
+LIMIT_NAMES = ("max horizontal speed", "max climb speed", "max descent speed", "max horizontal acceleration",
+               "max upward acceleration", "max downward acceleration")
+
+
+@pytest.fixture(scope="module")
+def plan_figures():
+    """``plan_figure`` of shipped scenes: boxes, boxes above which the path goes, pylons, terrain (a DEM)."""
+    from optplan import plan
+    from optplan.plots import plan_figure
+
+    out = {}
+    for name in ("paper-3d", "paper-3d-blocked", "pylons", "hills-3arcsec"):
+        result = plan(SCENES / f"{name}.yaml")
+        assert result.success, (name, result.reason)
+        out[name] = (result, plan_figure(result))
+    yield out
+    import matplotlib.pyplot as plt
+
+    for _, fig in out.values():
+        plt.close(fig)
+
+
+SCENE_NAMES = ("paper-3d", "paper-3d-blocked", "pylons", "hills-3arcsec")
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_every_limit_judged_is_named_with_its_value(plan_figures, name):
+    result, fig = plan_figures[name]
+    texts = [t.get_text() for a in fig.axes if a.get_legend() for t in a.get_legend().get_texts()]
+    v = result.vehicle
+    for label, value in zip(LIMIT_NAMES, (v.max_speed_xy, v.max_speed_up, v.max_speed_down, v.max_accel_xy,
+                                          v.max_accel_up, v.max_accel_down), strict=True):
+        assert any(t.startswith(f"{label} {value:g} ") for t in texts), (label, texts)
+    assert any(("clearance band" in t or "ground clearance" in t) and f"{result.scene.clearance:g} m" in t
+               for t in texts), texts
+    heading = " ".join(a.get_title() for a in fig.axes).replace("\n", " ")
+    for word in ("tilt", "jerk", "thrust", "body rate"):
+        assert word in heading
+    assert f"max {v.max_tilt_deg:g} deg" in heading
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_titles_are_whole(plan_figures, name):
+    _, fig = plan_figures[name]
+    drawn(fig)
+    for ax in fig.axes:
+        box = ax.title.get_window_extent()
+        if ax.get_title():
+            assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1, ax.get_title()
+    assert_nothing_cut(fig)
+
+
+@pytest.mark.parametrize("name", SCENE_NAMES)
+def test_no_path_is_drawn_plain_inside_an_obstacle_it_does_not_enter(plan_figures, name):
+    """In the top and side views, a path's plain line never lies on an obstacle's silhouette (the plan is clear, so
+    it enters none); where its projection falls on one, the path is dashed (passes above, below, in front, behind)."""
+    from matplotlib.path import Path as MplPath
+
+    from apf.plot import AXIS_NAMES
+
+    result, fig = plan_figures[name]
+    scene = result.scene
+    views = [a for a in fig.axes if "view" in a.get_title() and a.get_title().endswith(")") and a.name != "3d"]
+    assert len(views) == 2
+    dashed = 0
+    for ax in views:
+        plane = ax.get_title().split("(")[-1].rstrip(")").replace("-", "")
+        axes = tuple(AXIS_NAMES.index(c) for c in plane)
+        polys = [p for o in scene.obstacles if not (o.ground and 2 in axes) for p in o.outlines(axes)]
+        plain = [line for line in ax.get_lines() if line.get_gid() == "path"]
+        assert len(plain) == 3                                # planner, smoothed, minimum snap
+        for line in plain:
+            xy = np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float)
+            xy = xy[np.isfinite(xy).all(axis=1)]
+            for poly in polys:
+                assert not MplPath(poly).contains_points(xy).any(), (name, plane, line.get_label())
+        dashed += sum(line.get_gid() == "path-passing" for line in ax.get_lines())
+    if name == "paper-3d-blocked":                            # over the middle box, in front of the others
+        assert dashed >= 2
+        top = next(a for a in views if "top view" in a.get_title())
+        assert any(t.get_gid() == "passing-label" and t.get_text().startswith("z ") for t in top.texts)
+        assert any(t.get_gid() == "obstacle-extent" and t.get_text().strip().startswith("z 0") for t in top.texts)
+
+
+def test_the_ground_is_drawn_under_the_track_in_a_side_view(plan_figures):
+    """A DEM scene's side view shows the ground's height under the track (not the silhouette of the whole ground
+    along the line of sight, which hides every track in front of a hill)."""
+    result, fig = plan_figures["hills-3arcsec"]
+    side = next(a for a in fig.axes if "side view" in a.get_title())
+    (ground,) = [line for line in side.get_lines() if line.get_gid() == "ground-under-track"]
+    (snap,) = [line for line in side.get_lines() if line.get_label() == "minimum snap"]
+    assert len(ground.get_ydata()) == len(snap.get_ydata())
+    assert np.all(np.asarray(ground.get_ydata()) < np.asarray(snap.get_ydata(), dtype=float) + 1e-6)
+    assert not side.patches                                  # no silhouette of the hills
