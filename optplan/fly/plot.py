@@ -15,7 +15,17 @@ from apf import Scene
 from apf.plot import plot_scene, plot_view, side_plane
 from optplan.fly.result import FlightResult
 
-__all__ = ["plot_flight"]
+__all__ = ["plot_flight", "margin_text"]
+
+
+def margin_text(result: FlightResult) -> str:
+    """What the flight kept: the least distance flown, the collision threshold it is judged against (the clearance
+    less the tracking bound) and the margin left, their difference (negative: a collision)."""
+    left = result.min_clearance_m - result.collision_margin_m
+    why = (f" (clearance {result.clearance_m:g} − tracking bound {result.tracking_bound_m:g} m)"
+           if np.isfinite(result.clearance_m) and np.isfinite(result.tracking_bound_m) else "")
+    return (f"least distance flown {result.min_clearance_m:.3f} m\ncollision threshold {result.collision_margin_m:.3f}"
+            f" m{why}\nmargin left = least distance − threshold = {left:.3f} m")
 
 
 def plot_flight(result: FlightResult, scene: Scene, out_png: str | Path) -> Path:
@@ -64,14 +74,14 @@ def plot_flight(result: FlightResult, scene: Scene, out_png: str | Path) -> Path
     ax2 = fig.add_subplot(grid[0, 1])
     if len(result.t):
         ax2.plot(result.t, result.tracking_error, label="tracking error")
-        ax2.axhline(result.tracking_bound_m, color="r", ls="--", label=f"bound {result.tracking_bound_m} m")
+        ax2.axhline(result.tracking_bound_m, color="r", ls="--",
+                    label=f"tracking bound {result.tracking_bound_m:g} m (what is judged)")
         if np.isfinite(result.tracking_error_mean_m):
             ax2.axhline(result.tracking_error_mean_m, color="g", ls=":",
                         label=f"mean {result.tracking_error_mean_m:.3f} m")
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("|flown - planned| [m]")
-    ax2.set_title(textwrap.fill(result.status.value, 80) + f"\nclearance as flown {result.min_clearance_m:.3f} m "
-                  f"(margin {result.collision_margin_m:.3f} m)", fontsize=9)
+    ax2.set_title(textwrap.fill(result.status.value, 80) + "\n" + margin_text(result), fontsize=9)
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=8)
     fig.tight_layout()

@@ -21,7 +21,7 @@ def _flight(scene, status):
     planned = np.linspace([*scene.start[:2], 1.5], [*scene.goal[:2], 1.5], len(t))
     flown = planned + 0.02 * np.sin(t)[:, None]
     return FlightResult(status=status, t=t, planned=planned, flown=flown,
-                        tracking_error=np.linalg.norm(flown - planned, axis=1), tracking_bound_m=0.005,
+                        tracking_error=np.linalg.norm(flown - planned, axis=1), tracking_bound_m=0.1, clearance_m=0.4,
                         tracking_error_mean_m=0.02, min_clearance_m=0.6, collision_margin_m=0.3,
                         vehicle="a-vehicle-profile-with-a-rather-long-name")
 
@@ -38,3 +38,19 @@ def test_long_titles_are_wrapped_not_cut(name, tmp_path, saved_figures):
     if scene.dimension == 3:
         views = [a for a in fig.axes if "view" in a.get_title()]
         assert len(views) == 2 and all(a.get_aspect() == 1.0 for a in views)
+
+
+def test_the_margin_is_what_is_left_and_the_threshold_is_named(tmp_path, saved_figures):
+    """``flight.png`` once said "margin 0.300 m" for the threshold (clearance − tracking bound): it names the
+    threshold as such, and the margin is what is left above it."""
+    scene = load_scene(SCENES / "paper-3d-blocked.yaml")
+    plot_flight(_flight(scene, FlightStatus.OK), scene, tmp_path / "flight.png")
+    (fig,) = saved_figures
+    title = next(a.get_title() for a in fig.axes if "margin" in a.get_title())
+    assert "collision threshold 0.300 m (clearance 0.4 − tracking bound 0.1 m)" in title
+    assert "margin left = least distance − threshold = 0.300 m" in title    # 0.6 flown − 0.3
+    assert "least distance flown 0.600 m" in title
+    texts = [t.get_text() for a in fig.axes if a.get_legend() for t in a.get_legend().get_texts()]
+    assert "tracking bound 0.1 m (what is judged)" in texts
+    assert any(t.startswith("clearance band") and "0.4 m" in t for t in texts)
+    assert_nothing_cut(fig)
