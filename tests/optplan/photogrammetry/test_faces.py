@@ -71,7 +71,7 @@ def test_a_refusal_says_where_and_its_picture_marks_it(tmp_path, capsys, saved_f
     at = summary["survey"]["refused_at"]
     assert len(at["enu_m"]) == 3 and 46 < at["lat"] < 47
     fig = next(f for f in saved_figures if len(f.axes) >= 3)
-    panels = [a for a in fig.axes if a.get_xlabel().startswith("along the face")]
+    panels = [a for a in fig.axes if a.get_xlabel().startswith("s along the face")]
     assert len(panels) == 3
     for ax in panels:
         assert "refused here" in ax.get_legend_handles_labels()[1]
