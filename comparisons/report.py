@@ -107,28 +107,78 @@ def _colors(methods: list[str]) -> dict[str, str]:
     return {m: matplotlib.colors.to_hex(cmap(i % 10)) for i, m in enumerate(methods)}
 
 
-def _draw_scene(ax, scene: dict, rows: list[dict], colors: dict[str, str]) -> None:
+_DASHES = ["-", (0, (5, 1.5)), (0, (8, 2, 1.5, 2)), (0, (3, 1)), (0, (10, 3)), (0, (6, 1.5, 1.5, 1.5, 1.5, 1.5))]
+"""One line style per method (cycled), so lines drawn on top of one another stay told apart."""
+
+
+def _style(methods: list[str], method: str) -> dict:
+    """Colour, dash, width and drawing order of a method's line: the suite's first methods (optplan's own, sz first)
+    on top and thinnest, so the ones under them show at their sides."""
+    k = methods.index(method)
+    return {"ls": _DASHES[k % len(_DASHES)], "lw": 1.0 + 0.3 * min(k, 5), "zorder": 10 + len(methods) - k}
+
+
+def _scene_object(scene: dict):
+    """The ``apf.Scene`` of a 3-D ``scene_def`` (to tell where a path passes over a box), ``None`` otherwise."""
+    if scene.get("dimension") != 3:
+        return None
+    try:
+        from apf import scene_from_dict
+
+        return scene_from_dict(scene, source=scene.get("name", "scene_def"))
+    except Exception as e:          # a scene_def the loader refuses: drawn without the passing segments
+        log.info("scene %s: not loaded for its figure (%s)", scene.get("name"), e)
+        return None
+
+
+def _draw_scene(ax, scene: dict, rows: list[dict], colors: dict[str, str], methods: list[str]) -> bool:
+    """One scene's panel: its boxes (3-D: labelled with their heights), every method's path in its own style; a
+    path over (or under) a box is drawn thin there, so it is not read as going through. Returns whether any did."""
     from matplotlib.patches import Rectangle
 
+    from apf.plot import densify, passing
+
     lo, hi = scene["bounds"]["min"], scene["bounds"]["max"]
-    for b in scene.get("obstacles", []):
+    three_d = scene["dimension"] == 3
+    obstacles = scene.get("obstacles", [])
+    for b in obstacles:
         ax.add_patch(Rectangle(b["min"][:2], b["max"][0] - b["min"][0], b["max"][1] - b["min"][1],
-                               facecolor="0.55", edgecolor="0.3", lw=0.5))
+                               facecolor="0.7", edgecolor="0.3", lw=0.5, zorder=2))
+        if three_d and len(obstacles) <= 12:
+            z0, z1 = max(b["min"][2], lo[2]), min(b["max"][2], hi[2])
+            ax.text(b["min"][0], b["min"][1], f" z {z0:g}–{z1:g} m", fontsize=5, color="0.1", va="bottom",
+                    zorder=3, clip_on=True)
+    sc = _scene_object(scene)
+    step = max(hi[0] - lo[0], hi[1] - lo[1]) / 300
+    over = False
     for r in rows:
         key = "trajectory" if r.get("trajectory") else "path"
         if not r.get(key):
             continue
         p = np.array(json.loads(r[key]), dtype=float)
-        ax.plot(p[:, 0], p[:, 1], color=colors[r["method"]], lw=1.2 if _ok(r) else 0.8,
-                ls="-" if _ok(r) else ":", label=r["method"])
-    ax.plot(*scene["start"][:2], "o", color="green", ms=4)
-    ax.plot(*scene["goal"][:2], "*", color="red", ms=6)
+        st = _style(methods, r["method"])
+        if not _ok(r):
+            st = {**st, "ls": ":", "lw": 0.8}
+        hidden = np.zeros(len(p), dtype=bool)
+        if sc is not None and p.shape[1] == 3:
+            p = densify(p, step)
+            hidden = passing(sc, p, (0, 1))
+        plain = p.copy()
+        plain[hidden] = np.nan
+        ax.plot(plain[:, 0], plain[:, 1], color=colors[r["method"]], label=r["method"], gid="path", **st)
+        if hidden.any():
+            over = True
+            thin = np.where(hidden[:, None], p, np.nan)
+            ax.plot(thin[:, 0], thin[:, 1], color=colors[r["method"]], lw=1.0, ls=(0, (1, 1.5)),
+                    zorder=st["zorder"], gid="path-passing")
+    ax.plot(*scene["start"][:2], "o", color="green", ms=4, zorder=30)
+    ax.plot(*scene["goal"][:2], "*", color="red", ms=6, zorder=30)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
-    ax.set_title(f"{scene['name']} ({scene['dimension']}-D{', top view' if scene['dimension'] == 3 else ''})",
-                 fontsize=8)
+    ax.set_title(f"{scene['name']} ({scene['dimension']}-D{', top view' if three_d else ''})", fontsize=8)
     ax.tick_params(labelsize=6)
+    return over
 
 
 def _save(fig, path: Path) -> None:
@@ -155,16 +205,27 @@ def _figures(rows: list[dict], scenes: list[str], methods: list[str], fig_dir: P
         cols = min(4, len(chunk))
         nrow = math.ceil(len(chunk) / cols)
         width = max(3.2 * cols, _FIG_MIN_WIDTH_IN)
-        fig, axes = plt.subplots(nrow, cols, figsize=(width, width / cols * 0.95 * nrow + 0.7), squeeze=False)
+        legend_in = math.ceil((len(methods) + 2) / min(3, len(methods) + 2)) * 0.17 + 0.35    # its height, inches
+        fig, axes = plt.subplots(nrow, cols, figsize=(width, width / cols * 0.95 * nrow + 0.4 + legend_in),
+                                 squeeze=False)
+        over = False
         for ax, name in zip(axes.flat, chunk, strict=False):
             d = _scene_def(rows, name)
             if d is not None:
-                _draw_scene(ax, d, by_scene[name], colors)
+                over |= _draw_scene(ax, d, by_scene[name], colors, methods)
         for ax in list(axes.flat)[len(chunk):]:
             ax.axis("off")
-        handles = [Line2D([], [], color=colors[m], lw=1.5) for m in methods]
-        fig.legend(handles, methods, loc="lower center", ncol=min(4, len(methods)), fontsize=7, frameon=False)
-        fig.tight_layout(rect=(0, 0.06 if nrow > 1 else 0.12, 1, 1))
+        handles = [Line2D([], [], color=colors[m], **{k: v for k, v in _style(methods, m).items() if k != "zorder"})
+                   for m in methods]
+        labels = list(methods)
+        handles.append(Line2D([], [], color="0.3", lw=0.8, ls=":"))
+        labels.append("dotted: failed")
+        if over:
+            handles.append(Line2D([], [], color="0.3", lw=1.0, ls=(0, (1, 1.5))))
+            labels.append("fine dots: over or under a box (heights labelled), not through it")
+        ncol = min(3, len(labels))
+        fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
+        fig.tight_layout(rect=(0, legend_in / fig.get_size_inches()[1], 1, 1))
         name = f"scenes-{k // per_sheet + 1}.png"
         _save(fig, fig_dir / name)
         plt.close(fig)
@@ -469,7 +530,8 @@ def write_report(results_csv: str | os.PathLike, out_dir: str | os.PathLike | No
     if scaling_notes:
         lines += [f"- {n}" for n in scaling_notes] + [""]
     lines += ["## Scenes", "", "Every method's path (its trajectory where it has one) on every scene, top view for "
-              "3-D scenes; dotted = failed.", ""]
+              "3-D scenes (box heights labelled, fine dots where a path passes over or under a box); dotted = "
+              "failed.", ""]
     lines += [f"![scenes {k + 1}](figures/{name})" for k, name in enumerate(figs["scenes"])] + [""]
     lines += ["## Per scene", "",
               "Smoothness: bending energy of the path resampled to 100 points; snap: integral of the squared snap "

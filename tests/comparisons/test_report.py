@@ -6,11 +6,13 @@ from __future__ import annotations
 import csv
 import shutil
 
+import numpy as np
 import pytest
 from PIL import Image
 
 from comparisons.report import MIN_SIZES, write_report
 from tests.common import REPO
+from tests.figures import assert_nothing_cut
 
 RESULTS = REPO / "comparisons" / "results"
 SUITES = sorted(p.parent.name for p in RESULTS.glob("*/results.csv"))
@@ -60,3 +62,29 @@ def test_scaling_figure_only_from_enough_sizes(tmp_path):
     scaling = write_report(RESULTS / "scaling" / "results.csv", tmp_path / "scaling", figures=False).read_text()
     assert "![scaling](figures/scaling.png)" in scaling and "not a controlled sweep" in scaling
     assert "smoothed points N: not drawn" not in scaling and "boxes in the scene: not drawn" not in scaling
+
+
+def test_scene_sheets_show_every_method_and_no_path_through_a_box_it_passes_over(tmp_path, saved_figures):
+    """Issue 34: on paper-3d-blocked mip's path goes over the middle box; its part over the box is drawn in fine dots,
+    the box heights are labelled, and every method has its own line style, the suite's first (sz) drawn on top."""
+    from matplotlib.path import Path as MplPath
+
+    shutil.copy(RESULTS / "paper" / "results.csv", tmp_path / "results.csv")
+    write_report(tmp_path / "results.csv")
+    fig = next(f for f in saved_figures if any("top view" in a.get_title() for a in f.axes))
+    ax = next(a for a in fig.axes if a.get_title().startswith("paper-3d-blocked"))
+    boxes = [p.get_path().transformed(p.get_patch_transform()) for p in ax.patches]
+    plain = [line for line in ax.get_lines() if line.get_gid() == "path"]
+    for line in plain:
+        xy = np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float)
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        assert not any(MplPath(b.vertices).contains_points(xy).any() for b in boxes), line.get_label()
+    assert any(line.get_gid() == "path-passing" for line in ax.get_lines())
+    assert any(t.get_text().strip().startswith("z 0") for t in ax.texts)
+    styles = {line.get_label(): (line.get_linestyle(), line.get_zorder()) for line in plain}
+    assert len({s for s, _ in styles.values()}) > 1
+    sz = next(k for k in styles if " sz+" in k)
+    assert styles[sz][1] == max(z for _, z in styles.values())           # drawn on top of the others
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert any("over or under a box" in t for t in texts)
+    assert_nothing_cut(fig)
