@@ -26,7 +26,7 @@ __all__ = ["scene_figure", "map_figure", "slider_data", "closest_approaches", "s
 CYLINDER_SIDES = 32
 TERRAIN_NODES = 160
 """Most terrain grid nodes per axis drawn (the DEM is resampled to this: the page stays small and fast)."""
-HEADING_ARROWS = 40
+HEADING_ARROWS = 24
 """Heading arrows along the trajectory."""
 VIEWS_SHOWN = 6
 """The views colour scale runs 0 to this (a point with more views shows as this many)."""
@@ -318,13 +318,15 @@ def _trajectory(fig: go.Figure, preview: Preview) -> None:
     k = np.unique(np.linspace(0, len(tr.t) - 1, HEADING_ARROWS).round().astype(int))
     fig.add_trace(go.Cone(x=tr.position[k, 0], y=tr.position[k, 1], z=tr.position[k, 2], u=np.cos(tr.yaw[k]),
                           v=np.sin(tr.yaw[k]), w=np.zeros(len(k)), sizemode="raw", sizeref=_arrow(preview),
-                          anchor="tail", showscale=False, colorscale=[[0, "#333"], [1, "#333"]], name="heading",
+                          anchor="tail", showscale=False, colorscale=[[0, "#555"], [1, "#555"]], opacity=0.6,
+                          name="heading",
                           showlegend=True, hoverinfo="skip"))
 
 
 def _arrow(preview: Preview) -> float:
-    span = preview.scene.bounds_max - preview.scene.bounds_min
-    return float(max(span[:2].max() / 40.0, 0.2))
+    """The heading arrows' length, m: a sixtieth of the view."""
+    lo, hi = view_box(preview)
+    return float(max((hi - lo)[:2].max() / 60.0, 0.15))
 
 
 def _survey_3d(fig: go.Figure, layer: SurveyLayer) -> None:
