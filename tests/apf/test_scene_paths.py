@@ -21,8 +21,10 @@ clearance: 0.4
 """
 
 
+# ids without an object address: every xdist worker collects the same tests
 @pytest.mark.parametrize("path", [None, 42, 3.5, b"scenes/paper-3d.yaml", bytearray(b".."), ["x"], {"a": 1},
-                                  object(), True, np.float64(1.0)], ids=repr)
+                                  object(), True, np.float64(1.0)],
+                         ids=lambda v: "object()" if type(v) is object else repr(v))
 def test_what_is_not_a_path_is_an_argument_error(path):
     with pytest.raises(ArgumentError, match="path must be a file path"):
         load_scene(path)
