@@ -4,7 +4,8 @@ registry (:data:`FORMATS`).
 A format is a :class:`Format`: a writer ``write(export, path) -> Path`` taking one :class:`Export` (the checked
 setpoints and what a mission needs besides: the scene, the home position, how it ends, camera actions), the file
 suffixes it is recognised by and whether it is a *mission* (flown by the autopilot as straight legs between
-waypoints from a home position: ``export`` then checks the legs and the end against the scene first).
+waypoints from a home position: ``export`` then checks the legs and the end against the scene first) or a *view* (a
+picture of the flight, never flown: ``export`` gives it the survey's photos and target of a survey folder).
 
 Adding a format is one module with ``FORMAT = Format(...)`` and one line in :data:`FORMATS` (``"name":
 "module:FORMAT"``, or ``FORMATS.register`` from outside the package); ``optplan export --format`` reads its names
@@ -23,6 +24,7 @@ from optplan.errors import InputError
 
 if TYPE_CHECKING:
     import apf
+    from optplan.photogrammetry.view import SurveyView
     from optplan.setpoints.mission import Actions, Home, MissionOptions
     from optplan.setpoints.sampling import Setpoints
 
@@ -46,6 +48,9 @@ class Export:
         How a mission ends, its decimation and acceptance radius (``None``: the defaults).
     actions : mapping or None
         Camera and gimbal commands by sample index (a format that cannot carry them refuses them).
+    survey : SurveyView or None
+        A survey's photos and target's outline, which a view draws (:mod:`optplan.photogrammetry.view`; the other
+        formats leave them out: they are not flown).
     """
 
     setpoints: Setpoints
@@ -53,6 +58,7 @@ class Export:
     home: Home | None = None
     options: MissionOptions | None = None
     actions: Actions | None = None
+    survey: SurveyView | None = None
 
 
 @dataclass(frozen=True)
@@ -67,6 +73,8 @@ class Format:
     """A few words for listings."""
     mission: bool = False
     """Flown by the autopilot's mission logic as straight legs between waypoints from a home position."""
+    view: bool = False
+    """A picture of the flight, never flown, placed on the Earth from a home position (it draws ``Export.survey``)."""
 
 
 def _home(export: Export, what: str) -> Home:
@@ -122,6 +130,8 @@ FORMATS: Registry[Format] = Registry("output format", {
     "tlog": Format(_tlog, (".tlog",), "MAVLink SET_POSITION_TARGET_LOCAL_NED messages, as a telemetry log"),
     "plan": Format(_plan, (".plan",), "QGroundControl mission", mission=True),
     "wpl": Format(_wpl, (".waypoints", ".txt"), "ArduPilot QGC WPL 110 mission", mission=True),
+    "kml": "optplan.setpoints.kml:FORMAT",
+    "kmz": "optplan.setpoints.kml:KMZ",
 })
 """The output formats by name."""
 
