@@ -9,7 +9,8 @@ waypoints, so its legs are checked too (the decimation refined until they keep t
 :func:`optplan.setpoints.mission.clear_decimation`); it starts with a take-off and ends as ``--end`` says, and that
 end is checked like the legs (:func:`optplan.setpoints.mission.check_mission_end`: PX4's return to launch climbs to
 ``RTL_RETURN_ALT``, 60 m above home unless ``--rtl-alt`` says what the vehicle is set to, then flies home; a landing
-descends at the last waypoint).
+descends at the last waypoint). A view (``kml``, ``kmz``: Google Earth, :mod:`optplan.setpoints.kml`) draws the same
+checked setpoints, and a survey folder's photos (its ``photos.csv``, checked against them) and target.
 """
 
 from __future__ import annotations
@@ -126,15 +127,16 @@ def checked_setpoints(args: argparse.Namespace) -> tuple[Setpoints, apf.Scene]:
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    p = sub.add_parser("export", help="write setpoints: csv, json, MAVLink tlog, QGroundControl plan, WPL",
+    p = sub.add_parser("export", help="write setpoints: csv, json, MAVLink tlog, QGroundControl plan, WPL, KML/KMZ",
                        description="Sample a trajectory into setpoints, check them against the vehicle limits and "
                        "write one file (completely or not at all).")
     add_trajectory_arguments(p)
     p.add_argument("--format", choices=FORMATS.names, type=FORMATS.canonical,
-                   help="output format (default: from the --out suffix: .csv .json .tlog .plan .waypoints/.txt)")
+                   help="output format (default: from the --out suffix: .csv .json .tlog .plan .waypoints/.txt "
+                   ".kml .kmz)")
     p.add_argument("--out", required=True, metavar="FILE", help="output file")
     p.add_argument("--home", metavar="LAT,LON,ALT", help="geodetic position of the ENU origin (WGS84: latitude, "
-                   "longitude in degrees, altitude in m) for plan and wpl; default: the scene's origin")
+                   "longitude in degrees, altitude in m) for plan, wpl, kml and kmz; default: the scene's origin")
     p.add_argument("--end", choices=MISSION_ENDS, default="rtl", type=str.lower,
                    help="last mission item (plan, wpl): rtl returns "
                    "to launch (default), land lands at the last waypoint, none holds there; checked against the "
@@ -167,7 +169,7 @@ def _export(args: argparse.Namespace) -> int:
     except InputError as e:
         raise InputError("command line", "--home", args.home, e.problem) from e
     home_from = "--home"
-    mission = FORMATS[fmt].mission
+    mission, view = FORMATS[fmt].mission, FORMATS[fmt].view
     if args.rtl_alt is not None and not (mission and args.end == "rtl"):
         missions = " or ".join(n for n, f in FORMATS.items() if f.mission)
         raise InputError("command line", "--rtl-alt", args.rtl_alt, f"only used with --end rtl and a mission "
@@ -177,7 +179,7 @@ def _export(args: argparse.Namespace) -> int:
     if home is None:
         home_from = f"the origin of the scene {scene.source}"
     home = Home.for_scene(scene, home)
-    if mission and home is None:
+    if (mission or view) and home is None:
         raise InputError("command line", "--home", None, f"--format {fmt} needs the home position: give "
                          f"--home LAT,LON,ALT (e.g. --home 47.3977,8.5456,488) or an origin in {scene.source}")
     checked = f"; checked against the scene {scene.name!r}"
@@ -190,8 +192,14 @@ def _export(args: argparse.Namespace) -> int:
                    if scene.obstacles else "it has no obstacles")
         checked += (f"; its {len(legs.indices) - 1} straight legs too: {closest}, waypoints decimated to "
                     f"{legs.tolerance_m:g} m")
+    survey = None
+    if view and Path(args.trajectory).is_dir():
+        from optplan.photogrammetry.view import folder_view
+
+        survey = folder_view(args.trajectory, scene, setpoints, home)
+        checked += "" if survey is None else f"; its {len(survey.photos)} photos (photos.csv) on them"
     out.parent.mkdir(parents=True, exist_ok=True)
-    FORMATS[fmt].write(Export(setpoints, scene, home, options), out)
+    FORMATS[fmt].write(Export(setpoints, scene, home, options, survey=survey), out)
     if mission:
         assert home is not None         # a mission always has one (above)
         lat, lon, alt = datum.planned_home
