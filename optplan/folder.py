@@ -56,7 +56,7 @@ picture, and ``rehearsal/`` (the rendered images and COLMAP's sparse model)."""
 OUTPUT_FOLDERS = (*FLIGHT_FOLDERS, "rehearsal")
 """The outputs that are folders (replaced whole)."""
 SURVEY_FILES = (*PLAN_FILES, "photos.csv", "mission.plan", "vehicle.params", "geo.txt", "reference.csv", "gcp.csv",
-                "kept.csv", "survey.png", *REHEARSAL_FILES, *FLIGHT_FOLDERS)
+                "kept.csv", "survey.png", "mission.kmz", *REHEARSAL_FILES, *FLIGHT_FOLDERS)
 """The files of a survey's folder (``optplan survey``, :func:`optplan.photogrammetry.write_survey`): a plan's and
 the survey's own."""
 OUTPUT_FILES = tuple(dict.fromkeys(PLAN_FILES + SURVEY_FILES))

@@ -1,5 +1,5 @@
 """The output folder of ``optplan survey``: the plan folder's files, ``photos.csv``, ``mission.plan``,
-``vehicle.params``, ``survey.png``.
+``vehicle.params``, ``mission.kmz``, ``survey.png``.
 
 A survey that did not succeed writes ``summary.json``, the path it had and ``survey.png`` (where the coverage falls
 short), never setpoints, a trajectory, photos or a mission: nothing that could be flown by mistake. A successful
@@ -9,11 +9,13 @@ vehicle (``reference``, :func:`optplan.folder.plan_reference`).
 
 ``mission.plan`` is the survey's mission (:mod:`optplan.photogrammetry.mission`: its items, replayed as PX4 flies
 them before the survey is called ``ok``) and ``vehicle.params`` the PX4 parameters it relies on, as a
-QGroundControl parameter file.
+QGroundControl parameter file. ``mission.kmz`` is its picture for Google Earth (:mod:`optplan.setpoints.kml`: the
+track, home, take-off, the photos and the target's outline), written where the survey has an origin.
 
 A survey split into flights writes each into ``flight-1/``, ``flight-2/``... as the folder of a survey of one
-flight (its setpoints judged again there), and beside them the photos of them all, ``gcp.csv``, ``survey.png`` and
-the summary; nothing there is flyable itself. After a resume ``kept.csv`` holds the photos taken before it.
+flight (its setpoints judged again there), and beside them the photos of them all, ``gcp.csv``, ``survey.png``,
+``mission.kmz`` of every flight and the summary; nothing there is flyable itself. After a resume ``kept.csv`` holds
+the photos taken before it.
 """
 
 from __future__ import annotations
@@ -73,6 +75,7 @@ def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
             _files(flight, sub, plot)
             written.append(sub)
         written += _photo_files(result, folder, summary)
+        written += plots_or_note(lambda: _kmz(result, folder, summary), summary, "mission.kmz")
         if result.flights[0].mission is None:
             summary["survey"]["mission"] = _no_mission(result)
     elif result.success:
@@ -84,6 +87,7 @@ def _files(result: SurveyResult, folder: Path, plot: bool) -> list[str]:
         written.append(minsnap.trajectory.save(folder / "trajectory.json"))
         written.append(write_setpoints_csv(setpoints, folder / "setpoints.csv"))
         written += _photo_files(result, folder, summary)
+        written += plots_or_note(lambda: _kmz(result, folder, summary), summary, "mission.kmz")
         mission = result.mission
         if mission is not None:
             doc = mission.document
@@ -112,6 +116,23 @@ def _no_mission(result: SurveyResult) -> str:
     if result.spec.camera.trigger == "dji":
         return f"left out: the camera {result.spec.camera.name} is {TRIGGERS['dji']}"
     return "left out: the scene has no origin (give --home LAT,LON,ALT)"
+
+
+def _kmz(result: SurveyResult, folder: Path, summary: dict[str, Any]) -> list[Path]:
+    """``mission.kmz`` of a successful survey (:func:`optplan.setpoints.kml.write_kml`: its flight, or each flight of
+    a split survey), or nothing without an origin to place it on (``summary.json`` says so)."""
+    from optplan.photogrammetry.view import survey_view
+    from optplan.setpoints.formats import Export
+    from optplan.setpoints.kml import write_kml
+
+    if result.home is None:
+        summary["survey"]["kmz"] = "left out: the scene has no origin (give --home LAT,LON,ALT)"
+        return []
+    exports = []
+    for flight in result.flights or (result,):
+        assert flight.plan is not None and flight.plan.setpoints is not None     # a successful survey's flights
+        exports.append(Export(flight.plan.setpoints, flight.scene, result.home, survey=survey_view(flight)))
+    return [write_kml(exports, folder / "mission.kmz", name=f"optplan survey {result.scene.name}")]
 
 
 def _photo_files(result: SurveyResult, folder: Path, summary: dict[str, Any]) -> list[Path]:
