@@ -1,5 +1,6 @@
-"""What a picture of a survey shows besides its flight: the photos and the outline of the target (the KML/KMZ of
-:mod:`optplan.setpoints.kml`, ``mission.kmz`` of every survey folder).
+"""What a picture of a survey shows besides its flight: the photos and the outline of the target
+(:class:`~optplan.setpoints.formats.SurveyView`, drawn by the KML/KMZ of :mod:`optplan.setpoints.kml`, ``mission.kmz``
+of every survey folder).
 
 - :func:`survey_view` takes them from a survey just planned (:class:`~optplan.photogrammetry.SurveyResult`).
 - :func:`folder_view` reads them back from a survey folder (``optplan export DIR --format kml``): its
@@ -17,7 +18,6 @@ import csv
 import math
 import os
 import stat
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,6 +26,7 @@ import numpy as np
 from optplan.errors import InputError
 from optplan.photogrammetry.photos import PHOTO_COLUMNS
 from optplan.photogrammetry.spec import PolygonTarget, RegionTarget
+from optplan.setpoints.formats import SurveyView
 
 if TYPE_CHECKING:
     import apf
@@ -34,7 +35,7 @@ if TYPE_CHECKING:
     from optplan.setpoints.mission import Home
     from optplan.setpoints.sampling import Setpoints
 
-__all__ = ["SurveyView", "survey_view", "folder_view", "read_photos_csv", "target_outline",
+__all__ = ["survey_view", "folder_view", "read_photos_csv", "target_outline",
            "PHOTOS_CSV_COLUMNS"]
 
 PHOTOS_CSV_COLUMNS = (*PHOTO_COLUMNS, "gimbal_yaw_deg", "lat", "lon", "alt_ellipsoid_m", "alt_msl_m", "yaw_deg",
@@ -48,20 +49,6 @@ _GEO_TOL_M = 0.01
 _YAW_TOL_DEG = 0.01
 _OUTLINE_RATIO = 0.3
 """``shapely.concave_hull``'s ratio for a region target's outline (1 is the convex hull)."""
-
-
-@dataclass(frozen=True)
-class SurveyView:
-    """The photos and the target's outline of one flight of a survey (module docstring)."""
-
-    photos: np.ndarray
-    """``(k, 6)``: ``t,x,y,z,yaw,pitch`` of each photo (:data:`~optplan.photogrammetry.photos.PHOTO_COLUMNS`): the
-    time on the setpoints' clock (s), the camera's ENU position (m), its heading (rad, ENU, counter-clockwise from
-    east, the gimbal's yaw included) and the gimbal's pitch (degrees, 0 level, negative down)."""
-    first_photo: int = 1
-    """The number of the first photo (``photo_0001.jpg`` is 1), numbered on across the flights of a split survey."""
-    outline: np.ndarray | None = None
-    """``(m, 3)`` the target's outline, ENU, m, closed (the last corner the first); ``None``: not known."""
 
 
 def survey_view(result: SurveyResult) -> SurveyView | None:

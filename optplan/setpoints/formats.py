@@ -23,13 +23,29 @@ from apf.plugins import Registry
 from optplan.errors import InputError
 
 if TYPE_CHECKING:
+    import numpy as np
+
     import apf
-    from optplan.photogrammetry.view import SurveyView
     from optplan.setpoints.mission import Actions, Home, MissionOptions
     from optplan.setpoints.sampling import Setpoints
 
-__all__ = ["FORMATS", "Export", "Format", "format_for"]
+__all__ = ["FORMATS", "Export", "Format", "SurveyView", "format_for"]
 
+
+
+@dataclass(frozen=True)
+class SurveyView:
+    """A survey's photos and its target's outline, of one flight: what a view draws besides the track
+    (:mod:`optplan.photogrammetry.view` gives them)."""
+
+    photos: np.ndarray
+    """``(k, 6)``: ``t,x,y,z,yaw,pitch`` of each photo (:data:`~optplan.photogrammetry.photos.PHOTO_COLUMNS`): the
+    time on the setpoints' clock (s), the camera's ENU position (m), its heading (rad, ENU, counter-clockwise from
+    east, the gimbal's yaw included) and the gimbal's pitch (degrees, 0 level, negative down)."""
+    first_photo: int = 1
+    """The number of the first photo (``photo_0001.jpg`` is 1), numbered on across the flights of a split survey."""
+    outline: np.ndarray | None = None
+    """``(m, 3)`` the target's outline, ENU, m, closed (the last corner the first); ``None``: not known."""
 
 
 @dataclass(frozen=True)

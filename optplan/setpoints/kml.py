@@ -56,10 +56,9 @@ import numpy as np
 
 from optplan._io import atomic_write
 from optplan.errors import InputError
-from optplan.setpoints.formats import Export, Format
+from optplan.setpoints.formats import Export, Format, SurveyView
 
 if TYPE_CHECKING:
-    from optplan.photogrammetry.view import SurveyView
     from optplan.setpoints.mission import Home
 
 __all__ = ["write_kml", "KmlSettings", "check_replaceable", "kml_datum", "KmlDatum", "EPOCH", "GENERATOR",
