@@ -106,7 +106,7 @@ def check_folder(out, scene_path, vehicle="px4-default"):
     assert np.linalg.norm(back - P, axis=1).max() < 0.01
     assert {p.name for p in out.iterdir()} >= {"photos.csv", "mission.plan", "vehicle.params", "survey.png",
                                                "setpoints.csv", "trajectory.json", "summary.json", "plot.png",
-                                               "geo.txt", "reference.csv", "gcp.csv"}
+                                               "geo.txt", "reference.csv", "gcp.csv", "mission.kmz"}
     return summary
 
 
@@ -158,7 +158,8 @@ def _refused(tmp_path, capsys, change=None, args=(), status=None):
     err = capsys.readouterr().err
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["success"] and summary["status"] == status.value and "Traceback" not in err
-    assert not {"setpoints.csv", "photos.csv", "mission.plan", "trajectory.json"} & {p.name for p in out.iterdir()}
+    assert not {"setpoints.csv", "photos.csv", "mission.plan", "trajectory.json", "mission.kmz"} & {
+        p.name for p in out.iterdir()}
     return summary["reason"]
 
 
@@ -242,7 +243,8 @@ def test_a_flight_beyond_the_tracking_bound_fails_the_survey(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert not summary["success"] and summary["status"] == SurveyStatus.FLIGHT_FAILED.value
     assert "tracking" in summary["reason"] and "FAILED" in capsys.readouterr().err
-    assert not {"setpoints.csv", "photos.csv", "mission.plan", "trajectory.json"} & {p.name for p in out.iterdir()}
+    assert not {"setpoints.csv", "photos.csv", "mission.plan", "trajectory.json", "mission.kmz"} & {
+        p.name for p in out.iterdir()}
 
 
 def test_the_stream_takes_each_photo_at_its_time(cliff_run, capsys):
