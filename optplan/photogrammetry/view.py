@@ -151,6 +151,14 @@ def _check_row(path: Path, k: int, v: dict[str, float], before: float | None, se
         if abs((v["yaw_deg"] - heading + 180.0) % 360.0 - 180.0) > _YAW_TOL_DEG:
             raise InputError(source, f"row {k}, yaw_deg", v["yaw_deg"], f"is not the row's yaw {v['yaw']:g} rad "
                              f"(ENU) as a heading from north ({heading:.3f} degrees): the file was edited")
+    if "pitch_deg" in v and abs(v["pitch_deg"] - (v["pitch"] + 90.0)) > _YAW_TOL_DEG:
+        raise InputError(source, f"row {k}, pitch_deg", v["pitch_deg"], f"is not the row's gimbal pitch "
+                         f"{v['pitch']:g} + 90 degrees (0 looking down, 90 level): the file was edited")
+    n = None if home is None else home.geoid_height_m
+    if n is not None and {"alt_msl_m", "alt_ellipsoid_m"} <= set(v) and abs(
+            v["alt_msl_m"] - (v["alt_ellipsoid_m"] - n)) > _GEO_TOL_M:
+        raise InputError(source, f"row {k}, alt_msl_m", v["alt_msl_m"], f"is not the row's alt_ellipsoid_m less "
+                         f"the origin's geoid height {n:g} m: the file was edited, or is of another origin")
     if home is not None and {"lat", "lon", "alt_ellipsoid_m"} <= set(v):
         back = home.enu(np.array([v["lat"]]), np.array([v["lon"]]), np.array([v["alt_ellipsoid_m"]]))[0]
         if (off := math.dist(back, xyz)) > _GEO_TOL_M:
@@ -166,8 +174,9 @@ def read_photos_csv(path: str | os.PathLike[str], setpoints: Setpoints, home: Ho
     Checked: a regular UTF-8 file of at most 16 MiB; the header (the six columns first, then only columns
     ``photos.csv`` has, :data:`PHOTOS_CSV_COLUMNS`); 1 to ``len(setpoints)`` rows, each of finite numbers; the
     times within the setpoints' span and increasing; the gimbal pitch within the gimbal's range; each position
-    within 1 m of the setpoints at its time; ``yaw_deg`` the heading of ``yaw``; and, given the origin ``home``,
-    ``lat,lon,alt_ellipsoid_m`` its ``x,y,z`` to 1 cm.
+    within 1 m of the setpoints at its time; ``yaw_deg`` the heading of ``yaw`` and ``pitch_deg`` the pitch + 90;
+    and, given the origin ``home``, ``lat,lon,alt_ellipsoid_m`` its ``x,y,z`` to 1 cm and ``alt_msl_m`` the
+    ellipsoidal height less the origin's geoid height.
 
     Raises
     ------

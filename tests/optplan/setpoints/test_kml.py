@@ -368,6 +368,7 @@ def _edit_photos(folder: Path, column: str, change) -> str:
     ("x", lambda v: str(float(v) + 5.0), "row 3, x,y,z"),
     ("yaw_deg", lambda v: str(float(v) + 5.0), "row 3, yaw_deg"),
     ("lat", lambda v: str(float(v) + 1e-4), "row 3, lat,lon,alt_ellipsoid_m"),
+    ("alt_msl_m", lambda v: str(float(v) + 32.19), "row 3, alt_msl_m"),
 ])
 def test_a_bad_photos_csv_exits_2_naming_the_file_key_and_value(cliff_copy, tmp_path, capsys, column, change, key):
     value = _edit_photos(cliff_copy, column, change)
