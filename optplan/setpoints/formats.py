@@ -4,7 +4,8 @@ registry (:data:`FORMATS`).
 A format is a :class:`Format`: a writer ``write(export, path) -> Path`` taking one :class:`Export` (the checked
 setpoints and what a mission needs besides: the scene, the home position, how it ends, camera actions), the file
 suffixes it is recognised by and whether it is a *mission* (flown by the autopilot as straight legs between
-waypoints from a home position: ``export`` then checks the legs and the end against the scene first).
+waypoints from a home position: ``export`` then checks the legs and the end against the scene first) or a *view* (a
+picture of the flight, never flown: ``export`` gives it the survey's photos and target of a survey folder).
 
 Adding a format is one module with ``FORMAT = Format(...)`` and one line in :data:`FORMATS` (``"name":
 "module:FORMAT"``, or ``FORMATS.register`` from outside the package); ``optplan export --format`` reads its names
@@ -22,12 +23,29 @@ from apf.plugins import Registry
 from optplan.errors import InputError
 
 if TYPE_CHECKING:
+    import numpy as np
+
     import apf
     from optplan.setpoints.mission import Actions, Home, MissionOptions
     from optplan.setpoints.sampling import Setpoints
 
-__all__ = ["FORMATS", "Export", "Format", "format_for"]
+__all__ = ["FORMATS", "Export", "Format", "SurveyView", "format_for"]
 
+
+
+@dataclass(frozen=True)
+class SurveyView:
+    """A survey's photos and its target's outline, of one flight: what a view draws besides the track
+    (:mod:`optplan.photogrammetry.view` gives them)."""
+
+    photos: np.ndarray
+    """``(k, 6)``: ``t,x,y,z,yaw,pitch`` of each photo (:data:`~optplan.photogrammetry.photos.PHOTO_COLUMNS`): the
+    time on the setpoints' clock (s), the camera's ENU position (m), its heading (rad, ENU, counter-clockwise from
+    east, the gimbal's yaw included) and the gimbal's pitch (degrees, 0 level, negative down)."""
+    first_photo: int = 1
+    """The number of the first photo (``photo_0001.jpg`` is 1), numbered on across the flights of a split survey."""
+    outline: np.ndarray | None = None
+    """``(m, 3)`` the target's outline, ENU, m, closed (the last corner the first); ``None``: not known."""
 
 
 @dataclass(frozen=True)
@@ -46,6 +64,9 @@ class Export:
         How a mission ends, its decimation and acceptance radius (``None``: the defaults).
     actions : mapping or None
         Camera and gimbal commands by sample index (a format that cannot carry them refuses them).
+    survey : SurveyView or None
+        A survey's photos and target's outline, which a view draws (:mod:`optplan.photogrammetry.view`; the other
+        formats leave them out: they are not flown).
     """
 
     setpoints: Setpoints
@@ -53,6 +74,7 @@ class Export:
     home: Home | None = None
     options: MissionOptions | None = None
     actions: Actions | None = None
+    survey: SurveyView | None = None
 
 
 @dataclass(frozen=True)
@@ -67,6 +89,8 @@ class Format:
     """A few words for listings."""
     mission: bool = False
     """Flown by the autopilot's mission logic as straight legs between waypoints from a home position."""
+    view: bool = False
+    """A picture of the flight, never flown, placed on the Earth from a home position (it draws ``Export.survey``)."""
 
 
 def _home(export: Export, what: str) -> Home:
@@ -122,6 +146,8 @@ FORMATS: Registry[Format] = Registry("output format", {
     "tlog": Format(_tlog, (".tlog",), "MAVLink SET_POSITION_TARGET_LOCAL_NED messages, as a telemetry log"),
     "plan": Format(_plan, (".plan",), "QGroundControl mission", mission=True),
     "wpl": Format(_wpl, (".waypoints", ".txt"), "ArduPilot QGC WPL 110 mission", mission=True),
+    "kml": "optplan.setpoints.kml:FORMAT",
+    "kmz": "optplan.setpoints.kml:KMZ",
 })
 """The output formats by name."""
 
