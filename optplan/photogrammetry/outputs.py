@@ -110,15 +110,15 @@ def _files(result: SurveyResult, folder: Path, plot: bool, preview: bool) -> lis
 
             written += plots_or_note(lambda: [plot_survey(result, folder / "survey.png")], summary, "survey.png")
     if preview:
-        written += plots_or_note(lambda: [survey_preview(result, folder)], summary, "preview.html")
+        written += plots_or_note(lambda: [survey_preview(result, folder, summary)], summary, "preview.html")
     return finish_folder(folder, written, summary)
 
 
-def survey_preview(result: SurveyResult, folder: Path) -> Path:
-    """Write ``preview.html`` of the survey into the folder ``folder``."""
+def survey_preview(result: SurveyResult, folder: Path, summary: dict[str, Any]) -> Path:
+    """Write ``preview.html`` of the survey (``summary`` its ``summary.json``) into the folder ``folder``."""
     from optplan.preview import PREVIEW_FILE, preview_of_survey, write_preview
 
-    return write_preview(preview_of_survey(result), folder / PREVIEW_FILE)
+    return write_preview(preview_of_survey(result, summary), folder / PREVIEW_FILE)
 
 
 def _no_mission(result: SurveyResult) -> str:

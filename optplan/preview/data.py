@@ -127,11 +127,12 @@ def preview_of_plan(result: PlanResult) -> Preview:
                    track, facts=_plan_facts(result.summary()))
 
 
-def preview_of_survey(result: SurveyResult) -> Preview:
-    """The preview of a survey as :func:`optplan.survey` returns it (every flight of a split one)."""
+def preview_of_survey(result: SurveyResult, summary: dict[str, Any] | None = None) -> Preview:
+    """The preview of a survey as :func:`optplan.survey` returns it (every flight of a split one); ``summary`` its
+    ``result.summary()`` when already made."""
     flights = result.flights or (result,)
     plans = [f.plan for f in flights if f.plan is not None]
-    ok = result.status.value == "ok"
+    ok = result.success
     paths: dict[str, np.ndarray] = {}
     for k, p in enumerate(plans):
         tag = f" flight {k + 1}" if len(plans) > 1 else ""
@@ -142,7 +143,7 @@ def preview_of_survey(result: SurveyResult) -> Preview:
     if result.target is not None:
         layer = _survey_layer(result.target, result.coverage, result.spec.min_views,
                               result.spec.gsd_m, result.spec.camera, _all_photos(result), result.refused_at)
-    summary = result.summary()
+    summary = result.summary() if summary is None else summary
     return Preview(f"{result.scene.name}: survey", ok, result.status.value, result.reason, result.scene,
                    plans[0].vehicle if plans else _vehicle(result.scene), paths, track, layer,
                    _survey_facts(summary))

@@ -217,7 +217,7 @@ def test_a_failed_minimum_snap_tries_the_other_ways_and_says_so(tmp_path, capsys
     summary = r.summary()
     assert [a["what"] for a in summary["trajectory"]["attempts"]] == whats
     files = write_outputs(r, tmp_path / "out", plot=False)
-    assert {f.name for f in files} == {"summary.json", "path.csv"}
+    assert {f.name for f in files} == {"summary.json", "path.csv", "preview.html"}      # nothing flyable
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["trajectory"]["attempts"][0]["reasons"]
 
 

@@ -305,7 +305,7 @@ def test_a_folder_left_by_an_older_optplan_or_a_killed_run_is_taken_back(tmp_pat
     (folder / ".optplan-staging-abc").mkdir(parents=True)
     (folder / ".optplan-staging-abc" / "setpoints.csv").write_text("half")
     (folder / ".optplan.lock").write_text("")
-    assert main(["plan", SCENE, "--out", str(folder), "--no-plot"]) == 0
+    assert main(["plan", SCENE, "--out", str(folder), "--no-plot", "--no-preview"]) == 0
     assert sorted(p.name for p in folder.iterdir()) == ["path.csv", "setpoints.csv", "smoothed.csv", "summary.json",
                                                         "trajectory.json"]
 

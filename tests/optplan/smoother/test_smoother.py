@@ -70,7 +70,8 @@ def test_blocked_scene_smooth_short_and_clear_by_exact_geometry():
     assert r.smoothness_after == pytest.approx(bending_energy(r.path))
     assert r.length_after_m <= r.length_before_m and r.length_after_m == pytest.approx(path_length(r.path))
     assert apf.inside_bounds(r.path, scene.bounds_min, scene.bounds_max)
-    assert r.build_time_s > 0 and r.solve_time_s > 0 and r.iterations > 0
+    # the build is 0 s when another test built the same solver first (cached: smoother.py)
+    assert r.build_time_s >= 0 and r.solve_time_s > 0 and r.iterations > 0
     assert r.extras["return_status"] == "Solve_Succeeded"
 
 
