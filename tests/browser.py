@@ -19,6 +19,14 @@ def chromium() -> str | None:
     return next((p for p in map(shutil.which, ("chromium", "chromium-browser")) if p), None)
 
 
+def changed_share(a: bytes, b: bytes) -> float:
+    """The share of pixels that differ between two screenshots of the same size."""
+    from PIL import Image
+
+    x, y = (np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int) for png in (a, b))
+    return float((np.abs(x - y).max(axis=2) > 6).mean())
+
+
 BACKGROUNDS = ((255, 255, 255), (244, 244, 240))
 """The page's and the plan view's background colours (``optplan/preview``)."""
 

@@ -24,7 +24,7 @@ __all__ = ["scene_figure", "map_figure", "slider_data", "closest_approaches", "s
            "Geo"]
 
 CYLINDER_SIDES = 32
-TERRAIN_NODES = 160
+TERRAIN_NODES = 120
 """Most terrain grid nodes per axis drawn (the DEM is resampled to this: the page stays small and fast)."""
 HEADING_ARROWS = 24
 """Heading arrows along the trajectory."""
@@ -208,10 +208,7 @@ def _obstacle_traces(scene: Scene, box: tuple[np.ndarray, np.ndarray]) -> list[A
             x, y, z = terrain_grid(o, box)
             traces.append(go.Surface(x=x, y=y, z=z, colorscale="earth", showscale=False, name="terrain (DEM)",
                                      showlegend=True, opacity=1.0, hovertemplate="ground %{z:.1f} m<extra></extra>",
-                                     lighting={"ambient": 0.55, "diffuse": 0.8, "roughness": 0.9},
-                                     contours={"z": {"show": True, "color": "rgba(60,40,20,0.35)", "width": 1,
-                                                     "start": float(np.floor(z.min())), "end": float(z.max()),
-                                                     "size": _contour_step(z)}}))
+                                     lighting={"ambient": 0.55, "diffuse": 0.8, "roughness": 0.9}))
         elif getattr(o, "surface", None) is not None:
             surface = getattr(o, "surface")  # noqa: B009  (a mesh obstacle's triangles; not every obstacle has them)
             v, f = np.asarray(surface.vertices), np.asarray(surface.faces)
@@ -285,9 +282,9 @@ def _endpoints(fig: go.Figure, scene: Scene) -> None:
     import plotly.graph_objects as go
 
     s, g = scene.lift(scene.start[None])[0], scene.lift(scene.goal[None])[0]
-    fig.add_trace(go.Scatter3d(x=[s[0]], y=[s[1]], z=[s[2]], mode="markers+text", text=["home / start"],
+    fig.add_trace(go.Scatter3d(x=[s[0]], y=[s[1]], z=[s[2]], mode="markers",
                                name="home (take-off point) and start", marker={"size": 6, "color": "green"}))
-    fig.add_trace(go.Scatter3d(x=[g[0]], y=[g[1]], z=[g[2]], mode="markers+text", text=["goal"], name="goal",
+    fig.add_trace(go.Scatter3d(x=[g[0]], y=[g[1]], z=[g[2]], mode="markers", name="goal",
                                marker={"size": 6, "color": "purple"}))
     if scene.dimension == 3:
         for name, leg in (("take-off column", scene.takeoff_leg), ("landing column", scene.landing_leg)):
@@ -316,11 +313,22 @@ def _trajectory(fig: go.Figure, preview: Preview) -> None:
     fig.add_trace(go.Scatter3d(x=[None], y=[None], z=[None], mode="lines", name=f"vehicle limits: {legend}",
                                line={"color": "white", "width": 0.1}))
     k = np.unique(np.linspace(0, len(tr.t) - 1, HEADING_ARROWS).round().astype(int))
-    fig.add_trace(go.Cone(x=tr.position[k, 0], y=tr.position[k, 1], z=tr.position[k, 2], u=np.cos(tr.yaw[k]),
-                          v=np.sin(tr.yaw[k]), w=np.zeros(len(k)), sizemode="raw", sizeref=_arrow(preview),
-                          anchor="tail", showscale=False, colorscale=[[0, "#555"], [1, "#555"]], opacity=0.6,
-                          name="heading",
-                          showlegend=True, hoverinfo="skip"))
+    fig.add_trace(go.Scatter3d(**_arrows(tr.position[k], tr.yaw[k], _arrow(preview)), mode="lines",
+                               name="heading (arrows)", line={"color": "#444", "width": 3}, hoverinfo="skip"))
+
+
+def _arrows(at: np.ndarray, yaw: np.ndarray, length: float) -> dict[str, list[float | None]]:
+    """Horizontal arrows of ``length`` m from each point ``at`` along its heading ``yaw`` (rad, ENU), as line
+    segments with a two-stroke head (one line trace: cheap to draw in WebGL)."""
+    d = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(len(yaw))])
+    side = np.column_stack([-d[:, 1], d[:, 0], np.zeros(len(yaw))])
+    tip = at + length * d
+    out: dict[str, list[float | None]] = {"x": [], "y": [], "z": []}
+    for a, t, dd, s in zip(at, tip, d, side, strict=True):
+        for p in (a, t, t - 0.35 * length * (dd - 0.6 * s), None, t, t - 0.35 * length * (dd + 0.6 * s), None):
+            for i, axis in enumerate("xyz"):
+                out[axis].append(None if p is None else float(p[i]))
+    return out
 
 
 def _arrow(preview: Preview) -> float:
@@ -363,20 +371,18 @@ def _survey_3d(fig: go.Figure, layer: SurveyLayer) -> None:
             hovertemplate="photo %{customdata[0]}, t %{customdata[1]:.1f} s, pitch %{customdata[2]:.0f}°"
                           "<extra></extra>"))
         fig.add_trace(_frustums(layer))
-        for k, (pitch, lane) in enumerate(layer.lanes()):
-            fig.add_trace(go.Scatter3d(x=lane[:, 0], y=lane[:, 1], z=lane[:, 2], mode="lines",
-                                       legendgroup=f"pass {pitch:g}", showlegend=k == _first_of(layer, pitch),
-                                       name=f"lanes, gimbal pitch {pitch:g}°",
+        lanes = layer.lanes()
+        for pitch in dict.fromkeys(p for p, _ in lanes):        # one trace a pass: fewer traces draw faster
+            runs = [np.vstack([lane, np.full((1, 3), np.nan)]) for p, lane in lanes if p == pitch]
+            L = np.vstack(runs)
+            fig.add_trace(go.Scatter3d(x=L[:, 0], y=L[:, 1], z=L[:, 2], mode="lines", connectgaps=False,
+                                       name=f"lanes, gimbal pitch {pitch:g}° ({len(runs)})",
                                        line={"color": _pass_colour(pitch), "width": 4}))
     if layer.refused_at is not None:
         r = layer.refused_at
         fig.add_trace(go.Scatter3d(x=[r[0]], y=[r[1]], z=[r[2]], mode="markers+text", text=["blocked here"],
                                    name="where the survey was refused", marker={"size": 10, "color": "red",
                                                                                 "symbol": "x"}))
-
-
-def _first_of(layer: SurveyLayer, pitch: float) -> int:
-    return next(k for k, (p, _) in enumerate(layer.lanes()) if p == pitch)
 
 
 def _pass_colour(pitch: float) -> str:
@@ -485,11 +491,34 @@ def _hillshade(fig: go.Figure, terrain: Any, geo: Geo, box: tuple[np.ndarray, np
     _, lon = geo.latlon(np.column_stack([x, np.zeros_like(x), np.zeros_like(x)]))
     fig.add_trace(go.Heatmap(x=lon, y=lat, z=np.clip(shade, 0, 1), colorscale="gray", showscale=False,
                              name="hillshade", hoverinfo="skip", zmin=0, zmax=1))
-    fig.add_trace(go.Contour(x=lon, y=lat, z=z, contours={"coloring": "none", "showlabels": True,
-                                                          "start": float(np.floor(z.min())), "end": float(z.max()),
-                                                          "size": _contour_step(z), "labelfont": {"size": 9}},
-                             line={"color": "rgba(90,60,30,0.3)", "width": 0.6}, name="ground height (m)",
-                             showscale=False, showlegend=True, hovertemplate="ground %{z:.1f} m<extra></extra>"))
+    xs: list[float | None] = []
+    ys: list[float | None] = []
+    labels: list[tuple[float, float, str]] = []
+    for level, line in _contours(x, y, z):
+        la, lo = geo.latlon(np.column_stack([line, np.zeros(len(line))]))
+        xs += [*lo, None]
+        ys += [*la, None]
+        if len(line) > 8:
+            labels.append((float(lo[len(lo) // 2]), float(la[len(la) // 2]), f"{level:g}"))
+    fig.add_trace(go.Scatter(x=xs, y=ys, mode="lines", line={"color": "rgba(90,60,30,0.45)", "width": 0.8},
+                             name=f"ground height, contours every {_contour_step(z):g} m", hoverinfo="skip"))
+    step = max(len(labels) // 12, 1)
+    fig.add_trace(go.Scatter(x=[p[0] for p in labels[::step]], y=[p[1] for p in labels[::step]], mode="text",
+                             text=[p[2] for p in labels[::step]], textfont={"size": 9, "color": "#5a3c1e"},
+                             showlegend=False, hoverinfo="skip"))
+
+
+def _contours(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> list[tuple[float, np.ndarray]]:
+    """The height contours of the grid ``z`` over ``x``, ``y`` every :func:`_contour_step` metres, as ``(level,
+    (n, 2) ENU)`` lines (drawn as lines: the browser need not trace them)."""
+    import contourpy
+
+    gen = contourpy.contour_generator(x, y, z, line_type=contourpy.LineType.Separate)
+    step = _contour_step(z)
+    out = []
+    for level in np.arange(np.ceil(np.nanmin(z) / step) * step, np.nanmax(z), step):
+        out += [(float(level), np.asarray(line)) for line in gen.lines(level)]
+    return out
 
 
 def _footprints_2d(fig: go.Figure, scene: Scene, geo: Geo) -> None:

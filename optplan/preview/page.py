@@ -43,10 +43,12 @@ const v3 = document.getElementById('view3d'), vm = document.getElementById('map'
 const readout = document.getElementById('readout'), slider = document.getElementById('slider');
 function fmt(v, d) { return v === null ? 'none' : v.toFixed(d); }
 function show(k) {
-  if (!D) return;
   Plotly.restyle(v3, {x: [[D.x[k]]], y: [[D.y[k]]], z: [[D.z[k]]]}, [v3.data.length - 1]);
   const mx = D.geodetic ? D.lon[k] : D.x[k], my = D.geodetic ? D.lat[k] : D.y[k];
   Plotly.restyle(vm, {x: [[mx]], y: [[my]]}, [vm.data.length - 1]);
+  read(k);
+}
+function read(k) {
   let geo = D.geodetic ? `  lat ${D.lat[k].toFixed(7)}°  lon ${D.lon[k].toFixed(7)}°` : '  (no geodetic origin)';
   readout.textContent = `t ${D.t[k].toFixed(2)} s of ${D.t[D.t.length - 1].toFixed(1)} s   ` +
     `ENU ${D.x[k].toFixed(2)}, ${D.y[k].toFixed(2)}, ${D.z[k].toFixed(2)} m${geo}\\n` +
@@ -65,7 +67,7 @@ function play() {
 }
 Promise.all([Plotly.newPlot(v3, F3.data, F3.layout, CONFIG), Plotly.newPlot(vm, FM.data, FM.layout, CONFIG)])
   .then(() => {
-    if (D) { slider.addEventListener('input', e => show(+e.target.value)); show(0); }
+    if (D) { slider.addEventListener('input', e => show(+e.target.value)); read(0); }
     window.previewReady = true;
   });
 """

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 
 from optplan.cli import main
-from tests.browser import pixel_stats
+from tests.browser import changed_share, pixel_stats
 from tests.common import SCENES
 
 
@@ -36,10 +36,18 @@ def open_page(browser, file):
 
 
 def assert_drawn(page, selector):
-    """The element's screenshot is a picture, not a blank: 4 % of its pixels off the backgrounds at least, and a
-    thousand colours (the 3-D view without WebGL is 1 % and 241 colours: its title and legend)."""
-    drawn, colours = pixel_stats(page.locator(selector).screenshot())
-    assert drawn > 0.04 and colours > 1000, (selector, drawn, colours)
+    """The element's screenshot is a picture, not a blank: 4 % of its pixels off the backgrounds at least (the 3-D
+    view without WebGL is 1 %: its title and legend), and for the 3-D view, 4 % of them drawn by WebGL (they change
+    when its canvases are hidden)."""
+    shot = page.locator(selector).screenshot()
+    drawn, colours = pixel_stats(shot)
+    assert drawn > 0.04 and colours > 200, (selector, drawn, colours)
+    if selector == "#view3d":
+        hide = "v => document.querySelectorAll('#view3d canvas').forEach(c => c.style.visibility = v)"
+        page.evaluate(f"({hide})('hidden')")
+        blank = page.locator(selector).screenshot()
+        page.evaluate(f"({hide})('visible')")
+        assert changed_share(shot, blank) > 0.04, "the 3-D view's WebGL canvas is blank"
 
 
 def assert_clean(seen, file):
