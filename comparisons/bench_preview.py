@@ -56,13 +56,15 @@ def _open_s(browser, file: Path, repeats: int) -> float:
     return statistics.median(samples)
 
 
-def _bare_page(folder: Path) -> Path:
-    """An empty Plotly figure with the same inlined script, marked ready once drawn."""
+def _bare_page(folder: Path, gl3d: bool) -> Path:
+    """An empty Plotly figure with the same inlined script (``gl3d``: one point in a 3-D scene, which sets up
+    WebGL), marked ready once drawn."""
     from plotly.offline import get_plotlyjs
 
-    file = folder / "bare.html"
+    file = folder / f"bare{'-3d' if gl3d else ''}.html"
+    data = "[{type: 'scatter3d', x: [0], y: [0], z: [0], mode: 'markers'}]" if gl3d else "[]"
     file.write_text(f"<!DOCTYPE html><html><head><meta charset='utf-8'><script>{get_plotlyjs()}</script></head><body>"
-                    "<div id='g' style='height:600px'></div><script>Plotly.newPlot('g', [], {}).then(() => "
+                    f"<div id='g' style='height:600px'></div><script>Plotly.newPlot('g', {data}, {{}}).then(() => "
                     "{ window.previewReady = true; });</script></body></html>")
     return file
 
@@ -92,7 +94,7 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp, sync_playwright() as p:
         browser = p.chromium.launch(executable_path=exe, args=list(CHROMIUM_FLAGS))
-        bare = _bare_page(Path(tmp))
+        bare, bare3 = _bare_page(Path(tmp), False), _bare_page(Path(tmp), True)
         _open_s(browser, bare, 1)                                       # warm Chromium's caches once
         for name, argv in CASES.items():
             out = Path(tmp) / name.split()[0]
@@ -104,9 +106,11 @@ def main() -> None:
                 views.append(time.perf_counter() - t0)
             file = out / "preview.html"
             page_s, bare_s = _open_s(browser, file, args.repeats), _open_s(browser, bare, args.repeats)
+            bare3_s = _open_s(browser, bare3, args.repeats)
             rows.append({"case": name, "size_MB": round(file.stat().st_size / 1e6, 2),
                          "view_s": round(statistics.median(views), 3), "open_s": round(page_s, 3),
-                         "bare_plotly_open_s": round(bare_s, 3), "open_ratio": round(page_s / bare_s, 2),
+                         "bare_plotly_open_s": round(bare_s, 3), "bare_plotly_3d_open_s": round(bare3_s, 3),
+                         "open_ratio": round(page_s / bare_s, 2),
                          "within_targets": file.stat().st_size / 1e6 < MAX_MB and page_s < MAX_OPEN_S})
             print(rows[-1], flush=True)
             if name in SHOTS:

@@ -181,8 +181,8 @@ def scene_figure(preview: Preview) -> go.Figure:
                "font": {"size": 13}})
     if preview.survey is not None and len(preview.survey.photo_position):
         look = preview.survey.photo_position.mean(axis=0) - preview.survey.points.mean(axis=0)
-        look = look / max(float(np.linalg.norm(look[:2])), 1e-9) * 1.8
-        fig.update_layout(scene_camera={"eye": {"x": look[0], "y": look[1], "z": 0.9}})
+        look = look / max(float(np.linalg.norm(look[:2])), 1e-9) * 1.3
+        fig.update_layout(scene_camera={"eye": {"x": look[0], "y": look[1], "z": 0.6}})
     return fig
 
 
