@@ -1,6 +1,7 @@
 """Benchmark: ``preview.html`` (issue 34): its size, the time ``optplan view`` takes to write it, and the time it
 takes to open in headless Chromium, beside a bare page of the same Plotly script (an empty figure) opened in the
-same run, the floor any Plotly page pays.
+same run, the floor any Plotly page pays, and a bare 3-D page (one point in a WebGL scene), the floor of any Plotly
+page with a 3-D view.
 
 Opening is timed from the navigation to the page's ``previewReady`` (both views drawn, the slider wired), in a fresh
 page each time, median of the repetitions; Chromium draws WebGL on the CPU (SwiftShader) here, as on a laptop
@@ -117,9 +118,9 @@ def main() -> None:
                 _screenshot(browser, file, DOCS / SHOTS[name])
         browser.close()
     notes = (f"`optplan view DIR` on each folder (median of 3, in this process, Plotly imported once); the page "
-             f"opened in headless Chromium {args.repeats} times (median), each beside the bare Plotly page in the "
-             f"same run. Targets: under {MAX_MB:g} MB for the sea-cliff survey, open in under {MAX_OPEN_S:g} s. "
-             "Run: `python -m comparisons.bench_preview`.")
+             f"opened in headless Chromium {args.repeats} times (median), each beside the bare Plotly page and the "
+             f"bare 3-D one in the same run. Targets: under {MAX_MB:g} MB for the sea-cliff survey, open in under "
+             f"{MAX_OPEN_S:g} s. Run: `python -m comparisons.bench_preview`.")
     print(write_table("preview", rows, "preview.html: size, writing and opening", notes,
                       packages=("plotly", "playwright", "numpy")))
 
