@@ -28,9 +28,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import os
-import stat
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -87,8 +85,6 @@ SETTING_OPTIONS = {
 is only for a serial device)."""
 
 _OPTION_OF = {field: option for option, (field, _, _) in SETTING_OPTIONS.items()} | {"baud": "--baud"}
-
-_MAX_PHOTOS_BYTES = 16 * 2 ** 20
 
 
 def _dest(option: str) -> str:
@@ -236,93 +232,13 @@ def _survey_folder(path: Path) -> bool:
     return "survey" in open_plan_folder(path).summary
 
 
-def _photos_text(photos: Path) -> str:
-    """``photos.csv``'s text: a regular UTF-8 file of at most 16 MiB."""
-    try:
-        info = os.stat(photos)
-        if not stat.S_ISREG(info.st_mode):
-            raise InputError(str(photos), "<file>", str(photos), "is not a regular file")
-        if info.st_size > _MAX_PHOTOS_BYTES:
-            raise InputError(str(photos), "<file>", info.st_size, f"bytes, more than {_MAX_PHOTOS_BYTES} for a "
-                             "photos.csv")
-        return photos.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise InputError(str(photos), "<file>", str(photos), f"cannot be read ({e})") from None
-
-
-GEO_COLUMNS = ("gimbal_yaw_deg", "lat", "lon", "alt_ellipsoid_m", "alt_msl_m", "yaw_deg", "pitch_deg", "roll_deg")
-"""The columns of ``photos.csv`` after its first six (read as numbers): the gimbal's yaw from the vehicle (commanded
-with the pitch) and the georeferenced columns (not used by the stream)."""
-
-
 def _photo_rows(photos: Path, setpoints: Setpoints) -> tuple[list[float], list[float], list[float]]:
     """The times, pitches and gimbal yaws (0 where the file has no ``gimbal_yaw_deg``: an older optplan's) of
-    ``photos.csv``, each row checked against the setpoints (see :func:`_camera_plan`)."""
-    import csv
+    ``photos.csv``, each row checked against the setpoints (:func:`optplan.photogrammetry.view.read_photos_csv`)."""
+    from optplan.photogrammetry.view import read_photos_csv
 
-    reader = csv.reader(_photos_text(photos).splitlines())
-    header = next(reader, None)
-    first = ("t", "x", "y", "z", "yaw", "pitch")
-    columns = tuple(c.strip() for c in header or ())
-    if columns[:6] != first or not set(columns[6:]) <= set(GEO_COLUMNS) or len(set(columns)) != len(columns):
-        raise InputError(str(photos), "<header>", header, f"expected {','.join(first)}, then any of "
-                         f"{','.join(GEO_COLUMNS)} (optplan survey's photos.csv)")
-    rows = list(reader)
-    if not rows or len(rows) > len(setpoints):
-        raise InputError(str(photos), "<rows>", len(rows), f"expected 1 to {len(setpoints)} photos (one a setpoint "
-                         "at most): re-run `optplan survey`")
-    t: list[float] = []
-    pitch: list[float] = []
-    yaw: list[float] = []
-    for k, row in enumerate(rows, start=1):
-        values = _photo_values(photos, k, row, columns)
-        _check_photo(photos, k, values, t[-1] if t else None, setpoints)
-        t.append(values["t"])
-        pitch.append(values["pitch"])
-        yaw.append(values.get("gimbal_yaw_deg", 0.0))
-    return t, pitch, yaw
-
-
-def _check_photo(photos: Path, k: int, values: dict[str, float], before: float | None, setpoints: Setpoints) -> None:
-    """Row ``k`` of ``photos.csv``: its time within the setpoints' span and after ``before``, its pitch within
-    :data:`GIMBAL_PITCH_DEG` (its gimbal yaw within -180..180), its position within 1 m of the setpoints at its time."""
-    import numpy as np
-
-    source, when = str(photos), values["t"]
-    if not -1e-6 <= when <= setpoints.duration + 1e-6:
-        raise InputError(source, f"row {k}, t", when, f"outside the setpoints' span 0..{setpoints.duration:.3f} s: "
-                         "the folder was changed by hand? re-run `optplan survey`")
-    if before is not None and when <= before:
-        raise InputError(source, f"row {k}, t", when, f"not after the photo before it ({before:g} s): photo times "
-                         "must increase")
-    low, high = GIMBAL_PITCH_DEG
-    if not low <= values["pitch"] <= high:
-        raise InputError(source, f"row {k}, pitch", values["pitch"], f"outside the gimbal's {low:g}..{high:g} degrees "
-                         "a survey commands (0 horizontal, negative down)")
-    if not -180 <= values.get("gimbal_yaw_deg", 0.0) <= 180:
-        raise InputError(source, f"row {k}, gimbal_yaw_deg", values["gimbal_yaw_deg"], "outside -180..180 degrees "
-                         "from the vehicle's heading")
-    at = [float(np.interp(when, setpoints.t, setpoints.position[:, i])) for i in range(3)]
-    xyz = [values["x"], values["y"], values["z"]]
-    if (off := math.dist(at, xyz)) > 1.0:
-        raise InputError(source, f"row {k}, x,y,z", xyz, f"{off:.2f} m from the setpoints at t = {when:g} s (more "
-                         "than 1 m): the photos are not of this flight; re-run `optplan survey`")
-
-
-def _photo_values(photos: Path, k: int, row: list[str], columns: tuple[str, ...]) -> dict[str, float]:
-    """Row ``k``'s values by column, each a finite number."""
-    if len(row) != len(columns):
-        raise InputError(str(photos), f"row {k}", ",".join(row), f"expected {len(columns)} values "
-                         f"({','.join(columns)})")
-    out = {}
-    for column, text in zip(columns, row, strict=True):
-        try:
-            out[column] = float(text)
-        except ValueError:
-            out[column] = math.nan
-        if not math.isfinite(out[column]):
-            raise InputError(str(photos), f"row {k}, {column}", text, "expected a finite number")
-    return out
+    rows = read_photos_csv(photos, setpoints, columns=("t", "pitch", "gimbal_yaw_deg"))
+    return rows[:, 0].tolist(), rows[:, 1].tolist(), rows[:, 2].tolist()
 
 
 def _camera_plan(args: argparse.Namespace, setpoints: Setpoints) -> CameraPlan | None:

@@ -133,7 +133,7 @@ def _check_row(path: Path, k: int, v: dict[str, float], before: float | None, se
     source, when = str(path), v["t"]
     if not -1e-6 <= when <= setpoints.duration + 1e-6:
         raise InputError(source, f"row {k}, t", when, f"outside the setpoints' span 0..{setpoints.duration:.3f} s: "
-                         "not a photo of this flight; re-run `optplan survey`")
+                         "the photos are not of this flight; re-run `optplan survey`")
     if before is not None and when <= before:
         raise InputError(source, f"row {k}, t", when, f"not after the photo before it ({before:g} s): photo times "
                          "must increase")
@@ -145,7 +145,7 @@ def _check_row(path: Path, k: int, v: dict[str, float], before: float | None, se
     at = [float(np.interp(when, setpoints.t, setpoints.position[:, i])) for i in range(3)]
     if (off := math.dist(at, xyz)) > _MAX_OFFSET_M:
         raise InputError(source, f"row {k}, x,y,z", xyz, f"{off:.2f} m from the setpoints at t = {when:g} s (more "
-                         f"than {_MAX_OFFSET_M:g} m): not a photo of this flight; re-run `optplan survey`")
+                         f"than {_MAX_OFFSET_M:g} m): the photos are not of this flight; re-run `optplan survey`")
     if "yaw_deg" in v:
         heading = math.degrees(float(yaw_enu_to_ned(np.asarray(v["yaw"])))) % 360.0
         if abs((v["yaw_deg"] - heading + 180.0) % 360.0 - 180.0) > _YAW_TOL_DEG:
@@ -167,9 +167,11 @@ def _check_row(path: Path, k: int, v: dict[str, float], before: float | None, se
                              "another origin")
 
 
-def read_photos_csv(path: str | os.PathLike[str], setpoints: Setpoints, home: Home | None = None) -> np.ndarray:
-    """The ``t,x,y,z,yaw,pitch`` of a survey folder's ``photos.csv``, ``(k, 6)``, every row checked against the
-    flight it belongs to.
+def read_photos_csv(path: str | os.PathLike[str], setpoints: Setpoints, home: Home | None = None,
+                    columns: tuple[str, ...] = PHOTO_COLUMNS) -> np.ndarray:
+    """The ``columns`` (default ``t,x,y,z,yaw,pitch``) of a survey folder's ``photos.csv``, ``(k, len(columns))``,
+    every row checked against the flight it belongs to (``gimbal_yaw_deg`` 0 where the file has none: an older
+    optplan's).
 
     Checked: a regular UTF-8 file of at most 16 MiB; the header (the six columns first, then only columns
     ``photos.csv`` has, :data:`PHOTOS_CSV_COLUMNS`); 1 to ``len(setpoints)`` rows, each of finite numbers; the
@@ -185,17 +187,17 @@ def read_photos_csv(path: str | os.PathLike[str], setpoints: Setpoints, home: Ho
     """
     path = Path(path)
     reader = csv.reader(_photos_text(path).splitlines())
-    columns = _header(path, next(reader, None))
+    header = _header(path, next(reader, None))
     rows = list(reader)
     if not rows or len(rows) > len(setpoints):
         raise InputError(str(path), "<rows>", len(rows), f"expected 1 to {len(setpoints)} photos (one a setpoint "
                          "at most): re-run `optplan survey`")
-    out = np.empty((len(rows), len(PHOTO_COLUMNS)))
+    out = np.empty((len(rows), len(columns)))
     before = None
     for k, row in enumerate(rows, start=1):
-        values = _row(path, k, row, columns)
+        values = {"gimbal_yaw_deg": 0.0, **_row(path, k, row, header)}
         _check_row(path, k, values, before, setpoints, home)
-        out[k - 1] = [values[c] for c in PHOTO_COLUMNS]
+        out[k - 1] = [values[c] for c in columns]
         before = values["t"]
     return out
 
