@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 
 __all__ = ["PlanFolder", "open_plan_folder", "folder_lock", "plan_reference", "earlier_outputs", "OUTPUT_FILES",
            "PLAN_FILES", "SURVEY_FILES", "REHEARSAL_FILES", "OUTPUT_FOLDERS", "FLIGHT_FOLDERS", "MAX_FLIGHTS",
-           "scene_sha256", "add_outputs"]
+           "scene_sha256", "add_outputs", "read_summary"]
 
 PLAN_FILES = ("summary.json", "path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png",
               "flight.png", "preview.html")
@@ -451,6 +451,28 @@ def _resolved(name: str, scene_path: Path) -> Path:
     return path if path.is_absolute() else scene_path.parent / path
 
 
+def read_summary(folder: Path, commands: str = "optplan plan") -> dict[str, Any]:
+    """The ``summary.json`` of an output folder, a JSON object (``commands``: what writes such a folder, for the
+    message).
+
+    Raises
+    ------
+    InputError
+        No ``summary.json`` there, or one that does not read as a JSON object.
+    """
+    from apf.scene import load_document
+
+    file = folder / "summary.json"
+    if not file.is_file():
+        first = commands.split(" or ")[0]
+        raise InputError("command line", "DIR", str(folder), f"is not an {commands} output folder (no "
+                         f"summary.json): run {first.rstrip('`')} SCENE --out DIR` first")
+    summary = load_document(file, fmt="json", error=InputError)
+    if not isinstance(summary, dict):
+        raise InputError(str(file), "<top level>", type(summary).__name__, "expected a JSON object")
+    return summary
+
+
 def open_plan_folder(path: str | os.PathLike[str]) -> PlanFolder:
     """Open the output folder of a successful ``optplan plan`` run, or say why there is nothing to fly in it.
 
@@ -466,16 +488,9 @@ def open_plan_folder(path: str | os.PathLike[str]) -> PlanFolder:
         ``setpoints.csv``; a folder of an older optplan (no ``reference``); a field of the wrong type or out of
         range (the file, the key and the value). Each message says what to run.
     """
-    from apf.scene import load_document
-
     folder = Path(path)
     summary_file = folder / "summary.json"
-    if not summary_file.is_file():
-        raise InputError("command line", "DIR", str(folder), "is not an `optplan plan` output folder (no "
-                         "summary.json): run `optplan plan SCENE --out DIR` first")
-    summary = load_document(summary_file, fmt="json", error=InputError)
-    if not isinstance(summary, dict):
-        raise InputError(str(summary_file), "<top level>", type(summary).__name__, "expected a JSON object")
+    summary = read_summary(folder, "`optplan plan`")
     check = _Checker(str(summary_file))
     scene_file = summary.get("scene_file")
     if scene_file is not None:

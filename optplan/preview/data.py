@@ -238,16 +238,12 @@ def preview_of_folder(folder: str | Path) -> Preview:
     InputError
         Not an output folder of ours, or one whose files do not read or whose scene changed.
     """
-    from apf.scene import load_document
-    from optplan.folder import FLIGHT_FOLDERS, PlanFolder
+    from optplan.folder import FLIGHT_FOLDERS, PlanFolder, read_summary
 
     path = Path(folder)
     file = path / "summary.json"
-    if not file.is_file():
-        raise InputError("command line", "DIR", str(path), "is not an `optplan plan` or `optplan survey` output "
-                         "folder (no summary.json)")
-    summary = load_document(file, fmt="json", error=InputError)
-    if not isinstance(summary, dict) or not isinstance(summary.get("status"), str):
+    summary = read_summary(path, "`optplan plan` or `optplan survey`")
+    if not isinstance(summary.get("status"), str):
         raise InputError(str(file), "status", None, "not an optplan summary: re-run `optplan plan` or `survey`")
     survey = summary.get("survey")
     flights = [path / f for f in FLIGHT_FOLDERS if (path / f / "summary.json").is_file()] \

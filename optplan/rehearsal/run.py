@@ -186,18 +186,15 @@ def open_survey_folder(folder: str | Path) -> SurveyFolder:
     InputError
         Not a survey folder, not a successful one, or one whose scene changed since.
     """
-    from apf.scene import load_document
+    from optplan.folder import read_summary
     from optplan.photogrammetry.photos import read_photo_rows
     from optplan.photogrammetry.spec import survey_spec
     from optplan.photogrammetry.target import build_target
 
     path = Path(folder)
     file = path / "summary.json"
-    if not file.is_file():
-        raise InputError("command line", "DIR", str(path), "is not an `optplan survey` output folder (no "
-                         "summary.json): run `optplan survey SCENE --out DIR` first")
-    summary = load_document(file, fmt="json", error=InputError)
-    s = summary.get("survey") if isinstance(summary, dict) else None
+    summary = read_summary(path, "`optplan survey`")
+    s = summary.get("survey")
     if not isinstance(s, dict):
         raise InputError(str(file), "survey", None, "not a survey's folder: run `optplan survey SCENE --out DIR`")
     if summary.get("success") is not True:
