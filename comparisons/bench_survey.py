@@ -140,7 +140,8 @@ def main(argv: list[str] | None = None) -> int:
              " coverage: the fraction of the target's area seen by at least three photos inside the frame, at no worse"
              " than the GSD asked on the rock (incidence counted), within 60 degrees of the normal, unoccluded, two of"
              " them at least 10 degrees apart (docs/survey.md); worst_gsd_cm on the rock over the views that count; "
-             "the lanes converge (gimbal yaw +-10 degrees); max_blur_px: speed at the photo times shutter over the photo's finest GSD; "
+             "the lanes converge (gimbal yaw +-10 degrees); max_blur_px: speed at the photo times shutter over the "
+             "photo's finest GSD; "
              "min_interval_s: between photos; flight_min: take-off, the trajectory, landing. min_clearance_m: the "
              "least exact distance of the trajectory (optplan) or of the lanes (flat facade) to the scene; the flat "
              "facade is not timed (its stations come from optplan's grid).")
