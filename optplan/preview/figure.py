@@ -52,13 +52,6 @@ class Geo:
         return np.asarray(lat, dtype=float), np.asarray(lon, dtype=float)
 
     @property
-    def metres_per_x(self) -> float:
-        """Metres per unit of the plan view's x axis (a degree of longitude at the origin, or 1)."""
-        if self.home is None:
-            return 1.0
-        return 111_320.0 * math.cos(math.radians(self.home.lat))
-
-    @property
     def aspect(self) -> float:
         """Length of a y unit over an x unit on the plan view (1 / cos(latitude) in degrees, so metres are square)."""
         return 1.0 if self.home is None else 1.0 / math.cos(math.radians(self.home.lat))
