@@ -172,11 +172,23 @@ def scene_figure(preview: Preview) -> go.Figure:
         legend={"orientation": "h", "x": 0, "y": 0, "yanchor": "top", "font": {"size": 10}},
         title={"text": "3-D view (drag to turn, scroll to zoom; click a legend entry to hide it)",
                "font": {"size": 13}})
+    fig.update_layout(scene_camera={"eye": _eye(preview)})
+    return fig
+
+
+def _eye(preview: Preview) -> dict[str, float]:
+    """Where the 3-D view looks from: a survey's face from the photos' side; a plan from the side of the start to
+    goal line (its left), a little above, so that a path over or round an obstacle reads as such."""
+    scene = preview.scene
     if preview.survey is not None and len(preview.survey.photo_position):
         look = preview.survey.photo_position.mean(axis=0) - preview.survey.points.mean(axis=0)
-        look = look / max(float(np.linalg.norm(look[:2])), 1e-9) * 1.3
-        fig.update_layout(scene_camera={"eye": {"x": look[0], "y": look[1], "z": 0.6}})
-    return fig
+        k, z = 1.3, 0.6
+    else:
+        d = scene.lift(scene.goal[None])[0] - scene.lift(scene.start[None])[0]
+        look = np.array([-d[1], d[0], 0.0]) if np.linalg.norm(d[:2]) > 1e-9 else np.array([1.0, 1.0, 0.0])
+        k, z = 1.6, 1.0
+    look = look / max(float(np.linalg.norm(look[:2])), 1e-9) * k
+    return {"x": float(look[0]), "y": float(look[1]), "z": z}
 
 
 def stopped(preview: Preview) -> list[tuple[str, np.ndarray]]:
