@@ -40,13 +40,13 @@ def test_plan_writes_the_contract(shipped_scene_path, tmp_path):
     assert summary["trajectory"]["min_clearance_m"] >= scene.clearance - 1e-6
     for name in ("path.csv", "smoothed.csv", "trajectory.json", "setpoints.csv", "plot.png", "preview.html"):
         assert (out / name).exists(), name
-    from tests.optplan.preview.test_preview import assert_self_contained, page_parts
+    from tests.optplan.preview.test_preview import assert_same_stops, assert_self_contained, page_parts
 
     html = (out / "preview.html").read_text()
     assert_self_contained(html)
     assert page_parts(html)[2]["t"][-1] == pytest.approx(summary["setpoints"]["duration_s"], abs=0.01)
     assert main(["view", str(out)]) == 0               # the same page, read back from the folder
-    assert page_parts((out / "preview.html").read_text())[2] == page_parts(html)[2]
+    assert_same_stops(page_parts((out / "preview.html").read_text())[2], page_parts(html)[2])
     header, sp = read_csv(out / "setpoints.csv")
     assert header == SETPOINT_COLUMNS
     traj = Trajectory.load(out / "trajectory.json")

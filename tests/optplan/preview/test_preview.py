@@ -38,6 +38,15 @@ def values(a) -> np.ndarray:
     return np.asarray([np.nan if v is None else v for v in a], dtype=float)
 
 
+def assert_same_stops(d: dict, e: dict) -> None:
+    """Two pages' slider data agree: the same stops, to the rounding the page carries (a folder's CSV holds 9
+    decimals, a result in memory all of them: a value at a rounding boundary may land either side)."""
+    assert d.keys() == e.keys() and d["geodetic"] == e["geodetic"] and len(d["t"]) == len(e["t"])
+    for key, tol in (("t", 0.011), ("x", 0.011), ("y", 0.011), ("z", 0.011), ("speed", 0.011), ("dist", 0.0011),
+                     ("lat", 2e-7), ("lon", 2e-7)):
+        np.testing.assert_allclose(values(d[key]), values(e[key]), atol=tol, err_msg=key)
+
+
 def trace(fig: dict, start: str) -> dict:
     found = [t for t in fig["data"] if str(t.get("name", "")).startswith(start)]
     assert found, f"no trace named {start!r}: {[t.get('name') for t in fig['data']]}"
@@ -76,7 +85,7 @@ def test_the_survey_writes_a_preview_of_its_photos_and_coverage(cliff):
     np.testing.assert_allclose(np.column_stack([d["x"], d["y"], d["z"]]), sp[k, 1:4], atol=0.006)
     scene = load_scene(SCENES / "sea-cliff-survey.yaml")
     exact = scene.geometry.distance(np.column_stack([d["x"], d["y"], d["z"]]))
-    np.testing.assert_allclose(d["dist"], exact, atol=0.01)
+    np.testing.assert_allclose(d["dist"], exact, atol=0.015)      # the page's positions are rounded to 1 cm
     assert min(d["dist"]) >= scene.clearance - 0.01 and d["geodetic"] is True
     assert 2 <= len(d["t"]) <= 3000
 
@@ -87,7 +96,7 @@ def test_view_writes_the_same_survey_from_its_folder(cliff, tmp_path):
     f3, _, d = page_parts(out.read_text())
     first, _, d0 = page_parts((cliff / "preview.html").read_text())
     assert trace(f3, "photos (")["name"] == trace(first, "photos (")["name"]
-    assert d == d0
+    assert_same_stops(d, d0)
     # coverage computed again from the folder's photos: the same points covered
     np.testing.assert_array_equal(values(trace(f3, "target, coloured by views")["marker"]["color"]),
                                   values(trace(first, "target, coloured by views")["marker"]["color"]))
