@@ -50,6 +50,9 @@ def add_flight_arguments(p: argparse.ArgumentParser) -> None:
                    help="stated tracking-error bound of the simulated controller, metres (default 0.10): the "
                    "flight fails beyond it, and clearance is judged at clearance - bound")
     p.add_argument("--aero", action="store_true", help="let RotorPy compute drag (SE3Control does not compensate it)")
+    p.add_argument("--sim", default=None, metavar="NAME",
+                   help="the simulator: casadi (default: RotorPy's model and SE3Control in CasADi, hundreds of times "
+                   "faster than real time) or rotorpy (RotorPy's own loop, about real time)")
 
 
 def check_flight_options(args: argparse.Namespace) -> None:
@@ -58,9 +61,9 @@ def check_flight_options(args: argparse.Namespace) -> None:
 
     from optplan.errors import InputError
 
-    if (args.tracking_bound is not None or args.aero) and not args.fly:
-        raise InputError("command line", "--tracking-bound/--aero", args.tracking_bound or args.aero,
-                         "only used with --fly")
+    if (args.tracking_bound is not None or args.aero or args.sim is not None) and not args.fly:
+        raise InputError("command line", "--tracking-bound/--aero/--sim",
+                         args.tracking_bound or args.aero or args.sim, "only used with --fly")
     if args.fly and importlib.util.find_spec("rotorpy") is None:
         raise InputError("command line", "--fly", True, "needs the RotorPy simulator: pip install 'optplan[sim]'")
 
@@ -69,9 +72,8 @@ def flight_settings(args: argparse.Namespace) -> FlightSettings:
     """:class:`optplan.fly.FlightSettings` from :func:`add_flight_arguments`' options."""
     from optplan.fly import FlightSettings
 
-    if args.tracking_bound is None:
-        return FlightSettings(aero=args.aero)
-    return FlightSettings(aero=args.aero, tracking_bound_m=args.tracking_bound)
+    given = {"tracking_bound_m": args.tracking_bound, "simulator": args.sim}
+    return FlightSettings(aero=args.aero, **{k: v for k, v in given.items() if v is not None})
 
 
 def _load(args: argparse.Namespace) -> tuple[Trajectory | None, Setpoints | None, Scene, VehicleProfile | str | None]:

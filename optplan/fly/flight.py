@@ -1,4 +1,5 @@
-"""Fly setpoints in RotorPy with its SE(3) geometric controller and judge the flight by exact geometry."""
+"""Fly setpoints in RotorPy's vehicle model under its SE(3) geometric controller and judge the flight by exact
+geometry."""
 
 from __future__ import annotations
 
@@ -13,16 +14,11 @@ import numpy as np
 
 from apf import Scene
 from optplan.errors import InputError
-from optplan.fly.model import (
-    RotorpyMissing,
-    RotorpyTrajectory,
-    hover_rotor_speed,
-    import_rotorpy,
-    rotorpy_params,
-    rotorpy_world,
-)
+from optplan.fly.model import RotorpyTrajectory, rotorpy_params, world_dict
 from optplan.fly.result import FlightResult, FlightStatus
 from optplan.fly.settings import FlightSettings
+from optplan.fly.simulators import REGISTRY as SIMULATORS
+from optplan.fly.simulators import SimExit, SimProblem, SimRun
 from optplan.limits import limit
 from optplan.setpoints import Setpoints, YawSettings, sample_setpoints
 from optplan.trajectory import Trajectory
@@ -34,9 +30,6 @@ log = logging.getLogger(__name__)
 
 # relative tolerance before a reached value counts as beyond a profile limit (informational)
 _LIMIT_TOLERANCE = 0.05
-# end-of-flight hover: position (m) and speed (m/s) within which the flight counts as arrived
-_ARRIVED_POSITION_M = 0.02
-_ARRIVED_SPEED_MPS = 0.05
 
 
 @dataclass(frozen=True)
@@ -96,19 +89,21 @@ def _to_fly(trajectory: Trajectory | Setpoints | None, setpoints: Setpoints | No
 
 def fly(trajectory: Trajectory | Setpoints | None, scene: Scene, vehicle: VehicleProfile | str | None = None,
         settings: FlightSettings | None = None, *, setpoints: Setpoints | None = None) -> FlightResult:
-    """Fly setpoints in RotorPy among the scene's obstacles, as PX4 is sent them, and report how it went.
+    """Fly setpoints among the scene's obstacles, as PX4 is sent them, in RotorPy's vehicle model under its
+    ``SE3Control``, and report how it went.
 
     What is flown is always setpoints: ``setpoints`` when given (a folder's ``setpoints.csv``: what ``optplan
     stream`` sends), else ``trajectory`` sampled as ``optplan plan`` samples it by default. They are interpolated
     (:class:`optplan.fly.RotorpyTrajectory`: at every sample their position, velocity, acceleration, yaw and yaw
-    rate exactly) and given to RotorPy's ``SE3Control`` as feed-forward. The vehicle model is RotorPy's parameter
-    set scaled to the profile (mass, thrust range; see :func:`optplan.fly.rotorpy_params`), simulated at
+    rate exactly) and given to ``SE3Control`` as feed-forward. The vehicle model is RotorPy's parameter set
+    scaled to the profile (mass, thrust range; see :func:`optplan.fly.rotorpy_params`), simulated at
     ``settings.sim_rate_hz`` from a hover at the first setpoint until it hovers at the last (at most
-    ``settle_time_s`` after the setpoints' duration).
+    ``settle_time_s`` after the setpoints' duration) by ``settings.simulator`` (:mod:`optplan.fly.simulators`:
+    the model in CasADi by default, RotorPy's own loop with ``"rotorpy"``).
 
     The flight is judged on the flown positions: the tracking error ``|x_flown(t) - x_setpoint(t)|`` over the
     setpoints' duration, and the exact minimum distance of the flown polyline to the boxes (x-y only for 2-D
-    scenes) against the collision margin ``clearance - tracking_bound_m``. It succeeds when RotorPy kept the
+    scenes) against the collision margin ``clearance - tracking_bound_m``. It succeeds when the simulator kept the
     vehicle under control, nothing came closer than the margin, the tracking error stayed within
     ``tracking_bound_m`` and its mean below ``max_mean_tracking_error_m``.
 
@@ -143,69 +138,40 @@ def fly(trajectory: Trajectory | Setpoints | None, scene: Scene, vehicle: Vehicl
     margin = (max(scene.clearance - bound, 0.0) if settings.collision_margin_m is None
               else settings.collision_margin_m)
     common: dict[str, Any] = dict(tracking_bound_m=bound, collision_margin_m=margin, clearance_m=scene.clearance,
-                                  vehicle=profile.name, model=settings.base_model)
+                                  vehicle=profile.name, model=settings.base_model,
+                                  simulator=settings.simulator)
+    t0 = time.perf_counter()
     try:
-        import_rotorpy()
-    except RotorpyMissing as e:
+        params = rotorpy_params(profile, settings.base_model)
+        simulate = SIMULATORS[settings.simulator]
+    except ImportError as e:                                  # RotorpyMissing: RotorPy's parameters or loop
         log.warning("%s", e)
         return FlightResult(FlightStatus.NOT_INSTALLED, reason=str(e), **common)
-
-    from rotorpy.controllers.quadrotor_control import SE3Control
-    from rotorpy.environments import Environment
-    from rotorpy.simulate import ExitStatus
-    from rotorpy.vehicles.multirotor import Multirotor
-    from scipy.spatial.transform import Rotation
-
-    t0 = time.perf_counter()
-    params = rotorpy_params(profile, settings.base_model)
-    world = rotorpy_world(scene, settings)
     reference = RotorpyTrajectory(setpoints)
-    start = reference.update(0.0)
-    initial_state = {
-        "x": np.asarray(start["x"], dtype=float), "v": np.asarray(start["x_dot"], dtype=float),
-        "q": Rotation.from_euler("z", start["yaw"]).as_quat(), "w": np.zeros(3), "wind": np.zeros(3),
-        "rotor_speeds": np.full(params["num_rotors"], hover_rotor_speed(params)),
-    }
-    multirotor = Multirotor(params, initial_state=initial_state, aero=settings.aero)
-    controller = SE3Control(params)
-    env = Environment(vehicle=multirotor, controller=controller, trajectory=reference, world=world,
-                      sim_rate=int(round(settings.sim_rate_hz)), safety_margin=margin)
-    T = reference.duration
-    x_end = setpoints.position[-1]
-
-    def arrived(t: float, state: dict[str, Any]) -> ExitStatus | None:
-        if (t >= T and np.linalg.norm(state["x"] - x_end) < _ARRIVED_POSITION_M
-                and np.linalg.norm(state["v"]) < _ARRIVED_SPEED_MPS):
-            return ExitStatus.COMPLETE
-        return None
-
+    problem = SimProblem(params, reference, world_dict(scene, settings), margin, settings.sim_rate_hz,
+                         reference.duration + settings.settle_time_s, settings.aero)
     build = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
-        with np.errstate(all="ignore"):
-            out = env.run(t_final=T + settings.settle_time_s, terminate=arrived)
+        run = simulate(problem)
     except (ValueError, FloatingPointError, ArithmeticError, np.linalg.LinAlgError) as e:
         solve = time.perf_counter() - t1
-        log.warning("RotorPy failed during the flight: %s", e)
-        return FlightResult(FlightStatus.DIVERGED, reason=f"diverged: RotorPy failed during the flight ({e})",
+        log.warning("the %s simulator failed during the flight: %s", settings.simulator, e)
+        return FlightResult(FlightStatus.DIVERGED, reason=f"diverged: the simulator failed during the flight ({e})",
                             exit=f"error: {e}", build_time_s=build, solve_time_s=solve, **common)
     solve = time.perf_counter() - t1
-    return _judge(out, _Setup(reference, scene, profile, params, settings, margin, common), build, solve)
+    return _judge(run, _Setup(reference, scene, profile, params, settings, margin, common), build, solve)
 
 
-def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> FlightResult:
-    """The result of a flight: RotorPy's output ``out`` (times s, states in SI units, exit status) judged against
-    ``setup`` (tracking, clearance as flown, limits reached); ``build`` and ``solve`` are its set-up and simulation
-    times, s."""
+def _judge(run: SimRun, setup: _Setup, build: float, solve: float) -> FlightResult:
+    """The result of a flight: the simulated states ``run`` judged against ``setup`` (tracking, clearance as flown,
+    limits reached); ``build`` and ``solve`` are its set-up and simulation times, s."""
     from scipy.spatial.transform import Rotation
 
     trajectory, scene, profile, params = setup.reference, setup.scene, setup.profile, setup.params
     settings, margin, common = setup.settings, setup.margin, setup.common
-    t = np.asarray(out["time"], dtype=float)
-    state = out["state"]
-    flown = np.asarray(state["x"], dtype=float).reshape(-1, 3)
-    exit_status = out["exit"]
-    exit_text = exit_status.value if exit_status is not None else ""
+    t, flown, exit_status = run.t, run.x, run.exit
+    exit_text = exit_status.value
     planned = trajectory.evaluate(t, 0)
     error = np.linalg.norm(flown - planned, axis=1)
     finite = bool(np.all(np.isfinite(flown)))
@@ -215,17 +181,15 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
     err_max = float(np.max(error[during])) if finite else float("inf")
 
     # peaks actually reached
-    v: np.ndarray = np.asarray(state["v"], dtype=float).reshape(-1, 3)
+    v = run.v
     speed_xy = np.hypot(v[:, 0], v[:, 1])
     accel = np.gradient(v, t, axis=0) if len(t) > 2 else np.zeros_like(v)
     accel_xy = np.hypot(accel[:, 0], accel[:, 1])
-    z_body = Rotation.from_quat(np.asarray(state["q"], dtype=float).reshape(-1, 4)).as_matrix()[:, :, 2]
+    z_body = Rotation.from_quat(run.q).as_matrix()[:, :, 2]
     tilt = np.degrees(np.arccos(np.clip(z_body[:, 2], -1.0, 1.0)))
-    rotor = np.asarray(state["rotor_speeds"], dtype=float).reshape(len(t), -1)
-    thrust_n = params["k_eta"] * np.sum(rotor ** 2, axis=1)
+    thrust_n = params["k_eta"] * np.sum(run.rotor_speeds ** 2, axis=1)
     thrust = thrust_n / (profile.mass * 9.81) * profile.hover_thrust
-    w = np.asarray(state["w"], dtype=float).reshape(-1, 3)
-    body_rate = np.degrees(np.hypot(w[:, 0], w[:, 1]))
+    body_rate = np.degrees(np.hypot(run.w[:, 0], run.w[:, 1]))
 
     def peak(a: np.ndarray) -> float:
         return float(np.nanmax(a)) if a.size and finite else float("nan")
@@ -246,7 +210,7 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
     else:
         seg_clear = np.full(max(len(pts) - 1, 1), np.inf)
         min_clear = float("inf")
-    rotorpy_collision = exit_status is not None and exit_status.name == "COLLISION"
+    rotorpy_collision = exit_status is SimExit.COLLISION
     geometric_collision = min_clear < margin
     collision = geometric_collision or rotorpy_collision
 
@@ -257,11 +221,10 @@ def _judge(out: dict[str, Any], setup: _Setup, build: float, solve: float) -> Fl
                    limits_exceeded=exceeded, t=t, flown=flown, planned=planned, tracking_error=error,
                    build_time_s=build, solve_time_s=solve, **common)
 
-    failed_exits = {"INF_VALUE", "NAN_VALUE", "OVER_SPEED", "OVER_SPIN", "FLY_AWAY"}
     bound = settings.tracking_bound_m
-    if (exit_status is not None and exit_status.name in failed_exits) or not finite:
+    if exit_status in (SimExit.NON_FINITE, SimExit.OVER_SPEED, SimExit.OVER_SPIN) or not finite:
         t_stop = float(t[-1]) if len(t) else 0.0
-        status, reason = FlightStatus.DIVERGED, f"diverged: {exit_text or 'non-finite state'} (at t={t_stop:.2f} s)"
+        status, reason = FlightStatus.DIVERGED, f"diverged: {exit_text} (at t={t_stop:.2f} s)"
     elif collision:
         status, reason = FlightStatus.COLLISION, _collision_reason(pts, t, seg_clear, scene, margin, exit_text,
                                                                    geometric_collision)
@@ -288,7 +251,7 @@ def _doing(trajectory: RotorpyTrajectory, t: float, flown: np.ndarray) -> str:
 def _collision_reason(pts: np.ndarray, t: np.ndarray, seg_clear: np.ndarray, scene: Scene, margin: float,
                       exit_text: str, geometric: bool) -> str:
     if not geometric:
-        return f"collision: RotorPy stopped the flight at t={t[-1]:.2f} s ({exit_text})"
+        return f"collision: the simulator stopped the flight at t={t[-1]:.2f} s ({exit_text})"
     i = 0 if len(pts) == 1 else int(np.argmax(seg_clear < margin))
     dist = float(seg_clear[i])
     _, which = scene.geometry.nearest(pts[i] if len(pts) == 1 else 0.5 * (pts[i] + pts[i + 1]))

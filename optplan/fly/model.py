@@ -58,12 +58,13 @@ def import_rotorpy() -> Any:
 def _base_params(base: str) -> dict[str, Any]:
     if base not in BASE_MODELS:
         raise InputError("rotorpy_params", "base", base, f"expected one of {', '.join(BASE_MODELS)}")
-    import_rotorpy()
-    if base == "hummingbird":
-        from rotorpy.vehicles.hummingbird_params import quad_params
-    else:
-        from rotorpy.vehicles.crazyflie_params import quad_params
-    return dict(quad_params)
+    import importlib
+
+    try:
+        module = importlib.import_module(f"rotorpy.vehicles.{base}_params")
+    except ImportError as e:
+        raise RotorpyMissing(f"rotorpy is not installed ({e}): {INSTALL_HINT}") from e
+    return dict(module.quad_params)
 
 
 def rotorpy_params(vehicle: VehicleProfile, base: str = "hummingbird") -> dict[str, Any]:

@@ -36,13 +36,14 @@ class FlightResult:
     reason : str
         A sentence with the detail of ``status`` (``"ok"`` on success).
     exit : str
-        RotorPy's exit status text (e.g. ``"Success: End reached."``), ``""`` when it did not run.
+        Why the simulation stopped (:class:`optplan.fly.simulators.SimExit`'s text, e.g. ``"complete: hovering at
+        the last setpoint"``), ``""`` when it did not run.
     collision : bool
         True when the flown path came closer than ``collision_margin_m`` to an obstacle (exact geometry at the
         flown samples and the segments between them), or RotorPy reported a collision.
     rotorpy_collision : bool
-        RotorPy's own verdict (its exit status is a collision: within its ``safety_margin`` of a block, or out
-        of its world bounds).
+        RotorPy's own collision check stopped the flight (within its ``safety_margin`` of a block, or out of its
+        world bounds; the ``casadi`` simulator applies the same check).
     tracking_error_mean_m, tracking_error_max_m : float
         Mean and largest distance between flown and planned positions over the trajectory's duration, m.
     tracking_bound_m : float
@@ -76,6 +77,8 @@ class FlightResult:
         Name of the vehicle profile flown.
     model : str
         The RotorPy parameter set the model was scaled from.
+    simulator : str
+        The simulator that flew it (:data:`optplan.fly.simulators.REGISTRY`).
     """
 
     status: FlightStatus
@@ -103,6 +106,7 @@ class FlightResult:
     solve_time_s: float = 0.0
     vehicle: str = ""
     model: str = ""
+    simulator: str = ""
 
     @property
     def success(self) -> bool:
@@ -128,6 +132,6 @@ class FlightResult:
             "peak_body_rate_deg": num(self.peak_body_rate_deg, 2),
             "limits_exceeded": list(self.limits_exceeded),
             "duration_s": num(float(self.t[-1]) if self.t.size else float("nan"), 3),
-            "vehicle": self.vehicle, "model": self.model,
+            "vehicle": self.vehicle, "model": self.model, "simulator": self.simulator,
             "timings_s": {"build": num(self.build_time_s), "solve": num(self.solve_time_s)},
         }

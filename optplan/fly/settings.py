@@ -16,7 +16,7 @@ BASE_MODELS: tuple[str, ...] = ("hummingbird", "crazyflie")
 
 @dataclass(frozen=True)
 class FlightSettings:
-    """How a trajectory is flown in RotorPy and how the flight is judged.
+    """How a trajectory is flown (RotorPy's vehicle model and controller) and how the flight is judged.
 
     The acceptance of a flight (issue 8): the flown path keeps at least ``clearance - tracking_bound_m`` from
     every obstacle (exact geometry), the tracking error never exceeds ``tracking_bound_m`` and its mean stays
@@ -35,8 +35,12 @@ class FlightSettings:
     """Distance to an obstacle below which the flown path counts as a collision, m; ``None``: the scene's
     clearance minus ``tracking_bound_m`` (never below 0). It is also RotorPy's ``safety_margin``, so RotorPy's
     own collision check stops the flight at the same distance."""
+    simulator: str = "casadi"
+    """Which simulator flies it (:data:`optplan.fly.simulators.REGISTRY`): ``"casadi"``, RotorPy's model and
+    ``SE3Control`` written in CasADi and rolled out at once (hundreds of times faster than real time), or
+    ``"rotorpy"``, RotorPy's own loop (about real time); the two agree within micrometres."""
     sim_rate_hz: float = 100.0
-    """Rate of RotorPy's simulation and control loop, Hz."""
+    """Rate of the simulation and control loop, Hz."""
     settle_time_s: float = 2.0
     """Extra flight time after the trajectory's end to come to a hover at its end point, s."""
     base_model: Literal["hummingbird", "crazyflie"] = "hummingbird"
@@ -67,6 +71,10 @@ class FlightSettings:
             v = self.collision_margin_m
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v < 0:
                 raise InputError(src, "collision_margin_m", v, "expected a finite distance >= 0 m, or None")
+        from optplan.fly.simulators import REGISTRY
+
+        name = REGISTRY.resolve(self.simulator, lambda problem: InputError(src, "simulator", self.simulator, problem))
+        object.__setattr__(self, "simulator", name)
         if self.base_model not in BASE_MODELS:
             raise InputError(src, "base_model", self.base_model, f"expected one of {', '.join(BASE_MODELS)}")
         if self.sim_rate_hz < 50:

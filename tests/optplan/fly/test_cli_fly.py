@@ -41,6 +41,22 @@ def test_fly_file(tmp_path, capsys):
     assert "collision" in capsys.readouterr().err
 
 
+def test_the_simulator_is_chosen_with_sim(tmp_path, capsys):
+    pytest.importorskip("rotorpy", reason="RotorPy (the `sim` extra) is not installed")
+    rest_to_rest([1, 2, 1], [2, 6, 1.5], 3.5).save(tmp_path / "trajectory.json")
+    summaries = {}
+    for name in ("casadi", "rotorpy"):
+        assert main(["fly", str(tmp_path / "trajectory.json"), "--scene", SCENE, "--json", "--sim", name]) == 0
+        summaries[name] = json.loads(capsys.readouterr().out)
+    assert summaries["casadi"]["simulator"] == "casadi" and summaries["rotorpy"]["simulator"] == "rotorpy"
+    assert summaries["casadi"]["tracking_error_max_m"] == pytest.approx(summaries["rotorpy"]["tracking_error_max_m"],
+                                                                        abs=1e-3)
+    assert main(["fly", str(tmp_path / "trajectory.json"), "--scene", SCENE, "--sim", "gazebo"]) == 2
+    assert "simulator" in capsys.readouterr().err
+    assert main(["plan", str(SCENES / "paper-2d.yaml"), "--out", str(tmp_path / "p"), "--sim", "rotorpy"]) == 2
+    assert "only used with --fly" in capsys.readouterr().err and not (tmp_path / "p").exists()
+
+
 def test_fly_of_an_output_folder_flies_its_setpoints_in_its_scene(tmp_path, monkeypatch):
     """`optplan fly OUTDIR` takes the scene from summary.json and flies OUTDIR/setpoints.csv (here look-at), the
     heading PX4 is sent."""

@@ -9,6 +9,7 @@ from apf import load_scene, point_box_distance
 from optplan.errors import InputError
 from optplan.fly import FlightResult, FlightSettings, FlightStatus, fly, plot_flight, rotorpy_params
 from optplan.fly.model import RotorpyMissing, hover_rotor_speed
+from optplan.fly.simulators import SimExit
 from optplan.vehicle import load_vehicle
 from tests.common import SCENES
 from tests.optplan.fly.trajectories import rest_to_rest
@@ -51,7 +52,7 @@ def test_gentle_flight_tracks_and_keeps_clearance(gentle, scene3d):
     traj, r = gentle
     assert isinstance(r, FlightResult)
     assert r.status is FlightStatus.OK and r.success, r.reason
-    assert r.exit == "Success: End reached."
+    assert r.exit == SimExit.COMPLETE.value
     assert not r.collision and not r.rotorpy_collision
     assert r.tracking_error_mean_m < 0.05
     assert r.tracking_error_max_m < r.tracking_bound_m == 0.10
@@ -71,7 +72,7 @@ def test_gentle_flight_tracks_and_keeps_clearance(gentle, scene3d):
 def test_summary_has_the_flight_keys(gentle):
     s = gentle[1].summary()
     assert SUMMARY_KEYS <= set(s)
-    assert s["collision"] is False and s["status"] == "ok" and s["exit"] == "Success: End reached."
+    assert s["collision"] is False and s["status"] == "ok" and s["exit"] == SimExit.COMPLETE.value
     import json
 
     json.dumps(s)  # serialisable as it is
@@ -86,7 +87,7 @@ def test_flight_through_a_box_is_a_collision(scene3d):
     traj = rest_to_rest([1.5, 3.5, 1], [5.0, 3.5, 1], 3.0)       # straight through obstacles[0]
     r = fly(traj, scene3d, "px4-default")                        # RotorPy stops at the margin
     assert r.status is FlightStatus.COLLISION and r.collision and r.rotorpy_collision
-    assert r.exit == "Failure: Your quadrotor collided with an object."
+    assert r.exit == SimExit.COLLISION.value
     assert "obstacles[0]" in r.reason and r.min_clearance_m < r.collision_margin_m
     assert r.t[-1] < traj.duration
 
@@ -131,7 +132,7 @@ def test_missing_rotorpy_is_a_status(monkeypatch, scene3d):
     def missing():
         raise RotorpyMissing("rotorpy is not installed (test): pip install 'optplan[sim]'")
 
-    monkeypatch.setattr(flight, "import_rotorpy", missing)
+    monkeypatch.setattr(flight, "rotorpy_params", lambda *a: missing())
     r = fly(rest_to_rest([1, 2, 1], [2, 6, 1.5], 3.0), scene3d)
     assert r.status is FlightStatus.NOT_INSTALLED and not r.success
     assert "pip install 'optplan[sim]'" in r.status.value and r.t.size == 0
