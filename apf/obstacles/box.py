@@ -32,7 +32,7 @@ from apf._validate import check_ordered, frozen_vector, number, positive, vector
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 
-__all__ = ["Box"]
+__all__ = ["Box", "box_slots", "slot_field", "far_bound"]
 
 DEFAULT_BETA = 1.0
 DEFAULT_GAMMA = 6.0
@@ -261,3 +261,56 @@ def corners(items: Sequence[Box]) -> tuple[np.ndarray, np.ndarray]:
             _CORNERS.pop(next(iter(_CORNERS)))
         _CORNERS[id(items)] = (items, lo, hi)
     return lo, hi
+
+
+def box_slots(items: Sequence[Box], dimension: int, count: int) -> np.ndarray:
+    """The boxes as ``count`` columns of :func:`slot_field`'s parameters, ``(3 d + 2, count)``: per box its centre
+    ``c`` (d), ``gamma``, the clamp ``gamma h + 40`` (d, ``h`` the half sizes), ``exp(-gamma h)`` (d) and
+    ``beta``; the columns beyond the boxes are empty slots (``beta = 0``: no field)."""
+    d = dimension
+    out = np.zeros((3 * d + 2, count))
+    out[d, :] = 1.0
+    out[d + 1:2 * d + 1, :] = 1.0
+    if items:
+        lo, hi = corners(items)
+        gamma = np.array([b.gamma for b in items])
+        gh = gamma[:, None] * (hi - lo) / 2
+        n = len(items)
+        out[:d, :n] = ((lo + hi) / 2).T
+        out[d, :n] = gamma
+        out[d + 1:2 * d + 1, :n] = (gh + _CLAMP).T
+        out[2 * d + 1:3 * d + 1, :n] = np.exp(-gh).T
+        out[3 * d + 1, :n] = [b.beta for b in items]
+    return out
+
+
+def slot_field(p: Any, slots: Any) -> Any:
+    """The field at ``p`` (``d``) of the boxes given as parameters (:func:`box_slots`' ``(3 d + 2, K)``): the
+    same expression as :meth:`Box.field_terms`, its box numbers symbolic, so one program serves any boxes."""
+    import casadi as ca
+
+    d = p.shape[0]
+    K = slots.shape[1]
+    c, gamma, lim, a, beta = (slots[:d, :], slots[d, :], slots[d + 1:2 * d + 1, :], slots[2 * d + 1:3 * d + 1, :],
+                              slots[3 * d + 1, :])
+    z = ca.fmin(ca.fmax(ca.repmat(gamma, d, 1) * (ca.repmat(p, 1, K) - c), -lim), lim)
+    e = ca.exp(z)
+    denom = 1 + a * a + a * (e + 1 / e)
+    prod = denom[0, :]
+    for k in range(1, d):
+        prod = prod * denom[k, :]
+    return ca.sum2(beta / prod)
+
+
+def far_bound(items: Sequence[Box], points: np.ndarray, reach: float) -> np.ndarray:
+    """For each of ``points`` (``(n, d)``), an upper bound of each box's field term anywhere within ``reach``
+    (max norm) of the point, ``(n, len(items))``: ``beta sigma(-gamma (delta - reach))``, ``delta`` the point's
+    largest overshoot of the box along an axis (the term is a product of sigmoids each at most 1, one of them
+    ``sigma(-gamma delta)``); ``beta`` where the reach meets the box."""
+    lo, hi = corners(items)
+    P = np.atleast_2d(np.asarray(points, dtype=float))
+    over = np.maximum(lo[None] - P[:, None], P[:, None] - hi[None]).max(axis=2) - reach      # (n, M)
+    gamma = np.array([b.gamma for b in items])
+    beta = np.array([b.beta for b in items])
+    bound: np.ndarray = beta / (1.0 + np.exp(np.minimum(gamma * np.maximum(over, 0.0), 700.0)))
+    return np.where(over <= 0, beta, bound)

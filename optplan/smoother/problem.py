@@ -42,9 +42,13 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from apf import SafeZone
+from apf import Field, SafeZone
+from apf.obstacles.box import Box, slot_field
 
 __all__ = ["LENGTH_EPS_M2", "SmoothingProblem", "build_problem"]
+
+LOCAL_FLOOR = 1e-9
+"""With boxes as parameters, the field constraint is on ``U + LOCAL_FLOOR u_safe``."""
 
 LENGTH_EPS_M2 = 1e-12
 """``eps`` of the length cap ``sum_i sqrt(|D_i|^2 + eps)``, m^2: smooth where two points meet, 1 um per segment."""
@@ -77,6 +81,8 @@ class SmoothingProblem:
     samples_per_segment: int
     functions: ca.Function
     hessian: ca.Function
+    slots: int = 0
+    """Boxes each evaluation point carries as parameters (0: the safe zone's field is built in)."""
 
     @property
     def n_interior(self) -> int:
@@ -102,8 +108,11 @@ class SmoothingProblem:
         k = self.samples_per_segment
         return np.arange(1, k + 1) / (k + 1)
 
-    def parameters(self, start: np.ndarray, goal: np.ndarray, h0: float, length0: float) -> np.ndarray:
-        return np.concatenate([start, goal, [h0, length0]])
+    def parameters(self, start: np.ndarray, goal: np.ndarray, h0: float, length0: float,
+                   boxes: np.ndarray | None = None) -> np.ndarray:
+        """``q``; ``boxes`` (with :attr:`slots`): ``(3 d + 2, slots M)``, each evaluation point's boxes in turn."""
+        extra = np.zeros(0) if boxes is None else np.asarray(boxes, dtype=float).ravel(order="F")
+        return np.concatenate([start, goal, [h0, length0], extra])
 
     def hess_lag(self, upper: bool) -> ca.Function:
         """The Hessian of the Lagrangian as :func:`casadi.nlpsol`'s ``hess_lag`` option takes it: the upper
@@ -160,30 +169,49 @@ def _assembly(d: int, N: int, fractions: np.ndarray) -> tuple[ca.Sparsity, ca.DM
     return sp, T
 
 
-def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, weights: tuple[float, float, float]
-                  ) -> SmoothingProblem:
-    """Build the smoothing program (see the module docstring) for N = ``points``."""
+def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, weights: tuple[float, float, float],
+                  slots: int = 0) -> SmoothingProblem:
+    """Build the smoothing program (see the module docstring) for N = ``points``.
+
+    With ``slots`` > 0 the safe zone's boxes are not in the program: each evaluation point carries ``slots`` boxes
+    of its own as parameters (:func:`apf.obstacles.box.box_slots`, after the four of ``q``: the boxes near that
+    point), the field there being theirs plus the other obstacles' (built in). The caller bounds what the boxes
+    left out can add (:func:`apf.obstacles.box.far_bound`) and lowers the field bounds by it, so the safe zone's
+    proof holds wherever the points stay within the reach it assumed.
+    """
     field = safe_zone.field
     d = field.dimension
     N, n, k = points, points - 2, samples_per_segment
+    M = n + k * (N - 1)
     w_s, w_l, w_f = weights
     u_safe = safe_zone.u_safe
     log_u = float(np.log(u_safe))
-    # the small per-point functions, from the apf's own U (SX, exact AD)
+    rows = 3 * d + 2
+    # the small per-point functions, from the apf's own U (SX, exact AD), and the point's own boxes
     p = ca.SX.sym("p", d)
-    u = field.U(p)
-    c = ca.log(ca.fmax(u, 1e-300)) - log_u    # far from every box (or with none) U underflows to 0: no -inf
-    c_fun = ca.Function("log_field", [p], [c], ["p"], ["c"])
+    S = ca.SX.sym("boxes", rows, slots)
+    if slots:
+        rest = [o for o in field.obstacles if not isinstance(o, Box)]
+        u = slot_field(p, S) + (Field(rest, d).U(p) if rest else 0)
+        # a point's few boxes can leave U near 0, where log's Hessian (1/U^2) overflows: a floor far below
+        # u_safe, on the conservative side (the bound is on U + floor)
+        c = ca.log(u + LOCAL_FLOOR * u_safe) - log_u
+    else:
+        u = field.U(p)
+        c = ca.log(ca.fmax(u, 1e-300)) - log_u    # far from every box (or with none) U underflows to 0: no -inf
+    c_fun = ca.Function("log_field", [p, S], [c], ["p", "boxes"], ["c"])
+    u_fun = ca.Function("field", [p, S], [u], ["p", "boxes"], ["U"])
     a, b = ca.SX.sym("a"), ca.SX.sym("b")
-    h_fun = ca.Function("field_hess", [p, a, b], [ca.densify(ca.hessian(a * c + b * u, p)[0])],
-                        ["p", "lam_c", "lam_u"], ["H"])
+    h_fun = ca.Function("field_hess", [p, a, b, S], [ca.densify(ca.hessian(a * c + b * u, p)[0])],
+                        ["p", "lam_c", "lam_u", "boxes"], ["H"])
     # the field-free part of the cost, as a small SX function of all N points
     Ps, qs, quad = _quadratic_part(d, N, w_s, w_l)
     quad_fun = ca.Function("smoothing_quadratic", [Ps, qs], [quad])
 
     x = ca.MX.sym("x", d * n)
-    q = ca.MX.sym("q", 2 * d + 2)
+    q = ca.MX.sym("q", 2 * d + 2 + rows * slots * M)
     h0 = q[2 * d]
+    boxes = ca.reshape(q[2 * d + 2:], rows, slots * M)            # the evaluation points' boxes, point by point
     fractions = np.arange(1, k + 1) / (k + 1)
 
     def layout(xv: ca.MX, qv: ca.MX) -> tuple[ca.MX, ca.MX, ca.MX, ca.MX]:
@@ -193,12 +221,11 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
         Z = ca.horzcat(X, *[P[:, :-1] + t * D for t in fractions])   # d x M, M = n + k (N - 1)
         return X, P, D, Z
 
-    X, P, D, Z = layout(x, q)
-    M = Z.shape[1]
-    f = quad_fun(P, q)
+    X, P, D, Z = layout(x, q[:2 * d + 2])
+    f = quad_fun(P, q[:2 * d + 2])
     if w_f > 0:
-        f = f + w_f * h0 * ca.sum2(field.expr(X)) / u_safe
-    g = ca.vertcat(c_fun.map(M)(Z).T, (ca.sum1(D ** 2) / h0 ** 2).T,
+        f = f + w_f * h0 * ca.sum2(u_fun.map(n)(X, boxes[:, :slots * n])) / u_safe
+    g = ca.vertcat(c_fun.map(M)(Z, boxes).T, (ca.sum1(D ** 2) / h0 ** 2).T,
                    ca.sum2(ca.sqrt(ca.sum1(D ** 2) + LENGTH_EPS_M2)) / q[2 * d + 1])
     nlp = {"x": x, "p": q, "f": f, "g": g}
     fun = ca.Function("smoothing_fg", [x, q], [f, g], ["x", "p"], ["f", "g"])
@@ -208,19 +235,20 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
     lam_s = ca.SX.sym("lam_s", N)             # the spacing rows, then the length cap
     lf = ca.SX.sym("lam_f")
     Ds = Ps[:, 1:] - Ps[:, :-1]
-    rest = lf * quad + ca.dot(lam_s[:N - 1], (ca.sum1(Ds ** 2) / qs[2 * d] ** 2).T) \
+    rest_cost = lf * quad + ca.dot(lam_s[:N - 1], (ca.sum1(Ds ** 2) / qs[2 * d] ** 2).T) \
         + lam_s[N - 1] * ca.sum2(ca.sqrt(ca.sum1(Ds ** 2) + LENGTH_EPS_M2)) / qs[2 * d + 1]
     Xs = ca.vec(Ps[:, 1:-1])
-    rest_h = ca.Function("smoothing_rest_hess", [Ps, qs, lf, lam_s], [ca.hessian(rest, Xs)[0]])
+    rest_h = ca.Function("smoothing_rest_hess", [Ps, qs, lf, lam_s], [ca.hessian(rest_cost, Xs)[0]])
     lam_u = lam_f * w_f * h0 / u_safe
     b_row = ca.horzcat(ca.repmat(lam_u, 1, n), ca.MX(1, M - n))
-    H_rest = rest_h(P, q, lam_f, lam_g[M:])
+    H_rest = rest_h(P, q[:2 * d + 2], lam_f, lam_g[M:])
     sp, T = _assembly(d, N, fractions)
     if T.numel():
-        blocks = h_fun.map(M)(Z, lam_g[:M].T, b_row)     # d x (d M)
+        blocks = h_fun.map(M)(Z, lam_g[:M].T, b_row, boxes)     # d x (d M)
         H = H_rest + ca.MX(sp, ca.mtimes(T, ca.vec(blocks)))
     else:
         H = H_rest
     hess = ca.Function("smoothing_hess_l", [x, q, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"],
                        ["hess_gamma_x_x"])
-    return SmoothingProblem(nlp=nlp, points=N, dimension=d, samples_per_segment=k, functions=fun, hessian=hess)
+    return SmoothingProblem(nlp=nlp, points=N, dimension=d, samples_per_segment=k, functions=fun, hessian=hess,
+                            slots=slots)

@@ -34,6 +34,7 @@ import numpy as np
 
 import apf
 import apf.judge
+from apf.obstacles.box import Box, box_slots, far_bound
 from optplan.errors import InputError
 from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
@@ -41,7 +42,7 @@ from optplan.smoother.result import SmootherResult, SmootherStatus
 from optplan.smoother.settings import SmootherSettings
 from optplan.smoother.solvers import EXPERIMENTAL, SOLVERS, available_solvers
 
-__all__ = ["CACHE_SIZE", "Smoother", "clear_cache", "local_safe_zone", "smooth_path"]
+__all__ = ["CACHE_SIZE", "LOCAL_BOXES", "Smoother", "clear_cache", "smooth_path"]
 
 log = logging.getLogger(__name__)
 
@@ -49,6 +50,30 @@ _HEADROOM = 1.05        # a relaxed field bound sits this factor above the initi
 
 CACHE_SIZE = 8
 """Number of distinct programs (safe zone x settings) the module keeps built for reuse."""
+
+LOCAL_BOXES = 64
+"""Above this many boxes each evaluation point of the program carries only the boxes near it, as parameters (the
+field of the others bounded and taken off its bound, the points kept within the reach the bound holds for)."""
+LOCAL_REACH_M = 1.0
+"""How far a point may move in a round, in each coordinate, at least (else the even spacing), metres."""
+FAR_SHARE = 1e-4
+"""What all the boxes left out of a point may add to the field, at most, as a share of ``u_safe``."""
+MAX_RECENTRED = 4
+"""Rounds started again from a solution that reached its reach."""
+
+
+class _LocalBoxes(NamedTuple):
+    """The boxes of one round's evaluation points (:meth:`Smoother._local_boxes`)."""
+
+    slots: int
+    slots_matrix: np.ndarray
+    """``(3 d + 2, slots M)``: each evaluation point's boxes (:func:`apf.obstacles.box.box_slots`)."""
+    far: np.ndarray
+    """``(M,)``: the bound of what the other boxes add at each point within the reach."""
+    reach: float
+    lbx: np.ndarray
+    ubx: np.ndarray
+    """The reach about the round's start, per coordinate of the interior points."""
 
 _clock = time.perf_counter
 """The clock of the time cap (``SmootherSettings.max_time_s``), s; tests replace it."""
@@ -103,15 +128,17 @@ class _Program(NamedTuple):
     """The time cap's iteration callback (None for a plugin that calls none: FATROP)."""
 
 
-_CACHE: OrderedDict[_Key, dict[int, _Program]] = OrderedDict()
+_CACHE: OrderedDict[_Key, dict[tuple[int, int], _Program]] = OrderedDict()
 _CACHE_LOCK = threading.Lock()
 
 
-def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings) -> _Key:
-    """What the built programs depend on: the grown obstacles and their field, ``u_safe`` and the settings (an
-    obstacle that cannot be compared by value, like a terrain, by identity)."""
+def _program_key(safe_zone: apf.SafeZone, settings: SmootherSettings, local: bool) -> _Key:
+    """What the built programs depend on: the grown obstacles and their field (``local``: the obstacles other
+    than the boxes, which are parameters), ``u_safe`` and the settings (an obstacle that cannot be compared by
+    value, like a terrain, by identity)."""
     field = safe_zone.field
-    return field.dimension, tuple(map(_Same.key, field.obstacles)), float(safe_zone.u_safe), settings
+    built_in = [o for o in field.obstacles if not (local and isinstance(o, Box))]
+    return field.dimension, tuple(map(_Same.key, built_in)), float(safe_zone.u_safe), settings
 
 
 class _Same:
@@ -135,9 +162,10 @@ class _Same:
         return id(self.obj)
 
 
-def _programs(safe_zone: apf.SafeZone, settings: SmootherSettings) -> dict[int, _Program]:
-    """The cache entry (samples per segment -> program and solver) of this program, most recently used."""
-    key = _program_key(safe_zone, settings)
+def _programs(safe_zone: apf.SafeZone, settings: SmootherSettings, local: bool) -> dict[tuple[int, int], _Program]:
+    """The cache entry ((samples per segment, box slots) -> program and solver) of this program, most recently
+    used."""
+    key = _program_key(safe_zone, settings, local)
     with _CACHE_LOCK:
         entry = _CACHE.pop(key, None)
         if entry is None:
@@ -164,6 +192,8 @@ class _Next(StrEnum):
     """The clearance was lost between samples: twice as many, plus one, from this solution."""
     RELAXED_DENSER = "relaxed bounds, denser samples"
     """The strict program failed: relaxed bounds again, denser, from the relaxed solution."""
+    RECENTRED = "the boxes near the solution"
+    """A point reached the reach its boxes were chosen for (:data:`LOCAL_BOXES`): again, from the solution."""
 
 
 @dataclass
@@ -194,6 +224,9 @@ class _Rounds:
     relaxed: bool = False
     """Whether the last round's field bounds were relaxed anywhere."""
     densified: int = 0
+    recentred: int = 0
+    trust: tuple[np.ndarray, np.ndarray] | None = None
+    """The last round's reach about its start (lower, upper bounds of the interior points), with local boxes."""
     x_relaxed: np.ndarray | None = None
     strict_failed: bool = False
     rounds: int = 0
@@ -295,33 +328,40 @@ class Smoother:
             raise InputError("Smoother", "safe_zone", self.safe_zone.field.dimension,
                              f"the safe zone is {self.safe_zone.field.dimension}-D, the scene "
                              f"{scene.dimension}-D")
-        self._built: dict[int, _Program] = {}
-        self._shared = _programs(self.safe_zone, s) if reuse else {}
+        boxes = tuple(o for o in self.safe_zone.field.obstacles if isinstance(o, Box))
+        self._boxes = boxes if len(boxes) > LOCAL_BOXES else ()
+        """The boxes each evaluation point takes near it (empty: the field of every obstacle is built in)."""
+        self._built: dict[tuple[int, int], _Program] = {}
+        self._shared = _programs(self.safe_zone, s, bool(self._boxes)) if reuse else {}
         self._pending_build_s = 0.0
-        self._get(s.samples_per_segment)
+        if not self._boxes:
+            self._get(s.samples_per_segment)
         self.build_time_s = self._pending_build_s
 
     # -- building -------------------------------------------------------------------------------------------
-    def _get(self, k: int) -> _Program:
-        """The program and solver with ``k`` field samples per segment (built on first use, then cached here and,
-        when reusing, in the module's bounded cache shared by every smoother of the same program)."""
-        if k not in self._built:
+    def _get(self, k: int, slots: int = 0) -> _Program:
+        """The program and solver with ``k`` field samples per segment and ``slots`` boxes per evaluation point
+        (built on first use, then cached here and, when reusing, in the module's bounded cache shared by every
+        smoother of the same program)."""
+        key = (k, slots)
+        if key not in self._built:
             with _CACHE_LOCK:
-                shared = self._shared.get(k)
+                shared = self._shared.get(key)
             if shared is None:
                 t0 = time.perf_counter()
-                shared = self._build(k)
+                shared = self._build(k, slots)
                 with _CACHE_LOCK:
-                    shared = self._shared.setdefault(k, shared)
+                    shared = self._shared.setdefault(key, shared)
                 self._pending_build_s += time.perf_counter() - t0
-                log.debug("built the smoothing program: N=%d k=%d solver=%s in %.3f s", self.settings.points, k,
-                          self.settings.solver, time.perf_counter() - t0)
-            self._built[k] = shared
-        return self._built[k]
+                log.debug("built the smoothing program: N=%d k=%d slots=%d solver=%s in %.3f s", self.settings.points,
+                          k, slots, self.settings.solver, time.perf_counter() - t0)
+            self._built[key] = shared
+        return self._built[key]
 
-    def _build(self, k: int) -> _Program:
+    def _build(self, k: int, slots: int) -> _Program:
         s = self.settings
-        problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length, s.weight_field))
+        problem = build_problem(self.safe_zone, s.points, k, (s.weight_smoothness, s.weight_length, s.weight_field),
+                                slots)
         method = SOLVERS[s.solver]
         opts = {**method.options(s.max_iter, s.tolerance, s.max_time_s), "expand": s.expand}
         deadline = _Deadline(problem.nlp) if method.calls_back else None
@@ -345,8 +385,8 @@ class Smoother:
 
     @property
     def problem(self) -> SmoothingProblem:
-        """The first-round program (for inspection)."""
-        return self._get(self.settings.samples_per_segment).problem
+        """The first-round program (for inspection; with boxes as parameters, one with a box slot each)."""
+        return self._get(self.settings.samples_per_segment, 1 if self._boxes else 0).problem
 
     # -- solving --------------------------------------------------------------------------------------------
     def _check_path(self, path: np.ndarray) -> np.ndarray:
@@ -415,15 +455,16 @@ class Smoother:
                                   smoothness_after=0.0, length_before_m=path_length(raw),
                                   length_after_m=path_length(raw), extras={"detail": "a vertical path: kept"})
         r = _Rounds.start(scene, s, raw, (up, down))
-        for _ in range(2 * (s.max_densify + 1)):    # each round: one solve, then what to do next
+        for _ in range(2 * (s.max_densify + 1) + MAX_RECENTRED):    # each round: one solve, then what to do next
             if r.rounds and _clock() >= r.deadline:
                 self._out_of_time(r)
                 break
             sol, error = self._solve_round(r)
             step = self._after_failure(r, sol, error) if sol is None or not r.extras.get("success", False) \
                 else self._after_solution(r, sol)
+            outcome = "reached the edge of its boxes' reach" if step is _Next.RECENTRED else r.status.value
             r.attempts.append(f"k={r.extras['samples_per_segment']} {'strict' if r.extras['strict'] else 'relaxed'}"
-                              f" bounds: {r.status.value}" + (f", then {step.value}" if step is not _Next.DONE else ""))
+                              f" bounds: {outcome}" + (f", then {step.value}" if step is not _Next.DONE else ""))
             if step is _Next.DONE:
                 break
         return self._result(r, raw)
@@ -433,18 +474,23 @@ class Smoother:
         returns the solution (None when the plugin raised) and the error."""
         N = self.settings.points
         r.rounds += 1
-        problem, solver, lock, deadline = self._get(r.k)
+        local = self._local_boxes(r) if self._boxes else None
+        problem, solver, lock, deadline = self._get(r.k, 0 if local is None else local.slots)
         t_frac = problem.sample_fractions()
         P0 = r.P0
         Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
         ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
         ub_field = ub_strict if r.strict else self._upper_bounds(problem, P0, Q, relax=True)
         r.relaxed = bool(np.any(ub_field > ub_strict))
+        lbx, ubx, boxes = r.lbx, r.ubx, None
+        if local is not None:              # the boxes left out add at most `far` at any point within the reach
+            ub_field = np.log(np.exp(ub_field) - local.far / self.safe_zone.u_safe)
+            lbx, ubx, boxes = np.maximum(r.lbx, local.lbx), np.minimum(r.ubx, local.ubx), local.slots_matrix
         # the length cap: in the program with relaxed bounds (feasible at the start); a strict round's safe zone
         # may need a longer path than the input's, so there the cap is made after the solve (_capped)
         cap = np.inf if r.strict else problem.length_bound(r.length_in, r.L0)
         ubg = np.concatenate([ub_field, np.full(N - 1, (r.s_max / r.h0) ** 2), [cap]])
-        args = dict(x0=r.x0, p=problem.parameters(P0[0], P0[-1], r.h0, r.L0), lbx=r.lbx, ubx=r.ubx,
+        args = dict(x0=r.x0, p=problem.parameters(P0[0], P0[-1], r.h0, r.L0, boxes), lbx=lbx, ubx=ubx,
                     lbg=np.full(problem.n_constraints, -np.inf), ubg=ubg)
         with lock:
             if deadline is not None:
@@ -459,7 +505,30 @@ class Smoother:
             r.extras = self._stats(solver)
         r.iterations += int(r.extras.get("iter_count", 0) or 0)
         r.extras.update(rounds=r.rounds, samples_per_segment=r.k, relaxed_bounds=r.relaxed, strict=r.strict)
+        if local is not None:
+            r.extras.update(box_slots=local.slots, reach_m=local.reach)
+        r.trust = None if local is None else (local.lbx, local.ubx)
         return sol, error
+
+    def _local_boxes(self, r: _Rounds) -> _LocalBoxes:
+        """The boxes near each evaluation point of the round's start ``r.x0``: those whose field term can exceed
+        :data:`FAR_SHARE` of ``u_safe`` over their count within the reach (max norm) the points may move, and the
+        bound of what the others add there (:func:`apf.obstacles.box.far_bound`)."""
+        d, N = self.scene.dimension, self.settings.points
+        X0 = r.x0.reshape(N - 2, d)
+        P = np.vstack([r.P0[0], X0, r.P0[-1]])
+        fractions = np.arange(1, r.k + 1) / (r.k + 1)
+        Z = np.vstack([X0, *[P[:-1] + t * np.diff(P, axis=0) for t in fractions]])
+        reach = max(LOCAL_REACH_M, r.h0)
+        bound = far_bound(self._boxes, Z, reach)                           # (M, boxes)
+        near = bound > FAR_SHARE * self.safe_zone.u_safe / len(self._boxes)
+        far = np.where(near, 0.0, bound).sum(axis=1)
+        count = int(near.sum(axis=1).max(initial=0))
+        slots = max(8, 8 * -(-count // 8))                               # a few program sizes, reused
+        matrix = np.hstack([box_slots([self._boxes[j] for j in np.flatnonzero(row)], d, slots) for row in near])
+        log.debug("smoother: %d to %d of %d boxes near each point (reach %.2f m, %d slots)",
+                  int(near.sum(axis=1).min(initial=0)), count, len(self._boxes), reach, slots)
+        return _LocalBoxes(slots, matrix, far, reach, r.x0 - reach, r.x0 + reach)
 
     def _after_failure(self, r: _Rounds, sol: dict[str, Any] | None, error: str | None) -> _Next:
         """The solver failed: with strict bounds after a relaxed solution, back to relaxed bounds with denser
@@ -507,6 +576,12 @@ class Smoother:
         # the solver keeps variable bounds and the length cap only to its tolerance: put the points exactly
         # inside and the length exactly under the cap, then judge the whole path, legs included
         r.X = X = _capped(np.clip(X, scene.flight_bounds_min, scene.bounds_max), r.P0, r.length_in)
+        if r.trust is not None and r.recentred < MAX_RECENTRED:
+            x, (lo, hi) = X[1:-1].ravel(), r.trust
+            tight = ((x <= lo + 1e-6) & (lo > r.lbx)) | ((x >= hi - 1e-6) & (hi < r.ubx))
+            if tight.any():                # the boxes were chosen for a reach the solution wants to leave
+                r.recentred, r.x0 = r.recentred + 1, x
+                return _Next.RECENTRED
         verdict = apf.judge_path(scene, np.vstack([r.head, X, r.tail]))
         clearance = verdict.min_clearance_m
         if verdict.ok:
@@ -602,41 +677,6 @@ def smooth_path(scene: apf.Scene, path: np.ndarray, settings: SmootherSettings |
     SmootherResult
         ``build_time_s`` includes building the program (0 when it was reused).
     """
-    safe_zone = safe_zone if safe_zone is not None else apf.SafeZone.from_scene(scene)
-    points = (settings or SmootherSettings()).points
-    try:
-        reach = LOCAL_REACH_M + 2.0 * path_length(np.asarray(path, dtype=float)) / (points - 1)
-    except (TypeError, ValueError):
-        reach = LOCAL_REACH_M            # a malformed path: Smoother.solve says what is wrong with it
-    return Smoother(scene, settings, local_safe_zone(safe_zone, path, reach)).solve(path)
+    return Smoother(scene, settings, safe_zone).solve(path)
 
 
-LOCAL_BOXES = 64
-"""Above this many boxes :func:`smooth_path` builds its program on the boxes near the path only."""
-
-LOCAL_REACH_M = 3.0
-"""How far from the initial path (beyond twice its even spacing, the default spacing bound) a box is kept in the
-program, metres."""
-
-
-def local_safe_zone(safe_zone: apf.SafeZone, path: np.ndarray, reach_m: float,
-                    min_boxes: int = LOCAL_BOXES) -> apf.SafeZone:
-    """The safe zone restricted to the boxes near ``path`` (the same ``u_safe``), for a program whose size does not
-    grow with the whole scene.
-
-    Problem: the program evaluates the field of every box at every sample in every iteration, so among thousands
-    of boxes it costs seconds, although only the boxes near the path shape it. The restriction keeps every box
-    that comes within ``reach_m`` of the path (a superset: box centres against samples of the path at most 0.25 m
-    apart, widened by the box's half-diagonal and the samples' spacing).
-    The smoothed path is still judged by exact geometry against every box of the scene. With ``min_boxes``
-    boxes or fewer the safe zone is returned unchanged.
-    """
-    grown = apf.ObstacleSet(safe_zone.field.obstacles, safe_zone.field.dimension)
-    P = np.atleast_2d(np.asarray(path, dtype=float))
-    if len(grown) <= min_boxes or len(P) < 2:
-        return safe_zone
-    samples = resample(P, max(2, int(np.ceil(path_length(P) / 0.25)) + 1))
-    near = grown.near(samples, reach_m)
-    log.debug("smoother: %d of %d obstacles within %.1f m of the path", len(near), len(grown), reach_m)
-    field = apf.Field(near.obstacles, safe_zone.field.dimension)
-    return apf.SafeZone(field=field, u_safe=safe_zone.u_safe, clearance=safe_zone.clearance, margin=safe_zone.margin)

@@ -214,7 +214,7 @@ def test_a_raising_backend_is_caught(monkeypatch):
         def stats(self):
             return {"success": False}
 
-    sm._built[1] = program._replace(solver=Broken())
+    sm._built[(1, 0)] = program._replace(solver=Broken())
     r = sm.solve(FREE_2D)
     assert r.status is SmootherStatus.SOLVER_FAILED and "plugin exploded" in r.message
     np.testing.assert_array_equal(r.path, FREE_2D)
