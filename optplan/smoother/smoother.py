@@ -225,6 +225,8 @@ class _Rounds:
     """Whether the last round's field bounds were relaxed anywhere."""
     densified: int = 0
     recentred: int = 0
+    field0: dict[int, np.ndarray] = field(default_factory=dict)
+    """The field at the initial path's evaluation points, by samples per segment."""
     trust: tuple[np.ndarray, np.ndarray] | None = None
     """The last round's reach about its start (lower, upper bounds of the interior points), with local boxes."""
     x_relaxed: np.ndarray | None = None
@@ -403,8 +405,9 @@ class Smoother:
             raise InputError("Smoother.solve", "path", P[0].tolist(), "the path has zero length")
         return P
 
-    def _upper_bounds(self, problem: SmoothingProblem, P: np.ndarray, Q: np.ndarray, relax: bool) -> np.ndarray:
-        """``log(bound / u_safe)`` per field constraint, from the initial path ``P`` and its samples ``Q``.
+    def _upper_bounds(self, problem: SmoothingProblem, P: np.ndarray, u0: np.ndarray, relax: bool) -> np.ndarray:
+        """``log(bound / u_safe)`` per field constraint, from the initial path ``P`` and the field ``u0`` at its
+        interior points and segment samples (the evaluation points of the program at ``P``).
 
         0 (the bound ``u_safe``) where the initial path is in the safe zone; with ``relax``, ``log(_HEADROOM U /
         u_safe)`` where it is not (a planner's path can keep the metric clearance in a passage narrower than the
@@ -414,7 +417,6 @@ class Smoother:
         s, N = self.settings, problem.points
         field, u_safe = self.safe_zone.field, self.safe_zone.u_safe
         n, m, k = N - 2, s.endpoint_segments, problem.samples_per_segment
-        u0 = field.values(np.vstack([P[1:-1], Q]) if k else P[1:-1])
         level = np.where(relax & (u0 > u_safe), _HEADROOM * u0, u_safe)
         if m:
             idx = np.arange(1, N - 1)                      # interior point i is near an endpoint: i <= m, i >= N-1-m
@@ -479,8 +481,11 @@ class Smoother:
         t_frac = problem.sample_fractions()
         P0 = r.P0
         Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
-        ub_strict = self._upper_bounds(problem, P0, Q, relax=False)
-        ub_field = ub_strict if r.strict else self._upper_bounds(problem, P0, Q, relax=True)
+        u0 = r.field0.get(r.k)
+        if u0 is None:                     # the initial path's field: the same in every round with k samples
+            u0 = r.field0[r.k] = self.safe_zone.field.values(np.vstack([P0[1:-1], Q]))
+        ub_strict = self._upper_bounds(problem, P0, u0, relax=False)
+        ub_field = ub_strict if r.strict else self._upper_bounds(problem, P0, u0, relax=True)
         r.relaxed = bool(np.any(ub_field > ub_strict))
         lbx, ubx, boxes = r.lbx, r.ubx, None
         if local is not None:              # the boxes left out add at most `far` at any point within the reach
