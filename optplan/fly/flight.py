@@ -204,12 +204,8 @@ def _judge(run: SimRun, setup: _Setup, build: float, solve: float) -> FlightResu
     # clearance as flown, exact
     d = scene.dimension
     pts = flown[:, :d] if finite else flown[np.all(np.isfinite(flown), axis=1), :d]
-    if len(pts):
-        seg_clear = scene.geometry.polyline_clearance(pts)
-        min_clear = float(np.min(seg_clear))
-    else:
-        seg_clear = np.full(max(len(pts) - 1, 1), np.inf)
-        min_clear = float("inf")
+    # the least distance by branch and bound (exact where it may be least); every segment only for a collision
+    min_clear = scene.geometry.path_clearance(pts) if len(pts) else float("inf")
     rotorpy_collision = exit_status is SimExit.COLLISION
     geometric_collision = min_clear < margin
     collision = geometric_collision or rotorpy_collision
@@ -226,7 +222,7 @@ def _judge(run: SimRun, setup: _Setup, build: float, solve: float) -> FlightResu
         t_stop = float(t[-1]) if len(t) else 0.0
         status, reason = FlightStatus.DIVERGED, f"diverged: {exit_text} (at t={t_stop:.2f} s)"
     elif collision:
-        status, reason = FlightStatus.COLLISION, _collision_reason(pts, t, seg_clear, scene, margin, exit_text,
+        status, reason = FlightStatus.COLLISION, _collision_reason(pts, t, scene, margin, exit_text,
                                                                    geometric_collision)
     elif err_max > bound or err_mean >= settings.max_mean_tracking_error_m:
         k = int(np.argmax(np.where(during, error, -np.inf)))
@@ -248,10 +244,12 @@ def _doing(trajectory: RotorpyTrajectory, t: float, flown: np.ndarray) -> str:
             f"setpoints asked {np.linalg.norm(v):.2f} m/s and {np.linalg.norm(a):.2f} m/s²")
 
 
-def _collision_reason(pts: np.ndarray, t: np.ndarray, seg_clear: np.ndarray, scene: Scene, margin: float,
-                      exit_text: str, geometric: bool) -> str:
+def _collision_reason(pts: np.ndarray, t: np.ndarray, scene: Scene, margin: float, exit_text: str,
+                      geometric: bool) -> str:
+    """Where the flown path first came closer than ``margin`` (exact, every segment), for the failure message."""
     if not geometric:
         return f"collision: the simulator stopped the flight at t={t[-1]:.2f} s ({exit_text})"
+    seg_clear = scene.geometry.polyline_clearance(pts)
     i = 0 if len(pts) == 1 else int(np.argmax(seg_clear < margin))
     dist = float(seg_clear[i])
     _, which = scene.geometry.nearest(pts[i] if len(pts) == 1 else 0.5 * (pts[i] + pts[i + 1]))
