@@ -1,4 +1,5 @@
-"""Fly optplan's plan of every shipped scene in RotorPy: tracking error, clearance as flown, the yaw flown.
+"""Fly optplan's plan of every shipped scene (RotorPy's model and controller): tracking error, clearance as flown,
+the yaw flown.
 
 Run: ``python -m comparisons.fly_shipped`` (needs the ``sim`` extra). Writes ``results/flight.csv`` and
 ``results/flight.md``. Each scene is planned and flown by ``optplan.pipeline.plan(scene, flight=FlightSettings())``,
@@ -65,8 +66,9 @@ def measure(paths) -> list[dict]:
     return rows
 
 
-NOT_FLOWN = ("hills-3arcsec",)
-"""Shipped scenes left out of the flight table (their simulation alone takes minutes)."""
+NOT_FLOWN: tuple[str, ...] = ()
+"""Shipped scenes left out of the flight tables (none since the flight check runs hundreds of times faster than
+real time)."""
 
 
 def main() -> int:
@@ -75,7 +77,8 @@ def main() -> int:
     logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     rows = measure([p for p in SHIPPED_SCENES if p.stem not in NOT_FLOWN])
     notes = (f"Vehicle: each scene's profile (px4-default unless the scene names one), RotorPy's hummingbird "
-             f"parameters scaled to its mass and thrust range; SE3Control at {SETTINGS.sim_rate_hz:g} Hz. "
+             f"parameters scaled to its mass and thrust range; SE3Control at {SETTINGS.sim_rate_hz:g} Hz, simulated "
+             f"by the default `{SETTINGS.simulator}` simulator (agreeing with RotorPy's own loop: flight_sim.md). "
              f"Stated tracking bound {SETTINGS.tracking_bound_m} m: clearance is judged at the scene's clearance "
              f"minus it (judged_at_m), by exact geometry of the flown path (x-y for 2-D scenes). Acceptance: no "
              f"collision at judged_at_m, tracking max <= bound, mean < {SETTINGS.max_mean_tracking_error_m} m. "
@@ -83,9 +86,8 @@ def main() -> int:
              f"setpoints' own yaw (along the direction of travel; yaw_* columns: its largest rate and acceleration) "
              f"is flown. "
              f"aero_* columns: the same trajectory flown with RotorPy's drag on (not compensated by SE3Control, "
-             f"which has no integrator). Not flown: {', '.join(NOT_FLOWN)} (a 1.8 km flight of about 5 minutes, "
-             f"which RotorPy takes minutes to simulate, twice; sea-cliff flies the terrain type).")
-    print(write_table("flight", rows, "Shipped scenes flown in RotorPy", notes,
+             f"which has no integrator).")
+    print(write_table("flight", rows, "Shipped scenes flown (RotorPy's model and SE3Control)", notes,
                       packages=("numpy", "scipy", "rotorpy", "cvxpy", "osqp")))
     return 0
 
