@@ -302,17 +302,24 @@ def slot_field(p: Any, slots: Any) -> Any:
     return ca.sum2(beta / prod)
 
 
-def far_bound(items: Sequence[Box], points: np.ndarray, reach: float) -> np.ndarray:
+def far_bound(items: Sequence[Box], points: np.ndarray, reach: float,
+              pairs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """For each of ``points`` (``(n, d)``), an upper bound of each box's field term anywhere within ``reach``
-    (max norm) of the point, ``(n, len(items))``: ``beta sigma(-gamma (delta - reach))``, ``delta`` the point's
-    largest overshoot of the box along an axis (the term is a product of sigmoids each at most 1, one of them
+    (max norm) of the point, ``(n, len(items))``; with ``pairs = (i, j)`` (index arrays) only of box ``j[k]`` at
+    point ``i[k]``, ``(len(i),)``. The bound is ``beta sigma(-gamma (delta - reach))``, ``delta`` the point's largest
+    overshoot of the box along an axis (the term is a product of sigmoids each at most 1, one of them
     ``sigma(-gamma delta)``, its argument clamped as the field clamps it); ``beta`` where the reach meets the
     box."""
     lo, hi = corners(items)
     P = np.atleast_2d(np.asarray(points, dtype=float))
-    over = np.maximum(lo[None] - P[:, None], P[:, None] - hi[None]).max(axis=2) - reach      # (n, M)
     gamma = np.array([b.gamma for b in items])
     beta = np.array([b.beta for b in items])
+    if pairs is None:
+        over = np.maximum(lo[None] - P[:, None], P[:, None] - hi[None]).max(axis=2) - reach      # (n, M)
+    else:
+        i, j = pairs
+        over = np.maximum(lo[j] - P[i], P[i] - hi[j]).max(axis=1) - reach
+        gamma, beta = gamma[j], beta[j]
     # the field clamps each axis' argument at gamma h + 40 (Box.field_terms): no term falls below about e^-40 beta
     bound: np.ndarray = beta / (1.0 + np.exp(np.minimum(gamma * np.maximum(over, 0.0), _CLAMP)))
     return np.where(over <= 0, beta, bound)

@@ -31,6 +31,7 @@ from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
+from scipy.spatial import cKDTree
 
 import apf
 import apf.judge
@@ -55,7 +56,8 @@ LOCAL_BOXES = 64
 """Above this many boxes each evaluation point of the program carries only the boxes near it, as parameters (the
 field of the others bounded and taken off its bound, the points kept within the reach the bound holds for)."""
 LOCAL_REACH_M = 1.0
-"""How far a point may move in a round, in each coordinate, at least (else the even spacing), metres."""
+"""How far a point may move in a round, in each coordinate, metres, with boxes as parameters (a solution that
+reaches it starts another round from there)."""
 FAR_SHARE = 1e-4
 """What all the boxes left out of a point may add to the field, at most, as a share of ``u_safe``."""
 MAX_RECENTRED = 4
@@ -333,6 +335,8 @@ class Smoother:
         boxes = tuple(o for o in self.safe_zone.field.obstacles if isinstance(o, Box))
         self._boxes = boxes if len(boxes) > LOCAL_BOXES else ()
         """The boxes each evaluation point takes near it (empty: the field of every obstacle is built in)."""
+        self._index: tuple[cKDTree, float, np.ndarray] | None = None
+        """The boxes' centres, largest half-diagonal and slot columns (:meth:`_local_boxes`, built on first use)."""
         self._built: dict[tuple[int, int], _Program] = {}
         self._shared = _programs(self.safe_zone, s, bool(self._boxes)) if reuse else {}
         self._pending_build_s = 0.0
@@ -517,22 +521,41 @@ class Smoother:
 
     def _local_boxes(self, r: _Rounds) -> _LocalBoxes:
         """The boxes near each evaluation point of the round's start ``r.x0``: those whose field term can exceed
-        :data:`FAR_SHARE` of ``u_safe`` over their count within the reach (max norm) the points may move, and the
-        bound of what the others add there (:func:`apf.obstacles.box.far_bound`)."""
-        d, N = self.scene.dimension, self.settings.points
+        ``tau = FAR_SHARE u_safe / boxes`` anywhere within the reach (max norm) the points may move, and the bound
+        of what the others add there (:func:`apf.obstacles.box.far_bound`).
+
+        Only the boxes whose centre is within ``sqrt(d) (reach + cut) + h`` of a point are bounded one by one
+        (``cut`` the overshoot beyond which every term is below ``tau``, ``h`` the largest half-diagonal): any other
+        one overshoots it by more than ``reach + cut`` along some axis, and counts ``tau`` in its bound."""
+        d, N, u_safe = self.scene.dimension, self.settings.points, self.safe_zone.u_safe
+        boxes = self._boxes
+        if self._index is None:
+            lo, hi = (np.array([getattr(b, side) for b in boxes]) for side in ("lo", "hi"))
+            self._index = (cKDTree((lo + hi) / 2), float(np.linalg.norm(hi - lo, axis=1).max()) / 2,
+                           box_slots(boxes, d, len(boxes)))
+        tree, half, columns = self._index
         X0 = r.x0.reshape(N - 2, d)
         P = np.vstack([r.P0[0], X0, r.P0[-1]])
         fractions = np.arange(1, r.k + 1) / (r.k + 1)
         Z = np.vstack([X0, *[P[:-1] + t * np.diff(P, axis=0) for t in fractions]])
-        reach = max(LOCAL_REACH_M, r.h0)
-        bound = far_bound(self._boxes, Z, reach)                           # (M, boxes)
-        near = bound > FAR_SHARE * self.safe_zone.u_safe / len(self._boxes)
-        far = np.where(near, 0.0, bound).sum(axis=1)
-        count = int(near.sum(axis=1).max(initial=0))
-        slots = max(8, 8 * -(-count // 8))                               # a few program sizes, reused
-        matrix = np.hstack([box_slots([self._boxes[j] for j in np.flatnonzero(row)], d, slots) for row in near])
+        reach = LOCAL_REACH_M
+        tau = FAR_SHARE * u_safe / len(boxes)
+        cut = float(np.log(max(b.beta for b in boxes) / tau) / min(b.gamma for b in boxes))
+        candidates = tree.query_ball_point(Z, np.sqrt(d) * (reach + cut) + half)
+        i = np.repeat(np.arange(len(Z)), [len(c) for c in candidates])
+        j = np.concatenate([np.asarray(c, dtype=int) for c in candidates])
+        bound = far_bound(boxes, Z, reach, (i, j))
+        near = bound > tau
+        far = np.bincount(i, weights=np.where(near, 0.0, bound), minlength=len(Z)) \
+            + tau * (len(boxes) - np.bincount(i, minlength=len(Z)))
+        counts = np.bincount(i[near], minlength=len(Z))
+        slots = max(8, 8 * -(-int(counts.max(initial=0)) // 8))          # a few program sizes, reused
+        matrix = np.tile(box_slots((), d, slots), (1, len(Z)))
+        at = np.flatnonzero(near)
+        first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        matrix[:, i[at] * slots + (np.arange(len(at)) - first[i[at]])] = columns[:, j[at]]
         log.debug("smoother: %d to %d of %d boxes near each point (reach %.2f m, %d slots)",
-                  int(near.sum(axis=1).min(initial=0)), count, len(self._boxes), reach, slots)
+                  int(counts.min(initial=0)), int(counts.max(initial=0)), len(boxes), reach, slots)
         return _LocalBoxes(slots, matrix, far, reach, r.x0 - reach, r.x0 + reach)
 
     def _after_failure(self, r: _Rounds, sol: dict[str, Any] | None, error: str | None) -> _Next:
