@@ -97,15 +97,16 @@ def test_star_import_gives_every_public_name():
     assert set(optplan.setpoints.__all__) <= set(names)
 
 
-def test_a_default_plan_imports_no_cvxpy():
-    """The default QP solver (active set) needs no cvxpy: half a second of imports spared on every plan."""
+def test_a_default_plan_imports_no_solver_it_does_not_use():
+    """The default QP solver (active set) needs no cvxpy, OSQP or PIQP, and a plan without a flight no RotorPy:
+    half a second of imports spared on every plan (Clarabel solves the yaw profile)."""
     import subprocess
     import sys
 
     code = ("import sys, apf; from optplan import plan; r = plan(apf.load_scene('scenes/paper-2d.yaml')); "
-            "assert r.success; print('cvxpy' in sys.modules)")
+            "assert r.success; print(sorted({'cvxpy', 'osqp', 'piqp', 'rotorpy', 'clarabel'} & set(sys.modules)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False", out.stderr[-500:]
+    assert out.stdout.strip() == "['clarabel']", out.stderr[-500:]
 
 
 def test_each_stages_settings_result_and_status_come_from_optplan():
