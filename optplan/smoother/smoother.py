@@ -14,6 +14,15 @@ The method (the program itself is in :mod:`optplan.smoother.problem`):
 5. return the smoothed path only when it passes the judge and is no longer than the input; otherwise the
    planner's path unchanged, with a status that says why. Solver exceptions never escape: they become a status.
 
+Among many boxes (more than :data:`LOCAL_BOXES`) the field of every box at every sample would cost seconds an
+iteration: there each evaluation point carries as parameters only the boxes whose term can matter within
+:data:`LOCAL_REACH_M` of where the round starts it (:meth:`Smoother._local_boxes`), the program bounds the points
+to that reach, and the field's upper bound at each point is lowered by what every other box can add there
+(:func:`apf.obstacles.box.far_bound`, at most :data:`FAR_SHARE` of ``u_safe``), so ``U <= u_safe`` still holds
+for the whole field wherever the constraint does. A solution at the edge of its reach starts another round from
+there (at most :data:`MAX_RECENTRED`). The program depends only on N, the samples and the slot count, so it is
+built once for any path among any boxes.
+
 A planner's path shortened in the exact free space is taut: where it wraps an obstacle at the clearance, any
 smoother path near it is longer, so there the cap keeps (nearly) the planner's path.
 """
