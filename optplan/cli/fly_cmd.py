@@ -1,4 +1,5 @@
-"""``optplan fly OUTDIR``: fly a plan's setpoints in RotorPy, in its scene, and report the flight.
+"""``optplan fly OUTDIR``: fly a plan's setpoints (RotorPy's model and controller) in its scene and report the
+flight.
 
 What is flown is what ``optplan stream`` would send: the folder's ``setpoints.csv`` (positions, velocity and
 acceleration feed-forward, yaw and yaw rate), checked first as ``export`` and ``stream`` check it
@@ -25,7 +26,8 @@ __all__ = ["register", "add_flight_arguments", "flight_settings"]
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    p = sub.add_parser("fly", help="fly a plan's setpoints in the RotorPy simulator (the sim extra) and check it")
+    p = sub.add_parser("fly", help="fly a plan's setpoints in simulation (RotorPy's model and SE3Control; the sim "
+                       "extra) and check it")
     p.add_argument("trajectory", metavar="OUTDIR_OR_TRAJ",
                    help="an `optplan plan` output folder (its setpoints.csv is flown as `optplan stream` sends it: "
                    "positions, velocities, accelerations, yaw and yaw rate, in its scene; not its trajectory.json), "
@@ -49,7 +51,8 @@ def add_flight_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tracking-bound", type=float, default=None, metavar="M",
                    help="stated tracking-error bound of the simulated controller, metres (default 0.10): the "
                    "flight fails beyond it, and clearance is judged at clearance - bound")
-    p.add_argument("--aero", action="store_true", help="let RotorPy compute drag (SE3Control does not compensate it)")
+    p.add_argument("--aero", action="store_true",
+                   help="frame and rotor drag on (RotorPy's model; SE3Control does not compensate it)")
     p.add_argument("--sim", default=None, metavar="NAME",
                    help="the simulator: casadi (default: RotorPy's model and SE3Control in CasADi, hundreds of times "
                    "faster than real time) or rotorpy (RotorPy's own loop, about real time)")
@@ -127,7 +130,7 @@ def _fly(args: argparse.Namespace) -> int:
     if args.plot:
         out = plot_flight(result, scene, args.plot)
         print(f"optplan fly: wrote {out}", file=sys.stderr)
-    print(f"optplan fly: {'ok' if result.success else 'FAILED'}: {result.reason}; RotorPy: {result.exit}; "
+    print(f"optplan fly: {'ok' if result.success else 'FAILED'}: {result.reason}; {result.simulator}: {result.exit}; "
           f"tracking error mean {result.tracking_error_mean_m:.3f} m, max {result.tracking_error_max_m:.3f} m "
           f"(bound {result.tracking_bound_m} m); clearance as flown {result.min_clearance_m:.3f} m "
           f"(required {scene.clearance} m, judged at {result.collision_margin_m:.3f} m); "
