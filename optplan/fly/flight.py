@@ -14,7 +14,7 @@ import numpy as np
 
 from apf import Scene
 from optplan.errors import InputError
-from optplan.fly.model import RotorpyTrajectory, rotorpy_params, world_dict
+from optplan.fly.model import RotorpyTrajectory, hover_state, rotorpy_params, world_dict
 from optplan.fly.result import FlightResult, FlightStatus
 from optplan.fly.settings import FlightSettings
 from optplan.fly.simulators import REGISTRY as SIMULATORS
@@ -148,8 +148,8 @@ def fly(trajectory: Trajectory | Setpoints | None, scene: Scene, vehicle: Vehicl
         log.warning("%s", e)
         return FlightResult(FlightStatus.NOT_INSTALLED, reason=str(e), **common)
     reference = RotorpyTrajectory(setpoints)
-    problem = SimProblem(params, reference, world_dict(scene, settings), margin, settings.sim_rate_hz,
-                         reference.duration + settings.settle_time_s, settings.aero)
+    problem = SimProblem(params, reference, hover_state(reference, params), world_dict(scene, settings), margin,
+                         settings.sim_rate_hz, reference.duration + settings.settle_time_s, settings.aero)
     build = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:

@@ -112,6 +112,15 @@ def hover_rotor_speed(params: dict[str, Any]) -> float:
     return math.sqrt(params["mass"] * 9.81 / params["num_rotors"] / params["k_eta"])
 
 
+def hover_state(reference: RotorpyTrajectory, params: dict[str, Any]) -> np.ndarray:
+    """A hover at the first setpoint, with its velocity and yaw: ``x, v, q (x y z w), w, rotor speeds`` (17,)."""
+    start = reference.update(0.0)
+    half_yaw = 0.5 * float(start["yaw"])
+    q = [0.0, 0.0, math.sin(half_yaw), math.cos(half_yaw)]
+    return np.concatenate([start["x"], start["x_dot"], q, np.zeros(3),
+                           np.full(int(params["num_rotors"]), hover_rotor_speed(params))])
+
+
 def world_dict(scene: Scene, settings: FlightSettings | None = None) -> dict[str, Any]:
     """The RotorPy world map of a scene: ``{"bounds": {"extents": [...]}, "blocks": [{"extents": ...}]}``."""
     settings = settings or FlightSettings()

@@ -23,14 +23,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from apf.plugins import Line, Registry
-from optplan.fly.model import RotorpyTrajectory
 
-__all__ = ["REGISTRY", "DEFAULT_SIMULATOR", "SimExit", "SimProblem", "SimRun", "first_exit"]
+__all__ = ["REGISTRY", "DEFAULT_SIMULATOR", "Reference", "SimExit", "SimProblem", "SimRun", "first_exit"]
 
 OVER_SPEED_MPS = 20.0
 """RotorPy's check: any velocity component beyond this is a vehicle out of control, m/s."""
@@ -53,6 +52,18 @@ class SimExit(StrEnum):
     NON_FINITE = "diverged: the state is no longer finite"
 
 
+class Reference(Protocol):
+    """What the controller follows (:class:`optplan.fly.RotorpyTrajectory`): the setpoints, interpolated."""
+
+    @property
+    def duration(self) -> float: ...
+    @property
+    def setpoints(self) -> Any: ...
+    def evaluate(self, t: Any, order: int = 0) -> np.ndarray: ...
+    def yaw(self, t: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def update(self, t: float) -> dict[str, Any]: ...
+
+
 @dataclass(frozen=True)
 class SimProblem:
     """One closed-loop flight to simulate.
@@ -61,8 +72,11 @@ class SimProblem:
     ----------
     params : dict
         RotorPy's parameter set of the vehicle (:func:`optplan.fly.rotorpy_params`).
-    reference : RotorpyTrajectory
+    reference : Reference
         The setpoints, interpolated: what the controller follows (ENU, SI).
+    initial_state : array, shape (17,)
+        ``x, v, q (x y z w), w, rotor speeds``: a hover at the first setpoint, its velocity and yaw
+        (:func:`optplan.fly.model.hover_state`).
     world : dict
         RotorPy's world map (:func:`optplan.fly.model.world_dict`): the bounds and the blocks.
     safety_margin_m : float
@@ -76,23 +90,13 @@ class SimProblem:
     """
 
     params: dict[str, Any]
-    reference: RotorpyTrajectory
+    reference: Reference
+    initial_state: np.ndarray
     world: dict[str, Any]
     safety_margin_m: float
     rate_hz: float
     t_final_s: float
     aero: bool = False
-
-    @property
-    def initial_state(self) -> np.ndarray:
-        """Hover at the first setpoint, its velocity and yaw: ``x, v, q (x y z w), w, rotor speeds`` (17,)."""
-        from optplan.fly.model import hover_rotor_speed
-
-        start = self.reference.update(0.0)
-        yaw = 0.5 * float(start["yaw"])
-        q = [0.0, 0.0, np.sin(yaw), np.cos(yaw)]
-        return np.concatenate([start["x"], start["x_dot"], q, np.zeros(3),
-                               np.full(int(self.params["num_rotors"]), hover_rotor_speed(self.params))])
 
 
 @dataclass(frozen=True)
