@@ -32,7 +32,7 @@ from apf._validate import check_ordered, frozen_vector, number, positive, vector
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 
-__all__ = ["Box", "box_slots", "slot_field", "far_bound"]
+__all__ = ["Box", "box_slots", "slot_field", "slot_values", "far_bound"]
 
 DEFAULT_BETA = 1.0
 DEFAULT_GAMMA = 6.0
@@ -300,6 +300,21 @@ def slot_field(p: Any, slots: Any) -> Any:
     for k in range(1, d):
         prod = prod * denom[k, :]
     return ca.sum2(beta / prod)
+
+
+def slot_values(points: np.ndarray, columns: np.ndarray, pairs: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """:func:`slot_field` in numpy for pairs: the field term of box ``j[k]`` (a column of :func:`box_slots`'
+    ``columns``) at point ``i[k]``, ``(len(i),)``."""
+    i, j = pairs
+    P = np.atleast_2d(np.asarray(points, dtype=float))
+    d = P.shape[1]
+    c, gamma, lim = columns[:d, j].T, columns[d, j], columns[d + 1:2 * d + 1, j].T
+    a, beta = columns[2 * d + 1:3 * d + 1, j].T, columns[3 * d + 1, j]
+    z = np.clip(gamma[:, None] * (P[i] - c), -lim, lim)
+    e = np.exp(z)
+    denom = 1 + a * a + a * (e + 1 / e)
+    values: np.ndarray = beta / np.prod(denom, axis=1)
+    return values
 
 
 def far_bound(items: Sequence[Box], points: np.ndarray, reach: float,

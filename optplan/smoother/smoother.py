@@ -44,7 +44,7 @@ from scipy.spatial import cKDTree
 
 import apf
 import apf.judge
-from apf.obstacles.box import Box, box_slots, far_bound
+from apf.obstacles.box import Box, box_slots, far_bound, slot_values
 from optplan.errors import InputError
 from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
@@ -428,14 +428,14 @@ class Smoother:
         endpoint_segments``) always ``max(u_safe, _HEADROOM U, U(start), U(goal))``.
         """
         s, N = self.settings, problem.points
-        field, u_safe = self.safe_zone.field, self.safe_zone.u_safe
+        u_safe = self.safe_zone.u_safe
         n, m, k = N - 2, s.endpoint_segments, problem.samples_per_segment
         level = np.where(relax & (u0 > u_safe), _HEADROOM * u0, u_safe)
         if m:
             idx = np.arange(1, N - 1)                      # interior point i is near an endpoint: i <= m, i >= N-1-m
             seg = np.arange(N - 1)
             near = np.concatenate([(idx <= m) | (idx >= N - 1 - m), np.tile((seg < m) | (seg >= N - 1 - m), k)])
-            u_end = float(field.values(np.vstack([P[0], P[-1]])).max())
+            u_end = float(self._field(np.vstack([P[0], P[-1]])).max())
             level = np.where(near, np.maximum.reduce([level, _HEADROOM * u0, np.full(len(u0), u_end)]), level)
         relaxed = int(np.count_nonzero(u0[:n] > u_safe))
         if relax and relaxed:
@@ -496,7 +496,7 @@ class Smoother:
         Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
         u0 = r.field0.get(r.k)
         if u0 is None:                     # the initial path's field: the same in every round with k samples
-            u0 = r.field0[r.k] = self.safe_zone.field.values(np.vstack([P0[1:-1], Q]))
+            u0 = r.field0[r.k] = self._field(np.vstack([P0[1:-1], Q]))
         ub_strict = self._upper_bounds(problem, P0, u0, relax=False)
         ub_field = ub_strict if r.strict else self._upper_bounds(problem, P0, u0, relax=True)
         r.relaxed = bool(np.any(ub_field > ub_strict))
@@ -528,35 +528,56 @@ class Smoother:
         r.trust = None if local is None else (local.lbx, local.ubx)
         return sol, error
 
-    def _local_boxes(self, r: _Rounds) -> _LocalBoxes:
-        """The boxes near each evaluation point of the round's start ``r.x0``: those whose field term can exceed
-        ``tau = FAR_SHARE u_safe / boxes`` anywhere within the reach (max norm) the points may move, and the bound
-        of what the others add there (:func:`apf.obstacles.box.far_bound`).
+    def _field(self, points: np.ndarray) -> np.ndarray:
+        """The field at ``points``: exact with every obstacle built in; with boxes as parameters, the near boxes'
+        terms exactly plus at most ``FAR_SHARE u_safe`` for all the others (an upper bound within that of the
+        field: the bounds it relaxes stay on the safe side of the judge)."""
+        if not self._boxes:
+            return self.safe_zone.field.values(points)
+        i, j, tau = self._candidates(points, 0.0)
+        columns = self._box_index()[2]
+        near = np.bincount(i, weights=slot_values(points, columns, (i, j)), minlength=len(points))
+        return near + tau * (len(self._boxes) - np.bincount(i, minlength=len(points)))
 
-        Only the boxes whose centre is within ``sqrt(d) (reach + cut) + h`` of a point are bounded one by one
-        (``cut`` the overshoot beyond which every term is below ``tau``, ``h`` the largest half-diagonal): any other
-        one overshoots it by more than ``reach + cut`` along some axis, and counts ``tau`` in its bound."""
-        d, N, u_safe = self.scene.dimension, self.settings.points, self.safe_zone.u_safe
-        boxes = self._boxes
+    def _box_index(self) -> tuple[cKDTree, float, np.ndarray]:
+        """The boxes' centres (a k-d tree), largest half-diagonal and slot columns, built on first use."""
         if self._index is None:
+            boxes = self._boxes
             lo, hi = (np.array([getattr(b, side) for b in boxes]) for side in ("lo", "hi"))
             self._index = (cKDTree((lo + hi) / 2), float(np.linalg.norm(hi - lo, axis=1).max()) / 2,
-                           box_slots(boxes, d, len(boxes)))
-        tree, half, columns = self._index
+                           box_slots(boxes, self.scene.dimension, len(boxes)))
+        return self._index
+
+    def _candidates(self, Z: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """The pairs (point ``i``, box ``j``) to bound one by one at the points ``Z`` for a reach (max norm), and
+        ``tau = FAR_SHARE u_safe / boxes``: a box whose centre is farther than ``sqrt(d) (reach + cut) + h`` from a
+        point (``cut`` the overshoot beyond which every term is below ``tau``, ``h`` the largest half-diagonal)
+        overshoots it by more than ``reach + cut`` along some axis, so its term is below ``tau`` within the reach."""
+        boxes, d = self._boxes, self.scene.dimension
+        tree, half, _ = self._box_index()
+        tau = FAR_SHARE * self.safe_zone.u_safe / len(boxes)
+        cut = float(np.log(max(b.beta for b in boxes) / tau) / min(b.gamma for b in boxes))
+        found = tree.query_ball_point(Z, np.sqrt(d) * (reach + cut) + half)
+        i = np.repeat(np.arange(len(Z)), [len(c) for c in found])
+        j = np.concatenate([np.asarray(c, dtype=int) for c in found])
+        return i, j, tau
+
+    def _local_boxes(self, r: _Rounds) -> _LocalBoxes:
+        """The boxes near each evaluation point of the round's start ``r.x0``: those whose field term can exceed
+        ``tau`` (:meth:`_candidates`) anywhere within the reach the points may move, and the bound of what the
+        others add there (:func:`apf.obstacles.box.far_bound`)."""
+        d, N = self.scene.dimension, self.settings.points
+        columns = self._box_index()[2]
         X0 = r.x0.reshape(N - 2, d)
         P = np.vstack([r.P0[0], X0, r.P0[-1]])
         fractions = np.arange(1, r.k + 1) / (r.k + 1)
         Z = np.vstack([X0, *[P[:-1] + t * np.diff(P, axis=0) for t in fractions]])
         reach = LOCAL_REACH_M
-        tau = FAR_SHARE * u_safe / len(boxes)
-        cut = float(np.log(max(b.beta for b in boxes) / tau) / min(b.gamma for b in boxes))
-        candidates = tree.query_ball_point(Z, np.sqrt(d) * (reach + cut) + half)
-        i = np.repeat(np.arange(len(Z)), [len(c) for c in candidates])
-        j = np.concatenate([np.asarray(c, dtype=int) for c in candidates])
-        bound = far_bound(boxes, Z, reach, (i, j))
+        i, j, tau = self._candidates(Z, reach)
+        bound = far_bound(self._boxes, Z, reach, (i, j))
         near = bound > tau
         far = np.bincount(i, weights=np.where(near, 0.0, bound), minlength=len(Z)) \
-            + tau * (len(boxes) - np.bincount(i, minlength=len(Z)))
+            + tau * (len(self._boxes) - np.bincount(i, minlength=len(Z)))
         counts = np.bincount(i[near], minlength=len(Z))
         slots = max(8, 8 * -(-int(counts.max(initial=0)) // 8))          # a few program sizes, reused
         matrix = np.tile(box_slots((), d, slots), (1, len(Z)))
@@ -564,7 +585,7 @@ class Smoother:
         first = np.concatenate([[0], np.cumsum(counts)[:-1]])
         matrix[:, i[at] * slots + (np.arange(len(at)) - first[i[at]])] = columns[:, j[at]]
         log.debug("smoother: %d to %d of %d boxes near each point (reach %.2f m, %d slots)",
-                  int(counts.min(initial=0)), int(counts.max(initial=0)), len(boxes), reach, slots)
+                  int(counts.min(initial=0)), int(counts.max(initial=0)), len(self._boxes), reach, slots)
         return _LocalBoxes(slots, matrix, far, reach, r.x0 - reach, r.x0 + reach)
 
     def _after_failure(self, r: _Rounds, sol: dict[str, Any] | None, error: str | None) -> _Next:

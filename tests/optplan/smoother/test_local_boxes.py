@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import apf
 import optplan.smoother.smoother as smoother_module
-from apf.obstacles.box import Box, box_slots, far_bound, slot_field
+from apf.obstacles.box import Box, box_slots, far_bound, slot_field, slot_values
 from comparisons.generators import clutter
 from optplan.smoother import Smoother, SmootherSettings, SmootherStatus, clear_cache
 from optplan.smoother.problem import build_problem
@@ -39,6 +39,10 @@ def test_the_slots_field_is_the_boxes_field(d):
     for x in rng.uniform(-1, 8, (40, d)):
         assert float(slots(x, box_slots(boxes, d, 10))) == pytest.approx(float(built_in(x)), rel=1e-12, abs=1e-300)
     assert float(slots(rng.uniform(0, 6, d), box_slots([], d, 10))) == 0.0
+    points = rng.uniform(-1, 8, (20, d))                      # and in numpy, pair by pair
+    i, j = np.repeat(np.arange(20), 7), np.tile(np.arange(7), 20)
+    summed = np.bincount(i, weights=slot_values(points, box_slots(boxes, d, 7), (i, j)))
+    np.testing.assert_allclose(summed, [float(built_in(x)) for x in points], rtol=1e-12, atol=1e-300)
 
 
 @settings(max_examples=40, deadline=None)
