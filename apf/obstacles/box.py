@@ -192,6 +192,10 @@ class Box(Obstacle):
         """
         S, d = a.shape
         lo, hi = corners(items)
+        if lo.shape[0] and S:     # only a box within clearance + reach of some segment's bounding box can be near it
+            gap_lo = np.maximum(lo[None] - np.maximum(a, b)[:, None], np.minimum(a, b)[:, None] - hi[None])
+            keep = np.any(np.sum(np.maximum(gap_lo, 0.0) ** 2, axis=-1) < (clearance + reach) ** 2, axis=0)
+            lo, hi = lo[keep], hi[keep]
         if lo.shape[0] == 0:
             return [(np.zeros((0, d)), np.zeros(0)) for _ in range(S)]
         A, V = a[:, None, :], (b - a)[:, None, :]
