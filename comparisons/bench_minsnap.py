@@ -229,9 +229,8 @@ def main() -> None:
                               "retiming of the same smoothed path under the same speed and acceleration limits (axis "
                               "boxes inscribed in PX4's horizontal disc, jerk not limited: "
                               "comparisons/toppra_peer.py); ratio = duration_s / toppra_s; feasible: "
-                              "check_feasibility; flown: plan(..., flight=FlightSettings()) in RotorPy "
-                              "(hills-3arcsec not flown: "
-                              f"its world is too big for RotorPy). {toppra_summary}",
+                              "check_feasibility; flown: plan(..., flight=FlightSettings()): RotorPy's model and "
+                              f"SE3Control, simulated by the default CasADi rollout. {toppra_summary}",
                         packages=("numpy", "scipy", "toppra", "rotorpy"))
     (RESULTS / "minsnap_toppra.md").unlink()
     md += "\n" + extra.replace("# Duration against TOPP-RA", "## Duration against TOPP-RA", 1)
