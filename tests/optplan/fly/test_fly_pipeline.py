@@ -23,9 +23,8 @@ def _world_args(path):
     return ["--start=" + ",".join(map(str, start)), "--goal=" + ",".join(map(str, goal)), "--clearance", "0.3"]
 
 
-# hills-3arcsec is left to comparisons/fly_shipped.py: its 1.8 km hop takes RotorPy about 280 s to simulate
-CASES = ([(p, []) for p in SHIPPED_SCENES if p.stem != "hills-3arcsec"]
-         + [(p, _world_args(p)) for p in ROTORPY_WORLDS])
+# every shipped scene, hills-3arcsec's 1.8 km hop included (its 268 s flight checked in about a second)
+CASES = [(p, []) for p in SHIPPED_SCENES] + [(p, _world_args(p)) for p in ROTORPY_WORLDS]
 
 
 @pytest.mark.parametrize(("path", "extra"), CASES, ids=[p.stem for p, _ in CASES])
