@@ -29,7 +29,7 @@ import numpy as np
 
 from apf.plugins import Line, Registry
 
-__all__ = ["REGISTRY", "DEFAULT_SIMULATOR", "Reference", "SimExit", "SimProblem", "SimRun", "first_exit"]
+__all__ = ["REGISTRY", "Reference", "SimExit", "SimProblem", "SimRun", "first_exit"]
 
 OVER_SPEED_MPS = 20.0
 """RotorPy's check: any velocity component beyond this is a vehicle out of control, m/s."""
@@ -189,8 +189,6 @@ def _collisions(world: dict[str, Any], x: np.ndarray, margin: float, chunk: int 
 
 Simulator = Callable[[SimProblem], SimRun]
 """The protocol: a function from the problem to the states it flew."""
-
-DEFAULT_SIMULATOR = "casadi"
 
 REGISTRY: Registry[Simulator] = Registry("flight simulator", {
     "casadi": Line(f"{__name__}.casadi_se3:simulate"),

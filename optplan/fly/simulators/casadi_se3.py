@@ -24,7 +24,6 @@ with ``solve_ivp`` (RK45, its default tolerances): the two agree within micromet
 
 from __future__ import annotations
 
-import functools
 import logging
 from typing import Any
 
@@ -56,7 +55,7 @@ def simulate(problem: SimProblem) -> SimRun:
     tc = np.clip(t[:-1], 0.0, ref.duration)
     yaw, yaw_rate, _ = ref.yaw(tc)
     flat = np.vstack([ref.evaluate(tc, 0).T, ref.evaluate(tc, 1).T, ref.evaluate(tc, 2).T, yaw, yaw_rate])
-    rollout = step_function(_key(problem.params), dt, problem.aero).mapaccum("se3_rollout", steps)
+    rollout = step_function(problem.params, dt, problem.aero).mapaccum("se3_rollout", steps)
     s0 = problem.initial_state
     with np.errstate(all="ignore"):
         states = np.vstack([s0, np.asarray(rollout(s0, flat)).T])
@@ -65,23 +64,26 @@ def simulate(problem: SimProblem) -> SimRun:
     return SimRun.from_states(t[:k + 1], states[:k + 1], why)
 
 
-def _key(params: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
-    """The parameters as a hashable key (arrays as tuples), for the cache of :func:`step_function`."""
-    def frozen(v: Any) -> Any:
-        if isinstance(v, dict):
-            return tuple((k, frozen(x)) for k, x in v.items())
-        return tuple(np.asarray(v, dtype=float).ravel()) if isinstance(v, np.ndarray | list) else v
-    return tuple((k, frozen(v)) for k, v in sorted(params.items()))
+_STEPS: dict[tuple[str, float, bool], ca.Function] = {}
+"""Built step functions, by the parameters (their ``repr``), step and drag (a vehicle flown again reuses its own)."""
 
 
-@functools.lru_cache(maxsize=16)
-def step_function(key: tuple[tuple[str, Any], ...], dt: float, aero: bool) -> ca.Function:
-    """``se3_step(state, flat) -> next state``: one control step of the closed loop (see the module notes).
+def step_function(params: dict[str, Any], dt: float, aero: bool) -> ca.Function:
+    """``se3_step(state, flat) -> next state``: one control step of the closed loop (see the module notes), built
+    once per parameter set, step and drag.
 
     ``state`` is ``x, v, q (x y z w), w, rotor speeds`` (17); ``flat`` is ``x_r, v_r, a_r, yaw_r, yawdot_r`` (11).
     """
-    p = {k: (np.asarray(v) if isinstance(v, tuple) and k != "rotor_pos" else v) for k, v in key}
-    rotor_pos = np.array([np.asarray(r, dtype=float) for _, r in p["rotor_pos"]])
+    key = (repr(sorted(params.items())), dt, aero)
+    if key not in _STEPS:
+        if len(_STEPS) >= 16:
+            _STEPS.clear()
+        _STEPS[key] = _build_step(params, dt, aero)
+    return _STEPS[key]
+
+
+def _build_step(p: dict[str, Any], dt: float, aero: bool) -> ca.Function:
+    rotor_pos = np.array([np.asarray(r, dtype=float) for r in p["rotor_pos"].values()])
     model = _Model(p, rotor_pos, aero)
     s, flat = ca.SX.sym("state", 17), ca.SX.sym("flat", 11)
     cmd = model.control(s, flat)
