@@ -16,6 +16,7 @@ Headless-safe: nothing here picks a GUI backend; the CLI selects ``Agg``.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
@@ -74,12 +75,19 @@ def rounded_rectangle(lo: np.ndarray, hi: np.ndarray, radius: float, per_corner:
     (x0, y0), (x1, y1) = lo, hi
     if radius <= 0:
         return np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0)], dtype=float)
-    out = []
-    for (cx, cy), a0 in (((x1, y0), -np.pi / 2), ((x1, y1), 0.0), ((x0, y1), np.pi / 2), ((x0, y0), np.pi)):
-        a = np.linspace(a0, a0 + np.pi / 2, per_corner + 1)
-        out.append(np.column_stack([cx + radius * np.cos(a), cy + radius * np.sin(a)]))
-    out.append(out[0][:1])
-    return np.vstack(out)
+    corners = np.repeat([(x1, y0), (x1, y1), (x0, y1), (x0, y0)], per_corner + 1, axis=0)
+    ring = corners + radius * _corner_arcs(per_corner)
+    return np.vstack([ring, ring[:1]])
+
+
+@functools.cache
+def _corner_arcs(per_corner: int) -> np.ndarray:
+    """The unit circle's four quarter arcs from -90 degrees, each with ``per_corner`` segments, ``(4 (per_corner + 1),
+    2)``: the corners of :func:`rounded_rectangle` (read-only, shared)."""
+    a = np.concatenate([np.linspace(a0, a0 + np.pi / 2, per_corner + 1) for a0 in (-np.pi / 2, 0.0, np.pi / 2, np.pi)])
+    out = np.column_stack([np.cos(a), np.sin(a)])
+    out.flags.writeable = False
+    return out
 
 
 def _band_label(scene: Scene) -> str:
@@ -99,31 +107,32 @@ def _draw_obstacles(ax: Axes, scene: Scene, axes: tuple[int, int], *, alpha: flo
                     band: bool = True) -> None:
     """Every obstacle seen along the axis not in ``axes``: its outline polygons (terrain as contour lines of its
     surface in the top view), and the clearance band (boxes: the exact rounded rectangle; other types: the outline
-    of the obstacle inflated by the clearance)."""
-    from matplotlib.patches import Polygon
+    of the obstacle inflated by the clearance). The outlines and the bands are one collection each (``gid``
+    ``"obstacles"`` and ``"clearance-band"``): thousands of boxes draw in a fraction of a second."""
+    from matplotlib.collections import LineCollection, PolyCollection
 
     c = scene.clearance
-    first_band = first = True
+    rings: list[np.ndarray] = []
+    polys: list[np.ndarray] = []
     for o in scene.obstacles:
         if o.ground and 2 in axes:      # a side view: the ground is drawn under the track (_draw_ground)
             continue
         if band:
             lo, hi = o.bounding_box
-            rings = ([rounded_rectangle(lo[list(axes)], hi[list(axes)], c)] if o.kind == "box"
-                     else [np.vstack([r, r[:1]]) for r in o.inflated(c).outlines(axes)])
-            for ring in rings:
-                ax.plot(ring[:, 0], ring[:, 1], color=_BAND_COLOR, lw=1.2, zorder=4, gid="clearance-band",
-                        label=_band_label(scene) if first_band else None)
-                first_band = False
-        for poly in o.outlines(axes):
-            ax.add_patch(Polygon(poly, closed=True, facecolor=_BOX_COLOR, edgecolor="0.2", alpha=alpha, lw=0.6,
-                                 zorder=3, label=label if first else None))
-            first = False
+            rings += ([rounded_rectangle(lo[list(axes)], hi[list(axes)], c)] if o.kind == "box"
+                      else [np.vstack([r, r[:1]]) for r in o.inflated(c).outlines(axes)])
+        polys += o.outlines(axes)
         grid = getattr(o, "grid_xy", None)
         if grid is not None and tuple(axes) == (0, 1):
             x, y, z = grid()
             cs = ax.contour(x, y, z, levels=12, colors="0.35", linewidths=0.6, zorder=2)
             ax.clabel(cs, fontsize=6, fmt="%.0f m")
+    if rings:
+        ax.add_collection(LineCollection(rings, colors=_BAND_COLOR, linewidths=1.2, zorder=4, gid="clearance-band",
+                                         label=_band_label(scene)), autolim=False)
+    if polys:
+        ax.add_collection(PolyCollection(polys, closed=True, facecolors=_BOX_COLOR, edgecolors="0.2", alpha=alpha,
+                                         linewidths=0.6, zorder=3, gid="obstacles", label=label), autolim=False)
 
 
 def densify(path: np.ndarray, step: float) -> np.ndarray:
@@ -156,20 +165,25 @@ def passing(scene: Scene, points: np.ndarray, axes: tuple[int, int]) -> np.ndarr
     """
     from matplotlib.path import Path as MplPath
 
+    from apf.obstacles import ObstacleSet
+
     points = np.asarray(points, dtype=float)
     covered = np.zeros(len(points), dtype=bool)
-    entered = np.zeros(len(points), dtype=bool)
     flat = points[:, list(axes)]
-    for o, polys in _silhouettes(scene, axes):
-        on = np.zeros(len(points), dtype=bool)
-        for poly in polys:
-            on |= MplPath(poly).contains_points(flat)
-        if on.any():
-            covered |= on
-            k = np.flatnonzero(on)
-            entered[k] |= type(o).distance([o], points[k]) < 0.0
-    out: np.ndarray = covered & ~entered
-    return out
+    shown = [o for o in scene.obstacles if not (o.ground and 2 in axes)]
+    if not shown or not len(points):
+        return covered
+    # a silhouette lies in the projection of its obstacle's bounding box: only those boxes some point falls in
+    lo, hi = (np.array([o.bounding_box[k][list(axes)] for o in shown]) for k in (0, 1))
+    low, high = flat.min(axis=0), flat.max(axis=0)
+    near = np.flatnonzero(np.all((lo <= high) & (hi >= low), axis=1))
+    for o in (shown[k] for k in near if np.any(np.all((flat >= lo[k]) & (flat <= hi[k]), axis=1))):
+        for poly in o.outlines(axes):
+            covered |= MplPath(poly).contains_points(flat)
+    # a point inside an obstacle is on that obstacle's silhouette: entering one of them is being inside any
+    k = np.flatnonzero(covered)
+    covered[k[ObstacleSet(shown, scene.dimension).distance(points[k]) < 0.0]] = False
+    return covered
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -293,14 +307,15 @@ def _heat_map(ax: Axes, scene: Scene, sz: SafeZone, axes: tuple[int, int], fixed
 
 
 def _legend(ax: Any, below: bool = False) -> None:
-    """The legend, in the axes (3-D) or below them, where it hides nothing (2-D pictures)."""
+    """The legend, in the upper left corner of the axes (3-D) or below them, where it hides nothing (2-D
+    pictures)."""
     if below:   # under the tick labels and the axis label, whatever the height of the axes
         from matplotlib.transforms import offset_copy
 
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=2, fontsize=7, frameon=False,
                   bbox_transform=offset_copy(ax.transAxes, ax.figure, y=-30, units="points"))
-    else:
-        ax.legend(loc="best", fontsize=7, framealpha=0.85)
+    else:               # a fixed corner: "best" tests every drawn path, seconds among thousands of boxes
+        ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
 
 
 def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax: Any = None, *,
@@ -347,10 +362,10 @@ def plot_scene(scene: Scene, paths: Mapping[str, np.ndarray] | None = None, ax: 
             fig = plt.figure(figsize=(8, 7))
             ax = fig.add_subplot(projection="3d")
         ax.computed_zorder = False      # draw in call order: boxes, then paths, then start and goal on top
-        for o in scene.obstacles:
-            faces = [np.clip(f, scene.bounds_min, scene.bounds_max) for f in o.faces()]
-            ax.add_collection3d(Poly3DCollection(faces, facecolor=_BOX_COLOR, edgecolor="0.2",
-                                                 alpha=0.12, linewidths=0.4, zorder=1))
+        faces = [np.clip(f, scene.bounds_min, scene.bounds_max) for o in scene.obstacles for f in o.faces()]
+        if faces:                       # one collection: thousands of boxes draw in a fraction of a second
+            ax.add_collection3d(Poly3DCollection(faces, facecolor=_BOX_COLOR, edgecolor="0.2", alpha=0.12,
+                                                 linewidths=0.4, zorder=1, gid="obstacles"), autolim=False)
         for k, (axis, value) in enumerate(planes):
             ax.add_collection3d(Poly3DCollection([_plane_corners(scene, axis, value)], facecolor="tab:cyan",
                                                  edgecolor="tab:cyan", alpha=0.2, zorder=2,

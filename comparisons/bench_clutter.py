@@ -22,14 +22,18 @@ import json
 import os
 import re
 import resource
+import shutil
 import subprocess
 import sys
+import tempfile
 import time
+from collections.abc import Callable
 
 from comparisons._report import write_table
 
 SIZES = (100, 500, 1000, 5000)
-PLANNERS = ("auto", "search")
+PLANNERS = ("auto", "search", "cli")
+"""plan() with the default planner, with the roadmap search forced, and the user's whole ``optplan plan`` run."""
 TIMEOUT_S = 300.0
 OMPL_TIME_S = 30.0
 
@@ -62,9 +66,37 @@ def _one(boxes: int, planner: str) -> dict:
             "plan_s": time.perf_counter() - t0, "scene_s": t_scene, "timings_s": dict(result.timings_s)}
 
 
+def _cli(boxes: int, folder: str) -> list[str]:
+    """The user's run on the scene written as JSON in ``folder`` (not timed): ``optplan plan scene.json --out
+    DIR``, every output file (plot.png, preview.html) included."""
+    from comparisons.generators import clutter
+
+    scene = os.path.join(folder, f"clutter-{boxes}.json")
+    with open(scene, "w") as f:
+        json.dump(clutter(boxes=boxes, seed=0), f)
+    exe = shutil.which("optplan")
+    head = [exe] if exe else [sys.executable, "-c", "from optplan.cli import main; raise SystemExit(main())"]
+    return [*head, "plan", scene, "--out", os.path.join(folder, "out"), "--json"]
+
+
+def _cli_outcome(stdout: str) -> dict:
+    """What ``optplan plan --json`` printed: its status and stage timings, as :func:`_one` returns them."""
+    summary = json.loads(stdout)
+    return {"status": summary["status"], "success": bool(summary["success"]), "method": summary["planner"],
+            "timings_s": summary["timings_s"]}
+
+
 def _measure(boxes: int, planner: str) -> dict:
-    """Run :func:`_one` in a subprocess under ``/usr/bin/time -v``; its outcome, wall time and peak RSS."""
-    cmd = [sys.executable, "-m", "comparisons.bench_clutter", "--one", str(boxes), planner]
+    """Run :func:`_one` (or, for ``"cli"``, the user's ``optplan plan``) in a subprocess under ``/usr/bin/time
+    -v``; its outcome, wall time and peak RSS."""
+    if planner == "cli":
+        with tempfile.TemporaryDirectory() as folder:
+            return _run(_cli(boxes, folder), _cli_outcome)
+    return _run([sys.executable, "-m", "comparisons.bench_clutter", "--one", str(boxes), planner],
+                lambda out: json.loads([ln for ln in out.splitlines() if ln.startswith("{")][-1]))
+
+
+def _run(cmd: list[str], outcome: Callable[[str], dict]) -> dict:
     timer = os.access("/usr/bin/time", os.X_OK)
     if timer:
         cmd = ["/usr/bin/time", "-v", *cmd]
@@ -80,11 +112,14 @@ def _measure(boxes: int, planner: str) -> dict:
         rss_mb = int(found.group(1)) / 1024 if found else float("nan")
     else:
         rss_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024   # the largest child so far
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
-    if proc.returncode != 0 or not lines:
+    try:
+        found_out = outcome(proc.stdout) if proc.returncode == 0 else None
+    except (ValueError, IndexError, KeyError):
+        found_out = None
+    if found_out is None:
         tail = (proc.stderr.strip().splitlines() or ["no output"])[-1][:120]
         return {"status": f"exit {proc.returncode}: {tail}", "success": False, "wall_s": wall, "rss_mb": rss_mb}
-    return {**json.loads(lines[-1]), "wall_s": wall, "rss_mb": rss_mb}
+    return {**found_out, "wall_s": wall, "rss_mb": rss_mb}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,7 +154,10 @@ def main(argv: list[str] | None = None) -> int:
     notes = ("Scenes: comparisons.generators.clutter(boxes=N, seed=0): boxes with sides uniform in 1-3 m, not "
              "overlapping, in 100 x 100 x 20 m; start (2, 2, 10), goal (98, 98, 10), clearance 0.3 m. Each row is "
              "one fresh process under /usr/bin/time -v: wall_s and peak_rss_mb include Python's start and the "
-             "imports (about 2 s); plan_s is plan()'s own total, the sum of the stage columns. planner_vs_ompl: "
+             "imports (about 2 s); plan_s is plan()'s own total, the sum of the stage columns. The cli rows: "
+             "the user's run, `optplan plan scene.json --out DIR` on the scene written as JSON beforehand "
+             "(default planner; wall_s includes reading the scene and writing every file, plot.png and "
+             "preview.html with every box drawn). planner_vs_ompl: "
              "optplan's planner stage (safe zone, planner, its exact judge) over OMPL RRTConnect's setup and "
              f"solve with exact clearance checks (path only, {OMPL_TIME_S:.0f} s budget), same scene, same run.")
     print(write_table("clutter", rows, "plan() among many boxes: wall time and peak memory", notes,

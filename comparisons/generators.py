@@ -13,7 +13,8 @@ keywords then override (``forest(3, seed=1, pillars=16)`` is ``forest(3, seed=1,
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+import itertools
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -303,6 +304,37 @@ def window(dimension: int = 3, seed: int = 0, *, layout: WindowLayout | None = N
     return _scene(f"window-{dimension}d-s{seed}", dimension, dims, start, goal, boxes, spec)
 
 
+class _Placed:
+    """Boxes placed so far, hashed on a grid of cells as wide as the largest side: a box overlapping ``[lo, hi]``
+    has its ``lo`` in a cell from ``lo - side`` to ``hi``, so only those cells' boxes are tested (the same answer as
+    testing every box: the clutter generator's rejection test, kept fast at thousands of boxes)."""
+
+    def __init__(self, capacity: int, dimension: int, side: float):
+        self.side = side
+        self.los, self.his = np.empty((capacity, dimension)), np.empty((capacity, dimension))
+        self.count = 0
+        self.cells: dict[tuple[int, ...], list[int]] = {}
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        return zip(self.los[:self.count], self.his[:self.count], strict=True)
+
+    def _cell(self, x: np.ndarray) -> list[int]:
+        return np.floor(x / self.side).astype(int).tolist()
+
+    def overlaps(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        ranges = [range(a, b + 1) for a, b in zip(self._cell(lo - self.side), self._cell(hi), strict=True)]
+        near = [k for cell in itertools.product(*ranges) for k in self.cells.get(cell, ())]
+        return bool(near) and bool(np.any(np.all((lo < self.his[near]) & (hi > self.los[near]), axis=1)))
+
+    def add(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        self.cells.setdefault(tuple(self._cell(lo)), []).append(self.count)
+        self.los[self.count], self.his[self.count] = lo, hi
+        self.count += 1
+
+
 def clutter(dimension: int = 3, seed: int = 0, *, layout: ClutterLayout | None = None,
             **options: Any) -> dict[str, Any]:
     """``boxes`` random small axis-aligned boxes (sides uniform in ``side`` metres) in a ``size`` workspace, start and
@@ -319,20 +351,19 @@ def clutter(dimension: int = 3, seed: int = 0, *, layout: ClutterLayout | None =
     z = [dims[2] / 2] if dimension == 3 else []
     start = np.array([2.0, 2.0, *z])
     goal = np.array([dims[0] - 2.0, dims[1] - 2.0, *z])
-    los, his = np.empty((boxes, dimension)), np.empty((boxes, dimension))
-    placed, tries = 0, 0
-    while placed < boxes and tries < 50 * boxes:
+    placed = _Placed(boxes, dimension, float(side[1]))
+    tries = 0
+    while len(placed) < boxes and tries < 50 * boxes:
         tries += 1
         w = rng.uniform(side[0], side[1], dimension)
         lo = rng.uniform(0.0, dims - w)
         hi = lo + w
         if min(_point_box_gap(start, lo, hi), _point_box_gap(goal, lo, hi)) < 3 * clearance:
             continue
-        if np.any(np.all((lo < his[:placed]) & (hi > los[:placed]), axis=1)):
+        if placed.overlaps(lo, hi):
             continue
-        los[placed], his[placed] = lo, hi
-        placed += 1
-    out = [_box(lo, hi) for lo, hi in zip(los[:placed], his[:placed], strict=True)]
+        placed.add(lo, hi)
+    out = [_box(lo, hi) for lo, hi in placed]
     return _scene(f"clutter-{dimension}d-{len(out)}-s{seed}", dimension, list(dims), start, goal, out, spec)
 
 

@@ -27,3 +27,22 @@ def image_size(path: str | Path) -> tuple[int, int]:
 
     with Image.open(path) as image:
         return image.size
+
+
+def collection(ax, gid: str):
+    """The one collection a plan view draws with ``gid`` (``"obstacles"``, ``"clearance-band"``), or None."""
+    found = [c for c in ax.collections if c.get_gid() == gid]
+    assert len(found) <= 1, f"{len(found)} collections with gid {gid!r}"
+    return found[0] if found else None
+
+
+def band_rings(ax) -> list:
+    """The clearance band's rings drawn in ``ax``, each ``(n, 2)`` (empty when there is none)."""
+    bands = collection(ax, "clearance-band")
+    return [] if bands is None else list(bands.get_segments())
+
+
+def obstacle_outlines(ax) -> list:
+    """The obstacles' outline polygons drawn in ``ax`` (data coordinates), each ``(n, 2)``."""
+    polys = collection(ax, "obstacles")
+    return [] if polys is None else [p.vertices for p in polys.get_paths()]

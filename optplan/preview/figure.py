@@ -533,24 +533,29 @@ def _footprints_2d(fig: go.Figure, scene: Scene, geo: Geo) -> None:
     from apf.obstacles.box import Box
     from apf.obstacles.cylinder import Cylinder
 
-    xs: list[float | None] = []
-    ys: list[float | None] = []
-    labels: list[tuple[float, float, str]] = []
+    rings: list[np.ndarray] = []
+    heights: list[tuple[float, ...]] = []
     for o in scene.obstacles:
         if isinstance(o, Box):
             lo, hi = _box_extent(o, scene)
-            ring = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]], [lo[0], lo[1]]])
-            z: tuple[float, ...] = (float(lo[2]), float(hi[2]))
+            rings.append(np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]], [lo[0], lo[1]]]))
+            heights.append((float(lo[2]), float(hi[2])))
         elif isinstance(o, Cylinder):
             a = np.linspace(0, 2 * np.pi, CYLINDER_SIDES + 1)
-            ring = np.asarray(o.center[:2]) + o.radius * np.column_stack([np.cos(a), np.sin(a)])
-            z = tuple(o.z) if o.z is not None else (float(scene.bounds_min[-1]), float(scene.bounds_max[-1]))
-        else:
-            continue
-        lat, lon = geo.latlon(np.column_stack([ring, np.zeros(len(ring))]))
-        xs += [*lon, None]
-        ys += [*lat, None]
-        labels.append((float(lon[:-1].mean()), float(lat[:-1].mean()), f"z {z[0]:g}–{z[1]:g} m"))
+            rings.append(np.asarray(o.center[:2]) + o.radius * np.column_stack([np.cos(a), np.sin(a)]))
+            heights.append(tuple(o.z) if o.z is not None else (float(scene.bounds_min[-1]),
+                                                               float(scene.bounds_max[-1])))
+    xs: list[float | None] = []
+    ys: list[float | None] = []
+    labels: list[tuple[float, float, str]] = []
+    if rings:                           # one conversion for every ring: thousands of boxes in a blink
+        flat = np.vstack(rings)
+        lat_all, lon_all = geo.latlon(np.column_stack([flat, np.zeros(len(flat))]))
+        ends = np.cumsum([len(r) for r in rings])[:-1]
+        for lat, lon, z in zip(np.split(lat_all, ends), np.split(lon_all, ends), heights, strict=True):
+            xs += [*lon, None]
+            ys += [*lat, None]
+            labels.append((float(lon[:-1].mean()), float(lat[:-1].mean()), f"z {z[0]:g}–{z[1]:g} m"))
     if xs:
         fig.add_trace(go.Scatter(x=xs, y=ys, mode="lines", fill="toself", fillcolor="rgba(138,155,176,0.5)",
                                  line={"color": "#556"}, name="obstacles (height range labelled)", hoverinfo="skip"))

@@ -32,7 +32,10 @@ consecutive points, ``z_m = sum_v a_mv P_v``, so
     H_m = hess_p (lam_m c + lam_f w_f h_0 U / u_safe)(z_m)   (d x d, CasADi AD of the apf field at one point),
 
 assembled by one constant sparse matrix from the mapped per-point Hessians. The quadratic part's Hessian is
-CasADi AD of a small SX expression (no field in it).
+CasADi AD of a small SX expression (no field in it). The constraints' Jacobian has the same structure (row ``m``
+is ``grad c(z_m)' sum_v a_mv``): :attr:`SmoothingProblem.jacobian`, which IPOPT takes among many boxes, where
+CasADi's own AD of the mapped field costs ten times as much (``t_wall_nlp_jac_g`` 2.2 s against 0.2 s in the last
+round at 5,000 boxes).
 """
 
 from __future__ import annotations
@@ -73,6 +76,9 @@ class SmoothingProblem:
     hessian : casadi.Function
         ``(x, p, lam_f, lam_g) -> hess_x L``, the exact Hessian of the Lagrangian ``lam_f f + lam_g' g`` by its
         block structure (full symmetric; :func:`casadi.triu` of it for IPOPT).
+    jacobian : casadi.Function
+        ``(x, p) -> (g, jac_x g)`` as :func:`casadi.nlpsol`'s ``jac_g`` option takes it: the field rows' exact
+        Jacobian by the same structure (each row the gradient of ``c`` at its evaluation point times ``a_mv``).
     """
 
     nlp: dict[str, ca.MX]
@@ -81,6 +87,7 @@ class SmoothingProblem:
     samples_per_segment: int
     functions: ca.Function
     hessian: ca.Function
+    jacobian: ca.Function
     slots: int = 0
     """Boxes each evaluation point carries as parameters (0: the safe zone's field is built in)."""
 
@@ -136,14 +143,38 @@ def _quadratic_part(d: int, N: int, w_s: float, w_l: float) -> tuple[ca.SX, ca.S
     return P, q, w_s * ca.sumsqr(D2) / h0 ** 3 + w_l * (N - 1) * ca.sumsqr(D) / L0
 
 
+def _terms(N: int, fractions: np.ndarray) -> list[list[tuple[int, float]]]:
+    """``z_m = sum_v a_mv X_v`` of every evaluation point: its ``(v, a_mv)``, the interior points first, then
+    sample ``t_j`` of every segment for each j (segment i runs from ``P_i`` to ``P_{i+1}``; ``P_v`` is variable
+    ``v - 1`` when ``1 <= v <= N - 2``)."""
+    n = N - 2
+    terms: list[list[tuple[int, float]]] = [[(i, 1.0)] for i in range(n)]
+    for t in fractions:
+        for i in range(N - 1):
+            terms.append([(v - 1, a) for v, a in ((i, 1.0 - t), (i + 1, t)) if 1 <= v <= n])
+    return terms
+
+
+def _chain(d: int, N: int, fractions: np.ndarray) -> ca.DM:
+    """``dZ / dx``: the constant sparse ``(d M, d n)`` matrix of ``vec(Z) = A x`` (each evaluation point's
+    ``a_mv`` times the identity in the columns of ``X_v``)."""
+    terms = _terms(N, fractions)
+    rows: list[int] = []
+    cols: list[int] = []
+    coef: list[float] = []
+    for m, pairs in enumerate(terms):
+        for v, a in pairs:
+            rows += range(m * d, m * d + d)
+            cols += range(v * d, v * d + d)
+            coef += [a] * d
+    return ca.DM.triplet(rows, cols, coef, d * len(terms), d * (N - 2))
+
+
 def _assembly(d: int, N: int, fractions: np.ndarray) -> tuple[ca.Sparsity, ca.DM]:
     """Sparsity of ``sum_m A_m' H_m A_m`` (full, ``d n x d n``) and the constant matrix taking the stacked
     per-point Hessian blocks ``vec([H_0, ..., H_{M-1}])`` (each ``d x d``) to its nonzeros."""
     n = N - 2
-    terms: list[list[tuple[int, float]]] = [[(i, 1.0)] for i in range(n)]   # z_m = sum a_mv X_v
-    for t in fractions:
-        for i in range(N - 1):         # segment i from P_i to P_{i+1}; P_v is variable v - 1 when 1 <= v <= N - 2
-            terms.append([(v - 1, a) for v, a in ((i, 1.0 - t), (i + 1, t)) if 1 <= v <= n])
+    terms = _terms(N, fractions)
     rr: np.ndarray
     cc: np.ndarray
     rr, cc = np.meshgrid(np.arange(d), np.arange(d), indexing="ij")
@@ -200,6 +231,7 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
         u = field.U(p)
         c = ca.log(ca.fmax(u, 1e-300)) - log_u    # far from every box (or with none) U underflows to 0: no -inf
     c_fun = ca.Function("log_field", [p, S], [c], ["p", "boxes"], ["c"])
+    dc_fun = ca.Function("log_field_grad", [p, S], [c, ca.gradient(c, p)], ["p", "boxes"], ["c", "grad_c"])
     u_fun = ca.Function("field", [p, S], [u], ["p", "boxes"], ["U"])
     a, b = ca.SX.sym("a"), ca.SX.sym("b")
     h_fun = ca.Function("field_hess", [p, a, b, S], [ca.densify(ca.hessian(a * c + b * u, p)[0])],
@@ -225,10 +257,17 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
     f = quad_fun(P, q[:2 * d + 2])
     if w_f > 0:
         f = f + w_f * h0 * ca.sum2(u_fun.map(n)(X, boxes[:, :slots * n])) / u_safe
-    g = ca.vertcat(c_fun.map(M)(Z, boxes).T, (ca.sum1(D ** 2) / h0 ** 2).T,
-                   ca.sum2(ca.sqrt(ca.sum1(D ** 2) + LENGTH_EPS_M2)) / q[2 * d + 1])
+    g_rest = ca.vertcat((ca.sum1(D ** 2) / h0 ** 2).T, ca.sum2(ca.sqrt(ca.sum1(D ** 2) + LENGTH_EPS_M2)) / q[2 * d + 1])
+    g = ca.vertcat(c_fun.map(M)(Z, boxes).T, g_rest)
     nlp = {"x": x, "p": q, "f": f, "g": g}
     fun = ca.Function("smoothing_fg", [x, q], [f, g], ["x", "p"], ["f", "g"])
+
+    # exact Jacobian of the constraints by the same structure: row m is grad c(z_m)' dz_m/dx
+    c_row, grad = dc_fun.map(M)(Z, boxes)                                # 1 x M, d x M
+    per_point = ca.MX(ca.Sparsity.triplet(M, d * M, np.repeat(np.arange(M), d).tolist(), list(range(d * M))),
+                      ca.vec(grad))                                       # block-diagonal: row m holds grad c(z_m)'
+    jac = ca.vertcat(ca.mtimes(per_point, _chain(d, N, fractions)), ca.jacobian(g_rest, x))
+    jacobian = ca.Function("nlp_jac_g", [x, q], [ca.vertcat(c_row.T, g_rest), jac], ["x", "p"], ["g", "jac_g_x"])
 
     # exact Hessian of the Lagrangian by its structure
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M + N)
@@ -251,4 +290,4 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
     hess = ca.Function("smoothing_hess_l", [x, q, lam_f, lam_g], [H], ["x", "p", "lam_f", "lam_g"],
                        ["hess_gamma_x_x"])
     return SmoothingProblem(nlp=nlp, points=N, dimension=d, samples_per_segment=k, functions=fun, hessian=hess,
-                            slots=slots)
+                            jacobian=jacobian, slots=slots)

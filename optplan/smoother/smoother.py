@@ -386,6 +386,8 @@ class Smoother:
             opts["hess_lag"] = _cost_hessian(problem)
         elif not s.expand and method.hess_lag:
             opts["hess_lag"] = problem.hess_lag(upper=method.hessian_upper)
+        if slots and method.jac_g:      # thousands of box terms: the Jacobian by structure, 10x cheaper than by AD
+            opts["jac_g"] = problem.jacobian
         solver = None
         if s.jit:
             try:

@@ -74,6 +74,8 @@ class NLPMethod:
     """Takes the upper triangle of the Lagrangian's Hessian (IPOPT)."""
     hess_lag: bool = True
     """Accepts nlpsol's ``hess_lag`` option (fatrop does not)."""
+    jac_g: bool = False
+    """Accepts nlpsol's ``jac_g`` option (IPOPT)."""
     calls_back: bool = True
     """Calls nlpsol's ``iteration_callback`` every iteration (the time cap's hook)."""
 
@@ -105,7 +107,7 @@ def _fatrop(max_iter: int, tol: float, max_time_s: float) -> dict[str, Any]:
 
 
 SOLVERS: Registry[NLPMethod] = Registry("smoother solver", {
-    "ipopt": NLPMethod("ipopt", None, _ipopt, hessian_upper=True),
+    "ipopt": NLPMethod("ipopt", None, _ipopt, hessian_upper=True, jac_g=True),
     "sqpmethod-qrqp": NLPMethod("sqpmethod", "qrqp", _sqp("qrqp", {
         "print_iter": False, "print_header": False, "print_info": False, "max_iter": QRQP_MAX_ITER})),
     "sqpmethod-osqp": NLPMethod("sqpmethod", "osqp", _sqp("osqp", {

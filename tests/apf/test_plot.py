@@ -10,6 +10,7 @@ import pytest
 
 from apf import load_scene, plot_scene, point_box_distance
 from tests.common import SCENES
+from tests.figures import band_rings, collection, obstacle_outlines
 
 
 def test_2d_and_3d_pictures(tmp_path):
@@ -53,8 +54,9 @@ def test_3d_views_have_equal_scales_and_start_on_top():
         ax = plot_view(scene, {"straight": np.linspace(scene.start, scene.goal, 5)}, plane=plane)
         assert ax.get_aspect() == 1.0 and ax.get_ylim() == pytest.approx(lim)
         (start,) = [line for line in ax.get_lines() if line.get_label() == "start"]
-        assert all(p.get_alpha() < 0.5 and p.get_zorder() < start.get_zorder() for p in ax.patches)
-        assert len([line for line in ax.get_lines() if line.get_gid() == "clearance-band"]) == len(scene.obstacles)
+        boxes = collection(ax, "obstacles")
+        assert boxes.get_alpha() < 0.5 and boxes.get_zorder() < start.get_zorder()
+        assert len(obstacle_outlines(ax)) == len(band_rings(ax)) == len(scene.obstacles)
         plt.close(ax.figure)
 
 

@@ -12,7 +12,7 @@ from PIL import Image
 
 from comparisons.report import MIN_SIZES, write_report
 from tests.common import REPO
-from tests.figures import assert_nothing_cut
+from tests.figures import assert_nothing_cut, obstacle_outlines
 
 RESULTS = REPO / "comparisons" / "results"
 SUITES = sorted(p.parent.name for p in RESULTS.glob("*/results.csv"))
@@ -73,12 +73,12 @@ def test_scene_sheets_show_every_method_and_no_path_through_a_box_it_passes_over
     write_report(tmp_path / "results.csv")
     fig = next(f for f in saved_figures if any("top view" in a.get_title() for a in f.axes))
     ax = next(a for a in fig.axes if a.get_title().startswith("paper-3d-blocked"))
-    boxes = [p.get_path().transformed(p.get_patch_transform()) for p in ax.patches]
+    boxes = obstacle_outlines(ax)
     plain = [line for line in ax.get_lines() if line.get_gid() == "path"]
     for line in plain:
         xy = np.column_stack([line.get_xdata(), line.get_ydata()]).astype(float)
         xy = xy[np.isfinite(xy).all(axis=1)]
-        assert not any(MplPath(b.vertices).contains_points(xy).any() for b in boxes), line.get_label()
+        assert not any(MplPath(b).contains_points(xy).any() for b in boxes), line.get_label()
     assert any(line.get_gid() == "path-passing" for line in ax.get_lines())
     assert any(t.get_text().strip().startswith("z 0") for t in ax.texts)
     styles = {line.get_label(): (line.get_linestyle(), line.get_zorder()) for line in plain}

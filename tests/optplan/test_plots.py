@@ -14,7 +14,7 @@ import pytest
 from apf import load_scene, point_box_distance
 from optplan.cli import main
 from tests.common import SCENES
-from tests.figures import assert_nothing_cut, drawn, image_size
+from tests.figures import assert_nothing_cut, band_rings, collection, drawn, image_size
 
 
 def _plan(name, tmp_path, saved_figures):
@@ -50,12 +50,14 @@ def test_3d_start_is_drawn_over_the_boxes(tmp_path, saved_figures):
     fig, _, scene = _plan("trap-3d", tmp_path, saved_figures)        # the start sits inside a lidded box
     for ax in (_axes(fig, "top view"), _axes(fig, "side view")):
         (start,) = [line for line in ax.get_lines() if line.get_label() == "start"]
-        assert all(start.get_zorder() > p.get_zorder() and p.get_alpha() < 0.5 for p in ax.patches)
+        boxes = collection(ax, "obstacles")
+        assert start.get_zorder() > boxes.get_zorder() and boxes.get_alpha() < 0.5
     persp = next(a for a in fig.axes if a.name == "3d")
     assert persp.computed_zorder is False
-    boxes = persp.collections[: len(scene.obstacles)]
+    boxes = collection(persp, "obstacles")
+    assert len(boxes.get_paths()) == 6 * len(scene.obstacles)             # every face of every box
     start = next(c for c in persp.collections if c.get_label() == "start")
-    assert all(b.get_alpha() < 0.5 and b.get_zorder() < start.get_zorder() for b in boxes)
+    assert boxes.get_alpha() < 0.5 and boxes.get_zorder() < start.get_zorder()
 
 
 def test_speed_panels_are_scaled_to_the_data_and_each_curve_has_only_its_own_limits(tmp_path, saved_figures):
@@ -79,10 +81,9 @@ def test_2d_plan_names_the_safe_zone_and_draws_the_judged_band(tmp_path, saved_f
     texts = [t.get_text() for t in ax.get_legend().get_texts()]
     assert any(t.startswith("safe-zone boundary") and "planners" in t for t in texts)
     assert any(t.startswith("clearance band") and "judged" in t for t in texts)
-    bands = [line for line in ax.get_lines() if line.get_gid() == "clearance-band"]
+    bands = band_rings(ax)
     assert len(bands) == len(scene.obstacles)
-    for band, box in zip(bands, scene.obstacles, strict=True):         # exactly `clearance` from its box
-        ring = np.column_stack([band.get_xdata(), band.get_ydata()])
+    for ring, box in zip(bands, scene.obstacles, strict=True):         # exactly `clearance` from its box
         d = point_box_distance(ring, box.lo[None], box.hi[None])[:, 0]
         np.testing.assert_allclose(d, scene.clearance, atol=1e-9)
     # the colourbar is as tall as the axes
@@ -218,4 +219,4 @@ def test_the_ground_is_drawn_under_the_track_in_a_side_view(plan_figures):
     (snap,) = [line for line in side.get_lines() if line.get_label() == "minimum snap"]
     assert len(ground.get_ydata()) == len(snap.get_ydata())
     assert np.all(np.asarray(ground.get_ydata()) < np.asarray(snap.get_ydata(), dtype=float) + 1e-6)
-    assert not side.patches                                  # no silhouette of the hills
+    assert collection(side, "obstacles") is None              # no silhouette of the hills

@@ -77,6 +77,29 @@ def test_the_local_program_has_the_exact_hessian_of_its_lagrangian():
     np.testing.assert_allclose(H, H_ref, rtol=0, atol=1e-10 * np.abs(H_ref).max())
 
 
+@pytest.mark.parametrize(("seed", "samples", "d"), [(1, 2, 3), (5, 0, 3), (7, 3, 2)])
+def test_the_local_program_has_the_exact_jacobian_of_its_constraints(seed, samples, d):
+    """The Jacobian IPOPT is given among many boxes (by structure) is CasADi's own AD of ``g``, values and sparsity,
+    on seeded clutter and random points: the rows of the field, the spacing and the length cap."""
+    size = [20, 20, 8][:d]
+    scene = apf.scene_from_dict(clutter(d, seed=seed, boxes=80, size=size))
+    sz = apf.SafeZone.from_scene(scene)
+    N = 16
+    pr = build_problem(sz, N, samples, (1.0, 1.3, 0.5), slots=4)
+    x, q = pr.nlp["x"], pr.nlp["p"]
+    ref = ca.Function("J", [x, q], [pr.nlp["g"], ca.jacobian(pr.nlp["g"], x)])
+    rng = np.random.default_rng(seed)
+    P = np.linspace(scene.start, scene.goal, N) + rng.normal(0, 0.3, (N, d))
+    boxes = np.hstack([box_slots(list(rng.choice(sz.field.obstacles, 3, replace=False)), d, 4)
+                       for _ in range(pr.n_field)])
+    args = (P[1:-1].ravel(), pr.parameters(P[0], P[-1], 1.5, 28.0, boxes))
+    (g_ref, J_ref), (g, J) = ref(*args), pr.jacobian(*args)
+    assert J.sparsity() == J_ref.sparsity()
+    np.testing.assert_allclose(np.asarray(g), np.asarray(g_ref), rtol=0, atol=1e-12)
+    J_ref = np.asarray(J_ref)
+    np.testing.assert_allclose(np.asarray(J), J_ref, rtol=0, atol=1e-12 * np.abs(J_ref).max())
+
+
 @pytest.fixture
 def every_box_built_in(monkeypatch):
     def use() -> None:
