@@ -32,10 +32,10 @@ consecutive points, ``z_m = sum_v a_mv P_v``, so
     H_m = hess_p (lam_m c + lam_f w_f h_0 U / u_safe)(z_m)   (d x d, CasADi AD of the apf field at one point),
 
 assembled by one constant sparse matrix from the mapped per-point Hessians. The quadratic part's Hessian is
-CasADi AD of a small SX expression (no field in it). The constraints' Jacobian has the same structure (row ``m``
-is ``grad c(z_m)' sum_v a_mv``): :attr:`SmoothingProblem.jacobian`, which IPOPT takes among many boxes, where
-CasADi's own AD of the mapped field costs ten times as much (``t_wall_nlp_jac_g`` 2.2 s against 0.2 s in the last
-round at 5,000 boxes).
+CasADi AD of a small SX expression (no field in it). With boxes as parameters the constraints' Jacobian is given
+by the same structure (row ``m`` is ``grad c(z_m)' sum_v a_mv``): :attr:`SmoothingProblem.jacobian`, which IPOPT
+takes, where CasADi's own AD of the mapped field costs ten times as much (``t_wall_nlp_jac_g`` 2.2 s against 0.2 s
+in the last round at 5,000 boxes).
 """
 
 from __future__ import annotations
@@ -76,9 +76,10 @@ class SmoothingProblem:
     hessian : casadi.Function
         ``(x, p, lam_f, lam_g) -> hess_x L``, the exact Hessian of the Lagrangian ``lam_f f + lam_g' g`` by its
         block structure (full symmetric; :func:`casadi.triu` of it for IPOPT).
-    jacobian : casadi.Function
-        ``(x, p) -> (g, jac_x g)`` as :func:`casadi.nlpsol`'s ``jac_g`` option takes it: the field rows' exact
-        Jacobian by the same structure (each row the gradient of ``c`` at its evaluation point times ``a_mv``).
+    jacobian : casadi.Function or None
+        With boxes as parameters (``slots > 0``), ``(x, p) -> (g, jac_x g)`` as :func:`casadi.nlpsol`'s ``jac_g``
+        option takes it: the field rows' exact Jacobian by the same structure (each row the gradient of ``c`` at its
+        evaluation point times ``a_mv``); ``None`` otherwise (CasADi differentiates ``g``).
     """
 
     nlp: dict[str, ca.MX]
@@ -87,9 +88,9 @@ class SmoothingProblem:
     samples_per_segment: int
     functions: ca.Function
     hessian: ca.Function
-    jacobian: ca.Function
     slots: int = 0
     """Boxes each evaluation point carries as parameters (0: the safe zone's field is built in)."""
+    jacobian: ca.Function | None = None
 
     @property
     def n_interior(self) -> int:
@@ -231,7 +232,6 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
         u = field.U(p)
         c = ca.log(ca.fmax(u, 1e-300)) - log_u    # far from every box (or with none) U underflows to 0: no -inf
     c_fun = ca.Function("log_field", [p, S], [c], ["p", "boxes"], ["c"])
-    dc_fun = ca.Function("log_field_grad", [p, S], [c, ca.gradient(c, p)], ["p", "boxes"], ["c", "grad_c"])
     u_fun = ca.Function("field", [p, S], [u], ["p", "boxes"], ["U"])
     a, b = ca.SX.sym("a"), ca.SX.sym("b")
     h_fun = ca.Function("field_hess", [p, a, b, S], [ca.densify(ca.hessian(a * c + b * u, p)[0])],
@@ -262,12 +262,17 @@ def build_problem(safe_zone: SafeZone, points: int, samples_per_segment: int, we
     nlp = {"x": x, "p": q, "f": f, "g": g}
     fun = ca.Function("smoothing_fg", [x, q], [f, g], ["x", "p"], ["f", "g"])
 
-    # exact Jacobian of the constraints by the same structure: row m is grad c(z_m)' dz_m/dx
-    c_row, grad = dc_fun.map(M)(Z, boxes)                                # 1 x M, d x M
-    per_point = ca.MX(ca.Sparsity.triplet(M, d * M, np.repeat(np.arange(M), d).tolist(), list(range(d * M))),
-                      ca.vec(grad))                                       # block-diagonal: row m holds grad c(z_m)'
-    jac = ca.vertcat(ca.mtimes(per_point, _chain(d, N, fractions)), ca.jacobian(g_rest, x))
-    jacobian = ca.Function("nlp_jac_g", [x, q], [ca.vertcat(c_row.T, g_rest), jac], ["x", "p"], ["g", "jac_g_x"])
+    # with boxes as parameters, the exact Jacobian of the constraints by the same structure: row m is
+    # grad c(z_m)' dz_m/dx
+    jacobian = None
+    if slots:
+        dc_fun = ca.Function("log_field_grad", [p, S], [c, ca.gradient(c, p)], ["p", "boxes"], ["c", "grad_c"])
+        c_row, grad = dc_fun.map(M)(Z, boxes)                            # 1 x M, d x M
+        per_point = ca.MX(ca.Sparsity.triplet(M, d * M, np.repeat(np.arange(M), d).tolist(), list(range(d * M))),
+                          ca.vec(grad))                                   # block-diagonal: row m holds grad c(z_m)'
+        jac = ca.vertcat(ca.mtimes(per_point, _chain(d, N, fractions)), ca.jacobian(g_rest, x))
+        jacobian = ca.Function("nlp_jac_g", [x, q], [ca.vertcat(c_row.T, g_rest), jac], ["x", "p"],
+                               ["g", "jac_g_x"])
 
     # exact Hessian of the Lagrangian by its structure
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", M + N)

@@ -386,7 +386,7 @@ class Smoother:
             opts["hess_lag"] = _cost_hessian(problem)
         elif not s.expand and method.hess_lag:
             opts["hess_lag"] = problem.hess_lag(upper=method.hessian_upper)
-        if slots and method.jac_g:      # thousands of box terms: the Jacobian by structure, 10x cheaper than by AD
+        if problem.jacobian is not None and method.jac_g:   # boxes as parameters: by structure, 10x cheaper
             opts["jac_g"] = problem.jacobian
         solver = None
         if s.jit:

@@ -93,6 +93,7 @@ def test_the_local_program_has_the_exact_jacobian_of_its_constraints(seed, sampl
     boxes = np.hstack([box_slots(list(rng.choice(sz.field.obstacles, 3, replace=False)), d, 4)
                        for _ in range(pr.n_field)])
     args = (P[1:-1].ravel(), pr.parameters(P[0], P[-1], 1.5, 28.0, boxes))
+    assert pr.jacobian is not None and build_problem(sz, N, samples, (1.0, 1.3, 0.5)).jacobian is None
     (g_ref, J_ref), (g, J) = ref(*args), pr.jacobian(*args)
     assert J.sparsity() == J_ref.sparsity()
     np.testing.assert_allclose(np.asarray(g), np.asarray(g_ref), rtol=0, atol=1e-12)
