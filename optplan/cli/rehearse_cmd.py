@@ -40,12 +40,15 @@ def add_rehearsal_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cache", default=None, metavar="DIR",
                    help="folder of cached renders (default: $XDG_CACHE_HOME/optplan/renders)")
     p.add_argument("--no-cache", action="store_true", help="render every photo again, and keep none")
+    p.add_argument("--threads", type=int, default=-1, metavar="N",
+                   help="threads of the renders and of COLMAP (default -1: every core; 1: the same model and "
+                   "verdict on every run for a seed, COLMAP's threads making runs differ a little)")
 
 
 def rehearsal_settings(args: argparse.Namespace) -> Any:
     from optplan.rehearsal import RehearsalSettings, default_cache
 
-    kw: dict[str, Any] = {"matching": args.matching, "seed": args.seed,
+    kw: dict[str, Any] = {"matching": args.matching, "seed": args.seed, "threads": args.threads,
                           "cache": None if args.no_cache else (Path(args.cache) if args.cache else default_cache())}
     if args.width is not None:
         kw["width_px"] = args.width

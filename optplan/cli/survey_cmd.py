@@ -66,6 +66,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                    help="rehearse the photos: render them from the scene, reconstruct them with COLMAP (pip install "
                    "'optplan[rehearsal]'), write rehearsal.json, rehearsal.png; 'quick' at half the resolution "
                    "(default: only when the scene's survey.rehearsal asks for a result, then full)")
+    p.add_argument("--rehearse-threads", type=int, default=-1, metavar="N",
+                   help="threads of the rehearsal's renders and COLMAP (default -1: every core; 1: the same model "
+                   "and verdict on every run)")
     p.add_argument("--json", action="store_true", help="print summary.json to stdout")
     p.add_argument("--plot", action=argparse.BooleanOptionalAction, default=True,
                    help="draw plot.png and survey.png (default; --no-plot skips them)")
@@ -109,10 +112,13 @@ def _survey(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     settings = PlanSettings(planner=args.planner, rate_hz=args.rate, flight=flight_settings(args) if args.fly else None)
     rehearsal = None
+    if args.rehearse is None and args.rehearse_threads != -1:
+        raise InputError("optplan survey", "--rehearse-threads", args.rehearse_threads, "given without --rehearse")
     if args.rehearse is not None:
         from optplan.rehearsal import RehearsalSettings
 
-        rehearsal = RehearsalSettings.quick() if args.rehearse == "quick" else RehearsalSettings()
+        kind = RehearsalSettings.quick if args.rehearse == "quick" else RehearsalSettings
+        rehearsal = kind(threads=args.rehearse_threads)
     overrides = _overrides(args)
     out = Path(args.out) if args.out else Path("out") / safe_component(scene.name)
     if out.exists() and not out.is_dir():

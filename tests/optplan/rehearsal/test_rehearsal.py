@@ -149,13 +149,18 @@ def test_another_face_on_a_dem(tmp_path):
 def test_a_single_pass_of_parallel_photos_is_a_degenerate_model(tmp_path):
     """One horizontal pass facing a nearly planar face: the focal length is not fixed by parallel views of a plane,
     and the self-calibrated model is not the scene; the rehearsal says so (the survey itself is not refused: it
-    asked for no rehearsal result)."""
+    asked for no rehearsal result). On one thread COLMAP gives the same model on every run (on every core its
+    threads change the refined focal length in the last digits, and once, under load, a model within 10 % of the
+    camera's): the verdict is the same on every run, and so is the model when rehearsed again."""
     scene = _rough_face(tmp_path, [0])
     out = tmp_path / "out"
-    assert main(["survey", str(scene), "--out", str(out), "--no-plot", "--rehearse", "quick", "--convergence",
-                 "0"]) == 0
+    assert main(["survey", str(scene), "--out", str(out), "--no-plot", "--no-preview", "--rehearse", "quick",
+                 "--rehearse-threads", "1", "--convergence", "0"]) == 0
     r = _report(out)
     assert r["status"].startswith("failed") and "not the scene" in r["reason"]
+    assert main(["rehearse", str(out), "--quick", "--threads", "1"]) == 1
+    again = _report(out)
+    assert again["camera"] == r["camera"] and again["points"] == r["points"] and again["reason"] == r["reason"]
 
 
 def test_a_required_rehearsal_that_falls_short_fails_the_survey(tmp_path):
@@ -180,7 +185,8 @@ def test_without_pycolmap_the_message_says_what_to_install(wall, monkeypatch, ca
 
 
 @pytest.mark.parametrize("args, key", [(["--width", "10"], "width_px"), (["--features", "5"], "max_features"),
-                                       (["--require", "1.5"], "--require"), (["--seed", "-1"], "seed")])
+                                       (["--require", "1.5"], "--require"), (["--seed", "-1"], "seed"),
+                                       (["--threads", "0"], "threads")])
 def test_bad_options_exit_2_naming_them(wall, args, key, capsys):
     assert main(["rehearse", str(wall), *args]) == 2
     assert key in capsys.readouterr().err
@@ -193,6 +199,11 @@ def test_a_folder_that_is_not_a_successful_survey_is_refused(tmp_path, capsys):
     assert main(["plan", str(REPO / "scenes" / "paper-3d.yaml"), "--out", str(out), "--no-plot"]) == 0
     assert main(["rehearse", str(out)]) == 2
     assert "not a survey" in capsys.readouterr().err
+
+
+def test_rehearse_threads_without_rehearse_is_refused(tmp_path, capsys):
+    assert main(["survey", str(WALL), "--out", str(tmp_path / "o"), "--rehearse-threads", "1"]) == 2
+    assert "--rehearse-threads" in capsys.readouterr().err and not (tmp_path / "o").exists()
 
 
 def test_a_bad_rehearsal_requirement_names_its_key(tmp_path, capsys):
