@@ -114,9 +114,7 @@ def _draw_obstacles(ax: Axes, scene: Scene, axes: tuple[int, int], *, alpha: flo
     c = scene.clearance
     rings: list[np.ndarray] = []
     polys: list[np.ndarray] = []
-    for o in scene.obstacles:
-        if o.ground and 2 in axes:      # a side view: the ground is drawn under the track (_draw_ground)
-            continue
+    for o in _shown(scene, axes):
         if band:
             lo, hi = o.bounding_box
             rings += ([rounded_rectangle(lo[list(axes)], hi[list(axes)], c)] if o.kind == "box"
@@ -151,10 +149,15 @@ def densify(path: np.ndarray, step: float) -> np.ndarray:
     return np.vstack([out, path[-1:]])
 
 
+def _shown(scene: Scene, axes: tuple[int, int]) -> list[Any]:
+    """The obstacles drawn in the view of ``axes``: all but the ground in a side view (drawn under the track
+    instead, :func:`_draw_ground`)."""
+    return [o for o in scene.obstacles if not (o.ground and 2 in axes)]
+
+
 def _silhouettes(scene: Scene, axes: tuple[int, int]) -> list[tuple[Any, list[np.ndarray]]]:
-    """Each obstacle drawn in the view of ``axes`` with its outline polygons (the ground's side silhouette is not
-    drawn, so not listed)."""
-    return [(o, o.outlines(axes)) for o in scene.obstacles if not (o.ground and 2 in axes)]
+    """Each obstacle drawn in the view of ``axes`` with its outline polygons."""
+    return [(o, o.outlines(axes)) for o in _shown(scene, axes)]
 
 
 def passing(scene: Scene, points: np.ndarray, axes: tuple[int, int]) -> np.ndarray:
@@ -170,7 +173,7 @@ def passing(scene: Scene, points: np.ndarray, axes: tuple[int, int]) -> np.ndarr
     points = np.asarray(points, dtype=float)
     covered = np.zeros(len(points), dtype=bool)
     flat = points[:, list(axes)]
-    shown = [o for o in scene.obstacles if not (o.ground and 2 in axes)]
+    shown = _shown(scene, axes)
     if not shown or not len(points):
         return covered
     # a silhouette lies in the projection of its obstacle's bounding box: only those boxes some point falls in

@@ -32,7 +32,7 @@ from apf._validate import check_ordered, frozen_vector, number, positive, vector
 from apf.errors import SceneError
 from apf.obstacles.base import Obstacle, ParseContext
 
-__all__ = ["Box", "box_slots", "slot_field", "slot_values", "far_bound"]
+__all__ = ["Box", "box_slots", "corners", "slot_field", "slot_values", "far_bound"]
 
 DEFAULT_BETA = 1.0
 DEFAULT_GAMMA = 6.0

@@ -44,7 +44,7 @@ from scipy.spatial import cKDTree
 
 import apf
 import apf.judge
-from apf.obstacles.box import Box, box_slots, far_bound, slot_values
+from apf.obstacles.box import Box, box_slots, corners, far_bound, slot_values
 from optplan.errors import InputError
 from optplan.smoother.measures import bending_energy, path_length, resample
 from optplan.smoother.problem import SmoothingProblem, build_problem
@@ -493,12 +493,10 @@ class Smoother:
         r.rounds += 1
         local = self._local_boxes(r) if self._boxes else None
         problem, solver, lock, deadline = self._get(r.k, 0 if local is None else local.slots)
-        t_frac = problem.sample_fractions()
         P0 = r.P0
-        Q = np.vstack([P0[:-1] + t * np.diff(P0, axis=0) for t in t_frac]) if len(t_frac) else P0[:0]
         u0 = r.field0.get(r.k)
         if u0 is None:                     # the initial path's field: the same in every round with k samples
-            u0 = r.field0[r.k] = self._field(np.vstack([P0[1:-1], Q]))
+            u0 = r.field0[r.k] = self._field(_evaluation_points(P0, r.k))
         ub_strict = self._upper_bounds(problem, P0, u0, relax=False)
         ub_field = ub_strict if r.strict else self._upper_bounds(problem, P0, u0, relax=True)
         r.relaxed = bool(np.any(ub_field > ub_strict))
@@ -545,7 +543,7 @@ class Smoother:
         """The boxes' centres (a k-d tree), largest half-diagonal and slot columns, built on first use."""
         if self._index is None:
             boxes = self._boxes
-            lo, hi = (np.array([getattr(b, side) for b in boxes]) for side in ("lo", "hi"))
+            lo, hi = corners(boxes)
             self._index = (cKDTree((lo + hi) / 2), float(np.linalg.norm(hi - lo, axis=1).max()) / 2,
                            box_slots(boxes, self.scene.dimension, len(boxes)))
         return self._index
@@ -570,10 +568,7 @@ class Smoother:
         others add there (:func:`apf.obstacles.box.far_bound`)."""
         d, N = self.scene.dimension, self.settings.points
         columns = self._box_index()[2]
-        X0 = r.x0.reshape(N - 2, d)
-        P = np.vstack([r.P0[0], X0, r.P0[-1]])
-        fractions = np.arange(1, r.k + 1) / (r.k + 1)
-        Z = np.vstack([X0, *[P[:-1] + t * np.diff(P, axis=0) for t in fractions]])
+        Z = _evaluation_points(np.vstack([r.P0[0], r.x0.reshape(N - 2, d), r.P0[-1]]), r.k)
         reach = LOCAL_REACH_M
         i, j, tau = self._candidates(Z, reach)
         bound = far_bound(self._boxes, Z, reach, (i, j))
@@ -691,6 +686,13 @@ class Smoother:
                 keep[key] = value
         keep.setdefault("success", False)
         return keep
+
+
+def _evaluation_points(P: np.ndarray, k: int) -> np.ndarray:
+    """The program's evaluation points on the polyline ``P`` (its N points), in the order of its field
+    constraints: the interior points, then sample ``t_j = j / (k + 1)`` of every segment for each j."""
+    D = np.diff(P, axis=0)
+    return np.vstack([P[1:-1], *[P[:-1] + t * D for t in np.arange(1, k + 1) / (k + 1)]])
 
 
 def _capped(X: np.ndarray, P0: np.ndarray, length: float) -> np.ndarray:
