@@ -6,7 +6,8 @@ Given triangles ``T_1 .. T_F`` (vertices ``(V, 3)``, faces ``(F, 3)``), find for
 ``d(p) = min_f dist(p, T_f)`` to their union, for many segments ``[a, b]`` the least distance
 ``min_f min_{x in [a, b]} dist(x, T_f)``, and the side a point is on: below a height field, inside a solid.
 Every answer is exact (the same number as a brute-force pass over all triangles, up to float rounding), in memory
-bounded by blocks of :data:`apf.geometry.BLOCK_ELEMENTS` array elements, vectorised with numpy.
+bounded by blocks of :data:`apf.geometry.BLOCK_ELEMENTS` array elements, vectorised with numpy, the exact scans
+compiled (Numba, :mod:`apf.obstacles._kernels`).
 
 Method
 ------
@@ -45,7 +46,12 @@ triangle lies in its plane; for a segment 0 if it crosses the plane, else the ne
 capsule bound ``dist(c, [a, b]) - r`` of the triangle's box (centre ``c``, half-diagonal ``r``). A dropped node
 or triangle has a bound at least ``best``, which only decreases: nothing that could hold the minimum is skipped,
 and the result is the brute-force minimum (the same numbers, since the minimum over the same per-triangle values
-does not depend on the order). The descent runs in pieces of bounded size, nearest-first.
+does not depend on the order). The descent runs in pieces of bounded size, nearest-first. The exact scans (points,
+segments, plan views) run compiled, one query at a time, depth first down the same boxes, nearest child first, the
+queries taken along a Morton curve so that neighbours reuse the cache; their per-triangle values are these numpy
+kernels' written out with the same operations in the same order, so their results are the same floats (tested
+bit for bit), 4 to 9 times faster (points and segments on a 93,000-triangle DEM). The triangles and their packed
+rows are stored in the tree's order, so that a leaf's sit side by side in memory.
 Long triangles among short ones (a cylinder's sides next to its caps' fans) would keep that bound loose near
 them, so the distances run on pieces: a triangle longer than 4 times the median longest edge is bisected at the
 midpoint of its longest edge until it is not (the same set, up to the rounding of the midpoints; at most
@@ -107,14 +113,13 @@ KINDS = ("height_field", "closed", "open")
 """The kinds of surface: what "below"/"inside" means for the signed distance."""
 
 _POINT_WORK = 64      # array elements per (point, triangle) pair in _point_triangle
-_SEGMENT_WORK = 400   # per (segment, triangle) pair in _segment_triangle
-_PLAN_WORK = 40       # per (point, plan triangle) pair
 _RIM_WORK = 40        # per (segment, rim edge) pair
 _ANGLE_WORK = 40      # per (point, triangle) pair in solid_angles
 _FIRST_K = 4          # nearest centroids whose triangles are evaluated first (the first upper bound)
 _LEAF_TRIANGLES = 8   # triangles per leaf of the box hierarchy
 _BRANCH = 4           # children per node of the box hierarchy (measured: 4 ahead of 2 and 8)
 _TOP_NODES = 16       # a scan starts at the deepest level with at most this many nodes, all of them tested
+_SORT_QUERIES = 64    # compiled scans of at least this many queries take them in Morton order
 _LEAF = 32            # k-d tree leaf size (measured: 16 to 64 alike, 32 a little ahead)
 _RADIUS_CLASS = 4.0   # radii within this factor share a k-d tree
 _MAX_CLASSES = 6
@@ -342,16 +347,17 @@ class _Tree:
         grow = guard * max(1.0, float(-lo_t.min()), float(hi_t.max()))   # the kernels' rounding of a + ab, a + ac
         self.boxes = np.concatenate([lo_t - grow, hi_t + grow], axis=1)          # (n, 2 d) per triangle
         centre = 0.5 * (lo_t + hi_t)
-        c0, span = centre.min(axis=0), float(np.ptp(centre, axis=0).max())
-        cells = np.clip((centre - c0) * ((2 ** 21 - 1) / span if span > 0 else 0.0), 0, 2 ** 21 - 1)
-        g = cells.astype(np.uint64)
-        code = np.zeros(n, dtype=np.uint64)
-        for axis in range(d):
-            code |= _spread(g[:, axis]) << np.uint64(axis)
-        order = np.argsort(code, kind="stable")
+        self.c0, self.span = centre.min(axis=0), float(np.ptp(centre, axis=0).max())
+        order = np.argsort(self._morton(centre), kind="stable")
+        # the triangles are kept in this order (the owner's per-triangle rows too: ``rows[tree.order]``), so that a
+        # leaf's triangles sit side by side in memory; numbers ``j`` in and out of the tree are of that order
+        self.order = order
+        self.rank = np.empty(n, dtype=np.intp)
+        self.rank[order] = np.arange(n)
+        self.boxes = self.boxes[order]
         leaves = -(-n // _LEAF_TRIANGLES)
         self.n = n
-        self.perm = np.concatenate([order, np.full(leaves * _LEAF_TRIANGLES - n, n)])   # n: no triangle (padding)
+        self.perm = np.concatenate([np.arange(n), np.full(leaves * _LEAF_TRIANGLES - n, n)])   # n: none (padding)
         empty = np.r_[np.full(d, np.inf), np.full(d, -np.inf)]
         levels = [_merge(np.vstack([self.boxes, empty])[self.perm].reshape(leaves, _LEAF_TRIANGLES, 2 * d))]
         while len(levels[-1]) > 1:
@@ -363,42 +369,68 @@ class _Tree:
             levels.append(_merge(L.reshape(m, _BRANCH, 2 * d)))
         self.levels = levels[::-1]                            # the root first, the leaves last
         self.top = max(k for k, L in enumerate(self.levels) if len(L) <= _TOP_NODES)
+        # the compiled scans' view (apf.obstacles._kernels): every level's boxes in one array, where each level
+        # starts in it, the triangles' boxes
+        self.compiled = (np.ascontiguousarray(np.concatenate(self.levels)),
+                         np.cumsum([0] + [len(L) for L in self.levels]).astype(np.int64), self.boxes)
         self.kd = cKDTree((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0, leafsize=_LEAF, balanced_tree=False,
                           compact_nodes=False) if nearest else None
 
-    def holding(self, q: np.ndarray, evaluate: Callable[[np.ndarray, np.ndarray], np.ndarray], work: int,
-                out: np.ndarray, *, add: bool = False) -> np.ndarray:
-        """Fold ``evaluate(i, j)`` into ``out`` (the least value, or with ``add`` the sum), in place, over every
-        triangle ``j`` whose box holds the point ``q_i`` (boxes grown by the guard): root to leaves, a node is
-        kept while its box holds the point."""
-        n, d = len(q), self.d
-        last = len(self.levels) - 1
-        cap = max(_BRANCH, BLOCK_ELEMENTS // 64)
-        stack = [(0, np.arange(r, min(r + cap, n)), np.zeros(min(r + cap, n) - r, dtype=np.intp))
-                 for r in range(0, n, cap)][::-1]
-        fold = np.add if add else np.minimum
-        while stack:
-            k, i, node = stack.pop()
-            box = (self.boxes[node] if k > last else self.levels[k][node])
-            c = q[i]
-            keep = np.flatnonzero(np.all((box[:, :d] <= c) & (c <= box[:, d:]), axis=1))
-            i, node = i[keep], node[keep]
-            if i.size == 0:
-                continue
-            if k > last:                                       # triangles held: evaluate
-                for r in range(0, i.size, max(1, BLOCK_ELEMENTS // max(work, 8))):
-                    ii, jj = i[r:r + BLOCK_ELEMENTS // max(work, 8)], node[r:r + BLOCK_ELEMENTS // max(work, 8)]
-                    fold.at(out, ii, evaluate(ii, jj))
-                continue
-            width = _LEAF_TRIANGLES if k == last else _BRANCH
-            child = (node[:, None] * width + np.arange(width)).ravel()
-            i = np.repeat(i, width)
-            if k == last:
-                child = self.perm[child]
-                real = np.flatnonzero(child < self.n)
-                i, child = i[real], child[real]
-            for r in range(0, i.size, cap)[::-1]:
-                stack.append((k + 1, i[r:r + cap], child[r:r + cap]))
+    def _morton(self, x: np.ndarray) -> NDArray[np.uint64]:
+        """Morton codes of the points ``x`` ``(n, d)`` on the grid of the triangles' box centres (clamped to it)."""
+        cells = np.clip((x - self.c0) * ((2 ** 21 - 1) / self.span if self.span > 0 else 0.0), 0, 2 ** 21 - 1)
+        g = cells.astype(np.uint64)
+        code = np.zeros(len(x), dtype=np.uint64)
+        for axis in range(self.d):
+            code |= _spread(g[:, axis]) << np.uint64(axis)
+        return code
+
+    def _sweep(self, centre: np.ndarray) -> IntArray:
+        """The queries in the order the compiled scans take them: along the Morton curve of their centres (nearby
+        queries one after the other walk the same nodes and triangles, which stay in the cache: 2.3 against 11 us
+        a point, measured on a 93,000-triangle DEM)."""
+        if len(centre) < _SORT_QUERIES:
+            return np.arange(len(centre))
+        order: IntArray = np.argsort(self._morton(centre), kind="stable")
+        return order
+
+    def points(self, p: np.ndarray, T: np.ndarray, plane: np.ndarray, out: np.ndarray, tol: np.ndarray) -> np.ndarray:
+        """``out[i] = min(out[i], least distance from p_i to a triangle T_j)``, in place (compiled: the scan of
+        :meth:`scan` for one query at a time, the same values; within ``tol_i`` above it)."""
+        from apf.obstacles import _kernels
+
+        k = self._sweep(p)
+        o = out[k]
+        _kernels.point_distances(np.ascontiguousarray(p[k]), np.ascontiguousarray(tol[k]), self.compiled, (T, plane),
+                                 o)
+        out[k] = o
+        return out
+
+    def segments(self, a: np.ndarray, b: np.ndarray, T: np.ndarray, plane: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``out[i] = min(out[i], least distance between the segment a_i b_i and a triangle T_j)``, in place
+        (compiled; the values of :meth:`scan` with :func:`_segment_triangle`)."""
+        from apf.obstacles import _kernels
+
+        k = self._sweep(0.5 * (a + b))
+        o = out[k]
+        _kernels.segment_distances(np.ascontiguousarray(a[k]), np.ascontiguousarray(b[k]), self.compiled, (T, plane),
+                                   o)
+        out[k] = o
+        return out
+
+    def plan(self, q: np.ndarray, hp: np.ndarray | None, data: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Over the plan-view triangles (rows of ``data``, :class:`_Plan`) whose boxes hold each point ``q_i``: with
+        ``hp`` None, ``out[i]`` the least height of those ``q_i`` is over; else the sum of the weights of those
+        crossed by the ray up from height ``hp_i`` (compiled, in place)."""
+        from apf.obstacles import _kernels
+
+        k = self._sweep(q)
+        o, Q = out[k], np.ascontiguousarray(q[k])
+        if hp is None:
+            _kernels.plan_heights(Q, self.compiled, data, o)
+        else:
+            _kernels.plan_crossings(Q, np.ascontiguousarray(hp[k]), self.compiled, data, o)
+        out[k] = o
         return out
 
     def nearest(self, centre: np.ndarray, k: int) -> np.ndarray:
@@ -406,7 +438,8 @@ class _Tree:
         assert self.kd is not None          # a tree built for distances (nearest=True): only those are asked
         k = min(k, self.kd.n)
         _, j = self.kd.query(centre, k=k)
-        return np.asarray(j).reshape(len(centre), k)
+        out: IntArray = self.rank[np.asarray(j).reshape(len(centre), k)]
+        return out
 
     def scan(self, queries: _Queries, out: np.ndarray, *, tol: float | np.ndarray = 0.0) -> np.ndarray:
         """``out[i] = min(out[i], evaluate(i, j))`` over every triangle ``j`` that could be below ``out[i] - tol[i]``,
@@ -563,39 +596,22 @@ class _Plan:
         # whose size is at most twice the largest coordinate) reaches outside a triangle
         self.index = _Tree(np.ascontiguousarray(tri[:, :, :2]), guard=4 * _PLAN_TOL, nearest=False) if len(tri) \
             else None
-
-    def _bary(self, q: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        D = self.data[j]
-        x = q - D[:, 0:2]
-        v = D[:, 2] * x[:, 0] + D[:, 3] * x[:, 1]
-        w = D[:, 4] * x[:, 0] + D[:, 5] * x[:, 1]
-        h = D[:, 6] + v * (D[:, 7] - D[:, 6]) + w * (D[:, 8] - D[:, 6])
-        return v, w, h
+        if self.index is not None:
+            self.data = np.ascontiguousarray(self.data[self.index.order])
 
     def heights(self, q: np.ndarray) -> np.ndarray:
         """The height along ``u`` of the surface over each plan point ``q`` (``(n, 2)``), the least over the triangles
-        holding it (``inf`` over none)."""
-        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
-            v, w, h = self._bary(q[i], j)
-            inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
-            return np.where(inside, h, np.inf)
-
+        holding it (``inf`` over none): those within the barycentric tolerance :data:`_PLAN_TOL`."""
         out = np.full(len(q), np.inf)
-        return out if self.index is None else self.index.holding(q, evaluate, _PLAN_WORK, out)
+        return out if self.index is None else self.index.plan(q, None, self.data, out)
 
     def crossings(self, points: np.ndarray) -> np.ndarray:
         """The signed crossings of the ray from each point along ``+u``: the sum over the triangles it crosses
         (strictly inside their projection, beyond the point) of their weight, positive where the triangle's normal
         points along ``u`` (the ray leaves through it), negative where against."""
         Q = points @ self.basis.T
-        q, hp = Q[:, :2], Q[:, 2]
-
-        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
-            v, w, h = self._bary(q[i], j)
-            return np.where((v > 0) & (w > 0) & (v + w < 1) & (h > hp[i]), self.data[j, 9], 0.0)
-
-        out = np.zeros(len(q))
-        return out if self.index is None else self.index.holding(q, evaluate, _PLAN_WORK, out, add=True)
+        out = np.zeros(len(Q))
+        return out if self.index is None else self.index.plan(Q[:, :2], Q[:, 2], self.data, out)
 
 
 def _edge_keys(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -890,12 +906,15 @@ class TriangleSurface:
         s(self, "_lo", lo)
         s(self, "_hi", hi)
         tri = _pieces(self.triangles)
+        tree = _Tree(tri)
         T = _pack(tri)
-        s(self, "_T", T)
-        plane = np.ascontiguousarray(np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])]))
+        plane = np.column_stack([T[:, 9:12], _dot(T[:, 9:12], T[:, 0:3])])   # n . x = offset (n = 0 if thin)
+        T, plane = np.ascontiguousarray(T[tree.order]), np.ascontiguousarray(plane[tree.order])   # the tree's order
+        T.setflags(write=False)
         plane.setflags(write=False)
-        s(self, "_plane", plane)                     # n . x = offset: the triangles' planes (n = 0 if thin)
-        s(self, "_tree", _Tree(tri))
+        s(self, "_T", T)
+        s(self, "_plane", plane)
+        s(self, "_tree", tree)
         s(self, "_plans", None)
         s(self, "_rim", None)
 
@@ -959,6 +978,8 @@ class TriangleSurface:
         if tol.ndim > 1 or (tol.ndim == 1 and tol.shape != (len(p),)) or not np.all(tol >= 0):
             raise ArgumentError(f"tol must be a number >= 0 or one per point, got shape {tol.shape}")
         T, plane = self._T, self._plane
+        if not tol.any():                                      # exact: the compiled scan, the same numbers
+            return self._tree.points(p, T, plane, np.full(len(p), np.inf), np.zeros(len(p)))
 
         def lower(i: IntArray, j: IntArray) -> FloatArray:      # the triangle lies in its plane
             q = plane[j]
@@ -985,24 +1006,7 @@ class TriangleSurface:
         return out
 
     def _segment(self, a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray) -> np.ndarray:
-        d = b - a
-        dd = _dot(d, d)
-        T, plane, boxes = self._T, self._plane, self._tree.boxes
-
-        # the capsule around the segment and the triangle's box, and the triangle's plane
-        def lower(i: IntArray, j: IntArray) -> FloatArray:
-            q, box = plane[j], boxes[j]
-            ha, hb = _dot(q[:, :3], a[i]) - q[:, 3], _dot(q[:, :3], b[i]) - q[:, 3]
-            gap = np.where(ha * hb <= 0, 0.0, np.minimum(np.abs(ha), np.abs(hb)))
-            centre, half = 0.5 * (box[:, :3] + box[:, 3:]), 0.5 * _norm(box[:, 3:] - box[:, :3])
-            return np.maximum(_point_segment(centre, a[i], d[i], dd[i]) - half, gap)
-
-        def evaluate(i: IntArray, j: IntArray) -> FloatArray:
-            return _segment_triangle(a[i], b[i], T[j])
-
-        qbox = np.concatenate([np.minimum(a, b), np.maximum(a, b)], axis=1)
-        queries = _Queries(0.5 * (a + b), 0.5 * np.sqrt(dd), evaluate, _SEGMENT_WORK, lower=lower, qbox=qbox)
-        return self._tree.scan(queries, np.minimum(da, db))
+        return self._tree.segments(a, b, self._T, self._plane, np.minimum(da, db))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance, ``(n,)``: negative below a height field (over its footprint) or inside a closed mesh;

@@ -1,0 +1,287 @@
+"""Compiled (Numba) scans of :class:`apf.obstacles.triangles._Tree`: one query at a time down the box hierarchy.
+
+Problem
+-------
+The least distance from each point (or segment) to a set of triangles, and the triangles whose plan view holds a
+point, over a bounding-box hierarchy: the scans of :mod:`apf.obstacles.triangles`, whose numpy form walks all
+queries of a batch level by level and so pays numpy's per-call overhead at every level of every batch.
+
+Method
+------
+The same hierarchy (a flat array of the nodes' boxes, root first, children of node ``i`` of a level at
+``B i .. B i + B - 1`` of the next; leaf ``i`` holds the triangles ``L i .. L i + L - 1`` of the tree's order),
+walked depth first for one query, nearest child first, a node dropped when its lower bound is not below
+the least value found so far; the per-triangle values are the numpy kernels' (:func:`_point_triangle`,
+:func:`_segment_triangle`, the plan view's barycentric test) written out per coordinate **with the same operations
+in the same order**, so each value is the same float (IEEE arithmetic, no contraction, no fast-math) and the least
+of them does not depend on the order they are met: the results equal the numpy scans' bit for bit (tested). Bounds
+only decide what is skipped; a triangle is skipped only where its bound is not below the value already found.
+
+Compiled once per machine on first use (``cache=True``: Numba keeps the machine code beside this file or in its
+cache folder); imported lazily, so importing :mod:`apf` does not import Numba.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from apf.obstacles.triangles import _BRANCH as BRANCH
+from apf.obstacles.triangles import _LEAF_TRIANGLES as LEAF
+from apf.obstacles.triangles import _PLAN_TOL as PLAN_TOL
+
+__all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings"]
+
+_STACK = 256      # depth-first stack per query: at most (depth * (BRANCH - 1) + 1) entries are ever held
+_jit = njit(cache=True, nogil=True, error_model="numpy")   # x / 0 is inf or nan, as in numpy
+Query = tuple[float, float, float, float, float, float, float]
+"""A query of a scan: ``(a, b, reach)`` flattened, a point ``a = b`` with ``reach = 0``, or the segment ``a b`` with
+``reach`` half its length."""
+
+
+@_jit
+def _dot3(x0: float, x1: float, x2: float, y0: float, y1: float, y2: float) -> float:
+    """``x . y`` summed as numpy's ``einsum("...k,...k->...")`` sums three terms here (first and last, then the
+    middle: measured on arrays of 5 to 100,000 rows), so that the values are the numpy kernels' bit for bit."""
+    return (x0 * y0 + x2 * y2) + x1 * y1
+
+
+@_jit
+def _point_segment0(r0: float, r1: float, r2: float, d0: float, d1: float, d2: float, dd: float) -> float:
+    t = _dot3(r0, r1, r2, d0, d1, d2) / (dd if dd > 0 else 1.0)
+    t = min(max(t, 0.0), 1.0)
+    x0, x1, x2 = r0 - t * d0, r1 - t * d1, r2 - t * d2
+    return math.sqrt(_dot3(x0, x1, x2, x0, x1, x2))
+
+
+@_jit
+def _point_triangle(p0: float, p1: float, p2: float, T: np.ndarray, j: int) -> float:
+    a0, a1, a2 = p0 - T[j, 0], p1 - T[j, 1], p2 - T[j, 2]
+    if (_dot3(T[j, 12], T[j, 13], T[j, 14], a0, a1, a2) >= 0 and _dot3(T[j, 15], T[j, 16], T[j, 17], a0, a1, a2)
+            >= T[j, 24] and _dot3(T[j, 18], T[j, 19], T[j, 20], a0, a1, a2) >= T[j, 25]):
+        return abs(_dot3(T[j, 9], T[j, 10], T[j, 11], a0, a1, a2))
+    ab0, ab1, ab2, ac0, ac1, ac2 = T[j, 3], T[j, 4], T[j, 5], T[j, 6], T[j, 7], T[j, 8]
+    e_ab = _point_segment0(a0, a1, a2, ab0, ab1, ab2, T[j, 21])
+    e_ac = _point_segment0(a0, a1, a2, ac0, ac1, ac2, T[j, 22])
+    e_bc = _point_segment0(a0 - ab0, a1 - ab1, a2 - ab2, ac0 - ab0, ac1 - ab1, ac2 - ab2, T[j, 23])
+    return min(min(e_ab, e_ac), e_bc)
+
+
+@_jit
+def _unit(x: float) -> float:
+    """``clip(nan_to_num(x, nan=0, posinf=0, neginf=0), 0, 1)``."""
+    if not math.isfinite(x):
+        return 0.0
+    return min(max(x, 0.0), 1.0)
+
+
+@_jit
+def _segment_triangle(q: Query, T: np.ndarray, j: int) -> float:
+    a0, a1, a2, b0, b1, b2, _ = q
+    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+    dd = _dot3(d0, d1, d2, d0, d1, d2)
+    out = min(_point_triangle(a0, a1, a2, T, j), _point_triangle(b0, b1, b2, T, j))
+    A0, A1, A2 = T[j, 0], T[j, 1], T[j, 2]
+    ab0, ab1, ab2, ac0, ac1, ac2 = T[j, 3], T[j, 4], T[j, 5], T[j, 6], T[j, 7], T[j, 8]
+    B0, B1, B2 = A0 + ab0, A1 + ab1, A2 + ab2
+    for V0, V1, V2 in ((A0, A1, A2), (B0, B1, B2), (A0 + ac0, A1 + ac1, A2 + ac2)):
+        out = min(out, _point_segment0(V0 - a0, V1 - a1, V2 - a2, d0, d1, d2, dd))
+    for P0, P1, P2, E0, E1, E2 in ((A0, A1, A2, ab0, ab1, ab2), (A0, A1, A2, ac0, ac1, ac2),
+                                   (B0, B1, B2, ac0 - ab0, ac1 - ab1, ac2 - ab2)):
+        r0, r1, r2 = a0 - P0, a1 - P1, a2 - P2
+        ee, bb = _dot3(E0, E1, E2, E0, E1, E2), _dot3(d0, d1, d2, E0, E1, E2)
+        c, f = _dot3(d0, d1, d2, r0, r1, r2), _dot3(E0, E1, E2, r0, r1, r2)
+        den = dd * ee - bb * bb
+        s, t = _unit((bb * f - c * ee) / den), _unit((dd * f - bb * c) / den)
+        x0, x1, x2 = r0 + s * d0 - t * E0, r1 + s * d1 - t * E1, r2 + s * d2 - t * E2
+        out = min(out, math.sqrt(_dot3(x0, x1, x2, x0, x1, x2)))
+    n0, n1, n2 = T[j, 9], T[j, 10], T[j, 11]
+    da = _dot3(n0, n1, n2, a0 - A0, a1 - A1, a2 - A2)
+    db = _dot3(n0, n1, n2, b0 - A0, b1 - A1, b2 - A2)
+    if (da > 0 and db < 0) or (da < 0 and db > 0):
+        k = da / (da - db)
+        x0, x1, x2 = a0 + k * d0 - A0, a1 + k * d1 - A1, a2 + k * d2 - A2
+        if (_dot3(T[j, 12], T[j, 13], T[j, 14], x0, x1, x2) >= 0
+                and _dot3(T[j, 15], T[j, 16], T[j, 17], x0, x1, x2) >= T[j, 24]
+                and _dot3(T[j, 18], T[j, 19], T[j, 20], x0, x1, x2) >= T[j, 25]):
+            out = 0.0
+    return out
+
+
+@_jit
+def _box_gap(c0: float, c1: float, c2: float, box: np.ndarray, i: int) -> float:
+    """Distance from the point ``c`` to the box ``box[i]`` (rows ``lo, hi``)."""
+    g0 = max(max(box[i, 0] - c0, c0 - box[i, 3]), 0.0)
+    g1 = max(max(box[i, 1] - c1, c1 - box[i, 4]), 0.0)
+    g2 = max(max(box[i, 2] - c2, c2 - box[i, 5]), 0.0)
+    return math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+
+
+@_jit
+def _lower(q: Query, box: np.ndarray, i: int) -> float:
+    """A lower bound of the distance from the query ``q`` (:data:`Query`) to anything in the box ``box[i]``: from
+    its centre less its reach, and for a segment from its own box."""
+    a0, a1, a2, b0, b1, b2, reach = q
+    if reach == 0:
+        return _box_gap(a0, a1, a2, box, i)
+    lb = _box_gap(0.5 * (a0 + b0), 0.5 * (a1 + b1), 0.5 * (a2 + b2), box, i) - reach
+    g0 = max(max(box[i, 0] - max(a0, b0), min(a0, b0) - box[i, 3]), 0.0)
+    g1 = max(max(box[i, 1] - max(a1, b1), min(a1, b1) - box[i, 4]), 0.0)
+    g2 = max(max(box[i, 2] - max(a2, b2), min(a2, b2) - box[i, 5]), 0.0)
+    return max(lb, math.sqrt(g0 * g0 + g1 * g1 + g2 * g2))
+
+
+@_jit
+def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
+    """A lower bound of the distance from the query to the triangle ``j``: to its plane (0 if a segment crosses
+    it)."""
+    a0, a1, a2, b0, b1, b2, reach = q
+    ha = _dot3(plane[j, 0], plane[j, 1], plane[j, 2], a0, a1, a2) - plane[j, 3]
+    if reach == 0:
+        return float(abs(ha))
+    hb = _dot3(plane[j, 0], plane[j, 1], plane[j, 2], b0, b1, b2) - plane[j, 3]
+    return 0.0 if ha * hb <= 0 else min(abs(ha), abs(hb))
+
+
+@_jit
+def _leaf(q: Query, node: int, best: float, tol: float, boxes: np.ndarray,
+          surface: tuple[np.ndarray, np.ndarray]) -> float:
+    """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it."""
+    T, plane = surface
+    for j in range(node * LEAF, min((node + 1) * LEAF, len(boxes))):
+        if _lower(q, boxes, j) < best - tol and _plane_gap(q, plane, j) < best - tol:
+            v = _point_triangle(q[0], q[1], q[2], T, j) if q[6] == 0 else _segment_triangle(q, T, j)
+            best = min(best, v)
+    return best
+
+
+@_jit
+def _scan(q: Query, best: float, tol: float,
+          tree: tuple[np.ndarray, np.ndarray, np.ndarray], surface: tuple[np.ndarray, np.ndarray],
+          stack: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    """The least value over every triangle that could be below ``best - tol``, from ``best``: depth first from
+    the root, the nearest child first, a node dropped when its bound is not below the least value found."""
+    nodes, starts, boxes = tree
+    last = len(starts) - 2                              # the leaves' level
+    node_of, level_of, bound_of = stack
+    bounds, order = np.empty(BRANCH), np.empty(BRANCH, dtype=np.int64)
+    node_of[0], level_of[0], bound_of[0] = 0, 0, 0.0
+    top = 1
+    while top > 0:
+        top -= 1
+        node, level = node_of[top], level_of[top]
+        if not bound_of[top] < best - tol:
+            continue
+        if level == last:
+            best = _leaf(q, node, best, tol, boxes, surface)
+            continue
+        for c in range(BRANCH):
+            bounds[c], order[c] = _lower(q, nodes, starts[level + 1] + node * BRANCH + c), c
+        for c in range(1, BRANCH):                      # by decreasing bound: the nearest is pushed last
+            k = c
+            while k > 0 and bounds[order[k - 1]] < bounds[order[k]]:
+                order[k - 1], order[k] = order[k], order[k - 1]
+                k -= 1
+        for o in order:
+            if bounds[o] < best - tol:
+                node_of[top], level_of[top], bound_of[top] = node * BRANCH + o, level + 1, bounds[o]
+                top += 1
+    return best
+
+
+@_jit
+def _stack() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return np.empty(_STACK, dtype=np.int64), np.empty(_STACK, dtype=np.int64), np.empty(_STACK)
+
+
+@_jit
+def point_distances(P: np.ndarray, tol: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray],
+                    surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
+    """``out[i] = min(out[i], least point-triangle distance of P[i])`` (within ``tol[i]`` above it)."""
+    stack = _stack()
+    for i in range(len(P)):
+        p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
+        out[i] = _scan((p0, p1, p2, p0, p1, p2, 0.0), out[i], tol[i], tree, surface, stack)
+
+
+@_jit
+def segment_distances(A: np.ndarray, B: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray],
+                      surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
+    """``out[i] = min(out[i], least segment-triangle distance of A[i] B[i])``."""
+    stack = _stack()
+    for i in range(len(A)):
+        d0, d1, d2 = B[i, 0] - A[i, 0], B[i, 1] - A[i, 1], B[i, 2] - A[i, 2]
+        reach = 0.5 * math.sqrt(_dot3(d0, d1, d2, d0, d1, d2))
+        out[i] = _scan((A[i, 0], A[i, 1], A[i, 2], B[i, 0], B[i, 1], B[i, 2], reach), out[i], 0.0, tree, surface,
+                       stack)
+
+
+@_jit
+def _holds(box: np.ndarray, i: int, q0: float, q1: float) -> bool:
+    return bool(box[i, 0] <= q0 and box[i, 1] <= q1 and q0 <= box[i, 2] and q1 <= box[i, 3])
+
+
+@_jit
+def _plan_leaf(crossing: bool, q: tuple[float, float, float], node: int, out: float, boxes: np.ndarray,
+               D: np.ndarray) -> float:
+    """``out`` folded over the plan-view triangles of the leaf ``node`` whose boxes hold the point."""
+    q0, q1, hp = q
+    for j in range(node * LEAF, min((node + 1) * LEAF, len(boxes))):
+        if not _holds(boxes, j, q0, q1):
+            continue
+        x0, x1 = q0 - D[j, 0], q1 - D[j, 1]
+        v = D[j, 2] * x0 + D[j, 3] * x1
+        w = D[j, 4] * x0 + D[j, 5] * x1
+        h = D[j, 6] + v * (D[j, 7] - D[j, 6]) + w * (D[j, 8] - D[j, 6])
+        if crossing:
+            if v > 0 and w > 0 and v + w < 1 and h > hp:
+                out += D[j, 9]
+        elif v >= -PLAN_TOL and w >= -PLAN_TOL and v + w <= 1 + PLAN_TOL:
+            out = min(out, h)
+    return out
+
+
+@_jit
+def _plan(crossing: bool, q: tuple[float, float, float], tree: tuple[np.ndarray, np.ndarray, np.ndarray],
+          D: np.ndarray, stack: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    """Over the plan-view triangles whose boxes hold ``(q0, q1)`` (``q = (q0, q1, hp)``): the least height of those
+    the point is over within :data:`PLAN_TOL` (``crossing`` False), or the sum of the signed weights of those it is
+    strictly inside and below (True)."""
+    nodes, starts, boxes = tree
+    last = len(starts) - 2
+    node_of, level_of, _ = stack
+    out = 0.0 if crossing else math.inf
+    node_of[0], level_of[0] = 0, 0
+    top = 1
+    while top > 0:
+        top -= 1
+        node, level = node_of[top], level_of[top]
+        if not _holds(nodes, starts[level] + node, q[0], q[1]):
+            continue
+        if level == last:
+            out = _plan_leaf(crossing, q, node, out, boxes, D)
+            continue
+        for c in range(BRANCH):
+            node_of[top], level_of[top] = node * BRANCH + c, level + 1
+            top += 1
+    return out
+
+
+@_jit
+def plan_heights(Q: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray], D: np.ndarray,
+                 out: np.ndarray) -> None:
+    """``out[i]``: the least height over the plan-view triangles holding ``Q[i]`` (``inf`` over none)."""
+    stack = _stack()
+    for i in range(len(Q)):
+        out[i] = _plan(False, (Q[i, 0], Q[i, 1], 0.0), tree, D, stack)
+
+
+@_jit
+def plan_crossings(Q: np.ndarray, hp: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray], D: np.ndarray,
+                   out: np.ndarray) -> None:
+    """``out[i]``: the signed crossings of the ray up from ``(Q[i], hp[i])`` (weights of the triangles crossed)."""
+    stack = _stack()
+    for i in range(len(Q)):
+        out[i] = _plan(True, (Q[i, 0], Q[i, 1], hp[i]), tree, D, stack)

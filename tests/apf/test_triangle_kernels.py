@@ -1,0 +1,78 @@
+"""The compiled scans of apf/obstacles/_kernels.py give the numpy kernels' numbers bit for bit: a point's or a
+segment's distance is the least of the numpy per-triangle values over every triangle (no triangle the tree skips
+could be lower), a plan-view height the least over every triangle holding the point; on seeded surfaces of every
+kind (rough height fields, closed and open meshes, soups of slivers and of mixed sizes), points near and far."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from apf.obstacles.triangles import _PLAN_TOL, TriangleSurface, _point_triangle, _segment_triangle
+
+
+def _height_field(rng, nx, ny):
+    X, Y = np.meshgrid(np.linspace(0, 40, nx), np.linspace(0, 30, ny))
+    Z = rng.normal(size=X.shape).cumsum(axis=0) + 4 * np.sin(X / 4)
+    a = (np.arange(ny - 1)[:, None] * nx + np.arange(nx - 1)).ravel()
+    F = np.concatenate([np.column_stack([a, a + 1, a + nx]), np.column_stack([a + 1, a + nx + 1, a + nx])])
+    return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]), F
+
+
+def _surfaces(seed):
+    rng = np.random.default_rng(seed)
+    V, F = _height_field(rng, *rng.integers(4, 30, 2))
+    yield TriangleSurface(V, F, kind="height_field")
+    m = trimesh.creation.icosphere(2, float(rng.uniform(1, 8)))
+    m.vertices += rng.normal(0, 0.05, m.vertices.shape)
+    yield TriangleSurface(m.vertices, m.faces, kind="closed")
+    t = trimesh.creation.torus(5.0, 1.5)
+    yield TriangleSurface(t.vertices, t.faces[: len(t.faces) * 3 // 4], kind="open")
+    size = np.exp(rng.uniform(-4, 2, 150))[:, None, None]
+    soup = rng.uniform(-10, 10, (150, 1, 3)) + size * rng.normal(size=(150, 3, 3))
+    soup[:20, 2] = soup[:20, 0] + 1e-9 * rng.normal(size=(20, 3))      # slivers, thinner than the thin bound
+    yield TriangleSurface(soup.reshape(-1, 3), np.arange(450).reshape(150, 3), kind="open")
+
+
+def _queries(S, rng, n):
+    lo, hi = S.bounding_box
+    ext = np.maximum(hi - lo, 1.0)
+    p = lo - 0.3 * ext + rng.random((n, 3)) * 1.6 * ext
+    return p, p + rng.normal(0, 0.2 * float(ext.max()), p.shape)
+
+
+def _least(kernel, *args_of_pair, T):
+    """The least numpy value over every triangle of ``T`` for each query (all pairs at once)."""
+    n, m = len(args_of_pair[0]), len(T)
+    i, j = np.repeat(np.arange(n), m), np.tile(np.arange(m), n)
+    return kernel(*(x[i] for x in args_of_pair), T[j]).reshape(n, m).min(axis=1)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_point_and_segment_distances_are_the_numpy_kernels_least_values(seed):
+    rng = np.random.default_rng(100 + seed)
+    for S in _surfaces(seed):
+        p, q = _queries(S, rng, 300)
+        T = S._T
+        np.testing.assert_array_equal(S.distance(p), _least(_point_triangle, p, T=T), err_msg=repr(S))
+        np.testing.assert_array_equal(S.distance(p[:3]), _least(_point_triangle, p[:3], T=T))   # no sorting
+        np.testing.assert_array_equal(S.segment_distance(p, q), _least(_segment_triangle, p, q, T=T),
+                                      err_msg=repr(S))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_plan_heights_are_the_least_over_every_triangle_holding_the_point(seed):
+    rng = np.random.default_rng(200 + seed)
+    V, F = _height_field(rng, *rng.integers(3, 40, 2))
+    S = TriangleSurface(V, F, kind="height_field")
+    xy = rng.uniform(-5, 45, (400, 2))
+    xy[:100] = V[rng.integers(0, len(V), 100), :2]                 # on vertices and so on edges: the tolerance
+    D = S._plan_list()[0].data
+    x = xy[:, None, :] - D[None, :, 0:2]
+    v = D[:, 2] * x[..., 0] + D[:, 3] * x[..., 1]
+    w = D[:, 4] * x[..., 0] + D[:, 5] * x[..., 1]
+    h = D[:, 6] + v * (D[:, 7] - D[:, 6]) + w * (D[:, 8] - D[:, 6])
+    inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
+    expected = np.where(inside, h, np.inf).min(axis=1)
+    np.testing.assert_array_equal(S.height(xy), np.where(np.isfinite(expected), expected, np.nan))
