@@ -28,17 +28,17 @@ import math
 import numpy as np
 from numba import njit
 
-from apf.obstacles.triangles import _BRANCH as BRANCH
-from apf.obstacles.triangles import _LEAF_TRIANGLES as LEAF
-from apf.obstacles.triangles import _PLAN_TOL as PLAN_TOL
-
 __all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings"]
 
-_STACK = 256      # depth-first stack per query: at most (depth * (BRANCH - 1) + 1) entries are ever held
+_STACK = 256      # depth-first stack per query: at most (depth * (branch - 1) + 1) entries are ever held
 _jit = njit(cache=True, nogil=True, error_model="numpy")   # x / 0 is inf or nan, as in numpy
 Query = tuple[float, float, float, float, float, float, float]
 """A query of a scan: ``(a, b, reach)`` flattened, a point ``a = b`` with ``reach = 0``, or the segment ``a b`` with
 ``reach`` half its length."""
+Tree = tuple[np.ndarray, np.ndarray, np.ndarray, int, int]
+"""A box tree as the scans read it (:attr:`apf.obstacles.triangles._Tree.compiled`): every level's node boxes in
+one array (root first), where each level starts in it, the triangles' boxes (in the tree's order), the triangles a
+leaf holds and the children a node has."""
 
 
 @_jit
@@ -146,11 +146,11 @@ def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
 
 
 @_jit
-def _leaf(q: Query, node: int, best: float, tol: float, boxes: np.ndarray,
-          surface: tuple[np.ndarray, np.ndarray]) -> float:
+def _leaf(q: Query, node: int, best: float, tol: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray]) -> float:
     """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it."""
     T, plane = surface
-    for j in range(node * LEAF, min((node + 1) * LEAF, len(boxes))):
+    boxes, leaf = tree[2], tree[3]
+    for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
         if _lower(q, boxes, j) < best - tol and _plane_gap(q, plane, j) < best - tol:
             v = _point_triangle(q[0], q[1], q[2], T, j) if q[6] == 0 else _segment_triangle(q, T, j)
             best = min(best, v)
@@ -159,14 +159,14 @@ def _leaf(q: Query, node: int, best: float, tol: float, boxes: np.ndarray,
 
 @_jit
 def _scan(q: Query, best: float, tol: float,
-          tree: tuple[np.ndarray, np.ndarray, np.ndarray], surface: tuple[np.ndarray, np.ndarray],
+          tree: Tree, surface: tuple[np.ndarray, np.ndarray],
           stack: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
     """The least value over every triangle that could be below ``best - tol``, from ``best``: depth first from
     the root, the nearest child first, a node dropped when its bound is not below the least value found."""
-    nodes, starts, boxes = tree
+    nodes, starts, boxes, leaf, branch = tree
     last = len(starts) - 2                              # the leaves' level
     node_of, level_of, bound_of = stack
-    bounds, order = np.empty(BRANCH), np.empty(BRANCH, dtype=np.int64)
+    bounds, order = np.empty(branch), np.empty(branch, dtype=np.int64)
     node_of[0], level_of[0], bound_of[0] = 0, 0, 0.0
     top = 1
     while top > 0:
@@ -175,18 +175,18 @@ def _scan(q: Query, best: float, tol: float,
         if not bound_of[top] < best - tol:
             continue
         if level == last:
-            best = _leaf(q, node, best, tol, boxes, surface)
+            best = _leaf(q, node, best, tol, tree, surface)
             continue
-        for c in range(BRANCH):
-            bounds[c], order[c] = _lower(q, nodes, starts[level + 1] + node * BRANCH + c), c
-        for c in range(1, BRANCH):                      # by decreasing bound: the nearest is pushed last
+        for c in range(branch):
+            bounds[c], order[c] = _lower(q, nodes, starts[level + 1] + node * branch + c), c
+        for c in range(1, branch):                      # by decreasing bound: the nearest is pushed last
             k = c
             while k > 0 and bounds[order[k - 1]] < bounds[order[k]]:
                 order[k - 1], order[k] = order[k], order[k - 1]
                 k -= 1
         for o in order:
             if bounds[o] < best - tol:
-                node_of[top], level_of[top], bound_of[top] = node * BRANCH + o, level + 1, bounds[o]
+                node_of[top], level_of[top], bound_of[top] = node * branch + o, level + 1, bounds[o]
                 top += 1
     return best
 
@@ -197,7 +197,7 @@ def _stack() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @_jit
-def point_distances(P: np.ndarray, tol: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray],
+def point_distances(P: np.ndarray, tol: np.ndarray, tree: Tree,
                     surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
     """``out[i] = min(out[i], least point-triangle distance of P[i])`` (within ``tol[i]`` above it)."""
     stack = _stack()
@@ -207,7 +207,7 @@ def point_distances(P: np.ndarray, tol: np.ndarray, tree: tuple[np.ndarray, np.n
 
 
 @_jit
-def segment_distances(A: np.ndarray, B: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray],
+def segment_distances(A: np.ndarray, B: np.ndarray, tree: Tree,
                       surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
     """``out[i] = min(out[i], least segment-triangle distance of A[i] B[i])``."""
     stack = _stack()
@@ -224,11 +224,12 @@ def _holds(box: np.ndarray, i: int, q0: float, q1: float) -> bool:
 
 
 @_jit
-def _plan_leaf(crossing: bool, q: tuple[float, float, float], node: int, out: float, boxes: np.ndarray,
+def _plan_leaf(crossing: bool, q: tuple[float, float, float, float], node: int, out: float, tree: Tree,
                D: np.ndarray) -> float:
     """``out`` folded over the plan-view triangles of the leaf ``node`` whose boxes hold the point."""
-    q0, q1, hp = q
-    for j in range(node * LEAF, min((node + 1) * LEAF, len(boxes))):
+    q0, q1, hp, tol = q
+    boxes, leaf = tree[2], tree[3]
+    for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
         if not _holds(boxes, j, q0, q1):
             continue
         x0, x1 = q0 - D[j, 0], q1 - D[j, 1]
@@ -238,18 +239,18 @@ def _plan_leaf(crossing: bool, q: tuple[float, float, float], node: int, out: fl
         if crossing:
             if v > 0 and w > 0 and v + w < 1 and h > hp:
                 out += D[j, 9]
-        elif v >= -PLAN_TOL and w >= -PLAN_TOL and v + w <= 1 + PLAN_TOL:
+        elif v >= -tol and w >= -tol and v + w <= 1 + tol:
             out = min(out, h)
     return out
 
 
 @_jit
-def _plan(crossing: bool, q: tuple[float, float, float], tree: tuple[np.ndarray, np.ndarray, np.ndarray],
+def _plan(crossing: bool, q: tuple[float, float, float, float], tree: Tree,
           D: np.ndarray, stack: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
-    """Over the plan-view triangles whose boxes hold ``(q0, q1)`` (``q = (q0, q1, hp)``): the least height of those
-    the point is over within :data:`PLAN_TOL` (``crossing`` False), or the sum of the signed weights of those it is
-    strictly inside and below (True)."""
-    nodes, starts, boxes = tree
+    """Over the plan-view triangles whose boxes hold ``(q0, q1)`` (``q = (q0, q1, hp, tol)``): the least height of
+    those the point is over within the barycentric tolerance ``tol`` (``crossing`` False), or the sum of the signed
+    weights of those it is strictly inside and below ``hp`` (True)."""
+    nodes, starts, boxes, leaf, branch = tree
     last = len(starts) - 2
     node_of, level_of, _ = stack
     out = 0.0 if crossing else math.inf
@@ -261,27 +262,27 @@ def _plan(crossing: bool, q: tuple[float, float, float], tree: tuple[np.ndarray,
         if not _holds(nodes, starts[level] + node, q[0], q[1]):
             continue
         if level == last:
-            out = _plan_leaf(crossing, q, node, out, boxes, D)
+            out = _plan_leaf(crossing, q, node, out, tree, D)
             continue
-        for c in range(BRANCH):
-            node_of[top], level_of[top] = node * BRANCH + c, level + 1
+        for c in range(branch):
+            node_of[top], level_of[top] = node * branch + c, level + 1
             top += 1
     return out
 
 
 @_jit
-def plan_heights(Q: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray], D: np.ndarray,
-                 out: np.ndarray) -> None:
-    """``out[i]``: the least height over the plan-view triangles holding ``Q[i]`` (``inf`` over none)."""
+def plan_heights(Q: np.ndarray, tree: Tree, D: np.ndarray, tol: float, out: np.ndarray) -> None:
+    """``out[i]``: the least height over the plan-view triangles holding ``Q[i]`` within the barycentric tolerance
+    ``tol`` (``inf`` over none)."""
     stack = _stack()
     for i in range(len(Q)):
-        out[i] = _plan(False, (Q[i, 0], Q[i, 1], 0.0), tree, D, stack)
+        out[i] = _plan(False, (Q[i, 0], Q[i, 1], 0.0, tol), tree, D, stack)
 
 
 @_jit
-def plan_crossings(Q: np.ndarray, hp: np.ndarray, tree: tuple[np.ndarray, np.ndarray, np.ndarray], D: np.ndarray,
+def plan_crossings(Q: np.ndarray, hp: np.ndarray, tree: Tree, D: np.ndarray,
                    out: np.ndarray) -> None:
     """``out[i]``: the signed crossings of the ray up from ``(Q[i], hp[i])`` (weights of the triangles crossed)."""
     stack = _stack()
     for i in range(len(Q)):
-        out[i] = _plan(True, (Q[i, 0], Q[i, 1], hp[i]), tree, D, stack)
+        out[i] = _plan(True, (Q[i, 0], Q[i, 1], hp[i], 0.0), tree, D, stack)

@@ -369,10 +369,10 @@ class _Tree:
             levels.append(_merge(L.reshape(m, _BRANCH, 2 * d)))
         self.levels = levels[::-1]                            # the root first, the leaves last
         self.top = max(k for k, L in enumerate(self.levels) if len(L) <= _TOP_NODES)
-        # the compiled scans' view (apf.obstacles._kernels): every level's boxes in one array, where each level
-        # starts in it, the triangles' boxes
+        # the compiled scans' view of the tree (apf.obstacles._kernels.Tree)
         self.compiled = (np.ascontiguousarray(np.concatenate(self.levels)),
-                         np.cumsum([0] + [len(L) for L in self.levels]).astype(np.int64), self.boxes)
+                         np.cumsum([0] + [len(L) for L in self.levels]).astype(np.int64), self.boxes, _LEAF_TRIANGLES,
+                         _BRANCH)
         self.kd = cKDTree((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0, leafsize=_LEAF, balanced_tree=False,
                           compact_nodes=False) if nearest else None
 
@@ -427,7 +427,7 @@ class _Tree:
         k = self._sweep(q)
         o, Q = out[k], np.ascontiguousarray(q[k])
         if hp is None:
-            _kernels.plan_heights(Q, self.compiled, data, o)
+            _kernels.plan_heights(Q, self.compiled, data, _PLAN_TOL, o)
         else:
             _kernels.plan_crossings(Q, np.ascontiguousarray(hp[k]), self.compiled, data, o)
         out[k] = o

@@ -315,11 +315,11 @@ def _candidates(target: SurfacePoints, C: np.ndarray, yaw: np.ndarray, pitch_deg
     for k in range(len(C)):
         v = P - C[k]
         z = v @ axis[k]
-        gsd = rock_gsd_m(P, N, C[k], axis[k], right[k], up[k], camera)
-        ok = ((z > 0) & (np.abs(v @ right[k]) <= z * th) & (np.abs(v @ up[k]) <= z * tv) & (gsd <= gsd_m)
-              & (-(v * N).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
-        idx = np.flatnonzero(ok)
-        out.append((idx, np.full(len(idx), k), gsd[idx]))
+        frame = np.flatnonzero((z > 0) & (np.abs(v @ right[k]) <= z * th) & (np.abs(v @ up[k]) <= z * tv))
+        v, n = v[frame], N[frame]                              # the rest only for the points in frame
+        gsd = rock_gsd_m(P[frame], n, C[k], axis[k], right[k], up[k], camera)
+        ok = np.flatnonzero((gsd <= gsd_m) & (-(v * n).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
+        out.append((frame[ok], np.full(len(ok), k), gsd[ok]))
     if not out:
         return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
     return tuple(np.concatenate(a) for a in zip(*out, strict=True))  # type: ignore[return-value]

@@ -42,6 +42,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 import apf
 from apf import Scene, load_scene
@@ -689,17 +690,18 @@ def _photos(trajectory: Any, setpoints: Setpoints, lanes: LanePlan) -> Photos:
     the vehicle's there less its lane's gimbal yaw."""
     ts = np.arange(0.0, trajectory.duration, _DT)
     X = trajectory.evaluate(ts, 0)
+    tree = cKDTree(X)
     times, lane_of, pitch, lane_t, gimbal = [], [], [], [], []
     j = 0
     for k, lane in enumerate(lanes.lanes):
-        begin = j = _pass_by(X, j, lane.path[0])
+        begin = j = _pass_by(X, tree, j, lane.path[0])
         for station in lane.stations:
-            j = _pass_by(X, j, station)
+            j = _pass_by(X, tree, j, station)
             times.append(ts[j])
             lane_of.append(k)
             pitch.append(lane.pitch_deg)
             gimbal.append(lane.gimbal_yaw_deg)
-        j = _pass_by(X, j, lane.path[-1])
+        j = _pass_by(X, tree, j, lane.path[-1])
         lane_t.append((ts[begin], ts[j]))
     t = np.array(times)
     speed = np.linalg.norm(trajectory.evaluate(t, 1), axis=1)
@@ -723,13 +725,24 @@ def _check_on_lanes(photos: Photos, lanes: LanePlan) -> None:
                             f"spacing of the lanes and photos ({spacing:.2f} m): lower the overlap (--overlap)")
 
 
-def _pass_by(X: np.ndarray, j: int, point: np.ndarray) -> int:
+def _pass_by(X: np.ndarray, tree: cKDTree, j: int, point: np.ndarray) -> int:
     """The index from ``j`` on where the sampled trajectory ``X`` first passes closest to ``point``: the nearest
-    sample of the first run of samples within 0.5 m of the least distance."""
-    d = np.linalg.norm(X[j:] - point, axis=1)
-    near = np.flatnonzero(d <= d.min() + 0.5)
-    run = near[: int(np.argmax(np.diff(np.append(near, near[-1] + 2)) > 1)) + 1]
-    return j + int(run[np.argmin(d[run])])
+    sample of the first run of samples within 0.5 m of the least distance.
+
+    Measured on the samples the k-d tree ``tree`` of ``X`` finds: the nearest ones until one lies at ``j`` or after
+    (the least distance is at most its ``r``), then all within ``r + 0.5`` m and a micrometre (more than the tree's
+    rounding), which hold every sample within 0.5 m of the least; their distances are numpy's, as over ``X[j:]``."""
+    k, idx = 8, np.zeros(0, dtype=np.intp)
+    while not np.any(idx >= j) and k < 8 * len(X):      # the nearest k samples, k growing till one is at j on
+        idx, k = np.atleast_1d(tree.query(point, k=min(k, len(X)))[1]), 8 * k
+    r = float(np.linalg.norm(X[idx[idx >= j]] - point, axis=1).min())
+    near = np.sort(np.asarray(tree.query_ball_point(point, r + 0.5 + 1e-6), dtype=np.intp))
+    near = near[near >= j]
+    d = np.linalg.norm(X[near] - point, axis=1)
+    keep = d <= d.min() + 0.5
+    near, d = near[keep], d[keep]
+    run = int(np.flatnonzero(np.diff(np.append(near, near[-1] + 2)) > 1)[0]) + 1      # the first run of samples
+    return int(near[np.argmin(d[:run])])
 
 
 def _photo_checks(photos: Photos, coverage: Coverage, spec: SurveySpec, lanes: LanePlan,
