@@ -10,12 +10,17 @@ Method
 ------
 The same hierarchy (a flat array of the nodes' boxes, root first, children of node ``i`` of a level at
 ``B i .. B i + B - 1`` of the next; leaf ``i`` holds the triangles ``L i .. L i + L - 1`` of the tree's order),
-walked depth first for one query, nearest child first, a node dropped when its lower bound is not below
-the least value found so far; the per-triangle values are the numpy kernels' (:func:`_point_triangle`,
-:func:`_segment_triangle`, the plan view's barycentric test) written out per coordinate **with the same operations
-in the same order**, so each value is the same float (IEEE arithmetic, no contraction, no fast-math) and the least
-of them does not depend on the order they are met: the results equal the numpy scans' bit for bit (tested). Bounds
-only decide what is skipped; a triangle is skipped only where its bound is not below the value already found.
+walked for one query **best first** (a binary heap of nodes by lower bound: the node of least bound next), until the
+least bound left is not below the least value found: every node that could hold a lower value is opened, and no
+other (about 1.7 times fewer steps than depth first on the points a survey asks, 6 against 8.6 us a point). A
+triangle's own bounds are its box's (grown by 1e-12 of the largest coordinate, more than the rounding of its
+vertices) and its plane's, which is trusted only beyond 1e-12 of the largest coordinate of query and triangles
+(:func:`_slack`: its rounding is below that), so no triangle whose value is below the least is ever skipped: the
+result is the least value over every triangle, whatever the order of the walk. The per-triangle values are the
+numpy kernels' (:func:`_point_triangle`, :func:`_segment_triangle`, the plan view's barycentric test) written out per
+coordinate **with the same operations in the same order**, so each value is the same float (IEEE arithmetic, no
+contraction, no fast-math): the results equal the least numpy value over every triangle bit for bit (tested).
+Plan views (which triangles hold a point) are walked depth first: every node holding the point is opened.
 
 Compiled once per machine on first use (``cache=True``: Numba keeps the machine code beside this file or in its
 cache folder); imported lazily, so importing :mod:`apf` does not import Numba.
@@ -30,15 +35,17 @@ from numba import njit
 
 __all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings"]
 
-_STACK = 256      # depth-first stack per query: at most (depth * (branch - 1) + 1) entries are ever held
+_STACK = 256      # the plan views' depth-first stack: at most depth * (branch - 1) + 1 entries are held
 _jit = njit(cache=True, nogil=True, error_model="numpy")   # x / 0 is inf or nan, as in numpy
 Query = tuple[float, float, float, float, float, float, float]
 """A query of a scan: ``(a, b, reach)`` flattened, a point ``a = b`` with ``reach = 0``, or the segment ``a b`` with
 ``reach`` half its length."""
-Tree = tuple[np.ndarray, np.ndarray, np.ndarray, int, int]
+Tree = tuple[np.ndarray, np.ndarray, np.ndarray, int, int, float]
 """A box tree as the scans read it (:attr:`apf.obstacles.triangles._Tree.compiled`): every level's node boxes in
 one array (root first), where each level starts in it, the triangles' boxes (in the tree's order), the triangles a
-leaf holds and the children a node has."""
+leaf holds, the children a node has, and the largest coordinate of the triangles (at least 1)."""
+Heap = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""A binary heap of tree nodes by lower bound: the bounds, the nodes' numbers in their level, their levels."""
 
 
 @_jit
@@ -147,75 +154,114 @@ def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
 
 @_jit
 def _leaf(q: Query, node: int, best: float, tol: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray]) -> float:
-    """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it."""
+    """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it (the
+    plane's by more than its rounding: :func:`_slack`)."""
     T, plane = surface
     boxes, leaf = tree[2], tree[3]
+    slack = _slack(q, tree)
     for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
-        if _lower(q, boxes, j) < best - tol and _plane_gap(q, plane, j) < best - tol:
+        if _lower(q, boxes, j) < best - tol and _plane_gap(q, plane, j) < best - tol + slack:
             v = _point_triangle(q[0], q[1], q[2], T, j) if q[6] == 0 else _segment_triangle(q, T, j)
             best = min(best, v)
     return best
 
 
 @_jit
-def _scan(q: Query, best: float, tol: float,
-          tree: Tree, surface: tuple[np.ndarray, np.ndarray],
-          stack: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
-    """The least value over every triangle that could be below ``best - tol``, from ``best``: depth first from
-    the root, the nearest child first, a node dropped when its bound is not below the least value found."""
-    nodes, starts, boxes, leaf, branch = tree
+def _slack(q: Query, tree: Tree) -> float:
+    """More than the rounding of a plane bound ``n . p - n . a`` (1e-12 of the largest coordinate of the query and
+    the triangles): a triangle is skipped only where its bound is certainly not below the least value."""
+    big = max(tree[5], abs(q[0]), abs(q[1]), abs(q[2]), abs(q[3]), abs(q[4]), abs(q[5]))
+    return 1e-12 * big
+
+
+@_jit
+def _pop(heap: Heap, size: int) -> tuple[float, int, int]:
+    """The entry of least bound of the binary heap of ``size`` entries, removed (``size - 1`` are left)."""
+    key, node_of, level_of = heap
+    top = (key[0], node_of[0], level_of[0])
+    size -= 1
+    k, n, lv = key[size], node_of[size], level_of[size]
+    i = 0
+    while 2 * i + 1 < size:
+        c = 2 * i + 1
+        if c + 1 < size and key[c + 1] < key[c]:
+            c += 1
+        if not key[c] < k:
+            break
+        key[i], node_of[i], level_of[i] = key[c], node_of[c], level_of[c]
+        i = c
+    key[i], node_of[i], level_of[i] = k, n, lv
+    return top
+
+
+@_jit
+def _push(heap: Heap, size: int, k: float, node: int, level: int) -> None:
+    """Add an entry to the binary heap of ``size`` entries."""
+    key, node_of, level_of = heap
+    i = size
+    while i > 0 and key[(i - 1) // 2] > k:
+        p = (i - 1) // 2
+        key[i], node_of[i], level_of[i] = key[p], node_of[p], level_of[p]
+        i = p
+    key[i], node_of[i], level_of[i] = k, node, level
+
+
+@_jit
+def _scan(q: Query, best: float, tol: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray],
+          heap: Heap) -> float:
+    """The least value over every triangle that could be below ``best - tol``, from ``best``: best first (the node
+    of least bound next), until the least bound left is not below the least value found."""
+    nodes, starts, _, _, branch, _ = tree
     last = len(starts) - 2                              # the leaves' level
-    node_of, level_of, bound_of = stack
-    bounds, order = np.empty(branch), np.empty(branch, dtype=np.int64)
-    node_of[0], level_of[0], bound_of[0] = 0, 0, 0.0
-    top = 1
-    while top > 0:
-        top -= 1
-        node, level = node_of[top], level_of[top]
-        if not bound_of[top] < best - tol:
-            continue
+    heap[0][0], heap[1][0], heap[2][0] = 0.0, 0, 0
+    size = 1
+    while size > 0:
+        bound, node, level = _pop(heap, size)
+        size -= 1
+        if not bound < best - tol:
+            break
         if level == last:
             best = _leaf(q, node, best, tol, tree, surface)
             continue
         for c in range(branch):
-            bounds[c], order[c] = _lower(q, nodes, starts[level + 1] + node * branch + c), c
-        for c in range(1, branch):                      # by decreasing bound: the nearest is pushed last
-            k = c
-            while k > 0 and bounds[order[k - 1]] < bounds[order[k]]:
-                order[k - 1], order[k] = order[k], order[k - 1]
-                k -= 1
-        for o in order:
-            if bounds[o] < best - tol:
-                node_of[top], level_of[top], bound_of[top] = node * branch + o, level + 1, bounds[o]
-                top += 1
+            lb = _lower(q, nodes, starts[level + 1] + node * branch + c)
+            if lb < best - tol:
+                _push(heap, size, lb, node * branch + c, level + 1)
+                size += 1
     return best
 
 
 @_jit
-def _stack() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return np.empty(_STACK, dtype=np.int64), np.empty(_STACK, dtype=np.int64), np.empty(_STACK)
+def _heap(tree: Tree) -> Heap:
+    n = len(tree[0])                                    # every node at most once
+    return np.empty(n), np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+
+
+@_jit
+def _stack() -> tuple[np.ndarray, np.ndarray]:
+    return np.empty(_STACK, dtype=np.int64), np.empty(_STACK, dtype=np.int64)
 
 
 @_jit
 def point_distances(P: np.ndarray, tol: np.ndarray, tree: Tree,
                     surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
     """``out[i] = min(out[i], least point-triangle distance of P[i])`` (within ``tol[i]`` above it)."""
-    stack = _stack()
+    heap = _heap(tree)
     for i in range(len(P)):
         p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
-        out[i] = _scan((p0, p1, p2, p0, p1, p2, 0.0), out[i], tol[i], tree, surface, stack)
+        out[i] = _scan((p0, p1, p2, p0, p1, p2, 0.0), out[i], tol[i], tree, surface, heap)
 
 
 @_jit
 def segment_distances(A: np.ndarray, B: np.ndarray, tree: Tree,
                       surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
     """``out[i] = min(out[i], least segment-triangle distance of A[i] B[i])``."""
-    stack = _stack()
+    heap = _heap(tree)
     for i in range(len(A)):
         d0, d1, d2 = B[i, 0] - A[i, 0], B[i, 1] - A[i, 1], B[i, 2] - A[i, 2]
         reach = 0.5 * math.sqrt(_dot3(d0, d1, d2, d0, d1, d2))
         out[i] = _scan((A[i, 0], A[i, 1], A[i, 2], B[i, 0], B[i, 1], B[i, 2], reach), out[i], 0.0, tree, surface,
-                       stack)
+                       heap)
 
 
 @_jit
@@ -246,13 +292,13 @@ def _plan_leaf(crossing: bool, q: tuple[float, float, float, float], node: int, 
 
 @_jit
 def _plan(crossing: bool, q: tuple[float, float, float, float], tree: Tree,
-          D: np.ndarray, stack: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+          D: np.ndarray, stack: tuple[np.ndarray, np.ndarray]) -> float:
     """Over the plan-view triangles whose boxes hold ``(q0, q1)`` (``q = (q0, q1, hp, tol)``): the least height of
     those the point is over within the barycentric tolerance ``tol`` (``crossing`` False), or the sum of the signed
     weights of those it is strictly inside and below ``hp`` (True)."""
-    nodes, starts, boxes, leaf, branch = tree
+    nodes, starts, _, _, branch, _ = tree
     last = len(starts) - 2
-    node_of, level_of, _ = stack
+    node_of, level_of = stack
     out = 0.0 if crossing else math.inf
     node_of[0], level_of[0] = 0, 0
     top = 1

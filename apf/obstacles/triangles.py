@@ -47,11 +47,13 @@ capsule bound ``dist(c, [a, b]) - r`` of the triangle's box (centre ``c``, half-
 or triangle has a bound at least ``best``, which only decreases: nothing that could hold the minimum is skipped,
 and the result is the brute-force minimum (the same numbers, since the minimum over the same per-triangle values
 does not depend on the order). The descent runs in pieces of bounded size, nearest-first. The exact scans (points,
-segments, plan views) run compiled, one query at a time, depth first down the same boxes, nearest child first, the
-queries taken along a Morton curve so that neighbours reuse the cache; their per-triangle values are these numpy
-kernels' written out with the same operations in the same order, so their results are the same floats (tested
-bit for bit), 4 to 9 times faster (points and segments on a 93,000-triangle DEM). The triangles and their packed
-rows are stored in the tree's order, so that a leaf's sit side by side in memory.
+segments, plan views) run compiled, one query at a time, best first down the same boxes (the node of least bound
+next; the plane bound trusted only beyond its rounding, so the result is the least over every triangle whatever the
+order), the queries taken along a Morton curve so that neighbours reuse the cache; their per-triangle values are
+these numpy kernels' written out with the same operations in the same order, so their results are the same floats
+(tested bit for bit against the least numpy value over every triangle), 4 to 9 times faster than the numpy scan
+(points and segments on a 93,000-triangle DEM). Only the scan with a tolerance runs in numpy. The triangles and
+their packed rows are stored in the tree's order, so that a leaf's sit side by side in memory.
 Long triangles among short ones (a cylinder's sides next to its caps' fans) would keep that bound loose near
 them, so the distances run on pieces: a triangle longer than 4 times the median longest edge is bisected at the
 midpoint of its longest edge until it is not (the same set, up to the rounding of the midpoints; at most
@@ -372,7 +374,7 @@ class _Tree:
         # the compiled scans' view of the tree (apf.obstacles._kernels.Tree)
         self.compiled = (np.ascontiguousarray(np.concatenate(self.levels)),
                          np.cumsum([0] + [len(L) for L in self.levels]).astype(np.int64), self.boxes, _LEAF_TRIANGLES,
-                         _BRANCH)
+                         _BRANCH, max(1.0, float(np.abs(tri).max())))
         self.kd = cKDTree((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0, leafsize=_LEAF, balanced_tree=False,
                           compact_nodes=False) if nearest else None
 

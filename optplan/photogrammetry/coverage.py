@@ -114,6 +114,7 @@ def compute_coverage(target: Target, shots: Shots, camera: Camera, gsd_m: float,
     found, tried = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
     visible = np.zeros(len(pi), dtype=bool)
     angle = np.full(n, np.nan)
+    cams = scene.geometry.distance(C) if scene.obstacles else None      # each camera's distance, once
     while True:
         met = (found >= min_views) & (angle >= MIN_TRIANGULATION_DEG)
         take = np.minimum(np.maximum(min_views - found, 1), views - tried)
@@ -122,7 +123,7 @@ def compute_coverage(target: Target, shots: Shots, camera: Camera, gsd_m: float,
             break
         pts = np.repeat(np.arange(n), take)
         idx = first[pts] + tried[pts] + (np.arange(len(pts)) - np.repeat(np.cumsum(take) - take, take))
-        visible[idx] = _lines_of_sight(C[ki[idx]], target.points[pi[idx]], scene)
+        visible[idx] = _lines_of_sight(C, ki[idx], target.points[pi[idx]], scene, cams)
         np.add.at(found, pts, visible[idx])
         tried += take
         angle = _largest_angles(n, pi[visible], rays[visible])
@@ -325,11 +326,13 @@ def _candidates(target: SurfacePoints, C: np.ndarray, yaw: np.ndarray, pitch_deg
     return tuple(np.concatenate(a) for a in zip(*out, strict=True))  # type: ignore[return-value]
 
 
-def _lines_of_sight(cams: np.ndarray, points: np.ndarray, scene: apf.Scene) -> np.ndarray:
-    """Whether nothing lies between each camera and the point :data:`SURFACE_OFFSET_M` in front of its target
-    point (the judge's exact segment test)."""
-    if not scene.obstacles or not len(cams):
-        return np.ones(len(cams), dtype=bool)
-    w = cams - points
+def _lines_of_sight(C: np.ndarray, k: np.ndarray, points: np.ndarray, scene: apf.Scene,
+                    cams: np.ndarray | None) -> np.ndarray:
+    """Whether nothing lies between each camera ``C[k_i]`` and the point :data:`SURFACE_OFFSET_M` in front of its
+    target point ``points_i`` (the judge's exact segment test); ``cams``: the cameras' signed distances to the
+    scene."""
+    if cams is None or not len(k):
+        return np.ones(len(k), dtype=bool)
+    w = C[k] - points
     end = points + SURFACE_OFFSET_M * w / np.linalg.norm(w, axis=1)[:, None]
-    return scene.geometry.segments_keep(cams, end, 0.0)
+    return scene.geometry.segments_keep(C[k], end, 0.0, da=cams[k])

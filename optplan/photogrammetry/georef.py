@@ -158,10 +158,12 @@ def suggest_gcps(scene: apf.Scene, target: Target, photos: Photos, camera: Camer
     dist = np.full(len(points), np.inf)
     start = int(np.argmax(np.where(usable, np.linalg.norm(points - target.centre, axis=1), -1)))
     pick = start if usable.any() else -1
+    C = photos.position
+    distances = scene.geometry.distance(C) if scene.obstacles else None
     while pick >= 0 and len(chosen) < want:
         usable[pick] = False
         cams = np.flatnonzero(seen[pick])
-        visible = _lines_of_sight(photos.position[cams], np.repeat(points[pick][None], len(cams), axis=0), scene)
+        visible = _lines_of_sight(C, cams, np.repeat(points[pick][None], len(cams), axis=0), scene, distances)
         if visible.sum() >= GCP_MIN_PHOTOS:
             chosen.append(Gcp(points[pick].copy(), "ground" if on_ground[pick] else "target", int(visible.sum())))
             dist = np.minimum(dist, np.linalg.norm(points - points[pick], axis=1))
