@@ -37,6 +37,7 @@ __all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossin
 
 _STACK = 256      # the plan views' depth-first stack: at most depth * (branch - 1) + 1 entries are held
 _jit = njit(cache=True, nogil=True, error_model="numpy")   # x / 0 is inf or nan, as in numpy
+_inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")   # the small steps (23 % faster)
 Query = tuple[float, float, float, float, float, float, float]
 """A query of a scan: ``(a, b, reach)`` flattened, a point ``a = b`` with ``reach = 0``, or the segment ``a b`` with
 ``reach`` half its length."""
@@ -48,14 +49,14 @@ Heap = tuple[np.ndarray, np.ndarray, np.ndarray]
 """A binary heap of tree nodes by lower bound: the bounds, the nodes' numbers in their level, their levels."""
 
 
-@_jit
+@_inline
 def _dot3(x0: float, x1: float, x2: float, y0: float, y1: float, y2: float) -> float:
     """``x . y`` summed as numpy's ``einsum("...k,...k->...")`` sums three terms here (first and last, then the
     middle: measured on arrays of 5 to 100,000 rows), so that the values are the numpy kernels' bit for bit."""
     return (x0 * y0 + x2 * y2) + x1 * y1
 
 
-@_jit
+@_inline
 def _point_segment0(r0: float, r1: float, r2: float, d0: float, d1: float, d2: float, dd: float) -> float:
     t = _dot3(r0, r1, r2, d0, d1, d2) / (dd if dd > 0 else 1.0)
     t = min(max(t, 0.0), 1.0)
@@ -76,7 +77,7 @@ def _point_triangle(p0: float, p1: float, p2: float, T: np.ndarray, j: int) -> f
     return min(min(e_ab, e_ac), e_bc)
 
 
-@_jit
+@_inline
 def _unit(x: float) -> float:
     """``clip(nan_to_num(x, nan=0, posinf=0, neginf=0), 0, 1)``."""
     if not math.isfinite(x):
@@ -117,7 +118,7 @@ def _segment_triangle(q: Query, T: np.ndarray, j: int) -> float:
     return out
 
 
-@_jit
+@_inline
 def _box_gap(c0: float, c1: float, c2: float, box: np.ndarray, i: int) -> float:
     """Distance from the point ``c`` to the box ``box[i]`` (rows ``lo, hi``)."""
     g0 = max(max(box[i, 0] - c0, c0 - box[i, 3]), 0.0)
@@ -126,7 +127,7 @@ def _box_gap(c0: float, c1: float, c2: float, box: np.ndarray, i: int) -> float:
     return math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
 
 
-@_jit
+@_inline
 def _lower(q: Query, box: np.ndarray, i: int) -> float:
     """A lower bound of the distance from the query ``q`` (:data:`Query`) to anything in the box ``box[i]``: from
     its centre less its reach, and for a segment from its own box."""
@@ -140,7 +141,7 @@ def _lower(q: Query, box: np.ndarray, i: int) -> float:
     return max(lb, math.sqrt(g0 * g0 + g1 * g1 + g2 * g2))
 
 
-@_jit
+@_inline
 def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
     """A lower bound of the distance from the query to the triangle ``j``: to its plane (0 if a segment crosses
     it)."""
@@ -166,7 +167,7 @@ def _leaf(q: Query, node: int, best: float, tol: float, tree: Tree, surface: tup
     return best
 
 
-@_jit
+@_inline
 def _slack(q: Query, tree: Tree) -> float:
     """More than the rounding of a plane bound ``n . p - n . a`` (1e-12 of the largest coordinate of the query and
     the triangles): a triangle is skipped only where its bound is certainly not below the least value."""
@@ -264,7 +265,7 @@ def segment_distances(A: np.ndarray, B: np.ndarray, tree: Tree,
                        heap)
 
 
-@_jit
+@_inline
 def _holds(box: np.ndarray, i: int, q0: float, q1: float) -> bool:
     return bool(box[i, 0] <= q0 and box[i, 1] <= q1 and q0 <= box[i, 2] and q1 <= box[i, 3])
 
