@@ -204,3 +204,33 @@ def test_side_overlap_per_lane():
     pitch = np.where(lane == 1, -5.0, 0.0)
     other = photo_overlaps(tg, (C, np.full(len(C), NORTH), pitch), spec, lane, np.tile(np.arange(len(xs)), 3))
     assert other.side[0] < spec.side - 0.3 and np.isnan(other.side[1]) and np.isnan(other.side[2])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_views_in_frame_are_those_of_every_point_measured(seed):
+    """The candidates (in frame, at the GSD on the rock, within the incidence limit) measured only on the points in
+    frame are those of the test run on every point, with the same GSD values: seeded photos around a tilted target
+    at random positions, headings and pitches."""
+    from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, _candidates
+
+    rng = np.random.default_rng(seed)
+    tg = target(wall_scene())
+    n = 40
+    C = np.column_stack([rng.uniform(-2, 12, n), rng.uniform(-9, -1, n), rng.uniform(1, 9, n)])
+    yaw, pitch = NORTH + rng.uniform(-0.6, 0.6, n), rng.uniform(-40, 10, n)
+    got = _candidates(tg, C, yaw, pitch, P4P, 0.004)
+    axis, right, up = camera_axes(yaw, pitch)
+    th, tv = P4P.half_tangents
+    P, N = tg.points, tg.normals
+    cos_max = math.cos(math.radians(MAX_INCIDENCE_DEG))
+    want = []
+    for k in range(n):
+        v = P - C[k]
+        z = v @ axis[k]
+        gsd = rock_gsd_m(P, N, C[k], axis[k], right[k], up[k], P4P)
+        ok = np.flatnonzero((z > 0) & (np.abs(v @ right[k]) <= z * th) & (np.abs(v @ up[k]) <= z * tv)
+                            & (gsd <= 0.004) & (-(v * N).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
+        want.append((ok, np.full(len(ok), k), gsd[ok]))
+    assert len(got[0]) > 100
+    for a, b in zip(got, (np.concatenate(w) for w in zip(*want, strict=True)), strict=True):
+        np.testing.assert_array_equal(a, b)

@@ -403,3 +403,29 @@ def test_the_overlap_drops_where_a_gully_is_cut_into_the_face(tmp_path, capsys, 
     assert abs(worst["on_face"]["enu_m"][0]) < 8.0 and worst["overlap"] < s["gully"]["asked"] - 0.1
     assert s["gully"]["min"] < s["straight"]["min"] - 0.1 and s["gully"]["photos_below"] > 0
     assert any(lb.startswith("forward overlap < 0.7 asked") for lb in figures["gully"])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_a_photo_is_taken_where_the_trajectory_first_passes_closest(seed):
+    """The pass-by sample found through the k-d tree is the definition's, measured on every sample from ``j`` on:
+    the nearest of the first run of samples within 0.5 m of the least distance; on seeded wandering tracks that come
+    back past the same places, from every ``j``."""
+    from scipy.spatial import cKDTree
+
+    from optplan.photogrammetry.run import _pass_by
+
+    rng = np.random.default_rng(seed)
+    X = np.cumsum(rng.normal(0, 0.05, (3000, 3)), axis=0)
+    X[1500:] = X[1500:][::-1] + rng.normal(0, 0.02, (1500, 3))          # back the way it came
+    tree = cKDTree(X)
+
+    def brute(j, point):
+        d = np.linalg.norm(X[j:] - point, axis=1)
+        near = np.flatnonzero(d <= d.min() + 0.5)
+        run = near[: int(np.argmax(np.diff(np.append(near, near[-1] + 2)) > 1)) + 1]
+        return j + int(run[np.argmin(d[run])])
+
+    for _ in range(60):
+        j = int(rng.integers(0, len(X)))
+        point = X[rng.integers(0, len(X))] + rng.normal(0, 1.0, 3)
+        assert _pass_by(X, tree, j, point) == brute(j, point)
