@@ -96,7 +96,7 @@ def compute_coverage(target: Target, shots: Shots, camera: Camera, gsd_m: float,
     """The coverage of ``target`` by the photos ``shots`` (:data:`Shots`), each covered point needing ``min_views``
     unoccluded views (see the module docstring).
 
-    Lines of sight cost an exact segment test each (about 0.3 ms on a terrain of 57,000 triangles), so they are
+    Lines of sight cost an exact segment test each (about 10 us on the sea cliff's 93,000 triangles), so they are
     tested in rounds, finest GSD first, until every point has ``min_views`` unoccluded views two of which meet at
     :data:`MIN_TRIANGULATION_DEG` (then one more view a round), or no views left: which points are covered is
     decided exactly, at a fraction of the cost of testing every view. The views counted are those found unoccluded;
