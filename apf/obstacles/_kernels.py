@@ -40,7 +40,7 @@ _jit = njit(cache=True, nogil=True, error_model="numpy")   # x / 0 is inf or nan
 _inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")   # the small steps (23 % faster)
 Query = tuple[float, float, float, float, float, float, float]
 """A query of a scan: ``(a, b, reach)`` flattened, a point ``a = b`` with ``reach = 0``, or the segment ``a b`` with
-``reach`` half its length."""
+``reach`` half its length (at least the least positive float: a segment of length 0 is measured as a segment)."""
 Tree = tuple[np.ndarray, np.ndarray, np.ndarray, int, int, float]
 """A box tree as the scans read it (:attr:`apf.obstacles.triangles._Tree.compiled`): every level's node boxes in
 one array (root first), where each level starts in it, the triangles' boxes (in the tree's order), the triangles a
@@ -154,14 +154,14 @@ def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
 
 
 @_jit
-def _leaf(q: Query, node: int, best: float, tol: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray]) -> float:
+def _leaf(q: Query, node: int, best: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray]) -> float:
     """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it (the
     plane's by more than its rounding: :func:`_slack`)."""
     T, plane = surface
     boxes, leaf = tree[2], tree[3]
     slack = _slack(q, tree)
     for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
-        if _lower(q, boxes, j) < best - tol and _plane_gap(q, plane, j) < best - tol + slack:
+        if _lower(q, boxes, j) < best and _plane_gap(q, plane, j) < best + slack:
             v = _point_triangle(q[0], q[1], q[2], T, j) if q[6] == 0 else _segment_triangle(q, T, j)
             best = min(best, v)
     return best
@@ -208,10 +208,9 @@ def _push(heap: Heap, size: int, k: float, node: int, level: int) -> None:
 
 
 @_jit
-def _scan(q: Query, best: float, tol: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray],
-          heap: Heap) -> float:
-    """The least value over every triangle that could be below ``best - tol``, from ``best``: best first (the node
-    of least bound next), until the least bound left is not below the least value found."""
+def _scan(q: Query, best: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray], heap: Heap) -> float:
+    """The least value over every triangle that could be below ``best``, from ``best``: best first (the node of
+    least bound next), until the least bound left is not below the least value found."""
     nodes, starts, _, _, branch, _ = tree
     last = len(starts) - 2                              # the leaves' level
     heap[0][0], heap[1][0], heap[2][0] = 0.0, 0, 0
@@ -219,14 +218,14 @@ def _scan(q: Query, best: float, tol: float, tree: Tree, surface: tuple[np.ndarr
     while size > 0:
         bound, node, level = _pop(heap, size)
         size -= 1
-        if not bound < best - tol:
+        if not bound < best:
             break
         if level == last:
-            best = _leaf(q, node, best, tol, tree, surface)
+            best = _leaf(q, node, best, tree, surface)
             continue
         for c in range(branch):
             lb = _lower(q, nodes, starts[level + 1] + node * branch + c)
-            if lb < best - tol:
+            if lb < best:
                 _push(heap, size, lb, node * branch + c, level + 1)
                 size += 1
     return best
@@ -244,13 +243,12 @@ def _stack() -> tuple[np.ndarray, np.ndarray]:
 
 
 @_jit
-def point_distances(P: np.ndarray, tol: np.ndarray, tree: Tree,
-                    surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
-    """``out[i] = min(out[i], least point-triangle distance of P[i])`` (within ``tol[i]`` above it)."""
+def point_distances(P: np.ndarray, tree: Tree, surface: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
+    """``out[i] = min(out[i], least point-triangle distance of P[i])``."""
     heap = _heap(tree)
     for i in range(len(P)):
         p0, p1, p2 = P[i, 0], P[i, 1], P[i, 2]
-        out[i] = _scan((p0, p1, p2, p0, p1, p2, 0.0), out[i], tol[i], tree, surface, heap)
+        out[i] = _scan((p0, p1, p2, p0, p1, p2, 0.0), out[i], tree, surface, heap)
 
 
 @_jit
@@ -260,9 +258,8 @@ def segment_distances(A: np.ndarray, B: np.ndarray, tree: Tree,
     heap = _heap(tree)
     for i in range(len(A)):
         d0, d1, d2 = B[i, 0] - A[i, 0], B[i, 1] - A[i, 1], B[i, 2] - A[i, 2]
-        reach = 0.5 * math.sqrt(_dot3(d0, d1, d2, d0, d1, d2))
-        out[i] = _scan((A[i, 0], A[i, 1], A[i, 2], B[i, 0], B[i, 1], B[i, 2], reach), out[i], 0.0, tree, surface,
-                       heap)
+        reach = max(0.5 * math.sqrt(_dot3(d0, d1, d2, d0, d1, d2)), 5e-324)   # > 0: a segment, even of length 0
+        out[i] = _scan((A[i, 0], A[i, 1], A[i, 2], B[i, 0], B[i, 1], B[i, 2], reach), out[i], tree, surface, heap)
 
 
 @_inline

@@ -396,21 +396,20 @@ class _Tree:
         order: IntArray = np.argsort(self._morton(centre), kind="stable")
         return order
 
-    def points(self, p: np.ndarray, T: np.ndarray, plane: np.ndarray, out: np.ndarray, tol: np.ndarray) -> np.ndarray:
-        """``out[i] = min(out[i], least distance from p_i to a triangle T_j)``, in place (compiled: the scan of
-        :meth:`scan` for one query at a time, the same values; within ``tol_i`` above it)."""
+    def points(self, p: np.ndarray, T: np.ndarray, plane: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """``out[i] = min(out[i], least distance from p_i to a triangle)`` over every triangle (rows ``T`` packed by
+        :func:`_pack`, ``plane`` their planes, in the tree's order), in place; compiled."""
         from apf.obstacles import _kernels
 
         k = self._sweep(p)
         o = out[k]
-        _kernels.point_distances(np.ascontiguousarray(p[k]), np.ascontiguousarray(tol[k]), self.compiled, (T, plane),
-                                 o)
+        _kernels.point_distances(np.ascontiguousarray(p[k]), self.compiled, (T, plane), o)
         out[k] = o
         return out
 
     def segments(self, a: np.ndarray, b: np.ndarray, T: np.ndarray, plane: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """``out[i] = min(out[i], least distance between the segment a_i b_i and a triangle T_j)``, in place
-        (compiled; the values of :meth:`scan` with :func:`_segment_triangle`)."""
+        """``out[i] = min(out[i], least distance between the segment a_i b_i and a triangle)`` over every triangle
+        (as :meth:`points`), in place; compiled."""
         from apf.obstacles import _kernels
 
         k = self._sweep(0.5 * (a + b))
@@ -981,7 +980,7 @@ class TriangleSurface:
             raise ArgumentError(f"tol must be a number >= 0 or one per point, got shape {tol.shape}")
         T, plane = self._T, self._plane
         if not tol.any():                                      # exact: the compiled scan, the same numbers
-            return self._tree.points(p, T, plane, np.full(len(p), np.inf), np.zeros(len(p)))
+            return self._tree.points(p, T, plane, np.full(len(p), np.inf))
 
         def lower(i: IntArray, j: IntArray) -> FloatArray:      # the triangle lies in its plane
             q = plane[j]

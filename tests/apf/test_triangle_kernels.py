@@ -57,6 +57,7 @@ def test_point_and_segment_distances_are_the_numpy_kernels_least_values(seed):
         T = S._T
         np.testing.assert_array_equal(S.distance(p), _least(_point_triangle, p, T=T), err_msg=repr(S))
         np.testing.assert_array_equal(S.distance(p[:3]), _least(_point_triangle, p[:3], T=T))   # no sorting
+        q[:30] = p[:30]                                                 # segments of length 0
         np.testing.assert_array_equal(S.segment_distance(p, q), _least(_segment_triangle, p, q, T=T),
                                       err_msg=repr(S))
 
