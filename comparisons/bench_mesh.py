@@ -255,8 +255,9 @@ def main() -> None:
               f"Fastest for points: {fast_pts}; for segments: {fast_seg}. optplan takes "
               f"{mine['points_ratio']:.1f}x the fastest time for points and {mine['segments_ratio']:.1f}x for "
               "segments. coal and python-fcl are called once per query from Python (neither has a batch call), "
-              "so their times include that overhead; optplan's include its k-d tree queries and numpy kernels, "
-              "and its segment time includes finding both ends' nearest triangles. trimesh gives points only. "
+              "so their times include that overhead; optplan's are one batch call each (its compiled best-first "
+              "scans, apf/obstacles/_kernels.py, loaded from Numba's cache before timing), and its segment time "
+              "includes the ends' nearest-centroid bounds (a k-d tree). trimesh gives points only. "
               f"Machine load average when the run began: {load:.2f} (on {os.cpu_count()} cores)."]
     md = "\n".join(lines) + "\n"
     RESULTS.mkdir(parents=True, exist_ok=True)

@@ -29,6 +29,8 @@ cache folder); imported lazily, so importing :mod:`apf` does not import Numba.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Literal, TypeVar, cast
 
 import numpy as np
 from numba import njit
@@ -36,8 +38,28 @@ from numba import njit
 __all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings"]
 
 _STACK = 256      # the plan views' depth-first stack: at most depth * (branch - 1) + 1 entries are held
-_jit = njit(cache=True, nogil=True, error_model="numpy")   # x / 0 is inf or nan, as in numpy
-_inline = njit(cache=True, nogil=True, error_model="numpy", inline="always")   # the small steps (23 % faster)
+
+
+_F = TypeVar("_F", bound=Callable[..., object])
+
+
+def _compiled(inline: bool = False) -> Callable[[_F], _F]:
+    """``numba.njit`` (the GIL released, ``x / 0`` inf or nan as in numpy; ``inline``: into its callers, for the
+    small steps: 23 % faster), the machine code cached beside this file or in the user's cache folder; compiled
+    afresh in each process where no folder can hold the cache (a read-only install without a home folder: Numba
+    refuses ``cache=True`` there)."""
+    mode: Literal["never", "always"] = "always" if inline else "never"
+
+    def decorate(f: _F) -> _F:
+        try:
+            return cast(_F, njit(f, cache=True, nogil=True, error_model="numpy", inline=mode))
+        except RuntimeError:                    # "cannot cache function ...: no locator available"
+            return cast(_F, njit(f, nogil=True, error_model="numpy", inline=mode))
+    return decorate
+
+
+_jit = _compiled()
+_inline = _compiled(inline=True)
 Query = tuple[float, float, float, float, float, float, float]
 """A query of a scan: ``(a, b, reach)`` flattened, a point ``a = b`` with ``reach = 0``, or the segment ``a b`` with
 ``reach`` half its length (at least the least positive float: a segment of length 0 is measured as a segment)."""

@@ -77,3 +77,28 @@ def test_plan_heights_are_the_least_over_every_triangle_holding_the_point(seed):
     inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
     expected = np.where(inside, h, np.inf).min(axis=1)
     np.testing.assert_array_equal(S.height(xy), np.where(np.isfinite(expected), expected, np.nan))
+
+
+def test_the_kernels_compile_without_a_cache_folder(monkeypatch):
+    """Where Numba can keep no cache (it refuses ``cache=True`` with a RuntimeError: a read-only install without a
+    home folder) the kernels are compiled for the process instead, and give the same numbers."""
+    import numba
+
+    from apf.obstacles import _kernels
+
+    asked = []
+
+    def njit(f, cache=False, **options):
+        asked.append(cache)
+        if cache:
+            raise RuntimeError(f"cannot cache function {f.__name__!r}: no locator available for file")
+        return numba.njit(f, **options)
+
+    monkeypatch.setattr(_kernels, "njit", njit)
+
+    @_kernels._compiled()
+    def twice(x: float) -> float:
+        return 2.0 * _kernels._dot3(x, 0.0, 0.0, 1.0, 0.0, 0.0)
+
+    assert twice(1.5) == 3.0 and asked == [True, False]
+    assert len(twice.signatures) == 1                                   # compiled by Numba, not run as Python
