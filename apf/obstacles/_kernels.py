@@ -12,7 +12,7 @@ The same hierarchy (a flat array of the nodes' boxes, root first, children of no
 ``B i .. B i + B - 1`` of the next; leaf ``i`` holds the triangles ``L i .. L i + L - 1`` of the tree's order),
 walked for one query **best first** (a binary heap of nodes by lower bound: the node of least bound next), until the
 least bound left is not below the least value found: every node that could hold a lower value is opened, and no
-other (about 1.7 times fewer steps than depth first on the points a survey asks, 6 against 8.6 us a point). A
+other (on the points a survey asks, 6 against 8.6 us a point depth first; numpy's batched descent 33.6 us). A
 triangle's own bounds are its box's (grown by 1e-12 of the largest coordinate, more than the rounding of its
 vertices) and its plane's, which is trusted only beyond 1e-12 of the largest coordinate of query and triangles
 (:func:`_slack`: its rounding is below that), so no triangle whose value is below the least is ever skipped: the

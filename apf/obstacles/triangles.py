@@ -51,7 +51,7 @@ segments, plan views) run compiled, one query at a time, best first down the sam
 next; the plane bound trusted only beyond its rounding, so the result is the least over every triangle whatever the
 order), the queries taken along a Morton curve so that neighbours reuse the cache; their per-triangle values are
 these numpy kernels' written out with the same operations in the same order, so their results are the same floats
-(tested bit for bit against the least numpy value over every triangle), 4 to 9 times faster than the numpy scan
+(tested bit for bit against the least numpy value over every triangle), 4 to 14 times faster than the numpy scan
 (points and segments on a 93,000-triangle DEM). Only the scan with a tolerance runs in numpy. The triangles and
 their packed rows are stored in the tree's order, so that a leaf's sit side by side in memory.
 Long triangles among short ones (a cylinder's sides next to its caps' fans) would keep that bound loose near
