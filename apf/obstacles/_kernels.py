@@ -176,12 +176,12 @@ def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
 
 
 @_jit
-def _leaf(q: Query, node: int, best: float, tree: Tree, surface: tuple[np.ndarray, np.ndarray]) -> float:
+def _leaf(q: Query, node: int, best: float, slack: float, tree: Tree,
+          surface: tuple[np.ndarray, np.ndarray]) -> float:
     """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it (the
-    plane's by more than its rounding: :func:`_slack`)."""
+    plane's by more than ``slack``, its rounding: :func:`_slack`)."""
     T, plane = surface
     boxes, leaf = tree[2], tree[3]
-    slack = _slack(q, tree)
     for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
         if _lower(q, boxes, j) < best and _plane_gap(q, plane, j) < best + slack:
             v = _point_triangle(q[0], q[1], q[2], T, j) if q[6] == 0 else _segment_triangle(q, T, j)
@@ -235,6 +235,7 @@ def _scan(q: Query, best: float, tree: Tree, surface: tuple[np.ndarray, np.ndarr
     least bound next), until the least bound left is not below the least value found."""
     nodes, starts, _, _, branch, _ = tree
     last = len(starts) - 2                              # the leaves' level
+    slack = _slack(q, tree)                             # the plane bound's rounding, once a query
     heap[0][0], heap[1][0], heap[2][0] = 0.0, 0, 0
     size = 1
     while size > 0:
@@ -243,7 +244,7 @@ def _scan(q: Query, best: float, tree: Tree, surface: tuple[np.ndarray, np.ndarr
         if not bound < best:
             break
         if level == last:
-            best = _leaf(q, node, best, tree, surface)
+            best = _leaf(q, node, best, slack, tree, surface)
             continue
         for c in range(branch):
             lb = _lower(q, nodes, starts[level + 1] + node * branch + c)

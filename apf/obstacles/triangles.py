@@ -359,9 +359,9 @@ class _Tree:
         self.boxes = self.boxes[order]
         leaves = -(-n // _LEAF_TRIANGLES)
         self.n = n
-        self.perm = np.concatenate([np.arange(n), np.full(leaves * _LEAF_TRIANGLES - n, n)])   # n: none (padding)
-        empty = np.r_[np.full(d, np.inf), np.full(d, -np.inf)]
-        levels = [_merge(np.vstack([self.boxes, empty])[self.perm].reshape(leaves, _LEAF_TRIANGLES, 2 * d))]
+        empty = np.r_[np.full(d, np.inf), np.full(d, -np.inf)]          # padding: a box never near anything
+        padded = np.vstack([self.boxes, np.tile(empty, (leaves * _LEAF_TRIANGLES - n, 1))])
+        levels = [_merge(padded.reshape(leaves, _LEAF_TRIANGLES, 2 * d))]   # leaf i: triangles L i .. L i + L - 1
         while len(levels[-1]) > 1:
             L = levels[-1]
             m = -(-len(L) // _BRANCH)
@@ -480,7 +480,7 @@ class _Tree:
             if q.size == 0:
                 continue
             if k == last:
-                j = self.perm[(node[:, None] * _LEAF_TRIANGLES + np.arange(_LEAF_TRIANGLES)).ravel()]
+                j = (node[:, None] * _LEAF_TRIANGLES + np.arange(_LEAF_TRIANGLES)).ravel()
                 real = np.flatnonzero(j < self.n)
                 self._leaves(queries, np.repeat(q, _LEAF_TRIANGLES)[real], j[real], out, tol, boxes=True)
                 continue

@@ -114,7 +114,7 @@ def compute_coverage(target: Target, shots: Shots, camera: Camera, gsd_m: float,
     found, tried = np.zeros(n, dtype=int), np.zeros(n, dtype=int)
     visible = np.zeros(len(pi), dtype=bool)
     angle = np.full(n, np.nan)
-    cams = scene.geometry.distance(C) if scene.obstacles else None      # each camera's distance, once
+    distances = _camera_distances(C, scene)                              # each camera's, once
     while True:
         met = (found >= min_views) & (angle >= MIN_TRIANGULATION_DEG)
         take = np.minimum(np.maximum(min_views - found, 1), views - tried)
@@ -123,7 +123,7 @@ def compute_coverage(target: Target, shots: Shots, camera: Camera, gsd_m: float,
             break
         pts = np.repeat(np.arange(n), take)
         idx = first[pts] + tried[pts] + (np.arange(len(pts)) - np.repeat(np.cumsum(take) - take, take))
-        visible[idx] = _lines_of_sight(C, ki[idx], target.points[pi[idx]], scene, cams)
+        visible[idx] = _lines_of_sight(C, ki[idx], target.points[pi[idx]], scene, distances)
         np.add.at(found, pts, visible[idx])
         tried += take
         angle = _largest_angles(n, pi[visible], rays[visible])
@@ -326,13 +326,18 @@ def _candidates(target: SurfacePoints, C: np.ndarray, yaw: np.ndarray, pitch_deg
     return tuple(np.concatenate(a) for a in zip(*out, strict=True))  # type: ignore[return-value]
 
 
+def _camera_distances(C: np.ndarray, scene: apf.Scene) -> np.ndarray | None:
+    """The cameras' signed distances to the scene, as :func:`_lines_of_sight` takes them (``None`` without
+    obstacles)."""
+    return scene.geometry.distance(C) if scene.obstacles else None
+
+
 def _lines_of_sight(C: np.ndarray, k: np.ndarray, points: np.ndarray, scene: apf.Scene,
-                    cams: np.ndarray | None) -> np.ndarray:
+                    distances: np.ndarray | None) -> np.ndarray:
     """Whether nothing lies between each camera ``C[k_i]`` and the point :data:`SURFACE_OFFSET_M` in front of its
-    target point ``points_i`` (the judge's exact segment test); ``cams``: the cameras' signed distances to the
-    scene."""
-    if cams is None or not len(k):
+    target point ``points_i`` (the judge's exact segment test); ``distances``: :func:`_camera_distances` of ``C``."""
+    if distances is None or not len(k):
         return np.ones(len(k), dtype=bool)
     w = C[k] - points
     end = points + SURFACE_OFFSET_M * w / np.linalg.norm(w, axis=1)[:, None]
-    return scene.geometry.segments_keep(C[k], end, 0.0, da=cams[k])
+    return scene.geometry.segments_keep(C[k], end, 0.0, da=distances[k])

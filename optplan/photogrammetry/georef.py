@@ -31,7 +31,7 @@ import numpy as np
 import apf
 from optplan._io import atomic_write
 from optplan.photogrammetry.camera import Camera
-from optplan.photogrammetry.coverage import _candidates, _lines_of_sight
+from optplan.photogrammetry.coverage import _camera_distances, _candidates, _lines_of_sight
 from optplan.photogrammetry.photos import Photos
 from optplan.photogrammetry.target import Target
 from optplan.setpoints.frames import yaw_enu_to_ned
@@ -159,7 +159,7 @@ def suggest_gcps(scene: apf.Scene, target: Target, photos: Photos, camera: Camer
     start = int(np.argmax(np.where(usable, np.linalg.norm(points - target.centre, axis=1), -1)))
     pick = start if usable.any() else -1
     C = photos.position
-    distances = scene.geometry.distance(C) if scene.obstacles else None
+    distances = _camera_distances(C, scene)
     while pick >= 0 and len(chosen) < want:
         usable[pick] = False
         cams = np.flatnonzero(seen[pick])
