@@ -20,7 +20,12 @@ result is the least value over every triangle, whatever the order of the walk. T
 numpy kernels' (:func:`_point_triangle`, :func:`_segment_triangle`, the plan view's barycentric test) written out per
 coordinate **with the same operations in the same order**, so each value is the same float (IEEE arithmetic, no
 contraction, no fast-math): the results equal the least numpy value over every triangle bit for bit (tested).
-Plan views (which triangles hold a point) are walked depth first: every node holding the point is opened.
+A plan view's heights (a height field's surface over a point) are read from the point's cell of a uniform grid,
+which lists every triangle whose box meets the cell (so every one holding the point: the least over them is the
+tree walk's, 0.3 against 1.4 us a point); its crossings (closed meshes: a sum of weights, whose order is kept) are
+walked depth first down the tree, every node holding the point opened. The small steps of the best-first walk (the
+heap, a leaf, a triangle) are inlined into it: 1.9 against 3.4 us a point 0.5 m from a DEM cliff, 3.9 against 7.2 at
+10 m (the arithmetic unchanged).
 
 Compiled once per machine on first use (``cache=True``: Numba keeps the machine code beside this file or in its
 cache folder); imported lazily, so importing :mod:`apf` does not import Numba.
@@ -29,33 +34,14 @@ cache folder); imported lazily, so importing :mod:`apf` does not import Numba.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from typing import Literal, TypeVar, cast
 
 import numpy as np
-from numba import njit
+
+from apf._jit import compiled as _compiled
 
 __all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings"]
 
 _STACK = 256      # the plan views' depth-first stack: at most depth * (branch - 1) + 1 entries are held
-
-
-_F = TypeVar("_F", bound=Callable[..., object])
-
-
-def _compiled(inline: bool = False) -> Callable[[_F], _F]:
-    """``numba.njit`` (the GIL released, ``x / 0`` inf or nan as in numpy; ``inline``: into its callers, for the
-    small steps: 23 % faster), the machine code cached beside this file or in the user's cache folder; compiled
-    afresh in each process where no folder can hold the cache (a read-only install without a home folder: Numba
-    refuses ``cache=True`` there)."""
-    mode: Literal["never", "always"] = "always" if inline else "never"
-
-    def decorate(f: _F) -> _F:
-        try:
-            return cast(_F, njit(f, cache=True, nogil=True, error_model="numpy", inline=mode))
-        except RuntimeError:                    # "cannot cache function ...: no locator available"
-            return cast(_F, njit(f, nogil=True, error_model="numpy", inline=mode))
-    return decorate
 
 
 _jit = _compiled()
@@ -67,6 +53,10 @@ Tree = tuple[np.ndarray, np.ndarray, np.ndarray, int, int, float]
 """A box tree as the scans read it (:attr:`apf.obstacles.triangles._Tree.compiled`): every level's node boxes in
 one array (root first), where each level starts in it, the triangles' boxes (in the tree's order), the triangles a
 leaf holds, the children a node has, and the largest coordinate of the triangles (at least 1)."""
+Grid = tuple[float, float, float, int, int, np.ndarray, np.ndarray]
+"""A uniform grid over the plan-view triangles' boxes (:meth:`apf.obstacles.triangles._Tree.grid`): its corner,
+the inverse of its cell's side, its cells along x and y, and per cell ``c = ix ny + iy`` the triangles whose boxes
+meet it, ``items[start[c]:start[c + 1]]``."""
 Heap = tuple[np.ndarray, np.ndarray, np.ndarray]
 """A binary heap of tree nodes by lower bound: the bounds, the nodes' numbers in their level, their levels."""
 
@@ -86,7 +76,7 @@ def _point_segment0(r0: float, r1: float, r2: float, d0: float, d1: float, d2: f
     return math.sqrt(_dot3(x0, x1, x2, x0, x1, x2))
 
 
-@_jit
+@_inline
 def _point_triangle(p0: float, p1: float, p2: float, T: np.ndarray, j: int) -> float:
     a0, a1, a2 = p0 - T[j, 0], p1 - T[j, 1], p2 - T[j, 2]
     if (_dot3(T[j, 12], T[j, 13], T[j, 14], a0, a1, a2) >= 0 and _dot3(T[j, 15], T[j, 16], T[j, 17], a0, a1, a2)
@@ -175,7 +165,7 @@ def _plane_gap(q: Query, plane: np.ndarray, j: int) -> float:
     return 0.0 if ha * hb <= 0 else min(abs(ha), abs(hb))
 
 
-@_jit
+@_inline
 def _leaf(q: Query, node: int, best: float, slack: float, tree: Tree,
           surface: tuple[np.ndarray, np.ndarray]) -> float:
     """``best`` lowered to the least value over the triangles of the leaf ``node`` whose bounds are below it (the
@@ -197,7 +187,7 @@ def _slack(q: Query, tree: Tree) -> float:
     return 1e-12 * big
 
 
-@_jit
+@_inline
 def _pop(heap: Heap, size: int) -> tuple[float, int, int]:
     """The entry of least bound of the binary heap of ``size`` entries, removed (``size - 1`` are left)."""
     key, node_of, level_of = heap
@@ -217,7 +207,7 @@ def _pop(heap: Heap, size: int) -> tuple[float, int, int]:
     return top
 
 
-@_jit
+@_inline
 def _push(heap: Heap, size: int, k: float, node: int, level: int) -> None:
     """Add an entry to the binary heap of ``size`` entries."""
     key, node_of, level_of = heap
@@ -290,24 +280,30 @@ def _holds(box: np.ndarray, i: int, q0: float, q1: float) -> bool:
     return bool(box[i, 0] <= q0 and box[i, 1] <= q1 and q0 <= box[i, 2] and q1 <= box[i, 3])
 
 
+@_inline
+def _plan_triangle(crossing: bool, q: tuple[float, float, float, float], j: int, out: float, D: np.ndarray) -> float:
+    """``out`` folded with the plan-view triangle ``j`` (a row of ``D``), whose box holds the point."""
+    q0, q1, hp, tol = q
+    x0, x1 = q0 - D[j, 0], q1 - D[j, 1]
+    v = D[j, 2] * x0 + D[j, 3] * x1
+    w = D[j, 4] * x0 + D[j, 5] * x1
+    h = D[j, 6] + v * (D[j, 7] - D[j, 6]) + w * (D[j, 8] - D[j, 6])
+    if crossing:
+        if v > 0 and w > 0 and v + w < 1 and h > hp:
+            out += D[j, 9]
+    elif v >= -tol and w >= -tol and v + w <= 1 + tol:
+        out = min(out, h)
+    return out
+
+
 @_jit
 def _plan_leaf(crossing: bool, q: tuple[float, float, float, float], node: int, out: float, tree: Tree,
                D: np.ndarray) -> float:
     """``out`` folded over the plan-view triangles of the leaf ``node`` whose boxes hold the point."""
-    q0, q1, hp, tol = q
     boxes, leaf = tree[2], tree[3]
     for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
-        if not _holds(boxes, j, q0, q1):
-            continue
-        x0, x1 = q0 - D[j, 0], q1 - D[j, 1]
-        v = D[j, 2] * x0 + D[j, 3] * x1
-        w = D[j, 4] * x0 + D[j, 5] * x1
-        h = D[j, 6] + v * (D[j, 7] - D[j, 6]) + w * (D[j, 8] - D[j, 6])
-        if crossing:
-            if v > 0 and w > 0 and v + w < 1 and h > hp:
-                out += D[j, 9]
-        elif v >= -tol and w >= -tol and v + w <= 1 + tol:
-            out = min(out, h)
+        if _holds(boxes, j, q[0], q[1]):
+            out = _plan_triangle(crossing, q, j, out, D)
     return out
 
 
@@ -338,12 +334,28 @@ def _plan(crossing: bool, q: tuple[float, float, float, float], tree: Tree,
 
 
 @_jit
-def plan_heights(Q: np.ndarray, tree: Tree, D: np.ndarray, tol: float, out: np.ndarray) -> None:
+def plan_heights(Q: np.ndarray, grid: Grid, boxes: np.ndarray, D: np.ndarray, tol: float, out: np.ndarray) -> None:
     """``out[i]``: the least height over the plan-view triangles holding ``Q[i]`` within the barycentric tolerance
-    ``tol`` (``inf`` over none)."""
-    stack = _stack()
+    ``tol`` (``inf`` over none), the triangles whose boxes ``boxes`` hold the point found in its cell of ``grid``
+    (:data:`Grid`): every one of them is listed there, so the least is over all of them, as the tree's walk gives."""
+    x0, y0, inv, nx, ny, start, items = grid
     for i in range(len(Q)):
-        out[i] = _plan(False, (Q[i, 0], Q[i, 1], 0.0, tol), tree, D, stack)
+        q0, q1 = Q[i, 0], Q[i, 1]
+        c = _cell((q0 - x0) * inv, nx) * ny + _cell((q1 - y0) * inv, ny)
+        h = math.inf
+        for k in range(start[c], start[c + 1]):
+            j = items[k]
+            if _holds(boxes, j, q0, q1):
+                h = _plan_triangle(False, (q0, q1, 0.0, tol), j, h, D)
+        out[i] = h
+
+
+@_inline
+def _cell(x: float, n: int) -> int:
+    """The cell ``floor(x)`` clipped to ``0 .. n - 1`` (non-decreasing in ``x``: a box's cells hold its points')."""
+    if not x > 0:               # nan included
+        return 0
+    return min(int(x), n - 1)
 
 
 @_jit

@@ -129,6 +129,7 @@ _SPLIT = 4.0          # triangles longer than this times the median longest edge
 _SPLIT_BUDGET = 50_000
 _THIN = 1e-8          # a triangle with |ab x ac| <= _THIN * longest edge^2 is measured by its edges
 _PLAN_TOL = 1e-12     # barycentric tolerance of "over the triangle" (height), relative to the triangle
+_GRID_CELLS = 4       # a plan view's grid has at most this many cells per triangle
 
 # generic ray directions for the inside test of closed meshes (no axis, diagonal or simple ratio)
 _RAYS = np.array([[0.3017, 0.2113, 0.9297], [0.7071, -0.5183, 0.4811], [-0.4329, 0.8102, -0.3953]])
@@ -375,6 +376,7 @@ class _Tree:
         self.compiled = (np.ascontiguousarray(np.concatenate(self.levels)),
                          np.cumsum([0] + [len(L) for L in self.levels]).astype(np.int64), self.boxes, _LEAF_TRIANGLES,
                          _BRANCH, max(1.0, float(np.abs(tri).max())))
+        self._grid: _Grid | None = None
         self.kd = cKDTree((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0, leafsize=_LEAF, balanced_tree=False,
                           compact_nodes=False) if nearest else None
 
@@ -428,11 +430,17 @@ class _Tree:
         k = self._sweep(q)
         o, Q = out[k], np.ascontiguousarray(q[k])
         if hp is None:
-            _kernels.plan_heights(Q, self.compiled, data, _PLAN_TOL, o)
+            _kernels.plan_heights(Q, self.grid(), self.boxes, data, _PLAN_TOL, o)
         else:
             _kernels.plan_crossings(Q, np.ascontiguousarray(hp[k]), self.compiled, data, o)
         out[k] = o
         return out
+
+    def grid(self) -> _Grid:
+        """The plan-view triangles (``d = 2``) by cell of a uniform grid (:func:`_plan_grid`), built at first use."""
+        if self._grid is None:
+            self._grid = _plan_grid(self.boxes)
+        return self._grid
 
     def nearest(self, centre: np.ndarray, k: int) -> np.ndarray:
         """The triangles of the ``k`` nearest centroids of each query, ``(n, k)``."""
@@ -575,6 +583,37 @@ class _Index:
             k = np.flatnonzero(_norm(self.centres[j] - centre[i]) - reach[i] - self.radii[j] < fixed)
             if k.size:
                 (np.add if add else np.minimum).at(out, i[k], queries.evaluate(i[k], j[k]))
+
+
+_Grid = tuple[float, float, float, int, int, IntArray, IntArray]
+
+
+def _plan_grid(boxes: np.ndarray) -> _Grid:
+    """The plan-view boxes ``(n, 4)`` (``lo, hi``) by cell of a uniform grid, as ``apf.obstacles._kernels.Grid``:
+    square cells of the median box's longer side (at least the side giving :data:`_GRID_CELLS` cells a box, and
+    doubled while the boxes would be listed more than 16 times each on average), each cell listing the boxes that
+    meet it, so that the triangles holding a point are read from its cell (a DEM's plan view: 0.3 against 1.4 us a
+    point for the tree's walk, ``docs/library-facts.md``)."""
+    lo, hi = boxes[:, :2], boxes[:, 2:]
+    n = len(boxes)
+    x0 = lo.min(axis=0)
+    extent = np.maximum(hi.max(axis=0) - x0, 1e-300)
+    side = max(float(np.median((hi - lo).max(axis=1))), float(np.sqrt(extent.prod() / (_GRID_CELLS * n))))
+    while True:
+        inv = 1.0 / side
+        m = (extent * inv).astype(np.int64) + 1                         # cells along x and y
+        first = np.clip(np.floor((lo - x0) * inv), 0, m - 1).astype(np.int64)
+        wide, tall = (np.clip(np.floor((hi - x0) * inv), 0, m - 1).astype(np.int64) - first + 1).T
+        per = wide * tall
+        if per.sum() <= 16 * n + 1024:
+            break
+        side *= 2
+    box = np.repeat(np.arange(n), per)
+    k = np.arange(len(box)) - np.repeat(np.cumsum(per) - per, per)       # the k-th cell of its box
+    cell = (first[box, 0] + k // tall[box]) * m[1] + first[box, 1] + k % tall[box]
+    order = np.argsort(cell, kind="stable")
+    start = np.searchsorted(cell[order], np.arange(m[0] * m[1] + 1)).astype(np.int64)
+    return float(x0[0]), float(x0[1]), inv, int(m[0]), int(m[1]), start, box[order].astype(np.int64)
 
 
 class _Plan:

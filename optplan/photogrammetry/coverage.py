@@ -308,22 +308,16 @@ def _candidates(target: SurfacePoints, C: np.ndarray, yaw: np.ndarray, pitch_deg
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Every (point, photo) pair in frame, at ``gsd_m`` or finer on the rock (:func:`rock_gsd_m`) and within
     ``max_incidence_deg`` of the point's normal: point index, photo index, GSD on the rock (occlusion not tested)."""
+    from optplan.photogrammetry._views import views  # compiled: Numba imported at the first survey
+
+    def rows(a: np.ndarray) -> np.ndarray:  # float64 rows, writable: one compiled signature
+        return np.array(np.broadcast_to(a, (len(a) if a.ndim == 2 else len(C), 3)), dtype=float, order="C")
+
     axis, right, up = camera_axes(yaw, pitch_deg)
     th, tv = camera.half_tangents
-    P, N = target.points, target.normals
-    cos_max = math.cos(math.radians(max_incidence_deg))
-    out = []
-    for k in range(len(C)):
-        v = P - C[k]
-        z = v @ axis[k]
-        frame = np.flatnonzero((z > 0) & (np.abs(v @ right[k]) <= z * th) & (np.abs(v @ up[k]) <= z * tv))
-        v, n = v[frame], N[frame]                              # the rest only for the points in frame
-        gsd = rock_gsd_m(P[frame], n, C[k], axis[k], right[k], up[k], camera)
-        ok = np.flatnonzero((gsd <= gsd_m) & (-(v * n).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
-        out.append((frame[ok], np.full(len(ok), k), gsd[ok]))
-    if not out:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
-    return tuple(np.concatenate(a) for a in zip(*out, strict=True))  # type: ignore[return-value]
+    limits = (float(th), float(tv), math.cos(math.radians(max_incidence_deg)), float(gsd_m),
+              camera.focal_mm / 1000.0, float(camera.pixel_pitch_mm))
+    return views(rows(target.points), rows(target.normals), (rows(C), rows(axis), rows(right), rows(up)), limits)
 
 
 def _camera_distances(C: np.ndarray, scene: apf.Scene) -> np.ndarray | None:

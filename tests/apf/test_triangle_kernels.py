@@ -63,11 +63,22 @@ def test_point_and_segment_distances_are_the_numpy_kernels_least_values(seed):
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_plan_heights_are_the_least_over_every_triangle_holding_the_point(seed):
+@pytest.mark.parametrize("layout", ["grid", "turned", "soup"])
+def test_plan_heights_are_the_least_over_every_triangle_holding_the_point(seed, layout):
+    """Read from the plan view's grid of cells (``_plan_grid``): a DEM's regular triangles, the same turned and
+    sheared (a DEM in another CRS), and a soup of overlapping triangles from slivers to wider than the whole (whose
+    cells are widened until the listing stays small)."""
     rng = np.random.default_rng(200 + seed)
     V, F = _height_field(rng, *rng.integers(3, 40, 2))
+    if layout == "turned":
+        V[:, :2] = V[:, :2] @ np.array([[0.8, 0.3], [-0.6, 1.1]]) + [1e5, -3e4]
+    elif layout == "soup":
+        size = np.exp(rng.uniform(-5, 4, (300, 1, 1)))
+        V = (rng.uniform(0, 40, (300, 1, 3)) + size * rng.normal(size=(300, 3, 3))).reshape(-1, 3)
+        F = np.arange(900).reshape(300, 3)
     S = TriangleSurface(V, F, kind="height_field")
-    xy = rng.uniform(-5, 45, (400, 2))
+    lo, hi = V[:, :2].min(axis=0), V[:, :2].max(axis=0)
+    xy = lo - 0.1 * (hi - lo) + rng.random((400, 2)) * 1.2 * (hi - lo)
     xy[:100] = V[rng.integers(0, len(V), 100), :2]                 # on vertices and so on edges: the tolerance
     D = S._plan_list()[0].data
     x = xy[:, None, :] - D[None, :, 0:2]
@@ -76,7 +87,10 @@ def test_plan_heights_are_the_least_over_every_triangle_holding_the_point(seed):
     h = D[:, 6] + v * (D[:, 7] - D[:, 6]) + w * (D[:, 8] - D[:, 6])
     inside = (v >= -_PLAN_TOL) & (w >= -_PLAN_TOL) & (v + w <= 1 + _PLAN_TOL)
     expected = np.where(inside, h, np.inf).min(axis=1)
+    assert np.isfinite(expected).sum() > 100
     np.testing.assert_array_equal(S.height(xy), np.where(np.isfinite(expected), expected, np.nan))
+    start, items = S._plan_list()[0].index.grid()[5:]
+    assert len(items) <= 16 * len(D) + 1024 and start[-1] == len(items)
 
 
 def test_the_kernels_compile_without_a_cache_folder(monkeypatch):
@@ -84,6 +98,7 @@ def test_the_kernels_compile_without_a_cache_folder(monkeypatch):
     home folder) the kernels are compiled for the process instead, and give the same numbers."""
     import numba
 
+    from apf import _jit
     from apf.obstacles import _kernels
 
     asked = []
@@ -94,9 +109,9 @@ def test_the_kernels_compile_without_a_cache_folder(monkeypatch):
             raise RuntimeError(f"cannot cache function {f.__name__!r}: no locator available for file")
         return numba.njit(f, **options)
 
-    monkeypatch.setattr(_kernels, "njit", njit)
+    monkeypatch.setattr(_jit, "njit", njit)
 
-    @_kernels._compiled()
+    @_jit.compiled()
     def twice(x: float) -> float:
         return 2.0 * _kernels._dot3(x, 0.0, 0.0, 1.0, 0.0, 0.0)
 

@@ -4,6 +4,7 @@ point needs, its triangulation angle, and the overlaps achieved."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -208,29 +209,40 @@ def test_side_overlap_per_lane():
 
 @pytest.mark.parametrize("seed", range(3))
 def test_the_views_in_frame_are_those_of_every_point_measured(seed):
-    """The candidates (in frame, at the GSD on the rock, within the incidence limit) measured only on the points in
-    frame are those of the test run on every point, with the same GSD values: seeded photos around a tilted target
-    at random positions, headings and pitches."""
-    from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG, _candidates
+    """The compiled candidates (in frame, at the GSD on the rock, within the incidence limit:
+    ``optplan/photogrammetry/_views.py``) are those of the numpy test run on every point (:func:`rock_gsd_m`), with
+    the same GSD values but for the last bits of their dot products: seeded photos around a tilted target at random
+    positions, headings and pitches, and the same photos over points of random normals."""
+    from optplan.photogrammetry.coverage import _candidates
 
     rng = np.random.default_rng(seed)
     tg = target(wall_scene())
     n = 40
     C = np.column_stack([rng.uniform(-2, 12, n), rng.uniform(-9, -1, n), rng.uniform(1, 9, n)])
     yaw, pitch = NORTH + rng.uniform(-0.6, 0.6, n), rng.uniform(-40, 10, n)
-    got = _candidates(tg, C, yaw, pitch, P4P, 0.004)
+    normals = rng.normal(size=tg.normals.shape)
+    for P, N in ((tg.points, tg.normals), (tg.points, normals / np.linalg.norm(normals, axis=1)[:, None])):
+        got = _candidates(SimpleNamespace(points=P, normals=N), C, yaw, pitch, P4P, 0.004)
+        want = _views_by_numpy(P, N, C, yaw, pitch, 0.004)
+        assert len(got[0]) > 100
+        for a, b in zip(got[:2], want[:2], strict=True):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_allclose(got[2], want[2], rtol=1e-13, atol=0)
+
+
+def _views_by_numpy(P, N, C, yaw, pitch, gsd_m):
+    """The views' definition in numpy, every point tested against every photo."""
+    from optplan.photogrammetry.coverage import MAX_INCIDENCE_DEG
+
     axis, right, up = camera_axes(yaw, pitch)
     th, tv = P4P.half_tangents
-    P, N = tg.points, tg.normals
     cos_max = math.cos(math.radians(MAX_INCIDENCE_DEG))
     want = []
-    for k in range(n):
+    for k in range(len(C)):
         v = P - C[k]
         z = v @ axis[k]
         gsd = rock_gsd_m(P, N, C[k], axis[k], right[k], up[k], P4P)
         ok = np.flatnonzero((z > 0) & (np.abs(v @ right[k]) <= z * th) & (np.abs(v @ up[k]) <= z * tv)
-                            & (gsd <= 0.004) & (-(v * N).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
+                            & (gsd <= gsd_m) & (-(v * N).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
         want.append((ok, np.full(len(ok), k), gsd[ok]))
-    assert len(got[0]) > 100
-    for a, b in zip(got, (np.concatenate(w) for w in zip(*want, strict=True)), strict=True):
-        np.testing.assert_array_equal(a, b)
+    return tuple(np.concatenate(w) for w in zip(*want, strict=True))
