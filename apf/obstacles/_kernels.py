@@ -39,7 +39,7 @@ import numpy as np
 
 from apf._jit import compiled as _compiled
 
-__all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings"]
+__all__ = ["point_distances", "segment_distances", "plan_heights", "plan_crossings", "morton_codes"]
 
 _STACK = 256      # the plan views' depth-first stack: at most depth * (branch - 1) + 1 entries are held
 
@@ -365,3 +365,23 @@ def plan_crossings(Q: np.ndarray, hp: np.ndarray, tree: Tree, D: np.ndarray,
     stack = _stack()
     for i in range(len(Q)):
         out[i] = _plan(True, (Q[i, 0], Q[i, 1], hp[i], 0.0), tree, D, stack)
+
+
+@_jit
+def morton_codes(x: np.ndarray, c0: np.ndarray, scale: float) -> np.ndarray:
+    """The Morton codes of the points ``x`` ``(n, d)`` on the grid of ``scale`` cells a metre from ``c0`` (clamped to
+    its ``2**21`` cells a side): ``apf.obstacles.triangles._Tree._morton``'s codes, the same integers."""
+    out = np.zeros(len(x), dtype=np.uint64)
+    top = float(2 ** 21 - 1)
+    for i in range(len(x)):
+        code = np.uint64(0)
+        for axis in range(x.shape[1]):
+            v = np.uint64(min(max((x[i, axis] - c0[axis]) * scale, 0.0), top)) & np.uint64(0x1FFFFF)
+            v = (v | (v << np.uint64(32))) & np.uint64(0x1F00000000FFFF)
+            v = (v | (v << np.uint64(16))) & np.uint64(0x1F0000FF0000FF)
+            v = (v | (v << np.uint64(8))) & np.uint64(0x100F00F00F00F00F)
+            v = (v | (v << np.uint64(4))) & np.uint64(0x10C30C30C30C30C3)
+            v = (v | (v << np.uint64(2))) & np.uint64(0x1249249249249249)
+            code |= v << np.uint64(axis)
+        out[i] = code
+    return out

@@ -380,9 +380,14 @@ class _Tree:
         self.kd = cKDTree((tri[:, 0] + tri[:, 1] + tri[:, 2]) / 3.0, leafsize=_LEAF, balanced_tree=False,
                           compact_nodes=False) if nearest else None
 
+    @property
+    def _scale(self) -> float:
+        """Cells a metre of the Morton grid of the triangles' box centres (``2**21`` a side)."""
+        return (2 ** 21 - 1) / self.span if self.span > 0 else 0.0
+
     def _morton(self, x: np.ndarray) -> NDArray[np.uint64]:
         """Morton codes of the points ``x`` ``(n, d)`` on the grid of the triangles' box centres (clamped to it)."""
-        cells = np.clip((x - self.c0) * ((2 ** 21 - 1) / self.span if self.span > 0 else 0.0), 0, 2 ** 21 - 1)
+        cells = np.clip((x - self.c0) * self._scale, 0, 2 ** 21 - 1)
         g = cells.astype(np.uint64)
         code = np.zeros(len(x), dtype=np.uint64)
         for axis in range(self.d):
@@ -393,9 +398,12 @@ class _Tree:
         """The queries in the order the compiled scans take them: along the Morton curve of their centres (nearby
         queries one after the other walk the same nodes and triangles, which stay in the cache: 2.3 against 11 us
         a point, measured on a 93,000-triangle DEM)."""
+        from apf.obstacles import _kernels
+
         if len(centre) < _SORT_QUERIES:
             return np.arange(len(centre))
-        order: IntArray = np.argsort(self._morton(centre), kind="stable")
+        codes = _kernels.morton_codes(np.ascontiguousarray(centre, dtype=float), self.c0, self._scale)  # _morton's
+        order: IntArray = np.argsort(codes, kind="stable")
         return order
 
     def points(self, p: np.ndarray, T: np.ndarray, plane: np.ndarray, out: np.ndarray) -> np.ndarray:

@@ -363,7 +363,7 @@ def _plan(grid: LaneGrid, target: Target, spec: SurveySpec, scene: apf.Scene, ma
             gimbal = convergence_deg if (len(placed) + k) % 2 == 0 else -convergence_deg
             axis = camera_axes(grid.yaw_rad - math.radians(gimbal), pitch)[0][0]
             shift = _aim_shift(at, spec, target, axis, gimbal)
-            path = _lane_points(at, target, scene, axis, t, shift)
+            path, clear = _lane_points(at, target, scene, axis, t, shift)
             stations = path[np.isin(grid.s, grid.stations)]
             looks = stations + at.standoff_m * axis - shift * target.u      # where the frames are centred
             new = np.min(np.linalg.norm(looks[:, None] - shots[None], axis=2), axis=1, initial=np.inf) > (
@@ -374,9 +374,9 @@ def _plan(grid: LaneGrid, target: Target, spec: SurveySpec, scene: apf.Scene, ma
                 continue
             placed.append(path)
             shots = np.vstack([shots, looks[new]])
-            lanes.append(Lane(pitch, _trimmed(path, at, scene, scene.clearance + MARGIN_M), stations[new],
-                              gimbal + 0.0))
-            _check_lane(lanes, scene, scene.clearance + MARGIN_M)
+            kept, keep = _trimmed(path, clear, at, scene, scene.clearance + MARGIN_M)
+            lanes.append(Lane(pitch, kept, stations[new], gimbal + 0.0))
+            _check_lane(lanes, scene, keep)
     limits = _speed_limits(lanes, grid, target, spec, max_speed_mps)
     spacing = tuple(float(h[1] - h[0]) if len(h) > 1 else 0.0 for _, _, h in grid.passes)
     return LanePlan(serpentine(lanes, scene.start), grid.yaw_rad, grid.standoff_m, grid.spacing_m, spacing,
@@ -457,9 +457,9 @@ def round_down(v: float) -> str:
 
 
 def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndarray, t: float,
-                 shift: float = 0.0) -> np.ndarray:
+                 shift: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The camera positions of the lane aiming at face height ``t``, at the grid's face positions moved ``shift``
-    along the face (m, :func:`_aim_shift`), its optical axis ``axis``."""
+    along the face (m, :func:`_aim_shift`), its optical axis ``axis``; and their signed distances to the scene."""
     R = grid.standoff_m
     q0 = grid.aims(target, t) + shift * target.u
     q0[:, 2] += _ground_lift(scene, q0 - R * axis, grid)           # a lane over rising ground rises with it
@@ -472,11 +472,12 @@ def _lane_points(grid: LaneGrid, target: Target, scene: apf.Scene, axis: np.ndar
     cams[:, 2] = np.maximum(cams[:, 2], scene.flight_bounds_min[2] + FLOOR_M)   # a low lane flies above the floor
     cams[:, 2] += _ground_lift(scene, cams, grid)                                # and above the terrain
     for _ in range(5):                      # back away along the axis from what is too close
-        gap = scene.clearance + MARGIN_M - scene.geometry.distance(cams)
+        clear = scene.geometry.distance(cams)
+        gap = scene.clearance + MARGIN_M - clear
         if not np.any(gap > 0):
-            break
+            return cams, clear
         cams = cams - (1.2 * np.maximum(gap, 0.0))[:, None] * axis
-    return cams
+    return cams, scene.geometry.distance(cams)
 
 
 _RING = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [0.7, 0.7], [0.7, -0.7],
@@ -519,26 +520,29 @@ def _cast(geometry: apf.obstacles.ObstacleSet, origin: np.ndarray, axis: np.ndar
     return hit
 
 
-def _trimmed(path: np.ndarray, grid: LaneGrid, scene: apf.Scene, need: float) -> np.ndarray:
+def _trimmed(path: np.ndarray, clear: np.ndarray, grid: LaneGrid, scene: apf.Scene,
+             need: float) -> tuple[np.ndarray, np.ndarray]:
     """The lane with a run-in (run-out) that comes closer than ``need`` less half the margin to an obstacle (rock
-    standing beyond the target's end) shortened to its clear part next to the first (last) station."""
+    standing beyond the target's end) shortened to its clear part next to the first (last) station; and whether
+    each of its segments keeps that distance. ``clear``: the points' signed distances to the scene."""
     if not scene.obstacles:
-        return path
+        return path, np.ones(len(path) - 1, dtype=bool)
     i0, i1 = (int(np.searchsorted(grid.s, grid.stations[k])) for k in (0, -1))
-    keep = scene.geometry.segments_keep(path[:-1], path[1:], need - MARGIN_M / 2)
+    keep = scene.geometry.segments_keep(path[:-1], path[1:], need - MARGIN_M / 2, da=clear[:-1], db=clear[1:])
     bad_in, bad_out = np.flatnonzero(~keep[:i0]), np.flatnonzero(~keep[i1:])
     start = int(bad_in[-1]) + 1 if bad_in.size else 0
     end = i1 + int(bad_out[0]) if bad_out.size else len(path) - 1
     if (start, end) != (0, len(path) - 1):
         log.info("survey: a lane's run-in or run-out shortened by %.1f m where rock stands",
                  float(np.linalg.norm(path[0] - path[start]) + np.linalg.norm(path[-1] - path[end])))
-    return path[start:end + 1]
+    return path[start:end + 1], keep[start:end]
 
 
-def _check_lane(lanes: list[Lane], scene: apf.Scene, need: float) -> None:
-    """Refuse the last of ``lanes`` where it leaves the bounds or breaks the clearance, saying where (ENU and, with
-    the scene's origin, latitude and longitude), what is in the way and what would work; the refusal carries the
-    place and the lanes planned so far (the picture marks them)."""
+def _check_lane(lanes: list[Lane], scene: apf.Scene, keep: np.ndarray) -> None:
+    """Refuse the last of ``lanes`` where it leaves the bounds or where one of its segments does not ``keep`` the
+    clearance and the margin from obstacles (:func:`_trimmed`), saying where (ENU and, with the scene's origin,
+    latitude and longitude), what is in the way and what would work; the refusal carries the place and the lanes
+    planned so far (the picture marks them)."""
     lane, k = lanes[-1], len(lanes) - 1
     P, paths = lane.path, [ln.path for ln in lanes]
     lo, hi = scene.flight_bounds_min, scene.bounds_max
@@ -549,7 +553,6 @@ def _check_lane(lanes: list[Lane], scene: apf.Scene, need: float) -> None:
                             f"lane {k} (pitch {lane.pitch_deg:g} deg) reaches {where(scene, p)}, outside the "
                             f"bounds {lo.tolist()} .. {hi.tolist()}: enlarge the bounds, narrow the target, or ask for "
                             "a finer GSD (a closer standoff)", p, paths)
-    keep = scene.geometry.segments_keep(P[:-1], P[1:], need - MARGIN_M / 2)
     if not keep.all():
         i = int(np.flatnonzero(~keep)[0])
         mid = 0.5 * (P[i] + P[i + 1])

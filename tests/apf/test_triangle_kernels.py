@@ -117,3 +117,17 @@ def test_the_kernels_compile_without_a_cache_folder(monkeypatch):
 
     assert twice(1.5) == 3.0 and asked == [True, False]
     assert len(twice.signatures) == 1                                   # compiled by Numba, not run as Python
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_the_compiled_morton_codes_are_the_trees(d):
+    """The queries' sweep order (compiled Morton codes) uses the codes the tree's numpy ``_morton`` gives: points in
+    and far outside the triangles' grid (clamped), on its corner."""
+    from apf.obstacles import _kernels
+    from apf.obstacles.triangles import _Tree
+
+    rng = np.random.default_rng(d)
+    tri = rng.uniform(-50, 80, (300, 3, d))
+    tree = _Tree(tri)
+    x = np.concatenate([rng.uniform(-200, 300, (2000, d)), tri[:, 0], tree.c0[None]])
+    np.testing.assert_array_equal(_kernels.morton_codes(x, tree.c0, tree._scale), tree._morton(x))
