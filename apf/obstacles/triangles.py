@@ -599,7 +599,7 @@ _Grid = tuple[float, float, float, int, int, IntArray, IntArray]
 def _plan_grid(boxes: np.ndarray) -> _Grid:
     """The plan-view boxes ``(n, 4)`` (``lo, hi``) by cell of a uniform grid, as ``apf.obstacles._kernels.Grid``:
     square cells of the median box's longer side (at least the side giving :data:`_GRID_CELLS` cells a box, and
-    doubled while the boxes would be listed more than 16 times each on average), each cell listing the boxes that
+    doubled while there would be more cells, or listings of boxes, than 16 a box), each cell listing the boxes that
     meet it, so that the triangles holding a point are read from its cell (a DEM's plan view: 0.3 against 1.4 us a
     point for the tree's walk, ``docs/library-facts.md``)."""
     lo, hi = boxes[:, :2], boxes[:, 2:]
@@ -613,7 +613,7 @@ def _plan_grid(boxes: np.ndarray) -> _Grid:
         first = np.clip(np.floor((lo - x0) * inv), 0, m - 1).astype(np.int64)
         wide, tall = (np.clip(np.floor((hi - x0) * inv), 0, m - 1).astype(np.int64) - first + 1).T
         per = wide * tall
-        if per.sum() <= 16 * n + 1024:
+        if per.sum() <= 16 * n + 1024 and m[0] * m[1] <= 16 * n + 1024:
             break
         side *= 2
     box = np.repeat(np.arange(n), per)

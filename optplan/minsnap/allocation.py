@@ -35,7 +35,6 @@ and the limits are then imposed by the QP at the allocated durations, and the fe
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 from collections.abc import Callable, Sequence
@@ -140,30 +139,20 @@ def segment_time_factors(traj: Trajectory, limits: Limits, samples: int = _SAMPL
     ``samples`` times inside the segment: ``k < 1`` where the segment's limits are slack. Shape ``(S,)``.
     """
     C = traj.coeffs
+    n = C.shape[2]
+    tau = (np.arange(samples) + 0.5) / samples
+    j = np.arange(n)
     lim = ((limits.speed_xy, limits.speed_up, limits.speed_down), (limits.accel_xy, limits.accel_up,
             limits.accel_down), (limits.jerk_xy, limits.jerk_z, limits.jerk_z))
     k = np.zeros(traj.n_segments)
-    for order, B, (l_xy, l_up, l_down) in zip((1, 2, 3), _sample_bases(C.shape[2], samples), lim, strict=True):
+    for order, (l_xy, l_up, l_down) in zip((1, 2, 3), lim, strict=True):
+        B = np.where(j >= order, derivative_factors(n, order) * tau[:, None] ** np.maximum(j - order, 0), 0.0)
         D = np.einsum("san,mn->sma", C, B) / traj.durations[:, None, None] ** order     # (S, samples, 3)
         r = np.maximum.reduce([np.linalg.norm(D[..., :2], axis=2).max(axis=1) / l_xy,
                                np.maximum(D[..., 2], 0).max(axis=1) / l_up,
                                np.maximum(-D[..., 2], 0).max(axis=1) / l_down])
         k = np.maximum(k, r ** (1.0 / order))
     return k
-
-
-@functools.lru_cache(maxsize=16)
-def _sample_bases(n: int, samples: int) -> tuple[np.ndarray, ...]:
-    """The first three derivatives of the monomials ``tau^j`` (``j < n``) at ``samples`` midpoints of ``[0, 1]``,
-    each ``(samples, n)`` (read-only: cached, as the retiming asks the same ones dozens of times a plan)."""
-    tau = (np.arange(samples) + 0.5) / samples
-    j = np.arange(n)
-    out = []
-    for order in (1, 2, 3):
-        B = np.where(j >= order, derivative_factors(n, order) * tau[:, None] ** np.maximum(j - order, 0), 0.0)
-        B.flags.writeable = False
-        out.append(B)
-    return tuple(out)
 
 
 def _local_steps(factors: _Factors, T: np.ndarray, iterations: int,
