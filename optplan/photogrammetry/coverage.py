@@ -310,14 +310,16 @@ def _candidates(target: SurfacePoints, C: np.ndarray, yaw: np.ndarray, pitch_deg
     ``max_incidence_deg`` of the point's normal: point index, photo index, GSD on the rock (occlusion not tested)."""
     from optplan.photogrammetry._views import views  # compiled: Numba imported at the first survey
 
-    def rows(a: np.ndarray) -> np.ndarray:  # float64 rows, writable: one compiled signature
-        return np.array(np.broadcast_to(a, (len(a) if a.ndim == 2 else len(C), 3)), dtype=float, order="C")
+    def rows(a: np.ndarray, n: int) -> np.ndarray:  # n float64 rows, writable (one compiled signature); the
+        return np.array(np.broadcast_to(a, (n, 3)), dtype=float, order="C")    # kernel reads them unchecked
 
-    axis, right, up = camera_axes(yaw, pitch_deg)
     th, tv = camera.half_tangents
     limits = (float(th), float(tv), math.cos(math.radians(max_incidence_deg)), float(gsd_m),
               camera.focal_mm / 1000.0, float(camera.pixel_pitch_mm))
-    return views(rows(target.points), rows(target.normals), (rows(C), rows(axis), rows(right), rows(up)), limits)
+    n, k = len(target.points), len(C)
+    axis, right, up = camera_axes(yaw, pitch_deg)
+    cameras = (rows(C, k), rows(axis, k), rows(right, k), rows(up, k))
+    return views(rows(target.points, n), rows(target.normals, n), cameras, limits)
 
 
 def _camera_distances(C: np.ndarray, scene: apf.Scene) -> np.ndarray | None:

@@ -246,3 +246,20 @@ def _views_by_numpy(P, N, C, yaw, pitch, gsd_m):
                             & (gsd <= gsd_m) & (-(v * N).sum(axis=1) >= cos_max * np.linalg.norm(v, axis=1)))
         want.append((ok, np.full(len(ok), k), gsd[ok]))
     return tuple(np.concatenate(w) for w in zip(*want, strict=True))
+
+
+def test_one_heading_for_every_photo_is_each_photos():
+    """A single heading and pitch given for many photos (broadcast, as ``photo_gsd_bounds`` is called) gives the
+    views of that heading and pitch repeated for each: the compiled loop reads one row per photo, never past them."""
+    from optplan.photogrammetry.coverage import _candidates
+
+    tg = target(wall_scene())
+    rng = np.random.default_rng(3)
+    C = np.column_stack([rng.uniform(0, 10, 30), rng.uniform(-8, -3, 30), rng.uniform(2, 8, 30)])
+    one = _candidates(tg, C, NORTH, -10.0, P4P, 0.004)
+    each = _candidates(tg, C, np.full(30, NORTH), np.full(30, -10.0), P4P, 0.004)
+    assert len(one[0]) > 100
+    for a, b in zip(one, each, strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError):
+        _candidates(tg, C, np.full(7, NORTH), np.full(7, -10.0), P4P, 0.004)
