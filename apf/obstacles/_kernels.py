@@ -355,7 +355,9 @@ def _cell(x: float, n: int) -> int:
     """The cell ``floor(x)`` clipped to ``0 .. n - 1`` (non-decreasing in ``x``: a box's cells hold its points')."""
     if not x > 0:               # nan included
         return 0
-    return min(int(x), n - 1)
+    if not x < n:               # before the conversion: inf and beyond int64 included
+        return n - 1
+    return int(x)
 
 
 @_jit

@@ -131,3 +131,14 @@ def test_the_compiled_morton_codes_are_the_trees(d):
     tree = _Tree(tri)
     x = np.concatenate([rng.uniform(-200, 300, (2000, d)), tri[:, 0], tree.c0[None]])
     np.testing.assert_array_equal(_kernels.morton_codes(x, tree.c0, tree._scale), tree._morton(x))
+
+
+def test_plan_heights_far_outside_the_grid_are_none():
+    """Points beyond the grid, infinitely far or past what an integer holds, fall in its edge cells and are over no
+    triangle; in a batch sorted along the Morton curve as in one of a few."""
+    V = np.array([[0, 0, 1.0], [10, 0, 2], [0, 10, 3], [10, 10, 4]])
+    S = TriangleSurface(V, np.array([[0, 1, 2], [1, 3, 2]]), kind="height_field")
+    far = np.array([[np.inf, 5], [-np.inf, 2], [1e300, 1e300], [-1e300, 5], [5, 1e19]])
+    for n in (1, 30):
+        h = S.height(np.vstack([np.tile(far, (n, 1)), [[5.0, 5.0]]]))
+        assert np.isnan(h[:-1]).all() and h[-1] == 2.5
