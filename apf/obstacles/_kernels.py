@@ -281,42 +281,37 @@ def _holds(box: np.ndarray, i: int, q0: float, q1: float) -> bool:
 
 
 @_inline
-def _plan_triangle(crossing: bool, q: tuple[float, float, float, float], j: int, out: float, D: np.ndarray) -> float:
-    """``out`` folded with the plan-view triangle ``j`` (a row of ``D``), whose box holds the point."""
-    q0, q1, hp, tol = q
+def _barycentric(q0: float, q1: float, j: int, D: np.ndarray) -> tuple[float, float, float]:
+    """The barycentric coordinates ``v, w`` of the point in the plan-view triangle ``j`` (a row of ``D``) and the
+    triangle's height there."""
     x0, x1 = q0 - D[j, 0], q1 - D[j, 1]
     v = D[j, 2] * x0 + D[j, 3] * x1
     w = D[j, 4] * x0 + D[j, 5] * x1
-    h = D[j, 6] + v * (D[j, 7] - D[j, 6]) + w * (D[j, 8] - D[j, 6])
-    if crossing:
-        if v > 0 and w > 0 and v + w < 1 and h > hp:
-            out += D[j, 9]
-    elif v >= -tol and w >= -tol and v + w <= 1 + tol:
-        out = min(out, h)
-    return out
+    return v, w, D[j, 6] + v * (D[j, 7] - D[j, 6]) + w * (D[j, 8] - D[j, 6])
 
 
 @_jit
-def _plan_leaf(crossing: bool, q: tuple[float, float, float, float], node: int, out: float, tree: Tree,
-               D: np.ndarray) -> float:
-    """``out`` folded over the plan-view triangles of the leaf ``node`` whose boxes hold the point."""
+def _crossed_leaf(q: tuple[float, float, float], node: int, out: float, tree: Tree, D: np.ndarray) -> float:
+    """``out`` plus the signed weights of the plan-view triangles of the leaf ``node`` whose boxes hold the point
+    ``q = (q0, q1, hp)``, that it is strictly inside and below (``hp``)."""
     boxes, leaf = tree[2], tree[3]
     for j in range(node * leaf, min((node + 1) * leaf, len(boxes))):
         if _holds(boxes, j, q[0], q[1]):
-            out = _plan_triangle(crossing, q, j, out, D)
+            v, w, h = _barycentric(q[0], q[1], j, D)
+            if v > 0 and w > 0 and v + w < 1 and h > q[2]:
+                out += D[j, 9]
     return out
 
 
 @_jit
-def _plan(crossing: bool, q: tuple[float, float, float, float], tree: Tree,
-          D: np.ndarray, stack: tuple[np.ndarray, np.ndarray]) -> float:
-    """Over the plan-view triangles whose boxes hold ``(q0, q1)`` (``q = (q0, q1, hp, tol)``): the least height of
-    those the point is over within the barycentric tolerance ``tol`` (``crossing`` False), or the sum of the signed
-    weights of those it is strictly inside and below ``hp`` (True)."""
+def _crossings(q: tuple[float, float, float], tree: Tree, D: np.ndarray, stack: tuple[np.ndarray, np.ndarray]) -> float:
+    """The sum of the signed weights of the plan-view triangles the point ``q = (q0, q1, hp)`` is strictly inside and
+    below, over those whose boxes hold ``(q0, q1)``: depth first, every node holding the point opened (in the tree's
+    order, so that the sum is always added up in one order)."""
     nodes, starts, _, _, branch, _ = tree
     last = len(starts) - 2
     node_of, level_of = stack
-    out = 0.0 if crossing else math.inf
+    out = 0.0
     node_of[0], level_of[0] = 0, 0
     top = 1
     while top > 0:
@@ -325,7 +320,7 @@ def _plan(crossing: bool, q: tuple[float, float, float, float], tree: Tree,
         if not _holds(nodes, starts[level] + node, q[0], q[1]):
             continue
         if level == last:
-            out = _plan_leaf(crossing, q, node, out, tree, D)
+            out = _crossed_leaf(q, node, out, tree, D)
             continue
         for c in range(branch):
             node_of[top], level_of[top] = node * branch + c, level + 1
@@ -346,7 +341,9 @@ def plan_heights(Q: np.ndarray, grid: Grid, boxes: np.ndarray, D: np.ndarray, to
         for k in range(start[c], start[c + 1]):
             j = items[k]
             if _holds(boxes, j, q0, q1):
-                h = _plan_triangle(False, (q0, q1, 0.0, tol), j, h, D)
+                v, w, z = _barycentric(q0, q1, j, D)
+                if v >= -tol and w >= -tol and v + w <= 1 + tol:
+                    h = min(h, z)
         out[i] = h
 
 
@@ -366,7 +363,7 @@ def plan_crossings(Q: np.ndarray, hp: np.ndarray, tree: Tree, D: np.ndarray,
     """``out[i]``: the signed crossings of the ray up from ``(Q[i], hp[i])`` (weights of the triangles crossed)."""
     stack = _stack()
     for i in range(len(Q)):
-        out[i] = _plan(True, (Q[i, 0], Q[i, 1], hp[i], 0.0), tree, D, stack)
+        out[i] = _crossings((Q[i, 0], Q[i, 1], hp[i]), tree, D, stack)
 
 
 @_jit

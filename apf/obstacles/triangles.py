@@ -321,8 +321,6 @@ class _Queries:
         Array elements ``evaluate`` uses per pair: pairs are evaluated in blocks of ``BLOCK_ELEMENTS // work``.
     lower : callable, optional
         ``lower(i, j)``: lower bounds of ``evaluate(i, j)``, cheaper, tested first (:meth:`_Tree.scan` only).
-    qbox : numpy.ndarray, optional
-        ``(n, 2 d)``: the box holding each query, lo then hi, m (a segment's; :meth:`_Tree.scan` only).
     """
 
     centre: FloatArray
@@ -330,7 +328,6 @@ class _Queries:
     evaluate: Callable[[IntArray, IntArray], FloatArray]
     work: int
     lower: Callable[[IntArray, IntArray], FloatArray] | None = None
-    qbox: FloatArray | None = None
 
 
 class _Tree:
@@ -460,15 +457,14 @@ class _Tree:
 
     def scan(self, queries: _Queries, out: np.ndarray, *, tol: float | np.ndarray = 0.0) -> np.ndarray:
         """``out[i] = min(out[i], evaluate(i, j))`` over every triangle ``j`` that could be below ``out[i] - tol[i]``,
-        in place, for queries that lie within ``reach_i`` of ``centre_i`` (and in the box ``qbox_i``, ``(n, 6)``
-        lo and hi, when given): the fields of ``queries``.
+        in place, for queries that lie within ``reach_i`` of ``centre_i``: the fields of ``queries``.
 
         First the triangles of the :data:`_FIRST_K` nearest centroids (an upper bound). Then, root to leaves, a
-        node is kept only while its box's lower bound (``dist(centre_i, box) - reach_i``, and the gap between
-        ``qbox_i`` and the box) is below ``out[i] - tol[i]``; a leaf's triangles, by their own boxes and
-        ``lower(i, j)``. A node or triangle dropped has a bound at least ``out[i] - tol[i]`` (``out`` only
-        decreases), so nothing dropped could be below the result by more than ``tol``: with ``tol = 0`` the result
-        is the least value over all triangles, with ``tol > 0`` an upper bound at most ``tol`` above it.
+        node is kept only while its box's lower bound (``dist(centre_i, box) - reach_i``) is below
+        ``out[i] - tol[i]``; a leaf's triangles, by their own boxes and ``lower(i, j)``. A node or triangle dropped
+        has a bound at least ``out[i] - tol[i]`` (``out`` only decreases), so nothing dropped could be below the
+        result by more than ``tol``: with ``tol = 0`` the result is the least value over all triangles, with
+        ``tol > 0`` an upper bound at most ``tol`` above it.
         """
         n = len(queries.centre)
         tol = np.broadcast_to(np.asarray(tol, dtype=float), (n,))
@@ -513,10 +509,6 @@ class _Tree:
         d = c.shape[1]
         g = np.maximum(np.maximum(box[:, :d] - c, c - box[:, d:]), 0.0)
         bound: FloatArray = _norm(g) - queries.reach[q]
-        if queries.qbox is not None:
-            Q = queries.qbox[q]
-            g = np.maximum(np.maximum(box[:, :d] - Q[:, d:], Q[:, :d] - box[:, d:]), 0.0)
-            bound = np.maximum(bound, _norm(g))
         return bound
 
     def _leaves(self, queries: _Queries, qi: np.ndarray, el: np.ndarray, out: np.ndarray, tol: np.ndarray, *,
@@ -561,7 +553,7 @@ class _Index:
         over every element ``j`` whose lower bound ``|centre_i - c_j| - reach_i - r_j`` is below ``fixed`` (all
         centres within ``fixed + reach_i + r_max``, one ball query per class), ``out`` taking the least (with
         ``add``, the sum) of the values; ``centre``, ``reach``, ``evaluate`` and ``work`` are those of ``queries``
-        (its ``lower`` and ``qbox`` are not used)."""
+        (its ``lower`` is not used)."""
         centre, reach = queries.centre, queries.reach
         for idx, tree, rmax in self.groups:
             todo = np.arange(len(centre))
