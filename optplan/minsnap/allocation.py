@@ -22,8 +22,9 @@ Method, in two steps:
    uniformly by ``max k`` keeps every sampled limit. (a) Local steps: ``T_i <- T_i (k_i / max k)^beta``
    (``beta = 0.7``, clipped to ``[1/2, 2]``) shortens the segments whose limits are slack; a step is kept only
    when ``F`` falls, otherwise ``beta`` is halved. (b) Up to :data:`GRADIENT_MAX_SEGMENTS` segments, steepest
-   descent on ``log sum(T) + log softmax_16(k)`` in ``log T`` with a finite-difference gradient (one solve a
-   segment) and backtracking, which also moves the segments coupled to the critical one. The iterate with the
+   descent on ``log sum(T) + log softmax_16(k)`` in ``log T`` with a finite-difference gradient (a solve a segment,
+   all of them in one block-diagonal factorisation: :meth:`~optplan.minsnap.basis.SnapKKT.solve_many`) and
+   backtracking, which also moves the segments coupled to the critical one. The iterate with the
    least ``F`` is returned, scaled by its ``max k``.
 
 The trade-off between time and margin is ``limit_usage`` (``MinsnapSettings.limit_usage``, ``optplan plan
@@ -35,6 +36,7 @@ and the limits are then imposed by the QP at the allocated durations, and the fe
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Callable, Sequence
@@ -63,9 +65,10 @@ _SOFTMAX_P = 16
 _FD_STEP = 1e-3
 """Finite-difference step on ``log T`` of the gradient steps."""
 _Factors = Callable[[np.ndarray], np.ndarray]
-"""Per segment, the time factors (:func:`segment_time_factors`) of the trajectory at durations ``T``."""
+"""Per segment, the time factors (:func:`segment_time_factors`) of the trajectory at durations ``T``; given rows of
+durations ``(m, S)``, those of each row ``(m, S)`` (one batched solve)."""
 GRADIENT_MAX_SEGMENTS = 24
-"""Up to this many segments the local steps are followed by gradient steps (one solve a segment each)."""
+"""Up to this many segments the local steps are followed by gradient steps (a solve a segment each)."""
 
 
 @dataclass(frozen=True)
@@ -132,22 +135,37 @@ def profile_durations(path3: np.ndarray, idx: np.ndarray, vehicle: VehicleProfil
     return durations
 
 
+@functools.lru_cache(maxsize=16)
+def _sample_bases(n: int, samples: int) -> tuple[np.ndarray, ...]:
+    """Rows of the 1st, 2nd and 3rd derivatives of ``tau^0 .. tau^(n-1)`` at the ``samples`` midpoints of
+    :func:`segment_time_factors`, each ``(samples, n)`` and read-only (cached: the retiming asks hundreds of times)."""
+    tau = (np.arange(samples) + 0.5) / samples
+    j = np.arange(n)
+    out = []
+    for order in (1, 2, 3):
+        B = np.where(j >= order, derivative_factors(n, order) * tau[:, None] ** np.maximum(j - order, 0), 0.0)
+        B.setflags(write=False)
+        out.append(B)
+    return tuple(out)
+
+
 def segment_time_factors(traj: Trajectory, limits: Limits, samples: int = _SAMPLES) -> np.ndarray:
     """Per segment, the exact time scaling ``k_i`` that would bring its sampled peaks onto ``limits``.
 
     ``k = max(r_v, sqrt(r_a), cbrt(r_j))`` over the horizontal and vertical parts, ``r`` a peak over its limit at
     ``samples`` times inside the segment: ``k < 1`` where the segment's limits are slack. Shape ``(S,)``.
     """
-    C = traj.coeffs
-    n = C.shape[2]
-    tau = (np.arange(samples) + 0.5) / samples
-    j = np.arange(n)
+    return _time_factors(traj.coeffs, traj.durations, limits, samples)
+
+
+def _time_factors(C: np.ndarray, durations: np.ndarray, limits: Limits, samples: int = _SAMPLES) -> np.ndarray:
+    """:func:`segment_time_factors` of the segments of coefficients ``C`` ``(S, 3, n)`` and ``durations`` ``(S,)``:
+    each segment's factor is its own, so the segments of many trajectories are measured in one call."""
     lim = ((limits.speed_xy, limits.speed_up, limits.speed_down), (limits.accel_xy, limits.accel_up,
             limits.accel_down), (limits.jerk_xy, limits.jerk_z, limits.jerk_z))
-    k = np.zeros(traj.n_segments)
-    for order, (l_xy, l_up, l_down) in zip((1, 2, 3), lim, strict=True):
-        B = np.where(j >= order, derivative_factors(n, order) * tau[:, None] ** np.maximum(j - order, 0), 0.0)
-        D = np.einsum("san,mn->sma", C, B) / traj.durations[:, None, None] ** order     # (S, samples, 3)
+    k = np.zeros(len(durations))
+    for order, B, (l_xy, l_up, l_down) in zip((1, 2, 3), _sample_bases(C.shape[2], samples), lim, strict=True):
+        D = np.einsum("san,mn->sma", C, B) / durations[:, None, None] ** order          # (S, samples, 3)
         r = np.maximum.reduce([np.linalg.norm(D[..., :2], axis=2).max(axis=1) / l_xy,
                                np.maximum(D[..., 2], 0).max(axis=1) / l_up,
                                np.maximum(-D[..., 2], 0).max(axis=1) / l_down])
@@ -177,23 +195,29 @@ def _local_steps(factors: _Factors, T: np.ndarray, iterations: int,
 
 def _gradient_steps(factors: _Factors, T: np.ndarray, iterations: int,
                     min_duration: float) -> tuple[np.ndarray, list[float]]:
-    """Step 2b: steepest descent on ``log sum(T) + log softmax_p(k)`` in ``log T`` (finite differences, one solve a
-    segment), backtracking; returns the iterate with the least ``sum(T) max(k)``."""
-    def merit(x: np.ndarray) -> tuple[float, float]:
-        T = np.maximum(np.exp(x), min_duration)
-        k = factors(T)
+    """Step 2b: steepest descent on ``log sum(T) + log softmax_p(k)`` in ``log T`` (finite differences, the
+    segments' perturbations solved in one batch), backtracking; returns the iterate with the least
+    ``sum(T) max(k)``."""
+    def durations(x: np.ndarray) -> np.ndarray:
+        T: np.ndarray = np.maximum(np.exp(x), min_duration)
+        return T
+
+    def merit(T: np.ndarray, k: np.ndarray) -> tuple[float, float]:
         km = float(k.max())
         return (math.log(T.sum()) + math.log(km) + math.log(np.sum((k / km) ** _SOFTMAX_P)) / _SOFTMAX_P,
                 float(T.sum()) * km)
 
     x = np.log(T)
-    g0, best_total = merit(x)
+    T0 = durations(x)
+    g0, best_total = merit(T0, factors(T0))
     best, totals, step = x, [best_total], 0.3
     for _ in range(iterations):
-        grad = np.array([(merit(x + _FD_STEP * e)[0] - g0) / _FD_STEP for e in np.eye(x.size)])
+        Tp = durations(x + _FD_STEP * np.eye(x.size))          # row i: segment i's duration perturbed
+        grad = np.array([(merit(t, k)[0] - g0) / _FD_STEP for t, k in zip(Tp, factors(Tp), strict=True)])
         d = -grad / max(float(np.abs(grad).max()), 1e-12)
         while step > 1e-3:
-            g1, total = merit(x + step * d)
+            T1 = durations(x + step * d)
+            g1, total = merit(T1, factors(T1))
             if g1 < g0:
                 x, g0 = x + step * d, g1
                 if total < best_total:
@@ -204,7 +228,7 @@ def _gradient_steps(factors: _Factors, T: np.ndarray, iterations: int,
             step /= 2
         else:
             break
-    return np.maximum(np.exp(best), min_duration), totals
+    return durations(best), totals
 
 
 def retime(w3: np.ndarray, starts: Sequence[np.ndarray], limits: Limits, shape: SnapShape, *, iterations: int,
@@ -218,7 +242,10 @@ def retime(w3: np.ndarray, starts: Sequence[np.ndarray], limits: Limits, shape: 
     kkt = SnapKKT(w3, shape.degree, shape.continuity, shape.boundary_order)
 
     def factors(T: np.ndarray) -> np.ndarray:
-        return segment_time_factors(kkt.solve(T), limits)
+        if T.ndim == 1:
+            return segment_time_factors(kkt.solve(T), limits)
+        C = kkt.solve_many(T)                                         # (m, S, 3, n)
+        return _time_factors(C.reshape(-1, *C.shape[2:]), T.reshape(-1), limits).reshape(T.shape)
 
     starts = [np.maximum(np.asarray(T, dtype=float), min_duration) for T in starts]
     T0 = min(starts, key=lambda T: float(T.sum() * factors(T).max()))

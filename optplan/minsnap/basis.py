@@ -212,10 +212,9 @@ class SnapKKT:
         rhs[S * n:] = equality_rhs(w, m)
         self._rhs = rhs[np.argsort(self._inv)]
 
-    def solve(self, durations: np.ndarray) -> Trajectory:
-        """The minimum-snap trajectory through the waypoints at ``durations`` (s, one per segment)."""
-        T = np.asarray(durations, dtype=float).reshape(-1)
-        S, n = self.S, self.n
+    def _values_at(self, T: np.ndarray) -> np.ndarray:
+        """The KKT matrix's nonzeros at durations ``T`` (checked: ``S`` finite durations > 0 s)."""
+        S = self.S
         if T.size != S or not np.all(np.isfinite(T)) or np.any(T <= 0):
             raise InputError("solve_unconstrained", "durations", T.tolist(), f"expected {S} finite durations > 0 s")
         f = self._factors
@@ -223,15 +222,39 @@ class SnapKKT:
         if S > 1:
             ratio = T[:-1] / T[1:]
             f[S:-1] = (ratio[None, :] ** np.arange(1, self.continuity + 1)[:, None]).reshape(-1)
-        self._K.data = self._values * f[self._groups]
+        values: np.ndarray = self._values * f[self._groups]
+        return values
+
+    def _solve_kkt(self, K: sp.csc_matrix, rhs: np.ndarray) -> np.ndarray:
         try:
-            sol = spla.splu(self._K, permc_spec="NATURAL").solve(self._rhs)[self._inv]
+            sol: np.ndarray = spla.splu(K, permc_spec="NATURAL").solve(rhs)
         except RuntimeError as e:
             raise SolverError(f"the minimum-snap KKT system is singular ({e}); check degree/continuity") from e
         if not np.all(np.isfinite(sol)):
             raise SolverError("the minimum-snap KKT solve returned non-finite values")
+        return sol
+
+    def solve(self, durations: np.ndarray) -> Trajectory:
+        """The minimum-snap trajectory through the waypoints at ``durations`` (s, one per segment)."""
+        T = np.asarray(durations, dtype=float).reshape(-1)
+        S, n = self.S, self.n
+        self._K.data = self._values_at(T)
+        sol = self._solve_kkt(self._K, self._rhs)[self._inv]
         coeffs = sol[:S * n].reshape(S, n, 3).transpose(0, 2, 1)
         return Trajectory(T, np.ascontiguousarray(coeffs))
+
+    def solve_many(self, durations: np.ndarray) -> np.ndarray:
+        """The coefficients ``(m, S, 3, n)`` of the trajectories at each row of ``durations`` ``(m, S)``, from one
+        factorisation of the block-diagonal matrix of their KKT systems: each block is factored as alone (SuperLU
+        pivots within a block's columns, no reordering), so each row's coefficients are those of :meth:`solve`."""
+        Ts = np.asarray(durations, dtype=float).reshape(-1, self.S)
+        m, K, N = len(Ts), self._K, self._K.shape[0]
+        data = np.concatenate([self._values_at(T) for T in Ts])
+        indices = (K.indices[None, :] + N * np.arange(m)[:, None]).reshape(-1)
+        indptr = np.concatenate([[0], (K.indptr[1:][None, :] + K.nnz * np.arange(m)[:, None]).reshape(-1)])
+        blocks = sp.csc_matrix((data, indices, indptr), shape=(m * N, m * N))
+        sol = self._solve_kkt(blocks, np.tile(self._rhs, (m, 1))).reshape(m, N, 3)[:, self._inv]
+        return np.ascontiguousarray(sol[:, :self.S * self.n].reshape(m, self.S, self.n, 3).transpose(0, 1, 3, 2))
 
 
 def solve_unconstrained(waypoints: np.ndarray, durations: np.ndarray, degree: int = 7, continuity: int = 4,

@@ -10,8 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import apf
+from optplan.errors import InputError
 from optplan.minsnap import MinsnapSettings, minimum_snap
-from optplan.minsnap.allocation import Limits, profile_durations, retime, segment_time_factors
+from optplan.minsnap.allocation import Limits, _time_factors, profile_durations, retime, segment_time_factors
 from optplan.minsnap.basis import SnapKKT, solve_unconstrained
 from optplan.minsnap.qp import SnapShape
 from optplan.vehicle import load_vehicle
@@ -33,6 +34,33 @@ def test_a_kkt_solved_again_at_other_durations_is_a_fresh_solve():
     T = np.linspace(0.4, 2.0, 8)
     np.testing.assert_allclose(kkt.solve(T).coeffs, SnapKKT(w).solve(T).coeffs, rtol=0, atol=1e-9)
     np.testing.assert_allclose(kkt.solve(T).evaluate(np.cumsum(T)[:-1]), w[1:-1], atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_many_kkt_solves_at_once_are_each_solve_bit_for_bit(seed):
+    """The retiming's finite differences solve every perturbation in one block-diagonal factorisation: each block's
+    coefficients are exactly those of its own solve (SuperLU pivots inside a block), so the allocation is unchanged."""
+    rng = np.random.default_rng(seed)
+    S = int(rng.integers(1, 20))
+    kkt = SnapKKT(_walk(seed, S + 1))
+    T = rng.uniform(0.2, 3.0, S)
+    rows = np.vstack([T, T * np.exp(1e-3 * np.eye(S))])
+    many = kkt.solve_many(rows)
+    assert many.shape == (S + 1, S, 3, 8)
+    for row, coeffs in zip(rows, many, strict=True):
+        assert np.array_equal(coeffs, kkt.solve(row).coeffs)
+    with pytest.raises(InputError, match="durations"):
+        kkt.solve_many(np.vstack([T, -T]))
+
+
+def test_time_factors_of_many_trajectories_are_each_trajectorys():
+    w = _walk(3, 7)
+    kkt, limits = SnapKKT(w), Limits.of(VEHICLE, 8, 3, 0.95)
+    rows = np.vstack([np.full(6, 0.8), np.linspace(0.5, 2.0, 6)])
+    C = kkt.solve_many(rows)
+    both = _time_factors(C.reshape(-1, 3, 8), rows.reshape(-1), limits).reshape(2, 6)
+    for row, k in zip(rows, both, strict=True):
+        assert np.array_equal(k, segment_time_factors(kkt.solve(row), limits))
 
 
 def test_profile_of_a_straight_line_is_the_rest_to_rest_trapezoid():
