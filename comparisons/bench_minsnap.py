@@ -208,12 +208,67 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
     return rows, "; ".join(summary) + "."
 
 
+LINES = ((8.0, 0.0), (8.0, 45.0), (15.0, 0.0), (15.0, 45.0), (40.0, 0.0), (40.0, 45.0))
+"""Straight hops of the jerk limit's table: length (m) and heading from the x axis (degrees)."""
+
+
+def _snap_floor(length: float, vehicle: Any, pieces: tuple[int, ...] = (4, 8, 16)) -> float:
+    """The shortest minimum-snap trajectory of a straight hop given the best allocation there is: through points of the
+    jerk-limited optimum at its own times (``pieces`` segments, the best kept), scaled in time until its peaks (64
+    samples a segment, the exact disc and ball) meet the limits, s."""
+    from comparisons.toppra_peer import jerk_limited_line_duration, jerk_limited_line_position
+    from optplan.minsnap.allocation import Limits, segment_time_factors
+    from optplan.minsnap.basis import SnapKKT
+
+    bounds = (vehicle.max_speed_xy, vehicle.max_accel_xy, vehicle.max_jerk)
+    T = jerk_limited_line_duration(length, *bounds)
+    limits = Limits.of(vehicle, 64, 2, 1.0)
+    best = math.inf
+    for S in pieces:
+        t = np.linspace(0.0, T, S + 1)
+        w = np.column_stack([jerk_limited_line_position(t, length, *bounds), np.zeros(S + 1), np.zeros(S + 1)])
+        traj = SnapKKT(w).solve(np.diff(t))
+        best = min(best, T * float(segment_time_factors(traj, limits, samples=64).max()))
+    return best
+
+
+def bench_lines(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> list[dict]:
+    """optplan's duration on straight hops in an empty scene beside TOPP-RA's on the same path, the exact
+    jerk-limited optimum of the hop (:func:`~comparisons.toppra_peer.jerk_limited_line_duration`: what the jerk
+    limit alone costs against TOPP-RA, which does not limit jerk) and the minimum-snap trajectory through that
+    optimum (:func:`_snap_floor`: what the polynomial family costs with the best allocation)."""
+    from comparisons.toppra_peer import jerk_limited_line_duration, toppra_duration
+    from optplan import plan
+
+    rows = []
+    for vname in vehicles:
+        vehicle = load_vehicle(vname)
+        for length, heading in LINES:
+            goal = [1.0 + length * math.cos(math.radians(heading)), 1.0 + length * math.sin(math.radians(heading))]
+            scene = apf.scene_from_dict({"name": "line", "dimension": 2, "bounds": {"min": [0, 0], "max": [45, 45]},
+                                         "start": [1.0, 1.0], "goal": goal, "clearance": 0.3, "altitude": 1.5,
+                                         "obstacles": []})
+            r = plan(scene, vehicle=vehicle)
+            assert r.minsnap is not None and r.minsnap.trajectory is not None   # an empty scene always plans
+            duration = r.minsnap.trajectory.duration
+            toppra = toppra_duration(scene.lift(r.final_path), vehicle)
+            jerk = jerk_limited_line_duration(length, vehicle.max_speed_xy, vehicle.max_accel_xy, vehicle.max_jerk)
+            floor = _snap_floor(length, vehicle)
+            rows.append({"vehicle": vname, "length_m": length, "heading_deg": heading, "duration_s": duration,
+                         "toppra_s": toppra, "jerk_limited_s": jerk, "snap_floor_s": floor,
+                         "ratio": duration / toppra, "jerk_limited_ratio": jerk / toppra,
+                         "over_jerk_limited": duration / jerk, "floor_over_jerk_limited": floor / jerk})
+            log.info("line %s: %s", vname, rows[-1])
+    return rows
+
+
 def main() -> None:
     rows: list[dict] = []
     bench_direct(rows)
     bench_qp(rows)
     bench_peer(rows)
     toppra_rows, toppra_summary = bench_toppra()
+    line_rows = bench_lines()
     md = write_table("minsnap", rows, "Minimum snap: direct solve, constrained QP, RotorPy MinSnap",
                      notes="Targets: QP 100 segments <= 20 ms median solve; equality-only 1,000 segments <= 20 ms, "
                            "linear in segments; >= 10x faster than RotorPy MinSnap on the same 50 waypoints. "
@@ -232,8 +287,24 @@ def main() -> None:
                               "check_feasibility; flown: plan(..., flight=FlightSettings()): RotorPy's model and "
                               f"SE3Control, simulated by the default CasADi rollout. {toppra_summary}",
                         packages=("numpy", "scipy", "toppra", "rotorpy"))
-    (RESULTS / "minsnap_toppra.md").unlink()
+    lines = write_table("minsnap_lines", line_rows, "The jerk limit's share on straight hops",
+                        notes="A straight hop in an empty 2-D scene, heading 0 (along x) or 45 degrees: duration_s "
+                              "optplan.plan() with the defaults, toppra_s TOPP-RA on the same path as above, "
+                              "jerk_limited_s the least time of the hop from rest to rest under the vehicle's "
+                              "horizontal speed, acceleration and jerk bounds (closed form, bang-bang jerk: "
+                              "comparisons/toppra_peer.py, checked against a linear program in "
+                              "tests/comparisons/test_toppra_peer.py); ratio = duration_s / toppra_s, "
+                              "jerk_limited_ratio = jerk_limited_s / toppra_s (what no trajectory within the jerk "
+                              "limit can beat), over_jerk_limited = duration_s / jerk_limited_s; snap_floor_s: the "
+                              "minimum-snap trajectory (degree 7, snap continuous) through 5, 9 or 17 points of that "
+                              "optimum at its own times, the best, scaled until its peaks meet the limits (64 "
+                              "samples a segment): what the polynomial family costs even with the best allocation "
+                              "(floor_over_jerk_limited).",
+                        packages=("numpy", "scipy", "toppra"))
+    for name in ("minsnap_toppra", "minsnap_lines"):
+        (RESULTS / f"{name}.md").unlink()
     md += "\n" + extra.replace("# Duration against TOPP-RA", "## Duration against TOPP-RA", 1)
+    md += "\n" + lines.replace("# The jerk limit's", "## The jerk limit's", 1)
     (RESULTS / "minsnap.md").write_text(md)
     print(md)
 
