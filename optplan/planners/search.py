@@ -114,8 +114,8 @@ class _Roadmap:
         pairs = tree.query_pairs(radius, output_type="ndarray")
         ends = [np.array([[e, j] for j in tree.query_ball_point(self.points[e], 2 * radius) if j > 1], dtype=int)
                 .reshape(-1, 2) for e in (0, 1)]
-        pairs = np.unique(np.vstack([pairs[(pairs[:, 0] > 1)], *ends]), axis=0)
-        i, j = pairs[:, 0], pairs[:, 1]
+        pairs = np.vstack([pairs[(pairs[:, 0] > 1)], *ends])            # each pair (i, j) with i < j
+        i, j = np.divmod(np.unique(_keys(pairs[:, 0], pairs[:, 1])), 1 << 32)   # np.unique(axis=0)'s rows, faster
         length = np.linalg.norm(self.points[i] - self.points[j], axis=1)
         sure = 0.5 * (self.clear[i] + self.clear[j] - length) >= self.ev.clearance
         return i, j, length, sure
