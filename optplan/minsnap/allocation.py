@@ -136,17 +136,16 @@ def profile_durations(path3: np.ndarray, idx: np.ndarray, vehicle: VehicleProfil
 
 
 @functools.lru_cache(maxsize=16)
-def _sample_bases(n: int, samples: int) -> tuple[np.ndarray, ...]:
+def _sample_bases(n: int, samples: int) -> np.ndarray:
     """Rows of the 1st, 2nd and 3rd derivatives of ``tau^0 .. tau^(n-1)`` at the ``samples`` midpoints of
-    :func:`segment_time_factors`, each ``(samples, n)`` and read-only (cached: the retiming asks hundreds of times)."""
+    :func:`segment_time_factors`, stacked by order: ``(3 samples, n)``, read-only (cached: the retiming asks
+    hundreds of times)."""
     tau = (np.arange(samples) + 0.5) / samples
     j = np.arange(n)
-    out = []
-    for order in (1, 2, 3):
-        B = np.where(j >= order, derivative_factors(n, order) * tau[:, None] ** np.maximum(j - order, 0), 0.0)
-        B.setflags(write=False)
-        out.append(B)
-    return tuple(out)
+    B = np.concatenate([np.where(j >= order, derivative_factors(n, order) * tau[:, None] ** np.maximum(j - order, 0),
+                                 0.0) for order in (1, 2, 3)])
+    B.setflags(write=False)
+    return B
 
 
 def segment_time_factors(traj: Trajectory, limits: Limits, samples: int = _SAMPLES) -> np.ndarray:
@@ -163,12 +162,13 @@ def _time_factors(C: np.ndarray, durations: np.ndarray, limits: Limits, samples:
     each segment's factor is its own, so the segments of many trajectories are measured in one call."""
     lim = ((limits.speed_xy, limits.speed_up, limits.speed_down), (limits.accel_xy, limits.accel_up,
             limits.accel_down), (limits.jerk_xy, limits.jerk_z, limits.jerk_z))
+    D = np.einsum("san,mn->sma", C, _sample_bases(C.shape[2], samples))         # (S, 3 samples, 3)
     k = np.zeros(len(durations))
-    for order, B, (l_xy, l_up, l_down) in zip((1, 2, 3), _sample_bases(C.shape[2], samples), lim, strict=True):
-        D = np.einsum("san,mn->sma", C, B) / durations[:, None, None] ** order          # (S, samples, 3)
-        r = np.maximum.reduce([np.linalg.norm(D[..., :2], axis=2).max(axis=1) / l_xy,
-                               np.maximum(D[..., 2], 0).max(axis=1) / l_up,
-                               np.maximum(-D[..., 2], 0).max(axis=1) / l_down])
+    for order, (l_xy, l_up, l_down) in zip((1, 2, 3), lim, strict=True):
+        Do = D[:, (order - 1) * samples:order * samples] / durations[:, None, None] ** order
+        vz = Do[..., 2]
+        r = np.maximum(np.maximum(np.sqrt(Do[..., 0] ** 2 + Do[..., 1] ** 2).max(axis=1) / l_xy,
+                                  np.maximum(vz, 0).max(axis=1) / l_up), np.maximum(-vz, 0).max(axis=1) / l_down)
         k = np.maximum(k, r ** (1.0 / order))
     return k
 
