@@ -11,14 +11,26 @@ many plans, a comparison suite or a parameter sweep waits per plan), and where i
 
 The path length and the flight time of every plan are in the table too: a faster plan must give the same ones.
 
-Run: ``python -m comparisons.bench_plan`` (writes ``results/plan.csv`` and ``.md``).
+The peer in the same run is the code of an earlier commit (``--against REV``, a temporary ``git worktree``): the
+whole measurement alternates between the two in fresh processes (``--rounds`` times each, REV first), each scene's
+fastest plan over the rounds is kept, and ``ratio`` is this code's time over REV's (the machine's load drifts
+between runs; two shared cores), with REV's length and flight time beside this code's.
+
+Run: ``python -m comparisons.bench_plan [--against REV]`` (writes ``results/plan.csv`` and ``.md``).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import logging
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import apf
@@ -76,13 +88,79 @@ def summary(rows: list[dict[str, Any]]) -> str:
             f"setpoints {med['setpoints']:.1f} ms (each stage's median over the scenes).")
 
 
-def main() -> None:
+def _measured(code: Path, rounds: int, out: Path) -> None:
+    """Run this measurement ``rounds`` times with the package at ``code`` (a fresh process each), the fastest run of
+    each scene kept in ``out`` (JSON rows)."""
+    best: dict[str, dict[str, Any]] = {}
+    for _ in range(rounds):
+        child = out.with_suffix(".round.json")
+        env = {**os.environ, "PYTHONPATH": str(code)}
+        subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", str(child)], cwd=code, env=env,
+                       check=True)
+        for row in json.loads(child.read_text()):
+            if row["scene"] not in best or row["total_ms"] < best[row["scene"]]["total_ms"]:
+                best[row["scene"]] = row
+    out.write_text(json.dumps(list(best.values())))
+
+
+def _against(rev: str, rounds: int) -> tuple[list[dict[str, Any]], str]:
+    """This code's rows beside ``rev``'s, the measurement alternating between the two (:func:`_measured`)."""
+    root = RESULTS.parent.parent
+    with tempfile.TemporaryDirectory() as tmp:
+        tree = Path(tmp) / "base"
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(tree), rev], check=True,
+                       capture_output=True)
+        try:
+            runs: dict[str, dict[str, dict[str, Any]]] = {"base": {}, "here": {}}
+            for _ in range(rounds):
+                for key, code in (("base", tree), ("here", root)):
+                    out = Path(tmp) / f"{key}.json"
+                    _measured(code, 1, out)
+                    for row in json.loads(out.read_text()):
+                        kept = runs[key].get(row["scene"])
+                        if kept is None or row["total_ms"] < kept["total_ms"]:
+                            runs[key][row["scene"]] = row
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(tree)], check=False,
+                           capture_output=True)
+    rows = []
+    for name, row in runs["here"].items():
+        base = runs["base"].get(name)
+        if base is not None:
+            row = {**row, f"{rev}_total_ms": base["total_ms"], "ratio": row["total_ms"] / base["total_ms"],
+                   **{f"{rev}_{k}_ms": base[f"{k}_ms"] for k in STAGES},
+                   f"{rev}_length_m": base["length_m"], f"{rev}_duration_s": base["duration_s"]}
+        rows.append(row)
+    based = [r for r in rows if "ratio" in r]
+    ratios = [r["ratio"] for r in based]
+    base_rows = [{**r, "total_ms": r[f"{rev}_total_ms"], **{f"{k}_ms": r[f"{rev}_{k}_ms"] for k in STAGES}}
+                 for r in based]
+    note = (f" Against {rev} in the same run ({rounds} rounds each, alternating): median ratio "
+            f"{statistics.median(ratios):.3f}, range {min(ratios):.3f}-{max(ratios):.3f}; {rev}: "
+            + summary(base_rows).replace("Median over", "median over"))
+    return rows, note
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", metavar="REV", help="an earlier commit measured in the same run")
+    ap.add_argument("--rounds", type=int, default=2, help="alternations with --against (default 2)")
+    ap.add_argument("--child", type=Path, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    rows = run()
+    if args.child is not None:                     # one measurement for _measured: rows as JSON
+        import optplan
+
+        here = Path(optplan.__file__).resolve()
+        if not here.is_relative_to(Path.cwd().resolve()):
+            raise SystemExit(f"bench_plan: measuring {here}, not the code in {Path.cwd()}")
+        args.child.write_text(json.dumps(run()))
+        return
+    rows, note = _against(args.against, args.rounds) if args.against else (run(), "")
     md = write_table("plan", rows, "Point-to-point plans end to end, warm process",
                      notes=f"Fastest of {REPEATS} plan() calls after one warm-up per scene (the standard suite and "
                            "the shipped box scenes); stage times from PlanResult.timings_s; length_m the final "
-                           "(smoothed) path, duration_s the trajectory. " + summary(rows),
+                           "(smoothed) path, duration_s the trajectory. " + summary(rows) + note,
                      packages=("casadi", "numpy", "scipy"))
     print(md)
 

@@ -27,3 +27,25 @@ def test_a_row_holds_every_stage_and_the_plan_it_timed(monkeypatch):
     assert text.startswith("Median over 2 scenes (2 succeeded)") and "minimum snap" in text
     with pytest.raises(ValueError):
         bench_plan.summary([])
+
+
+def test_against_an_earlier_commit_keeps_each_sides_fastest_and_their_ratio(monkeypatch):
+    """--against REV alternates the measurement between REV's worktree and this code (processes stubbed here)."""
+    calls = []
+
+    def measured(code, rounds, out):
+        side = "here" if code == bench_plan.RESULTS.parent.parent else "base"
+        calls.append(side)
+        total = {"here": 80.0, "base": 100.0}[side] + 5 * calls.count(side)   # later rounds slower: first kept
+        row = {"scene": "a", "success": True, "total_ms": total, "length_m": 9.0, "duration_s": 5.0,
+               **{f"{k}_ms": total / 4 for k in bench_plan.STAGES}}
+        out.write_text(bench_plan.json.dumps([row]))
+
+    monkeypatch.setattr(bench_plan, "_measured", measured)
+    monkeypatch.setattr(bench_plan.subprocess, "run", lambda *a, **k: None)
+    rows, note = bench_plan._against("abc1234", rounds=2)
+    assert calls == ["base", "here", "base", "here"]
+    (row,) = rows
+    assert row["total_ms"] == 85.0 and row["abc1234_total_ms"] == 105.0
+    assert row["ratio"] == pytest.approx(85 / 105) and row["abc1234_duration_s"] == 5.0
+    assert "Against abc1234 in the same run (2 rounds each, alternating): median ratio 0.810" in note
