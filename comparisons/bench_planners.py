@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 import apf
 from comparisons._report import machine_header
 from optplan.planners import MIPSettings, SZSettings, plan_path, planner_names
@@ -60,6 +62,42 @@ def run(repeats: int) -> list[dict]:
     return rows
 
 
+CROSSING_GRID_M = 0.05
+"""Spacing of the columns over a box's top in :func:`safe_crossing`, m."""
+
+
+def safe_crossing(scene: apf.Scene, box: int, safe_zone: apf.SafeZone | None = None) -> tuple[bool, float]:
+    """Whether the safe zone lets a walk over obstacle ``box``'s top below the ceiling, and the lowest safe height
+    over the top (``nan``: none).
+
+    Over the box's top (its footprint), a column of the :data:`CROSSING_GRID_M` grid is open when a point of it
+    between the top plus the clearance and the bounds' ceiling lies in the safe zone (``U <= u_safe``, the
+    zone a safe-zone walk keeps to, at every 2 cm of height). A walk over the box from the start's side to the goal's
+    must cross the footprint: it can only where open columns join (side by side) a footprint edge facing the start
+    to one facing the goal.
+    """
+    from scipy import ndimage
+
+    sz = safe_zone or apf.SafeZone.from_scene(scene)
+    lo, hi = (np.asarray(v, dtype=float) for v in scene.obstacles[box].bounding_box)
+    ceiling = float(scene.bounds_max[2])
+    z = np.arange(hi[2] + scene.clearance, ceiling + 1e-9, 0.02)
+    xs = np.arange(lo[0], hi[0] + 1e-9, CROSSING_GRID_M)
+    ys = np.arange(lo[1], hi[1] + 1e-9, CROSSING_GRID_M)
+    if z.size == 0:
+        return False, float("nan")
+    X, Y, Z = np.meshgrid(xs, ys, z, indexing="ij")
+    safe = sz.contains(np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])).reshape(X.shape)
+    open_ = safe.any(axis=2)
+    lowest = float(np.where(safe, Z, np.inf).min()) if safe.any() else float("nan")
+    labels, _ = ndimage.label(open_)
+    d = scene.goal[:2] - scene.start[:2]
+    near = [labels[0, :] if d[0] > 0 else labels[-1, :], labels[:, 0] if d[1] > 0 else labels[:, -1]]
+    far = [labels[-1, :] if d[0] > 0 else labels[0, :], labels[:, -1] if d[1] > 0 else labels[:, 0]]
+    joined = (set(np.concatenate(near).tolist()) & set(np.concatenate(far).tolist())) - {0}
+    return bool(joined), lowest
+
+
 def conclusions(rows: list[dict]) -> list[str]:
     by = {(r["scene"], r["planner"]): r for r in rows}
     lines = ["| scene | variant | both converge | SZ length / MIP length | SZ length / MIP points' length | "
@@ -82,7 +120,34 @@ def conclusions(rows: list[dict]) -> list[str]:
               f"{by[(b, 'mip')]['solve_time_ms']:.1f} ms "
               f"(target <= 30 ms); on paper-3d: SZ {by[('paper-3d', 'sz')]['solve_time_ms']:.1f} ms, MIP "
               f"{by[('paper-3d', 'mip')]['solve_time_ms']:.1f} ms."]
-    return lines
+    return lines + [""] + crossings()
+
+
+def crossings() -> list[str]:
+    """Where the safe zone lets a walk over an obstacle lower than the ceiling (:func:`safe_crossing`), on the
+    paper's scenes in 3-D: why a walk that keeps to the safe zone may go round where moving points (judged by exact
+    geometry) go over."""
+    out = []
+    for name in PAPER:
+        scene = apf.load_scene(ROOT / "scenes" / f"{name}.yaml")
+        if scene.dimension != 3:
+            continue
+        sz = apf.SafeZone.from_scene(scene)
+        for k, ob in enumerate(scene.obstacles):
+            top = float(ob.bounding_box[1][2])
+            if top + scene.clearance >= float(scene.bounds_max[2]):
+                continue
+            ok, lowest = safe_crossing(scene, k, sz)
+            where = "no safe point over it" if lowest != lowest else f"its lowest safe point {lowest:.2f} m up"
+            out.append(f"- {name}, obstacle {k + 1} (top {top:g} m, ceiling {float(scene.bounds_max[2]):g} m, "
+                       f"clearance {scene.clearance:g} m): the safe zone {'lets' if ok else 'does not let'} a walk "
+                       f"over it from the start's side to the goal's ({where}).")
+    if out:
+        out.insert(0, "The safe-zone walk keeps to the safe zone (the field below `u_safe`, beyond every grown box by "
+                      "its sigmoid's margin), moving points and the search to the exact clearance; over each "
+                      "obstacle lower than the ceiling (columns of a 5 cm grid over its top, safe points sought every "
+                      "2 cm up to the ceiling: `safe_crossing`):")
+    return out
 
 
 def table(rows: list[dict]) -> list[str]:
