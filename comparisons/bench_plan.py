@@ -88,19 +88,12 @@ def summary(rows: list[dict[str, Any]]) -> str:
             f"setpoints {med['setpoints']:.1f} ms (each stage's median over the scenes).")
 
 
-def _measured(code: Path, rounds: int, out: Path) -> None:
-    """Run this measurement ``rounds`` times with the package at ``code`` (a fresh process each), the fastest run of
-    each scene kept in ``out`` (JSON rows)."""
-    best: dict[str, dict[str, Any]] = {}
-    for _ in range(rounds):
-        child = out.with_suffix(".round.json")
-        env = {**os.environ, "PYTHONPATH": str(code)}
-        subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", str(child)], cwd=code, env=env,
-                       check=True)
-        for row in json.loads(child.read_text()):
-            if row["scene"] not in best or row["total_ms"] < best[row["scene"]]["total_ms"]:
-                best[row["scene"]] = row
-    out.write_text(json.dumps(list(best.values())))
+def _measured(code: Path, out: Path) -> list[dict[str, Any]]:
+    """One measurement (:func:`run`) in a fresh process with the package at ``code``: its rows (through ``out``)."""
+    subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", str(out)], cwd=code,
+                   env={**os.environ, "PYTHONPATH": str(code)}, check=True)
+    rows: list[dict[str, Any]] = json.loads(out.read_text())
+    return rows
 
 
 def _against(rev: str, rounds: int) -> tuple[list[dict[str, Any]], str]:
@@ -114,9 +107,7 @@ def _against(rev: str, rounds: int) -> tuple[list[dict[str, Any]], str]:
             runs: dict[str, dict[str, dict[str, Any]]] = {"base": {}, "here": {}}
             for _ in range(rounds):
                 for key, code in (("base", tree), ("here", root)):
-                    out = Path(tmp) / f"{key}.json"
-                    _measured(code, 1, out)
-                    for row in json.loads(out.read_text()):
+                    for row in _measured(code, Path(tmp) / f"{key}.json"):
                         kept = runs[key].get(row["scene"])
                         if kept is None or row["total_ms"] < kept["total_ms"]:
                             runs[key][row["scene"]] = row

@@ -33,13 +33,13 @@ def test_against_an_earlier_commit_keeps_each_sides_fastest_and_their_ratio(monk
     """--against REV alternates the measurement between REV's worktree and this code (processes stubbed here)."""
     calls = []
 
-    def measured(code, rounds, out):
+    def measured(code, out):
         side = "here" if code == bench_plan.RESULTS.parent.parent else "base"
         calls.append(side)
         total = {"here": 80.0, "base": 100.0}[side] + 5 * calls.count(side)   # later rounds slower: first kept
         row = {"scene": "a", "success": True, "total_ms": total, "length_m": 9.0, "duration_s": 5.0,
                **{f"{k}_ms": total / 4 for k in bench_plan.STAGES}}
-        out.write_text(bench_plan.json.dumps([row]))
+        return [row]
 
     monkeypatch.setattr(bench_plan, "_measured", measured)
     monkeypatch.setattr(bench_plan.subprocess, "run", lambda *a, **k: None)
