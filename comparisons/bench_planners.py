@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import math
 import statistics
 import sys
 import time
@@ -138,7 +139,7 @@ def crossings() -> list[str]:
             if top + scene.clearance >= float(scene.bounds_max[2]):
                 continue
             ok, lowest = safe_crossing(scene, k, sz)
-            where = "no safe point over it" if lowest != lowest else f"its lowest safe point {lowest:.2f} m up"
+            where = "no safe point over it" if math.isnan(lowest) else f"its lowest safe point {lowest:.2f} m up"
             out.append(f"- {name}, obstacle {k + 1} (top {top:g} m, ceiling {float(scene.bounds_max[2]):g} m, "
                        f"clearance {scene.clearance:g} m): the safe zone {'lets' if ok else 'does not let'} a walk "
                        f"over it from the start's side to the goal's ({where}).")
