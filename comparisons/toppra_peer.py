@@ -3,14 +3,30 @@
 TOPP-RA (Pham and Pham, "A new approach to time-optimal path parameterization based on reachability analysis",
 IEEE T-RO 2018; the ``toppra`` package, in the ``peers`` extra) retimes a fixed path ``p(s)`` so that the duration
 is the least one for which the speed and acceleration stay inside the limits, starting and ending at rest. The
-path here is a cubic spline through the given points, parametrised by their cumulative chord length; the limits
-are the vehicle's as axis boxes: ``|v_x|, |v_y| <= v_xy / sqrt(2)`` (the box inscribed in PX4's horizontal disc),
-``-v_down <= v_z <= v_up`` and the same for acceleration. Jerk, thrust, tilt and body rates are not limited: the
-duration is a lower bound of what the vehicle can fly along that path within its horizontal disc only where the
-path runs diagonally, and a fair yardstick elsewhere.
+path here is a cubic spline through the given points, parametrised by their cumulative chord length (not-a-knot
+ends); the limits are the vehicle's as :func:`optplan.minsnap.check_feasibility` holds them: the horizontal speed
+and acceleration in discs (``|v_xy| <= max_speed_xy``, ``|a_xy| <= max_accel_xy``), the vertical ones in
+``[-down, up]``.
+
+The speed disc is exact: the velocity ``p'(s) ds/dt`` runs along the tangent, so at each grid point the disc is
+the box ``|v_x| <= v_xy |u_x|, |v_y| <= v_xy |u_y|`` of the horizontal unit tangent ``u`` (TOPP-RA's varying
+velocity box). The acceleration disc is the polygon of :data:`DISC_SIDES` sides tangent to it, which holds the
+whole disc and a little more (``1 / cos(pi / sides)``: 0.12 % at 64 sides). So, up to TOPP-RA's discretisation,
+the duration is the least the vehicle can fly along that path within its speed and acceleration limits, whatever
+the path's heading. The limits hold at TOPP-RA's grid points (every 2 cm, at most 8,000); between them its pieces
+of constant path acceleration pass the acceleration disc by 10 % at most, briefly, on the smoothed paths of the
+minimum-snap table (28 % on a 25 cm grid, whose durations were up to 1 % shorter), which only makes the peer
+faster. Jerk, thrust, tilt and body rates are not limited.
+
+Earlier versions of this peer held the box inscribed in the discs (``|v_x|, |v_y| <= v_xy / sqrt(2)``: exact on a
+diagonal, 0.71 of the speed and acceleration along an axis) on a spline with clamped ends (``p'(0) = 0``: 17 %
+slower on a straight line of 20 points, 146 times slower on a quarter circle of 50), both in TOPP-RA's
+disfavour, so the ratios against them were too low.
 
 What the jerk limit alone costs is known in closed form on a straight line (:func:`jerk_limited_line_duration`):
-the time-optimal rest-to-rest motion under speed, acceleration and jerk bounds, the yardstick TOPP-RA lacks.
+the time-optimal rest-to-rest motion under speed, acceleration and jerk bounds, the yardstick TOPP-RA lacks. Its
+value at a scene's horizontal distance from start to goal bounds every flight of that scene from below
+(:func:`jerk_bound`).
 """
 
 from __future__ import annotations
@@ -20,12 +36,16 @@ import math
 
 import numpy as np
 
-__all__ = ["toppra_duration", "jerk_limited_line_duration", "jerk_limited_line_position"]
+__all__ = ["DISC_SIDES", "jerk_bound", "jerk_limited_line_duration", "jerk_limited_line_position", "toppra_duration",
+           "toppra_trajectory"]
+
+DISC_SIDES = 64
+"""Sides of the polygon round the horizontal acceleration disc in :func:`toppra_duration` (tangent to the disc)."""
 
 log = logging.getLogger(__name__)
 
 
-def toppra_duration(points: np.ndarray, vehicle, grid_spacing_m: float = 0.25, max_grid: int = 4000) -> float:
+def toppra_duration(points: np.ndarray, vehicle, grid_spacing_m: float = 0.02, max_grid: int = 8000) -> float:
     """Time-optimal duration along the spline through ``points`` (n, 3) under ``vehicle``'s limits, s.
 
     Parameters
@@ -39,33 +59,88 @@ def toppra_duration(points: np.ndarray, vehicle, grid_spacing_m: float = 0.25, m
     Returns
     -------
     float
-        The duration, s; ``nan`` when TOPP-RA finds no parametrisation (reported, never raised).
+        The duration, s; 0 for a path of one point; ``nan`` when TOPP-RA finds no parametrisation (reported, never
+        raised).
     """
+    traj = toppra_trajectory(points, vehicle, grid_spacing_m, max_grid)
+    if traj is None:
+        return 0.0 if len(_distinct(points)) < 2 else math.nan
+    return float(traj.duration)
+
+
+def toppra_trajectory(points: np.ndarray, vehicle, grid_spacing_m: float = 0.02, max_grid: int = 8000):
+    """TOPP-RA's time-optimal trajectory of :func:`toppra_duration` (``traj(t, order)``, ``traj.duration``), or
+    ``None`` for a path of one point or when TOPP-RA finds none."""
     import toppra as ta
     import toppra.algorithm as algo
-    import toppra.constraint as constraint
 
     ta.setup_logging("WARNING")
-    p = np.asarray(points, dtype=float)
-    keep = np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-6])
-    p = p[keep]
+    p = _distinct(points)
     if len(p) < 2:
-        return 0.0
+        return None
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
-    path = ta.SplineInterpolator(s, p, bc_type="clamped") if len(p) > 2 else ta.SplineInterpolator(s, p)
-    h = vehicle.max_speed_xy / math.sqrt(2)
-    vlim = np.array([[-h, h], [-h, h], [-vehicle.max_speed_down, vehicle.max_speed_up]])
-    h = vehicle.max_accel_xy / math.sqrt(2)
-    alim = np.array([[-h, h], [-h, h], [-vehicle.max_accel_down, vehicle.max_accel_up]])
+    # not-a-knot ends: the spline keeps the chord-length speed there (clamped ends, p'(0) = 0, made TOPP-RA 17 %
+    # slower on a straight line of 20 points and 146 times slower on a quarter circle of 50)
+    path = ta.SplineInterpolator(s, p, bc_type="not-a-knot") if len(p) > 2 else ta.SplineInterpolator(s, p)
     n = int(min(max_grid, max(100, math.ceil(s[-1] / grid_spacing_m))))
     grid = np.linspace(0.0, s[-1], n + 1)
-    instance = algo.TOPPRA([constraint.JointVelocityConstraint(vlim), constraint.JointAccelerationConstraint(alim)],
-                           path, gridpoints=grid, parametrizer="ParametrizeConstAccel")
+    instance = algo.TOPPRA([_speed_disc(path, vehicle), _accel_disc(vehicle)], path, gridpoints=grid,
+                           parametrizer="ParametrizeConstAccel")
     traj = instance.compute_trajectory(0.0, 0.0)
     if traj is None:
         log.warning("TOPP-RA found no parametrisation of the path (%d points, %.1f m)", len(p), s[-1])
-        return math.nan
-    return float(traj.duration)
+    return traj
+
+
+def _distinct(points: np.ndarray) -> np.ndarray:
+    """``points`` without the repeats of the point before (a spline needs increasing chord lengths)."""
+    p = np.asarray(points, dtype=float)
+    return p[np.concatenate([[True], np.linalg.norm(np.diff(p, axis=0), axis=1) > 1e-6])]
+
+
+def _speed_disc(path, vehicle):
+    """The horizontal speed disc and the vertical bounds as TOPP-RA's velocity box varying along ``path``: at ``s``
+    the box ``|v_x| <= v_xy |u_x|``, ``|v_y| <= v_xy |u_y|`` of the horizontal unit tangent ``u`` (the velocity runs
+    along the tangent, so there the box holds exactly the disc's velocities)."""
+    import toppra.constraint as constraint
+
+    V = vehicle.max_speed_xy
+
+    def limits(s: float) -> np.ndarray:
+        d = np.asarray(path(s, 1), dtype=float)
+        norm = math.hypot(d[0], d[1])
+        u = np.abs(d[:2]) / norm if norm > 1e-12 else np.ones(2)     # vertical: no horizontal speed to bound
+        h = V * np.maximum(u, 1e-9)                                   # TOPP-RA wants lower < upper
+        return np.array([[-h[0], h[0]], [-h[1], h[1]], [-vehicle.max_speed_down, vehicle.max_speed_up]])
+
+    return constraint.JointVelocityConstraintVarying(limits)
+
+
+def _accel_disc(vehicle, sides: int = DISC_SIDES):
+    """The horizontal acceleration disc as the polygon of ``sides`` sides tangent to it, and the vertical bounds:
+    ``F a <= g`` on the path's acceleration ``a`` (TOPP-RA's second-order constraint with ``w = a``)."""
+    import toppra.constraint as constraint
+
+    theta = 2 * math.pi * np.arange(sides) / sides
+    F = np.vstack([np.column_stack([np.cos(theta), np.sin(theta), np.zeros(sides)]), [[0, 0, 1], [0, 0, -1]]])
+    g = np.concatenate([np.full(sides, vehicle.max_accel_xy), [vehicle.max_accel_up, vehicle.max_accel_down]])
+    return constraint.SecondOrderConstraint(lambda q, qd, qdd, *_: np.asarray(qdd, dtype=float),
+                                            lambda q, *_: F, lambda q, *_: g, dof=3)
+
+
+def jerk_bound(start: np.ndarray, goal: np.ndarray, vehicle) -> float:
+    """A duration that no flight from rest at ``start`` to rest at ``goal`` (zero velocity and acceleration at both,
+    as minimum snap starts and ends) within ``vehicle``'s horizontal speed and acceleration discs and its jerk ball
+    can beat, whatever its path, s.
+
+    The flight's position along the horizontal unit vector ``e`` from start to goal, ``x(t) = e . p(t)``, covers
+    their horizontal distance ``D`` from rest to rest with ``|x'| <= |v_xy|``, ``|x''| <= |a_xy|`` and
+    ``|x'''| <= |j|``: a motion of the line, which takes at least :func:`jerk_limited_line_duration` of ``D`` (0
+    when the two are one above the other).
+    """
+    d = np.asarray(goal, dtype=float)[:2] - np.asarray(start, dtype=float)[:2]
+    D = float(np.hypot(d[0], d[1]))
+    return jerk_limited_line_duration(D, vehicle.max_speed_xy, vehicle.max_accel_xy, vehicle.max_jerk) if D else 0.0
 
 
 def _bang_bang(length_m: float, speed: float, accel: float, jerk: float) -> tuple[float, list[tuple[float, float]]]:

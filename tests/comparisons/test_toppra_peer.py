@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 
-from comparisons.toppra_peer import jerk_limited_line_duration, jerk_limited_line_position, toppra_duration
+from comparisons.toppra_peer import (
+    jerk_bound,
+    jerk_limited_line_duration,
+    jerk_limited_line_position,
+    toppra_duration,
+    toppra_trajectory,
+)
 from optplan.vehicle import load_vehicle
+from tests.common import seeded_boxes
 
 
 def _reachable(length: float, T: float, v: float, a: float, j: float, n: int = 160) -> bool:
@@ -55,18 +62,64 @@ def test_the_jerk_limited_line_time_tends_to_the_trapezoid_and_grows_with_length
         jerk_limited_line_duration(1.0, v, 0.0, 8.0)
 
 
-def test_toppra_on_a_straight_line_is_the_trapezoid_of_its_axis_boxes():
-    """Along x TOPP-RA holds a_x <= a_xy / sqrt(2) (the box in PX4's disc); on the diagonal the box's corner is the
-    disc's whole a_xy, faster than any trajectory under the jerk bound too."""
+@pytest.mark.parametrize("vehicle_name", ["px4-default", "intel-aero"])
+@pytest.mark.parametrize("heading_deg", [0.0, 30.0, 45.0, 117.0])
+@pytest.mark.parametrize("points", [2, 20])
+def test_toppra_on_a_straight_line_is_the_trapezoid_of_the_disc_at_any_heading(vehicle_name, heading_deg, points):
+    """The speed and acceleration discs, not boxes: the same time along an axis and on a diagonal, and however
+    many points the line is drawn through (the spline's ends keep its speed)."""
+    vehicle = load_vehicle(vehicle_name)
+    L, V, A = 8.0, vehicle.max_speed_xy, vehicle.max_accel_xy
+    u = np.array([math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg)), 0.0])
+    line = np.array([0.0, 0.0, 2.0]) + np.linspace(0.0, L, points)[:, None] * u
+    trapezoid = 2 * math.sqrt(L / A) if L <= V * V / A else L / V + V / A
+    assert toppra_duration(line, vehicle) == pytest.approx(trapezoid, rel=0.005)
+
+
+def test_toppra_keeps_to_the_discs_and_reaches_them_on_curves():
+    """On smooth curves of random shape the time-optimal trajectory's horizontal speed stays in its disc and its
+    acceleration in the disc's polygon (up to the grid), and one of them is at its bound somewhere (else it could
+    go faster)."""
     vehicle = load_vehicle("px4-default")
-    L = 8.0
-    along_x = toppra_duration(np.array([[0.0, 0.0, 2.0], [L, 0.0, 2.0]]), vehicle)
-    s = L / math.sqrt(2)
-    diagonal = toppra_duration(np.array([[0.0, 0.0, 2.0], [s, s, 2.0]]), vehicle)
-    assert along_x == pytest.approx(2 * math.sqrt(L / (vehicle.max_accel_xy / math.sqrt(2))), rel=0.02)
-    assert diagonal == pytest.approx(2 * math.sqrt(L / vehicle.max_accel_xy), rel=0.02)
-    jerk = jerk_limited_line_duration(L, vehicle.max_speed_xy, vehicle.max_accel_xy, vehicle.max_jerk)
-    assert jerk > 1.15 * diagonal
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        t = np.linspace(0.0, 1.0, 80)
+        bend, climb = rng.uniform(2.0, 8.0), rng.uniform(0.0, 2.0)
+        curve = np.column_stack([12.0 * t, bend * np.sin(np.pi * t * rng.uniform(0.5, 2.0)),
+                                 2.0 + climb * np.sin(np.pi * t)])
+        traj = toppra_trajectory(curve, vehicle)
+        ts = np.linspace(0.0, traj.duration, 8000)
+        v, a = traj(ts, 1), traj(ts, 2)
+        speed = np.hypot(v[:, 0], v[:, 1]) / vehicle.max_speed_xy
+        accel = np.hypot(a[:, 0], a[:, 1]) / vehicle.max_accel_xy
+        assert speed.max() <= 1.0 + 1e-6 and accel.max() <= 1.05
+        assert max(speed.max(), accel.max()) >= 0.99
+        assert np.all(v[:, 2] <= vehicle.max_speed_up + 1e-6) and np.all(-v[:, 2] <= vehicle.max_speed_down + 1e-6)
+
+
+def test_no_plan_beats_the_peer_or_the_jerk_bound():
+    """TOPP-RA on a plan's smoothed path and the jerk bound of its endpoints are lower bounds: every feasible
+    trajectory takes at least as long (seeded scenes of boxes, both vehicles)."""
+    from optplan import plan
+
+    for name in ("px4-default", "intel-aero"):
+        vehicle = load_vehicle(name)
+        for seed in range(3):
+            scene = seeded_boxes(seed)
+            r = plan(scene, vehicle=vehicle)
+            assert r.success, r.status
+            duration = r.minsnap.trajectory.duration
+            start, goal = scene.lift(np.array([scene.start, scene.goal]))
+            assert duration >= 0.995 * toppra_duration(scene.lift(r.final_path), vehicle)
+            assert duration >= jerk_bound(start, goal, vehicle)
+
+
+def test_the_jerk_bound_is_the_line_optimum_of_the_horizontal_distance():
+    vehicle = load_vehicle("px4-default")
+    bounds = (vehicle.max_speed_xy, vehicle.max_accel_xy, vehicle.max_jerk)
+    assert jerk_bound(np.array([0.0, 0.0, 1.0]), np.array([3.0, 4.0, 9.0]), vehicle) == pytest.approx(
+        jerk_limited_line_duration(5.0, *bounds))
+    assert jerk_bound(np.array([1.0, 1.0, 1.0]), np.array([1.0, 1.0, 9.0]), vehicle) == 0.0
 
 
 @pytest.mark.parametrize(("length", "v", "a", "j"), [(8.0, 12.0, 5.0, 8.0), (40.0, 12.0, 5.0, 8.0),
