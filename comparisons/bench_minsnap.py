@@ -17,6 +17,7 @@ import numpy as np
 import apf
 from comparisons._report import RESULTS, median_time, write_table
 from comparisons.fly_shipped import NOT_FLOWN
+from comparisons.report import shifted_geometric_mean
 from optplan.fly import FlightSettings
 from optplan.minsnap import MinsnapSettings, minimum_snap, solve_unconstrained
 from optplan.minsnap.backends import BackendSet, QPSolution
@@ -171,26 +172,31 @@ def _duration_scenes() -> list[tuple[str, apf.Scene]]:
 
 
 def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> tuple[list[dict], str]:
-    """optplan's duration over TOPP-RA's on the same smoothed path, every scene, each vehicle; each plan flown in
-    RotorPy (``optplan.plan(..., flight=FlightSettings())``, the user's path). Returns the rows and a summary
-    sentence."""
-    from comparisons.toppra_peer import toppra_duration
+    """optplan's duration over TOPP-RA's on the same smoothed path, every scene, each vehicle, beside the scene's
+    jerk bound (:func:`~comparisons.toppra_peer.jerk_bound`: no flight of the scene within the jerk limit is
+    shorter); each plan flown in RotorPy (``optplan.plan(..., flight=FlightSettings())``, the user's path). Returns
+    the rows and a summary sentence."""
+    from comparisons.toppra_peer import jerk_bound, toppra_duration
     from optplan import plan
 
     rows, summary = [], []
     for vname in vehicles:
         vehicle = load_vehicle(vname)
-        ratios = []
+        ratios, bounds = [], []
         for name, scene in _duration_scenes():
             r = plan(scene, vehicle=vehicle, flight=None if name in NOT_FLOWN else FlightSettings())
+            start, goal = scene.lift(np.array([scene.start, scene.goal]))
             row: dict[str, Any] = {"scene": name, "vehicle": vname, "status": r.status.name.lower(),
-                                   "duration_s": math.nan, "toppra_s": math.nan, "ratio": math.nan, "feasible": False,
+                                   "duration_s": math.nan, "toppra_s": math.nan, "ratio": math.nan,
+                                   "jerk_bound_s": jerk_bound(start, goal, vehicle),
+                                   "bound_ratio": math.nan, "feasible": False,
                                    "flown": "not flown", "tracking_max_m": math.nan,
                                    "minsnap_s": r.timings_s.get("minsnap", math.nan)}
             if r.minsnap is not None and r.minsnap.trajectory is not None:
                 row["duration_s"] = r.minsnap.trajectory.duration
                 row["toppra_s"] = toppra_duration(scene.lift(r.final_path), vehicle)
                 row["ratio"] = row["duration_s"] / row["toppra_s"]
+                row["bound_ratio"] = row["jerk_bound_s"] / row["toppra_s"]
                 assert r.minsnap.feasibility is not None   # a trajectory comes with its dense check
                 row["feasible"] = bool(r.minsnap.feasibility.feasible)
             if r.flight is not None:
@@ -198,14 +204,65 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
                 row["tracking_max_m"] = r.flight.tracking_error_max_m
             if math.isfinite(row["ratio"]):
                 ratios.append(row["ratio"])
+                bounds.append(row["bound_ratio"])
             rows.append(row)
             log.info("%s %s: %s", vname, name, row)
         flown = [r for r in rows if r["vehicle"] == vname and r["flown"] != "not flown"]
-        summary.append(f"{vname}: geometric mean {math.exp(np.mean(np.log(ratios))):.3f}, worst {max(ratios):.3f} "
-                       f"over {len(ratios)} scenes; {sum(r['feasible'] for r in rows if r['vehicle'] == vname)} "
+        gm, gm_bound = shifted_geometric_mean(ratios, 0.0), shifted_geometric_mean(bounds, 0.0)
+        summary.append(f"{vname}: geometric mean {gm:.3f}, worst {max(ratios):.3f} over {len(ratios)} "
+                       f"scenes (the jerk bound over TOPP-RA: geometric mean {gm_bound:.3f}, at most "
+                       f"{max(bounds):.3f}); {sum(r['feasible'] for r in rows if r['vehicle'] == vname)} "
                        f"feasible; {sum(r['flown'] == 'ok' for r in flown)}/{len(flown)} flown within the tracking "
                        "bound")
     return rows, "; ".join(summary) + "."
+
+
+KNOTS = (1, 2, 4)
+"""Pieces a segment of the free-knots table (``MinsnapSettings.free_knots``; 1: the default, none)."""
+
+
+def bench_knots(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> list[dict]:
+    """Flight time and minimum snap's time with free knots (:data:`KNOTS` pieces a segment) on the scenes of the
+    TOPP-RA table, each plan flown as there: per vehicle and piece count, the duration over TOPP-RA's on the same
+    smoothed path (the path does not depend on the pieces: checked), the change against one piece, feasibility,
+    the flights and minimum snap's stage time."""
+    from comparisons.toppra_peer import toppra_duration
+    from optplan import PlanSettings, plan
+
+    rows = []
+    for vname in vehicles:
+        vehicle = load_vehicle(vname)
+        per: dict[int, list[dict]] = {m: [] for m in KNOTS}
+        for name, scene in _duration_scenes():
+            flight = None if name in NOT_FLOWN else FlightSettings()
+            first: Any = None
+            for m in KNOTS:
+                r = plan(scene, PlanSettings(minsnap=MinsnapSettings(free_knots=m), flight=flight), vehicle=vehicle)
+                if first is None:
+                    first = r
+                    toppra = toppra_duration(scene.lift(r.final_path), vehicle)
+                assert np.array_equal(r.final_path, first.final_path)     # the pieces change minimum snap only
+                traj = r.minsnap.trajectory if r.success and r.minsnap is not None else None
+                report = r.minsnap.feasibility if r.minsnap is not None else None
+                per[m].append({"duration": traj.duration if traj is not None else math.nan, "toppra": toppra,
+                               "feasible": bool(traj is not None and report is not None and report.feasible),
+                               "flown": r.flight.status.value if r.flight is not None else "not flown",
+                               "minsnap_s": r.timings_s.get("minsnap", math.nan)})
+            log.info("knots %s %s: %s", vname, name, [per[m][-1]["duration"] for m in KNOTS])
+        for m in KNOTS:
+            d = np.array([x["duration"] for x in per[m]])
+            base = np.array([x["duration"] for x in per[KNOTS[0]]])
+            ratio = d / np.array([x["toppra"] for x in per[m]])
+            flown = [x["flown"] for x in per[m] if x["flown"] != "not flown"]
+            t = np.array([x["minsnap_s"] for x in per[m]])
+            rows.append({"vehicle": vname, "pieces": m, "scenes": len(d),
+                         "ratio_gmean": shifted_geometric_mean(list(ratio), 0.0),
+                         "ratio_worst": float(np.max(ratio)), "duration_change_median": float(np.median(d / base)),
+                         "duration_change_max": float(np.max(d / base)),
+                         "feasible": sum(x["feasible"] for x in per[m]), "flown_ok": sum(f == "ok" for f in flown),
+                         "flown": len(flown), "minsnap_median_ms": 1e3 * float(np.median(t)),
+                         "minsnap_max_ms": 1e3 * float(np.max(t))})
+    return rows
 
 
 LINES = ((8.0, 0.0), (8.0, 45.0), (15.0, 0.0), (15.0, 45.0), (40.0, 0.0), (40.0, 45.0))
@@ -269,6 +326,7 @@ def main() -> None:
     bench_peer(rows)
     toppra_rows, toppra_summary = bench_toppra()
     line_rows = bench_lines()
+    knot_rows = bench_knots()
     md = write_table("minsnap", rows, "Minimum snap: direct solve, constrained QP, RotorPy MinSnap",
                      notes="Targets: QP 100 segments <= 20 ms median solve; equality-only 1,000 segments <= 20 ms, "
                            "linear in segments; >= 10x faster than RotorPy MinSnap on the same 50 waypoints. "
@@ -281,9 +339,12 @@ def main() -> None:
                      packages=("numpy", "scipy", "cvxpy", "osqp", "clarabel", "piqp", "rotorpy"))
     extra = write_table("minsnap_toppra", toppra_rows, "Duration against TOPP-RA",
                         notes="duration_s: optplan.plan() with the defaults; toppra_s: TOPP-RA's time-optimal "
-                              "retiming of the same smoothed path under the same speed and acceleration limits (axis "
-                              "boxes inscribed in PX4's horizontal disc, jerk not limited: "
-                              "comparisons/toppra_peer.py); ratio = duration_s / toppra_s; feasible: "
+                              "retiming of the same smoothed path under the same speed and acceleration limits (PX4's "
+                              "horizontal discs, jerk not limited: comparisons/toppra_peer.py); ratio = duration_s / "
+                              "toppra_s; jerk_bound_s: the jerk-limited optimum of a straight hop over the scene's "
+                              "horizontal distance from start to goal, which no flight of the scene within the "
+                              "speed, acceleration and jerk limits beats, whatever its path (jerk_bound in "
+                              "comparisons/toppra_peer.py); bound_ratio = jerk_bound_s / toppra_s; feasible: "
                               "check_feasibility; flown: plan(..., flight=FlightSettings()): RotorPy's model and "
                               f"SE3Control, simulated by the default CasADi rollout. {toppra_summary}",
                         packages=("numpy", "scipy", "toppra", "rotorpy"))
@@ -301,10 +362,22 @@ def main() -> None:
                               "samples a segment): what the polynomial family costs even with the best allocation "
                               "(floor_over_jerk_limited).",
                         packages=("numpy", "scipy", "toppra"))
-    for name in ("minsnap_toppra", "minsnap_lines"):
+    knots = write_table("minsnap_knots", knot_rows, "Free knots: faster flights through the same waypoints",
+                        notes="optplan.plan() with MinsnapSettings(free_knots=pieces) (optplan plan --free-knots N) on "
+                              "the scenes of the TOPP-RA table, each flown as there: every segment of the feasible "
+                              "trajectory cut into that many pieces of equal time whose joins are free, the QP "
+                              "solved at the least time scale it solves at (bisection), checked densely and scaled "
+                              "to the limit usage, kept when faster (optplan/minsnap/solve.py, _free_knots). "
+                              "ratio: duration over TOPP-RA's on the same smoothed path (geometric mean, worst); "
+                              "duration_change: over one piece's duration on the same scene (median, max); "
+                              "feasible: check_feasibility; flown_ok of flown: within the tracking bound; minsnap_ms: "
+                              "the stage's time (median, max over the scenes).",
+                        packages=("numpy", "scipy", "toppra", "rotorpy"))
+    for name in ("minsnap_toppra", "minsnap_lines", "minsnap_knots"):
         (RESULTS / f"{name}.md").unlink()
     md += "\n" + extra.replace("# Duration against TOPP-RA", "## Duration against TOPP-RA", 1)
     md += "\n" + lines.replace("# The jerk limit's", "## The jerk limit's", 1)
+    md += "\n" + knots.replace("# Free knots", "## Free knots", 1)
     (RESULTS / "minsnap.md").write_text(md)
     print(md)
 

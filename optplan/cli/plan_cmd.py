@@ -58,6 +58,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     p.add_argument("--limit-usage", type=float, default=None, metavar="F",
                    help="fraction of the vehicle's limits the trajectory may use, 0.1 <= F <= 1: flight time against "
                         "margin (default 0.95)")
+    p.add_argument("--free-knots", type=int, default=None, metavar="N",
+                   help="cut each segment of the trajectory into N pieces whose joins are free (not waypoints), "
+                        "1..8: a faster flight through the same waypoints for a slower plan (default 1: none; "
+                        "comparisons/results/minsnap.md measures 2 and 4)")
     p.add_argument("--vehicle", default=None, metavar="NAME|FILE",
                    help="vehicle profile: px4-default, intel-aero or a YAML file "
                    "(default: the scene's, else px4-default)")
@@ -100,7 +104,8 @@ def _plan(args: argparse.Namespace) -> int:
     smoother = _settings(SmootherSettings(), {"solver": ("--smoother-solver", args.smoother_solver),
                                               "points": ("--points", args.points)})
     minsnap = _settings(MinsnapSettings(), {"qp_solver": ("--qp-solver", args.qp_solver),
-                                            "limit_usage": ("--limit-usage", args.limit_usage)})
+                                            "limit_usage": ("--limit-usage", args.limit_usage),
+                                            "free_knots": ("--free-knots", args.free_knots)})
     yaw = YawSettings(mode=args.yaw, target=tuple(parse_vector(args.look_at, "--look-at")) if args.look_at else None,
                       fixed_yaw_rad=math.radians(args.fixed_yaw or 0.0))
     settings = PlanSettings(planner=args.planner, smoother=None if args.no_smooth else smoother,

@@ -114,6 +114,26 @@ def equality_rhs(waypoints: np.ndarray, m: int) -> np.ndarray:
     return b
 
 
+def free_knot_rows(A1: sp.csr_matrix, rhs: np.ndarray, S: int, free: np.ndarray) -> tuple[sp.csr_matrix,
+                                                                                           np.ndarray]:
+    """The equalities of :func:`equality_rows` with the knots ``free`` (a mask over the ``S - 1`` interior knots)
+    no longer pinned to their waypoints: at a free knot ``j`` (between segments ``j - 1`` and ``j``) the end
+    position row of segment ``j - 1`` becomes position continuity, ``p_{j-1}(1) - p_j(0) = 0``, and the start
+    position row of segment ``j`` goes. Returns the rows and their right-hand sides (``rhs`` of
+    :func:`equality_rhs`, ``(m, 3)``) without those rows."""
+    j = np.flatnonzero(np.asarray(free, dtype=bool)) + 1
+    if not j.size:
+        return A1, rhs
+    A = A1.tolil(copy=True)
+    b = rhs.copy()
+    for k in j:
+        A[S + k - 1] = A1[S + k - 1] - A1[k]
+        b[S + k - 1] = 0.0
+    keep = np.ones(A1.shape[0], dtype=bool)
+    keep[j] = False
+    return sp.csr_matrix(A)[keep], b[keep]
+
+
 def cost_weights(durations: NDArray[np.float64]) -> np.ndarray:
     """Per-segment weights ``(T_ref / T_i)^(2 order - 1)``: ``int snap^2 dt = sum_i c_i^T Q c_i / T_i^7``, scaled."""
     t_ref = float(np.exp(np.mean(np.log(durations))))

@@ -15,7 +15,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from optplan.errors import InputError
-from optplan.minsnap.basis import basis, cost_weights, equality_rhs, equality_rows, snap_gram, to_full_layout
+from optplan.minsnap.basis import (
+    basis,
+    cost_weights,
+    equality_rhs,
+    equality_rows,
+    free_knot_rows,
+    snap_gram,
+    to_full_layout,
+)
 from optplan.vehicle import VehicleProfile
 
 __all__ = ["SnapQP", "SnapShape", "jerk_split"]
@@ -227,7 +235,9 @@ class SnapQP:
                                                         (:func:`jerk_split`: J_xy^2 + J_z^2 = j_max^2)
 
     at the samples ``tau_s`` of every segment, with ``p^(r) = B_r(tau) c / T_i^r``; each limit row is multiplied
-    by ``T_i^r`` so only right-hand sides depend on the durations.
+    by ``T_i^r`` so only right-hand sides depend on the durations. An interior waypoint given as NaN is a free
+    knot: the trajectory passes it anywhere, continuous up to ``continuity`` there
+    (:func:`~optplan.minsnap.basis.free_knot_rows`).
     """
 
     def __init__(self, waypoints: np.ndarray, durations: np.ndarray, corridor: _Corridor,
@@ -238,8 +248,12 @@ class SnapQP:
         self.S = S = durations.size
         self.durations = np.asarray(durations, dtype=float)
         A1, m = equality_rows(self.durations, n, shape.continuity, shape.boundary_order)
+        free = np.isnan(waypoints[1:-1]).any(axis=1)
+        rhs = equality_rhs(np.nan_to_num(waypoints), m)
+        if free.any():
+            A1, rhs = free_knot_rows(A1, rhs, S, free)
         self.A = sp.vstack([to_full_layout(A1, S, n, a) for a in range(3)], format="csr")
-        self.b = equality_rhs(waypoints, m).T.reshape(-1)
+        self.b = rhs.T.reshape(-1)
         w = np.repeat(cost_weights(self.durations), 3)
         P = sp.kron(sp.diags(w), sp.csr_matrix(snap_gram(n)), format="csc")
         self.P = (P + P.T) / 2

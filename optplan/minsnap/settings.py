@@ -97,6 +97,11 @@ class MinsnapSettings:
     check_dt_s: float = 0.01
     """Sample spacing of the dense feasibility check, s (0.001..0.05: coarser would miss a peak between samples,
     finer multiplies the work)."""
+    free_knots: int = 1
+    """Pieces each segment of a feasible trajectory is cut into, their joins free (not waypoints), for a faster
+    trajectory through the same waypoints (``optplan/minsnap/solve.py``, ``_free_knots``); 1: none (1..8)."""
+    knot_bisections: int = 5
+    """QP solves of the free knots' search for the least time scale (1..20)."""
     solver_options: tuple[tuple[str, Any], ...] = ()
     """Extra keyword arguments for the solver as ``(name, value)`` pairs (direct OSQP: merged over
     ``DEFAULTS`` of ``optplan/minsnap/backends/osqp_direct.py``; PIQP: its settings; ACTIVE-SET: ``tol``,
@@ -144,7 +149,8 @@ def _check_choices(s: MinsnapSettings) -> None:
 
 def _check_integers(s: MinsnapSettings) -> None:
     for key, lo, hi in (("samples_per_segment", 1, 50), ("polygon_sides", 4, 64), ("corridor_planes", 0, 32),
-                        ("max_iterations", 1, 50), ("retime_iterations", 0, 100)):
+                        ("max_iterations", 1, 50), ("retime_iterations", 0, 100), ("free_knots", 1, 8),
+                        ("knot_bisections", 1, 20)):
         v = getattr(s, key)
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
             _fail(key, v, f"expected an integer in {lo}..{hi}, e.g. {getattr(MinsnapSettings, key)} (the default)")

@@ -16,7 +16,7 @@ import apf
 import apf.judge
 from optplan.errors import InputError
 from optplan.minsnap.allocation import Limits, profile_durations, retime
-from optplan.minsnap.backends import BACKEND_ERRORS, BackendSet, QPSolution, QPStatus, fallback_solvers
+from optplan.minsnap.backends import ACTIVE_SET, BACKEND_ERRORS, BackendSet, QPSolution, QPStatus, fallback_solvers
 from optplan.minsnap.basis import project_onto_equalities, rest_to_rest_peaks, solve_unconstrained
 from optplan.minsnap.feasibility import FeasibilityReport, check_feasibility
 from optplan.minsnap.qp import SnapQP, jerk_split
@@ -212,6 +212,14 @@ def _time_scale_for(report: FeasibilityReport) -> float:
     return k
 
 
+def _usage_factor(report: FeasibilityReport, usage: float) -> float:
+    """The exact time scale ``max(r_v, sqrt(r_a), cbrt(r_j)) / usage`` that puts a trajectory's speed,
+    acceleration or jerk peak (``r``: the dense check's peak ratios) at ``usage`` of its limit."""
+    r = report.ratios
+    return max(max(r["speed_xy"], r["speed_up"], r["speed_down"]) / usage,
+               math.sqrt(max(r["accel_xy"], r["accel_up"], r["accel_down"]) / usage), math.cbrt(r["jerk"] / usage))
+
+
 def _tightened(traj: Trajectory, report: FeasibilityReport, scene: apf.Scene, vehicle: VehicleProfile,
                settings: MinsnapSettings) -> tuple[Trajectory, FeasibilityReport, float]:
     """A feasible trajectory compressed in time until its peaks reach ``settings.limit_usage`` of the limits.
@@ -222,10 +230,7 @@ def _tightened(traj: Trajectory, report: FeasibilityReport, scene: apf.Scene, ve
     exactly, so the result is checked again and kept only when it passes (else a milder ``sqrt(k)``, else the
     input). Returns the trajectory, its report and the factor applied (1 when none).
     """
-    r, u = report.ratios, settings.limit_usage
-    k = max(max(r["speed_xy"], r["speed_up"], r["speed_down"]) / u,
-            math.sqrt(max(r["accel_xy"], r["accel_up"], r["accel_down"]) / u), math.cbrt(r["jerk"] / u))
-    k *= settings.time_margin
+    k = _usage_factor(report, settings.limit_usage) * settings.time_margin
     for factor in (k, math.sqrt(k)):
         if factor >= 0.99:
             break
@@ -395,6 +400,10 @@ class _Run:
     time_scale: float = 1.0
     """Product of every factor applied to the allocated durations, kept across re-allocations."""
     qp: SnapQP | None = None
+    corridor: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    """The QP's half-spaces per segment (corridor and columns), kept for the free knots (:func:`_free_knots`)."""
+    bounds: tuple[np.ndarray, np.ndarray] | None = None
+    """The QP's position bounds."""
     solvers: BackendSet | None = None
     """The QP's backends, kept across the iterations of one waypoint set (warm starts)."""
     traj: Trajectory | None = None
@@ -455,8 +464,8 @@ def _build(run: _Run) -> _Step:
         # the margin inside the bounds, but never past a waypoint (a path kept just above the floor)
         low = np.minimum(scene.flight_bounds_min + s.bounds_margin_m, wps.min(axis=0))
         high = np.maximum(scene.bounds_max - s.bounds_margin_m, wps.max(axis=0))
-        corridor = _columns(run, corridor, low)
-        run.qp = SnapQP(w3, run.T, corridor, (low, high), scene.dimension, run.vehicle, s.shape())
+        run.corridor, run.bounds = _columns(run, corridor, low), (low, high)
+        run.qp = SnapQP(w3, run.T, run.corridor, run.bounds, scene.dimension, run.vehicle, s.shape())
         run.solvers = BackendSet(run.qp)
         try:
             run.solvers.prepare(s.qp_solver, dict(s.solver_options))
@@ -551,13 +560,18 @@ def _solve(run: _Run) -> _Step | None:
 
 def _trajectory(run: _Run, x: np.ndarray) -> Trajectory:
     """The QP's solution projected exactly onto the equalities (waypoints, continuity, rest) as a trajectory."""
-    qp = run.qp
-    assert qp is not None   # called only after a QP solve
+    assert run.qp is not None   # called only after a QP solve
+    return _projected(run.qp, x, run.T.copy(), run.scene)
+
+
+def _projected(qp: SnapQP, x: np.ndarray, durations: np.ndarray, scene: apf.Scene) -> Trajectory:
+    """``qp``'s solution ``x`` projected exactly onto its equalities, flown over ``durations`` (a 2-D scene's at its
+    altitude)."""
     coeffs = project_onto_equalities(x, qp.A, qp.b).reshape(qp.S, 3, qp.n)
-    if run.scene.dimension == 2:
+    if scene.dimension == 2:
         coeffs[:, 2, :] = 0.0
-        coeffs[:, 2, 0] = run.scene.altitude
-    return Trajectory(run.T.copy(), coeffs)
+        coeffs[:, 2, 0] = scene.altitude
+    return Trajectory(durations, coeffs)
 
 
 def _on_infeasible(run: _Run, st: str) -> _Step | None:
@@ -604,11 +618,85 @@ def _check(run: _Run) -> _Step | None:
             run.reasons.append(f"slack to {s.limit_usage:g} of the limits: time x{k:.3f}")
         run.status = MinsnapStatus.OK
         run.reasons.append("feasible")
-        return None
+        return _free_knots if s.free_knots > 1 and s.constrained else None
     if not _geometry_broken(run.report, scene):
         run.status = MinsnapStatus.LIMITS      # no iteration left for another time scaling
         return None
     return _insert
+
+
+KNOT_SCALES = (0.75, 1.05)
+"""Range of the time scale :func:`_free_knots` searches (dimensionless)."""
+KNOT_QP_ITERATIONS = 10
+"""Active-set iterations a solve of :func:`_free_knots` may take (more: taken as infeasible, a slower scale). The
+solves that succeed take 1 to 16 from the last one's working set, the others run to the cap: on the TOPP-RA table's
+scenes (px4-default, 2 pieces) a cap of 10 against 20 gave 1.3252 against 1.3237 times TOPP-RA in geometric mean,
+minimum snap's median time 47 against 76 ms (6: 1.3280, no faster)."""
+
+
+def _free_knots(run: _Run) -> _Step | None:
+    """A faster trajectory through the same waypoints, when there is one: each segment cut into
+    ``settings.free_knots`` pieces of equal time whose joins (the knots) are free, not waypoints; the QP with the
+    same corridor, bounds and limits solved at the durations scaled by the least factor at which it solves
+    (bisection in :data:`KNOT_SCALES`, ``settings.knot_bisections`` solves by the active set of at most
+    :data:`KNOT_QP_ITERATIONS` iterations each: one that stops short counts as no solution); that solution checked
+    densely and compressed or stretched exactly to ``settings.limit_usage`` of the limits; kept when it passes and
+    is faster.
+
+    Why it is faster: a single polynomial from rest to rest cannot follow the jerk-limited optimum's bang-bang
+    jerk, pieces can, and where the knots are free the limits alone shape them (on an 8 m hop at px4-default's
+    limits, bisecting the least time at which a QP over 1, 2, 4, 8 free pieces with the limits at 24 samples a
+    piece is feasible gave 1.16, 1.09, 1.06, 1.03 times the jerk-limited optimum).
+    """
+    s, scene, traj, m = run.settings, run.scene, run.traj, run.settings.free_knots
+    assert traj is not None and run.bounds is not None   # after a feasible check of a constrained QP's solution
+    S = traj.n_segments
+    T = np.repeat(traj.durations / m, m)
+    knots = np.full((S * m + 1, 3), np.nan)              # NaN: a free knot
+    knots[::m] = scene.lift(run.waypoints)
+    corridor = [run.corridor[i // m] for i in range(S * m)]
+    t0 = time.perf_counter()
+    qp = SnapQP(knots, T, corridor, run.bounds, scene.dimension, run.vehicle, s.shape())
+    solvers = BackendSet(qp)
+    lo, hi = KNOT_SCALES
+    best: np.ndarray | None = None
+    for _ in range(s.knot_bisections):
+        k = 0.5 * (lo + hi)
+        try:
+            sol = solvers.solve(T * k, ACTIVE_SET, {"max_iter": KNOT_QP_ITERATIONS})
+        except BACKEND_ERRORS:
+            sol = None
+        if sol is not None and sol.x is not None and sol.status in (QPStatus.OPTIMAL, QPStatus.INACCURATE):
+            hi, best = k, sol.x
+        else:
+            lo = k
+    run.solve_s += time.perf_counter() - t0
+    if best is None:
+        return None
+    candidate = _to_usage(_projected(qp, best, T * hi, scene), scene, run.vehicle, s)
+    if candidate is None or candidate[0].duration >= traj.duration:
+        return None
+    run.reasons.append(f"{m} pieces a segment, free knots: {traj.duration:.2f} s -> {candidate[0].duration:.2f} s")
+    run.traj, run.report = candidate
+    return None
+
+
+def _to_usage(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfile,
+              settings: MinsnapSettings) -> tuple[Trajectory, FeasibilityReport] | None:
+    """``traj`` scaled exactly in time so that its peaks reach ``settings.limit_usage`` of the limits (faster or
+    slower), with its dense check, when it passes (else a second scaling by the check's own factor); None when it
+    breaks the geometry or still the limits."""
+    report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)
+    if _geometry_broken(report, scene):
+        return None
+    k = _usage_factor(report, settings.limit_usage)
+    for _ in range(2):
+        traj = traj.time_scaled(k)
+        report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)
+        if report.feasible:
+            return traj, report
+        k = _time_scale_for(report) * settings.time_margin
+    return None
 
 
 def _insert(run: _Run) -> _Step | None:

@@ -7,9 +7,9 @@ Method, every change certified by the exact segment test (:meth:`optplan.planner
 clearance plus ``margin`` of it, so the path keeps the clearance after every step and its length never grows (the
 margin leaves the smoother room: its field constraint cannot hold a path that touches the clearance at every corner,
 and such a path made IPOPT report infeasibility after a minute of densifying. It also leaves minimum snap room: a
-jerk-limited trajectory cannot turn tightly round a corner at speed, and on the standard suite a margin of 20 % gave
-flights up to 1.80 times TOPP-RA's time-optimal duration on the same path (paper-2d, 7.08 s), 50 % at most 1.48 times
-(paper-2d 5.26 s), for a median path 1.018 instead of 1.009 times the shortest reference, on px4-default):
+jerk-limited trajectory cannot turn tightly round a corner at speed: on px4-default a margin of 20 % gave paper-2d a
+flight of 7.08 s, 50 % one of 5.26 s (TOPP-RA's retiming of that path without a jerk limit: 3.53 s), for a median
+path over the standard suite 1.018 instead of 1.009 times the shortest reference):
 
 1. Dropping every vertex whose neighbours see each other (even and odd vertices in turn: cheap tests of short
    segments that thin a walk of thousands of small steps), then greedy shortcuts (:func:`_shortcut`): from each

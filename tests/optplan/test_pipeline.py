@@ -251,6 +251,25 @@ def test_cli_limit_usage_trades_time_for_margin(tmp_path, capsys):
     assert "--limit-usage" in capsys.readouterr().err
 
 
+def test_cli_free_knots_fly_faster_through_the_same_waypoints(tmp_path, capsys):
+    """`optplan plan --free-knots N`: the written trajectory is faster, feasible and passes the same waypoints;
+    a value outside 1..8 exits 2 naming the option."""
+    runs = {}
+    for n in ("1", "2"):
+        out = tmp_path / n
+        assert main(["plan", "scenes/paper-2d.yaml", "--out", str(out), "--free-knots", n, "--no-plot",
+                     "--no-preview"]) == 0
+        runs[n] = Trajectory.load(out / "trajectory.json")
+    assert runs["2"].duration < 0.99 * runs["1"].duration and runs["2"].n_segments == 2 * runs["1"].n_segments
+    np.testing.assert_allclose(runs["2"].evaluate(runs["2"].times[::2]), runs["1"].evaluate(runs["1"].times),
+                               atol=1e-6)
+    rep = check_feasibility(runs["2"], load_scene("scenes/paper-2d.yaml"), load_vehicle("px4-default"))
+    assert rep.feasible
+    capsys.readouterr()
+    assert main(["plan", "scenes/paper-2d.yaml", "--out", str(tmp_path / "bad"), "--free-knots", "9"]) == 2
+    assert "--free-knots" in capsys.readouterr().err
+
+
 def test_plan_carries_the_planner_settings():
     """``PlanSettings.planner`` carries the planner's settings to the planner (issue 17), a name stands for its
     defaults, and what is neither is refused at construction."""
