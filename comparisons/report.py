@@ -384,7 +384,7 @@ def _paper_table(rows: list[dict]) -> list[str]:
     scenes = sorted({s for s, _ in first}, key=lambda s: min(int(r["scene_index"]) for r in paper
                                                               if r["scene"] == s))
     body = [["paper (MATLAB, its 3-D configuration)", "–", "0.82 s (tic/toc)", "2.17 s (tic/toc)", "–", "–",
-             "shorter", "longer", "–", "–"]]
+             "shorter", "longer", "–", "–", "yes", "yes"]]
     for s in scenes:
         sz, mip = first.get((s, "sz"), {}), first.get((s, "mip"), {})
 
@@ -395,14 +395,28 @@ def _paper_table(rows: list[dict]) -> list[str]:
         body.append([f"optplan: {s}", (sz or mip).get("method", "").split(" ", 1)[-1].split("+", 1)[-1],
                      t(sz, "planner_time_s"), t(mip, "planner_time_s"), t(sz, "time_s"), t(mip, "time_s"),
                      _n(_f(sz, "planner_length_m")) + " m", _n(_f(mip, "planner_length_m")) + " m",
-                     _n(_f(sz, "path_length_m")) + " m", _n(_f(mip, "path_length_m")) + " m"])
+                     _n(_f(sz, "path_length_m")) + " m", _n(_f(mip, "path_length_m")) + " m",
+                     _verdict(sz, mip, "planner_length_m"), _verdict(sz, mip, "planner_time_s")])
     head = ["source: scene", "stages after the planner", "SZ planner time", "MIP planner time", "SZ pipeline time",
-            "MIP pipeline time", "SZ planner length", "MIP planner length", "SZ final length", "MIP final length"]
+            "MIP pipeline time", "SZ planner length", "MIP planner length", "SZ final length", "MIP final length",
+            "SZ shorter", "SZ faster"]
     note = ("The paper's figures are MATLAB run times (tic/toc) on its own machine and its own 3-D scene; it gives no "
             "lengths in numbers, only that safe zones give the shorter route. optplan's times are the planner stage "
             "alone (build + solve) and the whole pipeline (planner, smoother, minimum snap); lengths of the "
-            "planner's polyline and of the final (smoothed) path.")
+            "planner's polyline and of the final (smoothed) path. SZ shorter, SZ faster: the paper's conclusions, "
+            "row by row (the planner's length, the planner's time; 'no' where both succeeded and SZ's is not less, "
+            "'–' where either failed). The paper shows its scenes in figures, without coordinates; ours are "
+            "drawn after its descriptions. Its plain algorithms (no boundary following, no shortening) and why the "
+            "safe-zone walk goes round the central box of paper-3d-blocked (the safe zone closes over it below the "
+            "ceiling) are in comparisons/results/planners.md.")
     return _table(head, body) + ["", note]
+
+
+def _verdict(sz: dict, mip: dict, key: str) -> str:
+    """'yes' when both succeeded and SZ's ``key`` is less than MIP's, 'no' when not, '–' when either failed."""
+    if not (sz and mip and _ok(sz) and _ok(mip)):
+        return "–"
+    return "yes" if _f(sz, key) < _f(mip, key) else "no"
 
 
 def _scene_tables(rows: list[dict], scenes: list[str], methods: list[str]) -> list[str]:

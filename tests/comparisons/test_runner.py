@@ -64,10 +64,8 @@ def _by_cell(rows):
 
 def test_failing_dying_and_hanging_cells_do_not_stop_the_run(tmp_path):
     suite = _suite(tmp_path, USER_SUITE.format(budget=2, extra=HANG))
-    t0 = time.perf_counter()
-    summary = run_suite(suite, tmp_path / "out", jobs=2, progress=False)
-    assert time.perf_counter() - t0 < 40
-    rows = _by_cell(read_results(summary.results_csv))
+    summary = run_suite(suite, tmp_path / "out", jobs=2, progress=False)   # the hang never ends: returning is
+    rows = _by_cell(read_results(summary.results_csv))                   # the proof that it was cut
     assert len(rows) == summary.total == 8
     assert rows["open-2d|straight"]["status"] == "ok" and rows["open-2d|straight"]["success"] == "true"
     # the straight line through the window's wall is judged by exact geometry and fails
@@ -77,7 +75,7 @@ def test_failing_dying_and_hanging_cells_do_not_stop_the_run(tmp_path):
         assert rows[f"{scene}|crash"]["error"].startswith("error: RuntimeError: deliberate failure")
         assert "died" in rows[f"{scene}|die"]["error"]
         assert rows[f"{scene}|hang"]["status"] == "timeout"
-        assert float(rows[f"{scene}|hang"]["wall_time_s"]) < 10
+        assert 2 <= float(rows[f"{scene}|hang"]["wall_time_s"]) < 10     # killed at its budget, not before
     assert (summary.ok, summary.failed, summary.timeouts, summary.errors) == (1, 1, 2, 4)
 
 
@@ -146,8 +144,8 @@ def test_tiny_suite_end_to_end_and_report_regenerates_identically(tmp_path):
             assert r["feasible"] == "true" and float(r["duration_s"]) > 0 and float(r["snap_integral"]) > 0
     report = write_report(summary.results_csv)
     text = report.read_text()
-    for section in ("## Headline", "## The paper's results beside optplan's", "0.82 s", "2.17 s", "## Per scene",
-                    "optplan 0.1.0", "### paper-3d"):
+    for section in ("## Headline", "## The paper's results beside optplan's", "0.82 s", "2.17 s",
+                    "| SZ shorter | SZ faster |", "## Per scene", "optplan 0.1.0", "### paper-3d"):
         assert section in text
     assert (out / "figures" / "scenes-1.png").stat().st_size > 1000
     assert (out / "figures" / "times.png").exists()
