@@ -400,15 +400,18 @@ def _paper_table(rows: list[dict]) -> list[str]:
     head = ["source: scene", "stages after the planner", "SZ planner time", "MIP planner time", "SZ pipeline time",
             "MIP pipeline time", "SZ planner length", "MIP planner length", "SZ final length", "MIP final length",
             "SZ shorter", "SZ faster"]
-    note = ("The paper's figures are MATLAB run times (tic/toc) on its own machine and its own 3-D scene; it gives no "
-            "lengths in numbers, only that safe zones give the shorter route. optplan's times are the planner stage "
-            "alone (build + solve) and the whole pipeline (planner, smoother, minimum snap); lengths of the "
-            "planner's polyline and of the final (smoothed) path. SZ shorter, SZ faster: the paper's conclusions, "
-            "row by row (the planner's length, the planner's time; 'no' where both succeeded and SZ's is not less, "
-            "'–' where either failed). The paper shows its scenes in figures, without coordinates; ours are "
-            "drawn after its descriptions. Its plain algorithms (no boundary following, no shortening) and why the "
-            "safe-zone walk goes round the central box of paper-3d-blocked (the safe zone closes over it below the "
-            "ceiling) are in comparisons/results/planners.md.")
+    note = ("The paper's figures are MATLAB run times (tic/toc) on its own machine and its own 3-D scene; it "
+            "gives no lengths in numbers, only that safe zones give the shorter route. optplan's times are the "
+            "planner stage alone (build + solve) and the whole pipeline (planner, smoother, minimum snap); "
+            "lengths of the planner's polyline and of the final (smoothed) path. SZ shorter, SZ faster: the "
+            "paper's conclusions, row by row (the planner's length, the planner's time; 'no' where both succeeded "
+            "and SZ's is not less, '–' where either failed). The paper shows its 2-D and 3-D scenes in figures "
+            "(6, 7, 10, 11) without coordinates and describes its case without line of sight (paper-3d-blocked) "
+            "in words only (section IV: three obstacles between start and goal); ours are drawn after them, and "
+            "in ours the central box stops 0.8 m below the ceiling, so there is a way over it. Its plain "
+            "algorithms (no boundary following, no shortening) and why the safe-zone walk goes round the central "
+            "box of paper-3d-blocked (the safe zone closes over it below the ceiling) are in "
+            "comparisons/results/planners.md.")
     return _table(head, body) + ["", note]
 
 
