@@ -4,7 +4,8 @@ Run: ``python -m comparisons.bench_planners [--repeats N]``. Writes ``comparison
 ``planners.md`` and prints the table. Times are medians over the repeats (one process, same machine, so ratios
 compare within one run); the safe zone is built once per scene (``build_time_s``) and reused. Besides the
 planners with their default settings, ``sz-paper`` and ``mip-paper`` are the paper's plain algorithms
-(:data:`VARIANTS`). ``points_length_m`` is MIP's length before its final shortcut pass (its moved points).
+(:data:`comparisons.suite.PAPER_METHODS`). ``points_length_m`` is MIP's length before its final shortcut pass (its
+moved points).
 """
 
 from __future__ import annotations
@@ -21,20 +22,15 @@ import numpy as np
 
 import apf
 from comparisons._report import machine_header
-from optplan.planners import MIPSettings, SZSettings, plan_path, planner_names
+from comparisons.report import PAPER_MATLAB_S
+from comparisons.suite import PAPER_METHODS
+from optplan.planners import plan_path, planner_names
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "comparisons" / "results"
 PAPER = ("paper-2d", "paper-3d", "paper-3d-blocked")
-PAPER_MATLAB_S = {"sz": 0.82, "mip": 2.17}      # the paper's conclusions, its 3-D case, MATLAB
 COLUMNS = ["scene", "planner", "method", "success", "status", "length_m", "points_length_m", "min_clearance_m",
            "clearance_m", "iterations", "field_evaluations", "build_time_ms", "solve_time_ms"]
-VARIANTS = {
-    # the paper's plain algorithms, without this project's additions (nor the shortening of every path)
-    "sz-paper": ("sz", SZSettings(follow_boundary=False)),
-    "mip-paper": ("mip", MIPSettings(normal_moves=False, line_search_steps=1, shortcut=False)),
-}
-"""Rows beside :func:`~optplan.planners.planner_names` with default settings: name -> (planner, settings)."""
 
 
 def run(repeats: int) -> list[dict]:
@@ -46,9 +42,9 @@ def run(repeats: int) -> list[dict]:
         t0 = time.perf_counter()
         sz = apf.SafeZone.from_scene(scene)
         build = time.perf_counter() - t0
-        cases = [(p, p, None) for p in planner_names()] + [(k, *v) for k, v in VARIANTS.items()]
+        cases = [(p, p, None) for p in planner_names()] + [(k, *v) for k, v in PAPER_METHODS.items()]
         for label, planner, settings in cases:
-            raw_path = label in VARIANTS          # the paper's algorithms: their own paths, not shortened
+            raw_path = label in PAPER_METHODS          # the paper's algorithms: their own paths, not shortened
             results = [plan_path(scene, planner, settings, safe_zone=sz, **({"shorten": None} if raw_path else {}))
                        for _ in range(repeats)]
             r = results[-1]

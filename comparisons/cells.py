@@ -122,12 +122,17 @@ def _trajectory_metrics(scene: Scene, traj: Any, vehicle: Any) -> dict[str, Any]
 
 # ---------------------------------------------------------------------------------------------------- optplan
 def _settings(method: Method):
+    from comparisons.suite import PAPER_METHODS
     from optplan.minsnap import MinsnapSettings
     from optplan.pipeline import PlanSettings
+    from optplan.planners import ShortenSettings
     from optplan.smoother import SmootherSettings
 
     solver, qp = method.get("smoother_solver"), method.get("qp_solver")
-    return PlanSettings(planner=method.get("planner", "auto"),
+    planner = method.get("planner", "auto")
+    paper = PAPER_METHODS.get(planner)      # the paper's method as published: its own path, not shortened
+    return PlanSettings(planner=planner if paper is None else paper[1],
+                        shorten=ShortenSettings() if paper is None else None,
                         smoother=SmootherSettings(points=int(method.get("points", 100)), solver=solver)
                         if solver else None,
                         minsnap=MinsnapSettings(qp_solver=qp) if qp else None)

@@ -373,9 +373,14 @@ def _headline(rows: list[dict], methods: list[str], scenes: list[str]) -> list[s
     return _table(head, body) + ["", note]
 
 
+PAPER_PAIRS = {"optplan": ("sz", "mip"), "as published": ("sz-paper", "mip-paper")}
+"""The paper table's pairs of safe zone against moving points: optplan's planners, and the paper's methods as
+published (:data:`comparisons.suite.PAPER_METHODS`), when the suite runs them."""
+
+
 def _paper_table(rows: list[dict]) -> list[str]:
-    paper = [r for r in rows if r["kind"] == "optplan" and r["scene"].startswith("paper")
-             and r["planner"] in PAPER_MATLAB_S]
+    names = {p for pair in PAPER_PAIRS.values() for p in pair}
+    paper = [r for r in rows if r["kind"] == "optplan" and r["scene"].startswith("paper") and r["planner"] in names]
     if not paper:
         return []
     first: dict[tuple[str, str], dict] = {}
@@ -383,34 +388,39 @@ def _paper_table(rows: list[dict]) -> list[str]:
         first.setdefault((r["scene"], r["planner"]), r)
     scenes = sorted({s for s, _ in first}, key=lambda s: min(int(r["scene_index"]) for r in paper
                                                               if r["scene"] == s))
-    body = [["paper (MATLAB, its 3-D configuration)", "–", "0.82 s (tic/toc)", "2.17 s (tic/toc)", "–", "–",
-             "shorter", "longer", "–", "–", "yes", "yes"]]
+    body = [["paper (MATLAB, its 3-D configuration)", "–", f"{PAPER_MATLAB_S['sz']} s (tic/toc)",
+             f"{PAPER_MATLAB_S['mip']} s (tic/toc)", "–", "–", "shorter", "longer", "–", "–", "yes", "yes"]]
+
+    def t(r: dict, key: str) -> str:
+        v = _f(r, key)
+        return "–" if math.isnan(v) else f"{v * 1e3:.1f} ms" + ("" if _ok(r) else " (failed)")
+
     for s in scenes:
-        sz, mip = first.get((s, "sz"), {}), first.get((s, "mip"), {})
-
-        def t(r: dict, key: str) -> str:
-            v = _f(r, key)
-            return "–" if math.isnan(v) else f"{v * 1e3:.1f} ms" + ("" if _ok(r) else " (failed)")
-
-        body.append([f"optplan: {s}", (sz or mip).get("method", "").split(" ", 1)[-1].split("+", 1)[-1],
-                     t(sz, "planner_time_s"), t(mip, "planner_time_s"), t(sz, "time_s"), t(mip, "time_s"),
-                     _n(_f(sz, "planner_length_m")) + " m", _n(_f(mip, "planner_length_m")) + " m",
-                     _n(_f(sz, "path_length_m")) + " m", _n(_f(mip, "path_length_m")) + " m",
-                     _verdict(sz, mip, "planner_length_m"), _verdict(sz, mip, "planner_time_s")])
+        for source, (a, b) in PAPER_PAIRS.items():
+            sz, mip = first.get((s, a), {}), first.get((s, b), {})
+            if not (sz or mip):
+                continue
+            body.append([f"{source}: {s}", (sz or mip).get("method", "").split(" ", 1)[-1].split("+", 1)[-1],
+                         t(sz, "planner_time_s"), t(mip, "planner_time_s"), t(sz, "time_s"), t(mip, "time_s"),
+                         _n(_f(sz, "planner_length_m")) + " m", _n(_f(mip, "planner_length_m")) + " m",
+                         _n(_f(sz, "path_length_m")) + " m", _n(_f(mip, "path_length_m")) + " m",
+                         _verdict(sz, mip, "planner_length_m"), _verdict(sz, mip, "planner_time_s")])
     head = ["source: scene", "stages after the planner", "SZ planner time", "MIP planner time", "SZ pipeline time",
             "MIP pipeline time", "SZ planner length", "MIP planner length", "SZ final length", "MIP final length",
             "SZ shorter", "SZ faster"]
     note = ("The paper's figures are MATLAB run times (tic/toc) on its own machine and its own 3-D scene; it "
-            "gives no lengths in numbers, only that safe zones give the shorter route. optplan's times are the "
-            "planner stage alone (build + solve) and the whole pipeline (planner, smoother, minimum snap); "
-            "lengths of the planner's polyline and of the final (smoothed) path. SZ shorter, SZ faster: the "
-            "paper's conclusions, row by row (the planner's length, the planner's time; 'no' where both succeeded "
-            "and SZ's is not less, '–' where either failed). The paper shows its 2-D and 3-D scenes in figures "
-            "(6, 7, 10, 11) without coordinates and describes its case without line of sight (paper-3d-blocked) "
-            "in words only (section IV: three obstacles between start and goal); ours are drawn after them, and "
-            "in ours the central box stops 0.8 m below the ceiling, so there is a way over it. Its plain "
-            "algorithms (no boundary following, no shortening) and why the safe-zone walk goes round the central "
-            "box of paper-3d-blocked (the safe zone closes over it below the ceiling) are in "
+            "gives no lengths in numbers, only that safe zones give the shorter route. optplan: this project's "
+            "planners (the walk follows boundaries, moving points move along the normal with a line search, every "
+            "path shortened); as published: the paper's methods (sz-paper, mip-paper: "
+            "comparisons.suite.PAPER_METHODS), their own paths, not shortened; both then smoothed and timed "
+            "alike. Times are the planner stage alone (build + solve) and the whole pipeline (planner, smoother, "
+            "minimum snap); lengths of the planner's polyline and of the final (smoothed) path. SZ shorter, SZ "
+            "faster: the paper's conclusions, row by row (the planner's length, the planner's time; 'no' where "
+            "both succeeded and SZ's is not less, '–' where either failed). The paper shows its 2-D and 3-D "
+            "scenes in figures (6, 7, 10, 11) without coordinates and describes its case without line of sight "
+            "(paper-3d-blocked) in words only (section IV: three obstacles between start and goal); ours are "
+            "drawn after them, and in ours the central box stops 0.8 m below the ceiling, so there is a way over "
+            "it. Why the safe-zone walk goes round that box (the safe zone closes over it below the ceiling): "
             "comparisons/results/planners.md.")
     return _table(head, body) + ["", note]
 

@@ -16,7 +16,7 @@ A suite file::
         options: {pillars: 14}
       - scene: {name: tiny, dimension: 2, ...}             # inline, in the scene-file format
     matrix:                     # optplan pipelines: planners x smoother solvers x points x QP solvers
-      planners: [sz, mip]
+      planners: [sz, mip]       # or auto, search; sz-paper, mip-paper: the paper's methods as published
       smoother_solvers: [ipopt] # "none" skips smoothing
       points: [100]
       qp_solvers: [OSQP]        # "none" skips minimum snap (path only)
@@ -51,9 +51,18 @@ from apf import SceneError, load_scene, scene_from_dict
 from comparisons.generators import FAMILIES, generate, option_defaults
 from optplan.errors import InputError
 from optplan.planners.registry import planner_names
+from optplan.planners.settings import MIPSettings, SZSettings
 
-__all__ = ["Method", "Suite", "load_suite", "PEER_PLANNERS", "PEER_TRAJECTORIES", "LIMITS",
+__all__ = ["Method", "Suite", "load_suite", "PAPER_METHODS", "PEER_PLANNERS", "PEER_TRAJECTORIES", "LIMITS",
            "OPTION_LIMITS"]
+
+PAPER_METHODS: dict[str, tuple[str, SZSettings | MIPSettings]] = {
+    "sz-paper": ("sz", SZSettings(follow_boundary=False)),
+    "mip-paper": ("mip", MIPSettings(normal_moves=False, line_search_steps=1, shortcut=False)),
+}
+"""The paper's methods as published (name -> its planner and settings), by the name a suite's ``matrix.planners``
+gives them: the safe-zone walk without boundary following, the moving points without normal moves, line search or
+shortcuts, and neither path shortened (``PlanSettings.shorten = None``); smoothed and timed like the others."""
 
 PEER_PLANNERS = ("RRTConnect", "RRTstar", "BITstar")
 PEER_TRAJECTORIES = ("rotorpy-minsnap", "minsnap-trajectories")
@@ -315,7 +324,7 @@ def _matrix_methods(matrix: Any, source: str) -> list[Method]:
     if not isinstance(matrix, Mapping):
         raise InputError(source, "matrix", matrix, "expected a mapping")
     _unknown(matrix, _MATRIX, source, "matrix.")
-    planners = _list(matrix.get("planners", ["auto"]), source, "matrix.planners", planner_names())
+    planners = _list(matrix.get("planners", ["auto"]), source, "matrix.planners", (*planner_names(), *PAPER_METHODS))
     solvers = _list(matrix.get("smoother_solvers", ["ipopt"]), source, "matrix.smoother_solvers", kind=str)
     points = _list(matrix.get("points", [100]), source, "matrix.points", kind=int)
     qps = _list(matrix.get("qp_solvers", ["OSQP"]), source, "matrix.qp_solvers", kind=str)

@@ -23,7 +23,7 @@ from optplan._io import InterruptWatch, jsonable
 from optplan.errors import InputError
 from optplan.folder import plan_reference
 from optplan.minsnap import MinsnapResult, MinsnapSettings, minimum_snap
-from optplan.planners import PlannerResult, plan_path
+from optplan.planners import PlannerResult, ShortenSettings, plan_path
 from optplan.setpoints import (
     SetpointLimitError,
     Setpoints,
@@ -70,6 +70,9 @@ class PlanSettings:
         planner's name (any case) for its defaults: ``"auto"`` (never stays stuck), ``"sz"``, ``"mip"``,
         ``"search"`` or a method registered in :data:`optplan.planners.METHODS`. A name is stored as its default
         settings; :attr:`planner_name` gives the name back.
+    shorten : ShortenSettings or None
+        How the planner's path is shortened in the exact free space (``optplan/planners/shorten.py``); ``None``:
+        the planner's own path, as the paper's methods make it.
     smoother : SmootherSettings or None
         The smoothing NLP (points, solver ...); ``None``: no smoothing.
     minsnap : MinsnapSettings or None
@@ -84,6 +87,7 @@ class PlanSettings:
     """
 
     planner: object = "auto"
+    shorten: ShortenSettings | None = field(default_factory=ShortenSettings)
     smoother: SmootherSettings | None = field(default_factory=SmootherSettings)
     minsnap: MinsnapSettings | None = field(default_factory=MinsnapSettings)
     rate_hz: float = 50.0
@@ -105,7 +109,7 @@ class PlanSettings:
         if planner_of(self.planner) is None:
             raise InputError(src, "planner", type(self.planner).__name__, "expected a planner name or settings ("
                              + ", ".join(settings_class(n).__name__ for n in planner_names()) + ")")
-        for key, kind in (("smoother", SmootherSettings), ("minsnap", MinsnapSettings),
+        for key, kind in (("shorten", ShortenSettings), ("smoother", SmootherSettings), ("minsnap", MinsnapSettings),
                           ("flight", FlightSettings), ("yaw", YawSettings)):
             value = getattr(self, key)
             if not (isinstance(value, kind) or (value is None and key != "yaw")):
@@ -358,7 +362,7 @@ def _run(scene: Scene, settings: PlanSettings, vehicle: VehicleProfile, watch: I
 def _plan_path(run: PlanRun) -> PlanResult | None:
     s = run.settings
     log.info("planning %s with planner %s", run.scene.name, s.planner_name)
-    run.planned = plan_path(run.scene, s.planner_name, s.planner, safe_zone=run.safe_zone)
+    run.planned = plan_path(run.scene, s.planner_name, s.planner, safe_zone=run.safe_zone, shorten=s.shorten)
     run.watch.check()
     run.timings["planner"] = time.perf_counter() - run.t_total   # wall: safe zone, planner, its exact judge
     if not run.planned.success:

@@ -13,9 +13,11 @@ from pathlib import Path
 
 import pytest
 
+from apf import load_scene
 from comparisons.report import write_report
 from comparisons.runner import COLUMNS, read_results, run_suite
-from comparisons.suite import load_suite
+from comparisons.suite import PAPER_METHODS, load_suite
+from optplan.planners import plan_path
 from tests.common import REPO
 
 SCENES = REPO / "scenes"
@@ -153,6 +155,26 @@ def test_tiny_suite_end_to_end_and_report_regenerates_identically(tmp_path):
     assert again.read_text() == text
     write_report(summary.results_csv)
     assert report.read_text() == text
+
+
+def test_the_papers_methods_as_published_run_unshortened_and_get_their_row(tmp_path):
+    """Issue 35: the paper suite runs the paper's methods as published (its own paths, not shortened) beside
+    optplan's, and the paper table says the paper's conclusions for them row by row."""
+    suite = _suite(tmp_path, TINY.replace("[sz, mip]", "[sz-paper, mip-paper]").replace(
+        f"  - file: {SCENES / 'paper-3d.yaml'}\n", ""))
+    summary = run_suite(suite, tmp_path / "out", jobs=2, progress=False)
+    rows = {r["method"].split("+")[0]: r for r in read_results(summary.results_csv)}
+    scene = load_scene(SCENES / "paper-2d.yaml")
+    for name, (planner, settings) in PAPER_METHODS.items():
+        row = rows[f"optplan {name}"]
+        assert row["success"] == "true" and row["method_used"] == planner
+        raw = plan_path(scene, planner, settings, shorten=None)
+        assert float(row["planner_length_m"]) == pytest.approx(raw.length_m, rel=1e-6)
+    sz, mip = (float(rows[f"optplan {n}"]["planner_length_m"]) for n in PAPER_METHODS)
+    text = write_report(summary.results_csv, tmp_path / "report", figures=False).read_text()
+    row = next(line for line in text.splitlines() if line.startswith("| as published: paper-2d |"))
+    assert row.split(" | ")[-2] == ("yes" if sz < mip else "no")        # SZ shorter, as the paper says
+    assert "| optplan: paper-2d |" not in text                          # optplan's planners were not run
 
 
 def test_local_dask_cluster_gives_the_same_rows(tmp_path):

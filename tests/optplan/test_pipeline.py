@@ -289,6 +289,23 @@ def test_plan_carries_the_planner_settings():
         PlanSettings(planner=SmootherSettings())
 
 
+def test_plan_shortens_the_planners_path_unless_told_not_to():
+    """``PlanSettings.shorten``: the planner's path shortened by default, its own path with ``None`` (the paper's
+    methods as published, issue 35); a value of another type refused at construction."""
+    from optplan.pipeline import PlanSettings
+    from optplan.planners import ShortenSettings, SZSettings, plan_path
+
+    scene = load_scene(SCENES / "paper-2d.yaml")
+    walk = SZSettings(follow_boundary=False)
+    raw = plan(scene, PlanSettings(planner=walk, shorten=None, minsnap=None))
+    short = plan(scene, PlanSettings(planner=walk, minsnap=None))
+    assert raw.success and short.success
+    np.testing.assert_array_equal(raw.planner.path, plan_path(scene, "sz", walk, shorten=None).path)
+    assert short.planner.length_m < raw.planner.length_m - 0.5 and PlanSettings().shorten == ShortenSettings()
+    with pytest.raises(InputError, match="shorten.*expected ShortenSettings or None"):
+        PlanSettings(shorten=0.5)
+
+
 # -- issue 28, item 11: write_outputs judges what it would let be flown, again -----------------------------------
 
 @pytest.fixture(scope="module")
