@@ -176,20 +176,21 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
     jerk bound (:func:`~comparisons.toppra_peer.jerk_bound`: no flight of the scene within the jerk limit is
     shorter); each plan flown in RotorPy (``optplan.plan(..., flight=FlightSettings())``, the user's path). Returns
     the rows and a summary sentence."""
-    from comparisons.toppra_peer import jerk_bound, toppra_duration
+    from comparisons.toppra_peer import jerk_bound, jerk_limited_line_duration, line_duration, toppra_duration
     from optplan import plan
 
     rows, summary = [], []
     for vname in vehicles:
         vehicle = load_vehicle(vname)
-        ratios, bounds = [], []
+        ratios, bounds, lines = [], [], []
+        V, A, J = vehicle.max_speed_xy, vehicle.max_accel_xy, vehicle.max_jerk
         for name, scene in _duration_scenes():
             r = plan(scene, vehicle=vehicle, flight=None if name in NOT_FLOWN else FlightSettings())
             start, goal = scene.lift(np.array([scene.start, scene.goal]))
             row: dict[str, Any] = {"scene": name, "vehicle": vname, "status": r.status.name.lower(),
                                    "duration_s": math.nan, "toppra_s": math.nan, "ratio": math.nan,
                                    "jerk_bound_s": jerk_bound(start, goal, vehicle),
-                                   "bound_ratio": math.nan, "feasible": False,
+                                   "bound_ratio": math.nan, "line_ratio": math.nan, "feasible": False,
                                    "flown": "not flown", "tracking_max_m": math.nan,
                                    "minsnap_s": r.timings_s.get("minsnap", math.nan)}
             if r.minsnap is not None and r.minsnap.trajectory is not None:
@@ -197,6 +198,8 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
                 row["toppra_s"] = toppra_duration(scene.lift(r.final_path), vehicle)
                 row["ratio"] = row["duration_s"] / row["toppra_s"]
                 row["bound_ratio"] = row["jerk_bound_s"] / row["toppra_s"]
+                length = float(apf.path_length(scene.lift(r.final_path)))
+                row["line_ratio"] = jerk_limited_line_duration(length, V, A, J) / line_duration(length, V, A)
                 assert r.minsnap.feasibility is not None   # a trajectory comes with its dense check
                 row["feasible"] = bool(r.minsnap.feasibility.feasible)
             if r.flight is not None:
@@ -205,13 +208,16 @@ def bench_toppra(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> t
             if math.isfinite(row["ratio"]):
                 ratios.append(row["ratio"])
                 bounds.append(row["bound_ratio"])
+                lines.append(row["line_ratio"])
             rows.append(row)
             log.info("%s %s: %s", vname, name, row)
         flown = [r for r in rows if r["vehicle"] == vname and r["flown"] != "not flown"]
         gm, gm_bound = shifted_geometric_mean(ratios, 0.0), shifted_geometric_mean(bounds, 0.0)
         summary.append(f"{vname}: geometric mean {gm:.3f}, worst {max(ratios):.3f} over {len(ratios)} "
                        f"scenes (the jerk bound over TOPP-RA: geometric mean {gm_bound:.3f}, at most "
-                       f"{max(bounds):.3f}); {sum(r['feasible'] for r in rows if r['vehicle'] == vname)} "
+                       f"{max(bounds):.3f}; the line ratio: geometric mean "
+                       f"{shifted_geometric_mean(lines, 0.0):.3f}, at most {max(lines):.3f}); "
+                       f"{sum(r['feasible'] for r in rows if r['vehicle'] == vname)} "
                        f"feasible; {sum(r['flown'] == 'ok' for r in flown)}/{len(flown)} flown within the tracking "
                        "bound")
     return rows, "; ".join(summary) + "."
@@ -344,7 +350,10 @@ def main() -> None:
                               "toppra_s; jerk_bound_s: the jerk-limited optimum of a straight hop over the scene's "
                               "horizontal distance from start to goal, which no flight of the scene within the "
                               "speed, acceleration and jerk limits beats, whatever its path (jerk_bound in "
-                              "comparisons/toppra_peer.py); bound_ratio = jerk_bound_s / toppra_s; feasible: "
+                              "comparisons/toppra_peer.py); bound_ratio = jerk_bound_s / toppra_s; line_ratio: on a "
+                              "straight hop as long as the smoothed path, the jerk-limited optimum over the "
+                              "jerk-free one (TOPP-RA's time on that hop): what the jerk limit alone costs at that "
+                              "length (not a bound on a curved path); feasible: "
                               "check_feasibility; flown: plan(..., flight=FlightSettings()): RotorPy's model and "
                               f"SE3Control, simulated by the default CasADi rollout. {toppra_summary}",
                         packages=("numpy", "scipy", "toppra", "rotorpy"))

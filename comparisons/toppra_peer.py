@@ -36,8 +36,8 @@ import math
 
 import numpy as np
 
-__all__ = ["DISC_SIDES", "jerk_bound", "jerk_limited_line_duration", "jerk_limited_line_position", "toppra_duration",
-           "toppra_trajectory"]
+__all__ = ["DISC_SIDES", "jerk_bound", "jerk_limited_line_duration", "jerk_limited_line_position", "line_duration",
+           "toppra_duration", "toppra_trajectory"]
 
 DISC_SIDES = 64
 """Sides of the polygon round the horizontal acceleration disc in :func:`toppra_duration` (tangent to the disc)."""
@@ -168,6 +168,13 @@ def _bang_bang(length_m: float, speed: float, accel: float, jerk: float) -> tupl
     up = [(t_j, j), (t_a - 2 * t_j, 0.0), (t_j, -j)]
     phases = up + [(cruise, 0.0)] + [(t, -jj) for t, jj in up]
     return sum(t for t, _ in phases), phases
+
+
+def line_duration(length_m: float, speed: float, accel: float) -> float:
+    """The least time to move ``length_m`` along a straight line from rest to rest with ``|v| <= speed`` and
+    ``|a| <= accel`` (jerk free: the trapezoid, or the triangle when the speed bound is not reached), s: what
+    :func:`toppra_duration` gives on a straight horizontal line."""
+    return 2 * math.sqrt(length_m / accel) if length_m <= speed * speed / accel else length_m / speed + speed / accel
 
 
 def jerk_limited_line_duration(length_m: float, speed: float, accel: float, jerk: float) -> float:

@@ -13,6 +13,7 @@ from comparisons.toppra_peer import (
     jerk_bound,
     jerk_limited_line_duration,
     jerk_limited_line_position,
+    line_duration,
     toppra_duration,
     toppra_trajectory,
 )
@@ -56,6 +57,8 @@ def test_the_jerk_limited_line_time_is_the_least_that_reaches(length, v, a, j):
 def test_the_jerk_limited_line_time_tends_to_the_trapezoid_and_grows_with_length():
     L, v, a = 10.0, 12.0, 5.0
     assert jerk_limited_line_duration(L, v, a, 1e6) == pytest.approx(2 * math.sqrt(L / a), rel=1e-3)
+    for x in (L, 80.0):         # below and above the length at which the speed bound is reached (28.8 m)
+        assert jerk_limited_line_duration(x, v, a, 1e6) == pytest.approx(line_duration(x, v, a), rel=1e-3)
     times = [jerk_limited_line_duration(x, v, a, 8.0) for x in (0.0, 0.5, 5.0, 20.0, 80.0)]
     assert times[0] == 0.0 and np.all(np.diff(times) > 0)
     with pytest.raises(ValueError, match="positive bounds"):
@@ -72,8 +75,7 @@ def test_toppra_on_a_straight_line_is_the_trapezoid_of_the_disc_at_any_heading(v
     L, V, A = 8.0, vehicle.max_speed_xy, vehicle.max_accel_xy
     u = np.array([math.cos(math.radians(heading_deg)), math.sin(math.radians(heading_deg)), 0.0])
     line = np.array([0.0, 0.0, 2.0]) + np.linspace(0.0, L, points)[:, None] * u
-    trapezoid = 2 * math.sqrt(L / A) if L <= V * V / A else L / V + V / A
-    assert toppra_duration(line, vehicle) == pytest.approx(trapezoid, rel=0.005)
+    assert toppra_duration(line, vehicle) == pytest.approx(line_duration(L, V, A), rel=0.005)
 
 
 def test_toppra_keeps_to_the_discs_and_reaches_them_on_curves():
