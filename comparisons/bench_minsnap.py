@@ -246,7 +246,7 @@ def bench_knots(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> li
                 r = plan(scene, PlanSettings(minsnap=MinsnapSettings(free_knots=m), flight=flight), vehicle=vehicle)
                 if first is None:
                     first = r
-                    toppra = toppra_duration(scene.lift(r.final_path), vehicle)
+                    toppra = toppra_duration(scene.lift(r.final_path), vehicle) if r.success else math.nan
                 assert np.array_equal(r.final_path, first.final_path)     # the pieces change minimum snap only
                 traj = r.minsnap.trajectory if r.success and r.minsnap is not None else None
                 report = r.minsnap.feasibility if r.minsnap is not None else None
@@ -261,10 +261,12 @@ def bench_knots(vehicles: tuple[str, ...] = ("px4-default", "intel-aero")) -> li
             ratio = d / np.array([x["toppra"] for x in per[m]])
             flown = [x["flown"] for x in per[m] if x["flown"] != "not flown"]
             t = np.array([x["minsnap_s"] for x in per[m]])
+            ok = np.isfinite(ratio) & np.isfinite(base)       # a failed plan counts in "feasible", not the ratios
             rows.append({"vehicle": vname, "pieces": m, "scenes": len(d),
-                         "ratio_gmean": shifted_geometric_mean(list(ratio), 0.0),
-                         "ratio_worst": float(np.max(ratio)), "duration_change_median": float(np.median(d / base)),
-                         "duration_change_max": float(np.max(d / base)),
+                         "ratio_gmean": shifted_geometric_mean(list(ratio[ok]), 0.0),
+                         "ratio_worst": float(np.max(ratio[ok])),
+                         "duration_change_median": float(np.median(d[ok] / base[ok])),
+                         "duration_change_max": float(np.max(d[ok] / base[ok])),
                          "feasible": sum(x["feasible"] for x in per[m]), "flown_ok": sum(f == "ok" for f in flown),
                          "flown": len(flown), "minsnap_median_ms": 1e3 * float(np.median(t)),
                          "minsnap_max_ms": 1e3 * float(np.max(t))})

@@ -486,7 +486,8 @@ def _minsnap_candidates(run: PlanRun) -> Iterator[tuple[str, np.ndarray, Minsnap
     if first == "smoothed path":
         yield "planner's path", planned.path, base
     if planned.method != "search":
-        other = plan_path(scene, "search", safe_zone=run.safe_zone)     # the plan's own safe zone, not a new one
+        other = plan_path(scene, "search", safe_zone=run.safe_zone,      # the plan's own safe zone, not a new one
+                          shorten=run.settings.shorten)
         if other.success:
             yield "search planner's path", other.path, base
     if base.allocation != "trapezoid":

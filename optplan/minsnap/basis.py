@@ -124,14 +124,13 @@ def free_knot_rows(A1: sp.csr_matrix, rhs: np.ndarray, S: int, free: np.ndarray)
     j = np.flatnonzero(np.asarray(free, dtype=bool)) + 1
     if not j.size:
         return A1, rhs
-    A = A1.tolil(copy=True)
+    m = A1.shape[0]
+    combine = sp.eye(m, format="csr") - sp.csr_matrix((np.ones(j.size), (S + j - 1, j)), shape=(m, m))
     b = rhs.copy()
-    for k in j:
-        A[S + k - 1] = A1[S + k - 1] - A1[k]
-        b[S + k - 1] = 0.0
-    keep = np.ones(A1.shape[0], dtype=bool)
+    b[S + j - 1] = 0.0
+    keep = np.ones(m, dtype=bool)
     keep[j] = False
-    return sp.csr_matrix(A)[keep], b[keep]
+    return sp.csr_matrix(combine @ A1)[keep], b[keep]
 
 
 def cost_weights(durations: NDArray[np.float64]) -> np.ndarray:

@@ -248,6 +248,9 @@ class SnapQP:
         self.S = S = durations.size
         self.durations = np.asarray(durations, dtype=float)
         A1, m = equality_rows(self.durations, n, shape.continuity, shape.boundary_order)
+        if not (np.isfinite(waypoints[0]).all() and np.isfinite(waypoints[-1]).all()):
+            raise InputError("SnapQP", "waypoints", "start or goal",
+                             "the first and last waypoints must be finite (only interior ones may be NaN: free knots)")
         free = np.isnan(waypoints[1:-1]).any(axis=1)
         rhs = equality_rhs(np.nan_to_num(waypoints), m)
         if free.any():

@@ -444,7 +444,8 @@ class _Run:
         wps = self.waypoints
         return MinsnapResult(self.traj, self.status, wps.copy(), self.iterations, self.build_s, self.solve_s,
                              self.report, {"reasons": self.reasons, "qp_statuses": self.qp_statuses,
-                                           "segments": len(wps) - 1, "durations_scale": self.time_scale,
+                                           "segments": len(wps) - 1 if self.traj is None else
+                                           self.traj.n_segments, "durations_scale": self.time_scale,
                                            "solvers_used": self.solvers_used,
                                            "qp_solver": s.qp_solver if s.constrained else "direct KKT"})
 
@@ -628,10 +629,10 @@ def _check(run: _Run) -> _Step | None:
 KNOT_SCALES = (0.75, 1.05)
 """Range of the time scale :func:`_free_knots` searches (dimensionless)."""
 KNOT_QP_ITERATIONS = 10
-"""Active-set iterations a solve of :func:`_free_knots` may take (more: taken as infeasible, a slower scale). The
-solves that succeed take 1 to 16 from the last one's working set, the others run to the cap: on the TOPP-RA table's
-scenes (px4-default, 2 pieces) a cap of 10 against 20 gave 1.3252 against 1.3237 times TOPP-RA in geometric mean,
-minimum snap's median time 47 against 76 ms (6: 1.3280, no faster)."""
+"""Active-set iterations a solve of :func:`_free_knots` may take (more: taken as infeasible, a slower scale). With a
+cap of 20, the solves that succeeded took 1 to 16 from the last one's working set and the others ran to the cap; on
+the TOPP-RA table's scenes (px4-default, 2 pieces) a cap of 10 against 20 gave 1.3252 against 1.3237 times TOPP-RA
+in geometric mean, minimum snap's median time 47 against 76 ms (6: 1.3280, no faster)."""
 
 
 def _free_knots(run: _Run) -> _Step | None:
@@ -640,8 +641,9 @@ def _free_knots(run: _Run) -> _Step | None:
     same corridor, bounds and limits solved at the durations scaled by the least factor at which it solves
     (bisection in :data:`KNOT_SCALES`, ``settings.knot_bisections`` solves by the active set of at most
     :data:`KNOT_QP_ITERATIONS` iterations each: one that stops short counts as no solution); that solution checked
-    densely and compressed or stretched exactly to ``settings.limit_usage`` of the limits; kept when it passes and
-    is faster.
+    densely and compressed or stretched to ``settings.limit_usage`` of the limits (with ``settings.time_margin``,
+    as :func:`_tightened` compresses the one-piece trajectory); kept when it passes and is faster. The pieces are
+    not waypoint segments: ``settings.min_segment_s`` bounds the segments, not them.
 
     Why it is faster: a single polynomial from rest to rest cannot follow the jerk-limited optimum's bang-bang
     jerk, pieces can, and where the knots are free the limits alone shape them (on an 8 m hop at px4-default's
@@ -658,6 +660,8 @@ def _free_knots(run: _Run) -> _Step | None:
     t0 = time.perf_counter()
     qp = SnapQP(knots, T, corridor, run.bounds, scene.dimension, run.vehicle, s.shape())
     solvers = BackendSet(qp)
+    t1 = time.perf_counter()
+    run.build_s += t1 - t0
     lo, hi = KNOT_SCALES
     best: np.ndarray | None = None
     for _ in range(s.knot_bisections):
@@ -670,26 +674,28 @@ def _free_knots(run: _Run) -> _Step | None:
             hi, best = k, sol.x
         else:
             lo = k
-    run.solve_s += time.perf_counter() - t0
+    run.solve_s += time.perf_counter() - t1
     if best is None:
         return None
     candidate = _to_usage(_projected(qp, best, T * hi, scene), scene, run.vehicle, s)
     if candidate is None or candidate[0].duration >= traj.duration:
         return None
     run.reasons.append(f"{m} pieces a segment, free knots: {traj.duration:.2f} s -> {candidate[0].duration:.2f} s")
+    run.time_scale *= candidate[0].duration / traj.duration
     run.traj, run.report = candidate
     return None
 
 
 def _to_usage(traj: Trajectory, scene: apf.Scene, vehicle: VehicleProfile,
               settings: MinsnapSettings) -> tuple[Trajectory, FeasibilityReport] | None:
-    """``traj`` scaled exactly in time so that its peaks reach ``settings.limit_usage`` of the limits (faster or
-    slower), with its dense check, when it passes (else a second scaling by the check's own factor); None when it
-    breaks the geometry or still the limits."""
+    """``traj`` scaled in time so that its peaks reach ``settings.limit_usage`` of the limits, less
+    ``settings.time_margin`` (faster or slower: the exact factor of :func:`_tightened`), with its dense check, when
+    it passes (else a second scaling by the check's own factor); None when it breaks the geometry or still the
+    limits."""
     report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)
     if _geometry_broken(report, scene):
         return None
-    k = _usage_factor(report, settings.limit_usage)
+    k = _usage_factor(report, settings.limit_usage) * settings.time_margin
     for _ in range(2):
         traj = traj.time_scaled(k)
         report = check_feasibility(traj, scene, vehicle, settings.check_dt_s)

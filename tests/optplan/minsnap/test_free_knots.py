@@ -50,6 +50,34 @@ def test_a_qp_with_free_knots_passes_the_waypoints_only(tmp_path):
         assert jumps(tr, r) < 1e-6 * max(1.0, np.abs(tr.evaluate(tr.times, r)).max())
 
 
+@pytest.mark.parametrize("end", [0, -1])
+def test_a_start_or_goal_given_as_nan_is_refused(end):
+    """Only interior waypoints may be free knots; a NaN start or goal is an error, not a point at the origin."""
+    w = np.array([[0.0, 0.0, 2.0], [3.0, 1.0, 2.0], [6.0, 0.0, 2.0]])
+    w[end, 1] = np.nan
+    bounds = (np.array([-5.0, -5.0, 0.0]), np.array([20.0, 20.0, 10.0]))
+    with pytest.raises(InputError, match="first and last waypoints must be finite"):
+        SnapQP(w, np.ones(2), [(np.zeros((0, 3)), np.zeros(0))] * 2, bounds, 3, load_vehicle("px4-default"))
+
+
+def test_free_knot_rows_of_many_pieces_are_those_of_the_definition():
+    """Every other knot of 800 pieces free (a long survey cut in pieces): each rewritten row is the segment's end
+    position minus the next segment's start, and the dropped rows are gone."""
+    S = 800
+    A1, m = equality_rows(np.ones(S), 8, 4, 3)
+    rhs = equality_rhs(np.zeros((S + 1, 3)), m)
+    free = np.arange(S - 1) % 2 == 0
+    A, b = free_knot_rows(A1, rhs, S, free)
+    j = np.flatnonzero(free) + 1
+    assert A.shape[0] == m - j.size
+    keep = np.setdiff1d(np.arange(m), j)
+    expected = A1.tolil()
+    for k in j[:20]:
+        expected[S + k - 1] = A1[S + k - 1] - A1[k]
+    np.testing.assert_array_equal(A[np.searchsorted(keep, S + j[:20] - 1)].toarray(),
+                                  expected.tocsr()[S + j[:20] - 1].toarray())
+
+
 @pytest.mark.parametrize("vehicle_name", ["px4-default", "intel-aero"])
 def test_free_knots_fly_an_open_hop_faster_and_within_the_limits(vehicle_name):
     vehicle = load_vehicle(vehicle_name)
@@ -65,7 +93,7 @@ def test_free_knots_fly_an_open_hop_faster_and_within_the_limits(vehicle_name):
         independent_check(scene, r.trajectory, vehicle)
         assert any("free knots" in x for x in r.reasons)
         durations.append(r.trajectory.duration)
-    assert durations[0] < 0.97 * plain.trajectory.duration and durations[1] <= durations[0]
+    assert durations[0] < 0.98 * plain.trajectory.duration and durations[1] <= durations[0]
 
 
 @pytest.mark.parametrize(("seed", "dimension"), [(0, 2), (1, 2), (2, 3), (3, 3)])
