@@ -631,8 +631,8 @@ KNOT_SCALES = (0.75, 1.05)
 KNOT_QP_ITERATIONS = 10
 """Active-set iterations a solve of :func:`_free_knots` may take (more: taken as infeasible, a slower scale). With a
 cap of 20, the solves that succeeded took 1 to 16 from the last one's working set and the others ran to the cap; on
-the TOPP-RA table's scenes (px4-default, 2 pieces) a cap of 10 against 20 gave 1.3252 against 1.3237 times TOPP-RA
-in geometric mean, minimum snap's median time 47 against 76 ms (6: 1.3280, no faster)."""
+the TOPP-RA table's scenes (px4-default, 2 pieces) a cap of 10 against 20 gave 1.3503 against 1.3487 times TOPP-RA
+in geometric mean, minimum snap's median time 79 against 81 ms in one run (6: 1.3533, 63 ms)."""
 
 
 def _free_knots(run: _Run) -> _Step | None:
